@@ -1,0 +1,207 @@
+//! Argument groups shared by several subcommands, and the value-list syntax.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+use tendon_bench::mechanics::{
+    Gravity, Loads, ModuleGeometry, MomentPrefactor, TendonArm,
+};
+use tendon_bench::output::{write_atomic, Format, Table};
+
+/// Geometry of one module (defaults: the nominal module of Table 2.2).
+#[derive(Debug, Clone, Args)]
+pub struct ModuleArgs {
+    /// Joint length L = l1 + l2 (mm); split equally unless --l1-mm/--l2-mm are given.
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub length_mm: f64,
+    /// Lower pivot link length l1 (mm), overriding the equal split.
+    #[arg(long, allow_negative_numbers = true)]
+    pub l1_mm: Option<f64>,
+    /// Upper pivot link length l2 (mm), overriding the equal split.
+    #[arg(long, allow_negative_numbers = true)]
+    pub l2_mm: Option<f64>,
+    /// Vertebra cylindrical length l_v (mm).
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    pub vertebra_length_mm: f64,
+    /// Vertebra diameter d = tube inner diameter (mm).
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub vertebra_diameter_mm: f64,
+    /// Tube outer diameter D (mm).
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+    pub tube_outer_diameter_mm: f64,
+    /// Tendon offset r_T from the axis (mm).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub tendon_offset_mm: f64,
+}
+
+impl ModuleArgs {
+    pub fn geometry(&self) -> Result<ModuleGeometry> {
+        let half = self.length_mm / 2.0;
+        let g = ModuleGeometry {
+            l1_mm: self.l1_mm.unwrap_or(half),
+            l2_mm: self.l2_mm.unwrap_or(half),
+            vertebra_length_mm: self.vertebra_length_mm,
+            vertebra_diameter_mm: self.vertebra_diameter_mm,
+            tube_outer_diameter_mm: self.tube_outer_diameter_mm,
+            tendon_offset_mm: self.tendon_offset_mm,
+        };
+        if self.l1_mm.is_none() && self.l2_mm.is_none() && !(self.length_mm > 0.0) {
+            bail!("invalid parameter length_mm = {}: must be finite and > 0", self.length_mm);
+        }
+        g.validate()?;
+        Ok(g)
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum GravityArg {
+    Neglected,
+    Assisting,
+    Opposing,
+}
+
+/// Loads on the module.
+#[derive(Debug, Clone, Args)]
+pub struct LoadArgs {
+    /// Vertebra weight W (N); Section 3.3.2 gives 0.30 mN.
+    #[arg(long, default_value_t = 0.30e-3, allow_negative_numbers = true)]
+    pub vertebra_weight_n: f64,
+    /// How gravity acts on the bend (the dissertation neglects it).
+    #[arg(long, value_enum, default_value = "neglected")]
+    pub gravity: GravityArg,
+    /// Tip contact force F_C (N).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub contact_force_n: f64,
+}
+
+impl LoadArgs {
+    pub fn loads(&self) -> Result<Loads> {
+        let l = Loads {
+            vertebra_weight_n: self.vertebra_weight_n,
+            gravity: match self.gravity {
+                GravityArg::Neglected => Gravity::Neglected,
+                GravityArg::Assisting => Gravity::Assisting,
+                GravityArg::Opposing => Gravity::Opposing,
+            },
+            contact_force_n: self.contact_force_n,
+        };
+        l.validate()?;
+        Ok(l)
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum PrefactorArg {
+    /// M_R = 2L·I (Eq 3.21b as printed; default)
+    JointLength,
+    /// M_R = 2(r_c + t)·I (Eq 3.21a without L)
+    TubeRadius,
+}
+
+impl From<PrefactorArg> for MomentPrefactor {
+    fn from(p: PrefactorArg) -> Self {
+        match p {
+            PrefactorArg::JointLength => MomentPrefactor::JointLength,
+            PrefactorArg::TubeRadius => MomentPrefactor::TubeRadius,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ArmArg {
+    /// r_T cos θ + l2 sin θ (Eq 3.23c)
+    FullAngle,
+    /// r_T cos(θ/2) + l2 sin(θ/2) (Eq 3.25)
+    HalfAngle,
+    /// r_T
+    Offset,
+}
+
+impl From<ArmArg> for TendonArm {
+    fn from(a: ArmArg) -> Self {
+        match a {
+            ArmArg::FullAngle => TendonArm::FullAngle,
+            ArmArg::HalfAngle => TendonArm::HalfAngle,
+            ArmArg::Offset => TendonArm::Offset,
+        }
+    }
+}
+
+/// Where and how a table is written.
+#[derive(Debug, Clone, Args)]
+pub struct OutputArgs {
+    /// Output format on stdout.
+    #[arg(long, value_enum, default_value = "csv")]
+    pub format: Format,
+    /// Also write the table as CSV to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl OutputArgs {
+    pub fn emit(&self, table: &Table) -> Result<()> {
+        print!("{}", table.render(self.format));
+        if let Some(p) = &self.out {
+            write_atomic(p, table.render(Format::Csv).as_bytes())?;
+            eprintln!("wrote {}", p.display());
+        }
+        Ok(())
+    }
+}
+
+/// Parses a value list: `a,b,c`, an inclusive range `start:stop:step`, or `start:stop@n` for n
+/// evenly spaced values including both ends.
+pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
+    let num = |s: &str| -> Result<f64> {
+        let v: f64 = s.trim().parse().with_context(|| format!("{name}: '{s}' is not a number"))?;
+        if !v.is_finite() {
+            bail!("{name}: value {v} is not finite");
+        }
+        Ok(v)
+    };
+    if let Some((range, n)) = spec.split_once('@') {
+        let (a, b) = range
+            .split_once(':')
+            .with_context(|| format!("{name}: '{spec}' is not start:stop@n"))?;
+        let (a, b) = (num(a)?, num(b)?);
+        let n: usize = n.trim().parse().with_context(|| format!("{name}: '{n}' is not a count"))?;
+        if n < 1 {
+            bail!("{name}: count must be ≥ 1, got {n}");
+        }
+        if n == 1 {
+            return Ok(vec![a]);
+        }
+        return Ok((0..n).map(|i| a + (b - a) * i as f64 / (n - 1) as f64).collect());
+    }
+    let parts: Vec<&str> = spec.split(':').collect();
+    match parts.as_slice() {
+        [a, b, step] => {
+            let (a, b, step) = (num(a)?, num(b)?, num(step)?);
+            if step <= 0.0 || b < a {
+                bail!("{name}: range {spec} needs start ≤ stop and step > 0");
+            }
+            let n = ((b - a) / step + 1e-9).floor() as usize;
+            if n > 1_000_000 {
+                bail!("{name}: range {spec} has more than a million values");
+            }
+            Ok((0..=n).map(|i| a + step * i as f64).collect())
+        }
+        [_single] => spec.split(',').map(num).collect(),
+        _ => bail!("{name}: '{spec}' is neither a list a,b,c nor a range start:stop:step or start:stop@n"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn value_lists() {
+        assert_eq!(parse_values("x", "1,2.5,3").unwrap(), vec![1.0, 2.5, 3.0]);
+        assert_eq!(parse_values("x", "0:10:5").unwrap(), vec![0.0, 5.0, 10.0]);
+        assert_eq!(parse_values("x", "0:1@3").unwrap(), vec![0.0, 0.5, 1.0]);
+        assert!(parse_values("x", "a,b").unwrap_err().to_string().contains("'a'"));
+        assert!(parse_values("x", "1:0:1").is_err());
+        assert!(parse_values("x", "nan").is_err());
+    }
+}

@@ -1,0 +1,14 @@
+//! tendon-bench: characterise tendon-driven continuum robot modules on a test bench.
+//!
+//! The library does all the work; the `tendon-bench` binary is a thin command-line layer over it.
+//! Each capability lives in its own module folder:
+//!
+//! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
+//! - [`numeric`]: quadrature and root finding shared by the models.
+//! - [`reproduce`]: recomputes the dissertation's published figures and compares.
+//! - [`output`]: tables (terminal, CSV, Markdown) and atomic file writing.
+
+pub mod mechanics;
+pub mod numeric;
+pub mod output;
+pub mod reproduce;

@@ -1,0 +1,403 @@
+//! Virtual-work model of n modules in series (Eqs 3.24–3.28), with tendon-channel friction
+//! (Eq 3.26) and joint friction (Eq 3.27).
+//!
+//! For joint i = 1 … n (base to tip) the virtual work of a rotation δθᵢ vanishes (Eq 3.28):
+//!
+//! `rᵢ(θ) = M_T,i − M_R,i + M_W,i + M_R,i+1 − M_f,i = 0`   (the `M_R,i+1` term only for i < n)
+//!
+//! - `M_T,i = Tᵢ · a(θᵢ)` with Eq 3.25's tendon at θᵢ/2: P = (−r_T, l₂), T⃗ = −Tᵢ(sin θᵢ/2, cos θᵢ/2),
+//!   so `a = r_T cos(θᵢ/2) + l₂ sin(θᵢ/2)` ([`TendonArm::HalfAngle`], the default here).
+//! - `M_R,i = M_R(θᵢ; μᵢ)`, the tube moment of joint i ([`TubeMoment`]), each joint with its own μ.
+//! - `M_W,i = s · W · (l₂ + l_v/2) · sin φᵢ` with φᵢ = θ₁ + … + θᵢ the vertebra's orientation in the
+//!   base frame (P_JiWi × W⃗ᵢ with W⃗ᵢ = −W ŷ₀); s from [`Gravity`](super::Gravity).
+//! - Tendon-channel friction (Eq 3.26): `Tᵢ₊₁ = Tᵢ − μ_f · N`, N = W_T · L_T the tendon's normal
+//!   load in one channel; T₁ = T, and no tension is lost past the tip vertebra, where the tendon is
+//!   tied. Tensions are floored at 0 (a slack tendon pushes nothing).
+//! - Joint friction (Eq 3.27): `M_f,i = F_load,i · r_f · sin(atan μ_R)` (Eq 3.27's cos² + sin²
+//!   collapse to 1, so the moment is constant), with F_load,i the weight of the vertebrae distal
+//!   to joint i, (n − i + 1)·W, plus the contact force F_C. It opposes positive bending.
+//!
+//! [`Coupling::Uncoupled`] drops the `M_R,i+1` term, so each joint balances only its own tendon
+//! moment — the variant the measured multi-joint tables favour.
+
+use super::error::{positive, MechanicsError, Result};
+use super::geometry::{Loads, ModuleGeometry};
+use super::quasi_static::TendonArm;
+use super::tube::{MomentPrefactor, TubeMoment};
+use crate::numeric::brent_root;
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// One joint of the chain: its geometry and its tube's shear modulus.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct VwJoint {
+    pub geometry: ModuleGeometry,
+    /// Tube shear modulus μᵢ (N/mm²).
+    pub mu: f64,
+}
+
+/// How the joint equations are coupled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Coupling {
+    /// Eq 3.25/3.28 as printed: joint i < n also carries +M_R,i+1.
+    #[default]
+    Printed,
+    /// Each joint balances only its own tendon moment (no M_R,i+1 term).
+    Uncoupled,
+}
+
+impl Coupling {
+    pub fn name(self) -> &'static str {
+        match self {
+            Coupling::Printed => "printed",
+            Coupling::Uncoupled => "uncoupled",
+        }
+    }
+}
+
+/// Friction parameters (Eqs 3.26–3.27).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Friction {
+    /// Tendon–channel static friction coefficient μ_f (Eq 3.26).
+    pub mu_f: f64,
+    /// Normal load of the tendon in one channel, N = W_T · L_T (N).
+    pub tendon_normal_load_n: f64,
+    /// Joint (snap-in) static friction coefficient μ_R (Eq 3.27).
+    pub mu_r: f64,
+    /// Radius r_f at which the joint friction acts (mm).
+    pub joint_friction_radius_mm: f64,
+}
+
+/// Weight per length of the 0.58 mm nylon tendon (Section 4.1): ρ = 1.14 g/cm³ × π(0.29 mm)² ×
+/// g = 2.96·10⁻⁶ N/mm.
+pub const TENDON_WEIGHT_N_PER_MM: f64 = 2.96e-6;
+/// Joint-to-joint length L₂ = 8 mm (Table 2.2), taken as the tendon length in one channel.
+pub const TENDON_CHANNEL_LENGTH_MM: f64 = 8.0;
+/// Radius of Design 6's 1.07 mm snap-in pin (Section 2.4.1), where the joint friction acts.
+pub const SNAP_PIN_RADIUS_MM: f64 = 0.535;
+
+impl Default for Friction {
+    fn default() -> Self {
+        Friction {
+            mu_f: 0.0,
+            tendon_normal_load_n: TENDON_WEIGHT_N_PER_MM * TENDON_CHANNEL_LENGTH_MM,
+            mu_r: 0.0,
+            joint_friction_radius_mm: SNAP_PIN_RADIUS_MM,
+        }
+    }
+}
+
+impl Friction {
+    /// Frictionless.
+    pub fn none() -> Self {
+        Friction::default()
+    }
+
+    /// Tension lost in one channel, μ_f · W_T · L_T (N).
+    pub fn tension_loss_n(&self) -> f64 {
+        self.mu_f * self.tendon_normal_load_n
+    }
+
+    fn validate(&self) -> Result<()> {
+        use super::error::non_negative;
+        non_negative("mu_f", self.mu_f)?;
+        non_negative("tendon_normal_load_n", self.tendon_normal_load_n)?;
+        non_negative("mu_r", self.mu_r)?;
+        non_negative("joint_friction_radius_mm", self.joint_friction_radius_mm)?;
+        Ok(())
+    }
+}
+
+/// Readings of the printed equations used by the virtual-work model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct VwOptions {
+    pub prefactor: MomentPrefactor,
+    pub arm: TendonArm,
+    pub coupling: Coupling,
+}
+
+impl Default for VwOptions {
+    fn default() -> Self {
+        VwOptions {
+            prefactor: MomentPrefactor::JointLength,
+            arm: TendonArm::HalfAngle,
+            coupling: Coupling::Printed,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Joint {
+    spec: VwJoint,
+    tube: TubeMoment,
+    /// l₂ + l_v/2 (mm), the lever of the vertebra's weight.
+    weight_lever_mm: f64,
+}
+
+/// The n-module model: residuals and Jacobian of Eq 3.28 as functions of (T, θ).
+#[derive(Debug, Clone)]
+pub struct VirtualWork {
+    joints: Vec<Joint>,
+    loads: Loads,
+    friction: Friction,
+    options: VwOptions,
+    friction_moments: Vec<f64>,
+}
+
+impl VirtualWork {
+    /// Validates the chain (at least one joint) and precomputes each tube.
+    pub fn new(
+        joints: Vec<VwJoint>,
+        loads: Loads,
+        friction: Friction,
+        options: VwOptions,
+    ) -> Result<Self> {
+        if joints.is_empty() {
+            return Err(MechanicsError::InvalidParameter {
+                name: "joints",
+                value: 0.0,
+                expected: "at least one joint",
+            });
+        }
+        loads.validate()?;
+        friction.validate()?;
+        let n = joints.len();
+        let mut built = Vec::with_capacity(n);
+        for j in &joints {
+            positive("mu", j.mu)?;
+            let tube = TubeMoment::new(&j.geometry, options.prefactor)?;
+            built.push(Joint {
+                spec: *j,
+                tube,
+                weight_lever_mm: j.geometry.l2_mm + 0.5 * j.geometry.vertebra_length_mm,
+            });
+        }
+        let sin_alpha = friction.mu_r.atan().sin();
+        let friction_moments = (0..n)
+            .map(|k| {
+                let load = (n - k) as f64 * loads.vertebra_weight_n + loads.contact_force_n;
+                load * friction.joint_friction_radius_mm * sin_alpha
+            })
+            .collect();
+        Ok(VirtualWork { joints: built, loads, friction, options, friction_moments })
+    }
+
+    /// `n` identical joints of one geometry and modulus.
+    pub fn uniform(
+        n: usize,
+        geometry: ModuleGeometry,
+        mu: f64,
+        loads: Loads,
+        friction: Friction,
+        options: VwOptions,
+    ) -> Result<Self> {
+        Self::new(vec![VwJoint { geometry, mu }; n], loads, friction, options)
+    }
+
+    /// Number of joints.
+    pub fn len(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Always false: a model has at least one joint.
+    pub fn is_empty(&self) -> bool {
+        self.joints.is_empty()
+    }
+
+    pub fn options(&self) -> VwOptions {
+        self.options
+    }
+
+    pub fn friction(&self) -> Friction {
+        self.friction
+    }
+
+    /// The joint specifications, base to tip.
+    pub fn joints(&self) -> Vec<VwJoint> {
+        self.joints.iter().map(|j| j.spec).collect()
+    }
+
+    /// Tension Tᵢ at each joint for applied tension `tension_n` (Eq 3.26).
+    pub fn joint_tensions(&self, tension_n: f64) -> Vec<f64> {
+        let loss = self.friction.tension_loss_n();
+        (0..self.len()).map(|k| (tension_n - k as f64 * loss).max(0.0)).collect()
+    }
+
+    /// Joint friction moments M_f,i (N·mm, Eq 3.27).
+    pub fn friction_moments(&self) -> &[f64] {
+        &self.friction_moments
+    }
+
+    /// True when every joint's tendon arm a(θᵢ) is positive, i.e. the tendon passes on the bend's
+    /// inner side of every joint; a root with a non-positive arm is an unphysical branch.
+    pub fn arms_positive(&self, theta_rad: &[f64]) -> bool {
+        self.joints
+            .iter()
+            .zip(theta_rad)
+            .all(|(j, &th)| self.options.arm.arm_and_slope(&j.spec.geometry, th).0 > 0.0)
+    }
+
+    /// Residuals rᵢ(θ) of Eq 3.28 in N·mm.
+    pub fn residuals(&self, tension_n: f64, theta_rad: &[f64], out: &mut [f64]) {
+        let n = self.len();
+        let tensions = self.joint_tensions(tension_n);
+        let s = self.loads.gravity.sign() * self.loads.vertebra_weight_n;
+        let mut phi = 0.0;
+        let mut next_moment = vec![0.0; n];
+        for k in 0..n {
+            next_moment[k] = self.joints[k].tube.moment_n_mm(theta_rad[k], self.joints[k].spec.mu);
+        }
+        for k in 0..n {
+            let j = &self.joints[k];
+            phi += theta_rad[k];
+            let (a, _) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+            let mut r = tensions[k] * a - next_moment[k] + s * j.weight_lever_mm * phi.sin()
+                - self.friction_moments[k];
+            if self.options.coupling == Coupling::Printed && k + 1 < n {
+                r += next_moment[k + 1];
+            }
+            out[k] = r;
+        }
+    }
+
+    /// Jacobian ∂rᵢ/∂θⱼ (N·mm/rad), analytic.
+    pub fn jacobian(&self, tension_n: f64, theta_rad: &[f64], out: &mut DMatrix<f64>) {
+        let n = self.len();
+        out.fill(0.0);
+        let tensions = self.joint_tensions(tension_n);
+        let s = self.loads.gravity.sign() * self.loads.vertebra_weight_n;
+        let slopes: Vec<f64> = (0..n)
+            .map(|k| self.joints[k].tube.moment_and_slope(theta_rad[k], self.joints[k].spec.mu).1)
+            .collect();
+        let mut phi = 0.0;
+        for k in 0..n {
+            let j = &self.joints[k];
+            phi += theta_rad[k];
+            let (_, da) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+            let dw = s * j.weight_lever_mm * phi.cos();
+            for c in 0..=k {
+                out[(k, c)] = dw;
+            }
+            out[(k, k)] += tensions[k] * da - slopes[k];
+            if self.options.coupling == Coupling::Printed && k + 1 < n {
+                out[(k, k + 1)] = slopes[k + 1];
+            }
+        }
+    }
+
+    /// Solves the triangular system that remains when the weight moment is dropped, tip to base,
+    /// one bracketed scalar root per joint. Exact when gravity is neglected; otherwise the start
+    /// for the Levenberg–Marquardt polish. `None` if some joint has no root in [−π, π].
+    pub fn back_substitution(&self, tension_n: f64) -> Option<Vec<f64>> {
+        let n = self.len();
+        let tensions = self.joint_tensions(tension_n);
+        let mut theta = vec![0.0; n];
+        for k in (0..n).rev() {
+            let j = &self.joints[k];
+            let mut rhs = self.friction_moments[k];
+            if self.options.coupling == Coupling::Printed && k + 1 < n {
+                let jn = &self.joints[k + 1];
+                rhs -= jn.tube.moment_n_mm(theta[k + 1], jn.spec.mu);
+            }
+            // Solve q(θ) = T a(θ) − M_R(θ) − rhs = 0.
+            let q = |th: f64| {
+                tensions[k] * self.options.arm.arm_and_slope(&j.spec.geometry, th).0
+                    - j.tube.moment_n_mm(th, j.spec.mu)
+                    - rhs
+            };
+            theta[k] = scalar_root(q)?;
+        }
+        Some(theta)
+    }
+}
+
+/// Root of a function that is positive/negative at 0 and turns as |θ| grows: steps out from 0
+/// by doubling toward the side where the sign changes, then refines with Brent's method.
+fn scalar_root(q: impl Fn(f64) -> f64) -> Option<f64> {
+    let q0 = q(0.0);
+    if q0 == 0.0 {
+        return Some(0.0);
+    }
+    // q > 0 means the tendon wins: the root lies at positive θ.
+    let dir = if q0 > 0.0 { 1.0 } else { -1.0 };
+    let mut lo: f64 = 0.0;
+    let mut step = 0.02;
+    loop {
+        let hi = (lo.abs() + step).min(PI) * dir;
+        let qh = q(hi);
+        if !qh.is_finite() {
+            return None;
+        }
+        if qh.signum() != q0.signum() {
+            let (a, b) = if dir > 0.0 { (lo, hi) } else { (hi, lo) };
+            return brent_root(&q, a, b, 1e-13, 200).ok().map(|r| r.x);
+        }
+        if hi.abs() >= PI {
+            return None;
+        }
+        lo = hi;
+        step *= 2.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(n: usize, l: f64, coupling: Coupling) -> VirtualWork {
+        VirtualWork::uniform(
+            n,
+            ModuleGeometry::nominal(l),
+            0.91,
+            Loads::default(),
+            Friction::none(),
+            VwOptions { coupling, ..Default::default() },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn back_substitution_zeroes_the_residuals() {
+        for coupling in [Coupling::Printed, Coupling::Uncoupled] {
+            let m = model(3, 6.0, coupling);
+            let th = m.back_substitution(8.0).unwrap();
+            let mut r = vec![0.0; 3];
+            m.residuals(8.0, &th, &mut r);
+            assert!(r.iter().all(|x| x.abs() < 1e-9), "{coupling:?}: {r:?}");
+        }
+    }
+
+    #[test]
+    fn printed_coupling_bends_the_base_most() {
+        let th = model(3, 3.0, Coupling::Printed).back_substitution(10.0).unwrap();
+        assert!(th[0] > th[1] && th[1] > th[2], "{th:?}");
+        let un = model(3, 3.0, Coupling::Uncoupled).back_substitution(10.0).unwrap();
+        assert!((un[0] - un[2]).abs() < 1e-10, "identical uncoupled joints bend alike: {un:?}");
+    }
+
+    #[test]
+    fn rejects_empty_chain_and_bad_friction() {
+        let e = VirtualWork::new(vec![], Loads::default(), Friction::none(), Default::default());
+        assert!(e.unwrap_err().to_string().contains("joints"));
+        let f = Friction { mu_r: -0.1, ..Friction::none() };
+        let e = VirtualWork::uniform(1, ModuleGeometry::nominal(3.0), 1.0, Loads::default(), f,
+            Default::default());
+        assert!(e.unwrap_err().to_string().contains("mu_r = -0.1"));
+        let e = VirtualWork::uniform(1, ModuleGeometry::nominal(3.0), f64::NAN, Loads::default(),
+            Friction::none(), Default::default());
+        assert!(e.unwrap_err().to_string().contains("mu = NaN"));
+    }
+
+    #[test]
+    fn joint_friction_is_constant_per_eq_3_27() {
+        let f = Friction { mu_r: 1.0, joint_friction_radius_mm: 0.5, ..Friction::none() };
+        let loads = Loads { vertebra_weight_n: 1e-3, ..Loads::default() };
+        let m = VirtualWork::uniform(2, ModuleGeometry::nominal(3.0), 1.0, loads, f,
+            Default::default()).unwrap();
+        let s = (1.0f64).atan().sin();
+        assert!((m.friction_moments()[0] - 2.0 * 1e-3 * 0.5 * s).abs() < 1e-15);
+        assert!((m.friction_moments()[1] - 1e-3 * 0.5 * s).abs() < 1e-15);
+    }
+}

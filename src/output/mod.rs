@@ -1,0 +1,11 @@
+//! Output: tables rendered as terminal text, CSV or Markdown behind one trait, and atomic file
+//! writing (temporary file in the destination folder, then rename), so an interrupted run never
+//! leaves a half-written file.
+//!
+//! This module owns formatting and file placement only; it computes nothing.
+
+mod atomic;
+mod table;
+
+pub use atomic::{write_atomic, write_atomic_with, OutputError};
+pub use table::{Cell, Format, Table};

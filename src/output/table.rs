@@ -1,0 +1,159 @@
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// One table cell: text, or a number printed with a fixed number of decimals.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Cell {
+    Text(String),
+    Num { value: f64, decimals: usize },
+}
+
+impl Cell {
+    pub fn num(value: f64, decimals: usize) -> Cell {
+        Cell::Num { value, decimals }
+    }
+    pub fn text(s: impl Into<String>) -> Cell {
+        Cell::Text(s.into())
+    }
+    fn render(&self) -> String {
+        match self {
+            Cell::Text(s) => s.clone(),
+            Cell::Num { value, decimals } if value.is_finite() => format!("{value:.decimals$}"),
+            Cell::Num { value, .. } => format!("{value}"),
+        }
+    }
+}
+
+impl From<&str> for Cell {
+    fn from(s: &str) -> Cell {
+        Cell::Text(s.to_string())
+    }
+}
+impl From<String> for Cell {
+    fn from(s: String) -> Cell {
+        Cell::Text(s)
+    }
+}
+
+/// Output formats for a [`Table`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum Format {
+    /// Aligned columns for a terminal.
+    #[default]
+    Text,
+    /// Comma-separated values with a header row.
+    Csv,
+    /// A GitHub-flavoured Markdown table.
+    Markdown,
+}
+
+/// A titled table of rows; rendered by [`Table::render`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Table {
+    pub title: String,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<Cell>>,
+}
+
+impl Table {
+    pub fn new(title: impl Into<String>, header: &[&str]) -> Table {
+        Table {
+            title: title.into(),
+            header: header.iter().map(|s| s.to_string()).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    pub fn push(&mut self, row: Vec<Cell>) {
+        debug_assert_eq!(row.len(), self.header.len(), "row width");
+        self.rows.push(row);
+    }
+
+    /// Renders in `format`.
+    pub fn render(&self, format: Format) -> String {
+        match format {
+            Format::Text => self.to_text(),
+            Format::Csv => self.to_csv(),
+            Format::Markdown => self.to_markdown(),
+        }
+    }
+
+    fn cells(&self) -> Vec<Vec<String>> {
+        self.rows.iter().map(|r| r.iter().map(Cell::render).collect()).collect()
+    }
+
+    fn to_csv(&self) -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        // Writing to a Vec cannot fail.
+        let _ = w.write_record(&self.header);
+        for r in self.cells() {
+            let _ = w.write_record(&r);
+        }
+        String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+    }
+
+    fn to_markdown(&self) -> String {
+        let mut s = String::new();
+        if !self.title.is_empty() {
+            let _ = writeln!(s, "**{}**\n", self.title);
+        }
+        let esc = |c: &str| c.replace('|', "\\|");
+        let _ = writeln!(s, "| {} |", self.header.iter().map(|h| esc(h)).collect::<Vec<_>>().join(" | "));
+        let _ = writeln!(s, "|{}", "---|".repeat(self.header.len()));
+        for r in self.cells() {
+            let _ = writeln!(s, "| {} |", r.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" | "));
+        }
+        s
+    }
+
+    fn to_text(&self) -> String {
+        let cells = self.cells();
+        let mut width: Vec<usize> = self.header.iter().map(|h| h.chars().count()).collect();
+        for r in &cells {
+            for (i, c) in r.iter().enumerate() {
+                width[i] = width[i].max(c.chars().count());
+            }
+        }
+        let line = |r: &[String]| {
+            r.iter()
+                .enumerate()
+                .map(|(i, c)| format!("{c:<w$}", w = width[i]))
+                .collect::<Vec<_>>()
+                .join("  ")
+                .trim_end()
+                .to_string()
+        };
+        let mut s = String::new();
+        if !self.title.is_empty() {
+            let _ = writeln!(s, "{}", self.title);
+        }
+        let _ = writeln!(s, "{}", line(&self.header));
+        let _ = writeln!(s, "{}", width.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
+        for r in &cells {
+            let _ = writeln!(s, "{}", line(r));
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn t() -> Table {
+        let mut t = Table::new("T", &["name", "value"]);
+        t.push(vec!["a|b".into(), Cell::num(1.23456, 2)]);
+        t.push(vec!["c,d".into(), Cell::num(f64::NAN, 2)]);
+        t
+    }
+
+    #[test]
+    fn renders_all_formats() {
+        assert_eq!(t().render(Format::Csv), "name,value\na|b,1.23\n\"c,d\",NaN\n");
+        let md = t().render(Format::Markdown);
+        assert!(md.contains("| a\\|b | 1.23 |"), "{md}");
+        let txt = t().render(Format::Text);
+        assert!(txt.contains("a|b   1.23"), "{txt}");
+    }
+}

@@ -1,0 +1,98 @@
+//! Recomputes every published figure the mechanics models can produce and compares it with the
+//! dissertation: paper value | computed | deviation | status, with a one-line reason.
+//!
+//! Statuses: **reproduced** (within the stated tolerance), **differs** (the model gives another
+//! value; the note says by how much and why), **not reproducible** (the published number cannot
+//! follow from the printed equations and data, e.g. because the text contradicts itself).
+//! No constant here exists to force a match: where a figure needs a parameter the text does not
+//! give (Table 3.6's effective modulus and friction moment), that parameter is *identified* from
+//! the table by least squares and reported as such.
+
+mod mechanics_figures;
+
+pub use mechanics_figures::all_rows;
+
+use crate::output::{Cell, Table};
+use serde::Serialize;
+
+/// Outcome of one comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    Reproduced,
+    Differs,
+    NotReproducible,
+}
+
+impl Status {
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Reproduced => "reproduced",
+            Status::Differs => "differs",
+            Status::NotReproducible => "not reproducible",
+        }
+    }
+}
+
+/// A published value: a number, or a statement.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Published {
+    Num(f64),
+    Text(String),
+}
+
+/// One comparison row.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    /// Where the figure is printed ("Table 2.8").
+    pub source: String,
+    /// What is compared, with its unit.
+    pub quantity: String,
+    pub paper: Published,
+    /// Computed with the reading/parameters named in the note.
+    pub computed: Option<f64>,
+    /// Computed with the parameters as the dissertation states them, where that differs.
+    pub computed_as_stated: Option<f64>,
+    pub status: Status,
+    pub note: String,
+    /// Decimals to print.
+    #[serde(skip)]
+    pub decimals: usize,
+}
+
+impl Row {
+    /// computed − paper, when both are numbers.
+    pub fn deviation(&self) -> Option<f64> {
+        match (&self.paper, self.computed) {
+            (Published::Num(p), Some(c)) => Some(c - p),
+            _ => None,
+        }
+    }
+}
+
+/// The rows as a table.
+pub fn table(rows: &[Row]) -> Table {
+    let mut t = Table::new(
+        "Dissertation figures recomputed by tendon-bench",
+        &["source", "quantity", "paper", "computed", "as stated", "deviation", "status", "note"],
+    );
+    for r in rows {
+        let d = r.decimals;
+        let opt = |v: Option<f64>| v.map(|x| Cell::num(x, d)).unwrap_or_else(|| "".into());
+        t.push(vec![
+            r.source.clone().into(),
+            r.quantity.clone().into(),
+            match &r.paper {
+                Published::Num(v) => Cell::num(*v, d),
+                Published::Text(s) => s.clone().into(),
+            },
+            opt(r.computed),
+            opt(r.computed_as_stated),
+            opt(r.deviation()),
+            r.status.name().into(),
+            r.note.clone().into(),
+        ]);
+    }
+    t
+}
