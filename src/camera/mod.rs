@@ -1,0 +1,18 @@
+//! The camera: the pinhole + lens-distortion model shared by calibration, measurement and the
+//! synthetic renderer.
+//!
+//! This module owns the camera *model* in plain Rust / nalgebra types. Calibration from photos,
+//! reading and writing calibration files, and whole-image undistortion are added beside it; any
+//! OpenCV call goes through the crate's OpenCV adapter, never directly from here.
+//!
+//! # Conventions
+//! - Pixel coordinates (u, v): u to the right, v down, (0, 0) at the **centre** of the top-left
+//!   pixel (OpenCV's convention). Units `_px`.
+//! - Camera frame: x right, y down, z forward along the optical axis (OpenCV's convention);
+//!   world → camera poses are `nalgebra::Isometry3` with translations in mm.
+//! - Distortion: OpenCV's model — radial k₁, k₂, k₃ (and k₄, k₅, k₆ in the rational form),
+//!   tangential p₁, p₂ — in OpenCV's coefficient order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆).
+
+pub mod model;
+
+pub use model::{CameraModel, Distortion};

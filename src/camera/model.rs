@@ -1,0 +1,211 @@
+//! Pinhole camera with OpenCV's radial–tangential (optionally rational) distortion.
+
+use nalgebra::{Isometry3, Matrix2, Matrix3, Point2, Point3, Vector2};
+use serde::{Deserialize, Serialize};
+
+/// Lens distortion coefficients in OpenCV's order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Distortion {
+    pub k1: f64,
+    pub k2: f64,
+    pub p1: f64,
+    pub p2: f64,
+    pub k3: f64,
+    /// Rational-model denominator terms (0 for the 5-coefficient model).
+    pub k4: f64,
+    pub k5: f64,
+    pub k6: f64,
+}
+
+impl Distortion {
+    /// From OpenCV's coefficient vector of length 4, 5 or 8 (None for other lengths).
+    pub fn from_opencv(c: &[f64]) -> Option<Distortion> {
+        let g = |i: usize| c.get(i).copied().unwrap_or(0.0);
+        matches!(c.len(), 4 | 5 | 8).then(|| Distortion {
+            k1: g(0),
+            k2: g(1),
+            p1: g(2),
+            p2: g(3),
+            k3: g(4),
+            k4: g(5),
+            k5: g(6),
+            k6: g(7),
+        })
+    }
+
+    /// True when the rational terms k₄…k₆ are used.
+    pub fn is_rational(&self) -> bool {
+        self.k4 != 0.0 || self.k5 != 0.0 || self.k6 != 0.0
+    }
+
+    /// Coefficients in OpenCV's order: 5 values, or 8 for the rational model.
+    pub fn to_opencv(&self) -> Vec<f64> {
+        let mut v = vec![self.k1, self.k2, self.p1, self.p2, self.k3];
+        if self.is_rational() {
+            v.extend([self.k4, self.k5, self.k6]);
+        }
+        v
+    }
+
+    /// Distorts a normalised image point (x, y) = (X/Z, Y/Z).
+    pub fn distort(&self, p: Vector2<f64>) -> Vector2<f64> {
+        self.distort_with_jacobian(p).0
+    }
+
+    /// Distorted point and its 2 × 2 Jacobian with respect to the undistorted point.
+    pub fn distort_with_jacobian(&self, p: Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
+        let (x, y) = (p.x, p.y);
+        let r2 = x * x + y * y;
+        let r4 = r2 * r2;
+        let r6 = r4 * r2;
+        let num = 1.0 + self.k1 * r2 + self.k2 * r4 + self.k3 * r6;
+        let den = 1.0 + self.k4 * r2 + self.k5 * r4 + self.k6 * r6;
+        let radial = num / den;
+        let dnum = self.k1 + 2.0 * self.k2 * r2 + 3.0 * self.k3 * r4; // d num / d r²
+        let dden = self.k4 + 2.0 * self.k5 * r2 + 3.0 * self.k6 * r4;
+        let dradial = (dnum * den - num * dden) / (den * den);
+        let xd = x * radial + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y;
+        // d r² / dx = 2x, d r² / dy = 2y.
+        let j = Matrix2::new(
+            radial + x * dradial * 2.0 * x + 2.0 * self.p1 * y + self.p2 * 6.0 * x,
+            x * dradial * 2.0 * y + 2.0 * self.p1 * x + self.p2 * 2.0 * y,
+            y * dradial * 2.0 * x + self.p1 * 2.0 * x + 2.0 * self.p2 * y,
+            radial + y * dradial * 2.0 * y + self.p1 * 6.0 * y + 2.0 * self.p2 * x,
+        );
+        (Vector2::new(xd, yd), j)
+    }
+
+    /// Inverts [`Distortion::distort`] by Newton's method (to 1e-14 in normalised units), from
+    /// the distorted point itself. `None` if it does not converge (far outside the calibrated
+    /// field, where the polynomial folds back).
+    pub fn undistort(&self, pd: Vector2<f64>) -> Option<Vector2<f64>> {
+        let mut p = pd;
+        for _ in 0..50 {
+            let (d, j) = self.distort_with_jacobian(p);
+            let r = d - pd;
+            if r.norm() < 1e-14 {
+                return Some(p);
+            }
+            let step = j.try_inverse()? * r;
+            p -= step;
+            if !p.x.is_finite() || !p.y.is_finite() {
+                return None;
+            }
+        }
+        let (d, _) = self.distort_with_jacobian(p);
+        ((d - pd).norm() < 1e-10).then_some(p)
+    }
+}
+
+/// A calibrated camera: intrinsics, distortion and image size.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CameraModel {
+    pub fx_px: f64,
+    pub fy_px: f64,
+    pub cx_px: f64,
+    pub cy_px: f64,
+    /// Skew term of the camera matrix (0 for OpenCV's calibrations).
+    pub skew_px: f64,
+    pub distortion: Distortion,
+    pub width_px: u32,
+    pub height_px: u32,
+}
+
+impl CameraModel {
+    /// The 3 × 3 camera matrix K.
+    pub fn k(&self) -> Matrix3<f64> {
+        Matrix3::new(
+            self.fx_px, self.skew_px, self.cx_px, 0.0, self.fy_px, self.cy_px, 0.0, 0.0, 1.0,
+        )
+    }
+
+    /// Normalised (undistorted) image point → pixel, applying distortion.
+    pub fn normalized_to_pixel(&self, p: Vector2<f64>) -> Point2<f64> {
+        let d = self.distortion.distort(p);
+        Point2::new(self.fx_px * d.x + self.skew_px * d.y + self.cx_px, self.fy_px * d.y + self.cy_px)
+    }
+
+    /// Pixel → distorted normalised point (K⁻¹ only).
+    pub fn pixel_to_distorted_normalized(&self, px: Point2<f64>) -> Vector2<f64> {
+        let y = (px.y - self.cy_px) / self.fy_px;
+        let x = (px.x - self.cx_px - self.skew_px * y) / self.fx_px;
+        Vector2::new(x, y)
+    }
+
+    /// Pixel → undistorted normalised point (the ray direction (x, y, 1)).
+    pub fn pixel_to_normalized(&self, px: Point2<f64>) -> Option<Vector2<f64>> {
+        self.distortion.undistort(self.pixel_to_distorted_normalized(px))
+    }
+
+    /// Pixel → the pixel an ideal (distortion-free) camera with the same K would see.
+    pub fn undistort_pixel(&self, px: Point2<f64>) -> Option<Point2<f64>> {
+        let n = self.pixel_to_normalized(px)?;
+        Some(Point2::new(self.fx_px * n.x + self.skew_px * n.y + self.cx_px, self.fy_px * n.y + self.cy_px))
+    }
+
+    /// Projects a point in the camera frame (mm); `None` behind the camera.
+    pub fn project_camera(&self, p: Point3<f64>) -> Option<Point2<f64>> {
+        (p.z > 0.0).then(|| self.normalized_to_pixel(Vector2::new(p.x / p.z, p.y / p.z)))
+    }
+
+    /// Projects a world point through the world → camera pose.
+    pub fn project(&self, world_to_camera: &Isometry3<f64>, p: Point3<f64>) -> Option<Point2<f64>> {
+        self.project_camera(world_to_camera * p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> CameraModel {
+        CameraModel {
+            fx_px: 1400.0,
+            fy_px: 1390.0,
+            cx_px: 955.0,
+            cy_px: 545.0,
+            skew_px: 0.0,
+            distortion: Distortion { k1: -0.28, k2: 0.09, p1: 0.001, p2: -0.0005, k3: -0.01, ..Default::default() },
+            width_px: 1920,
+            height_px: 1080,
+        }
+    }
+
+    #[test]
+    fn undistort_inverts_distort_over_the_image() {
+        let c = cam();
+        for i in 0..=20 {
+            for j in 0..=12 {
+                let px = Point2::new(i as f64 * 96.0, j as f64 * 90.0);
+                let n = c.pixel_to_normalized(px).unwrap();
+                let back = c.normalized_to_pixel(n);
+                assert!((back - px).norm() < 1e-9, "{px:?} → {back:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let d = Distortion { k4: 0.1, k5: -0.02, k6: 0.003, ..cam().distortion };
+        let p = Vector2::new(0.31, -0.22);
+        let (_, j) = d.distort_with_jacobian(p);
+        let h = 1e-7;
+        for c in 0..2 {
+            let mut e = Vector2::zeros();
+            e[c] = h;
+            let fd = (d.distort(p + e) - d.distort(p - e)) / (2.0 * h);
+            assert!((j.column(c) - fd).norm() < 1e-7, "column {c}");
+        }
+    }
+
+    #[test]
+    fn opencv_coefficient_order_round_trips() {
+        let d = Distortion::from_opencv(&[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
+        assert_eq!((d.p1, d.k3), (3.0, 5.0));
+        assert_eq!(d.to_opencv(), vec![1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!(Distortion::from_opencv(&[1.0; 8]).unwrap().to_opencv().len(), 8);
+        assert!(Distortion::from_opencv(&[1.0; 6]).is_none());
+        assert_eq!(Distortion::from_opencv(&[1.0; 4]).unwrap().k3, 0.0);
+    }
+}

@@ -1,0 +1,16 @@
+//! The one OpenCV adapter. Every call into the `opencv` crate lives in this module folder;
+//! everything it returns is plain Rust: `image` buffers (`GrayImage`, `RgbImage`) for pictures,
+//! nalgebra types for points, vectors and matrices. The rest of the crate never sees a `Mat`,
+//! so it can be tested without OpenCV-specific types.
+//!
+//! Files in this folder group the calls by OpenCV module (conversions, calib3d, imgproc, …).
+//!
+//! # Conventions
+//! - Images: row-major, 8-bit; colour images are **RGB** on this side of the adapter (OpenCV's
+//!   BGR order is converted at the boundary).
+//! - Points: `nalgebra::Point2<f64>` in pixels with (0, 0) at the centre of the top-left pixel,
+//!   OpenCV's convention.
+
+mod convert;
+
+pub use convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat, CvError};
