@@ -16,8 +16,16 @@ fn tension_at_90_degrees_matches_table_2_8() {
 
 #[test]
 fn angle_inverts_tension() {
-    let (code, out, err) =
-        run(&["model", "angle", "--tension-n", "11.385933", "--mu", "0.22", "--format", "csv"]);
+    let (code, out, err) = run(&[
+        "model",
+        "angle",
+        "--tension-n",
+        "11.385933",
+        "--mu",
+        "0.22",
+        "--format",
+        "csv",
+    ]);
     assert_eq!(code, 0, "{err}");
     let (_, rows) = csv_rows(&out);
     let th: f64 = rows[0][1].parse().unwrap();
@@ -29,28 +37,51 @@ fn vw_sweep_writes_csv_file_atomically() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("vw.csv");
     let (code, out, err) = run(&[
-        "model", "vw", "--joints", "3", "--length-mm", "6", "--tension-n", "1:10@5",
-        "--out", path.to_str().unwrap(),
+        "model",
+        "vw",
+        "--joints",
+        "3",
+        "--length-mm",
+        "6",
+        "--tension-n",
+        "1:10@5",
+        "--out",
+        path.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
     let file = std::fs::read_to_string(&path).unwrap();
     assert_eq!(file, out, "file and stdout carry the same CSV");
     let (h, rows) = csv_rows(&file);
-    assert_eq!(&h[..4], ["tension_n", "theta1_deg", "theta2_deg", "theta3_deg"]);
+    assert_eq!(
+        &h[..4],
+        ["tension_n", "theta1_deg", "theta2_deg", "theta3_deg"]
+    );
     assert_eq!(rows.len(), 5);
     for r in &rows {
         assert_eq!(r[5], "true", "converged: {r:?}");
         let th: Vec<f64> = r[1..4].iter().map(|v| v.parse().unwrap()).collect();
-        assert!(th[0] > th[1] && th[1] > th[2], "printed coupling orders the joints: {th:?}");
+        assert!(
+            th[0] > th[1] && th[1] > th[2],
+            "printed coupling orders the joints: {th:?}"
+        );
     }
 }
 
 #[test]
 fn unreachable_tension_is_partial_with_named_parameter() {
-    let (code, out, err) =
-        run(&["model", "angle", "--tension-n", "1,1000000", "--arm", "offset"]);
+    let (code, out, err) = run(&[
+        "model",
+        "angle",
+        "--tension-n",
+        "1,1000000",
+        "--arm",
+        "offset",
+    ]);
     assert_eq!(code, 3, "{out}\n{err}");
-    assert!(err.contains("tension_n = 1000000") && err.contains("cannot be reached"), "{err}");
+    assert!(
+        err.contains("tension_n = 1000000") && err.contains("cannot be reached"),
+        "{err}"
+    );
     let (_, rows) = csv_rows(&out);
     assert_eq!(rows[0][2], "ok");
     assert!(rows[1][2].contains("cannot be reached"));
@@ -74,26 +105,50 @@ fn bad_parameters_are_named() {
         (&["model", "tension", "--length-mm", "0"], "length_mm = 0"),
         (&["model", "tension", "--length-mm", "-3"], "length_mm = -3"),
         (&["model", "tension", "--l2-mm", "-1"], "l2_mm = -1"),
-        (&["model", "tension", "--tube-outer-diameter-mm", "2.5"], "tube_outer_diameter_mm = 2.5"),
+        (
+            &["model", "tension", "--tube-outer-diameter-mm", "2.5"],
+            "tube_outer_diameter_mm = 2.5",
+        ),
         (&["model", "tension", "--mu", "0"], "mu = 0"),
         (&["model", "tension", "--mu", "-0.5"], "mu = -0.5"),
         (&["model", "tension", "--mu", "NaN"], "mu = NaN"),
         (&["model", "moment", "--mu", "inf"], "mu = inf"),
-        (&["model", "tension", "--tendon-offset-mm", "2"], "tendon_offset_mm = 2"),
-        (&["model", "tension", "--theta-deg", "200"], "theta_deg = 200"),
+        (
+            &["model", "tension", "--tendon-offset-mm", "2"],
+            "tendon_offset_mm = 2",
+        ),
+        (
+            &["model", "tension", "--theta-deg", "200"],
+            "theta_deg = 200",
+        ),
         (&["model", "moment", "--theta-deg", "-5"], "theta_deg = -5"),
         (&["model", "angle", "--tension-n", "-2"], "tension_n = -2"),
         (&["model", "vw", "--tension-n", "-2"], "tension_n = -2"),
         (&["model", "vw", "--joints", "0"], "joints = 0"),
-        (&["model", "vw", "--joints", "2", "--mu", "1,2,3"], "--mu has 3 values"),
+        (
+            &["model", "vw", "--joints", "2", "--mu", "1,2,3"],
+            "--mu has 3 values",
+        ),
         (&["model", "vw", "--mu-r", "-1"], "mu_r = -1"),
-        (&["model", "tension", "--vertebra-weight-n", "-1"], "vertebra_weight_n = -1"),
-        (&["model", "tension", "--theta-deg", "abc"], "'abc' is not a number"),
+        (
+            &["model", "tension", "--vertebra-weight-n", "-1"],
+            "vertebra_weight_n = -1",
+        ),
+        (
+            &["model", "tension", "--theta-deg", "abc"],
+            "'abc' is not a number",
+        ),
     ];
     for (args, needle) in cases {
         let (code, out, err) = run(args);
-        assert!(code == 1 || code == 3, "{args:?}: exit {code}\n{out}\n{err}");
-        assert!(err.contains(needle), "{args:?}: stderr lacks '{needle}':\n{err}");
+        assert!(
+            code == 1 || code == 3,
+            "{args:?}: exit {code}\n{out}\n{err}"
+        );
+        assert!(
+            err.contains(needle),
+            "{args:?}: stderr lacks '{needle}':\n{err}"
+        );
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
@@ -103,7 +158,10 @@ fn theta_at_arm_limit_is_partial_not_panic() {
     // 150° is beyond the quasi-static arm's zero (123.7° for the nominal 3 mm module).
     let (code, out, err) = run(&["model", "tension", "--theta-deg", "10,150"]);
     assert_eq!(code, 3, "{out}\n{err}");
-    assert!(err.contains("theta_deg = 150") && err.contains("123.69"), "{err}");
+    assert!(
+        err.contains("theta_deg = 150") && err.contains("123.69"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -112,7 +170,10 @@ fn usage_errors_exit_2_and_help_lists_exit_codes() {
     assert_eq!(code, 2);
     let (code, out, _) = run(&["--help"]);
     assert_eq!(code, 0);
-    assert!(out.contains("Exit codes:") && out.contains("3  partial"), "{out}");
+    assert!(
+        out.contains("Exit codes:") && out.contains("3  partial"),
+        "{out}"
+    );
 }
 
 #[test]
@@ -123,12 +184,29 @@ fn reproduce_writes_its_tables() {
     assert!(out.contains("Table 2.8") && out.contains("Table 3.6"));
     let csv = std::fs::read_to_string(dir.path().join("reproduce.csv")).unwrap();
     let (h, rows) = csv_rows(&csv);
-    assert_eq!(h, ["source", "quantity", "paper", "computed", "as stated", "deviation", "status", "note"]);
+    assert_eq!(
+        h,
+        [
+            "source",
+            "quantity",
+            "paper",
+            "computed",
+            "as stated",
+            "deviation",
+            "status",
+            "note"
+        ]
+    );
     let status = |src: &str, q: &str| -> String {
-        rows.iter().find(|r| r[0] == src && r[1].contains(q)).map(|r| r[6].clone()).unwrap()
+        rows.iter()
+            .find(|r| r[0] == src && r[1].contains(q))
+            .map(|r| r[6].clone())
+            .unwrap()
     };
     assert_eq!(status("Table 2.8", "as designed, μ = 0.22"), "reproduced");
     assert_eq!(status("Table 2.8", "optimised, μ = 2"), "not reproducible");
     assert_eq!(status("Table 3.6", "μ_R = 0, T = 15.00 N"), "reproduced");
-    assert!(std::fs::read_to_string(dir.path().join("reproduce.md")).unwrap().contains("| Table 3.6 |"));
+    assert!(std::fs::read_to_string(dir.path().join("reproduce.md"))
+        .unwrap()
+        .contains("| Table 3.6 |"));
 }

@@ -62,7 +62,11 @@ fn table_3_6_friction_columns_reproduce_their_differences() {
     assert!((m0 - 7.3e-4).abs() < 0.3e-4, "{m0}");
     let bad: Vec<_> = rows
         .iter()
-        .filter(|r| r.source == "Table 3.6" && r.quantity.starts_with("μ_R") && !r.quantity.contains("0.10 N"))
+        .filter(|r| {
+            r.source == "Table 3.6"
+                && r.quantity.starts_with("μ_R")
+                && !r.quantity.contains("0.10 N")
+        })
         .filter(|r| r.status != Status::Reproduced)
         .collect();
     assert!(bad.is_empty(), "{bad:?}");
@@ -72,8 +76,15 @@ fn table_3_6_friction_columns_reproduce_their_differences() {
 fn tension_is_proportional_to_mu_to_1e_9() {
     let g = ModuleGeometry::nominal(6.0);
     for &th in &[0.01, 0.3, 1.0, FRAC_PI_2, 1.8] {
-        let t1 = QuasiStatic::new(g, 0.37, Loads::default(), QuasiStaticOptions::default()).unwrap();
-        let t2 = QuasiStatic::new(g, 0.37 * 2.7, Loads::default(), QuasiStaticOptions::default()).unwrap();
+        let t1 =
+            QuasiStatic::new(g, 0.37, Loads::default(), QuasiStaticOptions::default()).unwrap();
+        let t2 = QuasiStatic::new(
+            g,
+            0.37 * 2.7,
+            Loads::default(),
+            QuasiStaticOptions::default(),
+        )
+        .unwrap();
         let r = t2.tension_n(th).unwrap() / t1.tension_n(th).unwrap();
         assert!((r - 2.7).abs() < 1e-9 * 2.7, "θ = {th}: ratio {r}");
     }
@@ -96,7 +107,10 @@ fn tube_quadrature_converged_to_1e_9() {
             for k in 1..=36 {
                 let th = PI * k as f64 / 36.0;
                 let (a, b) = (fast.moment_n_mm(th, 1.0), fine.moment_n_mm(th, 1.0));
-                assert!(((a - b) / b).abs() < 1e-9, "d {d} D {big_d} L {l} θ {th}: {a} vs {b}");
+                assert!(
+                    ((a - b) / b).abs() < 1e-9,
+                    "d {d} D {big_d} L {l} θ {th}: {a} vs {b}"
+                );
             }
             let tiny = 1e-7;
             let (a, b) = (fast.moment_n_mm(tiny, 1.0), fine.moment_n_mm(tiny, 1.0));

@@ -21,7 +21,12 @@ pub fn run(args: &[&str]) -> (i32, String, String) {
 /// Parses CSV text into a header and rows of strings.
 pub fn csv_rows(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
     let mut r = csv::Reader::from_reader(text.as_bytes());
-    let header = r.headers().expect("header").iter().map(String::from).collect();
+    let header = r
+        .headers()
+        .expect("header")
+        .iter()
+        .map(String::from)
+        .collect();
     let rows = r
         .records()
         .map(|x| x.expect("row").iter().map(String::from).collect())

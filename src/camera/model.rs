@@ -116,14 +116,25 @@ impl CameraModel {
     /// The 3 × 3 camera matrix K.
     pub fn k(&self) -> Matrix3<f64> {
         Matrix3::new(
-            self.fx_px, self.skew_px, self.cx_px, 0.0, self.fy_px, self.cy_px, 0.0, 0.0, 1.0,
+            self.fx_px,
+            self.skew_px,
+            self.cx_px,
+            0.0,
+            self.fy_px,
+            self.cy_px,
+            0.0,
+            0.0,
+            1.0,
         )
     }
 
     /// Normalised (undistorted) image point → pixel, applying distortion.
     pub fn normalized_to_pixel(&self, p: Vector2<f64>) -> Point2<f64> {
         let d = self.distortion.distort(p);
-        Point2::new(self.fx_px * d.x + self.skew_px * d.y + self.cx_px, self.fy_px * d.y + self.cy_px)
+        Point2::new(
+            self.fx_px * d.x + self.skew_px * d.y + self.cx_px,
+            self.fy_px * d.y + self.cy_px,
+        )
     }
 
     /// Pixel → distorted normalised point (K⁻¹ only).
@@ -135,13 +146,17 @@ impl CameraModel {
 
     /// Pixel → undistorted normalised point (the ray direction (x, y, 1)).
     pub fn pixel_to_normalized(&self, px: Point2<f64>) -> Option<Vector2<f64>> {
-        self.distortion.undistort(self.pixel_to_distorted_normalized(px))
+        self.distortion
+            .undistort(self.pixel_to_distorted_normalized(px))
     }
 
     /// Pixel → the pixel an ideal (distortion-free) camera with the same K would see.
     pub fn undistort_pixel(&self, px: Point2<f64>) -> Option<Point2<f64>> {
         let n = self.pixel_to_normalized(px)?;
-        Some(Point2::new(self.fx_px * n.x + self.skew_px * n.y + self.cx_px, self.fy_px * n.y + self.cy_px))
+        Some(Point2::new(
+            self.fx_px * n.x + self.skew_px * n.y + self.cx_px,
+            self.fy_px * n.y + self.cy_px,
+        ))
     }
 
     /// Projects a point in the camera frame (mm); `None` behind the camera.
@@ -166,7 +181,14 @@ mod tests {
             cx_px: 955.0,
             cy_px: 545.0,
             skew_px: 0.0,
-            distortion: Distortion { k1: -0.28, k2: 0.09, p1: 0.001, p2: -0.0005, k3: -0.01, ..Default::default() },
+            distortion: Distortion {
+                k1: -0.28,
+                k2: 0.09,
+                p1: 0.001,
+                p2: -0.0005,
+                k3: -0.01,
+                ..Default::default()
+            },
             width_px: 1920,
             height_px: 1080,
         }
@@ -187,7 +209,12 @@ mod tests {
 
     #[test]
     fn jacobian_matches_finite_differences() {
-        let d = Distortion { k4: 0.1, k5: -0.02, k6: 0.003, ..cam().distortion };
+        let d = Distortion {
+            k4: 0.1,
+            k5: -0.02,
+            k6: 0.003,
+            ..cam().distortion
+        };
         let p = Vector2::new(0.31, -0.22);
         let (_, j) = d.distort_with_jacobian(p);
         let h = 1e-7;
@@ -204,7 +231,13 @@ mod tests {
         let d = Distortion::from_opencv(&[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
         assert_eq!((d.p1, d.k3), (3.0, 5.0));
         assert_eq!(d.to_opencv(), vec![1.0, 2.0, 3.0, 4.0, 5.0]);
-        assert_eq!(Distortion::from_opencv(&[1.0; 8]).unwrap().to_opencv().len(), 8);
+        assert_eq!(
+            Distortion::from_opencv(&[1.0; 8])
+                .unwrap()
+                .to_opencv()
+                .len(),
+            8
+        );
         assert!(Distortion::from_opencv(&[1.0; 6]).is_none());
         assert_eq!(Distortion::from_opencv(&[1.0; 4]).unwrap().k3, 0.0);
     }

@@ -3,9 +3,7 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
-use tendon_bench::mechanics::{
-    Gravity, Loads, ModuleGeometry, MomentPrefactor, TendonArm,
-};
+use tendon_bench::mechanics::{Gravity, Loads, ModuleGeometry, MomentPrefactor, TendonArm};
 use tendon_bench::output::{write_atomic, Format, Table};
 
 /// Geometry of one module (defaults: the nominal module of Table 2.2).
@@ -45,8 +43,11 @@ impl ModuleArgs {
             tube_outer_diameter_mm: self.tube_outer_diameter_mm,
             tendon_offset_mm: self.tendon_offset_mm,
         };
-        if self.l1_mm.is_none() && self.l2_mm.is_none() && !(self.length_mm > 0.0) {
-            bail!("invalid parameter length_mm = {}: must be finite and > 0", self.length_mm);
+        if self.l1_mm.is_none() && self.l2_mm.is_none() && (self.length_mm.is_nan() || self.length_mm <= 0.0) {
+            bail!(
+                "invalid parameter length_mm = {}: must be finite and > 0",
+                self.length_mm
+            );
         }
         g.validate()?;
         Ok(g)
@@ -153,7 +154,10 @@ impl OutputArgs {
 /// evenly spaced values including both ends.
 pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
     let num = |s: &str| -> Result<f64> {
-        let v: f64 = s.trim().parse().with_context(|| format!("{name}: '{s}' is not a number"))?;
+        let v: f64 = s
+            .trim()
+            .parse()
+            .with_context(|| format!("{name}: '{s}' is not a number"))?;
         if !v.is_finite() {
             bail!("{name}: value {v} is not finite");
         }
@@ -164,14 +168,19 @@ pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
             .split_once(':')
             .with_context(|| format!("{name}: '{spec}' is not start:stop@n"))?;
         let (a, b) = (num(a)?, num(b)?);
-        let n: usize = n.trim().parse().with_context(|| format!("{name}: '{n}' is not a count"))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .with_context(|| format!("{name}: '{n}' is not a count"))?;
         if n < 1 {
             bail!("{name}: count must be ≥ 1, got {n}");
         }
         if n == 1 {
             return Ok(vec![a]);
         }
-        return Ok((0..n).map(|i| a + (b - a) * i as f64 / (n - 1) as f64).collect());
+        return Ok((0..n)
+            .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+            .collect());
     }
     let parts: Vec<&str> = spec.split(':').collect();
     match parts.as_slice() {
@@ -187,7 +196,9 @@ pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
             Ok((0..=n).map(|i| a + step * i as f64).collect())
         }
         [_single] => spec.split(',').map(num).collect(),
-        _ => bail!("{name}: '{spec}' is neither a list a,b,c nor a range start:stop:step or start:stop@n"),
+        _ => bail!(
+            "{name}: '{spec}' is neither a list a,b,c nor a range start:stop:step or start:stop@n"
+        ),
     }
 }
 
@@ -200,7 +211,10 @@ mod tests {
         assert_eq!(parse_values("x", "1,2.5,3").unwrap(), vec![1.0, 2.5, 3.0]);
         assert_eq!(parse_values("x", "0:10:5").unwrap(), vec![0.0, 5.0, 10.0]);
         assert_eq!(parse_values("x", "0:1@3").unwrap(), vec![0.0, 0.5, 1.0]);
-        assert!(parse_values("x", "a,b").unwrap_err().to_string().contains("'a'"));
+        assert!(parse_values("x", "a,b")
+            .unwrap_err()
+            .to_string()
+            .contains("'a'"));
         assert!(parse_values("x", "1:0:1").is_err());
         assert!(parse_values("x", "nan").is_err());
     }

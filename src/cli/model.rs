@@ -7,8 +7,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use tendon_bench::mechanics::expfit::fit_two_term_exponential;
 use tendon_bench::mechanics::virtual_work::VwOptions;
 use tendon_bench::mechanics::{
-    Coupling, Friction, QuasiStatic, QuasiStaticOptions, TubeMoment, VirtualWork, VwJoint,
-    VwSolver,
+    Coupling, Friction, QuasiStatic, QuasiStaticOptions, TubeMoment, VirtualWork, VwJoint, VwSolver,
 };
 use tendon_bench::output::{Cell, Table};
 
@@ -64,8 +63,16 @@ pub struct QsArgs {
 
 impl QsArgs {
     fn model(&self) -> Result<QuasiStatic> {
-        let opts = QuasiStaticOptions { prefactor: self.prefactor.into(), arm: self.arm.into() };
-        Ok(QuasiStatic::new(self.module.geometry()?, self.mu, self.loads.loads()?, opts)?)
+        let opts = QuasiStaticOptions {
+            prefactor: self.prefactor.into(),
+            arm: self.arm.into(),
+        };
+        Ok(QuasiStatic::new(
+            self.module.geometry()?,
+            self.mu,
+            self.loads.loads()?,
+            opts,
+        )?)
     }
 }
 
@@ -187,7 +194,11 @@ fn tension(a: TensionArgs) -> Result<ExitStatus> {
             Err(e) => {
                 eprintln!("theta_deg = {th}: {e}");
                 status = ExitStatus::Partial;
-                t.push(vec![Cell::num(th, 4), Cell::num(f64::NAN, 0), e.to_string().into()]);
+                t.push(vec![
+                    Cell::num(th, 4),
+                    Cell::num(f64::NAN, 0),
+                    e.to_string().into(),
+                ]);
             }
         }
     }
@@ -202,11 +213,19 @@ fn angle(a: AngleArgs) -> Result<ExitStatus> {
     let mut status = ExitStatus::Success;
     for tn in tensions {
         match m.bend_angle_rad(tn) {
-            Ok(th) => t.push(vec![Cell::num(tn, 6), Cell::num(th.to_degrees(), 9), "ok".into()]),
+            Ok(th) => t.push(vec![
+                Cell::num(tn, 6),
+                Cell::num(th.to_degrees(), 9),
+                "ok".into(),
+            ]),
             Err(e) => {
                 eprintln!("tension_n = {tn}: {e}");
                 status = ExitStatus::Partial;
-                t.push(vec![Cell::num(tn, 6), Cell::num(f64::NAN, 0), e.to_string().into()]);
+                t.push(vec![
+                    Cell::num(tn, 6),
+                    Cell::num(f64::NAN, 0),
+                    e.to_string().into(),
+                ]);
             }
         }
     }
@@ -226,14 +245,19 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
     let mus = match mus.len() {
         1 => vec![mus[0]; a.joints],
         n if n == a.joints => mus,
-        n => bail!("--mu has {n} values for {} joints: give one, or one per joint", a.joints),
+        n => bail!(
+            "--mu has {n} values for {} joints: give one, or one per joint",
+            a.joints
+        ),
     };
     let geometry = a.module.geometry()?;
     let joints = mus.iter().map(|&mu| VwJoint { geometry, mu }).collect();
     let defaults = Friction::default();
     let friction = Friction {
         mu_f: a.mu_f,
-        tendon_normal_load_n: a.tendon_normal_load_n.unwrap_or(defaults.tendon_normal_load_n),
+        tendon_normal_load_n: a
+            .tendon_normal_load_n
+            .unwrap_or(defaults.tendon_normal_load_n),
         mu_r: a.mu_r,
         joint_friction_radius_mm: a
             .joint_friction_radius_mm
@@ -251,12 +275,22 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
     let mut header = vec!["tension_n".to_string()];
     header.extend((1..=a.joints).map(|i| format!("theta{i}_deg")));
     header.extend(
-        ["total_deg", "converged", "iterations", "residual_n_mm", "termination"].map(String::from),
+        [
+            "total_deg",
+            "converged",
+            "iterations",
+            "residual_n_mm",
+            "termination",
+        ]
+        .map(String::from),
     );
     let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
     let mut t = Table::new("", &hdr);
     let mut status = ExitStatus::Success;
-    for (tn, s) in tensions.iter().zip(VwSolver::default().sweep(&model, &tensions)) {
+    for (tn, s) in tensions
+        .iter()
+        .zip(VwSolver::default().sweep(&model, &tensions))
+    {
         let mut row = vec![Cell::num(*tn, 6)];
         row.extend(s.theta_rad.iter().map(|th| Cell::num(th.to_degrees(), 6)));
         row.push(Cell::num(s.theta_rad.iter().sum::<f64>().to_degrees(), 6));
@@ -279,11 +313,23 @@ fn expfit(a: ExpfitArgs) -> Result<ExitStatus> {
     let m = a.qs.model()?;
     check_angles(&theta, m.max_angle_rad().to_degrees())?;
     let th: Vec<f64> = theta.iter().map(|d| d.to_radians()).collect();
-    let tn: Vec<f64> = th.iter().map(|&x| m.tension_n(x)).collect::<Result<_, _>>()?;
+    let tn: Vec<f64> = th
+        .iter()
+        .map(|&x| m.tension_n(x))
+        .collect::<Result<_, _>>()?;
     let f = fit_two_term_exponential(&th, &tn)?;
     let mut t = Table::new(
         "",
-        &["a_n", "b_per_rad", "c_n", "d_per_rad", "r_squared", "rmse_n", "theta_unit", "converged"],
+        &[
+            "a_n",
+            "b_per_rad",
+            "c_n",
+            "d_per_rad",
+            "r_squared",
+            "rmse_n",
+            "theta_unit",
+            "converged",
+        ],
     );
     t.push(vec![
         Cell::num(f.a, 6),
@@ -296,5 +342,9 @@ fn expfit(a: ExpfitArgs) -> Result<ExitStatus> {
         f.converged.to_string().into(),
     ]);
     a.qs.output.emit(&t)?;
-    Ok(if f.converged { ExitStatus::Success } else { ExitStatus::Partial })
+    Ok(if f.converged {
+        ExitStatus::Success
+    } else {
+        ExitStatus::Partial
+    })
 }

@@ -31,7 +31,10 @@ pub fn run(a: ReproduceArgs) -> Result<ExitStatus> {
     );
     if let Some(dir) = a.out {
         write_atomic(&dir.join("reproduce.csv"), t.render(Format::Csv).as_bytes())?;
-        write_atomic(&dir.join("reproduce.md"), t.render(Format::Markdown).as_bytes())?;
+        write_atomic(
+            &dir.join("reproduce.md"),
+            t.render(Format::Markdown).as_bytes(),
+        )?;
         eprintln!("wrote {}/reproduce.csv and reproduce.md", dir.display());
     }
     Ok(ExitStatus::Success)

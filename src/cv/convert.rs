@@ -9,15 +9,24 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum CvError {
     #[error("OpenCV {operation} failed: {message}")]
-    OpenCv { operation: &'static str, message: String },
+    OpenCv {
+        operation: &'static str,
+        message: String,
+    },
     #[error("unexpected OpenCV matrix from {operation}: {detail}")]
-    Unexpected { operation: &'static str, detail: String },
+    Unexpected {
+        operation: &'static str,
+        detail: String,
+    },
 }
 
 impl CvError {
     /// Wraps an `opencv::Error` with the name of the operation that raised it.
     pub fn wrap(operation: &'static str) -> impl FnOnce(opencv::Error) -> CvError {
-        move |e| CvError::OpenCv { operation, message: e.message }
+        move |e| CvError::OpenCv {
+            operation,
+            message: e.message,
+        }
     }
 }
 
@@ -26,7 +35,9 @@ pub fn mat_from_gray(img: &GrayImage) -> Result<Mat, CvError> {
     let (w, h) = img.dimensions();
     let mut m = Mat::new_rows_cols_with_default(h as i32, w as i32, CV_8UC1, Scalar::all(0.0))
         .map_err(CvError::wrap("Mat::new (gray)"))?;
-    m.data_bytes_mut().map_err(CvError::wrap("Mat::data_bytes_mut"))?.copy_from_slice(img.as_raw());
+    m.data_bytes_mut()
+        .map_err(CvError::wrap("Mat::data_bytes_mut"))?
+        .copy_from_slice(img.as_raw());
     Ok(m)
 }
 
@@ -35,7 +46,9 @@ pub fn mat_from_rgb(img: &RgbImage) -> Result<Mat, CvError> {
     let (w, h) = img.dimensions();
     let mut m = Mat::new_rows_cols_with_default(h as i32, w as i32, CV_8UC3, Scalar::all(0.0))
         .map_err(CvError::wrap("Mat::new (bgr)"))?;
-    let dst = m.data_bytes_mut().map_err(CvError::wrap("Mat::data_bytes_mut"))?;
+    let dst = m
+        .data_bytes_mut()
+        .map_err(CvError::wrap("Mat::data_bytes_mut"))?;
     for (d, s) in dst.chunks_exact_mut(3).zip(img.as_raw().chunks_exact(3)) {
         d[0] = s[2];
         d[1] = s[1];
@@ -57,10 +70,16 @@ fn continuous(m: &Mat, operation: &'static str) -> Result<Mat, CvError> {
 /// A single-channel 8-bit `Mat` as a grey image.
 pub fn gray_from_mat(m: &Mat) -> Result<GrayImage, CvError> {
     if m.typ() != CV_8UC1 {
-        return Err(CvError::Unexpected { operation: "gray_from_mat", detail: format!("type {}", m.typ()) });
+        return Err(CvError::Unexpected {
+            operation: "gray_from_mat",
+            detail: format!("type {}", m.typ()),
+        });
     }
     let m = continuous(m, "gray_from_mat")?;
-    let bytes = m.data_bytes().map_err(CvError::wrap("Mat::data_bytes"))?.to_vec();
+    let bytes = m
+        .data_bytes()
+        .map_err(CvError::wrap("Mat::data_bytes"))?
+        .to_vec();
     GrayImage::from_raw(m.cols() as u32, m.rows() as u32, bytes).ok_or(CvError::Unexpected {
         operation: "gray_from_mat",
         detail: "size mismatch".into(),
@@ -70,7 +89,10 @@ pub fn gray_from_mat(m: &Mat) -> Result<GrayImage, CvError> {
 /// A 3-channel 8-bit **BGR** `Mat` as an RGB image.
 pub fn rgb_from_mat(m: &Mat) -> Result<RgbImage, CvError> {
     if m.typ() != CV_8UC3 {
-        return Err(CvError::Unexpected { operation: "rgb_from_mat", detail: format!("type {}", m.typ()) });
+        return Err(CvError::Unexpected {
+            operation: "rgb_from_mat",
+            detail: format!("type {}", m.typ()),
+        });
     }
     let m = continuous(m, "rgb_from_mat")?;
     let src = m.data_bytes().map_err(CvError::wrap("Mat::data_bytes"))?;

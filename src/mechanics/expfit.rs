@@ -7,7 +7,7 @@
 
 use super::error::{MechanicsError, Result};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{storage::Owned, Matrix2, Vector2, Vector4, U4, Dyn, DVector, OMatrix};
+use nalgebra::{storage::Owned, DVector, Dyn, Matrix2, OMatrix, Vector2, Vector4, U4};
 use serde::Serialize;
 
 /// Fitted parameters with goodness of fit.
@@ -112,7 +112,9 @@ pub fn fit_two_term_exponential(theta_rad: &[f64], tension_n: &[f64]) -> Result<
                 m += e * e.transpose();
                 v += e * y;
             }
-            let Some(ac) = m.try_inverse().map(|inv| inv * v) else { continue };
+            let Some(ac) = m.try_inverse().map(|inv| inv * v) else {
+                continue;
+            };
             let sse: f64 = theta_rad
                 .iter()
                 .zip(tension_n)
@@ -129,7 +131,11 @@ pub fn fit_two_term_exponential(theta_rad: &[f64], tension_n: &[f64]) -> Result<
     })?;
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(400)
-        .minimize(Problem { theta: theta_rad, tension: tension_n, p: p0 });
+        .minimize(Problem {
+            theta: theta_rad,
+            tension: tension_n,
+            p: p0,
+        });
     let p = problem.p;
     let mean = tension_n.iter().sum::<f64>() / tension_n.len() as f64;
     let sst: f64 = tension_n.iter().map(|y| (y - mean).powi(2)).sum();
@@ -143,8 +149,11 @@ pub fn fit_two_term_exponential(theta_rad: &[f64], tension_n: &[f64]) -> Result<
         evaluations: report.number_of_evaluations,
         converged: report.termination.was_successful(),
     };
-    let sse: f64 =
-        theta_rad.iter().zip(tension_n).map(|(&t, &y)| (fit.eval(t) - y).powi(2)).sum();
+    let sse: f64 = theta_rad
+        .iter()
+        .zip(tension_n)
+        .map(|(&t, &y)| (fit.eval(t) - y).powi(2))
+        .sum();
     Ok(ExpFit {
         r_squared: if sst > 0.0 { 1.0 - sse / sst } else { f64::NAN },
         rmse_n: (sse / tension_n.len() as f64).sqrt(),
@@ -159,12 +168,21 @@ mod tests {
     #[test]
     fn recovers_known_parameters() {
         let th: Vec<f64> = (0..8).map(|k| (5.0 * k as f64).to_radians()).collect();
-        let t: Vec<f64> = th.iter().map(|&x| 12.0 * (0.4 * x).exp() - 12.0 * (-4.0 * x).exp()).collect();
+        let t: Vec<f64> = th
+            .iter()
+            .map(|&x| 12.0 * (0.4 * x).exp() - 12.0 * (-4.0 * x).exp())
+            .collect();
         let f = fit_two_term_exponential(&th, &t).unwrap();
         assert!(f.converged, "{f:?}");
         assert!(f.rmse_n < 1e-8, "{f:?}");
-        assert!((f.a - 12.0).abs() < 1e-5 && (f.b - 0.4).abs() < 1e-6, "{f:?}");
-        assert!((f.c + 12.0).abs() < 1e-5 && (f.d + 4.0).abs() < 1e-5, "{f:?}");
+        assert!(
+            (f.a - 12.0).abs() < 1e-5 && (f.b - 0.4).abs() < 1e-6,
+            "{f:?}"
+        );
+        assert!(
+            (f.c + 12.0).abs() < 1e-5 && (f.d + 4.0).abs() < 1e-5,
+            "{f:?}"
+        );
         assert!((f.r_squared - 1.0).abs() < 1e-12);
     }
 

@@ -119,7 +119,11 @@ pub struct Loads {
 
 impl Default for Loads {
     fn default() -> Self {
-        Loads { vertebra_weight_n: VERTEBRA_WEIGHT_N, gravity: Gravity::Neglected, contact_force_n: 0.0 }
+        Loads {
+            vertebra_weight_n: VERTEBRA_WEIGHT_N,
+            gravity: Gravity::Neglected,
+            contact_force_n: 0.0,
+        }
     }
 }
 
@@ -164,6 +168,10 @@ mod tests {
         assert!(e.contains("tendon_offset_mm = 1.6"), "{e}");
         let mut g = ModuleGeometry::nominal(3.0);
         g.vertebra_length_mm = f64::NAN;
-        assert!(g.validate().unwrap_err().to_string().contains("vertebra_length_mm"));
+        assert!(g
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("vertebra_length_mm"));
     }
 }

@@ -56,9 +56,7 @@ impl TendonArm {
     /// Largest angle in [0, π] with a positive arm.
     pub fn max_angle_rad(self, geometry: &ModuleGeometry) -> f64 {
         match self {
-            TendonArm::FullAngle => {
-                FRAC_PI_2 + (geometry.tendon_offset_mm / geometry.l2_mm).atan()
-            }
+            TendonArm::FullAngle => FRAC_PI_2 + (geometry.tendon_offset_mm / geometry.l2_mm).atan(),
             TendonArm::HalfAngle | TendonArm::Offset => PI,
         }
     }
@@ -82,14 +80,20 @@ pub struct QuasiStaticOptions {
 
 impl Default for QuasiStaticOptions {
     fn default() -> Self {
-        QuasiStaticOptions { prefactor: MomentPrefactor::JointLength, arm: TendonArm::FullAngle }
+        QuasiStaticOptions {
+            prefactor: MomentPrefactor::JointLength,
+            arm: TendonArm::FullAngle,
+        }
     }
 }
 
 impl QuasiStaticOptions {
     /// The other reading that reproduces Table 2.8: Eq 3.21a's prefactor with arm r_T.
     pub fn eq_3_21a() -> Self {
-        QuasiStaticOptions { prefactor: MomentPrefactor::TubeRadius, arm: TendonArm::Offset }
+        QuasiStaticOptions {
+            prefactor: MomentPrefactor::TubeRadius,
+            arm: TendonArm::Offset,
+        }
     }
 }
 
@@ -120,7 +124,14 @@ impl QuasiStatic {
         loads.validate()?;
         let tube = TubeMoment::new(&geometry, options.prefactor)?;
         let max_angle_rad = options.arm.max_angle_rad(&geometry);
-        Ok(QuasiStatic { geometry, mu, loads, options, tube, max_angle_rad })
+        Ok(QuasiStatic {
+            geometry,
+            mu,
+            loads,
+            options,
+            tube,
+            max_angle_rad,
+        })
     }
 
     /// The module's geometry.
@@ -173,7 +184,10 @@ impl QuasiStatic {
         positive("tension_n", tension_n)?;
         let t0 = self.tension_unchecked(0.0);
         if tension_n < t0 {
-            return Err(MechanicsError::TensionBelowThreshold { tension_n, threshold_n: t0 });
+            return Err(MechanicsError::TensionBelowThreshold {
+                tension_n,
+                threshold_n: t0,
+            });
         }
         let hi = self.max_angle_rad * (1.0 - 1e-9);
         let f = |th: f64| self.tension_unchecked(th) - tension_n;
@@ -187,7 +201,10 @@ impl QuasiStatic {
             }
             if t >= tension_n {
                 let root = brent_root(f, prev, th, 1e-12, 200).map_err(|e| {
-                    MechanicsError::NotConverged { what: "θ(T) root find", reason: e.to_string() }
+                    MechanicsError::NotConverged {
+                        what: "θ(T) root find",
+                        reason: e.to_string(),
+                    }
                 })?;
                 return Ok(root.x);
             }
@@ -207,19 +224,30 @@ mod tests {
     use crate::mechanics::Gravity;
 
     fn qs(l: f64, mu: f64) -> QuasiStatic {
-        QuasiStatic::new(ModuleGeometry::nominal(l), mu, Loads::default(), Default::default())
-            .unwrap()
+        QuasiStatic::new(
+            ModuleGeometry::nominal(l),
+            mu,
+            Loads::default(),
+            Default::default(),
+        )
+        .unwrap()
     }
 
     /// Table 2.8, as designed: 11.38 N (μ = 0.22) and 103.5 N (μ = 2) at 90°, L = 3 mm.
     #[test]
     fn table_2_8_as_designed_both_readings() {
-        for opts in [QuasiStaticOptions::default(), QuasiStaticOptions::eq_3_21a()] {
+        for opts in [
+            QuasiStaticOptions::default(),
+            QuasiStaticOptions::eq_3_21a(),
+        ] {
             for (mu, paper) in [(0.22, 11.38), (2.0, 103.5)] {
                 let m = QuasiStatic::new(ModuleGeometry::nominal(3.0), mu, Loads::default(), opts)
                     .unwrap();
                 let t = m.tension_n(FRAC_PI_2).unwrap();
-                assert!((t / paper - 1.0).abs() < 0.005, "{opts:?} μ={mu}: {t} N vs {paper}");
+                assert!(
+                    (t / paper - 1.0).abs() < 0.005,
+                    "{opts:?} μ={mu}: {t} N vs {paper}"
+                );
             }
         }
     }
@@ -229,7 +257,7 @@ mod tests {
         let m = qs(6.0, 0.91);
         assert_eq!(m.tension_n(0.0).unwrap(), 0.0);
         for &deg in &[0.01, 1.0, 10.0, 45.0, 90.0, 105.0] {
-            let th = (deg as f64).to_radians();
+            let th = deg.to_radians();
             let t = m.tension_n(th).unwrap();
             let back = m.bend_angle_rad(t).unwrap();
             assert!((back - th).abs() < 1e-10, "{deg}°: {back} rad");
@@ -260,27 +288,53 @@ mod tests {
             ModuleGeometry::nominal(3.0),
             0.91,
             Loads::default(),
-            QuasiStaticOptions { prefactor: MomentPrefactor::JointLength, arm: TendonArm::Offset },
+            QuasiStaticOptions {
+                prefactor: MomentPrefactor::JointLength,
+                arm: TendonArm::Offset,
+            },
         )
         .unwrap();
         let e = m.bend_angle_rad(1e6).unwrap_err();
-        assert!(matches!(e, MechanicsError::TensionUnreachable { .. }), "{e}");
-        assert!(m.bend_angle_rad(-1.0).unwrap_err().to_string().contains("tension_n = -1"));
+        assert!(
+            matches!(e, MechanicsError::TensionUnreachable { .. }),
+            "{e}"
+        );
+        assert!(m
+            .bend_angle_rad(-1.0)
+            .unwrap_err()
+            .to_string()
+            .contains("tension_n = -1"));
         assert!(m.bend_angle_rad(f64::INFINITY).is_err());
     }
 
     #[test]
     fn contact_force_sets_a_threshold_and_weight_changes_little() {
-        let mut loads = Loads { contact_force_n: 0.5, ..Loads::default() };
-        let m = QuasiStatic::new(ModuleGeometry::nominal(3.0), 0.91, loads, Default::default())
-            .unwrap();
+        let mut loads = Loads {
+            contact_force_n: 0.5,
+            ..Loads::default()
+        };
+        let m = QuasiStatic::new(
+            ModuleGeometry::nominal(3.0),
+            0.91,
+            loads,
+            Default::default(),
+        )
+        .unwrap();
         let e = m.bend_angle_rad(0.1).unwrap_err();
-        assert!(matches!(e, MechanicsError::TensionBelowThreshold { .. }), "{e}");
+        assert!(
+            matches!(e, MechanicsError::TensionBelowThreshold { .. }),
+            "{e}"
+        );
         // Section 3.3.2: the weight changes the tension by ≈ 0.01–0.03 %.
         loads.contact_force_n = 0.0;
         loads.gravity = Gravity::Assisting;
-        let w = QuasiStatic::new(ModuleGeometry::nominal(3.0), 0.91, loads, Default::default())
-            .unwrap();
+        let w = QuasiStatic::new(
+            ModuleGeometry::nominal(3.0),
+            0.91,
+            loads,
+            Default::default(),
+        )
+        .unwrap();
         let t0 = qs(3.0, 0.91).tension_n(0.5).unwrap();
         let tw = w.tension_n(0.5).unwrap();
         let rel = (t0 - tw) / t0;

@@ -44,7 +44,10 @@ pub struct VwSolver {
 
 impl Default for VwSolver {
     fn default() -> Self {
-        VwSolver { tolerance_n_mm: 1e-9, max_evaluations: 200 }
+        VwSolver {
+            tolerance_n_mm: 1e-9,
+            max_evaluations: 200,
+        }
     }
 }
 
@@ -69,14 +72,16 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 
     fn residuals(&self) -> Option<DVector<f64>> {
         let mut r = DVector::zeros(self.model.len());
-        self.model.residuals(self.tension_n, self.theta.as_slice(), r.as_mut_slice());
+        self.model
+            .residuals(self.tension_n, self.theta.as_slice(), r.as_mut_slice());
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
 
     fn jacobian(&self) -> Option<DMatrix<f64>> {
         let n = self.model.len();
         let mut j = DMatrix::zeros(n, n);
-        self.model.jacobian(self.tension_n, self.theta.as_slice(), &mut j);
+        self.model
+            .jacobian(self.tension_n, self.theta.as_slice(), &mut j);
         Some(j)
     }
 }
@@ -108,13 +113,24 @@ impl VwSolver {
             model.residuals(tension_n, th, &mut r);
             let norm = norm(&r);
             if norm <= self.tolerance_n_mm {
-                return finish(model, th.clone(), 0, norm, "exact back-substitution".into(), self);
+                return finish(
+                    model,
+                    th.clone(),
+                    0,
+                    norm,
+                    "exact back-substitution".into(),
+                    self,
+                );
             }
         }
         let x0 = start
             .or_else(|| warm_start.map(<[f64]>::to_vec))
             .unwrap_or_else(|| vec![0.0; n]);
-        let problem = Problem { model, tension_n, theta: DVector::from_vec(x0) };
+        let problem = Problem {
+            model,
+            tension_n,
+            theta: DVector::from_vec(x0),
+        };
         let lm = LevenbergMarquardt::new()
             .with_patience(self.max_evaluations.div_ceil(n + 1).max(1))
             .with_tol(1e-14);
@@ -165,23 +181,41 @@ fn finish(
     }
     VwSolution {
         theta_rad: theta,
-        report: SolveReport { converged, iterations, residual_norm_n_mm: residual, termination },
+        report: SolveReport {
+            converged,
+            iterations,
+            residual_norm_n_mm: residual,
+            termination,
+        },
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mechanics::{Friction, Gravity, Loads, ModuleGeometry, VwJoint};
     use crate::mechanics::virtual_work::VwOptions;
+    use crate::mechanics::{Friction, Gravity, Loads, ModuleGeometry, VwJoint};
 
     #[test]
     fn gravity_coupled_system_converges_with_lm() {
-        let loads = Loads { vertebra_weight_n: 0.05, gravity: Gravity::Assisting, ..Loads::default() };
+        let loads = Loads {
+            vertebra_weight_n: 0.05,
+            gravity: Gravity::Assisting,
+            ..Loads::default()
+        };
         let joints = vec![
-            VwJoint { geometry: ModuleGeometry::nominal(6.0), mu: 0.9 },
-            VwJoint { geometry: ModuleGeometry::nominal(3.0), mu: 0.5 },
-            VwJoint { geometry: ModuleGeometry::nominal(6.0), mu: 1.2 },
+            VwJoint {
+                geometry: ModuleGeometry::nominal(6.0),
+                mu: 0.9,
+            },
+            VwJoint {
+                geometry: ModuleGeometry::nominal(3.0),
+                mu: 0.5,
+            },
+            VwJoint {
+                geometry: ModuleGeometry::nominal(6.0),
+                mu: 1.2,
+            },
         ];
         let m = VirtualWork::new(joints, loads, Friction::none(), VwOptions::default()).unwrap();
         let s = VwSolver::default().solve(&m, 6.0, None);
@@ -194,8 +228,15 @@ mod tests {
 
     #[test]
     fn invalid_tension_is_reported_not_panicked() {
-        let m = VirtualWork::uniform(2, ModuleGeometry::nominal(3.0), 1.0, Loads::default(),
-            Friction::none(), VwOptions::default()).unwrap();
+        let m = VirtualWork::uniform(
+            2,
+            ModuleGeometry::nominal(3.0),
+            1.0,
+            Loads::default(),
+            Friction::none(),
+            VwOptions::default(),
+        )
+        .unwrap();
         let s = VwSolver::default().solve(&m, f64::NAN, None);
         assert!(!s.report.converged && s.report.termination.contains("tension_n"));
     }
@@ -203,9 +244,20 @@ mod tests {
     #[test]
     fn unreachable_tension_is_reported() {
         // 1 kN on a 3 mm module cannot be held below 180°.
-        let m = VirtualWork::uniform(1, ModuleGeometry::nominal(3.0), 0.2, Loads::default(),
-            Friction::none(), VwOptions::default()).unwrap();
-        let s = VwSolver { max_evaluations: 50, ..Default::default() }.solve(&m, 1000.0, None);
+        let m = VirtualWork::uniform(
+            1,
+            ModuleGeometry::nominal(3.0),
+            0.2,
+            Loads::default(),
+            Friction::none(),
+            VwOptions::default(),
+        )
+        .unwrap();
+        let s = VwSolver {
+            max_evaluations: 50,
+            ..Default::default()
+        }
+        .solve(&m, 1000.0, None);
         assert!(!s.report.converged, "{:?}", s);
     }
 }

@@ -96,7 +96,13 @@ impl TubeMoment {
             MomentPrefactor::JointLength => 2.0 * joint_length_mm,
             MomentPrefactor::TubeRadius => 2.0 * (rc + t),
         };
-        Ok(TubeMoment { joint_length_mm, prefactor_mm, prefactor, c_prime, weight })
+        Ok(TubeMoment {
+            joint_length_mm,
+            prefactor_mm,
+            prefactor,
+            c_prime,
+            weight,
+        })
     }
 
     /// The prefactor reading in use.
@@ -178,7 +184,12 @@ mod tests {
         for &th in &[1e-300, 1e-200, 1e-12, 1e-8, 1e-5] {
             let v = m.moment_n_mm(th, 0.91);
             assert!(v.is_finite() && v > 0.0, "θ={th}: {v}");
-            assert!(((v / th) - k).abs() / k < 1e-4, "θ={th}: slope {} vs {}", v / th, k);
+            assert!(
+                ((v / th) - k).abs() / k < 1e-4,
+                "θ={th}: slope {} vs {}",
+                v / th,
+                k
+            );
         }
     }
 

@@ -181,7 +181,13 @@ impl VirtualWork {
                 load * friction.joint_friction_radius_mm * sin_alpha
             })
             .collect();
-        Ok(VirtualWork { joints: built, loads, friction, options, friction_moments })
+        Ok(VirtualWork {
+            joints: built,
+            loads,
+            friction,
+            options,
+            friction_moments,
+        })
     }
 
     /// `n` identical joints of one geometry and modulus.
@@ -222,7 +228,9 @@ impl VirtualWork {
     /// Tension Tᵢ at each joint for applied tension `tension_n` (Eq 3.26).
     pub fn joint_tensions(&self, tension_n: f64) -> Vec<f64> {
         let loss = self.friction.tension_loss_n();
-        (0..self.len()).map(|k| (tension_n - k as f64 * loss).max(0.0)).collect()
+        (0..self.len())
+            .map(|k| (tension_n - k as f64 * loss).max(0.0))
+            .collect()
     }
 
     /// Joint friction moments M_f,i (N·mm, Eq 3.27).
@@ -247,12 +255,17 @@ impl VirtualWork {
         let mut phi = 0.0;
         let mut next_moment = vec![0.0; n];
         for k in 0..n {
-            next_moment[k] = self.joints[k].tube.moment_n_mm(theta_rad[k], self.joints[k].spec.mu);
+            next_moment[k] = self.joints[k]
+                .tube
+                .moment_n_mm(theta_rad[k], self.joints[k].spec.mu);
         }
         for k in 0..n {
             let j = &self.joints[k];
             phi += theta_rad[k];
-            let (a, _) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+            let (a, _) = self
+                .options
+                .arm
+                .arm_and_slope(&j.spec.geometry, theta_rad[k]);
             let mut r = tensions[k] * a - next_moment[k] + s * j.weight_lever_mm * phi.sin()
                 - self.friction_moments[k];
             if self.options.coupling == Coupling::Printed && k + 1 < n {
@@ -269,13 +282,21 @@ impl VirtualWork {
         let tensions = self.joint_tensions(tension_n);
         let s = self.loads.gravity.sign() * self.loads.vertebra_weight_n;
         let slopes: Vec<f64> = (0..n)
-            .map(|k| self.joints[k].tube.moment_and_slope(theta_rad[k], self.joints[k].spec.mu).1)
+            .map(|k| {
+                self.joints[k]
+                    .tube
+                    .moment_and_slope(theta_rad[k], self.joints[k].spec.mu)
+                    .1
+            })
             .collect();
         let mut phi = 0.0;
         for k in 0..n {
             let j = &self.joints[k];
             phi += theta_rad[k];
-            let (_, da) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+            let (_, da) = self
+                .options
+                .arm
+                .arm_and_slope(&j.spec.geometry, theta_rad[k]);
             let dw = s * j.weight_lever_mm * phi.cos();
             for c in 0..=k {
                 out[(k, c)] = dw;
@@ -353,7 +374,10 @@ mod tests {
             0.91,
             Loads::default(),
             Friction::none(),
-            VwOptions { coupling, ..Default::default() },
+            VwOptions {
+                coupling,
+                ..Default::default()
+            },
         )
         .unwrap()
     }
@@ -371,31 +395,72 @@ mod tests {
 
     #[test]
     fn printed_coupling_bends_the_base_most() {
-        let th = model(3, 3.0, Coupling::Printed).back_substitution(10.0).unwrap();
+        let th = model(3, 3.0, Coupling::Printed)
+            .back_substitution(10.0)
+            .unwrap();
         assert!(th[0] > th[1] && th[1] > th[2], "{th:?}");
-        let un = model(3, 3.0, Coupling::Uncoupled).back_substitution(10.0).unwrap();
-        assert!((un[0] - un[2]).abs() < 1e-10, "identical uncoupled joints bend alike: {un:?}");
+        let un = model(3, 3.0, Coupling::Uncoupled)
+            .back_substitution(10.0)
+            .unwrap();
+        assert!(
+            (un[0] - un[2]).abs() < 1e-10,
+            "identical uncoupled joints bend alike: {un:?}"
+        );
     }
 
     #[test]
     fn rejects_empty_chain_and_bad_friction() {
-        let e = VirtualWork::new(vec![], Loads::default(), Friction::none(), Default::default());
+        let e = VirtualWork::new(
+            vec![],
+            Loads::default(),
+            Friction::none(),
+            Default::default(),
+        );
         assert!(e.unwrap_err().to_string().contains("joints"));
-        let f = Friction { mu_r: -0.1, ..Friction::none() };
-        let e = VirtualWork::uniform(1, ModuleGeometry::nominal(3.0), 1.0, Loads::default(), f,
-            Default::default());
+        let f = Friction {
+            mu_r: -0.1,
+            ..Friction::none()
+        };
+        let e = VirtualWork::uniform(
+            1,
+            ModuleGeometry::nominal(3.0),
+            1.0,
+            Loads::default(),
+            f,
+            Default::default(),
+        );
         assert!(e.unwrap_err().to_string().contains("mu_r = -0.1"));
-        let e = VirtualWork::uniform(1, ModuleGeometry::nominal(3.0), f64::NAN, Loads::default(),
-            Friction::none(), Default::default());
+        let e = VirtualWork::uniform(
+            1,
+            ModuleGeometry::nominal(3.0),
+            f64::NAN,
+            Loads::default(),
+            Friction::none(),
+            Default::default(),
+        );
         assert!(e.unwrap_err().to_string().contains("mu = NaN"));
     }
 
     #[test]
     fn joint_friction_is_constant_per_eq_3_27() {
-        let f = Friction { mu_r: 1.0, joint_friction_radius_mm: 0.5, ..Friction::none() };
-        let loads = Loads { vertebra_weight_n: 1e-3, ..Loads::default() };
-        let m = VirtualWork::uniform(2, ModuleGeometry::nominal(3.0), 1.0, loads, f,
-            Default::default()).unwrap();
+        let f = Friction {
+            mu_r: 1.0,
+            joint_friction_radius_mm: 0.5,
+            ..Friction::none()
+        };
+        let loads = Loads {
+            vertebra_weight_n: 1e-3,
+            ..Loads::default()
+        };
+        let m = VirtualWork::uniform(
+            2,
+            ModuleGeometry::nominal(3.0),
+            1.0,
+            loads,
+            f,
+            Default::default(),
+        )
+        .unwrap();
         let s = (1.0f64).atan().sin();
         assert!((m.friction_moments()[0] - 2.0 * 1e-3 * 0.5 * s).abs() < 1e-15);
         assert!((m.friction_moments()[1] - 1e-3 * 0.5 * s).abs() < 1e-15);

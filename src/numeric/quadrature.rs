@@ -103,11 +103,31 @@ mod tests {
     #[test]
     fn five_point_rule_matches_abramowitz_stegun() {
         let r = GaussLegendre::new(5);
-        let expect_x = [-0.906179845938664, -0.538469310105683, 0.0, 0.538469310105683, 0.906179845938664];
-        let expect_w = [0.236926885056189, 0.478628670499366, 0.568888888888889, 0.478628670499366, 0.236926885056189];
+        let expect_x = [
+            -0.906179845938664,
+            -0.538469310105683,
+            0.0,
+            0.538469310105683,
+            0.906179845938664,
+        ];
+        let expect_w = [
+            0.236926885056189,
+            0.478628670499366,
+            0.568888888888889,
+            0.478628670499366,
+            0.236926885056189,
+        ];
         for i in 0..5 {
-            assert!((r.nodes[i] - expect_x[i]).abs() < 1e-14, "node {i}: {}", r.nodes[i]);
-            assert!((r.weights[i] - expect_w[i]).abs() < 1e-14, "weight {i}: {}", r.weights[i]);
+            assert!(
+                (r.nodes[i] - expect_x[i]).abs() < 1e-14,
+                "node {i}: {}",
+                r.nodes[i]
+            );
+            assert!(
+                (r.weights[i] - expect_w[i]).abs() < 1e-14,
+                "weight {i}: {}",
+                r.weights[i]
+            );
         }
     }
 
@@ -118,7 +138,10 @@ mod tests {
             let deg = 2 * n - 1;
             let got = r.integrate(0.0, 2.0, |x| x.powi(deg as i32));
             let exact = 2f64.powi(deg as i32 + 1) / (deg as f64 + 1.0);
-            assert!((got - exact).abs() <= 1e-12 * exact, "n={n}: {got} vs {exact}");
+            assert!(
+                (got - exact).abs() <= 1e-12 * exact,
+                "n={n}: {got} vs {exact}"
+            );
             let wsum: f64 = r.weights.iter().sum();
             assert!((wsum - 2.0).abs() < 1e-13, "n={n}: weight sum {wsum}");
         }

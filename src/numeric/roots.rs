@@ -44,10 +44,18 @@ pub fn brent_root(
         return Err(RootError::NotFinite { x: b });
     }
     if fa == 0.0 {
-        return Ok(Root { x: a, fx: fa, iterations: 0 });
+        return Ok(Root {
+            x: a,
+            fx: fa,
+            iterations: 0,
+        });
     }
     if fb == 0.0 {
-        return Ok(Root { x: b, fx: fb, iterations: 0 });
+        return Ok(Root {
+            x: b,
+            fx: fb,
+            iterations: 0,
+        });
     }
     if fa.signum() == fb.signum() {
         return Err(RootError::NotBracketed { a, b, fa, fb });
@@ -74,7 +82,11 @@ pub fn brent_root(
         let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * xtol;
         let xm = 0.5 * (c - b);
         if xm.abs() <= tol1 || fb == 0.0 {
-            return Ok(Root { x: b, fx: fb, iterations: iter });
+            return Ok(Root {
+                x: b,
+                fx: fb,
+                iterations: iter,
+            });
         }
         if e.abs() >= tol1 && fa.abs() > fb.abs() {
             let s = fb / fa;
@@ -117,7 +129,10 @@ pub fn brent_root(
             return Err(RootError::NotFinite { x: b });
         }
     }
-    Err(RootError::NoConvergence { iterations: max_iter, width: (c - b).abs() })
+    Err(RootError::NoConvergence {
+        iterations: max_iter,
+        width: (c - b).abs(),
+    })
 }
 
 #[cfg(test)]
@@ -138,8 +153,14 @@ mod tests {
 
     #[test]
     fn reports_nan() {
-        let e = brent_root(|x| if x > 0.5 { f64::NAN } else { x - 0.7 }, 0.0, 1.0, 1e-12, 100)
-            .unwrap_err();
+        let e = brent_root(
+            |x| if x > 0.5 { f64::NAN } else { x - 0.7 },
+            0.0,
+            1.0,
+            1e-12,
+            100,
+        )
+        .unwrap_err();
         assert!(matches!(e, RootError::NotFinite { .. }));
     }
 

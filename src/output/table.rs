@@ -80,7 +80,10 @@ impl Table {
     }
 
     fn cells(&self) -> Vec<Vec<String>> {
-        self.rows.iter().map(|r| r.iter().map(Cell::render).collect()).collect()
+        self.rows
+            .iter()
+            .map(|r| r.iter().map(Cell::render).collect())
+            .collect()
     }
 
     fn to_csv(&self) -> String {
@@ -99,10 +102,22 @@ impl Table {
             let _ = writeln!(s, "**{}**\n", self.title);
         }
         let esc = |c: &str| c.replace('|', "\\|");
-        let _ = writeln!(s, "| {} |", self.header.iter().map(|h| esc(h)).collect::<Vec<_>>().join(" | "));
+        let _ = writeln!(
+            s,
+            "| {} |",
+            self.header
+                .iter()
+                .map(|h| esc(h))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
         let _ = writeln!(s, "|{}", "---|".repeat(self.header.len()));
         for r in self.cells() {
-            let _ = writeln!(s, "| {} |", r.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" | "));
+            let _ = writeln!(
+                s,
+                "| {} |",
+                r.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" | ")
+            );
         }
         s
     }
@@ -129,7 +144,15 @@ impl Table {
             let _ = writeln!(s, "{}", self.title);
         }
         let _ = writeln!(s, "{}", line(&self.header));
-        let _ = writeln!(s, "{}", width.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
+        let _ = writeln!(
+            s,
+            "{}",
+            width
+                .iter()
+                .map(|w| "-".repeat(*w))
+                .collect::<Vec<_>>()
+                .join("  ")
+        );
         for r in &cells {
             let _ = writeln!(s, "{}", line(r));
         }
@@ -150,7 +173,10 @@ mod tests {
 
     #[test]
     fn renders_all_formats() {
-        assert_eq!(t().render(Format::Csv), "name,value\na|b,1.23\n\"c,d\",NaN\n");
+        assert_eq!(
+            t().render(Format::Csv),
+            "name,value\na|b,1.23\n\"c,d\",NaN\n"
+        );
         let md = t().render(Format::Markdown);
         assert!(md.contains("| a\\|b | 1.23 |"), "{md}");
         let txt = t().render(Format::Text);

@@ -22,7 +22,9 @@ pub const STATED_MU: f64 = 0.91;
 
 /// Table 3.6's tensions: linspace(0.1, 15, 10) N, printed rounded to two decimals.
 pub fn table_3_6_tensions() -> Vec<f64> {
-    (0..10).map(|i| 0.1 + (15.0 - 0.1) * i as f64 / 9.0).collect()
+    (0..10)
+        .map(|i| 0.1 + (15.0 - 0.1) * i as f64 / 9.0)
+        .collect()
 }
 
 /// Table 3.6 as printed: bend angle (°) for μ_R = 0, 0.25, 0.5, 1.
@@ -71,16 +73,30 @@ fn qs(geometry: ModuleGeometry, mu: f64, options: QuasiStaticOptions) -> Result<
 
 fn table_2_8(rows: &mut Vec<Row>) -> Result<()> {
     let readings = [
-        ("Eq 3.21b (2L·I), arm r_T cos θ + l₂ sin θ", QuasiStaticOptions::default()),
-        ("Eq 3.21a without L (2(r_c+t)·I), arm r_T", QuasiStaticOptions::eq_3_21a()),
+        (
+            "Eq 3.21b (2L·I), arm r_T cos θ + l₂ sin θ",
+            QuasiStaticOptions::default(),
+        ),
+        (
+            "Eq 3.21a without L (2(r_c+t)·I), arm r_T",
+            QuasiStaticOptions::eq_3_21a(),
+        ),
     ];
     for (mu, paper) in [(0.22, 11.38), (2.0, 103.5)] {
         for (name, opts) in readings {
             let t = qs(ModuleGeometry::nominal(3.0), mu, opts)?.tension_n(FRAC_PI_2)?;
             let ok = (t / paper - 1.0).abs() <= TABLE_2_8_REL_TOL;
-            let mut r = row("Table 2.8", format!("as designed, μ = {mu}, T at 90° (N)"),
-                Published::Num(paper), Some(t));
-            r.status = if ok { Status::Reproduced } else { Status::Differs };
+            let mut r = row(
+                "Table 2.8",
+                format!("as designed, μ = {mu}, T at 90° (N)"),
+                Published::Num(paper),
+                Some(t),
+            );
+            r.status = if ok {
+                Status::Reproduced
+            } else {
+                Status::Differs
+            };
             r.note = format!("{name}; within {:.1} %", 100.0 * TABLE_2_8_REL_TOL);
             r.decimals = 3;
             rows.push(r);
@@ -97,8 +113,12 @@ fn table_2_8(rows: &mut Vec<Row>) -> Result<()> {
     for (mu, paper) in [(0.22, 2.49), (2.0, 22.61)] {
         for (name, opts) in readings {
             let t = qs(optimum, mu, opts)?.tension_n(FRAC_PI_2)?;
-            let mut r = row("Table 2.8", format!("optimised, μ = {mu}, T at 90° (N)"),
-                Published::Num(paper), Some(t));
+            let mut r = row(
+                "Table 2.8",
+                format!("optimised, μ = {mu}, T at 90° (N)"),
+                Published::Num(paper),
+                Some(t),
+            );
             r.status = Status::NotReproducible;
             r.note = format!(
                 "{name}; the optimum (r_T 1.30, D 3.20, l₁ 1.55, l₂ 7.11) gives this, not the \
@@ -128,13 +148,27 @@ fn table_3_5(rows: &mut Vec<Row>) -> Result<()> {
     let theta: Vec<f64> = (0..=7).map(|k| (5.0 * k as f64).to_radians()).collect();
     let mut a_by_mu = Vec::new();
     for (label, l, mu, printed) in TABLE_3_5 {
-        let m = qs(ModuleGeometry::nominal(l), mu, QuasiStaticOptions::default())?;
-        let t: Vec<f64> = theta.iter().map(|&x| m.tension_n(x)).collect::<Result<_>>()?;
+        let m = qs(
+            ModuleGeometry::nominal(l),
+            mu,
+            QuasiStaticOptions::default(),
+        )?;
+        let t: Vec<f64> = theta
+            .iter()
+            .map(|&x| m.tension_n(x))
+            .collect::<Result<_>>()?;
         let fit = fit_two_term_exponential(&theta, &t)?;
         let got = [fit.a, fit.b, fit.c, fit.d];
-        for (k, name) in ["a (N)", "b (1/rad)", "c (N)", "d (1/rad)"].iter().enumerate() {
-            let mut r = row("Table 3.5", format!("{label}: {name}"), Published::Num(printed[k]),
-                Some(got[k]));
+        for (k, name) in ["a (N)", "b (1/rad)", "c (N)", "d (1/rad)"]
+            .iter()
+            .enumerate()
+        {
+            let mut r = row(
+                "Table 3.5",
+                format!("{label}: {name}"),
+                Published::Num(printed[k]),
+                Some(got[k]),
+            );
             r.note = format!(
                 "fit of the quasi-static curve at 0–35° in 5° steps, θ in rad (R² = {:.6}); \
                  no model tried reproduces the printed plateau",
@@ -144,9 +178,14 @@ fn table_3_5(rows: &mut Vec<Row>) -> Result<()> {
             rows.push(r);
         }
         let at35 = 35f64.to_radians();
-        let printed_t = printed[0] * (printed[1] * at35).exp() + printed[2] * (printed[3] * at35).exp();
-        let mut r = row("Table 3.5", format!("{label}: T at 35° (N)"), Published::Num(printed_t),
-            Some(m.tension_n(at35)?));
+        let printed_t =
+            printed[0] * (printed[1] * at35).exp() + printed[2] * (printed[3] * at35).exp();
+        let mut r = row(
+            "Table 3.5",
+            format!("{label}: T at 35° (N)"),
+            Published::Num(printed_t),
+            Some(m.tension_n(at35)?),
+        );
         r.note = "paper value evaluated from the printed coefficients (θ in rad)".into();
         r.decimals = 3;
         rows.push(r);
@@ -154,14 +193,26 @@ fn table_3_5(rows: &mut Vec<Row>) -> Result<()> {
             a_by_mu.push((mu, printed[0], fit.a));
         }
     }
-    let (_, a_ref_paper, a_ref_fit) = a_by_mu.iter().copied().find(|x| x.0 == STATED_MU).unwrap_or((1.0, 1.0, 1.0));
+    let (_, a_ref_paper, a_ref_fit) = a_by_mu
+        .iter()
+        .copied()
+        .find(|x| x.0 == STATED_MU)
+        .unwrap_or((1.0, 1.0, 1.0));
     for (mu, a_paper, a_fit) in a_by_mu.into_iter().filter(|x| x.0 != STATED_MU) {
         let paper = a_paper / a_ref_paper;
         let computed = a_fit / a_ref_fit;
-        let mut r = row("Table 3.5", format!("a(μ = {mu}) / a(μ = 0.91)"), Published::Num(paper),
-            Some(computed));
+        let mut r = row(
+            "Table 3.5",
+            format!("a(μ = {mu}) / a(μ = 0.91)"),
+            Published::Num(paper),
+            Some(computed),
+        );
         let ok = (computed / paper - 1.0).abs() <= TABLE_3_5_RATIO_REL_TOL;
-        r.status = if ok { Status::Reproduced } else { Status::Differs };
+        r.status = if ok {
+            Status::Reproduced
+        } else {
+            Status::Differs
+        };
         r.note = format!(
             "the model's T ∝ μ makes a ∝ μ; a is printed to 2 significant figures (tolerance {:.0} %)",
             100.0 * TABLE_3_5_RATIO_REL_TOL
@@ -173,14 +224,23 @@ fn table_3_5(rows: &mut Vec<Row>) -> Result<()> {
 
 /// The single 6 mm module of Table 3.6 (l₂ = 3, r_T = 1), virtual work, one joint.
 fn table_3_6_model(mu: f64, friction: Friction) -> Result<VirtualWork> {
-    VirtualWork::uniform(1, ModuleGeometry::nominal(6.0), mu, Loads::default(), friction,
-        VwOptions::default())
+    VirtualWork::uniform(
+        1,
+        ModuleGeometry::nominal(6.0),
+        mu,
+        Loads::default(),
+        friction,
+        VwOptions::default(),
+    )
 }
 
 fn vw_angle_deg(model: &VirtualWork, tension_n: f64) -> Result<f64> {
     let s = VwSolver::default().solve(model, tension_n, None);
     if !s.report.converged {
-        return Err(MechanicsError::NotConverged { what: "virtual-work solve", reason: s.report.termination });
+        return Err(MechanicsError::NotConverged {
+            what: "virtual-work solve",
+            reason: s.report.termination,
+        });
     }
     Ok(s.theta_rad[0].to_degrees())
 }
@@ -222,7 +282,12 @@ pub fn table_3_6_effective_mu() -> Result<f64> {
 fn table_3_6(rows: &mut Vec<Row>) -> Result<()> {
     let tensions = table_3_6_tensions();
     let mu = table_3_6_effective_mu()?;
-    let mut r = row("Table 3.6", "tube modulus μ (N/mm²)".into(), Published::Num(STATED_MU), Some(mu));
+    let mut r = row(
+        "Table 3.6",
+        "tube modulus μ (N/mm²)".into(),
+        Published::Num(STATED_MU),
+        Some(mu),
+    );
     r.status = Status::Differs;
     r.note = "least-squares fit to the μ_R = 0 column, rows 2–10: the table needs this μ, not the \
               stated 0.91"
@@ -234,11 +299,14 @@ fn table_3_6(rows: &mut Vec<Row>) -> Result<()> {
     let frictionless = table_3_6_model(mu, Friction::none())?;
     let probe_moment = 1e-3; // N·mm
     let w = Loads::default().vertebra_weight_n;
-    let probe = table_3_6_model(mu, Friction {
-        mu_r: 1.0,
-        joint_friction_radius_mm: probe_moment / (w * 1f64.atan().sin()),
-        ..Friction::none()
-    })?;
+    let probe = table_3_6_model(
+        mu,
+        Friction {
+            mu_r: 1.0,
+            joint_friction_radius_mm: probe_moment / (w * 1f64.atan().sin()),
+            ..Friction::none()
+        },
+    )?;
     let mut base = Vec::new();
     let mut sens = Vec::new();
     for &t in &tensions {
@@ -255,8 +323,12 @@ fn table_3_6(rows: &mut Vec<Row>) -> Result<()> {
         }
     }
     let m0 = num / den;
-    let mut r = row("Table 3.6", "joint friction moment scale F_load·r_f (N·mm)".into(),
-        Published::Text("not given".into()), Some(m0));
+    let mut r = row(
+        "Table 3.6",
+        "joint friction moment scale F_load·r_f (N·mm)".into(),
+        Published::Text("not given".into()),
+        Some(m0),
+    );
     r.status = Status::NotReproducible;
     r.decimals = 6;
     r.note = format!(
@@ -269,12 +341,30 @@ fn table_3_6(rows: &mut Vec<Row>) -> Result<()> {
 
     let r_f = m0 / w;
     for (c, &mu_r) in TABLE_3_6_MU_R.iter().enumerate() {
-        let model = table_3_6_model(mu, Friction { mu_r, joint_friction_radius_mm: r_f, ..Friction::none() })?;
-        let model_stated = table_3_6_model(STATED_MU, Friction { mu_r, joint_friction_radius_mm: r_f, ..Friction::none() })?;
+        let model = table_3_6_model(
+            mu,
+            Friction {
+                mu_r,
+                joint_friction_radius_mm: r_f,
+                ..Friction::none()
+            },
+        )?;
+        let model_stated = table_3_6_model(
+            STATED_MU,
+            Friction {
+                mu_r,
+                joint_friction_radius_mm: r_f,
+                ..Friction::none()
+            },
+        )?;
         for (k, &t) in tensions.iter().enumerate() {
             let got = vw_angle_deg(&model, t)?;
-            let mut r = row("Table 3.6", format!("μ_R = {mu_r}, T = {t:.2} N: θ (°)"),
-                Published::Num(TABLE_3_6[k][c]), Some(got));
+            let mut r = row(
+                "Table 3.6",
+                format!("μ_R = {mu_r}, T = {t:.2} N: θ (°)"),
+                Published::Num(TABLE_3_6[k][c]),
+                Some(got),
+            );
             r.computed_as_stated = Some(vw_angle_deg(&model_stated, t)?);
             let dev = (got - TABLE_3_6[k][c]).abs();
             r.status = if k == 0 {
@@ -307,21 +397,46 @@ fn case_1(rows: &mut Vec<Row>) -> Result<()> {
     let tensions = table_3_6_tensions();
     for l in [3.0, 6.0, 9.0] {
         let g = ModuleGeometry::nominal(l);
-        let vw = VirtualWork::uniform(1, g, STATED_MU, Loads::default(), Friction::none(),
-            VwOptions::default())?;
-        for (arm, name) in [(TendonArm::FullAngle, "QS arm at θ (Eq 3.23c), VW at θ/2 (Eq 3.25)"),
-            (TendonArm::HalfAngle, "both arms at θ/2")] {
-            let q = qs(g, STATED_MU, QuasiStaticOptions { arm, ..Default::default() })?;
+        let vw = VirtualWork::uniform(
+            1,
+            g,
+            STATED_MU,
+            Loads::default(),
+            Friction::none(),
+            VwOptions::default(),
+        )?;
+        for (arm, name) in [
+            (
+                TendonArm::FullAngle,
+                "QS arm at θ (Eq 3.23c), VW at θ/2 (Eq 3.25)",
+            ),
+            (TendonArm::HalfAngle, "both arms at θ/2"),
+        ] {
+            let q = qs(
+                g,
+                STATED_MU,
+                QuasiStaticOptions {
+                    arm,
+                    ..Default::default()
+                },
+            )?;
             let mut worst: f64 = 0.0;
             for &t in &tensions {
                 let a = vw_angle_deg(&vw, t)?;
                 let b = q.bend_angle_rad(t)?.to_degrees();
                 worst = worst.max((a - b).abs());
             }
-            let mut r = row("Case 1 (Fig 3.14a)",
+            let mut r = row(
+                "Case 1 (Fig 3.14a)",
                 format!("L = {l} mm: max |θ_VW − θ_QS| over 0.1–15 N (°)"),
-                Published::Text("good agreement".into()), Some(worst));
-            r.status = if worst < 0.01 { Status::Reproduced } else { Status::Differs };
+                Published::Text("good agreement".into()),
+                Some(worst),
+            );
+            r.status = if worst < 0.01 {
+                Status::Reproduced
+            } else {
+                Status::Differs
+            };
             r.note = format!("{name}; μ = 0.91, no friction");
             rows.push(r);
         }
@@ -331,7 +446,11 @@ fn case_1(rows: &mut Vec<Row>) -> Result<()> {
 
 fn cases_4_to_7(rows: &mut Vec<Row>) -> Result<()> {
     let tensions = table_3_6_tensions();
-    let friction = Friction { mu_f: 0.25, mu_r: 0.25, ..Friction::default() };
+    let friction = Friction {
+        mu_f: 0.25,
+        mu_r: 0.25,
+        ..Friction::default()
+    };
     let cases = [
         ("Case 4", 3.0, Friction::none()),
         ("Case 5", 3.0, friction),
@@ -340,23 +459,45 @@ fn cases_4_to_7(rows: &mut Vec<Row>) -> Result<()> {
     ];
     for (name, l, f) in cases {
         for n in [2usize, 3] {
-            let m = VirtualWork::uniform(n, ModuleGeometry::nominal(l), STATED_MU, Loads::default(),
-                f, VwOptions { coupling: Coupling::Printed, ..Default::default() })?;
+            let m = VirtualWork::uniform(
+                n,
+                ModuleGeometry::nominal(l),
+                STATED_MU,
+                Loads::default(),
+                f,
+                VwOptions {
+                    coupling: Coupling::Printed,
+                    ..Default::default()
+                },
+            )?;
             let mut margin = f64::INFINITY;
             for s in VwSolver::default().sweep(&m, &tensions).iter().skip(1) {
                 if !s.report.converged {
-                    return Err(MechanicsError::NotConverged { what: "virtual-work sweep",
-                        reason: s.report.termination.clone() });
+                    return Err(MechanicsError::NotConverged {
+                        what: "virtual-work sweep",
+                        reason: s.report.termination.clone(),
+                    });
                 }
                 for w in s.theta_rad.windows(2) {
                     margin = margin.min((w[0] - w[1]).to_degrees());
                 }
             }
-            let order = if n == 2 { "θ₁ > θ₂" } else { "θ₁ > θ₂ > θ₃" };
-            let mut r = row(&format!("{name} (Fig 3.14)"),
+            let order = if n == 2 {
+                "θ₁ > θ₂"
+            } else {
+                "θ₁ > θ₂ > θ₃"
+            };
+            let mut r = row(
+                &format!("{name} (Fig 3.14)"),
                 format!("L = {l} mm, n = {n}: min θᵢ − θᵢ₊₁ over 1.76–15 N (°)"),
-                Published::Text(order.into()), Some(margin));
-            r.status = if margin > 0.0 { Status::Reproduced } else { Status::Differs };
+                Published::Text(order.into()),
+                Some(margin),
+            );
+            r.status = if margin > 0.0 {
+                Status::Reproduced
+            } else {
+                Status::Differs
+            };
             r.note = if f.mu_f > 0.0 {
                 "μ_f = μ_R = 0.25 with the default tendon load and snap-pin radius; printed coupling".into()
             } else {

@@ -75,7 +75,16 @@ impl Row {
 pub fn table(rows: &[Row]) -> Table {
     let mut t = Table::new(
         "Dissertation figures recomputed by tendon-bench",
-        &["source", "quantity", "paper", "computed", "as stated", "deviation", "status", "note"],
+        &[
+            "source",
+            "quantity",
+            "paper",
+            "computed",
+            "as stated",
+            "deviation",
+            "status",
+            "note",
+        ],
     );
     for r in rows {
         let d = r.decimals;
