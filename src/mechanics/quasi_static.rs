@@ -256,7 +256,7 @@ mod tests {
     fn zero_angle_needs_zero_tension_and_inverse_round_trips() {
         let m = qs(6.0, 0.91);
         assert_eq!(m.tension_n(0.0).unwrap(), 0.0);
-        for &deg in &[0.01, 1.0, 10.0, 45.0, 90.0, 105.0] {
+        for &deg in &[0.01f64, 1.0, 10.0, 45.0, 90.0, 105.0] {
             let th = deg.to_radians();
             let t = m.tension_n(th).unwrap();
             let back = m.bend_angle_rad(t).unwrap();
