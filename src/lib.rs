@@ -16,3 +16,6 @@ pub mod mechanics;
 pub mod numeric;
 pub mod output;
 pub mod reproduce;
+pub mod modulus;
+pub mod plot;
+pub mod validation;

@@ -2,6 +2,7 @@
 
 mod args;
 mod model;
+mod modulus;
 mod reproduce;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +30,12 @@ pub enum Command {
     /// Evaluate the mechanics models (tube moment, quasi-static, virtual work, Table 3.5 fit).
     #[command(subcommand, after_help = EXIT_CODES)]
     Model(model::ModelCommand),
+    /// Identify the tube's equivalent shear modulus μ(L, θ) (Eq 4.5) from single-module data.
+    #[command(name = "fit-modulus", after_help = EXIT_CODES)]
+    FitModulus(modulus::FitModulusArgs),
+    /// Compare the models with single-module and multi-joint data; identify their parameters.
+    #[command(after_help = EXIT_CODES)]
+    Validate(modulus::ValidateArgs),
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
@@ -76,6 +83,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
     match cli.command {
         Command::Model(m) => model::run(m),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::FitModulus(a) => modulus::fit_modulus(a),
+        Command::Validate(a) => modulus::validate(a),
     }
 }
 

@@ -35,7 +35,7 @@ pub use geometry::{Gravity, Loads, ModuleGeometry};
 pub use quasi_static::{QuasiStatic, QuasiStaticOptions, TendonArm};
 pub use solve::{SolveReport, VwSolution, VwSolver};
 pub use tube::{MomentPrefactor, TubeMoment};
-pub use virtual_work::{Coupling, Friction, VirtualWork, VwJoint};
+pub use virtual_work::{Coupling, Friction, ParameterJacobian, VirtualWork, VwJoint, VwOptions};
 
 /// Degrees → radians.
 pub fn deg_to_rad(deg: f64) -> f64 {

@@ -108,7 +108,7 @@ impl VwSolver {
             };
         }
         let mut r = vec![0.0; n];
-        let start = model.back_substitution(tension_n);
+        let start = model.back_substitution_from(tension_n, warm_start);
         if let Some(th) = &start {
             model.residuals(tension_n, th, &mut r);
             let norm = norm(&r);

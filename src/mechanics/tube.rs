@@ -81,8 +81,8 @@ impl TubeMoment {
         let t = geometry.wall_mm();
         let rc = geometry.inner_radius_mm();
         let joint_length_mm = geometry.joint_length_mm();
-        let wall = GaussLegendre::new(order_wall).on_interval(0.0, t);
-        let angle = GaussLegendre::new(order_angle).on_interval(0.0, PI);
+        let wall = GaussLegendre::cached(order_wall).on_interval(0.0, t);
+        let angle = GaussLegendre::cached(order_angle).on_interval(0.0, PI);
         let mut c_prime = Vec::with_capacity(wall.len() * angle.len());
         let mut weight = Vec::with_capacity(wall.len() * angle.len());
         for &(c, wc) in &wall {

@@ -78,6 +78,9 @@ pub const TENDON_CHANNEL_LENGTH_MM: f64 = 8.0;
 /// Radius of Design 6's 1.07 mm snap-in pin (Section 2.4.1), where the joint friction acts.
 pub const SNAP_PIN_RADIUS_MM: f64 = 0.535;
 
+/// μ_R large enough that sin(atan μ_R) = 1 to machine precision (see [`Friction::effective`]).
+const EFFECTIVE_MU_R: f64 = 1e12;
+
 impl Default for Friction {
     fn default() -> Self {
         Friction {
@@ -93,6 +96,24 @@ impl Friction {
     /// Frictionless.
     pub fn none() -> Self {
         Friction::default()
+    }
+
+    /// Friction given by its effects rather than its coefficients: a tension loss per channel
+    /// `tension_loss_n` (= μ_f·N) and a friction arm `friction_arm_mm` (= r_f·sin(atan μ_R)), so
+    /// M_f,i = F_load,i · friction_arm_mm. Used to identify friction from data, where the
+    /// coefficients and the loads they multiply cannot be told apart.
+    pub fn effective(tension_loss_n: f64, friction_arm_mm: f64) -> Self {
+        Friction {
+            mu_f: tension_loss_n,
+            tendon_normal_load_n: 1.0,
+            mu_r: EFFECTIVE_MU_R,
+            joint_friction_radius_mm: friction_arm_mm,
+        }
+    }
+
+    /// r_f · sin(atan μ_R) (mm), the arm of the joint friction per unit load.
+    pub fn friction_arm_mm(&self) -> f64 {
+        self.joint_friction_radius_mm * self.mu_r.atan().sin()
     }
 
     /// Tension lost in one channel, μ_f · W_T · L_T (N).
@@ -174,13 +195,7 @@ impl VirtualWork {
                 weight_lever_mm: j.geometry.l2_mm + 0.5 * j.geometry.vertebra_length_mm,
             });
         }
-        let sin_alpha = friction.mu_r.atan().sin();
-        let friction_moments = (0..n)
-            .map(|k| {
-                let load = (n - k) as f64 * loads.vertebra_weight_n + loads.contact_force_n;
-                load * friction.joint_friction_radius_mm * sin_alpha
-            })
-            .collect();
+        let friction_moments = Self::friction_moments_for(n, &loads, &friction);
         Ok(VirtualWork {
             joints: built,
             loads,
@@ -188,6 +203,42 @@ impl VirtualWork {
             options,
             friction_moments,
         })
+    }
+
+    /// Changes every joint's modulus (base first) without rebuilding the tubes' quadrature.
+    pub fn set_moduli(&mut self, mu: &[f64]) -> Result<()> {
+        if mu.len() != self.joints.len() {
+            return Err(MechanicsError::InvalidParameter {
+                name: "mu",
+                value: mu.len() as f64,
+                expected: "one modulus per joint",
+            });
+        }
+        for &m in mu {
+            positive("mu", m)?;
+        }
+        for (j, &m) in self.joints.iter_mut().zip(mu) {
+            j.spec.mu = m;
+        }
+        Ok(())
+    }
+
+    /// Changes the friction parameters.
+    pub fn set_friction(&mut self, friction: Friction) -> Result<()> {
+        friction.validate()?;
+        self.friction = friction;
+        self.friction_moments = Self::friction_moments_for(self.joints.len(), &self.loads, &friction);
+        Ok(())
+    }
+
+    fn friction_moments_for(n: usize, loads: &Loads, friction: &Friction) -> Vec<f64> {
+        let sin_alpha = friction.mu_r.atan().sin();
+        (0..n)
+            .map(|k| {
+                let load = (n - k) as f64 * loads.vertebra_weight_n + loads.contact_force_n;
+                load * friction.joint_friction_radius_mm * sin_alpha
+            })
+            .collect()
     }
 
     /// `n` identical joints of one geometry and modulus.
@@ -308,10 +359,83 @@ impl VirtualWork {
         }
     }
 
+    /// Loads F_load,i on each joint's friction (N): the weight of the vertebrae distal to it plus
+    /// the contact force (Eq 3.27).
+    pub fn friction_loads_n(&self) -> Vec<f64> {
+        let n = self.len();
+        (0..n).map(|k| (n - k) as f64 * self.loads.vertebra_weight_n + self.loads.contact_force_n).collect()
+    }
+
+    /// ∂r/∂θ and ∂r/∂p at (T, θ) together, evaluating each tube once — the fast path for
+    /// identification, equal to [`VirtualWork::jacobian`] and
+    /// [`VirtualWork::parameter_jacobian`].
+    pub fn linearization(&self, tension_n: f64, theta_rad: &[f64]) -> (DMatrix<f64>, ParameterJacobian) {
+        let n = self.len();
+        let ms: Vec<(f64, f64)> = (0..n).map(|k| self.joints[k].tube.moment_and_slope(theta_rad[k], 1.0)).collect();
+        let tensions = self.joint_tensions(tension_n);
+        let s = self.loads.gravity.sign() * self.loads.vertebra_weight_n;
+        let loss = self.friction.tension_loss_n();
+        let coupled = self.options.coupling == Coupling::Printed;
+        let mut jt = DMatrix::zeros(n, n);
+        let mut d_mu = DMatrix::zeros(n, n);
+        let mut d_loss = vec![0.0; n];
+        let mut phi = 0.0;
+        for k in 0..n {
+            let j = &self.joints[k];
+            phi += theta_rad[k];
+            let (a, da) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+            let dw = s * j.weight_lever_mm * phi.cos();
+            for c in 0..=k {
+                jt[(k, c)] = dw;
+            }
+            jt[(k, k)] += tensions[k] * da - j.spec.mu * ms[k].1;
+            d_mu[(k, k)] = -ms[k].0;
+            if coupled && k + 1 < n {
+                jt[(k, k + 1)] = self.joints[k + 1].spec.mu * ms[k + 1].1;
+                d_mu[(k, k + 1)] = ms[k + 1].0;
+            }
+            if tension_n - k as f64 * loss > 0.0 {
+                d_loss[k] = -(k as f64) * a;
+            }
+        }
+        let d_friction_arm = self.friction_loads_n().iter().map(|l| -l).collect();
+        (jt, ParameterJacobian { d_mu, d_tension_loss: d_loss, d_friction_arm })
+    }
+
+    /// Partial derivatives of the residuals with respect to the physical parameters at (T, θ):
+    /// each joint's modulus μⱼ, the tension loss per channel ΔT (N) and the friction arm
+    /// r_f·sin(atan μ_R) (mm). Used with the implicit-function theorem to get dθ/dp.
+    pub fn parameter_jacobian(&self, tension_n: f64, theta_rad: &[f64]) -> ParameterJacobian {
+        let n = self.len();
+        let mut d_mu = DMatrix::zeros(n, n);
+        let mut d_loss = vec![0.0; n];
+        let loads = self.friction_loads_n();
+        let loss = self.friction.tension_loss_n();
+        for k in 0..n {
+            let j = &self.joints[k];
+            d_mu[(k, k)] = -j.tube.moment_n_mm(theta_rad[k], 1.0);
+            if self.options.coupling == Coupling::Printed && k + 1 < n {
+                let jn = &self.joints[k + 1];
+                d_mu[(k, k + 1)] = jn.tube.moment_n_mm(theta_rad[k + 1], 1.0);
+            }
+            if tension_n - k as f64 * loss > 0.0 {
+                let (a, _) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+                d_loss[k] = -(k as f64) * a;
+            }
+        }
+        ParameterJacobian { d_mu, d_tension_loss: d_loss, d_friction_arm: loads.iter().map(|l| -l).collect() }
+    }
+
     /// Solves the triangular system that remains when the weight moment is dropped, tip to base,
     /// one bracketed scalar root per joint. Exact when gravity is neglected; otherwise the start
     /// for the Levenberg–Marquardt polish. `None` if some joint has no root in [−π, π].
     pub fn back_substitution(&self, tension_n: f64) -> Option<Vec<f64>> {
+        self.back_substitution_from(tension_n, None)
+    }
+
+    /// [`VirtualWork::back_substitution`] starting each joint's scalar solve from `guess` (e.g.
+    /// the previous point of a sweep) by safeguarded Newton; falls back to bracketing.
+    pub fn back_substitution_from(&self, tension_n: f64, guess: Option<&[f64]>) -> Option<Vec<f64>> {
         let n = self.len();
         let tensions = self.joint_tensions(tension_n);
         let mut theta = vec![0.0; n];
@@ -328,10 +452,58 @@ impl VirtualWork {
                     - j.tube.moment_n_mm(th, j.spec.mu)
                     - rhs
             };
-            theta[k] = scalar_root(q)?;
+            let newton = guess.and_then(|g| g.get(k).copied()).and_then(|g0| {
+                newton_root(
+                    |th| {
+                        let (a, da) = self.options.arm.arm_and_slope(&j.spec.geometry, th);
+                        let (m, dm) = j.tube.moment_and_slope(th, j.spec.mu);
+                        (tensions[k] * a - m - rhs, tensions[k] * da - dm)
+                    },
+                    g0,
+                )
+            });
+            theta[k] = match newton {
+                Some(t) => t,
+                None => scalar_root(q)?,
+            };
         }
         Some(theta)
     }
+}
+
+/// Sensitivities of the residuals to the physical parameters (see
+/// [`VirtualWork::parameter_jacobian`]); rows are joints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterJacobian {
+    /// ∂rᵢ/∂μⱼ (N·mm per N/mm²).
+    pub d_mu: DMatrix<f64>,
+    /// ∂rᵢ/∂ΔT (N·mm per N).
+    pub d_tension_loss: Vec<f64>,
+    /// ∂rᵢ/∂(r_f·sin atan μ_R) (N·mm per mm).
+    pub d_friction_arm: Vec<f64>,
+}
+
+/// Newton's method on (q, q') from `x0`, accepted only if it converges to |q| ≤ 1e-13 within
+/// 30 steps and stays inside [−π, π]; the caller falls back to bracketing otherwise.
+fn newton_root(f: impl Fn(f64) -> (f64, f64), x0: f64) -> Option<f64> {
+    let mut x = x0;
+    for _ in 0..30 {
+        let (q, dq) = f(x);
+        if !q.is_finite() || !dq.is_finite() || dq == 0.0 {
+            return None;
+        }
+        let step = q / dq;
+        x -= step;
+        if x.abs() > PI {
+            return None;
+        }
+        // Quadratic convergence: once the step is negligible the residual after it is of the
+        // order q·step, so no further evaluation is needed.
+        if step.abs() < 1e-13 * x.abs().max(1.0) && q.abs() <= 1e-9 {
+            return Some(x);
+        }
+    }
+    None
 }
 
 /// Root of a function that is positive/negative at 0 and turns as |θ| grows: steps out from 0
@@ -390,6 +562,52 @@ mod tests {
             let mut r = vec![0.0; 3];
             m.residuals(8.0, &th, &mut r);
             assert!(r.iter().all(|x| x.abs() < 1e-9), "{coupling:?}: {r:?}");
+        }
+    }
+
+    #[test]
+    fn warm_started_newton_matches_bracketing() {
+        let m = model(3, 6.0, Coupling::Printed);
+        let cold = m.back_substitution(8.0).unwrap();
+        let warm = m.back_substitution_from(8.0, Some(&[0.1, 0.1, 0.1])).unwrap();
+        for (a, b) in cold.iter().zip(&warm) {
+            assert!((a - b).abs() < 1e-11, "{cold:?} vs {warm:?}");
+        }
+    }
+
+    #[test]
+    fn parameter_jacobian_matches_finite_differences() {
+        let loads = Loads { vertebra_weight_n: 0.01, ..Loads::default() };
+        let th = [0.3, 0.2, 0.15];
+        let build = |mus: [f64; 3], loss: f64, arm: f64, c: Coupling| {
+            let joints = mus.iter().map(|&mu| VwJoint { geometry: ModuleGeometry::nominal(6.0), mu }).collect();
+            VirtualWork::new(joints, loads, Friction::effective(loss, arm), VwOptions { coupling: c, ..Default::default() }).unwrap()
+        };
+        for c in [Coupling::Printed, Coupling::Uncoupled] {
+            let (mus, loss, arm) = ([0.5, 0.8, 1.1], 0.3, 0.2);
+            let pj = build(mus, loss, arm, c).parameter_jacobian(7.0, &th);
+            let (jt, pj2) = build(mus, loss, arm, c).linearization(7.0, &th);
+            let mut jt_ref = nalgebra::DMatrix::zeros(3, 3);
+            build(mus, loss, arm, c).jacobian(7.0, &th, &mut jt_ref);
+            assert!((jt - jt_ref).norm() < 1e-12 && pj2 == pj, "linearization agrees");
+            let res = |m: &VirtualWork| { let mut r = vec![0.0; 3]; m.residuals(7.0, &th, &mut r); r };
+            let h = 1e-6;
+            for j in 0..3 {
+                let (mut up, mut dn) = (mus, mus);
+                up[j] += h;
+                dn[j] -= h;
+                let (a, b) = (res(&build(up, loss, arm, c)), res(&build(dn, loss, arm, c)));
+                for k in 0..3 {
+                    let fd = (a[k] - b[k]) / (2.0 * h);
+                    assert!((pj.d_mu[(k, j)] - fd).abs() < 1e-6, "{c:?} dμ[{k},{j}]");
+                }
+            }
+            let (a, b) = (res(&build(mus, loss + h, arm, c)), res(&build(mus, loss - h, arm, c)));
+            let (e, f) = (res(&build(mus, loss, arm + h, c)), res(&build(mus, loss, arm - h, c)));
+            for k in 0..3 {
+                assert!((pj.d_tension_loss[k] - (a[k] - b[k]) / (2.0 * h)).abs() < 1e-6);
+                assert!((pj.d_friction_arm[k] - (e[k] - f[k]) / (2.0 * h)).abs() < 1e-6);
+            }
         }
     }
 

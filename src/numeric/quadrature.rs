@@ -48,6 +48,20 @@ impl GaussLegendre {
         GaussLegendre { nodes, weights }
     }
 
+    /// The `order`-point rule, computed once per order and shared (a process-wide cache for the
+    /// orders the models use repeatedly).
+    pub fn cached(order: usize) -> std::sync::Arc<GaussLegendre> {
+        use std::collections::HashMap;
+        use std::sync::{Arc, Mutex, OnceLock};
+        static CACHE: OnceLock<Mutex<HashMap<usize, Arc<GaussLegendre>>>> = OnceLock::new();
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        let mut map = match cache.lock() {
+            Ok(m) => m,
+            Err(poisoned) => poisoned.into_inner(),
+        };
+        map.entry(order).or_insert_with(|| Arc::new(GaussLegendre::new(order))).clone()
+    }
+
     /// Number of points.
     pub fn order(&self) -> usize {
         self.nodes.len()

@@ -1,0 +1,160 @@
+//! `tendon-bench fit-modulus` and `tendon-bench validate`.
+
+use super::ExitStatus;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use tendon_bench::modulus::data::{average_cases, bundled_single, bundled_tables, read_multi, read_single, SinglePoint};
+use tendon_bench::modulus::invert::ModuleSpec;
+use tendon_bench::modulus::report as mreport;
+use tendon_bench::output::{write_atomic, Format};
+use tendon_bench::validation::report as vreport;
+
+#[derive(Debug, Args)]
+pub struct FitModulusArgs {
+    /// Single-module CSV files (`length_mm,tension_n,case,bend_deg`, or `measure`'s angles.csv).
+    /// None: the bundled reconstructed Table 4.1 (datasets/paper/).
+    inputs: Vec<PathBuf>,
+    /// Joint length (mm) for inputs without a length_mm column.
+    #[arg(long, allow_negative_numbers = true)]
+    length_mm: Option<f64>,
+    /// Joint lengths (mm) left out of the surface fit (the dissertation leaves out 12 mm);
+    /// `--exclude-length-mm none` keeps every length.
+    #[arg(long, value_delimiter = ',', default_value = "12")]
+    exclude_length_mm: Vec<String>,
+    /// Held-out single-module points for SSE_val / RMSE_val (otherwise leave-one-out only).
+    #[arg(long)]
+    validation: Option<PathBuf>,
+    /// Output folder (written atomically; never an input folder).
+    #[arg(long, default_value = "out/fit-modulus")]
+    out: PathBuf,
+    /// Format of the summary printed on the terminal.
+    #[arg(long, value_enum, default_value = "text")]
+    format: Format,
+}
+
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// Single-module CSV files (as for fit-modulus). None: the bundled reconstructed Table 4.1.
+    #[arg(long = "single")]
+    single: Vec<PathBuf>,
+    /// Joint length (mm) for single-module inputs without a length_mm column.
+    #[arg(long, allow_negative_numbers = true)]
+    length_mm: Option<f64>,
+    /// Joint lengths (mm) left out of the surface fit.
+    #[arg(long, value_delimiter = ',', default_value = "12")]
+    exclude_length_mm: Vec<String>,
+    /// Multi-joint tables in the Tables 4.3–4.5 layout (or `measure`'s summary.csv). None: the
+    /// bundled Tables 4.3, 4.4, 4.5.
+    #[arg(long = "multi")]
+    multi: Vec<PathBuf>,
+    /// Joint length (mm) of each --multi file without a length_mm column, in the same order.
+    #[arg(long = "multi-length-mm", allow_negative_numbers = true)]
+    multi_length_mm: Vec<f64>,
+    /// Bootstrap resamples over the measurement cases for the best-supported variant (0: none).
+    #[arg(long, default_value_t = 1000)]
+    bootstrap: usize,
+    /// Seed of the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/validate")]
+    out: PathBuf,
+    /// Format of the summary printed on the terminal.
+    #[arg(long, value_enum, default_value = "text")]
+    format: Format,
+}
+
+fn excluded(spec: &[String]) -> Result<Vec<f64>> {
+    if spec.len() == 1 && spec[0].eq_ignore_ascii_case("none") {
+        return Ok(vec![]);
+    }
+    spec.iter()
+        .map(|s| {
+            let v: f64 = s.trim().parse().with_context(|| format!("--exclude-length-mm: '{s}' is not a number"))?;
+            if !(v.is_finite() && v > 0.0) {
+                bail!("invalid parameter exclude_length_mm = {v}: must be finite and > 0");
+            }
+            Ok(v)
+        })
+        .collect()
+}
+
+/// Refuses to write into a folder that holds one of the inputs.
+fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let o = std::fs::canonicalize(out).unwrap_or_else(|_| out.to_path_buf());
+    for i in inputs {
+        if let Some(dir) = i.parent().and_then(|d| std::fs::canonicalize(if d.as_os_str().is_empty() { Path::new(".") } else { d }).ok()) {
+            if o == dir {
+                bail!("--out {} is the folder of input {}: tendon-bench never writes into an input folder", out.display(), i.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn load_single(inputs: &[PathBuf], length_mm: Option<f64>) -> Result<(Vec<SinglePoint>, Vec<String>, String)> {
+    if inputs.is_empty() {
+        return Ok((bundled_single()?, vec![], "bundled datasets/paper/table-4.1-reconstructed.csv (RECONSTRUCTED)".into()));
+    }
+    let mut all = Vec::new();
+    let mut skipped = Vec::new();
+    for p in inputs {
+        let (pts, sk) = read_single(p, length_mm)?;
+        all.extend(pts);
+        skipped.extend(sk);
+    }
+    let names = inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    Ok((all, skipped, names))
+}
+
+fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
+    for (name, bytes) in files {
+        write_atomic(&out.join(name), bytes)?;
+    }
+    Ok(())
+}
+
+pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
+    let mut inputs = a.inputs.clone();
+    inputs.extend(a.validation.clone());
+    check_out(&a.out, &inputs)?;
+    let (points, skipped, source) = load_single(&a.inputs, a.length_mm)?;
+    let validation = match &a.validation {
+        Some(p) => Some(average_cases(&read_single(p, a.length_mm)?.0)),
+        None => None,
+    };
+    let spec = ModuleSpec::default();
+    let report = mreport::fit_modulus(&average_cases(&points), &excluded(&a.exclude_length_mm)?, validation.as_deref(), &spec)?;
+    let rendered = mreport::render(&report, &source, &skipped, a.format);
+    print!("{}", rendered.terminal);
+    write_files(&a.out, &rendered.files)?;
+    eprintln!("wrote {} files to {}", rendered.files.len(), a.out.display());
+    Ok(if report.unexplained.is_empty() && skipped.is_empty() { ExitStatus::Success } else { ExitStatus::Partial })
+}
+
+pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
+    let mut inputs = a.single.clone();
+    inputs.extend(a.multi.iter().cloned());
+    check_out(&a.out, &inputs)?;
+    let (points, skipped, source) = load_single(&a.single, a.length_mm)?;
+    let tables = if a.multi.is_empty() {
+        bundled_tables()?
+    } else {
+        if !a.multi_length_mm.is_empty() && a.multi_length_mm.len() != a.multi.len() {
+            bail!("--multi-length-mm has {} values for {} --multi files: give one per file, in order", a.multi_length_mm.len(), a.multi.len());
+        }
+        a.multi
+            .iter()
+            .enumerate()
+            .map(|(i, p)| Ok(read_multi(p, a.multi_length_mm.get(i).copied())?))
+            .collect::<Result<Vec<_>>>()?
+    };
+    let spec = ModuleSpec::default();
+    let report = vreport::validate(&average_cases(&points), &excluded(&a.exclude_length_mm)?, &tables, &spec, a.bootstrap, a.seed)?;
+    let rendered = vreport::render(&report, &source, a.format);
+    print!("{}", rendered.terminal);
+    write_files(&a.out, &rendered.files)?;
+    eprintln!("wrote {} files to {}", rendered.files.len(), a.out.display());
+    Ok(if report.failures.is_empty() && skipped.is_empty() { ExitStatus::Success } else { ExitStatus::Partial })
+}

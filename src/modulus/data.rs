@@ -1,0 +1,427 @@
+//! Readers for tension–bend-angle data: single-module points (long format, including the
+//! `angles.csv` that `measure` writes) and multi-joint tables in the layout of the dissertation's
+//! Tables 4.3–4.5 (including `measure`'s `summary.csv`), plus the bundled `datasets/paper/` data.
+//!
+//! Every value is checked as it is read; errors name the file, line and column. Lines starting
+//! with `#` are comments (the bundled tables name their source there).
+
+use super::error::{ModulusError, Result};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One single-module observation: a tension and the joint's measured bend angle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SinglePoint {
+    pub length_mm: f64,
+    pub tension_n: f64,
+    /// Loading case (order), when known.
+    pub case: Option<u32>,
+    pub bend_deg: f64,
+    /// `file:line` the point came from.
+    pub origin: String,
+}
+
+/// Case-averaged single-module point (the dissertation's θ_exp).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AveragedPoint {
+    pub length_mm: f64,
+    pub tension_n: f64,
+    pub bend_deg: f64,
+    /// The individual cases' angles (°), in case order.
+    pub cases_deg: Vec<f64>,
+}
+
+/// Averages the cases of each (length, tension), sorted by length then tension.
+pub fn average_cases(points: &[SinglePoint]) -> Vec<AveragedPoint> {
+    let mut groups: BTreeMap<(i64, i64), Vec<&SinglePoint>> = BTreeMap::new();
+    for p in points {
+        groups.entry((key(p.length_mm), key(p.tension_n))).or_default().push(p);
+    }
+    groups
+        .into_values()
+        .map(|mut g| {
+            g.sort_by_key(|p| p.case.unwrap_or(0));
+            let cases_deg: Vec<f64> = g.iter().map(|p| p.bend_deg).collect();
+            AveragedPoint {
+                length_mm: g[0].length_mm,
+                tension_n: g[0].tension_n,
+                bend_deg: cases_deg.iter().sum::<f64>() / cases_deg.len() as f64,
+                cases_deg,
+            }
+        })
+        .collect()
+}
+
+/// Grouping key: values equal to 1e-9 are the same tension / length.
+fn key(v: f64) -> i64 {
+    (v * 1e9).round() as i64
+}
+
+/// A multi-joint tension–bend table (Tables 4.3–4.5 layout).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultiJointTable {
+    /// "Table 4.3", or the file name.
+    pub name: String,
+    pub length_mm: f64,
+    pub joints: usize,
+    pub rows: Vec<MultiRow>,
+}
+
+/// One tension of a multi-joint table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultiRow {
+    pub tension_n: f64,
+    /// Angles (°) per case, per joint (base first).
+    pub cases_deg: Vec<Vec<f64>>,
+    /// The printed per-joint averages, when the file has them.
+    pub printed_avg_deg: Option<Vec<f64>>,
+    /// The printed overall bend angle, when the file has it.
+    pub printed_overall_deg: Option<f64>,
+}
+
+impl MultiRow {
+    /// Per-joint mean over cases (°).
+    pub fn mean_deg(&self) -> Vec<f64> {
+        let n = self.cases_deg[0].len();
+        (0..n)
+            .map(|j| self.cases_deg.iter().map(|c| c[j]).sum::<f64>() / self.cases_deg.len() as f64)
+            .collect()
+    }
+}
+
+fn reader(path: &Path, text: &str) -> csv::Reader<std::io::Cursor<Vec<u8>>> {
+    let _ = path;
+    csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(std::io::Cursor::new(text.as_bytes().to_vec()))
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| ModulusError::Io { path: path.into(), source })
+}
+
+struct Cols {
+    path: PathBuf,
+    header: Vec<String>,
+}
+
+impl Cols {
+    fn find(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+    fn need(&self, name: &str) -> Result<usize> {
+        self.find(name).ok_or_else(|| ModulusError::MissingColumn {
+            path: self.path.clone(),
+            column: name.into(),
+            found: self.header.join(", "),
+        })
+    }
+    fn bad(&self, line: u64, col: usize, value: &str, problem: &str) -> ModulusError {
+        ModulusError::BadValue {
+            path: self.path.clone(),
+            line,
+            column: self.header[col].clone(),
+            value: value.into(),
+            problem: problem.into(),
+        }
+    }
+    /// Parses a finite number; `positive` also requires > 0.
+    fn num(&self, rec: &csv::StringRecord, line: u64, col: usize, positive: bool) -> Result<f64> {
+        let raw = rec.get(col).unwrap_or("");
+        let v: f64 = raw.parse().map_err(|_| self.bad(line, col, raw, "not a number"))?;
+        if !v.is_finite() {
+            return Err(self.bad(line, col, raw, "not finite"));
+        }
+        if positive && v <= 0.0 {
+            return Err(self.bad(line, col, raw, "must be > 0"));
+        }
+        Ok(v)
+    }
+}
+
+/// Reads single-module points from CSV text. Required columns: `tension_n`, `bend_deg`; optional
+/// `length_mm` (else `default_length_mm` must be given), `case`, `joint` (only joint 1 may
+/// occur) and `status` (rows whose status is `failed` are skipped and listed in the second
+/// return value).
+pub fn parse_single(
+    path: &Path,
+    text: &str,
+    default_length_mm: Option<f64>,
+) -> Result<(Vec<SinglePoint>, Vec<String>)> {
+    let mut rdr = reader(path, text);
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?
+        .iter()
+        .map(String::from)
+        .collect();
+    let cols = Cols { path: path.into(), header };
+    let c_t = cols.need("tension_n")?;
+    let c_b = cols.need("bend_deg")?;
+    let c_l = cols.find("length_mm");
+    if c_l.is_none() && default_length_mm.is_none() {
+        return Err(ModulusError::MissingColumn {
+            path: path.into(),
+            column: "length_mm (or give --length-mm)".into(),
+            found: cols.header.join(", "),
+        });
+    }
+    let c_case = cols.find("case");
+    let c_joint = cols.find("joint");
+    let c_status = cols.find("status");
+    let mut points = Vec::new();
+    let mut skipped = Vec::new();
+    let mut seen: BTreeMap<(i64, i64, u32), u64> = BTreeMap::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        if let Some(c) = c_joint {
+            let raw = rec.get(c).unwrap_or("");
+            if raw != "1" {
+                return Err(cols.bad(line, c, raw, "a single-module fit needs joint 1 only"));
+            }
+        }
+        if let Some(c) = c_status {
+            if rec.get(c) == Some("failed") {
+                skipped.push(format!("{}:{line}: skipped, status failed", path.display()));
+                continue;
+            }
+        }
+        let tension_n = cols.num(&rec, line, c_t, true)?;
+        let bend_deg = cols.num(&rec, line, c_b, false)?;
+        if !(0.0..=180.0).contains(&bend_deg) {
+            return Err(cols.bad(line, c_b, rec.get(c_b).unwrap_or(""), "must lie in [0, 180]°"));
+        }
+        let length_mm = match c_l {
+            Some(c) => cols.num(&rec, line, c, true)?,
+            None => default_length_mm.unwrap_or(f64::NAN),
+        };
+        let case = match c_case {
+            Some(c) => {
+                let raw = rec.get(c).unwrap_or("");
+                Some(raw.parse::<u32>().map_err(|_| cols.bad(line, c, raw, "not a case number"))?)
+            }
+            None => None,
+        };
+        let k = (key(length_mm), key(tension_n), case.unwrap_or(0));
+        if let Some(first) = seen.insert(k, line) {
+            return Err(ModulusError::Duplicate {
+                path: path.into(),
+                line,
+                what: format!("length {length_mm} mm, tension {tension_n} N, case {}", case.unwrap_or(0)),
+                first_line: first,
+            });
+        }
+        points.push(SinglePoint { length_mm, tension_n, case, bend_deg, origin: format!("{}:{line}", path.display()) });
+    }
+    if points.is_empty() {
+        return Err(ModulusError::BadFile { path: path.into(), problem: "no data rows".into() });
+    }
+    Ok((points, skipped))
+}
+
+/// Reads a single-module CSV file (see [`parse_single`]).
+pub fn read_single(path: &Path, default_length_mm: Option<f64>) -> Result<(Vec<SinglePoint>, Vec<String>)> {
+    parse_single(path, &read_text(path)?, default_length_mm)
+}
+
+/// Parses a multi-joint table. Columns: `tension_n`, `case<K>_joint<J>_deg` for every case K and
+/// joint J (1-based), optionally `avg_joint<J>_deg`, `overall_deg` and `length_mm` (else
+/// `length_mm` must be given).
+pub fn parse_multi(path: &Path, text: &str, name: &str, length_mm: Option<f64>) -> Result<MultiJointTable> {
+    let mut rdr = reader(path, text);
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?
+        .iter()
+        .map(String::from)
+        .collect();
+    let cols = Cols { path: path.into(), header };
+    let c_t = cols.need("tension_n")?;
+    let mut case_cols: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+    for (i, h) in cols.header.iter().enumerate() {
+        if let Some(rest) = h.strip_prefix("case") {
+            if let Some((k, j)) = rest.strip_suffix("_deg").and_then(|r| r.split_once("_joint")) {
+                if let (Ok(k), Ok(j)) = (k.parse::<usize>(), j.parse::<usize>()) {
+                    case_cols.insert((k, j), i);
+                }
+            }
+        }
+    }
+    let cases = case_cols.keys().map(|k| k.0).max().unwrap_or(0);
+    let joints = case_cols.keys().map(|k| k.1).max().unwrap_or(0);
+    if cases == 0 || joints == 0 {
+        return Err(ModulusError::MissingColumn {
+            path: path.into(),
+            column: "case1_joint1_deg (case<K>_joint<J>_deg columns)".into(),
+            found: cols.header.join(", "),
+        });
+    }
+    for k in 1..=cases {
+        for j in 1..=joints {
+            if !case_cols.contains_key(&(k, j)) {
+                return Err(ModulusError::MissingColumn {
+                    path: path.into(),
+                    column: format!("case{k}_joint{j}_deg"),
+                    found: cols.header.join(", "),
+                });
+            }
+        }
+    }
+    let avg_cols: Option<Vec<usize>> = (1..=joints).map(|j| cols.find(&format!("avg_joint{j}_deg"))).collect();
+    let c_over = cols.find("overall_deg");
+    let c_len = cols.find("length_mm");
+    let mut rows = Vec::new();
+    let mut file_length = length_mm;
+    let mut seen: BTreeMap<i64, u64> = BTreeMap::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let tension_n = cols.num(&rec, line, c_t, true)?;
+        if let Some(first) = seen.insert(key(tension_n), line) {
+            return Err(ModulusError::Duplicate { path: path.into(), line, what: format!("tension {tension_n} N"), first_line: first });
+        }
+        if let Some(c) = c_len {
+            let l = cols.num(&rec, line, c, true)?;
+            if file_length.is_some_and(|f| (f - l).abs() > 1e-9) {
+                return Err(cols.bad(line, c, rec.get(c).unwrap_or(""), "differs from the table's joint length"));
+            }
+            file_length = Some(l);
+        }
+        let mut cases_deg = Vec::with_capacity(cases);
+        for k in 1..=cases {
+            let mut v = Vec::with_capacity(joints);
+            for j in 1..=joints {
+                v.push(cols.num(&rec, line, case_cols[&(k, j)], false)?);
+            }
+            cases_deg.push(v);
+        }
+        let printed_avg_deg = match &avg_cols {
+            Some(c) => Some(c.iter().map(|&c| cols.num(&rec, line, c, false)).collect::<Result<Vec<_>>>()?),
+            None => None,
+        };
+        let printed_overall_deg = match c_over {
+            Some(c) => Some(cols.num(&rec, line, c, false)?),
+            None => None,
+        };
+        rows.push(MultiRow { tension_n, cases_deg, printed_avg_deg, printed_overall_deg });
+    }
+    if rows.is_empty() {
+        return Err(ModulusError::BadFile { path: path.into(), problem: "no data rows".into() });
+    }
+    let length_mm = file_length.ok_or_else(|| ModulusError::MissingColumn {
+        path: path.into(),
+        column: "length_mm (or give the joint length)".into(),
+        found: cols.header.join(", "),
+    })?;
+    rows.sort_by(|a, b| a.tension_n.total_cmp(&b.tension_n));
+    Ok(MultiJointTable { name: name.into(), length_mm, joints, rows })
+}
+
+/// Reads a multi-joint table file (see [`parse_multi`]).
+pub fn read_multi(path: &Path, length_mm: Option<f64>) -> Result<MultiJointTable> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    parse_multi(path, &read_text(path)?, &name, length_mm)
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TablesToml {
+    table: Vec<TableEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableEntry {
+    file: String,
+    name: String,
+    joints: usize,
+    length_mm: f64,
+    #[allow(dead_code)]
+    description: String,
+}
+
+const TABLES_TOML: &str = include_str!("../../datasets/paper/tables.toml");
+const BUNDLED: [(&str, &str); 3] = [
+    ("table-4.3.csv", include_str!("../../datasets/paper/table-4.3.csv")),
+    ("table-4.4.csv", include_str!("../../datasets/paper/table-4.4.csv")),
+    ("table-4.5.csv", include_str!("../../datasets/paper/table-4.5.csv")),
+];
+/// The reconstructed single-module set (Table 4.1 is missing from the dissertation's text).
+pub const RECONSTRUCTED_4_1_CSV: &str = include_str!("../../datasets/paper/table-4.1-reconstructed.csv");
+
+/// The dissertation's Tables 4.3, 4.4 and 4.5 as bundled in `datasets/paper/`.
+pub fn bundled_tables() -> Result<Vec<MultiJointTable>> {
+    let path = Path::new("datasets/paper/tables.toml");
+    let idx: TablesToml = toml::from_str(TABLES_TOML)
+        .map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?;
+    idx.table
+        .iter()
+        .map(|t| {
+            let text = BUNDLED
+                .iter()
+                .find(|(f, _)| *f == t.file)
+                .map(|(_, s)| *s)
+                .ok_or_else(|| ModulusError::BadFile { path: path.into(), problem: format!("{} is not bundled", t.file) })?;
+            let p = PathBuf::from("datasets/paper").join(&t.file);
+            let table = parse_multi(&p, text, &t.name, Some(t.length_mm))?;
+            if table.joints != t.joints {
+                return Err(ModulusError::BadFile {
+                    path: p,
+                    problem: format!("has {} joints, tables.toml says {}", table.joints, t.joints),
+                });
+            }
+            Ok(table)
+        })
+        .collect()
+}
+
+/// The bundled reconstructed single-module set (`datasets/paper/table-4.1-reconstructed.csv`).
+pub fn bundled_single() -> Result<Vec<SinglePoint>> {
+    let p = Path::new("datasets/paper/table-4.1-reconstructed.csv");
+    Ok(parse_single(p, RECONSTRUCTED_4_1_CSV, None)?.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: &str = "x.csv";
+
+    #[test]
+    fn single_errors_name_line_and_column() {
+        let p = Path::new(P);
+        let e = parse_single(p, "tension_n,bend_deg,length_mm\n1,nan,3\n", None).unwrap_err();
+        assert!(e.to_string().contains("line 2, column 'bend_deg'"), "{e}");
+        let e = parse_single(p, "tension_n,bend_deg,length_mm\n-1,5,3\n", None).unwrap_err();
+        assert!(e.to_string().contains("'tension_n'") && e.to_string().contains("> 0"), "{e}");
+        let e = parse_single(p, "tension_n,bend_deg,length_mm\n0,5,3\n", None).unwrap_err();
+        assert!(e.to_string().contains("value '0'"), "{e}");
+        let e = parse_single(p, "tension_n,length_mm\n1,3\n", None).unwrap_err();
+        assert!(e.to_string().contains("missing column 'bend_deg'"), "{e}");
+        let e = parse_single(p, "tension_n,bend_deg,length_mm,case\n1,5,3,1\n1,6,3,1\n", None).unwrap_err();
+        assert!(e.to_string().contains("line 3: duplicate") && e.to_string().contains("line 2"), "{e}");
+        let e = parse_single(p, "tension_n,bend_deg\n1,5\n", None).unwrap_err();
+        assert!(e.to_string().contains("length_mm"), "{e}");
+        let (pts, _) = parse_single(p, "tension_n,bend_deg\n1,5\n", Some(6.0)).unwrap();
+        assert_eq!(pts[0].length_mm, 6.0);
+    }
+
+    #[test]
+    fn averages_cases() {
+        let text = "length_mm,tension_n,case,bend_deg\n3,1,1,4\n3,1,2,6\n3,2,1,8\n";
+        let (pts, _) = parse_single(Path::new(P), text, None).unwrap();
+        let a = average_cases(&pts);
+        assert_eq!(a.len(), 2);
+        assert_eq!(a[0].bend_deg, 5.0);
+        assert_eq!(a[0].cases_deg, vec![4.0, 6.0]);
+    }
+
+    #[test]
+    fn multi_needs_every_case_joint_column() {
+        let e = parse_multi(Path::new(P), "tension_n,case1_joint1_deg,case2_joint2_deg\n1,2,3\n", "t", Some(3.0)).unwrap_err();
+        assert!(e.to_string().contains("case1_joint2_deg"), "{e}");
+    }
+}

@@ -1,0 +1,132 @@
+//! Experimental modulus μ_exp of each single-module point: the μ for which the quasi-static model
+//! (Eqs 3.21–3.23) holds the measured case-averaged angle at the applied tension (Section 4.2).
+//!
+//! The root is found by Brent's method on μ ∈ [1e-6, 1e3] N/mm²; T(θ; μ) is increasing in μ, so
+//! a bracket either exists or the point cannot be explained (angle beyond the model's range, a
+//! straight joint under load, a tension below the weight/contact share) and is reported with its
+//! reason instead of being dropped silently.
+
+use super::data::AveragedPoint;
+use crate::mechanics::{Loads, ModuleGeometry, QuasiStatic, QuasiStaticOptions};
+use crate::numeric::brent_root;
+use serde::Serialize;
+
+/// Smallest and largest modulus searched (N/mm²).
+pub const MU_BRACKET: (f64, f64) = (1e-6, 1e3);
+
+/// A point with its experimental modulus.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModulusPoint {
+    pub length_mm: f64,
+    pub tension_n: f64,
+    /// Case-averaged bend angle (°).
+    pub bend_deg: f64,
+    pub mu_exp: f64,
+    /// The cases' angles (°).
+    pub cases_deg: Vec<f64>,
+}
+
+impl ModulusPoint {
+    pub fn theta_rad(&self) -> f64 {
+        self.bend_deg.to_radians()
+    }
+}
+
+/// A point the model cannot explain, with the reason.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Unexplained {
+    pub length_mm: f64,
+    pub tension_n: f64,
+    pub bend_deg: f64,
+    pub reason: String,
+}
+
+/// How a module of joint length L is built for the inversion (geometry, loads, readings).
+#[derive(Debug, Clone, Copy)]
+pub struct ModuleSpec {
+    /// Geometry for joint length L (default: Table 2.2's nominal module, l₁ = l₂ = L/2).
+    pub geometry: fn(f64) -> ModuleGeometry,
+    pub loads: Loads,
+    pub options: QuasiStaticOptions,
+}
+
+impl Default for ModuleSpec {
+    fn default() -> Self {
+        ModuleSpec { geometry: ModuleGeometry::nominal, loads: Loads::default(), options: QuasiStaticOptions::default() }
+    }
+}
+
+impl ModuleSpec {
+    /// The quasi-static model of length `length_mm` at modulus `mu`.
+    pub fn model(&self, length_mm: f64, mu: f64) -> Result<QuasiStatic, crate::mechanics::MechanicsError> {
+        QuasiStatic::new((self.geometry)(length_mm), mu, self.loads, self.options)
+    }
+
+    /// μ_exp for one point, or why there is none.
+    pub fn invert(&self, length_mm: f64, tension_n: f64, bend_deg: f64) -> Result<f64, String> {
+        let theta = bend_deg.to_radians();
+        if bend_deg <= 0.0 {
+            return Err("bend angle is 0°: a straight joint gives no modulus".into());
+        }
+        let probe = self.model(length_mm, 1.0).map_err(|e| e.to_string())?;
+        if theta >= probe.max_angle_rad() {
+            return Err(format!(
+                "bend angle {bend_deg}° is beyond the model's {:.2}° limit",
+                probe.max_angle_rad().to_degrees()
+            ));
+        }
+        let f = |mu: f64| match self.model(length_mm, mu).and_then(|m| m.tension_n(theta)) {
+            Ok(t) => t - tension_n,
+            Err(_) => f64::NAN,
+        };
+        brent_root(f, MU_BRACKET.0, MU_BRACKET.1, 1e-12, 200).map(|r| r.x).map_err(|e| {
+            format!("no modulus in [{}, {}] N/mm² holds {bend_deg}° at {tension_n} N ({e})", MU_BRACKET.0, MU_BRACKET.1)
+        })
+    }
+}
+
+/// Inverts every averaged point; unexplained points are returned separately.
+pub fn invert_points(points: &[AveragedPoint], spec: &ModuleSpec) -> (Vec<ModulusPoint>, Vec<Unexplained>) {
+    let mut ok = Vec::new();
+    let mut bad = Vec::new();
+    for p in points {
+        match spec.invert(p.length_mm, p.tension_n, p.bend_deg) {
+            Ok(mu_exp) => ok.push(ModulusPoint {
+                length_mm: p.length_mm,
+                tension_n: p.tension_n,
+                bend_deg: p.bend_deg,
+                mu_exp,
+                cases_deg: p.cases_deg.clone(),
+            }),
+            Err(reason) => bad.push(Unexplained {
+                length_mm: p.length_mm,
+                tension_n: p.tension_n,
+                bend_deg: p.bend_deg,
+                reason,
+            }),
+        }
+    }
+    (ok, bad)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inversion_recovers_the_modulus() {
+        let spec = ModuleSpec::default();
+        let m = spec.model(6.0, 0.31).unwrap();
+        let t = m.tension_n(0.4).unwrap();
+        let mu = spec.invert(6.0, t, 0.4f64.to_degrees()).unwrap();
+        assert!((mu - 0.31).abs() < 1e-10, "{mu}");
+    }
+
+    #[test]
+    fn unexplainable_points_say_why() {
+        let spec = ModuleSpec::default();
+        assert!(spec.invert(3.0, 4.0, 0.0).unwrap_err().contains("straight"));
+        assert!(spec.invert(3.0, 4.0, 170.0).unwrap_err().contains("limit"));
+        assert!(spec.invert(3.0, 1e9, 1.0).unwrap_err().contains("no modulus"));
+    }
+}

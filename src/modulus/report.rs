@@ -1,0 +1,329 @@
+//! The `fit-modulus` run: invert, fit, compare with the published Eq 4.5, and render tables,
+//! CSV files and the μ-surface plot.
+
+use super::data::AveragedPoint;
+use super::error::{ModulusError, Result};
+use super::invert::{invert_points, ModulusPoint, ModuleSpec, Unexplained};
+use super::surface::{candidate_fits, fit_surface, rounding_sensitivity, PolySurface, SurfaceFit, PUBLISHED_EQ_4_5};
+use crate::output::{Cell, Format, Table};
+use crate::plot::{Chart, Series};
+use serde::Serialize;
+
+/// Fit statistics the dissertation states for Eq 4.5 (Section 4.3).
+pub const STATED_FIT: [(&str, f64); 4] = [("SSE", 1.5e-3), ("R²", 0.99), ("adjusted R²", 0.97), ("RMSE", 10.0e-3)];
+/// μ_exp per length as the dissertation states it: (L, min, max, mean, SD).
+pub const STATED_MU_EXP: [(f64, f64, f64, f64, f64); 4] = [
+    (3.0, 0.21, 0.31, 0.26, 0.04),
+    (6.0, 0.20, 0.34, 0.27, 0.05),
+    (9.0, 0.21, 0.36, 0.29, 0.05),
+    (12.0, 0.27, 0.44, 0.35, 0.05),
+];
+
+/// μ_exp statistics of one joint length.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LengthSummary {
+    pub length_mm: f64,
+    pub points: usize,
+    pub mu_min: f64,
+    pub mu_max: f64,
+    pub mu_mean: f64,
+    pub mu_sd: f64,
+    pub theta_min_deg: f64,
+    pub theta_max_deg: f64,
+    /// The published Eq 4.5 over this length's angles: min and max.
+    pub published_min: f64,
+    pub published_max: f64,
+    /// Rounding sensitivity of Eq 4.5 at this length's mid angle: worst case and 1σ.
+    pub rounding_worst: f64,
+    pub rounding_sd: f64,
+    pub excluded: bool,
+}
+
+/// Everything `fit-modulus` computes.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitModulusReport {
+    pub points: Vec<ModulusPoint>,
+    pub unexplained: Vec<Unexplained>,
+    pub excluded_lengths_mm: Vec<f64>,
+    pub lengths: Vec<LengthSummary>,
+    pub fit: SurfaceFit,
+    pub candidates: Vec<SurfaceFit>,
+    /// SSE and RMSE of the fitted surface on held-out points, when given.
+    pub validation: Option<(usize, f64, f64)>,
+    /// SSE and RMSE of the published coefficients on the fitted points.
+    pub published_sse: f64,
+    pub published_rmse: f64,
+}
+
+impl FitModulusReport {
+    /// The candidate the data support best (smallest leave-one-out RMS).
+    pub fn best(&self) -> Option<&SurfaceFit> {
+        self.candidates.first()
+    }
+}
+
+fn sd(v: &[f64]) -> f64 {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+}
+
+/// Runs the identification on case-averaged points.
+pub fn fit_modulus(
+    points: &[AveragedPoint],
+    exclude_mm: &[f64],
+    validation: Option<&[AveragedPoint]>,
+    spec: &ModuleSpec,
+) -> Result<FitModulusReport> {
+    let (all, unexplained) = invert_points(points, spec);
+    let is_excluded = |l: f64| exclude_mm.iter().any(|e| (e - l).abs() < 1e-9);
+    let used: Vec<ModulusPoint> = all.iter().filter(|p| !is_excluded(p.length_mm)).cloned().collect();
+    if used.is_empty() {
+        return Err(ModulusError::NotIdentifiable(format!(
+            "no points left to fit ({} explained, lengths {:?} mm excluded)",
+            all.len(),
+            exclude_mm
+        )));
+    }
+    let fit = fit_surface(&used, PolySurface::EQ_4_5)?;
+    let candidates = candidate_fits(&used);
+    let mut lengths = Vec::new();
+    let mut ls: Vec<f64> = all.iter().map(|p| p.length_mm).collect();
+    ls.sort_by(f64::total_cmp);
+    ls.dedup();
+    for l in ls {
+        let g: Vec<&ModulusPoint> = all.iter().filter(|p| p.length_mm == l).collect();
+        let mus: Vec<f64> = g.iter().map(|p| p.mu_exp).collect();
+        let ths: Vec<f64> = g.iter().map(|p| p.bend_deg).collect();
+        let pubs: Vec<f64> = g.iter().map(|p| PolySurface::EQ_4_5.eval(&PUBLISHED_EQ_4_5, l, p.theta_rad())).collect();
+        let (tmin, tmax) = (ths.iter().copied().fold(f64::INFINITY, f64::min), ths.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        let (rw, rs) = rounding_sensitivity(l, (0.5 * (tmin + tmax)).to_radians());
+        lengths.push(LengthSummary {
+            length_mm: l,
+            points: g.len(),
+            mu_min: mus.iter().copied().fold(f64::INFINITY, f64::min),
+            mu_max: mus.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            mu_mean: mus.iter().sum::<f64>() / mus.len() as f64,
+            mu_sd: if mus.len() > 1 { sd(&mus) } else { f64::NAN },
+            theta_min_deg: tmin,
+            theta_max_deg: tmax,
+            published_min: pubs.iter().copied().fold(f64::INFINITY, f64::min),
+            published_max: pubs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            rounding_worst: rw,
+            rounding_sd: rs,
+            excluded: is_excluded(l),
+        });
+    }
+    let validation = match validation {
+        Some(v) => {
+            let (vp, _) = invert_points(v, spec);
+            let sse: f64 = vp.iter().map(|p| (fit.predict(p.length_mm, p.theta_rad()) - p.mu_exp).powi(2)).sum();
+            Some((vp.len(), sse, (sse / vp.len().max(1) as f64).sqrt()))
+        }
+        None => None,
+    };
+    let published_sse: f64 = used
+        .iter()
+        .map(|p| (PolySurface::EQ_4_5.eval(&PUBLISHED_EQ_4_5, p.length_mm, p.theta_rad()) - p.mu_exp).powi(2))
+        .sum();
+    Ok(FitModulusReport {
+        published_rmse: (published_sse / used.len() as f64).sqrt(),
+        published_sse,
+        points: all,
+        unexplained,
+        excluded_lengths_mm: exclude_mm.to_vec(),
+        lengths,
+        fit,
+        candidates,
+        validation,
+    })
+}
+
+/// Terminal text and the files to write.
+pub struct Rendered {
+    pub terminal: String,
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+/// Coefficient table of a fit, with the published values beside Eq 4.5's.
+pub fn coefficient_table(fit: &SurfaceFit) -> Table {
+    let mut t = Table::new(format!("{} coefficients (L in mm, θ in rad)", fit.surface.name()), &["coefficient", "fitted", "std_error", "published"]);
+    let published = fit.surface == PolySurface::EQ_4_5;
+    for (i, c) in fit.coefficients.iter().enumerate() {
+        t.push(vec![
+            c.name.clone().into(),
+            Cell::num(c.value, 5),
+            Cell::num(c.std_error, 5),
+            if published { Cell::num(PUBLISHED_EQ_4_5[i], 2) } else { "".into() },
+        ]);
+    }
+    t
+}
+
+/// Statistics of the Eq 4.5 fit with the dissertation's stated values.
+pub fn statistics_table(r: &FitModulusReport) -> Table {
+    let f = &r.fit;
+    let mut t = Table::new("Eq 4.5 surface fit statistics", &["statistic", "tendon-bench", "dissertation"]);
+    let stated = |k: &str| STATED_FIT.iter().find(|s| s.0 == k).map(|s| Cell::num(s.1, 4)).unwrap_or_else(|| "".into());
+    t.push(vec!["points / terms".into(), format!("{} / {}", f.n_points, f.surface.terms().len()).into(), "21 / 12".into()]);
+    t.push(vec!["SSE".into(), Cell::num(f.sse, 6), stated("SSE")]);
+    t.push(vec!["R²".into(), Cell::num(f.r_squared, 4), stated("R²")]);
+    t.push(vec!["adjusted R²".into(), Cell::num(f.adj_r_squared, 4), stated("adjusted R²")]);
+    t.push(vec!["RMSE".into(), Cell::num(f.rmse, 5), stated("RMSE")]);
+    t.push(vec!["condition number (scaled design)".into(), Cell::num(f.condition_number, 1), "".into()]);
+    t.push(vec!["leave-one-out SSE".into(), Cell::num(f.loo_sse, 6), "".into()]);
+    t.push(vec!["leave-one-out RMSE".into(), Cell::num(f.loo_rmse, 5), "".into()]);
+    if let Some((n, sse, rmse)) = r.validation {
+        t.push(vec![format!("held-out SSE_val ({n} points)").into(), Cell::num(sse, 6), Cell::num(10.2e-3, 4)]);
+        t.push(vec!["held-out RMSE_val".into(), Cell::num(rmse, 5), Cell::num(19.1e-3, 4)]);
+    }
+    t.push(vec!["published Eq 4.5 on these points: SSE".into(), Cell::num(r.published_sse, 6), "".into()]);
+    t.push(vec!["published Eq 4.5 on these points: RMS".into(), Cell::num(r.published_rmse, 5), "".into()]);
+    t
+}
+
+pub fn lengths_table(r: &FitModulusReport) -> Table {
+    let mut t = Table::new(
+        "μ_exp per joint length (N/mm²), with the published Eq 4.5 and its rounding sensitivity",
+        &["length_mm", "points", "theta_range_deg", "mu_exp_range", "mu_exp_mean", "mu_exp_sd", "stated_range", "stated_mean", "stated_sd", "eq_4_5_range", "rounding_worst", "rounding_sd", "in_fit"],
+    );
+    for l in &r.lengths {
+        let st = STATED_MU_EXP.iter().find(|s| (s.0 - l.length_mm).abs() < 1e-9);
+        t.push(vec![
+            Cell::num(l.length_mm, 1),
+            l.points.to_string().into(),
+            format!("{:.2}–{:.2}", l.theta_min_deg, l.theta_max_deg).into(),
+            format!("{:.3}–{:.3}", l.mu_min, l.mu_max).into(),
+            Cell::num(l.mu_mean, 3),
+            Cell::num(l.mu_sd, 3),
+            st.map(|s| format!("{:.2}–{:.2}", s.1, s.2)).unwrap_or_default().into(),
+            st.map(|s| Cell::num(s.3, 2)).unwrap_or_else(|| "".into()),
+            st.map(|s| Cell::num(s.4, 2)).unwrap_or_else(|| "".into()),
+            format!("{:.3}–{:.3}", l.published_min, l.published_max).into(),
+            Cell::num(l.rounding_worst, 3),
+            Cell::num(l.rounding_sd, 3),
+            (if l.excluded { "excluded" } else { "yes" }).into(),
+        ]);
+    }
+    t
+}
+
+pub fn candidates_table(r: &FitModulusReport) -> Table {
+    let mut t = Table::new(
+        "Surfaces the data support (best leave-one-out RMSE first)",
+        &["surface", "terms", "sse", "adj_r_squared", "rmse", "loo_rmse", "condition_number"],
+    );
+    for f in &r.candidates {
+        t.push(vec![
+            f.surface.name().into(),
+            f.surface.terms().len().to_string().into(),
+            Cell::num(f.sse, 6),
+            Cell::num(f.adj_r_squared, 4),
+            Cell::num(f.rmse, 5),
+            Cell::num(f.loo_rmse, 5),
+            Cell::num(f.condition_number, 1),
+        ]);
+    }
+    t
+}
+
+pub fn points_table(r: &FitModulusReport) -> Table {
+    let mut t = Table::new("Single-module points", &["length_mm", "tension_n", "bend_deg", "mu_exp", "fitted_mu", "status"]);
+    for p in &r.points {
+        t.push(vec![
+            Cell::num(p.length_mm, 2),
+            Cell::num(p.tension_n, 3),
+            Cell::num(p.bend_deg, 3),
+            Cell::num(p.mu_exp, 5),
+            Cell::num(r.fit.predict(p.length_mm, p.theta_rad()), 5),
+            "explained".into(),
+        ]);
+    }
+    for u in &r.unexplained {
+        t.push(vec![
+            Cell::num(u.length_mm, 2),
+            Cell::num(u.tension_n, 3),
+            Cell::num(u.bend_deg, 3),
+            Cell::num(f64::NAN, 0),
+            Cell::num(f64::NAN, 0),
+            format!("unexplained: {}", u.reason).into(),
+        ]);
+    }
+    t
+}
+
+/// μ(θ) per joint length: μ_exp points, the fitted surface and the published Eq 4.5.
+pub fn surface_chart(r: &FitModulusReport) -> Chart {
+    let mut c = Chart::new("Equivalent shear modulus μ_est,eq(L, θ) (Eq 4.5)", "bend angle θ (°)", "μ (N/mm²)");
+    for (i, l) in r.lengths.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = r.points.iter().filter(|p| p.length_mm == l.length_mm).map(|p| (p.bend_deg, p.mu_exp)).collect();
+        c = c.with(Series::points(format!("μ_exp, {} mm{}", l.length_mm, if l.excluded { " (excluded)" } else { "" }), pts, i));
+        if !l.excluded {
+            let curve: Vec<(f64, f64)> = (0..=40)
+                .map(|k| l.theta_min_deg + (l.theta_max_deg - l.theta_min_deg) * k as f64 / 40.0)
+                .map(|d| (d, r.fit.predict(l.length_mm, d.to_radians())))
+                .collect();
+            c = c.with(Series::line(format!("fitted, {} mm", l.length_mm), curve, i));
+            let publ: Vec<(f64, f64)> = (0..=40)
+                .map(|k| l.theta_min_deg + (l.theta_max_deg - l.theta_min_deg) * k as f64 / 40.0)
+                .map(|d| (d, PolySurface::EQ_4_5.eval(&PUBLISHED_EQ_4_5, l.length_mm, d.to_radians())))
+                .collect();
+            c = c.with(Series::dashed(format!("published Eq 4.5, {} mm", l.length_mm), publ, i));
+        }
+    }
+    c
+}
+
+/// Renders the report: terminal summary in `format`, and the CSV/Markdown/JSON/plot files.
+pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Format) -> Rendered {
+    let tables = [statistics_table(r), coefficient_table(&r.fit), lengths_table(r), candidates_table(r)];
+    let mut terminal = format!("fit-modulus on {source}\n");
+    terminal.push_str(&format!(
+        "{} points explained, {} unexplained; lengths excluded from the fit: {:?} mm\n\n",
+        r.points.len(),
+        r.unexplained.len(),
+        r.excluded_lengths_mm
+    ));
+    for t in &tables {
+        terminal.push_str(&t.render(format));
+        terminal.push('\n');
+    }
+    if let Some(b) = r.best() {
+        terminal.push_str(&format!(
+            "The data support {} best (leave-one-out RMSE {:.5}, adjusted R² {:.4}); Eq 4.5's poly24 has leave-one-out RMSE {:.5}.\n",
+            b.surface.name(),
+            b.loo_rmse,
+            b.adj_r_squared,
+            r.fit.loo_rmse
+        ));
+    }
+    for w in &r.fit.warnings {
+        terminal.push_str(&format!("warning: {w}\n"));
+    }
+    for u in &r.unexplained {
+        terminal.push_str(&format!("unexplained: L {} mm, T {} N, θ {}°: {}\n", u.length_mm, u.tension_n, u.bend_deg, u.reason));
+    }
+    for s in skipped {
+        terminal.push_str(&format!("{s}\n"));
+    }
+    let mut md = format!("# fit-modulus\n\nInput: {source}\n\n");
+    for t in &tables {
+        md.push_str(&t.render(Format::Markdown));
+        md.push('\n');
+    }
+    let mut files = vec![
+        ("fit-statistics.csv".to_string(), tables[0].render(Format::Csv).into_bytes()),
+        ("coefficients.csv".to_string(), tables[1].render(Format::Csv).into_bytes()),
+        ("lengths.csv".to_string(), tables[2].render(Format::Csv).into_bytes()),
+        ("surfaces.csv".to_string(), tables[3].render(Format::Csv).into_bytes()),
+        ("points.csv".to_string(), points_table(r).render(Format::Csv).into_bytes()),
+        ("fit-modulus.md".to_string(), md.into_bytes()),
+        ("fit-modulus.json".to_string(), serde_json::to_vec_pretty(r).unwrap_or_default()),
+    ];
+    let chart = surface_chart(r);
+    if let (Ok(svg), Ok(png)) = (chart.to_svg(), chart.to_png()) {
+        files.push(("mu-surface.svg".into(), svg.into_bytes()));
+        files.push(("mu-surface.png".into(), png));
+    }
+    Rendered { terminal, files }
+}

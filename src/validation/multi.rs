@@ -1,0 +1,112 @@
+//! Virtual-work model versus the multi-joint tables (Tables 4.3–4.5).
+
+use crate::mechanics::{Coupling, Friction, Loads, ModuleGeometry, VirtualWork, VwJoint, VwOptions, VwSolver};
+use crate::modulus::data::MultiJointTable;
+use serde::Serialize;
+
+/// Parameters of one chain evaluation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainParams {
+    /// μ of each joint, base first (N/mm²).
+    pub mu_per_joint: Vec<f64>,
+    pub friction: Friction,
+    pub coupling: Coupling,
+}
+
+/// The model for a table with `params` (nominal geometry of the table's joint length).
+pub fn model_for(table: &MultiJointTable, params: &ChainParams) -> Result<VirtualWork, String> {
+    let g = ModuleGeometry::nominal(table.length_mm);
+    let joints = params.mu_per_joint.iter().map(|&mu| VwJoint { geometry: g, mu }).collect();
+    VirtualWork::new(
+        joints,
+        Loads::default(),
+        params.friction,
+        VwOptions { coupling: params.coupling, ..Default::default() },
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// Model angles (°) per row and joint, with the solver's non-convergence as an error.
+pub fn predict(table: &MultiJointTable, params: &ChainParams) -> Result<Vec<Vec<f64>>, String> {
+    let model = model_for(table, params)?;
+    let tensions: Vec<f64> = table.rows.iter().map(|r| r.tension_n).collect();
+    VwSolver::default()
+        .sweep(&model, &tensions)
+        .into_iter()
+        .zip(&tensions)
+        .map(|(s, t)| {
+            if s.report.converged {
+                Ok(s.theta_rad.iter().map(|v| v.to_degrees()).collect())
+            } else {
+                Err(format!("{} at {t} N: {}", table.name, s.report.termination))
+            }
+        })
+        .collect()
+}
+
+/// How one table compares with the model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TableComparison {
+    pub table: String,
+    pub joints: usize,
+    pub length_mm: f64,
+    /// RMS over rows and joints of (model − measured mean) (°).
+    pub rms_deg: f64,
+    pub per_joint_rms_deg: Vec<f64>,
+    pub per_joint_bias_deg: Vec<f64>,
+    /// Mean over tensions of θ₁/θₙ, measured and model.
+    pub measured_base_to_tip: f64,
+    pub model_base_to_tip: f64,
+    /// RMS of each case's deviation from the case mean (°): the measurement scatter.
+    pub case_scatter_rms_deg: f64,
+    /// Model angles (°) per row and joint.
+    pub model_deg: Vec<Vec<f64>>,
+}
+
+/// RMS of each case's deviation from the per-row case mean, over rows, cases and joints (°).
+pub fn case_scatter_rms_deg(table: &MultiJointTable) -> f64 {
+    let mut s = 0.0;
+    let mut n = 0usize;
+    for r in &table.rows {
+        let mean = r.mean_deg();
+        for c in &r.cases_deg {
+            for (v, m) in c.iter().zip(&mean) {
+                s += (v - m).powi(2);
+                n += 1;
+            }
+        }
+    }
+    (s / n as f64).sqrt()
+}
+
+/// Compares the model with `params` against the table's case means.
+pub fn compare(table: &MultiJointTable, params: &ChainParams) -> Result<TableComparison, String> {
+    let model_deg = predict(table, params)?;
+    let n = table.joints;
+    let mut sq = vec![0.0; n];
+    let mut bias = vec![0.0; n];
+    let (mut mr, mut pr) = (0.0, 0.0);
+    for (row, pred) in table.rows.iter().zip(&model_deg) {
+        let meas = row.mean_deg();
+        for j in 0..n {
+            let e = pred[j] - meas[j];
+            sq[j] += e * e;
+            bias[j] += e;
+        }
+        mr += meas[0] / meas[n - 1];
+        pr += pred[0] / pred[n - 1];
+    }
+    let rows = table.rows.len() as f64;
+    Ok(TableComparison {
+        table: table.name.clone(),
+        joints: n,
+        length_mm: table.length_mm,
+        rms_deg: (sq.iter().sum::<f64>() / (rows * n as f64)).sqrt(),
+        per_joint_rms_deg: sq.iter().map(|s| (s / rows).sqrt()).collect(),
+        per_joint_bias_deg: bias.iter().map(|b| b / rows).collect(),
+        measured_base_to_tip: mr / rows,
+        model_base_to_tip: pr / rows,
+        case_scatter_rms_deg: case_scatter_rms_deg(table),
+        model_deg,
+    })
+}

@@ -1,0 +1,363 @@
+//! The `validate` run: quasi-static errors on single modules, virtual-work errors on the
+//! multi-joint tables, parameter identification and model comparison; tables, files and plots.
+
+use super::identify::{identify, predictions, standard_variants, Identified};
+use super::multi::{compare, ChainParams, TableComparison};
+use super::single::{tension_errors, LengthErrors};
+use crate::mechanics::{Coupling, Friction};
+use crate::modulus::data::{AveragedPoint, MultiJointTable};
+use crate::modulus::error::Result;
+use crate::modulus::invert::ModuleSpec;
+use crate::modulus::report::{fit_modulus, surface_chart, FitModulusReport, Rendered};
+use crate::modulus::surface::{PolySurface, PUBLISHED_EQ_4_5};
+use crate::modulus::synthetic::angle_for_surface;
+use crate::output::{Cell, Format, Table};
+use crate::plot::{Chart, Series};
+use serde::Serialize;
+
+/// The dissertation's maximum QS-vs-experiment tension errors (Section 4.3): (L, N).
+pub const STATED_QS_MAX_ERROR: [(f64, f64); 3] = [(3.0, 0.10), (6.0, 0.13), (9.0, 0.28)];
+/// Friction coefficients the dissertation assumes in Section 3.4.3's cases.
+pub const ASSUMED_FRICTION: f64 = 0.25;
+/// Modulus the dissertation assumes for its virtual-work studies.
+pub const ASSUMED_MU: f64 = 0.91;
+
+/// One virtual-work evaluation at assumed parameters.
+#[derive(Debug, Clone, Serialize)]
+pub struct AssumedComparison {
+    pub coupling: Coupling,
+    pub friction: bool,
+    pub result: std::result::Result<TableComparison, String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ValidateReport {
+    pub modulus: FitModulusReport,
+    pub qs_fitted: Vec<LengthErrors>,
+    pub qs_published: Vec<LengthErrors>,
+    pub assumed: Vec<(String, Vec<AssumedComparison>)>,
+    pub identified: Vec<Identified>,
+    /// Index into `identified` of the variant with the smallest BIC.
+    pub best: usize,
+    /// Things that did not work and make the run partial (non-convergence).
+    pub failures: Vec<String>,
+    /// Findings about the models or the published numbers (e.g. a surface giving μ ≤ 0).
+    pub notes: Vec<String>,
+    #[serde(skip)]
+    pub tables: Vec<MultiJointTable>,
+    #[serde(skip)]
+    pub points: Vec<AveragedPoint>,
+}
+
+/// Runs every validation step; `bootstrap` resamples for the best variant.
+pub fn validate(
+    points: &[AveragedPoint],
+    exclude_mm: &[f64],
+    tables: &[MultiJointTable],
+    spec: &ModuleSpec,
+    bootstrap: usize,
+    seed: u64,
+) -> Result<ValidateReport> {
+    let modulus = fit_modulus(points, exclude_mm, None, spec)?;
+    let fitted = |l: f64, th: f64| modulus.fit.predict(l, th);
+    let published = |l: f64, th: f64| PolySurface::EQ_4_5.eval(&PUBLISHED_EQ_4_5, l, th);
+    let (qs_fitted, _) = tension_errors(points, &fitted, spec);
+    let (qs_published, _) = tension_errors(points, &published, spec);
+    let mut failures = Vec::new();
+    let mut notes = Vec::new();
+    for (what, groups) in [("fitted surface", &qs_fitted), ("published Eq 4.5", &qs_published)] {
+        for g in groups.iter() {
+            for f in &g.failures {
+                notes.push(format!("quasi-static with the {what} at L = {} mm cannot be evaluated: {f}", g.length_mm));
+            }
+        }
+    }
+    let mut assumed = Vec::new();
+    for t in tables {
+        let mut v = Vec::new();
+        for coupling in [Coupling::Printed, Coupling::Uncoupled] {
+            for friction in [false, true] {
+                let params = ChainParams {
+                    mu_per_joint: vec![ASSUMED_MU; t.joints],
+                    friction: if friction {
+                        Friction { mu_f: ASSUMED_FRICTION, mu_r: ASSUMED_FRICTION, ..Friction::default() }
+                    } else {
+                        Friction::none()
+                    },
+                    coupling,
+                };
+                let result = compare(t, &params);
+                if let Err(e) = &result {
+                    failures.push(e.clone());
+                }
+                v.push(AssumedComparison { coupling, friction, result });
+            }
+        }
+        assumed.push((t.name.clone(), v));
+    }
+    let mut identified: Vec<Identified> = standard_variants().iter().map(|v| identify(tables, v, 0, seed)).collect();
+    for id in &identified {
+        if !id.converged {
+            failures.push(format!("identification of '{}' did not converge: {}", id.variant.name, id.termination));
+        }
+    }
+    let best = identified
+        .iter()
+        .enumerate()
+        .filter(|(_, i)| i.converged && i.bic.is_finite())
+        .min_by(|a, b| a.1.bic.total_cmp(&b.1.bic))
+        .map(|(k, _)| k)
+        .unwrap_or(0);
+    if bootstrap > 0 {
+        let v = identified[best].variant.clone();
+        identified[best] = identify(tables, &v, bootstrap, seed);
+        if identified[best].bootstrap_failures > 0 {
+            failures.push(format!(
+                "{} of {bootstrap} bootstrap fits of '{}' did not converge",
+                identified[best].bootstrap_failures, v.name
+            ));
+        }
+    }
+    Ok(ValidateReport {
+        modulus,
+        qs_fitted,
+        qs_published,
+        assumed,
+        identified,
+        best,
+        failures,
+        notes,
+        tables: tables.to_vec(),
+        points: points.to_vec(),
+    })
+}
+
+fn qs_table(r: &ValidateReport) -> Table {
+    let mut t = Table::new(
+        "Quasi-static model vs single modules: tension error (N)",
+        &["length_mm", "points", "max_fitted_mu", "rms_fitted_mu", "max_published_eq_4_5", "rms_published_eq_4_5", "dissertation_max", "in_fit"],
+    );
+    for (f, p) in r.qs_fitted.iter().zip(&r.qs_published) {
+        let stated = STATED_QS_MAX_ERROR.iter().find(|s| (s.0 - f.length_mm).abs() < 1e-9);
+        let excluded = r.modulus.excluded_lengths_mm.iter().any(|e| (e - f.length_mm).abs() < 1e-9);
+        t.push(vec![
+            Cell::num(f.length_mm, 1),
+            f.points.to_string().into(),
+            Cell::num(f.max_abs_error_n, 4),
+            Cell::num(f.rms_error_n, 4),
+            Cell::num(p.max_abs_error_n, 4),
+            Cell::num(p.rms_error_n, 4),
+            stated.map(|s| Cell::num(s.1, 2)).unwrap_or_else(|| "".into()),
+            (if excluded { "excluded" } else { "yes" }).into(),
+        ]);
+    }
+    t
+}
+
+fn fmt_list(v: &[f64], d: usize) -> String {
+    v.iter().map(|x| format!("{x:.d$}")).collect::<Vec<_>>().join(" / ")
+}
+
+fn assumed_table(r: &ValidateReport) -> Table {
+    let mut t = Table::new(
+        format!("Virtual-work model at the assumed μ = {ASSUMED_MU} vs the multi-joint tables (angle errors, °)"),
+        &["table", "coupling", "friction", "rms_deg", "per_joint_rms_deg", "per_joint_bias_deg", "base_to_tip_measured", "base_to_tip_model", "case_scatter_rms_deg"],
+    );
+    for (name, v) in &r.assumed {
+        for a in v {
+            let fr = if a.friction { format!("μ_f = μ_R = {ASSUMED_FRICTION}") } else { "none".into() };
+            match &a.result {
+                Ok(c) => t.push(vec![
+                    name.clone().into(),
+                    a.coupling.name().into(),
+                    fr.into(),
+                    Cell::num(c.rms_deg, 2),
+                    fmt_list(&c.per_joint_rms_deg, 2).into(),
+                    fmt_list(&c.per_joint_bias_deg, 2).into(),
+                    Cell::num(c.measured_base_to_tip, 2),
+                    Cell::num(c.model_base_to_tip, 2),
+                    Cell::num(c.case_scatter_rms_deg, 2),
+                ]),
+                Err(e) => t.push(vec![name.clone().into(), a.coupling.name().into(), fr.into(), e.clone().into(), "".into(), "".into(), "".into(), "".into(), "".into()]),
+            }
+        }
+    }
+    t
+}
+
+fn comparison_table(r: &ValidateReport) -> Table {
+    let best_aic = r.identified.iter().filter(|i| i.converged).map(|i| i.aic).fold(f64::INFINITY, f64::min);
+    let best_bic = r.identified.iter().filter(|i| i.converged).map(|i| i.bic).fold(f64::INFINITY, f64::min);
+    let mut t = Table::new(
+        "Model comparison on Tables 4.3–4.5 (case means; angles °)",
+        &["variant", "parameters", "rms_deg", "max_abs_deg", "per_table_rms_deg", "aic", "delta_aic", "bic", "delta_bic", "converged"],
+    );
+    for id in &r.identified {
+        t.push(vec![
+            id.variant.name.clone().into(),
+            id.parameters.to_string().into(),
+            Cell::num(id.rms_deg, 2),
+            Cell::num(id.max_abs_deg, 2),
+            id.per_table_rms_deg.iter().map(|(_, v)| format!("{v:.2}")).collect::<Vec<_>>().join(" / ").into(),
+            Cell::num(id.aic, 1),
+            Cell::num(id.aic - best_aic, 1),
+            Cell::num(id.bic, 1),
+            Cell::num(id.bic - best_bic, 1),
+            id.converged.to_string().into(),
+        ]);
+    }
+    t
+}
+
+fn estimates_table(r: &ValidateReport) -> Table {
+    let mut t = Table::new(
+        "Identified parameters (95 % intervals: Jacobian; bootstrap over cases for the best variant)",
+        &["variant", "parameter", "value", "unit", "std_error", "ci_low", "ci_high", "bootstrap_low", "bootstrap_high"],
+    );
+    for id in &r.identified {
+        for e in &id.estimates {
+            let opt = |v: Option<f64>| v.map(|x| Cell::num(x, 4)).unwrap_or_else(|| "".into());
+            t.push(vec![
+                id.variant.name.clone().into(),
+                e.name.clone().into(),
+                Cell::num(e.value, 4),
+                e.unit.clone().into(),
+                Cell::num(e.std_error, 4),
+                Cell::num(e.ci_low, 4),
+                Cell::num(e.ci_high, 4),
+                opt(e.boot_low),
+                opt(e.boot_high),
+            ]);
+        }
+    }
+    t
+}
+
+/// Fig 4.5-like: bend angle vs tension per joint length, measured (case range as bars) and the
+/// quasi-static model with the fitted μ(L, θ).
+fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
+    let mut c = Chart::new("Single modules: measured and quasi-static (fitted μ(L, θ))", "tendon tension (N)", "bend angle (°)");
+    let mut lengths: Vec<f64> = r.points.iter().map(|p| p.length_mm).collect();
+    lengths.sort_by(f64::total_cmp);
+    lengths.dedup();
+    for (i, &l) in lengths.iter().enumerate() {
+        let g: Vec<&AveragedPoint> = r.points.iter().filter(|p| p.length_mm == l).collect();
+        let pts = g.iter().map(|p| (p.tension_n, p.bend_deg)).collect();
+        let bars = g
+            .iter()
+            .map(|p| {
+                let lo = p.cases_deg.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = p.cases_deg.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                (lo, hi)
+            })
+            .collect();
+        c = c.with(Series::error_bars(format!("measured {l} mm"), pts, bars, i));
+        let tmin = g.iter().map(|p| p.tension_n).fold(f64::INFINITY, f64::min);
+        let tmax = g.iter().map(|p| p.tension_n).fold(f64::NEG_INFINITY, f64::max);
+        let mu = |ll: f64, th: f64| r.modulus.fit.predict(ll, th).max(1e-6);
+        let curve: Vec<(f64, f64)> = (0..=30)
+            .map(|k| tmin + (tmax - tmin) * k as f64 / 30.0)
+            .filter_map(|t| angle_for_surface(spec, l, t, &mu).ok().map(|th| (t, th.to_degrees())))
+            .collect();
+        c = c.with(Series::line(format!("quasi-static {l} mm"), curve, i));
+    }
+    c
+}
+
+/// Fig 4.7-like: per table, measured joint angles (case range as bars) with the printed model at
+/// μ = 0.91 (dashed) and the best identified variant (solid).
+fn multi_chart(r: &ValidateReport, t: usize) -> Chart {
+    let table = &r.tables[t];
+    let best = &r.identified[r.best];
+    let mut c = Chart::new(
+        format!("{}: {} × {} mm joints", table.name, table.joints, table.length_mm),
+        "tendon tension (N)",
+        "bend angle (°)",
+    );
+    let stated = r.assumed[t].1.iter().find(|a| a.coupling == Coupling::Printed && !a.friction);
+    let best_pred = predictions(best, &r.tables).into_iter().nth(t).and_then(|p| p.ok());
+    for j in 0..table.joints {
+        let pts = table.rows.iter().map(|row| (row.tension_n, row.mean_deg()[j])).collect();
+        let bars = table
+            .rows
+            .iter()
+            .map(|row| {
+                let v: Vec<f64> = row.cases_deg.iter().map(|c| c[j]).collect();
+                (v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+            })
+            .collect();
+        c = c.with(Series::error_bars(format!("joint {} measured", j + 1), pts, bars, j));
+        if let Some(Ok(s)) = stated.map(|a| &a.result) {
+            let line = table.rows.iter().zip(&s.model_deg).map(|(row, m)| (row.tension_n, m[j])).collect();
+            c = c.with(Series::dashed(format!("joint {} printed, μ 0.91", j + 1), line, j));
+        }
+        if let Some(p) = &best_pred {
+            let line = table.rows.iter().zip(p).map(|(row, m)| (row.tension_n, m[j])).collect();
+            c = c.with(Series::line(format!("joint {} {}", j + 1, best.variant.name), line, j));
+        }
+    }
+    c
+}
+
+/// Renders the report.
+pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
+    let spec = ModuleSpec::default();
+    let tables = [qs_table(r), assumed_table(r), comparison_table(r), estimates_table(r)];
+    let best = &r.identified[r.best];
+    let scatter: Vec<f64> = r.assumed.iter().filter_map(|(_, v)| v.first().and_then(|a| a.result.as_ref().ok()).map(|c| c.case_scatter_rms_deg)).collect();
+    let mut terminal = format!("validate: single modules from {source}; multi-joint tables: {}\n\n", r.tables.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", "));
+    for t in &tables {
+        terminal.push_str(&t.render(format));
+        terminal.push('\n');
+    }
+    let verdict = format!(
+        "Best-supported variant (smallest BIC): '{}' with {} parameters, rms {:.2}° (per table {}). \
+         Case-to-case measurement scatter is {} ° rms, so a model explaining the data to the \
+         measurement scatter would reach about that.\n",
+        best.variant.name,
+        best.parameters,
+        best.rms_deg,
+        best.per_table_rms_deg.iter().map(|(n, v)| format!("{n} {v:.2}°")).collect::<Vec<_>>().join(", "),
+        fmt_list(&scatter, 2)
+    );
+    terminal.push_str(&verdict);
+    for n in &r.notes {
+        terminal.push_str(&format!("note: {n}\n"));
+    }
+    for f in &r.failures {
+        terminal.push_str(&format!("failure: {f}\n"));
+    }
+    let mut md = format!("# validate\n\nSingle modules: {source}\n\n");
+    for t in &tables {
+        md.push_str(&t.render(Format::Markdown));
+        md.push('\n');
+    }
+    md.push_str(&verdict);
+    for n in &r.notes {
+        md.push_str(&format!("\n- note: {n}"));
+    }
+    for f in &r.failures {
+        md.push_str(&format!("\n- failure: {f}"));
+    }
+    md.push('\n');
+    let mut files = vec![
+        ("qs-validation.csv".to_string(), tables[0].render(Format::Csv).into_bytes()),
+        ("vw-assumed.csv".to_string(), tables[1].render(Format::Csv).into_bytes()),
+        ("model-comparison.csv".to_string(), tables[2].render(Format::Csv).into_bytes()),
+        ("identified-parameters.csv".to_string(), tables[3].render(Format::Csv).into_bytes()),
+        ("validate.md".to_string(), md.into_bytes()),
+        ("validate.json".to_string(), serde_json::to_vec_pretty(r).unwrap_or_default()),
+    ];
+    let mut charts = vec![("fig-4.5-single-modules".to_string(), single_chart(r, &spec)), ("mu-surface".to_string(), surface_chart(&r.modulus))];
+    for t in 0..r.tables.len() {
+        let stem = format!("fig-4.7-{}", r.tables[t].name.to_lowercase().replace(' ', "-"));
+        charts.push((stem, multi_chart(r, t)));
+    }
+    for (stem, chart) in charts {
+        if let (Ok(svg), Ok(png)) = (chart.to_svg(), chart.to_png()) {
+            files.push((format!("{stem}.svg"), svg.into_bytes()));
+            files.push((format!("{stem}.png"), png));
+        }
+    }
+    Rendered { terminal, files }
+}
