@@ -8,6 +8,7 @@
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
 //! - [`numeric`]: quadrature and root finding shared by the models.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
+//! - [`printing`]: the print-process model of the vertebrae (Eqs 2.7–2.11): predict, check, refit.
 //! - [`output`]: tables (terminal, CSV, Markdown) and atomic file writing.
 
 pub mod camera;
@@ -15,4 +16,5 @@ pub mod cv;
 pub mod mechanics;
 pub mod numeric;
 pub mod output;
+pub mod printing;
 pub mod reproduce;
