@@ -2,6 +2,7 @@
 
 mod args;
 mod model;
+mod print_model;
 mod reproduce;
 
 use clap::{Parser, Subcommand};
@@ -31,6 +32,9 @@ pub enum Command {
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
+    /// Print-process model of the vertebrae (Eqs 2.7–2.11): predict, fit, check, simulate.
+    #[command(subcommand, name = "print-model", after_help = EXIT_CODES)]
+    PrintModel(print_model::PrintModelCommand),
 }
 
 /// Outcome of a command that ran to the end.
@@ -71,6 +75,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
     match cli.command {
         Command::Model(m) => model::run(m),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::PrintModel(c) => print_model::run(c),
     }
 }
 
