@@ -12,8 +12,8 @@ use tendon_bench::printing::glm::to_coefficient_set;
 use tendon_bench::printing::model::PUBLISHED_SOURCE;
 use tendon_bench::printing::{
     fit_all, isotropic_deviations, read_measurements, resolve, simulate, table_2_9, CoefficientSet,
-    InconsistencyPolicy, NominalLinks, Override, ReadOptions, ResolvedModel, ResponseFit, ResponseKind,
-    SimulationOptions,
+    InconsistencyPolicy, NominalLinks, Override, ReadOptions, ResolvedModel, ResponseFit,
+    ResponseKind, SimulationOptions,
 };
 
 #[derive(Debug, Subcommand)]
@@ -49,7 +49,11 @@ pub struct ModelSource {
     #[arg(long)]
     coefficients: Option<PathBuf>,
     /// Replace one coefficient, e.g. `2.9:orientation_deg:90=0.1667` (repeatable).
-    #[arg(long = "override", value_name = "EQ:FACTOR:LEVEL=VALUE", allow_hyphen_values = true)]
+    #[arg(
+        long = "override",
+        value_name = "EQ:FACTOR:LEVEL=VALUE",
+        allow_hyphen_values = true
+    )]
     overrides: Vec<String>,
     /// What to do with a factor whose effects do not sum to zero (Eqs 2.9, 2.10 orientation).
     #[arg(long, value_enum, default_value = "omit-factor")]
@@ -61,7 +65,8 @@ impl ModelSource {
         let mut set = match &self.coefficients {
             None => CoefficientSet::published(),
             Some(p) => {
-                let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("cannot read {}", p.display()))?;
                 CoefficientSet::parse(&p.display().to_string(), &text)?
             }
         };
@@ -243,7 +248,10 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
             .map(|f| format!("--{} ({})", f.name.replace('_', "-"), f.level_list()))
             .collect();
         if !missing.is_empty() {
-            bail!("missing factor level(s): {}; give every factor or pass --all", missing.join(", "));
+            bail!(
+                "missing factor level(s): {}; give every factor or pass --all",
+                missing.join(", ")
+            );
         }
     }
     let choices = model.level_choices(&given)?;
@@ -259,13 +267,18 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
     };
     let dia_eq = set.equation_index("diameter_mm");
     if a.deviations && dia_eq.is_none() {
-        bail!("--deviations needs an equation for diameter_mm (Eq 2.7) in {}", set.source);
+        bail!(
+            "--deviations needs an equation for diameter_mm (Eq 2.7) in {}",
+            set.source
+        );
     }
 
     // Values per setting and equation.
     let mut values = Vec::with_capacity(settings.len());
     for s in &settings {
-        let v: Vec<f64> = (0..set.equations.len()).map(|e| model.predict(e, s)).collect::<Result<_, _>>()?;
+        let v: Vec<f64> = (0..set.equations.len())
+            .map(|e| model.predict(e, s))
+            .collect::<Result<_, _>>()?;
         values.push(v);
     }
     let kind = response_kind(&set.equations[rank_eq].response);
@@ -279,7 +292,8 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
     order.sort_by(|&i, &j| score(&values[j]).total_cmp(&score(&values[i])));
     let mut ranks = vec![0usize; settings.len()];
     for (pos, &i) in order.iter().enumerate() {
-        ranks[i] = if pos > 0 && (score(&values[order[pos - 1]]) - score(&values[i])).abs() <= 1e-12 {
+        ranks[i] = if pos > 0 && (score(&values[order[pos - 1]]) - score(&values[i])).abs() <= 1e-12
+        {
             ranks[order[pos - 1]]
         } else {
             pos + 1
@@ -307,12 +321,18 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
         header.push("notes".into());
     }
     let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
-    let title = format!("Print-process model ({}); ranked by {}", set.source, set.equations[rank_eq].response);
+    let title = format!(
+        "Print-process model ({}); ranked by {}",
+        set.source, set.equations[rank_eq].response
+    );
     let mut table = Table::new(title, &hdr);
     for &i in &order {
         let s = &settings[i];
         let mut row: Vec<Cell> =
-            s.0.iter().zip(&set.factors).map(|(&l, f)| Cell::text(f.levels[l].key.clone())).collect();
+            s.0.iter()
+                .zip(&set.factors)
+                .map(|(&l, f)| Cell::text(f.levels[l].key.clone()))
+                .collect();
         for (e, eq) in set.equations.iter().enumerate() {
             row.push(Cell::num(values[i][e], 4));
             if response_kind(&eq.response) == ResponseKind::DimensionMm {
@@ -346,7 +366,10 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
     };
     let ds = read_measurements(&a.measurements, &opts)?;
     if !ds.ignored_columns.is_empty() {
-        eprintln!("note: ignored columns (neither factor nor response): {}", ds.ignored_columns.join(", "));
+        eprintln!(
+            "note: ignored columns (neither factor nor response): {}",
+            ds.ignored_columns.join(", ")
+        );
     }
     let results = fit_all(&ds);
     let mut fits: Vec<ResponseFit> = Vec::new();
@@ -358,7 +381,11 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
         }
     }
     if fits.is_empty() {
-        let first = failures.into_iter().next().map(|e| e.to_string()).unwrap_or_default();
+        let first = failures
+            .into_iter()
+            .next()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
         bail!("{first}");
     }
     for e in &failures {
@@ -367,12 +394,33 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
     let names: Vec<String> = ds.factors.iter().map(|f| f.name.clone()).collect();
     let d = a.decimals;
 
-    let mut anova = Table::new("Analysis of Variance", &["response", "source", "df", "seq_ss", "adj_ss", "adj_ms", "f_value", "p_value"]);
+    let mut anova = Table::new(
+        "Analysis of Variance",
+        &[
+            "response", "source", "df", "seq_ss", "adj_ss", "adj_ms", "f_value", "p_value",
+        ],
+    );
     let mut summary = Table::new(
         "Model Summary",
-        &["response", "n", "n_missing", "parameters", "s", "r_squared", "r_squared_adj", "balanced", "empty_cells", "parts_per_cell"],
+        &[
+            "response",
+            "n",
+            "n_missing",
+            "parameters",
+            "s",
+            "r_squared",
+            "r_squared_adj",
+            "balanced",
+            "empty_cells",
+            "parts_per_cell",
+        ],
     );
-    let mut coefs = Table::new("Coefficients", &["response", "factor", "level", "coef", "se_coef", "t_value", "p_value", "derived"]);
+    let mut coefs = Table::new(
+        "Coefficients",
+        &[
+            "response", "factor", "level", "coef", "se_coef", "t_value", "p_value", "derived",
+        ],
+    );
     let mut equations = String::new();
     for f in &fits {
         for r in f.anova.iter().chain(std::iter::once(&f.model)) {
@@ -410,7 +458,10 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
         let ppc = if f.design.min_parts_per_cell == f.design.max_parts_per_cell {
             f.design.min_parts_per_cell.to_string()
         } else {
-            format!("{}–{}", f.design.min_parts_per_cell, f.design.max_parts_per_cell)
+            format!(
+                "{}–{}",
+                f.design.min_parts_per_cell, f.design.max_parts_per_cell
+            )
         };
         summary.push(vec![
             f.response.clone().into(),
@@ -439,18 +490,28 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
         equations.push_str(&f.equation_text(&names, d));
         equations.push('\n');
         for (fac, lev) in &f.design.absent_levels {
-            eprintln!("note: {}: no parts at {fac} = {lev}; that level has no coefficient", f.response);
+            eprintln!(
+                "note: {}: no parts at {fac} = {lev}; that level has no coefficient",
+                f.response
+            );
         }
     }
     match a.format {
         Format::Csv => out(&anova.render(Format::Csv))?,
         fmt => {
-            let mut text = format!("{}: {} parts; factors {}\n\n", ds.path, ds.rows.len(), names.join(", "));
+            let mut text = format!(
+                "{}: {} parts; factors {}\n\n",
+                ds.path,
+                ds.rows.len(),
+                names.join(", ")
+            );
             for t in [&anova, &summary, &coefs] {
                 text.push_str(&t.render(fmt));
                 text.push('\n');
             }
-            text.push_str(&format!("Regression Equations (sum-to-zero effect coding)\n{equations}"));
+            text.push_str(&format!(
+                "Regression Equations (sum-to-zero effect coding)\n{equations}"
+            ));
             out(&text)?;
         }
     }
@@ -469,7 +530,11 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
         }
         eprintln!("wrote anova.csv, summary.csv, coefficients.csv, equations.txt, model.csv, fit.json to {}", dir.display());
     }
-    Ok(if failures.is_empty() { ExitStatus::Success } else { ExitStatus::Partial })
+    Ok(if failures.is_empty() {
+        ExitStatus::Success
+    } else {
+        ExitStatus::Partial
+    })
 }
 
 fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
@@ -482,8 +547,17 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
         rep.level_sums.clear();
     }
     let mut findings = Table::new(
-        format!("Consistency of {}", if bundled { PUBLISHED_SOURCE.to_string() } else { set.source.clone() }),
-        &["check", "equation", "response", "factor", "status", "detail"],
+        format!(
+            "Consistency of {}",
+            if bundled {
+                PUBLISHED_SOURCE.to_string()
+            } else {
+                set.source.clone()
+            }
+        ),
+        &[
+            "check", "equation", "response", "factor", "status", "detail",
+        ],
     );
     let n_effects = set.equations.len() * set.factors.len();
     findings.push(vec![
@@ -491,7 +565,11 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
         "all".into(),
         "all".into(),
         "all".into(),
-        Cell::text(if rep.violations.is_empty() { "ok" } else { "FAIL" }),
+        Cell::text(if rep.violations.is_empty() {
+            "ok"
+        } else {
+            "FAIL"
+        }),
         Cell::text(format!(
             "{} of {n_effects} factor effect sets sum to zero within the 4-decimal rounding",
             n_effects - rep.violations.len()
@@ -504,7 +582,9 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
             v.response.clone().into(),
             v.factor.clone().into(),
             "FAIL".into(),
-            Cell::text(format!("{v}; one sign is wrong (set it with --override EQ:FACTOR:LEVEL=VALUE)")),
+            Cell::text(format!(
+                "{v}; one sign is wrong (set it with --override EQ:FACTOR:LEVEL=VALUE)"
+            )),
         ]);
     }
     for r in &rep.reconstructed {
@@ -522,7 +602,11 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
     }
     let bad_sums: Vec<_> = rep.level_sums.iter().filter(|s| !s.ok()).collect();
     if !rep.level_sums.is_empty() {
-        let worst = rep.level_sums.iter().map(|s| s.off_integer).fold(0.0, f64::max);
+        let worst = rep
+            .level_sums
+            .iter()
+            .map(|s| s.off_integer)
+            .fold(0.0, f64::max);
         findings.push(vec![
             "whole_level_sums".into(),
             "2.8–2.11".into(),
@@ -548,7 +632,9 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
         );
         for a in &rep.implied {
             for r in &a.rows {
-                let ok = r.p_published.is_none_or(|p| (r.p_implied - p).abs() <= P_VALUE_TOLERANCE);
+                let ok = r
+                    .p_published
+                    .map_or(true, |p| (r.p_implied - p).abs() <= P_VALUE_TOLERANCE);
                 t.push(vec![
                     a.equation.clone().into(),
                     a.response.clone().into(),
@@ -557,14 +643,24 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
                     Cell::num(r.ss, 4),
                     Cell::num(r.f, 3),
                     Cell::num(r.p_implied, 4),
-                    r.p_published.map(|p| Cell::num(p, 3)).unwrap_or_else(|| "".into()),
+                    r.p_published
+                        .map(|p| Cell::num(p, 3))
+                        .unwrap_or_else(|| "".into()),
                     Cell::text(if ok { "ok" } else { "FAIL" }),
-                    Cell::text(if r.repaired { "effects taken as ±|α|" } else { "" }),
+                    Cell::text(if r.repaired {
+                        "effects taken as ±|α|"
+                    } else {
+                        ""
+                    }),
                 ]);
             }
         }
         out(&format!("\n{}", t.render(a.format)))?;
-        let sig: Vec<String> = rep.implied.iter().map(|a| format!("{} {:.4}", a.response, a.sigma)).collect();
+        let sig: Vec<String> = rep
+            .implied
+            .iter()
+            .map(|a| format!("{} {:.4}", a.response, a.sigma))
+            .collect();
         eprintln!("residual σ implied by Table 2.9: {}", sig.join(", "));
     }
     let n = rep.failures();

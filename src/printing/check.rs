@@ -27,7 +27,8 @@ pub const COEFFICIENT_ROUNDING: f64 = 0.5e-4;
 /// Parts in the dissertation's experiment: 3 printers × 2 resins × 36 parts per batch (§2.7.1).
 pub const DISSERTATION_PARTS: usize = 216;
 /// Accepted |p_implied − p_Table 2.9|: 0.0005 for the table's 3-decimal printing plus up to
-/// 0.0015 from the coefficients' and R²'s rounding (largest observed: 0.0008).
+/// 0.0015 from the coefficients' and R²'s rounding. Largest observed: 0.0013, Eq 2.7's resin
+/// (p 0.7867 vs 0.788), whose effect 0.0041 carries ±1.2 % rounding, ±2.4 % in F.
 pub const P_VALUE_TOLERANCE: f64 = 0.002;
 
 /// Table 2.9 (p-values and R² of the published model), bundled.
@@ -50,7 +51,11 @@ pub struct SumToZero {
 
 impl fmt::Display for SumToZero {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let eff: Vec<String> = self.effects.iter().map(|(l, v)| format!("{l} → {v:+.4}")).collect();
+        let eff: Vec<String> = self
+            .effects
+            .iter()
+            .map(|(l, v)| format!("{l} → {v:+.4}"))
+            .collect();
         write!(
             f,
             "Eq {} ({}): {} effects {} sum to {:+.4}, not 0 (±{:.5} allowed for rounding)",
@@ -143,9 +148,15 @@ pub fn parse_table_2_9(source_name: &str, text: &str) -> Result<PublishedAnova> 
         line,
         message,
     };
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
-    let header: Vec<String> =
-        rdr.headers().map_err(|e| err(1, e.to_string()))?.iter().map(String::from).collect();
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| err(1, e.to_string()))?
+        .iter()
+        .map(String::from)
+        .collect();
     let responses = header[1..].to_vec();
     let mut p_values = Vec::new();
     let mut r_squared = None;
@@ -155,10 +166,16 @@ pub fn parse_table_2_9(source_name: &str, text: &str) -> Result<PublishedAnova> 
         let vals: Vec<f64> = rec
             .iter()
             .skip(1)
-            .map(|v| v.parse::<f64>().map_err(|_| err(line, format!("'{v}' is not a number"))))
+            .map(|v| {
+                v.parse::<f64>()
+                    .map_err(|_| err(line, format!("'{v}' is not a number")))
+            })
             .collect::<Result<_>>()?;
         if vals.len() != responses.len() {
-            return Err(err(line, format!("{} values for {} responses", vals.len(), responses.len())));
+            return Err(err(
+                line,
+                format!("{} values for {} responses", vals.len(), responses.len()),
+            ));
         }
         match &rec[0] {
             "r_squared" => r_squared = Some(vals),
@@ -166,7 +183,11 @@ pub fn parse_table_2_9(source_name: &str, text: &str) -> Result<PublishedAnova> 
         }
     }
     let r_squared = r_squared.ok_or_else(|| err(1, "no r_squared row".into()))?;
-    Ok(PublishedAnova { responses, p_values, r_squared })
+    Ok(PublishedAnova {
+        responses,
+        p_values,
+        r_squared,
+    })
 }
 
 /// One factor's line of the ANOVA implied by the coefficients.
@@ -207,7 +228,11 @@ impl ImpliedAnova {
 
 /// Effects of factor `f` of equation `e` made to sum to zero for the SS computation.
 fn centred_effects(set: &CoefficientSet, e: usize, f: usize) -> (Vec<f64>, bool) {
-    let a: Vec<f64> = set.equations[e].effects[f].iter().flatten().map(|c| c.value).collect();
+    let a: Vec<f64> = set.equations[e].effects[f]
+        .iter()
+        .flatten()
+        .map(|c| c.value)
+        .collect();
     let k = a.len() as f64;
     let sum: f64 = a.iter().sum();
     if sum.abs() <= k * COEFFICIENT_ROUNDING + 1e-12 {
@@ -222,18 +247,36 @@ fn centred_effects(set: &CoefficientSet, e: usize, f: usize) -> (Vec<f64>, bool)
 
 /// The ANOVA that `set`'s coefficients imply in a balanced design of `n_total` parts, with R²
 /// from `table`; for every equation whose response `table` lists.
-pub fn implied_anova(set: &CoefficientSet, table: &PublishedAnova, n_total: usize) -> Vec<ImpliedAnova> {
+pub fn implied_anova(
+    set: &CoefficientSet,
+    table: &PublishedAnova,
+    n_total: usize,
+) -> Vec<ImpliedAnova> {
     let mut out = Vec::new();
     for (ei, e) in set.equations.iter().enumerate() {
-        let Some(ri) = table.responses.iter().position(|r| *r == e.response) else { continue };
+        let Some(ri) = table.responses.iter().position(|r| *r == e.response) else {
+            continue;
+        };
         let r2 = table.r_squared[ri];
         let mut rows = Vec::new();
         for (fi, spec) in set.factors.iter().enumerate() {
             let (a, repaired) = centred_effects(set, ei, fi);
             let k = a.len();
             let ss = n_total as f64 / k as f64 * a.iter().map(|x| x * x).sum::<f64>();
-            let p_published = table.p_values.iter().find(|(f, _)| *f == spec.name).map(|(_, p)| p[ri]);
-            rows.push(ImpliedRow { factor: spec.name.clone(), df: k - 1, ss, f: f64::NAN, p_implied: f64::NAN, p_published, repaired });
+            let p_published = table
+                .p_values
+                .iter()
+                .find(|(f, _)| *f == spec.name)
+                .map(|(_, p)| p[ri]);
+            rows.push(ImpliedRow {
+                factor: spec.name.clone(),
+                df: k - 1,
+                ss,
+                f: f64::NAN,
+                p_implied: f64::NAN,
+                p_published,
+                repaired,
+            });
         }
         let ss_model: f64 = rows.iter().map(|r| r.ss).sum();
         let df_model: usize = rows.iter().map(|r| r.df).sum();
@@ -242,7 +285,9 @@ pub fn implied_anova(set: &CoefficientSet, table: &PublishedAnova, n_total: usiz
         let mse = ss_error / df_error as f64;
         for r in &mut rows {
             r.f = r.ss / r.df as f64 / mse;
-            r.p_implied = FisherSnedecor::new(r.df as f64, df_error as f64).map(|d| d.sf(r.f)).unwrap_or(f64::NAN);
+            r.p_implied = FisherSnedecor::new(r.df as f64, df_error as f64)
+                .map(|d| d.sf(r.f))
+                .unwrap_or(f64::NAN);
         }
         out.push(ImpliedAnova {
             equation: e.equation.clone(),
@@ -280,7 +325,11 @@ impl LevelSum {
 /// Implied score sums of the score equations (check 4 in the module docs).
 pub fn level_sums(set: &CoefficientSet, n_total: usize) -> Vec<LevelSum> {
     let mut out = Vec::new();
-    for e in set.equations.iter().filter(|e| response_kind(&e.response) == ResponseKind::Score) {
+    for e in set
+        .equations
+        .iter()
+        .filter(|e| response_kind(&e.response) == ResponseKind::Score)
+    {
         let mut push = |factor: &str, level: &str, parts: f64, mean: f64, tolerance: f64| {
             let sum = parts * mean;
             out.push(LevelSum {
@@ -300,7 +349,13 @@ pub fn level_sums(set: &CoefficientSet, n_total: usize) -> Vec<LevelSum> {
             let k = spec.levels.len() as f64;
             for (l, c) in e.effects[fi].iter().enumerate() {
                 if let Some(c) = c {
-                    push(&spec.name, &spec.levels[l].key, n / k, e.intercept + c.value, n / k * 2.0 * COEFFICIENT_ROUNDING);
+                    push(
+                        &spec.name,
+                        &spec.levels[l].key,
+                        n / k,
+                        e.intercept + c.value,
+                        n / k * 2.0 * COEFFICIENT_ROUNDING,
+                    );
                 }
             }
         }
@@ -332,7 +387,15 @@ impl CheckReport {
     /// Number of failed checks (sum-to-zero violations, p-values off Table 2.9, fractional sums).
     pub fn failures(&self) -> usize {
         self.violations.len()
-            + self.implied.iter().flat_map(|a| &a.rows).filter(|r| r.p_published.is_some_and(|p| (r.p_implied - p).abs() > P_VALUE_TOLERANCE)).count()
+            + self
+                .implied
+                .iter()
+                .flat_map(|a| &a.rows)
+                .filter(|r| {
+                    r.p_published
+                        .is_some_and(|p| (r.p_implied - p).abs() > P_VALUE_TOLERANCE)
+                })
+                .count()
             + self.level_sums.iter().filter(|s| !s.ok()).count()
     }
 }
@@ -340,7 +403,8 @@ impl CheckReport {
 /// The bundled Table 2.9.
 pub fn table_2_9() -> PublishedAnova {
     // Checked by the tests; a parse failure is a build defect.
-    parse_table_2_9("datasets/print-model/table_2_9.csv", TABLE_2_9_CSV).expect("bundled Table 2.9 parses")
+    parse_table_2_9("datasets/print-model/table_2_9.csv", TABLE_2_9_CSV)
+        .expect("bundled Table 2.9 parses")
 }
 
 #[cfg(test)]
@@ -350,20 +414,36 @@ mod tests {
     #[test]
     fn finds_the_same_sign_orientation_effects_of_eqs_2_9_and_2_10() {
         let v = sum_to_zero_violations(&CoefficientSet::published());
-        let found: Vec<(&str, &str, f64)> = v.iter().map(|v| (v.equation.as_str(), v.factor.as_str(), v.sum)).collect();
+        let found: Vec<(&str, &str, f64)> = v
+            .iter()
+            .map(|v| (v.equation.as_str(), v.factor.as_str(), v.sum))
+            .collect();
         assert_eq!(found.len(), 2, "{found:?}");
         assert_eq!((found[0].0, found[0].1), ("2.9", "orientation_deg"));
         assert!((found[0].2 - -0.3334).abs() < 1e-12);
         assert_eq!((found[1].0, found[1].1), ("2.10", "orientation_deg"));
         assert!((found[1].2 - -0.0648).abs() < 1e-12);
-        assert!(v[0].to_string().contains("45 → -0.1667, 90 → -0.1667"), "{}", v[0]);
+        assert!(
+            v[0].to_string().contains("45 → -0.1667, 90 → -0.1667"),
+            "{}",
+            v[0]
+        );
     }
 
     #[test]
     fn reconstructed_signs_are_eq_2_8s_two() {
         let r = reconstructed_signs(&CoefficientSet::published());
-        let got: Vec<(&str, &str, &str)> = r.iter().map(|r| (r.equation.as_str(), r.factor.as_str(), r.level.as_str())).collect();
-        assert_eq!(got, [("2.8", "layer_height_mm", "0.025"), ("2.8", "channel_dia_mm", "0.6")]);
+        let got: Vec<(&str, &str, &str)> = r
+            .iter()
+            .map(|r| (r.equation.as_str(), r.factor.as_str(), r.level.as_str()))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("2.8", "layer_height_mm", "0.025"),
+                ("2.8", "channel_dia_mm", "0.6")
+            ]
+        );
     }
 
     /// Table 2.9's p-values follow from the coefficients, its R² and N = 216 (tolerance
@@ -374,11 +454,24 @@ mod tests {
         assert_eq!(rep.implied.len(), 5);
         for a in &rep.implied {
             assert_eq!(a.df_error, 208);
-            assert!(a.max_p_difference() <= P_VALUE_TOLERANCE, "Eq {}: {:?}", a.equation, a.rows);
+            assert!(
+                a.max_p_difference() <= P_VALUE_TOLERANCE,
+                "Eq {}: {:?}",
+                a.equation,
+                a.rows
+            );
         }
         // Diameter: σ = 0.2224 mm implied (hand computation: SS_model 1.4116, R² 0.1207).
-        assert!((rep.implied[0].sigma - 0.2224).abs() < 5e-4, "{}", rep.implied[0].sigma);
+        assert!(
+            (rep.implied[0].sigma - 0.2224).abs() < 5e-4,
+            "{}",
+            rep.implied[0].sigma
+        );
         assert!(rep.level_sums.iter().all(LevelSum::ok));
-        assert_eq!(rep.failures(), 2, "only the two sum-to-zero violations fail");
+        assert_eq!(
+            rep.failures(),
+            2,
+            "only the two sum-to-zero violations fail"
+        );
     }
 }

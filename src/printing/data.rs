@@ -55,8 +55,10 @@ const MISSING: [&str; 5] = ["", "na", "nan", "n/a", "-"];
 /// Reads and validates a measurement file.
 pub fn read_measurements(path: &Path, opts: &ReadOptions) -> Result<Dataset> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| PrintingError::Io { path: name.clone(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| PrintingError::Io {
+        path: name.clone(),
+        message: e.to_string(),
+    })?;
     parse_measurements(&name, &text, opts)
 }
 
@@ -67,8 +69,15 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
         line: e.position().map(|p| p.line()).unwrap_or(0),
         message: e.to_string(),
     };
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
-    let header: Vec<String> = rdr.headers().map_err(csv_err)?.iter().map(|h| h.to_string()).collect();
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(csv_err)?
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
     let lower: Vec<String> = header.iter().map(|h| h.to_ascii_lowercase()).collect();
     let found = header.join(", ");
     for (i, h) in lower.iter().enumerate() {
@@ -93,15 +102,22 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
                 name: n.clone(),
                 expected: format!(
                     "{} (or pass --any-levels to fit other factors)",
-                    standard_factors().iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
+                    standard_factors()
+                        .iter()
+                        .map(|f| f.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             });
         }
-        let c = lower.iter().position(|h| h == n).ok_or_else(|| PrintingError::MissingColumn {
-            path: path.into(),
-            column: n.clone(),
-            found: found.clone(),
-        })?;
+        let c = lower
+            .iter()
+            .position(|h| h == n)
+            .ok_or_else(|| PrintingError::MissingColumn {
+                path: path.into(),
+                column: n.clone(),
+                found: found.clone(),
+            })?;
         factor_cols.push(c);
     }
 
@@ -116,15 +132,24 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
     if responses.is_empty() {
         return Err(PrintingError::NoResponses {
             path: path.into(),
-            expected: STANDARD_RESPONSES.iter().map(|r| r.0).collect::<Vec<_>>().join(", "),
+            expected: STANDARD_RESPONSES
+                .iter()
+                .map(|r| r.0)
+                .collect::<Vec<_>>()
+                .join(", "),
             found,
         });
     }
     let mut response_cols = Vec::new();
     for r in &responses {
-        let c = lower.iter().position(|h| *h == r.to_ascii_lowercase()).ok_or_else(|| {
-            PrintingError::MissingResponse { path: path.into(), column: r.clone(), found: found.clone() }
-        })?;
+        let c = lower
+            .iter()
+            .position(|h| *h == r.to_ascii_lowercase())
+            .ok_or_else(|| PrintingError::MissingResponse {
+                path: path.into(),
+                column: r.clone(),
+                found: found.clone(),
+            })?;
         if factor_cols.contains(&c) {
             return Err(PrintingError::InvalidParameter {
                 name: "response".into(),
@@ -139,14 +164,20 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
         .map(|c| header[c].clone())
         .collect();
 
-    let records: Vec<csv::StringRecord> = rdr.records().collect::<std::result::Result<_, _>>().map_err(csv_err)?;
+    let records: Vec<csv::StringRecord> = rdr
+        .records()
+        .collect::<std::result::Result<_, _>>()
+        .map_err(csv_err)?;
 
     let factors: Vec<FactorSpec> = factor_names
         .iter()
         .zip(&factor_cols)
         .map(|(n, &c)| {
             if opts.any_levels {
-                let observed: Vec<String> = records.iter().map(|r| r.get(c).unwrap_or("").to_string()).collect();
+                let observed: Vec<String> = records
+                    .iter()
+                    .map(|r| r.get(c).unwrap_or("").to_string())
+                    .collect();
                 FactorSpec::open(n, &observed)
             } else {
                 standard_factor(n).expect("checked above")
@@ -160,14 +191,20 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
         let mut levels = Vec::with_capacity(factors.len());
         for (spec, &c) in factors.iter().zip(&factor_cols) {
             let v = rec.get(c).unwrap_or("");
-            let l = spec.parse_level(v).ok_or_else(|| PrintingError::UnknownLevel {
-                path: path.into(),
-                line,
-                column: header[c].clone(),
-                column_index: c + 1,
-                value: if v.is_empty() { "(empty cell)".into() } else { v.into() },
-                expected: spec.level_list(),
-            })?;
+            let l = spec
+                .parse_level(v)
+                .ok_or_else(|| PrintingError::UnknownLevel {
+                    path: path.into(),
+                    line,
+                    column: header[c].clone(),
+                    column_index: c + 1,
+                    value: if v.is_empty() {
+                        "(empty cell)".into()
+                    } else {
+                        v.into()
+                    },
+                    expected: spec.level_list(),
+                })?;
             levels.push(l);
         }
         let mut values = Vec::with_capacity(responses.len());
@@ -190,9 +227,19 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
                 }
             }
         }
-        rows.push(Observation { line, levels, values });
+        rows.push(Observation {
+            line,
+            levels,
+            values,
+        });
     }
-    Ok(Dataset { path: path.into(), factors, responses, rows, ignored_columns })
+    Ok(Dataset {
+        path: path.into(),
+        factors,
+        responses,
+        rows,
+        ignored_columns,
+    })
 }
 
 impl Dataset {
@@ -205,7 +252,12 @@ impl Dataset {
         let _ = w.write_record(&head);
         for (i, r) in self.rows.iter().enumerate() {
             let mut rec = vec![(i + 1).to_string()];
-            rec.extend(r.levels.iter().zip(&self.factors).map(|(&l, f)| f.levels[l].key.clone()));
+            rec.extend(
+                r.levels
+                    .iter()
+                    .zip(&self.factors)
+                    .map(|(&l, f)| f.levels[l].key.clone()),
+            );
             rec.extend(r.values.iter().map(|v| match v {
                 Some(x) => format!("{x:.decimals$}"),
                 None => String::new(),
@@ -220,11 +272,13 @@ impl Dataset {
 mod tests {
     use super::*;
 
-    const HEAD: &str = "part,printer,resin,orientation_deg,layer_height_mm,channel_dia_mm,diameter_mm,note\n";
+    const HEAD: &str =
+        "part,printer,resin,orientation_deg,layer_height_mm,channel_dia_mm,diameter_mm,note\n";
 
     #[test]
     fn reads_levels_missing_cells_and_ignores_extra_columns() {
-        let text = format!("{HEAD}1,Anycubic,gray,45°,0.05,0.60,3.01,ok\n2,form3b,clear,90,0.025,0.8,,\n");
+        let text =
+            format!("{HEAD}1,Anycubic,gray,45°,0.05,0.60,3.01,ok\n2,form3b,clear,90,0.025,0.8,,\n");
         let d = parse_measurements("m.csv", &text, &ReadOptions::default()).unwrap();
         assert_eq!(d.responses, ["diameter_mm"]);
         assert_eq!(d.ignored_columns, ["part", "note"]);
@@ -237,10 +291,24 @@ mod tests {
 
     #[test]
     fn unknown_level_names_line_and_column() {
-        let text = format!("{HEAD}1,anycubic,clear,45,0.025,0.6,3.0,\n2,prusa,clear,45,0.025,0.6,3.0,\n");
-        let e = parse_measurements("m.csv", &text, &ReadOptions::default()).unwrap_err().to_string();
-        assert!(e.contains("m.csv, line 3, column 2 `printer`: unknown level 'prusa'"), "{e}");
-        let d = parse_measurements("m.csv", &text, &ReadOptions { any_levels: true, ..Default::default() }).unwrap();
+        let text =
+            format!("{HEAD}1,anycubic,clear,45,0.025,0.6,3.0,\n2,prusa,clear,45,0.025,0.6,3.0,\n");
+        let e = parse_measurements("m.csv", &text, &ReadOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("m.csv, line 3, column 2 `printer`: unknown level 'prusa'"),
+            "{e}"
+        );
+        let d = parse_measurements(
+            "m.csv",
+            &text,
+            &ReadOptions {
+                any_levels: true,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert_eq!(d.factors[0].level_list(), "anycubic, prusa");
     }
 }

@@ -10,11 +10,26 @@ pub enum PrintingError {
     #[error("cannot read {path}: {message}")]
     Io { path: String, message: String },
     #[error("{path}, line {line}: malformed CSV: {message}")]
-    Csv { path: String, line: u64, message: String },
+    Csv {
+        path: String,
+        line: u64,
+        message: String,
+    },
     #[error("{path}, line 1 (header): missing factor column `{column}`; the header has: {found}")]
-    MissingColumn { path: String, column: String, found: String },
-    #[error("{path}, line 1 (header): column `{column}` appears twice (columns {first} and {second})")]
-    DuplicateColumn { path: String, column: String, first: usize, second: usize },
+    MissingColumn {
+        path: String,
+        column: String,
+        found: String,
+    },
+    #[error(
+        "{path}, line 1 (header): column `{column}` appears twice (columns {first} and {second})"
+    )]
+    DuplicateColumn {
+        path: String,
+        column: String,
+        first: usize,
+        second: usize,
+    },
     #[error(
         "{path}, line {line}, column {column_index} `{column}`: unknown level '{value}' \
          (expected one of: {expected}; pass --any-levels to take levels from the data)"
@@ -31,7 +46,13 @@ pub enum PrintingError {
         "{path}, line {line}, column {column_index} `{column}`: '{value}' is not a number \
          (leave the cell empty or write NA for a missing measurement)"
     )]
-    NonNumeric { path: String, line: u64, column: String, column_index: usize, value: String },
+    NonNumeric {
+        path: String,
+        line: u64,
+        column: String,
+        column_index: usize,
+        value: String,
+    },
     #[error(
         "{path}, column `{column}`: factor has a single level '{level}' on every one of the {rows} \
          rows used (lines {first_line}–{last_line}){context}; its effect cannot be estimated — \
@@ -47,26 +68,57 @@ pub enum PrintingError {
         context: String,
     },
     #[error("{path}: no response column found; expected one of {expected} or --response NAME; the header has: {found}")]
-    NoResponses { path: String, expected: String, found: String },
+    NoResponses {
+        path: String,
+        expected: String,
+        found: String,
+    },
     #[error("{path}: response column `{column}` not found; the header has: {found}")]
-    MissingResponse { path: String, column: String, found: String },
+    MissingResponse {
+        path: String,
+        column: String,
+        found: String,
+    },
     #[error("unknown factor `{name}`; known factors: {expected}")]
     UnknownFactor { name: String, expected: String },
     #[error("response `{response}`: {n} observations cannot fit {p} parameters (need at least {needed})")]
-    TooFewObservations { response: String, n: usize, p: usize, needed: usize },
+    TooFewObservations {
+        response: String,
+        n: usize,
+        p: usize,
+        needed: usize,
+    },
     #[error(
         "response `{response}`: the effect of {factor} = {level} cannot be estimated: it is aliased \
          with the factors before it (the design confounds them; {detail})"
     )]
-    NotEstimable { response: String, factor: String, level: String, detail: String },
+    NotEstimable {
+        response: String,
+        factor: String,
+        level: String,
+        detail: String,
+    },
     #[error("{source_name}, line {line}: {message}")]
-    Coefficients { source_name: String, line: u64, message: String },
+    Coefficients {
+        source_name: String,
+        line: u64,
+        message: String,
+    },
     #[error("Eq {equation} ({response}): no coefficient for {factor} = {level}")]
-    MissingCoefficient { equation: String, response: String, factor: String, level: String },
+    MissingCoefficient {
+        equation: String,
+        response: String,
+        factor: String,
+        level: String,
+    },
     #[error("the coefficients are inconsistent and --inconsistent fail was given: {summary}")]
     Inconsistent { summary: String },
     #[error("invalid parameter {name} = '{value}': {expected}")]
-    InvalidParameter { name: String, value: String, expected: String },
+    InvalidParameter {
+        name: String,
+        value: String,
+        expected: String,
+    },
 }
 
 pub type Result<T> = std::result::Result<T, PrintingError>;

@@ -72,19 +72,47 @@ pub fn standard_factors() -> Vec<FactorSpec> {
             "printer",
             "Printer",
             vec![
-                level("anycubic", "Anycubic", None, &["anycubic photon-s", "photon-s", "photon s"]),
-                level("formlabs", "Formlabs", None, &["formlabs form3b", "form3b", "form3", "form 3b"]),
+                level(
+                    "anycubic",
+                    "Anycubic",
+                    None,
+                    &["anycubic photon-s", "photon-s", "photon s"],
+                ),
+                level(
+                    "formlabs",
+                    "Formlabs",
+                    None,
+                    &["formlabs form3b", "form3b", "form3", "form 3b"],
+                ),
                 level("peopoly", "Peopoly", None, &["peopoly phenom", "phenom"]),
             ],
         ),
         cat(
             "resin",
             "Resin Color",
-            vec![level("clear", "Clear", None, &["transparent"]), level("grey", "Gray", None, &["gray"])],
+            vec![
+                level("clear", "Clear", None, &["transparent"]),
+                level("grey", "Gray", None, &["gray"]),
+            ],
         ),
-        num("orientation_deg", "Orientation", "°", &[("45", 45.0), ("90", 90.0)]),
-        num("layer_height_mm", "Layer Height", "mm", &[("0.025", 0.025), ("0.050", 0.050)]),
-        num("channel_dia_mm", "Channel Dia", "mm", &[("0.6", 0.6), ("0.7", 0.7), ("0.8", 0.8)]),
+        num(
+            "orientation_deg",
+            "Orientation",
+            "°",
+            &[("45", 45.0), ("90", 90.0)],
+        ),
+        num(
+            "layer_height_mm",
+            "Layer Height",
+            "mm",
+            &[("0.025", 0.025), ("0.050", 0.050)],
+        ),
+        num(
+            "channel_dia_mm",
+            "Channel Dia",
+            "mm",
+            &[("0.6", 0.6), ("0.7", 0.7), ("0.8", 0.8)],
+        ),
     ]
 }
 
@@ -97,7 +125,11 @@ pub fn standard_factor(name: &str) -> Option<FactorSpec> {
 /// Parses a number with an optional unit suffix (`45°`, `45deg`, `0.05 mm`).
 pub(crate) fn parse_numeric_level(text: &str) -> Option<f64> {
     let t = text.trim().to_ascii_lowercase();
-    let t = t.trim_end_matches('°').trim_end_matches("deg").trim_end_matches("mm").trim();
+    let t = t
+        .trim_end_matches('°')
+        .trim_end_matches("deg")
+        .trim_end_matches("mm")
+        .trim();
     t.parse::<f64>().ok().filter(|v| v.is_finite())
 }
 
@@ -118,13 +150,17 @@ impl FactorSpec {
             }
         }
         self.levels.iter().position(|l| {
-            l.key == t || l.label.to_lowercase() == t || l.aliases.iter().any(|a| *a == t)
+            l.key == t || l.label.to_lowercase() == t || l.aliases.contains(&t)
         })
     }
 
     /// The levels as `a, b, c` for messages.
     pub fn level_list(&self) -> String {
-        self.levels.iter().map(|l| l.key.as_str()).collect::<Vec<_>>().join(", ")
+        self.levels
+            .iter()
+            .map(|l| l.key.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// A factor whose levels are the distinct values `observed` (for `--any-levels`): the
@@ -157,21 +193,30 @@ impl FactorSpec {
         let all_numeric = extra.iter().all(|e| parse_numeric_level(e).is_some());
         if all_numeric {
             extra.sort_by(|a, b| {
-                parse_numeric_level(a).unwrap_or(0.0).total_cmp(&parse_numeric_level(b).unwrap_or(0.0))
+                parse_numeric_level(a)
+                    .unwrap_or(0.0)
+                    .total_cmp(&parse_numeric_level(b).unwrap_or(0.0))
             });
         } else {
             extra.sort();
         }
         let numeric = std.as_ref().map(|s| s.numeric).unwrap_or(false) && all_numeric;
         levels.extend(extra.into_iter().map(|e| Level {
-            value: if numeric { parse_numeric_level(&e) } else { None },
+            value: if numeric {
+                parse_numeric_level(&e)
+            } else {
+                None
+            },
             label: e.clone(),
             key: e,
             aliases: vec![],
         }));
         FactorSpec {
             name: name.trim().to_ascii_lowercase(),
-            label: std.as_ref().map(|s| s.label.clone()).unwrap_or_else(|| name.to_string()),
+            label: std
+                .as_ref()
+                .map(|s| s.label.clone())
+                .unwrap_or_else(|| name.to_string()),
             levels,
             numeric,
             standard: false,
@@ -228,7 +273,10 @@ mod tests {
 
     #[test]
     fn open_levels_keep_standard_order_then_sorted_extras() {
-        let obs: Vec<String> = ["prusa", "Formlabs", "anycubic", "elegoo"].iter().map(|s| s.to_string()).collect();
+        let obs: Vec<String> = ["prusa", "Formlabs", "anycubic", "elegoo"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         let f = FactorSpec::open("printer", &obs);
         let keys: Vec<&str> = f.levels.iter().map(|l| l.key.as_str()).collect();
         assert_eq!(keys, ["anycubic", "formlabs", "elegoo", "prusa"]);

@@ -132,14 +132,22 @@ fn least_squares(x: &DMatrix<f64>, y: &DVector<f64>) -> std::result::Result<Ls, 
     let qty = qty_full.rows(0, p).into_owned();
     let beta = r.solve_upper_triangular(&qty).ok_or(p.saturating_sub(1))?;
     let resid = y - x * &beta;
-    let r_inv = r.solve_upper_triangular(&DMatrix::identity(p, p)).ok_or(p.saturating_sub(1))?;
-    Ok(Ls { beta, rss: resid.norm_squared(), qty, r_inv })
+    let r_inv = r
+        .solve_upper_triangular(&DMatrix::identity(p, p))
+        .ok_or(p.saturating_sub(1))?;
+    Ok(Ls {
+        beta,
+        rss: resid.norm_squared(),
+        qty,
+        r_inv,
+    })
 }
 
 /// Fits response `r` of `ds`.
 pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
     let response = ds.responses[r].clone();
-    let used: Vec<&super::data::Observation> = ds.rows.iter().filter(|o| o.values[r].is_some()).collect();
+    let used: Vec<&super::data::Observation> =
+        ds.rows.iter().filter(|o| o.values[r].is_some()).collect();
     let n = used.len();
     let n_missing = ds.rows.len() - n;
 
@@ -175,7 +183,12 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
     }
     let p = 1 + present.iter().map(|l| l.len() - 1).sum::<usize>();
     if n <= p {
-        return Err(PrintingError::TooFewObservations { response, n, p, needed: p + 1 });
+        return Err(PrintingError::TooFewObservations {
+            response,
+            n,
+            p,
+            needed: p + 1,
+        });
     }
 
     // Design matrix and the column range of each factor.
@@ -205,7 +218,10 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         for (f, rg) in ranges.iter().enumerate() {
             if rg.contains(&c) {
                 let l = present[f][c - rg.start];
-                return (ds.factors[f].name.clone(), ds.factors[f].levels[l].key.clone());
+                return (
+                    ds.factors[f].name.clone(),
+                    ds.factors[f].levels[l].key.clone(),
+                );
             }
         }
         ("constant".into(), String::new())
@@ -216,7 +232,9 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
             response: response.clone(),
             factor,
             level,
-            detail: format!("{n} parts; check the design table for levels that always occur together"),
+            detail: format!(
+                "{n} parts; check the design table for levels that always occur together"
+            ),
         }
     })?;
 
@@ -225,7 +243,9 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
     let mean = y.mean();
     let total_ss: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
     let f_dist = |df1: usize, f: f64| -> f64 {
-        FisherSnedecor::new(df1 as f64, df_error as f64).map(|d| d.sf(f)).unwrap_or(f64::NAN)
+        FisherSnedecor::new(df1 as f64, df_error as f64)
+            .map(|d| d.sf(f))
+            .unwrap_or(f64::NAN)
     };
 
     let mut anova = Vec::new();
@@ -244,7 +264,15 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         let df = rg.len();
         let adj_ms = adj_ss / df as f64;
         let fv = adj_ms / mse;
-        anova.push(AnovaRow { source: ds.factors[f].name.clone(), df, seq_ss, adj_ss, adj_ms, f: fv, p: f_dist(df, fv) });
+        anova.push(AnovaRow {
+            source: ds.factors[f].name.clone(),
+            df,
+            seq_ss,
+            adj_ss,
+            adj_ms,
+            f: fv,
+            p: f_dist(df, fv),
+        });
     }
     let model_ss = (total_ss - full.rss).max(0.0);
     let model_fv = model_ss / (p - 1) as f64 / mse;
@@ -264,19 +292,52 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
     let row = |factor: String, level: String, coef: f64, var: f64, derived: bool| {
         let se = var.max(0.0).sqrt();
         let t = coef / se;
-        let p = t_dist.as_ref().map(|d| 2.0 * d.sf(t.abs())).unwrap_or(f64::NAN);
-        CoefRow { factor, level, coef, se, t, p, derived }
+        let p = t_dist
+            .as_ref()
+            .map(|d| 2.0 * d.sf(t.abs()))
+            .unwrap_or(f64::NAN);
+        CoefRow {
+            factor,
+            level,
+            coef,
+            se,
+            t,
+            p,
+            derived,
+        }
     };
-    let mut coefficients = vec![row("constant".into(), String::new(), full.beta[0], cov[(0, 0)], false)];
+    let mut coefficients = vec![row(
+        "constant".into(),
+        String::new(),
+        full.beta[0],
+        cov[(0, 0)],
+        false,
+    )];
     for (f, rg) in ranges.iter().enumerate() {
         let spec = &ds.factors[f];
         for (j, c) in rg.clone().enumerate() {
-            coefficients.push(row(spec.name.clone(), spec.levels[present[f][j]].key.clone(), full.beta[c], cov[(c, c)], false));
+            coefficients.push(row(
+                spec.name.clone(),
+                spec.levels[present[f][j]].key.clone(),
+                full.beta[c],
+                cov[(c, c)],
+                false,
+            ));
         }
         let last = *present[f].last().unwrap_or(&0);
         let coef = -rg.clone().map(|c| full.beta[c]).sum::<f64>();
-        let var: f64 = rg.clone().flat_map(|a| rg.clone().map(move |b| (a, b))).map(|(a, b)| cov[(a, b)]).sum();
-        coefficients.push(row(spec.name.clone(), spec.levels[last].key.clone(), coef, var, true));
+        let var: f64 = rg
+            .clone()
+            .flat_map(|a| rg.clone().map(move |b| (a, b)))
+            .map(|(a, b)| cov[(a, b)])
+            .sum();
+        coefficients.push(row(
+            spec.name.clone(),
+            spec.levels[last].key.clone(),
+            coef,
+            var,
+            true,
+        ));
     }
 
     // Design balance over the present levels.
@@ -286,7 +347,11 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
     }
     let cells: usize = present.iter().map(Vec::len).product();
     let empty_cells = cells - counts.len();
-    let min_parts_per_cell = if empty_cells > 0 { 0 } else { counts.values().copied().min().unwrap_or(0) };
+    let min_parts_per_cell = if empty_cells > 0 {
+        0
+    } else {
+        counts.values().copied().min().unwrap_or(0)
+    };
     let max_parts_per_cell = counts.values().copied().max().unwrap_or(0);
 
     Ok(ResponseFit {
@@ -315,38 +380,59 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         labels: ds
             .factors
             .iter()
-            .map(|f| (f.label.clone(), f.levels.iter().map(|l| (l.key.clone(), l.label.clone())).collect()))
+            .map(|f| {
+                (
+                    f.label.clone(),
+                    f.levels
+                        .iter()
+                        .map(|l| (l.key.clone(), l.label.clone()))
+                        .collect(),
+                )
+            })
             .collect(),
     })
 }
 
 /// Fits every response of `ds`; a response that cannot be fitted is an `Err` beside the others.
 pub fn fit_all(ds: &Dataset) -> Vec<Result<ResponseFit>> {
-    (0..ds.responses.len()).map(|r| fit_response(ds, r)).collect()
+    (0..ds.responses.len())
+        .map(|r| fit_response(ds, r))
+        .collect()
 }
 
 impl ResponseFit {
     /// The coefficient of `factor = level` (`constant`, "" for the intercept).
     pub fn coefficient(&self, factor: &str, level: &str) -> Option<&CoefRow> {
-        self.coefficients.iter().find(|c| c.factor == factor && c.level == level)
+        self.coefficients
+            .iter()
+            .find(|c| c.factor == factor && c.level == level)
     }
 
     /// The fitted equation in the dissertation's layout (Eqs 2.7–2.11):
     /// `y = 2.9586 + 0.1030 Printer_(Anycubic) - 0.0656 Printer_(Formlabs) …`.
     pub fn equation_text(&self, factor_names: &[String], decimals: usize) -> String {
-        let mut s = format!("{} = {:.decimals$}", self.response, self.coefficients[0].coef);
+        let mut s = format!(
+            "{} = {:.decimals$}",
+            self.response, self.coefficients[0].coef
+        );
         for c in &self.coefficients[1..] {
             let f = factor_names.iter().position(|n| *n == c.factor);
             let (label, level) = match f {
                 Some(f) => {
                     let (fl, levels) = &self.labels[f];
-                    let lk = levels.iter().find(|(k, _)| *k == c.level).map(|(_, l)| l.clone());
+                    let lk = levels
+                        .iter()
+                        .find(|(k, _)| *k == c.level)
+                        .map(|(_, l)| l.clone());
                     (fl.clone(), lk.unwrap_or_else(|| c.level.clone()))
                 }
                 None => (c.factor.clone(), c.level.clone()),
             };
             let sign = if c.coef < 0.0 { '-' } else { '+' };
-            s.push_str(&format!(" {sign} {:.decimals$} {label}_({level})", c.coef.abs()));
+            s.push_str(&format!(
+                " {sign} {:.decimals$} {label}_({level})",
+                c.coef.abs()
+            ));
         }
         s
     }
@@ -367,15 +453,21 @@ pub fn to_coefficient_set(ds: &Dataset, fits: &[ResponseFit]) -> CoefficientSet 
                     spec.levels
                         .iter()
                         .map(|l| {
-                            fit.coefficient(&spec.name, &l.key)
-                                .map(|c| Coefficient { value: c.coef, sign: SignSource::Fitted })
+                            fit.coefficient(&spec.name, &l.key).map(|c| Coefficient {
+                                value: c.coef,
+                                sign: SignSource::Fitted,
+                            })
                         })
                         .collect()
                 })
                 .collect(),
         })
         .collect();
-    CoefficientSet { source: ds.path.clone(), factors: ds.factors.clone(), equations }
+    CoefficientSet {
+        source: ds.path.clone(),
+        factors: ds.factors.clone(),
+        equations,
+    }
 }
 
 #[cfg(test)]
@@ -411,18 +503,26 @@ mod tests {
         assert!(fit.coefficient("printer", "peopoly").unwrap().derived);
         assert!((c("resin", "grey") + 0.5).abs() < 1e-12);
         // SS by hand: printer 4·(1+9+4) = 56, resin 6·(0.25+0.25) = 3, error 12·0.01 = 0.12.
-        assert!((fit.anova[0].seq_ss - 56.0).abs() < 1e-9 && (fit.anova[0].adj_ss - 56.0).abs() < 1e-9);
+        assert!(
+            (fit.anova[0].seq_ss - 56.0).abs() < 1e-9 && (fit.anova[0].adj_ss - 56.0).abs() < 1e-9
+        );
         assert!((fit.anova[1].adj_ss - 3.0).abs() < 1e-9);
         assert!((fit.error_ss - 0.12).abs() < 1e-9);
         assert_eq!((fit.error_df, fit.model.df, fit.total_df), (8, 3, 11));
         // F = (56/2)/(0.12/8) = 1866.67
-        assert!((fit.anova[0].f - 1866.666_666_666_7).abs() < 1e-6);
+        assert!((fit.anova[0].f - 1_866.666_666_666_7).abs() < 1e-6);
         assert!(fit.design.balanced);
         // SE of a level effect in a balanced design: s·√((k−1)/N) = √0.015·√(2/12).
         let se = (0.015f64 * 2.0 / 12.0).sqrt();
         assert!((fit.coefficient("printer", "anycubic").unwrap().se - se).abs() < 1e-12);
         assert!((fit.coefficient("printer", "peopoly").unwrap().se - se).abs() < 1e-12);
-        let eq = fit.equation_text(&ds.factors.iter().map(|f| f.name.clone()).collect::<Vec<_>>(), 4);
+        let eq = fit.equation_text(
+            &ds.factors
+                .iter()
+                .map(|f| f.name.clone())
+                .collect::<Vec<_>>(),
+            4,
+        );
         assert_eq!(eq, "y = 10.0000 + 1.0000 Printer_(Anycubic) - 3.0000 Printer_(Formlabs) + 2.0000 Printer_(Peopoly) + 0.5000 Resin Color_(Clear) - 0.5000 Resin Color_(Gray)");
     }
 

@@ -38,5 +38,7 @@ pub use error::PrintingError;
 pub use factors::{standard_factors, FactorSpec, ResponseKind};
 pub use glm::{fit_all, fit_response, ResponseFit};
 pub use model::{resolve, CoefficientSet, InconsistencyPolicy, Override, ResolvedModel, Settings};
-pub use pose::{implied_pose_errors, isotropic_deviations, LinkDeviations, NominalLinks, PoseErrorModel};
+pub use pose::{
+    implied_pose_errors, isotropic_deviations, LinkDeviations, NominalLinks, PoseErrorModel,
+};
 pub use simulate::{simulate, SimulationOptions};

@@ -58,7 +58,8 @@ pub struct CoefficientSet {
 }
 
 /// The published coefficients of Eqs 2.7–2.11, bundled.
-pub const PUBLISHED_CSV: &str = include_str!("../../datasets/print-model/published_coefficients.csv");
+pub const PUBLISHED_CSV: &str =
+    include_str!("../../datasets/print-model/published_coefficients.csv");
 /// Name used for the bundled file in messages.
 pub const PUBLISHED_SOURCE: &str = "datasets/print-model/published_coefficients.csv";
 
@@ -80,7 +81,9 @@ impl CoefficientSet {
             line,
             message,
         };
-        let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
         let header: Vec<String> = rdr
             .headers()
             .map_err(|e| err(1, e.to_string()))?
@@ -89,11 +92,22 @@ impl CoefficientSet {
             .collect();
         let col = |name: &str| -> Result<usize> {
             header.iter().position(|h| h == name).ok_or_else(|| {
-                err(1, format!("missing column `{name}`; the header has: {}", header.join(", ")))
+                err(
+                    1,
+                    format!(
+                        "missing column `{name}`; the header has: {}",
+                        header.join(", ")
+                    ),
+                )
             })
         };
-        let (ce, cr, cf, cl, cc) =
-            (col("equation")?, col("response")?, col("factor")?, col("level")?, col("coefficient")?);
+        let (ce, cr, cf, cl, cc) = (
+            col("equation")?,
+            col("response")?,
+            col("factor")?,
+            col("level")?,
+            col("coefficient")?,
+        );
         let cs = header.iter().position(|h| h == "sign_in_source");
 
         struct Raw {
@@ -107,7 +121,8 @@ impl CoefficientSet {
         }
         let mut raws = Vec::new();
         for rec in rdr.records() {
-            let rec = rec.map_err(|e| err(e.position().map(|p| p.line()).unwrap_or(0), e.to_string()))?;
+            let rec =
+                rec.map_err(|e| err(e.position().map(|p| p.line()).unwrap_or(0), e.to_string()))?;
             let line = rec.position().map(|p| p.line()).unwrap_or(0);
             let get = |i: usize| rec.get(i).unwrap_or("").to_string();
             let vtext = get(cc);
@@ -115,8 +130,18 @@ impl CoefficientSet {
                 .parse()
                 .ok()
                 .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| err(line, format!("coefficient '{vtext}' is not a finite number")))?;
-            let sign = match cs.map(get).unwrap_or_default().to_ascii_lowercase().as_str() {
+                .ok_or_else(|| {
+                    err(
+                        line,
+                        format!("coefficient '{vtext}' is not a finite number"),
+                    )
+                })?;
+            let sign = match cs
+                .map(get)
+                .unwrap_or_default()
+                .to_ascii_lowercase()
+                .as_str()
+            {
                 "" | "printed" => SignSource::Printed,
                 "missing" | "reconstructed" => SignSource::Reconstructed,
                 "fitted" => SignSource::Fitted,
@@ -124,7 +149,9 @@ impl CoefficientSet {
                 other => {
                     return Err(err(
                         line,
-                        format!("sign_in_source '{other}' is not printed, missing, fitted or override"),
+                        format!(
+                            "sign_in_source '{other}' is not printed, missing, fitted or override"
+                        ),
                     ))
                 }
             };
@@ -156,12 +183,20 @@ impl CoefficientSet {
             }
         }
         let std_order = standard_factors();
-        names.sort_by_key(|n| std_order.iter().position(|f| &f.name == n).unwrap_or(usize::MAX));
+        names.sort_by_key(|n| {
+            std_order
+                .iter()
+                .position(|f| &f.name == n)
+                .unwrap_or(usize::MAX)
+        });
         let factors: Vec<FactorSpec> = names
             .iter()
             .map(|n| {
-                let levels: Vec<String> =
-                    raws.iter().filter(|r| &r.factor == n).map(|r| r.level.clone()).collect();
+                let levels: Vec<String> = raws
+                    .iter()
+                    .filter(|r| &r.factor == n)
+                    .map(|r| r.level.clone())
+                    .collect();
                 match standard_factor(n) {
                     Some(s) if levels.iter().all(|l| s.parse_level(l).is_some()) => s,
                     _ => FactorSpec::open(n, &levels),
@@ -187,7 +222,10 @@ impl CoefficientSet {
                 }
                 None => {
                     if equations.iter().any(|e| e.response == r.response) {
-                        return Err(err(r.line, format!("response `{}` has two equations", r.response)));
+                        return Err(err(
+                            r.line,
+                            format!("response `{}` has two equations", r.response),
+                        ));
                     }
                     equations.push(Equation {
                         equation: r.equation.clone(),
@@ -201,7 +239,10 @@ impl CoefficientSet {
             };
             if r.factor == "constant" {
                 if intercept_seen[idx] {
-                    return Err(err(r.line, format!("equation {} has two constants", r.equation)));
+                    return Err(err(
+                        r.line,
+                        format!("equation {} has two constants", r.equation),
+                    ));
                 }
                 intercept_seen[idx] = true;
                 equations[idx].intercept = r.value;
@@ -209,31 +250,61 @@ impl CoefficientSet {
             }
             let f = names.iter().position(|n| *n == r.factor).unwrap_or(0);
             let l = factors[f].parse_level(&r.level).ok_or_else(|| {
-                err(r.line, format!("unknown level '{}' of {}", r.level, factors[f].name))
+                err(
+                    r.line,
+                    format!("unknown level '{}' of {}", r.level, factors[f].name),
+                )
             })?;
             let slot = &mut equations[idx].effects[f][l];
             if slot.is_some() {
                 return Err(err(
                     r.line,
-                    format!("equation {} gives {} = {} twice", r.equation, r.factor, r.level),
+                    format!(
+                        "equation {} gives {} = {} twice",
+                        r.equation, r.factor, r.level
+                    ),
                 ));
             }
-            *slot = Some(Coefficient { value: r.value, sign: r.sign });
+            *slot = Some(Coefficient {
+                value: r.value,
+                sign: r.sign,
+            });
         }
         for (e, seen) in equations.iter().zip(&intercept_seen) {
             if !seen {
-                return Err(err(1, format!("equation {} has no constant term", e.equation)));
+                return Err(err(
+                    1,
+                    format!("equation {} has no constant term", e.equation),
+                ));
             }
         }
-        Ok(CoefficientSet { source: source_name.to_string(), factors, equations })
+        Ok(CoefficientSet {
+            source: source_name.to_string(),
+            factors,
+            equations,
+        })
     }
 
     /// Writes the set in the coefficient-file format (parseable by [`CoefficientSet::parse`]).
     pub fn to_csv(&self) -> String {
         let mut w = csv::Writer::from_writer(Vec::new());
-        let _ = w.write_record(["equation", "response", "factor", "level", "coefficient", "sign_in_source"]);
+        let _ = w.write_record([
+            "equation",
+            "response",
+            "factor",
+            "level",
+            "coefficient",
+            "sign_in_source",
+        ]);
         for e in &self.equations {
-            let _ = w.write_record([&e.equation, &e.response, "constant", "", &format!("{}", e.intercept), "fitted"]);
+            let _ = w.write_record([
+                &e.equation,
+                &e.response,
+                "constant",
+                "",
+                &format!("{}", e.intercept),
+                "fitted",
+            ]);
             for (f, spec) in self.factors.iter().enumerate() {
                 for (l, c) in e.effects[f].iter().enumerate() {
                     if let Some(c) = c {
@@ -260,8 +331,14 @@ impl CoefficientSet {
 
     /// Index of the equation named by its number (`2.9`) or its response (`channel_b_score`).
     pub fn equation_index(&self, name: &str) -> Option<usize> {
-        let n = name.trim().trim_start_matches("eq").trim_start_matches("Eq").trim();
-        self.equations.iter().position(|e| e.equation == n || e.response == name.trim())
+        let n = name
+            .trim()
+            .trim_start_matches("eq")
+            .trim_start_matches("Eq")
+            .trim();
+        self.equations
+            .iter()
+            .position(|e| e.equation == n || e.response == name.trim())
     }
 
     /// Index of the factor `name`.
@@ -272,7 +349,13 @@ impl CoefficientSet {
 
     /// Every level combination, the first factor varying slowest.
     pub fn all_settings(&self) -> Vec<Settings> {
-        grid(&self.factors.iter().map(|f| (0..f.levels.len()).collect()).collect::<Vec<_>>())
+        grid(
+            &self
+                .factors
+                .iter()
+                .map(|f| (0..f.levels.len()).collect())
+                .collect::<Vec<_>>(),
+        )
     }
 
     /// Applies a user override (`--override EQ:FACTOR:LEVEL=VALUE`).
@@ -286,20 +369,36 @@ impl CoefficientSet {
             bad(format!(
                 "no equation '{}' (known: {})",
                 o.equation,
-                self.equations.iter().map(|e| format!("{}/{}", e.equation, e.response)).collect::<Vec<_>>().join(", ")
+                self.equations
+                    .iter()
+                    .map(|e| format!("{}/{}", e.equation, e.response))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ))
         })?;
         let f = self.factor_index(&o.factor).ok_or_else(|| {
             bad(format!(
                 "no factor '{}' (known: {})",
                 o.factor,
-                self.factors.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
+                self.factors
+                    .iter()
+                    .map(|f| f.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ))
         })?;
-        let l = self.factors[f]
-            .parse_level(&o.level)
-            .ok_or_else(|| bad(format!("no level '{}' of {} (known: {})", o.level, o.factor, self.factors[f].level_list())))?;
-        self.equations[e].effects[f][l] = Some(Coefficient { value: o.value, sign: SignSource::Override });
+        let l = self.factors[f].parse_level(&o.level).ok_or_else(|| {
+            bad(format!(
+                "no level '{}' of {} (known: {})",
+                o.level,
+                o.factor,
+                self.factors[f].level_list()
+            ))
+        })?;
+        self.equations[e].effects[f][l] = Some(Coefficient {
+            value: o.value,
+            sign: SignSource::Override,
+        });
         Ok(())
     }
 }
@@ -342,9 +441,22 @@ impl std::str::FromStr for Override {
         };
         let (lhs, v) = s.split_once('=').ok_or_else(bad)?;
         let parts: Vec<&str> = lhs.split(':').collect();
-        let [e, f, l] = parts.as_slice() else { return Err(bad()) };
-        let value: f64 = v.trim().parse().ok().filter(|x: &f64| x.is_finite()).ok_or_else(bad)?;
-        Ok(Override { text: s.into(), equation: e.trim().into(), factor: f.trim().into(), level: l.trim().into(), value })
+        let [e, f, l] = parts.as_slice() else {
+            return Err(bad());
+        };
+        let value: f64 = v
+            .trim()
+            .parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite())
+            .ok_or_else(bad)?;
+        Ok(Override {
+            text: s.into(),
+            equation: e.trim().into(),
+            factor: f.trim().into(),
+            level: l.trim().into(),
+            value,
+        })
     }
 }
 
@@ -379,7 +491,11 @@ pub fn resolve(set: CoefficientSet, policy: InconsistencyPolicy) -> Result<Resol
     match policy {
         InconsistencyPolicy::Fail if !violations.is_empty() => {
             return Err(PrintingError::Inconsistent {
-                summary: violations.iter().map(|v| v.to_string()).collect::<Vec<_>>().join("; "),
+                summary: violations
+                    .iter()
+                    .map(|v| v.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; "),
             })
         }
         InconsistencyPolicy::OmitFactor => {
@@ -389,7 +505,12 @@ pub fn resolve(set: CoefficientSet, policy: InconsistencyPolicy) -> Result<Resol
         }
         _ => {}
     }
-    Ok(ResolvedModel { set, policy, violations, omitted })
+    Ok(ResolvedModel {
+        set,
+        policy,
+        violations,
+        omitted,
+    })
 }
 
 impl ResolvedModel {
@@ -444,18 +565,29 @@ impl ResolvedModel {
     pub fn level_choices(&self, given: &[(String, Vec<String>)]) -> Result<Vec<Vec<usize>>> {
         let mut out: Vec<Option<Vec<usize>>> = vec![None; self.set.factors.len()];
         for (name, levels) in given {
-            let f = self.set.factor_index(name).ok_or_else(|| PrintingError::UnknownFactor {
-                name: name.clone(),
-                expected: self.set.factors.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "),
-            })?;
+            let f = self
+                .set
+                .factor_index(name)
+                .ok_or_else(|| PrintingError::UnknownFactor {
+                    name: name.clone(),
+                    expected: self
+                        .set
+                        .factors
+                        .iter()
+                        .map(|f| f.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
             let spec = &self.set.factors[f];
             let mut idx = Vec::new();
             for l in levels {
-                let i = spec.parse_level(l).ok_or_else(|| PrintingError::InvalidParameter {
-                    name: spec.name.clone(),
-                    value: l.clone(),
-                    expected: format!("one of {}", spec.level_list()),
-                })?;
+                let i = spec
+                    .parse_level(l)
+                    .ok_or_else(|| PrintingError::InvalidParameter {
+                        name: spec.name.clone(),
+                        value: l.clone(),
+                        expected: format!("one of {}", spec.level_list()),
+                    })?;
                 if !idx.contains(&i) {
                     idx.push(i);
                 }
@@ -482,7 +614,12 @@ mod tests {
         for e in &s.equations {
             for (f, spec) in s.factors.iter().enumerate() {
                 assert_eq!(e.effects[f].len(), spec.levels.len());
-                assert!(e.effects[f].iter().all(Option::is_some), "Eq {} {}", e.equation, spec.name);
+                assert!(
+                    e.effects[f].iter().all(Option::is_some),
+                    "Eq {} {}",
+                    e.equation,
+                    spec.name
+                );
             }
         }
         assert_eq!(s.all_settings().len(), 3 * 2 * 2 * 2 * 3);
@@ -506,12 +643,18 @@ mod tests {
     #[test]
     fn bad_coefficient_file_names_line() {
         // An unknown printer makes the factor open-levelled (a fitted `--any-levels` model).
-        let s = CoefficientSet::parse("c.csv", "equation,response,factor,level,coefficient\n1,y,constant,,1\n1,y,printer,prusa,2\n")
-            .unwrap();
+        let s = CoefficientSet::parse(
+            "c.csv",
+            "equation,response,factor,level,coefficient\n1,y,constant,,1\n1,y,printer,prusa,2\n",
+        )
+        .unwrap();
         assert_eq!(s.factors[0].levels[0].key, "prusa");
-        let e = CoefficientSet::parse("c.csv", "equation,response,factor,level,coefficient\n1,y,constant,,x\n")
-            .unwrap_err()
-            .to_string();
+        let e = CoefficientSet::parse(
+            "c.csv",
+            "equation,response,factor,level,coefficient\n1,y,constant,,x\n",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("c.csv, line 2") && e.contains("'x'"), "{e}");
     }
 
@@ -525,6 +668,10 @@ mod tests {
         assert_eq!(s.equations[e].effects[f][1].unwrap().value, 0.1667);
         assert!("2.9:orientation=".parse::<Override>().is_err());
         let bad: Override = "2.9:orientation_deg:60=1".parse().unwrap();
-        assert!(s.apply_override(&bad).unwrap_err().to_string().contains("no level '60'"));
+        assert!(s
+            .apply_override(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("no level '60'"));
     }
 }

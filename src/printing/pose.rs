@@ -31,7 +31,12 @@ pub struct NominalLinks {
 
 impl Default for NominalLinks {
     fn default() -> Self {
-        NominalLinks { design_diameter_mm: DESIGN_DIAMETER_MM, vertebra_length_mm: 5.0, l_j1_mm: 1.5, l_j2_mm: 1.5 }
+        NominalLinks {
+            design_diameter_mm: DESIGN_DIAMETER_MM,
+            vertebra_length_mm: 5.0,
+            l_j1_mm: 1.5,
+            l_j2_mm: 1.5,
+        }
     }
 }
 
@@ -49,12 +54,19 @@ pub struct LinkDeviations {
 impl LinkDeviations {
     /// (ΔL_v, Δl_J1, Δl_J2) in Table 3.2's order, mm.
     pub fn as_array(&self) -> [f64; 3] {
-        [self.delta_vertebra_length_mm, self.delta_l_j1_mm, self.delta_l_j2_mm]
+        [
+            self.delta_vertebra_length_mm,
+            self.delta_l_j1_mm,
+            self.delta_l_j2_mm,
+        ]
     }
 }
 
 /// Isotropic-scale deviations for a predicted diameter (module docs).
-pub fn isotropic_deviations(predicted_diameter_mm: f64, nominal: &NominalLinks) -> Result<LinkDeviations> {
+pub fn isotropic_deviations(
+    predicted_diameter_mm: f64,
+    nominal: &NominalLinks,
+) -> Result<LinkDeviations> {
     for (name, v) in [
         ("design_diameter_mm", nominal.design_diameter_mm),
         ("vertebra_length_mm", nominal.vertebra_length_mm),
@@ -63,7 +75,11 @@ pub fn isotropic_deviations(predicted_diameter_mm: f64, nominal: &NominalLinks) 
         ("predicted_diameter_mm", predicted_diameter_mm),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(PrintingError::InvalidParameter { name: name.into(), value: v.to_string(), expected: "finite and > 0".into() });
+            return Err(PrintingError::InvalidParameter {
+                name: name.into(),
+                value: v.to_string(),
+                expected: "finite and > 0".into(),
+            });
         }
     }
     let s = predicted_diameter_mm / nominal.design_diameter_mm;
@@ -80,7 +96,10 @@ pub fn isotropic_deviations(predicted_diameter_mm: f64, nominal: &NominalLinks) 
 pub trait PoseErrorModel {
     type Output;
     type Error;
-    fn pose_error(&self, deviations_mm: &[f64; 3]) -> std::result::Result<Self::Output, Self::Error>;
+    fn pose_error(
+        &self,
+        deviations_mm: &[f64; 3],
+    ) -> std::result::Result<Self::Output, Self::Error>;
 }
 
 impl<F, T, E> PoseErrorModel for F
@@ -110,16 +129,24 @@ pub fn implied_pose_errors<M: PoseErrorModel>(
     nominal: &NominalLinks,
     pose: &M,
 ) -> Result<Vec<ImpliedPoseError<M::Output, M::Error>>> {
-    let eq = model.set.equation_index("diameter_mm").ok_or_else(|| PrintingError::InvalidParameter {
-        name: "coefficients".into(),
-        value: model.set.source.clone(),
-        expected: "an equation for diameter_mm (Eq 2.7)".into(),
-    })?;
+    let eq =
+        model
+            .set
+            .equation_index("diameter_mm")
+            .ok_or_else(|| PrintingError::InvalidParameter {
+                name: "coefficients".into(),
+                value: model.set.source.clone(),
+                expected: "an equation for diameter_mm (Eq 2.7)".into(),
+            })?;
     settings
         .iter()
         .map(|s| {
             let deviations = isotropic_deviations(model.predict(eq, s)?, nominal)?;
-            Ok(ImpliedPoseError { settings: s.clone(), deviations, pose_error: pose.pose_error(&deviations.as_array()) })
+            Ok(ImpliedPoseError {
+                settings: s.clone(),
+                deviations,
+                pose_error: pose.pose_error(&deviations.as_array()),
+            })
         })
         .collect()
 }

@@ -32,14 +32,22 @@ fn fraction(name: &str, v: f64) -> Result<f64> {
     if (0.0..1.0).contains(&v) {
         Ok(v)
     } else {
-        Err(PrintingError::InvalidParameter { name: name.into(), value: v.to_string(), expected: "in [0, 1)".into() })
+        Err(PrintingError::InvalidParameter {
+            name: name.into(),
+            value: v.to_string(),
+            expected: "in [0, 1)".into(),
+        })
     }
 }
 
 /// Draws a dataset from `model` (its predictions, with its inconsistency decisions, are the truth).
 pub fn simulate(model: &ResolvedModel, opts: &SimulationOptions) -> Result<Dataset> {
     if opts.duplicates == 0 {
-        return Err(PrintingError::InvalidParameter { name: "duplicates".into(), value: "0".into(), expected: "≥ 1".into() });
+        return Err(PrintingError::InvalidParameter {
+            name: "duplicates".into(),
+            value: "0".into(),
+            expected: "≥ 1".into(),
+        });
     }
     let neq = model.set.equations.len();
     if opts.noise_sd.len() != neq {
@@ -65,7 +73,9 @@ pub fn simulate(model: &ResolvedModel, opts: &SimulationOptions) -> Result<Datas
     let mut rng = StdRng::seed_from_u64(opts.seed);
     let mut rows = Vec::new();
     for s in model.set.all_settings() {
-        let truth: Vec<f64> = (0..neq).map(|e| model.predict(e, &s)).collect::<Result<_>>()?;
+        let truth: Vec<f64> = (0..neq)
+            .map(|e| model.predict(e, &s))
+            .collect::<Result<_>>()?;
         for _ in 0..opts.duplicates {
             let values: Vec<Option<f64>> = truth
                 .iter()
@@ -78,13 +88,22 @@ pub fn simulate(model: &ResolvedModel, opts: &SimulationOptions) -> Result<Datas
             if rng.random::<f64>() < drop {
                 continue;
             }
-            rows.push(Observation { line: rows.len() as u64 + 2, levels: s.0.clone(), values });
+            rows.push(Observation {
+                line: rows.len() as u64 + 2,
+                levels: s.0.clone(),
+                values,
+            });
         }
     }
     Ok(Dataset {
         path: format!("simulated (seed {})", opts.seed),
         factors: model.set.factors.clone(),
-        responses: model.set.equations.iter().map(|e| e.response.clone()).collect(),
+        responses: model
+            .set
+            .equations
+            .iter()
+            .map(|e| e.response.clone())
+            .collect(),
         rows,
         ignored_columns: vec![],
     })
