@@ -150,6 +150,9 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         ds.rows.iter().filter(|o| o.values[r].is_some()).collect();
     let n = used.len();
     let n_missing = ds.rows.len() - n;
+    if n == 0 {
+        return Err(PrintingError::TooFewObservations { response, n, p: 1, needed: 2 });
+    }
 
     // Levels present, per factor, in design order.
     let mut present: Vec<Vec<usize>> = Vec::new();
@@ -163,7 +166,7 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         for l in (0..spec.levels.len()).filter(|&l| !seen[l]) {
             absent_levels.push((spec.name.clone(), spec.levels[l].key.clone()));
         }
-        if lv.len() < 2 && n > 0 {
+        if lv.len() < 2 {
             let context = if n_missing > 0 {
                 format!(" (after leaving out {n_missing} parts without a `{response}` value)")
             } else {
