@@ -3,6 +3,7 @@
 mod args;
 mod model;
 mod modulus;
+mod print_model;
 mod reproduce;
 
 use clap::{Parser, Subcommand};
@@ -39,6 +40,9 @@ pub enum Command {
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
+    /// Print-process model of the vertebrae (Eqs 2.7–2.11): predict, fit, check, simulate.
+    #[command(subcommand, name = "print-model", after_help = EXIT_CODES)]
+    PrintModel(print_model::PrintModelCommand),
 }
 
 /// Outcome of a command that ran to the end.
@@ -85,6 +89,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
         Command::Reproduce(a) => reproduce::run(a),
         Command::FitModulus(a) => modulus::fit_modulus(a),
         Command::Validate(a) => modulus::validate(a),
+        Command::PrintModel(c) => print_model::run(c),
     }
 }
 
