@@ -13,10 +13,12 @@
 //! ([`MomentPrefactor`]): `2L` as Eq 3.21b is printed (the default: it reproduces Table 2.8's
 //! as-designed tensions and Table 3.6's shape), or `2(r_c + t)` from Eq 3.21a without its `L`.
 //!
-//! The double integral uses a tensor Gauss–Legendre rule (16 × 32 points by default) whose
-//! nodes, c' and area weights are precomputed per cross-section, so one evaluation is a single
-//! pass over 512 numbers. The rule converges to better than 1e-9 relative for every realistic
-//! geometry (tested against a 64 × 96 rule). λ − λ⁻³ is evaluated as
+//! The double integral uses a tensor Gauss–Legendre rule whose nodes, c' and area weights are
+//! precomputed per cross-section, so one evaluation is a single pass over the nodes. The order
+//! is chosen per cross-section from a ladder (8 × 16 … 32 × 64 points): the first rung whose
+//! moment at θ = π and at a small angle agrees with the next rung's to 1e-11 relative, so the
+//! rule is converged to better than 1e-9 for every realistic geometry (tested against a
+//! 64 × 96 rule) while thin tubes use only 128 nodes. λ − λ⁻³ is evaluated as
 //! x(2 + x)(λ² + 1)/λ³ with x = κc' to avoid cancellation, so M_R → 0 continuously (linearly)
 //! as θ → 0 with no NaN; θ = 0 gives exactly 0.
 
@@ -26,10 +28,10 @@ use crate::numeric::GaussLegendre;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Default number of Gauss–Legendre points across the wall (c).
-pub const DEFAULT_ORDER_WALL: usize = 16;
-/// Default number of Gauss–Legendre points around the half-section (φ).
-pub const DEFAULT_ORDER_ANGLE: usize = 32;
+/// Quadrature orders (wall, angle) tried in turn by [`TubeMoment::new`].
+pub const ORDER_LADDER: [(usize, usize); 5] = [(8, 16), (10, 20), (12, 24), (16, 32), (32, 64)];
+/// Relative agreement between consecutive rungs that selects a rung.
+pub const ORDER_AGREEMENT: f64 = 1e-11;
 
 /// Which prefactor multiplies the section integral I(θ) (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -65,9 +67,27 @@ pub struct TubeMoment {
 }
 
 impl TubeMoment {
-    /// Builds the moment for a module's tube with the default quadrature.
+    /// Builds the moment for a module's tube, choosing the quadrature order from
+    /// [`ORDER_LADDER`] (see the module docs).
     pub fn new(geometry: &ModuleGeometry, prefactor: MomentPrefactor) -> Result<Self> {
-        Self::with_order(geometry, prefactor, DEFAULT_ORDER_WALL, DEFAULT_ORDER_ANGLE)
+        let mut current = Self::with_order(geometry, prefactor, ORDER_LADDER[0].0, ORDER_LADDER[0].1)?;
+        for &(w, a) in &ORDER_LADDER[1..] {
+            let next = Self::with_order(geometry, prefactor, w, a)?;
+            let agree = [PI, 1e-3].iter().all(|&th| {
+                let (x, y) = (current.moment_n_mm(th, 1.0), next.moment_n_mm(th, 1.0));
+                ((x - y) / y).abs() <= ORDER_AGREEMENT
+            });
+            if agree {
+                return Ok(current);
+            }
+            current = next;
+        }
+        Ok(current)
+    }
+
+    /// Number of quadrature nodes in use.
+    pub fn nodes(&self) -> usize {
+        self.c_prime.len()
     }
 
     /// Builds the moment with an explicit quadrature order (for convergence studies).

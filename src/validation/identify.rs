@@ -472,7 +472,7 @@ fn fit(tables: &[MultiJointTable], observed: &[Vec<Vec<f64>>], variant: &Variant
             evaluations: 1,
         };
     }
-    let (mut p, report) = LevenbergMarquardt::new().with_patience(400).with_scale_diag(false).minimize(p);
+    let (mut p, report) = LevenbergMarquardt::new().with_patience(400).with_scale_diag(false).with_ftol(1e-10).with_xtol(1e-10).with_gtol(1e-10).minimize(p);
     // LM leaves the problem at its last trial point; re-evaluate at the returned optimum.
     p.evaluate();
     Fit {

@@ -1,0 +1,173 @@
+//! Issue 4: modulus identification and validation, on synthetic truth, the paper's tables and bad
+//! input.
+
+mod util;
+use std::path::Path;
+use tendon_bench::modulus::data::average_cases;
+use tendon_bench::modulus::invert::{invert_points, ModuleSpec};
+use tendon_bench::modulus::surface::{fit_surface, PolySurface};
+use tendon_bench::modulus::synthetic::{synthetic_single, TABLE_4_1_TENSIONS_N};
+use tendon_bench::validation::single::tension_errors;
+use util::{csv_rows, run};
+
+/// A smooth "true" modulus surface inside Eq 4.5's family (L mm, θ rad).
+fn mu_true(l: f64, th: f64) -> f64 {
+    0.20 + 0.012 * l - 0.0004 * l * l + 0.25 * th - 0.15 * th * th
+}
+
+/// On a synthetic single-module set with known μ(L, θ) and 0.15° angle noise (two cases per
+/// load, seeded), the fitted Eq 4.5 surface contains the truth within its 95 % band at ≥ 90 % of
+/// check points, and the quasi-static tension error is within what the noise explains.
+#[test]
+fn synthetic_truth_is_recovered_within_the_confidence_band() {
+    let spec = ModuleSpec::default();
+    let noise_deg = 0.15;
+    let tensions: Vec<f64> = (0..13).map(|k| 2.5 + 0.35 * k as f64).collect();
+    let (pts, _) = synthetic_single(&spec, &mu_true, &[3.0, 6.0, 9.0], &tensions, 2, noise_deg, 42).unwrap();
+    let avg = average_cases(&pts);
+    let (mp, bad) = invert_points(&avg, &spec);
+    assert!(bad.is_empty(), "{bad:?}");
+    let fit = fit_surface(&mp, PolySurface::EQ_4_5).unwrap();
+    let (mut inside, mut total) = (0, 0);
+    for &l in &[3.0, 4.5, 6.0, 7.5, 9.0] {
+        let ths: Vec<f64> = mp.iter().filter(|p| (p.length_mm - l).abs() < 1.6).map(|p| p.theta_rad()).collect();
+        let (lo, hi) = (ths.iter().copied().fold(f64::INFINITY, f64::min), ths.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        for k in 0..=10 {
+            let th = lo + (hi - lo) * k as f64 / 10.0;
+            let err = (fit.predict(l, th) - mu_true(l, th)).abs();
+            total += 1;
+            if err <= fit.band_half_width(l, th, 0.95) {
+                inside += 1;
+            }
+        }
+    }
+    let share = inside as f64 / total as f64;
+    assert!(share >= 0.90, "truth inside the 95 % band at {inside}/{total} check points");
+    // Tension error: the angle noise of a two-case mean (σ/√2) maps to tension through the total
+    // derivative dT/dθ along the true surface, T(θ) = T_QS(θ; μ(L, θ)); its RMS over the points
+    // of a length is the noise-equivalent error. Tolerance: 1.2× (a finite sample of 13).
+    let fitted = |l: f64, th: f64| fit.predict(l, th);
+    let (groups, _) = tension_errors(&avg, &fitted, &spec);
+    let t_true = |l: f64, th: f64| spec.model(l, mu_true(l, th)).unwrap().tension_n(th).unwrap();
+    for g in groups {
+        let h = 1e-5;
+        let ms: f64 = avg
+            .iter()
+            .filter(|p| p.length_mm == g.length_mm)
+            .map(|p| {
+                let th = p.bend_deg.to_radians();
+                let slope = (t_true(g.length_mm, th + h) - t_true(g.length_mm, th - h)) / (2.0 * h);
+                (slope * (noise_deg / 2f64.sqrt()).to_radians()).powi(2)
+            })
+            .sum::<f64>()
+            / g.points as f64;
+        let expected = ms.sqrt();
+        assert!(g.rms_error_n <= 1.2 * expected, "L {} mm: rms {} N vs noise-equivalent {} N", g.length_mm, g.rms_error_n, expected);
+    }
+}
+
+#[test]
+fn bare_fit_modulus_runs_on_the_bundled_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fm");
+    let (code, stdout, err) = run(&["fit-modulus", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("RECONSTRUCTED") && stdout.contains("poly24"));
+    for f in ["fit-statistics.csv", "coefficients.csv", "lengths.csv", "surfaces.csv", "points.csv", "mu-surface.svg", "mu-surface.png", "fit-modulus.md"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("coefficients.csv")).unwrap());
+    assert_eq!(h, ["coefficient", "fitted", "std_error", "published"]);
+    assert_eq!(rows.len(), 12);
+    assert_eq!(rows[0][3], "2.73");
+}
+
+/// The printed coupled model at μ = 0.91 against Tables 4.3/4.4/4.5: rms 2.6°, 6.1°, 3.1°
+/// (facts file), tolerance ±0.2°.
+#[test]
+fn bare_validate_reproduces_the_printed_model_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("val");
+    let (code, stdout, err) = run(&["validate", "--bootstrap", "20", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("vw-assumed.csv")).unwrap());
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    for (table, want) in [("Table 4.3", 2.6), ("Table 4.4", 6.1), ("Table 4.5", 3.1)] {
+        let r = rows.iter().find(|r| r[0] == table && r[col("coupling")] == "printed" && r[col("friction")] == "none").unwrap();
+        let rms: f64 = r[col("rms_deg")].parse().unwrap();
+        assert!((rms - want).abs() <= 0.2, "{table}: {rms}° vs {want}°");
+    }
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("model-comparison.csv")).unwrap());
+    let rms = h.iter().position(|c| c == "rms_deg").unwrap();
+    let shared = rows.iter().find(|r| r[0] == "printed, shared μ").unwrap();
+    // Facts file: best shared μ ≈ 1.09 with rms 3.7°.
+    assert!((shared[rms].parse::<f64>().unwrap() - 3.7).abs() < 0.1);
+    assert!(rows.iter().all(|r| r.last().unwrap() == "true"), "every variant converged");
+    let est = std::fs::read_to_string(out.join("identified-parameters.csv")).unwrap();
+    let (_, er) = csv_rows(&est);
+    let mu = er.iter().find(|r| r[0] == "printed, shared μ").unwrap();
+    assert!((mu[2].parse::<f64>().unwrap() - 1.09).abs() < 0.01, "{mu:?}");
+    for f in ["fig-4.5-single-modules.svg", "fig-4.7-table-4.3.png", "fig-4.7-table-4.5.svg", "mu-surface.svg"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    assert!(stdout.contains("Best-supported variant"));
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+/// Each bad input: exit 1, a message naming file, line, column or value, no panic.
+#[test]
+fn bad_input_gives_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    let header = "length_mm,tension_n,case,bend_deg\n";
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec![write(d, "nocol.csv", "length_mm,tension_n,case\n3,1,1\n")], "missing column 'bend_deg'"),
+        (vec![write(d, "nan.csv", &format!("{header}3,1,1,5\n3,2,1,NaN\n"))], "line 3, column 'bend_deg'"),
+        (vec![write(d, "neg.csv", &format!("{header}3,-1,1,5\n"))], "column 'tension_n': must be > 0 (value '-1')"),
+        (vec![write(d, "zero.csv", &format!("{header}3,0,1,5\n"))], "value '0'"),
+        (vec![write(d, "dup.csv", &format!("{header}3,1,1,5\n3,1,1,6\n"))], "line 3: duplicate row"),
+        (vec![write(d, "one.csv", &(header.to_string() + &(0..14).map(|k| format!("3,{},1,{}\n", 1.0 + 0.3 * k as f64, 5.0 + k as f64)).collect::<String>()))], "1 distinct joint length"),
+        (vec![write(d, "few.csv", &format!("{header}3,1,1,5\n3,2,1,7\n6,1,1,6\n6,2,1,8\n9,1,1,7\n9,2,1,9\n"))], "fewer points than terms"),
+    ];
+    for (args, needle) in cases {
+        let mut a = vec!["fit-modulus", "--out", o];
+        a.extend(args.iter().map(String::as_str));
+        let (code, stdout, err) = run(&a);
+        assert_eq!(code, 1, "{args:?}: {stdout}\n{err}");
+        assert!(err.contains(needle), "{args:?}: stderr lacks '{needle}':\n{err}");
+        assert!(!err.contains("panicked"));
+    }
+    let multi_dup = write(d, "multi.csv", "tension_n,case1_joint1_deg,case2_joint1_deg\n4,5,6\n4,5,6\n");
+    let (code, _, err) = run(&["validate", "--multi", &multi_dup, "--multi-length-mm", "6", "--out", o, "--bootstrap", "0"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("line 3: duplicate row for tension 4 N"), "{err}");
+    let no_len = write(d, "multi2.csv", "tension_n,case1_joint1_deg\n4,5\n");
+    let (code, _, err) = run(&["validate", "--multi", &no_len, "--out", o, "--bootstrap", "0"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("length_mm"), "{err}");
+    // Never writes into an input folder.
+    let good = write(d, "good.csv", &format!("{header}3,1,1,5\n"));
+    let (code, _, err) = run(&["fit-modulus", "--out", d.to_str().unwrap(), &good]);
+    assert_eq!(code, 1);
+    assert!(err.contains("never writes into an input folder"), "{err}");
+}
+
+/// Tensions no modulus near the start can hold (500 N on 3 mm joints) make the solves and the
+/// identification fail: reported in the output and the exit code (3), not a panic.
+#[test]
+fn non_convergence_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = write(dir.path(), "wild.csv", "tension_n,case1_joint1_deg,case1_joint2_deg,case2_joint1_deg,case2_joint2_deg\n400,20,10,21,11\n500,25,12,26,13\n600,30,15,31,16\n");
+    let out = dir.path().join("o");
+    let (code, stdout, err) = run(&["validate", "--multi", &t, "--multi-length-mm", "3", "--bootstrap", "0", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 3, "{stdout}\n{err}");
+    assert!(stdout.contains("failure: identification of") && stdout.contains("did not converge"), "{stdout}");
+    assert!(!err.contains("panicked"), "{err}");
+}
