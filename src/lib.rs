@@ -5,6 +5,8 @@
 //!
 //! - [`camera`]: the pinhole + distortion camera model.
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
+//! - [`design`]: geometric design optimisation of a module (Eqs 2.1–2.6) over the quasi-static model.
+//! - [`kinematics`]: robot/bladder descriptions, FK, Jacobian, IK on the bladder wall, pose error (Ch. 3.1–3.2).
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
 //! - [`numeric`]: quadrature and root finding shared by the models.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
@@ -12,6 +14,8 @@
 
 pub mod camera;
 pub mod cv;
+pub mod design;
+pub mod kinematics;
 pub mod mechanics;
 pub mod numeric;
 pub mod output;
