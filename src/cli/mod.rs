@@ -1,6 +1,9 @@
 //! Command-line definition (clap derive) and dispatch. Only this layer uses `anyhow`.
 
 mod args;
+mod design_opt;
+mod kinematics;
+mod pose_error;
 mod model;
 mod reproduce;
 
@@ -31,6 +34,15 @@ pub enum Command {
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
+    /// Manipulator kinematics (Sections 3.1-3.2): fk, ik, jacobian, grid, draw.
+    #[command(subcommand, after_help = EXIT_CODES)]
+    Kinematics(kinematics::KinematicsCommand),
+    /// Pose error from manufacturing and joint tolerances (Eqs 3.2-3.5); no arguments: Table 3.2.
+    #[command(after_help = EXIT_CODES)]
+    PoseError(pose_error::PoseErrorArgs),
+    /// Geometric design optimisation of a module (Eqs 2.1-2.6), compared with Table 2.8.
+    #[command(after_help = EXIT_CODES)]
+    DesignOpt(design_opt::DesignOptArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -71,6 +83,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
     match cli.command {
         Command::Model(m) => model::run(m),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Kinematics(k) => kinematics::run(k),
+        Command::PoseError(a) => pose_error::run(a),
+        Command::DesignOpt(a) => design_opt::run(a),
     }
 }
 
