@@ -21,8 +21,19 @@ fn table_3_2_every_row_to_three_decimals() {
     assert_eq!(rows.len(), 7);
     for row in rows {
         let e = row.error;
-        assert!((e.position_error_mm - row.paper_position_mm).abs() <= 5e-4, "{}: {} mm vs {}", row.label, e.position_error_mm, row.paper_position_mm);
-        assert!((e.orientation_error_deg - row.paper_orientation_deg).abs() <= 5e-4, "{}: {}°", row.label, e.orientation_error_deg);
+        assert!(
+            (e.position_error_mm - row.paper_position_mm).abs() <= 5e-4,
+            "{}: {} mm vs {}",
+            row.label,
+            e.position_error_mm,
+            row.paper_position_mm
+        );
+        assert!(
+            (e.orientation_error_deg - row.paper_orientation_deg).abs() <= 5e-4,
+            "{}: {}°",
+            row.label,
+            e.orientation_error_deg
+        );
     }
 }
 
@@ -31,9 +42,17 @@ fn table_3_2_every_row_to_three_decimals() {
 fn combined_pose_error_is_2_446_mm() {
     let r = Robot::bundled();
     let e = pose_error(&r, &[0.0; 6], &combined_tolerances(&r, TABLE_3_2_DELTAS_MM)).unwrap();
-    assert!((e.position_error_mm - PAPER_COMBINED_POSITION_MM).abs() <= 1e-3, "{} mm", e.position_error_mm);
+    assert!(
+        (e.position_error_mm - PAPER_COMBINED_POSITION_MM).abs() <= 1e-3,
+        "{} mm",
+        e.position_error_mm
+    );
     // The dissertation prints 0.008°; five 0.002° joints give 0.006° (reported, not forced).
-    assert!((e.orientation_error_deg - 0.006).abs() < 1e-4, "{}°", e.orientation_error_deg);
+    assert!(
+        (e.orientation_error_deg - 0.006).abs() < 1e-4,
+        "{}°",
+        e.orientation_error_deg
+    );
 }
 
 /// The influence of a vertebra dimension equals a finite difference of FK with the module
@@ -41,11 +60,25 @@ fn combined_pose_error_is_2_446_mm() {
 #[test]
 fn vertebra_influence_matches_finite_difference() {
     let r = Robot::bundled();
-    let q = r.q_from_display(&[30.0, 20.0, 10.0, -15.0, 40.0, 90.0]).unwrap();
+    let q = r
+        .q_from_display(&[30.0, 20.0, 10.0, -15.0, 40.0, 90.0])
+        .unwrap();
     let h = 1e-6;
-    let fd = (r.with_module_pitch_delta(h).fk(&q).position_mm - r.with_module_pitch_delta(-h).fk(&q).position_mm) / (2.0 * h);
-    let an = pose_error(&r, &q, &[tendon_bench::kinematics::pose_error::Tolerance::VertebraLength(1.0)]).unwrap();
-    assert!((fd.norm() - an.position_error_mm).abs() < 1e-6, "{} vs {}", fd.norm(), an.position_error_mm);
+    let fd = (r.with_module_pitch_delta(h).fk(&q).position_mm
+        - r.with_module_pitch_delta(-h).fk(&q).position_mm)
+        / (2.0 * h);
+    let an = pose_error(
+        &r,
+        &q,
+        &[tendon_bench::kinematics::pose_error::Tolerance::VertebraLength(1.0)],
+    )
+    .unwrap();
+    assert!(
+        (fd.norm() - an.position_error_mm).abs() < 1e-6,
+        "{} vs {}",
+        fd.norm(),
+        an.position_error_mm
+    );
 }
 
 /// Table 3.4's evaluated positions from its computed joints within 0.15 mm (issue acceptance).
@@ -107,10 +140,22 @@ fn fk_ik_round_trip_on_random_configurations() {
         ];
         let q = r.q_from_display(&qd).unwrap();
         let pose = r.fk(&q);
-        for (kind, orientation) in [("axis", Orientation::Axis(pose.tool_axis())), ("frame", Orientation::Frame(pose.rotation))] {
-            let goal = IkGoal { position_mm: pose.position_mm, orientation };
-            let s = solve_multistart(&r, &goal, &starts, &settings).unwrap().solution;
-            assert!(s.report.converged, "config {i} {qd:?} ({kind}): {:?}", s.report);
+        for (kind, orientation) in [
+            ("axis", Orientation::Axis(pose.tool_axis())),
+            ("frame", Orientation::Frame(pose.rotation)),
+        ] {
+            let goal = IkGoal {
+                position_mm: pose.position_mm,
+                orientation,
+            };
+            let s = solve_multistart(&r, &goal, &starts, &settings)
+                .unwrap()
+                .solution;
+            assert!(
+                s.report.converged,
+                "config {i} {qd:?} ({kind}): {:?}",
+                s.report
+            );
             let got = r.fk(&s.q);
             let dp = (got.position_mm - pose.position_mm).norm();
             let da = match orientation {
@@ -118,7 +163,10 @@ fn fk_ik_round_trip_on_random_configurations() {
                 _ => got.tool_axis().angle(&pose.tool_axis()),
             }
             .to_degrees();
-            assert!(dp <= 0.1 && da <= 0.1, "config {i} ({kind}): {dp} mm, {da}°");
+            assert!(
+                dp <= 0.1 && da <= 0.1,
+                "config {i} ({kind}): {dp} mm, {da}°"
+            );
             assert!(r.check_limits(&s.q).is_ok());
         }
     }
@@ -134,8 +182,16 @@ fn table_3_4_targets_are_reached_normal_to_the_wall() {
         let goal = IkGoal::on_wall(&b, Vector3::from(m.desired_mm)).unwrap();
         let s = solve(&r, &goal, &q0, &IkSettings::default()).unwrap();
         assert!(s.report.converged, "motion {}: {:?}", m.name, s.report);
-        let axis_err = s.pose.tool_axis().angle(&b.outward_normal(&goal.position_mm)).to_degrees();
-        assert!(s.report.position_error_mm <= 0.01 && axis_err <= 0.01, "motion {}: {axis_err}°", m.name);
+        let axis_err = s
+            .pose
+            .tool_axis()
+            .angle(&b.outward_normal(&goal.position_mm))
+            .to_degrees();
+        assert!(
+            s.report.position_error_mm <= 0.01 && axis_err <= 0.01,
+            "motion {}: {axis_err}°",
+            m.name
+        );
     }
 }
 
@@ -146,28 +202,51 @@ fn non_convergence_is_a_report() {
     let b = Ellipsoid::bundled();
     let q0 = r.q_from_display(&INITIAL_Q_DISPLAY).unwrap();
     let goal = IkGoal::on_wall(&b, Vector3::from(TABLE_3_4[0].desired_mm)).unwrap();
-    let s = solve(&r, &goal, &q0, &IkSettings { max_iterations: 3, ..IkSettings::default() }).unwrap();
+    let s = solve(
+        &r,
+        &goal,
+        &q0,
+        &IkSettings {
+            max_iterations: 3,
+            ..IkSettings::default()
+        },
+    )
+    .unwrap();
     assert!(!s.report.converged);
     assert_eq!(s.report.iterations, 3);
     assert!(s.report.position_error_mm > 1.0, "{:?}", s.report);
 }
 
 fn line_of(text: &str, needle: &str) -> usize {
-    text[..text.find(needle).expect("needle")].matches('\n').count() + 1
+    text[..text.find(needle).expect("needle")]
+        .matches('\n')
+        .count()
+        + 1
 }
 
 fn bad(text: &str) -> String {
-    Robot::from_toml_str(text, "bad.toml").unwrap_err().to_string()
+    Robot::from_toml_str(text, "bad.toml")
+        .unwrap_err()
+        .to_string()
 }
 
 #[test]
 fn robot_file_with_a_missing_row_names_the_index() {
     let start = BUNDLED_ROBOT_TOML.find("[[row]]\nindex = 9\n").unwrap();
     let end = start + BUNDLED_ROBOT_TOML[start + 1..].find("[[row]]").unwrap() + 1;
-    let text = format!("{}{}", &BUNDLED_ROBOT_TOML[..start], &BUNDLED_ROBOT_TOML[end..]);
+    let text = format!(
+        "{}{}",
+        &BUNDLED_ROBOT_TOML[..start],
+        &BUNDLED_ROBOT_TOML[end..]
+    );
     let e = bad(&text);
     let line = line_of(&text, "index = 10");
-    assert!(e.contains("bad.toml") && e.contains("row index 9 is missing") && e.contains(&format!("line {line}")), "{e}");
+    assert!(
+        e.contains("bad.toml")
+            && e.contains("row index 9 is missing")
+            && e.contains(&format!("line {line}")),
+        "{e}"
+    );
 }
 
 #[test]
@@ -182,15 +261,29 @@ fn unknown_joint_type_names_line_and_value() {
     let text = BUNDLED_ROBOT_TOML.replacen("type = \"prismatic\"", "type = \"helical\"", 1);
     let e = bad(&text);
     let line = line_of(&text, "type = \"helical\"");
-    assert!(e.contains(&format!("bad.toml line {line}")) && e.contains("helical") && e.contains("prismatic"), "{e}");
+    assert!(
+        e.contains(&format!("bad.toml line {line}"))
+            && e.contains("helical")
+            && e.contains("prismatic"),
+        "{e}"
+    );
 }
 
 #[test]
 fn inverted_limits_name_line_key_and_value() {
-    let text = BUNDLED_ROBOT_TOML.replacen("limits_deg = [-90.0, 90.0]", "limits_deg = [90.0, -90.0]", 1);
+    let text = BUNDLED_ROBOT_TOML.replacen(
+        "limits_deg = [-90.0, 90.0]",
+        "limits_deg = [90.0, -90.0]",
+        1,
+    );
     let e = bad(&text);
     let line = line_of(&text, "limits_deg = [90.0, -90.0]");
-    assert!(e.contains(&format!("bad.toml line {line}")) && e.contains("row 2: limits_deg = [90, -90]") && e.contains("inverted"), "{e}");
+    assert!(
+        e.contains(&format!("bad.toml line {line}"))
+            && e.contains("row 2: limits_deg = [90, -90]")
+            && e.contains("inverted"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -198,22 +291,41 @@ fn nan_and_count_mismatch_and_unknown_symbol_are_rejected() {
     let e = bad(&BUNDLED_ROBOT_TOML.replacen("d_mm = -41.0", "d_mm = nan", 1));
     assert!(e.contains("row 1: d_mm = NaN"), "{e}");
     let e = bad(&BUNDLED_ROBOT_TOML.replacen("joints = 5", "joints = 4", 1));
-    assert!(e.contains("joints = 4") && e.contains("5 rows have type = \"continuum\""), "{e}");
+    assert!(
+        e.contains("joints = 4") && e.contains("5 rows have type = \"continuum\""),
+        "{e}"
+    );
     let e = bad(&BUNDLED_ROBOT_TOML.replacen("a_mm = \"L2\"\nd_mm", "a_mm = \"L3\"\nd_mm", 1));
     assert!(e.contains("a_mm = \"L3\""), "{e}");
     let r = Robot::bundled();
-    let e = r.q_from_display(&[1.0, 2.0, f64::NAN, 0.0, 0.0, 0.0]).unwrap_err().to_string();
+    let e = r
+        .q_from_display(&[1.0, 2.0, f64::NAN, 0.0, 0.0, 0.0])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("theta_P = NaN"), "{e}");
-    assert!(r.q_from_display(&[1.0, 2.0]).unwrap_err().to_string().contains("has 2 values"));
+    assert!(r
+        .q_from_display(&[1.0, 2.0])
+        .unwrap_err()
+        .to_string()
+        .contains("has 2 values"));
 }
 
 #[test]
 fn target_off_the_ellipsoid_is_an_error() {
     let b = Ellipsoid::bundled();
-    let e = IkGoal::on_wall(&b, Vector3::new(10.0, 5.0, 0.0)).unwrap_err().to_string();
-    assert!(e.contains("(10, 5, 0)") && e.contains("inside the bladder wall"), "{e}");
-    let e = IkGoal::on_wall(&b, Vector3::new(0.0, 0.0, 60.0)).unwrap_err().to_string();
+    let e = IkGoal::on_wall(&b, Vector3::new(10.0, 5.0, 0.0))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("(10, 5, 0)") && e.contains("inside the bladder wall"),
+        "{e}"
+    );
+    let e = IkGoal::on_wall(&b, Vector3::new(0.0, 0.0, 60.0))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("19.000 mm outside"), "{e}");
-    let e = IkGoal::on_wall(&b, Vector3::new(0.0, f64::NAN, 41.0)).unwrap_err().to_string();
+    let e = IkGoal::on_wall(&b, Vector3::new(0.0, f64::NAN, 41.0))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("finite"), "{e}");
 }

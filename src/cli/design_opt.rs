@@ -6,7 +6,9 @@ use super::kinematics::TableOut;
 use super::ExitStatus;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
-use tendon_bench::design::{BoundsSet, DesignProblem, AS_DESIGNED, PAPER_LOWER, PAPER_OPTIMUM, TABLE_2_8};
+use tendon_bench::design::{
+    BoundsSet, DesignProblem, AS_DESIGNED, PAPER_LOWER, PAPER_OPTIMUM, TABLE_2_8,
+};
 use tendon_bench::mechanics::QuasiStaticOptions;
 use tendon_bench::output::{Cell, Table};
 
@@ -47,23 +49,49 @@ pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
         bail!("invalid parameter mu = {m}: must be > 0");
     }
     if !(a.theta_deg > 0.0 && a.theta_deg < 180.0) {
-        bail!("invalid parameter theta_deg = {}: must lie in (0, 180)°", a.theta_deg);
+        bail!(
+            "invalid parameter theta_deg = {}: must lie in (0, 180)°",
+            a.theta_deg
+        );
     }
     let sets: Vec<BoundsSet> = match a.bounds {
         BoundsArg::Printed => vec![BoundsSet::Printed],
         BoundsArg::Relaxed => vec![BoundsSet::Relaxed],
         BoundsArg::Both => vec![BoundsSet::Printed, BoundsSet::Relaxed],
     };
-    let options = QuasiStaticOptions { prefactor: a.prefactor.into(), arm: a.arm.into() };
+    let options = QuasiStaticOptions {
+        prefactor: a.prefactor.into(),
+        arm: a.arm.into(),
+    };
     let mut t = Table::new(
-        format!("Design optimisation (Eqs 2.1-2.6, COBYLA): minimum tension at θ = {}°", a.theta_deg),
-        &["mu", "design", "r_T_mm", "D_mm", "l1_mm", "l2_mm", "tension_n", "paper_tension_n", "reduction_vs_as_designed", "active", "objective_ignores", "status", "evaluations"],
+        format!(
+            "Design optimisation (Eqs 2.1-2.6, COBYLA): minimum tension at θ = {}°",
+            a.theta_deg
+        ),
+        &[
+            "mu",
+            "design",
+            "r_T_mm",
+            "D_mm",
+            "l1_mm",
+            "l2_mm",
+            "tension_n",
+            "paper_tension_n",
+            "reduction_vs_as_designed",
+            "active",
+            "objective_ignores",
+            "status",
+            "evaluations",
+        ],
     );
     let mut status = ExitStatus::Success;
     let mut notes = Vec::new();
     let is_paper = (a.theta_deg - 90.0).abs() < 1e-12 && options == QuasiStaticOptions::default();
     for &mu in &mus {
-        let paper = TABLE_2_8.iter().find(|(m, _, _)| (m - mu).abs() < 1e-12).filter(|_| is_paper);
+        let paper = TABLE_2_8
+            .iter()
+            .find(|(m, _, _)| (m - mu).abs() < 1e-12)
+            .filter(|_| is_paper);
         let mut base = DesignProblem::paper(mu, BoundsSet::Printed);
         base.theta_rad = a.theta_deg.to_radians();
         base.options = options;
@@ -71,7 +99,15 @@ pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
         let xs = |x: &[f64; 4]| x.iter().map(|v| Cell::num(*v, 4)).collect::<Vec<_>>();
         let mut row = vec![Cell::num(mu, 3), "as designed (Table 2.8)".into()];
         row.extend(xs(&AS_DESIGNED));
-        row.extend([Cell::num(t_as, 4), paper.map_or(Cell::text(""), |p| Cell::num(p.1, 2)), Cell::num(1.0, 3), "".into(), "".into(), "".into(), "".into()]);
+        row.extend([
+            Cell::num(t_as, 4),
+            paper.map_or(Cell::text(""), |p| Cell::num(p.1, 2)),
+            Cell::num(1.0, 3),
+            "".into(),
+            "".into(),
+            "".into(),
+            "".into(),
+        ]);
         t.push(row);
         let t_po = base.tension_n(&PAPER_OPTIMUM)?;
         let viol: Vec<String> = base
@@ -79,7 +115,18 @@ pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
             .iter()
             .filter(|c| c.margin < -1e-9)
             .map(|c| c.name.to_string())
-            .chain((0..4).filter(|&i| PAPER_OPTIMUM[i] < PAPER_LOWER[i]).map(|i| format!("X_L: {} = {} < {}", tendon_bench::design::VARIABLES[i], PAPER_OPTIMUM[i], PAPER_LOWER[i])))
+            .chain(
+                (0..4)
+                    .filter(|&i| PAPER_OPTIMUM[i] < PAPER_LOWER[i])
+                    .map(|i| {
+                        format!(
+                            "X_L: {} = {} < {}",
+                            tendon_bench::design::VARIABLES[i],
+                            PAPER_OPTIMUM[i],
+                            PAPER_LOWER[i]
+                        )
+                    }),
+            )
             .collect();
         let mut row = vec![Cell::num(mu, 3), "printed optimum (Table 2.8)".into()];
         row.extend(xs(&PAPER_OPTIMUM));
@@ -89,7 +136,11 @@ pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
             Cell::num(t_as / t_po, 3),
             "".into(),
             "".into(),
-            if viol.is_empty() { "feasible".into() } else { format!("violates {}", viol.join("; ")).into() },
+            if viol.is_empty() {
+                "feasible".into()
+            } else {
+                format!("violates {}", viol.join("; ")).into()
+            },
             "".into(),
         ]);
         t.push(row);
@@ -100,10 +151,30 @@ pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
             let r = p.solve()?;
             if !r.converged {
                 status = ExitStatus::Partial;
-                eprintln!("mu = {mu}, bounds {set:?}: solver did not converge: {}", r.status);
+                eprintln!(
+                    "mu = {mu}, bounds {set:?}: solver did not converge: {}",
+                    r.status
+                );
             }
-            let active: Vec<String> = r.constraints.iter().filter(|c| c.active).map(|c| c.name.to_string()).chain(r.active_bounds.iter().cloned()).collect();
-            let mut row = vec![Cell::num(mu, 3), format!("optimum, bounds {}", if set == BoundsSet::Printed { "printed (l ≥ 2.5)" } else { "relaxed (l ≥ 1.5)" }).into()];
+            let active: Vec<String> = r
+                .constraints
+                .iter()
+                .filter(|c| c.active)
+                .map(|c| c.name.to_string())
+                .chain(r.active_bounds.iter().cloned())
+                .collect();
+            let mut row = vec![
+                Cell::num(mu, 3),
+                format!(
+                    "optimum, bounds {}",
+                    if set == BoundsSet::Printed {
+                        "printed (l ≥ 2.5)"
+                    } else {
+                        "relaxed (l ≥ 1.5)"
+                    }
+                )
+                .into(),
+            ];
             row.extend(xs(&r.x));
             row.extend([
                 Cell::num(r.tension_n, 4),
@@ -111,7 +182,16 @@ pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
                 Cell::num(r.reduction_factor, 3),
                 active.join("; ").into(),
                 r.indifferent.join(" ").into(),
-                format!("{}{}", if r.converged { "converged: " } else { "NOT converged: " }, r.status).into(),
+                format!(
+                    "{}{}",
+                    if r.converged {
+                        "converged: "
+                    } else {
+                        "NOT converged: "
+                    },
+                    r.status
+                )
+                .into(),
                 r.evaluations.to_string().into(),
             ]);
             t.push(row);

@@ -9,9 +9,13 @@ use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 use tendon_bench::kinematics::grid::{summarise, wall_grid};
 use tendon_bench::kinematics::ik::{default_starts, solve, solve_multistart, IkSettings};
-use tendon_bench::kinematics::motions::{zeta_difference_norm, INITIAL_Q_DISPLAY, PAPER_TOLERANCE_DEG, PAPER_TOLERANCE_MM};
+use tendon_bench::kinematics::motions::{
+    zeta_difference_norm, INITIAL_Q_DISPLAY, PAPER_TOLERANCE_DEG, PAPER_TOLERANCE_MM,
+};
 use tendon_bench::kinematics::rotation::{zyx_from_matrix, zyz_from_matrix};
-use tendon_bench::kinematics::{draw, manipulability, motion, Ellipsoid, IkGoal, Motion, Robot, TABLE_3_4};
+use tendon_bench::kinematics::{
+    draw, manipulability, motion, Ellipsoid, IkGoal, Motion, Robot, TABLE_3_4,
+};
 use tendon_bench::output::{write_atomic, Cell, Format, Table};
 
 #[derive(Debug, Subcommand)]
@@ -119,7 +123,11 @@ struct Config {
 fn configs(q: &Option<String>, motions: &Option<String>) -> Result<Vec<Config>> {
     if let Some(q) = q {
         let v = parse_values("q", q)?;
-        return Ok(vec![Config { label: "q".into(), q_display: v, motion: None }]);
+        return Ok(vec![Config {
+            label: "q".into(),
+            q_display: v,
+            motion: None,
+        }]);
     }
     let list: Vec<&'static Motion> = match motions {
         Some(m) => m.split(',').map(motion).collect::<Result<_, _>>()?,
@@ -127,12 +135,19 @@ fn configs(q: &Option<String>, motions: &Option<String>) -> Result<Vec<Config>> 
     };
     Ok(list
         .into_iter()
-        .map(|m| Config { label: m.name.into(), q_display: m.q_display.to_vec(), motion: Some(m) })
+        .map(|m| Config {
+            label: m.name.into(),
+            q_display: m.q_display.to_vec(),
+            motion: Some(m),
+        })
         .collect())
 }
 
 fn limit_note(robot: &Robot, label: &str, q: &[f64]) -> Option<String> {
-    robot.check_limits(q).err().map(|e| format!("{label}: {e} (evaluated anyway)"))
+    robot
+        .check_limits(q)
+        .err()
+        .map(|e| format!("{label}: {e} (evaluated anyway)"))
 }
 
 fn fk(a: FkArgs) -> Result<ExitStatus> {
@@ -140,10 +155,41 @@ fn fk(a: FkArgs) -> Result<ExitStatus> {
     let bladder = a.desc.bladder()?;
     let cfgs = configs(&a.q, &a.motion)?;
     let mut hdr: Vec<String> = vec!["config".into()];
-    hdr.extend(robot.variables.iter().map(|v| format!("{}_{}", v.name, v.unit())));
-    hdr.extend(["x_mm", "y_mm", "z_mm", "zyz_alpha_deg", "zyz_beta_deg", "zyz_gamma_deg", "zyx_a_rad", "zyx_b_rad", "zyx_c_rad"].map(String::from));
+    hdr.extend(
+        robot
+            .variables
+            .iter()
+            .map(|v| format!("{}_{}", v.name, v.unit())),
+    );
+    hdr.extend(
+        [
+            "x_mm",
+            "y_mm",
+            "z_mm",
+            "zyz_alpha_deg",
+            "zyz_beta_deg",
+            "zyz_gamma_deg",
+            "zyx_a_rad",
+            "zyx_b_rad",
+            "zyx_c_rad",
+        ]
+        .map(String::from),
+    );
     hdr.extend((1..=3).flat_map(|i| (1..=3).map(move |k| format!("r{i}{k}"))));
-    hdr.extend(["paper_x_mm", "paper_y_mm", "paper_z_mm", "paper_diff_mm", "paper_zyx_a_rad", "paper_zyx_b_rad", "paper_zyx_c_rad", "axis_vs_wall_normal_deg", "within_limits"].map(String::from));
+    hdr.extend(
+        [
+            "paper_x_mm",
+            "paper_y_mm",
+            "paper_z_mm",
+            "paper_diff_mm",
+            "paper_zyx_a_rad",
+            "paper_zyx_b_rad",
+            "paper_zyx_c_rad",
+            "axis_vs_wall_normal_deg",
+            "within_limits",
+        ]
+        .map(String::from),
+    );
     let h: Vec<&str> = hdr.iter().map(String::as_str).collect();
     let mut t = Table::new("Forward kinematics (Craig MDH, Eq 3.1)", &h);
     let mut notes = Vec::new();
@@ -171,11 +217,22 @@ fn fk(a: FkArgs) -> Result<ExitStatus> {
             row.push(Cell::num(d, 4));
             row.extend(m.evaluated_zyx_rad.iter().map(|v| Cell::num(*v, 2)));
             let n = bladder.outward_normal(&Vector3::from(m.desired_mm));
-            row.push(Cell::num(pose.tool_axis().dot(&n).clamp(-1.0, 1.0).acos().to_degrees(), 2));
+            row.push(Cell::num(
+                pose.tool_axis()
+                    .dot(&n)
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees(),
+                2,
+            ));
         } else {
             row.extend((0..8).map(|_| Cell::text("")));
         }
-        row.push(if within.is_some() { "no".into() } else { "yes".into() });
+        row.push(if within.is_some() {
+            "no".into()
+        } else {
+            "yes".into()
+        });
         notes.extend(within);
         t.push(row);
     }
@@ -196,9 +253,21 @@ fn jacobian(a: FkArgs) -> Result<ExitStatus> {
     let cfgs = configs(&a.q, &a.motion)?;
     let mut hdr: Vec<String> = vec!["config".into(), "row".into()];
     hdr.extend(robot.variables.iter().map(|v| format!("d_{}", v.name)));
-    hdr.extend(["det_j", "yoshikawa_w", "rank", "min_singular_value", "task_yoshikawa_w"].map(String::from));
+    hdr.extend(
+        [
+            "det_j",
+            "yoshikawa_w",
+            "rank",
+            "min_singular_value",
+            "task_yoshikawa_w",
+        ]
+        .map(String::from),
+    );
     let h: Vec<&str> = hdr.iter().map(String::as_str).collect();
-    let mut t = Table::new("Geometric Jacobian (rows vx vy vz in mm, wx wy wz in rad; per rad or per mm)", &h);
+    let mut t = Table::new(
+        "Geometric Jacobian (rows vx vy vz in mm, wx wy wz in rad; per rad or per mm)",
+        &h,
+    );
     let mut notes = Vec::new();
     for c in &cfgs {
         let q = robot.q_from_display(&c.q_display)?;
@@ -209,7 +278,10 @@ fn jacobian(a: FkArgs) -> Result<ExitStatus> {
             let mut row: Vec<Cell> = vec![c.label.clone().into(), (*name).into()];
             row.extend((0..j.ncols()).map(|k| Cell::num(j[(r, k)], 6)));
             if r == 0 {
-                row.push(m.det_j.map_or(Cell::text(""), |d| Cell::text(format!("{d:.3e}"))));
+                row.push(
+                    m.det_j
+                        .map_or(Cell::text(""), |d| Cell::text(format!("{d:.3e}"))),
+                );
                 row.push(Cell::text(format!("{:.3e}", m.yoshikawa)));
                 row.push(m.rank.to_string().into());
                 row.push(Cell::text(format!("{:.3e}", m.min_singular_value)));
@@ -291,7 +363,10 @@ pub struct IkArgs {
 fn parse_point(name: &str, s: &str) -> Result<Vector3<f64>> {
     let v = parse_values(name, s)?;
     if v.len() != 3 {
-        bail!("{name}: expected x,y,z (3 values in mm), got {} values '{s}'", v.len());
+        bail!(
+            "{name}: expected x,y,z (3 values in mm), got {} values '{s}'",
+            v.len()
+        );
     }
     Ok(Vector3::new(v[0], v[1], v[2]))
 }
@@ -307,7 +382,9 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
             Some(m) => m.split(',').map(motion).collect::<Result<_, _>>()?,
             None => TABLE_3_4.iter().collect(),
         };
-        list.into_iter().map(|m| (m.name.to_string(), Vector3::from(m.desired_mm), Some(m))).collect()
+        list.into_iter()
+            .map(|m| (m.name.to_string(), Vector3::from(m.desired_mm), Some(m)))
+            .collect()
     };
     if (a.path.is_some() || a.svg.is_some()) && targets.len() != 1 {
         bail!("--path and --svg need exactly one target (--target or a single --motion)");
@@ -322,12 +399,44 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
     if a.multistart {
         starts.extend(default_starts(&robot).into_iter().skip(1));
     }
-    let mut hdr: Vec<String> = ["target", "x_mm", "y_mm", "z_mm", "converged", "termination", "starts_tried", "iterations", "position_error_mm", "axis_error_deg"].map(String::from).to_vec();
-    hdr.extend(robot.variables.iter().map(|v| format!("{}_{}", v.name, v.unit())));
-    hdr.extend(["task_yoshikawa_w", "at_limits", "paper_iterations", "paper_e_p_mm", "paper_e_zeta_printed", "paper_e_zeta_as_deg", "paper_meets_own_tolerance"].map(String::from));
+    let mut hdr: Vec<String> = [
+        "target",
+        "x_mm",
+        "y_mm",
+        "z_mm",
+        "converged",
+        "termination",
+        "starts_tried",
+        "iterations",
+        "position_error_mm",
+        "axis_error_deg",
+    ]
+    .map(String::from)
+    .to_vec();
+    hdr.extend(
+        robot
+            .variables
+            .iter()
+            .map(|v| format!("{}_{}", v.name, v.unit())),
+    );
+    hdr.extend(
+        [
+            "task_yoshikawa_w",
+            "at_limits",
+            "paper_iterations",
+            "paper_e_p_mm",
+            "paper_e_zeta_printed",
+            "paper_e_zeta_as_deg",
+            "paper_meets_own_tolerance",
+        ]
+        .map(String::from),
+    );
     let h: Vec<&str> = hdr.iter().map(String::as_str).collect();
     let mut t = Table::new(
-        format!("Inverse kinematics to the wall, sensor normal (tolerance {} mm, {}°)", settings.tolerance_mm, settings.tolerance_deg),
+        format!(
+            "Inverse kinematics to the wall, sensor normal (tolerance {} mm, {}°)",
+            settings.tolerance_mm, settings.tolerance_deg
+        ),
         &h,
     );
     let mut status = ExitStatus::Success;
@@ -335,7 +444,10 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
     let record = a.path.is_some();
     for (label, p, m) in &targets {
         let goal = IkGoal::on_wall(&bladder, *p).with_context(|| format!("{label}"))?;
-        let s = IkSettings { record_path: record, ..settings };
+        let s = IkSettings {
+            record_path: record,
+            ..settings
+        };
         let (sol, tried) = if starts.len() == 1 {
             (solve(&robot, &goal, &q0, &s)?, 1)
         } else {
@@ -356,7 +468,12 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
         }
         let (pose, j) = robot.jacobian(&sol.q);
         let mm = manipulability(&j, Some(&pose.tool_axis()));
-        let mut row: Vec<Cell> = vec![label.clone().into(), Cell::num(p.x, 3), Cell::num(p.y, 3), Cell::num(p.z, 3)];
+        let mut row: Vec<Cell> = vec![
+            label.clone().into(),
+            Cell::num(p.x, 3),
+            Cell::num(p.y, 3),
+            Cell::num(p.z, 3),
+        ];
         row.push(r.converged.to_string().into());
         row.push(r.termination.describe().into());
         row.push(tried.to_string().into());
@@ -369,8 +486,12 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
         match m {
             Some(m) => {
                 let zeta = zeta_difference_norm(m);
-                let meets = m.e_p_mm <= PAPER_TOLERANCE_MM && m.e_zeta_printed.to_degrees() <= PAPER_TOLERANCE_DEG;
-                let lim = robot.q_from_display(&m.q_display).ok().and_then(|q| robot.check_limits(&q).err());
+                let meets = m.e_p_mm <= PAPER_TOLERANCE_MM
+                    && m.e_zeta_printed.to_degrees() <= PAPER_TOLERANCE_DEG;
+                let lim = robot
+                    .q_from_display(&m.q_display)
+                    .ok()
+                    .and_then(|q| robot.check_limits(&q).err());
                 row.push(m.iterations.to_string().into());
                 row.push(Cell::num(m.e_p_mm, 2));
                 row.push(Cell::num(m.e_zeta_printed, 2));
@@ -379,8 +500,14 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
                     match (meets, &lim) {
                         (true, None) => "yes".to_string(),
                         (true, Some(e)) => format!("no: {e}"),
-                        (false, None) => format!("no: E_zeta {:.2} rad = {:.0}° > 4°", zeta, m.e_zeta_printed.to_degrees()),
-                        (false, Some(e)) => format!("no: E_zeta {:.0}° > 4°; {e}", m.e_zeta_printed.to_degrees()),
+                        (false, None) => format!(
+                            "no: E_zeta {:.2} rad = {:.0}° > 4°",
+                            zeta,
+                            m.e_zeta_printed.to_degrees()
+                        ),
+                        (false, Some(e)) => {
+                            format!("no: E_zeta {:.0}° > 4°; {e}", m.e_zeta_printed.to_degrees())
+                        }
                     }
                     .into(),
                 );
@@ -393,8 +520,19 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
             eprintln!("wrote {}", path.display());
         }
         if let Some(svg) = &a.svg {
-            let title = format!("{label}: IK solution, {} ({:.3} mm, {:.3}°)", r.termination.describe(), r.position_error_mm, r.orientation_error_deg);
-            let text = draw::robot_three_view_svg(&robot, &sol.q, &bladder, Some((*p, bladder.outward_normal(p))), &title)?;
+            let title = format!(
+                "{label}: IK solution, {} ({:.3} mm, {:.3}°)",
+                r.termination.describe(),
+                r.position_error_mm,
+                r.orientation_error_deg
+            );
+            let text = draw::robot_three_view_svg(
+                &robot,
+                &sol.q,
+                &bladder,
+                Some((*p, bladder.outward_normal(p))),
+                &title,
+            )?;
             write_atomic(svg, text.as_bytes())?;
             eprintln!("wrote {}", svg.display());
         }
@@ -407,10 +545,28 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
     Ok(status)
 }
 
-fn write_path_csv(path: &Path, robot: &Robot, pts: &[tendon_bench::kinematics::ik::PathPoint]) -> Result<()> {
+fn write_path_csv(
+    path: &Path,
+    robot: &Robot,
+    pts: &[tendon_bench::kinematics::ik::PathPoint],
+) -> Result<()> {
     let mut hdr: Vec<String> = vec!["iteration".into()];
-    hdr.extend(robot.variables.iter().map(|v| format!("{}_{}", v.name, v.unit())));
-    hdr.extend(["position_error_mm", "axis_error_deg", "det_j", "yoshikawa_w", "task_yoshikawa_w"].map(String::from));
+    hdr.extend(
+        robot
+            .variables
+            .iter()
+            .map(|v| format!("{}_{}", v.name, v.unit())),
+    );
+    hdr.extend(
+        [
+            "position_error_mm",
+            "axis_error_deg",
+            "det_j",
+            "yoshikawa_w",
+            "task_yoshikawa_w",
+        ]
+        .map(String::from),
+    );
     let h: Vec<&str> = hdr.iter().map(String::as_str).collect();
     let mut t = Table::new("", &h);
     for p in pts {
@@ -418,7 +574,10 @@ fn write_path_csv(path: &Path, robot: &Robot, pts: &[tendon_bench::kinematics::i
         row.extend(robot.q_to_display(&p.q).iter().map(|v| Cell::num(*v, 6)));
         row.push(Cell::num(p.position_error_mm, 6));
         row.push(Cell::num(p.orientation_error_deg, 6));
-        row.push(p.det_j.map_or(Cell::text(""), |d| Cell::text(format!("{d:.3e}"))));
+        row.push(
+            p.det_j
+                .map_or(Cell::text(""), |d| Cell::text(format!("{d:.3e}"))),
+        );
         row.push(Cell::text(format!("{:.3e}", p.yoshikawa)));
         row.push(Cell::num(p.task_yoshikawa, 4));
         t.push(row);
@@ -452,15 +611,29 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
     let bladder = a.desc.bladder()?;
     let settings = a.settings.settings()?;
     if a.elevations * a.azimuths == 0 || a.elevations * a.azimuths > 1_000_000 {
-        bail!("invalid grid {} × {}: needs 1 to 1,000,000 points", a.elevations, a.azimuths);
+        bail!(
+            "invalid grid {} × {}: needs 1 to 1,000,000 points",
+            a.elevations,
+            a.azimuths
+        );
     }
     let starts = default_starts(&robot);
     let t0 = std::time::Instant::now();
-    let pts = wall_grid(&robot, &bladder, a.elevations, a.azimuths, &settings, &starts)?;
+    let pts = wall_grid(
+        &robot,
+        &bladder,
+        a.elevations,
+        a.azimuths,
+        &settings,
+        &starts,
+    )?;
     let secs = t0.elapsed().as_secs_f64();
     let s = summarise(&pts);
     let mut t = Table::new(
-        format!("IK over {} wall points ({} elevations × {} azimuths), tolerance {} mm / {}°", s.points, a.elevations, a.azimuths, settings.tolerance_mm, settings.tolerance_deg),
+        format!(
+            "IK over {} wall points ({} elevations × {} azimuths), tolerance {} mm / {}°",
+            s.points, a.elevations, a.azimuths, settings.tolerance_mm, settings.tolerance_deg
+        ),
         &["quantity", "value"],
     );
     let rows: Vec<(&str, Cell)> = vec![
@@ -470,33 +643,79 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
         ("iterations_total", s.iterations_total.to_string().into()),
         ("iterations_mean", Cell::num(s.iterations_mean, 1)),
         ("iterations_max", s.iterations_max.to_string().into()),
-        ("max_position_error_mm (reachable)", Cell::text(format!("{:.2e}", s.max_position_error_mm))),
-        ("max_axis_error_deg (reachable)", Cell::text(format!("{:.2e}", s.max_orientation_error_deg))),
-        ("min_task_yoshikawa_w (reachable)", Cell::num(s.min_task_yoshikawa, 4)),
-        ("max_task_yoshikawa_w (reachable)", Cell::num(s.max_task_yoshikawa, 4)),
-        ("max_abs_det_j", Cell::text(format!("{:.2e}", s.max_abs_det_j))),
+        (
+            "max_position_error_mm (reachable)",
+            Cell::text(format!("{:.2e}", s.max_position_error_mm)),
+        ),
+        (
+            "max_axis_error_deg (reachable)",
+            Cell::text(format!("{:.2e}", s.max_orientation_error_deg)),
+        ),
+        (
+            "min_task_yoshikawa_w (reachable)",
+            Cell::num(s.min_task_yoshikawa, 4),
+        ),
+        (
+            "max_task_yoshikawa_w (reachable)",
+            Cell::num(s.max_task_yoshikawa, 4),
+        ),
+        (
+            "max_abs_det_j",
+            Cell::text(format!("{:.2e}", s.max_abs_det_j)),
+        ),
         ("wall_seconds", Cell::num(secs, 3)),
     ];
     for (k, v) in rows {
         t.push(vec![k.into(), v]);
     }
-    let unreach: Vec<f64> = pts.iter().filter(|p| !p.reachable).map(|p| p.wall.elevation_deg).collect();
+    let unreach: Vec<f64> = pts
+        .iter()
+        .filter(|p| !p.reachable)
+        .map(|p| p.wall.elevation_deg)
+        .collect();
     let mut notes = vec![format!(
         "a point is reachable when one of {} fixed starts (Table 3.4's initial pose first) converges within the tolerances and the joint limits",
         starts.len()
     )];
-    if let (Some(lo), Some(hi)) = (unreach.iter().copied().reduce(f64::min), unreach.iter().copied().reduce(f64::max)) {
+    if let (Some(lo), Some(hi)) = (
+        unreach.iter().copied().reduce(f64::min),
+        unreach.iter().copied().reduce(f64::max),
+    ) {
         notes.push(format!("unreachable points lie at elevations {lo:.1}° … {hi:.1}° (the robot enters at the bottom pole, z = -41 mm)"));
     }
     notes.push(format!("det J is 0 up to round-off everywhere (max |det J| = {:.1e}): the 4R base axes meet in one point; the map shows the wall-contact task manipulability instead", s.max_abs_det_j));
     print!("{}", t.render(a.format));
     let to_err = a.format == Format::Csv;
     for n in &notes {
-        if to_err { eprintln!("note: {n}") } else { println!("note: {n}") }
+        if to_err {
+            eprintln!("note: {n}")
+        } else {
+            println!("note: {n}")
+        }
     }
     if let Some(dir) = &a.out_dir {
-        let mut hdr: Vec<String> = ["azimuth_deg", "elevation_deg", "x_mm", "y_mm", "z_mm", "reachable", "termination", "start", "starts_tried", "iterations", "position_error_mm", "axis_error_deg"].map(String::from).to_vec();
-        hdr.extend(robot.variables.iter().map(|v| format!("{}_{}", v.name, v.unit())));
+        let mut hdr: Vec<String> = [
+            "azimuth_deg",
+            "elevation_deg",
+            "x_mm",
+            "y_mm",
+            "z_mm",
+            "reachable",
+            "termination",
+            "start",
+            "starts_tried",
+            "iterations",
+            "position_error_mm",
+            "axis_error_deg",
+        ]
+        .map(String::from)
+        .to_vec();
+        hdr.extend(
+            robot
+                .variables
+                .iter()
+                .map(|v| format!("{}_{}", v.name, v.unit())),
+        );
         hdr.extend(["det_j", "task_yoshikawa_w"].map(String::from));
         let h: Vec<&str> = hdr.iter().map(String::as_str).collect();
         let mut g = Table::new("", &h);
@@ -517,13 +736,25 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
                 Cell::text(format!("{:.3e}", p.orientation_error_deg)),
             ];
             row.extend(robot.q_to_display(&p.q).iter().map(|v| Cell::num(*v, 4)));
-            row.push(p.manipulability.det_j.map_or(Cell::text(""), |d| Cell::text(format!("{d:.2e}"))));
-            row.push(Cell::num(p.manipulability.task_yoshikawa.unwrap_or(f64::NAN), 4));
+            row.push(
+                p.manipulability
+                    .det_j
+                    .map_or(Cell::text(""), |d| Cell::text(format!("{d:.2e}"))),
+            );
+            row.push(Cell::num(
+                p.manipulability.task_yoshikawa.unwrap_or(f64::NAN),
+                4,
+            ));
             g.push(row);
         }
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         write_atomic(&dir.join("grid.csv"), g.render(Format::Csv).as_bytes())?;
-        let svg = draw::wall_map_svg(&pts, a.elevations, a.azimuths, &format!("{} in {}: wall IK", robot.name, bladder.name))?;
+        let svg = draw::wall_map_svg(
+            &pts,
+            a.elevations,
+            a.azimuths,
+            &format!("{} in {}: wall IK", robot.name, bladder.name),
+        )?;
         write_atomic(&dir.join("map.svg"), svg.as_bytes())?;
         eprintln!("wrote {}/grid.csv and map.svg", dir.display());
     }
@@ -549,13 +780,28 @@ fn draw_cmd(a: DrawArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let bladder = a.desc.bladder()?;
     let (q_display, target, title) = match (&a.q, &a.motion) {
-        (Some(q), _) => (parse_values("q", q)?, None, format!("{} at q = [{q}]", robot.name)),
+        (Some(q), _) => (
+            parse_values("q", q)?,
+            None,
+            format!("{} at q = [{q}]", robot.name),
+        ),
         (None, Some(m)) => {
             let m = motion(m)?;
             let p = Vector3::from(m.desired_mm);
-            (m.q_display.to_vec(), Some((p, bladder.outward_normal(&p))), format!("Table 3.4 motion {}: computed joints, desired point", m.name))
+            (
+                m.q_display.to_vec(),
+                Some((p, bladder.outward_normal(&p))),
+                format!(
+                    "Table 3.4 motion {}: computed joints, desired point",
+                    m.name
+                ),
+            )
         }
-        (None, None) => (vec![0.0; robot.dof()], None, format!("{} at q = 0", robot.name)),
+        (None, None) => (
+            vec![0.0; robot.dof()],
+            None,
+            format!("{} at q = 0", robot.name),
+        ),
     };
     let q = robot.q_from_display(&q_display)?;
     let svg = draw::robot_three_view_svg(&robot, &q, &bladder, target, &title)?;

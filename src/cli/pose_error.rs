@@ -7,8 +7,8 @@ use super::ExitStatus;
 use anyhow::{bail, Result};
 use clap::Args;
 use tendon_bench::kinematics::pose_error::{
-    combined_tolerances, pose_error, table_3_2, PAPER_COMBINED_ORIENTATION_DEG, PAPER_COMBINED_POSITION_MM,
-    TABLE_3_2_DELTAS_MM,
+    combined_tolerances, pose_error, table_3_2, PAPER_COMBINED_ORIENTATION_DEG,
+    PAPER_COMBINED_POSITION_MM, TABLE_3_2_DELTAS_MM,
 };
 use tendon_bench::output::{Cell, Table};
 
@@ -30,14 +30,21 @@ pub struct PoseErrorArgs {
 }
 
 fn status(paper: f64, ours: f64) -> &'static str {
-    if (paper - ours).abs() <= THREE_DECIMALS { "reproduced" } else { "differs" }
+    if (paper - ours).abs() <= THREE_DECIMALS {
+        "reproduced"
+    } else {
+        "differs"
+    }
 }
 
 pub fn run(a: PoseErrorArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let d = parse_values("deltas_mm", &a.deltas_mm)?;
     if d.len() != 3 || d.iter().any(|v| !v.is_finite()) {
-        bail!("invalid parameter deltas_mm = {}: expected three finite values ΔL_v,Δl_J1,Δl_J2 in mm", a.deltas_mm);
+        bail!(
+            "invalid parameter deltas_mm = {}: expected three finite values ΔL_v,Δl_J1,Δl_J2 in mm",
+            a.deltas_mm
+        );
     }
     let deltas = [d[0], d[1], d[2]];
     let q_display = match &a.q {
@@ -48,8 +55,23 @@ pub fn run(a: PoseErrorArgs) -> Result<ExitStatus> {
     let at_zero = q.iter().all(|v| *v == 0.0);
     let paper_applies = at_zero && deltas == TABLE_3_2_DELTAS_MM && a.desc_is_bundled();
     let mut t = Table::new(
-        format!("Pose error from tolerances (Eqs 3.2-3.5) at q = [{}]", q_display.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ")),
-        &["uncertainty", "position_error_mm", "paper_position_mm", "orientation_error_deg", "orientation_error_zyz_deg", "paper_orientation_deg", "status"],
+        format!(
+            "Pose error from tolerances (Eqs 3.2-3.5) at q = [{}]",
+            q_display
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        &[
+            "uncertainty",
+            "position_error_mm",
+            "paper_position_mm",
+            "orientation_error_deg",
+            "orientation_error_zyz_deg",
+            "paper_orientation_deg",
+            "status",
+        ],
     );
     let zyz = |v: Option<f64>| v.map_or(Cell::text("singular"), |x| Cell::num(x, 4));
     for r in table_3_2(&robot, &q, deltas)? {
@@ -67,10 +89,18 @@ pub fn run(a: PoseErrorArgs) -> Result<ExitStatus> {
         t.push(vec![
             r.label.into(),
             Cell::num(r.error.position_error_mm, 4),
-            if paper_applies { Cell::num(r.paper_position_mm, 3) } else { Cell::text("") },
+            if paper_applies {
+                Cell::num(r.paper_position_mm, 3)
+            } else {
+                Cell::text("")
+            },
             Cell::num(r.error.orientation_error_deg, 4),
             zyz(r.error.orientation_error_zyz_deg),
-            if paper_applies { Cell::num(r.paper_orientation_deg, 3) } else { Cell::text("") },
+            if paper_applies {
+                Cell::num(r.paper_orientation_deg, 3)
+            } else {
+                Cell::text("")
+            },
             st.into(),
         ]);
     }
@@ -78,12 +108,23 @@ pub fn run(a: PoseErrorArgs) -> Result<ExitStatus> {
     t.push(vec![
         "all (vertebrae, 0.002° joints, 0.0762 mm D_p)".into(),
         Cell::num(c.position_error_mm, 4),
-        if paper_applies { Cell::num(PAPER_COMBINED_POSITION_MM, 3) } else { Cell::text("") },
+        if paper_applies {
+            Cell::num(PAPER_COMBINED_POSITION_MM, 3)
+        } else {
+            Cell::text("")
+        },
         Cell::num(c.orientation_error_deg, 4),
         zyz(c.orientation_error_zyz_deg),
-        if paper_applies { Cell::num(PAPER_COMBINED_ORIENTATION_DEG, 3) } else { Cell::text("") },
         if paper_applies {
-            match (status(PAPER_COMBINED_POSITION_MM, c.position_error_mm), status(PAPER_COMBINED_ORIENTATION_DEG, c.orientation_error_deg)) {
+            Cell::num(PAPER_COMBINED_ORIENTATION_DEG, 3)
+        } else {
+            Cell::text("")
+        },
+        if paper_applies {
+            match (
+                status(PAPER_COMBINED_POSITION_MM, c.position_error_mm),
+                status(PAPER_COMBINED_ORIENTATION_DEG, c.orientation_error_deg),
+            ) {
                 ("reproduced", "reproduced") => "reproduced",
                 ("reproduced", _) => "position reproduced; orientation differs",
                 _ => "differs",

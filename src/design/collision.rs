@@ -22,11 +22,20 @@ pub struct CollisionPoints {
     pub b2: [f64; 2],
 }
 
-pub fn collision_points(vertebra_diameter_mm: f64, l1_mm: f64, l2_mm: f64, theta_rad: f64) -> CollisionPoints {
+pub fn collision_points(
+    vertebra_diameter_mm: f64,
+    l1_mm: f64,
+    l2_mm: f64,
+    theta_rad: f64,
+) -> CollisionPoints {
     let r = vertebra_diameter_mm / 2.0;
     let (s, c) = theta_rad.sin_cos();
     let rot = |x: f64, y: f64| [x * c - y * s, x * s + y * c];
-    CollisionPoints { a2: [-r, -l1_mm], b1: rot(-r, l2_mm), b2: rot(r, l2_mm) }
+    CollisionPoints {
+        a2: [-r, -l1_mm],
+        b1: rot(-r, l2_mm),
+        b2: rot(r, l2_mm),
+    }
 }
 
 /// Eq 2.5's g₁ (mm²): < 0 collision-free, 0 at contact, > 0 penetrating.

@@ -40,9 +40,17 @@ pub const ACTIVE_TOLERANCE_MM: f64 = 1e-3;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DesignError {
     #[error("invalid parameter {name} = {value}: {expected}")]
-    InvalidParameter { name: &'static str, value: f64, expected: &'static str },
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
     #[error("bounds for {name}: lower {lower} > upper {upper} after intersecting with what the model accepts")]
-    EmptyBox { name: &'static str, lower: f64, upper: f64 },
+    EmptyBox {
+        name: &'static str,
+        lower: f64,
+        upper: f64,
+    },
     #[error(transparent)]
     Mechanics(#[from] MechanicsError),
 }
@@ -187,7 +195,11 @@ impl DesignProblem {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(DesignError::InvalidParameter { name, value: v, expected: "must be finite and > 0" })
+                Err(DesignError::InvalidParameter {
+                    name,
+                    value: v,
+                    expected: "must be finite and > 0",
+                })
             }
         };
         chk("theta", self.theta_rad)?;
@@ -205,7 +217,11 @@ impl DesignProblem {
         hi[0] = hi[0].min(0.5 * self.vertebra_diameter_mm);
         for i in 0..4 {
             if lo[i] > hi[i] || !lo[i].is_finite() || !hi[i].is_finite() || lo[i] <= 0.0 {
-                return Err(DesignError::EmptyBox { name: VARIABLES[i], lower: lo[i], upper: hi[i] });
+                return Err(DesignError::EmptyBox {
+                    name: VARIABLES[i],
+                    lower: lo[i],
+                    upper: hi[i],
+                });
             }
         }
         Ok((lo, hi))
@@ -223,7 +239,12 @@ impl DesignProblem {
         self.constraints(x)
             .iter()
             .zip(NAMES)
-            .map(|(&m, (name, equation))| ConstraintValue { name, equation, margin: m, active: m.abs() <= ACTIVE_TOLERANCE_MM })
+            .map(|(&m, (name, equation))| ConstraintValue {
+                name,
+                equation,
+                margin: m,
+                active: m.abs() <= ACTIVE_TOLERANCE_MM,
+            })
             .collect()
     }
 
@@ -253,7 +274,11 @@ impl DesignProblem {
         let c4 = |x: &[f64], _: &mut ()| c(4, x);
         let cons_ref: Vec<&dyn cobyla::Func<()>> = vec![&c0, &c1, &c2, &c3, &c4];
         let bounds: Vec<(f64, f64)> = (0..4).map(|i| (lo[i], hi[i])).collect();
-        let stop = cobyla::StopTols { ftol_rel: 1e-12, xtol_abs: vec![1e-7; 4], ..Default::default() };
+        let stop = cobyla::StopTols {
+            ftol_rel: 1e-12,
+            xtol_abs: vec![1e-7; 4],
+            ..Default::default()
+        };
         let out = cobyla::minimize(
             objective,
             &start,
@@ -265,7 +290,11 @@ impl DesignProblem {
             Some(stop),
         );
         let (converged, status, xv) = match out {
-            Ok((s, x, _)) => (!matches!(s, cobyla::SuccessStatus::MaxEvalReached), format!("{s:?}"), x),
+            Ok((s, x, _)) => (
+                !matches!(s, cobyla::SuccessStatus::MaxEvalReached),
+                format!("{s:?}"),
+                x,
+            ),
             Err((s, x, _)) => (false, format!("{s:?}"), x),
         };
         let x = [xv[0], xv[1], xv[2], xv[3]];
@@ -297,7 +326,11 @@ impl DesignProblem {
         let as_designed_tension_n = self.tension_n(&AS_DESIGNED)?;
         Ok(DesignReport {
             converged: converged && feasible,
-            status: if feasible { status } else { format!("{status}; constraints violated at the returned point") },
+            status: if feasible {
+                status
+            } else {
+                format!("{status}; constraints violated at the returned point")
+            },
             evaluations: evals.get(),
             x,
             tension_n,
@@ -336,7 +369,12 @@ mod tests {
         let p = DesignProblem::paper(0.22, BoundsSet::Printed);
         let r = p.solve().unwrap();
         assert!(r.converged, "{r:?}");
-        assert!(r.constraints.iter().all(|c| c.margin >= -ACTIVE_TOLERANCE_MM), "{r:?}");
+        assert!(
+            r.constraints
+                .iter()
+                .all(|c| c.margin >= -ACTIVE_TOLERANCE_MM),
+            "{r:?}"
+        );
         assert!(r.tension_n < r.as_designed_tension_n);
         // No other feasible corner of the box does better (the objective is monotone in D, l₁, l₂).
         let (lo, hi) = p.solver_box().unwrap();
@@ -345,7 +383,10 @@ mod tests {
                 for &l2 in &[lo[3], hi[3]] {
                     let x = [1.0, d, l1, l2];
                     if p.constraints(&x).iter().all(|m| *m >= 0.0) {
-                        assert!(p.tension_n(&x).unwrap() >= r.tension_n * (1.0 - 1e-6), "{x:?}");
+                        assert!(
+                            p.tension_n(&x).unwrap() >= r.tension_n * (1.0 - 1e-6),
+                            "{x:?}"
+                        );
                     }
                 }
             }

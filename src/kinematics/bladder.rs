@@ -110,7 +110,11 @@ impl Ellipsoid {
                 Vector3::new(v[0], v[1], v[2])
             }
         };
-        Ok(Ellipsoid { name: raw.name, semi_axes_mm: semi, centre_mm: centre })
+        Ok(Ellipsoid {
+            name: raw.name,
+            semi_axes_mm: semi,
+            centre_mm: centre,
+        })
     }
 
     /// Outward unit normal at (or nearest to) `p`: ∇[(x/a)² + (y/b)² + (z/c)²] normalised.
@@ -126,7 +130,12 @@ impl Ellipsoid {
     pub fn distance_mm(&self, p: &Vector3<f64>) -> f64 {
         let d = p - self.centre_mm;
         let a2 = self.semi_axes_mm.component_mul(&self.semi_axes_mm);
-        let h = |t: f64| (0..3).map(|i| (d[i] * self.semi_axes_mm[i] / (a2[i] + t)).powi(2)).sum::<f64>() - 1.0;
+        let h = |t: f64| {
+            (0..3)
+                .map(|i| (d[i] * self.semi_axes_mm[i] / (a2[i] + t)).powi(2))
+                .sum::<f64>()
+                - 1.0
+        };
         let f0 = h(0.0);
         if f0 == 0.0 {
             return 0.0;
@@ -152,7 +161,12 @@ impl Ellipsoid {
 
     /// Checks an IK target: finite and within [`ON_WALL_TOLERANCE_MM`] of the wall.
     pub fn check_target(&self, p: &Vector3<f64>) -> Result<()> {
-        let bad = |reason: String| KinematicsError::InvalidTarget { x_mm: p.x, y_mm: p.y, z_mm: p.z, reason };
+        let bad = |reason: String| KinematicsError::InvalidTarget {
+            x_mm: p.x,
+            y_mm: p.y,
+            z_mm: p.z,
+            reason,
+        };
         if !p.iter().all(|v| v.is_finite()) {
             return Err(bad("coordinates must be finite".into()));
         }
@@ -179,7 +193,12 @@ impl Ellipsoid {
         let (se, ce) = elevation_deg.to_radians().sin_cos();
         let s = self.semi_axes_mm;
         let p = self.centre_mm + Vector3::new(s.x * ce * cp, s.y * ce * sp, s.z * se);
-        WallPoint { azimuth_deg, elevation_deg, position_mm: p, outward_normal: self.outward_normal(&p) }
+        WallPoint {
+            azimuth_deg,
+            elevation_deg,
+            position_mm: p,
+            outward_normal: self.outward_normal(&p),
+        }
     }
 
     /// A grid of `n_elevation × n_azimuth` wall points at cell centres: azimuth (k + ½)·360°/n,
@@ -213,8 +232,18 @@ mod tests {
         }
         // Table 3.4's desired point of motion A lies on the wall within 0.15 mm.
         assert!(e.check_target(&Vector3::new(9.49, 2.08, 40.01)).is_ok());
-        let off = e.check_target(&Vector3::new(0.0, 0.0, 30.0)).unwrap_err().to_string();
-        assert!(off.contains("11.000 mm inside") && off.contains("(0, 0, 30)"), "{off}");
-        assert!(e.check_target(&Vector3::new(f64::NAN, 0.0, 0.0)).unwrap_err().to_string().contains("finite"));
+        let off = e
+            .check_target(&Vector3::new(0.0, 0.0, 30.0))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            off.contains("11.000 mm inside") && off.contains("(0, 0, 30)"),
+            "{off}"
+        );
+        assert!(e
+            .check_target(&Vector3::new(f64::NAN, 0.0, 0.0))
+            .unwrap_err()
+            .to_string()
+            .contains("finite"));
     }
 }

@@ -23,7 +23,10 @@ pub struct DrawError {
 }
 
 fn de<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> DrawError {
-    move |e| DrawError { what, message: format!("{e:?}") }
+    move |e| DrawError {
+        what,
+        message: format!("{e:?}"),
+    }
 }
 
 /// Three orthographic views of the robot at joints `q` (internal units) inside `bladder`;
@@ -51,10 +54,16 @@ pub fn robot_three_view_svg(
     {
         let root = SVGBackend::with_string(&mut svg, (1260, 470)).into_drawing_area();
         root.fill(&WHITE).map_err(de("background"))?;
-        let root = root.titled(title, ("sans-serif", 20)).map_err(de("title"))?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(de("title"))?;
         let panels = root.split_evenly((1, 3));
         // (name, horizontal axis, vertical axis) as indices into (x, y, z).
-        let views = [("front (x–z)", 0usize, 2usize), ("side (y–z)", 1, 2), ("top (x–y)", 0, 1)];
+        let views = [
+            ("front (x–z)", 0usize, 2usize),
+            ("side (y–z)", 1, 2),
+            ("top (x–y)", 0, 1),
+        ];
         for (panel, (name, h, v)) in panels.iter().zip(views) {
             let axis = ["x (mm)", "y (mm)", "z (mm)"];
             let mut ch = ChartBuilder::on(panel)
@@ -85,24 +94,42 @@ pub fn robot_three_view_svg(
             ch.draw_series(LineSeries::new(chain.clone(), BLACK.stroke_width(3)))
                 .map_err(de("robot"))?
                 .label("robot")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(3)));
-            ch.draw_series(chain.iter().map(|&(x, y)| Circle::new((x, y), 3, BLACK.filled())))
-                .map_err(de("joints"))?;
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], BLACK.stroke_width(3))
+                });
+            ch.draw_series(
+                chain
+                    .iter()
+                    .map(|&(x, y)| Circle::new((x, y), 3, BLACK.filled())),
+            )
+            .map_err(de("joints"))?;
             if let Some((p, a)) = tip {
                 let e = p + a * 8.0;
-                ch.draw_series(std::iter::once(PathElement::new(vec![(p[h], p[v]), (e[h], e[v])], GREEN.stroke_width(2))))
-                    .map_err(de("sensor axis"))?
-                    .label("sensor axis x̂")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], GREEN.stroke_width(2)));
+                ch.draw_series(std::iter::once(PathElement::new(
+                    vec![(p[h], p[v]), (e[h], e[v])],
+                    GREEN.stroke_width(2),
+                )))
+                .map_err(de("sensor axis"))?
+                .label("sensor axis x̂")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], GREEN.stroke_width(2))
+                });
             }
             if let Some((p, n)) = target {
                 let e = p - n * 10.0;
-                ch.draw_series(std::iter::once(Cross::new((p[h], p[v]), 6, RED.stroke_width(2))))
-                    .map_err(de("target"))?
-                    .label("target, inward normal")
-                    .legend(|(x, y)| Cross::new((x + 8, y), 5, RED.stroke_width(2)));
-                ch.draw_series(std::iter::once(PathElement::new(vec![(p[h], p[v]), (e[h], e[v])], RED.stroke_width(1))))
-                    .map_err(de("normal"))?;
+                ch.draw_series(std::iter::once(Cross::new(
+                    (p[h], p[v]),
+                    6,
+                    RED.stroke_width(2),
+                )))
+                .map_err(de("target"))?
+                .label("target, inward normal")
+                .legend(|(x, y)| Cross::new((x + 8, y), 5, RED.stroke_width(2)));
+                ch.draw_series(std::iter::once(PathElement::new(
+                    vec![(p[h], p[v]), (e[h], e[v])],
+                    RED.stroke_width(1),
+                )))
+                .map_err(de("normal"))?;
             }
             ch.configure_series_labels()
                 .background_style(WHITE.mix(0.8))
@@ -119,22 +146,53 @@ pub fn robot_three_view_svg(
 /// Reachability (left) and log₁₀ wall-contact task manipulability (right; det J itself is 0
 /// everywhere for Table 3.1's robot, see [`super::fk::Manipulability`]) of a wall grid, as cells
 /// over azimuth × elevation. Unreachable cells are grey with a red cross.
-pub fn wall_map_svg(points: &[GridPoint], n_elevation: usize, n_azimuth: usize, title: &str) -> Result<String, DrawError> {
+pub fn wall_map_svg(
+    points: &[GridPoint],
+    n_elevation: usize,
+    n_azimuth: usize,
+    title: &str,
+) -> Result<String, DrawError> {
     let daz = 360.0 / n_azimuth.max(1) as f64;
     let del = 180.0 / n_elevation.max(1) as f64;
     let reach: Vec<&GridPoint> = points.iter().filter(|p| p.reachable).collect();
-    let logw = |p: &GridPoint| p.manipulability.task_yoshikawa.unwrap_or(0.0).max(1e-300).log10();
-    let (wmin, wmax) = reach.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(logw(p)), b.max(logw(p))));
-    let (wmin, wmax) = if wmin.is_finite() && wmax > wmin { (wmin, wmax) } else { (0.0, 1.0) };
-    let imax = points.iter().map(|p| p.iterations).max().unwrap_or(1).max(1) as f64;
+    let logw = |p: &GridPoint| {
+        p.manipulability
+            .task_yoshikawa
+            .unwrap_or(0.0)
+            .max(1e-300)
+            .log10()
+    };
+    let (wmin, wmax) = reach
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(logw(p)), b.max(logw(p)))
+        });
+    let (wmin, wmax) = if wmin.is_finite() && wmax > wmin {
+        (wmin, wmax)
+    } else {
+        (0.0, 1.0)
+    };
+    let imax = points
+        .iter()
+        .map(|p| p.iterations)
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1260, 520)).into_drawing_area();
         root.fill(&WHITE).map_err(de("background"))?;
-        let root = root.titled(title, ("sans-serif", 20)).map_err(de("title"))?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(de("title"))?;
         let panels = root.split_evenly((1, 2));
         let captions = [
-            format!("reachable: {} of {} (colour: log10 iterations, max {})", reach.len(), points.len(), imax as usize),
+            format!(
+                "reachable: {} of {} (colour: log10 iterations, max {})",
+                reach.len(),
+                points.len(),
+                imax as usize
+            ),
             format!("log10 task manipulability w_t (reachable), {wmin:.2} … {wmax:.2}"),
         ];
         for (k, panel) in panels.iter().enumerate() {
@@ -156,15 +214,29 @@ pub fn wall_map_svg(points: &[GridPoint], n_elevation: usize, n_azimuth: usize, 
                 let color = if !p.reachable {
                     RGBColor(200, 200, 200)
                 } else if k == 0 {
-                    ViridisRGB::get_color_normalized((p.iterations.max(1) as f64).log10(), 0.0, imax.log10().max(1e-9))
+                    ViridisRGB::get_color_normalized(
+                        (p.iterations.max(1) as f64).log10(),
+                        0.0,
+                        imax.log10().max(1e-9),
+                    )
                 } else {
                     ViridisRGB::get_color_normalized(logw(p), wmin, wmax)
                 };
-                Rectangle::new([(az - daz / 2.0, el - del / 2.0), (az + daz / 2.0, el + del / 2.0)], color.filled())
+                Rectangle::new(
+                    [
+                        (az - daz / 2.0, el - del / 2.0),
+                        (az + daz / 2.0, el + del / 2.0),
+                    ],
+                    color.filled(),
+                )
             }))
             .map_err(de("cells"))?;
             ch.draw_series(points.iter().filter(|p| !p.reachable).map(|p| {
-                Cross::new((p.wall.azimuth_deg, p.wall.elevation_deg), 3, RED.stroke_width(1))
+                Cross::new(
+                    (p.wall.azimuth_deg, p.wall.elevation_deg),
+                    3,
+                    RED.stroke_width(1),
+                )
             }))
             .map_err(de("unreachable"))?;
         }

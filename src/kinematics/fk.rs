@@ -27,7 +27,10 @@ pub struct Pose {
 
 impl Pose {
     pub fn identity() -> Pose {
-        Pose { rotation: Matrix3::identity(), position_mm: Vector3::zeros() }
+        Pose {
+            rotation: Matrix3::identity(),
+            position_mm: Vector3::zeros(),
+        }
     }
     /// The sensor axis: the end-effector frame's x̂ (along the last link, pointing out of the tip).
     pub fn tool_axis(&self) -> Vector3<f64> {
@@ -36,7 +39,13 @@ impl Pose {
 }
 
 #[inline]
-fn step(rot: &mut Matrix3<f64>, pos: &mut Vector3<f64>, row: &super::robot::Row, theta: f64, d: f64) {
+fn step(
+    rot: &mut Matrix3<f64>,
+    pos: &mut Vector3<f64>,
+    row: &super::robot::Row,
+    theta: f64,
+    d: f64,
+) {
     let x0 = rot.column(0).into_owned();
     let y0 = rot.column(1).into_owned();
     let z0 = rot.column(2).into_owned();
@@ -72,7 +81,10 @@ impl Robot {
             let (t, d) = joint_values(row, q);
             step(&mut rot, &mut pos, row, t, d);
         }
-        Pose { rotation: rot, position_mm: pos }
+        Pose {
+            rotation: rot,
+            position_mm: pos,
+        }
     }
 
     /// Every frame of the chain: {B} first, then the frame after each row (len = rows + 1).
@@ -81,11 +93,17 @@ impl Robot {
         let mut out = Vec::with_capacity(self.rows.len() + 1);
         let mut rot = Matrix3::identity();
         let mut pos = Vector3::zeros();
-        out.push(Pose { rotation: rot, position_mm: pos });
+        out.push(Pose {
+            rotation: rot,
+            position_mm: pos,
+        });
         for row in &self.rows {
             let (t, d) = joint_values(row, q);
             step(&mut rot, &mut pos, row, t, d);
-            out.push(Pose { rotation: rot, position_mm: pos });
+            out.push(Pose {
+                rotation: rot,
+                position_mm: pos,
+            });
         }
         out
     }
@@ -136,7 +154,10 @@ impl Robot {
                 j[(k, c)] = v[k];
             }
         }
-        Pose { rotation: rot, position_mm: pos }
+        Pose {
+            rotation: rot,
+            position_mm: pos,
+        }
     }
 }
 
@@ -183,10 +204,18 @@ pub fn manipulability(j: &Matrix6xX<f64>, tool_axis: Option<&Vector3<f64>>) -> M
     let sv = j.clone().svd(false, false).singular_values;
     let smax = sv.max();
     let rank = sv.iter().filter(|&&s| s > RANK_TOLERANCE * smax).count();
-    let min_singular_value = if n >= 6 { sv.min() } else { sv.iter().copied().fold(f64::INFINITY, f64::min) };
+    let min_singular_value = if n >= 6 {
+        sv.min()
+    } else {
+        sv.iter().copied().fold(f64::INFINITY, f64::min)
+    };
     let task_yoshikawa = tool_axis.map(|x| {
         let x = x.normalize();
-        let helper = if x.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let helper = if x.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
         let e1 = x.cross(&helper).normalize();
         let e2 = x.cross(&e1);
         let mut t = nalgebra::DMatrix::<f64>::zeros(5, n);
@@ -204,7 +233,13 @@ pub fn manipulability(j: &Matrix6xX<f64>, tool_axis: Option<&Vector3<f64>>) -> M
             (t.transpose() * &t).determinant().max(0.0).sqrt()
         }
     });
-    Manipulability { det_j, yoshikawa, rank, min_singular_value, task_yoshikawa }
+    Manipulability {
+        det_j,
+        yoshikawa,
+        rank,
+        min_singular_value,
+        task_yoshikawa,
+    }
 }
 
 #[cfg(test)]
@@ -216,7 +251,11 @@ mod tests {
         let r = Robot::bundled();
         let p = r.fk(&[0.0; 6]);
         // d₁ = −41, 5 links of 8 mm along +z: tip at z = −1.
-        assert!((p.position_mm - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12, "{}", p.position_mm);
+        assert!(
+            (p.position_mm - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12,
+            "{}",
+            p.position_mm
+        );
         assert!((p.tool_axis() - Vector3::z()).norm() < 1e-12);
         let f = r.frames(&[0.0; 6]);
         assert_eq!(f.len(), 13);
@@ -226,12 +265,18 @@ mod tests {
     #[test]
     fn spherical_base_makes_the_6x6_jacobian_rank_5() {
         let r = Robot::bundled();
-        for q in [[37.0, 0.4, -0.3, 0.2, 1.1, -0.9], [10.0, 0.0, 0.0, 0.0, 0.0, 0.5]] {
+        for q in [
+            [37.0, 0.4, -0.3, 0.2, 1.1, -0.9],
+            [10.0, 0.0, 0.0, 0.0, 0.0, 0.5],
+        ] {
             let (p, j) = r.jacobian(&q);
             let m = manipulability(&j, Some(&p.tool_axis()));
             assert_eq!(m.rank, 5, "{m:?}");
             let wt = m.task_yoshikawa.unwrap();
-            assert!(m.det_j.unwrap().abs() < 1e-9 && m.yoshikawa < 1e-6 * wt, "{m:?}");
+            assert!(
+                m.det_j.unwrap().abs() < 1e-9 && m.yoshikawa < 1e-6 * wt,
+                "{m:?}"
+            );
             assert!(m.task_yoshikawa.unwrap() > 1e-3, "{m:?}");
         }
     }
@@ -252,7 +297,12 @@ mod tests {
             let dr = (pa.rotation - pb.rotation) / (2.0 * h) * p0.rotation.transpose();
             let dw = Vector3::new(dr[(2, 1)], dr[(0, 2)], dr[(1, 0)]);
             for k in 0..3 {
-                assert!((dv[k] - j[(k, c)]).abs() < 1e-6, "v[{k}] col {c}: {} vs {}", dv[k], j[(k, c)]);
+                assert!(
+                    (dv[k] - j[(k, c)]).abs() < 1e-6,
+                    "v[{k}] col {c}: {} vs {}",
+                    dv[k],
+                    j[(k, c)]
+                );
                 assert!((dw[k] - j[(k + 3, c)]).abs() < 1e-6, "ω[{k}] col {c}");
             }
         }

@@ -72,7 +72,10 @@ pub fn wall_grid(
     points
         .par_iter()
         .map(|w| {
-            let goal = IkGoal { position_mm: w.position_mm, orientation: Orientation::Axis(w.outward_normal) };
+            let goal = IkGoal {
+                position_mm: w.position_mm,
+                orientation: Orientation::Axis(w.outward_normal),
+            };
             let m = solve_multistart(robot, &goal, starts, settings)?;
             let s = m.solution;
             let (pose, j) = robot.jacobian(&s.q);
@@ -102,14 +105,33 @@ pub fn summarise(points: &[GridPoint]) -> GridSummary {
     GridSummary {
         points: points.len(),
         reachable: reach.len(),
-        reachable_fraction: if points.is_empty() { 0.0 } else { reach.len() as f64 / points.len() as f64 },
+        reachable_fraction: if points.is_empty() {
+            0.0
+        } else {
+            reach.len() as f64 / points.len() as f64
+        },
         iterations_total: it_total,
-        iterations_mean: if points.is_empty() { 0.0 } else { it_total as f64 / points.len() as f64 },
+        iterations_mean: if points.is_empty() {
+            0.0
+        } else {
+            it_total as f64 / points.len() as f64
+        },
         iterations_max: points.iter().map(|p| p.iterations).max().unwrap_or(0),
         max_position_error_mm: fold(|p| p.position_error_mm, 0.0, f64::max),
         max_orientation_error_deg: fold(|p| p.orientation_error_deg, 0.0, f64::max),
-        min_task_yoshikawa: fold(|p| p.manipulability.task_yoshikawa.unwrap_or(0.0), f64::INFINITY, f64::min),
-        max_task_yoshikawa: fold(|p| p.manipulability.task_yoshikawa.unwrap_or(0.0), 0.0, f64::max),
-        max_abs_det_j: points.iter().filter_map(|p| p.manipulability.det_j).fold(0.0, |a, d| a.max(d.abs())),
+        min_task_yoshikawa: fold(
+            |p| p.manipulability.task_yoshikawa.unwrap_or(0.0),
+            f64::INFINITY,
+            f64::min,
+        ),
+        max_task_yoshikawa: fold(
+            |p| p.manipulability.task_yoshikawa.unwrap_or(0.0),
+            0.0,
+            f64::max,
+        ),
+        max_abs_det_j: points
+            .iter()
+            .filter_map(|p| p.manipulability.det_j)
+            .fold(0.0, |a, d| a.max(d.abs())),
     }
 }

@@ -63,7 +63,10 @@ impl IkGoal {
     /// is the outward normal there.
     pub fn on_wall(bladder: &Ellipsoid, p: Vector3<f64>) -> Result<IkGoal> {
         bladder.check_target(&p)?;
-        Ok(IkGoal { position_mm: p, orientation: Orientation::Axis(bladder.outward_normal(&p)) })
+        Ok(IkGoal {
+            position_mm: p,
+            orientation: Orientation::Axis(bladder.outward_normal(&p)),
+        })
     }
 }
 
@@ -101,7 +104,10 @@ impl IkSettings {
     pub fn validate(&self) -> Result<()> {
         positive("tolerance_mm", self.tolerance_mm)?;
         positive("tolerance_deg", self.tolerance_deg)?;
-        positive("orientation_scale_mm_per_rad", self.orientation_scale_mm_per_rad)?;
+        positive(
+            "orientation_scale_mm_per_rad",
+            self.orientation_scale_mm_per_rad,
+        )?;
         positive("damping_floor_mm2", self.damping_floor_mm2)?;
         if self.max_iterations == 0 {
             return Err(KinematicsError::InvalidParameter {
@@ -132,7 +138,9 @@ impl Termination {
         match self {
             Termination::Converged => "tolerance met",
             Termination::IterationLimit => "iteration limit reached",
-            Termination::Stalled => "stalled: no step reduces the error (local minimum or joint limits)",
+            Termination::Stalled => {
+                "stalled: no step reduces the error (local minimum or joint limits)"
+            }
         }
     }
 }
@@ -193,12 +201,22 @@ fn residual(goal: &IkGoal, pose: &Pose, scale: f64) -> Residual {
         Orientation::Frame(rd) => rotation_vector(&(rd * pose.rotation.transpose())),
     };
     let e = Vector6::new(ep.x, ep.y, ep.z, scale * r.x, scale * r.y, scale * r.z);
-    Residual { e, position_mm: ep.norm(), angle_rad: r.norm() }
+    Residual {
+        e,
+        position_mm: ep.norm(),
+        angle_rad: r.norm(),
+    }
 }
 
 /// J_w: the Jacobian in the residual's units (angular rows × ℓ, projected for an axis goal),
 /// written into `w`.
-fn weighted_into(goal: &IkGoal, pose: &Pose, j: &Matrix6xX<f64>, scale: f64, w: &mut Matrix6xX<f64>) {
+fn weighted_into(
+    goal: &IkGoal,
+    pose: &Pose,
+    j: &Matrix6xX<f64>,
+    scale: f64,
+    w: &mut Matrix6xX<f64>,
+) {
     w.copy_from(j);
     let proj = match goal.orientation {
         Orientation::Free => Matrix3::zeros(),
@@ -232,7 +250,11 @@ fn dls_step(jw: &Matrix6xX<f64>, e: &Vector6<f64>, eta: f64, locked: &[bool], dq
         None => a.lu().solve(e).unwrap_or_else(Vector6::zeros),
     };
     for (c, d) in dq.iter_mut().enumerate() {
-        *d = if locked[c] { 0.0 } else { jw.fixed_view::<6, 1>(0, c).dot(&y) };
+        *d = if locked[c] {
+            0.0
+        } else {
+            jw.fixed_view::<6, 1>(0, c).dot(&y)
+        };
     }
 }
 
@@ -240,7 +262,12 @@ fn dls_step(jw: &Matrix6xX<f64>, e: &Vector6<f64>, eta: f64, locked: &[bool], dq
 ///
 /// Errors only for invalid inputs (wrong length, non-finite start, invalid settings or goal);
 /// non-convergence is a report.
-pub fn solve(robot: &Robot, goal: &IkGoal, q0: &[f64], settings: &IkSettings) -> Result<IkSolution> {
+pub fn solve(
+    robot: &Robot,
+    goal: &IkGoal,
+    q0: &[f64],
+    settings: &IkSettings,
+) -> Result<IkSolution> {
     settings.validate()?;
     robot.check_len(q0.len())?;
     if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
@@ -254,7 +281,12 @@ pub fn solve(robot: &Robot, goal: &IkGoal, q0: &[f64], settings: &IkSettings) ->
     }
     let p = goal.position_mm;
     if !p.iter().all(|v| v.is_finite()) {
-        return Err(KinematicsError::InvalidTarget { x_mm: p.x, y_mm: p.y, z_mm: p.z, reason: "coordinates must be finite".into() });
+        return Err(KinematicsError::InvalidTarget {
+            x_mm: p.x,
+            y_mm: p.y,
+            z_mm: p.z,
+            reason: "coordinates must be finite".into(),
+        });
     }
     let tol_rad = settings.tolerance_deg.to_radians();
     let scale = settings.orientation_scale_mm_per_rad;
@@ -268,7 +300,12 @@ pub fn solve(robot: &Robot, goal: &IkGoal, q0: &[f64], settings: &IkSettings) ->
     let mut res = residual(goal, &pose, scale);
     let mut lambda = 1.0f64;
     let mut path = Vec::new();
-    let record = |it: usize, q: &[f64], res: &Residual, j: &Matrix6xX<f64>, pose: &Pose, path: &mut Vec<PathPoint>| {
+    let record = |it: usize,
+                  q: &[f64],
+                  res: &Residual,
+                  j: &Matrix6xX<f64>,
+                  pose: &Pose,
+                  path: &mut Vec<PathPoint>| {
         let m = manipulability(j, Some(&pose.tool_axis()));
         path.push(PathPoint {
             iteration: it,
@@ -394,7 +431,12 @@ pub fn solve_multistart(
         let cost = sol.report.position_error_mm.powi(2)
             + (scale * sol.report.orientation_error_deg.to_radians()).powi(2);
         let converged = sol.report.converged;
-        let cand = MultiStartSolution { solution: sol, start: i, starts_tried: i + 1, total_iterations: total };
+        let cand = MultiStartSolution {
+            solution: sol,
+            start: i,
+            starts_tried: i + 1,
+            total_iterations: total,
+        };
         if converged {
             return Ok(cand);
         }
@@ -443,7 +485,11 @@ pub fn default_starts(robot: &Robot) -> Vec<Vec<f64>> {
     } else {
         let mut zero = vec![0.0; robot.dof()];
         robot.clamp(&mut zero);
-        let mid = robot.variables.iter().map(|v| 0.5 * (v.min + v.max)).collect();
+        let mid = robot
+            .variables
+            .iter()
+            .map(|v| 0.5 * (v.min + v.max))
+            .collect();
         vec![zero, mid]
     }
 }
@@ -455,22 +501,38 @@ mod tests {
     #[test]
     fn reaches_an_fk_pose_and_reports_unreachable() {
         let r = Robot::bundled();
-        let q_true = r.q_from_display(&[30.0, 20.0, 15.0, -10.0, 30.0, 60.0]).unwrap();
+        let q_true = r
+            .q_from_display(&[30.0, 20.0, 15.0, -10.0, 30.0, 60.0])
+            .unwrap();
         let p = r.fk(&q_true);
-        let goal = IkGoal { position_mm: p.position_mm, orientation: Orientation::Axis(p.tool_axis()) };
-        let q0 = r.q_from_display(&super::super::motions::INITIAL_Q_DISPLAY).unwrap();
+        let goal = IkGoal {
+            position_mm: p.position_mm,
+            orientation: Orientation::Axis(p.tool_axis()),
+        };
+        let q0 = r
+            .q_from_display(&super::super::motions::INITIAL_Q_DISPLAY)
+            .unwrap();
         let s = solve(&r, &goal, &q0, &IkSettings::default()).unwrap();
         assert!(s.report.converged, "{:?}", s.report);
         assert!(s.report.position_error_mm <= 0.01 && s.report.orientation_error_deg <= 0.01);
         // 500 mm away: a report, not a panic.
-        let far = IkGoal { position_mm: Vector3::new(500.0, 0.0, 0.0), orientation: Orientation::Free };
+        let far = IkGoal {
+            position_mm: Vector3::new(500.0, 0.0, 0.0),
+            orientation: Orientation::Free,
+        };
         let s = solve(&r, &far, &q0, &IkSettings::default()).unwrap();
-        assert!(!s.report.converged && s.report.position_error_mm > 300.0, "{:?}", s.report);
+        assert!(
+            !s.report.converged && s.report.position_error_mm > 300.0,
+            "{:?}",
+            s.report
+        );
         assert!(r.check_limits(&s.q).is_ok());
         // NaN start is an input error naming the joint.
         let mut bad = q0.clone();
         bad[2] = f64::NAN;
-        let e = solve(&r, &goal, &bad, &IkSettings::default()).unwrap_err().to_string();
+        let e = solve(&r, &goal, &bad, &IkSettings::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("theta_P") && e.contains("NaN"), "{e}");
     }
 }

@@ -37,6 +37,8 @@ pub mod rotation;
 pub use bladder::{Ellipsoid, WallPoint};
 pub use error::KinematicsError;
 pub use fk::{manipulability, Manipulability, Pose};
-pub use ik::{solve, solve_multistart, IkGoal, IkReport, IkSettings, IkSolution, Orientation, Termination};
+pub use ik::{
+    solve, solve_multistart, IkGoal, IkReport, IkSettings, IkSolution, Orientation, Termination,
+};
 pub use motions::{motion, Motion, TABLE_3_4};
 pub use robot::{Robot, Variable, VariableKind};

@@ -103,10 +103,15 @@ pub fn motion(name: &str) -> Result<&'static Motion> {
     TABLE_3_4
         .iter()
         .find(|m| m.name.eq_ignore_ascii_case(name.trim()))
-        .ok_or_else(|| KinematicsError::UnknownMotion { name: name.to_string() })
+        .ok_or_else(|| KinematicsError::UnknownMotion {
+            name: name.to_string(),
+        })
 }
 
 /// Norm of the printed ζ difference (radians), i.e. what the table's E_ζ column computes.
 pub fn zeta_difference_norm(m: &Motion) -> f64 {
-    (0..3).map(|k| (m.desired_zyx_rad[k] - m.evaluated_zyx_rad[k]).powi(2)).sum::<f64>().sqrt()
+    (0..3)
+        .map(|k| (m.desired_zyx_rad[k] - m.evaluated_zyx_rad[k]).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }

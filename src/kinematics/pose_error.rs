@@ -45,7 +45,10 @@ impl Tolerance {
             Tolerance::LinkJ1(_) => "Δl_J1".into(),
             Tolerance::LinkJ2(_) => "Δl_J2".into(),
             Tolerance::Joint { index, .. } => {
-                format!("Δ{}", robot.variables.get(*index).map_or("?", |v| v.name.as_str()))
+                format!(
+                    "Δ{}",
+                    robot.variables.get(*index).map_or("?", |v| v.name.as_str())
+                )
             }
         }
     }
@@ -101,7 +104,10 @@ fn influence(robot: &Robot, q: &[f64], tol: &Tolerance) -> Result<(Vector3<f64>,
             }
             let (_, j) = robot.jacobian(q);
             let c = j.column(*index);
-            Ok((Vector3::new(c[0], c[1], c[2]), Vector3::new(c[3], c[4], c[5])))
+            Ok((
+                Vector3::new(c[0], c[1], c[2]),
+                Vector3::new(c[3], c[4], c[5]),
+            ))
         }
     }
 }
@@ -121,7 +127,11 @@ pub fn pose_error(robot: &Robot, q: &[f64], tolerances: &[Tolerance]) -> Result<
     for t in tolerances {
         let m = magnitude(t);
         if !m.is_finite() {
-            return Err(KinematicsError::InvalidParameter { name: "tolerance", value: m, expected: "must be finite" });
+            return Err(KinematicsError::InvalidParameter {
+                name: "tolerance",
+                value: m,
+                expected: "must be finite",
+            });
         }
         let (p, w) = influence(robot, q, t)?;
         dp += p * m.abs();
@@ -135,7 +145,8 @@ pub fn pose_error(robot: &Robot, q: &[f64], tolerances: &[Tolerance]) -> Result<
         let d: f64 = (0..3)
             .map(|k| {
                 let mut x = z_a[k] - z_t[k];
-                x = (x + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+                x = (x + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                    - std::f64::consts::PI;
                 x * x
             })
             .sum::<f64>()

@@ -13,8 +13,7 @@ use std::path::Path;
 use toml::Spanned;
 
 /// Table 3.1's robot, bundled into the binary.
-pub const BUNDLED_ROBOT_TOML: &str =
-    include_str!("../../datasets/robot/adejokun-table-3-1.toml");
+pub const BUNDLED_ROBOT_TOML: &str = include_str!("../../datasets/robot/adejokun-table-3-1.toml");
 /// Name shown for the bundled robot in messages.
 pub const BUNDLED_ROBOT_NAME: &str = "datasets/robot/adejokun-table-3-1.toml (bundled)";
 
@@ -249,7 +248,10 @@ impl Robot {
 
     /// Internal units → boundary units (deg, mm).
     pub fn q_to_display(&self, q: &[f64]) -> Vec<f64> {
-        q.iter().zip(&self.variables).map(|(&v, var)| var.to_display(v)).collect()
+        q.iter()
+            .zip(&self.variables)
+            .map(|(&v, var)| var.to_display(v))
+            .collect()
     }
 
     /// Checks that q (internal units) is finite and within the joint limits.
@@ -286,7 +288,12 @@ impl Robot {
             return Err(KinematicsError::JointCount {
                 expected: self.dof(),
                 found: n,
-                names: self.variables.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", "),
+                names: self
+                    .variables
+                    .iter()
+                    .map(|v| v.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
             });
         }
         Ok(())
@@ -312,7 +319,11 @@ impl Robot {
 pub(crate) fn fmt_g(v: f64) -> String {
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.to_string() }
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
 }
 
 struct Builder<'a> {
@@ -325,7 +336,13 @@ impl Builder<'_> {
         line_of(self.text, span.start)
     }
 
-    fn invalid(&self, span: std::ops::Range<usize>, key: String, value: String, expected: &str) -> KinematicsError {
+    fn invalid(
+        &self,
+        span: std::ops::Range<usize>,
+        key: String,
+        value: String,
+        expected: &str,
+    ) -> KinematicsError {
         KinematicsError::InvalidValue {
             file: self.file.to_string(),
             line: self.line(span),
@@ -340,12 +357,20 @@ impl Builder<'_> {
         if x.is_finite() && x.abs() <= MAX_ABS_VALUE {
             Ok(x)
         } else {
-            Err(self.invalid(v.span(), key.into(), format!("{x}"), "must be a finite number of sensible size"))
+            Err(self.invalid(
+                v.span(),
+                key.into(),
+                format!("{x}"),
+                "must be a finite number of sensible size",
+            ))
         }
     }
 
     fn inconsistent(&self, message: String) -> KinematicsError {
-        KinematicsError::Inconsistent { file: self.file.to_string(), message }
+        KinematicsError::Inconsistent {
+            file: self.file.to_string(),
+            message,
+        }
     }
 
     fn build(&self, raw: RobotFile) -> Result<Robot> {
@@ -354,33 +379,63 @@ impl Builder<'_> {
         for v in raw.variables.get_ref() {
             let n = v.get_ref().trim().to_string();
             if n.is_empty() || names.iter().any(|(m, _)| *m == n) {
-                return Err(self.invalid(v.span(), "variables".into(), format!("\"{n}\""), "variable names must be non-empty and unique"));
+                return Err(self.invalid(
+                    v.span(),
+                    "variables".into(),
+                    format!("\"{n}\""),
+                    "variable names must be non-empty and unique",
+                ));
             }
             names.push((n, v.span()));
         }
         if names.is_empty() {
-            return Err(self.invalid(raw.variables.span(), "variables".into(), "[]".into(), "the robot needs at least one joint variable"));
+            return Err(self.invalid(
+                raw.variables.span(),
+                "variables".into(),
+                "[]".into(),
+                "the robot needs at least one joint variable",
+            ));
         }
         // Continuum segment.
         let continuum = match &raw.continuum {
             None => None,
             Some(c) => {
                 let cr = c.get_ref();
-                let var = names.iter().position(|(n, _)| n == cr.variable.get_ref()).ok_or_else(|| {
-                    self.invalid(cr.variable.span(), "continuum.variable".into(), format!("\"{}\"", cr.variable.get_ref()), "must be one of `variables`")
-                })?;
+                let var = names
+                    .iter()
+                    .position(|(n, _)| n == cr.variable.get_ref())
+                    .ok_or_else(|| {
+                        self.invalid(
+                            cr.variable.span(),
+                            "continuum.variable".into(),
+                            format!("\"{}\"", cr.variable.get_ref()),
+                            "must be one of `variables`",
+                        )
+                    })?;
                 let joints = *cr.joints.get_ref();
                 if !(1..=1000).contains(&joints) {
-                    return Err(self.invalid(cr.joints.span(), "continuum.joints".into(), joints.to_string(), "must be between 1 and 1000"));
+                    return Err(self.invalid(
+                        cr.joints.span(),
+                        "continuum.joints".into(),
+                        joints.to_string(),
+                        "must be between 1 and 1000",
+                    ));
                 }
                 let pos = |v: &Spanned<f64>, k: &str| -> Result<f64> {
                     let x = self.finite(v, k)?;
-                    if x > 0.0 { Ok(x) } else { Err(self.invalid(v.span(), k.into(), format!("{x}"), "must be > 0")) }
+                    if x > 0.0 {
+                        Ok(x)
+                    } else {
+                        Err(self.invalid(v.span(), k.into(), format!("{x}"), "must be > 0"))
+                    }
                 };
                 Some(Continuum {
                     variable: var,
                     joints: joints as usize,
-                    vertebra_length_mm: pos(&cr.vertebra_length_mm, "continuum.vertebra_length_mm")?,
+                    vertebra_length_mm: pos(
+                        &cr.vertebra_length_mm,
+                        "continuum.vertebra_length_mm",
+                    )?,
                     link_j1_mm: pos(&cr.link_j1_mm, "continuum.link_j1_mm")?,
                     link_j2_mm: pos(&cr.link_j2_mm, "continuum.link_j2_mm")?,
                 })
@@ -419,16 +474,33 @@ impl Builder<'_> {
                 }
                 LengthFile::Symbol(s) if s == "L2" => match &continuum {
                     Some(c) => (c.pitch_mm(), true),
-                    None => return Err(self.invalid(rr.a_mm.span(), key("a_mm"), "\"L2\"".into(), "\"L2\" (the module pitch) needs a [continuum] table")),
+                    None => {
+                        return Err(self.invalid(
+                            rr.a_mm.span(),
+                            key("a_mm"),
+                            "\"L2\"".into(),
+                            "\"L2\" (the module pitch) needs a [continuum] table",
+                        ))
+                    }
                 },
                 LengthFile::Symbol(s) => {
-                    return Err(self.invalid(rr.a_mm.span(), key("a_mm"), format!("\"{s}\""), "must be a number (mm) or \"L2\" (the continuum module pitch)"))
+                    return Err(self.invalid(
+                        rr.a_mm.span(),
+                        key("a_mm"),
+                        format!("\"{s}\""),
+                        "must be a number (mm) or \"L2\" (the continuum module pitch)",
+                    ))
                 }
             };
             let kind = *rr.kind.get_ref();
             let var_idx = match (&rr.variable, kind) {
                 (Some(v), TypeFile::Fixed) => {
-                    return Err(self.invalid(v.span(), key("variable"), format!("\"{}\"", v.get_ref()), "a fixed row has no joint variable"))
+                    return Err(self.invalid(
+                        v.span(),
+                        key("variable"),
+                        format!("\"{}\"", v.get_ref()),
+                        "a fixed row has no joint variable",
+                    ))
                 }
                 (None, TypeFile::Revolute | TypeFile::Prismatic) => {
                     return Err(KinematicsError::InvalidValue {
@@ -436,12 +508,23 @@ impl Builder<'_> {
                         line,
                         key: key("variable"),
                         value: "(missing)".into(),
-                        expected: format!("a {kind:?} row needs `variable`, one of `variables`").to_lowercase(),
+                        expected: format!("a {kind:?} row needs `variable`, one of `variables`")
+                            .to_lowercase(),
                     })
                 }
-                (Some(v), _) => Some(names.iter().position(|(n, _)| n == v.get_ref()).ok_or_else(|| {
-                    self.invalid(v.span(), key("variable"), format!("\"{}\"", v.get_ref()), "must be one of `variables`")
-                })?),
+                (Some(v), _) => Some(
+                    names
+                        .iter()
+                        .position(|(n, _)| n == v.get_ref())
+                        .ok_or_else(|| {
+                            self.invalid(
+                                v.span(),
+                                key("variable"),
+                                format!("\"{}\"", v.get_ref()),
+                                "must be one of `variables`",
+                            )
+                        })?,
+                ),
                 (None, TypeFile::Continuum) => match &continuum {
                     Some(c) => Some(c.variable),
                     None => {
@@ -458,17 +541,36 @@ impl Builder<'_> {
             };
             // Limits: degrees for revolute/continuum rows, mm for prismatic; none for fixed.
             let (want_key, have, other) = match kind {
-                TypeFile::Revolute | TypeFile::Continuum => ("limits_deg", &rr.limits_deg, &rr.limits_mm),
+                TypeFile::Revolute | TypeFile::Continuum => {
+                    ("limits_deg", &rr.limits_deg, &rr.limits_mm)
+                }
                 TypeFile::Prismatic => ("limits_mm", &rr.limits_mm, &rr.limits_deg),
                 TypeFile::Fixed => ("", &None, &None),
             };
             if let Some(o) = other {
-                let wrong = if want_key == "limits_deg" { "limits_mm" } else { "limits_deg" };
-                return Err(self.invalid(o.span(), key(wrong), format!("{:?}", o.get_ref()), &format!("a {} row takes {want_key}", format!("{kind:?}").to_lowercase())));
+                let wrong = if want_key == "limits_deg" {
+                    "limits_mm"
+                } else {
+                    "limits_deg"
+                };
+                return Err(self.invalid(
+                    o.span(),
+                    key(wrong),
+                    format!("{:?}", o.get_ref()),
+                    &format!(
+                        "a {} row takes {want_key}",
+                        format!("{kind:?}").to_lowercase()
+                    ),
+                ));
             }
             if kind == TypeFile::Fixed {
                 for l in [&rr.limits_deg, &rr.limits_mm].into_iter().flatten() {
-                    return Err(self.invalid(l.span(), key("limits"), format!("{:?}", l.get_ref()), "a fixed row has no limits"));
+                    return Err(self.invalid(
+                        l.span(),
+                        key("limits"),
+                        format!("{:?}", l.get_ref()),
+                        "a fixed row has no limits",
+                    ));
                 }
             }
             let lim = match (kind, have) {
@@ -484,12 +586,25 @@ impl Builder<'_> {
                 }
                 (_, Some(l)) => {
                     let v = l.get_ref();
-                    let shown = format!("[{}]", v.iter().map(|x| fmt_g(*x)).collect::<Vec<_>>().join(", "));
+                    let shown = format!(
+                        "[{}]",
+                        v.iter().map(|x| fmt_g(*x)).collect::<Vec<_>>().join(", ")
+                    );
                     if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
-                        return Err(self.invalid(l.span(), key(want_key), shown, "must be two finite numbers [min, max]"));
+                        return Err(self.invalid(
+                            l.span(),
+                            key(want_key),
+                            shown,
+                            "must be two finite numbers [min, max]",
+                        ));
                     }
                     if v[0] >= v[1] {
-                        return Err(self.invalid(l.span(), key(want_key), shown, "inverted limits: min must be < max"));
+                        return Err(self.invalid(
+                            l.span(),
+                            key(want_key),
+                            shown,
+                            "inverted limits: min must be < max",
+                        ));
                     }
                     Some((v[0], v[1]))
                 }
@@ -500,7 +615,10 @@ impl Builder<'_> {
                 (TypeFile::Prismatic, Some(v)) => Drive::Prismatic { var: v },
                 (TypeFile::Continuum, Some(v)) => {
                     let n = continuum.as_ref().map_or(1, |c| c.joints) as f64;
-                    Drive::Revolute { var: v, scale: 1.0 / n }
+                    Drive::Revolute {
+                        var: v,
+                        scale: 1.0 / n,
+                    }
                 }
             };
             if let (Some(v), Some((lo, hi))) = (var_idx, lim) {
@@ -510,7 +628,11 @@ impl Builder<'_> {
                     continuum_limits = (continuum_limits.0.max(lo), continuum_limits.1.min(hi));
                 } else {
                     let is_angle = kind == TypeFile::Revolute;
-                    let (lo, hi) = if is_angle { (lo.to_radians(), hi.to_radians()) } else { (lo, hi) };
+                    let (lo, hi) = if is_angle {
+                        (lo.to_radians(), hi.to_radians())
+                    } else {
+                        (lo, hi)
+                    };
                     if let Some((plo, phi)) = limits[v] {
                         if (plo, phi) != (lo, hi) {
                             return Err(self.invalid(have.as_ref().map_or(r.span(), |l| l.span()), key(want_key), format!("[{}, {}]", fmt_g(lo), fmt_g(hi)), "a variable shared by several rows must have the same limits in each"));
@@ -551,7 +673,11 @@ impl Builder<'_> {
         }
         if let Some(c) = &continuum {
             if continuum_rows != c.joints {
-                let cr = raw.continuum.as_ref().map(|c| c.get_ref().joints.span()).unwrap_or(0..0);
+                let cr = raw
+                    .continuum
+                    .as_ref()
+                    .map(|c| c.get_ref().joints.span())
+                    .unwrap_or(0..0);
                 return Err(self.inconsistent(format!(
                     "[continuum] joints = {} (line {}) but {} rows have type = \"continuum\": a continuum row is missing or extra",
                     c.joints,
@@ -563,15 +689,22 @@ impl Builder<'_> {
                 return Err(self.inconsistent("the continuum rows' limits do not overlap".into()));
             }
             let n = c.joints as f64;
-            limits[c.variable] =
-                Some((n * continuum_limits.0.to_radians(), n * continuum_limits.1.to_radians()));
+            limits[c.variable] = Some((
+                n * continuum_limits.0.to_radians(),
+                n * continuum_limits.1.to_radians(),
+            ));
             if rows.iter().any(|r| matches!(r.drive, Drive::Revolute { var, scale } if var == c.variable && scale == 1.0) || matches!(r.drive, Drive::Prismatic { var } if var == c.variable)) {
                 return Err(self.inconsistent(format!("variable \"{}\" is the continuum variable and may only drive continuum rows", names[c.variable].0)));
             }
         }
         for (i, (n, span)) in names.iter().enumerate() {
             if !used[i] {
-                return Err(self.invalid(span.clone(), "variables".into(), format!("\"{n}\""), "no row uses this variable"));
+                return Err(self.invalid(
+                    span.clone(),
+                    "variables".into(),
+                    format!("\"{n}\""),
+                    "no row uses this variable",
+                ));
             }
         }
         let variables = names
@@ -580,10 +713,21 @@ impl Builder<'_> {
             .zip(limits)
             .map(|(((name, _), kind), lim)| {
                 let (min, max) = lim.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
-                Variable { name, kind, min, max }
+                Variable {
+                    name,
+                    kind,
+                    min,
+                    max,
+                }
             })
             .collect();
-        Ok(Robot { name: raw.name, origin: self.file.to_string(), variables, rows, continuum })
+        Ok(Robot {
+            name: raw.name,
+            origin: self.file.to_string(),
+            variables,
+            rows,
+            continuum,
+        })
     }
 }
 
@@ -608,7 +752,10 @@ mod tests {
         assert_eq!(r.rows.len(), 12);
         assert_eq!(r.dof(), 6);
         let names: Vec<_> = r.variables.iter().map(|v| v.name.as_str()).collect();
-        assert_eq!(names, ["D_p", "theta_R1", "theta_P", "theta_Y", "theta_R2", "theta"]);
+        assert_eq!(
+            names,
+            ["D_p", "theta_R1", "theta_P", "theta_Y", "theta_R2", "theta"]
+        );
         let c = r.continuum.as_ref().unwrap();
         assert_eq!((c.joints, c.pitch_mm()), (5, 8.0));
         assert_eq!(r.variables[0].kind, VariableKind::Length);

@@ -65,7 +65,11 @@ pub fn angle_between(r_a: &Matrix3<f64>, r_b: &Matrix3<f64>) -> f64 {
 
 /// Rotation vector taking unit vector `from` onto unit vector `to` along the shortest arc;
 /// for antiparallel vectors the axis is any unit vector ⟂ `from` (`fallback` projected).
-pub fn vector_to_vector(from: &Vector3<f64>, to: &Vector3<f64>, fallback: &Vector3<f64>) -> Vector3<f64> {
+pub fn vector_to_vector(
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+    fallback: &Vector3<f64>,
+) -> Vector3<f64> {
     let c = from.cross(to);
     let s = c.norm();
     let angle = s.atan2(from.dot(to));
@@ -131,7 +135,9 @@ mod tests {
     fn zyx_round_trip_and_gimbal_lock() {
         let r = matrix_from_zyx([0.2, -1.1, 2.5]);
         let e = zyx_from_matrix(&r);
-        assert!((e[0] - 0.2).abs() < 1e-12 && (e[1] + 1.1).abs() < 1e-12 && (e[2] - 2.5).abs() < 1e-12);
+        assert!(
+            (e[0] - 0.2).abs() < 1e-12 && (e[1] + 1.1).abs() < 1e-12 && (e[2] - 2.5).abs() < 1e-12
+        );
         let r = matrix_from_zyx([0.3, PI / 2.0, 0.2]);
         let e = zyx_from_matrix(&r);
         assert!(close(&matrix_from_zyx(e), &r) < 1e-9, "{e:?}");
