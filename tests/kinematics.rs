@@ -329,3 +329,24 @@ fn target_off_the_ellipsoid_is_an_error() {
         .to_string();
     assert!(e.contains("finite"), "{e}");
 }
+
+#[test]
+fn bad_bladder_file_and_missing_file() {
+    let text = tendon_bench::kinematics::bladder::BUNDLED_BLADDER_TOML.replacen(
+        "width_mm = 96.0",
+        "width_mm = -96.0",
+        1,
+    );
+    let e = Ellipsoid::from_toml_str(&text, "b.toml")
+        .unwrap_err()
+        .to_string();
+    let line = line_of(&text, "width_mm = -96.0");
+    assert!(
+        e.contains(&format!("b.toml line {line}: width_mm = -96")),
+        "{e}"
+    );
+    let e = Robot::from_file(std::path::Path::new("/nonexistent/robot.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("/nonexistent/robot.toml: cannot read"), "{e}");
+}

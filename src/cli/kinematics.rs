@@ -443,7 +443,7 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
     let mut notes = Vec::new();
     let record = a.path.is_some();
     for (label, p, m) in &targets {
-        let goal = IkGoal::on_wall(&bladder, *p).with_context(|| format!("{label}"))?;
+        let goal = IkGoal::on_wall(&bladder, *p).with_context(|| label.clone())?;
         let s = IkSettings {
             record_path: record,
             ..settings

@@ -61,10 +61,9 @@ impl Ellipsoid {
 
     pub fn from_file(path: &Path) -> Result<Ellipsoid> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| KinematicsError::Parse {
+        let text = std::fs::read_to_string(path).map_err(|e| KinematicsError::Io {
             file: file.clone(),
-            line: 0,
-            message: format!("cannot read: {e}"),
+            message: e.to_string(),
         })?;
         Ellipsoid::from_toml_str(&text, &file)
     }
@@ -171,7 +170,7 @@ impl Ellipsoid {
             return Err(bad("coordinates must be finite".into()));
         }
         let dist = self.distance_mm(p);
-        if !(dist.abs() <= ON_WALL_TOLERANCE_MM) {
+        if dist.is_nan() || dist.abs() > ON_WALL_TOLERANCE_MM {
             let s = self.semi_axes_mm * 2.0;
             return Err(bad(format!(
                 "{:.3} mm {} the bladder wall ({}: {} × {} × {} mm): targets must lie on the wall within {} mm",

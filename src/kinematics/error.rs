@@ -13,6 +13,9 @@ pub enum KinematicsError {
         line: usize,
         message: String,
     },
+    /// The description file cannot be read.
+    #[error("{file}: cannot read: {message}")]
+    Io { file: String, message: String },
     /// A key of the description has an invalid value.
     #[error("{file} line {line}: {key} = {value}: {expected}")]
     InvalidValue {

@@ -11,6 +11,9 @@
 //!   +0.1 mm in z: they fit d₁ = −40.9 mm, not Table 3.1's −41.
 //! - The initial pose (0, 0, 9.10) is D_p = 10 mm with all angles 0 (and d₁ = −40.9).
 
+// The printed values 3.14 / -3.14 are the table's, not approximations of π to be replaced.
+#![allow(clippy::approx_constant)]
+
 use super::error::{KinematicsError, Result};
 
 /// One row of Table 3.4.

@@ -196,10 +196,9 @@ impl Robot {
     /// Reads and validates a description file.
     pub fn from_file(path: &Path) -> Result<Robot> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| KinematicsError::Parse {
+        let text = std::fs::read_to_string(path).map_err(|e| KinematicsError::Io {
             file: file.clone(),
-            line: 0,
-            message: format!("cannot read: {e}"),
+            message: e.to_string(),
         })?;
         Robot::from_toml_str(&text, &file)
     }
@@ -564,7 +563,7 @@ impl Builder<'_> {
                 ));
             }
             if kind == TypeFile::Fixed {
-                for l in [&rr.limits_deg, &rr.limits_mm].into_iter().flatten() {
+                if let Some(l) = rr.limits_deg.as_ref().or(rr.limits_mm.as_ref()) {
                     return Err(self.invalid(
                         l.span(),
                         key("limits"),
