@@ -11,7 +11,15 @@ const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/print-model/")
 /// printer (anycubic, formlabs, peopoly), resin (clear, grey), orientation (45, 90),
 /// layer (0.025, 0.050), channel (0.6, 0.7, 0.8).
 /// (response, constant, printer, resin, orientation, layer, channel).
-type Eq = (&'static str, f64, [f64; 3], [f64; 2], [f64; 2], [f64; 2], [f64; 3]);
+type Eq = (
+    &'static str,
+    f64,
+    [f64; 3],
+    [f64; 2],
+    [f64; 2],
+    [f64; 2],
+    [f64; 3],
+);
 const EQS: [Eq; 5] = [
     (
         "diameter_mm",

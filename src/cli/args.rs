@@ -43,7 +43,10 @@ impl ModuleArgs {
             tube_outer_diameter_mm: self.tube_outer_diameter_mm,
             tendon_offset_mm: self.tendon_offset_mm,
         };
-        if self.l1_mm.is_none() && self.l2_mm.is_none() && (self.length_mm.is_nan() || self.length_mm <= 0.0) {
+        if self.l1_mm.is_none()
+            && self.l2_mm.is_none()
+            && (self.length_mm.is_nan() || self.length_mm <= 0.0)
+        {
             bail!(
                 "invalid parameter length_mm = {}: must be finite and > 0",
                 self.length_mm

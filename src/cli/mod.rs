@@ -1,8 +1,11 @@
 //! Command-line definition (clap derive) and dispatch. Only this layer uses `anyhow`.
 
 mod args;
+mod design_opt;
+mod kinematics;
 mod model;
 mod modulus;
+mod pose_error;
 mod print_model;
 mod reproduce;
 
@@ -43,6 +46,15 @@ pub enum Command {
     /// Print-process model of the vertebrae (Eqs 2.7–2.11): predict, fit, check, simulate.
     #[command(subcommand, name = "print-model", after_help = EXIT_CODES)]
     PrintModel(print_model::PrintModelCommand),
+    /// Manipulator kinematics (Sections 3.1-3.2): fk, ik, jacobian, grid, draw.
+    #[command(subcommand, after_help = EXIT_CODES)]
+    Kinematics(kinematics::KinematicsCommand),
+    /// Pose error from manufacturing and joint tolerances (Eqs 3.2-3.5); no arguments: Table 3.2.
+    #[command(after_help = EXIT_CODES)]
+    PoseError(pose_error::PoseErrorArgs),
+    /// Geometric design optimisation of a module (Eqs 2.1-2.6), compared with Table 2.8.
+    #[command(after_help = EXIT_CODES)]
+    DesignOpt(design_opt::DesignOptArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -90,6 +102,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
         Command::FitModulus(a) => modulus::fit_modulus(a),
         Command::Validate(a) => modulus::validate(a),
         Command::PrintModel(c) => print_model::run(c),
+        Command::Kinematics(k) => kinematics::run(k),
+        Command::PoseError(a) => pose_error::run(a),
+        Command::DesignOpt(a) => design_opt::run(a),
     }
 }
 

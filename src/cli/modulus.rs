@@ -4,7 +4,9 @@ use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
-use tendon_bench::modulus::data::{average_cases, bundled_single, bundled_tables, read_multi, read_single, SinglePoint};
+use tendon_bench::modulus::data::{
+    average_cases, bundled_single, bundled_tables, read_multi, read_single, SinglePoint,
+};
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
 use tendon_bench::output::{write_atomic, Format};
@@ -71,7 +73,10 @@ fn excluded(spec: &[String]) -> Result<Vec<f64>> {
     }
     spec.iter()
         .map(|s| {
-            let v: f64 = s.trim().parse().with_context(|| format!("--exclude-length-mm: '{s}' is not a number"))?;
+            let v: f64 = s
+                .trim()
+                .parse()
+                .with_context(|| format!("--exclude-length-mm: '{s}' is not a number"))?;
             if !(v.is_finite() && v > 0.0) {
                 bail!("invalid parameter exclude_length_mm = {v}: must be finite and > 0");
             }
@@ -84,7 +89,14 @@ fn excluded(spec: &[String]) -> Result<Vec<f64>> {
 fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     let o = std::fs::canonicalize(out).unwrap_or_else(|_| out.to_path_buf());
     for i in inputs {
-        if let Some(dir) = i.parent().and_then(|d| std::fs::canonicalize(if d.as_os_str().is_empty() { Path::new(".") } else { d }).ok()) {
+        if let Some(dir) = i.parent().and_then(|d| {
+            std::fs::canonicalize(if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            })
+            .ok()
+        }) {
             if o == dir {
                 bail!("--out {} is the folder of input {}: tendon-bench never writes into an input folder", out.display(), i.display());
             }
@@ -93,9 +105,16 @@ fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     Ok(())
 }
 
-fn load_single(inputs: &[PathBuf], length_mm: Option<f64>) -> Result<(Vec<SinglePoint>, Vec<String>, String)> {
+fn load_single(
+    inputs: &[PathBuf],
+    length_mm: Option<f64>,
+) -> Result<(Vec<SinglePoint>, Vec<String>, String)> {
     if inputs.is_empty() {
-        return Ok((bundled_single()?, vec![], "bundled datasets/paper/table-4.1-reconstructed.csv (RECONSTRUCTED)".into()));
+        return Ok((
+            bundled_single()?,
+            vec![],
+            "bundled datasets/paper/table-4.1-reconstructed.csv (RECONSTRUCTED)".into(),
+        ));
     }
     let mut all = Vec::new();
     let mut skipped = Vec::new();
@@ -104,7 +123,11 @@ fn load_single(inputs: &[PathBuf], length_mm: Option<f64>) -> Result<(Vec<Single
         all.extend(pts);
         skipped.extend(sk);
     }
-    let names = inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    let names = inputs
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
     Ok((all, skipped, names))
 }
 
@@ -125,12 +148,25 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
         None => None,
     };
     let spec = ModuleSpec::default();
-    let report = mreport::fit_modulus(&average_cases(&points), &excluded(&a.exclude_length_mm)?, validation.as_deref(), &spec)?;
+    let report = mreport::fit_modulus(
+        &average_cases(&points),
+        &excluded(&a.exclude_length_mm)?,
+        validation.as_deref(),
+        &spec,
+    )?;
     let rendered = mreport::render(&report, &source, &skipped, a.format);
     print!("{}", rendered.terminal);
     write_files(&a.out, &rendered.files)?;
-    eprintln!("wrote {} files to {}", rendered.files.len(), a.out.display());
-    Ok(if report.unexplained.is_empty() && skipped.is_empty() { ExitStatus::Success } else { ExitStatus::Partial })
+    eprintln!(
+        "wrote {} files to {}",
+        rendered.files.len(),
+        a.out.display()
+    );
+    Ok(if report.unexplained.is_empty() && skipped.is_empty() {
+        ExitStatus::Success
+    } else {
+        ExitStatus::Partial
+    })
 }
 
 pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
@@ -142,7 +178,11 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
         bundled_tables()?
     } else {
         if !a.multi_length_mm.is_empty() && a.multi_length_mm.len() != a.multi.len() {
-            bail!("--multi-length-mm has {} values for {} --multi files: give one per file, in order", a.multi_length_mm.len(), a.multi.len());
+            bail!(
+                "--multi-length-mm has {} values for {} --multi files: give one per file, in order",
+                a.multi_length_mm.len(),
+                a.multi.len()
+            );
         }
         a.multi
             .iter()
@@ -151,10 +191,25 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
             .collect::<Result<Vec<_>>>()?
     };
     let spec = ModuleSpec::default();
-    let report = vreport::validate(&average_cases(&points), &excluded(&a.exclude_length_mm)?, &tables, &spec, a.bootstrap, a.seed)?;
+    let report = vreport::validate(
+        &average_cases(&points),
+        &excluded(&a.exclude_length_mm)?,
+        &tables,
+        &spec,
+        a.bootstrap,
+        a.seed,
+    )?;
     let rendered = vreport::render(&report, &source, a.format);
     print!("{}", rendered.terminal);
     write_files(&a.out, &rendered.files)?;
-    eprintln!("wrote {} files to {}", rendered.files.len(), a.out.display());
-    Ok(if report.failures.is_empty() && skipped.is_empty() { ExitStatus::Success } else { ExitStatus::Partial })
+    eprintln!(
+        "wrote {} files to {}",
+        rendered.files.len(),
+        a.out.display()
+    );
+    Ok(if report.failures.is_empty() && skipped.is_empty() {
+        ExitStatus::Success
+    } else {
+        ExitStatus::Partial
+    })
 }

@@ -70,7 +70,8 @@ impl TubeMoment {
     /// Builds the moment for a module's tube, choosing the quadrature order from
     /// [`ORDER_LADDER`] (see the module docs).
     pub fn new(geometry: &ModuleGeometry, prefactor: MomentPrefactor) -> Result<Self> {
-        let mut current = Self::with_order(geometry, prefactor, ORDER_LADDER[0].0, ORDER_LADDER[0].1)?;
+        let mut current =
+            Self::with_order(geometry, prefactor, ORDER_LADDER[0].0, ORDER_LADDER[0].1)?;
         for &(w, a) in &ORDER_LADDER[1..] {
             let next = Self::with_order(geometry, prefactor, w, a)?;
             let agree = [PI, 1e-3].iter().all(|&th| {

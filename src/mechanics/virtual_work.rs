@@ -227,7 +227,8 @@ impl VirtualWork {
     pub fn set_friction(&mut self, friction: Friction) -> Result<()> {
         friction.validate()?;
         self.friction = friction;
-        self.friction_moments = Self::friction_moments_for(self.joints.len(), &self.loads, &friction);
+        self.friction_moments =
+            Self::friction_moments_for(self.joints.len(), &self.loads, &friction);
         Ok(())
     }
 
@@ -363,15 +364,23 @@ impl VirtualWork {
     /// the contact force (Eq 3.27).
     pub fn friction_loads_n(&self) -> Vec<f64> {
         let n = self.len();
-        (0..n).map(|k| (n - k) as f64 * self.loads.vertebra_weight_n + self.loads.contact_force_n).collect()
+        (0..n)
+            .map(|k| (n - k) as f64 * self.loads.vertebra_weight_n + self.loads.contact_force_n)
+            .collect()
     }
 
     /// ∂r/∂θ and ∂r/∂p at (T, θ) together, evaluating each tube once — the fast path for
     /// identification, equal to [`VirtualWork::jacobian`] and
     /// [`VirtualWork::parameter_jacobian`].
-    pub fn linearization(&self, tension_n: f64, theta_rad: &[f64]) -> (DMatrix<f64>, ParameterJacobian) {
+    pub fn linearization(
+        &self,
+        tension_n: f64,
+        theta_rad: &[f64],
+    ) -> (DMatrix<f64>, ParameterJacobian) {
         let n = self.len();
-        let ms: Vec<(f64, f64)> = (0..n).map(|k| self.joints[k].tube.moment_and_slope(theta_rad[k], 1.0)).collect();
+        let ms: Vec<(f64, f64)> = (0..n)
+            .map(|k| self.joints[k].tube.moment_and_slope(theta_rad[k], 1.0))
+            .collect();
         let tensions = self.joint_tensions(tension_n);
         let s = self.loads.gravity.sign() * self.loads.vertebra_weight_n;
         let loss = self.friction.tension_loss_n();
@@ -383,7 +392,10 @@ impl VirtualWork {
         for k in 0..n {
             let j = &self.joints[k];
             phi += theta_rad[k];
-            let (a, da) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+            let (a, da) = self
+                .options
+                .arm
+                .arm_and_slope(&j.spec.geometry, theta_rad[k]);
             let dw = s * j.weight_lever_mm * phi.cos();
             for c in 0..=k {
                 jt[(k, c)] = dw;
@@ -399,7 +411,14 @@ impl VirtualWork {
             }
         }
         let d_friction_arm = self.friction_loads_n().iter().map(|l| -l).collect();
-        (jt, ParameterJacobian { d_mu, d_tension_loss: d_loss, d_friction_arm })
+        (
+            jt,
+            ParameterJacobian {
+                d_mu,
+                d_tension_loss: d_loss,
+                d_friction_arm,
+            },
+        )
     }
 
     /// Partial derivatives of the residuals with respect to the physical parameters at (T, θ):
@@ -419,11 +438,18 @@ impl VirtualWork {
                 d_mu[(k, k + 1)] = jn.tube.moment_n_mm(theta_rad[k + 1], 1.0);
             }
             if tension_n - k as f64 * loss > 0.0 {
-                let (a, _) = self.options.arm.arm_and_slope(&j.spec.geometry, theta_rad[k]);
+                let (a, _) = self
+                    .options
+                    .arm
+                    .arm_and_slope(&j.spec.geometry, theta_rad[k]);
                 d_loss[k] = -(k as f64) * a;
             }
         }
-        ParameterJacobian { d_mu, d_tension_loss: d_loss, d_friction_arm: loads.iter().map(|l| -l).collect() }
+        ParameterJacobian {
+            d_mu,
+            d_tension_loss: d_loss,
+            d_friction_arm: loads.iter().map(|l| -l).collect(),
+        }
     }
 
     /// Solves the triangular system that remains when the weight moment is dropped, tip to base,
@@ -435,7 +461,11 @@ impl VirtualWork {
 
     /// [`VirtualWork::back_substitution`] starting each joint's scalar solve from `guess` (e.g.
     /// the previous point of a sweep) by safeguarded Newton; falls back to bracketing.
-    pub fn back_substitution_from(&self, tension_n: f64, guess: Option<&[f64]>) -> Option<Vec<f64>> {
+    pub fn back_substitution_from(
+        &self,
+        tension_n: f64,
+        guess: Option<&[f64]>,
+    ) -> Option<Vec<f64>> {
         let n = self.len();
         let tensions = self.joint_tensions(tension_n);
         let mut theta = vec![0.0; n];
@@ -569,7 +599,9 @@ mod tests {
     fn warm_started_newton_matches_bracketing() {
         let m = model(3, 6.0, Coupling::Printed);
         let cold = m.back_substitution(8.0).unwrap();
-        let warm = m.back_substitution_from(8.0, Some(&[0.1, 0.1, 0.1])).unwrap();
+        let warm = m
+            .back_substitution_from(8.0, Some(&[0.1, 0.1, 0.1]))
+            .unwrap();
         for (a, b) in cold.iter().zip(&warm) {
             assert!((a - b).abs() < 1e-11, "{cold:?} vs {warm:?}");
         }
@@ -577,11 +609,29 @@ mod tests {
 
     #[test]
     fn parameter_jacobian_matches_finite_differences() {
-        let loads = Loads { vertebra_weight_n: 0.01, ..Loads::default() };
+        let loads = Loads {
+            vertebra_weight_n: 0.01,
+            ..Loads::default()
+        };
         let th = [0.3, 0.2, 0.15];
         let build = |mus: [f64; 3], loss: f64, arm: f64, c: Coupling| {
-            let joints = mus.iter().map(|&mu| VwJoint { geometry: ModuleGeometry::nominal(6.0), mu }).collect();
-            VirtualWork::new(joints, loads, Friction::effective(loss, arm), VwOptions { coupling: c, ..Default::default() }).unwrap()
+            let joints = mus
+                .iter()
+                .map(|&mu| VwJoint {
+                    geometry: ModuleGeometry::nominal(6.0),
+                    mu,
+                })
+                .collect();
+            VirtualWork::new(
+                joints,
+                loads,
+                Friction::effective(loss, arm),
+                VwOptions {
+                    coupling: c,
+                    ..Default::default()
+                },
+            )
+            .unwrap()
         };
         for c in [Coupling::Printed, Coupling::Uncoupled] {
             let (mus, loss, arm) = ([0.5, 0.8, 1.1], 0.3, 0.2);
@@ -589,8 +639,15 @@ mod tests {
             let (jt, pj2) = build(mus, loss, arm, c).linearization(7.0, &th);
             let mut jt_ref = nalgebra::DMatrix::zeros(3, 3);
             build(mus, loss, arm, c).jacobian(7.0, &th, &mut jt_ref);
-            assert!((jt - jt_ref).norm() < 1e-12 && pj2 == pj, "linearization agrees");
-            let res = |m: &VirtualWork| { let mut r = vec![0.0; 3]; m.residuals(7.0, &th, &mut r); r };
+            assert!(
+                (jt - jt_ref).norm() < 1e-12 && pj2 == pj,
+                "linearization agrees"
+            );
+            let res = |m: &VirtualWork| {
+                let mut r = vec![0.0; 3];
+                m.residuals(7.0, &th, &mut r);
+                r
+            };
             let h = 1e-6;
             for j in 0..3 {
                 let (mut up, mut dn) = (mus, mus);
@@ -602,8 +659,14 @@ mod tests {
                     assert!((pj.d_mu[(k, j)] - fd).abs() < 1e-6, "{c:?} dμ[{k},{j}]");
                 }
             }
-            let (a, b) = (res(&build(mus, loss + h, arm, c)), res(&build(mus, loss - h, arm, c)));
-            let (e, f) = (res(&build(mus, loss, arm + h, c)), res(&build(mus, loss, arm - h, c)));
+            let (a, b) = (
+                res(&build(mus, loss + h, arm, c)),
+                res(&build(mus, loss - h, arm, c)),
+            );
+            let (e, f) = (
+                res(&build(mus, loss, arm + h, c)),
+                res(&build(mus, loss, arm - h, c)),
+            );
             for k in 0..3 {
                 assert!((pj.d_tension_loss[k] - (a[k] - b[k]) / (2.0 * h)).abs() < 1e-6);
                 assert!((pj.d_friction_arm[k] - (e[k] - f[k]) / (2.0 * h)).abs() < 1e-6);

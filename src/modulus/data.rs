@@ -36,7 +36,10 @@ pub struct AveragedPoint {
 pub fn average_cases(points: &[SinglePoint]) -> Vec<AveragedPoint> {
     let mut groups: BTreeMap<(i64, i64), Vec<&SinglePoint>> = BTreeMap::new();
     for p in points {
-        groups.entry((key(p.length_mm), key(p.tension_n))).or_default().push(p);
+        groups
+            .entry((key(p.length_mm), key(p.tension_n)))
+            .or_default()
+            .push(p);
     }
     groups
         .into_values()
@@ -99,7 +102,10 @@ fn reader(path: &Path, text: &str) -> csv::Reader<std::io::Cursor<Vec<u8>>> {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| ModulusError::Io { path: path.into(), source })
+    std::fs::read_to_string(path).map_err(|source| ModulusError::Io {
+        path: path.into(),
+        source,
+    })
 }
 
 struct Cols {
@@ -130,7 +136,9 @@ impl Cols {
     /// Parses a finite number; `positive` also requires > 0.
     fn num(&self, rec: &csv::StringRecord, line: u64, col: usize, positive: bool) -> Result<f64> {
         let raw = rec.get(col).unwrap_or("");
-        let v: f64 = raw.parse().map_err(|_| self.bad(line, col, raw, "not a number"))?;
+        let v: f64 = raw
+            .parse()
+            .map_err(|_| self.bad(line, col, raw, "not a number"))?;
         if !v.is_finite() {
             return Err(self.bad(line, col, raw, "not finite"));
         }
@@ -153,11 +161,17 @@ pub fn parse_single(
     let mut rdr = reader(path, text);
     let header: Vec<String> = rdr
         .headers()
-        .map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?
+        .map_err(|e| ModulusError::BadFile {
+            path: path.into(),
+            problem: e.to_string(),
+        })?
         .iter()
         .map(String::from)
         .collect();
-    let cols = Cols { path: path.into(), header };
+    let cols = Cols {
+        path: path.into(),
+        header,
+    };
     let c_t = cols.need("tension_n")?;
     let c_b = cols.need("bend_deg")?;
     let c_l = cols.find("length_mm");
@@ -175,7 +189,10 @@ pub fn parse_single(
     let mut skipped = Vec::new();
     let mut seen: BTreeMap<(i64, i64, u32), u64> = BTreeMap::new();
     for rec in rdr.records() {
-        let rec = rec.map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?;
+        let rec = rec.map_err(|e| ModulusError::BadFile {
+            path: path.into(),
+            problem: e.to_string(),
+        })?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
         if let Some(c) = c_joint {
             let raw = rec.get(c).unwrap_or("");
@@ -192,7 +209,12 @@ pub fn parse_single(
         let tension_n = cols.num(&rec, line, c_t, true)?;
         let bend_deg = cols.num(&rec, line, c_b, false)?;
         if !(0.0..=180.0).contains(&bend_deg) {
-            return Err(cols.bad(line, c_b, rec.get(c_b).unwrap_or(""), "must lie in [0, 180]°"));
+            return Err(cols.bad(
+                line,
+                c_b,
+                rec.get(c_b).unwrap_or(""),
+                "must lie in [0, 180]°",
+            ));
         }
         let length_mm = match c_l {
             Some(c) => cols.num(&rec, line, c, true)?,
@@ -201,7 +223,10 @@ pub fn parse_single(
         let case = match c_case {
             Some(c) => {
                 let raw = rec.get(c).unwrap_or("");
-                Some(raw.parse::<u32>().map_err(|_| cols.bad(line, c, raw, "not a case number"))?)
+                Some(
+                    raw.parse::<u32>()
+                        .map_err(|_| cols.bad(line, c, raw, "not a case number"))?,
+                )
             }
             None => None,
         };
@@ -210,40 +235,69 @@ pub fn parse_single(
             return Err(ModulusError::Duplicate {
                 path: path.into(),
                 line,
-                what: format!("length {length_mm} mm, tension {tension_n} N, case {}", case.unwrap_or(0)),
+                what: format!(
+                    "length {length_mm} mm, tension {tension_n} N, case {}",
+                    case.unwrap_or(0)
+                ),
                 first_line: first,
             });
         }
-        points.push(SinglePoint { length_mm, tension_n, case, bend_deg, origin: format!("{}:{line}", path.display()) });
+        points.push(SinglePoint {
+            length_mm,
+            tension_n,
+            case,
+            bend_deg,
+            origin: format!("{}:{line}", path.display()),
+        });
     }
     if points.is_empty() {
-        return Err(ModulusError::BadFile { path: path.into(), problem: "no data rows".into() });
+        return Err(ModulusError::BadFile {
+            path: path.into(),
+            problem: "no data rows".into(),
+        });
     }
     Ok((points, skipped))
 }
 
 /// Reads a single-module CSV file (see [`parse_single`]).
-pub fn read_single(path: &Path, default_length_mm: Option<f64>) -> Result<(Vec<SinglePoint>, Vec<String>)> {
+pub fn read_single(
+    path: &Path,
+    default_length_mm: Option<f64>,
+) -> Result<(Vec<SinglePoint>, Vec<String>)> {
     parse_single(path, &read_text(path)?, default_length_mm)
 }
 
 /// Parses a multi-joint table. Columns: `tension_n`, `case<K>_joint<J>_deg` for every case K and
 /// joint J (1-based), optionally `avg_joint<J>_deg`, `overall_deg` and `length_mm` (else
 /// `length_mm` must be given).
-pub fn parse_multi(path: &Path, text: &str, name: &str, length_mm: Option<f64>) -> Result<MultiJointTable> {
+pub fn parse_multi(
+    path: &Path,
+    text: &str,
+    name: &str,
+    length_mm: Option<f64>,
+) -> Result<MultiJointTable> {
     let mut rdr = reader(path, text);
     let header: Vec<String> = rdr
         .headers()
-        .map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?
+        .map_err(|e| ModulusError::BadFile {
+            path: path.into(),
+            problem: e.to_string(),
+        })?
         .iter()
         .map(String::from)
         .collect();
-    let cols = Cols { path: path.into(), header };
+    let cols = Cols {
+        path: path.into(),
+        header,
+    };
     let c_t = cols.need("tension_n")?;
     let mut case_cols: BTreeMap<(usize, usize), usize> = BTreeMap::new();
     for (i, h) in cols.header.iter().enumerate() {
         if let Some(rest) = h.strip_prefix("case") {
-            if let Some((k, j)) = rest.strip_suffix("_deg").and_then(|r| r.split_once("_joint")) {
+            if let Some((k, j)) = rest
+                .strip_suffix("_deg")
+                .and_then(|r| r.split_once("_joint"))
+            {
                 if let (Ok(k), Ok(j)) = (k.parse::<usize>(), j.parse::<usize>()) {
                     case_cols.insert((k, j), i);
                 }
@@ -270,23 +324,38 @@ pub fn parse_multi(path: &Path, text: &str, name: &str, length_mm: Option<f64>) 
             }
         }
     }
-    let avg_cols: Option<Vec<usize>> = (1..=joints).map(|j| cols.find(&format!("avg_joint{j}_deg"))).collect();
+    let avg_cols: Option<Vec<usize>> = (1..=joints)
+        .map(|j| cols.find(&format!("avg_joint{j}_deg")))
+        .collect();
     let c_over = cols.find("overall_deg");
     let c_len = cols.find("length_mm");
     let mut rows = Vec::new();
     let mut file_length = length_mm;
     let mut seen: BTreeMap<i64, u64> = BTreeMap::new();
     for rec in rdr.records() {
-        let rec = rec.map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?;
+        let rec = rec.map_err(|e| ModulusError::BadFile {
+            path: path.into(),
+            problem: e.to_string(),
+        })?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
         let tension_n = cols.num(&rec, line, c_t, true)?;
         if let Some(first) = seen.insert(key(tension_n), line) {
-            return Err(ModulusError::Duplicate { path: path.into(), line, what: format!("tension {tension_n} N"), first_line: first });
+            return Err(ModulusError::Duplicate {
+                path: path.into(),
+                line,
+                what: format!("tension {tension_n} N"),
+                first_line: first,
+            });
         }
         if let Some(c) = c_len {
             let l = cols.num(&rec, line, c, true)?;
             if file_length.is_some_and(|f| (f - l).abs() > 1e-9) {
-                return Err(cols.bad(line, c, rec.get(c).unwrap_or(""), "differs from the table's joint length"));
+                return Err(cols.bad(
+                    line,
+                    c,
+                    rec.get(c).unwrap_or(""),
+                    "differs from the table's joint length",
+                ));
             }
             file_length = Some(l);
         }
@@ -299,17 +368,29 @@ pub fn parse_multi(path: &Path, text: &str, name: &str, length_mm: Option<f64>) 
             cases_deg.push(v);
         }
         let printed_avg_deg = match &avg_cols {
-            Some(c) => Some(c.iter().map(|&c| cols.num(&rec, line, c, false)).collect::<Result<Vec<_>>>()?),
+            Some(c) => Some(
+                c.iter()
+                    .map(|&c| cols.num(&rec, line, c, false))
+                    .collect::<Result<Vec<_>>>()?,
+            ),
             None => None,
         };
         let printed_overall_deg = match c_over {
             Some(c) => Some(cols.num(&rec, line, c, false)?),
             None => None,
         };
-        rows.push(MultiRow { tension_n, cases_deg, printed_avg_deg, printed_overall_deg });
+        rows.push(MultiRow {
+            tension_n,
+            cases_deg,
+            printed_avg_deg,
+            printed_overall_deg,
+        });
     }
     if rows.is_empty() {
-        return Err(ModulusError::BadFile { path: path.into(), problem: "no data rows".into() });
+        return Err(ModulusError::BadFile {
+            path: path.into(),
+            problem: "no data rows".into(),
+        });
     }
     let length_mm = file_length.ok_or_else(|| ModulusError::MissingColumn {
         path: path.into(),
@@ -317,12 +398,20 @@ pub fn parse_multi(path: &Path, text: &str, name: &str, length_mm: Option<f64>) 
         found: cols.header.join(", "),
     })?;
     rows.sort_by(|a, b| a.tension_n.total_cmp(&b.tension_n));
-    Ok(MultiJointTable { name: name.into(), length_mm, joints, rows })
+    Ok(MultiJointTable {
+        name: name.into(),
+        length_mm,
+        joints,
+        rows,
+    })
 }
 
 /// Reads a multi-joint table file (see [`parse_multi`]).
 pub fn read_multi(path: &Path, length_mm: Option<f64>) -> Result<MultiJointTable> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     parse_multi(path, &read_text(path)?, &name, length_mm)
 }
 
@@ -345,18 +434,30 @@ struct TableEntry {
 
 const TABLES_TOML: &str = include_str!("../../datasets/paper/tables.toml");
 const BUNDLED: [(&str, &str); 3] = [
-    ("table-4.3.csv", include_str!("../../datasets/paper/table-4.3.csv")),
-    ("table-4.4.csv", include_str!("../../datasets/paper/table-4.4.csv")),
-    ("table-4.5.csv", include_str!("../../datasets/paper/table-4.5.csv")),
+    (
+        "table-4.3.csv",
+        include_str!("../../datasets/paper/table-4.3.csv"),
+    ),
+    (
+        "table-4.4.csv",
+        include_str!("../../datasets/paper/table-4.4.csv"),
+    ),
+    (
+        "table-4.5.csv",
+        include_str!("../../datasets/paper/table-4.5.csv"),
+    ),
 ];
 /// The reconstructed single-module set (Table 4.1 is missing from the dissertation's text).
-pub const RECONSTRUCTED_4_1_CSV: &str = include_str!("../../datasets/paper/table-4.1-reconstructed.csv");
+pub const RECONSTRUCTED_4_1_CSV: &str =
+    include_str!("../../datasets/paper/table-4.1-reconstructed.csv");
 
 /// The dissertation's Tables 4.3, 4.4 and 4.5 as bundled in `datasets/paper/`.
 pub fn bundled_tables() -> Result<Vec<MultiJointTable>> {
     let path = Path::new("datasets/paper/tables.toml");
-    let idx: TablesToml = toml::from_str(TABLES_TOML)
-        .map_err(|e| ModulusError::BadFile { path: path.into(), problem: e.to_string() })?;
+    let idx: TablesToml = toml::from_str(TABLES_TOML).map_err(|e| ModulusError::BadFile {
+        path: path.into(),
+        problem: e.to_string(),
+    })?;
     idx.table
         .iter()
         .map(|t| {
@@ -364,7 +465,10 @@ pub fn bundled_tables() -> Result<Vec<MultiJointTable>> {
                 .iter()
                 .find(|(f, _)| *f == t.file)
                 .map(|(_, s)| *s)
-                .ok_or_else(|| ModulusError::BadFile { path: path.into(), problem: format!("{} is not bundled", t.file) })?;
+                .ok_or_else(|| ModulusError::BadFile {
+                    path: path.into(),
+                    problem: format!("{} is not bundled", t.file),
+                })?;
             let p = PathBuf::from("datasets/paper").join(&t.file);
             let table = parse_multi(&p, text, &t.name, Some(t.length_mm))?;
             if table.joints != t.joints {
@@ -396,13 +500,24 @@ mod tests {
         let e = parse_single(p, "tension_n,bend_deg,length_mm\n1,nan,3\n", None).unwrap_err();
         assert!(e.to_string().contains("line 2, column 'bend_deg'"), "{e}");
         let e = parse_single(p, "tension_n,bend_deg,length_mm\n-1,5,3\n", None).unwrap_err();
-        assert!(e.to_string().contains("'tension_n'") && e.to_string().contains("> 0"), "{e}");
+        assert!(
+            e.to_string().contains("'tension_n'") && e.to_string().contains("> 0"),
+            "{e}"
+        );
         let e = parse_single(p, "tension_n,bend_deg,length_mm\n0,5,3\n", None).unwrap_err();
         assert!(e.to_string().contains("value '0'"), "{e}");
         let e = parse_single(p, "tension_n,length_mm\n1,3\n", None).unwrap_err();
         assert!(e.to_string().contains("missing column 'bend_deg'"), "{e}");
-        let e = parse_single(p, "tension_n,bend_deg,length_mm,case\n1,5,3,1\n1,6,3,1\n", None).unwrap_err();
-        assert!(e.to_string().contains("line 3: duplicate") && e.to_string().contains("line 2"), "{e}");
+        let e = parse_single(
+            p,
+            "tension_n,bend_deg,length_mm,case\n1,5,3,1\n1,6,3,1\n",
+            None,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("line 3: duplicate") && e.to_string().contains("line 2"),
+            "{e}"
+        );
         let e = parse_single(p, "tension_n,bend_deg\n1,5\n", None).unwrap_err();
         assert!(e.to_string().contains("length_mm"), "{e}");
         let (pts, _) = parse_single(p, "tension_n,bend_deg\n1,5\n", Some(6.0)).unwrap();
@@ -421,7 +536,13 @@ mod tests {
 
     #[test]
     fn multi_needs_every_case_joint_column() {
-        let e = parse_multi(Path::new(P), "tension_n,case1_joint1_deg,case2_joint2_deg\n1,2,3\n", "t", Some(3.0)).unwrap_err();
+        let e = parse_multi(
+            Path::new(P),
+            "tension_n,case1_joint1_deg,case2_joint2_deg\n1,2,3\n",
+            "t",
+            Some(3.0),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("case1_joint2_deg"), "{e}");
     }
 }

@@ -52,13 +52,21 @@ pub struct ModuleSpec {
 
 impl Default for ModuleSpec {
     fn default() -> Self {
-        ModuleSpec { geometry: ModuleGeometry::nominal, loads: Loads::default(), options: QuasiStaticOptions::default() }
+        ModuleSpec {
+            geometry: ModuleGeometry::nominal,
+            loads: Loads::default(),
+            options: QuasiStaticOptions::default(),
+        }
     }
 }
 
 impl ModuleSpec {
     /// The quasi-static model of length `length_mm` at modulus `mu`.
-    pub fn model(&self, length_mm: f64, mu: f64) -> Result<QuasiStatic, crate::mechanics::MechanicsError> {
+    pub fn model(
+        &self,
+        length_mm: f64,
+        mu: f64,
+    ) -> Result<QuasiStatic, crate::mechanics::MechanicsError> {
         QuasiStatic::new((self.geometry)(length_mm), mu, self.loads, self.options)
     }
 
@@ -79,14 +87,22 @@ impl ModuleSpec {
             Ok(t) => t - tension_n,
             Err(_) => f64::NAN,
         };
-        brent_root(f, MU_BRACKET.0, MU_BRACKET.1, 1e-12, 200).map(|r| r.x).map_err(|e| {
-            format!("no modulus in [{}, {}] N/mm² holds {bend_deg}° at {tension_n} N ({e})", MU_BRACKET.0, MU_BRACKET.1)
-        })
+        brent_root(f, MU_BRACKET.0, MU_BRACKET.1, 1e-12, 200)
+            .map(|r| r.x)
+            .map_err(|e| {
+                format!(
+                    "no modulus in [{}, {}] N/mm² holds {bend_deg}° at {tension_n} N ({e})",
+                    MU_BRACKET.0, MU_BRACKET.1
+                )
+            })
     }
 }
 
 /// Inverts every averaged point; unexplained points are returned separately.
-pub fn invert_points(points: &[AveragedPoint], spec: &ModuleSpec) -> (Vec<ModulusPoint>, Vec<Unexplained>) {
+pub fn invert_points(
+    points: &[AveragedPoint],
+    spec: &ModuleSpec,
+) -> (Vec<ModulusPoint>, Vec<Unexplained>) {
     let mut ok = Vec::new();
     let mut bad = Vec::new();
     for p in points {
@@ -127,6 +143,9 @@ mod tests {
         let spec = ModuleSpec::default();
         assert!(spec.invert(3.0, 4.0, 0.0).unwrap_err().contains("straight"));
         assert!(spec.invert(3.0, 4.0, 170.0).unwrap_err().contains("limit"));
-        assert!(spec.invert(3.0, 1e9, 1.0).unwrap_err().contains("no modulus"));
+        assert!(spec
+            .invert(3.0, 1e9, 1.0)
+            .unwrap_err()
+            .contains("no modulus"));
     }
 }

@@ -15,8 +15,9 @@ use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Eq 4.5's coefficients as printed (two decimals), in the printed order.
-pub const PUBLISHED_EQ_4_5: [f64; 12] =
-    [2.73, -26.03, 89.28, -101.30, 2.54, -0.77, 6.76, -18.02, 15.02, 0.03, -0.25, 0.42];
+pub const PUBLISHED_EQ_4_5: [f64; 12] = [
+    2.73, -26.03, 89.28, -101.30, 2.54, -0.77, 6.76, -18.02, 15.02, 0.03, -0.25, 0.42,
+];
 /// Half the last printed digit of Eq 4.5's coefficients.
 pub const PUBLISHED_ROUNDING: f64 = 0.005;
 /// Scaled-design condition number above which the fit is flagged as ill-conditioned.
@@ -31,7 +32,10 @@ pub struct PolySurface {
 
 impl PolySurface {
     /// Eq 4.5: second order in L, fourth in θ (12 terms).
-    pub const EQ_4_5: PolySurface = PolySurface { l_order: 2, theta_order: 4 };
+    pub const EQ_4_5: PolySurface = PolySurface {
+        l_order: 2,
+        theta_order: 4,
+    };
 
     /// Exponents (n, m) of Lⁿθᵐ in Eq 4.5's order.
     pub fn terms(&self) -> Vec<(u32, u32)> {
@@ -53,17 +57,27 @@ impl PolySurface {
 
     /// Coefficient names p_nm.
     pub fn coefficient_names(&self) -> Vec<String> {
-        self.terms().iter().map(|(n, m)| format!("p{n}{m}")).collect()
+        self.terms()
+            .iter()
+            .map(|(n, m)| format!("p{n}{m}"))
+            .collect()
     }
 
     /// The design row at (L, θ).
     pub fn row(&self, length_mm: f64, theta_rad: f64) -> Vec<f64> {
-        self.terms().iter().map(|&(n, m)| length_mm.powi(n as i32) * theta_rad.powi(m as i32)).collect()
+        self.terms()
+            .iter()
+            .map(|&(n, m)| length_mm.powi(n as i32) * theta_rad.powi(m as i32))
+            .collect()
     }
 
     /// Σ p · Lⁿθᵐ.
     pub fn eval(&self, coefficients: &[f64], length_mm: f64, theta_rad: f64) -> f64 {
-        self.row(length_mm, theta_rad).iter().zip(coefficients).map(|(x, p)| x * p).sum()
+        self.row(length_mm, theta_rad)
+            .iter()
+            .zip(coefficients)
+            .map(|(x, p)| x * p)
+            .sum()
     }
 }
 
@@ -112,7 +126,9 @@ impl SurfaceFit {
     /// Standard error of the fitted mean at (L, θ).
     pub fn predict_std_error(&self, length_mm: f64, theta_rad: f64) -> f64 {
         let x = DVector::from_vec(self.surface.row(length_mm, theta_rad));
-        (x.transpose() * &self.covariance * &x)[(0, 0)].max(0.0).sqrt()
+        (x.transpose() * &self.covariance * &x)[(0, 0)]
+            .max(0.0)
+            .sqrt()
     }
 
     /// Half-width of the two-sided confidence band of the mean at `level` (e.g. 0.95).
@@ -131,7 +147,9 @@ pub fn t_quantile(dof: usize, level: f64) -> f64 {
     if dof == 0 {
         return f64::INFINITY;
     }
-    StudentsT::new(0.0, 1.0, dof as f64).map(|t| t.inverse_cdf(0.5 + level / 2.0)).unwrap_or(f64::NAN)
+    StudentsT::new(0.0, 1.0, dof as f64)
+        .map(|t| t.inverse_cdf(0.5 + level / 2.0))
+        .unwrap_or(f64::NAN)
 }
 
 fn distinct(values: impl Iterator<Item = f64>) -> usize {
@@ -171,12 +189,18 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
     }
     let mut x = DMatrix::zeros(n, p);
     for (i, q) in points.iter().enumerate() {
-        for (j, v) in surface.row(q.length_mm, q.theta_rad()).into_iter().enumerate() {
+        for (j, v) in surface
+            .row(q.length_mm, q.theta_rad())
+            .into_iter()
+            .enumerate()
+        {
             x[(i, j)] = v;
         }
     }
     let y = DVector::from_iterator(n, points.iter().map(|q| q.mu_exp));
-    let scale: Vec<f64> = (0..p).map(|j| x.column(j).amax().max(f64::MIN_POSITIVE)).collect();
+    let scale: Vec<f64> = (0..p)
+        .map(|j| x.column(j).amax().max(f64::MIN_POSITIVE))
+        .collect();
     let mut xs = x.clone();
     for j in 0..p {
         xs.column_mut(j).scale_mut(1.0 / scale[j]);
@@ -206,7 +230,11 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
     let sst: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
     let dof = n - p;
     let r_squared = if sst > 0.0 { 1.0 - sse / sst } else { f64::NAN };
-    let adj_r_squared = if dof > 0 { 1.0 - (1.0 - r_squared) * (n as f64 - 1.0) / dof as f64 } else { f64::NAN };
+    let adj_r_squared = if dof > 0 {
+        1.0 - (1.0 - r_squared) * (n as f64 - 1.0) / dof as f64
+    } else {
+        f64::NAN
+    };
     let sigma2 = if dof > 0 { sse / dof as f64 } else { f64::NAN };
     // Cov(b_s) = σ² V Σ⁻² Vᵀ, then unscale.
     let v = vt.transpose();
@@ -236,7 +264,9 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
              freedom, so no standard errors or leave-one-out check"
         ));
     } else if dof < 3 {
-        warnings.push(format!("only {dof} residual degrees of freedom for {p} terms"));
+        warnings.push(format!(
+            "only {dof} residual degrees of freedom for {p} terms"
+        ));
     }
     if condition_number > ILL_CONDITIONED {
         warnings.push(format!(
@@ -248,7 +278,11 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
         .into_iter()
         .zip(&b)
         .enumerate()
-        .map(|(j, (name, &value))| Coefficient { name, value, std_error: cov[(j, j)].sqrt() })
+        .map(|(j, (name, &value))| Coefficient {
+            name,
+            value,
+            std_error: cov[(j, j)].sqrt(),
+        })
         .collect();
     Ok(SurfaceFit {
         surface,
@@ -271,7 +305,12 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
 /// sorted by leave-one-out RMS (best first).
 pub fn candidate_fits(points: &[ModulusPoint]) -> Vec<SurfaceFit> {
     let mut fits: Vec<SurfaceFit> = (0..=2)
-        .flat_map(|x| (1..=4).map(move |y| PolySurface { l_order: x, theta_order: y }))
+        .flat_map(|x| {
+            (1..=4).map(move |y| PolySurface {
+                l_order: x,
+                theta_order: y,
+            })
+        })
         .filter_map(|s| fit_surface(points, s).ok())
         .filter(|f| f.dof() > 0 && f.loo_rmse.is_finite())
         .collect();
@@ -298,7 +337,13 @@ mod tests {
         for &l in lengths {
             for k in 0..7 {
                 let deg = 8.0 + 3.0 * k as f64 + l;
-                v.push(ModulusPoint { length_mm: l, tension_n: 1.0, bend_deg: deg, mu_exp: f(l, deg.to_radians()), cases_deg: vec![] });
+                v.push(ModulusPoint {
+                    length_mm: l,
+                    tension_n: 1.0,
+                    bend_deg: deg,
+                    mu_exp: f(l, deg.to_radians()),
+                    cases_deg: vec![],
+                });
             }
         }
         v
@@ -314,8 +359,13 @@ mod tests {
 
     #[test]
     fn exact_polynomial_is_recovered() {
-        let truth = [0.3, -0.2, 0.5, 0.1, -0.05, 0.01, 0.02, -0.03, 0.004, 0.001, -0.002, 0.003];
-        let p = pts(|l, t| PolySurface::EQ_4_5.eval(&truth, l, t), &[3.0, 6.0, 9.0]);
+        let truth = [
+            0.3, -0.2, 0.5, 0.1, -0.05, 0.01, 0.02, -0.03, 0.004, 0.001, -0.002, 0.003,
+        ];
+        let p = pts(
+            |l, t| PolySurface::EQ_4_5.eval(&truth, l, t),
+            &[3.0, 6.0, 9.0],
+        );
         let f = fit_surface(&p, PolySurface::EQ_4_5).unwrap();
         for (c, t) in f.values().iter().zip(truth) {
             assert!((c - t).abs() < 1e-6, "{c} vs {t}");
@@ -326,12 +376,23 @@ mod tests {
     #[test]
     fn single_length_and_too_few_points_are_errors() {
         let p = pts(|_, t| t, &[3.0]);
-        let e = fit_surface(&p, PolySurface::EQ_4_5).unwrap_err().to_string();
+        let e = fit_surface(&p, PolySurface::EQ_4_5)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("fewer points than terms"), "{e}");
         let p = pts(|_, t| t, &[3.0, 6.0]);
-        let e = fit_surface(&p, PolySurface::EQ_4_5).unwrap_err().to_string();
+        let e = fit_surface(&p, PolySurface::EQ_4_5)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("2 distinct joint length"), "{e}");
-        assert!(fit_surface(&p, PolySurface { l_order: 1, theta_order: 2 }).is_ok());
+        assert!(fit_surface(
+            &p,
+            PolySurface {
+                l_order: 1,
+                theta_order: 2
+            }
+        )
+        .is_ok());
     }
 
     #[test]

@@ -38,7 +38,10 @@ pub fn angle_for_surface(
     mu: &dyn Fn(f64, f64) -> f64,
 ) -> Result<f64> {
     let max = spec.model(length_mm, 1.0)?.max_angle_rad() * (1.0 - 1e-9);
-    let g = |th: f64| match spec.model(length_mm, mu(length_mm, th)).and_then(|m| m.tension_n(th)) {
+    let g = |th: f64| match spec
+        .model(length_mm, mu(length_mm, th))
+        .and_then(|m| m.tension_n(th))
+    {
         Ok(t) => t - tension_n,
         Err(_) => f64::NAN,
     };
@@ -47,12 +50,16 @@ pub fn angle_for_surface(
         let hi = max * k as f64 / 64.0;
         if g(hi) >= 0.0 {
             return brent_root(g, lo, hi, 1e-13, 200).map(|r| r.x).map_err(|e| {
-                ModulusError::NotIdentifiable(format!("no angle for T = {tension_n} N at L = {length_mm} mm: {e}"))
+                ModulusError::NotIdentifiable(format!(
+                    "no angle for T = {tension_n} N at L = {length_mm} mm: {e}"
+                ))
             });
         }
         lo = hi;
     }
-    Err(ModulusError::NotIdentifiable(format!("T = {tension_n} N is beyond the model at L = {length_mm} mm")))
+    Err(ModulusError::NotIdentifiable(format!(
+        "T = {tension_n} N is beyond the model at L = {length_mm} mm"
+    )))
 }
 
 /// The reconstructed Table 4.1: for each length, μ_exp rises linearly with tension over the
@@ -98,7 +105,13 @@ pub fn single_points_csv(points: &[SinglePoint], comment: &str) -> String {
     }
     s.push_str("length_mm,tension_n,case,bend_deg\n");
     for p in points {
-        s.push_str(&format!("{},{},{},{:.2}\n", p.length_mm, p.tension_n, p.case.unwrap_or(1), p.bend_deg));
+        s.push_str(&format!(
+            "{},{},{},{:.2}\n",
+            p.length_mm,
+            p.tension_n,
+            p.case.unwrap_or(1),
+            p.bend_deg
+        ));
     }
     s
 }

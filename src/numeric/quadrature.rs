@@ -59,7 +59,9 @@ impl GaussLegendre {
             Ok(m) => m,
             Err(poisoned) => poisoned.into_inner(),
         };
-        map.entry(order).or_insert_with(|| Arc::new(GaussLegendre::new(order))).clone()
+        map.entry(order)
+            .or_insert_with(|| Arc::new(GaussLegendre::new(order)))
+            .clone()
     }
 
     /// Number of points.

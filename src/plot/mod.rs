@@ -37,7 +37,12 @@ static REGISTER: Once = Once::new();
 /// Registers the bundled font for plotters (idempotent). Call before any plotters text.
 pub fn ensure_fonts() {
     REGISTER.call_once(|| {
-        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
+        for style in [
+            FontStyle::Normal,
+            FontStyle::Bold,
+            FontStyle::Italic,
+            FontStyle::Oblique,
+        ] {
             let _ = plotters::style::register_font("sans-serif", style, FONT);
         }
     });
@@ -74,13 +79,31 @@ pub struct Series {
 
 impl Series {
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
-        Series { label: label.into(), kind: SeriesKind::Line, points, y_range: None, colour }
+        Series {
+            label: label.into(),
+            kind: SeriesKind::Line,
+            points,
+            y_range: None,
+            colour,
+        }
     }
     pub fn dashed(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
-        Series { label: label.into(), kind: SeriesKind::DashedLine, points, y_range: None, colour }
+        Series {
+            label: label.into(),
+            kind: SeriesKind::DashedLine,
+            points,
+            y_range: None,
+            colour,
+        }
     }
     pub fn points(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
-        Series { label: label.into(), kind: SeriesKind::Points, points, y_range: None, colour }
+        Series {
+            label: label.into(),
+            kind: SeriesKind::Points,
+            points,
+            y_range: None,
+            colour,
+        }
     }
     /// Points with vertical bars from `low` to `high`.
     pub fn error_bars(
@@ -89,7 +112,13 @@ impl Series {
         y_range: Vec<(f64, f64)>,
         colour: usize,
     ) -> Series {
-        Series { label: label.into(), kind: SeriesKind::Points, points, y_range: Some(y_range), colour }
+        Series {
+            label: label.into(),
+            kind: SeriesKind::Points,
+            points,
+            y_range: Some(y_range),
+            colour,
+        }
     }
 }
 
@@ -105,7 +134,11 @@ pub struct Chart {
 }
 
 impl Chart {
-    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Chart {
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Chart {
         Chart {
             title: title.into(),
             x_label: x_label.into(),
@@ -169,27 +202,40 @@ impl Chart {
             .map_err(|e| e.to_string())?;
         for s in &self.series {
             let colour = colour(s.colour);
-            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .collect();
             let legend_colour = colour;
             match s.kind {
                 SeriesKind::Line => chart
                     .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
                     .map_err(|e| e.to_string())?
                     .label(&s.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], legend_colour.stroke_width(2))),
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], legend_colour.stroke_width(2))
+                    }),
                 SeriesKind::DashedLine => chart
                     .draw_series(DashedLineSeries::new(pts, 6, 4, colour.stroke_width(2)))
                     .map_err(|e| e.to_string())?
                     .label(&s.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], legend_colour.stroke_width(1))),
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], legend_colour.stroke_width(1))
+                    }),
                 SeriesKind::Points => {
                     if let Some(r) = &s.y_range {
                         let bars: Vec<_> = s
                             .points
                             .iter()
                             .zip(r)
-                            .filter(|((x, y), (lo, hi))| x.is_finite() && y.is_finite() && lo.is_finite() && hi.is_finite())
-                            .map(|(&(x, y), &(lo, hi))| ErrorBar::new_vertical(x, lo, y, hi, colour.filled(), 6))
+                            .filter(|((x, y), (lo, hi))| {
+                                x.is_finite() && y.is_finite() && lo.is_finite() && hi.is_finite()
+                            })
+                            .map(|(&(x, y), &(lo, hi))| {
+                                ErrorBar::new_vertical(x, lo, y, hi, colour.filled(), 6)
+                            })
                             .collect();
                         chart.draw_series(bars).map_err(|e| e.to_string())?;
                     }
@@ -219,8 +265,12 @@ impl Chart {
         ensure_fonts();
         let mut s = String::new();
         {
-            let root = SVGBackend::with_string(&mut s, (self.width_px, self.height_px)).into_drawing_area();
-            self.draw(root).map_err(|message| PlotError::Draw { title: self.title.clone(), message })?;
+            let root = SVGBackend::with_string(&mut s, (self.width_px, self.height_px))
+                .into_drawing_area();
+            self.draw(root).map_err(|message| PlotError::Draw {
+                title: self.title.clone(),
+                message,
+            })?;
         }
         Ok(s)
     }
@@ -232,7 +282,10 @@ impl Chart {
         let mut buf = vec![255u8; (w * h * 3) as usize];
         {
             let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-            self.draw(root).map_err(|message| PlotError::Draw { title: self.title.clone(), message })?;
+            self.draw(root).map_err(|message| PlotError::Draw {
+                title: self.title.clone(),
+                message,
+            })?;
         }
         let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| PlotError::Draw {
             title: self.title.clone(),
@@ -240,7 +293,10 @@ impl Chart {
         })?;
         let mut png = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-            .map_err(|e| PlotError::Draw { title: self.title.clone(), message: e.to_string() })?;
+            .map_err(|e| PlotError::Draw {
+                title: self.title.clone(),
+                message: e.to_string(),
+            })?;
         Ok(png)
     }
 
@@ -259,8 +315,17 @@ mod tests {
     #[test]
     fn renders_svg_and_png_with_text() {
         let c = Chart::new("Test θ", "θ (°)", "T (N)")
-            .with(Series::line("model", vec![(0.0, 0.0), (1.0, 2.0), (2.0, 3.0)], 0))
-            .with(Series::error_bars("measured", vec![(1.0, 1.8)], vec![(1.6, 2.0)], 1));
+            .with(Series::line(
+                "model",
+                vec![(0.0, 0.0), (1.0, 2.0), (2.0, 3.0)],
+                0,
+            ))
+            .with(Series::error_bars(
+                "measured",
+                vec![(1.0, 1.8)],
+                vec![(1.6, 2.0)],
+                1,
+            ));
         let svg = c.to_svg().unwrap();
         assert!(svg.contains("<svg") && svg.contains("Test θ") && svg.contains("measured"));
         let png = c.to_png().unwrap();
@@ -270,4 +335,3 @@ mod tests {
         assert!(img.pixels().filter(|p| p.0 != [255, 255, 255]).count() > 1000);
     }
 }
-

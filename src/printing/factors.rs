@@ -149,9 +149,9 @@ impl FactorSpec {
                 });
             }
         }
-        self.levels.iter().position(|l| {
-            l.key == t || l.label.to_lowercase() == t || l.aliases.contains(&t)
-        })
+        self.levels
+            .iter()
+            .position(|l| l.key == t || l.label.to_lowercase() == t || l.aliases.contains(&t))
     }
 
     /// The levels as `a, b, c` for messages.

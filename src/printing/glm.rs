@@ -151,7 +151,12 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
     let n = used.len();
     let n_missing = ds.rows.len() - n;
     if n == 0 {
-        return Err(PrintingError::TooFewObservations { response, n, p: 1, needed: 2 });
+        return Err(PrintingError::TooFewObservations {
+            response,
+            n,
+            p: 1,
+            needed: 2,
+        });
     }
 
     // Levels present, per factor, in design order.

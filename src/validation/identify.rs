@@ -63,18 +63,84 @@ pub fn standard_variants() -> Vec<Variant> {
     };
     use Coupling::{Printed, Uncoupled};
     vec![
-        v("printed, μ = 0.91 (as stated)", Printed, MuGroup::Fixed(0.91), false, false),
+        v(
+            "printed, μ = 0.91 (as stated)",
+            Printed,
+            MuGroup::Fixed(0.91),
+            false,
+            false,
+        ),
         v("printed, shared μ", Printed, MuGroup::Shared, false, false),
-        v("printed, shared μ + friction μ_f, μ_R", Printed, MuGroup::Shared, true, true),
-        v("printed, shared μ + tension loss", Printed, MuGroup::Shared, true, false),
-        v("printed, μ per length", Printed, MuGroup::PerLength, false, false),
-        v("printed, μ per table", Printed, MuGroup::PerTable, false, false),
-        v("uncoupled, shared μ", Uncoupled, MuGroup::Shared, false, false),
-        v("uncoupled, shared μ + friction μ_f, μ_R", Uncoupled, MuGroup::Shared, true, true),
-        v("uncoupled, shared μ + tension loss", Uncoupled, MuGroup::Shared, true, false),
-        v("uncoupled, μ per length + tension loss", Uncoupled, MuGroup::PerLength, true, false),
-        v("uncoupled, μ per table + tension loss", Uncoupled, MuGroup::PerTable, true, false),
-        v("uncoupled, μ per joint + tension loss", Uncoupled, MuGroup::PerJoint, true, false),
+        v(
+            "printed, shared μ + friction μ_f, μ_R",
+            Printed,
+            MuGroup::Shared,
+            true,
+            true,
+        ),
+        v(
+            "printed, shared μ + tension loss",
+            Printed,
+            MuGroup::Shared,
+            true,
+            false,
+        ),
+        v(
+            "printed, μ per length",
+            Printed,
+            MuGroup::PerLength,
+            false,
+            false,
+        ),
+        v(
+            "printed, μ per table",
+            Printed,
+            MuGroup::PerTable,
+            false,
+            false,
+        ),
+        v(
+            "uncoupled, shared μ",
+            Uncoupled,
+            MuGroup::Shared,
+            false,
+            false,
+        ),
+        v(
+            "uncoupled, shared μ + friction μ_f, μ_R",
+            Uncoupled,
+            MuGroup::Shared,
+            true,
+            true,
+        ),
+        v(
+            "uncoupled, shared μ + tension loss",
+            Uncoupled,
+            MuGroup::Shared,
+            true,
+            false,
+        ),
+        v(
+            "uncoupled, μ per length + tension loss",
+            Uncoupled,
+            MuGroup::PerLength,
+            true,
+            false,
+        ),
+        v(
+            "uncoupled, μ per table + tension loss",
+            Uncoupled,
+            MuGroup::PerTable,
+            true,
+            false,
+        ),
+        v(
+            "uncoupled, μ per joint + tension loss",
+            Uncoupled,
+            MuGroup::PerJoint,
+            true,
+            false,
+        ),
     ]
 }
 
@@ -174,7 +240,12 @@ impl Layout {
         };
         let loss = push(v.tension_loss, "tension loss per channel ΔT = μ_f·N");
         let mu_r = push(v.friction, "joint friction μ_R");
-        Layout { mu_index, names, loss, mu_r }
+        Layout {
+            mu_index,
+            names,
+            loss,
+            mu_r,
+        }
     }
 
     fn unit(&self, i: usize) -> &'static str {
@@ -222,10 +293,17 @@ impl Layout {
         let loss = sq(self.loss).unwrap_or(0.0);
         let friction = Friction {
             mu_f: loss / defaults.tendon_normal_load_n,
-            mu_r: self.mu_r.map(|i| to_natural(Kind::JointFriction, q[i])).unwrap_or(0.0),
+            mu_r: self
+                .mu_r
+                .map(|i| to_natural(Kind::JointFriction, q[i]))
+                .unwrap_or(0.0),
             ..defaults
         };
-        ChainParams { mu_per_joint, friction, coupling: v.coupling }
+        ChainParams {
+            mu_per_joint,
+            friction,
+            coupling: v.coupling,
+        }
     }
 }
 
@@ -257,7 +335,10 @@ fn to_natural(kind: Kind, q: f64) -> f64 {
 
 /// Case means per table, row and joint (°).
 fn means(tables: &[MultiJointTable]) -> Vec<Vec<Vec<f64>>> {
-    tables.iter().map(|t| t.rows.iter().map(|r| r.mean_deg()).collect()).collect()
+    tables
+        .iter()
+        .map(|t| t.rows.iter().map(|r| r.mean_deg()).collect())
+        .collect()
 }
 
 struct Problem<'a> {
@@ -291,7 +372,10 @@ impl Problem<'_> {
     }
 
     fn m(&self) -> usize {
-        self.observed.iter().map(|t| t.iter().map(Vec::len).sum::<usize>()).sum()
+        self.observed
+            .iter()
+            .map(|t| t.iter().map(Vec::len).sum::<usize>())
+            .sum()
     }
 
     fn evaluate(&mut self) {
@@ -316,17 +400,27 @@ impl Problem<'_> {
                 }
             }
             let model = &mut self.models[t];
-            if model.set_moduli(&params.mu_per_joint).and_then(|_| model.set_friction(params.friction)).is_err() {
+            if model
+                .set_moduli(&params.mu_per_joint)
+                .and_then(|_| model.set_friction(params.friction))
+                .is_err()
+            {
                 self.fail(m, k);
                 return;
             }
             let model = &self.models[t];
             for (ri, (row, obs)) in table.rows.iter().zip(&self.observed[t]).enumerate() {
                 // Warm start: this row's angles at the previous parameters, else the previous row.
-                let warm = self.last_theta[t][ri].clone().or_else(|| ri.checked_sub(1).and_then(|p| self.last_theta[t][p].clone()));
+                let warm = self.last_theta[t][ri].clone().or_else(|| {
+                    ri.checked_sub(1)
+                        .and_then(|p| self.last_theta[t][p].clone())
+                });
                 // Gravity is neglected here, so the system is triangular and back-substitution
                 // solves it exactly (each joint's Newton to |rᵢ| ≤ 1e-9 N·mm).
-                let Some(theta) = model.back_substitution_from(row.tension_n, warm.as_deref()).filter(|t| model.arms_positive(t)) else {
+                let Some(theta) = model
+                    .back_substitution_from(row.tension_n, warm.as_deref())
+                    .filter(|t| model.arms_positive(t))
+                else {
                     self.fail(m, k);
                     return;
                 };
@@ -392,12 +486,22 @@ struct Solved {
 fn sensitivities(model: &VirtualWork, tension_n: f64, theta: &[f64]) -> Dtheta {
     let n = model.len();
     let (jt, p) = model.linearization(tension_n, theta);
-    let nan = || Dtheta { d_mu: DMatrix::from_element(n, n, f64::NAN), d_loss: vec![f64::NAN; n], d_arm: vec![f64::NAN; n] };
-    let Some(inv) = jt.try_inverse() else { return nan() };
+    let nan = || Dtheta {
+        d_mu: DMatrix::from_element(n, n, f64::NAN),
+        d_loss: vec![f64::NAN; n],
+        d_arm: vec![f64::NAN; n],
+    };
+    let Some(inv) = jt.try_inverse() else {
+        return nan();
+    };
     let d_mu = -(&inv * &p.d_mu);
     let d_loss = -(&inv * DVector::from_vec(p.d_tension_loss));
     let d_arm = -(&inv * DVector::from_vec(p.d_friction_arm));
-    Dtheta { d_mu, d_loss: d_loss.as_slice().to_vec(), d_arm: d_arm.as_slice().to_vec() }
+    Dtheta {
+        d_mu,
+        d_loss: d_loss.as_slice().to_vec(),
+        d_arm: d_arm.as_slice().to_vec(),
+    }
 }
 
 impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
@@ -421,7 +525,9 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 }
 
 fn initial_q(layout: &Layout) -> Vec<f64> {
-    (0..layout.k()).map(|i| if layout.is_mu(i) { 0.91f64.ln() } else { 0.1 }).collect()
+    (0..layout.k())
+        .map(|i| if layout.is_mu(i) { 0.91f64.ln() } else { 0.1 })
+        .collect()
 }
 
 struct Fit {
@@ -434,7 +540,13 @@ struct Fit {
     evaluations: usize,
 }
 
-fn fit(tables: &[MultiJointTable], observed: &[Vec<Vec<f64>>], variant: &Variant, layout: &Layout, q0: &[f64]) -> Fit {
+fn fit(
+    tables: &[MultiJointTable],
+    observed: &[Vec<Vec<f64>>],
+    variant: &Variant,
+    layout: &Layout,
+    q0: &[f64],
+) -> Fit {
     let mut p = Problem {
         tables,
         observed,
@@ -457,7 +569,11 @@ fn fit(tables: &[MultiJointTable], observed: &[Vec<Vec<f64>>], variant: &Variant
             jacobian: p.jacobian,
             jacobian_natural: p.jacobian_natural,
             converged: ok,
-            termination: if ok { "nothing to identify".into() } else { "model failed at the fixed parameters".into() },
+            termination: if ok {
+                "nothing to identify".into()
+            } else {
+                "model failed at the fixed parameters".into()
+            },
             evaluations: 1,
         };
     }
@@ -472,7 +588,13 @@ fn fit(tables: &[MultiJointTable], observed: &[Vec<Vec<f64>>], variant: &Variant
             evaluations: 1,
         };
     }
-    let (mut p, report) = LevenbergMarquardt::new().with_patience(400).with_scale_diag(false).with_ftol(1e-10).with_xtol(1e-10).with_gtol(1e-10).minimize(p);
+    let (mut p, report) = LevenbergMarquardt::new()
+        .with_patience(400)
+        .with_scale_diag(false)
+        .with_ftol(1e-10)
+        .with_xtol(1e-10)
+        .with_gtol(1e-10)
+        .minimize(p);
     // LM leaves the problem at its last trial point; re-evaluate at the returned optimum.
     p.evaluate();
     Fit {
@@ -488,13 +610,21 @@ fn fit(tables: &[MultiJointTable], observed: &[Vec<Vec<f64>>], variant: &Variant
 
 /// Identifies `variant` on `tables`; with `bootstrap > 0` resamples the cases that many times
 /// (seeded by `seed`, in parallel) for percentile intervals.
-pub fn identify(tables: &[MultiJointTable], variant: &Variant, bootstrap: usize, seed: u64) -> Identified {
+pub fn identify(
+    tables: &[MultiJointTable],
+    variant: &Variant,
+    bootstrap: usize,
+    seed: u64,
+) -> Identified {
     // Structural check first: a joint friction whose largest possible effect is invisible is
     // reported as not identifiable instead of letting LM wander along a flat direction.
     if variant.friction {
         let effect = joint_friction_max_effect_deg(tables, variant);
         if effect < IDENTIFIABLE_EFFECT_DEG {
-            let reduced = Variant { friction: false, ..variant.clone() };
+            let reduced = Variant {
+                friction: false,
+                ..variant.clone()
+            };
             let mut id = identify(tables, &reduced, bootstrap, seed);
             id.variant = variant.clone();
             id.estimates.push(Estimate {
@@ -517,9 +647,15 @@ pub fn identify(tables: &[MultiJointTable], variant: &Variant, bootstrap: usize,
     let layout = Layout::new(variant, tables);
     let observed = means(tables);
     let f = fit(tables, &observed, variant, &layout, &initial_q(&layout));
-    let m: usize = observed.iter().map(|t| t.iter().map(Vec::len).sum::<usize>()).sum();
+    let m: usize = observed
+        .iter()
+        .map(|t| t.iter().map(Vec::len).sum::<usize>())
+        .sum();
     let k = layout.k();
-    let r = f.residuals.clone().unwrap_or_else(|| DVector::from_element(m, f64::NAN));
+    let r = f
+        .residuals
+        .clone()
+        .unwrap_or_else(|| DVector::from_element(m, f64::NAN));
     let sse = r.norm_squared();
     let mut per_table = Vec::new();
     let mut o = 0;
@@ -550,7 +686,10 @@ pub fn identify(tables: &[MultiJointTable], variant: &Variant, bootstrap: usize,
                 Kind::NonNegative => {
                     // Delta method in the natural parameter (finite at the bound ΔT = 0), the
                     // interval clipped at the bound.
-                    let se = cov_nat.as_ref().map(|c| c[(i, i)].sqrt()).unwrap_or(f64::NAN);
+                    let se = cov_nat
+                        .as_ref()
+                        .map(|c| c[(i, i)].sqrt())
+                        .unwrap_or(f64::NAN);
                     (se, (value - tq * se).max(0.0), value + tq * se)
                 }
                 Kind::JointFriction => {
@@ -558,7 +697,9 @@ pub fn identify(tables: &[MultiJointTable], variant: &Variant, bootstrap: usize,
                         (f64::INFINITY, 0.0, f64::INFINITY)
                     } else {
                         let (x, y) = (to_natural(kind, a), to_natural(kind, b));
-                        let span_zero = (a / std::f64::consts::PI).floor() != (b / std::f64::consts::PI).floor() || a * b <= 0.0;
+                        let span_zero = (a / std::f64::consts::PI).floor()
+                            != (b / std::f64::consts::PI).floor()
+                            || a * b <= 0.0;
                         let lo = if span_zero { 0.0 } else { x.min(y) };
                         (f64::NAN, lo, x.max(y))
                     }
@@ -574,7 +715,16 @@ pub fn identify(tables: &[MultiJointTable], variant: &Variant, bootstrap: usize,
             };
             let unit = layout.unit(i);
             let _ = kind;
-            Estimate { name: layout.names[i].clone(), unit: unit.into(), value, std_error, ci_low: lo, ci_high: hi, boot_low, boot_high }
+            Estimate {
+                name: layout.names[i].clone(),
+                unit: unit.into(),
+                value,
+                std_error,
+                ci_low: lo,
+                ci_high: hi,
+                boot_low,
+                boot_high,
+            }
         })
         .collect::<Vec<Estimate>>();
     let mut estimates = estimates;
@@ -623,7 +773,9 @@ pub const IDENTIFIABLE_EFFECT_DEG: f64 = 0.017;
 fn joint_friction_max_effect_deg(tables: &[MultiJointTable], variant: &Variant) -> f64 {
     let layout = Layout::new(variant, tables);
     let mut q = initial_q(&layout);
-    let Some(i) = layout.mu_r else { return f64::INFINITY };
+    let Some(i) = layout.mu_r else {
+        return f64::INFINITY;
+    };
     let mut worst: f64 = 0.0;
     for t in 0..tables.len() {
         q[i] = 0.0;
@@ -650,7 +802,9 @@ fn covariance(j: &DMatrix<f64>, s2: f64) -> DMatrix<f64> {
     let k = j.ncols();
     let norms: Vec<f64> = (0..k).map(|c| j.column(c).norm()).collect();
     let top = norms.iter().copied().fold(0.0, f64::max);
-    let keep: Vec<usize> = (0..k).filter(|&c| norms[c] > 1e-9 * top && norms[c] > 0.0).collect();
+    let keep: Vec<usize> = (0..k)
+        .filter(|&c| norms[c] > 1e-9 * top && norms[c] > 0.0)
+        .collect();
     let mut out = DMatrix::from_element(k, k, f64::NAN);
     for c in 0..k {
         if !keep.contains(&c) {
@@ -687,9 +841,12 @@ fn run_bootstrap(
                         .iter()
                         .map(|r| {
                             let c = r.cases_deg.len();
-                            let picks: Vec<usize> = (0..c).map(|_| rng.random_range(0..c)).collect();
+                            let picks: Vec<usize> =
+                                (0..c).map(|_| rng.random_range(0..c)).collect();
                             (0..t.joints)
-                                .map(|j| picks.iter().map(|&p| r.cases_deg[p][j]).sum::<f64>() / c as f64)
+                                .map(|j| {
+                                    picks.iter().map(|&p| r.cases_deg[p][j]).sum::<f64>() / c as f64
+                                })
                                 .collect()
                         })
                         .collect()
@@ -704,8 +861,13 @@ fn run_bootstrap(
 }
 
 /// The angles (°) of every table with the identified parameters, per table, row, joint.
-pub fn predictions(id: &Identified, tables: &[MultiJointTable]) -> Vec<Result<Vec<Vec<f64>>, String>> {
-    (0..tables.len()).map(|t| super::multi::predict(&tables[t], &id.chain(tables, t))).collect()
+pub fn predictions(
+    id: &Identified,
+    tables: &[MultiJointTable],
+) -> Vec<Result<Vec<Vec<f64>>, String>> {
+    (0..tables.len())
+        .map(|t| super::multi::predict(&tables[t], &id.chain(tables, t)))
+        .collect()
 }
 
 #[cfg(test)]
@@ -717,24 +879,58 @@ mod tests {
     /// Tables generated by the model itself with known parameters are identified back.
     #[test]
     fn recovers_known_parameters_from_model_generated_tables() {
-        let truth = ChainParams { mu_per_joint: vec![0.6; 3], friction: Friction::effective(0.4, 0.0), coupling: Coupling::Uncoupled };
+        let truth = ChainParams {
+            mu_per_joint: vec![0.6; 3],
+            friction: Friction::effective(0.4, 0.0),
+            coupling: Coupling::Uncoupled,
+        };
         let mut tables = Vec::new();
         for (name, l) in [("A", 3.0), ("B", 6.0)] {
             let skeleton = MultiJointTable {
                 name: name.into(),
                 length_mm: l,
                 joints: 3,
-                rows: [4.0, 5.0, 6.0, 7.0].iter().map(|&t| MultiRow { tension_n: t, cases_deg: vec![vec![0.0; 3]], printed_avg_deg: None, printed_overall_deg: None }).collect(),
+                rows: [4.0, 5.0, 6.0, 7.0]
+                    .iter()
+                    .map(|&t| MultiRow {
+                        tension_n: t,
+                        cases_deg: vec![vec![0.0; 3]],
+                        printed_avg_deg: None,
+                        printed_overall_deg: None,
+                    })
+                    .collect(),
             };
             let pred = predict(&skeleton, &truth).unwrap();
-            let rows = skeleton.rows.iter().zip(pred).map(|(r, p)| MultiRow { cases_deg: vec![p.clone(), p], ..r.clone() }).collect();
+            let rows = skeleton
+                .rows
+                .iter()
+                .zip(pred)
+                .map(|(r, p)| MultiRow {
+                    cases_deg: vec![p.clone(), p],
+                    ..r.clone()
+                })
+                .collect();
             tables.push(MultiJointTable { rows, ..skeleton });
         }
-        let v = Variant { name: "t".into(), coupling: Coupling::Uncoupled, mu: MuGroup::Shared, tension_loss: true, friction: false };
+        let v = Variant {
+            name: "t".into(),
+            coupling: Coupling::Uncoupled,
+            mu: MuGroup::Shared,
+            tension_loss: true,
+            friction: false,
+        };
         let id = identify(&tables, &v, 0, 1);
         assert!(id.converged, "{}", id.termination);
-        assert!((id.estimates[0].value - 0.6).abs() < 1e-6, "{:?}", id.estimates);
-        assert!((id.estimates[1].value - 0.4).abs() < 1e-6, "{:?}", id.estimates);
+        assert!(
+            (id.estimates[0].value - 0.6).abs() < 1e-6,
+            "{:?}",
+            id.estimates
+        );
+        assert!(
+            (id.estimates[1].value - 0.4).abs() < 1e-6,
+            "{:?}",
+            id.estimates
+        );
         assert!(id.rms_deg < 1e-6);
     }
 }

@@ -1,6 +1,8 @@
 //! Virtual-work model versus the multi-joint tables (Tables 4.3–4.5).
 
-use crate::mechanics::{Coupling, Friction, Loads, ModuleGeometry, VirtualWork, VwJoint, VwOptions, VwSolver};
+use crate::mechanics::{
+    Coupling, Friction, Loads, ModuleGeometry, VirtualWork, VwJoint, VwOptions, VwSolver,
+};
 use crate::modulus::data::MultiJointTable;
 use serde::Serialize;
 
@@ -16,12 +18,19 @@ pub struct ChainParams {
 /// The model for a table with `params` (nominal geometry of the table's joint length).
 pub fn model_for(table: &MultiJointTable, params: &ChainParams) -> Result<VirtualWork, String> {
     let g = ModuleGeometry::nominal(table.length_mm);
-    let joints = params.mu_per_joint.iter().map(|&mu| VwJoint { geometry: g, mu }).collect();
+    let joints = params
+        .mu_per_joint
+        .iter()
+        .map(|&mu| VwJoint { geometry: g, mu })
+        .collect();
     VirtualWork::new(
         joints,
         Loads::default(),
         params.friction,
-        VwOptions { coupling: params.coupling, ..Default::default() },
+        VwOptions {
+            coupling: params.coupling,
+            ..Default::default()
+        },
     )
     .map_err(|e| e.to_string())
 }

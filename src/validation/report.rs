@@ -65,10 +65,16 @@ pub fn validate(
     let (qs_published, _) = tension_errors(points, &published, spec);
     let mut failures = Vec::new();
     let mut notes = Vec::new();
-    for (what, groups) in [("fitted surface", &qs_fitted), ("published Eq 4.5", &qs_published)] {
+    for (what, groups) in [
+        ("fitted surface", &qs_fitted),
+        ("published Eq 4.5", &qs_published),
+    ] {
         for g in groups.iter() {
             for f in &g.failures {
-                notes.push(format!("quasi-static with the {what} at L = {} mm cannot be evaluated: {f}", g.length_mm));
+                notes.push(format!(
+                    "quasi-static with the {what} at L = {} mm cannot be evaluated: {f}",
+                    g.length_mm
+                ));
             }
         }
     }
@@ -80,7 +86,11 @@ pub fn validate(
                 let params = ChainParams {
                     mu_per_joint: vec![ASSUMED_MU; t.joints],
                     friction: if friction {
-                        Friction { mu_f: ASSUMED_FRICTION, mu_r: ASSUMED_FRICTION, ..Friction::default() }
+                        Friction {
+                            mu_f: ASSUMED_FRICTION,
+                            mu_r: ASSUMED_FRICTION,
+                            ..Friction::default()
+                        }
                     } else {
                         Friction::none()
                     },
@@ -90,15 +100,25 @@ pub fn validate(
                 if let Err(e) = &result {
                     failures.push(e.clone());
                 }
-                v.push(AssumedComparison { coupling, friction, result });
+                v.push(AssumedComparison {
+                    coupling,
+                    friction,
+                    result,
+                });
             }
         }
         assumed.push((t.name.clone(), v));
     }
-    let mut identified: Vec<Identified> = standard_variants().iter().map(|v| identify(tables, v, 0, seed)).collect();
+    let mut identified: Vec<Identified> = standard_variants()
+        .iter()
+        .map(|v| identify(tables, v, 0, seed))
+        .collect();
     for id in &identified {
         if !id.converged {
-            failures.push(format!("identification of '{}' did not converge: {}", id.variant.name, id.termination));
+            failures.push(format!(
+                "identification of '{}' did not converge: {}",
+                id.variant.name, id.termination
+            ));
         }
     }
     let best = identified
@@ -135,11 +155,26 @@ pub fn validate(
 fn qs_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
         "Quasi-static model vs single modules: tension error (N)",
-        &["length_mm", "points", "max_fitted_mu", "rms_fitted_mu", "max_published_eq_4_5", "rms_published_eq_4_5", "dissertation_max", "in_fit"],
+        &[
+            "length_mm",
+            "points",
+            "max_fitted_mu",
+            "rms_fitted_mu",
+            "max_published_eq_4_5",
+            "rms_published_eq_4_5",
+            "dissertation_max",
+            "in_fit",
+        ],
     );
     for (f, p) in r.qs_fitted.iter().zip(&r.qs_published) {
-        let stated = STATED_QS_MAX_ERROR.iter().find(|s| (s.0 - f.length_mm).abs() < 1e-9);
-        let excluded = r.modulus.excluded_lengths_mm.iter().any(|e| (e - f.length_mm).abs() < 1e-9);
+        let stated = STATED_QS_MAX_ERROR
+            .iter()
+            .find(|s| (s.0 - f.length_mm).abs() < 1e-9);
+        let excluded = r
+            .modulus
+            .excluded_lengths_mm
+            .iter()
+            .any(|e| (e - f.length_mm).abs() < 1e-9);
         t.push(vec![
             Cell::num(f.length_mm, 1),
             f.points.to_string().into(),
@@ -147,7 +182,9 @@ fn qs_table(r: &ValidateReport) -> Table {
             Cell::num(f.rms_error_n, 4),
             Cell::num(p.max_abs_error_n, 4),
             Cell::num(p.rms_error_n, 4),
-            stated.map(|s| Cell::num(s.1, 2)).unwrap_or_else(|| "".into()),
+            stated
+                .map(|s| Cell::num(s.1, 2))
+                .unwrap_or_else(|| "".into()),
             (if excluded { "excluded" } else { "yes" }).into(),
         ]);
     }
@@ -155,7 +192,10 @@ fn qs_table(r: &ValidateReport) -> Table {
 }
 
 fn fmt_list(v: &[f64], d: usize) -> String {
-    v.iter().map(|x| format!("{x:.d$}")).collect::<Vec<_>>().join(" / ")
+    v.iter()
+        .map(|x| format!("{x:.d$}"))
+        .collect::<Vec<_>>()
+        .join(" / ")
 }
 
 fn assumed_table(r: &ValidateReport) -> Table {
@@ -165,7 +205,11 @@ fn assumed_table(r: &ValidateReport) -> Table {
     );
     for (name, v) in &r.assumed {
         for a in v {
-            let fr = if a.friction { format!("μ_f = μ_R = {ASSUMED_FRICTION}") } else { "none".into() };
+            let fr = if a.friction {
+                format!("μ_f = μ_R = {ASSUMED_FRICTION}")
+            } else {
+                "none".into()
+            };
             match &a.result {
                 Ok(c) => t.push(vec![
                     name.clone().into(),
@@ -178,7 +222,17 @@ fn assumed_table(r: &ValidateReport) -> Table {
                     Cell::num(c.model_base_to_tip, 2),
                     Cell::num(c.case_scatter_rms_deg, 2),
                 ]),
-                Err(e) => t.push(vec![name.clone().into(), a.coupling.name().into(), fr.into(), e.clone().into(), "".into(), "".into(), "".into(), "".into(), "".into()]),
+                Err(e) => t.push(vec![
+                    name.clone().into(),
+                    a.coupling.name().into(),
+                    fr.into(),
+                    e.clone().into(),
+                    "".into(),
+                    "".into(),
+                    "".into(),
+                    "".into(),
+                    "".into(),
+                ]),
             }
         }
     }
@@ -186,11 +240,32 @@ fn assumed_table(r: &ValidateReport) -> Table {
 }
 
 fn comparison_table(r: &ValidateReport) -> Table {
-    let best_aic = r.identified.iter().filter(|i| i.converged).map(|i| i.aic).fold(f64::INFINITY, f64::min);
-    let best_bic = r.identified.iter().filter(|i| i.converged).map(|i| i.bic).fold(f64::INFINITY, f64::min);
+    let best_aic = r
+        .identified
+        .iter()
+        .filter(|i| i.converged)
+        .map(|i| i.aic)
+        .fold(f64::INFINITY, f64::min);
+    let best_bic = r
+        .identified
+        .iter()
+        .filter(|i| i.converged)
+        .map(|i| i.bic)
+        .fold(f64::INFINITY, f64::min);
     let mut t = Table::new(
         "Model comparison on Tables 4.3–4.5 (case means; angles °)",
-        &["variant", "parameters", "rms_deg", "max_abs_deg", "per_table_rms_deg", "aic", "delta_aic", "bic", "delta_bic", "converged"],
+        &[
+            "variant",
+            "parameters",
+            "rms_deg",
+            "max_abs_deg",
+            "per_table_rms_deg",
+            "aic",
+            "delta_aic",
+            "bic",
+            "delta_bic",
+            "converged",
+        ],
     );
     for id in &r.identified {
         t.push(vec![
@@ -198,7 +273,12 @@ fn comparison_table(r: &ValidateReport) -> Table {
             id.parameters.to_string().into(),
             Cell::num(id.rms_deg, 2),
             Cell::num(id.max_abs_deg, 2),
-            id.per_table_rms_deg.iter().map(|(_, v)| format!("{v:.2}")).collect::<Vec<_>>().join(" / ").into(),
+            id.per_table_rms_deg
+                .iter()
+                .map(|(_, v)| format!("{v:.2}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
+                .into(),
             Cell::num(id.aic, 1),
             Cell::num(id.aic - best_aic, 1),
             Cell::num(id.bic, 1),
@@ -236,7 +316,11 @@ fn estimates_table(r: &ValidateReport) -> Table {
 /// Fig 4.5-like: bend angle vs tension per joint length, measured (case range as bars) and the
 /// quasi-static model with the fitted μ(L, θ).
 fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
-    let mut c = Chart::new("Single modules: measured and quasi-static (fitted μ(L, θ))", "tendon tension (N)", "bend angle (°)");
+    let mut c = Chart::new(
+        "Single modules: measured and quasi-static (fitted μ(L, θ))",
+        "tendon tension (N)",
+        "bend angle (°)",
+    );
     let mut lengths: Vec<f64> = r.points.iter().map(|p| p.length_mm).collect();
     lengths.sort_by(f64::total_cmp);
     lengths.dedup();
@@ -247,17 +331,28 @@ fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
             .iter()
             .map(|p| {
                 let lo = p.cases_deg.iter().copied().fold(f64::INFINITY, f64::min);
-                let hi = p.cases_deg.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let hi = p
+                    .cases_deg
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max);
                 (lo, hi)
             })
             .collect();
         c = c.with(Series::error_bars(format!("measured {l} mm"), pts, bars, i));
         let tmin = g.iter().map(|p| p.tension_n).fold(f64::INFINITY, f64::min);
-        let tmax = g.iter().map(|p| p.tension_n).fold(f64::NEG_INFINITY, f64::max);
+        let tmax = g
+            .iter()
+            .map(|p| p.tension_n)
+            .fold(f64::NEG_INFINITY, f64::max);
         let mu = |ll: f64, th: f64| r.modulus.fit.predict(ll, th).max(1e-6);
         let curve: Vec<(f64, f64)> = (0..=30)
             .map(|k| tmin + (tmax - tmin) * k as f64 / 30.0)
-            .filter_map(|t| angle_for_surface(spec, l, t, &mu).ok().map(|th| (t, th.to_degrees())))
+            .filter_map(|t| {
+                angle_for_surface(spec, l, t, &mu)
+                    .ok()
+                    .map(|th| (t, th.to_degrees()))
+            })
             .collect();
         c = c.with(Series::line(format!("quasi-static {l} mm"), curve, i));
     }
@@ -270,30 +365,69 @@ fn multi_chart(r: &ValidateReport, t: usize) -> Chart {
     let table = &r.tables[t];
     let best = &r.identified[r.best];
     let mut c = Chart::new(
-        format!("{}: {} × {} mm joints", table.name, table.joints, table.length_mm),
+        format!(
+            "{}: {} × {} mm joints",
+            table.name, table.joints, table.length_mm
+        ),
         "tendon tension (N)",
         "bend angle (°)",
     );
-    let stated = r.assumed[t].1.iter().find(|a| a.coupling == Coupling::Printed && !a.friction);
-    let best_pred = predictions(best, &r.tables).into_iter().nth(t).and_then(|p| p.ok());
+    let stated = r.assumed[t]
+        .1
+        .iter()
+        .find(|a| a.coupling == Coupling::Printed && !a.friction);
+    let best_pred = predictions(best, &r.tables)
+        .into_iter()
+        .nth(t)
+        .and_then(|p| p.ok());
     for j in 0..table.joints {
-        let pts = table.rows.iter().map(|row| (row.tension_n, row.mean_deg()[j])).collect();
+        let pts = table
+            .rows
+            .iter()
+            .map(|row| (row.tension_n, row.mean_deg()[j]))
+            .collect();
         let bars = table
             .rows
             .iter()
             .map(|row| {
                 let v: Vec<f64> = row.cases_deg.iter().map(|c| c[j]).collect();
-                (v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+                (
+                    v.iter().copied().fold(f64::INFINITY, f64::min),
+                    v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                )
             })
             .collect();
-        c = c.with(Series::error_bars(format!("joint {} measured", j + 1), pts, bars, j));
+        c = c.with(Series::error_bars(
+            format!("joint {} measured", j + 1),
+            pts,
+            bars,
+            j,
+        ));
         if let Some(Ok(s)) = stated.map(|a| &a.result) {
-            let line = table.rows.iter().zip(&s.model_deg).map(|(row, m)| (row.tension_n, m[j])).collect();
-            c = c.with(Series::dashed(format!("joint {} printed, μ 0.91", j + 1), line, j));
+            let line = table
+                .rows
+                .iter()
+                .zip(&s.model_deg)
+                .map(|(row, m)| (row.tension_n, m[j]))
+                .collect();
+            c = c.with(Series::dashed(
+                format!("joint {} printed, μ 0.91", j + 1),
+                line,
+                j,
+            ));
         }
         if let Some(p) = &best_pred {
-            let line = table.rows.iter().zip(p).map(|(row, m)| (row.tension_n, m[j])).collect();
-            c = c.with(Series::line(format!("joint {} {}", j + 1, best.variant.name), line, j));
+            let line = table
+                .rows
+                .iter()
+                .zip(p)
+                .map(|(row, m)| (row.tension_n, m[j]))
+                .collect();
+            c = c.with(Series::line(
+                format!("joint {} {}", j + 1, best.variant.name),
+                line,
+                j,
+            ));
         }
     }
     c
@@ -302,10 +436,30 @@ fn multi_chart(r: &ValidateReport, t: usize) -> Chart {
 /// Renders the report.
 pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
     let spec = ModuleSpec::default();
-    let tables = [qs_table(r), assumed_table(r), comparison_table(r), estimates_table(r)];
+    let tables = [
+        qs_table(r),
+        assumed_table(r),
+        comparison_table(r),
+        estimates_table(r),
+    ];
     let best = &r.identified[r.best];
-    let scatter: Vec<f64> = r.assumed.iter().filter_map(|(_, v)| v.first().and_then(|a| a.result.as_ref().ok()).map(|c| c.case_scatter_rms_deg)).collect();
-    let mut terminal = format!("validate: single modules from {source}; multi-joint tables: {}\n\n", r.tables.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", "));
+    let scatter: Vec<f64> = r
+        .assumed
+        .iter()
+        .filter_map(|(_, v)| {
+            v.first()
+                .and_then(|a| a.result.as_ref().ok())
+                .map(|c| c.case_scatter_rms_deg)
+        })
+        .collect();
+    let mut terminal = format!(
+        "validate: single modules from {source}; multi-joint tables: {}\n\n",
+        r.tables
+            .iter()
+            .map(|t| t.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     for t in &tables {
         terminal.push_str(&t.render(format));
         terminal.push('\n');
@@ -341,16 +495,37 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
     }
     md.push('\n');
     let mut files = vec![
-        ("qs-validation.csv".to_string(), tables[0].render(Format::Csv).into_bytes()),
-        ("vw-assumed.csv".to_string(), tables[1].render(Format::Csv).into_bytes()),
-        ("model-comparison.csv".to_string(), tables[2].render(Format::Csv).into_bytes()),
-        ("identified-parameters.csv".to_string(), tables[3].render(Format::Csv).into_bytes()),
+        (
+            "qs-validation.csv".to_string(),
+            tables[0].render(Format::Csv).into_bytes(),
+        ),
+        (
+            "vw-assumed.csv".to_string(),
+            tables[1].render(Format::Csv).into_bytes(),
+        ),
+        (
+            "model-comparison.csv".to_string(),
+            tables[2].render(Format::Csv).into_bytes(),
+        ),
+        (
+            "identified-parameters.csv".to_string(),
+            tables[3].render(Format::Csv).into_bytes(),
+        ),
         ("validate.md".to_string(), md.into_bytes()),
-        ("validate.json".to_string(), serde_json::to_vec_pretty(r).unwrap_or_default()),
+        (
+            "validate.json".to_string(),
+            serde_json::to_vec_pretty(r).unwrap_or_default(),
+        ),
     ];
-    let mut charts = vec![("fig-4.5-single-modules".to_string(), single_chart(r, &spec)), ("mu-surface".to_string(), surface_chart(&r.modulus))];
+    let mut charts = vec![
+        ("fig-4.5-single-modules".to_string(), single_chart(r, &spec)),
+        ("mu-surface".to_string(), surface_chart(&r.modulus)),
+    ];
     for t in 0..r.tables.len() {
-        let stem = format!("fig-4.7-{}", r.tables[t].name.to_lowercase().replace(' ', "-"));
+        let stem = format!(
+            "fig-4.7-{}",
+            r.tables[t].name.to_lowercase().replace(' ', "-")
+        );
         charts.push((stem, multi_chart(r, t)));
     }
     for (stem, chart) in charts {

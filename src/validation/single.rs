@@ -39,7 +39,13 @@ pub fn tension_errors(
         let idx = match by_len.iter().position(|g| g.length_mm == p.length_mm) {
             Some(i) => i,
             None => {
-                by_len.push(LengthErrors { length_mm: p.length_mm, points: 0, max_abs_error_n: 0.0, rms_error_n: 0.0, failures: vec![] });
+                by_len.push(LengthErrors {
+                    length_mm: p.length_mm,
+                    points: 0,
+                    max_abs_error_n: 0.0,
+                    rms_error_n: 0.0,
+                    failures: vec![],
+                });
                 by_len.len() - 1
             }
         };
@@ -52,13 +58,26 @@ pub fn tension_errors(
                 g.points += 1;
                 g.max_abs_error_n = g.max_abs_error_n.max(e.abs());
                 g.rms_error_n += e * e;
-                rows.push(TensionComparison { length_mm: p.length_mm, bend_deg: p.bend_deg, tension_n: p.tension_n, model_tension_n: t, mu: m });
+                rows.push(TensionComparison {
+                    length_mm: p.length_mm,
+                    bend_deg: p.bend_deg,
+                    tension_n: p.tension_n,
+                    model_tension_n: t,
+                    mu: m,
+                });
             }
-            Err(e) => g.failures.push(format!("T = {} N, θ = {}°, μ = {m:.4}: {e}", p.tension_n, p.bend_deg)),
+            Err(e) => g.failures.push(format!(
+                "T = {} N, θ = {}°, μ = {m:.4}: {e}",
+                p.tension_n, p.bend_deg
+            )),
         }
     }
     for g in &mut by_len {
-        g.rms_error_n = if g.points > 0 { (g.rms_error_n / g.points as f64).sqrt() } else { f64::NAN };
+        g.rms_error_n = if g.points > 0 {
+            (g.rms_error_n / g.points as f64).sqrt()
+        } else {
+            f64::NAN
+        };
     }
     by_len.sort_by(|a, b| a.length_mm.total_cmp(&b.length_mm));
     (by_len, rows)
