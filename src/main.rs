@@ -6,5 +6,11 @@
 mod cli;
 
 fn main() -> std::process::ExitCode {
+    // Behave like other Unix tools when stdout is closed early (`tendon-bench … | head`): die
+    // quietly by SIGPIPE instead of panicking on the failed write.
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     cli::main()
 }

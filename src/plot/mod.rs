@@ -200,7 +200,7 @@ impl Chart {
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| e.to_string())?;
-        for s in &self.series {
+        for s in self.series.iter().filter(|s| !s.points.is_empty()) {
             let colour = colour(s.colour);
             let pts: Vec<(f64, f64)> = s
                 .points
@@ -250,6 +250,7 @@ impl Chart {
         if self.series.iter().any(|s| !s.label.is_empty()) {
             chart
                 .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 13))

@@ -69,13 +69,14 @@ pub fn validate(
         ("fitted surface", &qs_fitted),
         ("published Eq 4.5", &qs_published),
     ] {
-        for g in groups.iter() {
-            for f in &g.failures {
-                notes.push(format!(
-                    "quasi-static with the {what} at L = {} mm cannot be evaluated: {f}",
-                    g.length_mm
-                ));
-            }
+        for g in groups.iter().filter(|g| !g.failures.is_empty()) {
+            notes.push(format!(
+                "the {what} cannot be used at L = {} mm for {} of {} points (first: {})",
+                g.length_mm,
+                g.failures.len(),
+                g.failures.len() + g.points,
+                g.failures[0]
+            ));
         }
     }
     let mut assumed = Vec::new();
