@@ -9,6 +9,7 @@
 //! - [`numeric`]: quadrature and root finding shared by the models.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
 //! - [`output`]: tables (terminal, CSV, Markdown) and atomic file writing.
+//! - [`synth`]: synthetic images with ground truth (plane/pattern scenes through a camera model).
 
 pub mod camera;
 pub mod cv;
@@ -16,3 +17,4 @@ pub mod mechanics;
 pub mod numeric;
 pub mod output;
 pub mod reproduce;
+pub mod synth;

@@ -13,6 +13,8 @@
 //! - Distortion: OpenCV's model — radial k₁, k₂, k₃ (and k₄, k₅, k₆ in the rational form),
 //!   tangential p₁, p₂ — in OpenCV's coefficient order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆).
 
+pub mod board;
 pub mod model;
 
+pub use board::{BoardError, BoardGeometry, BoardSize};
 pub use model::{CameraModel, Distortion};

@@ -80,7 +80,13 @@ impl Distortion {
     /// the distorted point itself. `None` if it does not converge (far outside the calibrated
     /// field, where the polynomial folds back).
     pub fn undistort(&self, pd: Vector2<f64>) -> Option<Vector2<f64>> {
-        let mut p = pd;
+        self.undistort_from(pd, pd)
+    }
+
+    /// [`Distortion::undistort`] started from `guess` (e.g. the solution at a neighbouring
+    /// pixel, which converges in one or two steps).
+    pub fn undistort_from(&self, pd: Vector2<f64>, guess: Vector2<f64>) -> Option<Vector2<f64>> {
+        let mut p = guess;
         for _ in 0..50 {
             let (d, j) = self.distort_with_jacobian(p);
             let r = d - pd;
@@ -136,6 +142,12 @@ impl CameraModel {
     /// Pixel → undistorted normalised point (the ray direction (x, y, 1)).
     pub fn pixel_to_normalized(&self, px: Point2<f64>) -> Option<Vector2<f64>> {
         self.distortion.undistort(self.pixel_to_distorted_normalized(px))
+    }
+
+    /// [`CameraModel::pixel_to_normalized`] with Newton started from `guess` (a nearby
+    /// solution); same result, fewer iterations.
+    pub fn pixel_to_normalized_from(&self, px: Point2<f64>, guess: Vector2<f64>) -> Option<Vector2<f64>> {
+        self.distortion.undistort_from(self.pixel_to_distorted_normalized(px), guess)
     }
 
     /// Pixel → the pixel an ideal (distortion-free) camera with the same K would see.
