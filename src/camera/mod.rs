@@ -14,7 +14,18 @@
 //!   tangential p₁, p₂ — in OpenCV's coefficient order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆).
 
 pub mod board;
+pub mod calibfile;
+pub mod calibrate;
+pub mod compare;
+pub mod filestorage;
+pub mod images;
 pub mod model;
+pub mod plots;
+pub mod undistort;
 
 pub use board::{BoardError, BoardGeometry, BoardSize};
+pub use calibfile::{read_calibration, CalibFileError, CalibrationFile, FileFormat};
+pub use calibrate::{calibrate, detect_folder, Calibration, CalibrationError, CalibrationOptions, DetectionSet};
+pub use compare::{projection_difference, ProjectionDiff};
+pub use images::{ImageLoadError, Picture};
 pub use model::{CameraModel, Distortion};

@@ -85,13 +85,18 @@ impl Distortion {
 
     /// [`Distortion::undistort`] started from `guess` (e.g. the solution at a neighbouring
     /// pixel, which converges in one or two steps).
+    ///
+    /// A root is accepted only on the distortion's regular branch: positive radial factor and
+    /// positive Jacobian determinant. (Past the fold a strongly barrel-distorted model maps far
+    /// points back into the image, through the centre; such roots are not the ray seen.)
     pub fn undistort_from(&self, pd: Vector2<f64>, guess: Vector2<f64>) -> Option<Vector2<f64>> {
+        let regular = |p: Vector2<f64>, j: &Matrix2<f64>| self.radial_factor(p) > 0.0 && j.determinant() > 0.0;
         let mut p = guess;
         for _ in 0..50 {
             let (d, j) = self.distort_with_jacobian(p);
             let r = d - pd;
             if r.norm() < 1e-14 {
-                return Some(p);
+                return regular(p, &j).then_some(p);
             }
             let step = j.try_inverse()? * r;
             p -= step;
@@ -99,8 +104,15 @@ impl Distortion {
                 return None;
             }
         }
-        let (d, _) = self.distort_with_jacobian(p);
-        ((d - pd).norm() < 1e-10).then_some(p)
+        let (d, j) = self.distort_with_jacobian(p);
+        ((d - pd).norm() < 1e-10 && regular(p, &j)).then_some(p)
+    }
+
+    /// The radial factor (1 + k₁r² + k₂r⁴ + k₃r⁶) / (1 + k₄r² + k₅r⁴ + k₆r⁶) at p.
+    pub fn radial_factor(&self, p: Vector2<f64>) -> f64 {
+        let r2 = p.norm_squared();
+        let (r4, r6) = (r2 * r2, r2 * r2 * r2);
+        (1.0 + self.k1 * r2 + self.k2 * r4 + self.k3 * r6) / (1.0 + self.k4 * r2 + self.k5 * r4 + self.k6 * r6)
     }
 }
 

@@ -11,6 +11,13 @@
 //! - Points: `nalgebra::Point2<f64>` in pixels with (0, 0) at the centre of the top-left pixel,
 //!   OpenCV's convention.
 
+mod calib;
+mod codecs;
 mod convert;
 
+pub use calib::{
+    calibrate_camera, corner_sub_pix, draw_calibration_overlay, find_chessboard_corners, find_chessboard_corners_sb,
+    optimal_new_camera_matrix, undistort_gray, undistort_points, undistort_rgb, CalibFlags, CvCalibration,
+};
+pub use codecs::{decode_any, decode_gray, decode_rgb, encode_gray, encode_rgb};
 pub use convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat, CvError};
