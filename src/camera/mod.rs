@@ -21,6 +21,7 @@ pub mod filestorage;
 pub mod images;
 pub mod model;
 pub mod plots;
+pub mod report;
 pub mod undistort;
 
 pub use board::{BoardError, BoardGeometry, BoardSize};

@@ -1,8 +1,10 @@
 //! Command-line definition (clap derive) and dispatch. Only this layer uses `anyhow`.
 
 mod args;
+mod calibrate;
 mod model;
 mod reproduce;
+mod undistort;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -31,6 +33,12 @@ pub enum Command {
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
+    /// Calibrate the camera from a folder of checkerboard photos (OpenCV/ROS files, report, plots).
+    #[command(after_help = EXIT_CODES)]
+    Calibrate(calibrate::CalibrateArgs),
+    /// Undistort an image or a folder of images with a calibration file.
+    #[command(after_help = EXIT_CODES)]
+    Undistort(undistort::UndistortArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -71,6 +79,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
     match cli.command {
         Command::Model(m) => model::run(m),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Undistort(a) => undistort::run(a),
     }
 }
 

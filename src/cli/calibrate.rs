@@ -1,0 +1,317 @@
+//! `tendon-bench calibrate <images-dir>`: camera calibration from checkerboard photos.
+
+use super::ExitStatus;
+use anyhow::{bail, Result};
+use clap::{Args, ValueEnum};
+use rayon::prelude::*;
+use std::path::{Component, Path, PathBuf};
+use tendon_bench::camera::calibfile::{to_opencv_yaml, to_ros_yaml};
+use tendon_bench::camera::calibrate::{Detector, RejectionRule, SubPixWindow, ViewStatus};
+use tendon_bench::camera::images::load_gray;
+use tendon_bench::camera::{calibrate, detect_folder, plots, report, BoardGeometry, CalibrationFile, CalibrationOptions};
+use tendon_bench::cv::{self, CalibFlags};
+use tendon_bench::output::{write_atomic, Format};
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DetectorArg {
+    /// findChessboardCornersSB, falling back to the classic detector
+    Auto,
+    /// findChessboardCornersSB only
+    Sb,
+    /// findChessboardCorners + cornerSubPix only (OpenCV's test recipe)
+    Classic,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DistortionArg {
+    /// 5 coefficients k1 k2 p1 p2 k3 (OpenCV's default, ROS plumb_bob)
+    Five,
+    /// 8 coefficients k1…k6 p1 p2 (CALIB_RATIONAL_MODEL)
+    Rational,
+}
+
+/// Calibrate the camera from a folder of checkerboard photos.
+///
+/// Writes the OpenCV FileStorage YAML (--out), and beside it <stem>.report.md,
+/// <stem>.views.csv, <stem>.per-view.svg, <stem>.coverage.svg; with --ros
+/// <stem>.camera_info.yaml; with --overlays <stem>.overlays/<view>.png. OpenCV's test recipe:
+/// --detector classic --subpix-window 5 --no-reject.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Folder of photos (.jpg, .png, …); other files are ignored. Nothing is written into it.
+    pub images_dir: PathBuf,
+    /// Inner corners <cols>x<rows> (a board of 10 × 7 squares is 9x6).
+    #[arg(long)]
+    pub board: String,
+    /// Side of one square (mm).
+    #[arg(long, allow_negative_numbers = true)]
+    pub square_mm: f64,
+    /// Calibration file to write [default: calib/<folder name>.yml].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    pub force: bool,
+    /// Corner detector.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub detector: DetectorArg,
+    /// cornerSubPix half-width (window 2h+1), or "auto" (from the corner spacing: full window ≤ half the spacing).
+    #[arg(long, default_value = "auto")]
+    pub subpix_window: String,
+    /// Distortion model.
+    #[arg(long, value_enum, default_value = "five")]
+    pub distortion: DistortionArg,
+    /// Keep fx/fy = 1 (CALIB_FIX_ASPECT_RATIO).
+    #[arg(long)]
+    pub fix_aspect_ratio: bool,
+    /// No tangential distortion, p1 = p2 = 0 (CALIB_ZERO_TANGENT_DIST).
+    #[arg(long)]
+    pub zero_tangent: bool,
+    /// Principal point fixed at the image centre (CALIB_FIX_PRINCIPAL_POINT).
+    #[arg(long)]
+    pub fix_principal_point: bool,
+    /// k3 = 0 (CALIB_FIX_K3).
+    #[arg(long)]
+    pub fix_k3: bool,
+    /// Outlier views: drop while the worst exceeds max(median + K·1.4826·MAD, 1.5·median).
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub reject_k: f64,
+    /// Keep every usable view.
+    #[arg(long)]
+    pub no_reject: bool,
+    /// Skip the hold-out check (two half-calibrations compared).
+    #[arg(long)]
+    pub no_holdout: bool,
+    /// Also write a ROS camera_info YAML.
+    #[arg(long)]
+    pub ros: bool,
+    /// Write each kept view with its detected corners and reprojected points.
+    #[arg(long)]
+    pub overlays: bool,
+}
+
+/// `dir/stem<suffix>` beside `out`.
+fn beside(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "calibration".into());
+    out.with_file_name(format!("{stem}{suffix}"))
+}
+
+/// Absolute, lexically normalised path (no file-system access beyond the current directory).
+pub fn absolute(p: &Path) -> PathBuf {
+    let base = if p.is_absolute() { PathBuf::new() } else { std::env::current_dir().unwrap_or_default() };
+    let mut out = PathBuf::new();
+    for c in base.join(p).components() {
+        match c {
+            Component::ParentDir => {
+                out.pop();
+            }
+            Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// True when `path` is `dir` or lies inside it (symlinks of existing parents resolved).
+pub fn is_inside(path: &Path, dir: &Path) -> bool {
+    let canon = |p: &Path| -> PathBuf {
+        // Resolve the longest existing ancestor, then re-append the rest.
+        let abs = absolute(p);
+        let mut existing = abs.clone();
+        let mut rest = Vec::new();
+        while !existing.exists() {
+            match existing.file_name() {
+                Some(n) => rest.push(n.to_os_string()),
+                None => break,
+            }
+            if !existing.pop() {
+                break;
+            }
+        }
+        let mut c = existing.canonicalize().unwrap_or(existing);
+        for n in rest.iter().rev() {
+            c.push(n);
+        }
+        c
+    };
+    canon(path).starts_with(canon(dir))
+}
+
+struct Config {
+    dir: PathBuf,
+    opts: CalibrationOptions,
+    out: PathBuf,
+    outputs: Vec<PathBuf>,
+    overlay_dir: Option<PathBuf>,
+}
+
+fn config(a: &CalibrateArgs) -> Result<Config> {
+    let board = BoardGeometry::parse(&a.board, a.square_mm)?;
+    let subpix = match a.subpix_window.trim() {
+        "auto" => SubPixWindow::Auto,
+        s => match s.parse::<u32>() {
+            Ok(h) if (1..=50).contains(&h) => SubPixWindow::HalfWidth(h),
+            _ => bail!("invalid parameter subpix_window = {s}: expected 'auto' or a half-width 1…50 px"),
+        },
+    };
+    if !a.no_reject && !(a.reject_k.is_finite() && a.reject_k > 0.0) {
+        bail!("invalid parameter reject_k = {}: must be finite and > 0", a.reject_k);
+    }
+    let dir = a.images_dir.clone();
+    if !dir.is_dir() {
+        bail!("{}: not a folder (give the folder of calibration photos)", dir.display());
+    }
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => {
+            let name = absolute(&dir).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "camera".into());
+            PathBuf::from("calib").join(format!("{name}.yml"))
+        }
+    };
+    if out.is_dir() {
+        bail!("--out {} is a folder; give a file name such as {}/camera.yml", out.display(), out.display());
+    }
+    let mut outputs = vec![
+        out.clone(),
+        beside(&out, ".report.md"),
+        beside(&out, ".views.csv"),
+        beside(&out, ".per-view.svg"),
+        beside(&out, ".coverage.svg"),
+    ];
+    if a.ros {
+        outputs.push(beside(&out, ".camera_info.yaml"));
+    }
+    let overlay_dir = a.overlays.then(|| beside(&out, ".overlays"));
+    for p in outputs.iter().chain(overlay_dir.iter()) {
+        if is_inside(p, &dir) {
+            bail!("output {} is inside the input folder {}; nothing is written there — choose another --out", p.display(), dir.display());
+        }
+        if p.exists() && !a.force {
+            bail!("{} already exists (pass --force to overwrite)", p.display());
+        }
+    }
+    let flags = CalibFlags {
+        rational: matches!(a.distortion, DistortionArg::Rational),
+        fix_aspect_ratio: a.fix_aspect_ratio,
+        zero_tangent: a.zero_tangent,
+        fix_principal_point: a.fix_principal_point,
+        fix_k3: a.fix_k3,
+    };
+    let opts = CalibrationOptions {
+        board,
+        detector: match a.detector {
+            DetectorArg::Auto => Detector::Auto,
+            DetectorArg::Sb => Detector::SectorBased,
+            DetectorArg::Classic => Detector::Classic,
+        },
+        subpix,
+        flags,
+        rejection: (!a.no_reject).then(|| RejectionRule { k: a.reject_k, ..RejectionRule::default() }),
+        holdout: !a.no_holdout,
+    };
+    Ok(Config { dir, opts, out, outputs, overlay_dir })
+}
+
+pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
+    let cfg = config(&a)?;
+    let set = detect_folder(&cfg.dir, &cfg.opts)?;
+    for v in set.failures() {
+        eprintln!("warning: {}: {} — {}", v.name, v.status.label(), v.status.detail(&cfg.opts.board));
+    }
+    let cal = calibrate(&set, &cfg.opts)?;
+    for d in &cal.dropped {
+        eprintln!(
+            "note: {}: dropped as an outlier view ({:.3} px > threshold {:.3} px, round {})",
+            d.name, d.rms_px, d.threshold_px, d.round
+        );
+    }
+    let source = cfg.dir.display().to_string();
+    let md = report::report_markdown(&cal, &set, &source);
+    let file = CalibrationFile {
+        rms_px: Some(cal.rms_px),
+        board: Some((cfg.opts.board.inner_cols, cfg.opts.board.inner_rows)),
+        square_size: Some(cfg.opts.board.square_mm),
+        flags: Some(cfg.opts.flags.bits()),
+        per_view_rms_px: cal.used.iter().map(|u| u.rms_px).collect(),
+        view_names: cal.used.iter().map(|u| u.name.clone()).collect(),
+        extrinsics: cal
+            .used
+            .iter()
+            .map(|u| [u.rvec.x, u.rvec.y, u.rvec.z, u.tvec_mm.x, u.tvec_mm.y, u.tvec_mm.z])
+            .collect(),
+        std_intrinsics: cal.std_devs.raw.clone(),
+        ..CalibrationFile::from_camera(cal.camera)
+    };
+    let mut texts: Vec<(PathBuf, String)> = vec![
+        (cfg.outputs[0].clone(), to_opencv_yaml(&file)),
+        (cfg.outputs[1].clone(), md.clone()),
+        (cfg.outputs[2].clone(), report::views_table(Some(&cal), &set).render(Format::Csv)),
+        (cfg.outputs[3].clone(), plots::per_view_chart_svg(&cal, &set)?),
+        (cfg.outputs[4].clone(), plots::coverage_map_svg(&cal, &set)?),
+    ];
+    if a.ros {
+        let name = cfg.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "camera".into());
+        texts.push((cfg.outputs[5].clone(), to_ros_yaml(&cal.camera, &name)));
+    }
+    for (p, t) in &texts {
+        write_atomic(p, t.as_bytes())?;
+    }
+    let mut status = if set.failures().next().is_some() { ExitStatus::Partial } else { ExitStatus::Success };
+    if let Some(dir) = &cfg.overlay_dir {
+        let failed: Vec<String> = cal
+            .used
+            .par_iter()
+            .filter_map(|u| {
+                let v = &set.views[u.view];
+                let r = (|| -> Result<()> {
+                    let img = load_gray(&v.path)?;
+                    let pic = cv::draw_calibration_overlay(
+                        &img,
+                        (cfg.opts.board.inner_cols, cfg.opts.board.inner_rows),
+                        &v.corners_px,
+                        &cal.reprojected(u),
+                    )?;
+                    let stem = v.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                    let bytes = cv::encode_rgb(".png", &pic)?;
+                    write_atomic(&dir.join(format!("{stem}.png")), &bytes)?;
+                    Ok(())
+                })();
+                r.err().map(|e| format!("{}: overlay not written: {e:#}", v.name))
+            })
+            .collect();
+        for f in &failed {
+            eprintln!("warning: {f}");
+            status = ExitStatus::Partial;
+        }
+        if failed.len() < cal.used.len() {
+            eprintln!("wrote {} overlays in {}", cal.used.len() - failed.len(), dir.display());
+        }
+    }
+    print!("{md}");
+    for (p, _) in &texts {
+        eprintln!("wrote {}", p.display());
+    }
+    let unusable = set.views.iter().filter(|v| !matches!(v.status, ViewStatus::Ok)).count();
+    if unusable > 0 {
+        eprintln!("{unusable} of {} files could not be used (listed above); exit code 3", set.views.len());
+    }
+    Ok(status)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inside_checks_are_lexical_and_resolve_parents() {
+        let d = tempfile::tempdir().unwrap();
+        let input = d.path().join("in");
+        std::fs::create_dir(&input).unwrap();
+        assert!(is_inside(&input.join("x.yml"), &input));
+        assert!(is_inside(&input.join("new/sub/x.yml"), &input));
+        assert!(is_inside(&input.join("../in/x.yml"), &input));
+        assert!(!is_inside(&d.path().join("out/x.yml"), &input));
+        assert!(!is_inside(&d.path().join("in2/x.yml"), &input));
+        assert_eq!(beside(Path::new("calib/a.yml"), ".report.md"), PathBuf::from("calib/a.report.md"));
+    }
+}
