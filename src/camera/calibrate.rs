@@ -3,14 +3,19 @@
 //! (per-view RMS, parameter standard deviations, corner coverage, hold-out cross-validation).
 //!
 //! # Corner detection (per view)
-//! - [`Detector::Auto`] (default): `findChessboardCornersSB` (sub-pixel by construction);
-//!   where it finds no board, the classic `findChessboardCorners` + `cornerSubPix`.
+//! - [`Detector::Auto`] (default): `findChessboardCornersSB`; where it finds no board, the
+//!   classic `findChessboardCorners`. Corners from either are refined with `cornerSubPix`.
+//!   SB's own corners are sub-pixel already, but measured less accurate than `cornerSubPix`
+//!   on both the OpenCV sample photos (RMS 0.258 vs 0.196 px) and synthetic truth (corner
+//!   error 0.1–0.27 px vs 0.03–0.08 px, blur σ 0.8 px); `refine_sb = false` keeps them as is.
 //! - The `cornerSubPix` window is chosen per view from the detected corner spacing: the
 //!   smallest distance between grid-adjacent corners, s, gives half-width
-//!   h = ⌊s/4 − ½⌋ clamped to [2, 11], so the full window 2h + 1 is never wider than s/2 and
+//!   h = ⌊s/4 − ½⌋ clamped to [2, 5], so the full window 2h + 1 is never wider than s/2 and
 //!   never reaches a neighbouring corner. (OpenCV's calibration sample's fixed 11 × 11 half
 //!   window exceeds that on `left02.jpg`, s = 21.7 px, and makes it a 1.2 px outlier.)
-//!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5).
+//!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5). The cap of 5
+//!   (OpenCV's test window, 11 × 11) keeps the window where the edges through a corner are
+//!   straight: measured on synthetic truth, a cap of 11 doubled the projection error.
 //!
 //! # Outlier-view rejection
 //! Repeatedly: with the per-view RMS errors eᵢ of the current calibration, the threshold is
@@ -51,10 +56,12 @@ pub const COVERAGE_CELLS_X: u32 = 8;
 pub const HOLDOUT_GRID: (u32, u32) = (32, 24);
 /// `cornerSubPix` half-width bounds for the automatic window (px).
 pub const SUBPIX_HALF_MIN: u32 = 2;
-pub const SUBPIX_HALF_MAX: u32 = 11;
-/// `cornerSubPix` termination: OpenCV's test recipe (30 iterations or 0.1 px).
-pub const SUBPIX_MAX_ITER: u32 = 30;
-pub const SUBPIX_EPS_PX: f64 = 0.1;
+pub const SUBPIX_HALF_MAX: u32 = 5;
+/// `cornerSubPix` termination by default: 40 iterations or a step below 0.001 px. (OpenCV's
+/// test recipe stops at 30 / 0.1 px, which leaves an already sub-pixel start — SB's corners —
+/// practically unrefined: measured projection error 0.18 vs 0.05 px RMS on synthetic truth.)
+pub const SUBPIX_MAX_ITER: u32 = 40;
+pub const SUBPIX_EPS_PX: f64 = 0.001;
 
 /// Which chessboard detector runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -105,6 +112,10 @@ pub struct CalibrationOptions {
     /// `None` keeps every usable view.
     pub rejection: Option<RejectionRule>,
     pub holdout: bool,
+    /// Refine `findChessboardCornersSB`'s corners with `cornerSubPix` (see the module docs).
+    pub refine_sb: bool,
+    /// `cornerSubPix` termination: (max iterations, step in px).
+    pub subpix_criteria: (u32, f64),
 }
 
 impl CalibrationOptions {
@@ -116,6 +127,8 @@ impl CalibrationOptions {
             flags: CalibFlags::default(),
             rejection: Some(RejectionRule::default()),
             holdout: true,
+            refine_sb: true,
+            subpix_criteria: (SUBPIX_MAX_ITER, SUBPIX_EPS_PX),
         }
     }
 
@@ -125,6 +138,7 @@ impl CalibrationOptions {
         CalibrationOptions {
             detector: Detector::Classic,
             subpix: SubPixWindow::HalfWidth(5),
+            subpix_criteria: (30, 0.1),
             rejection: None,
             ..CalibrationOptions::new(board)
         }
@@ -134,7 +148,8 @@ impl CalibrationOptions {
 /// How the corners of a view were found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DetectMethod {
-    SectorBased,
+    /// `findChessboardCornersSB`, then `cornerSubPix` with this half-width if refined.
+    SectorBased { half_window: Option<u32> },
     /// Classic detector + `cornerSubPix` with this half-width; `fallback` when SB failed first.
     Classic { half_window: u32, fallback: bool },
 }
@@ -321,21 +336,27 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
     v.size_px = Some(img.dimensions());
     let b = opts.board;
     let pattern = (b.inner_cols, b.inner_rows);
+    let half_window = |c: &[Point2<f64>]| match opts.subpix {
+        SubPixWindow::HalfWidth(h) => h,
+        SubPixWindow::Auto => auto_half_window(min_corner_spacing_px(c, b.inner_cols, b.inner_rows).unwrap_or(0.0)),
+    };
     let result: Result<Option<(Vec<Point2<f64>>, DetectMethod)>, CvError> = (|| {
         if opts.detector != Detector::Classic {
             if let Some(c) = cv::find_chessboard_corners_sb(&img, pattern, false, false)? {
-                return Ok(Some((c, DetectMethod::SectorBased)));
+                if !opts.refine_sb {
+                    return Ok(Some((c, DetectMethod::SectorBased { half_window: None })));
+                }
+                let h = half_window(&c);
+                let fine = cv::corner_sub_pix(&img, &c, h, opts.subpix_criteria.0, opts.subpix_criteria.1)?;
+                return Ok(Some((fine, DetectMethod::SectorBased { half_window: Some(h) })));
             }
             if opts.detector == Detector::SectorBased {
                 return Ok(None);
             }
         }
         let Some(coarse) = cv::find_chessboard_corners(&img, pattern)? else { return Ok(None) };
-        let h = match opts.subpix {
-            SubPixWindow::HalfWidth(h) => h,
-            SubPixWindow::Auto => auto_half_window(min_corner_spacing_px(&coarse, b.inner_cols, b.inner_rows).unwrap_or(0.0)),
-        };
-        let fine = cv::corner_sub_pix(&img, &coarse, h, SUBPIX_MAX_ITER, SUBPIX_EPS_PX)?;
+        let h = half_window(&coarse);
+        let fine = cv::corner_sub_pix(&img, &coarse, h, opts.subpix_criteria.0, opts.subpix_criteria.1)?;
         Ok(Some((fine, DetectMethod::Classic { half_window: h, fallback: opts.detector == Detector::Auto })))
     })();
     match result {

@@ -15,7 +15,8 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
         let used = cal.and_then(|c| c.used.iter().find(|u| u.view == i));
         let dropped = cal.and_then(|c| c.dropped.iter().find(|d| d.view == i));
         let (det, hw) = match v.method {
-            Some(DetectMethod::SectorBased) => ("sb".to_string(), Cell::text("")),
+            Some(DetectMethod::SectorBased { half_window: None }) => ("sb".to_string(), Cell::text("")),
+            Some(DetectMethod::SectorBased { half_window: Some(h) }) => ("sb + cornerSubPix".to_string(), Cell::num(h as f64, 0)),
             Some(DetectMethod::Classic { half_window, fallback }) => {
                 (if fallback { "classic (sb failed)" } else { "classic" }.to_string(), Cell::num(half_window as f64, 0))
             }
@@ -47,14 +48,17 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
 fn recipe(cal: &Calibration) -> String {
     let o = &cal.options;
     let det = match o.detector {
-        Detector::Auto => "findChessboardCornersSB, classic findChessboardCorners + cornerSubPix where it fails",
-        Detector::SectorBased => "findChessboardCornersSB",
+        Detector::Auto if o.refine_sb => "findChessboardCornersSB (classic findChessboardCorners where it fails), refined by cornerSubPix",
+        Detector::Auto => "findChessboardCornersSB (SB corners kept), classic findChessboardCorners + cornerSubPix where it fails",
+        Detector::SectorBased if o.refine_sb => "findChessboardCornersSB, refined by cornerSubPix",
+        Detector::SectorBased => "findChessboardCornersSB (SB corners kept)",
         Detector::Classic => "findChessboardCorners + cornerSubPix",
     };
     let win = match o.subpix {
         SubPixWindow::Auto => "cornerSubPix window from the corner spacing (full width ≤ half the spacing)".to_string(),
         SubPixWindow::HalfWidth(h) => format!("cornerSubPix window {0}×{0} (half-width {h})", 2 * h + 1),
     };
+    let win = format!("{win}, stopping after {} iterations or a step < {} px", o.subpix_criteria.0, o.subpix_criteria.1);
     let f = &o.flags;
     let mut flags = vec![if f.rational { "rational model (8 coefficients)" } else { "5 coefficients (k1 k2 p1 p2 k3)" }];
     if f.fix_aspect_ratio {

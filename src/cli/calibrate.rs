@@ -35,7 +35,7 @@ pub enum DistortionArg {
 /// Writes the OpenCV FileStorage YAML (--out), and beside it <stem>.report.md,
 /// <stem>.views.csv, <stem>.per-view.svg, <stem>.coverage.svg; with --ros
 /// <stem>.camera_info.yaml; with --overlays <stem>.overlays/<view>.png. OpenCV's test recipe:
-/// --detector classic --subpix-window 5 --no-reject.
+/// --detector classic --subpix-window 5 --subpix-eps-px 0.1 --subpix-max-iter 30 --no-reject.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
     /// Folder of photos (.jpg, .png, …); other files are ignored. Nothing is written into it.
@@ -58,6 +58,12 @@ pub struct CalibrateArgs {
     /// cornerSubPix half-width (window 2h+1), or "auto" (from the corner spacing: full window ≤ half the spacing).
     #[arg(long, default_value = "auto")]
     pub subpix_window: String,
+    /// cornerSubPix stops when a step is below this (px); OpenCV's test recipe uses 0.1.
+    #[arg(long, default_value_t = 0.001, allow_negative_numbers = true)]
+    pub subpix_eps_px: f64,
+    /// cornerSubPix iteration limit; OpenCV's test recipe uses 30.
+    #[arg(long, default_value_t = 40)]
+    pub subpix_max_iter: u32,
     /// Distortion model.
     #[arg(long, value_enum, default_value = "five")]
     pub distortion: DistortionArg,
@@ -79,6 +85,9 @@ pub struct CalibrateArgs {
     /// Keep every usable view.
     #[arg(long)]
     pub no_reject: bool,
+    /// Keep findChessboardCornersSB's own corners (default: refine them with cornerSubPix).
+    #[arg(long)]
+    pub no_sb_refine: bool,
     /// Skip the hold-out check (two half-calibrations compared).
     #[arg(long)]
     pub no_holdout: bool,
@@ -154,6 +163,12 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
             _ => bail!("invalid parameter subpix_window = {s}: expected 'auto' or a half-width 1…50 px"),
         },
     };
+    if !(a.subpix_eps_px.is_finite() && a.subpix_eps_px > 0.0) {
+        bail!("invalid parameter subpix_eps_px = {}: must be finite and > 0", a.subpix_eps_px);
+    }
+    if a.subpix_max_iter == 0 {
+        bail!("invalid parameter subpix_max_iter = 0: must be ≥ 1");
+    }
     if !a.no_reject && !(a.reject_k.is_finite() && a.reject_k > 0.0) {
         bail!("invalid parameter reject_k = {}: must be finite and > 0", a.reject_k);
     }
@@ -208,6 +223,8 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
         flags,
         rejection: (!a.no_reject).then(|| RejectionRule { k: a.reject_k, ..RejectionRule::default() }),
         holdout: !a.no_holdout,
+        refine_sb: !a.no_sb_refine,
+        subpix_criteria: (a.subpix_max_iter, a.subpix_eps_px),
     };
     Ok(Config { dir, opts, out, outputs, overlay_dir })
 }

@@ -6,7 +6,7 @@ use super::{
 };
 use crate::camera::CameraModel;
 use image::GrayImage;
-use nalgebra::{Isometry3, Point2, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point2, Point3, Translation3, Unit, UnitQuaternion, Vector2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -167,18 +167,19 @@ fn place(
     let (w, h) = (camera.width_px as f64, camera.height_px as f64);
     let width_mm = (board.board.inner_cols + 1) as f64 * board.board.square_mm;
     let centre = board.board.centre_mm().coords;
-    let (gx, gy) = ((k % 3) as f64, ((k / 3) % 3) as f64);
+    // Corners first, then edges, then the centre, so a few views already span the image.
+    const ORDER: [usize; 9] = [0, 8, 2, 6, 1, 7, 3, 5, 4];
+    let cell = ORDER[k % 9];
+    let (gx, gy) = ((cell % 3) as f64, (cell / 3) as f64);
+    // Aim at a cell of a 3 × 3 grid reaching towards the image edges; on failure, pull the aim
+    // towards the centre and shrink the board a little, so views hug the edges as far as fits.
+    let aim = Point2::new(w * (0.15 + 0.35 * gx), h * (0.15 + 0.35 * gy));
+    let centre_px = Point2::new(w / 2.0, h / 2.0);
     for attempt in 0..ATTEMPTS {
-        let shrink = if attempt < 50 {
-            1.0
-        } else {
-            1.0 - 0.6 * (attempt - 50) as f64 / (ATTEMPTS - 50) as f64
-        };
-        let frac = rng.random_range(opts.board_fraction.0..=opts.board_fraction.1) * shrink;
-        let target = Point2::new(
-            w * (0.3 + 0.2 * gx + rng.random_range(-0.08..0.08)),
-            h * (0.3 + 0.2 * gy + rng.random_range(-0.08..0.08)),
-        );
+        let a = attempt as f64 / ATTEMPTS as f64;
+        let frac = rng.random_range(opts.board_fraction.0..=opts.board_fraction.1) * (1.0 - 0.5 * a);
+        let jitter = Vector2::new(rng.random_range(-0.04..0.04) * w, rng.random_range(-0.04..0.04) * h);
+        let target = centre_px + (aim - centre_px) * (1.0 - a) + jitter;
         let xy = camera
             .pixel_to_normalized(target)
             .unwrap_or_else(|| camera.pixel_to_distorted_normalized(target));

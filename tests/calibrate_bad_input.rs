@@ -1,0 +1,133 @@
+//! Bad input to `tendon-bench calibrate` and `tendon-bench undistort`: each case gets a clear
+//! error naming the file / parameter / value, the right exit code (1 error, 3 partial), and no
+//! panic. Fixtures are small synthetic views (320 × 240, 7 × 5 board).
+
+mod calib_fixtures;
+mod util;
+
+use calib_fixtures::{small_views, write_views};
+use std::path::Path;
+use util::run;
+
+fn calibrate(dir: &Path, out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let mut args = vec!["calibrate", dir.to_str().unwrap(), "--board", "7x5", "--square-mm", "20", "--out", out.to_str().unwrap(), "--no-holdout"];
+    args.extend_from_slice(extra);
+    let r = run(&args);
+    assert!(!r.2.contains("panicked"), "{}", r.2);
+    r
+}
+
+#[test]
+fn empty_folder_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("empty");
+    std::fs::create_dir(&input).unwrap();
+    std::fs::write(input.join("notes.txt"), "not an image extension").unwrap();
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("empty: no image files") && err.contains("1 other files ignored"), "{err}");
+    let (code, _, err) = calibrate(&d.path().join("missing"), &d.path().join("o.yml"), &[]);
+    assert_eq!(code, 1);
+    assert!(err.contains("missing: not a folder"), "{err}");
+}
+
+/// One run covers: a non-image file with an image extension, a truncated JPEG, an image of a
+/// different size, and a view without the board. Each is reported by name and the run
+/// finishes with the good views (exit 3 = partial); nothing is written into the input folder.
+#[test]
+fn bad_files_are_reported_and_the_run_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("views");
+    let views = small_views(4, 21);
+    write_views(&input, &views);
+    std::fs::write(input.join("notes.jpg"), "this is text, not a JPEG").unwrap();
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90).encode_image(&views[0].image).unwrap();
+    std::fs::write(input.join("cut.jpg"), &jpeg[..jpeg.len() / 2]).unwrap();
+    image::imageops::resize(&views[1].image, 160, 120, image::imageops::FilterType::Triangle).save(input.join("small.png")).unwrap();
+    image::GrayImage::from_pixel(320, 240, image::Luma([128])).save(input.join("blank.png")).unwrap();
+    let before: Vec<_> = std::fs::read_dir(&input).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let out = d.path().join("out/cam.yml");
+    let (code, stdout, err) = calibrate(&input, &out, &[]);
+    assert_eq!(code, 3, "{stdout}\n{err}");
+    assert!(err.contains("notes.jpg: unreadable") && err.contains("not an image"), "{err}");
+    assert!(err.contains("cut.jpg: unreadable") && err.contains("truncated JPEG"), "{err}");
+    assert!(err.contains("small.png: wrong size") && err.contains("160×120 px, the other views are 320×240 px"), "{err}");
+    assert!(err.contains("blank.png: no board") && err.contains("no 7x5 board found"), "{err}");
+    assert!(stdout.contains("4 usable, 4 kept"), "{stdout}");
+    assert!(out.is_file());
+    let after: Vec<_> = std::fs::read_dir(&input).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(before, after, "nothing written into the input folder");
+    // An output inside the input folder is refused before any work.
+    let (code, _, err) = calibrate(&input, &input.join("cam.yml"), &[]);
+    assert_eq!(code, 1);
+    assert!(err.contains("is inside the input folder"), "{err}");
+}
+
+#[test]
+fn board_missing_everywhere_or_wrong_size_or_too_few_views() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("views");
+    write_views(&input, &small_views(3, 5));
+    // The photos show a 7x5 board; 6x5 / 8x5 are not found anywhere.
+    for wrong in ["6x5", "8x5"] {
+        let (code, _, err) = run(&["calibrate", input.to_str().unwrap(), "--board", wrong, "--square-mm", "20", "--out", d.path().join("o.yml").to_str().unwrap()]);
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains(&format!("board {wrong} (inner corners) was not found in any of the 3 readable views")), "{err}");
+    }
+    // Two usable views of three: too few.
+    image::GrayImage::from_pixel(320, 240, image::Luma([200])).save(input.join("view02.png")).unwrap();
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("only 2 usable views, at least 3 are needed") && err.contains("view02.png: no board"), "{err}");
+    // Bad parameters are named.
+    for (board, square, extra, needle) in [
+        ("7by5", "20", None, "invalid board '7by5'"),
+        ("7x5", "-3", None, "square_mm = -3"),
+        ("7x5", "20", Some(["--subpix-window", "big"]), "subpix_window = big"),
+        ("7x5", "20", Some(["--reject-k", "0"]), "reject_k = 0"),
+    ] {
+        let mut a = vec!["calibrate", input.to_str().unwrap(), "--board", board, "--square-mm", square];
+        a.extend(extra.iter().flatten());
+        let (code, _, err) = run(&a);
+        assert_eq!(code, 1, "{a:?}: {err}");
+        assert!(err.contains(needle), "{a:?}: {err}");
+    }
+}
+
+#[test]
+fn existing_output_is_kept_unless_forced() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("views");
+    write_views(&input, &small_views(3, 9));
+    let out = d.path().join("cam.yml");
+    std::fs::write(&out, "precious").unwrap();
+    let (code, _, err) = calibrate(&input, &out, &[]);
+    assert_eq!(code, 1);
+    assert!(err.contains("cam.yml already exists (pass --force to overwrite)"), "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "precious");
+    let (code, _, err) = calibrate(&input, &out, &["--force", "--overlays"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read_to_string(&out).unwrap().starts_with("%YAML:1.0\n---\n"));
+    assert_eq!(std::fs::read_dir(d.path().join("cam.overlays")).unwrap().count(), 3);
+}
+
+/// A malformed calibration file stops `undistort` with the line and key at fault.
+#[test]
+fn malformed_calibration_yaml_names_key_and_line() {
+    let d = tempfile::tempdir().unwrap();
+    let img = d.path().join("a.png");
+    image::GrayImage::from_pixel(32, 24, image::Luma([9])).save(&img).unwrap();
+    let cases = [
+        ("%YAML:1.0\n---\nimage_width: 32\nimage_height: 24\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0., 2. ]\n", "line 9: key 'camera_matrix': 3 × 3 matrix needs 9 values, 'data' has 3"),
+        ("%YAML:1.0\n---\nimage_width: 32\n  image_height: 24\n", "line 4: unexpected indentation"),
+        ("%YAML:1.0\n---\nimage_height: 24\n", "key 'camera_matrix': missing"),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let cal = d.path().join(format!("bad{i}.yml"));
+        std::fs::write(&cal, text).unwrap();
+        let (code, _, err) = run(&["undistort", "--calib", cal.to_str().unwrap(), img.to_str().unwrap(), d.path().join("o.png").to_str().unwrap()]);
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains(&format!("bad{i}.yml: {needle}")), "'{err}' lacks '{needle}'");
+    }
+}

@@ -1,0 +1,100 @@
+//! `tendon-bench calibrate` on OpenCV's own sample photos (calib/opencv-left, 13 views, 9 × 6,
+//! 25 mm), against OpenCV's published numbers, and file compatibility with OpenCV's FileStorage.
+
+mod util;
+
+use opencv::core::{FileStorage, FileStorage_READ};
+use opencv::prelude::*;
+use std::path::{Path, PathBuf};
+use tendon_bench::camera::read_calibration;
+use util::run;
+
+fn sample() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/opencv-left")
+}
+
+/// OpenCV's test recipe (modules/calib3d/misc/python/test/test_calibration.py: classic
+/// detector, cornerSubPix 11 × 11, criteria 30 / 0.1, flags 0) reproduces OpenCV's result:
+/// RMS 0.19633 ± 0.01 px (OpenCV's own tolerance) and fx, fy, cx, cy each within 1 px of
+/// 532.81, 532.93, 342.50, 233.89. Camera matrix only: k₃ is poorly determined (σ ≈ 0.13).
+/// The written file is then read back by OpenCV's own FileStorage (through the bindings).
+#[test]
+fn opencv_test_recipe_reproduces_opencv_and_opencv_reads_our_file() {
+    let out = tempfile::tempdir().unwrap();
+    let yml = out.path().join("left.yml");
+    let (code, stdout, err) = run(&[
+        "calibrate", sample().to_str().unwrap(), "--board", "9x6", "--square-mm", "25",
+        "--detector", "classic", "--subpix-window", "5", "--no-reject", "--ros",
+        "--out", yml.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    let f = read_calibration(&yml).unwrap();
+    let c = f.camera;
+    let rms = f.rms_px.unwrap();
+    assert!((rms - 0.1963).abs() <= 0.01, "RMS {rms} px vs OpenCV 0.1963 ± 0.01");
+    for (name, got, want) in [("fx", c.fx_px, 532.81), ("fy", c.fy_px, 532.93), ("cx", c.cx_px, 342.50), ("cy", c.cy_px, 233.89)] {
+        assert!((got - want).abs() <= 1.0, "{name} = {got} px, OpenCV {want} ± 1 px");
+    }
+    assert_eq!(f.per_view_rms_px.len(), 13);
+    assert!(stdout.contains("## Hold-out check") && stdout.contains("Projection difference"), "{stdout}");
+
+    // OpenCV's FileStorage reads what we wrote, value for value.
+    let fs = FileStorage::new(yml.to_str().unwrap(), FileStorage_READ, "").unwrap();
+    assert!(fs.is_opened().unwrap());
+    let k = fs.get_node("camera_matrix").unwrap().mat().unwrap();
+    assert_eq!((k.rows(), k.cols()), (3, 3));
+    assert_eq!(*k.at_2d::<f64>(0, 0).unwrap(), c.fx_px);
+    assert_eq!(*k.at_2d::<f64>(1, 1).unwrap(), c.fy_px);
+    assert_eq!(*k.at_2d::<f64>(0, 2).unwrap(), c.cx_px);
+    assert_eq!(*k.at_2d::<f64>(1, 2).unwrap(), c.cy_px);
+    let d = fs.get_node("distortion_coefficients").unwrap().mat().unwrap();
+    let theirs: Vec<f64> = (0..5).map(|i| *d.at::<f64>(i).unwrap()).collect();
+    assert_eq!(theirs, c.distortion.to_opencv());
+    assert_eq!(fs.get_node("image_width").unwrap().to_i32().unwrap(), 640);
+    assert_eq!(fs.get_node("image_height").unwrap().to_i32().unwrap(), 480);
+    assert_eq!(fs.get_node("board_width").unwrap().to_i32().unwrap(), 9);
+    assert_eq!(fs.get_node("avg_reprojection_error").unwrap().real().unwrap(), rms);
+    let names = fs.get_node("view_names").unwrap();
+    assert_eq!(names.size().unwrap(), 13);
+    assert_eq!(names.at(0).unwrap().string().unwrap(), "left01.jpg");
+    let ext = fs.get_node("extrinsic_parameters").unwrap().mat().unwrap();
+    assert_eq!((ext.rows(), ext.cols()), (13, 6));
+
+    // The ROS camera_info file carries the same camera.
+    let ros = read_calibration(&out.path().join("left.camera_info.yaml")).unwrap();
+    assert_eq!(ros.camera, c);
+    for s in ["left.report.md", "left.views.csv", "left.per-view.svg", "left.coverage.svg"] {
+        assert!(out.path().join(s).is_file(), "{s} written");
+    }
+    let svg = std::fs::read_to_string(out.path().join("left.per-view.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("left01.jpg"));
+}
+
+/// `left_intrinsics.yml` (OpenCV's calibration sample output beside the photos) is read as
+/// OpenCV's FileStorage reads it, and carries the published values.
+#[test]
+fn left_intrinsics_yml_is_read_like_opencv_reads_it() {
+    let p = sample().join("left_intrinsics.yml");
+    let f = read_calibration(&p).unwrap();
+    let c = f.camera;
+    // SOURCE.txt: fx = fy = 535.9157, cx = 342.2832, cy = 235.5708, RMS 0.39259, flags 2.
+    assert!((c.fx_px - 535.9157).abs() < 1e-4 && c.fx_px == c.fy_px);
+    assert!((c.cx_px - 342.2832).abs() < 1e-4 && (c.cy_px - 235.5708).abs() < 1e-4);
+    assert!((f.rms_px.unwrap() - 0.39259).abs() < 1e-5);
+    assert_eq!((f.board, f.flags, (c.width_px, c.height_px)), (Some((9, 6)), Some(2), (640, 480)));
+    assert_eq!(f.per_view_rms_px.len(), 13);
+    assert_eq!(f.extrinsics.len(), 13);
+    let fs = FileStorage::new(p.to_str().unwrap(), FileStorage_READ, "").unwrap();
+    let k = fs.get_node("camera_matrix").unwrap().mat().unwrap();
+    let d = fs.get_node("distortion_coefficients").unwrap().mat().unwrap();
+    assert_eq!(c.k().transpose().as_slice(), (0..9).map(|i| *k.at::<f64>(i).unwrap()).collect::<Vec<_>>().as_slice());
+    assert_eq!(c.distortion.to_opencv(), (0..5).map(|i| *d.at::<f64>(i).unwrap()).collect::<Vec<_>>());
+    let pv = fs.get_node("per_view_reprojection_errors").unwrap().mat().unwrap();
+    // Stored as dt: f (float32) by OpenCV; ours are the same decimals as f64.
+    for i in 0..13 {
+        assert!((f.per_view_rms_px[i] - *pv.at::<f32>(i as i32).unwrap() as f64).abs() < 1e-7);
+    }
+    // The other sample file (a plain image list) is not a calibration: named key missing.
+    let e = read_calibration(&sample().join("calibration.yml")).unwrap_err().to_string();
+    assert!(e.contains("calibration.yml") && e.contains("key 'camera_matrix': missing"), "{e}");
+}
