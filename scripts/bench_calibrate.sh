@@ -70,5 +70,14 @@ printf '%-62s %9.3f %7s\n' "python: SB + cornerSubPix 5 (40 / 0.001), calibrateC
 printf '%-62s %9.3f %7s\n' "tendon-bench: same SB recipe, no rejection, no hold-out" "$(m tb_sb)" "$(ratio tb_sb py_sb)"
 printf '%-62s %9.3f %7s\n' "tendon-bench: default recipe (SB, auto window, rejection, hold-out)" "$(m tb_default)" "$(ratio tb_default py_sb)"
 echo
-echo "python's own timer (after 'import cv2'), test recipe: $("$py" scripts/opencv_calibrate_reference.py "$data" 9x6 25 opencv-test | "$py" -c 'import json,sys; print(round(json.load(sys.stdin)["seconds_after_import"], 3))') s"
+# Python's in-process time (after `import cv2`, which alone takes a large share of its wall
+# time): the work OpenCV does, without the interpreter's start-up.
+: > "$tmp/py_work"
+for _ in $(seq "$reps"); do
+  "$py" scripts/opencv_calibrate_reference.py "$data" 9x6 25 opencv-test \
+    | "$py" -c 'import json,sys; print(json.load(sys.stdin)["seconds_after_import"])' >> "$tmp/py_work"
+done
+printf '%-62s %9.3f %7s\n' "python: test recipe, in-process time after import" "$(m py_work)" "1"
+printf '%-62s %9.3f %7s\n' "tendon-bench: same recipe, no hold-out (whole process)" "$(m tb_same)" "$(ratio tb_same py_work)"
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg) (timings are only comparable on an otherwise idle machine)"
 echo "ratios are tendon-bench / python; the acceptance bound is 1.2 for the same recipe."

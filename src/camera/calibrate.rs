@@ -7,15 +7,15 @@
 //!   classic `findChessboardCorners`. Corners from either are refined with `cornerSubPix`.
 //!   SB's own corners are sub-pixel already, but measured less accurate than `cornerSubPix`
 //!   on both the OpenCV sample photos (RMS 0.258 vs 0.196 px) and synthetic truth (corner
-//!   error 0.1–0.27 px vs 0.03–0.08 px, blur σ 0.8 px); `refine_sb = false` keeps them as is.
+//!   error per view 0.08–0.27 px vs 0.03–0.08 px on one set of 12 views, blur σ 0.8 px); `refine_sb = false` keeps them as is.
 //! - The `cornerSubPix` window is chosen per view from the detected corner spacing: the
 //!   smallest distance between grid-adjacent corners, s, gives half-width
 //!   h = ⌊s/4 − ½⌋ clamped to [2, 5], so the full window 2h + 1 is never wider than s/2 and
-//!   never reaches a neighbouring corner. (OpenCV's calibration sample's fixed 11 × 11 half
-//!   window exceeds that on `left02.jpg`, s = 21.7 px, and makes it a 1.2 px outlier.)
-//!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5). The cap of 5
-//!   (OpenCV's test window, 11 × 11) keeps the window where the edges through a corner are
-//!   straight: measured on synthetic truth, a cap of 11 doubled the projection error.
+//!   never reaches a neighbouring corner. (OpenCV's calibration sample's fixed half-width 11
+//!   (23 × 23 window) exceeds that on `left02.jpg`, s = 21.7 px, and makes it a 1.2 px outlier.)
+//!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5). The cap of 5 is
+//!   OpenCV's test window (11 × 11); a larger window reaches further along edges that
+//!   perspective and lens distortion bend.
 //!
 //! # Outlier-view rejection
 //! Repeatedly: with the per-view RMS errors eᵢ of the current calibration, the threshold is
@@ -59,7 +59,8 @@ pub const SUBPIX_HALF_MIN: u32 = 2;
 pub const SUBPIX_HALF_MAX: u32 = 5;
 /// `cornerSubPix` termination by default: 40 iterations or a step below 0.001 px. (OpenCV's
 /// test recipe stops at 30 / 0.1 px, which leaves an already sub-pixel start — SB's corners —
-/// practically unrefined: measured projection error 0.18 vs 0.05 px RMS on synthetic truth.)
+/// practically unrefined: on one synthetic set of 12 views the projection error against the
+/// truth was 0.18 px RMS with 0.1 px and 0.10 px with 0.001 px.)
 pub const SUBPIX_MAX_ITER: u32 = 40;
 pub const SUBPIX_EPS_PX: f64 = 0.001;
 

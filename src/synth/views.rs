@@ -59,11 +59,13 @@ pub struct SyntheticView {
 
 /// Renders `opts.count` views of `board` through `camera`.
 ///
-/// Poses: view k aims the board centre at a jittered cell of a 3 × 3 grid over the image
-/// (cycling, so the corners of the image are covered), picks the board's apparent width
-/// uniformly in `board_fraction`, tilts it about a random in-plane axis by an angle uniform in
-/// `tilt_deg` and rolls it by up to `max_roll_deg`. A pose whose board (with its quiet zone)
-/// leaves the image is redrawn, smaller after 50 tries; 200 failed tries is an error.
+/// Poses: view k aims the board centre at a cell of a 3 × 3 grid reaching to 15 % of the image
+/// from its edges (corner cells first, then edges, then the centre, cycling), picks the board's
+/// apparent width uniformly in `board_fraction`, tilts it about a random in-plane axis by an
+/// angle uniform in `tilt_deg` and rolls it by up to `max_roll_deg`. A pose whose board (with
+/// its quiet zone) leaves the image is redrawn with the aim pulled towards the image centre and
+/// the board shrunk a little more each try (to half size at the last); 200 failed tries is an
+/// error.
 pub fn calibration_views(
     camera: &CameraModel,
     board: &Checkerboard,
