@@ -12,6 +12,10 @@
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
 //! - [`printing`]: the print-process model of the vertebrae (Eqs 2.7–2.11): predict, check, refit.
 //! - [`output`]: tables (terminal, CSV, Markdown) and atomic file writing.
+//! - [`modulus`]: equivalent shear modulus identification, Eq 4.5 surface (Section 4.2).
+//! - [`validation`]: models vs measurements, parameter identification, model comparison (4.3–4.4).
+//! - [`plot`]: charts to SVG and PNG (bundled font).
+//! - [`synth`]: synthetic images with ground truth (plane/pattern scenes through a camera model).
 
 pub mod camera;
 pub mod cv;
@@ -24,4 +28,5 @@ pub mod output;
 pub mod plot;
 pub mod printing;
 pub mod reproduce;
+pub mod synth;
 pub mod validation;

@@ -80,12 +80,25 @@ impl Distortion {
     /// the distorted point itself. `None` if it does not converge (far outside the calibrated
     /// field, where the polynomial folds back).
     pub fn undistort(&self, pd: Vector2<f64>) -> Option<Vector2<f64>> {
-        let mut p = pd;
+        self.undistort_from(pd, pd)
+    }
+
+    /// [`Distortion::undistort`] started from `guess` (e.g. the solution at a neighbouring
+    /// pixel, which converges in one or two steps).
+    ///
+    /// A root is accepted only on the distortion's regular branch: positive radial factor and
+    /// positive Jacobian determinant. (Past the fold a strongly barrel-distorted model maps far
+    /// points back into the image, through the centre; such roots are not the ray seen.)
+    pub fn undistort_from(&self, pd: Vector2<f64>, guess: Vector2<f64>) -> Option<Vector2<f64>> {
+        let regular = |p: Vector2<f64>, j: &Matrix2<f64>| {
+            self.radial_factor(p) > 0.0 && j.determinant() > 0.0
+        };
+        let mut p = guess;
         for _ in 0..50 {
             let (d, j) = self.distort_with_jacobian(p);
             let r = d - pd;
             if r.norm() < 1e-14 {
-                return Some(p);
+                return regular(p, &j).then_some(p);
             }
             let step = j.try_inverse()? * r;
             p -= step;
@@ -93,8 +106,16 @@ impl Distortion {
                 return None;
             }
         }
-        let (d, _) = self.distort_with_jacobian(p);
-        ((d - pd).norm() < 1e-10).then_some(p)
+        let (d, j) = self.distort_with_jacobian(p);
+        ((d - pd).norm() < 1e-10 && regular(p, &j)).then_some(p)
+    }
+
+    /// The radial factor (1 + k₁r² + k₂r⁴ + k₃r⁶) / (1 + k₄r² + k₅r⁴ + k₆r⁶) at p.
+    pub fn radial_factor(&self, p: Vector2<f64>) -> f64 {
+        let r2 = p.norm_squared();
+        let (r4, r6) = (r2 * r2, r2 * r2 * r2);
+        (1.0 + self.k1 * r2 + self.k2 * r4 + self.k3 * r6)
+            / (1.0 + self.k4 * r2 + self.k5 * r4 + self.k6 * r6)
     }
 }
 
@@ -148,6 +169,17 @@ impl CameraModel {
     pub fn pixel_to_normalized(&self, px: Point2<f64>) -> Option<Vector2<f64>> {
         self.distortion
             .undistort(self.pixel_to_distorted_normalized(px))
+    }
+
+    /// [`CameraModel::pixel_to_normalized`] with Newton started from `guess` (a nearby
+    /// solution); same result, fewer iterations.
+    pub fn pixel_to_normalized_from(
+        &self,
+        px: Point2<f64>,
+        guess: Vector2<f64>,
+    ) -> Option<Vector2<f64>> {
+        self.distortion
+            .undistort_from(self.pixel_to_distorted_normalized(px), guess)
     }
 
     /// Pixel → the pixel an ideal (distortion-free) camera with the same K would see.

@@ -1,6 +1,7 @@
 //! Command-line definition (clap derive) and dispatch. Only this layer uses `anyhow`.
 
 mod args;
+mod calibrate;
 mod design_opt;
 mod kinematics;
 mod model;
@@ -8,6 +9,7 @@ mod modulus;
 mod pose_error;
 mod print_model;
 mod reproduce;
+mod undistort;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -55,6 +57,12 @@ pub enum Command {
     /// Geometric design optimisation of a module (Eqs 2.1-2.6), compared with Table 2.8.
     #[command(after_help = EXIT_CODES)]
     DesignOpt(design_opt::DesignOptArgs),
+    /// Calibrate the camera from a folder of checkerboard photos (OpenCV/ROS files, report, plots).
+    #[command(after_help = EXIT_CODES)]
+    Calibrate(calibrate::CalibrateArgs),
+    /// Undistort an image or a folder of images with a calibration file.
+    #[command(after_help = EXIT_CODES)]
+    Undistort(undistort::UndistortArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -105,6 +113,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
         Command::Kinematics(k) => kinematics::run(k),
         Command::PoseError(a) => pose_error::run(a),
         Command::DesignOpt(a) => design_opt::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Undistort(a) => undistort::run(a),
     }
 }
 
