@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages tendon-bench needs to build and test, when they are missing:
 #   libopencv-dev (OpenCV 4.6), clang + libclang-dev (for the opencv crate's bindings),
-#   pkg-config, and with --test whatever only the tests need.
+#   pkg-config, and with --test also chromium (the report test renders report.html headless).
 # Safe to run repeatedly: it does nothing when everything is present.
 set -euo pipefail
 
@@ -13,8 +13,8 @@ have_pkg() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok
 for p in libopencv-dev clang libclang-dev pkg-config; do
   have_pkg "$p" || missing+=("$p")
 done
-# Packages only the test suite needs (none yet beyond the build's).
-test_packages=()
+# Packages only the test suite needs: Debian's Chromium, which renders report.html headless.
+test_packages=(chromium)
 if [ "$want_test" = 1 ]; then
   for p in "${test_packages[@]}"; do
     have_pkg "$p" || missing+=("$p")

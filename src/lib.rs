@@ -9,6 +9,7 @@
 //! - [`kinematics`]: robot/bladder descriptions, FK, Jacobian, IK on the bladder wall, pose error (Ch. 3.1–3.2).
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
 //! - [`numeric`]: quadrature and root finding shared by the models.
+//! - [`report`]: self-contained HTML and Markdown reports.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
 //! - [`printing`]: the print-process model of the vertebrae (Eqs 2.7–2.11): predict, check, refit.
 //! - [`output`]: tables (terminal, CSV, Markdown) and atomic file writing.
@@ -27,6 +28,7 @@ pub mod numeric;
 pub mod output;
 pub mod plot;
 pub mod printing;
+pub mod report;
 pub mod reproduce;
 pub mod synth;
 pub mod validation;
