@@ -44,7 +44,7 @@ pub const TABLE_3_6: [[f64; 4]; 10] = [
 pub const TABLE_3_6_MU_R: [f64; 4] = [0.0, 0.25, 0.5, 1.0];
 
 /// All mechanics comparison rows, in the order of the dissertation.
-pub fn all_rows() -> Result<Vec<Row>> {
+pub fn mechanics_rows() -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     table_2_8(&mut rows)?;
     table_3_5(&mut rows)?;

@@ -8,9 +8,21 @@
 //! give (Table 3.6's effective modulus and friction moment), that parameter is *identified* from
 //! the table by least squares and reported as such.
 
+mod kinematics_figures;
 mod mechanics_figures;
 
-pub use mechanics_figures::all_rows;
+pub use mechanics_figures::mechanics_rows;
+
+/// Every comparison row: mechanics (Tables 2.8, 3.5, 3.6, Cases 1, 4–7), then kinematics and
+/// design (Tables 3.2, 3.4, 2.8's optimum).
+pub fn all_rows() -> Result<Vec<Row>, crate::mechanics::MechanicsError> {
+    let mut rows = mechanics_rows()?;
+    match kinematics_figures::rows() {
+        Ok(k) => rows.extend(k),
+        Err(e) => return Err(crate::mechanics::MechanicsError::NotConverged { what: "kinematics figures", reason: e }),
+    }
+    Ok(rows)
+}
 
 use crate::output::{Cell, Table};
 use serde::Serialize;
