@@ -5,6 +5,7 @@
 //!
 //! - [`camera`]: the pinhole + distortion camera model.
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
+//! - [`fit`]: circle and arc fits (Kåsa Eqs 4.1–4.4, Taubin, Hyper, geometric LM) for bend angles.
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
 //! - [`numeric`]: quadrature and root finding shared by the models.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
@@ -12,6 +13,7 @@
 
 pub mod camera;
 pub mod cv;
+pub mod fit;
 pub mod mechanics;
 pub mod numeric;
 pub mod output;

@@ -1,0 +1,179 @@
+//! Arc quantities from a fitted circle: bend angle, sector angle, arc length, status.
+
+use super::{circle::fit_circle, geometric::geometric, FitError, Method};
+use nalgebra::Point2;
+use serde::Serialize;
+
+/// Thresholds of the arc checks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArcSettings {
+    /// Known marker length L_cur (mm) used in θ = L_cur / R.
+    pub marker_length_mm: f64,
+    /// Fewest centre-line points for a fit.
+    pub min_points: usize,
+    /// Measured arc length below this fraction of L_cur: warning (marker partly hidden?).
+    pub short_warning: f64,
+    /// Below this fraction: failed (too little of the marker to trust R).
+    pub short_failure: f64,
+    /// Above this fraction: warning (something else of the marker's colour joined it).
+    pub long_warning: f64,
+    /// Fit RMS above this (mm): warning (the points are not on one circle).
+    pub max_rmse_mm: f64,
+}
+
+impl ArcSettings {
+    /// Defaults: a marker's centre line normally spans L_cur less one band width at each end
+    /// (≤ 5 % at the smallest 3 mm marker); 85 % / 40 % / 115 % leave margin for noise; an RMS of
+    /// 0.05 mm is ≈ 1 px at 20 px/mm, an order of magnitude over a clean centre line.
+    pub fn new(marker_length_mm: f64) -> Self {
+        ArcSettings {
+            marker_length_mm,
+            min_points: 8,
+            short_warning: 0.85,
+            short_failure: 0.40,
+            long_warning: 1.15,
+            max_rmse_mm: 0.05,
+        }
+    }
+}
+
+/// Status of one joint's measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArcStatus {
+    Ok,
+    Warning,
+    Failed,
+}
+
+impl ArcStatus {
+    pub fn name(self) -> &'static str {
+        match self {
+            ArcStatus::Ok => "ok",
+            ArcStatus::Warning => "warning",
+            ArcStatus::Failed => "failed",
+        }
+    }
+}
+
+/// The measurement of one marker arc.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ArcMeasurement {
+    pub method: Method,
+    /// θ = L_cur / R (Section 4.1.1), degrees; 0 for a straight marker.
+    pub bend_deg: f64,
+    /// Angle between the radii to the first and last centre-line point, degrees.
+    pub sector_deg: f64,
+    /// Fitted radius (mm); +∞ for a straight marker (written as `inf`).
+    pub radius_mm: f64,
+    pub fit_rmse_mm: f64,
+    /// Length of the fitted arc between the extreme centre-line points (mm).
+    pub arc_length_mm: f64,
+    pub n_points: usize,
+    pub status: ArcStatus,
+    /// Why the status is not `ok` (empty when it is).
+    pub reason: String,
+    /// Centre (mm) when curved.
+    #[serde(skip)]
+    pub circle: Option<super::Circle>,
+}
+
+impl ArcMeasurement {
+    /// A failed measurement with its reason and zero angles (never NaN).
+    pub fn failed(method: Method, n_points: usize, reason: impl Into<String>) -> Self {
+        ArcMeasurement {
+            method,
+            bend_deg: f64::NAN,
+            sector_deg: f64::NAN,
+            radius_mm: f64::NAN,
+            fit_rmse_mm: f64::NAN,
+            arc_length_mm: f64::NAN,
+            n_points,
+            status: ArcStatus::Failed,
+            reason: reason.into(),
+            circle: None,
+        }
+    }
+}
+
+/// Fits `points` (mm, any order) with `method` and derives the arc quantities.
+pub fn measure_arc(points: &[Point2<f64>], method: Method, settings: &ArcSettings) -> ArcMeasurement {
+    let n = points.len();
+    if n < settings.min_points {
+        return ArcMeasurement::failed(
+            method,
+            n,
+            format!("only {n} centre-line points (need {})", settings.min_points),
+        );
+    }
+    let fitted: Result<(super::Circle, Option<super::GeometricReport>), FitError> = match method {
+        Method::Geometric => geometric(points).map(|(c, r)| (c, Some(r))),
+        m => fit_circle(m, points).map(|c| (c, None)),
+    };
+    let (circle, report) = match fitted {
+        Ok(x) => x,
+        Err(e) => return ArcMeasurement::failed(method, n, e.to_string()),
+    };
+    let kappa = circle.curvature_per_mm();
+    let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in points {
+        let s = circle.arc_coordinate_mm(p);
+        smin = smin.min(s);
+        smax = smax.max(s);
+    }
+    let arc_length_mm = smax - smin;
+    let sector_rad = arc_length_mm * kappa;
+    let bend_rad = settings.marker_length_mm * kappa;
+    let fit_rmse_mm = circle.rms_mm(points);
+    let mut reasons = Vec::new();
+    let mut status = ArcStatus::Ok;
+    let frac = arc_length_mm / settings.marker_length_mm;
+    if frac < settings.short_failure {
+        status = ArcStatus::Failed;
+        reasons.push(format!(
+            "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: too little of it is visible",
+            frac * 100.0,
+            settings.marker_length_mm
+        ));
+    } else if frac < settings.short_warning {
+        status = ArcStatus::Warning;
+        reasons.push(format!(
+            "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: marker partly hidden?",
+            frac * 100.0,
+            settings.marker_length_mm
+        ));
+    } else if frac > settings.long_warning {
+        status = ArcStatus::Warning;
+        reasons.push(format!(
+            "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: other pixels of its colour joined it?",
+            frac * 100.0,
+            settings.marker_length_mm
+        ));
+    }
+    if fit_rmse_mm > settings.max_rmse_mm {
+        if status == ArcStatus::Ok {
+            status = ArcStatus::Warning;
+        }
+        reasons.push(format!("fit RMS {fit_rmse_mm:.3} mm > {:.3} mm", settings.max_rmse_mm));
+    }
+    if let Some(r) = &report {
+        if !r.converged {
+            if status == ArcStatus::Ok {
+                status = ArcStatus::Warning;
+            }
+            reasons.push(format!("geometric fit did not converge ({}); best point kept", r.termination));
+        }
+    }
+    ArcMeasurement {
+        method,
+        bend_deg: bend_rad.to_degrees(),
+        sector_deg: sector_rad.to_degrees(),
+        radius_mm: circle.radius_mm(),
+        fit_rmse_mm,
+        arc_length_mm,
+        n_points: n,
+        status,
+        reason: reasons.join("; "),
+        circle: Some(circle),
+    }
+}
