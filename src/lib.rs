@@ -5,6 +5,7 @@
 //!
 //! - [`camera`]: the pinhole + distortion camera model.
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
+//! - [`dataset`]: bench dataset format (manifest.csv, rig.toml) and `dataset check`.
 //! - [`fit`]: circle and arc fits (Kåsa Eqs 4.1–4.4, Taubin, Hyper, geometric LM) for bend angles.
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
 //! - [`numeric`]: quadrature and root finding shared by the models.
@@ -13,6 +14,7 @@
 
 pub mod camera;
 pub mod cv;
+pub mod dataset;
 pub mod fit;
 pub mod mechanics;
 pub mod numeric;

@@ -1,0 +1,125 @@
+//! Opening and validating a dataset folder.
+
+use super::{parse_manifest, parse_rig, FrameEntry, Problem, Rig, Severity};
+use crate::camera::CameraModel;
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+/// File extensions taken as frames when scanning a folder (lower case).
+pub const IMAGE_EXTENSIONS: [&str; 6] = ["jpg", "jpeg", "png", "bmp", "tif", "tiff"];
+
+/// A dataset that can be measured: its rig, camera and the manifest rows whose files exist.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    pub root: PathBuf,
+    pub rig: Rig,
+    pub camera: CameraModel,
+    /// Manifest rows that passed validation and whose file exists.
+    pub frames: Vec<FrameEntry>,
+    /// Every input file read so far (rig.toml, manifest.csv, calibration).
+    pub inputs: Vec<PathBuf>,
+}
+
+/// Image files under `dir` (recursively, hidden entries skipped), as paths relative to it with
+/// `/` separators, sorted.
+pub fn list_images(dir: &Path) -> Vec<String> {
+    fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) {
+        let Ok(rd) = std::fs::read_dir(dir) else { return };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') {
+                continue;
+            }
+            let p = e.path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else if p.extension().map(|x| IMAGE_EXTENSIONS.contains(&x.to_string_lossy().to_lowercase().as_str())).unwrap_or(false) {
+                if let Ok(rel) = p.strip_prefix(base) {
+                    out.push(rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("/"));
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}
+
+/// Opens and validates the dataset in `dir`, with `read_calibration` turning the rig's
+/// calibration file into a camera. Returns the dataset when it can be measured (possibly with
+/// item problems), and every problem found.
+pub fn check(
+    dir: &Path,
+    read_calibration: impl Fn(&Path) -> Result<CameraModel, String>,
+) -> (Option<Dataset>, Vec<Problem>) {
+    let mut problems = Vec::new();
+    let mut inputs = Vec::new();
+    if !dir.is_dir() {
+        problems.push(Problem::new(Severity::Fatal, dir, None, None, "not a folder"));
+        return (None, problems);
+    }
+    let rig_path = dir.join("rig.toml");
+    let rig = match std::fs::read_to_string(&rig_path) {
+        Ok(text) => {
+            inputs.push(rig_path.clone());
+            let (rig, p) = parse_rig(&rig_path, &text);
+            problems.extend(p);
+            rig
+        }
+        Err(e) => {
+            problems.push(Problem::new(Severity::Fatal, &rig_path, None, None, format!("cannot read: {e}")));
+            None
+        }
+    };
+    let mut camera = None;
+    if let Some(r) = &rig {
+        match read_calibration(&r.calibration) {
+            Ok(c) => {
+                inputs.push(r.calibration.clone());
+                camera = Some(c);
+            }
+            Err(e) => problems.push(Problem::new(Severity::Fatal, &rig_path, None, Some("camera.calibration"), format!("{}: {e}", r.calibration.display()))),
+        }
+    }
+    let man_path = dir.join("manifest.csv");
+    let mut entries = Vec::new();
+    match std::fs::read(&man_path) {
+        Ok(bytes) => {
+            inputs.push(man_path.clone());
+            let text = String::from_utf8_lossy(&bytes);
+            let (m, p) = parse_manifest(&man_path, &text);
+            problems.extend(p);
+            entries = m.entries;
+        }
+        Err(e) => problems.push(Problem::new(Severity::Fatal, &man_path, None, None, format!("cannot read: {e}"))),
+    }
+    // Frames listed but absent, and images present but not listed.
+    let on_disk: HashSet<String> = list_images(dir).into_iter().collect();
+    let calib_rel = rig.as_ref().and_then(|r| r.calibration.strip_prefix(dir).ok().map(|p| p.to_string_lossy().replace('\\', "/")));
+    let mut frames = Vec::new();
+    for e in entries {
+        if dir.join(&e.frame).is_file() {
+            frames.push(e);
+        } else {
+            problems.push(Problem::new(Severity::Item, &man_path, Some(e.line), Some(&e.frame), "frame listed in the manifest is not on disk"));
+        }
+    }
+    let listed: HashSet<&str> = frames.iter().map(|f| f.frame.as_str()).collect();
+    let mut unlisted: Vec<&String> = on_disk.iter().filter(|f| !listed.contains(f.as_str()) && Some(f.as_str()) != calib_rel.as_deref()).collect();
+    unlisted.sort();
+    for f in unlisted {
+        // Frames whose manifest row was rejected are already reported by line.
+        problems.push(Problem::new(Severity::Item, dir.join(f), None, Some(f), "image on disk is not listed in manifest.csv (not measured)"));
+    }
+    if frames.is_empty() && !problems.iter().any(|p| p.severity == Severity::Fatal) {
+        problems.push(Problem::new(Severity::Fatal, &man_path, None, None, "no measurable frames"));
+    }
+    problems.sort_by(|a, b| (a.file.clone(), a.line).cmp(&(b.file.clone(), b.line)));
+    let fatal = problems.iter().any(|p| p.severity == Severity::Fatal);
+    let dataset = match (fatal, rig, camera) {
+        (false, Some(rig), Some(camera)) => Some(Dataset { root: dir.to_path_buf(), rig, camera, frames, inputs }),
+        _ => None,
+    };
+    (dataset, problems)
+}

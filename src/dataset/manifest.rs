@@ -1,0 +1,135 @@
+//! `manifest.csv`: one row per frame with at least `frame,tension_n,case`.
+
+use super::{Problem, Severity};
+use serde::Serialize;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// One manifest row that passed validation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameEntry {
+    /// Path relative to the dataset folder, as written.
+    pub frame: String,
+    pub tension_n: f64,
+    /// Loading order (1, 2, …): the dissertation repeats each load in two orders.
+    pub case: u32,
+    /// Line in manifest.csv (1 = header).
+    pub line: usize,
+}
+
+/// The valid rows, in file order.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Manifest {
+    pub entries: Vec<FrameEntry>,
+}
+
+const REQUIRED: [&str; 3] = ["frame", "tension_n", "case"];
+
+/// Parses manifest text; bad rows are reported (by line) and left out.
+pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
+    let mut problems = Vec::new();
+    let mut rdr = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let header = match rdr.headers() {
+        Ok(h) => h.clone(),
+        Err(e) => {
+            problems.push(Problem::new(Severity::Fatal, file, Some(1), None, format!("unreadable header: {e}")));
+            return (Manifest::default(), problems);
+        }
+    };
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let missing: Vec<&str> = REQUIRED.iter().copied().filter(|c| col(c).is_none()).collect();
+    if !missing.is_empty() {
+        problems.push(Problem::new(
+            Severity::Fatal,
+            file,
+            Some(1),
+            Some(&missing.join(",")),
+            format!("missing column(s) {} in header \"{}\" (need frame,tension_n,case)", missing.join(", "), header.iter().collect::<Vec<_>>().join(",")),
+        ));
+        return (Manifest::default(), problems);
+    }
+    let (cf, ct, cc) = (col("frame").unwrap_or(0), col("tension_n").unwrap_or(0), col("case").unwrap_or(0));
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    let mut entries = Vec::new();
+    for rec in rdr.records() {
+        let rec = match rec {
+            Ok(r) => r,
+            Err(e) => {
+                let line = e.position().map(|p| p.line() as usize);
+                problems.push(Problem::new(Severity::Item, file, line, None, format!("malformed row: {e}")));
+                continue;
+            }
+        };
+        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+        let mut bad = |key: &str, msg: String| problems.push(Problem::new(Severity::Item, file, Some(line), Some(key), msg));
+        if rec.len() != header.len() {
+            bad("row", format!("malformed row: {} fields, header has {}", rec.len(), header.len()));
+            continue;
+        }
+        let frame = rec.get(cf).unwrap_or("").to_string();
+        let tension = rec.get(ct).unwrap_or("");
+        let case = rec.get(cc).unwrap_or("");
+        let mut ok = true;
+        if frame.is_empty() {
+            bad("frame", "empty frame path".into());
+            ok = false;
+        } else if Path::new(&frame).is_absolute() || Path::new(&frame).components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+            bad("frame", format!("frame path \"{frame}\" must be relative and stay inside the dataset folder"));
+            ok = false;
+        }
+        let tension_n = match tension.parse::<f64>() {
+            Ok(t) if t.is_finite() && t >= 0.0 => t,
+            _ => {
+                bad("tension_n", format!("invalid value \"{tension}\": expected a tension in N, ≥ 0"));
+                ok = false;
+                0.0
+            }
+        };
+        let case_n = match case.parse::<u32>() {
+            Ok(c) if c >= 1 => c,
+            _ => {
+                bad("case", format!("invalid value \"{case}\": expected the loading order 1, 2, …"));
+                ok = false;
+                0
+            }
+        };
+        if !ok {
+            continue;
+        }
+        if let Some(first) = seen.get(&frame) {
+            bad("frame", format!("duplicate frame \"{frame}\" (first listed on line {first}); this row is skipped"));
+            continue;
+        }
+        seen.insert(frame.clone(), line);
+        entries.push(FrameEntry { frame, tension_n, case: case_n, line });
+    }
+    (Manifest { entries }, problems)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_rows_and_names_bad_lines() {
+        let text = "frame,tension_n,case,note\nf1.jpg,2.98,1,a\nf2.jpg,abc,1,b\nf3.jpg,3.47\nf1.jpg,3.96,2,c\n../x.jpg,1,1,d\nf4.jpg,1,0,e\n";
+        let (m, p) = parse_manifest(Path::new("manifest.csv"), text);
+        assert_eq!(m.entries.len(), 1);
+        assert_eq!(m.entries[0], FrameEntry { frame: "f1.jpg".into(), tension_n: 2.98, case: 1, line: 2 });
+        let all: Vec<String> = p.iter().map(|x| x.to_string()).collect();
+        assert_eq!(all.len(), 5, "{all:#?}");
+        assert!(all[0].starts_with("manifest.csv:3: tension_n: invalid value \"abc\""), "{}", all[0]);
+        assert!(all[1].starts_with("manifest.csv:4: row: malformed row: 2 fields"), "{}", all[1]);
+        assert!(all[2].contains(":5: frame: duplicate frame \"f1.jpg\" (first listed on line 2)"), "{}", all[2]);
+        assert!(all[3].contains(":6: frame:"), "{}", all[3]);
+        assert!(all[4].contains(":7: case: invalid value \"0\""), "{}", all[4]);
+    }
+
+    #[test]
+    fn missing_columns_are_fatal() {
+        let (m, p) = parse_manifest(Path::new("m.csv"), "frame,tension\nf.jpg,1\n");
+        assert!(m.entries.is_empty());
+        assert_eq!(p[0].severity, Severity::Fatal);
+        assert!(p[0].to_string().contains("tension_n, case"), "{}", p[0]);
+    }
+}
