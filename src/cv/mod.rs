@@ -12,5 +12,8 @@
 //!   OpenCV's convention.
 
 mod convert;
+pub mod imgproc;
+pub mod pattern;
+pub mod storage;
 
 pub use convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat, CvError};

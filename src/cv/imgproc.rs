@@ -1,0 +1,123 @@
+//! Decoding frames and the image operations of the measurement (blur, grey conversion).
+
+use super::CvError;
+use image::GrayImage;
+use opencv::core::{Mat, Rect, Size, Vector, BORDER_REPLICATE};
+use opencv::prelude::*;
+
+/// A decoded 8-bit colour frame. The pixels stay in OpenCV's buffer (no copy after decoding);
+/// they are exposed as plain bytes in **BGR** order, row-major, 3 bytes per pixel.
+pub struct Frame {
+    mat: Mat,
+}
+
+impl Frame {
+    pub fn width(&self) -> u32 {
+        self.mat.cols() as u32
+    }
+    pub fn height(&self) -> u32 {
+        self.mat.rows() as u32
+    }
+    /// BGR bytes, row-major (`3·width` bytes per row).
+    pub fn bgr(&self) -> &[u8] {
+        // imdecode returns a continuous CV_8UC3 matrix (checked in `decode`).
+        self.mat.data_bytes().unwrap_or(&[])
+    }
+    /// Luma (OpenCV's BGR→GRAY weights) as a grey image.
+    pub fn gray(&self) -> Result<GrayImage, CvError> {
+        let mut g = Mat::default();
+        opencv::imgproc::cvt_color_def(&self.mat, &mut g, opencv::imgproc::COLOR_BGR2GRAY).map_err(CvError::wrap("cvtColor"))?;
+        super::gray_from_mat(&g)
+    }
+    /// BGR bytes of the rectangle (x, y, w, h), smoothed by a Gaussian of `sigma_px`
+    /// (0 = no smoothing); the rectangle is clipped to the frame. Returns the clipped rectangle
+    /// and its bytes.
+    pub fn region_bgr(&self, x: i32, y: i32, w: i32, h: i32, sigma_px: f64) -> Result<((i32, i32, i32, i32), Vec<u8>), CvError> {
+        let x0 = x.max(0);
+        let y0 = y.max(0);
+        let x1 = (x + w).min(self.mat.cols());
+        let y1 = (y + h).min(self.mat.rows());
+        if x1 <= x0 || y1 <= y0 {
+            return Ok(((x0, y0, 0, 0), Vec::new()));
+        }
+        let r = Rect::new(x0, y0, x1 - x0, y1 - y0);
+        let roi = Mat::roi(&self.mat, r).map_err(CvError::wrap("Mat::roi"))?;
+        let mut out = Mat::default();
+        if sigma_px > 0.0 {
+            opencv::imgproc::gaussian_blur(&roi, &mut out, Size::new(0, 0), sigma_px, sigma_px, BORDER_REPLICATE)
+                .map_err(CvError::wrap("GaussianBlur"))?;
+        } else {
+            roi.copy_to(&mut out).map_err(CvError::wrap("Mat::copy_to"))?;
+        }
+        let bytes = out.data_bytes().map_err(CvError::wrap("Mat::data_bytes"))?.to_vec();
+        Ok(((x0, y0, x1 - x0, y1 - y0), bytes))
+    }
+}
+
+/// Decodes an encoded image (JPEG, PNG, …) into a colour frame.
+pub fn decode(bytes: &[u8]) -> Result<Frame, CvError> {
+    let buf = Vector::<u8>::from_slice(bytes);
+    let mat = opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_COLOR).map_err(CvError::wrap("imdecode"))?;
+    if mat.empty() {
+        return Err(CvError::Unexpected { operation: "imdecode", detail: "not a decodable image".into() });
+    }
+    if mat.typ() != opencv::core::CV_8UC3 || !mat.is_continuous() {
+        return Err(CvError::Unexpected { operation: "imdecode", detail: format!("unexpected matrix type {}", mat.typ()) });
+    }
+    Ok(Frame { mat })
+}
+
+/// Decodes only (the benchmark's baseline): returns the pixel count.
+pub fn decode_only(bytes: &[u8]) -> Result<usize, CvError> {
+    let f = decode(bytes)?;
+    Ok((f.width() * f.height()) as usize)
+}
+
+/// Frame from an RGB image (for tests and the renderer).
+pub fn frame_from_rgb(img: &image::RgbImage) -> Result<Frame, CvError> {
+    Ok(Frame { mat: super::mat_from_rgb(img)? })
+}
+
+/// JPEG encoding by OpenCV (libjpeg) at `quality` 1–100, chroma subsampled 4:2:0
+/// (libjpeg's default).
+pub fn encode_jpeg_rgb(img: &image::RgbImage, quality: i32) -> Result<Vec<u8>, CvError> {
+    let m = super::mat_from_rgb(img)?;
+    let mut buf = Vector::<u8>::new();
+    let params = Vector::<i32>::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
+    opencv::imgcodecs::imencode(".jpg", &m, &mut buf, &params).map_err(CvError::wrap("imencode"))?;
+    Ok(buf.to_vec())
+}
+
+/// True when `bytes` look like a JPEG (SOI marker) without its end-of-image marker: a
+/// truncated file, which libjpeg would otherwise decode with a grey bottom and a warning.
+pub fn jpeg_truncated(bytes: &[u8]) -> bool {
+    if bytes.len() < 4 || bytes[0] != 0xFF || bytes[1] != 0xD8 {
+        return false;
+    }
+    let mut end = bytes.len();
+    while end > 2 && bytes[end - 1] == 0 {
+        end -= 1;
+    }
+    !(bytes[end - 2] == 0xFF && bytes[end - 1] == 0xD9)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decodes_and_detects_truncation() {
+        let img = image::RgbImage::from_fn(64, 48, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 128]));
+        let jpg = encode_jpeg_rgb(&img, 95).unwrap();
+        assert!(!jpeg_truncated(&jpg));
+        let f = decode(&jpg).unwrap();
+        assert_eq!((f.width(), f.height()), (64, 48));
+        // BGR order: blue channel first, ≈ 128 everywhere.
+        assert!((f.bgr()[0] as i32 - 128).abs() < 6);
+        assert!(jpeg_truncated(&jpg[..jpg.len() / 2]));
+        assert!(decode(b"not an image").is_err());
+        let ((x, y, w, h), b) = f.region_bgr(-5, 40, 20, 20, 0.8).unwrap();
+        assert_eq!((x, y, w, h), (0, 40, 15, 8));
+        assert_eq!(b.len(), 15 * 8 * 3);
+    }
+}
