@@ -7,6 +7,7 @@
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
 //! - [`dataset`]: bench dataset format (manifest.csv, rig.toml) and `dataset check`.
 //! - [`fit`]: circle and arc fits (Kåsa Eqs 4.1–4.4, Taubin, Hyper, geometric LM) for bend angles.
+//! - [`measure`]: bend angles from a dataset's frames (segmentation, centre line, pattern mapping, fits).
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
 //! - [`numeric`]: quadrature and root finding shared by the models.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
@@ -16,6 +17,7 @@ pub mod camera;
 pub mod cv;
 pub mod dataset;
 pub mod fit;
+pub mod measure;
 pub mod mechanics;
 pub mod numeric;
 pub mod output;

@@ -2,6 +2,7 @@
 
 use super::CvError;
 use image::GrayImage;
+use nalgebra::Point2;
 use opencv::core::{Mat, Rect, Size, Vector, BORDER_REPLICATE};
 use opencv::prelude::*;
 
@@ -120,4 +121,38 @@ mod tests {
         assert_eq!((x, y, w, h), (0, 40, 15, 8));
         assert_eq!(b.len(), 15 * 8 * 3);
     }
+}
+
+/// What an overlay shows: dots, polylines and text lines, colours as RGB.
+#[derive(Debug, Clone, Default)]
+pub struct Overlay {
+    pub dots: Vec<(Point2<f64>, [u8; 3])>,
+    pub lines: Vec<(Vec<Point2<f64>>, [u8; 3])>,
+    pub texts: Vec<(String, Point2<f64>, [u8; 3])>,
+}
+
+/// Draws `overlay` over a copy of `frame` (anti-aliased, OpenCV's Hershey font) and encodes
+/// it as PNG.
+pub fn overlay_png(frame: &Frame, overlay: &Overlay) -> Result<Vec<u8>, CvError> {
+    use opencv::core::{Point, Scalar};
+    use opencv::imgproc::{circle, polylines, put_text, FONT_HERSHEY_SIMPLEX, LINE_AA};
+    let mut m = frame.mat.try_clone().map_err(CvError::wrap("Mat::clone"))?;
+    let col = |c: [u8; 3]| Scalar::new(c[2] as f64, c[1] as f64, c[0] as f64, 0.0);
+    // Sub-pixel drawing with 4 fractional bits.
+    let fix = |p: &Point2<f64>| Point::new((p.x * 16.0).round() as i32, (p.y * 16.0).round() as i32);
+    for (pts, c) in &overlay.lines {
+        let v: Vector<Point> = pts.iter().map(fix).collect();
+        polylines(&mut m, &v, false, col(*c), 2, LINE_AA, 4).map_err(CvError::wrap("polylines"))?;
+    }
+    for (p, c) in &overlay.dots {
+        circle(&mut m, fix(p), 16, col(*c), -1, LINE_AA, 4).map_err(CvError::wrap("circle"))?;
+    }
+    for (t, p, c) in &overlay.texts {
+        let org = Point::new(p.x as i32, p.y as i32);
+        put_text(&mut m, t, org, FONT_HERSHEY_SIMPLEX, 0.9, Scalar::all(0.0), 5, LINE_AA, false).map_err(CvError::wrap("putText"))?;
+        put_text(&mut m, t, org, FONT_HERSHEY_SIMPLEX, 0.9, col(*c), 2, LINE_AA, false).map_err(CvError::wrap("putText"))?;
+    }
+    let mut buf = Vector::<u8>::new();
+    opencv::imgcodecs::imencode(".png", &m, &mut buf, &Vector::new()).map_err(CvError::wrap("imencode png"))?;
+    Ok(buf.to_vec())
 }

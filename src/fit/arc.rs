@@ -96,8 +96,9 @@ impl ArcMeasurement {
     }
 }
 
-/// Fits `points` (mm, any order) with `method` and derives the arc quantities.
-pub fn measure_arc(points: &[Point2<f64>], method: Method, settings: &ArcSettings) -> ArcMeasurement {
+/// Fits `points` (mm, any order) with `method` and derives the arc quantities. The arc
+/// length spans `points` and `extent` (e.g. the band's end points, which are not fitted).
+pub fn measure_arc(points: &[Point2<f64>], extent: &[Point2<f64>], method: Method, settings: &ArcSettings) -> ArcMeasurement {
     let n = points.len();
     if n < settings.min_points {
         return ArcMeasurement::failed(
@@ -116,7 +117,7 @@ pub fn measure_arc(points: &[Point2<f64>], method: Method, settings: &ArcSetting
     };
     let kappa = circle.curvature_per_mm();
     let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
-    for p in points {
+    for p in points.iter().chain(extent) {
         let s = circle.arc_coordinate_mm(p);
         smin = smin.min(s);
         smax = smax.max(s);

@@ -39,7 +39,7 @@ fn exact_points_recover_the_angle_with_every_method() {
     for &theta in &[2.0, 10.0, 40.0, 90.0] {
         let p = arc(6.0, theta, 60, 0.0, 0.7, &mut rng);
         for m in [Method::Kasa, Method::Taubin, Method::Hyper, Method::Geometric] {
-            let a = measure_arc(&p, m, &ArcSettings::new(6.0));
+            let a = measure_arc(&p, &[], m, &ArcSettings::new(6.0));
             assert!((a.bend_deg - theta).abs() < 1e-6, "{m:?} θ {theta}: {} deg", a.bend_deg);
             assert!((a.sector_deg - theta).abs() < 1e-6, "{m:?} sector {}", a.sector_deg);
             assert!((a.arc_length_mm - 6.0).abs() < 1e-6, "{m:?} arc length {}", a.arc_length_mm);
@@ -55,7 +55,7 @@ fn straight_joint_gives_zero_never_nan() {
     for sigma in [0.0, 0.002] {
         let p = arc(3.0, 0.0, 50, sigma, 0.3, &mut rng);
         for m in [Method::Kasa, Method::Taubin, Method::Hyper, Method::Geometric] {
-            let a = measure_arc(&p, m, &ArcSettings::new(3.0));
+            let a = measure_arc(&p, &[], m, &ArcSettings::new(3.0));
             assert!(a.bend_deg.is_finite() && a.sector_deg.is_finite(), "{m:?}: {a:?}");
             if m == Method::Kasa && sigma > 0.0 {
                 // Kåsa's small-radius bias turns noise on a straight line into a bend (≈ 13°
@@ -75,7 +75,7 @@ fn error_stats(method: Method, len: f64, theta: f64, n: usize, sigma: f64, trial
     let mut e = Vec::new();
     for t in 0..trials {
         let p = arc(len, theta, n, sigma, t as f64 * 0.37, &mut rng);
-        e.push(measure_arc(&p, method, &ArcSettings::new(len)).bend_deg - theta);
+        e.push(measure_arc(&p, &[], method, &ArcSettings::new(len)).bend_deg - theta);
     }
     let mean = e.iter().sum::<f64>() / e.len() as f64;
     let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
@@ -111,14 +111,14 @@ fn geometric_spread_matches_the_predicted_variance() {
 fn short_arcs_are_flagged() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let p = arc(4.0, 20.0, 60, 0.0, 0.0, &mut rng); // only 4 of the 6 mm visible
-    let a = measure_arc(&p, Method::Geometric, &ArcSettings::new(6.0));
+    let a = measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0));
     assert_eq!(a.status, ArcStatus::Warning);
     assert!(a.reason.contains("partly hidden"), "{}", a.reason);
     // θ = L_cur/R still uses the known marker length: 20° over 4 mm → 30° over 6 mm.
     assert!((a.bend_deg - 30.0).abs() < 1e-6);
     let p = arc(1.0, 5.0, 20, 0.0, 0.0, &mut rng);
-    assert_eq!(measure_arc(&p, Method::Geometric, &ArcSettings::new(6.0)).status, ArcStatus::Failed);
-    let few = measure_arc(&p[..3], Method::Geometric, &ArcSettings::new(6.0));
+    assert_eq!(measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0)).status, ArcStatus::Failed);
+    let few = measure_arc(&p[..3], &[], Method::Geometric, &ArcSettings::new(6.0));
     assert_eq!(few.status, ArcStatus::Failed);
     assert!(few.reason.contains("only 3"), "{}", few.reason);
 }

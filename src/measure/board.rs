@@ -1,0 +1,383 @@
+//! The background pattern's mapping: pixels ⇄ millimetres on the pattern plane and on the
+//! marker plane above it, from the visible part of a partly occluded checkerboard.
+//!
+//! A seed patch found by `findChessboardCornersSB` (`CALIB_CB_LARGER`) is grown one ring of
+//! corners at a time: the plane homography fitted to the corners found so far (in undistorted,
+//! normalised camera coordinates, where a plane maps by an exact homography) predicts each
+//! neighbouring corner, `cornerSubPix` refines it, and it is kept only if it moved little and
+//! the four squares around it show the checkerboard's light/dark order with enough contrast
+//! (which rejects points on the module lying over the pattern). The pose of the plane follows
+//! from the homography and the intrinsics (Zhang 2000, Sec. 3.1).
+
+use super::MeasureError;
+use crate::camera::CameraModel;
+use crate::cv::pattern::{find_seed_patch, homography, CornerRefiner};
+use crate::dataset::PatternSpec;
+use image::GrayImage;
+use nalgebra::{Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+use serde::Serialize;
+use std::collections::{HashMap, HashSet};
+
+/// A square-centre sample point for colour balance and the per-frame pattern check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SquareSample {
+    pub px: Point2<f64>,
+    pub light: bool,
+}
+
+/// Mapping of one dataset's pattern (found once per dataset, or per frame when asked).
+#[derive(Debug, Clone)]
+pub struct BoardMap {
+    camera: CameraModel,
+    pub square_mm: f64,
+    /// Accepted corners: grid index (column, row) relative to the seed, and pixel position.
+    pub corners: Vec<((i32, i32), Point2<f64>)>,
+    /// Board mm → undistorted normalised camera coordinates.
+    h_norm: Matrix3<f64>,
+    /// Board → camera pose (mm).
+    pub pose: Isometry3<f64>,
+    /// +1 when the camera lies on the board frame's +z side.
+    camera_side: f64,
+    pub residual_rms_px: f64,
+    pub residual_max_px: f64,
+    pub px_per_mm: f64,
+    pub squares: Vec<SquareSample>,
+    /// Median luma contrast light − dark of the square samples when the pattern was found.
+    pub contrast: f64,
+}
+
+/// Summary written to the run record.
+#[derive(Debug, Clone, Serialize)]
+pub struct BoardReport {
+    pub corners_used: usize,
+    pub residual_rms_px: f64,
+    pub residual_max_px: f64,
+    pub residual_rms_mm: f64,
+    pub px_per_mm: f64,
+    pub camera_distance_mm: f64,
+    pub tilt_deg: f64,
+}
+
+fn apply_h(h: &Matrix3<f64>, p: Point2<f64>) -> Vector2<f64> {
+    let v = h * Vector3::new(p.x, p.y, 1.0);
+    Vector2::new(v.x / v.z, v.y / v.z)
+}
+
+/// Mean grey in a (2r+1)² patch around `p` (clipped to the image).
+fn patch_mean(img: &GrayImage, p: Point2<f64>, r: i32) -> Option<f64> {
+    let (w, h) = (img.width() as i32, img.height() as i32);
+    let (cx, cy) = (p.x.round() as i32, p.y.round() as i32);
+    if cx - r < 0 || cy - r < 0 || cx + r >= w || cy + r >= h {
+        return None;
+    }
+    let mut s = 0u32;
+    for y in cy - r..=cy + r {
+        for x in cx - r..=cx + r {
+            s += img.get_pixel(x as u32, y as u32)[0] as u32;
+        }
+    }
+    Some(s as f64 / ((2 * r + 1) * (2 * r + 1)) as f64)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Smallest seed patch tried (inner corners); smaller patches are too easily found in clutter.
+const SEED_SIZES: [(usize, usize); 4] = [(6, 4), (5, 4), (4, 3), (3, 3)];
+/// A grown corner must land within this fraction of a square of its prediction.
+const MAX_SHIFT_SQUARES: f64 = 0.2;
+/// Quadrant contrast needed, as a fraction of the seed's light − dark contrast.
+const MIN_QUADRANT_CONTRAST: f64 = 0.35;
+
+impl BoardMap {
+    /// Finds the pattern in `gray`.
+    pub fn find(gray: &GrayImage, camera: &CameraModel, spec: &PatternSpec) -> Result<BoardMap, MeasureError> {
+        let err = |m: String| MeasureError::Pattern(m);
+        let (cols, rows) = (spec.inner_corners[0] as usize, spec.inner_corners[1] as usize);
+        // The SB detector is run on a half-size image when the frame is large (squares are
+        // ≥ 30 px at the bench's scale, ≥ 15 px after halving), then refined at full size.
+        let half = gray.width() > 1200;
+        let small = if half {
+            image::imageops::resize(gray, gray.width() / 2, gray.height() / 2, image::imageops::FilterType::Triangle)
+        } else {
+            gray.clone()
+        };
+        let mut seed = None;
+        for (c, r) in SEED_SIZES {
+            let (c, r) = (c.min(cols), r.min(rows));
+            if let Some(g) = find_seed_patch(&small, c, r).map_err(|e| err(e.to_string()))? {
+                seed = Some(g);
+                break;
+            }
+        }
+        let seed = seed.ok_or_else(|| err("no checkerboard patch of at least 3×3 inner corners is visible".into()))?;
+        let refiner = CornerRefiner::new(gray).map_err(|e| err(e.to_string()))?;
+        let scale = if half { 2.0 } else { 1.0 };
+        let seed_px: Vec<Point2<f64>> = seed
+            .corners_px
+            .iter()
+            .map(|p| Point2::new(p.x * scale + (scale - 1.0) * 0.5, p.y * scale + (scale - 1.0) * 0.5))
+            .collect();
+        // Spacing from the seed.
+        let mut sp = Vec::new();
+        for r in 0..seed.rows {
+            for c in 0..seed.cols {
+                let i = r * seed.cols + c;
+                if c + 1 < seed.cols {
+                    sp.push((seed_px[i + 1] - seed_px[i]).norm());
+                }
+                if r + 1 < seed.rows {
+                    sp.push((seed_px[i + seed.cols] - seed_px[i]).norm());
+                }
+            }
+        }
+        let spacing = median(&mut sp);
+        let half_win = ((0.3 * spacing).round() as i32).clamp(3, 12);
+        let seed_px = refiner.refine(&seed_px, half_win).map_err(|e| err(e.to_string()))?;
+        let mut grid: HashMap<(i32, i32), Point2<f64>> = HashMap::new();
+        for r in 0..seed.rows {
+            for c in 0..seed.cols {
+                grid.insert((c as i32, r as i32), seed_px[r * seed.cols + c]);
+            }
+        }
+        let s = spec.square_mm;
+        let norm_of = |p: &Point2<f64>| camera.pixel_to_normalized(*p);
+        let fit_h = |g: &HashMap<(i32, i32), Point2<f64>>| -> Result<Matrix3<f64>, MeasureError> {
+            let mut src = Vec::new();
+            let mut dst = Vec::new();
+            for (&(i, j), p) in g {
+                if let Some(n) = norm_of(p) {
+                    src.push(Point2::new(i as f64 * s, j as f64 * s));
+                    dst.push(Point2::from(n));
+                }
+            }
+            if src.len() < 4 {
+                return Err(err("fewer than 4 usable corners".into()));
+            }
+            homography(&src, &dst).map_err(|e| err(e.to_string()))
+        };
+        let project = |h: &Matrix3<f64>, i: f64, j: f64| camera.normalized_to_pixel(apply_h(h, Point2::new(i * s, j * s)));
+        let patch_r = ((0.12 * spacing).round() as i32).max(1);
+        // Parity and contrast from the seed's squares.
+        let mut h = fit_h(&grid)?;
+        let mut lights = Vec::new();
+        let mut darks = Vec::new();
+        let v00 = patch_mean(gray, project(&h, 0.5, 0.5), patch_r).unwrap_or(128.0);
+        let v10 = patch_mean(gray, project(&h, 1.5, 0.5), patch_r).unwrap_or(128.0);
+        let light00 = v00 > v10;
+        let is_light = |a: i32, b: i32| ((a + b).rem_euclid(2) == 0) == light00;
+        for r in 0..seed.rows as i32 - 1 {
+            for c in 0..seed.cols as i32 - 1 {
+                if let Some(v) = patch_mean(gray, project(&h, c as f64 + 0.5, r as f64 + 0.5), patch_r) {
+                    if is_light(c, r) {
+                        lights.push(v)
+                    } else {
+                        darks.push(v)
+                    }
+                }
+            }
+        }
+        let contrast0 = median(&mut lights) - median(&mut darks);
+        if !(contrast0 > 20.0) {
+            return Err(err(format!("seed patch contrast {contrast0:.0} grey levels is too low")));
+        }
+        let quadrant_ok = |h: &Matrix3<f64>, i: i32, j: i32| -> bool {
+            let mut lo_light = f64::INFINITY;
+            let mut hi_dark = f64::NEG_INFINITY;
+            for (a, b) in [(i - 1, j - 1), (i, j - 1), (i - 1, j), (i, j)] {
+                let Some(v) = patch_mean(gray, project(h, a as f64 + 0.5, b as f64 + 0.5), patch_r) else {
+                    return false;
+                };
+                if is_light(a, b) {
+                    lo_light = lo_light.min(v);
+                } else {
+                    hi_dark = hi_dark.max(v);
+                }
+            }
+            lo_light - hi_dark > MIN_QUADRANT_CONTRAST * contrast0
+        };
+        let (w, hh) = (gray.width() as f64, gray.height() as f64);
+        let margin = (half_win + 2) as f64;
+        let mut rejected: HashSet<(i32, i32)> = HashSet::new();
+        for _round in 0..200 {
+            let mut cand: Vec<(i32, i32)> = Vec::new();
+            for &(i, j) in grid.keys() {
+                for n in [(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)] {
+                    if !grid.contains_key(&n) && !rejected.contains(&n) && !cand.contains(&n) {
+                        cand.push(n);
+                    }
+                }
+            }
+            let pred: Vec<((i32, i32), Point2<f64>)> = cand
+                .into_iter()
+                .filter_map(|(i, j)| {
+                    let p = project(&h, i as f64, j as f64);
+                    let inside = p.x > margin && p.y > margin && p.x < w - 1.0 - margin && p.y < hh - 1.0 - margin;
+                    if inside {
+                        Some(((i, j), p))
+                    } else {
+                        rejected.insert((i, j));
+                        None
+                    }
+                })
+                .collect();
+            if pred.is_empty() {
+                break;
+            }
+            let pts: Vec<Point2<f64>> = pred.iter().map(|x| x.1).collect();
+            let refined = refiner.refine(&pts, half_win).map_err(|e| err(e.to_string()))?;
+            let mut added = 0;
+            for ((ij, p), q) in pred.iter().zip(refined) {
+                if (q - p).norm() < MAX_SHIFT_SQUARES * spacing && quadrant_ok(&h, ij.0, ij.1) {
+                    grid.insert(*ij, q);
+                    added += 1;
+                } else {
+                    rejected.insert(*ij);
+                }
+            }
+            if added == 0 {
+                break;
+            }
+            h = fit_h(&grid)?;
+        }
+        // Outlier pass: drop corners far from the fitted plane mapping, refit.
+        for _ in 0..2 {
+            let res: Vec<((i32, i32), f64)> =
+                grid.iter().map(|(&(i, j), p)| ((i, j), (project(&h, i as f64, j as f64) - p).norm())).collect();
+            let mut r: Vec<f64> = res.iter().map(|x| x.1).collect();
+            let med = median(&mut r);
+            let limit = (4.0 * 1.4826 * med).max(0.5);
+            let bad: Vec<(i32, i32)> = res.iter().filter(|x| x.1 > limit).map(|x| x.0).collect();
+            if bad.is_empty() || grid.len() - bad.len() < 9 {
+                break;
+            }
+            for b in bad {
+                grid.remove(&b);
+            }
+            h = fit_h(&grid)?;
+        }
+        let res: Vec<f64> = grid.iter().map(|(&(i, j), p)| (project(&h, i as f64, j as f64) - p).norm()).collect();
+        let residual_rms_px = (res.iter().map(|x| x * x).sum::<f64>() / res.len() as f64).sqrt();
+        let residual_max_px = res.iter().cloned().fold(0.0, f64::max);
+        let (pose, camera_side) = pose_from_homography(&h).ok_or_else(|| err("the pattern's homography gives no valid pose".into()))?;
+        // Square samples: squares whose four corners were all found.
+        let mut squares = Vec::new();
+        let mut lights = Vec::new();
+        let mut darks = Vec::new();
+        for &(i, j) in grid.keys() {
+            if grid.contains_key(&(i + 1, j)) && grid.contains_key(&(i, j + 1)) && grid.contains_key(&(i + 1, j + 1)) {
+                let px = project(&h, i as f64 + 0.5, j as f64 + 0.5);
+                let light = is_light(i, j);
+                if let Some(v) = patch_mean(gray, px, patch_r) {
+                    if light {
+                        lights.push(v)
+                    } else {
+                        darks.push(v)
+                    }
+                }
+                squares.push(SquareSample { px, light });
+            }
+        }
+        squares.sort_by(|a, b| (a.px.y, a.px.x).partial_cmp(&(b.px.y, b.px.x)).unwrap_or(std::cmp::Ordering::Equal));
+        let contrast = median(&mut lights) - median(&mut darks);
+        let mut corners: Vec<((i32, i32), Point2<f64>)> = grid.into_iter().collect();
+        corners.sort_by_key(|c| (c.0 .1, c.0 .0));
+        Ok(BoardMap {
+            camera: camera.clone(),
+            square_mm: s,
+            corners,
+            h_norm: h,
+            pose,
+            camera_side,
+            residual_rms_px,
+            residual_max_px,
+            px_per_mm: spacing / s,
+            squares,
+            contrast,
+        })
+    }
+
+    /// Pixel → (x, y) mm on the plane `height_mm` above the pattern (toward the camera);
+    /// `None` when the pixel cannot be undistorted or its ray misses the plane.
+    pub fn pixel_to_plane_mm(&self, px: Point2<f64>, height_mm: f64) -> Option<Point2<f64>> {
+        let n = self.camera.pixel_to_normalized(px)?;
+        let ray_cam = Vector3::new(n.x, n.y, 1.0);
+        let r_inv = self.pose.rotation.inverse();
+        let d = r_inv * ray_cam;
+        let o = r_inv * (-self.pose.translation.vector);
+        let z = height_mm * self.camera_side;
+        if d.z.abs() < 1e-12 {
+            return None;
+        }
+        let lambda = (z - o.z) / d.z;
+        if !(lambda > 0.0) {
+            return None;
+        }
+        let p = o + d * lambda;
+        Some(Point2::new(p.x, p.y))
+    }
+
+    /// (x, y) mm on the plane `height_mm` above the pattern → pixel.
+    pub fn plane_to_pixel(&self, xy_mm: Point2<f64>, height_mm: f64) -> Option<Point2<f64>> {
+        self.camera.project(&self.pose, Point3::new(xy_mm.x, xy_mm.y, height_mm * self.camera_side))
+    }
+
+    pub fn camera(&self) -> &CameraModel {
+        &self.camera
+    }
+
+    pub fn report(&self) -> BoardReport {
+        let c = self.pose.inverse().translation.vector;
+        let axis = self.pose.rotation * Vector3::z();
+        BoardReport {
+            corners_used: self.corners.len(),
+            residual_rms_px: self.residual_rms_px,
+            residual_max_px: self.residual_max_px,
+            residual_rms_mm: self.residual_rms_px / self.px_per_mm,
+            px_per_mm: self.px_per_mm,
+            camera_distance_mm: c.norm(),
+            tilt_deg: axis.z.abs().min(1.0).acos().to_degrees(),
+        }
+    }
+
+    /// Homography board mm → normalised coordinates (for tests).
+    pub fn homography_norm(&self) -> Matrix3<f64> {
+        self.h_norm
+    }
+}
+
+/// Board → camera pose from a homography into normalised coordinates: H ∝ [r₁ r₂ t]
+/// (Zhang 2000, Sec. 3.1), with t_z > 0 and R orthonormalised by SVD. Also returns on which
+/// side of the board plane (±z) the camera lies.
+fn pose_from_homography(h: &Matrix3<f64>) -> Option<(Isometry3<f64>, f64)> {
+    let h1 = h.column(0).into_owned();
+    let h2 = h.column(1).into_owned();
+    let h3 = h.column(2).into_owned();
+    let mut lambda = 2.0 / (h1.norm() + h2.norm());
+    if h3.z * lambda < 0.0 {
+        lambda = -lambda;
+    }
+    let r1 = h1 * lambda;
+    let r2 = h2 * lambda;
+    let r3 = r1.cross(&r2);
+    let m = Matrix3::from_columns(&[r1, r2, r3]);
+    let svd = m.svd(true, true);
+    let (u, vt) = (svd.u?, svd.v_t?);
+    let mut r = u * vt;
+    if r.determinant() < 0.0 {
+        r = -r;
+    }
+    let t = h3 * lambda;
+    if !t.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    let pose = Isometry3::from_parts(Translation3::from(t), rot);
+    let cam_in_board = pose.inverse().translation.vector;
+    Some((pose, if cam_in_board.z >= 0.0 { 1.0 } else { -1.0 }))
+}

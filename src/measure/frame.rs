@@ -1,0 +1,175 @@
+//! One frame: decode, pattern check and balance, per-joint centre line, mapping and fit.
+
+use super::board::BoardMap;
+use super::segment::{centre_line, coarse_regions, Classifier};
+use super::MeasureError;
+use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
+use crate::dataset::Rig;
+use crate::fit::{measure_arc, ArcMeasurement, ArcSettings, ArcStatus, Method};
+use nalgebra::Point2;
+use serde::Serialize;
+
+/// Measurement settings.
+#[derive(Debug, Clone, Serialize)]
+pub struct Settings {
+    pub method: Method,
+    /// Find the pattern in every frame instead of once per dataset.
+    pub pattern_per_frame: bool,
+    /// Gaussian σ of the light denoise on the marker regions (px).
+    pub denoise_sigma_px: f64,
+    /// Write one overlay PNG per frame.
+    pub overlays: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings { method: Method::Geometric, pattern_per_frame: false, denoise_sigma_px: 0.7, overlays: false }
+    }
+}
+
+/// Everything fixed for a dataset run.
+pub struct Setup {
+    pub rig: Rig,
+    pub board: BoardMap,
+    pub settings: Settings,
+}
+
+/// One joint of one frame.
+#[derive(Debug, Clone, Serialize)]
+pub struct JointResult {
+    pub joint: usize,
+    pub colour: String,
+    pub arc: ArcMeasurement,
+    /// θ by the dissertation's Kåsa fit on the same centre-line points, for comparison.
+    pub kasa_bend_deg: f64,
+    /// Centre-line points (px), kept for overlays only.
+    #[serde(skip)]
+    pub centre_px: Vec<Point2<f64>>,
+}
+
+/// The result of one frame: its joints, or why it could not be measured.
+#[derive(Debug, Clone)]
+pub struct FrameOutcome {
+    pub joints: Vec<JointResult>,
+    pub error: Option<String>,
+}
+
+/// Fewest strict-mask pixels for a marker to count as found.
+const MIN_MARKER_PIXELS: usize = 30;
+/// Fewest coarse-grid hits of a colour to look at it at full resolution.
+const MIN_COARSE_HITS: usize = 3;
+/// Pattern contrast in a frame, as a fraction of the contrast when the pattern was found.
+const MIN_FRAME_CONTRAST: f64 = 0.4;
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Decodes `bytes` into a frame, with the truncation check libjpeg lacks.
+pub fn decode_frame(bytes: &[u8]) -> Result<Frame, MeasureError> {
+    if jpeg_truncated(bytes) {
+        return Err(MeasureError::Truncated { bytes: bytes.len() });
+    }
+    decode(bytes).map_err(|e| MeasureError::Decode(e.to_string()))
+}
+
+/// Median white BGR and luma contrast of the board's square samples in this frame.
+fn sample_squares(board: &BoardMap, f: &Frame) -> ([f64; 3], f64) {
+    let (w, h) = (f.width() as i64, f.height() as i64);
+    let bgr = f.bgr();
+    let r = ((0.12 * board.px_per_mm * board.square_mm).round() as i64).max(1);
+    let mut white = [Vec::new(), Vec::new(), Vec::new()];
+    let mut light_l = Vec::new();
+    let mut dark_l = Vec::new();
+    for s in &board.squares {
+        let (cx, cy) = (s.px.x.round() as i64, s.px.y.round() as i64);
+        if cx - r < 0 || cy - r < 0 || cx + r >= w || cy + r >= h {
+            continue;
+        }
+        let mut acc = [0.0; 3];
+        let mut n = 0.0;
+        for y in cy - r..=cy + r {
+            for x in cx - r..=cx + r {
+                let i = ((y * w + x) * 3) as usize;
+                acc[0] += bgr[i] as f64;
+                acc[1] += bgr[i + 1] as f64;
+                acc[2] += bgr[i + 2] as f64;
+                n += 1.0;
+            }
+        }
+        let m = [acc[0] / n, acc[1] / n, acc[2] / n];
+        let luma = 0.114 * m[0] + 0.587 * m[1] + 0.299 * m[2];
+        if s.light {
+            for c in 0..3 {
+                white[c].push(m[c]);
+            }
+            light_l.push(luma);
+        } else {
+            dark_l.push(luma);
+        }
+    }
+    let wb = [median(&mut white[0]), median(&mut white[1]), median(&mut white[2])];
+    let contrast = median(&mut light_l) - median(&mut dark_l);
+    (wb, contrast)
+}
+
+/// Measures one decoded frame against a dataset setup.
+pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, MeasureError> {
+    let cam = setup.board.camera();
+    if frame.width() != cam.width_px || frame.height() != cam.height_px {
+        return Err(MeasureError::Size { width: frame.width(), height: frame.height(), cal_width: cam.width_px, cal_height: cam.height_px });
+    }
+    let board = &setup.board;
+    let (white, contrast) = sample_squares(board, frame);
+    let needed = MIN_FRAME_CONTRAST * board.contrast;
+    if !(contrast >= needed) {
+        return Err(MeasureError::PatternHidden { found: if contrast.is_finite() { contrast } else { 0.0 }, needed });
+    }
+    let ranges: Vec<_> = setup.rig.joints.iter().filter_map(|j| j.colour.range()).collect();
+    let cls = Classifier::new(ranges, white);
+    let (w, h) = (frame.width() as usize, frame.height() as usize);
+    let margin = (0.5 * board.px_per_mm).ceil() as i32 + 4;
+    let regions = coarse_regions(&cls, frame.bgr(), w, h, margin, MIN_COARSE_HITS);
+    let height_mm = setup.rig.pattern.marker_height_mm;
+    let mut out = Vec::new();
+    for (k, joint) in setup.rig.joints.iter().enumerate() {
+        let settings = ArcSettings::new(joint.marker_length_mm);
+        let colour = joint.colour.label();
+        let failed = |reason: String| JointResult {
+            joint: k + 1,
+            colour: colour.clone(),
+            arc: ArcMeasurement::failed(setup.settings.method, 0, reason),
+            kasa_bend_deg: f64::NAN,
+            centre_px: Vec::new(),
+        };
+        let Some(rect) = regions[k] else {
+            out.push(failed(format!("marker colour {colour} not found")));
+            continue;
+        };
+        let (rect, bytes) = frame.region_bgr(rect.0, rect.1, rect.2, rect.3, setup.settings.denoise_sigma_px)?;
+        let Some(line) = centre_line(&cls, k, rect, &bytes, MIN_MARKER_PIXELS) else {
+            out.push(failed(format!("marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels)")));
+            continue;
+        };
+        let to_mm = |p: &Point2<f64>| board.pixel_to_plane_mm(*p, height_mm);
+        let pts: Vec<Point2<f64>> = line.points_px.iter().filter_map(to_mm).collect();
+        let ends: Vec<Point2<f64>> = line.ends_px.iter().filter_map(to_mm).collect();
+        let arc = measure_arc(&pts, &ends, setup.settings.method, &settings);
+        let kasa = if setup.settings.method == Method::Kasa {
+            arc.bend_deg
+        } else {
+            let a = measure_arc(&pts, &ends, Method::Kasa, &settings);
+            if a.status == ArcStatus::Failed {
+                f64::NAN
+            } else {
+                a.bend_deg
+            }
+        };
+        out.push(JointResult { joint: k + 1, colour, arc, kasa_bend_deg: kasa, centre_px: line.points_px });
+    }
+    Ok(out)
+}

@@ -1,0 +1,381 @@
+//! A folder run: frames in parallel (rayon), one decoded frame per worker at a time, and the
+//! output files written atomically outside the dataset folder.
+
+use super::board::{BoardMap, BoardReport};
+use super::frame::{decode_frame, measure_frame, JointResult, Settings, Setup};
+use super::summary::summary_table;
+use super::MeasureError;
+use crate::cv::imgproc::{overlay_png, Frame, Overlay};
+use crate::dataset::{Dataset, FrameEntry, Problem, Severity};
+use crate::fit::{ArcMeasurement, ArcStatus};
+use crate::output::{write_atomic, Format};
+use nalgebra::Point2;
+use rayon::prelude::*;
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// One frame's record.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrameRecord {
+    pub entry: FrameEntry,
+    pub sha256: String,
+    pub joints: Vec<JointResult>,
+    /// Why the whole frame failed.
+    pub error: Option<String>,
+    /// Per-frame pattern mapping, when the pattern is found per frame.
+    pub board: Option<BoardReport>,
+}
+
+/// The outcome of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunOutcome {
+    pub out_dir: PathBuf,
+    pub frames: usize,
+    pub failed_frames: usize,
+    pub failed_joints: usize,
+    pub warning_joints: usize,
+    pub board: Option<BoardReport>,
+    pub problems: Vec<Problem>,
+    /// True when anything failed or a dataset problem was found: exit code 3.
+    pub partial: bool,
+    #[serde(skip)]
+    pub records: Vec<FrameRecord>,
+}
+
+/// Frames tried for the once-per-dataset pattern search.
+const PATTERN_TRIES: usize = 5;
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SHA-256 of a file's bytes, hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+/// Refuses an output folder inside the dataset folder (or equal to it).
+pub fn output_dir_allowed(dataset: &Path, out: &Path) -> Result<(), MeasureError> {
+    let canon = |p: &Path| -> PathBuf {
+        // The output folder may not exist yet: canonicalise its nearest existing ancestor.
+        let mut base = p.to_path_buf();
+        let mut tail = Vec::new();
+        while !base.exists() {
+            match (base.file_name().map(|s| s.to_os_string()), base.parent()) {
+                (Some(n), Some(parent)) => {
+                    tail.push(n);
+                    base = if parent.as_os_str().is_empty() { PathBuf::from(".") } else { parent.to_path_buf() };
+                }
+                _ => break,
+            }
+        }
+        let mut c = base.canonicalize().unwrap_or(base);
+        for n in tail.into_iter().rev() {
+            c.push(n);
+        }
+        c
+    };
+    let (d, o) = (canon(dataset), canon(out));
+    if o.starts_with(&d) {
+        return Err(MeasureError::OutputInsideDataset { out: out.to_path_buf(), dataset: dataset.to_path_buf() });
+    }
+    Ok(())
+}
+
+fn read_decode(root: &Path, e: &FrameEntry) -> Result<(Vec<u8>, Frame), (Option<Vec<u8>>, MeasureError)> {
+    let path = root.join(&e.frame);
+    let bytes = std::fs::read(&path).map_err(|source| (None, MeasureError::Read { path, source }))?;
+    match decode_frame(&bytes) {
+        Ok(f) => Ok((bytes, f)),
+        Err(err) => Err((Some(bytes), err)),
+    }
+}
+
+fn failed_joints(dataset: &Dataset, settings: &Settings, reason: &str) -> Vec<JointResult> {
+    dataset
+        .rig
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(k, j)| JointResult {
+            joint: k + 1,
+            colour: j.colour.label(),
+            arc: ArcMeasurement::failed(settings.method, 0, reason),
+            kasa_bend_deg: f64::NAN,
+            centre_px: Vec::new(),
+        })
+        .collect()
+}
+
+fn overlay_for(board: &BoardMap, height_mm: f64, joints: &[JointResult]) -> Overlay {
+    const PALETTE: [[u8; 3]; 3] = [[255, 255, 0], [0, 255, 255], [255, 0, 255]];
+    let mut o = Overlay::default();
+    for (&(_, p), _) in board.corners.iter().zip(0..) {
+        o.dots.push((p, [0, 200, 0]));
+    }
+    for (i, j) in joints.iter().enumerate() {
+        let c = PALETTE[i % PALETTE.len()];
+        for p in &j.centre_px {
+            o.dots.push((*p, [255, 255, 255]));
+        }
+        if let Some(circle) = &j.arc.circle {
+            // The fitted arc over the centre line's extent, mapped back to pixels.
+            let mm: Vec<Point2<f64>> = j.centre_px.iter().filter_map(|p| board.pixel_to_plane_mm(*p, height_mm)).collect();
+            if let (Some(first), Some(last)) = (mm.first(), mm.last()) {
+                let (s0, s1) = (circle.arc_coordinate_mm(first), circle.arc_coordinate_mm(last));
+                let (foot, t) = circle.foot_and_tangent();
+                let pts: Vec<Point2<f64>> = (0..=40)
+                    .filter_map(|k| {
+                        let s = s0 + (s1 - s0) * k as f64 / 40.0;
+                        let p = match circle.centre() {
+                            Some(cc) if circle.curvature_per_mm() > 1e-9 => {
+                                let r0 = foot - cc;
+                                let sign = if r0.x * t.y - r0.y * t.x >= 0.0 { 1.0 } else { -1.0 };
+                                let a = sign * s * circle.curvature_per_mm();
+                                let (sa, ca) = a.sin_cos();
+                                cc + nalgebra::Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca)
+                            }
+                            _ => foot + t * s,
+                        };
+                        board.plane_to_pixel(p, height_mm)
+                    })
+                    .collect();
+                o.lines.push((pts, c));
+            }
+        }
+        let text = if j.arc.status == ArcStatus::Failed {
+            format!("joint {} ({}): failed - {}", j.joint, j.colour, j.arc.reason)
+        } else {
+            format!("joint {} ({}): {:.2} deg  [{}]", j.joint, j.colour, j.arc.bend_deg, j.arc.status.name())
+        };
+        o.texts.push((text, Point2::new(20.0, 40.0 + 36.0 * i as f64), c));
+    }
+    o
+}
+
+fn overlay_name(frame: &str) -> String {
+    let stem = frame.rsplit_once('.').map(|x| x.0).unwrap_or(frame);
+    format!("{}.png", stem.replace(['/', '\\'], "__"))
+}
+
+/// Measures every frame of `dataset` and writes `angles.csv`, `summary.csv`, `run.json` (and
+/// `overlays/*.png`) into `out_dir`. `problems` are those found when the dataset was checked;
+/// `tick` is called once per frame done (for a progress bar).
+pub fn run(
+    dataset: &Dataset,
+    problems: &[Problem],
+    settings: &Settings,
+    out_dir: &Path,
+    tick: &(dyn Fn() + Sync),
+) -> Result<RunOutcome, MeasureError> {
+    output_dir_allowed(&dataset.root, out_dir)?;
+    let started = std::time::Instant::now();
+    let mut problems = problems.to_vec();
+    // Pattern once per dataset, from the first frames that show it.
+    let mut shared_board = None;
+    let mut pattern_error = None;
+    if !settings.pattern_per_frame {
+        for e in dataset.frames.iter().take(PATTERN_TRIES) {
+            match read_decode(&dataset.root, e) {
+                Ok((_, f)) => match f.gray().map_err(MeasureError::from).and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern)) {
+                    Ok(b) => {
+                        shared_board = Some(b);
+                        break;
+                    }
+                    Err(err) => pattern_error = Some(format!("{}: {err}", e.frame)),
+                },
+                Err((_, err)) => pattern_error = Some(format!("{}: {err}", e.frame)),
+            }
+        }
+    }
+    let height_mm = dataset.rig.pattern.marker_height_mm;
+    let overlay_dir = out_dir.join("overlays");
+    let records: Vec<FrameRecord> = dataset
+        .frames
+        .par_iter()
+        .map(|e| {
+            let rec = |sha256: String, joints, error: Option<String>, board| FrameRecord { entry: e.clone(), sha256, joints, error, board };
+            let out = match read_decode(&dataset.root, e) {
+                Err((bytes, err)) => {
+                    let msg = err.to_string();
+                    rec(bytes.map(|b| sha256_hex(&b)).unwrap_or_default(), failed_joints(dataset, settings, &msg), Some(msg), None)
+                }
+                Ok((bytes, frame)) => {
+                    let sha = sha256_hex(&bytes);
+                    drop(bytes);
+                    let board = match &shared_board {
+                        Some(b) => Ok(std::borrow::Cow::Borrowed(b)),
+                        None if settings.pattern_per_frame => frame
+                            .gray()
+                            .map_err(MeasureError::from)
+                            .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
+                            .map(std::borrow::Cow::Owned),
+                        None => Err(MeasureError::Pattern(format!(
+                            "not found in the first {} frames ({})",
+                            PATTERN_TRIES.min(dataset.frames.len()),
+                            pattern_error.clone().unwrap_or_default()
+                        ))),
+                    };
+                    match board {
+                        Err(err) => {
+                            let msg = err.to_string();
+                            rec(sha, failed_joints(dataset, settings, &msg), Some(msg), None)
+                        }
+                        Ok(board) => {
+                            let setup = Setup { rig: dataset.rig.clone(), board: board.clone().into_owned(), settings: settings.clone() };
+                            let per_frame = settings.pattern_per_frame.then(|| board.report());
+                            match measure_frame(&setup, &frame) {
+                                Ok(joints) => {
+                                    let mut error = None;
+                                    if settings.overlays {
+                                        let o = overlay_for(&board, height_mm, &joints);
+                                        let r = overlay_png(&frame, &o)
+                                            .map_err(MeasureError::from)
+                                            .and_then(|png| Ok(write_atomic(&overlay_dir.join(overlay_name(&e.frame)), &png)?));
+                                        if let Err(err) = r {
+                                            error = Some(format!("overlay not written: {err}"));
+                                        }
+                                    }
+                                    rec(sha, joints, error, per_frame)
+                                }
+                                Err(err) => {
+                                    let msg = err.to_string();
+                                    rec(sha, failed_joints(dataset, settings, &msg), Some(msg), per_frame)
+                                }
+                            }
+                        }
+                    }
+                }
+            };
+            tick();
+            out
+        })
+        .collect();
+    let mut records = records;
+    // Byte-identical frames: flag every later copy.
+    let mut first: HashMap<String, (String, usize)> = HashMap::new();
+    for r in records.iter_mut() {
+        if r.sha256.is_empty() {
+            continue;
+        }
+        if let Some((f, line)) = first.get(&r.sha256) {
+            let why = format!("duplicate frame: byte-identical to {f} (manifest line {line})");
+            problems.push(Problem::new(Severity::Item, dataset.root.join("manifest.csv"), Some(r.entry.line), Some(&r.entry.frame), why.clone()));
+            for j in &mut r.joints {
+                if j.arc.status == ArcStatus::Ok {
+                    j.arc.status = ArcStatus::Warning;
+                }
+                j.arc.reason = if j.arc.reason.is_empty() { why.clone() } else { format!("{}; {why}", j.arc.reason) };
+            }
+        } else {
+            first.insert(r.sha256.clone(), (r.entry.frame.clone(), r.entry.line));
+        }
+    }
+    let failed_frames = records.iter().filter(|r| r.error.is_some() && r.joints.iter().all(|j| j.arc.status == ArcStatus::Failed)).count();
+    let failed_joints = records.iter().flat_map(|r| &r.joints).filter(|j| j.arc.status == ArcStatus::Failed).count();
+    let warning_joints = records.iter().flat_map(|r| &r.joints).filter(|j| j.arc.status == ArcStatus::Warning).count();
+    let partial = failed_joints > 0 || !problems.is_empty() || records.iter().any(|r| r.error.is_some());
+
+    write_atomic(&out_dir.join("angles.csv"), angles_csv(&records, settings).as_bytes())?;
+    let summary = summary_table(&records, dataset.rig.joints.len());
+    write_atomic(&out_dir.join("summary.csv"), summary.render(Format::Csv).as_bytes())?;
+    let board = shared_board.as_ref().map(|b| b.report());
+    let outcome = RunOutcome {
+        out_dir: out_dir.to_path_buf(),
+        frames: records.len(),
+        failed_frames,
+        failed_joints,
+        warning_joints,
+        board,
+        problems,
+        partial,
+        records,
+    };
+    let json = run_record(dataset, settings, &outcome, started.elapsed().as_secs_f64());
+    write_atomic(&out_dir.join("run.json"), json.as_bytes())?;
+    Ok(outcome)
+}
+
+fn num(v: f64, d: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.d$}")
+    } else if v == f64::INFINITY {
+        "inf".into()
+    } else {
+        String::new()
+    }
+}
+
+fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.write_record([
+        "frame", "case", "tension_n", "joint", "colour", "bend_deg", "sector_deg", "radius_mm", "fit_rmse_mm", "arc_length_mm",
+        "n_points", "status", "reason", "method", "kasa_bend_deg",
+    ]);
+    for r in records {
+        for j in &r.joints {
+            let a = &j.arc;
+            let reason = match (&r.error, a.reason.is_empty()) {
+                (Some(e), true) => e.clone(),
+                (Some(e), false) if !a.reason.contains(e.as_str()) => format!("{}; {e}", a.reason),
+                _ => a.reason.clone(),
+            };
+            let _ = w.write_record([
+                r.entry.frame.clone(),
+                r.entry.case.to_string(),
+                format!("{}", r.entry.tension_n),
+                j.joint.to_string(),
+                j.colour.clone(),
+                num(a.bend_deg, 4),
+                num(a.sector_deg, 4),
+                num(a.radius_mm, 4),
+                num(a.fit_rmse_mm, 5),
+                num(a.arc_length_mm, 4),
+                a.n_points.to_string(),
+                a.status.name().to_string(),
+                reason,
+                settings.method.name().to_string(),
+                num(j.kasa_bend_deg, 4),
+            ]);
+        }
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+fn run_record(dataset: &Dataset, settings: &Settings, outcome: &RunOutcome, seconds: f64) -> String {
+    let inputs: Vec<serde_json::Value> = dataset
+        .inputs
+        .iter()
+        .map(|p| {
+            let sha = std::fs::read(p).map(|b| sha256_hex(&b)).unwrap_or_default();
+            serde_json::json!({ "path": p, "sha256": sha })
+        })
+        .collect();
+    let frames: Vec<serde_json::Value> = outcome
+        .records
+        .iter()
+        .map(|r| serde_json::json!({ "frame": r.entry.frame, "sha256": r.sha256, "error": r.error, "board": r.board }))
+        .collect();
+    let v = serde_json::json!({
+        "tool": "tendon-bench",
+        "version": env!("CARGO_PKG_VERSION"),
+        "command": "measure",
+        "dataset": dataset.root,
+        "settings": settings,
+        "rig": dataset.rig,
+        "camera": dataset.camera,
+        "inputs": inputs,
+        "pattern": outcome.board,
+        "frames_total": outcome.frames,
+        "frames_failed": outcome.failed_frames,
+        "joints_failed": outcome.failed_joints,
+        "joints_warning": outcome.warning_joints,
+        "problems": outcome.problems.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
+        "partial": outcome.partial,
+        "seconds": seconds,
+        "frames": frames,
+    });
+    serde_json::to_string_pretty(&v).unwrap_or_default()
+}
