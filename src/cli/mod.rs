@@ -1,6 +1,9 @@
 //! Command-line definition (clap derive) and dispatch. Only this layer uses `anyhow`.
 
 mod args;
+mod dataset;
+mod measure;
+mod synth;
 mod model;
 mod reproduce;
 
@@ -31,6 +34,15 @@ pub enum Command {
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
+    /// Bench datasets: `dataset check DIR` lists every problem of a dataset folder.
+    #[command(subcommand, after_help = EXIT_CODES)]
+    Dataset(dataset::DatasetCommand),
+    /// Bend angles per joint for every frame of a dataset (angles.csv, summary.csv, run.json).
+    #[command(after_help = EXIT_CODES)]
+    Measure(measure::MeasureArgs),
+    /// Render a synthetic bench dataset with ground truth (truth.csv).
+    #[command(after_help = EXIT_CODES)]
+    Synth(synth::SynthArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -71,6 +83,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
     match cli.command {
         Command::Model(m) => model::run(m),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Dataset(c) => dataset::run(c),
+        Command::Measure(a) => measure::run(a),
+        Command::Synth(a) => synth::run(a),
     }
 }
 

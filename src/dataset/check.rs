@@ -20,8 +20,12 @@ pub struct Dataset {
     pub inputs: Vec<PathBuf>,
 }
 
-/// Image files under `dir` (recursively, hidden entries skipped), as paths relative to it with
-/// `/` separators, sorted.
+/// Folder (directly under the dataset folder) holding the calibration's source views; its
+/// images are not frames.
+pub const CALIBRATION_DIR: &str = "calibration";
+
+/// Image files under `dir` (recursively; hidden entries and the top-level [`CALIBRATION_DIR`]
+/// skipped), as paths relative to it with `/` separators, sorted.
 pub fn list_images(dir: &Path) -> Vec<String> {
     fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) {
         let Ok(rd) = std::fs::read_dir(dir) else { return };
@@ -31,6 +35,9 @@ pub fn list_images(dir: &Path) -> Vec<String> {
                 continue;
             }
             let p = e.path();
+            if p.is_dir() && base == dir && name == CALIBRATION_DIR {
+                continue;
+            }
             if p.is_dir() {
                 walk(base, &p, out);
             } else if p.extension().map(|x| IMAGE_EXTENSIONS.contains(&x.to_string_lossy().to_lowercase().as_str())).unwrap_or(false) {

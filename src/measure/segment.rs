@@ -199,16 +199,11 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
     let npx = bgr.len() / 3;
     // Strict pixels (pass 1) and ink weights (pass 2).
     let mut strict = Vec::new();
-    let mut ink = Vec::new();
     for i in 0..npx {
         let p = &bgr[i * 3..i * 3 + 3];
         let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
         if cls.strict(p[0], p[1], p[2]) == Some(k) {
             strict.push((x, y));
-        }
-        let w = cls.ink(k, p[0], p[1], p[2]);
-        if w > 0.0 {
-            ink.push((x, y, w as f64));
         }
     }
     if strict.len() < min_pixels {
@@ -234,69 +229,140 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
     let mut dist: Vec<f64> = strict.iter().map(|&(x, y)| circle.distance(&Point2::new(x, y)).abs()).collect();
     dist.sort_by(|a, b| a.total_cmp(b));
     let half_width = dist[(dist.len() as f64 * 0.98) as usize].max(1.0) + 1.5;
-    // Pass 2: radial bins along the rough circle.
-    let centre = circle.centre().filter(|_| circle.curvature_per_mm() * rough_extent(&rough) > 1e-3);
-    let mut bins2: std::collections::BTreeMap<i64, [f64; 5]> = std::collections::BTreeMap::new();
+    // Pass 2: ink profiles along the normals of the rough circle, one station per pixel of
+    // arc length, sampled bilinearly every PROFILE_STEP_PX (rotation-invariant, no aliasing
+    // between pixel rows and bins).
+    let rh = npx / rw;
+    let weight: Vec<f32> = ink_map(cls, k, bgr);
+    let sample = |x: f64, y: f64| -> f64 {
+        let (fx, fy) = (x - rx as f64, y - ry as f64);
+        if fx < 0.0 || fy < 0.0 || fx > (rw - 1) as f64 || fy > (rh - 1) as f64 {
+            return 0.0;
+        }
+        let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(rw - 1), (y0 + 1).min(rh - 1));
+        let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
+        let g = |xx: usize, yy: usize| weight[yy * rw + xx] as f64;
+        (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0)) + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1))
+    };
+    let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in &strict {
+        let s = circle.arc_coordinate_mm(&Point2::new(x, y));
+        if circle.distance(&Point2::new(x, y)).abs() <= half_width {
+            smin = smin.min(s);
+            smax = smax.max(s);
+        }
+    }
     let (foot, tangent) = circle.foot_and_tangent();
-    for &(x, y, w) in &ink {
-        let p = Point2::new(x, y);
-        let d = circle.distance(&p);
-        if d.abs() > half_width {
-            continue;
-        }
-        let s = circle.arc_coordinate_mm(&p);
-        let e = bins2.entry(s.floor() as i64).or_insert([0.0; 5]);
+    let centre = circle.centre().filter(|_| circle.curvature_per_mm() * rough_extent(&rough) > 1e-3);
+    // Point and unit normal of the rough curve at arc coordinate s.
+    let station = |s: f64| -> (Point2<f64>, Vector2<f64>) {
         match centre {
             Some(c) => {
-                let v = p - c;
-                let rho = v.norm();
-                // Angle relative to the foot direction, so it does not wrap.
                 let r0 = foot - c;
-                let ang = (r0.x * v.y - r0.y * v.x).atan2(r0.dot(&v));
-                e[0] += w * ang;
-                // Radius weighted by w/ρ: Σ(w/ρ)·ρ / Σ(w/ρ) = Σw / Σ(w/ρ).
-                e[1] += w;
-                e[2] += w / rho;
-                e[3] += w;
+                let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 { 1.0 } else { -1.0 };
+                let a = sign * s * circle.curvature_per_mm();
+                let (sa, ca) = a.sin_cos();
+                let v = Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca);
+                (c + v, v.normalize())
             }
-            None => {
-                e[0] += w * (p - foot).dot(&tangent);
-                e[1] += w * (p - foot).dot(&Vector2::new(-tangent.y, tangent.x));
-                e[3] += w;
-            }
-        }
-        e[4] += 1.0;
-    }
-    if bins2.len() < 5 {
-        return None;
-    }
-    let mut weights: Vec<f64> = bins2.values().map(|b| b[3]).collect();
-    weights.sort_by(|a, b| a.total_cmp(b));
-    let med = weights[weights.len() / 2];
-    let to_point = |b: &[f64; 5]| -> Point2<f64> {
-        match centre {
-            Some(c) => {
-                let ang = b[0] / b[3];
-                let rho = b[1] / b[2];
-                let r0 = (foot - c).normalize();
-                let (s, co) = ang.sin_cos();
-                let dir = Vector2::new(r0.x * co - r0.y * s, r0.x * s + r0.y * co);
-                c + dir * rho
-            }
-            None => {
-                let n = Vector2::new(-tangent.y, tangent.x);
-                foot + tangent * (b[0] / b[3]) + n * (b[1] / b[3])
-            }
+            None => (foot + tangent * s, Vector2::new(-tangent.y, tangent.x)),
         }
     };
-    let all: Vec<&[f64; 5]> = bins2.values().collect();
-    let ends_px = [to_point(all[0]), to_point(all[all.len() - 1])];
-    // Keep full bins: partial ones at the ends (and where something hides the band) have a
-    // biased centroid.
-    let points_px: Vec<Point2<f64>> = bins2.values().filter(|b| b[3] >= 0.6 * med).map(to_point).collect();
+    let steps = (half_width / PROFILE_STEP_PX).ceil() as i64;
+    let mut stations = Vec::new();
+    let mut s = (smin - 2.0).floor();
+    while s <= smax + 2.0 {
+        let (p, n) = station(s);
+        let (mut sw, mut st) = (0.0, 0.0);
+        for i in -steps..=steps {
+            let t = i as f64 * PROFILE_STEP_PX;
+            let q = p + n * t;
+            let w = sample(q.x, q.y);
+            sw += w;
+            st += w * t;
+        }
+        if sw > 0.0 {
+            stations.push((p + n * (st / sw), sw));
+        }
+        s += 1.0;
+    }
+    if stations.len() < 5 {
+        return None;
+    }
+    let mut ws: Vec<f64> = stations.iter().map(|x| x.1).collect();
+    ws.sort_by(|a, b| a.total_cmp(b));
+    let med = ws[ws.len() / 2];
+    // Ends: the outermost stations carrying at least half the typical ink (the marker's ends,
+    // to within the blur); kept points: full stations only.
+    let half: Vec<&(Point2<f64>, f64)> = stations.iter().filter(|x| x.1 >= 0.5 * med).collect();
+    let ends_px = [half[0].0, half[half.len() - 1].0];
+    let points_px: Vec<Point2<f64>> = stations.iter().filter(|x| x.1 >= 0.8 * med).map(|x| x.0).collect();
     Some(CentreLine { points_px, ends_px, mask_pixels: strict.len() })
+}
+
+/// Step of the profile samples along a normal (px).
+const PROFILE_STEP_PX: f64 = 0.25;
+
+/// Ink weight of every pixel of a region for colour `k`.
+fn ink_map(cls: &Classifier, k: usize, bgr: &[u8]) -> Vec<f32> {
+    bgr.chunks_exact(3).map(|p| cls.ink(k, p[0], p[1], p[2])).collect()
 }
 
 fn rough_extent(p: &[Point2<f64>]) -> f64 {
     (p[0] - p[p.len() - 1]).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::ColourSpec;
+    use crate::fit::{geometric, Circle};
+
+    /// An anti-aliased band of radius `r` px and width `w` px around `c`, spanning angles
+    /// [a0, a1], red on a grey tube, as BGR bytes of a `size`² region at the origin.
+    fn band(size: usize, c: (f64, f64), r: f64, w: f64, a0: f64, a1: f64) -> Vec<u8> {
+        let n = 8;
+        let mut out = vec![0u8; size * size * 3];
+        for y in 0..size {
+            for x in 0..size {
+                let mut ink = 0.0;
+                for sy in 0..n {
+                    for sx in 0..n {
+                        let px = x as f64 + (sx as f64 + 0.5) / n as f64 - 0.5;
+                        let py = y as f64 + (sy as f64 + 0.5) / n as f64 - 0.5;
+                        let (dx, dy) = (px - c.0, py - c.1);
+                        let rho = (dx * dx + dy * dy).sqrt();
+                        let a = dy.atan2(dx);
+                        if (rho - r).abs() <= w / 2.0 && a >= a0 && a <= a1 {
+                            ink += 1.0;
+                        }
+                    }
+                }
+                let f = ink / (n * n) as f64;
+                let (r8, g8, b8) = (190.0 * (1.0 - f) + 204.0 * f, 190.0 * (1.0 - f) + 20.0 * f, 182.0 * (1.0 - f) + 25.0 * f);
+                let i = (y * size + x) * 3;
+                out[i] = b8.round() as u8;
+                out[i + 1] = g8.round() as u8;
+                out[i + 2] = r8.round() as u8;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn centre_line_of_a_clean_arc_lies_on_its_circle() {
+        let red = ColourSpec::Named("red".into()).range().unwrap();
+        let cls = Classifier { ranges: vec![red], gains: [1.0, 1.0, 1.0] };
+        let size = 200;
+        // 30° of a 230 px radius arc, centre left of the region.
+        let (c, r) = ((-120.0, 100.0), 230.0);
+        let bytes = band(size, c, r, 10.0, -0.26, 0.26);
+        let line = centre_line(&cls, 0, (0, 0, size as i32, size as i32), &bytes, 30).unwrap();
+        let (fit, _) = geometric(&line.points_px).unwrap();
+        let truth = Circle::from_centre_radius(Point2::new(c.0, c.1), r);
+        let rms = truth.rms_mm(&line.points_px);
+        assert!(rms < 0.03, "centre points {rms} px rms from the true circle");
+        assert!((fit.radius_mm() / r - 1.0).abs() < 2e-3, "radius {} px vs {r}", fit.radius_mm());
+    }
 }

@@ -20,7 +20,10 @@
 //! 3. **Photometry** ([`Photometric::develop_rgb`] / [`Photometric::develop_gray`]):
 //!    illumination gradient and vignetting, colour cast, Gaussian blur, Gaussian noise,
 //!    8-bit quantisation and an optional JPEG round trip at a given quality.
-//! 4. **Calibration views** ([`calibration_views`]): checkerboard views at varied, seeded poses
+//! 4. **The bench rig** ([`rig`]): pattern, vertebrae, tube and marker arcs; [`bench`] writes a
+//!    complete dataset with `truth.csv` (it is the one part that encodes JPEG through the
+//!    crate's OpenCV adapter, for libjpeg's 4:2:0 chroma).
+//! 5. **Calibration views** ([`calibration_views`]): checkerboard views at varied, seeded poses
 //!    with the true board → camera pose and true corner pixels beside each image.
 //!
 //! # Conventions
@@ -70,6 +73,8 @@ mod photometric;
 mod render;
 mod scene;
 mod views;
+pub mod rig;
+pub mod bench;
 
 pub use colour::Colour;
 pub use pattern::{Checkerboard, FnPattern, PlanePattern, Uniform};

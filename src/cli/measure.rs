@@ -1,0 +1,110 @@
+//! `tendon-bench measure DATASET`: bend angles of every frame of a dataset.
+
+use super::ExitStatus;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use tendon_bench::camera::CameraModel;
+use tendon_bench::dataset::check;
+use tendon_bench::fit::Method;
+use tendon_bench::measure::{run as run_measure, Settings};
+
+#[derive(Debug, Args)]
+pub struct MeasureArgs {
+    /// The dataset folder (frames, manifest.csv, rig.toml).
+    pub dataset: PathBuf,
+    /// Output folder (default: DATASET-measure beside the dataset). Never inside the dataset.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write one overlay PNG per frame (centre line, fitted arcs, angles) into OUT/overlays.
+    #[arg(long)]
+    pub overlays: bool,
+    /// Circle fit: geometric (Levenberg–Marquardt, default), hyper, taubin, or kasa (the
+    /// dissertation's Eqs 4.1–4.4). angles.csv always carries kasa_bend_deg beside.
+    #[arg(long, value_enum, default_value = "geometric")]
+    pub method: Method,
+    /// Find the background pattern in every frame (default: once per dataset; the rig does not
+    /// move between frames).
+    #[arg(long)]
+    pub pattern_per_frame: bool,
+    /// Gaussian σ (px) of the light denoise on marker regions.
+    #[arg(long, default_value_t = 0.7)]
+    pub denoise_sigma_px: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Reads the rig's calibration file (OpenCV FileStorage YAML).
+pub fn read_calibration(p: &Path) -> std::result::Result<CameraModel, String> {
+    tendon_bench::cv::storage::read_calibration_yaml(p).map_err(|e| e.to_string())
+}
+
+fn default_out(dataset: &Path) -> PathBuf {
+    let name = dataset.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dataset".into());
+    let parent = dataset.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    parent.join(format!("{name}-measure"))
+}
+
+pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
+    if !(a.denoise_sigma_px >= 0.0 && a.denoise_sigma_px <= 5.0) {
+        bail!("invalid parameter --denoise-sigma-px = {}: must lie in [0, 5]", a.denoise_sigma_px);
+    }
+    if let Some(n) = a.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().context("thread pool")?;
+    }
+    let (ds, problems) = check(&a.dataset, read_calibration);
+    for p in &problems {
+        eprintln!("{p}");
+    }
+    let Some(ds) = ds else {
+        bail!("{}: dataset cannot be measured (problems listed above)", a.dataset.display());
+    };
+    let out = a.out.clone().unwrap_or_else(|| default_out(&a.dataset));
+    let settings = Settings {
+        method: a.method,
+        pattern_per_frame: a.pattern_per_frame,
+        denoise_sigma_px: a.denoise_sigma_px,
+        overlays: a.overlays,
+    };
+    let bar = ProgressBar::new(ds.frames.len() as u64);
+    if std::io::stderr().is_terminal() {
+        bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    } else {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    let tick = || bar.inc(1);
+    let outcome = run_measure(&ds, &problems, &settings, &out, &tick).with_context(|| format!("measuring {}", a.dataset.display()))?;
+    bar.finish_and_clear();
+    for r in &outcome.records {
+        if let Some(e) = &r.error {
+            eprintln!("{}: {}", r.entry.frame, e);
+        }
+        for j in &r.joints {
+            if j.arc.status != tendon_bench::fit::ArcStatus::Ok && r.error.is_none() {
+                eprintln!("{}: joint {} ({}): {}: {}", r.entry.frame, j.joint, j.colour, j.arc.status.name(), j.arc.reason);
+            }
+        }
+    }
+    for p in outcome.problems.iter().skip(problems.len()) {
+        eprintln!("{p}");
+    }
+    if let Some(b) = &outcome.board {
+        eprintln!(
+            "pattern: {} corners used, residual {:.3} px rms ({:.4} mm), max {:.3} px, {:.2} px/mm",
+            b.corners_used, b.residual_rms_px, b.residual_rms_mm, b.residual_max_px, b.px_per_mm
+        );
+    }
+    eprintln!(
+        "{} frames: {} failed, {} joint(s) failed, {} warning(s); wrote {}/angles.csv, summary.csv, run.json{}",
+        outcome.frames,
+        outcome.failed_frames,
+        outcome.failed_joints,
+        outcome.warning_joints,
+        out.display(),
+        if a.overlays { ", overlays/" } else { "" }
+    );
+    Ok(if outcome.partial { ExitStatus::Partial } else { ExitStatus::Success })
+}

@@ -1,0 +1,208 @@
+//! `tendon-bench synth`: render a complete bench dataset with ground truth.
+
+use super::args::parse_values;
+use super::ExitStatus;
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::PathBuf;
+use tendon_bench::camera::Distortion;
+use tendon_bench::dataset::ModuleSpec;
+use tendon_bench::synth::bench::{hard_photometric, model_angles_deg, moderate_photometric, write_bench_dataset, BenchFrame, BenchJoint, BenchSpec};
+use tendon_bench::synth::Photometric;
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
+pub enum Preset {
+    /// No noise, no blur, no cast, PNG unless --jpeg-quality.
+    Clean,
+    /// Acceptance conditions: mild gradient and cast, σ 2 levels noise, blur 0.5 px, JPEG 90.
+    Moderate,
+    /// Low light, strong colour cast, defocus blur, JPEG 35–55 (4:2:0), module rotated 30–60°.
+    Hard,
+}
+
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Output dataset folder (created; must be empty or absent).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of joints (1–3).
+    #[arg(long, default_value_t = 1)]
+    pub joints: usize,
+    /// Joint length(s) L (mm): one for all joints or one per joint, base first.
+    #[arg(long, default_value = "6")]
+    pub length_mm: String,
+    /// Marker length(s) L_cur (mm); default the joint length.
+    #[arg(long)]
+    pub marker_length_mm: Option<String>,
+    /// Marker colours, base first (default red,green,blue).
+    #[arg(long, default_value = "red,green,blue")]
+    pub colours: String,
+    /// Bend angles (°) of the frames: list a,b,c, range start:stop:step or start:stop@n; each
+    /// frame bends joint j by value × --joint-ratio[j].
+    #[arg(long, allow_hyphen_values = true)]
+    pub angles_deg: Option<String>,
+    /// Per-joint multipliers of --angles-deg (default 1 for all).
+    #[arg(long)]
+    pub joint_ratio: Option<String>,
+    /// Tendon tensions (N) written to the manifest; with --mu and no --angles-deg the angles are
+    /// computed from the mechanics models (quasi-static for one joint, uncoupled virtual work for
+    /// several). Default with --angles-deg: 2.98 + 0.49·i, the dissertation's load steps.
+    #[arg(long, allow_hyphen_values = true)]
+    pub tensions_n: Option<String>,
+    /// Tube shear modulus μ (N/mm²) for model angles.
+    #[arg(long)]
+    pub mu: Option<f64>,
+    /// Loading cases: every load once per case; case 2 runs the loads in reverse order.
+    #[arg(long, default_value_t = 2)]
+    pub cases: u32,
+    /// Module rotation in the image (°): a value, or a range a:b drawn per frame.
+    #[arg(long, default_value = "0", allow_hyphen_values = true)]
+    pub rotation_deg: String,
+    #[arg(long, value_enum, default_value = "moderate")]
+    pub preset: Preset,
+    /// JPEG quality (libjpeg, 4:2:0); default 90 (hard: 35–55 per frame, clean: PNG).
+    #[arg(long)]
+    pub jpeg_quality: Option<u8>,
+    /// Write PNG frames instead of JPEG.
+    #[arg(long)]
+    pub png: bool,
+    #[arg(long, default_value_t = 1920)]
+    pub width: u32,
+    #[arg(long, default_value_t = 1080)]
+    pub height: u32,
+    /// Scale on the pattern plane at the image centre (px/mm).
+    #[arg(long, default_value_t = 20.0)]
+    pub px_per_mm: f64,
+    /// Camera tilt from the pattern's normal (°).
+    #[arg(long, default_value_t = 6.0)]
+    pub tilt_deg: f64,
+    /// Radial distortion k1 of the virtual camera (k2 = −0.6·k1, small tangential terms).
+    #[arg(long, default_value_t = -0.08, allow_negative_numbers = true)]
+    pub k1: f64,
+    /// Sub-samples per pixel along each axis (anti-aliasing).
+    #[arg(long, default_value_t = 4)]
+    pub supersampling: u32,
+    /// Calibration views of a checkerboard through the same camera, in DIR/calibration/.
+    #[arg(long, default_value_t = 0)]
+    pub calibration_views: usize,
+    /// Hide part of a marker: FRAME:JOINT:FRACTION (1-based frame and joint; repeatable).
+    #[arg(long)]
+    pub occlude: Vec<String>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+pub fn run(a: SynthArgs) -> Result<ExitStatus> {
+    let n = a.joints;
+    if !(1..=3).contains(&n) {
+        bail!("invalid parameter --joints = {n}: 1 to 3 joints");
+    }
+    let per_joint = |name: &str, spec: &str| -> Result<Vec<f64>> {
+        let v = parse_values(name, spec)?;
+        match v.len() {
+            1 => Ok(vec![v[0]; n]),
+            k if k == n => Ok(v),
+            k => bail!("{name}: {k} values for {n} joints (give one, or one per joint)"),
+        }
+    };
+    let lengths = per_joint("--length-mm", &a.length_mm)?;
+    let markers = match &a.marker_length_mm {
+        Some(s) => per_joint("--marker-length-mm", s)?,
+        None => lengths.clone(),
+    };
+    let colours: Vec<String> = a.colours.split(',').map(|s| s.trim().to_string()).collect();
+    if colours.len() < n {
+        bail!("--colours: {} colour(s) for {n} joints", colours.len());
+    }
+    let joints: Vec<BenchJoint> = (0..n).map(|k| BenchJoint { length_mm: lengths[k], marker_length_mm: markers[k], colour: colours[k].clone() }).collect();
+    let module = ModuleSpec::default();
+    // Loads and angles.
+    let (tensions, angles): (Vec<f64>, Vec<Vec<f64>>) = match (&a.angles_deg, &a.tensions_n, a.mu) {
+        (Some(ang), t, _) => {
+            let vals = parse_values("--angles-deg", ang)?;
+            let ratio = match &a.joint_ratio {
+                Some(r) => per_joint("--joint-ratio", r)?,
+                None => vec![1.0; n],
+            };
+            let tensions = match t {
+                Some(t) => parse_values("--tensions-n", t)?,
+                None => (0..vals.len()).map(|i| 2.98 + 0.49 * i as f64).collect(),
+            };
+            if tensions.len() != vals.len() {
+                bail!("--tensions-n has {} values but --angles-deg {}", tensions.len(), vals.len());
+            }
+            (tensions, vals.iter().map(|v| ratio.iter().map(|r| v * r).collect()).collect())
+        }
+        (None, Some(t), Some(mu)) => {
+            let tensions = parse_values("--tensions-n", t)?;
+            let ang = model_angles_deg(&joints, &module, mu, &tensions)?;
+            (tensions, ang)
+        }
+        _ => bail!("give --angles-deg, or --tensions-n with --mu for model angles"),
+    };
+    let rot: Vec<f64> = a.rotation_deg.split(':').map(|s| s.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().with_context(|| format!("--rotation-deg '{}'", a.rotation_deg))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xf4a3e);
+    let mut frames = Vec::new();
+    for case in 1..=a.cases.max(1) {
+        let order: Vec<usize> = if case % 2 == 0 { (0..tensions.len()).rev().collect() } else { (0..tensions.len()).collect() };
+        for i in order {
+            let rotation_deg = match rot.as_slice() {
+                [r] => *r,
+                [lo, hi] => rng.random_range(lo.min(*hi)..=hi.max(*lo)),
+                _ => bail!("--rotation-deg: a value or a range a:b"),
+            };
+            let seed = rng.random::<u64>();
+            let (photometric, jpeg): (Photometric, Option<u8>) = match a.preset {
+                Preset::Clean => (Photometric { seed, ..Default::default() }, a.jpeg_quality),
+                Preset::Moderate => (moderate_photometric(seed), Some(a.jpeg_quality.unwrap_or(90))),
+                Preset::Hard => (hard_photometric(seed, &mut rng), Some(a.jpeg_quality.unwrap_or_else(|| rng.random_range(35..=55)))),
+            };
+            let rotation_deg = if a.preset == Preset::Hard && rot.len() == 1 && rot[0] == 0.0 { rng.random_range(30.0..=60.0) } else { rotation_deg };
+            frames.push(BenchFrame {
+                tension_n: tensions[i],
+                case,
+                angles_deg: angles[i].clone(),
+                rotation_deg,
+                occlude: None,
+                photometric,
+                jpeg_quality: if a.png { None } else { jpeg },
+            });
+        }
+    }
+    for o in &a.occlude {
+        let parts: Vec<&str> = o.split(':').collect();
+        let bad = || anyhow::anyhow!("--occlude '{o}': expected FRAME:JOINT:FRACTION");
+        if parts.len() != 3 {
+            return Err(bad());
+        }
+        let f: usize = parts[0].parse().map_err(|_| bad())?;
+        let j: usize = parts[1].parse().map_err(|_| bad())?;
+        let fr: f64 = parts[2].parse().map_err(|_| bad())?;
+        if f == 0 || f > frames.len() || j == 0 || j > n || !(0.0..=1.0).contains(&fr) {
+            return Err(bad());
+        }
+        frames[f - 1].occlude = Some((j - 1, fr));
+    }
+    let mut spec = BenchSpec::new(joints, a.seed);
+    spec.width_px = a.width;
+    spec.height_px = a.height;
+    spec.px_per_mm = a.px_per_mm;
+    spec.tilt_deg = a.tilt_deg;
+    spec.distortion = Distortion { k1: a.k1, k2: -0.6 * a.k1, p1: 0.0005, p2: -0.0003, ..Default::default() };
+    spec.supersampling = a.supersampling;
+    spec.calibration_views = a.calibration_views;
+    spec.frames = frames;
+    let w = write_bench_dataset(&spec, &a.out)?;
+    eprintln!(
+        "wrote {}: {} frames, {}×{} inner-corner pattern of {} mm squares, truth.csv, rig.toml, camera.yml{}",
+        w.dir.display(),
+        w.frames,
+        w.board.inner_cols,
+        w.board.inner_rows,
+        w.board.square_mm,
+        if a.calibration_views > 0 { ", calibration/" } else { "" }
+    );
+    Ok(ExitStatus::Success)
+}
