@@ -18,7 +18,7 @@ pub enum Preset {
     Clean,
     /// Acceptance conditions: mild gradient and cast, σ 2 levels noise, blur 0.5 px, JPEG 90.
     Moderate,
-    /// Low light, strong colour cast, defocus blur, JPEG 35–55 (4:2:0), module rotated 30–60°.
+    /// Low light, strong colour cast, defocus blur, JPEG 35–55 (4:2:0), rig rotated 30–60°.
     Hard,
 }
 
@@ -57,7 +57,8 @@ pub struct SynthArgs {
     /// Loading cases: every load once per case; case 2 runs the loads in reverse order.
     #[arg(long, default_value_t = 2)]
     pub cases: u32,
-    /// Module rotation in the image (°): a value, or a range a:b drawn per frame.
+    /// Module rotation in the image (°) from the long axis: a value, or a range a:b drawn per
+    /// frame (the hard preset's default is one value in 30–60 for the dataset).
     #[arg(long, default_value = "0", allow_hyphen_values = true)]
     pub rotation_deg: String,
     #[arg(long, value_enum, default_value = "moderate")]
@@ -145,6 +146,8 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     let rot: Vec<f64> = a.rotation_deg.split(':').map(|s| s.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().with_context(|| format!("--rotation-deg '{}'", a.rotation_deg))?;
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xf4a3e);
     let mut frames = Vec::new();
+    // The hard preset turns the whole rig by 30–60° in the image (once per dataset).
+    let hard_rotation: f64 = rng.random_range(30.0..=60.0);
     for case in 1..=a.cases.max(1) {
         let order: Vec<usize> = if case % 2 == 0 { (0..tensions.len()).rev().collect() } else { (0..tensions.len()).collect() };
         for i in order {
@@ -159,7 +162,7 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
                 Preset::Moderate => (moderate_photometric(seed), Some(a.jpeg_quality.unwrap_or(90))),
                 Preset::Hard => (hard_photometric(seed, &mut rng), Some(a.jpeg_quality.unwrap_or_else(|| rng.random_range(35..=55)))),
             };
-            let rotation_deg = if a.preset == Preset::Hard && rot.len() == 1 && rot[0] == 0.0 { rng.random_range(30.0..=60.0) } else { rotation_deg };
+            let rotation_deg = if a.preset == Preset::Hard && rot.len() == 1 && rot[0] == 0.0 { hard_rotation } else { rotation_deg };
             frames.push(BenchFrame {
                 tension_n: tensions[i],
                 case,

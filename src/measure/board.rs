@@ -187,19 +187,27 @@ impl BoardMap {
             return Err(err(format!("seed patch contrast {contrast0:.0} grey levels is too low")));
         }
         let quadrant_ok = |h: &Matrix3<f64>, i: i32, j: i32| -> bool {
-            let mut lo_light = f64::INFINITY;
-            let mut hi_dark = f64::NEG_INFINITY;
-            for (a, b) in [(i - 1, j - 1), (i, j - 1), (i - 1, j), (i, j)] {
-                let Some(v) = patch_mean(gray, project(h, a as f64 + 0.5, b as f64 + 0.5), patch_r) else {
+            // The four squares around the corner, sampled at their centres and again close to
+            // the corner (a quarter square along the diagonals), must alternate light/dark.
+            for (off, r) in [(0.5, patch_r), (0.25, 1)] {
+                let mut lo_light = f64::INFINITY;
+                let mut hi_dark = f64::NEG_INFINITY;
+                for (a, b) in [(i - 1, j - 1), (i, j - 1), (i - 1, j), (i, j)] {
+                    let (x, y) = (i as f64 + if a < i { -off } else { off }, j as f64 + if b < j { -off } else { off });
+                    let Some(v) = patch_mean(gray, project(h, x, y), r) else {
+                        return false;
+                    };
+                    if is_light(a, b) {
+                        lo_light = lo_light.min(v);
+                    } else {
+                        hi_dark = hi_dark.max(v);
+                    }
+                }
+                if !(lo_light - hi_dark > MIN_QUADRANT_CONTRAST * contrast0) {
                     return false;
-                };
-                if is_light(a, b) {
-                    lo_light = lo_light.min(v);
-                } else {
-                    hi_dark = hi_dark.max(v);
                 }
             }
-            lo_light - hi_dark > MIN_QUADRANT_CONTRAST * contrast0
+            true
         };
         let (w, hh) = (gray.width() as f64, gray.height() as f64);
         let margin = (half_win + 2) as f64;

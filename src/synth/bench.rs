@@ -53,7 +53,8 @@ pub struct BenchFrame {
     pub case: u32,
     /// Bend angle per joint (deg), base first.
     pub angles_deg: Vec<f64>,
-    /// Rotation of the module in the pattern plane from the board's +y axis (deg).
+    /// Rotation of the module in the pattern plane from the board's +x axis, the image's long
+    /// axis (deg).
     pub rotation_deg: f64,
     /// An occluder over a joint's marker: (joint from 0, hidden fraction).
     pub occlude: Option<(usize, f64)>,
@@ -248,8 +249,13 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
     let centre = Point2::new((board.inner_cols - 1) as f64 * s / 2.0, (board.inner_rows - 1) as f64 * s / 2.0);
     let mut manifest = String::from("frame,tension_n,case\n");
     let mut truth = String::from("frame,case,tension_n,joint,length_mm,marker_length_mm,colour,bend_deg,rotation_deg,occluded_fraction,px_per_mm\n");
+    // The rig does not move between frames: the base is placed once (per rotation) so that the
+    // module at the frames' mean bend is centred on the board.
+    let mean_angles: Vec<f64> = (0..spec.joints.len())
+        .map(|k| spec.frames.iter().map(|f| f.angles_deg[k]).sum::<f64>() / spec.frames.len().max(1) as f64)
+        .collect();
     for (i, f) in spec.frames.iter().enumerate() {
-        let module = RigModule {
+        let mut module = RigModule {
             joints: spec
                 .joints
                 .iter()
@@ -261,11 +267,15 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
             tube_outer_diameter_mm: spec.module.tube_outer_diameter_mm,
             marker_width_mm: spec.marker_width_mm,
             base_mm: Point2::origin(),
-            heading_deg: 90.0 + f.rotation_deg,
+            heading_deg: f.rotation_deg,
             bend_sign: 1.0,
             occlude: f.occlude,
+        };
+        let mut placed = module.clone();
+        for (j, a) in placed.joints.iter_mut().zip(&mean_angles) {
+            j.bend_rad = a.to_radians();
         }
-        .centred_at(centre);
+        module.base_mm = placed.centred_at(centre).base_mm;
         // The camera is on the board's −z side: the module plane lies at z = −h.
         let scene = rig_scene(cb, &module, -marker_height_mm, Colour::grey(0.3));
         let lin = render_with(&scene, &rays, &pose);
