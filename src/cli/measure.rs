@@ -37,9 +37,9 @@ pub struct MeasureArgs {
     pub threads: Option<usize>,
 }
 
-/// Reads the rig's calibration file (OpenCV FileStorage YAML).
+/// Reads the rig's calibration file (OpenCV FileStorage or ROS YAML, `camera::read_calibration`).
 pub fn read_calibration(p: &Path) -> std::result::Result<CameraModel, String> {
-    tendon_bench::cv::storage::read_calibration_yaml(p).map_err(|e| e.to_string())
+    tendon_bench::camera::read_calibration(p).map(|f| f.camera).map_err(|e| e.to_string())
 }
 
 fn default_out(dataset: &Path) -> PathBuf {

@@ -1,11 +1,13 @@
 //! Command-line definition (clap derive) and dispatch. Only this layer uses `anyhow`.
 
 mod args;
+mod calibrate;
 mod dataset;
 mod measure;
 mod synth;
 mod model;
 mod reproduce;
+mod undistort;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -34,6 +36,12 @@ pub enum Command {
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
+    /// Calibrate the camera from a folder of checkerboard photos (OpenCV/ROS files, report, plots).
+    #[command(after_help = EXIT_CODES)]
+    Calibrate(calibrate::CalibrateArgs),
+    /// Undistort an image or a folder of images with a calibration file.
+    #[command(after_help = EXIT_CODES)]
+    Undistort(undistort::UndistortArgs),
     /// Bench datasets: `dataset check DIR` lists every problem of a dataset folder.
     #[command(subcommand, after_help = EXIT_CODES)]
     Dataset(dataset::DatasetCommand),
@@ -83,6 +91,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
     match cli.command {
         Command::Model(m) => model::run(m),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Undistort(a) => undistort::run(a),
         Command::Dataset(c) => dataset::run(c),
         Command::Measure(a) => measure::run(a),
         Command::Synth(a) => synth::run(a),

@@ -303,7 +303,8 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
     }
     write_atomic(&dir.join("manifest.csv"), manifest.as_bytes())?;
     write_atomic(&dir.join("truth.csv"), truth.as_bytes())?;
-    write_atomic(&dir.join("camera.yml"), crate::cv::storage::calibration_yaml(&camera)?.as_bytes())?;
+    let yml = crate::camera::calibfile::to_opencv_yaml(&crate::camera::CalibrationFile::from_camera(camera.clone()));
+    write_atomic(&dir.join("camera.yml"), yml.as_bytes())?;
     let mut rig = format!(
         "# Synthetic bench dataset (tendon-bench synth, seed {}).\n[pattern]\ninner_corners = [{}, {}]\nsquare_mm = {}\nmarker_height_mm = {}\n[camera]\ncalibration = \"camera.yml\"\n",
         spec.seed, board.inner_cols, board.inner_rows, s, marker_height_mm
