@@ -30,7 +30,7 @@ pub struct MeasureArgs {
     #[arg(long)]
     pub pattern_per_frame: bool,
     /// Gaussian σ (px) of the light denoise on marker regions.
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, default_value_t = 0.5)]
     pub denoise_sigma_px: f64,
     /// Worker threads (default: all cores).
     #[arg(long)]

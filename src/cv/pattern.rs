@@ -9,7 +9,8 @@ use opencv::calib3d;
 use opencv::core::{Mat, Point2f, Size, TermCriteria, TermCriteria_Type, Vector};
 use opencv::prelude::*;
 
-/// A rectangular grid of detected inner corners, row-major (`cols` per row), in pixels.
+/// Inner corners found by the detector, in pixels. With `CALIB_CB_LARGER` OpenCV 4.6 does
+/// not return them in a documented row-major order, so callers index them by geometry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CornerGrid {
     pub cols: usize,
@@ -18,13 +19,14 @@ pub struct CornerGrid {
 }
 
 /// Finds the largest visible rectangular patch of a checkerboard at least `min_cols × min_rows`
-/// inner corners (`findChessboardCornersSB` with `CALIB_CB_LARGER | CALIB_CB_EXHAUSTIVE`).
+/// inner corners (`findChessboardCornersSB` with `CALIB_CB_EXHAUSTIVE`, and `CALIB_CB_LARGER`
+/// when `larger`).
 /// `None` when no such patch is visible.
-pub fn find_seed_patch(gray: &GrayImage, min_cols: usize, min_rows: usize) -> Result<Option<CornerGrid>, CvError> {
+pub fn find_seed_patch(gray: &GrayImage, min_cols: usize, min_rows: usize, larger: bool) -> Result<Option<CornerGrid>, CvError> {
     let m = super::mat_from_gray(gray)?;
     let mut corners = Mat::default();
     let mut meta = Mat::default();
-    let flags = calib3d::CALIB_CB_LARGER | calib3d::CALIB_CB_EXHAUSTIVE | calib3d::CALIB_CB_ACCURACY;
+    let flags = if larger { calib3d::CALIB_CB_LARGER } else { 0 } | calib3d::CALIB_CB_EXHAUSTIVE | calib3d::CALIB_CB_ACCURACY;
     let found = calib3d::find_chessboard_corners_sb_with_meta(
         &m,
         Size::new(min_cols as i32, min_rows as i32),

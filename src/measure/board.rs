@@ -94,6 +94,67 @@ const MAX_SHIFT_SQUARES: f64 = 0.2;
 /// Quadrant contrast needed, as a fraction of the seed's light − dark contrast.
 const MIN_QUADRANT_CONTRAST: f64 = 0.35;
 
+/// Integer grid indices for an unordered set of checkerboard corners, by walking the lattice
+/// from the corner nearest their centroid (neighbour steps predicted from the local lattice
+/// vectors, matched within 30 % of a square). Returns the indexed corners and the median
+/// corner spacing (px); `None` without two independent lattice directions.
+fn index_lattice(pts: &[Point2<f64>]) -> Option<(HashMap<(i32, i32), Point2<f64>>, f64)> {
+    if pts.len() < 4 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let c = pts.iter().fold(Vector2::zeros(), |s, p| s + p.coords) / n;
+    let start = (0..pts.len()).min_by(|&a, &b| (pts[a].coords - c).norm().total_cmp(&(pts[b].coords - c).norm()))?;
+    let mut near: Vec<Vector2<f64>> = pts.iter().map(|p| p - pts[start]).filter(|d| d.norm() > 1e-9).collect();
+    near.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+    let u = near[0];
+    let v = *near.iter().find(|d| (d.normalize().dot(&u.normalize())).abs() < 0.7)?;
+    // A bench camera looks roughly square-on: lattice steps of very different length mean the
+    // detector locked onto a wrong lattice (e.g. every other row).
+    // OpenCV 4.6's SB detector sometimes returns every other row of a board seen square-on:
+    // then the second step spans two squares and the rows get even indices.
+    let ratio = v.norm() / u.norm();
+    let jmul = if (1.8..=2.2).contains(&ratio) {
+        2
+    } else if (0.7..=1.43).contains(&ratio) {
+        1
+    } else {
+        return None;
+    };
+    let spacing = 0.5 * (u.norm() + v.norm() / jmul as f64);
+    let tol = 0.3 * spacing;
+    let find = |q: Point2<f64>| -> Option<usize> {
+        (0..pts.len()).filter(|&k| (pts[k] - q).norm() < tol).min_by(|&a, &b| (pts[a] - q).norm().total_cmp(&(pts[b] - q).norm()))
+    };
+    let mut grid: HashMap<(i32, i32), Point2<f64>> = HashMap::new();
+    let mut used = vec![false; pts.len()];
+    let mut queue = std::collections::VecDeque::new();
+    grid.insert((0, 0), pts[start]);
+    used[start] = true;
+    queue.push_back(((0i32, 0i32), u, v));
+    while let Some(((i, j), lu, lv)) = queue.pop_front() {
+        let p = grid[&(i, j)];
+        for (di, dj, step) in [(1, 0, lu), (-1, 0, -lu), (0, jmul, lv), (0, -jmul, -lv)] {
+            let key = (i + di, j + dj);
+            if grid.contains_key(&key) {
+                continue;
+            }
+            if let Some(k) = find(p + step) {
+                if used[k] {
+                    continue;
+                }
+                used[k] = true;
+                grid.insert(key, pts[k]);
+                let d = pts[k] - p;
+                let (nu, nv) = if di != 0 { (d * di as f64, lv) } else { (lu, d * dj.signum() as f64) };
+                queue.push_back((key, nu, nv));
+            }
+        }
+    }
+    // Most of the detector's corners must fall on the lattice, or it is not one.
+    (grid.len() >= 6 && grid.len() as f64 >= 0.7 * pts.len() as f64).then_some((grid, spacing))
+}
+
 impl BoardMap {
     /// Finds the pattern in `gray`.
     pub fn find(gray: &GrayImage, camera: &CameraModel, spec: &PatternSpec) -> Result<BoardMap, MeasureError> {
@@ -107,44 +168,33 @@ impl BoardMap {
         } else {
             gray.clone()
         };
-        let mut seed = None;
-        for (c, r) in SEED_SIZES {
-            let (c, r) = (c.min(cols), r.min(rows));
-            if let Some(g) = find_seed_patch(&small, c, r).map_err(|e| err(e.to_string()))? {
-                seed = Some(g);
-                break;
-            }
-        }
-        let seed = seed.ok_or_else(|| err("no checkerboard patch of at least 3×3 inner corners is visible".into()))?;
         let refiner = CornerRefiner::new(gray).map_err(|e| err(e.to_string()))?;
         let scale = if half { 2.0 } else { 1.0 };
-        let seed_px: Vec<Point2<f64>> = seed
-            .corners_px
-            .iter()
-            .map(|p| Point2::new(p.x * scale + (scale - 1.0) * 0.5, p.y * scale + (scale - 1.0) * 0.5))
-            .collect();
-        // Spacing from the seed.
-        let mut sp = Vec::new();
-        for r in 0..seed.rows {
-            for c in 0..seed.cols {
-                let i = r * seed.cols + c;
-                if c + 1 < seed.cols {
-                    sp.push((seed_px[i + 1] - seed_px[i]).norm());
-                }
-                if r + 1 < seed.rows {
-                    sp.push((seed_px[i + seed.cols] - seed_px[i]).norm());
+        let mut seed = None;
+        'search: for larger in [true, false] {
+            for (c, r) in SEED_SIZES {
+                let (c, r) = (c.min(cols), r.min(rows));
+                let Some(g) = find_seed_patch(&small, c, r, larger).map_err(|e| err(e.to_string()))? else { continue };
+                let px: Vec<Point2<f64>> = g
+                    .corners_px
+                    .iter()
+                    .map(|p| Point2::new(p.x * scale + (scale - 1.0) * 0.5, p.y * scale + (scale - 1.0) * 0.5))
+                    .collect();
+                let px = refiner.refine(&px, 3).map_err(|e| err(e.to_string()))?;
+                if let Some(l) = index_lattice(&px) {
+                    seed = Some(l);
+                    break 'search;
                 }
             }
         }
-        let spacing = median(&mut sp);
+        let (mut grid, spacing) = seed.ok_or_else(|| err("no checkerboard patch of at least 3×3 inner corners is visible".into()))?;
         let half_win = ((0.3 * spacing).round() as i32).clamp(3, 12);
-        let seed_px = refiner.refine(&seed_px, half_win).map_err(|e| err(e.to_string()))?;
-        let mut grid: HashMap<(i32, i32), Point2<f64>> = HashMap::new();
-        for r in 0..seed.rows {
-            for c in 0..seed.cols {
-                grid.insert((c as i32, r as i32), seed_px[r * seed.cols + c]);
-            }
-        }
+        let refined: Vec<((i32, i32), Point2<f64>)> = {
+            let keys: Vec<(i32, i32)> = grid.keys().copied().collect();
+            let pts: Vec<Point2<f64>> = keys.iter().map(|k| grid[k]).collect();
+            keys.into_iter().zip(refiner.refine(&pts, half_win).map_err(|e| err(e.to_string()))?).collect()
+        };
+        grid = refined.into_iter().collect();
         let s = spec.square_mm;
         let norm_of = |p: &Point2<f64>| camera.pixel_to_normalized(*p);
         let fit_h = |g: &HashMap<(i32, i32), Point2<f64>>| -> Result<Matrix3<f64>, MeasureError> {
@@ -167,19 +217,29 @@ impl BoardMap {
         let mut h = fit_h(&grid)?;
         let mut lights = Vec::new();
         let mut darks = Vec::new();
-        let v00 = patch_mean(gray, project(&h, 0.5, 0.5), patch_r).unwrap_or(128.0);
-        let v10 = patch_mean(gray, project(&h, 1.5, 0.5), patch_r).unwrap_or(128.0);
-        let light00 = v00 > v10;
-        let is_light = |a: i32, b: i32| ((a + b).rem_euclid(2) == 0) == light00;
-        for r in 0..seed.rows as i32 - 1 {
-            for c in 0..seed.cols as i32 - 1 {
+        // Squares of the seed; parity by the majority of them.
+        let mut seed_squares: Vec<((i32, i32), f64)> = Vec::new();
+        for &(c, r) in grid.keys() {
+            // Squares along found rows (the homography places their centres; the row below may
+            // not be indexed yet when the detector skipped it).
+            if grid.contains_key(&(c + 1, r)) {
                 if let Some(v) = patch_mean(gray, project(&h, c as f64 + 0.5, r as f64 + 0.5), patch_r) {
-                    if is_light(c, r) {
-                        lights.push(v)
-                    } else {
-                        darks.push(v)
-                    }
+                    seed_squares.push(((c, r), v));
                 }
+            }
+        }
+        let mut even: Vec<f64> = seed_squares.iter().filter(|x| (x.0 .0 + x.0 .1).rem_euclid(2) == 0).map(|x| x.1).collect();
+        let mut odd: Vec<f64> = seed_squares.iter().filter(|x| (x.0 .0 + x.0 .1).rem_euclid(2) != 0).map(|x| x.1).collect();
+        if even.is_empty() || odd.is_empty() {
+            return Err(err(format!("the seed patch has no complete squares ({} corners)", grid.len())));
+        }
+        let light00 = median(&mut even) > median(&mut odd);
+        let is_light = |a: i32, b: i32| ((a + b).rem_euclid(2) == 0) == light00;
+        for ((c, r), v) in &seed_squares {
+            if is_light(*c, *r) {
+                lights.push(*v)
+            } else {
+                darks.push(*v)
             }
         }
         let contrast0 = median(&mut lights) - median(&mut darks);

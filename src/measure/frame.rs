@@ -23,7 +23,7 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { method: Method::Geometric, pattern_per_frame: false, denoise_sigma_px: 0.7, overlays: false }
+        Settings { method: Method::Geometric, pattern_per_frame: false, denoise_sigma_px: 0.5, overlays: false }
     }
 }
 

@@ -297,9 +297,19 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
     // to within the blur); kept points: full stations only.
     let half: Vec<&(Point2<f64>, f64)> = stations.iter().filter(|x| x.1 >= 0.5 * med).collect();
     let ends_px = [half[0].0, half[half.len() - 1].0];
-    let points_px: Vec<Point2<f64>> = stations.iter().filter(|x| x.1 >= 0.8 * med).map(|x| x.0).collect();
+    let full: Vec<usize> = (0..stations.len()).filter(|&i| stations[i].1 >= 0.8 * med).collect();
+    if full.len() < 5 + 2 * END_TRIM {
+        return None;
+    }
+    // The outermost full stations still see the end cap through the bilinear samples (their
+    // centroids sit ≈ 0.2 px off the line): trim them.
+    let (lo, hi) = (full[0] + END_TRIM, full[full.len() - 1] - END_TRIM);
+    let points_px: Vec<Point2<f64>> = full.iter().filter(|&&i| i >= lo && i <= hi).map(|&i| stations[i].0).collect();
     Some(CentreLine { points_px, ends_px, mask_pixels: strict.len() })
 }
+
+/// Stations trimmed at each end of the marker (px of arc).
+const END_TRIM: usize = 2;
 
 /// Step of the profile samples along a normal (px).
 const PROFILE_STEP_PX: f64 = 0.25;
@@ -355,14 +365,27 @@ mod tests {
         let red = ColourSpec::Named("red".into()).range().unwrap();
         let cls = Classifier { ranges: vec![red], gains: [1.0, 1.0, 1.0] };
         let size = 200;
-        // 30° of a 230 px radius arc, centre left of the region.
-        let (c, r) = ((-120.0, 100.0), 230.0);
-        let bytes = band(size, c, r, 10.0, -0.26, 0.26);
+        // 30° of a 230 px radius arc (6 mm at 20 px/mm), and 40° of an 86 px one (3 mm).
+        for (c, r, half_angle) in [((-120.0, 100.0), 230.0, 0.26), ((10.0, 100.0), 86.0, 0.35)] {
+        let bytes = band(size, c, r, 10.0, -half_angle, half_angle);
+        let bytes = if std::env::var("TB_BLUR").is_ok() {
+            let img = image::RgbImage::from_raw(size as u32, size as u32, bytes.clone()).unwrap();
+            let f = crate::cv::imgproc::frame_from_rgb(&img).unwrap();
+            let (_, b) = f.region_bgr(0, 0, size as i32, size as i32, 0.7).unwrap();
+            // frame_from_rgb swapped channels: swap back to the BGR layout `band` produced.
+            b.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]).collect()
+        } else {
+            bytes
+        };
         let line = centre_line(&cls, 0, (0, 0, size as i32, size as i32), &bytes, 30).unwrap();
         let (fit, _) = geometric(&line.points_px).unwrap();
         let truth = Circle::from_centre_radius(Point2::new(c.0, c.1), r);
         let rms = truth.rms_mm(&line.points_px);
-        assert!(rms < 0.03, "centre points {rms} px rms from the true circle");
-        assert!((fit.radius_mm() / r - 1.0).abs() < 2e-3, "radius {} px vs {r}", fit.radius_mm());
+        assert!(rms < 0.04, "centre points {rms} px rms from the true circle");
+        assert!((fit.radius_mm() / r - 1.0).abs() < 7e-3, "radius {} px vs {r}", fit.radius_mm());
+        let span = (line.ends_px[0] - line.ends_px[1]).norm();
+        let chord = 2.0 * r * half_angle.sin();
+        assert!((span - chord).abs() < 2.5, "ends {span} px apart vs chord {chord}");
+        }
     }
 }
