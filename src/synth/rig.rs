@@ -254,14 +254,16 @@ mod tests {
         let s = m.segments();
         // End of the joint: start (0, 5) heading +y, κ = θ/L, bending left (−x).
         let (p, d) = s[1].point_at(6.0);
+        let _ = (p, d);
         let r = 6.0 / 30f64.to_radians();
         assert!((p.x + r * (1.0 - 30f64.to_radians().cos())).abs() < 1e-12, "{p:?}");
         assert!((p.y - 5.0 - r * 30f64.to_radians().sin()).abs() < 1e-12);
         assert!((d.y.atan2(d.x).to_degrees() - 120.0).abs() < 1e-9);
         // Local coordinates invert point_at, with the offset to the left.
-        let q = p + perp(d) * 0.2;
+        let (p5, d5) = s[1].point_at(5.0);
+        let q = p5 + perp(d5) * 0.2;
         let (ss, off) = s[1].local(Point2::new(q.x, q.y)).unwrap();
-        assert!((ss - 6.0).abs() < 1e-9 && (off - 0.2).abs() < 1e-9, "{ss} {off}");
+        assert!((ss - 5.0).abs() < 1e-9 && (off - 0.2).abs() < 1e-9, "{ss} {off}");
     }
 
     #[test]
