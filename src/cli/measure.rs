@@ -11,6 +11,8 @@ use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
 use tendon_bench::measure::{run as run_measure, Settings};
 
+/// Exit code 3 when any frame failed, any joint was flagged (warning) or the dataset check
+/// found problems; each is listed on stderr and in angles.csv / run.json.
 #[derive(Debug, Args)]
 pub struct MeasureArgs {
     /// The dataset folder (frames, manifest.csv, rig.toml).

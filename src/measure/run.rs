@@ -38,7 +38,7 @@ pub struct RunOutcome {
     pub warning_joints: usize,
     pub board: Option<BoardReport>,
     pub problems: Vec<Problem>,
-    /// True when anything failed or a dataset problem was found: exit code 3.
+    /// True when anything failed or was flagged, or a dataset problem was found: exit code 3.
     pub partial: bool,
     #[serde(skip)]
     pub records: Vec<FrameRecord>,
@@ -276,7 +276,8 @@ pub fn run(
     let failed_frames = records.iter().filter(|r| r.error.is_some() && r.joints.iter().all(|j| j.arc.status == ArcStatus::Failed)).count();
     let failed_joints = records.iter().flat_map(|r| &r.joints).filter(|j| j.arc.status == ArcStatus::Failed).count();
     let warning_joints = records.iter().flat_map(|r| &r.joints).filter(|j| j.arc.status == ArcStatus::Warning).count();
-    let partial = failed_joints > 0 || !problems.is_empty() || records.iter().any(|r| r.error.is_some());
+    // Flagged joints (warnings) count too: a partly hidden marker must show in the exit code.
+    let partial = failed_joints > 0 || warning_joints > 0 || !problems.is_empty() || records.iter().any(|r| r.error.is_some());
 
     write_atomic(&out_dir.join("angles.csv"), angles_csv(&records, settings).as_bytes())?;
     let summary = summary_table(&records, dataset.rig.joints.len());

@@ -5,14 +5,16 @@
 //!    a neutral [`WHITE_TARGET`] (white balance and exposure at once).
 //! 2. **Coarse search**: every [`COARSE_STRIDE`]-th pixel of the frame is classified; the
 //!    connected clusters of hits of one colour give the marker's region of interest.
-//! 3. **Ink**: in the region (lightly smoothed), each pixel's chroma max − min of the balanced
-//!    RGB is its ink weight when its hue lies in the colour's range — chroma is linear in the
-//!    ink fraction of a pixel mixing ink and a grey tube, so weighted centroids are sub-pixel.
+//! 3. **Ink**: in the region (lightly smoothed), the strict mask (hue in the colour's range,
+//!    saturation and value above its minima) finds the band; each pixel's ink fraction is then
+//!    its colour projected on the line from the tube's colour beside the band to the band's
+//!    core colour — linear in the pixel values, so weighted centroids are sub-pixel, and
+//!    dominated by luma, which JPEG keeps at full resolution.
 //! 4. **Centre line**: a first pass slices the strict-mask pixels across their principal axis
-//!    and fits a circle (Hyper) to the slice centroids; the second pass bins all ink pixels of
-//!    the band by arc coordinate along that circle (1 px bins, so each bin is a radial slice,
-//!    clean at the marker's ends) and takes per bin the ink-weighted mean angle and the
-//!    1/ρ-weighted mean radius (which removes the wedge's area bias toward the outer edge).
+//!    and fits a circle (Hyper) to the slice centroids; then, at every pixel of arc length along
+//!    that circle, the ink fraction is sampled bilinearly along the normal and its centroid is a
+//!    centre-line point; a second profile pass uses the circle fitted to the first pass's
+//!    points. Partial stations at the marker's ends are dropped.
 
 use crate::dataset::HueRange;
 use crate::fit::hyper;
@@ -233,7 +235,65 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
     // arc length, sampled bilinearly every PROFILE_STEP_PX (rotation-invariant, no aliasing
     // between pixel rows and bins).
     let rh = npx / rw;
-    let weight: Vec<f32> = ink_map(cls, k, bgr);
+    // Ink fraction of every pixel: its colour projected on the line from the tube's colour
+    // around the band to the marker's core colour. Linear in the pixel values, so profiles
+    // of it are unbiased, and it uses all three channels: luma carries most of the contrast
+    // and keeps full resolution under JPEG's 4:2:0 chroma subsampling (a chroma-only weight
+    // picks up the 16 px blocks of the chroma planes).
+    let weight: Vec<f32> = {
+        let core_d = 0.3 * half_width;
+        let mut ink_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let mut bg_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let (smin0, smax0) = strict.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(x, y)| {
+            let s = circle.arc_coordinate_mm(&Point2::new(x, y));
+            (a.min(s), b.max(s))
+        });
+        for i in 0..npx {
+            let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
+            let q = Point2::new(x, y);
+            let d = circle.distance(&q).abs();
+            if d > half_width + 4.0 {
+                continue;
+            }
+            let sq = circle.arc_coordinate_mm(&q);
+            if sq < smin0 || sq > smax0 {
+                continue;
+            }
+            let p = &bgr[i * 3..i * 3 + 3];
+            let target = if d < core_d && cls.strict(p[0], p[1], p[2]) == Some(k) {
+                &mut ink_c
+            } else if d > half_width {
+                &mut bg_c
+            } else {
+                continue;
+            };
+            for c in 0..3 {
+                target[c].push(p[c] as f32);
+            }
+        }
+        let med = |v: &mut Vec<f32>| -> f32 {
+            if v.is_empty() {
+                return f32::NAN;
+            }
+            v.sort_by(|a, b| a.total_cmp(b));
+            v[v.len() / 2]
+        };
+        let ink: Vec<f32> = ink_c.iter_mut().map(med).collect();
+        let bg: Vec<f32> = bg_c.iter_mut().map(med).collect();
+        let dir: Vec<f32> = (0..3).map(|c| ink[c] - bg[c]).collect();
+        let norm2: f32 = dir.iter().map(|x| x * x).sum();
+        if !(norm2 > 100.0) {
+            // No usable contrast to the surroundings: fall back to the chroma weight.
+            ink_map(cls, k, bgr)
+        } else {
+            bgr.chunks_exact(3)
+                .map(|p| {
+                    let a = ((p[0] as f32 - bg[0]) * dir[0] + (p[1] as f32 - bg[1]) * dir[1] + (p[2] as f32 - bg[2]) * dir[2]) / norm2;
+                    a.clamp(0.0, 1.5)
+                })
+                .collect()
+        }
+    };
     let sample = |x: f64, y: f64| -> f64 {
         let (fx, fy) = (x - rx as f64, y - ry as f64);
         if fx < 0.0 || fy < 0.0 || fx > (rw - 1) as f64 || fy > (rh - 1) as f64 {
@@ -245,67 +305,75 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
         let g = |xx: usize, yy: usize| weight[yy * rw + xx] as f64;
         (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0)) + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1))
     };
-    let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, y) in &strict {
-        let s = circle.arc_coordinate_mm(&Point2::new(x, y));
-        if circle.distance(&Point2::new(x, y)).abs() <= half_width {
-            smin = smin.min(s);
-            smax = smax.max(s);
-        }
-    }
-    let (foot, tangent) = circle.foot_and_tangent();
-    let centre = circle.centre().filter(|_| circle.curvature_per_mm() * rough_extent(&rough) > 1e-3);
-    // Point and unit normal of the rough curve at arc coordinate s.
-    let station = |s: f64| -> (Point2<f64>, Vector2<f64>) {
-        match centre {
-            Some(c) => {
-                let r0 = foot - c;
-                let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 { 1.0 } else { -1.0 };
-                let a = sign * s * circle.curvature_per_mm();
-                let (sa, ca) = a.sin_cos();
-                let v = Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca);
-                (c + v, v.normalize())
+    let extent = rough_extent(&rough);
+    let profile_pass = |circle: &crate::fit::Circle| -> Option<CentreLine> {
+        let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &(x, y) in &strict {
+            let s = circle.arc_coordinate_mm(&Point2::new(x, y));
+            if circle.distance(&Point2::new(x, y)).abs() <= half_width {
+                smin = smin.min(s);
+                smax = smax.max(s);
             }
-            None => (foot + tangent * s, Vector2::new(-tangent.y, tangent.x)),
         }
-    };
-    let steps = (half_width / PROFILE_STEP_PX).ceil() as i64;
-    let mut stations = Vec::new();
-    let mut s = (smin - 2.0).floor();
-    while s <= smax + 2.0 {
-        let (p, n) = station(s);
-        let (mut sw, mut st) = (0.0, 0.0);
-        for i in -steps..=steps {
-            let t = i as f64 * PROFILE_STEP_PX;
-            let q = p + n * t;
-            let w = sample(q.x, q.y);
-            sw += w;
-            st += w * t;
+        let (foot, tangent) = circle.foot_and_tangent();
+        let centre = circle.centre().filter(|_| circle.curvature_per_mm() * extent > 1e-3);
+        // Point and unit normal of the rough curve at arc coordinate s.
+        let station = |s: f64| -> (Point2<f64>, Vector2<f64>) {
+            match centre {
+                Some(c) => {
+                    let r0 = foot - c;
+                    let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 { 1.0 } else { -1.0 };
+                    let a = sign * s * circle.curvature_per_mm();
+                    let (sa, ca) = a.sin_cos();
+                    let v = Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca);
+                    (c + v, v.normalize())
+                }
+                None => (foot + tangent * s, Vector2::new(-tangent.y, tangent.x)),
+            }
+        };
+        let steps = (half_width / PROFILE_STEP_PX).ceil() as i64;
+        let mut stations = Vec::new();
+        let mut s = (smin - 2.0).floor();
+        while s <= smax + 2.0 {
+            let (p, n) = station(s);
+            let (mut sw, mut st) = (0.0, 0.0);
+            for i in -steps..=steps {
+                let t = i as f64 * PROFILE_STEP_PX;
+                let q = p + n * t;
+                let w = sample(q.x, q.y);
+                sw += w;
+                st += w * t;
+            }
+            if sw > 0.0 {
+                stations.push((p + n * (st / sw), sw));
+            }
+            s += 1.0;
         }
-        if sw > 0.0 {
-            stations.push((p + n * (st / sw), sw));
+        if stations.len() < 5 {
+            return None;
         }
-        s += 1.0;
-    }
-    if stations.len() < 5 {
-        return None;
-    }
-    let mut ws: Vec<f64> = stations.iter().map(|x| x.1).collect();
-    ws.sort_by(|a, b| a.total_cmp(b));
-    let med = ws[ws.len() / 2];
-    // Ends: the outermost stations carrying at least half the typical ink (the marker's ends,
-    // to within the blur); kept points: full stations only.
-    let half: Vec<&(Point2<f64>, f64)> = stations.iter().filter(|x| x.1 >= 0.5 * med).collect();
-    let ends_px = [half[0].0, half[half.len() - 1].0];
-    let full: Vec<usize> = (0..stations.len()).filter(|&i| stations[i].1 >= 0.8 * med).collect();
-    if full.len() < 5 + 2 * END_TRIM {
-        return None;
-    }
-    // The outermost full stations still see the end cap through the bilinear samples (their
-    // centroids sit ≈ 0.2 px off the line): trim them.
-    let (lo, hi) = (full[0] + END_TRIM, full[full.len() - 1] - END_TRIM);
-    let points_px: Vec<Point2<f64>> = full.iter().filter(|&&i| i >= lo && i <= hi).map(|&i| stations[i].0).collect();
+        let mut ws: Vec<f64> = stations.iter().map(|x| x.1).collect();
+        ws.sort_by(|a, b| a.total_cmp(b));
+        let med = ws[ws.len() / 2];
+        // Ends: the outermost stations carrying at least half the typical ink (the marker's ends,
+        // to within the blur); kept points: full stations only.
+        let half: Vec<&(Point2<f64>, f64)> = stations.iter().filter(|x| x.1 >= 0.5 * med).collect();
+        let ends_px = [half[0].0, half[half.len() - 1].0];
+        let full: Vec<usize> = (0..stations.len()).filter(|&i| stations[i].1 >= 0.8 * med).collect();
+        if full.len() < 5 + 2 * END_TRIM {
+            return None;
+        }
+        // The outermost full stations still see the end cap through the bilinear samples (their
+        // centroids sit ≈ 0.2 px off the line): trim them.
+        let (lo, hi) = (full[0] + END_TRIM, full[full.len() - 1] - END_TRIM);
+        let points_px: Vec<Point2<f64>> = full.iter().filter(|&&i| i >= lo && i <= hi).map(|&i| stations[i].0).collect();
     Some(CentreLine { points_px, ends_px, mask_pixels: strict.len() })
+    };
+    // Two passes: the second profiles along the normals of the circle fitted to the first
+    // pass's centre line, so the profiles cross the band square-on.
+    let first = profile_pass(&circle)?;
+    let refined = hyper(&first.points_px).ok()?;
+    profile_pass(&refined)
 }
 
 /// Stations trimmed at each end of the marker (px of arc).

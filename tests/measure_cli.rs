@@ -1,0 +1,263 @@
+//! Issue 7 end to end through the real binary: `synth` renders small bench datasets with ground
+//! truth, `measure` and `dataset check` run on them and on broken copies of them.
+//!
+//! The sets are small (960×540 frames at 20 px/mm, a handful of frames) to keep the suite
+//! fast; the full accuracy table (1920×1080, 1–3 joints, L = 3…12 mm) is produced by
+//! `scripts/bench_accuracy.sh`.
+
+mod util;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use util::{csv_rows, run};
+
+fn synth(out: &Path, extra: &[&str]) {
+    let o = out.to_str().unwrap();
+    let mut args = vec!["synth", "--out", o, "--width", "960", "--height", "540", "--seed", "7"];
+    args.extend_from_slice(extra);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, 0, "synth failed: {err}");
+}
+
+/// A 3-frame single-joint dataset shared (read-only) by the bad-input tests.
+fn base() -> &'static Path {
+    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &DIR.get_or_init(|| {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("base");
+        synth(&d, &["--angles-deg", "8,16,24", "--cases", "1", "--length-mm", "6"]);
+        (t, d)
+    })
+    .1
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+/// A private copy of the base dataset.
+fn copy_of_base(tmp: &Path) -> PathBuf {
+    let d = tmp.join("ds");
+    copy_dir(base(), &d);
+    d
+}
+
+/// Every file under `dir` with its bytes.
+fn snapshot(dir: &Path) -> HashMap<PathBuf, Vec<u8>> {
+    let mut m = HashMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                m.insert(p.clone(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    m
+}
+
+fn measure(ds: &Path, out: &Path, extra: &[&str]) -> (i32, String, Vec<HashMap<String, String>>) {
+    let mut args = vec!["measure", ds.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let (code, _, err) = run(&args);
+    let rows = match std::fs::read_to_string(out.join("angles.csv")) {
+        Ok(t) => {
+            let (h, rows) = csv_rows(&t);
+            rows.into_iter().map(|r| h.iter().cloned().zip(r).collect()).collect()
+        }
+        Err(_) => Vec::new(),
+    };
+    (code, err, rows)
+}
+
+fn truth(ds: &Path) -> HashMap<(String, String), f64> {
+    let (h, rows) = csv_rows(&std::fs::read_to_string(ds.join("truth.csv")).unwrap());
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    rows.iter().map(|r| ((r[col("frame")].clone(), r[col("joint")].clone()), r[col("bend_deg")].parse().unwrap())).collect()
+}
+
+/// (rms, bias, max |error|) of `column` against truth over ok rows; panics on failed rows.
+fn errors(ds: &Path, rows: &[HashMap<String, String>], column: &str) -> (f64, f64, f64) {
+    let t = truth(ds);
+    let mut e = Vec::new();
+    for r in rows {
+        assert_ne!(r["status"], "failed", "{r:?}");
+        let v: f64 = r[column].parse().unwrap();
+        e.push(v - t[&(r["frame"].clone(), r["joint"].clone())]);
+    }
+    let n = e.len() as f64;
+    let rms = (e.iter().map(|x| x * x).sum::<f64>() / n).sqrt();
+    let bias = e.iter().sum::<f64>() / n;
+    (rms, bias, e.iter().fold(0.0f64, |m, x| m.max(x.abs())))
+}
+
+/// Issue 7 acceptance on a small set: per-joint RMS ≤ 0.3°, |bias| ≤ 0.1°, no failed frame,
+/// on 1- and 2-joint modules (moderate noise, JPEG 90, 20 px/mm), with Kåsa reported beside.
+#[test]
+fn issue_7_measures_rendered_datasets_within_the_acceptance_figures() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, extra) in [
+        ("one", vec!["--angles-deg", "4,14,26,38", "--cases", "2", "--length-mm", "6"]),
+        ("two", vec!["--joints", "2", "--angles-deg", "6,18,30", "--joint-ratio", "1,0.7", "--cases", "1", "--length-mm", "6"]),
+    ] {
+        let ds = tmp.path().join(name);
+        synth(&ds, &extra);
+        let before = snapshot(&ds);
+        let out = tmp.path().join(format!("{name}-out"));
+        let (code, err, rows) = measure(&ds, &out, &[]);
+        assert_eq!(code, 0, "{name}: {err}");
+        assert!(err.contains("corners used"), "{err}");
+        let (rms, bias, max) = errors(&ds, &rows, "bend_deg");
+        let (krms, kbias, _) = errors(&ds, &rows, "kasa_bend_deg");
+        eprintln!("{name}: geometric rms {rms:.3}° bias {bias:+.3}° max {max:.3}°; kasa rms {krms:.3}° bias {kbias:+.3}°");
+        assert!(rms <= 0.3, "{name}: bend RMS {rms}° > 0.3°");
+        assert!(bias.abs() <= 0.1, "{name}: bend bias {bias}° beyond ±0.1°");
+        // Nothing written into the dataset folder.
+        assert_eq!(snapshot(&ds), before, "{name}: the dataset folder changed");
+        for f in ["angles.csv", "summary.csv", "run.json"] {
+            assert!(out.join(f).is_file(), "{f} missing");
+        }
+        let (h, s) = csv_rows(&std::fs::read_to_string(out.join("summary.csv")).unwrap());
+        assert!(h.contains(&"overall_deg".to_string()) && h.contains(&"avg_joint1_deg".to_string()), "{h:?}");
+        assert!(!s.is_empty());
+        let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+        assert_eq!(run["inputs"].as_array().unwrap().len(), 3, "rig, calibration, manifest hashed");
+        assert_eq!(run["frames"][0]["sha256"].as_str().unwrap().len(), 64);
+    }
+}
+
+#[test]
+fn overlays_and_check_on_a_good_dataset() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (code, out, err) = run(&["dataset", "check", base().to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let o = tmp.path().join("out");
+    let (code, err, rows) = measure(base(), &o, &["--overlays"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(rows.len(), 3);
+    let png = std::fs::read(o.join("overlays/frames__f0001.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+#[test]
+fn corrupt_and_truncated_frames_fail_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = copy_of_base(tmp.path());
+    std::fs::write(ds.join("frames/f0001.jpg"), b"this is not a JPEG").unwrap();
+    let bytes = std::fs::read(ds.join("frames/f0002.jpg")).unwrap();
+    std::fs::write(ds.join("frames/f0002.jpg"), &bytes[..bytes.len() / 2]).unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(rows.len(), 3);
+    assert_eq!(rows[0]["status"], "failed");
+    assert!(rows[0]["reason"].contains("corrupt or unreadable image"), "{:?}", rows[0]);
+    assert!(rows[1]["reason"].contains("truncated JPEG"), "{:?}", rows[1]);
+    assert_eq!(rows[2]["status"], "ok", "{:?}", rows[2]);
+    assert!(err.contains("frames/f0001.jpg"), "{err}");
+}
+
+#[test]
+fn missing_unlisted_and_duplicate_frames_are_reported() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = copy_of_base(tmp.path());
+    std::fs::remove_file(ds.join("frames/f0002.jpg")).unwrap();
+    std::fs::copy(ds.join("frames/f0001.jpg"), ds.join("frames/extra.jpg")).unwrap();
+    std::fs::copy(ds.join("frames/f0003.jpg"), ds.join("frames/f0003-copy.jpg")).unwrap();
+    let mut m = std::fs::read_to_string(ds.join("manifest.csv")).unwrap();
+    m.push_str("frames/f0003-copy.jpg,9.9,2\n");
+    std::fs::write(ds.join("manifest.csv"), m).unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("manifest.csv:3: frames/f0002.jpg: frame listed in the manifest is not on disk"), "{err}");
+    assert!(err.contains("frames/extra.jpg: image on disk is not listed in manifest.csv"), "{err}");
+    assert!(err.contains("duplicate frame: byte-identical to frames/f0003.jpg (manifest line 4)"), "{err}");
+    let copy: Vec<_> = rows.iter().filter(|r| r["frame"] == "frames/f0003-copy.jpg").collect();
+    assert_eq!(copy[0]["status"], "warning");
+    assert_eq!(rows.iter().filter(|r| r["status"] == "ok").count(), 2, "f0001 and f0003 still measured");
+}
+
+#[test]
+fn hidden_pattern_and_missing_colour_are_flagged() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = copy_of_base(tmp.path());
+    // Frame 3: the view blocked (a uniform grey picture of the right size).
+    let grey = image::RgbImage::from_pixel(960, 540, image::Rgb([128, 128, 128]));
+    grey.save(ds.join("frames/f0003.jpg")).unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert!(rows[2]["reason"].contains("pattern not visible"), "{:?}", rows[2]);
+    assert_eq!(rows[0]["status"], "ok");
+    // A marker colour that is not in the pictures.
+    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap().replace("colour = \"red\"", "colour = \"blue\"");
+    std::fs::write(ds.join("rig.toml"), rig).unwrap();
+    let (code, _, rows) = measure(&ds, &tmp.path().join("out2"), &[]);
+    assert_eq!(code, 3);
+    assert!(rows[0]["reason"].contains("marker colour blue not found"), "{:?}", rows[0]);
+}
+
+#[test]
+fn partly_occluded_marker_is_flagged_by_its_arc_length() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("occ");
+    synth(&ds, &["--angles-deg", "20,20", "--cases", "1", "--length-mm", "6", "--occlude", "2:1:0.35"]);
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(rows[0]["status"], "ok", "{:?}", rows[0]);
+    assert_eq!(rows[1]["status"], "warning", "{:?}", rows[1]);
+    assert!(rows[1]["reason"].contains("marker partly hidden"), "{:?}", rows[1]);
+}
+
+#[test]
+fn malformed_manifest_rows_name_their_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = copy_of_base(tmp.path());
+    let m = std::fs::read_to_string(ds.join("manifest.csv")).unwrap();
+    let mut lines: Vec<String> = m.lines().map(String::from).collect();
+    lines[2] = lines[2].replace(",3.47,", ",heavy,");
+    std::fs::write(ds.join("manifest.csv"), lines.join("\n") + "\n").unwrap();
+    let (code, out, _) = run(&["dataset", "check", ds.to_str().unwrap()]);
+    assert_eq!(code, 3);
+    assert!(out.contains("manifest.csv:3: tension_n: invalid value \"heavy\""), "{out}");
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(rows.len(), 2, "the bad row is skipped, the others measured");
+}
+
+#[test]
+fn rig_with_missing_and_unknown_keys_is_rejected_listing_both() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = copy_of_base(tmp.path());
+    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap().replace("square_mm = 2\n", "squares_mm = 2\n");
+    std::fs::write(ds.join("rig.toml"), rig).unwrap();
+    let (code, out, err) = run(&["dataset", "check", ds.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(out.contains("rig.toml:4: pattern.squares_mm: unknown key"), "{out}");
+    assert!(out.contains("pattern.square_mm: missing key"), "{out}");
+    let (code, err, _) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(!tmp.path().join("out").exists(), "nothing written for a dataset that cannot be measured");
+}
+
+#[test]
+fn output_inside_the_dataset_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = copy_of_base(tmp.path());
+    let before = snapshot(&ds);
+    let (code, err, _) = measure(&ds, &ds.join("results"), &[]);
+    assert_eq!(code, 1);
+    assert!(err.contains("inside the dataset folder"), "{err}");
+    assert_eq!(snapshot(&ds), before);
+}
