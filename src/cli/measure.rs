@@ -37,6 +37,9 @@ pub struct MeasureArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Benchmark baseline: only read and decode the frames, write nothing.
+    #[arg(long, hide = true)]
+    pub decode_only: bool,
 }
 
 /// Reads the rig's calibration file (OpenCV FileStorage or ROS YAML, `camera::read_calibration`).
@@ -78,6 +81,13 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
     let tick = || bar.inc(1);
+    if a.decode_only {
+        let (n, secs) = tendon_bench::measure::decode_only(&ds, &tick);
+        bar.finish_and_clear();
+        eprintln!("decode-only: {n} frames in {secs:.3} s: {:.2} ms/frame, {:.1} frames/s", 1e3 * secs / n.max(1) as f64, n as f64 / secs);
+        return Ok(ExitStatus::Success);
+    }
+    let started = std::time::Instant::now();
     let outcome = run_measure(&ds, &problems, &settings, &out, &tick).with_context(|| format!("measuring {}", a.dataset.display()))?;
     bar.finish_and_clear();
     for r in &outcome.records {
@@ -99,6 +109,13 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
             b.corners_used, b.residual_rms_px, b.residual_rms_mm, b.residual_max_px, b.px_per_mm
         );
     }
+    let secs = started.elapsed().as_secs_f64();
+    eprintln!(
+        "measured {} frames in {secs:.3} s: {:.2} ms/frame, {:.1} frames/s",
+        outcome.frames,
+        1e3 * secs / outcome.frames.max(1) as f64,
+        outcome.frames as f64 / secs
+    );
     eprintln!(
         "{} frames: {} failed, {} joint(s) failed, {} warning(s); wrote {}/angles.csv, summary.csv, run.json{}",
         outcome.frames,

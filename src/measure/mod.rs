@@ -22,7 +22,7 @@ mod summary;
 
 pub use board::{BoardMap, BoardReport};
 pub use frame::{measure_frame, FrameOutcome, JointResult, Setup, Settings};
-pub use run::{output_dir_allowed, run, RunOutcome};
+pub use run::{decode_only, output_dir_allowed, run, RunOutcome};
 pub use summary::summary_table;
 
 use thiserror::Error;

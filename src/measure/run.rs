@@ -380,3 +380,19 @@ fn run_record(dataset: &Dataset, settings: &Settings, outcome: &RunOutcome, seco
     });
     serde_json::to_string_pretty(&v).unwrap_or_default()
 }
+
+/// The speed baseline of the benchmark: read and decode every frame (same library, same
+/// parallelism as [`run`]) and nothing else. Returns (frames decoded, seconds).
+pub fn decode_only(dataset: &Dataset, tick: &(dyn Fn() + Sync)) -> (usize, f64) {
+    let t = std::time::Instant::now();
+    let n = dataset
+        .frames
+        .par_iter()
+        .map(|e| {
+            let ok = read_decode(&dataset.root, e).is_ok() as usize;
+            tick();
+            ok
+        })
+        .sum();
+    (n, t.elapsed().as_secs_f64())
+}
