@@ -14,7 +14,9 @@ use util::{csv_rows, run};
 
 fn synth(out: &Path, extra: &[&str]) {
     let o = out.to_str().unwrap();
-    let mut args = vec!["synth", "--out", o, "--width", "960", "--height", "540", "--seed", "7"];
+    let mut args = vec![
+        "synth", "--out", o, "--width", "960", "--height", "540", "--seed", "7",
+    ];
     args.extend_from_slice(extra);
     let (code, _, err) = run(&args);
     assert_eq!(code, 0, "synth failed: {err}");
@@ -26,7 +28,17 @@ fn base() -> &'static Path {
     &DIR.get_or_init(|| {
         let t = tempfile::tempdir().unwrap();
         let d = t.path().join("base");
-        synth(&d, &["--angles-deg", "8,16,24", "--cases", "1", "--length-mm", "6"]);
+        synth(
+            &d,
+            &[
+                "--angles-deg",
+                "8,16,24",
+                "--cases",
+                "1",
+                "--length-mm",
+                "6",
+            ],
+        );
         (t, d)
     })
     .1
@@ -70,13 +82,20 @@ fn snapshot(dir: &Path) -> HashMap<PathBuf, Vec<u8>> {
 }
 
 fn measure(ds: &Path, out: &Path, extra: &[&str]) -> (i32, String, Vec<HashMap<String, String>>) {
-    let mut args = vec!["measure", ds.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let mut args = vec![
+        "measure",
+        ds.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
     args.extend_from_slice(extra);
     let (code, _, err) = run(&args);
     let rows = match std::fs::read_to_string(out.join("angles.csv")) {
         Ok(t) => {
             let (h, rows) = csv_rows(&t);
-            rows.into_iter().map(|r| h.iter().cloned().zip(r).collect()).collect()
+            rows.into_iter()
+                .map(|r| h.iter().cloned().zip(r).collect())
+                .collect()
         }
         Err(_) => Vec::new(),
     };
@@ -86,7 +105,14 @@ fn measure(ds: &Path, out: &Path, extra: &[&str]) -> (i32, String, Vec<HashMap<S
 fn truth(ds: &Path) -> HashMap<(String, String), f64> {
     let (h, rows) = csv_rows(&std::fs::read_to_string(ds.join("truth.csv")).unwrap());
     let col = |n: &str| h.iter().position(|x| x == n).unwrap();
-    rows.iter().map(|r| ((r[col("frame")].clone(), r[col("joint")].clone()), r[col("bend_deg")].parse().unwrap())).collect()
+    rows.iter()
+        .map(|r| {
+            (
+                (r[col("frame")].clone(), r[col("joint")].clone()),
+                r[col("bend_deg")].parse().unwrap(),
+            )
+        })
+        .collect()
 }
 
 /// (rms, bias, max |error|) of `column` against truth over ok rows; panics on failed rows.
@@ -110,8 +136,32 @@ fn errors(ds: &Path, rows: &[HashMap<String, String>], column: &str) -> (f64, f6
 fn issue_7_measures_rendered_datasets_within_the_acceptance_figures() {
     let tmp = tempfile::tempdir().unwrap();
     for (name, extra) in [
-        ("one", vec!["--angles-deg", "4,14,26,38", "--cases", "2", "--length-mm", "6"]),
-        ("two", vec!["--joints", "2", "--angles-deg", "6,18,30", "--joint-ratio", "1,0.7", "--cases", "1", "--length-mm", "6"]),
+        (
+            "one",
+            vec![
+                "--angles-deg",
+                "4,14,26,38",
+                "--cases",
+                "2",
+                "--length-mm",
+                "6",
+            ],
+        ),
+        (
+            "two",
+            vec![
+                "--joints",
+                "2",
+                "--angles-deg",
+                "6,18,30",
+                "--joint-ratio",
+                "1,0.7",
+                "--cases",
+                "1",
+                "--length-mm",
+                "6",
+            ],
+        ),
     ] {
         let ds = tmp.path().join(name);
         synth(&ds, &extra);
@@ -131,10 +181,18 @@ fn issue_7_measures_rendered_datasets_within_the_acceptance_figures() {
             assert!(out.join(f).is_file(), "{f} missing");
         }
         let (h, s) = csv_rows(&std::fs::read_to_string(out.join("summary.csv")).unwrap());
-        assert!(h.contains(&"overall_deg".to_string()) && h.contains(&"avg_joint1_deg".to_string()), "{h:?}");
+        assert!(
+            h.contains(&"overall_deg".to_string()) && h.contains(&"avg_joint1_deg".to_string()),
+            "{h:?}"
+        );
         assert!(!s.is_empty());
-        let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
-        assert_eq!(run["inputs"].as_array().unwrap().len(), 3, "rig, calibration, manifest hashed");
+        let run: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+        assert_eq!(
+            run["inputs"].as_array().unwrap().len(),
+            3,
+            "rig, calibration, manifest hashed"
+        );
         assert_eq!(run["frames"][0]["sha256"].as_str().unwrap().len(), 64);
     }
 }
@@ -163,8 +221,16 @@ fn corrupt_and_truncated_frames_fail_alone() {
     assert_eq!(code, 3, "{err}");
     assert_eq!(rows.len(), 3);
     assert_eq!(rows[0]["status"], "failed");
-    assert!(rows[0]["reason"].contains("corrupt or unreadable image"), "{:?}", rows[0]);
-    assert!(rows[1]["reason"].contains("truncated JPEG"), "{:?}", rows[1]);
+    assert!(
+        rows[0]["reason"].contains("corrupt or unreadable image"),
+        "{:?}",
+        rows[0]
+    );
+    assert!(
+        rows[1]["reason"].contains("truncated JPEG"),
+        "{:?}",
+        rows[1]
+    );
     assert_eq!(rows[2]["status"], "ok", "{:?}", rows[2]);
     assert!(err.contains("frames/f0001.jpg"), "{err}");
 }
@@ -175,18 +241,40 @@ fn missing_unlisted_and_duplicate_frames_are_reported() {
     let ds = copy_of_base(tmp.path());
     std::fs::remove_file(ds.join("frames/f0002.jpg")).unwrap();
     std::fs::copy(ds.join("frames/f0001.jpg"), ds.join("frames/extra.jpg")).unwrap();
-    std::fs::copy(ds.join("frames/f0003.jpg"), ds.join("frames/f0003-copy.jpg")).unwrap();
+    std::fs::copy(
+        ds.join("frames/f0003.jpg"),
+        ds.join("frames/f0003-copy.jpg"),
+    )
+    .unwrap();
     let mut m = std::fs::read_to_string(ds.join("manifest.csv")).unwrap();
     m.push_str("frames/f0003-copy.jpg,9.9,2\n");
     std::fs::write(ds.join("manifest.csv"), m).unwrap();
     let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
     assert_eq!(code, 3, "{err}");
-    assert!(err.contains("manifest.csv:3: frames/f0002.jpg: frame listed in the manifest is not on disk"), "{err}");
-    assert!(err.contains("frames/extra.jpg: image on disk is not listed in manifest.csv"), "{err}");
-    assert!(err.contains("duplicate frame: byte-identical to frames/f0003.jpg (manifest line 4)"), "{err}");
-    let copy: Vec<_> = rows.iter().filter(|r| r["frame"] == "frames/f0003-copy.jpg").collect();
+    assert!(
+        err.contains(
+            "manifest.csv:3: frames/f0002.jpg: frame listed in the manifest is not on disk"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("frames/extra.jpg: image on disk is not listed in manifest.csv"),
+        "{err}"
+    );
+    assert!(
+        err.contains("duplicate frame: byte-identical to frames/f0003.jpg (manifest line 4)"),
+        "{err}"
+    );
+    let copy: Vec<_> = rows
+        .iter()
+        .filter(|r| r["frame"] == "frames/f0003-copy.jpg")
+        .collect();
     assert_eq!(copy[0]["status"], "warning");
-    assert_eq!(rows.iter().filter(|r| r["status"] == "ok").count(), 2, "f0001 and f0003 still measured");
+    assert_eq!(
+        rows.iter().filter(|r| r["status"] == "ok").count(),
+        2,
+        "f0001 and f0003 still measured"
+    );
 }
 
 #[test]
@@ -198,26 +286,52 @@ fn hidden_pattern_and_missing_colour_are_flagged() {
     grey.save(ds.join("frames/f0003.jpg")).unwrap();
     let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
     assert_eq!(code, 3, "{err}");
-    assert!(rows[2]["reason"].contains("pattern not visible"), "{:?}", rows[2]);
+    assert!(
+        rows[2]["reason"].contains("pattern not visible"),
+        "{:?}",
+        rows[2]
+    );
     assert_eq!(rows[0]["status"], "ok");
     // A marker colour that is not in the pictures.
-    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap().replace("colour = \"red\"", "colour = \"blue\"");
+    let rig = std::fs::read_to_string(ds.join("rig.toml"))
+        .unwrap()
+        .replace("colour = \"red\"", "colour = \"blue\"");
     std::fs::write(ds.join("rig.toml"), rig).unwrap();
     let (code, _, rows) = measure(&ds, &tmp.path().join("out2"), &[]);
     assert_eq!(code, 3);
-    assert!(rows[0]["reason"].contains("marker colour blue not found"), "{:?}", rows[0]);
+    assert!(
+        rows[0]["reason"].contains("marker colour blue not found"),
+        "{:?}",
+        rows[0]
+    );
 }
 
 #[test]
 fn partly_occluded_marker_is_flagged_by_its_arc_length() {
     let tmp = tempfile::tempdir().unwrap();
     let ds = tmp.path().join("occ");
-    synth(&ds, &["--angles-deg", "20,20", "--cases", "1", "--length-mm", "6", "--occlude", "2:1:0.35"]);
+    synth(
+        &ds,
+        &[
+            "--angles-deg",
+            "20,20",
+            "--cases",
+            "1",
+            "--length-mm",
+            "6",
+            "--occlude",
+            "2:1:0.35",
+        ],
+    );
     let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
     assert_eq!(code, 3, "{err}");
     assert_eq!(rows[0]["status"], "ok", "{:?}", rows[0]);
     assert_eq!(rows[1]["status"], "warning", "{:?}", rows[1]);
-    assert!(rows[1]["reason"].contains("marker partly hidden"), "{:?}", rows[1]);
+    assert!(
+        rows[1]["reason"].contains("marker partly hidden"),
+        "{:?}",
+        rows[1]
+    );
 }
 
 #[test]
@@ -230,7 +344,10 @@ fn malformed_manifest_rows_name_their_line() {
     std::fs::write(ds.join("manifest.csv"), lines.join("\n") + "\n").unwrap();
     let (code, out, _) = run(&["dataset", "check", ds.to_str().unwrap()]);
     assert_eq!(code, 3);
-    assert!(out.contains("manifest.csv:3: tension_n: invalid value \"heavy\""), "{out}");
+    assert!(
+        out.contains("manifest.csv:3: tension_n: invalid value \"heavy\""),
+        "{out}"
+    );
     let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
     assert_eq!(code, 3, "{err}");
     assert_eq!(rows.len(), 2, "the bad row is skipped, the others measured");
@@ -240,15 +357,23 @@ fn malformed_manifest_rows_name_their_line() {
 fn rig_with_missing_and_unknown_keys_is_rejected_listing_both() {
     let tmp = tempfile::tempdir().unwrap();
     let ds = copy_of_base(tmp.path());
-    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap().replace("square_mm = 2\n", "squares_mm = 2\n");
+    let rig = std::fs::read_to_string(ds.join("rig.toml"))
+        .unwrap()
+        .replace("square_mm = 2\n", "squares_mm = 2\n");
     std::fs::write(ds.join("rig.toml"), rig).unwrap();
     let (code, out, err) = run(&["dataset", "check", ds.to_str().unwrap()]);
     assert_eq!(code, 1, "{out}{err}");
-    assert!(out.contains("rig.toml:4: pattern.squares_mm: unknown key"), "{out}");
+    assert!(
+        out.contains("rig.toml:4: pattern.squares_mm: unknown key"),
+        "{out}"
+    );
     assert!(out.contains("pattern.square_mm: missing key"), "{out}");
     let (code, err, _) = measure(&ds, &tmp.path().join("out"), &[]);
     assert_eq!(code, 1, "{err}");
-    assert!(!tmp.path().join("out").exists(), "nothing written for a dataset that cannot be measured");
+    assert!(
+        !tmp.path().join("out").exists(),
+        "nothing written for a dataset that cannot be measured"
+    );
 }
 
 #[test]

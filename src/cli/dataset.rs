@@ -25,7 +25,10 @@ pub fn run(c: DatasetCommand) -> Result<ExitStatus> {
             for p in &problems {
                 println!("{p}");
             }
-            let fatal = problems.iter().filter(|p| p.severity == Severity::Fatal).count();
+            let fatal = problems
+                .iter()
+                .filter(|p| p.severity == Severity::Fatal)
+                .count();
             let item = problems.len() - fatal;
             match ds {
                 Some(d) => {

@@ -44,28 +44,45 @@ pub struct MeasureArgs {
 
 /// Reads the rig's calibration file (OpenCV FileStorage or ROS YAML, `camera::read_calibration`).
 pub fn read_calibration(p: &Path) -> std::result::Result<CameraModel, String> {
-    tendon_bench::camera::read_calibration(p).map(|f| f.camera).map_err(|e| e.to_string())
+    tendon_bench::camera::read_calibration(p)
+        .map(|f| f.camera)
+        .map_err(|e| e.to_string())
 }
 
 fn default_out(dataset: &Path) -> PathBuf {
-    let name = dataset.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dataset".into());
-    let parent = dataset.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = dataset
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "dataset".into());
+    let parent = dataset
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     parent.join(format!("{name}-measure"))
 }
 
 pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     if !(a.denoise_sigma_px >= 0.0 && a.denoise_sigma_px <= 5.0) {
-        bail!("invalid parameter --denoise-sigma-px = {}: must lie in [0, 5]", a.denoise_sigma_px);
+        bail!(
+            "invalid parameter --denoise-sigma-px = {}: must lie in [0, 5]",
+            a.denoise_sigma_px
+        );
     }
     if let Some(n) = a.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global().context("thread pool")?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global()
+            .context("thread pool")?;
     }
     let (ds, problems) = check(&a.dataset, read_calibration);
     for p in &problems {
         eprintln!("{p}");
     }
     let Some(ds) = ds else {
-        bail!("{}: dataset cannot be measured (problems listed above)", a.dataset.display());
+        bail!(
+            "{}: dataset cannot be measured (problems listed above)",
+            a.dataset.display()
+        );
     };
     let out = a.out.clone().unwrap_or_else(|| default_out(&a.dataset));
     let settings = Settings {
@@ -76,7 +93,10 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     };
     let bar = ProgressBar::new(ds.frames.len() as u64);
     if std::io::stderr().is_terminal() {
-        bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
     } else {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
@@ -84,11 +104,16 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     if a.decode_only {
         let (n, secs) = tendon_bench::measure::decode_only(&ds, &tick);
         bar.finish_and_clear();
-        eprintln!("decode-only: {n} frames in {secs:.3} s: {:.2} ms/frame, {:.1} frames/s", 1e3 * secs / n.max(1) as f64, n as f64 / secs);
+        eprintln!(
+            "decode-only: {n} frames in {secs:.3} s: {:.2} ms/frame, {:.1} frames/s",
+            1e3 * secs / n.max(1) as f64,
+            n as f64 / secs
+        );
         return Ok(ExitStatus::Success);
     }
     let started = std::time::Instant::now();
-    let outcome = run_measure(&ds, &problems, &settings, &out, &tick).with_context(|| format!("measuring {}", a.dataset.display()))?;
+    let outcome = run_measure(&ds, &problems, &settings, &out, &tick)
+        .with_context(|| format!("measuring {}", a.dataset.display()))?;
     bar.finish_and_clear();
     for r in &outcome.records {
         if let Some(e) = &r.error {
@@ -96,7 +121,14 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         }
         for j in &r.joints {
             if j.arc.status != tendon_bench::fit::ArcStatus::Ok && r.error.is_none() {
-                eprintln!("{}: joint {} ({}): {}: {}", r.entry.frame, j.joint, j.colour, j.arc.status.name(), j.arc.reason);
+                eprintln!(
+                    "{}: joint {} ({}): {}: {}",
+                    r.entry.frame,
+                    j.joint,
+                    j.colour,
+                    j.arc.status.name(),
+                    j.arc.reason
+                );
             }
         }
     }
@@ -125,5 +157,9 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         out.display(),
         if a.overlays { ", overlays/" } else { "" }
     );
-    Ok(if outcome.partial { ExitStatus::Partial } else { ExitStatus::Success })
+    Ok(if outcome.partial {
+        ExitStatus::Partial
+    } else {
+        ExitStatus::Success
+    })
 }

@@ -9,7 +9,10 @@ use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use tendon_bench::camera::Distortion;
 use tendon_bench::dataset::ModuleSpec;
-use tendon_bench::synth::bench::{hard_photometric, model_angles_deg, moderate_photometric, write_bench_dataset, BenchFrame, BenchJoint, BenchSpec};
+use tendon_bench::synth::bench::{
+    hard_photometric, model_angles_deg, moderate_photometric, write_bench_dataset, BenchFrame,
+    BenchJoint, BenchSpec,
+};
 use tendon_bench::synth::Photometric;
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
@@ -117,7 +120,13 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     if colours.len() < n {
         bail!("--colours: {} colour(s) for {n} joints", colours.len());
     }
-    let joints: Vec<BenchJoint> = (0..n).map(|k| BenchJoint { length_mm: lengths[k], marker_length_mm: markers[k], colour: colours[k].clone() }).collect();
+    let joints: Vec<BenchJoint> = (0..n)
+        .map(|k| BenchJoint {
+            length_mm: lengths[k],
+            marker_length_mm: markers[k],
+            colour: colours[k].clone(),
+        })
+        .collect();
     let module = ModuleSpec::default();
     // Loads and angles.
     let (tensions, angles): (Vec<f64>, Vec<Vec<f64>>) = match (&a.angles_deg, &a.tensions_n, a.mu) {
@@ -132,9 +141,18 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
                 None => (0..vals.len()).map(|i| 2.98 + 0.49 * i as f64).collect(),
             };
             if tensions.len() != vals.len() {
-                bail!("--tensions-n has {} values but --angles-deg {}", tensions.len(), vals.len());
+                bail!(
+                    "--tensions-n has {} values but --angles-deg {}",
+                    tensions.len(),
+                    vals.len()
+                );
             }
-            (tensions, vals.iter().map(|v| ratio.iter().map(|r| v * r).collect()).collect())
+            (
+                tensions,
+                vals.iter()
+                    .map(|v| ratio.iter().map(|r| v * r).collect())
+                    .collect(),
+            )
         }
         (None, Some(t), Some(mu)) => {
             let tensions = parse_values("--tensions-n", t)?;
@@ -143,13 +161,22 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
         }
         _ => bail!("give --angles-deg, or --tensions-n with --mu for model angles"),
     };
-    let rot: Vec<f64> = a.rotation_deg.split(':').map(|s| s.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().with_context(|| format!("--rotation-deg '{}'", a.rotation_deg))?;
+    let rot: Vec<f64> = a
+        .rotation_deg
+        .split(':')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .with_context(|| format!("--rotation-deg '{}'", a.rotation_deg))?;
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xf4a3e);
     let mut frames = Vec::new();
     // The hard preset turns the whole rig by 30–60° in the image (once per dataset).
     let hard_rotation: f64 = rng.random_range(30.0..=60.0);
     for case in 1..=a.cases.max(1) {
-        let order: Vec<usize> = if case % 2 == 0 { (0..tensions.len()).rev().collect() } else { (0..tensions.len()).collect() };
+        let order: Vec<usize> = if case % 2 == 0 {
+            (0..tensions.len()).rev().collect()
+        } else {
+            (0..tensions.len()).collect()
+        };
         for i in order {
             let rotation_deg = match rot.as_slice() {
                 [r] => *r,
@@ -158,11 +185,27 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
             };
             let seed = rng.random::<u64>();
             let (photometric, jpeg): (Photometric, Option<u8>) = match a.preset {
-                Preset::Clean => (Photometric { seed, ..Default::default() }, a.jpeg_quality),
-                Preset::Moderate => (moderate_photometric(seed), Some(a.jpeg_quality.unwrap_or(90))),
-                Preset::Hard => (hard_photometric(seed, &mut rng), Some(a.jpeg_quality.unwrap_or_else(|| rng.random_range(35..=55)))),
+                Preset::Clean => (
+                    Photometric {
+                        seed,
+                        ..Default::default()
+                    },
+                    a.jpeg_quality,
+                ),
+                Preset::Moderate => (
+                    moderate_photometric(seed),
+                    Some(a.jpeg_quality.unwrap_or(90)),
+                ),
+                Preset::Hard => (
+                    hard_photometric(seed, &mut rng),
+                    Some(a.jpeg_quality.unwrap_or_else(|| rng.random_range(35..=55))),
+                ),
             };
-            let rotation_deg = if a.preset == Preset::Hard && rot.len() == 1 && rot[0] == 0.0 { hard_rotation } else { rotation_deg };
+            let rotation_deg = if a.preset == Preset::Hard && rot.len() == 1 && rot[0] == 0.0 {
+                hard_rotation
+            } else {
+                rotation_deg
+            };
             frames.push(BenchFrame {
                 tension_n: tensions[i],
                 case,
@@ -193,7 +236,13 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     spec.height_px = a.height;
     spec.px_per_mm = a.px_per_mm;
     spec.tilt_deg = a.tilt_deg;
-    spec.distortion = Distortion { k1: a.k1, k2: -0.6 * a.k1, p1: 0.0005, p2: -0.0003, ..Default::default() };
+    spec.distortion = Distortion {
+        k1: a.k1,
+        k2: -0.6 * a.k1,
+        p1: 0.0005,
+        p2: -0.0003,
+        ..Default::default()
+    };
     spec.supersampling = a.supersampling;
     spec.calibration_views = a.calibration_views;
     spec.frames = frames;

@@ -27,13 +27,21 @@ impl Frame {
     /// Luma (OpenCV's BGR→GRAY weights) as a grey image.
     pub fn gray(&self) -> Result<GrayImage, CvError> {
         let mut g = Mat::default();
-        opencv::imgproc::cvt_color_def(&self.mat, &mut g, opencv::imgproc::COLOR_BGR2GRAY).map_err(CvError::wrap("cvtColor"))?;
+        opencv::imgproc::cvt_color_def(&self.mat, &mut g, opencv::imgproc::COLOR_BGR2GRAY)
+            .map_err(CvError::wrap("cvtColor"))?;
         super::gray_from_mat(&g)
     }
     /// BGR bytes of the rectangle (x, y, w, h), smoothed by a Gaussian of `sigma_px`
     /// (0 = no smoothing); the rectangle is clipped to the frame. Returns the clipped rectangle
     /// and its bytes.
-    pub fn region_bgr(&self, x: i32, y: i32, w: i32, h: i32, sigma_px: f64) -> Result<((i32, i32, i32, i32), Vec<u8>), CvError> {
+    pub fn region_bgr(
+        &self,
+        x: i32,
+        y: i32,
+        w: i32,
+        h: i32,
+        sigma_px: f64,
+    ) -> Result<((i32, i32, i32, i32), Vec<u8>), CvError> {
         let x0 = x.max(0);
         let y0 = y.max(0);
         let x1 = (x + w).min(self.mat.cols());
@@ -45,12 +53,23 @@ impl Frame {
         let roi = Mat::roi(&self.mat, r).map_err(CvError::wrap("Mat::roi"))?;
         let mut out = Mat::default();
         if sigma_px > 0.0 {
-            opencv::imgproc::gaussian_blur(&roi, &mut out, Size::new(0, 0), sigma_px, sigma_px, BORDER_REPLICATE)
-                .map_err(CvError::wrap("GaussianBlur"))?;
+            opencv::imgproc::gaussian_blur(
+                &roi,
+                &mut out,
+                Size::new(0, 0),
+                sigma_px,
+                sigma_px,
+                BORDER_REPLICATE,
+            )
+            .map_err(CvError::wrap("GaussianBlur"))?;
         } else {
-            roi.copy_to(&mut out).map_err(CvError::wrap("Mat::copy_to"))?;
+            roi.copy_to(&mut out)
+                .map_err(CvError::wrap("Mat::copy_to"))?;
         }
-        let bytes = out.data_bytes().map_err(CvError::wrap("Mat::data_bytes"))?.to_vec();
+        let bytes = out
+            .data_bytes()
+            .map_err(CvError::wrap("Mat::data_bytes"))?
+            .to_vec();
         Ok(((x0, y0, x1 - x0, y1 - y0), bytes))
     }
 }
@@ -58,12 +77,19 @@ impl Frame {
 /// Decodes an encoded image (JPEG, PNG, …) into a colour frame.
 pub fn decode(bytes: &[u8]) -> Result<Frame, CvError> {
     let buf = Vector::<u8>::from_slice(bytes);
-    let mat = opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_COLOR).map_err(CvError::wrap("imdecode"))?;
+    let mat = opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_COLOR)
+        .map_err(CvError::wrap("imdecode"))?;
     if mat.empty() {
-        return Err(CvError::Unexpected { operation: "imdecode", detail: "not a decodable image".into() });
+        return Err(CvError::Unexpected {
+            operation: "imdecode",
+            detail: "not a decodable image".into(),
+        });
     }
     if mat.typ() != opencv::core::CV_8UC3 || !mat.is_continuous() {
-        return Err(CvError::Unexpected { operation: "imdecode", detail: format!("unexpected matrix type {}", mat.typ()) });
+        return Err(CvError::Unexpected {
+            operation: "imdecode",
+            detail: format!("unexpected matrix type {}", mat.typ()),
+        });
     }
     Ok(Frame { mat })
 }
@@ -76,7 +102,9 @@ pub fn decode_only(bytes: &[u8]) -> Result<usize, CvError> {
 
 /// Frame from an RGB image (for tests and the renderer).
 pub fn frame_from_rgb(img: &image::RgbImage) -> Result<Frame, CvError> {
-    Ok(Frame { mat: super::mat_from_rgb(img)? })
+    Ok(Frame {
+        mat: super::mat_from_rgb(img)?,
+    })
 }
 
 /// JPEG encoding by OpenCV (libjpeg) at `quality` 1–100, chroma subsampled 4:2:0
@@ -85,7 +113,8 @@ pub fn encode_jpeg_rgb(img: &image::RgbImage, quality: i32) -> Result<Vec<u8>, C
     let m = super::mat_from_rgb(img)?;
     let mut buf = Vector::<u8>::new();
     let params = Vector::<i32>::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
-    opencv::imgcodecs::imencode(".jpg", &m, &mut buf, &params).map_err(CvError::wrap("imencode"))?;
+    opencv::imgcodecs::imencode(".jpg", &m, &mut buf, &params)
+        .map_err(CvError::wrap("imencode"))?;
     Ok(buf.to_vec())
 }
 
@@ -108,7 +137,9 @@ mod tests {
 
     #[test]
     fn decodes_and_detects_truncation() {
-        let img = image::RgbImage::from_fn(64, 48, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 128]));
+        let img = image::RgbImage::from_fn(64, 48, |x, y| {
+            image::Rgb([(x * 4) as u8, (y * 5) as u8, 128])
+        });
         let jpg = encode_jpeg_rgb(&img, 95).unwrap();
         assert!(!jpeg_truncated(&jpg));
         let f = decode(&jpg).unwrap();
@@ -139,7 +170,8 @@ pub fn overlay_png(frame: &Frame, overlay: &Overlay) -> Result<Vec<u8>, CvError>
     let mut m = frame.mat.try_clone().map_err(CvError::wrap("Mat::clone"))?;
     let col = |c: [u8; 3]| Scalar::new(c[2] as f64, c[1] as f64, c[0] as f64, 0.0);
     // Sub-pixel drawing with 4 fractional bits.
-    let fix = |p: &Point2<f64>| Point::new((p.x * 16.0).round() as i32, (p.y * 16.0).round() as i32);
+    let fix =
+        |p: &Point2<f64>| Point::new((p.x * 16.0).round() as i32, (p.y * 16.0).round() as i32);
     for (pts, c) in &overlay.lines {
         let v: Vector<Point> = pts.iter().map(fix).collect();
         polylines(&mut m, &v, false, col(*c), 2, LINE_AA, 4).map_err(CvError::wrap("polylines"))?;
@@ -149,10 +181,33 @@ pub fn overlay_png(frame: &Frame, overlay: &Overlay) -> Result<Vec<u8>, CvError>
     }
     for (t, p, c) in &overlay.texts {
         let org = Point::new(p.x as i32, p.y as i32);
-        put_text(&mut m, t, org, FONT_HERSHEY_SIMPLEX, 0.9, Scalar::all(0.0), 5, LINE_AA, false).map_err(CvError::wrap("putText"))?;
-        put_text(&mut m, t, org, FONT_HERSHEY_SIMPLEX, 0.9, col(*c), 2, LINE_AA, false).map_err(CvError::wrap("putText"))?;
+        put_text(
+            &mut m,
+            t,
+            org,
+            FONT_HERSHEY_SIMPLEX,
+            0.9,
+            Scalar::all(0.0),
+            5,
+            LINE_AA,
+            false,
+        )
+        .map_err(CvError::wrap("putText"))?;
+        put_text(
+            &mut m,
+            t,
+            org,
+            FONT_HERSHEY_SIMPLEX,
+            0.9,
+            col(*c),
+            2,
+            LINE_AA,
+            false,
+        )
+        .map_err(CvError::wrap("putText"))?;
     }
     let mut buf = Vector::<u8>::new();
-    opencv::imgcodecs::imencode(".png", &m, &mut buf, &Vector::new()).map_err(CvError::wrap("imencode png"))?;
+    opencv::imgcodecs::imencode(".png", &m, &mut buf, &Vector::new())
+        .map_err(CvError::wrap("imencode png"))?;
     Ok(buf.to_vec())
 }

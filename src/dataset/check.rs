@@ -28,7 +28,9 @@ pub const CALIBRATION_DIR: &str = "calibration";
 /// skipped), as paths relative to it with `/` separators, sorted.
 pub fn list_images(dir: &Path) -> Vec<String> {
     fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) {
-        let Ok(rd) = std::fs::read_dir(dir) else { return };
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             if name.starts_with('.') {
@@ -40,9 +42,18 @@ pub fn list_images(dir: &Path) -> Vec<String> {
             }
             if p.is_dir() {
                 walk(base, &p, out);
-            } else if p.extension().map(|x| IMAGE_EXTENSIONS.contains(&x.to_string_lossy().to_lowercase().as_str())).unwrap_or(false) {
+            } else if p
+                .extension()
+                .map(|x| IMAGE_EXTENSIONS.contains(&x.to_string_lossy().to_lowercase().as_str()))
+                .unwrap_or(false)
+            {
                 if let Ok(rel) = p.strip_prefix(base) {
-                    out.push(rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("/"));
+                    out.push(
+                        rel.components()
+                            .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                            .collect::<Vec<_>>()
+                            .join("/"),
+                    );
                 }
             }
         }
@@ -63,7 +74,13 @@ pub fn check(
     let mut problems = Vec::new();
     let mut inputs = Vec::new();
     if !dir.is_dir() {
-        problems.push(Problem::new(Severity::Fatal, dir, None, None, "not a folder"));
+        problems.push(Problem::new(
+            Severity::Fatal,
+            dir,
+            None,
+            None,
+            "not a folder",
+        ));
         return (None, problems);
     }
     let rig_path = dir.join("rig.toml");
@@ -75,7 +92,13 @@ pub fn check(
             rig
         }
         Err(e) => {
-            problems.push(Problem::new(Severity::Fatal, &rig_path, None, None, format!("cannot read: {e}")));
+            problems.push(Problem::new(
+                Severity::Fatal,
+                &rig_path,
+                None,
+                None,
+                format!("cannot read: {e}"),
+            ));
             None
         }
     };
@@ -86,7 +109,13 @@ pub fn check(
                 inputs.push(r.calibration.clone());
                 camera = Some(c);
             }
-            Err(e) => problems.push(Problem::new(Severity::Fatal, &rig_path, None, Some("camera.calibration"), format!("{}: {e}", r.calibration.display()))),
+            Err(e) => problems.push(Problem::new(
+                Severity::Fatal,
+                &rig_path,
+                None,
+                Some("camera.calibration"),
+                format!("{}: {e}", r.calibration.display()),
+            )),
         }
     }
     let man_path = dir.join("manifest.csv");
@@ -99,33 +128,71 @@ pub fn check(
             problems.extend(p);
             entries = m.entries;
         }
-        Err(e) => problems.push(Problem::new(Severity::Fatal, &man_path, None, None, format!("cannot read: {e}"))),
+        Err(e) => problems.push(Problem::new(
+            Severity::Fatal,
+            &man_path,
+            None,
+            None,
+            format!("cannot read: {e}"),
+        )),
     }
     // Frames listed but absent, and images present but not listed.
     let on_disk: HashSet<String> = list_images(dir).into_iter().collect();
-    let calib_rel = rig.as_ref().and_then(|r| r.calibration.strip_prefix(dir).ok().map(|p| p.to_string_lossy().replace('\\', "/")));
+    let calib_rel = rig.as_ref().and_then(|r| {
+        r.calibration
+            .strip_prefix(dir)
+            .ok()
+            .map(|p| p.to_string_lossy().replace('\\', "/"))
+    });
     let mut frames = Vec::new();
     for e in entries {
         if dir.join(&e.frame).is_file() {
             frames.push(e);
         } else {
-            problems.push(Problem::new(Severity::Item, &man_path, Some(e.line), Some(&e.frame), "frame listed in the manifest is not on disk"));
+            problems.push(Problem::new(
+                Severity::Item,
+                &man_path,
+                Some(e.line),
+                Some(&e.frame),
+                "frame listed in the manifest is not on disk",
+            ));
         }
     }
     let listed: HashSet<&str> = frames.iter().map(|f| f.frame.as_str()).collect();
-    let mut unlisted: Vec<&String> = on_disk.iter().filter(|f| !listed.contains(f.as_str()) && Some(f.as_str()) != calib_rel.as_deref()).collect();
+    let mut unlisted: Vec<&String> = on_disk
+        .iter()
+        .filter(|f| !listed.contains(f.as_str()) && Some(f.as_str()) != calib_rel.as_deref())
+        .collect();
     unlisted.sort();
     for f in unlisted {
         // Frames whose manifest row was rejected are already reported by line.
-        problems.push(Problem::new(Severity::Item, dir.join(f), None, Some(f), "image on disk is not listed in manifest.csv (not measured)"));
+        problems.push(Problem::new(
+            Severity::Item,
+            dir.join(f),
+            None,
+            Some(f),
+            "image on disk is not listed in manifest.csv (not measured)",
+        ));
     }
     if frames.is_empty() && !problems.iter().any(|p| p.severity == Severity::Fatal) {
-        problems.push(Problem::new(Severity::Fatal, &man_path, None, None, "no measurable frames"));
+        problems.push(Problem::new(
+            Severity::Fatal,
+            &man_path,
+            None,
+            None,
+            "no measurable frames",
+        ));
     }
     problems.sort_by(|a, b| (a.file.clone(), a.line).cmp(&(b.file.clone(), b.line)));
     let fatal = problems.iter().any(|p| p.severity == Severity::Fatal);
     let dataset = match (fatal, rig, camera) {
-        (false, Some(rig), Some(camera)) => Some(Dataset { root: dir.to_path_buf(), rig, camera, frames, inputs }),
+        (false, Some(rig), Some(camera)) => Some(Dataset {
+            root: dir.to_path_buf(),
+            rig,
+            camera,
+            frames,
+            inputs,
+        }),
         _ => None,
     };
     (dataset, problems)

@@ -28,27 +28,48 @@ const REQUIRED: [&str; 3] = ["frame", "tension_n", "case"];
 /// Parses manifest text; bad rows are reported (by line) and left out.
 pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
     let mut problems = Vec::new();
-    let mut rdr = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut rdr = csv::ReaderBuilder::new()
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
     let header = match rdr.headers() {
         Ok(h) => h.clone(),
         Err(e) => {
-            problems.push(Problem::new(Severity::Fatal, file, Some(1), None, format!("unreadable header: {e}")));
+            problems.push(Problem::new(
+                Severity::Fatal,
+                file,
+                Some(1),
+                None,
+                format!("unreadable header: {e}"),
+            ));
             return (Manifest::default(), problems);
         }
     };
     let col = |name: &str| header.iter().position(|h| h == name);
-    let missing: Vec<&str> = REQUIRED.iter().copied().filter(|c| col(c).is_none()).collect();
+    let missing: Vec<&str> = REQUIRED
+        .iter()
+        .copied()
+        .filter(|c| col(c).is_none())
+        .collect();
     if !missing.is_empty() {
         problems.push(Problem::new(
             Severity::Fatal,
             file,
             Some(1),
             Some(&missing.join(",")),
-            format!("missing column(s) {} in header \"{}\" (need frame,tension_n,case)", missing.join(", "), header.iter().collect::<Vec<_>>().join(",")),
+            format!(
+                "missing column(s) {} in header \"{}\" (need frame,tension_n,case)",
+                missing.join(", "),
+                header.iter().collect::<Vec<_>>().join(",")
+            ),
         ));
         return (Manifest::default(), problems);
     }
-    let (cf, ct, cc) = (col("frame").unwrap_or(0), col("tension_n").unwrap_or(0), col("case").unwrap_or(0));
+    let (cf, ct, cc) = (
+        col("frame").unwrap_or(0),
+        col("tension_n").unwrap_or(0),
+        col("case").unwrap_or(0),
+    );
     let mut seen: HashMap<String, usize> = HashMap::new();
     let mut entries = Vec::new();
     for rec in rdr.records() {
@@ -56,14 +77,35 @@ pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
             Ok(r) => r,
             Err(e) => {
                 let line = e.position().map(|p| p.line() as usize);
-                problems.push(Problem::new(Severity::Item, file, line, None, format!("malformed row: {e}")));
+                problems.push(Problem::new(
+                    Severity::Item,
+                    file,
+                    line,
+                    None,
+                    format!("malformed row: {e}"),
+                ));
                 continue;
             }
         };
         let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
-        let mut bad = |key: &str, msg: String| problems.push(Problem::new(Severity::Item, file, Some(line), Some(key), msg));
+        let mut bad = |key: &str, msg: String| {
+            problems.push(Problem::new(
+                Severity::Item,
+                file,
+                Some(line),
+                Some(key),
+                msg,
+            ))
+        };
         if rec.len() != header.len() {
-            bad("row", format!("malformed row: {} fields, header has {}", rec.len(), header.len()));
+            bad(
+                "row",
+                format!(
+                    "malformed row: {} fields, header has {}",
+                    rec.len(),
+                    header.len()
+                ),
+            );
             continue;
         }
         let frame = rec.get(cf).unwrap_or("").to_string();
@@ -73,14 +115,26 @@ pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
         if frame.is_empty() {
             bad("frame", "empty frame path".into());
             ok = false;
-        } else if Path::new(&frame).is_absolute() || Path::new(&frame).components().any(|c| matches!(c, std::path::Component::ParentDir)) {
-            bad("frame", format!("frame path \"{frame}\" must be relative and stay inside the dataset folder"));
+        } else if Path::new(&frame).is_absolute()
+            || Path::new(&frame)
+                .components()
+                .any(|c| matches!(c, std::path::Component::ParentDir))
+        {
+            bad(
+                "frame",
+                format!(
+                    "frame path \"{frame}\" must be relative and stay inside the dataset folder"
+                ),
+            );
             ok = false;
         }
         let tension_n = match tension.parse::<f64>() {
             Ok(t) if t.is_finite() && t >= 0.0 => t,
             _ => {
-                bad("tension_n", format!("invalid value \"{tension}\": expected a tension in N, ≥ 0"));
+                bad(
+                    "tension_n",
+                    format!("invalid value \"{tension}\": expected a tension in N, ≥ 0"),
+                );
                 ok = false;
                 0.0
             }
@@ -88,7 +142,10 @@ pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
         let case_n = match case.parse::<u32>() {
             Ok(c) if c >= 1 => c,
             _ => {
-                bad("case", format!("invalid value \"{case}\": expected the loading order 1, 2, …"));
+                bad(
+                    "case",
+                    format!("invalid value \"{case}\": expected the loading order 1, 2, …"),
+                );
                 ok = false;
                 0
             }
@@ -101,7 +158,12 @@ pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
             continue;
         }
         seen.insert(frame.clone(), line);
-        entries.push(FrameEntry { frame, tension_n, case: case_n, line });
+        entries.push(FrameEntry {
+            frame,
+            tension_n,
+            case: case_n,
+            line,
+        });
     }
     (Manifest { entries }, problems)
 }
@@ -115,14 +177,38 @@ mod tests {
         let text = "frame,tension_n,case,note\nf1.jpg,2.98,1,a\nf2.jpg,abc,1,b\nf3.jpg,3.47\nf1.jpg,3.96,2,c\n../x.jpg,1,1,d\nf4.jpg,1,0,e\n";
         let (m, p) = parse_manifest(Path::new("manifest.csv"), text);
         assert_eq!(m.entries.len(), 1);
-        assert_eq!(m.entries[0], FrameEntry { frame: "f1.jpg".into(), tension_n: 2.98, case: 1, line: 2 });
+        assert_eq!(
+            m.entries[0],
+            FrameEntry {
+                frame: "f1.jpg".into(),
+                tension_n: 2.98,
+                case: 1,
+                line: 2
+            }
+        );
         let all: Vec<String> = p.iter().map(|x| x.to_string()).collect();
         assert_eq!(all.len(), 5, "{all:#?}");
-        assert!(all[0].starts_with("manifest.csv:3: tension_n: invalid value \"abc\""), "{}", all[0]);
-        assert!(all[1].starts_with("manifest.csv:4: row: malformed row: 2 fields"), "{}", all[1]);
-        assert!(all[2].contains(":5: frame: duplicate frame \"f1.jpg\" (first listed on line 2)"), "{}", all[2]);
+        assert!(
+            all[0].starts_with("manifest.csv:3: tension_n: invalid value \"abc\""),
+            "{}",
+            all[0]
+        );
+        assert!(
+            all[1].starts_with("manifest.csv:4: row: malformed row: 2 fields"),
+            "{}",
+            all[1]
+        );
+        assert!(
+            all[2].contains(":5: frame: duplicate frame \"f1.jpg\" (first listed on line 2)"),
+            "{}",
+            all[2]
+        );
         assert!(all[3].contains(":6: frame:"), "{}", all[3]);
-        assert!(all[4].contains(":7: case: invalid value \"0\""), "{}", all[4]);
+        assert!(
+            all[4].contains(":7: case: invalid value \"0\""),
+            "{}",
+            all[4]
+        );
     }
 
     #[test]

@@ -18,7 +18,9 @@ mod rig;
 
 pub use check::{check, list_images, Dataset};
 pub use manifest::{parse_manifest, FrameEntry, Manifest};
-pub use rig::{parse_rig, ColourSpec, HueRange, JointSpec, ModuleSpec, PatternSpec, Rig, NAMED_COLOURS};
+pub use rig::{
+    parse_rig, ColourSpec, HueRange, JointSpec, ModuleSpec, PatternSpec, Rig, NAMED_COLOURS,
+};
 
 use serde::Serialize;
 use std::fmt;
@@ -46,8 +48,20 @@ pub struct Problem {
 }
 
 impl Problem {
-    pub fn new(severity: Severity, file: impl Into<PathBuf>, line: Option<usize>, key: Option<&str>, message: impl Into<String>) -> Self {
-        Problem { severity, file: file.into(), line, key: key.map(String::from), message: message.into() }
+    pub fn new(
+        severity: Severity,
+        file: impl Into<PathBuf>,
+        line: Option<usize>,
+        key: Option<&str>,
+        message: impl Into<String>,
+    ) -> Self {
+        Problem {
+            severity,
+            file: file.into(),
+            line,
+            key: key.map(String::from),
+            message: message.into(),
+        }
     }
 }
 
@@ -66,5 +80,9 @@ impl fmt::Display for Problem {
 
 /// 1-based line of byte offset `pos` in `text`.
 pub(crate) fn line_of(text: &str, pos: usize) -> usize {
-    text.as_bytes()[..pos.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()[..pos.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }

@@ -76,11 +76,16 @@ impl ColourSpec {
     pub fn range(&self) -> Option<HueRange> {
         match self {
             ColourSpec::Custom(r) => Some(*r),
-            ColourSpec::Named(n) => NAMED_COLOURS.iter().find(|(k, _)| k == n).map(|(_, h)| HueRange {
-                hue_deg: *h,
-                min_saturation: DEFAULT_MIN_SATURATION,
-                min_value: DEFAULT_MIN_VALUE,
-            }),
+            ColourSpec::Named(n) => {
+                NAMED_COLOURS
+                    .iter()
+                    .find(|(k, _)| k == n)
+                    .map(|(_, h)| HueRange {
+                        hue_deg: *h,
+                        min_saturation: DEFAULT_MIN_SATURATION,
+                        min_value: DEFAULT_MIN_VALUE,
+                    })
+            }
         }
     }
 
@@ -157,7 +162,13 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     fn push(&mut self, span: Option<std::ops::Range<usize>>, key: &str, msg: impl Into<String>) {
         let line = span.map(|s| line_of(self.text, s.start));
-        self.problems.push(Problem::new(Severity::Fatal, self.file, line, Some(key), msg));
+        self.problems.push(Problem::new(
+            Severity::Fatal,
+            self.file,
+            line,
+            Some(key),
+            msg,
+        ));
     }
 
     /// Reports keys of `t` not in `known`.
@@ -165,7 +176,11 @@ impl Ctx<'_> {
         for (k, _) in t.iter() {
             if !known.contains(&k) {
                 let span = t.key(k).and_then(|k| k.span());
-                self.push(span, &join(path, k), format!("unknown key (expected one of: {})", known.join(", ")));
+                self.push(
+                    span,
+                    &join(path, k),
+                    format!("unknown key (expected one of: {})", known.join(", ")),
+                );
             }
         }
     }
@@ -186,7 +201,15 @@ impl Ctx<'_> {
         }
     }
 
-    fn number(&mut self, t: &Table, path: &str, key: &str, required: bool, check: fn(f64) -> bool, expected: &str) -> Option<f64> {
+    fn number(
+        &mut self,
+        t: &Table,
+        path: &str,
+        key: &str,
+        required: bool,
+        check: fn(f64) -> bool,
+        expected: &str,
+    ) -> Option<f64> {
         let full = join(path, key);
         let Some(item) = t.get(key) else {
             if required {
@@ -199,7 +222,11 @@ impl Ctx<'_> {
             Some(Value::Float(f)) => *f.value(),
             Some(Value::Integer(i)) => *i.value() as f64,
             _ => {
-                self.push(item.span(), &full, format!("must be a number, found {}", item.type_name()));
+                self.push(
+                    item.span(),
+                    &full,
+                    format!("must be a number, found {}", item.type_name()),
+                );
                 return None;
             }
         };
@@ -229,13 +256,23 @@ fn non_negative(v: f64) -> bool {
 /// Parses rig.toml text. `file` names it in problems and anchors the calibration path.
 /// Returns the rig when there were no problems, and every problem found.
 pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
-    let mut cx = Ctx { file, text, problems: Vec::new() };
+    let mut cx = Ctx {
+        file,
+        text,
+        problems: Vec::new(),
+    };
     let doc = match ImDocument::parse(text) {
         Ok(d) => d,
         Err(e) => {
             let line = e.span().map(|s| line_of(text, s.start));
             let msg = e.message().to_string();
-            cx.problems.push(Problem::new(Severity::Fatal, file, line, None, format!("TOML syntax: {msg}")));
+            cx.problems.push(Problem::new(
+                Severity::Fatal,
+                file,
+                line,
+                None,
+                format!("TOML syntax: {msg}"),
+            ));
             return (None, cx.problems);
         }
     };
@@ -245,30 +282,57 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
     // [pattern]
     let mut pattern = None;
     if let Some(t) = cx.table(root, "pattern", true) {
-        cx.unknown(t, "pattern", &["inner_corners", "square_mm", "marker_height_mm"]);
+        cx.unknown(
+            t,
+            "pattern",
+            &["inner_corners", "square_mm", "marker_height_mm"],
+        );
         let corners = match t.get("inner_corners") {
             None => {
                 cx.push(t.span(), "pattern.inner_corners", "missing key");
                 None
             }
             Some(item) => {
-                let vals: Option<Vec<i64>> =
-                    item.as_array().map(|a| a.iter().filter_map(|v| v.as_integer()).collect());
+                let vals: Option<Vec<i64>> = item
+                    .as_array()
+                    .map(|a| a.iter().filter_map(|v| v.as_integer()).collect());
                 match vals {
-                    Some(v) if v.len() == 2 && item.as_array().map(|a| a.len()) == Some(2) && v.iter().all(|&x| x >= 2 && x <= 1000) => {
+                    Some(v)
+                        if v.len() == 2
+                            && item.as_array().map(|a| a.len()) == Some(2)
+                            && v.iter().all(|&x| x >= 2 && x <= 1000) =>
+                    {
                         Some([v[0] as u32, v[1] as u32])
                     }
                     _ => {
-                        cx.push(item.span(), "pattern.inner_corners", format!("invalid value {}: expected [columns, rows], integers ≥ 2", item.to_string().trim()));
+                        cx.push(
+                            item.span(),
+                            "pattern.inner_corners",
+                            format!(
+                                "invalid value {}: expected [columns, rows], integers ≥ 2",
+                                item.to_string().trim()
+                            ),
+                        );
                         None
                     }
                 }
             }
         };
         let square = cx.number(t, "pattern", "square_mm", true, positive, "must be > 0");
-        let height = cx.number(t, "pattern", "marker_height_mm", false, non_negative, "must be ≥ 0");
+        let height = cx.number(
+            t,
+            "pattern",
+            "marker_height_mm",
+            false,
+            non_negative,
+            "must be ≥ 0",
+        );
         if let (Some(inner_corners), Some(square_mm)) = (corners, square) {
-            pattern = Some(PatternSpec { inner_corners, square_mm, marker_height_mm: height.unwrap_or(0.0) });
+            pattern = Some(PatternSpec {
+                inner_corners,
+                square_mm,
+                marker_height_mm: height.unwrap_or(0.0),
+            });
         }
     }
 
@@ -283,7 +347,11 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
                     let base = file.parent().unwrap_or(Path::new("."));
                     calibration = Some(base.join(s));
                 }
-                _ => cx.push(i.span(), "camera.calibration", "must be a non-empty string (path relative to rig.toml)"),
+                _ => cx.push(
+                    i.span(),
+                    "camera.calibration",
+                    "must be a non-empty string (path relative to rig.toml)",
+                ),
             },
         }
     }
@@ -291,10 +359,18 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
     // [[joint]]
     let mut joints = Vec::new();
     match root.get("joint") {
-        None => cx.push(None, "joint", "missing [[joint]] tables (one per joint, base to tip)"),
+        None => cx.push(
+            None,
+            "joint",
+            "missing [[joint]] tables (one per joint, base to tip)",
+        ),
         Some(Item::ArrayOfTables(a)) => {
             if a.len() > 3 {
-                cx.push(a.span(), "joint", format!("{} joints given; 1 to 3 are supported", a.len()));
+                cx.push(
+                    a.span(),
+                    "joint",
+                    format!("{} joints given; 1 to 3 are supported", a.len()),
+                );
             }
             for (i, t) in a.iter().enumerate() {
                 let path = format!("joint[{}]", i + 1);
@@ -303,14 +379,25 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
                 let mlen = cx.number(t, &path, "marker_length_mm", false, positive, "must be > 0");
                 let colour = parse_colour(&mut cx, t, &path);
                 if let (Some(length_mm), Some(colour)) = (len, colour) {
-                    joints.push(JointSpec { length_mm, marker_length_mm: mlen.unwrap_or(length_mm), colour });
+                    joints.push(JointSpec {
+                        length_mm,
+                        marker_length_mm: mlen.unwrap_or(length_mm),
+                        colour,
+                    });
                 }
             }
             // Two joints of one colour cannot be told apart.
             for i in 0..joints.len() {
                 for j in 0..i {
                     if joints[i].colour == joints[j].colour {
-                        cx.push(a.get(i).and_then(|t| t.span()), &format!("joint[{}].colour", i + 1), format!("same colour as joint {}: joints must have distinct colours", j + 1));
+                        cx.push(
+                            a.get(i).and_then(|t| t.span()),
+                            &format!("joint[{}].colour", i + 1),
+                            format!(
+                                "same colour as joint {}: joints must have distinct colours",
+                                j + 1
+                            ),
+                        );
                     }
                 }
             }
@@ -321,17 +408,54 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
     // [module]
     let mut module = ModuleSpec::default();
     if let Some(t) = cx.table(root, "module", false) {
-        cx.unknown(t, "module", &["vertebra_length_mm", "vertebra_diameter_mm", "tube_outer_diameter_mm", "tendon_offset_mm"]);
-        if let Some(v) = cx.number(t, "module", "vertebra_length_mm", false, positive, "must be > 0") {
+        cx.unknown(
+            t,
+            "module",
+            &[
+                "vertebra_length_mm",
+                "vertebra_diameter_mm",
+                "tube_outer_diameter_mm",
+                "tendon_offset_mm",
+            ],
+        );
+        if let Some(v) = cx.number(
+            t,
+            "module",
+            "vertebra_length_mm",
+            false,
+            positive,
+            "must be > 0",
+        ) {
             module.vertebra_length_mm = v;
         }
-        if let Some(v) = cx.number(t, "module", "vertebra_diameter_mm", false, positive, "must be > 0") {
+        if let Some(v) = cx.number(
+            t,
+            "module",
+            "vertebra_diameter_mm",
+            false,
+            positive,
+            "must be > 0",
+        ) {
             module.vertebra_diameter_mm = v;
         }
-        if let Some(v) = cx.number(t, "module", "tube_outer_diameter_mm", false, positive, "must be > 0") {
+        if let Some(v) = cx.number(
+            t,
+            "module",
+            "tube_outer_diameter_mm",
+            false,
+            positive,
+            "must be > 0",
+        ) {
             module.tube_outer_diameter_mm = v;
         }
-        if let Some(v) = cx.number(t, "module", "tendon_offset_mm", false, positive, "must be > 0") {
+        if let Some(v) = cx.number(
+            t,
+            "module",
+            "tendon_offset_mm",
+            false,
+            positive,
+            "must be > 0",
+        ) {
             module.tendon_offset_mm = v;
         }
         if let Err(e) = module.geometry(3.0).validate() {
@@ -340,7 +464,12 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
     }
 
     let rig = match (cx.problems.is_empty(), pattern, calibration) {
-        (true, Some(pattern), Some(calibration)) if !joints.is_empty() => Some(Rig { pattern, calibration, joints, module }),
+        (true, Some(pattern), Some(calibration)) if !joints.is_empty() => Some(Rig {
+            pattern,
+            calibration,
+            joints,
+            module,
+        }),
         _ => None,
     };
     (rig, cx.problems)
@@ -348,7 +477,11 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
 
 fn parse_colour(cx: &mut Ctx<'_>, t: &Table, path: &str) -> Option<ColourSpec> {
     let key = join(path, "colour");
-    let names = NAMED_COLOURS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ");
+    let names = NAMED_COLOURS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(", ");
     let Some(item) = t.get("colour") else {
         cx.push(t.span(), &key, "missing key");
         return None;
@@ -371,22 +504,38 @@ fn parse_colour(cx: &mut Ctx<'_>, t: &Table, path: &str) -> Option<ColourSpec> {
         _ => None,
     };
     let Some(tab) = table else {
-        cx.push(item.span(), &key, format!("must be a colour name ({names}) or an inline table"));
+        cx.push(
+            item.span(),
+            &key,
+            format!("must be a colour name ({names}) or an inline table"),
+        );
         return None;
     };
     let mut ok = true;
     for (k, v) in tab.iter() {
         if !["hue_deg", "min_saturation", "min_value"].contains(&k) {
-            cx.push(v.span().or(item.span()), &join(&key, k), "unknown key (expected one of: hue_deg, min_saturation, min_value)");
+            cx.push(
+                v.span().or(item.span()),
+                &join(&key, k),
+                "unknown key (expected one of: hue_deg, min_saturation, min_value)",
+            );
             ok = false;
         }
     }
     let hue = tab.get("hue_deg").and_then(|v| v.as_array()).and_then(|a| {
-        let v: Vec<f64> = a.iter().filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64))).collect();
-        (v.len() == 2 && a.len() == 2 && v.iter().all(|h| (0.0..=360.0).contains(h))).then(|| [v[0], v[1]])
+        let v: Vec<f64> = a
+            .iter()
+            .filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+            .collect();
+        (v.len() == 2 && a.len() == 2 && v.iter().all(|h| (0.0..=360.0).contains(h)))
+            .then(|| [v[0], v[1]])
     });
     if hue.is_none() {
-        cx.push(item.span(), &join(&key, "hue_deg"), "missing or invalid: expected [from, to] in 0…360 degrees");
+        cx.push(
+            item.span(),
+            &join(&key, "hue_deg"),
+            "missing or invalid: expected [from, to] in 0…360 degrees",
+        );
         ok = false;
     }
     let mut frac = |name: &str, default: f64| -> f64 {
@@ -405,7 +554,11 @@ fn parse_colour(cx: &mut Ctx<'_>, t: &Table, path: &str) -> Option<ColourSpec> {
     let min_saturation = frac("min_saturation", DEFAULT_MIN_SATURATION);
     let min_value = frac("min_value", DEFAULT_MIN_VALUE);
     match (ok, hue) {
-        (true, Some(hue_deg)) => Some(ColourSpec::Custom(HueRange { hue_deg, min_saturation, min_value })),
+        (true, Some(hue_deg)) => Some(ColourSpec::Custom(HueRange {
+            hue_deg,
+            min_saturation,
+            min_value,
+        })),
         _ => None,
     }
 }
@@ -442,7 +595,10 @@ vertebra_length_mm = 5.0
         assert_eq!(rig.joints[0].marker_length_mm, 6.0);
         assert_eq!(rig.joints[1].marker_length_mm, 2.5);
         let r = rig.joints[1].colour.range().unwrap();
-        assert_eq!((r.hue_deg, r.min_saturation, r.min_value), ([100.0, 140.0], 0.4, 0.2));
+        assert_eq!(
+            (r.hue_deg, r.min_saturation, r.min_value),
+            ([100.0, 140.0], 0.4, 0.2)
+        );
         assert!(rig.joints[0].colour.range().unwrap().contains_hue(355.0));
         assert!(rig.joints[0].colour.range().unwrap().contains_hue(5.0));
         assert!(!rig.joints[0].colour.range().unwrap().contains_hue(120.0));
@@ -459,10 +615,19 @@ vertebra_length_mm = 5.0
         assert!(rig.is_none());
         let text: Vec<String> = p.iter().map(|x| x.to_string()).collect();
         let all = text.join("\n");
-        assert!(all.contains("rig.toml:4: pattern.square_mm: invalid value -2"), "{all}");
-        assert!(all.contains("rig.toml:5: pattern.square_size: unknown key"), "{all}");
+        assert!(
+            all.contains("rig.toml:4: pattern.square_mm: invalid value -2"),
+            "{all}"
+        );
+        assert!(
+            all.contains("rig.toml:5: pattern.square_size: unknown key"),
+            "{all}"
+        );
         assert!(all.contains("camera.calibration: missing key"), "{all}");
-        assert!(all.contains("joint[1].colour: unknown colour \"purple\""), "{all}");
+        assert!(
+            all.contains("joint[1].colour: unknown colour \"purple\""),
+            "{all}"
+        );
         assert_eq!(p.len(), 4, "{all}");
     }
 

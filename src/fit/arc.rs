@@ -98,7 +98,12 @@ impl ArcMeasurement {
 
 /// Fits `points` (mm, any order) with `method` and derives the arc quantities. The arc
 /// length spans `points` and `extent` (e.g. the band's end points, which are not fitted).
-pub fn measure_arc(points: &[Point2<f64>], extent: &[Point2<f64>], method: Method, settings: &ArcSettings) -> ArcMeasurement {
+pub fn measure_arc(
+    points: &[Point2<f64>],
+    extent: &[Point2<f64>],
+    method: Method,
+    settings: &ArcSettings,
+) -> ArcMeasurement {
     let n = points.len();
     if n < settings.min_points {
         return ArcMeasurement::failed(
@@ -155,14 +160,20 @@ pub fn measure_arc(points: &[Point2<f64>], extent: &[Point2<f64>], method: Metho
         if status == ArcStatus::Ok {
             status = ArcStatus::Warning;
         }
-        reasons.push(format!("fit RMS {fit_rmse_mm:.3} mm > {:.3} mm", settings.max_rmse_mm));
+        reasons.push(format!(
+            "fit RMS {fit_rmse_mm:.3} mm > {:.3} mm",
+            settings.max_rmse_mm
+        ));
     }
     if let Some(r) = &report {
         if !r.converged {
             if status == ArcStatus::Ok {
                 status = ArcStatus::Warning;
             }
-            reasons.push(format!("geometric fit did not converge ({}); best point kept", r.termination));
+            reasons.push(format!(
+                "geometric fit did not converge ({}); best point kept",
+                r.termination
+            ));
         }
     }
     ArcMeasurement {

@@ -23,14 +23,20 @@ impl Circle {
             return None;
         }
         let coeffs = c / q.sqrt();
-        coeffs.iter().all(|v| v.is_finite()).then_some(Circle { origin, coeffs })
+        coeffs
+            .iter()
+            .all(|v| v.is_finite())
+            .then_some(Circle { origin, coeffs })
     }
 
     /// From a centre and radius (mm).
     pub fn from_centre_radius(centre: Point2<f64>, radius_mm: f64) -> Circle {
         // (x−a)² + (y−b)² − R² = 0 scaled by 1/(2R), relative to origin = centre.
         let s = 1.0 / (2.0 * radius_mm);
-        Circle { origin: centre, coeffs: Vector4::new(s, 0.0, 0.0, -s * radius_mm * radius_mm) }
+        Circle {
+            origin: centre,
+            coeffs: Vector4::new(s, 0.0, 0.0, -s * radius_mm * radius_mm),
+        }
     }
 
     /// Curvature κ = 1/R (1/mm), 0 for a line.
@@ -46,12 +52,19 @@ impl Circle {
     /// The centre, `None` for a line (κ = 0).
     pub fn centre(&self) -> Option<Point2<f64>> {
         let a = self.coeffs[0];
-        (a != 0.0).then(|| self.origin + Vector2::new(-self.coeffs[1] / (2.0 * a), -self.coeffs[2] / (2.0 * a)))
+        (a != 0.0).then(|| {
+            self.origin + Vector2::new(-self.coeffs[1] / (2.0 * a), -self.coeffs[2] / (2.0 * a))
+        })
     }
 
     fn p_value(&self, p: &Point2<f64>) -> f64 {
         let d = p - self.origin;
-        let [a, b, c, dd] = [self.coeffs[0], self.coeffs[1], self.coeffs[2], self.coeffs[3]];
+        let [a, b, c, dd] = [
+            self.coeffs[0],
+            self.coeffs[1],
+            self.coeffs[2],
+            self.coeffs[3],
+        ];
         a * d.norm_squared() + b * d.x + c * d.y + dd
     }
 
@@ -73,7 +86,12 @@ impl Circle {
     /// The point of the curve nearest the origin, and the unit tangent there.
     /// In the normalised form with the origin at the data centroid these are finite for lines.
     pub fn foot_and_tangent(&self) -> (Point2<f64>, Vector2<f64>) {
-        let [a, b, c, d] = [self.coeffs[0], self.coeffs[1], self.coeffs[2], self.coeffs[3]];
+        let [a, b, c, d] = [
+            self.coeffs[0],
+            self.coeffs[1],
+            self.coeffs[2],
+            self.coeffs[3],
+        ];
         // Karimäki: 1 + κ·dca = √(B² + C²) = √(1 + 4AD), dca = 2D / (1 + √(1 + 4AD)).
         let s = (1.0 + 4.0 * a * d).max(0.0).sqrt();
         let dca = 2.0 * d / (1.0 + s);
@@ -93,7 +111,11 @@ impl Circle {
                 let r1 = p - c;
                 let ang = (r0.x * r1.y - r0.y * r1.x).atan2(r0.dot(&r1));
                 // Orient so that positive angles run along +t.
-                let sign = if (r0.x * t.y - r0.y * t.x) >= 0.0 { 1.0 } else { -1.0 };
+                let sign = if (r0.x * t.y - r0.y * t.x) >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                };
                 sign * ang * self.radius_mm()
             }
             _ => (p - foot).dot(&t),
@@ -104,16 +126,28 @@ impl Circle {
 fn check(points: &[Point2<f64>]) -> Result<(Point2<f64>, f64), FitError> {
     const NEEDED: usize = 3;
     if points.len() < NEEDED {
-        return Err(FitError::TooFewPoints { needed: NEEDED, got: points.len() });
+        return Err(FitError::TooFewPoints {
+            needed: NEEDED,
+            got: points.len(),
+        });
     }
-    if let Some(index) = points.iter().position(|p| !p.x.is_finite() || !p.y.is_finite()) {
+    if let Some(index) = points
+        .iter()
+        .position(|p| !p.x.is_finite() || !p.y.is_finite())
+    {
         return Err(FitError::NonFinite { index });
     }
     let n = points.len() as f64;
     let c = points.iter().fold(Vector2::zeros(), |s, p| s + p.coords) / n;
-    let spread = points.iter().map(|p| (p.coords - c).norm_squared()).sum::<f64>() / n;
+    let spread = points
+        .iter()
+        .map(|p| (p.coords - c).norm_squared())
+        .sum::<f64>()
+        / n;
     if !(spread > 0.0) {
-        return Err(FitError::Degenerate { detail: "all points coincide" });
+        return Err(FitError::Degenerate {
+            detail: "all points coincide",
+        });
     }
     Ok((Point2::from(c), spread.sqrt()))
 }
@@ -139,11 +173,15 @@ pub fn kasa(points: &[Point2<f64>]) -> Result<Circle, FitError> {
         // Collinear points: Eq 4.4 has no solution (R = ∞); the limit is the line.
         return Ok(line(points, o));
     }
-    let sol = svd.solve(&rhs, 1e-13).map_err(|_| FitError::Degenerate { detail: "SVD failed" })?;
+    let sol = svd.solve(&rhs, 1e-13).map_err(|_| FitError::Degenerate {
+        detail: "SVD failed",
+    })?;
     let (h, k, e) = (sol[0], sol[1], sol[2]);
     // In algebraic form: x² + y² − 2hx − 2ky − e = 0; back to mm by the scale.
     let c = Vector4::new(1.0 / scale, -2.0 * h, -2.0 * k, -e * scale);
-    Circle::from_coeffs(o, c).ok_or(FitError::Degenerate { detail: "Kåsa gave no real circle" })
+    Circle::from_coeffs(o, c).ok_or(FitError::Degenerate {
+        detail: "Kåsa gave no real circle",
+    })
 }
 
 /// Total-least-squares line through the centroid `o`, as a circle of zero curvature.
@@ -156,7 +194,10 @@ fn line(points: &[Point2<f64>], o: Point2<f64>) -> Circle {
     let e = SymmetricEigen::new(cov);
     let k = smallest_index(e.eigenvalues.as_slice());
     let n = e.eigenvectors.column(k);
-    Circle { origin: o, coeffs: Vector4::new(0.0, n[0], n[1], 0.0) }
+    Circle {
+        origin: o,
+        coeffs: Vector4::new(0.0, n[0], n[1], 0.0),
+    }
 }
 
 /// Centred, scaled data and the matrix Z = [z x y 1] used by Taubin and Hyper.
@@ -196,16 +237,24 @@ pub fn taubin(points: &[Point2<f64>]) -> Result<Circle, FitError> {
         m[(i, 2)] = z[(i, 2)];
     }
     let svd = m.svd(false, true);
-    let vt = svd.v_t.ok_or(FitError::Degenerate { detail: "SVD failed" })?;
+    let vt = svd.v_t.ok_or(FitError::Degenerate {
+        detail: "SVD failed",
+    })?;
     let k = smallest_index(svd.singular_values.as_slice());
     let v = Vector3::new(vt[(k, 0)], vt[(k, 1)], vt[(k, 2)]);
     let a0 = v[0] / s;
     let a = Vector4::new(a0, v[1], v[2], -zmean * a0);
-    unscale(o, scale, a).ok_or(FitError::Degenerate { detail: "Taubin gave no real circle" })
+    unscale(o, scale, a).ok_or(FitError::Degenerate {
+        detail: "Taubin gave no real circle",
+    })
 }
 
 fn smallest_index(s: &[f64]) -> usize {
-    s.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i).unwrap_or(0)
+    s.iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, _)| i)
+        .unwrap_or(0)
 }
 
 /// Hyper fit (Al-Sharadqah & Chernov 2009, "Error analysis for circle fitting algorithms",
@@ -214,7 +263,9 @@ fn smallest_index(s: &[f64]) -> usize {
 pub fn hyper(points: &[Point2<f64>]) -> Result<Circle, FitError> {
     let (o, scale, z, zmean) = design(points)?;
     let svd = z.clone().svd(false, true);
-    let vt = svd.v_t.ok_or(FitError::Degenerate { detail: "SVD failed" })?;
+    let vt = svd.v_t.ok_or(FitError::Degenerate {
+        detail: "SVD failed",
+    })?;
     let s = &svd.singular_values;
     let smax = s.max();
     let kmin = smallest_index(s.as_slice());
@@ -226,10 +277,22 @@ pub fn hyper(points: &[Point2<f64>]) -> Result<Circle, FitError> {
         let sd = Matrix4::from_diagonal(&Vector4::new(s[0], s[1], s[2], s[3]));
         let y = v * sd * v.transpose();
         let binv = Matrix4::new(
-            0.0, 0.0, 0.0, 0.5, //
-            0.0, 1.0, 0.0, 0.0, //
-            0.0, 0.0, 1.0, 0.0, //
-            0.5, 0.0, 0.0, -2.0 * zmean,
+            0.0,
+            0.0,
+            0.0,
+            0.5, //
+            0.0,
+            1.0,
+            0.0,
+            0.0, //
+            0.0,
+            0.0,
+            1.0,
+            0.0, //
+            0.5,
+            0.0,
+            0.0,
+            -2.0 * zmean,
         );
         let sym = y * binv * y;
         let sym = (sym + sym.transpose()) * 0.5;
@@ -238,9 +301,13 @@ pub fn hyper(points: &[Point2<f64>]) -> Result<Circle, FitError> {
         idx.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
         // The second smallest eigenvalue is the smallest positive one.
         let astar = eig.eigenvectors.column(idx[1]).into_owned();
-        y.lu().solve(&astar).ok_or(FitError::Degenerate { detail: "Hyper: singular Y" })?
+        y.lu().solve(&astar).ok_or(FitError::Degenerate {
+            detail: "Hyper: singular Y",
+        })?
     };
-    unscale(o, scale, a).ok_or(FitError::Degenerate { detail: "Hyper gave no real circle" })
+    unscale(o, scale, a).ok_or(FitError::Degenerate {
+        detail: "Hyper gave no real circle",
+    })
 }
 
 /// The algebraic fit of `method` (for [`Method::Geometric`], its Hyper start).

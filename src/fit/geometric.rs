@@ -42,7 +42,15 @@ impl Problem {
         let dp_dk = 0.5 * z - d * u + 0.5 * d * d;
         let dp_dphi = -(1.0 + k * d) * (x * c + y * s);
         let dp_dd = -k * u + k * d + 1.0;
-        (eps, pv, [de_dp * dp_dk + de_dk_explicit, de_dp * dp_dphi, de_dp * dp_dd])
+        (
+            eps,
+            pv,
+            [
+                de_dp * dp_dk + de_dk_explicit,
+                de_dp * dp_dphi,
+                de_dp * dp_dd,
+            ],
+        )
     }
 }
 
@@ -58,7 +66,10 @@ impl LeastSquaresProblem<f64, Dyn, U3> for Problem {
         self.p
     }
     fn residuals(&self) -> Option<DVector<f64>> {
-        Some(DVector::from_iterator(self.pts.len(), self.pts.iter().map(|&(x, y)| self.terms(x, y).0)))
+        Some(DVector::from_iterator(
+            self.pts.len(),
+            self.pts.iter().map(|&(x, y)| self.terms(x, y).0),
+        ))
     }
     fn jacobian(&self) -> Option<nalgebra::OMatrix<f64, Dyn, U3>> {
         let mut j = nalgebra::OMatrix::<f64, Dyn, U3>::zeros(self.pts.len());
@@ -82,7 +93,12 @@ fn karimaki_from(a: Vector4<f64>) -> Vector3<f64> {
 
 fn coeffs_from(p: Vector3<f64>) -> Vector4<f64> {
     let (k, phi, d) = (p[0], p[1], p[2]);
-    Vector4::new(0.5 * k, -(1.0 + k * d) * phi.sin(), (1.0 + k * d) * phi.cos(), 0.5 * k * d * d + d)
+    Vector4::new(
+        0.5 * k,
+        -(1.0 + k * d) * phi.sin(),
+        (1.0 + k * d) * phi.cos(),
+        0.5 * k * d * d + d,
+    )
 }
 
 /// Geometric fit started from the Hyper fit. Non-convergence is reported, not an error: the
@@ -96,14 +112,22 @@ pub fn geometric(points: &[Point2<f64>]) -> Result<(Circle, GeometricReport), Fi
     let a = start.coeffs;
     let a_scaled = Vector4::new(a[0] * scale, a[1], a[2], a[3] / scale);
     let problem = Problem {
-        pts: points.iter().map(|p| ((p.x - o.x) / scale, (p.y - o.y) / scale)).collect(),
+        pts: points
+            .iter()
+            .map(|p| ((p.x - o.x) / scale, (p.y - o.y) / scale))
+            .collect(),
         p: karimaki_from(a_scaled),
     };
-    let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
+    let (problem, report) = LevenbergMarquardt::new()
+        .with_patience(200)
+        .minimize(problem);
     let c = coeffs_from(problem.p);
     let fitted = Circle::from_coeffs(o, Vector4::new(c[0] / scale, c[1], c[2], c[3] * scale));
     let (circle, converged) = match fitted {
-        Some(f) if report.termination.was_successful() && f.rms_mm(points) <= start.rms_mm(points) * (1.0 + 1e-6) + 1e-12 => {
+        Some(f)
+            if report.termination.was_successful()
+                && f.rms_mm(points) <= start.rms_mm(points) * (1.0 + 1e-6) + 1e-12 =>
+        {
             (f, true)
         }
         // Keep the better of the start and the end point.
@@ -111,11 +135,21 @@ pub fn geometric(points: &[Point2<f64>]) -> Result<(Circle, GeometricReport), Fi
         _ => (start, false),
     };
     let termination = match &report.termination {
-        TerminationReason::Converged { ftol, xtol } => format!("converged (ftol {ftol}, xtol {xtol})"),
+        TerminationReason::Converged { ftol, xtol } => {
+            format!("converged (ftol {ftol}, xtol {xtol})")
+        }
         other => format!("{other:?}"),
     };
     let rms_mm = circle.rms_mm(points);
-    Ok((circle, GeometricReport { converged, termination, evaluations: report.number_of_evaluations, rms_mm }))
+    Ok((
+        circle,
+        GeometricReport {
+            converged,
+            termination,
+            evaluations: report.number_of_evaluations,
+            rms_mm,
+        },
+    ))
 }
 
 #[cfg(test)]
@@ -125,8 +159,15 @@ mod tests {
     #[test]
     fn jacobian_matches_finite_differences() {
         let pts = vec![(0.3, -0.2), (-1.1, 0.4), (0.9, 1.3), (2.0, -0.7)];
-        for p in [Vector3::new(0.7, 0.4, -0.3), Vector3::new(0.0, -1.2, 0.5), Vector3::new(-2.0, 2.5, 0.1)] {
-            let mut pr = Problem { pts: pts.clone(), p };
+        for p in [
+            Vector3::new(0.7, 0.4, -0.3),
+            Vector3::new(0.0, -1.2, 0.5),
+            Vector3::new(-2.0, 2.5, 0.1),
+        ] {
+            let mut pr = Problem {
+                pts: pts.clone(),
+                p,
+            };
             let j = pr.jacobian().unwrap();
             let h = 1e-6;
             for c in 0..3 {
@@ -139,7 +180,12 @@ mod tests {
                 pr.set_params(&p);
                 let fd = (rp - rm) / (2.0 * h);
                 for i in 0..pts.len() {
-                    assert!((j[(i, c)] - fd[i]).abs() < 1e-6, "param {c} point {i}: {} vs {}", j[(i, c)], fd[i]);
+                    assert!(
+                        (j[(i, c)] - fd[i]).abs() < 1e-6,
+                        "param {c} point {i}: {} vs {}",
+                        j[(i, c)],
+                        fd[i]
+                    );
                 }
             }
         }

@@ -15,7 +15,14 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
 
 /// `n` points along an arc of length `len_mm` bent by `theta_deg`, rotated by `rot`, with
 /// isotropic noise `sigma_mm`.
-fn arc(len_mm: f64, theta_deg: f64, n: usize, sigma_mm: f64, rot: f64, rng: &mut ChaCha8Rng) -> Vec<Point2<f64>> {
+fn arc(
+    len_mm: f64,
+    theta_deg: f64,
+    n: usize,
+    sigma_mm: f64,
+    rot: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Point2<f64>> {
     let th = theta_deg.to_radians();
     (0..n)
         .map(|i| {
@@ -38,11 +45,28 @@ fn exact_points_recover_the_angle_with_every_method() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for &theta in &[2.0, 10.0, 40.0, 90.0] {
         let p = arc(6.0, theta, 60, 0.0, 0.7, &mut rng);
-        for m in [Method::Kasa, Method::Taubin, Method::Hyper, Method::Geometric] {
+        for m in [
+            Method::Kasa,
+            Method::Taubin,
+            Method::Hyper,
+            Method::Geometric,
+        ] {
             let a = measure_arc(&p, &[], m, &ArcSettings::new(6.0));
-            assert!((a.bend_deg - theta).abs() < 1e-6, "{m:?} θ {theta}: {} deg", a.bend_deg);
-            assert!((a.sector_deg - theta).abs() < 1e-6, "{m:?} sector {}", a.sector_deg);
-            assert!((a.arc_length_mm - 6.0).abs() < 1e-6, "{m:?} arc length {}", a.arc_length_mm);
+            assert!(
+                (a.bend_deg - theta).abs() < 1e-6,
+                "{m:?} θ {theta}: {} deg",
+                a.bend_deg
+            );
+            assert!(
+                (a.sector_deg - theta).abs() < 1e-6,
+                "{m:?} sector {}",
+                a.sector_deg
+            );
+            assert!(
+                (a.arc_length_mm - 6.0).abs() < 1e-6,
+                "{m:?} arc length {}",
+                a.arc_length_mm
+            );
             assert!((a.radius_mm - 6.0 / theta.to_radians()).abs() < 1e-6 * a.radius_mm);
             assert_eq!(a.status, ArcStatus::Ok, "{}", a.reason);
         }
@@ -54,23 +78,46 @@ fn straight_joint_gives_zero_never_nan() {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     for sigma in [0.0, 0.002] {
         let p = arc(3.0, 0.0, 50, sigma, 0.3, &mut rng);
-        for m in [Method::Kasa, Method::Taubin, Method::Hyper, Method::Geometric] {
+        for m in [
+            Method::Kasa,
+            Method::Taubin,
+            Method::Hyper,
+            Method::Geometric,
+        ] {
             let a = measure_arc(&p, &[], m, &ArcSettings::new(3.0));
-            assert!(a.bend_deg.is_finite() && a.sector_deg.is_finite(), "{m:?}: {a:?}");
+            assert!(
+                a.bend_deg.is_finite() && a.sector_deg.is_finite(),
+                "{m:?}: {a:?}"
+            );
             if m == Method::Kasa && sigma > 0.0 {
                 // Kåsa's small-radius bias turns noise on a straight line into a bend (≈ 13°
                 // here); it stays finite, which is all it promises.
                 continue;
             }
             // Noise-only curvature: sd(θ) ≈ σ√(720/n)/L = 0.002·3.8/3 rad ≈ 0.15°; allow 4 sd.
-            assert!(a.bend_deg.abs() < 0.6, "{m:?} σ {sigma}: {} deg", a.bend_deg);
-            assert!((a.arc_length_mm - 3.0).abs() < 0.01, "{m:?}: arc {}", a.arc_length_mm);
+            assert!(
+                a.bend_deg.abs() < 0.6,
+                "{m:?} σ {sigma}: {} deg",
+                a.bend_deg
+            );
+            assert!(
+                (a.arc_length_mm - 3.0).abs() < 0.01,
+                "{m:?}: arc {}",
+                a.arc_length_mm
+            );
         }
     }
 }
 
 /// Mean and RMS error (deg) of `method` over `trials` noisy arcs.
-fn error_stats(method: Method, len: f64, theta: f64, n: usize, sigma: f64, trials: usize) -> (f64, f64) {
+fn error_stats(
+    method: Method,
+    len: f64,
+    theta: f64,
+    n: usize,
+    sigma: f64,
+    trials: usize,
+) -> (f64, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut e = Vec::new();
     for t in 0..trials {
@@ -87,7 +134,10 @@ fn kasa_is_biased_high_on_short_arcs_and_the_others_are_not() {
     // paper-facts "Circle fits on short arcs": a 10° arc 200 px long with 1 px noise gives
     // Kåsa ≈ +56 % bias. In px units: L = 200, σ = 1, 200 points.
     let (kasa_mean, _) = error_stats(Method::Kasa, 200.0, 10.0, 200, 1.0, 300);
-    assert!(kasa_mean > 3.0, "Kåsa bias {kasa_mean} deg should be ≫ 0 (paper-facts: ≈ +5.6°)");
+    assert!(
+        kasa_mean > 3.0,
+        "Kåsa bias {kasa_mean} deg should be ≫ 0 (paper-facts: ≈ +5.6°)"
+    );
     // Predicted spread of the unbiased fits: sd(θ) ≈ σ√(720/n)/L = 1·√3.6/200 rad = 0.54°;
     // their mean over 300 trials must be within 4·0.54/√300 ≈ 0.13° of the truth (plus the
     // small residual bias of a 10° arc), so 0.2°.
@@ -104,7 +154,10 @@ fn geometric_spread_matches_the_predicted_variance() {
     // sd(θ) ≈ 0.005·√(720/120)/6 rad = 0.117°.
     let (mean, rms) = error_stats(Method::Geometric, 6.0, 25.0, 120, 0.005, 400);
     assert!(mean.abs() < 0.03, "bias {mean} deg");
-    assert!((rms / 0.117 - 1.0).abs() < 0.25, "rms {rms} deg vs predicted 0.117");
+    assert!(
+        (rms / 0.117 - 1.0).abs() < 0.25,
+        "rms {rms} deg vs predicted 0.117"
+    );
 }
 
 #[test]
@@ -117,7 +170,10 @@ fn short_arcs_are_flagged() {
     // θ = L_cur/R still uses the known marker length: 20° over 4 mm → 30° over 6 mm.
     assert!((a.bend_deg - 30.0).abs() < 1e-6);
     let p = arc(1.0, 5.0, 20, 0.0, 0.0, &mut rng);
-    assert_eq!(measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0)).status, ArcStatus::Failed);
+    assert_eq!(
+        measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0)).status,
+        ArcStatus::Failed
+    );
     let few = measure_arc(&p[..3], &[], Method::Geometric, &ArcSettings::new(6.0));
     assert_eq!(few.status, ArcStatus::Failed);
     assert!(few.reason.contains("only 3"), "{}", few.reason);

@@ -14,7 +14,9 @@ use crate::camera::CameraModel;
 use crate::cv::pattern::{find_seed_patch, homography, CornerRefiner};
 use crate::dataset::PatternSpec;
 use image::GrayImage;
-use nalgebra::{Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3,
+};
 use serde::Serialize;
 use std::collections::{HashMap, HashSet};
 
@@ -104,11 +106,21 @@ fn index_lattice(pts: &[Point2<f64>]) -> Option<(HashMap<(i32, i32), Point2<f64>
     }
     let n = pts.len() as f64;
     let c = pts.iter().fold(Vector2::zeros(), |s, p| s + p.coords) / n;
-    let start = (0..pts.len()).min_by(|&a, &b| (pts[a].coords - c).norm().total_cmp(&(pts[b].coords - c).norm()))?;
-    let mut near: Vec<Vector2<f64>> = pts.iter().map(|p| p - pts[start]).filter(|d| d.norm() > 1e-9).collect();
+    let start = (0..pts.len()).min_by(|&a, &b| {
+        (pts[a].coords - c)
+            .norm()
+            .total_cmp(&(pts[b].coords - c).norm())
+    })?;
+    let mut near: Vec<Vector2<f64>> = pts
+        .iter()
+        .map(|p| p - pts[start])
+        .filter(|d| d.norm() > 1e-9)
+        .collect();
     near.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
     let u = near[0];
-    let v = *near.iter().find(|d| (d.normalize().dot(&u.normalize())).abs() < 0.7)?;
+    let v = *near
+        .iter()
+        .find(|d| (d.normalize().dot(&u.normalize())).abs() < 0.7)?;
     // A bench camera looks roughly square-on: lattice steps of very different length mean the
     // detector locked onto a wrong lattice (e.g. every other row).
     // OpenCV 4.6's SB detector sometimes returns every other row of a board seen square-on:
@@ -124,7 +136,9 @@ fn index_lattice(pts: &[Point2<f64>]) -> Option<(HashMap<(i32, i32), Point2<f64>
     let spacing = 0.5 * (u.norm() + v.norm() / jmul as f64);
     let tol = 0.3 * spacing;
     let find = |q: Point2<f64>| -> Option<usize> {
-        (0..pts.len()).filter(|&k| (pts[k] - q).norm() < tol).min_by(|&a, &b| (pts[a] - q).norm().total_cmp(&(pts[b] - q).norm()))
+        (0..pts.len())
+            .filter(|&k| (pts[k] - q).norm() < tol)
+            .min_by(|&a, &b| (pts[a] - q).norm().total_cmp(&(pts[b] - q).norm()))
     };
     let mut grid: HashMap<(i32, i32), Point2<f64>> = HashMap::new();
     let mut used = vec![false; pts.len()];
@@ -146,7 +160,11 @@ fn index_lattice(pts: &[Point2<f64>]) -> Option<(HashMap<(i32, i32), Point2<f64>
                 used[k] = true;
                 grid.insert(key, pts[k]);
                 let d = pts[k] - p;
-                let (nu, nv) = if di != 0 { (d * di as f64, lv) } else { (lu, d * dj.signum() as f64) };
+                let (nu, nv) = if di != 0 {
+                    (d * di as f64, lv)
+                } else {
+                    (lu, d * dj.signum() as f64)
+                };
                 queue.push_back((key, nu, nv));
             }
         }
@@ -157,14 +175,26 @@ fn index_lattice(pts: &[Point2<f64>]) -> Option<(HashMap<(i32, i32), Point2<f64>
 
 impl BoardMap {
     /// Finds the pattern in `gray`.
-    pub fn find(gray: &GrayImage, camera: &CameraModel, spec: &PatternSpec) -> Result<BoardMap, MeasureError> {
+    pub fn find(
+        gray: &GrayImage,
+        camera: &CameraModel,
+        spec: &PatternSpec,
+    ) -> Result<BoardMap, MeasureError> {
         let err = |m: String| MeasureError::Pattern(m);
-        let (cols, rows) = (spec.inner_corners[0] as usize, spec.inner_corners[1] as usize);
+        let (cols, rows) = (
+            spec.inner_corners[0] as usize,
+            spec.inner_corners[1] as usize,
+        );
         // The SB detector is run on a half-size image when the frame is large (squares are
         // ≥ 30 px at the bench's scale, ≥ 15 px after halving), then refined at full size.
         let half = gray.width() > 1200;
         let small = if half {
-            image::imageops::resize(gray, gray.width() / 2, gray.height() / 2, image::imageops::FilterType::Triangle)
+            image::imageops::resize(
+                gray,
+                gray.width() / 2,
+                gray.height() / 2,
+                image::imageops::FilterType::Triangle,
+            )
         } else {
             gray.clone()
         };
@@ -174,11 +204,20 @@ impl BoardMap {
         'search: for larger in [true, false] {
             for (c, r) in SEED_SIZES {
                 let (c, r) = (c.min(cols), r.min(rows));
-                let Some(g) = find_seed_patch(&small, c, r, larger).map_err(|e| err(e.to_string()))? else { continue };
+                let Some(g) =
+                    find_seed_patch(&small, c, r, larger).map_err(|e| err(e.to_string()))?
+                else {
+                    continue;
+                };
                 let px: Vec<Point2<f64>> = g
                     .corners_px
                     .iter()
-                    .map(|p| Point2::new(p.x * scale + (scale - 1.0) * 0.5, p.y * scale + (scale - 1.0) * 0.5))
+                    .map(|p| {
+                        Point2::new(
+                            p.x * scale + (scale - 1.0) * 0.5,
+                            p.y * scale + (scale - 1.0) * 0.5,
+                        )
+                    })
                     .collect();
                 let px = refiner.refine(&px, 3).map_err(|e| err(e.to_string()))?;
                 if let Some(l) = index_lattice(&px) {
@@ -187,12 +226,20 @@ impl BoardMap {
                 }
             }
         }
-        let (mut grid, spacing) = seed.ok_or_else(|| err("no checkerboard patch of at least 3×3 inner corners is visible".into()))?;
+        let (mut grid, spacing) = seed.ok_or_else(|| {
+            err("no checkerboard patch of at least 3×3 inner corners is visible".into())
+        })?;
         let half_win = ((0.3 * spacing).round() as i32).clamp(3, 12);
         let refined: Vec<((i32, i32), Point2<f64>)> = {
             let keys: Vec<(i32, i32)> = grid.keys().copied().collect();
             let pts: Vec<Point2<f64>> = keys.iter().map(|k| grid[k]).collect();
-            keys.into_iter().zip(refiner.refine(&pts, half_win).map_err(|e| err(e.to_string()))?).collect()
+            keys.into_iter()
+                .zip(
+                    refiner
+                        .refine(&pts, half_win)
+                        .map_err(|e| err(e.to_string()))?,
+                )
+                .collect()
         };
         grid = refined.into_iter().collect();
         let s = spec.square_mm;
@@ -211,7 +258,9 @@ impl BoardMap {
             }
             homography(&src, &dst).map_err(|e| err(e.to_string()))
         };
-        let project = |h: &Matrix3<f64>, i: f64, j: f64| camera.normalized_to_pixel(apply_h(h, Point2::new(i * s, j * s)));
+        let project = |h: &Matrix3<f64>, i: f64, j: f64| {
+            camera.normalized_to_pixel(apply_h(h, Point2::new(i * s, j * s)))
+        };
         let patch_r = ((0.12 * spacing).round() as i32).max(1);
         // Parity and contrast from the seed's squares.
         let mut h = fit_h(&grid)?;
@@ -223,15 +272,28 @@ impl BoardMap {
             // Squares along found rows (the homography places their centres; the row below may
             // not be indexed yet when the detector skipped it).
             if grid.contains_key(&(c + 1, r)) {
-                if let Some(v) = patch_mean(gray, project(&h, c as f64 + 0.5, r as f64 + 0.5), patch_r) {
+                if let Some(v) =
+                    patch_mean(gray, project(&h, c as f64 + 0.5, r as f64 + 0.5), patch_r)
+                {
                     seed_squares.push(((c, r), v));
                 }
             }
         }
-        let mut even: Vec<f64> = seed_squares.iter().filter(|x| (x.0 .0 + x.0 .1).rem_euclid(2) == 0).map(|x| x.1).collect();
-        let mut odd: Vec<f64> = seed_squares.iter().filter(|x| (x.0 .0 + x.0 .1).rem_euclid(2) != 0).map(|x| x.1).collect();
+        let mut even: Vec<f64> = seed_squares
+            .iter()
+            .filter(|x| (x.0 .0 + x.0 .1).rem_euclid(2) == 0)
+            .map(|x| x.1)
+            .collect();
+        let mut odd: Vec<f64> = seed_squares
+            .iter()
+            .filter(|x| (x.0 .0 + x.0 .1).rem_euclid(2) != 0)
+            .map(|x| x.1)
+            .collect();
         if even.is_empty() || odd.is_empty() {
-            return Err(err(format!("the seed patch has no complete squares ({} corners)", grid.len())));
+            return Err(err(format!(
+                "the seed patch has no complete squares ({} corners)",
+                grid.len()
+            )));
         }
         let light00 = median(&mut even) > median(&mut odd);
         let is_light = |a: i32, b: i32| ((a + b).rem_euclid(2) == 0) == light00;
@@ -244,7 +306,9 @@ impl BoardMap {
         }
         let contrast0 = median(&mut lights) - median(&mut darks);
         if !(contrast0 > 20.0) {
-            return Err(err(format!("seed patch contrast {contrast0:.0} grey levels is too low")));
+            return Err(err(format!(
+                "seed patch contrast {contrast0:.0} grey levels is too low"
+            )));
         }
         let quadrant_ok = |h: &Matrix3<f64>, i: i32, j: i32| -> bool {
             // The four squares around the corner, sampled at their centres and again close to
@@ -253,7 +317,10 @@ impl BoardMap {
                 let mut lo_light = f64::INFINITY;
                 let mut hi_dark = f64::NEG_INFINITY;
                 for (a, b) in [(i - 1, j - 1), (i, j - 1), (i - 1, j), (i, j)] {
-                    let (x, y) = (i as f64 + if a < i { -off } else { off }, j as f64 + if b < j { -off } else { off });
+                    let (x, y) = (
+                        i as f64 + if a < i { -off } else { off },
+                        j as f64 + if b < j { -off } else { off },
+                    );
                     let Some(v) = patch_mean(gray, project(h, x, y), r) else {
                         return false;
                     };
@@ -285,7 +352,10 @@ impl BoardMap {
                 .into_iter()
                 .filter_map(|(i, j)| {
                     let p = project(&h, i as f64, j as f64);
-                    let inside = p.x > margin && p.y > margin && p.x < w - 1.0 - margin && p.y < hh - 1.0 - margin;
+                    let inside = p.x > margin
+                        && p.y > margin
+                        && p.x < w - 1.0 - margin
+                        && p.y < hh - 1.0 - margin;
                     if inside {
                         Some(((i, j), p))
                     } else {
@@ -298,7 +368,9 @@ impl BoardMap {
                 break;
             }
             let pts: Vec<Point2<f64>> = pred.iter().map(|x| x.1).collect();
-            let refined = refiner.refine(&pts, half_win).map_err(|e| err(e.to_string()))?;
+            let refined = refiner
+                .refine(&pts, half_win)
+                .map_err(|e| err(e.to_string()))?;
             let mut added = 0;
             for ((ij, p), q) in pred.iter().zip(refined) {
                 if (q - p).norm() < MAX_SHIFT_SQUARES * spacing && quadrant_ok(&h, ij.0, ij.1) {
@@ -315,8 +387,10 @@ impl BoardMap {
         }
         // Outlier pass: drop corners far from the fitted plane mapping, refit.
         for _ in 0..2 {
-            let res: Vec<((i32, i32), f64)> =
-                grid.iter().map(|(&(i, j), p)| ((i, j), (project(&h, i as f64, j as f64) - p).norm())).collect();
+            let res: Vec<((i32, i32), f64)> = grid
+                .iter()
+                .map(|(&(i, j), p)| ((i, j), (project(&h, i as f64, j as f64) - p).norm()))
+                .collect();
             let mut r: Vec<f64> = res.iter().map(|x| x.1).collect();
             let med = median(&mut r);
             let limit = (4.0 * 1.4826 * med).max(0.5);
@@ -329,16 +403,23 @@ impl BoardMap {
             }
             h = fit_h(&grid)?;
         }
-        let res: Vec<f64> = grid.iter().map(|(&(i, j), p)| (project(&h, i as f64, j as f64) - p).norm()).collect();
+        let res: Vec<f64> = grid
+            .iter()
+            .map(|(&(i, j), p)| (project(&h, i as f64, j as f64) - p).norm())
+            .collect();
         let residual_rms_px = (res.iter().map(|x| x * x).sum::<f64>() / res.len() as f64).sqrt();
         let residual_max_px = res.iter().cloned().fold(0.0, f64::max);
-        let (pose, camera_side) = pose_from_homography(&h).ok_or_else(|| err("the pattern's homography gives no valid pose".into()))?;
+        let (pose, camera_side) = pose_from_homography(&h)
+            .ok_or_else(|| err("the pattern's homography gives no valid pose".into()))?;
         // Square samples: squares whose four corners were all found.
         let mut squares = Vec::new();
         let mut lights = Vec::new();
         let mut darks = Vec::new();
         for &(i, j) in grid.keys() {
-            if grid.contains_key(&(i + 1, j)) && grid.contains_key(&(i, j + 1)) && grid.contains_key(&(i + 1, j + 1)) {
+            if grid.contains_key(&(i + 1, j))
+                && grid.contains_key(&(i, j + 1))
+                && grid.contains_key(&(i + 1, j + 1))
+            {
                 let px = project(&h, i as f64 + 0.5, j as f64 + 0.5);
                 let light = is_light(i, j);
                 if let Some(v) = patch_mean(gray, px, patch_r) {
@@ -351,7 +432,11 @@ impl BoardMap {
                 squares.push(SquareSample { px, light });
             }
         }
-        squares.sort_by(|a, b| (a.px.y, a.px.x).partial_cmp(&(b.px.y, b.px.x)).unwrap_or(std::cmp::Ordering::Equal));
+        squares.sort_by(|a, b| {
+            (a.px.y, a.px.x)
+                .partial_cmp(&(b.px.y, b.px.x))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
         let contrast = median(&mut lights) - median(&mut darks);
         let mut corners: Vec<((i32, i32), Point2<f64>)> = grid.into_iter().collect();
         corners.sort_by_key(|c| (c.0 .1, c.0 .0));
@@ -392,7 +477,10 @@ impl BoardMap {
 
     /// (x, y) mm on the plane `height_mm` above the pattern → pixel.
     pub fn plane_to_pixel(&self, xy_mm: Point2<f64>, height_mm: f64) -> Option<Point2<f64>> {
-        self.camera.project(&self.pose, Point3::new(xy_mm.x, xy_mm.y, height_mm * self.camera_side))
+        self.camera.project(
+            &self.pose,
+            Point3::new(xy_mm.x, xy_mm.y, height_mm * self.camera_side),
+        )
     }
 
     pub fn camera(&self) -> &CameraModel {

@@ -23,7 +23,12 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { method: Method::Geometric, pattern_per_frame: false, denoise_sigma_px: 0.5, overlays: false }
+        Settings {
+            method: Method::Geometric,
+            pattern_per_frame: false,
+            denoise_sigma_px: 0.5,
+            overlays: false,
+        }
     }
 }
 
@@ -112,7 +117,11 @@ fn sample_squares(board: &BoardMap, f: &Frame) -> ([f64; 3], f64) {
             dark_l.push(luma);
         }
     }
-    let wb = [median(&mut white[0]), median(&mut white[1]), median(&mut white[2])];
+    let wb = [
+        median(&mut white[0]),
+        median(&mut white[1]),
+        median(&mut white[2]),
+    ];
     let contrast = median(&mut light_l) - median(&mut dark_l);
     (wb, contrast)
 }
@@ -121,15 +130,28 @@ fn sample_squares(board: &BoardMap, f: &Frame) -> ([f64; 3], f64) {
 pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, MeasureError> {
     let cam = setup.board.camera();
     if frame.width() != cam.width_px || frame.height() != cam.height_px {
-        return Err(MeasureError::Size { width: frame.width(), height: frame.height(), cal_width: cam.width_px, cal_height: cam.height_px });
+        return Err(MeasureError::Size {
+            width: frame.width(),
+            height: frame.height(),
+            cal_width: cam.width_px,
+            cal_height: cam.height_px,
+        });
     }
     let board = &setup.board;
     let (white, contrast) = sample_squares(board, frame);
     let needed = MIN_FRAME_CONTRAST * board.contrast;
     if !(contrast >= needed) {
-        return Err(MeasureError::PatternHidden { found: if contrast.is_finite() { contrast } else { 0.0 }, needed });
+        return Err(MeasureError::PatternHidden {
+            found: if contrast.is_finite() { contrast } else { 0.0 },
+            needed,
+        });
     }
-    let ranges: Vec<_> = setup.rig.joints.iter().filter_map(|j| j.colour.range()).collect();
+    let ranges: Vec<_> = setup
+        .rig
+        .joints
+        .iter()
+        .filter_map(|j| j.colour.range())
+        .collect();
     let cls = Classifier::new(ranges, white);
     let (w, h) = (frame.width() as usize, frame.height() as usize);
     let margin = (0.5 * board.px_per_mm).ceil() as i32 + 4;
@@ -150,9 +172,17 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             out.push(failed(format!("marker colour {colour} not found")));
             continue;
         };
-        let (rect, bytes) = frame.region_bgr(rect.0, rect.1, rect.2, rect.3, setup.settings.denoise_sigma_px)?;
+        let (rect, bytes) = frame.region_bgr(
+            rect.0,
+            rect.1,
+            rect.2,
+            rect.3,
+            setup.settings.denoise_sigma_px,
+        )?;
         let Some(line) = centre_line(&cls, k, rect, &bytes, MIN_MARKER_PIXELS) else {
-            out.push(failed(format!("marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels)")));
+            out.push(failed(format!(
+                "marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels)"
+            )));
             continue;
         };
         let to_mm = |p: &Point2<f64>| board.pixel_to_plane_mm(*p, height_mm);
@@ -169,7 +199,13 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
                 a.bend_deg
             }
         };
-        out.push(JointResult { joint: k + 1, colour, arc, kasa_bend_deg: kasa, centre_px: line.points_px });
+        out.push(JointResult {
+            joint: k + 1,
+            colour,
+            arc,
+            kasa_bend_deg: kasa,
+            centre_px: line.points_px,
+        });
     }
     Ok(out)
 }

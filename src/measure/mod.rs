@@ -21,7 +21,7 @@ pub mod segment;
 mod summary;
 
 pub use board::{BoardMap, BoardReport};
-pub use frame::{measure_frame, FrameOutcome, JointResult, Setup, Settings};
+pub use frame::{measure_frame, FrameOutcome, JointResult, Settings, Setup};
 pub use run::{decode_only, output_dir_allowed, run, RunOutcome};
 pub use summary::summary_table;
 
@@ -31,19 +31,32 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum MeasureError {
     #[error("cannot read {path}: {source}")]
-    Read { path: std::path::PathBuf, source: std::io::Error },
+    Read {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
     #[error("corrupt or unreadable image: {0}")]
     Decode(String),
     #[error("truncated JPEG: no end-of-image marker ({bytes} bytes)")]
     Truncated { bytes: usize },
     #[error("frame is {width}×{height} px but the calibration is for {cal_width}×{cal_height} px")]
-    Size { width: u32, height: u32, cal_width: u32, cal_height: u32 },
+    Size {
+        width: u32,
+        height: u32,
+        cal_width: u32,
+        cal_height: u32,
+    },
     #[error("pattern not found: {0}")]
     Pattern(String),
     #[error("pattern not visible: light/dark contrast {found:.0} grey levels, expected ≥ {needed:.0} (view blocked or camera moved?)")]
     PatternHidden { found: f64, needed: f64 },
-    #[error("output folder {out} is inside the dataset folder {dataset}: nothing may be written there")]
-    OutputInsideDataset { out: std::path::PathBuf, dataset: std::path::PathBuf },
+    #[error(
+        "output folder {out} is inside the dataset folder {dataset}: nothing may be written there"
+    )]
+    OutputInsideDataset {
+        out: std::path::PathBuf,
+        dataset: std::path::PathBuf,
+    },
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
     #[error("{0}")]

@@ -66,7 +66,11 @@ pub fn output_dir_allowed(dataset: &Path, out: &Path) -> Result<(), MeasureError
             match (base.file_name().map(|s| s.to_os_string()), base.parent()) {
                 (Some(n), Some(parent)) => {
                     tail.push(n);
-                    base = if parent.as_os_str().is_empty() { PathBuf::from(".") } else { parent.to_path_buf() };
+                    base = if parent.as_os_str().is_empty() {
+                        PathBuf::from(".")
+                    } else {
+                        parent.to_path_buf()
+                    };
                 }
                 _ => break,
             }
@@ -79,14 +83,21 @@ pub fn output_dir_allowed(dataset: &Path, out: &Path) -> Result<(), MeasureError
     };
     let (d, o) = (canon(dataset), canon(out));
     if o.starts_with(&d) {
-        return Err(MeasureError::OutputInsideDataset { out: out.to_path_buf(), dataset: dataset.to_path_buf() });
+        return Err(MeasureError::OutputInsideDataset {
+            out: out.to_path_buf(),
+            dataset: dataset.to_path_buf(),
+        });
     }
     Ok(())
 }
 
-fn read_decode(root: &Path, e: &FrameEntry) -> Result<(Vec<u8>, Frame), (Option<Vec<u8>>, MeasureError)> {
+fn read_decode(
+    root: &Path,
+    e: &FrameEntry,
+) -> Result<(Vec<u8>, Frame), (Option<Vec<u8>>, MeasureError)> {
     let path = root.join(&e.frame);
-    let bytes = std::fs::read(&path).map_err(|source| (None, MeasureError::Read { path, source }))?;
+    let bytes =
+        std::fs::read(&path).map_err(|source| (None, MeasureError::Read { path, source }))?;
     match decode_frame(&bytes) {
         Ok(f) => Ok((bytes, f)),
         Err(err) => Err((Some(bytes), err)),
@@ -122,9 +133,16 @@ fn overlay_for(board: &BoardMap, height_mm: f64, joints: &[JointResult]) -> Over
         }
         if let Some(circle) = &j.arc.circle {
             // The fitted arc over the centre line's extent, mapped back to pixels.
-            let mm: Vec<Point2<f64>> = j.centre_px.iter().filter_map(|p| board.pixel_to_plane_mm(*p, height_mm)).collect();
+            let mm: Vec<Point2<f64>> = j
+                .centre_px
+                .iter()
+                .filter_map(|p| board.pixel_to_plane_mm(*p, height_mm))
+                .collect();
             if let (Some(first), Some(last)) = (mm.first(), mm.last()) {
-                let (s0, s1) = (circle.arc_coordinate_mm(first), circle.arc_coordinate_mm(last));
+                let (s0, s1) = (
+                    circle.arc_coordinate_mm(first),
+                    circle.arc_coordinate_mm(last),
+                );
                 let (foot, t) = circle.foot_and_tangent();
                 let pts: Vec<Point2<f64>> = (0..=40)
                     .filter_map(|k| {
@@ -132,10 +150,17 @@ fn overlay_for(board: &BoardMap, height_mm: f64, joints: &[JointResult]) -> Over
                         let p = match circle.centre() {
                             Some(cc) if circle.curvature_per_mm() > 1e-9 => {
                                 let r0 = foot - cc;
-                                let sign = if r0.x * t.y - r0.y * t.x >= 0.0 { 1.0 } else { -1.0 };
+                                let sign = if r0.x * t.y - r0.y * t.x >= 0.0 {
+                                    1.0
+                                } else {
+                                    -1.0
+                                };
                                 let a = sign * s * circle.curvature_per_mm();
                                 let (sa, ca) = a.sin_cos();
-                                cc + nalgebra::Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca)
+                                cc + nalgebra::Vector2::new(
+                                    r0.x * ca - r0.y * sa,
+                                    r0.x * sa + r0.y * ca,
+                                )
                             }
                             _ => foot + t * s,
                         };
@@ -146,11 +171,21 @@ fn overlay_for(board: &BoardMap, height_mm: f64, joints: &[JointResult]) -> Over
             }
         }
         let text = if j.arc.status == ArcStatus::Failed {
-            format!("joint {} ({}): failed - {}", j.joint, j.colour, j.arc.reason)
+            format!(
+                "joint {} ({}): failed - {}",
+                j.joint, j.colour, j.arc.reason
+            )
         } else {
-            format!("joint {} ({}): {:.2} deg  [{}]", j.joint, j.colour, j.arc.bend_deg, j.arc.status.name())
+            format!(
+                "joint {} ({}): {:.2} deg  [{}]",
+                j.joint,
+                j.colour,
+                j.arc.bend_deg,
+                j.arc.status.name()
+            )
         };
-        o.texts.push((text, Point2::new(20.0, 40.0 + 36.0 * i as f64), c));
+        o.texts
+            .push((text, Point2::new(20.0, 40.0 + 36.0 * i as f64), c));
     }
     o
 }
@@ -179,7 +214,11 @@ pub fn run(
     if !settings.pattern_per_frame {
         for e in dataset.frames.iter().take(PATTERN_TRIES) {
             match read_decode(&dataset.root, e) {
-                Ok((_, f)) => match f.gray().map_err(MeasureError::from).and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern)) {
+                Ok((_, f)) => match f
+                    .gray()
+                    .map_err(MeasureError::from)
+                    .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
+                {
                     Ok(b) => {
                         shared_board = Some(b);
                         break;
@@ -196,11 +235,22 @@ pub fn run(
         .frames
         .par_iter()
         .map(|e| {
-            let rec = |sha256: String, joints, error: Option<String>, board| FrameRecord { entry: e.clone(), sha256, joints, error, board };
+            let rec = |sha256: String, joints, error: Option<String>, board| FrameRecord {
+                entry: e.clone(),
+                sha256,
+                joints,
+                error,
+                board,
+            };
             let out = match read_decode(&dataset.root, e) {
                 Err((bytes, err)) => {
                     let msg = err.to_string();
-                    rec(bytes.map(|b| sha256_hex(&b)).unwrap_or_default(), failed_joints(dataset, settings, &msg), Some(msg), None)
+                    rec(
+                        bytes.map(|b| sha256_hex(&b)).unwrap_or_default(),
+                        failed_joints(dataset, settings, &msg),
+                        Some(msg),
+                        None,
+                    )
                 }
                 Ok((bytes, frame)) => {
                     let sha = sha256_hex(&bytes);
@@ -224,7 +274,11 @@ pub fn run(
                             rec(sha, failed_joints(dataset, settings, &msg), Some(msg), None)
                         }
                         Ok(board) => {
-                            let setup = Setup { rig: dataset.rig.clone(), board: board.clone().into_owned(), settings: settings.clone() };
+                            let setup = Setup {
+                                rig: dataset.rig.clone(),
+                                board: board.clone().into_owned(),
+                                settings: settings.clone(),
+                            };
                             let per_frame = settings.pattern_per_frame.then(|| board.report());
                             match measure_frame(&setup, &frame) {
                                 Ok(joints) => {
@@ -233,7 +287,12 @@ pub fn run(
                                         let o = overlay_for(&board, height_mm, &joints);
                                         let r = overlay_png(&frame, &o)
                                             .map_err(MeasureError::from)
-                                            .and_then(|png| Ok(write_atomic(&overlay_dir.join(overlay_name(&e.frame)), &png)?));
+                                            .and_then(|png| {
+                                                Ok(write_atomic(
+                                                    &overlay_dir.join(overlay_name(&e.frame)),
+                                                    &png,
+                                                )?)
+                                            });
                                         if let Err(err) = r {
                                             error = Some(format!("overlay not written: {err}"));
                                         }
@@ -242,7 +301,12 @@ pub fn run(
                                 }
                                 Err(err) => {
                                     let msg = err.to_string();
-                                    rec(sha, failed_joints(dataset, settings, &msg), Some(msg), per_frame)
+                                    rec(
+                                        sha,
+                                        failed_joints(dataset, settings, &msg),
+                                        Some(msg),
+                                        per_frame,
+                                    )
                                 }
                             }
                         }
@@ -262,26 +326,56 @@ pub fn run(
         }
         if let Some((f, line)) = first.get(&r.sha256) {
             let why = format!("duplicate frame: byte-identical to {f} (manifest line {line})");
-            problems.push(Problem::new(Severity::Item, dataset.root.join("manifest.csv"), Some(r.entry.line), Some(&r.entry.frame), why.clone()));
+            problems.push(Problem::new(
+                Severity::Item,
+                dataset.root.join("manifest.csv"),
+                Some(r.entry.line),
+                Some(&r.entry.frame),
+                why.clone(),
+            ));
             for j in &mut r.joints {
                 if j.arc.status == ArcStatus::Ok {
                     j.arc.status = ArcStatus::Warning;
                 }
-                j.arc.reason = if j.arc.reason.is_empty() { why.clone() } else { format!("{}; {why}", j.arc.reason) };
+                j.arc.reason = if j.arc.reason.is_empty() {
+                    why.clone()
+                } else {
+                    format!("{}; {why}", j.arc.reason)
+                };
             }
         } else {
             first.insert(r.sha256.clone(), (r.entry.frame.clone(), r.entry.line));
         }
     }
-    let failed_frames = records.iter().filter(|r| r.error.is_some() && r.joints.iter().all(|j| j.arc.status == ArcStatus::Failed)).count();
-    let failed_joints = records.iter().flat_map(|r| &r.joints).filter(|j| j.arc.status == ArcStatus::Failed).count();
-    let warning_joints = records.iter().flat_map(|r| &r.joints).filter(|j| j.arc.status == ArcStatus::Warning).count();
+    let failed_frames = records
+        .iter()
+        .filter(|r| r.error.is_some() && r.joints.iter().all(|j| j.arc.status == ArcStatus::Failed))
+        .count();
+    let failed_joints = records
+        .iter()
+        .flat_map(|r| &r.joints)
+        .filter(|j| j.arc.status == ArcStatus::Failed)
+        .count();
+    let warning_joints = records
+        .iter()
+        .flat_map(|r| &r.joints)
+        .filter(|j| j.arc.status == ArcStatus::Warning)
+        .count();
     // Flagged joints (warnings) count too: a partly hidden marker must show in the exit code.
-    let partial = failed_joints > 0 || warning_joints > 0 || !problems.is_empty() || records.iter().any(|r| r.error.is_some());
+    let partial = failed_joints > 0
+        || warning_joints > 0
+        || !problems.is_empty()
+        || records.iter().any(|r| r.error.is_some());
 
-    write_atomic(&out_dir.join("angles.csv"), angles_csv(&records, settings).as_bytes())?;
+    write_atomic(
+        &out_dir.join("angles.csv"),
+        angles_csv(&records, settings).as_bytes(),
+    )?;
     let summary = summary_table(&records, dataset.rig.joints.len());
-    write_atomic(&out_dir.join("summary.csv"), summary.render(Format::Csv).as_bytes())?;
+    write_atomic(
+        &out_dir.join("summary.csv"),
+        summary.render(Format::Csv).as_bytes(),
+    )?;
     let board = shared_board.as_ref().map(|b| b.report());
     let outcome = RunOutcome {
         out_dir: out_dir.to_path_buf(),
@@ -312,8 +406,21 @@ fn num(v: f64, d: usize) -> String {
 fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
     let _ = w.write_record([
-        "frame", "case", "tension_n", "joint", "colour", "bend_deg", "sector_deg", "radius_mm", "fit_rmse_mm", "arc_length_mm",
-        "n_points", "status", "reason", "method", "kasa_bend_deg",
+        "frame",
+        "case",
+        "tension_n",
+        "joint",
+        "colour",
+        "bend_deg",
+        "sector_deg",
+        "radius_mm",
+        "fit_rmse_mm",
+        "arc_length_mm",
+        "n_points",
+        "status",
+        "reason",
+        "method",
+        "kasa_bend_deg",
     ]);
     for r in records {
         for j in &r.joints {
@@ -345,7 +452,12 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }
 
-fn run_record(dataset: &Dataset, settings: &Settings, outcome: &RunOutcome, seconds: f64) -> String {
+fn run_record(
+    dataset: &Dataset,
+    settings: &Settings,
+    outcome: &RunOutcome,
+    seconds: f64,
+) -> String {
     let inputs: Vec<serde_json::Value> = dataset
         .inputs
         .iter()

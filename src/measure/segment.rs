@@ -63,15 +63,26 @@ fn hsv(gains: &[f32; 3], b: u8, g: u8, r: u8) -> (f32, f32, f32, f32) {
 impl Classifier {
     /// Gains from the median white BGR of the pattern.
     pub fn new(ranges: Vec<HueRange>, white_bgr: [f64; 3]) -> Classifier {
-        let g = |w: f64| if w > 1.0 { (WHITE_TARGET / w as f32).min(MAX_GAIN) } else { 1.0 };
-        Classifier { ranges, gains: [g(white_bgr[0]), g(white_bgr[1]), g(white_bgr[2])] }
+        let g = |w: f64| {
+            if w > 1.0 {
+                (WHITE_TARGET / w as f32).min(MAX_GAIN)
+            } else {
+                1.0
+            }
+        };
+        Classifier {
+            ranges,
+            gains: [g(white_bgr[0]), g(white_bgr[1]), g(white_bgr[2])],
+        }
     }
 
     /// Index of the colour range a pixel strictly belongs to, if any.
     #[inline]
     pub fn strict(&self, b: u8, g: u8, r: u8) -> Option<usize> {
         let (h, s, v, _) = hsv(&self.gains, b, g, r);
-        self.ranges.iter().position(|c| s >= c.min_saturation as f32 && v >= c.min_value as f32 && c.contains_hue(h as f64))
+        self.ranges.iter().position(|c| {
+            s >= c.min_saturation as f32 && v >= c.min_value as f32 && c.contains_hue(h as f64)
+        })
     }
 
     /// Ink weight (chroma, 0…1) of a pixel for colour `k` under the loose test, else 0.
@@ -79,7 +90,10 @@ impl Classifier {
     pub fn ink(&self, k: usize, b: u8, g: u8, r: u8) -> f32 {
         let (h, s, v, c) = hsv(&self.gains, b, g, r);
         let range = &self.ranges[k];
-        if s >= LOOSE_SATURATION && v >= 0.5 * range.min_value as f32 && range.contains_hue(h as f64) {
+        if s >= LOOSE_SATURATION
+            && v >= 0.5 * range.min_value as f32
+            && range.contains_hue(h as f64)
+        {
             c
         } else {
             0.0
@@ -93,7 +107,14 @@ pub type Rect = (i32, i32, i32, i32);
 /// Coarse search over BGR bytes: for each colour, the bounding box of its hit clusters (the
 /// largest, and any other at least a third of it), grown by `margin` px. `None` where a colour
 /// has fewer than `min_hits` hits.
-pub fn coarse_regions(cls: &Classifier, bgr: &[u8], width: usize, height: usize, margin: i32, min_hits: usize) -> Vec<Option<Rect>> {
+pub fn coarse_regions(
+    cls: &Classifier,
+    bgr: &[u8],
+    width: usize,
+    height: usize,
+    margin: i32,
+    min_hits: usize,
+) -> Vec<Option<Rect>> {
     let gw = width.div_ceil(COARSE_STRIDE);
     let gh = height.div_ceil(COARSE_STRIDE);
     let n = cls.ranges.len();
@@ -195,7 +216,13 @@ fn pca_axis(pts: &[(f64, f64)]) -> (Vector2<f64>, Vector2<f64>) {
 }
 
 /// Extracts the centre line; `None` when too few pixels of the colour are present.
-pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixels: usize) -> Option<CentreLine> {
+pub fn centre_line(
+    cls: &Classifier,
+    k: usize,
+    rect: Rect,
+    bgr: &[u8],
+    min_pixels: usize,
+) -> Option<CentreLine> {
     let (rx, ry, rw, _rh) = rect;
     let rw = rw as usize;
     let npx = bgr.len() / 3;
@@ -213,7 +240,8 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
     }
     // Pass 1: slices across the principal axis.
     let (mean, axis) = pca_axis(&strict);
-    let mut bins: std::collections::BTreeMap<i64, (f64, f64, f64)> = std::collections::BTreeMap::new();
+    let mut bins: std::collections::BTreeMap<i64, (f64, f64, f64)> =
+        std::collections::BTreeMap::new();
     for &(x, y) in &strict {
         let d = Vector2::new(x, y) - mean;
         let t = d.dot(&axis);
@@ -222,13 +250,19 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
         e.1 += y;
         e.2 += 1.0;
     }
-    let rough: Vec<Point2<f64>> = bins.values().map(|b| Point2::new(b.0 / b.2, b.1 / b.2)).collect();
+    let rough: Vec<Point2<f64>> = bins
+        .values()
+        .map(|b| Point2::new(b.0 / b.2, b.1 / b.2))
+        .collect();
     if rough.len() < 5 {
         return None;
     }
     let circle = hyper(&rough).ok()?;
     // Drop gross outliers of pass 1 (stray pixels of the colour) before the band width.
-    let mut dist: Vec<f64> = strict.iter().map(|&(x, y)| circle.distance(&Point2::new(x, y)).abs()).collect();
+    let mut dist: Vec<f64> = strict
+        .iter()
+        .map(|&(x, y)| circle.distance(&Point2::new(x, y)).abs())
+        .collect();
     dist.sort_by(|a, b| a.total_cmp(b));
     let half_width = dist[(dist.len() as f64 * 0.98) as usize].max(1.0) + 1.5;
     // Pass 2: ink profiles along the normals of the rough circle, one station per pixel of
@@ -244,10 +278,13 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
         let core_d = 0.3 * half_width;
         let mut ink_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut bg_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
-        let (smin0, smax0) = strict.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(x, y)| {
-            let s = circle.arc_coordinate_mm(&Point2::new(x, y));
-            (a.min(s), b.max(s))
-        });
+        let (smin0, smax0) =
+            strict
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(x, y)| {
+                    let s = circle.arc_coordinate_mm(&Point2::new(x, y));
+                    (a.min(s), b.max(s))
+                });
         for i in 0..npx {
             let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
             let q = Point2::new(x, y);
@@ -288,7 +325,10 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
         } else {
             bgr.chunks_exact(3)
                 .map(|p| {
-                    let a = ((p[0] as f32 - bg[0]) * dir[0] + (p[1] as f32 - bg[1]) * dir[1] + (p[2] as f32 - bg[2]) * dir[2]) / norm2;
+                    let a = ((p[0] as f32 - bg[0]) * dir[0]
+                        + (p[1] as f32 - bg[1]) * dir[1]
+                        + (p[2] as f32 - bg[2]) * dir[2])
+                        / norm2;
                     a.clamp(0.0, 1.5)
                 })
                 .collect()
@@ -303,7 +343,8 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
         let (x1, y1) = ((x0 + 1).min(rw - 1), (y0 + 1).min(rh - 1));
         let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
         let g = |xx: usize, yy: usize| weight[yy * rw + xx] as f64;
-        (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0)) + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1))
+        (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0))
+            + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1))
     };
     let extent = rough_extent(&rough);
     let profile_pass = |circle: &crate::fit::Circle| -> Option<CentreLine> {
@@ -316,13 +357,19 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
             }
         }
         let (foot, tangent) = circle.foot_and_tangent();
-        let centre = circle.centre().filter(|_| circle.curvature_per_mm() * extent > 1e-3);
+        let centre = circle
+            .centre()
+            .filter(|_| circle.curvature_per_mm() * extent > 1e-3);
         // Point and unit normal of the rough curve at arc coordinate s.
         let station = |s: f64| -> (Point2<f64>, Vector2<f64>) {
             match centre {
                 Some(c) => {
                     let r0 = foot - c;
-                    let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 { 1.0 } else { -1.0 };
+                    let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 {
+                        1.0
+                    } else {
+                        -1.0
+                    };
                     let a = sign * s * circle.curvature_per_mm();
                     let (sa, ca) = a.sin_cos();
                     let v = Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca);
@@ -359,15 +406,25 @@ pub fn centre_line(cls: &Classifier, k: usize, rect: Rect, bgr: &[u8], min_pixel
         // to within the blur); kept points: full stations only.
         let half: Vec<&(Point2<f64>, f64)> = stations.iter().filter(|x| x.1 >= 0.5 * med).collect();
         let ends_px = [half[0].0, half[half.len() - 1].0];
-        let full: Vec<usize> = (0..stations.len()).filter(|&i| stations[i].1 >= 0.8 * med).collect();
+        let full: Vec<usize> = (0..stations.len())
+            .filter(|&i| stations[i].1 >= 0.8 * med)
+            .collect();
         if full.len() < 5 + 2 * END_TRIM {
             return None;
         }
         // The outermost full stations still see the end cap through the bilinear samples (their
         // centroids sit ≈ 0.2 px off the line): trim them.
         let (lo, hi) = (full[0] + END_TRIM, full[full.len() - 1] - END_TRIM);
-        let points_px: Vec<Point2<f64>> = full.iter().filter(|&&i| i >= lo && i <= hi).map(|&i| stations[i].0).collect();
-    Some(CentreLine { points_px, ends_px, mask_pixels: strict.len() })
+        let points_px: Vec<Point2<f64>> = full
+            .iter()
+            .filter(|&&i| i >= lo && i <= hi)
+            .map(|&i| stations[i].0)
+            .collect();
+        Some(CentreLine {
+            points_px,
+            ends_px,
+            mask_pixels: strict.len(),
+        })
     };
     // Two passes: the second profiles along the normals of the circle fitted to the first
     // pass's centre line, so the profiles cross the band square-on.
@@ -384,7 +441,9 @@ const PROFILE_STEP_PX: f64 = 0.25;
 
 /// Ink weight of every pixel of a region for colour `k`.
 fn ink_map(cls: &Classifier, k: usize, bgr: &[u8]) -> Vec<f32> {
-    bgr.chunks_exact(3).map(|p| cls.ink(k, p[0], p[1], p[2])).collect()
+    bgr.chunks_exact(3)
+        .map(|p| cls.ink(k, p[0], p[1], p[2]))
+        .collect()
 }
 
 fn rough_extent(p: &[Point2<f64>]) -> f64 {
@@ -418,7 +477,11 @@ mod tests {
                     }
                 }
                 let f = ink / (n * n) as f64;
-                let (r8, g8, b8) = (190.0 * (1.0 - f) + 204.0 * f, 190.0 * (1.0 - f) + 20.0 * f, 182.0 * (1.0 - f) + 25.0 * f);
+                let (r8, g8, b8) = (
+                    190.0 * (1.0 - f) + 204.0 * f,
+                    190.0 * (1.0 - f) + 20.0 * f,
+                    182.0 * (1.0 - f) + 25.0 * f,
+                );
                 let i = (y * size + x) * 3;
                 out[i] = b8.round() as u8;
                 out[i + 1] = g8.round() as u8;
@@ -431,29 +494,43 @@ mod tests {
     #[test]
     fn centre_line_of_a_clean_arc_lies_on_its_circle() {
         let red = ColourSpec::Named("red".into()).range().unwrap();
-        let cls = Classifier { ranges: vec![red], gains: [1.0, 1.0, 1.0] };
+        let cls = Classifier {
+            ranges: vec![red],
+            gains: [1.0, 1.0, 1.0],
+        };
         let size = 200;
         // 30° of a 230 px radius arc (6 mm at 20 px/mm), and 40° of an 86 px one (3 mm).
         for (c, r, half_angle) in [((-120.0, 100.0), 230.0, 0.26), ((10.0, 100.0), 86.0, 0.35)] {
-        let bytes = band(size, c, r, 10.0, -half_angle, half_angle);
-        let bytes = if std::env::var("TB_BLUR").is_ok() {
-            let img = image::RgbImage::from_raw(size as u32, size as u32, bytes.clone()).unwrap();
-            let f = crate::cv::imgproc::frame_from_rgb(&img).unwrap();
-            let (_, b) = f.region_bgr(0, 0, size as i32, size as i32, 0.7).unwrap();
-            // frame_from_rgb swapped channels: swap back to the BGR layout `band` produced.
-            b.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]).collect()
-        } else {
-            bytes
-        };
-        let line = centre_line(&cls, 0, (0, 0, size as i32, size as i32), &bytes, 30).unwrap();
-        let (fit, _) = geometric(&line.points_px).unwrap();
-        let truth = Circle::from_centre_radius(Point2::new(c.0, c.1), r);
-        let rms = truth.rms_mm(&line.points_px);
-        assert!(rms < 0.04, "centre points {rms} px rms from the true circle");
-        assert!((fit.radius_mm() / r - 1.0).abs() < 7e-3, "radius {} px vs {r}", fit.radius_mm());
-        let span = (line.ends_px[0] - line.ends_px[1]).norm();
-        let chord = 2.0 * r * half_angle.sin();
-        assert!((span - chord).abs() < 2.5, "ends {span} px apart vs chord {chord}");
+            let bytes = band(size, c, r, 10.0, -half_angle, half_angle);
+            let bytes = if std::env::var("TB_BLUR").is_ok() {
+                let img =
+                    image::RgbImage::from_raw(size as u32, size as u32, bytes.clone()).unwrap();
+                let f = crate::cv::imgproc::frame_from_rgb(&img).unwrap();
+                let (_, b) = f.region_bgr(0, 0, size as i32, size as i32, 0.7).unwrap();
+                // frame_from_rgb swapped channels: swap back to the BGR layout `band` produced.
+                b.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]).collect()
+            } else {
+                bytes
+            };
+            let line = centre_line(&cls, 0, (0, 0, size as i32, size as i32), &bytes, 30).unwrap();
+            let (fit, _) = geometric(&line.points_px).unwrap();
+            let truth = Circle::from_centre_radius(Point2::new(c.0, c.1), r);
+            let rms = truth.rms_mm(&line.points_px);
+            assert!(
+                rms < 0.04,
+                "centre points {rms} px rms from the true circle"
+            );
+            assert!(
+                (fit.radius_mm() / r - 1.0).abs() < 7e-3,
+                "radius {} px vs {r}",
+                fit.radius_mm()
+            );
+            let span = (line.ends_px[0] - line.ends_px[1]).norm();
+            let chord = 2.0 * r * half_angle.sin();
+            assert!(
+                (span - chord).abs() < 2.5,
+                "ends {span} px apart vs chord {chord}"
+            );
         }
     }
 }

@@ -20,7 +20,9 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
         *frames.entry(t).or_default() += 1;
         for j in &r.joints {
             if j.arc.status != ArcStatus::Failed && j.arc.bend_deg.is_finite() {
-                acc.entry((t, r.entry.case, j.joint)).or_default().push(j.arc.bend_deg);
+                acc.entry((t, r.entry.case, j.joint))
+                    .or_default()
+                    .push(j.arc.bend_deg);
             }
         }
     }
@@ -33,10 +35,20 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
     for j in 1..=n_joints {
         header.push(format!("avg_joint{j}_deg"));
     }
-    header.extend(["overall_deg".into(), "case_diff_deg".into(), "n_frames".into()]);
+    header.extend([
+        "overall_deg".into(),
+        "case_diff_deg".into(),
+        "n_frames".into(),
+    ]);
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     let mut table = Table::new("Bend angle per tension (layout of Tables 4.3–4.5)", &hdr);
-    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
     for (&t, &n) in &frames {
         let mut row = vec![Cell::num(n_joints as f64, 0), Cell::num(t as f64 / 1e6, 2)];
         let mut per_joint: Vec<Vec<f64>> = vec![Vec::new(); n_joints];
@@ -58,7 +70,10 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
         let diff = per_joint
             .iter()
             .filter(|v| v.len() >= 2)
-            .map(|v| v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - v.iter().cloned().fold(f64::INFINITY, f64::min))
+            .map(|v| {
+                v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                    - v.iter().cloned().fold(f64::INFINITY, f64::min)
+            })
             .fold(f64::NAN, f64::max);
         row.push(cell(diff));
         row.push(Cell::num(n as f64, 0));

@@ -8,10 +8,15 @@
 //! uncoupled joints, no friction) for several.
 
 use super::rig::{ink, rig_scene, RigJoint, RigModule};
-use super::{calibration_views, render_with, CameraRays, Checkerboard, Colour, Photometric, RenderOptions, SynthError, ViewSetOptions};
+use super::{
+    calibration_views, render_with, CameraRays, Checkerboard, Colour, Photometric, RenderOptions,
+    SynthError, ViewSetOptions,
+};
 use crate::camera::{BoardGeometry, CameraModel, Distortion};
 use crate::dataset::ModuleSpec;
-use crate::mechanics::{Coupling, Friction, Loads, QuasiStatic, QuasiStaticOptions, VirtualWork, VwSolver};
+use crate::mechanics::{
+    Coupling, Friction, Loads, QuasiStatic, QuasiStaticOptions, VirtualWork, VwSolver,
+};
 use crate::output::write_atomic;
 use nalgebra::{Isometry3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -26,7 +31,11 @@ pub enum BenchError {
     #[error(transparent)]
     Synth(#[from] SynthError),
     #[error("invalid parameter {name} = {value}: {expected}")]
-    Parameter { name: &'static str, value: String, expected: &'static str },
+    Parameter {
+        name: &'static str,
+        value: String,
+        expected: &'static str,
+    },
     #[error("{0}")]
     Output(#[from] crate::output::OutputError),
     #[error("{0}")]
@@ -87,7 +96,12 @@ pub struct BenchSpec {
 /// The moderate photometry of the acceptance sets: mild gradient and cast, 2 levels of noise.
 pub fn moderate_photometric(seed: u64) -> Photometric {
     Photometric {
-        illumination: super::Illumination { gain: 0.95, gradient: 0.12, direction_deg: 30.0, vignetting: 0.1 },
+        illumination: super::Illumination {
+            gain: 0.95,
+            gradient: 0.12,
+            direction_deg: 30.0,
+            vignetting: 0.1,
+        },
         colour_cast: Colour::rgb(1.0, 0.97, 0.92),
         blur_sigma_px: 0.5,
         noise_sigma_levels: 2.0,
@@ -99,8 +113,17 @@ pub fn moderate_photometric(seed: u64) -> Photometric {
 /// The hard photometry: low light, a strong colour cast, defocus blur and more noise.
 pub fn hard_photometric(seed: u64, rng: &mut ChaCha8Rng) -> Photometric {
     Photometric {
-        illumination: super::Illumination { gain: rng.random_range(0.30..0.45), gradient: 0.3, direction_deg: rng.random_range(0.0..360.0), vignetting: 0.25 },
-        colour_cast: Colour::rgb(1.0, rng.random_range(0.70..0.85), rng.random_range(0.45..0.60)),
+        illumination: super::Illumination {
+            gain: rng.random_range(0.30..0.45),
+            gradient: 0.3,
+            direction_deg: rng.random_range(0.0..360.0),
+            vignetting: 0.25,
+        },
+        colour_cast: Colour::rgb(
+            1.0,
+            rng.random_range(0.70..0.85),
+            rng.random_range(0.45..0.60),
+        ),
         blur_sigma_px: rng.random_range(1.2..2.0),
         noise_sigma_levels: 3.0,
         jpeg_quality: None,
@@ -116,7 +139,13 @@ impl BenchSpec {
             width_px: 1920,
             height_px: 1080,
             px_per_mm: 20.0,
-            distortion: Distortion { k1: -0.08, k2: 0.05, p1: 0.0005, p2: -0.0003, ..Default::default() },
+            distortion: Distortion {
+                k1: -0.08,
+                k2: 0.05,
+                p1: 0.0005,
+                p2: -0.0003,
+                ..Default::default()
+            },
             tilt_deg: 6.0,
             square_mm: 2.0,
             joints,
@@ -148,9 +177,17 @@ impl BenchSpec {
     pub fn board(&self) -> Result<BoardGeometry, BenchError> {
         let fw = self.width_px as f64 / self.px_per_mm;
         let fh = self.height_px as f64 / self.px_per_mm;
-        let cols = ((0.90 * fw / self.square_mm).floor() as u32).saturating_sub(1).max(3);
-        let rows = ((0.90 * fh / self.square_mm).floor() as u32).saturating_sub(1).max(3);
-        BoardGeometry::new(cols, rows, self.square_mm).map_err(|e| BenchError::Parameter { name: "square_mm", value: self.square_mm.to_string(), expected: leak(e.to_string()) })
+        let cols = ((0.90 * fw / self.square_mm).floor() as u32)
+            .saturating_sub(1)
+            .max(3);
+        let rows = ((0.90 * fh / self.square_mm).floor() as u32)
+            .saturating_sub(1)
+            .max(3);
+        BoardGeometry::new(cols, rows, self.square_mm).map_err(|e| BenchError::Parameter {
+            name: "square_mm",
+            value: self.square_mm.to_string(),
+            expected: leak(e.to_string()),
+        })
     }
 
     /// Board → camera pose: looking at the board centre from f/px_per_mm, tilted about an
@@ -164,10 +201,17 @@ impl BenchSpec {
         let roll = Rotation3::from_axis_angle(&Vector3::z_axis(), rng.random_range(-0.05..0.05));
         let r_cw = Rotation3::from_axis_angle(&axis, self.tilt_deg.to_radians()) * roll;
         let s = board.square_mm;
-        let target = Point3::new((board.inner_cols - 1) as f64 * s / 2.0, (board.inner_rows - 1) as f64 * s / 2.0, 0.0);
+        let target = Point3::new(
+            (board.inner_cols - 1) as f64 * s / 2.0,
+            (board.inner_rows - 1) as f64 * s / 2.0,
+            0.0,
+        );
         let z_c = r_cw * Vector3::z();
         let c = target - z_c * dist;
-        let cam_to_world = Isometry3::from_parts(Translation3::from(c.coords), UnitQuaternion::from_rotation_matrix(&r_cw));
+        let cam_to_world = Isometry3::from_parts(
+            Translation3::from(c.coords),
+            UnitQuaternion::from_rotation_matrix(&r_cw),
+        );
         cam_to_world.inverse()
     }
 }
@@ -183,22 +227,49 @@ fn leak(s: String) -> &'static str {
 
 /// Bend angles (deg) per tension from the mechanics models, for joints of `spec` with tube
 /// modulus `mu` (N/mm²).
-pub fn model_angles_deg(joints: &[BenchJoint], module: &ModuleSpec, mu: f64, tensions_n: &[f64]) -> Result<Vec<Vec<f64>>, BenchError> {
+pub fn model_angles_deg(
+    joints: &[BenchJoint],
+    module: &ModuleSpec,
+    mu: f64,
+    tensions_n: &[f64],
+) -> Result<Vec<Vec<f64>>, BenchError> {
     let err = |e: crate::mechanics::MechanicsError| BenchError::Mechanics(e.to_string());
     if joints.len() == 1 {
-        let qs = QuasiStatic::new(module.geometry(joints[0].length_mm), mu, Loads::default(), QuasiStaticOptions::default()).map_err(err)?;
-        return tensions_n.iter().map(|&t| Ok(vec![qs.bend_angle_rad(t).map_err(err)?.to_degrees()])).collect();
+        let qs = QuasiStatic::new(
+            module.geometry(joints[0].length_mm),
+            mu,
+            Loads::default(),
+            QuasiStaticOptions::default(),
+        )
+        .map_err(err)?;
+        return tensions_n
+            .iter()
+            .map(|&t| Ok(vec![qs.bend_angle_rad(t).map_err(err)?.to_degrees()]))
+            .collect();
     }
-    let vw_joints: Vec<crate::mechanics::VwJoint> = joints.iter().map(|j| crate::mechanics::VwJoint { geometry: module.geometry(j.length_mm), mu }).collect();
-    let opts = crate::mechanics::virtual_work::VwOptions { coupling: Coupling::Uncoupled, ..Default::default() };
-    let model = VirtualWork::new(vw_joints, Loads::default(), Friction::none(), opts).map_err(err)?;
+    let vw_joints: Vec<crate::mechanics::VwJoint> = joints
+        .iter()
+        .map(|j| crate::mechanics::VwJoint {
+            geometry: module.geometry(j.length_mm),
+            mu,
+        })
+        .collect();
+    let opts = crate::mechanics::virtual_work::VwOptions {
+        coupling: Coupling::Uncoupled,
+        ..Default::default()
+    };
+    let model =
+        VirtualWork::new(vw_joints, Loads::default(), Friction::none(), opts).map_err(err)?;
     let solver = VwSolver::default();
     tensions_n
         .iter()
         .map(|&t| {
             let s = solver.solve(&model, t, None);
             if !s.report.converged {
-                return Err(BenchError::Mechanics(format!("virtual-work solve at {t} N did not converge: {}", s.report.termination)));
+                return Err(BenchError::Mechanics(format!(
+                    "virtual-work solve at {t} N did not converge: {}",
+                    s.report.termination
+                )));
             }
             Ok(s.theta_rad.iter().map(|x| x.to_degrees()).collect())
         })
@@ -220,39 +291,81 @@ fn frame_name(i: usize, jpeg: bool) -> String {
 
 /// Renders and writes the dataset into `dir` (created; must be empty or absent).
 pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten, BenchError> {
-    if dir.exists() && std::fs::read_dir(dir).map(|mut d| d.next().is_some()).unwrap_or(true) {
-        return Err(BenchError::NotEmpty { path: dir.to_path_buf() });
+    if dir.exists()
+        && std::fs::read_dir(dir)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(true)
+    {
+        return Err(BenchError::NotEmpty {
+            path: dir.to_path_buf(),
+        });
     }
     if spec.joints.is_empty() || spec.joints.len() > 3 {
-        return Err(BenchError::Parameter { name: "joints", value: spec.joints.len().to_string(), expected: "1 to 3 joints" });
+        return Err(BenchError::Parameter {
+            name: "joints",
+            value: spec.joints.len().to_string(),
+            expected: "1 to 3 joints",
+        });
     }
     for j in &spec.joints {
         if ink(&j.colour).is_none() {
-            return Err(BenchError::Parameter { name: "colour", value: j.colour.clone(), expected: "red, green, blue, yellow, magenta, cyan or orange" });
+            return Err(BenchError::Parameter {
+                name: "colour",
+                value: j.colour.clone(),
+                expected: "red, green, blue, yellow, magenta, cyan or orange",
+            });
         }
         if !(j.length_mm > 0.0 && j.marker_length_mm > 0.0 && j.marker_length_mm <= j.length_mm) {
-            return Err(BenchError::Parameter { name: "length_mm", value: format!("{} / marker {}", j.length_mm, j.marker_length_mm), expected: "0 < marker_length_mm ≤ length_mm" });
+            return Err(BenchError::Parameter {
+                name: "length_mm",
+                value: format!("{} / marker {}", j.length_mm, j.marker_length_mm),
+                expected: "0 < marker_length_mm ≤ length_mm",
+            });
         }
     }
     for (i, f) in spec.frames.iter().enumerate() {
-        if f.angles_deg.len() != spec.joints.len() || f.angles_deg.iter().any(|a| !a.is_finite() || a.abs() > 120.0) {
-            return Err(BenchError::Parameter { name: "angles_deg", value: format!("frame {}: {:?}", i + 1, f.angles_deg), expected: "one finite angle per joint, |θ| ≤ 120°" });
+        if f.angles_deg.len() != spec.joints.len()
+            || f.angles_deg
+                .iter()
+                .any(|a| !a.is_finite() || a.abs() > 120.0)
+        {
+            return Err(BenchError::Parameter {
+                name: "angles_deg",
+                value: format!("frame {}: {:?}", i + 1, f.angles_deg),
+                expected: "one finite angle per joint, |θ| ≤ 120°",
+            });
         }
     }
     let camera = spec.camera();
     let board = spec.board()?;
     let pose = spec.pose(&board);
-    let cb = Checkerboard { board, margin_mm: 2.0 * spec.square_mm, dark: Colour::grey(0.08), light: Colour::grey(0.92) };
-    let rays = CameraRays::new(&camera, &RenderOptions { supersampling: spec.supersampling })?;
+    let cb = Checkerboard {
+        board,
+        margin_mm: 2.0 * spec.square_mm,
+        dark: Colour::grey(0.08),
+        light: Colour::grey(0.92),
+    };
+    let rays = CameraRays::new(
+        &camera,
+        &RenderOptions {
+            supersampling: spec.supersampling,
+        },
+    )?;
     let marker_height_mm = spec.module.tube_outer_diameter_mm / 2.0;
     let s = spec.square_mm;
-    let centre = Point2::new((board.inner_cols - 1) as f64 * s / 2.0, (board.inner_rows - 1) as f64 * s / 2.0);
+    let centre = Point2::new(
+        (board.inner_cols - 1) as f64 * s / 2.0,
+        (board.inner_rows - 1) as f64 * s / 2.0,
+    );
     let mut manifest = String::from("frame,tension_n,case\n");
     let mut truth = String::from("frame,case,tension_n,joint,length_mm,marker_length_mm,colour,bend_deg,rotation_deg,occluded_fraction,px_per_mm\n");
     // The rig does not move between frames: the base is placed once (per rotation) so that the
     // module at the frames' mean bend is centred on the board.
     let mean_angles: Vec<f64> = (0..spec.joints.len())
-        .map(|k| spec.frames.iter().map(|f| f.angles_deg[k]).sum::<f64>() / spec.frames.len().max(1) as f64)
+        .map(|k| {
+            spec.frames.iter().map(|f| f.angles_deg[k]).sum::<f64>()
+                / spec.frames.len().max(1) as f64
+        })
         .collect();
     for (i, f) in spec.frames.iter().enumerate() {
         let mut module = RigModule {
@@ -260,7 +373,12 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
                 .joints
                 .iter()
                 .zip(&f.angles_deg)
-                .map(|(j, a)| RigJoint { length_mm: j.length_mm, marker_length_mm: j.marker_length_mm, bend_rad: a.to_radians(), ink: ink(&j.colour).unwrap_or(Colour::BLACK) })
+                .map(|(j, a)| RigJoint {
+                    length_mm: j.length_mm,
+                    marker_length_mm: j.marker_length_mm,
+                    bend_rad: a.to_radians(),
+                    ink: ink(&j.colour).unwrap_or(Colour::BLACK),
+                })
                 .collect(),
             vertebra_length_mm: spec.module.vertebra_length_mm,
             vertebra_diameter_mm: spec.module.vertebra_diameter_mm,
@@ -279,15 +397,28 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
         // The camera is on the board's −z side: the module plane lies at z = −h.
         let scene = rig_scene(cb, &module, -marker_height_mm, Colour::grey(0.3));
         let lin = render_with(&scene, &rays, &pose);
-        let rgb = Photometric { jpeg_quality: None, ..f.photometric }.develop_rgb(&lin)?;
+        let rgb = Photometric {
+            jpeg_quality: None,
+            ..f.photometric
+        }
+        .develop_rgb(&lin)?;
         let name = frame_name(i, f.jpeg_quality.is_some());
         let bytes = match f.jpeg_quality {
             Some(q) => crate::cv::imgproc::encode_jpeg_rgb(&rgb, q as i32)?,
             None => {
                 let mut v = Vec::new();
                 image::codecs::png::PngEncoder::new(&mut v)
-                    .write_image(rgb.as_raw(), rgb.width(), rgb.height(), image::ExtendedColorType::Rgb8)
-                    .map_err(|e| BenchError::Parameter { name: "png", value: e.to_string(), expected: "encodable image" })?;
+                    .write_image(
+                        rgb.as_raw(),
+                        rgb.width(),
+                        rgb.height(),
+                        image::ExtendedColorType::Rgb8,
+                    )
+                    .map_err(|e| BenchError::Parameter {
+                        name: "png",
+                        value: e.to_string(),
+                        expected: "encodable image",
+                    })?;
                 v
             }
         };
@@ -298,19 +429,36 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
                 Some((oj, fr)) if oj == k => fr,
                 _ => 0.0,
             };
-            let _ = writeln!(truth, "{name},{},{},{},{},{},{},{a},{},{occ},{}", f.case, round6(f.tension_n), k + 1, j.length_mm, j.marker_length_mm, j.colour, f.rotation_deg, spec.px_per_mm);
+            let _ = writeln!(
+                truth,
+                "{name},{},{},{},{},{},{},{a},{},{occ},{}",
+                f.case,
+                round6(f.tension_n),
+                k + 1,
+                j.length_mm,
+                j.marker_length_mm,
+                j.colour,
+                f.rotation_deg,
+                spec.px_per_mm
+            );
         }
     }
     write_atomic(&dir.join("manifest.csv"), manifest.as_bytes())?;
     write_atomic(&dir.join("truth.csv"), truth.as_bytes())?;
-    let yml = crate::camera::calibfile::to_opencv_yaml(&crate::camera::CalibrationFile::from_camera(camera.clone()));
+    let yml = crate::camera::calibfile::to_opencv_yaml(
+        &crate::camera::CalibrationFile::from_camera(camera.clone()),
+    );
     write_atomic(&dir.join("camera.yml"), yml.as_bytes())?;
     let mut rig = format!(
         "# Synthetic bench dataset (tendon-bench synth, seed {}).\n[pattern]\ninner_corners = [{}, {}]\nsquare_mm = {}\nmarker_height_mm = {}\n[camera]\ncalibration = \"camera.yml\"\n",
         spec.seed, board.inner_cols, board.inner_rows, s, marker_height_mm
     );
     for j in &spec.joints {
-        let _ = write!(rig, "[[joint]]\nlength_mm = {}\nmarker_length_mm = {}\ncolour = \"{}\"\n", j.length_mm, j.marker_length_mm, j.colour);
+        let _ = write!(
+            rig,
+            "[[joint]]\nlength_mm = {}\nmarker_length_mm = {}\ncolour = \"{}\"\n",
+            j.length_mm, j.marker_length_mm, j.colour
+        );
     }
     let m = &spec.module;
     let _ = write!(
@@ -320,24 +468,58 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
     );
     write_atomic(&dir.join("rig.toml"), rig.as_bytes())?;
     if spec.calibration_views > 0 {
-        let cal_board = BoardGeometry::new(9, 6, (0.55 * spec.width_px as f64 / spec.px_per_mm / 10.0).max(1.0)).map_err(|e| BenchError::Parameter { name: "calibration board", value: e.to_string(), expected: "valid board" })?;
+        let cal_board = BoardGeometry::new(
+            9,
+            6,
+            (0.55 * spec.width_px as f64 / spec.px_per_mm / 10.0).max(1.0),
+        )
+        .map_err(|e| BenchError::Parameter {
+            name: "calibration board",
+            value: e.to_string(),
+            expected: "valid board",
+        })?;
         let views = calibration_views(
             &camera,
             &Checkerboard::new(cal_board),
-            &ViewSetOptions { count: spec.calibration_views, seed: spec.seed, render: RenderOptions { supersampling: spec.supersampling }, photometric: moderate_photometric(spec.seed), ..Default::default() },
+            &ViewSetOptions {
+                count: spec.calibration_views,
+                seed: spec.seed,
+                render: RenderOptions {
+                    supersampling: spec.supersampling,
+                },
+                photometric: moderate_photometric(spec.seed),
+                ..Default::default()
+            },
         )?;
         let mut note = format!("Calibration views of a {}×{} inner-corner board with {:.3} mm squares, rendered through camera.yml's camera (seed {}).\n", cal_board.inner_cols, cal_board.inner_rows, cal_board.square_mm, spec.seed);
         for (k, v) in views.iter().enumerate() {
             let mut png = Vec::new();
             image::codecs::png::PngEncoder::new(&mut png)
-                .write_image(v.image.as_raw(), v.image.width(), v.image.height(), image::ExtendedColorType::L8)
-                .map_err(|e| BenchError::Parameter { name: "png", value: e.to_string(), expected: "encodable image" })?;
-            write_atomic(&dir.join(format!("calibration/view_{:02}.png", k + 1)), &png)?;
+                .write_image(
+                    v.image.as_raw(),
+                    v.image.width(),
+                    v.image.height(),
+                    image::ExtendedColorType::L8,
+                )
+                .map_err(|e| BenchError::Parameter {
+                    name: "png",
+                    value: e.to_string(),
+                    expected: "encodable image",
+                })?;
+            write_atomic(
+                &dir.join(format!("calibration/view_{:02}.png", k + 1)),
+                &png,
+            )?;
             let _ = writeln!(note, "view_{:02}.png", k + 1);
         }
         write_atomic(&dir.join("calibration/README.txt"), note.as_bytes())?;
     }
-    Ok(BenchWritten { dir: dir.to_path_buf(), frames: spec.frames.len(), board, camera })
+    Ok(BenchWritten {
+        dir: dir.to_path_buf(),
+        frames: spec.frames.len(),
+        board,
+        camera,
+    })
 }
 
 use image::ImageEncoder as _;

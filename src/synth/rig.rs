@@ -103,7 +103,9 @@ impl Segment {
         if self.kappa.abs() < 1e-12 {
             let d = q - self.start;
             let s = d.dot(&self.dir);
-            return (0.0..=self.length_mm).contains(&s).then(|| (s, d.dot(&perp(self.dir))));
+            return (0.0..=self.length_mm)
+                .contains(&s)
+                .then(|| (s, d.dot(&perp(self.dir))));
         }
         let r = 1.0 / self.kappa; // signed
         let c = self.start + perp(self.dir) * r;
@@ -129,18 +131,50 @@ impl RigModule {
         let h = self.heading_deg.to_radians();
         let mut p = self.base_mm;
         let mut d = Vector2::new(h.cos(), h.sin());
-        let push = |segs: &mut Vec<Segment>, len: f64, kappa: f64, kind: Kind, p: &mut Point2<f64>, d: &mut Vector2<f64>| {
-            let s = Segment { start: *p, dir: *d, length_mm: len, kappa, kind };
+        let push = |segs: &mut Vec<Segment>,
+                    len: f64,
+                    kappa: f64,
+                    kind: Kind,
+                    p: &mut Point2<f64>,
+                    d: &mut Vector2<f64>| {
+            let s = Segment {
+                start: *p,
+                dir: *d,
+                length_mm: len,
+                kappa,
+                kind,
+            };
             let (q, e) = s.point_at(len);
             *p = q;
             *d = e;
             segs.push(s);
         };
-        push(&mut segs, self.vertebra_length_mm, 0.0, Kind::Vertebra, &mut p, &mut d);
+        push(
+            &mut segs,
+            self.vertebra_length_mm,
+            0.0,
+            Kind::Vertebra,
+            &mut p,
+            &mut d,
+        );
         for (i, j) in self.joints.iter().enumerate() {
             let kappa = self.bend_sign * j.bend_rad / j.length_mm;
-            push(&mut segs, j.length_mm, kappa, Kind::Joint(i), &mut p, &mut d);
-            push(&mut segs, self.vertebra_length_mm, 0.0, Kind::Vertebra, &mut p, &mut d);
+            push(
+                &mut segs,
+                j.length_mm,
+                kappa,
+                Kind::Joint(i),
+                &mut p,
+                &mut d,
+            );
+            push(
+                &mut segs,
+                self.vertebra_length_mm,
+                0.0,
+                Kind::Vertebra,
+                &mut p,
+                &mut d,
+            );
         }
         segs
     }
@@ -159,7 +193,10 @@ impl RigModule {
     /// Moves the module so the centre of its axis' bounding box lies at `centre`.
     pub fn centred_at(mut self, centre: Point2<f64>) -> RigModule {
         let pts = self.axis_points();
-        let (mut lo, mut hi) = (Vector2::repeat(f64::INFINITY), Vector2::repeat(f64::NEG_INFINITY));
+        let (mut lo, mut hi) = (
+            Vector2::repeat(f64::INFINITY),
+            Vector2::repeat(f64::NEG_INFINITY),
+        );
         for p in &pts {
             lo = lo.inf(&p.coords);
             hi = hi.sup(&p.coords);
@@ -171,7 +208,10 @@ impl RigModule {
 
     /// The module's pattern in its plane.
     pub fn pattern(&self) -> ModulePattern {
-        ModulePattern { module: self.clone(), segments: self.segments() }
+        ModulePattern {
+            module: self.clone(),
+            segments: self.segments(),
+        }
     }
 }
 
@@ -192,7 +232,9 @@ impl PlanePattern for ModulePattern {
             if (q - seg.start).norm() > seg.length_mm + tube_r + 0.5 {
                 continue;
             }
-            let Some((s, off)) = seg.local(q) else { continue };
+            let Some((s, off)) = seg.local(q) else {
+                continue;
+            };
             match seg.kind {
                 Kind::Joint(i) => {
                     if off.abs() > tube_r {
@@ -202,14 +244,20 @@ impl PlanePattern for ModulePattern {
                     // Cylinder-like shading across the tube.
                     let shade = 1.0 - 0.35 * (off / tube_r).powi(2) as f32;
                     let lead = (j.length_mm - j.marker_length_mm) / 2.0;
-                    let on_marker = off.abs() <= m.marker_width_mm / 2.0 && s >= lead && s <= lead + j.marker_length_mm;
+                    let on_marker = off.abs() <= m.marker_width_mm / 2.0
+                        && s >= lead
+                        && s <= lead + j.marker_length_mm;
                     if let Some((oj, frac)) = m.occlude {
                         let hidden_from = lead + j.marker_length_mm * (1.0 - frac);
                         if oj == i && s >= hidden_from && off.abs() <= tube_r * 0.9 {
                             return Some(OCCLUDER);
                         }
                     }
-                    return Some(if on_marker { j.ink * shade } else { TUBE * shade });
+                    return Some(if on_marker {
+                        j.ink * shade
+                    } else {
+                        TUBE * shade
+                    });
                 }
                 Kind::Vertebra => {
                     if off.abs() <= vert_r {
@@ -225,9 +273,19 @@ impl PlanePattern for ModulePattern {
 
 /// The rig scene: `board` in the world's z = 0 plane (world = board frame) and the module's
 /// plane at z = `plane_z_mm` (negative = toward a camera on the −z side).
-pub fn rig_scene(board: Checkerboard, module: &RigModule, plane_z_mm: f64, background: Colour) -> Scene {
-    let module_plane = PatternPlane::new(Isometry3::from_parts(Translation3::new(0.0, 0.0, plane_z_mm), Default::default()), module.pattern());
-    Scene::new(background).with(module_plane).with(PatternPlane::new(Isometry3::identity(), board))
+pub fn rig_scene(
+    board: Checkerboard,
+    module: &RigModule,
+    plane_z_mm: f64,
+    background: Colour,
+) -> Scene {
+    let module_plane = PatternPlane::new(
+        Isometry3::from_parts(Translation3::new(0.0, 0.0, plane_z_mm), Default::default()),
+        module.pattern(),
+    );
+    Scene::new(background)
+        .with(module_plane)
+        .with(PatternPlane::new(Isometry3::identity(), board))
 }
 
 #[cfg(test)]
@@ -236,7 +294,12 @@ mod tests {
 
     fn module(theta_deg: f64) -> RigModule {
         RigModule {
-            joints: vec![RigJoint { length_mm: 6.0, marker_length_mm: 6.0, bend_rad: theta_deg.to_radians(), ink: ink("red").unwrap() }],
+            joints: vec![RigJoint {
+                length_mm: 6.0,
+                marker_length_mm: 6.0,
+                bend_rad: theta_deg.to_radians(),
+                ink: ink("red").unwrap(),
+            }],
             vertebra_length_mm: 5.0,
             vertebra_diameter_mm: 3.0,
             tube_outer_diameter_mm: 4.0,
@@ -256,14 +319,20 @@ mod tests {
         let (p, d) = s[1].point_at(6.0);
         let _ = (p, d);
         let r = 6.0 / 30f64.to_radians();
-        assert!((p.x + r * (1.0 - 30f64.to_radians().cos())).abs() < 1e-12, "{p:?}");
+        assert!(
+            (p.x + r * (1.0 - 30f64.to_radians().cos())).abs() < 1e-12,
+            "{p:?}"
+        );
         assert!((p.y - 5.0 - r * 30f64.to_radians().sin()).abs() < 1e-12);
         assert!((d.y.atan2(d.x).to_degrees() - 120.0).abs() < 1e-9);
         // Local coordinates invert point_at, with the offset to the left.
         let (p5, d5) = s[1].point_at(5.0);
         let q = p5 + perp(d5) * 0.2;
         let (ss, off) = s[1].local(Point2::new(q.x, q.y)).unwrap();
-        assert!((ss - 5.0).abs() < 1e-9 && (off - 0.2).abs() < 1e-9, "{ss} {off}");
+        assert!(
+            (ss - 5.0).abs() < 1e-9 && (off - 0.2).abs() < 1e-9,
+            "{ss} {off}"
+        );
     }
 
     #[test]
