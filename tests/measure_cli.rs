@@ -386,3 +386,30 @@ fn output_inside_the_dataset_is_refused() {
     assert!(err.contains("inside the dataset folder"), "{err}");
     assert_eq!(snapshot(&ds), before);
 }
+
+/// `synth` is deterministic from its seed, and model angles are the quasi-static model's.
+#[test]
+fn synth_is_deterministic_and_uses_the_model_angles() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    for d in [&a, &b] {
+        let o = d.to_str().unwrap();
+        let args = ["synth", "--out", o, "--width", "480", "--height", "270", "--tensions-n", "3,4", "--mu", "0.3", "--cases", "1", "--length-mm", "6"];
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 0, "{err}");
+    }
+    let (sa, sb) = (snapshot(&a), snapshot(&b));
+    assert_eq!(sa.len(), sb.len());
+    for (p, bytes) in &sa {
+        let q = b.join(p.strip_prefix(&a).unwrap());
+        assert!(sb[&q] == *bytes, "{} differs between two runs with one seed", p.display());
+    }
+    let (_, model, _) = run(&["model", "angle", "--tension-n", "3,4", "--mu", "0.3", "--length-mm", "6"]);
+    let (_, rows) = csv_rows(&model);
+    let t = truth(&a);
+    for (k, r) in rows.iter().enumerate() {
+        let want: f64 = r[1].parse().unwrap();
+        let got = t[&(format!("frames/f{:04}.jpg", k + 1), "1".to_string())];
+        assert!((got - want).abs() < 1e-9, "frame {}: truth {got}° vs model {want}°", k + 1);
+    }
+}
