@@ -52,13 +52,6 @@ pub struct JointResult {
     pub centre_px: Vec<Point2<f64>>,
 }
 
-/// The result of one frame: its joints, or why it could not be measured.
-#[derive(Debug, Clone)]
-pub struct FrameOutcome {
-    pub joints: Vec<JointResult>,
-    pub error: Option<String>,
-}
-
 /// Fewest strict-mask pixels for a marker to count as found.
 const MIN_MARKER_PIXELS: usize = 30;
 /// Fewest coarse-grid hits of a colour to look at it at full resolution.

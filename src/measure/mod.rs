@@ -21,7 +21,7 @@ pub mod segment;
 mod summary;
 
 pub use board::{BoardMap, BoardReport};
-pub use frame::{measure_frame, FrameOutcome, JointResult, Settings, Setup};
+pub use frame::{decode_frame, measure_frame, JointResult, Settings, Setup};
 pub use run::{decode_only, output_dir_allowed, run, RunOutcome};
 pub use summary::summary_table;
 
