@@ -56,6 +56,9 @@ pub struct JointResult {
 const MIN_MARKER_PIXELS: usize = 30;
 /// Fewest coarse-grid hits of a colour to look at it at full resolution.
 const MIN_COARSE_HITS: usize = 3;
+/// Fit RMS above this (px, converted with the pattern's scale) flags a joint: clean centre
+/// lines fit to 0.02–0.2 px even under the hard synthetic conditions.
+const MAX_FIT_RMSE_PX: f64 = 0.35;
 /// Pattern contrast in a frame, as a fraction of the contrast when the pattern was found.
 const MIN_FRAME_CONTRAST: f64 = 0.4;
 
@@ -148,11 +151,14 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
     let cls = Classifier::new(ranges, white);
     let (w, h) = (frame.width() as usize, frame.height() as usize);
     let margin = (0.5 * board.px_per_mm).ceil() as i32 + 4;
-    let regions = coarse_regions(&cls, frame.bgr(), w, h, margin, MIN_COARSE_HITS);
+    // Pieces of one marker lie within half its length of each other.
+    let join: Vec<f64> = setup.rig.joints.iter().map(|j| 0.5 * j.marker_length_mm * board.px_per_mm).collect();
+    let regions = coarse_regions(&cls, frame.bgr(), w, h, margin, MIN_COARSE_HITS, &join);
     let height_mm = setup.rig.pattern.marker_height_mm;
     let mut out = Vec::new();
     for (k, joint) in setup.rig.joints.iter().enumerate() {
-        let settings = ArcSettings::new(joint.marker_length_mm);
+        let mut settings = ArcSettings::new(joint.marker_length_mm);
+        settings.max_rmse_mm = MAX_FIT_RMSE_PX / board.px_per_mm;
         let colour = joint.colour.label();
         let failed = |reason: String| JointResult {
             joint: k + 1,

@@ -105,8 +105,9 @@ impl Classifier {
 pub type Rect = (i32, i32, i32, i32);
 
 /// Coarse search over BGR bytes: for each colour, the bounding box of its hit clusters (the
-/// largest, and any other at least a third of it), grown by `margin` px. `None` where a colour
-/// has fewer than `min_hits` hits.
+/// largest, and any other at least a third of it lying within `join_px[k]` of it — pieces of
+/// a marker split by an occluder, not colour fringes elsewhere), grown by `margin` px. `None`
+/// where a colour has fewer than `min_hits` hits.
 pub fn coarse_regions(
     cls: &Classifier,
     bgr: &[u8],
@@ -114,6 +115,7 @@ pub fn coarse_regions(
     height: usize,
     margin: i32,
     min_hits: usize,
+    join_px: &[f64],
 ) -> Vec<Option<Rect>> {
     let gw = width.div_ceil(COARSE_STRIDE);
     let gh = height.div_ceil(COARSE_STRIDE);
@@ -168,15 +170,23 @@ pub fn coarse_regions(
     }
     comps
         .into_iter()
-        .map(|mut cs| {
+        .enumerate()
+        .map(|(k, mut cs)| {
             cs.sort_by(|a, b| b.0.cmp(&a.0));
-            let big = cs.first()?.0;
-            let total: usize = cs.iter().filter(|c| c.0 * 3 >= big).map(|c| c.0).sum();
+            let first = *cs.first()?;
+            let big = first.0;
+            let join = join_px.get(k).copied().unwrap_or(f64::INFINITY) / COARSE_STRIDE as f64;
+            let near = |c: &(usize, usize, usize, usize, usize)| {
+                let gx = (c.1 as f64 - first.3 as f64).max(first.1 as f64 - c.3 as f64).max(0.0);
+                let gy = (c.2 as f64 - first.4 as f64).max(first.2 as f64 - c.4 as f64).max(0.0);
+                c.0 * 3 >= big && gx.hypot(gy) <= join
+            };
+            let total: usize = cs.iter().filter(|c| near(c)).map(|c| c.0).sum();
             if total < min_hits {
                 return None;
             }
             let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-            for c in cs.iter().filter(|c| c.0 * 3 >= big) {
+            for c in cs.iter().filter(|c| near(c)) {
                 x0 = x0.min(c.1);
                 y0 = y0.min(c.2);
                 x1 = x1.max(c.3);
