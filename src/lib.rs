@@ -7,6 +7,9 @@
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
 //! - [`design`]: geometric design optimisation of a module (Eqs 2.1–2.6) over the quasi-static model.
 //! - [`kinematics`]: robot/bladder descriptions, FK, Jacobian, IK on the bladder wall, pose error (Ch. 3.1–3.2).
+//! - [`dataset`]: bench dataset format (manifest.csv, rig.toml) and `dataset check`.
+//! - [`fit`]: circle and arc fits (Kåsa Eqs 4.1–4.4, Taubin, Hyper, geometric LM) for bend angles.
+//! - [`measure`]: bend angles from a dataset's frames (segmentation, centre line, pattern mapping, fits).
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
 //! - [`numeric`]: quadrature and root finding shared by the models.
 //! - [`report`]: self-contained HTML and Markdown reports.
@@ -20,8 +23,11 @@
 
 pub mod camera;
 pub mod cv;
+pub mod dataset;
 pub mod design;
+pub mod fit;
 pub mod kinematics;
+pub mod measure;
 pub mod mechanics;
 pub mod modulus;
 pub mod numeric;

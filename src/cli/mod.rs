@@ -2,13 +2,16 @@
 
 mod args;
 mod calibrate;
+mod dataset;
 mod design_opt;
 mod kinematics;
+mod measure;
 mod model;
 mod modulus;
 mod pose_error;
 mod print_model;
 mod reproduce;
+mod synth;
 mod undistort;
 
 use clap::{Parser, Subcommand};
@@ -63,6 +66,15 @@ pub enum Command {
     /// Undistort an image or a folder of images with a calibration file.
     #[command(after_help = EXIT_CODES)]
     Undistort(undistort::UndistortArgs),
+    /// Bench datasets: `dataset check DIR` lists every problem of a dataset folder.
+    #[command(subcommand, after_help = EXIT_CODES)]
+    Dataset(dataset::DatasetCommand),
+    /// Bend angles per joint for every frame of a dataset (angles.csv, summary.csv, run.json).
+    #[command(after_help = EXIT_CODES)]
+    Measure(measure::MeasureArgs),
+    /// Render a synthetic bench dataset with ground truth (truth.csv).
+    #[command(after_help = EXIT_CODES)]
+    Synth(synth::SynthArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -115,6 +127,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
         Command::DesignOpt(a) => design_opt::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Undistort(a) => undistort::run(a),
+        Command::Dataset(c) => dataset::run(c),
+        Command::Measure(a) => measure::run(a),
+        Command::Synth(a) => synth::run(a),
     }
 }
 

@@ -14,6 +14,8 @@
 mod calib;
 mod codecs;
 mod convert;
+pub mod imgproc;
+pub mod pattern;
 
 pub use calib::{
     calibrate_camera, corner_sub_pix, draw_calibration_overlay, find_chessboard_corners,

@@ -19,9 +19,17 @@ pub enum Block {
     /// A table.
     Table(Table),
     /// An SVG chart with a caption; `file` is where the Markdown report links it from.
-    Svg { svg: String, caption: String, file: Option<String> },
+    Svg {
+        svg: String,
+        caption: String,
+        file: Option<String>,
+    },
     /// A PNG picture with a caption, embedded as a data URI in HTML.
-    Png { png: Vec<u8>, caption: String, file: Option<String> },
+    Png {
+        png: Vec<u8>,
+        caption: String,
+        file: Option<String>,
+    },
     /// A highlighted message (failures, warnings).
     Alert { level: AlertLevel, text: String },
 }
@@ -43,7 +51,10 @@ pub struct Section {
 
 impl Section {
     pub fn new(title: impl Into<String>) -> Section {
-        Section { title: title.into(), blocks: Vec::new() }
+        Section {
+            title: title.into(),
+            blocks: Vec::new(),
+        }
     }
     pub fn push(&mut self, b: Block) -> &mut Section {
         self.blocks.push(b);
@@ -56,7 +67,10 @@ impl Section {
         self.push(Block::Table(t))
     }
     pub fn alert(&mut self, level: AlertLevel, t: impl Into<String>) -> &mut Section {
-        self.push(Block::Alert { level, text: t.into() })
+        self.push(Block::Alert {
+            level,
+            text: t.into(),
+        })
     }
 }
 
@@ -69,12 +83,21 @@ pub struct Document {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 fn anchor(s: &str) -> String {
     s.chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
         .collect::<String>()
         .split('-')
         .filter(|p| !p.is_empty())
@@ -104,7 +127,11 @@ figcaption{font-size:.85em;color:#444}.tablewrap{overflow-x:auto}\
 
 impl Document {
     pub fn new(title: impl Into<String>, subtitle: impl Into<String>) -> Document {
-        Document { title: title.into(), subtitle: subtitle.into(), sections: Vec::new() }
+        Document {
+            title: title.into(),
+            subtitle: subtitle.into(),
+            sections: Vec::new(),
+        }
     }
 
     /// Number of charts and pictures in the document.
@@ -130,11 +157,21 @@ impl Document {
         );
         h.push_str("<nav><ul>");
         for s in &self.sections {
-            let _ = write!(h, "<li><a href=\"#{}\">{}</a></li>", anchor(&s.title), esc(&s.title));
+            let _ = write!(
+                h,
+                "<li><a href=\"#{}\">{}</a></li>",
+                anchor(&s.title),
+                esc(&s.title)
+            );
         }
         h.push_str("</ul></nav>\n");
         for s in &self.sections {
-            let _ = writeln!(h, "<section id=\"{}\"><h2>{}</h2>", anchor(&s.title), esc(&s.title));
+            let _ = writeln!(
+                h,
+                "<section id=\"{}\"><h2>{}</h2>",
+                anchor(&s.title),
+                esc(&s.title)
+            );
             for b in &s.blocks {
                 match b {
                     Block::Text(t) => {
@@ -149,7 +186,12 @@ impl Document {
                     }
                     Block::Table(t) => h.push_str(&table_html(t)),
                     Block::Svg { svg, caption, .. } => {
-                        let _ = writeln!(h, "<figure class=\"plot\">{}<figcaption>{}</figcaption></figure>", inline_svg(svg), esc(caption));
+                        let _ = writeln!(
+                            h,
+                            "<figure class=\"plot\">{}<figcaption>{}</figcaption></figure>",
+                            inline_svg(svg),
+                            esc(caption)
+                        );
                     }
                     Block::Png { png, caption, .. } => {
                         let b64 = base64::engine::general_purpose::STANDARD.encode(png);
@@ -255,18 +297,41 @@ mod tests {
         let mut s = Section::new("Calibration quality");
         let mut t = Table::new("views", &["view", "rms_px"]);
         t.push(vec!["a&b".into(), Cell::num(0.123456, 3)]);
-        s.table(t).text("1 < 2").alert(AlertLevel::Failure, "frame 3 failed");
-        s.push(Block::Svg { svg: "<?xml version=\"1.0\"?>\n<svg width=\"10\"><rect width=\"5\" height=\"5\"/></svg>".into(), caption: "c".into(), file: Some("a.svg".into()) });
-        s.push(Block::Png { png: vec![1, 2, 3], caption: "p".into(), file: None });
+        s.table(t)
+            .text("1 < 2")
+            .alert(AlertLevel::Failure, "frame 3 failed");
+        s.push(Block::Svg {
+            svg:
+                "<?xml version=\"1.0\"?>\n<svg width=\"10\"><rect width=\"5\" height=\"5\"/></svg>"
+                    .into(),
+            caption: "c".into(),
+            file: Some("a.svg".into()),
+        });
+        s.push(Block::Png {
+            png: vec![1, 2, 3],
+            caption: "p".into(),
+            file: None,
+        });
         d.sections.push(s);
         let h = d.to_html();
-        assert!(h.contains("<title>Run &lt;1&gt;</title>") && h.contains("a&amp;b") && h.contains("0.123"));
+        assert!(
+            h.contains("<title>Run &lt;1&gt;</title>")
+                && h.contains("a&amp;b")
+                && h.contains("0.123")
+        );
         assert!(h.contains("<figure class=\"plot\"><svg width") && !h.contains("<?xml"));
         assert!(h.contains("data:image/png;base64,AQID"));
-        assert!(!h.contains("http://") && !h.contains("https://"), "no network references");
+        assert!(
+            !h.contains("http://") && !h.contains("https://"),
+            "no network references"
+        );
         assert!(h.contains("href=\"#calibration-quality\""));
         assert_eq!(d.figure_count(), 2);
         let m = d.to_markdown();
-        assert!(m.contains("![c](a.svg)") && m.contains("> **FAILED:** frame 3 failed") && m.contains("| a&b | 0.123 |"));
+        assert!(
+            m.contains("![c](a.svg)")
+                && m.contains("> **FAILED:** frame 3 failed")
+                && m.contains("| a&b | 0.123 |")
+        );
     }
 }

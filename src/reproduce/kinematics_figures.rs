@@ -4,7 +4,10 @@
 use super::{Published, Row, Status};
 use crate::design::{BoundsSet, DesignProblem, TABLE_2_8};
 use crate::kinematics::motions::{zeta_difference_norm, PAPER_TOLERANCE_DEG, TABLE_3_4};
-use crate::kinematics::pose_error::{combined_tolerances, pose_error, table_3_2, PAPER_COMBINED_ORIENTATION_DEG, PAPER_COMBINED_POSITION_MM, TABLE_3_2_DELTAS_MM};
+use crate::kinematics::pose_error::{
+    combined_tolerances, pose_error, table_3_2, PAPER_COMBINED_ORIENTATION_DEG,
+    PAPER_COMBINED_POSITION_MM, TABLE_3_2_DELTAS_MM,
+};
 use crate::kinematics::robot::Robot;
 
 /// Table 3.2 is printed to 3 decimals (the acceptance: exact to 3 decimals).
@@ -15,8 +18,25 @@ const E_POSE_TOL_MM: f64 = 0.001;
 /// constant +0.1 mm in z from d₁ = −41 vs −40.9).
 const TABLE_3_4_TOL_MM: f64 = 0.15;
 
-fn row(source: &str, quantity: String, paper: Published, computed: Option<f64>, status: Status, note: String, decimals: usize) -> Row {
-    Row { source: source.into(), quantity, paper, computed, computed_as_stated: None, status, note, decimals }
+fn row(
+    source: &str,
+    quantity: String,
+    paper: Published,
+    computed: Option<f64>,
+    status: Status,
+    note: String,
+    decimals: usize,
+) -> Row {
+    Row {
+        source: source.into(),
+        quantity,
+        paper,
+        computed,
+        computed_as_stated: None,
+        status,
+        note,
+        decimals,
+    }
 }
 
 /// Kinematics and design comparison rows.
@@ -33,19 +53,32 @@ pub fn rows() -> Result<Vec<Row>, String> {
             format!("{}: tip position error at zero joints (mm)", r.label),
             Published::Num(r.paper_position_mm),
             Some(c),
-            if ok { Status::Reproduced } else { Status::Differs },
+            if ok {
+                Status::Reproduced
+            } else {
+                Status::Differs
+            },
             "influence matrices by differentiation (Eqs 3.2–3.5); exact to 3 decimals".into(),
             3,
         ));
     }
-    let comb = pose_error(&robot, &q0, &combined_tolerances(&robot, TABLE_3_2_DELTAS_MM)).map_err(|e| e.to_string())?;
+    let comb = pose_error(
+        &robot,
+        &q0,
+        &combined_tolerances(&robot, TABLE_3_2_DELTAS_MM),
+    )
+    .map_err(|e| e.to_string())?;
     let ok = (comb.position_error_mm - PAPER_COMBINED_POSITION_MM).abs() <= E_POSE_TOL_MM;
     out.push(row(
         "Section 3.1.2",
         "combined e_pose, position (mm)".into(),
         Published::Num(PAPER_COMBINED_POSITION_MM),
         Some(comb.position_error_mm),
-        if ok { Status::Reproduced } else { Status::Differs },
+        if ok {
+            Status::Reproduced
+        } else {
+            Status::Differs
+        },
         "vertebra tolerances + 0.002° per angle + 0.0762 mm prismatic; tolerance ±0.001 mm".into(),
         4,
     ));
@@ -59,15 +92,27 @@ pub fn rows() -> Result<Vec<Row>, String> {
         4,
     ));
     for m in &TABLE_3_4 {
-        let q = robot.q_from_display(&m.q_display).map_err(|e| e.to_string())?;
+        let q = robot
+            .q_from_display(&m.q_display)
+            .map_err(|e| e.to_string())?;
         let p = robot.fk(&q).position_mm;
-        let d = ((p.x - m.evaluated_mm[0]).powi(2) + (p.y - m.evaluated_mm[1]).powi(2) + (p.z - m.evaluated_mm[2]).powi(2)).sqrt();
+        let d = ((p.x - m.evaluated_mm[0]).powi(2)
+            + (p.y - m.evaluated_mm[1]).powi(2)
+            + (p.z - m.evaluated_mm[2]).powi(2))
+        .sqrt();
         out.push(row(
             "Table 3.4",
-            format!("motion {}: |FK(computed joints) − evaluated position| (mm)", m.name),
+            format!(
+                "motion {}: |FK(computed joints) − evaluated position| (mm)",
+                m.name
+            ),
             Published::Num(0.0),
             Some(d),
-            if d <= TABLE_3_4_TOL_MM { Status::Reproduced } else { Status::Differs },
+            if d <= TABLE_3_4_TOL_MM {
+                Status::Reproduced
+            } else {
+                Status::Differs
+            },
             "Craig MDH of Table 3.1; a constant +0.1 mm in z (d₁ = −41 printed, −40.9 fits)".into(),
             3,
         ));
@@ -86,7 +131,9 @@ pub fn rows() -> Result<Vec<Row>, String> {
         ));
     }
     for (mu, as_designed, optimum) in TABLE_2_8 {
-        let rep = DesignProblem::paper(mu, BoundsSet::Printed).solve().map_err(|e| e.to_string())?;
+        let rep = DesignProblem::paper(mu, BoundsSet::Printed)
+            .solve()
+            .map_err(|e| e.to_string())?;
         out.push(row(
             "Table 2.8",
             format!("optimised T at 90°, μ = {mu}, solver's optimum (N)"),

@@ -19,7 +19,12 @@ pub fn all_rows() -> Result<Vec<Row>, crate::mechanics::MechanicsError> {
     let mut rows = mechanics_rows()?;
     match kinematics_figures::rows() {
         Ok(k) => rows.extend(k),
-        Err(e) => return Err(crate::mechanics::MechanicsError::NotConverged { what: "kinematics figures", reason: e }),
+        Err(e) => {
+            return Err(crate::mechanics::MechanicsError::NotConverged {
+                what: "kinematics figures",
+                reason: e,
+            })
+        }
     }
     Ok(rows)
 }

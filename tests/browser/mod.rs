@@ -37,7 +37,9 @@ impl Browser {
     pub fn launch() -> Result<Browser, String> {
         let exe = std::env::var("CHROMIUM").unwrap_or_else(|_| CHROMIUM.to_string());
         if !Path::new(&exe).exists() {
-            return Err(format!("{exe} not found: scripts/setup.sh --test installs Debian's chromium"));
+            return Err(format!(
+                "{exe} not found: scripts/setup.sh --test installs Debian's chromium"
+            ));
         }
         let profile = tempfile::tempdir().map_err(|e| e.to_string())?;
         let mut child = Command::new(&exe)
@@ -69,9 +71,19 @@ impl Browser {
                 }
             }
         });
-        let url = rx.recv_timeout(Duration::from_secs(60)).map_err(|_| "Chromium did not print its DevTools URL within 60 s".to_string())?;
-        let (ws, _) = tungstenite::connect(url.as_str()).map_err(|e| format!("connecting to {url}: {e}"))?;
-        Ok(Browser { child, ws, next_id: 1, session: None, events: Vec::new(), _profile: profile })
+        let url = rx
+            .recv_timeout(Duration::from_secs(60))
+            .map_err(|_| "Chromium did not print its DevTools URL within 60 s".to_string())?;
+        let (ws, _) =
+            tungstenite::connect(url.as_str()).map_err(|e| format!("connecting to {url}: {e}"))?;
+        Ok(Browser {
+            child,
+            ws,
+            next_id: 1,
+            session: None,
+            events: Vec::new(),
+            _profile: profile,
+        })
     }
 
     /// Sends a command (to the attached page when there is one) and waits for its result.
@@ -82,7 +94,9 @@ impl Browser {
         if let Some(s) = &self.session {
             msg["sessionId"] = json!(s);
         }
-        self.ws.send(Message::Text(msg.to_string().into())).map_err(|e| e.to_string())?;
+        self.ws
+            .send(Message::Text(msg.to_string().into()))
+            .map_err(|e| e.to_string())?;
         let deadline = Instant::now() + Duration::from_secs(60);
         while Instant::now() < deadline {
             let m = self.ws.read().map_err(|e| e.to_string())?;
@@ -121,13 +135,29 @@ impl Browser {
     /// Opens `file` in a new page with console, log and network reporting on, and waits for load.
     pub fn open(&mut self, file: &Path) -> Result<(), String> {
         let target = self.call("Target.createTarget", json!({ "url": "about:blank" }))?;
-        let tid = target["targetId"].as_str().ok_or("no targetId")?.to_string();
-        let att = self.call("Target.attachToTarget", json!({ "targetId": tid, "flatten": true }))?;
+        let tid = target["targetId"]
+            .as_str()
+            .ok_or("no targetId")?
+            .to_string();
+        let att = self.call(
+            "Target.attachToTarget",
+            json!({ "targetId": tid, "flatten": true }),
+        )?;
         self.session = Some(att["sessionId"].as_str().ok_or("no sessionId")?.to_string());
-        for d in ["Page.enable", "Runtime.enable", "Log.enable", "Network.enable"] {
+        for d in [
+            "Page.enable",
+            "Runtime.enable",
+            "Log.enable",
+            "Network.enable",
+        ] {
             self.call(d, json!({}))?;
         }
-        let url = format!("file://{}", std::fs::canonicalize(file).map_err(|e| e.to_string())?.display());
+        let url = format!(
+            "file://{}",
+            std::fs::canonicalize(file)
+                .map_err(|e| e.to_string())?
+                .display()
+        );
         self.call("Page.navigate", json!({ "url": url }))?;
         self.wait_event("Page.loadEventFired", Duration::from_secs(60))?;
         Ok(())
@@ -135,7 +165,10 @@ impl Browser {
 
     /// Evaluates a JavaScript expression and returns its JSON value.
     pub fn eval(&mut self, expression: &str) -> Result<Value, String> {
-        let r = self.call("Runtime.evaluate", json!({ "expression": expression, "returnByValue": true }))?;
+        let r = self.call(
+            "Runtime.evaluate",
+            json!({ "expression": expression, "returnByValue": true }),
+        )?;
         if let Some(e) = r.get("exceptionDetails") {
             return Err(format!("script threw: {e}"));
         }
@@ -145,9 +178,14 @@ impl Browser {
     /// A full-page PNG screenshot.
     pub fn screenshot(&mut self) -> Result<Vec<u8>, String> {
         use base64::Engine as _;
-        let r = self.call("Page.captureScreenshot", json!({ "format": "png", "captureBeyondViewport": true }))?;
+        let r = self.call(
+            "Page.captureScreenshot",
+            json!({ "format": "png", "captureBeyondViewport": true }),
+        )?;
         let data = r["data"].as_str().ok_or("no screenshot data")?;
-        base64::engine::general_purpose::STANDARD.decode(data).map_err(|e| e.to_string())
+        base64::engine::general_purpose::STANDARD
+            .decode(data)
+            .map_err(|e| e.to_string())
     }
 
     /// Console errors, uncaught exceptions, error log entries and failed loads seen so far.
@@ -156,9 +194,15 @@ impl Browser {
         for e in &self.events {
             let p = &e["params"];
             match e["method"].as_str() {
-                Some("Runtime.consoleAPICalled") if p["type"] == "error" => out.push(format!("console error: {}", p["args"])),
-                Some("Runtime.exceptionThrown") => out.push(format!("exception: {}", p["exceptionDetails"])),
-                Some("Log.entryAdded") if p["entry"]["level"] == "error" => out.push(format!("log error: {}", p["entry"])),
+                Some("Runtime.consoleAPICalled") if p["type"] == "error" => {
+                    out.push(format!("console error: {}", p["args"]))
+                }
+                Some("Runtime.exceptionThrown") => {
+                    out.push(format!("exception: {}", p["exceptionDetails"]))
+                }
+                Some("Log.entryAdded") if p["entry"]["level"] == "error" => {
+                    out.push(format!("log error: {}", p["entry"]))
+                }
                 Some("Network.loadingFailed") => out.push(format!("failed load: {p}")),
                 _ => {}
             }

@@ -1,0 +1,550 @@
+//! Colour balance, per-colour segmentation and the marker's centre line, in pixels.
+//!
+//! # Method
+//! 1. **Balance**: per-channel gains that map the median of the pattern's white squares to
+//!    a neutral [`WHITE_TARGET`] (white balance and exposure at once).
+//! 2. **Coarse search**: every [`COARSE_STRIDE`]-th pixel of the frame is classified; the
+//!    connected clusters of hits of one colour give the marker's region of interest.
+//! 3. **Ink**: in the region (lightly smoothed), the strict mask (hue in the colour's range,
+//!    saturation and value above its minima) finds the band; each pixel's ink fraction is then
+//!    its colour projected on the line from the tube's colour beside the band to the band's
+//!    core colour — linear in the pixel values, so weighted centroids are sub-pixel, and
+//!    dominated by luma, which JPEG keeps at full resolution.
+//! 4. **Centre line**: a first pass slices the strict-mask pixels across their principal axis
+//!    and fits a circle (Hyper) to the slice centroids; then, at every pixel of arc length along
+//!    that circle, the ink fraction is sampled bilinearly along the normal and its centroid is a
+//!    centre-line point; a second profile pass uses the circle fitted to the first pass's
+//!    points. Partial stations at the marker's ends are dropped.
+
+use crate::dataset::HueRange;
+use crate::fit::hyper;
+use nalgebra::{Point2, Vector2};
+
+/// Balanced white is mapped to this 8-bit level in every channel.
+pub const WHITE_TARGET: f32 = 235.0;
+/// Pixel stride of the coarse search; the marker band must be wider than this (≥ 0.25 mm at
+/// 18 px/mm is 4.5 px).
+pub const COARSE_STRIDE: usize = 4;
+/// Largest gain a channel may get (a channel darker than 1/8 of white is noise).
+const MAX_GAIN: f32 = 8.0;
+/// Looser saturation for the ink weight near a strict band (edge pixels are part ink).
+const LOOSE_SATURATION: f32 = 0.10;
+
+/// Classifies balanced pixels by colour.
+#[derive(Debug, Clone)]
+pub struct Classifier {
+    pub ranges: Vec<HueRange>,
+    /// Gains for (B, G, R).
+    pub gains: [f32; 3],
+}
+
+/// Hue (deg), saturation, value (0…1) and chroma (0…1) of balanced BGR bytes.
+#[inline]
+fn hsv(gains: &[f32; 3], b: u8, g: u8, r: u8) -> (f32, f32, f32, f32) {
+    let b = (b as f32 * gains[0]).min(255.0);
+    let g = (g as f32 * gains[1]).min(255.0);
+    let r = (r as f32 * gains[2]).min(255.0);
+    let max = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let c = max - min;
+    if c <= 0.0 {
+        return (0.0, 0.0, max / 255.0, 0.0);
+    }
+    let h = if max == r {
+        ((g - b) / c).rem_euclid(6.0)
+    } else if max == g {
+        (b - r) / c + 2.0
+    } else {
+        (r - g) / c + 4.0
+    };
+    (h * 60.0, c / max, max / 255.0, c / 255.0)
+}
+
+impl Classifier {
+    /// Gains from the median white BGR of the pattern.
+    pub fn new(ranges: Vec<HueRange>, white_bgr: [f64; 3]) -> Classifier {
+        let g = |w: f64| {
+            if w > 1.0 {
+                (WHITE_TARGET / w as f32).min(MAX_GAIN)
+            } else {
+                1.0
+            }
+        };
+        Classifier {
+            ranges,
+            gains: [g(white_bgr[0]), g(white_bgr[1]), g(white_bgr[2])],
+        }
+    }
+
+    /// Index of the colour range a pixel strictly belongs to, if any.
+    #[inline]
+    pub fn strict(&self, b: u8, g: u8, r: u8) -> Option<usize> {
+        let (h, s, v, _) = hsv(&self.gains, b, g, r);
+        self.ranges.iter().position(|c| {
+            s >= c.min_saturation as f32 && v >= c.min_value as f32 && c.contains_hue(h as f64)
+        })
+    }
+
+    /// Ink weight (chroma, 0…1) of a pixel for colour `k` under the loose test, else 0.
+    #[inline]
+    pub fn ink(&self, k: usize, b: u8, g: u8, r: u8) -> f32 {
+        let (h, s, v, c) = hsv(&self.gains, b, g, r);
+        let range = &self.ranges[k];
+        if s >= LOOSE_SATURATION
+            && v >= 0.5 * range.min_value as f32
+            && range.contains_hue(h as f64)
+        {
+            c
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A rectangle (x, y, w, h) in pixels.
+pub type Rect = (i32, i32, i32, i32);
+
+/// Coarse search over BGR bytes: for each colour, the bounding box of its hit clusters (the
+/// largest, and any other at least a third of it lying within `join_px[k]` of it — pieces of
+/// a marker split by an occluder, not colour fringes elsewhere), grown by `margin` px. `None`
+/// where a colour has fewer than `min_hits` hits.
+pub fn coarse_regions(
+    cls: &Classifier,
+    bgr: &[u8],
+    width: usize,
+    height: usize,
+    margin: i32,
+    min_hits: usize,
+    join_px: &[f64],
+) -> Vec<Option<Rect>> {
+    let gw = width.div_ceil(COARSE_STRIDE);
+    let gh = height.div_ceil(COARSE_STRIDE);
+    let n = cls.ranges.len();
+    let mut grid = vec![u8::MAX; gw * gh];
+    for gy in 0..gh {
+        let y = gy * COARSE_STRIDE;
+        let row = &bgr[y * width * 3..(y + 1) * width * 3];
+        for gx in 0..gw {
+            let x = gx * COARSE_STRIDE;
+            let p = &row[x * 3..x * 3 + 3];
+            if let Some(k) = cls.strict(p[0], p[1], p[2]) {
+                grid[gy * gw + gx] = k as u8;
+            }
+        }
+    }
+    // Connected components per colour (8-connectivity, with one-cell gaps bridged).
+    let mut label = vec![u32::MAX; gw * gh];
+    let mut comps: Vec<Vec<(usize, usize, usize, usize, usize)>> = vec![Vec::new(); n]; // (count, x0, y0, x1, y1)
+    let mut stack = Vec::new();
+    for start in 0..gw * gh {
+        let k = grid[start];
+        if k == u8::MAX || label[start] != u32::MAX {
+            continue;
+        }
+        let id = start as u32;
+        label[start] = id;
+        stack.push(start);
+        let (mut cnt, mut x0, mut y0, mut x1, mut y1) = (0, usize::MAX, usize::MAX, 0, 0);
+        while let Some(i) = stack.pop() {
+            let (x, y) = (i % gw, i / gw);
+            cnt += 1;
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+            for dy in -2i32..=2 {
+                for dx in -2i32..=2 {
+                    let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                    if nx < 0 || ny < 0 || nx >= gw as i32 || ny >= gh as i32 {
+                        continue;
+                    }
+                    let j = ny as usize * gw + nx as usize;
+                    if grid[j] == k && label[j] == u32::MAX {
+                        label[j] = id;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        comps[k as usize].push((cnt, x0, y0, x1, y1));
+    }
+    comps
+        .into_iter()
+        .enumerate()
+        .map(|(k, mut cs)| {
+            cs.sort_by(|a, b| b.0.cmp(&a.0));
+            let first = *cs.first()?;
+            let big = first.0;
+            let join = join_px.get(k).copied().unwrap_or(f64::INFINITY) / COARSE_STRIDE as f64;
+            let near = |c: &(usize, usize, usize, usize, usize)| {
+                let gx = (c.1 as f64 - first.3 as f64)
+                    .max(first.1 as f64 - c.3 as f64)
+                    .max(0.0);
+                let gy = (c.2 as f64 - first.4 as f64)
+                    .max(first.2 as f64 - c.4 as f64)
+                    .max(0.0);
+                c.0 * 3 >= big && gx.hypot(gy) <= join
+            };
+            let total: usize = cs.iter().filter(|c| near(c)).map(|c| c.0).sum();
+            if total < min_hits {
+                return None;
+            }
+            let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+            for c in cs.iter().filter(|c| near(c)) {
+                x0 = x0.min(c.1);
+                y0 = y0.min(c.2);
+                x1 = x1.max(c.3);
+                y1 = y1.max(c.4);
+            }
+            let s = COARSE_STRIDE as i32;
+            let (ax, ay) = (x0 as i32 * s - margin, y0 as i32 * s - margin);
+            let (bx, by) = (x1 as i32 * s + s + margin, y1 as i32 * s + s + margin);
+            Some((ax, ay, bx - ax, by - ay))
+        })
+        .collect()
+}
+
+/// Centre-line points (px) of colour `k` in a region's BGR bytes (`rect` gives its place in
+/// the frame), and the extreme points of the band along its arc (px) for the arc length.
+pub struct CentreLine {
+    pub points_px: Vec<Point2<f64>>,
+    /// First and last ink positions along the arc, on the centre line (px).
+    pub ends_px: [Point2<f64>; 2],
+    /// Strict-mask pixels found.
+    pub mask_pixels: usize,
+}
+
+fn pca_axis(pts: &[(f64, f64)]) -> (Vector2<f64>, Vector2<f64>) {
+    let n = pts.len() as f64;
+    let (mx, my) = pts.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0, s.1 + p.1));
+    let (mx, my) = (mx / n, my / n);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let (dx, dy) = (p.0 - mx, p.1 - my);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    (Vector2::new(mx, my), Vector2::new(ang.cos(), ang.sin()))
+}
+
+/// Extracts the centre line; `None` when too few pixels of the colour are present.
+pub fn centre_line(
+    cls: &Classifier,
+    k: usize,
+    rect: Rect,
+    bgr: &[u8],
+    min_pixels: usize,
+) -> Option<CentreLine> {
+    let (rx, ry, rw, _rh) = rect;
+    let rw = rw as usize;
+    let npx = bgr.len() / 3;
+    // Strict pixels (pass 1) and ink weights (pass 2).
+    let mut strict = Vec::new();
+    for i in 0..npx {
+        let p = &bgr[i * 3..i * 3 + 3];
+        let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
+        if cls.strict(p[0], p[1], p[2]) == Some(k) {
+            strict.push((x, y));
+        }
+    }
+    if strict.len() < min_pixels {
+        return None;
+    }
+    // Pass 1: slices across the principal axis.
+    let (mean, axis) = pca_axis(&strict);
+    let mut bins: std::collections::BTreeMap<i64, (f64, f64, f64)> =
+        std::collections::BTreeMap::new();
+    for &(x, y) in &strict {
+        let d = Vector2::new(x, y) - mean;
+        let t = d.dot(&axis);
+        let e = bins.entry(t.floor() as i64).or_insert((0.0, 0.0, 0.0));
+        e.0 += x;
+        e.1 += y;
+        e.2 += 1.0;
+    }
+    let rough: Vec<Point2<f64>> = bins
+        .values()
+        .map(|b| Point2::new(b.0 / b.2, b.1 / b.2))
+        .collect();
+    if rough.len() < 5 {
+        return None;
+    }
+    let circle = hyper(&rough).ok()?;
+    // Drop gross outliers of pass 1 (stray pixels of the colour) before the band width.
+    let mut dist: Vec<f64> = strict
+        .iter()
+        .map(|&(x, y)| circle.distance(&Point2::new(x, y)).abs())
+        .collect();
+    dist.sort_by(|a, b| a.total_cmp(b));
+    let half_width = dist[(dist.len() as f64 * 0.98) as usize].max(1.0) + 1.5;
+    // Pass 2: ink profiles along the normals of the rough circle, one station per pixel of
+    // arc length, sampled bilinearly every PROFILE_STEP_PX (rotation-invariant, no aliasing
+    // between pixel rows and bins).
+    let rh = npx / rw;
+    // Ink fraction of every pixel: its colour projected on the line from the tube's colour
+    // around the band to the marker's core colour. Linear in the pixel values, so profiles
+    // of it are unbiased, and it uses all three channels: luma carries most of the contrast
+    // and keeps full resolution under JPEG's 4:2:0 chroma subsampling (a chroma-only weight
+    // picks up the 16 px blocks of the chroma planes).
+    let weight: Vec<f32> = {
+        let core_d = 0.3 * half_width;
+        let mut ink_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let mut bg_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let (smin0, smax0) =
+            strict
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(x, y)| {
+                    let s = circle.arc_coordinate_mm(&Point2::new(x, y));
+                    (a.min(s), b.max(s))
+                });
+        for i in 0..npx {
+            let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
+            let q = Point2::new(x, y);
+            let d = circle.distance(&q).abs();
+            if d > half_width + 4.0 {
+                continue;
+            }
+            let sq = circle.arc_coordinate_mm(&q);
+            if sq < smin0 || sq > smax0 {
+                continue;
+            }
+            let p = &bgr[i * 3..i * 3 + 3];
+            let target = if d < core_d && cls.strict(p[0], p[1], p[2]) == Some(k) {
+                &mut ink_c
+            } else if d > half_width {
+                &mut bg_c
+            } else {
+                continue;
+            };
+            for c in 0..3 {
+                target[c].push(p[c] as f32);
+            }
+        }
+        let med = |v: &mut Vec<f32>| -> f32 {
+            if v.is_empty() {
+                return f32::NAN;
+            }
+            v.sort_by(|a, b| a.total_cmp(b));
+            v[v.len() / 2]
+        };
+        let ink: Vec<f32> = ink_c.iter_mut().map(med).collect();
+        let bg: Vec<f32> = bg_c.iter_mut().map(med).collect();
+        let dir: Vec<f32> = (0..3).map(|c| ink[c] - bg[c]).collect();
+        let norm2: f32 = dir.iter().map(|x| x * x).sum();
+        if !(norm2 > 100.0) {
+            // No usable contrast to the surroundings: fall back to the chroma weight.
+            ink_map(cls, k, bgr)
+        } else {
+            bgr.chunks_exact(3)
+                .map(|p| {
+                    let a = ((p[0] as f32 - bg[0]) * dir[0]
+                        + (p[1] as f32 - bg[1]) * dir[1]
+                        + (p[2] as f32 - bg[2]) * dir[2])
+                        / norm2;
+                    a.clamp(0.0, 1.5)
+                })
+                .collect()
+        }
+    };
+    let sample = |x: f64, y: f64| -> f64 {
+        let (fx, fy) = (x - rx as f64, y - ry as f64);
+        if fx < 0.0 || fy < 0.0 || fx > (rw - 1) as f64 || fy > (rh - 1) as f64 {
+            return 0.0;
+        }
+        let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(rw - 1), (y0 + 1).min(rh - 1));
+        let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
+        let g = |xx: usize, yy: usize| weight[yy * rw + xx] as f64;
+        (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0))
+            + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1))
+    };
+    let extent = rough_extent(&rough);
+    let profile_pass = |circle: &crate::fit::Circle| -> Option<CentreLine> {
+        let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &(x, y) in &strict {
+            let s = circle.arc_coordinate_mm(&Point2::new(x, y));
+            if circle.distance(&Point2::new(x, y)).abs() <= half_width {
+                smin = smin.min(s);
+                smax = smax.max(s);
+            }
+        }
+        let (foot, tangent) = circle.foot_and_tangent();
+        let centre = circle
+            .centre()
+            .filter(|_| circle.curvature_per_mm() * extent > 1e-3);
+        // Point and unit normal of the rough curve at arc coordinate s.
+        let station = |s: f64| -> (Point2<f64>, Vector2<f64>) {
+            match centre {
+                Some(c) => {
+                    let r0 = foot - c;
+                    let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    let a = sign * s * circle.curvature_per_mm();
+                    let (sa, ca) = a.sin_cos();
+                    let v = Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca);
+                    (c + v, v.normalize())
+                }
+                None => (foot + tangent * s, Vector2::new(-tangent.y, tangent.x)),
+            }
+        };
+        let steps = (half_width / PROFILE_STEP_PX).ceil() as i64;
+        let mut stations = Vec::new();
+        let mut s = (smin - 2.0).floor();
+        while s <= smax + 2.0 {
+            let (p, n) = station(s);
+            let (mut sw, mut st) = (0.0, 0.0);
+            for i in -steps..=steps {
+                let t = i as f64 * PROFILE_STEP_PX;
+                let q = p + n * t;
+                let w = sample(q.x, q.y);
+                sw += w;
+                st += w * t;
+            }
+            if sw > 0.0 {
+                stations.push((p + n * (st / sw), sw));
+            }
+            s += 1.0;
+        }
+        if stations.len() < 5 {
+            return None;
+        }
+        let mut ws: Vec<f64> = stations.iter().map(|x| x.1).collect();
+        ws.sort_by(|a, b| a.total_cmp(b));
+        let med = ws[ws.len() / 2];
+        // Ends: the outermost stations carrying at least half the typical ink (the marker's ends,
+        // to within the blur); kept points: full stations only.
+        let half: Vec<&(Point2<f64>, f64)> = stations.iter().filter(|x| x.1 >= 0.5 * med).collect();
+        let ends_px = [half[0].0, half[half.len() - 1].0];
+        let full: Vec<usize> = (0..stations.len())
+            .filter(|&i| stations[i].1 >= 0.8 * med)
+            .collect();
+        if full.len() < 5 + 2 * END_TRIM {
+            return None;
+        }
+        // The outermost full stations still see the end cap through the bilinear samples (their
+        // centroids sit ≈ 0.2 px off the line): trim them.
+        let (lo, hi) = (full[0] + END_TRIM, full[full.len() - 1] - END_TRIM);
+        let points_px: Vec<Point2<f64>> = full
+            .iter()
+            .filter(|&&i| i >= lo && i <= hi)
+            .map(|&i| stations[i].0)
+            .collect();
+        Some(CentreLine {
+            points_px,
+            ends_px,
+            mask_pixels: strict.len(),
+        })
+    };
+    // Two passes: the second profiles along the normals of the circle fitted to the first
+    // pass's centre line, so the profiles cross the band square-on.
+    let first = profile_pass(&circle)?;
+    let refined = hyper(&first.points_px).ok()?;
+    profile_pass(&refined)
+}
+
+/// Stations trimmed at each end of the marker (px of arc).
+const END_TRIM: usize = 2;
+
+/// Step of the profile samples along a normal (px).
+const PROFILE_STEP_PX: f64 = 0.25;
+
+/// Ink weight of every pixel of a region for colour `k`.
+fn ink_map(cls: &Classifier, k: usize, bgr: &[u8]) -> Vec<f32> {
+    bgr.chunks_exact(3)
+        .map(|p| cls.ink(k, p[0], p[1], p[2]))
+        .collect()
+}
+
+fn rough_extent(p: &[Point2<f64>]) -> f64 {
+    (p[0] - p[p.len() - 1]).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::ColourSpec;
+    use crate::fit::{geometric, Circle};
+
+    /// An anti-aliased band of radius `r` px and width `w` px around `c`, spanning angles
+    /// [a0, a1], red on a grey tube, as BGR bytes of a `size`² region at the origin.
+    fn band(size: usize, c: (f64, f64), r: f64, w: f64, a0: f64, a1: f64) -> Vec<u8> {
+        let n = 8;
+        let mut out = vec![0u8; size * size * 3];
+        for y in 0..size {
+            for x in 0..size {
+                let mut ink = 0.0;
+                for sy in 0..n {
+                    for sx in 0..n {
+                        let px = x as f64 + (sx as f64 + 0.5) / n as f64 - 0.5;
+                        let py = y as f64 + (sy as f64 + 0.5) / n as f64 - 0.5;
+                        let (dx, dy) = (px - c.0, py - c.1);
+                        let rho = (dx * dx + dy * dy).sqrt();
+                        let a = dy.atan2(dx);
+                        if (rho - r).abs() <= w / 2.0 && a >= a0 && a <= a1 {
+                            ink += 1.0;
+                        }
+                    }
+                }
+                let f = ink / (n * n) as f64;
+                let (r8, g8, b8) = (
+                    190.0 * (1.0 - f) + 204.0 * f,
+                    190.0 * (1.0 - f) + 20.0 * f,
+                    182.0 * (1.0 - f) + 25.0 * f,
+                );
+                let i = (y * size + x) * 3;
+                out[i] = b8.round() as u8;
+                out[i + 1] = g8.round() as u8;
+                out[i + 2] = r8.round() as u8;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn centre_line_of_a_clean_arc_lies_on_its_circle() {
+        let red = ColourSpec::Named("red".into()).range().unwrap();
+        let cls = Classifier {
+            ranges: vec![red],
+            gains: [1.0, 1.0, 1.0],
+        };
+        let size = 200;
+        // 30° of a 230 px radius arc (6 mm at 20 px/mm), and 40° of an 86 px one (3 mm).
+        for (c, r, half_angle) in [((-120.0, 100.0), 230.0, 0.26), ((10.0, 100.0), 86.0, 0.35)] {
+            let bytes = band(size, c, r, 10.0, -half_angle, half_angle);
+            let bytes = if std::env::var("TB_BLUR").is_ok() {
+                let img =
+                    image::RgbImage::from_raw(size as u32, size as u32, bytes.clone()).unwrap();
+                let f = crate::cv::imgproc::frame_from_rgb(&img).unwrap();
+                let (_, b) = f.region_bgr(0, 0, size as i32, size as i32, 0.7).unwrap();
+                // frame_from_rgb swapped channels: swap back to the BGR layout `band` produced.
+                b.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]).collect()
+            } else {
+                bytes
+            };
+            let line = centre_line(&cls, 0, (0, 0, size as i32, size as i32), &bytes, 30).unwrap();
+            let (fit, _) = geometric(&line.points_px).unwrap();
+            let truth = Circle::from_centre_radius(Point2::new(c.0, c.1), r);
+            let rms = truth.rms_mm(&line.points_px);
+            assert!(
+                rms < 0.04,
+                "centre points {rms} px rms from the true circle"
+            );
+            assert!(
+                (fit.radius_mm() / r - 1.0).abs() < 7e-3,
+                "radius {} px vs {r}",
+                fit.radius_mm()
+            );
+            let span = (line.ends_px[0] - line.ends_px[1]).norm();
+            let chord = 2.0 * r * half_angle.sin();
+            assert!(
+                (span - chord).abs() < 2.5,
+                "ends {span} px apart vs chord {chord}"
+            );
+        }
+    }
+}
