@@ -19,6 +19,7 @@
 //! - [`modulus`]: equivalent shear modulus identification, Eq 4.5 surface (Section 4.2).
 //! - [`validation`]: models vs measurements, parameter identification, model comparison (4.3–4.4).
 //! - [`plot`]: charts to SVG and PNG (bundled font).
+//! - [`session`]: `tendon-bench run`: a session's stages end to end, run records, the report.
 //! - [`synth`]: synthetic images with ground truth (plane/pattern scenes through a camera model).
 
 pub mod camera;
@@ -36,5 +37,6 @@ pub mod plot;
 pub mod printing;
 pub mod report;
 pub mod reproduce;
+pub mod session;
 pub mod synth;
 pub mod validation;

@@ -2,29 +2,9 @@
 //! resource, no console error; a screenshot is saved under the test's output folder.
 
 mod browser;
-use browser::{test_output_dir, Browser};
+use browser::{test_output_dir, Browser, CHECK_FIGURES_JS};
 use tendon_bench::plot::{Chart, Series};
 use tendon_bench::report::{AlertLevel, Block, Document, Section};
-
-/// JavaScript run in the page: per figure, the number of drawn SVG shapes with a non-empty
-/// bounding box, or for PNG pictures whether the image decoded with a size.
-pub const CHECK_FIGURES_JS: &str = r#"
-(() => {
-  const figs = [...document.querySelectorAll('figure')];
-  return figs.map(f => {
-    const svg = f.querySelector('svg');
-    const img = f.querySelector('img');
-    if (svg) {
-      const shapes = [...svg.querySelectorAll('path,polyline,line,circle,rect,polygon,text')]
-        .filter(e => { const b = e.getBBox(); return b.width > 0 || b.height > 0; });
-      const box = svg.getBoundingClientRect();
-      return { kind: 'svg', shapes: shapes.length, width: box.width, height: box.height };
-    }
-    if (img) return { kind: 'png', shapes: img.complete && img.naturalWidth > 0 ? 1 : 0, width: img.naturalWidth, height: img.naturalHeight };
-    return { kind: 'none', shapes: 0, width: 0, height: 0 };
-  });
-})()
-"#;
 
 #[test]
 fn sample_report_renders_in_chromium() {

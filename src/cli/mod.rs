@@ -11,6 +11,7 @@ mod modulus;
 mod pose_error;
 mod print_model;
 mod reproduce;
+mod run;
 mod synth;
 mod undistort;
 
@@ -36,6 +37,10 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 #[allow(clippy::large_enum_variant)]
 pub enum Command {
+    /// The main job: a bench session end to end (calibrate → measure → fit-modulus → validate
+    /// → reproduce) with report.html; no --session: the bundled default session.
+    #[command(after_help = EXIT_CODES)]
+    Run(run::RunArgs),
     /// Evaluate the mechanics models (tube moment, quasi-static, virtual work, Table 3.5 fit).
     #[command(subcommand, after_help = EXIT_CODES)]
     Model(model::ModelCommand),
@@ -117,6 +122,7 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
     match cli.command {
+        Command::Run(a) => run::run(a),
         Command::Model(m) => model::run(m),
         Command::Reproduce(a) => reproduce::run(a),
         Command::FitModulus(a) => modulus::fit_modulus(a),

@@ -1,0 +1,715 @@
+//! The stages of a session run, in order: (synth) → calibrate → measure every dataset →
+//! fit-modulus → validate → reproduce → report. Each stage runs through [`run_stage`], which
+//! skips it when its run record is current.
+
+use super::default::{fingerprint, write_default_session, DefaultParams, DefaultScale};
+use super::record::{
+    file_sha256, hash_tree, remove_stale_temporaries, tool_version, StageRecord, StageStatus,
+};
+use super::spec::SessionSpec;
+use crate::camera::calibfile::to_opencv_yaml;
+use crate::camera::{
+    calibrate, detect_folder, plots, read_calibration, report as creport, BoardGeometry,
+    CalibrationFile, CalibrationOptions, CameraModel,
+};
+use crate::dataset::{check, parse_rig, Rig};
+use crate::measure::Settings;
+use crate::modulus::data::{average_cases, read_multi, read_single, SinglePoint};
+use crate::modulus::invert::ModuleSpec;
+use crate::output::{write_atomic, Format};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What `tendon-bench run` was asked to do.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The session folder; `None` renders the default session into `<out>/session`.
+    pub session: Option<PathBuf>,
+    pub out: PathBuf,
+    pub default_scale: DefaultScale,
+    /// Run every stage even when its record is current.
+    pub force: bool,
+}
+
+/// Progress callbacks (the binary draws bars; the library draws nothing).
+pub trait Progress: Sync {
+    /// A stage starts (or is found current) with `total` items.
+    fn begin(&self, _stage: &str, _total: u64) {}
+    fn tick(&self) {}
+    fn end(&self, _outcome: &StageOutcome) {}
+}
+
+/// No progress display.
+pub struct Silent;
+impl Progress for Silent {}
+
+/// One stage's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct StageOutcome {
+    pub name: String,
+    pub dir: PathBuf,
+    /// True when the stage's record was current and nothing ran.
+    pub skipped: bool,
+    pub record: StageRecord,
+}
+
+impl StageOutcome {
+    pub fn status(&self) -> StageStatus {
+        self.record.status
+    }
+}
+
+/// One dataset of the session.
+#[derive(Debug, Clone, Serialize)]
+pub struct DatasetOutcome {
+    pub name: String,
+    pub dir: PathBuf,
+    /// The rig, when rig.toml parsed.
+    #[serde(skip)]
+    pub rig: Option<Rig>,
+    /// Index of its measure stage in [`SessionOutcome::stages`].
+    pub stage: usize,
+}
+
+impl DatasetOutcome {
+    pub fn joints(&self) -> usize {
+        self.rig.as_ref().map_or(0, |r| r.joints.len())
+    }
+    /// The joint length when every joint has the same one.
+    pub fn length_mm(&self) -> Option<f64> {
+        let r = self.rig.as_ref()?;
+        let l = r.joints.first()?.length_mm;
+        r.joints
+            .iter()
+            .all(|j| (j.length_mm - l).abs() < 1e-9)
+            .then_some(l)
+    }
+}
+
+/// Everything a run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct SessionOutcome {
+    pub session_dir: PathBuf,
+    pub out: PathBuf,
+    pub synthetic_default: bool,
+    #[serde(skip)]
+    pub spec: SessionSpec,
+    pub stages: Vec<StageOutcome>,
+    pub datasets: Vec<DatasetOutcome>,
+    /// Problems of the session itself (session.toml, folders).
+    pub problems: Vec<String>,
+    pub seconds: f64,
+}
+
+impl SessionOutcome {
+    /// True when any stage failed or was partial, or the session had problems: exit code 3.
+    pub fn partial(&self) -> bool {
+        !self.problems.is_empty() || self.stages.iter().any(|s| s.status() != StageStatus::Ok)
+    }
+    pub fn stage(&self, name: &str) -> Option<&StageOutcome> {
+        self.stages.iter().find(|s| s.name == name)
+    }
+}
+
+/// Runs one stage in `dir`, or skips it when its record is current. `body` writes the outputs
+/// into `dir` and returns the status with messages, or the reason it failed.
+pub fn run_stage(
+    name: &str,
+    dir: &Path,
+    inputs: BTreeMap<String, String>,
+    settings: serde_json::Value,
+    force: bool,
+    progress: &dyn Progress,
+    total: u64,
+    body: impl FnOnce(&Path) -> Result<(StageStatus, Vec<String>), String>,
+) -> StageOutcome {
+    progress.begin(name, total);
+    if !force {
+        if let Some(r) = StageRecord::load(dir) {
+            if r.is_current(dir, &inputs, &settings) {
+                let out = StageOutcome {
+                    name: name.into(),
+                    dir: dir.to_path_buf(),
+                    skipped: true,
+                    record: r,
+                };
+                progress.end(&out);
+                return out;
+            }
+        }
+    }
+    let started = Instant::now();
+    if dir.exists() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    let result = std::fs::create_dir_all(dir)
+        .map_err(|e| format!("{}: cannot create the stage folder: {e}", dir.display()))
+        .and_then(|_| body(dir));
+    let (status, messages) = match result {
+        Ok(x) => x,
+        Err(e) => (StageStatus::Failed, vec![e]),
+    };
+    let mut record = StageRecord {
+        stage: name.into(),
+        tool: tool_version(),
+        settings,
+        inputs,
+        outputs: BTreeMap::new(),
+        status,
+        messages,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    if let Err(e) = record.finish(dir) {
+        record.status = StageStatus::Failed;
+        record.messages.push(format!("run record not written: {e}"));
+    }
+    let out = StageOutcome {
+        name: name.into(),
+        dir: dir.to_path_buf(),
+        skipped: false,
+        record,
+    };
+    progress.end(&out);
+    out
+}
+
+fn json<T: Serialize>(v: &T) -> serde_json::Value {
+    serde_json::to_value(v).unwrap_or(serde_json::Value::Null)
+}
+
+/// Refuses an output folder inside the session folder (nothing is written into inputs).
+fn check_out(session: &Path, out: &Path) -> Result<(), String> {
+    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let s = canon(session);
+    let mut o = canon(out);
+    if !out.exists() {
+        if let (Some(parent), Some(name)) = (out.parent(), out.file_name()) {
+            let parent = if parent.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                parent
+            };
+            o = canon(parent).join(name);
+        }
+    }
+    if o.starts_with(&s) {
+        return Err(format!(
+            "--out {} lies inside the session folder {}: tendon-bench never writes into its inputs",
+            out.display(),
+            session.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The calibrate stage's body: detection, calibration, the calibration file and its pictures.
+fn calibrate_body(
+    cal_dir: &Path,
+    board: BoardGeometry,
+    out: &Path,
+) -> Result<(StageStatus, Vec<String>), String> {
+    let opts = CalibrationOptions::new(board);
+    let set = detect_folder(cal_dir, &opts).map_err(|e| e.to_string())?;
+    let mut messages: Vec<String> = set
+        .failures()
+        .map(|v| {
+            format!(
+                "{}: {} — {}",
+                v.name,
+                v.status.label(),
+                v.status.detail(&board)
+            )
+        })
+        .collect();
+    let unusable = messages.len();
+    let cal = calibrate(&set, &opts).map_err(|e| e.to_string())?;
+    // Outlier views dropped by the rejection rule are notes, not failures.
+    for d in &cal.dropped {
+        messages.push(format!(
+            "{}: dropped as an outlier view ({:.3} px > threshold {:.3} px, round {})",
+            d.name, d.rms_px, d.threshold_px, d.round
+        ));
+    }
+    let file = CalibrationFile {
+        rms_px: Some(cal.rms_px),
+        board: Some((board.inner_cols, board.inner_rows)),
+        square_size: Some(board.square_mm),
+        flags: Some(opts.flags.bits()),
+        per_view_rms_px: cal.used.iter().map(|u| u.rms_px).collect(),
+        view_names: cal.used.iter().map(|u| u.name.clone()).collect(),
+        extrinsics: cal
+            .used
+            .iter()
+            .map(|u| {
+                [
+                    u.rvec.x,
+                    u.rvec.y,
+                    u.rvec.z,
+                    u.tvec_mm.x,
+                    u.tvec_mm.y,
+                    u.tvec_mm.z,
+                ]
+            })
+            .collect(),
+        std_intrinsics: cal.std_devs.raw.clone(),
+        ..CalibrationFile::from_camera(cal.camera.clone())
+    };
+    let source = cal_dir.display().to_string();
+    let files: Vec<(&str, String)> = vec![
+        ("camera.yml", to_opencv_yaml(&file)),
+        ("report.md", creport::report_markdown(&cal, &set, &source)),
+        (
+            "views.csv",
+            creport::views_table(Some(&cal), &set).render(Format::Csv),
+        ),
+        (
+            "per-view.svg",
+            plots::per_view_chart_svg(&cal, &set).map_err(|e| e.to_string())?,
+        ),
+        (
+            "coverage.svg",
+            plots::coverage_map_svg(&cal, &set).map_err(|e| e.to_string())?,
+        ),
+    ];
+    for (name, text) in &files {
+        write_atomic(&out.join(name), text.as_bytes()).map_err(|e| e.to_string())?;
+    }
+    Ok((
+        if unusable == 0 {
+            StageStatus::Ok
+        } else {
+            StageStatus::Partial
+        },
+        messages,
+    ))
+}
+
+/// The measure stage's body for one dataset.
+fn measure_body(
+    ds_dir: &Path,
+    camera: Option<&CameraModel>,
+    settings: &Settings,
+    out: &Path,
+    progress: &dyn Progress,
+) -> Result<(StageStatus, Vec<String>), String> {
+    let read = |p: &Path| -> Result<CameraModel, String> {
+        match camera {
+            Some(c) => Ok(c.clone()),
+            None => read_calibration(p)
+                .map(|f| f.camera)
+                .map_err(|e| e.to_string()),
+        }
+    };
+    let (ds, problems) = check(ds_dir, read);
+    let mut messages: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+    let Some(ds) = ds else {
+        if messages.is_empty() {
+            messages.push(format!("{}: dataset cannot be measured", ds_dir.display()));
+        }
+        return Err(messages.join("; "));
+    };
+    if ds.frames.is_empty() {
+        messages.push(format!(
+            "{}: empty dataset: no frame to measure",
+            ds_dir.display()
+        ));
+        return Err(messages.join("; "));
+    }
+    let tick = || progress.tick();
+    let outcome = crate::measure::run(&ds, &problems, settings, out, &tick)
+        .map_err(|e| format!("{}: {e}", ds_dir.display()))?;
+    for p in outcome.problems.iter().skip(problems.len()) {
+        messages.push(p.to_string());
+    }
+    if outcome.failed_frames > 0 || outcome.failed_joints > 0 || outcome.warning_joints > 0 {
+        messages.push(format!(
+            "{} of {} frames failed, {} joint(s) failed, {} flagged (angles.csv lists each with its reason)",
+            outcome.failed_frames, outcome.frames, outcome.failed_joints, outcome.warning_joints
+        ));
+    }
+    Ok((
+        if outcome.partial {
+            StageStatus::Partial
+        } else {
+            StageStatus::Ok
+        },
+        messages,
+    ))
+}
+
+/// Single-module points from the measured datasets (joints = 1).
+pub fn single_inputs(o: &SessionOutcome) -> Vec<(String, PathBuf, f64)> {
+    o.datasets
+        .iter()
+        .filter(|d| d.joints() == 1 && o.stages[d.stage].status() != StageStatus::Failed)
+        .filter_map(|d| {
+            let l = d.length_mm()?;
+            Some((d.name.clone(), o.stages[d.stage].dir.join("angles.csv"), l))
+        })
+        .collect()
+}
+
+/// Multi-joint summaries from the measured datasets (joints ≥ 2, one joint length).
+pub fn multi_inputs(o: &SessionOutcome) -> Vec<(String, PathBuf, f64)> {
+    o.datasets
+        .iter()
+        .filter(|d| d.joints() >= 2 && o.stages[d.stage].status() != StageStatus::Failed)
+        .filter_map(|d| {
+            let l = d.length_mm()?;
+            Some((d.name.clone(), o.stages[d.stage].dir.join("summary.csv"), l))
+        })
+        .collect()
+}
+
+/// Reads the single-module points of `inputs` (failed rows skipped and listed).
+pub fn load_single(
+    inputs: &[(String, PathBuf, f64)],
+) -> Result<(Vec<SinglePoint>, Vec<String>), String> {
+    let mut pts = Vec::new();
+    let mut skipped = Vec::new();
+    for (_, p, l) in inputs {
+        let (v, s) = read_single(p, Some(*l)).map_err(|e| e.to_string())?;
+        pts.extend(v);
+        skipped.extend(s);
+    }
+    Ok((pts, skipped))
+}
+
+/// Reads the multi-joint tables of `inputs`, named after their datasets.
+pub fn load_multi(
+    inputs: &[(String, PathBuf, f64)],
+) -> Result<Vec<crate::modulus::data::MultiJointTable>, String> {
+    inputs
+        .iter()
+        .map(|(name, p, l)| {
+            let mut t = read_multi(p, Some(*l)).map_err(|e| e.to_string())?;
+            t.name = name.clone();
+            Ok(t)
+        })
+        .collect()
+}
+
+fn inputs_of(files: &[(String, PathBuf, f64)]) -> BTreeMap<String, String> {
+    files
+        .iter()
+        .map(|(n, p, _)| {
+            let key = format!(
+                "{n}/{}",
+                p.file_name()
+                    .map(|f| f.to_string_lossy())
+                    .unwrap_or_default()
+            );
+            (key, file_sha256(p).unwrap_or_default())
+        })
+        .collect()
+}
+
+/// Runs a whole session. `Err` only for problems that stop everything (an unusable --out or
+/// session folder); everything else is reported in the outcome.
+pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<SessionOutcome, String> {
+    let started = Instant::now();
+    std::fs::create_dir_all(&opts.out).map_err(|e| {
+        format!(
+            "{}: cannot create the output folder: {e}",
+            opts.out.display()
+        )
+    })?;
+    remove_stale_temporaries(&opts.out);
+    let mut stages = Vec::new();
+    let (session_dir, synthetic_default) = match &opts.session {
+        Some(s) => {
+            if !s.is_dir() {
+                return Err(format!("{}: no such session folder", s.display()));
+            }
+            check_out(s, &opts.out)?;
+            (s.clone(), false)
+        }
+        None => {
+            let p = DefaultParams::new(opts.default_scale);
+            let dir = opts.out.join("session");
+            let fp = fingerprint(&p)?;
+            let n_parts = 1 + super::default::default_datasets(&p)?.len() as u64;
+            let st = run_stage(
+                "synth",
+                &dir,
+                BTreeMap::new(),
+                serde_json::json!({ "params": json(&p), "fingerprint": fp }),
+                opts.force,
+                progress,
+                n_parts,
+                |d| {
+                    write_default_session(&p, d, &|_| progress.tick())?;
+                    Ok((StageStatus::Ok, vec![]))
+                },
+            );
+            if st.status() == StageStatus::Failed {
+                let msg = st.record.messages.join("; ");
+                return Err(format!("rendering the default session failed: {msg}"));
+            }
+            stages.push(st);
+            (dir, true)
+        }
+    };
+    let mut problems = Vec::new();
+    let spec = match SessionSpec::read(&session_dir) {
+        Ok(s) => s,
+        Err(e) => {
+            problems.push(e.to_string());
+            SessionSpec::default()
+        }
+    };
+    // calibrate
+    let cal_dir = spec.calibration_dir(&session_dir);
+    let cal_stage = run_stage(
+        "calibrate",
+        &opts.out.join("calibrate"),
+        hash_tree(&cal_dir, "calibration"),
+        json(&spec.calibration),
+        opts.force,
+        progress,
+        1,
+        |out| {
+            let Some(c) = &spec.calibration else {
+                return Err(format!(
+                    "{}: no [calibration] section (board, square_mm): each dataset is measured with its rig's own calibration file",
+                    session_dir.join(super::spec::SESSION_FILE).display()
+                ));
+            };
+            if !cal_dir.is_dir() {
+                return Err(format!(
+                    "{}: no calibration photos (folder missing): each dataset is measured with its rig's own calibration file",
+                    cal_dir.display()
+                ));
+            }
+            let board = BoardGeometry::parse(&c.board, c.square_mm).map_err(|e| e.to_string())?;
+            let r = calibrate_body(&cal_dir, board, out);
+            progress.tick();
+            r.map_err(|e| {
+                format!("{e}: each dataset is measured with its rig's own calibration file")
+            })
+        },
+    );
+    let camera_file = cal_stage.dir.join("camera.yml");
+    let camera = if cal_stage.status() != StageStatus::Failed {
+        read_calibration(&camera_file).ok().map(|f| f.camera)
+    } else {
+        None
+    };
+    stages.push(cal_stage);
+    // measure
+    let mut datasets = Vec::new();
+    let dirs = match spec.dataset_dirs(&session_dir) {
+        Ok(d) => d,
+        Err(e) => {
+            problems.push(e.to_string());
+            vec![]
+        }
+    };
+    if dirs.is_empty() {
+        problems.push(format!("{}: no dataset folder", session_dir.display()));
+    }
+    let settings = Settings {
+        method: spec.measure.method,
+        overlays: spec.measure.overlays,
+        ..Settings::default()
+    };
+    for (name, dir) in dirs {
+        let rig = std::fs::read_to_string(dir.join("rig.toml"))
+            .ok()
+            .and_then(|t| parse_rig(&dir.join("rig.toml"), &t).0);
+        let frames = std::fs::read_to_string(dir.join("manifest.csv"))
+            .map(|t| t.lines().count().saturating_sub(1) as u64)
+            .unwrap_or(0);
+        let mut inputs = hash_tree(&dir, &name);
+        if camera.is_some() {
+            inputs.insert(
+                "calibrate/camera.yml".into(),
+                file_sha256(&camera_file).unwrap_or_default(),
+            );
+        }
+        let st = run_stage(
+            &format!("measure/{name}"),
+            &opts.out.join("measure").join(&name),
+            inputs,
+            serde_json::json!({
+                "method": settings.method.name(),
+                "overlays": settings.overlays,
+                "pattern_per_frame": settings.pattern_per_frame,
+                "denoise_sigma_px": settings.denoise_sigma_px,
+                "camera": if camera.is_some() { "session calibration" } else { "rig.toml calibration file" },
+            }),
+            opts.force,
+            progress,
+            frames,
+            |out| {
+                if !dir.is_dir() {
+                    return Err(format!("{}: no such dataset folder", dir.display()));
+                }
+                if crate::dataset::list_images(&dir).is_empty()
+                    && !dir.join("rig.toml").exists()
+                    && !dir.join("manifest.csv").exists()
+                {
+                    return Err(format!(
+                        "{}: empty dataset (no rig.toml, manifest.csv or frames)",
+                        dir.display()
+                    ));
+                }
+                measure_body(&dir, camera.as_ref(), &settings, out, progress)
+            },
+        );
+        datasets.push(DatasetOutcome {
+            name,
+            dir,
+            rig,
+            stage: stages.len(),
+        });
+        stages.push(st);
+    }
+    let mut outcome = SessionOutcome {
+        session_dir: session_dir.clone(),
+        out: opts.out.clone(),
+        synthetic_default,
+        spec: spec.clone(),
+        stages,
+        datasets,
+        problems,
+        seconds: 0.0,
+    };
+    // fit-modulus
+    let singles = single_inputs(&outcome);
+    let mspec = ModuleSpec::default();
+    let st = run_stage(
+        "fit-modulus",
+        &opts.out.join("fit-modulus"),
+        inputs_of(&singles),
+        json(&spec.fit),
+        opts.force,
+        progress,
+        1,
+        |out| {
+            if singles.is_empty() {
+                return Err("no single-module dataset was measured: nothing to fit".into());
+            }
+            let (pts, skipped) = load_single(&singles)?;
+            let r = crate::modulus::report::fit_modulus(
+                &average_cases(&pts),
+                &spec.fit.exclude_length_mm,
+                None,
+                &mspec,
+            )
+            .map_err(|e| e.to_string())?;
+            let names: Vec<&str> = singles.iter().map(|s| s.0.as_str()).collect();
+            let rendered =
+                crate::modulus::report::render(&r, &names.join(", "), &skipped, Format::Markdown);
+            for (n, b) in &rendered.files {
+                write_atomic(&out.join(n), b).map_err(|e| e.to_string())?;
+            }
+            progress.tick();
+            let mut msgs: Vec<String> = r
+                .unexplained
+                .iter()
+                .map(|u| {
+                    format!(
+                        "L = {} mm, {} N, {}°: {}",
+                        u.length_mm, u.tension_n, u.bend_deg, u.reason
+                    )
+                })
+                .collect();
+            msgs.extend(skipped);
+            Ok((
+                if msgs.is_empty() {
+                    StageStatus::Ok
+                } else {
+                    StageStatus::Partial
+                },
+                msgs,
+            ))
+        },
+    );
+    outcome.stages.push(st);
+    // validate
+    let multis = multi_inputs(&outcome);
+    let mut vin = inputs_of(&singles);
+    vin.extend(inputs_of(&multis));
+    let st = run_stage(
+        "validate",
+        &opts.out.join("validate"),
+        vin,
+        json(&(&spec.fit, &spec.validate)),
+        opts.force,
+        progress,
+        1,
+        |out| {
+            if singles.is_empty() {
+                return Err("no single-module dataset was measured: no modulus to validate".into());
+            }
+            let (pts, skipped) = load_single(&singles)?;
+            let tables = load_multi(&multis)?;
+            let r = crate::validation::report::validate(
+                &average_cases(&pts),
+                &spec.fit.exclude_length_mm,
+                &tables,
+                &mspec,
+                spec.validate.bootstrap,
+                spec.validate.seed,
+            )
+            .map_err(|e| e.to_string())?;
+            let names: Vec<&str> = singles
+                .iter()
+                .chain(&multis)
+                .map(|s| s.0.as_str())
+                .collect();
+            let rendered =
+                crate::validation::report::render(&r, &names.join(", "), Format::Markdown);
+            for (n, b) in &rendered.files {
+                write_atomic(&out.join(n), b).map_err(|e| e.to_string())?;
+            }
+            progress.tick();
+            let mut msgs = r.failures.clone();
+            msgs.extend(skipped);
+            if tables.is_empty() {
+                msgs.push(
+                    "no multi-joint dataset was measured: the virtual-work model is not compared"
+                        .into(),
+                );
+            }
+            Ok((
+                if msgs.is_empty() {
+                    StageStatus::Ok
+                } else {
+                    StageStatus::Partial
+                },
+                msgs,
+            ))
+        },
+    );
+    outcome.stages.push(st);
+    // reproduce
+    let st = run_stage(
+        "reproduce",
+        &opts.out.join("reproduce"),
+        BTreeMap::new(),
+        serde_json::json!({}),
+        opts.force,
+        progress,
+        1,
+        |out| {
+            let rows = crate::reproduce::all_rows().map_err(|e| e.to_string())?;
+            let t = crate::reproduce::table(&rows);
+            write_atomic(&out.join("reproduce.csv"), t.render(Format::Csv).as_bytes())
+                .map_err(|e| e.to_string())?;
+            write_atomic(
+                &out.join("reproduce.md"),
+                t.render(Format::Markdown).as_bytes(),
+            )
+            .map_err(|e| e.to_string())?;
+            progress.tick();
+            Ok((StageStatus::Ok, vec![]))
+        },
+    );
+    outcome.stages.push(st);
+    outcome.seconds = started.elapsed().as_secs_f64();
+    Ok(outcome)
+}

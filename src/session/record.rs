@@ -1,0 +1,204 @@
+//! Run records (`stage.json`): the content hashes that decide whether a stage is skipped.
+
+use crate::output::write_atomic;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// File name of a stage's run record.
+pub const RECORD_FILE: &str = "stage.json";
+
+/// How a stage ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StageStatus {
+    /// Everything worked.
+    Ok,
+    /// It ran, but some items failed or were flagged (listed in `messages`).
+    Partial,
+    /// It produced nothing usable (reason in `messages`).
+    Failed,
+}
+
+impl StageStatus {
+    pub fn name(self) -> &'static str {
+        match self {
+            StageStatus::Ok => "ok",
+            StageStatus::Partial => "partial",
+            StageStatus::Failed => "failed",
+        }
+    }
+}
+
+/// The run record of one stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageRecord {
+    pub stage: String,
+    pub tool: String,
+    /// The settings that shape the outputs (any JSON value).
+    pub settings: serde_json::Value,
+    /// Input file (as given, or relative to the session) → SHA-256.
+    pub inputs: BTreeMap<String, String>,
+    /// Output file relative to the stage folder → SHA-256.
+    pub outputs: BTreeMap<String, String>,
+    pub status: StageStatus,
+    pub messages: Vec<String>,
+    /// Wall-clock time of the run that produced the outputs (s).
+    pub seconds: f64,
+}
+
+/// The tool's name and version, as recorded.
+pub fn tool_version() -> String {
+    format!("tendon-bench {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// SHA-256 of a file, hex; `None` when unreadable.
+pub fn file_sha256(path: &Path) -> Option<String> {
+    let bytes = std::fs::read(path).ok()?;
+    Some(hex(&Sha256::digest(&bytes)))
+}
+
+fn hex(b: &[u8]) -> String {
+    b.iter().map(|x| format!("{x:02x}")).collect()
+}
+
+/// Every regular file under `dir` (recursively, hidden entries skipped), relative, `/`-separated,
+/// sorted.
+pub fn list_files(dir: &Path) -> Vec<String> {
+    fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') {
+                continue;
+            }
+            let p = e.path();
+            match e.file_type() {
+                Ok(t) if t.is_dir() => walk(base, &p, out),
+                Ok(t) if t.is_file() => {
+                    if let Ok(rel) = p.strip_prefix(base) {
+                        out.push(rel.to_string_lossy().replace('\\', "/"));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort();
+    out
+}
+
+/// SHA-256 of every file under `dir`, keyed `<prefix>/<relative path>`.
+pub fn hash_tree(dir: &Path, prefix: &str) -> BTreeMap<String, String> {
+    list_files(dir)
+        .into_iter()
+        .map(|rel| {
+            let sha = file_sha256(&dir.join(&rel)).unwrap_or_default();
+            (format!("{prefix}/{rel}"), sha)
+        })
+        .collect()
+}
+
+impl StageRecord {
+    /// Reads `<dir>/stage.json`, if present and well-formed.
+    pub fn load(dir: &Path) -> Option<StageRecord> {
+        let text = std::fs::read_to_string(dir.join(RECORD_FILE)).ok()?;
+        serde_json::from_str(&text).ok()
+    }
+
+    /// True when this record was made from the same inputs and settings by this tool version,
+    /// and every output is still on disk with the recorded content.
+    pub fn is_current(
+        &self,
+        dir: &Path,
+        inputs: &BTreeMap<String, String>,
+        settings: &serde_json::Value,
+    ) -> bool {
+        self.tool == tool_version()
+            && &self.inputs == inputs
+            && &self.settings == settings
+            && self
+                .outputs
+                .iter()
+                .all(|(rel, sha)| file_sha256(&dir.join(rel)).as_deref() == Some(sha.as_str()))
+    }
+
+    /// Hashes the outputs now in `dir` into the record and writes it (atomically, last).
+    pub fn finish(&mut self, dir: &Path) -> Result<(), crate::output::OutputError> {
+        self.outputs = list_files(dir)
+            .into_iter()
+            .filter(|r| r != RECORD_FILE)
+            .map(|r| {
+                let sha = file_sha256(&dir.join(&r)).unwrap_or_default();
+                (r, sha)
+            })
+            .collect();
+        let json = serde_json::to_string_pretty(self).unwrap_or_default();
+        write_atomic(&dir.join(RECORD_FILE), json.as_bytes())
+    }
+}
+
+/// Removes temporary files that an interrupted atomic write left under `dir` (`.*.tmp-*`).
+/// Returns the paths removed.
+pub fn remove_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let p = e.path();
+            let name = e.file_name().to_string_lossy().into_owned();
+            match e.file_type() {
+                Ok(t) if t.is_dir() => walk(&p, out),
+                Ok(t) if t.is_file() && name.starts_with('.') && name.contains(".tmp-") => {
+                    if std::fs::remove_file(&p).is_ok() {
+                        out.push(p);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, &mut out);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn current_only_while_inputs_settings_and_outputs_match() {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("a.csv"), "x\n1\n").unwrap();
+        let inputs: BTreeMap<String, String> = [("in".to_string(), "abc".to_string())].into();
+        let settings = serde_json::json!({"k": 1});
+        let mut r = StageRecord {
+            stage: "t".into(),
+            tool: tool_version(),
+            settings: settings.clone(),
+            inputs: inputs.clone(),
+            outputs: BTreeMap::new(),
+            status: StageStatus::Ok,
+            messages: vec![],
+            seconds: 0.0,
+        };
+        r.finish(d.path()).unwrap();
+        let r = StageRecord::load(d.path()).unwrap();
+        assert_eq!(r.outputs.len(), 1);
+        assert!(r.is_current(d.path(), &inputs, &settings));
+        assert!(!r.is_current(d.path(), &inputs, &serde_json::json!({"k": 2})));
+        let other: BTreeMap<String, String> = [("in".to_string(), "abd".to_string())].into();
+        assert!(!r.is_current(d.path(), &other, &settings));
+        std::fs::write(d.path().join("a.csv"), "x\n2\n").unwrap();
+        assert!(!r.is_current(d.path(), &inputs, &settings));
+        std::fs::write(d.path().join(".a.csv.tmp-12"), "half").unwrap();
+        assert_eq!(remove_stale_temporaries(d.path()).len(), 1);
+    }
+}

@@ -1,0 +1,349 @@
+//! `tendon-bench run` end to end on the reduced default session (`--default-scale quick`): the
+//! report renders in headless Chromium, a re-run skips every stage with byte-identical CSVs,
+//! bad inputs are reported while the rest runs, and a killed run resumes.
+
+mod browser;
+mod util;
+
+use browser::{test_output_dir, Browser, CHECK_FIGURES_JS};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+/// The quick default session, run once for the tests of this file: (out folder, exit code,
+/// stdout).
+fn quick_run() -> &'static (PathBuf, i32, String) {
+    static RUN: OnceLock<(PathBuf, i32, String)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let out = test_output_dir("run_session").join("quick");
+        let _ = std::fs::remove_dir_all(&out);
+        let (code, stdout, stderr) = util::run(&[
+            "run",
+            "--default-scale",
+            "quick",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        eprintln!("{stderr}");
+        (out, code, stdout)
+    })
+}
+
+fn files(dir: &Path, ext: &str) -> BTreeMap<String, Vec<u8>> {
+    fn walk(base: &Path, d: &Path, ext: &str, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(base, &p, ext, out);
+            } else if p.extension().is_some_and(|x| x == ext) {
+                let rel = p.strip_prefix(base).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, ext, &mut out);
+    out
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let p = e.path();
+        let t = to.join(e.file_name());
+        if p.is_dir() {
+            copy_dir(&p, &t);
+        } else {
+            std::fs::copy(&p, &t).unwrap();
+        }
+    }
+}
+
+fn run_json(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
+    let (out, code, stdout) = quick_run();
+    assert_eq!(*code, 0, "{stdout}");
+    let run = run_json(out);
+    let stages = run["stages"].as_array().unwrap();
+    let names: Vec<&str> = stages
+        .iter()
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "synth",
+            "calibrate",
+            "measure/single-3mm",
+            "measure/single-6mm",
+            "measure/single-9mm",
+            "measure/single-12mm",
+            "measure/two-joint-6mm",
+            "fit-modulus",
+            "validate",
+            "reproduce"
+        ]
+    );
+    for s in stages {
+        assert_eq!(s["status"], "ok", "{s}");
+        let dir = out.join(if s["stage"] == "synth" {
+            "session"
+        } else {
+            s["stage"].as_str().unwrap()
+        });
+        assert!(dir.join("stage.json").is_file(), "{}", dir.display());
+    }
+    // Calibration against the rendering camera: fx, fy within 0.5 % (issue 3's tolerance).
+    let cal = std::fs::read_to_string(out.join("calibrate/camera.yml")).unwrap();
+    let truth = std::fs::read_to_string(out.join("session/single-3mm/camera.yml")).unwrap();
+    let fx = |yml: &str| -> f64 {
+        let i = yml.find("data: [").unwrap() + 7;
+        yml[i..].split(',').next().unwrap().trim().parse().unwrap()
+    };
+    assert!(
+        (fx(&cal) / fx(&truth) - 1.0).abs() < 0.005,
+        "fx {} vs {}",
+        fx(&cal),
+        fx(&truth)
+    );
+    // Measured angles against ground truth: RMS ≤ 0.3° per dataset (issue 7's moderate bound).
+    for ds in [
+        "single-3mm",
+        "single-6mm",
+        "single-9mm",
+        "single-12mm",
+        "two-joint-6mm",
+    ] {
+        let (_, a) = util::csv_rows(
+            &std::fs::read_to_string(out.join(format!("measure/{ds}/angles.csv"))).unwrap(),
+        );
+        let (th, t) = util::csv_rows(
+            &std::fs::read_to_string(out.join(format!("session/{ds}/truth.csv"))).unwrap(),
+        );
+        let tb = th.iter().position(|h| h == "bend_deg").unwrap();
+        let e: Vec<f64> = a
+            .iter()
+            .map(|r| {
+                let truth = t
+                    .iter()
+                    .find(|x| x[0] == r[0] && x[3] == r[3])
+                    .map(|x| x[tb].parse::<f64>().unwrap())
+                    .unwrap();
+                r[5].parse::<f64>().unwrap() - truth
+            })
+            .collect();
+        let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
+        assert!(rms <= 0.3, "{ds}: RMS {rms}° against truth");
+    }
+    // The page in headless Chromium.
+    let html = out.join("report.html");
+    let mut b = Browser::launch().expect("chromium");
+    b.open(&html).unwrap();
+    let figs = b.eval(CHECK_FIGURES_JS).unwrap();
+    let figs = figs.as_array().unwrap().clone();
+    // 2 calibration plots, a chart and an overlay per dataset (5), the μ surface.
+    assert_eq!(figs.len(), 13, "{figs:?}");
+    for f in &figs {
+        assert!(
+            f["shapes"].as_u64().unwrap() > 0 && f["width"].as_f64().unwrap() > 100.0,
+            "figure without drawn content: {f}"
+        );
+    }
+    let shot = b.screenshot().unwrap();
+    let shot_path = test_output_dir("run_session").join("report.png");
+    std::fs::write(&shot_path, &shot).unwrap();
+    assert!(shot.len() > 10_000, "screenshot {} bytes", shot.len());
+    assert!(b.problems().is_empty(), "{:?}", b.problems());
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "## Camera calibration",
+        "## Measurement accuracy",
+        "## Dataset two-joint-6mm",
+        "## Equivalent shear modulus",
+        "## Models against the measurements",
+        "## Reproduction of the dissertation's figures",
+    ] {
+        assert!(md.contains(needle), "report.md lacks {needle}");
+    }
+}
+
+#[test]
+fn rerun_on_unchanged_inputs_skips_every_stage_with_identical_csvs() {
+    let (out, code, _) = quick_run();
+    assert_eq!(*code, 0);
+    // A copy, so the other tests keep reading the original.
+    let copy = test_output_dir("run_session").join("rerun");
+    let _ = std::fs::remove_dir_all(&copy);
+    copy_dir(out, &copy);
+    let before = files(&copy, "csv");
+    assert!(before.len() > 20, "{} CSV files", before.len());
+    let (code, stdout, stderr) = util::run(&[
+        "run",
+        "--default-scale",
+        "quick",
+        "--out",
+        copy.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let run = run_json(&copy);
+    for s in run["stages"].as_array().unwrap() {
+        assert_eq!(s["skipped"], true, "not skipped: {s}");
+    }
+    assert!(stdout.contains("0 ran"), "{stdout}");
+    let after = files(&copy, "csv");
+    assert_eq!(
+        before.keys().collect::<Vec<_>>(),
+        after.keys().collect::<Vec<_>>()
+    );
+    for (k, v) in &before {
+        assert!(after[k] == *v, "{k} changed on the re-run");
+    }
+    // A changed setting re-runs only what depends on it.
+    let toml = copy.join("session/session.toml");
+    let t = std::fs::read_to_string(&toml).unwrap();
+    std::fs::write(&toml, t.replace("bootstrap = 200", "bootstrap = 20")).unwrap();
+    let (code, _, _) = util::run(&[
+        "run",
+        "--default-scale",
+        "quick",
+        "--out",
+        copy.to_str().unwrap(),
+    ]);
+    // The synth stage notices its output changed and renders the session again; everything
+    // downstream of unchanged content is skipped.
+    assert_eq!(code, 0);
+    let run = run_json(&copy);
+    let ran: Vec<&str> = run["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["skipped"] == false)
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
+    assert_eq!(ran, ["synth"], "stages that ran: {ran:?}");
+}
+
+#[test]
+fn bad_inputs_are_reported_and_the_other_datasets_still_run() {
+    let (out, code, _) = quick_run();
+    assert_eq!(*code, 0);
+    let root = test_output_dir("run_session").join("bad");
+    let _ = std::fs::remove_dir_all(&root);
+    let session = root.join("session");
+    std::fs::create_dir_all(&session).unwrap();
+    // No calibration photos: the configured folder does not exist.
+    std::fs::write(
+        session.join("session.toml"),
+        "[calibration]\nfolder = \"photos\"\nboard = \"9x6\"\nsquare_mm = 2.2\n",
+    )
+    .unwrap();
+    copy_dir(&out.join("session/single-6mm"), &session.join("good"));
+    std::fs::create_dir_all(session.join("empty")).unwrap();
+    copy_dir(&out.join("session/single-3mm"), &session.join("bad-rig"));
+    let rig = session.join("bad-rig/rig.toml");
+    let t = std::fs::read_to_string(&rig).unwrap();
+    std::fs::write(
+        &rig,
+        t.replace("square_mm = 2", "square_mm = 2\nsquare_size = 2"),
+    )
+    .unwrap();
+    let before = files(&session, "csv");
+    let o = root.join("out");
+    let (code, stdout, stderr) = util::run(&[
+        "run",
+        "--session",
+        session.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 3, "{stdout}\n{stderr}");
+    // Nothing was written into the session folder.
+    assert_eq!(files(&session, "csv").len(), before.len());
+    assert!(!session.join("good/angles.csv").exists());
+    let run = run_json(&o);
+    let status = |name: &str| -> String {
+        run["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["stage"] == name)
+            .map(|s| s["status"].as_str().unwrap().to_string())
+            .unwrap_or_else(|| panic!("no stage {name}"))
+    };
+    assert_eq!(status("calibrate"), "failed");
+    assert_eq!(status("measure/good"), "ok");
+    assert_eq!(status("measure/empty"), "failed");
+    assert_eq!(status("measure/bad-rig"), "failed");
+    assert!(o.join("measure/good/angles.csv").is_file());
+    let md = std::fs::read_to_string(o.join("report.md")).unwrap();
+    assert!(md.contains("no calibration photos"), "{md}");
+    assert!(md.contains("empty dataset"), "{md}");
+    assert!(
+        md.contains("bad-rig/rig.toml") && md.contains("square_size"),
+        "the rig error names the file and key"
+    );
+    assert!(stdout.contains("FAILED"), "{stdout}");
+    // --out inside the session folder is refused.
+    let (code, _, stderr) = util::run(&[
+        "run",
+        "--session",
+        session.to_str().unwrap(),
+        "--out",
+        session.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("inside the session folder"), "{stderr}");
+}
+
+#[test]
+fn a_killed_run_leaves_no_partial_file_and_resumes() {
+    let out = test_output_dir("run_session").join("killed");
+    let _ = std::fs::remove_dir_all(&out);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tendon-bench"))
+        .args([
+            "run",
+            "--default-scale",
+            "quick",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill while the session is being rendered (the first files appear within seconds).
+    let t0 = std::time::Instant::now();
+    while !out.join("session/calibration").exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = child.kill();
+    let _ = child.wait();
+    let (code, stdout, stderr) = util::run(&[
+        "run",
+        "--default-scale",
+        "quick",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    fn temporaries(d: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                temporaries(&p, out);
+            } else if e.file_name().to_string_lossy().contains(".tmp-") {
+                out.push(p);
+            }
+        }
+    }
+    let mut tmp = Vec::new();
+    temporaries(&out, &mut tmp);
+    assert!(tmp.is_empty(), "temporary files left: {tmp:?}");
+    assert!(out.join("report.html").is_file());
+}
