@@ -63,7 +63,7 @@ impl DefaultParams {
                 width_px: 1280,
                 height_px: 720,
                 px_per_mm: 20.0,
-                supersampling: 3,
+                supersampling: 2,
                 calibration_views: 12,
                 single_loads: usize::MAX,
                 multi_loads: usize::MAX,
@@ -296,7 +296,7 @@ pub fn write_default_session(
     );
     let _ = writeln!(
         toml,
-        "[measure]\nmethod = \"geometric\"\noverlays = true\n\n[fit]\nexclude_length_mm = [12.0]\n\n[validate]\nbootstrap = 200\nseed = 1"
+        "[measure]\nmethod = \"geometric\"\noverlays = 3\n\n[fit]\nexclude_length_mm = [12.0]\n\n[validate]\nbootstrap = 200\nseed = 1"
     );
     write_atomic(&dir.join("session.toml"), toml.as_bytes()).map_err(|e| e.to_string())?;
     Ok(names)

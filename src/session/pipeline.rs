@@ -339,6 +339,21 @@ fn measure_body(
     ))
 }
 
+/// Keeps the first `keep` overlay pictures (by name) and removes the rest: a few examples are
+/// what a report needs, and a full set of 1280×720 PNGs is ~1 MB per frame.
+fn keep_first_overlays(dir: &Path, keep: usize) {
+    let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| rd.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    names.sort_by(|a, b| {
+        super::spec::natural_key(&a.to_string_lossy())
+            .cmp(&super::spec::natural_key(&b.to_string_lossy()))
+    });
+    for p in names.iter().skip(keep) {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
 /// Single-module points from the measured datasets (joints = 1).
 pub fn single_inputs(o: &SessionOutcome) -> Vec<(String, PathBuf, f64)> {
     o.datasets
@@ -512,7 +527,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
     }
     let settings = Settings {
         method: spec.measure.method,
-        overlays: spec.measure.overlays,
+        overlays: spec.measure.overlays > 0,
         ..Settings::default()
     };
     for (name, dir) in dirs {
@@ -535,7 +550,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
             inputs,
             serde_json::json!({
                 "method": settings.method.name(),
-                "overlays": settings.overlays,
+                "overlays": spec.measure.overlays,
                 "pattern_per_frame": settings.pattern_per_frame,
                 "denoise_sigma_px": settings.denoise_sigma_px,
                 "camera": if camera.is_some() { "session calibration" } else { "rig.toml calibration file" },
@@ -556,7 +571,9 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
                         dir.display()
                     ));
                 }
-                measure_body(&dir, camera.as_ref(), &settings, out, progress)
+                let r = measure_body(&dir, camera.as_ref(), &settings, out, progress);
+                keep_first_overlays(&out.join("overlays"), spec.measure.overlays);
+                r
             },
         );
         datasets.push(DatasetOutcome {

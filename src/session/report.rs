@@ -606,9 +606,9 @@ fn calibration_section(doc: &mut Document, o: &SessionOutcome) {
                 .and_then(|d| read_calibration(&d.dir.join("camera.yml")).ok())
             {
                 let tc = &truth.camera;
-                let diff = crate::camera::projection_difference(tc, c, 32, 18, false);
+                let diff = crate::camera::projection_difference(tc, c, 32, 18, true);
                 s.text(format!(
-                    "Against the camera the synthetic frames were rendered through: fx {:+.3} % , fy {:+.3} %, cx {:+.2} px, cy {:+.2} px; projection difference over the image {} px RMS.",
+                    "Against the camera the synthetic frames were rendered through: fx {:+.3} % , fy {:+.3} %, cx {:+.2} px, cy {:+.2} px; projection difference over the image {} px RMS (after the best-fitting rotation, which absorbs what a principal-point shift and a pose trade).",
                     100.0 * (c.fx_px / tc.fx_px - 1.0),
                     100.0 * (c.fy_px / tc.fy_px - 1.0),
                     c.cx_px - tc.cx_px,

@@ -7,7 +7,7 @@
 //! square_mm = 25.0
 //! [measure]
 //! method = "geometric"       # geometric, hyper, taubin or kasa (Eqs 4.1–4.4)
-//! overlays = true            # one overlay PNG per frame
+//! overlays = 3               # overlay PNGs kept per dataset (first frames; 0: none)
 //! [fit]
 //! exclude_length_mm = [12.0] # lengths left out of the Eq 4.5 surface fit
 //! [validate]
@@ -59,21 +59,22 @@ fn default_calibration_folder() -> String {
 pub struct MeasureSpec {
     #[serde(default)]
     pub method: Method,
-    #[serde(default = "yes")]
-    pub overlays: bool,
+    /// Overlay pictures kept per dataset (of the first frames); 0 writes none.
+    #[serde(default = "three")]
+    pub overlays: usize,
 }
 
 impl Default for MeasureSpec {
     fn default() -> Self {
         MeasureSpec {
             method: Method::default(),
-            overlays: true,
+            overlays: three(),
         }
     }
 }
 
-fn yes() -> bool {
-    true
+fn three() -> usize {
+    3
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
