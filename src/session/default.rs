@@ -323,16 +323,18 @@ mod tests {
                 "three-joint-6mm"
             ]
         );
-        // Table 4.1 reconstructed: 7 loads × 2 cases; Tables 4.3–4.5: 8 loads × 2 cases.
+        // Table 4.1 reconstructed: 7 loads × 2 cases; Tables 4.3–4.5: 7 loads × 2 cases.
         assert_eq!(ds[0].spec.frames.len(), 14);
-        assert_eq!(ds[4].spec.frames.len(), 16);
+        assert_eq!(ds[4].spec.frames.len(), 14);
         // Table 4.3's first row, case 1: 7.19°, 7.22° at 4.94 N.
         let f = &ds[4].spec.frames[0];
         assert_eq!((f.tension_n, f.case), (4.94, 1));
         assert_eq!(f.angles_deg, vec![7.19, 7.22]);
         // Case 2 runs the loads in reverse: its first frame is the last load.
-        assert_eq!(ds[4].spec.frames[8].case, 2);
-        assert!(ds[4].spec.frames[8].tension_n > ds[4].spec.frames[7].tension_n - 1e-12);
+        assert_eq!(ds[4].spec.frames[7].case, 2);
+        assert_eq!(ds[4].spec.frames[7].tension_n, ds[4].spec.frames[6].tension_n);
+        assert_eq!(ds[4].spec.frames[7].angles_deg.len(), 2);
+        assert_ne!(ds[4].spec.frames[7].angles_deg, ds[4].spec.frames[6].angles_deg);
         assert_eq!(fingerprint(&p).unwrap(), fingerprint(&p).unwrap());
         assert_ne!(
             fingerprint(&p).unwrap(),
