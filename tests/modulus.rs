@@ -6,7 +6,7 @@ use std::path::Path;
 use tendon_bench::modulus::data::average_cases;
 use tendon_bench::modulus::invert::{invert_points, ModuleSpec};
 use tendon_bench::modulus::surface::{fit_surface, PolySurface};
-use tendon_bench::modulus::synthetic::{synthetic_single, TABLE_4_1_TENSIONS_N};
+use tendon_bench::modulus::synthetic::synthetic_single;
 use tendon_bench::validation::single::tension_errors;
 use util::{csv_rows, run};
 

@@ -332,9 +332,15 @@ mod tests {
         assert_eq!(f.angles_deg, vec![7.19, 7.22]);
         // Case 2 runs the loads in reverse: its first frame is the last load.
         assert_eq!(ds[4].spec.frames[7].case, 2);
-        assert_eq!(ds[4].spec.frames[7].tension_n, ds[4].spec.frames[6].tension_n);
+        assert_eq!(
+            ds[4].spec.frames[7].tension_n,
+            ds[4].spec.frames[6].tension_n
+        );
         assert_eq!(ds[4].spec.frames[7].angles_deg.len(), 2);
-        assert_ne!(ds[4].spec.frames[7].angles_deg, ds[4].spec.frames[6].angles_deg);
+        assert_ne!(
+            ds[4].spec.frames[7].angles_deg,
+            ds[4].spec.frames[6].angles_deg
+        );
         assert_eq!(fingerprint(&p).unwrap(), fingerprint(&p).unwrap());
         assert_ne!(
             fingerprint(&p).unwrap(),

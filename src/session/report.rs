@@ -414,13 +414,21 @@ pub fn build_report(o: &SessionOutcome) -> Document {
                 .collect();
             chart = chart.with(Series::points(format!("joint {j} measured"), pts, j - 1));
             if !truth.is_empty() {
-                let mut tp: Vec<(f64, f64)> = rows
-                    .iter()
-                    .filter(|r| r.joint == j)
-                    .filter_map(|r| Some((r.tension_n, *truth.get(&(r.frame.clone(), j))?)))
-                    .collect();
-                tp.sort_by(|a, b| a.0.total_cmp(&b.0));
-                tp.dedup_by(|a, b| a.0 == b.0);
+                // Mean of the rendered angles per tension (over the cases).
+                let mut by_t: BTreeMap<i64, (f64, f64, usize)> = BTreeMap::new();
+                for r in rows.iter().filter(|r| r.joint == j) {
+                    if let Some(t) = truth.get(&(r.frame.clone(), j)) {
+                        let e = by_t.entry((r.tension_n * 1e6).round() as i64).or_insert((
+                            r.tension_n,
+                            0.0,
+                            0,
+                        ));
+                        e.1 += t;
+                        e.2 += 1;
+                    }
+                }
+                let tp: Vec<(f64, f64)> =
+                    by_t.values().map(|(t, s, n)| (*t, s / *n as f64)).collect();
                 chart = chart.with(Series::dashed(
                     format!("joint {j} truth (case mean)"),
                     tp,
