@@ -34,6 +34,10 @@ pub struct MeasureArgs {
     /// Gaussian σ (px) of the light denoise on marker regions.
     #[arg(long, default_value_t = 0.5)]
     pub denoise_sigma_px: f64,
+    /// Flag a joint (warning "bend angle uncertain") when the 1σ uncertainty of its angle,
+    /// estimated from the fit residuals and their correlation along the arc, exceeds this (°).
+    #[arg(long, default_value_t = 0.4)]
+    pub max_sigma_deg: f64,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -68,6 +72,12 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
             a.denoise_sigma_px
         );
     }
+    if !(a.max_sigma_deg > 0.0) {
+        bail!(
+            "invalid parameter --max-sigma-deg = {}: must be > 0",
+            a.max_sigma_deg
+        );
+    }
     if let Some(n) = a.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
@@ -90,6 +100,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         pattern_per_frame: a.pattern_per_frame,
         denoise_sigma_px: a.denoise_sigma_px,
         overlays: a.overlays,
+        max_bend_sigma_deg: a.max_sigma_deg,
     };
     let bar = ProgressBar::new(ds.frames.len() as u64);
     if std::io::stderr().is_terminal() {

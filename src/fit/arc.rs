@@ -19,6 +19,9 @@ pub struct ArcSettings {
     pub long_warning: f64,
     /// Fit RMS above this (mm): warning (the points are not on one circle).
     pub max_rmse_mm: f64,
+    /// Estimated standard uncertainty of θ above this (deg): warning (too noisy to trust).
+    /// Infinite = no check.
+    pub max_bend_sigma_deg: f64,
 }
 
 impl ArcSettings {
@@ -33,6 +36,7 @@ impl ArcSettings {
             short_failure: 0.40,
             long_warning: 1.15,
             max_rmse_mm: 0.05,
+            max_bend_sigma_deg: f64::INFINITY,
         }
     }
 }
@@ -67,6 +71,9 @@ pub struct ArcMeasurement {
     /// Fitted radius (mm); +∞ for a straight marker (written as `inf`).
     pub radius_mm: f64,
     pub fit_rmse_mm: f64,
+    /// Estimated standard uncertainty of `bend_deg` from the fit residuals, their correlation
+    /// along the arc included ([`bend_sigma_rad`]); degrees.
+    pub bend_sigma_deg: f64,
     /// Length of the fitted arc between the extreme centre-line points (mm).
     pub arc_length_mm: f64,
     pub n_points: usize,
@@ -87,6 +94,7 @@ impl ArcMeasurement {
             sector_deg: f64::NAN,
             radius_mm: f64::NAN,
             fit_rmse_mm: f64::NAN,
+            bend_sigma_deg: f64::NAN,
             arc_length_mm: f64::NAN,
             n_points,
             status: ArcStatus::Failed,
@@ -131,6 +139,8 @@ pub fn measure_arc(
     let sector_rad = arc_length_mm * kappa;
     let bend_rad = settings.marker_length_mm * kappa;
     let fit_rmse_mm = circle.rms_mm(points);
+    let bend_sigma_deg =
+        (settings.marker_length_mm * curvature_sigma_per_mm(&circle, points)).to_degrees();
     let mut reasons = Vec::new();
     let mut status = ArcStatus::Ok;
     let frac = arc_length_mm / settings.marker_length_mm;
@@ -165,6 +175,15 @@ pub fn measure_arc(
             settings.max_rmse_mm
         ));
     }
+    if bend_sigma_deg > settings.max_bend_sigma_deg {
+        if status == ArcStatus::Ok {
+            status = ArcStatus::Warning;
+        }
+        reasons.push(format!(
+            "bend angle uncertain: ±{bend_sigma_deg:.2}° (1σ from the fit residuals) > {:.2}°",
+            settings.max_bend_sigma_deg
+        ));
+    }
     if let Some(r) = &report {
         if !r.converged {
             if status == ArcStatus::Ok {
@@ -182,10 +201,60 @@ pub fn measure_arc(
         sector_deg: sector_rad.to_degrees(),
         radius_mm: circle.radius_mm(),
         fit_rmse_mm,
+        bend_sigma_deg,
         arc_length_mm,
         n_points: n,
         status,
         reason: reasons.join("; "),
         circle: Some(circle),
     }
+}
+
+/// Standard uncertainty of the fitted curvature (1/mm) from the residuals of `points` about
+/// `circle`.
+///
+/// To first order a perturbation of a circle moves the curve along its normal by
+/// δn(s) = a + b·s + ½·δκ·s² in the arc coordinate s (exact for a line, within O(φ²) for a
+/// sector φ), so δκ is the quadratic coefficient of a linear least-squares fit of the
+/// residuals on [1, s, s²/2]: var(δκ) = σ²·τ·[(AᵀA)⁻¹]₂₂ with σ² = Σr²/(n − 3). Centre-line
+/// points of an image are not independent (blur and JPEG blocks correlate neighbours), so the
+/// variance is inflated by τ = 1 + 2·Σₖ (1 − k/n)·ρₖ over the residuals' autocorrelations ρₖ
+/// along the arc, summed while they stay positive (Geyer's initial positive sequence, the
+/// usual effective-sample-size estimate of MCMC output). The residuals of a 3-parameter fit
+/// have lost their slowest components, so this is a lower estimate for strongly correlated
+/// noise; `scripts/bench_results.md` compares it with the errors on synthetic truth.
+pub fn curvature_sigma_per_mm(circle: &super::Circle, points: &[Point2<f64>]) -> f64 {
+    let n = points.len();
+    if n < 4 {
+        return f64::INFINITY;
+    }
+    let mut sr: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (circle.arc_coordinate_mm(p), circle.distance(p)))
+        .collect();
+    sr.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mean_s = sr.iter().map(|x| x.0).sum::<f64>() / n as f64;
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    for &(s, _) in &sr {
+        let s = s - mean_s;
+        let row = nalgebra::Vector3::new(1.0, s, 0.5 * s * s);
+        ata += row * row.transpose();
+    }
+    let Some(inv) = ata.try_inverse() else {
+        return f64::INFINITY;
+    };
+    let r: Vec<f64> = sr.iter().map(|x| x.1).collect();
+    let ss: f64 = r.iter().map(|x| x * x).sum();
+    let var = ss / (n - 3) as f64;
+    let mut tau = 1.0;
+    if ss > 0.0 {
+        for k in 1..n / 2 {
+            let rho = r.iter().zip(&r[k..]).map(|(a, b)| a * b).sum::<f64>() / ss;
+            if rho <= 0.0 {
+                break;
+            }
+            tau += 2.0 * (1.0 - k as f64 / n as f64) * rho;
+        }
+    }
+    (var * tau * inv[(2, 2)]).max(0.0).sqrt()
 }

@@ -178,3 +178,80 @@ fn short_arcs_are_flagged() {
     assert_eq!(few.status, ArcStatus::Failed);
     assert!(few.reason.contains("only 3"), "{}", few.reason);
 }
+
+/// Mean predicted σ(θ) and the observed RMS error (deg) over `trials` noisy arcs whose normal
+/// noise is white (`smooth` = 1) or a moving average of `smooth` neighbours (correlated along
+/// the arc, as blur and JPEG blocks make image centre lines).
+fn sigma_vs_spread(smooth: usize, sigma_mm: f64, trials: usize) -> (f64, f64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(11 + smooth as u64);
+    let (len, theta, n) = (6.0, 25.0, 120);
+    let (mut pred, mut err2) = (0.0, 0.0);
+    for _ in 0..trials {
+        let clean = arc(len, theta, n, 0.0, 0.4, &mut rng);
+        let white: Vec<f64> = (0..n + smooth).map(|_| gauss(&mut rng)).collect();
+        // Unit-variance moving average, applied along the local normal (toward the centre).
+        let noise: Vec<f64> = (0..n)
+            .map(|i| white[i..i + smooth].iter().sum::<f64>() / (smooth as f64).sqrt())
+            .collect();
+        let centre = {
+            let c = fit_circle(Method::Hyper, &clean).unwrap();
+            c.centre().unwrap()
+        };
+        let pts: Vec<Point2<f64>> = clean
+            .iter()
+            .zip(&noise)
+            .map(|(p, e)| p + (centre - p).normalize() * (sigma_mm * e))
+            .collect();
+        let a = measure_arc(&pts, &[], Method::Geometric, &ArcSettings::new(len));
+        pred += a.bend_sigma_deg;
+        err2 += (a.bend_deg - theta).powi(2);
+    }
+    (pred / trials as f64, (err2 / trials as f64).sqrt())
+}
+
+#[test]
+fn bend_uncertainty_predicts_the_spread_of_white_and_correlated_noise() {
+    // White: the analytic sd(θ) ≈ 0.117° of the test above.
+    let (pred, rms) = sigma_vs_spread(1, 0.005, 300);
+    assert!(
+        (pred / 0.117 - 1.0).abs() < 0.15,
+        "predicted {pred}° vs 0.117°"
+    );
+    assert!(
+        (pred / rms - 1.0).abs() < 0.2,
+        "predicted {pred}° vs observed {rms}°"
+    );
+    // Correlated over 6 points: the spread grows ≈ √6×; the estimate follows within 35 %
+    // (the residuals of the fit lose part of the slow noise, so it runs low).
+    let (pred6, rms6) = sigma_vs_spread(6, 0.005, 300);
+    assert!(
+        rms6 > 1.8 * rms,
+        "correlated spread {rms6}° vs white {rms}°"
+    );
+    assert!(
+        (pred6 / rms6 - 1.0).abs() < 0.35,
+        "predicted {pred6}° vs observed {rms6}°"
+    );
+}
+
+#[test]
+fn uncertain_angles_are_flagged_with_their_uncertainty() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let p = arc(3.0, 10.0, 55, 0.006, 0.0, &mut rng);
+    let mut s = ArcSettings::new(3.0);
+    s.max_rmse_mm = 1.0;
+    let a = measure_arc(&p, &[], Method::Geometric, &s);
+    assert_eq!(a.status, ArcStatus::Ok, "no limit by default: {}", a.reason);
+    assert!(a.bend_sigma_deg > 0.05 && a.bend_sigma_deg.is_finite());
+    s.max_bend_sigma_deg = a.bend_sigma_deg / 2.0;
+    let b = measure_arc(&p, &[], Method::Geometric, &s);
+    assert_eq!(b.status, ArcStatus::Warning);
+    assert!(b.reason.contains("bend angle uncertain"), "{}", b.reason);
+    assert_eq!(b.bend_deg, a.bend_deg, "the angle is still reported");
+    // Exact points: zero uncertainty, straight or curved.
+    for theta in [0.0, 30.0] {
+        let q = arc(6.0, theta, 40, 0.0, 0.3, &mut rng);
+        let c = measure_arc(&q, &[], Method::Geometric, &ArcSettings::new(6.0));
+        assert!(c.bend_sigma_deg < 1e-6, "{theta}°: {}", c.bend_sigma_deg);
+    }
+}

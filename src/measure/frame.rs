@@ -19,6 +19,8 @@ pub struct Settings {
     pub denoise_sigma_px: f64,
     /// Write one overlay PNG per frame.
     pub overlays: bool,
+    /// A joint whose estimated 1σ bend-angle uncertainty exceeds this (deg) is flagged.
+    pub max_bend_sigma_deg: f64,
 }
 
 impl Default for Settings {
@@ -28,6 +30,7 @@ impl Default for Settings {
             pattern_per_frame: false,
             denoise_sigma_px: 0.5,
             overlays: false,
+            max_bend_sigma_deg: DEFAULT_MAX_BEND_SIGMA_DEG,
         }
     }
 }
@@ -59,6 +62,10 @@ const MIN_COARSE_HITS: usize = 3;
 /// Fit RMS above this (px, converted with the pattern's scale) flags a joint: clean centre
 /// lines fit to 0.02–0.2 px even under the hard synthetic conditions.
 const MAX_FIT_RMSE_PX: f64 = 0.35;
+/// Default uncertainty limit: the estimate runs 1.1–1.5× below the errors seen on synthetic
+/// truth (scripts/bench_results.md), so 0.4° keeps the unflagged joints' RMS under the 0.6°
+/// of the hard acceptance conditions; the moderate conditions' 3 mm joints estimate ≤ 0.28°.
+pub const DEFAULT_MAX_BEND_SIGMA_DEG: f64 = 0.4;
 /// Pattern contrast in a frame, as a fraction of the contrast when the pattern was found.
 const MIN_FRAME_CONTRAST: f64 = 0.4;
 
@@ -164,6 +171,7 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
     for (k, joint) in setup.rig.joints.iter().enumerate() {
         let mut settings = ArcSettings::new(joint.marker_length_mm);
         settings.max_rmse_mm = MAX_FIT_RMSE_PX / board.px_per_mm;
+        settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
         let colour = joint.colour.label();
         let failed = |reason: String| JointResult {
             joint: k + 1,

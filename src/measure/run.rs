@@ -421,6 +421,7 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
         "reason",
         "method",
         "kasa_bend_deg",
+        "bend_sigma_deg",
     ]);
     for r in records {
         for j in &r.joints {
@@ -446,6 +447,7 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
                 reason,
                 settings.method.name().to_string(),
                 num(j.kasa_bend_deg, 4),
+                num(a.bend_sigma_deg, 4),
             ]);
         }
     }

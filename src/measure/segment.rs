@@ -7,9 +7,10 @@
 //!    connected clusters of hits of one colour give the marker's region of interest.
 //! 3. **Ink**: in the region (lightly smoothed), the strict mask (hue in the colour's range,
 //!    saturation and value above its minima) finds the band; each pixel's ink fraction is then
-//!    its colour projected on the line from the tube's colour beside the band to the band's
-//!    core colour — linear in the pixel values, so weighted centroids are sub-pixel, and
-//!    dominated by luma, which JPEG keeps at full resolution.
+//!    its luma between the tube's luma beside the band and the band core's — linear in the
+//!    pixel values, so weighted centroids are sub-pixel, and from the one plane JPEG keeps at
+//!    full resolution (an ink with little luma contrast, yellow, uses its colour's projection
+//!    on the RGB line from tube to core instead).
 //! 4. **Centre line**: a first pass slices the strict-mask pixels across their principal axis
 //!    and fits a circle (Hyper) to the slice centroids; then, at every pixel of arc length along
 //!    that circle, the ink fraction is sampled bilinearly along the normal and its centroid is a
@@ -283,11 +284,12 @@ pub fn centre_line(
     // arc length, sampled bilinearly every PROFILE_STEP_PX (rotation-invariant, no aliasing
     // between pixel rows and bins).
     let rh = npx / rw;
-    // Ink fraction of every pixel: its colour projected on the line from the tube's colour
-    // around the band to the marker's core colour. Linear in the pixel values, so profiles
-    // of it are unbiased, and it uses all three channels: luma carries most of the contrast
-    // and keeps full resolution under JPEG's 4:2:0 chroma subsampling (a chroma-only weight
-    // picks up the 16 px blocks of the chroma planes).
+    // Ink fraction of every pixel: its luma between the tube's luma around the band and the
+    // marker core's — linear in the pixel values, so profiles of it are unbiased, and at full
+    // resolution under JPEG's 4:2:0 chroma subsampling (chroma planes are half resolution and
+    // more coarsely quantised: a weight with a chroma share picks up their 16 px blocks). For
+    // inks with little luma contrast to the tube (yellow) the colour is projected on the RGB
+    // line from the tube's colour to the core's instead.
     let weight: Vec<f32> = {
         let core_d = 0.3 * half_width;
         let mut ink_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
@@ -336,6 +338,18 @@ pub fn centre_line(
         if !(norm2 > 100.0) {
             // No usable contrast to the surroundings: fall back to the chroma weight.
             ink_map(cls, k, bgr)
+        } else if luma_contrast(&ink, &bg).abs()
+            >= (MIN_LUMA_SHARE * norm2.sqrt()).max(MIN_LUMA_LEVELS)
+        {
+            // Luma only: the same weight, without the chroma planes' half resolution and
+            // their coarser JPEG quantisation (the chroma share of the RGB projection moved
+            // 3 mm markers' angles by −0.1° at JPEG 90 and doubled the error at JPEG 35–55).
+            let (yb, dy) = (luma(&bg), luma_contrast(&ink, &bg));
+            bgr.chunks_exact(3)
+                .map(|p| {
+                    ((luma(&[p[0] as f32, p[1] as f32, p[2] as f32]) - yb) / dy).clamp(0.0, 1.5)
+                })
+                .collect()
         } else {
             bgr.chunks_exact(3)
                 .map(|p| {
@@ -446,6 +460,24 @@ pub fn centre_line(
     let refined = hyper(&first.points_px).ok()?;
     profile_pass(&refined)
 }
+
+/// Luma (BT.601, JPEG's Y) of BGR values.
+#[inline]
+fn luma(bgr: &[f32]) -> f32 {
+    0.114 * bgr[0] + 0.587 * bgr[1] + 0.299 * bgr[2]
+}
+
+fn luma_contrast(ink: &[f32], bg: &[f32]) -> f32 {
+    luma(ink) - luma(bg)
+}
+
+/// The luma-only ink weight is used when the band's luma contrast to the tube is at least
+/// this share of its RGB contrast (Euclidean) and [`MIN_LUMA_LEVELS`]; a grey difference has
+/// share 1/√3 ≈ 0.58, red/green/blue inks on the grey tube 0.45–0.5, yellow ≈ 0.03 (nearly
+/// iso-luminant: it keeps the RGB projection).
+const MIN_LUMA_SHARE: f32 = 0.25;
+/// Least luma contrast (8-bit levels) for the luma-only ink weight.
+const MIN_LUMA_LEVELS: f32 = 8.0;
 
 /// Stations trimmed at each end of the marker (px of arc).
 const END_TRIM: usize = 2;
