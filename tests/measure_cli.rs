@@ -275,6 +275,16 @@ fn missing_unlisted_and_duplicate_frames_are_reported() {
         2,
         "f0001 and f0003 still measured"
     );
+    // The missing frame is a failed row of angles.csv, in manifest order, with its reason.
+    assert_eq!(rows.len(), 4, "f0001, f0002 (missing), f0003, f0003-copy");
+    assert_eq!(rows[1]["frame"], "frames/f0002.jpg");
+    assert_eq!(rows[1]["status"], "failed");
+    assert!(
+        rows[1]["reason"].contains("frame listed in the manifest is not on disk"),
+        "{:?}",
+        rows[1]
+    );
+    assert!(err.contains("1 failed"), "the summary counts it: {err}");
 }
 
 #[test]
@@ -445,4 +455,51 @@ fn synth_is_deterministic_and_uses_the_model_angles() {
             k + 1
         );
     }
+}
+
+/// `--pattern-per-frame`: every frame finds its own pattern (recorded per frame in run.json),
+/// the angles agree with the once-per-dataset mapping and with the truth, and a frame whose
+/// pattern is hidden fails alone while the others are measured.
+#[test]
+fn pattern_per_frame_maps_each_frame_on_its_own() {
+    let tmp = tempfile::tempdir().unwrap();
+    let once = tmp.path().join("once");
+    let (code, err, base_rows) = measure(base(), &once, &[]);
+    assert_eq!(code, 0, "{err}");
+    let per = tmp.path().join("per");
+    let (code, err, rows) = measure(base(), &per, &["--pattern-per-frame"]);
+    assert_eq!(code, 0, "{err}");
+    let (rms, _, _) = errors(base(), &rows, "bend_deg");
+    assert!(rms <= 0.3, "per-frame mapping: RMS {rms}° > 0.3°");
+    for (a, b) in rows.iter().zip(&base_rows) {
+        let (x, y): (f64, f64) = (
+            a["bend_deg"].parse().unwrap(),
+            b["bend_deg"].parse().unwrap(),
+        );
+        // Same pictures, independently found corner sets: the mappings agree to ≈ 0.01 %.
+        assert!((x - y).abs() < 0.05, "{}: {x}° vs {y}°", a["frame"]);
+    }
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(per.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["settings"]["pattern_per_frame"], true);
+    assert!(run["pattern"].is_null(), "no dataset-wide pattern");
+    for f in run["frames"].as_array().unwrap() {
+        assert!(f["board"]["corners_used"].as_u64().unwrap() > 50, "{f}");
+    }
+    // Frame 2's view blocked: only it fails, with the pattern's reason.
+    let ds = copy_of_base(tmp.path());
+    let grey = image::RgbImage::from_pixel(960, 540, image::Rgb([128, 128, 128]));
+    grey.save(ds.join("frames/f0002.jpg")).unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("blocked"), &["--pattern-per-frame"]);
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(rows[1]["status"], "failed");
+    assert!(
+        rows[1]["reason"].contains("pattern not found"),
+        "{:?}",
+        rows[1]
+    );
+    assert_eq!(
+        (rows[0]["status"].as_str(), rows[2]["status"].as_str()),
+        ("ok", "ok")
+    );
 }

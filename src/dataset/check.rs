@@ -16,6 +16,9 @@ pub struct Dataset {
     pub camera: CameraModel,
     /// Manifest rows that passed validation and whose file exists.
     pub frames: Vec<FrameEntry>,
+    /// Manifest rows that passed validation but whose file is not on disk (each also a
+    /// [`Problem`]); a measurement reports them as failed frames.
+    pub missing: Vec<FrameEntry>,
     /// Every input file read so far (rig.toml, manifest.csv, calibration).
     pub inputs: Vec<PathBuf>,
 }
@@ -145,10 +148,12 @@ pub fn check(
             .map(|p| p.to_string_lossy().replace('\\', "/"))
     });
     let mut frames = Vec::new();
+    let mut missing = Vec::new();
     for e in entries {
         if dir.join(&e.frame).is_file() {
             frames.push(e);
         } else {
+            missing.push(e.clone());
             problems.push(Problem::new(
                 Severity::Item,
                 &man_path,
@@ -191,6 +196,7 @@ pub fn check(
             rig,
             camera,
             frames,
+            missing,
             inputs,
         }),
         _ => None,

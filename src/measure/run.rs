@@ -318,6 +318,18 @@ pub fn run(
         })
         .collect();
     let mut records = records;
+    // Frames listed in the manifest but not on disk: failed rows, in manifest order.
+    for e in &dataset.missing {
+        let msg = format!("{}: frame listed in the manifest is not on disk", e.frame);
+        records.push(FrameRecord {
+            entry: e.clone(),
+            sha256: String::new(),
+            joints: failed_joints(dataset, settings, &msg),
+            error: Some(msg),
+            board: None,
+        });
+    }
+    records.sort_by_key(|r| r.entry.line);
     // Byte-identical frames: flag every later copy.
     let mut first: HashMap<String, (String, usize)> = HashMap::new();
     for r in records.iter_mut() {
