@@ -1,13 +1,18 @@
 #!/usr/bin/env bash
 # Issue 7 accuracy table: bend-angle error of `measure` (geometric fit, and the dissertation's
-# Kåsa fit beside it) on synthetic bench datasets rendered by `synth`:
-#   moderate: 1920×1080, 20 px/mm at the centre (18–25 over the tilted field is not reached:
-#             the camera is tilted 6°, so ≈ 19.4–20.6), noise σ 2 levels, blur 0.5 px,
-#             mild gradient and cast, JPEG 90 (libjpeg 4:2:0); 1/2/3 joints × L = 3/6/9/12 mm,
-#             angles 2…40° (joint ratios 1 / 0.85 / 0.7 base → tip), two loading cases.
-#   hard:     low light, strong cast, defocus blur 1.2–2 px, JPEG 35–55, rig rotated 30–60°.
-# Writes target/bench/accuracy/{table.csv,table.md}. Takes ≈ 30–60 min on 2 cores (rendering).
-# usage: scripts/bench_accuracy.sh [--quick]   (--quick: 3 angles, one case)
+# Kåsa fit on the same rows beside it) on synthetic bench datasets rendered by `synth`
+# (1920×1080, supersampling 4, f = 2304 px, k1 = −0.08, camera tilted 6°):
+#   moderate: noise σ 2 levels, blur 0.5 px, mild gradient and cast, JPEG 90 (libjpeg 4:2:0);
+#             1/2/3 joints × L = 3/6/9/12 mm at 20 px/mm on the pattern plane, plus the two ends
+#             of the acceptance range, 18 and 25 px/mm (1- and 3-joint 3 mm modules); angles 2…40° (joint
+#             ratios 1 / 0.85 / 0.7 base → tip), two loading cases → 14 frames per dataset.
+#   hard:     low light, strong cast, defocus blur 1.2–2 px, noise σ 3, JPEG 35–55, rig rotated
+#             30–60°; at 20 px/mm, and 6 mm at 18 px/mm, 3 mm × 3 joints at 25 px/mm.
+# The marker plane lies 2 mm above the pattern, so its scale is ≈ 1.7 % above the nominal.
+# Writes target/bench/accuracy/{table.csv,table.md}. Rendering dominates: ≈ 5 s CPU per frame.
+# usage: scripts/bench_accuracy.sh [--quick] [--reuse]
+#   --quick: 3 angles, one case.  --reuse: keep datasets already rendered under
+#   target/bench/accuracy (same names, same seeds); delete the folder after renderer changes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -16,17 +21,33 @@ W=target/bench/accuracy
 mkdir -p "$W"
 ANGLES="2.86,8,14,20,26,32,40"
 CASES=2
-if [[ "${1:-}" == "--quick" ]]; then ANGLES="2.86,20,40"; CASES=1; fi
-echo "label,joints,length_mm,frames,joint_rows,failed,flagged,rms_deg,bias_deg,max_deg,kasa_rms_deg,kasa_bias_deg" > "$W/table.csv"
+REUSE=0
+for a in "$@"; do
+  case $a in
+    --quick) ANGLES="2.86,20,40"; CASES=1 ;;
+    --reuse) REUSE=1 ;;
+    *) echo "unknown option $a"; exit 2 ;;
+  esac
+done
+echo "label,joints,length_mm,px_per_mm,frames,joint_rows,failed,flagged,rms_deg,bias_deg,max_deg,kasa_rms_deg,kasa_bias_deg,rms_all_deg,max_all_deg,median_sigma_deg,unc_only,rms_ok_unc_deg" > "$W/table.csv"
+: > "$W/render_times.txt"
 seed=100
 run_one() { # label preset joints length extra...
   local label=$1 preset=$2 joints=$3 len=$4; shift 4
   local ds="$W/$label" out="$W/$label-measure"
-  rm -rf "$ds" "$out"
   local ratio="1"; [[ $joints == 2 ]] && ratio="1,0.85"; [[ $joints == 3 ]] && ratio="1,0.85,0.7"
   seed=$((seed + 1))
-  $B synth --out "$ds" --preset "$preset" --joints "$joints" --length-mm "$len" --angles-deg "$ANGLES" \
-     --joint-ratio "$ratio" --cases "$CASES" --seed "$seed" "$@" 2>/dev/null
+  if [[ $REUSE == 1 && -f "$ds/truth.csv" ]]; then
+    echo "$label: reusing the rendered dataset" >&2
+  else
+    rm -rf "$ds"
+    local t0=$(date +%s.%N)
+    $B synth --out "$ds" --preset "$preset" --joints "$joints" --length-mm "$len" --angles-deg "$ANGLES" \
+       --joint-ratio "$ratio" --cases "$CASES" --seed "$seed" "$@" 2>/dev/null
+    local t1=$(date +%s.%N)
+    echo "$label $(ls "$ds/frames" | wc -l) frames $(echo "$t1 - $t0" | bc) s" >> "$W/render_times.txt"
+  fi
+  rm -rf "$out"
   local code=0
   $B measure "$ds" --out "$out" 2> "$out.log" || code=$?
   python3 scripts/score_truth.py "$ds" "$out" "$label" | tee -a "$W/table.csv"
@@ -41,28 +62,39 @@ run_one "hard-j1-L6" hard 1 6
 run_one "hard-j2-L6" hard 2 6
 run_one "hard-j3-L3" hard 3 3
 run_one "hard-j1-L12" hard 1 12
+# The ends of the acceptance's 18–25 px/mm.
+for s in 18 25; do
+  run_one "moderate-j1-L3-s$s" moderate 1 3 --px-per-mm $s
+  run_one "moderate-j3-L3-s$s" moderate 3 3 --px-per-mm $s
+done
+run_one "hard-j1-L6-s18" hard 1 6 --px-per-mm 18
+run_one "hard-j3-L3-s25" hard 3 3 --px-per-mm 25
 python3 - "$W" <<'PY'
 import csv, math, sys
 w = sys.argv[1]
 rows = list(csv.DictReader(open(w + "/table.csv")))
 sys.path.insert(0, "scripts")
 from score_truth import score
-out = ["| dataset | joints | L (mm) | frames | failed | flagged | RMS (°) | bias (°) | max (°) | Kåsa RMS (°) | Kåsa bias (°) |",
-       "|---|---|---|---|---|---|---|---|---|---|---|"]
-for r in rows:
-    out.append(f"| {r['label']} | {r['joints']} | {r['length_mm']} | {r['frames']} | {r['failed']} | {r['flagged']} | "
-               f"{float(r['rms_deg']):.3f} | {float(r['bias_deg']):+.3f} | {float(r['max_deg']):.3f} | "
-               f"{float(r['kasa_rms_deg']):.3f} | {float(r['kasa_bias_deg']):+.3f} |")
+f = lambda r, k, fmt=".3f": format(float(r[k]), fmt)
+out = []
 for group in ("moderate", "hard"):
-    e, k = [], []
+    out += [f"### {group}", "",
+            "| dataset | joints | L (mm) | px/mm | frames | failed | flagged | RMS ok (°) | bias (°) | max (°) | Kåsa RMS (°) | Kåsa bias (°) | median σ̂ (°) | RMS ok + uncertain-only (°) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    e, k, u = [], [], []
     for r in rows:
-        if r["label"].startswith(group):
-            s = score(w + "/" + r["label"], w + "/" + r["label"] + "-measure")
-            e += s["errors"]; k += s["kasa"]
+        if not r["label"].startswith(group):
+            continue
+        out.append(f"| {r['label']} | {r['joints']} | {r['length_mm']} | {r['px_per_mm']} | {r['frames']} | {r['failed']} | "
+                   f"{r['flagged']} ({r['unc_only']} uncertain only) | {f(r,'rms_deg')} | {f(r,'bias_deg','+.3f')} | {f(r,'max_deg')} | "
+                   f"{f(r,'kasa_rms_deg')} | {f(r,'kasa_bias_deg','+.3f')} | {f(r,'median_sigma_deg')} | {f(r,'rms_ok_unc_deg')} |")
+        s = score(w + "/" + r["label"], w + "/" + r["label"] + "-measure")
+        e += s["errors"]; k += s["kasa"]; u += s["ok_unc"]
+    rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")
     if e:
-        rms = math.sqrt(sum(x * x for x in e) / len(e)); bias = sum(e) / len(e)
-        krms = math.sqrt(sum(x * x for x in k) / len(k)); kbias = sum(k) / len(k)
-        out.append(f"| **all {group}** | | | | | | **{rms:.3f}** | **{bias:+.3f}** | {max(abs(x) for x in e):.3f} | {krms:.3f} | {kbias:+.3f} |")
+        out.append(f"| **all {group} ({len(e)} ok joint rows)** | | | | | | | **{rms(e):.3f}** | **{sum(e)/len(e):+.3f}** | "
+                   f"{max(abs(x) for x in e):.3f} | {rms(k):.3f} | {sum(k)/len(k):+.3f} | | {rms(u):.3f} |")
+    out.append("")
 open(w + "/table.md", "w").write("\n".join(out) + "\n")
 print("\n".join(out))
 PY
