@@ -12,7 +12,7 @@ bin=./target/release/tendon-bench
 echo "machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 for pass in "first run (all stages)" "re-run (unchanged inputs)"; do
   /usr/bin/time -f "%e %M" -o "$out.time" "$bin" run --out "$out" >/dev/null 2>&1 || true
-  read -r secs rss < "$out.time"
+  read -r secs rss < <(tail -n 1 "$out.time")
   echo "== $pass: ${secs} s wall, peak RSS $((rss / 1024)) MB"
   python3 - "$out/run.json" <<'PY'
 import json, sys

@@ -29,7 +29,7 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum DefaultScale {
-    /// Everything: 1280×720 frames, 12 calibration views, 4 single-module datasets with both
+    /// Everything: 1280×720 frames at 24 px/mm, 12 calibration views, 4 single-module datasets with both
     /// loading cases, Tables 4.3, 4.4 and 4.5 as 2- and 3-joint datasets.
     Full,
     /// A reduced set for smoke tests: 800×450 frames, 6 calibration views, 5 loads in one case
@@ -62,7 +62,7 @@ impl DefaultParams {
                 scale,
                 width_px: 1280,
                 height_px: 720,
-                px_per_mm: 20.0,
+                px_per_mm: 24.0,
                 supersampling: 2,
                 calibration_views: 12,
                 single_loads: usize::MAX,
