@@ -22,6 +22,7 @@ pub mod images;
 pub mod model;
 pub mod plots;
 pub mod report;
+pub mod subpix;
 pub mod undistort;
 
 pub use board::{BoardError, BoardGeometry, BoardSize};

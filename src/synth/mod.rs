@@ -25,7 +25,7 @@
 //!
 //! # Conventions
 //! - Pixels: (u, v), u right, v down, (0, 0) at the **centre** of the top-left pixel (OpenCV's
-//!   convention, as in [`crate::camera`]); sub-samples sit at offsets `(i + ½)/n − ½`.
+//!   convention, as in [`crate::camera`]); sub-sample (i, j) lies at a jittered point of cell `[i/n − ½, (i + 1)/n − ½)` (stratified sampling, see [`RenderOptions`]).
 //! - Frames: world → camera poses are `Isometry3` (OpenCV's camera frame: x right, y down,
 //!   z forward); a [`PatternPlane`]'s pose maps plane coordinates (x, y, 0) in mm to the world.
 //!   Lengths in mm.
@@ -76,7 +76,7 @@ pub use pattern::{Checkerboard, FnPattern, PlanePattern, Uniform};
 pub use photometric::{Illumination, Photometric};
 pub use render::{render, render_with, CameraRays, LinearImage, RenderOptions};
 pub use scene::{Hit, PatternPlane, Ray, Scene, Surface};
-pub use views::{calibration_views, SyntheticView, ViewSetOptions};
+pub use views::{calibration_views, PoseLayout, SyntheticView, ViewSetOptions, DESIGNED_CYCLE};
 
 use thiserror::Error;
 

@@ -9,7 +9,14 @@ use rayon::prelude::*;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderOptions {
     /// Sub-samples per pixel along each axis (n² rays per pixel, box-filtered). 1 = no
-    /// anti-aliasing. Edges are then placed to about 1/(n·√(edge length in px)) px.
+    /// anti-aliasing (one ray through the pixel centre). For n ≥ 2 the samples are stratified
+    /// and jittered: sample (i, j) lies at a uniformly random point of cell (i, j) of the
+    /// pixel's n × n grid (a fixed hash of pixel and sample, so renders are deterministic).
+    /// Each pixel's value is then an *unbiased* estimate of the exact box-filtered coverage; a
+    /// regular grid instead rounds an edge's coverage to steps of 1/n along every pixel row it
+    /// crosses, which for near-axis-aligned edges shifts the whole edge coherently by up to
+    /// 1/(2n) px. The jitter's error is zero-mean, ≈ 0.3/n^1.5 of the contrast on an edge
+    /// pixel, and averages out along an edge.
     pub supersampling: u32,
 }
 
@@ -50,20 +57,21 @@ pub struct CameraRays {
     n: u32,
     /// Row-major over (v, dy, u, dx); NaN where the distortion has no inverse.
     rays: Vec<[f32; 2]>,
+    /// Lens blur applied before pixel integration (0 = none).
+    blur_sigma_px: f64,
 }
 
 impl CameraRays {
     pub fn new(camera: &CameraModel, opts: &RenderOptions) -> Result<CameraRays, SynthError> {
         validate(camera, opts)?;
         let n = opts.supersampling;
-        let offsets = offsets(n);
         let per_row = camera.width_px as usize * (n * n) as usize;
         let mut rays = vec![[f32::NAN; 2]; per_row * camera.height_px as usize];
         rays.par_chunks_mut(per_row)
             .enumerate()
             .for_each(|(v, out)| {
                 let mut i = 0;
-                row_rays(camera, v, &offsets, |r| {
+                row_rays(camera, v, n as usize, |r| {
                     out[i] = r.map_or([f32::NAN; 2], |r| [r.x as f32, r.y as f32]);
                     i += 1;
                 });
@@ -72,7 +80,36 @@ impl CameraRays {
             camera: *camera,
             n,
             rays,
+            blur_sigma_px: 0.0,
         })
+    }
+
+    /// Rays for renders seen through a lens with isotropic Gaussian blur of σ =
+    /// `blur_sigma_px` acting *before* the pixels integrate, as in a camera: [`render_with`]
+    /// then returns `(scene ∗ PSF ∗ pixel box)` at the pixel centres. It filters the
+    /// sub-samples themselves (each the jittered estimate of its 1/n × 1/n cell) with the
+    /// kernel PSF ∗ box, separably, over ±(½ + 4σ) px (clamped at the image border).
+    ///
+    /// A Gaussian blur of the finished picture ([`Photometric`](super::Photometric)'s
+    /// `blur_sigma_px`) instead smooths an already box-sampled image: the aliasing of its
+    /// sharp edges stays in it, and gradient-based corner refinement then locks onto the pixel
+    /// grid. Use this for anything scored at the sub-pixel level. Needs supersampling ≥ 2
+    /// when σ > 0.
+    pub fn with_optical_blur(
+        camera: &CameraModel,
+        opts: &RenderOptions,
+        blur_sigma_px: f64,
+    ) -> Result<CameraRays, SynthError> {
+        check(
+            "blur_sigma_px",
+            blur_sigma_px,
+            (0.0..=50.0).contains(&blur_sigma_px)
+                && (blur_sigma_px == 0.0 || opts.supersampling >= 2),
+            "must lie in [0, 50], and be 0 with supersampling 1",
+        )?;
+        let mut r = CameraRays::new(camera, opts)?;
+        r.blur_sigma_px = blur_sigma_px;
+        Ok(r)
     }
 
     pub fn camera(&self) -> &CameraModel {
@@ -96,23 +133,31 @@ fn validate(camera: &CameraModel, opts: &RenderOptions) -> Result<(), SynthError
     )
 }
 
-fn offsets(n: u32) -> Vec<f64> {
-    (0..n).map(|i| (i as f64 + 0.5) / n as f64 - 0.5).collect()
+/// Jitter (ξ, η) ∈ [0, 1)² of sample (dx, dy) of pixel (u, v): a fixed hash (SplitMix64) of
+/// the four indices, so renders do not depend on threads or order. (½, ½) for n = 1.
+fn jitter(u: usize, v: usize, dx: usize, dy: usize, n: usize) -> (f64, f64) {
+    if n == 1 {
+        return (0.5, 0.5);
+    }
+    let mut z = ((v as u64) << 40 ^ (u as u64) << 16 ^ (dy as u64) << 8 ^ dx as u64)
+        .wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    let unit = |bits: u64| bits as f64 / (1u64 << 32) as f64;
+    (unit(z >> 32), unit(z & 0xFFFF_FFFF))
 }
 
 /// Calls `f` with the normalised ray of each sub-sample of pixel row `v`, in (dy, u, dx) order.
 /// Newton is warm-started from the previous sample along the sub-row.
-fn row_rays(
-    camera: &CameraModel,
-    v: usize,
-    offsets: &[f64],
-    mut f: impl FnMut(Option<Vector2<f64>>),
-) {
-    for dy in offsets {
+fn row_rays(camera: &CameraModel, v: usize, n: usize, mut f: impl FnMut(Option<Vector2<f64>>)) {
+    let offset = |i: usize, xi: f64| (i as f64 + xi) / n as f64 - 0.5;
+    for iy in 0..n {
         let mut guess: Option<Vector2<f64>> = None;
         for u in 0..camera.width_px as usize {
-            for dx in offsets {
-                let p = Point2::new(u as f64 + dx, v as f64 + dy);
+            for ix in 0..n {
+                let (jx, jy) = jitter(u, v, ix, iy, n);
+                let p = Point2::new(u as f64 + offset(ix, jx), v as f64 + offset(iy, jy));
                 let r = match guess {
                     Some(g) => camera
                         .pixel_to_normalized_from(p, g)
@@ -139,13 +184,13 @@ pub fn render(
     opts: &RenderOptions,
 ) -> Result<LinearImage, SynthError> {
     validate(camera, opts)?;
-    let offsets = offsets(opts.supersampling);
+    let n = opts.supersampling as usize;
     Ok(shade(
         scene,
         camera,
         opts.supersampling,
         world_to_camera,
-        |v, f| row_rays(camera, v, &offsets, f),
+        |v, f| row_rays(camera, v, n, f),
     ))
 }
 
@@ -156,11 +201,35 @@ pub fn render_with(
     world_to_camera: &Isometry3<f64>,
 ) -> LinearImage {
     let per_row = rays.camera.width_px as usize * (rays.n * rays.n) as usize;
-    shade(scene, &rays.camera, rays.n, world_to_camera, |v, f| {
+    let rays_of_row = |v: usize, f: &mut dyn FnMut(Option<Vector2<f64>>)| {
         for r in &rays.rays[v * per_row..(v + 1) * per_row] {
             f((!r[0].is_nan()).then(|| Vector2::new(r[0] as f64, r[1] as f64)));
         }
-    })
+    };
+    if rays.blur_sigma_px > 0.0 {
+        shade_blurred(scene, rays, world_to_camera)
+    } else {
+        shade(scene, &rays.camera, rays.n, world_to_camera, rays_of_row)
+    }
+}
+
+/// Weights of the 1-D kernel box[−½, ½] ∗ N(0, σ²) for the n sub-samples of each pixel at
+/// offsets d = −r…r pixels: `w[(d + r)·n + i]` is the weight of sub-sample i (centre at
+/// (i + ½)/n − ½) of pixel u + d in output pixel u, i.e. the kernel's density there × 1/n.
+fn box_gauss_weights(sigma: f64, n: usize) -> (usize, Vec<f32>) {
+    use statrs::function::erf::erfc;
+    let cdf = |z: f64| 0.5 * erfc(-z / (sigma * std::f64::consts::SQRT_2));
+    let r = (0.5 + 4.0 * sigma).ceil() as usize;
+    let mut w = Vec::with_capacity((2 * r + 1) * n);
+    for d in -(r as isize)..=r as isize {
+        for i in 0..n {
+            let t = d as f64 + (i as f64 + 0.5) / n as f64 - 0.5;
+            w.push(((cdf(t + 0.5) - cdf(t - 0.5)) / n as f64) as f32);
+        }
+    }
+    let sum: f32 = w.iter().sum();
+    w.iter_mut().for_each(|x| *x /= sum);
+    (r, w)
 }
 
 fn shade<R>(
@@ -202,6 +271,149 @@ where
     img
 }
 
+/// Sub-samples per axis inside a sub-pixel cell that an edge crosses, in [`shade_blurred`].
+const EDGE_CELL_SAMPLES: usize = 4;
+
+/// Pixel rows per parallel task of [`shade_blurred`] (each band traces one sub-row above and
+/// below it again for the edge test, so larger bands waste less).
+const BAND_ROWS: usize = 8;
+
+/// [`shade`] for a lens blur before pixel integration. Each sub-sample stands for its
+/// 1/n × 1/n cell; a cell whose colour differs from a 4-neighbour's (an edge crosses it or
+/// passes close) is re-sampled with [`EDGE_CELL_SAMPLES`]² stratified, jittered rays, so
+/// edge cells carry their coverage to ≈ 1/(n·m) instead of 0 or 1. The cells are then filtered
+/// horizontally into pixel columns and the sub-rows vertically into pixel rows, both with
+/// [`box_gauss_weights`] (renormalised where the image border cuts the kernel).
+fn shade_blurred(
+    scene: &Scene,
+    rays: &CameraRays,
+    world_to_camera: &Isometry3<f64>,
+) -> LinearImage {
+    let camera = &rays.camera;
+    let n = rays.n as usize;
+    let m = EDGE_CELL_SAMPLES;
+    let cam_to_world = world_to_camera.inverse();
+    let origin = cam_to_world.translation.vector.into();
+    let rot = cam_to_world.rotation.to_rotation_matrix().into_inner();
+    let trace = |xy: Option<Vector2<f64>>| match xy {
+        Some(xy) => scene.trace(&Ray {
+            origin,
+            direction: rot * Vector3::new(xy.x, xy.y, 1.0),
+        }),
+        None => scene.background,
+    };
+    let (w, h) = (camera.width_px as usize, camera.height_px as usize);
+    let sub_w = w * n;
+    // Global sub-row index sr = v·n + dy; its rays are rays.rays[sr·sub_w .. (sr + 1)·sub_w].
+    let ray_at = |sr: usize, j: usize| {
+        let r = rays.rays[sr * sub_w + j];
+        (!r[0].is_nan()).then(|| Vector2::new(r[0] as f64, r[1] as f64))
+    };
+    let (r, k) = box_gauss_weights(rays.blur_sigma_px, n);
+    // Horizontal pass: sub-row sr → w pixel columns, in bands of BAND_ROWS pixel rows.
+    let mut sub_rows = vec![Colour::BLACK; h * n * w];
+    sub_rows
+        .par_chunks_mut(BAND_ROWS * n * w)
+        .enumerate()
+        .for_each(|(band, out)| {
+            let sr0 = band * BAND_ROWS * n;
+            let sr1 = sr0 + out.len() / w; // exclusive
+                                           // Colours of sub-rows sr0 − 1 … sr1 (the neighbours' for the edge test).
+            let first = sr0.saturating_sub(1);
+            let last = sr1.min(h * n - 1);
+            let traced: Vec<Vec<Colour>> = (first..=last)
+                .map(|sr| (0..sub_w).map(|j| trace(ray_at(sr, j))).collect())
+                .collect();
+            let mut cells = vec![Colour::BLACK; sub_w];
+            for sr in sr0..sr1 {
+                let row = &traced[sr - first];
+                for j in 0..sub_w {
+                    let c = row[j];
+                    let differs = (j > 0 && row[j - 1] != c)
+                        || (j + 1 < sub_w && row[j + 1] != c)
+                        || (sr > first && traced[sr - 1 - first][j] != c)
+                        || (sr < last && traced[sr + 1 - first][j] != c);
+                    cells[j] = match ray_at(sr, j) {
+                        Some(g) if differs => edge_cell(camera, sr, j, n, m, g, &trace),
+                        _ => c,
+                    };
+                }
+                let o = &mut out[(sr - sr0) * w..(sr - sr0 + 1) * w];
+                for (u, o) in o.iter_mut().enumerate() {
+                    let (mut acc, mut wsum) = (Colour::BLACK, 0.0f32);
+                    let lo = u.saturating_sub(r);
+                    let hi = (u + r).min(w - 1);
+                    for p in lo..=hi {
+                        let base = (p + r - u) * n;
+                        for (i, c) in cells[p * n..(p + 1) * n].iter().enumerate() {
+                            acc = acc + *c * k[base + i];
+                            wsum += k[base + i];
+                        }
+                    }
+                    *o = acc * (1.0 / wsum);
+                }
+            }
+        });
+    // Vertical pass: sub-rows → pixel rows.
+    let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
+    img.pixels
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(v, row)| {
+            let lo = v.saturating_sub(r);
+            let hi = (v + r).min(h - 1);
+            let mut wsum = 0.0f32;
+            for q in lo..=hi {
+                for dy in 0..n {
+                    let kw = k[(q + r - v) * n + dy];
+                    wsum += kw;
+                    let src = &sub_rows[(q * n + dy) * w..(q * n + dy + 1) * w];
+                    for (o, c) in row.iter_mut().zip(src) {
+                        *o = *o + *c * kw;
+                    }
+                }
+            }
+            row.iter_mut().for_each(|o| *o = *o * (1.0 / wsum));
+        });
+    img
+}
+
+/// Mean colour over sub-pixel cell (sub-row `sr`, sub-column `j`) from m × m stratified,
+/// jittered rays. `ray` is the cell's own (jittered) sample's ray; the others come from the
+/// first-order expansion of pixel → ray about it (the inverse of the projection's Jacobian
+/// there). Over a cell of ≤ ½ px that is exact to ~10⁻⁵ px for the distortions of real
+/// lenses, and saves m² Newton solves per edge cell.
+fn edge_cell(
+    camera: &CameraModel,
+    sr: usize,
+    j: usize,
+    n: usize,
+    m: usize,
+    ray: Vector2<f64>,
+    trace: &impl Fn(Option<Vector2<f64>>) -> Colour,
+) -> Colour {
+    let (_, jd) = camera.distortion.distort_with_jacobian(ray);
+    let kd = nalgebra::Matrix2::new(camera.fx_px, camera.skew_px, 0.0, camera.fy_px) * jd;
+    let Some(inv) = kd.try_inverse() else {
+        return trace(Some(ray));
+    };
+    let p0 = camera.normalized_to_pixel(ray);
+    let nm = (n * m) as f64;
+    let mut acc = Colour::BLACK;
+    for a in 0..m {
+        for b in 0..m {
+            // Hash on the fine grid's indices, so it differs from the cell's own jitter.
+            let (jx, jy) = jitter(j * m + b, sr * m + a, 0xA5, 0x5A, 2);
+            let p = Point2::new(
+                (j * m + b) as f64 / nm + jx / nm - 0.5,
+                (sr * m + a) as f64 / nm + jy / nm - 0.5,
+            );
+            acc = acc + trace(Some(ray + inv * (p - p0)));
+        }
+    }
+    acc * (1.0 / (m * m) as f32)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -223,7 +435,9 @@ mod tests {
     }
 
     /// A half-plane edge through the image centre at a known sub-pixel position gives the
-    /// matching fractional coverage in the pixels it crosses (box filter, 8×8 sub-samples).
+    /// matching fractional coverage in the pixels it crosses (box filter, 8×8 stratified,
+    /// jittered sub-samples): each pixel's value is an unbiased estimate, so the mean along the
+    /// edge is the true coverage.
     #[test]
     fn anti_aliased_edge_has_the_right_coverage() {
         let c = cam();
@@ -246,10 +460,13 @@ mod tests {
             &RenderOptions { supersampling: 8 },
         )
         .unwrap();
-        let cover = img.get(31, 20).r;
-        // Pixel 31 spans [30.5, 31.5]; white from 31.3: true coverage 0.2; the 8 sub-sample
-        // columns at 31.3125 and 31.4375 are white → 2/8.
-        assert!((cover - 0.25).abs() < 1e-6, "coverage {cover}");
+        // Pixel 31 spans [30.5, 31.5]; white from 31.3: true coverage 0.2. Column stratum
+        // [31.375, 31.5) is always white, [31.25, 31.375) partly: each pixel lies in
+        // [1/8, 2/8]; the mean over 48 rows has s.d. ≈ 0.003, tolerance 0.015.
+        let col: Vec<f32> = (0..48).map(|v| img.get(31, v).r).collect();
+        assert!(col.iter().all(|&x| (0.125..=0.25).contains(&x)), "{col:?}");
+        let mean = col.iter().sum::<f32>() / col.len() as f32;
+        assert!((mean - 0.2).abs() < 0.015, "mean coverage {mean}");
         assert_eq!(img.get(30, 20).r, 0.0);
         assert_eq!(img.get(32, 20).r, 1.0);
     }

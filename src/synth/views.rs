@@ -10,10 +10,25 @@ use nalgebra::{Isometry3, Point2, Point3, Translation3, Unit, UnitQuaternion, Ve
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// How the board poses of a view set are chosen (see [`calibration_views`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PoseLayout {
+    /// Board centres aimed at the cells of a 3 × 3 grid (15 %–85 % of the image), random size,
+    /// tilt and roll.
+    #[default]
+    Grid,
+    /// A designed set, as a lab would take them: boards pushed into each image corner and
+    /// against each edge until their quiet zone touches the image margin, and large centred
+    /// views, each tilted about a different axis, so the corners of the image — where the
+    /// distortion is largest and random poses rarely go — carry detected corners.
+    Designed,
+}
+
 /// How a set of calibration views is posed and rendered.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewSetOptions {
     pub count: usize,
+    pub layout: PoseLayout,
     /// Range of the squared area's width as a fraction of the image width (before tilt).
     pub board_fraction: (f64, f64),
     /// Range of the tilt (rotation about an in-plane axis of random direction), degrees.
@@ -23,7 +38,9 @@ pub struct ViewSetOptions {
     /// The board with its quiet zone stays this far inside the image (px).
     pub margin_px: f64,
     pub render: RenderOptions,
-    /// Applied to every view; view k's noise seed is `photometric.seed + k`.
+    /// Applied to every view; view k's noise seed is `photometric.seed + k`. Its blur is the
+    /// lens's: with supersampling ≥ 2 it is rendered before pixel integration
+    /// ([`CameraRays::with_optical_blur`]), not applied to the finished picture.
     pub photometric: Photometric,
     /// What is seen around the board.
     pub background: Colour,
@@ -35,6 +52,7 @@ impl Default for ViewSetOptions {
     fn default() -> ViewSetOptions {
         ViewSetOptions {
             count: 12,
+            layout: PoseLayout::Grid,
             board_fraction: (0.45, 0.75),
             tilt_deg: (10.0, 40.0),
             max_roll_deg: 25.0,
@@ -59,13 +77,25 @@ pub struct SyntheticView {
 
 /// Renders `opts.count` views of `board` through `camera`.
 ///
-/// Poses: view k aims the board centre at a cell of a 3 × 3 grid reaching to 15 % of the image
-/// from its edges (corner cells first, then edges, then the centre, cycling), picks the board's
-/// apparent width uniformly in `board_fraction`, tilts it about a random in-plane axis by an
-/// angle uniform in `tilt_deg` and rolls it by up to `max_roll_deg`. A pose whose board (with
-/// its quiet zone) leaves the image is redrawn with the aim pulled towards the image centre and
-/// the board shrunk a little more each try (to half size at the last); 200 failed tries is an
-/// error.
+/// Poses, [`PoseLayout::Grid`]: view k aims the board centre at a cell of a 3 × 3 grid reaching
+/// to 15 % of the image from its edges (corner cells first, then edges, then the centre,
+/// cycling), picks the board's apparent width uniformly in `board_fraction`, tilts it about a
+/// random in-plane axis by an angle uniform in `tilt_deg` and rolls it by up to
+/// `max_roll_deg`. A pose whose board (with its quiet zone) leaves the image is redrawn with the
+/// aim pulled towards the image centre and the board shrunk a little more each try (to half
+/// size at the last); 200 failed tries is an error.
+///
+/// Poses, [`PoseLayout::Designed`]: a cycle of [`DESIGNED_CYCLE`] = 16 slots — the four image
+/// corners, the four edge midpoints, two centred views, the four corners again and two more
+/// centred views (so 16 views hold 8 in the corners, where the distortion is largest and
+/// random poses rarely go). Corner boards are `board_fraction.min` wide, edge boards the mean
+/// of min and max, centred boards uniform between the mean and `max`. Each board is tilted by
+/// an angle uniform in `tilt_deg` about an in-plane axis whose direction turns by 67.5° from
+/// view to view (± 15° at random, so the set holds tilts about every direction), rolled by up
+/// to `max_roll_deg`, and then slid from the image centre towards its slot's corner or edge as
+/// far as its quiet zone stays `margin_px` inside the image, then along u and along v towards
+/// the slot's column and row (bisection on the aim each time, so a corner board ends against
+/// both edges); the board is shrunk by 10 % when not even the centre fits, at most 10 times.
 pub fn calibration_views(
     camera: &CameraModel,
     board: &Checkerboard,
@@ -103,13 +133,25 @@ pub fn calibration_views(
     let scene = Scene::new(opts.background).with(PatternPlane::new(Isometry3::identity(), *board));
     let objects = board.board.object_points_mm();
     let outline = outline_samples(board);
-    let rays = CameraRays::new(camera, &opts.render)?;
+    // The lens blur acts before the pixels integrate (see CameraRays::with_optical_blur);
+    // only without supersampling is it applied to the rendered picture instead.
+    let optical = opts.render.supersampling >= 2;
+    let rays = if optical {
+        CameraRays::with_optical_blur(camera, &opts.render, opts.photometric.blur_sigma_px)?
+    } else {
+        CameraRays::new(camera, &opts.render)?
+    };
     let mut views = Vec::with_capacity(opts.count);
     for k in 0..opts.count {
         let pose = place(camera, board, opts, k, &outline, &mut rng)?;
         let lin = render_with(&scene, &rays, &pose);
         let ph = Photometric {
             seed: opts.photometric.seed.wrapping_add(k as u64),
+            blur_sigma_px: if optical {
+                0.0
+            } else {
+                opts.photometric.blur_sigma_px
+            },
             ..opts.photometric
         };
         let image = ph.develop_gray(&lin)?;
@@ -165,10 +207,11 @@ fn place(
     outline: &[Point3<f64>],
     rng: &mut ChaCha8Rng,
 ) -> Result<Isometry3<f64>, SynthError> {
+    if opts.layout == PoseLayout::Designed {
+        return place_designed(camera, board, opts, k, outline, rng);
+    }
     const ATTEMPTS: usize = 200;
     let (w, h) = (camera.width_px as f64, camera.height_px as f64);
-    let width_mm = (board.board.inner_cols + 1) as f64 * board.board.square_mm;
-    let centre = board.board.centre_mm().coords;
     // Corners first, then edges, then the centre, so a few views already span the image.
     const ORDER: [usize; 9] = [0, 8, 2, 6, 1, 7, 3, 5, 4];
     let cell = ORDER[k % 9];
@@ -186,10 +229,6 @@ fn place(
             rng.random_range(-0.04..0.04) * h,
         );
         let target = centre_px + (aim - centre_px) * (1.0 - a) + jitter;
-        let xy = camera
-            .pixel_to_normalized(target)
-            .unwrap_or_else(|| camera.pixel_to_distorted_normalized(target));
-        let z = camera.fx_px * width_mm / (frac * w);
         let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
         let tilt = rng
             .random_range(opts.tilt_deg.0..=opts.tilt_deg.1)
@@ -197,28 +236,148 @@ fn place(
         let roll = rng
             .random_range(-opts.max_roll_deg..=opts.max_roll_deg)
             .to_radians();
-        let axis = Unit::new_normalize(Vector3::new(phi.cos(), phi.sin(), 0.0));
-        let r = UnitQuaternion::from_axis_angle(&axis, tilt)
-            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
-        let t = Vector3::new(xy.x * z, xy.y * z, z) - r * centre;
-        let pose = Isometry3::from_parts(Translation3::from(t), r);
-        let m = opts.margin_px;
-        let inside = outline.iter().all(|p| {
-            let pc = pose * p;
-            pc.z > 0.0
-                && camera
-                    .project_camera(pc)
-                    .is_some_and(|q| q.x >= m && q.y >= m && q.x <= w - 1.0 - m && q.y <= h - 1.0 - m)
-                // the projection must also invert back (no fold-over of the distortion there)
-                && camera.project_camera(pc).and_then(|q| camera.pixel_to_normalized(q)).is_some()
-        });
-        if inside {
+        let r = board_rotation(phi, tilt, roll);
+        let pose = pose_at(camera, board, frac, target, r);
+        if inside(camera, &pose, outline, opts.margin_px) {
             return Ok(pose);
         }
     }
     Err(SynthError::Placement {
         view: k,
         attempts: ATTEMPTS,
+    })
+}
+
+/// Tilt by `tilt` about the in-plane axis at angle `phi`, after a roll about the normal.
+fn board_rotation(phi: f64, tilt: f64, roll: f64) -> UnitQuaternion<f64> {
+    let axis = Unit::new_normalize(Vector3::new(phi.cos(), phi.sin(), 0.0));
+    UnitQuaternion::from_axis_angle(&axis, tilt)
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll)
+}
+
+/// The pose with rotation `r` whose board centre is seen at pixel `target`, at the distance
+/// where the squared area (before tilt) is `frac` of the image width.
+fn pose_at(
+    camera: &CameraModel,
+    board: &Checkerboard,
+    frac: f64,
+    target: Point2<f64>,
+    r: UnitQuaternion<f64>,
+) -> Isometry3<f64> {
+    let w = camera.width_px as f64;
+    let width_mm = (board.board.inner_cols + 1) as f64 * board.board.square_mm;
+    let centre = board.board.centre_mm().coords;
+    let xy = camera
+        .pixel_to_normalized(target)
+        .unwrap_or_else(|| camera.pixel_to_distorted_normalized(target));
+    let z = camera.fx_px * width_mm / (frac * w);
+    let t = Vector3::new(xy.x * z, xy.y * z, z) - r * centre;
+    Isometry3::from_parts(Translation3::from(t), r)
+}
+
+/// The whole outline in front of the camera, `margin` px inside the image, and where the
+/// distortion is invertible (no fold-over).
+fn inside(camera: &CameraModel, pose: &Isometry3<f64>, outline: &[Point3<f64>], m: f64) -> bool {
+    let (w, h) = (camera.width_px as f64, camera.height_px as f64);
+    outline.iter().all(|p| {
+        let pc = pose * p;
+        pc.z > 0.0
+            && camera.project_camera(pc).is_some_and(|q| {
+                q.x >= m
+                    && q.y >= m
+                    && q.x <= w - 1.0 - m
+                    && q.y <= h - 1.0 - m
+                    && camera.pixel_to_normalized(q).is_some()
+            })
+    })
+}
+
+/// The point farthest along the segment `from` → `to` where `ok` holds, given that it holds at
+/// `from`: `to` itself, or the last feasible step of a 20-step scan refined by 20 bisections.
+fn slide(from: Point2<f64>, to: Point2<f64>, ok: &impl Fn(Point2<f64>) -> bool) -> Point2<f64> {
+    let at = |s: f64| from + (to - from) * s;
+    if ok(to) {
+        return to;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for i in 1..20 {
+        let s = i as f64 / 20.0;
+        if !ok(at(s)) {
+            hi = s;
+            break;
+        }
+        lo = s;
+    }
+    for _ in 0..20 {
+        let m = 0.5 * (lo + hi);
+        if ok(at(m)) {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    at(lo)
+}
+
+/// Slots in one cycle of [`PoseLayout::Designed`].
+pub const DESIGNED_CYCLE: usize = 16;
+
+fn place_designed(
+    camera: &CameraModel,
+    board: &Checkerboard,
+    opts: &ViewSetOptions,
+    k: usize,
+    outline: &[Point3<f64>],
+    rng: &mut ChaCha8Rng,
+) -> Result<Isometry3<f64>, SynthError> {
+    const SHRINKS: usize = 10;
+    let (w, h) = (camera.width_px as f64, camera.height_px as f64);
+    let (f0, f1) = opts.board_fraction;
+    let mid = 0.5 * (f0 + f1);
+    // (direction from the centre in half-widths / half-heights, fraction range)
+    const CORNERS: [(f64, f64); 4] = [(-1.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0)];
+    const EDGES: [(f64, f64); 4] = [(0.0, -1.0), (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0)];
+    let slot = k % DESIGNED_CYCLE;
+    let (dir, (fa, fb)) = match slot {
+        0..=3 => (CORNERS[slot], (f0, f0)),
+        4..=7 => (EDGES[slot - 4], (mid, mid)),
+        8 | 9 | 14 | 15 => ((0.0, 0.0), (mid, f1)),
+        _ => (CORNERS[slot - 10], (f0, f0)),
+    };
+    let centre_px = Point2::new((w - 1.0) / 2.0, (h - 1.0) / 2.0);
+    let goal = Point2::new(
+        centre_px.x + dir.0 * centre_px.x,
+        centre_px.y + dir.1 * centre_px.y,
+    );
+    let phi = (k as f64 * 67.5 + rng.random_range(-15.0..=15.0)).to_radians();
+    let tilt = rng
+        .random_range(opts.tilt_deg.0..=opts.tilt_deg.1)
+        .to_radians();
+    let roll = rng
+        .random_range(-opts.max_roll_deg..=opts.max_roll_deg)
+        .to_radians();
+    let r = board_rotation(phi, tilt, roll);
+    let mut frac = rng.random_range(fa..=fb);
+    let fits = |frac: f64, target: Point2<f64>| {
+        let pose = pose_at(camera, board, frac, target, r);
+        inside(camera, &pose, outline, opts.margin_px).then_some(pose)
+    };
+    for _ in 0..=SHRINKS {
+        if fits(frac, centre_px).is_some() {
+            // Slide from the centre towards the goal, then along u and along v to the goal's
+            // column and row, each as far as the board fits: a board aimed at a corner ends
+            // against both edges of it, not against the first edge it meets.
+            let ok = |t: Point2<f64>| fits(frac, t).is_some();
+            let mut at = slide(centre_px, goal, &ok);
+            at = slide(at, Point2::new(goal.x, at.y), &ok);
+            at = slide(at, Point2::new(at.x, goal.y), &ok);
+            return Ok(fits(frac, at).expect("slide keeps a feasible aim"));
+        }
+        frac *= 0.9;
+    }
+    Err(SynthError::Placement {
+        view: k,
+        attempts: SHRINKS + 1,
     })
 }
 
