@@ -112,8 +112,10 @@ fn board_missing_everywhere_or_wrong_size_or_too_few_views() {
     let d = tempfile::tempdir().unwrap();
     let input = d.path().join("views");
     write_views(&input, &small_views(3, 5));
-    // The photos show a 7x5 board; 6x5 / 8x5 are not found anywhere.
-    for wrong in ["6x5", "8x5"] {
+    // The photos show a 7x5 board; 8x5 / 8x6 (the squares counted instead of the inner
+    // corners) are not found anywhere. (A smaller size such as 6x5 is a real sub-grid of the
+    // board, which findChessboardCornersSB may legitimately find.)
+    for wrong in ["8x5", "8x6"] {
         let (code, _, err) = run(&[
             "calibrate",
             input.to_str().unwrap(),

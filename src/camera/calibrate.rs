@@ -86,6 +86,34 @@ pub enum SubPixWindow {
     HalfWidth(u32),
 }
 
+/// How detected corners are refined to sub-pixel positions (the window and stopping rule are
+/// shared: [`SubPixWindow`], [`CalibrationOptions::subpix_criteria`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Refiner {
+    /// OpenCV's `cornerSubPix` (the default, and OpenCV's own recipe).
+    #[default]
+    CornerSubPix,
+    /// [`super::subpix::refine_corners`]: the same saddle estimator on the image's own pixels,
+    /// without `cornerSubPix`'s bilinear resampling (no pixel locking; see the module docs).
+    Saddle,
+}
+
+impl Refiner {
+    pub fn name(self) -> &'static str {
+        match self {
+            Refiner::CornerSubPix => "cornerSubPix",
+            Refiner::Saddle => "saddle refinement (tendon-bench, no resampling)",
+        }
+    }
+
+    pub fn short(self) -> &'static str {
+        match self {
+            Refiner::CornerSubPix => "cornerSubPix",
+            Refiner::Saddle => "saddle",
+        }
+    }
+}
+
 /// The outlier-view rule (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RejectionRule {
@@ -117,9 +145,11 @@ pub struct CalibrationOptions {
     /// `None` keeps every usable view.
     pub rejection: Option<RejectionRule>,
     pub holdout: bool,
-    /// Refine `findChessboardCornersSB`'s corners with `cornerSubPix` (see the module docs).
+    /// Refine `findChessboardCornersSB`'s corners (see the module docs).
     pub refine_sb: bool,
-    /// `cornerSubPix` termination: (max iterations, step in px).
+    /// The sub-pixel refinement of every detector's corners.
+    pub refiner: Refiner,
+    /// Refinement termination: (max iterations, step in px).
     pub subpix_criteria: (u32, f64),
 }
 
@@ -133,6 +163,7 @@ impl CalibrationOptions {
             rejection: Some(RejectionRule::default()),
             holdout: true,
             refine_sb: true,
+            refiner: Refiner::CornerSubPix,
             subpix_criteria: (SUBPIX_MAX_ITER, SUBPIX_EPS_PX),
         }
     }
@@ -388,6 +419,18 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             auto_half_window(min_corner_spacing_px(c, b.inner_cols, b.inner_rows).unwrap_or(0.0))
         }
     };
+    let refine = |c: &[Point2<f64>], h: u32| -> Result<Vec<Point2<f64>>, CvError> {
+        let (max_iter, eps_px) = opts.subpix_criteria;
+        match opts.refiner {
+            Refiner::CornerSubPix => cv::corner_sub_pix(&img, c, h, max_iter, eps_px),
+            Refiner::Saddle => Ok(super::subpix::refine_corners(
+                &img,
+                c,
+                h,
+                super::subpix::RefineCriteria { max_iter, eps_px },
+            )),
+        }
+    };
     let result: Result<Option<(Vec<Point2<f64>>, DetectMethod)>, CvError> = (|| {
         if opts.detector != Detector::Classic {
             if let Some(c) = cv::find_chessboard_corners_sb(&img, pattern, false, false)? {
@@ -395,13 +438,7 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
                     return Ok(Some((c, DetectMethod::SectorBased { half_window: None })));
                 }
                 let h = half_window(&c);
-                let fine = cv::corner_sub_pix(
-                    &img,
-                    &c,
-                    h,
-                    opts.subpix_criteria.0,
-                    opts.subpix_criteria.1,
-                )?;
+                let fine = refine(&c, h)?;
                 return Ok(Some((
                     fine,
                     DetectMethod::SectorBased {
@@ -417,13 +454,7 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             return Ok(None);
         };
         let h = half_window(&coarse);
-        let fine = cv::corner_sub_pix(
-            &img,
-            &coarse,
-            h,
-            opts.subpix_criteria.0,
-            opts.subpix_criteria.1,
-        )?;
+        let fine = refine(&coarse, h)?;
         Ok(Some((
             fine,
             DetectMethod::Classic {

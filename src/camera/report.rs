@@ -1,7 +1,7 @@
 //! The calibration report: Markdown text and the per-view table.
 
 use super::calibrate::{
-    Calibration, DetectMethod, DetectionSet, Detector, HoldOut, SubPixWindow, ViewStatus,
+    Calibration, DetectMethod, DetectionSet, Detector, HoldOut, Refiner, SubPixWindow, ViewStatus,
 };
 use crate::output::{Cell, Format, Table};
 use std::fmt::Write as _;
@@ -9,6 +9,7 @@ use std::fmt::Write as _;
 /// Every file with its status, detector, window, spacing, RMS and whether it was kept.
 pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
     let board = cal.map(|c| c.options.board);
+    let refiner = cal.map_or(Refiner::CornerSubPix, |c| c.options.refiner);
     let mut t = Table::new(
         "views",
         &[
@@ -31,17 +32,20 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
             }
             Some(DetectMethod::SectorBased {
                 half_window: Some(h),
-            }) => ("sb + cornerSubPix".to_string(), Cell::num(h as f64, 0)),
+            }) => (format!("sb + {}", refiner.short()), Cell::num(h as f64, 0)),
             Some(DetectMethod::Classic {
                 half_window,
                 fallback,
             }) => (
-                if fallback {
-                    "classic (sb failed)"
-                } else {
-                    "classic"
-                }
-                .to_string(),
+                format!(
+                    "{} + {}",
+                    if fallback {
+                        "classic (sb failed)"
+                    } else {
+                        "classic"
+                    },
+                    refiner.short()
+                ),
                 Cell::num(half_window as f64, 0),
             ),
             None => (String::new(), Cell::text("")),
@@ -75,20 +79,21 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
 
 fn recipe(cal: &Calibration) -> String {
     let o = &cal.options;
+    let r = o.refiner.name();
     let det = match o.detector {
-        Detector::Auto if o.refine_sb => "findChessboardCornersSB (classic findChessboardCorners where it fails), refined by cornerSubPix",
-        Detector::Auto => "findChessboardCornersSB (SB corners kept), classic findChessboardCorners + cornerSubPix where it fails",
-        Detector::SectorBased if o.refine_sb => "findChessboardCornersSB, refined by cornerSubPix",
-        Detector::SectorBased => "findChessboardCornersSB (SB corners kept)",
-        Detector::Classic => "findChessboardCorners + cornerSubPix",
+        Detector::Auto if o.refine_sb => format!("findChessboardCornersSB (classic findChessboardCorners where it fails), refined by {r}"),
+        Detector::Auto => format!("findChessboardCornersSB (SB corners kept), classic findChessboardCorners + {r} where it fails"),
+        Detector::SectorBased if o.refine_sb => format!("findChessboardCornersSB, refined by {r}"),
+        Detector::SectorBased => "findChessboardCornersSB (SB corners kept)".to_string(),
+        Detector::Classic => format!("findChessboardCorners + {r}"),
     };
+    let rs = o.refiner.short();
     let win = match o.subpix {
         SubPixWindow::Auto => {
-            "cornerSubPix window from the corner spacing (full width ≤ half the spacing)"
-                .to_string()
+            format!("{rs} window from the corner spacing (full width ≤ half the spacing)")
         }
         SubPixWindow::HalfWidth(h) => {
-            format!("cornerSubPix window {0}×{0} (half-width {h})", 2 * h + 1)
+            format!("{rs} window {0}×{0} (half-width {h})", 2 * h + 1)
         }
     };
     let win = format!(

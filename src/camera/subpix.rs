@@ -18,7 +18,15 @@
 //! image that is point-symmetric about the corner (any ideal saddle, however blurred), the
 //! sums are Riemann sums of integrals whose solution is exactly the corner; their error is
 //! aliasing only. Measured: 3·10⁻⁴ px on the analytic saddles above, 0.005–0.018 px RMS on
-//! the optically blurred renders (windows 11 × 11 to 5 × 5).
+//! the optically blurred renders (windows 11 × 11 to 5 × 5); this module's tests assert the
+//! saddle case (< 0.01 px, cornerSubPix worse) and two noise-free designed views (108 corners:
+//! 0.017 px RMS here, 0.028 px with cornerSubPix, same window and stopping rule).
+//!
+//! Not the default of `tendon-bench calibrate` (`--refine saddle` selects it): on the real
+//! sample photos (`calib/opencv-left`, JPEG) its calibration RMS is 0.2045 px against
+//! cornerSubPix's 0.1961 px — their sharper, aliased edges suit the bilinear smoothing — while
+//! on the synthetic truth sets both meet the 0.1 px projection target
+//! (`tests/calibrate_synthetic.rs`, `scripts/calib_synth_sweep.sh`).
 //!
 //! Written by hand: neither OpenCV (cornerSubPix, find4QuadCornerSubpix, the SB detector's own
 //! corners) nor a maintained Rust crate offers an interpolation-free saddle refinement.
@@ -146,6 +154,9 @@ mod tests {
         })
     }
 
+    /// Corner error bound on the noise-free renders (px RMS).
+    const RENDER_TOL_PX: f64 = 0.02;
+
     /// On ideal saddles at fractional positions across the pixel, the refinement lands within
     /// 0.01 px of the truth (8-bit quantisation included), from a start 0.4 px off; OpenCV's
     /// cornerSubPix on the same images is off by more (pixel locking), which is why this exists.
@@ -169,6 +180,75 @@ mod tests {
         assert!(
             worst_cv > 2.0 * worst,
             "cornerSubPix {worst_cv} px vs {worst} px"
+        );
+    }
+
+    /// On rendered views (optical blur σ 0.8 px before pixel integration, no noise; two views
+    /// of the designed layout, 108 corners) the refinement from SB's corners is closer to the
+    /// truth than cornerSubPix with the same window and stopping rule.
+    #[test]
+    fn rendered_corners_are_closer_than_cornersubpix() {
+        use crate::camera::calibrate::{auto_half_window, min_corner_spacing_px};
+        use crate::camera::{BoardGeometry, CameraModel, Distortion};
+        use crate::synth::{calibration_views, Checkerboard, Photometric, PoseLayout};
+        use crate::synth::{RenderOptions, ViewSetOptions};
+        let camera = CameraModel {
+            fx_px: 530.0,
+            fy_px: 531.5,
+            cx_px: 322.0,
+            cy_px: 241.0,
+            skew_px: 0.0,
+            distortion: Distortion {
+                k1: -0.28,
+                k2: 0.08,
+                ..Default::default()
+            },
+            width_px: 640,
+            height_px: 480,
+        };
+        let board = BoardGeometry::new(9, 6, 25.0).unwrap();
+        let opts = ViewSetOptions {
+            count: 2,
+            layout: PoseLayout::Designed,
+            render: RenderOptions { supersampling: 2 },
+            photometric: Photometric {
+                blur_sigma_px: 0.8,
+                ..Default::default()
+            },
+            seed: 5,
+            ..Default::default()
+        };
+        let views = calibration_views(&camera, &Checkerboard::new(board), &opts).unwrap();
+        let crit = RefineCriteria {
+            max_iter: 40,
+            eps_px: 1e-3,
+        };
+        let (mut e_saddle, mut e_cv, mut n) = (0.0, 0.0, 0usize);
+        for v in &views {
+            let sb = crate::cv::find_chessboard_corners_sb(&v.image, (9, 6), false, false)
+                .unwrap()
+                .expect("board found");
+            // SB may number the grid from either end.
+            let sb: Vec<_> = if (sb[0] - v.corners_px[0]).norm() < 5.0 {
+                sb
+            } else {
+                sb.into_iter().rev().collect()
+            };
+            let h = auto_half_window(min_corner_spacing_px(&sb, 9, 6).unwrap());
+            let ours = refine_corners(&v.image, &sb, h, crit);
+            let cv =
+                crate::cv::corner_sub_pix(&v.image, &sb, h, crit.max_iter, crit.eps_px).unwrap();
+            for ((a, b), t) in ours.iter().zip(&cv).zip(&v.corners_px) {
+                e_saddle += (a - t).norm_squared();
+                e_cv += (b - t).norm_squared();
+                n += 1;
+            }
+        }
+        let (rs, rc) = ((e_saddle / n as f64).sqrt(), (e_cv / n as f64).sqrt());
+        eprintln!("corner error RMS: saddle {rs:.4} px, cornerSubPix {rc:.4} px ({n} corners)");
+        assert!(
+            rs < RENDER_TOL_PX && rs < rc,
+            "saddle {rs} px, cornerSubPix {rc} px"
         );
     }
 

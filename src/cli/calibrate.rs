@@ -6,7 +6,7 @@ use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use std::path::{Component, Path, PathBuf};
 use tendon_bench::camera::calibfile::{to_opencv_yaml, to_ros_yaml};
-use tendon_bench::camera::calibrate::{Detector, RejectionRule, SubPixWindow, ViewStatus};
+use tendon_bench::camera::calibrate::{Detector, Refiner, RejectionRule, SubPixWindow, ViewStatus};
 use tendon_bench::camera::images::load_gray;
 use tendon_bench::camera::{
     calibrate, detect_folder, plots, report, BoardGeometry, CalibrationFile, CalibrationOptions,
@@ -22,6 +22,14 @@ pub enum DetectorArg {
     Sb,
     /// findChessboardCorners + cornerSubPix only (OpenCV's test recipe)
     Classic,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum RefineArg {
+    /// OpenCV's cornerSubPix
+    Cornersubpix,
+    /// Saddle refinement on the image's own pixels (tendon-bench)
+    Saddle,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -87,9 +95,14 @@ pub struct CalibrateArgs {
     /// Keep every usable view.
     #[arg(long)]
     pub no_reject: bool,
-    /// Keep findChessboardCornersSB's own corners (default: refine them with cornerSubPix).
+    /// Keep findChessboardCornersSB's own corners (default: refine them).
     #[arg(long)]
     pub no_sb_refine: bool,
+    /// Sub-pixel corner refinement: OpenCV's cornerSubPix, or tendon-bench's saddle refinement
+    /// on the image's own pixels (no bilinear resampling, no pixel locking). Window and stopping
+    /// rule from --subpix-window, --subpix-eps-px, --subpix-max-iter.
+    #[arg(long, value_enum, default_value = "cornersubpix")]
+    pub refine: RefineArg,
     /// Skip the hold-out check (two half-calibrations compared).
     #[arg(long)]
     pub no_holdout: bool,
@@ -254,6 +267,10 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
         }),
         holdout: !a.no_holdout,
         refine_sb: !a.no_sb_refine,
+        refiner: match a.refine {
+            RefineArg::Cornersubpix => Refiner::CornerSubPix,
+            RefineArg::Saddle => Refiner::Saddle,
+        },
         subpix_criteria: (a.subpix_max_iter, a.subpix_eps_px),
     };
     Ok(Config {

@@ -340,6 +340,15 @@ fn shade_blurred(
                 }
                 let o = &mut out[(sr - sr0) * w..(sr - sr0 + 1) * w];
                 for (u, o) in o.iter_mut().enumerate() {
+                    if u >= r && u + r < w {
+                        // Interior: one contiguous dot product (the kernel sums to 1).
+                        let span = &cells[(u - r) * n..(u + r + 1) * n];
+                        *o = span
+                            .iter()
+                            .zip(&k)
+                            .fold(Colour::BLACK, |acc, (c, &kw)| acc + *c * kw);
+                        continue;
+                    }
                     let (mut acc, mut wsum) = (Colour::BLACK, 0.0f32);
                     let lo = u.saturating_sub(r);
                     let hi = (u + r).min(w - 1);
