@@ -3,11 +3,15 @@
 
 Recipe "opencv-test" is modules/calib3d/misc/python/test/test_calibration.py: every view read as
 grey (imread flag 0), findChessboardCorners with default flags, cornerSubPix window (5, 5),
-zero zone (-1, -1), criteria EPS + COUNT 30 / 0.1, calibrateCamera flags 0.
+zero zone (-1, -1), criteria EPS + COUNT 30 / 0.1, calibration flags 0. The test calls
+calibrateCamera; this script calls calibrateCameraExtended, which runs the same optimisation
+(same result) and also returns the parameter standard deviations and per-view errors that
+tendon-bench reports, so both sides do the same work.
 Recipe "sb" is findChessboardCornersSB (NORMALIZE_IMAGE) + cornerSubPix (5, 5), 40 / 0.001,
 calibrateCameraExtended flags 0 -- the work tendon-bench's default recipe does per view.
 
-Prints one line of JSON: the result and the time spent after the imports (seconds).
+Prints one line of JSON: the result, the time spent after the imports (seconds), and its two
+stages: reading + detection + cornerSubPix, and the calibration.
 Usage: opencv_calibrate_reference.py <images-dir> <cols>x<rows> <square> [opencv-test|sb]
 """
 import glob
@@ -50,15 +54,15 @@ def main():
         img_points.append(corners.reshape(-1, 2))
         obj_points.append(obj)
         used.append(os.path.basename(fn))
-    if recipe == "sb":
-        rms, k, d, _r, _t, _si, _se, _pv = cv.calibrateCameraExtended(obj_points, img_points, (w, h), None, None)
-    else:
-        rms, k, d, _r, _t = cv.calibrateCamera(obj_points, img_points, (w, h), None, None)
-    elapsed = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    rms, k, d, _r, _t, _si, _se, _pv = cv.calibrateCameraExtended(obj_points, img_points, (w, h), None, None)
+    t2 = time.perf_counter()
+    elapsed = t2 - t0
     print(json.dumps({
         "opencv": cv.__version__, "recipe": recipe, "views": len(used), "rms_px": rms,
         "fx": k[0, 0], "fy": k[1, 1], "cx": k[0, 2], "cy": k[1, 2],
         "distortion": d.ravel().tolist(), "seconds_after_import": elapsed,
+        "seconds_detect": t1 - t0, "seconds_calibrate": t2 - t1,
     }))
 
 

@@ -44,6 +44,7 @@ use crate::cv::{self, CalibFlags, CvCalibration, CvError};
 use nalgebra::{Isometry3, Point2, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 use thiserror::Error;
 
 /// Fewest views OpenCV's calibration is asked to use (and the size of each hold-out half).
@@ -550,6 +551,19 @@ pub enum HoldOut {
     Skipped(String),
 }
 
+/// Wall time of the stages of [`calibrate`] (s). Only `calibrate_s` is the work of OpenCV's
+/// recipe (one `calibrateCameraExtended`); the rest is tendon-bench's report work.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CalibrationTiming {
+    /// The first calibration, of every usable view.
+    pub calibrate_s: f64,
+    /// The recalibrations of the outlier-rejection loop.
+    pub rejection_s: f64,
+    pub rejection_calibrations: usize,
+    /// The two half-calibrations of the hold-out check and their comparison.
+    pub holdout_s: f64,
+}
+
 /// A finished calibration and its report data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
@@ -564,6 +578,7 @@ pub struct Calibration {
     pub std_devs: StdDevs,
     pub coverage: Coverage,
     pub holdout: HoldOut,
+    pub timing: CalibrationTiming,
 }
 
 fn run_cv(
@@ -665,7 +680,11 @@ pub fn calibrate(
         });
     }
     let mut active = ok.clone();
+    let mut timing = CalibrationTiming::default();
+    let t0 = Instant::now();
     let mut result = run_cv(set, &active, opts)?;
+    timing.calibrate_s = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
     let mut dropped = Vec::new();
     let mut rejection_note = None;
     if let Some(rule) = opts.rejection {
@@ -705,8 +724,10 @@ pub fn calibrate(
             });
             active.remove(worst);
             result = run_cv(set, &active, opts)?;
+            timing.rejection_calibrations += 1;
         }
     }
+    timing.rejection_s = t0.elapsed().as_secs_f64();
     let used: Vec<UsedView> = active
         .iter()
         .enumerate()
@@ -719,6 +740,7 @@ pub fn calibrate(
         })
         .collect();
     let coverage = coverage(set, &active);
+    let t0 = Instant::now();
     let holdout = if !opts.holdout {
         HoldOut::Skipped("not requested".into())
     } else if active.len() < 2 * MIN_VIEWS {
@@ -752,6 +774,7 @@ pub fn calibrate(
             _ => HoldOut::Skipped("the two half-calibrations cannot be compared (distortion not invertible over the image)".into()),
         }
     };
+    timing.holdout_s = t0.elapsed().as_secs_f64();
     Ok(Calibration {
         camera: result.camera,
         rms_px: result.rms_px,
@@ -762,6 +785,7 @@ pub fn calibrate(
         std_devs: std_devs(&result, opts.flags.rational),
         coverage,
         holdout,
+        timing,
     })
 }
 

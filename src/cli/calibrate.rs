@@ -5,6 +5,7 @@ use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use std::path::{Component, Path, PathBuf};
+use std::time::Instant;
 use tendon_bench::camera::calibfile::{to_opencv_yaml, to_ros_yaml};
 use tendon_bench::camera::calibrate::{Detector, Refiner, RejectionRule, SubPixWindow, ViewStatus};
 use tendon_bench::camera::images::load_gray;
@@ -106,6 +107,10 @@ pub struct CalibrateArgs {
     /// Skip the hold-out check (two half-calibrations compared).
     #[arg(long)]
     pub no_holdout: bool,
+    /// Print the wall time of each stage (reading + detection + refinement, calibration,
+    /// outlier rejection, hold-out, report and files) to stderr.
+    #[arg(long)]
+    pub timings: bool,
     /// Also write a ROS camera_info YAML.
     #[arg(long)]
     pub ros: bool,
@@ -284,7 +289,9 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
 
 pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     let cfg = config(&a)?;
+    let t_detect = Instant::now();
     let set = detect_folder(&cfg.dir, &cfg.opts)?;
+    let detect_s = t_detect.elapsed().as_secs_f64();
     for v in set.failures() {
         eprintln!(
             "warning: {}: {} — {}",
@@ -294,6 +301,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
         );
     }
     let cal = calibrate(&set, &cfg.opts)?;
+    let t_out = Instant::now();
     for d in &cal.dropped {
         eprintln!(
             "note: {}: dropped as an outlier view ({:.3} px > threshold {:.3} px, round {})",
@@ -395,6 +403,21 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
         }
     }
     print!("{md}");
+    if a.timings {
+        let t = &cal.timing;
+        eprintln!(
+            "timings (wall, s): read+detect+refine {detect_s:.4} ({} files, {} threads); calibrate {:.4}; \
+             recipe total {:.4}; rejection {:.4} ({} recalibrations); hold-out {:.4}; report+files {:.4}",
+            set.views.len(),
+            rayon::current_num_threads(),
+            t.calibrate_s,
+            detect_s + t.calibrate_s,
+            t.rejection_s,
+            t.rejection_calibrations,
+            t.holdout_s,
+            t_out.elapsed().as_secs_f64()
+        );
+    }
     for (p, _) in &texts {
         eprintln!("wrote {}", p.display());
     }
