@@ -16,6 +16,16 @@
 //!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5). The cap of 5 is
 //!   OpenCV's test window (11 × 11); a larger window reaches further along edges that
 //!   perspective and lens distortion bend.
+//! - The refinement itself is `cornerSubPix` by default; [`Refiner::Saddle`] uses
+//!   [`super::subpix`] instead (same window and stopping rule). Measured: synthetic truth
+//!   (16 designed views, pose seeds 1–10) projection error 0.019–0.073 px RMS with the saddle
+//!   refiner, 0.013–0.146 px with `cornerSubPix`; real sample photos RMS 0.2045 px vs 0.1961 px.
+//!
+//! # Timing
+//! [`Calibration::timing`] holds the wall time of the first calibration (the only part of
+//! OpenCV's recipe here), the rejection loop's recalibrations and the hold-out check, so that
+//! a comparison with OpenCV's own recipe can separate the report work
+//! (`scripts/bench_calibrate.sh`).
 //!
 //! # Outlier-view rejection
 //! Repeatedly: with the per-view RMS errors eᵢ of the current calibration, the threshold is
