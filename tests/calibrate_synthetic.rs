@@ -188,13 +188,13 @@ fn check(scores: &[Score], proj_tol_px: f64) {
 // and 2 s per calibration run in the dev profile.
 //
 // `--refine saddle` is held to the 0.1 px target. Over pose seeds 1–10
-// (`scripts/calib_synth_sweep.sh`) it measured 0.019–0.073 px RMS (mean 0.036); the default
-// cornerSubPix recipe 0.013–0.146 px (mean 0.060), above 0.1 px on seeds 5 (0.111) and 10
-// (0.146): cornerSubPix's pixel locking (camera::subpix docs) leaves ≈ 0.03 px corner errors
-// against ≈ 0.02 px. The default recipe is therefore held to fx, fy, cx, cy and to 0.2 px here,
-// which the sweep supports, not to 0.1 px.
+// (`scripts/calib_synth_sweep.sh`) it measured 0.010–0.077 px RMS (mean 0.043); the default
+// cornerSubPix recipe 0.017–0.110 px (mean 0.059), above 0.1 px on seeds 2 (0.1007), 4 (0.1001)
+// and 5 (0.1100): cornerSubPix's pixel locking (camera::subpix docs) leaves ≈ 0.03 px corner
+// errors against ≈ 0.02 px (reprojection RMS 0.036–0.039 px against 0.031–0.033 px). The
+// default recipe is therefore held to fx, fy, cx, cy and to 0.2 px here, not to 0.1 px.
 
-/// The default recipe's projection bound (px RMS): the sweep's worst, 0.146 px, with margin.
+/// The default recipe's projection bound (px RMS): the sweep's worst, 0.110 px, with margin.
 const DEFAULT_RECIPE_PROJ_TOL_PX: f64 = 0.2;
 
 fn check_seed(seed: u64) {

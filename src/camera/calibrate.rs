@@ -18,8 +18,8 @@
 //!   perspective and lens distortion bend.
 //! - The refinement itself is `cornerSubPix` by default; [`Refiner::Saddle`] uses
 //!   [`super::subpix`] instead (same window and stopping rule). Measured: synthetic truth
-//!   (16 designed views, pose seeds 1–10) projection error 0.019–0.073 px RMS with the saddle
-//!   refiner, 0.013–0.146 px with `cornerSubPix`; real sample photos RMS 0.2045 px vs 0.1961 px.
+//!   (16 designed views, pose seeds 1–10) projection error 0.010–0.077 px RMS with the saddle
+//!   refiner, 0.017–0.110 px with `cornerSubPix`; real sample photos RMS 0.2045 px vs 0.1961 px.
 //!
 //! # Timing
 //! [`Calibration::timing`] holds the wall time of the first calibration (the only part of

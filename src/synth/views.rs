@@ -94,8 +94,9 @@ pub struct SyntheticView {
 /// view to view (± 15° at random, so the set holds tilts about every direction), rolled by up
 /// to `max_roll_deg`, and then slid from the image centre towards its slot's corner or edge as
 /// far as its quiet zone stays `margin_px` inside the image, then along u and along v towards
-/// the slot's column and row (bisection on the aim each time, so a corner board ends against
-/// both edges); the board is shrunk by 10 % when not even the centre fits, at most 10 times.
+/// the slot's column and row (bisection on the aim each time); a corner board is then moved
+/// until its quiet zone is `margin_px` from both edges of its corner (Newton on the two gaps).
+/// The board is shrunk by 10 % when not even the centre fits, at most 10 times.
 pub fn calibration_views(
     camera: &CameraModel,
     board: &Checkerboard,
@@ -319,6 +320,72 @@ fn slide(from: Point2<f64>, to: Point2<f64>, ok: &impl Fn(Point2<f64>) -> bool) 
     at(lo)
 }
 
+/// Moves a feasible aim `at` of a corner slot (direction `dir`) until the board's outline is
+/// `margin_px` from both edges of that corner: Newton's method on the two gaps (outline
+/// extremes to the margin) as functions of the aim, Jacobian by forward differences, each step
+/// cut back by [`slide`] where it would leave the image. (Sliding along one axis while touching
+/// the other edge stalls: perspective and distortion change the outline as the aim moves.)
+#[allow(clippy::too_many_arguments)]
+fn into_corner(
+    camera: &CameraModel,
+    board: &Checkerboard,
+    opts: &ViewSetOptions,
+    frac: f64,
+    r: UnitQuaternion<f64>,
+    dir: (f64, f64),
+    mut at: Point2<f64>,
+    outline: &[Point3<f64>],
+    ok: &impl Fn(Point2<f64>) -> bool,
+) -> Point2<f64> {
+    let (w, h) = (camera.width_px as f64, camera.height_px as f64);
+    // Aim for 0.05 px inside the margin, so the solution itself is feasible.
+    let m = opts.margin_px + 0.05;
+    let gap = |t: Point2<f64>| -> Option<Vector2<f64>> {
+        let pose = pose_at(camera, board, frac, t, r);
+        let px: Option<Vec<Point2<f64>>> = outline
+            .iter()
+            .map(|p| camera.project_camera(pose * p))
+            .collect();
+        let px = px?;
+        let ext = |f: fn(&Point2<f64>) -> f64, lo: bool| {
+            px.iter().map(f).fold(
+                if lo { f64::INFINITY } else { f64::NEG_INFINITY },
+                if lo { f64::min } else { f64::max },
+            )
+        };
+        Some(Vector2::new(
+            if dir.0 < 0.0 {
+                ext(|p| p.x, true) - m
+            } else {
+                (w - 1.0 - m) - ext(|p| p.x, false)
+            },
+            if dir.1 < 0.0 {
+                ext(|p| p.y, true) - m
+            } else {
+                (h - 1.0 - m) - ext(|p| p.y, false)
+            },
+        ))
+    };
+    for _ in 0..12 {
+        let Some(g) = gap(at) else { break };
+        if g.norm() < 0.05 {
+            break;
+        }
+        let e = 0.5;
+        let (Some(gx), Some(gy)) = (
+            gap(at + Vector2::new(e, 0.0)),
+            gap(at + Vector2::new(0.0, e)),
+        ) else {
+            break;
+        };
+        let j = nalgebra::Matrix2::from_columns(&[(gx - g) / e, (gy - g) / e]);
+        let Some(ji) = j.try_inverse() else { break };
+        let next = at - ji * g;
+        at = if ok(next) { next } else { slide(at, next, ok) };
+    }
+    at
+}
+
 /// Slots in one cycle of [`PoseLayout::Designed`].
 pub const DESIGNED_CYCLE: usize = 16;
 
@@ -371,6 +438,9 @@ fn place_designed(
             let mut at = slide(centre_px, goal, &ok);
             at = slide(at, Point2::new(goal.x, at.y), &ok);
             at = slide(at, Point2::new(at.x, goal.y), &ok);
+            if dir.0 != 0.0 && dir.1 != 0.0 {
+                at = into_corner(camera, board, opts, frac, r, dir, at, outline, &ok);
+            }
             return Ok(fits(frac, at).expect("slide keeps a feasible aim"));
         }
         frac *= 0.9;
@@ -430,5 +500,61 @@ mod tests {
             calibration_views(&cam, &board, &too_big),
             Err(SynthError::Placement { .. })
         ));
+    }
+
+    /// Designed corner slots end against both edges of their image corner (the board's quiet
+    /// zone within 1 px of the margin on both axes), edge slots against their edge.
+    #[test]
+    fn designed_boards_reach_their_corner_or_edge() {
+        let cam = CameraModel {
+            fx_px: 530.0,
+            fy_px: 531.5,
+            cx_px: 322.0,
+            cy_px: 241.0,
+            skew_px: 0.0,
+            distortion: Distortion {
+                k1: -0.28,
+                k2: 0.08,
+                ..Default::default()
+            },
+            width_px: 640,
+            height_px: 480,
+        };
+        let board = Checkerboard::new(BoardGeometry::new(9, 6, 25.0).unwrap());
+        let opts = ViewSetOptions {
+            layout: PoseLayout::Designed,
+            ..Default::default()
+        };
+        let outline = outline_samples(&board);
+        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+        let (w, h, m) = (639.0, 479.0, opts.margin_px);
+        for k in 0..8 {
+            let pose = place(&cam, &board, &opts, k, &outline, &mut rng).unwrap();
+            let px: Vec<Point2<f64>> = outline
+                .iter()
+                .map(|p| cam.project_camera(pose * p).unwrap())
+                .collect();
+            let lo_x = px.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+            let lo_y = px.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+            let hi_x = px.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+            let hi_y = px.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
+            let near = |gap: f64| (m - 1e-6..=m + 1.0).contains(&gap);
+            let (left, top, right, bottom) =
+                (near(lo_x), near(lo_y), near(w - hi_x), near(h - hi_y));
+            let ok = match k {
+                0 => left && top,
+                1 => right && bottom,
+                2 => right && top,
+                3 => left && bottom,
+                4 => top,
+                5 => right,
+                6 => bottom,
+                _ => left,
+            };
+            assert!(
+                ok,
+                "slot {k}: outline spans ({lo_x:.1}, {lo_y:.1})–({hi_x:.1}, {hi_y:.1})"
+            );
+        }
     }
 }
