@@ -16,6 +16,16 @@
 //!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5). The cap of 5 is
 //!   OpenCV's test window (11 × 11); a larger window reaches further along edges that
 //!   perspective and lens distortion bend.
+//! - The refinement itself is `cornerSubPix` by default; [`Refiner::Saddle`] uses
+//!   [`super::subpix`] instead (same window and stopping rule). Measured: synthetic truth
+//!   (16 designed views, pose seeds 1–10) projection error 0.010–0.077 px RMS with the saddle
+//!   refiner, 0.017–0.110 px with `cornerSubPix`; real sample photos RMS 0.2045 px vs 0.1961 px.
+//!
+//! # Timing
+//! [`Calibration::timing`] holds the wall time of the first calibration (the only part of
+//! OpenCV's recipe here), the rejection loop's recalibrations and the hold-out check, so that
+//! a comparison with OpenCV's own recipe can separate the report work
+//! (`scripts/bench_calibrate.sh`).
 //!
 //! # Outlier-view rejection
 //! Repeatedly: with the per-view RMS errors eᵢ of the current calibration, the threshold is
@@ -44,6 +54,7 @@ use crate::cv::{self, CalibFlags, CvCalibration, CvError};
 use nalgebra::{Isometry3, Point2, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 use thiserror::Error;
 
 /// Fewest views OpenCV's calibration is asked to use (and the size of each hold-out half).
@@ -86,6 +97,34 @@ pub enum SubPixWindow {
     HalfWidth(u32),
 }
 
+/// How detected corners are refined to sub-pixel positions (the window and stopping rule are
+/// shared: [`SubPixWindow`], [`CalibrationOptions::subpix_criteria`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Refiner {
+    /// OpenCV's `cornerSubPix` (the default, and OpenCV's own recipe).
+    #[default]
+    CornerSubPix,
+    /// [`super::subpix::refine_corners`]: the same saddle estimator on the image's own pixels,
+    /// without `cornerSubPix`'s bilinear resampling (no pixel locking; see the module docs).
+    Saddle,
+}
+
+impl Refiner {
+    pub fn name(self) -> &'static str {
+        match self {
+            Refiner::CornerSubPix => "cornerSubPix",
+            Refiner::Saddle => "saddle refinement (tendon-bench, no resampling)",
+        }
+    }
+
+    pub fn short(self) -> &'static str {
+        match self {
+            Refiner::CornerSubPix => "cornerSubPix",
+            Refiner::Saddle => "saddle",
+        }
+    }
+}
+
 /// The outlier-view rule (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RejectionRule {
@@ -117,9 +156,11 @@ pub struct CalibrationOptions {
     /// `None` keeps every usable view.
     pub rejection: Option<RejectionRule>,
     pub holdout: bool,
-    /// Refine `findChessboardCornersSB`'s corners with `cornerSubPix` (see the module docs).
+    /// Refine `findChessboardCornersSB`'s corners (see the module docs).
     pub refine_sb: bool,
-    /// `cornerSubPix` termination: (max iterations, step in px).
+    /// The sub-pixel refinement of every detector's corners.
+    pub refiner: Refiner,
+    /// Refinement termination: (max iterations, step in px).
     pub subpix_criteria: (u32, f64),
 }
 
@@ -133,6 +174,7 @@ impl CalibrationOptions {
             rejection: Some(RejectionRule::default()),
             holdout: true,
             refine_sb: true,
+            refiner: Refiner::CornerSubPix,
             subpix_criteria: (SUBPIX_MAX_ITER, SUBPIX_EPS_PX),
         }
     }
@@ -388,6 +430,18 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             auto_half_window(min_corner_spacing_px(c, b.inner_cols, b.inner_rows).unwrap_or(0.0))
         }
     };
+    let refine = |c: &[Point2<f64>], h: u32| -> Result<Vec<Point2<f64>>, CvError> {
+        let (max_iter, eps_px) = opts.subpix_criteria;
+        match opts.refiner {
+            Refiner::CornerSubPix => cv::corner_sub_pix(&img, c, h, max_iter, eps_px),
+            Refiner::Saddle => Ok(super::subpix::refine_corners(
+                &img,
+                c,
+                h,
+                super::subpix::RefineCriteria { max_iter, eps_px },
+            )),
+        }
+    };
     let result: Result<Option<(Vec<Point2<f64>>, DetectMethod)>, CvError> = (|| {
         if opts.detector != Detector::Classic {
             if let Some(c) = cv::find_chessboard_corners_sb(&img, pattern, false, false)? {
@@ -395,13 +449,7 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
                     return Ok(Some((c, DetectMethod::SectorBased { half_window: None })));
                 }
                 let h = half_window(&c);
-                let fine = cv::corner_sub_pix(
-                    &img,
-                    &c,
-                    h,
-                    opts.subpix_criteria.0,
-                    opts.subpix_criteria.1,
-                )?;
+                let fine = refine(&c, h)?;
                 return Ok(Some((
                     fine,
                     DetectMethod::SectorBased {
@@ -417,13 +465,7 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             return Ok(None);
         };
         let h = half_window(&coarse);
-        let fine = cv::corner_sub_pix(
-            &img,
-            &coarse,
-            h,
-            opts.subpix_criteria.0,
-            opts.subpix_criteria.1,
-        )?;
+        let fine = refine(&coarse, h)?;
         Ok(Some((
             fine,
             DetectMethod::Classic {
@@ -519,6 +561,19 @@ pub enum HoldOut {
     Skipped(String),
 }
 
+/// Wall time of the stages of [`calibrate`] (s). Only `calibrate_s` is the work of OpenCV's
+/// recipe (one `calibrateCameraExtended`); the rest is tendon-bench's report work.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CalibrationTiming {
+    /// The first calibration, of every usable view.
+    pub calibrate_s: f64,
+    /// The recalibrations of the outlier-rejection loop.
+    pub rejection_s: f64,
+    pub rejection_calibrations: usize,
+    /// The two half-calibrations of the hold-out check and their comparison.
+    pub holdout_s: f64,
+}
+
 /// A finished calibration and its report data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
@@ -533,6 +588,7 @@ pub struct Calibration {
     pub std_devs: StdDevs,
     pub coverage: Coverage,
     pub holdout: HoldOut,
+    pub timing: CalibrationTiming,
 }
 
 fn run_cv(
@@ -634,7 +690,11 @@ pub fn calibrate(
         });
     }
     let mut active = ok.clone();
+    let mut timing = CalibrationTiming::default();
+    let t0 = Instant::now();
     let mut result = run_cv(set, &active, opts)?;
+    timing.calibrate_s = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
     let mut dropped = Vec::new();
     let mut rejection_note = None;
     if let Some(rule) = opts.rejection {
@@ -674,8 +734,10 @@ pub fn calibrate(
             });
             active.remove(worst);
             result = run_cv(set, &active, opts)?;
+            timing.rejection_calibrations += 1;
         }
     }
+    timing.rejection_s = t0.elapsed().as_secs_f64();
     let used: Vec<UsedView> = active
         .iter()
         .enumerate()
@@ -688,6 +750,7 @@ pub fn calibrate(
         })
         .collect();
     let coverage = coverage(set, &active);
+    let t0 = Instant::now();
     let holdout = if !opts.holdout {
         HoldOut::Skipped("not requested".into())
     } else if active.len() < 2 * MIN_VIEWS {
@@ -721,6 +784,7 @@ pub fn calibrate(
             _ => HoldOut::Skipped("the two half-calibrations cannot be compared (distortion not invertible over the image)".into()),
         }
     };
+    timing.holdout_s = t0.elapsed().as_secs_f64();
     Ok(Calibration {
         camera: result.camera,
         rms_px: result.rms_px,
@@ -731,6 +795,7 @@ pub fn calibrate(
         std_devs: std_devs(&result, opts.flags.rational),
         coverage,
         holdout,
+        timing,
     })
 }
 

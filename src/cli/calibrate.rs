@@ -5,8 +5,9 @@ use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use std::path::{Component, Path, PathBuf};
+use std::time::Instant;
 use tendon_bench::camera::calibfile::{to_opencv_yaml, to_ros_yaml};
-use tendon_bench::camera::calibrate::{Detector, RejectionRule, SubPixWindow, ViewStatus};
+use tendon_bench::camera::calibrate::{Detector, Refiner, RejectionRule, SubPixWindow, ViewStatus};
 use tendon_bench::camera::images::load_gray;
 use tendon_bench::camera::{
     calibrate, detect_folder, plots, report, BoardGeometry, CalibrationFile, CalibrationOptions,
@@ -22,6 +23,14 @@ pub enum DetectorArg {
     Sb,
     /// findChessboardCorners + cornerSubPix only (OpenCV's test recipe)
     Classic,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum RefineArg {
+    /// OpenCV's cornerSubPix
+    Cornersubpix,
+    /// Saddle refinement on the image's own pixels (tendon-bench)
+    Saddle,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -87,12 +96,21 @@ pub struct CalibrateArgs {
     /// Keep every usable view.
     #[arg(long)]
     pub no_reject: bool,
-    /// Keep findChessboardCornersSB's own corners (default: refine them with cornerSubPix).
+    /// Keep findChessboardCornersSB's own corners (default: refine them).
     #[arg(long)]
     pub no_sb_refine: bool,
+    /// Sub-pixel corner refinement: OpenCV's cornerSubPix, or tendon-bench's saddle refinement
+    /// on the image's own pixels (no bilinear resampling, no pixel locking). Window and stopping
+    /// rule from --subpix-window, --subpix-eps-px, --subpix-max-iter.
+    #[arg(long, value_enum, default_value = "cornersubpix")]
+    pub refine: RefineArg,
     /// Skip the hold-out check (two half-calibrations compared).
     #[arg(long)]
     pub no_holdout: bool,
+    /// Print the wall time of each stage (reading + detection + refinement, calibration,
+    /// outlier rejection, hold-out, report and files) to stderr.
+    #[arg(long)]
+    pub timings: bool,
     /// Also write a ROS camera_info YAML.
     #[arg(long)]
     pub ros: bool,
@@ -254,6 +272,10 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
         }),
         holdout: !a.no_holdout,
         refine_sb: !a.no_sb_refine,
+        refiner: match a.refine {
+            RefineArg::Cornersubpix => Refiner::CornerSubPix,
+            RefineArg::Saddle => Refiner::Saddle,
+        },
         subpix_criteria: (a.subpix_max_iter, a.subpix_eps_px),
     };
     Ok(Config {
@@ -267,7 +289,9 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
 
 pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     let cfg = config(&a)?;
+    let t_detect = Instant::now();
     let set = detect_folder(&cfg.dir, &cfg.opts)?;
+    let detect_s = t_detect.elapsed().as_secs_f64();
     for v in set.failures() {
         eprintln!(
             "warning: {}: {} — {}",
@@ -277,6 +301,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
         );
     }
     let cal = calibrate(&set, &cfg.opts)?;
+    let t_out = Instant::now();
     for d in &cal.dropped {
         eprintln!(
             "note: {}: dropped as an outlier view ({:.3} px > threshold {:.3} px, round {})",
@@ -378,6 +403,21 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
         }
     }
     print!("{md}");
+    if a.timings {
+        let t = &cal.timing;
+        eprintln!(
+            "timings (wall, s): read+detect+refine {detect_s:.4} ({} files, {} threads); calibrate {:.4}; \
+             recipe total {:.4}; rejection {:.4} ({} recalibrations); hold-out {:.4}; report+files {:.4}",
+            set.views.len(),
+            rayon::current_num_threads(),
+            t.calibrate_s,
+            detect_s + t.calibrate_s,
+            t.rejection_s,
+            t.rejection_calibrations,
+            t.holdout_s,
+            t_out.elapsed().as_secs_f64()
+        );
+    }
     for (p, _) in &texts {
         eprintln!("wrote {}", p.display());
     }
