@@ -48,6 +48,38 @@ pub struct CalibrationFile {
 }
 
 impl CalibrationFile {
+    /// A calibration's file: the camera with its RMS, per-view errors and poses, parameter
+    /// standard deviations, board geometry and flags.
+    pub fn from_calibration(
+        cal: &super::Calibration,
+        opts: &super::CalibrationOptions,
+    ) -> CalibrationFile {
+        CalibrationFile {
+            rms_px: Some(cal.rms_px),
+            board: Some((opts.board.inner_cols, opts.board.inner_rows)),
+            square_size: Some(opts.board.square_mm),
+            flags: Some(opts.flags.bits()),
+            per_view_rms_px: cal.used.iter().map(|u| u.rms_px).collect(),
+            view_names: cal.used.iter().map(|u| u.name.clone()).collect(),
+            extrinsics: cal
+                .used
+                .iter()
+                .map(|u| {
+                    [
+                        u.rvec.x,
+                        u.rvec.y,
+                        u.rvec.z,
+                        u.tvec_mm.x,
+                        u.tvec_mm.y,
+                        u.tvec_mm.z,
+                    ]
+                })
+                .collect(),
+            std_intrinsics: cal.std_devs.raw.clone(),
+            ..CalibrationFile::from_camera(cal.camera.clone())
+        }
+    }
+
     /// Just a camera, no metadata.
     pub fn from_camera(camera: CameraModel) -> CalibrationFile {
         CalibrationFile {

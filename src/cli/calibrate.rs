@@ -310,30 +310,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     }
     let source = cfg.dir.display().to_string();
     let md = report::report_markdown(&cal, &set, &source);
-    let file = CalibrationFile {
-        rms_px: Some(cal.rms_px),
-        board: Some((cfg.opts.board.inner_cols, cfg.opts.board.inner_rows)),
-        square_size: Some(cfg.opts.board.square_mm),
-        flags: Some(cfg.opts.flags.bits()),
-        per_view_rms_px: cal.used.iter().map(|u| u.rms_px).collect(),
-        view_names: cal.used.iter().map(|u| u.name.clone()).collect(),
-        extrinsics: cal
-            .used
-            .iter()
-            .map(|u| {
-                [
-                    u.rvec.x,
-                    u.rvec.y,
-                    u.rvec.z,
-                    u.tvec_mm.x,
-                    u.tvec_mm.y,
-                    u.tvec_mm.z,
-                ]
-            })
-            .collect(),
-        std_intrinsics: cal.std_devs.raw.clone(),
-        ..CalibrationFile::from_camera(cal.camera)
-    };
+    let file = CalibrationFile::from_calibration(&cal, &cfg.opts);
     let mut texts: Vec<(PathBuf, String)> = vec![
         (cfg.outputs[0].clone(), to_opencv_yaml(&file)),
         (cfg.outputs[1].clone(), md.clone()),

@@ -14,10 +14,9 @@ use crate::modulus::data::bundled_tables;
 use crate::modulus::synthetic::reconstruct_table_4_1;
 use crate::output::write_atomic;
 use crate::synth::bench::{
-    moderate_photometric, write_bench_dataset, BenchFrame, BenchJoint, BenchSpec,
+    moderate_photometric, png_gray, write_bench_dataset, BenchFrame, BenchJoint, BenchSpec,
 };
 use crate::synth::{calibration_views, Checkerboard, RenderOptions, ViewSetOptions};
-use image::ImageEncoder as _;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -257,15 +256,7 @@ pub fn write_default_session(
     )
     .map_err(|e| e.to_string())?;
     for (k, v) in views.iter().enumerate() {
-        let mut png = Vec::new();
-        image::codecs::png::PngEncoder::new(&mut png)
-            .write_image(
-                v.image.as_raw(),
-                v.image.width(),
-                v.image.height(),
-                image::ExtendedColorType::L8,
-            )
-            .map_err(|e| e.to_string())?;
+        let png = png_gray(&v.image).map_err(|e| e.to_string())?;
         write_atomic(
             &dir.join(format!("calibration/view_{:02}.png", k + 1)),
             &png,

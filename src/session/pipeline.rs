@@ -232,30 +232,7 @@ fn calibrate_body(
             d.name, d.rms_px, d.threshold_px, d.round
         ));
     }
-    let file = CalibrationFile {
-        rms_px: Some(cal.rms_px),
-        board: Some((board.inner_cols, board.inner_rows)),
-        square_size: Some(board.square_mm),
-        flags: Some(opts.flags.bits()),
-        per_view_rms_px: cal.used.iter().map(|u| u.rms_px).collect(),
-        view_names: cal.used.iter().map(|u| u.name.clone()).collect(),
-        extrinsics: cal
-            .used
-            .iter()
-            .map(|u| {
-                [
-                    u.rvec.x,
-                    u.rvec.y,
-                    u.rvec.z,
-                    u.tvec_mm.x,
-                    u.tvec_mm.y,
-                    u.tvec_mm.z,
-                ]
-            })
-            .collect(),
-        std_intrinsics: cal.std_devs.raw.clone(),
-        ..CalibrationFile::from_camera(cal.camera.clone())
-    };
+    let file = CalibrationFile::from_calibration(&cal, &opts);
     let source = cal_dir.display().to_string();
     let files: Vec<(&str, String)> = vec![
         ("camera.yml", to_opencv_yaml(&file)),

@@ -285,6 +285,24 @@ pub struct BenchWritten {
     pub camera: CameraModel,
 }
 
+/// A grey image as PNG bytes (calibration views).
+pub fn png_gray(img: &image::GrayImage) -> Result<Vec<u8>, BenchError> {
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::L8,
+        )
+        .map_err(|e| BenchError::Parameter {
+            name: "png",
+            value: e.to_string(),
+            expected: "encodable image",
+        })?;
+    Ok(png)
+}
+
 fn frame_name(i: usize, jpeg: bool) -> String {
     format!("frames/f{:04}.{}", i + 1, if jpeg { "jpg" } else { "png" })
 }
@@ -493,19 +511,7 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
         )?;
         let mut note = format!("Calibration views of a {}×{} inner-corner board with {:.3} mm squares, rendered through camera.yml's camera (seed {}).\n", cal_board.inner_cols, cal_board.inner_rows, cal_board.square_mm, spec.seed);
         for (k, v) in views.iter().enumerate() {
-            let mut png = Vec::new();
-            image::codecs::png::PngEncoder::new(&mut png)
-                .write_image(
-                    v.image.as_raw(),
-                    v.image.width(),
-                    v.image.height(),
-                    image::ExtendedColorType::L8,
-                )
-                .map_err(|e| BenchError::Parameter {
-                    name: "png",
-                    value: e.to_string(),
-                    expected: "encodable image",
-                })?;
+            let png = png_gray(&v.image)?;
             write_atomic(
                 &dir.join(format!("calibration/view_{:02}.png", k + 1)),
                 &png,
