@@ -31,7 +31,7 @@ pub enum DefaultScale {
     /// Everything: 1280×720 frames at 24 px/mm, 12 calibration views, 4 single-module datasets with both
     /// loading cases, Tables 4.3, 4.4 and 4.5 as 2- and 3-joint datasets.
     Full,
-    /// A reduced set for smoke tests: 800×450 frames, 6 calibration views, 5 loads in one case
+    /// A reduced set for smoke tests: 960×540 frames at 24 px/mm, 6 calibration views, 5 loads in one case
     /// per single module, 3 loads of Table 4.3.
     Quick,
 }
@@ -62,7 +62,7 @@ impl DefaultParams {
                 width_px: 1280,
                 height_px: 720,
                 px_per_mm: 24.0,
-                supersampling: 2,
+                supersampling: 3,
                 calibration_views: 12,
                 single_loads: usize::MAX,
                 multi_loads: usize::MAX,
@@ -72,10 +72,10 @@ impl DefaultParams {
             },
             DefaultScale::Quick => DefaultParams {
                 scale,
-                width_px: 800,
-                height_px: 450,
-                px_per_mm: 20.0,
-                supersampling: 2,
+                width_px: 960,
+                height_px: 540,
+                px_per_mm: 24.0,
+                supersampling: 3,
                 calibration_views: 6,
                 single_loads: 5,
                 multi_loads: 3,
