@@ -347,3 +347,46 @@ fn a_killed_run_leaves_no_partial_file_and_resumes() {
     assert!(tmp.is_empty(), "temporary files left: {tmp:?}");
     assert!(out.join("report.html").is_file());
 }
+
+#[test]
+fn a_malformed_session_toml_or_missing_session_is_named() {
+    let (code, _, stderr) = util::run(&[
+        "run",
+        "--session",
+        "/nonexistent/session",
+        "--out",
+        test_output_dir("run_session")
+            .join("none")
+            .to_str()
+            .unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("/nonexistent/session: no such session folder"),
+        "{stderr}"
+    );
+    let root = test_output_dir("run_session").join("malformed");
+    let _ = std::fs::remove_dir_all(&root);
+    let session = root.join("session");
+    std::fs::create_dir_all(&session).unwrap();
+    std::fs::write(
+        session.join("session.toml"),
+        "[calibration]\nboard = \"9x6\"\nsquare_mm = 25\n[measure]\nmethod = \"kasa\"\noverlay = 2\n",
+    )
+    .unwrap();
+    let o = root.join("out");
+    let (code, stdout, stderr) = util::run(&[
+        "run",
+        "--session",
+        session.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 3, "{stdout}\n{stderr}");
+    let md = std::fs::read_to_string(o.join("report.md")).unwrap();
+    assert!(
+        md.contains("session.toml") && md.contains("overlay") && md.contains("line 6"),
+        "the problem names the file, key and line: {md}"
+    );
+    assert!(md.contains("no dataset folder"), "{md}");
+}
