@@ -175,6 +175,24 @@ pub fn run_stage(
     out
 }
 
+/// Writes a renderer's files into the stage folder.
+fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), String> {
+    for (n, b) in files {
+        write_atomic(&out.join(n), b).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// Ok without messages, partial with them.
+fn ok_unless(msgs: Vec<String>) -> (StageStatus, Vec<String>) {
+    let status = if msgs.is_empty() {
+        StageStatus::Ok
+    } else {
+        StageStatus::Partial
+    };
+    (status, msgs)
+}
+
 fn json<T: Serialize>(v: &T) -> serde_json::Value {
     serde_json::to_value(v).unwrap_or(serde_json::Value::Null)
 }
@@ -597,9 +615,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
             let names: Vec<&str> = singles.iter().map(|s| s.0.as_str()).collect();
             let rendered =
                 crate::modulus::report::render(&r, &names.join(", "), &skipped, Format::Markdown);
-            for (n, b) in &rendered.files {
-                write_atomic(&out.join(n), b).map_err(|e| e.to_string())?;
-            }
+            write_files(out, &rendered.files)?;
             progress.tick();
             let mut msgs: Vec<String> = r
                 .unexplained
@@ -612,14 +628,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
                 })
                 .collect();
             msgs.extend(skipped);
-            Ok((
-                if msgs.is_empty() {
-                    StageStatus::Ok
-                } else {
-                    StageStatus::Partial
-                },
-                msgs,
-            ))
+            Ok(ok_unless(msgs))
         },
     );
     outcome.stages.push(st);
@@ -657,9 +666,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
                 .collect();
             let rendered =
                 crate::validation::report::render(&r, &names.join(", "), Format::Markdown);
-            for (n, b) in &rendered.files {
-                write_atomic(&out.join(n), b).map_err(|e| e.to_string())?;
-            }
+            write_files(out, &rendered.files)?;
             progress.tick();
             let mut msgs = r.failures.clone();
             msgs.extend(skipped);
@@ -669,14 +676,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
                         .into(),
                 );
             }
-            Ok((
-                if msgs.is_empty() {
-                    StageStatus::Ok
-                } else {
-                    StageStatus::Partial
-                },
-                msgs,
-            ))
+            Ok(ok_unless(msgs))
         },
     );
     outcome.stages.push(st);
