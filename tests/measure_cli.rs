@@ -503,3 +503,140 @@ fn pattern_per_frame_maps_each_frame_on_its_own() {
         ("ok", "ok")
     );
 }
+
+/// (rms, count) of `bend_deg` against truth over the rows with status ok.
+fn ok_rms(ds: &Path, rows: &[HashMap<String, String>]) -> (f64, usize) {
+    let t = truth(ds);
+    let e: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["status"] == "ok")
+        .map(|r| {
+            r["bend_deg"].parse::<f64>().unwrap() - t[&(r["frame"].clone(), r["joint"].clone())]
+        })
+        .collect();
+    (
+        (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt(),
+        e.len(),
+    )
+}
+
+/// Three 3 mm joints: the vertebra chain pins the short markers' angles. Moderate conditions:
+/// chain RMS ≤ 0.1° (measured 0.04° on the 1920×1080 benchmark set) and under half the RMS of
+/// the same frames fitted joint by joint (`--independent-joints`, 0.16° there).
+#[test]
+fn short_joints_are_measured_on_their_vertebra_chain() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("j3");
+    synth(
+        &ds,
+        &[
+            "--joints",
+            "3",
+            "--length-mm",
+            "3",
+            "--angles-deg",
+            "6,20,34",
+            "--joint-ratio",
+            "1,0.85,0.7",
+            "--cases",
+            "1",
+        ],
+    );
+    let (code, err, rows) = measure(&ds, &tmp.path().join("chain"), &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(rows.iter().all(|r| r["fit"] == "chain"), "{rows:?}");
+    let (chain, _, _) = errors(&ds, &rows, "bend_deg");
+    let n = rows.len();
+    let (code, err, single) = measure(&ds, &tmp.path().join("single"), &["--independent-joints"]);
+    assert!(code == 0 || code == 3, "{err}");
+    assert!(single.iter().all(|r| r["fit"] == "single"));
+    let (indep, _, _) = errors(&ds, &single, "bend_deg");
+    eprintln!("3 × 3 mm, {n} joints: chain RMS {chain:.3}°, independent {indep:.3}°");
+    assert!(chain <= 0.1, "chain RMS {chain}° > 0.1°");
+    assert!(
+        chain < 0.5 * indep,
+        "chain {chain}° vs independent {indep}°"
+    );
+}
+
+/// Hard conditions (low light, cast, defocus, JPEG 35–55, rotated rig) on 3 mm joints:
+/// ok rows within the acceptance's 0.6° RMS, every other row flagged with its reason.
+#[test]
+fn short_joints_under_hard_conditions_stay_within_acceptance() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("hard");
+    synth(
+        &ds,
+        &[
+            "--preset",
+            "hard",
+            "--joints",
+            "3",
+            "--length-mm",
+            "3",
+            "--angles-deg",
+            "8,20,32",
+            "--joint-ratio",
+            "1,0.85,0.7",
+            "--cases",
+            "1",
+        ],
+    );
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert!(code == 0 || code == 3, "{err}");
+    assert_eq!(rows.len(), 9);
+    for r in &rows {
+        assert!(r["status"] == "ok" || !r["reason"].is_empty(), "{r:?}");
+    }
+    let (rms, n) = ok_rms(&ds, &rows);
+    eprintln!("hard 3 × 3 mm: {n} of 9 joints ok, RMS {rms:.3}°");
+    assert!(n >= 5, "only {n} of 9 joints ok: {rows:?}");
+    assert!(rms <= 0.6, "ok rows RMS {rms}° > 0.6°");
+}
+
+/// A rig.toml whose vertebra length is wrong: the chain does not fit, is rejected with a
+/// warning naming the length that would fit (within 0.2 mm of the rendered 5 mm), and the
+/// joints are fitted alone.
+#[test]
+fn a_wrong_vertebra_length_rejects_the_chain() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("j2");
+    synth(
+        &ds,
+        &[
+            "--joints",
+            "2",
+            "--length-mm",
+            "3",
+            "--angles-deg",
+            "24",
+            "--cases",
+            "1",
+        ],
+    );
+    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap();
+    assert!(rig.contains("vertebra_length_mm = 5\n"), "{rig}");
+    std::fs::write(
+        ds.join("rig.toml"),
+        rig.replace("vertebra_length_mm = 5\n", "vertebra_length_mm = 6.5\n"),
+    )
+    .unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    for r in &rows {
+        assert_eq!(r["fit"], "single", "{r:?}");
+        assert_eq!(r["status"], "warning", "{r:?}");
+        let reason = &r["reason"];
+        assert!(reason.contains("vertebra chain rejected"), "{reason}");
+        let fitted: f64 = reason
+            .split("fits best at ")
+            .nth(1)
+            .and_then(|s| s.split(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no fitted length in {reason}"));
+        assert!(
+            (fitted - 5.0).abs() <= 0.2,
+            "fitted vertebra {fitted} mm: {reason}"
+        );
+    }
+}

@@ -38,6 +38,12 @@ pub struct MeasureArgs {
     /// estimated from the fit residuals and their correlation along the arc, exceeds this (°).
     #[arg(long, default_value_t = 0.4)]
     pub max_sigma_deg: f64,
+    /// Fit every joint's marker on its own. By default (geometric method) adjacent joints of
+    /// the module are also fitted together, joined by their straight vertebrae (rig.toml's
+    /// [module] vertebra_length_mm, markers centred on their joints), which pins short markers'
+    /// angles far better; a chain that does not fit is rejected with a warning.
+    #[arg(long)]
+    pub independent_joints: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -101,6 +107,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         denoise_sigma_px: a.denoise_sigma_px,
         overlays: a.overlays,
         max_bend_sigma_deg: a.max_sigma_deg,
+        chain: !a.independent_joints,
     };
     let bar = ProgressBar::new(ds.frames.len() as u64);
     if std::io::stderr().is_terminal() {

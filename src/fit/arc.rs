@@ -128,6 +128,38 @@ pub fn measure_arc(
         Ok(x) => x,
         Err(e) => return ArcMeasurement::failed(method, n, e.to_string()),
     };
+    let nonconvergence = report.as_ref().filter(|r| !r.converged).map(|r| {
+        format!(
+            "geometric fit did not converge ({}); best point kept",
+            r.termination
+        )
+    });
+    let bend_sigma_deg =
+        (settings.marker_length_mm * curvature_sigma_per_mm(&circle, points)).to_degrees();
+    assess_arc(
+        circle,
+        points,
+        extent,
+        method,
+        settings,
+        bend_sigma_deg,
+        nonconvergence,
+    )
+}
+
+/// The arc quantities and status of `points` (mm) on a given `circle` — a marker's own fit
+/// ([`measure_arc`]) or its joint's circle on a fitted chain — with the bend angle's standard
+/// uncertainty `bend_sigma_deg` and, when the fit did not converge, why.
+pub fn assess_arc(
+    circle: super::Circle,
+    points: &[Point2<f64>],
+    extent: &[Point2<f64>],
+    method: Method,
+    settings: &ArcSettings,
+    bend_sigma_deg: f64,
+    nonconvergence: Option<String>,
+) -> ArcMeasurement {
+    let n = points.len();
     let kappa = circle.curvature_per_mm();
     let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in points.iter().chain(extent) {
@@ -139,8 +171,6 @@ pub fn measure_arc(
     let sector_rad = arc_length_mm * kappa;
     let bend_rad = settings.marker_length_mm * kappa;
     let fit_rmse_mm = circle.rms_mm(points);
-    let bend_sigma_deg =
-        (settings.marker_length_mm * curvature_sigma_per_mm(&circle, points)).to_degrees();
     let mut reasons = Vec::new();
     let mut status = ArcStatus::Ok;
     let frac = arc_length_mm / settings.marker_length_mm;
@@ -184,16 +214,11 @@ pub fn measure_arc(
             settings.max_bend_sigma_deg
         ));
     }
-    if let Some(r) = &report {
-        if !r.converged {
-            if status == ArcStatus::Ok {
-                status = ArcStatus::Warning;
-            }
-            reasons.push(format!(
-                "geometric fit did not converge ({}); best point kept",
-                r.termination
-            ));
+    if let Some(why) = nonconvergence {
+        if status == ArcStatus::Ok {
+            status = ArcStatus::Warning;
         }
+        reasons.push(why);
     }
     ArcMeasurement {
         method,

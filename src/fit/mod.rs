@@ -27,10 +27,12 @@
 //!   every derived angle is computed from κ, so straight joints give 0°, never NaN or ∞.
 
 mod arc;
+mod chain;
 mod circle;
 mod geometric;
 
-pub use arc::{measure_arc, ArcMeasurement, ArcSettings, ArcStatus};
+pub use arc::{assess_arc, measure_arc, ArcMeasurement, ArcSettings, ArcStatus};
+pub use chain::{fit_chain, ChainFit, ChainMarker, ChainSettings};
 pub use circle::{fit_circle, hyper, kasa, taubin, Circle};
 pub use geometric::{geometric, GeometricReport};
 

@@ -5,7 +5,10 @@ use super::segment::{centre_line, coarse_regions, Classifier};
 use super::MeasureError;
 use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
 use crate::dataset::Rig;
-use crate::fit::{measure_arc, ArcMeasurement, ArcSettings, ArcStatus, Method};
+use crate::fit::{
+    assess_arc, fit_chain, measure_arc, ArcMeasurement, ArcSettings, ArcStatus, ChainMarker,
+    ChainSettings, Method,
+};
 use nalgebra::Point2;
 use serde::Serialize;
 
@@ -21,6 +24,9 @@ pub struct Settings {
     pub overlays: bool,
     /// A joint whose estimated 1σ bend-angle uncertainty exceeds this (deg) is flagged.
     pub max_bend_sigma_deg: f64,
+    /// Fit adjacent joints of a module together, joined by their vertebrae
+    /// ([`crate::fit::fit_chain`]); off = every joint on its own.
+    pub chain: bool,
 }
 
 impl Default for Settings {
@@ -31,6 +37,7 @@ impl Default for Settings {
             denoise_sigma_px: 0.5,
             overlays: false,
             max_bend_sigma_deg: DEFAULT_MAX_BEND_SIGMA_DEG,
+            chain: true,
         }
     }
 }
@@ -50,6 +57,8 @@ pub struct JointResult {
     pub arc: ArcMeasurement,
     /// θ by the dissertation's Kåsa fit on the same centre-line points, for comparison.
     pub kasa_bend_deg: f64,
+    /// How `arc` was fitted: "single" (this marker alone) or "chain" (with its neighbours).
+    pub fit: &'static str,
     /// Centre-line points (px), kept for overlays only.
     #[serde(skip)]
     pub centre_px: Vec<Point2<f64>>,
@@ -168,7 +177,10 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
     let regions = coarse_regions(&cls, frame.bgr(), w, h, margin, MIN_COARSE_HITS, &join);
     let height_mm = setup.rig.pattern.marker_height_mm;
     let mut out = Vec::new();
+    // Per joint: its centre-line points and ends (mm), when it got as far as a fit.
+    let mut fitted: Vec<Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>> = Vec::new();
     for (k, joint) in setup.rig.joints.iter().enumerate() {
+        fitted.push(None);
         let mut settings = ArcSettings::new(joint.marker_length_mm);
         settings.max_rmse_mm = MAX_FIT_RMSE_PX / board.px_per_mm;
         settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
@@ -178,6 +190,7 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             colour: colour.clone(),
             arc: ArcMeasurement::failed(setup.settings.method, 0, reason),
             kasa_bend_deg: f64::NAN,
+            fit: FIT_SINGLE,
             centre_px: Vec::new(),
         };
         let Some(rect) = regions[k] else {
@@ -201,6 +214,9 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
         let pts: Vec<Point2<f64>> = line.points_px.iter().filter_map(to_mm).collect();
         let ends: Vec<Point2<f64>> = line.ends_px.iter().filter_map(to_mm).collect();
         let arc = measure_arc(&pts, &ends, setup.settings.method, &settings);
+        if let [a, b] = ends[..] {
+            fitted[k] = Some((pts.clone(), [a, b]));
+        }
         let kasa = if setup.settings.method == Method::Kasa {
             arc.bend_deg
         } else {
@@ -216,8 +232,181 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             colour,
             arc,
             kasa_bend_deg: kasa,
+            fit: FIT_SINGLE,
             centre_px: line.points_px,
         });
     }
+    if setup.settings.chain && setup.settings.method == Method::Geometric {
+        refine_chains(setup, &fitted, &mut out);
+    }
     Ok(out)
+}
+
+/// `JointResult::fit` of a marker fitted alone.
+pub const FIT_SINGLE: &str = "single";
+/// `JointResult::fit` of a marker fitted on its module's chain.
+pub const FIT_CHAIN: &str = "chain";
+/// Standard uncertainty of a marker's middle along its arc from its two extracted ends (px):
+/// each end is the half-ink crossing interpolated between profile stations.
+const ALONG_SIGMA_PX: f64 = 0.5;
+/// A chain fit is kept when every marker's points fit their chain circle within this factor of
+/// their own circle's RMS (plus `CHAIN_RMSE_SLACK_PX`): a chain that does not match the rig's
+/// geometry (vertebra length, markers not centred on their joints) fits visibly worse.
+const CHAIN_RMSE_FACTOR: f64 = 1.3;
+const CHAIN_RMSE_SLACK_PX: f64 = 0.05;
+/// … and every marker's middle lies within this of its place on the chain (px).
+const CHAIN_MAX_ALONG_PX: f64 = 4.0;
+
+/// Refits every run of adjacent healthy joints (fitted, arc length as expected, points on
+/// their circle) as one chain ([`fit_chain`]) and replaces their arcs when the chain fits.
+fn refine_chains(
+    setup: &Setup,
+    fitted: &[Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>],
+    out: &mut [JointResult],
+) {
+    let px = setup.board.px_per_mm;
+    let joints = &setup.rig.joints;
+    let healthy: Vec<bool> = (0..joints.len())
+        .map(|k| {
+            let a = &out[k].arc;
+            let frac = a.arc_length_mm / joints[k].marker_length_mm;
+            let limits = ArcSettings::new(joints[k].marker_length_mm);
+            fitted[k].is_some()
+                && a.circle.is_some()
+                && a.status != ArcStatus::Failed
+                && a.fit_rmse_mm <= MAX_FIT_RMSE_PX / px
+                && (limits.short_warning..=limits.long_warning).contains(&frac)
+        })
+        .collect();
+    let healthy = |k: usize| healthy[k];
+    let mut k = 0;
+    while k < joints.len() {
+        if !healthy(k) {
+            k += 1;
+            continue;
+        }
+        let mut e = k;
+        while e + 1 < joints.len() && healthy(e + 1) {
+            e += 1;
+        }
+        if e > k {
+            refine_run(setup, fitted, out, k, e);
+        }
+        k = e + 1;
+    }
+}
+
+fn refine_run(
+    setup: &Setup,
+    fitted: &[Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>],
+    out: &mut [JointResult],
+    first: usize,
+    last: usize,
+) {
+    let px = setup.board.px_per_mm;
+    let joints = &setup.rig.joints;
+    let markers: Vec<ChainMarker> = (first..=last)
+        .filter_map(|k| {
+            let (pts, ends) = fitted[k].as_ref()?;
+            Some(ChainMarker {
+                points: pts,
+                ends: *ends,
+                length_mm: joints[k].length_mm,
+                marker_length_mm: joints[k].marker_length_mm,
+                start: out[k].arc.circle?,
+            })
+        })
+        .collect();
+    let cs = ChainSettings {
+        vertebra_length_mm: setup.rig.module.vertebra_length_mm,
+        along_sigma_mm: ALONG_SIGMA_PX / px,
+        free_gap: false,
+    };
+    let label = format!("joints {}–{}", first + 1, last + 1);
+    let reject = |out: &mut [JointResult], why: String| {
+        // What vertebra length would fit: the usual cause of a rejected chain.
+        let hint = fit_chain(
+            &markers,
+            &ChainSettings {
+                free_gap: true,
+                ..cs
+            },
+        )
+        .ok()
+        .filter(|f| f.converged && f.gap_mm.is_finite())
+        .map(|f| {
+            format!(
+                "; a free vertebra length fits best at {:.2} mm vs rig.toml's {:.2} mm",
+                f.gap_mm, cs.vertebra_length_mm
+            )
+        })
+        .unwrap_or_default();
+        for j in &mut out[first..=last] {
+            if j.arc.status == ArcStatus::Ok {
+                j.arc.status = ArcStatus::Warning;
+            }
+            let note = format!(
+                "{label}: vertebra chain rejected ({why}{hint}; check [module] \
+                 vertebra_length_mm and that the markers are centred on their joints, or pass \
+                 --independent-joints); fitted alone"
+            );
+            j.arc.reason = if j.arc.reason.is_empty() {
+                note
+            } else {
+                format!("{}; {note}", j.arc.reason)
+            };
+        }
+    };
+    let fit = match fit_chain(&markers, &cs) {
+        Ok(f) => f,
+        Err(e) => return reject(out, e.to_string()),
+    };
+    for (i, k) in (first..=last).enumerate() {
+        let own = out[k].arc.fit_rmse_mm;
+        let limit = CHAIN_RMSE_FACTOR * own + CHAIN_RMSE_SLACK_PX / px;
+        if !(fit.rms_mm[i] <= limit) {
+            return reject(
+                out,
+                format!(
+                    "joint {}: chain fit RMS {:.4} mm > {:.4} mm",
+                    k + 1,
+                    fit.rms_mm[i],
+                    limit
+                ),
+            );
+        }
+        if !(fit.along_offset_mm[i].abs() <= CHAIN_MAX_ALONG_PX / px) {
+            return reject(
+                out,
+                format!(
+                    "joint {}: marker middle {:+.3} mm from its place on the chain",
+                    k + 1,
+                    fit.along_offset_mm[i]
+                ),
+            );
+        }
+    }
+    let nonconvergence = (!fit.converged).then(|| {
+        format!(
+            "chain fit did not converge ({}); best point kept",
+            fit.termination
+        )
+    });
+    for (i, k) in (first..=last).enumerate() {
+        let (pts, ends) = fitted[k].as_ref().expect("healthy joints are fitted");
+        let mut settings = ArcSettings::new(joints[k].marker_length_mm);
+        settings.max_rmse_mm = MAX_FIT_RMSE_PX / px;
+        settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
+        let sigma_deg = (joints[k].marker_length_mm * fit.kappa_sigma_per_mm[i]).to_degrees();
+        out[k].arc = assess_arc(
+            fit.circles[i],
+            pts,
+            &ends[..],
+            setup.settings.method,
+            &settings,
+            sigma_deg,
+            nonconvergence.clone(),
+        );
+        out[k].fit = FIT_CHAIN;
+    }
 }

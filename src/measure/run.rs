@@ -115,6 +115,7 @@ fn failed_joints(dataset: &Dataset, settings: &Settings, reason: &str) -> Vec<Jo
             colour: j.colour.label(),
             arc: ArcMeasurement::failed(settings.method, 0, reason),
             kasa_bend_deg: f64::NAN,
+            fit: super::frame::FIT_SINGLE,
             centre_px: Vec::new(),
         })
         .collect()
@@ -434,6 +435,7 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
         "method",
         "kasa_bend_deg",
         "bend_sigma_deg",
+        "fit",
     ]);
     for r in records {
         for j in &r.joints {
@@ -460,6 +462,7 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
                 settings.method.name().to_string(),
                 num(j.kasa_bend_deg, 4),
                 num(a.bend_sigma_deg, 4),
+                j.fit.to_string(),
             ]);
         }
     }

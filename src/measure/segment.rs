@@ -432,8 +432,24 @@ pub fn centre_line(
         let med = ws[ws.len() / 2];
         // Ends: the outermost stations carrying at least half the typical ink (the marker's ends,
         // to within the blur); kept points: full stations only.
-        let half: Vec<&(Point2<f64>, f64)> = stations.iter().filter(|x| x.1 >= 0.5 * med).collect();
-        let ends_px = [half[0].0, half[half.len() - 1].0];
+        // The crossing of half the typical ink is interpolated between the stations on either
+        // side of it, so the ends (and the marker's middle, which the vertebra chain uses) are
+        // not quantised to the 1 px station spacing.
+        let level = 0.5 * med;
+        let first = stations.iter().position(|x| x.1 >= level)?;
+        let last = stations.iter().rposition(|x| x.1 >= level)?;
+        let crossing = |inner: &(Point2<f64>, f64), outer: Option<&(Point2<f64>, f64)>| match outer
+        {
+            Some(o) if o.1 < level && inner.1 > o.1 => {
+                let f = (inner.1 - level) / (inner.1 - o.1);
+                inner.0 + (o.0 - inner.0) * f.clamp(0.0, 1.0)
+            }
+            _ => inner.0,
+        };
+        let ends_px = [
+            crossing(&stations[first], first.checked_sub(1).map(|i| &stations[i])),
+            crossing(&stations[last], stations.get(last + 1)),
+        ];
         let full: Vec<usize> = (0..stations.len())
             .filter(|&i| stations[i].1 >= 0.8 * med)
             .collect();
@@ -548,16 +564,6 @@ mod tests {
         // 30° of a 230 px radius arc (6 mm at 20 px/mm), and 40° of an 86 px one (3 mm).
         for (c, r, half_angle) in [((-120.0, 100.0), 230.0, 0.26), ((10.0, 100.0), 86.0, 0.35)] {
             let bytes = band(size, c, r, 10.0, -half_angle, half_angle);
-            let bytes = if std::env::var("TB_BLUR").is_ok() {
-                let img =
-                    image::RgbImage::from_raw(size as u32, size as u32, bytes.clone()).unwrap();
-                let f = crate::cv::imgproc::frame_from_rgb(&img).unwrap();
-                let (_, b) = f.region_bgr(0, 0, size as i32, size as i32, 0.7).unwrap();
-                // frame_from_rgb swapped channels: swap back to the BGR layout `band` produced.
-                b.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]).collect()
-            } else {
-                bytes
-            };
             let line = centre_line(&cls, 0, (0, 0, size as i32, size as i32), &bytes, 30).unwrap();
             let (fit, _) = geometric(&line.points_px).unwrap();
             let truth = Circle::from_centre_radius(Point2::new(c.0, c.1), r);
