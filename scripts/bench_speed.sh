@@ -2,19 +2,27 @@
 # Issue 7 speed and memory: `measure` on a folder of 1920×1080 JPEG frames against the time to
 # only read and decode the same frames with the same library (OpenCV imdecode) and the same
 # parallelism (`measure --decode-only`), and peak RSS (GNU time) on a 1000-frame folder.
-# The 1000 frames are 40 rendered frames (1 joint, moderate preset, JPEG 90) each written 25
-# times with a distinct JPEG comment segment, so no two files are byte-identical.
-# usage: scripts/bench_speed.sh [FRAMES]   (default 1000)
+# The 1000 frames are 40 rendered frames (1 joint, or JOINTS joints of 3 mm fitted as one
+# vertebra chain; moderate preset, JPEG 90) each written 25 times with a distinct JPEG comment
+# segment, so no two files are byte-identical.
+# usage: scripts/bench_speed.sh [FRAMES] [JOINTS]   (defaults 1000, 1)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 N=${1:-1000}
+J=${2:-1}
 cargo build --release --quiet
 B=target/release/tendon-bench
 W=target/bench/speed
+[[ $J == 1 ]] || W=target/bench/speed-j$J
 mkdir -p "$W"
 if [[ ! -f "$W/base/manifest.csv" ]]; then
   rm -rf "$W/base"
-  $B synth --out "$W/base" --angles-deg 4:40@20 --cases 2 --length-mm 6 --seed 11 2>/dev/null
+  if [[ $J == 1 ]]; then
+    $B synth --out "$W/base" --angles-deg 4:40@20 --cases 2 --length-mm 6 --seed 11 2>/dev/null
+  else
+    $B synth --out "$W/base" --angles-deg 4:40@20 --cases 2 --length-mm 3 --joints "$J" \
+      --seed 11 2>/dev/null
+  fi
 fi
 rm -rf "$W/ds" "$W/out"
 python3 - "$W/base" "$W/ds" "$N" <<'PY'
@@ -52,7 +60,9 @@ import csv, sys
 n, dec, meas, rss = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 rows = list(csv.DictReader(open(sys.argv[5])))
 failed = sum(r["status"] == "failed" for r in rows)
-print(f"frames: {n} (1920x1080 JPEG q90), machine: {open('/proc/cpuinfo').read().count('processor')} cores")
+joints = max(int(r["joint"]) for r in rows)
+chain = sum(r.get("fit") == "chain" for r in rows)
+print(f"frames: {n} (1920x1080 JPEG q90, {joints} joint(s), {chain} joint rows fitted on the chain), machine: {open('/proc/cpuinfo').read().count('processor')} cores")
 print(f"decode only : {dec:.2f} ms/frame ({1000/dec:.1f} frames/s)")
 print(f"measure     : {meas:.2f} ms/frame ({1000/meas:.1f} frames/s), {failed} failed joint rows")
 print(f"ratio measure/decode: {meas/dec:.2f}  (target ≤ 1.5)")

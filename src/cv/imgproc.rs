@@ -136,6 +136,14 @@ mod tests {
     use super::*;
 
     #[test]
+    fn overlay_text_is_ascii() {
+        assert_eq!(
+            hershey_text("±0.45° (1σ) > 3× limit; joints 1–2"),
+            "+/-0.45 deg (1sigma) > 3x limit; joints 1-2"
+        );
+    }
+
+    #[test]
     fn decodes_and_detects_truncation() {
         let img = image::RgbImage::from_fn(64, 48, |x, y| {
             image::Rgb([(x * 4) as u8, (y * 5) as u8, 128])
@@ -162,6 +170,25 @@ pub struct Overlay {
     pub texts: Vec<(String, Point2<f64>, [u8; 3])>,
 }
 
+/// `text` in the ASCII the Hershey fonts draw: °, ±, ×, σ, dashes spelled out, anything else
+/// non-ASCII as '?'.
+pub fn hershey_text(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for ch in text.chars() {
+        match ch {
+            '°' => out.push_str(" deg"),
+            '±' => out.push_str("+/-"),
+            '×' => out.push('x'),
+            'σ' => out.push_str("sigma"),
+            '–' | '—' | '−' => out.push('-'),
+            'μ' | 'µ' => out.push_str("mu"),
+            c if c.is_ascii() => out.push(c),
+            _ => out.push('?'),
+        }
+    }
+    out
+}
+
 /// Draws `overlay` over a copy of `frame` (anti-aliased, OpenCV's Hershey font) and encodes
 /// it as PNG.
 pub fn overlay_png(frame: &Frame, overlay: &Overlay) -> Result<Vec<u8>, CvError> {
@@ -181,6 +208,7 @@ pub fn overlay_png(frame: &Frame, overlay: &Overlay) -> Result<Vec<u8>, CvError>
     }
     for (t, p, c) in &overlay.texts {
         let org = Point::new(p.x as i32, p.y as i32);
+        let t = &hershey_text(t);
         put_text(
             &mut m,
             t,

@@ -41,6 +41,11 @@ impl ArcSettings {
     }
 }
 
+/// A fit RMS this many times `max_rmse_mm` fails the joint instead of flagging it.
+pub const GROSS_FACTOR_RMSE: f64 = 3.0;
+/// A bend uncertainty this many times `max_bend_sigma_deg` fails the joint.
+pub const GROSS_FACTOR_SIGMA: f64 = 5.0;
+
 /// Status of one joint's measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -219,6 +224,21 @@ pub fn assess_arc(
             status = ArcStatus::Warning;
         }
         reasons.push(why);
+    }
+    // Far beyond the limits the number is not a measurement of the marker (stray pixels of its
+    // colour joined it, the centre line left the band): failed, so tables and fits skip it;
+    // the value stays in the row for diagnosis.
+    let gross_rmse = fit_rmse_mm > GROSS_FACTOR_RMSE * settings.max_rmse_mm;
+    let gross_sigma = bend_sigma_deg > GROSS_FACTOR_SIGMA * settings.max_bend_sigma_deg;
+    if gross_rmse || gross_sigma {
+        status = ArcStatus::Failed;
+        reasons.insert(
+            0,
+            format!(
+                "not a measurement of the marker (fit RMS over {GROSS_FACTOR_RMSE}× its limit \
+                 or uncertainty over {GROSS_FACTOR_SIGMA}× its limit)"
+            ),
+        );
     }
     ArcMeasurement {
         method,

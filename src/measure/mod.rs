@@ -3,7 +3,8 @@
 //! This module owns the pipeline from an encoded frame to per-joint bend angles: decoding,
 //! the pattern check and colour balance ([`segment`]), per-colour segmentation and the marker's
 //! centre line, pixels → millimetres on the marker plane through the camera calibration and the
-//! background pattern's pose ([`board`]), the arc fit per joint ([`crate::fit`]), and the
+//! background pattern's pose ([`board`]), the arc fit per joint and then of adjacent joints as
+//! one chain joined by their vertebrae ([`crate::fit::fit_chain`], in `frame`), and the
 //! outputs of a folder run (`angles.csv`, `summary.csv`, `run.json`, overlays). OpenCV is
 //! reached only through [`crate::cv`]; the dataset format belongs to [`crate::dataset`]; it
 //! never writes into the dataset folder.
