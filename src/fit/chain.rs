@@ -235,7 +235,6 @@ fn start_values(markers: &[ChainMarker], origin: Point2<f64>, gap: f64) -> DVect
         .collect();
     // Tangent of marker 1 at its middle, pointing toward marker 2.
     let c0 = &markers[0].start;
-    let (foot, t) = c0.foot_and_tangent();
     let s_mid = c0.arc_coordinate_mm(&mids[0]);
     let tangent_at = |c: &Circle, s: f64| -> (Point2<f64>, Vector2<f64>) {
         let (f, t) = c.foot_and_tangent();
@@ -254,9 +253,7 @@ fn start_values(markers: &[ChainMarker], origin: Point2<f64>, gap: f64) -> DVect
             _ => (f + t * s, t),
         }
     };
-    let _ = foot;
     let (m1, mut t1) = tangent_at(c0, s_mid);
-    let _ = t;
     if t1.dot(&(mids[1] - mids[0])) < 0.0 {
         t1 = -t1;
     }
@@ -332,7 +329,7 @@ pub fn fit_chain(markers: &[ChainMarker], settings: &ChainSettings) -> Result<Ch
     let sigma_pts = (ss / np as f64).sqrt().max(1e-6);
     let start = start_values(markers, origin, settings.vertebra_length_mm);
     let np_params = 3 + n + usize::from(settings.free_gap);
-    let mut problem = Problem {
+    let problem = Problem {
         points: markers
             .iter()
             .map(|m| m.points.iter().map(rel).collect())
@@ -351,7 +348,6 @@ pub fn fit_chain(markers: &[ChainMarker], settings: &ChainSettings) -> Result<Ch
         p: start.rows(0, np_params).into_owned(),
         n_res: np + n,
     };
-    let _ = &mut problem;
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(100)
         .minimize(problem);
@@ -564,7 +560,10 @@ mod tests {
             }
         }
         let (rc, rs) = ((e_chain / count).sqrt(), (e_single / count).sqrt());
-        eprintln!("chain {rc} indep {rs} z {}", (z2 / count).sqrt());
+        eprintln!(
+            "chain {rc:.5} rad, independent {rs:.5} rad, RMS z {:.3}",
+            (z2 / count).sqrt()
+        );
         assert!(rc < 0.5 * rs, "chain {rc} rad vs independent {rs} rad");
         // The uncertainty estimate: RMS z within 0.6–1.6 (40 × 3 samples).
         let z = (z2 / count).sqrt();
