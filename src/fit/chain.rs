@@ -536,6 +536,30 @@ mod tests {
     }
 
     #[test]
+    fn s_shaped_chain_with_a_straight_joint_keeps_each_sign() {
+        // Opposite bends either side of a straight joint; the start signs come from each
+        // marker's own circle. Tolerance 1e-7 rad as above.
+        let joints = [(6.0, 0.5), (3.0, 0.0), (6.0, -0.4)];
+        let data = chain_points(&joints, 5.0, 20.0, 0.0, 3);
+        let f = fit(
+            &joints,
+            &data,
+            &ChainSettings {
+                vertebra_length_mm: 5.0,
+                along_sigma_mm: 0.02,
+                free_gap: false,
+            },
+        );
+        for (i, &(l, th)) in joints.iter().enumerate() {
+            assert!(
+                (f.kappa_per_mm[i] * l - th).abs() < 1e-7,
+                "joint {i}: {:?}",
+                f.kappa_per_mm
+            );
+        }
+    }
+
+    #[test]
     fn chain_beats_independent_fits_on_short_noisy_markers() {
         // 3 joints × 3 mm at 20 points/mm with 0.02 mm noise (≈ 0.4 px at 20 px/mm): over 40
         // seeds the chain's RMS bend error must be under half the independent fits'.
