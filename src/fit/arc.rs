@@ -291,6 +291,17 @@ pub fn curvature_sigma_per_mm(circle: &super::Circle, points: &[Point2<f64>]) ->
     let r: Vec<f64> = sr.iter().map(|x| x.1).collect();
     let ss: f64 = r.iter().map(|x| x * x).sum();
     let var = ss / (n - 3) as f64;
+    (var * correlation_inflation(&r) * inv[(2, 2)])
+        .max(0.0)
+        .sqrt()
+}
+
+/// Variance inflation τ = 1 + 2·Σₖ (1 − k/n)·ρₖ of residuals `r` ordered along the arc, summed
+/// while the autocorrelations ρₖ stay positive (Geyer's initial positive sequence); 1 for
+/// all-zero residuals.
+pub(super) fn correlation_inflation(r: &[f64]) -> f64 {
+    let n = r.len();
+    let ss: f64 = r.iter().map(|x| x * x).sum();
     let mut tau = 1.0;
     if ss > 0.0 {
         for k in 1..n / 2 {
@@ -301,5 +312,5 @@ pub fn curvature_sigma_per_mm(circle: &super::Circle, points: &[Point2<f64>]) ->
             tau += 2.0 * (1.0 - k as f64 / n as f64) * rho;
         }
     }
-    (var * tau * inv[(2, 2)]).max(0.0).sqrt()
+    tau
 }

@@ -201,8 +201,8 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem {
     }
 }
 
-/// Variance inflation τ = 1 + 2·Σₖ (1 − k/n)·ρₖ of residuals ordered along the arc (Geyer's
-/// initial positive sequence; see [`super::arc::curvature_sigma_per_mm`]).
+/// Variance inflation of a marker's residuals about its chain circle, ordered along the arc
+/// ([`super::arc::correlation_inflation`]).
 fn inflation(circle: &Circle, points: &[Point2<f64>]) -> f64 {
     let mut sr: Vec<(f64, f64)> = points
         .iter()
@@ -210,19 +210,7 @@ fn inflation(circle: &Circle, points: &[Point2<f64>]) -> f64 {
         .collect();
     sr.sort_by(|a, b| a.0.total_cmp(&b.0));
     let r: Vec<f64> = sr.iter().map(|x| x.1).collect();
-    let n = r.len();
-    let ss: f64 = r.iter().map(|x| x * x).sum();
-    let mut tau = 1.0;
-    if ss > 0.0 {
-        for k in 1..n / 2 {
-            let rho = r.iter().zip(&r[k..]).map(|(a, b)| a * b).sum::<f64>() / ss;
-            if rho <= 0.0 {
-                break;
-            }
-            tau += 2.0 * (1.0 - k as f64 / n as f64) * rho;
-        }
-    }
-    tau
+    super::arc::correlation_inflation(&r)
 }
 
 /// Start values: each marker's middle and tangent from its own circle, oriented base → tip,
@@ -236,24 +224,7 @@ fn start_values(markers: &[ChainMarker], origin: Point2<f64>, gap: f64) -> DVect
     // Tangent of marker 1 at its middle, pointing toward marker 2.
     let c0 = &markers[0].start;
     let s_mid = c0.arc_coordinate_mm(&mids[0]);
-    let tangent_at = |c: &Circle, s: f64| -> (Point2<f64>, Vector2<f64>) {
-        let (f, t) = c.foot_and_tangent();
-        match c.centre() {
-            Some(cc) if c.curvature_per_mm() > 1e-9 => {
-                let r0 = f - cc;
-                let sign = if r0.x * t.y - r0.y * t.x >= 0.0 {
-                    1.0
-                } else {
-                    -1.0
-                };
-                let a = sign * s * c.curvature_per_mm();
-                let r = rotate(r0, a);
-                (cc + r, rotate(t, a))
-            }
-            _ => (f + t * s, t),
-        }
-    };
-    let (m1, mut t1) = tangent_at(c0, s_mid);
+    let (m1, mut t1) = c0.point_and_tangent_at(s_mid);
     if t1.dot(&(mids[1] - mids[0])) < 0.0 {
         t1 = -t1;
     }

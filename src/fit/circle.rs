@@ -101,6 +101,26 @@ impl Circle {
         (foot, Vector2::new(-n.y, n.x))
     }
 
+    /// The point of the curve at arc coordinate `s` ([`Circle::arc_coordinate_mm`]) and the
+    /// unit tangent there, pointing toward increasing `s`.
+    pub fn point_and_tangent_at(&self, s: f64) -> (Point2<f64>, Vector2<f64>) {
+        let (foot, t) = self.foot_and_tangent();
+        match self.centre() {
+            Some(c) if self.curvature_per_mm() > 1e-12 => {
+                let r0 = foot - c;
+                let sign = if r0.x * t.y - r0.y * t.x >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let (sa, ca) = (sign * s * self.curvature_per_mm()).sin_cos();
+                let rot = |v: Vector2<f64>| Vector2::new(ca * v.x - sa * v.y, sa * v.x + ca * v.y);
+                (c + rot(r0), rot(t))
+            }
+            _ => (foot + t * s, t),
+        }
+    }
+
     /// Position of the projection of `p` along the curve, as an arc length (mm) from the
     /// foot point [`Circle::foot_and_tangent`]; for κ = 0 the projection onto the line.
     pub fn arc_coordinate_mm(&self, p: &Point2<f64>) -> f64 {

@@ -255,3 +255,36 @@ fn uncertain_angles_are_flagged_with_their_uncertainty() {
         assert!(c.bend_sigma_deg < 1e-6, "{theta}°: {}", c.bend_sigma_deg);
     }
 }
+
+#[test]
+fn point_and_tangent_at_inverts_the_arc_coordinate() {
+    // Two circles of either orientation and a line (origins at their points' centroid, where
+    // the foot point is defined); s from −3 to 3 mm. Tolerance 1e-9 mm.
+    let on_r4 = |a: f64| Point2::new(2.0 + 4.0 * a.cos(), -1.0 + 4.0 * a.sin());
+    let circles = [
+        kasa(&[on_r4(0.2), on_r4(0.5), on_r4(0.9), on_r4(1.1)]).unwrap(),
+        kasa(&[
+            Point2::new(0.0, 0.0),
+            Point2::new(1.0, 0.3),
+            Point2::new(2.0, 0.0),
+        ])
+        .unwrap(),
+        hyper(&[
+            Point2::new(0.0, 1.0),
+            Point2::new(1.0, 1.0),
+            Point2::new(2.0, 1.0),
+            Point2::new(3.0, 1.0),
+        ])
+        .unwrap(),
+    ];
+    for c in circles {
+        for s in [-3.0, -0.7, 0.0, 1.2, 3.0] {
+            let (p, t) = c.point_and_tangent_at(s);
+            assert!(c.distance(&p).abs() < 1e-9, "off the curve at s = {s}");
+            assert!((c.arc_coordinate_mm(&p) - s).abs() < 1e-9, "s = {s}");
+            let (q, _) = c.point_and_tangent_at(s + 1e-6);
+            let fd = (q - p) / 1e-6;
+            assert!((fd - t).norm() < 1e-5, "tangent {t:?} vs {fd:?} at s = {s}");
+        }
+    }
+}
