@@ -589,14 +589,19 @@ fn short_joints_under_hard_conditions_stay_within_acceptance() {
         assert!(r["status"] == "ok" || !r["reason"].is_empty(), "{r:?}");
     }
     let (rms, n) = ok_rms(&ds, &rows);
-    eprintln!("hard 3 × 3 mm: {n} of 9 joints ok, RMS {rms:.3}°");
+    let chained = rows.iter().filter(|r| r["fit"] == "chain").count();
+    eprintln!("hard 3 × 3 mm: {n} of 9 joints ok, {chained} on the chain, RMS {rms:.3}°");
+    assert!(
+        chained >= 6,
+        "only {chained} of 9 joints on the chain: {rows:?}"
+    );
     assert!(n >= 5, "only {n} of 9 joints ok: {rows:?}");
     assert!(rms <= 0.6, "ok rows RMS {rms}° > 0.6°");
 }
 
-/// A rig.toml whose vertebra length is wrong: the chain does not fit, is rejected with a
-/// warning naming the length that would fit (within 0.2 mm of the rendered 5 mm), and the
-/// joints are fitted alone.
+/// A rig.toml whose vertebra length is 30 % off: the chain's fitted length (within 0.2 mm of
+/// the rendered 5 mm) is beyond the 20 % allowed, so the chain is rejected with a warning
+/// naming both lengths, and the joints are fitted alone.
 #[test]
 fn a_wrong_vertebra_length_rejects_the_chain() {
     let tmp = tempfile::tempdir().unwrap();
@@ -623,13 +628,20 @@ fn a_wrong_vertebra_length_rejects_the_chain() {
     .unwrap();
     let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
     assert_eq!(code, 3, "{err}");
+    // "Fitted alone": the same numbers as a run without the chain.
+    let (_, _, alone) = measure(&ds, &tmp.path().join("alone"), &["--independent-joints"]);
+    assert_eq!(alone.len(), rows.len());
+    for (r, a) in rows.iter().zip(&alone) {
+        assert_eq!(r["bend_deg"], a["bend_deg"], "{r:?} vs {a:?}");
+        assert_eq!(r["kasa_bend_deg"], a["kasa_bend_deg"]);
+    }
     for r in &rows {
         assert_eq!(r["fit"], "single", "{r:?}");
         assert_eq!(r["status"], "warning", "{r:?}");
         let reason = &r["reason"];
         assert!(reason.contains("vertebra chain rejected"), "{reason}");
         let fitted: f64 = reason
-            .split("fits best at ")
+            .split("fitted vertebra length ")
             .nth(1)
             .and_then(|s| s.split(' ').next())
             .and_then(|s| s.parse().ok())

@@ -35,7 +35,8 @@ pub struct MeasureArgs {
     #[arg(long, default_value_t = 0.5)]
     pub denoise_sigma_px: f64,
     /// Flag a joint (warning "bend angle uncertain") when the 1σ uncertainty of its angle,
-    /// estimated from the fit residuals and their correlation along the arc, exceeds this (°).
+    /// estimated from the fit residuals and their correlation along the arc, exceeds this (°);
+    /// over 5× this the joint fails (its number is not a measurement of the marker).
     #[arg(long, default_value_t = 0.4)]
     pub max_sigma_deg: f64,
     /// Fit every joint's marker on its own. By default (geometric method) adjacent joints of

@@ -232,13 +232,15 @@ pub fn assess_arc(
     let gross_sigma = bend_sigma_deg > GROSS_FACTOR_SIGMA * settings.max_bend_sigma_deg;
     if gross_rmse || gross_sigma {
         status = ArcStatus::Failed;
-        reasons.insert(
-            0,
-            format!(
-                "not a measurement of the marker (fit RMS over {GROSS_FACTOR_RMSE}× its limit \
-                 or uncertainty over {GROSS_FACTOR_SIGMA}× its limit)"
+        let which = match (gross_rmse, gross_sigma) {
+            (true, true) => format!(
+                "fit RMS over {GROSS_FACTOR_RMSE}× its limit and uncertainty over \
+                 {GROSS_FACTOR_SIGMA}× its limit"
             ),
-        );
+            (true, false) => format!("fit RMS over {GROSS_FACTOR_RMSE}× its limit"),
+            _ => format!("uncertainty over {GROSS_FACTOR_SIGMA}× its limit"),
+        };
+        reasons.insert(0, format!("not a measurement of the marker ({which})"));
     }
     ArcMeasurement {
         method,

@@ -322,7 +322,14 @@ pub fn fit_chain(markers: &[ChainMarker], settings: &ChainSettings) -> Result<Ch
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(100)
         .minimize(problem);
-    let converged = report.termination.was_successful();
+    let mut converged = report.termination.was_successful();
+    // LM stops on a trial point whose residuals are not finite (the problem returned None):
+    // that point is not a fit, so fall back to the start values, reported as not converged.
+    let mut problem = problem;
+    if !problem.eval(&problem.p).iter().all(|v| v.is_finite()) {
+        problem.p = start.rows(0, np_params).into_owned();
+        converged = false;
+    }
     let termination = match &report.termination {
         TerminationReason::Converged { ftol, xtol } => {
             format!("converged (ftol {ftol}, xtol {xtol})")
@@ -350,9 +357,15 @@ pub fn fit_chain(markers: &[ChainMarker], settings: &ChainSettings) -> Result<Ch
     let cov = j.and_then(|j| (j.transpose() * j).try_inverse());
     let kappa_sigma_per_mm = (0..n)
         .map(|i| {
-            cov.as_ref().map_or(f64::INFINITY, |c| {
-                (s2 * tau * c[(3 + i, 3 + i)]).max(0.0).sqrt()
-            })
+            // Not finite or negative (singular normal matrix): not determined, +∞.
+            let v = cov
+                .as_ref()
+                .map_or(f64::NAN, |c| s2 * tau * c[(3 + i, 3 + i)]);
+            if v.is_finite() && v >= 0.0 {
+                v.sqrt()
+            } else {
+                f64::INFINITY
+            }
         })
         .collect();
     let rms_mm = circles_rel
@@ -396,6 +409,7 @@ mod tests {
         gap: f64,
         per_mm: f64,
         noise_mm: f64,
+        end_noise_mm: f64,
         seed: u64,
     ) -> Vec<(Vec<Point2<f64>>, [Point2<f64>; 2])> {
         let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
@@ -424,7 +438,13 @@ mod tests {
                     q + nrm * (noise_mm * rnd())
                 })
                 .collect();
-            let ends = [s, s + rotate(arc_local(len, k), phi)];
+            // Ends displaced along the arc by `end_noise_mm`.
+            let t0 = Vector2::new(phi.cos(), phi.sin());
+            let t1 = Vector2::new((phi + k * len).cos(), (phi + k * len).sin());
+            let ends = [
+                s + t0 * (end_noise_mm * rnd()),
+                s + rotate(arc_local(len, k), phi) + t1 * (end_noise_mm * rnd()),
+            ];
             out.push((pts, ends));
             let e = s + rotate(arc_local(len, k), phi);
             phi += k * len;
@@ -458,7 +478,7 @@ mod tests {
     fn noise_free_chain_is_recovered_exactly() {
         // Tolerance 1e-7 rad: the LM tolerances, far below any measurement effect.
         let joints = [(3.0, 0.6), (3.0, 0.45), (3.0, 0.0)];
-        let data = chain_points(&joints, 5.0, 20.0, 0.0, 1);
+        let data = chain_points(&joints, 5.0, 20.0, 0.0, 0.0, 1);
         for free_gap in [false, true] {
             let f = fit(
                 &joints,
@@ -484,7 +504,7 @@ mod tests {
     #[test]
     fn mirrored_chain_gives_negative_curvatures() {
         let joints = [(6.0, -0.5), (6.0, -0.3)];
-        let data = chain_points(&joints, 5.0, 20.0, 0.0, 2);
+        let data = chain_points(&joints, 5.0, 20.0, 0.0, 0.0, 2);
         let f = fit(
             &joints,
             &data,
@@ -511,7 +531,7 @@ mod tests {
         // Opposite bends either side of a straight joint; the start signs come from each
         // marker's own circle. Tolerance 1e-7 rad as above.
         let joints = [(6.0, 0.5), (3.0, 0.0), (6.0, -0.4)];
-        let data = chain_points(&joints, 5.0, 20.0, 0.0, 3);
+        let data = chain_points(&joints, 5.0, 20.0, 0.0, 0.0, 3);
         let f = fit(
             &joints,
             &data,
@@ -532,18 +552,19 @@ mod tests {
 
     #[test]
     fn chain_beats_independent_fits_on_short_noisy_markers() {
-        // 3 joints × 3 mm at 20 points/mm with 0.02 mm noise (≈ 0.4 px at 20 px/mm): over 40
-        // seeds the chain's RMS bend error must be under half the independent fits'.
+        // 3 joints × 3 mm at 20 points/mm with 0.02 mm noise (≈ 0.4 px at 20 px/mm) and ends
+        // 0.01 mm off along the arc (each marker's middle: 0.0071 mm, the along-arc σ given):
+        // over 40 seeds the chain's RMS bend error must be under half the independent fits'.
         let joints = [(3.0, 0.5), (3.0, 0.42), (3.0, 0.35)];
         let settings = ChainSettings {
             vertebra_length_mm: 5.0,
-            along_sigma_mm: 0.01,
+            along_sigma_mm: 0.01 / 2f64.sqrt(),
             free_gap: false,
         };
         let (mut e_chain, mut e_single, mut z2) = (0.0, 0.0, 0.0);
         let mut count = 0.0;
         for seed in 0..40 {
-            let data = chain_points(&joints, 5.0, 20.0, 0.02, seed);
+            let data = chain_points(&joints, 5.0, 20.0, 0.02, 0.01, seed);
             let f = fit(&joints, &data, &settings);
             for (i, &(l, th)) in joints.iter().enumerate() {
                 let single = geometric(&data[i].0).unwrap().0.curvature_per_mm() * l;

@@ -6,8 +6,8 @@ use super::MeasureError;
 use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
 use crate::dataset::Rig;
 use crate::fit::{
-    assess_arc, fit_chain, measure_arc, ArcMeasurement, ArcSettings, ArcStatus, ChainMarker,
-    ChainSettings, Method,
+    assess_arc, fit_chain, measure_arc, ArcMeasurement, ArcSettings, ArcStatus, ChainFit,
+    ChainMarker, ChainSettings, Method,
 };
 use nalgebra::Point2;
 use serde::Serialize;
@@ -220,7 +220,11 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
         let kasa = if setup.settings.method == Method::Kasa {
             arc.bend_deg
         } else {
-            let a = measure_arc(&pts, &ends, Method::Kasa, &settings);
+            // The comparison is the dissertation's fit as it stands: no RMS or σ limits.
+            let mut plain = settings;
+            plain.max_rmse_mm = f64::INFINITY;
+            plain.max_bend_sigma_deg = f64::INFINITY;
+            let a = measure_arc(&pts, &ends, Method::Kasa, &plain);
             if a.status == ArcStatus::Failed {
                 f64::NAN
             } else {
@@ -256,9 +260,14 @@ const CHAIN_RMSE_FACTOR: f64 = 1.3;
 const CHAIN_RMSE_SLACK_PX: f64 = 0.05;
 /// … and every marker's middle lies within this of its place on the chain (px).
 const CHAIN_MAX_ALONG_PX: f64 = 4.0;
+/// … and the fitted vertebra length is within this fraction of rig.toml's: farther off, the
+/// rig description (or the markers' placement) does not match the module.
+const CHAIN_MAX_GAP_DEVIATION: f64 = 0.2;
 
 /// Refits every run of adjacent healthy joints (fitted, arc length as expected, points on
 /// their circle) as one chain ([`fit_chain`]) and replaces their arcs when the chain fits.
+/// A joint failed only because its own angle is too uncertain is healthy: those are the
+/// short markers the chain is for; if the chain is rejected it keeps its own failed fit.
 fn refine_chains(
     setup: &Setup,
     fitted: &[Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>],
@@ -273,7 +282,6 @@ fn refine_chains(
             let limits = ArcSettings::new(joints[k].marker_length_mm);
             fitted[k].is_some()
                 && a.circle.is_some()
-                && a.status != ArcStatus::Failed
                 && a.fit_rmse_mm <= MAX_FIT_RMSE_PX / px
                 && (limits.short_warning..=limits.long_warning).contains(&frac)
         })
@@ -294,6 +302,43 @@ fn refine_chains(
         }
         k = e + 1;
     }
+}
+
+/// Why `fit` does not describe joints `first..=last` of `out` (their own fits in `out`), or
+/// `None` when it does.
+fn chain_misfit(
+    fit: &ChainFit,
+    out: &[JointResult],
+    first: usize,
+    last: usize,
+    px_per_mm: f64,
+) -> Option<String> {
+    for (i, k) in (first..=last).enumerate() {
+        let own = out[k].arc.fit_rmse_mm;
+        let limit = CHAIN_RMSE_FACTOR * own + CHAIN_RMSE_SLACK_PX / px_per_mm;
+        if !(fit.rms_mm[i] <= limit) {
+            return Some(format!(
+                "joint {}: chain fit RMS {:.4} mm > {:.4} mm",
+                k + 1,
+                fit.rms_mm[i],
+                limit
+            ));
+        }
+        if !(fit.along_offset_mm[i].abs() <= CHAIN_MAX_ALONG_PX / px_per_mm) {
+            return Some(format!(
+                "joint {}: marker middle {:+.3} mm from its place on the chain",
+                k + 1,
+                fit.along_offset_mm[i]
+            ));
+        }
+        if !fit.kappa_sigma_per_mm[i].is_finite() {
+            return Some(format!(
+                "joint {}: the chain does not determine its curvature",
+                k + 1
+            ));
+        }
+    }
+    None
 }
 
 fn refine_run(
@@ -317,37 +362,24 @@ fn refine_run(
             })
         })
         .collect();
+    // One vertebra length for the module, fitted per frame from rig.toml's as the start: a
+    // fixed length 0.1 mm off moves 3 mm joints' angles by ≈ 0.9° RMS (4.9 or 5.1 mm for the
+    // rendered 5 mm, moderate 3 × 3 mm set), which the checks below do not catch.
+    let g = setup.rig.module.vertebra_length_mm;
     let cs = ChainSettings {
-        vertebra_length_mm: setup.rig.module.vertebra_length_mm,
+        vertebra_length_mm: g,
         along_sigma_mm: ALONG_SIGMA_PX / px,
-        free_gap: false,
+        free_gap: true,
     };
     let label = format!("joints {}–{}", first + 1, last + 1);
     let reject = |out: &mut [JointResult], why: String| {
-        // What vertebra length would fit: the usual cause of a rejected chain.
-        let hint = fit_chain(
-            &markers,
-            &ChainSettings {
-                free_gap: true,
-                ..cs
-            },
-        )
-        .ok()
-        .filter(|f| f.converged && f.gap_mm.is_finite())
-        .map(|f| {
-            format!(
-                "; a free vertebra length fits best at {:.2} mm vs rig.toml's {:.2} mm",
-                f.gap_mm, cs.vertebra_length_mm
-            )
-        })
-        .unwrap_or_default();
         for j in &mut out[first..=last] {
             if j.arc.status == ArcStatus::Ok {
                 j.arc.status = ArcStatus::Warning;
             }
             let note = format!(
-                "{label}: vertebra chain rejected ({why}{hint}; check [module] \
-                 vertebra_length_mm and that the markers are centred on their joints, or pass \
+                "{label}: vertebra chain rejected ({why}; check [module] vertebra_length_mm \
+                 and that the markers are centred on their joints, or pass \
                  --independent-joints); fitted alone"
             );
             j.arc.reason = if j.arc.reason.is_empty() {
@@ -361,30 +393,20 @@ fn refine_run(
         Ok(f) => f,
         Err(e) => return reject(out, e.to_string()),
     };
-    for (i, k) in (first..=last).enumerate() {
-        let own = out[k].arc.fit_rmse_mm;
-        let limit = CHAIN_RMSE_FACTOR * own + CHAIN_RMSE_SLACK_PX / px;
-        if !(fit.rms_mm[i] <= limit) {
-            return reject(
-                out,
-                format!(
-                    "joint {}: chain fit RMS {:.4} mm > {:.4} mm",
-                    k + 1,
-                    fit.rms_mm[i],
-                    limit
-                ),
-            );
-        }
-        if !(fit.along_offset_mm[i].abs() <= CHAIN_MAX_ALONG_PX / px) {
-            return reject(
-                out,
-                format!(
-                    "joint {}: marker middle {:+.3} mm from its place on the chain",
-                    k + 1,
-                    fit.along_offset_mm[i]
-                ),
-            );
-        }
+    if let Some(why) = chain_misfit(&fit, out, first, last, px) {
+        return reject(
+            out,
+            format!("{why}; fitted vertebra length {:.2} mm", fit.gap_mm),
+        );
+    }
+    if !((fit.gap_mm - g).abs() <= CHAIN_MAX_GAP_DEVIATION * g) {
+        return reject(
+            out,
+            format!(
+                "fitted vertebra length {:.2} mm vs rig.toml's {g:.2} mm",
+                fit.gap_mm
+            ),
+        );
     }
     let nonconvergence = (!fit.converged).then(|| {
         format!(

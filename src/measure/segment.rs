@@ -420,7 +420,7 @@ pub fn centre_line(
                 st += w * t;
             }
             if sw > 0.0 {
-                stations.push((p + n * (st / sw), sw));
+                stations.push((p + n * (st / sw), sw, s));
             }
             s += 1.0;
         }
@@ -438,13 +438,17 @@ pub fn centre_line(
         let level = 0.5 * med;
         let first = stations.iter().position(|x| x.1 >= level)?;
         let last = stations.iter().rposition(|x| x.1 >= level)?;
-        let crossing = |inner: &(Point2<f64>, f64), outer: Option<&(Point2<f64>, f64)>| match outer
-        {
-            Some(o) if o.1 < level && inner.1 > o.1 => {
-                let f = (inner.1 - level) / (inner.1 - o.1);
-                inner.0 + (o.0 - inner.0) * f.clamp(0.0, 1.0)
+        // Only between neighbouring stations (1 px apart): a station with no ink at all is
+        // not stored, so the next stored one may be stray ink beyond a gap.
+        let crossing = |inner: &(Point2<f64>, f64, f64),
+                        outer: Option<&(Point2<f64>, f64, f64)>| {
+            match outer {
+                Some(o) if o.1 < level && inner.1 > o.1 && (o.2 - inner.2).abs() < 1.5 => {
+                    let f = (inner.1 - level) / (inner.1 - o.1);
+                    inner.0 + (o.0 - inner.0) * f.clamp(0.0, 1.0)
+                }
+                _ => inner.0,
             }
-            _ => inner.0,
         };
         let ends_px = [
             crossing(&stations[first], first.checked_sub(1).map(|i| &stations[i])),
