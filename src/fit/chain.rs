@@ -21,7 +21,7 @@
 //! and per marker the arc coordinate of the midpoint of its extracted ends minus the marker's
 //! middle (Lᵢ/2 from Sᵢ), weighted by σ_points/`along_sigma_mm`. The along-arc term is what
 //! ties a marker to its place on the chain; without it a marker could slide along its circle.
-//! Minimised by Levenberg–Marquardt (`levenberg-marquardt` crate) with a central-difference
+//! Minimised by Levenberg–Marquardt (`levenberg-marquardt` crate) with a forward-difference
 //! Jacobian; written here because no crate fits kinematic chains of arcs.
 //!
 //! # Conventions
@@ -186,15 +186,17 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem {
         r.iter().all(|v| v.is_finite()).then_some(r)
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
+        // Forward differences: half the evaluations of central ones (the fit's cost is these
+        // evaluations), and an O(1e-6) relative error is far below what LM and the covariance
+        // need.
         let np = self.p.len();
+        let r0 = self.eval(&self.p);
         let mut j = DMatrix::zeros(self.n_res, np);
         for c in 0..np {
-            let h = 1e-6 * (1.0 + self.p[c].abs());
+            let h = 1e-7 * (1.0 + self.p[c].abs());
             let mut a = self.p.clone();
             a[c] += h;
-            let mut b = self.p.clone();
-            b[c] -= h;
-            let d = (self.eval(&a) - self.eval(&b)) / (2.0 * h);
+            let d = (self.eval(&a) - &r0) / h;
             j.set_column(c, &d);
         }
         j.iter().all(|v| v.is_finite()).then_some(j)

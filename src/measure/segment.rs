@@ -52,7 +52,13 @@ fn hsv(gains: &[f32; 3], b: u8, g: u8, r: u8) -> (f32, f32, f32, f32) {
         return (0.0, 0.0, max / 255.0, 0.0);
     }
     let h = if max == r {
-        ((g - b) / c).rem_euclid(6.0)
+        // (g − b)/c ∈ [−1, 1] here, so rem_euclid(6) is one conditional add (no fmod).
+        let h = (g - b) / c;
+        if h < 0.0 {
+            h + 6.0
+        } else {
+            h
+        }
     } else if max == g {
         (b - r) / c + 2.0
     } else {
@@ -80,6 +86,25 @@ impl Classifier {
     /// Index of the colour range a pixel strictly belongs to, if any.
     #[inline]
     pub fn strict(&self, b: u8, g: u8, r: u8) -> Option<usize> {
+        // Saturation and value first: most pixels (pattern, tube, vertebrae) are grey and fail
+        // every range without a hue (the coarse search runs this on every 4th pixel).
+        let bb = (b as f32 * self.gains[0]).min(255.0);
+        let gg = (g as f32 * self.gains[1]).min(255.0);
+        let rr = (r as f32 * self.gains[2]).min(255.0);
+        let max = rr.max(gg).max(bb);
+        let min = rr.min(gg).min(bb);
+        let (s0, v0) = if max > 0.0 {
+            ((max - min) / max, max / 255.0)
+        } else {
+            (0.0, 0.0)
+        };
+        if !self
+            .ranges
+            .iter()
+            .any(|c| s0 >= c.min_saturation as f32 && v0 >= c.min_value as f32)
+        {
+            return None;
+        }
         let (h, s, v, _) = hsv(&self.gains, b, g, r);
         self.ranges.iter().position(|c| {
             s >= c.min_saturation as f32 && v >= c.min_value as f32 && c.contains_hue(h as f64)
