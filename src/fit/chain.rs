@@ -503,53 +503,35 @@ mod tests {
         }
     }
 
+    /// Fits noise-free points of `joints` (seed `seed`) with the rendered 5 mm vertebrae and
+    /// asserts every bend angle within 1e-7 rad.
+    fn assert_exact(joints: &[(f64, f64)], seed: u64) {
+        let data = chain_points(joints, 5.0, 20.0, 0.0, 0.0, seed);
+        let settings = ChainSettings {
+            vertebra_length_mm: 5.0,
+            along_sigma_mm: 0.02,
+            free_gap: false,
+        };
+        let f = fit(joints, &data, &settings);
+        for (i, &(l, th)) in joints.iter().enumerate() {
+            assert!(
+                (f.kappa_per_mm[i] * l - th).abs() < 1e-7,
+                "joint {i}: {:?} for {joints:?}",
+                f.kappa_per_mm
+            );
+        }
+    }
+
     #[test]
     fn mirrored_chain_gives_negative_curvatures() {
-        let joints = [(6.0, -0.5), (6.0, -0.3)];
-        let data = chain_points(&joints, 5.0, 20.0, 0.0, 0.0, 2);
-        let f = fit(
-            &joints,
-            &data,
-            &ChainSettings {
-                vertebra_length_mm: 5.0,
-                along_sigma_mm: 0.02,
-                free_gap: false,
-            },
-        );
-        assert!(
-            (f.kappa_per_mm[0] * 6.0 + 0.5).abs() < 1e-7,
-            "{:?}",
-            f.kappa_per_mm
-        );
-        assert!(
-            (f.kappa_per_mm[1] * 6.0 + 0.3).abs() < 1e-7,
-            "{:?}",
-            f.kappa_per_mm
-        );
+        assert_exact(&[(6.0, -0.5), (6.0, -0.3)], 2);
     }
 
     #[test]
     fn s_shaped_chain_with_a_straight_joint_keeps_each_sign() {
         // Opposite bends either side of a straight joint; the start signs come from each
-        // marker's own circle. Tolerance 1e-7 rad as above.
-        let joints = [(6.0, 0.5), (3.0, 0.0), (6.0, -0.4)];
-        let data = chain_points(&joints, 5.0, 20.0, 0.0, 0.0, 3);
-        let f = fit(
-            &joints,
-            &data,
-            &ChainSettings {
-                vertebra_length_mm: 5.0,
-                along_sigma_mm: 0.02,
-                free_gap: false,
-            },
-        );
-        for (i, &(l, th)) in joints.iter().enumerate() {
-            assert!(
-                (f.kappa_per_mm[i] * l - th).abs() < 1e-7,
-                "joint {i}: {:?}",
-                f.kappa_per_mm
-            );
-        }
+        // marker's own circle.
+        assert_exact(&[(6.0, 0.5), (3.0, 0.0), (6.0, -0.4)], 3);
     }
 
     #[test]
