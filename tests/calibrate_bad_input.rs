@@ -191,9 +191,12 @@ fn existing_output_is_kept_unless_forced() {
     assert!(std::fs::read_to_string(&out)
         .unwrap()
         .starts_with("%YAML:1.0\n---\n"));
+    // Three overlays (beside them the output guard's journal, `.tendon-bench-files`).
     assert_eq!(
         std::fs::read_dir(d.path().join("cam.overlays"))
             .unwrap()
+            .flatten()
+            .filter(|e| e.path().extension().is_some_and(|x| x == "png"))
             .count(),
         3
     );

@@ -13,7 +13,7 @@ use tendon_bench::camera::{
     calibrate, detect_folder, plots, report, BoardGeometry, CalibrationFile, CalibrationOptions,
 };
 use tendon_bench::cv::{self, CalibFlags};
-use tendon_bench::output::{write_atomic, Format};
+use tendon_bench::output::{write_atomic, Format, OutDir, Policy};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum DetectorArg {
@@ -148,29 +148,15 @@ pub fn absolute(p: &Path) -> PathBuf {
     out
 }
 
-/// True when `path` is `dir` or lies inside it (symlinks of existing parents resolved).
+/// True when `path` is `dir` or lies inside it, both resolved as the file system would
+/// (`..` and symlinks applied; see [`tendon_bench::output::guard::resolve`]). Unresolvable
+/// paths count as inside (refused).
 pub fn is_inside(path: &Path, dir: &Path) -> bool {
-    let canon = |p: &Path| -> PathBuf {
-        // Resolve the longest existing ancestor, then re-append the rest.
-        let abs = absolute(p);
-        let mut existing = abs.clone();
-        let mut rest = Vec::new();
-        while !existing.exists() {
-            match existing.file_name() {
-                Some(n) => rest.push(n.to_os_string()),
-                None => break,
-            }
-            if !existing.pop() {
-                break;
-            }
-        }
-        let mut c = existing.canonicalize().unwrap_or(existing);
-        for n in rest.iter().rev() {
-            c.push(n);
-        }
-        c
-    };
-    canon(path).starts_with(canon(dir))
+    use tendon_bench::output::guard::resolve;
+    match (resolve(path), resolve(dir)) {
+        (Ok(p), Ok(d)) => p.starts_with(d),
+        _ => true,
+    }
 }
 
 struct Config {
@@ -340,7 +326,8 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     } else {
         ExitStatus::Success
     };
-    if let Some(dir) = &cfg.overlay_dir {
+    if let Some(overlay_dir) = &cfg.overlay_dir {
+        let dir = OutDir::open(overlay_dir, &[&cfg.dir], Policy::Add, a.force)?;
         let failed: Vec<String> = cal
             .used
             .par_iter()
@@ -360,7 +347,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
                         .map(|s| s.to_string_lossy().into_owned())
                         .unwrap_or_default();
                     let bytes = cv::encode_rgb(".png", &pic)?;
-                    write_atomic(&dir.join(format!("{stem}.png")), &bytes)?;
+                    dir.write(&format!("{stem}.png"), &bytes)?;
                     Ok(())
                 })();
                 r.err()
@@ -375,7 +362,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
             eprintln!(
                 "wrote {} overlays in {}",
                 cal.used.len() - failed.len(),
-                dir.display()
+                overlay_dir.display()
             );
         }
     }

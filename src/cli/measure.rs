@@ -10,6 +10,7 @@ use tendon_bench::camera::CameraModel;
 use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
 use tendon_bench::measure::{run as run_measure, Settings};
+use tendon_bench::output::{OutDir, Policy};
 
 /// Exit code 3 when any frame failed, any joint was flagged (warning) or the dataset check
 /// found problems; each is listed on stderr and in angles.csv / run.json.
@@ -17,9 +18,14 @@ use tendon_bench::measure::{run as run_measure, Settings};
 pub struct MeasureArgs {
     /// The dataset folder (frames, manifest.csv, rig.toml).
     pub dataset: PathBuf,
-    /// Output folder (default: DATASET-measure beside the dataset). Never inside the dataset.
+    /// Output folder (default: DATASET-measure beside the dataset). Never inside the dataset,
+    /// never around it.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the results of an earlier run in --out (only files tendon-bench wrote are
+    /// removed; other files there are kept).
+    #[arg(long)]
+    pub force: bool,
     /// Write one overlay PNG per frame (centre line, fitted arcs, angles) into OUT/overlays.
     #[arg(long)]
     pub overlays: bool,
@@ -102,6 +108,15 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         );
     };
     let out = a.out.clone().unwrap_or_else(|| default_out(&a.dataset));
+    // Every file the dataset check read (rig.toml, manifest.csv, the calibration file,
+    // wherever rig.toml points) is an input too.
+    let mut inputs: Vec<&Path> = vec![&a.dataset];
+    inputs.extend(ds.inputs.iter().map(|p| p.as_path()));
+    let policy = if a.decode_only {
+        None
+    } else {
+        Some(OutDir::open(&out, &inputs, Policy::Fresh, a.force)?)
+    };
     let settings = Settings {
         method: a.method,
         pattern_per_frame: a.pattern_per_frame,
@@ -131,7 +146,10 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         return Ok(ExitStatus::Success);
     }
     let started = std::time::Instant::now();
-    let outcome = run_measure(&ds, &problems, &settings, &out, &tick)
+    let Some(out_dir) = policy else {
+        bail!("no output folder");
+    };
+    let outcome = run_measure(&ds, &problems, &settings, &out_dir, &tick)
         .with_context(|| format!("measuring {}", a.dataset.display()))?;
     bar.finish_and_clear();
     for r in &outcome.records {

@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use tendon_bench::camera::Distortion;
 use tendon_bench::dataset::ModuleSpec;
+use tendon_bench::output::{OutDir, Policy};
 use tendon_bench::synth::bench::{
     hard_photometric, model_angles_deg, moderate_photometric, write_bench_dataset, BenchFrame,
     BenchJoint, BenchSpec,
@@ -246,7 +247,9 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     spec.supersampling = a.supersampling;
     spec.calibration_views = a.calibration_views;
     spec.frames = frames;
-    let w = write_bench_dataset(&spec, &a.out)?;
+    // A new dataset goes into an empty (or new) folder only.
+    let dir = OutDir::open(&a.out, &[], Policy::Fresh, false)?;
+    let w = write_bench_dataset(&spec, &dir)?;
     eprintln!(
         "wrote {}: {} frames, {}×{} inner-corner pattern of {} mm squares, truth.csv, rig.toml, camera.yml{}",
         w.dir.display(),

@@ -1,6 +1,5 @@
 //! `tendon-bench undistort --calib <file> <in> <out>`: remap an image or a folder of images.
 
-use super::calibrate::is_inside;
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -10,7 +9,8 @@ use tendon_bench::camera::images::{has_image_extension, list_images, load_pictur
 use tendon_bench::camera::undistort::{output_camera_matrix, undistort_picture};
 use tendon_bench::camera::{read_calibration, Picture};
 use tendon_bench::cv;
-use tendon_bench::output::{write_atomic, Cell, Format, Table};
+use tendon_bench::output::guard::check_file_output;
+use tendon_bench::output::{write_atomic, Cell, Format, OutDir, Policy, Table};
 
 /// Undistort an image, or every image of a folder, with a calibration file.
 ///
@@ -60,14 +60,9 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     let cam = cal.camera;
     let new_k =
         output_camera_matrix(&cam, a.alpha).context("computing the output camera matrix")?;
+    // A folder is written through the output guard; a single file is checked against the input.
+    let mut folder: Option<OutDir> = None;
     let jobs: Vec<(PathBuf, PathBuf)> = if a.input.is_dir() {
-        if is_inside(&a.output, &a.input) {
-            bail!(
-                "output {} is inside the input folder {}; nothing is written there",
-                a.output.display(),
-                a.input.display()
-            );
-        }
         if a.output.exists() && !a.output.is_dir() {
             bail!(
                 "{} exists and is not a folder (the input is a folder)",
@@ -82,7 +77,8 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
                 a.input.display()
             );
         }
-        files
+        let dir = OutDir::open(&a.output, &[&a.input, &a.calib], Policy::Add, a.force)?;
+        let jobs = files
             .into_iter()
             .map(|f| {
                 let o = a
@@ -90,7 +86,9 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
                     .join(f.file_name().expect("listed files have names"));
                 (f, o)
             })
-            .collect()
+            .collect();
+        folder = Some(dir);
+        jobs
     } else if a.input.is_file() {
         let out = if a.output.is_dir() {
             a.output
@@ -98,17 +96,9 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
         } else {
             a.output.clone()
         };
-        let same = out
-            .canonicalize()
-            .ok()
-            .zip(a.input.canonicalize().ok())
-            .is_some_and(|(x, y)| x == y);
-        if same {
-            bail!(
-                "output {} is the input file; nothing is written over an input",
-                out.display()
-            );
-        }
+        check_file_output(&out, &[&a.input, &a.calib]).map_err(|e| {
+            anyhow::anyhow!("{e} (the output may not be the input file or the calibration)")
+        })?;
         vec![(a.input.clone(), out)]
     } else {
         bail!("{}: no such file or folder", a.input.display());
@@ -139,7 +129,13 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
                     Picture::Gray(g) => cv::encode_gray(&ext, &g)?,
                     Picture::Rgb(c) => cv::encode_rgb(&ext, &c)?,
                 };
-                write_atomic(o, &bytes)?;
+                match &folder {
+                    Some(dir) => {
+                        let name = o.file_name().expect("listed files have names");
+                        dir.write(&name.to_string_lossy(), &bytes)?
+                    }
+                    None => write_atomic(o, &bytes)?,
+                }
                 Ok(())
             })()
             .map_err(|e| format!("{e:#}"))

@@ -23,7 +23,7 @@ mod summary;
 
 pub use board::{BoardMap, BoardReport};
 pub use frame::{decode_frame, measure_frame, JointResult, Settings, Setup};
-pub use run::{decode_only, output_dir_allowed, run, RunOutcome};
+pub use run::{decode_only, run, RunOutcome};
 pub use summary::summary_table;
 
 use thiserror::Error;
@@ -60,6 +60,8 @@ pub enum MeasureError {
     },
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
+    #[error(transparent)]
+    Guard(#[from] crate::output::GuardError),
     #[error("{0}")]
     Cv(#[from] crate::cv::CvError),
 }

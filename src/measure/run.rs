@@ -8,7 +8,7 @@ use super::MeasureError;
 use crate::cv::imgproc::{overlay_png, Frame, Overlay};
 use crate::dataset::{Dataset, FrameEntry, Problem, Severity};
 use crate::fit::{ArcMeasurement, ArcStatus};
-use crate::output::{write_atomic, Format};
+use crate::output::{Format, OutDir};
 use nalgebra::Point2;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -54,41 +54,6 @@ fn hex(bytes: &[u8]) -> String {
 /// SHA-256 of a file's bytes, hex.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     hex(&Sha256::digest(bytes))
-}
-
-/// Refuses an output folder inside the dataset folder (or equal to it).
-pub fn output_dir_allowed(dataset: &Path, out: &Path) -> Result<(), MeasureError> {
-    let canon = |p: &Path| -> PathBuf {
-        // The output folder may not exist yet: canonicalise its nearest existing ancestor.
-        let mut base = p.to_path_buf();
-        let mut tail = Vec::new();
-        while !base.exists() {
-            match (base.file_name().map(|s| s.to_os_string()), base.parent()) {
-                (Some(n), Some(parent)) => {
-                    tail.push(n);
-                    base = if parent.as_os_str().is_empty() {
-                        PathBuf::from(".")
-                    } else {
-                        parent.to_path_buf()
-                    };
-                }
-                _ => break,
-            }
-        }
-        let mut c = base.canonicalize().unwrap_or(base);
-        for n in tail.into_iter().rev() {
-            c.push(n);
-        }
-        c
-    };
-    let (d, o) = (canon(dataset), canon(out));
-    if o.starts_with(&d) {
-        return Err(MeasureError::OutputInsideDataset {
-            out: out.to_path_buf(),
-            dataset: dataset.to_path_buf(),
-        });
-    }
-    Ok(())
 }
 
 fn read_decode(
@@ -197,16 +162,26 @@ fn overlay_name(frame: &str) -> String {
 }
 
 /// Measures every frame of `dataset` and writes `angles.csv`, `summary.csv`, `run.json` (and
-/// `overlays/*.png`) into `out_dir`. `problems` are those found when the dataset was checked;
-/// `tick` is called once per frame done (for a progress bar).
+/// `overlays/*.png`) into `out` (opened through the output guard with the dataset as an input).
+/// The results of an earlier run in `out` are removed first, and `run.json` is written last:
+/// a folder without `run.json` holds no finished result. `problems` are those found when the
+/// dataset was checked; `tick` is called once per frame done (for a progress bar).
 pub fn run(
     dataset: &Dataset,
     problems: &[Problem],
     settings: &Settings,
-    out_dir: &Path,
+    out: &OutDir,
     tick: &(dyn Fn() + Sync),
 ) -> Result<RunOutcome, MeasureError> {
-    output_dir_allowed(&dataset.root, out_dir)?;
+    let resolved = |p: &Path| crate::output::guard::resolve(p).unwrap_or_else(|_| p.to_path_buf());
+    let (root, out_root) = (resolved(&dataset.root), out.dir());
+    if out_root.starts_with(&root) || root.starts_with(&out_root) {
+        return Err(MeasureError::OutputInsideDataset {
+            out: out.shown(),
+            dataset: dataset.root.clone(),
+        });
+    }
+    out.clear();
     let started = std::time::Instant::now();
     let mut problems = problems.to_vec();
     // Pattern once per dataset, from the first frames that show it.
@@ -231,7 +206,7 @@ pub fn run(
         }
     }
     let height_mm = dataset.rig.pattern.marker_height_mm;
-    let overlay_dir = out_dir.join("overlays");
+    let overlay_dir = out.sub("overlays")?;
     let records: Vec<FrameRecord> = dataset
         .frames
         .par_iter()
@@ -289,10 +264,8 @@ pub fn run(
                                         let r = overlay_png(&frame, &o)
                                             .map_err(MeasureError::from)
                                             .and_then(|png| {
-                                                Ok(write_atomic(
-                                                    &overlay_dir.join(overlay_name(&e.frame)),
-                                                    &png,
-                                                )?)
+                                                Ok(overlay_dir
+                                                    .write(&overlay_name(&e.frame), &png)?)
                                             });
                                         if let Err(err) = r {
                                             error = Some(format!("overlay not written: {err}"));
@@ -380,18 +353,12 @@ pub fn run(
         || !problems.is_empty()
         || records.iter().any(|r| r.error.is_some());
 
-    write_atomic(
-        &out_dir.join("angles.csv"),
-        angles_csv(&records, settings).as_bytes(),
-    )?;
+    out.write("angles.csv", angles_csv(&records, settings).as_bytes())?;
     let summary = summary_table(&records, dataset.rig.joints.len());
-    write_atomic(
-        &out_dir.join("summary.csv"),
-        summary.render(Format::Csv).as_bytes(),
-    )?;
+    out.write("summary.csv", summary.render(Format::Csv).as_bytes())?;
     let board = shared_board.as_ref().map(|b| b.report());
     let outcome = RunOutcome {
-        out_dir: out_dir.to_path_buf(),
+        out_dir: out.dir(),
         frames: records.len(),
         failed_frames,
         failed_joints,
@@ -402,7 +369,7 @@ pub fn run(
         records,
     };
     let json = run_record(dataset, settings, &outcome, started.elapsed().as_secs_f64());
-    write_atomic(&out_dir.join("run.json"), json.as_bytes())?;
+    out.write("run.json", json.as_bytes())?;
     Ok(outcome)
 }
 

@@ -10,6 +10,9 @@ pub enum OutputError {
     Io { path: PathBuf, source: io::Error },
     #[error("{path} already exists (pass --force to overwrite)")]
     Exists { path: PathBuf },
+    /// The output guard refused the path (see [`crate::output::guard`]).
+    #[error("{message}")]
+    Refused { message: String },
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed and synced, then

@@ -12,7 +12,7 @@
 use crate::camera::BoardGeometry;
 use crate::modulus::data::bundled_tables;
 use crate::modulus::synthetic::reconstruct_table_4_1;
-use crate::output::write_atomic;
+use crate::output::OutDir;
 use crate::synth::bench::{
     moderate_photometric, png_gray, write_bench_dataset, BenchFrame, BenchJoint, BenchSpec,
 };
@@ -22,7 +22,6 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
-use std::path::Path;
 
 /// How much of the default session to render.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -232,7 +231,7 @@ pub fn fingerprint(p: &DefaultParams) -> Result<String, String> {
 /// `calibration/`, one folder per dataset. `tick(name)` is called after each part.
 pub fn write_default_session(
     p: &DefaultParams,
-    dir: &Path,
+    dir: &OutDir,
     tick: &dyn Fn(&str),
 ) -> Result<Vec<String>, String> {
     let datasets = default_datasets(p)?;
@@ -257,16 +256,14 @@ pub fn write_default_session(
     .map_err(|e| e.to_string())?;
     for (k, v) in views.iter().enumerate() {
         let png = png_gray(&v.image).map_err(|e| e.to_string())?;
-        write_atomic(
-            &dir.join(format!("calibration/view_{:02}.png", k + 1)),
-            &png,
-        )
-        .map_err(|e| e.to_string())?;
+        dir.write(&format!("calibration/view_{:02}.png", k + 1), &png)
+            .map_err(|e| e.to_string())?;
     }
     tick("calibration");
     let mut names = Vec::new();
     for d in &datasets {
-        write_bench_dataset(&d.spec, &dir.join(&d.name)).map_err(|e| format!("{}: {e}", d.name))?;
+        let sub = dir.sub(&d.name).map_err(|e| format!("{}: {e}", d.name))?;
+        write_bench_dataset(&d.spec, &sub).map_err(|e| format!("{}: {e}", d.name))?;
         names.push(d.name.clone());
         tick(&d.name);
     }
@@ -289,7 +286,8 @@ pub fn write_default_session(
         toml,
         "[measure]\nmethod = \"geometric\"\noverlays = 3\n\n[fit]\nexclude_length_mm = [12.0]\n\n[validate]\nbootstrap = 200\nseed = 1"
     );
-    write_atomic(&dir.join("session.toml"), toml.as_bytes()).map_err(|e| e.to_string())?;
+    dir.write("session.toml", toml.as_bytes())
+        .map_err(|e| e.to_string())?;
     Ok(names)
 }
 

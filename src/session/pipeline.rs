@@ -3,10 +3,8 @@
 //! skips it when its run record is current.
 
 use super::default::{fingerprint, write_default_session, DefaultParams, DefaultScale};
-use super::record::{
-    file_sha256, hash_tree, remove_stale_temporaries, tool_version, StageRecord, StageStatus,
-};
-use super::spec::SessionSpec;
+use super::record::{file_sha256, hash_tree, tool_version, StageRecord, StageStatus};
+use super::spec::{DatasetEntry, SessionSpec};
 use crate::camera::calibfile::to_opencv_yaml;
 use crate::camera::{
     calibrate, detect_folder, plots, read_calibration, report as creport, BoardGeometry,
@@ -16,7 +14,7 @@ use crate::dataset::{check, parse_rig, Rig};
 use crate::measure::Settings;
 use crate::modulus::data::{average_cases, read_multi, read_single, SinglePoint};
 use crate::modulus::invert::ModuleSpec;
-use crate::output::{write_atomic, Format};
+use crate::output::{Format, OutDir, Policy};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -49,6 +47,7 @@ impl Progress for Silent {}
 #[derive(Debug, Clone, Serialize)]
 pub struct StageOutcome {
     pub name: String,
+    /// The stage folder (resolved).
     pub dir: PathBuf,
     /// True when the stage's record was current and nothing ran.
     pub skipped: bool,
@@ -93,6 +92,9 @@ impl DatasetOutcome {
 pub struct SessionOutcome {
     pub session_dir: PathBuf,
     pub out: PathBuf,
+    /// The guarded output folder (every file of the run is written through it).
+    #[serde(skip)]
+    pub out_dir: OutDir,
     pub synthetic_default: bool,
     #[serde(skip)]
     pub spec: SessionSpec,
@@ -114,24 +116,28 @@ impl SessionOutcome {
 }
 
 /// Runs one stage in `dir`, or skips it when its record is current. `body` writes the outputs
-/// into `dir` and returns the status with messages, or the reason it failed.
+/// into `dir` and returns the status with messages, or the reason it failed. Before it runs, the
+/// files an earlier run of the tool wrote into `dir` are removed (only those: see
+/// [`crate::output::guard`]).
+#[allow(clippy::too_many_arguments)]
 pub fn run_stage(
     name: &str,
-    dir: &Path,
+    dir: &OutDir,
     inputs: BTreeMap<String, String>,
     settings: serde_json::Value,
     force: bool,
     progress: &dyn Progress,
     total: u64,
-    body: impl FnOnce(&Path) -> Result<(StageStatus, Vec<String>), String>,
+    body: impl FnOnce(&OutDir) -> Result<(StageStatus, Vec<String>), String>,
 ) -> StageOutcome {
     progress.begin(name, total);
+    let path = dir.dir();
     if !force {
-        if let Some(r) = StageRecord::load(dir) {
-            if r.is_current(dir, &inputs, &settings) {
+        if let Some(r) = StageRecord::load(&path) {
+            if r.is_current(&path, &inputs, &settings) {
                 let out = StageOutcome {
                     name: name.into(),
-                    dir: dir.to_path_buf(),
+                    dir: path,
                     skipped: true,
                     record: r,
                 };
@@ -141,13 +147,8 @@ pub fn run_stage(
         }
     }
     let started = Instant::now();
-    if dir.exists() {
-        let _ = std::fs::remove_dir_all(dir);
-    }
-    let result = std::fs::create_dir_all(dir)
-        .map_err(|e| format!("{}: cannot create the stage folder: {e}", dir.display()))
-        .and_then(|_| body(dir));
-    let (status, messages) = match result {
+    dir.clear();
+    let (status, messages) = match body(dir) {
         Ok(x) => x,
         Err(e) => (StageStatus::Failed, vec![e]),
     };
@@ -167,7 +168,7 @@ pub fn run_stage(
     }
     let out = StageOutcome {
         name: name.into(),
-        dir: dir.to_path_buf(),
+        dir: path,
         skipped: false,
         record,
     };
@@ -176,9 +177,9 @@ pub fn run_stage(
 }
 
 /// Writes a renderer's files into the stage folder.
-fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<(), String> {
+fn write_files(out: &OutDir, files: &[(String, Vec<u8>)]) -> Result<(), String> {
     for (n, b) in files {
-        write_atomic(&out.join(n), b).map_err(|e| e.to_string())?;
+        out.write(n, b).map_err(|e| e.to_string())?;
     }
     Ok(())
 }
@@ -197,36 +198,11 @@ fn json<T: Serialize>(v: &T) -> serde_json::Value {
     serde_json::to_value(v).unwrap_or(serde_json::Value::Null)
 }
 
-/// Refuses an output folder inside the session folder (nothing is written into inputs).
-fn check_out(session: &Path, out: &Path) -> Result<(), String> {
-    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
-    let s = canon(session);
-    let mut o = canon(out);
-    if !out.exists() {
-        if let (Some(parent), Some(name)) = (out.parent(), out.file_name()) {
-            let parent = if parent.as_os_str().is_empty() {
-                Path::new(".")
-            } else {
-                parent
-            };
-            o = canon(parent).join(name);
-        }
-    }
-    if o.starts_with(&s) {
-        return Err(format!(
-            "--out {} lies inside the session folder {}: tendon-bench never writes into its inputs",
-            out.display(),
-            session.display()
-        ));
-    }
-    Ok(())
-}
-
 /// The calibrate stage's body: detection, calibration, the calibration file and its pictures.
 fn calibrate_body(
     cal_dir: &Path,
     board: BoardGeometry,
-    out: &Path,
+    out: &OutDir,
 ) -> Result<(StageStatus, Vec<String>), String> {
     let opts = CalibrationOptions::new(board);
     let set = detect_folder(cal_dir, &opts).map_err(|e| e.to_string())?;
@@ -269,7 +245,8 @@ fn calibrate_body(
         ),
     ];
     for (name, text) in &files {
-        write_atomic(&out.join(name), text.as_bytes()).map_err(|e| e.to_string())?;
+        out.write(name, text.as_bytes())
+            .map_err(|e| e.to_string())?;
     }
     Ok((
         if unusable == 0 {
@@ -286,7 +263,7 @@ fn measure_body(
     ds_dir: &Path,
     camera: Option<&CameraModel>,
     settings: &Settings,
-    out: &Path,
+    out: &OutDir,
     progress: &dyn Progress,
 ) -> Result<(StageStatus, Vec<String>), String> {
     let read = |p: &Path| -> Result<CameraModel, String> {
@@ -336,17 +313,14 @@ fn measure_body(
 
 /// Keeps the first `keep` overlay pictures (by name) and removes the rest: a few examples are
 /// what a report needs, and a full set of 1280×720 PNGs is ~1 MB per frame.
-fn keep_first_overlays(dir: &Path, keep: usize) {
-    let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|rd| rd.flatten().map(|e| e.path()).collect())
-        .unwrap_or_default();
-    names.sort_by(|a, b| {
-        super::spec::natural_key(&a.to_string_lossy())
-            .cmp(&super::spec::natural_key(&b.to_string_lossy()))
-    });
-    for p in names.iter().skip(keep) {
-        let _ = std::fs::remove_file(p);
-    }
+fn keep_first_overlays(out: &OutDir, keep: usize) {
+    let Ok(dir) = out.sub("overlays") else {
+        return;
+    };
+    let mut names = crate::output::guard::walk_files(&dir.dir());
+    names.sort_by(|a, b| super::spec::natural_key(a).cmp(&super::spec::natural_key(b)));
+    let kept: std::collections::BTreeSet<String> = names.into_iter().take(keep).collect();
+    dir.remove_own_where(|name| kept.contains(name));
 }
 
 /// Single-module points from the measured datasets (joints = 1).
@@ -416,65 +390,126 @@ fn inputs_of(files: &[(String, PathBuf, f64)]) -> BTreeMap<String, String> {
         .collect()
 }
 
+/// Opens `--out` through the output guard, with the session folder (and, once known, its
+/// datasets) as inputs.
+fn open_out(opts: &RunOptions, inputs: &[&Path]) -> Result<OutDir, String> {
+    OutDir::open(&opts.out, inputs, Policy::Resume, opts.force).map_err(|e| e.to_string())
+}
+
+/// The default session, rendered into `<out>/session` (stage `synth`).
+fn default_session(
+    opts: &RunOptions,
+    out: &OutDir,
+    progress: &dyn Progress,
+    stages: &mut Vec<StageOutcome>,
+) -> Result<PathBuf, String> {
+    let p = DefaultParams::new(opts.default_scale);
+    let dir = out.sub("session").map_err(|e| e.to_string())?;
+    let fp = fingerprint(&p)?;
+    let n_parts = 1 + super::default::default_datasets(&p)?.len() as u64;
+    let st = run_stage(
+        "synth",
+        &dir,
+        BTreeMap::new(),
+        serde_json::json!({ "params": json(&p), "fingerprint": fp }),
+        opts.force,
+        progress,
+        n_parts,
+        |d| {
+            write_default_session(&p, d, &|_| progress.tick())?;
+            Ok((StageStatus::Ok, vec![]))
+        },
+    );
+    if st.status() == StageStatus::Failed {
+        let msg = st.record.messages.join("; ");
+        return Err(format!("rendering the default session failed: {msg}"));
+    }
+    stages.push(st);
+    Ok(dir.dir())
+}
+
+/// The session's datasets. With `out` (the resolved output folder), entries whose folder
+/// overlaps it are refused (named with their line) — a run never writes into its inputs.
+fn usable_datasets(
+    spec: &SessionSpec,
+    session_dir: &Path,
+    out: Option<&Path>,
+    problems: &mut Vec<String>,
+) -> Vec<DatasetEntry> {
+    let (entries, refused) = match spec.dataset_dirs(session_dir) {
+        Ok(x) => x,
+        Err(e) => {
+            problems.push(e.to_string());
+            return vec![];
+        }
+    };
+    problems.extend(refused.iter().map(|e| e.to_string()));
+    let Some(root) = out else {
+        return entries;
+    };
+    entries
+        .into_iter()
+        .filter(|e| {
+            let r = crate::output::guard::resolve(&e.dir).unwrap_or_else(|_| e.dir.clone());
+            let overlaps = r.starts_with(root) || root.starts_with(&r);
+            if overlaps {
+                problems.push(format!(
+                    "{}{}: invalid parameter datasets = {:?}: its folder {} overlaps the output folder {}; tendon-bench never writes into its inputs",
+                    spec.source.as_deref().unwrap_or(Path::new(super::spec::SESSION_FILE)).display(),
+                    e.line.map(|l| format!(":{l}")).unwrap_or_default(),
+                    e.name,
+                    r.display(),
+                    root.display()
+                ));
+            }
+            !overlaps
+        })
+        .collect()
+}
+
 /// Runs a whole session. `Err` only for problems that stop everything (an unusable --out or
 /// session folder); everything else is reported in the outcome.
 pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<SessionOutcome, String> {
     let started = Instant::now();
-    std::fs::create_dir_all(&opts.out).map_err(|e| {
-        format!(
-            "{}: cannot create the output folder: {e}",
-            opts.out.display()
-        )
-    })?;
-    remove_stale_temporaries(&opts.out);
+    if let Some(s) = &opts.session {
+        if !s.is_dir() {
+            return Err(format!("{}: no such session folder", s.display()));
+        }
+    }
     let mut stages = Vec::new();
-    let (session_dir, synthetic_default) = match &opts.session {
-        Some(s) => {
-            if !s.is_dir() {
-                return Err(format!("{}: no such session folder", s.display()));
-            }
-            check_out(s, &opts.out)?;
-            (s.clone(), false)
-        }
-        None => {
-            let p = DefaultParams::new(opts.default_scale);
-            let dir = opts.out.join("session");
-            let fp = fingerprint(&p)?;
-            let n_parts = 1 + super::default::default_datasets(&p)?.len() as u64;
-            let st = run_stage(
-                "synth",
-                &dir,
-                BTreeMap::new(),
-                serde_json::json!({ "params": json(&p), "fingerprint": fp }),
-                opts.force,
-                progress,
-                n_parts,
-                |d| {
-                    write_default_session(&p, d, &|_| progress.tick())?;
-                    Ok((StageStatus::Ok, vec![]))
-                },
-            );
-            if st.status() == StageStatus::Failed {
-                let msg = st.record.messages.join("; ");
-                return Err(format!("rendering the default session failed: {msg}"));
-            }
-            stages.push(st);
-            (dir, true)
-        }
-    };
     let mut problems = Vec::new();
-    let spec = match SessionSpec::read(&session_dir) {
+    let read_spec = |dir: &Path, problems: &mut Vec<String>| match SessionSpec::read(dir) {
         Ok(s) => s,
         Err(e) => {
             problems.push(e.to_string());
             SessionSpec::default()
         }
     };
-    // calibrate
+    let (out, session_dir, synthetic_default, spec, dirs) = match &opts.session {
+        Some(session_dir) => {
+            let spec = read_spec(session_dir, &mut problems);
+            let root = crate::output::guard::resolve(&opts.out).map_err(|e| e.to_string())?;
+            let dirs = usable_datasets(&spec, session_dir, Some(&root), &mut problems);
+            let cal_dir = spec.calibration_dir(session_dir);
+            // The calibration folder and the datasets may lie outside the session: inputs too.
+            let mut inputs: Vec<&Path> = vec![session_dir, &cal_dir];
+            inputs.extend(dirs.iter().map(|d| d.dir.as_path()));
+            let out = open_out(opts, &inputs)?;
+            (out, session_dir.clone(), false, spec, dirs)
+        }
+        None => {
+            let out = open_out(opts, &[])?;
+            let dir = default_session(opts, &out, progress, &mut stages)?;
+            let spec = read_spec(&dir, &mut problems);
+            let dirs = usable_datasets(&spec, &dir, None, &mut problems);
+            (out, dir, true, spec, dirs)
+        }
+    };
     let cal_dir = spec.calibration_dir(&session_dir);
+    // calibrate
     let cal_stage = run_stage(
         "calibrate",
-        &opts.out.join("calibrate"),
+        &out.sub("calibrate").map_err(|e| e.to_string())?,
         hash_tree(&cal_dir, "calibration"),
         json(&spec.calibration),
         opts.force,
@@ -510,13 +545,6 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
     stages.push(cal_stage);
     // measure
     let mut datasets = Vec::new();
-    let dirs = match spec.dataset_dirs(&session_dir) {
-        Ok(d) => d,
-        Err(e) => {
-            problems.push(e.to_string());
-            vec![]
-        }
-    };
     if dirs.is_empty() {
         problems.push(format!("{}: no dataset folder", session_dir.display()));
     }
@@ -525,7 +553,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
         overlays: spec.measure.overlays > 0,
         ..Settings::default()
     };
-    for (name, dir) in dirs {
+    for DatasetEntry { name, dir, .. } in dirs {
         let rig = std::fs::read_to_string(dir.join("rig.toml"))
             .ok()
             .and_then(|t| parse_rig(&dir.join("rig.toml"), &t).0);
@@ -539,9 +567,12 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
                 file_sha256(&camera_file).unwrap_or_default(),
             );
         }
+        let stage_dir = out
+            .sub(&format!("measure/{name}"))
+            .map_err(|e| e.to_string())?;
         let st = run_stage(
             &format!("measure/{name}"),
-            &opts.out.join("measure").join(&name),
+            &stage_dir,
             inputs,
             serde_json::json!({
                 "method": settings.method.name(),
@@ -567,7 +598,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
                     ));
                 }
                 let r = measure_body(&dir, camera.as_ref(), &settings, out, progress);
-                keep_first_overlays(&out.join("overlays"), spec.measure.overlays);
+                keep_first_overlays(out, spec.measure.overlays);
                 r
             },
         );
@@ -582,6 +613,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
     let mut outcome = SessionOutcome {
         session_dir: session_dir.clone(),
         out: opts.out.clone(),
+        out_dir: out.clone(),
         synthetic_default,
         spec: spec.clone(),
         stages,
@@ -589,12 +621,31 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
         problems,
         seconds: 0.0,
     };
-    // fit-modulus
-    let singles = single_inputs(&outcome);
+    let st = fit_modulus_stage(&outcome, opts, progress)?;
+    outcome.stages.push(st);
+    let st = validate_stage(&outcome, opts, progress)?;
+    outcome.stages.push(st);
+    let st = reproduce_stage(&out, opts, progress)?;
+    outcome.stages.push(st);
+    outcome.seconds = started.elapsed().as_secs_f64();
+    Ok(outcome)
+}
+
+/// The fit-modulus stage: the Eq 4.5 surface from the single-module datasets.
+fn fit_modulus_stage(
+    outcome: &SessionOutcome,
+    opts: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<StageOutcome, String> {
+    let spec = &outcome.spec;
+    let singles = single_inputs(outcome);
     let mspec = ModuleSpec::default();
-    let st = run_stage(
+    Ok(run_stage(
         "fit-modulus",
-        &opts.out.join("fit-modulus"),
+        &outcome
+            .out_dir
+            .sub("fit-modulus")
+            .map_err(|e| e.to_string())?,
         inputs_of(&singles),
         json(&spec.fit),
         opts.force,
@@ -630,15 +681,24 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
             msgs.extend(skipped);
             Ok(ok_unless(msgs))
         },
-    );
-    outcome.stages.push(st);
-    // validate
-    let multis = multi_inputs(&outcome);
+    ))
+}
+
+/// The validate stage: both models against the measured datasets.
+fn validate_stage(
+    outcome: &SessionOutcome,
+    opts: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<StageOutcome, String> {
+    let spec = &outcome.spec;
+    let singles = single_inputs(outcome);
+    let multis = multi_inputs(outcome);
+    let mspec = ModuleSpec::default();
     let mut vin = inputs_of(&singles);
     vin.extend(inputs_of(&multis));
-    let st = run_stage(
+    Ok(run_stage(
         "validate",
-        &opts.out.join("validate"),
+        &outcome.out_dir.sub("validate").map_err(|e| e.to_string())?,
         vin,
         json(&(&spec.fit, &spec.validate)),
         opts.force,
@@ -678,12 +738,18 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
             }
             Ok(ok_unless(msgs))
         },
-    );
-    outcome.stages.push(st);
-    // reproduce
-    let st = run_stage(
+    ))
+}
+
+/// The reproduce stage: the dissertation's figures recomputed.
+fn reproduce_stage(
+    out: &OutDir,
+    opts: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<StageOutcome, String> {
+    Ok(run_stage(
         "reproduce",
-        &opts.out.join("reproduce"),
+        &out.sub("reproduce").map_err(|e| e.to_string())?,
         BTreeMap::new(),
         serde_json::json!({}),
         opts.force,
@@ -692,18 +758,12 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
         |out| {
             let rows = crate::reproduce::all_rows().map_err(|e| e.to_string())?;
             let t = crate::reproduce::table(&rows);
-            write_atomic(&out.join("reproduce.csv"), t.render(Format::Csv).as_bytes())
+            out.write("reproduce.csv", t.render(Format::Csv).as_bytes())
                 .map_err(|e| e.to_string())?;
-            write_atomic(
-                &out.join("reproduce.md"),
-                t.render(Format::Markdown).as_bytes(),
-            )
-            .map_err(|e| e.to_string())?;
+            out.write("reproduce.md", t.render(Format::Markdown).as_bytes())
+                .map_err(|e| e.to_string())?;
             progress.tick();
             Ok((StageStatus::Ok, vec![]))
         },
-    );
-    outcome.stages.push(st);
-    outcome.seconds = started.elapsed().as_secs_f64();
-    Ok(outcome)
+    ))
 }

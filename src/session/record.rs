@@ -1,10 +1,10 @@
 //! Run records (`stage.json`): the content hashes that decide whether a stage is skipped.
 
-use crate::output::write_atomic;
+use crate::output::OutDir;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// File name of a stage's run record.
 pub const RECORD_FILE: &str = "stage.json";
@@ -128,45 +128,22 @@ impl StageRecord {
                 .all(|(rel, sha)| file_sha256(&dir.join(rel)).as_deref() == Some(sha.as_str()))
     }
 
-    /// Hashes the outputs now in `dir` into the record and writes it (atomically, last).
-    pub fn finish(&mut self, dir: &Path) -> Result<(), crate::output::OutputError> {
-        self.outputs = list_files(dir)
+    /// Hashes the tool's outputs now in `dir` into the record and writes it (atomically, last).
+    /// Files in `dir` that the tool did not write are not outputs.
+    pub fn finish(&mut self, dir: &OutDir) -> Result<(), crate::output::OutputError> {
+        let path = dir.dir();
+        self.outputs = dir
+            .own_files()
             .into_iter()
             .filter(|r| r != RECORD_FILE)
             .map(|r| {
-                let sha = file_sha256(&dir.join(&r)).unwrap_or_default();
+                let sha = file_sha256(&path.join(&r)).unwrap_or_default();
                 (r, sha)
             })
             .collect();
         let json = serde_json::to_string_pretty(self).unwrap_or_default();
-        write_atomic(&dir.join(RECORD_FILE), json.as_bytes())
+        dir.write(RECORD_FILE, json.as_bytes())
     }
-}
-
-/// Removes temporary files that an interrupted atomic write left under `dir` (`.*.tmp-*`).
-/// Returns the paths removed.
-pub fn remove_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return;
-        };
-        for e in rd.flatten() {
-            let p = e.path();
-            let name = e.file_name().to_string_lossy().into_owned();
-            match e.file_type() {
-                Ok(t) if t.is_dir() => walk(&p, out),
-                Ok(t) if t.is_file() && name.starts_with('.') && name.contains(".tmp-") => {
-                    if std::fs::remove_file(&p).is_ok() {
-                        out.push(p);
-                    }
-                }
-                _ => {}
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk(dir, &mut out);
-    out
 }
 
 #[cfg(test)]
@@ -176,7 +153,6 @@ mod tests {
     #[test]
     fn current_only_while_inputs_settings_and_outputs_match() {
         let d = tempfile::tempdir().unwrap();
-        std::fs::write(d.path().join("a.csv"), "x\n1\n").unwrap();
         let inputs: BTreeMap<String, String> = [("in".to_string(), "abc".to_string())].into();
         let settings = serde_json::json!({"k": 1});
         let mut r = StageRecord {
@@ -189,7 +165,9 @@ mod tests {
             messages: vec![],
             seconds: 0.0,
         };
-        r.finish(d.path()).unwrap();
+        let out = OutDir::open(d.path(), &[], crate::output::Policy::Add, true).unwrap();
+        out.write("a.csv", b"x\n1\n").unwrap();
+        r.finish(&out).unwrap();
         let r = StageRecord::load(d.path()).unwrap();
         assert_eq!(r.outputs.len(), 1);
         assert!(r.is_current(d.path(), &inputs, &settings));
@@ -198,7 +176,5 @@ mod tests {
         assert!(!r.is_current(d.path(), &other, &settings));
         std::fs::write(d.path().join("a.csv"), "x\n2\n").unwrap();
         assert!(!r.is_current(d.path(), &inputs, &settings));
-        std::fs::write(d.path().join(".a.csv.tmp-12"), "half").unwrap();
-        assert_eq!(remove_stale_temporaries(d.path()).len(), 1);
     }
 }

@@ -745,8 +745,8 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome) {
 /// Writes `report.html`, `report.md` and `run.json` into the output folder.
 pub fn write_report(o: &SessionOutcome) -> Result<Document, crate::output::OutputError> {
     let doc = build_report(o);
-    crate::output::write_atomic(&o.out.join("report.html"), doc.to_html().as_bytes())?;
-    crate::output::write_atomic(&o.out.join("report.md"), doc.to_markdown().as_bytes())?;
+    o.out_dir.write("report.html", doc.to_html().as_bytes())?;
+    o.out_dir.write("report.md", doc.to_markdown().as_bytes())?;
     let run = serde_json::json!({
         "tool": super::record::tool_version(),
         "session": o.session_dir,
@@ -761,11 +761,12 @@ pub fn write_report(o: &SessionOutcome) -> Result<Document, crate::output::Outpu
             "messages": s.record.messages,
         })).collect::<Vec<_>>(),
     });
-    crate::output::write_atomic(
-        &o.out.join("run.json"),
+    o.out_dir.write(
+        "run.json",
         serde_json::to_string_pretty(&run)
             .unwrap_or_default()
             .as_bytes(),
     )?;
+    o.out_dir.compact()?;
     Ok(doc)
 }

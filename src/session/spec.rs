@@ -15,7 +15,17 @@
 //! seed = 1
 //! ```
 //! Datasets are every non-hidden sub-folder other than the calibration folder, sorted by name,
-//! unless `datasets = ["a", "b"]` lists them. Unknown keys are errors naming the line.
+//! unless `datasets` lists them. An entry is either the *name* of a sub-folder of the session
+//! (one plain folder name: no `/`, no `..`, not absolute, not hidden), or a table naming a folder
+//! anywhere, `{ path = "/data/2026-12-15/two-joint-6mm", name = "yesterday" }` (`path`
+//! relative to the session folder or absolute; `name` optional, by default the folder's own name
+//! made safe). The name is the dataset's folder under `--out/measure/`, so it must be unique.
+//! An entry that breaks these rules is refused with its line and left out; the others run.
+//! Unknown keys are errors naming the line.
+//!
+//! ```toml
+//! datasets = ["single-6mm", { path = "../2026-12-15/two-joint-6mm" }]
+//! ```
 
 use crate::camera::BoardGeometry;
 use crate::fit::Method;
@@ -122,6 +132,29 @@ fn one() -> u64 {
     1
 }
 
+/// One entry of `datasets`: a sub-folder's name, or a folder anywhere with an optional name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum DatasetRef {
+    /// The name of a sub-folder of the session folder.
+    Name(String),
+    /// A folder given by path (relative to the session folder, or absolute).
+    Path {
+        path: String,
+        #[serde(default)]
+        name: Option<String>,
+    },
+}
+
+/// A dataset of the session: its name (its folder under `--out/measure/`) and its folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetEntry {
+    pub name: String,
+    pub dir: PathBuf,
+    /// The line of its `datasets` entry in session.toml (none for discovered sub-folders).
+    pub line: Option<usize>,
+}
+
 /// The parsed `session.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -133,19 +166,64 @@ pub struct SessionSpec {
     pub calibration: Option<CalibrationSpec>,
     /// Dataset folders; default every sub-folder but the calibration folder.
     #[serde(default)]
-    pub datasets: Option<Vec<String>>,
+    pub datasets: Option<Vec<toml::Spanned<DatasetRef>>>,
     #[serde(default)]
     pub measure: MeasureSpec,
     #[serde(default)]
     pub fit: FitSpec,
     #[serde(default)]
     pub validate: ValidateSpec,
+    /// The file this was read from (for messages).
+    #[serde(skip)]
+    pub source: Option<PathBuf>,
+    /// The line of each `datasets` entry.
+    #[serde(skip)]
+    pub dataset_lines: Vec<usize>,
+}
+
+/// 1-based line of byte offset `at` in `text`.
+fn line_of(text: &str, at: usize) -> usize {
+    1 + text
+        .as_bytes()
+        .iter()
+        .take(at.min(text.len()))
+        .filter(|&&b| b == b'\n')
+        .count()
+}
+
+/// True when `name` is one plain, visible folder name (no separator, `..`, root or leading dot).
+pub fn is_plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('.')
+        && !name.contains(['/', '\\', '\0'])
+        && Path::new(name).components().count() == 1
+}
+
+/// A safe dataset name from a folder name: characters other than letters, digits, `.`, `_` and
+/// `-` become `-`, leading dots are dropped; empty gives `dataset`.
+pub fn sanitise_name(raw: &str) -> String {
+    let s: String = raw
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    let s = s.trim_start_matches('.').to_string();
+    if s.is_empty() {
+        "dataset".into()
+    } else {
+        s
+    }
 }
 
 impl SessionSpec {
     /// Parses `text` (the content of `path`), checking values.
     pub fn parse(path: &Path, text: &str) -> Result<SessionSpec, SpecError> {
-        let spec: SessionSpec = toml::from_str(text).map_err(|e| SpecError::Parse {
+        let mut spec: SessionSpec = toml::from_str(text).map_err(|e| SpecError::Parse {
             path: path.to_path_buf(),
             message: e.to_string().trim_end().replace('\n', " "),
         })?;
@@ -173,6 +251,13 @@ impl SessionSpec {
                 ));
             }
         }
+        spec.source = Some(path.to_path_buf());
+        spec.dataset_lines = spec
+            .datasets
+            .iter()
+            .flatten()
+            .map(|d| line_of(text, d.span().start))
+            .collect();
         if spec.validate.bootstrap > 100_000 {
             return Err(bad(
                 "validate.bootstrap",
@@ -206,24 +291,130 @@ impl SessionSpec {
         )
     }
 
-    /// The dataset folders of the session in `dir`: names and paths, sorted by name.
-    pub fn dataset_dirs(&self, dir: &Path) -> Result<Vec<(String, PathBuf)>, SpecError> {
-        if let Some(list) = &self.datasets {
-            return Ok(list.iter().map(|n| (n.clone(), dir.join(n))).collect());
-        }
+    /// The dataset folders of the session in `dir`, and the entries refused (each naming the
+    /// file, key and line). Listed entries keep their order; discovered sub-folders are sorted
+    /// by name.
+    pub fn dataset_dirs(
+        &self,
+        dir: &Path,
+    ) -> Result<(Vec<DatasetEntry>, Vec<SpecError>), SpecError> {
         let cal = self.calibration_dir(dir);
-        let rd = std::fs::read_dir(dir).map_err(|e| SpecError::Read {
-            path: dir.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        let mut out: Vec<(String, PathBuf)> = rd
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
-            .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
-            .filter(|(n, p)| !n.starts_with('.') && *p != cal)
-            .collect();
-        out.sort_by(|a, b| natural_key(&a.0).cmp(&natural_key(&b.0)));
-        Ok(out)
+        let Some(list) = &self.datasets else {
+            let rd = std::fs::read_dir(dir).map_err(|e| SpecError::Read {
+                path: dir.to_path_buf(),
+                message: e.to_string(),
+            })?;
+            let mut out: Vec<DatasetEntry> = rd
+                .filter_map(|e| e.ok())
+                .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
+                .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
+                .filter(|(n, p)| !n.starts_with('.') && *p != cal)
+                .map(|(name, dir)| DatasetEntry {
+                    name,
+                    dir,
+                    line: None,
+                })
+                .collect();
+            out.sort_by(|a, b| natural_key(&a.name).cmp(&natural_key(&b.name)));
+            return Ok((out, vec![]));
+        };
+        let file = self
+            .source
+            .clone()
+            .unwrap_or_else(|| dir.join(SESSION_FILE));
+        let resolve =
+            |p: &Path| crate::output::guard::resolve(p).unwrap_or_else(|_| p.to_path_buf());
+        let cal_resolved = resolve(&cal);
+        let mut entries: Vec<DatasetEntry> = Vec::new();
+        let mut refused = Vec::new();
+        for (k, item) in list.iter().enumerate() {
+            let line = self.dataset_lines.get(k).copied();
+            let at = match line {
+                Some(l) => format!("{}:{l}", file.display()),
+                None => file.display().to_string(),
+            };
+            let refuse = |value: String, expected: &str| SpecError::Parameter {
+                path: PathBuf::from(&at),
+                name: "datasets",
+                value,
+                expected: expected.into(),
+            };
+            let entry = match item.get_ref() {
+                DatasetRef::Name(n) => {
+                    if !is_plain_name(n) {
+                        refused.push(refuse(
+                            format!("{n:?}"),
+                            "a dataset name is one folder inside the session folder (no '/', '..', leading '.' or absolute path); for a folder elsewhere write { path = \"...\" }",
+                        ));
+                        continue;
+                    }
+                    DatasetEntry {
+                        name: n.clone(),
+                        dir: dir.join(n),
+                        line,
+                    }
+                }
+                DatasetRef::Path { path, name } => {
+                    if path.trim().is_empty() {
+                        refused.push(refuse("{ path = \"\" }".into(), "a folder path"));
+                        continue;
+                    }
+                    let folder = dir.join(path);
+                    let name = match name {
+                        Some(n) if !is_plain_name(n) => {
+                            refused.push(refuse(
+                                format!("{{ name = {n:?} }}"),
+                                "a plain folder name (no '/', '..', leading '.')",
+                            ));
+                            continue;
+                        }
+                        Some(n) => n.clone(),
+                        None => sanitise_name(
+                            &resolve(&folder)
+                                .file_name()
+                                .map(|f| f.to_string_lossy().into_owned())
+                                .unwrap_or_default(),
+                        ),
+                    };
+                    DatasetEntry {
+                        name,
+                        dir: folder,
+                        line,
+                    }
+                }
+            };
+            let r = resolve(&entry.dir);
+            if r == cal_resolved {
+                refused.push(refuse(
+                    format!("{:?}", entry.name),
+                    "the calibration photos' folder is not a dataset",
+                ));
+                continue;
+            }
+            if let Some(prev) = entries.iter().find(|e| e.name == entry.name) {
+                refused.push(refuse(
+                    format!("{:?}", entry.name),
+                    &format!(
+                        "a name used once: it is also the entry of line {} (give {{ path = ..., name = \"other\" }})",
+                        prev.line.unwrap_or(0)
+                    ),
+                ));
+                continue;
+            }
+            if let Some(prev) = entries.iter().find(|e| resolve(&e.dir) == r) {
+                refused.push(refuse(
+                    format!("{:?}", entry.name),
+                    &format!(
+                        "a folder listed once: {} is already entry {:?}",
+                        r.display(),
+                        prev.name
+                    ),
+                ));
+                continue;
+            }
+            entries.push(entry);
+        }
+        Ok((entries, refused))
     }
 }
 

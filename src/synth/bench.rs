@@ -17,12 +17,12 @@ use crate::dataset::ModuleSpec;
 use crate::mechanics::{
     Coupling, Friction, Loads, QuasiStatic, QuasiStaticOptions, VirtualWork, VwSolver,
 };
-use crate::output::write_atomic;
+use crate::output::OutDir;
 use nalgebra::{Isometry3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use thiserror::Error;
 
 /// A bench dataset could not be written.
@@ -307,16 +307,13 @@ fn frame_name(i: usize, jpeg: bool) -> String {
     format!("frames/f{:04}.{}", i + 1, if jpeg { "jpg" } else { "png" })
 }
 
-/// Renders and writes the dataset into `dir` (created; must be empty or absent).
-pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten, BenchError> {
-    if dir.exists()
-        && std::fs::read_dir(dir)
-            .map(|mut d| d.next().is_some())
-            .unwrap_or(true)
+/// Renders and writes the dataset into `dir` (a guarded output folder that must be empty).
+pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritten, BenchError> {
+    if std::fs::read_dir(dir.dir())
+        .map(|mut d| d.next().is_some())
+        .unwrap_or(false)
     {
-        return Err(BenchError::NotEmpty {
-            path: dir.to_path_buf(),
-        });
+        return Err(BenchError::NotEmpty { path: dir.shown() });
     }
     if spec.joints.is_empty() || spec.joints.len() > 3 {
         return Err(BenchError::Parameter {
@@ -440,7 +437,7 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
                 v
             }
         };
-        write_atomic(&dir.join(&name), &bytes)?;
+        dir.write(&name, &bytes)?;
         let _ = writeln!(manifest, "{name},{},{}", round6(f.tension_n), f.case);
         for (k, (j, a)) in spec.joints.iter().zip(&f.angles_deg).enumerate() {
             let occ = match f.occlude {
@@ -461,12 +458,12 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
             );
         }
     }
-    write_atomic(&dir.join("manifest.csv"), manifest.as_bytes())?;
-    write_atomic(&dir.join("truth.csv"), truth.as_bytes())?;
+    dir.write("manifest.csv", manifest.as_bytes())?;
+    dir.write("truth.csv", truth.as_bytes())?;
     let yml = crate::camera::calibfile::to_opencv_yaml(
         &crate::camera::CalibrationFile::from_camera(camera.clone()),
     );
-    write_atomic(&dir.join("camera.yml"), yml.as_bytes())?;
+    dir.write("camera.yml", yml.as_bytes())?;
     let mut rig = format!(
         "# Synthetic bench dataset (tendon-bench synth, seed {}).\n[pattern]\ninner_corners = [{}, {}]\nsquare_mm = {}\nmarker_height_mm = {}\n[camera]\ncalibration = \"camera.yml\"\n",
         spec.seed, board.inner_cols, board.inner_rows, s, marker_height_mm
@@ -484,7 +481,7 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
         "[module]\nvertebra_length_mm = {}\nvertebra_diameter_mm = {}\ntube_outer_diameter_mm = {}\ntendon_offset_mm = {}\n",
         m.vertebra_length_mm, m.vertebra_diameter_mm, m.tube_outer_diameter_mm, m.tendon_offset_mm
     );
-    write_atomic(&dir.join("rig.toml"), rig.as_bytes())?;
+    dir.write("rig.toml", rig.as_bytes())?;
     if spec.calibration_views > 0 {
         let cal_board = BoardGeometry::new(
             9,
@@ -512,16 +509,13 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &Path) -> Result<BenchWritten,
         let mut note = format!("Calibration views of a {}×{} inner-corner board with {:.3} mm squares, rendered through camera.yml's camera (seed {}).\n", cal_board.inner_cols, cal_board.inner_rows, cal_board.square_mm, spec.seed);
         for (k, v) in views.iter().enumerate() {
             let png = png_gray(&v.image)?;
-            write_atomic(
-                &dir.join(format!("calibration/view_{:02}.png", k + 1)),
-                &png,
-            )?;
+            dir.write(&format!("calibration/view_{:02}.png", k + 1), &png)?;
             let _ = writeln!(note, "view_{:02}.png", k + 1);
         }
-        write_atomic(&dir.join("calibration/README.txt"), note.as_bytes())?;
+        dir.write("calibration/README.txt", note.as_bytes())?;
     }
     Ok(BenchWritten {
-        dir: dir.to_path_buf(),
+        dir: dir.dir(),
         frames: spec.frames.len(),
         board,
         camera,
