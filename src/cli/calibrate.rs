@@ -327,7 +327,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
         ExitStatus::Success
     };
     if let Some(overlay_dir) = &cfg.overlay_dir {
-        let dir = OutDir::open(overlay_dir, &[&cfg.dir], Policy::Add, a.force)?;
+        let dir = OutDir::open(overlay_dir, &[&cfg.dir], "calibrate", Policy::Add, a.force)?;
         let failed: Vec<String> = cal
             .used
             .par_iter()

@@ -10,7 +10,7 @@ use tendon_bench::camera::CameraModel;
 use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
 use tendon_bench::measure::{run as run_measure, Settings};
-use tendon_bench::output::{OutDir, Policy};
+use tendon_bench::output::{GuardError, OutDir, Policy};
 
 /// Exit code 3 when any frame failed, any joint was flagged (warning) or the dataset check
 /// found problems; each is listed on stderr and in angles.csv / run.json.
@@ -115,7 +115,16 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     let policy = if a.decode_only {
         None
     } else {
-        Some(OutDir::open(&out, &inputs, Policy::Fresh, a.force)?)
+        Some(
+            OutDir::open(&out, &inputs, "measure", Policy::Fresh, a.force).map_err(|e| match e {
+                GuardError::InsideInput { .. } => anyhow::anyhow!(
+                    "{e}\n(output folder {} is inside the dataset folder {}: nothing may be written there)",
+                    out.display(),
+                    a.dataset.display()
+                ),
+                e => e.into(),
+            })?,
+        )
     };
     let settings = Settings {
         method: a.method,

@@ -248,7 +248,7 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     spec.calibration_views = a.calibration_views;
     spec.frames = frames;
     // A new dataset goes into an empty (or new) folder only.
-    let dir = OutDir::open(&a.out, &[], Policy::Fresh, false)?;
+    let dir = OutDir::open(&a.out, &[], "synth", Policy::Fresh, false)?;
     let w = write_bench_dataset(&spec, &dir)?;
     eprintln!(
         "wrote {}: {} frames, {}×{} inner-corner pattern of {} mm squares, truth.csv, rig.toml, camera.yml{}",

@@ -77,7 +77,13 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
                 a.input.display()
             );
         }
-        let dir = OutDir::open(&a.output, &[&a.input, &a.calib], Policy::Add, a.force)?;
+        let dir = OutDir::open(
+            &a.output,
+            &[&a.input, &a.calib],
+            "undistort",
+            Policy::Add,
+            a.force,
+        )?;
         let jobs = files
             .into_iter()
             .map(|f| {

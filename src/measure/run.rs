@@ -353,9 +353,15 @@ pub fn run(
         || !problems.is_empty()
         || records.iter().any(|r| r.error.is_some());
 
-    out.write("angles.csv", angles_csv(&records, settings).as_bytes())?;
-    let summary = summary_table(&records, dataset.rig.joints.len());
-    out.write("summary.csv", summary.render(Format::Csv).as_bytes())?;
+    // run.json, written last, names the digest of every result beside it: a folder without it
+    // holds no finished result, and a reader can check the set belongs together.
+    let mut outputs = serde_json::Map::new();
+    let angles = angles_csv(&records, settings);
+    let summary = summary_table(&records, dataset.rig.joints.len()).render(Format::Csv);
+    for (name, text) in [("angles.csv", &angles), ("summary.csv", &summary)] {
+        out.write(name, text.as_bytes())?;
+        outputs.insert(name.into(), sha256_hex(text.as_bytes()).into());
+    }
     let board = shared_board.as_ref().map(|b| b.report());
     let outcome = RunOutcome {
         out_dir: out.dir(),
@@ -368,7 +374,13 @@ pub fn run(
         partial,
         records,
     };
-    let json = run_record(dataset, settings, &outcome, started.elapsed().as_secs_f64());
+    let json = run_record(
+        dataset,
+        settings,
+        &outcome,
+        outputs,
+        started.elapsed().as_secs_f64(),
+    );
     out.write("run.json", json.as_bytes())?;
     Ok(outcome)
 }
@@ -440,6 +452,7 @@ fn run_record(
     dataset: &Dataset,
     settings: &Settings,
     outcome: &RunOutcome,
+    outputs: serde_json::Map<String, serde_json::Value>,
     seconds: f64,
 ) -> String {
     let inputs: Vec<serde_json::Value> = dataset
@@ -473,6 +486,7 @@ fn run_record(
         "partial": outcome.partial,
         "seconds": seconds,
         "frames": frames,
+        "outputs": outputs,
     });
     serde_json::to_string_pretty(&v).unwrap_or_default()
 }

@@ -10,9 +10,11 @@
 //!    output folder after its parent folder exists (a symlink inside the output that points
 //!    elsewhere is refused).
 //! 2. **Ownership.** Every file the tool writes into an output folder is listed in that folder's
-//!    journal, [`JOURNAL`], *before* it is written (one relative path per line, appended). Only
-//!    journaled files — and the outputs listed in run records (`stage.json`) of earlier versions
-//!    — are ever removed or replaced. A file the tool did not write is *foreign*: a command
+//!    journal, [`JOURNAL`], *before* it is written (a header line naming the command that owns
+//!    the folder, then one relative path per line, appended). Only files journaled by the same
+//!    command — and, for `run`, the outputs listed in run records (`stage.json`) of earlier
+//!    versions — are ever removed or replaced: a dataset rendered by `synth` is never cleared by
+//!    `measure`, whatever the flags. A file the tool did not write is *foreign*: a command
 //!    refuses a folder holding foreign files unless `--force` is given, and even then never
 //!    removes one; it replaces one only when it writes a file of the same name, and says so.
 //! 3. **No leftovers.** Writes are atomic (temporary file in the same folder, then rename). The
@@ -40,6 +42,12 @@ pub const JOURNAL: &str = ".tendon-bench-files";
 /// Run records of the session pipeline, whose `outputs` count as the tool's own files.
 const LEGACY_RECORD: &str = "stage.json";
 
+/// The journal's first line: this prefix and the owning command.
+const OWNER_PREFIX: &str = "#owner ";
+
+/// The command whose run records ([`LEGACY_RECORD`]) are adopted.
+const RUN_OWNER: &str = "run";
+
 /// At most this many foreign files are named in an error.
 const NAMED_FOREIGN: usize = 5;
 
@@ -49,7 +57,7 @@ pub enum GuardError {
     #[error("{path}: cannot resolve the path: {source}")]
     Resolve { path: PathBuf, source: io::Error },
     #[error(
-        "output {out} lies inside the input {input} (resolved: {resolved}): tendon-bench never writes into its inputs — choose another output folder"
+        "output {out} lies inside the input folder {input} (resolved: {resolved}): tendon-bench never writes into its inputs — choose another output folder"
     )]
     InsideInput {
         out: PathBuf,
@@ -163,6 +171,8 @@ pub enum Policy {
 
 #[derive(Debug, Default)]
 struct Journal {
+    /// The command that owns the folder.
+    owner: String,
     /// Relative paths (`/`-separated) of every file the tool wrote or is writing.
     files: BTreeSet<String>,
     /// Foreign files found when the folder was opened (relative paths).
@@ -291,9 +301,12 @@ impl OutDir {
     /// Opens the output folder `out` for a command that reads `inputs` (files or folders):
     /// resolves every path, refuses overlaps, creates the folder, reads its journal, removes the
     /// temporaries a killed run of the tool left, and applies `policy` (see [`Policy`]).
+    /// `owner` names the command (`run`, `measure`, `synth`, …): only files journaled by the same
+    /// command count as its own.
     pub fn open(
         out: &Path,
         inputs: &[&Path],
+        owner: &str,
         policy: Policy,
         force: bool,
     ) -> Result<OutDir, GuardError> {
@@ -315,11 +328,23 @@ impl OutDir {
         })?;
         check_overlap(out, &root, inputs)?;
         let on_disk = walk_files(&root);
-        let mut journal = Journal::default();
+        let mut journal = Journal {
+            owner: owner.to_string(),
+            ..Journal::default()
+        };
+        let mut other_owner = false;
         if let Ok(text) = fs::read_to_string(root.join(JOURNAL)) {
-            journal.files = text.lines().filter_map(plain_relative).collect();
+            let mut lines = text.lines();
+            let header = lines.next().and_then(|l| l.strip_prefix(OWNER_PREFIX));
+            if header == Some(owner) {
+                journal.files = lines.filter_map(plain_relative).collect();
+            } else {
+                other_owner = true;
+            }
         }
-        journal.files.extend(legacy_outputs(&root, &on_disk));
+        if owner == RUN_OWNER {
+            journal.files.extend(legacy_outputs(&root, &on_disk));
+        }
         let dir = OutDir {
             root,
             shown: out.to_path_buf(),
@@ -353,6 +378,11 @@ impl OutDir {
             });
         }
         dir.lock().foreign = foreign.into_iter().cloned().collect();
+        if other_owner || !dir.root.join(JOURNAL).exists() {
+            // A folder of another command's (with --force, or adding files): its files stay
+            // foreign to this one; the journal now lists this command's files.
+            dir.rewrite_journal()?;
+        }
         Ok(dir)
     }
 
@@ -598,12 +628,24 @@ impl OutDir {
 
     /// Rewrites the journal to list only the journaled files still on disk (atomically).
     pub fn compact(&self) -> Result<(), OutputError> {
-        let text: String = {
+        {
             let mut j = self.lock();
             let root = self.root.clone();
             j.files
-                .retain(|r| fs::symlink_metadata(root.join(r)).is_ok() || r == JOURNAL);
-            j.files.iter().map(|r| format!("{r}\n")).collect()
+                .retain(|r| fs::symlink_metadata(root.join(r)).is_ok());
+        }
+        self.rewrite_journal()
+    }
+
+    fn rewrite_journal(&self) -> Result<(), OutputError> {
+        let text: String = {
+            let j = self.lock();
+            let mut t = format!("{OWNER_PREFIX}{}\n", j.owner);
+            for r in &j.files {
+                t.push_str(r);
+                t.push('\n');
+            }
+            t
         };
         super::write_atomic(&self.root.join(JOURNAL), text.as_bytes())
     }
@@ -682,13 +724,14 @@ mod tests {
         let e = OutDir::open(
             &d.path().join("nonexist/../ds/bypass"),
             &[&ds],
+            "t",
             Policy::Fresh,
             true,
         )
         .unwrap_err();
         assert!(matches!(e, GuardError::InsideInput { .. }), "{e}");
         assert!(!ds.join("bypass").exists(), "nothing created in the input");
-        let e = OutDir::open(d.path(), &[&ds], Policy::Fresh, true).unwrap_err();
+        let e = OutDir::open(d.path(), &[&ds], "t", Policy::Fresh, true).unwrap_err();
         assert!(matches!(e, GuardError::ContainsInput { .. }), "{e}");
         let e = check_file_output(&ds.join("x/../y.yml"), &[&ds]).unwrap_err();
         assert!(e.to_string().contains("inside the input"), "{e}");
@@ -699,15 +742,15 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let out = d.path().join("proj");
         tree(&["validate/my.py"], &out);
-        let e = OutDir::open(&out, &[], Policy::Resume, false).unwrap_err();
+        let e = OutDir::open(&out, &[], "t", Policy::Resume, false).unwrap_err();
         assert!(e.to_string().contains("validate/my.py"), "{e}");
-        let o = OutDir::open(&out, &[], Policy::Resume, true).unwrap();
+        let o = OutDir::open(&out, &[], "t", Policy::Resume, true).unwrap();
         let v = o.sub("validate").unwrap();
         v.write("report.md", b"r").unwrap();
         assert_eq!(v.clear(), vec!["validate/report.md".to_string()]);
         assert!(out.join("validate/my.py").is_file(), "foreign file kept");
         // A foreign name is never replaced without force.
-        let o = OutDir::open(&out, &[], Policy::Add, false).unwrap();
+        let o = OutDir::open(&out, &[], "t", Policy::Add, false).unwrap();
         let e = o.write("validate/my.py", b"x").unwrap_err();
         assert!(e.to_string().contains("not written by tendon-bench"), "{e}");
         assert_eq!(
@@ -720,14 +763,14 @@ mod tests {
     fn fresh_needs_force_for_earlier_results_and_clear_removes_only_them() {
         let d = tempfile::tempdir().unwrap();
         let out = d.path().join("m");
-        let o = OutDir::open(&out, &[], Policy::Fresh, false).unwrap();
+        let o = OutDir::open(&out, &[], "t", Policy::Fresh, false).unwrap();
         o.write("angles.csv", b"a").unwrap();
         o.write("overlays/f1.png", b"p").unwrap();
         o.write("overlays/f2.png", b"p").unwrap();
-        let e = OutDir::open(&out, &[], Policy::Fresh, false).unwrap_err();
+        let e = OutDir::open(&out, &[], "t", Policy::Fresh, false).unwrap_err();
         assert!(e.to_string().contains("--force"), "{e}");
         fs::write(out.join("notes.txt"), "mine").unwrap();
-        let o = OutDir::open(&out, &[], Policy::Fresh, true).unwrap();
+        let o = OutDir::open(&out, &[], "t", Policy::Fresh, true).unwrap();
         let mut removed = o.clear();
         removed.sort();
         assert_eq!(
@@ -737,23 +780,30 @@ mod tests {
         assert!(!out.join("overlays").exists(), "emptied folder removed");
         assert!(out.join("notes.txt").is_file());
         o.compact().unwrap();
-        assert_eq!(fs::read_to_string(out.join(JOURNAL)).unwrap(), "");
+        assert_eq!(fs::read_to_string(out.join(JOURNAL)).unwrap(), "#owner t\n");
+        // Another command sees them as foreign: never cleared, refused without force.
+        o.write("angles.csv", b"a").unwrap();
+        let e = OutDir::open(&out, &[], "synth", Policy::Fresh, false).unwrap_err();
+        assert!(matches!(e, GuardError::Foreign { .. }), "{e}");
+        let other = OutDir::open(&out, &[], "synth", Policy::Fresh, true).unwrap();
+        assert!(other.clear().is_empty());
+        assert!(out.join("angles.csv").is_file());
     }
 
     #[test]
     fn temporaries_of_the_tool_are_removed_on_open_others_kept() {
         let d = tempfile::tempdir().unwrap();
         let out = d.path().join("m");
-        let o = OutDir::open(&out, &[], Policy::Resume, false).unwrap();
+        let o = OutDir::open(&out, &[], "t", Policy::Resume, false).unwrap();
         let p = o.path("overlays/f0005.png").unwrap();
         // A killed write leaves its temporary.
         fs::write(p.with_file_name(".f0005.png.tmp-4242"), "half").unwrap();
         drop(o);
         fs::write(out.join(".user.tmp-1"), "not ours").unwrap();
-        let e = OutDir::open(&out, &[], Policy::Resume, false).unwrap_err();
+        let e = OutDir::open(&out, &[], "t", Policy::Resume, false).unwrap_err();
         assert!(e.to_string().contains(".user.tmp-1"), "{e}");
         fs::remove_file(out.join(".user.tmp-1")).unwrap();
-        OutDir::open(&out, &[], Policy::Resume, false).unwrap();
+        OutDir::open(&out, &[], "t", Policy::Resume, false).unwrap();
         assert!(!out.join("overlays/.f0005.png.tmp-4242").exists());
     }
 
@@ -763,12 +813,12 @@ mod tests {
         let out = d.path().join("o");
         let elsewhere = d.path().join("elsewhere");
         fs::create_dir_all(&elsewhere).unwrap();
-        let o = OutDir::open(&out, &[], Policy::Resume, false).unwrap();
+        let o = OutDir::open(&out, &[], "t", Policy::Resume, false).unwrap();
         for bad in ["../x", "/etc/x", "a/../../x", ""] {
             assert!(o.write(bad, b"x").is_err(), "{bad}");
         }
         std::os::unix::fs::symlink(&elsewhere, out.join("link")).unwrap();
-        let o = OutDir::open(&out, &[], Policy::Add, false).unwrap();
+        let o = OutDir::open(&out, &[], "t", Policy::Add, false).unwrap();
         let e = o.write("link/f.csv", b"x").unwrap_err();
         assert!(e.to_string().contains("outside the output folder"), "{e}");
         assert_eq!(fs::read_dir(&elsewhere).unwrap().count(), 0);
@@ -784,7 +834,7 @@ mod tests {
             r#"{"tool":"tendon-bench 0.1.0","outputs":{"angles.csv":"x","../../evil":"y"}}"#,
         )
         .unwrap();
-        let o = OutDir::open(&out, &[], Policy::Resume, false).unwrap();
+        let o = OutDir::open(&out, &[], "run", Policy::Resume, false).unwrap();
         let mut r = o.sub("measure/a").unwrap().clear();
         r.sort();
         assert_eq!(r, ["measure/a/angles.csv", "measure/a/stage.json"]);

@@ -393,7 +393,18 @@ fn inputs_of(files: &[(String, PathBuf, f64)]) -> BTreeMap<String, String> {
 /// Opens `--out` through the output guard, with the session folder (and, once known, its
 /// datasets) as inputs.
 fn open_out(opts: &RunOptions, inputs: &[&Path]) -> Result<OutDir, String> {
-    OutDir::open(&opts.out, inputs, Policy::Resume, opts.force).map_err(|e| e.to_string())
+    OutDir::open(&opts.out, inputs, "run", Policy::Resume, opts.force).map_err(|e| {
+        match (&e, &opts.session) {
+            (crate::output::GuardError::InsideInput { input, .. }, Some(s)) if input == s => {
+                format!(
+            "--out {} lies inside the session folder {}: tendon-bench never writes into its inputs",
+            opts.out.display(),
+            s.display()
+        )
+            }
+            _ => e.to_string(),
+        }
+    })
 }
 
 /// The default session, rendered into `<out>/session` (stage `synth`).

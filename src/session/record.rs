@@ -165,7 +165,7 @@ mod tests {
             messages: vec![],
             seconds: 0.0,
         };
-        let out = OutDir::open(d.path(), &[], crate::output::Policy::Add, true).unwrap();
+        let out = OutDir::open(d.path(), &[], "run", crate::output::Policy::Add, true).unwrap();
         out.write("a.csv", b"x\n1\n").unwrap();
         r.finish(&out).unwrap();
         let r = StageRecord::load(d.path()).unwrap();

@@ -463,6 +463,30 @@ mod tests {
     }
 
     #[test]
+    fn dataset_entries_are_names_or_paths_and_refusals_name_their_line() {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path().join("s");
+        let text = "datasets = [\n  \"a\",\n  \"/abs/x\",\n  \"../up\",\n  \"a\",\n  { path = \"/data/old run/two-joint\" },\n  { path = \"q\", name = \"../n\" },\n  \"calibration\",\n  \".hidden\",\n]\n";
+        let p = dir.join(SESSION_FILE);
+        let spec = SessionSpec::parse(&p, text).unwrap();
+        let (ok, refused) = spec.dataset_dirs(&dir).unwrap();
+        let names: Vec<&str> = ok.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(names, ["a", "two-joint"]);
+        assert_eq!(ok[1].dir, PathBuf::from("/data/old run/two-joint"));
+        assert_eq!(ok[1].line, Some(6));
+        let msgs: Vec<String> = refused.iter().map(|e| e.to_string()).collect();
+        let at = |line: usize| format!("{}:{line}: invalid parameter datasets", p.display());
+        for (k, line) in [3, 4, 5, 7, 8, 9].iter().enumerate() {
+            assert!(msgs[k].starts_with(&at(*line)), "{k}: {}", msgs[k]);
+        }
+        assert_eq!(msgs.len(), 6, "{msgs:?}");
+        assert!(msgs[0].contains("{ path"), "{}", msgs[0]);
+        assert!(msgs[2].contains("line 2"), "duplicate names the first: {}", msgs[2]);
+        assert_eq!(sanitise_name("old run (2)"), "old-run--2-");
+        assert_eq!(sanitise_name(".."), "dataset");
+    }
+
+    #[test]
     fn numbers_in_names_sort_by_value() {
         let mut v = vec!["single-12mm", "single-3mm", "single-9mm", "two-joint-6mm"];
         v.sort_by_key(|s| natural_key(s));
