@@ -7,6 +7,7 @@
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
 //! - [`design`]: geometric design optimisation of a module (Eqs 2.1–2.6) over the quasi-static model.
 //! - [`kinematics`]: robot/bladder descriptions, FK, Jacobian, IK on the bladder wall, pose error (Ch. 3.1–3.2).
+//! - [`input`]: reading the user's text files: size limits and UTF-8, errors naming file and line.
 //! - [`dataset`]: bench dataset format (manifest.csv, rig.toml) and `dataset check`.
 //! - [`fit`]: circle and arc fits (Kåsa Eqs 4.1–4.4, Taubin, Hyper, geometric LM) for bend angles.
 //! - [`measure`]: bend angles from a dataset's frames (segmentation, centre line, pattern mapping, fits).
@@ -15,7 +16,7 @@
 //! - [`report`]: self-contained HTML and Markdown reports.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
 //! - [`printing`]: the print-process model of the vertebrae (Eqs 2.7–2.11): predict, check, refit.
-//! - [`output`]: tables (terminal, CSV, Markdown) and atomic file writing.
+//! - [`output`]: tables (terminal, CSV, Markdown), atomic file writing, guarded output folders.
 //! - [`modulus`]: equivalent shear modulus identification, Eq 4.5 surface (Section 4.2).
 //! - [`validation`]: models vs measurements, parameter identification, model comparison (4.3–4.4).
 //! - [`plot`]: charts to SVG and PNG (bundled font).
@@ -27,6 +28,7 @@ pub mod cv;
 pub mod dataset;
 pub mod design;
 pub mod fit;
+pub mod input;
 pub mod kinematics;
 pub mod measure;
 pub mod mechanics;

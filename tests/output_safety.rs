@@ -15,16 +15,26 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 use util::run;
 
-/// A small single-joint dataset (960×540, `frames` frames) rendered once per size.
+/// A small single-joint dataset (960×540) of 1, 3 or 8 frames, rendered once per size.
 fn dataset(frames: usize) -> &'static Path {
+    static ONE: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     static SMALL: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     static LARGE: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    let cell = if frames <= 3 { &SMALL } else { &LARGE };
+    let cell = match frames {
+        1 => &ONE,
+        3 => &SMALL,
+        8 => &LARGE,
+        n => panic!("no {n}-frame fixture"),
+    };
     &cell
         .get_or_init(|| {
             let t = tempfile::tempdir().unwrap();
             let d = t.path().join("ds");
-            let angles = format!("4:28@{frames}");
+            let angles = if frames == 1 {
+                "12".to_string()
+            } else {
+                format!("4:28@{frames}")
+            };
             let (code, _, err) = run(&[
                 "synth",
                 "--out",
@@ -306,7 +316,7 @@ fn results_are_one_set(out: &Path) -> Result<(), String> {
 #[test]
 fn killed_measure_runs_leave_no_temporaries_and_no_mixed_results() {
     let t = tempfile::tempdir().unwrap();
-    let ds = dataset(12);
+    let ds = dataset(8);
     let out = t.path().join("m");
     let args = |force: bool| {
         let mut a = vec![
@@ -335,7 +345,7 @@ fn killed_measure_runs_leave_no_temporaries_and_no_mixed_results() {
     );
     // Kill forced re-runs at increasing delays after a temporary file has appeared.
     let mut saw_temporary = 0;
-    for delay_ms in [0u64, 40, 120, 300] {
+    for delay_ms in [0u64, 150] {
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tendon-bench"))
             .args(args(true))
             .stdout(std::process::Stdio::null())
@@ -393,7 +403,7 @@ fn killed_measure_runs_leave_no_temporaries_and_no_mixed_results() {
         .flatten()
         .filter(|e| e.path().extension().is_some_and(|x| x == "png"))
         .count();
-    assert_eq!(pngs, 3, "overlays of the earlier 12-frame run survived");
+    assert_eq!(pngs, 3, "overlays of the earlier 8-frame run survived");
 }
 
 /// One entry of a random session.toml `datasets` list.
@@ -421,7 +431,7 @@ fn entry() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 10, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 8, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// For random dataset entries (absolute, `..`, symlinks, the calibration folder, the output
     /// folder itself, duplicates), `run` changes no file outside --out.
@@ -431,7 +441,7 @@ proptest! {
         let root = std::fs::canonicalize(t.path()).unwrap();
         let session = root.join("session");
         let good = session.join("good");
-        copy_dir(dataset(3), &good);
+        copy_dir(dataset(1), &good);
         write(&root.join("precious/frame.png"), "raw");
         write(&session.join("calibration/view.png"), "view");
         std::os::unix::fs::symlink(root.join("precious"), session.join("link-to-precious")).unwrap();

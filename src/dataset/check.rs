@@ -2,6 +2,7 @@
 
 use super::{parse_manifest, parse_rig, FrameEntry, Problem, Rig, Severity};
 use crate::camera::CameraModel;
+use crate::input::{limits, read_text, InputError};
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
@@ -67,6 +68,27 @@ pub fn list_images(dir: &Path) -> Vec<String> {
     out
 }
 
+/// A file that could not be read as text: a fatal problem with the line where known.
+fn input_problem(path: &Path, e: InputError) -> Problem {
+    let line = match &e {
+        InputError::NotUtf8 { line, .. } | InputError::Binary { line, .. } => Some(*line),
+        _ => None,
+    };
+    let message = match &e {
+        InputError::Read { message, .. } => format!("cannot read: {message}"),
+        other => {
+            // The message without its leading "path:line: ".
+            let full = other.to_string();
+            let prefix = match line {
+                Some(l) => format!("{}:{l}: ", path.display()),
+                None => format!("{}: ", path.display()),
+            };
+            full.strip_prefix(&prefix).unwrap_or(&full).to_string()
+        }
+    };
+    Problem::new(Severity::Fatal, path, line, None, message)
+}
+
 /// Opens and validates the dataset in `dir`, with `read_calibration` turning the rig's
 /// calibration file into a camera. Returns the dataset when it can be measured (possibly with
 /// item problems), and every problem found.
@@ -87,7 +109,7 @@ pub fn check(
         return (None, problems);
     }
     let rig_path = dir.join("rig.toml");
-    let rig = match std::fs::read_to_string(&rig_path) {
+    let rig = match read_text(&rig_path, "rig.toml", limits::RIG_TOML) {
         Ok(text) => {
             inputs.push(rig_path.clone());
             let (rig, p) = parse_rig(&rig_path, &text);
@@ -95,13 +117,7 @@ pub fn check(
             rig
         }
         Err(e) => {
-            problems.push(Problem::new(
-                Severity::Fatal,
-                &rig_path,
-                None,
-                None,
-                format!("cannot read: {e}"),
-            ));
+            problems.push(input_problem(&rig_path, e));
             None
         }
     };
@@ -123,21 +139,14 @@ pub fn check(
     }
     let man_path = dir.join("manifest.csv");
     let mut entries = Vec::new();
-    match std::fs::read(&man_path) {
-        Ok(bytes) => {
+    match read_text(&man_path, "manifest.csv", limits::MANIFEST_CSV) {
+        Ok(text) => {
             inputs.push(man_path.clone());
-            let text = String::from_utf8_lossy(&bytes);
             let (m, p) = parse_manifest(&man_path, &text);
             problems.extend(p);
             entries = m.entries;
         }
-        Err(e) => problems.push(Problem::new(
-            Severity::Fatal,
-            &man_path,
-            None,
-            None,
-            format!("cannot read: {e}"),
-        )),
+        Err(e) => problems.push(input_problem(&man_path, e)),
     }
     // Frames listed but absent, and images present but not listed.
     let on_disk: HashSet<String> = list_images(dir).into_iter().collect();

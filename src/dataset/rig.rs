@@ -246,11 +246,18 @@ fn join(path: &str, key: &str) -> String {
     }
 }
 
+/// Largest length any rig.toml key may give (mm): a bench module is a few centimetres, a
+/// pattern square a few millimetres; a larger value is a unit mistake.
+pub const MAX_LENGTH_MM: f64 = 1000.0;
+
+/// At most this many joints per module (the measurement separates joints by colour).
+pub const MAX_JOINTS: usize = 3;
+
 fn positive(v: f64) -> bool {
-    v > 0.0
+    v.is_finite() && v > 0.0 && v <= MAX_LENGTH_MM
 }
 fn non_negative(v: f64) -> bool {
-    v >= 0.0
+    v.is_finite() && (0.0..=MAX_LENGTH_MM).contains(&v)
 }
 
 /// Parses rig.toml text. `file` names it in problems and anchors the calibration path.
@@ -309,7 +316,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
                             item.span(),
                             "pattern.inner_corners",
                             format!(
-                                "invalid value {}: expected [columns, rows], integers ≥ 2",
+                                "invalid value {}: expected [columns, rows], integers 2…1000",
                                 item.to_string().trim()
                             ),
                         );
@@ -318,14 +325,21 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
                 }
             }
         };
-        let square = cx.number(t, "pattern", "square_mm", true, positive, "must be > 0");
+        let square = cx.number(
+            t,
+            "pattern",
+            "square_mm",
+            true,
+            positive,
+            "must be a number of mm in (0, 1000]",
+        );
         let height = cx.number(
             t,
             "pattern",
             "marker_height_mm",
             false,
             non_negative,
-            "must be ≥ 0",
+            "must be a number of mm in [0, 1000]",
         );
         if let (Some(inner_corners), Some(square_mm)) = (corners, square) {
             pattern = Some(PatternSpec {
@@ -365,18 +379,35 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             "missing [[joint]] tables (one per joint, base to tip)",
         ),
         Some(Item::ArrayOfTables(a)) => {
-            if a.len() > 3 {
+            if a.len() > MAX_JOINTS {
                 cx.push(
-                    a.span(),
+                    a.get(MAX_JOINTS).and_then(|t| t.span()),
                     "joint",
-                    format!("{} joints given; 1 to 3 are supported", a.len()),
+                    format!(
+                        "{} joints given; 1 to {MAX_JOINTS} are supported (the tables after the {MAX_JOINTS}rd are not read)",
+                        a.len()
+                    ),
                 );
             }
-            for (i, t) in a.iter().enumerate() {
+            for (i, t) in a.iter().take(MAX_JOINTS).enumerate() {
                 let path = format!("joint[{}]", i + 1);
                 cx.unknown(t, &path, &["length_mm", "marker_length_mm", "colour"]);
-                let len = cx.number(t, &path, "length_mm", true, positive, "must be > 0");
-                let mlen = cx.number(t, &path, "marker_length_mm", false, positive, "must be > 0");
+                let len = cx.number(
+                    t,
+                    &path,
+                    "length_mm",
+                    true,
+                    positive,
+                    "must be a number of mm in (0, 1000]",
+                );
+                let mlen = cx.number(
+                    t,
+                    &path,
+                    "marker_length_mm",
+                    false,
+                    positive,
+                    "must be a number of mm in (0, 1000]",
+                );
                 let colour = parse_colour(&mut cx, t, &path);
                 if let (Some(length_mm), Some(colour)) = (len, colour) {
                     joints.push(JointSpec {
@@ -386,10 +417,11 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
                     });
                 }
             }
-            // Two joints of one colour cannot be told apart.
+            // Two joints of one colour cannot be told apart (each joint named once, with the
+            // first joint it repeats).
             for i in 0..joints.len() {
-                for j in 0..i {
-                    if joints[i].colour == joints[j].colour {
+                if let Some(j) = (0..i).find(|&j| joints[i].colour == joints[j].colour) {
+                    {
                         cx.push(
                             a.get(i).and_then(|t| t.span()),
                             &format!("joint[{}].colour", i + 1),
@@ -424,7 +456,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             "vertebra_length_mm",
             false,
             positive,
-            "must be > 0",
+            "must be a number of mm in (0, 1000]",
         ) {
             module.vertebra_length_mm = v;
         }
@@ -434,7 +466,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             "vertebra_diameter_mm",
             false,
             positive,
-            "must be > 0",
+            "must be a number of mm in (0, 1000]",
         ) {
             module.vertebra_diameter_mm = v;
         }
@@ -444,7 +476,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             "tube_outer_diameter_mm",
             false,
             positive,
-            "must be > 0",
+            "must be a number of mm in (0, 1000]",
         ) {
             module.tube_outer_diameter_mm = v;
         }
@@ -454,7 +486,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             "tendon_offset_mm",
             false,
             positive,
-            "must be > 0",
+            "must be a number of mm in (0, 1000]",
         ) {
             module.tendon_offset_mm = v;
         }

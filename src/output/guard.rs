@@ -378,7 +378,7 @@ impl OutDir {
             });
         }
         dir.lock().foreign = foreign.into_iter().cloned().collect();
-        if other_owner || !dir.root.join(JOURNAL).exists() {
+        if other_owner {
             // A folder of another command's (with --force, or adding files): its files stay
             // foreign to this one; the journal now lists this command's files.
             dir.rewrite_journal()?;
@@ -487,11 +487,17 @@ impl OutDir {
             j.replaced_foreign.push(rel.clone());
         }
         if j.files.insert(rel.clone()) {
+            let owner = j.owner.clone();
             let append = OpenOptions::new()
                 .create(true)
                 .append(true)
                 .open(self.root.join(JOURNAL))
-                .and_then(|mut f| writeln!(f, "{rel}"));
+                .and_then(|mut f| {
+                    if f.metadata()?.len() == 0 {
+                        writeln!(f, "{OWNER_PREFIX}{owner}")?;
+                    }
+                    writeln!(f, "{rel}")
+                });
             if let Err(source) = append {
                 j.files.remove(&rel);
                 return Err(OutputError::Io {

@@ -38,6 +38,8 @@ pub const SESSION_FILE: &str = "session.toml";
 
 #[derive(Debug, Error)]
 pub enum SpecError {
+    #[error(transparent)]
+    Input(crate::input::InputError),
     #[error("{path}: {message}")]
     Read { path: PathBuf, message: String },
     #[error("{path}: {message}")]
@@ -274,10 +276,9 @@ impl SessionSpec {
         if !path.exists() {
             return Ok(SessionSpec::default());
         }
-        let text = std::fs::read_to_string(&path).map_err(|e| SpecError::Read {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        let text =
+            crate::input::read_text(&path, "session.toml", crate::input::limits::SESSION_TOML)
+                .map_err(|e| SpecError::Input(e))?;
         SessionSpec::parse(&path, &text)
     }
 
@@ -481,7 +482,11 @@ mod tests {
         }
         assert_eq!(msgs.len(), 6, "{msgs:?}");
         assert!(msgs[0].contains("{ path"), "{}", msgs[0]);
-        assert!(msgs[2].contains("line 2"), "duplicate names the first: {}", msgs[2]);
+        assert!(
+            msgs[2].contains("line 2"),
+            "duplicate names the first: {}",
+            msgs[2]
+        );
         assert_eq!(sanitise_name("old run (2)"), "old-run--2-");
         assert_eq!(sanitise_name(".."), "dataset");
     }
