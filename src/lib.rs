@@ -4,6 +4,7 @@
 //! Each capability lives in its own module folder:
 //!
 //! - [`camera`]: the pinhole + distortion camera model.
+//! - [`capture`]: `init` and `capture`: from the bench (camera, video, image sequence) to a dataset.
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
 //! - [`design`]: geometric design optimisation of a module (Eqs 2.1–2.6) over the quasi-static model.
 //! - [`kinematics`]: robot/bladder descriptions, FK, Jacobian, IK on the bladder wall, pose error (Ch. 3.1–3.2).
@@ -24,6 +25,7 @@
 //! - [`synth`]: synthetic images with ground truth (plane/pattern scenes through a camera model).
 
 pub mod camera;
+pub mod capture;
 pub mod cv;
 pub mod dataset;
 pub mod design;

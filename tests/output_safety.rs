@@ -341,7 +341,7 @@ fn killed_measure_runs_leave_no_temporaries_and_no_mixed_results() {
             .flatten()
             .filter(|e| e.path().extension().is_some_and(|x| x == "png"))
             .count(),
-        12
+        8
     );
     // Kill forced re-runs at increasing delays after a temporary file has appeared.
     let mut saw_temporary = 0;

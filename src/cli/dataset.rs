@@ -16,12 +16,19 @@ pub enum DatasetCommand {
 pub struct CheckArgs {
     /// The dataset folder.
     pub dir: PathBuf,
+    /// Also decode every frame (a truncated or corrupt file fails here) and compare its size
+    /// with the calibration's.
+    #[arg(long)]
+    pub decode: bool,
 }
 
 pub fn run(c: DatasetCommand) -> Result<ExitStatus> {
     match c {
         DatasetCommand::Check(a) => {
-            let (ds, problems) = check(&a.dir, super::measure::read_calibration);
+            let (ds, mut problems) = check(&a.dir, super::measure::read_calibration);
+            if let (true, Some(d)) = (a.decode, &ds) {
+                problems.extend(tendon_bench::measure::decode_check(d));
+            }
             for p in &problems {
                 println!("{p}");
             }

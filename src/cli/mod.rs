@@ -2,6 +2,7 @@
 
 mod args;
 mod calibrate;
+mod capture;
 mod dataset;
 mod design_opt;
 mod kinematics;
@@ -80,6 +81,14 @@ pub enum Command {
     /// Render a synthetic bench dataset with ground truth (truth.csv).
     #[command(after_help = EXIT_CODES)]
     Synth(synth::SynthArgs),
+    /// Write a session skeleton to edit (session.toml, a dataset with a commented rig.toml and
+    /// an empty manifest.csv, calibration/, README.txt). Never overwrites.
+    #[command(after_help = EXIT_CODES)]
+    Init(capture::InitArgs),
+    /// Grab frames into a dataset from a camera, a video or an image sequence, with tensions
+    /// typed, planned or from a load-cell log; every frame is measured at once.
+    #[command(after_help = EXIT_CODES)]
+    Capture(capture::CaptureArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -136,6 +145,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
         Command::Dataset(c) => dataset::run(c),
         Command::Measure(a) => measure::run(a),
         Command::Synth(a) => synth::run(a),
+        Command::Init(a) => capture::run_init(a),
+        Command::Capture(a) => capture::run_capture(a),
     }
 }
 

@@ -13,6 +13,36 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// A frame from an 8-bit BGR matrix (a decoded image or a video frame), made continuous.
+    pub(crate) fn from_bgr_mat(mat: Mat) -> Result<Frame, CvError> {
+        if mat.typ() != opencv::core::CV_8UC3 {
+            return Err(CvError::Unexpected {
+                operation: "frame",
+                detail: format!("unexpected matrix type {} (8-bit BGR expected)", mat.typ()),
+            });
+        }
+        let mat = if mat.is_continuous() {
+            mat
+        } else {
+            mat.try_clone().map_err(CvError::wrap("Mat::clone"))?
+        };
+        Ok(Frame { mat })
+    }
+
+    /// The frame encoded by extension (`".png"`, `".jpg"`), lossless for PNG.
+    pub fn encode(&self, ext: &str) -> Result<Vec<u8>, CvError> {
+        let mut buf = Vector::<u8>::new();
+        let ok = opencv::imgcodecs::imencode(ext, &self.mat, &mut buf, &Vector::new())
+            .map_err(CvError::wrap("imencode"))?;
+        if !ok {
+            return Err(CvError::Unexpected {
+                operation: "imencode",
+                detail: format!("no encoder for '{ext}'"),
+            });
+        }
+        Ok(buf.to_vec())
+    }
+
     pub fn width(&self) -> u32 {
         self.mat.cols() as u32
     }

@@ -16,6 +16,7 @@ mod codecs;
 mod convert;
 pub mod imgproc;
 pub mod pattern;
+pub mod video;
 
 pub use calib::{
     calibrate_camera, corner_sub_pix, draw_calibration_overlay, find_chessboard_corners,

@@ -25,6 +25,98 @@ pub struct Manifest {
 
 const REQUIRED: [&str; 3] = ["frame", "tension_n", "case"];
 
+/// The header of a new manifest.
+pub const MANIFEST_HEADER: &str = "frame,tension_n,case";
+
+/// A manifest as a table of text cells, for tools that add rows (`capture`) and write it back
+/// whole: every column kept (extra columns too), new columns appended to the header.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ManifestTable {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl ManifestTable {
+    /// An empty manifest with the required columns.
+    pub fn new() -> ManifestTable {
+        ManifestTable {
+            header: REQUIRED.iter().map(|s| s.to_string()).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// The cells of `text` (any CSV with a header), without validation; errors name the file
+    /// and line.
+    pub fn parse(file: &Path, text: &str) -> Result<ManifestTable, Problem> {
+        let mut rdr = csv::ReaderBuilder::new()
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let problem =
+            |line: Option<usize>, m: String| Problem::new(Severity::Fatal, file, line, None, m);
+        let header: Vec<String> = rdr
+            .headers()
+            .map_err(|e| problem(Some(1), format!("unreadable header: {e}")))?
+            .iter()
+            .map(String::from)
+            .collect();
+        if header.iter().all(|h| h.is_empty()) {
+            return Ok(ManifestTable::new());
+        }
+        let mut rows = Vec::new();
+        for rec in rdr.records() {
+            let rec =
+                rec.map_err(|e| problem(e.position().map(|p| p.line() as usize), e.to_string()))?;
+            rows.push(rec.iter().map(String::from).collect());
+        }
+        let mut t = ManifestTable { header, rows };
+        for c in REQUIRED {
+            t.column(c);
+        }
+        Ok(t)
+    }
+
+    /// The index of column `name`, appended (empty in every row) when absent.
+    pub fn column(&mut self, name: &str) -> usize {
+        if let Some(i) = self.header.iter().position(|h| h == name) {
+            return i;
+        }
+        self.header.push(name.to_string());
+        self.header.len() - 1
+    }
+
+    /// Appends a row from (column, value) pairs; other columns stay empty.
+    pub fn push(&mut self, cells: &[(&str, String)]) {
+        let idx: Vec<usize> = cells.iter().map(|(c, _)| self.column(c)).collect();
+        let mut row = vec![String::new(); self.header.len()];
+        for (i, (_, v)) in idx.into_iter().zip(cells) {
+            row[i] = v.clone();
+        }
+        self.rows.push(row);
+    }
+
+    /// The CSV text (every row padded to the header's width).
+    pub fn to_csv(&self) -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let _ = w.write_record(&self.header);
+        for r in &self.rows {
+            let mut r = r.clone();
+            r.resize(self.header.len(), String::new());
+            let _ = w.write_record(&r);
+        }
+        String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+    }
+
+    /// The `frame` cells, in order.
+    pub fn frames(&self) -> Vec<&str> {
+        let i = self.header.iter().position(|h| h == "frame");
+        self.rows
+            .iter()
+            .map(|r| i.and_then(|i| r.get(i)).map(|s| s.as_str()).unwrap_or(""))
+            .collect()
+    }
+}
+
 /// Parses manifest text; bad rows are reported (by line) and left out.
 pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
     let mut problems = Vec::new();

@@ -1,7 +1,7 @@
 //! Bench datasets: the folder a user brings (frames, `manifest.csv`, `rig.toml`, the camera
 //! calibration it names), its parsing and its validation.
 //!
-//! This module owns the dataset *format* — the contract of issue 7, documented in the README
+//! This module owns the dataset *format* — documented in the README
 //! ("Bench datasets") — and [`check`], which lists every problem at once, each naming the file,
 //! the line and the key or column. It reads files but never writes into a dataset folder, and
 //! it does no image processing (decoding frames belongs to the measurement).
@@ -17,9 +17,10 @@ mod manifest;
 mod rig;
 
 pub use check::{check, list_images, Dataset};
-pub use manifest::{parse_manifest, FrameEntry, Manifest};
+pub use manifest::{parse_manifest, FrameEntry, Manifest, ManifestTable, MANIFEST_HEADER};
 pub use rig::{
-    parse_rig, ColourSpec, HueRange, JointSpec, ModuleSpec, PatternSpec, Rig, NAMED_COLOURS,
+    parse_rig, ColourSpec, HueRange, JointSpec, ModuleSpec, PatternSpec, Rig, MAX_JOINTS,
+    NAMED_COLOURS,
 };
 
 use serde::Serialize;

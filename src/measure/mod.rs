@@ -16,12 +16,14 @@
 //! - Joints are numbered 1 = base … n = tip as in rig.toml; angles in outputs are degrees.
 
 pub mod board;
+mod decode_check;
 mod frame;
 mod run;
 pub mod segment;
 mod summary;
 
 pub use board::{BoardMap, BoardReport};
+pub use decode_check::decode_check;
 pub use frame::{decode_frame, measure_frame, JointResult, Settings, Setup};
 pub use run::{decode_only, run, RunOutcome};
 pub use summary::summary_table;

@@ -580,6 +580,21 @@ impl OutDir {
         }
     }
 
+    /// Removes one file of this folder that the tool wrote (journaled); `Ok(false)` when the
+    /// file is not the tool's or not there.
+    pub fn remove_own(&self, rel: &str) -> Result<bool, GuardError> {
+        let rel = self.relative(rel)?;
+        if !self.lock().files.contains(&rel) {
+            return Ok(false);
+        }
+        self.remove_inside(&rel).map_err(|source| {
+            GuardError::Output(OutputError::Io {
+                path: self.shown.join(&rel),
+                source,
+            })
+        })
+    }
+
     /// Removes the journaled files of this folder that `keep` rejects (relative to this folder).
     pub fn remove_own_where(&self, keep: impl Fn(&str) -> bool) -> Vec<String> {
         let prefix = self.prefix.to_string_lossy().replace('\\', "/");

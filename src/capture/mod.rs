@@ -1,0 +1,405 @@
+//! From the bench to a dataset: `init` writes a session skeleton, `capture` grabs frames from a
+//! camera, a video or an image sequence into a dataset with their tensions, and measures each
+//! frame at once so a bad one can be re-taken while the load still hangs.
+//!
+//! This module owns the capture loop and its inputs (plans, load-cell logs, the source); frames
+//! come through [`crate::cv::video`], are measured by [`crate::measure::measure_frame`] against
+//! the pattern found once on a reference frame, and the dataset format is
+//! [`crate::dataset`]'s. Every file goes through the output guard ([`crate::output::OutDir`],
+//! journal owner [`recorder::DATASET_OWNER`]): each frame and each manifest version is written
+//! atomically, the frame first, so a killed capture loses at most the frame being written and
+//! leaves a dataset `dataset check` accepts.
+//!
+//! # Modes
+//! - **interactive**: each Enter grabs the current frame, asks for the tension (N) and the case,
+//!   writes, measures and prints every joint's angle, σ and flags; `u` undoes the last capture
+//!   (its manifest row, then its file), `q` quits.
+//! - **plan** (`tension_n,case[,time_s]`): one capture per row — with a camera on Enter or every
+//!   `interval_s`; with a video the frame nearest each `time_s` (or the next frame); with a
+//!   sequence the next image.
+//! - **tension log** (`time_s,tension_n`) with a video: one capture per steady stretch of the
+//!   log ([`plan::plateaus`]), at the stretch's end, tension = its mean over `settle_s`; the
+//!   frame's time and the tension's spread go into the manifest's extra columns
+//!   `source_time_s`, `tension_spread_n`, `tension_samples`.
+//!
+//! # Units and conventions
+//! Times in seconds from the first frame of the source (`_s`), tensions in newtons (`_n`).
+//! A video frame *i* is at time *i*/fps.
+
+pub mod init;
+pub mod plan;
+pub mod recorder;
+pub mod source;
+
+pub use plan::{parse_log, parse_plan, plateaus, LogSample, PlanRow, Plateau};
+pub use recorder::{Captured, Recorder};
+pub use source::{Source, SourceFrame, SourceSpec};
+
+use std::io::{BufRead, Write};
+use std::path::Path;
+use thiserror::Error;
+
+/// Why a capture could not start or go on.
+#[derive(Debug, Error)]
+pub enum CaptureError {
+    #[error("invalid parameter {name} = {value}: {expected}")]
+    Parameter {
+        name: &'static str,
+        value: String,
+        expected: String,
+    },
+    #[error("{0}")]
+    Source(String),
+    #[error("{0}")]
+    Dataset(String),
+    #[error("pattern: {0}")]
+    Pattern(String),
+    #[error("{0}")]
+    Plan(#[from] plan::PlanError),
+    #[error("cannot write: {0}")]
+    Write(String),
+    #[error("terminal: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// When a plan row is captured from a camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Trigger {
+    /// On Enter.
+    Enter,
+    /// Every this many seconds.
+    Interval(f64),
+}
+
+/// Finds the pattern on the reference: `reference` (an image file) or the source's first frame.
+/// Returns the first frame when it was read from `source` (so it is not lost).
+pub fn set_reference(
+    rec: &mut Recorder,
+    source: &mut Source,
+    reference: Option<&Path>,
+    out: &mut dyn Write,
+) -> Result<Option<SourceFrame>, CaptureError> {
+    let (frame, first) = match reference {
+        Some(p) => {
+            let bytes = std::fs::read(p)
+                .map_err(|e| CaptureError::Source(format!("{}: cannot read: {e}", p.display())))?;
+            let f = crate::cv::imgproc::decode(&bytes)
+                .map_err(|e| CaptureError::Source(format!("{}: {e}", p.display())))?;
+            (f, None)
+        }
+        None => {
+            let first = source.next()?.ok_or_else(|| {
+                CaptureError::Source(format!("{}: no frame to find the pattern on", source.name))
+            })?;
+            rec.check_size(first.frame.width(), first.frame.height(), &source.name)?;
+            let f = clone_frame(&first.frame)?;
+            (f, Some(first))
+        }
+    };
+    let r = rec.set_reference(&frame)?;
+    writeln!(
+        out,
+        "pattern: {} corners, residual {:.3} px rms, {:.2} px/mm (found once, reused for every frame)",
+        r.corners_used, r.residual_rms_px, r.px_per_mm
+    )?;
+    Ok(first)
+}
+
+fn clone_frame(f: &crate::cv::imgproc::Frame) -> Result<crate::cv::imgproc::Frame, CaptureError> {
+    let png = f
+        .encode(".png")
+        .map_err(|e| CaptureError::Source(e.to_string()))?;
+    crate::cv::imgproc::decode(&png).map_err(|e| CaptureError::Source(e.to_string()))
+}
+
+fn report(out: &mut dyn Write, c: &Captured) -> Result<(), CaptureError> {
+    writeln!(out, "{} ({} N, case {}):", c.frame, c.tension_n, c.case)?;
+    for l in c.lines() {
+        writeln!(out, "{l}")?;
+    }
+    Ok(())
+}
+
+fn grab_one(
+    rec: &mut Recorder,
+    f: &SourceFrame,
+    tension_n: f64,
+    case: u32,
+    extra: &[(&str, String)],
+    out: &mut dyn Write,
+) -> Result<Captured, CaptureError> {
+    rec.check_size(f.frame.width(), f.frame.height(), "frame")?;
+    let original = f.original.as_ref().map(|(b, e)| (b.as_slice(), e.as_str()));
+    let c = rec.grab(&f.frame, original, tension_n, case, extra)?;
+    report(out, &c)?;
+    Ok(c)
+}
+
+/// Captures one frame per plan row (see the module docs). Every `time_s` is checked against the
+/// video's length before anything is written.
+pub fn run_plan(
+    rec: &mut Recorder,
+    source: &mut Source,
+    mut first: Option<SourceFrame>,
+    plan: &[PlanRow],
+    plan_file: &Path,
+    trigger: Trigger,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> Result<usize, CaptureError> {
+    if source.is_camera() {
+        first = None; // the reference picture is not a capture of the first load
+    }
+    let fps = source.fps();
+    let mut last_index: Option<u64> = None;
+    for row in plan {
+        if let Some(t) = row.time_s {
+            if source.is_camera() {
+                return Err(plan::PlanError::Row {
+                    path: plan_file.to_path_buf(),
+                    line: row.line,
+                    message: "time_s picks a frame of a video or sequence, not of a camera".into(),
+                }
+                .into());
+            }
+            let i = (t * fps).round() as u64;
+            if let Some(n) = source.frame_count() {
+                if i >= n {
+                    return Err(plan::PlanError::Row {
+                        path: plan_file.to_path_buf(),
+                        line: row.line,
+                        message: format!(
+                            "time_s = {t} is beyond the video's end ({n} frames at {fps} frames/s = {:.3} s)",
+                            n as f64 / fps
+                        ),
+                    }
+                    .into());
+                }
+            }
+            if last_index.is_some_and(|l| i < l) {
+                return Err(plan::PlanError::Row {
+                    path: plan_file.to_path_buf(),
+                    line: row.line,
+                    message: format!(
+                        "time_s = {t} is earlier than the row before: times must increase"
+                    ),
+                }
+                .into());
+            }
+            last_index = Some(i);
+        }
+    }
+    let mut n = 0;
+    for row in plan {
+        if source.is_camera() {
+            match trigger {
+                Trigger::Enter => {
+                    write!(
+                        out,
+                        "load {} N (case {}): press Enter to capture, q to stop > ",
+                        row.tension_n, row.case
+                    )?;
+                    out.flush()?;
+                    let mut line = String::new();
+                    if input.read_line(&mut line)? == 0 || line.trim() == "q" {
+                        break;
+                    }
+                }
+                Trigger::Interval(s) => std::thread::sleep(std::time::Duration::from_secs_f64(s)),
+            }
+        }
+        let frame = match row.time_s {
+            Some(t) => {
+                let i = (t * fps).round() as u64;
+                match first.take() {
+                    Some(f0) if i == 0 => Some(f0),
+                    _ => {
+                        source.skip_to(i)?;
+                        source.next()?
+                    }
+                }
+            }
+            None => match first.take() {
+                Some(f0) => Some(f0),
+                None => source.next()?,
+            },
+        };
+        let Some(f) = frame else {
+            return Err(CaptureError::Source(format!(
+                "{}: the source ended before {}:{} (after {n} captures)",
+                source.name,
+                plan_file.display(),
+                row.line
+            )));
+        };
+        let extra = vec![("source_time_s", format!("{:.4}", f.time_s))];
+        grab_one(rec, &f, row.tension_n, row.case, &extra, out)?;
+        n += 1;
+    }
+    Ok(n)
+}
+
+/// Captures one frame per steady stretch of a load-cell log (see the module docs).
+pub fn run_log(
+    rec: &mut Recorder,
+    source: &mut Source,
+    mut first: Option<SourceFrame>,
+    log: &[LogSample],
+    log_file: &Path,
+    settle_s: f64,
+    case: u32,
+    out: &mut dyn Write,
+) -> Result<usize, CaptureError> {
+    if source.is_camera() {
+        return Err(CaptureError::Parameter {
+            name: "--tension-log",
+            value: log_file.display().to_string(),
+            expected: "a video or an image sequence (the log's times are the video's)".into(),
+        });
+    }
+    let fps = source.fps();
+    let n_frames = source.frame_count().ok_or_else(|| {
+        CaptureError::Source(format!(
+            "{}: frame count unknown: cannot match the log's times",
+            source.name
+        ))
+    })?;
+    let duration_s = n_frames as f64 / fps;
+    let (t0, t1) = (log[0].time_s, log[log.len() - 1].time_s);
+    let period = 1.0 / fps;
+    if t0 > settle_s || t1 < duration_s - period - settle_s {
+        return Err(plan::PlanError::File {
+            path: log_file.to_path_buf(),
+            message: format!(
+                "the log covers {t0:.3}–{t1:.3} s but the video {} runs 0–{duration_s:.3} s: the log must cover the video to within --settle-s = {settle_s} s at each end",
+                source.name
+            ),
+        }
+        .into());
+    }
+    let stretches = plateaus(log, settle_s);
+    if stretches.is_empty() {
+        return Err(plan::PlanError::File {
+            path: log_file.to_path_buf(),
+            message: format!("no stretch where the tension was steady for {settle_s} s"),
+        }
+        .into());
+    }
+    let mut n = 0;
+    for p in &stretches {
+        // The last frame whose exposure [i/fps, (i+1)/fps) ends inside the stretch, but not
+        // one before the stretch began.
+        let last = ((p.capture_s * fps + 1e-9).floor() as i64 - 1).max(0) as u64;
+        let first_in = (p.start_s * fps - 1e-9).ceil().max(0.0) as u64;
+        let i = last.max(first_in).min(n_frames - 1);
+        let f = match first.take() {
+            Some(f0) if i == 0 => Some(f0),
+            _ => {
+                source.skip_to(i)?;
+                source.next()?
+            }
+        };
+        let Some(f) = f else {
+            break;
+        };
+        let extra = vec![
+            ("source_time_s", format!("{:.4}", f.time_s)),
+            ("tension_spread_n", format!("{:.5}", p.spread_n)),
+            ("tension_samples", p.samples.to_string()),
+        ];
+        let t = (p.tension_n * 1e5).round() / 1e5;
+        grab_one(rec, &f, t, case, &extra, out)?;
+        n += 1;
+    }
+    Ok(n)
+}
+
+fn ask(
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+    prompt: &str,
+) -> Result<Option<String>, CaptureError> {
+    write!(out, "{prompt}")?;
+    out.flush()?;
+    let mut line = String::new();
+    if input.read_line(&mut line)? == 0 {
+        return Ok(None);
+    }
+    Ok(Some(line.trim().to_string()))
+}
+
+/// The interactive loop (see the module docs); `input` and `out` are the terminal.
+pub fn run_interactive(
+    rec: &mut Recorder,
+    source: &mut Source,
+    mut first: Option<SourceFrame>,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> Result<usize, CaptureError> {
+    if source.is_camera() {
+        first = None; // a grab takes the picture of the moment Enter is pressed
+    }
+    let mut case = 1u32;
+    loop {
+        let n = rec.captured().len();
+        let Some(cmd) = ask(
+            input,
+            out,
+            &format!("[{n} captured] Enter: grab · u: undo · q: quit > "),
+        )?
+        else {
+            break;
+        };
+        match cmd.as_str() {
+            "q" | "quit" => break,
+            "u" | "undo" => match rec.undo()? {
+                Some(f) => writeln!(out, "undone: {f} (file and manifest row removed)")?,
+                None => writeln!(out, "nothing to undo")?,
+            },
+            "" => {
+                let f = match first.take() {
+                    Some(f) => Some(f),
+                    None => source.next()?,
+                };
+                let Some(f) = f else {
+                    writeln!(out, "{}: no more frames", source.name)?;
+                    break;
+                };
+                let tension = loop {
+                    let Some(t) = ask(input, out, "tension (N): ")? else {
+                        return Ok(rec.captured().len());
+                    };
+                    match t.parse::<f64>() {
+                        Ok(v) if v.is_finite() && (0.0..=plan::MAX_TENSION_N).contains(&v) => {
+                            break v
+                        }
+                        _ => writeln!(
+                            out,
+                            "invalid tension {t:?}: a number of newtons in [0, {}]",
+                            plan::MAX_TENSION_N
+                        )?,
+                    }
+                };
+                let Some(c) = ask(input, out, &format!("case [{case}]: "))? else {
+                    return Ok(rec.captured().len());
+                };
+                if !c.is_empty() {
+                    match c.parse::<u32>() {
+                        Ok(v) if (1..=1000).contains(&v) => case = v,
+                        _ => {
+                            writeln!(
+                                out,
+                                "invalid case {c:?}: a whole number 1…1000; frame not taken"
+                            )?;
+                            continue;
+                        }
+                    }
+                }
+                let extra = vec![("source_time_s", format!("{:.4}", f.time_s))];
+                grab_one(rec, &f, tension, case, &extra, out)?;
+            }
+            other => writeln!(out, "unknown command {other:?}: Enter, u or q")?,
+        }
+    }
+    Ok(rec.captured().len())
+}

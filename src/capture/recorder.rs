@@ -1,0 +1,286 @@
+//! Writing captures into a dataset: the frame file and its manifest row, each atomically, then
+//! the frame measured at once against the pattern found on the reference frame.
+
+use super::CaptureError;
+use crate::camera::CameraModel;
+use crate::cv::imgproc::Frame;
+use crate::dataset::{parse_rig, ManifestTable, Rig};
+use crate::fit::ArcStatus;
+use crate::measure::{measure_frame, BoardMap, BoardReport, JointResult, Settings, Setup};
+use crate::output::{OutDir, Policy};
+use std::path::{Path, PathBuf};
+
+/// The journal owner shared by `init` and `capture`: both build a dataset.
+pub const DATASET_OWNER: &str = "dataset";
+
+/// Folder of captured frames inside the dataset.
+pub const FRAMES_DIR: &str = "frames";
+
+/// One capture: what was written and what the frame measured.
+#[derive(Debug, Clone)]
+pub struct Captured {
+    /// The frame file, relative to the dataset.
+    pub frame: String,
+    pub tension_n: f64,
+    pub case: u32,
+    pub joints: Vec<JointResult>,
+    /// Why the frame could not be measured at all.
+    pub error: Option<String>,
+}
+
+impl Captured {
+    /// True when every joint measured ok.
+    pub fn ok(&self) -> bool {
+        self.error.is_none() && self.joints.iter().all(|j| j.arc.status == ArcStatus::Ok)
+    }
+
+    /// What to tell the researcher while the module can still be re-photographed.
+    pub fn lines(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(e) = &self.error {
+            out.push(format!("{}: FAILED: {e}", self.frame));
+        }
+        for j in &self.joints {
+            let a = &j.arc;
+            let value = if a.status == ArcStatus::Failed || !a.bend_deg.is_finite() {
+                "—".to_string()
+            } else {
+                format!("{:.2}° ± {:.2}°", a.bend_deg, a.bend_sigma_deg)
+            };
+            let note = if a.reason.is_empty() {
+                String::new()
+            } else {
+                format!(" — {}", a.reason)
+            };
+            out.push(format!(
+                "  joint {} ({}): {value} [{}]{note}",
+                j.joint,
+                j.colour,
+                a.status.name()
+            ));
+        }
+        if !self.ok() {
+            out.push("  → re-take this frame (u undoes it) while the load is still hanging".into());
+        }
+        out
+    }
+}
+
+/// A dataset being captured into.
+pub struct Recorder {
+    dir: OutDir,
+    root: PathBuf,
+    rig: Rig,
+    camera: CameraModel,
+    settings: Settings,
+    manifest: ManifestTable,
+    setup: Option<Setup>,
+    next_number: usize,
+    done: Vec<Captured>,
+}
+
+impl Recorder {
+    /// Opens the dataset folder `root` (it must hold a valid rig.toml naming a readable
+    /// calibration); the manifest is read when present. A manifest tendon-bench did not write
+    /// (a dataset made by hand) is only rewritten with `force`.
+    pub fn open(
+        root: &Path,
+        settings: Settings,
+        force: bool,
+        read_calibration: impl Fn(&Path) -> Result<CameraModel, String>,
+    ) -> Result<Recorder, CaptureError> {
+        let rig_path = root.join("rig.toml");
+        let text = crate::input::read_text(&rig_path, "rig.toml", crate::input::limits::RIG_TOML)
+            .map_err(|e| CaptureError::Dataset(e.to_string()))?;
+        let (rig, problems) = parse_rig(&rig_path, &text);
+        let Some(rig) = rig else {
+            let list: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+            return Err(CaptureError::Dataset(list.join("\n")));
+        };
+        let camera = read_calibration(&rig.calibration).map_err(|e| {
+            CaptureError::Dataset(format!(
+                "{}: camera.calibration: {}: {e}",
+                rig_path.display(),
+                rig.calibration.display()
+            ))
+        })?;
+        let man_path = root.join("manifest.csv");
+        let manifest = if man_path.exists() {
+            let t = crate::input::read_text(
+                &man_path,
+                "manifest.csv",
+                crate::input::limits::MANIFEST_CSV,
+            )
+            .map_err(|e| CaptureError::Dataset(e.to_string()))?;
+            ManifestTable::parse(&man_path, &t).map_err(|p| CaptureError::Dataset(p.to_string()))?
+        } else {
+            ManifestTable::new()
+        };
+        let dir = OutDir::open(root, &[], DATASET_OWNER, Policy::Add, force)
+            .map_err(|e| CaptureError::Dataset(e.to_string()))?;
+        if man_path.exists() && !force && dir.foreign().iter().any(|f| f == "manifest.csv") {
+            return Err(CaptureError::Dataset(format!(
+                "{}: written by hand (not by tendon-bench init/capture): pass --force to let capture rewrite it with the new rows",
+                man_path.display()
+            )));
+        }
+        let next_number = manifest
+            .frames()
+            .iter()
+            .filter_map(|f| frame_number(f))
+            .max()
+            .unwrap_or(0)
+            + 1;
+        Ok(Recorder {
+            dir,
+            root: root.to_path_buf(),
+            rig,
+            camera,
+            settings,
+            manifest,
+            setup: None,
+            next_number,
+            done: Vec::new(),
+        })
+    }
+
+    /// The calibration's camera.
+    pub fn camera(&self) -> &CameraModel {
+        &self.camera
+    }
+
+    /// Refuses a source whose frames differ in size from the calibration's.
+    pub fn check_size(&self, width: u32, height: u32, source: &str) -> Result<(), CaptureError> {
+        let (cw, ch) = (self.camera.width_px, self.camera.height_px);
+        if (width, height) != (cw, ch) {
+            return Err(CaptureError::Source(format!(
+                "{source}: frames are {width}×{height} px but the calibration {} is for {cw}×{ch} px: calibrate this camera at this resolution first",
+                self.rig.calibration.display()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Finds the background pattern on `frame` once; later frames reuse it.
+    pub fn set_reference(&mut self, frame: &Frame) -> Result<BoardReport, CaptureError> {
+        self.check_size(frame.width(), frame.height(), "reference frame")?;
+        let gray = frame
+            .gray()
+            .map_err(|e| CaptureError::Source(e.to_string()))?;
+        let board = BoardMap::find(&gray, &self.camera, &self.rig.pattern)
+            .map_err(|e| CaptureError::Pattern(e.to_string()))?;
+        let report = board.report();
+        self.setup = Some(Setup {
+            rig: self.rig.clone(),
+            board,
+            settings: self.settings.clone(),
+        });
+        Ok(report)
+    }
+
+    /// True once the pattern is known.
+    pub fn has_reference(&self) -> bool {
+        self.setup.is_some()
+    }
+
+    /// Writes the frame (its original bytes when given, else PNG) and its manifest row, each
+    /// atomically, then measures it. `extra` cells go to further manifest columns.
+    pub fn grab(
+        &mut self,
+        frame: &Frame,
+        original: Option<(&[u8], &str)>,
+        tension_n: f64,
+        case: u32,
+        extra: &[(&str, String)],
+    ) -> Result<Captured, CaptureError> {
+        let Some(setup) = &self.setup else {
+            return Err(CaptureError::Pattern("no reference frame yet".into()));
+        };
+        let (bytes, ext) = match original {
+            Some((b, e)) => (b.to_vec(), e.to_string()),
+            None => (
+                frame
+                    .encode(".png")
+                    .map_err(|e| CaptureError::Source(e.to_string()))?,
+                "png".to_string(),
+            ),
+        };
+        let rel = format!("{FRAMES_DIR}/f{:04}.{ext}", self.next_number);
+        self.dir
+            .write(&rel, &bytes)
+            .map_err(|e| CaptureError::Write(e.to_string()))?;
+        let mut cells = vec![
+            ("frame", rel.clone()),
+            ("tension_n", format!("{tension_n}")),
+            ("case", case.to_string()),
+        ];
+        cells.extend(extra.iter().cloned());
+        self.manifest.push(&cells);
+        if let Err(e) = self.write_manifest() {
+            self.manifest.rows.pop();
+            let _ = self.dir.remove_own(&rel);
+            return Err(e);
+        }
+        self.next_number += 1;
+        let (joints, error) = match measure_frame(setup, frame) {
+            Ok(j) => (j, None),
+            Err(e) => (Vec::new(), Some(e.to_string())),
+        };
+        let c = Captured {
+            frame: rel,
+            tension_n,
+            case,
+            joints,
+            error,
+        };
+        self.done.push(c.clone());
+        Ok(c)
+    }
+
+    fn write_manifest(&self) -> Result<(), CaptureError> {
+        self.dir
+            .write("manifest.csv", self.manifest.to_csv().as_bytes())
+            .map_err(|e| CaptureError::Write(e.to_string()))
+    }
+
+    /// Undoes the last capture of this session: its manifest row, then its file.
+    pub fn undo(&mut self) -> Result<Option<String>, CaptureError> {
+        let Some(last) = self.done.pop() else {
+            return Ok(None);
+        };
+        let i = self
+            .manifest
+            .frames()
+            .iter()
+            .rposition(|f| *f == last.frame);
+        if let Some(i) = i {
+            let row = self.manifest.rows.remove(i);
+            if let Err(e) = self.write_manifest() {
+                self.manifest.rows.insert(i, row);
+                self.done.push(last);
+                return Err(e);
+            }
+        }
+        self.dir
+            .remove_own(&last.frame)
+            .map_err(|e| CaptureError::Write(e.to_string()))?;
+        Ok(Some(last.frame))
+    }
+
+    /// Captures of this session, in order.
+    pub fn captured(&self) -> &[Captured] {
+        &self.done
+    }
+
+    /// The dataset folder.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+}
+
+/// The number of a frame named `frames/fNNNN.ext`.
+fn frame_number(rel: &str) -> Option<usize> {
+    let name = rel.rsplit('/').next()?;
+    let stem = name.split('.').next()?;
+    stem.strip_prefix('f')?.parse().ok()
+}

@@ -1,0 +1,42 @@
+//! `dataset check --decode`: every frame decoded (a truncated JPEG passes the file check but
+//! not this one) and its size compared with the calibration's.
+
+use super::frame::decode_frame;
+use crate::dataset::{Dataset, Problem, Severity};
+use rayon::prelude::*;
+
+/// One problem per frame that cannot be decoded or whose size differs from the calibration's.
+pub fn decode_check(ds: &Dataset) -> Vec<Problem> {
+    let (cw, ch) = (ds.camera.width_px, ds.camera.height_px);
+    let manifest = ds.root.join("manifest.csv");
+    let mut out: Vec<Problem> = ds
+        .frames
+        .par_iter()
+        .filter_map(|e| {
+            let problem = |m: String| {
+                Some(Problem::new(
+                    Severity::Item,
+                    &manifest,
+                    Some(e.line),
+                    Some(&e.frame),
+                    m,
+                ))
+            };
+            let bytes = match std::fs::read(ds.root.join(&e.frame)) {
+                Ok(b) => b,
+                Err(err) => return problem(format!("cannot read: {err}")),
+            };
+            match decode_frame(&bytes) {
+                Err(err) => problem(format!("does not decode: {err}")),
+                Ok(f) if (f.width(), f.height()) != (cw, ch) => problem(format!(
+                    "frame is {}×{} px but the calibration is for {cw}×{ch} px",
+                    f.width(),
+                    f.height()
+                )),
+                Ok(_) => None,
+            }
+        })
+        .collect();
+    out.sort_by_key(|p| p.line);
+    out
+}
