@@ -155,13 +155,41 @@ fn bad_parameters_are_named() {
 
 #[test]
 fn theta_at_arm_limit_is_partial_not_panic() {
-    // 150° is beyond the quasi-static arm's zero (123.7° for the nominal 3 mm module).
+    // 150° is beyond the quasi-static arm's zero, 180° − atan(r_T/l₂) = 146.31° for the nominal
+    // 3 mm module.
     let (code, out, err) = run(&["model", "tension", "--theta-deg", "10,150"]);
     assert_eq!(code, 3, "{out}\n{err}");
     assert!(
-        err.contains("theta_deg = 150") && err.contains("123.69"),
+        err.contains("theta_deg = 150") && err.contains("146.31"),
         "{err}"
     );
+}
+
+/// Angles between the former limit 90° + atan(r_T/l₂) and the arm's real zero
+/// 180° − atan(r_T/l₂) are evaluated. Reference values: the independent quadrature of
+/// `quasi_static::tests::tension_near_the_arm_limit_matches_direct_quadrature` (43.5945 N at 130°,
+/// 3 mm, μ 0.22) and its inverse at 12 mm (109.8°, 0.1° as the issue gives it).
+#[test]
+fn large_angles_below_the_arm_zero_are_evaluated() {
+    let (code, out, err) = run(&["model", "tension", "--theta-deg", "130", "--mu", "0.22"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (_, rows) = csv_rows(&out);
+    let t: f64 = rows[0][1].parse().unwrap();
+    assert!((t - 43.5945).abs() < 1e-3, "{t} N");
+    let (code, out, err) = run(&[
+        "model",
+        "angle",
+        "--length-mm",
+        "12",
+        "--tension-n",
+        "5.92",
+        "--mu",
+        "0.22",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (_, rows) = csv_rows(&out);
+    let th: f64 = rows[0][1].parse().unwrap();
+    assert!((th - 109.8).abs() < 0.05, "{th}°");
 }
 
 #[test]

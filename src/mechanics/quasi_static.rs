@@ -11,16 +11,16 @@
 //! moment arm ([`TendonArm`]). With the tendon attached at P = (−r_T, l₂) on the distal vertebra
 //! and pulling along (−sin θ, −cos θ) — Eq 3.23c's force components — the arm is
 //! `a = r_T cos θ + l₂ sin θ`. At θ = 90° this is l₂, which is the reading that reproduces
-//! Table 2.8 (T = M_R / l₂). This arm vanishes at θ = 90° + atan(r_T / l₂) (123.7° for the nominal
-//! 3 mm module): beyond that no tension can hold the bend and the model reports the angle as
-//! out of range.
+//! Table 2.8 (T = M_R / l₂). Written as `a = √(r_T² + l₂²)·sin(θ + atan(r_T / l₂))`, this arm
+//! vanishes at θ = 180° − atan(r_T / l₂) (146.3° for the nominal 3 mm module, 170.5° for 12 mm):
+//! beyond that no tension can hold the bend and the model reports the angle as out of range.
 
 use super::error::{positive, MechanicsError, Result};
 use super::geometry::{Loads, ModuleGeometry};
 use super::tube::{MomentPrefactor, TubeMoment};
 use crate::numeric::brent_root;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::PI;
 
 /// How the tendon's moment arm about the joint depends on the bend angle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -56,7 +56,8 @@ impl TendonArm {
     /// Largest angle in [0, π] with a positive arm.
     pub fn max_angle_rad(self, geometry: &ModuleGeometry) -> f64 {
         match self {
-            TendonArm::FullAngle => FRAC_PI_2 + (geometry.tendon_offset_mm / geometry.l2_mm).atan(),
+            // r_T cos θ + l₂ sin θ = √(r_T² + l₂²) sin(θ + atan(r_T/l₂)): zero at π − atan(r_T/l₂).
+            TendonArm::FullAngle => PI - (geometry.tendon_offset_mm / geometry.l2_mm).atan(),
             TendonArm::HalfAngle | TendonArm::Offset => PI,
         }
     }
@@ -222,6 +223,7 @@ impl QuasiStatic {
 mod tests {
     use super::*;
     use crate::mechanics::Gravity;
+    use std::f64::consts::FRAC_PI_2;
 
     fn qs(l: f64, mu: f64) -> QuasiStatic {
         QuasiStatic::new(
@@ -256,7 +258,7 @@ mod tests {
     fn zero_angle_needs_zero_tension_and_inverse_round_trips() {
         let m = qs(6.0, 0.91);
         assert_eq!(m.tension_n(0.0).unwrap(), 0.0);
-        for &deg in &[0.01f64, 1.0, 10.0, 45.0, 90.0, 105.0] {
+        for &deg in &[0.01f64, 1.0, 10.0, 45.0, 90.0, 105.0, 130.0, 145.0] {
             let th = deg.to_radians();
             let t = m.tension_n(th).unwrap();
             let back = m.bend_angle_rad(t).unwrap();
@@ -275,11 +277,79 @@ mod tests {
     fn angle_beyond_arm_limit_is_an_error() {
         let m = qs(3.0, 0.91);
         let lim = m.max_angle_rad().to_degrees();
-        assert!((lim - (90.0 + (1.0f64 / 1.5).atan().to_degrees())).abs() < 1e-9);
+        // a = r_T cos θ + l₂ sin θ with r_T = 1, l₂ = 1.5 vanishes at 180° − atan(1/1.5).
+        assert!((lim - (180.0 - (1.0f64 / 1.5).atan().to_degrees())).abs() < 1e-9);
+        let (a, _) = TendonArm::FullAngle.arm_and_slope(m.geometry(), m.max_angle_rad());
+        assert!(a.abs() < 1e-12, "arm at the limit: {a} mm");
+        let (a, _) = TendonArm::FullAngle.arm_and_slope(m.geometry(), m.max_angle_rad() - 1e-6);
+        assert!(a > 0.0, "arm just below the limit: {a} mm");
         let e = m.tension_n(PI).unwrap_err().to_string();
-        assert!(e.contains("180") && e.contains("123.69"), "{e}");
+        assert!(e.contains("180") && e.contains("146.31"), "{e}");
         assert!(m.tension_n(-0.1).is_err());
         assert!(m.tension_n(f64::NAN).is_err());
+    }
+
+    /// Independent evaluation: T = 2L·μ·I(θ)/a(θ) with I(θ) = ∫₀ᵗ∫₀^π (λ − λ⁻³)·c'·(r_c + c) dφ dc
+    /// integrated here by composite Simpson (400 × 400 panels, error ≪ 1e-9 relative) with λ − λ⁻³
+    /// written out directly — no shared code with the model's Gauss–Legendre tube. Up to the arm's
+    /// zero (146.31° at 3 mm, 170.54° at 12 mm), including angles the former 90° + atan(r_T/l₂)
+    /// limit refused. Tolerance 1e-8 relative.
+    #[test]
+    fn tension_near_the_arm_limit_matches_direct_quadrature() {
+        fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
+            let h = (b - a) / n as f64;
+            let mut s = f(a) + f(b);
+            for i in 1..n {
+                s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(a + h * i as f64);
+            }
+            s * h / 3.0
+        }
+        let direct = |l: f64, mu: f64, theta_deg: f64| {
+            let (t, rc, r_t, l2) = (0.5, 1.5, 1.0, l / 2.0);
+            let th = theta_deg.to_radians();
+            let k = th / l;
+            let i = simpson(
+                |c| {
+                    simpson(
+                        |phi| {
+                            let cp = (t + rc) - (c + rc) * phi.cos();
+                            let lam = 1.0 + k * cp;
+                            (lam - lam.powi(-3)) * cp * (rc + c)
+                        },
+                        0.0,
+                        PI,
+                        400,
+                    )
+                },
+                0.0,
+                t,
+                400,
+            );
+            2.0 * l * mu * i / (r_t * th.cos() + l2 * th.sin())
+        };
+        for (l, deg) in [
+            (3.0, 124.0f64),
+            (3.0, 130.0),
+            (3.0, 140.0),
+            (3.0, 146.0),
+            (3.0, 146.3),
+            (12.0, 110.0),
+            (12.0, 160.0),
+            (12.0, 170.5),
+        ] {
+            let m = qs(l, 0.22);
+            let got = m.tension_n(deg.to_radians()).unwrap();
+            let want = direct(l, 0.22, deg);
+            assert!(
+                (got / want - 1.0).abs() < 1e-8,
+                "L {l} mm, θ {deg}°: {got} N vs direct {want} N"
+            );
+            let back = m.bend_angle_rad(got).unwrap().to_degrees();
+            assert!((back - deg).abs() < 1e-8, "L {l} mm: θ(T) {back}° vs {deg}°");
+        }
+        // The numbers: 43.6 N at 130° (3 mm, μ 0.22).
+        let t = qs(3.0, 0.22).tension_n(130f64.to_radians()).unwrap();
+        assert!((t - 43.5945).abs() < 1e-3, "{t} N");
     }
 
     #[test]

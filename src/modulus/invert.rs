@@ -138,6 +138,18 @@ mod tests {
         assert!((mu - 0.31).abs() < 1e-10, "{mu}");
     }
 
+    /// Points beyond the former 90° + atan(r_T/l₂) limit (123.7° at 3 mm) and below the arm's
+    /// zero 180° − atan(r_T/l₂) (146.3°) are inverted.
+    #[test]
+    fn large_angles_below_the_arm_zero_are_inverted() {
+        let spec = ModuleSpec::default();
+        for deg in [125.0f64, 130.0, 145.0] {
+            let t = spec.model(3.0, 0.22).unwrap().tension_n(deg.to_radians()).unwrap();
+            let mu = spec.invert(3.0, t, deg).unwrap();
+            assert!((mu - 0.22).abs() < 1e-9, "{deg}°: {mu}");
+        }
+    }
+
     #[test]
     fn unexplainable_points_say_why() {
         let spec = ModuleSpec::default();
