@@ -192,6 +192,68 @@ fn large_angles_below_the_arm_zero_are_evaluated() {
     assert!((th - 109.8).abs() < 0.05, "{th}°");
 }
 
+/// Joint friction resists motion and cannot drive it: below the break-away moment
+/// M_f = (W + F_C)·r_f·sin(atan μ_R) = 0.378 N·mm (T·r_T = 0.001 N·mm here) the joint stays at 0°,
+/// and the output says it is held by friction (it bent −0.195° before).
+#[test]
+fn joint_friction_holds_the_joint_instead_of_bending_it_backwards() {
+    let (code, out, err) = run(&[
+        "model",
+        "vw",
+        "--joints",
+        "1",
+        "--length-mm",
+        "6",
+        "--tension-n",
+        "0.001",
+        "--mu-r",
+        "1",
+        "--contact-force-n",
+        "1",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (h, rows) = csv_rows(&out);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let th: f64 = rows[0][col("theta1_deg")].parse().unwrap();
+    assert_eq!(th, 0.0, "{out}");
+    assert_eq!(rows[0][col("converged")], "true");
+    assert_eq!(rows[0][col("held_by_friction")], "1");
+    assert!(
+        rows[0][col("notes")].contains("joint 1: held straight by joint friction")
+            && err.contains("held straight"),
+        "{out}\n{err}"
+    );
+}
+
+/// A tendon tension floored at 0 by channel friction is reported per joint: μ_f = 60000 with the
+/// default tendon load removes 1.42 N per channel, so at 1 N joints 2 and 3 are slack.
+#[test]
+fn floored_tension_is_reported_per_joint() {
+    let (code, out, err) = run(&[
+        "model",
+        "vw",
+        "--joints",
+        "3",
+        "--length-mm",
+        "6",
+        "--tension-n",
+        "1,4",
+        "--mu-f",
+        "60000",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (h, rows) = csv_rows(&out);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(rows[0][col("tension_floored")], "2;3");
+    assert!(rows[0][col("notes")].contains("joint 2: tendon tension floored at 0 N"));
+    assert!(
+        err.contains("joint 3: tendon tension floored at 0 N"),
+        "{err}"
+    );
+    assert_eq!(rows[1][col("tension_floored")], "");
+    assert_eq!(rows[1][col("notes")], "");
+}
+
 #[test]
 fn usage_errors_exit_2_and_help_lists_exit_codes() {
     let (code, _, _) = run(&["model", "tension", "--no-such-flag"]);

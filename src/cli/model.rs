@@ -281,6 +281,9 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
             "iterations",
             "residual_n_mm",
             "termination",
+            "held_by_friction",
+            "tension_floored",
+            "notes",
         ]
         .map(String::from),
     );
@@ -298,6 +301,19 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
         row.push(s.report.iterations.to_string().into());
         row.push(Cell::num(s.report.residual_norm_n_mm, 3));
         row.push(s.report.termination.clone().into());
+        let joints = |v: Vec<usize>| {
+            v.iter()
+                .map(|j| j.to_string())
+                .collect::<Vec<_>>()
+                .join(";")
+        };
+        row.push(joints(s.held_by_friction()).into());
+        row.push(joints(s.tension_floored()).into());
+        let notes = s.notes(*tn);
+        for n in &notes {
+            eprintln!("tension_n = {tn}: {n}");
+        }
+        row.push(notes.join("; ").into());
         if !s.report.converged {
             eprintln!("tension_n = {tn}: not converged: {}", s.report.termination);
             status = ExitStatus::Partial;

@@ -33,9 +33,11 @@ pub mod virtual_work;
 pub use error::MechanicsError;
 pub use geometry::{Gravity, Loads, ModuleGeometry};
 pub use quasi_static::{QuasiStatic, QuasiStaticOptions, TendonArm};
-pub use solve::{SolveReport, VwSolution, VwSolver};
+pub use solve::{JointReport, SolveReport, VwSolution, VwSolver};
 pub use tube::{MomentPrefactor, TubeMoment};
-pub use virtual_work::{Coupling, Friction, ParameterJacobian, VirtualWork, VwJoint, VwOptions};
+pub use virtual_work::{
+    Coupling, Friction, FrictionState, ParameterJacobian, VirtualWork, VwJoint, VwOptions,
+};
 
 /// Degrees → radians.
 pub fn deg_to_rad(deg: f64) -> f64 {

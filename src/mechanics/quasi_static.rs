@@ -345,7 +345,10 @@ mod tests {
                 "L {l} mm, θ {deg}°: {got} N vs direct {want} N"
             );
             let back = m.bend_angle_rad(got).unwrap().to_degrees();
-            assert!((back - deg).abs() < 1e-8, "L {l} mm: θ(T) {back}° vs {deg}°");
+            assert!(
+                (back - deg).abs() < 1e-8,
+                "L {l} mm: θ(T) {back}° vs {deg}°"
+            );
         }
         // The numbers: 43.6 N at 130° (3 mm, μ 0.22).
         let t = qs(3.0, 0.22).tension_n(130f64.to_radians()).unwrap();

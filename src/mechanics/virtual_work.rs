@@ -3,7 +3,8 @@
 //!
 //! For joint i = 1 … n (base to tip) the virtual work of a rotation δθᵢ vanishes (Eq 3.28):
 //!
-//! `rᵢ(θ) = M_T,i − M_R,i + M_W,i + M_R,i+1 − M_f,i = 0`   (the `M_R,i+1` term only for i < n)
+//! `rᵢ(θ) = gᵢ(θ) − fᵢ = 0`,  `gᵢ(θ) = M_T,i − M_R,i + M_W,i + M_R,i+1`   (the `M_R,i+1` term only for
+//! i < n; `fᵢ` the joint friction below)
 //!
 //! - `M_T,i = Tᵢ · a(θᵢ)` with Eq 3.25's tendon at θᵢ/2: P = (−r_T, l₂), T⃗ = −Tᵢ(sin θᵢ/2, cos θᵢ/2),
 //!   so `a = r_T cos(θᵢ/2) + l₂ sin(θᵢ/2)` ([`TendonArm::HalfAngle`], the default here).
@@ -12,10 +13,20 @@
 //!   base frame (P_JiWi × W⃗ᵢ with W⃗ᵢ = −W ŷ₀); s from [`Gravity`](super::Gravity).
 //! - Tendon-channel friction (Eq 3.26): `Tᵢ₊₁ = Tᵢ − μ_f · N`, N = W_T · L_T the tendon's normal
 //!   load in one channel; T₁ = T, and no tension is lost past the tip vertebra, where the tendon is
-//!   tied. Tensions are floored at 0 (a slack tendon pushes nothing).
-//! - Joint friction (Eq 3.27): `M_f,i = F_load,i · r_f · sin(atan μ_R)` (Eq 3.27's cos² + sin²
-//!   collapse to 1, so the moment is constant), with F_load,i the weight of the vertebrae distal
-//!   to joint i, (n − i + 1)·W, plus the contact force F_C. It opposes positive bending.
+//!   tied. Tensions are floored at 0 (a slack tendon pushes nothing); every floored joint is
+//!   reported ([`VirtualWork::floored_joints`]).
+//! - Joint friction (Eq 3.27): the break-away moment `M_f,i = F_load,i · r_f · sin(atan μ_R)`
+//!   (Eq 3.27's cos² + sin² collapse to 1, so it is constant), with F_load,i the weight of the
+//!   vertebrae distal to joint i, (n − i + 1)·W, plus the contact force F_C. Friction resists
+//!   motion and cannot drive it: writing `gᵢ(θ)` for the residual without friction (the driving
+//!   moment), the friction moment `fᵢ` is
+//!   - `M_f,i · sign θᵢ` while the joint has slid (θᵢ ≠ 0; the joint is loaded from straight, so
+//!     the sign of θᵢ is the direction it moved), and
+//!   - at θᵢ = 0, whatever holds the joint at rest up to the break-away moment: `fᵢ = gᵢ` clipped
+//!     to [−M_f,i, M_f,i] (stiction). Below break-away, |gᵢ(0)| ≤ M_f,i, the joint stays straight
+//!     ([`FrictionState::Held`]).
+//!
+//!   Loading from straight is the only history modelled (no unloading hysteresis).
 //!
 //! [`Coupling::Uncoupled`] drops the `M_R,i+1` term, so each joint balances only its own tendon
 //! moment — the variant the measured multi-joint tables favour.
@@ -299,8 +310,8 @@ impl VirtualWork {
             .all(|(j, &th)| self.options.arm.arm_and_slope(&j.spec.geometry, th).0 > 0.0)
     }
 
-    /// Residuals rᵢ(θ) of Eq 3.28 in N·mm.
-    pub fn residuals(&self, tension_n: f64, theta_rad: &[f64], out: &mut [f64]) {
+    /// Driving moments gᵢ(θ) (N·mm): the residuals of Eq 3.28 without the joint friction.
+    pub fn driving_moments(&self, tension_n: f64, theta_rad: &[f64], out: &mut [f64]) {
         let n = self.len();
         let tensions = self.joint_tensions(tension_n);
         let s = self.loads.gravity.sign() * self.loads.vertebra_weight_n;
@@ -318,13 +329,51 @@ impl VirtualWork {
                 .options
                 .arm
                 .arm_and_slope(&j.spec.geometry, theta_rad[k]);
-            let mut r = tensions[k] * a - next_moment[k] + s * j.weight_lever_mm * phi.sin()
-                - self.friction_moments[k];
+            let mut r = tensions[k] * a - next_moment[k] + s * j.weight_lever_mm * phi.sin();
             if self.options.coupling == Coupling::Printed && k + 1 < n {
                 r += next_moment[k + 1];
             }
             out[k] = r;
         }
+    }
+
+    /// Residuals rᵢ(θ) = gᵢ(θ) − fᵢ of Eq 3.28 in N·mm, with the joint friction fᵢ of the module
+    /// docs (sliding: M_f,i·sign θᵢ; at θᵢ = 0 the stiction that holds the joint, up to M_f,i).
+    pub fn residuals(&self, tension_n: f64, theta_rad: &[f64], out: &mut [f64]) {
+        self.driving_moments(tension_n, theta_rad, out);
+        for k in 0..self.len() {
+            out[k] -= friction_moment(out[k], self.friction_moments[k], theta_rad[k]);
+        }
+    }
+
+    /// What the joint friction does at each joint at (T, θ) (see [`FrictionState`]).
+    pub fn friction_states(&self, tension_n: f64, theta_rad: &[f64]) -> Vec<FrictionState> {
+        let mut g = vec![0.0; self.len()];
+        self.driving_moments(tension_n, theta_rad, &mut g);
+        (0..self.len())
+            .map(|k| {
+                let m_f = self.friction_moments[k];
+                if theta_rad[k] == 0.0 && g[k].abs() <= m_f && m_f > 0.0 {
+                    FrictionState::Held {
+                        driving_moment_n_mm: g[k].abs(),
+                        break_away_n_mm: m_f,
+                    }
+                } else if m_f > 0.0 {
+                    FrictionState::Sliding
+                } else {
+                    FrictionState::None
+                }
+            })
+            .collect()
+    }
+
+    /// Joints (0-based) whose tendon tension is floored at 0 at applied tension `tension_n`:
+    /// the channel friction of Eq 3.26 removes more than is applied.
+    pub fn floored_joints(&self, tension_n: f64) -> Vec<usize> {
+        let loss = self.friction.tension_loss_n();
+        (0..self.len())
+            .filter(|&k| tension_n - k as f64 * loss < 0.0)
+            .collect()
     }
 
     /// Jacobian ∂rᵢ/∂θⱼ (N·mm/rad), analytic.
@@ -410,25 +459,80 @@ impl VirtualWork {
                 d_loss[k] = -(k as f64) * a;
             }
         }
-        let d_friction_arm = self.friction_loads_n().iter().map(|l| -l).collect();
-        (
-            jt,
-            ParameterJacobian {
-                d_mu,
-                d_tension_loss: d_loss,
-                d_friction_arm,
-            },
-        )
+        let mut pj = ParameterJacobian {
+            d_mu,
+            d_tension_loss: d_loss,
+            d_friction_arm: vec![0.0; n],
+        };
+        self.apply_friction_rows(tension_n, theta_rad, Some(&mut jt), &mut pj);
+        (jt, pj)
+    }
+
+    /// Friction direction per joint at (T, θ): `Some(±1)` where friction acts with a fixed
+    /// sign (sliding, or not a solution at θᵢ = 0), `None` where the joint is held by stiction.
+    fn friction_signs(&self, tension_n: f64, theta_rad: &[f64]) -> Vec<Option<f64>> {
+        let n = self.len();
+        let g = if theta_rad.contains(&0.0) {
+            let mut g = vec![0.0; n];
+            self.driving_moments(tension_n, theta_rad, &mut g);
+            g
+        } else {
+            vec![0.0; n]
+        };
+        (0..n)
+            .map(|k| {
+                let th = theta_rad[k];
+                if th != 0.0 {
+                    Some(th.signum())
+                } else if g[k].abs() <= self.friction_moments[k] {
+                    None
+                } else {
+                    Some(g[k].signum())
+                }
+            })
+            .collect()
+    }
+
+    /// Writes the friction arm's column and, for joints held by stiction, replaces their rows
+    /// by the constraint θᵢ = 0 (unit row in ∂r/∂θ, zero parameter derivatives).
+    fn apply_friction_rows(
+        &self,
+        tension_n: f64,
+        theta_rad: &[f64],
+        jt: Option<&mut DMatrix<f64>>,
+        pj: &mut ParameterJacobian,
+    ) {
+        let loads = self.friction_loads_n();
+        let signs = self.friction_signs(tension_n, theta_rad);
+        let mut held = Vec::new();
+        for (k, sign) in signs.iter().enumerate() {
+            match sign {
+                Some(sg) => pj.d_friction_arm[k] = -loads[k] * sg,
+                None => {
+                    held.push(k);
+                    pj.d_friction_arm[k] = 0.0;
+                    pj.d_tension_loss[k] = 0.0;
+                    pj.d_mu.row_mut(k).fill(0.0);
+                }
+            }
+        }
+        if let Some(jt) = jt {
+            for k in held {
+                jt.row_mut(k).fill(0.0);
+                jt[(k, k)] = 1.0;
+            }
+        }
     }
 
     /// Partial derivatives of the residuals with respect to the physical parameters at (T, θ):
     /// each joint's modulus μⱼ, the tension loss per channel ΔT (N) and the friction arm
-    /// r_f·sin(atan μ_R) (mm). Used with the implicit-function theorem to get dθ/dp.
+    /// r_f·sin(atan μ_R) (mm). Used with the implicit-function theorem to get dθ/dp. A joint held
+    /// by stiction stays at θᵢ = 0 for small parameter changes: its row is zero here and the
+    /// constraint θᵢ = 0 in [`VirtualWork::linearization`]'s ∂r/∂θ.
     pub fn parameter_jacobian(&self, tension_n: f64, theta_rad: &[f64]) -> ParameterJacobian {
         let n = self.len();
         let mut d_mu = DMatrix::zeros(n, n);
         let mut d_loss = vec![0.0; n];
-        let loads = self.friction_loads_n();
         let loss = self.friction.tension_loss_n();
         for k in 0..n {
             let j = &self.joints[k];
@@ -445,16 +549,20 @@ impl VirtualWork {
                 d_loss[k] = -(k as f64) * a;
             }
         }
-        ParameterJacobian {
+        let mut pj = ParameterJacobian {
             d_mu,
             d_tension_loss: d_loss,
-            d_friction_arm: loads.iter().map(|l| -l).collect(),
-        }
+            d_friction_arm: vec![0.0; n],
+        };
+        self.apply_friction_rows(tension_n, theta_rad, None, &mut pj);
+        pj
     }
 
     /// Solves the triangular system that remains when the weight moment is dropped, tip to base,
-    /// one bracketed scalar root per joint. Exact when gravity is neglected; otherwise the start
-    /// for the Levenberg–Marquardt polish. `None` if some joint has no root in [−π, π].
+    /// one bracketed scalar root per joint: a joint whose driving moment at θᵢ = 0 is within its
+    /// break-away moment stays at 0 (held by friction), any other slides to gᵢ(θᵢ) = ±M_f,i.
+    /// Exact when gravity is neglected; otherwise the start for the Levenberg–Marquardt polish.
+    /// `None` if some joint has no root in [−π, π].
     pub fn back_substitution(&self, tension_n: f64) -> Option<Vec<f64>> {
         self.back_substitution_from(tension_n, None)
     }
@@ -471,28 +579,39 @@ impl VirtualWork {
         let mut theta = vec![0.0; n];
         for k in (0..n).rev() {
             let j = &self.joints[k];
-            let mut rhs = self.friction_moments[k];
+            // Driving moment g(θ) = T a(θ) − M_R(θ) + c, c the coupling term.
+            let mut c = 0.0;
             if self.options.coupling == Coupling::Printed && k + 1 < n {
                 let jn = &self.joints[k + 1];
-                rhs -= jn.tube.moment_n_mm(theta[k + 1], jn.spec.mu);
+                c = jn.tube.moment_n_mm(theta[k + 1], jn.spec.mu);
             }
-            // Solve q(θ) = T a(θ) − M_R(θ) − rhs = 0.
+            let m_f = self.friction_moments[k];
+            let g0 = tensions[k] * self.options.arm.arm_and_slope(&j.spec.geometry, 0.0).0 + c;
+            if g0.abs() <= m_f {
+                // Below break-away (or unloaded): the joint stays straight.
+                theta[k] = 0.0;
+                continue;
+            }
+            // The joint slides in the direction of g(0); friction opposes it with M_f.
+            let dir = g0.signum();
+            let rhs = dir * m_f - c;
+            // Solve q(θ) = T a(θ) − M_R(θ) − rhs = 0 on the side θ·dir > 0.
             let q = |th: f64| {
                 tensions[k] * self.options.arm.arm_and_slope(&j.spec.geometry, th).0
                     - j.tube.moment_n_mm(th, j.spec.mu)
                     - rhs
             };
-            let newton = guess.and_then(|g| g.get(k).copied()).and_then(|g0| {
+            let newton = guess.and_then(|g| g.get(k).copied()).and_then(|x0| {
                 newton_root(
                     |th| {
                         let (a, da) = self.options.arm.arm_and_slope(&j.spec.geometry, th);
                         let (m, dm) = j.tube.moment_and_slope(th, j.spec.mu);
                         (tensions[k] * a - m - rhs, tensions[k] * da - dm)
                     },
-                    g0,
+                    x0,
                 )
             });
-            theta[k] = match newton {
+            theta[k] = match newton.filter(|t| t * dir > 0.0) {
                 Some(t) => t,
                 None => scalar_root(q)?,
             };
@@ -511,6 +630,42 @@ pub struct ParameterJacobian {
     pub d_tension_loss: Vec<f64>,
     /// ∂rᵢ/∂(r_f·sin atan μ_R) (N·mm per mm).
     pub d_friction_arm: Vec<f64>,
+}
+
+/// What the joint friction does at a solution (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case", tag = "state")]
+pub enum FrictionState {
+    /// No friction moment acts on this joint (μ_R = 0, or no load on it).
+    None,
+    /// The joint has broken away and slides; friction opposes its motion with M_f,i.
+    Sliding,
+    /// The joint is held straight: the driving moment is within the break-away moment.
+    Held {
+        /// |gᵢ(θ)| at the solution (N·mm).
+        driving_moment_n_mm: f64,
+        /// Break-away moment M_f,i (N·mm).
+        break_away_n_mm: f64,
+    },
+}
+
+impl FrictionState {
+    /// True for [`FrictionState::Held`].
+    pub fn is_held(&self) -> bool {
+        matches!(self, FrictionState::Held { .. })
+    }
+}
+
+/// Friction moment at joint `k` for a driving moment `g` (N·mm), break-away `m_f` and angle `th`.
+#[inline]
+fn friction_moment(g: f64, m_f: f64, th: f64) -> f64 {
+    if th > 0.0 {
+        m_f
+    } else if th < 0.0 {
+        -m_f
+    } else {
+        g.clamp(-m_f, m_f)
+    }
 }
 
 /// Newton's method on (q, q') from `x0`, accepted only if it converges to |q| ≤ 1e-13 within

@@ -346,7 +346,16 @@ fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
             .iter()
             .map(|p| p.tension_n)
             .fold(f64::NEG_INFINITY, f64::max);
-        let mu = |ll: f64, th: f64| r.modulus.fit.predict(ll, th).max(1e-6);
+        // Where the surface gives μ ≤ 0 the model is undefined: no curve point there (the notes
+        // say where the surface cannot be used), never a floored μ.
+        let mu = |ll: f64, th: f64| {
+            let m = r.modulus.fit.predict(ll, th);
+            if m > 0.0 {
+                m
+            } else {
+                f64::NAN
+            }
+        };
         let curve: Vec<(f64, f64)> = (0..=30)
             .map(|k| tmin + (tmax - tmin) * k as f64 / 30.0)
             .filter_map(|t| {
