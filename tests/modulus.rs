@@ -3,10 +3,19 @@
 
 mod util;
 use std::path::Path;
-use tendon_bench::modulus::data::average_cases;
+use tendon_bench::mechanics::virtual_work::VwOptions;
+use tendon_bench::mechanics::{
+    Coupling, Friction, Loads, ModuleDimensions, QuasiStatic, QuasiStaticOptions, VirtualWork,
+    VwSolver,
+};
+use tendon_bench::modulus::data::{
+    average_cases, set_module, MultiJointTable, MultiRow, SinglePoint,
+};
 use tendon_bench::modulus::invert::{invert_points, ModuleSpec};
+use tendon_bench::modulus::report::fit_modulus;
 use tendon_bench::modulus::surface::{fit_surface, PolySurface};
 use tendon_bench::modulus::synthetic::synthetic_single;
+use tendon_bench::validation::multi::{predict, ChainParams};
 use tendon_bench::validation::single::tension_errors;
 use util::{csv_rows, run};
 
@@ -308,4 +317,225 @@ fn non_convergence_is_reported() {
         "{stdout}"
     );
     assert!(!err.contains("panicked"), "{err}");
+}
+
+/// The rig of the acceptance case: 8 mm joints, 4 mm vertebrae, a 1.2 mm tendon offset (d 3 mm,
+/// D 4 mm as Table 2.2).
+fn rig_module() -> ModuleDimensions {
+    ModuleDimensions {
+        vertebra_length_mm: 4.0,
+        tendon_offset_mm: 1.2,
+        ..ModuleDimensions::default()
+    }
+}
+
+/// Single-module points of a module `dims` at constant μ, angles from the quasi-static model of
+/// that geometry evaluated directly (no rounding, so inversions are exact).
+fn points_of(dims: ModuleDimensions, lengths: &[f64], mu: f64) -> Vec<SinglePoint> {
+    let mut v = Vec::new();
+    for &l in lengths {
+        let qs = QuasiStatic::new(
+            dims.geometry(l),
+            mu,
+            Loads::default(),
+            QuasiStaticOptions::default(),
+        )
+        .unwrap();
+        for k in 0..7 {
+            let t = 2.98 + 0.49 * k as f64;
+            v.push(SinglePoint {
+                length_mm: l,
+                tension_n: t,
+                case: Some(1),
+                bend_deg: qs.bend_angle_rad(t).unwrap().to_degrees(),
+                origin: "direct model".into(),
+                module: ModuleDimensions::default(),
+            });
+        }
+    }
+    v
+}
+
+/// A dataset whose geometry says 8 mm joints, 4 mm vertebrae and a 1.2 mm tendon offset is
+/// modelled with those numbers: μ_exp, the quasi-static tension and the virtual-work angles equal
+/// the models evaluated directly with that geometry (to 1e-9; the nominal Table 2.2 module gives
+/// other numbers, so the test can fail).
+#[test]
+fn a_datasets_own_geometry_is_the_geometry_modelled() {
+    let dims = rig_module();
+    let spec = ModuleSpec::default();
+    let mut pts = points_of(dims, &[8.0], 0.3);
+    set_module(&mut pts, dims);
+    let avg = average_cases(&pts);
+    let (mp, bad) = invert_points(&avg, &spec);
+    assert!(bad.is_empty(), "{bad:?}");
+    for p in &mp {
+        assert!(
+            (p.mu_exp - 0.3).abs() < 1e-9,
+            "μ_exp {} at {} N",
+            p.mu_exp,
+            p.tension_n
+        );
+    }
+    // The same angles read as Table 2.2's module give another μ: the geometry matters here.
+    let mut nominal = pts.clone();
+    set_module(&mut nominal, ModuleDimensions::default());
+    let (mn, _) = invert_points(&average_cases(&nominal), &spec);
+    assert!(
+        (mn[0].mu_exp - 0.3).abs() > 0.01,
+        "nominal μ {}",
+        mn[0].mu_exp
+    );
+    // Quasi-static tension errors: the model tension is the direct model's.
+    let direct = QuasiStatic::new(
+        dims.geometry(8.0),
+        0.3,
+        Loads::default(),
+        QuasiStaticOptions::default(),
+    )
+    .unwrap();
+    let (groups, rows) = tension_errors(&avg, &|_, _| 0.3, &spec);
+    assert_eq!(groups[0].points, 7);
+    for r in &rows {
+        let want = direct.tension_n(r.bend_deg.to_radians()).unwrap();
+        assert!((r.model_tension_n - want).abs() < 1e-9 * want, "{r:?}");
+        assert!((r.model_tension_n - r.tension_n).abs() < 1e-8, "{r:?}");
+    }
+    // The fit-modulus report states the geometry used.
+    let mut three = points_of(dims, &[6.0, 8.0, 10.0], 0.3);
+    set_module(&mut three, dims);
+    let rep = fit_modulus(&average_cases(&three), &[], None, &spec).unwrap();
+    assert_eq!(rep.modules.len(), 1);
+    assert_eq!(rep.modules[0].module, dims);
+    assert_eq!(rep.modules[0].lengths_mm, vec![6.0, 8.0, 10.0]);
+    // Multi-joint: a 3-joint table measured with the rig's module is predicted by the
+    // virtual-work model of that geometry.
+    let table = MultiJointTable {
+        name: "rig".into(),
+        length_mm: 8.0,
+        joints: 3,
+        rows: [2.0, 4.0, 6.0]
+            .iter()
+            .map(|&t| MultiRow {
+                tension_n: t,
+                cases_deg: vec![vec![0.0; 3]],
+                printed_avg_deg: None,
+                printed_overall_deg: None,
+            })
+            .collect(),
+        module: ModuleDimensions::default(),
+    }
+    .with_module(dims);
+    let params = ChainParams {
+        mu_per_joint: vec![0.5, 0.6, 0.7],
+        friction: Friction::effective(0.2, 0.0),
+        coupling: Coupling::Uncoupled,
+    };
+    let got = predict(&table, &params).unwrap();
+    let joints = params
+        .mu_per_joint
+        .iter()
+        .map(|&mu| tendon_bench::mechanics::VwJoint {
+            geometry: dims.geometry(8.0),
+            mu,
+        })
+        .collect();
+    let vw = VirtualWork::new(
+        joints,
+        Loads::default(),
+        params.friction,
+        VwOptions {
+            coupling: Coupling::Uncoupled,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (row, pred) in table.rows.iter().zip(&got) {
+        let s = VwSolver::default().solve(&vw, row.tension_n, None);
+        for (a, b) in pred.iter().zip(&s.theta_rad) {
+            assert!(
+                (a - b.to_degrees()).abs() < 1e-9,
+                "{pred:?} vs {:?}",
+                s.theta_rad
+            );
+        }
+    }
+    let nominal_table = MultiJointTable {
+        module: ModuleDimensions::default(),
+        ..table.clone()
+    };
+    let other = predict(&nominal_table, &params).unwrap();
+    assert!(
+        (other[2][0] - got[2][0]).abs() > 0.1,
+        "{other:?} vs {got:?}"
+    );
+}
+
+/// fit-modulus and validate on bare CSVs take the module flags, and their reports state the
+/// geometry used.
+#[test]
+fn module_flags_reach_fit_modulus_and_validate() {
+    let dir = tempfile::tempdir().unwrap();
+    let dims = rig_module();
+    let mut csv = String::from("length_mm,tension_n,case,bend_deg\n");
+    for p in points_of(dims, &[6.0, 8.0, 10.0], 0.3) {
+        csv.push_str(&format!(
+            "{},{},1,{:.12}\n",
+            p.length_mm, p.tension_n, p.bend_deg
+        ));
+    }
+    let input = write(dir.path(), "rig.csv", &csv);
+    let out = dir.path().join("fm");
+    let flags = [
+        "--vertebra-length-mm",
+        "4",
+        "--tendon-offset-mm",
+        "1.2",
+        "--exclude-length-mm",
+        "none",
+    ];
+    let mut args = vec!["fit-modulus", "--out", out.to_str().unwrap(), &input];
+    args.extend(flags);
+    let (code, stdout, err) = run(&args);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    assert!(
+        stdout.contains("l_v 4 mm, d 3 mm, D 4 mm, r_T 1.2 mm, l₁ = l₂ = L/2"),
+        "{stdout}"
+    );
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("module-geometry.csv")).unwrap());
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(rows[0][col("tendon_offset_mm")], "1.200");
+    assert_eq!(rows[0][col("geometry_source")], "the dataset's own");
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("points.csv")).unwrap());
+    let mu = h.iter().position(|c| c.starts_with("mu_exp")).unwrap();
+    for r in &rows {
+        let v: f64 = r[mu].parse().unwrap();
+        assert!((v - 0.3).abs() < 1e-5, "{r:?}");
+    }
+    let out = dir.path().join("val");
+    let mut args = vec![
+        "validate",
+        "--single",
+        &input,
+        "--bootstrap",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(flags);
+    let (code, stdout, err) = run(&args);
+    assert!(code == 0 || code == 3, "{stdout}\n{err}");
+    let geo = std::fs::read_to_string(out.join("module-geometry.csv")).unwrap();
+    let (h, rows) = csv_rows(&geo);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(rows.len(), 4, "single modules + Tables 4.3–4.5: {geo}");
+    assert_eq!(rows[0][col("modelled")], "single modules");
+    assert_eq!(rows[0][col("vertebra_length_mm")], "4.000", "{geo}");
+    // The bundled tables were measured with Table 2.2's module and keep it.
+    assert_eq!(rows[1][col("modelled")], "Table 4.3");
+    assert_eq!(rows[1][col("vertebra_length_mm")], "5.000", "{geo}");
+    assert!(
+        err.contains("module flags apply to input files only"),
+        "{err}"
+    );
 }

@@ -3,21 +3,15 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
-use tendon_bench::mechanics::{Gravity, Loads, ModuleGeometry, MomentPrefactor, TendonArm};
+use tendon_bench::mechanics::{
+    Gravity, Loads, ModuleDimensions, ModuleGeometry, MomentPrefactor, TendonArm,
+};
 use tendon_bench::output::{write_atomic, Format, Table};
 
-/// Geometry of one module (defaults: the nominal module of Table 2.2).
+/// The module dimensions that do not depend on the joint length (defaults: Table 2.2's nominal
+/// module). The same flags as a rig.toml's `[module]`.
 #[derive(Debug, Clone, Args)]
-pub struct ModuleArgs {
-    /// Joint length L = l1 + l2 (mm); split equally unless --l1-mm/--l2-mm are given.
-    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
-    pub length_mm: f64,
-    /// Lower pivot link length l1 (mm), overriding the equal split.
-    #[arg(long, allow_negative_numbers = true)]
-    pub l1_mm: Option<f64>,
-    /// Upper pivot link length l2 (mm), overriding the equal split.
-    #[arg(long, allow_negative_numbers = true)]
-    pub l2_mm: Option<f64>,
+pub struct DimensionArgs {
     /// Vertebra cylindrical length l_v (mm).
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub vertebra_length_mm: f64,
@@ -32,16 +26,47 @@ pub struct ModuleArgs {
     pub tendon_offset_mm: f64,
 }
 
-impl ModuleArgs {
-    pub fn geometry(&self) -> Result<ModuleGeometry> {
-        let half = self.length_mm / 2.0;
-        let g = ModuleGeometry {
-            l1_mm: self.l1_mm.unwrap_or(half),
-            l2_mm: self.l2_mm.unwrap_or(half),
+impl DimensionArgs {
+    /// The validated dimensions.
+    pub fn dimensions(&self) -> Result<ModuleDimensions> {
+        let d = ModuleDimensions {
             vertebra_length_mm: self.vertebra_length_mm,
             vertebra_diameter_mm: self.vertebra_diameter_mm,
             tube_outer_diameter_mm: self.tube_outer_diameter_mm,
             tendon_offset_mm: self.tendon_offset_mm,
+        };
+        d.validate()?;
+        Ok(d)
+    }
+}
+
+/// Geometry of one module (defaults: the nominal module of Table 2.2).
+#[derive(Debug, Clone, Args)]
+pub struct ModuleArgs {
+    /// Joint length L = l1 + l2 (mm); split equally unless --l1-mm/--l2-mm are given.
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub length_mm: f64,
+    /// Lower pivot link length l1 (mm), overriding the equal split.
+    #[arg(long, allow_negative_numbers = true)]
+    pub l1_mm: Option<f64>,
+    /// Upper pivot link length l2 (mm), overriding the equal split.
+    #[arg(long, allow_negative_numbers = true)]
+    pub l2_mm: Option<f64>,
+    #[command(flatten)]
+    pub dimensions: DimensionArgs,
+}
+
+impl ModuleArgs {
+    pub fn geometry(&self) -> Result<ModuleGeometry> {
+        let half = self.length_mm / 2.0;
+        let d = &self.dimensions;
+        let g = ModuleGeometry {
+            l1_mm: self.l1_mm.unwrap_or(half),
+            l2_mm: self.l2_mm.unwrap_or(half),
+            vertebra_length_mm: d.vertebra_length_mm,
+            vertebra_diameter_mm: d.vertebra_diameter_mm,
+            tube_outer_diameter_mm: d.tube_outer_diameter_mm,
+            tendon_offset_mm: d.tendon_offset_mm,
         };
         if self.l1_mm.is_none()
             && self.l2_mm.is_none()

@@ -1,11 +1,13 @@
 //! `tendon-bench fit-modulus` and `tendon-bench validate`.
 
+use super::args::DimensionArgs;
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
+use tendon_bench::mechanics::ModuleDimensions;
 use tendon_bench::modulus::data::{
-    average_cases, bundled_single, bundled_tables, read_multi, read_single, SinglePoint,
+    average_cases, bundled_single, bundled_tables, read_multi, read_single, set_module, SinglePoint,
 };
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
@@ -27,6 +29,9 @@ pub struct FitModulusArgs {
     /// Held-out single-module points for SSE_val / RMSE_val (otherwise leave-one-out only).
     #[arg(long)]
     validation: Option<PathBuf>,
+    /// The module the inputs were measured with (l₁ = l₂ = L/2; defaults: Table 2.2).
+    #[command(flatten)]
+    module: DimensionArgs,
     /// Output folder (written atomically; never an input folder).
     #[arg(long, default_value = "out/fit-modulus")]
     out: PathBuf,
@@ -53,6 +58,9 @@ pub struct ValidateArgs {
     /// Joint length (mm) of each --multi file without a length_mm column, in the same order.
     #[arg(long = "multi-length-mm", allow_negative_numbers = true)]
     multi_length_mm: Vec<f64>,
+    /// The module every input was measured with (l₁ = l₂ = L/2; defaults: Table 2.2).
+    #[command(flatten)]
+    module: DimensionArgs,
     /// Bootstrap resamples over the measurement cases for the best-supported variant (0: none).
     #[arg(long, default_value_t = 1000)]
     bootstrap: usize,
@@ -105,7 +113,33 @@ fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     Ok(())
 }
 
+/// Reads the single-module inputs, every point measured with `module`; no inputs: the bundled
+/// set, measured with Table 2.2's module whatever the flags say (with a note when they differ).
 fn load_single(
+    inputs: &[PathBuf],
+    length_mm: Option<f64>,
+    module: ModuleDimensions,
+) -> Result<(Vec<SinglePoint>, Vec<String>, String)> {
+    let (mut points, skipped, source) = read_inputs(inputs, length_mm)?;
+    if inputs.is_empty() {
+        if !module.is_nominal() {
+            eprintln!("{}", bundled_note("single-module set"));
+        }
+    } else {
+        set_module(&mut points, module);
+    }
+    Ok((points, skipped, source))
+}
+
+/// Why the module flags do not apply to the bundled data.
+fn bundled_note(what: &str) -> String {
+    format!(
+        "note: the module flags apply to input files only; the bundled {what} was measured with \
+         Table 2.2's module and is modelled with it"
+    )
+}
+
+fn read_inputs(
     inputs: &[PathBuf],
     length_mm: Option<f64>,
 ) -> Result<(Vec<SinglePoint>, Vec<String>, String)> {
@@ -142,12 +176,17 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     let mut inputs = a.inputs.clone();
     inputs.extend(a.validation.clone());
     check_out(&a.out, &inputs)?;
-    let (points, skipped, source) = load_single(&a.inputs, a.length_mm)?;
+    let module = a.module.dimensions()?;
+    let (points, skipped, source) = load_single(&a.inputs, a.length_mm, module)?;
     let validation = match &a.validation {
-        Some(p) => Some(average_cases(&read_single(p, a.length_mm)?.0)),
+        Some(p) => {
+            let mut v = read_single(p, a.length_mm)?.0;
+            set_module(&mut v, module);
+            Some(average_cases(&v))
+        }
         None => None,
     };
-    let spec = ModuleSpec::default();
+    let spec = ModuleSpec::with_module(module);
     let report = mreport::fit_modulus(
         &average_cases(&points),
         &excluded(&a.exclude_length_mm)?,
@@ -173,8 +212,12 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     let mut inputs = a.single.clone();
     inputs.extend(a.multi.iter().cloned());
     check_out(&a.out, &inputs)?;
-    let (points, skipped, source) = load_single(&a.single, a.length_mm)?;
+    let module = a.module.dimensions()?;
+    let (points, skipped, source) = load_single(&a.single, a.length_mm, module)?;
     let tables = if a.multi.is_empty() {
+        if !module.is_nominal() {
+            eprintln!("{}", bundled_note("Tables 4.3–4.5"));
+        }
         bundled_tables()?
     } else {
         if !a.multi_length_mm.is_empty() && a.multi_length_mm.len() != a.multi.len() {
@@ -187,10 +230,10 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
         a.multi
             .iter()
             .enumerate()
-            .map(|(i, p)| Ok(read_multi(p, a.multi_length_mm.get(i).copied())?))
+            .map(|(i, p)| Ok(read_multi(p, a.multi_length_mm.get(i).copied())?.with_module(module)))
             .collect::<Result<Vec<_>>>()?
     };
-    let spec = ModuleSpec::default();
+    let spec = ModuleSpec::with_module(module);
     let report = vreport::validate(
         &average_cases(&points),
         &excluded(&a.exclude_length_mm)?,

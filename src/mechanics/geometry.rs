@@ -81,6 +81,74 @@ impl ModuleGeometry {
     }
 }
 
+/// The dimensions of a module that do not depend on its joint length — what a bench rig's
+/// `[module]` table gives. With a joint length L they make a [`ModuleGeometry`] with
+/// l₁ = l₂ = L/2 ([`ModuleDimensions::geometry`]). Default: Table 2.2's nominal module.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModuleDimensions {
+    /// Vertebra cylindrical length l_v (mm).
+    pub vertebra_length_mm: f64,
+    /// Vertebra outer diameter d = the tube's inner diameter (mm).
+    pub vertebra_diameter_mm: f64,
+    /// Tube outer diameter D (mm).
+    pub tube_outer_diameter_mm: f64,
+    /// Tendon offset r_T from the module's axis (mm).
+    pub tendon_offset_mm: f64,
+}
+
+impl Default for ModuleDimensions {
+    fn default() -> Self {
+        let g = ModuleGeometry::nominal(1.0);
+        ModuleDimensions {
+            vertebra_length_mm: g.vertebra_length_mm,
+            vertebra_diameter_mm: g.vertebra_diameter_mm,
+            tube_outer_diameter_mm: g.tube_outer_diameter_mm,
+            tendon_offset_mm: g.tendon_offset_mm,
+        }
+    }
+}
+
+impl ModuleDimensions {
+    /// The geometry of a joint of length `length_mm`, split equally (l₁ = l₂ = L/2).
+    pub fn geometry(&self, length_mm: f64) -> ModuleGeometry {
+        ModuleGeometry {
+            l1_mm: length_mm / 2.0,
+            l2_mm: length_mm / 2.0,
+            vertebra_length_mm: self.vertebra_length_mm,
+            vertebra_diameter_mm: self.vertebra_diameter_mm,
+            tube_outer_diameter_mm: self.tube_outer_diameter_mm,
+            tendon_offset_mm: self.tendon_offset_mm,
+        }
+    }
+
+    /// Checks every dimension (as [`ModuleGeometry::validate`] does); the error names the first
+    /// offending one.
+    pub fn validate(&self) -> Result<()> {
+        self.geometry(1.0).validate()
+    }
+
+    /// True for Table 2.2's nominal module.
+    pub fn is_nominal(&self) -> bool {
+        *self == ModuleDimensions::default()
+    }
+
+    /// One line for reports: "l_v 5 mm, d 3 mm, D 4 mm, r_T 1 mm, l₁ = l₂ = L/2 (Table 2.2)".
+    pub fn describe(&self) -> String {
+        format!(
+            "l_v {} mm, d {} mm, D {} mm, r_T {} mm, l₁ = l₂ = L/2{}",
+            self.vertebra_length_mm,
+            self.vertebra_diameter_mm,
+            self.tube_outer_diameter_mm,
+            self.tendon_offset_mm,
+            if self.is_nominal() {
+                " (Table 2.2)"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
 /// Direction of gravity relative to the bend, for the vertebra-weight moment (Eq 3.23c, M_W).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -150,6 +218,30 @@ mod tests {
         assert_eq!(g.l1_mm, 3.0);
         assert_eq!(g.joint_length_mm(), 6.0);
         assert_eq!(g.wall_mm(), 0.5);
+    }
+
+    #[test]
+    fn dimensions_default_to_table_2_2_and_split_the_joint() {
+        let d = ModuleDimensions::default();
+        assert_eq!(d.geometry(6.0), ModuleGeometry::nominal(6.0));
+        assert!(d.is_nominal() && d.describe().contains("(Table 2.2)"));
+        let d = ModuleDimensions {
+            vertebra_length_mm: 4.0,
+            tendon_offset_mm: 1.2,
+            ..d
+        };
+        let g = d.geometry(8.0);
+        assert_eq!((g.l1_mm, g.l2_mm, g.tendon_offset_mm), (4.0, 4.0, 1.2));
+        assert!(!d.is_nominal() && d.describe().starts_with("l_v 4 mm"));
+        let bad = ModuleDimensions {
+            tendon_offset_mm: 2.0,
+            ..d
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("tendon_offset_mm = 2"));
     }
 
     #[test]

@@ -31,7 +31,7 @@ pub mod tube;
 pub mod virtual_work;
 
 pub use error::MechanicsError;
-pub use geometry::{Gravity, Loads, ModuleGeometry};
+pub use geometry::{Gravity, Loads, ModuleDimensions, ModuleGeometry};
 pub use quasi_static::{QuasiStatic, QuasiStaticOptions, TendonArm};
 pub use solve::{JointReport, SolveReport, VwSolution, VwSolver};
 pub use tube::{MomentPrefactor, TubeMoment};

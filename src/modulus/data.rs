@@ -6,6 +6,7 @@
 //! with `#` are comments (the bundled tables name their source there).
 
 use super::error::{ModulusError, Result};
+use crate::mechanics::ModuleDimensions;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -20,6 +21,17 @@ pub struct SinglePoint {
     pub bend_deg: f64,
     /// `file:line` the point came from.
     pub origin: String,
+    /// The module the point was measured with (l_v, d, D, r_T; l₁ = l₂ = L/2). Readers give
+    /// Table 2.2's; [`set_module`] sets the dataset's own (e.g. its rig.toml `[module]`).
+    pub module: ModuleDimensions,
+}
+
+/// Sets the module every point was measured with (the dataset's rig.toml `[module]`, or the
+/// command line's module flags).
+pub fn set_module(points: &mut [SinglePoint], module: ModuleDimensions) {
+    for p in points {
+        p.module = module;
+    }
 }
 
 /// Case-averaged single-module point (the dissertation's θ_exp).
@@ -30,14 +42,25 @@ pub struct AveragedPoint {
     pub bend_deg: f64,
     /// The individual cases' angles (°), in case order.
     pub cases_deg: Vec<f64>,
+    /// The module the cases were measured with.
+    pub module: ModuleDimensions,
 }
 
-/// Averages the cases of each (length, tension), sorted by length then tension.
+/// Averages the cases of each (module, length, tension), sorted by length then tension (then
+/// module).
 pub fn average_cases(points: &[SinglePoint]) -> Vec<AveragedPoint> {
-    let mut groups: BTreeMap<(i64, i64), Vec<&SinglePoint>> = BTreeMap::new();
+    type Key = (i64, i64, [i64; 4]);
+    let mut groups: BTreeMap<Key, Vec<&SinglePoint>> = BTreeMap::new();
     for p in points {
+        let m = &p.module;
+        let mk = [
+            key(m.vertebra_length_mm),
+            key(m.vertebra_diameter_mm),
+            key(m.tube_outer_diameter_mm),
+            key(m.tendon_offset_mm),
+        ];
         groups
-            .entry((key(p.length_mm), key(p.tension_n)))
+            .entry((key(p.length_mm), key(p.tension_n), mk))
             .or_default()
             .push(p);
     }
@@ -51,6 +74,7 @@ pub fn average_cases(points: &[SinglePoint]) -> Vec<AveragedPoint> {
                 tension_n: g[0].tension_n,
                 bend_deg: cases_deg.iter().sum::<f64>() / cases_deg.len() as f64,
                 cases_deg,
+                module: g[0].module,
             }
         })
         .collect()
@@ -69,6 +93,17 @@ pub struct MultiJointTable {
     pub length_mm: f64,
     pub joints: usize,
     pub rows: Vec<MultiRow>,
+    /// The module the table was measured with (readers give Table 2.2's; set the dataset's own
+    /// with [`MultiJointTable::with_module`]).
+    pub module: ModuleDimensions,
+}
+
+impl MultiJointTable {
+    /// The table measured with `module` (the dataset's rig.toml `[module]`, or the command
+    /// line's module flags).
+    pub fn with_module(self, module: ModuleDimensions) -> Self {
+        MultiJointTable { module, ..self }
+    }
 }
 
 /// One tension of a multi-joint table.
@@ -248,6 +283,7 @@ pub fn parse_single(
             case,
             bend_deg,
             origin: format!("{}:{line}", path.display()),
+            module: ModuleDimensions::default(),
         });
     }
     if points.is_empty() {
@@ -403,6 +439,7 @@ pub fn parse_multi(
         length_mm,
         joints,
         rows,
+        module: ModuleDimensions::default(),
     })
 }
 

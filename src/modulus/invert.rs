@@ -7,7 +7,7 @@
 //! reason instead of being dropped silently.
 
 use super::data::AveragedPoint;
-use crate::mechanics::{Loads, ModuleGeometry, QuasiStatic, QuasiStaticOptions};
+use crate::mechanics::{Loads, ModuleDimensions, QuasiStatic, QuasiStaticOptions};
 use crate::numeric::brent_root;
 use serde::Serialize;
 
@@ -24,6 +24,8 @@ pub struct ModulusPoint {
     pub mu_exp: f64,
     /// The cases' angles (°).
     pub cases_deg: Vec<f64>,
+    /// The module the point was measured with, and modelled with.
+    pub module: ModuleDimensions,
 }
 
 impl ModulusPoint {
@@ -39,51 +41,74 @@ pub struct Unexplained {
     pub tension_n: f64,
     pub bend_deg: f64,
     pub reason: String,
+    pub module: ModuleDimensions,
 }
 
-/// How a module of joint length L is built for the inversion (geometry, loads, readings).
-#[derive(Debug, Clone, Copy)]
+/// How a module is modelled for the inversion: loads and readings of the equations. The
+/// geometry is each point's own ([`AveragedPoint::module`]); `module` is the geometry of
+/// [`ModuleSpec::model`], for callers that evaluate the model without a point (default Table 2.2).
+#[derive(Debug, Clone, Copy, Default)]
 pub struct ModuleSpec {
-    /// Geometry for joint length L (default: Table 2.2's nominal module, l₁ = l₂ = L/2).
-    pub geometry: fn(f64) -> ModuleGeometry,
+    /// Module dimensions used by [`ModuleSpec::model`] (default: Table 2.2's nominal module).
+    pub module: ModuleDimensions,
     pub loads: Loads,
     pub options: QuasiStaticOptions,
 }
 
-impl Default for ModuleSpec {
-    fn default() -> Self {
+impl ModuleSpec {
+    /// The spec with `module` as the geometry of [`ModuleSpec::model`].
+    pub fn with_module(module: ModuleDimensions) -> Self {
         ModuleSpec {
-            geometry: ModuleGeometry::nominal,
-            loads: Loads::default(),
-            options: QuasiStaticOptions::default(),
+            module,
+            ..ModuleSpec::default()
         }
     }
-}
 
-impl ModuleSpec {
-    /// The quasi-static model of length `length_mm` at modulus `mu`.
+    /// The quasi-static model of length `length_mm` at modulus `mu`, with [`ModuleSpec::module`].
     pub fn model(
         &self,
         length_mm: f64,
         mu: f64,
     ) -> Result<QuasiStatic, crate::mechanics::MechanicsError> {
-        QuasiStatic::new((self.geometry)(length_mm), mu, self.loads, self.options)
+        self.model_of(&self.module, length_mm, mu)
     }
 
-    /// μ_exp for one point, or why there is none.
-    pub fn invert(&self, length_mm: f64, tension_n: f64, bend_deg: f64) -> Result<f64, String> {
+    /// The quasi-static model of a module `module` of joint length `length_mm` at modulus `mu`
+    /// (l₁ = l₂ = L/2).
+    pub fn model_of(
+        &self,
+        module: &ModuleDimensions,
+        length_mm: f64,
+        mu: f64,
+    ) -> Result<QuasiStatic, crate::mechanics::MechanicsError> {
+        QuasiStatic::new(module.geometry(length_mm), mu, self.loads, self.options)
+    }
+
+    /// μ_exp for one point of a module `module`, or why there is none.
+    pub fn invert(
+        &self,
+        module: &ModuleDimensions,
+        length_mm: f64,
+        tension_n: f64,
+        bend_deg: f64,
+    ) -> Result<f64, String> {
         let theta = bend_deg.to_radians();
         if bend_deg <= 0.0 {
             return Err("bend angle is 0°: a straight joint gives no modulus".into());
         }
-        let probe = self.model(length_mm, 1.0).map_err(|e| e.to_string())?;
+        let probe = self
+            .model_of(module, length_mm, 1.0)
+            .map_err(|e| e.to_string())?;
         if theta >= probe.max_angle_rad() {
             return Err(format!(
                 "bend angle {bend_deg}° is beyond the model's {:.2}° limit",
                 probe.max_angle_rad().to_degrees()
             ));
         }
-        let f = |mu: f64| match self.model(length_mm, mu).and_then(|m| m.tension_n(theta)) {
+        let f = |mu: f64| match self
+            .model_of(module, length_mm, mu)
+            .and_then(|m| m.tension_n(theta))
+        {
             Ok(t) => t - tension_n,
             Err(_) => f64::NAN,
         };
@@ -98,6 +123,19 @@ impl ModuleSpec {
     }
 }
 
+/// A bench rig's `[module]` (rig.toml) as the models' dimensions: the geometry a dataset was
+/// measured with is the geometry modelled.
+impl From<&crate::dataset::ModuleSpec> for ModuleDimensions {
+    fn from(m: &crate::dataset::ModuleSpec) -> Self {
+        ModuleDimensions {
+            vertebra_length_mm: m.vertebra_length_mm,
+            vertebra_diameter_mm: m.vertebra_diameter_mm,
+            tube_outer_diameter_mm: m.tube_outer_diameter_mm,
+            tendon_offset_mm: m.tendon_offset_mm,
+        }
+    }
+}
+
 /// Inverts every averaged point; unexplained points are returned separately.
 pub fn invert_points(
     points: &[AveragedPoint],
@@ -106,19 +144,21 @@ pub fn invert_points(
     let mut ok = Vec::new();
     let mut bad = Vec::new();
     for p in points {
-        match spec.invert(p.length_mm, p.tension_n, p.bend_deg) {
+        match spec.invert(&p.module, p.length_mm, p.tension_n, p.bend_deg) {
             Ok(mu_exp) => ok.push(ModulusPoint {
                 length_mm: p.length_mm,
                 tension_n: p.tension_n,
                 bend_deg: p.bend_deg,
                 mu_exp,
                 cases_deg: p.cases_deg.clone(),
+                module: p.module,
             }),
             Err(reason) => bad.push(Unexplained {
                 length_mm: p.length_mm,
                 tension_n: p.tension_n,
                 bend_deg: p.bend_deg,
                 reason,
+                module: p.module,
             }),
         }
     }
@@ -134,7 +174,9 @@ mod tests {
         let spec = ModuleSpec::default();
         let m = spec.model(6.0, 0.31).unwrap();
         let t = m.tension_n(0.4).unwrap();
-        let mu = spec.invert(6.0, t, 0.4f64.to_degrees()).unwrap();
+        let mu = spec
+            .invert(&spec.module, 6.0, t, 0.4f64.to_degrees())
+            .unwrap();
         assert!((mu - 0.31).abs() < 1e-10, "{mu}");
     }
 
@@ -144,8 +186,12 @@ mod tests {
     fn large_angles_below_the_arm_zero_are_inverted() {
         let spec = ModuleSpec::default();
         for deg in [125.0f64, 130.0, 145.0] {
-            let t = spec.model(3.0, 0.22).unwrap().tension_n(deg.to_radians()).unwrap();
-            let mu = spec.invert(3.0, t, deg).unwrap();
+            let t = spec
+                .model(3.0, 0.22)
+                .unwrap()
+                .tension_n(deg.to_radians())
+                .unwrap();
+            let mu = spec.invert(&spec.module, 3.0, t, deg).unwrap();
             assert!((mu - 0.22).abs() < 1e-9, "{deg}°: {mu}");
         }
     }
@@ -153,10 +199,17 @@ mod tests {
     #[test]
     fn unexplainable_points_say_why() {
         let spec = ModuleSpec::default();
-        assert!(spec.invert(3.0, 4.0, 0.0).unwrap_err().contains("straight"));
-        assert!(spec.invert(3.0, 4.0, 170.0).unwrap_err().contains("limit"));
+        let m = &spec.module;
         assert!(spec
-            .invert(3.0, 1e9, 1.0)
+            .invert(m, 3.0, 4.0, 0.0)
+            .unwrap_err()
+            .contains("straight"));
+        assert!(spec
+            .invert(m, 3.0, 4.0, 170.0)
+            .unwrap_err()
+            .contains("limit"));
+        assert!(spec
+            .invert(m, 3.0, 1e9, 1.0)
             .unwrap_err()
             .contains("no modulus"));
     }

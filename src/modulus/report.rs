@@ -7,9 +7,87 @@ use super::invert::{invert_points, ModuleSpec, ModulusPoint, Unexplained};
 use super::surface::{
     candidate_fits, fit_surface, rounding_sensitivity, PolySurface, SurfaceFit, PUBLISHED_EQ_4_5,
 };
+use crate::mechanics::ModuleDimensions;
 use crate::output::{Cell, Format, Table};
 use crate::plot::{Chart, Series};
 use serde::Serialize;
+
+/// A module geometry the models used, and for what.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModuleUse {
+    /// What was modelled with it: "single modules", or a multi-joint table's name.
+    pub modelled: String,
+    pub module: ModuleDimensions,
+    /// Joint lengths modelled with it (mm).
+    pub lengths_mm: Vec<f64>,
+    /// Case-averaged points (single modules) or table rows.
+    pub points: usize,
+}
+
+/// The distinct modules of single-module points, with their lengths and point counts.
+pub fn module_uses(points: &[AveragedPoint]) -> Vec<ModuleUse> {
+    let mut out: Vec<ModuleUse> = Vec::new();
+    for p in points {
+        match out.iter_mut().find(|u| u.module == p.module) {
+            Some(u) => {
+                u.points += 1;
+                if !u.lengths_mm.contains(&p.length_mm) {
+                    u.lengths_mm.push(p.length_mm);
+                }
+            }
+            None => out.push(ModuleUse {
+                modelled: "single modules".into(),
+                module: p.module,
+                lengths_mm: vec![p.length_mm],
+                points: 1,
+            }),
+        }
+    }
+    for u in &mut out {
+        u.lengths_mm.sort_by(f64::total_cmp);
+    }
+    out
+}
+
+/// The module geometry the models used (what the report states).
+pub fn geometry_table(uses: &[ModuleUse]) -> Table {
+    let mut t = Table::new(
+        "Module geometry modelled (l₁ = l₂ = L/2)",
+        &[
+            "modelled",
+            "joint_lengths_mm",
+            "points",
+            "vertebra_length_mm",
+            "vertebra_diameter_mm",
+            "tube_outer_diameter_mm",
+            "tendon_offset_mm",
+            "geometry_source",
+        ],
+    );
+    for u in uses {
+        t.push(vec![
+            u.modelled.clone().into(),
+            u.lengths_mm
+                .iter()
+                .map(|l| l.to_string())
+                .collect::<Vec<_>>()
+                .join(" / ")
+                .into(),
+            u.points.to_string().into(),
+            Cell::num(u.module.vertebra_length_mm, 3),
+            Cell::num(u.module.vertebra_diameter_mm, 3),
+            Cell::num(u.module.tube_outer_diameter_mm, 3),
+            Cell::num(u.module.tendon_offset_mm, 3),
+            (if u.module.is_nominal() {
+                "Table 2.2 (nominal)"
+            } else {
+                "the dataset's own"
+            })
+            .into(),
+        ]);
+    }
+    t
+}
 
 /// Fit statistics the dissertation states for Eq 4.5 (Section 4.3).
 pub const STATED_FIT: [(&str, f64); 4] = [
@@ -51,6 +129,8 @@ pub struct LengthSummary {
 pub struct FitModulusReport {
     pub points: Vec<ModulusPoint>,
     pub unexplained: Vec<Unexplained>,
+    /// The module geometry each point was modelled with.
+    pub modules: Vec<ModuleUse>,
     pub excluded_lengths_mm: Vec<f64>,
     pub lengths: Vec<LengthSummary>,
     pub fit: SurfaceFit,
@@ -154,6 +234,7 @@ pub fn fit_modulus(
         published_sse,
         points: all,
         unexplained,
+        modules: module_uses(points),
         excluded_lengths_mm: exclude_mm.to_vec(),
         lengths,
         fit,
@@ -423,13 +504,26 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         lengths_table(r),
         candidates_table(r),
     ];
+    let geometry = geometry_table(&r.modules);
     let mut terminal = format!("fit-modulus on {source}\n");
     terminal.push_str(&format!(
-        "{} points explained, {} unexplained; lengths excluded from the fit: {:?} mm\n\n",
+        "{} points explained, {} unexplained; lengths excluded from the fit: {:?} mm\n",
         r.points.len(),
         r.unexplained.len(),
         r.excluded_lengths_mm
     ));
+    for u in &r.modules {
+        terminal.push_str(&format!(
+            "module geometry modelled for L = {} mm: {}\n",
+            u.lengths_mm
+                .iter()
+                .map(|l| l.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            u.module.describe()
+        ));
+    }
+    terminal.push('\n');
     for t in &tables {
         terminal.push_str(&t.render(format));
         terminal.push('\n');
@@ -456,6 +550,8 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         terminal.push_str(&format!("{s}\n"));
     }
     let mut md = format!("# fit-modulus\n\nInput: {source}\n\n");
+    md.push_str(&geometry.render(Format::Markdown));
+    md.push('\n');
     for t in &tables {
         md.push_str(&t.render(Format::Markdown));
         md.push('\n');
@@ -480,6 +576,10 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         (
             "points.csv".to_string(),
             points_table(r).render(Format::Csv).into_bytes(),
+        ),
+        (
+            "module-geometry.csv".to_string(),
+            geometry.render(Format::Csv).into_bytes(),
         ),
         ("fit-modulus.md".to_string(), md.into_bytes()),
         (

@@ -343,6 +343,7 @@ mod tests {
                     bend_deg: deg,
                     mu_exp: f(l, deg.to_radians()),
                     cases_deg: vec![],
+                    module: Default::default(),
                 });
             }
         }

@@ -7,6 +7,7 @@
 use super::data::SinglePoint;
 use super::error::{ModulusError, Result};
 use super::invert::ModuleSpec;
+use crate::mechanics::ModuleDimensions;
 use crate::numeric::brent_root;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -29,17 +30,18 @@ pub const TABLE_4_1_FACTS: [(f64, f64, f64, f64); 4] = [
 /// maximum; an assumption of the reconstruction, documented in `datasets/paper/README.md`.
 pub const CASE_DIFFERENCE_PATTERN: [f64; 7] = [0.6, -1.0, 0.3, 0.8, -0.5, 0.4, -0.7];
 
-/// The angle (rad) at which a module of length L under tension T balances when its modulus is
-/// μ(L, θ).
+/// The angle (rad) at which a module `module` of length L under tension T balances when its
+/// modulus is μ(L, θ).
 pub fn angle_for_surface(
     spec: &ModuleSpec,
+    module: &ModuleDimensions,
     length_mm: f64,
     tension_n: f64,
     mu: &dyn Fn(f64, f64) -> f64,
 ) -> Result<f64> {
-    let max = spec.model(length_mm, 1.0)?.max_angle_rad() * (1.0 - 1e-9);
+    let max = spec.model_of(module, length_mm, 1.0)?.max_angle_rad() * (1.0 - 1e-9);
     let g = |th: f64| match spec
-        .model(length_mm, mu(length_mm, th))
+        .model_of(module, length_mm, mu(length_mm, th))
         .and_then(|m| m.tension_n(th))
     {
         Ok(t) => t - tension_n,
@@ -62,7 +64,7 @@ pub fn angle_for_surface(
     )))
 }
 
-/// The reconstructed Table 4.1: for each length, μ_exp rises linearly with tension over the
+/// The reconstructed Table 4.1 (Table 2.2's module, whatever `spec.module` says): for each length, μ_exp rises linearly with tension over the
 /// stated range; the case-averaged angle is the quasi-static angle at that μ, the two cases are
 /// split by [`CASE_DIFFERENCE_PATTERN`] scaled to the stated maximum; angles rounded to 0.01°
 /// as the dissertation prints them.
@@ -72,7 +74,9 @@ pub fn reconstruct_table_4_1(spec: &ModuleSpec) -> Result<Vec<SinglePoint>> {
     for (l, lo, hi, max_diff) in TABLE_4_1_FACTS {
         for (k, &t) in TABLE_4_1_TENSIONS_N.iter().enumerate() {
             let mu = lo + (hi - lo) * k as f64 / (n - 1) as f64;
-            let theta_deg = spec.invert_tension(l, t, mu)?.to_degrees();
+            let theta_deg = spec
+                .invert_tension(&ModuleDimensions::default(), l, t, mu)?
+                .to_degrees();
             let half = 0.5 * max_diff * CASE_DIFFERENCE_PATTERN[k];
             for (case, v) in [(1, theta_deg + half), (2, theta_deg - half)] {
                 out.push(SinglePoint {
@@ -81,6 +85,7 @@ pub fn reconstruct_table_4_1(spec: &ModuleSpec) -> Result<Vec<SinglePoint>> {
                     case: Some(case),
                     bend_deg: (v * 100.0).round() / 100.0,
                     origin: "reconstruction".into(),
+                    module: ModuleDimensions::default(),
                 });
             }
         }
@@ -89,9 +94,17 @@ pub fn reconstruct_table_4_1(spec: &ModuleSpec) -> Result<Vec<SinglePoint>> {
 }
 
 impl ModuleSpec {
-    /// θ (rad) at tension T for a constant modulus μ.
-    pub fn invert_tension(&self, length_mm: f64, tension_n: f64, mu: f64) -> Result<f64> {
-        Ok(self.model(length_mm, mu)?.bend_angle_rad(tension_n)?)
+    /// θ (rad) at tension T for a constant modulus μ, for a module `module`.
+    pub fn invert_tension(
+        &self,
+        module: &ModuleDimensions,
+        length_mm: f64,
+        tension_n: f64,
+        mu: f64,
+    ) -> Result<f64> {
+        Ok(self
+            .model_of(module, length_mm, mu)?
+            .bend_angle_rad(tension_n)?)
     }
 }
 
@@ -116,9 +129,10 @@ pub fn single_points_csv(points: &[SinglePoint], comment: &str) -> String {
     s
 }
 
-/// A synthetic single-module set: for every length and tension, `cases` noisy measurements of
-/// the true angle (Gaussian noise of `noise_deg` standard deviation, seeded). Returns the points
-/// and the true angles (°) per (length, tension), in the same order as the lengths × tensions.
+/// A synthetic single-module set of modules `spec.module`: for every length and tension, `cases`
+/// noisy measurements of the true angle (Gaussian noise of `noise_deg` standard deviation,
+/// seeded). Returns the points (carrying `spec.module`) and the true angles (°) per
+/// (length, tension), in the same order as the lengths × tensions.
 pub fn synthetic_single(
     spec: &ModuleSpec,
     mu: &dyn Fn(f64, f64) -> f64,
@@ -135,7 +149,7 @@ pub fn synthetic_single(
     let mut truth = Vec::new();
     for &l in lengths_mm {
         for &t in tensions_n {
-            let th = angle_for_surface(spec, l, t, mu)?.to_degrees();
+            let th = angle_for_surface(spec, &spec.module, l, t, mu)?.to_degrees();
             truth.push(th);
             for case in 1..=cases {
                 points.push(SinglePoint {
@@ -144,6 +158,7 @@ pub fn synthetic_single(
                     case: Some(case),
                     bend_deg: th + normal.sample(&mut rng),
                     origin: format!("synthetic seed {seed}"),
+                    module: spec.module,
                 });
             }
         }

@@ -899,6 +899,7 @@ mod tests {
                         printed_overall_deg: None,
                     })
                     .collect(),
+                module: Default::default(),
             };
             let pred = predict(&skeleton, &truth).unwrap();
             let rows = skeleton

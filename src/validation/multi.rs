@@ -1,8 +1,6 @@
 //! Virtual-work model versus the multi-joint tables (Tables 4.3–4.5).
 
-use crate::mechanics::{
-    Coupling, Friction, Loads, ModuleGeometry, VirtualWork, VwJoint, VwOptions, VwSolver,
-};
+use crate::mechanics::{Coupling, Friction, Loads, VirtualWork, VwJoint, VwOptions, VwSolver};
 use crate::modulus::data::MultiJointTable;
 use serde::Serialize;
 
@@ -15,9 +13,10 @@ pub struct ChainParams {
     pub coupling: Coupling,
 }
 
-/// The model for a table with `params` (nominal geometry of the table's joint length).
+/// The model for a table with `params`: the table's own module (its `module` dimensions at its
+/// joint length, l₁ = l₂ = L/2).
 pub fn model_for(table: &MultiJointTable, params: &ChainParams) -> Result<VirtualWork, String> {
-    let g = ModuleGeometry::nominal(table.length_mm);
+    let g = table.module.geometry(table.length_mm);
     let joints = params
         .mu_per_joint
         .iter()

@@ -4,11 +4,13 @@
 use super::identify::{identify, predictions, standard_variants, Identified};
 use super::multi::{compare, ChainParams, TableComparison};
 use super::single::{tension_errors, LengthErrors};
-use crate::mechanics::{Coupling, Friction};
+use crate::mechanics::{Coupling, Friction, ModuleDimensions};
 use crate::modulus::data::{AveragedPoint, MultiJointTable};
 use crate::modulus::error::Result;
 use crate::modulus::invert::ModuleSpec;
-use crate::modulus::report::{fit_modulus, surface_chart, FitModulusReport, Rendered};
+use crate::modulus::report::{
+    fit_modulus, geometry_table, surface_chart, FitModulusReport, ModuleUse, Rendered,
+};
 use crate::modulus::surface::{PolySurface, PUBLISHED_EQ_4_5};
 use crate::modulus::synthetic::angle_for_surface;
 use crate::output::{Cell, Format, Table};
@@ -43,10 +45,14 @@ pub struct ValidateReport {
     pub failures: Vec<String>,
     /// Findings about the models or the published numbers (e.g. a surface giving μ ≤ 0).
     pub notes: Vec<String>,
+    /// The module geometry each model comparison used: the single modules', then each table's.
+    pub modules: Vec<ModuleUse>,
     #[serde(skip)]
     pub tables: Vec<MultiJointTable>,
     #[serde(skip)]
     pub points: Vec<AveragedPoint>,
+    #[serde(skip)]
+    pub spec: ModuleSpec,
 }
 
 /// Runs every validation step; `bootstrap` resamples for the best variant.
@@ -139,7 +145,16 @@ pub fn validate(
             ));
         }
     }
+    let mut modules = modulus.modules.clone();
+    modules.extend(tables.iter().map(|t| ModuleUse {
+        modelled: t.name.clone(),
+        module: t.module,
+        lengths_mm: vec![t.length_mm],
+        points: t.rows.len(),
+    }));
     Ok(ValidateReport {
+        modules,
+        spec: *spec,
         modulus,
         qs_fitted,
         qs_published,
@@ -322,11 +337,26 @@ fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
         "tendon tension (N)",
         "bend angle (°)",
     );
-    let mut lengths: Vec<f64> = r.points.iter().map(|p| p.length_mm).collect();
-    lengths.sort_by(f64::total_cmp);
-    lengths.dedup();
-    for (i, &l) in lengths.iter().enumerate() {
-        let g: Vec<&AveragedPoint> = r.points.iter().filter(|p| p.length_mm == l).collect();
+    // One series per (length, module): each curve is modelled with its points' own module.
+    let mut groups: Vec<(f64, ModuleDimensions)> = Vec::new();
+    for p in &r.points {
+        if !groups.iter().any(|g| g.0 == p.length_mm && g.1 == p.module) {
+            groups.push((p.length_mm, p.module));
+        }
+    }
+    groups.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let several_modules = groups.iter().any(|g| g.1 != groups[0].1);
+    for (i, &(l, module)) in groups.iter().enumerate() {
+        let g: Vec<&AveragedPoint> = r
+            .points
+            .iter()
+            .filter(|p| p.length_mm == l && p.module == module)
+            .collect();
+        let label = if several_modules {
+            format!("{l} mm ({})", module.describe())
+        } else {
+            format!("{l} mm")
+        };
         let pts = g.iter().map(|p| (p.tension_n, p.bend_deg)).collect();
         let bars = g
             .iter()
@@ -340,7 +370,12 @@ fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
                 (lo, hi)
             })
             .collect();
-        c = c.with(Series::error_bars(format!("measured {l} mm"), pts, bars, i));
+        c = c.with(Series::error_bars(
+            format!("measured {label}"),
+            pts,
+            bars,
+            i,
+        ));
         let tmin = g.iter().map(|p| p.tension_n).fold(f64::INFINITY, f64::min);
         let tmax = g
             .iter()
@@ -359,12 +394,12 @@ fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
         let curve: Vec<(f64, f64)> = (0..=30)
             .map(|k| tmin + (tmax - tmin) * k as f64 / 30.0)
             .filter_map(|t| {
-                angle_for_surface(spec, l, t, &mu)
+                angle_for_surface(spec, &module, l, t, &mu)
                     .ok()
                     .map(|th| (t, th.to_degrees()))
             })
             .collect();
-        c = c.with(Series::line(format!("quasi-static {l} mm"), curve, i));
+        c = c.with(Series::line(format!("quasi-static {label}"), curve, i));
     }
     c
 }
@@ -445,7 +480,8 @@ fn multi_chart(r: &ValidateReport, t: usize) -> Chart {
 
 /// Renders the report.
 pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
-    let spec = ModuleSpec::default();
+    let spec = r.spec;
+    let geometry = geometry_table(&r.modules);
     let tables = [
         qs_table(r),
         assumed_table(r),
@@ -470,6 +506,8 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    terminal.push_str(&geometry.render(format));
+    terminal.push('\n');
     for t in &tables {
         terminal.push_str(&t.render(format));
         terminal.push('\n');
@@ -492,6 +530,8 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
         terminal.push_str(&format!("failure: {f}\n"));
     }
     let mut md = format!("# validate\n\nSingle modules: {source}\n\n");
+    md.push_str(&geometry.render(Format::Markdown));
+    md.push('\n');
     for t in &tables {
         md.push_str(&t.render(Format::Markdown));
         md.push('\n');
@@ -520,6 +560,10 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
         (
             "identified-parameters.csv".to_string(),
             tables[3].render(Format::Csv).into_bytes(),
+        ),
+        (
+            "module-geometry.csv".to_string(),
+            geometry.render(Format::Csv).into_bytes(),
         ),
         ("validate.md".to_string(), md.into_bytes()),
         (

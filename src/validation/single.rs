@@ -26,8 +26,9 @@ pub struct TensionComparison {
     pub mu: f64,
 }
 
-/// For each point, the tension the quasi-static model needs to hold the measured angle with the
-/// modulus μ(L, θ), against the applied tension; grouped by joint length.
+/// For each point, the tension the quasi-static model of the point's own module needs to hold
+/// the measured angle with the modulus μ(L, θ), against the applied tension; grouped by joint
+/// length.
 pub fn tension_errors(
     points: &[AveragedPoint],
     mu: &dyn Fn(f64, f64) -> f64,
@@ -52,7 +53,10 @@ pub fn tension_errors(
         let g = &mut by_len[idx];
         let th = p.bend_deg.to_radians();
         let m = mu(p.length_mm, th);
-        match spec.model(p.length_mm, m).and_then(|q| q.tension_n(th)) {
+        match spec
+            .model_of(&p.module, p.length_mm, m)
+            .and_then(|q| q.tension_n(th))
+        {
             Ok(t) => {
                 let e = t - p.tension_n;
                 g.points += 1;
