@@ -223,23 +223,8 @@ fn bad_input_gives_clear_errors() {
             "line 3: duplicate row",
         ),
         (
-            vec![write(
-                d,
-                "one.csv",
-                &(header.to_string()
-                    + &(0..14)
-                        .map(|k| format!("3,{},1,{}\n", 1.0 + 0.3 * k as f64, 5.0 + k as f64))
-                        .collect::<String>()),
-            )],
-            "1 distinct joint length",
-        ),
-        (
-            vec![write(
-                d,
-                "few.csv",
-                &format!("{header}3,1,1,5\n3,2,1,7\n6,1,1,6\n6,2,1,8\n9,1,1,7\n9,2,1,9\n"),
-            )],
-            "fewer points than terms",
+            vec![write(d, "flat.csv", &format!("{header}3,1,1,0\n3,2,1,0\n"))],
+            "no points left to fit",
         ),
     ];
     for (args, needle) in cases {
@@ -538,4 +523,78 @@ fn module_flags_reach_fit_modulus_and_validate() {
         err.contains("module flags apply to input files only"),
         "{err}"
     );
+}
+
+/// A lab with single modules of only two lengths (6 and 9 mm) gets a modulus description — the
+/// highest-order surface the data support, poly14, with a note saying so — and a model
+/// comparison from validate (library and CLI). Data: synthetic, μ(L, θ) = mu_true, two cases,
+/// 0.1° noise, seeded.
+#[test]
+fn two_lengths_get_a_modulus_and_a_model_comparison_with_a_note() {
+    let spec = ModuleSpec::default();
+    let tensions = tendon_bench::modulus::synthetic::TABLE_4_1_TENSIONS_N;
+    let (pts, _) = synthetic_single(&spec, &mu_true, &[6.0, 9.0], &tensions, 2, 0.1, 7).unwrap();
+    let avg = average_cases(&pts);
+    let rep = fit_modulus(&avg, &[], None, &spec).unwrap();
+    assert_eq!(rep.fit.surface.name(), "poly14");
+    let note = rep.surface_note.clone().unwrap();
+    assert!(
+        note.contains("poly24 cannot be fitted") && note.contains("2 distinct joint length"),
+        "{note}"
+    );
+    // The surface describes the data: μ within 0.05 N/mm² of the truth at every point.
+    for p in &rep.points {
+        let err = rep.fit.predict(p.length_mm, p.theta_rad()) - mu_true(p.length_mm, p.theta_rad());
+        assert!(
+            err.abs() < 0.05,
+            "{} mm {}°: {err}",
+            p.length_mm,
+            p.bend_deg
+        );
+    }
+    let tables = tendon_bench::modulus::data::bundled_tables().unwrap();
+    let v = tendon_bench::validation::report::validate(&avg, &[], &tables, &spec, 0, 1).unwrap();
+    assert_eq!(v.qs_fitted.len(), 2);
+    assert!(
+        v.qs_fitted
+            .iter()
+            .all(|g| g.points == 7 && g.rms_error_n < 0.2),
+        "{:?}",
+        v.qs_fitted
+    );
+    assert!(
+        v.notes.iter().any(|n| n.contains("fitted poly14 instead")),
+        "{:?}",
+        v.notes
+    );
+    // The CLI on the same data.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = tendon_bench::modulus::synthetic::single_points_csv(&pts, "two lengths");
+    let input = write(dir.path(), "two.csv", &csv);
+    let out = dir.path().join("fm");
+    let (code, stdout, err) = run(&["fit-modulus", "--out", out.to_str().unwrap(), &input]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    assert!(
+        stdout.contains("note: Eq 4.5's poly24 cannot be fitted"),
+        "{stdout}"
+    );
+    let (_, rows) = csv_rows(&std::fs::read_to_string(out.join("coefficients.csv")).unwrap());
+    assert_eq!(rows.len(), 9, "poly14 has 9 terms");
+    let out = dir.path().join("val");
+    let (code, stdout, err) = run(&[
+        "validate",
+        "--single",
+        &input,
+        "--bootstrap",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    assert!(
+        stdout.contains("note: Eq 4.5's poly24 cannot be fitted"),
+        "{stdout}"
+    );
+    let (_, rows) = csv_rows(&std::fs::read_to_string(out.join("qs-validation.csv")).unwrap());
+    assert_eq!(rows.len(), 2, "one row per joint length");
 }

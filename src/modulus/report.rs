@@ -5,7 +5,7 @@ use super::data::AveragedPoint;
 use super::error::{ModulusError, Result};
 use super::invert::{invert_points, ModuleSpec, ModulusPoint, Unexplained};
 use super::surface::{
-    candidate_fits, fit_surface, rounding_sensitivity, PolySurface, SurfaceFit, PUBLISHED_EQ_4_5,
+    candidate_fits, fit_supported, rounding_sensitivity, PolySurface, SurfaceFit, PUBLISHED_EQ_4_5,
 };
 use crate::mechanics::ModuleDimensions;
 use crate::output::{Cell, Format, Table};
@@ -133,7 +133,10 @@ pub struct FitModulusReport {
     pub modules: Vec<ModuleUse>,
     pub excluded_lengths_mm: Vec<f64>,
     pub lengths: Vec<LengthSummary>,
+    /// The reported surface: Eq 4.5's poly24, or the highest-order surface the data support.
     pub fit: SurfaceFit,
+    /// Why the reported surface is not Eq 4.5's poly24, when it is not.
+    pub surface_note: Option<String>,
     pub candidates: Vec<SurfaceFit>,
     /// SSE and RMSE of the fitted surface on held-out points, when given.
     pub validation: Option<(usize, f64, f64)>,
@@ -176,7 +179,7 @@ pub fn fit_modulus(
             exclude_mm
         )));
     }
-    let fit = fit_surface(&used, PolySurface::EQ_4_5)?;
+    let (fit, surface_note) = fit_supported(&used)?;
     let candidates = candidate_fits(&used);
     let mut lengths = Vec::new();
     let mut ls: Vec<f64> = all.iter().map(|p| p.length_mm).collect();
@@ -238,6 +241,7 @@ pub fn fit_modulus(
         excluded_lengths_mm: exclude_mm.to_vec(),
         lengths,
         fit,
+        surface_note,
         candidates,
         validation,
     })
@@ -271,24 +275,33 @@ pub fn coefficient_table(fit: &SurfaceFit) -> Table {
     t
 }
 
-/// Statistics of the Eq 4.5 fit with the dissertation's stated values.
+/// Statistics of the reported fit, with the dissertation's stated values beside a poly24 fit
+/// (they describe Eq 4.5's poly24 only).
 pub fn statistics_table(r: &FitModulusReport) -> Table {
     let f = &r.fit;
+    let eq_4_5 = f.surface == PolySurface::EQ_4_5;
     let mut t = Table::new(
-        "Eq 4.5 surface fit statistics",
+        if eq_4_5 {
+            "Eq 4.5 surface fit statistics".to_string()
+        } else {
+            format!(
+                "{} surface fit statistics (not Eq 4.5's poly24: the dissertation's values do not apply)",
+                f.surface.name()
+            )
+        },
         &["statistic", "tendon-bench", "dissertation"],
     );
     let stated = |k: &str| {
         STATED_FIT
             .iter()
-            .find(|s| s.0 == k)
+            .find(|s| s.0 == k && eq_4_5)
             .map(|s| Cell::num(s.1, 4))
             .unwrap_or_else(|| "".into())
     };
     t.push(vec![
         "points / terms".into(),
         format!("{} / {}", f.n_points, f.surface.terms().len()).into(),
-        "21 / 12".into(),
+        (if eq_4_5 { "21 / 12" } else { "" }).into(),
     ]);
     t.push(vec!["SSE".into(), Cell::num(f.sse, 6), stated("SSE")]);
     t.push(vec!["R²".into(), Cell::num(f.r_squared, 4), stated("R²")]);
@@ -528,12 +541,16 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         terminal.push_str(&t.render(format));
         terminal.push('\n');
     }
+    if let Some(n) = &r.surface_note {
+        terminal.push_str(&format!("note: {n}\n"));
+    }
     if let Some(b) = r.best() {
         terminal.push_str(&format!(
-            "The data support {} best (leave-one-out RMSE {:.5}, adjusted R² {:.4}); Eq 4.5's poly24 has leave-one-out RMSE {:.5}.\n",
+            "The data support {} best (leave-one-out RMSE {:.5}, adjusted R² {:.4}); the reported {} has leave-one-out RMSE {:.5}.\n",
             b.surface.name(),
             b.loo_rmse,
             b.adj_r_squared,
+            r.fit.surface.name(),
             r.fit.loo_rmse
         ));
     }
@@ -550,6 +567,9 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         terminal.push_str(&format!("{s}\n"));
     }
     let mut md = format!("# fit-modulus\n\nInput: {source}\n\n");
+    if let Some(n) = &r.surface_note {
+        md.push_str(&format!("Note: {n}\n\n"));
+    }
     md.push_str(&geometry.render(Format::Markdown));
     md.push('\n');
     for t in &tables {

@@ -301,6 +301,57 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
     })
 }
 
+/// The surface to report: Eq 4.5's poly24 when the data support it, otherwise the
+/// highest-order surface they do — the largest order in L (at most one less than the number of
+/// distinct joint lengths, at most 2), then the largest order in θ (at most 4), preferring a fit
+/// with residual degrees of freedom — with a note saying which and why. Errors only when not
+/// even a constant μ can be fitted.
+pub fn fit_supported(points: &[ModulusPoint]) -> Result<(SurfaceFit, Option<String>)> {
+    let why = match fit_surface(points, PolySurface::EQ_4_5) {
+        Ok(f) => return Ok((f, None)),
+        Err(e) => e,
+    };
+    let lengths = distinct(points.iter().map(|q| q.length_mm));
+    let angles = distinct(points.iter().map(|q| q.bend_deg));
+    let max_l = (lengths.saturating_sub(1)).min(2) as u32;
+    let max_t = (angles.saturating_sub(1)).min(4) as u32;
+    let mut order: Vec<PolySurface> = Vec::new();
+    for l_order in (0..=max_l).rev() {
+        for theta_order in (0..=max_t).rev() {
+            order.push(PolySurface {
+                l_order,
+                theta_order,
+            });
+        }
+    }
+    let fits: Vec<SurfaceFit> = order
+        .iter()
+        .filter_map(|&s| fit_surface(points, s).ok())
+        .collect();
+    let chosen = fits
+        .iter()
+        .find(|f| f.dof() > 0)
+        .or_else(|| fits.first())
+        .cloned()
+        .ok_or_else(|| {
+            ModulusError::NotIdentifiable(format!(
+                "{why}; not even a constant μ can be fitted to {} point(s)",
+                points.len()
+            ))
+        })?;
+    let note = format!(
+        "Eq 4.5's poly24 cannot be fitted ({}); fitted {} instead ({} terms, {} points), the \
+         highest-order surface these data support: {lengths} distinct joint length(s) allow \
+         order ≤ {max_l} in L, {angles} distinct angle(s) order ≤ {max_t} in θ",
+        why.to_string()
+            .trim_start_matches("the surface cannot be fitted: "),
+        chosen.surface.name(),
+        chosen.surface.terms().len(),
+        points.len()
+    );
+    Ok((chosen, Some(note)))
+}
+
 /// Every identifiable surface of order ≤ (2, 4) with at least one residual degree of freedom,
 /// sorted by leave-one-out RMS (best first).
 pub fn candidate_fits(points: &[ModulusPoint]) -> Vec<SurfaceFit> {
@@ -394,6 +445,36 @@ mod tests {
             }
         )
         .is_ok());
+    }
+
+    /// Two joint lengths cannot carry Eq 4.5's second order in L: the highest supported surface
+    /// is poly14 (order 1 in L), recovered exactly from an exact poly14 μ.
+    #[test]
+    fn two_lengths_get_the_highest_supported_surface_with_a_note() {
+        let truth_surface = PolySurface {
+            l_order: 1,
+            theta_order: 4,
+        };
+        let truth = [0.3, -0.2, 0.5, 0.1, -0.05, 0.01, 0.02, -0.03, 0.004];
+        let p = pts(|l, t| truth_surface.eval(&truth, l, t), &[6.0, 9.0]);
+        let (f, note) = fit_supported(&p).unwrap();
+        assert_eq!(f.surface, truth_surface);
+        for (c, t) in f.values().iter().zip(truth) {
+            assert!((c - t).abs() < 1e-6, "{c} vs {t}");
+        }
+        let note = note.unwrap();
+        assert!(
+            note.contains("fitted poly14 instead") && note.contains("2 distinct joint length"),
+            "{note}"
+        );
+        // One length: order 0 in L.
+        let (f, note) = fit_supported(&pts(|_, t| 0.2 + t, &[3.0])).unwrap();
+        assert_eq!(f.surface.l_order, 0);
+        assert!(note.unwrap().contains("1 distinct joint length"));
+        // Three lengths: Eq 4.5 itself, no note.
+        let (f, note) = fit_supported(&pts(|_, t| 0.2 + t, &[3.0, 6.0, 9.0])).unwrap();
+        assert_eq!(f.surface, PolySurface::EQ_4_5);
+        assert!(note.is_none());
     }
 
     #[test]

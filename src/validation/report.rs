@@ -70,7 +70,7 @@ pub fn validate(
     let (qs_fitted, _) = tension_errors(points, &fitted, spec);
     let (qs_published, _) = tension_errors(points, &published, spec);
     let mut failures = Vec::new();
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = modulus.surface_note.iter().cloned().collect();
     for (what, groups) in [
         ("fitted surface", &qs_fitted),
         ("published Eq 4.5", &qs_published),
