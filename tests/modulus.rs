@@ -125,9 +125,15 @@ fn bare_fit_modulus_runs_on_the_bundled_data() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("coefficients.csv")).unwrap());
-    assert_eq!(h, ["coefficient", "fitted", "std_error", "published"]);
+    assert_eq!(
+        h,
+        ["coefficient", "unit", "fitted", "std_error", "published"]
+    );
+    assert_eq!(rows[1][1], "N/mm² per rad");
+    assert_eq!(rows[11][1], "N/mm² per mm^2·rad^2");
+    check_headers(&out);
     assert_eq!(rows.len(), 12);
-    assert_eq!(rows[0][3], "2.73");
+    assert_eq!(rows[0][4], "2.73");
 }
 
 /// The printed coupled model at μ = 0.91 against Tables 4.3/4.4/4.5: rms 2.6°, 6.1°, 3.1°
@@ -153,11 +159,11 @@ fn bare_validate_reproduces_the_printed_model_errors() {
                 r[0] == table && r[col("coupling")] == "printed" && r[col("friction")] == "none"
             })
             .unwrap();
-        let rms: f64 = r[col("rms_deg")].parse().unwrap();
+        let rms: f64 = r[col("rms_angle_error_deg")].parse().unwrap();
         assert!((rms - want).abs() <= 0.2, "{table}: {rms}° vs {want}°");
     }
     let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("model-comparison.csv")).unwrap());
-    let rms = h.iter().position(|c| c == "rms_deg").unwrap();
+    let rms = h.iter().position(|c| c == "rms_angle_error_deg").unwrap();
     let shared = rows.iter().find(|r| r[0] == "printed, shared μ").unwrap();
     // Facts file: best shared μ ≈ 1.09 with rms 3.7°.
     assert!((shared[rms].parse::<f64>().unwrap() - 3.7).abs() < 0.1);
@@ -169,7 +175,7 @@ fn bare_validate_reproduces_the_printed_model_errors() {
     let (_, er) = csv_rows(&est);
     let mu = er.iter().find(|r| r[0] == "printed, shared μ").unwrap();
     assert!(
-        (mu[2].parse::<f64>().unwrap() - 1.09).abs() < 0.01,
+        (mu[3].parse::<f64>().unwrap() - 1.09).abs() < 0.01,
         "{mu:?}"
     );
     for f in [
@@ -181,6 +187,94 @@ fn bare_validate_reproduces_the_printed_model_errors() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     assert!(stdout.contains("Best-supported variant"));
+    let (h, _) = csv_rows(&std::fs::read_to_string(out.join("qs-validation.csv")).unwrap());
+    assert_eq!(
+        h,
+        [
+            "length_mm",
+            "points_fitted_mu",
+            "max_abs_tension_error_fitted_mu_n",
+            "rms_tension_error_fitted_mu_n",
+            "points_published_eq_4_5",
+            "max_abs_tension_error_published_eq_4_5_n",
+            "rms_tension_error_published_eq_4_5_n",
+            "dissertation_max_abs_tension_error_n",
+            "in_fit"
+        ]
+    );
+    check_headers(&out);
+}
+
+/// Every CSV column of a fit-modulus or validate output names its quantity and unit: a unit
+/// suffix, a count or a dimensionless quantity by name, a text column — or, in long tables with
+/// a `unit` column, values in that row's unit.
+fn check_headers(dir: &Path) {
+    const SUFFIXES: [&str; 5] = ["_mm", "_deg", "_n", "_n_per_mm2", "_n2_per_mm4"];
+    const UNITLESS: [&str; 12] = [
+        "points",
+        "terms",
+        "parameters",
+        "r_squared",
+        "adj_r_squared",
+        "condition_number",
+        "aic",
+        "delta_aic",
+        "bic",
+        "delta_bic",
+        "base_to_tip_angle_ratio_model",
+        "base_to_tip_angle_ratio_measured",
+    ];
+    const TEXT: [&str; 13] = [
+        "table",
+        "coupling",
+        "friction",
+        "variant",
+        "parameter",
+        "surface",
+        "coefficient",
+        "statistic",
+        "status",
+        "in_fit",
+        "converged",
+        "modelled",
+        "geometry_source",
+    ];
+    const IN_ROW_UNIT: [&str; 10] = [
+        "value",
+        "std_error",
+        "fitted",
+        "published",
+        "tendon_bench_value",
+        "dissertation_value",
+        "jacobian_ci95_low",
+        "jacobian_ci95_high",
+        "bootstrap_ci95_low",
+        "bootstrap_ci95_high",
+    ];
+    let mut checked = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "csv") {
+            continue;
+        }
+        let (h, _) = csv_rows(&std::fs::read_to_string(&p).unwrap());
+        let has_unit = h.iter().any(|c| c == "unit");
+        for c in &h {
+            let ok = SUFFIXES.iter().any(|s| c.ends_with(s))
+                || UNITLESS.contains(&c.as_str())
+                || c.starts_with("points_")
+                || TEXT.contains(&c.as_str())
+                || c == "unit"
+                || (has_unit && IN_ROW_UNIT.contains(&c.as_str()));
+            assert!(
+                ok,
+                "{}: column '{c}' names no quantity and unit",
+                p.display()
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked >= 4, "CSV files checked in {}", dir.display());
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

@@ -253,16 +253,36 @@ pub struct Rendered {
     pub files: Vec<(String, Vec<u8>)>,
 }
 
-/// Coefficient table of a fit, with the published values beside Eq 4.5's.
+/// Unit of the coefficient p_nm of Lⁿθᵐ (L in mm, θ in rad, μ in N/mm²).
+pub fn coefficient_unit(n: u32, m: u32) -> String {
+    let pow = |sym: &str, k: u32| match k {
+        0 => String::new(),
+        1 => sym.to_string(),
+        k => format!("{sym}^{k}"),
+    };
+    let den: Vec<String> = [pow("mm", n), pow("rad", m)]
+        .into_iter()
+        .filter(|s| !s.is_empty())
+        .collect();
+    if den.is_empty() {
+        "N/mm²".into()
+    } else {
+        format!("N/mm² per {}", den.join("·"))
+    }
+}
+
+/// Coefficient table of a fit, with the published values beside Eq 4.5's. Each row's values are
+/// in its `unit`.
 pub fn coefficient_table(fit: &SurfaceFit) -> Table {
     let mut t = Table::new(
         format!("{} coefficients (L in mm, θ in rad)", fit.surface.name()),
-        &["coefficient", "fitted", "std_error", "published"],
+        &["coefficient", "unit", "fitted", "std_error", "published"],
     );
     let published = fit.surface == PolySurface::EQ_4_5;
-    for (i, c) in fit.coefficients.iter().enumerate() {
+    for (i, (c, (n, m))) in fit.coefficients.iter().zip(fit.surface.terms()).enumerate() {
         t.push(vec![
             c.name.clone().into(),
+            coefficient_unit(n, m).into(),
             Cell::num(c.value, 5),
             Cell::num(c.std_error, 5),
             if published {
@@ -276,7 +296,7 @@ pub fn coefficient_table(fit: &SurfaceFit) -> Table {
 }
 
 /// Statistics of the reported fit, with the dissertation's stated values beside a poly24 fit
-/// (they describe Eq 4.5's poly24 only).
+/// (they describe Eq 4.5's poly24 only). Each row's values are in its `unit` (μ in N/mm²).
 pub fn statistics_table(r: &FitModulusReport) -> Table {
     let f = &r.fit;
     let eq_4_5 = f.surface == PolySurface::EQ_4_5;
@@ -289,7 +309,12 @@ pub fn statistics_table(r: &FitModulusReport) -> Table {
                 f.surface.name()
             )
         },
-        &["statistic", "tendon-bench", "dissertation"],
+        &[
+            "statistic",
+            "unit",
+            "tendon_bench_value",
+            "dissertation_value",
+        ],
     );
     let stated = |k: &str| {
         STATED_FIT
@@ -298,56 +323,70 @@ pub fn statistics_table(r: &FitModulusReport) -> Table {
             .map(|s| Cell::num(s.1, 4))
             .unwrap_or_else(|| "".into())
     };
-    t.push(vec![
+    const MU2: &str = "(N/mm²)²";
+    const MU: &str = "N/mm²";
+    let mut row = |name: String, unit: &str, value: Cell, paper: Cell| {
+        t.push(vec![name.into(), unit.into(), value, paper]);
+    };
+    row(
         "points / terms".into(),
+        "count",
         format!("{} / {}", f.n_points, f.surface.terms().len()).into(),
         (if eq_4_5 { "21 / 12" } else { "" }).into(),
-    ]);
-    t.push(vec!["SSE".into(), Cell::num(f.sse, 6), stated("SSE")]);
-    t.push(vec!["R²".into(), Cell::num(f.r_squared, 4), stated("R²")]);
-    t.push(vec![
+    );
+    row("SSE".into(), MU2, Cell::num(f.sse, 6), stated("SSE"));
+    row("R²".into(), "1", Cell::num(f.r_squared, 4), stated("R²"));
+    row(
         "adjusted R²".into(),
+        "1",
         Cell::num(f.adj_r_squared, 4),
         stated("adjusted R²"),
-    ]);
-    t.push(vec!["RMSE".into(), Cell::num(f.rmse, 5), stated("RMSE")]);
-    t.push(vec![
+    );
+    row("RMSE".into(), MU, Cell::num(f.rmse, 5), stated("RMSE"));
+    row(
         "condition number (scaled design)".into(),
+        "1",
         Cell::num(f.condition_number, 1),
         "".into(),
-    ]);
-    t.push(vec![
+    );
+    row(
         "leave-one-out SSE".into(),
+        MU2,
         Cell::num(f.loo_sse, 6),
         "".into(),
-    ]);
-    t.push(vec![
+    );
+    row(
         "leave-one-out RMSE".into(),
+        MU,
         Cell::num(f.loo_rmse, 5),
         "".into(),
-    ]);
+    );
     if let Some((n, sse, rmse)) = r.validation {
-        t.push(vec![
-            format!("held-out SSE_val ({n} points)").into(),
+        row(
+            format!("held-out SSE_val ({n} points)"),
+            MU2,
             Cell::num(sse, 6),
             Cell::num(10.2e-3, 4),
-        ]);
-        t.push(vec![
+        );
+        row(
             "held-out RMSE_val".into(),
+            MU,
             Cell::num(rmse, 5),
             Cell::num(19.1e-3, 4),
-        ]);
+        );
     }
-    t.push(vec![
+    row(
         "published Eq 4.5 on these points: SSE".into(),
+        MU2,
         Cell::num(r.published_sse, 6),
         "".into(),
-    ]);
-    t.push(vec![
+    );
+    row(
         "published Eq 4.5 on these points: RMS".into(),
+        MU,
         Cell::num(r.published_rmse, 5),
         "".into(),
-    ]);
+    );
     t
 }
 
@@ -358,15 +397,15 @@ pub fn lengths_table(r: &FitModulusReport) -> Table {
             "length_mm",
             "points",
             "theta_range_deg",
-            "mu_exp_range",
-            "mu_exp_mean",
-            "mu_exp_sd",
-            "stated_range",
-            "stated_mean",
-            "stated_sd",
-            "eq_4_5_range",
-            "rounding_worst",
-            "rounding_sd",
+            "mu_exp_range_n_per_mm2",
+            "mu_exp_mean_n_per_mm2",
+            "mu_exp_sd_n_per_mm2",
+            "dissertation_mu_exp_range_n_per_mm2",
+            "dissertation_mu_exp_mean_n_per_mm2",
+            "dissertation_mu_exp_sd_n_per_mm2",
+            "published_eq_4_5_mu_range_n_per_mm2",
+            "eq_4_5_rounding_worst_n_per_mm2",
+            "eq_4_5_rounding_sd_n_per_mm2",
             "in_fit",
         ],
     );
@@ -401,10 +440,10 @@ pub fn candidates_table(r: &FitModulusReport) -> Table {
         &[
             "surface",
             "terms",
-            "sse",
+            "sse_n2_per_mm4",
             "adj_r_squared",
-            "rmse",
-            "loo_rmse",
+            "rmse_n_per_mm2",
+            "loo_rmse_n_per_mm2",
             "condition_number",
         ],
     );
@@ -429,8 +468,8 @@ pub fn points_table(r: &FitModulusReport) -> Table {
             "length_mm",
             "tension_n",
             "bend_deg",
-            "mu_exp",
-            "fitted_mu",
+            "mu_exp_n_per_mm2",
+            "fitted_mu_n_per_mm2",
             "status",
         ],
     );

@@ -170,15 +170,17 @@ pub fn validate(
 
 fn qs_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
-        "Quasi-static model vs single modules: tension error (N)",
+        "Quasi-static model vs single modules: tension error |T_model − T_applied| (N), with the \
+         fitted μ(L, θ) and with the published Eq 4.5",
         &[
             "length_mm",
-            "points",
-            "max_fitted_mu",
-            "rms_fitted_mu",
-            "max_published_eq_4_5",
-            "rms_published_eq_4_5",
-            "dissertation_max",
+            "points_fitted_mu",
+            "max_abs_tension_error_fitted_mu_n",
+            "rms_tension_error_fitted_mu_n",
+            "points_published_eq_4_5",
+            "max_abs_tension_error_published_eq_4_5_n",
+            "rms_tension_error_published_eq_4_5_n",
+            "dissertation_max_abs_tension_error_n",
             "in_fit",
         ],
     );
@@ -196,6 +198,7 @@ fn qs_table(r: &ValidateReport) -> Table {
             f.points.to_string().into(),
             Cell::num(f.max_abs_error_n, 4),
             Cell::num(f.rms_error_n, 4),
+            p.points.to_string().into(),
             Cell::num(p.max_abs_error_n, 4),
             Cell::num(p.rms_error_n, 4),
             stated
@@ -217,7 +220,17 @@ fn fmt_list(v: &[f64], d: usize) -> String {
 fn assumed_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
         format!("Virtual-work model at the assumed μ = {ASSUMED_MU} vs the multi-joint tables (angle errors, °)"),
-        &["table", "coupling", "friction", "rms_deg", "per_joint_rms_deg", "per_joint_bias_deg", "base_to_tip_measured", "base_to_tip_model", "case_scatter_rms_deg"],
+        &[
+            "table",
+            "coupling",
+            "friction",
+            "rms_angle_error_deg",
+            "per_joint_rms_angle_error_deg",
+            "per_joint_mean_angle_error_deg",
+            "base_to_tip_angle_ratio_measured",
+            "base_to_tip_angle_ratio_model",
+            "case_scatter_rms_deg",
+        ],
     );
     for (name, v) in &r.assumed {
         for a in v {
@@ -273,9 +286,9 @@ fn comparison_table(r: &ValidateReport) -> Table {
         &[
             "variant",
             "parameters",
-            "rms_deg",
-            "max_abs_deg",
-            "per_table_rms_deg",
+            "rms_angle_error_deg",
+            "max_abs_angle_error_deg",
+            "per_table_rms_angle_error_deg",
             "aic",
             "delta_aic",
             "bic",
@@ -308,7 +321,17 @@ fn comparison_table(r: &ValidateReport) -> Table {
 fn estimates_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
         "Identified parameters (95 % intervals: Jacobian; bootstrap over cases for the best variant)",
-        &["variant", "parameter", "value", "unit", "std_error", "ci_low", "ci_high", "bootstrap_low", "bootstrap_high"],
+        &[
+            "variant",
+            "parameter",
+            "unit",
+            "value",
+            "std_error",
+            "jacobian_ci95_low",
+            "jacobian_ci95_high",
+            "bootstrap_ci95_low",
+            "bootstrap_ci95_high",
+        ],
     );
     for id in &r.identified {
         for e in &id.estimates {
@@ -316,8 +339,8 @@ fn estimates_table(r: &ValidateReport) -> Table {
             t.push(vec![
                 id.variant.name.clone().into(),
                 e.name.clone().into(),
-                Cell::num(e.value, 4),
                 e.unit.clone().into(),
+                Cell::num(e.value, 4),
                 Cell::num(e.std_error, 4),
                 Cell::num(e.ci_low, 4),
                 Cell::num(e.ci_high, 4),
