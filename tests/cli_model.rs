@@ -155,13 +155,103 @@ fn bad_parameters_are_named() {
 
 #[test]
 fn theta_at_arm_limit_is_partial_not_panic() {
-    // 150° is beyond the quasi-static arm's zero (123.7° for the nominal 3 mm module).
+    // 150° is beyond the quasi-static arm's zero, 180° − atan(r_T/l₂) = 146.31° for the nominal
+    // 3 mm module.
     let (code, out, err) = run(&["model", "tension", "--theta-deg", "10,150"]);
     assert_eq!(code, 3, "{out}\n{err}");
     assert!(
-        err.contains("theta_deg = 150") && err.contains("123.69"),
+        err.contains("theta_deg = 150") && err.contains("146.31"),
         "{err}"
     );
+}
+
+/// Angles between the former limit 90° + atan(r_T/l₂) and the arm's real zero
+/// 180° − atan(r_T/l₂) are evaluated. Reference values: the independent quadrature of
+/// `quasi_static::tests::tension_near_the_arm_limit_matches_direct_quadrature` (43.5945 N at 130°,
+/// 3 mm, μ 0.22) and its inverse at 12 mm (109.8°, 0.1° as the issue gives it).
+#[test]
+fn large_angles_below_the_arm_zero_are_evaluated() {
+    let (code, out, err) = run(&["model", "tension", "--theta-deg", "130", "--mu", "0.22"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (_, rows) = csv_rows(&out);
+    let t: f64 = rows[0][1].parse().unwrap();
+    assert!((t - 43.5945).abs() < 1e-3, "{t} N");
+    let (code, out, err) = run(&[
+        "model",
+        "angle",
+        "--length-mm",
+        "12",
+        "--tension-n",
+        "5.92",
+        "--mu",
+        "0.22",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (_, rows) = csv_rows(&out);
+    let th: f64 = rows[0][1].parse().unwrap();
+    assert!((th - 109.8).abs() < 0.05, "{th}°");
+}
+
+/// Joint friction resists motion and cannot drive it: below the break-away moment
+/// M_f = (W + F_C)·r_f·sin(atan μ_R) = 0.378 N·mm (T·r_T = 0.001 N·mm here) the joint stays at 0°,
+/// and the output says it is held by friction (it bent −0.195° before).
+#[test]
+fn joint_friction_holds_the_joint_instead_of_bending_it_backwards() {
+    let (code, out, err) = run(&[
+        "model",
+        "vw",
+        "--joints",
+        "1",
+        "--length-mm",
+        "6",
+        "--tension-n",
+        "0.001",
+        "--mu-r",
+        "1",
+        "--contact-force-n",
+        "1",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (h, rows) = csv_rows(&out);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let th: f64 = rows[0][col("theta1_deg")].parse().unwrap();
+    assert_eq!(th, 0.0, "{out}");
+    assert_eq!(rows[0][col("converged")], "true");
+    assert_eq!(rows[0][col("held_by_friction")], "1");
+    assert!(
+        rows[0][col("notes")].contains("joint 1: held straight by joint friction")
+            && err.contains("held straight"),
+        "{out}\n{err}"
+    );
+}
+
+/// A tendon tension floored at 0 by channel friction is reported per joint: μ_f = 60000 with the
+/// default tendon load removes 1.42 N per channel, so at 1 N joints 2 and 3 are slack.
+#[test]
+fn floored_tension_is_reported_per_joint() {
+    let (code, out, err) = run(&[
+        "model",
+        "vw",
+        "--joints",
+        "3",
+        "--length-mm",
+        "6",
+        "--tension-n",
+        "1,4",
+        "--mu-f",
+        "60000",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let (h, rows) = csv_rows(&out);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(rows[0][col("tension_floored")], "2;3");
+    assert!(rows[0][col("notes")].contains("joint 2: tendon tension floored at 0 N"));
+    assert!(
+        err.contains("joint 3: tendon tension floored at 0 N"),
+        "{err}"
+    );
+    assert_eq!(rows[1][col("tension_floored")], "");
+    assert_eq!(rows[1][col("notes")], "");
 }
 
 #[test]

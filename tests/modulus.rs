@@ -3,10 +3,19 @@
 
 mod util;
 use std::path::Path;
-use tendon_bench::modulus::data::average_cases;
+use tendon_bench::mechanics::virtual_work::VwOptions;
+use tendon_bench::mechanics::{
+    Coupling, Friction, Loads, ModuleDimensions, QuasiStatic, QuasiStaticOptions, VirtualWork,
+    VwSolver,
+};
+use tendon_bench::modulus::data::{
+    average_cases, set_module, MultiJointTable, MultiRow, SinglePoint,
+};
 use tendon_bench::modulus::invert::{invert_points, ModuleSpec};
+use tendon_bench::modulus::report::fit_modulus;
 use tendon_bench::modulus::surface::{fit_surface, PolySurface};
 use tendon_bench::modulus::synthetic::synthetic_single;
+use tendon_bench::validation::multi::{predict, ChainParams};
 use tendon_bench::validation::single::tension_errors;
 use util::{csv_rows, run};
 
@@ -116,9 +125,15 @@ fn bare_fit_modulus_runs_on_the_bundled_data() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("coefficients.csv")).unwrap());
-    assert_eq!(h, ["coefficient", "fitted", "std_error", "published"]);
+    assert_eq!(
+        h,
+        ["coefficient", "unit", "fitted", "std_error", "published"]
+    );
+    assert_eq!(rows[1][1], "N/mm² per rad");
+    assert_eq!(rows[11][1], "N/mm² per mm^2·rad^2");
+    check_headers(&out);
     assert_eq!(rows.len(), 12);
-    assert_eq!(rows[0][3], "2.73");
+    assert_eq!(rows[0][4], "2.73");
 }
 
 /// The printed coupled model at μ = 0.91 against Tables 4.3/4.4/4.5: rms 2.6°, 6.1°, 3.1°
@@ -144,11 +159,11 @@ fn bare_validate_reproduces_the_printed_model_errors() {
                 r[0] == table && r[col("coupling")] == "printed" && r[col("friction")] == "none"
             })
             .unwrap();
-        let rms: f64 = r[col("rms_deg")].parse().unwrap();
+        let rms: f64 = r[col("rms_angle_error_deg")].parse().unwrap();
         assert!((rms - want).abs() <= 0.2, "{table}: {rms}° vs {want}°");
     }
     let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("model-comparison.csv")).unwrap());
-    let rms = h.iter().position(|c| c == "rms_deg").unwrap();
+    let rms = h.iter().position(|c| c == "rms_angle_error_deg").unwrap();
     let shared = rows.iter().find(|r| r[0] == "printed, shared μ").unwrap();
     // Facts file: best shared μ ≈ 1.09 with rms 3.7°.
     assert!((shared[rms].parse::<f64>().unwrap() - 3.7).abs() < 0.1);
@@ -160,7 +175,7 @@ fn bare_validate_reproduces_the_printed_model_errors() {
     let (_, er) = csv_rows(&est);
     let mu = er.iter().find(|r| r[0] == "printed, shared μ").unwrap();
     assert!(
-        (mu[2].parse::<f64>().unwrap() - 1.09).abs() < 0.01,
+        (mu[3].parse::<f64>().unwrap() - 1.09).abs() < 0.01,
         "{mu:?}"
     );
     for f in [
@@ -172,6 +187,94 @@ fn bare_validate_reproduces_the_printed_model_errors() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     assert!(stdout.contains("Best-supported variant"));
+    let (h, _) = csv_rows(&std::fs::read_to_string(out.join("qs-validation.csv")).unwrap());
+    assert_eq!(
+        h,
+        [
+            "length_mm",
+            "points_fitted_mu",
+            "max_abs_tension_error_fitted_mu_n",
+            "rms_tension_error_fitted_mu_n",
+            "points_published_eq_4_5",
+            "max_abs_tension_error_published_eq_4_5_n",
+            "rms_tension_error_published_eq_4_5_n",
+            "dissertation_max_abs_tension_error_n",
+            "in_fit"
+        ]
+    );
+    check_headers(&out);
+}
+
+/// Every CSV column of a fit-modulus or validate output names its quantity and unit: a unit
+/// suffix, a count or a dimensionless quantity by name, a text column — or, in long tables with
+/// a `unit` column, values in that row's unit.
+fn check_headers(dir: &Path) {
+    const SUFFIXES: [&str; 5] = ["_mm", "_deg", "_n", "_n_per_mm2", "_n2_per_mm4"];
+    const UNITLESS: [&str; 12] = [
+        "points",
+        "terms",
+        "parameters",
+        "r_squared",
+        "adj_r_squared",
+        "condition_number",
+        "aic",
+        "delta_aic",
+        "bic",
+        "delta_bic",
+        "base_to_tip_angle_ratio_model",
+        "base_to_tip_angle_ratio_measured",
+    ];
+    const TEXT: [&str; 13] = [
+        "table",
+        "coupling",
+        "friction",
+        "variant",
+        "parameter",
+        "surface",
+        "coefficient",
+        "statistic",
+        "status",
+        "in_fit",
+        "converged",
+        "modelled",
+        "geometry_source",
+    ];
+    const IN_ROW_UNIT: [&str; 10] = [
+        "value",
+        "std_error",
+        "fitted",
+        "published",
+        "tendon_bench_value",
+        "dissertation_value",
+        "jacobian_ci95_low",
+        "jacobian_ci95_high",
+        "bootstrap_ci95_low",
+        "bootstrap_ci95_high",
+    ];
+    let mut checked = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "csv") {
+            continue;
+        }
+        let (h, _) = csv_rows(&std::fs::read_to_string(&p).unwrap());
+        let has_unit = h.iter().any(|c| c == "unit");
+        for c in &h {
+            let ok = SUFFIXES.iter().any(|s| c.ends_with(s))
+                || UNITLESS.contains(&c.as_str())
+                || c.starts_with("points_")
+                || TEXT.contains(&c.as_str())
+                || c == "unit"
+                || (has_unit && IN_ROW_UNIT.contains(&c.as_str()));
+            assert!(
+                ok,
+                "{}: column '{c}' names no quantity and unit",
+                p.display()
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked >= 4, "CSV files checked in {}", dir.display());
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
@@ -214,23 +317,8 @@ fn bad_input_gives_clear_errors() {
             "line 3: duplicate row",
         ),
         (
-            vec![write(
-                d,
-                "one.csv",
-                &(header.to_string()
-                    + &(0..14)
-                        .map(|k| format!("3,{},1,{}\n", 1.0 + 0.3 * k as f64, 5.0 + k as f64))
-                        .collect::<String>()),
-            )],
-            "1 distinct joint length",
-        ),
-        (
-            vec![write(
-                d,
-                "few.csv",
-                &format!("{header}3,1,1,5\n3,2,1,7\n6,1,1,6\n6,2,1,8\n9,1,1,7\n9,2,1,9\n"),
-            )],
-            "fewer points than terms",
+            vec![write(d, "flat.csv", &format!("{header}3,1,1,0\n3,2,1,0\n"))],
+            "no points left to fit",
         ),
     ];
     for (args, needle) in cases {
@@ -308,4 +396,299 @@ fn non_convergence_is_reported() {
         "{stdout}"
     );
     assert!(!err.contains("panicked"), "{err}");
+}
+
+/// The rig of the acceptance case: 8 mm joints, 4 mm vertebrae, a 1.2 mm tendon offset (d 3 mm,
+/// D 4 mm as Table 2.2).
+fn rig_module() -> ModuleDimensions {
+    ModuleDimensions {
+        vertebra_length_mm: 4.0,
+        tendon_offset_mm: 1.2,
+        ..ModuleDimensions::default()
+    }
+}
+
+/// Single-module points of a module `dims` at constant μ, angles from the quasi-static model of
+/// that geometry evaluated directly (no rounding, so inversions are exact).
+fn points_of(dims: ModuleDimensions, lengths: &[f64], mu: f64) -> Vec<SinglePoint> {
+    let mut v = Vec::new();
+    for &l in lengths {
+        let qs = QuasiStatic::new(
+            dims.geometry(l),
+            mu,
+            Loads::default(),
+            QuasiStaticOptions::default(),
+        )
+        .unwrap();
+        for k in 0..7 {
+            let t = 2.98 + 0.49 * k as f64;
+            v.push(SinglePoint {
+                length_mm: l,
+                tension_n: t,
+                case: Some(1),
+                bend_deg: qs.bend_angle_rad(t).unwrap().to_degrees(),
+                origin: "direct model".into(),
+                module: ModuleDimensions::default(),
+            });
+        }
+    }
+    v
+}
+
+/// A dataset whose geometry says 8 mm joints, 4 mm vertebrae and a 1.2 mm tendon offset is
+/// modelled with those numbers: μ_exp, the quasi-static tension and the virtual-work angles equal
+/// the models evaluated directly with that geometry (to 1e-9; the nominal Table 2.2 module gives
+/// other numbers, so the test can fail).
+#[test]
+fn a_datasets_own_geometry_is_the_geometry_modelled() {
+    let dims = rig_module();
+    let spec = ModuleSpec::default();
+    let mut pts = points_of(dims, &[8.0], 0.3);
+    set_module(&mut pts, dims);
+    let avg = average_cases(&pts);
+    let (mp, bad) = invert_points(&avg, &spec);
+    assert!(bad.is_empty(), "{bad:?}");
+    for p in &mp {
+        assert!(
+            (p.mu_exp - 0.3).abs() < 1e-9,
+            "μ_exp {} at {} N",
+            p.mu_exp,
+            p.tension_n
+        );
+    }
+    // The same angles read as Table 2.2's module give another μ: the geometry matters here.
+    let mut nominal = pts.clone();
+    set_module(&mut nominal, ModuleDimensions::default());
+    let (mn, _) = invert_points(&average_cases(&nominal), &spec);
+    assert!(
+        (mn[0].mu_exp - 0.3).abs() > 0.01,
+        "nominal μ {}",
+        mn[0].mu_exp
+    );
+    // Quasi-static tension errors: the model tension is the direct model's.
+    let direct = QuasiStatic::new(
+        dims.geometry(8.0),
+        0.3,
+        Loads::default(),
+        QuasiStaticOptions::default(),
+    )
+    .unwrap();
+    let (groups, rows) = tension_errors(&avg, &|_, _| 0.3, &spec);
+    assert_eq!(groups[0].points, 7);
+    for r in &rows {
+        let want = direct.tension_n(r.bend_deg.to_radians()).unwrap();
+        assert!((r.model_tension_n - want).abs() < 1e-9 * want, "{r:?}");
+        assert!((r.model_tension_n - r.tension_n).abs() < 1e-8, "{r:?}");
+    }
+    // The fit-modulus report states the geometry used.
+    let mut three = points_of(dims, &[6.0, 8.0, 10.0], 0.3);
+    set_module(&mut three, dims);
+    let rep = fit_modulus(&average_cases(&three), &[], None, &spec).unwrap();
+    assert_eq!(rep.modules.len(), 1);
+    assert_eq!(rep.modules[0].module, dims);
+    assert_eq!(rep.modules[0].lengths_mm, vec![6.0, 8.0, 10.0]);
+    // Multi-joint: a 3-joint table measured with the rig's module is predicted by the
+    // virtual-work model of that geometry.
+    let table = MultiJointTable {
+        name: "rig".into(),
+        length_mm: 8.0,
+        joints: 3,
+        rows: [2.0, 4.0, 6.0]
+            .iter()
+            .map(|&t| MultiRow {
+                tension_n: t,
+                cases_deg: vec![vec![0.0; 3]],
+                printed_avg_deg: None,
+                printed_overall_deg: None,
+            })
+            .collect(),
+        module: ModuleDimensions::default(),
+    }
+    .with_module(dims);
+    let params = ChainParams {
+        mu_per_joint: vec![0.5, 0.6, 0.7],
+        friction: Friction::effective(0.2, 0.0),
+        coupling: Coupling::Uncoupled,
+    };
+    let got = predict(&table, &params).unwrap();
+    let joints = params
+        .mu_per_joint
+        .iter()
+        .map(|&mu| tendon_bench::mechanics::VwJoint {
+            geometry: dims.geometry(8.0),
+            mu,
+        })
+        .collect();
+    let vw = VirtualWork::new(
+        joints,
+        Loads::default(),
+        params.friction,
+        VwOptions {
+            coupling: Coupling::Uncoupled,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (row, pred) in table.rows.iter().zip(&got) {
+        let s = VwSolver::default().solve(&vw, row.tension_n, None);
+        for (a, b) in pred.iter().zip(&s.theta_rad) {
+            assert!(
+                (a - b.to_degrees()).abs() < 1e-9,
+                "{pred:?} vs {:?}",
+                s.theta_rad
+            );
+        }
+    }
+    let nominal_table = MultiJointTable {
+        module: ModuleDimensions::default(),
+        ..table.clone()
+    };
+    let other = predict(&nominal_table, &params).unwrap();
+    assert!(
+        (other[2][0] - got[2][0]).abs() > 0.1,
+        "{other:?} vs {got:?}"
+    );
+}
+
+/// fit-modulus and validate on bare CSVs take the module flags, and their reports state the
+/// geometry used.
+#[test]
+fn module_flags_reach_fit_modulus_and_validate() {
+    let dir = tempfile::tempdir().unwrap();
+    let dims = rig_module();
+    let mut csv = String::from("length_mm,tension_n,case,bend_deg\n");
+    for p in points_of(dims, &[6.0, 8.0, 10.0], 0.3) {
+        csv.push_str(&format!(
+            "{},{},1,{:.12}\n",
+            p.length_mm, p.tension_n, p.bend_deg
+        ));
+    }
+    let input = write(dir.path(), "rig.csv", &csv);
+    let out = dir.path().join("fm");
+    let flags = [
+        "--vertebra-length-mm",
+        "4",
+        "--tendon-offset-mm",
+        "1.2",
+        "--exclude-length-mm",
+        "none",
+    ];
+    let mut args = vec!["fit-modulus", "--out", out.to_str().unwrap(), &input];
+    args.extend(flags);
+    let (code, stdout, err) = run(&args);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    assert!(
+        stdout.contains("l_v 4 mm, d 3 mm, D 4 mm, r_T 1.2 mm, l₁ = l₂ = L/2"),
+        "{stdout}"
+    );
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("module-geometry.csv")).unwrap());
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(rows[0][col("tendon_offset_mm")], "1.200");
+    assert_eq!(rows[0][col("geometry_source")], "the dataset's own");
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("points.csv")).unwrap());
+    let mu = h.iter().position(|c| c.starts_with("mu_exp")).unwrap();
+    for r in &rows {
+        let v: f64 = r[mu].parse().unwrap();
+        assert!((v - 0.3).abs() < 1e-5, "{r:?}");
+    }
+    let out = dir.path().join("val");
+    let mut args = vec![
+        "validate",
+        "--single",
+        &input,
+        "--bootstrap",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(flags);
+    let (code, stdout, err) = run(&args);
+    assert!(code == 0 || code == 3, "{stdout}\n{err}");
+    let geo = std::fs::read_to_string(out.join("module-geometry.csv")).unwrap();
+    let (h, rows) = csv_rows(&geo);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(rows.len(), 4, "single modules + Tables 4.3–4.5: {geo}");
+    assert_eq!(rows[0][col("modelled")], "single modules");
+    assert_eq!(rows[0][col("vertebra_length_mm")], "4.000", "{geo}");
+    // The bundled tables were measured with Table 2.2's module and keep it.
+    assert_eq!(rows[1][col("modelled")], "Table 4.3");
+    assert_eq!(rows[1][col("vertebra_length_mm")], "5.000", "{geo}");
+    assert!(
+        err.contains("module flags apply to input files only"),
+        "{err}"
+    );
+}
+
+/// A lab with single modules of only two lengths (6 and 9 mm) gets a modulus description — the
+/// highest-order surface the data support, poly14, with a note saying so — and a model
+/// comparison from validate (library and CLI). Data: synthetic, μ(L, θ) = mu_true, two cases,
+/// 0.1° noise, seeded.
+#[test]
+fn two_lengths_get_a_modulus_and_a_model_comparison_with_a_note() {
+    let spec = ModuleSpec::default();
+    let tensions = tendon_bench::modulus::synthetic::TABLE_4_1_TENSIONS_N;
+    let (pts, _) = synthetic_single(&spec, &mu_true, &[6.0, 9.0], &tensions, 2, 0.1, 7).unwrap();
+    let avg = average_cases(&pts);
+    let rep = fit_modulus(&avg, &[], None, &spec).unwrap();
+    assert_eq!(rep.fit.surface.name(), "poly14");
+    let note = rep.surface_note.clone().unwrap();
+    assert!(
+        note.contains("poly24 cannot be fitted") && note.contains("2 distinct joint length"),
+        "{note}"
+    );
+    // The surface describes the data: μ within 0.05 N/mm² of the truth at every point.
+    for p in &rep.points {
+        let err = rep.fit.predict(p.length_mm, p.theta_rad()) - mu_true(p.length_mm, p.theta_rad());
+        assert!(
+            err.abs() < 0.05,
+            "{} mm {}°: {err}",
+            p.length_mm,
+            p.bend_deg
+        );
+    }
+    let tables = tendon_bench::modulus::data::bundled_tables().unwrap();
+    let v = tendon_bench::validation::report::validate(&avg, &[], &tables, &spec, 0, 1).unwrap();
+    assert_eq!(v.qs_fitted.len(), 2);
+    assert!(
+        v.qs_fitted
+            .iter()
+            .all(|g| g.points == 7 && g.rms_error_n < 0.2),
+        "{:?}",
+        v.qs_fitted
+    );
+    assert!(
+        v.notes.iter().any(|n| n.contains("fitted poly14 instead")),
+        "{:?}",
+        v.notes
+    );
+    // The CLI on the same data.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = tendon_bench::modulus::synthetic::single_points_csv(&pts, "two lengths");
+    let input = write(dir.path(), "two.csv", &csv);
+    let out = dir.path().join("fm");
+    let (code, stdout, err) = run(&["fit-modulus", "--out", out.to_str().unwrap(), &input]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    assert!(
+        stdout.contains("note: Eq 4.5's poly24 cannot be fitted"),
+        "{stdout}"
+    );
+    let (_, rows) = csv_rows(&std::fs::read_to_string(out.join("coefficients.csv")).unwrap());
+    assert_eq!(rows.len(), 9, "poly14 has 9 terms");
+    let out = dir.path().join("val");
+    let (code, stdout, err) = run(&[
+        "validate",
+        "--single",
+        &input,
+        "--bootstrap",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    assert!(
+        stdout.contains("note: Eq 4.5's poly24 cannot be fitted"),
+        "{stdout}"
+    );
+    let (_, rows) = csv_rows(&std::fs::read_to_string(out.join("qs-validation.csv")).unwrap());
+    assert_eq!(rows.len(), 2, "one row per joint length");
 }

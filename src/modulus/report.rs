@@ -5,11 +5,89 @@ use super::data::AveragedPoint;
 use super::error::{ModulusError, Result};
 use super::invert::{invert_points, ModuleSpec, ModulusPoint, Unexplained};
 use super::surface::{
-    candidate_fits, fit_surface, rounding_sensitivity, PolySurface, SurfaceFit, PUBLISHED_EQ_4_5,
+    candidate_fits, fit_supported, rounding_sensitivity, PolySurface, SurfaceFit, PUBLISHED_EQ_4_5,
 };
+use crate::mechanics::ModuleDimensions;
 use crate::output::{Cell, Format, Table};
 use crate::plot::{Chart, Series};
 use serde::Serialize;
+
+/// A module geometry the models used, and for what.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModuleUse {
+    /// What was modelled with it: "single modules", or a multi-joint table's name.
+    pub modelled: String,
+    pub module: ModuleDimensions,
+    /// Joint lengths modelled with it (mm).
+    pub lengths_mm: Vec<f64>,
+    /// Case-averaged points (single modules) or table rows.
+    pub points: usize,
+}
+
+/// The distinct modules of single-module points, with their lengths and point counts.
+pub fn module_uses(points: &[AveragedPoint]) -> Vec<ModuleUse> {
+    let mut out: Vec<ModuleUse> = Vec::new();
+    for p in points {
+        match out.iter_mut().find(|u| u.module == p.module) {
+            Some(u) => {
+                u.points += 1;
+                if !u.lengths_mm.contains(&p.length_mm) {
+                    u.lengths_mm.push(p.length_mm);
+                }
+            }
+            None => out.push(ModuleUse {
+                modelled: "single modules".into(),
+                module: p.module,
+                lengths_mm: vec![p.length_mm],
+                points: 1,
+            }),
+        }
+    }
+    for u in &mut out {
+        u.lengths_mm.sort_by(f64::total_cmp);
+    }
+    out
+}
+
+/// The module geometry the models used (what the report states).
+pub fn geometry_table(uses: &[ModuleUse]) -> Table {
+    let mut t = Table::new(
+        "Module geometry modelled (l₁ = l₂ = L/2)",
+        &[
+            "modelled",
+            "joint_lengths_mm",
+            "points",
+            "vertebra_length_mm",
+            "vertebra_diameter_mm",
+            "tube_outer_diameter_mm",
+            "tendon_offset_mm",
+            "geometry_source",
+        ],
+    );
+    for u in uses {
+        t.push(vec![
+            u.modelled.clone().into(),
+            u.lengths_mm
+                .iter()
+                .map(|l| l.to_string())
+                .collect::<Vec<_>>()
+                .join(" / ")
+                .into(),
+            u.points.to_string().into(),
+            Cell::num(u.module.vertebra_length_mm, 3),
+            Cell::num(u.module.vertebra_diameter_mm, 3),
+            Cell::num(u.module.tube_outer_diameter_mm, 3),
+            Cell::num(u.module.tendon_offset_mm, 3),
+            (if u.module.is_nominal() {
+                "Table 2.2 (nominal)"
+            } else {
+                "the dataset's own"
+            })
+            .into(),
+        ]);
+    }
+    t
+}
 
 /// Fit statistics the dissertation states for Eq 4.5 (Section 4.3).
 pub const STATED_FIT: [(&str, f64); 4] = [
@@ -51,9 +129,14 @@ pub struct LengthSummary {
 pub struct FitModulusReport {
     pub points: Vec<ModulusPoint>,
     pub unexplained: Vec<Unexplained>,
+    /// The module geometry each point was modelled with.
+    pub modules: Vec<ModuleUse>,
     pub excluded_lengths_mm: Vec<f64>,
     pub lengths: Vec<LengthSummary>,
+    /// The reported surface: Eq 4.5's poly24, or the highest-order surface the data support.
     pub fit: SurfaceFit,
+    /// Why the reported surface is not Eq 4.5's poly24, when it is not.
+    pub surface_note: Option<String>,
     pub candidates: Vec<SurfaceFit>,
     /// SSE and RMSE of the fitted surface on held-out points, when given.
     pub validation: Option<(usize, f64, f64)>,
@@ -96,7 +179,7 @@ pub fn fit_modulus(
             exclude_mm
         )));
     }
-    let fit = fit_surface(&used, PolySurface::EQ_4_5)?;
+    let (fit, surface_note) = fit_supported(&used)?;
     let candidates = candidate_fits(&used);
     let mut lengths = Vec::new();
     let mut ls: Vec<f64> = all.iter().map(|p| p.length_mm).collect();
@@ -154,9 +237,11 @@ pub fn fit_modulus(
         published_sse,
         points: all,
         unexplained,
+        modules: module_uses(points),
         excluded_lengths_mm: exclude_mm.to_vec(),
         lengths,
         fit,
+        surface_note,
         candidates,
         validation,
     })
@@ -168,16 +253,36 @@ pub struct Rendered {
     pub files: Vec<(String, Vec<u8>)>,
 }
 
-/// Coefficient table of a fit, with the published values beside Eq 4.5's.
+/// Unit of the coefficient p_nm of Lⁿθᵐ (L in mm, θ in rad, μ in N/mm²).
+pub fn coefficient_unit(n: u32, m: u32) -> String {
+    let pow = |sym: &str, k: u32| match k {
+        0 => String::new(),
+        1 => sym.to_string(),
+        k => format!("{sym}^{k}"),
+    };
+    let den: Vec<String> = [pow("mm", n), pow("rad", m)]
+        .into_iter()
+        .filter(|s| !s.is_empty())
+        .collect();
+    if den.is_empty() {
+        "N/mm²".into()
+    } else {
+        format!("N/mm² per {}", den.join("·"))
+    }
+}
+
+/// Coefficient table of a fit, with the published values beside Eq 4.5's. Each row's values are
+/// in its `unit`.
 pub fn coefficient_table(fit: &SurfaceFit) -> Table {
     let mut t = Table::new(
         format!("{} coefficients (L in mm, θ in rad)", fit.surface.name()),
-        &["coefficient", "fitted", "std_error", "published"],
+        &["coefficient", "unit", "fitted", "std_error", "published"],
     );
     let published = fit.surface == PolySurface::EQ_4_5;
-    for (i, c) in fit.coefficients.iter().enumerate() {
+    for (i, (c, (n, m))) in fit.coefficients.iter().zip(fit.surface.terms()).enumerate() {
         t.push(vec![
             c.name.clone().into(),
+            coefficient_unit(n, m).into(),
             Cell::num(c.value, 5),
             Cell::num(c.std_error, 5),
             if published {
@@ -190,70 +295,98 @@ pub fn coefficient_table(fit: &SurfaceFit) -> Table {
     t
 }
 
-/// Statistics of the Eq 4.5 fit with the dissertation's stated values.
+/// Statistics of the reported fit, with the dissertation's stated values beside a poly24 fit
+/// (they describe Eq 4.5's poly24 only). Each row's values are in its `unit` (μ in N/mm²).
 pub fn statistics_table(r: &FitModulusReport) -> Table {
     let f = &r.fit;
+    let eq_4_5 = f.surface == PolySurface::EQ_4_5;
     let mut t = Table::new(
-        "Eq 4.5 surface fit statistics",
-        &["statistic", "tendon-bench", "dissertation"],
+        if eq_4_5 {
+            "Eq 4.5 surface fit statistics".to_string()
+        } else {
+            format!(
+                "{} surface fit statistics (not Eq 4.5's poly24: the dissertation's values do not apply)",
+                f.surface.name()
+            )
+        },
+        &[
+            "statistic",
+            "unit",
+            "tendon_bench_value",
+            "dissertation_value",
+        ],
     );
     let stated = |k: &str| {
         STATED_FIT
             .iter()
-            .find(|s| s.0 == k)
+            .find(|s| s.0 == k && eq_4_5)
             .map(|s| Cell::num(s.1, 4))
             .unwrap_or_else(|| "".into())
     };
-    t.push(vec![
+    const MU2: &str = "(N/mm²)²";
+    const MU: &str = "N/mm²";
+    let mut row = |name: String, unit: &str, value: Cell, paper: Cell| {
+        t.push(vec![name.into(), unit.into(), value, paper]);
+    };
+    row(
         "points / terms".into(),
+        "count",
         format!("{} / {}", f.n_points, f.surface.terms().len()).into(),
-        "21 / 12".into(),
-    ]);
-    t.push(vec!["SSE".into(), Cell::num(f.sse, 6), stated("SSE")]);
-    t.push(vec!["R²".into(), Cell::num(f.r_squared, 4), stated("R²")]);
-    t.push(vec![
+        (if eq_4_5 { "21 / 12" } else { "" }).into(),
+    );
+    row("SSE".into(), MU2, Cell::num(f.sse, 6), stated("SSE"));
+    row("R²".into(), "1", Cell::num(f.r_squared, 4), stated("R²"));
+    row(
         "adjusted R²".into(),
+        "1",
         Cell::num(f.adj_r_squared, 4),
         stated("adjusted R²"),
-    ]);
-    t.push(vec!["RMSE".into(), Cell::num(f.rmse, 5), stated("RMSE")]);
-    t.push(vec![
+    );
+    row("RMSE".into(), MU, Cell::num(f.rmse, 5), stated("RMSE"));
+    row(
         "condition number (scaled design)".into(),
+        "1",
         Cell::num(f.condition_number, 1),
         "".into(),
-    ]);
-    t.push(vec![
+    );
+    row(
         "leave-one-out SSE".into(),
+        MU2,
         Cell::num(f.loo_sse, 6),
         "".into(),
-    ]);
-    t.push(vec![
+    );
+    row(
         "leave-one-out RMSE".into(),
+        MU,
         Cell::num(f.loo_rmse, 5),
         "".into(),
-    ]);
+    );
     if let Some((n, sse, rmse)) = r.validation {
-        t.push(vec![
-            format!("held-out SSE_val ({n} points)").into(),
+        row(
+            format!("held-out SSE_val ({n} points)"),
+            MU2,
             Cell::num(sse, 6),
             Cell::num(10.2e-3, 4),
-        ]);
-        t.push(vec![
+        );
+        row(
             "held-out RMSE_val".into(),
+            MU,
             Cell::num(rmse, 5),
             Cell::num(19.1e-3, 4),
-        ]);
+        );
     }
-    t.push(vec![
+    row(
         "published Eq 4.5 on these points: SSE".into(),
+        MU2,
         Cell::num(r.published_sse, 6),
         "".into(),
-    ]);
-    t.push(vec![
+    );
+    row(
         "published Eq 4.5 on these points: RMS".into(),
+        MU,
         Cell::num(r.published_rmse, 5),
         "".into(),
-    ]);
+    );
     t
 }
 
@@ -264,15 +397,15 @@ pub fn lengths_table(r: &FitModulusReport) -> Table {
             "length_mm",
             "points",
             "theta_range_deg",
-            "mu_exp_range",
-            "mu_exp_mean",
-            "mu_exp_sd",
-            "stated_range",
-            "stated_mean",
-            "stated_sd",
-            "eq_4_5_range",
-            "rounding_worst",
-            "rounding_sd",
+            "mu_exp_range_n_per_mm2",
+            "mu_exp_mean_n_per_mm2",
+            "mu_exp_sd_n_per_mm2",
+            "dissertation_mu_exp_range_n_per_mm2",
+            "dissertation_mu_exp_mean_n_per_mm2",
+            "dissertation_mu_exp_sd_n_per_mm2",
+            "published_eq_4_5_mu_range_n_per_mm2",
+            "eq_4_5_rounding_worst_n_per_mm2",
+            "eq_4_5_rounding_sd_n_per_mm2",
             "in_fit",
         ],
     );
@@ -307,10 +440,10 @@ pub fn candidates_table(r: &FitModulusReport) -> Table {
         &[
             "surface",
             "terms",
-            "sse",
+            "sse_n2_per_mm4",
             "adj_r_squared",
-            "rmse",
-            "loo_rmse",
+            "rmse_n_per_mm2",
+            "loo_rmse_n_per_mm2",
             "condition_number",
         ],
     );
@@ -335,8 +468,8 @@ pub fn points_table(r: &FitModulusReport) -> Table {
             "length_mm",
             "tension_n",
             "bend_deg",
-            "mu_exp",
-            "fitted_mu",
+            "mu_exp_n_per_mm2",
+            "fitted_mu_n_per_mm2",
             "status",
         ],
     );
@@ -423,23 +556,40 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         lengths_table(r),
         candidates_table(r),
     ];
+    let geometry = geometry_table(&r.modules);
     let mut terminal = format!("fit-modulus on {source}\n");
     terminal.push_str(&format!(
-        "{} points explained, {} unexplained; lengths excluded from the fit: {:?} mm\n\n",
+        "{} points explained, {} unexplained; lengths excluded from the fit: {:?} mm\n",
         r.points.len(),
         r.unexplained.len(),
         r.excluded_lengths_mm
     ));
+    for u in &r.modules {
+        terminal.push_str(&format!(
+            "module geometry modelled for L = {} mm: {}\n",
+            u.lengths_mm
+                .iter()
+                .map(|l| l.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            u.module.describe()
+        ));
+    }
+    terminal.push('\n');
     for t in &tables {
         terminal.push_str(&t.render(format));
         terminal.push('\n');
     }
+    if let Some(n) = &r.surface_note {
+        terminal.push_str(&format!("note: {n}\n"));
+    }
     if let Some(b) = r.best() {
         terminal.push_str(&format!(
-            "The data support {} best (leave-one-out RMSE {:.5}, adjusted R² {:.4}); Eq 4.5's poly24 has leave-one-out RMSE {:.5}.\n",
+            "The data support {} best (leave-one-out RMSE {:.5}, adjusted R² {:.4}); the reported {} has leave-one-out RMSE {:.5}.\n",
             b.surface.name(),
             b.loo_rmse,
             b.adj_r_squared,
+            r.fit.surface.name(),
             r.fit.loo_rmse
         ));
     }
@@ -456,6 +606,11 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         terminal.push_str(&format!("{s}\n"));
     }
     let mut md = format!("# fit-modulus\n\nInput: {source}\n\n");
+    if let Some(n) = &r.surface_note {
+        md.push_str(&format!("Note: {n}\n\n"));
+    }
+    md.push_str(&geometry.render(Format::Markdown));
+    md.push('\n');
     for t in &tables {
         md.push_str(&t.render(Format::Markdown));
         md.push('\n');
@@ -480,6 +635,10 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
         (
             "points.csv".to_string(),
             points_table(r).render(Format::Csv).into_bytes(),
+        ),
+        (
+            "module-geometry.csv".to_string(),
+            geometry.render(Format::Csv).into_bytes(),
         ),
         ("fit-modulus.md".to_string(), md.into_bytes()),
         (

@@ -4,11 +4,13 @@
 use super::identify::{identify, predictions, standard_variants, Identified};
 use super::multi::{compare, ChainParams, TableComparison};
 use super::single::{tension_errors, LengthErrors};
-use crate::mechanics::{Coupling, Friction};
+use crate::mechanics::{Coupling, Friction, ModuleDimensions};
 use crate::modulus::data::{AveragedPoint, MultiJointTable};
 use crate::modulus::error::Result;
 use crate::modulus::invert::ModuleSpec;
-use crate::modulus::report::{fit_modulus, surface_chart, FitModulusReport, Rendered};
+use crate::modulus::report::{
+    fit_modulus, geometry_table, surface_chart, FitModulusReport, ModuleUse, Rendered,
+};
 use crate::modulus::surface::{PolySurface, PUBLISHED_EQ_4_5};
 use crate::modulus::synthetic::angle_for_surface;
 use crate::output::{Cell, Format, Table};
@@ -43,10 +45,14 @@ pub struct ValidateReport {
     pub failures: Vec<String>,
     /// Findings about the models or the published numbers (e.g. a surface giving μ ≤ 0).
     pub notes: Vec<String>,
+    /// The module geometry each model comparison used: the single modules', then each table's.
+    pub modules: Vec<ModuleUse>,
     #[serde(skip)]
     pub tables: Vec<MultiJointTable>,
     #[serde(skip)]
     pub points: Vec<AveragedPoint>,
+    #[serde(skip)]
+    pub spec: ModuleSpec,
 }
 
 /// Runs every validation step; `bootstrap` resamples for the best variant.
@@ -64,7 +70,7 @@ pub fn validate(
     let (qs_fitted, _) = tension_errors(points, &fitted, spec);
     let (qs_published, _) = tension_errors(points, &published, spec);
     let mut failures = Vec::new();
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = modulus.surface_note.iter().cloned().collect();
     for (what, groups) in [
         ("fitted surface", &qs_fitted),
         ("published Eq 4.5", &qs_published),
@@ -139,7 +145,16 @@ pub fn validate(
             ));
         }
     }
+    let mut modules = modulus.modules.clone();
+    modules.extend(tables.iter().map(|t| ModuleUse {
+        modelled: t.name.clone(),
+        module: t.module,
+        lengths_mm: vec![t.length_mm],
+        points: t.rows.len(),
+    }));
     Ok(ValidateReport {
+        modules,
+        spec: *spec,
         modulus,
         qs_fitted,
         qs_published,
@@ -155,15 +170,17 @@ pub fn validate(
 
 fn qs_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
-        "Quasi-static model vs single modules: tension error (N)",
+        "Quasi-static model vs single modules: tension error |T_model − T_applied| (N), with the \
+         fitted μ(L, θ) and with the published Eq 4.5",
         &[
             "length_mm",
-            "points",
-            "max_fitted_mu",
-            "rms_fitted_mu",
-            "max_published_eq_4_5",
-            "rms_published_eq_4_5",
-            "dissertation_max",
+            "points_fitted_mu",
+            "max_abs_tension_error_fitted_mu_n",
+            "rms_tension_error_fitted_mu_n",
+            "points_published_eq_4_5",
+            "max_abs_tension_error_published_eq_4_5_n",
+            "rms_tension_error_published_eq_4_5_n",
+            "dissertation_max_abs_tension_error_n",
             "in_fit",
         ],
     );
@@ -181,6 +198,7 @@ fn qs_table(r: &ValidateReport) -> Table {
             f.points.to_string().into(),
             Cell::num(f.max_abs_error_n, 4),
             Cell::num(f.rms_error_n, 4),
+            p.points.to_string().into(),
             Cell::num(p.max_abs_error_n, 4),
             Cell::num(p.rms_error_n, 4),
             stated
@@ -202,7 +220,17 @@ fn fmt_list(v: &[f64], d: usize) -> String {
 fn assumed_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
         format!("Virtual-work model at the assumed μ = {ASSUMED_MU} vs the multi-joint tables (angle errors, °)"),
-        &["table", "coupling", "friction", "rms_deg", "per_joint_rms_deg", "per_joint_bias_deg", "base_to_tip_measured", "base_to_tip_model", "case_scatter_rms_deg"],
+        &[
+            "table",
+            "coupling",
+            "friction",
+            "rms_angle_error_deg",
+            "per_joint_rms_angle_error_deg",
+            "per_joint_mean_angle_error_deg",
+            "base_to_tip_angle_ratio_measured",
+            "base_to_tip_angle_ratio_model",
+            "case_scatter_rms_deg",
+        ],
     );
     for (name, v) in &r.assumed {
         for a in v {
@@ -258,9 +286,9 @@ fn comparison_table(r: &ValidateReport) -> Table {
         &[
             "variant",
             "parameters",
-            "rms_deg",
-            "max_abs_deg",
-            "per_table_rms_deg",
+            "rms_angle_error_deg",
+            "max_abs_angle_error_deg",
+            "per_table_rms_angle_error_deg",
             "aic",
             "delta_aic",
             "bic",
@@ -293,7 +321,17 @@ fn comparison_table(r: &ValidateReport) -> Table {
 fn estimates_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
         "Identified parameters (95 % intervals: Jacobian; bootstrap over cases for the best variant)",
-        &["variant", "parameter", "value", "unit", "std_error", "ci_low", "ci_high", "bootstrap_low", "bootstrap_high"],
+        &[
+            "variant",
+            "parameter",
+            "unit",
+            "value",
+            "std_error",
+            "jacobian_ci95_low",
+            "jacobian_ci95_high",
+            "bootstrap_ci95_low",
+            "bootstrap_ci95_high",
+        ],
     );
     for id in &r.identified {
         for e in &id.estimates {
@@ -301,8 +339,8 @@ fn estimates_table(r: &ValidateReport) -> Table {
             t.push(vec![
                 id.variant.name.clone().into(),
                 e.name.clone().into(),
-                Cell::num(e.value, 4),
                 e.unit.clone().into(),
+                Cell::num(e.value, 4),
                 Cell::num(e.std_error, 4),
                 Cell::num(e.ci_low, 4),
                 Cell::num(e.ci_high, 4),
@@ -322,11 +360,26 @@ fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
         "tendon tension (N)",
         "bend angle (°)",
     );
-    let mut lengths: Vec<f64> = r.points.iter().map(|p| p.length_mm).collect();
-    lengths.sort_by(f64::total_cmp);
-    lengths.dedup();
-    for (i, &l) in lengths.iter().enumerate() {
-        let g: Vec<&AveragedPoint> = r.points.iter().filter(|p| p.length_mm == l).collect();
+    // One series per (length, module): each curve is modelled with its points' own module.
+    let mut groups: Vec<(f64, ModuleDimensions)> = Vec::new();
+    for p in &r.points {
+        if !groups.iter().any(|g| g.0 == p.length_mm && g.1 == p.module) {
+            groups.push((p.length_mm, p.module));
+        }
+    }
+    groups.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let several_modules = groups.iter().any(|g| g.1 != groups[0].1);
+    for (i, &(l, module)) in groups.iter().enumerate() {
+        let g: Vec<&AveragedPoint> = r
+            .points
+            .iter()
+            .filter(|p| p.length_mm == l && p.module == module)
+            .collect();
+        let label = if several_modules {
+            format!("{l} mm ({})", module.describe())
+        } else {
+            format!("{l} mm")
+        };
         let pts = g.iter().map(|p| (p.tension_n, p.bend_deg)).collect();
         let bars = g
             .iter()
@@ -340,22 +393,36 @@ fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
                 (lo, hi)
             })
             .collect();
-        c = c.with(Series::error_bars(format!("measured {l} mm"), pts, bars, i));
+        c = c.with(Series::error_bars(
+            format!("measured {label}"),
+            pts,
+            bars,
+            i,
+        ));
         let tmin = g.iter().map(|p| p.tension_n).fold(f64::INFINITY, f64::min);
         let tmax = g
             .iter()
             .map(|p| p.tension_n)
             .fold(f64::NEG_INFINITY, f64::max);
-        let mu = |ll: f64, th: f64| r.modulus.fit.predict(ll, th).max(1e-6);
+        // Where the surface gives μ ≤ 0 the model is undefined: no curve point there (the notes
+        // say where the surface cannot be used), never a floored μ.
+        let mu = |ll: f64, th: f64| {
+            let m = r.modulus.fit.predict(ll, th);
+            if m > 0.0 {
+                m
+            } else {
+                f64::NAN
+            }
+        };
         let curve: Vec<(f64, f64)> = (0..=30)
             .map(|k| tmin + (tmax - tmin) * k as f64 / 30.0)
             .filter_map(|t| {
-                angle_for_surface(spec, l, t, &mu)
+                angle_for_surface(spec, &module, l, t, &mu)
                     .ok()
                     .map(|th| (t, th.to_degrees()))
             })
             .collect();
-        c = c.with(Series::line(format!("quasi-static {l} mm"), curve, i));
+        c = c.with(Series::line(format!("quasi-static {label}"), curve, i));
     }
     c
 }
@@ -436,7 +503,8 @@ fn multi_chart(r: &ValidateReport, t: usize) -> Chart {
 
 /// Renders the report.
 pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
-    let spec = ModuleSpec::default();
+    let spec = r.spec;
+    let geometry = geometry_table(&r.modules);
     let tables = [
         qs_table(r),
         assumed_table(r),
@@ -461,6 +529,8 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    terminal.push_str(&geometry.render(format));
+    terminal.push('\n');
     for t in &tables {
         terminal.push_str(&t.render(format));
         terminal.push('\n');
@@ -483,6 +553,8 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
         terminal.push_str(&format!("failure: {f}\n"));
     }
     let mut md = format!("# validate\n\nSingle modules: {source}\n\n");
+    md.push_str(&geometry.render(Format::Markdown));
+    md.push('\n');
     for t in &tables {
         md.push_str(&t.render(Format::Markdown));
         md.push('\n');
@@ -511,6 +583,10 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
         (
             "identified-parameters.csv".to_string(),
             tables[3].render(Format::Csv).into_bytes(),
+        ),
+        (
+            "module-geometry.csv".to_string(),
+            geometry.render(Format::Csv).into_bytes(),
         ),
         ("validate.md".to_string(), md.into_bytes()),
         (
