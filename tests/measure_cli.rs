@@ -233,6 +233,24 @@ fn corrupt_and_truncated_frames_fail_alone() {
     );
     assert_eq!(rows[2]["status"], "ok", "{:?}", rows[2]);
     assert!(err.contains("frames/f0001.jpg"), "{err}");
+    // Failed rows carry no angle in any angle column.
+    for r in &rows[..2] {
+        for c in ["bend_deg", "kasa_bend_deg", "radius_mm", "sector_deg"] {
+            assert_eq!(r[c], "", "{c}: {r:?}");
+        }
+    }
+    // summary.csv: the failed frame's tension has empty cells, its counts and a note naming it.
+    let (h, s) = csv_rows(&std::fs::read_to_string(tmp.path().join("out/summary.csv")).unwrap());
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    assert_eq!(s[0][col("case1_joint1_deg")], "");
+    assert_eq!(s[0][col("avg_joint1_n_cases")], "0");
+    assert_eq!(s[0][col("case1_n_frames")], "1");
+    assert!(
+        s[0][col("note")].contains("case 1 missing (frames/f0001.jpg failed)"),
+        "{:?}",
+        s[0]
+    );
+    assert_eq!(s[2][col("avg_joint1_n_cases")], "1");
 }
 
 #[test]
@@ -393,7 +411,11 @@ fn output_inside_the_dataset_is_refused() {
     let before = snapshot(&ds);
     let (code, err, _) = measure(&ds, &ds.join("results"), &[]);
     assert_eq!(code, 1);
-    assert!(err.contains("inside the dataset folder"), "{err}");
+    // The output guard refuses it before anything is created, naming the dataset folder.
+    assert!(
+        err.contains("lies inside the input") && err.contains(ds.to_str().unwrap()),
+        "{err}"
+    );
     assert_eq!(snapshot(&ds), before);
 }
 
@@ -650,5 +672,56 @@ fn a_wrong_vertebra_length_rejects_the_chain() {
             (fitted - 5.0).abs() <= 0.2,
             "fitted vertebra {fitted} mm: {reason}"
         );
+    }
+}
+
+/// The dataset's pattern is taken from the frame most others agree with, not blindly from the
+/// first: a first frame shifted by half a square (the camera knocked between shots), or of
+/// another size, fails alone with its reason while the good frames are measured; run.json and
+/// stderr name the reference frame.
+#[test]
+fn the_pattern_reference_is_chosen_by_consistency() {
+    let tmp = tempfile::tempdir().unwrap();
+    // 20 px/mm × 2 mm squares: half a square is 20 px.
+    let shifted = |img: &image::RgbImage| {
+        image::RgbImage::from_fn(img.width(), img.height(), |x, y| {
+            *img.get_pixel(x.saturating_sub(20), y)
+        })
+    };
+    let resized =
+        |img: &image::RgbImage| image::imageops::resize(img, 800, 450, image::imageops::Triangle);
+    for (name, edit, reason) in [
+        (
+            "shifted",
+            &shifted as &dyn Fn(&image::RgbImage) -> image::RgbImage,
+            "pattern not visible",
+        ),
+        (
+            "resized",
+            &resized,
+            "frame is 800×450 px but the calibration is for 960×540 px",
+        ),
+    ] {
+        let ds = tmp.path().join(name);
+        copy_dir(base(), &ds);
+        let f1 = ds.join("frames/f0001.jpg");
+        let img = image::open(&f1).unwrap().into_rgb8();
+        edit(&img).save(&f1).unwrap();
+        let out = tmp.path().join(format!("{name}-out"));
+        let (code, err, rows) = measure(&ds, &out, &[]);
+        assert_eq!(code, 3, "{name}: {err}");
+        assert_eq!(rows[0]["status"], "failed", "{name}: {:?}", rows[0]);
+        assert!(rows[0]["reason"].contains(reason), "{name}: {:?}", rows[0]);
+        assert_eq!(rows[0]["bend_deg"], "", "a failed row has no angle");
+        for r in &rows[1..] {
+            assert_eq!(r["status"], "ok", "{name}: {r:?}");
+        }
+        assert!(
+            err.contains("pattern taken from frames/f0002.jpg"),
+            "{name}: {err}"
+        );
+        let run: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+        assert_eq!(run["pattern_reference"]["frame"], "frames/f0002.jpg");
     }
 }

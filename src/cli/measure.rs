@@ -172,6 +172,9 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     for p in outcome.problems.iter().skip(problems.len()) {
         eprintln!("{p}");
     }
+    if let Some(r) = &outcome.pattern_reference {
+        eprintln!("{}", r.describe());
+    }
     if let Some(b) = &outcome.board {
         eprintln!(
             "pattern: {} corners used, residual {:.3} px rms ({:.4} mm), max {:.3} px, {:.2} px/mm",

@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use tendon_bench::modulus::data::{
-    average_cases, bundled_single, bundled_tables, read_multi, read_single, SinglePoint,
+    average_cases, bundled_single, bundled_tables, read_multi_noted, read_single, SinglePoint,
 };
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
@@ -173,7 +173,7 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     let mut inputs = a.single.clone();
     inputs.extend(a.multi.iter().cloned());
     check_out(&a.out, &inputs)?;
-    let (points, skipped, source) = load_single(&a.single, a.length_mm)?;
+    let (points, mut skipped, source) = load_single(&a.single, a.length_mm)?;
     let tables = if a.multi.is_empty() {
         bundled_tables()?
     } else {
@@ -184,11 +184,17 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
                 a.multi.len()
             );
         }
-        a.multi
-            .iter()
-            .enumerate()
-            .map(|(i, p)| Ok(read_multi(p, a.multi_length_mm.get(i).copied())?))
-            .collect::<Result<Vec<_>>>()?
+        let mut tables = Vec::new();
+        for (i, p) in a.multi.iter().enumerate() {
+            // Missing cells (a case whose frames failed) are skipped, each with its line.
+            let (t, notes) = read_multi_noted(p, a.multi_length_mm.get(i).copied())?;
+            for n in &notes {
+                eprintln!("{n}");
+            }
+            skipped.extend(notes);
+            tables.push(t);
+        }
+        tables
     };
     let spec = ModuleSpec::default();
     let report = vreport::validate(

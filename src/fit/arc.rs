@@ -69,11 +69,15 @@ impl ArcStatus {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ArcMeasurement {
     pub method: Method,
-    /// θ = L_cur / R (Section 4.1.1), degrees; 0 for a straight marker.
+    /// θ = L_cur / R (Section 4.1.1), degrees; 0 for a straight marker. NaN (an empty cell)
+    /// whenever the status is failed: a failed joint has no measurement.
     pub bend_deg: f64,
+    /// The angle the fit gave on a failed joint (degrees), kept only to diagnose the failure —
+    /// never a measurement; NaN on every joint that did not fail.
+    pub diagnostic_bend_deg: f64,
     /// Angle between the radii to the first and last centre-line point, degrees.
     pub sector_deg: f64,
-    /// Fitted radius (mm); +∞ for a straight marker (written as `inf`).
+    /// Fitted radius (mm); +∞ for a straight marker (written as `inf`); NaN when failed.
     pub radius_mm: f64,
     pub fit_rmse_mm: f64,
     /// Estimated standard uncertainty of `bend_deg` from the fit residuals, their correlation
@@ -96,6 +100,7 @@ impl ArcMeasurement {
         ArcMeasurement {
             method,
             bend_deg: f64::NAN,
+            diagnostic_bend_deg: f64::NAN,
             sector_deg: f64::NAN,
             radius_mm: f64::NAN,
             fit_rmse_mm: f64::NAN,
@@ -226,8 +231,7 @@ pub fn assess_arc(
         reasons.push(why);
     }
     // Far beyond the limits the number is not a measurement of the marker (stray pixels of its
-    // colour joined it, the centre line left the band): failed, so tables and fits skip it;
-    // the value stays in the row for diagnosis.
+    // colour joined it, the centre line left the band): failed, so tables and fits skip it.
     let gross_rmse = fit_rmse_mm > GROSS_FACTOR_RMSE * settings.max_rmse_mm;
     let gross_sigma = bend_sigma_deg > GROSS_FACTOR_SIGMA * settings.max_bend_sigma_deg;
     if gross_rmse || gross_sigma {
@@ -242,11 +246,21 @@ pub fn assess_arc(
         };
         reasons.insert(0, format!("not a measurement of the marker ({which})"));
     }
+    // A failed joint carries no angle: its fitted value moves to the diagnostic field, so no
+    // reader of `bend_deg` (a table, a fit, a spreadsheet that ignores the status) can take
+    // it for a measurement.
+    let failed = status == ArcStatus::Failed;
+    let hide = |v: f64| if failed { f64::NAN } else { v };
     ArcMeasurement {
         method,
-        bend_deg: bend_rad.to_degrees(),
-        sector_deg: sector_rad.to_degrees(),
-        radius_mm: circle.radius_mm(),
+        bend_deg: hide(bend_rad.to_degrees()),
+        diagnostic_bend_deg: if failed {
+            bend_rad.to_degrees()
+        } else {
+            f64::NAN
+        },
+        sector_deg: hide(sector_rad.to_degrees()),
+        radius_mm: hide(circle.radius_mm()),
         fit_rmse_mm,
         bend_sigma_deg,
         arc_length_mm,

@@ -122,7 +122,10 @@ fn error_stats(
     let mut e = Vec::new();
     for t in 0..trials {
         let p = arc(len, theta, n, sigma, t as f64 * 0.37, &mut rng);
-        e.push(measure_arc(&p, &[], method, &ArcSettings::new(len)).bend_deg - theta);
+        // The fits' statistics, not the limits: no RMS check (σ here is ≫ its default).
+        let mut settings = ArcSettings::new(len);
+        settings.max_rmse_mm = f64::INFINITY;
+        e.push(measure_arc(&p, &[], method, &settings).bend_deg - theta);
     }
     let mean = e.iter().sum::<f64>() / e.len() as f64;
     let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
@@ -173,6 +176,14 @@ fn short_arcs_are_flagged() {
     assert_eq!(
         measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0)).status,
         ArcStatus::Failed
+    );
+    let failed = measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0));
+    assert!(failed.bend_deg.is_nan() && failed.radius_mm.is_nan() && failed.sector_deg.is_nan());
+    // 5° over 1 mm visible → 30° over the 6 mm marker, kept only as a diagnostic.
+    assert!(
+        (failed.diagnostic_bend_deg - 30.0).abs() < 1e-6,
+        "{}",
+        failed.diagnostic_bend_deg
     );
     let few = measure_arc(&p[..3], &[], Method::Geometric, &ArcSettings::new(6.0));
     assert_eq!(few.status, ArcStatus::Failed);
@@ -248,6 +259,17 @@ fn uncertain_angles_are_flagged_with_their_uncertainty() {
     assert_eq!(b.status, ArcStatus::Warning);
     assert!(b.reason.contains("bend angle uncertain"), "{}", b.reason);
     assert_eq!(b.bend_deg, a.bend_deg, "the angle is still reported");
+    assert!(
+        b.diagnostic_bend_deg.is_nan(),
+        "only failed joints carry a diagnostic"
+    );
+    // Beyond 5× the limit the joint fails: no angle in bend_deg, the fitted one in the
+    // diagnostic field.
+    s.max_bend_sigma_deg = a.bend_sigma_deg / 6.0;
+    let c = measure_arc(&p, &[], Method::Geometric, &s);
+    assert_eq!(c.status, ArcStatus::Failed, "{}", c.reason);
+    assert!(c.bend_deg.is_nan() && c.radius_mm.is_nan());
+    assert_eq!(c.diagnostic_bend_deg, a.bend_deg);
     // Exact points: zero uncertainty, straight or curved.
     for theta in [0.0, 30.0] {
         let q = arc(6.0, theta, 40, 0.0, 0.3, &mut rng);

@@ -55,7 +55,8 @@ pub struct JointResult {
     pub joint: usize,
     pub colour: String,
     pub arc: ArcMeasurement,
-    /// θ by the dissertation's Kåsa fit on the same centre-line points, for comparison.
+    /// θ by the dissertation's Kåsa fit on the same centre-line points, for comparison; NaN
+    /// when the joint failed.
     pub kasa_bend_deg: f64,
     /// How `arc` was fitted: "single" (this marker alone) or "chain" (with its neighbours).
     pub fit: &'static str,
@@ -76,7 +77,7 @@ const MAX_FIT_RMSE_PX: f64 = 0.35;
 /// of the hard acceptance conditions; the moderate conditions' 3 mm joints estimate ≤ 0.28°.
 pub const DEFAULT_MAX_BEND_SIGMA_DEG: f64 = 0.4;
 /// Pattern contrast in a frame, as a fraction of the contrast when the pattern was found.
-const MIN_FRAME_CONTRAST: f64 = 0.4;
+pub(super) const MIN_FRAME_CONTRAST: f64 = 0.4;
 
 fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
@@ -95,7 +96,7 @@ pub fn decode_frame(bytes: &[u8]) -> Result<Frame, MeasureError> {
 }
 
 /// Median white BGR and luma contrast of the board's square samples in this frame.
-fn sample_squares(board: &BoardMap, f: &Frame) -> ([f64; 3], f64) {
+pub(super) fn sample_squares(board: &BoardMap, f: &Frame) -> ([f64; 3], f64) {
     let (w, h) = (f.width() as i64, f.height() as i64);
     let bgr = f.bgr();
     let r = ((0.12 * board.px_per_mm * board.square_mm).round() as i64).max(1);
@@ -242,6 +243,12 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
     }
     if setup.settings.chain && setup.settings.method == Method::Geometric {
         refine_chains(setup, &fitted, &mut out);
+    }
+    // A failed joint has no measurement, by Kåsa either: its centre line is not the marker's.
+    for j in &mut out {
+        if j.arc.status == ArcStatus::Failed {
+            j.kasa_bend_deg = f64::NAN;
+        }
     }
     Ok(out)
 }

@@ -23,7 +23,7 @@ mod summary;
 
 pub use board::{BoardMap, BoardReport};
 pub use frame::{decode_frame, measure_frame, JointResult, Settings, Setup};
-pub use run::{decode_only, run, RunOutcome};
+pub use run::{decode_only, run, PatternReference, RunOutcome};
 pub use summary::summary_table;
 
 use thiserror::Error;

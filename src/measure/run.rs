@@ -2,7 +2,7 @@
 //! output files written atomically outside the dataset folder.
 
 use super::board::{BoardMap, BoardReport};
-use super::frame::{decode_frame, measure_frame, JointResult, Settings, Setup};
+use super::frame::{decode_frame, measure_frame, sample_squares, JointResult, Settings, Setup};
 use super::summary::summary_table;
 use super::MeasureError;
 use crate::cv::imgproc::{overlay_png, Frame, Overlay};
@@ -37,6 +37,8 @@ pub struct RunOutcome {
     pub failed_joints: usize,
     pub warning_joints: usize,
     pub board: Option<BoardReport>,
+    /// The frame the dataset's pattern mapping was taken from, and how it was chosen.
+    pub pattern_reference: Option<PatternReference>,
     pub problems: Vec<Problem>,
     /// True when anything failed or was flagged, or a dataset problem was found: exit code 3.
     pub partial: bool,
@@ -44,8 +46,132 @@ pub struct RunOutcome {
     pub records: Vec<FrameRecord>,
 }
 
-/// Frames tried for the once-per-dataset pattern search.
+/// Frames decoded to choose the once-per-dataset pattern: the reference is the frame whose
+/// pattern mapping agrees with most of them (see [`choose_reference`]).
 const PATTERN_TRIES: usize = 5;
+/// A mapping agrees with a frame when the frame's light − dark contrast at the mapping's square
+/// centres is at least this fraction of the contrast where the mapping was found — the same
+/// test every frame passes before it is measured (half a square of camera shift, a rotation
+/// or a mirror image puts the samples on edges and drops it near 0).
+const AGREEMENT_CONTRAST: f64 = super::frame::MIN_FRAME_CONTRAST;
+
+/// Which frame's pattern serves the whole dataset, and why.
+#[derive(Debug, Clone, Serialize)]
+pub struct PatternReference {
+    /// The reference frame (path relative to the dataset).
+    pub frame: String,
+    /// Frames decoded for the choice (in manifest order) and, of them, those whose pattern
+    /// the reference mapping fits.
+    pub checked: Vec<String>,
+    pub agreeing: Vec<String>,
+    /// Frames of the sample that could not serve, with the reason.
+    pub rejected: Vec<(String, String)>,
+}
+
+impl PatternReference {
+    /// One line for stderr and the report.
+    pub fn describe(&self) -> String {
+        let mut s = format!(
+            "pattern taken from {} (its mapping fits {} of the {} frames checked",
+            self.frame,
+            self.agreeing.len(),
+            self.checked.len()
+        );
+        let others: Vec<&str> = self
+            .checked
+            .iter()
+            .filter(|f| !self.agreeing.contains(f))
+            .map(|f| f.as_str())
+            .collect();
+        if !others.is_empty() {
+            s.push_str(&format!("; not {}", others.join(", ")));
+        }
+        s.push(')');
+        s
+    }
+}
+
+/// Chooses the dataset's pattern mapping by consistency: decodes the first [`PATTERN_TRIES`]
+/// frames of the calibration's size, finds the pattern in them in turn, and keeps the mapping
+/// that agrees with the most of them ([`AGREEMENT_CONTRAST`]), stopping as soon as one agrees
+/// with a majority. A first frame of another size, rotated, mirrored or taken after the camera
+/// moved therefore cannot become the reference of the good frames. Ties go to the earlier
+/// frame. Returns the mapping and the record of the choice, or why none was found.
+fn choose_reference(dataset: &Dataset) -> Result<(BoardMap, PatternReference), String> {
+    let cam = &dataset.camera;
+    let mut sample: Vec<(String, Frame)> = Vec::new();
+    let mut rejected: Vec<(String, String)> = Vec::new();
+    for e in dataset.frames.iter() {
+        if sample.len() + rejected.len() >= PATTERN_TRIES {
+            break;
+        }
+        match read_decode(&dataset.root, e) {
+            Ok((_, f)) if f.width() != cam.width_px || f.height() != cam.height_px => {
+                rejected.push((
+                    e.frame.clone(),
+                    MeasureError::Size {
+                        width: f.width(),
+                        height: f.height(),
+                        cal_width: cam.width_px,
+                        cal_height: cam.height_px,
+                    }
+                    .to_string(),
+                ));
+            }
+            Ok((_, f)) => sample.push((e.frame.clone(), f)),
+            Err((_, err)) => rejected.push((e.frame.clone(), err.to_string())),
+        }
+    }
+    // (mapping, the frame it was found in, the frames it agrees with)
+    let mut best: Option<(BoardMap, String, Vec<String>)> = None;
+    for (name, f) in &sample {
+        let found = f
+            .gray()
+            .map_err(MeasureError::from)
+            .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern));
+        let board = match found {
+            Ok(b) => b,
+            Err(err) => {
+                rejected.push((name.clone(), err.to_string()));
+                continue;
+            }
+        };
+        let agreeing: Vec<String> = sample
+            .iter()
+            .filter(|(_, g)| {
+                let (_, contrast) = sample_squares(&board, g);
+                contrast >= AGREEMENT_CONTRAST * board.contrast
+            })
+            .map(|(n, _)| n.clone())
+            .collect();
+        let majority = 2 * agreeing.len() > sample.len();
+        if best.as_ref().is_none_or(|b| agreeing.len() > b.2.len()) {
+            best = Some((board, name.clone(), agreeing));
+        }
+        if majority {
+            break;
+        }
+    }
+    let order = |n: &String| dataset.frames.iter().position(|e| &e.frame == n);
+    rejected.sort_by_key(|r| order(&r.0));
+    let checked: Vec<String> = sample.into_iter().map(|s| s.0).collect();
+    match best {
+        Some((board, frame, agreeing)) => Ok((
+            board,
+            PatternReference {
+                frame,
+                checked,
+                agreeing,
+                rejected,
+            },
+        )),
+        None => Err(rejected
+            .iter()
+            .map(|(f, why)| format!("{f}: {why}"))
+            .collect::<Vec<_>>()
+            .join("; ")),
+    }
+}
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
@@ -184,27 +310,20 @@ pub fn run(
     out.clear();
     let started = std::time::Instant::now();
     let mut problems = problems.to_vec();
-    // Pattern once per dataset, from the first frames that show it.
+    // Pattern once per dataset, from the frame whose mapping most of the first frames share.
     let mut shared_board = None;
     let mut pattern_error = None;
+    let mut reference = None;
     if !settings.pattern_per_frame {
-        for e in dataset.frames.iter().take(PATTERN_TRIES) {
-            match read_decode(&dataset.root, e) {
-                Ok((_, f)) => match f
-                    .gray()
-                    .map_err(MeasureError::from)
-                    .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
-                {
-                    Ok(b) => {
-                        shared_board = Some(b);
-                        break;
-                    }
-                    Err(err) => pattern_error = Some(format!("{}: {err}", e.frame)),
-                },
-                Err((_, err)) => pattern_error = Some(format!("{}: {err}", e.frame)),
+        match choose_reference(dataset) {
+            Ok((b, r)) => {
+                shared_board = Some(b);
+                reference = Some(r);
             }
+            Err(why) => pattern_error = Some(why),
         }
     }
+    let cam = &dataset.camera;
     let height_mm = dataset.rig.pattern.marker_height_mm;
     let overlay_dir = out.sub("overlays")?;
     let records: Vec<FrameRecord> = dataset
@@ -223,6 +342,23 @@ pub fn run(
                     let msg = err.to_string();
                     rec(
                         bytes.map(|b| sha256_hex(&b)).unwrap_or_default(),
+                        failed_joints(dataset, settings, &msg),
+                        Some(msg),
+                        None,
+                    )
+                }
+                Ok((bytes, frame))
+                    if frame.width() != cam.width_px || frame.height() != cam.height_px =>
+                {
+                    let msg = MeasureError::Size {
+                        width: frame.width(),
+                        height: frame.height(),
+                        cal_width: cam.width_px,
+                        cal_height: cam.height_px,
+                    }
+                    .to_string();
+                    rec(
+                        sha256_hex(&bytes),
                         failed_joints(dataset, settings, &msg),
                         Some(msg),
                         None,
@@ -364,6 +500,7 @@ pub fn run(
         failed_joints,
         warning_joints,
         board,
+        pattern_reference: reference,
         problems,
         partial,
         records,
@@ -403,6 +540,7 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
         "kasa_bend_deg",
         "bend_sigma_deg",
         "fit",
+        "diagnostic_bend_deg",
     ]);
     for r in records {
         for j in &r.joints {
@@ -430,6 +568,7 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
                 num(j.kasa_bend_deg, 4),
                 num(a.bend_sigma_deg, 4),
                 j.fit.to_string(),
+                num(a.diagnostic_bend_deg, 4),
             ]);
         }
     }
@@ -465,6 +604,7 @@ fn run_record(
         "camera": dataset.camera,
         "inputs": inputs,
         "pattern": outcome.board,
+        "pattern_reference": outcome.pattern_reference,
         "frames_total": outcome.frames,
         "frames_failed": outcome.failed_frames,
         "joints_failed": outcome.failed_joints,

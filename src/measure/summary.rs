@@ -1,5 +1,11 @@
 //! `summary.csv`: per tension, per joint per case, the case averages, the overall bend angle
-//! and the case difference — the layout of the dissertation's Tables 4.3–4.5.
+//! and the case difference — the layout of the dissertation's Tables 4.3–4.5 — followed by the
+//! counts behind every number and a note wherever a value is missing.
+//!
+//! Failed joints never enter a cell. A case whose frames all failed for a joint leaves that
+//! cell empty; the joint's average is then taken over the cases present, and
+//! `avg_joint<J>_n_cases` and `note` say so (e.g. "joint 2: case 1 missing (frames/f0003.jpg
+//! failed); average of case 2 only").
 
 use super::run::FrameRecord;
 use crate::fit::ArcStatus;
@@ -14,15 +20,20 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
     cases.dedup();
     // (tension in µN to group exactly, case, joint) → angles.
     let mut acc: BTreeMap<(i64, u32, usize), Vec<f64>> = BTreeMap::new();
+    // (tension, case, joint) → frames whose joint failed.
+    let mut lost: BTreeMap<(i64, u32, usize), Vec<String>> = BTreeMap::new();
     let mut frames: BTreeMap<i64, usize> = BTreeMap::new();
+    let mut case_frames: BTreeMap<(i64, u32), usize> = BTreeMap::new();
     for r in records {
         let t = (r.entry.tension_n * 1e6).round() as i64;
         *frames.entry(t).or_default() += 1;
+        *case_frames.entry((t, r.entry.case)).or_default() += 1;
         for j in &r.joints {
+            let key = (t, r.entry.case, j.joint);
             if j.arc.status != ArcStatus::Failed && j.arc.bend_deg.is_finite() {
-                acc.entry((t, r.entry.case, j.joint))
-                    .or_default()
-                    .push(j.arc.bend_deg);
+                acc.entry(key).or_default().push(j.arc.bend_deg);
+            } else {
+                lost.entry(key).or_default().push(r.entry.frame.clone());
             }
         }
     }
@@ -40,6 +51,13 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
         "case_diff_deg".into(),
         "n_frames".into(),
     ]);
+    for c in &cases {
+        header.push(format!("case{c}_n_frames"));
+    }
+    for j in 1..=n_joints {
+        header.push(format!("avg_joint{j}_n_cases"));
+    }
+    header.push("note".into());
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     let mut table = Table::new("Bend angle per tension (layout of Tables 4.3–4.5)", &hdr);
     let mean = |v: &[f64]| {
@@ -51,32 +69,69 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
     };
     for (&t, &n) in &frames {
         let mut row = vec![Cell::num(n_joints as f64, 0), Cell::num(t as f64 / 1e6, 2)];
-        let mut per_joint: Vec<Vec<f64>> = vec![Vec::new(); n_joints];
+        // Per joint: (case, case mean) of the cases with a measured value.
+        let mut per_joint: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n_joints];
+        let mut notes: Vec<String> = Vec::new();
         for c in &cases {
+            let listed = case_frames.get(&(t, *c)).copied().unwrap_or(0);
+            if listed == 0 {
+                notes.push(format!("case {c}: no frame at this tension"));
+            }
             for j in 1..=n_joints {
                 let m = acc.get(&(t, *c, j)).map(|v| mean(v)).unwrap_or(f64::NAN);
                 if m.is_finite() {
-                    per_joint[j - 1].push(m);
+                    per_joint[j - 1].push((*c, m));
                 }
                 row.push(cell(m));
             }
         }
-        let avgs: Vec<f64> = per_joint.iter().map(|v| mean(v)).collect();
+        let avgs: Vec<f64> = per_joint
+            .iter()
+            .map(|v| mean(&v.iter().map(|x| x.1).collect::<Vec<_>>()))
+            .collect();
         for a in &avgs {
             row.push(cell(*a));
         }
+        // The overall angle needs every joint.
         let overall = avgs.iter().sum::<f64>();
         row.push(cell(overall));
         let diff = per_joint
             .iter()
             .filter(|v| v.len() >= 2)
             .map(|v| {
-                v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-                    - v.iter().cloned().fold(f64::INFINITY, f64::min)
+                v.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max)
+                    - v.iter().map(|x| x.1).fold(f64::INFINITY, f64::min)
             })
             .fold(f64::NAN, f64::max);
         row.push(cell(diff));
         row.push(Cell::num(n as f64, 0));
+        for c in &cases {
+            let listed = case_frames.get(&(t, *c)).copied().unwrap_or(0);
+            row.push(Cell::num(listed as f64, 0));
+        }
+        for (j, v) in per_joint.iter().enumerate() {
+            row.push(Cell::num(v.len() as f64, 0));
+            let missing: Vec<String> = cases
+                .iter()
+                .filter(|c| !v.iter().any(|x| x.0 == **c))
+                .filter(|c| case_frames.get(&(t, **c)).copied().unwrap_or(0) > 0)
+                .map(|c| {
+                    let failed = lost.get(&(t, *c, j + 1)).cloned().unwrap_or_default();
+                    format!("case {c} missing ({} failed)", failed.join(", "))
+                })
+                .collect();
+            if missing.is_empty() {
+                continue;
+            }
+            let kept: Vec<String> = v.iter().map(|x| x.0.to_string()).collect();
+            let avg = match kept.len() {
+                0 => "no average".to_string(),
+                1 => format!("average of case {} only", kept[0]),
+                _ => format!("average of cases {}", kept.join(", ")),
+            };
+            notes.push(format!("joint {}: {}; {avg}", j + 1, missing.join(", ")));
+        }
+        row.push(Cell::text(notes.join("; ")));
         table.push(row);
     }
     table
@@ -87,5 +142,101 @@ fn cell(v: f64) -> Cell {
         Cell::num(v, 3)
     } else {
         Cell::text("")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::FrameEntry;
+    use crate::fit::{ArcMeasurement, Method};
+    use crate::measure::JointResult;
+    use crate::output::Format;
+
+    fn joint(k: usize, bend_deg: Option<f64>) -> JointResult {
+        let mut arc = ArcMeasurement::failed(Method::Geometric, 0, "corrupt frame");
+        if let Some(b) = bend_deg {
+            arc.bend_deg = b;
+            arc.status = ArcStatus::Ok;
+            arc.reason.clear();
+        }
+        JointResult {
+            joint: k,
+            colour: "red".into(),
+            arc,
+            kasa_bend_deg: f64::NAN,
+            fit: "single",
+            centre_px: Vec::new(),
+        }
+    }
+
+    fn record(frame: &str, tension_n: f64, case: u32, bends: [Option<f64>; 2]) -> FrameRecord {
+        FrameRecord {
+            entry: FrameEntry {
+                frame: frame.into(),
+                tension_n,
+                case,
+                line: 2,
+            },
+            sha256: String::new(),
+            joints: vec![joint(1, bends[0]), joint(2, bends[1])],
+            error: None,
+            board: None,
+        }
+    }
+
+    /// One corrupt frame (case 1 at 4 N, both joints failed) and one joint failed alone (case 2
+    /// at 5 N): the cells stay empty, the averages come from the cases present and say so,
+    /// every count is written, and the tool's own reader takes the file back with the missing
+    /// cells skipped and named by line.
+    #[test]
+    fn missing_cases_are_counted_noted_and_read_back() {
+        let recs = [
+            record("f1.jpg", 4.0, 1, [None, None]),
+            record("f2.jpg", 5.0, 1, [Some(10.0), Some(8.0)]),
+            record("f3.jpg", 5.0, 2, [Some(11.0), None]),
+            record("f4.jpg", 4.0, 2, [Some(6.0), Some(5.0)]),
+        ];
+        let csv = summary_table(&recs, 2).render(Format::Csv);
+        let mut r = csv::Reader::from_reader(csv.as_bytes());
+        let h = r.headers().unwrap().clone();
+        let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+        let get = |row: usize, name: &str| {
+            let c = h.iter().position(|x| x == name).unwrap();
+            rows[row][c].to_string()
+        };
+        assert_eq!(get(0, "case1_joint1_deg"), "");
+        assert_eq!(get(0, "avg_joint1_deg"), "6.000", "case 2 only");
+        assert_eq!(get(0, "avg_joint1_n_cases"), "1");
+        assert_eq!(get(0, "case1_n_frames"), "1");
+        assert_eq!(get(0, "n_frames"), "2");
+        assert_eq!(get(0, "overall_deg"), "11.000");
+        let note = get(0, "note");
+        assert!(
+            note.contains("joint 1: case 1 missing (f1.jpg failed); average of case 2 only")
+                && note.contains("joint 2: case 1 missing (f1.jpg failed)"),
+            "{note}"
+        );
+        assert_eq!(get(1, "avg_joint1_deg"), "10.500");
+        assert_eq!(get(1, "avg_joint2_deg"), "8.000");
+        assert_eq!(get(1, "avg_joint2_n_cases"), "1");
+        assert_eq!(get(1, "avg_joint1_n_cases"), "2");
+        assert!(get(1, "note").starts_with("joint 2: case 2 missing (f3.jpg failed)"));
+        // Read back: the incomplete cases are skipped with a note naming the file and line.
+        let (t, notes) = crate::modulus::data::parse_multi_noted(
+            std::path::Path::new("summary.csv"),
+            &csv,
+            "s",
+            Some(6.0),
+        )
+        .unwrap();
+        assert_eq!(t.rows.len(), 2);
+        assert_eq!(t.rows[0].cases_deg, vec![vec![6.0, 5.0]]);
+        assert_eq!(t.rows[1].cases_deg, vec![vec![10.0, 8.0]]);
+        assert_eq!(notes.len(), 2, "{notes:?}");
+        assert!(
+            notes[0].starts_with("summary.csv:2: tension 4 N: case 1 skipped"),
+            "{notes:?}"
+        );
     }
 }

@@ -151,8 +151,9 @@ impl Cols {
 
 /// Reads single-module points from CSV text. Required columns: `tension_n`, `bend_deg`; optional
 /// `length_mm` (else `default_length_mm` must be given), `case`, `joint` (only joint 1 may
-/// occur) and `status` (rows whose status is `failed` are skipped and listed in the second
-/// return value).
+/// occur) and `status`. Rows whose status is `failed`, and rows with an empty `bend_deg` (a
+/// missing measurement, as `measure` writes for a failed joint), are skipped and listed in the
+/// second return value as `file:line: why`.
 pub fn parse_single(
     path: &Path,
     text: &str,
@@ -205,6 +206,13 @@ pub fn parse_single(
                 skipped.push(format!("{}:{line}: skipped, status failed", path.display()));
                 continue;
             }
+        }
+        if rec.get(c_b).unwrap_or("").is_empty() {
+            skipped.push(format!(
+                "{}:{line}: skipped, no value in column 'bend_deg'",
+                path.display()
+            ));
+            continue;
         }
         let tension_n = cols.num(&rec, line, c_t, true)?;
         let bend_deg = cols.num(&rec, line, c_b, false)?;
@@ -267,15 +275,32 @@ pub fn read_single(
     parse_single(path, &read_text(path)?, default_length_mm)
 }
 
-/// Parses a multi-joint table. Columns: `tension_n`, `case<K>_joint<J>_deg` for every case K and
-/// joint J (1-based), optionally `avg_joint<J>_deg`, `overall_deg` and `length_mm` (else
-/// `length_mm` must be given).
+/// Parses a multi-joint table (see [`parse_multi_noted`]; the notes are dropped).
 pub fn parse_multi(
     path: &Path,
     text: &str,
     name: &str,
     length_mm: Option<f64>,
 ) -> Result<MultiJointTable> {
+    parse_multi_noted(path, text, name, length_mm).map(|(t, _)| t)
+}
+
+/// Parses a multi-joint table. Columns: `tension_n`, `case<K>_joint<J>_deg` for every case K and
+/// joint J (1-based), optionally `avg_joint<J>_deg`, `overall_deg` and `length_mm` (else
+/// `length_mm` must be given); other columns (such as `summary.csv`'s counts and note) are
+/// ignored.
+///
+/// An empty angle cell is a missing measurement (`measure` leaves a case's cell empty when all
+/// its frames failed for that joint): the case is left out of that tension's row, so each row
+/// keeps only its complete cases, and a row with no complete case is left out. Each omission is
+/// returned as a note `file:line: …`. Empty printed averages or overall angle make that row's
+/// printed values `None`. Any other bad value is an error naming the file, line and column.
+pub fn parse_multi_noted(
+    path: &Path,
+    text: &str,
+    name: &str,
+    length_mm: Option<f64>,
+) -> Result<(MultiJointTable, Vec<String>)> {
     let mut rdr = reader(path, text);
     let header: Vec<String> = rdr
         .headers()
@@ -332,6 +357,7 @@ pub fn parse_multi(
     let mut rows = Vec::new();
     let mut file_length = length_mm;
     let mut seen: BTreeMap<i64, u64> = BTreeMap::new();
+    let mut notes = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| ModulusError::BadFile {
             path: path.into(),
@@ -359,25 +385,48 @@ pub fn parse_multi(
             }
             file_length = Some(l);
         }
+        let empty = |c: usize| rec.get(c).unwrap_or("").is_empty();
         let mut cases_deg = Vec::with_capacity(cases);
         for k in 1..=cases {
+            let missing: Vec<usize> = (1..=joints)
+                .filter(|j| empty(case_cols[&(k, *j)]))
+                .collect();
+            if !missing.is_empty() {
+                let list: Vec<String> = missing
+                    .iter()
+                    .map(|j| format!("case{k}_joint{j}_deg"))
+                    .collect();
+                notes.push(format!(
+                    "{}:{line}: tension {tension_n} N: case {k} skipped, no value in {}",
+                    path.display(),
+                    list.join(", ")
+                ));
+                continue;
+            }
             let mut v = Vec::with_capacity(joints);
             for j in 1..=joints {
                 v.push(cols.num(&rec, line, case_cols[&(k, j)], false)?);
             }
             cases_deg.push(v);
         }
+        if cases_deg.is_empty() {
+            notes.push(format!(
+                "{}:{line}: tension {tension_n} N: row skipped, no case has every joint",
+                path.display()
+            ));
+            continue;
+        }
         let printed_avg_deg = match &avg_cols {
-            Some(c) => Some(
+            Some(c) if !c.iter().any(|&c| empty(c)) => Some(
                 c.iter()
                     .map(|&c| cols.num(&rec, line, c, false))
                     .collect::<Result<Vec<_>>>()?,
             ),
-            None => None,
+            _ => None,
         };
         let printed_overall_deg = match c_over {
-            Some(c) => Some(cols.num(&rec, line, c, false)?),
-            None => None,
+            Some(c) if !empty(c) => Some(cols.num(&rec, line, c, false)?),
+            _ => None,
         };
         rows.push(MultiRow {
             tension_n,
@@ -389,7 +438,11 @@ pub fn parse_multi(
     if rows.is_empty() {
         return Err(ModulusError::BadFile {
             path: path.into(),
-            problem: "no data rows".into(),
+            problem: if notes.is_empty() {
+                "no data rows".into()
+            } else {
+                format!("no complete data rows ({})", notes.join("; "))
+            },
         });
     }
     let length_mm = file_length.ok_or_else(|| ModulusError::MissingColumn {
@@ -398,21 +451,33 @@ pub fn parse_multi(
         found: cols.header.join(", "),
     })?;
     rows.sort_by(|a, b| a.tension_n.total_cmp(&b.tension_n));
-    Ok(MultiJointTable {
-        name: name.into(),
-        length_mm,
-        joints,
-        rows,
-    })
+    Ok((
+        MultiJointTable {
+            name: name.into(),
+            length_mm,
+            joints,
+            rows,
+        },
+        notes,
+    ))
 }
 
 /// Reads a multi-joint table file (see [`parse_multi`]).
 pub fn read_multi(path: &Path, length_mm: Option<f64>) -> Result<MultiJointTable> {
+    read_multi_noted(path, length_mm).map(|(t, _)| t)
+}
+
+/// Reads a multi-joint table file with the notes on what was skipped (see
+/// [`parse_multi_noted`]).
+pub fn read_multi_noted(
+    path: &Path,
+    length_mm: Option<f64>,
+) -> Result<(MultiJointTable, Vec<String>)> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    parse_multi(path, &read_text(path)?, &name, length_mm)
+    parse_multi_noted(path, &read_text(path)?, &name, length_mm)
 }
 
 #[derive(Debug, Deserialize)]
@@ -532,6 +597,61 @@ mod tests {
         assert_eq!(a.len(), 2);
         assert_eq!(a[0].bend_deg, 5.0);
         assert_eq!(a[0].cases_deg, vec![4.0, 6.0]);
+    }
+
+    /// `measure`'s own files with missing cells: an empty `bend_deg` (a failed joint) is
+    /// skipped with its line; a garbage value is still an error.
+    #[test]
+    fn single_skips_empty_angles_with_their_line() {
+        let text = "frame,case,tension_n,joint,bend_deg,status\n\
+                    a.jpg,1,3,1,5.5,ok\n\
+                    b.jpg,1,4,1,,failed\n\
+                    c.jpg,2,3,1,,warning\n\
+                    d.jpg,2,4,1,7.0,ok\n";
+        let (pts, skipped) = parse_single(Path::new(P), text, Some(3.0)).unwrap();
+        assert_eq!(pts.len(), 2);
+        assert_eq!(
+            skipped,
+            [
+                "x.csv:3: skipped, status failed",
+                "x.csv:4: skipped, no value in column 'bend_deg'"
+            ]
+        );
+        let e = parse_single(Path::new(P), "tension_n,bend_deg\n3,abc\n", Some(3.0)).unwrap_err();
+        assert!(e.to_string().contains("not a number (value 'abc')"), "{e}");
+    }
+
+    /// Empty cells of a multi-joint table drop that case of that row (noted with the line); a
+    /// row with no complete case is dropped; empty printed averages are `None`.
+    #[test]
+    fn multi_skips_incomplete_cases_with_a_note() {
+        let text = "tension_n,case1_joint1_deg,case1_joint2_deg,case2_joint1_deg,case2_joint2_deg,avg_joint1_deg,avg_joint2_deg,overall_deg\n\
+                    4,,,6,5,6,5,11\n\
+                    5,10,8,11,9,10.5,8.5,19\n\
+                    6,,12,14,,,,\n";
+        let (t, notes) = parse_multi_noted(Path::new(P), text, "t", Some(3.0)).unwrap();
+        assert_eq!(t.rows.len(), 2);
+        assert_eq!(t.rows[0].cases_deg, vec![vec![6.0, 5.0]]);
+        assert_eq!(t.rows[0].mean_deg(), vec![6.0, 5.0]);
+        assert_eq!(t.rows[1].cases_deg.len(), 2);
+        assert_eq!(t.rows[1].printed_overall_deg, Some(19.0));
+        assert_eq!(
+            notes,
+            [
+                "x.csv:2: tension 4 N: case 1 skipped, no value in case1_joint1_deg, case1_joint2_deg",
+                "x.csv:4: tension 6 N: case 1 skipped, no value in case1_joint1_deg",
+                "x.csv:4: tension 6 N: case 2 skipped, no value in case2_joint2_deg",
+                "x.csv:4: tension 6 N: row skipped, no case has every joint",
+            ]
+        );
+        let e = parse_multi(
+            Path::new(P),
+            "tension_n,case1_joint1_deg\n4,\n",
+            "t",
+            Some(3.0),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("no complete data rows"), "{e}");
     }
 
     #[test]
