@@ -12,7 +12,7 @@ use tendon_bench::dataset::ModuleSpec;
 use tendon_bench::output::{OutDir, Policy};
 use tendon_bench::synth::bench::{
     hard_photometric, model_angles_deg, moderate_photometric, write_bench_dataset, BenchFrame,
-    BenchJoint, BenchSpec,
+    BenchJoint, BenchSpec, Realism,
 };
 use tendon_bench::synth::Photometric;
 
@@ -24,6 +24,28 @@ pub enum Preset {
     Moderate,
     /// Low light, strong colour cast, defocus blur, JPEG 35–55 (4:2:0), rig rotated 30–60°.
     Hard,
+    /// A phone camera modelled physically: RGGB Bayer sensor with shot and read noise,
+    /// demosaicing, natural vignetting with partial shading correction, lateral colour,
+    /// tilted focus, chroma denoise, tone curve and sharpening, JPEG 90.
+    Sensor,
+    /// Sensor + a glossy tube lit by a lamp near the lens (specular highlight, clipped).
+    Glossy,
+    /// Sensor + hand-painted markers (width ±25 %, ragged edges and ends, gaps).
+    Painted,
+    /// Sensor, glossy tube and hand-painted markers together.
+    Real,
+}
+
+impl Preset {
+    fn realism(self) -> Option<Realism> {
+        match self {
+            Preset::Sensor => Realism::preset("sensor"),
+            Preset::Glossy => Realism::preset("glossy"),
+            Preset::Painted => Realism::preset("painted"),
+            Preset::Real => Realism::preset("real"),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -95,8 +117,93 @@ pub struct SynthArgs {
     /// Hide part of a marker: FRAME:JOINT:FRACTION (1-based frame and joint; repeatable).
     #[arg(long)]
     pub occlude: Vec<String>,
+    /// Leave a gap in a painted marker: JOINT:START_MM:LENGTH_MM (1-based joint, start along
+    /// the marker from its base end; repeatable; every frame).
+    #[arg(long)]
+    pub marker_gap: Vec<String>,
+    /// Lateral chromatic aberration (px at the half diagonal, red outward, blue inward) of the
+    /// sensor presets' lens (default 0.8).
+    #[arg(long, allow_hyphen_values = true)]
+    pub lateral_ca_px: Option<f32>,
+    /// Lamp position relative to the lens, x,y,z mm in the camera frame (x right, y down):
+    /// makes the tube glossy with a specular highlight (default of the glossy presets
+    /// 25,-15,0).
+    #[arg(long, allow_hyphen_values = true)]
+    pub light_offset_mm: Option<String>,
+    /// Peak specular radiance of the glossy tube (linear, white = 1; default 1).
+    #[arg(long)]
+    pub specular: Option<f32>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+}
+
+/// The realism of the preset with the command line's overrides.
+fn realism(a: &SynthArgs, joints: usize) -> Result<Option<Realism>> {
+    let mut r = a.preset.realism();
+    let finite = |name: &str, v: f32, lo: f32, hi: f32| -> Result<()> {
+        if !(v.is_finite() && (lo..=hi).contains(&v)) {
+            bail!("invalid parameter {name} = {v}: must lie in [{lo}, {hi}]");
+        }
+        Ok(())
+    };
+    if let Some(ca) = a.lateral_ca_px {
+        finite("--lateral-ca-px", ca, -20.0, 20.0)?;
+        let Some(sensor) = r.as_mut().and_then(|r| r.sensor.as_mut()) else {
+            bail!("--lateral-ca-px needs a sensor preset (sensor, glossy, painted, real)");
+        };
+        sensor.lateral_ca_px = ca;
+    }
+    if a.light_offset_mm.is_some() || a.specular.is_some() {
+        let mut g = Realism::preset("glossy")
+            .and_then(|g| g.gloss)
+            .context("glossy preset")?;
+        if let Some(o) = &a.light_offset_mm {
+            let v = parse_values("--light-offset-mm", o)?;
+            if v.len() != 3 || v.iter().any(|x| x.abs() > 1e4) {
+                bail!("--light-offset-mm '{o}': expected x,y,z in mm, each within ±10000");
+            }
+            g.light_offset_mm = [v[0], v[1], v[2]];
+        }
+        if let Some(k) = a.specular {
+            finite("--specular", k, 0.0, 100.0)?;
+            g.specular = k;
+        }
+        r.get_or_insert_with(Realism::default).gloss = Some(g);
+    }
+    for o in &a.marker_gap {
+        let bad = || anyhow::anyhow!("--marker-gap '{o}': expected JOINT:START_MM:LENGTH_MM");
+        let p: Vec<&str> = o.split(':').collect();
+        if p.len() != 3 {
+            return Err(bad());
+        }
+        let j: usize = p[0].parse().map_err(|_| bad())?;
+        let (s0, len): (f64, f64) = (
+            p[1].parse().map_err(|_| bad())?,
+            p[2].parse().map_err(|_| bad())?,
+        );
+        if j == 0 || j > joints || !(s0 >= 0.0 && len > 0.0 && len < 100.0) {
+            return Err(bad());
+        }
+        r.get_or_insert_with(Realism::default)
+            .gaps
+            .push((j - 1, s0, len));
+    }
+    Ok(r)
+}
+
+/// Illumination of the sensor presets (the lens's vignetting is the sensor model's cos⁴).
+fn sensor_photometric(seed: u64) -> Photometric {
+    Photometric {
+        illumination: tendon_bench::synth::Illumination {
+            gain: 0.95,
+            gradient: 0.1,
+            direction_deg: 30.0,
+            vignetting: 0.0,
+        },
+        colour_cast: tendon_bench::synth::Colour::rgb(1.0, 0.97, 0.93),
+        seed,
+        ..Default::default()
+    }
 }
 
 pub fn run(a: SynthArgs) -> Result<ExitStatus> {
@@ -201,6 +308,9 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
                     hard_photometric(seed, &mut rng),
                     Some(a.jpeg_quality.unwrap_or_else(|| rng.random_range(35..=55))),
                 ),
+                Preset::Sensor | Preset::Glossy | Preset::Painted | Preset::Real => {
+                    (sensor_photometric(seed), Some(a.jpeg_quality.unwrap_or(90)))
+                }
             };
             let rotation_deg = if a.preset == Preset::Hard && rot.len() == 1 && rot[0] == 0.0 {
                 hard_rotation
@@ -247,6 +357,7 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     spec.supersampling = a.supersampling;
     spec.calibration_views = a.calibration_views;
     spec.frames = frames;
+    spec.realism = realism(&a, n)?;
     // A new dataset goes into an empty (or new) folder only.
     let dir = OutDir::open(&a.out, &[], Policy::Fresh, false)?;
     let w = write_bench_dataset(&spec, &dir)?;

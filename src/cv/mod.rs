@@ -14,6 +14,7 @@
 mod calib;
 mod codecs;
 mod convert;
+pub mod demosaic;
 pub mod imgproc;
 pub mod pattern;
 

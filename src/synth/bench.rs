@@ -7,10 +7,10 @@
 //! the quasi-static model (Eqs 3.21–3.23) for one joint, the virtual-work model (Eqs 3.25–3.28,
 //! uncoupled joints, no friction) for several.
 
-use super::rig::{ink, rig_scene, RigJoint, RigModule};
+use super::rig::{ink, rig_scene, Gloss, PaintedMarker, RigJoint, RigModule};
 use super::{
     calibration_views, render_with, CameraRays, Checkerboard, Colour, Photometric, RenderOptions,
-    SynthError, ViewSetOptions,
+    SensorPipeline, SynthError, ViewSetOptions,
 };
 use crate::camera::{BoardGeometry, CameraModel, Distortion};
 use crate::dataset::ModuleSpec;
@@ -91,6 +91,144 @@ pub struct BenchSpec {
     /// Calibration views of a checkerboard through the same camera (0 = none).
     pub calibration_views: usize,
     pub seed: u64,
+    /// Effects of real photographs (sensor, glossy tube, hand-painted markers); `None` = the
+    /// frames' [`Photometric`] alone.
+    pub realism: Option<Realism>,
+}
+
+/// Physically modelled effects of real photographs of the rig. Each part is independent.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Realism {
+    /// The camera pipeline ([`SensorPipeline`]: Bayer mosaic, shot and read noise, demosaicing,
+    /// vignetting, lateral colour, tilted focus, phone processing). The frames' [`Photometric`]
+    /// then contributes only its illumination, colour cast and noise seed.
+    pub sensor: Option<SensorPipeline>,
+    /// A glossy tube lit by a small lamp near the lens.
+    pub gloss: Option<GlossSpec>,
+    /// Hand-painted markers: the same paint in every frame of the dataset.
+    pub paint: Option<PaintSpec>,
+    /// Gaps painted into given markers on top of (or without) `paint`: (joint from 0, start
+    /// along the marker from its base end, length), mm.
+    pub gaps: Vec<(usize, f64, f64)>,
+}
+
+/// The lamp of a glossy tube: its position relative to the camera's centre in the camera
+/// frame (mm; x right, y down in the image, z forward), the peak specular radiance (linear,
+/// white = 1) and the Blinn–Phong exponent (≈ 100–300 for a smooth silicone or latex tube).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GlossSpec {
+    pub light_offset_mm: [f64; 3],
+    pub specular: f32,
+    pub exponent: f32,
+}
+
+/// Imperfections of hand-painted markers (see [`super::rig::PaintedMarker`]): width within
+/// ±`width_variation`, ragged edges of RMS `edge_roughness_mm` (correlation
+/// `edge_correlation_mm`), ragged ends of `end_roughness_mm`, and per marker 0…`max_gaps` gaps
+/// of lengths uniform in `gap_mm`, placed in the marker's middle 70 %.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaintSpec {
+    pub width_variation: f64,
+    pub edge_roughness_mm: f64,
+    pub edge_correlation_mm: f64,
+    pub end_roughness_mm: f64,
+    pub max_gaps: usize,
+    pub gap_mm: (f64, f64),
+}
+
+impl Realism {
+    /// The named presets: `sensor` (a phone camera, [`SensorPipeline::phone`], JPEG of the
+    /// frame), `glossy` (sensor + a glossy tube lit by a lamp 25 mm right of and 15 mm above
+    /// the lens, peak 1.0, exponent 150), `painted` (sensor + hand-painted markers: width
+    /// ±25 %, edges ragged 0.015 mm RMS over 0.1 mm, ends 0.04 mm, up to two gaps of
+    /// 0.05–0.35 mm), `real` (all of them).
+    pub fn preset(name: &str) -> Option<Realism> {
+        let gloss = GlossSpec {
+            light_offset_mm: [25.0, -15.0, 0.0],
+            specular: 1.0,
+            exponent: 150.0,
+        };
+        let paint = PaintSpec {
+            width_variation: 0.25,
+            edge_roughness_mm: 0.015,
+            edge_correlation_mm: 0.1,
+            end_roughness_mm: 0.04,
+            max_gaps: 2,
+            gap_mm: (0.05, 0.35),
+        };
+        let sensor = Some(SensorPipeline::phone());
+        Some(match name {
+            "sensor" => Realism {
+                sensor,
+                ..Default::default()
+            },
+            "glossy" => Realism {
+                sensor,
+                gloss: Some(gloss),
+                ..Default::default()
+            },
+            "painted" => Realism {
+                sensor,
+                paint: Some(paint),
+                ..Default::default()
+            },
+            "real" => Realism {
+                sensor,
+                gloss: Some(gloss),
+                paint: Some(paint),
+                gaps: Vec::new(),
+            },
+            _ => return None,
+        })
+    }
+}
+
+/// The painted marker of joint `k` (from 0) of a dataset, or `None` for a perfect band.
+fn painted_marker(
+    realism: Option<&Realism>,
+    k: usize,
+    marker_length_mm: f64,
+    seed: u64,
+) -> Option<PaintedMarker> {
+    let r = realism?;
+    let mut gaps: Vec<(f64, f64)> = r
+        .gaps
+        .iter()
+        .filter(|g| g.0 == k)
+        .map(|g| (g.1, g.2))
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9a17 ^ ((k as u64) << 20));
+    let p = r.paint.unwrap_or(PaintSpec {
+        width_variation: 0.0,
+        edge_roughness_mm: 0.0,
+        edge_correlation_mm: 0.1,
+        end_roughness_mm: 0.0,
+        max_gaps: 0,
+        gap_mm: (0.0, 0.0),
+    });
+    if r.paint.is_some() {
+        let count = rng.random_range(0..=p.max_gaps);
+        // One gap per equal slice of the middle 70 %, so gaps never overlap.
+        for g in 0..count {
+            let slice = 0.7 * marker_length_mm / count as f64;
+            let len = rng.random_range(p.gap_mm.0..=p.gap_mm.1).min(0.8 * slice);
+            let start =
+                0.15 * marker_length_mm + g as f64 * slice + rng.random_range(0.0..=slice - len);
+            gaps.push((start, len));
+        }
+    }
+    if r.paint.is_none() && gaps.is_empty() {
+        return None;
+    }
+    Some(PaintedMarker::new(
+        marker_length_mm,
+        p.width_variation,
+        p.edge_roughness_mm,
+        p.edge_correlation_mm,
+        p.end_roughness_mm,
+        gaps,
+        rng.random(),
+    ))
 }
 
 /// The moderate photometry of the acceptance sets: mild gradient and cast, 2 levels of noise.
@@ -155,6 +293,7 @@ impl BenchSpec {
             supersampling: 4,
             calibration_views: 0,
             seed,
+            realism: None,
         }
     }
 
@@ -373,7 +512,27 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
         (board.inner_rows - 1) as f64 * s / 2.0,
     );
     let mut manifest = String::from("frame,tension_n,case\n");
-    let mut truth = String::from("frame,case,tension_n,joint,length_mm,marker_length_mm,colour,bend_deg,rotation_deg,occluded_fraction,px_per_mm\n");
+    let mut truth = String::from("frame,case,tension_n,joint,length_mm,marker_length_mm,colour,bend_deg,rotation_deg,occluded_fraction,px_per_mm,gap_mm\n");
+    let paints: Vec<Option<PaintedMarker>> = spec
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(k, j)| painted_marker(spec.realism.as_ref(), k, j.marker_length_mm, spec.seed))
+        .collect();
+    let gloss = spec.realism.as_ref().and_then(|r| r.gloss).map(|g| {
+        // Camera and lamp in the module plane's frame (the plane at world z = −h).
+        let cam_to_world = pose.inverse();
+        let c = cam_to_world.translation.vector;
+        let o = g.light_offset_mm;
+        let l = cam_to_world * Point3::new(o[0], o[1], o[2]);
+        let h = spec.module.tube_outer_diameter_mm / 2.0;
+        Gloss {
+            camera_mm: Point3::new(c.x, c.y, c.z + h),
+            light_mm: Point3::new(l.x, l.y, l.z + h),
+            specular: g.specular,
+            exponent: g.exponent,
+        }
+    });
     // The rig does not move between frames: the base is placed once (per rotation) so that the
     // module at the frames' mean bend is centred on the board.
     let mean_angles: Vec<f64> = (0..spec.joints.len())
@@ -388,11 +547,13 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
                 .joints
                 .iter()
                 .zip(&f.angles_deg)
-                .map(|(j, a)| RigJoint {
+                .zip(&paints)
+                .map(|((j, a), paint)| RigJoint {
                     length_mm: j.length_mm,
                     marker_length_mm: j.marker_length_mm,
                     bend_rad: a.to_radians(),
                     ink: ink(&j.colour).unwrap_or(Colour::BLACK),
+                    paint: paint.clone(),
                 })
                 .collect(),
             vertebra_length_mm: spec.module.vertebra_length_mm,
@@ -403,6 +564,7 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
             heading_deg: f.rotation_deg,
             bend_sign: 1.0,
             occlude: f.occlude,
+            gloss,
         };
         let mut placed = module.clone();
         for (j, a) in placed.joints.iter_mut().zip(&mean_angles) {
@@ -412,11 +574,14 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
         // The camera is on the board's −z side: the module plane lies at z = −h.
         let scene = rig_scene(cb, &module, -marker_height_mm, Colour::grey(0.3));
         let lin = render_with(&scene, &rays, &pose);
-        let rgb = Photometric {
-            jpeg_quality: None,
-            ..f.photometric
-        }
-        .develop_rgb(&lin)?;
+        let rgb = match spec.realism.as_ref().and_then(|r| r.sensor) {
+            Some(sensor) => sensor.develop(&lin, &camera, &f.photometric)?,
+            None => Photometric {
+                jpeg_quality: None,
+                ..f.photometric
+            }
+            .develop_rgb(&lin)?,
+        };
         let name = frame_name(i, f.jpeg_quality.is_some());
         let bytes = match f.jpeg_quality {
             Some(q) => crate::cv::imgproc::encode_jpeg_rgb(&rgb, q as i32)?,
@@ -444,9 +609,12 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
                 Some((oj, fr)) if oj == k => fr,
                 _ => 0.0,
             };
+            let gap_mm: f64 = paints[k]
+                .as_ref()
+                .map_or(0.0, |p| p.gaps.iter().map(|g| g.1).sum());
             let _ = writeln!(
                 truth,
-                "{name},{},{},{},{},{},{},{a},{},{occ},{}",
+                "{name},{},{},{},{},{},{},{a},{},{occ},{},{gap_mm:.4}",
                 f.case,
                 round6(f.tension_n),
                 k + 1,

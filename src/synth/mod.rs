@@ -4,7 +4,9 @@
 //! This module owns image *synthesis* for tests, benchmarks and acceptance checks: it produces
 //! pictures whose geometry is known exactly, so calibration and measurement can be scored
 //! against the truth. It must not depend on calibration or measurement code (they depend on
-//! it), and it never calls OpenCV: everything here is plain Rust, deterministic from a seed.
+//! it). Everything here is plain Rust, deterministic from a seed, except two calls through the
+//! crate's OpenCV adapter: libjpeg's JPEG encoding ([`bench`]) and the Bayer demosaicing of the
+//! sensor model ([`sensor`]).
 //!
 //! # Pipeline
 //! 1. **Scene** ([`Scene`]): a background colour and a list of [`Surface`]s in the world frame.
@@ -13,13 +15,17 @@
 //!    Patterns return `None` outside their extent, so a plane can be a bounded sheet (a board,
 //!    a marker) with what is behind it showing around it. Other shapes (cylinders, …) implement
 //!    [`Surface`] themselves.
-//! 2. **Geometry** ([`render`]): for every pixel, `supersampling²` sub-pixel rays are cast
-//!    through the camera's *inverse* distortion ([`CameraModel::pixel_to_normalized`](crate::camera::CameraModel::pixel_to_normalized)), so lens
-//!    distortion is exact; the nearest opaque hit gives the colour and the sub-samples are
-//!    averaged (box-filter anti-aliasing). The result is a [`LinearImage`] of `f32` RGB in 0…1.
+//! 2. **Geometry** ([`render`]): rays are cast through the camera's *inverse* distortion
+//!    ([`CameraModel::pixel_to_normalized`](crate::camera::CameraModel::pixel_to_normalized)),
+//!    so lens distortion is exact; the nearest opaque hit gives the colour. One ray per pixel
+//!    centre, then `supersampling²` sub-pixel rays averaged (box-filter anti-aliasing) on the
+//!    pixels where the colour changes within their neighbourhood (adaptive, see
+//!    [`RenderOptions`]). The result is a [`LinearImage`] of `f32` RGB in 0…1.
 //! 3. **Photometry** ([`Photometric::develop_rgb`] / [`Photometric::develop_gray`]):
 //!    illumination gradient and vignetting, colour cast, Gaussian blur, Gaussian noise,
-//!    8-bit quantisation and an optional JPEG round trip at a given quality.
+//!    8-bit quantisation and an optional JPEG round trip at a given quality — or, physically
+//!    modelled, [`SensorPipeline::develop`]: natural vignetting, tilted focus, lateral colour,
+//!    a Bayer sensor with shot and read noise, demosaicing and a phone's processing.
 //! 4. **The bench rig** ([`rig`]): pattern, vertebrae, tube and marker arcs; [`bench`] writes a
 //!    complete dataset with `truth.csv` (it is the one part that encodes JPEG through the
 //!    crate's OpenCV adapter, for libjpeg's 4:2:0 chroma).
@@ -74,6 +80,7 @@ mod photometric;
 mod render;
 pub mod rig;
 mod scene;
+pub mod sensor;
 mod views;
 
 pub use colour::Colour;
@@ -81,6 +88,7 @@ pub use pattern::{Checkerboard, FnPattern, PlanePattern, Uniform};
 pub use photometric::{Illumination, Photometric};
 pub use render::{render, render_with, CameraRays, LinearImage, RenderOptions};
 pub use scene::{Hit, PatternPlane, Ray, Scene, Surface};
+pub use sensor::{Demosaic, SensorPipeline};
 pub use views::{calibration_views, PoseLayout, SyntheticView, ViewSetOptions, DESIGNED_CYCLE};
 
 use thiserror::Error;

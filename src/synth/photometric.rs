@@ -185,6 +185,21 @@ impl Photometric {
             .collect()
     }
 
+    /// Linear radiance (sRGB-decoded display colours) × the illumination field and colour
+    /// cast: the input of [`SensorPipeline`](super::SensorPipeline).
+    pub fn lit_linear(&self, img: &LinearImage) -> Vec<Colour> {
+        let decoded = LinearImage {
+            width: img.width,
+            height: img.height,
+            pixels: img
+                .pixels
+                .iter()
+                .map(|c| super::sensor::colour_to_linear(*c))
+                .collect(),
+        };
+        self.lit(&decoded)
+    }
+
     /// Adds noise (one ChaCha8 stream per (row, channel)) and rounds to 0…255 levels.
     fn noise_and_quantise(&self, plane: Vec<f32>, width: usize, channel: u64) -> Vec<f32> {
         let sigma = self.noise_sigma_levels;
@@ -245,7 +260,7 @@ impl FromDynamic for RgbImage {
 }
 
 /// Separable Gaussian blur with clamped borders; σ below 0.05 px is a no-op.
-fn blur(p: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
+pub(super) fn blur(p: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
     if sigma < 0.05 {
         return p.to_vec();
     }

@@ -33,12 +33,121 @@ pub fn ink(name: &str) -> Option<Colour> {
 }
 
 /// One joint of the rendered module.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RigJoint {
     pub length_mm: f64,
     pub marker_length_mm: f64,
     pub bend_rad: f64,
     pub ink: Colour,
+    /// A hand-painted marker's imperfections; `None` = a perfect band of `marker_width_mm`.
+    pub paint: Option<PaintedMarker>,
+}
+
+/// How a hand-painted marker departs from a perfect band: its width varies smoothly along the
+/// arc within ±`width_variation` (a fraction of the nominal width), each edge is ragged by a
+/// smooth random offset of RMS `edge_roughness_mm` with correlation length
+/// `edge_correlation_mm`, each end is ragged across the width by up to `end_roughness_mm`, and
+/// the paint skipped over `gaps` (start along the marker from its first end, length; mm).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaintedMarker {
+    pub width_variation: f64,
+    pub edge_roughness_mm: f64,
+    pub edge_correlation_mm: f64,
+    pub end_roughness_mm: f64,
+    pub gaps: Vec<(f64, f64)>,
+    /// Phases and wavelengths of the smooth random functions (width, left and right edges,
+    /// each end), drawn from the seed.
+    waves: [[(f64, f64); WAVES]; 5],
+    /// Normalisation of the width function to a maximum |f| of 1 over the marker.
+    width_norm: f64,
+}
+
+const WAVES: usize = 6;
+
+impl PaintedMarker {
+    /// A painted marker of length `marker_length_mm`, with `gaps` given, the smooth random
+    /// functions drawn from `seed`. The width's correlation length is 1 mm.
+    pub fn new(
+        marker_length_mm: f64,
+        width_variation: f64,
+        edge_roughness_mm: f64,
+        edge_correlation_mm: f64,
+        end_roughness_mm: f64,
+        gaps: Vec<(f64, f64)>,
+        seed: u64,
+    ) -> PaintedMarker {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut waves = [[(0.0, 1.0); WAVES]; 5];
+        for (f, set) in waves.iter_mut().enumerate() {
+            // Wavelengths spread over ½…2 correlation lengths (log-uniform), random phases.
+            let corr = match f {
+                0 => 1.0,
+                1 | 2 => edge_correlation_mm.max(1e-3),
+                _ => 0.3,
+            };
+            for w in set.iter_mut() {
+                let lambda = corr * 2f64.powf(rng.random_range(-1.0..1.0));
+                *w = (rng.random_range(0.0..std::f64::consts::TAU), lambda);
+            }
+        }
+        let mut p = PaintedMarker {
+            width_variation,
+            edge_roughness_mm,
+            edge_correlation_mm,
+            end_roughness_mm,
+            gaps,
+            waves,
+            width_norm: 1.0,
+        };
+        let peak = (0..=200)
+            .map(|k| p.wave(0, marker_length_mm * k as f64 / 200.0).abs())
+            .fold(0.0, f64::max);
+        p.width_norm = if peak > 0.0 { 1.0 / peak } else { 1.0 };
+        p
+    }
+
+    /// Smooth random function `f` of unit RMS at position x (mm).
+    fn wave(&self, f: usize, x: f64) -> f64 {
+        let a = (2.0 / WAVES as f64).sqrt();
+        self.waves[f]
+            .iter()
+            .map(|(phase, lambda)| a * (std::f64::consts::TAU * x / lambda + phase).sin())
+            .sum()
+    }
+
+    /// Whether (s along the marker from its first end, offset to the left) is painted, for a
+    /// marker of `length_mm` and nominal `width_mm`.
+    fn painted(&self, s: f64, off: f64, length_mm: f64, width_mm: f64) -> bool {
+        let half = 0.5
+            * width_mm
+            * (1.0 + self.width_variation * self.width_norm * self.wave(0, s)).max(0.1);
+        let left = half + self.edge_roughness_mm * self.wave(1, s);
+        let right = -half + self.edge_roughness_mm * self.wave(2, s);
+        if off > left || off < right {
+            return false;
+        }
+        let start = self.end_roughness_mm * self.wave(3, off).clamp(-1.0, 1.0);
+        let end = length_mm + self.end_roughness_mm * self.wave(4, off).clamp(-1.0, 1.0);
+        if s < start || s > end {
+            return false;
+        }
+        !self.gaps.iter().any(|&(g0, gl)| s >= g0 && s < g0 + gl)
+    }
+}
+
+/// A glossy tube lit by a small light near the lens: a Blinn–Phong specular term
+/// `specular · max(0, n·h)^exponent` of white light added to the tube's (and its marker's)
+/// linear radiance, n the tube's surface normal, h the half vector between the directions to
+/// the camera and to the light. Positions in the module plane's frame (mm; the plane at z = 0,
+/// the tube's top lying in it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gloss {
+    pub camera_mm: nalgebra::Point3<f64>,
+    pub light_mm: nalgebra::Point3<f64>,
+    /// Peak specular radiance (linear, white = 1).
+    pub specular: f32,
+    pub exponent: f32,
 }
 
 /// The module's geometry and placement.
@@ -56,6 +165,8 @@ pub struct RigModule {
     /// An occluder (grey clip) over this joint's marker: (joint index from 0, fraction of the
     /// marker hidden from its tip end).
     pub occlude: Option<(usize, f64)>,
+    /// A glossy tube with a specular highlight; `None` = matte.
+    pub gloss: Option<Gloss>,
 }
 
 /// Colours of the module's parts.
@@ -244,19 +355,31 @@ impl PlanePattern for ModulePattern {
                     // Cylinder-like shading across the tube.
                     let shade = 1.0 - 0.35 * (off / tube_r).powi(2) as f32;
                     let lead = (j.length_mm - j.marker_length_mm) / 2.0;
-                    let on_marker = off.abs() <= m.marker_width_mm / 2.0
-                        && s >= lead
-                        && s <= lead + j.marker_length_mm;
+                    let on_marker = match &j.paint {
+                        None => {
+                            off.abs() <= m.marker_width_mm / 2.0
+                                && s >= lead
+                                && s <= lead + j.marker_length_mm
+                        }
+                        Some(p) => p.painted(s - lead, off, j.marker_length_mm, m.marker_width_mm),
+                    };
                     if let Some((oj, frac)) = m.occlude {
                         let hidden_from = lead + j.marker_length_mm * (1.0 - frac);
                         if oj == i && s >= hidden_from && off.abs() <= tube_r * 0.9 {
                             return Some(OCCLUDER);
                         }
                     }
-                    return Some(if on_marker {
+                    let diffuse = if on_marker {
                         j.ink * shade
                     } else {
                         TUBE * shade
+                    };
+                    return Some(match &m.gloss {
+                        None => diffuse,
+                        Some(g) => {
+                            let dir = seg.point_at(s).1;
+                            with_highlight(diffuse, g, q, perp(dir), off / tube_r)
+                        }
                     });
                 }
                 Kind::Vertebra => {
@@ -269,6 +392,31 @@ impl PlanePattern for ModulePattern {
         }
         best
     }
+}
+
+/// `diffuse` (a display colour) plus the specular term of `g` at plane point `q` of the tube,
+/// whose cross-section there has the in-plane left normal `left` and the point at relative
+/// offset `rel` = offset / radius: added in linear radiance (sRGB-decoded) and encoded back,
+/// so that values above white survive for the sensor to clip.
+fn with_highlight(
+    diffuse: Colour,
+    g: &Gloss,
+    q: Point2<f64>,
+    left: Vector2<f64>,
+    rel: f64,
+) -> Colour {
+    use super::sensor::{srgb_decode, srgb_encode};
+    use nalgebra::Vector3;
+    let rel = rel.clamp(-1.0, 1.0);
+    let up = Vector3::new(0.0, 0.0, g.camera_mm.z.signum());
+    let n = Vector3::new(left.x, left.y, 0.0) * rel + up * (1.0 - rel * rel).sqrt();
+    let p = nalgebra::Point3::new(q.x, q.y, 0.0);
+    let v = (g.camera_mm - p).normalize();
+    let l = (g.light_mm - p).normalize();
+    let h = (v + l).normalize();
+    let spec = g.specular * (n.dot(&h).max(0.0) as f32).powf(g.exponent);
+    let add = |c: f32| srgb_encode(srgb_decode(c) + spec);
+    Colour::rgb(add(diffuse.r), add(diffuse.g), add(diffuse.b))
 }
 
 /// The rig scene: `board` in the world's z = 0 plane (world = board frame) and the module's
@@ -299,6 +447,7 @@ mod tests {
                 marker_length_mm: 6.0,
                 bend_rad: theta_deg.to_radians(),
                 ink: ink("red").unwrap(),
+                paint: None,
             }],
             vertebra_length_mm: 5.0,
             vertebra_diameter_mm: 3.0,
@@ -308,6 +457,7 @@ mod tests {
             heading_deg: 90.0,
             bend_sign: 1.0,
             occlude: None,
+            gloss: None,
         }
     }
 
@@ -332,6 +482,75 @@ mod tests {
         assert!(
             (ss - 5.0).abs() < 1e-9 && (off - 0.2).abs() < 1e-9,
             "{ss} {off}"
+        );
+    }
+
+    /// A painted marker: a gap is unpainted over exactly its length, the width stays within
+    /// ±25 % (plus the edge roughness), and the ends stay within their roughness.
+    #[test]
+    fn painted_marker_has_its_gap_and_bounded_width() {
+        let p = PaintedMarker::new(6.0, 0.25, 0.01, 0.08, 0.04, vec![(2.0, 0.3)], 9);
+        let w = 0.5;
+        assert!(p.painted(1.9, 0.0, 6.0, w) && !p.painted(2.1, 0.0, 6.0, w));
+        assert!(!p.painted(2.29, 0.0, 6.0, w) && p.painted(2.31, 0.0, 6.0, w));
+        for k in 0..600 {
+            let s = 0.1 + 5.8 * k as f64 / 600.0;
+            if (2.0..2.3).contains(&s) {
+                continue;
+            }
+            // Width from the painted extent across the band (0.001 mm steps).
+            let across: Vec<f64> = (-500..=500)
+                .map(|i| i as f64 * 0.001)
+                .filter(|o| p.painted(s, *o, 6.0, w))
+                .collect();
+            let width = across.last().unwrap() - across.first().unwrap();
+            assert!(
+                width >= 0.75 * w - 0.06 && width <= 1.25 * w + 0.06,
+                "width {width} mm at s = {s}"
+            );
+        }
+        assert!(!p.painted(-0.05, 0.0, 6.0, w) && !p.painted(6.05, 0.0, 6.0, w));
+        assert!(p.painted(0.05, 0.0, 6.0, w) && p.painted(5.95, 0.0, 6.0, w));
+    }
+
+    /// The highlight of a light beside the camera sits where the tube's normal bisects the
+    /// directions to the camera and to the light: for a camera straight above the axis and
+    /// a light offset across it, on the light's side, at sin⁻¹ of half the angle; saturating
+    /// above white there.
+    #[test]
+    fn specular_highlight_sits_on_the_bisecting_normal() {
+        let mut m = module(0.0);
+        // A marker of the tube's colour, so only the shading and the highlight vary.
+        m.joints[0].ink = TUBE;
+        // Heading +y, left normal −x. Camera 100 mm above the joint's middle (z < 0 side),
+        // light 20 mm toward −x: half angle atan(20/100)/2 = 5.65°, offset r·sin = 0.197 mm.
+        let mid = Point2::new(0.0, 8.0);
+        m.gloss = Some(Gloss {
+            camera_mm: nalgebra::Point3::new(0.0, 8.0, -100.0),
+            light_mm: nalgebra::Point3::new(-20.0, 8.0, -100.0),
+            specular: 2.0,
+            exponent: 200.0,
+        });
+        let pat = m.pattern();
+        let value = |x: f64| pat.colour_at(Point2::new(x, mid.y)).unwrap().g;
+        let peak = (-300..=300)
+            .map(|i| i as f64 * 0.002)
+            .max_by(|a, b| value(*a).total_cmp(&value(*b)))
+            .unwrap();
+        let want = -2.0 * (0.5 * (20.0f64 / 100.0).atan()).sin();
+        assert!(
+            (peak - want).abs() < 0.01,
+            "peak at x = {peak} mm, expected {want}"
+        );
+        assert!(
+            value(peak) > 1.0,
+            "the highlight exceeds white: {}",
+            value(peak)
+        );
+        assert!(
+            value(1.5) < 0.8,
+            "away from it the tube is diffuse: {}",
+            value(1.5)
         );
     }
 
