@@ -1,4 +1,4 @@
-//! Geometric rendering: supersampled ray casting through a distorted camera.
+//! Geometric rendering: adaptively supersampled ray casting through a distorted camera.
 
 use super::{check, Colour, Ray, Scene, SynthError};
 use crate::camera::CameraModel;
@@ -8,15 +8,23 @@ use rayon::prelude::*;
 /// Rendering settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderOptions {
-    /// Sub-samples per pixel along each axis (n² rays per pixel, box-filtered). 1 = no
-    /// anti-aliasing (one ray through the pixel centre). For n ≥ 2 the samples are stratified
-    /// and jittered: sample (i, j) lies at a uniformly random point of cell (i, j) of the
-    /// pixel's n × n grid (a fixed hash of pixel and sample, so renders are deterministic).
-    /// Each pixel's value is then an *unbiased* estimate of the exact box-filtered coverage; a
-    /// regular grid instead rounds an edge's coverage to steps of 1/n along every pixel row it
-    /// crosses, which for near-axis-aligned edges shifts the whole edge coherently by up to
-    /// 1/(2n) px. The jitter's error is zero-mean, ≈ 0.3/n^1.5 of the contrast on an edge
-    /// pixel, and averages out along an edge.
+    /// Sub-samples per pixel along each axis on pixels where the scene changes (n² rays per
+    /// such pixel, box-filtered); 1 = no anti-aliasing (one ray through the pixel centre).
+    ///
+    /// Rendering is **adaptive**: one ray is first cast through every pixel centre, and only a
+    /// pixel whose colour differs from one of its 8 neighbours' — an edge passes within about a
+    /// pixel of it — is supersampled. Elsewhere the scene is the same colour at all nine centres
+    /// around the pixel, and the centre ray is the pixel's value (exact for piecewise-constant
+    /// scenes with no feature narrower than a pixel, and to second order in the pixel size for
+    /// smooth shading). On the bench rig this supersamples 10–20 % of the pixels.
+    ///
+    /// For n ≥ 2 the samples are stratified and jittered: sample (i, j) lies at a uniformly
+    /// random point of cell (i, j) of the pixel's n × n grid (a fixed hash of pixel and sample,
+    /// so renders are deterministic). Each pixel's value is then an *unbiased* estimate of the
+    /// exact box-filtered coverage; a regular grid instead rounds an edge's coverage to steps of
+    /// 1/n along every pixel row it crosses, which for near-axis-aligned edges shifts the whole
+    /// edge coherently by up to 1/(2n) px. The jitter's error is zero-mean, ≈ 0.3/n^1.5 of the
+    /// contrast on an edge pixel, and averages out along an edge.
     pub supersampling: u32,
 }
 
@@ -48,14 +56,16 @@ impl LinearImage {
     }
 }
 
-/// The normalised ray (x, y) of every sub-pixel sample of a camera, computed once and reused
-/// for any number of renders with the same camera (calibration views, video frames).
-/// Memory: 8 bytes × width × height × supersampling².
+/// The normalised ray (x, y) through every pixel centre of a camera, computed once (Newton
+/// through the exact inverse distortion) and reused for any number of renders with the same
+/// camera (calibration views, video frames). Sub-sample rays of supersampled pixels follow from
+/// the centre ray by one Newton step of the projection (exact to ≈ 1e-9 px over a pixel).
+/// Memory: 8 bytes × width × height.
 #[derive(Debug, Clone)]
 pub struct CameraRays {
     camera: CameraModel,
     n: u32,
-    /// Row-major over (v, dy, u, dx); NaN where the distortion has no inverse.
+    /// Row-major over (v, u); NaN where the distortion has no inverse.
     rays: Vec<[f32; 2]>,
     /// Lens blur applied before pixel integration (0 = none).
     blur_sigma_px: f64,
@@ -64,21 +74,25 @@ pub struct CameraRays {
 impl CameraRays {
     pub fn new(camera: &CameraModel, opts: &RenderOptions) -> Result<CameraRays, SynthError> {
         validate(camera, opts)?;
-        let n = opts.supersampling;
-        let per_row = camera.width_px as usize * (n * n) as usize;
-        let mut rays = vec![[f32::NAN; 2]; per_row * camera.height_px as usize];
-        rays.par_chunks_mut(per_row)
-            .enumerate()
-            .for_each(|(v, out)| {
-                let mut i = 0;
-                row_rays(camera, v, n as usize, |r| {
-                    out[i] = r.map_or([f32::NAN; 2], |r| [r.x as f32, r.y as f32]);
-                    i += 1;
-                });
-            });
+        let w = camera.width_px as usize;
+        let mut rays = vec![[f32::NAN; 2]; w * camera.height_px as usize];
+        rays.par_chunks_mut(w).enumerate().for_each(|(v, out)| {
+            let mut guess: Option<Vector2<f64>> = None;
+            for (u, o) in out.iter_mut().enumerate() {
+                let p = Point2::new(u as f64, v as f64);
+                let r = match guess {
+                    Some(g) => camera
+                        .pixel_to_normalized_from(p, g)
+                        .or_else(|| camera.pixel_to_normalized(p)),
+                    None => camera.pixel_to_normalized(p),
+                };
+                guess = r;
+                *o = r.map_or([f32::NAN; 2], |r| [r.x as f32, r.y as f32]);
+            }
+        });
         Ok(CameraRays {
             camera: *camera,
-            n,
+            n: opts.supersampling,
             rays,
             blur_sigma_px: 0.0,
         })
@@ -115,6 +129,45 @@ impl CameraRays {
     pub fn camera(&self) -> &CameraModel {
         &self.camera
     }
+
+    /// The ray through pixel centre (u, v).
+    fn centre(&self, u: usize, v: usize) -> Option<Vector2<f64>> {
+        let r = self.rays[v * self.camera.width_px as usize + u];
+        (!r[0].is_nan()).then(|| Vector2::new(r[0] as f64, r[1] as f64))
+    }
+
+    /// A local inverse of the projection around pixel (u, v): rays of points near it.
+    fn local(&self, u: usize, v: usize) -> LocalRays<'_> {
+        let camera = &self.camera;
+        let lin = self.centre(u, v).and_then(|r| {
+            let (_, jd) = camera.distortion.distort_with_jacobian(r);
+            let k = nalgebra::Matrix2::new(camera.fx_px, camera.skew_px, 0.0, camera.fy_px);
+            (k * jd).try_inverse().map(|inv| (r, inv))
+        });
+        LocalRays { camera, lin }
+    }
+}
+
+/// Rays of pixel positions near one pixel: the centre ray moved by the inverse Jacobian of the
+/// projection, then one Newton step (for the real lenses' distortions the result agrees with a
+/// full inverse to ≈ 1e-9 px within a pixel); a full Newton inverse where that is unavailable.
+struct LocalRays<'a> {
+    camera: &'a CameraModel,
+    lin: Option<(Vector2<f64>, nalgebra::Matrix2<f64>)>,
+}
+
+impl LocalRays<'_> {
+    fn ray(&self, p: Point2<f64>) -> Option<Vector2<f64>> {
+        match self.lin {
+            Some((r0, inv)) => {
+                let p0 = self.camera.normalized_to_pixel(r0);
+                let r1 = r0 + inv * (p - p0);
+                let p1 = self.camera.normalized_to_pixel(r1);
+                Some(r1 + inv * (p - p1))
+            }
+            None => self.camera.pixel_to_normalized(p),
+        }
+    }
 }
 
 fn validate(camera: &CameraModel, opts: &RenderOptions) -> Result<(), SynthError> {
@@ -148,34 +201,20 @@ fn jitter(u: usize, v: usize, dx: usize, dy: usize, n: usize) -> (f64, f64) {
     (unit(z >> 32), unit(z & 0xFFFF_FFFF))
 }
 
-/// Calls `f` with the normalised ray of each sub-sample of pixel row `v`, in (dy, u, dx) order.
-/// Newton is warm-started from the previous sample along the sub-row.
-fn row_rays(camera: &CameraModel, v: usize, n: usize, mut f: impl FnMut(Option<Vector2<f64>>)) {
-    let offset = |i: usize, xi: f64| (i as f64 + xi) / n as f64 - 0.5;
-    for iy in 0..n {
-        let mut guess: Option<Vector2<f64>> = None;
-        for u in 0..camera.width_px as usize {
-            for ix in 0..n {
-                let (jx, jy) = jitter(u, v, ix, iy, n);
-                let p = Point2::new(u as f64 + offset(ix, jx), v as f64 + offset(iy, jy));
-                let r = match guess {
-                    Some(g) => camera
-                        .pixel_to_normalized_from(p, g)
-                        .or_else(|| camera.pixel_to_normalized(p)),
-                    None => camera.pixel_to_normalized(p),
-                };
-                guess = r;
-                f(r);
-            }
-        }
-    }
+/// Position of sub-sample (ix, iy) of pixel (u, v) on the n × n jittered grid.
+fn sample_point(u: usize, v: usize, ix: usize, iy: usize, n: usize) -> Point2<f64> {
+    let (jx, jy) = jitter(u, v, ix, iy, n);
+    Point2::new(
+        u as f64 + (ix as f64 + jx) / n as f64 - 0.5,
+        v as f64 + (iy as f64 + jy) / n as f64 - 0.5,
+    )
 }
 
 /// Renders `scene` through `camera` placed at `world_to_camera`.
 ///
-/// Each pixel averages `supersampling²` rays cast through the exact inverse of the camera's
-/// distortion; sub-pixels whose inverse does not exist (far outside the field where the
-/// distortion polynomial folds back) see the background. For many renders with one camera,
+/// Rays are cast through the exact inverse of the camera's distortion, adaptively supersampled
+/// (see [`RenderOptions`]); sub-pixels whose inverse does not exist (far outside the field where
+/// the distortion polynomial folds back) see the background. For many renders with one camera,
 /// build [`CameraRays`] once and call [`render_with`].
 pub fn render(
     scene: &Scene,
@@ -183,14 +222,10 @@ pub fn render(
     world_to_camera: &Isometry3<f64>,
     opts: &RenderOptions,
 ) -> Result<LinearImage, SynthError> {
-    validate(camera, opts)?;
-    let n = opts.supersampling as usize;
-    Ok(shade(
+    Ok(render_with(
         scene,
-        camera,
-        opts.supersampling,
+        &CameraRays::new(camera, opts)?,
         world_to_camera,
-        |v, f| row_rays(camera, v, n, f),
     ))
 }
 
@@ -200,17 +235,108 @@ pub fn render_with(
     rays: &CameraRays,
     world_to_camera: &Isometry3<f64>,
 ) -> LinearImage {
-    let per_row = rays.camera.width_px as usize * (rays.n * rays.n) as usize;
-    let rays_of_row = |v: usize, f: &mut dyn FnMut(Option<Vector2<f64>>)| {
-        for r in &rays.rays[v * per_row..(v + 1) * per_row] {
-            f((!r[0].is_nan()).then(|| Vector2::new(r[0] as f64, r[1] as f64)));
-        }
-    };
+    let tracer = Tracer::new(scene, world_to_camera);
+    let centres = trace_centres(&tracer, rays);
     if rays.blur_sigma_px > 0.0 {
-        shade_blurred(scene, rays, world_to_camera)
+        shade_blurred(&tracer, rays, &centres)
     } else {
-        shade(scene, &rays.camera, rays.n, world_to_camera, rays_of_row)
+        shade(&tracer, rays, &centres)
     }
+}
+
+/// Rays in the camera frame → colours.
+struct Tracer<'a> {
+    scene: &'a Scene,
+    origin: nalgebra::Point3<f64>,
+    rot: nalgebra::Matrix3<f64>,
+}
+
+impl<'a> Tracer<'a> {
+    fn new(scene: &'a Scene, world_to_camera: &Isometry3<f64>) -> Tracer<'a> {
+        let cam_to_world = world_to_camera.inverse();
+        Tracer {
+            scene,
+            origin: cam_to_world.translation.vector.into(),
+            rot: cam_to_world.rotation.to_rotation_matrix().into_inner(),
+        }
+    }
+
+    fn trace(&self, xy: Option<Vector2<f64>>) -> Colour {
+        match xy {
+            Some(xy) => self.scene.trace(&Ray {
+                origin: self.origin,
+                direction: self.rot * Vector3::new(xy.x, xy.y, 1.0),
+            }),
+            None => self.scene.background,
+        }
+    }
+}
+
+/// The colour at every pixel centre and whether the pixel needs supersampling (its colour
+/// differs from one of its 8 neighbours').
+struct Centres {
+    colour: Vec<Colour>,
+    edge: Vec<bool>,
+}
+
+fn trace_centres(tracer: &Tracer, rays: &CameraRays) -> Centres {
+    let (w, h) = (
+        rays.camera.width_px as usize,
+        rays.camera.height_px as usize,
+    );
+    let mut colour = vec![Colour::BLACK; w * h];
+    colour.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+        for (u, c) in row.iter_mut().enumerate() {
+            *c = tracer.trace(rays.centre(u, v));
+        }
+    });
+    let mut edge = vec![false; w * h];
+    if rays.n > 1 {
+        edge.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+            for (u, e) in row.iter_mut().enumerate() {
+                let c = colour[v * w + u];
+                'n: for q in v.saturating_sub(1)..=(v + 1).min(h - 1) {
+                    for p in u.saturating_sub(1)..=(u + 1).min(w - 1) {
+                        if colour[q * w + p] != c {
+                            *e = true;
+                            break 'n;
+                        }
+                    }
+                }
+            }
+        });
+    }
+    Centres { colour, edge }
+}
+
+/// Box-filtered pixels: the centre colour, or the mean of n² jittered samples on edge pixels.
+fn shade(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> LinearImage {
+    let camera = &rays.camera;
+    let w = camera.width_px as usize;
+    let n = rays.n as usize;
+    let weight = 1.0 / (n * n) as f32;
+    let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
+    img.pixels
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(v, row)| {
+            for (u, o) in row.iter_mut().enumerate() {
+                let i = v * w + u;
+                if !centres.edge[i] {
+                    *o = centres.colour[i];
+                    continue;
+                }
+                let local = rays.local(u, v);
+                let mut acc = Colour::BLACK;
+                for iy in 0..n {
+                    for ix in 0..n {
+                        acc = acc + tracer.trace(local.ray(sample_point(u, v, ix, iy, n))) * weight;
+                    }
+                }
+                *o = acc;
+            }
+        });
+    img
 }
 
 /// Weights of the 1-D kernel box[−½, ½] ∗ N(0, σ²) for the n sub-samples of each pixel at
@@ -232,113 +358,85 @@ fn box_gauss_weights(sigma: f64, n: usize) -> (usize, Vec<f32>) {
     (r, w)
 }
 
-fn shade<R>(
-    scene: &Scene,
-    camera: &CameraModel,
-    n: u32,
-    world_to_camera: &Isometry3<f64>,
-    rays_of_row: R,
-) -> LinearImage
-where
-    R: Fn(usize, &mut dyn FnMut(Option<Vector2<f64>>)) + Sync,
-{
-    let cam_to_world = world_to_camera.inverse();
-    let origin = cam_to_world.translation.vector.into();
-    let rot = cam_to_world.rotation.to_rotation_matrix().into_inner();
-    let weight = 1.0 / (n * n) as f32;
-    let w = camera.width_px as usize;
-    let n = n as usize;
-    let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
-    img.pixels
-        .par_chunks_mut(w)
-        .enumerate()
-        .for_each(|(v, row)| {
-            let mut i = 0usize;
-            rays_of_row(v, &mut |r| {
-                let c = match r {
-                    Some(xy) => scene.trace(&Ray {
-                        origin,
-                        direction: rot * Vector3::new(xy.x, xy.y, 1.0),
-                    }),
-                    None => scene.background,
-                };
-                // sample i is (dy, u, dx) = (i / (w n), (i / n) % w, i % n)
-                let u = (i / n) % w;
-                row[u] = row[u] + c * weight;
-                i += 1;
-            });
-        });
-    img
-}
-
 /// Sub-samples per axis inside a sub-pixel cell that an edge crosses, in [`shade_blurred`].
 const EDGE_CELL_SAMPLES: usize = 4;
 
-/// Pixel rows per parallel task of [`shade_blurred`] (each band traces one sub-row above and
+/// Pixel rows per parallel task of [`shade_blurred`] (each band traces one pixel row above and
 /// below it again for the edge test, so larger bands waste less).
 const BAND_ROWS: usize = 8;
 
-/// [`shade`] for a lens blur before pixel integration. Each sub-sample stands for its
-/// 1/n × 1/n cell; a cell whose colour differs from a 4-neighbour's (an edge crosses it or
-/// passes close) is re-sampled with [`EDGE_CELL_SAMPLES`]² stratified, jittered rays, so
-/// edge cells carry their coverage to ≈ 1/(n·m) instead of 0 or 1. The cells are then filtered
-/// horizontally into pixel columns and the sub-rows vertically into pixel rows, both with
-/// [`box_gauss_weights`] (renormalised where the image border cuts the kernel).
-fn shade_blurred(
-    scene: &Scene,
-    rays: &CameraRays,
-    world_to_camera: &Isometry3<f64>,
-) -> LinearImage {
+/// The n sub-rows (each `w·n` cells) of pixel row `v`: each cell the jittered sample of its
+/// 1/n × 1/n cell on edge pixels, the pixel's centre colour elsewhere.
+fn cell_rows(tracer: &Tracer, rays: &CameraRays, centres: &Centres, v: usize) -> Vec<Vec<Colour>> {
+    let w = rays.camera.width_px as usize;
+    let n = rays.n as usize;
+    let mut out = vec![vec![Colour::BLACK; w * n]; n];
+    for u in 0..w {
+        let i = v * w + u;
+        if !centres.edge[i] {
+            for row in out.iter_mut() {
+                row[u * n..(u + 1) * n].fill(centres.colour[i]);
+            }
+            continue;
+        }
+        let local = rays.local(u, v);
+        for (iy, row) in out.iter_mut().enumerate() {
+            for ix in 0..n {
+                row[u * n + ix] = tracer.trace(local.ray(sample_point(u, v, ix, iy, n)));
+            }
+        }
+    }
+    out
+}
+
+/// Box-filtered pixels seen through a lens blur acting before pixel integration. Each
+/// sub-sample stands for its 1/n × 1/n cell; on edge pixels (see [`RenderOptions`]) a cell whose
+/// colour differs from a 4-neighbour's (an edge crosses it or passes close) is re-sampled with
+/// [`EDGE_CELL_SAMPLES`]² stratified, jittered rays, so edge cells carry their coverage to
+/// ≈ 1/(n·m) instead of 0 or 1. The cells are then filtered horizontally into pixel columns and
+/// the sub-rows vertically into pixel rows, both with [`box_gauss_weights`] (renormalised where
+/// the image border cuts the kernel).
+fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> LinearImage {
     let camera = &rays.camera;
     let n = rays.n as usize;
     let m = EDGE_CELL_SAMPLES;
-    let cam_to_world = world_to_camera.inverse();
-    let origin = cam_to_world.translation.vector.into();
-    let rot = cam_to_world.rotation.to_rotation_matrix().into_inner();
-    let trace = |xy: Option<Vector2<f64>>| match xy {
-        Some(xy) => scene.trace(&Ray {
-            origin,
-            direction: rot * Vector3::new(xy.x, xy.y, 1.0),
-        }),
-        None => scene.background,
-    };
     let (w, h) = (camera.width_px as usize, camera.height_px as usize);
     let sub_w = w * n;
-    // Global sub-row index sr = v·n + dy; its rays are rays.rays[sr·sub_w .. (sr + 1)·sub_w].
-    let ray_at = |sr: usize, j: usize| {
-        let r = rays.rays[sr * sub_w + j];
-        (!r[0].is_nan()).then(|| Vector2::new(r[0] as f64, r[1] as f64))
-    };
     let (r, k) = box_gauss_weights(rays.blur_sigma_px, n);
-    // Horizontal pass: sub-row sr → w pixel columns, in bands of BAND_ROWS pixel rows.
+    // Horizontal pass: sub-row sr = v·n + dy → w pixel columns, in bands of BAND_ROWS rows.
     let mut sub_rows = vec![Colour::BLACK; h * n * w];
     sub_rows
         .par_chunks_mut(BAND_ROWS * n * w)
         .enumerate()
         .for_each(|(band, out)| {
-            let sr0 = band * BAND_ROWS * n;
-            let sr1 = sr0 + out.len() / w; // exclusive
-                                           // Colours of sub-rows sr0 − 1 … sr1 (the neighbours' for the edge test).
-            let first = sr0.saturating_sub(1);
-            let last = sr1.min(h * n - 1);
+            let v0 = band * BAND_ROWS;
+            let v1 = v0 + out.len() / (w * n); // exclusive
+            let first = v0.saturating_sub(1);
+            let last = v1.min(h - 1);
+            // Cells of pixel rows first…=last, as sub-rows (the neighbours' for the edge test).
             let traced: Vec<Vec<Colour>> = (first..=last)
-                .map(|sr| (0..sub_w).map(|j| trace(ray_at(sr, j))).collect())
+                .flat_map(|v| cell_rows(tracer, rays, centres, v))
                 .collect();
+            let (sr_first, sr_last) = (first * n, last * n + n - 1);
             let mut cells = vec![Colour::BLACK; sub_w];
-            for sr in sr0..sr1 {
-                let row = &traced[sr - first];
+            for sr in v0 * n..v1 * n {
+                let row = &traced[sr - sr_first];
+                let v = sr / n;
                 for j in 0..sub_w {
                     let c = row[j];
+                    cells[j] = c;
+                    if !centres.edge[v * w + j / n] {
+                        continue;
+                    }
                     let differs = (j > 0 && row[j - 1] != c)
                         || (j + 1 < sub_w && row[j + 1] != c)
-                        || (sr > first && traced[sr - 1 - first][j] != c)
-                        || (sr < last && traced[sr + 1 - first][j] != c);
-                    cells[j] = match ray_at(sr, j) {
-                        Some(g) if differs => edge_cell(camera, sr, j, n, m, g, &trace),
-                        _ => c,
-                    };
+                        || (sr > sr_first && traced[sr - 1 - sr_first][j] != c)
+                        || (sr < sr_last && traced[sr + 1 - sr_first][j] != c);
+                    if differs {
+                        cells[j] = edge_cell(tracer, rays, sr, j, n, m);
+                    }
                 }
-                let o = &mut out[(sr - sr0) * w..(sr - sr0 + 1) * w];
+                let o = &mut out[(sr - v0 * n) * w..(sr - v0 * n + 1) * w];
                 for (u, o) in o.iter_mut().enumerate() {
                     if u >= r && u + r < w {
                         // Interior: one contiguous dot product (the kernel sums to 1).
@@ -388,25 +486,16 @@ fn shade_blurred(
 }
 
 /// Mean colour over sub-pixel cell (sub-row `sr`, sub-column `j`) from m × m stratified,
-/// jittered rays. `ray` is the cell's own (jittered) sample's ray; the others come from the
-/// first-order expansion of pixel → ray about it (the inverse of the projection's Jacobian
-/// there). Over a cell of ≤ ½ px that is exact to ~10⁻⁵ px for the distortions of real
-/// lenses, and saves m² Newton solves per edge cell.
+/// jittered rays (rays from the pixel's local inverse of the projection).
 fn edge_cell(
-    camera: &CameraModel,
+    tracer: &Tracer,
+    rays: &CameraRays,
     sr: usize,
     j: usize,
     n: usize,
     m: usize,
-    ray: Vector2<f64>,
-    trace: &impl Fn(Option<Vector2<f64>>) -> Colour,
 ) -> Colour {
-    let (_, jd) = camera.distortion.distort_with_jacobian(ray);
-    let kd = nalgebra::Matrix2::new(camera.fx_px, camera.skew_px, 0.0, camera.fy_px) * jd;
-    let Some(inv) = kd.try_inverse() else {
-        return trace(Some(ray));
-    };
-    let p0 = camera.normalized_to_pixel(ray);
+    let local = rays.local(j / n, sr / n);
     let nm = (n * m) as f64;
     let mut acc = Colour::BLACK;
     for a in 0..m {
@@ -417,10 +506,40 @@ fn edge_cell(
                 (j * m + b) as f64 / nm + jx / nm - 0.5,
                 (sr * m + a) as f64 / nm + jy / nm - 0.5,
             );
-            acc = acc + trace(Some(ray + inv * (p - p0)));
+            acc = acc + tracer.trace(local.ray(p));
         }
     }
     acc * (1.0 / (m * m) as f32)
+}
+
+/// Every pixel supersampled, every sample ray by a full Newton inverse: the renderer before
+/// adaptive sampling, kept as the reference the adaptive renders are tested against.
+#[cfg(test)]
+fn render_full(
+    scene: &Scene,
+    camera: &CameraModel,
+    world_to_camera: &Isometry3<f64>,
+    n: usize,
+) -> LinearImage {
+    let tracer = Tracer::new(scene, world_to_camera);
+    let w = camera.width_px as usize;
+    let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
+    img.pixels
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(v, row)| {
+            for (u, o) in row.iter_mut().enumerate() {
+                let mut acc = Colour::BLACK;
+                for iy in 0..n {
+                    for ix in 0..n {
+                        let p = sample_point(u, v, ix, iy, n);
+                        acc = acc + tracer.trace(camera.pixel_to_normalized(p));
+                    }
+                }
+                *o = acc * (1.0 / (n * n) as f32);
+            }
+        });
+    img
 }
 
 #[cfg(test)]
@@ -502,6 +621,62 @@ mod tests {
         assert!(at(centre_dark) < 0.2 && at(centre_light) > 0.8);
         let bg = Uniform::infinite(Colour::WHITE);
         assert!(bg.extent_mm.is_none());
+    }
+
+    /// The adaptive renderer supersamples only where a pixel's colour differs from a
+    /// neighbour's; on a scene of regions wider than a pixel (a distorted, tilted checkerboard
+    /// with a shaded disc over it) it gives the full supersampled render's pixels — the same
+    /// jittered samples, their rays by one Newton step from the pixel centre's instead of a
+    /// full inverse — while casting a fraction of the rays.
+    #[test]
+    fn adaptive_render_equals_full_supersampling() {
+        let mut c = cam();
+        c.distortion.k1 = -0.2;
+        c.distortion.p1 = 0.002;
+        let b = BoardGeometry::new(7, 5, 4.0).unwrap();
+        let pose = Isometry3::from_parts(
+            Translation3::new(-12.0, -8.0, 150.0),
+            UnitQuaternion::from_euler_angles(0.25, -0.15, 0.4),
+        );
+        let disc = crate::synth::FnPattern(|p: Point2<f64>| {
+            let r = (p - Point2::new(12.0, 8.0)).norm();
+            (r < 5.0).then(|| Colour::rgb(0.8, 0.1, 0.1) * (1.0 - 0.3 * (r / 5.0).powi(2) as f32))
+        });
+        let scene = Scene::new(Colour::grey(0.45))
+            .with(PatternPlane::new(
+                Isometry3::translation(0.0, 0.0, -2.0),
+                disc,
+            ))
+            .with(PatternPlane::new(
+                Isometry3::identity(),
+                Checkerboard::new(b),
+            ));
+        for n in [3, 4] {
+            let adaptive = render(&scene, &c, &pose, &RenderOptions { supersampling: n }).unwrap();
+            let full = render_full(&scene, &c, &pose, n as usize);
+            let diffs: Vec<f32> = adaptive
+                .pixels
+                .iter()
+                .zip(&full.pixels)
+                .map(|(a, b)| {
+                    (a.r - b.r)
+                        .abs()
+                        .max((a.g - b.g).abs())
+                        .max((a.b - b.b).abs())
+                })
+                .collect();
+            let off = diffs.iter().filter(|d| **d > 1e-6).count();
+            // A sample within ≈ 1e-9 px of an edge may fall on the other side: a handful of
+            // pixels, each off by one sample's share.
+            assert!(off <= 3, "n = {n}: {off} pixels differ");
+            let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+            assert!(mean < 1e-5, "n = {n}: mean difference {mean}");
+            let tracer = Tracer::new(&scene, &pose);
+            let rays = CameraRays::new(&c, &RenderOptions { supersampling: n }).unwrap();
+            let centres = trace_centres(&tracer, &rays);
+            let share = centres.edge.iter().filter(|e| **e).count() as f64 / diffs.len() as f64;
+            assert!(share < 0.5, "n = {n}: {share} of the pixels supersampled");
+        }
     }
 
     #[test]
