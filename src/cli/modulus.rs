@@ -7,7 +7,8 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use tendon_bench::mechanics::ModuleDimensions;
 use tendon_bench::modulus::data::{
-    average_cases, bundled_single, bundled_tables, read_multi, read_single, set_module, SinglePoint,
+    average_cases, bundled_single, bundled_tables, read_multi_noted, read_single, set_module,
+    SinglePoint,
 };
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
@@ -213,7 +214,7 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     inputs.extend(a.multi.iter().cloned());
     check_out(&a.out, &inputs)?;
     let module = a.module.dimensions()?;
-    let (points, skipped, source) = load_single(&a.single, a.length_mm, module)?;
+    let (points, mut skipped, source) = load_single(&a.single, a.length_mm, module)?;
     let tables = if a.multi.is_empty() {
         if !module.is_nominal() {
             eprintln!("{}", bundled_note("Tables 4.3–4.5"));
@@ -227,11 +228,17 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
                 a.multi.len()
             );
         }
-        a.multi
-            .iter()
-            .enumerate()
-            .map(|(i, p)| Ok(read_multi(p, a.multi_length_mm.get(i).copied())?.with_module(module)))
-            .collect::<Result<Vec<_>>>()?
+        let mut tables = Vec::new();
+        for (i, p) in a.multi.iter().enumerate() {
+            // Missing cells (a case whose frames failed) are skipped, each with its line.
+            let (t, notes) = read_multi_noted(p, a.multi_length_mm.get(i).copied())?;
+            for n in &notes {
+                eprintln!("{n}");
+            }
+            skipped.extend(notes);
+            tables.push(t.with_module(module));
+        }
+        tables
     };
     let spec = ModuleSpec::with_module(module);
     let report = vreport::validate(
