@@ -155,7 +155,7 @@ fn board_missing_everywhere_or_wrong_size_or_too_few_views() {
             Some(["--subpix-window", "big"]),
             "subpix_window = big",
         ),
-        ("7x5", "20", Some(["--reject-k", "0"]), "reject_k = 0"),
+        ("7x5", "20", Some(["--gross-k", "0"]), "gross_k = 0"),
     ] {
         let mut a = vec![
             "calibrate",
@@ -211,8 +211,8 @@ fn malformed_calibration_yaml_names_key_and_line() {
         .save(&img)
         .unwrap();
     let cases = [
-        ("%YAML:1.0\n---\nimage_width: 32\nimage_height: 24\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0., 2. ]\n", "line 9: key 'camera_matrix': 3 × 3 matrix needs 9 values, 'data' has 3"),
-        ("%YAML:1.0\n---\nimage_width: 32\n  image_height: 24\n", "line 4: unexpected indentation"),
+        ("%YAML:1.0\n---\nimage_width: 32\nimage_height: 24\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0., 2. ]\n", "line 5: key 'camera_matrix': 3 × 3 matrix needs 9 values, 'data' has 3"),
+        ("%YAML:1.0\n---\nimage_width: 32\n  image_height: 24\n", "line 4: OpenCV FileStorage cannot read it: Incorrect indentation"),
         ("%YAML:1.0\n---\nimage_height: 24\n", "key 'camera_matrix': missing"),
     ];
     for (i, (text, needle)) in cases.iter().enumerate() {
@@ -229,6 +229,171 @@ fn malformed_calibration_yaml_names_key_and_line() {
         assert!(
             err.contains(&format!("bad{i}.yml: {needle}")),
             "'{err}' lacks '{needle}'"
+        );
+    }
+}
+
+/// Thirteen copies of one photo leave the focal length undetermined: an error naming the
+/// duplicates, no calibration written.
+#[test]
+fn copies_of_one_photo_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("copies");
+    std::fs::create_dir(&input).unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/opencv-left/left01.jpg");
+    for i in 0..13 {
+        std::fs::copy(&src, input.join(format!("c{i:02}.jpg"))).unwrap();
+    }
+    let out = d.path().join("o.yml");
+    let (code, _, err) = run(&[
+        "calibrate",
+        input.to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square-mm",
+        "25",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("only 1 distinct views") && err.contains("12 near-duplicate(s) of c00.jpg"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+/// Boards moved but never tilted relative to each other cannot determine the focal length.
+#[test]
+fn boards_without_tilt_variety_are_refused() {
+    use calib_fixtures::{small_board, small_camera};
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use tendon_bench::synth::{
+        render, Checkerboard, Colour, PatternPlane, Photometric, RenderOptions, Scene,
+    };
+    let scene = Scene::new(Colour::grey(0.5)).with(PatternPlane::new(
+        Isometry3::identity(),
+        Checkerboard::new(small_board()),
+    ));
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("flat");
+    std::fs::create_dir(&input).unwrap();
+    let rot = UnitQuaternion::from_euler_angles(0.25, -0.2, 0.05);
+    for (i, (x, y, z)) in [
+        (-70.0, -45.0, 300.0),
+        (-40.0, -60.0, 330.0),
+        (-90.0, -30.0, 280.0),
+        (-60.0, -40.0, 360.0),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let pose = Isometry3::from_parts(Translation3::new(*x, *y, *z), rot);
+        let img = Photometric {
+            seed: i as u64,
+            noise_sigma_levels: 1.0,
+            blur_sigma_px: 0.6,
+            ..Default::default()
+        }
+        .develop_gray(
+            &render(
+                &scene,
+                &small_camera(),
+                &pose,
+                &RenderOptions { supersampling: 2 },
+            )
+            .unwrap(),
+        )
+        .unwrap();
+        img.save(input.join(format!("f{i}.png"))).unwrap();
+    }
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("cannot determine the focal length")
+            && err.contains("board orientations differ by at most"),
+        "{err}"
+    );
+}
+
+/// A folder without the board stops after the first photos with an error naming the board.
+#[test]
+fn boardless_folder_stops_early() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("none");
+    std::fs::create_dir(&input).unwrap();
+    for i in 0..11 {
+        image::GrayImage::from_fn(320, 240, |x, y| {
+            image::Luma([((x * 7 + y * 13 + i * 31) % 251) as u8])
+        })
+        .save(input.join(format!("n{i:02}.png")))
+        .unwrap();
+    }
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("board 7x5 (inner corners) was not found in any of the 8 readable views")
+            && err.contains("3 more photos not examined"),
+        "{err}"
+    );
+}
+
+/// Hostile calibration files: each is an error naming the file (and line, key, value where
+/// there is one), quickly, without a crash.
+#[test]
+fn hostile_calibration_files_are_refused_with_a_reason() {
+    let d = tempfile::tempdir().unwrap();
+    let img = d.path().join("a.png");
+    image::GrayImage::from_pixel(640, 480, image::Luma([9]))
+        .save(&img)
+        .unwrap();
+    let good = "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 532.8, 0., 342.5, 0., 532.9, 233.9, 0., 0., 1. ]\ndistortion_coefficients: !!opencv-matrix\n   rows: 5\n   cols: 1\n   dt: d\n   data: [ -0.28, 0.029, 0.0012, -0.00014, 0.155 ]\n";
+    let big = format!("{good}{}", "# padding\n".repeat(120_000));
+    let deep_flow = format!("{good}extra: {}1{}\n", "[".repeat(5000), "]".repeat(5000));
+    let deep_ros: String = "image_width: 640\n".to_string()
+        + &(0..300)
+            .map(|i| format!("{}k{i}:\n", " ".repeat(i)))
+            .collect::<String>();
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("big.yml", big, "more than the 1048576 bytes accepted"),
+        ("deep.yml", deep_flow, "levels deep"),
+        ("deep_ros.yaml", deep_ros, "nested more than 64 levels deep"),
+        (
+            "nan.yml",
+            good.replace("342.5", ".Nan"),
+            "key 'camera_matrix': element (1, 3) (cx) is NaN",
+        ),
+        (
+            "k1.yml",
+            good.replace("-0.28,", "1e6,"),
+            "key 'distortion_coefficients': implausible distortion",
+        ),
+        (
+            "model.yml",
+            good.replace("image_width", "fisheye_model: 2\nimage_width"),
+            "key 'fisheye_model': expected 0 or 1, found '2'",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let cal = d.path().join(name);
+        std::fs::write(&cal, text).unwrap();
+        let t0 = std::time::Instant::now();
+        let (code, _, err) = run(&[
+            "undistort",
+            "--calib",
+            cal.to_str().unwrap(),
+            img.to_str().unwrap(),
+            d.path().join("o.png").to_str().unwrap(),
+        ]);
+        assert_eq!(code, 1, "{name}: {err}");
+        assert!(
+            err.contains(name) && err.contains(needle),
+            "{name}: '{err}' lacks '{needle}'"
+        );
+        assert!(
+            t0.elapsed().as_secs_f64() < 10.0,
+            "{name}: {:?}",
+            t0.elapsed()
         );
     }
 }

@@ -59,7 +59,9 @@ fn opencv_test_recipe_reproduces_opencv_and_opencv_reads_our_file() {
     }
     assert_eq!(f.per_view_rms_px.len(), 13);
     assert!(
-        stdout.contains("## Hold-out check") && stdout.contains("Projection difference"),
+        stdout.contains("## Hold-out check")
+            && stdout.contains("Inside the observed region")
+            && stdout.contains("Verdict: **the halves agree**"),
         "{stdout}"
     );
 

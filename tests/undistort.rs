@@ -114,3 +114,99 @@ fn undistorted_images_match_the_ideal_camera() {
     ]);
     assert_eq!(code, 0, "{err}");
 }
+
+fn reference() -> serde_json::Value {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("calib/reference/opencv-reference.json");
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn pts(v: &serde_json::Value) -> Vec<nalgebra::Point2<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| nalgebra::Point2::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect()
+}
+
+/// A ROS `equidistant` camera_info and an OpenCV fisheye file (`fisheye_model: 1`, written by
+/// cv2.FileStorage) are read as the fisheye model, and their points undistort to within
+/// 0.01 px of cv2.fisheye.undistortPoints (golden values from scripts/opencv_reference_sets.py),
+/// both through tendon-bench's own inversion (what `measure` uses) and through the OpenCV
+/// adapter. Pixels whose distorted angle θ_d exceeds π/2 have no ray under the model: OpenCV
+/// clamps θ_d there and returns a point on another ray; tendon-bench reports an error instead.
+#[test]
+fn fisheye_files_undistort_like_cv2_fisheye() {
+    use tendon_bench::camera::read_calibration;
+    use tendon_bench::camera::undistort::PointUndistorter;
+    let r = reference();
+    let f = &r["fisheye"];
+    let pixels = pts(&f["pixels_px"]);
+    let want = pts(&f["undistorted_px"]);
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/calib_fixtures/opencv-files");
+    for name in ["fisheye.yml", "fisheye-ros.yaml"] {
+        let file = read_calibration(&dir.join(name)).unwrap();
+        let cam = file.camera;
+        assert!(cam.distortion.is_fisheye(), "{name}");
+        assert_eq!(
+            cam.distortion.to_opencv(),
+            vec![0.061, -0.014, 0.0052, -0.0011]
+        );
+        let u = PointUndistorter::new(cam);
+        let theirs = tendon_bench::cv::undistort_points(&cam, &pixels).unwrap();
+        let (mut compared, mut refused) = (0, 0);
+        for ((p, w), t) in pixels.iter().zip(&want).zip(&theirs) {
+            let theta_d = cam.pixel_to_distorted_normalized(*p).norm();
+            if theta_d >= std::f64::consts::FRAC_PI_2 {
+                assert!(u.undistorted_px(*p).is_err(), "{name}: {p:?} has no ray");
+                refused += 1;
+                continue;
+            }
+            let ours = u.undistorted_px(*p).unwrap();
+            assert!(
+                (ours - w).norm() < 0.01,
+                "{name}: {p:?}: ours {ours:?}, cv2 {w:?}"
+            );
+            assert!((t - w).norm() < 0.01, "{name}: adapter {t:?}, cv2 {w:?}");
+            compared += 1;
+        }
+        assert!(
+            compared >= 45 && refused <= 18,
+            "{compared} compared, {refused} refused"
+        );
+    }
+}
+
+/// A distortion model the tool does not implement is an error naming file, key and value.
+#[test]
+fn unknown_distortion_model_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let ros = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/calib_fixtures/opencv-files/fisheye-ros.yaml"),
+    )
+    .unwrap();
+    let p = d.path().join("omni.yaml");
+    std::fs::write(&p, ros.replace("equidistant", "kannala_brandt8")).unwrap();
+    let e = tendon_bench::camera::read_calibration(&p)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("omni.yaml: line 8: key 'distortion_model': unknown or unsupported distortion model 'kannala_brandt8'"),
+        "{e}"
+    );
+    let img = d.path().join("a.png");
+    image::GrayImage::from_pixel(64, 48, image::Luma([9]))
+        .save(&img)
+        .unwrap();
+    let (code, _, err) = run(&[
+        "undistort",
+        "--calib",
+        p.to_str().unwrap(),
+        img.to_str().unwrap(),
+        d.path().join("o.png").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("kannala_brandt8"), "{err}");
+}

@@ -1,5 +1,36 @@
-//! Calibration files: OpenCV FileStorage YAML (read and write) and ROS `camera_info` YAML
-//! (read and write), on top of [`super::filestorage`].
+//! Calibration files: OpenCV FileStorage files — YAML, XML, JSON, each optionally gzip-compressed
+//! (`.gz`), base64 matrices included — read and written through OpenCV's own `cv::FileStorage`
+//! ([`crate::cv::storage`]; the format is chosen by the output's extension, and an extension
+//! FileStorage cannot write is refused), and ROS `camera_info` YAML, read by the hand parser of
+//! [`super::filestorage`] and written here.
+//!
+//! # Why ROS files have their own reader
+//! ROS writes `camera_info` as generic YAML (camera_calibration_parsers, PyYAML): no `%YAML:1.0`
+//! directive, no `!!opencv-matrix` tag, matrices as `{rows, cols, data}` mappings — and people
+//! edit these files by hand. FileStorage's nodes carry no line numbers, so an error found in a
+//! value could only name the key; the hand parser names the line of every error, and it limits
+//! nesting depth and size (OpenCV's parser overflows its stack on deeply nested input). A YAML
+//! file is read by FileStorage when it is OpenCV's dialect (a `%YAML:1.0` directive or an
+//! `!!opencv-matrix` tag), by the hand parser otherwise; errors in FileStorage files name the
+//! key and, for text files, the line where the key appears.
+//!
+//! # Limits
+//! Files larger than [`MAX_FILE_BYTES`] are refused before they are parsed (a calibration of a
+//! thousand views with their poses is about 0.2 MB); nesting deeper than
+//! [`crate::cv::storage::MAX_NESTING`] is an error.
+//!
+//! # Lens models
+//! A file names its model by `distortion_model` (ROS: `plumb_bob`, `rational_polynomial`,
+//! `equidistant`; `fisheye` is accepted as a synonym of `equidistant`) or by OpenCV's
+//! calibration sample's `fisheye_model: 1`; any other model name is an error naming the file,
+//! key and value, never a silent substitute. The coefficient count must fit the model (4 for
+//! fisheye, 4, 5 or 8 otherwise).
+//!
+//! # Plausibility
+//! Non-finite values are errors naming the key and element. A distortion that maps an image
+//! corner to a ray more than 10× nearer or farther from the axis than the pinhole part alone
+//! (e.g. k₁ = 10⁶) is not a lens and is an error; a model that cannot be inverted at the image
+//! border (it folds inside the image) is read with a warning ([`CalibrationFile::warnings`]).
 //!
 //! # Keys
 //! Written (OpenCV's calibration-sample names): `image_width`, `image_height`, `board_width`,
@@ -16,10 +47,15 @@
 //! `{rows, cols, data}` mapping, `distortion_model`) are read by the same code.
 
 use super::filestorage::{self, Node, Value, Writer};
-use super::{CameraModel, Distortion};
+use super::{CameraModel, Distortion, LensModel};
+use crate::cv::storage::{self, FsValue, StorageFormat};
+use nalgebra::Point2;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
+
+/// Largest calibration file read (bytes).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
 /// Which convention a file follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,6 +81,12 @@ pub struct CalibrationFile {
     pub extrinsics: Vec<[f64; 6]>,
     pub std_intrinsics: Vec<f64>,
     pub format: FileFormat,
+    /// ROS `camera_name` (read, or written with `--camera-name`).
+    pub camera_name: Option<String>,
+    /// The target (`pattern` key: chessboard, circles, acircles, charuco).
+    pub pattern: Option<String>,
+    /// Things a reader should know about the model (see the module docs).
+    pub warnings: Vec<String>,
 }
 
 impl CalibrationFile {
@@ -76,7 +118,8 @@ impl CalibrationFile {
                 })
                 .collect(),
             std_intrinsics: cal.std_devs.raw.clone(),
-            ..CalibrationFile::from_camera(cal.camera.clone())
+            pattern: Some(opts.target.name().to_string()),
+            ..CalibrationFile::from_camera(cal.camera)
         }
     }
 
@@ -93,6 +136,9 @@ impl CalibrationFile {
             extrinsics: Vec::new(),
             std_intrinsics: Vec::new(),
             format: FileFormat::OpenCv,
+            camera_name: None,
+            pattern: None,
+            warnings: Vec::new(),
         }
     }
 }
@@ -109,7 +155,7 @@ pub struct CalibFileError {
 impl fmt::Display for CalibFileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.path.display())?;
-        if let Some(l) = self.line {
+        if let Some(l) = self.line.filter(|&l| l > 0) {
             write!(f, ": line {l}")?;
         }
         if let Some(k) = &self.key {
@@ -246,18 +292,216 @@ fn show(n: &Node) -> String {
     }
 }
 
-/// Reads an OpenCV FileStorage YAML or ROS `camera_info` YAML calibration.
+/// Reads a calibration: OpenCV FileStorage (YAML, XML, JSON, `.gz`) or ROS `camera_info`
+/// YAML (see the module docs).
 pub fn read_calibration(path: &Path) -> Result<CalibrationFile, CalibFileError> {
     let cx = Ctx { path };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| cx.err(None, None, format!("cannot read: {e}")))?;
+    let meta =
+        std::fs::metadata(path).map_err(|e| cx.err(None, None, format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(cx.err(None, None, "not a file"));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(cx.err(
+            None,
+            None,
+            format!(
+                "file is {} bytes, more than the {} bytes accepted for a calibration file",
+                meta.len(),
+                MAX_FILE_BYTES
+            ),
+        ));
+    }
+    let bytes = std::fs::read(path).map_err(|e| cx.err(None, None, format!("cannot read: {e}")))?;
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        // gzip: the trailer states the uncompressed size (mod 2³²).
+        let n = bytes.len();
+        let isize = if n >= 4 {
+            u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]]) as u64
+        } else {
+            u64::MAX
+        };
+        if isize > MAX_FILE_BYTES {
+            return Err(cx.err(
+                None,
+                None,
+                format!("compressed file inflates to {isize} bytes, more than the {MAX_FILE_BYTES} bytes accepted"),
+            ));
+        }
+        let root = storage::read_gz_file(path).map_err(|e| cx.err(None, None, e.to_string()))?;
+        return interpret(&fs_to_node(&root, "", 0), path, FileFormat::OpenCv);
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        cx.err(
+            None,
+            None,
+            format!("not UTF-8 text (invalid byte at offset {at}); calibration files are YAML, XML or JSON text"),
+        )
+    })?;
     parse_calibration(&text, path)
+}
+
+/// True for OpenCV's own text dialects (read through FileStorage): XML, JSON, or YAML with a
+/// `%YAML:1.0` directive or an `!!opencv-matrix` tag.
+fn is_opencv_dialect(text: &str) -> bool {
+    let t = text.trim_start_matches('\u{feff}').trim_start();
+    t.starts_with("<?xml")
+        || t.starts_with("<opencv_storage")
+        || t.starts_with('{')
+        || t.starts_with("%YAML:1.")
+        || text.contains("!!opencv-matrix")
+}
+
+/// The line (1-based) where `key` first appears as a key in FileStorage text; 0 if not found.
+fn line_of_key(text: &str, key: &str) -> usize {
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim_start();
+        let hit = t
+            .strip_prefix(key)
+            .is_some_and(|r| r.trim_start().starts_with(':'))
+            || t.starts_with(&format!("<{key}>"))
+            || t.starts_with(&format!("<{key} "))
+            || t.starts_with(&format!("\"{key}\""));
+        if hit {
+            return i + 1;
+        }
+    }
+    0
+}
+
+/// A FileStorage value as a parser node (so that one interpretation serves both readers);
+/// `line` is that of the enclosing top-level key (0 when unknown).
+fn fs_to_node(v: &FsValue, text: &str, line: usize) -> Node {
+    let scalar = |t: String, quoted: bool| Value::Scalar { text: t, quoted };
+    let (tag, value) = match v {
+        FsValue::None => (None, scalar(String::new(), false)),
+        FsValue::Int(i) => (None, scalar(i.to_string(), false)),
+        FsValue::Real(x) => (None, scalar(real_text(*x), false)),
+        FsValue::Str(s) => (None, scalar(s.clone(), true)),
+        FsValue::Seq(items) => (
+            None,
+            Value::Seq(items.iter().map(|x| fs_to_node(x, text, line)).collect()),
+        ),
+        FsValue::Map(entries) => (
+            None,
+            Value::Map(
+                entries
+                    .iter()
+                    .map(|(k, x)| {
+                        let l = if line == 0 && !text.is_empty() {
+                            line_of_key(text, k)
+                        } else {
+                            line
+                        };
+                        (k.clone(), fs_to_node(x, text, l))
+                    })
+                    .collect(),
+            ),
+        ),
+        FsValue::Mat { rows, cols, data } => {
+            let n = |t: String| Node {
+                line,
+                tag: None,
+                value: scalar(t, false),
+            };
+            (
+                Some("opencv-matrix".to_string()),
+                Value::Map(vec![
+                    ("rows".into(), n(rows.to_string())),
+                    ("cols".into(), n(cols.to_string())),
+                    ("dt".into(), n("d".into())),
+                    (
+                        "data".into(),
+                        Node {
+                            line,
+                            tag: None,
+                            value: Value::Seq(data.iter().map(|x| n(real_text(*x))).collect()),
+                        },
+                    ),
+                ]),
+            )
+        }
+    };
+    Node { line, tag, value }
+}
+
+fn real_text(x: f64) -> String {
+    if x.is_nan() {
+        ".Nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { ".Inf" } else { "-.Inf" }.into()
+    } else {
+        format!("{x:?}")
+    }
 }
 
 /// [`read_calibration`] from text; `path` is only used in error messages.
 pub fn parse_calibration(text: &str, path: &Path) -> Result<CalibrationFile, CalibFileError> {
     let cx = Ctx { path };
+    if is_opencv_dialect(text) {
+        let depth = storage::nesting_depth(text);
+        if depth > storage::MAX_NESTING {
+            return Err(cx.err(
+                None,
+                None,
+                format!(
+                    "nested {depth} levels deep, more than the {} accepted",
+                    storage::MAX_NESTING
+                ),
+            ));
+        }
+        let root = storage::read_text(text).map_err(|e| {
+            let (line, msg) = opencv_parse_error(&e.to_string());
+            cx.err(
+                line,
+                None,
+                format!("OpenCV FileStorage cannot read it: {msg}"),
+            )
+        })?;
+        return interpret(&fs_to_node(&root, text, 0), path, FileFormat::OpenCv);
+    }
     let root = filestorage::parse(text).map_err(|e| cx.err(Some(e.line), None, e.message))?;
+    let format = if root.get("distortion_model").is_some() {
+        FileFormat::Ros
+    } else {
+        FileFormat::OpenCv
+    };
+    interpret(&root, path, format)
+}
+
+/// The line number and message of an OpenCV persistence error. OpenCV 4.6 writes them as
+/// "… (-212:Parsing error) parseValue in function '(10): Incorrect indentation'" (the function
+/// name and the message exchanged); the "(<line>): <message>" part is looked for anywhere.
+fn opencv_parse_error(msg: &str) -> (Option<usize>, String) {
+    let b = msg.as_bytes();
+    let mut i = 0;
+    while let Some(off) = msg[i..].find('(') {
+        let open = i + off;
+        let digits = msg[open + 1..]
+            .bytes()
+            .take_while(|c| c.is_ascii_digit())
+            .count();
+        let close = open + 1 + digits;
+        if digits > 0 && msg[close..].starts_with("): ") {
+            let rest = &msg[close + 3..];
+            let text = rest.split('\'').next().unwrap_or(rest).trim();
+            return (msg[open + 1..close].parse().ok(), text.to_string());
+        }
+        i = open + 1;
+        if i >= b.len() {
+            break;
+        }
+    }
+    (None, msg.to_string())
+}
+
+fn interpret(
+    root: &Node,
+    path: &Path,
+    format: FileFormat,
+) -> Result<CalibrationFile, CalibFileError> {
+    let cx = Ctx { path };
     if !matches!(root.value, Value::Map(_)) {
         return Err(cx.err(
             Some(root.line),
@@ -284,7 +528,21 @@ pub fn parse_calibration(text: &str, path: &Path) -> Result<CalibrationFile, Cal
             ),
         ));
     }
-    if !(k[0] > 0.0 && k[4] > 0.0 && k.iter().all(|v| v.is_finite())) {
+    const K_NAMES: [&str; 9] = ["fx", "skew", "cx", "0", "fy", "cy", "0", "0", "1"];
+    if let Some(i) = k.iter().position(|v| !v.is_finite()) {
+        return Err(cx.err(
+            Some(kn.line),
+            Some(kk),
+            format!(
+                "element ({}, {}) ({}) is {}: every value must be finite",
+                i / 3 + 1,
+                i % 3 + 1,
+                K_NAMES[i],
+                k[i]
+            ),
+        ));
+    }
+    if !(k[0] > 0.0 && k[4] > 0.0) {
         return Err(cx.err(
             Some(kn.line),
             Some(kk),
@@ -306,16 +564,83 @@ pub fn parse_calibration(text: &str, path: &Path) -> Result<CalibrationFile, Cal
             format!("expected 1 × N or N × 1, found {r} × {c}"),
         ));
     }
-    let distortion = Distortion::from_opencv(&d).ok_or_else(|| {
-        cx.err(Some(dn.line), Some(dk), format!("expected 4, 5 or 8 coefficients, found {} (thin-prism/tilted models are not supported)", d.len()))
-    })?;
-    if d.iter().any(|v| !v.is_finite()) {
+    if let Some(i) = d.iter().position(|v| !v.is_finite()) {
         return Err(cx.err(
             Some(dn.line),
             Some(dk),
-            format!("coefficients must be finite, found {d:?}"),
+            format!(
+                "coefficient {} is {}: every coefficient must be finite",
+                i + 1,
+                d[i]
+            ),
         ));
     }
+    // The lens model: ROS `distortion_model`, or OpenCV's sample's `fisheye_model`.
+    let mut lens = LensModel::RadialTangential;
+    if let Some(m) = root.get("distortion_model") {
+        let name = m.as_str().unwrap_or_default().trim().to_string();
+        lens = match name.as_str() {
+            "plumb_bob" | "rational_polynomial" => LensModel::RadialTangential,
+            "equidistant" | "fisheye" => LensModel::Fisheye,
+            other => {
+                return Err(cx.err(
+                    Some(m.line),
+                    Some("distortion_model"),
+                    format!("unknown or unsupported distortion model '{other}' (supported: plumb_bob, rational_polynomial, equidistant)"),
+                ))
+            }
+        };
+        let n_ok = match name.as_str() {
+            "plumb_bob" => matches!(d.len(), 4 | 5),
+            "rational_polynomial" => d.len() == 8,
+            _ => d.len() == 4,
+        };
+        if !n_ok {
+            return Err(cx.err(
+                Some(dn.line),
+                Some(dk),
+                format!(
+                    "distortion_model '{name}' takes {} coefficients, found {}",
+                    match name.as_str() {
+                        "plumb_bob" => "5",
+                        "rational_polynomial" => "8",
+                        _ => "4",
+                    },
+                    d.len()
+                ),
+            ));
+        }
+    }
+    if let Some(m) = root.get("fisheye_model") {
+        match m.as_i64() {
+            Some(0) => {}
+            Some(1) => lens = LensModel::Fisheye,
+            _ => {
+                return Err(cx.err(
+                    Some(m.line),
+                    Some("fisheye_model"),
+                    format!("expected 0 or 1, found '{}'", show(m)),
+                ))
+            }
+        }
+    }
+    let distortion = if lens == LensModel::Fisheye {
+        if d.len() != 4 {
+            return Err(cx.err(
+                Some(dn.line),
+                Some(dk),
+                format!(
+                    "the fisheye model takes 4 coefficients (k1 k2 k3 k4), found {}",
+                    d.len()
+                ),
+            ));
+        }
+        Distortion::fisheye([d[0], d[1], d[2], d[3]])
+    } else {
+        Distortion::from_opencv(&d).ok_or_else(|| {
+            cx.err(Some(dn.line), Some(dk), format!("expected 4, 5 or 8 coefficients, found {} (thin-prism/tilted models are not supported)", d.len()))
+        })?
+    };
     let (wk, wn) = cx.required(&root, &["image_width", "width"])?;
     let (hk, hn) = cx.required(&root, &["image_height", "height"])?;
     let camera = CameraModel {
@@ -328,6 +653,17 @@ pub fn parse_calibration(text: &str, path: &Path) -> Result<CalibrationFile, Cal
         width_px: cx.positive_int(wk, wn)?,
         height_px: cx.positive_int(hk, hn)?,
     };
+    if camera.width_px > 100_000 || camera.height_px > 100_000 {
+        return Err(cx.err(
+            Some(wn.line),
+            Some(wk),
+            format!(
+                "image size {}×{} px is beyond the 100000 px accepted",
+                camera.width_px, camera.height_px
+            ),
+        ));
+    }
+    let warnings = plausibility(&camera).map_err(|m| cx.err(Some(dn.line), Some(dk), m))?;
     let opt_real = |key: &str| root.get(key).map(|n| cx.real(key, n)).transpose();
     let opt_list = |key: &str| -> Result<Vec<f64>, CalibFileError> {
         root.get(key)
@@ -391,12 +727,71 @@ pub fn parse_calibration(text: &str, path: &Path) -> Result<CalibrationFile, Cal
         view_names,
         extrinsics,
         std_intrinsics: opt_list("std_dev_intrinsics")?,
-        format: if root.get("distortion_model").is_some() {
-            FileFormat::Ros
-        } else {
-            FileFormat::OpenCv
-        },
+        format,
+        camera_name: root
+            .get("camera_name")
+            .and_then(|n| n.as_str())
+            .map(String::from),
+        pattern: root
+            .get("pattern")
+            .and_then(|n| n.as_str())
+            .map(String::from),
+        warnings,
     })
+}
+
+/// Checks that the distortion is a lens (see the module docs): `Err` for an absurd model,
+/// warnings for one that folds inside the image.
+fn plausibility(c: &CameraModel) -> Result<Vec<String>, String> {
+    let mut warnings = Vec::new();
+    let (w, h) = (c.width_px as f64 - 1.0, c.height_px as f64 - 1.0);
+    let mut border = Vec::new();
+    for i in 0..=8 {
+        let t = i as f64 / 8.0;
+        border.extend([
+            Point2::new(t * w, 0.0),
+            Point2::new(t * w, h),
+            Point2::new(0.0, t * h),
+            Point2::new(w, t * h),
+        ]);
+    }
+    let mut folds = None;
+    for p in &border {
+        let pin = c.pixel_to_distorted_normalized(*p);
+        match c.pixel_to_normalized(*p) {
+            Some(n) => {
+                if c.distortion.is_fisheye() {
+                    continue;
+                }
+                let (rd, ru) = (pin.norm(), n.norm());
+                if rd > 1e-3 {
+                    let f = ru / rd;
+                    if !(0.1..=10.0).contains(&f) {
+                        return Err(format!(
+                            "implausible distortion: pixel ({:.0}, {:.0}) maps to a ray {:.2}° off the axis, where the pinhole part alone puts it at {:.2}° (factor {f:.3}; a lens stays within 0.1–10). Coefficients {:?}",
+                            p.x,
+                            p.y,
+                            ru.atan().to_degrees(),
+                            rd.atan().to_degrees(),
+                            c.distortion.to_opencv()
+                        ));
+                    }
+                }
+            }
+            None => {
+                folds.get_or_insert(*p);
+            }
+        }
+    }
+    if let Some(p) = folds {
+        warnings.push(format!(
+            "the distortion model cannot be inverted at pixel ({:.0}, {:.0}) of the image border (it folds back inside the image): points there cannot be undistorted; coefficients {:?}",
+            p.x,
+            p.y,
+            c.distortion.to_opencv()
+        ));
+    }
+    Ok(warnings)
 }
 
 fn k_row_major(c: &CameraModel) -> [f64; 9] {
@@ -405,13 +800,140 @@ fn k_row_major(c: &CameraModel) -> [f64; 9] {
     ]
 }
 
-/// The OpenCV FileStorage YAML text of a calibration (see the module docs for the keys).
+/// The top-level entries of a calibration's FileStorage document (see the module docs).
+pub fn opencv_document(f: &CalibrationFile) -> Vec<(String, FsValue)> {
+    let c = &f.camera;
+    let mut e: Vec<(String, FsValue)> = Vec::new();
+    let mut put = |k: &str, v: FsValue| e.push((k.to_string(), v));
+    put(
+        "tool",
+        FsValue::Str(concat!("tendon-bench ", env!("CARGO_PKG_VERSION")).into()),
+    );
+    put("image_width", FsValue::Int(c.width_px as i64));
+    put("image_height", FsValue::Int(c.height_px as i64));
+    if let Some(p) = &f.pattern {
+        put("pattern", FsValue::Str(p.clone()));
+    }
+    if let Some((bw, bh)) = f.board {
+        put("board_width", FsValue::Int(bw as i64));
+        put("board_height", FsValue::Int(bh as i64));
+    }
+    if let Some(sq) = f.square_size {
+        put("square_size", FsValue::Real(sq));
+    }
+    if let Some(fl) = f.flags {
+        put("flags", FsValue::Int(fl as i64));
+    }
+    put(
+        "fisheye_model",
+        FsValue::Int(c.distortion.is_fisheye() as i64),
+    );
+    if !f.per_view_rms_px.is_empty() {
+        put("nr_of_frames", FsValue::Int(f.per_view_rms_px.len() as i64));
+    }
+    put(
+        "camera_matrix",
+        FsValue::Mat {
+            rows: 3,
+            cols: 3,
+            data: k_row_major(c).to_vec(),
+        },
+    );
+    let d = c.distortion.to_opencv();
+    put(
+        "distortion_coefficients",
+        FsValue::Mat {
+            rows: d.len(),
+            cols: 1,
+            data: d,
+        },
+    );
+    if let Some(r) = f.rms_px {
+        put("avg_reprojection_error", FsValue::Real(r));
+    }
+    if !f.per_view_rms_px.is_empty() {
+        put(
+            "per_view_reprojection_errors",
+            FsValue::Mat {
+                rows: f.per_view_rms_px.len(),
+                cols: 1,
+                data: f.per_view_rms_px.clone(),
+            },
+        );
+    }
+    if !f.extrinsics.is_empty() {
+        put(
+            "extrinsic_parameters",
+            FsValue::Mat {
+                rows: f.extrinsics.len(),
+                cols: 6,
+                data: f.extrinsics.iter().flatten().copied().collect(),
+            },
+        );
+    }
+    if !f.view_names.is_empty() {
+        put(
+            "view_names",
+            FsValue::Seq(f.view_names.iter().cloned().map(FsValue::Str).collect()),
+        );
+    }
+    if !f.std_intrinsics.is_empty() {
+        put(
+            "std_dev_intrinsics",
+            FsValue::Mat {
+                rows: f.std_intrinsics.len(),
+                cols: 1,
+                data: f.std_intrinsics.clone(),
+            },
+        );
+    }
+    if let Some(n) = &f.camera_name {
+        put("camera_name", FsValue::Str(n.clone()));
+    }
+    e
+}
+
+/// The file bytes of a calibration for `path`, in the format its extension names (`.yml`,
+/// `.yaml`, `.xml`, `.json`, each optionally `.gz`), written by OpenCV's FileStorage. Any other
+/// extension is refused, naming it.
+pub fn to_opencv_bytes(f: &CalibrationFile, path: &Path) -> Result<Vec<u8>, CalibFileError> {
+    let cx = Ctx { path };
+    let Some((format, gz)) = StorageFormat::from_path(path) else {
+        return Err(cx.err(
+            None,
+            None,
+            format!(
+                "cannot write a calibration as '{}': OpenCV's FileStorage writes .yml, .yaml, .xml and .json files (each optionally .gz)",
+                path.extension().map_or(String::new(), |e| format!(".{}", e.to_string_lossy()))
+            ),
+        ));
+    };
+    storage::write_document(&opencv_document(f), format, gz)
+        .map_err(|e| cx.err(None, None, e.to_string()))
+}
+
+/// The OpenCV FileStorage YAML text of a calibration (see the module docs for the keys),
+/// written by OpenCV's FileStorage (by the hand writer of [`super::filestorage`] should OpenCV
+/// fail, which it does not for these values).
 pub fn to_opencv_yaml(f: &CalibrationFile) -> String {
+    match storage::write_document(&opencv_document(f), StorageFormat::Yaml, false)
+        .ok()
+        .and_then(|b| String::from_utf8(b).ok())
+    {
+        Some(t) => t,
+        None => to_opencv_yaml_by_hand(f),
+    }
+}
+
+fn to_opencv_yaml_by_hand(f: &CalibrationFile) -> String {
     let c = &f.camera;
     let mut w = Writer::new();
     w.string("tool", concat!("tendon-bench ", env!("CARGO_PKG_VERSION")));
     w.int("image_width", c.width_px as i64)
         .int("image_height", c.height_px as i64);
+    if let Some(p) = &f.pattern {
+        w.string("pattern", p);
+    }
     if let Some((bw, bh)) = f.board {
         w.int("board_width", bw as i64)
             .int("board_height", bh as i64);
@@ -422,6 +944,7 @@ pub fn to_opencv_yaml(f: &CalibrationFile) -> String {
     if let Some(fl) = f.flags {
         w.int("flags", fl as i64);
     }
+    w.int("fisheye_model", c.distortion.is_fisheye() as i64);
     if !f.per_view_rms_px.is_empty() {
         w.int("nr_of_frames", f.per_view_rms_px.len() as i64);
     }
@@ -454,38 +977,67 @@ pub fn to_opencv_yaml(f: &CalibrationFile) -> String {
             &f.std_intrinsics,
         );
     }
+    if let Some(n) = &f.camera_name {
+        w.string("camera_name", n);
+    }
     w.finish()
 }
 
+/// ROS's calibrator's alpha for the projection matrix P (0: only valid pixels).
+pub const ROS_P_ALPHA: f64 = 0.0;
+
 /// ROS `camera_info` YAML (camera_calibration_parsers' layout). Monocular: the rectification
-/// is the identity and the projection matrix is [K | 0] (rectified image = undistorted image
-/// with the same K). The distortion model is `plumb_bob` (5 coefficients) or
-/// `rational_polynomial` (8).
-pub fn to_ros_yaml(c: &CameraModel, camera_name: &str) -> String {
+/// is the identity and the projection matrix P = [K' | 0] with K' from
+/// `getOptimalNewCameraMatrix(K, D, size, alpha = 0)` — as ROS's `camera_calibration`
+/// calibrator writes it (its default alpha 0: the undistorted image holds only valid pixels);
+/// for the fisheye model `fisheye::estimateNewCameraMatrixForUndistortRectify(balance = 0)`, as
+/// ROS does. The distortion model is `plumb_bob` (5 coefficients), `rational_polynomial` (8) or
+/// `equidistant` (fisheye, 4).
+pub fn to_ros_yaml(c: &CameraModel, camera_name: &str) -> Result<String, crate::cv::CvError> {
     let list = |d: &[f64]| filestorage::format_list("  data: [", d, "]");
     let d = c.distortion.to_opencv();
-    let model = if d.len() == 8 {
-        "rational_polynomial"
-    } else {
-        "plumb_bob"
-    };
+    let model = c.distortion.model.ros_name(d.len() == 8);
     let k = k_row_major(c);
+    let n = crate::cv::optimal_new_camera_matrix(c, ROS_P_ALPHA)?;
     let p = [
-        k[0], k[1], k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0,
+        n[(0, 0)],
+        n[(0, 1)],
+        n[(0, 2)],
+        0.0,
+        n[(1, 0)],
+        n[(1, 1)],
+        n[(1, 2)],
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
     ];
-    format!(
+    Ok(format!(
         "image_width: {}\nimage_height: {}\ncamera_name: {}\ncamera_matrix:\n  rows: 3\n  cols: 3\n{}\n\
 distortion_model: {model}\ndistortion_coefficients:\n  rows: 1\n  cols: {}\n{}\n\
 rectification_matrix:\n  rows: 3\n  cols: 3\n{}\nprojection_matrix:\n  rows: 3\n  cols: 4\n{}\n",
         c.width_px,
         c.height_px,
-        camera_name,
+        ros_name(camera_name),
         list(&k),
         d.len(),
         list(&d),
         list(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]),
         list(&p),
-    )
+    ))
+}
+
+/// A camera name as a YAML plain scalar (quoted when it holds anything else).
+fn ros_name(n: &str) -> String {
+    if !n.is_empty()
+        && n.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '/' || c == '.')
+    {
+        n.to_string()
+    } else {
+        format!("\"{}\"", n.replace('\\', "\\\\").replace('"', "\\\""))
+    }
 }
 
 #[cfg(test)]
@@ -527,18 +1079,33 @@ mod tests {
         };
         let back = parse_calibration(&to_opencv_yaml(&f), Path::new("x.yml")).unwrap();
         assert_eq!(back, f);
-        let ros = parse_calibration(&to_ros_yaml(&cam(), "bench"), Path::new("x.yaml")).unwrap();
+        let ros =
+            parse_calibration(&to_ros_yaml(&cam(), "bench").unwrap(), Path::new("x.yaml")).unwrap();
         assert_eq!(ros.camera, cam());
         assert_eq!(ros.format, FileFormat::Ros);
+        assert_eq!(ros.camera_name.as_deref(), Some("bench"));
         let mut rational = cam();
         rational.distortion.k4 = 0.01;
-        assert!(to_ros_yaml(&rational, "c").contains("rational_polynomial"));
+        assert!(to_ros_yaml(&rational, "c")
+            .unwrap()
+            .contains("rational_polynomial"));
         assert_eq!(
-            parse_calibration(&to_ros_yaml(&rational, "c"), Path::new("r"))
+            parse_calibration(&to_ros_yaml(&rational, "c").unwrap(), Path::new("r"))
                 .unwrap()
                 .camera,
             rational
         );
+        let mut fish = cam();
+        fish.distortion = Distortion::fisheye([0.06, -0.01, 0.005, -0.001]);
+        let t = to_ros_yaml(&fish, "f").unwrap();
+        assert!(t.contains("distortion_model: equidistant"), "{t}");
+        assert_eq!(parse_calibration(&t, Path::new("f")).unwrap().camera, fish);
+        let back = parse_calibration(
+            &to_opencv_yaml(&CalibrationFile::from_camera(fish)),
+            Path::new("f.yml"),
+        )
+        .unwrap();
+        assert_eq!(back.camera, fish);
     }
 
     #[test]
@@ -581,12 +1148,15 @@ mod tests {
             ),
             (
                 good.replace("5.3280999999999995e+02", "abc"),
-                "line 10: key 'camera_matrix': data value 1 is not a number: 'abc'",
+                "line 7: key 'camera_matrix': data value 1 is not a number: 'abc'",
             ),
-            (good.replace("   dt: d\n", "  dt: d\n"), "line 9"),
+            (
+                good.replace("   dt: d\n", "  dt: d\n"),
+                "line 10: OpenCV FileStorage cannot read it: Incorrect indentation",
+            ),
             (
                 good.replace("data: [ 5.3", "data: [ [5.3"),
-                "line 10: key 'data': unclosed '['",
+                "line 13: OpenCV FileStorage cannot read it",
             ),
         ];
         for (text, needle) in cases {

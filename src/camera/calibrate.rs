@@ -1,10 +1,14 @@
-//! Calibration from a folder of checkerboard photos: per-view corner detection (in parallel),
-//! OpenCV's `calibrateCameraExtended`, outlier-view rejection, and the quality report
-//! (per-view RMS, parameter standard deviations, corner coverage, hold-out cross-validation).
+//! Calibration from a folder of photos of a target — chessboard, symmetric or asymmetric circle
+//! grid, or ChArUco board ([`Target`]): per-view detection (in parallel), OpenCV's
+//! `calibrateCameraExtended` (or `cv::fisheye::calibrate`), gross-error rejection, and the
+//! quality report (per-view RMS, parameter standard deviations, corner coverage, hold-out
+//! cross-validation inside the observed region, projection uncertainty).
 //!
 //! # Corner detection (per view)
-//! - [`Detector::Auto`] (default): `findChessboardCornersSB`; where it finds no board, the
-//!   classic `findChessboardCorners`. Corners from either are refined with `cornerSubPix`.
+//! - Chessboards, [`Detector::Auto`] (default): `findChessboardCornersSB`; where it finds no
+//!   board, the classic `findChessboardCorners` with `CALIB_CB_FAST_CHECK` (which returns at once
+//!   on photos without a board; without it the classic search took seconds per board-less
+//!   1920 × 1080 photo). Corners from either are refined with `cornerSubPix`.
 //!   SB's own corners are sub-pixel already, but measured less accurate than `cornerSubPix`
 //!   on both the OpenCV sample photos (RMS 0.258 vs 0.196 px) and synthetic truth (corner
 //!   error per view 0.08–0.27 px vs 0.03–0.08 px on one set of 12 views, blur σ 0.8 px); `refine_sb = false` keeps them as is.
@@ -20,14 +24,42 @@
 //!   [`super::subpix`] instead (same window and stopping rule). Measured: synthetic truth
 //!   (16 designed views, pose seeds 1–10) projection error 0.010–0.077 px RMS with the saddle
 //!   refiner, 0.017–0.110 px with `cornerSubPix`; real sample photos RMS 0.2045 px vs 0.1961 px.
+//! - Circle grids: `findCirclesGrid` with OpenCV's blob detector; the centres are OpenCV's.
+//! - ChArUco: `detectMarkers` + `interpolateCornersCharuco` ([`crate::cv::aruco`]); every view
+//!   with at least [`MIN_CHARUCO_CORNERS`] corners is used, partial views included.
+//! - A folder in which none of the first [`EARLY_STOP_VIEWS`] photos shows the board is not
+//!   searched further: the run stops with an error naming the board (a wrong `--board` would
+//!   otherwise cost the full search of every photo).
 //!
 //! # Timing
 //! [`Calibration::timing`] holds the wall time of the first calibration (the only part of
-//! OpenCV's recipe here), the rejection loop's recalibrations and the hold-out check, so that
-//! a comparison with OpenCV's own recipe can separate the report work
+//! OpenCV's recipe here), the gross-error / rejection loop's recalibrations and the hold-out
+//! check, so that a comparison with OpenCV's own recipe can separate the report work
 //! (`scripts/bench_calibrate.sh`).
 //!
-//! # Outlier-view rejection
+//! # Views are kept; gross errors are not
+//! Every detected view is used. A view or corner is left out only for a *gross* error
+//! ([`GrossRule`], on by default), each named in the report with its numbers:
+//! - the robust residual scale σ̂ = 1.4826 · MAD of all residual components (x and y of every
+//!   corner, about their median) gives the threshold t = max(k·σ̂, `min_px`), k = 5: for
+//!   Gaussian residuals a corner's residual length exceeds 5σ with probability e^(−12.5) ≈ 4·10⁻⁶,
+//!   so in a thousand corners a false flag is rare, while a corner on a glare spot or a
+//!   reflection (typically 1–5 px off) stands out;
+//! - a view is dropped when more than `view_fraction` (half) of its corners exceed t — its
+//!   residuals are structured, not noise: mis-ordered corners, another board — or when its
+//!   board is seen from behind while most views see it from the front (the corner order is
+//!   mirrored: a flipped board or a detector order flip; the plane fits either way, so this is
+//!   found from the pose, (R·ẑ)·t < 0, not from the residuals);
+//! - otherwise corners above t are left out (their view stays).
+//!
+//! The worst view is dropped first and the camera recalibrated, then corners, until nothing new
+//! is found (at most [`MAX_GROSS_ROUNDS`] rounds).
+//! Views whose RMS is high (above the Hampel threshold below) are *flagged*, never dropped:
+//! the views with the highest RMS are often the oblique ones that pin down the focal length.
+//! (On OpenCV's 320 × 240 `chess*.png` sample, dropping the 2 highest-RMS of 7 views moved fx
+//! by 4 %.)
+//!
+//! # `--reject`: the RMS rule (off by default)
 //! Repeatedly: with the per-view RMS errors eᵢ of the current calibration, the threshold is
 //! `max(median(e) + k · 1.4826 · MAD(e), ratio_guard · median(e))` — the Hampel identifier
 //! (1.4826 · MAD estimates σ for Gaussian data; k = 3 by default) with a guard: per-view RMS
@@ -37,21 +69,39 @@
 //! [`MIN_VIEWS`] would remain, or a third of the views are gone. Every dropped view is
 //! reported with its error, the threshold and the round.
 //!
+//! # Degenerate view sets
+//! Near-duplicate views (every common corner within [`DUPLICATE_PX`] RMS of an earlier view's:
+//! copies of one photo, or photos of an unmoved board) are not used and are named (exit 3).
+//! A set whose boards all have nearly one orientation (largest angle between two views' board
+//! normals below [`MIN_ORIENTATION_SPREAD_DEG`]) cannot determine the focal length (Zhang:
+//! parallel planes add no constraint) and is an error, as is a set with fewer than
+//! [`MIN_VIEWS`] distinct views.
+//!
 //! # Hold-out check
 //! The views kept are split into two interleaved halves (1st, 3rd, … and 2nd, 4th, …), each
-//! calibrated alone with the same flags, and the two models are compared over the image with
-//! [`projection_difference`] (rays at infinity, implied rotation fitted as in mrcal; the raw
-//! difference is reported too). Needs 2 × [`MIN_VIEWS`] views.
+//! calibrated alone with the same flags, and the two models are compared on a grid over the
+//! image with [`projection_difference`] (rays at infinity, implied rotation fitted as in mrcal)
+//! **inside the observed region** (the union of the kept views' corner hulls; the rotation is
+//! fitted there) and, separately, outside it. The verdict: the halves agree when the largest
+//! difference inside is at most [`HOLDOUT_LIMIT_PX`]; otherwise a warning on the terminal and in
+//! the report. Needs 2 × [`MIN_VIEWS`] views.
+//!
+//! # Projection uncertainty
+//! See [`super::uncertainty`]: the covariance of every parameter (intrinsics and each view's
+//! pose) propagated to the projection of points at a working distance, mrcal's method.
 //!
 //! # Conventions
 //! Pixels as in [`crate::camera`]; board frame and corner order as in [`BoardGeometry`];
 //! poses board → camera as OpenCV's rvec (rad) / tvec (mm).
 
-use super::compare::{projection_difference, ProjectionDiff};
+use super::compare::{projection_difference, projection_difference_split, ProjectionDiff};
 use super::images::{list_images, load_gray, ImageLoadError};
+use super::model::LensModel;
+use super::region::ObservedRegion;
+use super::uncertainty::{self, Covariance, UncertaintyMap};
 use super::{BoardGeometry, CameraModel};
 use crate::cv::{self, CalibFlags, CvCalibration, CvError};
-use nalgebra::{Isometry3, Point2, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -65,6 +115,9 @@ pub const MAD_TO_SIGMA: f64 = 1.4826;
 pub const COVERAGE_CELLS_X: u32 = 8;
 /// Grid of the hold-out projection comparison.
 pub const HOLDOUT_GRID: (u32, u32) = (32, 24);
+/// The hold-out verdict: largest difference of the two half-calibrations inside the observed
+/// region (px) above which the calibration is reported as not reproducible.
+pub const HOLDOUT_LIMIT_PX: f64 = 1.0;
 /// `cornerSubPix` half-width bounds for the automatic window (px).
 pub const SUBPIX_HALF_MIN: u32 = 2;
 pub const SUBPIX_HALF_MAX: u32 = 5;
@@ -74,6 +127,108 @@ pub const SUBPIX_HALF_MAX: u32 = 5;
 /// truth was 0.18 px RMS with 0.1 px and 0.10 px with 0.001 px.)
 pub const SUBPIX_MAX_ITER: u32 = 40;
 pub const SUBPIX_EPS_PX: f64 = 0.001;
+/// Fewest ChArUco corners for a view to be used (OpenCV's `calibrateCameraCharuco` needs 4).
+pub const MIN_CHARUCO_CORNERS: usize = 4;
+/// Detection stops with an error when none of the first this many photos shows the board.
+pub const EARLY_STOP_VIEWS: usize = 8;
+/// Two views whose common corners lie within this RMS distance (px) are near-duplicates.
+pub const DUPLICATE_PX: f64 = 0.5;
+/// Fewest common corners (share of the smaller view) for two views to be compared as duplicates.
+pub const DUPLICATE_OVERLAP: f64 = 0.8;
+/// Smallest spread of board orientations (°, largest angle between two views' board normals)
+/// accepted. Photos of an unmoved board spread by hundredths of a degree; OpenCV's published
+/// ChArUco set (4 views) spreads by 3.9° and determines fx to about 1 %. Between this and a
+/// well-determined focal length the relative σ of fx decides ([`FOCAL_REL_SIGMA_WARN`]).
+pub const MIN_ORIENTATION_SPREAD_DEG: f64 = 2.0;
+/// Rounds of the gross-error loop (each drops a view or a batch of corners and recalibrates).
+pub const MAX_GROSS_ROUNDS: usize = 8;
+/// A focal length whose relative standard deviation exceeds this is flagged as poorly determined.
+pub const FOCAL_REL_SIGMA_WARN: f64 = 0.01;
+
+/// The calibration target. `board` ([`CalibrationOptions::board`]) holds the point grid:
+/// inner corners for a chessboard and a ChArUco board (its squares − 1), circle counts
+/// (OpenCV's patternSize) for circle grids; `square_mm` the square side or the circle pitch.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Target {
+    #[default]
+    Chessboard,
+    /// Symmetric circle grid: circle (c, r) at (c·s, r·s).
+    Circles,
+    /// Asymmetric circle grid, OpenCV's layout: circle (j, i) at ((2j + i mod 2)·s, i·s), so s
+    /// is the distance between neighbouring rows (half the centre distance along a row).
+    AsymmetricCircles,
+    /// ChArUco board of (cols + 1) × (rows + 1) squares; marker side and OpenCV dictionary.
+    Charuco { marker_mm: f64, dictionary: i32 },
+}
+
+impl Target {
+    /// The command-line name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Target::Chessboard => "chessboard",
+            Target::Circles => "circles",
+            Target::AsymmetricCircles => "acircles",
+            Target::Charuco { .. } => "charuco",
+        }
+    }
+
+    /// What is counted in the grid size.
+    pub fn points_name(&self) -> &'static str {
+        match self {
+            Target::Chessboard | Target::Charuco { .. } => "inner corners",
+            _ => "circles",
+        }
+    }
+
+    /// Point positions in the board frame (mm), in the detector's order (ChArUco: by id).
+    pub fn object_points_mm(&self, b: &BoardGeometry) -> Vec<Point3<f64>> {
+        match self {
+            Target::AsymmetricCircles => (0..b.inner_rows)
+                .flat_map(|i| {
+                    (0..b.inner_cols).map(move |j| {
+                        Point3::new(
+                            (2 * j + i % 2) as f64 * b.square_mm,
+                            i as f64 * b.square_mm,
+                            0.0,
+                        )
+                    })
+                })
+                .collect(),
+            _ => b.object_points_mm(),
+        }
+    }
+
+    /// "9x6 chessboard (inner corners)"-style description.
+    pub fn describe(&self, b: &BoardGeometry) -> String {
+        match self {
+            Target::Charuco {
+                marker_mm,
+                dictionary,
+            } => format!(
+                "ChArUco {}x{} squares ({}x{} inner corners), {} mm squares, {} mm markers, {}",
+                b.inner_cols + 1,
+                b.inner_rows + 1,
+                b.inner_cols,
+                b.inner_rows,
+                b.square_mm,
+                marker_mm,
+                cv::aruco::dictionary_name(*dictionary)
+            ),
+            Target::Chessboard => format!(
+                "chessboard {}x{} inner corners, {} mm squares",
+                b.inner_cols, b.inner_rows, b.square_mm
+            ),
+            Target::Circles => format!(
+                "symmetric circle grid {}x{}, pitch {} mm",
+                b.inner_cols, b.inner_rows, b.square_mm
+            ),
+            Target::AsymmetricCircles => format!(
+                "asymmetric circle grid {}x{}, row spacing {} mm",
+                b.inner_cols, b.inner_rows, b.square_mm
+            ),
+        }
+    }
+}
 
 /// Which chessboard detector runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -125,7 +280,7 @@ impl Refiner {
     }
 }
 
-/// The outlier-view rule (see the module docs).
+/// The RMS outlier-view rule of `--reject` (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RejectionRule {
     /// Multiple of the robust σ above the median.
@@ -146,15 +301,41 @@ impl Default for RejectionRule {
     }
 }
 
+/// The gross-error rule (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GrossRule {
+    /// Multiple of the robust residual σ̂ beyond which a corner is a gross error.
+    pub k: f64,
+    /// The threshold is never below this (px): a perfect synthetic set has σ̂ ≈ 0.02 px.
+    pub min_px: f64,
+    /// A view with more than this share of its corners beyond the threshold is dropped whole.
+    pub view_fraction: f64,
+}
+
+impl Default for GrossRule {
+    fn default() -> GrossRule {
+        GrossRule {
+            k: 5.0,
+            min_px: 0.5,
+            view_fraction: 0.5,
+        }
+    }
+}
+
 /// Everything that shapes a calibration run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationOptions {
     pub board: BoardGeometry,
+    pub target: Target,
     pub detector: Detector,
     pub subpix: SubPixWindow,
     pub flags: CalibFlags,
-    /// `None` keeps every usable view.
+    /// The lens model calibrated (OpenCV's radial–tangential or fisheye).
+    pub lens: LensModel,
+    /// The RMS outlier-view rule (`--reject`); `None` (default) drops no view for its RMS.
     pub rejection: Option<RejectionRule>,
+    /// The gross-error rule; `None` keeps every detected corner (OpenCV's own recipe).
+    pub gross: Option<GrossRule>,
     pub holdout: bool,
     /// Refine `findChessboardCornersSB`'s corners (see the module docs).
     pub refine_sb: bool,
@@ -162,43 +343,64 @@ pub struct CalibrationOptions {
     pub refiner: Refiner,
     /// Refinement termination: (max iterations, step in px).
     pub subpix_criteria: (u32, f64),
+    /// Working distance (mm, depth along the optical axis) of the projection-uncertainty map;
+    /// `None`: the median depth of the kept boards.
+    pub uncertainty_distance_mm: Option<f64>,
+    /// Stop detection when none of the first [`EARLY_STOP_VIEWS`] photos shows the board.
+    pub early_stop: bool,
 }
 
 impl CalibrationOptions {
     pub fn new(board: BoardGeometry) -> CalibrationOptions {
         CalibrationOptions {
             board,
+            target: Target::Chessboard,
             detector: Detector::Auto,
             subpix: SubPixWindow::Auto,
             flags: CalibFlags::default(),
-            rejection: Some(RejectionRule::default()),
+            lens: LensModel::RadialTangential,
+            rejection: None,
+            gross: Some(GrossRule::default()),
             holdout: true,
             refine_sb: true,
             refiner: Refiner::CornerSubPix,
             subpix_criteria: (SUBPIX_MAX_ITER, SUBPIX_EPS_PX),
+            uncertainty_distance_mm: None,
+            early_stop: true,
         }
     }
 
     /// OpenCV's own test recipe (`modules/calib3d/misc/python/test/test_calibration.py`):
-    /// classic detector, `cornerSubPix` 11 × 11 (half-width 5), flags 0, every view kept.
+    /// classic detector, `cornerSubPix` 11 × 11 (half-width 5), flags 0, every view and corner
+    /// kept.
     pub fn opencv_test_recipe(board: BoardGeometry) -> CalibrationOptions {
         CalibrationOptions {
             detector: Detector::Classic,
             subpix: SubPixWindow::HalfWidth(5),
             subpix_criteria: (30, 0.1),
             rejection: None,
+            gross: None,
             ..CalibrationOptions::new(board)
         }
     }
+
+    /// Board-frame positions of the target's points (mm).
+    pub fn object_points_mm(&self) -> Vec<Point3<f64>> {
+        self.target.object_points_mm(&self.board)
+    }
 }
 
-/// How the corners of a view were found.
+/// How the points of a view were found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DetectMethod {
     /// `findChessboardCornersSB`, then `cornerSubPix` with this half-width if refined.
     SectorBased { half_window: Option<u32> },
     /// Classic detector + `cornerSubPix` with this half-width; `fallback` when SB failed first.
     Classic { half_window: u32, fallback: bool },
+    /// `findCirclesGrid` (blob centres).
+    CirclesGrid,
+    /// `detectMarkers` + `interpolateCornersCharuco` with this many markers.
+    Charuco { markers: usize },
 }
 
 /// What happened to one file.
@@ -212,10 +414,12 @@ pub enum ViewStatus {
         expected: (u32, u32),
     },
     DetectorFailed(String),
+    /// Not examined: detection stopped after the first photos showed no board.
+    NotExamined,
 }
 
 impl ViewStatus {
-    /// Short label: ok / no board / unreadable / wrong size / detector error.
+    /// Short label: ok / no board / unreadable / wrong size / detector error / not examined.
     pub fn label(&self) -> &'static str {
         match self {
             ViewStatus::Ok => "ok",
@@ -223,6 +427,7 @@ impl ViewStatus {
             ViewStatus::Unreadable(_) => "unreadable",
             ViewStatus::WrongSize { .. } => "wrong size",
             ViewStatus::DetectorFailed(_) => "detector error",
+            ViewStatus::NotExamined => "not examined",
         }
     }
 
@@ -241,6 +446,9 @@ impl ViewStatus {
                 )
             }
             ViewStatus::DetectorFailed(m) => m.clone(),
+            ViewStatus::NotExamined => format!(
+                "not examined: none of the first {EARLY_STOP_VIEWS} photos showed the board"
+            ),
         }
     }
 }
@@ -252,10 +460,13 @@ pub struct ViewDetection {
     pub name: String,
     pub size_px: Option<(u32, u32)>,
     pub status: ViewStatus,
-    /// Inner corners in the board's order (empty unless the status is ok).
+    /// Detected points (empty unless the status is ok).
     pub corners_px: Vec<Point2<f64>>,
+    /// Index of each detected point in [`CalibrationOptions::object_points_mm`] (0, 1, … for
+    /// complete grids; ChArUco corner ids).
+    pub ids: Vec<usize>,
     pub method: Option<DetectMethod>,
-    /// Smallest distance between grid-adjacent corners.
+    /// Smallest distance between grid-adjacent corners (complete grids only).
     pub min_spacing_px: Option<f64>,
 }
 
@@ -292,11 +503,13 @@ pub enum CalibrationError {
     Io { path: PathBuf, message: String },
     #[error("{dir}: no image files (.jpg, .png, …) in the folder{}", if *ignored > 0 { format!(" ({ignored} other files ignored)") } else { String::new() })]
     NoImages { dir: PathBuf, ignored: usize },
-    #[error("board {cols}x{rows} (inner corners) was not found in any of the {readable} readable views; check --board: count the inner corners, e.g. a board of 10 × 7 squares is 9x6")]
+    #[error("board {cols}x{rows} ({what}) was not found in any of the {readable} readable views{}; check --board and --pattern: count the inner corners, e.g. a chessboard of 10 × 7 squares is 9x6", if *not_examined > 0 { format!(" (detection stopped there: {not_examined} more photos not examined)") } else { String::new() })]
     NoBoard {
         cols: u32,
         rows: u32,
+        what: &'static str,
         readable: usize,
+        not_examined: usize,
     },
     #[error("only {usable} usable views, at least {required} are needed:\n{summary}")]
     TooFewViews {
@@ -304,6 +517,14 @@ pub enum CalibrationError {
         required: usize,
         summary: String,
     },
+    #[error("only {distinct} distinct views, at least {required} are needed: {detail}. Identical views leave the focal length undetermined; take photos with the board moved and tilted between them")]
+    Duplicates {
+        distinct: usize,
+        required: usize,
+        detail: String,
+    },
+    #[error("the views cannot determine the focal length: the board orientations differ by at most {spread_deg:.2}° (need ≥ {MIN_ORIENTATION_SPREAD_DEG}°; parallel boards add no constraint). Tilt the board 20–40° in different directions between photos")]
+    NoTiltVariety { spread_deg: f64 },
     #[error("OpenCV calibration of {views} views failed: {source}")]
     OpenCv { views: usize, source: CvError },
     #[error(
@@ -338,9 +559,34 @@ pub fn detect_folder(
 }
 
 /// Detects the board in each file (in parallel) and marks files whose size differs from the
-/// most frequent one.
+/// most frequent one. With [`CalibrationOptions::early_stop`], the first
+/// [`EARLY_STOP_VIEWS`] files are detected first; when none of them shows the board (and at
+/// least one could be read), the rest are marked [`ViewStatus::NotExamined`].
 pub fn detect_paths(paths: &[PathBuf], opts: &CalibrationOptions) -> DetectionSet {
-    let mut views: Vec<ViewDetection> = paths.par_iter().map(|p| detect_one(p, opts)).collect();
+    let first = if opts.early_stop {
+        EARLY_STOP_VIEWS.min(paths.len())
+    } else {
+        paths.len()
+    };
+    let mut views: Vec<ViewDetection> = paths[..first]
+        .par_iter()
+        .map(|p| detect_one(p, opts))
+        .collect();
+    let none_found = !views.iter().any(|v| v.status == ViewStatus::Ok)
+        && views.iter().any(|v| v.status == ViewStatus::NoBoard);
+    if none_found {
+        views.extend(paths[first..].iter().map(|p| ViewDetection {
+            status: ViewStatus::NotExamined,
+            ..empty_detection(p)
+        }));
+    } else {
+        views.extend(
+            paths[first..]
+                .par_iter()
+                .map(|p| detect_one(p, opts))
+                .collect::<Vec<_>>(),
+        );
+    }
     let mut sizes: Vec<((u32, u32), usize)> = Vec::new();
     for s in views.iter().filter_map(|v| v.size_px) {
         match sizes.iter_mut().find(|(k, _)| *k == s) {
@@ -362,6 +608,7 @@ pub fn detect_paths(paths: &[PathBuf], opts: &CalibrationOptions) -> DetectionSe
             if let Some(found) = v.size_px.filter(|s| *s != expected) {
                 v.status = ViewStatus::WrongSize { found, expected };
                 v.corners_px.clear();
+                v.ids.clear();
                 v.method = None;
             }
         }
@@ -400,20 +647,24 @@ pub fn auto_half_window(min_spacing_px: f64) -> u32 {
     (h.max(0.0) as u32).clamp(SUBPIX_HALF_MIN, SUBPIX_HALF_MAX)
 }
 
-fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mut v = ViewDetection {
+fn empty_detection(path: &Path) -> ViewDetection {
+    ViewDetection {
         path: path.to_path_buf(),
-        name,
+        name: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         size_px: None,
         status: ViewStatus::NoBoard,
         corners_px: Vec::new(),
+        ids: Vec::new(),
         method: None,
         min_spacing_px: None,
-    };
+    }
+}
+
+fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
+    let mut v = empty_detection(path);
     let img = match load_gray(path) {
         Ok(i) => i,
         Err(e) => {
@@ -442,42 +693,78 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             )),
         }
     };
-    let result: Result<Option<(Vec<Point2<f64>>, DetectMethod)>, CvError> = (|| {
-        if opts.detector != Detector::Classic {
-            if let Some(c) = cv::find_chessboard_corners_sb(&img, pattern, false, false)? {
-                if !opts.refine_sb {
-                    return Ok(Some((c, DetectMethod::SectorBased { half_window: None })));
-                }
-                let h = half_window(&c);
-                let fine = refine(&c, h)?;
-                return Ok(Some((
-                    fine,
-                    DetectMethod::SectorBased {
-                        half_window: Some(h),
-                    },
-                )));
-            }
-            if opts.detector == Detector::SectorBased {
+    type Found = Option<(Vec<Point2<f64>>, Vec<usize>, DetectMethod)>;
+    let all = |c: Vec<Point2<f64>>, m: DetectMethod| -> Found {
+        let n = c.len();
+        Some((c, (0..n).collect(), m))
+    };
+    let result: Result<Found, CvError> = (|| match opts.target {
+        Target::Circles | Target::AsymmetricCircles => {
+            let symmetric = opts.target == Target::Circles;
+            Ok(cv::find_circles_grid(&img, pattern, symmetric)?
+                .and_then(|c| all(c, DetectMethod::CirclesGrid)))
+        }
+        Target::Charuco {
+            marker_mm,
+            dictionary,
+        } => {
+            let spec = cv::aruco::CharucoSpec {
+                squares_x: b.inner_cols + 1,
+                squares_y: b.inner_rows + 1,
+                square_mm: b.square_mm,
+                marker_mm,
+                dictionary,
+            };
+            let d = cv::aruco::detect_charuco(&img, &spec)?;
+            let n = b.corner_count();
+            if d.ids.len() < MIN_CHARUCO_CORNERS || d.ids.iter().any(|&i| i >= n) {
                 return Ok(None);
             }
+            Ok(Some((
+                d.corners_px,
+                d.ids,
+                DetectMethod::Charuco { markers: d.markers },
+            )))
         }
-        let Some(coarse) = cv::find_chessboard_corners(&img, pattern)? else {
-            return Ok(None);
-        };
-        let h = half_window(&coarse);
-        let fine = refine(&coarse, h)?;
-        Ok(Some((
-            fine,
-            DetectMethod::Classic {
-                half_window: h,
-                fallback: opts.detector == Detector::Auto,
-            },
-        )))
+        Target::Chessboard => {
+            if opts.detector != Detector::Classic {
+                if let Some(c) = cv::find_chessboard_corners_sb(&img, pattern, false, false)? {
+                    if !opts.refine_sb {
+                        return Ok(all(c, DetectMethod::SectorBased { half_window: None }));
+                    }
+                    let h = half_window(&c);
+                    let fine = refine(&c, h)?;
+                    return Ok(all(
+                        fine,
+                        DetectMethod::SectorBased {
+                            half_window: Some(h),
+                        },
+                    ));
+                }
+                if opts.detector == Detector::SectorBased {
+                    return Ok(None);
+                }
+            }
+            let fallback = opts.detector == Detector::Auto;
+            let Some(coarse) = cv::find_chessboard_corners(&img, pattern, fallback)? else {
+                return Ok(None);
+            };
+            let h = half_window(&coarse);
+            let fine = refine(&coarse, h)?;
+            Ok(all(
+                fine,
+                DetectMethod::Classic {
+                    half_window: h,
+                    fallback,
+                },
+            ))
+        }
     })();
     match result {
-        Ok(Some((c, m))) => {
+        Ok(Some((c, ids, m))) => {
             v.min_spacing_px = min_corner_spacing_px(&c, b.inner_cols, b.inner_rows);
             v.corners_px = c;
+            v.ids = ids;
             v.method = Some(m);
             v.status = ViewStatus::Ok;
         }
@@ -493,10 +780,16 @@ pub struct UsedView {
     /// Index into [`DetectionSet::views`].
     pub view: usize,
     pub name: String,
+    /// RMS reprojection error over the view's corners used (px).
     pub rms_px: f64,
     /// Board → camera: Rodrigues vector (rad) and translation (mm).
     pub rvec: Vector3<f64>,
     pub tvec_mm: Vector3<f64>,
+    /// Positions (into the view's detected points) of the points used; the others were gross
+    /// errors ([`Calibration::rejected_corners`]).
+    pub points: Vec<usize>,
+    /// Residual (detected − reprojected, px) of every detected point of the view, used or not.
+    pub residuals_px: Vec<nalgebra::Vector2<f64>>,
 }
 
 impl UsedView {
@@ -509,20 +802,103 @@ impl UsedView {
     }
 }
 
-/// A view removed by the outlier rule.
+/// Why a view was left out.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DropReason {
+    /// More than the rule's share of its corners beyond the gross threshold.
+    Structured { gross: usize, points: usize },
+    /// Board seen from behind while most views see its front (mirrored corner order).
+    SeenFromBehind,
+    /// `--reject`: RMS above the Hampel threshold.
+    RmsOutlier,
+}
+
+/// A view removed by the gross-error rule or by `--reject`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DroppedView {
     pub view: usize,
     pub name: String,
     /// Its RMS in the calibration it was dropped from.
     pub rms_px: f64,
+    /// Median per-view RMS of that calibration.
     pub median_px: f64,
+    /// The threshold applied: the per-corner gross threshold, or `--reject`'s RMS threshold.
     pub threshold_px: f64,
     /// 1 for the first view dropped.
     pub round: usize,
+    pub reason: DropReason,
 }
 
-/// Standard deviations of the intrinsics (OpenCV's `stdDeviationsIntrinsics`).
+impl DroppedView {
+    /// One line naming the error and its numbers.
+    pub fn describe(&self) -> String {
+        match &self.reason {
+            DropReason::Structured { gross, points } => format!(
+                "{}: dropped (gross error, round {}): {gross} of {points} points off by more than {:.3} px (RMS {:.3} px, median view {:.3} px) — mis-ordered corners or another board",
+                self.name, self.round, self.threshold_px, self.rms_px, self.median_px
+            ),
+            DropReason::SeenFromBehind => format!(
+                "{}: dropped (gross error, round {}): the board is seen from behind while the other views see its front — the corner order is mirrored (flipped board or detector order flip); RMS {:.3} px",
+                self.name, self.round, self.rms_px
+            ),
+            DropReason::RmsOutlier => format!(
+                "{}: dropped by --reject (round {}): RMS {:.3} px > threshold {:.3} px (median {:.3} px)",
+                self.name, self.round, self.rms_px, self.threshold_px, self.median_px
+            ),
+        }
+    }
+}
+
+/// A point left out as a gross error (its view stays).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RejectedCorner {
+    pub view: usize,
+    pub name: String,
+    /// Position in the view's detected points, and its object-point id.
+    pub index: usize,
+    pub id: usize,
+    pub at_px: Point2<f64>,
+    /// Residual length when it was rejected (px) and the threshold.
+    pub residual_px: f64,
+    pub threshold_px: f64,
+}
+
+/// A view kept but pointed out in the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlaggedView {
+    pub view: usize,
+    pub name: String,
+    pub rms_px: f64,
+    /// The Hampel threshold `max(median + 3·1.4826·MAD, 1.5·median)` of the final per-view RMS.
+    pub threshold_px: f64,
+}
+
+/// A view not used because it repeats an earlier one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DuplicateView {
+    pub view: usize,
+    pub name: String,
+    /// The earlier view it repeats.
+    pub of: String,
+    /// RMS distance between their common points (px).
+    pub rms_px: f64,
+}
+
+/// The gross-error summary of a calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrossSummary {
+    pub rule: GrossRule,
+    /// Robust residual σ̂ (px) of the final calibration (1.4826 · MAD of all components).
+    pub sigma_px: f64,
+    /// The threshold of the final round (px).
+    pub threshold_px: f64,
+    pub rounds: usize,
+}
+
+/// Standard deviations of the intrinsics, from tendon-bench's covariance
+/// ([`super::uncertainty`]; residual variance Σ‖r‖²/(2N − P) over the N points' 2N coordinates).
+/// OpenCV's `stdDeviationsIntrinsics` divide by N − P instead and are ≈ √2 larger; they are kept
+/// in [`StdDevs::opencv`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct StdDevs {
     pub fx_px: f64,
@@ -531,8 +907,12 @@ pub struct StdDevs {
     pub cy_px: f64,
     /// (name, σ) of each estimated distortion coefficient, OpenCV's order.
     pub distortion: Vec<(&'static str, f64)>,
-    /// The raw 18 values.
+    /// In OpenCV's `stdDeviationsIntrinsics` layout: (fx, fy, cx, cy, k₁, k₂, p₁, p₂, k₃, k₄, k₅,
+    /// k₆, s₁…s₄, τx, τy), 0 for fixed parameters; for fisheye (fx, fy, cx, cy, k₁ … k₄).
     pub raw: Vec<f64>,
+    /// OpenCV's own `stdDeviationsIntrinsics` (empty for fisheye, which returns none).
+    pub opencv: Vec<f64>,
+    pub source: &'static str,
 }
 
 /// Corner coverage of the image by the views kept.
@@ -553,10 +933,18 @@ pub enum HoldOut {
         halves: [Vec<String>; 2],
         cameras: [CameraModel; 2],
         rms_px: [f64; 2],
-        /// With the implied rotation fitted (headline number).
+        /// Inside the observed region, the implied rotation fitted there (the verdict's number).
+        inside: ProjectionDiff,
+        /// Outside the observed region, with the same rotation (`None` when the region covers
+        /// the whole grid).
+        outside: Option<ProjectionDiff>,
+        /// Whole image, rotation fitted over the whole image.
         diff: ProjectionDiff,
-        /// Without any fit.
+        /// Whole image, without any fit.
         diff_raw: ProjectionDiff,
+        /// `inside.max_px ≤ limit_px`.
+        agrees: bool,
+        limit_px: f64,
     },
     Skipped(String),
 }
@@ -567,47 +955,67 @@ pub enum HoldOut {
 pub struct CalibrationTiming {
     /// The first calibration, of every usable view.
     pub calibrate_s: f64,
-    /// The recalibrations of the outlier-rejection loop.
+    /// The recalibrations of the gross-error loop and of `--reject`.
     pub rejection_s: f64,
     pub rejection_calibrations: usize,
     /// The two half-calibrations of the hold-out check and their comparison.
     pub holdout_s: f64,
+    /// Covariance and projection-uncertainty map.
+    pub uncertainty_s: f64,
 }
 
 /// A finished calibration and its report data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
     pub camera: CameraModel,
-    /// OpenCV's overall RMS reprojection error over the views kept (px).
+    /// OpenCV's overall RMS reprojection error over the points kept (px).
     pub rms_px: f64,
     pub options: CalibrationOptions,
     pub used: Vec<UsedView>,
     pub dropped: Vec<DroppedView>,
+    pub rejected_corners: Vec<RejectedCorner>,
+    pub flagged: Vec<FlaggedView>,
+    pub duplicates: Vec<DuplicateView>,
+    pub gross: Option<GrossSummary>,
     /// Why the rejection loop stopped with a view still above the threshold, if it did.
     pub rejection_note: Option<String>,
+    /// Warnings about the result (poorly determined focal length, …).
+    pub warnings: Vec<String>,
+    /// Largest angle between two kept views' board normals (°).
+    pub orientation_spread_deg: f64,
     pub std_devs: StdDevs,
     pub coverage: Coverage,
+    pub region: ObservedRegion,
     pub holdout: HoldOut,
+    pub covariance: Option<Covariance>,
+    pub uncertainty: Option<UncertaintyMap>,
     pub timing: CalibrationTiming,
 }
 
+/// One view's points as given to OpenCV: (view index, positions into its detected points).
+type Selection = Vec<(usize, Vec<usize>)>;
+
 fn run_cv(
     set: &DetectionSet,
-    views: &[usize],
+    sel: &Selection,
     opts: &CalibrationOptions,
 ) -> Result<CvCalibration, CalibrationError> {
     let size = set.image_size_px.expect("usable views imply an image size");
-    let objects = vec![opts.board.object_points_mm(); views.len()];
-    let points: Vec<Vec<Point2<f64>>> = views
+    let grid = opts.object_points_mm();
+    let objects: Vec<Vec<Point3<f64>>> = sel
         .iter()
-        .map(|&i| set.views[i].corners_px.clone())
+        .map(|(v, pts)| pts.iter().map(|&k| grid[set.views[*v].ids[k]]).collect())
         .collect();
-    let c = cv::calibrate_camera(&objects, &points, size, opts.flags, None).map_err(|source| {
-        CalibrationError::OpenCv {
-            views: views.len(),
+    let points: Vec<Vec<Point2<f64>>> = sel
+        .iter()
+        .map(|(v, pts)| pts.iter().map(|&k| set.views[*v].corners_px[k]).collect())
+        .collect();
+    let c = cv::calibrate_camera(&objects, &points, size, opts.flags, opts.lens, None).map_err(
+        |source| CalibrationError::OpenCv {
+            views: sel.len(),
             source,
-        }
-    })?;
+        },
+    )?;
     let k = &c.camera;
     let finite = [k.fx_px, k.fy_px, k.cx_px, k.cy_px, c.rms_px]
         .iter()
@@ -615,11 +1023,71 @@ fn run_cv(
         .all(|v| v.is_finite());
     if !finite || k.fx_px <= 0.0 || k.fy_px <= 0.0 {
         return Err(CalibrationError::Degenerate {
-            views: views.len(),
+            views: sel.len(),
             detail: format!("{k:?}, rms {}", c.rms_px),
         });
     }
     Ok(c)
+}
+
+/// Residuals (detected − reprojected) of every detected point of the selected views, and the
+/// projection Jacobians of the points used.
+struct Evaluation {
+    /// Per selected view: residual of each detected point.
+    residuals: Vec<Vec<nalgebra::Vector2<f64>>>,
+    /// Per selected view: RMS over the points used.
+    rms: Vec<f64>,
+    /// Per selected view: the Jacobian rows of the points used.
+    jacobians: Vec<nalgebra::DMatrix<f64>>,
+    /// Per selected view: residuals of the points used, as a flat vector (u, v, …).
+    used_residuals: Vec<nalgebra::DVector<f64>>,
+}
+
+fn evaluate(
+    set: &DetectionSet,
+    sel: &Selection,
+    opts: &CalibrationOptions,
+    c: &CvCalibration,
+) -> Result<Evaluation, CalibrationError> {
+    let grid = opts.object_points_mm();
+    let mut ev = Evaluation {
+        residuals: Vec::new(),
+        rms: Vec::new(),
+        jacobians: Vec::new(),
+        used_residuals: Vec::new(),
+    };
+    for (j, (vi, pts)) in sel.iter().enumerate() {
+        let v = &set.views[*vi];
+        let obj: Vec<Point3<f64>> = v.ids.iter().map(|&i| grid[i]).collect();
+        let p = cv::project_points_jacobian(&c.camera, &obj, &c.rvecs[j], &c.tvecs[j]).map_err(
+            |source| CalibrationError::OpenCv {
+                views: sel.len(),
+                source,
+            },
+        )?;
+        let res: Vec<nalgebra::Vector2<f64>> = v
+            .corners_px
+            .iter()
+            .zip(&p.points_px)
+            .map(|(d, q)| d - q)
+            .collect();
+        let ss: f64 = pts.iter().map(|&k| res[k].norm_squared()).sum();
+        ev.rms.push((ss / pts.len().max(1) as f64).sqrt());
+        let cols = p.jacobian.ncols();
+        let mut jac = nalgebra::DMatrix::zeros(2 * pts.len(), cols);
+        let mut r = nalgebra::DVector::zeros(2 * pts.len());
+        for (row, &k) in pts.iter().enumerate() {
+            jac.row_mut(2 * row).copy_from(&p.jacobian.row(2 * k));
+            jac.row_mut(2 * row + 1)
+                .copy_from(&p.jacobian.row(2 * k + 1));
+            r[2 * row] = res[k].x;
+            r[2 * row + 1] = res[k].y;
+        }
+        ev.residuals.push(res);
+        ev.jacobians.push(jac);
+        ev.used_residuals.push(r);
+    }
+    Ok(ev)
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -634,6 +1102,13 @@ fn median(v: &[f64]) -> f64 {
     } else {
         0.5 * (s[n / 2 - 1] + s[n / 2])
     }
+}
+
+/// Robust σ of residual components: 1.4826 · MAD about the median.
+pub fn robust_sigma(components: &[f64]) -> f64 {
+    let m = median(components);
+    let dev: Vec<f64> = components.iter().map(|x| (x - m).abs()).collect();
+    MAD_TO_SIGMA * median(&dev)
 }
 
 /// The rejection threshold for per-view errors `e` (see the module docs): (median, threshold).
@@ -662,7 +1137,67 @@ fn summary(set: &DetectionSet, board: &BoardGeometry) -> String {
         .join("\n")
 }
 
-/// Calibrates from detections: OpenCV calibration, outlier rejection, report data.
+/// Near-duplicates among `ok` (file order): a view whose common points with an earlier kept
+/// view are within [`DUPLICATE_PX`] RMS repeats it.
+fn find_duplicates(set: &DetectionSet, ok: &[usize]) -> Vec<DuplicateView> {
+    let mut kept: Vec<usize> = Vec::new();
+    let mut dups = Vec::new();
+    for &i in ok {
+        let a = &set.views[i];
+        let mut dup = None;
+        for &j in &kept {
+            let b = &set.views[j];
+            let mut ss = 0.0;
+            let mut n = 0usize;
+            for (ka, ida) in a.ids.iter().enumerate() {
+                if let Some(kb) = b.ids.iter().position(|x| x == ida) {
+                    ss += (a.corners_px[ka] - b.corners_px[kb]).norm_squared();
+                    n += 1;
+                }
+            }
+            let need = (DUPLICATE_OVERLAP * a.ids.len().min(b.ids.len()) as f64).ceil() as usize;
+            if n >= need.max(MIN_CHARUCO_CORNERS) {
+                let rms = (ss / n as f64).sqrt();
+                if rms < DUPLICATE_PX {
+                    dup = Some((j, rms));
+                    break;
+                }
+            }
+        }
+        match dup {
+            Some((j, rms)) => dups.push(DuplicateView {
+                view: i,
+                name: a.name.clone(),
+                of: set.views[j].name.clone(),
+                rms_px: rms,
+            }),
+            None => kept.push(i),
+        }
+    }
+    dups
+}
+
+/// Board normal R·ẑ of a pose in the camera frame, and whether the board's front faces the
+/// camera (OpenCV's board frame: z = x × y points away from the camera for a front view).
+fn normal_and_front(rvec: &Vector3<f64>, tvec: &Vector3<f64>) -> (Vector3<f64>, bool) {
+    let n = Rotation3::new(*rvec) * Vector3::z();
+    (n, n.dot(tvec) > 0.0)
+}
+
+/// Largest angle (°) between two board normals (orientation taken up to sign).
+fn orientation_spread_deg(normals: &[Vector3<f64>]) -> f64 {
+    let mut m: f64 = 0.0;
+    for (i, a) in normals.iter().enumerate() {
+        for b in &normals[i + 1..] {
+            let c = a.dot(b).abs().clamp(0.0, 1.0);
+            m = m.max(c.acos().to_degrees());
+        }
+    }
+    m
+}
+
+/// Calibrates from detections: OpenCV calibration, gross-error rejection (and `--reject`),
+/// degeneracy checks, uncertainty and report data.
 pub fn calibrate(
     set: &DetectionSet,
     opts: &CalibrationOptions,
@@ -679,7 +1214,13 @@ pub fn calibrate(
         return Err(CalibrationError::NoBoard {
             cols: opts.board.inner_cols,
             rows: opts.board.inner_rows,
+            what: opts.target.points_name(),
             readable,
+            not_examined: set
+                .views
+                .iter()
+                .filter(|v| v.status == ViewStatus::NotExamined)
+                .count(),
         });
     }
     if ok.len() < MIN_VIEWS {
@@ -689,18 +1230,162 @@ pub fn calibrate(
             summary: summary(set, &opts.board),
         });
     }
-    let mut active = ok.clone();
+    let duplicates = find_duplicates(set, &ok);
+    let active: Vec<usize> = ok
+        .iter()
+        .copied()
+        .filter(|i| !duplicates.iter().any(|d| d.view == *i))
+        .collect();
+    if active.len() < MIN_VIEWS {
+        let mut of: Vec<(String, usize)> = Vec::new();
+        for d in &duplicates {
+            match of.iter_mut().find(|(n, _)| *n == d.of) {
+                Some((_, c)) => *c += 1,
+                None => of.push((d.of.clone(), 1)),
+            }
+        }
+        let detail = of
+            .iter()
+            .map(|(n, c)| format!("{c} near-duplicate(s) of {n}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(CalibrationError::Duplicates {
+            distinct: active.len(),
+            required: MIN_VIEWS,
+            detail: format!(
+                "{} views with the board, {detail} (points within {DUPLICATE_PX} px RMS)",
+                ok.len()
+            ),
+        });
+    }
+    let mut sel: Selection = active
+        .iter()
+        .map(|&i| (i, (0..set.views[i].corners_px.len()).collect()))
+        .collect();
     let mut timing = CalibrationTiming::default();
     let t0 = Instant::now();
-    let mut result = run_cv(set, &active, opts)?;
+    let mut result = run_cv(set, &sel, opts)?;
     timing.calibrate_s = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
-    let mut dropped = Vec::new();
+    let mut dropped: Vec<DroppedView> = Vec::new();
+    let mut rejected_corners: Vec<RejectedCorner> = Vec::new();
+    let mut ev = evaluate(set, &sel, opts, &result)?;
+    let mut gross = None;
+    if let Some(rule) = opts.gross {
+        let mut rounds = 0;
+        let (mut sigma, mut thr);
+        loop {
+            let comps: Vec<f64> = sel
+                .iter()
+                .enumerate()
+                .flat_map(|(j, (_, pts))| {
+                    let r = &ev.residuals[j];
+                    pts.iter().flat_map(move |&k| [r[k].x, r[k].y])
+                })
+                .collect();
+            sigma = robust_sigma(&comps);
+            thr = (rule.k * sigma).max(rule.min_px);
+            if rounds >= MAX_GROSS_ROUNDS {
+                break;
+            }
+            let med = median(&ev.rms);
+            // Views seen from behind, when most are seen from the front.
+            let fronts: Vec<bool> = (0..sel.len())
+                .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).1)
+                .collect();
+            let n_front = fronts.iter().filter(|f| **f).count();
+            let behind = if 2 * n_front > sel.len() {
+                fronts.iter().position(|f| !*f)
+            } else {
+                None
+            };
+            // Views whose points are mostly gross.
+            let structured = (0..sel.len())
+                .map(|j| {
+                    let pts = &sel[j].1;
+                    let bad = pts
+                        .iter()
+                        .filter(|&&k| ev.residuals[j][k].norm() > thr)
+                        .count();
+                    (j, bad, pts.len())
+                })
+                .filter(|(_, bad, n)| *bad as f64 > rule.view_fraction * *n as f64)
+                .max_by(|a, b| (a.1 as f64 / a.2 as f64).total_cmp(&(b.1 as f64 / b.2 as f64)));
+            let view_drop = match (behind, structured) {
+                (Some(j), _) => Some((j, DropReason::SeenFromBehind)),
+                (None, Some((j, bad, n))) => Some((
+                    j,
+                    DropReason::Structured {
+                        gross: bad,
+                        points: n,
+                    },
+                )),
+                _ => None,
+            };
+            if let Some((j, reason)) = view_drop {
+                if sel.len() <= MIN_VIEWS {
+                    break;
+                }
+                let vi = sel[j].0;
+                dropped.push(DroppedView {
+                    view: vi,
+                    name: set.views[vi].name.clone(),
+                    rms_px: ev.rms[j],
+                    median_px: med,
+                    threshold_px: thr,
+                    round: rounds + 1,
+                    reason,
+                });
+                sel.remove(j);
+            } else {
+                let mut any = false;
+                for (j, (vi, pts)) in sel.iter_mut().enumerate() {
+                    let v = &set.views[*vi];
+                    let bad: Vec<usize> = pts
+                        .iter()
+                        .copied()
+                        .filter(|&k| ev.residuals[j][k].norm() > thr)
+                        .collect();
+                    if bad.is_empty() || pts.len() - bad.len() < MIN_CHARUCO_CORNERS {
+                        continue;
+                    }
+                    for &k in &bad {
+                        rejected_corners.push(RejectedCorner {
+                            view: *vi,
+                            name: v.name.clone(),
+                            index: k,
+                            id: v.ids[k],
+                            at_px: v.corners_px[k],
+                            residual_px: ev.residuals[j][k].norm(),
+                            threshold_px: thr,
+                        });
+                    }
+                    pts.retain(|k| !bad.contains(k));
+                    any = true;
+                }
+                if !any {
+                    break;
+                }
+            }
+            rounds += 1;
+            result = run_cv(set, &sel, opts)?;
+            ev = evaluate(set, &sel, opts, &result)?;
+            timing.rejection_calibrations += 1;
+        }
+        gross = Some(GrossSummary {
+            rule,
+            sigma_px: sigma,
+            threshold_px: thr,
+            rounds,
+        });
+    }
     let mut rejection_note = None;
     if let Some(rule) = opts.rejection {
-        let max_drop = (rule.max_drop_fraction * ok.len() as f64).floor() as usize;
+        let n0 = sel.len();
+        let max_drop = (rule.max_drop_fraction * n0 as f64).floor() as usize;
+        let mut n_dropped = 0;
         loop {
-            let e = &result.per_view_rms_px;
+            let e = &ev.rms;
             let (med, thr) = rejection_threshold(e, &rule);
             let (worst, &ew) = e
                 .iter()
@@ -710,59 +1395,121 @@ pub fn calibrate(
             if ew <= thr {
                 break;
             }
-            let name = &set.views[active[worst]].name;
-            if active.len() <= MIN_VIEWS {
-                rejection_note = Some(format!("{name} ({ew:.3} px) is above the threshold {thr:.3} px but only {} views remain", active.len()));
+            let name = &set.views[sel[worst].0].name;
+            if sel.len() <= MIN_VIEWS {
+                rejection_note = Some(format!("{name} ({ew:.3} px) is above the threshold {thr:.3} px but only {} views remain", sel.len()));
                 break;
             }
-            if dropped.len() >= max_drop {
+            if n_dropped >= max_drop {
                 rejection_note = Some(format!(
-                    "{name} ({ew:.3} px) is above the threshold {thr:.3} px but {} of {} views were dropped already (limit {:.0} %)",
-                    dropped.len(),
-                    ok.len(),
+                    "{name} ({ew:.3} px) is above the threshold {thr:.3} px but {n_dropped} of {n0} views were dropped already (limit {:.0} %)",
                     rule.max_drop_fraction * 100.0
                 ));
                 break;
             }
             dropped.push(DroppedView {
-                view: active[worst],
+                view: sel[worst].0,
                 name: name.clone(),
                 rms_px: ew,
                 median_px: med,
                 threshold_px: thr,
                 round: dropped.len() + 1,
+                reason: DropReason::RmsOutlier,
             });
-            active.remove(worst);
-            result = run_cv(set, &active, opts)?;
+            n_dropped += 1;
+            sel.remove(worst);
+            result = run_cv(set, &sel, opts)?;
+            ev = evaluate(set, &sel, opts, &result)?;
             timing.rejection_calibrations += 1;
         }
     }
     timing.rejection_s = t0.elapsed().as_secs_f64();
-    let used: Vec<UsedView> = active
+    // Orientation variety.
+    let normals: Vec<Vector3<f64>> = (0..sel.len())
+        .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).0)
+        .collect();
+    let spread = orientation_spread_deg(&normals);
+    if spread < MIN_ORIENTATION_SPREAD_DEG {
+        return Err(CalibrationError::NoTiltVariety { spread_deg: spread });
+    }
+    let used: Vec<UsedView> = sel
         .iter()
         .enumerate()
-        .map(|(j, &i)| UsedView {
-            view: i,
-            name: set.views[i].name.clone(),
-            rms_px: result.per_view_rms_px[j],
+        .map(|(j, (i, pts))| UsedView {
+            view: *i,
+            name: set.views[*i].name.clone(),
+            rms_px: ev.rms[j],
             rvec: result.rvecs[j],
             tvec_mm: result.tvecs[j],
+            points: pts.clone(),
+            residuals_px: ev.residuals[j].clone(),
         })
         .collect();
-    let coverage = coverage(set, &active);
+    let (_, flag_thr) = rejection_threshold(&ev.rms, &RejectionRule::default());
+    let flagged: Vec<FlaggedView> = used
+        .iter()
+        .filter(|u| u.rms_px > flag_thr)
+        .map(|u| FlaggedView {
+            view: u.view,
+            name: u.name.clone(),
+            rms_px: u.rms_px,
+            threshold_px: flag_thr,
+        })
+        .collect();
+    let region = ObservedRegion::from_views(used.iter().map(|u| {
+        u.points
+            .iter()
+            .map(|&k| set.views[u.view].corners_px[k])
+            .collect()
+    }));
+    let coverage = coverage(set, &used);
+    // Covariance and projection uncertainty.
     let t0 = Instant::now();
+    let covariance =
+        uncertainty::covariance(&result.camera, opts, &ev.jacobians, &ev.used_residuals);
+    let distance_mm = opts
+        .uncertainty_distance_mm
+        .unwrap_or_else(|| median(&used.iter().map(|u| u.tvec_mm.z).collect::<Vec<_>>()));
+    let uncertainty_map = covariance.as_ref().and_then(|cov| {
+        uncertainty::projection_uncertainty_map(
+            &result.camera,
+            cov,
+            &used.iter().map(|u| (u.rvec, u.tvec_mm)).collect::<Vec<_>>(),
+            distance_mm,
+            HOLDOUT_GRID,
+            &region,
+        )
+        .ok()
+    });
+    timing.uncertainty_s = t0.elapsed().as_secs_f64();
+    let std_devs = match covariance.as_ref() {
+        Some(c) => std_devs_from(c, &result),
+        None => std_devs_opencv(&result, opts.flags.rational),
+    };
+    let mut warnings = Vec::new();
+    let rel = std_devs.fx_px / result.camera.fx_px;
+    if !(rel <= FOCAL_REL_SIGMA_WARN) {
+        warnings.push(format!(
+            "the focal length is poorly determined: σ(fx) = {:.2} px is {:.1} % of fx (limit {:.0} %); add views tilted 20–40° in different directions",
+            std_devs.fx_px,
+            rel * 100.0,
+            FOCAL_REL_SIGMA_WARN * 100.0
+        ));
+    }
+    let t0 = Instant::now();
+    let active_views: Vec<usize> = sel.iter().map(|(i, _)| *i).collect();
     let holdout = if !opts.holdout {
         HoldOut::Skipped("not requested".into())
-    } else if active.len() < 2 * MIN_VIEWS {
+    } else if active_views.len() < 2 * MIN_VIEWS {
         HoldOut::Skipped(format!(
             "needs {} views, {} kept",
             2 * MIN_VIEWS,
-            active.len()
+            active_views.len()
         ))
     } else {
-        let halves: [Vec<usize>; 2] = [
-            active.iter().copied().step_by(2).collect(),
-            active.iter().copied().skip(1).step_by(2).collect(),
+        let halves: [Selection; 2] = [
+            sel.iter().cloned().step_by(2).collect(),
+            sel.iter().cloned().skip(1).step_by(2).collect(),
         ];
         let (a, b) = rayon::join(
             || run_cv(set, &halves[0], opts),
@@ -771,35 +1518,60 @@ pub fn calibrate(
         let (a, b) = (a?, b?);
         let (nx, ny) = HOLDOUT_GRID;
         match (
+            projection_difference_split(&a.camera, &b.camera, nx, ny, &|p| region.contains(p)),
             projection_difference(&a.camera, &b.camera, nx, ny, true),
             projection_difference(&a.camera, &b.camera, nx, ny, false),
         ) {
-            (Some(diff), Some(diff_raw)) => HoldOut::Done {
-                halves: halves.map(|h| h.iter().map(|&i| set.views[i].name.clone()).collect()),
+            (Some((inside, outside)), Some(diff), Some(diff_raw)) => HoldOut::Done {
+                halves: halves.map(|h| h.iter().map(|(i, _)| set.views[*i].name.clone()).collect()),
                 cameras: [a.camera, b.camera],
                 rms_px: [a.rms_px, b.rms_px],
+                agrees: inside.max_px <= HOLDOUT_LIMIT_PX,
+                limit_px: HOLDOUT_LIMIT_PX,
+                inside,
+                outside,
                 diff,
                 diff_raw,
             },
-            _ => HoldOut::Skipped("the two half-calibrations cannot be compared (distortion not invertible over the image)".into()),
+            _ => HoldOut::Skipped("the two half-calibrations cannot be compared inside the observed region (distortion not invertible there)".into()),
         }
     };
     timing.holdout_s = t0.elapsed().as_secs_f64();
+    if let HoldOut::Done {
+        agrees: false,
+        inside,
+        ..
+    } = &holdout
+    {
+        warnings.push(format!(
+            "the hold-out halves disagree by up to {:.2} px inside the observed region (limit {HOLDOUT_LIMIT_PX} px): the views do not pin the model down; add views, especially tilted ones and ones reaching the image corners",
+            inside.max_px
+        ));
+    }
     Ok(Calibration {
         camera: result.camera,
         rms_px: result.rms_px,
         options: *opts,
         used,
         dropped,
+        rejected_corners,
+        flagged,
+        duplicates,
+        gross,
         rejection_note,
-        std_devs: std_devs(&result, opts.flags.rational),
+        warnings,
+        orientation_spread_deg: spread,
+        std_devs,
         coverage,
+        region,
         holdout,
+        covariance,
+        uncertainty: uncertainty_map,
         timing,
     })
 }
 
-fn std_devs(c: &CvCalibration, rational: bool) -> StdDevs {
+fn std_devs_opencv(c: &CvCalibration, rational: bool) -> StdDevs {
     let g = |i: usize| c.std_intrinsics.get(i).copied().unwrap_or(f64::NAN);
     let names: &[(&str, usize)] = if rational {
         &[
@@ -822,16 +1594,56 @@ fn std_devs(c: &CvCalibration, rational: bool) -> StdDevs {
         cy_px: g(3),
         distortion: names.iter().map(|&(n, i)| (n, g(i))).collect(),
         raw: c.std_intrinsics.clone(),
+        opencv: c.std_intrinsics.clone(),
+        source: "OpenCV",
     }
 }
 
-fn coverage(set: &DetectionSet, views: &[usize]) -> Coverage {
+fn std_devs_from(cov: &Covariance, c: &CvCalibration) -> StdDevs {
+    let camera = &c.camera;
+    let sd = |name: &str| cov.std_dev(name).unwrap_or(0.0);
+    let names: Vec<&'static str> = if camera.distortion.is_fisheye() {
+        vec!["k1", "k2", "k3", "k4"]
+    } else if camera.distortion.is_rational() {
+        vec!["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+    } else {
+        vec!["k1", "k2", "p1", "p2", "k3"]
+    };
+    let fx = sd("fx");
+    // With a fixed aspect ratio fy follows fx.
+    let fy = cov
+        .std_dev("fy")
+        .unwrap_or(fx * camera.fy_px / camera.fx_px);
+    let distortion: Vec<(&'static str, f64)> = names.iter().map(|n| (*n, sd(n))).collect();
+    let mut raw = vec![fx, fy, sd("cx"), sd("cy")];
+    if camera.distortion.is_fisheye() {
+        raw.extend(distortion.iter().map(|d| d.1));
+    } else {
+        for n in ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"] {
+            raw.push(sd(n));
+        }
+        raw.extend([0.0; 6]);
+    }
+    StdDevs {
+        fx_px: fx,
+        fy_px: fy,
+        cx_px: sd("cx"),
+        cy_px: sd("cy"),
+        distortion,
+        raw,
+        opencv: c.std_intrinsics.clone(),
+        source: "covariance, σ² = Σr²/(2N − P)",
+    }
+}
+
+fn coverage(set: &DetectionSet, used: &[UsedView]) -> Coverage {
     let (w, h) = set.image_size_px.unwrap_or((1, 1));
     let cells_x = COVERAGE_CELLS_X;
     let cells_y = ((cells_x as f64 * h as f64 / w as f64).round() as u32).max(1);
     let mut counts = vec![0u32; (cells_x * cells_y) as usize];
-    for &i in views {
-        for p in &set.views[i].corners_px {
+    for u in used {
+        for &k in &u.points {
+            let p = set.views[u.view].corners_px[k];
             let cx = ((p.x + 0.5) / w as f64 * cells_x as f64)
                 .floor()
                 .clamp(0.0, cells_x as f64 - 1.0) as u32;
@@ -851,19 +1663,85 @@ fn coverage(set: &DetectionSet, views: &[usize]) -> Coverage {
 }
 
 impl Calibration {
-    /// Reprojection of the board's corners in a kept view through the final model.
-    pub fn reprojected(&self, used: &UsedView) -> Vec<Point2<f64>> {
+    /// Reprojection of every detected point of a kept view through the final model (in the
+    /// view's detection order).
+    pub fn reprojected(&self, used: &UsedView, set: &DetectionSet) -> Vec<Point2<f64>> {
         let pose = used.board_to_camera();
-        self.options
-            .board
-            .object_points_mm()
+        let grid = self.options.object_points_mm();
+        set.views[used.view]
+            .ids
             .iter()
-            .map(|p| {
+            .map(|&i| {
                 self.camera
-                    .project(&pose, *p)
+                    .project(&pose, grid[i])
                     .unwrap_or(Point2::new(f64::NAN, f64::NAN))
             })
             .collect()
+    }
+
+    /// Points used in the final calibration.
+    pub fn points_used(&self) -> usize {
+        self.used.iter().map(|u| u.points.len()).sum()
+    }
+
+    /// The summary line: views kept, flagged, dropped, corners rejected, and why.
+    pub fn summary_line(&self) -> String {
+        let mut s = format!(
+            "calibrated: RMS {:.4} px over {} views ({} points)",
+            self.rms_px,
+            self.used.len(),
+            self.points_used()
+        );
+        if !self.dropped.is_empty() {
+            let d: Vec<String> = self
+                .dropped
+                .iter()
+                .map(|d| {
+                    format!(
+                        "{} ({})",
+                        d.name,
+                        match d.reason {
+                            DropReason::SeenFromBehind => "seen from behind",
+                            DropReason::Structured { .. } => "mis-ordered / gross",
+                            DropReason::RmsOutlier => "--reject RMS",
+                        }
+                    )
+                })
+                .collect();
+            s += &format!("; dropped {}", d.join(", "));
+        }
+        if !self.rejected_corners.is_empty() {
+            let mut per: Vec<(String, usize)> = Vec::new();
+            for c in &self.rejected_corners {
+                match per.iter_mut().find(|(n, _)| *n == c.name) {
+                    Some((_, k)) => *k += 1,
+                    None => per.push((c.name.clone(), 1)),
+                }
+            }
+            let p: Vec<String> = per.iter().map(|(n, k)| format!("{k} in {n}")).collect();
+            s += &format!(
+                "; {} gross corner(s) left out ({})",
+                self.rejected_corners.len(),
+                p.join(", ")
+            );
+        }
+        if !self.flagged.is_empty() {
+            let f: Vec<String> = self
+                .flagged
+                .iter()
+                .map(|f| format!("{} {:.3} px", f.name, f.rms_px))
+                .collect();
+            s += &format!("; flagged high RMS, kept: {}", f.join(", "));
+        }
+        if !self.duplicates.is_empty() {
+            let d: Vec<String> = self
+                .duplicates
+                .iter()
+                .map(|d| format!("{} = {}", d.name, d.of))
+                .collect();
+            s += &format!("; near-duplicates not used: {}", d.join(", "));
+        }
+        s
     }
 }
 

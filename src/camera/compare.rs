@@ -144,6 +144,61 @@ pub fn projection_difference(
     })
 }
 
+/// Compares `b` against `a` on an `nx × ny` grid over a's image, separately for the grid
+/// points where `inside` holds and for the others: the implied rotation is fitted on the
+/// inside points only, and both parts are measured with it. `None` when no inside point can be
+/// compared; the outside part is `None` when no outside point can.
+pub fn projection_difference_split(
+    a: &CameraModel,
+    b: &CameraModel,
+    nx: u32,
+    ny: u32,
+    inside: &dyn Fn(Point2<f64>) -> bool,
+) -> Option<(ProjectionDiff, Option<ProjectionDiff>)> {
+    let rays: Vec<(Point2<f64>, Vector3<f64>)> =
+        grid(a.width_px, a.height_px, nx.max(1), ny.max(1))
+            .into_iter()
+            .filter_map(|p| {
+                let n: Vector2<f64> = a.pixel_to_normalized(p)?;
+                let ray = Vector3::new(n.x, n.y, 1.0);
+                b.project_camera(ray.into()).map(|_| (p, ray))
+            })
+            .collect();
+    let (inn, out): (Vec<_>, Vec<_>) = rays.into_iter().partition(|(p, _)| inside(*p));
+    if inn.is_empty() {
+        return None;
+    }
+    let mut w = Vector3::zeros();
+    let (fit, report) = LevenbergMarquardt::new().minimize(RotationFit { b, rays: &inn, w });
+    if report.termination.was_successful() && fit.residuals().is_some() {
+        w = fit.w;
+    }
+    let measure = |set: &[(Point2<f64>, Vector3<f64>)]| -> Option<ProjectionDiff> {
+        let r = Rotation3::new(w);
+        let (mut sum2, mut max, mut at, mut n) = (0.0, 0.0, set.first()?.0, 0);
+        for (px, ray) in set {
+            let Some(q) = b.project_camera((r * ray).into()) else {
+                continue;
+            };
+            let d = (q - px).norm();
+            sum2 += d * d;
+            n += 1;
+            if d > max {
+                max = d;
+                at = *px;
+            }
+        }
+        (n > 0).then(|| ProjectionDiff {
+            rms_px: (sum2 / n as f64).sqrt(),
+            max_px: max,
+            max_at_px: at,
+            rotation_rad: w,
+            points: n,
+        })
+    };
+    Some((measure(&inn)?, measure(&out)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,9 +12,18 @@
 //!
 //! Compatibility with OpenCV itself is tested both ways: a file written here is read back by
 //! OpenCV's own `FileStorage` through the bindings, and files OpenCV wrote are read here.
+//!
+//! Hostile input: nesting (block indentation or flow brackets) deeper than [`MAX_DEPTH`] is a
+//! syntax error naming the line (the parser recurses per level), duplicate keys are found with
+//! a hash set (a linear scan made 200 000 keys take 83 s), and a flow collection spanning many
+//! lines is joined in linear time.
 
+use std::collections::HashSet;
 use std::fmt::Write as _;
 use thiserror::Error;
+
+/// Deepest nesting of mappings / sequences accepted.
+pub const MAX_DEPTH: usize = 64;
 
 /// A syntax error, with the 1-based line it was found on.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -168,7 +177,11 @@ pub fn parse(text: &str) -> Result<Node, SyntaxError> {
             value: Value::Map(Vec::new()),
         });
     }
-    let mut p = Parser { lines, pos: 0 };
+    let mut p = Parser {
+        lines,
+        pos: 0,
+        depth: 0,
+    };
     let indent = p.lines[0].indent;
     let root = p.block(indent)?;
     if let Some(l) = p.lines.get(p.pos) {
@@ -186,6 +199,7 @@ pub fn parse(text: &str) -> Result<Node, SyntaxError> {
 struct Parser {
     lines: Vec<Line>,
     pos: usize,
+    depth: usize,
 }
 
 /// Splits `key: rest` at the first `:` that is outside quotes/brackets and followed by a space
@@ -255,7 +269,20 @@ fn bracket_depth(s: &str) -> i32 {
 impl Parser {
     /// A block (mapping, sequence or lone scalar) whose first line has exactly `indent`.
     fn block(&mut self, indent: usize) -> Result<Node, SyntaxError> {
+        self.depth += 1;
+        let r = self.block_inner(indent);
+        self.depth -= 1;
+        r
+    }
+
+    fn block_inner(&mut self, indent: usize) -> Result<Node, SyntaxError> {
         let first = self.lines[self.pos].clone();
+        if self.depth > MAX_DEPTH {
+            return Err(syntax(
+                first.no,
+                format!("nested more than {MAX_DEPTH} levels deep"),
+            ));
+        }
         if first.text == "-" || first.text.starts_with("- ") {
             return self.block_seq(indent);
         }
@@ -304,6 +331,7 @@ impl Parser {
     fn block_map(&mut self, indent: usize) -> Result<Node, SyntaxError> {
         let line = self.lines[self.pos].no;
         let mut entries: Vec<(String, Node)> = Vec::new();
+        let mut seen: HashSet<String> = HashSet::new();
         while let Some(l) = self.lines.get(self.pos).cloned() {
             if l.indent < indent {
                 break;
@@ -323,7 +351,7 @@ impl Parser {
                     format!("expected 'key: value', found '{}'", l.text),
                 ));
             };
-            if entries.iter().any(|(k, _)| *k == key) {
+            if !seen.insert(key.clone()) {
                 return Err(syntax(l.no, format!("duplicate key '{key}'")));
             }
             self.pos += 1;
@@ -393,7 +421,8 @@ impl Parser {
             };
             text.push(' ');
             text.push_str(&l.text);
-            depth = bracket_depth(&text);
+            // Quotes do not span lines in what OpenCV writes: each line's brackets add up.
+            depth += bracket_depth(&l.text);
             self.pos += 1;
         }
         if depth < 0 {
@@ -408,6 +437,7 @@ impl Parser {
             s: rest.as_bytes(),
             i: 0,
             line,
+            depth: self.depth,
         };
         let mut node = f.value()?;
         f.ws();
@@ -436,6 +466,7 @@ struct Flow<'a> {
     s: &'a [u8],
     i: usize,
     line: usize,
+    depth: usize,
 }
 
 impl Flow<'_> {
@@ -446,8 +477,21 @@ impl Flow<'_> {
     }
 
     fn value(&mut self) -> Result<Node, SyntaxError> {
+        self.depth += 1;
+        let r = self.value_inner();
+        self.depth -= 1;
+        r
+    }
+
+    fn value_inner(&mut self) -> Result<Node, SyntaxError> {
         self.ws();
         let line = self.line;
+        if self.depth > MAX_DEPTH {
+            return Err(syntax(
+                line,
+                format!("nested more than {MAX_DEPTH} levels deep"),
+            ));
+        }
         match self.s.get(self.i) {
             Some(b'[') => {
                 self.i += 1;
@@ -741,6 +785,46 @@ pts: [ { x: 1, y: 2 }, { x: 3, y: .Nan } ]  # comment\nempty:\n";
         let e = parse("a: 1\na: 2\n").unwrap_err();
         assert!(e.to_string().contains("line 2: duplicate key 'a'"), "{e}");
         assert!(parse("a: \"open\n").is_err());
+    }
+
+    #[test]
+    fn deep_nesting_and_many_keys_are_bounded() {
+        let deep = format!("a: {}1{}\n", "[".repeat(5000), "]".repeat(5000));
+        let e = parse(&deep).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("line 1: key 'a': nested more than 64"),
+            "{e}"
+        );
+        let block: String = (0..5000)
+            .map(|i| format!("{}k{i}:\n", " ".repeat(i)))
+            .collect();
+        let e = parse(&block).unwrap_err();
+        assert!(e.to_string().contains("nested more than 64"), "{e}");
+        let t0 = std::time::Instant::now();
+        let many: String = (0..200_000).map(|i| format!("k{i}: {i}\n")).collect();
+        let root = parse(&(many.clone() + "k7: 1\n")).unwrap_err();
+        assert!(
+            root.to_string().contains("line 200001: duplicate key 'k7'"),
+            "{root}"
+        );
+        assert!(parse(&many).is_ok());
+        // A long flow list over many lines is joined in linear time.
+        let list = format!(
+            "d: [ {} ]\n",
+            (0..50_000).map(|i| format!("{i}.5,\n")).collect::<String>() + "0"
+        );
+        assert_eq!(
+            parse(&list)
+                .unwrap()
+                .get("d")
+                .unwrap()
+                .as_seq()
+                .unwrap()
+                .len(),
+            50_001
+        );
+        assert!(t0.elapsed().as_secs_f64() < 20.0, "{:?}", t0.elapsed());
     }
 
     #[test]

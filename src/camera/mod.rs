@@ -11,7 +11,8 @@
 //! - Camera frame: x right, y down, z forward along the optical axis (OpenCV's convention);
 //!   world → camera poses are `nalgebra::Isometry3` with translations in mm.
 //! - Distortion: OpenCV's model — radial k₁, k₂, k₃ (and k₄, k₅, k₆ in the rational form),
-//!   tangential p₁, p₂ — in OpenCV's coefficient order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆).
+//!   tangential p₁, p₂ — in OpenCV's coefficient order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆); or
+//!   OpenCV's fisheye model (k₁ … k₄), see [`model`].
 
 pub mod board;
 pub mod calibfile;
@@ -21,15 +22,18 @@ pub mod filestorage;
 pub mod images;
 pub mod model;
 pub mod plots;
+pub mod region;
 pub mod report;
 pub mod subpix;
+pub mod uncertainty;
 pub mod undistort;
 
 pub use board::{BoardError, BoardGeometry, BoardSize};
 pub use calibfile::{read_calibration, CalibFileError, CalibrationFile, FileFormat};
 pub use calibrate::{
     calibrate, detect_folder, Calibration, CalibrationError, CalibrationOptions, DetectionSet,
+    Target,
 };
-pub use compare::{projection_difference, ProjectionDiff};
+pub use compare::{projection_difference, projection_difference_split, ProjectionDiff};
 pub use images::{ImageLoadError, Picture};
-pub use model::{CameraModel, Distortion};
+pub use model::{CameraModel, Distortion, LensModel};

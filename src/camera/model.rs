@@ -1,11 +1,49 @@
-//! Pinhole camera with OpenCV's radial–tangential (optionally rational) distortion.
+//! Pinhole camera with OpenCV's radial–tangential (optionally rational) distortion, or
+//! OpenCV's fisheye model.
+//!
+//! # Lens models
+//! - [`LensModel::RadialTangential`] (OpenCV's default; ROS `plumb_bob` with 5 coefficients,
+//!   `rational_polynomial` with 8): for the normalised point (x, y) = (X/Z, Y/Z), r² = x² + y²,
+//!   x_d = x·(1 + k₁r² + k₂r⁴ + k₃r⁶)/(1 + k₄r² + k₅r⁴ + k₆r⁶) + 2p₁xy + p₂(r² + 2x²), and y_d
+//!   alike with p₁ and p₂ exchanged.
+//! - [`LensModel::Fisheye`] (`cv::fisheye`; ROS `equidistant`; OpenCV's calibration sample writes
+//!   `fisheye_model: 1`): θ = atan r, θ_d = θ(1 + k₁θ² + k₂θ⁴ + k₃θ⁶ + k₄θ⁸),
+//!   (x_d, y_d) = (θ_d / r)·(x, y). The four coefficients are kept in `k1` … `k4`; `p1`, `p2`, `k5`,
+//!   `k6` are 0.
+//!
+//! Both map the distorted point to pixels by K: u = fx·x_d + skew·y_d + cx, v = fy·y_d + cy.
 
 use nalgebra::{Isometry3, Matrix2, Matrix3, Point2, Point3, Vector2};
 use serde::{Deserialize, Serialize};
 
-/// Lens distortion coefficients in OpenCV's order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆).
+/// Which distortion formula the coefficients belong to (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum LensModel {
+    /// OpenCV's radial–tangential model (5 or 8 coefficients).
+    #[default]
+    RadialTangential,
+    /// OpenCV's fisheye (equidistant) model, 4 coefficients.
+    Fisheye,
+}
+
+impl LensModel {
+    /// The ROS `distortion_model` name.
+    pub fn ros_name(self, rational: bool) -> &'static str {
+        match (self, rational) {
+            (LensModel::Fisheye, _) => "equidistant",
+            (LensModel::RadialTangential, true) => "rational_polynomial",
+            (LensModel::RadialTangential, false) => "plumb_bob",
+        }
+    }
+}
+
+/// Lens distortion coefficients in OpenCV's order (k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆); for the
+/// fisheye model k₁ … k₄ of `cv::fisheye`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Distortion {
+    /// The formula (radial–tangential unless a file or `--distortion fisheye` says fisheye).
+    #[serde(default)]
+    pub model: LensModel,
     pub k1: f64,
     pub k2: f64,
     pub p1: f64,
@@ -30,16 +68,37 @@ impl Distortion {
             k4: g(5),
             k5: g(6),
             k6: g(7),
+            model: LensModel::RadialTangential,
         })
     }
 
-    /// True when the rational terms k₄…k₆ are used.
-    pub fn is_rational(&self) -> bool {
-        self.k4 != 0.0 || self.k5 != 0.0 || self.k6 != 0.0
+    /// The fisheye model with `cv::fisheye`'s coefficients (k₁, k₂, k₃, k₄).
+    pub fn fisheye(k: [f64; 4]) -> Distortion {
+        Distortion {
+            model: LensModel::Fisheye,
+            k1: k[0],
+            k2: k[1],
+            k3: k[2],
+            k4: k[3],
+            ..Default::default()
+        }
     }
 
-    /// Coefficients in OpenCV's order: 5 values, or 8 for the rational model.
+    pub fn is_fisheye(&self) -> bool {
+        self.model == LensModel::Fisheye
+    }
+
+    /// True when the rational terms k₄…k₆ of the radial–tangential model are used.
+    pub fn is_rational(&self) -> bool {
+        !self.is_fisheye() && (self.k4 != 0.0 || self.k5 != 0.0 || self.k6 != 0.0)
+    }
+
+    /// Coefficients in OpenCV's order: 5 values, or 8 for the rational model; the fisheye
+    /// model's 4 (k₁, k₂, k₃, k₄).
     pub fn to_opencv(&self) -> Vec<f64> {
+        if self.is_fisheye() {
+            return vec![self.k1, self.k2, self.k3, self.k4];
+        }
         let mut v = vec![self.k1, self.k2, self.p1, self.p2, self.k3];
         if self.is_rational() {
             v.extend([self.k4, self.k5, self.k6]);
@@ -54,6 +113,9 @@ impl Distortion {
 
     /// Distorted point and its 2 × 2 Jacobian with respect to the undistorted point.
     pub fn distort_with_jacobian(&self, p: Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
+        if self.is_fisheye() {
+            return self.fisheye_with_jacobian(p);
+        }
         let (x, y) = (p.x, p.y);
         let r2 = x * x + y * y;
         let r4 = r2 * r2;
@@ -90,6 +152,9 @@ impl Distortion {
     /// positive Jacobian determinant. (Past the fold a strongly barrel-distorted model maps far
     /// points back into the image, through the centre; such roots are not the ray seen.)
     pub fn undistort_from(&self, pd: Vector2<f64>, guess: Vector2<f64>) -> Option<Vector2<f64>> {
+        if self.is_fisheye() {
+            return self.fisheye_undistort(pd);
+        }
         let regular = |p: Vector2<f64>, j: &Matrix2<f64>| {
             self.radial_factor(p) > 0.0 && j.determinant() > 0.0
         };
@@ -110,8 +175,73 @@ impl Distortion {
         ((d - pd).norm() < 1e-10 && regular(p, &j)).then_some(p)
     }
 
-    /// The radial factor (1 + k₁r² + k₂r⁴ + k₃r⁶) / (1 + k₄r² + k₅r⁴ + k₆r⁶) at p.
+    /// θ_d(θ) of the fisheye model and its derivative dθ_d/dθ.
+    fn fisheye_theta_d(&self, t: f64) -> (f64, f64) {
+        let t2 = t * t;
+        let (t4, t6, t8) = (t2 * t2, t2 * t2 * t2, t2 * t2 * t2 * t2);
+        (
+            t * (1.0 + self.k1 * t2 + self.k2 * t4 + self.k3 * t6 + self.k4 * t8),
+            1.0 + 3.0 * self.k1 * t2 + 5.0 * self.k2 * t4 + 7.0 * self.k3 * t6 + 9.0 * self.k4 * t8,
+        )
+    }
+
+    /// The fisheye model's distorted point and Jacobian: d = s(r)·p with s = θ_d/r, so
+    /// ∂d/∂p = s·I + (s'(r)/r)·p·pᵀ.
+    fn fisheye_with_jacobian(&self, p: Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>) {
+        let r = p.norm();
+        if r < 1e-10 {
+            return (p, Matrix2::identity());
+        }
+        let t = r.atan();
+        let (td, dtd) = self.fisheye_theta_d(t);
+        let s = td / r;
+        let ds_dr = (dtd / (1.0 + r * r) * r - td) / (r * r);
+        let j = Matrix2::identity() * s + p * p.transpose() * (ds_dr / r);
+        (p * s, j)
+    }
+
+    /// Inverts the fisheye model: θ from θ_d = |p_d| by Newton's method (to 1e-14 rad) on the
+    /// regular branch (dθ_d/dθ > 0, 0 ≤ θ < π/2), then p = p_d·tan θ / θ_d.
+    fn fisheye_undistort(&self, pd: Vector2<f64>) -> Option<Vector2<f64>> {
+        let td = pd.norm();
+        if !td.is_finite() {
+            return None;
+        }
+        if td < 1e-14 {
+            return Some(pd);
+        }
+        let mut t = td.min(1.5);
+        for _ in 0..60 {
+            let (f, df) = self.fisheye_theta_d(t);
+            if !(df > 0.0) {
+                return None;
+            }
+            let step = (f - td) / df;
+            t -= step;
+            if !t.is_finite() || t < 0.0 {
+                return None;
+            }
+            t = t.min(std::f64::consts::FRAC_PI_2 - 1e-9);
+            if step.abs() < 1e-14 {
+                break;
+            }
+        }
+        let (f, df) = self.fisheye_theta_d(t);
+        ((f - td).abs() < 1e-10 && df > 0.0 && t < std::f64::consts::FRAC_PI_2 - 1e-9)
+            .then(|| pd * (t.tan() / td))
+    }
+
+    /// The radial factor (1 + k₁r² + k₂r⁴ + k₃r⁶) / (1 + k₄r² + k₅r⁴ + k₆r⁶) at p (for the
+    /// fisheye model θ_d / r).
     pub fn radial_factor(&self, p: Vector2<f64>) -> f64 {
+        if self.is_fisheye() {
+            let r = p.norm();
+            return if r < 1e-10 {
+                1.0
+            } else {
+                self.fisheye_theta_d(r.atan()).0 / r
+            };
+        }
         let r2 = p.norm_squared();
         let (r4, r6) = (r2 * r2, r2 * r2 * r2);
         (1.0 + self.k1 * r2 + self.k2 * r4 + self.k3 * r6)
@@ -256,6 +386,38 @@ mod tests {
             let fd = (d.distort(p + e) - d.distort(p - e)) / (2.0 * h);
             assert!((j.column(c) - fd).norm() < 1e-7, "column {c}");
         }
+    }
+
+    #[test]
+    fn fisheye_inverts_and_jacobian_matches_finite_differences() {
+        let d = Distortion::fisheye([0.061, -0.014, 0.0052, -0.0011]);
+        assert!(!d.is_rational() && d.to_opencv().len() == 4);
+        for p in [
+            Vector2::new(0.31, -0.22),
+            Vector2::new(1.4, 0.9),
+            Vector2::new(-2.5, 0.1),
+            Vector2::new(1e-12, 0.0),
+        ] {
+            let back = d.undistort(d.distort(p)).unwrap();
+            assert!(
+                (back - p).norm() < 1e-9 * (1.0 + p.norm()),
+                "{p:?} → {back:?}"
+            );
+            let (_, j) = d.distort_with_jacobian(p);
+            let h = 1e-7;
+            for c in 0..2 {
+                let mut e = Vector2::zeros();
+                e[c] = h;
+                let fd = (d.distort(p + e) - d.distort(p - e)) / (2.0 * h);
+                assert!((j.column(c) - fd).norm() < 1e-6, "column {c} at {p:?}");
+            }
+        }
+        // θ = atan r: a ray at 60° off axis (r = tan 60°) lands at θ_d ≈ π/3 (1 + k₁θ² …).
+        let p = Vector2::new(3f64.sqrt(), 0.0);
+        let t = std::f64::consts::FRAC_PI_3;
+        let want =
+            t * (1.0 + 0.061 * t * t - 0.014 * t.powi(4) + 0.0052 * t.powi(6) - 0.0011 * t.powi(8));
+        assert!((d.distort(p).x - want).abs() < 1e-12);
     }
 
     #[test]

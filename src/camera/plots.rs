@@ -1,5 +1,6 @@
 //! Calibration pictures as SVG (plotters' SVG backend; text is left to the SVG viewer's fonts,
-//! so no font files are needed): the per-view error bar chart and the corner-coverage map.
+//! so no font files are needed): the per-view error bar chart, the corner-coverage map, the
+//! residual vectors of every view (one panel per view) and the projection-uncertainty map.
 
 use super::calibrate::{Calibration, DetectionSet};
 use plotters::prelude::*;
@@ -21,23 +22,38 @@ fn err<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> PlotError {
 
 const KEPT: RGBColor = RGBColor(70, 110, 170);
 const DROPPED: RGBColor = RGBColor(200, 60, 50);
+const FLAGGED: RGBColor = RGBColor(230, 150, 30);
 
-/// Bar per view (kept blue, dropped red) with the overall RMS and the rejection threshold.
+/// Bar per view (kept blue, flagged orange, dropped red) with the overall RMS and the
+/// high-RMS flag threshold (or `--reject`'s threshold).
 pub fn per_view_chart_svg(cal: &Calibration, set: &DetectionSet) -> Result<String, PlotError> {
     let what = "per-view error chart";
     // Kept and dropped views in file order.
-    let mut bars: Vec<(usize, String, f64, bool)> = cal
+    // (view, name, rms, colour)
+    let mut bars: Vec<(usize, String, f64, RGBColor)> = cal
         .used
         .iter()
-        .map(|u| (u.view, u.name.clone(), u.rms_px, false))
+        .map(|u| {
+            let c = if cal.flagged.iter().any(|f| f.view == u.view) {
+                FLAGGED
+            } else {
+                KEPT
+            };
+            (u.view, u.name.clone(), u.rms_px, c)
+        })
         .collect();
     bars.extend(
         cal.dropped
             .iter()
-            .map(|d| (d.view, d.name.clone(), d.rms_px, true)),
+            .map(|d| (d.view, d.name.clone(), d.rms_px, DROPPED)),
     );
     bars.sort_by_key(|b| b.0);
-    let threshold = cal.dropped.last().map(|d| d.threshold_px);
+    let threshold = cal.flagged.first().map(|f| f.threshold_px).or_else(|| {
+        cal.dropped
+            .iter()
+            .rfind(|d| d.reason == super::calibrate::DropReason::RmsOutlier)
+            .map(|d| d.threshold_px)
+    });
     let ymax = bars
         .iter()
         .map(|b| b.2)
@@ -86,8 +102,10 @@ pub fn per_view_chart_svg(cal: &Calibration, set: &DetectionSet) -> Result<Strin
             .map_err(err(what))?;
         chart
             .draw_series(bars.iter().enumerate().map(|(i, b)| {
-                let c = if b.3 { DROPPED } else { KEPT };
-                Rectangle::new([(i as f64 + 0.15, 0.0), (i as f64 + 0.85, b.2)], c.filled())
+                Rectangle::new(
+                    [(i as f64 + 0.15, 0.0), (i as f64 + 0.85, b.2)],
+                    b.3.filled(),
+                )
             }))
             .map_err(err(what))?;
         chart
@@ -105,8 +123,10 @@ pub fn per_view_chart_svg(cal: &Calibration, set: &DetectionSet) -> Result<Strin
                     DROPPED.stroke_width(1),
                 )))
                 .map_err(err(what))?
-                .label(format!("rejection threshold {t:.3} px (dropped views red)"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], DROPPED));
+                .label(format!(
+                    "high-RMS threshold {t:.3} px (flagged views orange, kept; dropped views red)"
+                ))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], FLAGGED));
         }
         chart
             .configure_series_labels()
@@ -141,7 +161,7 @@ pub fn coverage_map_svg(cal: &Calibration, set: &DetectionSet) -> Result<String,
             cov.fraction * 100.0,
             cov.cells_x,
             cov.cells_y,
-            cal.used.len() * cal.options.board.corner_count(),
+            cal.points_used(),
             cal.used.len()
         );
         let mut chart = ChartBuilder::on(&root)
@@ -183,9 +203,187 @@ pub fn coverage_map_svg(cal: &Calibration, set: &DetectionSet) -> Result<String,
         let corners = cal
             .used
             .iter()
-            .flat_map(|u| set.views[u.view].corners_px.iter());
+            .flat_map(|u| u.points.iter().map(|&k| set.views[u.view].corners_px[k]));
         chart
             .draw_series(corners.map(|p| Circle::new((p.x, p.y), 2, BLACK.filled())))
+            .map_err(err(what))?;
+        root.present().map_err(err(what))?;
+    }
+    Ok(svg)
+}
+
+/// One panel per kept view: the image frame, each point's residual (detected − reprojected) as
+/// a vector magnified so that the largest residual of the set is 1/12 of the image width,
+/// points left out as gross errors in red, the view's RMS in the title.
+pub fn residuals_svg(cal: &Calibration, set: &DetectionSet) -> Result<String, PlotError> {
+    let what = "residual picture";
+    let (w, h) = set.image_size_px.unwrap_or((1, 1));
+    let n = cal.used.len().max(1);
+    let cols = n.min(4);
+    let rows = n.div_ceil(cols);
+    let pw = 300u32;
+    let ph = ((pw as f64 * h as f64 / w as f64) as u32).max(60) + 40;
+    let largest = cal
+        .used
+        .iter()
+        .flat_map(|u| u.points.iter().map(|&k| u.residuals_px[k].norm()))
+        .fold(0.0f64, f64::max)
+        .max(1e-9);
+    let gain = w as f64 / 12.0 / largest;
+    let mut svg = String::new();
+    {
+        crate::plot::ensure_fonts();
+        let root = SVGBackend::with_string(&mut svg, (pw * cols as u32, ph * rows as u32 + 40))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(err(what))?;
+        let (title, body) = root.split_vertically(40);
+        title
+            .draw(&Text::new(
+                format!(
+                    "Residuals per view (detected − reprojected), magnified ×{gain:.0}; largest {largest:.3} px; red: left out as gross errors"
+                ),
+                (10, 12),
+                ("sans-serif", 15),
+            ))
+            .map_err(err(what))?;
+        let panels = body.split_evenly((rows, cols));
+        for (u, area) in cal.used.iter().zip(panels.iter()) {
+            let v = &set.views[u.view];
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("{} — RMS {:.3} px", u.name, u.rms_px),
+                    ("sans-serif", 12),
+                )
+                .margin(6)
+                .build_cartesian_2d(-0.5..w as f64 - 0.5, h as f64 - 0.5..-0.5)
+                .map_err(err(what))?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(-0.5, -0.5), (w as f64 - 0.5, h as f64 - 0.5)],
+                    BLACK.mix(0.4).stroke_width(1),
+                )))
+                .map_err(err(what))?;
+            let used: std::collections::HashSet<usize> = u.points.iter().copied().collect();
+            chart
+                .draw_series(v.corners_px.iter().enumerate().map(|(k, p)| {
+                    let r = u.residuals_px[k];
+                    let colour = if used.contains(&k) { KEPT } else { DROPPED };
+                    PathElement::new(
+                        vec![(p.x, p.y), (p.x + gain * r.x, p.y + gain * r.y)],
+                        colour.stroke_width(1),
+                    )
+                }))
+                .map_err(err(what))?;
+            chart
+                .draw_series(
+                    v.corners_px
+                        .iter()
+                        .enumerate()
+                        .filter(|(k, _)| !used.contains(k))
+                        .map(|(_, p)| Circle::new((p.x, p.y), 3, DROPPED.filled())),
+                )
+                .map_err(err(what))?;
+        }
+        root.present().map_err(err(what))?;
+    }
+    Ok(svg)
+}
+
+/// The 1σ projection-uncertainty map over the image (cell shade ∝ σ, the value printed in each
+/// cell of a coarser grid), with the observed region's hulls outlined.
+pub fn uncertainty_map_svg(cal: &Calibration) -> Result<String, PlotError> {
+    let what = "uncertainty map";
+    let Some(u) = &cal.uncertainty else {
+        return Err(PlotError {
+            what,
+            message: "no uncertainty map (singular covariance)".into(),
+        });
+    };
+    let (w, h) = (cal.camera.width_px as f64, cal.camera.height_px as f64);
+    let scale = (720.0 / w).min(540.0 / h);
+    let (pw, ph) = ((w * scale) as u32 + 90, (h * scale) as u32 + 100);
+    let vmax = u.worst_inside_px.max(1e-9) * 2.0;
+    let mut svg = String::new();
+    {
+        crate::plot::ensure_fonts();
+        let root = SVGBackend::with_string(&mut svg, (pw, ph)).into_drawing_area();
+        root.fill(&WHITE).map_err(err(what))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "1σ projection uncertainty at {:.0} mm depth — worst inside the observed region {:.3} px ({:.4} mm)",
+                    u.distance_mm,
+                    u.worst_inside_px,
+                    u.worst_inside_px * u.mm_per_px
+                ),
+                ("sans-serif", 14),
+            )
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-0.5..w - 0.5, h - 0.5..-0.5)
+            .map_err(err(what))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("u (px)")
+            .y_desc("v (px)")
+            .draw()
+            .map_err(err(what))?;
+        let (cw, ch) = (w / u.nx as f64, h / u.ny as f64);
+        chart
+            .draw_series(u.points_px.iter().zip(&u.sigma_px).map(|(p, s)| {
+                let t = if s.is_finite() {
+                    (s / vmax).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let c = RGBColor(
+                    (255.0 * t) as u8,
+                    (230.0 * (1.0 - t) + 40.0 * t) as u8,
+                    (120.0 * (1.0 - t)) as u8,
+                );
+                Rectangle::new(
+                    [
+                        (p.x - cw / 2.0, p.y - ch / 2.0),
+                        (p.x + cw / 2.0, p.y + ch / 2.0),
+                    ],
+                    c.mix(0.8).filled(),
+                )
+            }))
+            .map_err(err(what))?;
+        for hull in &cal.region.hulls {
+            let mut pts: Vec<(f64, f64)> = hull.iter().map(|p| (p.x, p.y)).collect();
+            if let Some(f) = pts.first().copied() {
+                pts.push(f);
+            }
+            chart
+                .draw_series(std::iter::once(PathElement::new(pts, BLACK.mix(0.5))))
+                .map_err(err(what))?;
+        }
+        let step = (u.nx / 8).max(1) as usize;
+        chart
+            .draw_series(
+                u.points_px
+                    .iter()
+                    .zip(&u.sigma_px)
+                    .enumerate()
+                    .filter(|(i, _)| {
+                        let (x, y) = (i % u.nx as usize, i / u.nx as usize);
+                        x % step == step / 2 && y % step == step / 2
+                    })
+                    .map(|(_, (p, s))| {
+                        Text::new(
+                            if s.is_finite() {
+                                format!("{s:.2}")
+                            } else {
+                                "–".into()
+                            },
+                            (p.x - cw, p.y),
+                            ("sans-serif", 11),
+                        )
+                    }),
+            )
             .map_err(err(what))?;
         root.present().map_err(err(what))?;
     }

@@ -1,7 +1,8 @@
 //! The calibration report: Markdown text and the per-view table.
 
 use super::calibrate::{
-    Calibration, DetectMethod, DetectionSet, Detector, HoldOut, Refiner, SubPixWindow, ViewStatus,
+    Calibration, DetectMethod, DetectionSet, Detector, HoldOut, Refiner, SubPixWindow, Target,
+    ViewStatus,
 };
 use crate::output::{Cell, Format, Table};
 use std::fmt::Write as _;
@@ -20,12 +21,18 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
             "subpix_half_window_px",
             "min_spacing_px",
             "rms_px",
+            "points_used",
             "kept",
         ],
     );
     for (i, v) in set.views.iter().enumerate() {
         let used = cal.and_then(|c| c.used.iter().find(|u| u.view == i));
         let dropped = cal.and_then(|c| c.dropped.iter().find(|d| d.view == i));
+        let flagged = cal.and_then(|c| c.flagged.iter().find(|d| d.view == i));
+        let duplicate = cal.and_then(|c| c.duplicates.iter().find(|d| d.view == i));
+        let rejected = cal.map_or(0, |c| {
+            c.rejected_corners.iter().filter(|r| r.view == i).count()
+        });
         let (det, hw) = match v.method {
             Some(DetectMethod::SectorBased { half_window: None }) => {
                 ("sb".to_string(), Cell::text(""))
@@ -48,21 +55,44 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
                 ),
                 Cell::num(half_window as f64, 0),
             ),
+            Some(DetectMethod::CirclesGrid) => ("findCirclesGrid".to_string(), Cell::text("")),
+            Some(DetectMethod::Charuco { markers }) => {
+                (format!("charuco ({markers} markers)"), Cell::text(""))
+            }
             None => (String::new(), Cell::text("")),
         };
-        let detail = match (&v.status, dropped, board) {
-            (ViewStatus::Ok, Some(d), _) => format!(
-                "dropped in round {}: {:.3} px > threshold {:.3} px (median {:.3} px)",
-                d.round, d.rms_px, d.threshold_px, d.median_px
+        let mut detail = match (&v.status, dropped, duplicate, board) {
+            (ViewStatus::Ok, Some(d), _, _) => {
+                let t = d.describe();
+                t.strip_prefix(&format!("{}: ", d.name))
+                    .unwrap_or(&t)
+                    .to_string()
+            }
+            (ViewStatus::Ok, None, Some(d), _) => format!(
+                "not used: near-duplicate of {} (points within {:.3} px RMS)",
+                d.of, d.rms_px
             ),
-            (s, _, Some(b)) => s.detail(&b),
-            (s, _, None) => s.label().to_string(),
+            (s, _, _, Some(b)) => s.detail(&b),
+            (s, _, _, None) => s.label().to_string(),
         };
+        if let Some(f) = flagged {
+            detail = format!(
+                "high RMS {:.3} px > {:.3} px (flagged, kept)",
+                f.rms_px, f.threshold_px
+            );
+        }
+        if rejected > 0 {
+            detail += &format!("; {rejected} gross corner(s) left out");
+        }
         let rms = used.map(|u| u.rms_px).or(dropped.map(|d| d.rms_px));
         t.push(vec![
             Cell::text(v.name.clone()),
             Cell::text(if dropped.is_some() {
                 "dropped"
+            } else if duplicate.is_some() {
+                "duplicate"
+            } else if flagged.is_some() {
+                "flagged"
             } else {
                 v.status.label()
             }),
@@ -71,6 +101,7 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
             hw,
             v.min_spacing_px.map_or(Cell::text(""), |s| Cell::num(s, 1)),
             rms.map_or(Cell::text(""), |r| Cell::num(r, 4)),
+            used.map_or(Cell::text(""), |u| Cell::num(u.points.len() as f64, 0)),
             Cell::text(if used.is_some() { "yes" } else { "no" }),
         ]);
     }
@@ -80,12 +111,21 @@ pub fn views_table(cal: Option<&Calibration>, set: &DetectionSet) -> Table {
 fn recipe(cal: &Calibration) -> String {
     let o = &cal.options;
     let r = o.refiner.name();
-    let det = match o.detector {
+    let det = match (o.target, o.detector) {
+        (Target::Circles | Target::AsymmetricCircles, _) => {
+            "findCirclesGrid (OpenCV's blob detector; centres as OpenCV gives them)".to_string()
+        }
+        (Target::Charuco { .. }, _) => format!(
+            "detectMarkers + interpolateCornersCharuco (partial views with ≥ {} corners used)",
+            super::calibrate::MIN_CHARUCO_CORNERS
+        ),
+        (_, d) => match d {
         Detector::Auto if o.refine_sb => format!("findChessboardCornersSB (classic findChessboardCorners where it fails), refined by {r}"),
         Detector::Auto => format!("findChessboardCornersSB (SB corners kept), classic findChessboardCorners + {r} where it fails"),
         Detector::SectorBased if o.refine_sb => format!("findChessboardCornersSB, refined by {r}"),
         Detector::SectorBased => "findChessboardCornersSB (SB corners kept)".to_string(),
         Detector::Classic => format!("findChessboardCorners + {r}"),
+        },
     };
     let rs = o.refiner.short();
     let win = match o.subpix {
@@ -101,7 +141,9 @@ fn recipe(cal: &Calibration) -> String {
         o.subpix_criteria.0, o.subpix_criteria.1
     );
     let f = &o.flags;
-    let mut flags = vec![if f.rational {
+    let mut flags = vec![if o.lens == super::LensModel::Fisheye {
+        "fisheye model (cv::fisheye, k1 k2 k3 k4)"
+    } else if f.rational {
         "rational model (8 coefficients)"
     } else {
         "5 coefficients (k1 k2 p1 p2 k3)"
@@ -120,15 +162,28 @@ fn recipe(cal: &Calibration) -> String {
     }
     let rej = match o.rejection {
         Some(r) => format!(
-            "outlier views: drop while worst > max(median + {} × 1.4826 × MAD, {} × median), at most {:.0} % of views",
+            "--reject: drop views while the worst RMS > max(median + {} × 1.4826 × MAD, {} × median), at most {:.0} % of views",
             r.k,
             r.ratio_guard,
             r.max_drop_fraction * 100.0
         ),
-        None => "outlier views: none dropped (rejection off)".into(),
+        None => "no view is dropped for its RMS (high-RMS views are flagged and kept)".into(),
+    };
+    let gross = match o.gross {
+        Some(g) => format!(
+            "gross errors: a corner is left out when its residual exceeds max({} × σ̂, {} px), σ̂ = 1.4826 × MAD of all residual components; a view is dropped when more than {:.0} % of its points do, or when its board is seen from behind",
+            g.k, g.min_px, g.view_fraction * 100.0
+        ),
+        None => "gross errors: not checked (every detected point kept)".into(),
+    };
+    let cal_fn = if o.lens == super::LensModel::Fisheye {
+        "fisheye::calibrate"
+    } else {
+        "calibrateCameraExtended"
     };
     format!(
-        "- detector: {det}; {win}\n- calibrateCameraExtended: {} (OpenCV flags {})\n- {rej}\n",
+        "- target: {}\n- detector: {det}; {win}\n- {cal_fn}: {} (OpenCV flags {})\n- {gross}\n- {rej}\n",
+        o.target.describe(&o.board),
         flags.join(", "),
         f.bits()
     )
@@ -140,28 +195,34 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
     let s = &cal.std_devs;
     let b = &cal.options.board;
     let mut o = String::new();
+    let _ = s;
     let _ = writeln!(o, "# Camera calibration: {source}\n");
     let _ = writeln!(
         o,
-        "Board {}x{} inner corners, {} mm squares; images {}×{} px; {} files, {} usable, {} kept.\n",
-        b.inner_cols,
-        b.inner_rows,
-        b.square_mm,
+        "{}; images {}×{} px; {} files, {} usable, {} kept.\n",
+        cal.options.target.describe(b),
         c.width_px,
         c.height_px,
         set.views.len(),
         set.usable(),
         cal.used.len()
     );
+    let _ = writeln!(o, "**{}**\n", cal.summary_line());
     o.push_str(&recipe(cal));
     let _ = writeln!(
         o,
-        "\n## Result\n\nRMS reprojection error **{:.4} px** over {} views ({} corners).\n",
+        "\n## Result\n\nRMS reprojection error **{:.4} px** over {} views ({} points). Board orientations span {:.1}°.\n",
         cal.rms_px,
         cal.used.len(),
-        cal.used.len() * b.corner_count()
+        cal.points_used(),
+        cal.orientation_spread_deg
     );
-    let _ = writeln!(o, "| parameter | value | σ (OpenCV) |\n|---|---|---|");
+    if !cal.warnings.is_empty() {
+        for w in &cal.warnings {
+            let _ = writeln!(o, "> **Warning:** {w}\n");
+        }
+    }
+    let _ = writeln!(o, "| parameter | value | σ ({}) |\n|---|---|---|", s.source);
     for (n, v, sd) in [
         ("fx (px)", c.fx_px, s.fx_px),
         ("fy (px)", c.fy_px, s.fy_px),
@@ -178,24 +239,53 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
             d.get(i).copied().unwrap_or(0.0)
         );
     }
-    o.push_str("\nσ are OpenCV's standard deviations from the Jacobian at the optimum, scaled by the residual RMS; k₂, k₃ trade off against each other and are poorly determined individually.\n");
+    o.push_str("\nσ are standard deviations from the Jacobian at the optimum, scaled by the residual RMS; k₂, k₃ trade off against each other and are poorly determined individually.\n");
     let _ = writeln!(
         o,
         "\n## Views\n\n{}",
         views_table(Some(cal), set).render(Format::Markdown)
     );
-    if !cal.dropped.is_empty() || cal.rejection_note.is_some() {
-        o.push_str("\n## Dropped views\n\n");
-        for d in &cal.dropped {
-            let _ = writeln!(
-                o,
-                "- round {}: {} — {:.3} px > threshold {:.3} px (median {:.3} px)",
-                d.round, d.name, d.rms_px, d.threshold_px, d.median_px
-            );
-        }
-        if let Some(n) = &cal.rejection_note {
-            let _ = writeln!(o, "- kept: {n}");
-        }
+    o.push_str("\n## Gross errors, flagged and repeated views\n\n");
+    if let Some(g) = &cal.gross {
+        let _ = writeln!(
+            o,
+            "Robust residual scale σ̂ = {:.4} px; gross threshold {:.3} px ({} rounds).\n",
+            g.sigma_px, g.threshold_px, g.rounds
+        );
+    }
+    if cal.dropped.is_empty()
+        && cal.rejected_corners.is_empty()
+        && cal.flagged.is_empty()
+        && cal.duplicates.is_empty()
+    {
+        o.push_str("None: every detected view and point is used.\n");
+    }
+    for d in &cal.dropped {
+        let _ = writeln!(o, "- {}", d.describe());
+    }
+    for r in &cal.rejected_corners {
+        let _ = writeln!(
+            o,
+            "- {}: point {} (id {}) at ({:.1}, {:.1}) px left out: residual {:.3} px > {:.3} px (a glare spot, reflection or occluder at the corner?)",
+            r.name, r.index, r.id, r.at_px.x, r.at_px.y, r.residual_px, r.threshold_px
+        );
+    }
+    for f in &cal.flagged {
+        let _ = writeln!(
+            o,
+            "- {}: RMS {:.3} px above {:.3} px (median + 3 × 1.4826 × MAD, at least 1.5 × median): flagged and kept — high-RMS views are often the oblique ones that fix the focal length",
+            f.name, f.rms_px, f.threshold_px
+        );
+    }
+    for d in &cal.duplicates {
+        let _ = writeln!(
+            o,
+            "- {}: not used, a near-duplicate of {} (points within {:.3} px RMS)",
+            d.name, d.of, d.rms_px
+        );
+    }
+    if let Some(n) = &cal.rejection_note {
+        let _ = writeln!(o, "- kept: {n}");
     }
     let cov = &cal.coverage;
     let _ = writeln!(
@@ -213,6 +303,25 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
         let _ = writeln!(o, "{}", row.join(""));
     }
     o.push_str("```\n");
+    o.push_str("\n## Projection uncertainty\n\n");
+    match &cal.uncertainty {
+        Some(u) => {
+            let _ = writeln!(
+                o,
+                "1σ uncertainty of projecting a point at {:.0} mm depth, from the covariance of every calibrated parameter (intrinsics and each view's pose; mrcal's method): **worst inside the observed region {:.3} px** (at ({:.0}, {:.0}); {:.4} mm at that depth), worst over the image {:.3} px. Points: {} residuals, {} parameters, σ = {:.4} px.",
+                u.distance_mm,
+                u.worst_inside_px,
+                u.worst_inside_at_px.x,
+                u.worst_inside_at_px.y,
+                u.worst_inside_px * u.mm_per_px,
+                u.worst_px,
+                cal.covariance.as_ref().map_or(0, |c| c.residuals),
+                cal.covariance.as_ref().map_or(0, |c| c.parameters),
+                cal.covariance.as_ref().map_or(f64::NAN, |c| c.sigma2_px2.sqrt())
+            );
+        }
+        None => o.push_str("Not available (the parameter covariance is singular).\n"),
+    }
     o.push_str("\n## Hold-out check\n\n");
     match &cal.holdout {
         HoldOut::Done {
@@ -221,6 +330,10 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
             rms_px,
             diff,
             diff_raw,
+            inside,
+            outside,
+            agrees,
+            limit_px,
         } => {
             let _ = writeln!(
                 o,
@@ -248,17 +361,29 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
             }
             let _ = writeln!(
                 o,
-                "\nProjection difference with the implied rotation fitted (as mrcal): **max {:.3} px** (at ({:.0}, {:.0})), RMS {:.3} px; rotation {:.4}°.",
-                diff.max_px,
-                diff.max_at_px.x,
-                diff.max_at_px.y,
-                diff.rms_px,
-                diff.rotation_rad.norm().to_degrees()
+                "\nInside the observed region (the kept views' board hulls, {} grid points), implied rotation fitted there (as mrcal): **max {:.3} px** (at ({:.0}, {:.0})), RMS {:.3} px; rotation {:.4}°. Verdict: **{}** (limit {limit_px} px).",
+                inside.points,
+                inside.max_px,
+                inside.max_at_px.x,
+                inside.max_at_px.y,
+                inside.rms_px,
+                inside.rotation_rad.norm().to_degrees(),
+                if *agrees { "the halves agree" } else { "the halves DISAGREE" }
             );
+            match outside {
+                Some(d) => {
+                    let _ = writeln!(
+                        o,
+                        "Outside it (extrapolated, {} grid points): max {:.3} px, RMS {:.3} px.",
+                        d.points, d.max_px, d.rms_px
+                    );
+                }
+                None => o.push_str("The observed region covers the whole grid.\n"),
+            }
             let _ = writeln!(
                 o,
-                "Without the rotation fit: max {:.3} px, RMS {:.3} px.",
-                diff_raw.max_px, diff_raw.rms_px
+                "Whole image: max {:.3} px, RMS {:.3} px with its own rotation fit; max {:.3} px, RMS {:.3} px without.",
+                diff.max_px, diff.rms_px, diff_raw.max_px, diff_raw.rms_px
             );
             o.push_str("A large difference means the data do not pin the model down (too few or too similar views, corners missing from parts of the image).\n");
         }

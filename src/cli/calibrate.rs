@@ -1,4 +1,5 @@
-//! `tendon-bench calibrate <images-dir>`: camera calibration from checkerboard photos.
+//! `tendon-bench calibrate <images-dir>`: camera calibration from photos of a chessboard,
+//! circle grid or ChArUco board.
 
 use super::ExitStatus;
 use anyhow::{bail, Result};
@@ -6,12 +7,16 @@ use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use std::path::{Component, Path, PathBuf};
 use std::time::Instant;
-use tendon_bench::camera::calibfile::{to_opencv_yaml, to_ros_yaml};
-use tendon_bench::camera::calibrate::{Detector, Refiner, RejectionRule, SubPixWindow, ViewStatus};
+use tendon_bench::camera::calibfile::{to_opencv_bytes, to_ros_yaml};
+use tendon_bench::camera::calibrate::{
+    Detector, GrossRule, HoldOut, Refiner, RejectionRule, SubPixWindow, Target, ViewStatus,
+};
 use tendon_bench::camera::images::load_gray;
 use tendon_bench::camera::{
     calibrate, detect_folder, plots, report, BoardGeometry, CalibrationFile, CalibrationOptions,
+    LensModel,
 };
+use tendon_bench::cv::storage::StorageFormat;
 use tendon_bench::cv::{self, CalibFlags};
 use tendon_bench::output::{write_atomic, Format, OutDir, Policy};
 
@@ -39,25 +44,54 @@ pub enum DistortionArg {
     Five,
     /// 8 coefficients k1…k6 p1 p2 (CALIB_RATIONAL_MODEL)
     Rational,
+    /// OpenCV's fisheye model k1…k4 (cv::fisheye; ROS equidistant)
+    Fisheye,
 }
 
-/// Calibrate the camera from a folder of checkerboard photos.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
+pub enum PatternArg {
+    /// Chessboard; --board counts inner corners
+    Chessboard,
+    /// Symmetric circle grid; --board counts circles, --square-mm is the pitch
+    Circles,
+    /// Asymmetric circle grid (OpenCV's layout); --board is OpenCV's patternSize, --square-mm the row spacing
+    Acircles,
+    /// ChArUco board; --board counts squares, with --marker-mm and --dictionary
+    Charuco,
+}
+
+/// Calibrate the camera from a folder of photos of a chessboard, circle grid or ChArUco board.
 ///
-/// Writes the OpenCV FileStorage YAML (--out), and beside it <stem>.report.md,
-/// <stem>.views.csv, <stem>.per-view.svg, <stem>.coverage.svg; with --ros
-/// <stem>.camera_info.yaml; with --overlays <stem>.overlays/<view>.png. OpenCV's test recipe:
-/// --detector classic --subpix-window 5 --subpix-eps-px 0.1 --subpix-max-iter 30 --no-reject.
+/// Writes the calibration (--out; OpenCV FileStorage YAML, XML or JSON by its extension, .gz
+/// compressed), and beside it <stem>.report.md, <stem>.views.csv, <stem>.per-view.svg,
+/// <stem>.coverage.svg, <stem>.residuals.svg, <stem>.uncertainty.svg; with --ros
+/// <stem>.camera_info.yaml; with --overlays <stem>.overlays/<view>.png. Every detected view is
+/// used; only gross errors (flipped or mis-ordered boards, corners on glare) are left out, and
+/// named. OpenCV's test recipe: --detector classic --subpix-window 5 --subpix-eps-px 0.1
+/// --subpix-max-iter 30 --no-reject.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
     /// Folder of photos (.jpg, .png, …); other files are ignored. Nothing is written into it.
     pub images_dir: PathBuf,
-    /// Inner corners <cols>x<rows> (a board of 10 × 7 squares is 9x6).
+    /// Chessboard: inner corners <cols>x<rows> (a board of 10 × 7 squares is 9x6); circle grids:
+    /// circles per row x rows (OpenCV's patternSize); ChArUco: squares.
     #[arg(long)]
     pub board: String,
-    /// Side of one square (mm).
+    /// Side of one square (mm); for circle grids the centre-to-centre pitch (asymmetric grids:
+    /// the row spacing, OpenCV's layout).
     #[arg(long, allow_negative_numbers = true)]
     pub square_mm: f64,
-    /// Calibration file to write [default: calib/<folder name>.yml].
+    /// Calibration target.
+    #[arg(long, value_enum, default_value = "chessboard")]
+    pub pattern: PatternArg,
+    /// ChArUco marker side (mm).
+    #[arg(long, allow_negative_numbers = true)]
+    pub marker_mm: Option<f64>,
+    /// ChArUco dictionary, OpenCV's name (e.g. DICT_4X4_50, DICT_6X6_250).
+    #[arg(long)]
+    pub dictionary: Option<String>,
+    /// Calibration file to write [default: calib/<folder name>.yml]; .yml/.yaml, .xml or .json
+    /// (optionally .gz) choose the format.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Overwrite existing output files.
@@ -90,12 +124,26 @@ pub struct CalibrateArgs {
     /// k3 = 0 (CALIB_FIX_K3).
     #[arg(long)]
     pub fix_k3: bool,
-    /// Outlier views: drop while the worst exceeds max(median + K·1.4826·MAD, 1.5·median).
+    /// Also drop views by their RMS: while the worst exceeds max(median + K·1.4826·MAD,
+    /// 1.5·median) (off by default: high-RMS views are flagged and kept).
+    #[arg(long)]
+    pub reject: bool,
+    /// K of --reject.
     #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub reject_k: f64,
-    /// Keep every usable view.
+    /// Gross errors: a corner is left out when its residual exceeds max(K·σ̂, 0.5 px), σ̂ the
+    /// robust residual scale.
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    pub gross_k: f64,
+    /// Keep every detected view and corner (no gross-error check, no --reject): OpenCV's recipe.
     #[arg(long)]
     pub no_reject: bool,
+    /// Depth (mm) of the projection-uncertainty map [default: the median board depth].
+    #[arg(long, allow_negative_numbers = true)]
+    pub uncertainty_distance_mm: Option<f64>,
+    /// Camera name in the ROS camera_info file [default: the output's stem].
+    #[arg(long)]
+    pub camera_name: Option<String>,
     /// Keep findChessboardCornersSB's own corners (default: refine them).
     #[arg(long)]
     pub no_sb_refine: bool,
@@ -119,13 +167,22 @@ pub struct CalibrateArgs {
     pub overlays: bool,
 }
 
-/// `dir/stem<suffix>` beside `out`.
-fn beside(out: &Path, suffix: &str) -> PathBuf {
-    let stem = out
-        .file_stem()
+/// The output's name without its extension (and without `.gz`).
+fn stem(out: &Path) -> String {
+    let name = out
+        .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "calibration".into());
-    out.with_file_name(format!("{stem}{suffix}"))
+    let base = name.strip_suffix(".gz").unwrap_or(&name).to_string();
+    match base.rsplit_once('.') {
+        Some((s, _)) if !s.is_empty() => s.to_string(),
+        _ => base,
+    }
+}
+
+/// `dir/stem<suffix>` beside `out`.
+fn beside(out: &Path, suffix: &str) -> PathBuf {
+    out.with_file_name(format!("{}{suffix}", stem(out)))
 }
 
 /// Absolute, lexically normalised path (no file-system access beyond the current directory).
@@ -168,7 +225,65 @@ struct Config {
 }
 
 fn config(a: &CalibrateArgs) -> Result<Config> {
-    let board = BoardGeometry::parse(&a.board, a.square_mm)?;
+    let target = match a.pattern {
+        PatternArg::Chessboard => Target::Chessboard,
+        PatternArg::Circles => Target::Circles,
+        PatternArg::Acircles => Target::AsymmetricCircles,
+        PatternArg::Charuco => {
+            let Some(m) = a.marker_mm else {
+                bail!("--pattern charuco needs --marker-mm (the marker side, mm)");
+            };
+            if !(m.is_finite() && m > 0.0 && m < a.square_mm) {
+                bail!(
+                    "invalid parameter marker_mm = {m}: must be finite, > 0 and smaller than square_mm = {}",
+                    a.square_mm
+                );
+            }
+            let Some(d) = &a.dictionary else {
+                bail!("--pattern charuco needs --dictionary (OpenCV's name, e.g. DICT_6X6_250)");
+            };
+            let Some(dictionary) = tendon_bench::cv::aruco::dictionary_by_name(d) else {
+                let names: Vec<&str> = tendon_bench::cv::aruco::DICTIONARIES
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect();
+                bail!(
+                    "invalid parameter dictionary = {d}: not one of OpenCV's dictionaries ({})",
+                    names.join(", ")
+                );
+            };
+            Target::Charuco {
+                marker_mm: m,
+                dictionary,
+            }
+        }
+    };
+    if a.pattern != PatternArg::Charuco && (a.marker_mm.is_some() || a.dictionary.is_some()) {
+        bail!("--marker-mm and --dictionary apply to --pattern charuco only");
+    }
+    let board = if let Target::Charuco { .. } = target {
+        let (sx, sy): (u32, u32) = a.board.parse::<tendon_bench::camera::BoardSize>()?.into();
+        if sx < 3 || sy < 3 {
+            bail!("invalid board {sx}x{sy} for ChArUco: --board counts squares, at least 3x3");
+        }
+        BoardGeometry::new(sx - 1, sy - 1, a.square_mm)?
+    } else {
+        BoardGeometry::parse(&a.board, a.square_mm)?
+    };
+    if let Some(z) = a.uncertainty_distance_mm {
+        if !(z.is_finite() && z > 0.0) {
+            bail!("invalid parameter uncertainty_distance_mm = {z}: must be finite and > 0");
+        }
+    }
+    if !(a.gross_k.is_finite() && a.gross_k >= 2.0) {
+        bail!(
+            "invalid parameter gross_k = {}: must be finite and ≥ 2",
+            a.gross_k
+        );
+    }
+    if a.no_reject && a.reject {
+        bail!("--reject and --no-reject contradict each other");
+    }
     let subpix = match a.subpix_window.trim() {
         "auto" => SubPixWindow::Auto,
         s => match s.parse::<u32>() {
@@ -187,7 +302,7 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
     if a.subpix_max_iter == 0 {
         bail!("invalid parameter subpix_max_iter = 0: must be ≥ 1");
     }
-    if !a.no_reject && !(a.reject_k.is_finite() && a.reject_k > 0.0) {
+    if a.reject && !(a.reject_k.is_finite() && a.reject_k > 0.0) {
         bail!(
             "invalid parameter reject_k = {}: must be finite and > 0",
             a.reject_k
@@ -217,12 +332,20 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
             out.display()
         );
     }
+    if StorageFormat::from_path(&out).is_none() {
+        bail!(
+            "--out {}: OpenCV's FileStorage writes .yml, .yaml, .xml and .json files (each optionally .gz); choose one of these extensions",
+            out.display()
+        );
+    }
     let mut outputs = vec![
         out.clone(),
         beside(&out, ".report.md"),
         beside(&out, ".views.csv"),
         beside(&out, ".per-view.svg"),
         beside(&out, ".coverage.svg"),
+        beside(&out, ".residuals.svg"),
+        beside(&out, ".uncertainty.svg"),
     ];
     if a.ros {
         outputs.push(beside(&out, ".camera_info.yaml"));
@@ -236,6 +359,14 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
             bail!("{} already exists (pass --force to overwrite)", p.display());
         }
     }
+    let lens = if matches!(a.distortion, DistortionArg::Fisheye) {
+        if a.fix_aspect_ratio || a.zero_tangent || a.fix_k3 {
+            bail!("--fix-aspect-ratio, --zero-tangent and --fix-k3 do not apply to --distortion fisheye");
+        }
+        LensModel::Fisheye
+    } else {
+        LensModel::RadialTangential
+    };
     let flags = CalibFlags {
         rational: matches!(a.distortion, DistortionArg::Rational),
         fix_aspect_ratio: a.fix_aspect_ratio,
@@ -245,6 +376,14 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
     };
     let opts = CalibrationOptions {
         board,
+        target,
+        lens,
+        gross: (!a.no_reject).then(|| GrossRule {
+            k: a.gross_k,
+            ..GrossRule::default()
+        }),
+        uncertainty_distance_mm: a.uncertainty_distance_mm,
+        early_stop: true,
         detector: match a.detector {
             DetectorArg::Auto => Detector::Auto,
             DetectorArg::Sb => Detector::SectorBased,
@@ -252,7 +391,7 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
         },
         subpix,
         flags,
-        rejection: (!a.no_reject).then(|| RejectionRule {
+        rejection: a.reject.then(|| RejectionRule {
             k: a.reject_k,
             ..RejectionRule::default()
         }),
@@ -289,39 +428,73 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     let cal = calibrate(&set, &cfg.opts)?;
     let t_out = Instant::now();
     for d in &cal.dropped {
+        eprintln!("note: {}", d.describe());
+    }
+    for r in &cal.rejected_corners {
         eprintln!(
-            "note: {}: dropped as an outlier view ({:.3} px > threshold {:.3} px, round {})",
-            d.name, d.rms_px, d.threshold_px, d.round
+            "note: {}: point {} (id {}) at ({:.1}, {:.1}) px left out as a gross error: residual {:.3} px > {:.3} px",
+            r.name, r.index, r.id, r.at_px.x, r.at_px.y, r.residual_px, r.threshold_px
         );
+    }
+    for f in &cal.flagged {
+        eprintln!(
+            "note: {}: high RMS {:.3} px (> {:.3} px): flagged, kept",
+            f.name, f.rms_px, f.threshold_px
+        );
+    }
+    for d in &cal.duplicates {
+        eprintln!(
+            "warning: {}: near-duplicate of {} (points within {:.3} px RMS): not used",
+            d.name, d.of, d.rms_px
+        );
+    }
+    for w in &cal.warnings {
+        eprintln!("warning: {w}");
     }
     let source = cfg.dir.display().to_string();
     let md = report::report_markdown(&cal, &set, &source);
-    let file = CalibrationFile::from_calibration(&cal, &cfg.opts);
-    let mut texts: Vec<(PathBuf, String)> = vec![
-        (cfg.outputs[0].clone(), to_opencv_yaml(&file)),
-        (cfg.outputs[1].clone(), md.clone()),
+    let mut file = CalibrationFile::from_calibration(&cal, &cfg.opts);
+    let name = a.camera_name.clone().unwrap_or_else(|| stem(&cfg.out));
+    file.camera_name = a.camera_name.clone();
+    let mut outputs: Vec<(PathBuf, Vec<u8>)> = vec![
+        (cfg.outputs[0].clone(), to_opencv_bytes(&file, &cfg.out)?),
+        (cfg.outputs[1].clone(), md.clone().into_bytes()),
         (
             cfg.outputs[2].clone(),
-            report::views_table(Some(&cal), &set).render(Format::Csv),
+            report::views_table(Some(&cal), &set)
+                .render(Format::Csv)
+                .into_bytes(),
         ),
         (
             cfg.outputs[3].clone(),
-            plots::per_view_chart_svg(&cal, &set)?,
+            plots::per_view_chart_svg(&cal, &set)?.into_bytes(),
         ),
-        (cfg.outputs[4].clone(), plots::coverage_map_svg(&cal, &set)?),
+        (
+            cfg.outputs[4].clone(),
+            plots::coverage_map_svg(&cal, &set)?.into_bytes(),
+        ),
+        (
+            cfg.outputs[5].clone(),
+            plots::residuals_svg(&cal, &set)?.into_bytes(),
+        ),
     ];
+    match plots::uncertainty_map_svg(&cal) {
+        Ok(svg) => outputs.push((cfg.outputs[6].clone(), svg.into_bytes())),
+        Err(e) => eprintln!("warning: {e}"),
+    }
     if a.ros {
-        let name = cfg
-            .out
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "camera".into());
-        texts.push((cfg.outputs[5].clone(), to_ros_yaml(&cal.camera, &name)));
+        outputs.push((
+            beside(&cfg.out, ".camera_info.yaml"),
+            to_ros_yaml(&cal.camera, &name)?.into_bytes(),
+        ));
     }
-    for (p, t) in &texts {
-        write_atomic(p, t.as_bytes())?;
+    for (p, t) in &outputs {
+        write_atomic(p, t)?;
     }
-    let mut status = if set.failures().next().is_some() {
+    let mut status = if set.failures().next().is_some()
+        || !cal.duplicates.is_empty()
+        || !cal.warnings.is_empty()
+    {
         ExitStatus::Partial
     } else {
         ExitStatus::Success
@@ -339,7 +512,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
                         &img,
                         (cfg.opts.board.inner_cols, cfg.opts.board.inner_rows),
                         &v.corners_px,
-                        &cal.reprojected(u),
+                        &cal.reprojected(u, &set),
                     )?;
                     let stem = v
                         .path
@@ -371,7 +544,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
         let t = &cal.timing;
         eprintln!(
             "timings (wall, s): read+detect+refine {detect_s:.4} ({} files, {} threads); calibrate {:.4}; \
-             recipe total {:.4}; rejection {:.4} ({} recalibrations); hold-out {:.4}; report+files {:.4}",
+             recipe total {:.4}; rejection {:.4} ({} recalibrations); hold-out {:.4}; uncertainty {:.4}; report+files {:.4}",
             set.views.len(),
             rayon::current_num_threads(),
             t.calibrate_s,
@@ -379,11 +552,20 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
             t.rejection_s,
             t.rejection_calibrations,
             t.holdout_s,
+            t.uncertainty_s,
             t_out.elapsed().as_secs_f64()
         );
     }
-    for (p, _) in &texts {
+    for (p, _) in &outputs {
         eprintln!("wrote {}", p.display());
+    }
+    eprintln!("{}", cal.summary_line());
+    if let HoldOut::Done { inside, agrees, .. } = &cal.holdout {
+        eprintln!(
+            "hold-out: the two half-calibrations differ by at most {:.3} px inside the observed region ({})",
+            inside.max_px,
+            if *agrees { "agree" } else { "DISAGREE" }
+        );
     }
     let unusable = set
         .views
@@ -395,6 +577,8 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
             "{unusable} of {} files could not be used (listed above); exit code 3",
             set.views.len()
         );
+    } else if status == ExitStatus::Partial {
+        eprintln!("exit code 3: see the warnings above");
     }
     Ok(status)
 }

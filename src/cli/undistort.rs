@@ -18,7 +18,8 @@ use tendon_bench::output::{write_atomic, Cell, Format, OutDir, Policy, Table};
 /// the folder <OUT> (created), same file names. Nothing is written into the input folder.
 #[derive(Debug, Args)]
 pub struct UndistortArgs {
-    /// Calibration file (OpenCV FileStorage YAML or ROS camera_info YAML).
+    /// Calibration file (OpenCV FileStorage YAML, XML, JSON or .gz, or ROS camera_info YAML;
+    /// radial–tangential or fisheye model).
     #[arg(long)]
     pub calib: PathBuf,
     /// Input image or folder.
@@ -26,7 +27,8 @@ pub struct UndistortArgs {
     /// Output image or folder.
     pub output: PathBuf,
     /// Output camera matrix from getOptimalNewCameraMatrix with this alpha (0: only valid
-    /// pixels, 1: all source pixels); default: keep the calibrated K.
+    /// pixels, 1: all source pixels; for fisheye calibrations the balance of
+    /// fisheye::estimateNewCameraMatrixForUndistortRectify); default: keep the calibrated K.
     #[arg(long, allow_negative_numbers = true)]
     pub alpha: Option<f64>,
     /// Overwrite existing output files.
@@ -57,6 +59,9 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
         }
     }
     let cal = read_calibration(&a.calib)?;
+    for w in &cal.warnings {
+        eprintln!("warning: {}: {w}", a.calib.display());
+    }
     let cam = cal.camera;
     let new_k =
         output_camera_matrix(&cam, a.alpha).context("computing the output camera matrix")?;

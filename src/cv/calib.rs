@@ -1,11 +1,14 @@
-//! calib3d / imgproc calls for camera calibration: chessboard detection, sub-pixel refinement,
-//! `calibrateCameraExtended`, undistortion maps and calibration overlays.
+//! calib3d / imgproc calls for camera calibration: chessboard and circle-grid detection,
+//! sub-pixel refinement, `calibrateCameraExtended` and `cv::fisheye::calibrate`, projection with
+//! Jacobians (`projectPoints`, `fisheye::projectPoints`), undistortion maps and calibration
+//! overlays. Every function takes the lens model from [`CameraModel::distortion`] and calls the
+//! matching OpenCV function (`cv::fisheye::*` for [`LensModel::Fisheye`]).
 
 use super::convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat};
 use super::CvError;
-use crate::camera::{CameraModel, Distortion};
+use crate::camera::{CameraModel, Distortion, LensModel};
 use image::{GrayImage, RgbImage};
-use nalgebra::{Matrix3, Point2, Point3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Point2, Point3, Vector3};
 use opencv::calib3d;
 use opencv::core::{self, Mat, Point2f, Point3f, Scalar, Size, TermCriteria, Vector};
 use opencv::imgproc;
@@ -99,18 +102,48 @@ pub fn find_chessboard_corners_sb(
 }
 
 /// Classic `findChessboardCorners` with OpenCV's default flags
-/// (`CALIB_CB_ADAPTIVE_THRESH | CALIB_CB_NORMALIZE_IMAGE`); corners are pixel-level, refine
-/// them with [`corner_sub_pix`]. `None` when the board is not found.
+/// (`CALIB_CB_ADAPTIVE_THRESH | CALIB_CB_NORMALIZE_IMAGE`), plus `CALIB_CB_FAST_CHECK` when
+/// `fast_check` (a quick test for chessboard-like corners that returns at once on images without
+/// a board, where the full search can take seconds); corners are pixel-level, refine them with
+/// [`corner_sub_pix`]. `None` when the board is not found.
 pub fn find_chessboard_corners(
     img: &GrayImage,
     pattern: (u32, u32),
+    fast_check: bool,
 ) -> Result<Option<Vec<Point2<f64>>>, CvError> {
     let m = mat_from_gray(img)?;
     let mut corners = Vector::<Point2f>::new();
-    let flags = calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE;
+    let mut flags = calib3d::CALIB_CB_ADAPTIVE_THRESH | calib3d::CALIB_CB_NORMALIZE_IMAGE;
+    if fast_check {
+        flags |= calib3d::CALIB_CB_FAST_CHECK;
+    }
     let found = calib3d::find_chessboard_corners(&m, size(pattern), &mut corners, flags)
         .map_err(CvError::wrap("findChessboardCorners"))?;
     Ok(found.then(|| points_out(&corners)))
+}
+
+/// `findCirclesGrid` with OpenCV's default blob detector: `CALIB_CB_SYMMETRIC_GRID` or
+/// `CALIB_CB_ASYMMETRIC_GRID`. `pattern` is OpenCV's patternSize (circles per row, rows). The
+/// centres are OpenCV's own (blob centroids), in its order; `None` when the grid is not found.
+pub fn find_circles_grid(
+    img: &GrayImage,
+    pattern: (u32, u32),
+    symmetric: bool,
+) -> Result<Option<Vec<Point2<f64>>>, CvError> {
+    let m = mat_from_gray(img)?;
+    let mut centres = Vector::<Point2f>::new();
+    let flags = if symmetric {
+        calib3d::CALIB_CB_SYMMETRIC_GRID
+    } else {
+        calib3d::CALIB_CB_ASYMMETRIC_GRID
+    };
+    let blobs: core::Ptr<opencv::features2d::Feature2D> =
+        opencv::features2d::SimpleBlobDetector::create_def()
+            .map_err(CvError::wrap("SimpleBlobDetector::create"))?
+            .into();
+    let found = calib3d::find_circles_grid(&m, size(pattern), &mut centres, flags, Some(&blobs))
+        .map_err(CvError::wrap("findCirclesGrid"))?;
+    Ok(found.then(|| points_out(&centres)))
 }
 
 /// `cornerSubPix` with window `(2·half_window + 1)²`, no zero zone, and criteria
@@ -165,6 +198,11 @@ fn mat3(k: &Matrix3<f64>) -> Result<Mat, CvError> {
     Mat::from_slice_2d(&rows).map_err(CvError::wrap("Mat::from_slice_2d"))
 }
 
+/// The values of a matrix as f64, row-major (channels interleaved).
+pub(crate) fn mat_values(m: &Mat, operation: &'static str) -> Result<Vec<f64>, CvError> {
+    mat_to_vec(m, operation)
+}
+
 fn mat_to_vec(m: &Mat, operation: &'static str) -> Result<Vec<f64>, CvError> {
     if m.empty() {
         return Ok(Vec::new());
@@ -182,17 +220,13 @@ fn mat_to_vec(m: &Mat, operation: &'static str) -> Result<Vec<f64>, CvError> {
         .to_vec())
 }
 
-/// `calibrateCameraExtended` over all views. Object points are in the board frame (any length
-/// unit; tvecs come out in it). With `guess`, `CALIB_USE_INTRINSIC_GUESS` is set and the
-/// guess's K and distortion start the optimisation (and fix what the flags fix).
-pub fn calibrate_camera(
+/// The object / image points of every view as OpenCV vectors (views may hold different numbers
+/// of points, e.g. partial ChArUco views or corners left out as gross errors).
+fn view_vectors(
     object_points: &[Vec<Point3<f64>>],
     image_points: &[Vec<Point2<f64>>],
-    image_size_px: (u32, u32),
-    flags: CalibFlags,
-    guess: Option<&CameraModel>,
-) -> Result<CvCalibration, CvError> {
-    let obj: Vector<Vector<Point3f>> = object_points
+) -> (Vector<Vector<Point3f>>, Vector<Vector<Point2f>>) {
+    let obj = object_points
         .iter()
         .map(|v| {
             v.iter()
@@ -200,48 +234,102 @@ pub fn calibrate_camera(
                 .collect()
         })
         .collect();
-    let img: Vector<Vector<Point2f>> = image_points.iter().map(|v| points_in(v)).collect();
-    let mut bits = flags.bits();
+    (obj, image_points.iter().map(|v| points_in(v)).collect())
+}
+
+/// Coefficient vector handed to OpenCV: 5 (or 8 for the rational model), 4 for fisheye.
+fn dist_coeffs(d: &Distortion) -> Vec<f64> {
+    let mut c = d.to_opencv();
+    if d.is_rational() {
+        c.resize(8, 0.0);
+    }
+    c
+}
+
+/// Calibration over all views: `calibrateCameraExtended` for the radial–tangential model,
+/// `cv::fisheye::calibrate` (flags `CALIB_RECOMPUTE_EXTRINSIC | CALIB_FIX_SKEW`, and
+/// `CALIB_FIX_PRINCIPAL_POINT` when `flags` fixes it; criteria 100 / DBL_EPSILON, OpenCV's
+/// default) for [`LensModel::Fisheye`]. Object points are in the board frame (any length unit;
+/// tvecs come out in it). With `guess`, `CALIB_USE_INTRINSIC_GUESS` is set and the guess's K and
+/// distortion start the optimisation (and fix what the flags fix). The fisheye calibration
+/// returns no standard deviations or per-view errors (empty vectors): the caller computes them.
+pub fn calibrate_camera(
+    object_points: &[Vec<Point3<f64>>],
+    image_points: &[Vec<Point2<f64>>],
+    image_size_px: (u32, u32),
+    flags: CalibFlags,
+    lens: LensModel,
+    guess: Option<&CameraModel>,
+) -> Result<CvCalibration, CvError> {
+    let (obj, img) = view_vectors(object_points, image_points);
+    let size = Size::new(image_size_px.0 as i32, image_size_px.1 as i32);
+    let (mut rv, mut tv) = (Vector::<Mat>::new(), Vector::<Mat>::new());
+    let (mut sdi, mut sde, mut pve) = (Mat::default(), Mat::default(), Mat::default());
     let (mut k, mut d) = match guess {
-        Some(g) => {
+        Some(g) => (mat3(&g.k())?, mat_col(&dist_coeffs(&g.distortion))?),
+        None => (Mat::default(), Mat::default()),
+    };
+    let (rms, op) = if lens == LensModel::Fisheye {
+        let mut bits = calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC | calib3d::Fisheye_CALIB_FIX_SKEW;
+        if flags.fix_principal_point {
+            bits |= calib3d::Fisheye_CALIB_FIX_PRINCIPAL_POINT;
+        }
+        if guess.is_some() {
+            bits |= calib3d::Fisheye_CALIB_USE_INTRINSIC_GUESS;
+        }
+        let crit = TermCriteria::new(
+            core::TermCriteria_COUNT + core::TermCriteria_EPS,
+            100,
+            f64::EPSILON,
+        )
+        .map_err(CvError::wrap("TermCriteria"))?;
+        let rms = calib3d::calibrate(
+            &obj, &img, size, &mut k, &mut d, &mut rv, &mut tv, bits, crit,
+        )
+        .map_err(CvError::wrap("fisheye::calibrate"))?;
+        (rms, "fisheye::calibrate")
+    } else {
+        let mut bits = flags.bits();
+        if let Some(g) = guess {
             bits |= calib3d::CALIB_USE_INTRINSIC_GUESS;
             let mut c = g.distortion.to_opencv();
             if flags.rational {
                 c.resize(8, 0.0);
             }
-            (mat3(&g.k())?, mat_col(&c)?)
+            d = mat_col(&c)?;
         }
-        None => (Mat::default(), Mat::default()),
+        let crit = TermCriteria::new(
+            core::TermCriteria_COUNT + core::TermCriteria_EPS,
+            30,
+            f64::EPSILON,
+        )
+        .map_err(CvError::wrap("TermCriteria"))?;
+        let rms = calib3d::calibrate_camera_extended(
+            &obj, &img, size, &mut k, &mut d, &mut rv, &mut tv, &mut sdi, &mut sde, &mut pve, bits,
+            crit,
+        )
+        .map_err(CvError::wrap("calibrateCameraExtended"))?;
+        (rms, "calibrateCameraExtended")
     };
-    let (mut rv, mut tv) = (Vector::<Mat>::new(), Vector::<Mat>::new());
-    let (mut sdi, mut sde, mut pve) = (Mat::default(), Mat::default(), Mat::default());
-    let crit = TermCriteria::new(
-        core::TermCriteria_COUNT + core::TermCriteria_EPS,
-        30,
-        f64::EPSILON,
-    )
-    .map_err(CvError::wrap("TermCriteria"))?;
-    let size = Size::new(image_size_px.0 as i32, image_size_px.1 as i32);
-    let rms = calib3d::calibrate_camera_extended(
-        &obj, &img, size, &mut k, &mut d, &mut rv, &mut tv, &mut sdi, &mut sde, &mut pve, bits,
-        crit,
-    )
-    .map_err(CvError::wrap("calibrateCameraExtended"))?;
     let kv = mat_to_vec(&k, "camera matrix")?;
     if kv.len() != 9 {
         return Err(CvError::Unexpected {
-            operation: "calibrateCameraExtended",
+            operation: op,
             detail: format!("camera matrix has {} values", kv.len()),
         });
     }
     let dv = mat_to_vec(&d, "distortion")?;
-    let dist = match dv.len() {
-        4 | 5 | 8 => Distortion::from_opencv(&dv),
-        n if n > 8 && dv[8..].iter().all(|x| *x == 0.0) => Distortion::from_opencv(&dv[..8]),
-        _ => None,
+    let dist = if lens == LensModel::Fisheye {
+        (dv.len() == 4).then(|| Distortion::fisheye([dv[0], dv[1], dv[2], dv[3]]))
+    } else {
+        match dv.len() {
+            4 | 5 | 8 => Distortion::from_opencv(&dv),
+            n if n > 8 && dv[8..].iter().all(|x| *x == 0.0) => Distortion::from_opencv(&dv[..8]),
+            _ => None,
+        }
     }
     .ok_or_else(|| CvError::Unexpected {
-        operation: "calibrateCameraExtended",
+        operation: op,
         detail: format!("{} distortion coefficients", dv.len()),
     })?;
     let vec3 = |m: &Mat| -> Result<Vector3<f64>, CvError> {
@@ -249,7 +337,7 @@ pub fn calibrate_camera(
         (v.len() == 3)
             .then(|| Vector3::new(v[0], v[1], v[2]))
             .ok_or_else(|| CvError::Unexpected {
-                operation: "calibrateCameraExtended",
+                operation: op,
                 detail: format!("pose vector of {} values", v.len()),
             })
     };
@@ -273,27 +361,106 @@ pub fn calibrate_camera(
     })
 }
 
+/// Projected points of one view and their Jacobian.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Projection {
+    pub points_px: Vec<Point2<f64>>,
+    /// 2N × (4 + n_d + 6): rows u₀, v₀, u₁, v₁, …; columns fx, fy, cx, cy, the n_d distortion
+    /// coefficients in OpenCV's order ([`Distortion::to_opencv`], 8 for the rational model),
+    /// then rvec (3) and tvec (3).
+    pub jacobian: DMatrix<f64>,
+}
+
+/// `projectPoints` (or `fisheye::projectPoints`) of board points through one pose, with the
+/// Jacobian OpenCV computes, reordered to [`Projection::jacobian`]'s columns.
+pub fn project_points_jacobian(
+    camera: &CameraModel,
+    object_points: &[Point3<f64>],
+    rvec: &Vector3<f64>,
+    tvec: &Vector3<f64>,
+) -> Result<Projection, CvError> {
+    let obj: Vector<core::Point3d> = object_points
+        .iter()
+        .map(|p| core::Point3d::new(p.x, p.y, p.z))
+        .collect();
+    let n = object_points.len();
+    let coeffs = dist_coeffs(&camera.distortion);
+    let nd = coeffs.len();
+    if n == 0 {
+        return Ok(Projection {
+            points_px: Vec::new(),
+            jacobian: DMatrix::zeros(0, 10 + nd),
+        });
+    }
+    let k = mat3(&camera.k())?;
+    let d = mat_col(&coeffs)?;
+    let r = mat_col(rvec.as_slice())?;
+    let t = mat_col(tvec.as_slice())?;
+    let mut img = Vector::<core::Point2d>::new();
+    let mut jac = Mat::default();
+    let fisheye = camera.distortion.is_fisheye();
+    if fisheye {
+        calib3d::fisheye_project_points_vec(&obj, &mut img, &r, &t, &k, &d, 0.0, &mut jac)
+            .map_err(CvError::wrap("fisheye::projectPoints"))?;
+    } else {
+        calib3d::project_points(&obj, &r, &t, &k, &d, &mut img, &mut jac, 0.0)
+            .map_err(CvError::wrap("projectPoints"))?;
+    }
+    let jv = mat_to_vec(&jac, "projectPoints jacobian")?;
+    let cols = jv.len() / (2 * n).max(1);
+    // Source column of each output column (fx, fy, cx, cy, d…, rvec, tvec).
+    let map: Vec<usize> = if fisheye {
+        // fisheye: f(2), c(2), k(4), om(3), T(3), alpha(1)
+        (0..8).chain(8..11).chain(11..14).collect()
+    } else {
+        // projectPoints: rvec(3), tvec(3), f(2), c(2), dist(nd)
+        (6..10).chain(10..10 + nd).chain(0..3).chain(3..6).collect()
+    };
+    if jv.len() != 2 * n * cols || map.iter().any(|&c| c >= cols) || map.len() != 10 + nd {
+        return Err(CvError::Unexpected {
+            operation: "projectPoints",
+            detail: format!("jacobian of {} values for {n} points", jv.len()),
+        });
+    }
+    let jacobian = DMatrix::from_fn(2 * n, map.len(), |i, j| jv[i * cols + map[j]]);
+    Ok(Projection {
+        points_px: img.iter().map(|p| Point2::new(p.x, p.y)).collect(),
+        jacobian,
+    })
+}
+
 fn undistort_mat(src: &Mat, camera: &CameraModel, new_k: &Matrix3<f64>) -> Result<Mat, CvError> {
     let k = mat3(&camera.k())?;
     let nk = mat3(new_k)?;
-    let mut c = camera.distortion.to_opencv();
-    if camera.distortion.is_rational() {
-        c.resize(8, 0.0);
-    }
-    let d = mat_col(&c)?;
+    let d = mat_col(&dist_coeffs(&camera.distortion))?;
     let size = Size::new(camera.width_px as i32, camera.height_px as i32);
     let (mut m1, mut m2) = (Mat::default(), Mat::default());
-    calib3d::init_undistort_rectify_map(
-        &k,
-        &d,
-        &Mat::default(),
-        &nk,
-        size,
-        core::CV_16SC2,
-        &mut m1,
-        &mut m2,
-    )
-    .map_err(CvError::wrap("initUndistortRectifyMap"))?;
+    if camera.distortion.is_fisheye() {
+        let eye = mat3(&Matrix3::identity())?;
+        calib3d::fisheye_init_undistort_rectify_map(
+            &k,
+            &d,
+            &eye,
+            &nk,
+            size,
+            core::CV_16SC2,
+            &mut m1,
+            &mut m2,
+        )
+        .map_err(CvError::wrap("fisheye::initUndistortRectifyMap"))?;
+    } else {
+        calib3d::init_undistort_rectify_map(
+            &k,
+            &d,
+            &Mat::default(),
+            &nk,
+            size,
+            core::CV_16SC2,
+            &mut m1,
+            &mut m2,
+        )
+        .map_err(CvError::wrap("initUndistortRectifyMap"))?;
+    }
     let mut dst = Mat::default();
     imgproc::remap(
         src,
@@ -328,19 +495,30 @@ pub fn undistort_gray(
 }
 
 /// `getOptimalNewCameraMatrix`: `alpha` 0 keeps only valid pixels, 1 keeps all source pixels.
+/// For the fisheye model `fisheye::estimateNewCameraMatrixForUndistortRectify` with
+/// balance = `alpha` (0: the focal length that keeps the image's centre scale, 1: every source
+/// pixel kept), R = I, fov_scale 1.
 pub fn optimal_new_camera_matrix(
     camera: &CameraModel,
     alpha: f64,
 ) -> Result<Matrix3<f64>, CvError> {
     let k = mat3(&camera.k())?;
-    let mut c = camera.distortion.to_opencv();
-    if camera.distortion.is_rational() {
-        c.resize(8, 0.0);
-    }
-    let d = mat_col(&c)?;
+    let d = mat_col(&dist_coeffs(&camera.distortion))?;
     let size = Size::new(camera.width_px as i32, camera.height_px as i32);
-    let m = calib3d::get_optimal_new_camera_matrix(&k, &d, size, alpha, size, None, false)
-        .map_err(CvError::wrap("getOptimalNewCameraMatrix"))?;
+    let m = if camera.distortion.is_fisheye() {
+        let mut p = Mat::default();
+        let eye = mat3(&Matrix3::identity())?;
+        calib3d::estimate_new_camera_matrix_for_undistort_rectify(
+            &k, &d, size, &eye, &mut p, alpha, size, 1.0,
+        )
+        .map_err(CvError::wrap(
+            "fisheye::estimateNewCameraMatrixForUndistortRectify",
+        ))?;
+        p
+    } else {
+        calib3d::get_optimal_new_camera_matrix(&k, &d, size, alpha, size, None, false)
+            .map_err(CvError::wrap("getOptimalNewCameraMatrix"))?
+    };
     let v = mat_to_vec(&m, "getOptimalNewCameraMatrix")?;
     if v.len() != 9 {
         return Err(CvError::Unexpected {
@@ -351,18 +529,14 @@ pub fn optimal_new_camera_matrix(
     Ok(Matrix3::from_row_slice(&v))
 }
 
-/// `undistortPointsIter(…, R = I, P = K)` with criteria COUNT + EPS (100, 1e-12): the
-/// undistorted pixels of an ideal camera with the same K.
+/// `undistortPointsIter(…, R = I, P = K)` (for fisheye `fisheye::undistortPoints`) with
+/// criteria COUNT + EPS (100, 1e-12): the undistorted pixels of an ideal camera with the same K.
 pub fn undistort_points(
     camera: &CameraModel,
     points: &[Point2<f64>],
 ) -> Result<Vec<Point2<f64>>, CvError> {
     let k = mat3(&camera.k())?;
-    let mut c = camera.distortion.to_opencv();
-    if camera.distortion.is_rational() {
-        c.resize(8, 0.0);
-    }
-    let d = mat_col(&c)?;
+    let d = mat_col(&dist_coeffs(&camera.distortion))?;
     let src: Vector<core::Point2d> = points
         .iter()
         .map(|p| core::Point2d::new(p.x, p.y))
@@ -374,8 +548,13 @@ pub fn undistort_points(
         1e-12,
     )
     .map_err(CvError::wrap("TermCriteria"))?;
-    calib3d::undistort_points_iter(&src, &mut dst, &k, &d, &Mat::default(), &k, crit)
-        .map_err(CvError::wrap("undistortPointsIter"))?;
+    if camera.distortion.is_fisheye() {
+        calib3d::fisheye_undistort_points(&src, &mut dst, &k, &d, &Mat::default(), &k, crit)
+            .map_err(CvError::wrap("fisheye::undistortPoints"))?;
+    } else {
+        calib3d::undistort_points_iter(&src, &mut dst, &k, &d, &Mat::default(), &k, crit)
+            .map_err(CvError::wrap("undistortPointsIter"))?;
+    }
     Ok(dst.iter().map(|p| Point2::new(p.x, p.y)).collect())
 }
 
@@ -391,7 +570,8 @@ pub fn draw_calibration_overlay(
     let mut bgr = Mat::default();
     imgproc::cvt_color(&g, &mut bgr, imgproc::COLOR_GRAY2BGR, 0)
         .map_err(CvError::wrap("cvtColor"))?;
-    calib3d::draw_chessboard_corners(&mut bgr, size(pattern), &points_in(detected), true)
+    let complete = detected.len() == (pattern.0 * pattern.1) as usize;
+    calib3d::draw_chessboard_corners(&mut bgr, size(pattern), &points_in(detected), complete)
         .map_err(CvError::wrap("drawChessboardCorners"))?;
     for p in reprojected {
         let q = core::Point::new(p.x.round() as i32, p.y.round() as i32);

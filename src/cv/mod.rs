@@ -11,16 +11,19 @@
 //! - Points: `nalgebra::Point2<f64>` in pixels with (0, 0) at the centre of the top-left pixel,
 //!   OpenCV's convention.
 
+pub mod aruco;
 mod calib;
 mod codecs;
 mod convert;
 pub mod imgproc;
 pub mod pattern;
+pub mod storage;
 
 pub use calib::{
     calibrate_camera, corner_sub_pix, draw_calibration_overlay, find_chessboard_corners,
-    find_chessboard_corners_sb, optimal_new_camera_matrix, undistort_gray, undistort_points,
-    undistort_rgb, CalibFlags, CvCalibration,
+    find_chessboard_corners_sb, find_circles_grid, optimal_new_camera_matrix,
+    project_points_jacobian, undistort_gray, undistort_points, undistort_rgb, CalibFlags,
+    CvCalibration, Projection,
 };
 pub use codecs::{decode_any, decode_gray, decode_rgb, encode_gray, encode_rgb};
 pub use convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat, CvError};

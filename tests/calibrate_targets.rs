@@ -1,0 +1,240 @@
+//! Circle grids and ChArUco boards on real photos (calib/opencv-charuco-5x7,
+//! calib/opencv-extra-circles, calib/opencv-extra-acircles; see their SOURCE.txt), against
+//! OpenCV-Python's own detection and calibration with the same detector
+//! (calib/reference/opencv-reference.json, written by scripts/opencv_reference_sets.py with
+//! Debian's python3-opencv 4.6.0) and against OpenCV's published ChArUco calibration.
+//!
+//! Tolerances (from the acceptance of the calibration work): fx within 1.5 %, cx and cy within
+//! 4 px; circle centres equal to OpenCV's (1e-3 px: both are OpenCV's float32 output).
+
+mod util;
+
+use std::path::{Path, PathBuf};
+use tendon_bench::camera::calibrate::{detect_paths, Target, ViewStatus};
+use tendon_bench::camera::{read_calibration, BoardGeometry, CalibrationOptions};
+use util::run;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn reference() -> serde_json::Value {
+    let p = root().join("calib/reference/opencv-reference.json");
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn f(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+/// fx within 1.5 %, cx, cy within 4 px of `want` (a reference's fx, cx, cy).
+fn close(what: &str, got: &tendon_bench::camera::CameraModel, fx: f64, cx: f64, cy: f64) {
+    let msg = format!(
+        "{what}: fx {:.2} cx {:.2} cy {:.2} vs fx {fx:.2} cx {cx:.2} cy {cy:.2}",
+        got.fx_px, got.cx_px, got.cy_px
+    );
+    assert!((got.fx_px / fx - 1.0).abs() <= 0.015, "{msg}");
+    assert!((got.cx_px - cx).abs() <= 4.0, "{msg}");
+    assert!((got.cy_px - cy).abs() <= 4.0, "{msg}");
+    eprintln!("{msg}");
+}
+
+/// Copies the named photos into a fresh folder.
+fn subset(dir: &Path, names: &[&str], to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for n in names {
+        std::fs::copy(dir.join(n), to.join(n)).unwrap();
+    }
+}
+
+fn calibrate_cli(dir: &Path, out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let mut a = vec![
+        "calibrate",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    a.extend_from_slice(extra);
+    let r = run(&a);
+    assert!(r.0 == 0 || r.0 == 3, "{}\n{}", r.1, r.2);
+    r
+}
+
+const CHARUCO: [&str; 10] = [
+    "--pattern",
+    "charuco",
+    "--board",
+    "5x7",
+    "--square-mm",
+    "40",
+    "--marker-mm",
+    "20",
+    "--dictionary",
+    "DICT_6X6_250",
+];
+
+#[test]
+fn charuco_matches_opencv_and_its_published_calibration() {
+    let r = reference();
+    let c = &r["charuco_5x7"];
+    let data = root().join("calib/opencv-charuco-5x7");
+    // Detection equals OpenCV-Python's, the occluded view included (partial: 16 of 24 corners).
+    let board = BoardGeometry::new(4, 6, 40.0).unwrap();
+    let opts = CalibrationOptions {
+        target: Target::Charuco {
+            marker_mm: 20.0,
+            dictionary: 10,
+        },
+        ..CalibrationOptions::new(board)
+    };
+    let mut names: Vec<&str> = c["detections"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|s| s.as_str())
+        .collect();
+    names.sort();
+    let paths: Vec<PathBuf> = names.iter().map(|n| data.join(n)).collect();
+    let set = detect_paths(&paths, &opts);
+    for (v, n) in set.views.iter().zip(&names) {
+        let d = &c["detections"][*n];
+        let ids: Vec<usize> = d["ids"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| i.as_u64().unwrap() as usize)
+            .collect();
+        assert_eq!(v.status, ViewStatus::Ok, "{n}");
+        assert_eq!(v.ids, ids, "{n}");
+        for (p, q) in v.corners_px.iter().zip(d["corners_px"].as_array().unwrap()) {
+            assert!(
+                (p.x - f(&q[0])).abs() < 1e-3 && (p.y - f(&q[1])).abs() < 1e-3,
+                "{n}"
+            );
+        }
+    }
+    assert_eq!(set.views[0].ids.len(), 16, "the occluded view is partial");
+
+    // All five views against OpenCV-Python's calibrateCameraCharuco over the same five.
+    let tmp = tempfile::tempdir().unwrap();
+    let (_, stdout, err) = calibrate_cli(&data, &tmp.path().join("all.yml"), &CHARUCO);
+    let all = read_calibration(&tmp.path().join("all.yml")).unwrap();
+    let a = &c["all_views"];
+    close(
+        "5 views vs OpenCV-Python",
+        &all.camera,
+        f(&a["fx"]),
+        f(&a["cx"]),
+        f(&a["cy"]),
+    );
+    assert_eq!(all.view_names.len(), 5, "{stdout}\n{err}");
+    assert!(
+        (all.rms_px.unwrap() - f(&a["rms_px"])).abs() < 0.05,
+        "{stdout}"
+    );
+
+    // img_00..img_03 against OpenCV's published calibration of them and OpenCV-Python's.
+    let four = tmp.path().join("four");
+    subset(
+        &data,
+        &["img_00.jpg", "img_01.jpg", "img_02.jpg", "img_03.jpg"],
+        &four,
+    );
+    calibrate_cli(&four, &tmp.path().join("four.yml"), &CHARUCO);
+    let got = read_calibration(&tmp.path().join("four.yml"))
+        .unwrap()
+        .camera;
+    close(
+        "4 views vs published tutorial_camera_charuco.yml",
+        &got,
+        452.5107,
+        317.7030,
+        277.7516,
+    );
+    let p = &c["published_views"];
+    close(
+        "4 views vs OpenCV-Python",
+        &got,
+        f(&p["fx"]),
+        f(&p["cx"]),
+        f(&p["cy"]),
+    );
+}
+
+#[test]
+fn circle_grids_are_found_where_opencv_finds_them_with_its_centres() {
+    let r = reference();
+    let grids = r["circle_grids"].as_object().unwrap();
+    let mut checked = 0;
+    for (name, g) in grids {
+        let folder = if g["symmetric"].as_bool().unwrap() {
+            "calib/opencv-extra-circles"
+        } else {
+            "calib/opencv-extra-acircles"
+        };
+        let pat = g["pattern"].as_array().unwrap();
+        let (cols, rows) = (
+            pat[0].as_u64().unwrap() as u32,
+            pat[1].as_u64().unwrap() as u32,
+        );
+        let opts = CalibrationOptions {
+            target: if g["symmetric"].as_bool().unwrap() {
+                Target::Circles
+            } else {
+                Target::AsymmetricCircles
+            },
+            ..CalibrationOptions::new(BoardGeometry::new(cols, rows, 1.0).unwrap())
+        };
+        let set = detect_paths(&[root().join(folder).join(name)], &opts);
+        let v = &set.views[0];
+        assert_eq!(
+            v.status == ViewStatus::Ok,
+            g["found"].as_bool().unwrap(),
+            "{name}"
+        );
+        let want = g["centres_px"].as_array().unwrap();
+        assert_eq!(v.corners_px.len(), want.len(), "{name}");
+        for (p, q) in v.corners_px.iter().zip(want) {
+            assert!(
+                (p.x - f(&q[0])).abs() < 1e-3 && (p.y - f(&q[1])).abs() < 1e-3,
+                "{name}: {p:?} vs {q:?}"
+            );
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 23, "14 symmetric and 9 asymmetric photos");
+}
+
+#[test]
+fn asymmetric_circle_views_calibrate_like_opencv() {
+    let r = reference();
+    let a = &r["acircles_7x13_calibration"];
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("ac");
+    subset(
+        &root().join("calib/opencv-extra-acircles"),
+        &["acircles1.png", "acircles2.png", "acircles3.png"],
+        &dir,
+    );
+    let (_, stdout, err) = calibrate_cli(
+        &dir,
+        &tmp.path().join("ac.yml"),
+        &[
+            "--pattern",
+            "acircles",
+            "--board",
+            "7x13",
+            "--square-mm",
+            "1",
+        ],
+    );
+    let got = read_calibration(&tmp.path().join("ac.yml")).unwrap();
+    close(
+        "acircles 7x13 vs OpenCV-Python",
+        &got.camera,
+        f(&a["fx"]),
+        f(&a["cx"]),
+        f(&a["cy"]),
+    );
+    assert_eq!(got.view_names.len(), 3, "{stdout}\n{err}");
+}
