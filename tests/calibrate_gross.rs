@@ -88,3 +88,67 @@ fn flipped_board_and_glare_corner_are_named_and_nothing_else() {
     assert_recovers(&cal.camera);
     assert!(matches!(cal.holdout, HoldOut::Skipped(_)));
 }
+
+/// `--distortion fisheye`: corners projected through a fisheye camera (OpenCV's model,
+/// tendon-bench's own projection, which equals `fisheye::projectPoints` to 1e-6 px) are
+/// calibrated by `cv::fisheye::calibrate` back to the camera: fx, fy within 0.5 %, cx, cy
+/// within 2 px, k₁ within 0.01 (σ 0.1 px noise, 12 views); the standard deviations come from
+/// tendon-bench's covariance (fisheye::calibrate returns none).
+#[test]
+fn fisheye_calibration_recovers_a_fisheye_camera() {
+    use tendon_bench::camera::{CameraModel, Distortion, LensModel};
+    let cam = CameraModel {
+        fx_px: 300.0,
+        fy_px: 300.5,
+        cx_px: 318.0,
+        cy_px: 243.0,
+        skew_px: 0.0,
+        distortion: Distortion::fisheye([0.05, -0.012, 0.004, -0.0008]),
+        width_px: 640,
+        height_px: 480,
+    };
+    let board = BoardGeometry::new(9, 6, 25.0).unwrap();
+    let poses: Vec<_> = synthetic_poses(12)
+        .into_iter()
+        .map(|mut p| {
+            p.translation.vector *= 0.55;
+            p
+        })
+        .collect();
+    // tendon-bench's fisheye projection against OpenCV's.
+    let obj = board.object_points_mm();
+    let rvec = poses[3].rotation.scaled_axis();
+    let tvec = poses[3].translation.vector;
+    let theirs = tendon_bench::cv::project_points_jacobian(&cam, &obj, &rvec, &tvec).unwrap();
+    for (p, q) in obj.iter().zip(&theirs.points_px) {
+        let ours = cam.project(&poses[3], *p).unwrap();
+        assert!((ours - q).norm() < 1e-6, "{ours:?} vs {q:?}");
+    }
+    let set = corner_set(&cam, &board, &poses, 0.1, 3);
+    let opts = CalibrationOptions {
+        lens: LensModel::Fisheye,
+        holdout: false,
+        ..CalibrationOptions::new(board)
+    };
+    let cal = calibrate(&set, &opts).unwrap();
+    let c = &cal.camera;
+    assert!(c.distortion.is_fisheye());
+    assert!((c.fx_px / cam.fx_px - 1.0).abs() < 0.005, "fx {}", c.fx_px);
+    assert!((c.fy_px / cam.fy_px - 1.0).abs() < 0.005, "fy {}", c.fy_px);
+    assert!(
+        (c.cx_px - cam.cx_px).abs() < 2.0 && (c.cy_px - cam.cy_px).abs() < 2.0,
+        "{c:?}"
+    );
+    assert!(
+        (c.distortion.k1 - 0.05).abs() < 0.01,
+        "k1 {}",
+        c.distortion.k1
+    );
+    assert!(cal.dropped.is_empty() && cal.rejected_corners.is_empty());
+    assert!(
+        cal.std_devs.fx_px > 0.0 && cal.std_devs.fx_px < 1.0,
+        "{:?}",
+        cal.std_devs
+    );
+    assert!(cal.rms_px < 0.15, "rms {}", cal.rms_px);
+}

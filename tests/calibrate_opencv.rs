@@ -165,3 +165,81 @@ fn left_intrinsics_yml_is_read_like_opencv_reads_it() {
         "{e}"
     );
 }
+
+/// Calibration files written by cv2.FileStorage (scripts/opencv_reference_sets.py) as XML,
+/// JSON, gzip-compressed YAML and YAML with base64 matrices are read, value for value; `--out`
+/// with .xml / .json / .yml.gz writes those formats (read back by OpenCV's own FileStorage, the
+/// code cv2 runs), and an extension FileStorage cannot write is refused before any work.
+#[test]
+fn opencv_file_formats_are_read_and_written() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/calib_fixtures/opencv-files");
+    for name in ["left.xml", "left.json", "left.yml.gz", "left-base64.yml"] {
+        let f = read_calibration(&dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let c = f.camera;
+        assert_eq!(
+            (c.fx_px, c.fy_px, c.cx_px, c.cy_px),
+            (532.81, 532.93, 342.5, 233.89),
+            "{name}"
+        );
+        assert_eq!(
+            c.distortion.to_opencv(),
+            vec![-0.281326, 0.029113, 0.00121234, -0.000140825, 0.154866],
+            "{name}"
+        );
+        assert_eq!((c.width_px, c.height_px), (640, 480), "{name}");
+        assert_eq!(f.rms_px, Some(0.196334638034), "{name}");
+    }
+    let out = tempfile::tempdir().unwrap();
+    for name in ["left.xml", "left.json", "left.yml.gz"] {
+        let p = out.path().join(name);
+        let (code, _, err) = run(&[
+            "calibrate",
+            sample().to_str().unwrap(),
+            "--board",
+            "9x6",
+            "--square-mm",
+            "25",
+            "--no-holdout",
+            "--force",
+            "--out",
+            p.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{name}: {err}");
+        let bytes = std::fs::read(&p).unwrap();
+        match name {
+            "left.xml" => assert!(bytes.starts_with(b"<?xml"), "{name}"),
+            "left.json" => assert!(bytes.starts_with(b"{"), "{name}"),
+            _ => assert!(bytes.starts_with(&[0x1f, 0x8b]), "{name} is gzip"),
+        }
+        let ours = read_calibration(&p).unwrap();
+        let fs = FileStorage::new(p.to_str().unwrap(), FileStorage_READ, "").unwrap();
+        let k = fs.get_node("camera_matrix").unwrap().mat().unwrap();
+        assert_eq!(*k.at_2d::<f64>(0, 0).unwrap(), ours.camera.fx_px, "{name}");
+        assert_eq!(*k.at_2d::<f64>(1, 2).unwrap(), ours.camera.cy_px, "{name}");
+        assert_eq!(fs.get_node("image_width").unwrap().to_i32().unwrap(), 640);
+        assert!(
+            (ours.camera.fx_px - 532.81).abs() < 1.0,
+            "{name}: fx {}",
+            ours.camera.fx_px
+        );
+        assert!(out
+            .path()
+            .join(format!("{}.report.md", name.split('.').next().unwrap()))
+            .is_file());
+    }
+    let (code, _, err) = run(&[
+        "calibrate",
+        sample().to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square-mm",
+        "25",
+        "--out",
+        out.path().join("left.txt").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("left.txt: OpenCV's FileStorage writes .yml, .yaml, .xml and .json files"),
+        "{err}"
+    );
+}
