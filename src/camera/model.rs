@@ -202,9 +202,13 @@ impl Distortion {
 
     /// Inverts the fisheye model: θ from θ_d = |p_d| by Newton's method (to 1e-14 rad) on the
     /// regular branch (dθ_d/dθ > 0, 0 ≤ θ < π/2), then p = p_d·tan θ / θ_d.
+    ///
+    /// Points with θ_d ≥ π/2 are refused: OpenCV's `fisheye::undistortPoints` clamps θ_d to π/2
+    /// there and returns a point on another ray, so every OpenCV tool reading the same file
+    /// would disagree with any value given (and no calibration observes rays that far out).
     fn fisheye_undistort(&self, pd: Vector2<f64>) -> Option<Vector2<f64>> {
         let td = pd.norm();
-        if !td.is_finite() {
+        if !td.is_finite() || td >= std::f64::consts::FRAC_PI_2 {
             return None;
         }
         if td < 1e-14 {
