@@ -390,3 +390,97 @@ fn a_malformed_session_toml_or_missing_session_is_named() {
     );
     assert!(md.contains("no dataset folder"), "{md}");
 }
+
+/// One truncated JPEG in the two-joint dataset and a single-module dataset whose rig.toml gives
+/// another module (4 mm vertebrae, 1.2 mm tendon offset): the run completes every stage (ok or
+/// partial) with exit 3 and names the frame; validate still compares the virtual-work model with
+/// what was measured; the changed dataset is modelled with its rig's geometry (μ_exp equal to
+/// the quasi-static model inverted directly with that geometry, to the 1e-4 N/mm² the CSV's
+/// rounding allows).
+#[test]
+fn one_bad_frame_and_a_rig_of_its_own_geometry_complete_the_chain() {
+    use tendon_bench::mechanics::ModuleDimensions;
+    use tendon_bench::modulus::invert::ModuleSpec;
+    let (out, code, _) = quick_run();
+    assert_eq!(*code, 0);
+    let root = test_output_dir("run_session").join("bad-frame");
+    let _ = std::fs::remove_dir_all(&root);
+    let session = root.join("session");
+    copy_dir(&out.join("session"), &session);
+    let _ = std::fs::remove_file(session.join("stage.json"));
+    let _ = std::fs::remove_file(session.join(".tendon-bench-files"));
+    let frame = session.join("two-joint-6mm/frames/f0003.jpg");
+    let bytes = std::fs::read(&frame).unwrap();
+    std::fs::write(&frame, &bytes[..bytes.len() / 2]).unwrap();
+    let rig = session.join("single-9mm/rig.toml");
+    let t = std::fs::read_to_string(&rig).unwrap();
+    let t = t
+        .replace("vertebra_length_mm = 5", "vertebra_length_mm = 4")
+        .replace("tendon_offset_mm = 1\n", "tendon_offset_mm = 1.2\n");
+    assert!(t.contains("vertebra_length_mm = 4") && t.contains("tendon_offset_mm = 1.2"));
+    std::fs::write(&rig, t).unwrap();
+    let o = root.join("out");
+    let (code, stdout, stderr) = util::run(&[
+        "run",
+        "--session",
+        session.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 3, "{stdout}\n{stderr}");
+    let run = run_json(&o);
+    for s in run["stages"].as_array().unwrap() {
+        let status = s["status"].as_str().unwrap();
+        assert!(
+            status == "ok" || status == "partial" || status == "skipped",
+            "stage {} is {status}",
+            s["stage"]
+        );
+    }
+    let md = std::fs::read_to_string(o.join("report.md")).unwrap();
+    assert!(md.contains("f0003.jpg"), "the report names the bad frame");
+    // Validate compared the virtual-work model with the two-joint module's other frames.
+    let vw = std::fs::read_to_string(o.join("validate/vw-assumed.csv")).unwrap();
+    let row = vw
+        .lines()
+        .find(|l| l.starts_with("two-joint-6mm,"))
+        .unwrap_or_else(|| panic!("{vw}"));
+    let rms: f64 = row.split(',').nth(3).unwrap().parse().unwrap();
+    assert!(rms.is_finite() && rms > 0.0, "{row}");
+    // The 9 mm module's geometry is its rig's.
+    let geometry = std::fs::read_to_string(o.join("fit-modulus/module-geometry.csv")).unwrap();
+    assert!(
+        geometry
+            .lines()
+            .any(|l| l.contains("4.000,3.000,4.000,1.200")),
+        "{geometry}"
+    );
+    let points = std::fs::read_to_string(o.join("fit-modulus/points.csv")).unwrap();
+    let rig_module = ModuleDimensions {
+        vertebra_length_mm: 4.0,
+        tendon_offset_mm: 1.2,
+        ..ModuleDimensions::default()
+    };
+    let spec = ModuleSpec::default();
+    let mut checked = 0;
+    for line in points.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let length_mm: f64 = f[0].parse().unwrap();
+        if length_mm != 9.0 || f[3].is_empty() {
+            continue;
+        }
+        let (tension_n, bend_deg, mu_exp): (f64, f64, f64) = (
+            f[1].parse().unwrap(),
+            f[2].parse().unwrap(),
+            f[3].parse().unwrap(),
+        );
+        let direct = spec.invert(&rig_module, 9.0, tension_n, bend_deg).unwrap();
+        let nominal = spec
+            .invert(&ModuleDimensions::default(), 9.0, tension_n, bend_deg)
+            .unwrap();
+        assert!((mu_exp - direct).abs() < 1e-4, "{line}: direct {direct}");
+        assert!((nominal - direct).abs() > 1e-3, "the geometry matters here");
+        checked += 1;
+    }
+    assert!(checked >= 3, "{points}");
+}

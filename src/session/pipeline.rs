@@ -12,7 +12,10 @@ use crate::camera::{
 };
 use crate::dataset::{check, parse_rig, Rig};
 use crate::measure::Settings;
-use crate::modulus::data::{average_cases, read_multi, read_single, SinglePoint};
+use crate::mechanics::ModuleDimensions;
+use crate::modulus::data::{
+    average_cases, read_multi_noted, read_single, set_module, MultiJointTable, SinglePoint,
+};
 use crate::modulus::invert::ModuleSpec;
 use crate::output::{Format, OutDir, Policy};
 use serde::Serialize;
@@ -323,69 +326,103 @@ fn keep_first_overlays(out: &OutDir, keep: usize) {
     dir.remove_own_where(|name| kept.contains(name));
 }
 
-/// Single-module points from the measured datasets (joints = 1).
-pub fn single_inputs(o: &SessionOutcome) -> Vec<(String, PathBuf, f64)> {
+/// One measured dataset's result file as the input of a model stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageInput {
+    /// The dataset's name in the session.
+    pub name: String,
+    /// Its angles.csv (single modules) or summary.csv (multi-joint modules).
+    pub path: PathBuf,
+    pub length_mm: f64,
+    /// The module geometry of its rig.toml (`[module]`): the geometry measured is the one
+    /// modelled.
+    pub module: ModuleDimensions,
+}
+
+fn stage_inputs(o: &SessionOutcome, single: bool) -> Vec<StageInput> {
     o.datasets
         .iter()
-        .filter(|d| d.joints() == 1 && o.stages[d.stage].status() != StageStatus::Failed)
+        .filter(|d| (d.joints() == 1) == single && d.joints() >= 1)
+        .filter(|d| o.stages[d.stage].status() != StageStatus::Failed)
         .filter_map(|d| {
-            let l = d.length_mm()?;
-            Some((d.name.clone(), o.stages[d.stage].dir.join("angles.csv"), l))
+            let length_mm = d.length_mm()?;
+            let file = if single { "angles.csv" } else { "summary.csv" };
+            Some(StageInput {
+                name: d.name.clone(),
+                path: o.stages[d.stage].dir.join(file),
+                length_mm,
+                module: d
+                    .rig
+                    .as_ref()
+                    .map(|r| ModuleDimensions::from(&r.module))
+                    .unwrap_or_default(),
+            })
         })
         .collect()
+}
+
+/// Single-module points from the measured datasets (joints = 1).
+pub fn single_inputs(o: &SessionOutcome) -> Vec<StageInput> {
+    stage_inputs(o, true)
 }
 
 /// Multi-joint summaries from the measured datasets (joints ≥ 2, one joint length).
-pub fn multi_inputs(o: &SessionOutcome) -> Vec<(String, PathBuf, f64)> {
-    o.datasets
-        .iter()
-        .filter(|d| d.joints() >= 2 && o.stages[d.stage].status() != StageStatus::Failed)
-        .filter_map(|d| {
-            let l = d.length_mm()?;
-            Some((d.name.clone(), o.stages[d.stage].dir.join("summary.csv"), l))
-        })
-        .collect()
+pub fn multi_inputs(o: &SessionOutcome) -> Vec<StageInput> {
+    stage_inputs(o, false)
 }
 
-/// Reads the single-module points of `inputs` (failed rows skipped and listed).
-pub fn load_single(
-    inputs: &[(String, PathBuf, f64)],
-) -> Result<(Vec<SinglePoint>, Vec<String>), String> {
+/// The inversion settings for `inputs`: their module when they all share one, else Table 2.2's
+/// (each point and table carries its own geometry either way).
+pub fn module_spec(inputs: &[&StageInput]) -> ModuleSpec {
+    match inputs.first() {
+        Some(first) if inputs.iter().all(|i| i.module == first.module) => {
+            ModuleSpec::with_module(first.module)
+        }
+        _ => ModuleSpec::default(),
+    }
+}
+
+/// Reads the single-module points of `inputs` (failed rows skipped and listed), each with its
+/// dataset's module geometry.
+pub fn load_single(inputs: &[StageInput]) -> Result<(Vec<SinglePoint>, Vec<String>), String> {
     let mut pts = Vec::new();
     let mut skipped = Vec::new();
-    for (_, p, l) in inputs {
-        let (v, s) = read_single(p, Some(*l)).map_err(|e| e.to_string())?;
+    for i in inputs {
+        let (mut v, s) = read_single(&i.path, Some(i.length_mm)).map_err(|e| e.to_string())?;
+        set_module(&mut v, i.module);
         pts.extend(v);
         skipped.extend(s);
     }
     Ok((pts, skipped))
 }
 
-/// Reads the multi-joint tables of `inputs`, named after their datasets.
-pub fn load_multi(
-    inputs: &[(String, PathBuf, f64)],
-) -> Result<Vec<crate::modulus::data::MultiJointTable>, String> {
-    inputs
-        .iter()
-        .map(|(name, p, l)| {
-            let mut t = read_multi(p, Some(*l)).map_err(|e| e.to_string())?;
-            t.name = name.clone();
-            Ok(t)
-        })
-        .collect()
+/// Reads the multi-joint tables of `inputs`, named after their datasets, each with its dataset's
+/// module geometry. Missing cells (a case whose frames failed) are skipped, each with a note.
+pub fn load_multi(inputs: &[StageInput]) -> Result<(Vec<MultiJointTable>, Vec<String>), String> {
+    let mut tables = Vec::new();
+    let mut notes = Vec::new();
+    for i in inputs {
+        let (mut t, n) = read_multi_noted(&i.path, Some(i.length_mm)).map_err(|e| e.to_string())?;
+        t.name = i.name.clone();
+        tables.push(t.with_module(i.module));
+        notes.extend(n);
+    }
+    Ok((tables, notes))
 }
 
-fn inputs_of(files: &[(String, PathBuf, f64)]) -> BTreeMap<String, String> {
+fn inputs_of(files: &[StageInput]) -> BTreeMap<String, String> {
     files
         .iter()
-        .map(|(n, p, _)| {
+        .map(|i| {
             let key = format!(
-                "{n}/{}",
-                p.file_name()
+                "{}/{}",
+                i.name,
+                i.path
+                    .file_name()
                     .map(|f| f.to_string_lossy())
                     .unwrap_or_default()
             );
-            (key, file_sha256(p).unwrap_or_default())
+            (key, file_sha256(&i.path).unwrap_or_default())
         })
         .collect()
 }
@@ -650,7 +687,7 @@ fn fit_modulus_stage(
 ) -> Result<StageOutcome, String> {
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
-    let mspec = ModuleSpec::default();
+    let mspec = module_spec(&singles.iter().collect::<Vec<_>>());
     Ok(run_stage(
         "fit-modulus",
         &outcome
@@ -674,7 +711,7 @@ fn fit_modulus_stage(
                 &mspec,
             )
             .map_err(|e| e.to_string())?;
-            let names: Vec<&str> = singles.iter().map(|s| s.0.as_str()).collect();
+            let names: Vec<&str> = singles.iter().map(|s| s.name.as_str()).collect();
             let rendered =
                 crate::modulus::report::render(&r, &names.join(", "), &skipped, Format::Markdown);
             write_files(out, &rendered.files)?;
@@ -704,7 +741,7 @@ fn validate_stage(
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
     let multis = multi_inputs(outcome);
-    let mspec = ModuleSpec::default();
+    let mspec = module_spec(&singles.iter().chain(&multis).collect::<Vec<_>>());
     let mut vin = inputs_of(&singles);
     vin.extend(inputs_of(&multis));
     Ok(run_stage(
@@ -719,8 +756,9 @@ fn validate_stage(
             if singles.is_empty() {
                 return Err("no single-module dataset was measured: no modulus to validate".into());
             }
-            let (pts, skipped) = load_single(&singles)?;
-            let tables = load_multi(&multis)?;
+            let (pts, mut skipped) = load_single(&singles)?;
+            let (tables, notes) = load_multi(&multis)?;
+            skipped.extend(notes);
             let r = crate::validation::report::validate(
                 &average_cases(&pts),
                 &spec.fit.exclude_length_mm,
@@ -733,7 +771,7 @@ fn validate_stage(
             let names: Vec<&str> = singles
                 .iter()
                 .chain(&multis)
-                .map(|s| s.0.as_str())
+                .map(|s| s.name.as_str())
                 .collect();
             let rendered =
                 crate::validation::report::render(&r, &names.join(", "), Format::Markdown);

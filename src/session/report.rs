@@ -6,7 +6,6 @@ use super::pipeline::{load_multi, load_single, multi_inputs, single_inputs, Sess
 use super::record::StageStatus;
 use crate::camera::read_calibration;
 use crate::modulus::data::average_cases;
-use crate::modulus::invert::ModuleSpec;
 use crate::output::{Cell, Table};
 use crate::plot::{Chart, Series};
 use crate::report::{AlertLevel, Block, Document, Section};
@@ -342,7 +341,7 @@ pub fn build_report(o: &SessionOutcome) -> Document {
     // Model curves, recomputed from the measured inputs.
     let singles = single_inputs(o);
     let multis = multi_inputs(o);
-    let mspec = ModuleSpec::default();
+    let mspec = super::pipeline::module_spec(&singles.iter().chain(&multis).collect::<Vec<_>>());
     let fitted = load_single(&singles).ok().and_then(|(pts, _)| {
         crate::modulus::report::fit_modulus(
             &average_cases(&pts),
@@ -353,7 +352,7 @@ pub fn build_report(o: &SessionOutcome) -> Document {
         .ok()
     });
     let validated = match (&fitted, load_single(&singles), load_multi(&multis)) {
-        (Some(_), Ok((pts, _)), Ok(tables)) if !tables.is_empty() => {
+        (Some(_), Ok((pts, _)), Ok((tables, _))) if !tables.is_empty() => {
             crate::validation::report::validate(
                 &average_cases(&pts),
                 &o.spec.fit.exclude_length_mm,
