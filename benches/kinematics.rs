@@ -1,4 +1,4 @@
-//! Kinematics speed targets (issue 5): one FK ≤ 2 µs, one IK solve ≤ 5 ms, the 600-point wall
+//! Kinematics speed targets: one FK ≤ 2 µs, one IK solve ≤ 5 ms, the 600-point wall
 //! grid (≥ 500 required) ≤ 5 s on 2 cores.
 //!
 //! Inputs: the bundled Table 3.1 robot and bladder; FK and Jacobian at Table 3.4 motion A's

@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the mechanics models (issue 2's speed targets, 2-core machine):
+//! Criterion benchmarks of the mechanics models (the models' speed targets, 2-core machine):
 //! one M_R evaluation ≤ 20 µs; one 3-module virtual-work solve ≤ 200 µs; a 100-tension sweep of
 //! the 3-module model ≤ 20 ms.
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Whole-tool timing of issue 4's targets on the bundled paper data (release build):
+# Whole-tool timing of the modulus and validation speed targets on the bundled paper data (release build):
 #   fit-modulus + validate (no bootstrap) ≤ 1 s;  validate's bootstrap of 1000 resamples ≤ 10 s.
 # Prints the best of 3 wall-clock runs of each, with the machine's core count.
 set -euo pipefail

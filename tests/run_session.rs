@@ -98,7 +98,7 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
         });
         assert!(dir.join("stage.json").is_file(), "{}", dir.display());
     }
-    // Calibration against the rendering camera: fx, fy within 0.5 % (issue 3's tolerance).
+    // Calibration against the rendering camera: fx, fy within 0.5 % (the calibration's acceptance tolerance).
     let cal = std::fs::read_to_string(out.join("calibrate/camera.yml")).unwrap();
     let truth = std::fs::read_to_string(out.join("session/single-3mm/camera.yml")).unwrap();
     let fx = |yml: &str| -> f64 {
@@ -111,7 +111,7 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
         fx(&cal),
         fx(&truth)
     );
-    // Measured angles against ground truth: RMS ≤ 0.3° per dataset (issue 7's moderate bound).
+    // Measured angles against ground truth: RMS ≤ 0.3° per dataset (the moderate-conditions bound).
     for ds in [
         "single-3mm",
         "single-6mm",

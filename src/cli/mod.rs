@@ -13,6 +13,7 @@ mod pose_error;
 mod print_model;
 mod reproduce;
 mod run;
+mod shell;
 mod synth;
 mod undistort;
 
@@ -89,6 +90,10 @@ pub enum Command {
     /// typed, planned or from a load-cell log; every frame is measured at once.
     #[command(after_help = EXIT_CODES)]
     Capture(capture::CaptureArgs),
+    /// Print a shell-completion script (bash, zsh, fish, elvish, powershell).
+    Completions(shell::CompletionsArgs),
+    /// Write man pages for tendon-bench and every subcommand.
+    Man(shell::ManArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -109,7 +114,17 @@ impl From<ExitStatus> for ExitCode {
 }
 
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    use clap::{CommandFactory, FromArgMatches};
+    let mut cmd = Cli::command();
+    if std::env::args().any(|a| a == "--version" || a == "-V") {
+        // Printed once before exiting: leaking the string gives clap the 'static it wants.
+        let v: &'static str = Box::leak(shell::long_version().into_boxed_str());
+        cmd = cmd.version(v).long_version(v);
+    }
+    let cli = match cmd
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m))
+    {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
@@ -147,6 +162,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
         Command::Synth(a) => synth::run(a),
         Command::Init(a) => capture::run_init(a),
         Command::Capture(a) => capture::run_capture(a),
+        Command::Completions(a) => shell::completions(a),
+        Command::Man(a) => shell::man(a),
     }
 }
 

@@ -29,3 +29,8 @@ pub use calib::{
 };
 pub use codecs::{decode_any, decode_gray, decode_rgb, encode_gray, encode_rgb};
 pub use convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat, CvError};
+
+/// The version of the OpenCV library linked (e.g. "4.6.0").
+pub fn opencv_version() -> String {
+    opencv::core::get_version_string().unwrap_or_else(|_| "unknown".into())
+}
