@@ -34,3 +34,8 @@ pub use convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat, CvEr
 pub fn opencv_version() -> String {
     opencv::core::get_version_string().unwrap_or_else(|_| "unknown".into())
 }
+
+/// Limits OpenCV's own worker threads (0: OpenCV's default); for single-core timings.
+pub fn set_threads(n: i32) {
+    let _ = opencv::core::set_num_threads(n);
+}
