@@ -62,7 +62,8 @@ pub struct ValidateArgs {
     /// The module every input was measured with (l₁ = l₂ = L/2; defaults: Table 2.2).
     #[command(flatten)]
     module: DimensionArgs,
-    /// Bootstrap resamples over the measurement cases for the best-supported variant (0: none).
+    /// Residual-bootstrap refits for the best-supported variant's intervals (whole-row residual
+    /// vectors resampled within each table; covers model misfit and case scatter). 0: none.
     #[arg(long, default_value_t = 1000)]
     bootstrap: usize,
     /// Seed of the bootstrap.

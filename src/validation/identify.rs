@@ -9,8 +9,13 @@
 //! what the tendon can overcome) a large penalty residual makes LM reject the step. The Jacobian is analytic through the implicit-function theorem,
 //! dθ/dp = −(∂r/∂θ)⁻¹ ∂r/∂p, from [`VirtualWork::parameter_jacobian`]. Confidence intervals come
 //! from the Jacobian (s²(JᵀJ)⁻¹ in q, mapped through the reparametrisation, Student t) and from a
-//! bootstrap over the measurement cases (each tension's cases resampled with replacement,
-//! seeded, percentile intervals). Non-convergence is reported, never a panic.
+//! **residual bootstrap** (seeded, percentile intervals): the fitted angles plus residual vectors
+//! of whole tension rows (all joints of one row together, so their correlation is kept) drawn
+//! with replacement from the same table, inflated by √(m/(m − k)) for the fitted parameters,
+//! then refitted. The residuals are the case means' deviations from the fitted model, so the
+//! interval covers the model's misfit as well as the case-to-case scatter; resampling the two
+//! loading cases of each tension would see only the scatter (e.g. a tension-loss interval
+//! [0, 0] beside a Jacobian interval [0, 1.06] N). Non-convergence is reported, never a panic.
 
 use super::multi::{model_for, ChainParams};
 use crate::mechanics::{Coupling, Friction, VirtualWork};
@@ -154,7 +159,8 @@ pub struct Estimate {
     /// 95 % interval from the Jacobian.
     pub ci_low: f64,
     pub ci_high: f64,
-    /// 95 % bootstrap percentile interval, when a bootstrap was run.
+    /// 95 % percentile interval of the residual bootstrap ([`BOOTSTRAP_METHOD`]), when one was
+    /// run.
     pub boot_low: Option<f64>,
     pub boot_high: Option<f64>,
 }
@@ -608,8 +614,8 @@ fn fit(
     }
 }
 
-/// Identifies `variant` on `tables`; with `bootstrap > 0` resamples the cases that many times
-/// (seeded by `seed`, in parallel) for percentile intervals.
+/// Identifies `variant` on `tables`; with `bootstrap > 0` runs that many residual-bootstrap
+/// refits ([`BOOTSTRAP_METHOD`]; seeded by `seed`, in parallel) for percentile intervals.
 pub fn identify(
     tables: &[MultiJointTable],
     variant: &Variant,
@@ -671,7 +677,7 @@ pub fn identify(
     let cov = f.jacobian.as_ref().map(|j| covariance(j, s2));
     let cov_nat = f.jacobian_natural.as_ref().map(|j| covariance(j, s2));
     let boot = if bootstrap > 0 && f.converged {
-        run_bootstrap(tables, variant, &layout, &f.q, bootstrap, seed)
+        run_bootstrap(tables, &observed, variant, &layout, &f, bootstrap, seed)
     } else {
         (vec![], 0)
     };
@@ -822,37 +828,62 @@ fn covariance(j: &DMatrix<f64>, s2: f64) -> DMatrix<f64> {
     out
 }
 
+/// How the bootstrap resamples, in words for reports.
+pub const BOOTSTRAP_METHOD: &str = "residual bootstrap: fitted angles plus whole-row residual \
+    vectors (all joints of a tension) drawn with replacement within each table, inflated by \
+    √(m/(m − k)); covers model misfit and case scatter";
+
 fn run_bootstrap(
     tables: &[MultiJointTable],
+    observed: &[Vec<Vec<f64>>],
     variant: &Variant,
     layout: &Layout,
-    q_hat: &[f64],
+    fit0: &Fit,
     resamples: usize,
     seed: u64,
 ) -> (Vec<Vec<f64>>, usize) {
+    let Some(r) = fit0.residuals.as_ref() else {
+        return (vec![], resamples);
+    };
+    let m = r.len();
+    let k = layout.k();
+    let inflate = if m > k {
+        (m as f64 / (m - k) as f64).sqrt()
+    } else {
+        1.0
+    };
+    // Residuals are model − observed (°); fitted = observed + r, residual vector = −r per row.
+    let mut fitted: Vec<Vec<Vec<f64>>> = Vec::with_capacity(tables.len());
+    let mut resid: Vec<Vec<Vec<f64>>> = Vec::with_capacity(tables.len());
+    let mut o = 0;
+    for obs_t in observed {
+        let (mut ft, mut rt) = (Vec::new(), Vec::new());
+        for obs in obs_t {
+            let n = obs.len();
+            ft.push((0..n).map(|j| obs[j] + r[o + j]).collect::<Vec<f64>>());
+            rt.push((0..n).map(|j| -r[o + j] * inflate).collect::<Vec<f64>>());
+            o += n;
+        }
+        fitted.push(ft);
+        resid.push(rt);
+    }
     let results: Vec<Option<Vec<f64>>> = (0..resamples)
         .into_par_iter()
         .map(|b| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(b as u64));
-            let observed: Vec<Vec<Vec<f64>>> = tables
+            let resampled: Vec<Vec<Vec<f64>>> = fitted
                 .iter()
-                .map(|t| {
-                    t.rows
-                        .iter()
-                        .map(|r| {
-                            let c = r.cases_deg.len();
-                            let picks: Vec<usize> =
-                                (0..c).map(|_| rng.random_range(0..c)).collect();
-                            (0..t.joints)
-                                .map(|j| {
-                                    picks.iter().map(|&p| r.cases_deg[p][j]).sum::<f64>() / c as f64
-                                })
-                                .collect()
+                .zip(&resid)
+                .map(|(ft, rt)| {
+                    ft.iter()
+                        .map(|row| {
+                            let pick = &rt[rng.random_range(0..rt.len())];
+                            row.iter().zip(pick).map(|(y, e)| y + e).collect()
                         })
                         .collect()
                 })
                 .collect();
-            let f = fit(tables, &observed, variant, layout, q_hat);
+            let f = fit(tables, &resampled, variant, layout, &fit0.q);
             f.converged.then_some(f.q)
         })
         .collect();
@@ -933,5 +964,161 @@ mod tests {
             id.estimates
         );
         assert!(id.rms_deg < 1e-6);
+    }
+
+    /// Tables of the uncoupled model at μ = 0.6 (3 joints, 7 tensions, 6 mm) with a model misfit
+    /// that both loading cases share — an N(0, 0.5°) deviation of every (tension, joint) — and
+    /// N(0, 0.05°) case-to-case scatter, as in Tables 4.3–4.5 where the misfit dwarfs the scatter.
+    fn misfit_tables(seed: u64) -> Vec<MultiJointTable> {
+        use rand_distr::{Distribution, Normal};
+        let truth = ChainParams {
+            mu_per_joint: vec![0.6; 3],
+            friction: Friction::none(),
+            coupling: Coupling::Uncoupled,
+        };
+        let skeleton = MultiJointTable {
+            name: "synthetic".into(),
+            length_mm: 6.0,
+            joints: 3,
+            rows: (0..7)
+                .map(|k| MultiRow {
+                    tension_n: 2.0 + k as f64,
+                    cases_deg: vec![vec![0.0; 3]],
+                    printed_avg_deg: None,
+                    printed_overall_deg: None,
+                })
+                .collect(),
+            module: Default::default(),
+        };
+        let pred = predict(&skeleton, &truth).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (misfit, scatter) = (
+            Normal::new(0.0, 0.5).unwrap(),
+            Normal::new(0.0, 0.05).unwrap(),
+        );
+        let rows = skeleton
+            .rows
+            .iter()
+            .zip(pred)
+            .map(|(r, p)| {
+                let shared: Vec<f64> = p.iter().map(|v| v + misfit.sample(&mut rng)).collect();
+                let case = |rng: &mut ChaCha8Rng| -> Vec<f64> {
+                    shared.iter().map(|v| v + scatter.sample(rng)).collect()
+                };
+                MultiRow {
+                    cases_deg: vec![case(&mut rng), case(&mut rng)],
+                    ..r.clone()
+                }
+            })
+            .collect();
+        vec![MultiJointTable { rows, ..skeleton }]
+    }
+
+    /// The former bootstrap, kept here only to show what it missed: each tension's loading cases
+    /// resampled with replacement and averaged, then refitted; 95 % percentile interval of the
+    /// first parameter.
+    fn case_resampling_interval(
+        tables: &[MultiJointTable],
+        variant: &Variant,
+        resamples: usize,
+        seed: u64,
+    ) -> (f64, f64) {
+        let layout = Layout::new(variant, tables);
+        let q_hat = fit(
+            tables,
+            &means(tables),
+            variant,
+            &layout,
+            &initial_q(&layout),
+        )
+        .q;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut v: Vec<f64> = (0..resamples)
+            .filter_map(|_| {
+                let observed: Vec<Vec<Vec<f64>>> = tables
+                    .iter()
+                    .map(|t| {
+                        t.rows
+                            .iter()
+                            .map(|r| {
+                                let c = r.cases_deg.len();
+                                let picks: Vec<usize> =
+                                    (0..c).map(|_| rng.random_range(0..c)).collect();
+                                (0..t.joints)
+                                    .map(|j| {
+                                        picks.iter().map(|&p| r.cases_deg[p][j]).sum::<f64>()
+                                            / c as f64
+                                    })
+                                    .collect()
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let f = fit(tables, &observed, variant, &layout, &q_hat);
+                f.converged.then(|| layout.natural(&f.q, 0))
+            })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        let at = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+        (at(0.025), at(0.975))
+    }
+
+    /// The bootstrap interval covers the true μ at roughly its nominal 95 % when the model
+    /// misfits the data: 40 synthetic data sets (known μ = 0.6, misfit and scatter as
+    /// [`misfit_tables`]), 150 resamples each. Measured: 35 of 40 (88 %; percentile intervals
+    /// from 7 row blocks run a little narrow, mean width 0.78× the Jacobian interval's).
+    /// Resampling the loading cases instead — the former method, [`case_resampling_interval`],
+    /// run here on the same data sets — sees only the 0.05° scatter and fails the same bound
+    /// (measured: 4 of 40, width 0.04×). Bound: at least 32 of 40 (80 %), and a mean width within
+    /// 0.5–2× the Jacobian interval's (not vacuous); the former method below 32.
+    #[test]
+    fn bootstrap_interval_covers_the_truth_under_model_misfit() {
+        let v = Variant {
+            name: "t".into(),
+            coupling: Coupling::Uncoupled,
+            mu: MuGroup::Shared,
+            tension_loss: false,
+            friction: false,
+        };
+        let (mut covered, mut width_ratio) = (0, 0.0);
+        let (mut covered_old, mut width_ratio_old) = (0, 0.0);
+        let repeats = 40;
+        for seed in 0..repeats {
+            let tables = misfit_tables(1000 + seed);
+            let (lo_old, hi_old) = case_resampling_interval(&tables, &v, 150, seed);
+            if lo_old <= 0.6 && 0.6 <= hi_old {
+                covered_old += 1;
+            }
+            let id = identify(&tables, &v, 150, seed);
+            assert!(
+                id.converged && id.bootstrap_failures == 0,
+                "{}",
+                id.termination
+            );
+            let e = &id.estimates[0];
+            let (lo, hi) = (e.boot_low.unwrap(), e.boot_high.unwrap());
+            if lo <= 0.6 && 0.6 <= hi {
+                covered += 1;
+            }
+            width_ratio += (hi - lo) / (e.ci_high - e.ci_low) / repeats as f64;
+            width_ratio_old += (hi_old - lo_old) / (e.ci_high - e.ci_low) / repeats as f64;
+        }
+        eprintln!(
+            "residual bootstrap: {covered}/{repeats} covered, width {width_ratio:.2}× Jacobian; \
+             case resampling: {covered_old}/{repeats}, width {width_ratio_old:.2}×"
+        );
+        assert!(
+            covered_old < 32,
+            "the former case resampling covered μ = 0.6 in {covered_old} of {repeats}: the data \
+             sets no longer show what it misses"
+        );
+        assert!(
+            covered >= 32,
+            "the 95 % bootstrap interval covered μ = 0.6 in {covered} of {repeats} data sets"
+        );
+        assert!(
+            (0.5..2.0).contains(&width_ratio),
+            "bootstrap / Jacobian interval width {width_ratio}"
+        );
     }
 }

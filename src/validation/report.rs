@@ -1,7 +1,7 @@
 //! The `validate` run: quasi-static errors on single modules, virtual-work errors on the
 //! multi-joint tables, parameter identification and model comparison; tables, files and plots.
 
-use super::identify::{identify, predictions, standard_variants, Identified};
+use super::identify::{identify, predictions, standard_variants, Identified, BOOTSTRAP_METHOD};
 use super::multi::{compare, ChainParams, TableComparison};
 use super::single::{tension_errors, LengthErrors};
 use crate::mechanics::{Coupling, Friction, ModuleDimensions};
@@ -320,7 +320,9 @@ fn comparison_table(r: &ValidateReport) -> Table {
 
 fn estimates_table(r: &ValidateReport) -> Table {
     let mut t = Table::new(
-        "Identified parameters (95 % intervals: Jacobian; bootstrap over cases for the best variant)",
+        format!(
+            "Identified parameters (95 % intervals: Jacobian; for the best variant also the {BOOTSTRAP_METHOD})"
+        ),
         &[
             "variant",
             "parameter",
