@@ -49,7 +49,8 @@ fn table_3_6_zero_friction_column_within_0_15_degrees() {
     assert!((stated - 11.5).abs() < 0.1, "{stated}");
 }
 
-/// The μ_R columns: friction changes the angle by the printed amounts (to the 4th decimal).
+/// The μ_R columns: friction changes the angle by the printed amounts (to the 4th decimal) —
+/// with μ and F_load·r_f fitted to this table, so the rows are consistent by construction.
 #[test]
 fn table_3_6_friction_columns_reproduce_their_differences() {
     let rows = all_rows().unwrap();
@@ -67,10 +68,101 @@ fn table_3_6_friction_columns_reproduce_their_differences() {
                 && r.quantity.starts_with("μ_R")
                 && !r.quantity.contains("0.10 N")
         })
-        .filter(|r| r.status != Status::Reproduced)
+        .filter(|r| r.status != Status::ConsistentByConstruction)
         .collect();
     assert!(bad.is_empty(), "{bad:?}");
 }
+
+fn find<'a>(
+    rows: &'a [tendon_bench::reproduce::Row],
+    src: &str,
+    q: &str,
+) -> &'a tendon_bench::reproduce::Row {
+    rows.iter()
+        .find(|r| r.source.starts_with(src) && r.quantity.contains(q))
+        .unwrap_or_else(|| panic!("no row {src} / {q}"))
+}
+
+/// `reproduce`'s statuses do not flatter: Table 3.6's rows fitted to that table are "consistent
+/// by construction" (36 of them), no equation is compared with itself (Case 1 has one row per
+/// length), Cases 2, 3, 5, 7 (negative angles) and 8 are stated with their status, and Table
+/// 3.4's E_ζ rows reproduce the value while the claim fails.
+#[test]
+fn reproduce_statuses_count_and_name_what_was_checked() {
+    let rows = all_rows().unwrap();
+    let count = |s: Status| rows.iter().filter(|r| r.status == s).count();
+    let t36 = rows
+        .iter()
+        .filter(|r| r.source == "Table 3.6" && r.status == Status::ConsistentByConstruction)
+        .count();
+    assert_eq!(t36, 36, "Table 3.6 rows 2–10 × 4 columns");
+    assert!(
+        !rows
+            .iter()
+            .any(|r| r.source == "Table 3.6" && r.status == Status::Reproduced),
+        "a Table 3.6 row fitted to Table 3.6 is no independent evidence"
+    );
+    // Case 1: one comparison per length, each model with its own arm; none "both arms at θ/2".
+    let case1: Vec<_> = rows
+        .iter()
+        .filter(|r| r.source.starts_with("Case 1"))
+        .collect();
+    assert_eq!(case1.len(), 3);
+    assert!(case1.iter().all(|r| !r.note.starts_with("both arms")));
+    // Cases 5 and 7: the ordering rows say the friction is not what they check.
+    for c in ["Case 5", "Case 7"] {
+        let r = find(&rows, c, "n = 3: min θᵢ − θᵢ₊₁");
+        assert!(r.note.contains("checked: only the ordering"), "{}", r.note);
+        let f = find(&rows, c, "max |θ − θ_frictionless|");
+        // The model's friction is far below what Fig 3.14 could show (facts: ≤ 8e-4°).
+        assert!(f.computed.unwrap() < 0.01, "{c}: {:?}", f.computed);
+        assert_eq!(f.status, Status::Differs);
+    }
+    // Case 7's negative angles below 6 N cannot come from friction that only resists motion.
+    let neg = find(&rows, "Case 7", "n = 3, μ_f = μ_R = 0.25: min θᵢ below 6 N");
+    assert!(neg.computed.unwrap() >= 0.0);
+    assert_eq!(neg.status, Status::NotReproducible);
+    // Case 2, 3 and 8 statements are present with a status.
+    assert_eq!(
+        find(&rows, "Case 2", "joint friction only").status,
+        Status::Reproduced
+    );
+    // Case 3's ordering: the status follows the computed margin (measured: −0.002°, the 9 mm
+    // joint bends slightly less than the 6 mm one at the lowest tension: differs).
+    let c3 = find(&rows, "Case 3", "θ(6 mm) − θ(3 mm)");
+    assert_eq!(c3.computed.unwrap() > 0.0, c3.status == Status::Reproduced);
+    assert!(c3.note.contains("least margin at"), "{}", c3.note);
+    assert_eq!(
+        find(&rows, "Case 8", "θ₂(0.91, 0.5) − θ₂(0.5, 0.5)").status,
+        Status::ConsistentByConstruction
+    );
+    // Table 3.4's E_ζ: value reproduced (2 decimals), claim failed, five motions.
+    let ez: Vec<_> = rows.iter().filter(|r| r.quantity.contains("E_ζ")).collect();
+    assert_eq!(ez.len(), 5);
+    for r in ez {
+        // Rounding of the printed ζ columns: ≤ √3·0.01.
+        assert!(
+            r.deviation().unwrap().abs() <= 0.02,
+            "{}: {:?}",
+            r.quantity,
+            r.deviation()
+        );
+        assert_eq!(r.status, Status::ClaimFails);
+        assert!(r.note.contains("claim"), "{}", r.note);
+    }
+    // The whole tally (a change in any status shows here).
+    let tally: Vec<usize> = Status::ALL.iter().map(|&s| count(s)).collect();
+    eprintln!("{}", tendon_bench::reproduce::summary(&rows));
+    assert_eq!(
+        tally,
+        EXPECTED_TALLY,
+        "{}",
+        tendon_bench::reproduce::summary(&rows)
+    );
+}
+
+/// reproduced, consistent by construction, reproduced-claim-fails, differs, not reproducible.
+const EXPECTED_TALLY: [usize; 5] = [30, 37, 5, 45, 13];
 
 #[test]
 fn tension_is_proportional_to_mu_to_1e_9() {

@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 use tendon_bench::output::{write_atomic, Format};
-use tendon_bench::reproduce::{all_rows, table, Status};
+use tendon_bench::reproduce::{all_rows, summary, table};
 
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
@@ -21,14 +21,7 @@ pub fn run(a: ReproduceArgs) -> Result<ExitStatus> {
     let rows = all_rows().context("recomputing the dissertation's figures")?;
     let t = table(&rows);
     print!("{}", t.render(a.format));
-    let count = |s: Status| rows.iter().filter(|r| r.status == s).count();
-    eprintln!(
-        "{} figures: {} reproduced, {} differ, {} not reproducible",
-        rows.len(),
-        count(Status::Reproduced),
-        count(Status::Differs),
-        count(Status::NotReproducible)
-    );
+    eprintln!("{}", summary(&rows));
     if let Some(dir) = a.out {
         write_atomic(&dir.join("reproduce.csv"), t.render(Format::Csv).as_bytes())?;
         write_atomic(

@@ -17,6 +17,10 @@ const E_POSE_TOL_MM: f64 = 0.001;
 /// Table 3.4 evaluated positions: within 0.15 mm (issue acceptance; the facts file explains a
 /// constant +0.1 mm in z from d₁ = −41 vs −40.9).
 const TABLE_3_4_TOL_MM: f64 = 0.15;
+/// Table 3.4's E_ζ is recomputed from its ζ columns, which are themselves printed to 2 decimals:
+/// each component difference carries up to ±0.01 of rounding, the norm of three up to
+/// √3·0.01 ≈ 0.017.
+const E_ZETA_TOL: f64 = 0.02;
 
 fn row(
     source: &str,
@@ -117,14 +121,24 @@ pub fn rows() -> Result<Vec<Row>, String> {
             3,
         ));
         let zeta = zeta_difference_norm(m);
+        let value_ok = (zeta - m.e_zeta_printed).abs() <= E_ZETA_TOL;
         out.push(row(
             "Table 3.4",
-            format!("motion {}: E_ζ (printed against a {PAPER_TOLERANCE_DEG}° tolerance)", m.name),
+            format!(
+                "motion {}: E_ζ (printed against a {PAPER_TOLERANCE_DEG}° tolerance)",
+                m.name
+            ),
             Published::Num(m.e_zeta_printed),
             Some(zeta),
-            Status::NotReproducible,
+            if value_ok {
+                Status::ClaimFails
+            } else {
+                Status::Differs
+            },
             format!(
-                "equals the norm of the ZYX-Euler differences in radians, i.e. {:.0}°: the claim that IK met the {PAPER_TOLERANCE_DEG}° tolerance does not hold",
+                "the value reproduces as the norm of the ZYX-Euler differences in radians \
+                 (within {E_ZETA_TOL}); that is {:.0}°, so the paper's claim that IK met the \
+                 {PAPER_TOLERANCE_DEG}° tolerance fails",
                 zeta.to_degrees()
             ),
             2,

@@ -1,4 +1,5 @@
-//! The mechanics figures: Tables 2.8, 3.5, 3.6 and the virtual-work Cases 1 and 4–7.
+//! The mechanics figures: Tables 2.8, 3.5, 3.6 and the virtual-work Cases 1–8 (Section 3.4.3,
+//! Fig 3.14: the text's statements, checked one by one; each note says what was checked).
 
 use super::{Published, Row, Status};
 use crate::mechanics::expfit::fit_two_term_exponential;
@@ -50,7 +51,9 @@ pub fn mechanics_rows() -> Result<Vec<Row>> {
     table_3_5(&mut rows)?;
     table_3_6(&mut rows)?;
     case_1(&mut rows)?;
+    cases_2_and_3(&mut rows)?;
     cases_4_to_7(&mut rows)?;
+    case_8(&mut rows)?;
     Ok(rows)
 }
 
@@ -370,14 +373,18 @@ fn table_3_6(rows: &mut Vec<Row>) -> Result<()> {
             r.status = if k == 0 {
                 Status::NotReproducible
             } else if dev <= TABLE_3_6_TOL_DEG {
-                Status::Reproduced
+                Status::ConsistentByConstruction
             } else {
                 Status::Differs
             };
             r.note = if k == 0 {
                 "row 1 is an outlier: it matches μ ≈ 1.0, not the μ the other rows need".into()
             } else {
-                format!("μ = {mu:.4} fitted (as stated: μ = 0.91); tolerance {TABLE_3_6_TOL_DEG}°")
+                format!(
+                    "μ = {mu:.4} and F_load·r_f fitted to this same table (as stated: μ = 0.91): \
+                     agreement by construction, not independent evidence; tolerance \
+                     {TABLE_3_6_TOL_DEG}°"
+                )
             };
             if c > 0 && k > 0 {
                 // The friction effect itself, Δθ from the μ_R = 0 column.
@@ -405,18 +412,16 @@ fn case_1(rows: &mut Vec<Row>) -> Result<()> {
             Friction::none(),
             VwOptions::default(),
         )?;
-        for (arm, name) in [
-            (
-                TendonArm::FullAngle,
-                "QS arm at θ (Eq 3.23c), VW at θ/2 (Eq 3.25)",
-            ),
-            (TendonArm::HalfAngle, "both arms at θ/2"),
-        ] {
+        // Only each model's own arm: with the QS arm also at θ/2 the two models are the same
+        // equation for one frictionless joint, and their agreement would be no evidence.
+        {
+            let name = "QS arm at θ (Eq 3.23c), VW at θ/2 (Eq 3.25); with one arm for both the \
+                        models are one equation (not compared)";
             let q = qs(
                 g,
                 STATED_MU,
                 QuasiStaticOptions {
-                    arm,
+                    arm: TendonArm::FullAngle,
                     ..Default::default()
                 },
             )?;
@@ -444,13 +449,179 @@ fn case_1(rows: &mut Vec<Row>) -> Result<()> {
     Ok(())
 }
 
-fn cases_4_to_7(rows: &mut Vec<Row>) -> Result<()> {
-    let tensions = table_3_6_tensions();
-    let friction = Friction {
+/// Case friction of Section 3.4.3: μ_f = μ_R = 0.25 with the default tendon load and snap-pin
+/// radius.
+fn case_friction() -> Friction {
+    Friction {
         mu_f: 0.25,
         mu_r: 0.25,
         ..Friction::default()
+    }
+}
+
+/// Smallest difference (°) the text can call "observable" on Fig 3.14's axes (0–45°): Table 3.6's
+/// joint-friction variations of ≤ 2·10⁻³° are called "no observable difference".
+const OBSERVABLE_DEG: f64 = 0.01;
+
+/// Converged joint angles (°) of a sweep, one vector per tension.
+fn sweep_deg(model: &VirtualWork, tensions: &[f64]) -> Result<Vec<Vec<f64>>> {
+    VwSolver::default()
+        .sweep(model, tensions)
+        .into_iter()
+        .map(|s| {
+            if s.report.converged {
+                Ok(s.theta_rad.iter().map(|t| t.to_degrees()).collect())
+            } else {
+                Err(MechanicsError::NotConverged {
+                    what: "virtual-work sweep",
+                    reason: s.report.termination,
+                })
+            }
+        })
+        .collect()
+}
+
+fn chain(n: usize, l: f64, mu: &[f64], friction: Friction) -> Result<VirtualWork> {
+    let g = ModuleGeometry::nominal(l);
+    VirtualWork::new(
+        (0..n)
+            .map(|i| crate::mechanics::VwJoint {
+                geometry: g,
+                mu: mu[i.min(mu.len() - 1)],
+            })
+            .collect(),
+        Loads::default(),
+        friction,
+        VwOptions {
+            coupling: Coupling::Printed,
+            ..Default::default()
+        },
+    )
+}
+
+/// Largest |a − b| over all tensions and joints (°).
+fn max_abs_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(0.0, f64::max)
+}
+
+fn observable_status(effect_deg: f64) -> Status {
+    if effect_deg >= OBSERVABLE_DEG {
+        Status::Reproduced
+    } else {
+        Status::Differs
+    }
+}
+
+/// Case 2 (one 6 mm module, each friction alone) and Case 3 (3, 6, 9 mm with all friction).
+fn cases_2_and_3(rows: &mut Vec<Row>) -> Result<()> {
+    let tensions = table_3_6_tensions();
+    let f = case_friction();
+    let ideal = sweep_deg(&chain(1, 6.0, &[STATED_MU], Friction::none())?, &tensions)?;
+    let joint_only = sweep_deg(
+        &chain(1, 6.0, &[STATED_MU], Friction { mu_f: 0.0, ..f })?,
+        &tensions,
+    )?;
+    let tendon_only = sweep_deg(
+        &chain(1, 6.0, &[STATED_MU], Friction { mu_r: 0.0, ..f })?,
+        &tensions,
+    )?;
+    let d_joint = max_abs_diff(&ideal, &joint_only);
+    let mut r = row(
+        "Case 2 (Fig 3.14b)",
+        "L = 6 mm, joint friction only (μ_R = 0.25): max |θ − θ_ideal| over 0.1–15 N (°)".into(),
+        Published::Text("no observable difference (third-decimal variations)".into()),
+        Some(d_joint),
+    );
+    r.status = if d_joint < OBSERVABLE_DEG {
+        Status::Reproduced
+    } else {
+        Status::Differs
     };
+    r.note = format!(
+        "μ = 0.91, printed coupling; 'observable' taken as ≥ {OBSERVABLE_DEG}° on Fig 3.14's axes"
+    );
+    r.decimals = 6;
+    rows.push(r);
+    let d_tendon = max_abs_diff(&ideal, &tendon_only);
+    let n_load = Friction::default().tendon_normal_load_n;
+    let mut r = row(
+        "Case 2 (Fig 3.14b)",
+        "L = 6 mm, tendon friction only (μ_f = 0.25): max |θ − θ_ideal| over 0.1–15 N (°)".into(),
+        Published::Text("an observable nonlinear reduction of the bend angle".into()),
+        Some(d_tendon),
+    );
+    r.status = observable_status(d_tendon);
+    r.note = format!(
+        "Eq 3.26 with the default tendon normal load N = W_T·L_T = {n_load:.2e} N: the tension \
+         loss μ_f·N = {:.2e} N per channel; 'observable' taken as ≥ {OBSERVABLE_DEG}°",
+        0.25 * n_load
+    );
+    r.decimals = 6;
+    rows.push(r);
+
+    // Case 3: with all friction, longer joints bend more, and every response is below Case 1's.
+    let mut by_len = Vec::new();
+    let mut worst_drop: f64 = f64::INFINITY;
+    let mut largest_drop: f64 = 0.0;
+    for l in [3.0, 6.0, 9.0] {
+        let fr = sweep_deg(&chain(1, l, &[STATED_MU], f)?, &tensions)?;
+        let id = sweep_deg(&chain(1, l, &[STATED_MU], Friction::none())?, &tensions)?;
+        for (a, b) in id.iter().zip(&fr).skip(1) {
+            worst_drop = worst_drop.min(a[0] - b[0]);
+            largest_drop = largest_drop.max(a[0] - b[0]);
+        }
+        by_len.push(fr);
+    }
+    let (mut margin, mut at_n) = (f64::INFINITY, f64::NAN);
+    for k in 1..tensions.len() {
+        let m = (by_len[1][k][0] - by_len[0][k][0]).min(by_len[2][k][0] - by_len[1][k][0]);
+        if m < margin {
+            (margin, at_n) = (m, tensions[k]);
+        }
+    }
+    let mut r = row(
+        "Case 3 (Fig 3.14c)",
+        "μ_f = μ_R = 0.25: min of θ(6 mm) − θ(3 mm), θ(9 mm) − θ(6 mm) over 1.76–15 N (°)".into(),
+        Published::Text("the bend angle is larger for a longer joint".into()),
+        Some(margin),
+    );
+    r.status = if margin > 0.0 {
+        Status::Reproduced
+    } else {
+        Status::Differs
+    };
+    r.note = format!(
+        "μ = 0.91, one module each; checked: the ordering by joint length at every tension \
+         (least margin at {at_n:.2} N)"
+    );
+    r.decimals = 3;
+    rows.push(r);
+    let mut r = row(
+        "Case 3 (Fig 3.14c)",
+        "max θ_Case 1 − θ_Case 3 over L = 3, 6, 9 mm and 1.76–15 N (°)".into(),
+        Published::Text("lower than Case 1 as a result of the added friction".into()),
+        Some(largest_drop),
+    );
+    r.status = if worst_drop >= 0.0 && largest_drop >= OBSERVABLE_DEG {
+        Status::Reproduced
+    } else {
+        Status::Differs
+    };
+    r.note = format!(
+        "friction lowers every angle (smallest drop {worst_drop:.2e}°) but by at most this: \
+         'observable' taken as ≥ {OBSERVABLE_DEG}°"
+    );
+    r.decimals = 6;
+    rows.push(r);
+    Ok(())
+}
+
+fn cases_4_to_7(rows: &mut Vec<Row>) -> Result<()> {
+    let tensions = table_3_6_tensions();
+    let friction = case_friction();
     let cases = [
         ("Case 4", 3.0, Friction::none()),
         ("Case 5", 3.0, friction),
@@ -459,27 +630,12 @@ fn cases_4_to_7(rows: &mut Vec<Row>) -> Result<()> {
     ];
     for (name, l, f) in cases {
         for n in [2usize, 3] {
-            let m = VirtualWork::uniform(
-                n,
-                ModuleGeometry::nominal(l),
-                STATED_MU,
-                Loads::default(),
-                f,
-                VwOptions {
-                    coupling: Coupling::Printed,
-                    ..Default::default()
-                },
-            )?;
+            let m = chain(n, l, &[STATED_MU], f)?;
+            let angles = sweep_deg(&m, &tensions)?;
             let mut margin = f64::INFINITY;
-            for s in VwSolver::default().sweep(&m, &tensions).iter().skip(1) {
-                if !s.report.converged {
-                    return Err(MechanicsError::NotConverged {
-                        what: "virtual-work sweep",
-                        reason: s.report.termination.clone(),
-                    });
-                }
-                for w in s.theta_rad.windows(2) {
-                    margin = margin.min((w[0] - w[1]).to_degrees());
+            for s in angles.iter().skip(1) {
+                for w in s.windows(2) {
+                    margin = margin.min(w[0] - w[1]);
                 }
             }
             let order = if n == 2 {
@@ -499,13 +655,152 @@ fn cases_4_to_7(rows: &mut Vec<Row>) -> Result<()> {
                 Status::Differs
             };
             r.note = if f.mu_f > 0.0 {
-                "μ_f = μ_R = 0.25 with the default tendon load and snap-pin radius; printed coupling".into()
+                let ideal = sweep_deg(&chain(n, l, &[STATED_MU], Friction::none())?, &tensions)?;
+                let effect = max_abs_diff(&ideal, &angles);
+                format!(
+                    "checked: only the ordering, as in the frictionless case; not checked by this \
+                     row: the friction statements — μ_f = μ_R = 0.25 (default tendon load, \
+                     snap-pin radius) changes the angles by ≤ {effect:.1e}°; printed coupling"
+                )
             } else {
-                "no friction; printed coupling (Eq 3.25)".into()
+                "no friction; printed coupling (Eq 3.25); checked: the ordering at every tension"
+                    .into()
             };
             r.decimals = 3;
             rows.push(r);
         }
+        if f.mu_f > 0.0 {
+            // The friction statement itself: "the observable equal response … is absent",
+            // "lower bend angle response as a result of … more losses".
+            let mut effect: f64 = 0.0;
+            for n in [1usize, 2, 3] {
+                let a = sweep_deg(&chain(n, l, &[STATED_MU], f)?, &tensions)?;
+                let b = sweep_deg(&chain(n, l, &[STATED_MU], Friction::none())?, &tensions)?;
+                effect = effect.max(max_abs_diff(&a, &b));
+            }
+            let mut r = row(
+                &format!("{name} (Fig 3.14)"),
+                format!("L = {l} mm, n = 1–3: max |θ − θ_frictionless| over 0.1–15 N (°)"),
+                Published::Text("friction losses lower the responses observably".into()),
+                Some(effect),
+            );
+            r.status = observable_status(effect);
+            r.note = format!(
+                "μ_f = μ_R = 0.25 with the default tendon load and snap-pin radius; \
+                 'observable' taken as ≥ {OBSERVABLE_DEG}°"
+            );
+            r.decimals = 6;
+            rows.push(r);
+        }
+        if name == "Case 7" {
+            let below: Vec<f64> = tensions.iter().copied().filter(|&t| t < 6.0).collect();
+            for n in [2usize, 3] {
+                let m = chain(n, l, &[STATED_MU], f)?;
+                let sols = VwSolver::default().sweep(&m, &below);
+                let min_deg = sols
+                    .iter()
+                    .flat_map(|s| s.theta_rad.iter().map(|t| t.to_degrees()))
+                    .fold(f64::INFINITY, f64::min);
+                let held = sols
+                    .iter()
+                    .zip(&below)
+                    .filter(|(s, _)| !s.held_by_friction().is_empty())
+                    .map(|(_, t)| format!("{t:.2}"))
+                    .collect::<Vec<_>>();
+                let mut r = row(
+                    "Case 7 (Fig 3.14)",
+                    format!("L = 6 mm, n = {n}, μ_f = μ_R = 0.25: min θᵢ below 6 N (°)"),
+                    Published::Text("negative bend angles between 0 and 6 N".into()),
+                    Some(min_deg),
+                );
+                r.status = if min_deg < 0.0 {
+                    Status::Reproduced
+                } else {
+                    Status::NotReproducible
+                };
+                r.note = format!(
+                    "friction resists motion and cannot drive it: below the break-away moment a \
+                     joint is held at rest, so no angle is negative ({}); the text itself calls \
+                     the negative angles practically impossible",
+                    if held.is_empty() {
+                        "here every joint breaks away at every tension of the sweep".to_string()
+                    } else {
+                        format!("joints held by friction at {} N", held.join(", "))
+                    }
+                );
+                r.decimals = 6;
+                rows.push(r);
+            }
+        }
     }
+    Ok(())
+}
+
+/// Case 8: two 6 mm modules, no friction, (μ₁, μ₂) = (0.91, 0.91), (0.91, 0.5), (0.5, 0.5).
+fn case_8(rows: &mut Vec<Row>) -> Result<()> {
+    let tensions = table_3_6_tensions();
+    let run = |mu: [f64; 2]| -> Result<Vec<Vec<f64>>> {
+        sweep_deg(&chain(2, 6.0, &mu, Friction::none())?, &tensions)
+    };
+    let stiff = run([0.91, 0.91])?;
+    let mixed = run([0.91, 0.5])?;
+    let soft = run([0.5, 0.5])?;
+    let spread = |a: &[Vec<f64>]| a.iter().map(|v| v[0] - v[1]).fold(0.0, f64::max);
+    let distal = |a: &[Vec<f64>]| a.iter().map(|v| vec![v[1]]).collect::<Vec<_>>();
+    let (s_stiff, s_mixed, s_soft) = (spread(&stiff), spread(&mixed), spread(&soft));
+
+    let mut r = row(
+        "Case 8 (Fig 3.14h)",
+        "max θ₁ − θ₂ at (0.5, 0.5) minus at (0.91, 0.91) N/mm² over 0.1–15 N (°)".into(),
+        Published::Text("softer tubes: a much larger base-joint than distal response".into()),
+        Some(s_soft - s_stiff),
+    );
+    r.status = if s_soft > s_stiff {
+        Status::Reproduced
+    } else {
+        Status::Differs
+    };
+    r.note = format!(
+        "printed coupling, no friction; max θ₁ − θ₂: {s_soft:.2}° at (0.5, 0.5), {s_stiff:.2}° \
+         at (0.91, 0.91)"
+    );
+    r.decimals = 3;
+    rows.push(r);
+
+    let mut r = row(
+        "Case 8 (Fig 3.14h)",
+        "max θ₁ − θ₂ at (0.91, 0.5) minus at (0.91, 0.91) N/mm² over 0.1–15 N (°)".into(),
+        Published::Text("a softer distal tube reduces the difference between the joints".into()),
+        Some(s_mixed - s_stiff),
+    );
+    r.status = if s_mixed < s_stiff {
+        Status::Reproduced
+    } else {
+        Status::Differs
+    };
+    r.note = format!(
+        "printed coupling, no friction; max θ₁ − θ₂: {s_mixed:.2}° at (0.91, 0.5), {s_stiff:.2}° \
+         at (0.91, 0.91)"
+    );
+    r.decimals = 3;
+    rows.push(r);
+
+    let overlap = max_abs_diff(&distal(&mixed), &distal(&soft));
+    let mut r = row(
+        "Case 8 (Fig 3.14h)",
+        "max |θ₂(0.91, 0.5) − θ₂(0.5, 0.5)| over 0.1–15 N (°)".into(),
+        Published::Text("the distal joints' curves overlap (same distal tube)".into()),
+        Some(overlap),
+    );
+    r.status = if overlap < 1e-6 {
+        Status::ConsistentByConstruction
+    } else {
+        Status::Differs
+    };
+    r.note = "in Eq 3.25 as printed the distal joint balances its own tube alone, so its angle \
+              cannot depend on μ₁: agreement by the equation's structure"
+        .into();
+    r.decimals = 6;
+    rows.push(r);
     Ok(())
 }

@@ -1,9 +1,13 @@
 //! Recomputes every published figure the mechanics models can produce and compares it with the
 //! dissertation: paper value | computed | deviation | status, with a one-line reason.
 //!
-//! Statuses: **reproduced** (within the stated tolerance), **differs** (the model gives another
-//! value; the note says by how much and why), **not reproducible** (the published number cannot
-//! follow from the printed equations and data, e.g. because the text contradicts itself).
+//! Statuses: **reproduced** (within the stated tolerance, from independent inputs),
+//! **consistent by construction** (agrees, but only because a parameter was fitted to the same
+//! table or the statement follows from the equation's structure: not independent evidence),
+//! **reproduced, claim fails** (the printed value follows, the conclusion the text draws from it
+//! does not), **differs** (the model gives another value; the note says by how much and why),
+//! **not reproducible** (the published number cannot follow from the printed equations and data,
+//! e.g. because the text contradicts itself). Notes say what a row checks and what it does not.
 //! No constant here exists to force a match: where a figure needs a parameter the text does not
 //! give (Table 3.6's effective modulus and friction moment), that parameter is *identified* from
 //! the table by least squares and reported as such.
@@ -13,7 +17,7 @@ mod mechanics_figures;
 
 pub use mechanics_figures::mechanics_rows;
 
-/// Every comparison row: mechanics (Tables 2.8, 3.5, 3.6, Cases 1, 4–7), then kinematics and
+/// Every comparison row: mechanics (Tables 2.8, 3.5, 3.6, Cases 1–8), then kinematics and
 /// design (Tables 3.2, 3.4, 2.8's optimum).
 pub fn all_rows() -> Result<Vec<Row>, crate::mechanics::MechanicsError> {
     let mut rows = mechanics_rows()?;
@@ -37,18 +41,49 @@ use serde::Serialize;
 #[serde(rename_all = "kebab-case")]
 pub enum Status {
     Reproduced,
+    /// Agrees only because a parameter was fitted to the same figure (or the statement is a
+    /// property of the equation itself): not independent evidence.
+    ConsistentByConstruction,
+    /// The printed value reproduces; the claim the text makes with it does not hold.
+    ClaimFails,
     Differs,
     NotReproducible,
 }
 
 impl Status {
+    /// Every status, in the order of the summary line.
+    pub const ALL: [Status; 5] = [
+        Status::Reproduced,
+        Status::ConsistentByConstruction,
+        Status::ClaimFails,
+        Status::Differs,
+        Status::NotReproducible,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             Status::Reproduced => "reproduced",
+            Status::ConsistentByConstruction => "consistent by construction",
+            Status::ClaimFails => "reproduced, claim fails",
             Status::Differs => "differs",
             Status::NotReproducible => "not reproducible",
         }
     }
+}
+
+/// "N figures: a reproduced, b consistent by construction, …" for a summary line.
+pub fn summary(rows: &[Row]) -> String {
+    let parts: Vec<String> = Status::ALL
+        .iter()
+        .map(|&s| {
+            format!(
+                "{} {}",
+                rows.iter().filter(|r| r.status == s).count(),
+                s.name()
+            )
+        })
+        .collect();
+    format!("{} figures: {}", rows.len(), parts.join(", "))
 }
 
 /// A published value: a number, or a statement.
