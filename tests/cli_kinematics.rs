@@ -261,3 +261,55 @@ fn design_opt_compares_with_table_2_8() {
     assert!(red > 4.58, "{red}");
     assert!(err.contains("does not reproduce"), "{err}");
 }
+
+fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
+    let (code, _, err) = run(args);
+    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
+    for part in [flag, value, bound] {
+        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
+    }
+}
+
+/// `pose-error` and `kinematics` refuse non-finite numbers, variations beyond ±10 mm and
+/// unbounded iteration counts or grids, naming flag, value and bound.
+#[test]
+fn kinematics_inputs_are_bounded_with_the_bound_in_the_message() {
+    assert_refused(
+        &["pose-error", "--deltas-mm", "1e308,0,0"],
+        "--deltas-mm",
+        "1e308",
+        "[-10, 10] mm",
+    );
+    assert_refused(
+        &["kinematics", "ik", "--motion", "A", "--tol-mm", "NaN"],
+        "--tol-mm",
+        "NaN",
+        "not a finite number",
+    );
+    assert_refused(
+        &[
+            "kinematics",
+            "ik",
+            "--motion",
+            "A",
+            "--max-iterations",
+            "100000000",
+        ],
+        "--max-iterations",
+        "100000000",
+        "at most 1000000",
+    );
+    assert_refused(
+        &[
+            "kinematics",
+            "grid",
+            "--elevations",
+            "18446744073709551615",
+            "--azimuths",
+            "2",
+        ],
+        "grid",
+        "18446744073709551615",
+        "1,000,000 points",
+    );
+}

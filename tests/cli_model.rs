@@ -295,8 +295,91 @@ fn reproduce_writes_its_tables() {
     };
     assert_eq!(status("Table 2.8", "as designed, μ = 0.22"), "reproduced");
     assert_eq!(status("Table 2.8", "optimised, μ = 2"), "not reproducible");
-    assert_eq!(status("Table 3.6", "μ_R = 0, T = 15.00 N"), "reproduced");
+    assert_eq!(
+        status("Table 3.6", "μ_R = 0, T = 15.00 N"),
+        "consistent by construction"
+    );
+    assert_eq!(
+        status("Table 3.4", "motion A: E_ζ"),
+        "reproduced, claim fails"
+    );
+    assert!(
+        err.contains("consistent by construction") && err.contains("claim fails"),
+        "summary line: {err}"
+    );
     assert!(std::fs::read_to_string(dir.path().join("reproduce.md"))
         .unwrap()
         .contains("| Table 3.6 |"));
+}
+
+/// Runs `args`, expects a usage error (2) or a refusal (1) whose message names the flag, the
+/// value given and the bound.
+fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
+    let (code, _, err) = run(args);
+    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
+    for part in [flag, value, bound] {
+        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
+    }
+}
+
+/// Every numeric input of `model` that controls work or is bounded by physics is range-checked,
+/// the bound in the message: joints (≤ 20), sweep sizes (≤ 10⁶ values, ≤ 10⁴ VW tensions), μ
+/// (≤ 10⁵ N/mm²), and NaN/inf in any number flag.
+#[test]
+fn model_inputs_are_bounded_with_the_bound_in_the_message() {
+    assert_refused(
+        &["model", "vw", "--joints", "1000"],
+        "--joints",
+        "1000",
+        "at most 20",
+    );
+    assert_refused(
+        &["model", "tension", "--theta-deg", "1:10@100000000"],
+        "theta_deg",
+        "100000000",
+        "at most 1000000",
+    );
+    assert_refused(
+        &["model", "vw", "--tension-n", "0:1@20000"],
+        "--tension-n",
+        "20000",
+        "at most 10000",
+    );
+    assert_refused(
+        &["model", "tension", "--mu", "1e308"],
+        "--mu",
+        "1e308",
+        "100000",
+    );
+    assert_refused(
+        &["model", "vw", "--mu", "0.91,1e308", "--joints", "2"],
+        "--mu",
+        "1e308",
+        "100000",
+    );
+    assert_refused(
+        &["model", "tension", "--mu", "NaN"],
+        "--mu",
+        "NaN",
+        "not a finite number",
+    );
+    assert_refused(
+        &["model", "angle", "--length-mm", "inf"],
+        "--length-mm",
+        "inf",
+        "not a finite number",
+    );
+    assert_refused(
+        &["model", "vw", "--contact-force-n=-inf"],
+        "--contact-force-n",
+        "-inf",
+        "not a finite number",
+    );
+    // The geometry bound lives in the library: every command that builds a module gets it.
+    assert_refused(
+        &["model", "moment", "--l1-mm", "2000"],
+        "l1_mm",
+        "2000",
+        "≤ 1000 mm",
+    );
 }

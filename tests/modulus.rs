@@ -692,3 +692,35 @@ fn two_lengths_get_a_modulus_and_a_model_comparison_with_a_note() {
     let (_, rows) = csv_rows(&std::fs::read_to_string(out.join("qs-validation.csv")).unwrap());
     assert_eq!(rows.len(), 2, "one row per joint length");
 }
+
+fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
+    let (code, _, err) = run(args);
+    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
+    for part in [flag, value, bound] {
+        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
+    }
+}
+
+/// `validate --bootstrap` is bounded (≤ 100000 refits) and length flags refuse NaN, with flag,
+/// value and bound in the message, before any work starts.
+#[test]
+fn modulus_inputs_are_bounded_with_the_bound_in_the_message() {
+    assert_refused(
+        &["validate", "--bootstrap", "1000000000"],
+        "--bootstrap",
+        "1000000000",
+        "at most 100000",
+    );
+    assert_refused(
+        &["fit-modulus", "--length-mm", "NaN"],
+        "--length-mm",
+        "NaN",
+        "not a finite number",
+    );
+    assert_refused(
+        &["validate", "--tendon-offset-mm", "inf"],
+        "--tendon-offset-mm",
+        "inf",
+        "not a finite number",
+    );
+}

@@ -467,3 +467,53 @@ fn predicted_deviation_feeds_a_pose_error_computation() {
         ("-0.2888".into(), "-0.0866".into(), "-0.0866".into())
     );
 }
+
+fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
+    let (code, _, err) = run(args);
+    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
+    for part in [flag, value, bound] {
+        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
+    }
+}
+
+/// `print-model` refuses NaN and out-of-range dimensions, probabilities and counts, naming
+/// flag, value and bound.
+#[test]
+fn print_model_inputs_are_bounded_with_the_bound_in_the_message() {
+    assert_refused(
+        &[
+            "print-model",
+            "predict",
+            "--all",
+            "--design-diameter-mm",
+            "NaN",
+        ],
+        "--design-diameter-mm",
+        "NaN",
+        "not a finite number",
+    );
+    assert_refused(
+        &[
+            "print-model",
+            "predict",
+            "--all",
+            "--design-diameter-mm",
+            "1e7",
+        ],
+        "--design-diameter-mm",
+        "1e7",
+        "[0, 1000] mm",
+    );
+    assert_refused(
+        &["print-model", "simulate", "--drop-fraction", "1.5"],
+        "--drop-fraction",
+        "1.5",
+        "[0, 1]",
+    );
+    assert_refused(
+        &["print-model", "simulate", "--duplicates", "100000000"],
+        "--duplicates",
+        "100000000",
+        "at most 1000",
+    );
+}

@@ -13,16 +13,16 @@ use tendon_bench::output::{write_atomic, Format, Table};
 #[derive(Debug, Clone, Args)]
 pub struct DimensionArgs {
     /// Vertebra cylindrical length l_v (mm).
-    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub vertebra_length_mm: f64,
     /// Vertebra diameter d = tube inner diameter (mm).
-    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub vertebra_diameter_mm: f64,
     /// Tube outer diameter D (mm).
-    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, default_value_t = 4.0, allow_negative_numbers = true)]
     pub tube_outer_diameter_mm: f64,
     /// Tendon offset r_T from the axis (mm).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub tendon_offset_mm: f64,
 }
 
@@ -44,13 +44,13 @@ impl DimensionArgs {
 #[derive(Debug, Clone, Args)]
 pub struct ModuleArgs {
     /// Joint length L = l1 + l2 (mm); split equally unless --l1-mm/--l2-mm are given.
-    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub length_mm: f64,
     /// Lower pivot link length l1 (mm), overriding the equal split.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, allow_negative_numbers = true)]
     pub l1_mm: Option<f64>,
     /// Upper pivot link length l2 (mm), overriding the equal split.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, allow_negative_numbers = true)]
     pub l2_mm: Option<f64>,
     #[command(flatten)]
     pub dimensions: DimensionArgs,
@@ -93,13 +93,13 @@ pub enum GravityArg {
 #[derive(Debug, Clone, Args)]
 pub struct LoadArgs {
     /// Vertebra weight W (N); Section 3.3.2 gives 0.30 mN.
-    #[arg(long, default_value_t = 0.30e-3, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, default_value_t = 0.30e-3, allow_negative_numbers = true)]
     pub vertebra_weight_n: f64,
     /// How gravity acts on the bend (the dissertation neglects it).
     #[arg(long, value_enum, default_value = "neglected")]
     pub gravity: GravityArg,
     /// Tip contact force F_C (N).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(value_parser = finite_f64, long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub contact_force_n: f64,
 }
 
@@ -178,6 +178,52 @@ impl OutputArgs {
     }
 }
 
+/// Most values a value list may hold (a range or `@n` beyond it is refused, not truncated).
+pub const MAX_VALUES: usize = 1_000_000;
+
+/// clap value parser for every numeric flag: a finite number (NaN and ±inf are refused with the
+/// value in the message; clap names the flag and exits with code 2).
+pub fn finite_f64(s: &str) -> std::result::Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not a finite number"))
+    }
+}
+
+/// `value` of `flag` within [lo, hi] (`what`: unit and where the bound comes from).
+pub fn in_range(flag: &str, value: f64, lo: f64, hi: f64, what: &str) -> Result<f64> {
+    if !(value.is_finite() && (lo..=hi).contains(&value)) {
+        bail!(
+            "invalid {flag} = {}: must lie in [{lo}, {hi}] {what}",
+            show(value)
+        );
+    }
+    Ok(value)
+}
+
+/// A value as a user would type it: exponent notation when very large or small (Rust's `{}`
+/// would print 1e308 with 309 digits).
+pub fn show(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A count flag at most `max` (`what`: why the bound).
+pub fn count_at_most(flag: &str, value: usize, max: usize, what: &str) -> Result<usize> {
+    if value > max {
+        bail!("invalid {flag} = {value}: at most {max} ({what})");
+    }
+    Ok(value)
+}
+
 /// Parses a value list: `a,b,c`, an inclusive range `start:stop:step`, or `start:stop@n` for n
 /// evenly spaced values including both ends.
 pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
@@ -203,6 +249,9 @@ pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
         if n < 1 {
             bail!("{name}: count must be ≥ 1, got {n}");
         }
+        if n > MAX_VALUES {
+            bail!("{name}: '{spec}' asks for {n} values; at most {MAX_VALUES}");
+        }
         if n == 1 {
             return Ok(vec![a]);
         }
@@ -218,12 +267,20 @@ pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
                 bail!("{name}: range {spec} needs start ≤ stop and step > 0");
             }
             let n = ((b - a) / step + 1e-9).floor() as usize;
-            if n > 1_000_000 {
-                bail!("{name}: range {spec} has more than a million values");
+            if n >= MAX_VALUES {
+                bail!(
+                    "{name}: range {spec} has {} values; at most {MAX_VALUES}",
+                    n.saturating_add(1)
+                );
             }
             Ok((0..=n).map(|i| a + step * i as f64).collect())
         }
-        [_single] => spec.split(',').map(num).collect(),
+        [_single] => {
+            if spec.split(',').count() > MAX_VALUES {
+                bail!("{name}: list has more than {MAX_VALUES} values");
+            }
+            spec.split(',').map(num).collect()
+        }
         _ => bail!(
             "{name}: '{spec}' is neither a list a,b,c nor a range start:stop:step or start:stop@n"
         ),

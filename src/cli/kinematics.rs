@@ -18,6 +18,9 @@ use tendon_bench::kinematics::{
 };
 use tendon_bench::output::{write_atomic, Cell, Format, Table};
 
+/// Most IK iterations per start (`--max-iterations`).
+const MAX_IK_ITERATIONS: usize = 1_000_000;
+
 #[derive(Debug, Subcommand)]
 pub enum KinematicsCommand {
     /// Forward kinematics (Eq 3.1): position, rotation matrix, ZYZ (Eqs 3.6–3.8) and ZYX Euler.
@@ -303,21 +306,27 @@ fn jacobian(a: FkArgs) -> Result<ExitStatus> {
 #[derive(Debug, Clone, Args)]
 pub struct IkSettingsArgs {
     /// Position tolerance (mm).
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.01)]
     tol_mm: f64,
     /// Orientation tolerance (degrees: angle between the sensor axis and the wall normal).
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.01)]
     tol_deg: f64,
     /// Iterations per start.
     #[arg(long, default_value_t = 500)]
     max_iterations: usize,
     /// Millimetres of position error worth one radian of orientation error.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 20.0)]
     orientation_scale_mm_per_rad: f64,
 }
 
 impl IkSettingsArgs {
     fn settings(&self) -> Result<IkSettings> {
+        super::args::count_at_most(
+            "--max-iterations",
+            self.max_iterations,
+            MAX_IK_ITERATIONS,
+            "iterations per start; Table 3.4's longest solve took 11 129",
+        )?;
         let s = IkSettings {
             tolerance_mm: self.tol_mm,
             tolerance_deg: self.tol_deg,
@@ -610,7 +619,8 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let bladder = a.desc.bladder()?;
     let settings = a.settings.settings()?;
-    if a.elevations * a.azimuths == 0 || a.elevations * a.azimuths > 1_000_000 {
+    let points = a.elevations.checked_mul(a.azimuths).unwrap_or(usize::MAX);
+    if points == 0 || points > 1_000_000 {
         bail!(
             "invalid grid {} × {}: needs 1 to 1,000,000 points",
             a.elevations,

@@ -1,11 +1,14 @@
 //! `tendon-bench model ...`: evaluate the mechanics models and print/write CSV.
 
-use super::args::{parse_values, ArmArg, LoadArgs, ModuleArgs, OutputArgs, PrefactorArg};
+use super::args::{
+    count_at_most, in_range, parse_values, ArmArg, LoadArgs, ModuleArgs, OutputArgs, PrefactorArg,
+};
 use super::ExitStatus;
 use anyhow::{bail, Result};
 use clap::{Args, Subcommand, ValueEnum};
+use tendon_bench::mechanics::error::MAX_MODULUS_N_PER_MM2;
 use tendon_bench::mechanics::expfit::fit_two_term_exponential;
-use tendon_bench::mechanics::virtual_work::VwOptions;
+use tendon_bench::mechanics::virtual_work::{VwOptions, MAX_JOINTS};
 use tendon_bench::mechanics::{
     Coupling, Friction, QuasiStatic, QuasiStaticOptions, TubeMoment, VirtualWork, VwJoint, VwSolver,
 };
@@ -30,8 +33,8 @@ pub struct MomentArgs {
     /// Bend angles (°): list a,b,c, range start:stop:step, or start:stop@n.
     #[arg(long, default_value = "0:180:10", allow_hyphen_values = true)]
     theta_deg: String,
-    /// Tube shear modulus μ (N/mm²).
-    #[arg(long, default_value_t = 0.91, allow_negative_numbers = true)]
+    /// Tube shear modulus μ (N/mm²), in (0, 1e5].
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.91, allow_negative_numbers = true)]
     mu: f64,
     /// Reading of the moment's prefactor.
     #[arg(long, value_enum, default_value = "joint-length")]
@@ -44,8 +47,8 @@ pub struct MomentArgs {
 
 #[derive(Debug, Args)]
 pub struct QsArgs {
-    /// Tube shear modulus μ (N/mm²).
-    #[arg(long, default_value_t = 0.91, allow_negative_numbers = true)]
+    /// Tube shear modulus μ (N/mm²), in (0, 1e5].
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.91, allow_negative_numbers = true)]
     mu: f64,
     /// Reading of the moment's prefactor.
     #[arg(long, value_enum, default_value = "joint-length")]
@@ -61,8 +64,29 @@ pub struct QsArgs {
     output: OutputArgs,
 }
 
+/// Most tensions one `model vw` run solves (each a Newton/LM solve of n joints).
+pub const MAX_VW_TENSIONS: usize = 10_000;
+
+/// `--mu` within (0, 1e5] N/mm².
+fn check_mu(mu: f64) -> Result<f64> {
+    if mu <= 0.0 {
+        bail!(
+            "invalid --mu = {}: must be > 0 N/mm²",
+            super::args::show(mu)
+        );
+    }
+    in_range(
+        "--mu",
+        mu,
+        0.0,
+        MAX_MODULUS_N_PER_MM2,
+        "N/mm² (above every solid's shear modulus; elastomer tubes are ≈ 0.1–10)",
+    )
+}
+
 impl QsArgs {
     fn model(&self) -> Result<QuasiStatic> {
+        check_mu(self.mu)?;
         let opts = QuasiStaticOptions {
             prefactor: self.prefactor.into(),
             arm: self.arm.into(),
@@ -104,26 +128,26 @@ enum CouplingArg {
 
 #[derive(Debug, Args)]
 pub struct VwArgs {
-    /// Number of joints n.
+    /// Number of joints n (1–20).
     #[arg(long, default_value_t = 1)]
     joints: usize,
-    /// Tendon tensions (N).
+    /// Tendon tensions (N); at most 10000 per run.
     #[arg(long, default_value = "0.1:15@10", allow_hyphen_values = true)]
     tension_n: String,
     /// Tube shear modulus μ (N/mm²): one value for all joints or one per joint, base first.
     #[arg(long, default_value = "0.91", allow_hyphen_values = true)]
     mu: String,
     /// Tendon–channel friction coefficient μ_f (Eq 3.26).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.0, allow_negative_numbers = true)]
     mu_f: f64,
     /// Tendon normal load in one channel N = W_T·L_T (N); default 0.58 mm nylon over 8 mm.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long, allow_negative_numbers = true)]
     tendon_normal_load_n: Option<f64>,
     /// Joint friction coefficient μ_R (Eq 3.27).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.0, allow_negative_numbers = true)]
     mu_r: f64,
     /// Radius r_f where the joint friction acts (mm); default the 1.07 mm snap pin's radius.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long, allow_negative_numbers = true)]
     joint_friction_radius_mm: Option<f64>,
     /// Coupling of the joint equations.
     #[arg(long, value_enum, default_value = "printed")]
@@ -171,6 +195,7 @@ fn check_angles(theta_deg: &[f64], max_deg: f64) -> Result<()> {
 fn moment(a: MomentArgs) -> Result<ExitStatus> {
     let theta = parse_values("theta_deg", &a.theta_deg)?;
     check_angles(&theta, 180.0)?;
+    check_mu(a.mu)?;
     let tube = TubeMoment::new(&a.module.geometry()?, a.prefactor.into())?;
     let mut t = Table::new("", &["theta_deg", "moment_n_mm", "slope_n_mm_per_rad"]);
     for th in theta {
@@ -235,13 +260,29 @@ fn angle(a: AngleArgs) -> Result<ExitStatus> {
 
 fn vw(a: VwArgs) -> Result<ExitStatus> {
     if a.joints == 0 {
-        bail!("invalid parameter joints = 0: need at least one joint");
+        bail!("invalid --joints = 0: need at least one joint");
     }
+    count_at_most(
+        "--joints",
+        a.joints,
+        MAX_JOINTS,
+        "a solve costs O(n³); the bench's segments have 1–3 joints",
+    )?;
     let tensions = parse_values("tension_n", &a.tension_n)?;
+    if tensions.len() > MAX_VW_TENSIONS {
+        bail!(
+            "invalid --tension-n = {}: {} tensions; at most {MAX_VW_TENSIONS} per run",
+            a.tension_n,
+            tensions.len()
+        );
+    }
     if let Some(t) = tensions.iter().find(|t| **t < 0.0) {
         bail!("invalid parameter tension_n = {t}: must be ≥ 0");
     }
     let mus = parse_values("mu", &a.mu)?;
+    for &mu in &mus {
+        check_mu(mu)?;
+    }
     let mus = match mus.len() {
         1 => vec![mus[0]; a.joints],
         n if n == a.joints => mus,

@@ -21,7 +21,7 @@ pub struct FitModulusArgs {
     /// None: the bundled reconstructed Table 4.1 (datasets/paper/).
     inputs: Vec<PathBuf>,
     /// Joint length (mm) for inputs without a length_mm column.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long, allow_negative_numbers = true)]
     length_mm: Option<f64>,
     /// Joint lengths (mm) left out of the surface fit (the dissertation leaves out 12 mm);
     /// `--exclude-length-mm none` keeps every length.
@@ -47,7 +47,7 @@ pub struct ValidateArgs {
     #[arg(long = "single")]
     single: Vec<PathBuf>,
     /// Joint length (mm) for single-module inputs without a length_mm column.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long, allow_negative_numbers = true)]
     length_mm: Option<f64>,
     /// Joint lengths (mm) left out of the surface fit.
     #[arg(long, value_delimiter = ',', default_value = "12")]
@@ -57,13 +57,14 @@ pub struct ValidateArgs {
     #[arg(long = "multi")]
     multi: Vec<PathBuf>,
     /// Joint length (mm) of each --multi file without a length_mm column, in the same order.
-    #[arg(long = "multi-length-mm", allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long = "multi-length-mm", allow_negative_numbers = true)]
     multi_length_mm: Vec<f64>,
     /// The module every input was measured with (l₁ = l₂ = L/2; defaults: Table 2.2).
     #[command(flatten)]
     module: DimensionArgs,
     /// Residual-bootstrap refits for the best-supported variant's intervals (whole-row residual
-    /// vectors resampled within each table; covers model misfit and case scatter). 0: none.
+    /// vectors resampled within each table; covers model misfit and case scatter). 0: none;
+    /// at most 100000.
     #[arg(long, default_value_t = 1000)]
     bootstrap: usize,
     /// Seed of the bootstrap.
@@ -210,7 +211,17 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     })
 }
 
+/// Most residual-bootstrap refits `validate --bootstrap` runs (each a full LM fit; 1000, the
+/// default, takes seconds).
+pub const MAX_BOOTSTRAP: usize = 100_000;
+
 pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
+    super::args::count_at_most(
+        "--bootstrap",
+        a.bootstrap,
+        MAX_BOOTSTRAP,
+        "refits; each is a full Levenberg–Marquardt fit",
+    )?;
     let mut inputs = a.single.clone();
     inputs.extend(a.multi.iter().cloned());
     check_out(&a.out, &inputs)?;

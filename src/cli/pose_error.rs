@@ -14,6 +14,8 @@ use tendon_bench::output::{Cell, Table};
 
 /// Agreement required to call a 3-decimal table entry reproduced (half its last digit).
 const THREE_DECIMALS: f64 = 0.0005;
+/// Largest vertebra variation accepted by `--deltas-mm` (mm): twice the 5 mm vertebra length.
+const MAX_DELTA_MM: f64 = 10.0;
 
 #[derive(Debug, Args)]
 pub struct PoseErrorArgs {
@@ -45,6 +47,16 @@ pub fn run(a: PoseErrorArgs) -> Result<ExitStatus> {
             "invalid parameter deltas_mm = {}: expected three finite values ΔL_v,Δl_J1,Δl_J2 in mm",
             a.deltas_mm
         );
+    }
+    for (flag_part, v) in ["ΔL_v", "Δl_J1", "Δl_J2"].iter().zip(&d) {
+        if v.abs() > MAX_DELTA_MM {
+            bail!(
+                "invalid --deltas-mm = {}: {flag_part} = {} mm; each variation must lie in \
+                 [-{MAX_DELTA_MM}, {MAX_DELTA_MM}] mm (twice the 5 mm vertebra length)",
+                a.deltas_mm,
+                super::args::show(*v)
+            );
+        }
     }
     let deltas = [d[0], d[1], d[2]];
     let q_display = match &a.q {

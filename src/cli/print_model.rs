@@ -16,6 +16,11 @@ use tendon_bench::printing::{
     ResponseKind, SimulationOptions,
 };
 
+/// Largest printed-part dimension accepted (mm): the printer's build volume is far below.
+const MAX_PART_MM: f64 = 1000.0;
+/// Most simulated parts per level combination (72 combinations: 72 000 parts at most).
+const MAX_DUPLICATES: usize = 1000;
+
 #[derive(Debug, Subcommand)]
 pub enum PrintModelCommand {
     /// Predict the vertebra diameter and the four quality scores for given printer settings
@@ -116,20 +121,20 @@ pub struct PredictArgs {
     #[arg(long, default_value = "diameter_mm")]
     rank_by: String,
     /// As-designed vertebra diameter (§2.7.3: 3 mm), for the diameter error and deviations.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 3.0)]
     design_diameter_mm: f64,
     /// Add the link-length deviations Δν = (ΔL_v, Δl_J1, Δl_J2) the predicted diameter implies
     /// (isotropic shrinkage), the inputs of the pose-error analysis (Eqs 3.2–3.5, Table 3.2).
     #[arg(long)]
     deviations: bool,
     /// Nominal vertebra length L_v for --deviations (mm; Table 2.2).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 5.0)]
     vertebra_length_mm: f64,
     /// Nominal top link length l_J1 for --deviations (mm; L/2 of the 3 mm joint).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 1.5)]
     lj1_mm: f64,
     /// Nominal base link length l_J2 for --deviations (mm; L/2 of the 3 mm joint).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 1.5)]
     lj2_mm: f64,
     #[command(flatten)]
     model: ModelSource,
@@ -184,10 +189,10 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Probability that a part is lost (unbalanced design).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.0)]
     drop_fraction: f64,
     /// Probability that a single measurement is missing (empty cell).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.0)]
     missing_fraction: f64,
     /// Decimals written.
     #[arg(long, default_value_t = 6)]
@@ -259,6 +264,18 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
     let rank_eq = set
         .equation_index(&a.rank_by)
         .with_context(|| format!("--rank-by '{}': no such response or equation", a.rank_by))?;
+    let dims = [
+        ("--design-diameter-mm", a.design_diameter_mm),
+        ("--vertebra-length-mm", a.vertebra_length_mm),
+        ("--lj1-mm", a.lj1_mm),
+        ("--lj2-mm", a.lj2_mm),
+    ];
+    for (flag, v) in dims {
+        if v <= 0.0 {
+            bail!("invalid {flag} = {v}: must be > 0 mm");
+        }
+        super::args::in_range(flag, v, 0.0, MAX_PART_MM, "mm (a printed vertebra part)")?;
+    }
     let nominal = NominalLinks {
         design_diameter_mm: a.design_diameter_mm,
         vertebra_length_mm: a.vertebra_length_mm,
@@ -392,7 +409,7 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
         eprintln!("error: {e}");
     }
     let names: Vec<String> = ds.factors.iter().map(|f| f.name.clone()).collect();
-    let d = a.decimals;
+    let d = super::args::count_at_most("--decimals", a.decimals, 17, "an f64 holds 17 digits")?;
 
     let mut anova = Table::new(
         "Analysis of Variance",
@@ -675,6 +692,27 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
 fn simulate_cmd(a: SimulateArgs) -> Result<ExitStatus> {
     let model = a.model.resolved()?;
     let neq = model.set.equations.len();
+    super::args::in_range(
+        "--drop-fraction",
+        a.drop_fraction,
+        0.0,
+        1.0,
+        "(a probability)",
+    )?;
+    super::args::in_range(
+        "--missing-fraction",
+        a.missing_fraction,
+        0.0,
+        1.0,
+        "(a probability)",
+    )?;
+    super::args::count_at_most(
+        "--duplicates",
+        a.duplicates,
+        MAX_DUPLICATES,
+        "parts per level combination; 72 combinations each",
+    )?;
+    super::args::count_at_most("--decimals", a.decimals, 17, "an f64 holds 17 digits")?;
     let noise_sd: Vec<f64> = if a.noise_sd.trim() == "implied" {
         let implied = check::implied_anova(&model.set, &table_2_9(), check::DISSERTATION_PARTS);
         model

@@ -73,3 +73,38 @@ pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64> {
         })
     }
 }
+
+/// Largest tube shear modulus the models accept (N/mm²): 10⁵ N/mm² = 100 GPa is above the shear
+/// modulus of every structural solid (steel ≈ 8·10⁴); elastomer tubes are ≈ 0.1–10.
+pub const MAX_MODULUS_N_PER_MM2: f64 = 1e5;
+
+/// Largest length the module geometry accepts (mm): a bench module is millimetres to
+/// centimetres; beyond a metre the models' small-module assumptions mean nothing.
+pub const MAX_LENGTH_MM: f64 = 1000.0;
+
+/// Checks a tube shear modulus: finite, > 0 and ≤ [`MAX_MODULUS_N_PER_MM2`].
+pub(crate) fn modulus(name: &'static str, value: f64) -> Result<f64> {
+    positive(name, value)?;
+    if value > MAX_MODULUS_N_PER_MM2 {
+        return Err(MechanicsError::InvalidParameter {
+            name,
+            value,
+            expected: "must be ≤ 1e5 N/mm² (MAX_MODULUS_N_PER_MM2: above every solid's shear \
+                       modulus; steel ≈ 8e4)",
+        });
+    }
+    Ok(value)
+}
+
+/// Checks a module length: finite, > 0 and ≤ [`MAX_LENGTH_MM`].
+pub(crate) fn length_mm(name: &'static str, value: f64) -> Result<f64> {
+    positive(name, value)?;
+    if value > MAX_LENGTH_MM {
+        return Err(MechanicsError::InvalidParameter {
+            name,
+            value,
+            expected: "must be ≤ 1000 mm (MAX_LENGTH_MM: a bench module)",
+        });
+    }
+    Ok(value)
+}

@@ -1,6 +1,6 @@
 //! Module geometry and loads, with the dissertation's nominal values.
 
-use super::error::{non_negative, positive, MechanicsError, Result};
+use super::error::{length_mm, non_negative, MechanicsError, Result};
 use serde::{Deserialize, Serialize};
 
 /// Geometry of one module: two vertebrae joined by a snap-in joint inside an elastic tube.
@@ -53,12 +53,12 @@ impl ModuleGeometry {
 
     /// Checks every parameter; the error names the first offending one.
     pub fn validate(&self) -> Result<()> {
-        positive("l1_mm", self.l1_mm)?;
-        positive("l2_mm", self.l2_mm)?;
-        positive("vertebra_length_mm", self.vertebra_length_mm)?;
-        positive("vertebra_diameter_mm", self.vertebra_diameter_mm)?;
-        positive("tube_outer_diameter_mm", self.tube_outer_diameter_mm)?;
-        positive("tendon_offset_mm", self.tendon_offset_mm)?;
+        length_mm("l1_mm", self.l1_mm)?;
+        length_mm("l2_mm", self.l2_mm)?;
+        length_mm("vertebra_length_mm", self.vertebra_length_mm)?;
+        length_mm("vertebra_diameter_mm", self.vertebra_diameter_mm)?;
+        length_mm("tube_outer_diameter_mm", self.tube_outer_diameter_mm)?;
+        length_mm("tendon_offset_mm", self.tendon_offset_mm)?;
         if self.tube_outer_diameter_mm <= self.vertebra_diameter_mm {
             return Err(MechanicsError::Inconsistent {
                 name_a: "tube_outer_diameter_mm",

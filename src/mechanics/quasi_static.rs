@@ -15,7 +15,7 @@
 //! vanishes at θ = 180° − atan(r_T / l₂) (146.3° for the nominal 3 mm module, 170.5° for 12 mm):
 //! beyond that no tension can hold the bend and the model reports the angle as out of range.
 
-use super::error::{positive, MechanicsError, Result};
+use super::error::{modulus, positive, MechanicsError, Result};
 use super::geometry::{Loads, ModuleGeometry};
 use super::tube::{MomentPrefactor, TubeMoment};
 use crate::numeric::brent_root;
@@ -121,7 +121,7 @@ impl QuasiStatic {
         options: QuasiStaticOptions,
     ) -> Result<Self> {
         geometry.validate()?;
-        positive("mu", mu)?;
+        modulus("mu", mu)?;
         loads.validate()?;
         let tube = TubeMoment::new(&geometry, options.prefactor)?;
         let max_angle_rad = options.arm.max_angle_rad(&geometry);

@@ -22,7 +22,7 @@
 //! x(2 + x)(λ² + 1)/λ³ with x = κc' to avoid cancellation, so M_R → 0 continuously (linearly)
 //! as θ → 0 with no NaN; θ = 0 gives exactly 0.
 
-use super::error::{positive, MechanicsError, Result};
+use super::error::{modulus, MechanicsError, Result};
 use super::geometry::ModuleGeometry;
 use crate::numeric::GaussLegendre;
 use serde::{Deserialize, Serialize};
@@ -140,7 +140,7 @@ impl TubeMoment {
     /// θ ∈ [0, π] and μ > 0.
     pub fn moment_checked(&self, theta_rad: f64, mu: f64) -> Result<f64> {
         check_theta(theta_rad)?;
-        positive("mu", mu)?;
+        modulus("mu", mu)?;
         Ok(self.moment_n_mm(theta_rad, mu))
     }
 

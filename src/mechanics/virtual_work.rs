@@ -31,7 +31,7 @@
 //! [`Coupling::Uncoupled`] drops the `M_R,i+1` term, so each joint balances only its own tendon
 //! moment — the variant the measured multi-joint tables favour.
 
-use super::error::{positive, MechanicsError, Result};
+use super::error::{modulus, MechanicsError, Result};
 use super::geometry::{Loads, ModuleGeometry};
 use super::quasi_static::TendonArm;
 use super::tube::{MomentPrefactor, TubeMoment};
@@ -142,6 +142,9 @@ impl Friction {
     }
 }
 
+/// Most joints a virtual-work chain may have (the dissertation's segments have 1–3).
+pub const MAX_JOINTS: usize = 20;
+
 /// Readings of the printed equations used by the virtual-work model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct VwOptions {
@@ -193,12 +196,20 @@ impl VirtualWork {
                 expected: "at least one joint",
             });
         }
+        if joints.len() > MAX_JOINTS {
+            return Err(MechanicsError::InvalidParameter {
+                name: "joints",
+                value: joints.len() as f64,
+                expected: "at most 20 joints (MAX_JOINTS: a solve costs O(n³); the bench's \
+                           segments have 1–3)",
+            });
+        }
         loads.validate()?;
         friction.validate()?;
         let n = joints.len();
         let mut built = Vec::with_capacity(n);
         for j in &joints {
-            positive("mu", j.mu)?;
+            modulus("mu", j.mu)?;
             let tube = TubeMoment::new(&j.geometry, options.prefactor)?;
             built.push(Joint {
                 spec: *j,
@@ -226,7 +237,7 @@ impl VirtualWork {
             });
         }
         for &m in mu {
-            positive("mu", m)?;
+            modulus("mu", m)?;
         }
         for (j, &m) in self.joints.iter_mut().zip(mu) {
             j.spec.mu = m;
