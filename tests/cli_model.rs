@@ -111,8 +111,15 @@ fn bad_parameters_are_named() {
         ),
         (&["model", "tension", "--mu", "0"], "mu = 0"),
         (&["model", "tension", "--mu", "-0.5"], "mu = -0.5"),
-        (&["model", "tension", "--mu", "NaN"], "mu = NaN"),
-        (&["model", "moment", "--mu", "inf"], "mu = inf"),
+        // Non-finite numbers are refused by the argument parser (usage error, exit 2).
+        (
+            &["model", "tension", "--mu", "NaN"],
+            "invalid value 'NaN' for '--mu",
+        ),
+        (
+            &["model", "moment", "--mu", "inf"],
+            "invalid value 'inf' for '--mu",
+        ),
         (
             &["model", "tension", "--tendon-offset-mm", "2"],
             "tendon_offset_mm = 2",
@@ -142,7 +149,7 @@ fn bad_parameters_are_named() {
     for (args, needle) in cases {
         let (code, out, err) = run(args);
         assert!(
-            code == 1 || code == 3,
+            code == 1 || code == 2 || code == 3,
             "{args:?}: exit {code}\n{out}\n{err}"
         );
         assert!(
