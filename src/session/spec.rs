@@ -11,7 +11,7 @@
 //! [fit]
 //! exclude_length_mm = [12.0] # lengths left out of the Eq 4.5 surface fit
 //! [validate]
-//! bootstrap = 200            # resamples over the cases for the best variant (0: none)
+//! bootstrap = 200            # residual-bootstrap refits for the best variant (0: none)
 //! seed = 1
 //! ```
 //! Datasets are every non-hidden sub-folder other than the calibration folder, sorted by name,
