@@ -725,3 +725,188 @@ fn the_pattern_reference_is_chosen_by_consistency() {
         assert_eq!(run["pattern_reference"]["frame"], "frames/f0002.jpg");
     }
 }
+
+/// A calibration with k1 ten times too large (−0.8 for −0.08) bends the straight grid lines
+/// the plane mapping assumes: the pattern's corner residual (≈ 3 px rms at 960×540, 0.07 px
+/// with the right k1) is above the stated 1 px limit, so no frame is measured through it, no
+/// row is ok or carries an angle, and the messages name the calibration file. The untouched
+/// dataset measures every row ok.
+#[test]
+fn a_wrong_calibration_is_named_and_measures_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = copy_of_base(tmp.path());
+    let (code, err, rows) = measure(&ds, &tmp.path().join("good"), &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+    let yml = std::fs::read_to_string(ds.join("camera.yml")).unwrap();
+    let k1 = "-8.0000000000000002e-02";
+    assert!(yml.contains(k1), "{yml}");
+    std::fs::write(ds.join("camera.yml"), yml.replace(k1, "-8.0e-01")).unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("bad"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(rows.len(), 3);
+    for r in &rows {
+        assert_eq!(r["status"], "failed", "{r:?}");
+        assert_eq!(r["bend_deg"], "", "{r:?}");
+        assert!(
+            r["reason"].contains("pattern fit residual") && r["reason"].contains("camera.yml"),
+            "{r:?}"
+        );
+    }
+    assert!(
+        err.contains("camera.yml") && err.contains("above the limit"),
+        "{err}"
+    );
+}
+
+/// A 2-frame glossy-tube dataset (phone sensor, lamp beside the lens: a clipped specular
+/// stripe along the tube, over part of the marker; lateral colour 1.5 px at the half
+/// diagonal) at 18 px/mm, shared read-only by the realism tests.
+fn glossy() -> &'static Path {
+    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &DIR.get_or_init(|| {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("glossy");
+        synth(
+            &d,
+            &[
+                "--preset",
+                "glossy",
+                "--px-per-mm",
+                "18",
+                "--angles-deg",
+                "10,30",
+                "--cases",
+                "1",
+                "--length-mm",
+                "6",
+                "--lateral-ca-px",
+                "1.5",
+            ],
+        );
+        (t, d)
+    })
+    .1
+}
+
+/// Per ok or warning row: (error against truth, bend_sigma_deg).
+fn errors_and_sigmas(ds: &Path, rows: &[HashMap<String, String>]) -> Vec<(f64, f64)> {
+    let t = truth(ds);
+    rows.iter()
+        .filter(|r| r["status"] != "failed")
+        .map(|r| {
+            let v: f64 = r["bend_deg"].parse().unwrap();
+            (
+                v - t[&(r["frame"].clone(), r["joint"].clone())],
+                r["bend_sigma_deg"].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// The clipped highlight over the marker is missing ink, not tube: the joint is flagged as
+/// partly washed out, its angle stays within 0.5° of the truth, and bend_sigma_deg covers the
+/// error (|error| ≤ 3σ).
+/// Does not hold yet: at 960×540 the stripe covers 95 % of the marker's stations and only
+/// 2.2 of its 6 mm are kept, so both joints fail though a person sees the marker.
+#[test]
+#[ignore = "does not hold yet: the washed-out marker is cut to 36 % of its length and fails"]
+fn a_highlight_over_the_marker_is_flagged_and_its_angle_holds() {
+    let ds = glossy();
+    let tmp = tempfile::tempdir().unwrap();
+    let (code, err, rows) = measure(ds, &tmp.path().join("out"), &[]);
+    assert!(code == 0 || code == 3, "{err}");
+    assert_eq!(rows.len(), 2);
+    let flagged = rows
+        .iter()
+        .filter(|r| r["status"] == "warning" && r["reason"].contains("washed out"))
+        .count();
+    assert!(flagged >= 1, "no washed-out flag: {rows:?}");
+    let es = errors_and_sigmas(ds, &rows);
+    assert_eq!(es.len(), 2, "a failed row: {rows:?}");
+    for (e, s) in es {
+        eprintln!("glossy: error {e:+.3}°, σ {s:.3}°");
+        assert!(e.abs() <= 0.5, "error {e}° > 0.5°: {rows:?}");
+        assert!(
+            e.abs() <= 3.0 * s,
+            "error {e}° > 3σ = {}°: {rows:?}",
+            3.0 * s
+        );
+    }
+}
+
+/// Demosaicing and lateral colour put red/blue fringes on every black/white edge of the
+/// pattern. A rig that asks for a blue marker where the module carries a red one gets no
+/// value from those fringes: every row failed with an empty bend_deg.
+#[test]
+fn colour_fringes_alone_give_no_value() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("fringe");
+    copy_dir(glossy(), &ds);
+    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap();
+    assert!(rig.contains("colour = \"red\""), "{rig}");
+    std::fs::write(
+        ds.join("rig.toml"),
+        rig.replace("colour = \"red\"", "colour = \"blue\""),
+    )
+    .unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert_eq!(r["status"], "failed", "{r:?}");
+        assert_eq!(r["bend_deg"], "", "{r:?}");
+        assert!(
+            r["reason"].contains("marker colour blue not found"),
+            "{r:?}"
+        );
+    }
+}
+
+/// A marker painted with a 0.3 mm gap 2.5 mm from its base end, on the phone sensor: the
+/// pieces are joined, the gap is left out of the fit and reported in gap_mm (within 0.1 mm of
+/// the painted 0.3 mm), and the angle stays within 0.5° of the truth and 3σ.
+#[test]
+fn a_gap_in_a_painted_marker_is_bridged_and_reported() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("gap");
+    synth(
+        &ds,
+        &[
+            "--preset",
+            "sensor",
+            "--px-per-mm",
+            "18",
+            "--angles-deg",
+            "12,28",
+            "--cases",
+            "1",
+            "--length-mm",
+            "6",
+            "--marker-gap",
+            "1:2.5:0.3",
+        ],
+    );
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert!(code == 0 || code == 3, "{err}");
+    let (h, truth_rows) = csv_rows(&std::fs::read_to_string(ds.join("truth.csv")).unwrap());
+    let gap_col = h.iter().position(|x| x == "gap_mm").unwrap();
+    for (r, t) in rows.iter().zip(&truth_rows) {
+        assert_ne!(r["status"], "failed", "{r:?}");
+        let (found, painted): (f64, f64) =
+            (r["gap_mm"].parse().unwrap(), t[gap_col].parse().unwrap());
+        eprintln!("gap found {found:.3} mm, painted {painted:.3} mm");
+        assert!((painted - 0.3).abs() < 1e-3, "{t:?}");
+        assert!(
+            (found - painted).abs() <= 0.1,
+            "gap {found} mm vs painted {painted} mm: {r:?}"
+        );
+    }
+    for (e, s) in errors_and_sigmas(&ds, &rows) {
+        eprintln!("gap: error {e:+.3}°, σ {s:.3}°");
+        assert!(
+            e.abs() <= 0.5 && e.abs() <= 3.0 * s,
+            "error {e}°, σ {s}°: {rows:?}"
+        );
+    }
+}

@@ -22,6 +22,9 @@ pub struct ArcSettings {
     /// Estimated standard uncertainty of θ above this (deg): warning (too noisy to trust).
     /// Infinite = no check.
     pub max_bend_sigma_deg: f64,
+    /// An uncertainty of θ (deg) the residuals cannot show — e.g. how much the angle depends on
+    /// points whose ink was partly washed out — added in quadrature to the fit's own.
+    pub extra_sigma_deg: f64,
 }
 
 impl ArcSettings {
@@ -37,6 +40,7 @@ impl ArcSettings {
             long_warning: 1.15,
             max_rmse_mm: 0.05,
             max_bend_sigma_deg: f64::INFINITY,
+            extra_sigma_deg: 0.0,
         }
     }
 }
@@ -159,7 +163,8 @@ pub fn measure_arc(
 
 /// The arc quantities and status of `points` (mm) on a given `circle` — a marker's own fit
 /// ([`measure_arc`]) or its joint's circle on a fitted chain — with the bend angle's standard
-/// uncertainty `bend_sigma_deg` and, when the fit did not converge, why.
+/// uncertainty `bend_sigma_deg` from the fit (`settings.extra_sigma_deg` is added to it in
+/// quadrature) and, when the fit did not converge, why.
 pub fn assess_arc(
     circle: super::Circle,
     points: &[Point2<f64>],
@@ -170,6 +175,7 @@ pub fn assess_arc(
     nonconvergence: Option<String>,
 ) -> ArcMeasurement {
     let n = points.len();
+    let bend_sigma_deg = bend_sigma_deg.hypot(settings.extra_sigma_deg);
     let kappa = circle.curvature_per_mm();
     let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in points.iter().chain(extent) {

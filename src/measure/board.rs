@@ -89,6 +89,15 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
+/// Largest RMS (px) of the pattern's corners about the plane mapping fitted to them that is
+/// measured through. Through a correct calibration a plane maps by an exact homography and the
+/// residual is the corners' localisation noise: 0.02–0.1 px on the bench's renders, ≲ 0.3 px
+/// under blur 2 px, noise and JPEG 35, and the few tenths of a pixel of a real lens' residual
+/// distortion. A wrong distortion model bends the straight grid lines: k1 ten times too large
+/// (−0.8 for −0.08) leaves ≈ 10 px, and the millimetres on the marker plane — hence every angle
+/// — are then wrong by an amount no later check sees.
+pub const MAX_RESIDUAL_RMS_PX: f64 = 1.0;
+
 /// Smallest seed patch tried (inner corners); smaller patches are too easily found in clutter.
 const SEED_SIZES: [(usize, usize); 4] = [(6, 4), (5, 4), (4, 3), (3, 3)];
 /// A grown corner must land within this fraction of a square of its prediction.
@@ -499,6 +508,19 @@ impl BoardMap {
             camera_distance_mm: c.norm(),
             tilt_deg: axis.z.abs().min(1.0).acos().to_degrees(),
         }
+    }
+
+    /// `Err` naming `calibration` when the corners' residual about the fitted plane mapping
+    /// exceeds [`MAX_RESIDUAL_RMS_PX`]: the calibration, not the frame, is then the likely cause.
+    pub fn check_residual(&self, calibration: &std::path::Path) -> Result<(), MeasureError> {
+        if self.residual_rms_px <= MAX_RESIDUAL_RMS_PX {
+            return Ok(());
+        }
+        Err(MeasureError::PatternResidual {
+            rms_px: self.residual_rms_px,
+            limit_px: MAX_RESIDUAL_RMS_PX,
+            calibration: calibration.to_path_buf(),
+        })
     }
 
     /// Homography board mm → normalised coordinates (for tests).

@@ -1,7 +1,7 @@
 //! One frame: decode, pattern check and balance, per-joint centre line, mapping and fit.
 
 use super::board::BoardMap;
-use super::segment::{centre_line, coarse_regions, Classifier};
+use super::segment::{centre_line, coarse_regions, Classifier, LineSettings};
 use super::MeasureError;
 use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
 use crate::dataset::Rig;
@@ -60,6 +60,12 @@ pub struct JointResult {
     pub kasa_bend_deg: f64,
     /// How `arc` was fitted: "single" (this marker alone) or "chain" (with its neighbours).
     pub fit: &'static str,
+    /// Total length of the gaps in the marker's ink that were bridged (mm; left out of the
+    /// fit); NaN when the marker was not found.
+    pub gap_mm: f64,
+    /// Share of the marker's length with washed-out pixels (saturated or a highlight) in its
+    /// band; NaN when the marker was not found.
+    pub washed_fraction: f64,
     /// Centre-line points (px), kept for overlays only.
     #[serde(skip)]
     pub centre_px: Vec<Point2<f64>>,
@@ -175,11 +181,25 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
         .iter()
         .map(|j| 0.5 * j.marker_length_mm * board.px_per_mm)
         .collect();
-    let regions = coarse_regions(&cls, frame.bgr(), w, h, margin, MIN_COARSE_HITS, &join);
+    let edge = |x: f64, y: f64| on_pattern_edge(board, frame, x, y);
+    let regions = coarse_regions(
+        &cls,
+        frame.bgr(),
+        w,
+        h,
+        margin,
+        MIN_COARSE_HITS,
+        &join,
+        &edge,
+    );
     let height_mm = setup.rig.pattern.marker_height_mm;
     let mut out = Vec::new();
     // Per joint: its centre-line points and ends (mm), when it got as far as a fit.
     let mut fitted: Vec<Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>> = Vec::new();
+    // Per joint: the uncertainty its residuals cannot show (deg), and warnings to add whatever
+    // fit (single or chain) it ends with.
+    let mut extra_sigma = vec![0.0; setup.rig.joints.len()];
+    let mut notes: Vec<Vec<String>> = vec![Vec::new(); setup.rig.joints.len()];
     for (k, joint) in setup.rig.joints.iter().enumerate() {
         fitted.push(None);
         let mut settings = ArcSettings::new(joint.marker_length_mm);
@@ -192,6 +212,8 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             arc: ArcMeasurement::failed(setup.settings.method, 0, reason),
             kasa_bend_deg: f64::NAN,
             fit: FIT_SINGLE,
+            gap_mm: f64::NAN,
+            washed_fraction: f64::NAN,
             centre_px: Vec::new(),
         };
         let Some(rect) = regions[k] else {
@@ -205,15 +227,51 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             rect.3,
             setup.settings.denoise_sigma_px,
         )?;
-        let Some(line) = centre_line(&cls, k, rect, &bytes, MIN_MARKER_PIXELS) else {
+        let max_gap_mm = MAX_GAP_MM.max(MAX_GAP_SHARE * joint.marker_length_mm);
+        let line_settings = LineSettings {
+            min_pixels: MIN_MARKER_PIXELS,
+            max_gap_px: max_gap_mm * board.px_per_mm,
+            reach_px: REACH_SHARE * joint.marker_length_mm * board.px_per_mm,
+        };
+        let Some(line) = centre_line(&cls, k, rect, &bytes, &line_settings, &edge) else {
             out.push(failed(format!(
-                "marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels)"
+                "marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels \
+                 inside a band of the colour, off the pattern's edges)"
             )));
             continue;
         };
         let to_mm = |p: &Point2<f64>| board.pixel_to_plane_mm(*p, height_mm);
-        let pts: Vec<Point2<f64>> = line.points_px.iter().filter_map(to_mm).collect();
+        let (pts, washed): (Vec<Point2<f64>>, Vec<bool>) = line
+            .points_px
+            .iter()
+            .zip(&line.washed)
+            .filter_map(|(p, w)| Some((to_mm(p)?, *w)))
+            .unzip();
         let ends: Vec<Point2<f64>> = line.ends_px.iter().filter_map(to_mm).collect();
+        let gap_mm: f64 = line
+            .gaps_px
+            .iter()
+            .filter_map(|g| Some((to_mm(&g[1])? - to_mm(&g[0])?).norm()))
+            .sum();
+        // How much the angle rests on the points whose ink was partly washed out: the change
+        // when they are left out (their centres are unbiased only for a symmetric band).
+        extra_sigma[k] = washed_sensitivity_deg(&pts, &washed, setup.settings.method, &settings);
+        settings.extra_sigma_deg = extra_sigma[k];
+        if line.washed_fraction > MAX_WASHED_FRACTION {
+            notes[k].push(format!(
+                "marker partly washed out: {:.0} % of its length has saturated or highlight \
+                 pixels over the ink (masked; ±{:.2}° for it in bend_sigma_deg)",
+                100.0 * line.washed_fraction,
+                extra_sigma[k]
+            ));
+        }
+        if let Some(g) = line.split_gap_px {
+            notes[k].push(format!(
+                "marker split by a gap of {:.2} mm (longer than the {max_gap_mm:.2} mm bridged): \
+                 only its longest part is measured",
+                g / board.px_per_mm
+            ));
+        }
         let arc = measure_arc(&pts, &ends, setup.settings.method, &settings);
         if let [a, b] = ends[..] {
             fitted[k] = Some((pts.clone(), [a, b]));
@@ -238,19 +296,139 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             arc,
             kasa_bend_deg: kasa,
             fit: FIT_SINGLE,
+            gap_mm,
+            washed_fraction: line.washed_fraction,
             centre_px: line.points_px,
         });
     }
     if setup.settings.chain && setup.settings.method == Method::Geometric {
-        refine_chains(setup, &fitted, &mut out);
+        refine_chains(setup, &fitted, &extra_sigma, &mut out);
     }
-    // A failed joint has no measurement, by Kåsa either: its centre line is not the marker's.
-    for j in &mut out {
+    for (j, notes) in out.iter_mut().zip(notes) {
+        for n in notes {
+            if j.arc.status == ArcStatus::Ok {
+                j.arc.status = ArcStatus::Warning;
+            }
+            j.arc.reason = if j.arc.reason.is_empty() {
+                n
+            } else {
+                format!("{}; {n}", j.arc.reason)
+            };
+        }
+        // A failed joint has no measurement, by Kåsa either: its centre line is not the marker's.
         if j.arc.status == ArcStatus::Failed {
             j.kasa_bend_deg = f64::NAN;
         }
     }
     Ok(out)
+}
+
+/// Gaps in a marker's ink up to this length (mm), or [`MAX_GAP_SHARE`] of the marker if more,
+/// are bridged: hand-painted lines skip over 0.1–0.4 mm here and there.
+const MAX_GAP_MM: f64 = 0.5;
+const MAX_GAP_SHARE: f64 = 0.15;
+/// The profiles reach this share of the marker's length beyond its strict pixels at each end
+/// (ink a highlight washed the colour out of, still seen in the profiles' known samples).
+const REACH_SHARE: f64 = 0.6;
+/// A marker with washed-out pixels (saturated, or a highlight's white light) over more than
+/// this share of its length is flagged.
+const MAX_WASHED_FRACTION: f64 = 0.25;
+/// A pixel this close (px) to a grid line of the pattern where both squares beside the line
+/// still show the pattern is on a visible pattern edge: any colour there is a fringe.
+const EDGE_FRINGE_PX: f64 = 3.0;
+
+/// |θ(all points) − θ(points not washed out)| (deg) by `method`, 0 when no point is washed
+/// out or too few are left without them.
+fn washed_sensitivity_deg(
+    pts: &[Point2<f64>],
+    washed: &[bool],
+    method: Method,
+    settings: &ArcSettings,
+) -> f64 {
+    let clean: Vec<Point2<f64>> = pts
+        .iter()
+        .zip(washed)
+        .filter(|(_, w)| !**w)
+        .map(|(p, _)| *p)
+        .collect();
+    if clean.len() == pts.len() {
+        return 0.0;
+    }
+    let theta = |p: &[Point2<f64>]| -> Option<f64> {
+        let c = crate::fit::fit_circle(
+            if method == Method::Geometric {
+                Method::Hyper
+            } else {
+                method
+            },
+            p,
+        )
+        .ok()?;
+        Some((settings.marker_length_mm * c.curvature_per_mm()).to_degrees())
+    };
+    if clean.len() < settings.min_points.max(pts.len() / 4) {
+        // Nearly all of the marker washed out: its whole angle is in doubt.
+        return theta(pts).map_or(f64::INFINITY, |t| t.abs());
+    }
+    match (theta(pts), theta(&clean)) {
+        (Some(a), Some(b)) => (a - b).abs(),
+        _ => f64::INFINITY,
+    }
+}
+
+/// True when frame pixel (x, y) lies within [`EDGE_FRINGE_PX`] of a grid line of the pattern
+/// (mapped through the calibration and the pattern's pose) and the squares on either side of
+/// that line, a quarter square away, still show the pattern's light/dark contrast: a visible
+/// edge of the pattern, where demosaicing and lateral chromatic aberration put colour
+/// fringes — not the module, which hides the pattern around its marker.
+fn on_pattern_edge(board: &BoardMap, frame: &Frame, x: f64, y: f64) -> bool {
+    let Some(q) = board.pixel_to_plane_mm(Point2::new(x, y), 0.0) else {
+        return false;
+    };
+    let s = board.square_mm;
+    let near = EDGE_FRINGE_PX / (board.px_per_mm * s);
+    let (w, h) = (frame.width() as i64, frame.height() as i64);
+    let bgr = frame.bgr();
+    let luma = |p: Point2<f64>| -> Option<f64> {
+        let px = board.plane_to_pixel(p, 0.0)?;
+        let (cx, cy) = (px.x.round() as i64, px.y.round() as i64);
+        if cx < 1 || cy < 1 || cx + 1 >= w || cy + 1 >= h {
+            return None;
+        }
+        let mut acc = 0.0;
+        for yy in cy - 1..=cy + 1 {
+            for xx in cx - 1..=cx + 1 {
+                let i = ((yy * w + xx) * 3) as usize;
+                acc +=
+                    0.114 * bgr[i] as f64 + 0.587 * bgr[i + 1] as f64 + 0.299 * bgr[i + 2] as f64;
+            }
+        }
+        Some(acc / 9.0)
+    };
+    let shows_pattern = |a: Point2<f64>, b: Point2<f64>| match (luma(a), luma(b)) {
+        (Some(la), Some(lb)) => (la - lb).abs() > 0.5 * board.contrast,
+        _ => false,
+    };
+    let (u, v) = (q.x / s, q.y / s);
+    if (u - u.round()).abs() < near {
+        let x0 = u.round() * s;
+        if shows_pattern(
+            Point2::new(x0 - 0.25 * s, q.y),
+            Point2::new(x0 + 0.25 * s, q.y),
+        ) {
+            return true;
+        }
+    }
+    if (v - v.round()).abs() < near {
+        let y0 = v.round() * s;
+        if shows_pattern(
+            Point2::new(q.x, y0 - 0.25 * s),
+            Point2::new(q.x, y0 + 0.25 * s),
+        ) {
+            return true;
+        }
+    }
+    false
 }
 
 /// `JointResult::fit` of a marker fitted alone.
@@ -278,6 +456,7 @@ const CHAIN_MAX_GAP_DEVIATION: f64 = 0.2;
 fn refine_chains(
     setup: &Setup,
     fitted: &[Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>],
+    extra_sigma: &[f64],
     out: &mut [JointResult],
 ) {
     let px = setup.board.px_per_mm;
@@ -305,7 +484,7 @@ fn refine_chains(
             e += 1;
         }
         if e > k {
-            refine_run(setup, fitted, out, k, e);
+            refine_run(setup, fitted, extra_sigma, out, k, e);
         }
         k = e + 1;
     }
@@ -351,6 +530,7 @@ fn chain_misfit(
 fn refine_run(
     setup: &Setup,
     fitted: &[Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>],
+    extra_sigma: &[f64],
     out: &mut [JointResult],
     first: usize,
     last: usize,
@@ -426,6 +606,7 @@ fn refine_run(
         let mut settings = ArcSettings::new(joints[k].marker_length_mm);
         settings.max_rmse_mm = MAX_FIT_RMSE_PX / px;
         settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
+        settings.extra_sigma_deg = extra_sigma[k];
         let sigma_deg = (joints[k].marker_length_mm * fit.kappa_sigma_per_mm[i]).to_degrees();
         out[k].arc = assess_arc(
             fit.circles[i],

@@ -54,6 +54,18 @@ pub enum MeasureError {
     #[error("pattern not visible: light/dark contrast {found:.0} grey levels, expected ≥ {needed:.0} (view blocked or camera moved?)")]
     PatternHidden { found: f64, needed: f64 },
     #[error(
+        "pattern fit residual {rms_px:.2} px rms is above the limit of {limit_px:.2} px (a correct \
+         calibration leaves ≈ 0.1 px): the calibration file {} probably does not describe this \
+         camera and lens (a wrong distortion coefficient or focal length?); nothing is measured \
+         through it",
+        calibration.display()
+    )]
+    PatternResidual {
+        rms_px: f64,
+        limit_px: f64,
+        calibration: std::path::PathBuf,
+    },
+    #[error(
         "output folder {out} is inside the dataset folder {dataset}: nothing may be written there"
     )]
     OutputInsideDataset {

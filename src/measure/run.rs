@@ -207,6 +207,8 @@ fn failed_joints(dataset: &Dataset, settings: &Settings, reason: &str) -> Vec<Jo
             arc: ArcMeasurement::failed(settings.method, 0, reason),
             kasa_bend_deg: f64::NAN,
             fit: super::frame::FIT_SINGLE,
+            gap_mm: f64::NAN,
+            washed_fraction: f64::NAN,
             centre_px: Vec::new(),
         })
         .collect()
@@ -314,10 +316,25 @@ pub fn run(
     let mut shared_board = None;
     let mut pattern_error = None;
     let mut reference = None;
+    let mut residual_error: Option<f64> = None;
     if !settings.pattern_per_frame {
         match choose_reference(dataset) {
             Ok((b, r)) => {
-                shared_board = Some(b);
+                // A mapping that does not fit its own corners is not measured through: every
+                // frame fails with the calibration named, and the dataset's problems say so.
+                match b.check_residual(&dataset.rig.calibration) {
+                    Ok(()) => shared_board = Some(b),
+                    Err(err) => {
+                        problems.push(Problem::new(
+                            Severity::Fatal,
+                            dataset.rig.calibration.clone(),
+                            None,
+                            Some("camera.calibration"),
+                            err.to_string(),
+                        ));
+                        residual_error = Some(b.residual_rms_px);
+                    }
+                }
                 reference = Some(r);
             }
             Err(why) => pattern_error = Some(why),
@@ -373,7 +390,13 @@ pub fn run(
                             .gray()
                             .map_err(MeasureError::from)
                             .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
+                            .and_then(|b| b.check_residual(&dataset.rig.calibration).map(|()| b))
                             .map(std::borrow::Cow::Owned),
+                        None if residual_error.is_some() => Err(MeasureError::PatternResidual {
+                            rms_px: residual_error.unwrap_or(f64::NAN),
+                            limit_px: super::board::MAX_RESIDUAL_RMS_PX,
+                            calibration: dataset.rig.calibration.clone(),
+                        }),
                         None => Err(MeasureError::Pattern(format!(
                             "not found in the first {} frames ({})",
                             PATTERN_TRIES.min(dataset.frames.len()),
@@ -553,6 +576,8 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
         "bend_sigma_deg",
         "fit",
         "diagnostic_bend_deg",
+        "gap_mm",
+        "washed_fraction",
     ]);
     for r in records {
         for j in &r.joints {
@@ -581,6 +606,8 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
                 num(a.bend_sigma_deg, 4),
                 j.fit.to_string(),
                 num(a.diagnostic_bend_deg, 4),
+                num(j.gap_mm, 3),
+                num(j.washed_fraction, 3),
             ]);
         }
     }

@@ -130,10 +130,44 @@ impl Classifier {
 /// A rectangle (x, y, w, h) in pixels.
 pub type Rect = (i32, i32, i32, i32);
 
+/// Distance (px) of the neighbours that must share a strict pixel's colour for it to count as
+/// the inside of a band of ink ([`interior`]): a marker band is ≥ 5 px wide at the bench's
+/// scales (0.375 mm, a 0.5 mm marker 25 % thin, at 18 px/mm less blur), while the colour fringes
+/// that demosaicing and lateral chromatic aberration put on every black/white edge of the
+/// pattern are 1–3 px wide slivers.
+pub const INTERIOR_PX: usize = 2;
+
+/// True when the pixel at (x, y) of a `width × height` BGR buffer and its four neighbours
+/// [`INTERIOR_PX`] away along both axes all strictly belong to colour `k`.
+#[inline]
+pub fn interior(
+    cls: &Classifier,
+    bgr: &[u8],
+    width: usize,
+    height: usize,
+    x: usize,
+    y: usize,
+    k: usize,
+) -> bool {
+    let d = INTERIOR_PX;
+    if x < d || y < d || x + d >= width || y + d >= height {
+        return false;
+    }
+    [(x - d, y), (x + d, y), (x, y - d), (x, y + d), (x, y)]
+        .iter()
+        .all(|&(a, b)| {
+            let i = (b * width + a) * 3;
+            cls.strict(bgr[i], bgr[i + 1], bgr[i + 2]) == Some(k)
+        })
+}
+
 /// Coarse search over BGR bytes: for each colour, the bounding box of its hit clusters (the
 /// largest, and any other at least a third of it lying within `join_px[k]` of it — pieces of
 /// a marker split by an occluder, not colour fringes elsewhere), grown by `margin` px. `None`
-/// where a colour has fewer than `min_hits` hits.
+/// where a colour has fewer than `min_hits` hits. A hit is a grid point inside a band of its
+/// colour ([`interior`]) that `on_pattern_edge` does not reject (a fringe on a visible edge of
+/// the background pattern).
+#[allow(clippy::too_many_arguments)]
 pub fn coarse_regions(
     cls: &Classifier,
     bgr: &[u8],
@@ -142,6 +176,7 @@ pub fn coarse_regions(
     margin: i32,
     min_hits: usize,
     join_px: &[f64],
+    on_pattern_edge: &dyn Fn(f64, f64) -> bool,
 ) -> Vec<Option<Rect>> {
     let gw = width.div_ceil(COARSE_STRIDE);
     let gh = height.div_ceil(COARSE_STRIDE);
@@ -154,7 +189,11 @@ pub fn coarse_regions(
             let x = gx * COARSE_STRIDE;
             let p = &row[x * 3..x * 3 + 3];
             if let Some(k) = cls.strict(p[0], p[1], p[2]) {
-                grid[gy * gw + gx] = k as u8;
+                if interior(cls, bgr, width, height, x, y, k)
+                    && !on_pattern_edge(x as f64, y as f64)
+                {
+                    grid[gy * gw + gx] = k as u8;
+                }
             }
         }
     }
@@ -231,13 +270,39 @@ pub fn coarse_regions(
 }
 
 /// Centre-line points (px) of colour `k` in a region's BGR bytes (`rect` gives its place in
-/// the frame), and the extreme points of the band along its arc (px) for the arc length.
+/// the frame), the ends of the band along its arc, the gaps bridged and the share of the
+/// marker washed out.
+#[derive(Debug, Clone)]
 pub struct CentreLine {
     pub points_px: Vec<Point2<f64>>,
+    /// Per point: its profile had washed-out pixels (saturated, or a highlight's white light)
+    /// in the band, masked symmetrically about the centre.
+    pub washed: Vec<bool>,
     /// First and last ink positions along the arc, on the centre line (px).
     pub ends_px: [Point2<f64>; 2],
-    /// Strict-mask pixels found.
+    /// Strict-mask pixels inside the band (fringes and pattern edges excluded).
     pub mask_pixels: usize,
+    /// Gaps in the ink that were bridged: the centre-line points at the half-ink crossings on
+    /// either side (px). Their stations are not fitted.
+    pub gaps_px: Vec<[Point2<f64>; 2]>,
+    /// The shortest gap longer than the bridging limit (px of arc), when one split the marker:
+    /// only the longest group of pieces is kept.
+    pub split_gap_px: Option<f64>,
+    /// Share of the marker's stations whose profile had washed-out pixels in the band.
+    pub washed_fraction: f64,
+}
+
+/// Limits of the centre-line extraction.
+#[derive(Debug, Clone, Copy)]
+pub struct LineSettings {
+    /// Fewest strict-mask pixels for the colour to count as present.
+    pub min_pixels: usize,
+    /// Pieces of ink along one circle separated by at most this (px of arc) are one marker.
+    pub max_gap_px: f64,
+    /// How far (px of arc) the profiles reach beyond the strict pixels' extent at each end:
+    /// a highlight can wash the colour out of part of a marker, so that no strict pixel marks
+    /// it, while its ink still shows in the profiles' known samples.
+    pub reach_px: f64,
 }
 
 fn pca_axis(pts: &[(f64, f64)]) -> (Vector2<f64>, Vector2<f64>) {
@@ -255,27 +320,141 @@ fn pca_axis(pts: &[(f64, f64)]) -> (Vector2<f64>, Vector2<f64>) {
     (Vector2::new(mx, my), Vector2::new(ang.cos(), ang.sin()))
 }
 
-/// Extracts the centre line; `None` when too few pixels of the colour are present.
+/// A pixel is saturated (clipped: no longer a measurement of the ink) at or above this level in
+/// any channel.
+const SATURATED_LEVEL: u8 = 250;
+/// A pixel is washed out by white light (a specular highlight) when, written as tube colour +
+/// α·(ink − tube) + s·(1, 1, 1), its white excess s exceeds this share of the ink's luma
+/// contrast to the tube, and [`MIN_WHITE_EXCESS_LEVELS`]: a phone's sharpening halo (≈ 12 % of
+/// the contrast) and the tube's shading across the band (≈ 4 levels) stay below it.
+const WHITE_EXCESS_SHARE: f32 = 0.25;
+const MIN_WHITE_EXCESS_LEVELS: f32 = 15.0;
+/// Mean-shift iterations of a station's centre.
+const CENTRE_ITERATIONS: usize = 6;
+/// The centroid window's half-width beyond the band's half-width at half ink (px): covers the
+/// blur of the band's edges (σ ≤ 1.5 px) on both sides.
+const WINDOW_MARGIN_PX: f64 = 2.5;
+/// A station whose window has more than this share of washed-out samples has no usable ink
+/// level (neither ink nor gap).
+const MAX_WASHED_SHARE: f64 = 0.7;
+/// Pieces of ink shorter than this (stations) at the ends of a marker are specks, not marker.
+const MIN_PIECE_STATIONS: usize = 3;
+
+/// One station of a profile pass: its point on the rough curve, normal, arc coordinate and
+/// the ink weight and washed-out flag of each profile sample.
+struct Station {
+    p: Point2<f64>,
+    n: Vector2<f64>,
+    w: Vec<f64>,
+    missing: Vec<bool>,
+}
+
+/// A station's measured centre: offset along the normal, known ink and washed-out share.
+#[derive(Clone, Copy)]
+struct Centre {
+    c: f64,
+    /// Ink over the window, scaled up by the washed-out share; NaN when mostly washed out.
+    ink: f64,
+    washed: bool,
+    miss: f64,
+}
+
+/// The centroid of a profile (samples at `t_i = i·step`, i ∈ −m…m) in a window of half-width
+/// `win` around its own centre (mean shift from `seed`), with washed-out samples masked
+/// symmetrically about the centre so that an unbiased centroid of a symmetric band stays
+/// unbiased.
+fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
+    let m = (st.w.len() / 2) as i64;
+    let idx = |t: f64| -> Option<usize> {
+        let i = (t / step).round() as i64;
+        (-m..=m).contains(&i).then(|| (i + m) as usize)
+    };
+    let mut c = seed;
+    for _ in 0..CENTRE_ITERATIONS {
+        let (mut sw, mut swt) = (0.0, 0.0);
+        for i in 0..st.w.len() {
+            let t = (i as i64 - m) as f64 * step;
+            if (t - c).abs() > win || st.missing[i] {
+                continue;
+            }
+            match idx(2.0 * c - t) {
+                Some(j) if !st.missing[j] => {}
+                _ => continue,
+            }
+            sw += st.w[i];
+            swt += st.w[i] * t;
+        }
+        if !(sw > 0.0) {
+            break;
+        }
+        let next = swt / sw;
+        let done = (next - c).abs() < 1e-4;
+        c = next;
+        if done {
+            break;
+        }
+    }
+    let (mut ink, mut known, mut lost) = (0.0, 0usize, 0usize);
+    for i in 0..st.w.len() {
+        let t = (i as i64 - m) as f64 * step;
+        if (t - c).abs() > win {
+            continue;
+        }
+        if st.missing[i] {
+            lost += 1;
+        } else {
+            ink += st.w[i];
+            known += 1;
+        }
+    }
+    let miss = lost as f64 / (known + lost).max(1) as f64;
+    Centre {
+        c,
+        ink: if miss <= MAX_WASHED_SHARE {
+            ink / (1.0 - miss)
+        } else {
+            f64::NAN
+        },
+        washed: lost > 0,
+        miss,
+    }
+}
+
+/// Extracts the centre line; `None` when too few pixels of the colour are present. Strict
+/// pixels on a visible edge of the background pattern (`on_pattern_edge`, frame pixels) and
+/// outside a band of ink ([`interior`]) are fringes, not marker.
 pub fn centre_line(
     cls: &Classifier,
     k: usize,
     rect: Rect,
     bgr: &[u8],
-    min_pixels: usize,
+    settings: &LineSettings,
+    on_pattern_edge: &dyn Fn(f64, f64) -> bool,
 ) -> Option<CentreLine> {
     let (rx, ry, rw, _rh) = rect;
     let rw = rw as usize;
     let npx = bgr.len() / 3;
-    // Strict pixels (pass 1) and ink weights (pass 2).
+    if rw == 0 {
+        return None;
+    }
+    let rh = npx / rw;
+    // Strict pixels inside a band of the colour and off the pattern's edges.
     let mut strict = Vec::new();
     for i in 0..npx {
         let p = &bgr[i * 3..i * 3 + 3];
-        let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
-        if cls.strict(p[0], p[1], p[2]) == Some(k) {
+        if cls.strict(p[0], p[1], p[2]) != Some(k) {
+            continue;
+        }
+        let (lx, ly) = (i % rw, i / rw);
+        if !interior(cls, bgr, rw, rh, lx, ly, k) {
+            continue;
+        }
+        let (x, y) = ((rx as usize + lx) as f64, (ry as usize + ly) as f64);
+        if !on_pattern_edge(x, y) {
             strict.push((x, y));
         }
     }
-    if strict.len() < min_pixels {
+    if strict.len() < settings.min_pixels {
         return None;
     }
     // Pass 1: slices across the principal axis.
@@ -298,24 +477,22 @@ pub fn centre_line(
         return None;
     }
     let circle = hyper(&rough).ok()?;
-    // Drop gross outliers of pass 1 (stray pixels of the colour) before the band width.
+    // The band's half-width from the strict pixels (the interior test trimmed INTERIOR_PX off
+    // each side), robust to the few stray pixels of the colour that remain.
     let mut dist: Vec<f64> = strict
         .iter()
         .map(|&(x, y)| circle.distance(&Point2::new(x, y)).abs())
         .collect();
     dist.sort_by(|a, b| a.total_cmp(b));
-    let half_width = dist[(dist.len() as f64 * 0.98) as usize].max(1.0) + 1.5;
-    // Pass 2: ink profiles along the normals of the rough circle, one station per pixel of
-    // arc length, sampled bilinearly every PROFILE_STEP_PX (rotation-invariant, no aliasing
-    // between pixel rows and bins).
-    let rh = npx / rw;
+    let half_width = dist[(dist.len() as f64 * 0.95) as usize].max(1.0) + 1.5 + INTERIOR_PX as f64;
     // Ink fraction of every pixel: its luma between the tube's luma around the band and the
     // marker core's — linear in the pixel values, so profiles of it are unbiased, and at full
     // resolution under JPEG's 4:2:0 chroma subsampling (chroma planes are half resolution and
     // more coarsely quantised: a weight with a chroma share picks up their 16 px blocks). For
     // inks with little luma contrast to the tube (yellow) the colour is projected on the RGB
-    // line from the tube's colour to the core's instead.
-    let weight: Vec<f32> = {
+    // line from the tube's colour to the core's instead. Saturated pixels and pixels washed out
+    // by white light are missing (neither ink nor tube).
+    let (weight, missing): (Vec<f32>, Vec<bool>) = {
         let core_d = 0.3 * half_width;
         let mut ink_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut bg_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
@@ -326,6 +503,7 @@ pub fn centre_line(
                     let s = circle.arc_coordinate_mm(&Point2::new(x, y));
                     (a.min(s), b.max(s))
                 });
+        let saturated = |p: &[u8]| p.iter().any(|&v| v >= SATURATED_LEVEL);
         for i in 0..npx {
             let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
             let q = Point2::new(x, y);
@@ -338,6 +516,9 @@ pub fn centre_line(
                 continue;
             }
             let p = &bgr[i * 3..i * 3 + 3];
+            if saturated(p) {
+                continue;
+            }
             let target = if d < core_d && cls.strict(p[0], p[1], p[2]) == Some(k) {
                 &mut ink_c
             } else if d > half_width {
@@ -360,16 +541,15 @@ pub fn centre_line(
         let bg: Vec<f32> = bg_c.iter_mut().map(med).collect();
         let dir: Vec<f32> = (0..3).map(|c| ink[c] - bg[c]).collect();
         let norm2: f32 = dir.iter().map(|x| x * x).sum();
-        if !(norm2 > 100.0) {
+        let contrast = luma_contrast(&ink, &bg);
+        let weight: Vec<f32> = if !(norm2 > 100.0) {
             // No usable contrast to the surroundings: fall back to the chroma weight.
             ink_map(cls, k, bgr)
-        } else if luma_contrast(&ink, &bg).abs()
-            >= (MIN_LUMA_SHARE * norm2.sqrt()).max(MIN_LUMA_LEVELS)
-        {
+        } else if contrast.abs() >= (MIN_LUMA_SHARE * norm2.sqrt()).max(MIN_LUMA_LEVELS) {
             // Luma only: the same weight, without the chroma planes' half resolution and
             // their coarser JPEG quantisation (the chroma share of the RGB projection moved
             // 3 mm markers' angles by −0.1° at JPEG 90 and doubled the error at JPEG 35–55).
-            let (yb, dy) = (luma(&bg), luma_contrast(&ink, &bg));
+            let (yb, dy) = (luma(&bg), contrast);
             bgr.chunks_exact(3)
                 .map(|p| {
                     ((luma(&[p[0] as f32, p[1] as f32, p[2] as f32]) - yb) / dy).clamp(0.0, 1.5)
@@ -385,19 +565,47 @@ pub fn centre_line(
                     a.clamp(0.0, 1.5)
                 })
                 .collect()
-        }
+        };
+        // White excess s of p − tube = α·dir + s·(1, 1, 1), least squares (2 unknowns, 3
+        // channels); undefined for a grey ink (dir ∥ white).
+        let de: f32 = dir.iter().sum();
+        let det = 3.0 * norm2 - de * de;
+        let limit = (WHITE_EXCESS_SHARE * contrast.abs()).max(MIN_WHITE_EXCESS_LEVELS);
+        let missing: Vec<bool> = bgr
+            .chunks_exact(3)
+            .map(|p| {
+                if saturated(p) {
+                    return true;
+                }
+                if !(norm2 > 100.0 && det > 0.1 * norm2) {
+                    return false;
+                }
+                let q = [
+                    p[0] as f32 - bg[0],
+                    p[1] as f32 - bg[1],
+                    p[2] as f32 - bg[2],
+                ];
+                let dq = q[0] * dir[0] + q[1] * dir[1] + q[2] * dir[2];
+                let eq = q[0] + q[1] + q[2];
+                let s = (norm2 * eq - de * dq) / det;
+                s > limit
+            })
+            .collect();
+        (weight, missing)
     };
-    let sample = |x: f64, y: f64| -> f64 {
+    let sample = |x: f64, y: f64| -> (f64, bool) {
         let (fx, fy) = (x - rx as f64, y - ry as f64);
         if fx < 0.0 || fy < 0.0 || fx > (rw - 1) as f64 || fy > (rh - 1) as f64 {
-            return 0.0;
+            return (0.0, false);
         }
         let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
         let (x1, y1) = ((x0 + 1).min(rw - 1), (y0 + 1).min(rh - 1));
         let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
         let g = |xx: usize, yy: usize| weight[yy * rw + xx] as f64;
-        (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0))
-            + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1))
+        let m = |xx: usize, yy: usize| missing[yy * rw + xx];
+        let w = (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0))
+            + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1));
+        (w, m(x0, y0) || m(x1, y0) || m(x0, y1) || m(x1, y1))
     };
     let extent = rough_extent(&rough);
     let profile_pass = |circle: &crate::fit::Circle| -> Option<CentreLine> {
@@ -414,7 +622,7 @@ pub fn centre_line(
             .centre()
             .filter(|_| circle.curvature_per_mm() * extent > 1e-3);
         // Point and unit normal of the rough curve at arc coordinate s.
-        let station = |s: f64| -> (Point2<f64>, Vector2<f64>) {
+        let at = |s: f64| -> (Point2<f64>, Vector2<f64>) {
             match centre {
                 Some(c) => {
                     let r0 = foot - c;
@@ -431,72 +639,244 @@ pub fn centre_line(
                 None => (foot + tangent * s, Vector2::new(-tangent.y, tangent.x)),
             }
         };
-        let steps = (half_width / PROFILE_STEP_PX).ceil() as i64;
+        // Profiles one station per pixel of arc (the interior test trimmed the strict
+        // pixels' extent by INTERIOR_PX), sampled bilinearly every PROFILE_STEP_PX.
+        let reach = half_width + WINDOW_MARGIN_PX;
+        let steps = (reach / PROFILE_STEP_PX).ceil() as i64;
+        let margin = 2.0 + INTERIOR_PX as f64;
+        let ext = settings.reach_px.max(0.0).ceil();
         let mut stations = Vec::new();
-        let mut s = (smin - 2.0).floor();
-        while s <= smax + 2.0 {
-            let (p, n) = station(s);
-            let (mut sw, mut st) = (0.0, 0.0);
+        let mut s = (smin - margin - ext).floor();
+        // Stations over the strict pixels' extent: the band's profile, the start and the ink
+        // level come from them; the rest only extend the marker's pieces.
+        let (core_s0, core_s1) = (smin - margin, smax + margin);
+        let mut core = (usize::MAX, 0);
+        while s <= smax + margin + ext {
+            if s >= core_s0 - 0.5 && s <= core_s1 + 0.5 {
+                core = (core.0.min(stations.len()), stations.len());
+            }
+            let (p, n) = at(s);
+            let (mut w, mut missing) = (Vec::new(), Vec::new());
             for i in -steps..=steps {
-                let t = i as f64 * PROFILE_STEP_PX;
-                let q = p + n * t;
-                let w = sample(q.x, q.y);
-                sw += w;
-                st += w * t;
+                let q = p + n * (i as f64 * PROFILE_STEP_PX);
+                let (a, m) = sample(q.x, q.y);
+                w.push(a);
+                missing.push(m);
             }
-            if sw > 0.0 {
-                stations.push((p + n * (st / sw), sw, s));
-            }
+            stations.push(Station { p, n, w, missing });
             s += 1.0;
         }
-        if stations.len() < 5 {
+        if stations.len() < 5 || core.0 > core.1 {
             return None;
         }
-        let mut ws: Vec<f64> = stations.iter().map(|x| x.1).collect();
-        ws.sort_by(|a, b| a.total_cmp(b));
-        let med = ws[ws.len() / 2];
-        // Ends: the outermost stations carrying at least half the typical ink (the marker's ends,
-        // to within the blur); kept points: full stations only.
-        // The crossing of half the typical ink is interpolated between the stations on either
-        // side of it, so the ends (and the marker's middle, which the vertebra chain uses) are
-        // not quantised to the 1 px station spacing.
-        let level = 0.5 * med;
-        let first = stations.iter().position(|x| x.1 >= level)?;
-        let last = stations.iter().rposition(|x| x.1 >= level)?;
-        // Only between neighbouring stations (1 px apart): a station with no ink at all is
-        // not stored, so the next stored one may be stray ink beyond a gap.
-        let crossing = |inner: &(Point2<f64>, f64, f64),
-                        outer: Option<&(Point2<f64>, f64, f64)>| {
-            match outer {
-                Some(o) if o.1 < level && inner.1 > o.1 && (o.2 - inner.2).abs() < 1.5 => {
-                    let f = (inner.1 - level) / (inner.1 - o.1);
-                    inner.0 + (o.0 - inner.0) * f.clamp(0.0, 1.0)
+        // The band's profile across the arc: median over the stations of each sample (washed
+        // samples left out); its half-width at half height sets the centroid window.
+        let m = stations[0].w.len();
+        let med_profile: Vec<f64> = (0..m)
+            .map(|i| {
+                let mut v: Vec<f64> = stations[core.0..=core.1]
+                    .iter()
+                    .filter(|st| !st.missing[i])
+                    .map(|st| st.w[i])
+                    .collect();
+                if v.is_empty() {
+                    return 0.0;
                 }
-                _ => inner.0,
+                v.sort_by(|a, b| a.total_cmp(b));
+                v[v.len() / 2]
+            })
+            .collect();
+        let peak = med_profile.iter().cloned().fold(0.0, f64::max);
+        if !(peak > 0.0) {
+            return None;
+        }
+        let above: Vec<usize> = (0..m).filter(|&i| med_profile[i] >= 0.5 * peak).collect();
+        let (lo, hi) = (*above.first()?, *above.last()?);
+        let t_of = |i: usize| (i as f64 - steps as f64) * PROFILE_STEP_PX;
+        let band_half = 0.5 * (t_of(hi) - t_of(lo) + PROFILE_STEP_PX);
+        let win = band_half + WINDOW_MARGIN_PX;
+        let seed0 = 0.5 * (t_of(hi) + t_of(lo));
+        // Mean shift along the arc from the station with the most ink, each station seeded by
+        // its neighbour's centre: the centre line follows the band's ridge continuously.
+        let first_ink = |st: &Station| st.w.iter().sum::<f64>();
+        let start = (core.0..=core.1)
+            .max_by(|&a, &b| first_ink(&stations[a]).total_cmp(&first_ink(&stations[b])))?;
+        let limit = (reach - win).max(0.0);
+        let centre_at = |i: usize, seed: f64| {
+            station_centre(
+                &stations[i],
+                PROFILE_STEP_PX,
+                win,
+                seed.clamp(-limit, limit),
+            )
+        };
+        let mut centres: Vec<Option<Centre>> = vec![None; stations.len()];
+        let mut seed = seed0;
+        for i in start..stations.len() {
+            let c = centre_at(i, seed);
+            if c.ink.is_finite() && c.ink > 0.0 {
+                seed = c.c;
+            }
+            centres[i] = Some(c);
+        }
+        let mut seed = centres[start].map_or(seed0, |c| c.c);
+        for i in (0..start).rev() {
+            let c = centre_at(i, seed);
+            if c.ink.is_finite() && c.ink > 0.0 {
+                seed = c.c;
+            }
+            centres[i] = Some(c);
+        }
+        let centres: Vec<Centre> = centres.into_iter().collect::<Option<Vec<_>>>()?;
+        let mut ink: Vec<f64> = (core.0..=core.1)
+            .map(|i| centres[i].ink)
+            .filter(|v| v.is_finite())
+            .collect();
+        if ink.len() < 5 {
+            return None;
+        }
+        ink.sort_by(|a, b| a.total_cmp(b));
+        let med = ink[ink.len() / 2];
+        let level = 0.5 * med;
+        // Stations with ink, or washed out (unknown): pieces of the marker; the rest: no ink.
+        let inked = |i: usize| !(centres[i].ink < level);
+        let mut pieces: Vec<(usize, usize)> = Vec::new();
+        let mut i = 0;
+        while i < centres.len() {
+            if !inked(i) {
+                i += 1;
+                continue;
+            }
+            let a = i;
+            while i + 1 < centres.len() && inked(i + 1) {
+                i += 1;
+            }
+            pieces.push((a, i));
+            i += 1;
+        }
+        let point = |i: usize| stations[i].p + stations[i].n * centres[i].c;
+        // Where the ink crosses half its level between station `inner` (ink) and its
+        // neighbour `outer` (1 px away), as a fraction of the way and the point there.
+        let crossing = |inner: usize, outer: Option<usize>| -> (f64, Point2<f64>) {
+            match outer {
+                Some(o) if centres[o].ink < level && centres[inner].ink > centres[o].ink => {
+                    let f = ((centres[inner].ink - level) / (centres[inner].ink - centres[o].ink))
+                        .clamp(0.0, 1.0);
+                    (f, point(inner) + (point(o) - point(inner)) * f)
+                }
+                _ => (0.0, point(inner)),
             }
         };
-        let ends_px = [
-            crossing(&stations[first], first.checked_sub(1).map(|i| &stations[i])),
-            crossing(&stations[last], stations.get(last + 1)),
-        ];
-        let full: Vec<usize> = (0..stations.len())
-            .filter(|&i| stations[i].1 >= 0.8 * med)
-            .collect();
-        if full.len() < 5 + 2 * END_TRIM {
+        // Group pieces across gaps up to the limit; keep the group with the most ink stations.
+        let gap_between = |a: (usize, usize), b: (usize, usize)| -> f64 {
+            let (fa, _) = crossing(a.1, Some(a.1 + 1));
+            let (fb, _) = crossing(b.0, b.0.checked_sub(1));
+            (b.0 - a.1) as f64 - fa - fb
+        };
+        let mut groups: Vec<Vec<(usize, usize)>> = Vec::new();
+        let mut unbridged: Vec<f64> = Vec::new();
+        for &p in &pieces {
+            match groups.last_mut() {
+                Some(g) if gap_between(*g.last()?, p) <= settings.max_gap_px => g.push(p),
+                Some(g) => {
+                    unbridged.push(gap_between(*g.last()?, p));
+                    groups.push(vec![p]);
+                }
+                None => groups.push(vec![p]),
+            }
+        }
+        // The marker: the group holding the station with the most ink (else the largest); a
+        // gap to a neighbouring group of at least a fifth of its size split it.
+        let size = |g: &Vec<(usize, usize)>| g.iter().map(|p| p.1 - p.0 + 1).sum::<usize>();
+        let gi = groups
+            .iter()
+            .position(|g| g.iter().any(|p| p.0 <= start && start <= p.1))
+            .or_else(|| (0..groups.len()).max_by_key(|&j| size(&groups[j])))?;
+        let big = |j: usize| 5 * size(&groups[j]) >= size(&groups[gi]);
+        let split_gap_px = [
+            (gi > 0 && big(gi - 1)).then(|| unbridged[gi - 1]),
+            (gi + 1 < groups.len() && big(gi + 1)).then(|| unbridged[gi]),
+        ]
+        .into_iter()
+        .flatten()
+        .reduce(f64::min);
+        let mut group = groups.swap_remove(gi);
+        // A group's ends are known ink, not washed-out stations beyond it.
+        while let Some(p) = group.first_mut() {
+            while p.0 < p.1 && !centres[p.0].ink.is_finite() {
+                p.0 += 1;
+            }
+            if centres[p.0].ink.is_finite() {
+                break;
+            }
+            group.remove(0);
+        }
+        while let Some(p) = group.last_mut() {
+            while p.1 > p.0 && !centres[p.1].ink.is_finite() {
+                p.1 -= 1;
+            }
+            if centres[p.1].ink.is_finite() {
+                break;
+            }
+            group.pop();
+        }
+        if group.is_empty() {
             return None;
         }
-        // The outermost full stations still see the end cap through the bilinear samples (their
-        // centroids sit ≈ 0.2 px off the line): trim them.
-        let (lo, hi) = (full[0] + END_TRIM, full[full.len() - 1] - END_TRIM);
-        let points_px: Vec<Point2<f64>> = full
-            .iter()
-            .filter(|&&i| i >= lo && i <= hi)
-            .map(|&i| stations[i].0)
+        // Specks at the ends of the marker are not marker.
+        while group.len() > 1 && group[0].1 - group[0].0 + 1 < MIN_PIECE_STATIONS {
+            group.remove(0);
+        }
+        while group.len() > 1
+            && group[group.len() - 1].1 - group[group.len() - 1].0 + 1 < MIN_PIECE_STATIONS
+        {
+            group.pop();
+        }
+        let (first, last) = (group[0].0, group[group.len() - 1].1);
+        let ends_px = [
+            crossing(first, first.checked_sub(1)).1,
+            crossing(last, (last + 1 < centres.len()).then_some(last + 1)).1,
+        ];
+        let gaps_px: Vec<[Point2<f64>; 2]> = group
+            .windows(2)
+            .map(|w| {
+                [
+                    crossing(w[0].1, Some(w[0].1 + 1)).1,
+                    crossing(w[1].0, Some(w[1].0 - 1)).1,
+                ]
+            })
             .collect();
+        // Kept points: full stations (known ink ≥ 0.8 of the typical), not washed out over
+        // half their window, away from every piece's ends (whose centroids see the end cap
+        // through the bilinear samples, ≈ 0.2 px off the line).
+        let mut points_px = Vec::new();
+        let mut washed = Vec::new();
+        for &(a, b) in &group {
+            if b < a + 2 * END_TRIM {
+                continue;
+            }
+            for i in a + END_TRIM..=b - END_TRIM {
+                let c = &centres[i];
+                if c.ink >= 0.8 * med && c.miss <= 0.5 {
+                    points_px.push(point(i));
+                    washed.push(c.washed);
+                }
+            }
+        }
+        if points_px.len() < 5 {
+            return None;
+        }
+        let in_group = (first..=last).count().max(1);
+        let washed_fraction =
+            (first..=last).filter(|&i| centres[i].washed).count() as f64 / in_group as f64;
         Some(CentreLine {
             points_px,
+            washed,
             ends_px,
             mask_pixels: strict.len(),
+            gaps_px,
+            split_gap_px,
+            washed_fraction,
         })
     };
     // Two passes: the second profiles along the normals of the circle fitted to the first
@@ -593,7 +973,20 @@ mod tests {
         // 30° of a 230 px radius arc (6 mm at 20 px/mm), and 40° of an 86 px one (3 mm).
         for (c, r, half_angle) in [((-120.0, 100.0), 230.0, 0.26), ((10.0, 100.0), 86.0, 0.35)] {
             let bytes = band(size, c, r, 10.0, -half_angle, half_angle);
-            let line = centre_line(&cls, 0, (0, 0, size as i32, size as i32), &bytes, 30).unwrap();
+            let settings = LineSettings {
+                min_pixels: 30,
+                max_gap_px: 10.0,
+                reach_px: 20.0,
+            };
+            let line = centre_line(
+                &cls,
+                0,
+                (0, 0, size as i32, size as i32),
+                &bytes,
+                &settings,
+                &|_, _| false,
+            )
+            .unwrap();
             let (fit, _) = geometric(&line.points_px).unwrap();
             let truth = Circle::from_centre_radius(Point2::new(c.0, c.1), r);
             let rms = truth.rms_mm(&line.points_px);

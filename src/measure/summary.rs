@@ -166,6 +166,8 @@ mod tests {
             arc,
             kasa_bend_deg: f64::NAN,
             fit: "single",
+            gap_mm: 0.0,
+            washed_fraction: 0.0,
             centre_px: Vec::new(),
         }
     }
