@@ -11,6 +11,7 @@ use crate::fit::{
 };
 use nalgebra::Point2;
 use serde::Serialize;
+use std::time::{Duration, Instant};
 
 /// Measurement settings.
 #[derive(Debug, Clone, Serialize)]
@@ -147,6 +148,67 @@ pub(super) fn sample_squares(board: &BoardMap, f: &Frame) -> ([f64; 3], f64) {
 
 /// Measures one decoded frame against a dataset setup.
 pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, MeasureError> {
+    measure_frame_with(setup, frame, &mut StageTimes::default())
+}
+
+/// [`measure_frame`] with the time spent in each of its stages (for the live-speed benchmark).
+pub fn measure_frame_timed(
+    setup: &Setup,
+    frame: &Frame,
+) -> (Result<Vec<JointResult>, MeasureError>, StageTimes) {
+    let mut t = StageTimes::default();
+    let r = measure_frame_with(setup, frame, &mut t);
+    (r, t)
+}
+
+/// Time per stage of [`measure_frame`]. A joint whose marker is not found skips the later
+/// stages; their time then counts towards the stage before.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// White balance from the pattern's squares and the pattern-visible check.
+    pub white_balance: Duration,
+    /// Colour classes and the coarse search for each marker's region.
+    pub coarse_search: Duration,
+    /// Each marker's region (light denoise) and its centre line.
+    pub centre_lines: Duration,
+    /// Centre-line pixels → mm through the pattern, and the arc fits.
+    pub mapping_and_fits: Duration,
+    /// The vertebra-chain refit of adjacent joints.
+    pub chain_refit: Duration,
+}
+
+impl StageTimes {
+    pub fn add(&mut self, o: &StageTimes) {
+        self.white_balance += o.white_balance;
+        self.coarse_search += o.coarse_search;
+        self.centre_lines += o.centre_lines;
+        self.mapping_and_fits += o.mapping_and_fits;
+        self.chain_refit += o.chain_refit;
+    }
+
+    /// (stage name, time), in the order the stages run.
+    pub fn named(&self) -> [(&'static str, Duration); 5] {
+        [
+            ("white balance, pattern check", self.white_balance),
+            ("coarse marker search", self.coarse_search),
+            ("centre lines", self.centre_lines),
+            ("pixel -> mm, arc fits", self.mapping_and_fits),
+            ("chain refit", self.chain_refit),
+        ]
+    }
+}
+
+fn measure_frame_with(
+    setup: &Setup,
+    frame: &Frame,
+    times: &mut StageTimes,
+) -> Result<Vec<JointResult>, MeasureError> {
+    let mut clock = Instant::now();
+    let mut lap = |slot: &mut Duration| {
+        let now = Instant::now();
+        *slot += now - clock;
+        clock = now;
+    };
     let cam = setup.board.camera();
     if frame.width() != cam.width_px || frame.height() != cam.height_px {
         return Err(MeasureError::Size {
@@ -165,6 +227,7 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             needed,
         });
     }
+    lap(&mut times.white_balance);
     let ranges: Vec<_> = setup
         .rig
         .joints
@@ -192,6 +255,7 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
         &join,
         &edge,
     );
+    lap(&mut times.coarse_search);
     let height_mm = setup.rig.pattern.marker_height_mm;
     let mut out = Vec::new();
     // Per joint: its centre-line points and ends (mm), when it got as far as a fit.
@@ -240,6 +304,7 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             )));
             continue;
         };
+        lap(&mut times.centre_lines);
         let to_mm = |p: &Point2<f64>| board.pixel_to_plane_mm(*p, height_mm);
         let (pts, washed): (Vec<Point2<f64>>, Vec<bool>) = line
             .points_px
@@ -301,6 +366,7 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             centre_px: line.points_px,
         });
     }
+    lap(&mut times.mapping_and_fits);
     if setup.settings.chain && setup.settings.method == Method::Geometric {
         refine_chains(setup, &fitted, &extra_sigma, &mut out);
     }
@@ -320,6 +386,7 @@ pub fn measure_frame(setup: &Setup, frame: &Frame) -> Result<Vec<JointResult>, M
             j.kasa_bend_deg = f64::NAN;
         }
     }
+    lap(&mut times.chain_refit);
     Ok(out)
 }
 

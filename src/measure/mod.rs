@@ -24,7 +24,9 @@ mod summary;
 
 pub use board::{BoardMap, BoardReport};
 pub use decode_check::decode_check;
-pub use frame::{decode_frame, measure_frame, JointResult, Settings, Setup};
+pub use frame::{
+    decode_frame, measure_frame, measure_frame_timed, JointResult, Settings, Setup, StageTimes,
+};
 pub use run::{decode_only, run, PatternReference, RunOutcome};
 pub use summary::summary_table;
 
