@@ -16,7 +16,10 @@ py=/usr/bin/python3
   SUDO=""; [ "$(id -u)" != 0 ] && SUDO="sudo"
   $SUDO apt-get install -y -qq --no-install-recommends python3-opencv >/dev/null
 }
-cargo build --release --quiet --bin tendon-bench
+# TENDON_BENCH_BIN=<binary> times that binary instead of building the release one (a debug
+# binary is slower: its time is an upper bound).
+bin="${TENDON_BENCH_BIN:-target/release/tendon-bench}"
+[ -n "${TENDON_BENCH_BIN:-}" ] || cargo build --release --quiet --bin tendon-bench
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 mkdir -p "$tmp/photos"
@@ -45,7 +48,7 @@ for i in range(n):
 PY
 t0=$(date +%s.%N)
 set +e
-target/release/tendon-bench calibrate "$tmp/photos" --board 9x6 --square-mm 25 --out "$tmp/cam.yml" >/dev/null 2>"$tmp/err"
+"$bin" calibrate "$tmp/photos" --board 9x6 --square-mm 25 --out "$tmp/cam.yml" >/dev/null 2>"$tmp/err"
 code=$?
 set -e
 t1=$(date +%s.%N)

@@ -38,6 +38,12 @@ fn flipped_board_and_glare_corner_are_named_and_nothing_else() {
     );
     assert_eq!(cal.used.len(), 12);
     assert_recovers(&cal.camera);
+    assert!(
+        cal.summary_line()
+            .ends_with("; every view and point kept, none flagged"),
+        "{}",
+        cal.summary_line()
+    );
 
     let mut bad = clean.clone();
     // View 4: corner order mirrored (each row reversed).
@@ -62,7 +68,9 @@ fn flipped_board_and_glare_corner_are_named_and_nothing_else() {
     assert_recovers(&cal.camera);
     let line = cal.summary_line();
     assert!(
-        line.contains("dropped v04.png (seen from behind)") && line.contains("1 in v07.png"),
+        line.contains("dropped v04.png (gross error: board seen from behind")
+            && line.contains("1 gross corner(s) left out")
+            && line.contains("1 in v07.png"),
         "{line}"
     );
 

@@ -110,6 +110,23 @@ fn opencv_test_recipe_reproduces_opencv_and_opencv_reads_our_file() {
     }
     let svg = std::fs::read_to_string(out.path().join("left.per-view.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("left01.jpg"));
+    // The pictures folder (written through the output guard, so journaled): the residuals of
+    // every view together, one picture per view, and the uncertainty map.
+    let plots = out.path().join("left.plots");
+    for n in ["residuals.svg", "uncertainty.svg"] {
+        assert!(plots.join(n).is_file(), "{n} written");
+    }
+    for v in f.view_names.iter() {
+        let n = format!("residuals-{}.svg", v.trim_end_matches(".jpg"));
+        let svg = std::fs::read_to_string(plots.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}"));
+        assert!(svg.starts_with("<svg") && svg.contains(v.as_str()), "{n}");
+    }
+    let journal = std::fs::read_to_string(plots.join(".tendon-bench-files")).unwrap();
+    assert!(journal.contains("residuals-left14.svg") && journal.contains("uncertainty.svg"));
+    assert!(
+        err.contains("calibrated: RMS") && err.contains("every view and point kept"),
+        "{err}"
+    );
 }
 
 /// `left_intrinsics.yml` (OpenCV's calibration sample output beside the photos) is read as
@@ -242,4 +259,60 @@ fn opencv_file_formats_are_read_and_written() {
         err.contains("left.txt: OpenCV's FileStorage writes .yml, .yaml, .xml and .json files"),
         "{err}"
     );
+}
+
+/// The default recipe (findChessboardCornersSB, cornerSubPix with the automatic window, the
+/// gross-error rules on) keeps all 13 views and agrees with OpenCV-Python's calibration over all
+/// views with the same detector (calib/reference/opencv-reference.json, `opencv_left`, written
+/// by scripts/opencv_reference_sets.py): fx within 1.5 %, cx and cy within 4 px (the
+/// acceptance bound for every real chessboard set); measured equal to 0.001 px (fx 532.809, cx
+/// 342.501, cy 233.839 on both sides), so the same views and corners went in.
+#[test]
+fn default_recipe_keeps_every_view_and_matches_opencv_python() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/reference/opencv-reference.json");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    let r = &r["opencv_left"];
+    let want_views: Vec<&str> = r["views"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let out = tempfile::tempdir().unwrap();
+    let yml = out.path().join("left.yml");
+    let (code, _, err) = run(&[
+        "calibrate",
+        sample().to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--square-mm",
+        "25",
+        "--no-holdout",
+        "--out",
+        yml.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        !err.contains("dropped") && !err.contains("left out"),
+        "{err}"
+    );
+    let f = read_calibration(&yml).unwrap();
+    assert_eq!(f.view_names, want_views, "every view kept");
+    let c = f.camera;
+    let g = |k: &str| r[k].as_f64().unwrap();
+    let msg = format!(
+        "fx {:.3} cx {:.3} cy {:.3} RMS {:.4} vs OpenCV-Python fx {:.3} cx {:.3} cy {:.3} RMS {:.4}",
+        c.fx_px,
+        c.cx_px,
+        c.cy_px,
+        f.rms_px.unwrap(),
+        g("fx"),
+        g("cx"),
+        g("cy"),
+        g("rms_px")
+    );
+    eprintln!("{msg}");
+    assert!((c.fx_px / g("fx") - 1.0).abs() <= 0.015, "{msg}");
+    assert!((c.cx_px - g("cx")).abs() <= 4.0, "{msg}");
+    assert!((c.cy_px - g("cy")).abs() <= 4.0, "{msg}");
 }

@@ -383,3 +383,48 @@ fn the_harness_reports_a_parser_that_fails() {
         }
     });
 }
+
+/// Calibration files: OpenCV FileStorage YAML (plain and base64 matrices), XML and JSON (read by
+/// OpenCV's own parser after the nesting and size checks), OpenCV's fisheye files, and ROS
+/// `camera_info` YAML (the hand parser). A file is either read or refused with an error that
+/// names the file; a syntax error names its line (OpenCV's own parse errors name the line
+/// wherever OpenCV's message carries one, so that is not required of them).
+#[test]
+fn calibration_files() {
+    let seeds = vec![
+        project_file("tests/calib_fixtures/opencv-files/left.xml"),
+        project_file("tests/calib_fixtures/opencv-files/left.json"),
+        project_file("tests/calib_fixtures/opencv-files/left-base64.yml"),
+        project_file("tests/calib_fixtures/opencv-files/fisheye.yml"),
+        project_file("tests/calib_fixtures/opencv-files/fisheye-ros.yaml"),
+        project_file("calib/opencv-left/left_intrinsics.yml"),
+        project_file("calib/opencv-charuco-5x7/tutorial_camera_charuco.yml"),
+    ];
+    fuzz("calibration files", seeds, |text| {
+        let p = Path::new("/c/camera.yml");
+        match tendon_bench::camera::calibfile::parse_calibration(text, p) {
+            Ok(f) => {
+                let c = &f.camera;
+                let k = [c.fx_px, c.fy_px, c.cx_px, c.cy_px];
+                if k.iter().any(|v| !v.is_finite()) {
+                    return Err(format!("read with a non-finite camera matrix {k:?}"));
+                }
+                Ok(())
+            }
+            Err(e) => {
+                let m = e.to_string();
+                if !m.starts_with("/c/camera.yml") {
+                    return Err(format!("error without the file: {m}"));
+                }
+                let hand_syntax = e.key.is_none()
+                    && !m.contains("OpenCV FileStorage")
+                    && !m.contains("nested")
+                    && !m.contains("larger");
+                if hand_syntax && e.line.is_none() {
+                    return Err(format!("syntax error without a line: {m}"));
+                }
+                Ok(())
+            }
+        }
+    });
+}

@@ -1701,9 +1701,17 @@ impl Calibration {
                         "{} ({})",
                         d.name,
                         match d.reason {
-                            DropReason::SeenFromBehind => "seen from behind",
-                            DropReason::Structured { .. } => "mis-ordered / gross",
-                            DropReason::RmsOutlier => "--reject RMS",
+                            DropReason::SeenFromBehind =>
+                                "gross error: board seen from behind, corner order mirrored"
+                                    .to_string(),
+                            DropReason::Structured { gross, points } => format!(
+                                "gross error: {gross} of {points} points off by > {:.3} px, mis-ordered corners or another board",
+                                d.threshold_px
+                            ),
+                            DropReason::RmsOutlier => format!(
+                                "--reject: RMS {:.3} px > {:.3} px",
+                                d.rms_px, d.threshold_px
+                            ),
                         }
                     )
                 })
@@ -1720,8 +1728,12 @@ impl Calibration {
             }
             let p: Vec<String> = per.iter().map(|(n, k)| format!("{k} in {n}")).collect();
             s += &format!(
-                "; {} gross corner(s) left out ({})",
+                "; {} gross corner(s) left out, residual > {:.3} px ({})",
                 self.rejected_corners.len(),
+                self.rejected_corners
+                    .iter()
+                    .map(|c| c.threshold_px)
+                    .fold(f64::INFINITY, f64::min),
                 p.join(", ")
             );
         }
@@ -1731,7 +1743,11 @@ impl Calibration {
                 .iter()
                 .map(|f| format!("{} {:.3} px", f.name, f.rms_px))
                 .collect();
-            s += &format!("; flagged high RMS, kept: {}", f.join(", "));
+            s += &format!(
+                "; flagged high RMS (> {:.3} px), kept: {}",
+                self.flagged[0].threshold_px,
+                f.join(", ")
+            );
         }
         if !self.duplicates.is_empty() {
             let d: Vec<String> = self
@@ -1740,6 +1756,13 @@ impl Calibration {
                 .map(|d| format!("{} = {}", d.name, d.of))
                 .collect();
             s += &format!("; near-duplicates not used: {}", d.join(", "));
+        }
+        if self.dropped.is_empty()
+            && self.rejected_corners.is_empty()
+            && self.flagged.is_empty()
+            && self.duplicates.is_empty()
+        {
+            s += "; every view and point kept, none flagged";
         }
         s
     }

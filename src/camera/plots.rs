@@ -212,6 +212,75 @@ pub fn coverage_map_svg(cal: &Calibration, set: &DetectionSet) -> Result<String,
     Ok(svg)
 }
 
+/// Largest residual (px) of any point of any kept view (1e-9 when there is none).
+fn largest_residual_px(cal: &Calibration) -> f64 {
+    cal.used
+        .iter()
+        .flat_map(|u| u.points.iter().map(|&k| u.residuals_px[k].norm()))
+        .fold(0.0f64, f64::max)
+        .max(1e-9)
+}
+
+/// Draws kept view `u`'s residual vectors (detected − reprojected, × `gain`) into `area`: the
+/// image frame, every point's vector, points left out as gross errors in red with a dot.
+fn residual_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    cal: &Calibration,
+    set: &DetectionSet,
+    u: &super::calibrate::UsedView,
+    gain: f64,
+    caption_size: u32,
+) -> Result<(), PlotError> {
+    let what = "residual picture";
+    let (w, h) = set.image_size_px.unwrap_or((1, 1));
+    let v = &set.views[u.view];
+    let flagged = cal.flagged.iter().any(|f| f.view == u.view);
+    let gross = cal
+        .rejected_corners
+        .iter()
+        .filter(|r| r.view == u.view)
+        .count();
+    let mut caption = format!("{} — RMS {:.3} px", u.name, u.rms_px);
+    if flagged {
+        caption += " (flagged: high RMS, kept)";
+    }
+    if gross > 0 {
+        caption += &format!(", {gross} gross point(s) left out");
+    }
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", caption_size))
+        .margin(6)
+        .build_cartesian_2d(-0.5..w as f64 - 0.5, h as f64 - 0.5..-0.5)
+        .map_err(err(what))?;
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(-0.5, -0.5), (w as f64 - 0.5, h as f64 - 0.5)],
+            BLACK.mix(0.4).stroke_width(1),
+        )))
+        .map_err(err(what))?;
+    let used: std::collections::HashSet<usize> = u.points.iter().copied().collect();
+    chart
+        .draw_series(v.corners_px.iter().enumerate().map(|(k, p)| {
+            let r = u.residuals_px[k];
+            let colour = if used.contains(&k) { KEPT } else { DROPPED };
+            PathElement::new(
+                vec![(p.x, p.y), (p.x + gain * r.x, p.y + gain * r.y)],
+                colour.stroke_width(1),
+            )
+        }))
+        .map_err(err(what))?;
+    chart
+        .draw_series(
+            v.corners_px
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| !used.contains(k))
+                .map(|(_, p)| Circle::new((p.x, p.y), 3, DROPPED.filled())),
+        )
+        .map_err(err(what))?;
+    Ok(())
+}
+
 /// One panel per kept view: the image frame, each point's residual (detected − reprojected) as
 /// a vector magnified so that the largest residual of the set is 1/12 of the image width,
 /// points left out as gross errors in red, the view's RMS in the title.
@@ -223,12 +292,7 @@ pub fn residuals_svg(cal: &Calibration, set: &DetectionSet) -> Result<String, Pl
     let rows = n.div_ceil(cols);
     let pw = 300u32;
     let ph = ((pw as f64 * h as f64 / w as f64) as u32).max(60) + 40;
-    let largest = cal
-        .used
-        .iter()
-        .flat_map(|u| u.points.iter().map(|&k| u.residuals_px[k].norm()))
-        .fold(0.0f64, f64::max)
-        .max(1e-9);
+    let largest = largest_residual_px(cal);
     let gain = w as f64 / 12.0 / largest;
     let mut svg = String::new();
     {
@@ -248,45 +312,93 @@ pub fn residuals_svg(cal: &Calibration, set: &DetectionSet) -> Result<String, Pl
             .map_err(err(what))?;
         let panels = body.split_evenly((rows, cols));
         for (u, area) in cal.used.iter().zip(panels.iter()) {
-            let v = &set.views[u.view];
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("{} — RMS {:.3} px", u.name, u.rms_px),
-                    ("sans-serif", 12),
-                )
-                .margin(6)
-                .build_cartesian_2d(-0.5..w as f64 - 0.5, h as f64 - 0.5..-0.5)
-                .map_err(err(what))?;
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(-0.5, -0.5), (w as f64 - 0.5, h as f64 - 0.5)],
-                    BLACK.mix(0.4).stroke_width(1),
-                )))
-                .map_err(err(what))?;
-            let used: std::collections::HashSet<usize> = u.points.iter().copied().collect();
-            chart
-                .draw_series(v.corners_px.iter().enumerate().map(|(k, p)| {
-                    let r = u.residuals_px[k];
-                    let colour = if used.contains(&k) { KEPT } else { DROPPED };
-                    PathElement::new(
-                        vec![(p.x, p.y), (p.x + gain * r.x, p.y + gain * r.y)],
-                        colour.stroke_width(1),
-                    )
-                }))
-                .map_err(err(what))?;
-            chart
-                .draw_series(
-                    v.corners_px
-                        .iter()
-                        .enumerate()
-                        .filter(|(k, _)| !used.contains(k))
-                        .map(|(_, p)| Circle::new((p.x, p.y), 3, DROPPED.filled())),
-                )
-                .map_err(err(what))?;
+            residual_panel(area, cal, set, u, gain, 12)?;
         }
         root.present().map_err(err(what))?;
     }
     Ok(svg)
+}
+
+/// The residual picture of one kept view (`cal.used[index]`), 800 px wide, at the same
+/// magnification as [`residuals_svg`] (the largest residual of the whole set is 1/12 of the
+/// image width), so pictures of different views compare directly.
+pub fn residual_view_svg(
+    cal: &Calibration,
+    set: &DetectionSet,
+    index: usize,
+) -> Result<String, PlotError> {
+    let what = "residual picture";
+    let u = cal.used.get(index).ok_or_else(|| PlotError {
+        what,
+        message: format!("no kept view number {index}"),
+    })?;
+    let (w, h) = set.image_size_px.unwrap_or((1, 1));
+    let pw = 800u32;
+    let ph = ((pw as f64 * h as f64 / w as f64) as u32).max(100) + 40;
+    let largest = largest_residual_px(cal);
+    let gain = w as f64 / 12.0 / largest;
+    let mut svg = String::new();
+    {
+        crate::plot::ensure_fonts();
+        let root = SVGBackend::with_string(&mut svg, (pw, ph + 30)).into_drawing_area();
+        root.fill(&WHITE).map_err(err(what))?;
+        let (title, body) = root.split_vertically(30);
+        title
+            .draw(&Text::new(
+                format!(
+                    "Residuals (detected − reprojected) ×{gain:.0} (set's largest {largest:.3} px); red: left out as gross errors"
+                ),
+                (10, 8),
+                ("sans-serif", 14),
+            ))
+            .map_err(err(what))?;
+        residual_panel(&body, cal, set, u, gain, 16)?;
+        root.present().map_err(err(what))?;
+    }
+    Ok(svg)
+}
+
+/// The calibration's pictures as (file name, SVG text), for a command to write into its
+/// output folder through [`crate::output::OutDir`]: `residuals.svg` (every kept view),
+/// `residuals-<view>.svg` per kept view (`<view>` its file stem; a stem used twice gets the
+/// view's number appended) and `uncertainty.svg` (absent, with the reason in the second value,
+/// when the covariance was singular).
+pub fn picture_files(
+    cal: &Calibration,
+    set: &DetectionSet,
+) -> Result<(Vec<(String, String)>, Option<String>), PlotError> {
+    let mut files = vec![("residuals.svg".to_string(), residuals_svg(cal, set)?)];
+    let mut seen = std::collections::HashSet::new();
+    for (i, u) in cal.used.iter().enumerate() {
+        let stem = std::path::Path::new(&u.name)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| format!("view{}", u.view + 1));
+        let safe: String = stem
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || "-_.".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let name = if seen.insert(safe.clone()) {
+            format!("residuals-{safe}.svg")
+        } else {
+            format!("residuals-{safe}-{}.svg", u.view + 1)
+        };
+        files.push((name, residual_view_svg(cal, set, i)?));
+    }
+    let missing = match uncertainty_map_svg(cal) {
+        Ok(svg) => {
+            files.push(("uncertainty.svg".to_string(), svg));
+            None
+        }
+        Err(e) => Some(e.to_string()),
+    };
+    Ok((files, missing))
 }
 
 /// The 1σ projection-uncertainty map over the image (cell shade ∝ σ, the value printed in each

@@ -64,7 +64,8 @@ pub enum PatternArg {
 ///
 /// Writes the calibration (--out; OpenCV FileStorage YAML, XML or JSON by its extension, .gz
 /// compressed), and beside it <stem>.report.md, <stem>.views.csv, <stem>.per-view.svg,
-/// <stem>.coverage.svg, <stem>.residuals.svg, <stem>.uncertainty.svg; with --ros
+/// <stem>.coverage.svg, and the folder <stem>.plots/ (residuals.svg of every view,
+/// residuals-<view>.svg per view, uncertainty.svg: the 1σ projection-uncertainty map); with --ros
 /// <stem>.camera_info.yaml; with --overlays <stem>.overlays/<view>.png. Every detected view is
 /// used; only gross errors (flipped or mis-ordered boards, corners on glare) are left out, and
 /// named. OpenCV's test recipe: --detector classic --subpix-window 5 --subpix-eps-px 0.1
@@ -222,6 +223,8 @@ struct Config {
     out: PathBuf,
     outputs: Vec<PathBuf>,
     overlay_dir: Option<PathBuf>,
+    /// `<stem>.plots/`: the residual pictures and the uncertainty map (through `OutDir`).
+    plots_dir: PathBuf,
 }
 
 fn config(a: &CalibrateArgs) -> Result<Config> {
@@ -344,14 +347,17 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
         beside(&out, ".views.csv"),
         beside(&out, ".per-view.svg"),
         beside(&out, ".coverage.svg"),
-        beside(&out, ".residuals.svg"),
-        beside(&out, ".uncertainty.svg"),
     ];
     if a.ros {
         outputs.push(beside(&out, ".camera_info.yaml"));
     }
     let overlay_dir = a.overlays.then(|| beside(&out, ".overlays"));
-    for p in outputs.iter().chain(overlay_dir.iter()) {
+    let plots_dir = beside(&out, ".plots");
+    for p in outputs
+        .iter()
+        .chain(overlay_dir.iter())
+        .chain(std::iter::once(&plots_dir))
+    {
         if is_inside(p, &dir) {
             bail!("output {} is inside the input folder {}; nothing is written there — choose another --out", p.display(), dir.display());
         }
@@ -409,6 +415,7 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
         out,
         outputs,
         overlay_dir,
+        plots_dir,
     })
 }
 
@@ -473,15 +480,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
             cfg.outputs[4].clone(),
             plots::coverage_map_svg(&cal, &set)?.into_bytes(),
         ),
-        (
-            cfg.outputs[5].clone(),
-            plots::residuals_svg(&cal, &set)?.into_bytes(),
-        ),
     ];
-    match plots::uncertainty_map_svg(&cal) {
-        Ok(svg) => outputs.push((cfg.outputs[6].clone(), svg.into_bytes())),
-        Err(e) => eprintln!("warning: {e}"),
-    }
     if a.ros {
         outputs.push((
             beside(&cfg.out, ".camera_info.yaml"),
@@ -490,6 +489,21 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     }
     for (p, t) in &outputs {
         write_atomic(p, t)?;
+    }
+    // The pictures go into their own folder, opened through the output guard.
+    let (pictures, no_map) = plots::picture_files(&cal, &set)?;
+    let plots = OutDir::open(
+        &cfg.plots_dir,
+        &[&cfg.dir],
+        "calibrate",
+        Policy::Add,
+        a.force,
+    )?;
+    for (name, svg) in &pictures {
+        plots.write(name, svg.as_bytes())?;
+    }
+    if let Some(why) = &no_map {
+        eprintln!("warning: {why}");
     }
     let mut status = if set.failures().next().is_some()
         || !cal.duplicates.is_empty()
@@ -559,6 +573,16 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     for (p, _) in &outputs {
         eprintln!("wrote {}", p.display());
     }
+    eprintln!(
+        "wrote {} pictures in {} (residuals of every view, one per view{})",
+        pictures.len(),
+        cfg.plots_dir.display(),
+        if no_map.is_none() {
+            ", the uncertainty map"
+        } else {
+            ""
+        }
+    );
     eprintln!("{}", cal.summary_line());
     if let HoldOut::Done { inside, agrees, .. } = &cal.holdout {
         eprintln!(
