@@ -402,6 +402,10 @@ fn calibration_files() {
     ];
     fuzz("calibration files", seeds, |text| {
         let p = Path::new("/c/camera.yml");
+        // TENDON_FUZZ_DUMP=<file>: each case is written there before it runs (a hang's input).
+        if let Ok(dump) = std::env::var("TENDON_FUZZ_DUMP") {
+            let _ = std::fs::write(dump, text);
+        }
         match tendon_bench::camera::calibfile::parse_calibration(text, p) {
             Ok(f) => {
                 let c = &f.camera;

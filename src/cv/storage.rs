@@ -178,19 +178,34 @@ fn node_to_value(node: &FileNode, depth: usize) -> Result<FsValue, CvError> {
                 return Ok(FsValue::Mat { rows, cols, data });
             }
         }
+        // Walked with an iterator (each child names its key): looking every key up by name
+        // scans the map, quadratic in a hostile file's thousands of keys.
         let mut entries = Vec::with_capacity(keys.len());
-        for k in keys {
-            let child = node.get(&k).map_err(CvError::wrap("FileNode::get"))?;
+        let mut it = node.begin().map_err(CvError::wrap("FileNode::begin"))?;
+        for _ in 0..keys.len() {
+            let child = it
+                .try_deref()
+                .map_err(CvError::wrap("FileNodeIterator::operator*"))?;
+            let k = child.name().map_err(CvError::wrap("FileNode::name"))?;
             entries.push((k, node_to_value(&child, depth + 1)?));
+            it.incr()
+                .map_err(CvError::wrap("FileNodeIterator::operator++"))?;
         }
         return Ok(FsValue::Map(entries));
     }
     if node.is_seq().map_err(CvError::wrap("FileNode::isSeq"))? {
         let n = node.size().map_err(CvError::wrap("FileNode::size"))?;
         let mut items = Vec::with_capacity(n);
-        for i in 0..n {
-            let child = node.at(i as i32).map_err(CvError::wrap("FileNode::at"))?;
+        // Walked with an iterator: FileNode::at(i) starts from the first element each time, so
+        // indexing a long sequence (a hostile file's 18 000 values) would take quadratic time.
+        let mut it = node.begin().map_err(CvError::wrap("FileNode::begin"))?;
+        for _ in 0..n {
+            let child = it
+                .try_deref()
+                .map_err(CvError::wrap("FileNodeIterator::operator*"))?;
             items.push(node_to_value(&child, depth + 1)?);
+            it.incr()
+                .map_err(CvError::wrap("FileNodeIterator::operator++"))?;
         }
         return Ok(FsValue::Seq(items));
     }
