@@ -353,6 +353,37 @@ fn is_opencv_dialect(text: &str) -> bool {
         || text.contains("!!opencv-matrix")
 }
 
+/// The first character that is not base64 in a YAML `!!binary |` block (the lines after it
+/// indented deeper than its key), with its line (1-based). OpenCV 4.6's parser does not end on
+/// such a block (a stray `[` in 2000 lines of base64 ran for minutes), so they are refused first.
+fn bad_base64(text: &str) -> Option<(usize, char)> {
+    let mut block: Option<usize> = None;
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim_start_matches(' ');
+        let ind = l.len() - t.len();
+        if let Some(key_ind) = block {
+            if t.trim().is_empty() {
+                continue;
+            }
+            if ind > key_ind {
+                if let Some(c) = t
+                    .trim_end()
+                    .chars()
+                    .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '+' | '/' | '=')))
+                {
+                    return Some((i + 1, c));
+                }
+                continue;
+            }
+            block = None;
+        }
+        if t.trim_end().ends_with("!!binary |") {
+            block = Some(ind);
+        }
+    }
+    None
+}
+
 /// The line (1-based) where `key` first appears as a key in FileStorage text; 0 if not found.
 fn line_of_key(text: &str, key: &str) -> usize {
     for (i, l) in text.lines().enumerate() {
@@ -449,6 +480,13 @@ pub fn parse_calibration(text: &str, path: &Path) -> Result<CalibrationFile, Cal
                     "nested {depth} levels deep, more than the {} accepted",
                     storage::MAX_NESTING
                 ),
+            ));
+        }
+        if let Some((line, c)) = bad_base64(text) {
+            return Err(cx.err(
+                Some(line),
+                None,
+                format!("base64 data (a '!!binary |' block) holds {c:?}, not a base64 character"),
             ));
         }
         let root = storage::read_text(text).map_err(|e| {
