@@ -354,8 +354,10 @@ fn is_opencv_dialect(text: &str) -> bool {
 }
 
 /// The first character that is not base64 in a YAML `!!binary |` block (the lines after it
-/// indented deeper than its key), with its line (1-based). OpenCV 4.6's parser does not end on
-/// such a block (a stray `[` in 2000 lines of base64 ran for minutes), so they are refused first.
+/// indented deeper than its key), or the first character after a `!!binary` tag not in that
+/// block form, with its line (1-based). OpenCV 4.6's parser does not end on either (a stray `[`
+/// in 2000 lines of base64, or `data: !!binary gICA…`, ran for minutes), so they are refused
+/// before OpenCV sees them.
 fn bad_base64(text: &str) -> Option<(usize, char)> {
     let mut block: Option<usize> = None;
     for (i, l) in text.lines().enumerate() {
@@ -379,6 +381,14 @@ fn bad_base64(text: &str) -> Option<(usize, char)> {
         }
         if t.trim_end().ends_with("!!binary |") {
             block = Some(ind);
+        } else if let Some(at) = t.find("!!binary") {
+            // Inline base64 after the tag (OpenCV writes only the block form): OpenCV 4.6
+            // does not end on it either.
+            let c = t[at + "!!binary".len()..]
+                .chars()
+                .find(|c| !c.is_whitespace())
+                .unwrap_or(' ');
+            return Some((i + 1, c));
         }
     }
     None
