@@ -77,7 +77,16 @@ fn bench(c: &mut Criterion) {
     for _ in 0..20 {
         for f in &frames {
             let (r, t) = measure_frame_timed(&setup, f);
-            assert!(r.is_ok());
+            // Timings of failed joints would measure the wrong work.
+            for j in r.expect("frame measured") {
+                assert!(
+                    j.arc.status != tendon_bench::fit::ArcStatus::Failed
+                        && j.arc.bend_deg.is_finite(),
+                    "joint {} failed: {:?}",
+                    j.joint,
+                    j.arc.reason
+                );
+            }
             total.add(&t);
             n += 1;
         }

@@ -910,3 +910,26 @@ fn a_gap_in_a_painted_marker_is_bridged_and_reported() {
         );
     }
 }
+
+/// NaN, infinite or physically impossible render parameters are refused before anything is
+/// rendered, naming the flag, the value and the bound.
+#[test]
+fn synth_refuses_impossible_render_parameters() {
+    let t = tempfile::tempdir().unwrap();
+    for (flag, value, bound) in [
+        ("--px-per-mm", "NaN", "[1, 500]"),
+        ("--px-per-mm", "0.01", "[1, 500]"),
+        ("--tilt-deg", "NaN", "[0, 60]"),
+        ("--tilt-deg", "89", "[0, 60]"),
+        ("--k1", "1e308", "[-1, 1]"),
+    ] {
+        let out = t.path().join("ds");
+        let (code, _, err) = run(&["synth", "--out", out.to_str().unwrap(), flag, value]);
+        assert!(code == 1 || code == 2, "{flag} {value}: exit {code}");
+        assert!(
+            err.contains(flag) && err.contains(bound),
+            "{flag} {value}: {err}"
+        );
+        assert!(!out.join("manifest.csv").exists(), "nothing rendered");
+    }
+}

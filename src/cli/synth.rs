@@ -342,6 +342,17 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
         }
         frames[f - 1].occlude = Some((j - 1, fr));
     }
+    // The renderer's physical bounds: a pattern square spans at least a few pixels, the camera
+    // looks at the pattern, the distortion stays invertible over the frame.
+    super::args::in_range("--px-per-mm", a.px_per_mm, 1.0, 500.0, "px/mm")?;
+    super::args::in_range(
+        "--tilt-deg",
+        a.tilt_deg,
+        0.0,
+        60.0,
+        "° from the pattern's normal",
+    )?;
+    super::args::in_range("--k1", a.k1, -1.0, 1.0, "(radial distortion)")?;
     let mut spec = BenchSpec::new(joints, a.seed);
     spec.width_px = a.width;
     spec.height_px = a.height;

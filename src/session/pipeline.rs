@@ -251,6 +251,16 @@ fn calibrate_body(
         out.write(name, text.as_bytes())
             .map_err(|e| e.to_string())?;
     }
+    // The residual picture of every view and the projection-uncertainty map.
+    let (pictures, no_map) = plots::picture_files(&cal, &set).map_err(|e| e.to_string())?;
+    for (name, text) in &pictures {
+        out.write(&format!("plots/{name}"), text.as_bytes())
+            .map_err(|e| e.to_string())?;
+    }
+    if let Some(why) = no_map {
+        messages.push(format!("no projection-uncertainty map: {why}"));
+    }
+    messages.push(cal.summary_line());
     Ok((
         if unusable == 0 {
             StageStatus::Ok
