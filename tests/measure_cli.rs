@@ -924,7 +924,15 @@ fn synth_refuses_impossible_render_parameters() {
         ("--k1", "1e308", "[-1, 1]"),
     ] {
         let out = t.path().join("ds");
-        let (code, _, err) = run(&["synth", "--out", out.to_str().unwrap(), flag, value]);
+        let (code, _, err) = run(&[
+            "synth",
+            "--out",
+            out.to_str().unwrap(),
+            "--angles-deg",
+            "10",
+            flag,
+            value,
+        ]);
         assert!(code == 1 || code == 2, "{flag} {value}: exit {code}");
         assert!(
             err.contains(flag) && err.contains(bound),
