@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 7 accuracy table: bend-angle error of `measure` (geometric fit, and the dissertation's
+# Measurement accuracy table: bend-angle error of `measure` (geometric fit, and the dissertation's
 # Kåsa fit on the same rows beside it) on synthetic bench datasets rendered by `synth`
 # (1920×1080, supersampling 4, f = 2304 px, k1 = −0.08, camera tilted 6°):
 #   moderate: noise σ 2 levels, blur 0.5 px, mild gradient and cast, JPEG 90 (libjpeg 4:2:0);

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 7 speed and memory: `measure` on a folder of 1920×1080 JPEG frames against the time to
+# Measurement speed and memory: `measure` on a folder of 1920×1080 JPEG frames against the time to
 # only read and decode the same frames with the same library (OpenCV imdecode) and the same
 # parallelism (`measure --decode-only`), and peak RSS (GNU time) on a 1000-frame folder.
 # The 1000 frames are 40 rendered frames (1 joint, or JOINTS joints of 3 mm fitted as one

@@ -1,7 +1,7 @@
 //! Synthetic truth: views rendered through a known camera are calibrated by the real binary
 //! and the recovered camera is scored against the truth.
 //!
-//! Acceptance (issue 3): fx, fy within 0.5 %, cx, cy within 2 px, and the recovered model's
+//! Acceptance: fx, fy within 0.5 %, cx, cy within 2 px, and the recovered model's
 //! projection within 0.1 px RMS of the truth over the whole image (32 × 24 grid, rays at
 //! infinity, implied rotation fitted as mrcal does; [`projection_difference`]).
 //!

@@ -81,7 +81,7 @@ fn vertebra_influence_matches_finite_difference() {
     );
 }
 
-/// Table 3.4's evaluated positions from its computed joints within 0.15 mm (issue acceptance).
+/// Table 3.4's evaluated positions from its computed joints within 0.15 mm (the acceptance tolerance).
 #[test]
 fn table_3_4_positions_within_0_15_mm() {
     let r = Robot::bundled();

@@ -1,4 +1,4 @@
-//! Issue 7 end to end through the real binary: `synth` renders small bench datasets with ground
+//! Measurement end to end through the real binary: `synth` renders small bench datasets with ground
 //! truth, `measure` and `dataset check` run on them and on broken copies of them.
 //!
 //! The sets are small (960×540 frames at 20 px/mm, a handful of frames) to keep the suite
@@ -130,10 +130,10 @@ fn errors(ds: &Path, rows: &[HashMap<String, String>], column: &str) -> (f64, f6
     (rms, bias, e.iter().fold(0.0f64, |m, x| m.max(x.abs())))
 }
 
-/// Issue 7 acceptance on a small set: per-joint RMS ≤ 0.3°, |bias| ≤ 0.1°, no failed frame,
+/// The measurement's acceptance on a small set: per-joint RMS ≤ 0.3°, |bias| ≤ 0.1°, no failed frame,
 /// on 1- and 2-joint modules (moderate noise, JPEG 90, 20 px/mm), with Kåsa reported beside.
 #[test]
-fn issue_7_measures_rendered_datasets_within_the_acceptance_figures() {
+fn measures_rendered_datasets_within_the_acceptance_figures() {
     let tmp = tempfile::tempdir().unwrap();
     for (name, extra) in [
         (

@@ -1,4 +1,4 @@
-//! Issue 2's acceptance figures, asserted against the dissertation's printed tables.
+//! The models' acceptance figures, asserted against the dissertation's printed tables.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 use tendon_bench::mechanics::{

@@ -1,4 +1,4 @@
-//! Issue 4: modulus identification and validation, on synthetic truth, the paper's tables and bad
+//! Modulus identification and validation, on synthetic truth, the paper's tables and bad
 //! input.
 
 mod util;

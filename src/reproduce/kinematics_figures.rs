@@ -12,9 +12,9 @@ use crate::kinematics::robot::Robot;
 
 /// Table 3.2 is printed to 3 decimals (the issue's acceptance: exact to 3 decimals).
 const TABLE_3_2_TOL_MM: f64 = 0.0005;
-/// Combined e_pose: ±0.001 mm (issue acceptance).
+/// Combined e_pose: ±0.001 mm (the acceptance tolerance).
 const E_POSE_TOL_MM: f64 = 0.001;
-/// Table 3.4 evaluated positions: within 0.15 mm (issue acceptance; the facts file explains a
+/// Table 3.4 evaluated positions: within 0.15 mm (the acceptance tolerance; the facts file explains a
 /// constant +0.1 mm in z from d₁ = −41 vs −40.9).
 const TABLE_3_4_TOL_MM: f64 = 0.15;
 /// Table 3.4's E_ζ is recomputed from its ζ columns, which are themselves printed to 2 decimals:
