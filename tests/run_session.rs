@@ -146,8 +146,9 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     b.open(&html).unwrap();
     let figs = b.eval(CHECK_FIGURES_JS).unwrap();
     let figs = figs.as_array().unwrap().clone();
-    // 2 calibration plots, a chart and an overlay per dataset (5), the μ surface.
-    assert_eq!(figs.len(), 13, "{figs:?}");
+    // 4 calibration plots (per-view RMS, coverage, residual vectors, projection uncertainty),
+    // a chart and an overlay per dataset (5), the μ surface.
+    assert_eq!(figs.len(), 15, "{figs:?}");
     for f in &figs {
         assert!(
             f["shapes"].as_u64().unwrap() > 0 && f["width"].as_f64().unwrap() > 100.0,

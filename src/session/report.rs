@@ -634,6 +634,14 @@ fn calibration_section(doc: &mut Document, o: &SessionOutcome) {
             "coverage.svg",
             "Coverage of the image by the detected corners",
         ),
+        (
+            "plots/residuals.svg",
+            "Reprojection residuals of every view (vectors, one magnification)",
+        ),
+        (
+            "plots/uncertainty.svg",
+            "1σ projection uncertainty over the image, from the covariance of every calibrated parameter",
+        ),
     ] {
         if let Some(svg) = read_text(&st.dir.join(file)) {
             s.push(Block::Svg {
