@@ -14,7 +14,6 @@ use super::CvError;
 use opencv::core::{self, FileNode, FileStorage, Mat, Vector};
 use opencv::prelude::*;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Deepest nesting of sequences / mappings / elements accepted (calibration files use 2).
 pub const MAX_NESTING: usize = 64;
@@ -333,8 +332,6 @@ fn write_value(fs: &mut FileStorage, name: &str, v: &FsValue) -> Result<(), CvEr
     }
 }
 
-static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
-
 /// The bytes of a FileStorage document holding `entries` at the top level, in `format`,
 /// gzip-compressed when `gz` (OpenCV compresses only when writing to a file, so the `.gz`
 /// document goes through a temporary file in the system's temporary folder).
@@ -359,26 +356,28 @@ pub fn write_document(
             .map_err(CvError::wrap("FileStorage::releaseAndGetString"))?
             .into_bytes());
     }
-    let tmp = std::env::temp_dir().join(format!(
-        "tendon-bench-{}-{}.{}.gz",
-        std::process::id(),
-        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed),
-        format.extension()
-    ));
-    let result = (|| -> Result<Vec<u8>, CvError> {
-        let mut fs = FileStorage::new(tmp.as_os_str(), core::FileStorage_WRITE, "").map_err(w())?;
-        for (k, v) in entries {
-            write_value(&mut fs, k, v)?;
-        }
-        fs.release()
-            .map_err(CvError::wrap("FileStorage::release"))?;
-        std::fs::read(&tmp).map_err(|e| CvError::Unexpected {
+    // OpenCV compresses only when writing a file: write into a private temporary folder
+    // (created 0700 with an unpredictable name, removed with everything in it on drop).
+    let dir = tempfile::Builder::new()
+        .prefix("tendon-bench-")
+        .tempdir()
+        .map_err(|e| CvError::Unexpected {
             operation: "FileStorage",
-            detail: format!("cannot read the compressed document back: {e}"),
-        })
-    })();
-    let _ = std::fs::remove_file(&tmp);
-    result
+            detail: format!("cannot make a temporary folder: {e}"),
+        })?;
+    let tmp = dir
+        .path()
+        .join(format!("calibration.{}.gz", format.extension()));
+    let mut fs = FileStorage::new(tmp.as_os_str(), core::FileStorage_WRITE, "").map_err(w())?;
+    for (k, v) in entries {
+        write_value(&mut fs, k, v)?;
+    }
+    fs.release()
+        .map_err(CvError::wrap("FileStorage::release"))?;
+    std::fs::read(&tmp).map_err(|e| CvError::Unexpected {
+        operation: "FileStorage",
+        detail: format!("cannot read the compressed document back: {e}"),
+    })
 }
 
 #[cfg(test)]
