@@ -432,3 +432,50 @@ fn calibration_files() {
         }
     });
 }
+
+/// Compressed calibration files (`.gz`): each mutant is gzipped, and every third one has a byte
+/// of the compressed stream flipped as well, then read from a file through `read_calibration` —
+/// the inflated text passes the same checks as an uncompressed file, and a broken stream is an
+/// error naming the file.
+#[test]
+fn compressed_calibration_files() {
+    let seeds = vec![
+        project_file("tests/calib_fixtures/opencv-files/left-base64.yml"),
+        project_file("tests/calib_fixtures/opencv-files/left.xml"),
+        project_file("calib/opencv-left/left_intrinsics.yml"),
+    ];
+    fuzz("compressed calibration files", seeds, |text| {
+        use std::io::Write as _;
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        gz.write_all(text.as_bytes()).map_err(|e| e.to_string())?;
+        let mut bytes = gz.finish().map_err(|e| e.to_string())?;
+        let h = text
+            .bytes()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+        if h % 3 == 0 && bytes.len() > 10 {
+            let at = 10 + (h / 3) as usize % (bytes.len() - 10);
+            bytes[at] ^= 1 << (h % 8);
+        }
+        let f = tempfile::Builder::new()
+            .suffix(".yml.gz")
+            .tempfile()
+            .map_err(|e| e.to_string())?;
+        std::fs::write(f.path(), &bytes).map_err(|e| e.to_string())?;
+        match tendon_bench::camera::calibfile::read_calibration(f.path()) {
+            Ok(c) => {
+                let k = [c.camera.fx_px, c.camera.fy_px, c.camera.cx_px, c.camera.cy_px];
+                if k.iter().any(|v| !v.is_finite()) {
+                    return Err(format!("read with a non-finite camera matrix {k:?}"));
+                }
+                Ok(())
+            }
+            Err(e) => {
+                let m = e.to_string();
+                if !m.starts_with(&f.path().display().to_string()) {
+                    return Err(format!("error without the file: {m}"));
+                }
+                Ok(())
+            }
+        }
+    });
+}

@@ -313,24 +313,11 @@ pub fn read_calibration(path: &Path) -> Result<CalibrationFile, CalibFileError> 
         ));
     }
     let bytes = std::fs::read(path).map_err(|e| cx.err(None, None, format!("cannot read: {e}")))?;
-    if bytes.starts_with(&[0x1f, 0x8b]) {
-        // gzip: the trailer states the uncompressed size (mod 2³²).
-        let n = bytes.len();
-        let isize = if n >= 4 {
-            u32::from_le_bytes([bytes[n - 4], bytes[n - 3], bytes[n - 2], bytes[n - 1]]) as u64
-        } else {
-            u64::MAX
-        };
-        if isize > MAX_FILE_BYTES {
-            return Err(cx.err(
-                None,
-                None,
-                format!("compressed file inflates to {isize} bytes, more than the {MAX_FILE_BYTES} bytes accepted"),
-            ));
-        }
-        let root = storage::read_gz_file(path).map_err(|e| cx.err(None, None, e.to_string()))?;
-        return interpret(&fs_to_node(&root, "", 0), path, FileFormat::OpenCv);
-    }
+    let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
+        inflate(&bytes).map_err(|m| cx.err(None, None, m))?
+    } else {
+        bytes
+    };
     let text = String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         cx.err(
@@ -340,6 +327,24 @@ pub fn read_calibration(path: &Path) -> Result<CalibrationFile, CalibFileError> 
         )
     })?;
     parse_calibration(&text, path)
+}
+
+/// A gzip file (`.gz`, as FileStorage writes it) inflated in memory, at most
+/// [`MAX_FILE_BYTES`], so that its text passes the same checks as an uncompressed file before
+/// OpenCV parses it.
+fn inflate(bytes: &[u8]) -> Result<Vec<u8>, String> {
+    use std::io::Read as _;
+    let mut out = Vec::new();
+    flate2::read::MultiGzDecoder::new(bytes)
+        .take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("not a valid gzip file: {e}"))?;
+    if out.len() as u64 > MAX_FILE_BYTES {
+        return Err(format!(
+            "compressed file inflates to more than the {MAX_FILE_BYTES} bytes accepted"
+        ));
+    }
+    Ok(out)
 }
 
 /// True for OpenCV's own text dialects (read through FileStorage): XML, JSON, or YAML with a
@@ -353,34 +358,41 @@ fn is_opencv_dialect(text: &str) -> bool {
         || text.contains("!!opencv-matrix")
 }
 
-/// The first character that is not base64 in a YAML `!!binary |` block (the lines after it
-/// indented deeper than its key), or the first character after a `!!binary` tag not in that
-/// block form, with its line (1-based). OpenCV 4.6's parser does not end on either (a stray `[`
-/// in 2000 lines of base64, or `data: !!binary gICA…`, ran for minutes), so they are refused
-/// before OpenCV sees them.
-fn bad_base64(text: &str) -> Option<(usize, char)> {
-    let mut block: Option<usize> = None;
+/// What is wrong with a YAML `!!binary` block, with its line (1-based), or `None`: a character
+/// that is not base64 in a `!!binary |` block (the lines after it indented deeper than its key),
+/// base64 after a `!!binary` tag not in that block form, or a block whose decoded header (OpenCV's
+/// 24-byte element-type string, e.g. `"d"` padded with spaces) holds no valid type. OpenCV 4.6's
+/// parser does not end on any of them (a stray `[` in 2000 lines of base64, `data: !!binary
+/// gICA…`, or a header of spaces ran for minutes), so they are refused before OpenCV sees them.
+fn bad_base64(text: &str) -> Option<(usize, String)> {
+    // (line of the `!!binary |` key, its indentation, the base64 collected so far)
+    let mut block: Option<(usize, usize, String)> = None;
     for (i, l) in text.lines().enumerate() {
         let t = l.trim_start_matches(' ');
         let ind = l.len() - t.len();
-        if let Some(key_ind) = block {
+        if let Some((_, key_ind, data)) = block.as_mut() {
             if t.trim().is_empty() {
                 continue;
             }
-            if ind > key_ind {
+            if ind > *key_ind {
+                let t = t.trim_end();
                 if let Some(c) = t
-                    .trim_end()
                     .chars()
                     .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '+' | '/' | '=')))
                 {
-                    return Some((i + 1, c));
+                    return Some((i + 1, format!("holds {c:?}, not a base64 character")));
+                }
+                if data.len() < BASE64_HEADER_CHARS {
+                    data.push_str(t);
                 }
                 continue;
             }
-            block = None;
+            if let Some(e) = block.take().and_then(|(line, _, d)| bad_base64_header(&d, line)) {
+                return Some(e);
+            }
         }
         if t.trim_end().ends_with("!!binary |") {
-            block = Some(ind);
+            block = Some((i + 1, ind, String::new()));
         } else if let Some(at) = t.find("!!binary") {
             // Inline base64 after the tag (OpenCV writes only the block form): OpenCV 4.6
             // does not end on it either.
@@ -388,10 +400,53 @@ fn bad_base64(text: &str) -> Option<(usize, char)> {
                 .chars()
                 .find(|c| !c.is_whitespace())
                 .unwrap_or(' ');
-            return Some((i + 1, c));
+            return Some((
+                i + 1,
+                format!("holds {c:?} after the tag: only the block form '!!binary |' is read"),
+            ));
         }
     }
-    None
+    block.and_then(|(line, _, d)| bad_base64_header(&d, line))
+}
+
+/// Base64 characters that encode OpenCV's 24-byte header.
+const BASE64_HEADER_CHARS: usize = 32;
+
+/// The header check of [`bad_base64`]: the element-type string (up to the first space or NUL)
+/// must be non-empty and made of counts 1–9999 and OpenCV's type letters `ucwsifdhr`.
+fn bad_base64_header(data: &str, line: usize) -> Option<(usize, String)> {
+    use base64::Engine as _;
+    let head = &data[..data.len().min(BASE64_HEADER_CHARS)];
+    let Ok(bytes) = base64::engine::general_purpose::STANDARD.decode(head) else {
+        // Too short or badly padded: OpenCV refuses these with an error of its own.
+        return None;
+    };
+    let dt: String = bytes
+        .iter()
+        .take_while(|&&b| b != 0 && !b.is_ascii_whitespace())
+        .map(|&b| b as char)
+        .collect();
+    let mut digits = 0;
+    let mut valid = !dt.is_empty();
+    for c in dt.chars() {
+        if c.is_ascii_digit() {
+            digits += 1;
+            valid &= digits <= 4;
+        } else {
+            digits = 0;
+            valid &= "ucwsifdhr".contains(c);
+        }
+    }
+    valid &= digits == 0;
+    (!valid).then(|| {
+        (
+            line,
+            format!(
+                "decodes to the element type {dt:?}: OpenCV needs a type such as \"d\" or \"3f\" \
+                 in the first 24 bytes"
+            ),
+        )
+    })
 }
 
 /// The line (1-based) where `key` first appears as a key in FileStorage text; 0 if not found.
@@ -492,11 +547,11 @@ pub fn parse_calibration(text: &str, path: &Path) -> Result<CalibrationFile, Cal
                 ),
             ));
         }
-        if let Some((line, c)) = bad_base64(text) {
+        if let Some((line, what)) = bad_base64(text) {
             return Err(cx.err(
                 Some(line),
                 None,
-                format!("base64 data (a '!!binary |' block) holds {c:?}, not a base64 character"),
+                format!("base64 data (a '!!binary' block) {what}"),
             ));
         }
         let root = storage::read_text(text).map_err(|e| {
@@ -1109,6 +1164,47 @@ mod tests {
             },
             width_px: 640,
             height_px: 480,
+        }
+    }
+
+    /// A gzip file that inflates beyond the size limit is refused without inflating it all (a
+    /// 1 KB bomb that states a small size in its trailer included).
+    #[test]
+    fn a_gzip_bomb_is_refused() {
+        use std::io::Write as _;
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        gz.write_all(&vec![b' '; 64 << 20]).unwrap();
+        let mut bomb = gz.finish().unwrap();
+        let n = bomb.len();
+        bomb[n - 4..].copy_from_slice(&100u32.to_le_bytes());
+        let e = inflate(&bomb).unwrap_err();
+        assert!(e.contains("more than the 1048576 bytes"), "{e}");
+        assert!(inflate(&bomb[..n / 2]).is_err(), "a truncated stream");
+    }
+
+    /// OpenCV 4.6 loops for ever on a `!!binary` block whose header decodes to no element type
+    /// (here 24 spaces, then data): refused before OpenCV, naming the block's line.
+    #[test]
+    fn a_base64_header_without_a_type_is_refused_with_its_line() {
+        use base64::Engine as _;
+        let good = include_str!("../../tests/calib_fixtures/opencv-files/left-base64.yml");
+        let p = Path::new("left.yml");
+        parse_calibration(good, p).expect("the fixture reads");
+        let mut header = vec![b' '; 24];
+        header.extend_from_slice(&[0u8; 72]);
+        let blank = base64::engine::general_purpose::STANDARD.encode(&header);
+        let mut lines: Vec<String> = good.lines().map(str::to_owned).collect();
+        let at = lines.iter().position(|l| l.contains("!!binary |")).unwrap();
+        lines[at + 1] = format!("      {}", &blank[..64]);
+        lines[at + 2] = format!("      {}", &blank[64..]);
+        let e = parse_calibration(&lines.join("\n"), p).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("left.yml: line {}:", at + 1)), "{e}");
+        assert!(e.contains("element type \"\""), "{e}");
+        for (head, ok) in [("1d", true), ("3f", true), ("d2", false), ("x", false), ("12345d", false)] {
+            let mut h = head.as_bytes().to_vec();
+            h.resize(24, b' ');
+            let enc = base64::engine::general_purpose::STANDARD.encode(&h);
+            assert_eq!(bad_base64_header(&enc, 7).is_none(), ok, "{head}");
         }
     }
 

@@ -6,9 +6,8 @@
 //!
 //! OpenCV's parsers recurse once per nesting level and overflow the stack of the calling thread
 //! on deeply nested input (100 000 levels abort the process). Text is therefore checked here
-//! first ([`nesting_depth`], limit [`MAX_NESTING`]); a `.gz` file, whose text cannot be seen
-//! before OpenCV inflates it, is parsed on a thread with a [`GZ_PARSE_STACK_BYTES`] stack after
-//! its stated uncompressed size (the gzip trailer) is checked against the caller's limit.
+//! first ([`nesting_depth`], limit [`MAX_NESTING`]). Compressed files are inflated by the
+//! caller (`camera::calibfile`) so that their text passes the same checks.
 
 use super::CvError;
 use opencv::core::{self, FileNode, FileStorage, Mat, Vector};
@@ -17,8 +16,6 @@ use std::path::Path;
 
 /// Deepest nesting of sequences / mappings / elements accepted (calibration files use 2).
 pub const MAX_NESTING: usize = 64;
-/// Stack of the thread that parses a `.gz` file.
-pub const GZ_PARSE_STACK_BYTES: usize = 512 << 20;
 
 /// A value read from or written to a FileStorage file.
 #[derive(Debug, Clone, PartialEq)]
@@ -255,38 +252,6 @@ pub fn read_text(text: &str) -> Result<FsValue, CvError> {
         });
     }
     root_value(&fs)
-}
-
-/// Reads a gzip-compressed FileStorage file (OpenCV inflates it), on a thread with a large
-/// stack (see the module docs).
-pub fn read_gz_file(path: &Path) -> Result<FsValue, CvError> {
-    let p = path.to_path_buf();
-    let h = std::thread::Builder::new()
-        .stack_size(GZ_PARSE_STACK_BYTES)
-        .spawn(move || -> Result<FsValue, CvError> {
-            let fs = FileStorage::new(p.as_os_str(), core::FileStorage_READ, "")
-                .map_err(CvError::wrap("FileStorage (parsing)"))?;
-            if !fs
-                .is_opened()
-                .map_err(CvError::wrap("FileStorage::isOpened"))?
-            {
-                return Err(CvError::Unexpected {
-                    operation: "FileStorage",
-                    detail: "cannot open the compressed file".into(),
-                });
-            }
-            root_value(&fs)
-        })
-        .map_err(|e| CvError::Unexpected {
-            operation: "FileStorage",
-            detail: format!("cannot start the parser thread: {e}"),
-        })?;
-    h.join().unwrap_or_else(|_| {
-        Err(CvError::Unexpected {
-            operation: "FileStorage",
-            detail: "the parser failed".into(),
-        })
-    })
 }
 
 fn write_value(fs: &mut FileStorage, name: &str, v: &FsValue) -> Result<(), CvError> {
