@@ -18,7 +18,7 @@ run() {
   t1=$(date +%s%N)
   awk -v n="$name" -v d="$((t1 - t0))" 'BEGIN { printf "%-40s %10.3f\n", n, d / 1e9 }' 
 }
-run "kinematics grid (25 x 24 = 600 points)" kinematics grid --out-dir "$out/grid" --format csv
+run "kinematics grid (25 x 24 = 600 points)" kinematics grid --out "$out/grid" --force --format csv
 run "kinematics ik (motions A-E)" kinematics ik --format csv
 run "kinematics fk (motions A-E)" kinematics fk --format csv
 run "pose-error (Table 3.2)" pose-error --format csv

@@ -7,6 +7,6 @@ cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 cases="${1:-10000}"
 start=$(date +%s.%N)
-TENDON_FUZZ_CASES="$cases" cargo test --release --quiet --test fuzz_parsers -- --test-threads 2
+TENDON_FUZZ_CASES="$cases" cargo test --release --quiet --test it fuzz_parsers:: -- --test-threads 2
 end=$(date +%s.%N)
 echo "fuzz_parsers: $cases cases per parser, $(echo "$end - $start" | bc) s (including the build)"

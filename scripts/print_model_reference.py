@@ -7,7 +7,7 @@ derived as minus the sum of the others, its SE from statsmodels' covariance matr
 Input: the synthetic measurement sets checked in under datasets/print-model/ (made by
 `tendon-bench print-model simulate`, see datasets/print-model/SOURCE.md).
 Output: datasets/print-model/reference_statsmodels.json (golden values for
-tests/print_model_reference.rs).
+tests/it/print_model_reference.rs).
 
 Usage: python3 scripts/print_model_reference.py   (installs statsmodels and pandas with pip if missing)
 """

@@ -25,7 +25,7 @@
 //! Not the default of `tendon-bench calibrate` (`--refine saddle` selects it): on the real
 //! sample photos (`calib/opencv-left`, JPEG) its calibration RMS is 0.2045 px against
 //! cornerSubPix's 0.1961 px (not explained; the photos' sharper, JPEG-ringing edges may suit
-//! the bilinear smoothing). On the synthetic truth sets (`tests/calibrate_synthetic.rs`,
+//! the bilinear smoothing). On the synthetic truth sets (`tests/it/calibrate_synthetic.rs`,
 //! `scripts/calib_synth_sweep.sh`, pose seeds 1–10) it keeps the projection error within the
 //! 0.1 px target on every seed (0.010–0.077 px RMS), cornerSubPix on 7 of 10 (0.017–0.110 px).
 //!

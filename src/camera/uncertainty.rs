@@ -21,7 +21,7 @@
 //! in mm at the working distance (px · z / fx).
 //!
 //! Checked against the scatter of repeated calibrations on synthetic truth
-//! (`tests/calibrate_uncertainty.rs`).
+//! (`tests/it/calibrate_uncertainty.rs`).
 
 use super::calibrate::CalibrationOptions;
 use super::region::ObservedRegion;

@@ -25,7 +25,7 @@ enum BoundsArg {
 #[derive(Debug, Args)]
 pub struct DesignOptArgs {
     /// Tube shear moduli μ (N/mm²); Table 2.8 uses 0.22 and 2.
-    #[arg(long, default_value = "0.22,2")]
+    #[arg(long = "mu-n-per-mm2", alias = "mu", default_value = "0.22,2")]
     mu: String,
     /// Bend angle to hold (deg); Table 2.8 uses 90.
     #[arg(long, default_value_t = 90.0)]

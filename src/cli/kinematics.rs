@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
-use tendon_bench::kinematics::grid::{summarise, wall_grid};
+use tendon_bench::kinematics::grid::{summarise, wall_grid_with_progress};
 use tendon_bench::kinematics::ik::{default_starts, solve, solve_multistart, IkSettings};
 use tendon_bench::kinematics::motions::{
     zeta_difference_norm, INITIAL_Q_DISPLAY, PAPER_TOLERANCE_DEG, PAPER_TOLERANCE_MM,
@@ -603,9 +603,13 @@ pub struct GridArgs {
     /// Azimuth columns of the wall grid (cell centres over 360°).
     #[arg(long, default_value_t = 24)]
     azimuths: usize,
-    /// Folder for grid.csv (every point) and map.svg (reachability / manipulability map).
+    /// Folder for grid.csv (every point) and map.svg (reachability / manipulability map);
+    /// earlier results there are replaced only with `--force`.
+    #[arg(long = "out", alias = "out-dir")]
+    out: Option<PathBuf>,
+    /// Replace the results of an earlier grid in the `--out` folder.
     #[arg(long)]
-    out_dir: Option<PathBuf>,
+    force: bool,
     #[command(flatten)]
     settings: IkSettingsArgs,
     #[command(flatten)]
@@ -629,14 +633,28 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
     }
     let starts = default_starts(&robot);
     let t0 = std::time::Instant::now();
-    let pts = wall_grid(
+    // The largest grid (10⁶ points, the limit above) takes about 20 minutes on two cores, so the
+    // progress (points, rate, time left) is shown on a terminal.
+    let bar = indicatif::ProgressBar::new(points as u64);
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points  {per_sec}  eta {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+    } else {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let pts = wall_grid_with_progress(
         &robot,
         &bladder,
         a.elevations,
         a.azimuths,
         &settings,
         &starts,
-    )?;
+        &|| bar.inc(1),
+    );
+    bar.finish_and_clear();
+    let pts = pts?;
     let secs = t0.elapsed().as_secs_f64();
     let s = summarise(&pts);
     let mut t = Table::new(
@@ -703,7 +721,17 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
             println!("note: {n}")
         }
     }
-    if let Some(dir) = &a.out_dir {
+    if let Some(out) = &a.out {
+        let dir = tendon_bench::output::OutDir::open(
+            out,
+            &[],
+            "kinematics grid",
+            tendon_bench::output::Policy::Fresh,
+            a.force,
+        )?;
+        if a.force {
+            dir.clear();
+        }
         let mut hdr: Vec<String> = [
             "azimuth_deg",
             "elevation_deg",
@@ -757,16 +785,15 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
             ));
             g.push(row);
         }
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        write_atomic(&dir.join("grid.csv"), g.render(Format::Csv).as_bytes())?;
+        dir.write("grid.csv", g.render(Format::Csv).as_bytes())?;
         let svg = draw::wall_map_svg(
             &pts,
             a.elevations,
             a.azimuths,
             &format!("{} in {}: wall IK", robot.name, bladder.name),
         )?;
-        write_atomic(&dir.join("map.svg"), svg.as_bytes())?;
-        eprintln!("wrote {}/grid.csv and map.svg", dir.display());
+        dir.write("map.svg", svg.as_bytes())?;
+        eprintln!("wrote {}/grid.csv and map.svg", dir.shown().display());
     }
     Ok(ExitStatus::Success)
 }

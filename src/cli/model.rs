@@ -34,7 +34,7 @@ pub struct MomentArgs {
     #[arg(long, default_value = "0:180:10", allow_hyphen_values = true)]
     theta_deg: String,
     /// Tube shear modulus μ (N/mm²), in (0, 1e5].
-    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.91, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long = "mu-n-per-mm2", alias = "mu", default_value_t = 0.91, allow_negative_numbers = true)]
     mu: f64,
     /// Reading of the moment's prefactor.
     #[arg(long, value_enum, default_value = "joint-length")]
@@ -48,7 +48,7 @@ pub struct MomentArgs {
 #[derive(Debug, Args)]
 pub struct QsArgs {
     /// Tube shear modulus μ (N/mm²), in (0, 1e5].
-    #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.91, allow_negative_numbers = true)]
+    #[arg(value_parser = super::args::finite_f64, long = "mu-n-per-mm2", alias = "mu", default_value_t = 0.91, allow_negative_numbers = true)]
     mu: f64,
     /// Reading of the moment's prefactor.
     #[arg(long, value_enum, default_value = "joint-length")]
@@ -67,16 +67,16 @@ pub struct QsArgs {
 /// Most tensions one `model vw` run solves (each a Newton/LM solve of n joints).
 pub const MAX_VW_TENSIONS: usize = 10_000;
 
-/// `--mu` within (0, 1e5] N/mm².
+/// `--mu-n-per-mm2` within (0, 1e5] N/mm².
 fn check_mu(mu: f64) -> Result<f64> {
     if mu <= 0.0 {
         bail!(
-            "invalid --mu = {}: must be > 0 N/mm²",
+            "invalid --mu-n-per-mm2 = {}: must be > 0 N/mm²",
             super::args::show(mu)
         );
     }
     in_range(
-        "--mu",
+        "--mu-n-per-mm2",
         mu,
         0.0,
         MAX_MODULUS_N_PER_MM2,
@@ -135,7 +135,7 @@ pub struct VwArgs {
     #[arg(long, default_value = "0.1:15@10", allow_hyphen_values = true)]
     tension_n: String,
     /// Tube shear modulus μ (N/mm²): one value for all joints or one per joint, base first.
-    #[arg(long, default_value = "0.91", allow_hyphen_values = true)]
+    #[arg(long = "mu-n-per-mm2", alias = "mu", default_value = "0.91", allow_hyphen_values = true)]
     mu: String,
     /// Tendon–channel friction coefficient μ_f (Eq 3.26).
     #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.0, allow_negative_numbers = true)]
@@ -287,7 +287,7 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
         1 => vec![mus[0]; a.joints],
         n if n == a.joints => mus,
         n => bail!(
-            "--mu has {n} values for {} joints: give one, or one per joint",
+            "--mu-n-per-mm2 has {n} values for {} joints: give one, or one per joint",
             a.joints
         ),
     };
@@ -304,6 +304,7 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
             .joint_friction_radius_mm
             .unwrap_or(defaults.joint_friction_radius_mm),
     };
+    friction.check_physical()?;
     let options = VwOptions {
         prefactor: a.prefactor.into(),
         arm: a.arm.into(),

@@ -50,7 +50,7 @@ enum PolicyArg {
 /// Which coefficients to use.
 #[derive(Debug, Args)]
 pub struct ModelSource {
-    /// Coefficient file (`fit --out-dir` writes one as model.csv); default: the bundled Eqs 2.7–2.11.
+    /// Coefficient file (`fit --out` writes one as model.csv); default: the bundled Eqs 2.7–2.11.
     #[arg(long)]
     coefficients: Option<PathBuf>,
     /// Replace one coefficient, e.g. `2.9:orientation_deg:90=0.1667` (repeatable).
@@ -163,10 +163,13 @@ pub struct FitArgs {
     #[arg(long, default_value_t = 4)]
     decimals: usize,
     /// Write anova.csv, coefficients.csv, summary.csv, equations.txt, model.csv (for
-    /// `predict --coefficients`) and fit.json here (atomically; never into the input's folder
-    /// unless asked).
+    /// `predict --coefficients`) and fit.json into this folder (atomically; never into the
+    /// input's folder). Earlier results there are replaced only with `--force`.
+    #[arg(long = "out", alias = "out-dir")]
+    out: Option<PathBuf>,
+    /// Replace the results of an earlier fit in the `--out` folder.
     #[arg(long)]
-    out_dir: Option<PathBuf>,
+    force: bool,
 }
 
 #[derive(Debug, Args)]
@@ -532,7 +535,17 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
             out(&text)?;
         }
     }
-    if let Some(dir) = &a.out_dir {
+    if let Some(out) = &a.out {
+        let dir = tendon_bench::output::OutDir::open(
+            out,
+            &[a.measurements.as_path()],
+            "print-model fit",
+            tendon_bench::output::Policy::Fresh,
+            a.force,
+        )?;
+        if a.force {
+            dir.clear();
+        }
         let json = serde_json::json!({ "source": ds.path, "fits": fits, "failures": failures.iter().map(|e| e.to_string()).collect::<Vec<_>>() });
         let files: [(&str, String); 6] = [
             ("anova.csv", anova.render(Format::Csv)),
@@ -543,9 +556,9 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
             ("fit.json", serde_json::to_string_pretty(&json)?),
         ];
         for (name, body) in files {
-            write_atomic(&dir.join(name), body.as_bytes())?;
+            dir.write(name, body.as_bytes())?;
         }
-        eprintln!("wrote anova.csv, summary.csv, coefficients.csv, equations.txt, model.csv, fit.json to {}", dir.display());
+        eprintln!("wrote anova.csv, summary.csv, coefficients.csv, equations.txt, model.csv, fit.json to {}", dir.shown().display());
     }
     Ok(if failures.is_empty() {
         ExitStatus::Success

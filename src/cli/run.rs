@@ -1,7 +1,7 @@
 //! `tendon-bench run`: the main job — a whole bench session end to end, with a report.
 
 use super::ExitStatus;
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -84,7 +84,7 @@ pub fn run(a: RunArgs) -> Result<ExitStatus> {
         visible: std::io::stderr().is_terminal(),
         bar: Mutex::new(None),
     };
-    let outcome = run_session(&opts, &bars).map_err(|e| anyhow!(e))?;
+    let outcome = run_session(&opts, &bars)?;
     let doc = write_report(&outcome)?;
     // One screen of summary.
     println!(

@@ -72,13 +72,13 @@ pub struct SynthArgs {
     /// Per-joint multipliers of --angles-deg (default 1 for all).
     #[arg(long)]
     pub joint_ratio: Option<String>,
-    /// Tendon tensions (N) written to the manifest; with --mu and no --angles-deg the angles are
+    /// Tendon tensions (N) written to the manifest; with --mu-n-per-mm2 and no --angles-deg the angles are
     /// computed from the mechanics models (quasi-static for one joint, uncoupled virtual work for
     /// several). Default with --angles-deg: 2.98 + 0.49·i, the dissertation's load steps.
     #[arg(long, allow_hyphen_values = true)]
     pub tensions_n: Option<String>,
     /// Tube shear modulus μ (N/mm²) for model angles.
-    #[arg(long)]
+    #[arg(long = "mu-n-per-mm2", alias = "mu")]
     pub mu: Option<f64>,
     /// Loading cases: every load once per case; case 2 runs the loads in reverse order.
     #[arg(long, default_value_t = 2)]
@@ -267,7 +267,7 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
             let ang = model_angles_deg(&joints, &module, mu, &tensions)?;
             (tensions, ang)
         }
-        _ => bail!("give --angles-deg, or --tensions-n with --mu for model angles"),
+        _ => bail!("give --angles-deg, or --tensions-n with --mu-n-per-mm2 for model angles"),
     };
     let rot: Vec<f64> = a
         .rotation_deg

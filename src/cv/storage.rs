@@ -132,20 +132,40 @@ pub fn nesting_depth(text: &str) -> usize {
         }
         i += 1;
     }
-    // Block indentation: a stack of increasing indents.
+    // Block indentation: a stack of increasing indents. A compact sequence `- - - x` nests one
+    // level per dash on a single line, each at the column of its dash. A mutated directive line
+    // (`%YAML:1.- - -`) counts too: OpenCV reads on past a directive it does not recognise.
     let mut stack: Vec<usize> = Vec::new();
     let mut max_block = 0;
     for line in text.lines() {
         let t = line.trim_start_matches(' ');
-        if t.is_empty() || t.starts_with('#') || t.starts_with('%') {
+        if t.is_empty() || t.starts_with('#') || t == "%YAML:1.0" {
             continue;
         }
-        let ind = line.len() - t.len();
-        while stack.last().is_some_and(|&s| s >= ind) {
-            stack.pop();
+        let lb = line.as_bytes();
+        let mut col = line.len() - t.len();
+        loop {
+            while stack.last().is_some_and(|&s| s >= col) {
+                stack.pop();
+            }
+            stack.push(col);
+            max_block = max_block.max(stack.len());
+            // The next level on this line: after a dash that starts a sequence item.
+            let Some(dash) = lb[col..]
+                .iter()
+                .position(|&c| c == b'-')
+                .map(|p| col + p)
+                .filter(|&d| lb.get(d + 1).is_none_or(|&c| c == b' '))
+                .filter(|&d| lb[col..d].iter().all(|&c| c == b' ' || c == b'%' || c.is_ascii_alphanumeric() || c == b':' || c == b'.'))
+            else {
+                break;
+            };
+            let next = dash + 1 + lb[dash + 1..].iter().take_while(|&&c| c == b' ').count();
+            if next >= lb.len() {
+                break;
+            }
+            col = next;
         }
-        stack.push(ind);
-        max_block = max_block.max(stack.len());
     }
     max_flow.max(max_tags).max(max_block)
 }
@@ -355,6 +375,12 @@ mod tests {
         assert_eq!(nesting_depth("a: \"[[[[\"\n"), 1);
         assert_eq!(nesting_depth("<a><b><c/></b></a>"), 2);
         assert_eq!(nesting_depth("a:\n  b:\n    c: 1\n  d: 2\n"), 3);
+        // A compact sequence nests once per dash, on one line too (a directive mutated into
+        // `%YAML:1.- - - …` made OpenCV 4.6 run for minutes).
+        assert_eq!(nesting_depth("%YAML:1.0\n- - - x\n"), 4);
+        assert_eq!(nesting_depth("rows: -1\nname: a-b - c\n"), 1);
+        let dashes = format!("%YAML:1.{}x\n", "- ".repeat(3000));
+        assert!(nesting_depth(&dashes) > 3000);
         let deep = format!("a: {}1{}\n", "[".repeat(5000), "]".repeat(5000));
         assert_eq!(nesting_depth(&deep), 5000);
         let e = read_text(&format!("%YAML:1.0\n{deep}")).unwrap_err();

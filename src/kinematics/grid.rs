@@ -60,6 +60,20 @@ pub fn wall_grid(
     settings: &IkSettings,
     starts: &[Vec<f64>],
 ) -> Result<Vec<GridPoint>> {
+    wall_grid_with_progress(robot, bladder, n_elevation, n_azimuth, settings, starts, &|| {})
+}
+
+/// [`wall_grid`], calling `on_point` (from the worker threads) after each point is solved, for a
+/// progress display.
+pub fn wall_grid_with_progress(
+    robot: &Robot,
+    bladder: &Ellipsoid,
+    n_elevation: usize,
+    n_azimuth: usize,
+    settings: &IkSettings,
+    starts: &[Vec<f64>],
+    on_point: &(dyn Fn() + Sync),
+) -> Result<Vec<GridPoint>> {
     if n_elevation == 0 || n_azimuth == 0 {
         return Err(KinematicsError::InvalidParameter {
             name: "grid size",
@@ -79,6 +93,7 @@ pub fn wall_grid(
             let m = solve_multistart(robot, &goal, starts, settings)?;
             let s = m.solution;
             let (pose, j) = robot.jacobian(&s.q);
+            on_point();
             Ok(GridPoint {
                 wall: *w,
                 reachable: s.report.converged,

@@ -96,6 +96,34 @@ pub(crate) fn modulus(name: &'static str, value: f64) -> Result<f64> {
     Ok(value)
 }
 
+/// Largest friction coefficient accepted (μ_f, μ_R): dry rubber on glass reaches ≈ 1–2; above
+/// 5 a contact does not slide at all, and Eqs 3.26–3.27 no longer describe it.
+pub const MAX_FRICTION_COEFFICIENT: f64 = 5.0;
+/// Largest force accepted for the loads of the virtual-work model (vertebra weight, contact
+/// force, tendon normal load) (N): the bench's tendon carries ≤ 15 N, a vertebra weighs 0.3 mN.
+pub const MAX_LOAD_N: f64 = 100.0;
+/// Largest radius at which joint friction acts (mm): the snap pin's 1.07 mm on the bench; a
+/// joint of a continuum module is millimetres across.
+pub const MAX_FRICTION_RADIUS_MM: f64 = 50.0;
+
+/// Checks a value that must be finite, ≥ 0 and ≤ `max`; `expected` states the bound and why.
+pub(crate) fn at_most(
+    name: &'static str,
+    value: f64,
+    max: f64,
+    expected: &'static str,
+) -> Result<f64> {
+    non_negative(name, value)?;
+    if value > max {
+        return Err(MechanicsError::InvalidParameter {
+            name,
+            value,
+            expected,
+        });
+    }
+    Ok(value)
+}
+
 /// Checks a module length: finite, > 0 and ≤ [`MAX_LENGTH_MM`].
 pub(crate) fn length_mm(name: &'static str, value: f64) -> Result<f64> {
     positive(name, value)?;

@@ -1,6 +1,6 @@
 //! Module geometry and loads, with the dissertation's nominal values.
 
-use super::error::{length_mm, non_negative, MechanicsError, Result};
+use super::error::{length_mm, MechanicsError, Result};
 use serde::{Deserialize, Serialize};
 
 /// Geometry of one module: two vertebrae joined by a snap-in joint inside an elastic tube.
@@ -201,8 +201,19 @@ pub const VERTEBRA_WEIGHT_N: f64 = 0.30e-3;
 impl Loads {
     /// Checks the loads.
     pub fn validate(&self) -> Result<()> {
-        non_negative("vertebra_weight_n", self.vertebra_weight_n)?;
-        non_negative("contact_force_n", self.contact_force_n)?;
+        use super::error::{at_most, MAX_LOAD_N};
+        at_most(
+            "vertebra_weight_n",
+            self.vertebra_weight_n,
+            MAX_LOAD_N,
+            "must be between 0 and 100 N (MAX_LOAD_N: a vertebra weighs 0.3 mN)",
+        )?;
+        at_most(
+            "contact_force_n",
+            self.contact_force_n,
+            MAX_LOAD_N,
+            "must be between 0 and 100 N (MAX_LOAD_N: the bench's tendon carries ≤ 15 N)",
+        )?;
         Ok(())
     }
 }

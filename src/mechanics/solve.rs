@@ -515,7 +515,7 @@ mod tests {
     }
 
     /// Channel friction beyond the applied tension floors the distal tensions at 0: reported per
-    /// joint, never silently. μ_f = 60000 with N = 2.368·10⁻⁵ N removes 1.4208 N per channel.
+    /// joint, never silently. μ_f = 2 with a normal load N = 0.75 N removes 1.5 N per channel.
     #[test]
     fn floored_tensions_are_reported_per_joint() {
         let m = VirtualWork::uniform(
@@ -524,7 +524,8 @@ mod tests {
             0.91,
             Loads::default(),
             Friction {
-                mu_f: 60000.0,
+                mu_f: 2.0,
+                tendon_normal_load_n: 0.75,
                 ..Friction::default()
             },
             VwOptions::default(),
@@ -534,7 +535,7 @@ mod tests {
         assert!(s.report.converged, "{:?}", s.report);
         assert_eq!(s.tension_floored(), vec![2, 3]);
         assert_eq!(s.joints[1].tension_n, 0.0);
-        assert!((s.joints[1].tension_lost_n - 60000.0 * 2.96e-6 * 8.0).abs() < 1e-9);
+        assert!((s.joints[1].tension_lost_n - 2.0 * 0.75).abs() < 1e-12);
         let notes = s.notes(1.0);
         assert!(
             notes

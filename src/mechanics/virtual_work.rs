@@ -140,6 +140,33 @@ impl Friction {
         non_negative("joint_friction_radius_mm", self.joint_friction_radius_mm)?;
         Ok(())
     }
+
+    /// Checks friction given by a user against the physics it models: coefficients at most
+    /// [`MAX_FRICTION_COEFFICIENT`](super::error::MAX_FRICTION_COEFFICIENT), the normal load at
+    /// most [`MAX_LOAD_N`](super::error::MAX_LOAD_N), the radius at most
+    /// [`MAX_FRICTION_RADIUS_MM`](super::error::MAX_FRICTION_RADIUS_MM). The model itself accepts
+    /// any non-negative values, because identification carries effective quantities in them
+    /// (see [`Friction::effective`]).
+    pub fn check_physical(&self) -> Result<()> {
+        use super::error::at_most;
+        const MU: &str = "must be between 0 and 5 (MAX_FRICTION_COEFFICIENT: dry rubber on \
+                          glass ≈ 1–2; above 5 the contact does not slide)";
+        at_most("mu_f", self.mu_f, super::error::MAX_FRICTION_COEFFICIENT, MU)?;
+        at_most(
+            "tendon_normal_load_n",
+            self.tendon_normal_load_n,
+            super::error::MAX_LOAD_N,
+            "must be between 0 and 100 N (MAX_LOAD_N: the bench's tendon carries ≤ 15 N)",
+        )?;
+        at_most("mu_r", self.mu_r, super::error::MAX_FRICTION_COEFFICIENT, MU)?;
+        at_most(
+            "joint_friction_radius_mm",
+            self.joint_friction_radius_mm,
+            super::error::MAX_FRICTION_RADIUS_MM,
+            "must be between 0 and 50 mm (MAX_FRICTION_RADIUS_MM: the bench's pin is 1.07 mm)",
+        )?;
+        Ok(())
+    }
 }
 
 /// Most joints a virtual-work chain may have (the dissertation's segments have 1–3).

@@ -26,11 +26,13 @@
 //! Angles in degrees (`_deg`), tensions in newtons (`_n`), lengths in millimetres (`_mm`).
 
 pub mod default;
+pub mod error;
 pub mod pipeline;
 pub mod record;
 pub mod report;
 pub mod spec;
 
+pub use error::SessionError;
 pub use pipeline::{run_session, DatasetOutcome, RunOptions, SessionOutcome, StageOutcome};
 pub use record::{StageRecord, StageStatus};
 pub use spec::{SessionSpec, SpecError};

@@ -2,6 +2,7 @@
 //! fit-modulus → validate → reproduce → report. Each stage runs through [`run_stage`], which
 //! skips it when its run record is current.
 
+use super::error::SessionError;
 use super::default::{fingerprint, write_default_session, DefaultParams, DefaultScale};
 use super::record::{file_sha256, hash_tree, tool_version, StageRecord, StageStatus};
 use super::spec::{DatasetEntry, SessionSpec};
@@ -439,17 +440,19 @@ fn inputs_of(files: &[StageInput]) -> BTreeMap<String, String> {
 
 /// Opens `--out` through the output guard, with the session folder (and, once known, its
 /// datasets) as inputs.
-fn open_out(opts: &RunOptions, inputs: &[&Path]) -> Result<OutDir, String> {
+fn open_out(opts: &RunOptions, inputs: &[&Path]) -> Result<OutDir, SessionError> {
     OutDir::open(&opts.out, inputs, "run", Policy::Resume, opts.force).map_err(|e| {
         match (&e, &opts.session) {
             (crate::output::GuardError::InsideInput { input, .. }, Some(s)) if input == s => {
-                format!(
-            "--out {} lies inside the session folder {}: tendon-bench never writes into its inputs",
-            opts.out.display(),
-            s.display()
-        )
+                SessionError::Input {
+                    path: opts.out.clone(),
+                    message: format!(
+                        "--out lies inside the session folder {}: tendon-bench never writes into its inputs",
+                        s.display()
+                    ),
+                }
             }
-            _ => e.to_string(),
+            _ => e.into(),
         }
     })
 }
@@ -460,9 +463,9 @@ fn default_session(
     out: &OutDir,
     progress: &dyn Progress,
     stages: &mut Vec<StageOutcome>,
-) -> Result<PathBuf, String> {
+) -> Result<PathBuf, SessionError> {
     let p = DefaultParams::new(opts.default_scale);
-    let dir = out.sub("session").map_err(|e| e.to_string())?;
+    let dir = out.sub("session")?;
     let fp = fingerprint(&p)?;
     let n_parts = 1 + super::default::default_datasets(&p)?.len() as u64;
     let st = run_stage(
@@ -480,7 +483,7 @@ fn default_session(
     );
     if st.status() == StageStatus::Failed {
         let msg = st.record.messages.join("; ");
-        return Err(format!("rendering the default session failed: {msg}"));
+        return Err(format!("rendering the default session failed: {msg}").into());
     }
     stages.push(st);
     Ok(dir.dir())
@@ -527,11 +530,17 @@ fn usable_datasets(
 
 /// Runs a whole session. `Err` only for problems that stop everything (an unusable --out or
 /// session folder); everything else is reported in the outcome.
-pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<SessionOutcome, String> {
+pub fn run_session(
+    opts: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<SessionOutcome, SessionError> {
     let started = Instant::now();
     if let Some(s) = &opts.session {
         if !s.is_dir() {
-            return Err(format!("{}: no such session folder", s.display()));
+            return Err(SessionError::Input {
+                path: s.clone(),
+                message: "no such session folder".into(),
+            });
         }
     }
     let mut stages = Vec::new();
@@ -546,7 +555,7 @@ pub fn run_session(opts: &RunOptions, progress: &dyn Progress) -> Result<Session
     let (out, session_dir, synthetic_default, spec, dirs) = match &opts.session {
         Some(session_dir) => {
             let spec = read_spec(session_dir, &mut problems);
-            let root = crate::output::guard::resolve(&opts.out).map_err(|e| e.to_string())?;
+            let root = crate::output::guard::resolve(&opts.out)?;
             let dirs = usable_datasets(&spec, session_dir, Some(&root), &mut problems);
             let cal_dir = spec.calibration_dir(session_dir);
             // The calibration folder and the datasets may lie outside the session: inputs too.
@@ -694,7 +703,7 @@ fn fit_modulus_stage(
     outcome: &SessionOutcome,
     opts: &RunOptions,
     progress: &dyn Progress,
-) -> Result<StageOutcome, String> {
+) -> Result<StageOutcome, SessionError> {
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
     let mspec = module_spec(&singles.iter().collect::<Vec<_>>());
@@ -747,7 +756,7 @@ fn validate_stage(
     outcome: &SessionOutcome,
     opts: &RunOptions,
     progress: &dyn Progress,
-) -> Result<StageOutcome, String> {
+) -> Result<StageOutcome, SessionError> {
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
     let multis = multi_inputs(outcome);
@@ -805,7 +814,7 @@ fn reproduce_stage(
     out: &OutDir,
     opts: &RunOptions,
     progress: &dyn Progress,
-) -> Result<StageOutcome, String> {
+) -> Result<StageOutcome, SessionError> {
     Ok(run_stage(
         "reproduce",
         &out.sub("reproduce").map_err(|e| e.to_string())?,

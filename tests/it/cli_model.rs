@@ -1,6 +1,6 @@
 //! The `model` and `reproduce` subcommands through the real binary.
 
-mod util;
+use crate::util;
 use util::{csv_rows, run};
 
 #[test]
@@ -109,8 +109,8 @@ fn bad_parameters_are_named() {
             &["model", "tension", "--tube-outer-diameter-mm", "2.5"],
             "tube_outer_diameter_mm = 2.5",
         ),
-        (&["model", "tension", "--mu", "0"], "mu = 0"),
-        (&["model", "tension", "--mu", "-0.5"], "mu = -0.5"),
+        (&["model", "tension", "--mu", "0"], "--mu-n-per-mm2 = 0"),
+        (&["model", "tension", "--mu", "-0.5"], "--mu-n-per-mm2 = -0.5"),
         // Non-finite numbers are refused by the argument parser (usage error, exit 2).
         (
             &["model", "tension", "--mu", "NaN"],
@@ -134,7 +134,7 @@ fn bad_parameters_are_named() {
         (&["model", "vw", "--joints", "0"], "joints = 0"),
         (
             &["model", "vw", "--joints", "2", "--mu", "1,2,3"],
-            "--mu has 3 values",
+            "--mu-n-per-mm2 has 3 values",
         ),
         (&["model", "vw", "--mu-r", "-1"], "mu_r = -1"),
         (
@@ -232,8 +232,8 @@ fn joint_friction_holds_the_joint_instead_of_bending_it_backwards() {
     );
 }
 
-/// A tendon tension floored at 0 by channel friction is reported per joint: μ_f = 60000 with the
-/// default tendon load removes 1.42 N per channel, so at 1 N joints 2 and 3 are slack.
+/// A tendon tension floored at 0 by channel friction is reported per joint: μ_f = 2 with a 0.75 N
+/// normal load removes 1.5 N per channel, so at 1 N joints 2 and 3 are slack.
 #[test]
 fn floored_tension_is_reported_per_joint() {
     let (code, out, err) = run(&[
@@ -246,7 +246,9 @@ fn floored_tension_is_reported_per_joint() {
         "--tension-n",
         "1,4",
         "--mu-f",
-        "60000",
+        "2",
+        "--tendon-normal-load-n",
+        "0.75",
     ]);
     assert_eq!(code, 0, "{out}\n{err}");
     let (h, rows) = csv_rows(&out);
@@ -381,6 +383,37 @@ fn model_inputs_are_bounded_with_the_bound_in_the_message() {
         "--contact-force-n",
         "-inf",
         "not a finite number",
+    );
+    // Friction coefficients and loads are bounded by the physics they model.
+    assert_refused(
+        &["model", "vw", "--mu-f", "60000"],
+        "mu_f",
+        "60000",
+        "between 0 and 5",
+    );
+    assert_refused(
+        &["model", "vw", "--mu-r", "12"],
+        "mu_r",
+        "12",
+        "between 0 and 5",
+    );
+    assert_refused(
+        &["model", "vw", "--contact-force-n", "1e6"],
+        "contact_force_n",
+        "1000000",
+        "between 0 and 100 N",
+    );
+    assert_refused(
+        &["model", "vw", "--vertebra-weight-n", "500"],
+        "vertebra_weight_n",
+        "500",
+        "between 0 and 100 N",
+    );
+    assert_refused(
+        &["model", "vw", "--tendon-normal-load-n", "1e4"],
+        "tendon_normal_load_n",
+        "10000",
+        "between 0 and 100 N",
     );
     // The geometry bound lives in the library: every command that builds a module gets it.
     assert_refused(

@@ -17,7 +17,7 @@
 //! the image corners, where the distortion is largest, held no board corners, and the fitted
 //! k₃ extrapolated there.
 
-mod util;
+use crate::util;
 
 use tendon_bench::camera::{
     projection_difference, read_calibration, BoardGeometry, CameraModel, Distortion,

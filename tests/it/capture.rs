@@ -3,7 +3,7 @@
 //! written with OpenCV's VideoWriter), by plan, by load-cell log and interactively; the
 //! captured datasets measure like the rendered frames, survive a kill, and run end to end.
 
-mod util;
+use crate::util;
 
 use std::collections::HashMap;
 use std::io::Write;

@@ -14,7 +14,7 @@
 //! (points − parameters) instead of (2·points − parameters), so its σ are √((2N − P)/(N − P))
 //! ≈ √2 too large.
 
-mod calib_fixtures;
+use crate::calib_fixtures;
 
 use calib_fixtures::{corner_set, synthetic_camera, synthetic_poses};
 use nalgebra::{Matrix2, Point2, Vector2, Vector3};

@@ -1,6 +1,6 @@
 //! The `kinematics`, `pose-error` and `design-opt` subcommands through the real binary.
 
-mod util;
+use crate::util;
 use util::{csv_rows, run};
 
 fn col(h: &[String], name: &str) -> usize {
@@ -171,7 +171,7 @@ fn grid_writes_csv_and_map() {
         "4",
         "--azimuths",
         "3",
-        "--out-dir",
+        "--out",
         out.to_str().unwrap(),
         "--format",
         "csv",

@@ -1,8 +1,8 @@
 //! `tendon-bench undistort`: a folder of views rendered through a distorting camera comes out
 //! as the same scenes rendered through the ideal (distortion-free) camera with the same K.
 
-mod calib_fixtures;
-mod util;
+use crate::calib_fixtures;
+use crate::util;
 
 use calib_fixtures::{small_board, small_camera};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};

@@ -1,7 +1,7 @@
 //! Modulus identification and validation, on synthetic truth, the paper's tables and bad
 //! input.
 
-mod util;
+use crate::util;
 use std::path::Path;
 use tendon_bench::mechanics::virtual_work::VwOptions;
 use tendon_bench::mechanics::{

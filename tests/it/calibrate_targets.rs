@@ -7,7 +7,7 @@
 //! Tolerances (from the acceptance of the calibration work): fx within 1.5 %, cx and cy within
 //! 4 px; circle centres equal to OpenCV's (1e-3 px: both are OpenCV's float32 output).
 
-mod util;
+use crate::util;
 
 use std::path::{Path, PathBuf};
 use tendon_bench::camera::calibrate::{detect_paths, Target, ViewStatus};

@@ -2,8 +2,8 @@
 //! report renders in headless Chromium, a re-run skips every stage with byte-identical CSVs,
 //! bad inputs are reported while the rest runs, and a killed run resumes.
 
-mod browser;
-mod util;
+use crate::browser;
+use crate::util;
 
 use browser::{test_output_dir, Browser, CHECK_FIGURES_JS};
 use std::collections::BTreeMap;

@@ -2,8 +2,8 @@
 //! error naming the file / parameter / value, the right exit code (1 error, 3 partial), and no
 //! panic. Fixtures are small synthetic views (320 × 240, 7 × 5 board).
 
-mod calib_fixtures;
-mod util;
+use crate::calib_fixtures;
+use crate::util;
 
 use calib_fixtures::{small_views, write_views};
 use std::path::Path;

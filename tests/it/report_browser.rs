@@ -1,7 +1,7 @@
 //! The report renders in headless Chromium: every plot present with drawn content, no failed
 //! resource, no console error; a screenshot is saved under the test's output folder.
 
-mod browser;
+use crate::browser;
 use browser::{test_output_dir, Browser, CHECK_FIGURES_JS};
 use tendon_bench::plot::{Chart, Series};
 use tendon_bench::report::{AlertLevel, Block, Document, Section};

@@ -4,7 +4,7 @@
 //! or a detector order flip gives) and one corner moved 2.9 px (a glare spot), exactly that view
 //! and that corner are left out and named, and the camera is still recovered.
 
-mod calib_fixtures;
+use crate::calib_fixtures;
 
 use calib_fixtures::{corner_set, synthetic_camera, synthetic_poses};
 use nalgebra::Vector2;

@@ -5,7 +5,7 @@
 //! fast; the full accuracy table (1920×1080, 1–3 joints, L = 3…12 mm) is produced by
 //! `scripts/bench_accuracy.sh`.
 
-mod util;
+use crate::util;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

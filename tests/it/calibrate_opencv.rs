@@ -1,7 +1,7 @@
 //! `tendon-bench calibrate` on OpenCV's own sample photos (calib/opencv-left, 13 views, 9 × 6,
 //! 25 mm), against OpenCV's published numbers, and file compatibility with OpenCV's FileStorage.
 
-mod util;
+use crate::util;
 
 use opencv::core::{FileStorage, FileStorage_READ};
 use opencv::prelude::*;

@@ -2,7 +2,7 @@
 //! transcribed here independently of the bundled CSV, the inconsistency report, fit's output
 //! files, bad input, and the hand-over of predicted deviations to a pose-error computation.
 
-mod util;
+use crate::util;
 use util::{csv_rows, run};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/print-model/");
@@ -276,7 +276,7 @@ fn fit_writes_tables_and_a_model_predict_can_use() {
         "print-model",
         "fit",
         &csv,
-        "--out-dir",
+        "--out",
         out_dir.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");

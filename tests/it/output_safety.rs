@@ -5,7 +5,7 @@
 //! Every check compares SHA-256 digests of every file outside the output folder before and
 //! after, so a deletion, an overwrite or a new file anywhere else fails the test.
 
-mod util;
+use crate::util;
 
 use proptest::prelude::*;
 use sha2::{Digest, Sha256};
