@@ -387,7 +387,10 @@ fn bad_base64(text: &str) -> Option<(usize, String)> {
                 }
                 continue;
             }
-            if let Some(e) = block.take().and_then(|(line, _, d)| bad_base64_header(&d, line)) {
+            if let Some(e) = block
+                .take()
+                .and_then(|(line, _, d)| bad_base64_header(&d, line))
+            {
                 return Some(e);
             }
         }
@@ -1197,10 +1200,18 @@ mod tests {
         let at = lines.iter().position(|l| l.contains("!!binary |")).unwrap();
         lines[at + 1] = format!("      {}", &blank[..64]);
         lines[at + 2] = format!("      {}", &blank[64..]);
-        let e = parse_calibration(&lines.join("\n"), p).unwrap_err().to_string();
+        let e = parse_calibration(&lines.join("\n"), p)
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with(&format!("left.yml: line {}:", at + 1)), "{e}");
         assert!(e.contains("element type \"\""), "{e}");
-        for (head, ok) in [("1d", true), ("3f", true), ("d2", false), ("x", false), ("12345d", false)] {
+        for (head, ok) in [
+            ("1d", true),
+            ("3f", true),
+            ("d2", false),
+            ("x", false),
+            ("12345d", false),
+        ] {
             let mut h = head.as_bytes().to_vec();
             h.resize(24, b' ');
             let enc = base64::engine::general_purpose::STANDARD.encode(&h);

@@ -135,7 +135,12 @@ pub struct VwArgs {
     #[arg(long, default_value = "0.1:15@10", allow_hyphen_values = true)]
     tension_n: String,
     /// Tube shear modulus μ (N/mm²): one value for all joints or one per joint, base first.
-    #[arg(long = "mu-n-per-mm2", alias = "mu", default_value = "0.91", allow_hyphen_values = true)]
+    #[arg(
+        long = "mu-n-per-mm2",
+        alias = "mu",
+        default_value = "0.91",
+        allow_hyphen_values = true
+    )]
     mu: String,
     /// Tendon–channel friction coefficient μ_f (Eq 3.26).
     #[arg(value_parser = super::args::finite_f64, long, default_value_t = 0.0, allow_negative_numbers = true)]

@@ -156,7 +156,15 @@ pub fn nesting_depth(text: &str) -> usize {
                 .position(|&c| c == b'-')
                 .map(|p| col + p)
                 .filter(|&d| lb.get(d + 1).is_none_or(|&c| c == b' '))
-                .filter(|&d| lb[col..d].iter().all(|&c| c == b' ' || c == b'%' || c.is_ascii_alphanumeric() || c == b':' || c == b'.'))
+                .filter(|&d| {
+                    lb[col..d].iter().all(|&c| {
+                        c == b' '
+                            || c == b'%'
+                            || c.is_ascii_alphanumeric()
+                            || c == b':'
+                            || c == b'.'
+                    })
+                })
             else {
                 break;
             };

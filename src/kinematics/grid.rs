@@ -60,7 +60,15 @@ pub fn wall_grid(
     settings: &IkSettings,
     starts: &[Vec<f64>],
 ) -> Result<Vec<GridPoint>> {
-    wall_grid_with_progress(robot, bladder, n_elevation, n_azimuth, settings, starts, &|| {})
+    wall_grid_with_progress(
+        robot,
+        bladder,
+        n_elevation,
+        n_azimuth,
+        settings,
+        starts,
+        &|| {},
+    )
 }
 
 /// [`wall_grid`], calling `on_point` (from the worker threads) after each point is solved, for a

@@ -151,14 +151,24 @@ impl Friction {
         use super::error::at_most;
         const MU: &str = "must be between 0 and 5 (MAX_FRICTION_COEFFICIENT: dry rubber on \
                           glass ≈ 1–2; above 5 the contact does not slide)";
-        at_most("mu_f", self.mu_f, super::error::MAX_FRICTION_COEFFICIENT, MU)?;
+        at_most(
+            "mu_f",
+            self.mu_f,
+            super::error::MAX_FRICTION_COEFFICIENT,
+            MU,
+        )?;
         at_most(
             "tendon_normal_load_n",
             self.tendon_normal_load_n,
             super::error::MAX_LOAD_N,
             "must be between 0 and 100 N (MAX_LOAD_N: the bench's tendon carries ≤ 15 N)",
         )?;
-        at_most("mu_r", self.mu_r, super::error::MAX_FRICTION_COEFFICIENT, MU)?;
+        at_most(
+            "mu_r",
+            self.mu_r,
+            super::error::MAX_FRICTION_COEFFICIENT,
+            MU,
+        )?;
         at_most(
             "joint_friction_radius_mm",
             self.joint_friction_radius_mm,

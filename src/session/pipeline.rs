@@ -2,8 +2,8 @@
 //! fit-modulus → validate → reproduce → report. Each stage runs through [`run_stage`], which
 //! skips it when its run record is current.
 
-use super::error::SessionError;
 use super::default::{fingerprint, write_default_session, DefaultParams, DefaultScale};
+use super::error::SessionError;
 use super::record::{file_sha256, hash_tree, tool_version, StageRecord, StageStatus};
 use super::spec::{DatasetEntry, SessionSpec};
 use crate::camera::calibfile::to_opencv_yaml;

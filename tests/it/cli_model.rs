@@ -110,7 +110,10 @@ fn bad_parameters_are_named() {
             "tube_outer_diameter_mm = 2.5",
         ),
         (&["model", "tension", "--mu", "0"], "--mu-n-per-mm2 = 0"),
-        (&["model", "tension", "--mu", "-0.5"], "--mu-n-per-mm2 = -0.5"),
+        (
+            &["model", "tension", "--mu", "-0.5"],
+            "--mu-n-per-mm2 = -0.5",
+        ),
         // Non-finite numbers are refused by the argument parser (usage error, exit 2).
         (
             &["model", "tension", "--mu", "NaN"],

@@ -449,9 +449,9 @@ fn compressed_calibration_files() {
         let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
         gz.write_all(text.as_bytes()).map_err(|e| e.to_string())?;
         let mut bytes = gz.finish().map_err(|e| e.to_string())?;
-        let h = text
-            .bytes()
-            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+        let h = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+        });
         if h % 3 == 0 && bytes.len() > 10 {
             let at = 10 + (h / 3) as usize % (bytes.len() - 10);
             bytes[at] ^= 1 << (h % 8);
@@ -463,7 +463,12 @@ fn compressed_calibration_files() {
         std::fs::write(f.path(), &bytes).map_err(|e| e.to_string())?;
         match tendon_bench::camera::calibfile::read_calibration(f.path()) {
             Ok(c) => {
-                let k = [c.camera.fx_px, c.camera.fy_px, c.camera.cx_px, c.camera.cy_px];
+                let k = [
+                    c.camera.fx_px,
+                    c.camera.fy_px,
+                    c.camera.cx_px,
+                    c.camera.cy_px,
+                ];
                 if k.iter().any(|v| !v.is_finite()) {
                     return Err(format!("read with a non-finite camera matrix {k:?}"));
                 }
