@@ -804,13 +804,10 @@ fn errors_and_sigmas(ds: &Path, rows: &[HashMap<String, String>]) -> Vec<(f64, f
         .collect()
 }
 
-/// The clipped highlight over the marker is missing ink, not tube: the joint is flagged as
-/// partly washed out, its angle stays within 0.5° of the truth, and bend_sigma_deg covers the
-/// error (|error| ≤ 3σ).
-/// Does not hold yet: at 960×540 the stripe covers 95 % of the marker's stations and only
-/// 2.2 of its 6 mm are kept, so both joints fail though a person sees the marker.
+/// The clipped highlight along the tube, over the marker's edge, is missing ink, not tube:
+/// the joint is flagged as partly washed out, its angle stays within 0.5° of the truth, and
+/// bend_sigma_deg covers the error (|error| ≤ 3σ).
 #[test]
-#[ignore = "does not hold yet: the washed-out marker is cut to 36 % of its length and fails"]
 fn a_highlight_over_the_marker_is_flagged_and_its_angle_holds() {
     let ds = glossy();
     let tmp = tempfile::tempdir().unwrap();

@@ -84,8 +84,9 @@ pub struct ArcMeasurement {
     /// Fitted radius (mm); +∞ for a straight marker (written as `inf`); NaN when failed.
     pub radius_mm: f64,
     pub fit_rmse_mm: f64,
-    /// Estimated standard uncertainty of `bend_deg` from the fit residuals, their correlation
-    /// along the arc included ([`bend_sigma_rad`]); degrees.
+    /// Estimated standard uncertainty of `bend_deg` (degrees): from the fit residuals, their
+    /// correlation along the arc included ([`curvature_sigma_per_mm`]), and
+    /// [`ArcSettings::extra_sigma_deg`] in quadrature (the washed-out ink's share).
     pub bend_sigma_deg: f64,
     /// Length of the fitted arc between the extreme centre-line points (mm).
     pub arc_length_mm: f64,
@@ -161,6 +162,15 @@ pub fn measure_arc(
     )
 }
 
+/// What `bend_sigma_deg` covers, for the "bend angle uncertain" message.
+fn sigma_covers(settings: &ArcSettings) -> &'static str {
+    if settings.extra_sigma_deg > 0.0 {
+        "the fit residuals with their correlation along the arc, and the washed-out ink"
+    } else {
+        "the fit residuals with their correlation along the arc"
+    }
+}
+
 /// The arc quantities and status of `points` (mm) on a given `circle` — a marker's own fit
 /// ([`measure_arc`]) or its joint's circle on a fitted chain — with the bend angle's standard
 /// uncertainty `bend_sigma_deg` from the fit (`settings.extra_sigma_deg` is added to it in
@@ -226,7 +236,8 @@ pub fn assess_arc(
             status = ArcStatus::Warning;
         }
         reasons.push(format!(
-            "bend angle uncertain: ±{bend_sigma_deg:.2}° (1σ from the fit residuals) > {:.2}°",
+            "bend angle uncertain: ±{bend_sigma_deg:.2}° (1σ: {}) > {:.2}°",
+            sigma_covers(settings),
             settings.max_bend_sigma_deg
         ));
     }

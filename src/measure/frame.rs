@@ -306,21 +306,23 @@ fn measure_frame_with(
         };
         lap(&mut times.centre_lines);
         let to_mm = |p: &Point2<f64>| board.pixel_to_plane_mm(*p, height_mm);
-        let (pts, washed): (Vec<Point2<f64>>, Vec<bool>) = line
+        let (pts, raw): (Vec<Point2<f64>>, Vec<Point2<f64>>) = line
             .points_px
             .iter()
-            .zip(&line.washed)
-            .filter_map(|(p, w)| Some((to_mm(p)?, *w)))
+            .zip(&line.raw_points_px)
+            .filter_map(|(p, r)| Some((to_mm(p)?, to_mm(r)?)))
             .unzip();
         let ends: Vec<Point2<f64>> = line.ends_px.iter().filter_map(to_mm).collect();
         let gap_mm: f64 = line
             .gaps_px
             .iter()
             .filter_map(|g| Some((to_mm(&g[1])? - to_mm(&g[0])?).norm()))
-            .sum();
-        // How much the angle rests on the points whose ink was partly washed out: the change
-        // when they are left out (their centres are unbiased only for a symmetric band).
-        extra_sigma[k] = washed_sensitivity_deg(&pts, &washed, setup.settings.method, &settings);
+            // An empty f64 sum is −0.0, printed "-0.000".
+            .fold(0.0, |a, b| a + b);
+        // How much the washed-out pixels can move the angle: the change when they are taken
+        // at face value instead of masked (the masked centres are unbiased only for a
+        // symmetric band, and the highlight's flank below the washed-out level is not masked).
+        extra_sigma[k] = washed_sensitivity_deg(&pts, &raw, setup.settings.method, &settings);
         settings.extra_sigma_deg = extra_sigma[k];
         if line.washed_fraction > MAX_WASHED_FRACTION {
             notes[k].push(format!(
@@ -404,21 +406,16 @@ const MAX_WASHED_FRACTION: f64 = 0.25;
 /// still show the pattern is on a visible pattern edge: any colour there is a fringe.
 const EDGE_FRINGE_PX: f64 = 3.0;
 
-/// |θ(all points) − θ(points not washed out)| (deg) by `method`, 0 when no point is washed
-/// out or too few are left without them.
+/// |θ(masked centres) − θ(centres with the washed-out samples unmasked)| (deg) by `method`
+/// (Hyper for the geometric fit), 0 when nothing was washed out; infinite when either fit
+/// fails.
 fn washed_sensitivity_deg(
     pts: &[Point2<f64>],
-    washed: &[bool],
+    raw: &[Point2<f64>],
     method: Method,
     settings: &ArcSettings,
 ) -> f64 {
-    let clean: Vec<Point2<f64>> = pts
-        .iter()
-        .zip(washed)
-        .filter(|(_, w)| !**w)
-        .map(|(p, _)| *p)
-        .collect();
-    if clean.len() == pts.len() {
+    if pts == raw {
         return 0.0;
     }
     let theta = |p: &[Point2<f64>]| -> Option<f64> {
@@ -433,11 +430,7 @@ fn washed_sensitivity_deg(
         .ok()?;
         Some((settings.marker_length_mm * c.curvature_per_mm()).to_degrees())
     };
-    if clean.len() < settings.min_points.max(pts.len() / 4) {
-        // Nearly all of the marker washed out: its whole angle is in doubt.
-        return theta(pts).map_or(f64::INFINITY, |t| t.abs());
-    }
-    match (theta(pts), theta(&clean)) {
+    match (theta(pts), theta(raw)) {
         (Some(a), Some(b)) => (a - b).abs(),
         _ => f64::INFINITY,
     }

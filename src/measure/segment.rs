@@ -278,6 +278,9 @@ pub struct CentreLine {
     /// Per point: its profile had washed-out pixels (saturated, or a highlight's white light)
     /// in the band, masked symmetrically about the centre.
     pub washed: Vec<bool>,
+    /// Per point: the centre-line point with the washed-out samples taken at face value (not
+    /// masked); equal to the point where nothing was washed out.
+    pub raw_points_px: Vec<Point2<f64>>,
     /// First and last ink positions along the arc, on the centre line (px).
     pub ends_px: [Point2<f64>; 2],
     /// Strict-mask pixels inside the band (fringes and pattern edges excluded).
@@ -357,6 +360,10 @@ struct Centre {
     ink: f64,
     washed: bool,
     miss: f64,
+    /// The centre with the washed-out samples taken at face value (no masking): how far the
+    /// highlight pulls the centroid when it is not masked, a scale of what the masking may
+    /// leave of its bias.
+    raw: f64,
 }
 
 /// The centroid of a profile (samples at `t_i = i·step`, i ∈ −m…m) in a window of half-width
@@ -408,6 +415,23 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
         }
     }
     let miss = lost as f64 / (known + lost).max(1) as f64;
+    let mut raw = c;
+    if lost > 0 {
+        for _ in 0..CENTRE_ITERATIONS {
+            let (mut sw, mut swt) = (0.0, 0.0);
+            for i in 0..st.w.len() {
+                let t = (i as i64 - m) as f64 * step;
+                if (t - raw).abs() <= win {
+                    sw += st.w[i];
+                    swt += st.w[i] * t;
+                }
+            }
+            if !(sw > 0.0) {
+                break;
+            }
+            raw = swt / sw;
+        }
+    }
     Centre {
         c,
         ink: if miss <= MAX_WASHED_SHARE {
@@ -417,6 +441,7 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
         },
         washed: lost > 0,
         miss,
+        raw,
     }
 }
 
@@ -851,6 +876,7 @@ pub fn centre_line(
         // through the bilinear samples, ≈ 0.2 px off the line).
         let mut points_px = Vec::new();
         let mut washed = Vec::new();
+        let mut raw_points_px = Vec::new();
         for &(a, b) in &group {
             if b < a + 2 * END_TRIM {
                 continue;
@@ -860,6 +886,7 @@ pub fn centre_line(
                 if c.ink >= 0.8 * med && c.miss <= 0.5 {
                     points_px.push(point(i));
                     washed.push(c.washed);
+                    raw_points_px.push(stations[i].p + stations[i].n * c.raw);
                 }
             }
         }
@@ -872,6 +899,7 @@ pub fn centre_line(
         Some(CentreLine {
             points_px,
             washed,
+            raw_points_px,
             ends_px,
             mask_pixels: strict.len(),
             gaps_px,

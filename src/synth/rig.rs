@@ -137,8 +137,8 @@ impl PaintedMarker {
 }
 
 /// A glossy tube lit by a small light near the lens: a Blinn–Phong specular term
-/// `specular · max(0, n·h)^exponent` of white light added to the tube's (and its marker's)
-/// linear radiance, n the tube's surface normal, h the half vector between the directions to
+/// `specular · max(0, n·h)^exponent` of white light added to the tube's linear radiance (and
+/// [`INK_SPECULAR_SHARE`] of it to its marker's), n the tube's surface normal, h the half vector between the directions to
 /// the camera and to the light. Positions in the module plane's frame (mm; the plane at z = 0,
 /// the tube's top lying in it).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -149,6 +149,14 @@ pub struct Gloss {
     pub specular: f32,
     pub exponent: f32,
 }
+
+/// Share of the tube's specular term that a marker's ink reflects. The markers are painted
+/// with paint markers or acrylic, which dry matte: their surface reflection is diffuse (part
+/// of the ink's colour), so the lamp's highlight shows on the smooth tube around the marker,
+/// not on the ink. (With glossy ink, 1, a lamp within a few degrees of the lens puts the
+/// clipped stripe over the whole marker in every frame, since the marker lies on the tube's
+/// top line where the normal faces the camera: a person sees a white stripe, not the ink.)
+pub const INK_SPECULAR_SHARE: f32 = 0.0;
 
 /// The module's geometry and placement.
 #[derive(Debug, Clone, PartialEq)]
@@ -378,7 +386,8 @@ impl PlanePattern for ModulePattern {
                         None => diffuse,
                         Some(g) => {
                             let dir = seg.point_at(s).1;
-                            with_highlight(diffuse, g, q, perp(dir), off / tube_r)
+                            let share = if on_marker { INK_SPECULAR_SHARE } else { 1.0 };
+                            with_highlight(diffuse, g, share, q, perp(dir), off / tube_r)
                         }
                     });
                 }
@@ -394,13 +403,14 @@ impl PlanePattern for ModulePattern {
     }
 }
 
-/// `diffuse` (a display colour) plus the specular term of `g` at plane point `q` of the tube,
+/// `diffuse` (a display colour) plus `share` of the specular term of `g` at plane point `q` of the tube,
 /// whose cross-section there has the in-plane left normal `left` and the point at relative
 /// offset `rel` = offset / radius: added in linear radiance (sRGB-decoded) and encoded back,
 /// so that values above white survive for the sensor to clip.
 fn with_highlight(
     diffuse: Colour,
     g: &Gloss,
+    share: f32,
     q: Point2<f64>,
     left: Vector2<f64>,
     rel: f64,
@@ -414,7 +424,7 @@ fn with_highlight(
     let v = (g.camera_mm - p).normalize();
     let l = (g.light_mm - p).normalize();
     let h = (v + l).normalize();
-    let spec = g.specular * (n.dot(&h).max(0.0) as f32).powf(g.exponent);
+    let spec = share * g.specular * (n.dot(&h).max(0.0) as f32).powf(g.exponent);
     let add = |c: f32| srgb_encode(srgb_decode(c) + spec);
     Colour::rgb(add(diffuse.r), add(diffuse.g), add(diffuse.b))
 }
@@ -520,8 +530,9 @@ mod tests {
     #[test]
     fn specular_highlight_sits_on_the_bisecting_normal() {
         let mut m = module(0.0);
-        // A marker of the tube's colour, so only the shading and the highlight vary.
+        // No marker (its matte ink shows no highlight), so only the shading and the highlight vary.
         m.joints[0].ink = TUBE;
+        m.marker_width_mm = 0.0;
         // Heading +y, left normal −x. Camera 100 mm above the joint's middle (z < 0 side),
         // light 20 mm toward −x: half angle atan(20/100)/2 = 5.65°, offset r·sin = 0.197 mm.
         let mid = Point2::new(0.0, 8.0);
