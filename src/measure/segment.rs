@@ -426,7 +426,7 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
                     swt += st.w[i] * t;
                 }
             }
-            if !(sw > 0.0) {
+            if sw.is_nan() || sw <= 0.0 {
                 break;
             }
             raw = swt / sw;
