@@ -447,7 +447,7 @@ impl ViewStatus {
             }
             ViewStatus::DetectorFailed(m) => m.clone(),
             ViewStatus::NotExamined => format!(
-                "not examined: none of the first {EARLY_STOP_VIEWS} photos showed the board"
+                "detection stopped: none of the first {EARLY_STOP_VIEWS} photos showed the board"
             ),
         }
     }
