@@ -9,8 +9,8 @@
 
 use super::rig::{ink, rig_scene, Gloss, PaintedMarker, RigJoint, RigModule};
 use super::{
-    calibration_views, render_with, CameraRays, Checkerboard, Colour, Photometric, RenderOptions,
-    SensorPipeline, SynthError, ViewSetOptions,
+    calibration_views, render_over, Backdrop, CameraRays, Checkerboard, Colour, LinearImage,
+    PatternPlane, Photometric, RenderOptions, Scene, SensorPipeline, SynthError, ViewSetOptions,
 };
 use crate::camera::{BoardGeometry, CameraModel, Distortion};
 use crate::dataset::ModuleSpec;
@@ -446,14 +446,319 @@ fn frame_name(i: usize, jpeg: bool) -> String {
     format!("frames/f{:04}.{}", i + 1, if jpeg { "jpg" } else { "png" })
 }
 
-/// Renders and writes the dataset into `dir` (a guarded output folder that must be empty).
-pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritten, BenchError> {
-    if std::fs::read_dir(dir.dir())
-        .map(|mut d| d.next().is_some())
-        .unwrap_or(false)
-    {
-        return Err(BenchError::NotEmpty { path: dir.shown() });
+/// Pixels per side of the tiles in which [`BenchRenderer`] finds the module's footprint.
+const TILE_PX: usize = 8;
+
+/// The frames of a dataset, rendered one at a time (what [`write_bench_dataset`] writes).
+///
+/// The board does not move between frames, so it is rendered once ([`Backdrop`]) and each
+/// frame renders again only the tiles of [`TILE_PX`]² pixels that the module can be seen in
+/// ([`render_over`]): a tile is redrawn when a disc around its footprint on the module plane,
+/// covering the boxes of its pixels, comes within the module's largest radius (tube or
+/// vertebra) of a point of the module's axis — which contains every pixel whose box sees the
+/// module, so the frames are identical to full renders of the scene.
+pub struct BenchRenderer<'a> {
+    spec: &'a BenchSpec,
+    camera: CameraModel,
+    board: BoardGeometry,
+    pose: Isometry3<f64>,
+    checkerboard: Checkerboard,
+    rays: CameraRays,
+    backdrop: Backdrop,
+    /// Per tile (row-major, `tiles_x` per row): centre on the module plane and the radius of a
+    /// disc there covering the tile's pixel boxes (mm); `None` when its rays miss the plane.
+    tiles: Vec<Option<(Point2<f64>, f64)>>,
+    tiles_x: usize,
+    paints: Vec<Option<PaintedMarker>>,
+    gloss: Option<Gloss>,
+    centre: Point2<f64>,
+    mean_angles: Vec<f64>,
+    marker_height_mm: f64,
+}
+
+impl<'a> BenchRenderer<'a> {
+    /// Checks `spec` and renders its backdrop.
+    pub fn new(spec: &'a BenchSpec) -> Result<BenchRenderer<'a>, BenchError> {
+        check_spec(spec)?;
+        let camera = spec.camera();
+        let board = spec.board()?;
+        let pose = spec.pose(&board);
+        let checkerboard = Checkerboard {
+            board,
+            margin_mm: 2.0 * spec.square_mm,
+            dark: Colour::grey(0.08),
+            light: Colour::grey(0.92),
+        };
+        let rays = CameraRays::new(
+            &camera,
+            &RenderOptions {
+                supersampling: spec.supersampling,
+            },
+        )?;
+        let marker_height_mm = spec.module.tube_outer_diameter_mm / 2.0;
+        let backdrop_scene =
+            Scene::new(BACKGROUND).with(PatternPlane::new(Isometry3::identity(), checkerboard));
+        let backdrop = Backdrop::new(&backdrop_scene, &rays, &pose)?;
+        let (tiles, tiles_x) = module_plane_tiles(&camera, &pose, -marker_height_mm);
+        let s = spec.square_mm;
+        let centre = Point2::new(
+            (board.inner_cols - 1) as f64 * s / 2.0,
+            (board.inner_rows - 1) as f64 * s / 2.0,
+        );
+        let paints: Vec<Option<PaintedMarker>> = spec
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(k, j)| painted_marker(spec.realism.as_ref(), k, j.marker_length_mm, spec.seed))
+            .collect();
+        let gloss = spec.realism.as_ref().and_then(|r| r.gloss).map(|g| {
+            // Camera and lamp in the module plane's frame (the plane at world z = −h).
+            let cam_to_world = pose.inverse();
+            let c = cam_to_world.translation.vector;
+            let o = g.light_offset_mm;
+            let l = cam_to_world * Point3::new(o[0], o[1], o[2]);
+            let h = spec.module.tube_outer_diameter_mm / 2.0;
+            Gloss {
+                camera_mm: Point3::new(c.x, c.y, c.z + h),
+                light_mm: Point3::new(l.x, l.y, l.z + h),
+                specular: g.specular,
+                exponent: g.exponent,
+            }
+        });
+        // The rig does not move between frames: the base is placed once (per rotation) so that
+        // the module at the frames' mean bend is centred on the board.
+        let mean_angles: Vec<f64> = (0..spec.joints.len())
+            .map(|k| {
+                spec.frames.iter().map(|f| f.angles_deg[k]).sum::<f64>()
+                    / spec.frames.len().max(1) as f64
+            })
+            .collect();
+        Ok(BenchRenderer {
+            spec,
+            camera,
+            board,
+            pose,
+            checkerboard,
+            rays,
+            backdrop,
+            tiles,
+            tiles_x,
+            paints,
+            gloss,
+            centre,
+            mean_angles,
+            marker_height_mm,
+        })
     }
+
+    pub fn camera(&self) -> &CameraModel {
+        &self.camera
+    }
+
+    pub fn board(&self) -> BoardGeometry {
+        self.board
+    }
+
+    /// Board → camera pose of every frame.
+    pub fn pose(&self) -> &Isometry3<f64> {
+        &self.pose
+    }
+
+    /// The camera's rays (for full renders of [`BenchRenderer::scene`]).
+    pub fn rays(&self) -> &CameraRays {
+        &self.rays
+    }
+
+    /// The module of frame `i` (from 0), placed on the board.
+    pub fn module(&self, i: usize) -> RigModule {
+        let spec = self.spec;
+        let f = &spec.frames[i];
+        let mut module = RigModule {
+            joints: spec
+                .joints
+                .iter()
+                .zip(&f.angles_deg)
+                .zip(&self.paints)
+                .map(|((j, a), paint)| RigJoint {
+                    length_mm: j.length_mm,
+                    marker_length_mm: j.marker_length_mm,
+                    bend_rad: a.to_radians(),
+                    ink: ink(&j.colour).unwrap_or(Colour::BLACK),
+                    paint: paint.clone(),
+                })
+                .collect(),
+            vertebra_length_mm: spec.module.vertebra_length_mm,
+            vertebra_diameter_mm: spec.module.vertebra_diameter_mm,
+            tube_outer_diameter_mm: spec.module.tube_outer_diameter_mm,
+            marker_width_mm: spec.marker_width_mm,
+            base_mm: Point2::origin(),
+            heading_deg: f.rotation_deg,
+            bend_sign: 1.0,
+            occlude: f.occlude,
+            gloss: self.gloss,
+        };
+        let mut placed = module.clone();
+        for (j, a) in placed.joints.iter_mut().zip(&self.mean_angles) {
+            j.bend_rad = a.to_radians();
+        }
+        module.base_mm = placed.centred_at(self.centre).base_mm;
+        module
+    }
+
+    /// The whole scene of frame `i`: the module on its plane at z = −h in front of the board
+    /// (the camera is on the board's −z side).
+    pub fn scene(&self, i: usize) -> Scene {
+        rig_scene(
+            self.checkerboard,
+            &self.module(i),
+            -self.marker_height_mm,
+            BACKGROUND,
+        )
+    }
+
+    /// Pixels whose box may see the module of frame `i` (whole tiles, see [`BenchRenderer`]).
+    pub fn module_pixels(&self, i: usize) -> Vec<bool> {
+        let module = self.module(i);
+        let radius_mm = module
+            .tube_outer_diameter_mm
+            .max(module.vertebra_diameter_mm)
+            / 2.0;
+        // Axis samples, 21 per segment: every point of the axis lies within half the largest
+        // spacing of one.
+        let pts = module.axis_points();
+        let spacing_mm = pts
+            .windows(2)
+            .map(|p| (p[1] - p[0]).norm())
+            .fold(0.0, f64::max);
+        let reach_mm = radius_mm + spacing_mm / 2.0 + 0.01;
+        let (w, h) = (
+            self.camera.width_px as usize,
+            self.camera.height_px as usize,
+        );
+        let mut dirty = vec![false; w * h];
+        for (t, tile) in self.tiles.iter().enumerate() {
+            let near = match tile {
+                // A tile whose rays miss the plane is redrawn (never on the bench's camera).
+                None => true,
+                Some((c, r)) => {
+                    let limit = reach_mm + r;
+                    let limit2 = limit * limit;
+                    pts.iter().any(|p| (p - c).norm_squared() < limit2)
+                }
+            };
+            if near {
+                let (tx, ty) = (t % self.tiles_x, t / self.tiles_x);
+                for v in ty * TILE_PX..((ty + 1) * TILE_PX).min(h) {
+                    dirty[v * w + tx * TILE_PX..v * w + ((tx + 1) * TILE_PX).min(w)].fill(true);
+                }
+            }
+        }
+        dirty
+    }
+
+    /// The linear render of frame `i`: identical to `render_with(&self.scene(i), …)`.
+    pub fn linear(&self, i: usize) -> Result<LinearImage, BenchError> {
+        Ok(render_over(
+            &self.backdrop,
+            &self.scene(i),
+            &self.rays,
+            &self.module_pixels(i),
+        )?)
+    }
+
+    /// The 8-bit picture of frame `i` from its linear render (sensor model or photometry).
+    pub fn develop(&self, i: usize, lin: &LinearImage) -> Result<image::RgbImage, BenchError> {
+        let f = &self.spec.frames[i];
+        Ok(match self.spec.realism.as_ref().and_then(|r| r.sensor) {
+            Some(sensor) => sensor.develop(lin, &self.camera, &f.photometric)?,
+            None => Photometric {
+                jpeg_quality: None,
+                ..f.photometric
+            }
+            .develop_rgb(lin)?,
+        })
+    }
+
+    /// The file of frame `i` (JPEG through libjpeg, or PNG), and its name.
+    pub fn encode(&self, i: usize, rgb: &image::RgbImage) -> Result<(String, Vec<u8>), BenchError> {
+        let f = &self.spec.frames[i];
+        let name = frame_name(i, f.jpeg_quality.is_some());
+        let bytes = match f.jpeg_quality {
+            Some(q) => crate::cv::imgproc::encode_jpeg_rgb(rgb, q as i32)?,
+            None => {
+                let mut v = Vec::new();
+                image::codecs::png::PngEncoder::new(&mut v)
+                    .write_image(
+                        rgb.as_raw(),
+                        rgb.width(),
+                        rgb.height(),
+                        image::ExtendedColorType::Rgb8,
+                    )
+                    .map_err(|e| BenchError::Parameter {
+                        name: "png",
+                        value: e.to_string(),
+                        expected: "encodable image",
+                    })?;
+                v
+            }
+        };
+        Ok((name, bytes))
+    }
+
+    /// Frame `i` from scratch: its file name and bytes.
+    pub fn frame(&self, i: usize) -> Result<(String, Vec<u8>), BenchError> {
+        let lin = self.linear(i)?;
+        let rgb = self.develop(i, &lin)?;
+        self.encode(i, &rgb)
+    }
+}
+
+/// The background around the board.
+const BACKGROUND: Colour = Colour::grey(0.3);
+
+/// The tiles of [`BenchRenderer`] on the plane z = `plane_z_mm`: per tile the plane point of
+/// its centre and the radius of a disc covering its pixels' boxes (the corners of the tile
+/// grown by ½ px of the boxes and ½ px of margin, × 1.02 for the distortion's curvature
+/// inside a tile).
+#[allow(clippy::type_complexity)]
+fn module_plane_tiles(
+    camera: &CameraModel,
+    world_to_camera: &Isometry3<f64>,
+    plane_z_mm: f64,
+) -> (Vec<Option<(Point2<f64>, f64)>>, usize) {
+    use rayon::prelude::*;
+    let cam_to_world = world_to_camera.inverse();
+    let on_plane = |u: f64, v: f64| -> Option<Point2<f64>> {
+        let n = camera.pixel_to_normalized(Point2::new(u, v))?;
+        let o = cam_to_world.translation.vector;
+        let d = cam_to_world.rotation * Vector3::new(n.x, n.y, 1.0);
+        let t = (plane_z_mm - o.z) / d.z;
+        (d.z.abs() > 1e-12 && t > 0.0).then(|| Point2::new(o.x + t * d.x, o.y + t * d.y))
+    };
+    let (w, h) = (camera.width_px as usize, camera.height_px as usize);
+    let (tx, ty) = (w.div_ceil(TILE_PX), h.div_ceil(TILE_PX));
+    let tiles = (0..tx * ty)
+        .into_par_iter()
+        .map(|t| {
+            let (u0, v0) = ((t % tx) * TILE_PX, (t / tx) * TILE_PX);
+            let (u1, v1) = ((u0 + TILE_PX).min(w) - 1, (v0 + TILE_PX).min(h) - 1);
+            let c = on_plane((u0 + u1) as f64 / 2.0, (v0 + v1) as f64 / 2.0)?;
+            let mut r = 0.0f64;
+            for (u, v) in [
+                (u0 as f64 - 1.0, v0 as f64 - 1.0),
+                (u1 as f64 + 1.0, v0 as f64 - 1.0),
+                (u0 as f64 - 1.0, v1 as f64 + 1.0),
+                (u1 as f64 + 1.0, v1 as f64 + 1.0),
+            ] {
+                r = r.max((on_plane(u, v)? - c).norm());
+            }
+            Some((c, 1.02 * r))
+        })
+        .collect();
+    (tiles, tx)
+}
+
+fn check_spec(spec: &BenchSpec) -> Result<(), BenchError> {
     if spec.joints.is_empty() || spec.joints.len() > 3 {
         return Err(BenchError::Parameter {
             name: "joints",
@@ -490,140 +795,58 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
             });
         }
     }
-    let camera = spec.camera();
-    let board = spec.board()?;
-    let pose = spec.pose(&board);
-    let cb = Checkerboard {
-        board,
-        margin_mm: 2.0 * spec.square_mm,
-        dark: Colour::grey(0.08),
-        light: Colour::grey(0.92),
-    };
-    let rays = CameraRays::new(
-        &camera,
-        &RenderOptions {
-            supersampling: spec.supersampling,
-        },
-    )?;
-    let marker_height_mm = spec.module.tube_outer_diameter_mm / 2.0;
+    Ok(())
+}
+
+/// Renders and writes the dataset into `dir` (a guarded output folder that must be empty).
+/// Frames are rendered by [`BenchRenderer`], as many at a time as rayon has threads.
+pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritten, BenchError> {
+    use rayon::prelude::*;
+    if std::fs::read_dir(dir.dir())
+        .map(|mut d| d.next().is_some())
+        .unwrap_or(false)
+    {
+        return Err(BenchError::NotEmpty { path: dir.shown() });
+    }
+    let renderer = BenchRenderer::new(spec)?;
+    let camera = renderer.camera.clone();
+    let board = renderer.board;
     let s = spec.square_mm;
-    let centre = Point2::new(
-        (board.inner_cols - 1) as f64 * s / 2.0,
-        (board.inner_rows - 1) as f64 * s / 2.0,
-    );
+    let marker_height_mm = renderer.marker_height_mm;
     let mut manifest = String::from("frame,tension_n,case\n");
     let mut truth = String::from("frame,case,tension_n,joint,length_mm,marker_length_mm,colour,bend_deg,rotation_deg,occluded_fraction,px_per_mm,gap_mm\n");
-    let paints: Vec<Option<PaintedMarker>> = spec
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(k, j)| painted_marker(spec.realism.as_ref(), k, j.marker_length_mm, spec.seed))
-        .collect();
-    let gloss = spec.realism.as_ref().and_then(|r| r.gloss).map(|g| {
-        // Camera and lamp in the module plane's frame (the plane at world z = −h).
-        let cam_to_world = pose.inverse();
-        let c = cam_to_world.translation.vector;
-        let o = g.light_offset_mm;
-        let l = cam_to_world * Point3::new(o[0], o[1], o[2]);
-        let h = spec.module.tube_outer_diameter_mm / 2.0;
-        Gloss {
-            camera_mm: Point3::new(c.x, c.y, c.z + h),
-            light_mm: Point3::new(l.x, l.y, l.z + h),
-            specular: g.specular,
-            exponent: g.exponent,
-        }
-    });
-    // The rig does not move between frames: the base is placed once (per rotation) so that the
-    // module at the frames' mean bend is centred on the board.
-    let mean_angles: Vec<f64> = (0..spec.joints.len())
-        .map(|k| {
-            spec.frames.iter().map(|f| f.angles_deg[k]).sum::<f64>()
-                / spec.frames.len().max(1) as f64
-        })
-        .collect();
-    for (i, f) in spec.frames.iter().enumerate() {
-        let mut module = RigModule {
-            joints: spec
-                .joints
-                .iter()
-                .zip(&f.angles_deg)
-                .zip(&paints)
-                .map(|((j, a), paint)| RigJoint {
-                    length_mm: j.length_mm,
-                    marker_length_mm: j.marker_length_mm,
-                    bend_rad: a.to_radians(),
-                    ink: ink(&j.colour).unwrap_or(Colour::BLACK),
-                    paint: paint.clone(),
-                })
-                .collect(),
-            vertebra_length_mm: spec.module.vertebra_length_mm,
-            vertebra_diameter_mm: spec.module.vertebra_diameter_mm,
-            tube_outer_diameter_mm: spec.module.tube_outer_diameter_mm,
-            marker_width_mm: spec.marker_width_mm,
-            base_mm: Point2::origin(),
-            heading_deg: f.rotation_deg,
-            bend_sign: 1.0,
-            occlude: f.occlude,
-            gloss,
-        };
-        let mut placed = module.clone();
-        for (j, a) in placed.joints.iter_mut().zip(&mean_angles) {
-            j.bend_rad = a.to_radians();
-        }
-        module.base_mm = placed.centred_at(centre).base_mm;
-        // The camera is on the board's −z side: the module plane lies at z = −h.
-        let scene = rig_scene(cb, &module, -marker_height_mm, Colour::grey(0.3));
-        let lin = render_with(&scene, &rays, &pose);
-        let rgb = match spec.realism.as_ref().and_then(|r| r.sensor) {
-            Some(sensor) => sensor.develop(&lin, &camera, &f.photometric)?,
-            None => Photometric {
-                jpeg_quality: None,
-                ..f.photometric
+    let batch = rayon::current_num_threads().max(1);
+    let indices: Vec<usize> = (0..spec.frames.len()).collect();
+    for chunk in indices.chunks(batch) {
+        let files: Vec<(String, Vec<u8>)> = chunk
+            .par_iter()
+            .map(|&i| renderer.frame(i))
+            .collect::<Result<_, _>>()?;
+        for (&i, (name, bytes)) in chunk.iter().zip(files) {
+            let f = &spec.frames[i];
+            dir.write(&name, &bytes)?;
+            let _ = writeln!(manifest, "{name},{},{}", round6(f.tension_n), f.case);
+            for (k, (j, a)) in spec.joints.iter().zip(&f.angles_deg).enumerate() {
+                let occ = match f.occlude {
+                    Some((oj, fr)) if oj == k => fr,
+                    _ => 0.0,
+                };
+                let gap_mm: f64 = renderer.paints[k]
+                    .as_ref()
+                    .map_or(0.0, |p| p.gaps.iter().map(|g| g.1).sum());
+                let _ = writeln!(
+                    truth,
+                    "{name},{},{},{},{},{},{},{a},{},{occ},{},{gap_mm:.4}",
+                    f.case,
+                    round6(f.tension_n),
+                    k + 1,
+                    j.length_mm,
+                    j.marker_length_mm,
+                    j.colour,
+                    f.rotation_deg,
+                    spec.px_per_mm
+                );
             }
-            .develop_rgb(&lin)?,
-        };
-        let name = frame_name(i, f.jpeg_quality.is_some());
-        let bytes = match f.jpeg_quality {
-            Some(q) => crate::cv::imgproc::encode_jpeg_rgb(&rgb, q as i32)?,
-            None => {
-                let mut v = Vec::new();
-                image::codecs::png::PngEncoder::new(&mut v)
-                    .write_image(
-                        rgb.as_raw(),
-                        rgb.width(),
-                        rgb.height(),
-                        image::ExtendedColorType::Rgb8,
-                    )
-                    .map_err(|e| BenchError::Parameter {
-                        name: "png",
-                        value: e.to_string(),
-                        expected: "encodable image",
-                    })?;
-                v
-            }
-        };
-        dir.write(&name, &bytes)?;
-        let _ = writeln!(manifest, "{name},{},{}", round6(f.tension_n), f.case);
-        for (k, (j, a)) in spec.joints.iter().zip(&f.angles_deg).enumerate() {
-            let occ = match f.occlude {
-                Some((oj, fr)) if oj == k => fr,
-                _ => 0.0,
-            };
-            let gap_mm: f64 = paints[k]
-                .as_ref()
-                .map_or(0.0, |p| p.gaps.iter().map(|g| g.1).sum());
-            let _ = writeln!(
-                truth,
-                "{name},{},{},{},{},{},{},{a},{},{occ},{},{gap_mm:.4}",
-                f.case,
-                round6(f.tension_n),
-                k + 1,
-                j.length_mm,
-                j.marker_length_mm,
-                j.colour,
-                f.rotation_deg,
-                spec.px_per_mm
-            );
         }
     }
     dir.write("manifest.csv", manifest.as_bytes())?;
@@ -691,3 +914,57 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
 }
 
 use image::ImageEncoder as _;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::render_with;
+
+    /// Each frame rendered over the backdrop is the full render of its scene, pixel for pixel:
+    /// one and three joints, bent both ways, rotated, with a glossy tube, painted markers and an
+    /// occluder; and the redrawn tiles are a minority of the image.
+    #[test]
+    fn frames_over_the_backdrop_equal_full_renders() {
+        let joint = |c: &str| BenchJoint {
+            length_mm: 6.0,
+            marker_length_mm: 5.0,
+            colour: c.into(),
+        };
+        let frame = |angles: Vec<f64>, rotation_deg: f64, occlude| BenchFrame {
+            tension_n: 3.0,
+            case: 1,
+            angles_deg: angles,
+            rotation_deg,
+            occlude,
+            photometric: moderate_photometric(1),
+            jpeg_quality: Some(90),
+        };
+        let mut one = BenchSpec::new(vec![joint("red")], 3);
+        (one.width_px, one.height_px, one.px_per_mm) = (400, 240, 5.0);
+        one.frames = vec![
+            frame(vec![35.0], 0.0, None),
+            frame(vec![-80.0], 40.0, Some((0, 0.3))),
+        ];
+        let mut three = one.clone();
+        three.joints = vec![joint("red"), joint("green"), joint("blue")];
+        three.frames = vec![frame(vec![20.0, -30.0, 45.0], 15.0, None)];
+        three.realism = Realism::preset("real");
+        for spec in [&one, &three] {
+            let r = BenchRenderer::new(spec).unwrap();
+            for i in 0..spec.frames.len() {
+                let over = r.linear(i).unwrap();
+                let full = render_with(&r.scene(i), r.rays(), r.pose());
+                let differ = over
+                    .pixels
+                    .iter()
+                    .zip(&full.pixels)
+                    .filter(|(a, b)| a != b)
+                    .count();
+                assert_eq!(differ, 0, "frame {i}: {differ} pixels differ");
+                let share = r.module_pixels(i).iter().filter(|d| **d).count() as f64
+                    / over.pixels.len() as f64;
+                assert!(share < 0.5, "frame {i}: {share} of the image redrawn");
+            }
+        }
+    }
+}

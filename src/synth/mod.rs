@@ -86,7 +86,9 @@ mod views;
 pub use colour::Colour;
 pub use pattern::{Checkerboard, FnPattern, PlanePattern, Uniform};
 pub use photometric::{Illumination, Photometric};
-pub use render::{render, render_with, CameraRays, LinearImage, RenderOptions};
+pub use render::{
+    render, render_over, render_with, Backdrop, CameraRays, LinearImage, RenderOptions,
+};
 pub use scene::{Hit, PatternPlane, Ray, Scene, Surface};
 pub use sensor::{Demosaic, SensorPipeline};
 pub use views::{calibration_views, PoseLayout, SyntheticView, ViewSetOptions, DESIGNED_CYCLE};

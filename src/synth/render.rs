@@ -274,6 +274,7 @@ impl<'a> Tracer<'a> {
 
 /// The colour at every pixel centre and whether the pixel needs supersampling (its colour
 /// differs from one of its 8 neighbours').
+#[derive(Debug, Clone)]
 struct Centres {
     colour: Vec<Colour>,
     edge: Vec<bool>,
@@ -294,49 +295,184 @@ fn trace_centres(tracer: &Tracer, rays: &CameraRays) -> Centres {
     if rays.n > 1 {
         edge.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
             for (u, e) in row.iter_mut().enumerate() {
-                let c = colour[v * w + u];
-                'n: for q in v.saturating_sub(1)..=(v + 1).min(h - 1) {
-                    for p in u.saturating_sub(1)..=(u + 1).min(w - 1) {
-                        if colour[q * w + p] != c {
-                            *e = true;
-                            break 'n;
-                        }
-                    }
-                }
+                *e = is_edge(&colour, w, h, u, v);
             }
         });
     }
     Centres { colour, edge }
 }
 
+/// Whether pixel (u, v) needs supersampling: its centre colour differs from one of its 8
+/// neighbours'.
+fn is_edge(colour: &[Colour], w: usize, h: usize, u: usize, v: usize) -> bool {
+    let c = colour[v * w + u];
+    for q in v.saturating_sub(1)..=(v + 1).min(h - 1) {
+        for p in u.saturating_sub(1)..=(u + 1).min(w - 1) {
+            if colour[q * w + p] != c {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// Box-filtered pixel (u, v): the centre colour, or the mean of n² jittered samples on an edge
+/// pixel.
+fn shade_pixel(
+    tracer: &Tracer,
+    rays: &CameraRays,
+    centres: &Centres,
+    u: usize,
+    v: usize,
+) -> Colour {
+    let i = v * rays.camera.width_px as usize + u;
+    if !centres.edge[i] {
+        return centres.colour[i];
+    }
+    let n = rays.n as usize;
+    let weight = 1.0 / (n * n) as f32;
+    let local = rays.local(u, v);
+    let mut acc = Colour::BLACK;
+    for iy in 0..n {
+        for ix in 0..n {
+            acc = acc + tracer.trace(local.ray(sample_point(u, v, ix, iy, n))) * weight;
+        }
+    }
+    acc
+}
+
 /// Box-filtered pixels: the centre colour, or the mean of n² jittered samples on edge pixels.
 fn shade(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> LinearImage {
     let camera = &rays.camera;
     let w = camera.width_px as usize;
-    let n = rays.n as usize;
-    let weight = 1.0 / (n * n) as f32;
     let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
     img.pixels
         .par_chunks_mut(w)
         .enumerate()
         .for_each(|(v, row)| {
             for (u, o) in row.iter_mut().enumerate() {
-                let i = v * w + u;
-                if !centres.edge[i] {
-                    *o = centres.colour[i];
-                    continue;
-                }
-                let local = rays.local(u, v);
-                let mut acc = Colour::BLACK;
-                for iy in 0..n {
-                    for ix in 0..n {
-                        acc = acc + tracer.trace(local.ray(sample_point(u, v, ix, iy, n))) * weight;
-                    }
-                }
-                *o = acc;
+                *o = shade_pixel(tracer, rays, centres, u, v);
             }
         });
     img
+}
+
+/// The render of a scene's static part, kept with its pixel-centre colours and edge flags so
+/// that renders of the same camera and pose which add something in a small region
+/// ([`render_over`]) recompute only that region. Memory: 25 bytes per pixel.
+#[derive(Debug, Clone)]
+pub struct Backdrop {
+    world_to_camera: Isometry3<f64>,
+    centres: Centres,
+    image: LinearImage,
+}
+
+impl Backdrop {
+    /// Renders `scene` (the part that does not change between the frames) with `rays` from
+    /// `world_to_camera`. Needs rays without optical blur.
+    pub fn new(
+        scene: &Scene,
+        rays: &CameraRays,
+        world_to_camera: &Isometry3<f64>,
+    ) -> Result<Backdrop, SynthError> {
+        check(
+            "blur_sigma_px",
+            rays.blur_sigma_px,
+            rays.blur_sigma_px == 0.0,
+            "a backdrop needs rays without optical blur",
+        )?;
+        let tracer = Tracer::new(scene, world_to_camera);
+        let centres = trace_centres(&tracer, rays);
+        let image = shade(&tracer, rays, &centres);
+        Ok(Backdrop {
+            world_to_camera: *world_to_camera,
+            centres,
+            image,
+        })
+    }
+
+    /// The backdrop's own render ([`render_with`] of its scene).
+    pub fn image(&self) -> &LinearImage {
+        &self.image
+    }
+}
+
+/// Renders `scene` — the backdrop's scene plus surfaces that are seen only inside the pixels
+/// marked in `dirty` — reusing the backdrop everywhere else; the result is **identical** to
+/// [`render_with`]`(scene, rays, world_to_camera)` of the backdrop's pose.
+///
+/// `dirty` (row-major, one flag per pixel) must mark every pixel whose box `[u ± ½] × [v ± ½]`
+/// may see a colour other than the backdrop scene's there. A pixel's value depends only on the
+/// samples inside its box and on the centre colours of its 8 neighbours (the edge test), so
+/// the centres of the dirty pixels are traced again, and the dirty pixels and their neighbours
+/// are shaded again; all other pixels are the backdrop's.
+pub fn render_over(
+    backdrop: &Backdrop,
+    scene: &Scene,
+    rays: &CameraRays,
+    dirty: &[bool],
+) -> Result<LinearImage, SynthError> {
+    let (w, h) = (
+        rays.camera.width_px as usize,
+        rays.camera.height_px as usize,
+    );
+    check(
+        "dirty",
+        dirty.len() as f64,
+        dirty.len() == w * h && backdrop.image.pixels.len() == w * h,
+        "one flag per pixel of the backdrop's camera",
+    )?;
+    let tracer = Tracer::new(scene, &backdrop.world_to_camera);
+    // Rows holding a dirty pixel, and rows to shade again (those and their neighbours).
+    let dirty_row: Vec<bool> = dirty.par_chunks(w).map(|r| r.contains(&true)).collect();
+    let shade_row: Vec<bool> = (0..h)
+        .map(|v| dirty_row[v.saturating_sub(1)..=(v + 1).min(h - 1)].contains(&true))
+        .collect();
+    let mut colour = backdrop.centres.colour.clone();
+    colour
+        .par_chunks_mut(w)
+        .enumerate()
+        .filter(|(v, _)| dirty_row[*v])
+        .for_each(|(v, row)| {
+            for (u, c) in row.iter_mut().enumerate() {
+                if dirty[v * w + u] {
+                    *c = tracer.trace(rays.centre(u, v));
+                }
+            }
+        });
+    // Pixel (u, v) is shaded again when a pixel of its 3 × 3 neighbourhood is dirty.
+    let near_dirty = |u: usize, v: usize| {
+        (v.saturating_sub(1)..=(v + 1).min(h - 1)).any(|q| {
+            dirty[q * w + u.saturating_sub(1)..=q * w + (u + 1).min(w - 1)].contains(&true)
+        })
+    };
+    let mut edge = backdrop.centres.edge.clone();
+    if rays.n > 1 {
+        edge.par_chunks_mut(w)
+            .enumerate()
+            .filter(|(v, _)| shade_row[*v])
+            .for_each(|(v, row)| {
+                for (u, e) in row.iter_mut().enumerate() {
+                    if near_dirty(u, v) {
+                        *e = is_edge(&colour, w, h, u, v);
+                    }
+                }
+            });
+    }
+    let centres = Centres { colour, edge };
+    let mut img = backdrop.image.clone();
+    img.pixels
+        .par_chunks_mut(w)
+        .enumerate()
+        .filter(|(v, _)| shade_row[*v])
+        .for_each(|(v, row)| {
+            for (u, o) in row.iter_mut().enumerate() {
+                if near_dirty(u, v) {
+                    *o = shade_pixel(&tracer, rays, &centres, u, v);
+                }
+            }
+        });
+    Ok(img)
 }
 
 /// Weights of the 1-D kernel box[−½, ½] ∗ N(0, σ²) for the n sub-samples of each pixel at
