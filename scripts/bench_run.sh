@@ -8,6 +8,7 @@ cd "$(dirname "$0")/.."
 cargo build --release --quiet --bin tendon-bench
 out="${1:-$(mktemp -d)/bench-run}"
 rm -rf "$out"
+mkdir -p "$(dirname "$out")"
 bin=./target/release/tendon-bench
 echo "machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 for pass in "first run (all stages)" "re-run (unchanged inputs)"; do

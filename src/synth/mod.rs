@@ -19,7 +19,7 @@
 //!    ([`CameraModel::pixel_to_normalized`](crate::camera::CameraModel::pixel_to_normalized)),
 //!    so lens distortion is exact; the nearest opaque hit gives the colour. One ray per pixel
 //!    centre, then `supersampling²` sub-pixel rays averaged (box-filter anti-aliasing) on the
-//!    pixels where the colour changes within their neighbourhood (adaptive, see
+//!    pixels with an edge in their neighbourhood (adaptive, see
 //!    [`RenderOptions`]). The result is a [`LinearImage`] of `f32` RGB in 0…1.
 //! 3. **Photometry** ([`Photometric::develop_rgb`] / [`Photometric::develop_gray`]):
 //!    illumination gradient and vignetting, colour cast, Gaussian blur, Gaussian noise,

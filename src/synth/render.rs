@@ -12,11 +12,14 @@ pub struct RenderOptions {
     /// such pixel, box-filtered); 1 = no anti-aliasing (one ray through the pixel centre).
     ///
     /// Rendering is **adaptive**: one ray is first cast through every pixel centre, and only a
-    /// pixel whose colour differs from one of its 8 neighbours' — an edge passes within about a
-    /// pixel of it — is supersampled. Elsewhere the scene is the same colour at all nine centres
-    /// around the pixel, and the centre ray is the pixel's value (exact for piecewise-constant
-    /// scenes with no feature narrower than a pixel, and to second order in the pixel size for
-    /// smooth shading). On the bench rig this supersamples 10–20 % of the pixels.
+    /// pixel whose 3 × 3 neighbourhood of centre colours is not that of smooth shading — an
+    /// edge passes within about a pixel of it — is supersampled (the test: `is_edge` in
+    /// render.rs, a second difference above half an 8-bit level or a step above 0.1 along a
+    /// line through the pixel). Elsewhere the centre ray is the pixel's value: exact for
+    /// piecewise-constant scenes with no feature narrower than a pixel, and within
+    /// (f_uu + f_vv)/24 < 1/6000 of the box average for smooth shading. On the bench rig this
+    /// supersamples the board's edges and the module's outlines and marker edges, ≈ 5–10 % of
+    /// the pixels.
     ///
     /// For n ≥ 2 the samples are stratified and jittered: sample (i, j) lies at a uniformly
     /// random point of cell (i, j) of the pixel's n × n grid (a fixed hash of pixel and sample,
@@ -272,8 +275,7 @@ impl<'a> Tracer<'a> {
     }
 }
 
-/// The colour at every pixel centre and whether the pixel needs supersampling (its colour
-/// differs from one of its 8 neighbours').
+/// The colour at every pixel centre and whether the pixel needs supersampling (`is_edge`).
 #[derive(Debug, Clone)]
 struct Centres {
     colour: Vec<Colour>,
@@ -302,15 +304,54 @@ fn trace_centres(tracer: &Tracer, rays: &CameraRays) -> Centres {
     Centres { colour, edge }
 }
 
-/// Whether pixel (u, v) needs supersampling: its centre colour differs from one of its 8
-/// neighbours'.
+/// Second differences of the centre colours (any channel) up to which a pixel is taken as
+/// smoothly shaded: half an 8-bit level.
+const SMOOTH_CURVATURE: f32 = 0.5 / 255.0;
+
+/// A step between neighbouring centre colours (any channel) above which a pixel is always
+/// supersampled, however the colours line up: steeper than any smooth shading of the rig (its
+/// tube's shading changes by ≈ 0.01 per pixel at 24 px/mm).
+const SMOOTH_STEP: f32 = 0.1;
+
+/// Whether pixel (u, v) needs supersampling: along one of the four lines through it
+/// (horizontal, vertical, both diagonals) the centre colours of the pixel and its two
+/// neighbours are not those of smooth shading — their second difference exceeds
+/// [`SMOOTH_CURVATURE`], or a step exceeds [`SMOOTH_STEP`]; at the image border, where a line
+/// has one neighbour, any difference above [`SMOOTH_CURVATURE`].
+///
+/// An edge between two pixel centres makes the second difference equal its contrast (or
+/// twice it), so both pixels beside it are supersampled, exactly as when any differing
+/// neighbour counts (the two agree on scenes of piecewise-constant colours whose regions are
+/// wider than a pixel and never a step of equal colour differences, as the board and its
+/// margin). Smooth shading is not supersampled: there the centre colour differs from the
+/// pixel's box average by (f_uu + f_vv)/24 ≤ [`SMOOTH_CURVATURE`]/12, less than the jittered
+/// samples' own scatter on a shading gradient.
 fn is_edge(colour: &[Colour], w: usize, h: usize, u: usize, v: usize) -> bool {
     let c = colour[v * w + u];
-    for q in v.saturating_sub(1)..=(v + 1).min(h - 1) {
-        for p in u.saturating_sub(1)..=(u + 1).min(w - 1) {
-            if colour[q * w + p] != c {
-                return true;
+    let at = |du: isize, dv: isize| -> Option<Colour> {
+        let (p, q) = (u as isize + du, v as isize + dv);
+        (p >= 0 && q >= 0 && (p as usize) < w && (q as usize) < h)
+            .then(|| colour[q as usize * w + p as usize])
+    };
+    let sub = |a: Colour, b: Colour| Colour::rgb(a.r - b.r, a.g - b.g, a.b - b.b);
+    let max_abs = |d: Colour| d.r.abs().max(d.g.abs()).max(d.b.abs());
+    for (du, dv) in [(1, 0), (0, 1), (1, 1), (1, -1)] {
+        match (at(-du, -dv), at(du, dv)) {
+            (Some(a), Some(b)) => {
+                let (da, db) = (sub(a, c), sub(b, c));
+                if max_abs(da + db) > SMOOTH_CURVATURE
+                    || max_abs(da) > SMOOTH_STEP
+                    || max_abs(db) > SMOOTH_STEP
+                {
+                    return true;
+                }
             }
+            (Some(a), None) | (None, Some(a)) => {
+                if max_abs(sub(a, c)) > SMOOTH_CURVATURE {
+                    return true;
+                }
+            }
+            (None, None) => {}
         }
     }
     false
@@ -759,11 +800,11 @@ mod tests {
         assert!(bg.extent_mm.is_none());
     }
 
-    /// The adaptive renderer supersamples only where a pixel's colour differs from a
-    /// neighbour's; on a scene of regions wider than a pixel (a distorted, tilted checkerboard
-    /// with a shaded disc over it) it gives the full supersampled render's pixels — the same
-    /// jittered samples, their rays by one Newton step from the pixel centre's instead of a
-    /// full inverse — while casting a fraction of the rays.
+    /// The adaptive renderer supersamples only where an edge is near; on a scene of regions
+    /// wider than a pixel (a distorted, tilted checkerboard with a shaded disc over it) it
+    /// gives the full supersampled render's pixels there — the same jittered samples, their
+    /// rays by one Newton step from the pixel centre's instead of a full inverse — and the
+    /// centre colour on the disc's smooth shading, while casting a fraction of the rays.
     #[test]
     fn adaptive_render_equals_full_supersampling() {
         let mut c = cam();
@@ -801,15 +842,22 @@ mod tests {
                         .max((a.b - b.b).abs())
                 })
                 .collect();
-            let off = diffs.iter().filter(|d| **d > 1e-6).count();
-            // A sample within ≈ 1e-9 px of an edge may fall on the other side: a handful of
-            // pixels, each off by one sample's share.
-            assert!(off <= 3, "n = {n}: {off} pixels differ");
-            let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
-            assert!(mean < 1e-5, "n = {n}: mean difference {mean}");
             let tracer = Tracer::new(&scene, &pose);
             let rays = CameraRays::new(&c, &RenderOptions { supersampling: n }).unwrap();
             let centres = trace_centres(&tracer, &rays);
+            // Supersampled pixels: the same samples; elsewhere the centre colour, which on
+            // smooth shading differs from the full render's jittered samples by their scatter
+            // on the shading gradient (≲ 0.005 here). A sample within ≈ 1e-9 px of an edge may
+            // fall on the other side, and an edge may clip a pixel's box without passing
+            // between two pixel centres (unseen by the adaptive test): a handful of pixels.
+            let off = diffs
+                .iter()
+                .zip(&centres.edge)
+                .filter(|(d, e)| **d > if **e { 1e-6 } else { 0.01 })
+                .count();
+            assert!(off <= 3, "n = {n}: {off} pixels differ");
+            let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+            assert!(mean < 1e-4, "n = {n}: mean difference {mean}");
             let share = centres.edge.iter().filter(|e| **e).count() as f64 / diffs.len() as f64;
             assert!(share < 0.5, "n = {n}: {share} of the pixels supersampled");
         }
