@@ -42,7 +42,9 @@ fn bench(c: &mut Criterion) {
         100.0 * share
     );
     let mut g = c.benchmark_group("render_frame_1280x720");
-    g.sample_size(10).measurement_time(Duration::from_secs(6));
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
     g.bench_function("backdrop (once per dataset)", |b| {
         b.iter(|| BenchRenderer::new(spec).expect("renderer"))
     });

@@ -463,7 +463,7 @@ pub struct BenchRenderer<'a> {
     board: BoardGeometry,
     pose: Isometry3<f64>,
     checkerboard: Checkerboard,
-    rays: CameraRays,
+    rays: std::sync::Arc<CameraRays>,
     backdrop: Backdrop,
     /// Per tile (row-major, `tiles_x` per row): centre on the module plane and the radius of a
     /// disc there covering the tile's pixel boxes (mm); `None` when its rays miss the plane.
@@ -489,12 +489,7 @@ impl<'a> BenchRenderer<'a> {
             dark: Colour::grey(0.08),
             light: Colour::grey(0.92),
         };
-        let rays = CameraRays::new(
-            &camera,
-            &RenderOptions {
-                supersampling: spec.supersampling,
-            },
-        )?;
+        let rays = shared_rays(&camera, spec.supersampling)?;
         let marker_height_mm = spec.module.tube_outer_diameter_mm / 2.0;
         let backdrop_scene =
             Scene::new(BACKGROUND).with(PatternPlane::new(Isometry3::identity(), checkerboard));
@@ -711,6 +706,26 @@ impl<'a> BenchRenderer<'a> {
         let rgb = self.develop(i, &lin)?;
         self.encode(i, &rgb)
     }
+}
+
+/// The camera's rays, shared by the datasets of one process that use the same camera (the
+/// default session's seven): the last one built is kept (8 bytes per pixel).
+fn shared_rays(
+    camera: &CameraModel,
+    supersampling: u32,
+) -> Result<std::sync::Arc<CameraRays>, SynthError> {
+    use std::sync::{Arc, Mutex};
+    static LAST: Mutex<Option<Arc<CameraRays>>> = Mutex::new(None);
+    let mut last = LAST.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(r) = last.as_ref() {
+        if r.camera() == camera && r.supersampling() == supersampling && r.optical_blur_px() == 0.0
+        {
+            return Ok(Arc::clone(r));
+        }
+    }
+    let r = Arc::new(CameraRays::new(camera, &RenderOptions { supersampling })?);
+    *last = Some(Arc::clone(&r));
+    Ok(r)
 }
 
 /// The background around the board.

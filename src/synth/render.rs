@@ -133,6 +133,16 @@ impl CameraRays {
         &self.camera
     }
 
+    /// Sub-samples per axis on supersampled pixels.
+    pub fn supersampling(&self) -> u32 {
+        self.n
+    }
+
+    /// σ of the lens blur the rays render with (px; 0 = none).
+    pub fn optical_blur_px(&self) -> f64 {
+        self.blur_sigma_px
+    }
+
     /// The ray through pixel centre (u, v).
     fn centre(&self, u: usize, v: usize) -> Option<Vector2<f64>> {
         let r = self.rays[v * self.camera.width_px as usize + u];
@@ -328,6 +338,14 @@ const SMOOTH_STEP: f32 = 0.1;
 /// samples' own scatter on a shading gradient.
 fn is_edge(colour: &[Colour], w: usize, h: usize, u: usize, v: usize) -> bool {
     let c = colour[v * w + u];
+    // Most pixels: inside the image, all 8 neighbours of the same colour.
+    if u > 0 && v > 0 && u + 1 < w && v + 1 < h {
+        let i = v * w + u;
+        let same = |r: usize| colour[r - 1..=r + 1].iter().all(|x| *x == c);
+        if same(i - w) && same(i) && same(i + w) {
+            return false;
+        }
+    }
     let at = |du: isize, dv: isize| -> Option<Colour> {
         let (p, q) = (u as isize + du, v as isize + dv);
         (p >= 0 && q >= 0 && (p as usize) < w && (q as usize) < h)
@@ -599,6 +617,8 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
             for sr in v0 * n..v1 * n {
                 let row = &traced[sr - sr_first];
                 let v = sr / n;
+                // The local rays of the pixel last needed (one per pixel, not per edge cell).
+                let mut local: Option<(usize, LocalRays)> = None;
                 for j in 0..sub_w {
                     let c = row[j];
                     cells[j] = c;
@@ -610,7 +630,13 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
                         || (sr > sr_first && traced[sr - 1 - sr_first][j] != c)
                         || (sr < sr_last && traced[sr + 1 - sr_first][j] != c);
                     if differs {
-                        cells[j] = edge_cell(tracer, rays, sr, j, n, m);
+                        let u = j / n;
+                        if local.as_ref().is_none_or(|(lu, _)| *lu != u) {
+                            local = Some((u, rays.local(u, v)));
+                        }
+                        if let Some((_, l)) = &local {
+                            cells[j] = edge_cell(tracer, l, sr, j, n, m);
+                        }
                     }
                 }
                 let o = &mut out[(sr - v0 * n) * w..(sr - v0 * n + 1) * w];
@@ -663,16 +689,15 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
 }
 
 /// Mean colour over sub-pixel cell (sub-row `sr`, sub-column `j`) from m × m stratified,
-/// jittered rays (rays from the pixel's local inverse of the projection).
+/// jittered rays (rays from `local`, the local inverse of the projection at the cell's pixel).
 fn edge_cell(
     tracer: &Tracer,
-    rays: &CameraRays,
+    local: &LocalRays,
     sr: usize,
     j: usize,
     n: usize,
     m: usize,
 ) -> Colour {
-    let local = rays.local(j / n, sr / n);
     let nm = (n * m) as f64;
     let mut acc = Colour::BLACK;
     for a in 0..m {
