@@ -12,11 +12,14 @@ pub struct RenderOptions {
     /// such pixel, box-filtered); 1 = no anti-aliasing (one ray through the pixel centre).
     ///
     /// Rendering is **adaptive**: one ray is first cast through every pixel centre, and only a
-    /// pixel whose colour differs from one of its 8 neighbours' — an edge passes within about a
-    /// pixel of it — is supersampled. Elsewhere the scene is the same colour at all nine centres
-    /// around the pixel, and the centre ray is the pixel's value (exact for piecewise-constant
-    /// scenes with no feature narrower than a pixel, and to second order in the pixel size for
-    /// smooth shading). On the bench rig this supersamples 10–20 % of the pixels.
+    /// pixel whose 3 × 3 neighbourhood of centre colours is not that of smooth shading — an
+    /// edge passes within about a pixel of it — is supersampled (the test: `is_edge` in
+    /// render.rs, a second difference above half an 8-bit level or a step above 0.1 along a
+    /// line through the pixel). Elsewhere the centre ray is the pixel's value: exact for
+    /// piecewise-constant scenes with no feature narrower than a pixel, and within
+    /// (f_uu + f_vv)/24 < 1/6000 of the box average for smooth shading. On the bench rig this
+    /// supersamples the board's edges and the module's outlines and marker edges, ≈ 5–10 % of
+    /// the pixels.
     ///
     /// For n ≥ 2 the samples are stratified and jittered: sample (i, j) lies at a uniformly
     /// random point of cell (i, j) of the pixel's n × n grid (a fixed hash of pixel and sample,
@@ -128,6 +131,16 @@ impl CameraRays {
 
     pub fn camera(&self) -> &CameraModel {
         &self.camera
+    }
+
+    /// Sub-samples per axis on supersampled pixels.
+    pub fn supersampling(&self) -> u32 {
+        self.n
+    }
+
+    /// σ of the lens blur the rays render with (px; 0 = none).
+    pub fn optical_blur_px(&self) -> f64 {
+        self.blur_sigma_px
     }
 
     /// The ray through pixel centre (u, v).
@@ -272,8 +285,8 @@ impl<'a> Tracer<'a> {
     }
 }
 
-/// The colour at every pixel centre and whether the pixel needs supersampling (its colour
-/// differs from one of its 8 neighbours').
+/// The colour at every pixel centre and whether the pixel needs supersampling (`is_edge`).
+#[derive(Debug, Clone)]
 struct Centres {
     colour: Vec<Colour>,
     edge: Vec<bool>,
@@ -294,49 +307,231 @@ fn trace_centres(tracer: &Tracer, rays: &CameraRays) -> Centres {
     if rays.n > 1 {
         edge.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
             for (u, e) in row.iter_mut().enumerate() {
-                let c = colour[v * w + u];
-                'n: for q in v.saturating_sub(1)..=(v + 1).min(h - 1) {
-                    for p in u.saturating_sub(1)..=(u + 1).min(w - 1) {
-                        if colour[q * w + p] != c {
-                            *e = true;
-                            break 'n;
-                        }
-                    }
-                }
+                *e = is_edge(&colour, w, h, u, v);
             }
         });
     }
     Centres { colour, edge }
 }
 
+/// Second differences of the centre colours (any channel) up to which a pixel is taken as
+/// smoothly shaded: half an 8-bit level.
+const SMOOTH_CURVATURE: f32 = 0.5 / 255.0;
+
+/// A step between neighbouring centre colours (any channel) above which a pixel is always
+/// supersampled, however the colours line up: steeper than any smooth shading of the rig (its
+/// tube's shading changes by ≈ 0.01 per pixel at 24 px/mm).
+const SMOOTH_STEP: f32 = 0.1;
+
+/// Whether pixel (u, v) needs supersampling: along one of the four lines through it
+/// (horizontal, vertical, both diagonals) the centre colours of the pixel and its two
+/// neighbours are not those of smooth shading — their second difference exceeds
+/// [`SMOOTH_CURVATURE`], or a step exceeds [`SMOOTH_STEP`]; at the image border, where a line
+/// has one neighbour, any difference above [`SMOOTH_CURVATURE`].
+///
+/// An edge between two pixel centres makes the second difference equal its contrast (or
+/// twice it), so both pixels beside it are supersampled, exactly as when any differing
+/// neighbour counts (the two agree on scenes of piecewise-constant colours whose regions are
+/// wider than a pixel and never a step of equal colour differences, as the board and its
+/// margin). Smooth shading is not supersampled: there the centre colour differs from the
+/// pixel's box average by (f_uu + f_vv)/24 ≤ [`SMOOTH_CURVATURE`]/12, less than the jittered
+/// samples' own scatter on a shading gradient.
+fn is_edge(colour: &[Colour], w: usize, h: usize, u: usize, v: usize) -> bool {
+    let c = colour[v * w + u];
+    // Most pixels: inside the image, all 8 neighbours of the same colour.
+    if u > 0 && v > 0 && u + 1 < w && v + 1 < h {
+        let i = v * w + u;
+        let same = |r: usize| colour[r - 1..=r + 1].iter().all(|x| *x == c);
+        if same(i - w) && same(i) && same(i + w) {
+            return false;
+        }
+    }
+    let at = |du: isize, dv: isize| -> Option<Colour> {
+        let (p, q) = (u as isize + du, v as isize + dv);
+        (p >= 0 && q >= 0 && (p as usize) < w && (q as usize) < h)
+            .then(|| colour[q as usize * w + p as usize])
+    };
+    let sub = |a: Colour, b: Colour| Colour::rgb(a.r - b.r, a.g - b.g, a.b - b.b);
+    let max_abs = |d: Colour| d.r.abs().max(d.g.abs()).max(d.b.abs());
+    for (du, dv) in [(1, 0), (0, 1), (1, 1), (1, -1)] {
+        match (at(-du, -dv), at(du, dv)) {
+            (Some(a), Some(b)) => {
+                let (da, db) = (sub(a, c), sub(b, c));
+                if max_abs(da + db) > SMOOTH_CURVATURE
+                    || max_abs(da) > SMOOTH_STEP
+                    || max_abs(db) > SMOOTH_STEP
+                {
+                    return true;
+                }
+            }
+            (Some(a), None) | (None, Some(a)) => {
+                if max_abs(sub(a, c)) > SMOOTH_CURVATURE {
+                    return true;
+                }
+            }
+            (None, None) => {}
+        }
+    }
+    false
+}
+
+/// Box-filtered pixel (u, v): the centre colour, or the mean of n² jittered samples on an edge
+/// pixel.
+fn shade_pixel(
+    tracer: &Tracer,
+    rays: &CameraRays,
+    centres: &Centres,
+    u: usize,
+    v: usize,
+) -> Colour {
+    let i = v * rays.camera.width_px as usize + u;
+    if !centres.edge[i] {
+        return centres.colour[i];
+    }
+    let n = rays.n as usize;
+    let weight = 1.0 / (n * n) as f32;
+    let local = rays.local(u, v);
+    let mut acc = Colour::BLACK;
+    for iy in 0..n {
+        for ix in 0..n {
+            acc = acc + tracer.trace(local.ray(sample_point(u, v, ix, iy, n))) * weight;
+        }
+    }
+    acc
+}
+
 /// Box-filtered pixels: the centre colour, or the mean of n² jittered samples on edge pixels.
 fn shade(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> LinearImage {
     let camera = &rays.camera;
     let w = camera.width_px as usize;
-    let n = rays.n as usize;
-    let weight = 1.0 / (n * n) as f32;
     let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
     img.pixels
         .par_chunks_mut(w)
         .enumerate()
         .for_each(|(v, row)| {
             for (u, o) in row.iter_mut().enumerate() {
-                let i = v * w + u;
-                if !centres.edge[i] {
-                    *o = centres.colour[i];
-                    continue;
-                }
-                let local = rays.local(u, v);
-                let mut acc = Colour::BLACK;
-                for iy in 0..n {
-                    for ix in 0..n {
-                        acc = acc + tracer.trace(local.ray(sample_point(u, v, ix, iy, n))) * weight;
-                    }
-                }
-                *o = acc;
+                *o = shade_pixel(tracer, rays, centres, u, v);
             }
         });
     img
+}
+
+/// The render of a scene's static part, kept with its pixel-centre colours and edge flags so
+/// that renders of the same camera and pose which add something in a small region
+/// ([`render_over`]) recompute only that region. Memory: 25 bytes per pixel.
+#[derive(Debug, Clone)]
+pub struct Backdrop {
+    world_to_camera: Isometry3<f64>,
+    centres: Centres,
+    image: LinearImage,
+}
+
+impl Backdrop {
+    /// Renders `scene` (the part that does not change between the frames) with `rays` from
+    /// `world_to_camera`. Needs rays without optical blur.
+    pub fn new(
+        scene: &Scene,
+        rays: &CameraRays,
+        world_to_camera: &Isometry3<f64>,
+    ) -> Result<Backdrop, SynthError> {
+        check(
+            "blur_sigma_px",
+            rays.blur_sigma_px,
+            rays.blur_sigma_px == 0.0,
+            "a backdrop needs rays without optical blur",
+        )?;
+        let tracer = Tracer::new(scene, world_to_camera);
+        let centres = trace_centres(&tracer, rays);
+        let image = shade(&tracer, rays, &centres);
+        Ok(Backdrop {
+            world_to_camera: *world_to_camera,
+            centres,
+            image,
+        })
+    }
+
+    /// The backdrop's own render ([`render_with`] of its scene).
+    pub fn image(&self) -> &LinearImage {
+        &self.image
+    }
+}
+
+/// Renders `scene` — the backdrop's scene plus surfaces that are seen only inside the pixels
+/// marked in `dirty` — reusing the backdrop everywhere else; the result is **identical** to
+/// [`render_with`]`(scene, rays, world_to_camera)` of the backdrop's pose.
+///
+/// `dirty` (row-major, one flag per pixel) must mark every pixel whose box `[u ± ½] × [v ± ½]`
+/// may see a colour other than the backdrop scene's there. A pixel's value depends only on the
+/// samples inside its box and on the centre colours of its 8 neighbours (the edge test), so
+/// the centres of the dirty pixels are traced again, and the dirty pixels and their neighbours
+/// are shaded again; all other pixels are the backdrop's.
+pub fn render_over(
+    backdrop: &Backdrop,
+    scene: &Scene,
+    rays: &CameraRays,
+    dirty: &[bool],
+) -> Result<LinearImage, SynthError> {
+    let (w, h) = (
+        rays.camera.width_px as usize,
+        rays.camera.height_px as usize,
+    );
+    check(
+        "dirty",
+        dirty.len() as f64,
+        dirty.len() == w * h && backdrop.image.pixels.len() == w * h,
+        "one flag per pixel of the backdrop's camera",
+    )?;
+    let tracer = Tracer::new(scene, &backdrop.world_to_camera);
+    // Rows holding a dirty pixel, and rows to shade again (those and their neighbours).
+    let dirty_row: Vec<bool> = dirty.par_chunks(w).map(|r| r.contains(&true)).collect();
+    let shade_row: Vec<bool> = (0..h)
+        .map(|v| dirty_row[v.saturating_sub(1)..=(v + 1).min(h - 1)].contains(&true))
+        .collect();
+    let mut colour = backdrop.centres.colour.clone();
+    colour
+        .par_chunks_mut(w)
+        .enumerate()
+        .filter(|(v, _)| dirty_row[*v])
+        .for_each(|(v, row)| {
+            for (u, c) in row.iter_mut().enumerate() {
+                if dirty[v * w + u] {
+                    *c = tracer.trace(rays.centre(u, v));
+                }
+            }
+        });
+    // Pixel (u, v) is shaded again when a pixel of its 3 × 3 neighbourhood is dirty.
+    let near_dirty = |u: usize, v: usize| {
+        (v.saturating_sub(1)..=(v + 1).min(h - 1)).any(|q| {
+            dirty[q * w + u.saturating_sub(1)..=q * w + (u + 1).min(w - 1)].contains(&true)
+        })
+    };
+    let mut edge = backdrop.centres.edge.clone();
+    if rays.n > 1 {
+        edge.par_chunks_mut(w)
+            .enumerate()
+            .filter(|(v, _)| shade_row[*v])
+            .for_each(|(v, row)| {
+                for (u, e) in row.iter_mut().enumerate() {
+                    if near_dirty(u, v) {
+                        *e = is_edge(&colour, w, h, u, v);
+                    }
+                }
+            });
+    }
+    let centres = Centres { colour, edge };
+    let mut img = backdrop.image.clone();
+    img.pixels
+        .par_chunks_mut(w)
+        .enumerate()
+        .filter(|(v, _)| shade_row[*v])
+        .for_each(|(v, row)| {
+            for (u, o) in row.iter_mut().enumerate() {
+                if near_dirty(u, v) {
+                    *o = shade_pixel(&tracer, rays, &centres, u, v);
+                }
+            }
+        });
+    Ok(img)
 }
 
 /// Weights of the 1-D kernel box[−½, ½] ∗ N(0, σ²) for the n sub-samples of each pixel at
@@ -422,6 +617,8 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
             for sr in v0 * n..v1 * n {
                 let row = &traced[sr - sr_first];
                 let v = sr / n;
+                // The local rays of the pixel last needed (one per pixel, not per edge cell).
+                let mut local: Option<(usize, LocalRays)> = None;
                 for j in 0..sub_w {
                     let c = row[j];
                     cells[j] = c;
@@ -433,7 +630,13 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
                         || (sr > sr_first && traced[sr - 1 - sr_first][j] != c)
                         || (sr < sr_last && traced[sr + 1 - sr_first][j] != c);
                     if differs {
-                        cells[j] = edge_cell(tracer, rays, sr, j, n, m);
+                        let u = j / n;
+                        if local.as_ref().is_none_or(|(lu, _)| *lu != u) {
+                            local = Some((u, rays.local(u, v)));
+                        }
+                        if let Some((_, l)) = &local {
+                            cells[j] = edge_cell(tracer, l, sr, j, n, m);
+                        }
                     }
                 }
                 let o = &mut out[(sr - v0 * n) * w..(sr - v0 * n + 1) * w];
@@ -486,16 +689,15 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
 }
 
 /// Mean colour over sub-pixel cell (sub-row `sr`, sub-column `j`) from m × m stratified,
-/// jittered rays (rays from the pixel's local inverse of the projection).
+/// jittered rays (rays from `local`, the local inverse of the projection at the cell's pixel).
 fn edge_cell(
     tracer: &Tracer,
-    rays: &CameraRays,
+    local: &LocalRays,
     sr: usize,
     j: usize,
     n: usize,
     m: usize,
 ) -> Colour {
-    let local = rays.local(j / n, sr / n);
     let nm = (n * m) as f64;
     let mut acc = Colour::BLACK;
     for a in 0..m {
@@ -623,11 +825,11 @@ mod tests {
         assert!(bg.extent_mm.is_none());
     }
 
-    /// The adaptive renderer supersamples only where a pixel's colour differs from a
-    /// neighbour's; on a scene of regions wider than a pixel (a distorted, tilted checkerboard
-    /// with a shaded disc over it) it gives the full supersampled render's pixels — the same
-    /// jittered samples, their rays by one Newton step from the pixel centre's instead of a
-    /// full inverse — while casting a fraction of the rays.
+    /// The adaptive renderer supersamples only where an edge is near; on a scene of regions
+    /// wider than a pixel (a distorted, tilted checkerboard with a shaded disc over it) it
+    /// gives the full supersampled render's pixels there — the same jittered samples, their
+    /// rays by one Newton step from the pixel centre's instead of a full inverse — and the
+    /// centre colour on the disc's smooth shading, while casting a fraction of the rays.
     #[test]
     fn adaptive_render_equals_full_supersampling() {
         let mut c = cam();
@@ -665,15 +867,22 @@ mod tests {
                         .max((a.b - b.b).abs())
                 })
                 .collect();
-            let off = diffs.iter().filter(|d| **d > 1e-6).count();
-            // A sample within ≈ 1e-9 px of an edge may fall on the other side: a handful of
-            // pixels, each off by one sample's share.
-            assert!(off <= 3, "n = {n}: {off} pixels differ");
-            let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
-            assert!(mean < 1e-5, "n = {n}: mean difference {mean}");
             let tracer = Tracer::new(&scene, &pose);
             let rays = CameraRays::new(&c, &RenderOptions { supersampling: n }).unwrap();
             let centres = trace_centres(&tracer, &rays);
+            // Supersampled pixels: the same samples; elsewhere the centre colour, which on
+            // smooth shading differs from the full render's jittered samples by their scatter
+            // on the shading gradient (≲ 0.005 here). A sample within ≈ 1e-9 px of an edge may
+            // fall on the other side, and an edge may clip a pixel's box without passing
+            // between two pixel centres (unseen by the adaptive test): a handful of pixels.
+            let off = diffs
+                .iter()
+                .zip(&centres.edge)
+                .filter(|(d, e)| **d > if **e { 1e-6 } else { 0.01 })
+                .count();
+            assert!(off <= 3, "n = {n}: {off} pixels differ");
+            let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+            assert!(mean < 1e-4, "n = {n}: mean difference {mean}");
             let share = centres.edge.iter().filter(|e| **e).count() as f64 / diffs.len() as f64;
             assert!(share < 0.5, "n = {n}: {share} of the pixels supersampled");
         }
