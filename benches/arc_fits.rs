@@ -5,7 +5,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point2, Vector2};
 use tendon_bench::fit::{
-    fit_chain, geometric, measure_arc, ArcSettings, ChainMarker, ChainSettings, Method,
+    fit_chain, geometric, measure_arc, ArcSettings, ChainMarker, ChainSettings, MarkerTrace, Method,
 };
 
 fn points() -> Vec<Point2<f64>> {
@@ -40,7 +40,7 @@ criterion_group!(benches, bench);
 
 /// A 3-joint × 3 mm chain (60 centre-line points per marker, 5 mm vertebrae, 30°/25°/20°,
 /// ±0.005 mm wobble): the per-frame cost of the vertebra chain refit in `measure`.
-fn chain_data() -> Vec<(Vec<Point2<f64>>, [Point2<f64>; 2])> {
+fn chain_data() -> Vec<MarkerTrace> {
     let rot = |v: Vector2<f64>, a: f64| {
         let (s, c) = a.sin_cos();
         Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)

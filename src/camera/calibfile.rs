@@ -615,7 +615,7 @@ fn interpret(
             "expected a mapping of keys at the top level",
         ));
     }
-    let (kk, kn) = cx.required(&root, &["camera_matrix", "cameraMatrix", "K"])?;
+    let (kk, kn) = cx.required(root, &["camera_matrix", "cameraMatrix", "K"])?;
     let (r, c, k) = cx.matrix(kk, kn)?;
     if (r, c) != (3, 3) {
         return Err(cx.err(
@@ -659,7 +659,7 @@ fn interpret(
         ));
     }
     let (dk, dn) = cx.required(
-        &root,
+        root,
         &["distortion_coefficients", "dist_coeffs", "distCoeffs", "D"],
     )?;
     let (r, c, d) = cx.matrix(dk, dn)?;
@@ -747,8 +747,8 @@ fn interpret(
             cx.err(Some(dn.line), Some(dk), format!("expected 4, 5 or 8 coefficients, found {} (thin-prism/tilted models are not supported)", d.len()))
         })?
     };
-    let (wk, wn) = cx.required(&root, &["image_width", "width"])?;
-    let (hk, hn) = cx.required(&root, &["image_height", "height"])?;
+    let (wk, wn) = cx.required(root, &["image_width", "width"])?;
+    let (hk, hn) = cx.required(root, &["image_height", "height"])?;
     let camera = CameraModel {
         fx_px: k[0],
         fy_px: k[4],

@@ -928,6 +928,9 @@ pub struct Coverage {
 
 /// The hold-out comparison.
 #[derive(Debug, Clone, PartialEq)]
+// One value per calibration (`Calibration::holdout`), never stored in bulk: boxing `Done` to
+// shrink `Skipped` would save nothing and cost every reader a `Box` in its patterns.
+#[allow(clippy::large_enum_variant)]
 pub enum HoldOut {
     Done {
         halves: [Vec<String>; 2],
@@ -1488,7 +1491,7 @@ pub fn calibrate(
     };
     let mut warnings = Vec::new();
     let rel = std_devs.fx_px / result.camera.fx_px;
-    if !(rel <= FOCAL_REL_SIGMA_WARN) {
+    if rel.is_nan() || rel > FOCAL_REL_SIGMA_WARN {
         warnings.push(format!(
             "the focal length is poorly determined: σ(fx) = {:.2} px is {:.1} % of fx (limit {:.0} %); add views tilted 20–40° in different directions",
             std_devs.fx_px,
@@ -1509,7 +1512,7 @@ pub fn calibrate(
     } else {
         let halves: [Selection; 2] = [
             sel.iter().cloned().step_by(2).collect(),
-            sel.iter().cloned().skip(1).step_by(2).collect(),
+            sel.iter().skip(1).cloned().step_by(2).collect(),
         ];
         let (a, b) = rayon::join(
             || run_cv(set, &halves[0], opts),

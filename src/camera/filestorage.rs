@@ -762,7 +762,7 @@ pts: [ { x: 1, y: 2 }, { x: 3, y: .Nan } ]  # comment\nempty:\n";
             .map(|n| n.as_f64().unwrap())
             .collect();
         assert_eq!(data.len(), 9);
-        assert_eq!(data[0], 535.91573396163199);
+        assert_eq!(data[0], 535.915_733_961_632);
         assert_eq!(data[8], 1.0);
         assert_eq!(root.get("name").unwrap().as_str(), Some("a \"b\""));
         let imgs = root.get("images").unwrap().as_seq().unwrap();

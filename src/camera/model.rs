@@ -217,7 +217,7 @@ impl Distortion {
         let mut t = td.min(1.5);
         for _ in 0..60 {
             let (f, df) = self.fisheye_theta_d(t);
-            if !(df > 0.0) {
+            if df.is_nan() || df <= 0.0 {
                 return None;
             }
             let step = (f - td) / df;

@@ -358,6 +358,9 @@ pub fn residual_view_svg(
     Ok(svg)
 }
 
+/// A picture as (file name, SVG text).
+pub type NamedSvg = (String, String);
+
 /// The calibration's pictures as (file name, SVG text), for a command to write into its
 /// output folder through [`crate::output::OutDir`]: `residuals.svg` (every kept view),
 /// `residuals-<view>.svg` per kept view (`<view>` its file stem; a stem used twice gets the
@@ -366,7 +369,7 @@ pub fn residual_view_svg(
 pub fn picture_files(
     cal: &Calibration,
     set: &DetectionSet,
-) -> Result<(Vec<(String, String)>, Option<String>), PlotError> {
+) -> Result<(Vec<NamedSvg>, Option<String>), PlotError> {
     let mut files = vec![("residuals.svg".to_string(), residuals_svg(cal, set)?)];
     let mut seen = std::collections::HashSet::new();
     for (i, u) in cal.used.iter().enumerate() {

@@ -118,7 +118,8 @@ fn refine_one(
             }
         }
         let det = a * c - b * b;
-        if !(det > 1e-12 * (a + c) * (a + c)) {
+        let det_floor = 1e-12 * (a + c) * (a + c);
+        if det.is_nan() || det_floor.is_nan() || det <= det_floor {
             return None;
         }
         let next = Point2::new((c * bx - b * by) / det, (a * by - b * bx) / det);

@@ -47,15 +47,18 @@ pub struct Covariance {
     n_dist: usize,
 }
 
+/// One free intrinsic as a combination of the Jacobian's columns: (column, factor) pairs.
+type ColumnCombo = Vec<(usize, f64)>;
+
 /// The free intrinsics of a calibration and how each maps to the Jacobian's columns.
 fn free_intrinsics(
     camera: &CameraModel,
     opts: &CalibrationOptions,
-) -> (Vec<&'static str>, Vec<Vec<(usize, f64)>>, usize) {
+) -> (Vec<&'static str>, Vec<ColumnCombo>, usize) {
     let f = &opts.flags;
     let mut names = Vec::new();
     let mut combos = Vec::new();
-    let mut add = |n: &'static str, c: Vec<(usize, f64)>| {
+    let mut add = |n: &'static str, c: ColumnCombo| {
         names.push(n);
         combos.push(c);
     };

@@ -88,7 +88,7 @@ pub fn set_reference(
             (f, None)
         }
         None => {
-            let first = source.next()?.ok_or_else(|| {
+            let first = source.next_frame()?.ok_or_else(|| {
                 CaptureError::Source(format!("{}: no frame to find the pattern on", source.name))
             })?;
             rec.check_size(first.frame.width(), first.frame.height(), &source.name)?;
@@ -137,6 +137,9 @@ fn grab_one(
 
 /// Captures one frame per plan row (see the module docs). Every `time_s` is checked against the
 /// video's length before anything is written.
+// Each argument is a distinct role (recorder, source and the frame already read from it, plan
+// and its file for messages, trigger, console in/out); a struct would be built once per call.
+#[allow(clippy::too_many_arguments)]
 pub fn run_plan(
     rec: &mut Recorder,
     source: &mut Source,
@@ -215,13 +218,13 @@ pub fn run_plan(
                     Some(f0) if i == 0 => Some(f0),
                     _ => {
                         source.skip_to(i)?;
-                        source.next()?
+                        source.next_frame()?
                     }
                 }
             }
             None => match first.take() {
                 Some(f0) => Some(f0),
-                None => source.next()?,
+                None => source.next_frame()?,
             },
         };
         let Some(f) = frame else {
@@ -240,6 +243,9 @@ pub fn run_plan(
 }
 
 /// Captures one frame per steady stretch of a load-cell log (see the module docs).
+// Each argument is a distinct role (recorder, source and the frame already read from it, log
+// and its file for messages, settling time, loading case, console out), as for `run_plan`.
+#[allow(clippy::too_many_arguments)]
 pub fn run_log(
     rec: &mut Recorder,
     source: &mut Source,
@@ -296,7 +302,7 @@ pub fn run_log(
             Some(f0) if i == 0 => Some(f0),
             _ => {
                 source.skip_to(i)?;
-                source.next()?
+                source.next_frame()?
             }
         };
         let Some(f) = f else {
@@ -359,7 +365,7 @@ pub fn run_interactive(
             "" => {
                 let f = match first.take() {
                     Some(f) => Some(f),
-                    None => source.next()?,
+                    None => source.next_frame()?,
                 };
                 let Some(f) = f else {
                     writeln!(out, "{}: no more frames", source.name)?;

@@ -171,7 +171,7 @@ pub fn parse_plan(path: &Path, text: &str) -> Result<Vec<PlanRow>, PlanError> {
             &rec,
             ic,
             "case",
-            |v| v >= 1.0 && v <= 1000.0 && v.fract() == 0.0,
+            |v| (1.0..=1000.0).contains(&v) && v.fract() == 0.0,
             "a loading case is a whole number 1…1000",
         )? as u32;
         let time_s = match itime {

@@ -192,7 +192,7 @@ impl Source {
 
     /// The next frame (a camera: the current picture after flushing its queue); `None` at the
     /// end of a file or sequence.
-    pub fn next(&mut self) -> Result<Option<SourceFrame>, CaptureError> {
+    pub fn next_frame(&mut self) -> Result<Option<SourceFrame>, CaptureError> {
         let cv = |e: crate::cv::CvError| CaptureError::Source(e.to_string());
         let index = self.index;
         let out = match &mut self.inner {

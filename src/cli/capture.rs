@@ -158,7 +158,7 @@ pub fn run_capture(a: CaptureArgs) -> Result<ExitStatus> {
         }
     }
     if let Some(s) = a.interval_s {
-        if !(s.is_finite() && s >= 0.0 && s <= 3600.0) {
+        if !(s.is_finite() && (0.0..=3600.0).contains(&s)) {
             bail!("invalid parameter --interval-s = {s}: [0, 3600] s");
         }
     }

@@ -623,7 +623,7 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let bladder = a.desc.bladder()?;
     let settings = a.settings.settings()?;
-    let points = a.elevations.checked_mul(a.azimuths).unwrap_or(usize::MAX);
+    let points = a.elevations.saturating_mul(a.azimuths);
     if points == 0 || points > 1_000_000 {
         bail!(
             "invalid grid {} × {}: needs 1 to 1,000,000 points",

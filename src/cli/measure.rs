@@ -85,7 +85,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
             a.denoise_sigma_px
         );
     }
-    if !(a.max_sigma_deg > 0.0) {
+    if a.max_sigma_deg.is_nan() || a.max_sigma_deg <= 0.0 {
         bail!(
             "invalid parameter --max-sigma-deg = {}: must be > 0",
             a.max_sigma_deg

@@ -664,7 +664,7 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
             for r in &a.rows {
                 let ok = r
                     .p_published
-                    .map_or(true, |p| (r.p_implied - p).abs() <= P_VALUE_TOLERANCE);
+                    .is_none_or(|p| (r.p_implied - p).abs() <= P_VALUE_TOLERANCE);
                 t.push(vec![
                     a.equation.clone().into(),
                     a.response.clone().into(),

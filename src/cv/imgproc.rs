@@ -6,6 +6,9 @@ use nalgebra::Point2;
 use opencv::core::{Mat, Rect, Size, Vector, BORDER_REPLICATE};
 use opencv::prelude::*;
 
+/// A rectangle of a frame as (x, y, width, height), px.
+pub type RectXywhPx = (i32, i32, i32, i32);
+
 /// A decoded 8-bit colour frame. The pixels stay in OpenCV's buffer (no copy after decoding);
 /// they are exposed as plain bytes in **BGR** order, row-major, 3 bytes per pixel.
 pub struct Frame {
@@ -71,7 +74,7 @@ impl Frame {
         w: i32,
         h: i32,
         sigma_px: f64,
-    ) -> Result<((i32, i32, i32, i32), Vec<u8>), CvError> {
+    ) -> Result<(RectXywhPx, Vec<u8>), CvError> {
         let x0 = x.max(0);
         let y0 = y.max(0);
         let x1 = (x + w).min(self.mat.cols());

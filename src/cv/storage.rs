@@ -336,7 +336,7 @@ pub fn write_document(
     let w = || CvError::wrap("FileStorage (writing)");
     if !gz {
         let mut fs = FileStorage::new(
-            &format!(".{}", format.extension()),
+            format!(".{}", format.extension()),
             core::FileStorage_WRITE | core::FileStorage_MEMORY | format.flag(),
             "",
         )
@@ -413,7 +413,7 @@ mod tests {
     fn documents_round_trip_in_every_format() {
         let entries = vec![
             ("n".to_string(), FsValue::Int(7)),
-            ("x".to_string(), FsValue::Real(0.1963346380340000)),
+            ("x".to_string(), FsValue::Real(0.196_334_638_034)),
             ("s".to_string(), FsValue::Str("a b".into())),
             (
                 "m".to_string(),

@@ -197,7 +197,7 @@ pub fn check(
             "no measurable frames",
         ));
     }
-    problems.sort_by(|a, b| (a.file.clone(), a.line).cmp(&(b.file.clone(), b.line)));
+    problems.sort_by_key(|a| (a.file.clone(), a.line));
     let fatal = problems.iter().any(|p| p.severity == Severity::Fatal);
     let dataset = match (fatal, rig, camera) {
         (false, Some(rig), Some(camera)) => Some(Dataset {

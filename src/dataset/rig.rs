@@ -307,7 +307,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
                     Some(v)
                         if v.len() == 2
                             && item.as_array().map(|a| a.len()) == Some(2)
-                            && v.iter().all(|&x| x >= 2 && x <= 1000) =>
+                            && v.iter().all(|&x| (2..=1000).contains(&x)) =>
                     {
                         Some([v[0] as u32, v[1] as u32])
                     }

@@ -31,6 +31,10 @@ use super::{Circle, FitError};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn, Point2, Vector2, Vector4};
 
+/// A marker's centre-line points and its two extracted ends (mm), owned: the data a
+/// [`ChainMarker`] borrows.
+pub type MarkerTrace = (Vec<Point2<f64>>, [Point2<f64>; 2]);
+
 /// One marker of the chain, base first.
 #[derive(Debug, Clone, Copy)]
 pub struct ChainMarker<'a> {
@@ -413,7 +417,7 @@ mod tests {
         noise_mm: f64,
         end_noise_mm: f64,
         seed: u64,
-    ) -> Vec<(Vec<Point2<f64>>, [Point2<f64>; 2])> {
+    ) -> Vec<MarkerTrace> {
         let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
         let mut rnd = move || {
             // Sum of uniforms: roughly normal, σ = 1.
@@ -455,11 +459,7 @@ mod tests {
         out
     }
 
-    fn fit(
-        joints: &[(f64, f64)],
-        data: &[(Vec<Point2<f64>>, [Point2<f64>; 2])],
-        settings: &ChainSettings,
-    ) -> ChainFit {
+    fn fit(joints: &[(f64, f64)], data: &[MarkerTrace], settings: &ChainSettings) -> ChainFit {
         let starts: Vec<Circle> = data.iter().map(|d| geometric(&d.0).unwrap().0).collect();
         let markers: Vec<ChainMarker> = data
             .iter()

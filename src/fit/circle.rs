@@ -19,7 +19,7 @@ impl Circle {
     /// Builds from unnormalised coefficients; `None` if they describe no real circle or line.
     pub fn from_coeffs(origin: Point2<f64>, c: Vector4<f64>) -> Option<Circle> {
         let q = c[1] * c[1] + c[2] * c[2] - 4.0 * c[0] * c[3];
-        if !(q > 0.0) || !q.is_finite() {
+        if !q.is_finite() || q <= 0.0 {
             return None;
         }
         let coeffs = c / q.sqrt();
@@ -164,7 +164,7 @@ fn check(points: &[Point2<f64>]) -> Result<(Point2<f64>, f64), FitError> {
         .map(|p| (p.coords - c).norm_squared())
         .sum::<f64>()
         / n;
-    if !(spread > 0.0) {
+    if spread.is_nan() || spread <= 0.0 {
         return Err(FitError::Degenerate {
             detail: "all points coincide",
         });

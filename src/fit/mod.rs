@@ -32,7 +32,7 @@ mod circle;
 mod geometric;
 
 pub use arc::{assess_arc, measure_arc, ArcMeasurement, ArcSettings, ArcStatus};
-pub use chain::{fit_chain, ChainFit, ChainMarker, ChainSettings};
+pub use chain::{fit_chain, ChainFit, ChainMarker, ChainSettings, MarkerTrace};
 pub use circle::{fit_circle, hyper, kasa, taubin, Circle};
 pub use geometric::{geometric, GeometricReport};
 

@@ -42,10 +42,7 @@ pub fn robot_three_view_svg(
     let mut pts: Vec<Vector3<f64>> = Vec::new();
     // From the frame after row 1 (the robot's base point); {B} itself is the bladder centre.
     for f in frames.iter().skip(1) {
-        if pts
-            .last()
-            .map_or(true, |p| (p - f.position_mm).norm() > 1e-9)
-        {
+        if pts.last().is_none_or(|p| (p - f.position_mm).norm() > 1e-9) {
             pts.push(f.position_mm);
         }
     }

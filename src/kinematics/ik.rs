@@ -440,7 +440,7 @@ pub fn solve_multistart(
         if converged {
             return Ok(cand);
         }
-        if best.as_ref().map_or(true, |(c, _)| cost < *c) {
+        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
             best = Some((cost, cand));
         }
     }

@@ -105,11 +105,14 @@ const MAX_SHIFT_SQUARES: f64 = 0.2;
 /// Quadrant contrast needed, as a fraction of the seed's light − dark contrast.
 const MIN_QUADRANT_CONTRAST: f64 = 0.35;
 
+/// Checkerboard corners (px) by their integer lattice indices (i, j).
+type LatticeCorners = HashMap<(i32, i32), Point2<f64>>;
+
 /// Integer grid indices for an unordered set of checkerboard corners, by walking the lattice
 /// from the corner nearest their centroid (neighbour steps predicted from the local lattice
 /// vectors, matched within 30 % of a square). Returns the indexed corners and the median
 /// corner spacing (px); `None` without two independent lattice directions.
-fn index_lattice(pts: &[Point2<f64>]) -> Option<(HashMap<(i32, i32), Point2<f64>>, f64)> {
+fn index_lattice(pts: &[Point2<f64>]) -> Option<(LatticeCorners, f64)> {
     if pts.len() < 4 {
         return None;
     }
@@ -149,7 +152,7 @@ fn index_lattice(pts: &[Point2<f64>]) -> Option<(HashMap<(i32, i32), Point2<f64>
             .filter(|&k| (pts[k] - q).norm() < tol)
             .min_by(|&a, &b| (pts[a] - q).norm().total_cmp(&(pts[b] - q).norm()))
     };
-    let mut grid: HashMap<(i32, i32), Point2<f64>> = HashMap::new();
+    let mut grid: LatticeCorners = HashMap::new();
     let mut used = vec![false; pts.len()];
     let mut queue = std::collections::VecDeque::new();
     grid.insert((0, 0), pts[start]);
@@ -253,7 +256,7 @@ impl BoardMap {
         grid = refined.into_iter().collect();
         let s = spec.square_mm;
         let norm_of = |p: &Point2<f64>| camera.pixel_to_normalized(*p);
-        let fit_h = |g: &HashMap<(i32, i32), Point2<f64>>| -> Result<Matrix3<f64>, MeasureError> {
+        let fit_h = |g: &LatticeCorners| -> Result<Matrix3<f64>, MeasureError> {
             let mut src = Vec::new();
             let mut dst = Vec::new();
             for (&(i, j), p) in g {
@@ -314,7 +317,7 @@ impl BoardMap {
             }
         }
         let contrast0 = median(&mut lights) - median(&mut darks);
-        if !(contrast0 > 20.0) {
+        if contrast0.is_nan() || contrast0 <= 20.0 {
             return Err(err(format!(
                 "seed patch contrast {contrast0:.0} grey levels is too low"
             )));
@@ -339,7 +342,8 @@ impl BoardMap {
                         hi_dark = hi_dark.max(v);
                     }
                 }
-                if !(lo_light - hi_dark > MIN_QUADRANT_CONTRAST * contrast0) {
+                let (quad_margin, needed) = (lo_light - hi_dark, MIN_QUADRANT_CONTRAST * contrast0);
+                if quad_margin.is_nan() || needed.is_nan() || quad_margin <= needed {
                     return false;
                 }
             }
@@ -450,7 +454,7 @@ impl BoardMap {
         let mut corners: Vec<((i32, i32), Point2<f64>)> = grid.into_iter().collect();
         corners.sort_by_key(|c| (c.0 .1, c.0 .0));
         Ok(BoardMap {
-            camera: camera.clone(),
+            camera: *camera,
             square_mm: s,
             corners,
             h_norm: h,
@@ -477,7 +481,7 @@ impl BoardMap {
             return None;
         }
         let lambda = (z - o.z) / d.z;
-        if !(lambda > 0.0) {
+        if lambda.is_nan() || lambda <= 0.0 {
             return None;
         }
         let p = o + d * lambda;

@@ -7,7 +7,7 @@ use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
 use crate::dataset::Rig;
 use crate::fit::{
     assess_arc, fit_chain, measure_arc, ArcMeasurement, ArcSettings, ArcStatus, ChainFit,
-    ChainMarker, ChainSettings, Method,
+    ChainMarker, ChainSettings, MarkerTrace, Method,
 };
 use nalgebra::Point2;
 use serde::Serialize;
@@ -221,7 +221,7 @@ fn measure_frame_with(
     let board = &setup.board;
     let (white, contrast) = sample_squares(board, frame);
     let needed = MIN_FRAME_CONTRAST * board.contrast;
-    if !(contrast >= needed) {
+    if contrast.is_nan() || needed.is_nan() || contrast < needed {
         return Err(MeasureError::PatternHidden {
             found: if contrast.is_finite() { contrast } else { 0.0 },
             needed,
@@ -259,7 +259,7 @@ fn measure_frame_with(
     let height_mm = setup.rig.pattern.marker_height_mm;
     let mut out = Vec::new();
     // Per joint: its centre-line points and ends (mm), when it got as far as a fit.
-    let mut fitted: Vec<Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>> = Vec::new();
+    let mut fitted: Vec<Option<MarkerTrace>> = Vec::new();
     // Per joint: the uncertainty its residuals cannot show (deg), and warnings to add whatever
     // fit (single or chain) it ends with.
     let mut extra_sigma = vec![0.0; setup.rig.joints.len()];
@@ -515,7 +515,7 @@ const CHAIN_MAX_GAP_DEVIATION: f64 = 0.2;
 /// short markers the chain is for; if the chain is rejected it keeps its own failed fit.
 fn refine_chains(
     setup: &Setup,
-    fitted: &[Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>],
+    fitted: &[Option<MarkerTrace>],
     extra_sigma: &[f64],
     out: &mut [JointResult],
 ) {
@@ -562,7 +562,8 @@ fn chain_misfit(
     for (i, k) in (first..=last).enumerate() {
         let own = out[k].arc.fit_rmse_mm;
         let limit = CHAIN_RMSE_FACTOR * own + CHAIN_RMSE_SLACK_PX / px_per_mm;
-        if !(fit.rms_mm[i] <= limit) {
+        let rms = fit.rms_mm[i];
+        if rms.is_nan() || limit.is_nan() || rms > limit {
             return Some(format!(
                 "joint {}: chain fit RMS {:.4} mm > {:.4} mm",
                 k + 1,
@@ -570,7 +571,8 @@ fn chain_misfit(
                 limit
             ));
         }
-        if !(fit.along_offset_mm[i].abs() <= CHAIN_MAX_ALONG_PX / px_per_mm) {
+        let (along, max_along) = (fit.along_offset_mm[i].abs(), CHAIN_MAX_ALONG_PX / px_per_mm);
+        if along.is_nan() || max_along.is_nan() || along > max_along {
             return Some(format!(
                 "joint {}: marker middle {:+.3} mm from its place on the chain",
                 k + 1,
@@ -589,7 +591,7 @@ fn chain_misfit(
 
 fn refine_run(
     setup: &Setup,
-    fitted: &[Option<(Vec<Point2<f64>>, [Point2<f64>; 2])>],
+    fitted: &[Option<MarkerTrace>],
     extra_sigma: &[f64],
     out: &mut [JointResult],
     first: usize,
@@ -646,7 +648,8 @@ fn refine_run(
             format!("{why}; fitted vertebra length {:.2} mm", fit.gap_mm),
         );
     }
-    if !((fit.gap_mm - g).abs() <= CHAIN_MAX_GAP_DEVIATION * g) {
+    let (gap_dev, max_gap_dev) = ((fit.gap_mm - g).abs(), CHAIN_MAX_GAP_DEVIATION * g);
+    if gap_dev.is_nan() || max_gap_dev.is_nan() || gap_dev > max_gap_dev {
         return reject(
             out,
             format!(

@@ -182,10 +182,10 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     hex(&Sha256::digest(bytes))
 }
 
-fn read_decode(
-    root: &Path,
-    e: &FrameEntry,
-) -> Result<(Vec<u8>, Frame), (Option<Vec<u8>>, MeasureError)> {
+/// Why a frame could not be read or decoded, with its bytes when they were read.
+type ReadFailure = (Option<Vec<u8>>, MeasureError);
+
+fn read_decode(root: &Path, e: &FrameEntry) -> Result<(Vec<u8>, Frame), ReadFailure> {
     let path = root.join(&e.frame);
     let bytes =
         std::fs::read(&path).map_err(|source| (None, MeasureError::Read { path, source }))?;

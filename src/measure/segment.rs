@@ -199,7 +199,9 @@ pub fn coarse_regions(
     }
     // Connected components per colour (8-connectivity, with one-cell gaps bridged).
     let mut label = vec![u32::MAX; gw * gh];
-    let mut comps: Vec<Vec<(usize, usize, usize, usize, usize)>> = vec![Vec::new(); n]; // (count, x0, y0, x1, y1)
+    // Per colour, its components as (count, x0, y0, x1, y1).
+    type Component = (usize, usize, usize, usize, usize);
+    let mut comps: Vec<Vec<Component>> = vec![Vec::new(); n];
     let mut stack = Vec::new();
     for start in 0..gw * gh {
         let k = grid[start];
@@ -237,7 +239,7 @@ pub fn coarse_regions(
         .into_iter()
         .enumerate()
         .map(|(k, mut cs)| {
-            cs.sort_by(|a, b| b.0.cmp(&a.0));
+            cs.sort_by_key(|c| std::cmp::Reverse(c.0));
             let first = *cs.first()?;
             let big = first.0;
             let join = join_px.get(k).copied().unwrap_or(f64::INFINITY) / COARSE_STRIDE as f64;
@@ -391,7 +393,7 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
             sw += st.w[i];
             swt += st.w[i] * t;
         }
-        if !(sw > 0.0) {
+        if sw.is_nan() || sw <= 0.0 {
             break;
         }
         let next = swt / sw;
@@ -567,7 +569,7 @@ pub fn centre_line(
         let dir: Vec<f32> = (0..3).map(|c| ink[c] - bg[c]).collect();
         let norm2: f32 = dir.iter().map(|x| x * x).sum();
         let contrast = luma_contrast(&ink, &bg);
-        let weight: Vec<f32> = if !(norm2 > 100.0) {
+        let weight: Vec<f32> = if norm2.is_nan() || norm2 <= 100.0 {
             // No usable contrast to the surroundings: fall back to the chroma weight.
             ink_map(cls, k, bgr)
         } else if contrast.abs() >= (MIN_LUMA_SHARE * norm2.sqrt()).max(MIN_LUMA_LEVELS) {
@@ -712,7 +714,7 @@ pub fn centre_line(
             })
             .collect();
         let peak = med_profile.iter().cloned().fold(0.0, f64::max);
-        if !(peak > 0.0) {
+        if peak.is_nan() || peak <= 0.0 {
             return None;
         }
         let above: Vec<usize> = (0..m).filter(|&i| med_profile[i] >= 0.5 * peak).collect();
@@ -737,12 +739,12 @@ pub fn centre_line(
         };
         let mut centres: Vec<Option<Centre>> = vec![None; stations.len()];
         let mut seed = seed0;
-        for i in start..stations.len() {
+        for (i, slot) in centres.iter_mut().enumerate().skip(start) {
             let c = centre_at(i, seed);
             if c.ink.is_finite() && c.ink > 0.0 {
                 seed = c.c;
             }
-            centres[i] = Some(c);
+            *slot = Some(c);
         }
         let mut seed = centres[start].map_or(seed0, |c| c.c);
         for i in (0..start).rev() {
@@ -764,7 +766,7 @@ pub fn centre_line(
         let med = ink[ink.len() / 2];
         let level = 0.5 * med;
         // Stations with ink, or washed out (unknown): pieces of the marker; the rest: no ink.
-        let inked = |i: usize| !(centres[i].ink < level);
+        let inked = |i: usize| centres[i].ink.is_nan() || level.is_nan() || centres[i].ink >= level;
         let mut pieces: Vec<(usize, usize)> = Vec::new();
         let mut i = 0;
         while i < centres.len() {

@@ -492,13 +492,13 @@ mod tests {
             assert!(s.report.converged, "{t} N: {:?}", s.report);
             let mut g = vec![0.0; 3];
             m.driving_moments(t, &s.theta_rad, &mut g);
-            for k in 0..3 {
+            for (k, &gk) in g.iter().enumerate() {
                 if s.joints[k].friction.is_held() {
                     assert_eq!(s.theta_rad[k], 0.0);
-                    assert!(g[k].abs() <= m.friction_moments()[k] + 1e-12);
+                    assert!(gk.abs() <= m.friction_moments()[k] + 1e-12);
                 } else {
                     assert!(s.theta_rad[k] > 0.0, "{t} N joint {k}: {:?}", s.theta_rad);
-                    let r = g[k] - m.friction_moments()[k];
+                    let r = gk - m.friction_moments()[k];
                     assert!(r.abs() < 1e-8, "{t} N joint {k}: residual {r}");
                 }
             }

@@ -202,8 +202,8 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
         .map(|j| x.column(j).amax().max(f64::MIN_POSITIVE))
         .collect();
     let mut xs = x.clone();
-    for j in 0..p {
-        xs.column_mut(j).scale_mut(1.0 / scale[j]);
+    for (j, &sj) in scale.iter().enumerate() {
+        xs.column_mut(j).scale_mut(1.0 / sj);
     }
     let svd = xs.clone().svd(true, true);
     let (u, vt) = match (&svd.u, &svd.v_t) {
@@ -213,7 +213,8 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
     let s = &svd.singular_values;
     let smax = s.max();
     let smin = s.min();
-    if !(smin > smax * 1e-13) {
+    let smin_floor = smax * 1e-13;
+    if smin.is_nan() || smin_floor.is_nan() || smin <= smin_floor {
         return Err(ModulusError::NotIdentifiable(format!(
             "the design of {} is rank-deficient (singular values {smax:.3e} … {smin:.3e})",
             surface.name()

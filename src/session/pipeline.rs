@@ -282,7 +282,7 @@ fn measure_body(
 ) -> Result<(StageStatus, Vec<String>), String> {
     let read = |p: &Path| -> Result<CameraModel, String> {
         match camera {
-            Some(c) => Ok(c.clone()),
+            Some(c) => Ok(*c),
             None => read_calibration(p)
                 .map(|f| f.camera)
                 .map_err(|e| e.to_string()),
@@ -332,7 +332,7 @@ fn keep_first_overlays(out: &OutDir, keep: usize) {
         return;
     };
     let mut names = crate::output::guard::walk_files(&dir.dir());
-    names.sort_by(|a, b| super::spec::natural_key(a).cmp(&super::spec::natural_key(b)));
+    names.sort_by_key(|a| super::spec::natural_key(a));
     let kept: std::collections::BTreeSet<String> = names.into_iter().take(keep).collect();
     dir.remove_own_where(|name| kept.contains(name));
 }

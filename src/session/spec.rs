@@ -278,7 +278,7 @@ impl SessionSpec {
         }
         let text =
             crate::input::read_text(&path, "session.toml", crate::input::limits::SESSION_TOML)
-                .map_err(|e| SpecError::Input(e))?;
+                .map_err(SpecError::Input)?;
         SessionSpec::parse(&path, &text)
     }
 
@@ -316,7 +316,7 @@ impl SessionSpec {
                     line: None,
                 })
                 .collect();
-            out.sort_by(|a, b| natural_key(&a.name).cmp(&natural_key(&b.name)));
+            out.sort_by_key(|a| natural_key(&a.name));
             return Ok((out, vec![]));
         };
         let file = self

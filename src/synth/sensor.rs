@@ -331,7 +331,7 @@ fn varying_blur(p: &[f32], w: usize, h: usize, sigma: &[f32]) -> Vec<f32> {
     const STEP: f32 = 0.15;
     let lo = sigma.iter().cloned().fold(f32::INFINITY, f32::min);
     let hi = sigma.iter().cloned().fold(0.0f32, f32::max);
-    if !(hi > 0.05) {
+    if hi.is_nan() || hi <= 0.05 {
         return p.to_vec();
     }
     let k0 = (lo / STEP).floor() as usize;

@@ -446,21 +446,21 @@ impl Problem<'_> {
                         for jj in 0..n {
                             if self.layout.mu_index[t][jj] == Some(i) {
                                 let mu = params.mu_per_joint[jj];
-                                for j in 0..n {
-                                    col[j] += dtheta.d_mu[(j, jj)] * mu;
+                                for (j, cj) in col.iter_mut().enumerate() {
+                                    *cj += dtheta.d_mu[(j, jj)] * mu;
                                 }
                             }
                         }
                     } else if Some(i) == self.layout.loss {
-                        for j in 0..n {
-                            col[j] = dtheta.d_loss[j] * 2.0 * q[i];
+                        for (j, cj) in col.iter_mut().enumerate() {
+                            *cj = dtheta.d_loss[j] * 2.0 * q[i];
                         }
                         col_nat = Some(dtheta.d_loss.clone());
                     } else {
                         // arm = r_f · sin(atan μ_R) = r_f · sin²q, d/dq = r_f · sin 2q.
                         let darm = params.friction.joint_friction_radius_mm * (2.0 * q[i]).sin();
-                        for j in 0..n {
-                            col[j] = dtheta.d_arm[j] * darm;
+                        for (j, cj) in col.iter_mut().enumerate() {
+                            *cj = dtheta.d_arm[j] * darm;
                         }
                     }
                     for j in 0..n {

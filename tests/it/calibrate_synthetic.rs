@@ -105,7 +105,7 @@ impl Score {
         if (g.cy_px - t.cy_px).abs() > C_TOL_PX {
             f.push(format!("cy {:.3} vs {} (> 2 px)", g.cy_px, t.cy_px));
         }
-        if !(self.proj_rms_px <= proj_tol_px) {
+        if self.proj_rms_px.is_nan() || proj_tol_px.is_nan() || self.proj_rms_px > proj_tol_px {
             f.push(format!(
                 "projection difference {:.4} px RMS > {proj_tol_px} px",
                 self.proj_rms_px
