@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages tendon-bench needs to build and test, when they are missing:
 #   libopencv-dev (OpenCV 4.6), clang + libclang-dev (for the opencv crate's bindings),
-#   pkg-config, and with --test also chromium (the report test renders report.html headless).
+#   pkg-config, and with --test also chromium (the report test renders report.html headless)
+#   and the rustfmt and clippy toolchain components (through rustup, when rustup is present).
 # Safe to run repeatedly: it does nothing when everything is present.
 set -euo pipefail
 
@@ -32,6 +33,17 @@ if [ "${#missing[@]}" -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# The toolchain components scripts/test.sh gates on (cargo fmt --check, cargo clippy).
+if [ "$want_test" = 1 ] && command -v rustup >/dev/null 2>&1; then
+  installed="$(rustup component list --installed 2>/dev/null || true)"
+  for c in rustfmt clippy; do
+    if ! grep -q "^$c-" <<<"$installed"; then
+      echo "setup: adding rust component $c" >&2
+      rustup component add "$c"
+    fi
+  done
 fi
 
 pkg-config --exists opencv4 || { echo "setup: opencv4 not found by pkg-config" >&2; exit 1; }
