@@ -824,7 +824,7 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
         return Err(BenchError::NotEmpty { path: dir.shown() });
     }
     let renderer = BenchRenderer::new(spec)?;
-    let camera = renderer.camera.clone();
+    let camera = renderer.camera;
     let board = renderer.board;
     let s = spec.square_mm;
     let marker_height_mm = renderer.marker_height_mm;
@@ -867,7 +867,7 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
     dir.write("manifest.csv", manifest.as_bytes())?;
     dir.write("truth.csv", truth.as_bytes())?;
     let yml = crate::camera::calibfile::to_opencv_yaml(
-        &crate::camera::CalibrationFile::from_camera(camera.clone()),
+        &crate::camera::CalibrationFile::from_camera(camera),
     );
     dir.write("camera.yml", yml.as_bytes())?;
     let mut rig = format!(
