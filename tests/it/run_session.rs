@@ -317,12 +317,22 @@ fn a_killed_run_leaves_no_partial_file_and_resumes() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // Kill while the session is being rendered (the first files appear within seconds).
+    // Kill at a point the test proves the run reached: the calibrate stage's record exists
+    // (synth and calibrate are finished, their records written last) while the run is still
+    // going (the measure stages follow).
+    let record = out.join("calibrate/stage.json");
     let t0 = std::time::Instant::now();
-    while !out.join("session/calibration").exists() && t0.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(50));
+    while !record.is_file()
+        && child.try_wait().unwrap().is_none()
+        && t0.elapsed() < Duration::from_secs(300)
+    {
+        std::thread::sleep(Duration::from_millis(5));
     }
-    std::thread::sleep(Duration::from_millis(300));
+    assert!(record.is_file(), "the calibrate stage never finished");
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before it could be killed"
+    );
     let _ = child.kill();
     let _ = child.wait();
     let (code, stdout, stderr) = util::run(&[
@@ -333,6 +343,15 @@ fn a_killed_run_leaves_no_partial_file_and_resumes() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
+    // The re-run resumes: at least the two stages finished before the kill are skipped.
+    let summary = format!("{stdout}\n{stderr}");
+    let skipped: usize = summary
+        .split(" ran, ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no stage summary in:\n{summary}"));
+    assert!(skipped >= 2, "{skipped} stages skipped:\n{summary}");
     fn temporaries(d: &Path, out: &mut Vec<PathBuf>) {
         for e in std::fs::read_dir(d).unwrap().flatten() {
             let p = e.path();
