@@ -1,7 +1,7 @@
 //! The `kinematics`, `pose-error` and `design-opt` subcommands through the real binary.
 
 use crate::util;
-use util::{csv_rows, run};
+use util::{assert_refused, csv_rows, run};
 
 fn col(h: &[String], name: &str) -> usize {
     h.iter()
@@ -260,14 +260,6 @@ fn design_opt_compares_with_table_2_8() {
     let red: f64 = opt[col(&h, "reduction_vs_as_designed")].parse().unwrap();
     assert!(red > 4.58, "{red}");
     assert!(err.contains("does not reproduce"), "{err}");
-}
-
-fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
-    let (code, _, err) = run(args);
-    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
-    for part in [flag, value, bound] {
-        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
-    }
 }
 
 /// `pose-error` and `kinematics` refuse non-finite numbers, variations beyond ±10 mm and

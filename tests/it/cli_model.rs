@@ -1,7 +1,7 @@
 //! The `model` and `reproduce` subcommands through the real binary.
 
 use crate::util;
-use util::{csv_rows, run};
+use util::{assert_refused, csv_rows, run};
 
 #[test]
 fn tension_at_90_degrees_matches_table_2_8() {
@@ -322,16 +322,6 @@ fn reproduce_writes_its_tables() {
     assert!(std::fs::read_to_string(dir.path().join("reproduce.md"))
         .unwrap()
         .contains("| Table 3.6 |"));
-}
-
-/// Runs `args`, expects a usage error (2) or a refusal (1) whose message names the flag, the
-/// value given and the bound.
-fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
-    let (code, _, err) = run(args);
-    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
-    for part in [flag, value, bound] {
-        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
-    }
 }
 
 /// Every numeric input of `model` that controls work or is bounded by physics is range-checked,

@@ -17,7 +17,7 @@ use tendon_bench::modulus::surface::{fit_surface, PolySurface};
 use tendon_bench::modulus::synthetic::synthetic_single;
 use tendon_bench::validation::multi::{predict, ChainParams};
 use tendon_bench::validation::single::tension_errors;
-use util::{csv_rows, run};
+use util::{assert_refused, csv_rows, run};
 
 /// A smooth "true" modulus surface inside Eq 4.5's family (L mm, θ rad).
 fn mu_true(l: f64, th: f64) -> f64 {
@@ -691,14 +691,6 @@ fn two_lengths_get_a_modulus_and_a_model_comparison_with_a_note() {
     );
     let (_, rows) = csv_rows(&std::fs::read_to_string(out.join("qs-validation.csv")).unwrap());
     assert_eq!(rows.len(), 2, "one row per joint length");
-}
-
-fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
-    let (code, _, err) = run(args);
-    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
-    for part in [flag, value, bound] {
-        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
-    }
 }
 
 /// `validate --bootstrap` is bounded (≤ 100000 refits) and length flags refuse NaN, with flag,

@@ -3,7 +3,7 @@
 //! files, bad input, and the hand-over of predicted deviations to a pose-error computation.
 
 use crate::util;
-use util::{csv_rows, run};
+use util::{assert_refused, csv_rows, run};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/print-model/");
 
@@ -466,14 +466,6 @@ fn predicted_deviation_feeds_a_pose_error_computation() {
         (col("delta_lv_mm"), col("delta_lj1_mm"), col("delta_lj2_mm")),
         ("-0.2888".into(), "-0.0866".into(), "-0.0866".into())
     );
-}
-
-fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
-    let (code, _, err) = run(args);
-    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
-    for part in [flag, value, bound] {
-        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
-    }
 }
 
 /// `print-model` refuses NaN and out-of-range dimensions, probabilities and counts, naming

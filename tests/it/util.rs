@@ -33,3 +33,13 @@ pub fn csv_rows(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
         .collect();
     (header, rows)
 }
+
+/// Runs `args`, expects a usage error (2) or a refusal (1) whose message names the flag, the
+/// value given and the bound.
+pub fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
+    let (code, _, err) = run(args);
+    assert!(code == 1 || code == 2, "{args:?}: exit {code}, {err}");
+    for part in [flag, value, bound] {
+        assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
+    }
+}
