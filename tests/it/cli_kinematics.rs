@@ -190,6 +190,37 @@ fn grid_writes_csv_and_map() {
     }
     let svg = std::fs::read_to_string(out.join("map.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("azimuth (deg)"));
+    // A second grid into the same folder replaces the first only with --force; the old
+    // spelling --out-dir still works.
+    let again = |extra: &[&str]| {
+        let mut a = vec![
+            "kinematics",
+            "grid",
+            "--elevations",
+            "2",
+            "--azimuths",
+            "2",
+            "--out-dir",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    let (code, _, err) = again(&[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--force"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("grid.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        13,
+        "the refused run left the first grid alone"
+    );
+    let (code, _, err) = again(&["--force"]);
+    assert_eq!(code, 0, "{err}");
+    let (_, g) = csv_rows(&std::fs::read_to_string(out.join("grid.csv")).unwrap());
+    assert_eq!(g.len(), 4);
 }
 
 #[test]
