@@ -25,6 +25,7 @@
 //! # Units
 //! Angles in degrees (`_deg`), tensions in newtons (`_n`), lengths in millimetres (`_mm`).
 
+pub mod curves;
 pub mod default;
 pub mod error;
 pub mod pipeline;

@@ -2,6 +2,7 @@
 //! fit-modulus → validate → reproduce → report. Each stage runs through [`run_stage`], which
 //! skips it when its run record is current.
 
+use super::curves::{self, CurveSet};
 use super::default::{fingerprint, write_default_session, DefaultParams, DefaultScale};
 use super::error::SessionError;
 use super::record::{file_sha256, hash_tree, tool_version, StageRecord, StageStatus};
@@ -734,6 +735,9 @@ fn fit_modulus_stage(
             let rendered =
                 crate::modulus::report::render(&r, &names.join(", "), &skipped, Format::Markdown);
             write_files(out, &rendered.files)?;
+            quasi_static_curves(&singles, &r, &mspec)?
+                .write(out)
+                .map_err(|e| e.to_string())?;
             progress.tick();
             let mut msgs: Vec<String> = r
                 .unexplained
@@ -749,6 +753,74 @@ fn fit_modulus_stage(
             Ok(ok_unless(msgs))
         },
     ))
+}
+
+/// The quasi-static curve of every single-module dataset with the fitted surface (written to
+/// `fit-modulus/curves.json` for the report).
+fn quasi_static_curves(
+    singles: &[StageInput],
+    r: &crate::modulus::report::FitModulusReport,
+    mspec: &ModuleSpec,
+) -> Result<CurveSet, String> {
+    let mut set = CurveSet::default();
+    for input in singles {
+        let (pts, _) = load_single(std::slice::from_ref(input))?;
+        let measured = pts
+            .iter()
+            .map(|p| p.bend_deg)
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        set.push(curves::quasi_static_curve(
+            &input.name,
+            input.length_mm,
+            &input.module,
+            measured,
+            r,
+            mspec,
+        ));
+    }
+    Ok(set)
+}
+
+/// The identified virtual-work model's joint angles at each multi-joint dataset's measured
+/// tensions (written to `validate/curves.json` for the report).
+fn virtual_work_curves(
+    r: &crate::validation::report::ValidateReport,
+    tables: &[MultiJointTable],
+) -> CurveSet {
+    let mut set = CurveSet::default();
+    let Some(best) = r.identified.get(r.best) else {
+        for t in tables {
+            set.omitted.push(curves::OmittedCurve {
+                dataset: t.name.clone(),
+                joint: 0,
+                model: "virtual-work model".into(),
+                reason: "no virtual-work variant was identified".into(),
+            });
+        }
+        return set;
+    };
+    let model = format!("virtual work ({})", best.variant.name);
+    let predictions = crate::validation::identify::predictions(best, tables);
+    for (t, pred) in tables.iter().zip(predictions) {
+        match pred {
+            Ok(p) => {
+                let tensions: Vec<f64> = t.rows.iter().map(|r| r.tension_n).collect();
+                for c in curves::virtual_work_curves(&t.name, &model, &tensions, &p, t.joints) {
+                    set.push(c);
+                }
+            }
+            Err(e) => set.omitted.push(curves::OmittedCurve {
+                dataset: t.name.clone(),
+                joint: 0,
+                model: model.clone(),
+                reason: format!("the model gave no prediction: {e}"),
+            }),
+        }
+    }
+    set
 }
 
 /// The validate stage: both models against the measured datasets.
@@ -795,6 +867,9 @@ fn validate_stage(
             let rendered =
                 crate::validation::report::render(&r, &names.join(", "), Format::Markdown);
             write_files(out, &rendered.files)?;
+            virtual_work_curves(&r, &tables)
+                .write(out)
+                .map_err(|e| e.to_string())?;
             progress.tick();
             let mut msgs = r.failures.clone();
             msgs.extend(skipped);

@@ -1,11 +1,12 @@
 //! The session report (`report.html`, `report.md`): built only from what the stages wrote to
-//! disk (so a re-run that skips every stage reports the same), plus model curves recomputed in
-//! memory from the same measured inputs.
+//! disk — their CSV tables, plots and the model curves of `fit-modulus/curves.json` and
+//! `validate/curves.json` ([`super::curves`]) — so a re-run that skips every stage reports the
+//! same, and nothing is re-fitted here.
 
-use super::pipeline::{load_multi, load_single, multi_inputs, single_inputs, SessionOutcome};
+use super::curves::{CurvePoint, CurveSet, CURVES_FILE};
+use super::pipeline::SessionOutcome;
 use super::record::StageStatus;
 use crate::camera::read_calibration;
-use crate::modulus::data::average_cases;
 use crate::output::{Cell, Table};
 use crate::plot::{Chart, Series};
 use crate::report::{AlertLevel, Block, Document, Section};
@@ -179,7 +180,7 @@ fn f(v: f64, d: usize) -> String {
     }
 }
 
-/// Builds the report document.
+/// Builds the report document: one function per section, each reading what its stage wrote.
 pub fn build_report(o: &SessionOutcome) -> Document {
     let title = o
         .spec
@@ -195,7 +196,44 @@ pub fn build_report(o: &SessionOutcome) -> Document {
             o.out.display()
         ),
     );
-    // Summary of the stages.
+    doc.sections.push(run_summary_section(o));
+    let curves = StageCurves::read(o);
+    let mut problems = problems_section(o);
+    for p in &curves.problems {
+        problems.alert(AlertLevel::Warning, p.clone());
+    }
+    doc.sections.push(problems);
+    doc.sections.push(inputs_section(o));
+    calibration_section(&mut doc, o);
+    let mut truth_table = Table::new(
+        "Bend-angle error against ground truth (synthetic datasets; failed joints left out)",
+        &[
+            "dataset",
+            "joint measurements",
+            "RMS (°)",
+            "bias (°)",
+            "max |error| (°)",
+            "kasa RMS (°)",
+            "kasa bias (°)",
+        ],
+    );
+    let mut datasets = Vec::new();
+    for d in &o.datasets {
+        datasets.push(dataset_section(o, d, &curves, &mut truth_table));
+    }
+    if !truth_table.rows.is_empty() {
+        let mut s = Section::new("Measurement accuracy");
+        s.text("Per dataset, the measured bend angles against the angles the frames were rendered with.");
+        s.table(truth_table);
+        doc.sections.push(s);
+    }
+    doc.sections.extend(datasets);
+    modulus_sections(&mut doc, o);
+    doc
+}
+
+/// The stages and what each did this run.
+fn run_summary_section(o: &SessionOutcome) -> Section {
     let mut s = Section::new("Run summary");
     let ran = o.stages.iter().filter(|s| !s.skipped).count();
     s.text(format!(
@@ -229,8 +267,11 @@ pub fn build_report(o: &SessionOutcome) -> Document {
         ]);
     }
     s.table(t);
-    doc.sections.push(s);
-    // Problems.
+    s
+}
+
+/// The session's problems, every stage's messages and every failed or flagged joint.
+fn problems_section(o: &SessionOutcome) -> Section {
     let mut s = Section::new("Problems and flagged frames");
     for p in &o.problems {
         s.alert(AlertLevel::Failure, p.clone());
@@ -275,8 +316,11 @@ pub fn build_report(o: &SessionOutcome) -> Document {
     if s.blocks.is_empty() {
         s.text("None.");
     }
-    doc.sections.push(s);
-    // Inputs.
+    s
+}
+
+/// The session folder, the calibration photos and the datasets.
+fn inputs_section(o: &SessionOutcome) -> Section {
     let mut s = Section::new("Inputs");
     let cal_dir = o.spec.calibration_dir(&o.session_dir);
     let photos = crate::dataset::list_images(&cal_dir).len();
@@ -336,231 +380,253 @@ pub fn build_report(o: &SessionOutcome) -> Document {
         ]);
     }
     s.table(t);
-    doc.sections.push(s);
-    calibration_section(&mut doc, o);
-    // Model curves, recomputed from the measured inputs.
-    let singles = single_inputs(o);
-    let multis = multi_inputs(o);
-    let mspec = super::pipeline::module_spec(&singles.iter().chain(&multis).collect::<Vec<_>>());
-    let fitted = load_single(&singles).ok().and_then(|(pts, _)| {
-        crate::modulus::report::fit_modulus(
-            &average_cases(&pts),
-            &o.spec.fit.exclude_length_mm,
-            None,
-            &mspec,
-        )
-        .ok()
-    });
-    let validated = match (&fitted, load_single(&singles), load_multi(&multis)) {
-        (Some(_), Ok((pts, _)), Ok((tables, _))) if !tables.is_empty() => {
-            crate::validation::report::validate(
-                &average_cases(&pts),
-                &o.spec.fit.exclude_length_mm,
-                &tables,
-                &mspec,
-                0,
-                o.spec.validate.seed,
-            )
-            .ok()
-            .map(|v| (v, tables))
-        }
-        _ => None,
-    };
-    // Per dataset.
-    let mut truth_table = Table::new(
-        "Bend-angle error against ground truth (synthetic datasets; failed joints left out)",
-        &[
-            "dataset",
-            "joint measurements",
-            "RMS (°)",
-            "bias (°)",
-            "max |error| (°)",
-            "kasa RMS (°)",
-            "kasa bias (°)",
-        ],
-    );
-    for d in &o.datasets {
-        let st = &o.stages[d.stage];
-        let mut s = Section::new(format!("Dataset {}", d.name));
-        if st.status() == StageStatus::Failed {
-            s.alert(
-                AlertLevel::Failure,
-                format!("not measured: {}", st.record.messages.join("; ")),
-            );
-            doc.sections.push(s);
-            continue;
-        }
-        let rows = read_angles(&st.dir.join("angles.csv"));
-        let truth = read_truth(&d.dir.join("truth.csv"));
-        if let Some(t) = csv_table(
-            &st.dir.join("summary.csv"),
-            "Tension–bend angle (summary.csv)",
-            40,
-        ) {
-            s.table(t);
-        }
-        let n = d.joints().max(1);
-        let mut chart = Chart::new(
-            format!("{}: bend angle vs tension", d.name),
-            "tendon tension T (N)",
-            "bend angle θ (°)",
-        );
-        for j in 1..=n {
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| r.joint == j && r.status != "failed" && r.bend_deg.is_finite())
-                .map(|r| (r.tension_n, r.bend_deg))
-                .collect();
-            chart = chart.with(Series::points(format!("joint {j} measured"), pts, j - 1));
-            if !truth.is_empty() {
-                // Mean of the rendered angles per tension (over the cases).
-                let mut by_t: BTreeMap<i64, (f64, f64, usize)> = BTreeMap::new();
-                for r in rows.iter().filter(|r| r.joint == j) {
-                    if let Some(t) = truth.get(&(r.frame.clone(), j)) {
-                        let e = by_t.entry((r.tension_n * 1e6).round() as i64).or_insert((
-                            r.tension_n,
-                            0.0,
-                            0,
-                        ));
-                        e.1 += t;
-                        e.2 += 1;
-                    }
-                }
-                let tp: Vec<(f64, f64)> =
-                    by_t.values().map(|(t, s, n)| (*t, s / *n as f64)).collect();
-                chart = chart.with(Series::dashed(
-                    format!("joint {j} truth (case mean)"),
-                    tp,
-                    j - 1,
-                ));
+    s
+}
+
+/// The model curves the fit-modulus and validate stages wrote (`curves.json`), or why there
+/// are none.
+struct StageCurves {
+    sets: Vec<CurveSet>,
+    problems: Vec<String>,
+}
+
+impl StageCurves {
+    fn read(o: &SessionOutcome) -> StageCurves {
+        let mut c = StageCurves {
+            sets: Vec::new(),
+            problems: Vec::new(),
+        };
+        for stage in ["fit-modulus", "validate"] {
+            let Some(st) = o.stage(stage) else { continue };
+            if st.status() == StageStatus::Failed {
+                continue;
+            }
+            match CurveSet::read(&st.dir.join(CURVES_FILE)) {
+                Ok(set) => c.sets.push(set),
+                Err(e) => c.problems.push(format!("model curves not drawn: {e}")),
             }
         }
-        if n == 1 {
-            if let (Some(fit), Some(l)) = (&fitted, d.length_mm()) {
-                let theta_max = rows
-                    .iter()
-                    .map(|r| r.bend_deg)
-                    .filter(|v| v.is_finite())
-                    .fold(0.0_f64, f64::max)
-                    * 1.1;
-                let curve: Vec<(f64, f64)> = (1..=40)
-                    .filter_map(|k| {
-                        let th = (theta_max * k as f64 / 40.0).to_radians();
-                        let mu = fit.fit.predict(l, th);
-                        let t = mspec.model(l, mu).ok()?.tension_n(th).ok()?;
-                        (mu > 0.0 && t.is_finite()).then_some((t, th.to_degrees()))
-                    })
-                    .collect();
-                if !curve.is_empty() {
-                    chart = chart.with(Series::line(
-                        "quasi-static model, fitted μ(L, θ) (Eqs 3.22–3.23, 4.5)",
-                        curve,
-                        5,
+        c
+    }
+}
+
+/// Adds the model curves of `dataset` to `chart` (solid inside their domain, dashed and
+/// labelled "extrapolated" beyond) and returns the caption's sentences about them.
+fn add_model_curves(chart: &mut Chart, dataset: &str, curves: &StageCurves) -> Vec<String> {
+    let mut notes = Vec::new();
+    let multi = curves
+        .sets
+        .iter()
+        .flat_map(|s| s.of(dataset).0)
+        .any(|c| c.joint > 1);
+    for set in &curves.sets {
+        let (drawn, omitted) = set.of(dataset);
+        for c in drawn {
+            let (label, colour) = if multi {
+                (format!("joint {} {}", c.joint, c.model), c.joint - 1)
+            } else {
+                (c.model.clone(), 5)
+            };
+            let xy = |v: &[CurvePoint]| -> Vec<(f64, f64)> {
+                v.iter().map(|p| (p.tension_n, p.bend_deg)).collect()
+            };
+            chart
+                .series
+                .push(Series::line(label.clone(), xy(&c.points), colour));
+            for (part, side) in [
+                (&c.extrapolated_below, "below"),
+                (&c.extrapolated_above, "above"),
+            ] {
+                if part.len() >= 2 {
+                    chart.series.push(Series::dashed(
+                        format!("{label}, extrapolated {side} the measured angles"),
+                        xy(part),
+                        colour,
                     ));
                 }
             }
-        } else if let Some((v, tables)) = &validated {
-            if let (Some(ti), Some(best)) = (
-                tables.iter().position(|t| t.name == d.name),
-                v.identified.get(v.best),
-            ) {
-                if let Some(Ok(pred)) =
-                    crate::validation::identify::predictions(best, tables).get(ti)
-                {
-                    for j in 0..n {
-                        let c: Vec<(f64, f64)> = tables[ti]
-                            .rows
-                            .iter()
-                            .zip(pred)
-                            .filter_map(|(r, p)| Some((r.tension_n, *p.get(j)?)))
-                            .collect();
-                        chart = chart.with(Series::line(
-                            format!("joint {} virtual work ({})", j + 1, best.variant.name),
-                            c,
-                            j,
-                        ));
-                    }
+            notes.push(format!(
+                "{}{} drawn solid over {:.2}–{:.2} N ({:.1}–{:.1}°), where its parameters were identified and the data lie{}.",
+                if multi { format!("joint {}: ", c.joint) } else { String::new() },
+                c.model,
+                c.domain.tension_min_n,
+                c.domain.tension_max_n,
+                c.domain.bend_min_deg,
+                c.domain.bend_max_deg,
+                if c.extrapolated_below.len() + c.extrapolated_above.len() >= 2 {
+                    "; dashed beyond: extrapolated"
+                } else {
+                    ""
+                }
+            ));
+        }
+        for m in omitted {
+            notes.push(format!(
+                "{}{} not drawn: {}.",
+                if m.joint > 1 {
+                    format!("joint {}: ", m.joint)
+                } else {
+                    String::new()
+                },
+                m.model,
+                m.reason
+            ));
+        }
+    }
+    notes
+}
+
+/// One dataset: its summary table, the measured angles with the truth and the model curves,
+/// the error against truth, and one overlay.
+fn dataset_section(
+    o: &SessionOutcome,
+    d: &super::pipeline::DatasetOutcome,
+    curves: &StageCurves,
+    truth_table: &mut Table,
+) -> Section {
+    let st = &o.stages[d.stage];
+    let mut s = Section::new(format!("Dataset {}", d.name));
+    if st.status() == StageStatus::Failed {
+        s.alert(
+            AlertLevel::Failure,
+            format!("not measured: {}", st.record.messages.join("; ")),
+        );
+        return s;
+    }
+    let rows = read_angles(&st.dir.join("angles.csv"));
+    let truth = read_truth(&d.dir.join("truth.csv"));
+    if let Some(t) = csv_table(
+        &st.dir.join("summary.csv"),
+        "Tension–bend angle (summary.csv)",
+        40,
+    ) {
+        s.table(t);
+    }
+    let mut chart = measured_chart(&d.name, d.joints().max(1), &rows, &truth);
+    let notes = add_model_curves(&mut chart, &d.name, curves);
+    match chart.to_svg() {
+        Ok(svg) => {
+            s.push(Block::Svg {
+                svg,
+                caption: format!(
+                    "{}: measured bend angle per frame{}, with the model curves. {}",
+                    d.name,
+                    if truth.is_empty() {
+                        ""
+                    } else {
+                        " and the rendered truth"
+                    },
+                    notes.join(" ")
+                )
+                .trim_end()
+                .to_string(),
+                file: None,
+            });
+        }
+        Err(e) => {
+            s.alert(AlertLevel::Warning, format!("plot not drawn: {e}"));
+        }
+    }
+    if !truth.is_empty() {
+        truth_paragraph(&mut s, &d.name, &rows, &truth, truth_table);
+    }
+    if let Some(b) = first_overlay(&st.dir, &d.name) {
+        s.push(b);
+    }
+    s
+}
+
+/// The measured angles of every joint (non-failed rows) and, for synthetic datasets, the
+/// rendered truth's mean per tension.
+fn measured_chart(
+    name: &str,
+    joints: usize,
+    rows: &[AngleRow],
+    truth: &BTreeMap<(String, usize), f64>,
+) -> Chart {
+    let mut chart = Chart::new(
+        format!("{name}: bend angle vs tension"),
+        "tendon tension T (N)",
+        "bend angle θ (°)",
+    );
+    for j in 1..=joints {
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.joint == j && r.status != "failed" && r.bend_deg.is_finite())
+            .map(|r| (r.tension_n, r.bend_deg))
+            .collect();
+        chart = chart.with(Series::points(format!("joint {j} measured"), pts, j - 1));
+        if !truth.is_empty() {
+            // Mean of the rendered angles per tension (over the cases).
+            let mut by_t: BTreeMap<i64, (f64, f64, usize)> = BTreeMap::new();
+            for r in rows.iter().filter(|r| r.joint == j) {
+                if let Some(t) = truth.get(&(r.frame.clone(), j)) {
+                    let e = by_t.entry((r.tension_n * 1e6).round() as i64).or_insert((
+                        r.tension_n,
+                        0.0,
+                        0,
+                    ));
+                    e.1 += t;
+                    e.2 += 1;
                 }
             }
+            let tp: Vec<(f64, f64)> = by_t.values().map(|(t, s, n)| (*t, s / *n as f64)).collect();
+            chart = chart.with(Series::dashed(
+                format!("joint {j} truth (case mean)"),
+                tp,
+                j - 1,
+            ));
         }
-        match chart.to_svg() {
-            Ok(svg) => {
-                s.push(Block::Svg {
-                    svg,
-                    caption: format!(
-                        "{}: measured bend angle per frame{}, with the model curve.",
-                        d.name,
-                        if truth.is_empty() {
-                            ""
-                        } else {
-                            " and the rendered truth"
-                        }
-                    ),
-                    file: None,
-                });
-            }
-            Err(e) => {
-                s.alert(AlertLevel::Warning, format!("plot not drawn: {e}"));
-            }
-        }
-        if !truth.is_empty() {
-            let g = truth_errors(&rows, &truth, false);
-            let k = truth_errors(&rows, &truth, true);
-            if let Some(g) = g {
-                s.text(format!(
-                    "Against ground truth: RMS {:.3}°, bias {:+.3}°, max |error| {:.3}° over {} joint measurements (Kåsa fit, Eqs 4.1–4.4, on the same centre lines: RMS {}°).",
-                    g.rms_deg, g.bias_deg, g.max_abs_deg, g.n,
-                    k.map_or("–".into(), |k| f(k.rms_deg, 3))
-                ));
-                truth_table.push(vec![
-                    Cell::text(&d.name),
-                    Cell::text(g.n.to_string()),
-                    Cell::num(g.rms_deg, 3),
-                    Cell::num(g.bias_deg, 3),
-                    Cell::num(g.max_abs_deg, 3),
-                    Cell::text(k.map_or("–".into(), |k| f(k.rms_deg, 3))),
-                    Cell::text(k.map_or("–".into(), |k| f(k.bias_deg, 3))),
-                ]);
-            }
-        }
-        // One example overlay per dataset.
-        let mut overlays: Vec<String> = std::fs::read_dir(st.dir.join("overlays"))
-            .map(|rd| {
-                rd.flatten()
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .filter(|n| n.ends_with(".png") && !n.starts_with('.'))
-                    .collect()
-            })
-            .unwrap_or_default();
-        overlays.sort();
-        if let Some(first) = overlays.first() {
-            if let Some(png) = thumbnail(&st.dir.join("overlays").join(first), 640) {
-                s.push(Block::Png {
-                    png,
-                    caption: format!(
-                        "{}: overlay of {first} (centre line, fitted arcs, angles)",
-                        d.name
-                    ),
-                    file: Some(format!("measure/{}/overlays/{first}", d.name)),
-                });
-            }
-        }
-        doc.sections.push(s);
     }
-    if !truth_table.rows.is_empty() {
-        let mut s = Section::new("Measurement accuracy");
-        s.text("Per dataset, the measured bend angles against the angles the frames were rendered with.");
-        s.table(truth_table);
-        // Insert before the per-dataset sections.
-        let at = doc
-            .sections
-            .iter()
-            .position(|x| x.title.starts_with("Dataset "))
-            .unwrap_or(doc.sections.len());
-        doc.sections.insert(at, s);
-    }
-    modulus_sections(&mut doc, o);
-    doc
+    chart
+}
+
+/// The error against ground truth, as a sentence and as a row of the accuracy table.
+fn truth_paragraph(
+    s: &mut Section,
+    name: &str,
+    rows: &[AngleRow],
+    truth: &BTreeMap<(String, usize), f64>,
+    truth_table: &mut Table,
+) {
+    let k = truth_errors(rows, truth, true);
+    let Some(g) = truth_errors(rows, truth, false) else {
+        return;
+    };
+    s.text(format!(
+        "Against ground truth: RMS {:.3}°, bias {:+.3}°, max |error| {:.3}° over {} joint measurements (Kåsa fit, Eqs 4.1–4.4, on the same centre lines: RMS {}°).",
+        g.rms_deg, g.bias_deg, g.max_abs_deg, g.n,
+        k.map_or("–".into(), |k| f(k.rms_deg, 3))
+    ));
+    truth_table.push(vec![
+        Cell::text(name),
+        Cell::text(g.n.to_string()),
+        Cell::num(g.rms_deg, 3),
+        Cell::num(g.bias_deg, 3),
+        Cell::num(g.max_abs_deg, 3),
+        Cell::text(k.map_or("–".into(), |k| f(k.rms_deg, 3))),
+        Cell::text(k.map_or("–".into(), |k| f(k.bias_deg, 3))),
+    ]);
+}
+
+/// The first overlay picture of a measured dataset, as a thumbnail.
+fn first_overlay(stage_dir: &Path, name: &str) -> Option<Block> {
+    let mut overlays: Vec<String> = std::fs::read_dir(stage_dir.join("overlays"))
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.ends_with(".png") && !n.starts_with('.'))
+                .collect()
+        })
+        .unwrap_or_default();
+    overlays.sort();
+    let first = overlays.first()?;
+    let png = thumbnail(&stage_dir.join("overlays").join(first), 640)?;
+    Some(Block::Png {
+        png,
+        caption: format!("{name}: overlay of {first} (centre line, fitted arcs, angles)"),
+        file: Some(format!("measure/{name}/overlays/{first}")),
+    })
 }
 
 fn calibration_section(doc: &mut Document, o: &SessionOutcome) {

@@ -229,6 +229,62 @@ fn rerun_on_unchanged_inputs_skips_every_stage_with_identical_csvs() {
     assert_eq!(ran, ["synth"], "stages that ran: {ran:?}");
 }
 
+/// The Markdown from `## Equivalent shear modulus` on: what the model stages' results give.
+fn model_part(md: &str) -> &str {
+    &md[md
+        .find("## Equivalent shear modulus")
+        .expect("modulus section")..]
+}
+
+#[test]
+fn the_report_reads_the_stage_results_only_and_draws_curves_within_their_domain() {
+    use tendon_bench::session::{curves::CurveSet, report::write_report, RunOptions};
+    let (out, code, _) = quick_run();
+    assert_eq!(*code, 0);
+    let copy = test_output_dir("run_session").join("report-only");
+    let _ = std::fs::remove_dir_all(&copy);
+    copy_dir(out, &copy);
+    let opts = RunOptions {
+        session: None,
+        out: copy.clone(),
+        default_scale: tendon_bench::session::default::DefaultScale::Quick,
+        force: false,
+    };
+    let outcome =
+        tendon_bench::session::run_session(&opts, &tendon_bench::session::pipeline::Silent)
+            .unwrap();
+    assert!(outcome.stages.iter().all(|s| s.skipped));
+    let before = std::fs::read_to_string(copy.join("report.md")).unwrap();
+    // The curves the model stages wrote: every point inside its declared domain, tension
+    // increasing (checked on reading); 12 mm is outside the surface's fitted lengths (session
+    // [fit] excludes it), so its quasi-static curve is omitted with the reason, not drawn.
+    let qs = CurveSet::read(&copy.join("fit-modulus/curves.json")).unwrap();
+    let vw = CurveSet::read(&copy.join("validate/curves.json")).unwrap();
+    let drawn: Vec<&str> = qs.curves.iter().map(|c| c.dataset.as_str()).collect();
+    assert_eq!(drawn, ["single-3mm", "single-6mm", "single-9mm"], "{qs:?}");
+    assert_eq!(qs.omitted.len(), 1, "{:?}", qs.omitted);
+    assert_eq!(qs.omitted[0].dataset, "single-12mm");
+    assert!(qs.omitted[0].reason.contains("outside the joint lengths"));
+    assert_eq!(vw.curves.len(), 2, "two joints of two-joint-6mm: {vw:?}");
+    assert!(before.contains("single-12mm: measured bend angle per frame"));
+    assert!(before.contains("not drawn: L = 12 mm is outside the joint lengths"));
+    assert!(before.contains("joint 2: virtual work ("));
+    // Delete every input of the model stages (the measured angles and summaries): the report
+    // still renders, and its model sections are unchanged — nothing is re-fitted from them.
+    for d in std::fs::read_dir(copy.join("measure")).unwrap().flatten() {
+        for f in ["angles.csv", "summary.csv"] {
+            let _ = std::fs::remove_file(d.path().join(f));
+        }
+    }
+    write_report(&outcome).unwrap();
+    let after = std::fs::read_to_string(copy.join("report.md")).unwrap();
+    assert_eq!(model_part(&after), model_part(&before));
+    assert!(
+        after.contains("joint 2: virtual work ("),
+        "model curves still drawn"
+    );
+}
+
 #[test]
 fn bad_inputs_are_reported_and_the_other_datasets_still_run() {
     let (out, code, _) = quick_run();
