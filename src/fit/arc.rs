@@ -25,6 +25,11 @@ pub struct ArcSettings {
     /// An uncertainty of θ (deg) the residuals cannot show — e.g. how much the angle depends on
     /// points whose ink was partly washed out — added in quadrature to the fit's own.
     pub extra_sigma_deg: f64,
+    /// 1σ of a systematic shift of the whole centre line along its normal (mm) — the ink
+    /// centroid's bias from shading across the band, asymmetric blur or demosaicing, which the
+    /// residuals cannot show because it moves every point alike. It changes the radius, so θ
+    /// by θ·κ·δ ([`edge_bias_sigma_deg`]); 0 = not modelled.
+    pub edge_bias_mm: f64,
 }
 
 impl ArcSettings {
@@ -41,6 +46,7 @@ impl ArcSettings {
             max_rmse_mm: 0.05,
             max_bend_sigma_deg: f64::INFINITY,
             extra_sigma_deg: 0.0,
+            edge_bias_mm: 0.0,
         }
     }
 }
@@ -84,9 +90,11 @@ pub struct ArcMeasurement {
     /// Fitted radius (mm); +∞ for a straight marker (written as `inf`); NaN when failed.
     pub radius_mm: f64,
     pub fit_rmse_mm: f64,
-    /// Estimated standard uncertainty of `bend_deg` (degrees): from the fit residuals, their
-    /// correlation along the arc included ([`curvature_sigma_per_mm`]), and
-    /// [`ArcSettings::extra_sigma_deg`] in quadrature (the washed-out ink's share).
+    /// Estimated standard uncertainty of `bend_deg` (degrees), in quadrature: the fit residuals
+    /// with their correlation along the arc ([`curvature_sigma_per_mm`]), the circle model's
+    /// error ([`model_error_deg`]), a systematic edge-position bias
+    /// ([`ArcSettings::edge_bias_mm`]) and [`ArcSettings::extra_sigma_deg`] (the washed-out
+    /// ink's share).
     pub bend_sigma_deg: f64,
     /// Length of the fitted arc between the extreme centre-line points (mm).
     pub arc_length_mm: f64,
@@ -163,18 +171,30 @@ pub fn measure_arc(
 }
 
 /// What `bend_sigma_deg` covers, for the "bend angle uncertain" message.
-fn sigma_covers(settings: &ArcSettings) -> &'static str {
+fn sigma_covers(settings: &ArcSettings, model_deg: f64) -> String {
+    let mut parts = vec!["the fit residuals with their correlation along the arc"];
+    if model_deg > 0.0 {
+        parts.push("the departure of the centre line from a circle");
+    }
+    if settings.edge_bias_mm > 0.0 {
+        parts.push("an edge-position bias");
+    }
     if settings.extra_sigma_deg > 0.0 {
-        "the fit residuals with their correlation along the arc, and the washed-out ink"
-    } else {
-        "the fit residuals with their correlation along the arc"
+        parts.push("the washed-out ink");
+    }
+    match parts.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+        _ => parts.join(""),
     }
 }
 
 /// The arc quantities and status of `points` (mm) on a given `circle` — a marker's own fit
 /// ([`measure_arc`]) or its joint's circle on a fitted chain — with the bend angle's standard
-/// uncertainty `bend_sigma_deg` from the fit (`settings.extra_sigma_deg` is added to it in
-/// quadrature) and, when the fit did not converge, why.
+/// uncertainty `bend_sigma_deg` from the fit (the circle model's error, the edge-position bias
+/// and `settings.extra_sigma_deg` are added to it in quadrature) and, when the fit did not
+/// converge, why. Only the fit's own uncertainty can fail a joint ("not a measurement of the
+/// marker"); the added terms make it uncertain (a warning) at most, since they describe a
+/// marker that was found.
 pub fn assess_arc(
     circle: super::Circle,
     points: &[Point2<f64>],
@@ -185,8 +205,17 @@ pub fn assess_arc(
     nonconvergence: Option<String>,
 ) -> ArcMeasurement {
     let n = points.len();
-    let bend_sigma_deg = bend_sigma_deg.hypot(settings.extra_sigma_deg);
+    let fit_sigma_deg = bend_sigma_deg;
     let kappa = circle.curvature_per_mm();
+    let model_deg = model_error_deg(&circle, points, settings.marker_length_mm);
+    let bend_sigma_deg = fit_sigma_deg
+        .hypot(settings.extra_sigma_deg)
+        .hypot(model_deg)
+        .hypot(edge_bias_sigma_deg(
+            settings.marker_length_mm,
+            kappa,
+            settings.edge_bias_mm,
+        ));
     let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in points.iter().chain(extent) {
         let s = circle.arc_coordinate_mm(p);
@@ -237,7 +266,7 @@ pub fn assess_arc(
         }
         reasons.push(format!(
             "bend angle uncertain: ±{bend_sigma_deg:.2}° (1σ: {}) > {:.2}°",
-            sigma_covers(settings),
+            sigma_covers(settings, model_deg),
             settings.max_bend_sigma_deg
         ));
     }
@@ -250,7 +279,7 @@ pub fn assess_arc(
     // Far beyond the limits the number is not a measurement of the marker (stray pixels of its
     // colour joined it, the centre line left the band): failed, so tables and fits skip it.
     let gross_rmse = fit_rmse_mm > GROSS_FACTOR_RMSE * settings.max_rmse_mm;
-    let gross_sigma = bend_sigma_deg > GROSS_FACTOR_SIGMA * settings.max_bend_sigma_deg;
+    let gross_sigma = fit_sigma_deg > GROSS_FACTOR_SIGMA * settings.max_bend_sigma_deg;
     if gross_rmse || gross_sigma {
         status = ArcStatus::Failed;
         let which = match (gross_rmse, gross_sigma) {
@@ -327,6 +356,83 @@ pub fn curvature_sigma_per_mm(circle: &super::Circle, points: &[Point2<f64>]) ->
     (var * correlation_inflation(&r) * inv[(2, 2)])
         .max(0.0)
         .sqrt()
+}
+
+/// The bend angle's change θ·κ·δ (deg) when the whole centre line of a marker of length
+/// `marker_length_mm` on a circle of curvature `kappa_per_mm` shifts by `shift_mm` along its
+/// normal: the radius changes by δ, so κ by −κ²·δ and θ = L·κ by −L·κ²·δ.
+pub fn edge_bias_sigma_deg(marker_length_mm: f64, kappa_per_mm: f64, shift_mm: f64) -> f64 {
+    (marker_length_mm * kappa_per_mm * kappa_per_mm * shift_mm)
+        .abs()
+        .to_degrees()
+}
+
+/// Significance level of the test for a centre line that is not a circle.
+const MODEL_ERROR_ALPHA: f64 = 0.01;
+
+/// The circle model's error of θ (deg): 0 unless the residuals about `circle` show a
+/// significant departure from a circle, else |θ(circle) − θ(curvature varying along the arc)|.
+///
+/// In the arc coordinate s (scaled to u = s/h, h the half-span) the residuals are fitted by
+/// the normal displacement of a circle's perturbation, r = c₀ + c₁u + c₂u², and by one whose
+/// curvature varies quadratically along the arc, r = c₀ + … + c₄u⁴ (δκ(s) = r''(s)). When the
+/// quartic fit reduces the residual sum of squares significantly — F test at 1 % on
+/// (2, n_eff − 5) degrees of freedom, the effective number of points n_eff = n/τ from the
+/// residuals' correlation along the arc ([`correlation_inflation`]) — the marker is not on
+/// one circle (a hand-painted line that wanders, a tube bent unevenly), and the bend angle
+/// θ = L·κ̄ differs between the two by L·(mean δκ over the marker − the circle's δκ). That
+/// difference is this term; with too few points (< 12) there is no test and it is 0.
+pub fn model_error_deg(
+    circle: &super::Circle,
+    points: &[Point2<f64>],
+    marker_length_mm: f64,
+) -> f64 {
+    use statrs::distribution::{ContinuousCDF, FisherSnedecor};
+    let n = points.len();
+    if n < 12 {
+        return 0.0;
+    }
+    let mut sr: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (circle.arc_coordinate_mm(p), circle.distance(p)))
+        .collect();
+    sr.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mean_s = sr.iter().map(|x| x.0).sum::<f64>() / n as f64;
+    let (lo, hi) = (sr[0].0 - mean_s, sr[n - 1].0 - mean_s);
+    let h = 0.5 * (hi - lo);
+    if !(h > 0.0) {
+        return 0.0;
+    }
+    let u: Vec<f64> = sr.iter().map(|x| (x.0 - mean_s) / h).collect();
+    let r = nalgebra::DVector::from_iterator(n, sr.iter().map(|x| x.1));
+    let fit = |order: usize| -> Option<(nalgebra::DVector<f64>, nalgebra::DVector<f64>)> {
+        let a = nalgebra::DMatrix::from_fn(n, order + 1, |i, j| u[i].powi(j as i32));
+        let c = a.clone().svd(true, true).solve(&r, 1e-12).ok()?;
+        let res = &r - &a * &c;
+        Some((c, res))
+    };
+    let (Some((c3, res3)), Some((c5, res5))) = (fit(2), fit(4)) else {
+        return 0.0;
+    };
+    let (rss3, rss5) = (res3.norm_squared(), res5.norm_squared());
+    if !(rss5 > 0.0) || rss3 <= rss5 {
+        return 0.0;
+    }
+    let tau = correlation_inflation(res5.as_slice()).max(1.0);
+    let df2 = (n as f64 / tau - 5.0).max(1.0);
+    let f = (rss3 - rss5) / 2.0 / (rss5 / (n - 5) as f64) / tau;
+    let Ok(dist) = FisherSnedecor::new(2.0, df2) else {
+        return 0.0;
+    };
+    if 1.0 - dist.cdf(f) > MODEL_ERROR_ALPHA {
+        return 0.0;
+    }
+    // Mean over the span of u and u² (uniform along the arc), for the mean of δκ(s).
+    let (a, b) = (lo / h, hi / h);
+    let (m1, m2) = (0.5 * (a + b), (a * a + a * b + b * b) / 3.0);
+    let kappa5 = (2.0 * c5[2] + 6.0 * c5[3] * m1 + 12.0 * c5[4] * m2) / (h * h);
+    let kappa3 = 2.0 * c3[2] / (h * h);
+    (marker_length_mm * (kappa5 - kappa3)).abs().to_degrees()
 }
 
 /// Variance inflation τ = 1 + 2·Σₖ (1 − k/n)·ρₖ of residuals `r` ordered along the arc, summed

@@ -31,7 +31,10 @@ mod chain;
 mod circle;
 mod geometric;
 
-pub use arc::{assess_arc, measure_arc, ArcMeasurement, ArcSettings, ArcStatus};
+pub use arc::{
+    assess_arc, edge_bias_sigma_deg, measure_arc, model_error_deg, ArcMeasurement, ArcSettings,
+    ArcStatus,
+};
 pub use chain::{fit_chain, ChainFit, ChainMarker, ChainSettings, MarkerTrace};
 pub use circle::{fit_circle, hyper, kasa, taubin, Circle};
 pub use geometric::{geometric, GeometricReport};

@@ -310,3 +310,76 @@ fn point_and_tangent_at_inverts_the_arc_coordinate() {
         }
     }
 }
+
+/// `n` points along a curve of length `len_mm` whose curvature varies along it as
+/// κ(s) = κ₀ + k₂·(s − L/2)², integrated exactly enough (10⁴ steps per point), with noise.
+fn varying_curve(
+    len_mm: f64,
+    kappa0: f64,
+    k2: f64,
+    n: usize,
+    sigma_mm: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Point2<f64>> {
+    let (mut x, mut y, mut h) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let steps = 10_000;
+    let ds = len_mm / ((n - 1) * steps) as f64;
+    let mut out = vec![Point2::new(x, y)];
+    for i in 0..(n - 1) * steps {
+        let s = (i as f64 + 0.5) * ds;
+        h += (kappa0 + k2 * (s - 0.5 * len_mm).powi(2)) * ds;
+        x += h.cos() * ds;
+        y += h.sin() * ds;
+        if (i + 1) % steps == 0 {
+            out.push(Point2::new(x, y));
+        }
+    }
+    out.iter()
+        .map(|p| Point2::new(p.x + sigma_mm * gauss(rng), p.y + sigma_mm * gauss(rng)))
+        .collect()
+}
+
+#[test]
+fn model_error_is_zero_on_a_noisy_circle_and_covers_a_curve_that_is_not_one() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    // A circle with white noise: the test finds no departure in ≥ 95 of 100 trials (1 % level).
+    let mut alarms = 0;
+    for _ in 0..100 {
+        let p = arc(3.0, 30.0, 60, 0.005, 0.3, &mut rng);
+        let (c, _) = geometric(&p).unwrap();
+        if model_error_deg(&c, &p, 3.0) > 0.0 {
+            alarms += 1;
+        }
+    }
+    assert!(alarms <= 5, "{alarms} false alarms in 100");
+    // κ(s) = κ₀ + k₂(s − L/2)²: true θ = L·κ₀ + k₂·L³/12; the circle's θ differs from it, and
+    // the model error accounts for that difference within 25 %.
+    let (len, k0, k2) = (3.0, 0.15, 0.08);
+    let p = varying_curve(len, k0, k2, 60, 0.0005, &mut rng);
+    let (c, _) = geometric(&p).unwrap();
+    let theta_true = (len * k0 + k2 * len.powi(3) / 12.0).to_degrees();
+    let theta_circle = (len * c.curvature_per_mm()).to_degrees();
+    let miss = (theta_circle - theta_true).abs();
+    let model = model_error_deg(&c, &p, len);
+    assert!(miss > 0.05, "the circle misses by {miss}°");
+    assert!(
+        (model - miss).abs() <= 0.25 * miss,
+        "model error {model}° vs the circle's miss {miss}°"
+    );
+}
+
+#[test]
+fn an_added_uncertainty_makes_a_found_marker_uncertain_not_failed() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let p = arc(6.0, 20.0, 80, 0.002, 0.0, &mut rng);
+    let mut s = ArcSettings::new(6.0);
+    s.max_bend_sigma_deg = 0.4;
+    s.extra_sigma_deg = 3.0; // e.g. a highlight over most of the marker
+    let m = measure_arc(&p, &[], Method::Geometric, &s);
+    assert_eq!(m.status, ArcStatus::Warning, "{}", m.reason);
+    assert!(m.bend_sigma_deg >= 3.0 && m.reason.contains("washed-out ink"));
+    assert!((m.bend_deg - 20.0).abs() < 0.1, "{}", m.bend_deg);
+    // The edge-position term: θ·κ·δ (20° on R = 6 mm / 0.349 rad, δ = 0.01 mm → 0.0333°).
+    let k = 20f64.to_radians() / 6.0;
+    assert!((edge_bias_sigma_deg(6.0, k, 0.01) - 20.0 * k * 0.01).abs() < 1e-12);
+}

@@ -269,6 +269,7 @@ fn measure_frame_with(
         let mut settings = ArcSettings::new(joint.marker_length_mm);
         settings.max_rmse_mm = MAX_FIT_RMSE_PX / board.px_per_mm;
         settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
+        settings.edge_bias_mm = EDGE_BIAS_PX / board.px_per_mm;
         let colour = joint.colour.label();
         let failed = |reason: String| JointResult {
             joint: k + 1,
@@ -392,6 +393,13 @@ fn measure_frame_with(
     Ok(out)
 }
 
+/// 1σ of a systematic shift of a marker's whole centre line along its normal (px), in its
+/// bend angle's uncertainty ([`crate::fit::edge_bias_sigma_deg`]): the ink centroid moves with
+/// shading across the band, an asymmetric blur and demosaicing alike at every station, which
+/// no residual shows. The largest per-dataset bias of the moderate accuracy benchmark (0.086°
+/// on 3 mm joints bent up to 40° at 20 px/mm, scripts/bench_results.md) would be a 0.18 px
+/// shift if it had no other cause; 0.1 px is the budget.
+const EDGE_BIAS_PX: f64 = 0.1;
 /// Gaps in a marker's ink up to this length (mm), or [`MAX_GAP_SHARE`] of the marker if more,
 /// are bridged: hand-painted lines skip over 0.1–0.4 mm here and there.
 const MAX_GAP_MM: f64 = 0.5;
@@ -670,6 +678,7 @@ fn refine_run(
         settings.max_rmse_mm = MAX_FIT_RMSE_PX / px;
         settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
         settings.extra_sigma_deg = extra_sigma[k];
+        settings.edge_bias_mm = EDGE_BIAS_PX / px;
         let sigma_deg = (joints[k].marker_length_mm * fit.kappa_sigma_per_mm[i]).to_degrees();
         out[k].arc = assess_arc(
             fit.circles[i],
