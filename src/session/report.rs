@@ -48,6 +48,8 @@ pub struct AngleRow {
     pub joint: usize,
     pub bend_deg: f64,
     pub kasa_bend_deg: f64,
+    /// Standard uncertainty of `bend_deg` (°); NaN when the file has none.
+    pub bend_sigma_deg: f64,
     pub status: String,
     pub reason: String,
 }
@@ -73,6 +75,7 @@ pub fn read_angles(path: &Path) -> Vec<AngleRow> {
         return vec![];
     };
     let ck = col("kasa_bend_deg");
+    let csig = col("bend_sigma_deg");
     let num = |s: Option<&str>| {
         s.and_then(|v| v.trim().parse::<f64>().ok())
             .unwrap_or(f64::NAN)
@@ -86,6 +89,7 @@ pub fn read_angles(path: &Path) -> Vec<AngleRow> {
             joint: rec.get(cj).and_then(|v| v.parse().ok()).unwrap_or(0),
             bend_deg: num(rec.get(cb)),
             kasa_bend_deg: ck.map_or(f64::NAN, |c| num(rec.get(c))),
+            bend_sigma_deg: csig.map_or(f64::NAN, |c| num(rec.get(c))),
             status: rec.get(cs).unwrap_or("").into(),
             reason: rec.get(cr).unwrap_or("").into(),
         })
@@ -509,7 +513,7 @@ fn dataset_section(
             s.push(Block::Svg {
                 svg,
                 caption: format!(
-                    "{}: measured bend angle per frame{}, with the model curves. {}",
+                    "{}: measured bend angle per frame with ±1σ error bars (bend_sigma_deg){}, with the model curves. {}",
                     d.name,
                     if truth.is_empty() {
                         ""
@@ -550,12 +554,29 @@ fn measured_chart(
         "bend angle θ (°)",
     );
     for j in 1..=joints {
-        let pts: Vec<(f64, f64)> = rows
+        let measured: Vec<&AngleRow> = rows
             .iter()
             .filter(|r| r.joint == j && r.status != "failed" && r.bend_deg.is_finite())
-            .map(|r| (r.tension_n, r.bend_deg))
             .collect();
-        chart = chart.with(Series::points(format!("joint {j} measured"), pts, j - 1));
+        let pts: Vec<(f64, f64)> = measured.iter().map(|r| (r.tension_n, r.bend_deg)).collect();
+        // ±1σ bars from bend_sigma_deg (a row without one gets a bar of zero length).
+        let bars: Vec<(f64, f64)> = measured
+            .iter()
+            .map(|r| {
+                let s = if r.bend_sigma_deg.is_finite() {
+                    r.bend_sigma_deg
+                } else {
+                    0.0
+                };
+                (r.bend_deg - s, r.bend_deg + s)
+            })
+            .collect();
+        chart = chart.with(Series::error_bars(
+            format!("joint {j} measured (±1σ)"),
+            pts,
+            bars,
+            j - 1,
+        ));
         if !truth.is_empty() {
             // Mean of the rendered angles per tension (over the cases).
             let mut by_t: BTreeMap<i64, (f64, f64, usize)> = BTreeMap::new();
