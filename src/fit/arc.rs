@@ -367,27 +367,30 @@ pub fn edge_bias_sigma_deg(marker_length_mm: f64, kappa_per_mm: f64, shift_mm: f
         .to_degrees()
 }
 
-/// Significance level of the test for a centre line that is not a circle.
-const MODEL_ERROR_ALPHA: f64 = 0.01;
+/// Two-sided 1 % point of the normal distribution: the test for a centre line that is not a
+/// circle.
+const MODEL_ERROR_Z: f64 = 2.576;
 
-/// The circle model's error of θ (deg): 0 unless the residuals about `circle` show a
-/// significant departure from a circle, else |θ(circle) − θ(curvature varying along the arc)|.
+/// The circle model's error of θ (deg): 0 unless the centre line departs significantly from a
+/// circle, else |θ(circle) − θ(curvature varying along the arc)|.
 ///
 /// In the arc coordinate s (scaled to u = s/h, h the half-span) the residuals are fitted by
 /// the normal displacement of a circle's perturbation, r = c₀ + c₁u + c₂u², and by one whose
-/// curvature varies quadratically along the arc, r = c₀ + … + c₄u⁴ (δκ(s) = r''(s)). When the
-/// quartic fit reduces the residual sum of squares significantly — F test at 1 % on
-/// (2, n_eff − 5) degrees of freedom, the effective number of points n_eff = n/τ from the
-/// residuals' correlation along the arc ([`correlation_inflation`]) — the marker is not on
-/// one circle (a hand-painted line that wanders, a tube bent unevenly), and the bend angle
-/// θ = L·κ̄ differs between the two by L·(mean δκ over the marker − the circle's δκ). That
-/// difference is this term; with too few points (< 12) there is no test and it is 0.
+/// curvature varies quadratically along the arc, r = c₀ + … + c₄u⁴ (δκ(s) = r''(s)). The bend
+/// angle θ = L·κ̄ differs between the two by Δ = L·(mean δκ over the marker − the circle's δκ).
+/// Under a circle with noise, Δ is noise of variance var(θ₄) − var(θ₂) (nested least squares:
+/// the larger model's estimate is the smaller's plus an uncorrelated part), each from
+/// σ²·τ·gᵀ(AᵀA)⁻¹g with the residual variance of the larger fit and the inflation τ of their
+/// correlation along the arc ([`correlation_inflation`]). When |Δ| exceeds 2.576 of its standard
+/// deviations (a 1 % test), the marker is not on one circle (a hand-painted line that wanders,
+/// a tube bent unevenly) and the model's error is the part of Δ beyond that noise,
+/// √(Δ² − 2.576²·var Δ) (≈ |Δ| far beyond it); otherwise 0. With fewer than 12 points
+/// there is no test and it is 0.
 pub fn model_error_deg(
     circle: &super::Circle,
     points: &[Point2<f64>],
     marker_length_mm: f64,
 ) -> f64 {
-    use statrs::distribution::{ContinuousCDF, FisherSnedecor};
     let n = points.len();
     if n < 12 {
         return 0.0;
@@ -405,34 +408,41 @@ pub fn model_error_deg(
     }
     let u: Vec<f64> = sr.iter().map(|x| (x.0 - mean_s) / h).collect();
     let r = nalgebra::DVector::from_iterator(n, sr.iter().map(|x| x.1));
-    let fit = |order: usize| -> Option<(nalgebra::DVector<f64>, nalgebra::DVector<f64>)> {
+    // Coefficients, residuals and (AᵀA)⁻¹ of the polynomial fit of degree `order`.
+    type Fit = (
+        nalgebra::DVector<f64>,
+        nalgebra::DVector<f64>,
+        nalgebra::DMatrix<f64>,
+    );
+    let fit = |order: usize| -> Option<Fit> {
         let a = nalgebra::DMatrix::from_fn(n, order + 1, |i, j| u[i].powi(j as i32));
-        let c = a.clone().svd(true, true).solve(&r, 1e-12).ok()?;
+        let inv = (a.transpose() * &a).try_inverse()?;
+        let c = &inv * (a.transpose() * &r);
         let res = &r - &a * &c;
-        Some((c, res))
+        Some((c, res, inv))
     };
-    let (Some((c3, res3)), Some((c5, res5))) = (fit(2), fit(4)) else {
-        return 0.0;
-    };
-    let (rss3, rss5) = (res3.norm_squared(), res5.norm_squared());
-    if !(rss5 > 0.0) || rss3 <= rss5 {
-        return 0.0;
-    }
-    let tau = correlation_inflation(res5.as_slice()).max(1.0);
-    let df2 = (n as f64 / tau - 5.0).max(1.0);
-    let f = (rss3 - rss5) / 2.0 / (rss5 / (n - 5) as f64) / tau;
-    let Ok(dist) = FisherSnedecor::new(2.0, df2) else {
+    let (Some((c2, _, inv2)), Some((c4, res4, inv4))) = (fit(2), fit(4)) else {
         return 0.0;
     };
-    if 1.0 - dist.cdf(f) > MODEL_ERROR_ALPHA {
-        return 0.0;
-    }
     // Mean over the span of u and u² (uniform along the arc), for the mean of δκ(s).
     let (a, b) = (lo / h, hi / h);
     let (m1, m2) = (0.5 * (a + b), (a * a + a * b + b * b) / 3.0);
-    let kappa5 = (2.0 * c5[2] + 6.0 * c5[3] * m1 + 12.0 * c5[4] * m2) / (h * h);
-    let kappa3 = 2.0 * c3[2] / (h * h);
-    (marker_length_mm * (kappa5 - kappa3)).abs().to_degrees()
+    let scale = marker_length_mm / (h * h);
+    let g4 = nalgebra::DVector::from_vec(vec![0.0, 0.0, 2.0, 6.0 * m1, 12.0 * m2]) * scale;
+    let g2 = nalgebra::DVector::from_vec(vec![0.0, 0.0, 2.0]) * scale;
+    let delta = g4.dot(&c4) - g2.dot(&c2);
+    let var_r =
+        res4.norm_squared() / (n - 5) as f64 * correlation_inflation(res4.as_slice()).max(1.0);
+    let var_delta = var_r * (g4.dot(&(&inv4 * &g4)) - g2.dot(&(&inv2 * &g2)));
+    if !(var_delta > 0.0) {
+        return 0.0;
+    }
+    // The part of Δ beyond its noise at the test's level: 0 up to the critical value, ≈ |Δ|
+    // far beyond it (the noise is already in the fit's own σ).
+    (delta * delta - MODEL_ERROR_Z * MODEL_ERROR_Z * var_delta)
+        .max(0.0)
+        .sqrt()
+        .to_degrees()
 }
 
 /// Variance inflation τ = 1 + 2·Σₖ (1 − k/n)·ρₖ of residuals `r` ordered along the arc, summed
