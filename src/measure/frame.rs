@@ -285,22 +285,19 @@ fn measure_frame_with(
             out.push(failed(format!("marker colour {colour} not found")));
             continue;
         };
+        let (rect, bytes) = frame.region_bgr(
+            rect.0,
+            rect.1,
+            rect.2,
+            rect.3,
+            setup.settings.denoise_sigma_px,
+        )?;
         let max_gap_mm = MAX_GAP_MM.max(MAX_GAP_SHARE * joint.marker_length_mm);
         let line_settings = LineSettings {
             min_pixels: MIN_MARKER_PIXELS,
             max_gap_px: max_gap_mm * board.px_per_mm,
             reach_px: REACH_SHARE * joint.marker_length_mm * board.px_per_mm,
         };
-        // The profiles reach beyond the coarse region (a piece of the marker past a gap or a
-        // highlight the coarse search did not see): read that far around it.
-        let pad = (line_settings.reach_px - margin as f64).max(0.0).ceil() as i32;
-        let (rect, bytes) = frame.region_bgr(
-            rect.0 - pad,
-            rect.1 - pad,
-            rect.2 + 2 * pad,
-            rect.3 + 2 * pad,
-            setup.settings.denoise_sigma_px,
-        )?;
         let Some(line) = centre_line(&cls, k, rect, &bytes, &line_settings, &edge) else {
             out.push(failed(format!(
                 "marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels \
