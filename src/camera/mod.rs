@@ -21,12 +21,14 @@ pub mod compare;
 pub mod filestorage;
 pub mod images;
 pub mod model;
+pub mod outputs;
 pub mod plots;
 pub mod region;
 pub mod report;
 pub mod subpix;
 pub mod uncertainty;
 pub mod undistort;
+pub mod undistort_jobs;
 
 pub use board::{BoardError, BoardGeometry, BoardSize};
 pub use calibfile::{read_calibration, CalibFileError, CalibrationFile, FileFormat};

@@ -156,12 +156,34 @@ impl From<ArmArg> for TendonArm {
     }
 }
 
+/// Output formats of a table (the command line's names of [`Format`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum FormatArg {
+    /// Aligned columns for a terminal.
+    #[default]
+    Text,
+    /// Comma-separated values with a header row.
+    Csv,
+    /// A GitHub-flavoured Markdown table.
+    Markdown,
+}
+
+impl From<FormatArg> for Format {
+    fn from(f: FormatArg) -> Format {
+        match f {
+            FormatArg::Text => Format::Text,
+            FormatArg::Csv => Format::Csv,
+            FormatArg::Markdown => Format::Markdown,
+        }
+    }
+}
+
 /// Where and how a table is written.
 #[derive(Debug, Clone, Args)]
 pub struct OutputArgs {
     /// Output format on stdout.
     #[arg(long, value_enum, default_value = "csv")]
-    pub format: Format,
+    pub format: FormatArg,
     /// Also write the table as CSV to this file (atomically).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -169,7 +191,7 @@ pub struct OutputArgs {
 
 impl OutputArgs {
     pub fn emit(&self, table: &Table) -> Result<()> {
-        print!("{}", table.render(self.format));
+        print!("{}", table.render(self.format.into()));
         if let Some(p) = &self.out {
             write_atomic(p, table.render(Format::Csv).as_bytes())?;
             eprintln!("wrote {}", p.display());

@@ -4,21 +4,18 @@
 use super::ExitStatus;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
-use rayon::prelude::*;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tendon_bench::camera::calibfile::{to_opencv_bytes, to_ros_yaml};
 use tendon_bench::camera::calibrate::{
-    Detector, GrossRule, HoldOut, Refiner, RejectionRule, SubPixWindow, Target, ViewStatus,
+    Detector, GrossRule, Refiner, RejectionRule, SubPixWindow, Target,
 };
-use tendon_bench::camera::images::load_gray;
+use tendon_bench::camera::outputs::{self, absolute, OutputPlan};
 use tendon_bench::camera::{
-    calibrate, detect_folder, plots, report, BoardGeometry, CalibrationFile, CalibrationOptions,
-    LensModel,
+    calibrate, detect_folder, plots, BoardGeometry, CalibrationOptions, LensModel,
 };
 use tendon_bench::cv::storage::StorageFormat;
-use tendon_bench::cv::{self, CalibFlags};
-use tendon_bench::output::{write_atomic, Format, OutDir, Policy};
+use tendon_bench::cv::CalibFlags;
+use tendon_bench::output::{write_atomic, OutDir, Policy};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum DetectorArg {
@@ -168,67 +165,15 @@ pub struct CalibrateArgs {
     pub overlays: bool,
 }
 
-/// The output's name without its extension (and without `.gz`).
-fn stem(out: &Path) -> String {
-    let name = out
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "calibration".into());
-    let base = name.strip_suffix(".gz").unwrap_or(&name).to_string();
-    match base.rsplit_once('.') {
-        Some((s, _)) if !s.is_empty() => s.to_string(),
-        _ => base,
-    }
-}
-
-/// `dir/stem<suffix>` beside `out`.
-fn beside(out: &Path, suffix: &str) -> PathBuf {
-    out.with_file_name(format!("{}{suffix}", stem(out)))
-}
-
-/// Absolute, lexically normalised path (no file-system access beyond the current directory).
-pub fn absolute(p: &Path) -> PathBuf {
-    let base = if p.is_absolute() {
-        PathBuf::new()
-    } else {
-        std::env::current_dir().unwrap_or_default()
-    };
-    let mut out = PathBuf::new();
-    for c in base.join(p).components() {
-        match c {
-            Component::ParentDir => {
-                out.pop();
-            }
-            Component::CurDir => {}
-            other => out.push(other),
-        }
-    }
-    out
-}
-
-/// True when `path` is `dir` or lies inside it, both resolved as the file system would
-/// (`..` and symlinks applied; see [`tendon_bench::output::guard::resolve`]). Unresolvable
-/// paths count as inside (refused).
-pub fn is_inside(path: &Path, dir: &Path) -> bool {
-    use tendon_bench::output::guard::resolve;
-    match (resolve(path), resolve(dir)) {
-        (Ok(p), Ok(d)) => p.starts_with(d),
-        _ => true,
-    }
-}
-
 struct Config {
     dir: PathBuf,
     opts: CalibrationOptions,
-    out: PathBuf,
-    outputs: Vec<PathBuf>,
-    overlay_dir: Option<PathBuf>,
-    /// `<stem>.plots/`: the residual pictures and the uncertainty map (through `OutDir`).
-    plots_dir: PathBuf,
+    plan: OutputPlan,
 }
 
-fn config(a: &CalibrateArgs) -> Result<Config> {
-    let target = match a.pattern {
+/// The calibration target of `--pattern` (ChArUco: with its marker side and dictionary).
+fn target(a: &CalibrateArgs) -> Result<Target> {
+    let t = match a.pattern {
         PatternArg::Chessboard => Target::Chessboard,
         PatternArg::Circles => Target::Circles,
         PatternArg::Acircles => Target::AsymmetricCircles,
@@ -264,15 +209,11 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
     if a.pattern != PatternArg::Charuco && (a.marker_mm.is_some() || a.dictionary.is_some()) {
         bail!("--marker-mm and --dictionary apply to --pattern charuco only");
     }
-    let board = if let Target::Charuco { .. } = target {
-        let (sx, sy): (u32, u32) = a.board.parse::<tendon_bench::camera::BoardSize>()?.into();
-        if sx < 3 || sy < 3 {
-            bail!("invalid board {sx}x{sy} for ChArUco: --board counts squares, at least 3x3");
-        }
-        BoardGeometry::new(sx - 1, sy - 1, a.square_mm)?
-    } else {
-        BoardGeometry::parse(&a.board, a.square_mm)?
-    };
+    Ok(t)
+}
+
+/// The numeric settings: refused unless finite and within their ranges.
+fn check_numbers(a: &CalibrateArgs) -> Result<SubPixWindow> {
     if let Some(z) = a.uncertainty_distance_mm {
         if !(z.is_finite() && z > 0.0) {
             bail!("invalid parameter uncertainty_distance_mm = {z}: must be finite and > 0");
@@ -311,17 +252,15 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
             a.reject_k
         );
     }
-    let dir = a.images_dir.clone();
-    if !dir.is_dir() {
-        bail!(
-            "{}: not a folder (give the folder of calibration photos)",
-            dir.display()
-        );
-    }
+    Ok(subpix)
+}
+
+/// The calibration file to write: `--out` or calib/<folder name>.yml.
+fn out_path(a: &CalibrateArgs, dir: &Path) -> Result<PathBuf> {
     let out = match &a.out {
         Some(o) => o.clone(),
         None => {
-            let name = absolute(&dir)
+            let name = absolute(dir)
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "camera".into());
@@ -341,30 +280,30 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
             out.display()
         );
     }
-    let mut outputs = vec![
-        out.clone(),
-        beside(&out, ".report.md"),
-        beside(&out, ".views.csv"),
-        beside(&out, ".per-view.svg"),
-        beside(&out, ".coverage.svg"),
-    ];
-    if a.ros {
-        outputs.push(beside(&out, ".camera_info.yaml"));
-    }
-    let overlay_dir = a.overlays.then(|| beside(&out, ".overlays"));
-    let plots_dir = beside(&out, ".plots");
-    for p in outputs
-        .iter()
-        .chain(overlay_dir.iter())
-        .chain(std::iter::once(&plots_dir))
-    {
-        if is_inside(p, &dir) {
-            bail!("output {} is inside the input folder {}; nothing is written there — choose another --out", p.display(), dir.display());
+    Ok(out)
+}
+
+fn config(a: &CalibrateArgs) -> Result<Config> {
+    let target = target(a)?;
+    let board = if let Target::Charuco { .. } = target {
+        let (sx, sy): (u32, u32) = a.board.parse::<tendon_bench::camera::BoardSize>()?.into();
+        if sx < 3 || sy < 3 {
+            bail!("invalid board {sx}x{sy} for ChArUco: --board counts squares, at least 3x3");
         }
-        if p.exists() && !a.force {
-            bail!("{} already exists (pass --force to overwrite)", p.display());
-        }
+        BoardGeometry::new(sx - 1, sy - 1, a.square_mm)?
+    } else {
+        BoardGeometry::parse(&a.board, a.square_mm)?
+    };
+    let subpix = check_numbers(a)?;
+    let dir = a.images_dir.clone();
+    if !dir.is_dir() {
+        bail!(
+            "{}: not a folder (give the folder of calibration photos)",
+            dir.display()
+        );
     }
+    let plan = OutputPlan::new(&out_path(a, &dir)?, a.ros, a.overlays);
+    plan.check(&dir, a.force)?;
     let lens = if matches!(a.distortion, DistortionArg::Fisheye) {
         if a.fix_aspect_ratio || a.zero_tangent || a.fix_k3 {
             bail!("--fix-aspect-ratio, --zero-tangent and --fix-k3 do not apply to --distortion fisheye");
@@ -409,14 +348,7 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
         },
         subpix_criteria: (a.subpix_max_iter, a.subpix_eps_px),
     };
-    Ok(Config {
-        dir,
-        opts,
-        out,
-        outputs,
-        overlay_dir,
-        plots_dir,
-    })
+    Ok(Config { dir, opts, plan })
 }
 
 pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
@@ -424,126 +356,37 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     let t_detect = Instant::now();
     let set = detect_folder(&cfg.dir, &cfg.opts)?;
     let detect_s = t_detect.elapsed().as_secs_f64();
-    for v in set.failures() {
-        eprintln!(
-            "warning: {}: {} — {}",
-            v.name,
-            v.status.label(),
-            v.status.detail(&cfg.opts.board)
-        );
+    for m in outputs::detection_messages(&set, &cfg.opts.board) {
+        eprintln!("{m}");
     }
     let cal = calibrate(&set, &cfg.opts)?;
     let t_out = Instant::now();
-    for d in &cal.dropped {
-        eprintln!("note: {}", d.describe());
-    }
-    for r in &cal.rejected_corners {
-        eprintln!(
-            "note: {}: point {} (id {}) at ({:.1}, {:.1}) px left out as a gross error: residual {:.3} px > {:.3} px",
-            r.name, r.index, r.id, r.at_px.x, r.at_px.y, r.residual_px, r.threshold_px
-        );
-    }
-    for f in &cal.flagged {
-        eprintln!(
-            "note: {}: high RMS {:.3} px (> {:.3} px): flagged, kept",
-            f.name, f.rms_px, f.threshold_px
-        );
-    }
-    for d in &cal.duplicates {
-        eprintln!(
-            "warning: {}: near-duplicate of {} (points within {:.3} px RMS): not used",
-            d.name, d.of, d.rms_px
-        );
-    }
-    for w in &cal.warnings {
-        eprintln!("warning: {w}");
+    for m in outputs::calibration_messages(&cal) {
+        eprintln!("{m}");
     }
     let source = cfg.dir.display().to_string();
-    let md = report::report_markdown(&cal, &set, &source);
-    let mut file = CalibrationFile::from_calibration(&cal, &cfg.opts);
-    let name = a.camera_name.clone().unwrap_or_else(|| stem(&cfg.out));
-    file.camera_name = a.camera_name.clone();
-    let mut outputs: Vec<(PathBuf, Vec<u8>)> = vec![
-        (cfg.outputs[0].clone(), to_opencv_bytes(&file, &cfg.out)?),
-        (cfg.outputs[1].clone(), md.clone().into_bytes()),
-        (
-            cfg.outputs[2].clone(),
-            report::views_table(Some(&cal), &set)
-                .render(Format::Csv)
-                .into_bytes(),
-        ),
-        (
-            cfg.outputs[3].clone(),
-            plots::per_view_chart_svg(&cal, &set)?.into_bytes(),
-        ),
-        (
-            cfg.outputs[4].clone(),
-            plots::coverage_map_svg(&cal, &set)?.into_bytes(),
-        ),
-    ];
-    if a.ros {
-        outputs.push((
-            beside(&cfg.out, ".camera_info.yaml"),
-            to_ros_yaml(&cal.camera, &name)?.into_bytes(),
-        ));
-    }
-    for (p, t) in &outputs {
+    let plan = &cfg.plan;
+    let files = plan.contents(&cal, &set, &cfg.opts, &source, a.camera_name.as_deref())?;
+    for (p, t) in &files {
         write_atomic(p, t)?;
     }
     // The pictures go into their own folder, opened through the output guard.
     let (pictures, no_map) = plots::picture_files(&cal, &set)?;
-    let plots = OutDir::open(
-        &cfg.plots_dir,
-        &[&cfg.dir],
-        "calibrate",
-        Policy::Add,
-        a.force,
-    )?;
+    let inputs = [cfg.dir.as_path()];
+    let plots = OutDir::open(&plan.plots_dir, &inputs, "calibrate", Policy::Add, a.force)?;
     for (name, svg) in &pictures {
         plots.write(name, svg.as_bytes())?;
     }
     if let Some(why) = &no_map {
         eprintln!("warning: {why}");
     }
-    let mut status = if set.failures().next().is_some()
-        || !cal.duplicates.is_empty()
-        || !cal.warnings.is_empty()
-    {
-        ExitStatus::Partial
-    } else {
-        ExitStatus::Success
-    };
-    if let Some(overlay_dir) = &cfg.overlay_dir {
-        let dir = OutDir::open(overlay_dir, &[&cfg.dir], "calibrate", Policy::Add, a.force)?;
-        let failed: Vec<String> = cal
-            .used
-            .par_iter()
-            .filter_map(|u| {
-                let v = &set.views[u.view];
-                let r = (|| -> Result<()> {
-                    let img = load_gray(&v.path)?;
-                    let pic = cv::draw_calibration_overlay(
-                        &img,
-                        (cfg.opts.board.inner_cols, cfg.opts.board.inner_rows),
-                        &v.corners_px,
-                        &cal.reprojected(u, &set),
-                    )?;
-                    let stem = v
-                        .path
-                        .file_stem()
-                        .map(|s| s.to_string_lossy().into_owned())
-                        .unwrap_or_default();
-                    let bytes = cv::encode_rgb(".png", &pic)?;
-                    dir.write(&format!("{stem}.png"), &bytes)?;
-                    Ok(())
-                })();
-                r.err()
-                    .map(|e| format!("{}: overlay not written: {e:#}", v.name))
-            })
-            .collect();
+    let mut partial = outputs::is_partial(&cal, &set);
+    if let Some(overlay_dir) = &plan.overlay_dir {
+        let dir = OutDir::open(overlay_dir, &inputs, "calibrate", Policy::Add, a.force)?;
+        let failed = outputs::write_overlays(&cal, &set, &cfg.opts.board, &dir);
         for f in &failed {
             eprintln!("warning: {f}");
-            status = ExitStatus::Partial;
+            partial = true;
         }
         if failed.len() < cal.used.len() {
             eprintln!(
@@ -553,7 +396,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
             );
         }
     }
-    print!("{md}");
+    print!("{}", String::from_utf8_lossy(&files[1].1));
     if a.timings {
         let t = &cal.timing;
         eprintln!(
@@ -570,60 +413,25 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
             t_out.elapsed().as_secs_f64()
         );
     }
-    for (p, _) in &outputs {
+    for (p, _) in &files {
         eprintln!("wrote {}", p.display());
     }
     eprintln!(
         "wrote {} pictures in {} (residuals of every view, one per view{})",
         pictures.len(),
-        cfg.plots_dir.display(),
+        plan.plots_dir.display(),
         if no_map.is_none() {
             ", the uncertainty map"
         } else {
             ""
         }
     );
-    eprintln!("{}", cal.summary_line());
-    if let HoldOut::Done { inside, agrees, .. } = &cal.holdout {
-        eprintln!(
-            "hold-out: the two half-calibrations differ by at most {:.3} px inside the observed region ({})",
-            inside.max_px,
-            if *agrees { "agree" } else { "DISAGREE" }
-        );
+    for m in outputs::closing_messages(&cal, &set, partial) {
+        eprintln!("{m}");
     }
-    let unusable = set
-        .views
-        .iter()
-        .filter(|v| !matches!(v.status, ViewStatus::Ok))
-        .count();
-    if unusable > 0 {
-        eprintln!(
-            "{unusable} of {} files could not be used (listed above); exit code 3",
-            set.views.len()
-        );
-    } else if status == ExitStatus::Partial {
-        eprintln!("exit code 3: see the warnings above");
-    }
-    Ok(status)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn inside_checks_are_lexical_and_resolve_parents() {
-        let d = tempfile::tempdir().unwrap();
-        let input = d.path().join("in");
-        std::fs::create_dir(&input).unwrap();
-        assert!(is_inside(&input.join("x.yml"), &input));
-        assert!(is_inside(&input.join("new/sub/x.yml"), &input));
-        assert!(is_inside(&input.join("../in/x.yml"), &input));
-        assert!(!is_inside(&d.path().join("out/x.yml"), &input));
-        assert!(!is_inside(&d.path().join("in2/x.yml"), &input));
-        assert_eq!(
-            beside(Path::new("calib/a.yml"), ".report.md"),
-            PathBuf::from("calib/a.report.md")
-        );
-    }
+    Ok(if partial {
+        ExitStatus::Partial
+    } else {
+        ExitStatus::Success
+    })
 }

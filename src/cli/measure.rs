@@ -2,7 +2,7 @@
 
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -11,6 +11,30 @@ use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
 use tendon_bench::measure::{run as run_measure, Settings};
 use tendon_bench::output::{GuardError, OutDir, Policy};
+
+/// Circle-fit method (the command line's names of [`Method`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Kåsa algebraic fit, Eqs 4.1–4.4 (the dissertation's method).
+    Kasa,
+    /// Taubin algebraic fit (1991).
+    Taubin,
+    /// Hyper algebraic fit (Al-Sharadqah & Chernov 2009).
+    Hyper,
+    /// Geometric least squares by Levenberg–Marquardt, started from Hyper.
+    Geometric,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Method {
+        match m {
+            MethodArg::Kasa => Method::Kasa,
+            MethodArg::Taubin => Method::Taubin,
+            MethodArg::Hyper => Method::Hyper,
+            MethodArg::Geometric => Method::Geometric,
+        }
+    }
+}
 
 /// Exit code 3 when any frame failed, any joint was flagged (warning) or the dataset check
 /// found problems; each is listed on stderr and in angles.csv / run.json.
@@ -32,7 +56,7 @@ pub struct MeasureArgs {
     /// Circle fit: geometric (Levenberg–Marquardt, default), hyper, taubin, or kasa (the
     /// dissertation's Eqs 4.1–4.4). angles.csv always carries kasa_bend_deg beside.
     #[arg(long, value_enum, default_value = "geometric")]
-    pub method: Method,
+    pub method: MethodArg,
     /// Find the background pattern in every frame (default: once per dataset; the rig does not
     /// move between frames).
     #[arg(long)]
@@ -127,7 +151,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         )
     };
     let settings = Settings {
-        method: a.method,
+        method: a.method.into(),
         pattern_per_frame: a.pattern_per_frame,
         denoise_sigma_px: a.denoise_sigma_px,
         overlays: a.overlays,

@@ -12,7 +12,7 @@ use tendon_bench::modulus::data::{
 };
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
-use tendon_bench::output::{write_atomic, Format};
+use tendon_bench::output::write_atomic;
 use tendon_bench::validation::report as vreport;
 
 #[derive(Debug, Args)]
@@ -38,7 +38,7 @@ pub struct FitModulusArgs {
     out: PathBuf,
     /// Format of the summary printed on the terminal.
     #[arg(long, value_enum, default_value = "text")]
-    format: Format,
+    format: super::args::FormatArg,
 }
 
 #[derive(Debug, Args)]
@@ -75,7 +75,7 @@ pub struct ValidateArgs {
     out: PathBuf,
     /// Format of the summary printed on the terminal.
     #[arg(long, value_enum, default_value = "text")]
-    format: Format,
+    format: super::args::FormatArg,
 }
 
 fn excluded(spec: &[String]) -> Result<Vec<f64>> {
@@ -196,7 +196,7 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
         validation.as_deref(),
         &spec,
     )?;
-    let rendered = mreport::render(&report, &source, &skipped, a.format);
+    let rendered = mreport::render(&report, &source, &skipped, a.format.into());
     print!("{}", rendered.terminal);
     write_files(&a.out, &rendered.files)?;
     eprintln!(
@@ -261,7 +261,7 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
         a.bootstrap,
         a.seed,
     )?;
-    let rendered = vreport::render(&report, &source, a.format);
+    let rendered = vreport::render(&report, &source, a.format.into());
     print!("{}", rendered.terminal);
     write_files(&a.out, &rendered.files)?;
     eprintln!(

@@ -1,19 +1,15 @@
 //! `tendon-bench print-model predict|fit|check|simulate`: the print-process model of §2.7.
 
-use super::args::OutputArgs;
+use super::args::{FormatArg, OutputArgs};
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::PathBuf;
-use tendon_bench::output::{write_atomic, Cell, Format, Table};
-use tendon_bench::printing::check::{self, CheckReport, P_VALUE_TOLERANCE};
-use tendon_bench::printing::factors::response_kind;
-use tendon_bench::printing::glm::to_coefficient_set;
-use tendon_bench::printing::model::PUBLISHED_SOURCE;
+use tendon_bench::output::{write_atomic, Format, OutDir, Policy, Table};
+use tendon_bench::printing::report::{self, PredictOptions};
 use tendon_bench::printing::{
-    fit_all, isotropic_deviations, read_measurements, resolve, simulate, table_2_9, CoefficientSet,
-    InconsistencyPolicy, NominalLinks, Override, ReadOptions, ResolvedModel, ResponseFit,
-    ResponseKind, SimulationOptions,
+    fit_all, read_measurements, resolve, simulate, CoefficientSet, InconsistencyPolicy,
+    NominalLinks, Override, ReadOptions, ResolvedModel, ResponseFit, SimulationOptions,
 };
 
 /// Largest printed-part dimension accepted (mm): the printer's build volume is far below.
@@ -158,7 +154,7 @@ pub struct FitArgs {
     any_levels: bool,
     /// Stdout format: text and markdown show every table; csv prints the ANOVA table only.
     #[arg(long, value_enum, default_value = "text")]
-    format: Format,
+    format: FormatArg,
     /// Decimals of coefficients and sums of squares.
     #[arg(long, default_value_t = 4)]
     decimals: usize,
@@ -177,7 +173,7 @@ pub struct CheckArgs {
     #[command(flatten)]
     model: ModelSource,
     #[arg(long, value_enum, default_value = "text")]
-    format: Format,
+    format: FormatArg,
 }
 
 #[derive(Debug, Args)]
@@ -217,7 +213,7 @@ fn out(text: &str) -> Result<()> {
 }
 
 fn emit(output: &OutputArgs, table: &Table) -> Result<()> {
-    out(&table.render(output.format))?;
+    out(&table.render(output.format.into()))?;
     if let Some(p) = &output.out {
         write_atomic(p, table.render(Format::Csv).as_bytes())?;
         eprintln!("wrote {}", p.display());
@@ -263,7 +259,6 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
         }
     }
     let choices = model.level_choices(&given)?;
-    let settings = tendon_bench::printing::model::grid(&choices);
     let rank_eq = set
         .equation_index(&a.rank_by)
         .with_context(|| format!("--rank-by '{}': no such response or equation", a.rank_by))?;
@@ -279,102 +274,23 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
         }
         super::args::in_range(flag, v, 0.0, MAX_PART_MM, "mm (a printed vertebra part)")?;
     }
-    let nominal = NominalLinks {
-        design_diameter_mm: a.design_diameter_mm,
-        vertebra_length_mm: a.vertebra_length_mm,
-        l_j1_mm: a.lj1_mm,
-        l_j2_mm: a.lj2_mm,
-    };
-    let dia_eq = set.equation_index("diameter_mm");
-    if a.deviations && dia_eq.is_none() {
+    if a.deviations && set.equation_index("diameter_mm").is_none() {
         bail!(
             "--deviations needs an equation for diameter_mm (Eq 2.7) in {}",
             set.source
         );
     }
-
-    // Values per setting and equation.
-    let mut values = Vec::with_capacity(settings.len());
-    for s in &settings {
-        let v: Vec<f64> = (0..set.equations.len())
-            .map(|e| model.predict(e, s))
-            .collect::<Result<_, _>>()?;
-        values.push(v);
-    }
-    let kind = response_kind(&set.equations[rank_eq].response);
-    let score = |v: &[f64]| -> f64 {
-        match kind {
-            ResponseKind::DimensionMm => -(v[rank_eq] - a.design_diameter_mm).abs(),
-            _ => v[rank_eq],
-        }
+    let opts = PredictOptions {
+        rank_eq,
+        design_diameter_mm: a.design_diameter_mm,
+        deviations: a.deviations.then_some(NominalLinks {
+            design_diameter_mm: a.design_diameter_mm,
+            vertebra_length_mm: a.vertebra_length_mm,
+            l_j1_mm: a.lj1_mm,
+            l_j2_mm: a.lj2_mm,
+        }),
     };
-    let mut order: Vec<usize> = (0..settings.len()).collect();
-    order.sort_by(|&i, &j| score(&values[j]).total_cmp(&score(&values[i])));
-    let mut ranks = vec![0usize; settings.len()];
-    for (pos, &i) in order.iter().enumerate() {
-        ranks[i] = if pos > 0 && (score(&values[order[pos - 1]]) - score(&values[i])).abs() <= 1e-12
-        {
-            ranks[order[pos - 1]]
-        } else {
-            pos + 1
-        };
-    }
-
-    let mut header: Vec<String> = set.factors.iter().map(|f| f.name.clone()).collect();
-    for e in &set.equations {
-        header.push(e.response.clone());
-        if response_kind(&e.response) == ResponseKind::DimensionMm {
-            header.push(format!("{}_error_mm", e.response.trim_end_matches("_mm")));
-        }
-    }
-    if settings.len() > 1 {
-        header.push(format!("rank_by_{}", set.equations[rank_eq].response));
-    }
-    if a.deviations {
-        header.extend(["scale", "delta_lv_mm", "delta_lj1_mm", "delta_lj2_mm"].map(String::from));
-    }
-    let omitted: Vec<String> = (0..set.equations.len())
-        .flat_map(|e| model.omitted_factors(e).into_iter().map(move |f| (e, f)))
-        .map(|(e, f)| format!("Eq {}: {f} left out", set.equations[e].equation))
-        .collect();
-    if !omitted.is_empty() {
-        header.push("notes".into());
-    }
-    let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
-    let title = format!(
-        "Print-process model ({}); ranked by {}",
-        set.source, set.equations[rank_eq].response
-    );
-    let mut table = Table::new(title, &hdr);
-    for &i in &order {
-        let s = &settings[i];
-        let mut row: Vec<Cell> =
-            s.0.iter()
-                .zip(&set.factors)
-                .map(|(&l, f)| Cell::text(f.levels[l].key.clone()))
-                .collect();
-        for (e, eq) in set.equations.iter().enumerate() {
-            row.push(Cell::num(values[i][e], 4));
-            if response_kind(&eq.response) == ResponseKind::DimensionMm {
-                row.push(Cell::num(values[i][e] - a.design_diameter_mm, 4));
-            }
-        }
-        if settings.len() > 1 {
-            row.push(Cell::text(ranks[i].to_string()));
-        }
-        if a.deviations {
-            let d = isotropic_deviations(values[i][dia_eq.unwrap_or(0)], &nominal)?;
-            row.push(Cell::num(d.scale, 6));
-            row.push(Cell::num(d.delta_vertebra_length_mm, 4));
-            row.push(Cell::num(d.delta_l_j1_mm, 4));
-            row.push(Cell::num(d.delta_l_j2_mm, 4));
-        }
-        if !omitted.is_empty() {
-            row.push(Cell::text(omitted.join("; ")));
-        }
-        table.push(row);
-    }
-    emit(&a.output, &table)?;
+    emit(&a.output, &report::predictions(&model, &choices, &opts)?)?;
     Ok(ExitStatus::Success)
 }
 
@@ -391,21 +307,11 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
             ds.ignored_columns.join(", ")
         );
     }
-    let results = fit_all(&ds);
-    let mut fits: Vec<ResponseFit> = Vec::new();
-    let mut failures = Vec::new();
-    for r in results {
-        match r {
-            Ok(f) => fits.push(f),
-            Err(e) => failures.push(e),
-        }
-    }
+    let (fits, failures): (Vec<_>, Vec<_>) = fit_all(&ds).into_iter().partition(|r| r.is_ok());
+    let fits: Vec<ResponseFit> = fits.into_iter().filter_map(|r| r.ok()).collect();
+    let failures: Vec<_> = failures.into_iter().filter_map(|r| r.err()).collect();
     if fits.is_empty() {
-        let first = failures
-            .into_iter()
-            .next()
-            .map(|e| e.to_string())
-            .unwrap_or_default();
+        let first = failures.first().map(|e| e.to_string()).unwrap_or_default();
         bail!("{first}");
     }
     for e in &failures {
@@ -413,149 +319,18 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
     }
     let names: Vec<String> = ds.factors.iter().map(|f| f.name.clone()).collect();
     let d = super::args::count_at_most("--decimals", a.decimals, 17, "an f64 holds 17 digits")?;
-
-    let mut anova = Table::new(
-        "Analysis of Variance",
-        &[
-            "response", "source", "df", "seq_ss", "adj_ss", "adj_ms", "f_value", "p_value",
-        ],
-    );
-    let mut summary = Table::new(
-        "Model Summary",
-        &[
-            "response",
-            "n",
-            "n_missing",
-            "parameters",
-            "s",
-            "r_squared",
-            "r_squared_adj",
-            "balanced",
-            "empty_cells",
-            "parts_per_cell",
-        ],
-    );
-    let mut coefs = Table::new(
-        "Coefficients",
-        &[
-            "response", "factor", "level", "coef", "se_coef", "t_value", "p_value", "derived",
-        ],
-    );
-    let mut equations = String::new();
-    for f in &fits {
-        for r in f.anova.iter().chain(std::iter::once(&f.model)) {
-            anova.push(vec![
-                f.response.clone().into(),
-                r.source.clone().into(),
-                Cell::text(r.df.to_string()),
-                Cell::num(r.seq_ss, d),
-                Cell::num(r.adj_ss, d),
-                Cell::num(r.adj_ms, d),
-                Cell::num(r.f, 4),
-                Cell::num(r.p, 4),
-            ]);
-        }
-        anova.push(vec![
-            f.response.clone().into(),
-            "error".into(),
-            Cell::text(f.error_df.to_string()),
-            Cell::num(f.error_ss, d),
-            Cell::num(f.error_ss, d),
-            Cell::num(f.error_ss / f.error_df as f64, d),
-            "".into(),
-            "".into(),
-        ]);
-        anova.push(vec![
-            f.response.clone().into(),
-            "total".into(),
-            Cell::text(f.total_df.to_string()),
-            Cell::num(f.total_ss, d),
-            "".into(),
-            "".into(),
-            "".into(),
-            "".into(),
-        ]);
-        let ppc = if f.design.min_parts_per_cell == f.design.max_parts_per_cell {
-            f.design.min_parts_per_cell.to_string()
-        } else {
-            format!(
-                "{}–{}",
-                f.design.min_parts_per_cell, f.design.max_parts_per_cell
-            )
-        };
-        summary.push(vec![
-            f.response.clone().into(),
-            Cell::text(f.n.to_string()),
-            Cell::text(f.n_missing.to_string()),
-            Cell::text(f.parameters.to_string()),
-            Cell::num(f.s, d),
-            Cell::num(f.r_squared, 4),
-            Cell::num(f.r_squared_adj, 4),
-            Cell::text(if f.design.balanced { "yes" } else { "no" }),
-            Cell::text(format!("{} of {}", f.design.empty_cells, f.design.cells)),
-            Cell::text(ppc),
-        ]);
-        for c in &f.coefficients {
-            coefs.push(vec![
-                f.response.clone().into(),
-                c.factor.clone().into(),
-                c.level.clone().into(),
-                Cell::num(c.coef, d),
-                Cell::num(c.se, d),
-                Cell::num(c.t, 3),
-                Cell::num(c.p, 4),
-                Cell::text(if c.derived { "yes" } else { "" }),
-            ]);
-        }
-        equations.push_str(&f.equation_text(&names, d));
-        equations.push('\n');
-        for (fac, lev) in &f.design.absent_levels {
-            eprintln!(
-                "note: {}: no parts at {fac} = {lev}; that level has no coefficient",
-                f.response
-            );
-        }
+    let rep = report::fit_report(&fits, &names, d);
+    for n in &rep.notes {
+        eprintln!("note: {n}");
     }
-    match a.format {
-        Format::Csv => out(&anova.render(Format::Csv))?,
-        fmt => {
-            let mut text = format!(
-                "{}: {} parts; factors {}\n\n",
-                ds.path,
-                ds.rows.len(),
-                names.join(", ")
-            );
-            for t in [&anova, &summary, &coefs] {
-                text.push_str(&t.render(fmt));
-                text.push('\n');
-            }
-            text.push_str(&format!(
-                "Regression Equations (sum-to-zero effect coding)\n{equations}"
-            ));
-            out(&text)?;
-        }
-    }
+    out(&rep.render(&ds, &names, a.format.into()))?;
     if let Some(out) = &a.out {
-        let dir = tendon_bench::output::OutDir::open(
-            out,
-            &[a.measurements.as_path()],
-            "print-model fit",
-            tendon_bench::output::Policy::Fresh,
-            a.force,
-        )?;
+        let inputs = [a.measurements.as_path()];
+        let dir = OutDir::open(out, &inputs, "print-model fit", Policy::Fresh, a.force)?;
         if a.force {
             dir.clear();
         }
-        let json = serde_json::json!({ "source": ds.path, "fits": fits, "failures": failures.iter().map(|e| e.to_string()).collect::<Vec<_>>() });
-        let files: [(&str, String); 6] = [
-            ("anova.csv", anova.render(Format::Csv)),
-            ("summary.csv", summary.render(Format::Csv)),
-            ("coefficients.csv", coefs.render(Format::Csv)),
-            ("equations.txt", equations.clone()),
-            ("model.csv", to_coefficient_set(&ds, &fits).to_csv()),
-            ("fit.json", serde_json::to_string_pretty(&json)?),
-        ];
-        for (name, body) in files {
+        for (name, body) in rep.files(&ds, &fits, &failures)? {
             dir.write(name, body.as_bytes())?;
         }
         eprintln!("wrote anova.csv, summary.csv, coefficients.csv, equations.txt, model.csv, fit.json to {}", dir.shown().display());
@@ -569,133 +344,17 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
 
 fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
     let set = a.model.set()?;
-    let mut rep = CheckReport::run(&set, &table_2_9());
-    let bundled = a.model.coefficients.is_none();
-    if !bundled {
-        // Table 2.9 and N = 216 describe the dissertation's data, not a user's file.
-        rep.implied.clear();
-        rep.level_sums.clear();
+    let t = report::check_tables(&set, a.model.coefficients.is_none());
+    let format: Format = a.format.into();
+    out(&t.findings.render(format))?;
+    if let Some(implied) = &t.implied {
+        out(&format!("\n{}", implied.render(format)))?;
     }
-    let mut findings = Table::new(
-        format!(
-            "Consistency of {}",
-            if bundled {
-                PUBLISHED_SOURCE.to_string()
-            } else {
-                set.source.clone()
-            }
-        ),
-        &[
-            "check", "equation", "response", "factor", "status", "detail",
-        ],
-    );
-    let n_effects = set.equations.len() * set.factors.len();
-    findings.push(vec![
-        "sum_to_zero".into(),
-        "all".into(),
-        "all".into(),
-        "all".into(),
-        Cell::text(if rep.violations.is_empty() {
-            "ok"
-        } else {
-            "FAIL"
-        }),
-        Cell::text(format!(
-            "{} of {n_effects} factor effect sets sum to zero within the 4-decimal rounding",
-            n_effects - rep.violations.len()
-        )),
-    ]);
-    for v in &rep.violations {
-        findings.push(vec![
-            "sum_to_zero".into(),
-            v.equation.clone().into(),
-            v.response.clone().into(),
-            v.factor.clone().into(),
-            "FAIL".into(),
-            Cell::text(format!(
-                "{v}; one sign is wrong (set it with --override EQ:FACTOR:LEVEL=VALUE)"
-            )),
-        ]);
+    if let Some(line) = &t.sigma_line {
+        eprintln!("{line}");
     }
-    for r in &rep.reconstructed {
-        findings.push(vec![
-            "sign_reconstructed".into(),
-            r.equation.clone().into(),
-            r.response.clone().into(),
-            r.factor.clone().into(),
-            "note".into(),
-            Cell::text(format!(
-                "{} = {:+.4}: sign not legible in the source text; taken so the effects sum to zero",
-                r.level, r.value
-            )),
-        ]);
-    }
-    let bad_sums: Vec<_> = rep.level_sums.iter().filter(|s| !s.ok()).collect();
-    if !rep.level_sums.is_empty() {
-        let worst = rep
-            .level_sums
-            .iter()
-            .map(|s| s.off_integer)
-            .fold(0.0, f64::max);
-        findings.push(vec![
-            "whole_level_sums".into(),
-            "2.8–2.11".into(),
-            "scores".into(),
-            "all".into(),
-            Cell::text(if bad_sums.is_empty() { "ok" } else { "FAIL" }),
-            Cell::text(format!(
-                "{} of {} level sums (N/k)·(constant + effect) are whole numbers for N = {} (largest distance {worst:.4})",
-                rep.level_sums.len() - bad_sums.len(),
-                rep.level_sums.len(),
-                check::DISSERTATION_PARTS
-            )),
-        ]);
-    }
-    out(&findings.render(a.format))?;
-    if !rep.implied.is_empty() {
-        let mut t = Table::new(
-            format!(
-                "ANOVA implied by the coefficients and Table 2.9's R² (balanced, N = {}) vs Table 2.9's p-values (tolerance {P_VALUE_TOLERANCE})",
-                check::DISSERTATION_PARTS
-            ),
-            &["equation", "response", "factor", "df", "ss", "f_value", "p_implied", "p_table_2_9", "status", "note"],
-        );
-        for a in &rep.implied {
-            for r in &a.rows {
-                let ok = r
-                    .p_published
-                    .is_none_or(|p| (r.p_implied - p).abs() <= P_VALUE_TOLERANCE);
-                t.push(vec![
-                    a.equation.clone().into(),
-                    a.response.clone().into(),
-                    r.factor.clone().into(),
-                    Cell::text(r.df.to_string()),
-                    Cell::num(r.ss, 4),
-                    Cell::num(r.f, 3),
-                    Cell::num(r.p_implied, 4),
-                    r.p_published
-                        .map(|p| Cell::num(p, 3))
-                        .unwrap_or_else(|| "".into()),
-                    Cell::text(if ok { "ok" } else { "FAIL" }),
-                    Cell::text(if r.repaired {
-                        "effects taken as ±|α|"
-                    } else {
-                        ""
-                    }),
-                ]);
-            }
-        }
-        out(&format!("\n{}", t.render(a.format)))?;
-        let sig: Vec<String> = rep
-            .implied
-            .iter()
-            .map(|a| format!("{} {:.4}", a.response, a.sigma))
-            .collect();
-        eprintln!("residual σ implied by Table 2.9: {}", sig.join(", "));
-    }
-    let n = rep.failures();
-    if n > 0 {
-        eprintln!("{n} check(s) failed");
+    if t.failures > 0 {
+        eprintln!("{} check(s) failed", t.failures);
         Ok(ExitStatus::Partial)
     } else {
         Ok(ExitStatus::Success)
@@ -727,17 +386,11 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitStatus> {
     )?;
     super::args::count_at_most("--decimals", a.decimals, 17, "an f64 holds 17 digits")?;
     let noise_sd: Vec<f64> = if a.noise_sd.trim() == "implied" {
-        let implied = check::implied_anova(&model.set, &table_2_9(), check::DISSERTATION_PARTS);
-        model
-            .set
-            .equations
-            .iter()
-            .map(|e| {
-                implied.iter().find(|i| i.response == e.response).map(|i| i.sigma).with_context(|| {
-                    format!("--noise-sd implied: Table 2.9 has no R² for `{}`; give --noise-sd values", e.response)
-                })
-            })
-            .collect::<Result<_>>()?
+        report::implied_noise_sd(&model.set).map_err(|r| {
+            anyhow::anyhow!(
+                "--noise-sd implied: Table 2.9 has no R² for `{r}`; give --noise-sd values"
+            )
+        })?
     } else {
         let v = super::args::parse_values("noise_sd", &a.noise_sd)?;
         match v.len() {

@@ -11,7 +11,7 @@ use tendon_bench::reproduce::{all_rows, summary, table};
 pub struct ReproduceArgs {
     /// Format printed on the terminal.
     #[arg(long, value_enum, default_value = "text")]
-    format: Format,
+    format: super::args::FormatArg,
     /// Folder for reproduce.csv and reproduce.md (written atomically).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -20,7 +20,7 @@ pub struct ReproduceArgs {
 pub fn run(a: ReproduceArgs) -> Result<ExitStatus> {
     let rows = all_rows().context("recomputing the dissertation's figures")?;
     let t = table(&rows);
-    print!("{}", t.render(a.format));
+    print!("{}", t.render(a.format.into()));
     eprintln!("{}", summary(&rows));
     if let Some(dir) = a.out {
         write_atomic(&dir.join("reproduce.csv"), t.render(Format::Csv).as_bytes())?;

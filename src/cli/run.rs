@@ -2,7 +2,7 @@
 
 use super::ExitStatus;
 use anyhow::Result;
-use clap::Args;
+use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -30,10 +30,30 @@ pub struct RunArgs {
     /// Size of the default session rendered when --session is not given (quick: a reduced set
     /// for smoke tests).
     #[arg(long, value_enum, default_value = "full")]
-    pub default_scale: DefaultScale,
+    pub default_scale: DefaultScaleArg,
     /// Run every stage even when its run record is current.
     #[arg(long)]
     pub force: bool,
+}
+
+/// How much of the default session to render (the command line's names of [`DefaultScale`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DefaultScaleArg {
+    /// Everything: 1280×720 frames at 24 px/mm, 12 calibration views, 4 single-module datasets with both
+    /// loading cases, Tables 4.3, 4.4 and 4.5 as 2- and 3-joint datasets.
+    Full,
+    /// A reduced set for smoke tests: 960×540 frames at 24 px/mm, 6 calibration views, 5 loads in one case
+    /// per single module, 3 loads of Table 4.3.
+    Quick,
+}
+
+impl From<DefaultScaleArg> for DefaultScale {
+    fn from(s: DefaultScaleArg) -> DefaultScale {
+        match s {
+            DefaultScaleArg::Full => DefaultScale::Full,
+            DefaultScaleArg::Quick => DefaultScale::Quick,
+        }
+    }
 }
 
 struct Bars {
@@ -77,7 +97,7 @@ pub fn run(a: RunArgs) -> Result<ExitStatus> {
     let opts = RunOptions {
         session: a.session.clone(),
         out: a.out.clone(),
-        default_scale: a.default_scale,
+        default_scale: a.default_scale.into(),
         force: a.force,
     };
     let bars = Bars {

@@ -3,14 +3,11 @@
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rayon::prelude::*;
-use std::path::{Path, PathBuf};
-use tendon_bench::camera::images::{has_image_extension, list_images, load_picture};
-use tendon_bench::camera::undistort::{output_camera_matrix, undistort_picture};
-use tendon_bench::camera::{read_calibration, Picture};
-use tendon_bench::cv;
-use tendon_bench::output::guard::check_file_output;
-use tendon_bench::output::{write_atomic, Cell, Format, OutDir, Policy, Table};
+use std::path::PathBuf;
+use tendon_bench::camera::read_calibration;
+use tendon_bench::camera::undistort::output_camera_matrix;
+use tendon_bench::camera::undistort_jobs;
+use tendon_bench::output::Format;
 
 /// Undistort an image, or every image of a folder, with a calibration file.
 ///
@@ -36,22 +33,6 @@ pub struct UndistortArgs {
     pub force: bool,
 }
 
-fn extension(p: &Path) -> Result<String> {
-    if !has_image_extension(p) {
-        bail!(
-            "{}: output needs an image extension (.png, .jpg, .bmp, .tif, …)",
-            p.display()
-        );
-    }
-    Ok(format!(
-        ".{}",
-        p.extension()
-            .expect("checked")
-            .to_string_lossy()
-            .to_lowercase()
-    ))
-}
-
 pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     if let Some(al) = a.alpha {
         if !(0.0..=1.0).contains(&al) {
@@ -65,117 +46,17 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     let cam = cal.camera;
     let new_k =
         output_camera_matrix(&cam, a.alpha).context("computing the output camera matrix")?;
-    // A folder is written through the output guard; a single file is checked against the input.
-    let mut folder: Option<OutDir> = None;
-    let jobs: Vec<(PathBuf, PathBuf)> = if a.input.is_dir() {
-        if a.output.exists() && !a.output.is_dir() {
-            bail!(
-                "{} exists and is not a folder (the input is a folder)",
-                a.output.display()
-            );
-        }
-        let (files, _) =
-            list_images(&a.input).with_context(|| format!("{}: cannot list", a.input.display()))?;
-        if files.is_empty() {
-            bail!(
-                "{}: no image files (.jpg, .png, …) in the folder",
-                a.input.display()
-            );
-        }
-        let dir = OutDir::open(
-            &a.output,
-            &[&a.input, &a.calib],
-            "undistort",
-            Policy::Add,
-            a.force,
-        )?;
-        let jobs = files
-            .into_iter()
-            .map(|f| {
-                let o = a
-                    .output
-                    .join(f.file_name().expect("listed files have names"));
-                (f, o)
-            })
-            .collect();
-        folder = Some(dir);
-        jobs
-    } else if a.input.is_file() {
-        let out = if a.output.is_dir() {
-            a.output
-                .join(a.input.file_name().expect("a file has a name"))
-        } else {
-            a.output.clone()
-        };
-        check_file_output(&out, &[&a.input, &a.calib]).map_err(|e| {
-            anyhow::anyhow!("{e} (the output may not be the input file or the calibration)")
-        })?;
-        vec![(a.input.clone(), out)]
-    } else {
-        bail!("{}: no such file or folder", a.input.display());
-    };
-    for (_, o) in &jobs {
-        extension(o)?;
-        if o.exists() && !a.force {
-            bail!("{} already exists (pass --force to overwrite)", o.display());
-        }
+    let jobs = undistort_jobs::plan(&a.input, &a.output, &a.calib, a.force)?;
+    let results = undistort_jobs::run_jobs(&jobs, &cam, &new_k, &a.calib);
+    let failed = results.iter().filter(|r| r.is_err()).count();
+    for e in results.iter().filter_map(|r| r.as_ref().err()) {
+        eprintln!("warning: {e}");
     }
-    let results: Vec<Result<(), String>> = jobs
-        .par_iter()
-        .map(|(i, o)| {
-            (|| -> Result<()> {
-                let pic = load_picture(i)?;
-                let (w, h) = pic.dimensions();
-                if (w, h) != (cam.width_px, cam.height_px) {
-                    bail!(
-                        "{}: image is {w}×{h} px, the calibration {} is for {}×{} px",
-                        i.display(),
-                        a.calib.display(),
-                        cam.width_px,
-                        cam.height_px
-                    );
-                }
-                let ext = extension(o)?;
-                let bytes = match undistort_picture(&pic, &cam, &new_k)? {
-                    Picture::Gray(g) => cv::encode_gray(&ext, &g)?,
-                    Picture::Rgb(c) => cv::encode_rgb(&ext, &c)?,
-                };
-                match &folder {
-                    Some(dir) => {
-                        let name = o.file_name().expect("listed files have names");
-                        dir.write(&name.to_string_lossy(), &bytes)?
-                    }
-                    None => write_atomic(o, &bytes)?,
-                }
-                Ok(())
-            })()
-            .map_err(|e| format!("{e:#}"))
-        })
-        .collect();
-    let mut t = Table::new("undistort", &["input", "output", "status"]);
-    let mut failed = 0;
-    for ((i, o), r) in jobs.iter().zip(&results) {
-        let status = match r {
-            Ok(()) => "ok".to_string(),
-            Err(e) => {
-                failed += 1;
-                eprintln!("warning: {e}");
-                format!("failed: {e}")
-            }
-        };
-        t.push(vec![
-            Cell::text(i.display().to_string()),
-            Cell::text(o.display().to_string()),
-            Cell::text(status),
-        ]);
-    }
+    let t = undistort_jobs::results_table(&jobs, &results);
     print!("{}", t.render(Format::Csv));
-    eprintln!(
-        "undistorted {} of {} images",
-        jobs.len() - failed,
-        jobs.len()
-    );
-    if failed == jobs.len() {
+    let n = jobs.pairs.len();
+    eprintln!("undistorted {} of {n} images", n - failed);
+    if failed == n {
         bail!("no image was undistorted");
     }
     Ok(if failed > 0 {

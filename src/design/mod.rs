@@ -27,6 +27,7 @@
 //! l₁, l₂ ≥ 2.5 by Eq 2.6's L_min = 1.5.
 
 pub mod collision;
+pub mod report;
 
 use crate::mechanics::{Loads, MechanicsError, ModuleGeometry, QuasiStatic, QuasiStaticOptions};
 use collision::{collision_points, g1_collision};

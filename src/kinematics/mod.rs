@@ -1,7 +1,8 @@
 //! Manipulator kinematics of the transurethral robot (dissertation Sections 3.1–3.2): the
 //! robot and bladder descriptions, forward kinematics, the Jacobian, inverse kinematics onto
 //! the bladder wall, singularity and manipulability, the pose error from manufacturing
-//! tolerances, and pictures of all of it.
+//! tolerances, and pictures of all of it; [`report`] builds the tables, notes and verdicts the
+//! command line prints.
 //!
 //! This module owns the kinematic models and their solvers; it reads only the description
 //! files it is given (or the bundled ones) and writes only the SVG files asked of
@@ -31,6 +32,7 @@ pub mod grid;
 pub mod ik;
 pub mod motions;
 pub mod pose_error;
+pub mod report;
 pub mod robot;
 pub mod rotation;
 

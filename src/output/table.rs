@@ -37,7 +37,7 @@ impl From<String> for Cell {
 }
 
 /// Output formats for a [`Table`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Format {
     /// Aligned columns for a terminal.
     #[default]

@@ -30,6 +30,7 @@ pub mod factors;
 pub mod glm;
 pub mod model;
 pub mod pose;
+pub mod report;
 pub mod simulate;
 
 pub use check::{table_2_9, CheckReport};

@@ -24,7 +24,7 @@ use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
 
 /// How much of the default session to render.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DefaultScale {
     /// Everything: 1280×720 frames at 24 px/mm, 12 calibration views, 4 single-module datasets with both

@@ -1,0 +1,341 @@
+//! The calibration output set of `calibrate`: where each file goes beside the calibration file
+//! `<dir>/<stem>.<ext>`, the checks before anything is written, the bytes of every file, the
+//! overlay pictures, and the lines the command prints about a calibration.
+//!
+//! # Files
+//! `<stem>.<ext>` (OpenCV FileStorage by extension: .yml/.yaml, .xml, .json, optionally .gz),
+//! `<stem>.report.md`, `<stem>.views.csv`, `<stem>.per-view.svg`, `<stem>.coverage.svg`, with ROS
+//! output `<stem>.camera_info.yaml`; the folders `<stem>.plots/` (residual pictures, the 1σ
+//! projection-uncertainty map) and with overlays `<stem>.overlays/<view>.png`.
+//!
+//! Residuals and thresholds in the printed lines are image pixels (px); positions are pixel
+//! coordinates, x right, y down, origin at the top-left pixel's centre (OpenCV's convention).
+
+use super::calibfile::{to_opencv_bytes, to_ros_yaml, CalibFileError};
+use super::calibrate::{Calibration, CalibrationOptions, DetectionSet, HoldOut, ViewStatus};
+use super::images::load_gray;
+use super::plots::{self, PlotError};
+use super::{report, BoardGeometry, CalibrationFile};
+use crate::cv::{self, CvError};
+use crate::output::{Format, OutDir};
+use rayon::prelude::*;
+use std::path::{Component, Path, PathBuf};
+use thiserror::Error;
+
+/// Why the output set cannot be planned or assembled.
+#[derive(Debug, Error)]
+pub enum OutputSetError {
+    /// An output path lies inside the folder of photos.
+    #[error("output {output} is inside the input folder {input}; nothing is written there — choose another --out")]
+    InsideInput {
+        /// The output path.
+        output: String,
+        /// The input folder.
+        input: String,
+    },
+    /// An output exists and overwriting was not asked for.
+    #[error("{0} already exists (pass --force to overwrite)")]
+    Exists(String),
+    /// The calibration file cannot be encoded.
+    #[error(transparent)]
+    File(#[from] CalibFileError),
+    /// A chart cannot be drawn.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// OpenCV refused (ROS file, overlay).
+    #[error(transparent)]
+    Cv(#[from] CvError),
+}
+
+/// The output's name without its extension (and without `.gz`).
+pub fn stem(out: &Path) -> String {
+    let name = out
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "calibration".into());
+    let base = name.strip_suffix(".gz").unwrap_or(&name).to_string();
+    match base.rsplit_once('.') {
+        Some((s, _)) if !s.is_empty() => s.to_string(),
+        _ => base,
+    }
+}
+
+/// `dir/stem<suffix>` beside `out`.
+pub fn beside(out: &Path, suffix: &str) -> PathBuf {
+    out.with_file_name(format!("{}{suffix}", stem(out)))
+}
+
+/// Absolute, lexically normalised path (no file-system access beyond the current directory).
+pub fn absolute(p: &Path) -> PathBuf {
+    let base = if p.is_absolute() {
+        PathBuf::new()
+    } else {
+        std::env::current_dir().unwrap_or_default()
+    };
+    let mut out = PathBuf::new();
+    for c in base.join(p).components() {
+        match c {
+            Component::ParentDir => {
+                out.pop();
+            }
+            Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// True when `path` is `dir` or lies inside it, both resolved as the file system would
+/// (`..` and symlinks applied; see [`crate::output::guard::resolve`]). Unresolvable paths count
+/// as inside (refused).
+pub fn is_inside(path: &Path, dir: &Path) -> bool {
+    use crate::output::guard::resolve;
+    match (resolve(path), resolve(dir)) {
+        (Ok(p), Ok(d)) => p.starts_with(d),
+        _ => true,
+    }
+}
+
+/// Where every file of one calibration goes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputPlan {
+    /// The calibration file.
+    pub out: PathBuf,
+    /// The calibration file, report, views table, the two charts and (ROS) camera_info.
+    pub files: Vec<PathBuf>,
+    /// `<stem>.overlays/` when overlays are asked for.
+    pub overlay_dir: Option<PathBuf>,
+    /// `<stem>.plots/`: the residual pictures and the uncertainty map.
+    pub plots_dir: PathBuf,
+}
+
+impl OutputPlan {
+    /// The files beside `out`; `ros`: also camera_info, `overlays`: the overlay folder.
+    pub fn new(out: &Path, ros: bool, overlays: bool) -> OutputPlan {
+        let mut files = vec![
+            out.to_path_buf(),
+            beside(out, ".report.md"),
+            beside(out, ".views.csv"),
+            beside(out, ".per-view.svg"),
+            beside(out, ".coverage.svg"),
+        ];
+        if ros {
+            files.push(beside(out, ".camera_info.yaml"));
+        }
+        OutputPlan {
+            out: out.to_path_buf(),
+            files,
+            overlay_dir: overlays.then(|| beside(out, ".overlays")),
+            plots_dir: beside(out, ".plots"),
+        }
+    }
+
+    /// Refuses an output inside the photo folder `input`, or one that exists unless `force`.
+    pub fn check(&self, input: &Path, force: bool) -> Result<(), OutputSetError> {
+        for p in self
+            .files
+            .iter()
+            .chain(self.overlay_dir.iter())
+            .chain(std::iter::once(&self.plots_dir))
+        {
+            if is_inside(p, input) {
+                return Err(OutputSetError::InsideInput {
+                    output: p.display().to_string(),
+                    input: input.display().to_string(),
+                });
+            }
+            if p.exists() && !force {
+                return Err(OutputSetError::Exists(p.display().to_string()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The bytes of every file of [`OutputPlan::files`], in order; `camera_name` names the
+    /// camera in the ROS file (default: the output's stem).
+    pub fn contents(
+        &self,
+        cal: &Calibration,
+        set: &DetectionSet,
+        opts: &CalibrationOptions,
+        source: &str,
+        camera_name: Option<&str>,
+    ) -> Result<Vec<(PathBuf, Vec<u8>)>, OutputSetError> {
+        let mut file = CalibrationFile::from_calibration(cal, opts);
+        file.camera_name = camera_name.map(String::from);
+        let md = report::report_markdown(cal, set, source);
+        let views = report::views_table(Some(cal), set).render(Format::Csv);
+        let mut bodies = vec![
+            to_opencv_bytes(&file, &self.out)?,
+            md.into_bytes(),
+            views.into_bytes(),
+            plots::per_view_chart_svg(cal, set)?.into_bytes(),
+            plots::coverage_map_svg(cal, set)?.into_bytes(),
+        ];
+        if self.files.len() > bodies.len() {
+            let name = camera_name.map_or_else(|| stem(&self.out), String::from);
+            bodies.push(to_ros_yaml(&cal.camera, &name)?.into_bytes());
+        }
+        Ok(self.files.iter().cloned().zip(bodies).collect())
+    }
+}
+
+/// An error and its sources, `outer: inner: …`.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut src = e.source();
+    while let Some(c) = src {
+        s.push_str(&format!(": {c}"));
+        src = c.source();
+    }
+    s
+}
+
+/// Writes `<view>.png` with the detected corners and the reprojected points of every kept view
+/// into `dir`; returns one `name: overlay not written: why` line per view that failed.
+pub fn write_overlays(
+    cal: &Calibration,
+    set: &DetectionSet,
+    board: &BoardGeometry,
+    dir: &OutDir,
+) -> Vec<String> {
+    cal.used
+        .par_iter()
+        .filter_map(|u| {
+            let v = &set.views[u.view];
+            let r = (|| -> Result<(), Box<dyn std::error::Error>> {
+                let img = load_gray(&v.path)?;
+                let pic = cv::draw_calibration_overlay(
+                    &img,
+                    (board.inner_cols, board.inner_rows),
+                    &v.corners_px,
+                    &cal.reprojected(u, set),
+                )?;
+                let stem = v
+                    .path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                let bytes = cv::encode_rgb(".png", &pic)?;
+                dir.write(&format!("{stem}.png"), &bytes)?;
+                Ok(())
+            })();
+            r.err()
+                .map(|e| format!("{}: overlay not written: {}", v.name, chain(e.as_ref())))
+        })
+        .collect()
+}
+
+/// One `warning:` line per file of `set` without a usable board.
+pub fn detection_messages(set: &DetectionSet, board: &BoardGeometry) -> Vec<String> {
+    set.failures()
+        .map(|v| {
+            format!(
+                "warning: {}: {} — {}",
+                v.name,
+                v.status.label(),
+                v.status.detail(board)
+            )
+        })
+        .collect()
+}
+
+/// The lines printed to stderr after a calibration: dropped views, corners left out as gross
+/// errors, flagged views (`note:`), near-duplicates and warnings (`warning:`).
+pub fn calibration_messages(cal: &Calibration) -> Vec<String> {
+    let mut m: Vec<String> = cal
+        .dropped
+        .iter()
+        .map(|d| format!("note: {}", d.describe()))
+        .collect();
+    m.extend(cal.rejected_corners.iter().map(|r| format!(
+        "note: {}: point {} (id {}) at ({:.1}, {:.1}) px left out as a gross error: residual {:.3} px > {:.3} px",
+        r.name, r.index, r.id, r.at_px.x, r.at_px.y, r.residual_px, r.threshold_px
+    )));
+    m.extend(cal.flagged.iter().map(|f| {
+        format!(
+            "note: {}: high RMS {:.3} px (> {:.3} px): flagged, kept",
+            f.name, f.rms_px, f.threshold_px
+        )
+    }));
+    m.extend(cal.duplicates.iter().map(|d| {
+        format!(
+            "warning: {}: near-duplicate of {} (points within {:.3} px RMS): not used",
+            d.name, d.of, d.rms_px
+        )
+    }));
+    m.extend(cal.warnings.iter().map(|w| format!("warning: {w}")));
+    m
+}
+
+/// True when the run is partial: an unusable file, a near-duplicate or a warning.
+pub fn is_partial(cal: &Calibration, set: &DetectionSet) -> bool {
+    set.failures().next().is_some() || !cal.duplicates.is_empty() || !cal.warnings.is_empty()
+}
+
+/// The closing lines: the summary, the hold-out comparison and the count of unusable files
+/// (`partial`: the run's exit code is 3).
+pub fn closing_messages(cal: &Calibration, set: &DetectionSet, partial: bool) -> Vec<String> {
+    let mut m = vec![cal.summary_line()];
+    if let HoldOut::Done { inside, agrees, .. } = &cal.holdout {
+        m.push(format!(
+            "hold-out: the two half-calibrations differ by at most {:.3} px inside the observed region ({})",
+            inside.max_px,
+            if *agrees { "agree" } else { "DISAGREE" }
+        ));
+    }
+    let unusable = set
+        .views
+        .iter()
+        .filter(|v| !matches!(v.status, ViewStatus::Ok))
+        .count();
+    if unusable > 0 {
+        m.push(format!(
+            "{unusable} of {} files could not be used (listed above); exit code 3",
+            set.views.len()
+        ));
+    } else if partial {
+        m.push("exit code 3: see the warnings above".into());
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inside_checks_are_lexical_and_resolve_parents() {
+        let d = tempfile::tempdir().unwrap();
+        let input = d.path().join("in");
+        std::fs::create_dir(&input).unwrap();
+        assert!(is_inside(&input.join("x.yml"), &input));
+        assert!(is_inside(&input.join("new/sub/x.yml"), &input));
+        assert!(is_inside(&input.join("../in/x.yml"), &input));
+        assert!(!is_inside(&d.path().join("out/x.yml"), &input));
+        assert!(!is_inside(&d.path().join("in2/x.yml"), &input));
+        assert_eq!(
+            beside(Path::new("calib/a.yml"), ".report.md"),
+            PathBuf::from("calib/a.report.md")
+        );
+    }
+
+    #[test]
+    fn the_plan_names_every_file_beside_the_calibration() {
+        let p = OutputPlan::new(Path::new("out/cam.yml.gz"), true, true);
+        let names: Vec<String> = p.files.iter().map(|f| f.display().to_string()).collect();
+        assert_eq!(
+            names,
+            [
+                "out/cam.yml.gz",
+                "out/cam.report.md",
+                "out/cam.views.csv",
+                "out/cam.per-view.svg",
+                "out/cam.coverage.svg",
+                "out/cam.camera_info.yaml"
+            ]
+        );
+        assert_eq!(p.overlay_dir, Some(PathBuf::from("out/cam.overlays")));
+        assert_eq!(p.plots_dir, PathBuf::from("out/cam.plots"));
+    }
+}
