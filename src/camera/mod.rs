@@ -25,6 +25,7 @@ pub mod outputs;
 pub mod plots;
 pub mod region;
 pub mod report;
+pub mod settings;
 pub mod subpix;
 pub mod uncertainty;
 pub mod undistort;

@@ -6,15 +6,11 @@ use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tendon_bench::camera::calibrate::{
-    Detector, GrossRule, Refiner, RejectionRule, SubPixWindow, Target,
-};
+use tendon_bench::camera::calibrate::{Detector, Refiner};
 use tendon_bench::camera::outputs::{self, absolute, OutputPlan};
-use tendon_bench::camera::{
-    calibrate, detect_folder, plots, BoardGeometry, CalibrationOptions, LensModel,
-};
+use tendon_bench::camera::settings::{CalibrateSettings, DistortionKind, TargetKind};
+use tendon_bench::camera::{calibrate, detect_folder, plots, CalibrationOptions};
 use tendon_bench::cv::storage::StorageFormat;
-use tendon_bench::cv::CalibFlags;
 use tendon_bench::output::{write_atomic, OutDir, Policy};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -171,90 +167,6 @@ struct Config {
     plan: OutputPlan,
 }
 
-/// The calibration target of `--pattern` (ChArUco: with its marker side and dictionary).
-fn target(a: &CalibrateArgs) -> Result<Target> {
-    let t = match a.pattern {
-        PatternArg::Chessboard => Target::Chessboard,
-        PatternArg::Circles => Target::Circles,
-        PatternArg::Acircles => Target::AsymmetricCircles,
-        PatternArg::Charuco => {
-            let Some(m) = a.marker_mm else {
-                bail!("--pattern charuco needs --marker-mm (the marker side, mm)");
-            };
-            if !(m.is_finite() && m > 0.0 && m < a.square_mm) {
-                bail!(
-                    "invalid parameter marker_mm = {m}: must be finite, > 0 and smaller than square_mm = {}",
-                    a.square_mm
-                );
-            }
-            let Some(d) = &a.dictionary else {
-                bail!("--pattern charuco needs --dictionary (OpenCV's name, e.g. DICT_6X6_250)");
-            };
-            let Some(dictionary) = tendon_bench::cv::aruco::dictionary_by_name(d) else {
-                let names: Vec<&str> = tendon_bench::cv::aruco::DICTIONARIES
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect();
-                bail!(
-                    "invalid parameter dictionary = {d}: not one of OpenCV's dictionaries ({})",
-                    names.join(", ")
-                );
-            };
-            Target::Charuco {
-                marker_mm: m,
-                dictionary,
-            }
-        }
-    };
-    if a.pattern != PatternArg::Charuco && (a.marker_mm.is_some() || a.dictionary.is_some()) {
-        bail!("--marker-mm and --dictionary apply to --pattern charuco only");
-    }
-    Ok(t)
-}
-
-/// The numeric settings: refused unless finite and within their ranges.
-fn check_numbers(a: &CalibrateArgs) -> Result<SubPixWindow> {
-    if let Some(z) = a.uncertainty_distance_mm {
-        if !(z.is_finite() && z > 0.0) {
-            bail!("invalid parameter uncertainty_distance_mm = {z}: must be finite and > 0");
-        }
-    }
-    if !(a.gross_k.is_finite() && a.gross_k >= 2.0) {
-        bail!(
-            "invalid parameter gross_k = {}: must be finite and ≥ 2",
-            a.gross_k
-        );
-    }
-    if a.no_reject && a.reject {
-        bail!("--reject and --no-reject contradict each other");
-    }
-    let subpix = match a.subpix_window.trim() {
-        "auto" => SubPixWindow::Auto,
-        s => match s.parse::<u32>() {
-            Ok(h) if (1..=50).contains(&h) => SubPixWindow::HalfWidth(h),
-            _ => bail!(
-                "invalid parameter subpix_window = {s}: expected 'auto' or a half-width 1…50 px"
-            ),
-        },
-    };
-    if !(a.subpix_eps_px.is_finite() && a.subpix_eps_px > 0.0) {
-        bail!(
-            "invalid parameter subpix_eps_px = {}: must be finite and > 0",
-            a.subpix_eps_px
-        );
-    }
-    if a.subpix_max_iter == 0 {
-        bail!("invalid parameter subpix_max_iter = 0: must be ≥ 1");
-    }
-    if a.reject && !(a.reject_k.is_finite() && a.reject_k > 0.0) {
-        bail!(
-            "invalid parameter reject_k = {}: must be finite and > 0",
-            a.reject_k
-        );
-    }
-    Ok(subpix)
-}
-
 /// The calibration file to write: `--out` or calib/<folder name>.yml.
 fn out_path(a: &CalibrateArgs, dir: &Path) -> Result<PathBuf> {
     let out = match &a.out {
@@ -283,18 +195,53 @@ fn out_path(a: &CalibrateArgs, dir: &Path) -> Result<PathBuf> {
     Ok(out)
 }
 
+/// The arguments as library settings.
+fn settings(a: &CalibrateArgs) -> CalibrateSettings {
+    CalibrateSettings {
+        target: match a.pattern {
+            PatternArg::Chessboard => TargetKind::Chessboard,
+            PatternArg::Circles => TargetKind::Circles,
+            PatternArg::Acircles => TargetKind::AsymmetricCircles,
+            PatternArg::Charuco => TargetKind::Charuco,
+        },
+        board: a.board.clone(),
+        square_mm: a.square_mm,
+        marker_mm: a.marker_mm,
+        dictionary: a.dictionary.clone(),
+        detector: match a.detector {
+            DetectorArg::Auto => Detector::Auto,
+            DetectorArg::Sb => Detector::SectorBased,
+            DetectorArg::Classic => Detector::Classic,
+        },
+        refiner: match a.refine {
+            RefineArg::Cornersubpix => Refiner::CornerSubPix,
+            RefineArg::Saddle => Refiner::Saddle,
+        },
+        subpix_window: a.subpix_window.clone(),
+        subpix_eps_px: a.subpix_eps_px,
+        subpix_max_iter: a.subpix_max_iter,
+        distortion: match a.distortion {
+            DistortionArg::Five => DistortionKind::Five,
+            DistortionArg::Rational => DistortionKind::Rational,
+            DistortionArg::Fisheye => DistortionKind::Fisheye,
+        },
+        fix_aspect_ratio: a.fix_aspect_ratio,
+        zero_tangent: a.zero_tangent,
+        fix_principal_point: a.fix_principal_point,
+        fix_k3: a.fix_k3,
+        reject: a.reject,
+        reject_k: a.reject_k,
+        gross_k: a.gross_k,
+        no_reject: a.no_reject,
+        uncertainty_distance_mm: a.uncertainty_distance_mm,
+        holdout: !a.no_holdout,
+        refine_sb: !a.no_sb_refine,
+    }
+}
+
 fn config(a: &CalibrateArgs) -> Result<Config> {
-    let target = target(a)?;
-    let board = if let Target::Charuco { .. } = target {
-        let (sx, sy): (u32, u32) = a.board.parse::<tendon_bench::camera::BoardSize>()?.into();
-        if sx < 3 || sy < 3 {
-            bail!("invalid board {sx}x{sy} for ChArUco: --board counts squares, at least 3x3");
-        }
-        BoardGeometry::new(sx - 1, sy - 1, a.square_mm)?
-    } else {
-        BoardGeometry::parse(&a.board, a.square_mm)?
-    };
-    let subpix = check_numbers(a)?;
+    let settings = settings(a);
+    let opts = settings.options()?;
     let dir = a.images_dir.clone();
     if !dir.is_dir() {
         bail!(
@@ -304,50 +251,6 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
     }
     let plan = OutputPlan::new(&out_path(a, &dir)?, a.ros, a.overlays);
     plan.check(&dir, a.force)?;
-    let lens = if matches!(a.distortion, DistortionArg::Fisheye) {
-        if a.fix_aspect_ratio || a.zero_tangent || a.fix_k3 {
-            bail!("--fix-aspect-ratio, --zero-tangent and --fix-k3 do not apply to --distortion fisheye");
-        }
-        LensModel::Fisheye
-    } else {
-        LensModel::RadialTangential
-    };
-    let flags = CalibFlags {
-        rational: matches!(a.distortion, DistortionArg::Rational),
-        fix_aspect_ratio: a.fix_aspect_ratio,
-        zero_tangent: a.zero_tangent,
-        fix_principal_point: a.fix_principal_point,
-        fix_k3: a.fix_k3,
-    };
-    let opts = CalibrationOptions {
-        board,
-        target,
-        lens,
-        gross: (!a.no_reject).then(|| GrossRule {
-            k: a.gross_k,
-            ..GrossRule::default()
-        }),
-        uncertainty_distance_mm: a.uncertainty_distance_mm,
-        early_stop: true,
-        detector: match a.detector {
-            DetectorArg::Auto => Detector::Auto,
-            DetectorArg::Sb => Detector::SectorBased,
-            DetectorArg::Classic => Detector::Classic,
-        },
-        subpix,
-        flags,
-        rejection: a.reject.then(|| RejectionRule {
-            k: a.reject_k,
-            ..RejectionRule::default()
-        }),
-        holdout: !a.no_holdout,
-        refine_sb: !a.no_sb_refine,
-        refiner: match a.refine {
-            RefineArg::Cornersubpix => Refiner::CornerSubPix,
-            RefineArg::Saddle => Refiner::Saddle,
-        },
-        subpix_criteria: (a.subpix_max_iter, a.subpix_eps_px),
-    };
     Ok(Config { dir, opts, plan })
 }
 

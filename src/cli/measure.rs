@@ -3,8 +3,6 @@
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use tendon_bench::camera::CameraModel;
 use tendon_bench::dataset::check;
@@ -102,6 +100,40 @@ fn default_out(dataset: &Path) -> PathBuf {
     parent.join(format!("{name}-measure"))
 }
 
+/// The failed frames and flagged joints, the problems found while measuring (after the
+/// dataset check's first `known`), the pattern reference and the board fit, on stderr.
+fn print_outcome(outcome: &tendon_bench::measure::RunOutcome, known: usize) {
+    for r in &outcome.records {
+        if let Some(e) = &r.error {
+            eprintln!("{}: {}", r.entry.frame, e);
+        }
+        for j in &r.joints {
+            if j.arc.status != tendon_bench::fit::ArcStatus::Ok && r.error.is_none() {
+                eprintln!(
+                    "{}: joint {} ({}): {}: {}",
+                    r.entry.frame,
+                    j.joint,
+                    j.colour,
+                    j.arc.status.name(),
+                    j.arc.reason
+                );
+            }
+        }
+    }
+    for p in outcome.problems.iter().skip(known) {
+        eprintln!("{p}");
+    }
+    if let Some(r) = &outcome.pattern_reference {
+        eprintln!("{}", r.describe());
+    }
+    if let Some(b) = &outcome.board {
+        eprintln!(
+            "pattern: {} corners used, residual {:.3} px rms ({:.4} mm), max {:.3} px, {:.2} px/mm",
+            b.corners_used, b.residual_rms_px, b.residual_rms_mm, b.residual_max_px, b.px_per_mm
+        );
+    }
+}
+
 pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     if !(a.denoise_sigma_px >= 0.0 && a.denoise_sigma_px <= 5.0) {
         bail!(
@@ -158,15 +190,10 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         max_bend_sigma_deg: a.max_sigma_deg,
         chain: !a.independent_joints,
     };
-    let bar = ProgressBar::new(ds.frames.len() as u64);
-    if std::io::stderr().is_terminal() {
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-    } else {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
+    let bar = super::kinematics::progress_bar(
+        ds.frames.len() as u64,
+        "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}",
+    );
     let tick = || bar.inc(1);
     if a.decode_only {
         let (n, secs) = tendon_bench::measure::decode_only(&ds, &tick);
@@ -185,35 +212,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     let outcome = run_measure(&ds, &problems, &settings, &out_dir, &tick)
         .with_context(|| format!("measuring {}", a.dataset.display()))?;
     bar.finish_and_clear();
-    for r in &outcome.records {
-        if let Some(e) = &r.error {
-            eprintln!("{}: {}", r.entry.frame, e);
-        }
-        for j in &r.joints {
-            if j.arc.status != tendon_bench::fit::ArcStatus::Ok && r.error.is_none() {
-                eprintln!(
-                    "{}: joint {} ({}): {}: {}",
-                    r.entry.frame,
-                    j.joint,
-                    j.colour,
-                    j.arc.status.name(),
-                    j.arc.reason
-                );
-            }
-        }
-    }
-    for p in outcome.problems.iter().skip(problems.len()) {
-        eprintln!("{p}");
-    }
-    if let Some(r) = &outcome.pattern_reference {
-        eprintln!("{}", r.describe());
-    }
-    if let Some(b) = &outcome.board {
-        eprintln!(
-            "pattern: {} corners used, residual {:.3} px rms ({:.4} mm), max {:.3} px, {:.2} px/mm",
-            b.corners_used, b.residual_rms_px, b.residual_rms_mm, b.residual_max_px, b.px_per_mm
-        );
-    }
+    print_outcome(&outcome, problems.len());
     let secs = started.elapsed().as_secs_f64();
     eprintln!(
         "measured {} frames in {secs:.3} s: {:.2} ms/frame, {:.1} frames/s",

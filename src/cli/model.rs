@@ -8,11 +8,11 @@ use anyhow::{bail, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use tendon_bench::mechanics::error::MAX_MODULUS_N_PER_MM2;
 use tendon_bench::mechanics::expfit::fit_two_term_exponential;
+use tendon_bench::mechanics::report::{self, ModelTable};
 use tendon_bench::mechanics::virtual_work::{VwOptions, MAX_JOINTS};
 use tendon_bench::mechanics::{
-    Coupling, Friction, QuasiStatic, QuasiStaticOptions, TubeMoment, VirtualWork, VwJoint, VwSolver,
+    Coupling, Friction, QuasiStatic, QuasiStaticOptions, TubeMoment, VirtualWork, VwJoint,
 };
-use tendon_bench::output::{Cell, Table};
 
 #[derive(Debug, Subcommand)]
 pub enum ModelCommand {
@@ -197,18 +197,25 @@ fn check_angles(theta_deg: &[f64], max_deg: f64) -> Result<()> {
     Ok(())
 }
 
+/// Prints a model table's messages on stderr and the table; partial when a row failed.
+fn emit(output: &OutputArgs, r: &ModelTable) -> Result<ExitStatus> {
+    for m in &r.messages {
+        eprintln!("{m}");
+    }
+    output.emit(&r.table)?;
+    Ok(if r.partial {
+        ExitStatus::Partial
+    } else {
+        ExitStatus::Success
+    })
+}
+
 fn moment(a: MomentArgs) -> Result<ExitStatus> {
     let theta = parse_values("theta_deg", &a.theta_deg)?;
     check_angles(&theta, 180.0)?;
     check_mu(a.mu)?;
     let tube = TubeMoment::new(&a.module.geometry()?, a.prefactor.into())?;
-    let mut t = Table::new("", &["theta_deg", "moment_n_mm", "slope_n_mm_per_rad"]);
-    for th in theta {
-        let m = tube.moment_checked(th.to_radians(), a.mu)?;
-        let (_, dm) = tube.moment_and_slope(th.to_radians(), a.mu);
-        t.push(vec![Cell::num(th, 4), Cell::num(m, 9), Cell::num(dm, 9)]);
-    }
-    a.output.emit(&t)?;
+    a.output.emit(&report::moment_table(&tube, &theta, a.mu)?)?;
     Ok(ExitStatus::Success)
 }
 
@@ -216,51 +223,13 @@ fn tension(a: TensionArgs) -> Result<ExitStatus> {
     let theta = parse_values("theta_deg", &a.theta_deg)?;
     check_angles(&theta, 180.0)?;
     let m = a.qs.model()?;
-    let mut t = Table::new("", &["theta_deg", "tension_n", "status"]);
-    let mut status = ExitStatus::Success;
-    for th in theta {
-        match m.tension_n(th.to_radians()) {
-            Ok(v) => t.push(vec![Cell::num(th, 4), Cell::num(v, 9), "ok".into()]),
-            Err(e) => {
-                eprintln!("theta_deg = {th}: {e}");
-                status = ExitStatus::Partial;
-                t.push(vec![
-                    Cell::num(th, 4),
-                    Cell::num(f64::NAN, 0),
-                    e.to_string().into(),
-                ]);
-            }
-        }
-    }
-    a.qs.output.emit(&t)?;
-    Ok(status)
+    emit(&a.qs.output, &report::tension_table(&m, &theta))
 }
 
 fn angle(a: AngleArgs) -> Result<ExitStatus> {
     let tensions = parse_values("tension_n", &a.tension_n)?;
     let m = a.qs.model()?;
-    let mut t = Table::new("", &["tension_n", "theta_deg", "status"]);
-    let mut status = ExitStatus::Success;
-    for tn in tensions {
-        match m.bend_angle_rad(tn) {
-            Ok(th) => t.push(vec![
-                Cell::num(tn, 6),
-                Cell::num(th.to_degrees(), 9),
-                "ok".into(),
-            ]),
-            Err(e) => {
-                eprintln!("tension_n = {tn}: {e}");
-                status = ExitStatus::Partial;
-                t.push(vec![
-                    Cell::num(tn, 6),
-                    Cell::num(f64::NAN, 0),
-                    e.to_string().into(),
-                ]);
-            }
-        }
-    }
-    a.qs.output.emit(&t)?;
-    Ok(status)
+    emit(&a.qs.output, &report::angle_table(&m, &tensions))
 }
 
 fn vw(a: VwArgs) -> Result<ExitStatus> {
@@ -319,56 +288,7 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
         },
     };
     let model = VirtualWork::new(joints, a.loads.loads()?, friction, options)?;
-    let mut header = vec!["tension_n".to_string()];
-    header.extend((1..=a.joints).map(|i| format!("theta{i}_deg")));
-    header.extend(
-        [
-            "total_deg",
-            "converged",
-            "iterations",
-            "residual_n_mm",
-            "termination",
-            "held_by_friction",
-            "tension_floored",
-            "notes",
-        ]
-        .map(String::from),
-    );
-    let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
-    let mut t = Table::new("", &hdr);
-    let mut status = ExitStatus::Success;
-    for (tn, s) in tensions
-        .iter()
-        .zip(VwSolver::default().sweep(&model, &tensions))
-    {
-        let mut row = vec![Cell::num(*tn, 6)];
-        row.extend(s.theta_rad.iter().map(|th| Cell::num(th.to_degrees(), 6)));
-        row.push(Cell::num(s.theta_rad.iter().sum::<f64>().to_degrees(), 6));
-        row.push(s.report.converged.to_string().into());
-        row.push(s.report.iterations.to_string().into());
-        row.push(Cell::num(s.report.residual_norm_n_mm, 3));
-        row.push(s.report.termination.clone().into());
-        let joints = |v: Vec<usize>| {
-            v.iter()
-                .map(|j| j.to_string())
-                .collect::<Vec<_>>()
-                .join(";")
-        };
-        row.push(joints(s.held_by_friction()).into());
-        row.push(joints(s.tension_floored()).into());
-        let notes = s.notes(*tn);
-        for n in &notes {
-            eprintln!("tension_n = {tn}: {n}");
-        }
-        row.push(notes.join("; ").into());
-        if !s.report.converged {
-            eprintln!("tension_n = {tn}: not converged: {}", s.report.termination);
-            status = ExitStatus::Partial;
-        }
-        t.push(row);
-    }
-    a.output.emit(&t)?;
-    Ok(status)
+    emit(&a.output, &report::vw_table(&model, a.joints, &tensions))
 }
 
 fn expfit(a: ExpfitArgs) -> Result<ExitStatus> {
@@ -381,30 +301,7 @@ fn expfit(a: ExpfitArgs) -> Result<ExitStatus> {
         .map(|&x| m.tension_n(x))
         .collect::<Result<_, _>>()?;
     let f = fit_two_term_exponential(&th, &tn)?;
-    let mut t = Table::new(
-        "",
-        &[
-            "a_n",
-            "b_per_rad",
-            "c_n",
-            "d_per_rad",
-            "r_squared",
-            "rmse_n",
-            "theta_unit",
-            "converged",
-        ],
-    );
-    t.push(vec![
-        Cell::num(f.a, 6),
-        Cell::num(f.b, 6),
-        Cell::num(f.c, 6),
-        Cell::num(f.d, 6),
-        Cell::num(f.r_squared, 9),
-        Cell::num(f.rmse_n, 6),
-        "rad".into(),
-        f.converged.to_string().into(),
-    ]);
-    a.qs.output.emit(&t)?;
+    a.qs.output.emit(&report::expfit_table(&f))?;
     Ok(if f.converged {
         ExitStatus::Success
     } else {

@@ -6,10 +6,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use tendon_bench::mechanics::ModuleDimensions;
-use tendon_bench::modulus::data::{
-    average_cases, bundled_single, bundled_tables, read_multi_noted, read_single, set_module,
-    SinglePoint,
-};
+use tendon_bench::modulus::data::{average_cases, read_single, set_module};
+use tendon_bench::modulus::inputs::{load_multi, load_single, SingleInputs};
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
 use tendon_bench::output::write_atomic;
@@ -116,56 +114,17 @@ fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     Ok(())
 }
 
-/// Reads the single-module inputs, every point measured with `module`; no inputs: the bundled
-/// set, measured with Table 2.2's module whatever the flags say (with a note when they differ).
-fn load_single(
+/// The single-module inputs, with their notes printed.
+fn single(
     inputs: &[PathBuf],
     length_mm: Option<f64>,
     module: ModuleDimensions,
-) -> Result<(Vec<SinglePoint>, Vec<String>, String)> {
-    let (mut points, skipped, source) = read_inputs(inputs, length_mm)?;
-    if inputs.is_empty() {
-        if !module.is_nominal() {
-            eprintln!("{}", bundled_note("single-module set"));
-        }
-    } else {
-        set_module(&mut points, module);
+) -> Result<SingleInputs> {
+    let s = load_single(inputs, length_mm, module)?;
+    for n in &s.notes {
+        eprintln!("{n}");
     }
-    Ok((points, skipped, source))
-}
-
-/// Why the module flags do not apply to the bundled data.
-fn bundled_note(what: &str) -> String {
-    format!(
-        "note: the module flags apply to input files only; the bundled {what} was measured with \
-         Table 2.2's module and is modelled with it"
-    )
-}
-
-fn read_inputs(
-    inputs: &[PathBuf],
-    length_mm: Option<f64>,
-) -> Result<(Vec<SinglePoint>, Vec<String>, String)> {
-    if inputs.is_empty() {
-        return Ok((
-            bundled_single()?,
-            vec![],
-            "bundled datasets/paper/table-4.1-reconstructed.csv (RECONSTRUCTED)".into(),
-        ));
-    }
-    let mut all = Vec::new();
-    let mut skipped = Vec::new();
-    for p in inputs {
-        let (pts, sk) = read_single(p, length_mm)?;
-        all.extend(pts);
-        skipped.extend(sk);
-    }
-    let names = inputs
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
-    Ok((all, skipped, names))
+    Ok(s)
 }
 
 fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
@@ -180,7 +139,12 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     inputs.extend(a.validation.clone());
     check_out(&a.out, &inputs)?;
     let module = a.module.dimensions()?;
-    let (points, skipped, source) = load_single(&a.inputs, a.length_mm, module)?;
+    let SingleInputs {
+        points,
+        skipped,
+        source,
+        ..
+    } = single(&a.inputs, a.length_mm, module)?;
     let validation = match &a.validation {
         Some(p) => {
             let mut v = read_single(p, a.length_mm)?.0;
@@ -226,32 +190,29 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     inputs.extend(a.multi.iter().cloned());
     check_out(&a.out, &inputs)?;
     let module = a.module.dimensions()?;
-    let (points, mut skipped, source) = load_single(&a.single, a.length_mm, module)?;
-    let tables = if a.multi.is_empty() {
-        if !module.is_nominal() {
-            eprintln!("{}", bundled_note("Tables 4.3–4.5"));
-        }
-        bundled_tables()?
-    } else {
-        if !a.multi_length_mm.is_empty() && a.multi_length_mm.len() != a.multi.len() {
-            bail!(
-                "--multi-length-mm has {} values for {} --multi files: give one per file, in order",
-                a.multi_length_mm.len(),
-                a.multi.len()
-            );
-        }
-        let mut tables = Vec::new();
-        for (i, p) in a.multi.iter().enumerate() {
-            // Missing cells (a case whose frames failed) are skipped, each with its line.
-            let (t, notes) = read_multi_noted(p, a.multi_length_mm.get(i).copied())?;
-            for n in &notes {
-                eprintln!("{n}");
-            }
-            skipped.extend(notes);
-            tables.push(t.with_module(module));
-        }
-        tables
-    };
+    let SingleInputs {
+        points,
+        mut skipped,
+        source,
+        ..
+    } = single(&a.single, a.length_mm, module)?;
+    if !a.multi.is_empty()
+        && !a.multi_length_mm.is_empty()
+        && a.multi_length_mm.len() != a.multi.len()
+    {
+        bail!(
+            "--multi-length-mm has {} values for {} --multi files: give one per file, in order",
+            a.multi_length_mm.len(),
+            a.multi.len()
+        );
+    }
+    let (tables, notes) = load_multi(&a.multi, &a.multi_length_mm, module)?;
+    for n in &notes {
+        eprintln!("{n}");
+    }
+    if !a.multi.is_empty() {
+        skipped.extend(notes);
+    }
     let spec = ModuleSpec::with_module(module);
     let report = vreport::validate(
         &average_cases(&points),

@@ -4,17 +4,12 @@ use super::args::parse_values;
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use tendon_bench::camera::Distortion;
 use tendon_bench::dataset::ModuleSpec;
 use tendon_bench::output::{OutDir, Policy};
-use tendon_bench::synth::bench::{
-    hard_photometric, model_angles_deg, moderate_photometric, write_bench_dataset, BenchFrame,
-    BenchJoint, BenchSpec, Realism,
-};
-use tendon_bench::synth::Photometric;
+use tendon_bench::synth::bench::{model_angles_deg, write_bench_dataset, BenchJoint, BenchSpec};
+use tendon_bench::synth::plan;
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
 pub enum Preset {
@@ -36,14 +31,16 @@ pub enum Preset {
     Real,
 }
 
-impl Preset {
-    fn realism(self) -> Option<Realism> {
-        match self {
-            Preset::Sensor => Realism::preset("sensor"),
-            Preset::Glossy => Realism::preset("glossy"),
-            Preset::Painted => Realism::preset("painted"),
-            Preset::Real => Realism::preset("real"),
-            _ => None,
+impl From<Preset> for plan::Preset {
+    fn from(p: Preset) -> plan::Preset {
+        match p {
+            Preset::Clean => plan::Preset::Clean,
+            Preset::Moderate => plan::Preset::Moderate,
+            Preset::Hard => plan::Preset::Hard,
+            Preset::Sensor => plan::Preset::Sensor,
+            Preset::Glossy => plan::Preset::Glossy,
+            Preset::Painted => plan::Preset::Painted,
+            Preset::Real => plan::Preset::Real,
         }
     }
 }
@@ -137,42 +134,23 @@ pub struct SynthArgs {
     pub seed: u64,
 }
 
-/// The realism of the preset with the command line's overrides.
-fn realism(a: &SynthArgs, joints: usize) -> Result<Option<Realism>> {
-    let mut r = a.preset.realism();
-    let finite = |name: &str, v: f32, lo: f32, hi: f32| -> Result<()> {
-        if !(v.is_finite() && (lo..=hi).contains(&v)) {
-            bail!("invalid parameter {name} = {v}: must lie in [{lo}, {hi}]");
-        }
-        Ok(())
+/// The realism overrides of the command line (`joints`: for the marker-gap bounds).
+fn overrides(a: &SynthArgs, joints: usize) -> Result<plan::RealismOverrides> {
+    let mut o = plan::RealismOverrides {
+        lateral_ca_px: a.lateral_ca_px,
+        specular: a.specular,
+        ..Default::default()
     };
-    if let Some(ca) = a.lateral_ca_px {
-        finite("--lateral-ca-px", ca, -20.0, 20.0)?;
-        let Some(sensor) = r.as_mut().and_then(|r| r.sensor.as_mut()) else {
-            bail!("--lateral-ca-px needs a sensor preset (sensor, glossy, painted, real)");
-        };
-        sensor.lateral_ca_px = ca;
-    }
-    if a.light_offset_mm.is_some() || a.specular.is_some() {
-        let mut g = Realism::preset("glossy")
-            .and_then(|g| g.gloss)
-            .context("glossy preset")?;
-        if let Some(o) = &a.light_offset_mm {
-            let v = parse_values("--light-offset-mm", o)?;
-            if v.len() != 3 || v.iter().any(|x| x.abs() > 1e4) {
-                bail!("--light-offset-mm '{o}': expected x,y,z in mm, each within ±10000");
-            }
-            g.light_offset_mm = [v[0], v[1], v[2]];
+    if let Some(s) = &a.light_offset_mm {
+        let v = parse_values("--light-offset-mm", s)?;
+        if v.len() != 3 || v.iter().any(|x| x.abs() > 1e4) {
+            bail!("--light-offset-mm '{s}': expected x,y,z in mm, each within ±10000");
         }
-        if let Some(k) = a.specular {
-            finite("--specular", k, 0.0, 100.0)?;
-            g.specular = k;
-        }
-        r.get_or_insert_with(Realism::default).gloss = Some(g);
+        o.light_offset_mm = Some([v[0], v[1], v[2]]);
     }
-    for o in &a.marker_gap {
-        let bad = || anyhow::anyhow!("--marker-gap '{o}': expected JOINT:START_MM:LENGTH_MM");
-        let p: Vec<&str> = o.split(':').collect();
+    for g in &a.marker_gap {
+        let bad = || anyhow::anyhow!("--marker-gap '{g}': expected JOINT:START_MM:LENGTH_MM");
+        let p: Vec<&str> = g.split(':').collect();
         if p.len() != 3 {
             return Err(bad());
         }
@@ -184,64 +162,49 @@ fn realism(a: &SynthArgs, joints: usize) -> Result<Option<Realism>> {
         if j == 0 || j > joints || !(s0 >= 0.0 && len > 0.0 && len < 100.0) {
             return Err(bad());
         }
-        r.get_or_insert_with(Realism::default)
-            .gaps
-            .push((j - 1, s0, len));
+        o.gaps.push((j - 1, s0, len));
     }
-    Ok(r)
+    Ok(o)
 }
 
-/// Illumination of the sensor presets (the lens's vignetting is the sensor model's cos⁴).
-fn sensor_photometric(seed: u64) -> Photometric {
-    Photometric {
-        illumination: tendon_bench::synth::Illumination {
-            gain: 0.95,
-            gradient: 0.1,
-            direction_deg: 30.0,
-            vignetting: 0.0,
-        },
-        colour_cast: tendon_bench::synth::Colour::rgb(1.0, 0.97, 0.93),
-        seed,
-        ..Default::default()
+/// `spec` with one value for every joint, or one per joint.
+fn per_joint(name: &str, spec: &str, n: usize) -> Result<Vec<f64>> {
+    let v = parse_values(name, spec)?;
+    match v.len() {
+        1 => Ok(vec![v[0]; n]),
+        k if k == n => Ok(v),
+        k => bail!("{name}: {k} values for {n} joints (give one, or one per joint)"),
     }
 }
 
-pub fn run(a: SynthArgs) -> Result<ExitStatus> {
-    let n = a.joints;
-    if !(1..=3).contains(&n) {
-        bail!("invalid parameter --joints = {n}: 1 to 3 joints");
-    }
-    let per_joint = |name: &str, spec: &str| -> Result<Vec<f64>> {
-        let v = parse_values(name, spec)?;
-        match v.len() {
-            1 => Ok(vec![v[0]; n]),
-            k if k == n => Ok(v),
-            k => bail!("{name}: {k} values for {n} joints (give one, or one per joint)"),
-        }
-    };
-    let lengths = per_joint("--length-mm", &a.length_mm)?;
+/// The joints: lengths, marker lengths and colours.
+fn joints(a: &SynthArgs, n: usize) -> Result<Vec<BenchJoint>> {
+    let lengths = per_joint("--length-mm", &a.length_mm, n)?;
     let markers = match &a.marker_length_mm {
-        Some(s) => per_joint("--marker-length-mm", s)?,
+        Some(s) => per_joint("--marker-length-mm", s, n)?,
         None => lengths.clone(),
     };
     let colours: Vec<String> = a.colours.split(',').map(|s| s.trim().to_string()).collect();
     if colours.len() < n {
         bail!("--colours: {} colour(s) for {n} joints", colours.len());
     }
-    let joints: Vec<BenchJoint> = (0..n)
+    Ok((0..n)
         .map(|k| BenchJoint {
             length_mm: lengths[k],
             marker_length_mm: markers[k],
             colour: colours[k].clone(),
         })
-        .collect();
-    let module = ModuleSpec::default();
-    // Loads and angles.
-    let (tensions, angles): (Vec<f64>, Vec<Vec<f64>>) = match (&a.angles_deg, &a.tensions_n, a.mu) {
+        .collect())
+}
+
+/// The loads and their angles per joint: given, or from the mechanics models.
+fn loads(a: &SynthArgs, joints: &[BenchJoint]) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
+    let n = joints.len();
+    Ok(match (&a.angles_deg, &a.tensions_n, a.mu) {
         (Some(ang), t, _) => {
             let vals = parse_values("--angles-deg", ang)?;
             let ratio = match &a.joint_ratio {
-                Some(r) => per_joint("--joint-ratio", r)?,
+                Some(r) => per_joint("--joint-ratio", r, n)?,
                 None => vec![1.0; n],
             };
             let tensions = match t {
@@ -264,70 +227,36 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
         }
         (None, Some(t), Some(mu)) => {
             let tensions = parse_values("--tensions-n", t)?;
-            let ang = model_angles_deg(&joints, &module, mu, &tensions)?;
+            let ang = model_angles_deg(joints, &ModuleSpec::default(), mu, &tensions)?;
             (tensions, ang)
         }
         _ => bail!("give --angles-deg, or --tensions-n with --mu-n-per-mm2 for model angles"),
-    };
+    })
+}
+
+pub fn run(a: SynthArgs) -> Result<ExitStatus> {
+    let n = a.joints;
+    if !(1..=3).contains(&n) {
+        bail!("invalid parameter --joints = {n}: 1 to 3 joints");
+    }
+    let joints = joints(&a, n)?;
+    let (tensions, angles) = loads(&a, &joints)?;
     let rot: Vec<f64> = a
         .rotation_deg
         .split(':')
         .map(|s| s.trim().parse::<f64>())
         .collect::<std::result::Result<_, _>>()
         .with_context(|| format!("--rotation-deg '{}'", a.rotation_deg))?;
-    let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xf4a3e);
-    let mut frames = Vec::new();
-    // The hard preset turns the whole rig by 30–60° in the image (once per dataset).
-    let hard_rotation: f64 = rng.random_range(30.0..=60.0);
-    for case in 1..=a.cases.max(1) {
-        let order: Vec<usize> = if case % 2 == 0 {
-            (0..tensions.len()).rev().collect()
-        } else {
-            (0..tensions.len()).collect()
-        };
-        for i in order {
-            let rotation_deg = match rot.as_slice() {
-                [r] => *r,
-                [lo, hi] => rng.random_range(lo.min(*hi)..=hi.max(*lo)),
-                _ => bail!("--rotation-deg: a value or a range a:b"),
-            };
-            let seed = rng.random::<u64>();
-            let (photometric, jpeg): (Photometric, Option<u8>) = match a.preset {
-                Preset::Clean => (
-                    Photometric {
-                        seed,
-                        ..Default::default()
-                    },
-                    a.jpeg_quality,
-                ),
-                Preset::Moderate => (
-                    moderate_photometric(seed),
-                    Some(a.jpeg_quality.unwrap_or(90)),
-                ),
-                Preset::Hard => (
-                    hard_photometric(seed, &mut rng),
-                    Some(a.jpeg_quality.unwrap_or_else(|| rng.random_range(35..=55))),
-                ),
-                Preset::Sensor | Preset::Glossy | Preset::Painted | Preset::Real => {
-                    (sensor_photometric(seed), Some(a.jpeg_quality.unwrap_or(90)))
-                }
-            };
-            let rotation_deg = if a.preset == Preset::Hard && rot.len() == 1 && rot[0] == 0.0 {
-                hard_rotation
-            } else {
-                rotation_deg
-            };
-            frames.push(BenchFrame {
-                tension_n: tensions[i],
-                case,
-                angles_deg: angles[i].clone(),
-                rotation_deg,
-                occlude: None,
-                photometric,
-                jpeg_quality: if a.png { None } else { jpeg },
-            });
-        }
-    }
+    let mut frames = plan::frames(&plan::FramePlan {
+        tensions_n: tensions,
+        angles_deg: angles,
+        cases: a.cases,
+        rotation_deg: rot,
+        preset: a.preset.into(),
+        jpeg_quality: a.jpeg_quality,
+        png: a.png,
+        seed: a.seed,
+    })?;
     for o in &a.occlude {
         let parts: Vec<&str> = o.split(':').collect();
         let bad = || anyhow::anyhow!("--occlude '{o}': expected FRAME:JOINT:FRACTION");
@@ -368,7 +297,7 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     spec.supersampling = a.supersampling;
     spec.calibration_views = a.calibration_views;
     spec.frames = frames;
-    spec.realism = realism(&a, n)?;
+    spec.realism = plan::realism(a.preset.into(), &overrides(&a, n)?)?;
     // A new dataset goes into an empty (or new) folder only.
     let dir = OutDir::open(&a.out, &[], "synth", Policy::Fresh, false)?;
     let w = write_bench_dataset(&spec, &dir)?;

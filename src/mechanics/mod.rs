@@ -26,6 +26,7 @@ pub mod error;
 pub mod expfit;
 pub mod geometry;
 pub mod quasi_static;
+pub mod report;
 pub mod solve;
 pub mod tube;
 pub mod virtual_work;

@@ -20,6 +20,7 @@
 
 pub mod data;
 pub mod error;
+pub mod inputs;
 pub mod invert;
 pub mod report;
 pub mod surface;

@@ -77,6 +77,7 @@ pub mod bench;
 mod colour;
 mod pattern;
 mod photometric;
+pub mod plan;
 mod render;
 pub mod rig;
 mod scene;

@@ -1,0 +1,102 @@
+//! The inputs of `fit-modulus` and `validate`: single-module files (or the bundled
+//! reconstructed Table 4.1) and multi-joint tables (or the bundled Tables 4.3–4.5), each point
+//! given the module it was measured with.
+//!
+//! # Conventions
+//! Joint lengths mm, tensions N, bend angles degrees, as in the files. The bundled data was
+//! measured with Table 2.2's module and is always modelled with it; module flags apply to
+//! input files only (a note says so when they differ).
+
+use super::data::{bundled_single, bundled_tables, read_multi_noted, read_single, set_module};
+use super::{ModulusError, MultiJointTable, SinglePoint};
+use crate::mechanics::ModuleDimensions;
+use std::path::PathBuf;
+
+/// The name of the bundled single-module set.
+pub const BUNDLED_SINGLE: &str =
+    "bundled datasets/paper/table-4.1-reconstructed.csv (RECONSTRUCTED)";
+
+/// Single-module points read from files or the bundled set.
+#[derive(Debug, Clone)]
+pub struct SingleInputs {
+    /// Every point, each with its module.
+    pub points: Vec<SinglePoint>,
+    /// Rows skipped, each with its file and line.
+    pub skipped: Vec<String>,
+    /// Where the points come from (file names, or the bundled set).
+    pub source: String,
+    /// Notes to print (module flags that do not apply to the bundled set).
+    pub notes: Vec<String>,
+}
+
+/// Why the module flags do not apply to the bundled data.
+pub fn bundled_note(what: &str) -> String {
+    format!(
+        "note: the module flags apply to input files only; the bundled {what} was measured with \
+         Table 2.2's module and is modelled with it"
+    )
+}
+
+/// Reads the single-module inputs (`length_mm` for files without a length column), every
+/// point measured with `module`; no inputs: the bundled set with Table 2.2's module.
+pub fn load_single(
+    inputs: &[PathBuf],
+    length_mm: Option<f64>,
+    module: ModuleDimensions,
+) -> Result<SingleInputs, ModulusError> {
+    if inputs.is_empty() {
+        let notes = if module.is_nominal() {
+            vec![]
+        } else {
+            vec![bundled_note("single-module set")]
+        };
+        return Ok(SingleInputs {
+            points: bundled_single()?,
+            skipped: vec![],
+            source: BUNDLED_SINGLE.into(),
+            notes,
+        });
+    }
+    let mut points = Vec::new();
+    let mut skipped = Vec::new();
+    for p in inputs {
+        let (pts, sk) = read_single(p, length_mm)?;
+        points.extend(pts);
+        skipped.extend(sk);
+    }
+    set_module(&mut points, module);
+    let names: Vec<String> = inputs.iter().map(|p| p.display().to_string()).collect();
+    Ok(SingleInputs {
+        points,
+        skipped,
+        source: names.join(", "),
+        notes: vec![],
+    })
+}
+
+/// Reads the multi-joint tables (`lengths_mm[i]` for file i without a length column), each
+/// measured with `module`; no files: the bundled Tables 4.3–4.5. Returns the tables and the
+/// notes (the bundled note, skipped cells with their lines).
+pub fn load_multi(
+    files: &[PathBuf],
+    lengths_mm: &[f64],
+    module: ModuleDimensions,
+) -> Result<(Vec<MultiJointTable>, Vec<String>), ModulusError> {
+    if files.is_empty() {
+        let notes = if module.is_nominal() {
+            vec![]
+        } else {
+            vec![bundled_note("Tables 4.3–4.5")]
+        };
+        return Ok((bundled_tables()?, notes));
+    }
+    let mut tables = Vec::new();
+    let mut notes = Vec::new();
+    for (i, p) in files.iter().enumerate() {
+        // Missing cells (a case whose frames failed) are skipped, each with its line.
+        let (t, n) = read_multi_noted(p, lengths_mm.get(i).copied())?;
+        notes.extend(n);
+        tables.push(t.with_module(module));
+    }
+    Ok((tables, notes))
+}
