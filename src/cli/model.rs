@@ -75,13 +75,13 @@ fn check_mu(mu: f64) -> Result<f64> {
             super::args::show(mu)
         );
     }
-    in_range(
+    Ok(in_range(
         "--mu-n-per-mm2",
         mu,
         0.0,
         MAX_MODULUS_N_PER_MM2,
         "N/mm² (above every solid's shear modulus; elastomer tubes are ≈ 0.1–10)",
-    )
+    )?)
 }
 
 impl QsArgs {

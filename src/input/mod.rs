@@ -8,6 +8,8 @@
 //! of the first offending byte, instead of surfacing later as garbled keys. A UTF-8 byte-order
 //! mark is dropped.
 
+pub mod values;
+
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
