@@ -208,9 +208,10 @@ mod tests {
     #[test]
     fn a_missing_input_is_named() {
         let d = tempfile::tempdir().unwrap();
-        let e = plan(&d.path().join("nope"), d.path(), Path::new("c.yml"), false)
-            .unwrap_err()
-            .to_string();
+        let e = match plan(&d.path().join("nope"), d.path(), Path::new("c.yml"), false) {
+            Err(e) => e.to_string(),
+            Ok(j) => panic!("planned {} jobs for a missing input", j.pairs.len()),
+        };
         assert!(e.ends_with("nope: no such file or folder"), "{e}");
     }
 }

@@ -23,8 +23,8 @@ macro_rules! bail {
 /// Most values a value list may hold (a range or `@n` beyond it is refused, not truncated).
 pub const MAX_VALUES: usize = 1_000_000;
 
-/// clap value parser for every numeric flag: a finite number (NaN and ±inf are refused with the
-/// value in the message; clap names the flag and exits with code 2).
+/// The value parser of every numeric command-line flag: a finite number (NaN and ±inf are
+/// refused with the value in the message; the command line names the flag and exits with code 2).
 pub fn finite_f64(s: &str) -> std::result::Result<f64, String> {
     let v: f64 = s
         .trim()

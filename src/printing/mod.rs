@@ -7,7 +7,8 @@
 //! level combinations, the consistency checks of the published coefficients, refitting the model
 //! from a lab's measurements (sum-to-zero effect coding, QR least squares, ANOVA with sequential
 //! and adjusted sums of squares), synthetic measurement sets, and the hand-over of a predicted
-//! dimensional deviation to a pose-error computation. It must not compute kinematics (that is the
+//! dimensional deviation to a pose-error computation; [`report`] builds the tables the command
+//! line prints. It must not compute kinematics (that is the
 //! kinematics module's, reached through [`pose::PoseErrorModel`]), read the command line or
 //! write files.
 //!
