@@ -2,15 +2,37 @@
 
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
-use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::IsTerminal;
+use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 use tendon_bench::camera::CameraModel;
 use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
 use tendon_bench::measure::{run as run_measure, Settings};
 use tendon_bench::output::{GuardError, OutDir, Policy};
+
+/// Circle-fit method (the command line's names of [`Method`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Kåsa algebraic fit, Eqs 4.1–4.4 (the dissertation's method).
+    Kasa,
+    /// Taubin algebraic fit (1991).
+    Taubin,
+    /// Hyper algebraic fit (Al-Sharadqah & Chernov 2009).
+    Hyper,
+    /// Geometric least squares by Levenberg–Marquardt, started from Hyper.
+    Geometric,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Method {
+        match m {
+            MethodArg::Kasa => Method::Kasa,
+            MethodArg::Taubin => Method::Taubin,
+            MethodArg::Hyper => Method::Hyper,
+            MethodArg::Geometric => Method::Geometric,
+        }
+    }
+}
 
 /// Exit code 3 when any frame failed, any joint was flagged (warning) or the dataset check
 /// found problems; each is listed on stderr and in angles.csv / run.json.
@@ -32,7 +54,7 @@ pub struct MeasureArgs {
     /// Circle fit: geometric (Levenberg–Marquardt, default), hyper, taubin, or kasa (the
     /// dissertation's Eqs 4.1–4.4). angles.csv always carries kasa_bend_deg beside.
     #[arg(long, value_enum, default_value = "geometric")]
-    pub method: Method,
+    pub method: MethodArg,
     /// Find the background pattern in every frame (default: once per dataset; the rig does not
     /// move between frames).
     #[arg(long)]
@@ -76,6 +98,40 @@ fn default_out(dataset: &Path) -> PathBuf {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     parent.join(format!("{name}-measure"))
+}
+
+/// The failed frames and flagged joints, the problems found while measuring (after the
+/// dataset check's first `known`), the pattern reference and the board fit, on stderr.
+fn print_outcome(outcome: &tendon_bench::measure::RunOutcome, known: usize) {
+    for r in &outcome.records {
+        if let Some(e) = &r.error {
+            eprintln!("{}: {}", r.entry.frame, e);
+        }
+        for j in &r.joints {
+            if j.arc.status != tendon_bench::fit::ArcStatus::Ok && r.error.is_none() {
+                eprintln!(
+                    "{}: joint {} ({}): {}: {}",
+                    r.entry.frame,
+                    j.joint,
+                    j.colour,
+                    j.arc.status.name(),
+                    j.arc.reason
+                );
+            }
+        }
+    }
+    for p in outcome.problems.iter().skip(known) {
+        eprintln!("{p}");
+    }
+    if let Some(r) = &outcome.pattern_reference {
+        eprintln!("{}", r.describe());
+    }
+    if let Some(b) = &outcome.board {
+        eprintln!(
+            "pattern: {} corners used, residual {:.3} px rms ({:.4} mm), max {:.3} px, {:.2} px/mm",
+            b.corners_used, b.residual_rms_px, b.residual_rms_mm, b.residual_max_px, b.px_per_mm
+        );
+    }
 }
 
 pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
@@ -127,22 +183,17 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         )
     };
     let settings = Settings {
-        method: a.method,
+        method: a.method.into(),
         pattern_per_frame: a.pattern_per_frame,
         denoise_sigma_px: a.denoise_sigma_px,
         overlays: a.overlays,
         max_bend_sigma_deg: a.max_sigma_deg,
         chain: !a.independent_joints,
     };
-    let bar = ProgressBar::new(ds.frames.len() as u64);
-    if std::io::stderr().is_terminal() {
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-    } else {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
+    let bar = super::kinematics::progress_bar(
+        ds.frames.len() as u64,
+        "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}",
+    );
     let tick = || bar.inc(1);
     if a.decode_only {
         let (n, secs) = tendon_bench::measure::decode_only(&ds, &tick);
@@ -161,35 +212,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     let outcome = run_measure(&ds, &problems, &settings, &out_dir, &tick)
         .with_context(|| format!("measuring {}", a.dataset.display()))?;
     bar.finish_and_clear();
-    for r in &outcome.records {
-        if let Some(e) = &r.error {
-            eprintln!("{}: {}", r.entry.frame, e);
-        }
-        for j in &r.joints {
-            if j.arc.status != tendon_bench::fit::ArcStatus::Ok && r.error.is_none() {
-                eprintln!(
-                    "{}: joint {} ({}): {}: {}",
-                    r.entry.frame,
-                    j.joint,
-                    j.colour,
-                    j.arc.status.name(),
-                    j.arc.reason
-                );
-            }
-        }
-    }
-    for p in outcome.problems.iter().skip(problems.len()) {
-        eprintln!("{p}");
-    }
-    if let Some(r) = &outcome.pattern_reference {
-        eprintln!("{}", r.describe());
-    }
-    if let Some(b) = &outcome.board {
-        eprintln!(
-            "pattern: {} corners used, residual {:.3} px rms ({:.4} mm), max {:.3} px, {:.2} px/mm",
-            b.corners_used, b.residual_rms_px, b.residual_rms_mm, b.residual_max_px, b.px_per_mm
-        );
-    }
+    print_outcome(&outcome, problems.len());
     let secs = started.elapsed().as_secs_f64();
     eprintln!(
         "measured {} frames in {secs:.3} s: {:.2} ms/frame, {:.1} frames/s",
