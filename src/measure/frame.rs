@@ -86,12 +86,13 @@ pub const DEFAULT_MAX_BEND_SIGMA_DEG: f64 = 0.4;
 /// Pattern contrast in a frame, as a fraction of the contrast when the pattern was found.
 pub(super) const MIN_FRAME_CONTRAST: f64 = 0.4;
 
+/// The upper median: element `len/2` of `v` in `total_cmp` order (a selection, not a sort).
 fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
+    let mid = v.len() / 2;
+    *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
 }
 
 /// Decodes `bytes` into a frame, with the truncation check libjpeg lacks.
@@ -110,23 +111,24 @@ pub(super) fn sample_squares(board: &BoardMap, f: &Frame) -> ([f64; 3], f64) {
     let mut white = [Vec::new(), Vec::new(), Vec::new()];
     let mut light_l = Vec::new();
     let mut dark_l = Vec::new();
+    let side = (2 * r + 1) as usize;
+    // Sums of whole bytes: exact in integers, and the same f64 as summing them as f64.
+    let n = (side * side) as f64;
     for s in &board.squares {
         let (cx, cy) = (s.px.x.round() as i64, s.px.y.round() as i64);
         if cx - r < 0 || cy - r < 0 || cx + r >= w || cy + r >= h {
             continue;
         }
-        let mut acc = [0.0; 3];
-        let mut n = 0.0;
+        let mut acc = [0u64; 3];
         for y in cy - r..=cy + r {
-            for x in cx - r..=cx + r {
-                let i = ((y * w + x) * 3) as usize;
-                acc[0] += bgr[i] as f64;
-                acc[1] += bgr[i + 1] as f64;
-                acc[2] += bgr[i + 2] as f64;
-                n += 1.0;
+            let i = ((y * w + cx - r) * 3) as usize;
+            for p in bgr[i..i + 3 * side].chunks_exact(3) {
+                acc[0] += p[0] as u64;
+                acc[1] += p[1] as u64;
+                acc[2] += p[2] as u64;
             }
         }
-        let m = [acc[0] / n, acc[1] / n, acc[2] / n];
+        let m = [acc[0] as f64 / n, acc[1] as f64 / n, acc[2] as f64 / n];
         let luma = 0.114 * m[0] + 0.587 * m[1] + 0.299 * m[2];
         if s.light {
             for c in 0..3 {

@@ -12,7 +12,6 @@ use crate::output::{Format, OutDir};
 use nalgebra::Point2;
 use rayon::prelude::*;
 use serde::Serialize;
-use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -20,7 +19,8 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Serialize)]
 pub struct FrameRecord {
     pub entry: FrameEntry,
-    pub sha256: String,
+    /// BLAKE3 of the frame file's bytes, hex (empty when the file could not be read).
+    pub blake3: String,
     pub joints: Vec<JointResult>,
     /// Why the whole frame failed.
     pub error: Option<String>,
@@ -173,13 +173,11 @@ fn choose_reference(dataset: &Dataset) -> Result<(BoardMap, PatternReference), S
     }
 }
 
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// SHA-256 of a file's bytes, hex.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    hex(&Sha256::digest(bytes))
+/// BLAKE3 of a file's bytes, hex (64 digits): the content hash of the run record. It hashes
+/// a 1080p JPEG in ≈ 0.1 ms with the CPU's SIMD units, where SHA-256 without the SHA
+/// extensions took ≈ 2 ms — 8 % of a frame's measurement.
+pub fn blake3_hex(bytes: &[u8]) -> String {
+    blake3::hash(bytes).to_hex().to_string()
 }
 
 /// Why a frame could not be read or decoded, with its bytes when they were read.
@@ -347,9 +345,9 @@ pub fn run(
         .frames
         .par_iter()
         .map(|e| {
-            let rec = |sha256: String, joints, error: Option<String>, board| FrameRecord {
+            let rec = |blake3: String, joints, error: Option<String>, board| FrameRecord {
                 entry: e.clone(),
-                sha256,
+                blake3,
                 joints,
                 error,
                 board,
@@ -358,7 +356,7 @@ pub fn run(
                 Err((bytes, err)) => {
                     let msg = err.to_string();
                     rec(
-                        bytes.map(|b| sha256_hex(&b)).unwrap_or_default(),
+                        bytes.map(|b| blake3_hex(&b)).unwrap_or_default(),
                         failed_joints(dataset, settings, &msg),
                         Some(msg),
                         None,
@@ -375,14 +373,14 @@ pub fn run(
                     }
                     .to_string();
                     rec(
-                        sha256_hex(&bytes),
+                        blake3_hex(&bytes),
                         failed_joints(dataset, settings, &msg),
                         Some(msg),
                         None,
                     )
                 }
                 Ok((bytes, frame)) => {
-                    let sha = sha256_hex(&bytes);
+                    let digest = blake3_hex(&bytes);
                     drop(bytes);
                     let board = match &shared_board {
                         Some(b) => Ok(std::borrow::Cow::Borrowed(b)),
@@ -406,7 +404,12 @@ pub fn run(
                     match board {
                         Err(err) => {
                             let msg = err.to_string();
-                            rec(sha, failed_joints(dataset, settings, &msg), Some(msg), None)
+                            rec(
+                                digest,
+                                failed_joints(dataset, settings, &msg),
+                                Some(msg),
+                                None,
+                            )
                         }
                         Ok(board) => {
                             let setup = Setup {
@@ -430,12 +433,12 @@ pub fn run(
                                             error = Some(format!("overlay not written: {err}"));
                                         }
                                     }
-                                    rec(sha, joints, error, per_frame)
+                                    rec(digest, joints, error, per_frame)
                                 }
                                 Err(err) => {
                                     let msg = err.to_string();
                                     rec(
-                                        sha,
+                                        digest,
                                         failed_joints(dataset, settings, &msg),
                                         Some(msg),
                                         per_frame,
@@ -456,7 +459,7 @@ pub fn run(
         let msg = format!("{}: frame listed in the manifest is not on disk", e.frame);
         records.push(FrameRecord {
             entry: e.clone(),
-            sha256: String::new(),
+            blake3: String::new(),
             joints: failed_joints(dataset, settings, &msg),
             error: Some(msg),
             board: None,
@@ -466,10 +469,10 @@ pub fn run(
     // Byte-identical frames: flag every later copy.
     let mut first: HashMap<String, (String, usize)> = HashMap::new();
     for r in records.iter_mut() {
-        if r.sha256.is_empty() {
+        if r.blake3.is_empty() {
             continue;
         }
-        if let Some((f, line)) = first.get(&r.sha256) {
+        if let Some((f, line)) = first.get(&r.blake3) {
             let why = format!("duplicate frame: byte-identical to {f} (manifest line {line})");
             problems.push(Problem::new(
                 Severity::Item,
@@ -489,7 +492,7 @@ pub fn run(
                 };
             }
         } else {
-            first.insert(r.sha256.clone(), (r.entry.frame.clone(), r.entry.line));
+            first.insert(r.blake3.clone(), (r.entry.frame.clone(), r.entry.line));
         }
     }
     let failed_frames = records
@@ -512,14 +515,14 @@ pub fn run(
         || !problems.is_empty()
         || records.iter().any(|r| r.error.is_some());
 
-    // run.json, written last, names the digest of every result beside it: a folder without it
+    // run.json, written last, names the digest (BLAKE3) of every result beside it: a folder without it
     // holds no finished result, and a reader can check the set belongs together.
     let mut outputs = serde_json::Map::new();
     let angles = angles_csv(&records, settings);
     let summary = summary_table(&records, dataset.rig.joints.len()).render(Format::Csv);
     for (name, text) in [("angles.csv", &angles), ("summary.csv", &summary)] {
         out.write(name, text.as_bytes())?;
-        outputs.insert(name.into(), sha256_hex(text.as_bytes()).into());
+        outputs.insert(name.into(), blake3_hex(text.as_bytes()).into());
     }
     let board = shared_board.as_ref().map(|b| b.report());
     let outcome = RunOutcome {
@@ -625,14 +628,14 @@ fn run_record(
         .inputs
         .iter()
         .map(|p| {
-            let sha = std::fs::read(p).map(|b| sha256_hex(&b)).unwrap_or_default();
-            serde_json::json!({ "path": p, "sha256": sha })
+            let digest = std::fs::read(p).map(|b| blake3_hex(&b)).unwrap_or_default();
+            serde_json::json!({ "path": p, "blake3": digest })
         })
         .collect();
     let frames: Vec<serde_json::Value> = outcome
         .records
         .iter()
-        .map(|r| serde_json::json!({ "frame": r.entry.frame, "sha256": r.sha256, "error": r.error, "board": r.board }))
+        .map(|r| serde_json::json!({ "frame": r.entry.frame, "blake3": r.blake3, "error": r.error, "board": r.board }))
         .collect();
     let v = serde_json::json!({
         "tool": "tendon-bench",
@@ -654,6 +657,8 @@ fn run_record(
         "seconds": seconds,
         "frames": frames,
         "outputs": outputs,
+        // The content hash of "inputs", "frames" and "outputs".
+        "hash": "blake3",
     });
     serde_json::to_string_pretty(&v).unwrap_or_default()
 }

@@ -182,10 +182,42 @@ pub fn coarse_regions(
     let gh = height.div_ceil(COARSE_STRIDE);
     let n = cls.ranges.len();
     let mut grid = vec![u8::MAX; gw * gh];
+    // `strict`'s saturation/value pre-test, branch-free over a grid row with the balanced
+    // byte values tabulated (the same f32 values and comparisons): grey pixels — nearly all
+    // of them — are rejected here without the call.
+    let balanced: Vec<[f32; 256]> = cls
+        .gains
+        .iter()
+        .map(|&g| std::array::from_fn(|x| (x as f32 * g).min(255.0)))
+        .collect();
+    let limits: Vec<(f32, f32)> = cls
+        .ranges
+        .iter()
+        .map(|c| (c.min_saturation as f32, c.min_value as f32))
+        .collect();
+    let mut candidate = vec![false; gw];
     for gy in 0..gh {
         let y = gy * COARSE_STRIDE;
         let row = &bgr[y * width * 3..(y + 1) * width * 3];
-        for gx in 0..gw {
+        for (gx, cand) in candidate.iter_mut().enumerate() {
+            let x = gx * COARSE_STRIDE * 3;
+            let (bb, gg, rr) = (
+                balanced[0][row[x] as usize],
+                balanced[1][row[x + 1] as usize],
+                balanced[2][row[x + 2] as usize],
+            );
+            let max = rr.max(gg).max(bb);
+            let min = rr.min(gg).min(bb);
+            let (s0, v0) = if max > 0.0 {
+                ((max - min) / max, max / 255.0)
+            } else {
+                (0.0, 0.0)
+            };
+            *cand = limits
+                .iter()
+                .fold(false, |a, &(ms, mv)| a | ((s0 >= ms) & (v0 >= mv)));
+        }
+        for gx in (0..gw).filter(|&gx| candidate[gx]) {
             let x = gx * COARSE_STRIDE;
             let p = &row[x * 3..x * 3 + 3];
             if let Some(k) = cls.strict(p[0], p[1], p[2]) {

@@ -180,7 +180,7 @@ mod tests {
                 case,
                 line: 2,
             },
-            sha256: String::new(),
+            blake3: String::new(),
             joints: vec![joint(1, bends[0]), joint(2, bends[1])],
             error: None,
             board: None,

@@ -464,7 +464,7 @@ pub struct BenchRenderer<'a> {
     pose: Isometry3<f64>,
     checkerboard: Checkerboard,
     rays: std::sync::Arc<CameraRays>,
-    backdrop: Backdrop,
+    backdrop: std::sync::Arc<Backdrop>,
     /// Per tile (row-major, `tiles_x` per row): centre on the module plane and the radius of a
     /// disc there covering the tile's pixel boxes (mm); `None` when its rays miss the plane.
     tiles: Vec<Option<(Point2<f64>, f64)>>,
@@ -493,7 +493,7 @@ impl<'a> BenchRenderer<'a> {
         let marker_height_mm = spec.module.tube_outer_diameter_mm / 2.0;
         let backdrop_scene =
             Scene::new(BACKGROUND).with(PatternPlane::new(Isometry3::identity(), checkerboard));
-        let backdrop = Backdrop::new(&backdrop_scene, &rays, &pose)?;
+        let backdrop = shared_backdrop(&backdrop_scene, checkerboard, &rays, &pose)?;
         let (tiles, tiles_x) = module_plane_tiles(&camera, &pose, -marker_height_mm);
         let s = spec.square_mm;
         let centre = Point2::new(
@@ -726,6 +726,30 @@ fn shared_rays(
     let r = Arc::new(CameraRays::new(camera, &RenderOptions { supersampling })?);
     *last = Some(Arc::clone(&r));
     Ok(r)
+}
+
+/// The backdrop of a board seen by `rays` from `pose`, shared by the datasets of one process
+/// with the same board, camera and pose (the default session's seven): the last one built is
+/// kept (25 bytes per pixel). `scene` is the board on [`BACKGROUND`].
+fn shared_backdrop(
+    scene: &Scene,
+    board: Checkerboard,
+    rays: &std::sync::Arc<CameraRays>,
+    pose: &Isometry3<f64>,
+) -> Result<std::sync::Arc<Backdrop>, SynthError> {
+    use std::sync::{Arc, Mutex};
+    type Cached = (Checkerboard, Isometry3<f64>, Arc<CameraRays>, Arc<Backdrop>);
+    static LAST: Mutex<Option<Cached>> = Mutex::new(None);
+    let mut last = LAST.lock().unwrap_or_else(|e| e.into_inner());
+    // The rays are shared (`shared_rays`): the same camera has the same Arc, kept alive here.
+    if let Some((b, p, r, backdrop)) = last.as_ref() {
+        if *b == board && p == pose && Arc::ptr_eq(r, rays) {
+            return Ok(Arc::clone(backdrop));
+        }
+    }
+    let backdrop = Arc::new(Backdrop::new(scene, rays, pose)?);
+    *last = Some((board, *pose, Arc::clone(rays), Arc::clone(&backdrop)));
+    Ok(backdrop)
 }
 
 /// The background around the board.

@@ -170,7 +170,7 @@ impl Photometric {
         let half_diag = (u0 * u0 + v0 * v0).sqrt().max(1.0);
         let (sn, cs) = il.direction_deg.to_radians().sin_cos();
         img.pixels
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, c)| {
                 let (u, v) = (
@@ -218,7 +218,7 @@ impl Photometric {
                     } else {
                         0.0
                     };
-                    *v = (*v * 255.0 + n).round().clamp(0.0, 255.0);
+                    *v = quantise(*v * 255.0 + n);
                 }
             });
         plane
@@ -259,39 +259,93 @@ impl FromDynamic for RgbImage {
     }
 }
 
-/// Separable Gaussian blur with clamped borders; σ below 0.05 px is a no-op.
-pub(super) fn blur(p: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
-    if sigma < 0.05 {
-        return p.to_vec();
-    }
+/// The 1-D kernel of [`blur`] (normalised samples of the Gaussian at −r…r) and r.
+fn gauss_kernel(sigma: f64) -> (Vec<f32>, usize) {
     let r = (3.0 * sigma).ceil() as isize;
     let mut k: Vec<f32> = (-r..=r)
         .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
         .collect();
     let s: f32 = k.iter().sum();
     k.iter_mut().for_each(|x| *x /= s);
+    (k, r as usize)
+}
+
+/// Separable Gaussian blur with clamped borders; σ below 0.05 px is a no-op.
+///
+/// Each output is the sum k₀·p₋ᵣ + k₁·p₋ᵣ₊₁ + … in that order (so the result does not depend
+/// on how the loops run); the loops run over whole rows, tap by tap, so that the compiler
+/// can vectorise them across pixels, with the clamped borders handled apart.
+pub(super) fn blur(p: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
+    if sigma < 0.05 {
+        return p.to_vec();
+    }
+    let (k, r) = gauss_kernel(sigma);
     let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
     let mut tmp = vec![0.0f32; p.len()];
     tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, out) in row.iter_mut().enumerate() {
-            *out = k
-                .iter()
-                .enumerate()
-                .map(|(j, kv)| kv * p[y * w + clamp(x as isize + j as isize - r, w)])
-                .sum();
+        let src = &p[y * w..(y + 1) * w];
+        let border = |x: usize| -> f32 {
+            let mut acc = k[0] * src[clamp(x as isize - r as isize, w)];
+            for (j, kv) in k.iter().enumerate().skip(1) {
+                acc += kv * src[clamp(x as isize + j as isize - r as isize, w)];
+            }
+            acc
+        };
+        if w > 2 * r {
+            let inner = &mut row[r..w - r];
+            let n = inner.len();
+            for (o, s) in inner.iter_mut().zip(&src[..n]) {
+                *o = k[0] * s;
+            }
+            for (j, kv) in k.iter().enumerate().skip(1) {
+                for (o, s) in inner.iter_mut().zip(&src[j..j + n]) {
+                    *o += kv * s;
+                }
+            }
+            for x in (0..r).chain(w - r..w) {
+                row[x] = border(x);
+            }
+        } else {
+            for (x, o) in row.iter_mut().enumerate() {
+                *o = border(x);
+            }
         }
     });
     let mut out = vec![0.0f32; p.len()];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, o) in row.iter_mut().enumerate() {
-            *o = k
-                .iter()
-                .enumerate()
-                .map(|(j, kv)| kv * tmp[clamp(y as isize + j as isize - r, h) * w + x])
-                .sum();
+        let src = |j: usize| {
+            let q = clamp(y as isize + j as isize - r as isize, h);
+            &tmp[q * w..(q + 1) * w]
+        };
+        for (o, s) in row.iter_mut().zip(src(0)) {
+            *o = k[0] * s;
+        }
+        for (j, kv) in k.iter().enumerate().skip(1) {
+            for (o, s) in row.iter_mut().zip(src(j)) {
+                *o += kv * s;
+            }
         }
     });
     out
+}
+
+/// `x.round().clamp(0.0, 255.0)` (rounding half away from zero), exactly, for every x but
+/// NaN (→ 0, which the 8-bit cast makes of NaN as well), without the libm call: for
+/// 0 < x < 254.5 the truncation t is floor(x) and x − t is exact.
+#[inline]
+fn quantise(x: f32) -> f32 {
+    if !(x > 0.0) {
+        return 0.0;
+    }
+    if x >= 254.5 {
+        return 255.0;
+    }
+    let t = x as i32 as f32;
+    if x - t >= 0.5 {
+        t + 1.0
+    } else {
+        t
+    }
 }
 
 #[cfg(test)]
@@ -306,6 +360,74 @@ mod tests {
             }
         }
         img
+    }
+
+    /// The blur as first written (a clamped index per tap): the reference of [`blur`].
+    fn blur_reference(p: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
+        let (k, r) = gauss_kernel(sigma);
+        let r = r as isize;
+        let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
+        let mut tmp = vec![0.0f32; p.len()];
+        for y in 0..h {
+            for x in 0..w {
+                tmp[y * w + x] = k
+                    .iter()
+                    .enumerate()
+                    .map(|(j, kv)| kv * p[y * w + clamp(x as isize + j as isize - r, w)])
+                    .sum();
+            }
+        }
+        let mut out = vec![0.0f32; p.len()];
+        for y in 0..h {
+            for x in 0..w {
+                out[y * w + x] = k
+                    .iter()
+                    .enumerate()
+                    .map(|(j, kv)| kv * tmp[clamp(y as isize + j as isize - r, h) * w + x])
+                    .sum();
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn blur_equals_its_reference_bit_for_bit() {
+        // Images narrower and wider than the kernel, several σ.
+        for (w, h) in [(37, 23), (5, 9), (2, 3)] {
+            let p: Vec<f32> = (0..w * h)
+                .map(|i| ((i * 7919 % 1000) as f32 / 999.0).powf(1.7))
+                .collect();
+            for sigma in [0.5, 0.8, 1.5, 3.0] {
+                let (a, b) = (blur(&p, w, h, sigma), blur_reference(&p, w, h, sigma));
+                assert!(
+                    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{w}×{h}, σ {sigma}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn quantise_is_round_then_clamp() {
+        let mut x = -3.0f32;
+        while x < 260.0 {
+            for v in [x, x.next_up(), x.next_down()] {
+                assert_eq!(quantise(v), v.round().clamp(0.0, 255.0), "{v}");
+            }
+            x += 0.125;
+        }
+        for v in [
+            0.49999997f32,
+            0.5,
+            254.49998,
+            254.5,
+            1e9,
+            -1e9,
+            f32::INFINITY,
+        ] {
+            assert_eq!(quantise(v), v.round().clamp(0.0, 255.0), "{v}");
+        }
+        assert_eq!(quantise(f32::NAN) as u8, f32::NAN.round() as u8);
     }
 
     #[test]

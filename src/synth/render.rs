@@ -557,8 +557,8 @@ fn box_gauss_weights(sigma: f64, n: usize) -> (usize, Vec<f32>) {
 const EDGE_CELL_SAMPLES: usize = 4;
 
 /// Pixel rows per parallel task of [`shade_blurred`] (each band traces one pixel row above and
-/// below it again for the edge test, so larger bands waste less).
-const BAND_ROWS: usize = 8;
+/// below it again for the edge test, so larger bands waste less: 6 % at 32 rows).
+const BAND_ROWS: usize = 32;
 
 /// The n sub-rows (each `w·n` cells) of pixel row `v`: each cell the jittered sample of its
 /// 1/n × 1/n cell on edge pixels, the pixel's centre colour elsewhere.
@@ -614,6 +614,11 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
                 .collect();
             let (sr_first, sr_last) = (first * n, last * n + n - 1);
             let mut cells = vec![Colour::BLACK; sub_w];
+            // run_end[j]: the last cell of the run of equal colours holding cell j.
+            let mut run_end = vec![0usize; sub_w];
+            // The filtered value of a span of one colour (most of a board's cells): the same
+            // dot product every time, so computed once per colour and band.
+            let mut uniform: Vec<(Colour, Colour)> = Vec::new();
             for sr in v0 * n..v1 * n {
                 let row = &traced[sr - sr_first];
                 let v = sr / n;
@@ -639,15 +644,39 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
                         }
                     }
                 }
+                for j in (0..sub_w).rev() {
+                    run_end[j] = if j + 1 < sub_w && cells[j + 1] == cells[j] {
+                        run_end[j + 1]
+                    } else {
+                        j
+                    };
+                }
+                let dot = |span: &[Colour]| {
+                    span.iter()
+                        .zip(&k)
+                        .fold(Colour::BLACK, |acc, (c, &kw)| acc + *c * kw)
+                };
                 let o = &mut out[(sr - v0 * n) * w..(sr - v0 * n + 1) * w];
                 for (u, o) in o.iter_mut().enumerate() {
                     if u >= r && u + r < w {
                         // Interior: one contiguous dot product (the kernel sums to 1).
-                        let span = &cells[(u - r) * n..(u + r + 1) * n];
-                        *o = span
-                            .iter()
-                            .zip(&k)
-                            .fold(Colour::BLACK, |acc, (c, &kw)| acc + *c * kw);
+                        let (a, b) = ((u - r) * n, (u + r + 1) * n);
+                        let span = &cells[a..b];
+                        if run_end[a] + 1 >= b {
+                            let c = cells[a];
+                            *o = match uniform.iter().find(|x| x.0 == c) {
+                                Some(x) => x.1,
+                                None => {
+                                    let f = dot(span);
+                                    if uniform.len() < 8 {
+                                        uniform.push((c, f));
+                                    }
+                                    f
+                                }
+                            };
+                        } else {
+                            *o = dot(span);
+                        }
                         continue;
                     }
                     let (mut acc, mut wsum) = (Colour::BLACK, 0.0f32);

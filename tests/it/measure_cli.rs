@@ -193,7 +193,8 @@ fn measures_rendered_datasets_within_the_acceptance_figures() {
             3,
             "rig, calibration, manifest hashed"
         );
-        assert_eq!(run["frames"][0]["sha256"].as_str().unwrap().len(), 64);
+        assert_eq!(run["frames"][0]["blake3"].as_str().unwrap().len(), 64);
+        assert_eq!(run["hash"], "blake3");
     }
 }
 
