@@ -341,11 +341,8 @@ fn quantise(x: f32) -> f32 {
         return 255.0;
     }
     let t = x as i32 as f32;
-    if x - t >= 0.5 {
-        t + 1.0
-    } else {
-        t
-    }
+    // Branch-free: the fraction is as likely ≥ ½ as not.
+    t + ((x - t >= 0.5) as u8) as f32
 }
 
 #[cfg(test)]

@@ -164,6 +164,7 @@ impl CameraRays {
 /// Rays of pixel positions near one pixel: the centre ray moved by the inverse Jacobian of the
 /// projection, then one Newton step (for the real lenses' distortions the result agrees with a
 /// full inverse to ≈ 1e-9 px within a pixel); a full Newton inverse where that is unavailable.
+#[derive(Clone, Copy)]
 struct LocalRays<'a> {
     camera: &'a CameraModel,
     lin: Option<(Vector2<f64>, nalgebra::Matrix2<f64>)>,
@@ -562,10 +563,18 @@ const BAND_ROWS: usize = 32;
 
 /// The n sub-rows (each `w·n` cells) of pixel row `v`: each cell the jittered sample of its
 /// 1/n × 1/n cell on edge pixels, the pixel's centre colour elsewhere.
-fn cell_rows(tracer: &Tracer, rays: &CameraRays, centres: &Centres, v: usize) -> Vec<Vec<Colour>> {
+/// Also returns, per pixel of the row, its local rays when it is an edge pixel (`None`
+/// elsewhere), for the edge cells' re-sampling.
+fn cell_rows<'a>(
+    tracer: &Tracer,
+    rays: &'a CameraRays,
+    centres: &Centres,
+    v: usize,
+) -> (Vec<Vec<Colour>>, Vec<Option<LocalRays<'a>>>) {
     let w = rays.camera.width_px as usize;
     let n = rays.n as usize;
     let mut out = vec![vec![Colour::BLACK; w * n]; n];
+    let mut locals = vec![None; w];
     for u in 0..w {
         let i = v * w + u;
         if !centres.edge[i] {
@@ -580,8 +589,9 @@ fn cell_rows(tracer: &Tracer, rays: &CameraRays, centres: &Centres, v: usize) ->
                 row[u * n + ix] = tracer.trace(local.ray(sample_point(u, v, ix, iy, n)));
             }
         }
+        locals[u] = Some(local);
     }
-    out
+    (out, locals)
 }
 
 /// Box-filtered pixels seen through a lens blur acting before pixel integration. Each
@@ -609,9 +619,14 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
             let first = v0.saturating_sub(1);
             let last = v1.min(h - 1);
             // Cells of pixel rows first…=last, as sub-rows (the neighbours' for the edge test).
-            let traced: Vec<Vec<Colour>> = (first..=last)
-                .flat_map(|v| cell_rows(tracer, rays, centres, v))
-                .collect();
+            let mut traced: Vec<Vec<Colour>> = Vec::with_capacity((last + 1 - first) * n);
+            // Per pixel row of the band, the edge pixels' local rays (one per pixel).
+            let mut locals = Vec::with_capacity(last + 1 - first);
+            for v in first..=last {
+                let (cells, l) = cell_rows(tracer, rays, centres, v);
+                traced.extend(cells);
+                locals.push(l);
+            }
             let (sr_first, sr_last) = (first * n, last * n + n - 1);
             let mut cells = vec![Colour::BLACK; sub_w];
             // run_end[j]: the last cell of the run of equal colours holding cell j.
@@ -622,8 +637,6 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
             for sr in v0 * n..v1 * n {
                 let row = &traced[sr - sr_first];
                 let v = sr / n;
-                // The local rays of the pixel last needed (one per pixel, not per edge cell).
-                let mut local: Option<(usize, LocalRays)> = None;
                 for j in 0..sub_w {
                     let c = row[j];
                     cells[j] = c;
@@ -635,11 +648,8 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
                         || (sr > sr_first && traced[sr - 1 - sr_first][j] != c)
                         || (sr < sr_last && traced[sr + 1 - sr_first][j] != c);
                     if differs {
-                        let u = j / n;
-                        if local.as_ref().is_none_or(|(lu, _)| *lu != u) {
-                            local = Some((u, rays.local(u, v)));
-                        }
-                        if let Some((_, l)) = &local {
+                        // The local rays cell_rows computed for this edge pixel.
+                        if let Some(l) = &locals[v - first][j / n] {
                             cells[j] = edge_cell(tracer, l, sr, j, n, m);
                         }
                     }
