@@ -678,3 +678,21 @@ pub fn decode_only(dataset: &Dataset, tick: &(dyn Fn() + Sync)) -> (usize, f64) 
         .sum();
     (n, t.elapsed().as_secs_f64())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blake3_hex_matches_the_reference_vectors() {
+        // The BLAKE3 paper's test vectors (the empty input; "abc").
+        assert_eq!(
+            blake3_hex(b""),
+            "af1349b9f5f9a1a6a0404dea36dcc9499bcb25c9adc112b7cc9a93cae41f3262"
+        );
+        assert_eq!(
+            blake3_hex(b"abc"),
+            "6437b3ac38465133ffb63b75273a8db548c558465d79db03fd359c6cd5bd9d85"
+        );
+    }
+}
