@@ -334,7 +334,7 @@ pub(super) fn blur(p: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
 /// 0 < x < 254.5 the truncation t is floor(x) and x − t is exact.
 #[inline]
 fn quantise(x: f32) -> f32 {
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         return 0.0;
     }
     if x >= 254.5 {
