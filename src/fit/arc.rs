@@ -403,7 +403,7 @@ pub fn model_error_deg(
     let mean_s = sr.iter().map(|x| x.0).sum::<f64>() / n as f64;
     let (lo, hi) = (sr[0].0 - mean_s, sr[n - 1].0 - mean_s);
     let h = 0.5 * (hi - lo);
-    if !(h > 0.0) {
+    if h.is_nan() || h <= 0.0 {
         return 0.0;
     }
     let u: Vec<f64> = sr.iter().map(|x| (x.0 - mean_s) / h).collect();
@@ -434,7 +434,7 @@ pub fn model_error_deg(
     let var_r =
         res4.norm_squared() / (n - 5) as f64 * correlation_inflation(res4.as_slice()).max(1.0);
     let var_delta = var_r * (g4.dot(&(&inv4 * &g4)) - g2.dot(&(&inv2 * &g2)));
-    if !(var_delta > 0.0) {
+    if var_delta.is_nan() || var_delta <= 0.0 {
         return 0.0;
     }
     // The part of Δ beyond its noise at the test's level: 0 up to the critical value, ≈ |Δ|

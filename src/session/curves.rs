@@ -297,7 +297,7 @@ pub fn quasi_static_curve(
     let tension = |deg: f64| -> Result<f64, String> {
         let th = deg.to_radians();
         let mu = fit.fit.predict(length_mm, th);
-        if !(mu > 0.0) {
+        if mu.is_nan() || mu <= 0.0 {
             return Err(format!(
                 "the fitted μ(L, θ) is {mu:.3} N/mm² ≤ 0 at θ = {deg:.1}°"
             ));
