@@ -245,47 +245,7 @@ pub fn quasi_static_curve(
         model: QUASI_STATIC.to_string(),
         reason,
     };
-    let fitted: Vec<_> = fit.lengths.iter().filter(|l| !l.excluded).collect();
-    let lmin = fitted
-        .iter()
-        .map(|l| l.length_mm)
-        .fold(f64::INFINITY, f64::min);
-    let lmax = fitted
-        .iter()
-        .map(|l| l.length_mm)
-        .fold(f64::NEG_INFINITY, f64::max);
-    if fitted.is_empty() || length_mm < lmin - 1e-9 || length_mm > lmax + 1e-9 {
-        let why = if fit
-            .excluded_lengths_mm
-            .iter()
-            .any(|e| (e - length_mm).abs() < 1e-9)
-        {
-            " (this length is excluded from the fit in session.toml's [fit])"
-        } else {
-            ""
-        };
-        return Err(omit(format!(
-            "L = {length_mm} mm is outside the joint lengths the μ(L, θ) surface was fitted on \
-             ({lmin}–{lmax} mm){why}: the model has no identified μ here"
-        )));
-    }
-    // The surface's angles: at this length when it was fitted, else over all fitted lengths.
-    let (fit_lo, fit_hi) = match fitted
-        .iter()
-        .find(|l| (l.length_mm - length_mm).abs() < 1e-9)
-    {
-        Some(l) => (l.theta_min_deg, l.theta_max_deg),
-        None => (
-            fitted
-                .iter()
-                .map(|l| l.theta_min_deg)
-                .fold(f64::INFINITY, f64::min),
-            fitted
-                .iter()
-                .map(|l| l.theta_max_deg)
-                .fold(f64::NEG_INFINITY, f64::max),
-        ),
-    };
+    let (fit_lo, fit_hi) = surface_angles(fit, length_mm).map_err(omit)?;
     let (lo, hi) = (measured_deg.0.max(fit_lo), measured_deg.1.min(fit_hi));
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
         return Err(omit(format!(
@@ -339,40 +299,10 @@ pub fn quasi_static_curve(
     };
     // Dashed beyond: walk outwards while the model gives a value and T keeps its order.
     let step = (hi - lo) / QS_STEPS as f64;
-    let mut below = Vec::new();
-    let mut deg = lo - step;
-    let mut last = domain.tension_min_n;
-    while deg > 0.0 {
-        match tension(deg) {
-            Ok(t) if t < last => {
-                below.push(CurvePoint {
-                    tension_n: t,
-                    bend_deg: deg,
-                });
-                last = t;
-            }
-            _ => break,
-        }
-        deg -= step;
-    }
+    let mut below = extrapolate(&tension, lo, -step, 0.0, domain.tension_min_n);
     below.reverse();
-    let mut above = Vec::new();
     let top = QS_EXTRAPOLATE_ABOVE * measured_deg.1;
-    let mut deg = hi + step;
-    let mut last = domain.tension_max_n;
-    while deg <= top + 1e-12 {
-        match tension(deg) {
-            Ok(t) if t > last => {
-                above.push(CurvePoint {
-                    tension_n: t,
-                    bend_deg: deg,
-                });
-                last = t;
-            }
-            _ => break,
-        }
-        deg += step;
-    }
+    let above = extrapolate(&tension, hi, step, top, domain.tension_max_n);
     // The domain's ends join the dashed parts to the solid one.
     let mut extrapolated_below = below;
     if !extrapolated_below.is_empty() {
@@ -392,6 +322,90 @@ pub fn quasi_static_curve(
         extrapolated_below,
         extrapolated_above,
     })
+}
+
+/// The angles (deg) the μ(L, θ) surface was fitted on at `length_mm` (over all fitted lengths
+/// when this length was not one of them), or why the surface does not hold at this length.
+fn surface_angles(fit: &FitModulusReport, length_mm: f64) -> Result<(f64, f64), String> {
+    let fitted: Vec<_> = fit.lengths.iter().filter(|l| !l.excluded).collect();
+    let lmin = fitted
+        .iter()
+        .map(|l| l.length_mm)
+        .fold(f64::INFINITY, f64::min);
+    let lmax = fitted
+        .iter()
+        .map(|l| l.length_mm)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if fitted.is_empty() || length_mm < lmin - 1e-9 || length_mm > lmax + 1e-9 {
+        let why = if fit
+            .excluded_lengths_mm
+            .iter()
+            .any(|e| (e - length_mm).abs() < 1e-9)
+        {
+            " (this length is excluded from the fit in session.toml's [fit])"
+        } else {
+            ""
+        };
+        return Err(format!(
+            "L = {length_mm} mm is outside the joint lengths the μ(L, θ) surface was fitted on \
+             ({lmin}–{lmax} mm){why}: the model has no identified μ here"
+        ));
+    }
+    // The surface's angles: at this length when it was fitted, else over all fitted lengths.
+    let (fit_lo, fit_hi) = match fitted
+        .iter()
+        .find(|l| (l.length_mm - length_mm).abs() < 1e-9)
+    {
+        Some(l) => (l.theta_min_deg, l.theta_max_deg),
+        None => (
+            fitted
+                .iter()
+                .map(|l| l.theta_min_deg)
+                .fold(f64::INFINITY, f64::min),
+            fitted
+                .iter()
+                .map(|l| l.theta_max_deg)
+                .fold(f64::NEG_INFINITY, f64::max),
+        ),
+    };
+    Ok((fit_lo, fit_hi))
+}
+
+/// The model's points from `from_deg` outwards by `step_deg` (negative: down) while the angle
+/// stays on this side of `limit_deg` (exclusive below 0°), the model gives a tension and the
+/// tension keeps moving away from `edge_n` (the domain's tension at `from_deg`), in walking
+/// order.
+fn extrapolate(
+    tension: &dyn Fn(f64) -> Result<f64, String>,
+    from_deg: f64,
+    step_deg: f64,
+    limit_deg: f64,
+    edge_n: f64,
+) -> Vec<CurvePoint> {
+    let mut out = Vec::new();
+    let mut last = edge_n;
+    let mut deg = from_deg + step_deg;
+    let inside = |d: f64| {
+        if step_deg < 0.0 {
+            d > limit_deg
+        } else {
+            d <= limit_deg + 1e-12
+        }
+    };
+    while inside(deg) {
+        match tension(deg) {
+            Ok(t) if (t - last) * step_deg.signum() > 0.0 => {
+                out.push(CurvePoint {
+                    tension_n: t,
+                    bend_deg: deg,
+                });
+                last = t;
+            }
+            _ => break,
+        }
+        deg += step_deg;
+    }
+    out
 }
 
 /// Virtual-work curves of the multi-joint dataset `dataset`: joint angles `predicted_deg[row][j]`

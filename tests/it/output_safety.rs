@@ -305,7 +305,11 @@ fn results_are_one_set(out: &Path) -> Result<(), String> {
             .as_str()
             .ok_or(format!("{name} not in run.json"))?;
         let bytes = std::fs::read(out.join(name)).map_err(|e| format!("{name}: {e}"))?;
-        let got = hex(&Sha256::digest(&bytes));
+        // The record names its hash (BLAKE3 since the frames' hashes moved to it).
+        let got = match v["hash"].as_str() {
+            Some("blake3") => blake3::hash(&bytes).to_hex().to_string(),
+            _ => hex(&Sha256::digest(&bytes)),
+        };
         if got != want {
             return Err(format!("{name} is not the one run.json describes"));
         }
