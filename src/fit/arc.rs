@@ -30,6 +30,10 @@ pub struct ArcSettings {
     /// residuals cannot show because it moves every point alike. It changes the radius, so θ
     /// by θ·κ·δ ([`edge_bias_sigma_deg`]); 0 = not modelled.
     pub edge_bias_mm: f64,
+    /// Add the circle model's error ([`model_error_deg`]) to the uncertainty: on for a
+    /// marker's own circle, off on a vertebra chain, whose model already holds what a single
+    /// circle misses (the straight vertebra parts a marker may reach onto).
+    pub model_error: bool,
 }
 
 impl ArcSettings {
@@ -47,6 +51,7 @@ impl ArcSettings {
             max_bend_sigma_deg: f64::INFINITY,
             extra_sigma_deg: 0.0,
             edge_bias_mm: 0.0,
+            model_error: true,
         }
     }
 }
@@ -207,7 +212,11 @@ pub fn assess_arc(
     let n = points.len();
     let fit_sigma_deg = bend_sigma_deg;
     let kappa = circle.curvature_per_mm();
-    let model_deg = model_error_deg(&circle, points, settings.marker_length_mm);
+    let model_deg = if settings.model_error {
+        model_error_deg(points, settings.marker_length_mm)
+    } else {
+        0.0
+    };
     let bend_sigma_deg = fit_sigma_deg
         .hypot(settings.extra_sigma_deg)
         .hypot(model_deg)
@@ -371,10 +380,10 @@ pub fn edge_bias_sigma_deg(marker_length_mm: f64, kappa_per_mm: f64, shift_mm: f
 /// circle.
 const MODEL_ERROR_Z: f64 = 2.576;
 
-/// The circle model's error of θ (deg): 0 unless the centre line departs significantly from a
-/// circle, else |θ(circle) − θ(curvature varying along the arc)|.
+/// The circle model's error of θ (deg): 0 unless the centre line `points` (mm) departs
+/// significantly from a circle, else |θ(circle) − θ(curvature varying along the arc)|.
 ///
-/// In the arc coordinate s (scaled to u = s/h, h the half-span) the residuals are fitted by
+/// About the points' own circle (Hyper fit), in the arc coordinate s (scaled to u = s/h, h the half-span) the residuals are fitted by
 /// the normal displacement of a circle's perturbation, r = c₀ + c₁u + c₂u², and by one whose
 /// curvature varies quadratically along the arc, r = c₀ + … + c₄u⁴ (δκ(s) = r''(s)). The bend
 /// angle θ = L·κ̄ differs between the two by Δ = L·(mean δκ over the marker − the circle's δκ).
@@ -386,15 +395,18 @@ const MODEL_ERROR_Z: f64 = 2.576;
 /// a tube bent unevenly) and the model's error is the part of Δ beyond that noise,
 /// √(Δ² − 2.576²·var Δ) (≈ |Δ| far beyond it); otherwise 0. With fewer than 12 points
 /// there is no test and it is 0.
-pub fn model_error_deg(
-    circle: &super::Circle,
-    points: &[Point2<f64>],
-    marker_length_mm: f64,
-) -> f64 {
+pub fn model_error_deg(points: &[Point2<f64>], marker_length_mm: f64) -> f64 {
     let n = points.len();
     if n < 12 {
         return 0.0;
     }
+    // The points' own circle (Hyper), not the one the angle came from: on a vertebra chain
+    // the joint's circle is constrained by its neighbours, and its residuals would mix that
+    // constraint with a departure from a circle.
+    let Ok(own) = fit_circle(Method::Hyper, points) else {
+        return 0.0;
+    };
+    let circle = &own;
     let mut sr: Vec<(f64, f64)> = points
         .iter()
         .map(|p| (circle.arc_coordinate_mm(p), circle.distance(p)))

@@ -346,8 +346,7 @@ fn model_error_is_zero_on_a_noisy_circle_and_covers_a_curve_that_is_not_one() {
     let mut alarms = 0;
     for _ in 0..100 {
         let p = arc(3.0, 30.0, 60, 0.005, 0.3, &mut rng);
-        let (c, _) = geometric(&p).unwrap();
-        if model_error_deg(&c, &p, 3.0) > 0.0 {
+        if model_error_deg(&p, 3.0) > 0.0 {
             alarms += 1;
         }
     }
@@ -360,7 +359,7 @@ fn model_error_is_zero_on_a_noisy_circle_and_covers_a_curve_that_is_not_one() {
     let theta_true = (len * k0 + k2 * len.powi(3) / 12.0).to_degrees();
     let theta_circle = (len * c.curvature_per_mm()).to_degrees();
     let miss = (theta_circle - theta_true).abs();
-    let model = model_error_deg(&c, &p, len);
+    let model = model_error_deg(&p, len);
     assert!(miss > 0.05, "the circle misses by {miss}°");
     assert!(
         (model - miss).abs() <= 0.25 * miss,

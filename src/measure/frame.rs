@@ -681,6 +681,7 @@ fn refine_run(
         settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
         settings.extra_sigma_deg = extra_sigma[k];
         settings.edge_bias_mm = EDGE_BIAS_PX / px;
+        settings.model_error = false;
         let sigma_deg = (joints[k].marker_length_mm * fit.kappa_sigma_per_mm[i]).to_degrees();
         out[k].arc = assess_arc(
             fit.circles[i],
