@@ -326,6 +326,18 @@ pub fn assess_arc(
     }
 }
 
+/// (arc coordinate (mm), signed distance (mm)) of each of `points` about `circle`, sorted along
+/// the arc, and the mean arc coordinate.
+fn residuals_along_arc(circle: &super::Circle, points: &[Point2<f64>]) -> (Vec<(f64, f64)>, f64) {
+    let mut sr: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (circle.arc_coordinate_mm(p), circle.distance(p)))
+        .collect();
+    sr.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mean_s = sr.iter().map(|x| x.0).sum::<f64>() / points.len().max(1) as f64;
+    (sr, mean_s)
+}
+
 /// Standard uncertainty of the fitted curvature (1/mm) from the residuals of `points` about
 /// `circle`.
 ///
@@ -344,12 +356,7 @@ pub fn curvature_sigma_per_mm(circle: &super::Circle, points: &[Point2<f64>]) ->
     if n < 4 {
         return f64::INFINITY;
     }
-    let mut sr: Vec<(f64, f64)> = points
-        .iter()
-        .map(|p| (circle.arc_coordinate_mm(p), circle.distance(p)))
-        .collect();
-    sr.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mean_s = sr.iter().map(|x| x.0).sum::<f64>() / n as f64;
+    let (sr, mean_s) = residuals_along_arc(circle, points);
     let mut ata = nalgebra::Matrix3::<f64>::zeros();
     for &(s, _) in &sr {
         let s = s - mean_s;
@@ -407,12 +414,7 @@ pub fn model_error_deg(points: &[Point2<f64>], marker_length_mm: f64) -> f64 {
         return 0.0;
     };
     let circle = &own;
-    let mut sr: Vec<(f64, f64)> = points
-        .iter()
-        .map(|p| (circle.arc_coordinate_mm(p), circle.distance(p)))
-        .collect();
-    sr.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mean_s = sr.iter().map(|x| x.0).sum::<f64>() / n as f64;
+    let (sr, mean_s) = residuals_along_arc(circle, points);
     let (lo, hi) = (sr[0].0 - mean_s, sr[n - 1].0 - mean_s);
     let h = 0.5 * (hi - lo);
     if h.is_nan() || h <= 0.0 {
