@@ -181,7 +181,7 @@ impl OutputPlan {
 }
 
 /// An error and its sources, `outer: inner: …`.
-fn chain(e: &dyn std::error::Error) -> String {
+pub(crate) fn chain(e: &dyn std::error::Error) -> String {
     let mut s = e.to_string();
     let mut src = e.source();
     while let Some(c) = src {

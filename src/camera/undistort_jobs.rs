@@ -117,16 +117,7 @@ pub fn plan(input: &Path, output: &Path, calib: &Path, force: bool) -> Result<Jo
     Ok(Jobs { pairs, folder })
 }
 
-/// An error and its sources, `outer: inner: …`.
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut src = e.source();
-    while let Some(c) = src {
-        s.push_str(&format!(": {c}"));
-        src = c.source();
-    }
-    s
-}
+use super::outputs::chain;
 
 /// Undistorts one image into `output` (through `folder` when given).
 fn run_one(

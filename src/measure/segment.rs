@@ -67,6 +67,19 @@ fn hsv(gains: &[f32; 3], b: u8, g: u8, r: u8) -> (f32, f32, f32, f32) {
     (h * 60.0, c / max, max / 255.0, c / 255.0)
 }
 
+/// HSV saturation and value (0…1) of white-balanced channels: the cheap pre-test of
+/// [`Classifier::strict`] and of the coarse search's rows, written once so the two stay exact.
+#[inline]
+fn saturation_value(rr: f32, gg: f32, bb: f32) -> (f32, f32) {
+    let max = rr.max(gg).max(bb);
+    let min = rr.min(gg).min(bb);
+    if max > 0.0 {
+        ((max - min) / max, max / 255.0)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
 impl Classifier {
     /// Gains from the median white BGR of the pattern.
     pub fn new(ranges: Vec<HueRange>, white_bgr: [f64; 3]) -> Classifier {
@@ -91,13 +104,7 @@ impl Classifier {
         let bb = (b as f32 * self.gains[0]).min(255.0);
         let gg = (g as f32 * self.gains[1]).min(255.0);
         let rr = (r as f32 * self.gains[2]).min(255.0);
-        let max = rr.max(gg).max(bb);
-        let min = rr.min(gg).min(bb);
-        let (s0, v0) = if max > 0.0 {
-            ((max - min) / max, max / 255.0)
-        } else {
-            (0.0, 0.0)
-        };
+        let (s0, v0) = saturation_value(rr, gg, bb);
         if !self
             .ranges
             .iter()
@@ -206,13 +213,7 @@ pub fn coarse_regions(
                 balanced[1][row[x + 1] as usize],
                 balanced[2][row[x + 2] as usize],
             );
-            let max = rr.max(gg).max(bb);
-            let min = rr.min(gg).min(bb);
-            let (s0, v0) = if max > 0.0 {
-                ((max - min) / max, max / 255.0)
-            } else {
-                (0.0, 0.0)
-            };
+            let (s0, v0) = saturation_value(rr, gg, bb);
             *cand = limits
                 .iter()
                 .fold(false, |a, &(ms, mv)| a | ((s0 >= ms) & (v0 >= mv)));

@@ -513,6 +513,27 @@ mod tests {
     }
 
     #[test]
+    fn a_bad_curves_file_is_named_with_what_is_wrong() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(CURVES_FILE);
+        let err = CurveSet::read(&p).unwrap_err().to_string();
+        assert!(err.contains("curves.json"), "{err}");
+        std::fs::write(&p, "{ not json").unwrap();
+        let err = CurveSet::read(&p).unwrap_err().to_string();
+        assert!(err.contains("curves.json: not a curves file"), "{err}");
+        // A fold written by hand is refused on reading, with the dataset and joint.
+        let mut set = CurveSet::default();
+        set.curves
+            .push(curve(vec![(1.0, 5.0), (2.0, 10.0), (1.5, 15.0)]));
+        std::fs::write(&p, serde_json::to_string(&set).unwrap()).unwrap();
+        let err = CurveSet::read(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("d joint 1") && err.contains("not a function of tension"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn virtual_work_curves_follow_the_measured_tensions() {
         let c = virtual_work_curves(
             "m",
