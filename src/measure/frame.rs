@@ -287,19 +287,25 @@ fn measure_frame_with(
             out.push(failed(format!("marker colour {colour} not found")));
             continue;
         };
-        let (rect, bytes) = frame.region_bgr(
-            rect.0,
-            rect.1,
-            rect.2,
-            rect.3,
-            setup.settings.denoise_sigma_px,
-        )?;
         let max_gap_mm = MAX_GAP_MM.max(MAX_GAP_SHARE * joint.marker_length_mm);
         let line_settings = LineSettings {
             min_pixels: MIN_MARKER_PIXELS,
             max_gap_px: max_gap_mm * board.px_per_mm,
             reach_px: REACH_SHARE * joint.marker_length_mm * board.px_per_mm,
         };
+        let pad = unseen_pad_px(
+            rect,
+            margin,
+            joint.marker_length_mm * board.px_per_mm,
+            line_settings.reach_px,
+        );
+        let (rect, bytes) = frame.region_bgr(
+            rect.0 - pad,
+            rect.1 - pad,
+            rect.2 + 2 * pad,
+            rect.3 + 2 * pad,
+            setup.settings.denoise_sigma_px,
+        )?;
         let Some(line) = centre_line(&cls, k, rect, &bytes, &line_settings, &edge) else {
             out.push(failed(format!(
                 "marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels \
@@ -415,6 +421,21 @@ const MAX_WASHED_FRACTION: f64 = 0.25;
 /// A pixel this close (px) to a grid line of the pattern where both squares beside the line
 /// still show the pattern is on a visible pattern edge: any colour there is a fringe.
 const EDGE_FRINGE_PX: f64 = 3.0;
+
+/// How far (px) to grow a marker's coarse region `rect` (its hits' bounding box grown by
+/// `margin`) on every side so that it holds the whole marker of arc length `marker_px`: the
+/// part the coarse search did not see (a piece past a painted gap, ink a highlight washed the
+/// colour out of) is at most the marker's length less the diagonal of what it saw, at one end
+/// or the other, and never further than the profiles reach (`reach_px` beyond the strict
+/// pixels). A marker seen whole gets no pad, so its stations stay clipped near its ends.
+fn unseen_pad_px(rect: (i32, i32, i32, i32), margin: i32, marker_px: f64, reach_px: f64) -> i32 {
+    let seen_px =
+        f64::from((rect.2 - 2 * margin).max(0)).hypot(f64::from((rect.3 - 2 * margin).max(0)));
+    let unseen_px = (marker_px - seen_px).max(0.0);
+    (unseen_px.min(reach_px) - f64::from(margin))
+        .max(0.0)
+        .ceil() as i32
+}
 
 /// |θ(masked centres) − θ(centres with the washed-out samples unmasked)| (deg) by `method`
 /// (Hyper for the geometric fit), 0 when nothing was washed out; infinite when either fit
