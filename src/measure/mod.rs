@@ -27,7 +27,7 @@ pub use decode_check::decode_check;
 pub use frame::{
     decode_frame, measure_frame, measure_frame_timed, JointResult, Settings, Setup, StageTimes,
 };
-pub use run::{decode_only, run, PatternReference, RunOutcome};
+pub use run::{decode_only, run, run_keeping_overlays, PatternReference, RunOutcome};
 pub use summary::summary_table;
 
 use thiserror::Error;

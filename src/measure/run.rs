@@ -299,6 +299,21 @@ pub fn run(
     out: &OutDir,
     tick: &(dyn Fn() + Sync),
 ) -> Result<RunOutcome, MeasureError> {
+    run_keeping_overlays(dataset, problems, settings, out, tick, None)
+}
+
+/// [`run`], writing with `settings.overlays` only the overlays of the first `keep` frames
+/// measured (in the natural order of the overlay file names: "f2" before "f10") instead of one
+/// per frame, when `keep` is given — the same files as writing all and removing the rest,
+/// without drawing and encoding the others. `None` = every frame's overlay.
+pub fn run_keeping_overlays(
+    dataset: &Dataset,
+    problems: &[Problem],
+    settings: &Settings,
+    out: &OutDir,
+    tick: &(dyn Fn() + Sync),
+    keep: Option<usize>,
+) -> Result<RunOutcome, MeasureError> {
     let resolved = |p: &Path| crate::output::guard::resolve(p).unwrap_or_else(|_| p.to_path_buf());
     let (root, out_root) = (resolved(&dataset.root), out.dir());
     if out_root.starts_with(&root) || root.starts_with(&out_root) {
@@ -341,10 +356,56 @@ pub fn run(
     let cam = &dataset.camera;
     let height_mm = dataset.rig.pattern.marker_height_mm;
     let overlay_dir = out.sub("overlays")?;
-    let records: Vec<FrameRecord> = dataset
+    // With `keep`: the frames by overlay name in natural order; the first `keep` of them are
+    // drawn in the parallel pass, later ones only in place of those that could not be measured.
+    let overlay_rank: Vec<usize> = {
+        let mut order: Vec<usize> = (0..dataset.frames.len()).collect();
+        order.sort_by_cached_key(|&i| {
+            crate::session::spec::natural_key(&overlay_name(&dataset.frames[i].frame))
+        });
+        let mut rank = vec![0; order.len()];
+        for (r, &i) in order.iter().enumerate() {
+            rank[i] = r;
+        }
+        rank
+    };
+    let draw_now = |i: usize| settings.overlays && keep.is_none_or(|k| overlay_rank[i] < k);
+    let frame_board = |frame: &Frame| -> Result<std::borrow::Cow<'_, BoardMap>, MeasureError> {
+        match &shared_board {
+            Some(b) => Ok(std::borrow::Cow::Borrowed(b)),
+            None if settings.pattern_per_frame => frame
+                .gray()
+                .map_err(MeasureError::from)
+                .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
+                .and_then(|b| b.check_residual(&dataset.rig.calibration).map(|()| b))
+                .map(std::borrow::Cow::Owned),
+            None if residual_error.is_some() => Err(MeasureError::PatternResidual {
+                rms_px: residual_error.unwrap_or(f64::NAN),
+                limit_px: super::board::MAX_RESIDUAL_RMS_PX,
+                calibration: dataset.rig.calibration.clone(),
+            }),
+            None => Err(MeasureError::Pattern(format!(
+                "not found in the first {} frames ({})",
+                PATTERN_TRIES.min(dataset.frames.len()),
+                pattern_error.clone().unwrap_or_default()
+            ))),
+        }
+    };
+    let write_overlay =
+        |e: &FrameEntry, frame: &Frame, board: &BoardMap, joints: &[JointResult]| {
+            let o = overlay_for(board, height_mm, joints);
+            overlay_png(frame, &o)
+                .map_err(MeasureError::from)
+                .and_then(|png| Ok(overlay_dir.write(&overlay_name(&e.frame), &png)?))
+                .map_err(|err| format!("overlay not written: {err}"))
+        };
+    // Per frame: its record, whether it was measured (it may have an overlay) and whether its
+    // overlay was written.
+    let mut records: Vec<(FrameRecord, bool, bool)> = dataset
         .frames
         .par_iter()
-        .map(|e| {
+        .enumerate()
+        .map(|(i, e)| {
             let rec = |blake3: String, joints, error: Option<String>, board| FrameRecord {
                 entry: e.clone(),
                 blake3,
@@ -352,6 +413,7 @@ pub fn run(
                 error,
                 board,
             };
+            let (mut measured, mut overlay) = (false, false);
             let out = match read_decode(&dataset.root, e) {
                 Err((bytes, err)) => {
                     let msg = err.to_string();
@@ -382,26 +444,7 @@ pub fn run(
                 Ok((bytes, frame)) => {
                     let digest = blake3_hex(&bytes);
                     drop(bytes);
-                    let board = match &shared_board {
-                        Some(b) => Ok(std::borrow::Cow::Borrowed(b)),
-                        None if settings.pattern_per_frame => frame
-                            .gray()
-                            .map_err(MeasureError::from)
-                            .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
-                            .and_then(|b| b.check_residual(&dataset.rig.calibration).map(|()| b))
-                            .map(std::borrow::Cow::Owned),
-                        None if residual_error.is_some() => Err(MeasureError::PatternResidual {
-                            rms_px: residual_error.unwrap_or(f64::NAN),
-                            limit_px: super::board::MAX_RESIDUAL_RMS_PX,
-                            calibration: dataset.rig.calibration.clone(),
-                        }),
-                        None => Err(MeasureError::Pattern(format!(
-                            "not found in the first {} frames ({})",
-                            PATTERN_TRIES.min(dataset.frames.len()),
-                            pattern_error.clone().unwrap_or_default()
-                        ))),
-                    };
-                    match board {
+                    match frame_board(&frame) {
                         Err(err) => {
                             let msg = err.to_string();
                             rec(
@@ -420,19 +463,14 @@ pub fn run(
                             let per_frame = settings.pattern_per_frame.then(|| board.report());
                             match measure_frame(&setup, &frame) {
                                 Ok(joints) => {
-                                    let mut error = None;
-                                    if settings.overlays {
-                                        let o = overlay_for(&board, height_mm, &joints);
-                                        let r = overlay_png(&frame, &o)
-                                            .map_err(MeasureError::from)
-                                            .and_then(|png| {
-                                                Ok(overlay_dir
-                                                    .write(&overlay_name(&e.frame), &png)?)
-                                            });
-                                        if let Err(err) = r {
-                                            error = Some(format!("overlay not written: {err}"));
-                                        }
-                                    }
+                                    let drawn = draw_now(i);
+                                    let error = if drawn {
+                                        write_overlay(e, &frame, &board, &joints).err()
+                                    } else {
+                                        None
+                                    };
+                                    measured = true;
+                                    overlay = drawn && error.is_none();
                                     rec(digest, joints, error, per_frame)
                                 }
                                 Err(err) => {
@@ -450,10 +488,37 @@ pub fn run(
                 }
             };
             tick();
-            out
+            (out, measured, overlay)
         })
         .collect();
-    let mut records = records;
+    // With `keep`: frames measured beyond the first `keep` by name take the places of those
+    // among them that were not measured (decoded again; rare).
+    if let (true, Some(k)) = (settings.overlays, keep) {
+        let mut by_rank: Vec<usize> = (0..records.len()).collect();
+        by_rank.sort_by_key(|&i| overlay_rank[i]);
+        let mut missing = by_rank.iter().take(k).filter(|&&i| !records[i].2).count();
+        for &i in by_rank.iter().skip(k) {
+            if missing == 0 {
+                break;
+            }
+            let (r, measured, _) = &mut records[i];
+            if !*measured {
+                continue;
+            }
+            let drawn = read_decode(&dataset.root, &r.entry)
+                .map_err(|(_, err)| format!("overlay not written: {err}"))
+                .and_then(|(_, frame)| {
+                    let board =
+                        frame_board(&frame).map_err(|err| format!("overlay not written: {err}"))?;
+                    write_overlay(&r.entry, &frame, &board, &r.joints)
+                });
+            match drawn {
+                Ok(()) => missing -= 1,
+                Err(err) => r.error = Some(err),
+            }
+        }
+    }
+    let mut records: Vec<FrameRecord> = records.into_iter().map(|r| r.0).collect();
     // Frames listed in the manifest but not on disk: failed rows, in manifest order.
     for e in &dataset.missing {
         let msg = format!("{}: frame listed in the manifest is not on disk", e.frame);

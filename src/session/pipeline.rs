@@ -278,6 +278,7 @@ fn measure_body(
     ds_dir: &Path,
     camera: Option<&CameraModel>,
     settings: &Settings,
+    keep_overlays: usize,
     out: &OutDir,
     progress: &dyn Progress,
 ) -> Result<(StageStatus, Vec<String>), String> {
@@ -305,8 +306,15 @@ fn measure_body(
         return Err(messages.join("; "));
     }
     let tick = || progress.tick();
-    let outcome = crate::measure::run(&ds, &problems, settings, out, &tick)
-        .map_err(|e| format!("{}: {e}", ds_dir.display()))?;
+    let outcome = crate::measure::run_keeping_overlays(
+        &ds,
+        &problems,
+        settings,
+        out,
+        &tick,
+        Some(keep_overlays),
+    )
+    .map_err(|e| format!("{}: {e}", ds_dir.display()))?;
     for p in outcome.problems.iter().skip(problems.len()) {
         messages.push(p.to_string());
     }
@@ -665,7 +673,16 @@ pub fn run_session(
                         dir.display()
                     ));
                 }
-                let r = measure_body(&dir, camera.as_ref(), &settings, out, progress);
+                // Only the overlays kept are drawn (`keep_first_overlays` then finds nothing
+                // more to remove).
+                let r = measure_body(
+                    &dir,
+                    camera.as_ref(),
+                    &settings,
+                    spec.measure.overlays,
+                    out,
+                    progress,
+                );
                 keep_first_overlays(out, spec.measure.overlays);
                 r
             },
