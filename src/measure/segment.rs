@@ -500,11 +500,15 @@ pub fn centre_line(
     let rh = npx / rw;
     // Strict pixels inside a band of the colour and off the pattern's edges.
     let mut strict = Vec::new();
+    // Pixels of the colour (strict test alone): what tells ink from other dark things (an
+    // occluder, a vertebra, another joint's marker) beyond the strict band's extent.
+    let mut of_colour = vec![false; npx];
     for i in 0..npx {
         let p = &bgr[i * 3..i * 3 + 3];
         if cls.strict(p[0], p[1], p[2]) != Some(k) {
             continue;
         }
+        of_colour[i] = true;
         let (lx, ly) = (i % rw, i / rw);
         if !interior(cls, bgr, rw, rh, lx, ly, k) {
             continue;
@@ -798,8 +802,28 @@ pub fn centre_line(
         ink.sort_by(|a, b| a.total_cmp(b));
         let med = ink[ink.len() / 2];
         let level = 0.5 * med;
+        // A station beyond the strict band's extent is marker only where its band shows the
+        // colour or was washed out (the luma weight alone also sees an occluder, a vertebra or
+        // another joint's marker there).
+        let coloured = |i: usize| -> bool {
+            let (st, c) = (&stations[i], centres[i].c);
+            let n = (band_half / PROFILE_STEP_PX).ceil() as i64;
+            (-n..=n).any(|j| {
+                let q = st.p + st.n * (c + j as f64 * PROFILE_STEP_PX);
+                let (fx, fy) = ((q.x - rx as f64).round(), (q.y - ry as f64).round());
+                fx >= 0.0
+                    && fy >= 0.0
+                    && (fx as usize) < rw
+                    && (fy as usize) < rh
+                    && of_colour[fy as usize * rw + fx as usize]
+            })
+        };
+        let beyond_core = |i: usize| i < core.0 || i > core.1;
         // Stations with ink, or washed out (unknown): pieces of the marker; the rest: no ink.
-        let inked = |i: usize| centres[i].ink.is_nan() || level.is_nan() || centres[i].ink >= level;
+        let inked = |i: usize| {
+            (centres[i].ink.is_nan() || level.is_nan() || centres[i].ink >= level)
+                && (!beyond_core(i) || centres[i].washed || coloured(i))
+        };
         let mut pieces: Vec<(usize, usize)> = Vec::new();
         let mut i = 0;
         while i < centres.len() {

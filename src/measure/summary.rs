@@ -2,6 +2,10 @@
 //! and the case difference — the layout of the dissertation's Tables 4.3–4.5 — followed by the
 //! counts behind every number and a note wherever a value is missing.
 //!
+//! `avg_joint<J>_sigma_deg` and `overall_sigma_deg` are the 1σ of those averages propagated
+//! from the frames' `bend_sigma_deg` (frames independent; the case-to-case spread is
+//! `case_diff_deg`).
+//!
 //! Failed joints never enter a cell. A case whose frames all failed for a joint leaves that
 //! cell empty; the joint's average is then taken over the cases present, and
 //! `avg_joint<J>_n_cases` and `note` say so (e.g. "joint 2: case 1 missing (frames/f0003.jpg
@@ -20,6 +24,8 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
     cases.dedup();
     // (tension in µN to group exactly, case, joint) → angles.
     let mut acc: BTreeMap<(i64, u32, usize), Vec<f64>> = BTreeMap::new();
+    // The same key → the angles' 1σ (bend_sigma_deg).
+    let mut acc_sigma: BTreeMap<(i64, u32, usize), Vec<f64>> = BTreeMap::new();
     // (tension, case, joint) → frames whose joint failed.
     let mut lost: BTreeMap<(i64, u32, usize), Vec<String>> = BTreeMap::new();
     let mut frames: BTreeMap<i64, usize> = BTreeMap::new();
@@ -32,6 +38,7 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
             let key = (t, r.entry.case, j.joint);
             if j.arc.status != ArcStatus::Failed && j.arc.bend_deg.is_finite() {
                 acc.entry(key).or_default().push(j.arc.bend_deg);
+                acc_sigma.entry(key).or_default().push(j.arc.bend_sigma_deg);
             } else {
                 lost.entry(key).or_default().push(r.entry.frame.clone());
             }
@@ -57,6 +64,10 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
     for j in 1..=n_joints {
         header.push(format!("avg_joint{j}_n_cases"));
     }
+    for j in 1..=n_joints {
+        header.push(format!("avg_joint{j}_sigma_deg"));
+    }
+    header.push("overall_sigma_deg".into());
     header.push("note".into());
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     let mut table = Table::new("Bend angle per tension (layout of Tables 4.3–4.5)", &hdr);
@@ -71,6 +82,8 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
         let mut row = vec![Cell::num(n_joints as f64, 0), Cell::num(t as f64 / 1e6, 2)];
         // Per joint: (case, case mean) of the cases with a measured value.
         let mut per_joint: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n_joints];
+        // Per joint: the variance of each of those case means from its frames' σ.
+        let mut per_joint_var: Vec<Vec<f64>> = vec![Vec::new(); n_joints];
         let mut notes: Vec<String> = Vec::new();
         for c in &cases {
             let listed = case_frames.get(&(t, *c)).copied().unwrap_or(0);
@@ -81,6 +94,9 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
                 let m = acc.get(&(t, *c, j)).map(|v| mean(v)).unwrap_or(f64::NAN);
                 if m.is_finite() {
                     per_joint[j - 1].push((*c, m));
+                    let sig = acc_sigma.get(&(t, *c, j)).map_or(&[][..], |v| v.as_slice());
+                    let n = sig.len().max(1) as f64;
+                    per_joint_var[j - 1].push(sig.iter().map(|s| s * s).sum::<f64>() / (n * n));
                 }
                 row.push(cell(m));
             }
@@ -131,6 +147,19 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
             };
             notes.push(format!("joint {}: {}; {avg}", j + 1, missing.join(", ")));
         }
+        // 1σ of each joint's average from its frames' σ (independent frames; the case-to-case
+        // spread is case_diff_deg), and of the overall angle, their sum.
+        let sigmas: Vec<f64> = per_joint_var
+            .iter()
+            .map(|v| {
+                let c = v.len() as f64;
+                (v.iter().sum::<f64>() / (c * c)).sqrt()
+            })
+            .collect();
+        for s in &sigmas {
+            row.push(cell(*s));
+        }
+        row.push(cell(sigmas.iter().map(|s| s * s).sum::<f64>().sqrt()));
         row.push(Cell::text(notes.join("; ")));
         table.push(row);
     }
@@ -157,6 +186,8 @@ mod tests {
         let mut arc = ArcMeasurement::failed(Method::Geometric, 0, "corrupt frame");
         if let Some(b) = bend_deg {
             arc.bend_deg = b;
+            // 1σ: a tenth of the angle, so each cell's σ is known.
+            arc.bend_sigma_deg = 0.1 * b;
             arc.status = ArcStatus::Ok;
             arc.reason.clear();
         }
@@ -224,6 +255,13 @@ mod tests {
         assert_eq!(get(1, "avg_joint2_n_cases"), "1");
         assert_eq!(get(1, "avg_joint1_n_cases"), "2");
         assert!(get(1, "note").starts_with("joint 2: case 2 missing (f3.jpg failed)"));
+        // σ of the averages: case 2 only at 4 N (0.6, 0.5°); at 5 N joint 1 is the mean of two
+        // cases of σ 1.0 and 1.1° → √(1.0² + 1.1²)/2 = 0.743°; overall √(0.743² + 0.8²).
+        assert_eq!(get(0, "avg_joint1_sigma_deg"), "0.600");
+        assert_eq!(get(0, "avg_joint2_sigma_deg"), "0.500");
+        assert_eq!(get(1, "avg_joint1_sigma_deg"), "0.743");
+        assert_eq!(get(1, "avg_joint2_sigma_deg"), "0.800");
+        assert_eq!(get(1, "overall_sigma_deg"), "1.092");
         // Read back: the incomplete cases are skipped with a note naming the file and line.
         let (t, notes) = crate::modulus::data::parse_multi_noted(
             std::path::Path::new("summary.csv"),
