@@ -17,7 +17,7 @@ use super::images::load_gray;
 use super::plots::{self, PlotError};
 use super::{report, BoardGeometry, CalibrationFile};
 use crate::cv::{self, CvError};
-use crate::output::{Format, OutDir};
+use crate::output::{write_atomic, Format, OutDir, Policy};
 use rayon::prelude::*;
 use std::path::{Component, Path, PathBuf};
 use thiserror::Error;
@@ -45,6 +45,44 @@ pub enum OutputSetError {
     /// OpenCV refused (ROS file, overlay).
     #[error(transparent)]
     Cv(#[from] CvError),
+    /// A file or folder could not be written, or the output guard refused it.
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+    /// The output guard refused a folder.
+    #[error(transparent)]
+    Guard(#[from] crate::output::GuardError),
+    /// `--out` is not a calibration file name.
+    #[error("{0}")]
+    OutPath(String),
+}
+
+/// The calibration file to write: `out`, or calib/<name of the photo folder>.yml; a folder
+/// or an extension OpenCV's FileStorage does not write is refused.
+pub fn calibration_path(out: Option<&Path>, photos: &Path) -> Result<PathBuf, OutputSetError> {
+    let out = match out {
+        Some(o) => o.to_path_buf(),
+        None => {
+            let name = absolute(photos)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "camera".into());
+            PathBuf::from("calib").join(format!("{name}.yml"))
+        }
+    };
+    if out.is_dir() {
+        return Err(OutputSetError::OutPath(format!(
+            "--out {} is a folder; give a file name such as {}/camera.yml",
+            out.display(),
+            out.display()
+        )));
+    }
+    if crate::cv::storage::StorageFormat::from_path(&out).is_none() {
+        return Err(OutputSetError::OutPath(format!(
+            "--out {}: OpenCV's FileStorage writes .yml, .yaml, .xml and .json files (each optionally .gz); choose one of these extensions",
+            out.display()
+        )));
+    }
+    Ok(out)
 }
 
 /// The output's name without its extension (and without `.gz`).
@@ -338,4 +376,72 @@ mod tests {
         assert_eq!(p.overlay_dir, Some(PathBuf::from("out/cam.overlays")));
         assert_eq!(p.plots_dir, PathBuf::from("out/cam.plots"));
     }
+}
+
+/// What [`write_outputs`] wrote: warnings (pictures, overlays), the report to print, the
+/// `wrote …` lines, and whether the run is partial (see [`is_partial`]; a failed overlay too).
+#[derive(Debug, Clone)]
+pub struct Written {
+    pub warnings: Vec<String>,
+    pub report_md: String,
+    pub wrote: Vec<String>,
+    pub partial: bool,
+}
+
+/// Writes the whole output set of `plan` for a calibration of the photos in `input`: the
+/// files beside the calibration (atomically), the pictures into `<stem>.plots/` and the
+/// overlays into `<stem>.overlays/` (both opened through the output guard).
+pub fn write_outputs(
+    plan: &OutputPlan,
+    cal: &Calibration,
+    set: &DetectionSet,
+    opts: &CalibrationOptions,
+    input: &Path,
+    camera_name: Option<&str>,
+    force: bool,
+) -> Result<Written, OutputSetError> {
+    let source = input.display().to_string();
+    let files = plan.contents(cal, set, opts, &source, camera_name)?;
+    for (p, t) in &files {
+        write_atomic(p, t)?;
+    }
+    let mut warnings = Vec::new();
+    let (pictures, no_map) = plots::picture_files(cal, set)?;
+    let plots = OutDir::open(&plan.plots_dir, &[input], "calibrate", Policy::Add, force)?;
+    for (name, svg) in &pictures {
+        plots.write(name, svg.as_bytes())?;
+    }
+    warnings.extend(no_map.iter().map(|why| format!("warning: {why}")));
+    let mut partial = is_partial(cal, set);
+    let mut wrote: Vec<String> = Vec::new();
+    if let Some(overlay_dir) = &plan.overlay_dir {
+        let dir = OutDir::open(overlay_dir, &[input], "calibrate", Policy::Add, force)?;
+        let failed = write_overlays(cal, set, &opts.board, &dir);
+        partial |= !failed.is_empty();
+        warnings.extend(failed.iter().map(|f| format!("warning: {f}")));
+        if failed.len() < cal.used.len() {
+            warnings.push(format!(
+                "wrote {} overlays in {}",
+                cal.used.len() - failed.len(),
+                overlay_dir.display()
+            ));
+        }
+    }
+    wrote.extend(files.iter().map(|(p, _)| format!("wrote {}", p.display())));
+    wrote.push(format!(
+        "wrote {} pictures in {} (residuals of every view, one per view{})",
+        pictures.len(),
+        plan.plots_dir.display(),
+        if no_map.is_none() {
+            ", the uncertainty map"
+        } else {
+            ""
+        }
+    ));
+    Ok(Written {
+        warnings,
+        report_md: String::from_utf8_lossy(&files[1].1).into_owned(),
+        wrote,
+        partial,
+    })
 }

@@ -344,3 +344,46 @@ pub fn init(dir: &Path, o: &InitOptions) -> Result<InitOutcome, CaptureError> {
     }
     Ok(InitOutcome { written, kept })
 }
+
+/// The per-joint values of `init` as typed: `joints` (1–3), the length list (mm; one value
+/// for every joint or one per joint), the colour list and the pattern `CxR`; the rest as given.
+pub fn options_from_text(
+    joints: usize,
+    length_mm: &str,
+    colours: &str,
+    pattern: &str,
+    rest: InitOptions,
+) -> Result<InitOptions, CaptureError> {
+    if !(1..=3).contains(&joints) {
+        return Err(bad("--joints", joints, "1 to 3 joints"));
+    }
+    let mut lengths = length_mm
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<Vec<f64>, _>>()
+        .map_err(|_| {
+            bad(
+                "--length-mm",
+                length_mm,
+                "a number or a comma list of numbers",
+            )
+        })?;
+    if lengths.len() == 1 {
+        lengths = vec![lengths[0]; joints];
+    }
+    let colours = colours
+        .split(',')
+        .map(|c| c.trim().to_string())
+        .take(joints)
+        .collect();
+    let corners = pattern
+        .split_once(['x', 'X'])
+        .and_then(|(c, r)| Some([c.trim().parse().ok()?, r.trim().parse().ok()?]))
+        .ok_or_else(|| bad("--pattern", pattern, "expected CxR, e.g. 19x11"))?;
+    Ok(InitOptions {
+        lengths_mm: lengths,
+        colours,
+        pattern_corners: corners,
+        ..rest
+    })
+}

@@ -60,6 +60,8 @@ pub enum CaptureError {
     Write(String),
     #[error("terminal: {0}")]
     Io(#[from] std::io::Error),
+    #[error(transparent)]
+    Input(#[from] crate::input::InputError),
 }
 
 /// When a plan row is captured from a camera.
@@ -408,4 +410,90 @@ pub fn run_interactive(
         }
     }
     Ok(rec.captured().len())
+}
+
+/// What `capture` was asked: the dataset, the source, the plan or tension log (files; `-`:
+/// stdin), their settings, the reference image and whether a hand-written manifest may be
+/// rewritten.
+#[derive(Debug, Clone)]
+pub struct CaptureOptions {
+    pub dataset: std::path::PathBuf,
+    pub source: String,
+    pub plan: Option<std::path::PathBuf>,
+    pub tension_log: Option<std::path::PathBuf>,
+    pub settle_s: f64,
+    pub case: u32,
+    pub interval_s: Option<f64>,
+    pub fps: Option<f64>,
+    pub reference: Option<std::path::PathBuf>,
+    pub force: bool,
+}
+
+fn param(name: &'static str, value: f64, expected: &str) -> CaptureError {
+    CaptureError::Parameter {
+        name,
+        value: value.to_string(),
+        expected: expected.into(),
+    }
+}
+
+/// Checks the options, reads every input before touching the dataset, opens the dataset and
+/// the source, and runs the capture loop of the mode asked for (plan, tension log, or
+/// interactive on `input`), printing on `out`. Returns the recorder with every capture.
+pub fn capture(
+    o: &CaptureOptions,
+    read_calibration: impl Fn(&Path) -> Result<crate::camera::CameraModel, String>,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> Result<(usize, Recorder), CaptureError> {
+    if !(o.settle_s.is_finite() && o.settle_s > 0.0 && o.settle_s <= 600.0) {
+        return Err(param("--settle-s", o.settle_s, "(0, 600] s"));
+    }
+    if let Some(f) = o
+        .fps
+        .filter(|f| !(f.is_finite() && *f > 0.0 && *f <= 10_000.0))
+    {
+        return Err(param("--fps", f, "(0, 10000] frames/s"));
+    }
+    if let Some(s) = o
+        .interval_s
+        .filter(|s| !(s.is_finite() && (0.0..=3600.0).contains(s)))
+    {
+        return Err(param("--interval-s", s, "[0, 3600] s"));
+    }
+    let read = |p: &Path, kind| crate::input::read_text(p, kind, crate::input::limits::TABLE_CSV);
+    let plan = match &o.plan {
+        Some(p) => Some((parse_plan(p, &read(p, "capture plan")?)?, p)),
+        None => None,
+    };
+    let log = match &o.tension_log {
+        Some(p) => Some((parse_log(p, &read(p, "tension log")?)?, p)),
+        None => None,
+    };
+    let spec = SourceSpec::parse(&o.source)?;
+    let settings = crate::measure::Settings::default();
+    let mut rec = Recorder::open(&o.dataset, settings, o.force, read_calibration)?;
+    let mut source = Source::open(&spec, o.fps)?;
+    let first = set_reference(&mut rec, &mut source, o.reference.as_deref(), out)?;
+    let n = if let Some((plan, p)) = &plan {
+        let trigger = o.interval_s.map_or(Trigger::Enter, Trigger::Interval);
+        run_plan(&mut rec, &mut source, first, plan, p, trigger, input, out)?
+    } else if let Some((log, p)) = &log {
+        run_log(
+            &mut rec,
+            &mut source,
+            first,
+            log,
+            p,
+            o.settle_s,
+            o.case,
+            out,
+        )?
+    } else {
+        if !std::io::IsTerminal::is_terminal(&std::io::stdin()) {
+            eprintln!("capture: reading commands from stdin (not a terminal)");
+        }
+        run_interactive(&mut rec, &mut source, first, input, out)?
+    };
+    Ok((n, rec))
 }

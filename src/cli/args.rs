@@ -1,12 +1,30 @@
-//! Argument groups shared by several subcommands, and the value-list syntax.
+//! Argument groups shared by several subcommands (`--format`, `--out`/`--force`, the module
+//! and load flags), the printing and file-writing rules every command follows, and the
+//! value-list syntax.
 
 use anyhow::{bail, Result};
-use clap::{Args, ValueEnum};
-use std::path::PathBuf;
+use clap::Args;
+use std::path::{Path, PathBuf};
 use tendon_bench::mechanics::{
     Gravity, Loads, ModuleDimensions, ModuleGeometry, MomentPrefactor, TendonArm,
 };
-use tendon_bench::output::{write_atomic, Format, Table};
+use tendon_bench::output::{print, Format, Table};
+
+/// A command-line value enum and its conversion into the library type it names (the clap
+/// derive stays on the command line's own types).
+macro_rules! value_enum {
+    ($(#[$m:meta])* $name:ident => $lib:ty { $($(#[$vm:meta])* $v:ident => $lv:ident),+ $(,)? }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+        pub enum $name { $($(#[$vm])* $v),+ }
+        impl From<$name> for $lib {
+            fn from(a: $name) -> $lib {
+                match a { $($name::$v => <$lib>::$lv),+ }
+            }
+        }
+    };
+}
+pub(crate) use value_enum;
 
 /// The module dimensions that do not depend on the joint length (defaults: Table 2.2's nominal
 /// module). The same flags as a rig.toml's `[module]`.
@@ -82,12 +100,11 @@ impl ModuleArgs {
     }
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum GravityArg {
-    Neglected,
-    Assisting,
-    Opposing,
-}
+value_enum!(GravityArg => Gravity {
+    Neglected => Neglected,
+    Assisting => Assisting,
+    Opposing => Opposing,
+});
 
 /// Loads on the module.
 #[derive(Debug, Clone, Args)]
@@ -107,11 +124,7 @@ impl LoadArgs {
     pub fn loads(&self) -> Result<Loads> {
         let l = Loads {
             vertebra_weight_n: self.vertebra_weight_n,
-            gravity: match self.gravity {
-                GravityArg::Neglected => Gravity::Neglected,
-                GravityArg::Assisting => Gravity::Assisting,
-                GravityArg::Opposing => Gravity::Opposing,
-            },
+            gravity: self.gravity.into(),
             contact_force_n: self.contact_force_n,
         };
         l.validate()?;
@@ -119,85 +132,135 @@ impl LoadArgs {
     }
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum PrefactorArg {
+value_enum!(PrefactorArg => MomentPrefactor {
     /// M_R = 2L·I (Eq 3.21b as printed; default)
-    JointLength,
+    JointLength => JointLength,
     /// M_R = 2(r_c + t)·I (Eq 3.21a without L)
-    TubeRadius,
-}
+    TubeRadius => TubeRadius,
+});
 
-impl From<PrefactorArg> for MomentPrefactor {
-    fn from(p: PrefactorArg) -> Self {
-        match p {
-            PrefactorArg::JointLength => MomentPrefactor::JointLength,
-            PrefactorArg::TubeRadius => MomentPrefactor::TubeRadius,
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum ArmArg {
+value_enum!(ArmArg => TendonArm {
     /// r_T cos θ + l2 sin θ (Eq 3.23c)
-    FullAngle,
+    FullAngle => FullAngle,
     /// r_T cos(θ/2) + l2 sin(θ/2) (Eq 3.25)
-    HalfAngle,
+    HalfAngle => HalfAngle,
     /// r_T
-    Offset,
-}
+    Offset => Offset,
+});
 
-impl From<ArmArg> for TendonArm {
-    fn from(a: ArmArg) -> Self {
-        match a {
-            ArmArg::FullAngle => TendonArm::FullAngle,
-            ArmArg::HalfAngle => TendonArm::HalfAngle,
-            ArmArg::Offset => TendonArm::Offset,
-        }
-    }
-}
-
-/// Output formats of a table (the command line's names of [`Format`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum FormatArg {
+value_enum!(
+    /// Output formats of a table (the command line's names of [`Format`]).
+    FormatArg => Format {
     /// Aligned columns for a terminal.
-    #[default]
-    Text,
+    Text => Text,
     /// Comma-separated values with a header row.
-    Csv,
+    Csv => Csv,
     /// A GitHub-flavoured Markdown table.
-    Markdown,
-}
+    Markdown => Markdown,
+    /// One JSON document (a table: {"title", "columns", "rows": [{column: value}]}).
+    Json => Json,
+});
 
-impl From<FormatArg> for Format {
-    fn from(f: FormatArg) -> Format {
-        match f {
-            FormatArg::Text => Format::Text,
-            FormatArg::Csv => Format::Csv,
-            FormatArg::Markdown => Format::Markdown,
-        }
-    }
-}
-
-/// Where and how a table is written.
+/// `--format`: how the results are printed on stdout.
 #[derive(Debug, Clone, Args)]
-pub struct OutputArgs {
-    /// Output format on stdout.
+pub struct FormatArgs {
+    /// Stdout format: text, csv, markdown, or json (one JSON document, for pipelines).
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: FormatArg,
+}
+
+/// `--format` of the commands whose stdout feeds a pipeline by default (CSV).
+#[derive(Debug, Clone, Args)]
+pub struct CsvFormatArgs {
+    /// Stdout format: csv, text, markdown, or json (one JSON document, for pipelines).
     #[arg(long, value_enum, default_value = "csv")]
     pub format: FormatArg,
-    /// Also write the table as CSV to this file (atomically).
+}
+
+/// `--force`: replace what an earlier run wrote.
+#[derive(Debug, Clone, Copy, Args)]
+pub struct ForceArgs {
+    /// Replace the outputs of an earlier run (only files tendon-bench wrote are removed or
+    /// replaced; never an input).
     #[arg(long)]
+    pub force: bool,
+}
+
+/// `--out FILE` and `--force` of a command that prints a table: the table as CSV in a file.
+#[derive(Debug, Clone, Args)]
+pub struct OutputArgs {
+    /// Also write the table as CSV to this file (atomically; '-': on stdout instead of the
+    /// printed table); an existing file is replaced only with --force.
+    #[arg(long, alias = "out-file")]
     pub out: Option<PathBuf>,
+    /// Replace an existing --out file.
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl OutputArgs {
-    pub fn emit(&self, table: &Table) -> Result<()> {
-        print!("{}", table.render(self.format.into()));
+    /// Prints `table` in `format` with its notes (see [`print_table`]) and writes the CSV to
+    /// `--out`; `--out -` prints the CSV instead of the formatted table.
+    pub fn emit(&self, format: FormatArg, table: &Table, notes: &[String]) -> Result<()> {
         if let Some(p) = &self.out {
-            write_atomic(p, table.render(Format::Csv).as_bytes())?;
-            eprintln!("wrote {}", p.display());
+            check_file(p, self.force)?;
+        }
+        if is_stdio(self.out.as_deref()) {
+            notes.iter().for_each(|n| eprintln!("note: {n}"));
+        } else {
+            print_table(format, table, notes)?;
+        }
+        if let Some(p) = &self.out {
+            write_file(p, table.render(Format::Csv).as_bytes(), self.force)?;
         }
         Ok(())
     }
 }
 
-pub use tendon_bench::input::values::{count_at_most, finite_f64, in_range, parse_values, show};
+/// A table's `--format` and `--out`.
+#[derive(Debug, Clone, Args)]
+pub struct TableOut {
+    #[command(flatten)]
+    pub format: FormatArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+impl TableOut {
+    pub fn emit(&self, table: &Table, notes: &[String]) -> Result<()> {
+        self.output.emit(self.format.format, table, notes)
+    }
+}
+
+/// A table's `--format` (CSV by default) and `--out`.
+#[derive(Debug, Clone, Args)]
+pub struct CsvTableOut {
+    #[command(flatten)]
+    pub format: CsvFormatArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+impl CsvTableOut {
+    pub fn emit(&self, table: &Table) -> Result<()> {
+        self.output.emit(self.format.format, table, &[])
+    }
+}
+
+/// True for the path `-` (stdin or stdout).
+pub fn is_stdio(p: Option<&Path>) -> bool {
+    p.is_some_and(print::is_stdio)
+}
+
+/// Prints a table and its notes (see [`print::print_table`]).
+pub fn print_table(format: FormatArg, table: &Table, notes: &[String]) -> Result<()> {
+    Ok(print::print_table(format.into(), table, notes)?)
+}
+
+/// Prints tables as one document (see [`print::print_tables`]).
+pub fn print_tables(format: FormatArg, tables: &[&Table], notes: &[String]) -> Result<()> {
+    Ok(print::print_tables(format.into(), tables, notes)?)
+}
+
+pub use tendon_bench::input::values::{count_at_most, finite_f64, in_range, parse_values};
+pub use tendon_bench::output::print::{check_file, print_out, progress_bar, write_file};

@@ -1,57 +1,52 @@
 //! `tendon-bench calibrate <images-dir>`: camera calibration from photos of a chessboard,
 //! circle grid or ChArUco board.
 
+use super::args::value_enum;
 use super::ExitStatus;
 use anyhow::{bail, Result};
-use clap::{Args, ValueEnum};
-use std::path::{Path, PathBuf};
+use clap::Args;
+use std::path::PathBuf;
 use std::time::Instant;
 use tendon_bench::camera::calibrate::{Detector, Refiner};
-use tendon_bench::camera::outputs::{self, absolute, OutputPlan};
+use tendon_bench::camera::outputs::{self, OutputPlan};
 use tendon_bench::camera::settings::{CalibrateSettings, DistortionKind, TargetKind};
-use tendon_bench::camera::{calibrate, detect_folder, plots, CalibrationOptions};
-use tendon_bench::cv::storage::StorageFormat;
-use tendon_bench::output::{write_atomic, OutDir, Policy};
+use tendon_bench::camera::{calibrate, detect_folder, CalibrationOptions};
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum DetectorArg {
+value_enum!(DetectorArg => Detector {
     /// findChessboardCornersSB, falling back to the classic detector
-    Auto,
+    Auto => Auto,
     /// findChessboardCornersSB only
-    Sb,
+    Sb => SectorBased,
     /// findChessboardCorners + cornerSubPix only (OpenCV's test recipe)
-    Classic,
-}
+    Classic => Classic,
+});
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum RefineArg {
+value_enum!(RefineArg => Refiner {
     /// OpenCV's cornerSubPix
-    Cornersubpix,
+    Cornersubpix => CornerSubPix,
     /// Saddle refinement on the image's own pixels (tendon-bench)
-    Saddle,
-}
+    Saddle => Saddle,
+});
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum DistortionArg {
+value_enum!(DistortionArg => DistortionKind {
     /// 5 coefficients k1 k2 p1 p2 k3 (OpenCV's default, ROS plumb_bob)
-    Five,
+    Five => Five,
     /// 8 coefficients k1…k6 p1 p2 (CALIB_RATIONAL_MODEL)
-    Rational,
+    Rational => Rational,
     /// OpenCV's fisheye model k1…k4 (cv::fisheye; ROS equidistant)
-    Fisheye,
-}
+    Fisheye => Fisheye,
+});
 
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
-pub enum PatternArg {
+value_enum!(PatternArg => TargetKind {
     /// Chessboard; --board counts inner corners
-    Chessboard,
+    Chessboard => Chessboard,
     /// Symmetric circle grid; --board counts circles, --square-mm is the pitch
-    Circles,
+    Circles => Circles,
     /// Asymmetric circle grid (OpenCV's layout); --board is OpenCV's patternSize, --square-mm the row spacing
-    Acircles,
+    Acircles => AsymmetricCircles,
     /// ChArUco board; --board counts squares, with --marker-mm and --dictionary
-    Charuco,
-}
+    Charuco => Charuco,
+});
 
 /// Calibrate the camera from a folder of photos of a chessboard, circle grid or ChArUco board.
 ///
@@ -88,14 +83,19 @@ pub struct CalibrateArgs {
     /// (optionally .gz) choose the format.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Overwrite existing output files.
+    /// Replace the output files of an earlier calibration.
     #[arg(long)]
     pub force: bool,
     /// Corner detector.
     #[arg(long, value_enum, default_value = "auto")]
     pub detector: DetectorArg,
-    /// cornerSubPix half-width (window 2h+1), or "auto" (from the corner spacing: full window ≤ half the spacing).
-    #[arg(long, default_value = "auto")]
+    /// cornerSubPix half-width in px (window 2h+1), or "auto" (from the corner spacing: full
+    /// window ≤ half the spacing).
+    #[arg(
+        long = "subpix-window-px",
+        alias = "subpix-window",
+        default_value = "auto"
+    )]
     pub subpix_window: String,
     /// cornerSubPix stops when a step is below this (px); OpenCV's test recipe uses 0.1.
     #[arg(long, default_value_t = 0.001, allow_negative_numbers = true)]
@@ -167,64 +167,20 @@ struct Config {
     plan: OutputPlan,
 }
 
-/// The calibration file to write: `--out` or calib/<folder name>.yml.
-fn out_path(a: &CalibrateArgs, dir: &Path) -> Result<PathBuf> {
-    let out = match &a.out {
-        Some(o) => o.clone(),
-        None => {
-            let name = absolute(dir)
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "camera".into());
-            PathBuf::from("calib").join(format!("{name}.yml"))
-        }
-    };
-    if out.is_dir() {
-        bail!(
-            "--out {} is a folder; give a file name such as {}/camera.yml",
-            out.display(),
-            out.display()
-        );
-    }
-    if StorageFormat::from_path(&out).is_none() {
-        bail!(
-            "--out {}: OpenCV's FileStorage writes .yml, .yaml, .xml and .json files (each optionally .gz); choose one of these extensions",
-            out.display()
-        );
-    }
-    Ok(out)
-}
-
 /// The arguments as library settings.
 fn settings(a: &CalibrateArgs) -> CalibrateSettings {
     CalibrateSettings {
-        target: match a.pattern {
-            PatternArg::Chessboard => TargetKind::Chessboard,
-            PatternArg::Circles => TargetKind::Circles,
-            PatternArg::Acircles => TargetKind::AsymmetricCircles,
-            PatternArg::Charuco => TargetKind::Charuco,
-        },
+        target: a.pattern.into(),
         board: a.board.clone(),
         square_mm: a.square_mm,
         marker_mm: a.marker_mm,
         dictionary: a.dictionary.clone(),
-        detector: match a.detector {
-            DetectorArg::Auto => Detector::Auto,
-            DetectorArg::Sb => Detector::SectorBased,
-            DetectorArg::Classic => Detector::Classic,
-        },
-        refiner: match a.refine {
-            RefineArg::Cornersubpix => Refiner::CornerSubPix,
-            RefineArg::Saddle => Refiner::Saddle,
-        },
+        detector: a.detector.into(),
+        refiner: a.refine.into(),
         subpix_window: a.subpix_window.clone(),
         subpix_eps_px: a.subpix_eps_px,
         subpix_max_iter: a.subpix_max_iter,
-        distortion: match a.distortion {
-            DistortionArg::Five => DistortionKind::Five,
-            DistortionArg::Rational => DistortionKind::Rational,
-            DistortionArg::Fisheye => DistortionKind::Fisheye,
-        },
+        distortion: a.distortion.into(),
         fix_aspect_ratio: a.fix_aspect_ratio,
         zero_tangent: a.zero_tangent,
         fix_principal_point: a.fix_principal_point,
@@ -249,7 +205,8 @@ fn config(a: &CalibrateArgs) -> Result<Config> {
             dir.display()
         );
     }
-    let plan = OutputPlan::new(&out_path(a, &dir)?, a.ros, a.overlays);
+    let out = outputs::calibration_path(a.out.as_deref(), &dir)?;
+    let plan = OutputPlan::new(&out, a.ros, a.overlays);
     plan.check(&dir, a.force)?;
     Ok(Config { dir, opts, plan })
 }
@@ -267,39 +224,17 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     for m in outputs::calibration_messages(&cal) {
         eprintln!("{m}");
     }
-    let source = cfg.dir.display().to_string();
-    let plan = &cfg.plan;
-    let files = plan.contents(&cal, &set, &cfg.opts, &source, a.camera_name.as_deref())?;
-    for (p, t) in &files {
-        write_atomic(p, t)?;
-    }
-    // The pictures go into their own folder, opened through the output guard.
-    let (pictures, no_map) = plots::picture_files(&cal, &set)?;
-    let inputs = [cfg.dir.as_path()];
-    let plots = OutDir::open(&plan.plots_dir, &inputs, "calibrate", Policy::Add, a.force)?;
-    for (name, svg) in &pictures {
-        plots.write(name, svg.as_bytes())?;
-    }
-    if let Some(why) = &no_map {
-        eprintln!("warning: {why}");
-    }
-    let mut partial = outputs::is_partial(&cal, &set);
-    if let Some(overlay_dir) = &plan.overlay_dir {
-        let dir = OutDir::open(overlay_dir, &inputs, "calibrate", Policy::Add, a.force)?;
-        let failed = outputs::write_overlays(&cal, &set, &cfg.opts.board, &dir);
-        for f in &failed {
-            eprintln!("warning: {f}");
-            partial = true;
-        }
-        if failed.len() < cal.used.len() {
-            eprintln!(
-                "wrote {} overlays in {}",
-                cal.used.len() - failed.len(),
-                overlay_dir.display()
-            );
-        }
-    }
-    print!("{}", String::from_utf8_lossy(&files[1].1));
+    let w = outputs::write_outputs(
+        &cfg.plan,
+        &cal,
+        &set,
+        &cfg.opts,
+        &cfg.dir,
+        a.camera_name.as_deref(),
+        a.force,
+    )?;
+    w.warnings.iter().for_each(|m| eprintln!("{m}"));
+    print!("{}", w.report_md);
     if a.timings {
         let t = &cal.timing;
         eprintln!(
@@ -316,23 +251,11 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
             t_out.elapsed().as_secs_f64()
         );
     }
-    for (p, _) in &files {
-        eprintln!("wrote {}", p.display());
-    }
-    eprintln!(
-        "wrote {} pictures in {} (residuals of every view, one per view{})",
-        pictures.len(),
-        plan.plots_dir.display(),
-        if no_map.is_none() {
-            ", the uncertainty map"
-        } else {
-            ""
-        }
-    );
-    for m in outputs::closing_messages(&cal, &set, partial) {
+    w.wrote.iter().for_each(|m| eprintln!("{m}"));
+    for m in outputs::closing_messages(&cal, &set, w.partial) {
         eprintln!("{m}");
     }
-    Ok(if partial {
+    Ok(if w.partial {
         ExitStatus::Partial
     } else {
         ExitStatus::Success

@@ -1,16 +1,11 @@
 //! `tendon-bench init DIR` and `tendon-bench capture DATASET --source SRC`.
 
 use super::ExitStatus;
-use anyhow::{bail, Context, Result};
+use anyhow::Result;
 use clap::Args;
-use std::io::IsTerminal;
 use std::path::PathBuf;
-use tendon_bench::capture::init::{init, InitOptions};
-use tendon_bench::capture::{
-    parse_log, parse_plan, run_interactive, run_log, run_plan, set_reference, Recorder, Source,
-    SourceSpec, Trigger,
-};
-use tendon_bench::measure::Settings;
+use tendon_bench::capture::init::{init, options_from_text, InitOptions};
+use tendon_bench::capture::{capture, CaptureOptions};
 
 /// Write a session skeleton to edit: session.toml, a dataset folder with a commented rig.toml
 /// and an empty manifest.csv, calibration/, README.txt with the next steps. Never overwrites.
@@ -50,50 +45,16 @@ pub struct InitArgs {
     pub board_square_mm: f64,
 }
 
-fn list_f64(name: &str, s: &str) -> Result<Vec<f64>> {
-    s.split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f64>()
-                .with_context(|| format!("invalid parameter {name} = {s}: {x:?} is not a number"))
-        })
-        .collect()
-}
-
 pub fn run_init(a: InitArgs) -> Result<ExitStatus> {
-    if !(1..=3).contains(&a.joints) {
-        bail!("invalid parameter --joints = {}: 1 to 3 joints", a.joints);
-    }
-    let mut lengths = list_f64("--length-mm", &a.length_mm)?;
-    if lengths.len() == 1 {
-        lengths = vec![lengths[0]; a.joints];
-    }
-    let colours: Vec<String> = a
-        .colours
-        .split(',')
-        .map(|c| c.trim().to_string())
-        .take(a.joints)
-        .collect();
-    let (c, r) = a
-        .pattern
-        .split_once(['x', 'X'])
-        .and_then(|(c, r)| Some((c.trim().parse().ok()?, r.trim().parse().ok()?)))
-        .with_context(|| {
-            format!(
-                "invalid parameter --pattern = {}: expected CxR, e.g. 19x11",
-                a.pattern
-            )
-        })?;
-    let o = InitOptions {
+    let rest = InitOptions {
         dataset: a.dataset,
-        lengths_mm: lengths,
-        colours,
-        pattern_corners: [c, r],
         pattern_square_mm: a.pattern_square_mm,
         marker_height_mm: a.marker_height_mm,
         calibration: a.calibration,
         board: a.board.map(|b| (b, a.board_square_mm)),
+        ..InitOptions::default()
     };
+    let o = options_from_text(a.joints, &a.length_mm, &a.colours, &a.pattern, rest)?;
     let r = init(&a.dir, &o)?;
     for f in &r.written {
         println!("wrote {}", a.dir.join(f).display());
@@ -121,7 +82,8 @@ pub struct CaptureArgs {
     /// such as frames/%04d.png.
     #[arg(long)]
     pub source: String,
-    /// CSV tension_n,case[,time_s]: one capture per row (a video: the frame nearest time_s).
+    /// CSV tension_n,case[,time_s]: one capture per row (a video: the frame nearest time_s;
+    /// '-': stdin).
     #[arg(long, conflicts_with = "tension_log")]
     pub plan: Option<PathBuf>,
     /// CSV time_s,tension_n from a load cell, with a video: one capture per steady load.
@@ -149,91 +111,24 @@ pub struct CaptureArgs {
 }
 
 pub fn run_capture(a: CaptureArgs) -> Result<ExitStatus> {
-    if !(a.settle_s.is_finite() && a.settle_s > 0.0 && a.settle_s <= 600.0) {
-        bail!("invalid parameter --settle-s = {}: (0, 600] s", a.settle_s);
-    }
-    if let Some(f) = a.fps {
-        if !(f.is_finite() && f > 0.0 && f <= 10_000.0) {
-            bail!("invalid parameter --fps = {f}: (0, 10000] frames/s");
-        }
-    }
-    if let Some(s) = a.interval_s {
-        if !(s.is_finite() && (0.0..=3600.0).contains(&s)) {
-            bail!("invalid parameter --interval-s = {s}: [0, 3600] s");
-        }
-    }
-    // Read every input before touching the dataset.
-    let plan = match &a.plan {
-        Some(p) => {
-            let t = tendon_bench::input::read_text(
-                p,
-                "capture plan",
-                tendon_bench::input::limits::TABLE_CSV,
-            )?;
-            Some(parse_plan(p, &t)?)
-        }
-        None => None,
+    let o = CaptureOptions {
+        dataset: a.dataset,
+        source: a.source,
+        plan: a.plan,
+        tension_log: a.tension_log,
+        settle_s: a.settle_s,
+        case: a.case,
+        interval_s: a.interval_s,
+        fps: a.fps,
+        reference: a.reference,
+        force: a.force,
     };
-    let log = match &a.tension_log {
-        Some(p) => {
-            let t = tendon_bench::input::read_text(
-                p,
-                "tension log",
-                tendon_bench::input::limits::TABLE_CSV,
-            )?;
-            Some(parse_log(p, &t)?)
-        }
-        None => None,
-    };
-    let spec = SourceSpec::parse(&a.source)?;
-    let mut rec = Recorder::open(
-        &a.dataset,
-        Settings::default(),
-        a.force,
-        super::measure::read_calibration,
-    )?;
-    let mut source = Source::open(&spec, a.fps)?;
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
-    let first = set_reference(&mut rec, &mut source, a.reference.as_deref(), &mut out)?;
-    let stdin = std::io::stdin();
-    let mut input = stdin.lock();
-    let n = if let (Some(plan), Some(p)) = (&plan, &a.plan) {
-        let trigger = match a.interval_s {
-            Some(s) => Trigger::Interval(s),
-            None => Trigger::Enter,
-        };
-        run_plan(
-            &mut rec,
-            &mut source,
-            first,
-            plan,
-            p,
-            trigger,
-            &mut input,
-            &mut out,
-        )?
-    } else if let (Some(log), Some(p)) = (&log, &a.tension_log) {
-        run_log(
-            &mut rec,
-            &mut source,
-            first,
-            log,
-            p,
-            a.settle_s,
-            a.case,
-            &mut out,
-        )?
-    } else {
-        if !std::io::stdin().is_terminal() {
-            eprintln!("capture: reading commands from stdin (not a terminal)");
-        }
-        run_interactive(&mut rec, &mut source, first, &mut input, &mut out)?
-    };
+    let (mut input, mut out) = (std::io::stdin().lock(), std::io::stdout().lock());
+    let (n, rec) = capture(&o, super::measure::read_calibration, &mut input, &mut out)?;
     let flagged = rec.captured().iter().filter(|c| !c.ok()).count();
     eprintln!(
         "captured {n} frame(s) into {} ({flagged} flagged or failed)",
-        a.dataset.display()
+        o.dataset.display()
     );
     Ok(if flagged > 0 {
         ExitStatus::Partial

@@ -1,8 +1,8 @@
 //! `tendon-bench design-opt`: the geometric design optimisation of Section 2.5 (Eqs 2.1–2.6),
 //! compared with Table 2.8.
 
+use super::args::TableOut;
 use super::args::{parse_values, ArmArg, PrefactorArg};
-use super::kinematics::TableOut;
 use super::ExitStatus;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};

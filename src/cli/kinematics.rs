@@ -1,19 +1,18 @@
 //! `tendon-bench kinematics ...`: forward and inverse kinematics, Jacobian and manipulability,
 //! the wall grid and pictures, over `tendon_bench::kinematics`.
 
-use super::args::{parse_values, FormatArg};
+use super::args::{
+    is_stdio, parse_values, progress_bar, write_file, ForceArgs, FormatArgs, TableOut,
+};
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use nalgebra::Vector3;
 use std::path::PathBuf;
-use tendon_bench::kinematics::grid::{summarise, wall_grid_with_progress};
-use tendon_bench::kinematics::ik::{default_starts, IkSettings};
-use tendon_bench::kinematics::motions::INITIAL_Q_DISPLAY;
+use tendon_bench::kinematics::ik::IkSettings;
 use tendon_bench::kinematics::report::{self, Report};
-use tendon_bench::kinematics::{draw, motion, Ellipsoid, Robot};
-use tendon_bench::output::Table;
-use tendon_bench::output::{write_atomic, Format, OutDir, Policy};
+use tendon_bench::kinematics::{draw, Ellipsoid, Robot};
+use tendon_bench::output::{Format, OutDir, Policy};
 
 /// Most IK iterations per start (`--max-iterations`).
 const MAX_IK_ITERATIONS: usize = 1_000_000;
@@ -62,40 +61,6 @@ impl DescriptionArgs {
             Some(p) => Ellipsoid::from_file(p)?,
             None => Ellipsoid::bundled(),
         })
-    }
-}
-
-/// Table output.
-#[derive(Debug, Clone, Args)]
-pub struct TableOut {
-    /// Output format on stdout.
-    #[arg(long, value_enum, default_value = "text")]
-    format: FormatArg,
-    /// Also write the table as CSV to this file (atomically).
-    #[arg(long)]
-    out: Option<PathBuf>,
-}
-
-impl TableOut {
-    /// Prints the table and its notes: on stdout after the table for text/markdown, on stderr
-    /// for CSV (so stdout stays machine-readable).
-    pub fn emit(&self, table: &Table, notes: &[String]) -> Result<()> {
-        print!("{}", table.render(self.format.into()));
-        let notes_out: Vec<String> = notes.iter().map(|n| format!("note: {n}")).collect();
-        match self.format.into() {
-            Format::Csv => notes_out.iter().for_each(|n| eprintln!("{n}")),
-            _ => {
-                if !notes_out.is_empty() {
-                    println!();
-                }
-                notes_out.iter().for_each(|n| println!("{n}"));
-            }
-        }
-        if let Some(p) = &self.out {
-            write_atomic(p, table.render(Format::Csv).as_bytes())?;
-            eprintln!("wrote {}", p.display());
-        }
-        Ok(())
     }
 }
 
@@ -232,29 +197,27 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
     if (a.path.is_some() || a.svg.is_some()) && targets.len() != 1 {
         bail!("--path and --svg need exactly one target (--target or a single --motion)");
     }
-    let start_display = match &a.start {
-        Some(s) => parse_values("start", s)?,
-        None if robot.dof() == 6 => INITIAL_Q_DISPLAY.to_vec(),
-        None => vec![0.0; robot.dof()],
-    };
-    let q0 = robot.q_from_display(&start_display).context("--start")?;
-    let mut starts = vec![q0];
-    if a.multistart {
-        starts.extend(default_starts(&robot).into_iter().skip(1));
+    if [&a.path, &a.svg].iter().any(|p| is_stdio(p.as_deref())) {
+        bail!("--path and --svg write files ('-' is not taken: stdout carries the table)");
     }
+    let start = a
+        .start
+        .as_deref()
+        .map(|s| parse_values("start", s))
+        .transpose()?;
+    let starts = report::ik_starts(&robot, start, a.multistart).context("--start")?;
     let run = report::inverse(&robot, &bladder, &targets, &starts, &settings)?;
     for f in &run.failures {
         eprintln!("{f}");
     }
+    let force = a.out.output.force;
     if let (Some(path), [o]) = (&a.path, run.outcomes.as_slice()) {
         let t = report::path_table(&robot, &o.solution.path);
-        write_atomic(path, t.render(Format::Csv).as_bytes())?;
-        eprintln!("wrote {}", path.display());
+        write_file(path, t.render(Format::Csv).as_bytes(), force)?;
     }
     if let (Some(svg), [o], [t]) = (&a.svg, run.outcomes.as_slice(), targets.as_slice()) {
         let text = report::solution_svg(&robot, &bladder, t, &o.solution)?;
-        write_atomic(svg, text.as_bytes())?;
-        eprintln!("wrote {}", svg.display());
+        write_file(svg, text.as_bytes(), force)?;
     }
     emit(&a.out, &run.report)?;
     Ok(if run.failures.is_empty() {
@@ -276,35 +239,18 @@ pub struct GridArgs {
     /// earlier results there are replaced only with `--force`.
     #[arg(long = "out", alias = "out-dir")]
     out: Option<PathBuf>,
-    /// Replace the results of an earlier grid in the `--out` folder.
-    #[arg(long)]
-    force: bool,
+    #[command(flatten)]
+    force: ForceArgs,
     #[command(flatten)]
     settings: IkSettingsArgs,
     #[command(flatten)]
     desc: DescriptionArgs,
-    /// Output format of the summary on stdout.
-    #[arg(long, value_enum, default_value = "text")]
-    format: FormatArg,
-}
-
-/// A progress bar on a terminal, hidden otherwise.
-pub fn progress_bar(len: u64, template: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(len);
-    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(template)
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-    } else {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    bar
+    #[command(flatten)]
+    format: FormatArgs,
 }
 
 fn grid(a: GridArgs) -> Result<ExitStatus> {
-    let robot = a.desc.robot()?;
-    let bladder = a.desc.bladder()?;
+    let (robot, bladder) = (a.desc.robot()?, a.desc.bladder()?);
     let settings = a.settings.settings()?;
     let points = a.elevations.saturating_mul(a.azimuths);
     if points == 0 || points > 1_000_000 {
@@ -314,48 +260,33 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
             a.azimuths
         );
     }
-    let starts = default_starts(&robot);
-    let t0 = std::time::Instant::now();
+    let force = a.force.force;
+    let out = (a.out.as_deref())
+        .map(|o| OutDir::open(o, &[], "kinematics grid", Policy::Fresh, force))
+        .transpose()?;
     // The largest grid (10⁶ points, the limit above) takes about 20 minutes on two cores, so the
     // progress (points, rate, time left) is shown on a terminal.
     let bar = progress_bar(
         points as u64,
         "{bar:40} {pos}/{len} points  {per_sec}  eta {eta}",
     );
-    let pts = wall_grid_with_progress(
+    let run = report::grid_run(
         &robot,
         &bladder,
-        a.elevations,
-        a.azimuths,
+        (a.elevations, a.azimuths),
         &settings,
-        &starts,
         &|| bar.inc(1),
     );
     bar.finish_and_clear();
-    let pts = pts?;
-    let secs = t0.elapsed().as_secs_f64();
-    let s = summarise(&pts);
-    let grid = (a.elevations, a.azimuths);
-    let r = report::grid_summary(&pts, &s, grid, &settings, starts.len(), secs);
-    let format: Format = a.format.into();
-    print!("{}", r.table.render(format));
-    for n in &r.notes {
-        if format == Format::Csv {
-            eprintln!("note: {n}")
-        } else {
-            println!("note: {n}")
-        }
-    }
-    if let Some(out) = &a.out {
-        let dir = OutDir::open(out, &[], "kinematics grid", Policy::Fresh, a.force)?;
-        if a.force {
+    let (r, files) = run?;
+    super::args::print_table(a.format.format, &r.table, &r.notes)?;
+    if let Some(dir) = out {
+        if force {
             dir.clear();
         }
-        let g = report::grid_points(&robot, &pts);
-        dir.write("grid.csv", g.render(Format::Csv).as_bytes())?;
-        let title = format!("{} in {}: wall IK", robot.name, bladder.name);
-        let svg = draw::wall_map_svg(&pts, a.elevations, a.azimuths, &title)?;
-        dir.write("map.svg", svg.as_bytes())?;
+        for (name, text) in files {
+            dir.write(name, text.as_bytes())?;
+        }
         eprintln!("wrote {}/grid.csv and map.svg", dir.shown().display());
     }
     Ok(ExitStatus::Success)
@@ -369,9 +300,11 @@ pub struct DrawArgs {
     /// A Table 3.4 motion (A–E): its computed joints and desired point.
     #[arg(long)]
     motion: Option<String>,
-    /// SVG file to write.
+    /// SVG file to write ('-': stdout).
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    force: ForceArgs,
     #[command(flatten)]
     desc: DescriptionArgs,
 }
@@ -379,34 +312,14 @@ pub struct DrawArgs {
 fn draw_cmd(a: DrawArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let bladder = a.desc.bladder()?;
-    let (q_display, target, title) = match (&a.q, &a.motion) {
-        (Some(q), _) => (
-            parse_values("q", q)?,
-            None,
-            format!("{} at q = [{q}]", robot.name),
-        ),
-        (None, Some(m)) => {
-            let m = motion(m)?;
-            let p = Vector3::from(m.desired_mm);
-            (
-                m.q_display.to_vec(),
-                Some((p, bladder.outward_normal(&p))),
-                format!(
-                    "Table 3.4 motion {}: computed joints, desired point",
-                    m.name
-                ),
-            )
-        }
-        (None, None) => (
-            vec![0.0; robot.dof()],
-            None,
-            format!("{} at q = 0", robot.name),
-        ),
+    let q = match &a.q {
+        Some(q) => Some((parse_values("q", q)?, q.as_str())),
+        None => None,
     };
+    let (q_display, target, title) = report::draw_pose(&robot, &bladder, q, a.motion.as_deref())?;
     let q = robot.q_from_display(&q_display)?;
     let svg = draw::robot_three_view_svg(&robot, &q, &bladder, target, &title)?;
-    write_atomic(&a.out, svg.as_bytes())?;
-    eprintln!("wrote {}", a.out.display());
+    write_file(&a.out, svg.as_bytes(), a.force.force)?;
     Ok(ExitStatus::Success)
 }
 

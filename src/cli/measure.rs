@@ -1,38 +1,28 @@
 //! `tendon-bench measure DATASET`: bend angles of every frame of a dataset.
 
+use super::args::value_enum;
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use std::path::{Path, PathBuf};
 use tendon_bench::camera::CameraModel;
 use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
-use tendon_bench::measure::{run as run_measure, Settings};
+use tendon_bench::measure::{default_out, run as run_measure, Settings};
 use tendon_bench::output::{GuardError, OutDir, Policy};
 
-/// Circle-fit method (the command line's names of [`Method`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
+value_enum!(
+    /// Circle-fit method (the command line's names of [`Method`]).
+    MethodArg => Method {
     /// Kåsa algebraic fit, Eqs 4.1–4.4 (the dissertation's method).
-    Kasa,
+    Kasa => Kasa,
     /// Taubin algebraic fit (1991).
-    Taubin,
+    Taubin => Taubin,
     /// Hyper algebraic fit (Al-Sharadqah & Chernov 2009).
-    Hyper,
+    Hyper => Hyper,
     /// Geometric least squares by Levenberg–Marquardt, started from Hyper.
-    Geometric,
-}
-
-impl From<MethodArg> for Method {
-    fn from(m: MethodArg) -> Method {
-        match m {
-            MethodArg::Kasa => Method::Kasa,
-            MethodArg::Taubin => Method::Taubin,
-            MethodArg::Hyper => Method::Hyper,
-            MethodArg::Geometric => Method::Geometric,
-        }
-    }
-}
+    Geometric => Geometric,
+});
 
 /// Exit code 3 when any frame failed, any joint was flagged (warning) or the dataset check
 /// found problems; each is listed on stderr and in angles.csv / run.json.
@@ -88,65 +78,16 @@ pub fn read_calibration(p: &Path) -> std::result::Result<CameraModel, String> {
         .map_err(|e| e.to_string())
 }
 
-fn default_out(dataset: &Path) -> PathBuf {
-    let name = dataset
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "dataset".into());
-    let parent = dataset
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    parent.join(format!("{name}-measure"))
-}
-
-/// The failed frames and flagged joints, the problems found while measuring (after the
-/// dataset check's first `known`), the pattern reference and the board fit, on stderr.
-fn print_outcome(outcome: &tendon_bench::measure::RunOutcome, known: usize) {
-    for r in &outcome.records {
-        if let Some(e) = &r.error {
-            eprintln!("{}: {}", r.entry.frame, e);
-        }
-        for j in &r.joints {
-            if j.arc.status != tendon_bench::fit::ArcStatus::Ok && r.error.is_none() {
-                eprintln!(
-                    "{}: joint {} ({}): {}: {}",
-                    r.entry.frame,
-                    j.joint,
-                    j.colour,
-                    j.arc.status.name(),
-                    j.arc.reason
-                );
-            }
-        }
-    }
-    for p in outcome.problems.iter().skip(known) {
-        eprintln!("{p}");
-    }
-    if let Some(r) = &outcome.pattern_reference {
-        eprintln!("{}", r.describe());
-    }
-    if let Some(b) = &outcome.board {
-        eprintln!(
-            "pattern: {} corners used, residual {:.3} px rms ({:.4} mm), max {:.3} px, {:.2} px/mm",
-            b.corners_used, b.residual_rms_px, b.residual_rms_mm, b.residual_max_px, b.px_per_mm
-        );
-    }
-}
-
 pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
-    if !(a.denoise_sigma_px >= 0.0 && a.denoise_sigma_px <= 5.0) {
-        bail!(
-            "invalid parameter --denoise-sigma-px = {}: must lie in [0, 5]",
-            a.denoise_sigma_px
-        );
-    }
-    if a.max_sigma_deg.is_nan() || a.max_sigma_deg <= 0.0 {
-        bail!(
-            "invalid parameter --max-sigma-deg = {}: must be > 0",
-            a.max_sigma_deg
-        );
-    }
+    let settings = Settings {
+        method: a.method.into(),
+        pattern_per_frame: a.pattern_per_frame,
+        denoise_sigma_px: a.denoise_sigma_px,
+        overlays: a.overlays,
+        max_bend_sigma_deg: a.max_sigma_deg,
+        chain: !a.independent_joints,
+    };
+    settings.validate()?;
     if let Some(n) = a.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
@@ -182,15 +123,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
             })?,
         )
     };
-    let settings = Settings {
-        method: a.method.into(),
-        pattern_per_frame: a.pattern_per_frame,
-        denoise_sigma_px: a.denoise_sigma_px,
-        overlays: a.overlays,
-        max_bend_sigma_deg: a.max_sigma_deg,
-        chain: !a.independent_joints,
-    };
-    let bar = super::kinematics::progress_bar(
+    let bar = super::args::progress_bar(
         ds.frames.len() as u64,
         "{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}",
     );
@@ -212,7 +145,10 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     let outcome = run_measure(&ds, &problems, &settings, &out_dir, &tick)
         .with_context(|| format!("measuring {}", a.dataset.display()))?;
     bar.finish_and_clear();
-    print_outcome(&outcome, problems.len());
+    outcome
+        .messages(problems.len())
+        .iter()
+        .for_each(|m| eprintln!("{m}"));
     let secs = started.elapsed().as_secs_f64();
     eprintln!(
         "measured {} frames in {secs:.3} s: {:.2} ms/frame, {:.1} frames/s",

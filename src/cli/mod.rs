@@ -41,54 +41,43 @@ pub struct Cli {
 pub enum Command {
     /// The main job: a bench session end to end (calibrate → measure → fit-modulus → validate
     /// → reproduce) with report.html; no --session: the bundled default session.
-    #[command(after_help = EXIT_CODES)]
     Run(run::RunArgs),
     /// Evaluate the mechanics models (tube moment, quasi-static, virtual work, Table 3.5 fit).
-    #[command(subcommand, after_help = EXIT_CODES)]
+    #[command(subcommand)]
     Model(model::ModelCommand),
     /// Identify the tube's equivalent shear modulus μ(L, θ) (Eq 4.5) from single-module data.
-    #[command(name = "fit-modulus", after_help = EXIT_CODES)]
+    #[command(name = "fit-modulus")]
     FitModulus(modulus::FitModulusArgs),
     /// Compare the models with single-module and multi-joint data; identify their parameters.
-    #[command(after_help = EXIT_CODES)]
     Validate(modulus::ValidateArgs),
     /// Recompute the dissertation's published figures and compare: paper | computed | status.
-    #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::ReproduceArgs),
     /// Print-process model of the vertebrae (Eqs 2.7–2.11): predict, fit, check, simulate.
-    #[command(subcommand, name = "print-model", after_help = EXIT_CODES)]
+    #[command(subcommand, name = "print-model")]
     PrintModel(print_model::PrintModelCommand),
     /// Manipulator kinematics (Sections 3.1-3.2): fk, ik, jacobian, grid, draw.
-    #[command(subcommand, after_help = EXIT_CODES)]
+    #[command(subcommand)]
     Kinematics(kinematics::KinematicsCommand),
     /// Pose error from manufacturing and joint tolerances (Eqs 3.2-3.5); no arguments: Table 3.2.
-    #[command(after_help = EXIT_CODES)]
     PoseError(pose_error::PoseErrorArgs),
     /// Geometric design optimisation of a module (Eqs 2.1-2.6), compared with Table 2.8.
-    #[command(after_help = EXIT_CODES)]
     DesignOpt(design_opt::DesignOptArgs),
     /// Calibrate the camera from a folder of checkerboard photos (OpenCV/ROS files, report, plots).
-    #[command(after_help = EXIT_CODES)]
     Calibrate(calibrate::CalibrateArgs),
     /// Undistort an image or a folder of images with a calibration file.
-    #[command(after_help = EXIT_CODES)]
     Undistort(undistort::UndistortArgs),
     /// Bench datasets: `dataset check DIR` lists every problem of a dataset folder.
-    #[command(subcommand, after_help = EXIT_CODES)]
+    #[command(subcommand)]
     Dataset(dataset::DatasetCommand),
     /// Bend angles per joint for every frame of a dataset (angles.csv, summary.csv, run.json).
-    #[command(after_help = EXIT_CODES)]
     Measure(measure::MeasureArgs),
     /// Render a synthetic bench dataset with ground truth (truth.csv).
-    #[command(after_help = EXIT_CODES)]
     Synth(synth::SynthArgs),
     /// Write a session skeleton to edit (session.toml, a dataset with a commented rig.toml and
     /// an empty manifest.csv, calibration/, README.txt). Never overwrites.
-    #[command(after_help = EXIT_CODES)]
     Init(capture::InitArgs),
     /// Grab frames into a dataset from a camera, a video or an image sequence, with tensions
     /// typed, planned or from a load-cell log; every frame is measured at once.
-    #[command(after_help = EXIT_CODES)]
     Capture(capture::CaptureArgs),
     /// Print a shell-completion script (bash, zsh, fish, elvish, powershell).
     Completions(shell::CompletionsArgs),
@@ -113,9 +102,15 @@ impl From<ExitStatus> for ExitCode {
     }
 }
 
+/// The command-line definition; every command's --help ends with the exit codes.
+pub fn command() -> clap::Command {
+    use clap::CommandFactory;
+    Cli::command().mut_subcommands(|s| s.after_help(EXIT_CODES))
+}
+
 pub fn main() -> ExitCode {
-    use clap::{CommandFactory, FromArgMatches};
-    let mut cmd = Cli::command();
+    use clap::FromArgMatches;
+    let mut cmd = command();
     if std::env::args().any(|a| a == "--version" || a == "-V") {
         // Printed once before exiting: leaking the string gives clap the 'static it wants.
         let v: &'static str = Box::leak(shell::long_version().into_boxed_str());

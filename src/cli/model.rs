@@ -1,15 +1,14 @@
 //! `tendon-bench model ...`: evaluate the mechanics models and print/write CSV.
 
 use super::args::{
-    count_at_most, in_range, parse_values, ArmArg, LoadArgs, ModuleArgs, OutputArgs, PrefactorArg,
+    parse_values, value_enum, ArmArg, CsvTableOut, LoadArgs, ModuleArgs, PrefactorArg,
 };
 use super::ExitStatus;
-use anyhow::{bail, Result};
-use clap::{Args, Subcommand, ValueEnum};
-use tendon_bench::mechanics::error::MAX_MODULUS_N_PER_MM2;
+use anyhow::Result;
+use clap::{Args, Subcommand};
 use tendon_bench::mechanics::expfit::fit_two_term_exponential;
-use tendon_bench::mechanics::report::{self, ModelTable};
-use tendon_bench::mechanics::virtual_work::{VwOptions, MAX_JOINTS};
+use tendon_bench::mechanics::report::{self, checks, ModelTable};
+use tendon_bench::mechanics::virtual_work::VwOptions;
 use tendon_bench::mechanics::{
     Coupling, Friction, QuasiStatic, QuasiStaticOptions, TubeMoment, VirtualWork, VwJoint,
 };
@@ -42,7 +41,7 @@ pub struct MomentArgs {
     #[command(flatten)]
     module: ModuleArgs,
     #[command(flatten)]
-    output: OutputArgs,
+    output: CsvTableOut,
 }
 
 #[derive(Debug, Args)]
@@ -61,32 +60,12 @@ pub struct QsArgs {
     #[command(flatten)]
     loads: LoadArgs,
     #[command(flatten)]
-    output: OutputArgs,
-}
-
-/// Most tensions one `model vw` run solves (each a Newton/LM solve of n joints).
-pub const MAX_VW_TENSIONS: usize = 10_000;
-
-/// `--mu-n-per-mm2` within (0, 1e5] N/mm².
-fn check_mu(mu: f64) -> Result<f64> {
-    if mu <= 0.0 {
-        bail!(
-            "invalid --mu-n-per-mm2 = {}: must be > 0 N/mm²",
-            super::args::show(mu)
-        );
-    }
-    Ok(in_range(
-        "--mu-n-per-mm2",
-        mu,
-        0.0,
-        MAX_MODULUS_N_PER_MM2,
-        "N/mm² (above every solid's shear modulus; elastomer tubes are ≈ 0.1–10)",
-    )?)
+    output: CsvTableOut,
 }
 
 impl QsArgs {
     fn model(&self) -> Result<QuasiStatic> {
-        check_mu(self.mu)?;
+        checks::mu(self.mu)?;
         let opts = QuasiStaticOptions {
             prefactor: self.prefactor.into(),
             arm: self.arm.into(),
@@ -118,13 +97,12 @@ pub struct AngleArgs {
     qs: QsArgs,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum CouplingArg {
+value_enum!(CouplingArg => Coupling {
     /// Eq 3.25 as printed: joint i < n also carries M_R,i+1
-    Printed,
+    Printed => Printed,
     /// Each joint balances only its own tendon moment
-    Uncoupled,
-}
+    Uncoupled => Uncoupled,
+});
 
 #[derive(Debug, Args)]
 pub struct VwArgs {
@@ -168,7 +146,7 @@ pub struct VwArgs {
     #[command(flatten)]
     loads: LoadArgs,
     #[command(flatten)]
-    output: OutputArgs,
+    output: CsvTableOut,
 }
 
 #[derive(Debug, Args)]
@@ -190,15 +168,8 @@ pub fn run(cmd: ModelCommand) -> Result<ExitStatus> {
     }
 }
 
-fn check_angles(theta_deg: &[f64], max_deg: f64) -> Result<()> {
-    if let Some(t) = theta_deg.iter().find(|t| !(0.0..=max_deg).contains(*t)) {
-        bail!("invalid parameter theta_deg = {t}: must lie in [0, {max_deg}]°");
-    }
-    Ok(())
-}
-
 /// Prints a model table's messages on stderr and the table; partial when a row failed.
-fn emit(output: &OutputArgs, r: &ModelTable) -> Result<ExitStatus> {
+fn emit(output: &CsvTableOut, r: &ModelTable) -> Result<ExitStatus> {
     for m in &r.messages {
         eprintln!("{m}");
     }
@@ -212,8 +183,8 @@ fn emit(output: &OutputArgs, r: &ModelTable) -> Result<ExitStatus> {
 
 fn moment(a: MomentArgs) -> Result<ExitStatus> {
     let theta = parse_values("theta_deg", &a.theta_deg)?;
-    check_angles(&theta, 180.0)?;
-    check_mu(a.mu)?;
+    checks::angles(&theta, 180.0)?;
+    checks::mu(a.mu)?;
     let tube = TubeMoment::new(&a.module.geometry()?, a.prefactor.into())?;
     a.output.emit(&report::moment_table(&tube, &theta, a.mu)?)?;
     Ok(ExitStatus::Success)
@@ -221,7 +192,7 @@ fn moment(a: MomentArgs) -> Result<ExitStatus> {
 
 fn tension(a: TensionArgs) -> Result<ExitStatus> {
     let theta = parse_values("theta_deg", &a.theta_deg)?;
-    check_angles(&theta, 180.0)?;
+    checks::angles(&theta, 180.0)?;
     let m = a.qs.model()?;
     emit(&a.qs.output, &report::tension_table(&m, &theta))
 }
@@ -233,38 +204,7 @@ fn angle(a: AngleArgs) -> Result<ExitStatus> {
 }
 
 fn vw(a: VwArgs) -> Result<ExitStatus> {
-    if a.joints == 0 {
-        bail!("invalid --joints = 0: need at least one joint");
-    }
-    count_at_most(
-        "--joints",
-        a.joints,
-        MAX_JOINTS,
-        "a solve costs O(n³); the bench's segments have 1–3 joints",
-    )?;
-    let tensions = parse_values("tension_n", &a.tension_n)?;
-    if tensions.len() > MAX_VW_TENSIONS {
-        bail!(
-            "invalid --tension-n = {}: {} tensions; at most {MAX_VW_TENSIONS} per run",
-            a.tension_n,
-            tensions.len()
-        );
-    }
-    if let Some(t) = tensions.iter().find(|t| **t < 0.0) {
-        bail!("invalid parameter tension_n = {t}: must be ≥ 0");
-    }
-    let mus = parse_values("mu", &a.mu)?;
-    for &mu in &mus {
-        check_mu(mu)?;
-    }
-    let mus = match mus.len() {
-        1 => vec![mus[0]; a.joints],
-        n if n == a.joints => mus,
-        n => bail!(
-            "--mu-n-per-mm2 has {n} values for {} joints: give one, or one per joint",
-            a.joints
-        ),
-    };
+    let (tensions, mus) = checks::vw(a.joints, &a.tension_n, &a.mu)?;
     let geometry = a.module.geometry()?;
     let joints = mus.iter().map(|&mu| VwJoint { geometry, mu }).collect();
     let defaults = Friction::default();
@@ -282,10 +222,7 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
     let options = VwOptions {
         prefactor: a.prefactor.into(),
         arm: a.arm.into(),
-        coupling: match a.coupling {
-            CouplingArg::Printed => Coupling::Printed,
-            CouplingArg::Uncoupled => Coupling::Uncoupled,
-        },
+        coupling: a.coupling.into(),
     };
     let model = VirtualWork::new(joints, a.loads.loads()?, friction, options)?;
     emit(&a.output, &report::vw_table(&model, a.joints, &tensions))
@@ -294,7 +231,7 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
 fn expfit(a: ExpfitArgs) -> Result<ExitStatus> {
     let theta = parse_values("theta_deg", &a.theta_deg)?;
     let m = a.qs.model()?;
-    check_angles(&theta, m.max_angle_rad().to_degrees())?;
+    checks::angles(&theta, m.max_angle_rad().to_degrees())?;
     let th: Vec<f64> = theta.iter().map(|d| d.to_radians()).collect();
     let tn: Vec<f64> = th
         .iter()

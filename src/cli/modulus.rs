@@ -1,22 +1,22 @@
 //! `tendon-bench fit-modulus` and `tendon-bench validate`.
 
-use super::args::DimensionArgs;
+use super::args::{is_stdio, print_out, DimensionArgs, ForceArgs, FormatArg, FormatArgs};
 use super::ExitStatus;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use tendon_bench::mechanics::ModuleDimensions;
 use tendon_bench::modulus::data::{average_cases, read_single, set_module};
-use tendon_bench::modulus::inputs::{load_multi, load_single, SingleInputs};
+use tendon_bench::modulus::inputs::{excluded_lengths, load_multi, load_single, SingleInputs};
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
-use tendon_bench::output::write_atomic;
+use tendon_bench::output::{OutDir, Policy};
 use tendon_bench::validation::report as vreport;
 
 #[derive(Debug, Args)]
 pub struct FitModulusArgs {
-    /// Single-module CSV files (`length_mm,tension_n,case,bend_deg`, or `measure`'s angles.csv).
-    /// None: the bundled reconstructed Table 4.1 (datasets/paper/).
+    /// Single-module CSV files (`length_mm,tension_n,case,bend_deg`, or `measure`'s angles.csv;
+    /// '-': stdin). None: the bundled reconstructed Table 4.1 (datasets/paper/).
     inputs: Vec<PathBuf>,
     /// Joint length (mm) for inputs without a length_mm column.
     #[arg(value_parser = super::args::finite_f64, long, allow_negative_numbers = true)]
@@ -32,11 +32,13 @@ pub struct FitModulusArgs {
     #[command(flatten)]
     module: DimensionArgs,
     /// Output folder (written atomically; never an input folder).
-    #[arg(long, default_value = "out/fit-modulus")]
+    #[arg(long, alias = "out-dir", default_value = "out/fit-modulus")]
     out: PathBuf,
-    /// Format of the summary printed on the terminal.
-    #[arg(long, value_enum, default_value = "text")]
-    format: super::args::FormatArg,
+    #[command(flatten)]
+    force: ForceArgs,
+    /// The summary printed on the terminal (json: the report, as fit-modulus.json).
+    #[command(flatten)]
+    format: FormatArgs,
 }
 
 #[derive(Debug, Args)]
@@ -68,36 +70,26 @@ pub struct ValidateArgs {
     /// Seed of the bootstrap.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder.
-    #[arg(long, default_value = "out/validate")]
+    /// Output folder (written atomically; never an input folder).
+    #[arg(long, alias = "out-dir", default_value = "out/validate")]
     out: PathBuf,
-    /// Format of the summary printed on the terminal.
-    #[arg(long, value_enum, default_value = "text")]
-    format: super::args::FormatArg,
+    #[command(flatten)]
+    force: ForceArgs,
+    /// The summary printed on the terminal (json: the report, as validate.json).
+    #[command(flatten)]
+    format: FormatArgs,
 }
 
-fn excluded(spec: &[String]) -> Result<Vec<f64>> {
-    if spec.len() == 1 && spec[0].eq_ignore_ascii_case("none") {
-        return Ok(vec![]);
-    }
-    spec.iter()
-        .map(|s| {
-            let v: f64 = s
-                .trim()
-                .parse()
-                .with_context(|| format!("--exclude-length-mm: '{s}' is not a number"))?;
-            if !(v.is_finite() && v > 0.0) {
-                bail!("invalid parameter exclude_length_mm = {v}: must be finite and > 0");
-            }
-            Ok(v)
-        })
-        .collect()
-}
-
-/// Refuses to write into a folder that holds one of the inputs.
-fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<()> {
+/// Opens the output folder: never the folder of an input, earlier results replaced only with
+/// `--force`.
+fn open_out(out: &Path, inputs: &[PathBuf], owner: &str, force: ForceArgs) -> Result<OutDir> {
+    let inputs: Vec<&Path> = inputs
+        .iter()
+        .map(|p| p.as_path())
+        .filter(|p| !is_stdio(Some(p)))
+        .collect();
     let o = std::fs::canonicalize(out).unwrap_or_else(|_| out.to_path_buf());
-    for i in inputs {
+    for i in &inputs {
         if let Some(dir) = i.parent().and_then(|d| {
             std::fs::canonicalize(if d.as_os_str().is_empty() {
                 Path::new(".")
@@ -111,7 +103,13 @@ fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<()> {
             }
         }
     }
-    Ok(())
+    Ok(OutDir::open(
+        out,
+        &inputs,
+        owner,
+        Policy::Fresh,
+        force.force,
+    )?)
 }
 
 /// The single-module inputs, with their notes printed.
@@ -127,17 +125,32 @@ fn single(
     Ok(s)
 }
 
-fn write_files(out: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
-    for (name, bytes) in files {
-        write_atomic(&out.join(name), bytes)?;
+/// Prints the summary (json: the report's JSON file) and writes every file.
+fn finish(out: &OutDir, format: FormatArg, rendered: &mreport::Rendered, json: &str) -> Result<()> {
+    match rendered.files.iter().find(|(n, _)| n == json) {
+        Some((_, bytes)) if format == FormatArg::Json => {
+            print_out(&String::from_utf8_lossy(bytes))?
+        }
+        _ => print_out(&rendered.terminal)?,
     }
+    if out.force() {
+        out.clear();
+    }
+    for (name, bytes) in &rendered.files {
+        out.write(name, bytes)?;
+    }
+    eprintln!(
+        "wrote {} files to {}",
+        rendered.files.len(),
+        out.shown().display()
+    );
     Ok(())
 }
 
 pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     let mut inputs = a.inputs.clone();
     inputs.extend(a.validation.clone());
-    check_out(&a.out, &inputs)?;
+    let out = open_out(&a.out, &inputs, "fit-modulus", a.force)?;
     let module = a.module.dimensions()?;
     let SingleInputs {
         points,
@@ -156,18 +169,13 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     let spec = ModuleSpec::with_module(module);
     let report = mreport::fit_modulus(
         &average_cases(&points),
-        &excluded(&a.exclude_length_mm)?,
+        &excluded_lengths(&a.exclude_length_mm)?,
         validation.as_deref(),
         &spec,
     )?;
-    let rendered = mreport::render(&report, &source, &skipped, a.format.into());
-    print!("{}", rendered.terminal);
-    write_files(&a.out, &rendered.files)?;
-    eprintln!(
-        "wrote {} files to {}",
-        rendered.files.len(),
-        a.out.display()
-    );
+    let format = a.format.format;
+    let rendered = mreport::render(&report, &source, &skipped, format.into());
+    finish(&out, format, &rendered, "fit-modulus.json")?;
     Ok(if report.unexplained.is_empty() && skipped.is_empty() {
         ExitStatus::Success
     } else {
@@ -188,7 +196,7 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     )?;
     let mut inputs = a.single.clone();
     inputs.extend(a.multi.iter().cloned());
-    check_out(&a.out, &inputs)?;
+    let out = open_out(&a.out, &inputs, "validate", a.force)?;
     let module = a.module.dimensions()?;
     let SingleInputs {
         points,
@@ -216,20 +224,15 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     let spec = ModuleSpec::with_module(module);
     let report = vreport::validate(
         &average_cases(&points),
-        &excluded(&a.exclude_length_mm)?,
+        &excluded_lengths(&a.exclude_length_mm)?,
         &tables,
         &spec,
         a.bootstrap,
         a.seed,
     )?;
-    let rendered = vreport::render(&report, &source, a.format.into());
-    print!("{}", rendered.terminal);
-    write_files(&a.out, &rendered.files)?;
-    eprintln!(
-        "wrote {} files to {}",
-        rendered.files.len(),
-        a.out.display()
-    );
+    let format = a.format.format;
+    let rendered = vreport::render(&report, &source, format.into());
+    finish(&out, format, &rendered, "validate.json")?;
     Ok(if report.failures.is_empty() && skipped.is_empty() {
         ExitStatus::Success
     } else {

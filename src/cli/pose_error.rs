@@ -2,13 +2,12 @@
 //! Table 3.2 and the combined e_pose by default.
 
 use super::args::parse_values;
-use super::kinematics::{DescriptionArgs, TableOut};
+use super::args::TableOut;
+use super::kinematics::DescriptionArgs;
 use super::ExitStatus;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
-use tendon_bench::kinematics::report::pose_error_table;
-/// Largest vertebra variation accepted by `--deltas-mm` (mm): twice the 5 mm vertebra length.
-const MAX_DELTA_MM: f64 = 10.0;
+use tendon_bench::kinematics::report::{pose_error_deltas, pose_error_table};
 
 #[derive(Debug, Args)]
 pub struct PoseErrorArgs {
@@ -26,29 +25,13 @@ pub struct PoseErrorArgs {
 
 pub fn run(a: PoseErrorArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
-    let d = parse_values("deltas_mm", &a.deltas_mm)?;
-    if d.len() != 3 || d.iter().any(|v| !v.is_finite()) {
-        bail!(
-            "invalid parameter deltas_mm = {}: expected three finite values ΔL_v,Δl_J1,Δl_J2 in mm",
-            a.deltas_mm
-        );
-    }
-    for (flag_part, v) in ["ΔL_v", "Δl_J1", "Δl_J2"].iter().zip(&d) {
-        if v.abs() > MAX_DELTA_MM {
-            bail!(
-                "invalid --deltas-mm = {}: {flag_part} = {} mm; each variation must lie in \
-                 [-{MAX_DELTA_MM}, {MAX_DELTA_MM}] mm (twice the 5 mm vertebra length)",
-                a.deltas_mm,
-                super::args::show(*v)
-            );
-        }
-    }
+    let d = pose_error_deltas(&a.deltas_mm)?;
     let q_display = match &a.q {
         Some(q) => parse_values("q", q)?,
         None => vec![0.0; robot.dof()],
     };
     let bundled = a.desc.is_bundled();
-    let r = pose_error_table(&robot, &q_display, [d[0], d[1], d[2]], bundled)?;
+    let r = pose_error_table(&robot, &q_display, d, bundled)?;
     super::kinematics::emit(&a.out, &r)?;
     Ok(ExitStatus::Success)
 }

@@ -1,21 +1,17 @@
 //! `tendon-bench print-model predict|fit|check|simulate`: the print-process model of §2.7.
 
-use super::args::{FormatArg, OutputArgs};
+use super::args::value_enum;
+use super::args::{print_out, print_tables, write_file, CsvTableOut, ForceArgs, FormatArgs};
 use super::ExitStatus;
-use anyhow::{bail, Context, Result};
-use clap::{Args, Subcommand, ValueEnum};
+use anyhow::{bail, Result};
+use clap::{Args, Subcommand};
 use std::path::PathBuf;
-use tendon_bench::output::{write_atomic, Format, OutDir, Policy, Table};
-use tendon_bench::printing::report::{self, PredictOptions};
+use tendon_bench::output::{OutDir, Policy};
+use tendon_bench::printing::report::{self, PredictRequest};
 use tendon_bench::printing::{
     fit_all, read_measurements, resolve, simulate, CoefficientSet, InconsistencyPolicy,
-    NominalLinks, Override, ReadOptions, ResolvedModel, ResponseFit, SimulationOptions,
+    ReadOptions, ResolvedModel, ResponseFit,
 };
-
-/// Largest printed-part dimension accepted (mm): the printer's build volume is far below.
-const MAX_PART_MM: f64 = 1000.0;
-/// Most simulated parts per level combination (72 combinations: 72 000 parts at most).
-const MAX_DUPLICATES: usize = 1000;
 
 #[derive(Debug, Subcommand)]
 pub enum PrintModelCommand {
@@ -33,20 +29,20 @@ pub enum PrintModelCommand {
     Simulate(SimulateArgs),
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum PolicyArg {
+value_enum!(PolicyArg => InconsistencyPolicy {
     /// Leave such a factor out of that equation (predictions averaged over its levels)
-    OmitFactor,
+    OmitFactor => OmitFactor,
     /// Use the coefficients as printed
-    AsPrinted,
+    AsPrinted => AsPrinted,
     /// Refuse
-    Fail,
-}
+    Fail => Fail,
+});
 
 /// Which coefficients to use.
 #[derive(Debug, Args)]
 pub struct ModelSource {
-    /// Coefficient file (`fit --out` writes one as model.csv); default: the bundled Eqs 2.7–2.11.
+    /// Coefficient file (`fit --out` writes one as model.csv; '-': stdin); default: the bundled
+    /// Eqs 2.7–2.11.
     #[arg(long)]
     coefficients: Option<PathBuf>,
     /// Replace one coefficient, e.g. `2.9:orientation_deg:90=0.1667` (repeatable).
@@ -63,28 +59,12 @@ pub struct ModelSource {
 
 impl ModelSource {
     fn set(&self) -> Result<CoefficientSet> {
-        let mut set = match &self.coefficients {
-            None => CoefficientSet::published(),
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("cannot read {}", p.display()))?;
-                CoefficientSet::parse(&p.display().to_string(), &text)?
-            }
-        };
-        for o in &self.overrides {
-            let o: Override = o.parse()?;
-            set.apply_override(&o)?;
-        }
-        Ok(set)
+        let path = self.coefficients.as_deref();
+        Ok(report::load_coefficients(path, &self.overrides)?)
     }
 
     fn resolved(&self) -> Result<ResolvedModel> {
-        let policy = match self.inconsistent {
-            PolicyArg::OmitFactor => InconsistencyPolicy::OmitFactor,
-            PolicyArg::AsPrinted => InconsistencyPolicy::AsPrinted,
-            PolicyArg::Fail => InconsistencyPolicy::Fail,
-        };
-        let m = resolve(self.set()?, policy)?;
+        let m = resolve(self.set()?, self.inconsistent.into())?;
         for n in m.notes() {
             eprintln!("warning: {n}");
         }
@@ -135,13 +115,14 @@ pub struct PredictArgs {
     #[command(flatten)]
     model: ModelSource,
     #[command(flatten)]
-    output: OutputArgs,
+    output: CsvTableOut,
 }
 
 #[derive(Debug, Args)]
 pub struct FitArgs {
     /// Measurement CSV: one part a row; factor columns printer, resin, orientation_deg,
-    /// layer_height_mm, channel_dia_mm; response columns diameter_mm, channel_a_score, ….
+    /// layer_height_mm, channel_dia_mm; response columns diameter_mm, channel_a_score, …
+    /// ('-': stdin).
     measurements: PathBuf,
     /// Factor columns to fit, in model order (default: all five of §2.7.1).
     #[arg(long, value_delimiter = ',')]
@@ -152,9 +133,9 @@ pub struct FitArgs {
     /// Take each factor's levels from the data (e.g. another printer) instead of §2.7.1's.
     #[arg(long)]
     any_levels: bool,
-    /// Stdout format: text and markdown show every table; csv prints the ANOVA table only.
-    #[arg(long, value_enum, default_value = "text")]
-    format: FormatArg,
+    /// text and markdown show every table; csv prints the ANOVA table only; json the three.
+    #[command(flatten)]
+    format: FormatArgs,
     /// Decimals of coefficients and sums of squares.
     #[arg(long, default_value_t = 4)]
     decimals: usize,
@@ -163,17 +144,16 @@ pub struct FitArgs {
     /// input's folder). Earlier results there are replaced only with `--force`.
     #[arg(long = "out", alias = "out-dir")]
     out: Option<PathBuf>,
-    /// Replace the results of an earlier fit in the `--out` folder.
-    #[arg(long)]
-    force: bool,
+    #[command(flatten)]
+    force: ForceArgs,
 }
 
 #[derive(Debug, Args)]
 pub struct CheckArgs {
     #[command(flatten)]
     model: ModelSource,
-    #[arg(long, value_enum, default_value = "text")]
-    format: FormatArg,
+    #[command(flatten)]
+    format: FormatArgs,
 }
 
 #[derive(Debug, Args)]
@@ -196,29 +176,13 @@ pub struct SimulateArgs {
     /// Decimals written.
     #[arg(long, default_value_t = 6)]
     decimals: usize,
-    /// Write the CSV here (atomically) instead of stdout.
+    /// Write the CSV here (atomically; '-': stdout, the default).
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
+    force: ForceArgs,
+    #[command(flatten)]
     model: ModelSource,
-}
-
-/// Writes to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
-fn out(text: &str) -> Result<()> {
-    use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        r => Ok(r?),
-    }
-}
-
-fn emit(output: &OutputArgs, table: &Table) -> Result<()> {
-    out(&table.render(output.format.into()))?;
-    if let Some(p) = &output.out {
-        write_atomic(p, table.render(Format::Csv).as_bytes())?;
-        eprintln!("wrote {}", p.display());
-    }
-    Ok(())
 }
 
 pub fn run(cmd: PrintModelCommand) -> Result<ExitStatus> {
@@ -232,65 +196,29 @@ pub fn run(cmd: PrintModelCommand) -> Result<ExitStatus> {
 
 fn predict(a: PredictArgs) -> Result<ExitStatus> {
     let model = a.model.resolved()?;
-    let set = &model.set;
-    let given: Vec<(String, Vec<String>)> = [
-        ("printer", &a.printer),
-        ("resin", &a.resin),
-        ("orientation_deg", &a.orientation_deg),
-        ("layer_height_mm", &a.layer_height_mm),
-        ("channel_dia_mm", &a.channel_dia_mm),
-    ]
-    .into_iter()
-    .filter(|(_, v)| !v.is_empty())
-    .map(|(n, v)| (n.to_string(), v.clone()))
-    .collect();
-    if !a.all {
-        let missing: Vec<String> = set
-            .factors
-            .iter()
-            .filter(|f| !given.iter().any(|(n, _)| *n == f.name))
-            .map(|f| format!("--{} ({})", f.name.replace('_', "-"), f.level_list()))
-            .collect();
-        if !missing.is_empty() {
-            bail!(
-                "missing factor level(s): {}; give every factor or pass --all",
-                missing.join(", ")
-            );
-        }
-    }
-    let choices = model.level_choices(&given)?;
-    let rank_eq = set
-        .equation_index(&a.rank_by)
-        .with_context(|| format!("--rank-by '{}': no such response or equation", a.rank_by))?;
-    let dims = [
-        ("--design-diameter-mm", a.design_diameter_mm),
-        ("--vertebra-length-mm", a.vertebra_length_mm),
-        ("--lj1-mm", a.lj1_mm),
-        ("--lj2-mm", a.lj2_mm),
+    let factors = [
+        ("printer", a.printer),
+        ("resin", a.resin),
+        ("orientation_deg", a.orientation_deg),
+        ("layer_height_mm", a.layer_height_mm),
+        ("channel_dia_mm", a.channel_dia_mm),
     ];
-    for (flag, v) in dims {
-        if v <= 0.0 {
-            bail!("invalid {flag} = {v}: must be > 0 mm");
-        }
-        super::args::in_range(flag, v, 0.0, MAX_PART_MM, "mm (a printed vertebra part)")?;
-    }
-    if a.deviations && set.equation_index("diameter_mm").is_none() {
-        bail!(
-            "--deviations needs an equation for diameter_mm (Eq 2.7) in {}",
-            set.source
-        );
-    }
-    let opts = PredictOptions {
-        rank_eq,
+    let request = PredictRequest {
+        given: factors
+            .into_iter()
+            .map(|(n, v)| (n.to_string(), v))
+            .collect(),
+        all: a.all,
+        rank_by: a.rank_by,
         design_diameter_mm: a.design_diameter_mm,
-        deviations: a.deviations.then_some(NominalLinks {
-            design_diameter_mm: a.design_diameter_mm,
-            vertebra_length_mm: a.vertebra_length_mm,
-            l_j1_mm: a.lj1_mm,
-            l_j2_mm: a.lj2_mm,
-        }),
+        deviations: a.deviations,
+        vertebra_length_mm: a.vertebra_length_mm,
+        lj1_mm: a.lj1_mm,
+        lj2_mm: a.lj2_mm,
     };
-    emit(&a.output, &report::predictions(&model, &choices, &opts)?)?;
+    let (choices, opts) = report::predict_plan(&model, &request)?;
+    a.output
+        .emit(&report::predictions(&model, &choices, &opts)?)?;
     Ok(ExitStatus::Success)
 }
 
@@ -323,11 +251,22 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
     for n in &rep.notes {
         eprintln!("note: {n}");
     }
-    out(&rep.render(&ds, &names, a.format.into()))?;
+    match a.format.format {
+        super::args::FormatArg::Json => print_tables(
+            a.format.format,
+            &[&rep.anova, &rep.summary, &rep.coefficients],
+            &[],
+        )?,
+        f => print_out(&rep.render(&ds, &names, f.into()))?,
+    }
     if let Some(out) = &a.out {
-        let inputs = [a.measurements.as_path()];
-        let dir = OutDir::open(out, &inputs, "print-model fit", Policy::Fresh, a.force)?;
-        if a.force {
+        let inputs: Vec<&std::path::Path> = [a.measurements.as_path()]
+            .into_iter()
+            .filter(|p| !super::args::is_stdio(Some(p)))
+            .collect();
+        let force = a.force.force;
+        let dir = OutDir::open(out, &inputs, "print-model fit", Policy::Fresh, force)?;
+        if force {
             dir.clear();
         }
         for (name, body) in rep.files(&ds, &fits, &failures)? {
@@ -345,11 +284,8 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
 fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
     let set = a.model.set()?;
     let t = report::check_tables(&set, a.model.coefficients.is_none());
-    let format: Format = a.format.into();
-    out(&t.findings.render(format))?;
-    if let Some(implied) = &t.implied {
-        out(&format!("\n{}", implied.render(format)))?;
-    }
+    let tables: Vec<_> = std::iter::once(&t.findings).chain(&t.implied).collect();
+    print_tables(a.format.format, &tables, &[])?;
     if let Some(line) = &t.sigma_line {
         eprintln!("{line}");
     }
@@ -363,57 +299,23 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
 
 fn simulate_cmd(a: SimulateArgs) -> Result<ExitStatus> {
     let model = a.model.resolved()?;
-    let neq = model.set.equations.len();
-    super::args::in_range(
-        "--drop-fraction",
-        a.drop_fraction,
-        0.0,
-        1.0,
-        "(a probability)",
-    )?;
-    super::args::in_range(
-        "--missing-fraction",
-        a.missing_fraction,
-        0.0,
-        1.0,
-        "(a probability)",
-    )?;
-    super::args::count_at_most(
-        "--duplicates",
-        a.duplicates,
-        MAX_DUPLICATES,
-        "parts per level combination; 72 combinations each",
-    )?;
     super::args::count_at_most("--decimals", a.decimals, 17, "an f64 holds 17 digits")?;
-    let noise_sd: Vec<f64> = if a.noise_sd.trim() == "implied" {
-        report::implied_noise_sd(&model.set).map_err(|r| {
-            anyhow::anyhow!(
-                "--noise-sd implied: Table 2.9 has no R² for `{r}`; give --noise-sd values"
-            )
-        })?
-    } else {
-        let v = super::args::parse_values("noise_sd", &a.noise_sd)?;
-        match v.len() {
-            1 => vec![v[0]; neq],
-            n if n == neq => v,
-            n => bail!("--noise-sd: {n} values for {neq} equations"),
-        }
-    };
-    let opts = SimulationOptions {
-        duplicates: a.duplicates,
-        noise_sd,
-        seed: a.seed,
-        drop_fraction: a.drop_fraction,
-        missing_fraction: a.missing_fraction,
-    };
+    let opts = report::simulation_options(
+        &model.set,
+        a.duplicates,
+        &a.noise_sd,
+        a.seed,
+        a.drop_fraction,
+        a.missing_fraction,
+    )?;
     let ds = simulate(&model, &opts)?;
     let text = ds.to_csv(a.decimals);
-    match &a.out {
+    match a.out.as_deref().filter(|p| !super::args::is_stdio(Some(p))) {
         Some(p) => {
-            write_atomic(p, text.as_bytes())?;
-            eprintln!("wrote {} parts to {}", ds.rows.len(), p.display());
+            write_file(p, text.as_bytes(), a.force.force)?;
+            eprintln!("{} parts", ds.rows.len());
         }
-        None => out(&text)?,
+        None => print_out(&text)?,
     }
     Ok(ExitStatus::Success)
 }

@@ -1,55 +1,44 @@
 //! `tendon-bench synth`: render a complete bench dataset with ground truth.
 
-use super::args::parse_values;
+use super::args::{parse_values, value_enum, ForceArgs};
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use std::path::PathBuf;
 use tendon_bench::camera::Distortion;
 use tendon_bench::dataset::ModuleSpec;
+use tendon_bench::input::values::{colon_fields, per_item};
 use tendon_bench::output::{OutDir, Policy};
 use tendon_bench::synth::bench::{model_angles_deg, write_bench_dataset, BenchJoint, BenchSpec};
 use tendon_bench::synth::plan;
 
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
-pub enum Preset {
+value_enum!(Preset => plan::Preset {
     /// No noise, no blur, no cast, PNG unless --jpeg-quality.
-    Clean,
+    Clean => Clean,
     /// Acceptance conditions: mild gradient and cast, σ 2 levels noise, blur 0.5 px, JPEG 90.
-    Moderate,
+    Moderate => Moderate,
     /// Low light, strong colour cast, defocus blur, JPEG 35–55 (4:2:0), rig rotated 30–60°.
-    Hard,
+    Hard => Hard,
     /// A phone camera modelled physically: RGGB Bayer sensor with shot and read noise,
     /// demosaicing, natural vignetting with partial shading correction, lateral colour,
     /// tilted focus, chroma denoise, tone curve and sharpening, JPEG 90.
-    Sensor,
+    Sensor => Sensor,
     /// Sensor + a glossy tube lit by a lamp near the lens (specular highlight, clipped).
-    Glossy,
+    Glossy => Glossy,
     /// Sensor + hand-painted markers (width ±25 %, ragged edges and ends, gaps).
-    Painted,
+    Painted => Painted,
     /// Sensor, glossy tube and hand-painted markers together.
-    Real,
-}
-
-impl From<Preset> for plan::Preset {
-    fn from(p: Preset) -> plan::Preset {
-        match p {
-            Preset::Clean => plan::Preset::Clean,
-            Preset::Moderate => plan::Preset::Moderate,
-            Preset::Hard => plan::Preset::Hard,
-            Preset::Sensor => plan::Preset::Sensor,
-            Preset::Glossy => plan::Preset::Glossy,
-            Preset::Painted => plan::Preset::Painted,
-            Preset::Real => plan::Preset::Real,
-        }
-    }
-}
+    Real => Real,
+});
 
 #[derive(Debug, Args)]
 pub struct SynthArgs {
-    /// Output dataset folder (created; must be empty or absent).
-    #[arg(long)]
+    /// Output dataset folder (created; must be empty or absent, or hold an earlier synth
+    /// dataset and --force).
+    #[arg(long, alias = "out-dir")]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub force: ForceArgs,
     /// Number of joints (1–3).
     #[arg(long, default_value_t = 1)]
     pub joints: usize,
@@ -92,9 +81,11 @@ pub struct SynthArgs {
     /// Write PNG frames instead of JPEG.
     #[arg(long)]
     pub png: bool,
-    #[arg(long, default_value_t = 1920)]
+    /// Frame width (px).
+    #[arg(long = "width-px", alias = "width", default_value_t = 1920)]
     pub width: u32,
-    #[arg(long, default_value_t = 1080)]
+    /// Frame height (px).
+    #[arg(long = "height-px", alias = "height", default_value_t = 1080)]
     pub height: u32,
     /// Scale on the pattern plane at the image centre (px/mm).
     #[arg(long, default_value_t = 20.0)]
@@ -149,32 +140,24 @@ fn overrides(a: &SynthArgs, joints: usize) -> Result<plan::RealismOverrides> {
         o.light_offset_mm = Some([v[0], v[1], v[2]]);
     }
     for g in &a.marker_gap {
-        let bad = || anyhow::anyhow!("--marker-gap '{g}': expected JOINT:START_MM:LENGTH_MM");
-        let p: Vec<&str> = g.split(':').collect();
-        if p.len() != 3 {
-            return Err(bad());
+        let usage = "JOINT:START_MM:LENGTH_MM";
+        let v = colon_fields("--marker-gap", g, 3, usage)?;
+        let (j, s0, len) = (v[0], v[1], v[2]);
+        if j.fract() != 0.0
+            || j < 1.0
+            || j > joints as f64
+            || !(s0 >= 0.0 && len > 0.0 && len < 100.0)
+        {
+            bail!("--marker-gap '{g}': expected {usage}");
         }
-        let j: usize = p[0].parse().map_err(|_| bad())?;
-        let (s0, len): (f64, f64) = (
-            p[1].parse().map_err(|_| bad())?,
-            p[2].parse().map_err(|_| bad())?,
-        );
-        if j == 0 || j > joints || !(s0 >= 0.0 && len > 0.0 && len < 100.0) {
-            return Err(bad());
-        }
-        o.gaps.push((j - 1, s0, len));
+        o.gaps.push((j as usize - 1, s0, len));
     }
     Ok(o)
 }
 
 /// `spec` with one value for every joint, or one per joint.
 fn per_joint(name: &str, spec: &str, n: usize) -> Result<Vec<f64>> {
-    let v = parse_values(name, spec)?;
-    match v.len() {
-        1 => Ok(vec![v[0]; n]),
-        k if k == n => Ok(v),
-        k => bail!("{name}: {k} values for {n} joints (give one, or one per joint)"),
-    }
+    Ok(per_item(name, spec, n, "joint")?)
 }
 
 /// The joints: lengths, marker lengths and colours.
@@ -258,18 +241,14 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
         seed: a.seed,
     })?;
     for o in &a.occlude {
-        let parts: Vec<&str> = o.split(':').collect();
-        let bad = || anyhow::anyhow!("--occlude '{o}': expected FRAME:JOINT:FRACTION");
-        if parts.len() != 3 {
-            return Err(bad());
+        let usage = "FRAME:JOINT:FRACTION";
+        let v = colon_fields("--occlude", o, 3, usage)?;
+        let (f, j, fr) = (v[0], v[1], v[2]);
+        let whole = |x: f64, max: usize| x.fract() == 0.0 && x >= 1.0 && x <= max as f64;
+        if !whole(f, frames.len()) || !whole(j, n) || !(0.0..=1.0).contains(&fr) {
+            bail!("--occlude '{o}': expected {usage}");
         }
-        let f: usize = parts[0].parse().map_err(|_| bad())?;
-        let j: usize = parts[1].parse().map_err(|_| bad())?;
-        let fr: f64 = parts[2].parse().map_err(|_| bad())?;
-        if f == 0 || f > frames.len() || j == 0 || j > n || !(0.0..=1.0).contains(&fr) {
-            return Err(bad());
-        }
-        frames[f - 1].occlude = Some((j - 1, fr));
+        frames[f as usize - 1].occlude = Some((j as usize - 1, fr));
     }
     // The renderer's physical bounds: a pattern square spans at least a few pixels, the camera
     // looks at the pattern, the distortion stays invertible over the frame.
@@ -299,7 +278,10 @@ pub fn run(a: SynthArgs) -> Result<ExitStatus> {
     spec.frames = frames;
     spec.realism = plan::realism(a.preset.into(), &overrides(&a, n)?)?;
     // A new dataset goes into an empty (or new) folder only.
-    let dir = OutDir::open(&a.out, &[], "synth", Policy::Fresh, false)?;
+    let dir = OutDir::open(&a.out, &[], "synth", Policy::Fresh, a.force.force)?;
+    if a.force.force {
+        dir.clear();
+    }
     let w = write_bench_dataset(&spec, &dir)?;
     eprintln!(
         "wrote {}: {} frames, {}×{} inner-corner pattern of {} mm squares, truth.csv, rig.toml, camera.yml{}",

@@ -1,5 +1,6 @@
 //! `tendon-bench undistort --calib <file> <in> <out>`: remap an image or a folder of images.
 
+use super::args::{is_stdio, print_table, CsvFormatArgs};
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -7,7 +8,6 @@ use std::path::PathBuf;
 use tendon_bench::camera::read_calibration;
 use tendon_bench::camera::undistort::output_camera_matrix;
 use tendon_bench::camera::undistort_jobs;
-use tendon_bench::output::Format;
 
 /// Undistort an image, or every image of a folder, with a calibration file.
 ///
@@ -21,8 +21,12 @@ pub struct UndistortArgs {
     pub calib: PathBuf,
     /// Input image or folder.
     pub input: PathBuf,
-    /// Output image or folder.
-    pub output: PathBuf,
+    /// Output image or folder (or --out).
+    #[arg(required_unless_present = "out")]
+    pub output: Option<PathBuf>,
+    /// Output image or folder, as the second argument.
+    #[arg(long, conflicts_with = "output")]
+    pub out: Option<PathBuf>,
     /// Output camera matrix from getOptimalNewCameraMatrix with this alpha (0: only valid
     /// pixels, 1: all source pixels; for fisheye calibrations the balance of
     /// fisheye::estimateNewCameraMatrixForUndistortRectify); default: keep the calibrated K.
@@ -31,6 +35,9 @@ pub struct UndistortArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
+    /// The per-image results table on stdout.
+    #[command(flatten)]
+    pub format: CsvFormatArgs,
 }
 
 pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
@@ -39,6 +46,12 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
             bail!("invalid parameter alpha = {al}: must lie in [0, 1]");
         }
     }
+    let Some(output) = a.output.as_ref().or(a.out.as_ref()) else {
+        bail!("give the output image or folder");
+    };
+    if is_stdio(Some(output)) || is_stdio(Some(&a.input)) {
+        bail!("undistort reads and writes image files: '-' (stdin/stdout) is not taken");
+    }
     let cal = read_calibration(&a.calib)?;
     for w in &cal.warnings {
         eprintln!("warning: {}: {w}", a.calib.display());
@@ -46,14 +59,14 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     let cam = cal.camera;
     let new_k =
         output_camera_matrix(&cam, a.alpha).context("computing the output camera matrix")?;
-    let jobs = undistort_jobs::plan(&a.input, &a.output, &a.calib, a.force)?;
+    let jobs = undistort_jobs::plan(&a.input, output, &a.calib, a.force)?;
     let results = undistort_jobs::run_jobs(&jobs, &cam, &new_k, &a.calib);
     let failed = results.iter().filter(|r| r.is_err()).count();
     for e in results.iter().filter_map(|r| r.as_ref().err()) {
         eprintln!("warning: {e}");
     }
     let t = undistort_jobs::results_table(&jobs, &results);
-    print!("{}", t.render(Format::Csv));
+    print_table(a.format.format, &t, &[])?;
     let n = jobs.pairs.len();
     eprintln!("undistorted {} of {n} images", n - failed);
     if failed == n {

@@ -54,12 +54,48 @@ pub enum InputError {
     Binary { path: PathBuf, line: usize },
 }
 
-/// Reads `path` as UTF-8 text of at most `limit` bytes (`kind` names the file in messages).
+/// The path `-`: standard input where a file is read (standard output where one is written).
+pub const STDIO: &str = "-";
+
+/// Reads all of standard input, at most `limit` bytes (`None`: more than that).
+fn read_stdin(limit: u64) -> std::io::Result<Option<Vec<u8>>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::io::stdin()
+        .lock()
+        .take(limit + 1)
+        .read_to_end(&mut bytes)?;
+    Ok((bytes.len() as u64 <= limit).then_some(bytes))
+}
+
+/// The whole text of `path`, or of standard input for `-` (no size limit, no encoding check:
+/// for parsers that report those themselves).
+pub fn read_to_string(path: &Path) -> std::io::Result<String> {
+    if path != Path::new(STDIO) {
+        return std::fs::read_to_string(path);
+    }
+    let bytes = read_stdin(u64::MAX - 1)?.unwrap_or_default();
+    String::from_utf8(bytes).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
+}
+
+/// Reads `path` (`-`: standard input) as UTF-8 text of at most `limit` bytes (`kind` names
+/// the file in messages).
 pub fn read_text(path: &Path, kind: &'static str, limit: u64) -> Result<String, InputError> {
     let read_err = |e: std::io::Error| InputError::Read {
         path: path.to_path_buf(),
         message: e.to_string(),
     };
+    if path == Path::new(STDIO) {
+        return match read_stdin(limit).map_err(read_err)? {
+            Some(bytes) => decode_text(path, bytes),
+            None => Err(InputError::TooLarge {
+                path: path.to_path_buf(),
+                kind,
+                size: limit + 1,
+                limit,
+            }),
+        };
+    }
     let meta = std::fs::metadata(path).map_err(read_err)?;
     if meta.is_dir() {
         return Err(InputError::Read {

@@ -129,6 +129,31 @@ pub fn parse_values(name: &str, spec: &str) -> Result<Vec<f64>> {
     }
 }
 
+/// A value list with one value for each of `n` items (`item`: their name) or one for all
+/// (`name`: the flag).
+pub fn per_item(name: &str, spec: &str, n: usize, item: &str) -> Result<Vec<f64>> {
+    let v = parse_values(name, spec)?;
+    match v.len() {
+        1 => Ok(vec![v[0]; n]),
+        k if k == n => Ok(v),
+        k => bail!("{name}: {k} values for {n} {item}s (give one, or one per {item})"),
+    }
+}
+
+/// The `:`-separated numbers of a spec such as `FRAME:JOINT:FRACTION` (exactly `fields`, each
+/// a number; `usage` names the expected form in the message).
+pub fn colon_fields(flag: &str, spec: &str, fields: usize, usage: &str) -> Result<Vec<f64>> {
+    let bad = || ValueError(format!("{flag} '{spec}': expected {usage}"));
+    let v: Vec<f64> = spec
+        .split(':')
+        .map(|p| p.trim().parse::<f64>().map_err(|_| bad()))
+        .collect::<Result<_>>()?;
+    if v.len() != fields || v.iter().any(|x| !x.is_finite()) {
+        return Err(bad());
+    }
+    Ok(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -61,7 +61,7 @@ impl Ellipsoid {
 
     pub fn from_file(path: &Path) -> Result<Ellipsoid> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| KinematicsError::Io {
+        let text = crate::input::read_to_string(path).map_err(|e| KinematicsError::Io {
             file: file.clone(),
             message: e.to_string(),
         })?;

@@ -507,6 +507,124 @@ pub fn solution_svg(
     )
 }
 
+/// The start joints of an IK run (internal units): `start_display` (display units), or Table
+/// 3.4's initial pose (D_p = 10 mm, angles 0) for a 6-DOF robot and zeros otherwise; with
+/// `multistart` the built-in further starts after it.
+pub fn ik_starts(
+    robot: &Robot,
+    start_display: Option<Vec<f64>>,
+    multistart: bool,
+) -> Result<Vec<Vec<f64>>> {
+    let d = start_display.unwrap_or_else(|| match robot.dof() {
+        6 => super::motions::INITIAL_Q_DISPLAY.to_vec(),
+        n => vec![0.0; n],
+    });
+    let mut starts = vec![robot.q_from_display(&d)?];
+    if multistart {
+        starts.extend(super::ik::default_starts(robot).into_iter().skip(1));
+    }
+    Ok(starts)
+}
+
+/// What `kinematics draw` shows: the joints (display units), the wall target with its normal,
+/// and the title — at `q` (its text as typed, for the title), at a Table 3.4 motion's computed
+/// joints with its desired point, or at q = 0.
+pub type DrawPose = (Vec<f64>, Option<(Vector3<f64>, Vector3<f64>)>, String);
+
+/// The pose of `kinematics draw` (see [`DrawPose`]).
+pub fn draw_pose(
+    robot: &Robot,
+    bladder: &Ellipsoid,
+    q: Option<(Vec<f64>, &str)>,
+    motion_name: Option<&str>,
+) -> Result<DrawPose> {
+    Ok(match (q, motion_name) {
+        (Some((q, text)), _) => (q, None, format!("{} at q = [{text}]", robot.name)),
+        (None, Some(m)) => {
+            let m = motion(m)?;
+            let p = Vector3::from(m.desired_mm);
+            let title = format!(
+                "Table 3.4 motion {}: computed joints, desired point",
+                m.name
+            );
+            (
+                m.q_display.to_vec(),
+                Some((p, bladder.outward_normal(&p))),
+                title,
+            )
+        }
+        (None, None) => (
+            vec![0.0; robot.dof()],
+            None,
+            format!("{} at q = 0", robot.name),
+        ),
+    })
+}
+
+/// An error of [`grid_run`]: the solver's or the drawing's.
+#[derive(Debug, thiserror::Error)]
+pub enum GridRunError {
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error(transparent)]
+    Draw(#[from] DrawError),
+}
+
+/// IK over the wall grid (`grid` = elevations, azimuths) from the built-in starts, `tick`
+/// after every point: the summary report and the files of `--out` (grid.csv: every point,
+/// map.svg: the reachability / manipulability map).
+pub fn grid_run(
+    robot: &Robot,
+    bladder: &Ellipsoid,
+    grid: (usize, usize),
+    settings: &IkSettings,
+    tick: &(dyn Fn() + Sync),
+) -> std::result::Result<(Report, Vec<(&'static str, String)>), GridRunError> {
+    let starts = super::ik::default_starts(robot);
+    let t0 = std::time::Instant::now();
+    let pts = super::grid::wall_grid_with_progress(
+        robot, bladder, grid.0, grid.1, settings, &starts, tick,
+    )?;
+    let secs = t0.elapsed().as_secs_f64();
+    let s = super::grid::summarise(&pts);
+    let r = grid_summary(&pts, &s, grid, settings, starts.len(), secs);
+    let title = format!("{} in {}: wall IK", robot.name, bladder.name);
+    let files = vec![
+        (
+            "grid.csv",
+            grid_points(robot, &pts).render(crate::output::Format::Csv),
+        ),
+        ("map.svg", draw::wall_map_svg(&pts, grid.0, grid.1, &title)?),
+    ];
+    Ok((r, files))
+}
+
+/// Largest vertebra variation accepted by `--deltas-mm` (mm): twice the 5 mm vertebra length.
+pub const MAX_DELTA_MM: f64 = 10.0;
+
+/// The vertebra variations |ΔL_v|, |Δl_J1|, |Δl_J2| (mm) of `pose-error --deltas-mm`, checked.
+pub fn pose_error_deltas(
+    spec: &str,
+) -> std::result::Result<[f64; 3], crate::input::values::ValueError> {
+    use crate::input::values::{parse_values, show, ValueError};
+    let d = parse_values("deltas_mm", spec)?;
+    let [a, b, c] = d.as_slice() else {
+        return Err(ValueError(format!(
+            "invalid parameter deltas_mm = {spec}: expected three finite values ΔL_v,Δl_J1,Δl_J2 in mm"
+        )));
+    };
+    for (part, v) in ["ΔL_v", "Δl_J1", "Δl_J2"].iter().zip(&d) {
+        if v.abs() > MAX_DELTA_MM {
+            return Err(ValueError(format!(
+                "invalid --deltas-mm = {spec}: {part} = {} mm; each variation must lie in \
+                 [-{MAX_DELTA_MM}, {MAX_DELTA_MM}] mm (twice the 5 mm vertebra length)",
+                show(*v)
+            )));
+        }
+    }
+    Ok([*a, *b, *c])
+}
+
 /// The grid summary (`quantity,value`) and its notes; `grid` = (elevations, azimuths),
 /// `starts` the number of fixed starts, `wall_seconds` the solve time.
 pub fn grid_summary(

@@ -18,6 +18,7 @@
 pub mod board;
 mod decode_check;
 mod frame;
+mod messages;
 mod run;
 pub mod segment;
 mod summary;
@@ -27,6 +28,7 @@ pub use decode_check::decode_check;
 pub use frame::{
     decode_frame, measure_frame, measure_frame_timed, JointResult, Settings, Setup, StageTimes,
 };
+pub use messages::default_out;
 pub use run::{decode_only, run, PatternReference, RunOutcome};
 pub use summary::summary_table;
 

@@ -178,3 +178,85 @@ pub fn expfit_table(f: &ExpFit) -> Table {
     ]);
     t
 }
+
+/// The checks of the `model` command's values, each refusal naming the flag, the value and
+/// the bound.
+pub mod checks {
+    use crate::input::values::{count_at_most, in_range, parse_values, show, ValueError};
+    use crate::mechanics::error::MAX_MODULUS_N_PER_MM2;
+    use crate::mechanics::virtual_work::MAX_JOINTS;
+
+    type Result<T> = std::result::Result<T, ValueError>;
+
+    /// Most tensions one `model vw` run solves (each a Newton/LM solve of n joints).
+    pub const MAX_VW_TENSIONS: usize = 10_000;
+
+    /// `--mu-n-per-mm2` within (0, 1e5] N/mm².
+    pub fn mu(mu: f64) -> Result<f64> {
+        if mu <= 0.0 {
+            return Err(ValueError(format!(
+                "invalid --mu-n-per-mm2 = {}: must be > 0 N/mm²",
+                show(mu)
+            )));
+        }
+        in_range(
+            "--mu-n-per-mm2",
+            mu,
+            0.0,
+            MAX_MODULUS_N_PER_MM2,
+            "N/mm² (above every solid's shear modulus; elastomer tubes are ≈ 0.1–10)",
+        )
+    }
+
+    /// Bend angles (°) within [0, `max_deg`].
+    pub fn angles(theta_deg: &[f64], max_deg: f64) -> Result<()> {
+        match theta_deg.iter().find(|t| !(0.0..=max_deg).contains(*t)) {
+            Some(t) => Err(ValueError(format!(
+                "invalid parameter theta_deg = {t}: must lie in [0, {max_deg}]°"
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// The joints, tensions (N) and per-joint moduli (N/mm², one for all joints or one per
+    /// joint, base first) of `model vw`, checked.
+    pub fn vw(joints: usize, tension_n: &str, mu: &str) -> Result<(Vec<f64>, Vec<f64>)> {
+        if joints == 0 {
+            return Err(ValueError(
+                "invalid --joints = 0: need at least one joint".into(),
+            ));
+        }
+        count_at_most(
+            "--joints",
+            joints,
+            MAX_JOINTS,
+            "a solve costs O(n³); the bench's segments have 1–3 joints",
+        )?;
+        let tensions = parse_values("tension_n", tension_n)?;
+        if tensions.len() > MAX_VW_TENSIONS {
+            return Err(ValueError(format!(
+                "invalid --tension-n = {tension_n}: {} tensions; at most {MAX_VW_TENSIONS} per run",
+                tensions.len()
+            )));
+        }
+        if let Some(t) = tensions.iter().find(|t| **t < 0.0) {
+            return Err(ValueError(format!(
+                "invalid parameter tension_n = {t}: must be ≥ 0"
+            )));
+        }
+        let mus = parse_values("mu", mu)?;
+        for &m in &mus {
+            self::mu(m)?;
+        }
+        let mus = match mus.len() {
+            1 => vec![mus[0]; joints],
+            n if n == joints => mus,
+            n => {
+                return Err(ValueError(format!(
+                    "--mu-n-per-mm2 has {n} values for {joints} joints: give one, or one per joint"
+                )))
+            }
+        };
+        Ok((tensions, mus))
+    }
+}

@@ -137,7 +137,7 @@ fn reader(path: &Path, text: &str) -> csv::Reader<std::io::Cursor<Vec<u8>>> {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| ModulusError::Io {
+    crate::input::read_to_string(path).map_err(|source| ModulusError::Io {
         path: path.into(),
         source,
     })

@@ -100,3 +100,23 @@ pub fn load_multi(
     }
     Ok((tables, notes))
 }
+
+/// The joint lengths (mm) left out of the surface fit, as typed for `--exclude-length-mm`
+/// (`none`: every length is kept).
+pub fn excluded_lengths(spec: &[String]) -> Result<Vec<f64>, crate::input::values::ValueError> {
+    use crate::input::values::ValueError;
+    if spec.len() == 1 && spec[0].eq_ignore_ascii_case("none") {
+        return Ok(vec![]);
+    }
+    spec.iter()
+        .map(|s| match s.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+            Ok(v) => Err(ValueError(format!(
+                "invalid parameter exclude_length_mm = {v}: must be finite and > 0"
+            ))),
+            Err(_) => Err(ValueError(format!(
+                "--exclude-length-mm: '{s}' is not a number"
+            ))),
+        })
+        .collect()
+}

@@ -71,6 +71,10 @@ pub enum GuardError {
     #[error("{path} exists and is not a folder")]
     NotAFolder { path: PathBuf },
     #[error(
+        "--out -: this command writes a folder of files, which cannot go to stdout; name a folder"
+    )]
+    Stdout,
+    #[error(
         "{out} holds {count} file(s) that tendon-bench did not write ({examples}): refusing to write there without --force (even with --force they are never removed)"
     )]
     Foreign {
@@ -310,6 +314,9 @@ impl OutDir {
         policy: Policy,
         force: bool,
     ) -> Result<OutDir, GuardError> {
+        if out == Path::new(crate::input::STDIO) {
+            return Err(GuardError::Stdout);
+        }
         let root = resolve(out)?;
         check_overlap(out, &root, inputs)?;
         if root.exists() && !root.is_dir() {

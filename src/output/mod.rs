@@ -8,6 +8,7 @@
 
 mod atomic;
 pub mod guard;
+pub mod print;
 mod table;
 
 pub use atomic::{write_atomic, write_atomic_with, OutputError};

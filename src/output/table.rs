@@ -46,6 +46,9 @@ pub enum Format {
     Csv,
     /// A GitHub-flavoured Markdown table.
     Markdown,
+    /// One JSON object: `{"title", "columns", "rows": [{column: value}]}`, numbers as numbers
+    /// at their printed precision, non-finite numbers as `null`.
+    Json,
 }
 
 /// A titled table of rows; rendered by [`Table::render`].
@@ -76,7 +79,42 @@ impl Table {
             Format::Text => self.to_text(),
             Format::Csv => self.to_csv(),
             Format::Markdown => self.to_markdown(),
+            Format::Json => {
+                let mut s = serde_json::to_string_pretty(&self.to_json()).unwrap_or_default();
+                s.push('\n');
+                s
+            }
         }
+    }
+
+    /// The table as one JSON object (see [`Format::Json`]).
+    pub fn to_json(&self) -> serde_json::Value {
+        use serde_json::{Map, Value};
+        let cell = |c: &Cell| match c {
+            Cell::Text(s) => Value::String(s.clone()),
+            // The printed precision, as a number (the text a reader sees, not more digits).
+            Cell::Num { value, .. } if value.is_finite() => c
+                .render()
+                .parse::<f64>()
+                .ok()
+                .and_then(serde_json::Number::from_f64)
+                .map_or(Value::Null, Value::Number),
+            Cell::Num { .. } => Value::Null,
+        };
+        let rows = self
+            .rows
+            .iter()
+            .map(|r| {
+                let m: Map<String, Value> = self
+                    .header
+                    .iter()
+                    .cloned()
+                    .zip(r.iter().map(cell))
+                    .collect();
+                Value::Object(m)
+            })
+            .collect();
+        serde_json::json!({ "title": self.title, "columns": self.header, "rows": Value::Array(rows) })
     }
 
     fn cells(&self) -> Vec<Vec<String>> {
@@ -181,5 +219,10 @@ mod tests {
         assert!(md.contains("| a\\|b | 1.23 |"), "{md}");
         let txt = t().render(Format::Text);
         assert!(txt.contains("a|b   1.23"), "{txt}");
+        let json: serde_json::Value = serde_json::from_str(&t().render(Format::Json)).unwrap();
+        assert_eq!(json["columns"][1], "value");
+        assert_eq!(json["rows"][0]["name"], "a|b");
+        assert_eq!(json["rows"][0]["value"], 1.23);
+        assert!(json["rows"][1]["value"].is_null(), "NaN is null: {json}");
     }
 }

@@ -55,7 +55,7 @@ const MISSING: [&str; 5] = ["", "na", "nan", "n/a", "-"];
 /// Reads and validates a measurement file.
 pub fn read_measurements(path: &Path, opts: &ReadOptions) -> Result<Dataset> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| PrintingError::Io {
+    let text = crate::input::read_to_string(path).map_err(|e| PrintingError::Io {
         path: name.clone(),
         message: e.to_string(),
     })?;

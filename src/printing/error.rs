@@ -119,6 +119,9 @@ pub enum PrintingError {
         value: String,
         expected: String,
     },
+    /// A command-line value refused (the message names the flag, value and bound).
+    #[error(transparent)]
+    Value(#[from] crate::input::values::ValueError),
 }
 
 pub type Result<T> = std::result::Result<T, PrintingError>;

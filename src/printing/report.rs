@@ -37,6 +37,177 @@ pub struct PredictOptions {
     pub deviations: Option<NominalLinks>,
 }
 
+/// The coefficient set of `--coefficients` (`None`: the bundled Eqs 2.7–2.11; `-`: stdin)
+/// with the `--override`s (`EQ:FACTOR:LEVEL=VALUE`) applied in order.
+pub fn load_coefficients(
+    path: Option<&std::path::Path>,
+    overrides: &[String],
+) -> Result<CoefficientSet> {
+    let mut set = match path {
+        None => CoefficientSet::published(),
+        Some(p) => {
+            let limit = crate::input::limits::TABLE_CSV;
+            let text = crate::input::read_text(p, "coefficient file", limit).map_err(|e| {
+                PrintingError::Io {
+                    path: p.display().to_string(),
+                    message: e.to_string(),
+                }
+            })?;
+            CoefficientSet::parse(&p.display().to_string(), &text)?
+        }
+    };
+    for o in overrides {
+        set.apply_override(&o.parse()?)?;
+    }
+    Ok(set)
+}
+
+/// What `print-model predict` was asked, before validation: the levels given per factor
+/// (flag name without `--`, levels as typed), whether every combination of the others is
+/// ranked, the response to rank by, and the nominal dimensions (mm).
+#[derive(Debug, Clone)]
+pub struct PredictRequest {
+    pub given: Vec<(String, Vec<String>)>,
+    pub all: bool,
+    pub rank_by: String,
+    pub design_diameter_mm: f64,
+    pub deviations: bool,
+    pub vertebra_length_mm: f64,
+    pub lj1_mm: f64,
+    pub lj2_mm: f64,
+}
+
+/// Largest printed-part dimension accepted (mm): the printer's build volume is far below.
+pub const MAX_PART_MM: f64 = 1000.0;
+
+/// The level combinations and options of a [`PredictRequest`], every value checked (each
+/// refusal names the flag, the value and the bound).
+pub fn predict_plan(
+    model: &ResolvedModel,
+    r: &PredictRequest,
+) -> Result<(Vec<Vec<usize>>, PredictOptions)> {
+    use crate::input::values::{in_range, ValueError};
+    let set = &model.set;
+    let given: Vec<(String, Vec<String>)> = r
+        .given
+        .iter()
+        .filter(|(_, v)| !v.is_empty())
+        .cloned()
+        .collect();
+    let missing: Vec<String> = set
+        .factors
+        .iter()
+        .filter(|f| !given.iter().any(|(n, _)| *n == f.name))
+        .map(|f| format!("--{} ({})", f.name.replace('_', "-"), f.level_list()))
+        .collect();
+    if !r.all && !missing.is_empty() {
+        return Err(ValueError(format!(
+            "missing factor level(s): {}; give every factor or pass --all",
+            missing.join(", ")
+        ))
+        .into());
+    }
+    let choices = model.level_choices(&given)?;
+    let rank_eq = set.equation_index(&r.rank_by).ok_or_else(|| {
+        ValueError(format!(
+            "--rank-by '{}': no such response or equation",
+            r.rank_by
+        ))
+    })?;
+    let dims = [
+        ("--design-diameter-mm", r.design_diameter_mm),
+        ("--vertebra-length-mm", r.vertebra_length_mm),
+        ("--lj1-mm", r.lj1_mm),
+        ("--lj2-mm", r.lj2_mm),
+    ];
+    for (flag, v) in dims {
+        if v <= 0.0 {
+            return Err(ValueError(format!("invalid {flag} = {v}: must be > 0 mm")).into());
+        }
+        in_range(flag, v, 0.0, MAX_PART_MM, "mm (a printed vertebra part)")?;
+    }
+    if r.deviations && set.equation_index("diameter_mm").is_none() {
+        return Err(ValueError(format!(
+            "--deviations needs an equation for diameter_mm (Eq 2.7) in {}",
+            set.source
+        ))
+        .into());
+    }
+    let opts = PredictOptions {
+        rank_eq,
+        design_diameter_mm: r.design_diameter_mm,
+        deviations: r.deviations.then_some(NominalLinks {
+            design_diameter_mm: r.design_diameter_mm,
+            vertebra_length_mm: r.vertebra_length_mm,
+            l_j1_mm: r.lj1_mm,
+            l_j2_mm: r.lj2_mm,
+        }),
+    };
+    Ok((choices, opts))
+}
+
+/// Most simulated parts per level combination (72 combinations: 72 000 parts at most).
+pub const MAX_DUPLICATES: usize = 1000;
+
+/// The options of `print-model simulate`, checked: `noise_sd` is `implied` (from Table 2.9's
+/// R², per response) or one value for every equation or one per equation.
+pub fn simulation_options(
+    set: &CoefficientSet,
+    duplicates: usize,
+    noise_sd: &str,
+    seed: u64,
+    drop_fraction: f64,
+    missing_fraction: f64,
+) -> Result<super::SimulationOptions> {
+    use crate::input::values::{count_at_most, in_range, parse_values, ValueError};
+    let neq = set.equations.len();
+    in_range(
+        "--drop-fraction",
+        drop_fraction,
+        0.0,
+        1.0,
+        "(a probability)",
+    )?;
+    in_range(
+        "--missing-fraction",
+        missing_fraction,
+        0.0,
+        1.0,
+        "(a probability)",
+    )?;
+    count_at_most(
+        "--duplicates",
+        duplicates,
+        MAX_DUPLICATES,
+        "parts per level combination; 72 combinations each",
+    )?;
+    let noise_sd: Vec<f64> = if noise_sd.trim() == "implied" {
+        implied_noise_sd(set).map_err(|r| {
+            ValueError(format!(
+                "--noise-sd implied: Table 2.9 has no R² for `{r}`; give --noise-sd values"
+            ))
+        })?
+    } else {
+        let v = parse_values("noise_sd", noise_sd)?;
+        match v.len() {
+            1 => vec![v[0]; neq],
+            n if n == neq => v,
+            n => {
+                return Err(
+                    ValueError(format!("--noise-sd: {n} values for {neq} equations")).into(),
+                )
+            }
+        }
+    };
+    Ok(super::SimulationOptions {
+        duplicates,
+        noise_sd,
+        seed,
+        drop_fraction,
+        missing_fraction,
+    })
+}
+
 /// Every level combination of `choices` (level indices per factor) predicted by every
 /// equation, ranked (best first) by `opts.rank_eq`.
 pub fn predictions(

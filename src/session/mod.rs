@@ -32,6 +32,7 @@ pub mod pipeline;
 pub mod record;
 pub mod report;
 pub mod spec;
+pub mod summary;
 
 pub use error::SessionError;
 pub use pipeline::{run_session, DatasetOutcome, RunOptions, SessionOutcome, StageOutcome};

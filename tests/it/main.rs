@@ -15,6 +15,7 @@ mod calibrate_synthetic;
 mod calibrate_targets;
 mod calibrate_uncertainty;
 mod capture;
+mod cli_conventions;
 mod cli_kinematics;
 mod cli_model;
 mod derivatives;

@@ -43,3 +43,18 @@ pub fn assert_refused(args: &[&str], flag: &str, value: &str, bound: &str) {
         assert!(err.contains(part), "{args:?}: '{part}' not in: {err}");
     }
 }
+
+/// Runs the binary in `cwd` with `stdin` fed in; returns (exit code, stdout, stderr).
+pub fn run_with(args: &[&str], stdin: &[u8], cwd: &std::path::Path) -> (i32, String, String) {
+    let out = bin()
+        .args(args)
+        .current_dir(cwd)
+        .write_stdin(stdin.to_vec())
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
