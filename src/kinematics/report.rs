@@ -570,6 +570,9 @@ pub enum GridRunError {
     Draw(#[from] DrawError),
 }
 
+/// Files written by a grid run: (file name, contents).
+pub type GridFiles = Vec<(&'static str, String)>;
+
 /// IK over the wall grid (`grid` = elevations, azimuths) from the built-in starts, `tick`
 /// after every point: the summary report and the files of `--out` (grid.csv: every point,
 /// map.svg: the reachability / manipulability map).
@@ -579,7 +582,7 @@ pub fn grid_run(
     grid: (usize, usize),
     settings: &IkSettings,
     tick: &(dyn Fn() + Sync),
-) -> std::result::Result<(Report, Vec<(&'static str, String)>), GridRunError> {
+) -> std::result::Result<(Report, GridFiles), GridRunError> {
     let starts = super::ik::default_starts(robot);
     let t0 = std::time::Instant::now();
     let pts = super::grid::wall_grid_with_progress(

@@ -841,8 +841,9 @@ fn check_spec(spec: &BenchSpec) -> Result<(), BenchError> {
 /// Frames are rendered by [`BenchRenderer`], as many at a time as rayon has threads.
 pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritten, BenchError> {
     use rayon::prelude::*;
+    // The folder holds nothing but, after `--force` cleared it, the tool's own file journal.
     if std::fs::read_dir(dir.dir())
-        .map(|mut d| d.next().is_some())
+        .map(|mut d| d.any(|e| e.is_ok_and(|e| e.file_name() != crate::output::guard::JOURNAL)))
         .unwrap_or(false)
     {
         return Err(BenchError::NotEmpty { path: dir.shown() });

@@ -157,7 +157,7 @@ fn every_subcommand_follows_the_conventions() {
         row(
             "init",
             &[],
-            Writes::Nothing("never overwrites: a second run keeps every file (checked below)"),
+            Writes::Nothing("never overwrites: a second run is refused and keeps every file (checked below)"),
             false,
         ),
         row(
@@ -212,17 +212,14 @@ fn every_subcommand_follows_the_conventions() {
             let v: Result<serde_json::Value, _> = serde_json::from_str(&stdout);
             assert!(v.is_ok(), "{args:?} --format json is not JSON: {stdout}");
         }
-        match r.writes {
-            Writes::Nothing(_) => {
-                let (code, stdout, err) = go(with(&[]));
-                assert!(ok(code), "{args:?}: exit {code}: {err}");
-                assert!(
-                    !stdout.is_empty() || r.command == "dataset",
-                    "{args:?}: no output"
-                );
-                continue;
-            }
-            _ => {}
+        if let Writes::Nothing(_) = r.writes {
+            let (code, stdout, err) = go(with(&[]));
+            assert!(ok(code), "{args:?}: exit {code}: {err}");
+            assert!(
+                !stdout.is_empty() || r.command == "dataset",
+                "{args:?}: no output"
+            );
+            continue;
         }
         // Written once; a second run without --force is refused; with it, replaced.
         let (code, _, err) = go(with(&["--out", s(&out)]));
@@ -254,14 +251,14 @@ fn every_subcommand_follows_the_conventions() {
         assert!(!work.join("-").exists(), "{args:?}: wrote a file named '-'");
     }
 
-    // init never overwrites: the second run keeps every file.
+    // init never overwrites: a second run into the same dataset is refused and keeps every file.
     let session = d.join("session");
     let (code, _, err) = run(&["init", s(&session)]);
     assert_eq!(code, 0, "init: {err}");
     std::fs::write(session.join("session.toml"), "# edited\n").unwrap();
-    let (code, stdout, err) = run(&["init", s(&session)]);
-    assert_eq!(code, 0, "second init: {err}");
-    assert!(stdout.contains("kept"), "{stdout}");
+    let (code, _, err) = run(&["init", s(&session)]);
+    assert_eq!(code, 1, "second init must be refused: {err}");
+    assert!(err.contains("never overwrites"), "{err}");
     assert_eq!(
         std::fs::read_to_string(session.join("session.toml")).unwrap(),
         "# edited\n"
