@@ -561,6 +561,9 @@ pub fn draw_pose(
     })
 }
 
+/// Files to write into an output folder: (name, contents).
+pub type NamedFiles = Vec<(&'static str, String)>;
+
 /// An error of [`grid_run`]: the solver's or the drawing's.
 #[derive(Debug, thiserror::Error)]
 pub enum GridRunError {
@@ -579,7 +582,7 @@ pub fn grid_run(
     grid: (usize, usize),
     settings: &IkSettings,
     tick: &(dyn Fn() + Sync),
-) -> std::result::Result<(Report, Vec<(&'static str, String)>), GridRunError> {
+) -> std::result::Result<(Report, NamedFiles), GridRunError> {
     let starts = super::ik::default_starts(robot);
     let t0 = std::time::Instant::now();
     let pts = super::grid::wall_grid_with_progress(

@@ -212,17 +212,14 @@ fn every_subcommand_follows_the_conventions() {
             let v: Result<serde_json::Value, _> = serde_json::from_str(&stdout);
             assert!(v.is_ok(), "{args:?} --format json is not JSON: {stdout}");
         }
-        match r.writes {
-            Writes::Nothing(_) => {
-                let (code, stdout, err) = go(with(&[]));
-                assert!(ok(code), "{args:?}: exit {code}: {err}");
-                assert!(
-                    !stdout.is_empty() || r.command == "dataset",
-                    "{args:?}: no output"
-                );
-                continue;
-            }
-            _ => {}
+        if let Writes::Nothing(_) = r.writes {
+            let (code, stdout, err) = go(with(&[]));
+            assert!(ok(code), "{args:?}: exit {code}: {err}");
+            assert!(
+                !stdout.is_empty() || r.command == "dataset",
+                "{args:?}: no output"
+            );
+            continue;
         }
         // Written once; a second run without --force is refused; with it, replaced.
         let (code, _, err) = go(with(&["--out", s(&out)]));
