@@ -93,6 +93,17 @@ pub enum ExitStatus {
     Partial,
 }
 
+impl ExitStatus {
+    /// Partial when some item failed (`partial`), else success.
+    pub fn partial_if(partial: bool) -> ExitStatus {
+        if partial {
+            ExitStatus::Partial
+        } else {
+            ExitStatus::Success
+        }
+    }
+}
+
 impl From<ExitStatus> for ExitCode {
     fn from(s: ExitStatus) -> ExitCode {
         match s {

@@ -55,9 +55,5 @@ pub fn run(a: RunArgs) -> Result<ExitStatus> {
     let outcome = run_session(&opts, &StageBars::default())?;
     let doc = write_report(&outcome)?;
     super::args::print_out(&summary(&outcome, doc.figure_count()))?;
-    Ok(if outcome.partial() {
-        ExitStatus::Partial
-    } else {
-        ExitStatus::Success
-    })
+    Ok(ExitStatus::partial_if(outcome.partial()))
 }

@@ -1,15 +1,12 @@
 //! `tendon-bench synth`: render a complete bench dataset with ground truth.
 
-use super::args::{parse_values, value_enum, ForceArgs};
+use super::args::{value_enum, ForceArgs};
 use super::ExitStatus;
-use anyhow::{bail, Context, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
-use tendon_bench::camera::Distortion;
-use tendon_bench::dataset::ModuleSpec;
-use tendon_bench::input::values::{colon_fields, per_item};
 use tendon_bench::output::{OutDir, Policy};
-use tendon_bench::synth::bench::{model_angles_deg, write_bench_dataset, BenchJoint, BenchSpec};
+use tendon_bench::synth::bench::write_bench_dataset;
 use tendon_bench::synth::plan;
 
 value_enum!(Preset => plan::Preset {
@@ -125,172 +122,41 @@ pub struct SynthArgs {
     pub seed: u64,
 }
 
-/// The realism overrides of the command line (`joints`: for the marker-gap bounds).
-fn overrides(a: &SynthArgs, joints: usize) -> Result<plan::RealismOverrides> {
-    let mut o = plan::RealismOverrides {
-        lateral_ca_px: a.lateral_ca_px,
-        specular: a.specular,
-        ..Default::default()
-    };
-    if let Some(s) = &a.light_offset_mm {
-        let v = parse_values("--light-offset-mm", s)?;
-        if v.len() != 3 || v.iter().any(|x| x.abs() > 1e4) {
-            bail!("--light-offset-mm '{s}': expected x,y,z in mm, each within ±10000");
-        }
-        o.light_offset_mm = Some([v[0], v[1], v[2]]);
-    }
-    for g in &a.marker_gap {
-        let usage = "JOINT:START_MM:LENGTH_MM";
-        let v = colon_fields("--marker-gap", g, 3, usage)?;
-        let (j, s0, len) = (v[0], v[1], v[2]);
-        if j.fract() != 0.0
-            || j < 1.0
-            || j > joints as f64
-            || !(s0 >= 0.0 && len > 0.0 && len < 100.0)
-        {
-            bail!("--marker-gap '{g}': expected {usage}");
-        }
-        o.gaps.push((j as usize - 1, s0, len));
-    }
-    Ok(o)
-}
-
-/// `spec` with one value for every joint, or one per joint.
-fn per_joint(name: &str, spec: &str, n: usize) -> Result<Vec<f64>> {
-    Ok(per_item(name, spec, n, "joint")?)
-}
-
-/// The joints: lengths, marker lengths and colours.
-fn joints(a: &SynthArgs, n: usize) -> Result<Vec<BenchJoint>> {
-    let lengths = per_joint("--length-mm", &a.length_mm, n)?;
-    let markers = match &a.marker_length_mm {
-        Some(s) => per_joint("--marker-length-mm", s, n)?,
-        None => lengths.clone(),
-    };
-    let colours: Vec<String> = a.colours.split(',').map(|s| s.trim().to_string()).collect();
-    if colours.len() < n {
-        bail!("--colours: {} colour(s) for {n} joints", colours.len());
-    }
-    Ok((0..n)
-        .map(|k| BenchJoint {
-            length_mm: lengths[k],
-            marker_length_mm: markers[k],
-            colour: colours[k].clone(),
-        })
-        .collect())
-}
-
-/// The loads and their angles per joint: given, or from the mechanics models.
-fn loads(a: &SynthArgs, joints: &[BenchJoint]) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
-    let n = joints.len();
-    Ok(match (&a.angles_deg, &a.tensions_n, a.mu) {
-        (Some(ang), t, _) => {
-            let vals = parse_values("--angles-deg", ang)?;
-            let ratio = match &a.joint_ratio {
-                Some(r) => per_joint("--joint-ratio", r, n)?,
-                None => vec![1.0; n],
-            };
-            let tensions = match t {
-                Some(t) => parse_values("--tensions-n", t)?,
-                None => (0..vals.len()).map(|i| 2.98 + 0.49 * i as f64).collect(),
-            };
-            if tensions.len() != vals.len() {
-                bail!(
-                    "--tensions-n has {} values but --angles-deg {}",
-                    tensions.len(),
-                    vals.len()
-                );
-            }
-            (
-                tensions,
-                vals.iter()
-                    .map(|v| ratio.iter().map(|r| v * r).collect())
-                    .collect(),
-            )
-        }
-        (None, Some(t), Some(mu)) => {
-            let tensions = parse_values("--tensions-n", t)?;
-            let ang = model_angles_deg(joints, &ModuleSpec::default(), mu, &tensions)?;
-            (tensions, ang)
-        }
-        _ => bail!("give --angles-deg, or --tensions-n with --mu-n-per-mm2 for model angles"),
-    })
-}
-
 pub fn run(a: SynthArgs) -> Result<ExitStatus> {
-    let n = a.joints;
-    if !(1..=3).contains(&n) {
-        bail!("invalid parameter --joints = {n}: 1 to 3 joints");
-    }
-    let joints = joints(&a, n)?;
-    let (tensions, angles) = loads(&a, &joints)?;
-    let rot: Vec<f64> = a
-        .rotation_deg
-        .split(':')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .with_context(|| format!("--rotation-deg '{}'", a.rotation_deg))?;
-    let mut frames = plan::frames(&plan::FramePlan {
-        tensions_n: tensions,
-        angles_deg: angles,
+    let spec = plan::bench_spec(&plan::SynthRequest {
+        joints: a.joints,
+        length_mm: a.length_mm,
+        marker_length_mm: a.marker_length_mm,
+        colours: a.colours,
+        angles_deg: a.angles_deg,
+        joint_ratio: a.joint_ratio,
+        tensions_n: a.tensions_n,
+        mu_n_per_mm2: a.mu,
         cases: a.cases,
-        rotation_deg: rot,
+        rotation_deg: a.rotation_deg,
         preset: a.preset.into(),
         jpeg_quality: a.jpeg_quality,
         png: a.png,
+        width_px: a.width,
+        height_px: a.height,
+        px_per_mm: a.px_per_mm,
+        tilt_deg: a.tilt_deg,
+        k1: a.k1,
+        supersampling: a.supersampling,
+        calibration_views: a.calibration_views,
+        occlude: a.occlude,
+        marker_gap: a.marker_gap,
+        lateral_ca_px: a.lateral_ca_px,
+        light_offset_mm: a.light_offset_mm,
+        specular: a.specular,
         seed: a.seed,
     })?;
-    for o in &a.occlude {
-        let usage = "FRAME:JOINT:FRACTION";
-        let v = colon_fields("--occlude", o, 3, usage)?;
-        let (f, j, fr) = (v[0], v[1], v[2]);
-        let whole = |x: f64, max: usize| x.fract() == 0.0 && x >= 1.0 && x <= max as f64;
-        if !whole(f, frames.len()) || !whole(j, n) || !(0.0..=1.0).contains(&fr) {
-            bail!("--occlude '{o}': expected {usage}");
-        }
-        frames[f as usize - 1].occlude = Some((j as usize - 1, fr));
-    }
-    // The renderer's physical bounds: a pattern square spans at least a few pixels, the camera
-    // looks at the pattern, the distortion stays invertible over the frame.
-    super::args::in_range("--px-per-mm", a.px_per_mm, 1.0, 500.0, "px/mm")?;
-    super::args::in_range(
-        "--tilt-deg",
-        a.tilt_deg,
-        0.0,
-        60.0,
-        "° from the pattern's normal",
-    )?;
-    super::args::in_range("--k1", a.k1, -1.0, 1.0, "(radial distortion)")?;
-    let mut spec = BenchSpec::new(joints, a.seed);
-    spec.width_px = a.width;
-    spec.height_px = a.height;
-    spec.px_per_mm = a.px_per_mm;
-    spec.tilt_deg = a.tilt_deg;
-    spec.distortion = Distortion {
-        k1: a.k1,
-        k2: -0.6 * a.k1,
-        p1: 0.0005,
-        p2: -0.0003,
-        ..Default::default()
-    };
-    spec.supersampling = a.supersampling;
-    spec.calibration_views = a.calibration_views;
-    spec.frames = frames;
-    spec.realism = plan::realism(a.preset.into(), &overrides(&a, n)?)?;
     // A new dataset goes into an empty (or new) folder only.
     let dir = OutDir::open(&a.out, &[], "synth", Policy::Fresh, a.force.force)?;
     if a.force.force {
         dir.clear();
     }
     let w = write_bench_dataset(&spec, &dir)?;
-    eprintln!(
-        "wrote {}: {} frames, {}×{} inner-corner pattern of {} mm squares, truth.csv, rig.toml, camera.yml{}",
-        w.dir.display(),
-        w.frames,
-        w.board.inner_cols,
-        w.board.inner_rows,
-        w.board.square_mm,
-        if a.calibration_views > 0 { ", calibration/" } else { "" }
-    );
+    eprintln!("{}", plan::written_message(&w, &spec));
     Ok(ExitStatus::Success)
 }
