@@ -292,6 +292,14 @@ fn show(n: &Node) -> String {
     }
 }
 
+/// The camera of a rig's calibration file ([`read_calibration`]), the error as text: the
+/// reader the dataset check and capture take.
+pub fn read_camera(path: &Path) -> Result<super::CameraModel, String> {
+    read_calibration(path)
+        .map(|f| f.camera)
+        .map_err(|e| e.to_string())
+}
+
 /// Reads a calibration: OpenCV FileStorage (YAML, XML, JSON, `.gz`) or ROS `camera_info`
 /// YAML (see the module docs).
 pub fn read_calibration(path: &Path) -> Result<CalibrationFile, CalibFileError> {

@@ -32,7 +32,7 @@ pub mod undistort;
 pub mod undistort_jobs;
 
 pub use board::{BoardError, BoardGeometry, BoardSize};
-pub use calibfile::{read_calibration, CalibFileError, CalibrationFile, FileFormat};
+pub use calibfile::{read_calibration, read_camera, CalibFileError, CalibrationFile, FileFormat};
 pub use calibrate::{
     calibrate, detect_folder, Calibration, CalibrationError, CalibrationOptions, DetectionSet,
     Target,

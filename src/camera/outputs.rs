@@ -15,6 +15,7 @@ use super::calibfile::{to_opencv_bytes, to_ros_yaml, CalibFileError};
 use super::calibrate::{Calibration, CalibrationOptions, DetectionSet, HoldOut, ViewStatus};
 use super::images::load_gray;
 use super::plots::{self, PlotError};
+use super::settings::{CalibrateSettings, SettingsError};
 use super::{report, BoardGeometry, CalibrationFile};
 use crate::cv::{self, CvError};
 use crate::output::{write_atomic, Format, OutDir, Policy};
@@ -132,6 +133,81 @@ pub fn is_inside(path: &Path, dir: &Path) -> bool {
         (Ok(p), Ok(d)) => p.starts_with(d),
         _ => true,
     }
+}
+
+/// Why a calibration cannot start: a setting refused, the photos not a folder, or an output
+/// that may not be written.
+#[derive(Debug, Error)]
+pub enum JobError {
+    /// A setting is refused.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+    /// The photos path is not a folder.
+    #[error("{0}: not a folder (give the folder of calibration photos)")]
+    NotAFolder(String),
+    /// An output may not be written.
+    #[error(transparent)]
+    Output(#[from] OutputSetError),
+}
+
+/// A calibration ready to run: the folder of photos, the validated options and where every
+/// file goes (checked: nothing inside the photo folder, nothing replaced without `force`).
+pub struct CalibrationJob {
+    /// The folder of photos.
+    pub dir: PathBuf,
+    /// The validated options.
+    pub opts: CalibrationOptions,
+    /// The output files.
+    pub plan: OutputPlan,
+}
+
+impl CalibrationJob {
+    /// The job of calibrating the photos in `images_dir` with `settings`, writing `out`
+    /// (default: calib/<folder name>.yml) and its companions (`ros`: camera_info, `overlays`:
+    /// the overlay folder); earlier outputs are replaced only with `force`.
+    pub fn prepare(
+        settings: &CalibrateSettings,
+        images_dir: &Path,
+        out: Option<&Path>,
+        ros: bool,
+        overlays: bool,
+        force: bool,
+    ) -> Result<CalibrationJob, JobError> {
+        let opts = settings.options()?;
+        let dir = images_dir.to_path_buf();
+        if !dir.is_dir() {
+            return Err(JobError::NotAFolder(dir.display().to_string()));
+        }
+        let out = calibration_path(out, &dir)?;
+        let plan = OutputPlan::new(&out, ros, overlays);
+        plan.check(&dir, force)?;
+        Ok(CalibrationJob { dir, opts, plan })
+    }
+}
+
+/// The `--timings` line: wall seconds of reading + detection + refinement (`detect_s`, on
+/// `threads` threads), calibration, rejection, hold-out, uncertainty, and report + files
+/// (`files_s`).
+pub fn timings_message(
+    cal: &Calibration,
+    set: &DetectionSet,
+    detect_s: f64,
+    files_s: f64,
+    threads: usize,
+) -> String {
+    let t = &cal.timing;
+    format!(
+        "timings (wall, s): read+detect+refine {detect_s:.4} ({} files, {threads} threads); calibrate {:.4}; \
+         recipe total {:.4}; rejection {:.4} ({} recalibrations); hold-out {:.4}; uncertainty {:.4}; report+files {:.4}",
+        set.views.len(),
+        t.calibrate_s,
+        detect_s + t.calibrate_s,
+        t.rejection_s,
+        t.rejection_calibrations,
+        t.holdout_s,
+        t.uncertainty_s,
+        files_s
+    )
 }
 
 /// Where every file of one calibration goes.

@@ -61,6 +61,30 @@ pub struct Jobs {
     pub folder: Option<OutDir>,
 }
 
+/// Checks a request of `undistort` before anything is read: `alpha` within [0, 1], an
+/// output given, neither the input nor the output `-` (stdin/stdout). Returns the output.
+pub fn check_request<'a>(
+    input: &Path,
+    output: Option<&'a Path>,
+    alpha: Option<f64>,
+) -> Result<&'a Path, crate::input::values::ValueError> {
+    use crate::input::values::ValueError;
+    if let Some(al) = alpha.filter(|al| !(0.0..=1.0).contains(al)) {
+        return Err(ValueError(format!(
+            "invalid parameter alpha = {al}: must lie in [0, 1]"
+        )));
+    }
+    let Some(output) = output else {
+        return Err(ValueError("give the output image or folder".into()));
+    };
+    if crate::output::print::is_stdio(output) || crate::output::print::is_stdio(input) {
+        return Err(ValueError(
+            "undistort reads and writes image files: '-' (stdin/stdout) is not taken".into(),
+        ));
+    }
+    Ok(output)
+}
+
 /// `.ext` of an output image (lower case).
 fn extension(p: &Path) -> Result<String, JobsError> {
     match p.extension().filter(|_| has_image_extension(p)) {

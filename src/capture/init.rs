@@ -53,6 +53,25 @@ pub struct InitOutcome {
     pub kept: Vec<String>,
 }
 
+impl InitOutcome {
+    /// The lines `init` prints for the session folder `dir`: each file written, each kept,
+    /// and where the next steps are.
+    pub fn lines(&self, dir: &std::path::Path) -> Vec<String> {
+        let wrote = self
+            .written
+            .iter()
+            .map(|f| format!("wrote {}", dir.join(f).display()));
+        let kept = self.kept.iter().map(|f| {
+            format!(
+                "kept  {} (exists; never overwritten)",
+                dir.join(f).display()
+            )
+        });
+        let next = format!("next steps: {}", dir.join("README.txt").display());
+        wrote.chain(kept).chain(std::iter::once(next)).collect()
+    }
+}
+
 fn bad(name: &'static str, value: impl ToString, expected: &str) -> CaptureError {
     CaptureError::Parameter {
         name,

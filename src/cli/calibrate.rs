@@ -3,14 +3,14 @@
 
 use super::args::value_enum;
 use super::ExitStatus;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 use tendon_bench::camera::calibrate::{Detector, Refiner};
-use tendon_bench::camera::outputs::{self, OutputPlan};
+use tendon_bench::camera::outputs::{self, CalibrationJob};
 use tendon_bench::camera::settings::{CalibrateSettings, DistortionKind, TargetKind};
-use tendon_bench::camera::{calibrate, detect_folder, CalibrationOptions};
+use tendon_bench::camera::{calibrate, detect_folder};
 
 value_enum!(DetectorArg => Detector {
     /// findChessboardCornersSB, falling back to the classic detector
@@ -161,15 +161,8 @@ pub struct CalibrateArgs {
     pub overlays: bool,
 }
 
-struct Config {
-    dir: PathBuf,
-    opts: CalibrationOptions,
-    plan: OutputPlan,
-}
-
-/// The arguments as library settings.
-fn settings(a: &CalibrateArgs) -> CalibrateSettings {
-    CalibrateSettings {
+pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
+    let settings = CalibrateSettings {
         target: a.pattern.into(),
         board: a.board.clone(),
         square_mm: a.square_mm,
@@ -192,27 +185,9 @@ fn settings(a: &CalibrateArgs) -> CalibrateSettings {
         uncertainty_distance_mm: a.uncertainty_distance_mm,
         holdout: !a.no_holdout,
         refine_sb: !a.no_sb_refine,
-    }
-}
-
-fn config(a: &CalibrateArgs) -> Result<Config> {
-    let settings = settings(a);
-    let opts = settings.options()?;
-    let dir = a.images_dir.clone();
-    if !dir.is_dir() {
-        bail!(
-            "{}: not a folder (give the folder of calibration photos)",
-            dir.display()
-        );
-    }
-    let out = outputs::calibration_path(a.out.as_deref(), &dir)?;
-    let plan = OutputPlan::new(&out, a.ros, a.overlays);
-    plan.check(&dir, a.force)?;
-    Ok(Config { dir, opts, plan })
-}
-
-pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
-    let cfg = config(&a)?;
+    };
+    let out = a.out.as_deref();
+    let cfg = CalibrationJob::prepare(&settings, &a.images_dir, out, a.ros, a.overlays, a.force)?;
     let t_detect = Instant::now();
     let set = detect_folder(&cfg.dir, &cfg.opts)?;
     let detect_s = t_detect.elapsed().as_secs_f64();
@@ -236,28 +211,16 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
     w.warnings.iter().for_each(|m| eprintln!("{m}"));
     print!("{}", w.report_md);
     if a.timings {
-        let t = &cal.timing;
+        let files_s = t_out.elapsed().as_secs_f64();
+        let threads = rayon::current_num_threads();
         eprintln!(
-            "timings (wall, s): read+detect+refine {detect_s:.4} ({} files, {} threads); calibrate {:.4}; \
-             recipe total {:.4}; rejection {:.4} ({} recalibrations); hold-out {:.4}; uncertainty {:.4}; report+files {:.4}",
-            set.views.len(),
-            rayon::current_num_threads(),
-            t.calibrate_s,
-            detect_s + t.calibrate_s,
-            t.rejection_s,
-            t.rejection_calibrations,
-            t.holdout_s,
-            t.uncertainty_s,
-            t_out.elapsed().as_secs_f64()
+            "{}",
+            outputs::timings_message(&cal, &set, detect_s, files_s, threads)
         );
     }
     w.wrote.iter().for_each(|m| eprintln!("{m}"));
     for m in outputs::closing_messages(&cal, &set, w.partial) {
         eprintln!("{m}");
     }
-    Ok(if w.partial {
-        ExitStatus::Partial
-    } else {
-        ExitStatus::Success
-    })
+    Ok(ExitStatus::partial_if(w.partial))
 }

@@ -56,16 +56,7 @@ pub fn run_init(a: InitArgs) -> Result<ExitStatus> {
     };
     let o = options_from_text(a.joints, &a.length_mm, &a.colours, &a.pattern, rest)?;
     let r = init(&a.dir, &o)?;
-    for f in &r.written {
-        println!("wrote {}", a.dir.join(f).display());
-    }
-    for f in &r.kept {
-        println!(
-            "kept  {} (exists; never overwritten)",
-            a.dir.join(f).display()
-        );
-    }
-    println!("next steps: {}", a.dir.join("README.txt").display());
+    r.lines(&a.dir).iter().for_each(|l| println!("{l}"));
     Ok(ExitStatus::Success)
 }
 
@@ -124,15 +115,11 @@ pub fn run_capture(a: CaptureArgs) -> Result<ExitStatus> {
         force: a.force,
     };
     let (mut input, mut out) = (std::io::stdin().lock(), std::io::stdout().lock());
-    let (n, rec) = capture(&o, super::measure::read_calibration, &mut input, &mut out)?;
+    let (n, rec) = capture(&o, tendon_bench::camera::read_camera, &mut input, &mut out)?;
     let flagged = rec.captured().iter().filter(|c| !c.ok()).count();
     eprintln!(
         "captured {n} frame(s) into {} ({flagged} flagged or failed)",
         o.dataset.display()
     );
-    Ok(if flagged > 0 {
-        ExitStatus::Partial
-    } else {
-        ExitStatus::Success
-    })
+    Ok(ExitStatus::partial_if(flagged > 0))
 }

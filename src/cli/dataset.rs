@@ -1,10 +1,10 @@
 //! `tendon-bench dataset check DIR`: validate a bench dataset and list every problem.
 
 use super::ExitStatus;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
-use tendon_bench::dataset::{check, Severity};
+use tendon_bench::dataset::{check, verdict};
 
 #[derive(Debug, Subcommand)]
 pub enum DatasetCommand {
@@ -25,31 +25,17 @@ pub struct CheckArgs {
 pub fn run(c: DatasetCommand) -> Result<ExitStatus> {
     match c {
         DatasetCommand::Check(a) => {
-            let (ds, mut problems) = check(&a.dir, super::measure::read_calibration);
+            let (ds, mut problems) = check(&a.dir, tendon_bench::camera::read_camera);
             if let (true, Some(d)) = (a.decode, &ds) {
                 problems.extend(tendon_bench::measure::decode_check(d));
             }
             for p in &problems {
                 println!("{p}");
             }
-            let fatal = problems
-                .iter()
-                .filter(|p| p.severity == Severity::Fatal)
-                .count();
-            let item = problems.len() - fatal;
-            match ds {
-                Some(d) => {
-                    eprintln!(
-                        "{}: {} frames, {} joint(s), {} problem(s)",
-                        a.dir.display(),
-                        d.frames.len(),
-                        d.rig.joints.len(),
-                        problems.len()
-                    );
-                    Ok(if item > 0 { ExitStatus::Partial } else { ExitStatus::Success })
-                }
-                None => bail!("{}: cannot be measured ({fatal} fatal and {item} other problem(s) listed above)", a.dir.display()),
-            }
+            let (line, partial) =
+                verdict(&a.dir, ds.as_ref(), &problems).map_err(anyhow::Error::msg)?;
+            eprintln!("{line}");
+            Ok(ExitStatus::partial_if(partial))
         }
     }
 }

@@ -2,23 +2,21 @@
 //! compared with Table 2.8.
 
 use super::args::TableOut;
-use super::args::{parse_values, ArmArg, PrefactorArg};
+use super::args::{value_enum, ArmArg, PrefactorArg};
 use super::ExitStatus;
-use anyhow::{bail, Result};
-use clap::{Args, ValueEnum};
-use tendon_bench::design::report::design_table;
-use tendon_bench::design::BoundsSet;
+use anyhow::Result;
+use clap::Args;
+use tendon_bench::design::report::{design_inputs, design_table, BoundsChoice};
 use tendon_bench::mechanics::QuasiStaticOptions;
 
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-enum BoundsArg {
+value_enum!(BoundsArg => BoundsChoice {
     /// X_L as printed (l1, l2 ≥ 2.5 mm)
-    Printed,
+    Printed => Printed,
     /// l1, l2 ≥ L_min = 1.5 mm (Eq 2.6), as the printed optimum l1 = 1.55 implies
-    Relaxed,
+    Relaxed => Relaxed,
     /// both
-    Both,
-}
+    Both => Both,
+});
 
 #[derive(Debug, Args)]
 pub struct DesignOptArgs {
@@ -42,21 +40,8 @@ pub struct DesignOptArgs {
 }
 
 pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
-    let mus = parse_values("mu", &a.mu)?;
-    if let Some(m) = mus.iter().find(|m| **m <= 0.0) {
-        bail!("invalid parameter mu = {m}: must be > 0");
-    }
-    if !(a.theta_deg > 0.0 && a.theta_deg < 180.0) {
-        bail!(
-            "invalid parameter theta_deg = {}: must lie in (0, 180)°",
-            a.theta_deg
-        );
-    }
-    let sets: Vec<BoundsSet> = match a.bounds {
-        BoundsArg::Printed => vec![BoundsSet::Printed],
-        BoundsArg::Relaxed => vec![BoundsSet::Relaxed],
-        BoundsArg::Both => vec![BoundsSet::Printed, BoundsSet::Relaxed],
-    };
+    let mus = design_inputs(&a.mu, a.theta_deg)?;
+    let sets = BoundsChoice::from(a.bounds).sets();
     let options = QuasiStaticOptions {
         prefactor: a.prefactor.into(),
         arm: a.arm.into(),
@@ -66,9 +51,5 @@ pub fn run(a: DesignOptArgs) -> Result<ExitStatus> {
         eprintln!("{f}");
     }
     a.out.emit(&r.table, &r.notes)?;
-    Ok(if r.failures.is_empty() {
-        ExitStatus::Success
-    } else {
-        ExitStatus::Partial
-    })
+    Ok(ExitStatus::partial_if(!r.failures.is_empty()))
 }

@@ -5,7 +5,7 @@ use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
-use tendon_bench::camera::CameraModel;
+use tendon_bench::camera::read_camera;
 use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
 use tendon_bench::measure::{default_out, run as run_measure, Settings};
@@ -71,13 +71,6 @@ pub struct MeasureArgs {
     pub decode_only: bool,
 }
 
-/// Reads the rig's calibration file (OpenCV FileStorage or ROS YAML, `camera::read_calibration`).
-pub fn read_calibration(p: &Path) -> std::result::Result<CameraModel, String> {
-    tendon_bench::camera::read_calibration(p)
-        .map(|f| f.camera)
-        .map_err(|e| e.to_string())
-}
-
 pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
     let settings = Settings {
         method: a.method.into(),
@@ -94,7 +87,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
             .build_global()
             .context("thread pool")?;
     }
-    let (ds, problems) = check(&a.dataset, read_calibration);
+    let (ds, problems) = check(&a.dataset, read_camera);
     for p in &problems {
         eprintln!("{p}");
     }
@@ -165,9 +158,5 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         out.display(),
         if a.overlays { ", overlays/" } else { "" }
     );
-    Ok(if outcome.partial {
-        ExitStatus::Partial
-    } else {
-        ExitStatus::Success
-    })
+    Ok(ExitStatus::partial_if(outcome.partial))
 }

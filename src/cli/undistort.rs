@@ -1,6 +1,6 @@
 //! `tendon-bench undistort --calib <file> <in> <out>`: remap an image or a folder of images.
 
-use super::args::{is_stdio, print_table, CsvFormatArgs};
+use super::args::{print_table, CsvFormatArgs};
 use super::ExitStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -41,17 +41,8 @@ pub struct UndistortArgs {
 }
 
 pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
-    if let Some(al) = a.alpha {
-        if !(0.0..=1.0).contains(&al) {
-            bail!("invalid parameter alpha = {al}: must lie in [0, 1]");
-        }
-    }
-    let Some(output) = a.output.as_ref().or(a.out.as_ref()) else {
-        bail!("give the output image or folder");
-    };
-    if is_stdio(Some(output)) || is_stdio(Some(&a.input)) {
-        bail!("undistort reads and writes image files: '-' (stdin/stdout) is not taken");
-    }
+    let output = a.output.as_deref().or(a.out.as_deref());
+    let output = undistort_jobs::check_request(&a.input, output, a.alpha)?;
     let cal = read_calibration(&a.calib)?;
     for w in &cal.warnings {
         eprintln!("warning: {}: {w}", a.calib.display());
@@ -72,9 +63,5 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     if failed == n {
         bail!("no image was undistorted");
     }
-    Ok(if failed > 0 {
-        ExitStatus::Partial
-    } else {
-        ExitStatus::Success
-    })
+    Ok(ExitStatus::partial_if(failed > 0))
 }

@@ -89,6 +89,37 @@ fn input_problem(path: &Path, e: InputError) -> Problem {
     Problem::new(Severity::Fatal, path, line, None, message)
 }
 
+/// The verdict of `dataset check` on the dataset in `dir`: when it can be measured, the
+/// summary line (frames, joints, problems) and whether any problem was found; otherwise the
+/// error naming how many fatal and other problems were listed.
+pub fn verdict(
+    dir: &Path,
+    ds: Option<&Dataset>,
+    problems: &[Problem],
+) -> Result<(String, bool), String> {
+    let fatal = problems
+        .iter()
+        .filter(|p| p.severity == Severity::Fatal)
+        .count();
+    let item = problems.len() - fatal;
+    match ds {
+        Some(d) => Ok((
+            format!(
+                "{}: {} frames, {} joint(s), {} problem(s)",
+                dir.display(),
+                d.frames.len(),
+                d.rig.joints.len(),
+                problems.len()
+            ),
+            item > 0,
+        )),
+        None => Err(format!(
+            "{}: cannot be measured ({fatal} fatal and {item} other problem(s) listed above)",
+            dir.display()
+        )),
+    }
+}
+
 /// Opens and validates the dataset in `dir`, with `read_calibration` turning the rig's
 /// calibration file into a camera. Returns the dataset when it can be measured (possibly with
 /// item problems), and every problem found.

@@ -15,6 +15,49 @@ use super::{
 use crate::mechanics::QuasiStaticOptions;
 use crate::output::{Cell, Table};
 
+/// Which lower bounds on l₁, l₂ `design-opt` solves under: one set or both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoundsChoice {
+    /// X_L as printed (l₁, l₂ ≥ 2.5 mm).
+    Printed,
+    /// l₁, l₂ ≥ L_min = 1.5 mm (Eq 2.6).
+    Relaxed,
+    /// Both sets, printed first.
+    Both,
+}
+
+impl BoundsChoice {
+    /// The bounds sets, in the order solved.
+    pub fn sets(self) -> Vec<BoundsSet> {
+        match self {
+            BoundsChoice::Printed => vec![BoundsSet::Printed],
+            BoundsChoice::Relaxed => vec![BoundsSet::Relaxed],
+            BoundsChoice::Both => vec![BoundsSet::Printed, BoundsSet::Relaxed],
+        }
+    }
+}
+
+/// The tube moduli μ (N/mm², a value list as typed for `--mu-n-per-mm2`), each > 0, after
+/// checking the bend angle to hold `theta_deg` lies in (0, 180)°.
+pub fn design_inputs(
+    mu: &str,
+    theta_deg: f64,
+) -> Result<Vec<f64>, crate::input::values::ValueError> {
+    use crate::input::values::{parse_values, ValueError};
+    let mus = parse_values("mu", mu)?;
+    if let Some(m) = mus.iter().find(|m| **m <= 0.0) {
+        return Err(ValueError(format!(
+            "invalid parameter mu = {m}: must be > 0"
+        )));
+    }
+    if !(theta_deg > 0.0 && theta_deg < 180.0) {
+        return Err(ValueError(format!(
+            "invalid parameter theta_deg = {theta_deg}: must lie in (0, 180)°"
+        )));
+    }
+    Ok(mus)
+}
+
 /// The design-opt table with its notes and the solves that did not converge.
 #[derive(Debug, Clone)]
 pub struct DesignTable {
