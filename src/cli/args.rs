@@ -2,7 +2,7 @@
 //! and load flags), the printing and file-writing rules every command follows, and the
 //! value-list syntax.
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use tendon_bench::mechanics::{
@@ -45,14 +45,19 @@ pub struct DimensionArgs {
 }
 
 impl DimensionArgs {
-    /// The validated dimensions.
-    pub fn dimensions(&self) -> Result<ModuleDimensions> {
-        let d = ModuleDimensions {
+    /// The dimensions as given.
+    fn given(&self) -> ModuleDimensions {
+        ModuleDimensions {
             vertebra_length_mm: self.vertebra_length_mm,
             vertebra_diameter_mm: self.vertebra_diameter_mm,
             tube_outer_diameter_mm: self.tube_outer_diameter_mm,
             tendon_offset_mm: self.tendon_offset_mm,
-        };
+        }
+    }
+
+    /// The validated dimensions.
+    pub fn dimensions(&self) -> Result<ModuleDimensions> {
+        let d = self.given();
         d.validate()?;
         Ok(d)
     }
@@ -76,27 +81,8 @@ pub struct ModuleArgs {
 
 impl ModuleArgs {
     pub fn geometry(&self) -> Result<ModuleGeometry> {
-        let half = self.length_mm / 2.0;
-        let d = &self.dimensions;
-        let g = ModuleGeometry {
-            l1_mm: self.l1_mm.unwrap_or(half),
-            l2_mm: self.l2_mm.unwrap_or(half),
-            vertebra_length_mm: d.vertebra_length_mm,
-            vertebra_diameter_mm: d.vertebra_diameter_mm,
-            tube_outer_diameter_mm: d.tube_outer_diameter_mm,
-            tendon_offset_mm: d.tendon_offset_mm,
-        };
-        if self.l1_mm.is_none()
-            && self.l2_mm.is_none()
-            && (self.length_mm.is_nan() || self.length_mm <= 0.0)
-        {
-            bail!(
-                "invalid parameter length_mm = {}: must be finite and > 0",
-                self.length_mm
-            );
-        }
-        g.validate()?;
-        Ok(g)
+        let (l1, l2, dims) = (self.l1_mm, self.l2_mm, self.dimensions.given());
+        Ok(ModuleGeometry::from_links(self.length_mm, l1, l2, &dims)?)
     }
 }
 
@@ -122,13 +108,8 @@ pub struct LoadArgs {
 
 impl LoadArgs {
     pub fn loads(&self) -> Result<Loads> {
-        let l = Loads {
-            vertebra_weight_n: self.vertebra_weight_n,
-            gravity: self.gravity.into(),
-            contact_force_n: self.contact_force_n,
-        };
-        l.validate()?;
-        Ok(l)
+        let (weight_n, contact_n) = (self.vertebra_weight_n, self.contact_force_n);
+        Ok(Loads::checked(weight_n, self.gravity.into(), contact_n)?)
     }
 }
 
@@ -202,18 +183,8 @@ impl OutputArgs {
     /// Prints `table` in `format` with its notes (see [`print_table`]) and writes the CSV to
     /// `--out`; `--out -` prints the CSV instead of the formatted table.
     pub fn emit(&self, format: FormatArg, table: &Table, notes: &[String]) -> Result<()> {
-        if let Some(p) = &self.out {
-            check_file(p, self.force)?;
-        }
-        if is_stdio(self.out.as_deref()) {
-            notes.iter().for_each(|n| eprintln!("note: {n}"));
-        } else {
-            print_table(format, table, notes)?;
-        }
-        if let Some(p) = &self.out {
-            write_file(p, table.render(Format::Csv).as_bytes(), self.force)?;
-        }
-        Ok(())
+        let (f, out) = (format.into(), self.out.as_deref());
+        Ok(print::emit_table(f, table, notes, out, self.force)?)
     }
 }
 
@@ -263,4 +234,4 @@ pub fn print_tables(format: FormatArg, tables: &[&Table], notes: &[String]) -> R
 }
 
 pub use tendon_bench::input::values::{count_at_most, finite_f64, parse_values};
-pub use tendon_bench::output::print::{check_file, print_out, progress_bar, write_file};
+pub use tendon_bench::output::print::{print_out, progress_bar, write_file};

@@ -6,7 +6,6 @@ use super::args::{
 use super::ExitStatus;
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use tendon_bench::mechanics::expfit::fit_two_term_exponential;
 use tendon_bench::mechanics::report::{self, checks, ModelTable};
 use tendon_bench::mechanics::virtual_work::VwOptions;
 use tendon_bench::mechanics::{
@@ -174,16 +173,11 @@ fn emit(output: &CsvTableOut, r: &ModelTable) -> Result<ExitStatus> {
         eprintln!("{m}");
     }
     output.emit(&r.table)?;
-    Ok(if r.partial {
-        ExitStatus::Partial
-    } else {
-        ExitStatus::Success
-    })
+    Ok(ExitStatus::partial_if(r.partial))
 }
 
 fn moment(a: MomentArgs) -> Result<ExitStatus> {
-    let theta = parse_values("theta_deg", &a.theta_deg)?;
-    checks::angles(&theta, 180.0)?;
+    let theta = checks::angle_list("theta_deg", &a.theta_deg, 180.0)?;
     checks::mu(a.mu)?;
     let tube = TubeMoment::new(&a.module.geometry()?, a.prefactor.into())?;
     a.output.emit(&report::moment_table(&tube, &theta, a.mu)?)?;
@@ -191,8 +185,7 @@ fn moment(a: MomentArgs) -> Result<ExitStatus> {
 }
 
 fn tension(a: TensionArgs) -> Result<ExitStatus> {
-    let theta = parse_values("theta_deg", &a.theta_deg)?;
-    checks::angles(&theta, 180.0)?;
+    let theta = checks::angle_list("theta_deg", &a.theta_deg, 180.0)?;
     let m = a.qs.model()?;
     emit(&a.qs.output, &report::tension_table(&m, &theta))
 }
@@ -207,18 +200,8 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
     let (tensions, mus) = checks::vw(a.joints, &a.tension_n, &a.mu)?;
     let geometry = a.module.geometry()?;
     let joints = mus.iter().map(|&mu| VwJoint { geometry, mu }).collect();
-    let defaults = Friction::default();
-    let friction = Friction {
-        mu_f: a.mu_f,
-        tendon_normal_load_n: a
-            .tendon_normal_load_n
-            .unwrap_or(defaults.tendon_normal_load_n),
-        mu_r: a.mu_r,
-        joint_friction_radius_mm: a
-            .joint_friction_radius_mm
-            .unwrap_or(defaults.joint_friction_radius_mm),
-    };
-    friction.check_physical()?;
+    let (load_n, radius_mm) = (a.tendon_normal_load_n, a.joint_friction_radius_mm);
+    let friction = Friction::from_flags(a.mu_f, load_n, a.mu_r, radius_mm)?;
     let options = VwOptions {
         prefactor: a.prefactor.into(),
         arm: a.arm.into(),
@@ -230,18 +213,7 @@ fn vw(a: VwArgs) -> Result<ExitStatus> {
 
 fn expfit(a: ExpfitArgs) -> Result<ExitStatus> {
     let theta = parse_values("theta_deg", &a.theta_deg)?;
-    let m = a.qs.model()?;
-    checks::angles(&theta, m.max_angle_rad().to_degrees())?;
-    let th: Vec<f64> = theta.iter().map(|d| d.to_radians()).collect();
-    let tn: Vec<f64> = th
-        .iter()
-        .map(|&x| m.tension_n(x))
-        .collect::<Result<_, _>>()?;
-    let f = fit_two_term_exponential(&th, &tn)?;
+    let f = report::expfit(&a.qs.model()?, &theta)?;
     a.qs.output.emit(&report::expfit_table(&f))?;
-    Ok(if f.converged {
-        ExitStatus::Success
-    } else {
-        ExitStatus::Partial
-    })
+    Ok(ExitStatus::partial_if(!f.converged))
 }

@@ -1,6 +1,6 @@
 //! Module geometry and loads, with the dissertation's nominal values.
 
-use super::error::{length_mm, MechanicsError, Result};
+use super::error::{length_mm, positive, MechanicsError, Result};
 use serde::{Deserialize, Serialize};
 
 /// Geometry of one module: two vertebrae joined by a snap-in joint inside an elastic tube.
@@ -34,6 +34,28 @@ impl ModuleGeometry {
             tube_outer_diameter_mm: 4.0,
             tendon_offset_mm: 1.0,
         }
+    }
+
+    /// The module of joint length `length_mm` split equally, unless `l1_mm` or `l2_mm` replaces
+    /// a half, with the dimensions `dims`; validated (without both links the length must be
+    /// finite and > 0).
+    pub fn from_links(
+        length_mm: f64,
+        l1_mm: Option<f64>,
+        l2_mm: Option<f64>,
+        dims: &ModuleDimensions,
+    ) -> Result<Self> {
+        let half = length_mm / 2.0;
+        let g = ModuleGeometry {
+            l1_mm: l1_mm.unwrap_or(half),
+            l2_mm: l2_mm.unwrap_or(half),
+            ..dims.geometry(length_mm)
+        };
+        if l1_mm.is_none() && l2_mm.is_none() {
+            positive("length_mm", length_mm)?;
+        }
+        g.validate()?;
+        Ok(g)
     }
 
     /// Joint length L = l₁ + l₂ (mm), the bent length of the tube.
@@ -199,6 +221,22 @@ impl Default for Loads {
 pub const VERTEBRA_WEIGHT_N: f64 = 0.30e-3;
 
 impl Loads {
+    /// The loads of vertebra weight `vertebra_weight_n` (N), `gravity` and tip contact force
+    /// `contact_force_n` (N), checked ([`Loads::validate`]).
+    pub fn checked(
+        vertebra_weight_n: f64,
+        gravity: Gravity,
+        contact_force_n: f64,
+    ) -> Result<Loads> {
+        let l = Loads {
+            vertebra_weight_n,
+            gravity,
+            contact_force_n,
+        };
+        l.validate()?;
+        Ok(l)
+    }
+
     /// Checks the loads.
     pub fn validate(&self) -> Result<()> {
         use super::error::{at_most, MAX_LOAD_N};

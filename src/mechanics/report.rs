@@ -8,7 +8,7 @@
 //! bend angle outside the model's range) is an empty cell with the reason in the `status`
 //! column, never a number.
 
-use super::expfit::ExpFit;
+use super::expfit::{fit_two_term_exponential, ExpFit};
 use super::{MechanicsError, QuasiStatic, TubeMoment, VirtualWork, VwSolver};
 use crate::output::{Cell, Table};
 
@@ -179,6 +179,27 @@ pub fn expfit_table(f: &ExpFit) -> Table {
     t
 }
 
+/// An error of a `model` command: a value refused or the model's.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Value(#[from] crate::input::values::ValueError),
+    #[error(transparent)]
+    Mechanics(#[from] MechanicsError),
+}
+
+/// The two-term exponential fit (Table 3.5) of the quasi-static tension sampled at every
+/// angle of `theta_deg` (each within the model's range).
+pub fn expfit(m: &QuasiStatic, theta_deg: &[f64]) -> Result<ExpFit, ModelError> {
+    checks::angles(theta_deg, m.max_angle_rad().to_degrees())?;
+    let th: Vec<f64> = theta_deg.iter().map(|d| d.to_radians()).collect();
+    let tn: Vec<f64> = th
+        .iter()
+        .map(|&x| m.tension_n(x))
+        .collect::<Result<_, _>>()?;
+    Ok(fit_two_term_exponential(&th, &tn)?)
+}
+
 /// The checks of the `model` command's values, each refusal naming the flag, the value and
 /// the bound.
 pub mod checks {
@@ -206,6 +227,13 @@ pub mod checks {
             MAX_MODULUS_N_PER_MM2,
             "N/mm² (above every solid's shear modulus; elastomer tubes are ≈ 0.1–10)",
         )
+    }
+
+    /// The bend angles (°) of the value list `spec` typed for `name`, each within [0, `max_deg`].
+    pub fn angle_list(name: &str, spec: &str, max_deg: f64) -> Result<Vec<f64>> {
+        let theta = parse_values(name, spec)?;
+        angles(&theta, max_deg)?;
+        Ok(theta)
     }
 
     /// Bend angles (°) within [0, `max_deg`].

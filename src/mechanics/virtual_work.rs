@@ -141,6 +141,27 @@ impl Friction {
         Ok(())
     }
 
+    /// The friction of the command line: coefficients μ_f and μ_R, the tendon's normal load
+    /// (N) and the joint friction radius (mm), each `None` taking [`Friction::default`]'s;
+    /// checked by [`Friction::check_physical`].
+    pub fn from_flags(
+        mu_f: f64,
+        tendon_normal_load_n: Option<f64>,
+        mu_r: f64,
+        joint_friction_radius_mm: Option<f64>,
+    ) -> Result<Friction> {
+        let d = Friction::default();
+        let f = Friction {
+            mu_f,
+            tendon_normal_load_n: tendon_normal_load_n.unwrap_or(d.tendon_normal_load_n),
+            mu_r,
+            joint_friction_radius_mm: joint_friction_radius_mm
+                .unwrap_or(d.joint_friction_radius_mm),
+        };
+        f.check_physical()?;
+        Ok(f)
+    }
+
     /// Checks friction given by a user against the physics it models: coefficients at most
     /// [`MAX_FRICTION_COEFFICIENT`](super::error::MAX_FRICTION_COEFFICIENT), the normal load at
     /// most [`MAX_LOAD_N`](super::error::MAX_LOAD_N), the radius at most

@@ -69,6 +69,30 @@ pub fn print_tables(
     Ok(())
 }
 
+/// Prints `table` in `format` with its notes (see [`print_table`]) and writes it as CSV to
+/// `out` (atomically; an existing file is replaced only with `force`); `out` = `-` prints the
+/// CSV instead of the formatted table, with the notes on stderr.
+pub fn emit_table(
+    format: Format,
+    table: &Table,
+    notes: &[String],
+    out: Option<&Path>,
+    force: bool,
+) -> Result<(), OutputError> {
+    if let Some(p) = out {
+        check_file(p, force)?;
+    }
+    if out.is_some_and(is_stdio) {
+        notes.iter().for_each(|n| eprintln!("note: {n}"));
+    } else {
+        print_table(format, table, notes)?;
+    }
+    if let Some(p) = out {
+        write_file(p, table.render(Format::Csv).as_bytes(), force)?;
+    }
+    Ok(())
+}
+
 /// Refuses a single output file that exists (without `force`) or is a folder; `-` passes.
 pub fn check_file(path: &Path, force: bool) -> Result<(), OutputError> {
     if is_stdio(path) {
