@@ -233,5 +233,5 @@ pub fn print_tables(format: FormatArg, tables: &[&Table], notes: &[String]) -> R
     Ok(print::print_tables(format.into(), tables, notes)?)
 }
 
-pub use tendon_bench::input::values::{count_at_most, finite_f64, parse_values};
+pub use tendon_bench::input::values::{finite_f64, parse_values};
 pub use tendon_bench::output::print::{print_out, progress_bar, write_file};

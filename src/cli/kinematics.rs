@@ -1,21 +1,15 @@
 //! `tendon-bench kinematics ...`: forward and inverse kinematics, Jacobian and manipulability,
 //! the wall grid and pictures, over `tendon_bench::kinematics`.
 
-use super::args::{
-    is_stdio, parse_values, progress_bar, write_file, ForceArgs, FormatArgs, TableOut,
-};
+use super::args::{progress_bar, write_file, ForceArgs, FormatArgs, TableOut};
 use super::ExitStatus;
-use anyhow::{bail, Context, Result};
+use anyhow::Result;
 use clap::{Args, Subcommand};
-use nalgebra::Vector3;
 use std::path::PathBuf;
 use tendon_bench::kinematics::ik::IkSettings;
-use tendon_bench::kinematics::report::{self, Report};
-use tendon_bench::kinematics::{draw, Ellipsoid, Robot};
-use tendon_bench::output::{Format, OutDir, Policy};
-
-/// Most IK iterations per start (`--max-iterations`).
-const MAX_IK_ITERATIONS: usize = 1_000_000;
+use tendon_bench::kinematics::report::{self, IkRequest, Report};
+use tendon_bench::kinematics::{Ellipsoid, Robot};
+use tendon_bench::output::{OutDir, Policy};
 
 #[derive(Debug, Subcommand)]
 pub enum KinematicsCommand {
@@ -51,16 +45,10 @@ impl DescriptionArgs {
         self.robot.is_none()
     }
     pub fn robot(&self) -> Result<Robot> {
-        Ok(match &self.robot {
-            Some(p) => Robot::from_file(p)?,
-            None => Robot::bundled(),
-        })
+        Ok(report::robot_or_bundled(self.robot.as_deref())?)
     }
     pub fn bladder(&self) -> Result<Ellipsoid> {
-        Ok(match &self.bladder {
-            Some(p) => Ellipsoid::from_file(p)?,
-            None => Ellipsoid::bundled(),
-        })
+        Ok(report::bladder_or_bundled(self.bladder.as_deref())?)
     }
 }
 
@@ -84,8 +72,7 @@ pub fn emit(out: &TableOut, r: &Report) -> Result<()> {
 }
 
 fn configs(a: &FkArgs) -> Result<Vec<report::Config>> {
-    let q = a.q.as_deref().map(|q| parse_values("q", q)).transpose()?;
-    Ok(report::configs(q, a.motion.as_deref())?)
+    Ok(report::configs(a.q.as_deref(), a.motion.as_deref())?)
 }
 
 fn fk(a: FkArgs) -> Result<ExitStatus> {
@@ -122,21 +109,9 @@ pub struct IkSettingsArgs {
 
 impl IkSettingsArgs {
     fn settings(&self) -> Result<IkSettings> {
-        super::args::count_at_most(
-            "--max-iterations",
-            self.max_iterations,
-            MAX_IK_ITERATIONS,
-            "iterations per start; Table 3.4's longest solve took 11 129",
-        )?;
-        let s = IkSettings {
-            tolerance_mm: self.tol_mm,
-            tolerance_deg: self.tol_deg,
-            max_iterations: self.max_iterations,
-            orientation_scale_mm_per_rad: self.orientation_scale_mm_per_rad,
-            ..IkSettings::default()
-        };
-        s.validate()?;
-        Ok(s)
+        let scale = self.orientation_scale_mm_per_rad;
+        let (tol_mm, tol_deg, max) = (self.tol_mm, self.tol_deg, self.max_iterations);
+        Ok(report::ik_settings(tol_mm, tol_deg, max, scale)?)
     }
 }
 
@@ -170,17 +145,6 @@ pub struct IkArgs {
     out: TableOut,
 }
 
-fn parse_point(name: &str, s: &str) -> Result<Vector3<f64>> {
-    let v = parse_values(name, s)?;
-    if v.len() != 3 {
-        bail!(
-            "{name}: expected x,y,z (3 values in mm), got {} values '{s}'",
-            v.len()
-        );
-    }
-    Ok(Vector3::new(v[0], v[1], v[2]))
-}
-
 fn ik(a: IkArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let bladder = a.desc.bladder()?;
@@ -188,43 +152,23 @@ fn ik(a: IkArgs) -> Result<ExitStatus> {
         record_path: a.path.is_some(),
         ..a.settings.settings()?
     };
-    let point = a
-        .target
-        .as_deref()
-        .map(|t| parse_point("target", t))
-        .transpose()?;
-    let targets = report::ik_targets(point, a.motion.as_deref())?;
-    if (a.path.is_some() || a.svg.is_some()) && targets.len() != 1 {
-        bail!("--path and --svg need exactly one target (--target or a single --motion)");
-    }
-    if [&a.path, &a.svg].iter().any(|p| is_stdio(p.as_deref())) {
-        bail!("--path and --svg write files ('-' is not taken: stdout carries the table)");
-    }
-    let start = a
-        .start
-        .as_deref()
-        .map(|s| parse_values("start", s))
-        .transpose()?;
-    let starts = report::ik_starts(&robot, start, a.multistart).context("--start")?;
+    let request = IkRequest {
+        target: a.target.as_deref(),
+        motion: a.motion.as_deref(),
+        start: a.start.as_deref(),
+        multistart: a.multistart,
+        path: a.path.as_deref(),
+        svg: a.svg.as_deref(),
+    };
+    let (targets, starts) = report::ik_plan(&robot, &request)?;
     let run = report::inverse(&robot, &bladder, &targets, &starts, &settings)?;
     for f in &run.failures {
         eprintln!("{f}");
     }
     let force = a.out.output.force;
-    if let (Some(path), [o]) = (&a.path, run.outcomes.as_slice()) {
-        let t = report::path_table(&robot, &o.solution.path);
-        write_file(path, t.render(Format::Csv).as_bytes(), force)?;
-    }
-    if let (Some(svg), [o], [t]) = (&a.svg, run.outcomes.as_slice(), targets.as_slice()) {
-        let text = report::solution_svg(&robot, &bladder, t, &o.solution)?;
-        write_file(svg, text.as_bytes(), force)?;
-    }
+    report::write_ik_files(&robot, &bladder, &request, &targets, &run, force)?;
     emit(&a.out, &run.report)?;
-    Ok(if run.failures.is_empty() {
-        ExitStatus::Success
-    } else {
-        ExitStatus::Partial
-    })
+    Ok(ExitStatus::partial_if(!run.failures.is_empty()))
 }
 
 #[derive(Debug, Args)]
@@ -252,14 +196,7 @@ pub struct GridArgs {
 fn grid(a: GridArgs) -> Result<ExitStatus> {
     let (robot, bladder) = (a.desc.robot()?, a.desc.bladder()?);
     let settings = a.settings.settings()?;
-    let points = a.elevations.saturating_mul(a.azimuths);
-    if points == 0 || points > 1_000_000 {
-        bail!(
-            "invalid grid {} × {}: needs 1 to 1,000,000 points",
-            a.elevations,
-            a.azimuths
-        );
-    }
+    let points = report::grid_size(a.elevations, a.azimuths)?;
     let force = a.force.force;
     let out = (a.out.as_deref())
         .map(|o| OutDir::open(o, &[], "kinematics grid", Policy::Fresh, force))
@@ -270,23 +207,13 @@ fn grid(a: GridArgs) -> Result<ExitStatus> {
         points as u64,
         "{bar:40} {pos}/{len} points  {per_sec}  eta {eta}",
     );
-    let run = report::grid_run(
-        &robot,
-        &bladder,
-        (a.elevations, a.azimuths),
-        &settings,
-        &|| bar.inc(1),
-    );
+    let grid = (a.elevations, a.azimuths);
+    let run = report::grid_run(&robot, &bladder, grid, &settings, &|| bar.inc(1));
     bar.finish_and_clear();
     let (r, files) = run?;
     super::args::print_table(a.format.format, &r.table, &r.notes)?;
     if let Some(dir) = out {
-        if force {
-            dir.clear();
-        }
-        for (name, text) in files {
-            dir.write(name, text.as_bytes())?;
-        }
+        dir.replace_files(files)?;
         eprintln!("wrote {}/grid.csv and map.svg", dir.shown().display());
     }
     Ok(ExitStatus::Success)
@@ -312,13 +239,7 @@ pub struct DrawArgs {
 fn draw_cmd(a: DrawArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let bladder = a.desc.bladder()?;
-    let q = match &a.q {
-        Some(q) => Some((parse_values("q", q)?, q.as_str())),
-        None => None,
-    };
-    let (q_display, target, title) = report::draw_pose(&robot, &bladder, q, a.motion.as_deref())?;
-    let q = robot.q_from_display(&q_display)?;
-    let svg = draw::robot_three_view_svg(&robot, &q, &bladder, target, &title)?;
+    let svg = report::draw_svg(&robot, &bladder, a.q.as_deref(), a.motion.as_deref())?;
     write_file(&a.out, svg.as_bytes(), a.force.force)?;
     Ok(ExitStatus::Success)
 }

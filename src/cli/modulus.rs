@@ -1,16 +1,19 @@
 //! `tendon-bench fit-modulus` and `tendon-bench validate`.
 
-use super::args::{is_stdio, print_out, DimensionArgs, ForceArgs, FormatArg, FormatArgs};
+use super::args::{print_out, DimensionArgs, ForceArgs, FormatArg, FormatArgs};
 use super::ExitStatus;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use tendon_bench::mechanics::ModuleDimensions;
-use tendon_bench::modulus::data::{average_cases, read_single, set_module};
-use tendon_bench::modulus::inputs::{excluded_lengths, load_multi, load_single, SingleInputs};
+use tendon_bench::modulus::data::average_cases;
+use tendon_bench::modulus::inputs::{
+    check_multi_lengths, excluded_lengths, load_multi, load_single, load_validation, open_out,
+    SingleInputs,
+};
 use tendon_bench::modulus::invert::ModuleSpec;
 use tendon_bench::modulus::report as mreport;
-use tendon_bench::output::{OutDir, Policy};
+use tendon_bench::output::OutDir;
 use tendon_bench::validation::report as vreport;
 
 #[derive(Debug, Args)]
@@ -80,38 +83,6 @@ pub struct ValidateArgs {
     format: FormatArgs,
 }
 
-/// Opens the output folder: never the folder of an input, earlier results replaced only with
-/// `--force`.
-fn open_out(out: &Path, inputs: &[PathBuf], owner: &str, force: ForceArgs) -> Result<OutDir> {
-    let inputs: Vec<&Path> = inputs
-        .iter()
-        .map(|p| p.as_path())
-        .filter(|p| !is_stdio(Some(p)))
-        .collect();
-    let o = std::fs::canonicalize(out).unwrap_or_else(|_| out.to_path_buf());
-    for i in &inputs {
-        if let Some(dir) = i.parent().and_then(|d| {
-            std::fs::canonicalize(if d.as_os_str().is_empty() {
-                Path::new(".")
-            } else {
-                d
-            })
-            .ok()
-        }) {
-            if o == dir {
-                bail!("--out {} is the folder of input {}: tendon-bench never writes into an input folder", out.display(), i.display());
-            }
-        }
-    }
-    Ok(OutDir::open(
-        out,
-        &inputs,
-        owner,
-        Policy::Fresh,
-        force.force,
-    )?)
-}
-
 /// The single-module inputs, with their notes printed.
 fn single(
     inputs: &[PathBuf],
@@ -127,18 +98,8 @@ fn single(
 
 /// Prints the summary (json: the report's JSON file) and writes every file.
 fn finish(out: &OutDir, format: FormatArg, rendered: &mreport::Rendered, json: &str) -> Result<()> {
-    match rendered.files.iter().find(|(n, _)| n == json) {
-        Some((_, bytes)) if format == FormatArg::Json => {
-            print_out(&String::from_utf8_lossy(bytes))?
-        }
-        _ => print_out(&rendered.terminal)?,
-    }
-    if out.force() {
-        out.clear();
-    }
-    for (name, bytes) in &rendered.files {
-        out.write(name, bytes)?;
-    }
+    print_out(&rendered.stdout(format == FormatArg::Json, json))?;
+    rendered.write_to(out)?;
     eprintln!(
         "wrote {} files to {}",
         rendered.files.len(),
@@ -150,7 +111,7 @@ fn finish(out: &OutDir, format: FormatArg, rendered: &mreport::Rendered, json: &
 pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     let mut inputs = a.inputs.clone();
     inputs.extend(a.validation.clone());
-    let out = open_out(&a.out, &inputs, "fit-modulus", a.force)?;
+    let out = open_out(&a.out, &inputs, "fit-modulus", a.force.force)?;
     let module = a.module.dimensions()?;
     let SingleInputs {
         points,
@@ -158,14 +119,9 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
         source,
         ..
     } = single(&a.inputs, a.length_mm, module)?;
-    let validation = match &a.validation {
-        Some(p) => {
-            let mut v = read_single(p, a.length_mm)?.0;
-            set_module(&mut v, module);
-            Some(average_cases(&v))
-        }
-        None => None,
-    };
+    let validation = (a.validation.as_deref())
+        .map(|p| load_validation(p, a.length_mm, module))
+        .transpose()?;
     let spec = ModuleSpec::with_module(module);
     let report = mreport::fit_modulus(
         &average_cases(&points),
@@ -176,27 +132,15 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     let format = a.format.format;
     let rendered = mreport::render(&report, &source, &skipped, format.into());
     finish(&out, format, &rendered, "fit-modulus.json")?;
-    Ok(if report.unexplained.is_empty() && skipped.is_empty() {
-        ExitStatus::Success
-    } else {
-        ExitStatus::Partial
-    })
+    let partial = !(report.unexplained.is_empty() && skipped.is_empty());
+    Ok(ExitStatus::partial_if(partial))
 }
 
-/// Most residual-bootstrap refits `validate --bootstrap` runs (each a full LM fit; 1000, the
-/// default, takes seconds).
-pub const MAX_BOOTSTRAP: usize = 100_000;
-
 pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
-    super::args::count_at_most(
-        "--bootstrap",
-        a.bootstrap,
-        MAX_BOOTSTRAP,
-        "refits; each is a full Levenberg–Marquardt fit",
-    )?;
+    vreport::check_bootstrap(a.bootstrap)?;
     let mut inputs = a.single.clone();
     inputs.extend(a.multi.iter().cloned());
-    let out = open_out(&a.out, &inputs, "validate", a.force)?;
+    let out = open_out(&a.out, &inputs, "validate", a.force.force)?;
     let module = a.module.dimensions()?;
     let SingleInputs {
         points,
@@ -204,16 +148,7 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
         source,
         ..
     } = single(&a.single, a.length_mm, module)?;
-    if !a.multi.is_empty()
-        && !a.multi_length_mm.is_empty()
-        && a.multi_length_mm.len() != a.multi.len()
-    {
-        bail!(
-            "--multi-length-mm has {} values for {} --multi files: give one per file, in order",
-            a.multi_length_mm.len(),
-            a.multi.len()
-        );
-    }
+    check_multi_lengths(&a.multi, &a.multi_length_mm)?;
     let (tables, notes) = load_multi(&a.multi, &a.multi_length_mm, module)?;
     for n in &notes {
         eprintln!("{n}");
@@ -233,9 +168,6 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     let format = a.format.format;
     let rendered = vreport::render(&report, &source, format.into());
     finish(&out, format, &rendered, "validate.json")?;
-    Ok(if report.failures.is_empty() && skipped.is_empty() {
-        ExitStatus::Success
-    } else {
-        ExitStatus::Partial
-    })
+    let partial = !(report.failures.is_empty() && skipped.is_empty());
+    Ok(ExitStatus::partial_if(partial))
 }

@@ -1,13 +1,12 @@
 //! `tendon-bench pose-error`: pose error from manufacturing and joint tolerances (Eqs 3.2–3.5),
 //! Table 3.2 and the combined e_pose by default.
 
-use super::args::parse_values;
 use super::args::TableOut;
 use super::kinematics::DescriptionArgs;
 use super::ExitStatus;
 use anyhow::Result;
 use clap::Args;
-use tendon_bench::kinematics::report::{pose_error_deltas, pose_error_table};
+use tendon_bench::kinematics::report::{pose_error_deltas, pose_error_joints, pose_error_table};
 
 #[derive(Debug, Args)]
 pub struct PoseErrorArgs {
@@ -26,10 +25,7 @@ pub struct PoseErrorArgs {
 pub fn run(a: PoseErrorArgs) -> Result<ExitStatus> {
     let robot = a.desc.robot()?;
     let d = pose_error_deltas(&a.deltas_mm)?;
-    let q_display = match &a.q {
-        Some(q) => parse_values("q", q)?,
-        None => vec![0.0; robot.dof()],
-    };
+    let q_display = pose_error_joints(&robot, a.q.as_deref())?;
     let bundled = a.desc.is_bundled();
     let r = pose_error_table(&robot, &q_display, d, bundled)?;
     super::kinematics::emit(&a.out, &r)?;

@@ -3,14 +3,14 @@
 use super::args::value_enum;
 use super::args::{print_out, print_tables, write_file, CsvTableOut, ForceArgs, FormatArgs};
 use super::ExitStatus;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use tendon_bench::output::{OutDir, Policy};
 use tendon_bench::printing::report::{self, PredictRequest};
 use tendon_bench::printing::{
-    fit_all, read_measurements, resolve, simulate, CoefficientSet, InconsistencyPolicy,
-    ReadOptions, ResolvedModel, ResponseFit,
+    read_measurements, resolve, simulate, CoefficientSet, InconsistencyPolicy, ReadOptions,
+    ResolvedModel,
 };
 
 #[derive(Debug, Subcommand)]
@@ -196,18 +196,12 @@ pub fn run(cmd: PrintModelCommand) -> Result<ExitStatus> {
 
 fn predict(a: PredictArgs) -> Result<ExitStatus> {
     let model = a.model.resolved()?;
-    let factors = [
-        ("printer", a.printer),
-        ("resin", a.resin),
-        ("orientation_deg", a.orientation_deg),
-        ("layer_height_mm", a.layer_height_mm),
-        ("channel_dia_mm", a.channel_dia_mm),
-    ];
     let request = PredictRequest {
-        given: factors
-            .into_iter()
-            .map(|(n, v)| (n.to_string(), v))
-            .collect(),
+        printer: a.printer,
+        resin: a.resin,
+        orientation_deg: a.orientation_deg,
+        layer_height_mm: a.layer_height_mm,
+        channel_dia_mm: a.channel_dia_mm,
         all: a.all,
         rank_by: a.rank_by,
         design_diameter_mm: a.design_diameter_mm,
@@ -216,49 +210,27 @@ fn predict(a: PredictArgs) -> Result<ExitStatus> {
         lj1_mm: a.lj1_mm,
         lj2_mm: a.lj2_mm,
     };
-    let (choices, opts) = report::predict_plan(&model, &request)?;
-    a.output
-        .emit(&report::predictions(&model, &choices, &opts)?)?;
+    a.output.emit(&report::predict_table(&model, &request)?)?;
     Ok(ExitStatus::Success)
 }
 
 fn fit(a: FitArgs) -> Result<ExitStatus> {
-    let opts = ReadOptions {
-        factors: (!a.factors.is_empty()).then(|| a.factors.clone()),
-        responses: (!a.response.is_empty()).then(|| a.response.clone()),
-        any_levels: a.any_levels,
-    };
+    let opts = ReadOptions::from_lists(a.factors, a.response, a.any_levels);
     let ds = read_measurements(&a.measurements, &opts)?;
-    if !ds.ignored_columns.is_empty() {
-        eprintln!(
-            "note: ignored columns (neither factor nor response): {}",
-            ds.ignored_columns.join(", ")
-        );
+    if let Some(note) = ds.ignored_note() {
+        eprintln!("{note}");
     }
-    let (fits, failures): (Vec<_>, Vec<_>) = fit_all(&ds).into_iter().partition(|r| r.is_ok());
-    let fits: Vec<ResponseFit> = fits.into_iter().filter_map(|r| r.ok()).collect();
-    let failures: Vec<_> = failures.into_iter().filter_map(|r| r.err()).collect();
-    if fits.is_empty() {
-        let first = failures.first().map(|e| e.to_string()).unwrap_or_default();
-        bail!("{first}");
-    }
+    let (fits, failures) = report::fit_responses(&ds)?;
     for e in &failures {
         eprintln!("error: {e}");
     }
     let names: Vec<String> = ds.factors.iter().map(|f| f.name.clone()).collect();
-    let d = super::args::count_at_most("--decimals", a.decimals, 17, "an f64 holds 17 digits")?;
+    let d = report::check_decimals(a.decimals)?;
     let rep = report::fit_report(&fits, &names, d);
     for n in &rep.notes {
         eprintln!("note: {n}");
     }
-    match a.format.format {
-        super::args::FormatArg::Json => print_tables(
-            a.format.format,
-            &[&rep.anova, &rep.summary, &rep.coefficients],
-            &[],
-        )?,
-        f => print_out(&rep.render(&ds, &names, f.into()))?,
-    }
+    rep.print(&ds, &names, a.format.format.into())?;
     if let Some(out) = &a.out {
         let inputs: Vec<&std::path::Path> = [a.measurements.as_path()]
             .into_iter()
@@ -266,19 +238,10 @@ fn fit(a: FitArgs) -> Result<ExitStatus> {
             .collect();
         let force = a.force.force;
         let dir = OutDir::open(out, &inputs, "print-model fit", Policy::Fresh, force)?;
-        if force {
-            dir.clear();
-        }
-        for (name, body) in rep.files(&ds, &fits, &failures)? {
-            dir.write(name, body.as_bytes())?;
-        }
+        dir.replace_files(rep.files(&ds, &fits, &failures)?)?;
         eprintln!("wrote anova.csv, summary.csv, coefficients.csv, equations.txt, model.csv, fit.json to {}", dir.shown().display());
     }
-    Ok(if failures.is_empty() {
-        ExitStatus::Success
-    } else {
-        ExitStatus::Partial
-    })
+    Ok(ExitStatus::partial_if(!failures.is_empty()))
 }
 
 fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
@@ -299,7 +262,7 @@ fn check_cmd(a: CheckArgs) -> Result<ExitStatus> {
 
 fn simulate_cmd(a: SimulateArgs) -> Result<ExitStatus> {
     let model = a.model.resolved()?;
-    super::args::count_at_most("--decimals", a.decimals, 17, "an f64 holds 17 digits")?;
+    report::check_decimals(a.decimals)?;
     let opts = report::simulation_options(
         &model.set,
         a.duplicates,

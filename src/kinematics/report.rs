@@ -25,10 +25,168 @@ use super::pose_error::{
 };
 use super::rotation::{zyx_from_matrix, zyz_from_matrix};
 use super::{manipulability, motion, Ellipsoid, IkGoal, KinematicsError, Motion, Robot, TABLE_3_4};
+use crate::input::values::{count_at_most, parse_values, ValueError};
 use crate::output::{Cell, Table};
 use nalgebra::Vector3;
+use std::path::Path;
 
 type Result<T> = std::result::Result<T, KinematicsError>;
+
+/// Most IK iterations per start (`--max-iterations`).
+pub const MAX_IK_ITERATIONS: usize = 1_000_000;
+
+/// A request of the `kinematics` commands that cannot be served: a value refused (naming the
+/// flag and the value), a description or joint vector refused, a combination of flags that
+/// does not go together, or a picture that cannot be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    #[error(transparent)]
+    Value(#[from] ValueError),
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// `flag: why` (the flag's value refused by the robot).
+    #[error("{flag}: {error}")]
+    Flag {
+        flag: &'static str,
+        error: KinematicsError,
+    },
+    #[error("{0}")]
+    Usage(&'static str),
+    #[error(transparent)]
+    Draw(#[from] DrawError),
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+}
+
+/// The robot described in `path`, or the bundled Table 3.1 robot.
+pub fn robot_or_bundled(path: Option<&Path>) -> Result<Robot> {
+    path.map_or_else(|| Ok(Robot::bundled()), Robot::from_file)
+}
+
+/// The bladder described in `path`, or the bundled 93 × 96 × 82 mm bladder.
+pub fn bladder_or_bundled(path: Option<&Path>) -> Result<Ellipsoid> {
+    path.map_or_else(|| Ok(Ellipsoid::bundled()), Ellipsoid::from_file)
+}
+
+/// The IK solver settings of the command line, checked: tolerances `tol_mm` (mm) and
+/// `tol_deg` (°), at most [`MAX_IK_ITERATIONS`] iterations per start, and the millimetres of
+/// position error worth one radian of orientation error.
+pub fn ik_settings(
+    tol_mm: f64,
+    tol_deg: f64,
+    max_iterations: usize,
+    orientation_scale_mm_per_rad: f64,
+) -> std::result::Result<IkSettings, RequestError> {
+    count_at_most(
+        "--max-iterations",
+        max_iterations,
+        MAX_IK_ITERATIONS,
+        "iterations per start; Table 3.4's longest solve took 11 129",
+    )?;
+    let s = IkSettings {
+        tolerance_mm: tol_mm,
+        tolerance_deg: tol_deg,
+        max_iterations,
+        orientation_scale_mm_per_rad,
+        ..IkSettings::default()
+    };
+    s.validate()?;
+    Ok(s)
+}
+
+/// A point `x,y,z` (mm) as typed for the flag `name`.
+pub fn parse_point(name: &str, s: &str) -> std::result::Result<Vector3<f64>, ValueError> {
+    let v = parse_values(name, s)?;
+    if v.len() != 3 {
+        return Err(ValueError(format!(
+            "{name}: expected x,y,z (3 values in mm), got {} values '{s}'",
+            v.len()
+        )));
+    }
+    Ok(Vector3::new(v[0], v[1], v[2]))
+}
+
+/// What `kinematics ik` is asked: a wall target `x,y,z` (mm) or Table 3.4 motions by name,
+/// the start joints (display units, as typed), multistart, and the files of one solution.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct IkRequest<'a> {
+    /// `--target` as typed.
+    pub target: Option<&'a str>,
+    /// `--motion`: comma-separated motion names.
+    pub motion: Option<&'a str>,
+    /// `--start` as typed.
+    pub start: Option<&'a str>,
+    /// Try the built-in further starts when the start does not converge.
+    pub multistart: bool,
+    /// `--path`: the IK path's CSV file.
+    pub path: Option<&'a Path>,
+    /// `--svg`: the solution's picture.
+    pub svg: Option<&'a Path>,
+}
+
+/// The targets and start joints (internal units) of an IK request, checked: the files of one
+/// solution need exactly one target and cannot go to stdout.
+pub fn ik_plan(
+    robot: &Robot,
+    r: &IkRequest,
+) -> std::result::Result<(Vec<IkTarget>, Vec<Vec<f64>>), RequestError> {
+    let point = r.target.map(|t| parse_point("target", t)).transpose()?;
+    let targets = ik_targets(point, r.motion)?;
+    let files = [r.path, r.svg];
+    if files.iter().any(Option::is_some) && targets.len() != 1 {
+        return Err(RequestError::Usage(
+            "--path and --svg need exactly one target (--target or a single --motion)",
+        ));
+    }
+    if files
+        .iter()
+        .flatten()
+        .any(|p| crate::output::print::is_stdio(p))
+    {
+        return Err(RequestError::Usage(
+            "--path and --svg write files ('-' is not taken: stdout carries the table)",
+        ));
+    }
+    let start = r.start.map(|s| parse_values("start", s)).transpose()?;
+    let starts = ik_starts(robot, start, r.multistart).map_err(|error| RequestError::Flag {
+        flag: "--start",
+        error,
+    })?;
+    Ok((targets, starts))
+}
+
+/// Writes the files of one IK solution that `r` asks for (replacing existing ones only with
+/// `force`): the path as CSV (`--path`), then the solution's three-view SVG (`--svg`).
+pub fn write_ik_files(
+    robot: &Robot,
+    bladder: &Ellipsoid,
+    r: &IkRequest,
+    targets: &[IkTarget],
+    run: &IkRun,
+    force: bool,
+) -> std::result::Result<(), RequestError> {
+    use crate::output::print::write_file;
+    if let (Some(path), [o]) = (r.path, run.outcomes.as_slice()) {
+        let t = path_table(robot, &o.solution.path);
+        write_file(path, t.render(crate::output::Format::Csv).as_bytes(), force)?;
+    }
+    if let (Some(svg), [o], [t]) = (r.svg, run.outcomes.as_slice(), targets) {
+        let text = solution_svg(robot, bladder, t, &o.solution)?;
+        write_file(svg, text.as_bytes(), force)?;
+    }
+    Ok(())
+}
+
+/// The points of a wall grid of `elevations` × `azimuths` cells: 1 to 1,000,000.
+pub fn grid_size(elevations: usize, azimuths: usize) -> std::result::Result<usize, ValueError> {
+    let points = elevations.saturating_mul(azimuths);
+    if points == 0 || points > 1_000_000 {
+        return Err(ValueError(format!(
+            "invalid grid {elevations} × {azimuths}: needs 1 to 1,000,000 points"
+        )));
+    }
+    Ok(points)
+}
 
 /// An error of [`inverse`]: a target that is not a usable goal, or the solver's.
 #[derive(Debug, thiserror::Error)]
@@ -78,10 +236,13 @@ pub fn motions(list: Option<&str>) -> Result<Vec<&'static Motion>> {
     }
 }
 
-/// One configuration at `q_display`, or the computed joints of the motions named in `list`
-/// (all of Table 3.4 when neither is given).
-pub fn configs(q_display: Option<Vec<f64>>, list: Option<&str>) -> Result<Vec<Config>> {
-    if let Some(v) = q_display {
+/// One configuration at `q_display` (display units, a value list as typed for `--q`), or the
+/// computed joints of the motions named in `list` (all of Table 3.4 when neither is given).
+pub fn configs(
+    q_display: Option<&str>,
+    list: Option<&str>,
+) -> std::result::Result<Vec<Config>, RequestError> {
+    if let Some(v) = q_display.map(|q| parse_values("q", q)).transpose()? {
         return Ok(vec![Config {
             label: "q".into(),
             q_display: v,
@@ -561,6 +722,24 @@ pub fn draw_pose(
     })
 }
 
+/// The three-view SVG of `kinematics draw` at the pose of [`draw_pose`], `q` as typed for
+/// `--q` (display units: mm, degrees).
+pub fn draw_svg(
+    robot: &Robot,
+    bladder: &Ellipsoid,
+    q: Option<&str>,
+    motion_name: Option<&str>,
+) -> std::result::Result<String, RequestError> {
+    let q = q
+        .map(|t| parse_values("q", t).map(|v| (v, t)))
+        .transpose()?;
+    let (q_display, target, title) = draw_pose(robot, bladder, q, motion_name)?;
+    let q = robot.q_from_display(&q_display)?;
+    Ok(draw::robot_three_view_svg(
+        robot, &q, bladder, target, &title,
+    )?)
+}
+
 /// Files to write into an output folder: (name, contents).
 pub type NamedFiles = Vec<(&'static str, String)>;
 
@@ -744,6 +923,17 @@ pub fn grid_points(robot: &Robot, pts: &[GridPoint]) -> Table {
 
 fn reproduced(paper: f64, ours: f64) -> bool {
     (paper - ours).abs() <= THREE_DECIMALS
+}
+
+/// The joints (display units) of `pose-error --q` as typed, or zeros (Table 3.2's pose).
+pub fn pose_error_joints(
+    robot: &Robot,
+    q: Option<&str>,
+) -> std::result::Result<Vec<f64>, ValueError> {
+    match q {
+        Some(q) => parse_values("q", q),
+        None => Ok(vec![0.0; robot.dof()]),
+    }
 }
 
 /// Table 3.2 (Eqs 3.2–3.5) at `q_display` with vertebra variations `deltas_mm` = |ΔL_v|,

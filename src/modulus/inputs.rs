@@ -7,10 +7,15 @@
 //! measured with Table 2.2's module and is always modelled with it; module flags apply to
 //! input files only (a note says so when they differ).
 
-use super::data::{bundled_single, bundled_tables, read_multi_noted, read_single, set_module};
+use super::data::{
+    average_cases, bundled_single, bundled_tables, read_multi_noted, read_single, set_module,
+    AveragedPoint,
+};
 use super::{ModulusError, MultiJointTable, SinglePoint};
+use crate::input::values::ValueError;
 use crate::mechanics::ModuleDimensions;
-use std::path::PathBuf;
+use crate::output::{print::is_stdio, GuardError, OutDir, Policy};
+use std::path::{Path, PathBuf};
 
 /// The name of the bundled single-module set.
 pub const BUNDLED_SINGLE: &str =
@@ -101,10 +106,82 @@ pub fn load_multi(
     Ok((tables, notes))
 }
 
+/// Why the output folder of `fit-modulus` or `validate` cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum OutFolderError {
+    /// `--out` is the folder of an input.
+    #[error("--out {} is the folder of input {}: tendon-bench never writes into an input folder", .out.display(), .input.display())]
+    InputFolder {
+        /// The output folder as given.
+        out: PathBuf,
+        /// The input inside it.
+        input: PathBuf,
+    },
+    /// The output guard refused the folder.
+    #[error(transparent)]
+    Guard(#[from] GuardError),
+}
+
+/// Opens the output folder `out` of the command `owner`: never the folder of one of `inputs`
+/// (`-`, stdin, is no folder), earlier results replaced only with `force`.
+pub fn open_out(
+    out: &Path,
+    inputs: &[PathBuf],
+    owner: &str,
+    force: bool,
+) -> Result<OutDir, OutFolderError> {
+    let inputs: Vec<&Path> = inputs
+        .iter()
+        .map(|p| p.as_path())
+        .filter(|p| !is_stdio(p))
+        .collect();
+    let o = std::fs::canonicalize(out).unwrap_or_else(|_| out.to_path_buf());
+    for i in &inputs {
+        let folder = |d: &Path| {
+            std::fs::canonicalize(if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            })
+            .ok()
+        };
+        if i.parent().and_then(folder).is_some_and(|dir| o == dir) {
+            return Err(OutFolderError::InputFolder {
+                out: out.to_path_buf(),
+                input: i.to_path_buf(),
+            });
+        }
+    }
+    Ok(OutDir::open(out, &inputs, owner, Policy::Fresh, force)?)
+}
+
+/// The held-out single-module points of `--validation` (`length_mm` for a file without a
+/// length column), measured with `module` and averaged over the loading cases.
+pub fn load_validation(
+    path: &Path,
+    length_mm: Option<f64>,
+    module: ModuleDimensions,
+) -> Result<Vec<AveragedPoint>, ModulusError> {
+    let mut v = read_single(path, length_mm)?.0;
+    set_module(&mut v, module);
+    Ok(average_cases(&v))
+}
+
+/// Refuses `--multi-length-mm` values that are not one per `--multi` file (none is fine).
+pub fn check_multi_lengths(files: &[PathBuf], lengths_mm: &[f64]) -> Result<(), ValueError> {
+    if !files.is_empty() && !lengths_mm.is_empty() && lengths_mm.len() != files.len() {
+        return Err(ValueError(format!(
+            "--multi-length-mm has {} values for {} --multi files: give one per file, in order",
+            lengths_mm.len(),
+            files.len()
+        )));
+    }
+    Ok(())
+}
+
 /// The joint lengths (mm) left out of the surface fit, as typed for `--exclude-length-mm`
 /// (`none`: every length is kept).
-pub fn excluded_lengths(spec: &[String]) -> Result<Vec<f64>, crate::input::values::ValueError> {
-    use crate::input::values::ValueError;
+pub fn excluded_lengths(spec: &[String]) -> Result<Vec<f64>, ValueError> {
     if spec.len() == 1 && spec[0].eq_ignore_ascii_case("none") {
         return Ok(vec![]);
     }

@@ -253,6 +253,25 @@ pub struct Rendered {
     pub files: Vec<(String, Vec<u8>)>,
 }
 
+impl Rendered {
+    /// What stdout shows: with `json` the file named `json_file` (the report as JSON), else
+    /// the terminal summary.
+    pub fn stdout(&self, json: bool, json_file: &str) -> String {
+        match self.files.iter().find(|(n, _)| n == json_file) {
+            Some((_, bytes)) if json => String::from_utf8_lossy(bytes).into_owned(),
+            _ => self.terminal.clone(),
+        }
+    }
+
+    /// Writes every file into `out` (its earlier results removed first with `--force`).
+    pub fn write_to(
+        &self,
+        out: &crate::output::OutDir,
+    ) -> std::result::Result<(), crate::output::OutputError> {
+        out.replace_files(self.files.iter().map(|(n, b)| (n, b)))
+    }
+}
+
 /// Unit of the coefficient p_nm of Lⁿθᵐ (L in mm, θ in rad, μ in N/mm²).
 pub fn coefficient_unit(n: u32, m: u32) -> String {
     let pow = |sym: &str, k: u32| match k {

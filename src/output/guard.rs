@@ -523,6 +523,21 @@ impl OutDir {
         super::write_atomic(&p, bytes)
     }
 
+    /// Writes `files` (name, bytes) atomically, after removing the earlier results first when
+    /// `--force` was given ([`OutDir::clear`]).
+    pub fn replace_files<N: AsRef<str>, B: AsRef<[u8]>>(
+        &self,
+        files: impl IntoIterator<Item = (N, B)>,
+    ) -> Result<(), OutputError> {
+        if self.force {
+            self.clear();
+        }
+        for (name, bytes) in files {
+            self.write(name.as_ref(), bytes.as_ref())?;
+        }
+        Ok(())
+    }
+
     /// True when `rel` in this folder exists.
     pub fn exists(&self, rel: &str) -> bool {
         self.relative(rel)

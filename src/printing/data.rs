@@ -50,6 +50,17 @@ pub struct ReadOptions {
     pub any_levels: bool,
 }
 
+impl ReadOptions {
+    /// The columns as the command line lists them: an empty list takes the default.
+    pub fn from_lists(factors: Vec<String>, responses: Vec<String>, any_levels: bool) -> Self {
+        ReadOptions {
+            factors: (!factors.is_empty()).then_some(factors),
+            responses: (!responses.is_empty()).then_some(responses),
+            any_levels,
+        }
+    }
+}
+
 const MISSING: [&str; 5] = ["", "na", "nan", "n/a", "-"];
 
 /// Reads and validates a measurement file.
@@ -243,6 +254,16 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
 }
 
 impl Dataset {
+    /// The note on the columns that are neither factor nor response, if any.
+    pub fn ignored_note(&self) -> Option<String> {
+        (!self.ignored_columns.is_empty()).then(|| {
+            format!(
+                "note: ignored columns (neither factor nor response): {}",
+                self.ignored_columns.join(", ")
+            )
+        })
+    }
+
     /// Writes the dataset as a measurement CSV with a leading `part` column (1, 2, …).
     pub fn to_csv(&self, decimals: usize) -> String {
         let mut w = csv::Writer::from_writer(Vec::new());

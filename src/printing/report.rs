@@ -63,11 +63,20 @@ pub fn load_coefficients(
 }
 
 /// What `print-model predict` was asked, before validation: the levels given per factor
-/// (flag name without `--`, levels as typed), whether every combination of the others is
-/// ranked, the response to rank by, and the nominal dimensions (mm).
+/// (levels as typed; none: not given), whether every combination of the others is ranked,
+/// the response to rank by, and the nominal dimensions (mm).
 #[derive(Debug, Clone)]
 pub struct PredictRequest {
-    pub given: Vec<(String, Vec<String>)>,
+    /// Printers.
+    pub printer: Vec<String>,
+    /// Resin colours.
+    pub resin: Vec<String>,
+    /// Print orientations (°).
+    pub orientation_deg: Vec<String>,
+    /// Layer heights (mm).
+    pub layer_height_mm: Vec<String>,
+    /// Tendon-channel diameters (mm).
+    pub channel_dia_mm: Vec<String>,
     pub all: bool,
     pub rank_by: String,
     pub design_diameter_mm: f64,
@@ -88,12 +97,17 @@ pub fn predict_plan(
 ) -> Result<(Vec<Vec<usize>>, PredictOptions)> {
     use crate::input::values::{in_range, ValueError};
     let set = &model.set;
-    let given: Vec<(String, Vec<String>)> = r
-        .given
-        .iter()
-        .filter(|(_, v)| !v.is_empty())
-        .cloned()
-        .collect();
+    let given: Vec<(String, Vec<String>)> = [
+        ("printer", &r.printer),
+        ("resin", &r.resin),
+        ("orientation_deg", &r.orientation_deg),
+        ("layer_height_mm", &r.layer_height_mm),
+        ("channel_dia_mm", &r.channel_dia_mm),
+    ]
+    .into_iter()
+    .filter(|(_, v)| !v.is_empty())
+    .map(|(n, v)| (n.to_string(), v.clone()))
+    .collect();
     let missing: Vec<String> = set
         .factors
         .iter()
@@ -144,6 +158,34 @@ pub fn predict_plan(
         }),
     };
     Ok((choices, opts))
+}
+
+/// The ranked predictions of a [`PredictRequest`] (see [`predict_plan`], [`predictions`]).
+pub fn predict_table(model: &ResolvedModel, r: &PredictRequest) -> Result<Table> {
+    let (choices, opts) = predict_plan(model, r)?;
+    predictions(model, &choices, &opts)
+}
+
+/// Fits every response of `ds` ([`super::fit_all`]): the fits, and the errors of the
+/// responses that could not be fitted, each in response order; the first error when no
+/// response could be fitted.
+pub fn fit_responses(ds: &Dataset) -> Result<(Vec<ResponseFit>, Vec<PrintingError>)> {
+    let (fits, failures): (Vec<_>, Vec<_>) =
+        super::fit_all(ds).into_iter().partition(|r| r.is_ok());
+    let fits: Vec<ResponseFit> = fits.into_iter().filter_map(|r| r.ok()).collect();
+    let failures: Vec<PrintingError> = failures.into_iter().filter_map(|r| r.err()).collect();
+    if fits.is_empty() {
+        let none = || crate::input::values::ValueError(String::new()).into();
+        return Err(failures.into_iter().next().unwrap_or_else(none));
+    }
+    Ok((fits, failures))
+}
+
+/// `--decimals` of `fit` and `simulate`: at most 17 (an f64 holds 17 digits).
+pub fn check_decimals(
+    decimals: usize,
+) -> std::result::Result<usize, crate::input::values::ValueError> {
+    crate::input::values::count_at_most("--decimals", decimals, 17, "an f64 holds 17 digits")
 }
 
 /// Most simulated parts per level combination (72 combinations: 72 000 parts at most).
@@ -474,6 +516,25 @@ impl FitReport {
             self.equations
         ));
         text
+    }
+
+    /// Prints the refit on stdout in `format`: for JSON the ANOVA, summary and coefficient
+    /// tables as one document, otherwise [`FitReport::render`].
+    pub fn print(
+        &self,
+        ds: &Dataset,
+        names: &[String],
+        format: Format,
+    ) -> std::result::Result<(), crate::output::OutputError> {
+        use crate::output::print::{print_out, print_tables};
+        match format {
+            Format::Json => print_tables(
+                format,
+                &[&self.anova, &self.summary, &self.coefficients],
+                &[],
+            ),
+            f => print_out(&self.render(ds, names, f)),
+        }
     }
 
     /// The files of `fit --out`: anova.csv, summary.csv, coefficients.csv, equations.txt,

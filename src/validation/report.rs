@@ -55,6 +55,22 @@ pub struct ValidateReport {
     pub spec: ModuleSpec,
 }
 
+/// Most residual-bootstrap refits `validate --bootstrap` runs (each a full LM fit; 1000, the
+/// default, takes seconds).
+pub const MAX_BOOTSTRAP: usize = 100_000;
+
+/// Refuses a `--bootstrap` count above [`MAX_BOOTSTRAP`].
+pub fn check_bootstrap(
+    refits: usize,
+) -> std::result::Result<usize, crate::input::values::ValueError> {
+    crate::input::values::count_at_most(
+        "--bootstrap",
+        refits,
+        MAX_BOOTSTRAP,
+        "refits; each is a full Levenberg–Marquardt fit",
+    )
+}
+
 /// Runs every validation step; `bootstrap` resamples for the best variant.
 pub fn validate(
     points: &[AveragedPoint],
