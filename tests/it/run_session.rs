@@ -1,6 +1,7 @@
 //! `tendon-bench run` end to end on the reduced default session (`--default-scale quick`): the
 //! report renders in headless Chromium, a re-run skips every stage with byte-identical CSVs,
-//! bad inputs are reported while the rest runs, and a killed run resumes.
+//! bad inputs are reported while the rest runs, a killed run resumes, and report.md equals its
+//! reviewed snapshot.
 
 use crate::browser;
 use crate::util;
@@ -170,6 +171,55 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
         "## Reproduction of the dissertation's figures",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle}");
+    }
+}
+
+/// report.md of the quick default session, its paths replaced by `<OUT>` and the stage times by
+/// `<s>`, against the
+/// reviewed snapshot `tests/snapshots/quick-report.md`: any change to the report's text or
+/// numbers shows in review as a change to that file. To accept an intended change, run this
+/// test with `UPDATE_SNAPSHOTS=1` and review the snapshot's diff. (The numbers are those of
+/// this machine's build; another CPU's OpenCV code paths may move a last digit.)
+#[test]
+fn report_md_equals_its_snapshot() {
+    let (out, code, _) = quick_run();
+    assert_eq!(*code, 0);
+    let mut md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for p in [out.canonicalize().unwrap(), out.clone()] {
+        md = md.replace(p.to_str().unwrap(), "<OUT>");
+    }
+    // The stages' times (the 4th cell of the stage table's rows) vary from run to run.
+    let md: String = md
+        .lines()
+        .map(|l| {
+            let mut c: Vec<&str> = l.split(" | ").collect();
+            if l.starts_with("| ") && c.len() == 5 && (c[2] == "ran" || c[2] == "skipped") {
+                c[3] = "<s>";
+            }
+            c.join(" | ") + "\n"
+        })
+        .collect();
+    let snap = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots/quick-report.md");
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+        std::fs::write(&snap, &md).unwrap();
+        return;
+    }
+    let want = std::fs::read_to_string(&snap).unwrap_or_default();
+    if md != want {
+        let new = test_output_dir("run_session").join("quick-report.md.new");
+        std::fs::write(&new, &md).unwrap();
+        let line = md
+            .lines()
+            .zip(want.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or_else(|| md.lines().count().min(want.lines().count()));
+        panic!(
+            "report.md differs from {} from line {} on (new text in {}); if the change is \
+             intended, run with UPDATE_SNAPSHOTS=1 and review the diff",
+            snap.display(),
+            line + 1,
+            new.display()
+        );
     }
 }
 
