@@ -114,6 +114,9 @@ fn inline_svg(svg: &str) -> &str {
     }
 }
 
+/// The page's style: the screen layout, then a print stylesheet (white page, no side margins
+/// of the screen layout, figures and table rows kept whole across page breaks, wide tables
+/// wrapped instead of scrolled).
 const CSS: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;margin:0;color:#1d1d1f;background:#fafafa}\
 main{max-width:1100px;margin:0 auto;padding:1.5em}\
 h1{font-size:1.7em;margin-bottom:.2em}h2{border-bottom:2px solid #1f77b4;padding-bottom:.2em;margin-top:2em}\
@@ -123,7 +126,7 @@ th,td{border:1px solid #ccc;padding:.25em .5em;text-align:left;vertical-align:to
 figure{margin:1em 0;background:#fff;border:1px solid #ddd;padding:.5em}figure svg,figure img{max-width:100%;height:auto}\
 figcaption{font-size:.85em;color:#444}.tablewrap{overflow-x:auto}\
 .alert{padding:.5em .8em;margin:.5em 0;border-left:5px solid}.info{background:#eef6ff;border-color:#1f77b4}\
-.warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}";
+.warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}@page{margin:14mm}@media print{body{background:#fff;font-size:10pt}main{max-width:none;padding:0}h2{break-after:avoid;margin-top:1.2em}figure,.alert,tr{break-inside:avoid}figure{border:none;padding:0}.tablewrap{overflow:visible}table{font-size:8pt;max-width:100%}th,td{overflow-wrap:anywhere}a{color:inherit;text-decoration:none}}";
 
 impl Document {
     pub fn new(title: impl Into<String>, subtitle: impl Into<String>) -> Document {

@@ -160,6 +160,43 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     let shot_path = test_output_dir("run_session").join("report.png");
     std::fs::write(&shot_path, &shot).unwrap();
     assert!(shot.len() > 10_000, "screenshot {} bytes", shot.len());
+    // The print layout: print media applies the print stylesheet (a white page, wide tables
+    // wrapped, not scrolled) and the page prints to a PDF (written beside the screenshot).
+    b.call(
+        "Emulation.setEmulatedMedia",
+        serde_json::json!({ "media": "print" }),
+    )
+    .unwrap();
+    let style = b
+        .eval(
+            "(() => { const w = document.querySelector('.tablewrap'); \
+             return [getComputedStyle(document.body).backgroundColor, \
+             w ? getComputedStyle(w).overflowX : 'visible']; })()",
+        )
+        .unwrap();
+    assert_eq!(
+        style,
+        serde_json::json!(["rgb(255, 255, 255)", "visible"]),
+        "print style"
+    );
+    let pdf = b
+        .call(
+            "Page.printToPDF",
+            serde_json::json!({ "printBackground": true }),
+        )
+        .unwrap();
+    let pdf = {
+        use base64::Engine as _;
+        base64::engine::general_purpose::STANDARD
+            .decode(pdf["data"].as_str().unwrap_or(""))
+            .unwrap()
+    };
+    std::fs::write(test_output_dir("run_session").join("report.pdf"), &pdf).unwrap();
+    assert!(
+        pdf.starts_with(b"%PDF") && pdf.len() > 50_000,
+        "PDF of {} bytes",
+        pdf.len()
+    );
     assert!(b.problems().is_empty(), "{:?}", b.problems());
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [
