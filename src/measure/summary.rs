@@ -22,10 +22,8 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
     let mut cases: Vec<u32> = records.iter().map(|r| r.entry.case).collect();
     cases.sort();
     cases.dedup();
-    // (tension in µN to group exactly, case, joint) → angles.
-    let mut acc: BTreeMap<(i64, u32, usize), Vec<f64>> = BTreeMap::new();
-    // The same key → the angles' 1σ (bend_sigma_deg).
-    let mut acc_sigma: BTreeMap<(i64, u32, usize), Vec<f64>> = BTreeMap::new();
+    // (tension in µN to group exactly, case, joint) → (angle, its 1σ bend_sigma_deg).
+    let mut acc: BTreeMap<(i64, u32, usize), Vec<(f64, f64)>> = BTreeMap::new();
     // (tension, case, joint) → frames whose joint failed.
     let mut lost: BTreeMap<(i64, u32, usize), Vec<String>> = BTreeMap::new();
     let mut frames: BTreeMap<i64, usize> = BTreeMap::new();
@@ -37,8 +35,9 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
         for j in &r.joints {
             let key = (t, r.entry.case, j.joint);
             if j.arc.status != ArcStatus::Failed && j.arc.bend_deg.is_finite() {
-                acc.entry(key).or_default().push(j.arc.bend_deg);
-                acc_sigma.entry(key).or_default().push(j.arc.bend_sigma_deg);
+                acc.entry(key)
+                    .or_default()
+                    .push((j.arc.bend_deg, j.arc.bend_sigma_deg));
             } else {
                 lost.entry(key).or_default().push(r.entry.frame.clone());
             }
@@ -91,12 +90,13 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
                 notes.push(format!("case {c}: no frame at this tension"));
             }
             for j in 1..=n_joints {
-                let m = acc.get(&(t, *c, j)).map(|v| mean(v)).unwrap_or(f64::NAN);
+                let v = acc.get(&(t, *c, j)).map_or(&[][..], |v| v.as_slice());
+                let angles: Vec<f64> = v.iter().map(|a| a.0).collect();
+                let m = mean(&angles);
                 if m.is_finite() {
                     per_joint[j - 1].push((*c, m));
-                    let sig = acc_sigma.get(&(t, *c, j)).map_or(&[][..], |v| v.as_slice());
-                    let n = sig.len().max(1) as f64;
-                    per_joint_var[j - 1].push(sig.iter().map(|s| s * s).sum::<f64>() / (n * n));
+                    let n = v.len() as f64;
+                    per_joint_var[j - 1].push(v.iter().map(|a| a.1 * a.1).sum::<f64>() / (n * n));
                 }
                 row.push(cell(m));
             }
