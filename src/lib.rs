@@ -32,6 +32,7 @@ pub mod design;
 pub mod fit;
 pub mod input;
 pub mod kinematics;
+pub mod lens;
 pub mod measure;
 pub mod mechanics;
 pub mod modulus;

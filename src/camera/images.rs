@@ -4,7 +4,7 @@
 //! OpenCV silently decodes a truncated JPEG into a picture with a smeared bottom.
 
 use crate::cv;
-use image::{GrayImage, ImageFormat, RgbImage};
+use image::{GrayImage, ImageFormat};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -32,21 +32,7 @@ pub enum ImageLoadError {
     OpenCv { path: PathBuf, message: String },
 }
 
-/// A decoded picture, grey or colour as stored.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Picture {
-    Gray(GrayImage),
-    Rgb(RgbImage),
-}
-
-impl Picture {
-    pub fn dimensions(&self) -> (u32, u32) {
-        match self {
-            Picture::Gray(g) => g.dimensions(),
-            Picture::Rgb(c) => c.dimensions(),
-        }
-    }
-}
+pub use crate::cv::Picture;
 
 /// True when the path's extension is one of [`IMAGE_EXTENSIONS`].
 pub fn has_image_extension(p: &Path) -> bool {

@@ -20,7 +20,8 @@ pub mod calibrate;
 pub mod compare;
 pub mod filestorage;
 pub mod images;
-pub mod model;
+/// The lens model lives below both this module and the OpenCV adapter ([`crate::lens`]).
+pub use crate::lens as model;
 pub mod outputs;
 pub mod plots;
 pub mod region;

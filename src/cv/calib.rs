@@ -6,7 +6,7 @@
 
 use super::convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat};
 use super::CvError;
-use crate::camera::{CameraModel, Distortion, LensModel};
+use crate::lens::{CameraModel, Distortion, LensModel};
 use image::{GrayImage, RgbImage};
 use nalgebra::{DMatrix, Matrix3, Point2, Point3, Vector3};
 use opencv::calib3d;

@@ -54,9 +54,24 @@ pub fn encode_gray(ext: &str, img: &GrayImage) -> Result<Vec<u8>, CvError> {
     encode(ext, &mat_from_gray(img)?)
 }
 
+/// A decoded picture, grey or colour as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Picture {
+    Gray(GrayImage),
+    Rgb(RgbImage),
+}
+
+impl Picture {
+    pub fn dimensions(&self) -> (u32, u32) {
+        match self {
+            Picture::Gray(g) => g.dimensions(),
+            Picture::Rgb(c) => c.dimensions(),
+        }
+    }
+}
+
 /// `imdecode(IMREAD_ANYCOLOR)`: grey files stay grey, colour files become RGB.
-pub fn decode_any(bytes: &[u8]) -> Result<Option<crate::camera::Picture>, CvError> {
-    use crate::camera::Picture;
+pub fn decode_any(bytes: &[u8]) -> Result<Option<Picture>, CvError> {
     let Some(m) = decode(bytes, imgcodecs::IMREAD_ANYCOLOR)? else {
         return Ok(None);
     };

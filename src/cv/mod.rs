@@ -1,7 +1,8 @@
 //! The one OpenCV adapter. Every call into the `opencv` crate lives in this module folder;
 //! everything it returns is plain Rust: `image` buffers (`GrayImage`, `RgbImage`) for pictures,
 //! nalgebra types for points, vectors and matrices. The rest of the crate never sees a `Mat`,
-//! so it can be tested without OpenCV-specific types.
+//! so it can be tested without OpenCV-specific types. Of this crate it uses only the lens model
+//! ([`crate::lens`]), which depends on nothing of ours: the adapter sits below every other module.
 //!
 //! Files in this folder group the calls by OpenCV module (conversions, calib3d, imgproc, …).
 //!
@@ -27,7 +28,7 @@ pub use calib::{
     project_points_jacobian, undistort_gray, undistort_points, undistort_rgb, CalibFlags,
     CvCalibration, Projection,
 };
-pub use codecs::{decode_any, decode_gray, decode_rgb, encode_gray, encode_rgb};
+pub use codecs::{decode_any, decode_gray, decode_rgb, encode_gray, encode_rgb, Picture};
 pub use convert::{gray_from_mat, mat_from_gray, mat_from_rgb, rgb_from_mat, CvError};
 
 /// The version of the OpenCV library linked (e.g. "4.6.0").
