@@ -15,6 +15,7 @@
 //! - The marker plane lies `marker_height_mm` above the pattern plane, toward the camera.
 //! - Joints are numbered 1 = base … n = tip as in rig.toml; angles in outputs are degrees.
 
+pub mod angles;
 pub mod board;
 mod decode_check;
 mod frame;

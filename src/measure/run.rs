@@ -1,6 +1,7 @@
 //! A folder run: frames in parallel (rayon), one decoded frame per worker at a time, and the
 //! output files written atomically outside the dataset folder.
 
+use super::angles::AngleRow;
 use super::board::{BoardMap, BoardReport};
 use super::frame::{decode_frame, measure_frame, sample_squares, JointResult, Settings, Setup};
 use super::summary::summary_table;
@@ -613,40 +614,9 @@ pub fn run_keeping_overlays(
     Ok(outcome)
 }
 
-fn num(v: f64, d: usize) -> String {
-    if v.is_finite() {
-        format!("{v:.d$}")
-    } else if v == f64::INFINITY {
-        "inf".into()
-    } else {
-        String::new()
-    }
-}
-
+/// angles.csv of `records` (the format: [`super::angles`]).
 fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record([
-        "frame",
-        "case",
-        "tension_n",
-        "joint",
-        "colour",
-        "bend_deg",
-        "sector_deg",
-        "radius_mm",
-        "fit_rmse_mm",
-        "arc_length_mm",
-        "n_points",
-        "status",
-        "reason",
-        "method",
-        "kasa_bend_deg",
-        "bend_sigma_deg",
-        "fit",
-        "diagnostic_bend_deg",
-        "gap_mm",
-        "washed_fraction",
-    ]);
+    let mut rows = Vec::new();
     for r in records {
         for j in &r.joints {
             let a = &j.arc;
@@ -655,31 +625,32 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
                 (Some(e), false) if !a.reason.contains(e.as_str()) => format!("{}; {e}", a.reason),
                 _ => a.reason.clone(),
             };
-            let _ = w.write_record([
-                r.entry.frame.clone(),
-                r.entry.case.to_string(),
-                format!("{}", r.entry.tension_n),
-                j.joint.to_string(),
-                j.colour.clone(),
-                num(a.bend_deg, 4),
-                num(a.sector_deg, 4),
-                num(a.radius_mm, 4),
-                num(a.fit_rmse_mm, 5),
-                num(a.arc_length_mm, 4),
-                a.n_points.to_string(),
-                a.status.name().to_string(),
+            rows.push(AngleRow {
+                frame: r.entry.frame.clone(),
+                case: r.entry.case,
+                tension_n: r.entry.tension_n,
+                joint: j.joint,
+                colour: j.colour.clone(),
+                bend_deg: a.bend_deg,
+                sector_deg: a.sector_deg,
+                radius_mm: a.radius_mm,
+                fit_rmse_mm: a.fit_rmse_mm,
+                arc_length_mm: a.arc_length_mm,
+                n_points: a.n_points,
+                status: a.status.name().to_string(),
                 reason,
-                settings.method.name().to_string(),
-                num(j.kasa_bend_deg, 4),
-                num(a.bend_sigma_deg, 4),
-                j.fit.to_string(),
-                num(a.diagnostic_bend_deg, 4),
-                num(j.gap_mm, 3),
-                num(j.washed_fraction, 3),
-            ]);
+                method: settings.method.name().to_string(),
+                kasa_bend_deg: j.kasa_bend_deg,
+                bend_sigma_deg: a.bend_sigma_deg,
+                fit: j.fit.to_string(),
+                diagnostic_bend_deg: a.diagnostic_bend_deg,
+                gap_mm: j.gap_mm,
+                washed_fraction: j.washed_fraction,
+                line: 0,
+            });
         }
     }
-    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+    super::angles::to_csv(&rows)
 }
 
 fn run_record(

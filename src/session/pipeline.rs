@@ -1,8 +1,11 @@
 //! The stages of a session run, in order: (synth) → calibrate → measure every dataset →
-//! fit-modulus → validate → reproduce → report. Each stage runs through [`run_stage`], which
-//! skips it when its run record is current.
+//! fit-modulus → validate → reproduce → report. The main job is the list [`PLAN`]: each entry
+//! plans its [`Stage`] values from what the stages before it wrote, and [`run_session`] runs
+//! them through [`run_stage`], which skips a stage when its run record is current. A stage
+//! reads other stages only through their folders (angles.csv, summary.csv, camera.yml,
+//! curves.json); the report reads only those folders too.
 
-use super::curves::{self, CurveSet};
+use super::curves::{self, CurveSet, CURVES_FILE};
 use super::default::{fingerprint, write_default_session, DefaultParams, DefaultScale};
 use super::error::SessionError;
 use super::record::{file_sha256, hash_tree, tool_version, StageRecord, StageStatus};
@@ -537,6 +540,81 @@ fn usable_datasets(
         .collect()
 }
 
+/// One stage of the main job as a value: its name, the folder it writes, the inputs and
+/// settings its run record is checked against, the outputs it promises and the function that
+/// writes them. [`run_session`] plans each stage from what the stages before it wrote
+/// ([`PLAN`]) and runs it through [`run_stage`].
+pub struct Stage<'a> {
+    /// The stage's name (`calibrate`, `measure/<dataset>`, …).
+    pub name: String,
+    /// The folder it writes.
+    pub dir: OutDir,
+    /// Its inputs: file key → SHA-256.
+    pub inputs: BTreeMap<String, String>,
+    /// Its settings, recorded and compared on a re-run.
+    pub settings: serde_json::Value,
+    /// The files a successful (ok) run has written; a missing one fails the stage.
+    pub outputs: &'static [&'static str],
+    /// Items for the progress bar.
+    pub parts: u64,
+    /// Writes the outputs into the folder; returns the status with messages, or why it failed.
+    pub run: StageBody<'a>,
+}
+
+/// A stage's run function.
+pub type StageBody<'a> =
+    Box<dyn FnOnce(&OutDir) -> Result<(StageStatus, Vec<String>), String> + 'a>;
+
+/// Plans the stages of one step from the session so far (the stages before it have run).
+pub type Planner = for<'a> fn(
+    &'a SessionOutcome,
+    &'a RunOptions,
+    &'a dyn Progress,
+) -> Result<Vec<Stage<'a>>, SessionError>;
+
+/// The main job after the session is resolved, in order. Each step reads only what the steps
+/// before it wrote into their stage folders.
+pub const PLAN: [(&str, Planner); 5] = [
+    ("calibrate", calibrate_stage),
+    ("measure", measure_stages),
+    ("fit-modulus", fit_modulus_stage),
+    ("validate", validate_stage),
+    ("reproduce", reproduce_stage),
+];
+
+impl Stage<'_> {
+    /// Runs the stage (or skips it when its record is current), then checks its promised
+    /// outputs.
+    pub fn execute(self, force: bool, progress: &dyn Progress) -> StageOutcome {
+        let outputs = self.outputs;
+        let dir = self.dir.clone();
+        let run = self.run;
+        let mut out = run_stage(
+            &self.name,
+            &self.dir,
+            self.inputs,
+            self.settings,
+            force,
+            progress,
+            self.parts,
+            move |d| {
+                let (status, messages) = run(d)?;
+                if status == StageStatus::Ok {
+                    if let Some(f) = outputs.iter().find(|f| !d.dir().join(f).is_file()) {
+                        return Err(format!(
+                            "{}: the stage did not write {f}",
+                            dir.shown().display()
+                        ));
+                    }
+                }
+                Ok((status, messages))
+            },
+        );
+        out.name = self.name;
+        out
+    }
+}
+
 /// Runs a whole session. `Err` only for problems that stop everything (an unusable --out or
 /// session folder); everything else is reported in the outcome.
 pub fn run_session(
@@ -544,6 +622,34 @@ pub fn run_session(
     progress: &dyn Progress,
 ) -> Result<SessionOutcome, SessionError> {
     let started = Instant::now();
+    let mut outcome = resolve_session(opts, progress)?;
+    for (_, plan) in PLAN {
+        let done: Vec<StageOutcome> = plan(&outcome, opts, progress)?
+            .into_iter()
+            .map(|s| s.execute(opts.force, progress))
+            .collect();
+        for st in done {
+            if let Some(d) = outcome
+                .datasets
+                .iter_mut()
+                .find(|d| st.name == format!("measure/{}", d.name))
+            {
+                d.stage = outcome.stages.len();
+            }
+            outcome.stages.push(st);
+        }
+    }
+    outcome.seconds = started.elapsed().as_secs_f64();
+    Ok(outcome)
+}
+
+/// The session folder, its spec and datasets, and the output folder: the given session, or the
+/// default one rendered into `<out>/session` (stage `synth`, which must run before the session
+/// can be read). Nothing of the main job has run yet.
+fn resolve_session(
+    opts: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<SessionOutcome, SessionError> {
     if let Some(s) = &opts.session {
         if !s.is_dir() {
             return Err(SessionError::Input {
@@ -581,17 +687,55 @@ pub fn run_session(
             (out, dir, true, spec, dirs)
         }
     };
-    let cal_dir = spec.calibration_dir(&session_dir);
-    // calibrate
-    let cal_stage = run_stage(
-        "calibrate",
-        &out.sub("calibrate").map_err(|e| e.to_string())?,
-        hash_tree(&cal_dir, "calibration"),
-        json(&spec.calibration),
-        opts.force,
-        progress,
-        1,
-        |out| {
+    if dirs.is_empty() {
+        problems.push(format!("{}: no dataset folder", session_dir.display()));
+    }
+    // Each dataset's measure stage index is set when that stage has run.
+    let datasets = dirs
+        .into_iter()
+        .map(|DatasetEntry { name, dir, .. }| {
+            let rig = std::fs::read_to_string(dir.join("rig.toml"))
+                .ok()
+                .and_then(|t| parse_rig(&dir.join("rig.toml"), &t).0);
+            DatasetOutcome {
+                name,
+                dir,
+                rig,
+                stage: usize::MAX,
+            }
+        })
+        .collect();
+    Ok(SessionOutcome {
+        session_dir,
+        out: opts.out.clone(),
+        out_dir: out,
+        synthetic_default,
+        spec,
+        stages,
+        datasets,
+        problems,
+        seconds: 0.0,
+    })
+}
+
+/// The calibrate stage: the session's calibration photos → camera.yml and its report.
+fn calibrate_stage<'a>(
+    o: &'a SessionOutcome,
+    opts: &'a RunOptions,
+    progress: &'a dyn Progress,
+) -> Result<Vec<Stage<'a>>, SessionError> {
+    let spec = &o.spec;
+    let session_dir = &o.session_dir;
+    let cal_dir = spec.calibration_dir(session_dir);
+    let _ = opts;
+    Ok(vec![Stage {
+        name: "calibrate".into(),
+        dir: o.out_dir.sub("calibrate")?,
+        inputs: hash_tree(&cal_dir, "calibration"),
+        settings: json(&spec.calibration),
+        outputs: &["camera.yml"],
+        parts: 1,
+        run: Box::new(move |out| {
             let Some(c) = &spec.calibration else {
                 return Err(format!(
                     "{}: no [calibration] section (board, square_mm): each dataset is measured with its rig's own calibration file",
@@ -610,61 +754,66 @@ pub fn run_session(
             r.map_err(|e| {
                 format!("{e}: each dataset is measured with its rig's own calibration file")
             })
-        },
-    );
-    let camera_file = cal_stage.dir.join("camera.yml");
-    let camera = if cal_stage.status() != StageStatus::Failed {
-        read_calibration(&camera_file).ok().map(|f| f.camera)
-    } else {
-        None
+        }),
+    }])
+}
+
+/// One measure stage per dataset, with the session's camera when calibrate succeeded.
+fn measure_stages<'a>(
+    o: &'a SessionOutcome,
+    _opts: &'a RunOptions,
+    progress: &'a dyn Progress,
+) -> Result<Vec<Stage<'a>>, SessionError> {
+    let spec = &o.spec;
+    let camera_file = o
+        .stage("calibrate")
+        .map(|s| s.dir.join("camera.yml"))
+        .unwrap_or_default();
+    let camera: Option<CameraModel> = match o.stage("calibrate") {
+        Some(s) if s.status() != StageStatus::Failed => {
+            read_calibration(&camera_file).ok().map(|f| f.camera)
+        }
+        _ => None,
     };
-    stages.push(cal_stage);
-    // measure
-    let mut datasets = Vec::new();
-    if dirs.is_empty() {
-        problems.push(format!("{}: no dataset folder", session_dir.display()));
-    }
     let settings = Settings {
         method: spec.measure.method,
         overlays: spec.measure.overlays > 0,
         ..Settings::default()
     };
-    for DatasetEntry { name, dir, .. } in dirs {
-        let rig = std::fs::read_to_string(dir.join("rig.toml"))
-            .ok()
-            .and_then(|t| parse_rig(&dir.join("rig.toml"), &t).0);
+    let camera_input = camera
+        .as_ref()
+        .map(|_| file_sha256(&camera_file).unwrap_or_default());
+    let camera = std::sync::Arc::new(camera);
+    let mut stages = Vec::new();
+    for d in &o.datasets {
+        let (name, dir) = (&d.name, &d.dir);
         let frames = std::fs::read_to_string(dir.join("manifest.csv"))
             .map(|t| t.lines().count().saturating_sub(1) as u64)
             .unwrap_or(0);
-        let mut inputs = hash_tree(&dir, &name);
-        if camera.is_some() {
-            inputs.insert(
-                "calibrate/camera.yml".into(),
-                file_sha256(&camera_file).unwrap_or_default(),
-            );
+        let mut inputs = hash_tree(dir, name);
+        if let Some(h) = &camera_input {
+            inputs.insert("calibrate/camera.yml".into(), h.clone());
         }
-        let stage_dir = out
-            .sub(&format!("measure/{name}"))
-            .map_err(|e| e.to_string())?;
-        let st = run_stage(
-            &format!("measure/{name}"),
-            &stage_dir,
+        let camera = camera.clone();
+        let settings = settings.clone();
+        stages.push(Stage {
+            name: format!("measure/{name}"),
+            dir: o.out_dir.sub(&format!("measure/{name}"))?,
             inputs,
-            serde_json::json!({
+            settings: serde_json::json!({
                 "method": settings.method.name(),
                 "overlays": spec.measure.overlays,
                 "pattern_per_frame": settings.pattern_per_frame,
                 "denoise_sigma_px": settings.denoise_sigma_px,
                 "camera": if camera.is_some() { "session calibration" } else { "rig.toml calibration file" },
             }),
-            opts.force,
-            progress,
-            frames,
-            |out| {
+            outputs: &["angles.csv", "summary.csv"],
+            parts: frames,
+            run: Box::new(move |out| {
                 if !dir.is_dir() {
                     return Err(format!("{}: no such dataset folder", dir.display()));
                 }
-                if crate::dataset::list_images(&dir).is_empty()
+                if crate::dataset::list_images(dir).is_empty()
                     && !dir.join("rig.toml").exists()
                     && !dir.join("manifest.csv").exists()
                 {
@@ -676,8 +825,8 @@ pub fn run_session(
                 // Only the overlays kept are drawn (`keep_first_overlays` then finds nothing
                 // more to remove).
                 let r = measure_body(
-                    &dir,
-                    camera.as_ref(),
+                    dir,
+                    (*camera).as_ref(),
                     &settings,
                     spec.measure.overlays,
                     out,
@@ -685,58 +834,29 @@ pub fn run_session(
                 );
                 keep_first_overlays(out, spec.measure.overlays);
                 r
-            },
-        );
-        datasets.push(DatasetOutcome {
-            name,
-            dir,
-            rig,
-            stage: stages.len(),
+            }),
         });
-        stages.push(st);
     }
-    let mut outcome = SessionOutcome {
-        session_dir: session_dir.clone(),
-        out: opts.out.clone(),
-        out_dir: out.clone(),
-        synthetic_default,
-        spec: spec.clone(),
-        stages,
-        datasets,
-        problems,
-        seconds: 0.0,
-    };
-    let st = fit_modulus_stage(&outcome, opts, progress)?;
-    outcome.stages.push(st);
-    let st = validate_stage(&outcome, opts, progress)?;
-    outcome.stages.push(st);
-    let st = reproduce_stage(&out, opts, progress)?;
-    outcome.stages.push(st);
-    outcome.seconds = started.elapsed().as_secs_f64();
-    Ok(outcome)
+    Ok(stages)
 }
 
 /// The fit-modulus stage: the Eq 4.5 surface from the single-module datasets.
-fn fit_modulus_stage(
-    outcome: &SessionOutcome,
-    opts: &RunOptions,
-    progress: &dyn Progress,
-) -> Result<StageOutcome, SessionError> {
+fn fit_modulus_stage<'a>(
+    outcome: &'a SessionOutcome,
+    _opts: &'a RunOptions,
+    progress: &'a dyn Progress,
+) -> Result<Vec<Stage<'a>>, SessionError> {
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
     let mspec = module_spec(&singles.iter().collect::<Vec<_>>());
-    Ok(run_stage(
-        "fit-modulus",
-        &outcome
-            .out_dir
-            .sub("fit-modulus")
-            .map_err(|e| e.to_string())?,
-        inputs_of(&singles),
-        json(&spec.fit),
-        opts.force,
-        progress,
-        1,
-        |out| {
+    Ok(vec![Stage {
+        name: "fit-modulus".into(),
+        dir: outcome.out_dir.sub("fit-modulus")?,
+        inputs: inputs_of(&singles),
+        settings: json(&spec.fit),
+        outputs: &[CURVES_FILE],
+        parts: 1,
+        run: Box::new(move |out| {
             if singles.is_empty() {
                 return Err("no single-module dataset was measured: nothing to fit".into());
             }
@@ -768,8 +888,8 @@ fn fit_modulus_stage(
                 .collect();
             msgs.extend(skipped);
             Ok(ok_unless(msgs))
-        },
-    ))
+        }),
+    }])
 }
 
 /// The quasi-static curve of every single-module dataset with the fitted surface (written to
@@ -841,26 +961,25 @@ fn virtual_work_curves(
 }
 
 /// The validate stage: both models against the measured datasets.
-fn validate_stage(
-    outcome: &SessionOutcome,
-    opts: &RunOptions,
-    progress: &dyn Progress,
-) -> Result<StageOutcome, SessionError> {
+fn validate_stage<'a>(
+    outcome: &'a SessionOutcome,
+    _opts: &'a RunOptions,
+    progress: &'a dyn Progress,
+) -> Result<Vec<Stage<'a>>, SessionError> {
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
     let multis = multi_inputs(outcome);
     let mspec = module_spec(&singles.iter().chain(&multis).collect::<Vec<_>>());
     let mut vin = inputs_of(&singles);
     vin.extend(inputs_of(&multis));
-    Ok(run_stage(
-        "validate",
-        &outcome.out_dir.sub("validate").map_err(|e| e.to_string())?,
-        vin,
-        json(&(&spec.fit, &spec.validate)),
-        opts.force,
-        progress,
-        1,
-        |out| {
+    Ok(vec![Stage {
+        name: "validate".into(),
+        dir: outcome.out_dir.sub("validate")?,
+        inputs: vin,
+        settings: json(&(&spec.fit, &spec.validate)),
+        outputs: &[CURVES_FILE],
+        parts: 1,
+        run: Box::new(move |out| {
             if singles.is_empty() {
                 return Err("no single-module dataset was measured: no modulus to validate".into());
             }
@@ -897,25 +1016,24 @@ fn validate_stage(
                 );
             }
             Ok(ok_unless(msgs))
-        },
-    ))
+        }),
+    }])
 }
 
 /// The reproduce stage: the dissertation's figures recomputed.
-fn reproduce_stage(
-    out: &OutDir,
-    opts: &RunOptions,
-    progress: &dyn Progress,
-) -> Result<StageOutcome, SessionError> {
-    Ok(run_stage(
-        "reproduce",
-        &out.sub("reproduce").map_err(|e| e.to_string())?,
-        BTreeMap::new(),
-        serde_json::json!({}),
-        opts.force,
-        progress,
-        1,
-        |out| {
+fn reproduce_stage<'a>(
+    outcome: &'a SessionOutcome,
+    _opts: &'a RunOptions,
+    progress: &'a dyn Progress,
+) -> Result<Vec<Stage<'a>>, SessionError> {
+    Ok(vec![Stage {
+        name: "reproduce".into(),
+        dir: outcome.out_dir.sub("reproduce")?,
+        inputs: BTreeMap::new(),
+        settings: serde_json::json!({}),
+        outputs: &["reproduce.csv", "reproduce.md"],
+        parts: 1,
+        run: Box::new(move |out| {
             let rows = crate::reproduce::all_rows().map_err(|e| e.to_string())?;
             let t = crate::reproduce::table(&rows);
             out.write("reproduce.csv", t.render(Format::Csv).as_bytes())
@@ -924,6 +1042,6 @@ fn reproduce_stage(
                 .map_err(|e| e.to_string())?;
             progress.tick();
             Ok((StageStatus::Ok, vec![]))
-        },
-    ))
+        }),
+    }])
 }

@@ -7,9 +7,11 @@ use super::curves::{CurvePoint, CurveSet, CURVES_FILE};
 use super::pipeline::SessionOutcome;
 use super::record::StageStatus;
 use crate::camera::read_calibration;
+use crate::measure::angles::AngleRow;
 use crate::output::{Cell, Table};
 use crate::plot::{Chart, Series};
 use crate::report::{AlertLevel, Block, Document, Section};
+use crate::synth::truth::truth_errors;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -39,122 +41,18 @@ pub fn csv_table(path: &Path, title: &str, max_rows: usize) -> Option<Table> {
     Some(t)
 }
 
-/// One row of a measured angles.csv.
-#[derive(Debug, Clone)]
-pub struct AngleRow {
-    pub frame: String,
-    pub case: u32,
-    pub tension_n: f64,
-    pub joint: usize,
-    pub bend_deg: f64,
-    pub kasa_bend_deg: f64,
-    /// Standard uncertainty of `bend_deg` (°); NaN when the file has none.
-    pub bend_sigma_deg: f64,
-    pub status: String,
-    pub reason: String,
-}
-
-/// Reads `angles.csv` as written by `measure`.
+/// Reads `angles.csv` through its owner; a missing or unreadable file reads as no rows (the
+/// report shows what exists).
 pub fn read_angles(path: &Path) -> Vec<AngleRow> {
-    let Ok(mut r) = csv::Reader::from_path(path) else {
-        return vec![];
-    };
-    let Ok(h) = r.headers().cloned() else {
-        return vec![];
-    };
-    let col = |n: &str| h.iter().position(|c| c == n);
-    let (Some(cf), Some(cc), Some(ct), Some(cj), Some(cb), Some(cs), Some(cr)) = (
-        col("frame"),
-        col("case"),
-        col("tension_n"),
-        col("joint"),
-        col("bend_deg"),
-        col("status"),
-        col("reason"),
-    ) else {
-        return vec![];
-    };
-    let ck = col("kasa_bend_deg");
-    let csig = col("bend_sigma_deg");
-    let num = |s: Option<&str>| {
-        s.and_then(|v| v.trim().parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    r.records()
-        .flatten()
-        .map(|rec| AngleRow {
-            frame: rec.get(cf).unwrap_or("").into(),
-            case: rec.get(cc).and_then(|v| v.parse().ok()).unwrap_or(0),
-            tension_n: num(rec.get(ct)),
-            joint: rec.get(cj).and_then(|v| v.parse().ok()).unwrap_or(0),
-            bend_deg: num(rec.get(cb)),
-            kasa_bend_deg: ck.map_or(f64::NAN, |c| num(rec.get(c))),
-            bend_sigma_deg: csig.map_or(f64::NAN, |c| num(rec.get(c))),
-            status: rec.get(cs).unwrap_or("").into(),
-            reason: rec.get(cr).unwrap_or("").into(),
-        })
-        .collect()
+    crate::measure::angles::read(path).unwrap_or_default()
 }
 
-/// True bend angle per (frame, joint) from a synthetic dataset's `truth.csv`.
+/// True bend angle per (frame, joint) from a synthetic dataset's `truth.csv`, through its
+/// owner; empty for a lab dataset.
 pub fn read_truth(path: &Path) -> BTreeMap<(String, usize), f64> {
-    let mut out = BTreeMap::new();
-    let Ok(mut r) = csv::Reader::from_path(path) else {
-        return out;
-    };
-    let Ok(h) = r.headers().cloned() else {
-        return out;
-    };
-    let col = |n: &str| h.iter().position(|c| c == n);
-    let (Some(cf), Some(cj), Some(cb)) = (col("frame"), col("joint"), col("bend_deg")) else {
-        return out;
-    };
-    for rec in r.records().flatten() {
-        if let (Some(f), Some(j), Some(b)) = (
-            rec.get(cf),
-            rec.get(cj).and_then(|v| v.parse::<usize>().ok()),
-            rec.get(cb).and_then(|v| v.parse::<f64>().ok()),
-        ) {
-            out.insert((f.to_string(), j), b);
-        }
-    }
-    out
-}
-
-/// Error statistics against ground truth.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TruthErrors {
-    pub n: usize,
-    pub rms_deg: f64,
-    pub bias_deg: f64,
-    pub max_abs_deg: f64,
-}
-
-/// Errors of the measured (non-failed) angles against truth: overall, and per joint.
-pub fn truth_errors(
-    rows: &[AngleRow],
-    truth: &BTreeMap<(String, usize), f64>,
-    kasa: bool,
-) -> Option<TruthErrors> {
-    let e: Vec<f64> = rows
-        .iter()
-        .filter(|r| r.status != "failed")
-        .filter_map(|r| {
-            let m = if kasa { r.kasa_bend_deg } else { r.bend_deg };
-            let t = truth.get(&(r.frame.clone(), r.joint))?;
-            m.is_finite().then_some(m - t)
-        })
-        .collect();
-    if e.is_empty() {
-        return None;
-    }
-    let n = e.len() as f64;
-    Some(TruthErrors {
-        n: e.len(),
-        rms_deg: (e.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
-        bias_deg: e.iter().sum::<f64>() / n,
-        max_abs_deg: e.iter().fold(0.0, |a, x| a.max(x.abs())),
-    })
+    crate::synth::truth::read(path)
+        .map(|rows| crate::synth::truth::bend_by_frame_joint(&rows))
+        .unwrap_or_default()
 }
 
 fn read_text(p: &Path) -> Option<String> {

@@ -4,8 +4,9 @@
 //! report is.
 
 use super::pipeline::Progress;
-use super::report::{read_angles, read_truth, truth_errors};
+use super::report::{read_angles, read_truth};
 use super::{SessionOutcome, StageOutcome, StageStatus};
+use crate::synth::truth::truth_errors;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fmt::Write as _;
 use std::sync::Mutex;

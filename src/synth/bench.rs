@@ -854,7 +854,7 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
     let s = spec.square_mm;
     let marker_height_mm = renderer.marker_height_mm;
     let mut manifest = String::from("frame,tension_n,case\n");
-    let mut truth = String::from("frame,case,tension_n,joint,length_mm,marker_length_mm,colour,bend_deg,rotation_deg,occluded_fraction,px_per_mm,gap_mm\n");
+    let mut truth: Vec<super::truth::TruthRow> = Vec::new();
     let batch = rayon::current_num_threads().max(1);
     let indices: Vec<usize> = (0..spec.frames.len()).collect();
     for chunk in indices.chunks(batch) {
@@ -874,23 +874,25 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
                 let gap_mm: f64 = renderer.paints[k]
                     .as_ref()
                     .map_or(0.0, |p| p.gaps.iter().map(|g| g.1).sum());
-                let _ = writeln!(
-                    truth,
-                    "{name},{},{},{},{},{},{},{a},{},{occ},{},{gap_mm:.4}",
-                    f.case,
-                    round6(f.tension_n),
-                    k + 1,
-                    j.length_mm,
-                    j.marker_length_mm,
-                    j.colour,
-                    f.rotation_deg,
-                    spec.px_per_mm
-                );
+                truth.push(super::truth::TruthRow {
+                    frame: name.clone(),
+                    case: f.case,
+                    tension_n: round6(f.tension_n),
+                    joint: k + 1,
+                    length_mm: j.length_mm,
+                    marker_length_mm: j.marker_length_mm,
+                    colour: j.colour.to_string(),
+                    bend_deg: *a,
+                    rotation_deg: f.rotation_deg,
+                    occluded_fraction: occ,
+                    px_per_mm: spec.px_per_mm,
+                    gap_mm,
+                });
             }
         }
     }
     dir.write("manifest.csv", manifest.as_bytes())?;
-    dir.write("truth.csv", truth.as_bytes())?;
+    dir.write(super::truth::FILE, super::truth::to_csv(&truth).as_bytes())?;
     let yml = crate::camera::calibfile::to_opencv_yaml(
         &crate::camera::CalibrationFile::from_camera(camera),
     );

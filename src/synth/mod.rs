@@ -82,6 +82,7 @@ mod render;
 pub mod rig;
 mod scene;
 pub mod sensor;
+pub mod truth;
 mod views;
 
 pub use colour::Colour;
