@@ -1094,17 +1094,7 @@ fn evaluate(
 }
 
 fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
+    crate::numeric::stats::median(&mut v.to_vec())
 }
 
 /// Robust σ of residual components: 1.4826 · MAD about the median.

@@ -44,23 +44,12 @@ pub fn has_image_extension(p: &Path) -> bool {
 /// Regular, non-hidden files with an image extension directly in `dir`, sorted by name, and
 /// the number of other files ignored.
 pub fn list_images(dir: &Path) -> std::io::Result<(Vec<PathBuf>, usize)> {
-    let mut images = Vec::new();
-    let mut ignored = 0;
-    for e in std::fs::read_dir(dir)? {
-        let e = e?;
-        let p = e.path();
-        let hidden = e.file_name().to_string_lossy().starts_with('.');
-        if hidden || !e.file_type()?.is_file() && !p.is_file() {
-            continue;
-        }
-        if has_image_extension(&p) {
-            images.push(p);
-        } else {
-            ignored += 1;
-        }
-    }
-    images.sort();
-    Ok((images, ignored))
+    let files = crate::input::walk::files(dir, crate::input::walk::Descend::No)?;
+    let (images, other): (Vec<PathBuf>, Vec<PathBuf>) = files
+        .iter()
+        .map(|f| dir.join(f))
+        .partition(|p| has_image_extension(p));
+    Ok((images, other.len()))
 }
 
 /// Reads and checks the bytes of an image file.

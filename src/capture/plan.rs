@@ -263,18 +263,7 @@ pub fn parse_log(path: &Path, text: &str) -> Result<Vec<LogSample>, PlanError> {
     Ok(out)
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
+use crate::numeric::stats::median;
 
 /// Robust noise σ of the log (N) from successive differences.
 pub fn noise_sigma_n(log: &[LogSample]) -> f64 {

@@ -31,41 +31,17 @@ pub const CALIBRATION_DIR: &str = "calibration";
 /// Image files under `dir` (recursively; hidden entries and the top-level [`CALIBRATION_DIR`]
 /// skipped), as paths relative to it with `/` separators, sorted.
 pub fn list_images(dir: &Path) -> Vec<String> {
-    fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return;
-        };
-        for e in rd.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') {
-                continue;
-            }
-            let p = e.path();
-            if p.is_dir() && base == dir && name == CALIBRATION_DIR {
-                continue;
-            }
-            if p.is_dir() {
-                walk(base, &p, out);
-            } else if p
+    use crate::input::walk::{files, Descend};
+    files(dir, Descend::AllBut(&[CALIBRATION_DIR]))
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|f| {
+            Path::new(f)
                 .extension()
                 .map(|x| IMAGE_EXTENSIONS.contains(&x.to_string_lossy().to_lowercase().as_str()))
                 .unwrap_or(false)
-            {
-                if let Ok(rel) = p.strip_prefix(base) {
-                    out.push(
-                        rel.components()
-                            .map(|c| c.as_os_str().to_string_lossy().into_owned())
-                            .collect::<Vec<_>>()
-                            .join("/"),
-                    );
-                }
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk(dir, dir, &mut out);
-    out.sort();
-    out
+        })
+        .collect()
 }
 
 /// A file that could not be read as text: a fatal problem with the line where known.

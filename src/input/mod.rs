@@ -9,6 +9,7 @@
 //! mark is dropped.
 
 pub mod values;
+pub mod walk;
 
 use std::path::{Path, PathBuf};
 use thiserror::Error;

@@ -81,13 +81,7 @@ fn patch_mean(img: &GrayImage, p: Point2<f64>, r: i32) -> Option<f64> {
     Some(s as f64 / ((2 * r + 1) * (2 * r + 1)) as f64)
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+use crate::numeric::stats::upper_median as median;
 
 /// Largest RMS (px) of the pattern's corners about the plane mapping fitted to them that is
 /// measured through. Through a correct calibration a plane maps by an exact homography and the

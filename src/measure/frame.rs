@@ -86,14 +86,7 @@ pub const DEFAULT_MAX_BEND_SIGMA_DEG: f64 = 0.4;
 /// Pattern contrast in a frame, as a fraction of the contrast when the pattern was found.
 pub(super) const MIN_FRAME_CONTRAST: f64 = 0.4;
 
-/// The upper median: element `len/2` of `v` in `total_cmp` order (a selection, not a sort).
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mid = v.len() / 2;
-    *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
-}
+use crate::numeric::stats::upper_median as median;
 
 /// Decodes `bytes` into a frame, with the truncation check libjpeg lacks.
 pub fn decode_frame(bytes: &[u8]) -> Result<Frame, MeasureError> {

@@ -16,35 +16,62 @@ use crate::fit::ArcStatus;
 use crate::output::{Cell, Table};
 use std::collections::BTreeMap;
 
-/// Builds the summary table from frame records (failed joints left out; several frames of one
-/// tension and case are averaged).
-pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
-    let mut cases: Vec<u32> = records.iter().map(|r| r.entry.case).collect();
-    cases.sort();
-    cases.dedup();
-    // (tension in µN to group exactly, case, joint) → (angle, its 1σ bend_sigma_deg).
-    let mut acc: BTreeMap<(i64, u32, usize), Vec<(f64, f64)>> = BTreeMap::new();
-    // (tension, case, joint) → frames whose joint failed.
-    let mut lost: BTreeMap<(i64, u32, usize), Vec<String>> = BTreeMap::new();
-    let mut frames: BTreeMap<i64, usize> = BTreeMap::new();
-    let mut case_frames: BTreeMap<(i64, u32), usize> = BTreeMap::new();
-    for r in records {
-        let t = (r.entry.tension_n * 1e6).round() as i64;
-        *frames.entry(t).or_default() += 1;
-        *case_frames.entry((t, r.entry.case)).or_default() += 1;
-        for j in &r.joints {
-            let key = (t, r.entry.case, j.joint);
-            if j.arc.status != ArcStatus::Failed && j.arc.bend_deg.is_finite() {
-                acc.entry(key)
-                    .or_default()
-                    .push((j.arc.bend_deg, j.arc.bend_sigma_deg));
-            } else {
-                lost.entry(key).or_default().push(r.entry.frame.clone());
+/// The frame records grouped by (tension, case, joint).
+struct Groups {
+    /// The cases present, ascending.
+    cases: Vec<u32>,
+    /// (tension in µN to group exactly, case, joint) → (angle, its 1σ bend_sigma_deg).
+    acc: BTreeMap<(i64, u32, usize), Vec<(f64, f64)>>,
+    /// (tension, case, joint) → frames whose joint failed.
+    lost: BTreeMap<(i64, u32, usize), Vec<String>>,
+    /// Tension → frames.
+    frames: BTreeMap<i64, usize>,
+    /// (tension, case) → frames.
+    case_frames: BTreeMap<(i64, u32), usize>,
+}
+
+impl Groups {
+    /// Groups `records`; failed joints are kept apart, by frame, for the notes.
+    fn new(records: &[FrameRecord]) -> Self {
+        let mut cases: Vec<u32> = records.iter().map(|r| r.entry.case).collect();
+        cases.sort();
+        cases.dedup();
+        let mut g = Groups {
+            cases,
+            acc: BTreeMap::new(),
+            lost: BTreeMap::new(),
+            frames: BTreeMap::new(),
+            case_frames: BTreeMap::new(),
+        };
+        for r in records {
+            let t = (r.entry.tension_n * 1e6).round() as i64;
+            *g.frames.entry(t).or_default() += 1;
+            *g.case_frames.entry((t, r.entry.case)).or_default() += 1;
+            for j in &r.joints {
+                let key = (t, r.entry.case, j.joint);
+                if j.arc.status != ArcStatus::Failed && j.arc.bend_deg.is_finite() {
+                    g.acc
+                        .entry(key)
+                        .or_default()
+                        .push((j.arc.bend_deg, j.arc.bend_sigma_deg));
+                } else {
+                    g.lost.entry(key).or_default().push(r.entry.frame.clone());
+                }
             }
         }
+        g
     }
+
+    /// Frames listed at tension `t` for case `c`.
+    fn listed(&self, t: i64, c: u32) -> usize {
+        self.case_frames.get(&(t, c)).copied().unwrap_or(0)
+    }
+}
+
+/// The header for `cases` and `n_joints`.
+fn header(cases: &[u32], n_joints: usize) -> Vec<String> {
     let mut header: Vec<String> = vec!["joints".into(), "tension_n".into()];
-    for c in &cases {
+    for c in cases {
         for j in 1..=n_joints {
             header.push(format!("case{c}_joint{j}_deg"));
         }
@@ -57,7 +84,7 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
         "case_diff_deg".into(),
         "n_frames".into(),
     ]);
-    for c in &cases {
+    for c in cases {
         header.push(format!("case{c}_n_frames"));
     }
     for j in 1..=n_joints {
@@ -68,102 +95,124 @@ pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
     }
     header.push("overall_sigma_deg".into());
     header.push("note".into());
+    header
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+/// Builds the summary table from frame records (failed joints left out; several frames of one
+/// tension and case are averaged).
+pub fn summary_table(records: &[FrameRecord], n_joints: usize) -> Table {
+    let g = Groups::new(records);
+    let header = header(&g.cases, n_joints);
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     let mut table = Table::new("Bend angle per tension (layout of Tables 4.3–4.5)", &hdr);
-    let mean = |v: &[f64]| {
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            v.iter().sum::<f64>() / v.len() as f64
-        }
-    };
-    for (&t, &n) in &frames {
-        let mut row = vec![Cell::num(n_joints as f64, 0), Cell::num(t as f64 / 1e6, 2)];
-        // Per joint: (case, case mean) of the cases with a measured value.
-        let mut per_joint: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n_joints];
-        // Per joint: the variance of each of those case means from its frames' σ.
-        let mut per_joint_var: Vec<Vec<f64>> = vec![Vec::new(); n_joints];
-        let mut notes: Vec<String> = Vec::new();
-        for c in &cases {
-            let listed = case_frames.get(&(t, *c)).copied().unwrap_or(0);
-            if listed == 0 {
-                notes.push(format!("case {c}: no frame at this tension"));
-            }
-            for j in 1..=n_joints {
-                let v = acc.get(&(t, *c, j)).map_or(&[][..], |v| v.as_slice());
-                let angles: Vec<f64> = v.iter().map(|a| a.0).collect();
-                let m = mean(&angles);
-                if m.is_finite() {
-                    per_joint[j - 1].push((*c, m));
-                    let n = v.len() as f64;
-                    per_joint_var[j - 1].push(v.iter().map(|a| a.1 * a.1).sum::<f64>() / (n * n));
-                }
-                row.push(cell(m));
-            }
-        }
-        let avgs: Vec<f64> = per_joint
-            .iter()
-            .map(|v| mean(&v.iter().map(|x| x.1).collect::<Vec<_>>()))
-            .collect();
-        for a in &avgs {
-            row.push(cell(*a));
-        }
-        // The overall angle needs every joint.
-        let overall = avgs.iter().sum::<f64>();
-        row.push(cell(overall));
-        let diff = per_joint
-            .iter()
-            .filter(|v| v.len() >= 2)
-            .map(|v| {
-                v.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max)
-                    - v.iter().map(|x| x.1).fold(f64::INFINITY, f64::min)
-            })
-            .fold(f64::NAN, f64::max);
-        row.push(cell(diff));
-        row.push(Cell::num(n as f64, 0));
-        for c in &cases {
-            let listed = case_frames.get(&(t, *c)).copied().unwrap_or(0);
-            row.push(Cell::num(listed as f64, 0));
-        }
-        for (j, v) in per_joint.iter().enumerate() {
-            row.push(Cell::num(v.len() as f64, 0));
-            let missing: Vec<String> = cases
-                .iter()
-                .filter(|c| !v.iter().any(|x| x.0 == **c))
-                .filter(|c| case_frames.get(&(t, **c)).copied().unwrap_or(0) > 0)
-                .map(|c| {
-                    let failed = lost.get(&(t, *c, j + 1)).cloned().unwrap_or_default();
-                    format!("case {c} missing ({} failed)", failed.join(", "))
-                })
-                .collect();
-            if missing.is_empty() {
-                continue;
-            }
-            let kept: Vec<String> = v.iter().map(|x| x.0.to_string()).collect();
-            let avg = match kept.len() {
-                0 => "no average".to_string(),
-                1 => format!("average of case {} only", kept[0]),
-                _ => format!("average of cases {}", kept.join(", ")),
-            };
-            notes.push(format!("joint {}: {}; {avg}", j + 1, missing.join(", ")));
-        }
-        // 1σ of each joint's average from its frames' σ (independent frames; the case-to-case
-        // spread is case_diff_deg), and of the overall angle, their sum.
-        let sigmas: Vec<f64> = per_joint_var
-            .iter()
-            .map(|v| {
-                let c = v.len() as f64;
-                (v.iter().sum::<f64>() / (c * c)).sqrt()
-            })
-            .collect();
-        for s in &sigmas {
-            row.push(cell(*s));
-        }
-        row.push(cell(sigmas.iter().map(|s| s * s).sum::<f64>().sqrt()));
-        row.push(Cell::text(notes.join("; ")));
-        table.push(row);
+    for (&t, &n) in &g.frames {
+        table.push(tension_row(&g, t, n, n_joints));
     }
     table
+}
+
+/// The row of tension `t` (µN) with its `n` frames.
+fn tension_row(g: &Groups, t: i64, n: usize, n_joints: usize) -> Vec<Cell> {
+    let cases = &g.cases;
+    let mut row = vec![Cell::num(n_joints as f64, 0), Cell::num(t as f64 / 1e6, 2)];
+    // Per joint: (case, case mean) of the cases with a measured value.
+    let mut per_joint: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n_joints];
+    // Per joint: the variance of each of those case means from its frames' σ.
+    let mut per_joint_var: Vec<Vec<f64>> = vec![Vec::new(); n_joints];
+    let mut notes: Vec<String> = Vec::new();
+    for c in cases {
+        if g.listed(t, *c) == 0 {
+            notes.push(format!("case {c}: no frame at this tension"));
+        }
+        for j in 1..=n_joints {
+            let v = g.acc.get(&(t, *c, j)).map_or(&[][..], |v| v.as_slice());
+            let angles: Vec<f64> = v.iter().map(|a| a.0).collect();
+            let m = mean(&angles);
+            if m.is_finite() {
+                per_joint[j - 1].push((*c, m));
+                let n = v.len() as f64;
+                per_joint_var[j - 1].push(v.iter().map(|a| a.1 * a.1).sum::<f64>() / (n * n));
+            }
+            row.push(cell(m));
+        }
+    }
+    let avgs: Vec<f64> = per_joint
+        .iter()
+        .map(|v| mean(&v.iter().map(|x| x.1).collect::<Vec<_>>()))
+        .collect();
+    for a in &avgs {
+        row.push(cell(*a));
+    }
+    // The overall angle needs every joint.
+    let overall = avgs.iter().sum::<f64>();
+    row.push(cell(overall));
+    let diff = per_joint
+        .iter()
+        .filter(|v| v.len() >= 2)
+        .map(|v| {
+            v.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max)
+                - v.iter().map(|x| x.1).fold(f64::INFINITY, f64::min)
+        })
+        .fold(f64::NAN, f64::max);
+    row.push(cell(diff));
+    row.push(Cell::num(n as f64, 0));
+    for c in cases {
+        row.push(Cell::num(g.listed(t, *c) as f64, 0));
+    }
+    for (j, v) in per_joint.iter().enumerate() {
+        row.push(Cell::num(v.len() as f64, 0));
+        if let Some(note) = missing_note(g, t, j + 1, v) {
+            notes.push(note);
+        }
+    }
+    // 1σ of each joint's average from its frames' σ (independent frames; the case-to-case
+    // spread is case_diff_deg), and of the overall angle, their sum.
+    let sigmas: Vec<f64> = per_joint_var
+        .iter()
+        .map(|v| {
+            let c = v.len() as f64;
+            (v.iter().sum::<f64>() / (c * c)).sqrt()
+        })
+        .collect();
+    for s in &sigmas {
+        row.push(cell(*s));
+    }
+    row.push(cell(sigmas.iter().map(|s| s * s).sum::<f64>().sqrt()));
+    row.push(Cell::text(notes.join("; ")));
+    row
+}
+
+/// The note for `joint` at tension `t` when a case with frames has no value for it; `kept` are
+/// the (case, mean) pairs that do.
+fn missing_note(g: &Groups, t: i64, joint: usize, kept: &[(u32, f64)]) -> Option<String> {
+    let missing: Vec<String> = g
+        .cases
+        .iter()
+        .filter(|c| !kept.iter().any(|x| x.0 == **c))
+        .filter(|c| g.listed(t, **c) > 0)
+        .map(|c| {
+            let failed = g.lost.get(&(t, *c, joint)).cloned().unwrap_or_default();
+            format!("case {c} missing ({} failed)", failed.join(", "))
+        })
+        .collect();
+    if missing.is_empty() {
+        return None;
+    }
+    let kept: Vec<String> = kept.iter().map(|x| x.0.to_string()).collect();
+    let avg = match kept.len() {
+        0 => "no average".to_string(),
+        1 => format!("average of case {} only", kept[0]),
+        _ => format!("average of cases {}", kept.join(", ")),
+    };
+    Some(format!("joint {joint}: {}; {avg}", missing.join(", ")))
 }
 
 fn cell(v: f64) -> Cell {

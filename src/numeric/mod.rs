@@ -1,5 +1,5 @@
 //! Small numerical building blocks shared by the models: Gauss–Legendre quadrature rules and a
-//! bracketed scalar root finder.
+//! bracketed scalar root finder; the medians of the crate (over statrs).
 //!
 //! This module owns only generic numerics; it knows nothing about tubes, tendons or cameras and
 //! must not depend on any other module of the crate. Least-squares problems are solved with the
@@ -16,6 +16,7 @@
 
 pub mod quadrature;
 pub mod roots;
+pub mod stats;
 
 pub use quadrature::GaussLegendre;
 pub use roots::{brent_root, RootError};

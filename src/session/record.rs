@@ -66,31 +66,7 @@ fn hex(b: &[u8]) -> String {
 /// Every regular file under `dir` (recursively, hidden entries skipped), relative, `/`-separated,
 /// sorted.
 pub fn list_files(dir: &Path) -> Vec<String> {
-    fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return;
-        };
-        for e in rd.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') {
-                continue;
-            }
-            let p = e.path();
-            match e.file_type() {
-                Ok(t) if t.is_dir() => walk(base, &p, out),
-                Ok(t) if t.is_file() => {
-                    if let Ok(rel) = p.strip_prefix(base) {
-                        out.push(rel.to_string_lossy().replace('\\', "/"));
-                    }
-                }
-                _ => {}
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk(dir, dir, &mut out);
-    out.sort();
-    out
+    crate::input::walk::files(dir, crate::input::walk::Descend::All).unwrap_or_default()
 }
 
 /// SHA-256 of every file under `dir`, keyed `<prefix>/<relative path>`.
