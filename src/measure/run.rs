@@ -314,91 +314,20 @@ pub fn run_keeping_overlays(
     tick: &(dyn Fn() + Sync),
     keep: Option<usize>,
 ) -> Result<RunOutcome, MeasureError> {
-    let resolved = |p: &Path| crate::output::guard::resolve(p).unwrap_or_else(|_| p.to_path_buf());
-    let (root, out_root) = (resolved(&dataset.root), out.dir());
-    if out_root.starts_with(&root) || root.starts_with(&out_root) {
-        return Err(MeasureError::OutputInsideDataset {
-            out: out.shown(),
-            dataset: dataset.root.clone(),
-        });
-    }
+    refuse_output_inside_dataset(dataset, out)?;
     out.clear();
     let started = std::time::Instant::now();
     let mut problems = problems.to_vec();
-    // Pattern once per dataset, from the frame whose mapping most of the first frames share.
-    let mut shared_board = None;
-    let mut pattern_error = None;
-    let mut reference = None;
-    let mut residual_error: Option<f64> = None;
-    if !settings.pattern_per_frame {
-        match choose_reference(dataset) {
-            Ok((b, r)) => {
-                // A mapping that does not fit its own corners is not measured through: every
-                // frame fails with the calibration named, and the dataset's problems say so.
-                match b.check_residual(&dataset.rig.calibration) {
-                    Ok(()) => shared_board = Some(b),
-                    Err(err) => {
-                        problems.push(Problem::new(
-                            Severity::Fatal,
-                            dataset.rig.calibration.clone(),
-                            None,
-                            Some("camera.calibration"),
-                            err.to_string(),
-                        ));
-                        residual_error = Some(b.residual_rms_px);
-                    }
-                }
-                reference = Some(r);
-            }
-            Err(why) => pattern_error = Some(why),
-        }
-    }
-    let cam = &dataset.camera;
-    let height_mm = dataset.rig.pattern.marker_height_mm;
-    let overlay_dir = out.sub("overlays")?;
-    // With `keep`: the frames by overlay name in natural order; the first `keep` of them are
-    // drawn in the parallel pass, later ones only in place of those that could not be measured.
-    let overlay_rank: Vec<usize> = {
-        let mut order: Vec<usize> = (0..dataset.frames.len()).collect();
-        order.sort_by_cached_key(|&i| {
-            crate::session::spec::natural_key(&overlay_name(&dataset.frames[i].frame))
-        });
-        let mut rank = vec![0; order.len()];
-        for (r, &i) in order.iter().enumerate() {
-            rank[i] = r;
-        }
-        rank
+    let pattern = SharedPattern::choose(dataset, settings, &mut problems);
+    let ctx = FrameRun {
+        dataset,
+        settings,
+        height_mm: dataset.rig.pattern.marker_height_mm,
+        overlay_dir: out.sub("overlays")?,
+        overlay_rank: overlay_ranks(dataset),
+        keep,
+        pattern,
     };
-    let draw_now = |i: usize| settings.overlays && keep.is_none_or(|k| overlay_rank[i] < k);
-    let frame_board = |frame: &Frame| -> Result<std::borrow::Cow<'_, BoardMap>, MeasureError> {
-        match &shared_board {
-            Some(b) => Ok(std::borrow::Cow::Borrowed(b)),
-            None if settings.pattern_per_frame => frame
-                .gray()
-                .map_err(MeasureError::from)
-                .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
-                .and_then(|b| b.check_residual(&dataset.rig.calibration).map(|()| b))
-                .map(std::borrow::Cow::Owned),
-            None if residual_error.is_some() => Err(MeasureError::PatternResidual {
-                rms_px: residual_error.unwrap_or(f64::NAN),
-                limit_px: super::board::MAX_RESIDUAL_RMS_PX,
-                calibration: dataset.rig.calibration.clone(),
-            }),
-            None => Err(MeasureError::Pattern(format!(
-                "not found in the first {} frames ({})",
-                PATTERN_TRIES.min(dataset.frames.len()),
-                pattern_error.clone().unwrap_or_default()
-            ))),
-        }
-    };
-    let write_overlay =
-        |e: &FrameEntry, frame: &Frame, board: &BoardMap, joints: &[JointResult]| {
-            let o = overlay_for(board, height_mm, joints);
-            overlay_png(frame, &o)
-                .map_err(MeasureError::from)
-                .and_then(|png| Ok(overlay_dir.write(&overlay_name(&e.frame), &png)?))
-                .map_err(|err| format!("overlay not written: {err}"))
-        };
     // Per frame: its record, whether it was measured (it may have an overlay) and whether its
     // overlay was written.
     let mut records: Vec<(FrameRecord, bool, bool)> = dataset
@@ -406,117 +335,15 @@ pub fn run_keeping_overlays(
         .par_iter()
         .enumerate()
         .map(|(i, e)| {
-            let rec = |blake3: String, joints, error: Option<String>, board| FrameRecord {
-                entry: e.clone(),
-                blake3,
-                joints,
-                error,
-                board,
-            };
-            let (mut measured, mut overlay) = (false, false);
-            let out = match read_decode(&dataset.root, e) {
-                Err((bytes, err)) => {
-                    let msg = err.to_string();
-                    rec(
-                        bytes.map(|b| blake3_hex(&b)).unwrap_or_default(),
-                        failed_joints(dataset, settings, &msg),
-                        Some(msg),
-                        None,
-                    )
-                }
-                Ok((bytes, frame))
-                    if frame.width() != cam.width_px || frame.height() != cam.height_px =>
-                {
-                    let msg = MeasureError::Size {
-                        width: frame.width(),
-                        height: frame.height(),
-                        cal_width: cam.width_px,
-                        cal_height: cam.height_px,
-                    }
-                    .to_string();
-                    rec(
-                        blake3_hex(&bytes),
-                        failed_joints(dataset, settings, &msg),
-                        Some(msg),
-                        None,
-                    )
-                }
-                Ok((bytes, frame)) => {
-                    let digest = blake3_hex(&bytes);
-                    drop(bytes);
-                    match frame_board(&frame) {
-                        Err(err) => {
-                            let msg = err.to_string();
-                            rec(
-                                digest,
-                                failed_joints(dataset, settings, &msg),
-                                Some(msg),
-                                None,
-                            )
-                        }
-                        Ok(board) => {
-                            let setup = Setup {
-                                rig: dataset.rig.clone(),
-                                board: board.clone().into_owned(),
-                                settings: settings.clone(),
-                            };
-                            let per_frame = settings.pattern_per_frame.then(|| board.report());
-                            match measure_frame(&setup, &frame) {
-                                Ok(joints) => {
-                                    let drawn = draw_now(i);
-                                    let error = if drawn {
-                                        write_overlay(e, &frame, &board, &joints).err()
-                                    } else {
-                                        None
-                                    };
-                                    measured = true;
-                                    overlay = drawn && error.is_none();
-                                    rec(digest, joints, error, per_frame)
-                                }
-                                Err(err) => {
-                                    let msg = err.to_string();
-                                    rec(
-                                        digest,
-                                        failed_joints(dataset, settings, &msg),
-                                        Some(msg),
-                                        per_frame,
-                                    )
-                                }
-                            }
-                        }
-                    }
-                }
-            };
+            let out = ctx.measure_entry(i, e);
             tick();
-            (out, measured, overlay)
+            out
         })
         .collect();
     // With `keep`: frames measured beyond the first `keep` by name take the places of those
     // among them that were not measured (decoded again; rare).
     if let (true, Some(k)) = (settings.overlays, keep) {
-        let mut by_rank: Vec<usize> = (0..records.len()).collect();
-        by_rank.sort_by_key(|&i| overlay_rank[i]);
-        let mut missing = by_rank.iter().take(k).filter(|&&i| !records[i].2).count();
-        for &i in by_rank.iter().skip(k) {
-            if missing == 0 {
-                break;
-            }
-            let (r, measured, _) = &mut records[i];
-            if !*measured {
-                continue;
-            }
-            let drawn = read_decode(&dataset.root, &r.entry)
-                .map_err(|(_, err)| format!("overlay not written: {err}"))
-                .and_then(|(_, frame)| {
-                    let board =
-                        frame_board(&frame).map_err(|err| format!("overlay not written: {err}"))?;
-                    write_overlay(&r.entry, &frame, &board, &r.joints)
-                });
-            match drawn {
-                Ok(()) => missing -= 1,
-                Err(err) => r.error = Some(err),
-            }
-        }
+        ctx.redraw_missing_overlays(&mut records, k);
     }
     let mut records: Vec<FrameRecord> = records.into_iter().map(|r| r.0).collect();
     // Frames listed in the manifest but not on disk: failed rows, in manifest order.
@@ -531,7 +358,284 @@ pub fn run_keeping_overlays(
         });
     }
     records.sort_by_key(|r| r.entry.line);
-    // Byte-identical frames: flag every later copy.
+    flag_duplicates(dataset, &mut records, &mut problems);
+    let SharedPattern {
+        board, reference, ..
+    } = ctx.pattern;
+    let board = board.as_ref().map(|b| b.report());
+    let outcome = tally_outcome(out, records, board, reference, problems);
+    write_results(dataset, settings, out, &outcome, started)?;
+    Ok(outcome)
+}
+
+/// Refuses an output folder inside the dataset folder, or a dataset inside the output folder.
+fn refuse_output_inside_dataset(dataset: &Dataset, out: &OutDir) -> Result<(), MeasureError> {
+    let resolved = |p: &Path| crate::output::guard::resolve(p).unwrap_or_else(|_| p.to_path_buf());
+    let (root, out_root) = (resolved(&dataset.root), out.dir());
+    if out_root.starts_with(&root) || root.starts_with(&out_root) {
+        return Err(MeasureError::OutputInsideDataset {
+            out: out.shown(),
+            dataset: dataset.root.clone(),
+        });
+    }
+    Ok(())
+}
+
+/// The once-per-dataset pattern mapping, or why there is none.
+struct SharedPattern {
+    board: Option<BoardMap>,
+    /// Why no frame of the sample gave a mapping.
+    error: Option<String>,
+    reference: Option<PatternReference>,
+    /// The residual (px rms) of a mapping that did not fit its own corners.
+    residual_error: Option<f64>,
+}
+
+impl SharedPattern {
+    /// Pattern once per dataset (unless per frame), from the frame whose mapping most of the
+    /// first frames share; a mapping that fails its residual check is a fatal dataset problem.
+    fn choose(dataset: &Dataset, settings: &Settings, problems: &mut Vec<Problem>) -> Self {
+        let mut shared = SharedPattern {
+            board: None,
+            error: None,
+            reference: None,
+            residual_error: None,
+        };
+        if !settings.pattern_per_frame {
+            match choose_reference(dataset) {
+                Ok((b, r)) => {
+                    // A mapping that does not fit its own corners is not measured through: every
+                    // frame fails with the calibration named, and the dataset's problems say so.
+                    match b.check_residual(&dataset.rig.calibration) {
+                        Ok(()) => shared.board = Some(b),
+                        Err(err) => {
+                            problems.push(Problem::new(
+                                Severity::Fatal,
+                                dataset.rig.calibration.clone(),
+                                None,
+                                Some("camera.calibration"),
+                                err.to_string(),
+                            ));
+                            shared.residual_error = Some(b.residual_rms_px);
+                        }
+                    }
+                    shared.reference = Some(r);
+                }
+                Err(why) => shared.error = Some(why),
+            }
+        }
+        shared
+    }
+}
+
+/// With `keep`: each frame's rank among the frames by overlay name in natural order; the first
+/// `keep` of them are drawn in the parallel pass, later ones only in place of those that could
+/// not be measured.
+fn overlay_ranks(dataset: &Dataset) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..dataset.frames.len()).collect();
+    order.sort_by_cached_key(|&i| {
+        crate::session::spec::natural_key(&overlay_name(&dataset.frames[i].frame))
+    });
+    let mut rank = vec![0; order.len()];
+    for (r, &i) in order.iter().enumerate() {
+        rank[i] = r;
+    }
+    rank
+}
+
+/// What every frame's measurement of a run shares.
+struct FrameRun<'a> {
+    dataset: &'a Dataset,
+    settings: &'a Settings,
+    height_mm: f64,
+    overlay_dir: OutDir,
+    overlay_rank: Vec<usize>,
+    keep: Option<usize>,
+    pattern: SharedPattern,
+}
+
+impl FrameRun<'_> {
+    /// True when frame `i`'s overlay is drawn in the parallel pass.
+    fn draw_now(&self, i: usize) -> bool {
+        self.settings.overlays && self.keep.is_none_or(|k| self.overlay_rank[i] < k)
+    }
+
+    /// The pattern mapping a frame is measured through: the shared one, or the frame's own.
+    fn frame_board(&self, frame: &Frame) -> Result<std::borrow::Cow<'_, BoardMap>, MeasureError> {
+        let dataset = self.dataset;
+        match &self.pattern.board {
+            Some(b) => Ok(std::borrow::Cow::Borrowed(b)),
+            None if self.settings.pattern_per_frame => frame
+                .gray()
+                .map_err(MeasureError::from)
+                .and_then(|g| BoardMap::find(&g, &dataset.camera, &dataset.rig.pattern))
+                .and_then(|b| b.check_residual(&dataset.rig.calibration).map(|()| b))
+                .map(std::borrow::Cow::Owned),
+            None if self.pattern.residual_error.is_some() => Err(MeasureError::PatternResidual {
+                rms_px: self.pattern.residual_error.unwrap_or(f64::NAN),
+                limit_px: super::board::MAX_RESIDUAL_RMS_PX,
+                calibration: dataset.rig.calibration.clone(),
+            }),
+            None => Err(MeasureError::Pattern(format!(
+                "not found in the first {} frames ({})",
+                PATTERN_TRIES.min(dataset.frames.len()),
+                self.pattern.error.clone().unwrap_or_default()
+            ))),
+        }
+    }
+
+    /// Draws and writes a frame's overlay; the error is the record's message.
+    fn write_overlay(
+        &self,
+        e: &FrameEntry,
+        frame: &Frame,
+        board: &BoardMap,
+        joints: &[JointResult],
+    ) -> Result<(), String> {
+        let o = overlay_for(board, self.height_mm, joints);
+        overlay_png(frame, &o)
+            .map_err(MeasureError::from)
+            .and_then(|png| Ok(self.overlay_dir.write(&overlay_name(&e.frame), &png)?))
+            .map_err(|err| format!("overlay not written: {err}"))
+    }
+
+    /// A frame's record whose every joint failed for `msg`.
+    fn failed_record(
+        &self,
+        e: &FrameEntry,
+        blake3: String,
+        msg: String,
+        board: Option<BoardReport>,
+    ) -> FrameRecord {
+        FrameRecord {
+            entry: e.clone(),
+            blake3,
+            joints: failed_joints(self.dataset, self.settings, &msg),
+            error: Some(msg),
+            board,
+        }
+    }
+
+    /// Reads, decodes and measures frame `i`: its record, whether it was measured and whether
+    /// its overlay was written.
+    fn measure_entry(&self, i: usize, e: &FrameEntry) -> (FrameRecord, bool, bool) {
+        let cam = &self.dataset.camera;
+        match read_decode(&self.dataset.root, e) {
+            Err((bytes, err)) => {
+                let digest = bytes.map(|b| blake3_hex(&b)).unwrap_or_default();
+                (
+                    self.failed_record(e, digest, err.to_string(), None),
+                    false,
+                    false,
+                )
+            }
+            Ok((bytes, frame))
+                if frame.width() != cam.width_px || frame.height() != cam.height_px =>
+            {
+                let msg = MeasureError::Size {
+                    width: frame.width(),
+                    height: frame.height(),
+                    cal_width: cam.width_px,
+                    cal_height: cam.height_px,
+                }
+                .to_string();
+                (
+                    self.failed_record(e, blake3_hex(&bytes), msg, None),
+                    false,
+                    false,
+                )
+            }
+            Ok((bytes, frame)) => {
+                let digest = blake3_hex(&bytes);
+                drop(bytes);
+                match self.frame_board(&frame) {
+                    Err(err) => (
+                        self.failed_record(e, digest, err.to_string(), None),
+                        false,
+                        false,
+                    ),
+                    Ok(board) => self.measure_decoded(i, e, &frame, &board, digest),
+                }
+            }
+        }
+    }
+
+    /// Measures a decoded frame of the calibration's size through `board`, drawing its overlay
+    /// when it is one of those drawn now.
+    fn measure_decoded(
+        &self,
+        i: usize,
+        e: &FrameEntry,
+        frame: &Frame,
+        board: &std::borrow::Cow<'_, BoardMap>,
+        digest: String,
+    ) -> (FrameRecord, bool, bool) {
+        let settings = self.settings;
+        let setup = Setup {
+            rig: self.dataset.rig.clone(),
+            board: board.clone().into_owned(),
+            settings: settings.clone(),
+        };
+        let per_frame = settings.pattern_per_frame.then(|| board.report());
+        match measure_frame(&setup, frame) {
+            Ok(joints) => {
+                let drawn = self.draw_now(i);
+                let error = if drawn {
+                    self.write_overlay(e, frame, board, &joints).err()
+                } else {
+                    None
+                };
+                let overlay = drawn && error.is_none();
+                let record = FrameRecord {
+                    entry: e.clone(),
+                    blake3: digest,
+                    joints,
+                    error,
+                    board: per_frame,
+                };
+                (record, true, overlay)
+            }
+            Err(err) => (
+                self.failed_record(e, digest, err.to_string(), per_frame),
+                false,
+                false,
+            ),
+        }
+    }
+
+    /// Draws the overlays of frames measured beyond the first `k` by name in place of those
+    /// among the first `k` that were not measured (decoding them again).
+    fn redraw_missing_overlays(&self, records: &mut [(FrameRecord, bool, bool)], k: usize) {
+        let mut by_rank: Vec<usize> = (0..records.len()).collect();
+        by_rank.sort_by_key(|&i| self.overlay_rank[i]);
+        let mut missing = by_rank.iter().take(k).filter(|&&i| !records[i].2).count();
+        for &i in by_rank.iter().skip(k) {
+            if missing == 0 {
+                break;
+            }
+            let (r, measured, _) = &mut records[i];
+            if !*measured {
+                continue;
+            }
+            let drawn = read_decode(&self.dataset.root, &r.entry)
+                .map_err(|(_, err)| format!("overlay not written: {err}"))
+                .and_then(|(_, frame)| {
+                    let board = self
+                        .frame_board(&frame)
+                        .map_err(|err| format!("overlay not written: {err}"))?;
+                    self.write_overlay(&r.entry, &frame, &board, &r.joints)
+                });
+            match drawn {
+                Ok(()) => missing -= 1,
+                Err(err) => r.error = Some(err),
+            }
+        }
+    }
+}
+
+/// Byte-identical frames: flags every later copy (a dataset problem, and a warning on each of
+/// its joints).
+fn flag_duplicates(dataset: &Dataset, records: &mut [FrameRecord], problems: &mut Vec<Problem>) {
     let mut first: HashMap<String, (String, usize)> = HashMap::new();
     for r in records.iter_mut() {
         if r.blake3.is_empty() {
@@ -560,6 +664,17 @@ pub fn run_keeping_overlays(
             first.insert(r.blake3.clone(), (r.entry.frame.clone(), r.entry.line));
         }
     }
+}
+
+/// The run's outcome: the records with their counts of failed frames, failed and flagged
+/// joints, and whether the run is partial.
+fn tally_outcome(
+    out: &OutDir,
+    records: Vec<FrameRecord>,
+    board: Option<BoardReport>,
+    reference: Option<PatternReference>,
+    problems: Vec<Problem>,
+) -> RunOutcome {
     let failed_frames = records
         .iter()
         .filter(|r| r.error.is_some() && r.joints.iter().all(|j| j.arc.status == ArcStatus::Failed))
@@ -579,18 +694,7 @@ pub fn run_keeping_overlays(
         || warning_joints > 0
         || !problems.is_empty()
         || records.iter().any(|r| r.error.is_some());
-
-    // run.json, written last, names the digest (BLAKE3) of every result beside it: a folder without it
-    // holds no finished result, and a reader can check the set belongs together.
-    let mut outputs = serde_json::Map::new();
-    let angles = angles_csv(&records, settings);
-    let summary = summary_table(&records, dataset.rig.joints.len()).render(Format::Csv);
-    for (name, text) in [("angles.csv", &angles), ("summary.csv", &summary)] {
-        out.write(name, text.as_bytes())?;
-        outputs.insert(name.into(), blake3_hex(text.as_bytes()).into());
-    }
-    let board = shared_board.as_ref().map(|b| b.report());
-    let outcome = RunOutcome {
+    RunOutcome {
         out_dir: out.dir(),
         frames: records.len(),
         failed_frames,
@@ -601,16 +705,36 @@ pub fn run_keeping_overlays(
         problems,
         partial,
         records,
-    };
+    }
+}
+
+/// Writes `angles.csv`, `summary.csv` and, last, `run.json`.
+fn write_results(
+    dataset: &Dataset,
+    settings: &Settings,
+    out: &OutDir,
+    outcome: &RunOutcome,
+    started: std::time::Instant,
+) -> Result<(), MeasureError> {
+    // run.json, written last, names the digest (BLAKE3) of every result beside it: a folder without it
+    // holds no finished result, and a reader can check the set belongs together.
+    let mut outputs = serde_json::Map::new();
+    let records = &outcome.records;
+    let angles = angles_csv(records, settings);
+    let summary = summary_table(records, dataset.rig.joints.len()).render(Format::Csv);
+    for (name, text) in [("angles.csv", &angles), ("summary.csv", &summary)] {
+        out.write(name, text.as_bytes())?;
+        outputs.insert(name.into(), blake3_hex(text.as_bytes()).into());
+    }
     let json = run_record(
         dataset,
         settings,
-        &outcome,
+        outcome,
         outputs,
         started.elapsed().as_secs_f64(),
     );
     out.write("run.json", json.as_bytes())?;
-    Ok(outcome)
+    Ok(())
 }
 
 fn num(v: f64, d: usize) -> String {
