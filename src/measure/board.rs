@@ -185,97 +185,129 @@ fn index_lattice(pts: &[Point2<f64>]) -> Option<(LatticeCorners, f64)> {
     (grid.len() >= 6 && grid.len() as f64 >= 0.7 * pts.len() as f64).then_some((grid, spacing))
 }
 
-impl BoardMap {
-    /// Finds the pattern in `gray`.
-    pub fn find(
-        gray: &GrayImage,
-        camera: &CameraModel,
-        spec: &PatternSpec,
-    ) -> Result<BoardMap, MeasureError> {
-        let err = |m: String| MeasureError::Pattern(m);
-        let (cols, rows) = (
-            spec.inner_corners[0] as usize,
-            spec.inner_corners[1] as usize,
-        );
-        // The SB detector is run on a half-size image when the frame is large (squares are
-        // ≥ 30 px at the bench's scale, ≥ 15 px after halving), then refined at full size.
-        let half = gray.width() > 1200;
-        let small = if half {
-            image::imageops::resize(
-                gray,
-                gray.width() / 2,
-                gray.height() / 2,
-                image::imageops::FilterType::Triangle,
-            )
-        } else {
-            gray.clone()
-        };
-        let refiner = CornerRefiner::new(gray).map_err(|e| err(e.to_string()))?;
-        let scale = if half { 2.0 } else { 1.0 };
-        let mut seed = None;
-        'search: for larger in [true, false] {
-            for (c, r) in SEED_SIZES {
-                let (c, r) = (c.min(cols), r.min(rows));
-                let Some(g) =
-                    find_seed_patch(&small, c, r, larger).map_err(|e| err(e.to_string()))?
-                else {
-                    continue;
-                };
-                let px: Vec<Point2<f64>> = g
-                    .corners_px
-                    .iter()
-                    .map(|p| {
-                        Point2::new(
-                            p.x * scale + (scale - 1.0) * 0.5,
-                            p.y * scale + (scale - 1.0) * 0.5,
-                        )
-                    })
-                    .collect();
-                let px = refiner.refine(&px, 3).map_err(|e| err(e.to_string()))?;
-                if let Some(l) = index_lattice(&px) {
-                    seed = Some(l);
-                    break 'search;
-                }
+/// A pattern-finding error with its message.
+fn pattern_err(m: String) -> MeasureError {
+    MeasureError::Pattern(m)
+}
+
+/// The seed patch: `findChessboardCornersSB` on the largest patch it finds (tried with and
+/// without `CALIB_CB_LARGER`), refined at full size and indexed on its lattice; the indexed
+/// corners and the corner spacing (px).
+fn find_seed(
+    gray: &GrayImage,
+    refiner: &CornerRefiner,
+    spec: &PatternSpec,
+) -> Result<(LatticeCorners, f64), MeasureError> {
+    let err = pattern_err;
+    let (cols, rows) = (
+        spec.inner_corners[0] as usize,
+        spec.inner_corners[1] as usize,
+    );
+    // The SB detector is run on a half-size image when the frame is large (squares are
+    // ≥ 30 px at the bench's scale, ≥ 15 px after halving), then refined at full size.
+    let half = gray.width() > 1200;
+    let small = if half {
+        image::imageops::resize(
+            gray,
+            gray.width() / 2,
+            gray.height() / 2,
+            image::imageops::FilterType::Triangle,
+        )
+    } else {
+        gray.clone()
+    };
+    let scale = if half { 2.0 } else { 1.0 };
+    for larger in [true, false] {
+        for (c, r) in SEED_SIZES {
+            let (c, r) = (c.min(cols), r.min(rows));
+            let Some(g) = find_seed_patch(&small, c, r, larger).map_err(|e| err(e.to_string()))?
+            else {
+                continue;
+            };
+            let px: Vec<Point2<f64>> = g
+                .corners_px
+                .iter()
+                .map(|p| {
+                    Point2::new(
+                        p.x * scale + (scale - 1.0) * 0.5,
+                        p.y * scale + (scale - 1.0) * 0.5,
+                    )
+                })
+                .collect();
+            let px = refiner.refine(&px, 3).map_err(|e| err(e.to_string()))?;
+            if let Some(l) = index_lattice(&px) {
+                return Ok(l);
             }
         }
-        let (mut grid, spacing) = seed.ok_or_else(|| {
-            err("no checkerboard patch of at least 3×3 inner corners is visible".into())
-        })?;
-        let half_win = ((0.3 * spacing).round() as i32).clamp(3, 12);
-        let refined: Vec<((i32, i32), Point2<f64>)> = {
-            let keys: Vec<(i32, i32)> = grid.keys().copied().collect();
-            let pts: Vec<Point2<f64>> = keys.iter().map(|k| grid[k]).collect();
-            keys.into_iter()
-                .zip(
-                    refiner
-                        .refine(&pts, half_win)
-                        .map_err(|e| err(e.to_string()))?,
-                )
-                .collect()
-        };
-        grid = refined.into_iter().collect();
-        let s = spec.square_mm;
-        let norm_of = |p: &Point2<f64>| camera.pixel_to_normalized(*p);
-        let fit_h = |g: &LatticeCorners| -> Result<Matrix3<f64>, MeasureError> {
-            let mut src = Vec::new();
-            let mut dst = Vec::new();
-            for (&(i, j), p) in g {
-                if let Some(n) = norm_of(p) {
-                    src.push(Point2::new(i as f64 * s, j as f64 * s));
-                    dst.push(Point2::from(n));
-                }
+    }
+    Err(err(
+        "no checkerboard patch of at least 3×3 inner corners is visible".into(),
+    ))
+}
+
+/// Which squares are light, and the seed's light − dark contrast (grey levels).
+#[derive(Clone, Copy)]
+struct Parity {
+    /// The square right-below corner (0, 0) is light.
+    light00: bool,
+    contrast0: f64,
+}
+
+impl Parity {
+    /// True when square (a, b) (its top-left corner's indices) is light.
+    fn is_light(&self, a: i32, b: i32) -> bool {
+        ((a + b).rem_euclid(2) == 0) == self.light00
+    }
+}
+
+/// What the steps of growing the pattern from its seed share: the image, the camera, the
+/// square's size and the corner spacing's windows.
+struct Grower<'a> {
+    gray: &'a GrayImage,
+    camera: &'a CameraModel,
+    refiner: CornerRefiner,
+    square_mm: f64,
+    spacing_px: f64,
+    /// Half-window of `cornerSubPix` (px).
+    half_win: i32,
+    /// Radius of the grey-level patches sampled in the squares (px).
+    patch_r: i32,
+}
+
+impl Grower<'_> {
+    /// The plane homography (board mm → normalised camera coordinates) of the corners.
+    fn fit_h(&self, g: &LatticeCorners) -> Result<Matrix3<f64>, MeasureError> {
+        let s = self.square_mm;
+        let mut src = Vec::new();
+        let mut dst = Vec::new();
+        for (&(i, j), p) in g {
+            if let Some(n) = self.camera.pixel_to_normalized(*p) {
+                src.push(Point2::new(i as f64 * s, j as f64 * s));
+                dst.push(Point2::from(n));
             }
-            if src.len() < 4 {
-                return Err(err("fewer than 4 usable corners".into()));
-            }
-            homography(&src, &dst).map_err(|e| err(e.to_string()))
-        };
-        let project = |h: &Matrix3<f64>, i: f64, j: f64| {
-            camera.normalized_to_pixel(apply_h(h, Point2::new(i * s, j * s)))
-        };
-        let patch_r = ((0.12 * spacing).round() as i32).max(1);
-        // Parity and contrast from the seed's squares.
-        let mut h = fit_h(&grid)?;
+        }
+        if src.len() < 4 {
+            return Err(pattern_err("fewer than 4 usable corners".into()));
+        }
+        homography(&src, &dst).map_err(|e| pattern_err(e.to_string()))
+    }
+
+    /// The pixel of lattice position (i, j) (fractional: square centres) under `h`.
+    fn project(&self, h: &Matrix3<f64>, i: f64, j: f64) -> Point2<f64> {
+        let s = self.square_mm;
+        self.camera
+            .normalized_to_pixel(apply_h(h, Point2::new(i * s, j * s)))
+    }
+
+    /// `cornerSubPix` at the grower's window.
+    fn refine(&self, pts: &[Point2<f64>]) -> Result<Vec<Point2<f64>>, MeasureError> {
+        self.refiner
+            .refine(pts, self.half_win)
+            .map_err(|e| pattern_err(e.to_string()))
+    }
+
+    /// Parity and contrast from the seed's squares.
+    fn seed_parity(&self, grid: &LatticeCorners, h: &Matrix3<f64>) -> Result<Parity, MeasureError> {
         let mut lights = Vec::new();
         let mut darks = Vec::new();
         // Squares of the seed; parity by the majority of them.
@@ -284,9 +316,11 @@ impl BoardMap {
             // Squares along found rows (the homography places their centres; the row below may
             // not be indexed yet when the detector skipped it).
             if grid.contains_key(&(c + 1, r)) {
-                if let Some(v) =
-                    patch_mean(gray, project(&h, c as f64 + 0.5, r as f64 + 0.5), patch_r)
-                {
+                if let Some(v) = patch_mean(
+                    self.gray,
+                    self.project(h, c as f64 + 0.5, r as f64 + 0.5),
+                    self.patch_r,
+                ) {
                     seed_squares.push(((c, r), v));
                 }
             }
@@ -302,15 +336,18 @@ impl BoardMap {
             .map(|x| x.1)
             .collect();
         if even.is_empty() || odd.is_empty() {
-            return Err(err(format!(
+            return Err(pattern_err(format!(
                 "the seed patch has no complete squares ({} corners)",
                 grid.len()
             )));
         }
         let light00 = median(&mut even) > median(&mut odd);
-        let is_light = |a: i32, b: i32| ((a + b).rem_euclid(2) == 0) == light00;
+        let parity = Parity {
+            light00,
+            contrast0: f64::NAN,
+        };
         for ((c, r), v) in &seed_squares {
-            if is_light(*c, *r) {
+            if parity.is_light(*c, *r) {
                 lights.push(*v)
             } else {
                 darks.push(*v)
@@ -318,39 +355,55 @@ impl BoardMap {
         }
         let contrast0 = median(&mut lights) - median(&mut darks);
         if contrast0.is_nan() || contrast0 <= 20.0 {
-            return Err(err(format!(
+            return Err(pattern_err(format!(
                 "seed patch contrast {contrast0:.0} grey levels is too low"
             )));
         }
-        let quadrant_ok = |h: &Matrix3<f64>, i: i32, j: i32| -> bool {
-            // The four squares around the corner, sampled at their centres and again close to
-            // the corner (a quarter square along the diagonals), must alternate light/dark.
-            for (off, r) in [(0.5, patch_r), (0.25, 1)] {
-                let mut lo_light = f64::INFINITY;
-                let mut hi_dark = f64::NEG_INFINITY;
-                for (a, b) in [(i - 1, j - 1), (i, j - 1), (i - 1, j), (i, j)] {
-                    let (x, y) = (
-                        i as f64 + if a < i { -off } else { off },
-                        j as f64 + if b < j { -off } else { off },
-                    );
-                    let Some(v) = patch_mean(gray, project(h, x, y), r) else {
-                        return false;
-                    };
-                    if is_light(a, b) {
-                        lo_light = lo_light.min(v);
-                    } else {
-                        hi_dark = hi_dark.max(v);
-                    }
-                }
-                let (quad_margin, needed) = (lo_light - hi_dark, MIN_QUADRANT_CONTRAST * contrast0);
-                if quad_margin.is_nan() || needed.is_nan() || quad_margin <= needed {
+        Ok(Parity { light00, contrast0 })
+    }
+
+    /// True when the four squares around corner (i, j) show the checkerboard's light/dark order
+    /// with enough contrast.
+    fn quadrant_ok(&self, parity: &Parity, h: &Matrix3<f64>, i: i32, j: i32) -> bool {
+        // The four squares around the corner, sampled at their centres and again close to
+        // the corner (a quarter square along the diagonals), must alternate light/dark.
+        for (off, r) in [(0.5, self.patch_r), (0.25, 1)] {
+            let mut lo_light = f64::INFINITY;
+            let mut hi_dark = f64::NEG_INFINITY;
+            for (a, b) in [(i - 1, j - 1), (i, j - 1), (i - 1, j), (i, j)] {
+                let (x, y) = (
+                    i as f64 + if a < i { -off } else { off },
+                    j as f64 + if b < j { -off } else { off },
+                );
+                let Some(v) = patch_mean(self.gray, self.project(h, x, y), r) else {
                     return false;
+                };
+                if parity.is_light(a, b) {
+                    lo_light = lo_light.min(v);
+                } else {
+                    hi_dark = hi_dark.max(v);
                 }
             }
-            true
-        };
-        let (w, hh) = (gray.width() as f64, gray.height() as f64);
-        let margin = (half_win + 2) as f64;
+            let (quad_margin, needed) =
+                (lo_light - hi_dark, MIN_QUADRANT_CONTRAST * parity.contrast0);
+            if quad_margin.is_nan() || needed.is_nan() || quad_margin <= needed {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Grows `grid` one ring of corners at a time (each predicted by `h`, refined, kept when it
+    /// moved little and its quadrants pass), refitting the homography after each ring; returns
+    /// the last homography.
+    fn grow(
+        &self,
+        grid: &mut LatticeCorners,
+        mut h: Matrix3<f64>,
+        parity: &Parity,
+    ) -> Result<Matrix3<f64>, MeasureError> {
+        let (w, hh) = (self.gray.width() as f64, self.gray.height() as f64);
+        let margin = (self.half_win + 2) as f64;
         let mut rejected: HashSet<(i32, i32)> = HashSet::new();
         for _round in 0..200 {
             let mut cand: Vec<(i32, i32)> = Vec::new();
@@ -364,7 +417,7 @@ impl BoardMap {
             let pred: Vec<((i32, i32), Point2<f64>)> = cand
                 .into_iter()
                 .filter_map(|(i, j)| {
-                    let p = project(&h, i as f64, j as f64);
+                    let p = self.project(&h, i as f64, j as f64);
                     let inside = p.x > margin
                         && p.y > margin
                         && p.x < w - 1.0 - margin
@@ -381,12 +434,12 @@ impl BoardMap {
                 break;
             }
             let pts: Vec<Point2<f64>> = pred.iter().map(|x| x.1).collect();
-            let refined = refiner
-                .refine(&pts, half_win)
-                .map_err(|e| err(e.to_string()))?;
+            let refined = self.refine(&pts)?;
             let mut added = 0;
             for ((ij, p), q) in pred.iter().zip(refined) {
-                if (q - p).norm() < MAX_SHIFT_SQUARES * spacing && quadrant_ok(&h, ij.0, ij.1) {
+                if (q - p).norm() < MAX_SHIFT_SQUARES * self.spacing_px
+                    && self.quadrant_ok(parity, &h, ij.0, ij.1)
+                {
                     grid.insert(*ij, q);
                     added += 1;
                 } else {
@@ -396,13 +449,22 @@ impl BoardMap {
             if added == 0 {
                 break;
             }
-            h = fit_h(&grid)?;
+            h = self.fit_h(grid)?;
         }
-        // Outlier pass: drop corners far from the fitted plane mapping, refit.
+        Ok(h)
+    }
+
+    /// Outlier pass: drops corners far from the fitted plane mapping and refits (twice at
+    /// most); returns the last homography.
+    fn drop_outliers(
+        &self,
+        grid: &mut LatticeCorners,
+        mut h: Matrix3<f64>,
+    ) -> Result<Matrix3<f64>, MeasureError> {
         for _ in 0..2 {
             let res: Vec<((i32, i32), f64)> = grid
                 .iter()
-                .map(|(&(i, j), p)| ((i, j), (project(&h, i as f64, j as f64) - p).norm()))
+                .map(|(&(i, j), p)| ((i, j), (self.project(&h, i as f64, j as f64) - p).norm()))
                 .collect();
             let mut r: Vec<f64> = res.iter().map(|x| x.1).collect();
             let med = median(&mut r);
@@ -414,17 +476,19 @@ impl BoardMap {
             for b in bad {
                 grid.remove(&b);
             }
-            h = fit_h(&grid)?;
+            h = self.fit_h(grid)?;
         }
-        let res: Vec<f64> = grid
-            .iter()
-            .map(|(&(i, j), p)| (project(&h, i as f64, j as f64) - p).norm())
-            .collect();
-        let residual_rms_px = (res.iter().map(|x| x * x).sum::<f64>() / res.len() as f64).sqrt();
-        let residual_max_px = res.iter().cloned().fold(0.0, f64::max);
-        let (pose, camera_side) = pose_from_homography(&h)
-            .ok_or_else(|| err("the pattern's homography gives no valid pose".into()))?;
-        // Square samples: squares whose four corners were all found.
+        Ok(h)
+    }
+
+    /// Square samples: squares whose four corners were all found, sorted by row then column,
+    /// and the median light − dark contrast of their centres.
+    fn square_samples(
+        &self,
+        grid: &LatticeCorners,
+        h: &Matrix3<f64>,
+        parity: &Parity,
+    ) -> (Vec<SquareSample>, f64) {
         let mut squares = Vec::new();
         let mut lights = Vec::new();
         let mut darks = Vec::new();
@@ -433,9 +497,9 @@ impl BoardMap {
                 && grid.contains_key(&(i, j + 1))
                 && grid.contains_key(&(i + 1, j + 1))
             {
-                let px = project(&h, i as f64 + 0.5, j as f64 + 0.5);
-                let light = is_light(i, j);
-                if let Some(v) = patch_mean(gray, px, patch_r) {
+                let px = self.project(h, i as f64 + 0.5, j as f64 + 0.5);
+                let light = parity.is_light(i, j);
+                if let Some(v) = patch_mean(self.gray, px, self.patch_r) {
                     if light {
                         lights.push(v)
                     } else {
@@ -451,6 +515,51 @@ impl BoardMap {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         let contrast = median(&mut lights) - median(&mut darks);
+        (squares, contrast)
+    }
+}
+
+impl BoardMap {
+    /// Finds the pattern in `gray`.
+    pub fn find(
+        gray: &GrayImage,
+        camera: &CameraModel,
+        spec: &PatternSpec,
+    ) -> Result<BoardMap, MeasureError> {
+        let err = pattern_err;
+        let refiner = CornerRefiner::new(gray).map_err(|e| err(e.to_string()))?;
+        let (seed, spacing) = find_seed(gray, &refiner, spec)?;
+        let half_win = ((0.3 * spacing).round() as i32).clamp(3, 12);
+        let grower = Grower {
+            gray,
+            camera,
+            refiner,
+            square_mm: spec.square_mm,
+            spacing_px: spacing,
+            half_win,
+            patch_r: ((0.12 * spacing).round() as i32).max(1),
+        };
+        let mut grid: LatticeCorners = {
+            let keys: Vec<(i32, i32)> = seed.keys().copied().collect();
+            let pts: Vec<Point2<f64>> = keys.iter().map(|k| seed[k]).collect();
+            let refined: Vec<((i32, i32), Point2<f64>)> =
+                keys.into_iter().zip(grower.refine(&pts)?).collect();
+            refined.into_iter().collect()
+        };
+        let s = spec.square_mm;
+        let h = grower.fit_h(&grid)?;
+        let parity = grower.seed_parity(&grid, &h)?;
+        let h = grower.grow(&mut grid, h, &parity)?;
+        let h = grower.drop_outliers(&mut grid, h)?;
+        let res: Vec<f64> = grid
+            .iter()
+            .map(|(&(i, j), p)| (grower.project(&h, i as f64, j as f64) - p).norm())
+            .collect();
+        let residual_rms_px = (res.iter().map(|x| x * x).sum::<f64>() / res.len() as f64).sqrt();
+        let residual_max_px = res.iter().cloned().fold(0.0, f64::max);
+        let (pose, camera_side) = pose_from_homography(&h)
+            .ok_or_else(|| err("the pattern's homography gives no valid pose".into()))?;
+        let (squares, contrast) = grower.square_samples(&grid, &h, &parity);
         let mut corners: Vec<((i32, i32), Point2<f64>)> = grid.into_iter().collect();
         corners.sort_by_key(|c| (c.0 .1, c.0 .0));
         Ok(BoardMap {

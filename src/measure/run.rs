@@ -567,13 +567,13 @@ impl FrameRun<'_> {
         i: usize,
         e: &FrameEntry,
         frame: &Frame,
-        board: &std::borrow::Cow<'_, BoardMap>,
+        board: &BoardMap,
         digest: String,
     ) -> (FrameRecord, bool, bool) {
         let settings = self.settings;
         let setup = Setup {
             rig: self.dataset.rig.clone(),
-            board: board.clone().into_owned(),
+            board: board.clone(),
             settings: settings.clone(),
         };
         let per_frame = settings.pattern_per_frame.then(|| board.report());
