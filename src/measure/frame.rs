@@ -1,10 +1,10 @@
 //! One frame: decode, pattern check and balance, per-joint centre line, mapping and fit.
 
 use super::board::BoardMap;
-use super::segment::{centre_line, coarse_regions, Classifier, LineSettings};
+use super::segment::{centre_line, coarse_regions, CentreLine, Classifier, LineSettings};
 use super::MeasureError;
 use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
-use crate::dataset::Rig;
+use crate::dataset::{JointSpec, Rig};
 use crate::fit::{
     assess_arc, fit_chain, measure_arc, ArcMeasurement, ArcSettings, ArcStatus, ChainFit,
     ChainMarker, ChainSettings, MarkerTrace, Method,
@@ -200,17 +200,60 @@ impl StageTimes {
     }
 }
 
+/// Adds the time since its last lap to a stage's slot.
+struct Stopwatch {
+    clock: Instant,
+}
+
+impl Stopwatch {
+    /// Adds the time since the last lap to `slot` and starts the next lap.
+    fn lap(&mut self, slot: &mut Duration) {
+        let now = Instant::now();
+        *slot += now - self.clock;
+        self.clock = now;
+    }
+}
+
+/// Measures every joint of `frame`, adding each stage's time to `times`.
 fn measure_frame_with(
     setup: &Setup,
     frame: &Frame,
     times: &mut StageTimes,
 ) -> Result<Vec<JointResult>, MeasureError> {
-    let mut clock = Instant::now();
-    let mut lap = |slot: &mut Duration| {
-        let now = Instant::now();
-        *slot += now - clock;
-        clock = now;
+    let mut watch = Stopwatch {
+        clock: Instant::now(),
     };
+    let white = check_frame(setup, frame)?;
+    watch.lap(&mut times.white_balance);
+    let m = FrameMeasure::new(setup, frame, white);
+    let regions = m.coarse_regions();
+    watch.lap(&mut times.coarse_search);
+    let mut out = Vec::new();
+    // Per joint: its centre-line points and ends (mm), when it got as far as a fit.
+    let mut fitted: Vec<Option<MarkerTrace>> = Vec::new();
+    // Per joint: the uncertainty its residuals cannot show (deg), and warnings to add whatever
+    // fit (single or chain) it ends with.
+    let mut extra_sigma = vec![0.0; setup.rig.joints.len()];
+    let mut notes: Vec<Vec<String>> = vec![Vec::new(); setup.rig.joints.len()];
+    for (k, joint) in setup.rig.joints.iter().enumerate() {
+        let j = m.measure_joint(k, joint, regions[k], &mut watch, times)?;
+        out.push(j.result);
+        fitted.push(j.trace);
+        extra_sigma[k] = j.extra_sigma_deg;
+        notes[k] = j.notes;
+    }
+    watch.lap(&mut times.mapping_and_fits);
+    if setup.settings.chain && setup.settings.method == Method::Geometric {
+        refine_chains(setup, &fitted, &extra_sigma, &mut out);
+    }
+    add_notes(&mut out, notes);
+    watch.lap(&mut times.chain_refit);
+    Ok(out)
+}
+
+/// The frame's size against the calibration's and the pattern's contrast in it against the
+/// contrast where it was found; the white of its squares (BGR) when both pass.
+fn check_frame(setup: &Setup, frame: &Frame) -> Result<[f64; 3], MeasureError> {
     let cam = setup.board.camera();
     if frame.width() != cam.width_px || frame.height() != cam.height_px {
         return Err(MeasureError::Size {
@@ -229,158 +272,12 @@ fn measure_frame_with(
             needed,
         });
     }
-    lap(&mut times.white_balance);
-    let ranges: Vec<_> = setup
-        .rig
-        .joints
-        .iter()
-        .filter_map(|j| j.colour.range())
-        .collect();
-    let cls = Classifier::new(ranges, white);
-    let (w, h) = (frame.width() as usize, frame.height() as usize);
-    let margin = (0.5 * board.px_per_mm).ceil() as i32 + 4;
-    // Pieces of one marker lie within half its length of each other.
-    let join: Vec<f64> = setup
-        .rig
-        .joints
-        .iter()
-        .map(|j| 0.5 * j.marker_length_mm * board.px_per_mm)
-        .collect();
-    let edge = |x: f64, y: f64| on_pattern_edge(board, frame, x, y);
-    let regions = coarse_regions(
-        &cls,
-        frame.bgr(),
-        w,
-        h,
-        margin,
-        MIN_COARSE_HITS,
-        &join,
-        &edge,
-    );
-    lap(&mut times.coarse_search);
-    let height_mm = setup.rig.pattern.marker_height_mm;
-    let mut out = Vec::new();
-    // Per joint: its centre-line points and ends (mm), when it got as far as a fit.
-    let mut fitted: Vec<Option<MarkerTrace>> = Vec::new();
-    // Per joint: the uncertainty its residuals cannot show (deg), and warnings to add whatever
-    // fit (single or chain) it ends with.
-    let mut extra_sigma = vec![0.0; setup.rig.joints.len()];
-    let mut notes: Vec<Vec<String>> = vec![Vec::new(); setup.rig.joints.len()];
-    for (k, joint) in setup.rig.joints.iter().enumerate() {
-        fitted.push(None);
-        let mut settings = ArcSettings::new(joint.marker_length_mm);
-        settings.max_rmse_mm = MAX_FIT_RMSE_PX / board.px_per_mm;
-        settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
-        settings.edge_bias_mm = EDGE_BIAS_PX / board.px_per_mm;
-        let colour = joint.colour.label();
-        let failed = |reason: String| JointResult {
-            joint: k + 1,
-            colour: colour.clone(),
-            arc: ArcMeasurement::failed(setup.settings.method, 0, reason),
-            kasa_bend_deg: f64::NAN,
-            fit: FIT_SINGLE,
-            gap_mm: f64::NAN,
-            washed_fraction: f64::NAN,
-            centre_px: Vec::new(),
-        };
-        let Some(rect) = regions[k] else {
-            out.push(failed(format!("marker colour {colour} not found")));
-            continue;
-        };
-        let max_gap_mm = MAX_GAP_MM.max(MAX_GAP_SHARE * joint.marker_length_mm);
-        let line_settings = LineSettings {
-            min_pixels: MIN_MARKER_PIXELS,
-            max_gap_px: max_gap_mm * board.px_per_mm,
-            reach_px: REACH_SHARE * joint.marker_length_mm * board.px_per_mm,
-        };
-        let pad = unseen_pad_px(
-            rect,
-            margin,
-            joint.marker_length_mm * board.px_per_mm,
-            line_settings.reach_px,
-        );
-        let (rect, bytes) = frame.region_bgr(
-            rect.0 - pad,
-            rect.1 - pad,
-            rect.2 + 2 * pad,
-            rect.3 + 2 * pad,
-            setup.settings.denoise_sigma_px,
-        )?;
-        let Some(line) = centre_line(&cls, k, rect, &bytes, &line_settings, &edge) else {
-            out.push(failed(format!(
-                "marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels \
-                 inside a band of the colour, off the pattern's edges)"
-            )));
-            continue;
-        };
-        lap(&mut times.centre_lines);
-        let to_mm = |p: &Point2<f64>| board.pixel_to_plane_mm(*p, height_mm);
-        let (pts, raw): (Vec<Point2<f64>>, Vec<Point2<f64>>) = line
-            .points_px
-            .iter()
-            .zip(&line.raw_points_px)
-            .filter_map(|(p, r)| Some((to_mm(p)?, to_mm(r)?)))
-            .unzip();
-        let ends: Vec<Point2<f64>> = line.ends_px.iter().filter_map(to_mm).collect();
-        let gap_mm: f64 = line
-            .gaps_px
-            .iter()
-            .filter_map(|g| Some((to_mm(&g[1])? - to_mm(&g[0])?).norm()))
-            // An empty f64 sum is −0.0, printed "-0.000".
-            .fold(0.0, |a, b| a + b);
-        // How much the washed-out pixels can move the angle: the change when they are taken
-        // at face value instead of masked (the masked centres are unbiased only for a
-        // symmetric band, and the highlight's flank below the washed-out level is not masked).
-        extra_sigma[k] = washed_sensitivity_deg(&pts, &raw, setup.settings.method, &settings);
-        settings.extra_sigma_deg = extra_sigma[k];
-        if line.washed_fraction > MAX_WASHED_FRACTION {
-            notes[k].push(format!(
-                "marker partly washed out: {:.0} % of its length has saturated or highlight \
-                 pixels over the ink (masked; ±{:.2}° for it in bend_sigma_deg)",
-                100.0 * line.washed_fraction,
-                extra_sigma[k]
-            ));
-        }
-        if let Some(g) = line.split_gap_px {
-            notes[k].push(format!(
-                "marker split by a gap of {:.2} mm (longer than the {max_gap_mm:.2} mm bridged): \
-                 only its longest part is measured",
-                g / board.px_per_mm
-            ));
-        }
-        let arc = measure_arc(&pts, &ends, setup.settings.method, &settings);
-        if let [a, b] = ends[..] {
-            fitted[k] = Some((pts.clone(), [a, b]));
-        }
-        let kasa = if setup.settings.method == Method::Kasa {
-            arc.bend_deg
-        } else {
-            // The comparison is the dissertation's fit as it stands: no RMS or σ limits.
-            let mut plain = settings;
-            plain.max_rmse_mm = f64::INFINITY;
-            plain.max_bend_sigma_deg = f64::INFINITY;
-            let a = measure_arc(&pts, &ends, Method::Kasa, &plain);
-            if a.status == ArcStatus::Failed {
-                f64::NAN
-            } else {
-                a.bend_deg
-            }
-        };
-        out.push(JointResult {
-            joint: k + 1,
-            colour,
-            arc,
-            kasa_bend_deg: kasa,
-            fit: FIT_SINGLE,
-            gap_mm,
-            washed_fraction: line.washed_fraction,
-            centre_px: line.points_px,
-        });
-    }
-    lap(&mut times.mapping_and_fits);
-    if setup.settings.chain && setup.settings.method == Method::Geometric {
-        refine_chains(setup, &fitted, &extra_sigma, &mut out);
-    }
+    Ok(white)
+}
+
+/// Adds each joint's notes to its reason (a warning unless it failed), whatever fit it ended
+/// with; a failed joint loses its Kåsa angle.
+fn add_notes(out: &mut [JointResult], notes: Vec<Vec<String>>) {
     for (j, notes) in out.iter_mut().zip(notes) {
         for n in notes {
             if j.arc.status == ArcStatus::Ok {
@@ -397,8 +294,284 @@ fn measure_frame_with(
             j.kasa_bend_deg = f64::NAN;
         }
     }
-    lap(&mut times.chain_refit);
-    Ok(out)
+}
+
+/// One joint's single fit, with what the chain refit and the notes need.
+struct JointMeasured {
+    result: JointResult,
+    /// Its centre-line points and ends (mm), when it got as far as a fit.
+    trace: Option<MarkerTrace>,
+    /// The uncertainty its residuals cannot show (deg).
+    extra_sigma_deg: f64,
+    /// Warnings to add whatever fit (single or chain) it ends with.
+    notes: Vec<String>,
+}
+
+/// A marker's centre line mapped to millimetres on the marker plane.
+struct MarkerMm {
+    /// Centre-line points with the washed-out samples masked, and at face value.
+    pts: Vec<Point2<f64>>,
+    raw: Vec<Point2<f64>>,
+    ends: Vec<Point2<f64>>,
+    /// Total length of the bridged gaps.
+    gap_mm: f64,
+}
+
+/// What the per-joint steps of one frame share: the setup, the frame and its colour classes.
+struct FrameMeasure<'a> {
+    setup: &'a Setup,
+    frame: &'a Frame,
+    cls: Classifier,
+    /// Growth of the coarse regions (px).
+    margin: i32,
+}
+
+impl<'a> FrameMeasure<'a> {
+    /// Colour classes balanced to the pattern's `white`.
+    fn new(setup: &'a Setup, frame: &'a Frame, white: [f64; 3]) -> Self {
+        let ranges: Vec<_> = setup
+            .rig
+            .joints
+            .iter()
+            .filter_map(|j| j.colour.range())
+            .collect();
+        let cls = Classifier::new(ranges, white);
+        let margin = (0.5 * setup.board.px_per_mm).ceil() as i32 + 4;
+        FrameMeasure {
+            setup,
+            frame,
+            cls,
+            margin,
+        }
+    }
+
+    /// True when frame pixel (x, y) is on a visible edge of the pattern ([`on_pattern_edge`]).
+    fn edge(&self, x: f64, y: f64) -> bool {
+        on_pattern_edge(&self.setup.board, self.frame, x, y)
+    }
+
+    /// Each joint's coarse region of its colour.
+    fn coarse_regions(&self) -> Vec<Option<(i32, i32, i32, i32)>> {
+        let (setup, board, frame) = (self.setup, &self.setup.board, self.frame);
+        let (w, h) = (frame.width() as usize, frame.height() as usize);
+        // Pieces of one marker lie within half its length of each other.
+        let join: Vec<f64> = setup
+            .rig
+            .joints
+            .iter()
+            .map(|j| 0.5 * j.marker_length_mm * board.px_per_mm)
+            .collect();
+        coarse_regions(
+            &self.cls,
+            frame.bgr(),
+            w,
+            h,
+            self.margin,
+            MIN_COARSE_HITS,
+            &join,
+            &|x, y| self.edge(x, y),
+        )
+    }
+
+    /// Centre-line pixels → mm on the marker plane.
+    fn to_mm(&self, p: &Point2<f64>) -> Option<Point2<f64>> {
+        self.setup
+            .board
+            .pixel_to_plane_mm(*p, self.setup.rig.pattern.marker_height_mm)
+    }
+
+    /// The arc settings of joint `joint` at the pattern's scale.
+    fn arc_settings(&self, joint: &JointSpec) -> ArcSettings {
+        let board = &self.setup.board;
+        let mut settings = ArcSettings::new(joint.marker_length_mm);
+        settings.max_rmse_mm = MAX_FIT_RMSE_PX / board.px_per_mm;
+        settings.max_bend_sigma_deg = self.setup.settings.max_bend_sigma_deg;
+        settings.edge_bias_mm = EDGE_BIAS_PX / board.px_per_mm;
+        settings
+    }
+
+    /// Measures joint `k` in its coarse region: centre line, mapping to mm and the single fit.
+    fn measure_joint(
+        &self,
+        k: usize,
+        joint: &JointSpec,
+        region: Option<(i32, i32, i32, i32)>,
+        watch: &mut Stopwatch,
+        times: &mut StageTimes,
+    ) -> Result<JointMeasured, MeasureError> {
+        let (setup, board) = (self.setup, &self.setup.board);
+        let mut settings = self.arc_settings(joint);
+        let colour = joint.colour.label();
+        let failed = |reason: String| JointMeasured {
+            result: JointResult {
+                joint: k + 1,
+                colour: colour.clone(),
+                arc: ArcMeasurement::failed(setup.settings.method, 0, reason),
+                kasa_bend_deg: f64::NAN,
+                fit: FIT_SINGLE,
+                gap_mm: f64::NAN,
+                washed_fraction: f64::NAN,
+                centre_px: Vec::new(),
+            },
+            trace: None,
+            extra_sigma_deg: 0.0,
+            notes: Vec::new(),
+        };
+        let Some(rect) = region else {
+            return Ok(failed(format!("marker colour {colour} not found")));
+        };
+        let max_gap_mm = MAX_GAP_MM.max(MAX_GAP_SHARE * joint.marker_length_mm);
+        let Some(line) = self.marker_line(k, joint, rect, max_gap_mm)? else {
+            return Ok(failed(format!(
+                "marker colour {colour} not found (fewer than {MIN_MARKER_PIXELS} pixels \
+                 inside a band of the colour, off the pattern's edges)"
+            )));
+        };
+        watch.lap(&mut times.centre_lines);
+        let mm = self.line_mm(&line);
+        // How much the washed-out pixels can move the angle: the change when they are taken
+        // at face value instead of masked (the masked centres are unbiased only for a
+        // symmetric band, and the highlight's flank below the washed-out level is not masked).
+        let extra_sigma_deg =
+            washed_sensitivity_deg(&mm.pts, &mm.raw, setup.settings.method, &settings);
+        settings.extra_sigma_deg = extra_sigma_deg;
+        let notes = line_notes(&line, extra_sigma_deg, max_gap_mm, board.px_per_mm);
+        let arc = measure_arc(&mm.pts, &mm.ends, setup.settings.method, &settings);
+        let trace = if let [a, b] = mm.ends[..] {
+            Some((mm.pts.clone(), [a, b]))
+        } else {
+            None
+        };
+        let kasa = kasa_bend_deg(&mm, setup.settings.method, settings, &arc);
+        Ok(JointMeasured {
+            result: JointResult {
+                joint: k + 1,
+                colour,
+                arc,
+                kasa_bend_deg: kasa,
+                fit: FIT_SINGLE,
+                gap_mm: mm.gap_mm,
+                washed_fraction: line.washed_fraction,
+                centre_px: line.points_px,
+            },
+            trace,
+            extra_sigma_deg,
+            notes,
+        })
+    }
+
+    /// The centre line of joint `k`'s marker in its coarse region `rect`, padded by what the
+    /// coarse search may not have seen (light denoise).
+    fn marker_line(
+        &self,
+        k: usize,
+        joint: &JointSpec,
+        rect: (i32, i32, i32, i32),
+        max_gap_mm: f64,
+    ) -> Result<Option<CentreLine>, MeasureError> {
+        let (setup, board) = (self.setup, &self.setup.board);
+        let line_settings = LineSettings {
+            min_pixels: MIN_MARKER_PIXELS,
+            max_gap_px: max_gap_mm * board.px_per_mm,
+            reach_px: REACH_SHARE * joint.marker_length_mm * board.px_per_mm,
+        };
+        let pad = unseen_pad_px(
+            rect,
+            self.margin,
+            joint.marker_length_mm * board.px_per_mm,
+            line_settings.reach_px,
+        );
+        let (rect, bytes) = self.frame.region_bgr(
+            rect.0 - pad,
+            rect.1 - pad,
+            rect.2 + 2 * pad,
+            rect.3 + 2 * pad,
+            setup.settings.denoise_sigma_px,
+        )?;
+        Ok(centre_line(
+            &self.cls,
+            k,
+            rect,
+            &bytes,
+            &line_settings,
+            &|x, y| self.edge(x, y),
+        ))
+    }
+
+    /// The centre line's points (masked and at face value), ends and bridged gaps in mm.
+    fn line_mm(&self, line: &CentreLine) -> MarkerMm {
+        let to_mm = |p: &Point2<f64>| self.to_mm(p);
+        let (pts, raw): (Vec<Point2<f64>>, Vec<Point2<f64>>) = line
+            .points_px
+            .iter()
+            .zip(&line.raw_points_px)
+            .filter_map(|(p, r)| Some((to_mm(p)?, to_mm(r)?)))
+            .unzip();
+        let ends: Vec<Point2<f64>> = line.ends_px.iter().filter_map(to_mm).collect();
+        let gap_mm: f64 = line
+            .gaps_px
+            .iter()
+            .filter_map(|g| Some((to_mm(&g[1])? - to_mm(&g[0])?).norm()))
+            // An empty f64 sum is −0.0, printed "-0.000".
+            .fold(0.0, |a, b| a + b);
+        MarkerMm {
+            pts,
+            raw,
+            ends,
+            gap_mm,
+        }
+    }
+}
+
+/// The warnings of a centre line: washed out over much of its length, or split by a gap too
+/// long to bridge.
+fn line_notes(
+    line: &CentreLine,
+    extra_sigma_deg: f64,
+    max_gap_mm: f64,
+    px_per_mm: f64,
+) -> Vec<String> {
+    let mut notes = Vec::new();
+    if line.washed_fraction > MAX_WASHED_FRACTION {
+        notes.push(format!(
+            "marker partly washed out: {:.0} % of its length has saturated or highlight \
+             pixels over the ink (masked; ±{:.2}° for it in bend_sigma_deg)",
+            100.0 * line.washed_fraction,
+            extra_sigma_deg
+        ));
+    }
+    if let Some(g) = line.split_gap_px {
+        notes.push(format!(
+            "marker split by a gap of {:.2} mm (longer than the {max_gap_mm:.2} mm bridged): \
+             only its longest part is measured",
+            g / px_per_mm
+        ));
+    }
+    notes
+}
+
+/// θ by the dissertation's Kåsa fit on the same points, for comparison (`arc`'s own when it is
+/// the Kåsa fit); NaN when that fit fails.
+fn kasa_bend_deg(
+    mm: &MarkerMm,
+    method: Method,
+    settings: ArcSettings,
+    arc: &ArcMeasurement,
+) -> f64 {
+    if method == Method::Kasa {
+        arc.bend_deg
+    } else {
+        // The comparison is the dissertation's fit as it stands: no RMS or σ limits.
+        let mut plain = settings;
+        plain.max_rmse_mm = f64::INFINITY;
+        plain.max_bend_sigma_deg = f64::INFINITY;
+        let a = measure_arc(&mm.pts, &mm.ends, Method::Kasa, &plain);
+        if a.status == ArcStatus::Failed {
+            f64::NAN
+        } else {
+            a.bend_deg
+        }
+    }
 }
 
 /// 1σ of a systematic shift of a marker's whole centre line along its normal (px), in its
