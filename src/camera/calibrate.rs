@@ -1205,6 +1205,105 @@ pub fn calibrate(
     set: &DetectionSet,
     opts: &CalibrationOptions,
 ) -> Result<Calibration, CalibrationError> {
+    let ok = usable_views(set, opts)?;
+    let (duplicates, active) = distinct_views(set, &ok)?;
+    let sel: Selection = active
+        .iter()
+        .map(|&i| (i, (0..set.views[i].corners_px.len()).collect()))
+        .collect();
+    let mut timing = CalibrationTiming::default();
+    let t0 = Instant::now();
+    let result = run_cv(set, &sel, opts)?;
+    timing.calibrate_s = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let ev = evaluate(set, &sel, opts, &result)?;
+    let mut rej = Rejection {
+        set,
+        opts,
+        sel,
+        result,
+        ev,
+        dropped: Vec::new(),
+        rejected_corners: Vec::new(),
+        calibrations: 0,
+    };
+    let gross = match opts.gross {
+        Some(rule) => Some(rej.gross_errors(rule)?),
+        None => None,
+    };
+    let rejection_note = match opts.rejection {
+        Some(rule) => rej.rms_outliers(rule)?,
+        None => None,
+    };
+    timing.rejection_s = t0.elapsed().as_secs_f64();
+    timing.rejection_calibrations = rej.calibrations;
+    let Rejection {
+        sel,
+        result,
+        ev,
+        dropped,
+        rejected_corners,
+        ..
+    } = rej;
+    // Orientation variety.
+    let normals: Vec<Vector3<f64>> = (0..sel.len())
+        .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).0)
+        .collect();
+    let spread = orientation_spread_deg(&normals);
+    if spread < MIN_ORIENTATION_SPREAD_DEG {
+        return Err(CalibrationError::NoTiltVariety { spread_deg: spread });
+    }
+    let used = used_views(set, &sel, &result, &ev);
+    let flagged = flag_views(&used, &ev.rms);
+    let region = ObservedRegion::from_views(used.iter().map(|u| {
+        u.points
+            .iter()
+            .map(|&k| set.views[u.view].corners_px[k])
+            .collect()
+    }));
+    let coverage = coverage(set, &used);
+    // Covariance and projection uncertainty.
+    let t0 = Instant::now();
+    let (covariance, uncertainty_map) = uncertainty_of(&result, opts, &ev, &used, &region);
+    timing.uncertainty_s = t0.elapsed().as_secs_f64();
+    let std_devs = match covariance.as_ref() {
+        Some(c) => std_devs_from(c, &result),
+        None => std_devs_opencv(&result, opts.flags.rational),
+    };
+    let mut warnings = Vec::new();
+    warnings.extend(focal_warning(&std_devs, &result.camera));
+    let t0 = Instant::now();
+    let holdout = hold_out(set, &sel, opts, &region)?;
+    timing.holdout_s = t0.elapsed().as_secs_f64();
+    warnings.extend(holdout_warning(&holdout));
+    Ok(Calibration {
+        camera: result.camera,
+        rms_px: result.rms_px,
+        options: *opts,
+        used,
+        dropped,
+        rejected_corners,
+        flagged,
+        duplicates,
+        gross,
+        rejection_note,
+        warnings,
+        orientation_spread_deg: spread,
+        std_devs,
+        coverage,
+        region,
+        holdout,
+        covariance,
+        uncertainty: uncertainty_map,
+        timing,
+    })
+}
+
+/// The views with a detected board, or the error when there are none or too few.
+fn usable_views(
+    set: &DetectionSet,
+    opts: &CalibrationOptions,
+) -> Result<Vec<usize>, CalibrationError> {
     let ok: Vec<usize> = (0..set.views.len())
         .filter(|&i| set.views[i].status == ViewStatus::Ok)
         .collect();
@@ -1233,7 +1332,15 @@ pub fn calibrate(
             summary: summary(set, &opts.board),
         });
     }
-    let duplicates = find_duplicates(set, &ok);
+    Ok(ok)
+}
+
+/// The near-duplicates among `ok` and the distinct views left, or the error when too few are.
+fn distinct_views(
+    set: &DetectionSet,
+    ok: &[usize],
+) -> Result<(Vec<DuplicateView>, Vec<usize>), CalibrationError> {
+    let duplicates = find_duplicates(set, ok);
     let active: Vec<usize> = ok
         .iter()
         .copied()
@@ -1261,134 +1368,165 @@ pub fn calibrate(
             ),
         });
     }
-    let mut sel: Selection = active
-        .iter()
-        .map(|&i| (i, (0..set.views[i].corners_px.len()).collect()))
-        .collect();
-    let mut timing = CalibrationTiming::default();
-    let t0 = Instant::now();
-    let mut result = run_cv(set, &sel, opts)?;
-    timing.calibrate_s = t0.elapsed().as_secs_f64();
-    let t0 = Instant::now();
-    let mut dropped: Vec<DroppedView> = Vec::new();
-    let mut rejected_corners: Vec<RejectedCorner> = Vec::new();
-    let mut ev = evaluate(set, &sel, opts, &result)?;
-    let mut gross = None;
-    if let Some(rule) = opts.gross {
+    Ok((duplicates, active))
+}
+
+/// The state of the rejection loops: the selection, its latest calibration and residuals, and
+/// what was left out so far.
+struct Rejection<'a> {
+    set: &'a DetectionSet,
+    opts: &'a CalibrationOptions,
+    sel: Selection,
+    result: CvCalibration,
+    ev: Evaluation,
+    dropped: Vec<DroppedView>,
+    rejected_corners: Vec<RejectedCorner>,
+    /// Recalibrations done ([`CalibrationTiming::rejection_calibrations`]).
+    calibrations: usize,
+}
+
+impl Rejection<'_> {
+    /// Recalibrates the current selection and evaluates its residuals.
+    fn recalibrate(&mut self) -> Result<(), CalibrationError> {
+        self.result = run_cv(self.set, &self.sel, self.opts)?;
+        self.ev = evaluate(self.set, &self.sel, self.opts, &self.result)?;
+        self.calibrations += 1;
+        Ok(())
+    }
+
+    /// The gross-error loop ([`GrossRule`]): drops the worst structured or seen-from-behind
+    /// view, else the gross corners, and recalibrates, until nothing new is found.
+    fn gross_errors(&mut self, rule: GrossRule) -> Result<GrossSummary, CalibrationError> {
         let mut rounds = 0;
         let (mut sigma, mut thr);
         loop {
-            let comps: Vec<f64> = sel
-                .iter()
-                .enumerate()
-                .flat_map(|(j, (_, pts))| {
-                    let r = &ev.residuals[j];
-                    pts.iter().flat_map(move |&k| [r[k].x, r[k].y])
-                })
-                .collect();
-            sigma = robust_sigma(&comps);
-            thr = (rule.k * sigma).max(rule.min_px);
+            (sigma, thr) = self.gross_threshold(&rule);
             if rounds >= MAX_GROSS_ROUNDS {
                 break;
             }
-            let med = median(&ev.rms);
-            // Views seen from behind, when most are seen from the front.
-            let fronts: Vec<bool> = (0..sel.len())
-                .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).1)
-                .collect();
-            let n_front = fronts.iter().filter(|f| **f).count();
-            let behind = if 2 * n_front > sel.len() {
-                fronts.iter().position(|f| !*f)
-            } else {
-                None
-            };
-            // Views whose points are mostly gross.
-            let structured = (0..sel.len())
-                .map(|j| {
-                    let pts = &sel[j].1;
-                    let bad = pts
-                        .iter()
-                        .filter(|&&k| ev.residuals[j][k].norm() > thr)
-                        .count();
-                    (j, bad, pts.len())
-                })
-                .filter(|(_, bad, n)| *bad as f64 > rule.view_fraction * *n as f64)
-                .max_by(|a, b| (a.1 as f64 / a.2 as f64).total_cmp(&(b.1 as f64 / b.2 as f64)));
-            let view_drop = match (behind, structured) {
-                (Some(j), _) => Some((j, DropReason::SeenFromBehind)),
-                (None, Some((j, bad, n))) => Some((
-                    j,
-                    DropReason::Structured {
-                        gross: bad,
-                        points: n,
-                    },
-                )),
-                _ => None,
-            };
-            if let Some((j, reason)) = view_drop {
-                if sel.len() <= MIN_VIEWS {
+            let med = median(&self.ev.rms);
+            if let Some((j, reason)) = self.gross_view(&rule, thr) {
+                if self.sel.len() <= MIN_VIEWS {
                     break;
                 }
-                let vi = sel[j].0;
-                dropped.push(DroppedView {
+                let vi = self.sel[j].0;
+                self.dropped.push(DroppedView {
                     view: vi,
-                    name: set.views[vi].name.clone(),
-                    rms_px: ev.rms[j],
+                    name: self.set.views[vi].name.clone(),
+                    rms_px: self.ev.rms[j],
                     median_px: med,
                     threshold_px: thr,
                     round: rounds + 1,
                     reason,
                 });
-                sel.remove(j);
-            } else {
-                let mut any = false;
-                for (j, (vi, pts)) in sel.iter_mut().enumerate() {
-                    let v = &set.views[*vi];
-                    let bad: Vec<usize> = pts
-                        .iter()
-                        .copied()
-                        .filter(|&k| ev.residuals[j][k].norm() > thr)
-                        .collect();
-                    if bad.is_empty() || pts.len() - bad.len() < MIN_CHARUCO_CORNERS {
-                        continue;
-                    }
-                    for &k in &bad {
-                        rejected_corners.push(RejectedCorner {
-                            view: *vi,
-                            name: v.name.clone(),
-                            index: k,
-                            id: v.ids[k],
-                            at_px: v.corners_px[k],
-                            residual_px: ev.residuals[j][k].norm(),
-                            threshold_px: thr,
-                        });
-                    }
-                    pts.retain(|k| !bad.contains(k));
-                    any = true;
-                }
-                if !any {
-                    break;
-                }
+                self.sel.remove(j);
+            } else if !self.reject_gross_corners(thr) {
+                break;
             }
             rounds += 1;
-            result = run_cv(set, &sel, opts)?;
-            ev = evaluate(set, &sel, opts, &result)?;
-            timing.rejection_calibrations += 1;
+            self.recalibrate()?;
         }
-        gross = Some(GrossSummary {
+        Ok(GrossSummary {
             rule,
             sigma_px: sigma,
             threshold_px: thr,
             rounds,
-        });
+        })
     }
-    let mut rejection_note = None;
-    if let Some(rule) = opts.rejection {
-        let n0 = sel.len();
+
+    /// Robust residual σ̂ of the points used and the gross threshold max(k·σ̂, `min_px`) (px).
+    fn gross_threshold(&self, rule: &GrossRule) -> (f64, f64) {
+        let ev = &self.ev;
+        let comps: Vec<f64> = self
+            .sel
+            .iter()
+            .enumerate()
+            .flat_map(|(j, (_, pts))| {
+                let r = &ev.residuals[j];
+                pts.iter().flat_map(move |&k| [r[k].x, r[k].y])
+            })
+            .collect();
+        let sigma = robust_sigma(&comps);
+        (sigma, (rule.k * sigma).max(rule.min_px))
+    }
+
+    /// The view to drop this round (position in the selection) and why, if any.
+    fn gross_view(&self, rule: &GrossRule, thr: f64) -> Option<(usize, DropReason)> {
+        let (sel, ev, result) = (&self.sel, &self.ev, &self.result);
+        // Views seen from behind, when most are seen from the front.
+        let fronts: Vec<bool> = (0..sel.len())
+            .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).1)
+            .collect();
+        let n_front = fronts.iter().filter(|f| **f).count();
+        let behind = if 2 * n_front > sel.len() {
+            fronts.iter().position(|f| !*f)
+        } else {
+            None
+        };
+        // Views whose points are mostly gross.
+        let structured = (0..sel.len())
+            .map(|j| {
+                let pts = &sel[j].1;
+                let bad = pts
+                    .iter()
+                    .filter(|&&k| ev.residuals[j][k].norm() > thr)
+                    .count();
+                (j, bad, pts.len())
+            })
+            .filter(|(_, bad, n)| *bad as f64 > rule.view_fraction * *n as f64)
+            .max_by(|a, b| (a.1 as f64 / a.2 as f64).total_cmp(&(b.1 as f64 / b.2 as f64)));
+        match (behind, structured) {
+            (Some(j), _) => Some((j, DropReason::SeenFromBehind)),
+            (None, Some((j, bad, n))) => Some((
+                j,
+                DropReason::Structured {
+                    gross: bad,
+                    points: n,
+                },
+            )),
+            _ => None,
+        }
+    }
+
+    /// Leaves out the corners beyond `thr` of every view that keeps enough; whether any was.
+    fn reject_gross_corners(&mut self, thr: f64) -> bool {
+        let mut any = false;
+        for (j, (vi, pts)) in self.sel.iter_mut().enumerate() {
+            let v = &self.set.views[*vi];
+            let bad: Vec<usize> = pts
+                .iter()
+                .copied()
+                .filter(|&k| self.ev.residuals[j][k].norm() > thr)
+                .collect();
+            if bad.is_empty() || pts.len() - bad.len() < MIN_CHARUCO_CORNERS {
+                continue;
+            }
+            for &k in &bad {
+                self.rejected_corners.push(RejectedCorner {
+                    view: *vi,
+                    name: v.name.clone(),
+                    index: k,
+                    id: v.ids[k],
+                    at_px: v.corners_px[k],
+                    residual_px: self.ev.residuals[j][k].norm(),
+                    threshold_px: thr,
+                });
+            }
+            pts.retain(|k| !bad.contains(k));
+            any = true;
+        }
+        any
+    }
+
+    /// `--reject`: drops the worst view while its RMS is above the Hampel threshold, within the
+    /// rule's limits; returns why it stopped with a view still above, if it did.
+    fn rms_outliers(&mut self, rule: RejectionRule) -> Result<Option<String>, CalibrationError> {
+        let set = self.set;
+        let n0 = self.sel.len();
         let max_drop = (rule.max_drop_fraction * n0 as f64).floor() as usize;
         let mut n_dropped = 0;
         loop {
-            let e = &ev.rms;
+            let e = &self.ev.rms;
             let (med, thr) = rejection_threshold(e, &rule);
             let (worst, &ew) = e
                 .iter()
@@ -1396,47 +1534,42 @@ pub fn calibrate(
                 .max_by(|a, b| a.1.total_cmp(b.1))
                 .expect("≥ 3 views");
             if ew <= thr {
-                break;
+                return Ok(None);
             }
-            let name = &set.views[sel[worst].0].name;
-            if sel.len() <= MIN_VIEWS {
-                rejection_note = Some(format!("{name} ({ew:.3} px) is above the threshold {thr:.3} px but only {} views remain", sel.len()));
-                break;
+            let name = &set.views[self.sel[worst].0].name;
+            if self.sel.len() <= MIN_VIEWS {
+                return Ok(Some(format!("{name} ({ew:.3} px) is above the threshold {thr:.3} px but only {} views remain", self.sel.len())));
             }
             if n_dropped >= max_drop {
-                rejection_note = Some(format!(
+                return Ok(Some(format!(
                     "{name} ({ew:.3} px) is above the threshold {thr:.3} px but {n_dropped} of {n0} views were dropped already (limit {:.0} %)",
                     rule.max_drop_fraction * 100.0
-                ));
-                break;
+                )));
             }
-            dropped.push(DroppedView {
-                view: sel[worst].0,
+            self.dropped.push(DroppedView {
+                view: self.sel[worst].0,
                 name: name.clone(),
                 rms_px: ew,
                 median_px: med,
                 threshold_px: thr,
-                round: dropped.len() + 1,
+                round: self.dropped.len() + 1,
                 reason: DropReason::RmsOutlier,
             });
             n_dropped += 1;
-            sel.remove(worst);
-            result = run_cv(set, &sel, opts)?;
-            ev = evaluate(set, &sel, opts, &result)?;
-            timing.rejection_calibrations += 1;
+            self.sel.remove(worst);
+            self.recalibrate()?;
         }
     }
-    timing.rejection_s = t0.elapsed().as_secs_f64();
-    // Orientation variety.
-    let normals: Vec<Vector3<f64>> = (0..sel.len())
-        .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).0)
-        .collect();
-    let spread = orientation_spread_deg(&normals);
-    if spread < MIN_ORIENTATION_SPREAD_DEG {
-        return Err(CalibrationError::NoTiltVariety { spread_deg: spread });
-    }
-    let used: Vec<UsedView> = sel
-        .iter()
+}
+
+/// The views kept, with their poses and residuals from the final calibration.
+fn used_views(
+    set: &DetectionSet,
+    sel: &Selection,
+    result: &CvCalibration,
+    ev: &Evaluation,
+) -> Vec<UsedView> {
+    sel.iter()
         .enumerate()
         .map(|(j, (i, pts))| UsedView {
             view: *i,
@@ -1447,10 +1580,13 @@ pub fn calibrate(
             points: pts.clone(),
             residuals_px: ev.residuals[j].clone(),
         })
-        .collect();
-    let (_, flag_thr) = rejection_threshold(&ev.rms, &RejectionRule::default());
-    let flagged: Vec<FlaggedView> = used
-        .iter()
+        .collect()
+}
+
+/// The kept views whose RMS is above the default Hampel threshold of the per-view RMS `rms_px`.
+fn flag_views(used: &[UsedView], rms_px: &[f64]) -> Vec<FlaggedView> {
+    let (_, flag_thr) = rejection_threshold(rms_px, &RejectionRule::default());
+    used.iter()
         .filter(|u| u.rms_px > flag_thr)
         .map(|u| FlaggedView {
             view: u.view,
@@ -1458,16 +1594,17 @@ pub fn calibrate(
             rms_px: u.rms_px,
             threshold_px: flag_thr,
         })
-        .collect();
-    let region = ObservedRegion::from_views(used.iter().map(|u| {
-        u.points
-            .iter()
-            .map(|&k| set.views[u.view].corners_px[k])
-            .collect()
-    }));
-    let coverage = coverage(set, &used);
-    // Covariance and projection uncertainty.
-    let t0 = Instant::now();
+        .collect()
+}
+
+/// The intrinsics' covariance and, from it, the projection-uncertainty map over the region.
+fn uncertainty_of(
+    result: &CvCalibration,
+    opts: &CalibrationOptions,
+    ev: &Evaluation,
+    used: &[UsedView],
+    region: &ObservedRegion,
+) -> (Option<Covariance>, Option<UncertaintyMap>) {
     let covariance =
         uncertainty::covariance(&result.camera, opts, &ev.jacobians, &ev.used_residuals);
     let distance_mm = opts
@@ -1480,97 +1617,88 @@ pub fn calibrate(
             &used.iter().map(|u| (u.rvec, u.tvec_mm)).collect::<Vec<_>>(),
             distance_mm,
             HOLDOUT_GRID,
-            &region,
+            region,
         )
         .ok()
     });
-    timing.uncertainty_s = t0.elapsed().as_secs_f64();
-    let std_devs = match covariance.as_ref() {
-        Some(c) => std_devs_from(c, &result),
-        None => std_devs_opencv(&result, opts.flags.rational),
-    };
-    let mut warnings = Vec::new();
-    let rel = std_devs.fx_px / result.camera.fx_px;
+    (covariance, uncertainty_map)
+}
+
+/// The warning when the focal length's relative σ exceeds [`FOCAL_REL_SIGMA_WARN`].
+fn focal_warning(std_devs: &StdDevs, camera: &CameraModel) -> Option<String> {
+    let rel = std_devs.fx_px / camera.fx_px;
     if rel.is_nan() || rel > FOCAL_REL_SIGMA_WARN {
-        warnings.push(format!(
+        Some(format!(
             "the focal length is poorly determined: σ(fx) = {:.2} px is {:.1} % of fx (limit {:.0} %); add views tilted 20–40° in different directions",
             std_devs.fx_px,
             rel * 100.0,
             FOCAL_REL_SIGMA_WARN * 100.0
-        ));
+        ))
+    } else {
+        None
     }
-    let t0 = Instant::now();
+}
+
+/// The warning when the hold-out halves disagree inside the observed region.
+fn holdout_warning(holdout: &HoldOut) -> Option<String> {
+    match holdout {
+        HoldOut::Done {
+            agrees: false,
+            inside,
+            ..
+        } => Some(format!(
+            "the hold-out halves disagree by up to {:.2} px inside the observed region (limit {HOLDOUT_LIMIT_PX} px): the views do not pin the model down; add views, especially tilted ones and ones reaching the image corners",
+            inside.max_px
+        )),
+        _ => None,
+    }
+}
+
+/// The hold-out check: calibrates alternate halves of the kept views and compares them.
+fn hold_out(
+    set: &DetectionSet,
+    sel: &Selection,
+    opts: &CalibrationOptions,
+    region: &ObservedRegion,
+) -> Result<HoldOut, CalibrationError> {
     let active_views: Vec<usize> = sel.iter().map(|(i, _)| *i).collect();
-    let holdout = if !opts.holdout {
-        HoldOut::Skipped("not requested".into())
-    } else if active_views.len() < 2 * MIN_VIEWS {
-        HoldOut::Skipped(format!(
+    if !opts.holdout {
+        return Ok(HoldOut::Skipped("not requested".into()));
+    }
+    if active_views.len() < 2 * MIN_VIEWS {
+        return Ok(HoldOut::Skipped(format!(
             "needs {} views, {} kept",
             2 * MIN_VIEWS,
             active_views.len()
-        ))
-    } else {
-        let halves: [Selection; 2] = [
-            sel.iter().cloned().step_by(2).collect(),
-            sel.iter().skip(1).cloned().step_by(2).collect(),
-        ];
-        let (a, b) = rayon::join(
-            || run_cv(set, &halves[0], opts),
-            || run_cv(set, &halves[1], opts),
-        );
-        let (a, b) = (a?, b?);
-        let (nx, ny) = HOLDOUT_GRID;
-        match (
-            projection_difference_split(&a.camera, &b.camera, nx, ny, &|p| region.contains(p)),
-            projection_difference(&a.camera, &b.camera, nx, ny, true),
-            projection_difference(&a.camera, &b.camera, nx, ny, false),
-        ) {
-            (Some((inside, outside)), Some(diff), Some(diff_raw)) => HoldOut::Done {
-                halves: halves.map(|h| h.iter().map(|(i, _)| set.views[*i].name.clone()).collect()),
-                cameras: [a.camera, b.camera],
-                rms_px: [a.rms_px, b.rms_px],
-                agrees: inside.max_px <= HOLDOUT_LIMIT_PX,
-                limit_px: HOLDOUT_LIMIT_PX,
-                inside,
-                outside,
-                diff,
-                diff_raw,
-            },
-            _ => HoldOut::Skipped("the two half-calibrations cannot be compared inside the observed region (distortion not invertible there)".into()),
-        }
-    };
-    timing.holdout_s = t0.elapsed().as_secs_f64();
-    if let HoldOut::Done {
-        agrees: false,
-        inside,
-        ..
-    } = &holdout
-    {
-        warnings.push(format!(
-            "the hold-out halves disagree by up to {:.2} px inside the observed region (limit {HOLDOUT_LIMIT_PX} px): the views do not pin the model down; add views, especially tilted ones and ones reaching the image corners",
-            inside.max_px
-        ));
+        )));
     }
-    Ok(Calibration {
-        camera: result.camera,
-        rms_px: result.rms_px,
-        options: *opts,
-        used,
-        dropped,
-        rejected_corners,
-        flagged,
-        duplicates,
-        gross,
-        rejection_note,
-        warnings,
-        orientation_spread_deg: spread,
-        std_devs,
-        coverage,
-        region,
-        holdout,
-        covariance,
-        uncertainty: uncertainty_map,
-        timing,
+    let halves: [Selection; 2] = [
+        sel.iter().cloned().step_by(2).collect(),
+        sel.iter().skip(1).cloned().step_by(2).collect(),
+    ];
+    let (a, b) = rayon::join(
+        || run_cv(set, &halves[0], opts),
+        || run_cv(set, &halves[1], opts),
+    );
+    let (a, b) = (a?, b?);
+    let (nx, ny) = HOLDOUT_GRID;
+    Ok(match (
+        projection_difference_split(&a.camera, &b.camera, nx, ny, &|p| region.contains(p)),
+        projection_difference(&a.camera, &b.camera, nx, ny, true),
+        projection_difference(&a.camera, &b.camera, nx, ny, false),
+    ) {
+        (Some((inside, outside)), Some(diff), Some(diff_raw)) => HoldOut::Done {
+            halves: halves.map(|h| h.iter().map(|(i, _)| set.views[*i].name.clone()).collect()),
+            cameras: [a.camera, b.camera],
+            rms_px: [a.rms_px, b.rms_px],
+            agrees: inside.max_px <= HOLDOUT_LIMIT_PX,
+            limit_px: HOLDOUT_LIMIT_PX,
+            inside,
+            outside,
+            diff,
+            diff_raw,
+        },
+        _ => HoldOut::Skipped("the two half-calibrations cannot be compared inside the observed region (distortion not invertible there)".into()),
     })
 }
 
