@@ -610,6 +610,21 @@ fn opencv_parse_error(msg: &str) -> (Option<usize>, String) {
     (None, msg.to_string())
 }
 
+/// Accepted keys of the camera matrix, the distortion coefficients and the image size (first
+/// the name tendon-bench writes, then the alternatives looked for).
+const CAMERA_MATRIX_KEYS: &[&str] = &["camera_matrix", "cameraMatrix", "K"];
+const DISTORTION_KEYS: &[&str] = &["distortion_coefficients", "dist_coeffs", "distCoeffs", "D"];
+const WIDTH_KEYS: &[&str] = &["image_width", "width"];
+const HEIGHT_KEYS: &[&str] = &["image_height", "height"];
+
+/// The distortion coefficients as read, with their key and node for error messages.
+struct Coefficients<'n> {
+    key: &'n str,
+    node: &'n Node,
+    values: Vec<f64>,
+}
+
+/// The calibration in a parsed file's tree: every key checked, errors naming key and line.
 fn interpret(
     root: &Node,
     path: &Path,
@@ -623,140 +638,11 @@ fn interpret(
             "expected a mapping of keys at the top level",
         ));
     }
-    let (kk, kn) = cx.required(root, &["camera_matrix", "cameraMatrix", "K"])?;
-    let (r, c, k) = cx.matrix(kk, kn)?;
-    if (r, c) != (3, 3) {
-        return Err(cx.err(
-            Some(kn.line),
-            Some(kk),
-            format!("expected a 3 × 3 matrix, found {r} × {c}"),
-        ));
-    }
-    if k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0 {
-        return Err(cx.err(
-            Some(kn.line),
-            Some(kk),
-            format!(
-                "not a camera matrix: last rows must be [0 fy cy; 0 0 1], found {:?}",
-                &k[3..]
-            ),
-        ));
-    }
-    const K_NAMES: [&str; 9] = ["fx", "skew", "cx", "0", "fy", "cy", "0", "0", "1"];
-    if let Some(i) = k.iter().position(|v| !v.is_finite()) {
-        return Err(cx.err(
-            Some(kn.line),
-            Some(kk),
-            format!(
-                "element ({}, {}) ({}) is {}: every value must be finite",
-                i / 3 + 1,
-                i % 3 + 1,
-                K_NAMES[i],
-                k[i]
-            ),
-        ));
-    }
-    if !(k[0] > 0.0 && k[4] > 0.0) {
-        return Err(cx.err(
-            Some(kn.line),
-            Some(kk),
-            format!(
-                "focal lengths must be finite and > 0, found fx = {}, fy = {}",
-                k[0], k[4]
-            ),
-        ));
-    }
-    let (dk, dn) = cx.required(
-        root,
-        &["distortion_coefficients", "dist_coeffs", "distCoeffs", "D"],
-    )?;
-    let (r, c, d) = cx.matrix(dk, dn)?;
-    if r != 1 && c != 1 {
-        return Err(cx.err(
-            Some(dn.line),
-            Some(dk),
-            format!("expected 1 × N or N × 1, found {r} × {c}"),
-        ));
-    }
-    if let Some(i) = d.iter().position(|v| !v.is_finite()) {
-        return Err(cx.err(
-            Some(dn.line),
-            Some(dk),
-            format!(
-                "coefficient {} is {}: every coefficient must be finite",
-                i + 1,
-                d[i]
-            ),
-        ));
-    }
-    // The lens model: ROS `distortion_model`, or OpenCV's sample's `fisheye_model`.
-    let mut lens = LensModel::RadialTangential;
-    if let Some(m) = root.get("distortion_model") {
-        let name = m.as_str().unwrap_or_default().trim().to_string();
-        lens = match name.as_str() {
-            "plumb_bob" | "rational_polynomial" => LensModel::RadialTangential,
-            "equidistant" | "fisheye" => LensModel::Fisheye,
-            other => {
-                return Err(cx.err(
-                    Some(m.line),
-                    Some("distortion_model"),
-                    format!("unknown or unsupported distortion model '{other}' (supported: plumb_bob, rational_polynomial, equidistant)"),
-                ))
-            }
-        };
-        let n_ok = match name.as_str() {
-            "plumb_bob" => matches!(d.len(), 4 | 5),
-            "rational_polynomial" => d.len() == 8,
-            _ => d.len() == 4,
-        };
-        if !n_ok {
-            return Err(cx.err(
-                Some(dn.line),
-                Some(dk),
-                format!(
-                    "distortion_model '{name}' takes {} coefficients, found {}",
-                    match name.as_str() {
-                        "plumb_bob" => "5",
-                        "rational_polynomial" => "8",
-                        _ => "4",
-                    },
-                    d.len()
-                ),
-            ));
-        }
-    }
-    if let Some(m) = root.get("fisheye_model") {
-        match m.as_i64() {
-            Some(0) => {}
-            Some(1) => lens = LensModel::Fisheye,
-            _ => {
-                return Err(cx.err(
-                    Some(m.line),
-                    Some("fisheye_model"),
-                    format!("expected 0 or 1, found '{}'", show(m)),
-                ))
-            }
-        }
-    }
-    let distortion = if lens == LensModel::Fisheye {
-        if d.len() != 4 {
-            return Err(cx.err(
-                Some(dn.line),
-                Some(dk),
-                format!(
-                    "the fisheye model takes 4 coefficients (k1 k2 k3 k4), found {}",
-                    d.len()
-                ),
-            ));
-        }
-        Distortion::fisheye([d[0], d[1], d[2], d[3]])
-    } else {
-        Distortion::from_opencv(&d).ok_or_else(|| {
-            cx.err(Some(dn.line), Some(dk), format!("expected 4, 5 or 8 coefficients, found {} (thin-prism/tilted models are not supported)", d.len()))
-        })?
-    };
-    let (wk, wn) = cx.required(root, &["image_width", "width"])?;
-    let (hk, hn) = cx.required(root, &["image_height", "height"])?;
+    let k = cx.camera_matrix(root)?;
+    let d = cx.coefficients(root)?;
+    let lens = cx.lens_model(root, &d)?;
+    let distortion = cx.distortion(lens, &d)?;
+    let (width_px, height_px) = cx.image_size(root)?;
     let camera = CameraModel {
         fx_px: k[0],
         fy_px: k[4],
@@ -764,20 +650,10 @@ fn interpret(
         cy_px: k[5],
         skew_px: k[1],
         distortion,
-        width_px: cx.positive_int(wk, wn)?,
-        height_px: cx.positive_int(hk, hn)?,
+        width_px,
+        height_px,
     };
-    if camera.width_px > 100_000 || camera.height_px > 100_000 {
-        return Err(cx.err(
-            Some(wn.line),
-            Some(wk),
-            format!(
-                "image size {}×{} px is beyond the 100000 px accepted",
-                camera.width_px, camera.height_px
-            ),
-        ));
-    }
-    let warnings = plausibility(&camera).map_err(|m| cx.err(Some(dn.line), Some(dk), m))?;
+    let warnings = plausibility(&camera).map_err(|m| cx.at(&d, m))?;
     let opt_real = |key: &str| root.get(key).map(|n| cx.real(key, n)).transpose();
     let opt_list = |key: &str| -> Result<Vec<f64>, CalibFileError> {
         root.get(key)
@@ -785,52 +661,10 @@ fn interpret(
             .transpose()
             .map(Option::unwrap_or_default)
     };
-    let board = match (root.get("board_width"), root.get("board_height")) {
-        (Some(w), Some(h)) => Some((
-            cx.positive_int("board_width", w)?,
-            cx.positive_int("board_height", h)?,
-        )),
-        _ => None,
-    };
-    let flags = match root.get("flags") {
-        Some(n) => Some(
-            n.as_i64()
-                .and_then(|v| i32::try_from(v).ok())
-                .ok_or_else(|| {
-                    cx.err(
-                        Some(n.line),
-                        Some("flags"),
-                        format!("expected an integer, found '{}'", show(n)),
-                    )
-                })?,
-        ),
-        None => None,
-    };
-    let extrinsics = match root.get("extrinsic_parameters") {
-        Some(n) => {
-            let (r, c, d) = cx.matrix("extrinsic_parameters", n)?;
-            if c != 6 {
-                return Err(cx.err(
-                    Some(n.line),
-                    Some("extrinsic_parameters"),
-                    format!("expected N × 6, found {r} × {c}"),
-                ));
-            }
-            d.chunks_exact(6)
-                .map(|x| [x[0], x[1], x[2], x[3], x[4], x[5]])
-                .collect()
-        }
-        None => Vec::new(),
-    };
-    let view_names = match root.get("view_names") {
-        Some(n) => n
-            .as_seq()
-            .ok_or_else(|| cx.err(Some(n.line), Some("view_names"), "expected a list of names"))?
-            .iter()
-            .map(|x| x.as_str().unwrap_or_default().to_string())
-            .collect(),
-        None => Vec::new(),
-    };
+    let board = cx.board(root)?;
+    let flags = cx.flags(root)?;
+    let extrinsics = cx.extrinsics(root)?;
+    let view_names = cx.view_names(root)?;
     Ok(CalibrationFile {
         camera,
         rms_px: opt_real("avg_reprojection_error")?,
@@ -852,6 +686,245 @@ fn interpret(
             .map(String::from),
         warnings,
     })
+}
+
+impl Ctx<'_> {
+    /// An error at the distortion coefficients' key and line.
+    fn at(&self, d: &Coefficients, message: impl Into<String>) -> CalibFileError {
+        self.err(Some(d.node.line), Some(d.key), message)
+    }
+
+    /// The camera matrix, row-major: a 3 × 3 `[fx skew cx; 0 fy cy; 0 0 1]` of finite values
+    /// with positive focal lengths.
+    fn camera_matrix(&self, root: &Node) -> Result<Vec<f64>, CalibFileError> {
+        let (kk, kn) = self.required(root, CAMERA_MATRIX_KEYS)?;
+        let (r, c, k) = self.matrix(kk, kn)?;
+        if (r, c) != (3, 3) {
+            return Err(self.err(
+                Some(kn.line),
+                Some(kk),
+                format!("expected a 3 × 3 matrix, found {r} × {c}"),
+            ));
+        }
+        if k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0 {
+            return Err(self.err(
+                Some(kn.line),
+                Some(kk),
+                format!(
+                    "not a camera matrix: last rows must be [0 fy cy; 0 0 1], found {:?}",
+                    &k[3..]
+                ),
+            ));
+        }
+        const K_NAMES: [&str; 9] = ["fx", "skew", "cx", "0", "fy", "cy", "0", "0", "1"];
+        if let Some(i) = k.iter().position(|v| !v.is_finite()) {
+            return Err(self.err(
+                Some(kn.line),
+                Some(kk),
+                format!(
+                    "element ({}, {}) ({}) is {}: every value must be finite",
+                    i / 3 + 1,
+                    i % 3 + 1,
+                    K_NAMES[i],
+                    k[i]
+                ),
+            ));
+        }
+        if !(k[0] > 0.0 && k[4] > 0.0) {
+            return Err(self.err(
+                Some(kn.line),
+                Some(kk),
+                format!(
+                    "focal lengths must be finite and > 0, found fx = {}, fy = {}",
+                    k[0], k[4]
+                ),
+            ));
+        }
+        Ok(k)
+    }
+
+    /// The distortion coefficients: a 1 × N or N × 1 matrix of finite values.
+    fn coefficients<'n>(&self, root: &'n Node) -> Result<Coefficients<'n>, CalibFileError> {
+        let (dk, dn) = self.required(root, DISTORTION_KEYS)?;
+        let (r, c, d) = self.matrix(dk, dn)?;
+        if r != 1 && c != 1 {
+            return Err(self.err(
+                Some(dn.line),
+                Some(dk),
+                format!("expected 1 × N or N × 1, found {r} × {c}"),
+            ));
+        }
+        if let Some(i) = d.iter().position(|v| !v.is_finite()) {
+            return Err(self.err(
+                Some(dn.line),
+                Some(dk),
+                format!(
+                    "coefficient {} is {}: every coefficient must be finite",
+                    i + 1,
+                    d[i]
+                ),
+            ));
+        }
+        Ok(Coefficients {
+            key: dk,
+            node: dn,
+            values: d,
+        })
+    }
+
+    /// The lens model: ROS `distortion_model` (with its coefficient count checked), or OpenCV's
+    /// sample's `fisheye_model`.
+    fn lens_model(&self, root: &Node, d: &Coefficients) -> Result<LensModel, CalibFileError> {
+        let mut lens = LensModel::RadialTangential;
+        if let Some(m) = root.get("distortion_model") {
+            let name = m.as_str().unwrap_or_default().trim().to_string();
+            lens = match name.as_str() {
+                "plumb_bob" | "rational_polynomial" => LensModel::RadialTangential,
+                "equidistant" | "fisheye" => LensModel::Fisheye,
+                other => {
+                    return Err(self.err(
+                        Some(m.line),
+                        Some("distortion_model"),
+                        format!("unknown or unsupported distortion model '{other}' (supported: plumb_bob, rational_polynomial, equidistant)"),
+                    ))
+                }
+            };
+            let n = d.values.len();
+            let n_ok = match name.as_str() {
+                "plumb_bob" => matches!(n, 4 | 5),
+                "rational_polynomial" => n == 8,
+                _ => n == 4,
+            };
+            if !n_ok {
+                return Err(self.at(
+                    d,
+                    format!(
+                        "distortion_model '{name}' takes {} coefficients, found {}",
+                        match name.as_str() {
+                            "plumb_bob" => "5",
+                            "rational_polynomial" => "8",
+                            _ => "4",
+                        },
+                        n
+                    ),
+                ));
+            }
+        }
+        if let Some(m) = root.get("fisheye_model") {
+            match m.as_i64() {
+                Some(0) => {}
+                Some(1) => lens = LensModel::Fisheye,
+                _ => {
+                    return Err(self.err(
+                        Some(m.line),
+                        Some("fisheye_model"),
+                        format!("expected 0 or 1, found '{}'", show(m)),
+                    ))
+                }
+            }
+        }
+        Ok(lens)
+    }
+
+    /// The distortion of `lens` from the coefficients (4 for fisheye; 4, 5 or 8 otherwise).
+    fn distortion(&self, lens: LensModel, d: &Coefficients) -> Result<Distortion, CalibFileError> {
+        let v = &d.values;
+        if lens == LensModel::Fisheye {
+            if v.len() != 4 {
+                return Err(self.at(
+                    d,
+                    format!(
+                        "the fisheye model takes 4 coefficients (k1 k2 k3 k4), found {}",
+                        v.len()
+                    ),
+                ));
+            }
+            Ok(Distortion::fisheye([v[0], v[1], v[2], v[3]]))
+        } else {
+            Distortion::from_opencv(v).ok_or_else(|| {
+                self.at(d, format!("expected 4, 5 or 8 coefficients, found {} (thin-prism/tilted models are not supported)", v.len()))
+            })
+        }
+    }
+
+    /// The image size (px): positive, at most 100000 each way.
+    fn image_size(&self, root: &Node) -> Result<(u32, u32), CalibFileError> {
+        let (wk, wn) = self.required(root, WIDTH_KEYS)?;
+        let (hk, hn) = self.required(root, HEIGHT_KEYS)?;
+        let (width_px, height_px) = (self.positive_int(wk, wn)?, self.positive_int(hk, hn)?);
+        if width_px > 100_000 || height_px > 100_000 {
+            return Err(self.err(
+                Some(wn.line),
+                Some(wk),
+                format!("image size {width_px}×{height_px} px is beyond the 100000 px accepted"),
+            ));
+        }
+        Ok((width_px, height_px))
+    }
+
+    /// The optional board size (`board_width`, `board_height`: inner corners).
+    fn board(&self, root: &Node) -> Result<Option<(u32, u32)>, CalibFileError> {
+        Ok(match (root.get("board_width"), root.get("board_height")) {
+            (Some(w), Some(h)) => Some((
+                self.positive_int("board_width", w)?,
+                self.positive_int("board_height", h)?,
+            )),
+            _ => None,
+        })
+    }
+
+    /// The optional OpenCV flag word (`flags`).
+    fn flags(&self, root: &Node) -> Result<Option<i32>, CalibFileError> {
+        Ok(match root.get("flags") {
+            Some(n) => Some(
+                n.as_i64()
+                    .and_then(|v| i32::try_from(v).ok())
+                    .ok_or_else(|| {
+                        self.err(
+                            Some(n.line),
+                            Some("flags"),
+                            format!("expected an integer, found '{}'", show(n)),
+                        )
+                    })?,
+            ),
+            None => None,
+        })
+    }
+
+    /// The optional per-view extrinsics (`extrinsic_parameters`, N × 6).
+    fn extrinsics(&self, root: &Node) -> Result<Vec<[f64; 6]>, CalibFileError> {
+        Ok(match root.get("extrinsic_parameters") {
+            Some(n) => {
+                let (r, c, d) = self.matrix("extrinsic_parameters", n)?;
+                if c != 6 {
+                    return Err(self.err(
+                        Some(n.line),
+                        Some("extrinsic_parameters"),
+                        format!("expected N × 6, found {r} × {c}"),
+                    ));
+                }
+                d.chunks_exact(6)
+                    .map(|x| [x[0], x[1], x[2], x[3], x[4], x[5]])
+                    .collect()
+            }
+            None => Vec::new(),
+        })
+    }
+
+    /// The optional view names (`view_names`).
+    fn view_names(&self, root: &Node) -> Result<Vec<String>, CalibFileError> {
+        Ok(match root.get("view_names") {
+            Some(n) => n
+                .as_seq()
+                .ok_or_else(|| {
+                    self.err(Some(n.line), Some("view_names"), "expected a list of names")
+                })?
+                .iter()
+                .map(|x| x.as_str().unwrap_or_default().to_string())
+                .collect(),
+            None => Vec::new(),
+        })
+    }
 }
 
 /// Checks that the distortion is a lens (see the module docs): `Err` for an absurd model,
