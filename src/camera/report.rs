@@ -192,10 +192,8 @@ fn recipe(cal: &Calibration) -> String {
 /// The whole report as Markdown. `source` names the input folder.
 pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> String {
     let c = &cal.camera;
-    let s = &cal.std_devs;
     let b = &cal.options.board;
     let mut o = String::new();
-    let _ = s;
     let _ = writeln!(o, "# Camera calibration: {source}\n");
     let _ = writeln!(
         o,
@@ -209,6 +207,27 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
     );
     let _ = writeln!(o, "**{}**\n", cal.summary_line());
     o.push_str(&recipe(cal));
+    write_result(&mut o, cal);
+    let _ = writeln!(
+        o,
+        "\n## Views\n\n{}",
+        views_table(Some(cal), set).render(Format::Markdown)
+    );
+    write_gross_errors(&mut o, cal);
+    write_coverage(&mut o, cal);
+    write_uncertainty(&mut o, cal);
+    write_holdout(&mut o, cal);
+    write_files_not_used(&mut o, set, b);
+    if !o.ends_with('\n') {
+        o.push('\n');
+    }
+    o
+}
+
+/// The result section: RMS, warnings and the parameter table with σ.
+fn write_result(o: &mut String, cal: &Calibration) {
+    let c = &cal.camera;
+    let s = &cal.std_devs;
     let _ = writeln!(
         o,
         "\n## Result\n\nRMS reprojection error **{:.4} px** over {} views ({} points). Board orientations span {:.1}°.\n",
@@ -240,11 +259,10 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
         );
     }
     o.push_str("\nσ are standard deviations from the Jacobian at the optimum, scaled by the residual RMS; k₂, k₃ trade off against each other and are poorly determined individually.\n");
-    let _ = writeln!(
-        o,
-        "\n## Views\n\n{}",
-        views_table(Some(cal), set).render(Format::Markdown)
-    );
+}
+
+/// The gross errors, flagged and repeated views, one line each.
+fn write_gross_errors(o: &mut String, cal: &Calibration) {
     o.push_str("\n## Gross errors, flagged and repeated views\n\n");
     if let Some(g) = &cal.gross {
         let _ = writeln!(
@@ -287,6 +305,10 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
     if let Some(n) = &cal.rejection_note {
         let _ = writeln!(o, "- kept: {n}");
     }
+}
+
+/// The corner coverage: share of cells and the count per cell.
+fn write_coverage(o: &mut String, cal: &Calibration) {
     let cov = &cal.coverage;
     let _ = writeln!(
         o,
@@ -303,6 +325,10 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
         let _ = writeln!(o, "{}", row.join(""));
     }
     o.push_str("```\n");
+}
+
+/// The projection uncertainty inside the observed region and over the image.
+fn write_uncertainty(o: &mut String, cal: &Calibration) {
     o.push_str("\n## Projection uncertainty\n\n");
     match &cal.uncertainty {
         Some(u) => {
@@ -322,6 +348,10 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
         }
         None => o.push_str("Not available (the parameter covariance is singular).\n"),
     }
+}
+
+/// The hold-out check: the two halves and their differences, or why it was not done.
+fn write_holdout(o: &mut String, cal: &Calibration) {
     o.push_str("\n## Hold-out check\n\n");
     match &cal.holdout {
         HoldOut::Done {
@@ -391,6 +421,10 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
             let _ = writeln!(o, "Not done: {why}.");
         }
     }
+}
+
+/// The files not used and the count of files ignored.
+fn write_files_not_used(o: &mut String, set: &DetectionSet, b: &super::BoardGeometry) {
     let failed: Vec<String> = set
         .failures()
         .map(|v| {
@@ -412,8 +446,4 @@ pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> S
             set.ignored_files
         );
     }
-    if !o.ends_with('\n') {
-        o.push('\n');
-    }
-    o
 }
