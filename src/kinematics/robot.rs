@@ -325,6 +325,45 @@ pub(crate) fn fmt_g(v: f64) -> String {
     }
 }
 
+/// A span of the file's text (bytes).
+type Span = std::ops::Range<usize>;
+/// The `variables`, in order, with the span of each name.
+type Names = Vec<(String, Span)>;
+
+/// One `[[row]]` table being checked, with its line, index and type for messages.
+struct RowIn<'r> {
+    r: &'r Spanned<RowFile>,
+    line: usize,
+    idx: i64,
+    kind: TypeFile,
+}
+
+impl RowIn<'_> {
+    /// The key `name` of this row as messages show it.
+    fn key(&self, name: &str) -> String {
+        format!("row {}: {name}", self.idx)
+    }
+}
+
+/// A row's limits: the key they belong under, the value given and its [min, max] (file units;
+/// `None` for a fixed row).
+struct RowLimits<'r> {
+    key: &'static str,
+    given: &'r Option<Spanned<Vec<f64>>>,
+    range: Option<(f64, f64)>,
+}
+
+/// What the rows say about the variables, gathered row by row.
+struct VariableUse {
+    /// Per variable: limits from revolute (rad) and prismatic (mm) rows.
+    limits: Vec<Option<(f64, f64)>>,
+    continuum_rows: usize,
+    /// Intersection of the continuum rows' limits (°).
+    continuum_limits: (f64, f64),
+    /// Per variable: whether a row uses it.
+    used: Vec<bool>,
+}
+
 struct Builder<'a> {
     text: &'a str,
     file: &'a str,
@@ -373,331 +412,37 @@ impl Builder<'_> {
     }
 
     fn build(&self, raw: RobotFile) -> Result<Robot> {
-        // Variables.
-        let mut names: Vec<(String, std::ops::Range<usize>)> = Vec::new();
-        for v in raw.variables.get_ref() {
-            let n = v.get_ref().trim().to_string();
-            if n.is_empty() || names.iter().any(|(m, _)| *m == n) {
-                return Err(self.invalid(
-                    v.span(),
-                    "variables".into(),
-                    format!("\"{n}\""),
-                    "variable names must be non-empty and unique",
-                ));
-            }
-            names.push((n, v.span()));
-        }
-        if names.is_empty() {
-            return Err(self.invalid(
-                raw.variables.span(),
-                "variables".into(),
-                "[]".into(),
-                "the robot needs at least one joint variable",
-            ));
-        }
+        let names = self.variable_names(&raw.variables)?;
         // Continuum segment.
         let continuum = match &raw.continuum {
             None => None,
-            Some(c) => {
-                let cr = c.get_ref();
-                let var = names
-                    .iter()
-                    .position(|(n, _)| n == cr.variable.get_ref())
-                    .ok_or_else(|| {
-                        self.invalid(
-                            cr.variable.span(),
-                            "continuum.variable".into(),
-                            format!("\"{}\"", cr.variable.get_ref()),
-                            "must be one of `variables`",
-                        )
-                    })?;
-                let joints = *cr.joints.get_ref();
-                if !(1..=1000).contains(&joints) {
-                    return Err(self.invalid(
-                        cr.joints.span(),
-                        "continuum.joints".into(),
-                        joints.to_string(),
-                        "must be between 1 and 1000",
-                    ));
-                }
-                let pos = |v: &Spanned<f64>, k: &str| -> Result<f64> {
-                    let x = self.finite(v, k)?;
-                    if x > 0.0 {
-                        Ok(x)
-                    } else {
-                        Err(self.invalid(v.span(), k.into(), format!("{x}"), "must be > 0"))
-                    }
-                };
-                Some(Continuum {
-                    variable: var,
-                    joints: joints as usize,
-                    vertebra_length_mm: pos(
-                        &cr.vertebra_length_mm,
-                        "continuum.vertebra_length_mm",
-                    )?,
-                    link_j1_mm: pos(&cr.link_j1_mm, "continuum.link_j1_mm")?,
-                    link_j2_mm: pos(&cr.link_j2_mm, "continuum.link_j2_mm")?,
-                })
-            }
+            Some(c) => Some(self.continuum(c.get_ref(), &names)?),
         };
         if raw.row.is_empty() {
             return Err(self.inconsistent("no [[row]] tables: the robot has no MDH rows".into()));
         }
         // Rows, in file order; indices must run 1, 2, 3, … with none missing.
         let mut rows = Vec::with_capacity(raw.row.len());
-        let mut limits: Vec<Option<(f64, f64)>> = vec![None; names.len()];
-        let mut continuum_rows = 0usize;
-        let mut continuum_limits = (f64::NEG_INFINITY, f64::INFINITY);
-        let mut used = vec![false; names.len()];
+        let mut uses = VariableUse {
+            limits: vec![None; names.len()],
+            continuum_rows: 0,
+            continuum_limits: (f64::NEG_INFINITY, f64::INFINITY),
+            used: vec![false; names.len()],
+        };
         for (k, r) in raw.row.iter().enumerate() {
-            let rr = r.get_ref();
-            let line = self.line(r.span());
-            let idx = *rr.index.get_ref();
-            let want = k as i64 + 1;
-            if idx != want {
-                let msg = if idx > want {
-                    format!("row index {want} is missing: the row at line {} has index = {idx} where {want} was expected (rows must be numbered 1, 2, 3, … in order)", self.line(rr.index.span()))
-                } else {
-                    format!("row at line {} has index = {idx} where {want} was expected: duplicated or out-of-order row", self.line(rr.index.span()))
-                };
-                return Err(self.inconsistent(msg));
-            }
-            let key = |name: &str| format!("row {idx}: {name}");
-            let alpha_deg = self.finite(&rr.alpha_deg, &key("alpha_deg"))?;
-            let d_mm = self.finite(&rr.d_mm, &key("d_mm"))?;
-            let theta_deg = self.finite(&rr.theta_deg, &key("theta_deg"))?;
-            let (a_mm, a_is_module_pitch) = match rr.a_mm.get_ref() {
-                LengthFile::Mm(x) => {
-                    let s = Spanned::new(rr.a_mm.span(), *x);
-                    (self.finite(&s, &key("a_mm"))?, false)
-                }
-                LengthFile::Symbol(s) if s == "L2" => match &continuum {
-                    Some(c) => (c.pitch_mm(), true),
-                    None => {
-                        return Err(self.invalid(
-                            rr.a_mm.span(),
-                            key("a_mm"),
-                            "\"L2\"".into(),
-                            "\"L2\" (the module pitch) needs a [continuum] table",
-                        ))
-                    }
-                },
-                LengthFile::Symbol(s) => {
-                    return Err(self.invalid(
-                        rr.a_mm.span(),
-                        key("a_mm"),
-                        format!("\"{s}\""),
-                        "must be a number (mm) or \"L2\" (the continuum module pitch)",
-                    ))
-                }
-            };
-            let kind = *rr.kind.get_ref();
-            let var_idx = match (&rr.variable, kind) {
-                (Some(v), TypeFile::Fixed) => {
-                    return Err(self.invalid(
-                        v.span(),
-                        key("variable"),
-                        format!("\"{}\"", v.get_ref()),
-                        "a fixed row has no joint variable",
-                    ))
-                }
-                (None, TypeFile::Revolute | TypeFile::Prismatic) => {
-                    return Err(KinematicsError::InvalidValue {
-                        file: self.file.into(),
-                        line,
-                        key: key("variable"),
-                        value: "(missing)".into(),
-                        expected: format!("a {kind:?} row needs `variable`, one of `variables`")
-                            .to_lowercase(),
-                    })
-                }
-                (Some(v), _) => Some(
-                    names
-                        .iter()
-                        .position(|(n, _)| n == v.get_ref())
-                        .ok_or_else(|| {
-                            self.invalid(
-                                v.span(),
-                                key("variable"),
-                                format!("\"{}\"", v.get_ref()),
-                                "must be one of `variables`",
-                            )
-                        })?,
-                ),
-                (None, TypeFile::Continuum) => match &continuum {
-                    Some(c) => Some(c.variable),
-                    None => {
-                        return Err(KinematicsError::InvalidValue {
-                            file: self.file.into(),
-                            line,
-                            key: key("type"),
-                            value: "\"continuum\"".into(),
-                            expected: "a continuum row needs a [continuum] table".into(),
-                        })
-                    }
-                },
-                (None, TypeFile::Fixed) => None,
-            };
-            // Limits: degrees for revolute/continuum rows, mm for prismatic; none for fixed.
-            let (want_key, have, other) = match kind {
-                TypeFile::Revolute | TypeFile::Continuum => {
-                    ("limits_deg", &rr.limits_deg, &rr.limits_mm)
-                }
-                TypeFile::Prismatic => ("limits_mm", &rr.limits_mm, &rr.limits_deg),
-                TypeFile::Fixed => ("", &None, &None),
-            };
-            if let Some(o) = other {
-                let wrong = if want_key == "limits_deg" {
-                    "limits_mm"
-                } else {
-                    "limits_deg"
-                };
-                return Err(self.invalid(
-                    o.span(),
-                    key(wrong),
-                    format!("{:?}", o.get_ref()),
-                    &format!(
-                        "a {} row takes {want_key}",
-                        format!("{kind:?}").to_lowercase()
-                    ),
-                ));
-            }
-            if kind == TypeFile::Fixed {
-                if let Some(l) = rr.limits_deg.as_ref().or(rr.limits_mm.as_ref()) {
-                    return Err(self.invalid(
-                        l.span(),
-                        key("limits"),
-                        format!("{:?}", l.get_ref()),
-                        "a fixed row has no limits",
-                    ));
-                }
-            }
-            let lim = match (kind, have) {
-                (TypeFile::Fixed, _) => None,
-                (_, None) => {
-                    return Err(KinematicsError::InvalidValue {
-                        file: self.file.into(),
-                        line,
-                        key: key(want_key),
-                        value: "(missing)".into(),
-                        expected: "every joint row needs its limits [min, max]".into(),
-                    })
-                }
-                (_, Some(l)) => {
-                    let v = l.get_ref();
-                    let shown = format!(
-                        "[{}]",
-                        v.iter().map(|x| fmt_g(*x)).collect::<Vec<_>>().join(", ")
-                    );
-                    if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
-                        return Err(self.invalid(
-                            l.span(),
-                            key(want_key),
-                            shown,
-                            "must be two finite numbers [min, max]",
-                        ));
-                    }
-                    if v[0] >= v[1] {
-                        return Err(self.invalid(
-                            l.span(),
-                            key(want_key),
-                            shown,
-                            "inverted limits: min must be < max",
-                        ));
-                    }
-                    Some((v[0], v[1]))
-                }
-            };
-            let drive = match (kind, var_idx) {
-                (TypeFile::Fixed, _) | (_, None) => Drive::Fixed,
-                (TypeFile::Revolute, Some(v)) => Drive::Revolute { var: v, scale: 1.0 },
-                (TypeFile::Prismatic, Some(v)) => Drive::Prismatic { var: v },
-                (TypeFile::Continuum, Some(v)) => {
-                    let n = continuum.as_ref().map_or(1, |c| c.joints) as f64;
-                    Drive::Revolute {
-                        var: v,
-                        scale: 1.0 / n,
-                    }
-                }
-            };
-            if let (Some(v), Some((lo, hi))) = (var_idx, lim) {
-                used[v] = true;
-                if kind == TypeFile::Continuum {
-                    continuum_rows += 1;
-                    continuum_limits = (continuum_limits.0.max(lo), continuum_limits.1.min(hi));
-                } else {
-                    let is_angle = kind == TypeFile::Revolute;
-                    let (lo, hi) = if is_angle {
-                        (lo.to_radians(), hi.to_radians())
-                    } else {
-                        (lo, hi)
-                    };
-                    if let Some((plo, phi)) = limits[v] {
-                        if (plo, phi) != (lo, hi) {
-                            return Err(self.invalid(have.as_ref().map_or(r.span(), |l| l.span()), key(want_key), format!("[{}, {}]", fmt_g(lo), fmt_g(hi)), "a variable shared by several rows must have the same limits in each"));
-                        }
-                    }
-                    limits[v] = Some((lo, hi));
-                }
-            }
-            let alpha_rad = alpha_deg.to_radians();
-            rows.push(Row {
-                index: idx as usize,
-                frames: rr.frames.clone().unwrap_or_default(),
-                alpha_rad,
-                a_mm,
-                a_is_module_pitch,
-                d_mm,
-                theta_rad: theta_deg.to_radians(),
-                drive,
-                sin_alpha: snap(alpha_rad.sin()),
-                cos_alpha: snap(alpha_rad.cos()),
-            });
+            rows.push(self.row(k, r, &names, continuum.as_ref(), &mut uses)?);
         }
-        let mut kinds = vec![VariableKind::Angle; names.len()];
-        for r in &rows {
-            if let Drive::Prismatic { var } = r.drive {
-                kinds[var] = VariableKind::Length;
-            }
-        }
-        for r in &rows {
-            if let Drive::Revolute { var, .. } = r.drive {
-                if kinds[var] == VariableKind::Length {
-                    return Err(self.inconsistent(format!(
-                        "variable \"{}\" drives both prismatic and revolute rows (row {} is revolute): a variable is either a length or an angle",
-                        names[var].0, r.index
-                    )));
-                }
-            }
-        }
+        let kinds = self.variable_kinds(&rows, &names)?;
         if let Some(c) = &continuum {
-            if continuum_rows != c.joints {
-                let cr = raw
-                    .continuum
-                    .as_ref()
-                    .map(|c| c.get_ref().joints.span())
-                    .unwrap_or(0..0);
-                return Err(self.inconsistent(format!(
-                    "[continuum] joints = {} (line {}) but {} rows have type = \"continuum\": a continuum row is missing or extra",
-                    c.joints,
-                    self.line(cr),
-                    continuum_rows
-                )));
-            }
-            if continuum_limits.0 >= continuum_limits.1 {
-                return Err(self.inconsistent("the continuum rows' limits do not overlap".into()));
-            }
-            let n = c.joints as f64;
-            limits[c.variable] = Some((
-                n * continuum_limits.0.to_radians(),
-                n * continuum_limits.1.to_radians(),
-            ));
-            if rows.iter().any(|r| matches!(r.drive, Drive::Revolute { var, scale } if var == c.variable && scale == 1.0) || matches!(r.drive, Drive::Prismatic { var } if var == c.variable)) {
-                return Err(self.inconsistent(format!("variable \"{}\" is the continuum variable and may only drive continuum rows", names[c.variable].0)));
-            }
+            let joints_span = raw
+                .continuum
+                .as_ref()
+                .map(|c| c.get_ref().joints.span())
+                .unwrap_or(0..0);
+            self.continuum_rows(c, joints_span, &rows, &names, &mut uses)?;
         }
         for (i, (n, span)) in names.iter().enumerate() {
-            if !used[i] {
+            if !uses.used[i] {
                 return Err(self.invalid(
                     span.clone(),
                     "variables".into(),
@@ -709,7 +454,7 @@ impl Builder<'_> {
         let variables = names
             .into_iter()
             .zip(kinds)
-            .zip(limits)
+            .zip(uses.limits)
             .map(|(((name, _), kind), lim)| {
                 let (min, max) = lim.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
                 Variable {
@@ -727,6 +472,408 @@ impl Builder<'_> {
             rows,
             continuum,
         })
+    }
+
+    /// The `variables` list: non-empty, unique names with their spans.
+    fn variable_names(&self, variables: &Spanned<Vec<Spanned<String>>>) -> Result<Names> {
+        let mut names: Names = Vec::new();
+        for v in variables.get_ref() {
+            let n = v.get_ref().trim().to_string();
+            if n.is_empty() || names.iter().any(|(m, _)| *m == n) {
+                return Err(self.invalid(
+                    v.span(),
+                    "variables".into(),
+                    format!("\"{n}\""),
+                    "variable names must be non-empty and unique",
+                ));
+            }
+            names.push((n, v.span()));
+        }
+        if names.is_empty() {
+            return Err(self.invalid(
+                variables.span(),
+                "variables".into(),
+                "[]".into(),
+                "the robot needs at least one joint variable",
+            ));
+        }
+        Ok(names)
+    }
+
+    /// The `[continuum]` table: a known variable, 1–1000 joints and positive lengths.
+    fn continuum(&self, cr: &ContinuumFile, names: &[(String, Span)]) -> Result<Continuum> {
+        let var = names
+            .iter()
+            .position(|(n, _)| n == cr.variable.get_ref())
+            .ok_or_else(|| {
+                self.invalid(
+                    cr.variable.span(),
+                    "continuum.variable".into(),
+                    format!("\"{}\"", cr.variable.get_ref()),
+                    "must be one of `variables`",
+                )
+            })?;
+        let joints = *cr.joints.get_ref();
+        if !(1..=1000).contains(&joints) {
+            return Err(self.invalid(
+                cr.joints.span(),
+                "continuum.joints".into(),
+                joints.to_string(),
+                "must be between 1 and 1000",
+            ));
+        }
+        let pos = |v: &Spanned<f64>, k: &str| -> Result<f64> {
+            let x = self.finite(v, k)?;
+            if x > 0.0 {
+                Ok(x)
+            } else {
+                Err(self.invalid(v.span(), k.into(), format!("{x}"), "must be > 0"))
+            }
+        };
+        Ok(Continuum {
+            variable: var,
+            joints: joints as usize,
+            vertebra_length_mm: pos(&cr.vertebra_length_mm, "continuum.vertebra_length_mm")?,
+            link_j1_mm: pos(&cr.link_j1_mm, "continuum.link_j1_mm")?,
+            link_j2_mm: pos(&cr.link_j2_mm, "continuum.link_j2_mm")?,
+        })
+    }
+
+    /// The `k`-th `[[row]]` table (0-based): index, values, variable, limits and drive; its
+    /// variable's use and limits are recorded in `uses`.
+    fn row(
+        &self,
+        k: usize,
+        r: &Spanned<RowFile>,
+        names: &[(String, Span)],
+        continuum: Option<&Continuum>,
+        uses: &mut VariableUse,
+    ) -> Result<Row> {
+        let rr = r.get_ref();
+        let line = self.line(r.span());
+        let idx = *rr.index.get_ref();
+        let want = k as i64 + 1;
+        if idx != want {
+            let msg = if idx > want {
+                format!("row index {want} is missing: the row at line {} has index = {idx} where {want} was expected (rows must be numbered 1, 2, 3, … in order)", self.line(rr.index.span()))
+            } else {
+                format!("row at line {} has index = {idx} where {want} was expected: duplicated or out-of-order row", self.line(rr.index.span()))
+            };
+            return Err(self.inconsistent(msg));
+        }
+        let row = RowIn {
+            r,
+            line,
+            idx,
+            kind: *rr.kind.get_ref(),
+        };
+        let key = |name: &str| row.key(name);
+        let alpha_deg = self.finite(&rr.alpha_deg, &key("alpha_deg"))?;
+        let d_mm = self.finite(&rr.d_mm, &key("d_mm"))?;
+        let theta_deg = self.finite(&rr.theta_deg, &key("theta_deg"))?;
+        let (a_mm, a_is_module_pitch) = self.row_a_mm(&row, continuum)?;
+        let var_idx = self.row_variable(&row, names, continuum)?;
+        let lim = self.row_limits(&row)?;
+        let kind = row.kind;
+        let drive = match (kind, var_idx) {
+            (TypeFile::Fixed, _) | (_, None) => Drive::Fixed,
+            (TypeFile::Revolute, Some(v)) => Drive::Revolute { var: v, scale: 1.0 },
+            (TypeFile::Prismatic, Some(v)) => Drive::Prismatic { var: v },
+            (TypeFile::Continuum, Some(v)) => {
+                let n = continuum.map_or(1, |c| c.joints) as f64;
+                Drive::Revolute {
+                    var: v,
+                    scale: 1.0 / n,
+                }
+            }
+        };
+        if let (Some(v), Some(range)) = (var_idx, lim.range) {
+            self.record_limits(&row, v, range, &lim, uses)?;
+        }
+        let alpha_rad = alpha_deg.to_radians();
+        Ok(Row {
+            index: idx as usize,
+            frames: rr.frames.clone().unwrap_or_default(),
+            alpha_rad,
+            a_mm,
+            a_is_module_pitch,
+            d_mm,
+            theta_rad: theta_deg.to_radians(),
+            drive,
+            sin_alpha: snap(alpha_rad.sin()),
+            cos_alpha: snap(alpha_rad.cos()),
+        })
+    }
+
+    /// A row's `a_mm`: a finite number, or "L2" (the module pitch, needing `[continuum]`);
+    /// whether it is the module pitch.
+    fn row_a_mm(&self, row: &RowIn, continuum: Option<&Continuum>) -> Result<(f64, bool)> {
+        let rr = row.r.get_ref();
+        Ok(match rr.a_mm.get_ref() {
+            LengthFile::Mm(x) => {
+                let s = Spanned::new(rr.a_mm.span(), *x);
+                (self.finite(&s, &row.key("a_mm"))?, false)
+            }
+            LengthFile::Symbol(s) if s == "L2" => match continuum {
+                Some(c) => (c.pitch_mm(), true),
+                None => {
+                    return Err(self.invalid(
+                        rr.a_mm.span(),
+                        row.key("a_mm"),
+                        "\"L2\"".into(),
+                        "\"L2\" (the module pitch) needs a [continuum] table",
+                    ))
+                }
+            },
+            LengthFile::Symbol(s) => {
+                return Err(self.invalid(
+                    rr.a_mm.span(),
+                    row.key("a_mm"),
+                    format!("\"{s}\""),
+                    "must be a number (mm) or \"L2\" (the continuum module pitch)",
+                ))
+            }
+        })
+    }
+
+    /// A row's joint variable (index into `names`): none for a fixed row, required for
+    /// revolute and prismatic rows, the continuum variable by default for continuum rows.
+    fn row_variable(
+        &self,
+        row: &RowIn,
+        names: &[(String, Span)],
+        continuum: Option<&Continuum>,
+    ) -> Result<Option<usize>> {
+        let rr = row.r.get_ref();
+        let (kind, key) = (row.kind, |name: &str| row.key(name));
+        Ok(match (&rr.variable, kind) {
+            (Some(v), TypeFile::Fixed) => {
+                return Err(self.invalid(
+                    v.span(),
+                    key("variable"),
+                    format!("\"{}\"", v.get_ref()),
+                    "a fixed row has no joint variable",
+                ))
+            }
+            (None, TypeFile::Revolute | TypeFile::Prismatic) => {
+                return Err(KinematicsError::InvalidValue {
+                    file: self.file.into(),
+                    line: row.line,
+                    key: key("variable"),
+                    value: "(missing)".into(),
+                    expected: format!("a {kind:?} row needs `variable`, one of `variables`")
+                        .to_lowercase(),
+                })
+            }
+            (Some(v), _) => Some(
+                names
+                    .iter()
+                    .position(|(n, _)| n == v.get_ref())
+                    .ok_or_else(|| {
+                        self.invalid(
+                            v.span(),
+                            key("variable"),
+                            format!("\"{}\"", v.get_ref()),
+                            "must be one of `variables`",
+                        )
+                    })?,
+            ),
+            (None, TypeFile::Continuum) => match continuum {
+                Some(c) => Some(c.variable),
+                None => {
+                    return Err(KinematicsError::InvalidValue {
+                        file: self.file.into(),
+                        line: row.line,
+                        key: key("type"),
+                        value: "\"continuum\"".into(),
+                        expected: "a continuum row needs a [continuum] table".into(),
+                    })
+                }
+            },
+            (None, TypeFile::Fixed) => None,
+        })
+    }
+
+    /// A row's limits under the key of its type, as [min, max] in the file's units.
+    fn row_limits<'r>(&self, row: &RowIn<'r>) -> Result<RowLimits<'r>> {
+        let rr = row.r.get_ref();
+        let (kind, key) = (row.kind, |name: &str| row.key(name));
+        // Limits: degrees for revolute/continuum rows, mm for prismatic; none for fixed.
+        let (want_key, have, other) = match kind {
+            TypeFile::Revolute | TypeFile::Continuum => {
+                ("limits_deg", &rr.limits_deg, &rr.limits_mm)
+            }
+            TypeFile::Prismatic => ("limits_mm", &rr.limits_mm, &rr.limits_deg),
+            TypeFile::Fixed => ("", &None, &None),
+        };
+        if let Some(o) = other {
+            let wrong = if want_key == "limits_deg" {
+                "limits_mm"
+            } else {
+                "limits_deg"
+            };
+            return Err(self.invalid(
+                o.span(),
+                key(wrong),
+                format!("{:?}", o.get_ref()),
+                &format!(
+                    "a {} row takes {want_key}",
+                    format!("{kind:?}").to_lowercase()
+                ),
+            ));
+        }
+        if kind == TypeFile::Fixed {
+            if let Some(l) = rr.limits_deg.as_ref().or(rr.limits_mm.as_ref()) {
+                return Err(self.invalid(
+                    l.span(),
+                    key("limits"),
+                    format!("{:?}", l.get_ref()),
+                    "a fixed row has no limits",
+                ));
+            }
+        }
+        let range = match (kind, have) {
+            (TypeFile::Fixed, _) => None,
+            (_, None) => {
+                return Err(KinematicsError::InvalidValue {
+                    file: self.file.into(),
+                    line: row.line,
+                    key: key(want_key),
+                    value: "(missing)".into(),
+                    expected: "every joint row needs its limits [min, max]".into(),
+                })
+            }
+            (_, Some(l)) => {
+                let v = l.get_ref();
+                let shown = format!(
+                    "[{}]",
+                    v.iter().map(|x| fmt_g(*x)).collect::<Vec<_>>().join(", ")
+                );
+                if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
+                    return Err(self.invalid(
+                        l.span(),
+                        key(want_key),
+                        shown,
+                        "must be two finite numbers [min, max]",
+                    ));
+                }
+                if v[0] >= v[1] {
+                    return Err(self.invalid(
+                        l.span(),
+                        key(want_key),
+                        shown,
+                        "inverted limits: min must be < max",
+                    ));
+                }
+                Some((v[0], v[1]))
+            }
+        };
+        Ok(RowLimits {
+            key: want_key,
+            given: have,
+            range,
+        })
+    }
+
+    /// Records that the row uses variable `v` with limits `(lo, hi)` (file units): continuum
+    /// rows' limits are intersected, others converted and checked equal across rows.
+    fn record_limits(
+        &self,
+        row: &RowIn,
+        v: usize,
+        (lo, hi): (f64, f64),
+        lim: &RowLimits,
+        uses: &mut VariableUse,
+    ) -> Result<()> {
+        let kind = row.kind;
+        uses.used[v] = true;
+        if kind == TypeFile::Continuum {
+            uses.continuum_rows += 1;
+            uses.continuum_limits = (
+                uses.continuum_limits.0.max(lo),
+                uses.continuum_limits.1.min(hi),
+            );
+        } else {
+            let is_angle = kind == TypeFile::Revolute;
+            let (lo, hi) = if is_angle {
+                (lo.to_radians(), hi.to_radians())
+            } else {
+                (lo, hi)
+            };
+            if let Some((plo, phi)) = uses.limits[v] {
+                if (plo, phi) != (lo, hi) {
+                    return Err(self.invalid(
+                        lim.given.as_ref().map_or(row.r.span(), |l| l.span()),
+                        row.key(lim.key),
+                        format!("[{}, {}]", fmt_g(lo), fmt_g(hi)),
+                        "a variable shared by several rows must have the same limits in each",
+                    ));
+                }
+            }
+            uses.limits[v] = Some((lo, hi));
+        }
+        Ok(())
+    }
+
+    /// Each variable's kind: a length when it drives a prismatic row, else an angle; a variable
+    /// driving both kinds is an error.
+    fn variable_kinds(&self, rows: &[Row], names: &[(String, Span)]) -> Result<Vec<VariableKind>> {
+        let mut kinds = vec![VariableKind::Angle; names.len()];
+        for r in rows {
+            if let Drive::Prismatic { var } = r.drive {
+                kinds[var] = VariableKind::Length;
+            }
+        }
+        for r in rows {
+            if let Drive::Revolute { var, .. } = r.drive {
+                if kinds[var] == VariableKind::Length {
+                    return Err(self.inconsistent(format!(
+                        "variable \"{}\" drives both prismatic and revolute rows (row {} is revolute): a variable is either a length or an angle",
+                        names[var].0, r.index
+                    )));
+                }
+            }
+        }
+        Ok(kinds)
+    }
+
+    /// Checks the continuum rows against the `[continuum]` table (count, overlapping limits,
+    /// a variable of their own) and sets the continuum variable's limits, n × the rows' (rad).
+    fn continuum_rows(
+        &self,
+        c: &Continuum,
+        joints_span: Span,
+        rows: &[Row],
+        names: &[(String, Span)],
+        uses: &mut VariableUse,
+    ) -> Result<()> {
+        let continuum_limits = uses.continuum_limits;
+        if uses.continuum_rows != c.joints {
+            return Err(self.inconsistent(format!(
+                "[continuum] joints = {} (line {}) but {} rows have type = \"continuum\": a continuum row is missing or extra",
+                c.joints,
+                self.line(joints_span),
+                uses.continuum_rows
+            )));
+        }
+        if continuum_limits.0 >= continuum_limits.1 {
+            return Err(self.inconsistent("the continuum rows' limits do not overlap".into()));
+        }
+        let n = c.joints as f64;
+        uses.limits[c.variable] = Some((
+            n * continuum_limits.0.to_radians(),
+            n * continuum_limits.1.to_radians(),
+        ));
+        if rows.iter().any(|r| {
+            matches!(r.drive, Drive::Revolute { var, scale } if var == c.variable && scale == 1.0)
+                || matches!(r.drive, Drive::Prismatic { var } if var == c.variable)
+        }) {
+            return Err(self.inconsistent(format!(
+                "variable \"{}\" is the continuum variable and may only drive continuum rows",
+                names[c.variable].0
+            )));
+        }
+        Ok(())
     }
 }
 
