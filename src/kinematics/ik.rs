@@ -269,111 +269,38 @@ pub fn solve(
     settings: &IkSettings,
 ) -> Result<IkSolution> {
     settings.validate()?;
-    robot.check_len(q0.len())?;
-    if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        let var = &robot.variables[i];
-        return Err(KinematicsError::InvalidJoint {
-            name: var.name.clone(),
-            value: *v,
-            unit: var.unit(),
-            expected: "start value must be finite".into(),
-        });
-    }
-    let p = goal.position_mm;
-    if !p.iter().all(|v| v.is_finite()) {
-        return Err(KinematicsError::InvalidTarget {
-            x_mm: p.x,
-            y_mm: p.y,
-            z_mm: p.z,
-            reason: "coordinates must be finite".into(),
-        });
-    }
+    check_start_and_goal(robot, goal, q0)?;
     let tol_rad = settings.tolerance_deg.to_radians();
-    let scale = settings.orientation_scale_mm_per_rad;
-    let n = robot.dof();
-    let mut q = q0.to_vec();
-    robot.clamp(&mut q);
-    let mut j = Matrix6xX::zeros(n);
-    let mut j_try = Matrix6xX::zeros(n);
-    let mut jw = Matrix6xX::zeros(n);
-    let mut pose = robot.jacobian_into(&q, &mut j);
-    let mut res = residual(goal, &pose, scale);
-    let mut lambda = 1.0f64;
+    let mut it = Iteration::start(robot, goal, q0, settings.orientation_scale_mm_per_rad);
     let mut path = Vec::new();
-    let record = |it: usize,
-                  q: &[f64],
-                  res: &Residual,
-                  j: &Matrix6xX<f64>,
-                  pose: &Pose,
-                  path: &mut Vec<PathPoint>| {
-        let m = manipulability(j, Some(&pose.tool_axis()));
-        path.push(PathPoint {
-            iteration: it,
-            q: q.to_vec(),
-            position_error_mm: res.position_mm,
-            orientation_error_deg: res.angle_rad.to_degrees(),
-            det_j: m.det_j,
-            yoshikawa: m.yoshikawa,
-            task_yoshikawa: m.task_yoshikawa.unwrap_or(f64::NAN),
-        });
-    };
     if settings.record_path {
-        record(0, &q, &res, &j, &pose, &mut path);
+        path.push(it.path_point(0));
     }
     let mut termination = Termination::IterationLimit;
     let mut iterations = 0;
-    let mut locked = vec![false; n];
-    let mut dq = vec![0.0; n];
-    let mut q_try = vec![0.0; n];
     while iterations < settings.max_iterations {
-        if res.position_mm <= settings.tolerance_mm && res.angle_rad <= tol_rad {
+        if it.res.position_mm <= settings.tolerance_mm && it.res.angle_rad <= tol_rad {
             termination = Termination::Converged;
             break;
         }
         iterations += 1;
-        weighted_into(goal, &pose, &j, scale, &mut jw);
-        let eta = (0.5 * res.e.norm_squared() + settings.damping_floor_mm2) * lambda;
-        locked.iter_mut().for_each(|l| *l = false);
-        dls_step(&jw, &res.e, eta, &locked, &mut dq);
-        for _ in 0..n {
-            let mut changed = false;
-            for c in 0..n {
-                let var = &robot.variables[c];
-                let at_min = q[c] <= var.min && dq[c] < 0.0;
-                let at_max = q[c] >= var.max && dq[c] > 0.0;
-                if !locked[c] && (at_min || at_max) {
-                    locked[c] = true;
-                    changed = true;
-                }
-            }
-            if !changed {
-                break;
-            }
-            dls_step(&jw, &res.e, eta, &locked, &mut dq);
-        }
-        for c in 0..n {
-            q_try[c] = q[c] + dq[c];
-        }
-        robot.clamp(&mut q_try);
-        let pose_t = robot.jacobian_into(&q_try, &mut j_try);
-        let res_t = residual(goal, &pose_t, scale);
-        if res_t.e.norm_squared() < res.e.norm_squared() {
-            std::mem::swap(&mut q, &mut q_try);
-            std::mem::swap(&mut j, &mut j_try);
-            pose = pose_t;
-            res = res_t;
-            lambda = (lambda * 0.5).max(1.0);
+        weighted_into(goal, &it.pose, &it.j, it.scale, &mut it.jw);
+        let eta = (0.5 * it.res.e.norm_squared() + settings.damping_floor_mm2) * it.lambda;
+        it.step_within_limits(eta);
+        if it.try_step() {
+            it.lambda = (it.lambda * 0.5).max(1.0);
             if settings.record_path {
-                record(iterations, &q, &res, &j, &pose, &mut path);
+                path.push(it.path_point(iterations));
             }
         } else {
-            lambda *= 4.0;
-            if lambda > 1e12 {
+            it.lambda *= 4.0;
+            if it.lambda > 1e12 {
                 termination = Termination::Stalled;
                 break;
             }
         }
     }
+    let Iteration { q, pose, res, .. } = it;
     if termination == Termination::IterationLimit
         && res.position_mm <= settings.tolerance_mm
         && res.angle_rad <= tol_rad
@@ -400,6 +327,137 @@ pub fn solve(
         },
         path,
     })
+}
+
+/// The input errors of [`solve`]: wrong length or non-finite start, non-finite goal position.
+fn check_start_and_goal(robot: &Robot, goal: &IkGoal, q0: &[f64]) -> Result<()> {
+    robot.check_len(q0.len())?;
+    if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        let var = &robot.variables[i];
+        return Err(KinematicsError::InvalidJoint {
+            name: var.name.clone(),
+            value: *v,
+            unit: var.unit(),
+            expected: "start value must be finite".into(),
+        });
+    }
+    let p = goal.position_mm;
+    if !p.iter().all(|v| v.is_finite()) {
+        return Err(KinematicsError::InvalidTarget {
+            x_mm: p.x,
+            y_mm: p.y,
+            z_mm: p.z,
+            reason: "coordinates must be finite".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The state of the damped least-squares iteration: the current joints with their pose,
+/// Jacobian and residual, the step-control factor λ, and the work buffers of a step.
+struct Iteration<'a> {
+    robot: &'a Robot,
+    goal: &'a IkGoal,
+    /// ℓ, mm per radian of orientation error.
+    scale: f64,
+    q: Vec<f64>,
+    j: Matrix6xX<f64>,
+    pose: Pose,
+    res: Residual,
+    lambda: f64,
+    /// J_w of the current joints.
+    jw: Matrix6xX<f64>,
+    locked: Vec<bool>,
+    dq: Vec<f64>,
+    q_try: Vec<f64>,
+    j_try: Matrix6xX<f64>,
+}
+
+impl<'a> Iteration<'a> {
+    /// The iteration at `q0` clamped into the limits, λ = 1.
+    fn start(robot: &'a Robot, goal: &'a IkGoal, q0: &[f64], scale: f64) -> Iteration<'a> {
+        let n = robot.dof();
+        let mut q = q0.to_vec();
+        robot.clamp(&mut q);
+        let mut j = Matrix6xX::zeros(n);
+        let j_try = Matrix6xX::zeros(n);
+        let jw = Matrix6xX::zeros(n);
+        let pose = robot.jacobian_into(&q, &mut j);
+        let res = residual(goal, &pose, scale);
+        Iteration {
+            robot,
+            goal,
+            scale,
+            q,
+            j,
+            pose,
+            res,
+            lambda: 1.0,
+            jw,
+            locked: vec![false; n],
+            dq: vec![0.0; n],
+            q_try: vec![0.0; n],
+            j_try,
+        }
+    }
+
+    /// The path point of the current joints, numbered `iteration`.
+    fn path_point(&self, iteration: usize) -> PathPoint {
+        let m = manipulability(&self.j, Some(&self.pose.tool_axis()));
+        PathPoint {
+            iteration,
+            q: self.q.to_vec(),
+            position_error_mm: self.res.position_mm,
+            orientation_error_deg: self.res.angle_rad.to_degrees(),
+            det_j: m.det_j,
+            yoshikawa: m.yoshikawa,
+            task_yoshikawa: m.task_yoshikawa.unwrap_or(f64::NAN),
+        }
+    }
+
+    /// The step Δq of damping `eta` into `dq`, recomputed with every joint that sits on a limit
+    /// and would step outwards locked, until no more joints lock.
+    fn step_within_limits(&mut self, eta: f64) {
+        let n = self.q.len();
+        let (q, locked, dq) = (&self.q, &mut self.locked, &mut self.dq);
+        locked.iter_mut().for_each(|l| *l = false);
+        dls_step(&self.jw, &self.res.e, eta, locked, dq);
+        for _ in 0..n {
+            let mut changed = false;
+            for c in 0..n {
+                let var = &self.robot.variables[c];
+                let at_min = q[c] <= var.min && dq[c] < 0.0;
+                let at_max = q[c] >= var.max && dq[c] > 0.0;
+                if !locked[c] && (at_min || at_max) {
+                    locked[c] = true;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            dls_step(&self.jw, &self.res.e, eta, locked, dq);
+        }
+    }
+
+    /// Tries q + Δq (clamped into the limits) and keeps it when it lowers |e|; whether it did.
+    fn try_step(&mut self) -> bool {
+        for c in 0..self.q.len() {
+            self.q_try[c] = self.q[c] + self.dq[c];
+        }
+        self.robot.clamp(&mut self.q_try);
+        let pose_t = self.robot.jacobian_into(&self.q_try, &mut self.j_try);
+        let res_t = residual(self.goal, &pose_t, self.scale);
+        if res_t.e.norm_squared() < self.res.e.norm_squared() {
+            std::mem::swap(&mut self.q, &mut self.q_try);
+            std::mem::swap(&mut self.j, &mut self.j_try);
+            self.pose = pose_t;
+            self.res = res_t;
+            true
+        } else {
+            false
+        }
+    }
 }
 
 /// Result of [`solve_multistart`].
