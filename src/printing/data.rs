@@ -75,17 +75,78 @@ pub fn read_measurements(path: &Path, opts: &ReadOptions) -> Result<Dataset> {
 
 /// Parses measurement CSV text; `path` names it in messages.
 pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<Dataset> {
-    let csv_err = |e: csv::Error| PrintingError::Csv {
-        path: path.into(),
-        line: e.position().map(|p| p.line()).unwrap_or(0),
-        message: e.to_string(),
-    };
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
+    let header = read_header(path, &mut rdr)?;
+    let (factor_names, factor_cols) = factor_columns(path, &header, opts)?;
+    let (responses, response_cols) = response_columns(path, &header, opts, &factor_cols)?;
+    let ignored_columns: Vec<String> = (0..header.names.len())
+        .filter(|c| !factor_cols.contains(c) && !response_cols.contains(c))
+        .map(|c| header.names[c].clone())
+        .collect();
+
+    let records: Vec<csv::StringRecord> = rdr
+        .records()
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| csv_error(path, e))?;
+
+    let factors: Vec<FactorSpec> = factor_names
+        .iter()
+        .zip(&factor_cols)
+        .map(|(n, &c)| {
+            if opts.any_levels {
+                let observed: Vec<String> = records
+                    .iter()
+                    .map(|r| r.get(c).unwrap_or("").to_string())
+                    .collect();
+                FactorSpec::open(n, &observed)
+            } else {
+                standard_factor(n).expect("checked above")
+            }
+        })
+        .collect();
+
+    let layout = Layout {
+        path,
+        header: &header,
+        factor_cols,
+        response_cols,
+    };
+    let rows = records
+        .iter()
+        .map(|rec| layout.observation(&factors, rec))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Dataset {
+        path: path.into(),
+        factors,
+        responses,
+        rows,
+        ignored_columns,
+    })
+}
+
+/// The error of the CSV reader, at its line of file `path`.
+fn csv_error(path: &str, e: csv::Error) -> PrintingError {
+    PrintingError::Csv {
+        path: path.into(),
+        line: e.position().map(|p| p.line()).unwrap_or(0),
+        message: e.to_string(),
+    }
+}
+
+/// A measurement file's header: the names as written, lower-cased, and listed for messages.
+struct Header {
+    names: Vec<String>,
+    lower: Vec<String>,
+    found: String,
+}
+
+/// The header of `rdr`, refused when a column name repeats (case-insensitively).
+fn read_header(path: &str, rdr: &mut csv::Reader<&[u8]>) -> Result<Header> {
     let header: Vec<String> = rdr
         .headers()
-        .map_err(csv_err)?
+        .map_err(|e| csv_error(path, e))?
         .iter()
         .map(|h| h.to_string())
         .collect();
@@ -101,7 +162,19 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
             });
         }
     }
+    Ok(Header {
+        names: header,
+        lower,
+        found,
+    })
+}
 
+/// The factor names (lower-cased) and their columns.
+fn factor_columns(
+    path: &str,
+    header: &Header,
+    opts: &ReadOptions,
+) -> Result<(Vec<String>, Vec<usize>)> {
     let factor_names: Vec<String> = match &opts.factors {
         Some(f) => f.iter().map(|s| s.trim().to_ascii_lowercase()).collect(),
         None => standard_factors().into_iter().map(|f| f.name).collect(),
@@ -121,17 +194,26 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
                 ),
             });
         }
-        let c = lower
-            .iter()
-            .position(|h| h == n)
-            .ok_or_else(|| PrintingError::MissingColumn {
+        let c = header.lower.iter().position(|h| h == n).ok_or_else(|| {
+            PrintingError::MissingColumn {
                 path: path.into(),
                 column: n.clone(),
-                found: found.clone(),
-            })?;
+                found: header.found.clone(),
+            }
+        })?;
         factor_cols.push(c);
     }
+    Ok((factor_names, factor_cols))
+}
 
+/// The response names and their columns, none of which may be a factor's.
+fn response_columns(
+    path: &str,
+    header: &Header,
+    opts: &ReadOptions,
+    factor_cols: &[usize],
+) -> Result<(Vec<String>, Vec<usize>)> {
+    let lower = &header.lower;
     let responses: Vec<String> = match &opts.responses {
         Some(r) => r.iter().map(|s| s.trim().to_string()).collect(),
         None => STANDARD_RESPONSES
@@ -148,7 +230,7 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
                 .map(|r| r.0)
                 .collect::<Vec<_>>()
                 .join(", "),
-            found,
+            found: header.found.clone(),
         });
     }
     let mut response_cols = Vec::new();
@@ -159,7 +241,7 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
             .ok_or_else(|| PrintingError::MissingResponse {
                 path: path.into(),
                 column: r.clone(),
-                found: found.clone(),
+                found: header.found.clone(),
             })?;
         if factor_cols.contains(&c) {
             return Err(PrintingError::InvalidParameter {
@@ -170,37 +252,25 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
         }
         response_cols.push(c);
     }
-    let ignored_columns: Vec<String> = (0..header.len())
-        .filter(|c| !factor_cols.contains(c) && !response_cols.contains(c))
-        .map(|c| header[c].clone())
-        .collect();
+    Ok((responses, response_cols))
+}
 
-    let records: Vec<csv::StringRecord> = rdr
-        .records()
-        .collect::<std::result::Result<_, _>>()
-        .map_err(csv_err)?;
+/// Where the factors and responses are in a measurement file's records.
+struct Layout<'a> {
+    path: &'a str,
+    header: &'a Header,
+    factor_cols: Vec<usize>,
+    response_cols: Vec<usize>,
+}
 
-    let factors: Vec<FactorSpec> = factor_names
-        .iter()
-        .zip(&factor_cols)
-        .map(|(n, &c)| {
-            if opts.any_levels {
-                let observed: Vec<String> = records
-                    .iter()
-                    .map(|r| r.get(c).unwrap_or("").to_string())
-                    .collect();
-                FactorSpec::open(n, &observed)
-            } else {
-                standard_factor(n).expect("checked above")
-            }
-        })
-        .collect();
-
-    let mut rows = Vec::with_capacity(records.len());
-    for rec in &records {
+impl Layout<'_> {
+    /// One record: a known level of every factor, and a finite number or a missing mark for
+    /// every response.
+    fn observation(&self, factors: &[FactorSpec], rec: &csv::StringRecord) -> Result<Observation> {
+        let (path, header) = (self.path, &self.header.names);
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
         let mut levels = Vec::with_capacity(factors.len());
-        for (spec, &c) in factors.iter().zip(&factor_cols) {
+        for (spec, &c) in factors.iter().zip(&self.factor_cols) {
             let v = rec.get(c).unwrap_or("");
             let l = spec
                 .parse_level(v)
@@ -218,8 +288,8 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
                 })?;
             levels.push(l);
         }
-        let mut values = Vec::with_capacity(responses.len());
-        for &c in &response_cols {
+        let mut values = Vec::with_capacity(self.response_cols.len());
+        for &c in &self.response_cols {
             let v = rec.get(c).unwrap_or("");
             if MISSING.contains(&v.to_ascii_lowercase().as_str()) {
                 values.push(None);
@@ -238,19 +308,12 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
                 }
             }
         }
-        rows.push(Observation {
+        Ok(Observation {
             line,
             levels,
             values,
-        });
+        })
     }
-    Ok(Dataset {
-        path: path.into(),
-        factors,
-        responses,
-        rows,
-        ignored_columns,
-    })
 }
 
 impl Dataset {
