@@ -67,6 +67,254 @@ pub const PUBLISHED_SOURCE: &str = "datasets/print-model/published_coefficients.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize)]
 pub struct Settings(pub Vec<usize>);
 
+/// The error at `line` of coefficient file `source_name`.
+fn coefficients_error(source_name: &str, line: u64, message: String) -> PrintingError {
+    PrintingError::Coefficients {
+        source_name: source_name.to_string(),
+        line,
+        message,
+    }
+}
+
+/// One line of a coefficient file, as read.
+struct RawCoefficient {
+    line: u64,
+    equation: String,
+    response: String,
+    factor: String,
+    level: String,
+    value: f64,
+    sign: SignSource,
+}
+
+/// Positions of a coefficient file's columns (`sign_in_source` is optional).
+struct Columns {
+    equation: usize,
+    response: usize,
+    factor: usize,
+    level: usize,
+    coefficient: usize,
+    sign: Option<usize>,
+}
+
+/// Every line of a coefficient file: the header's columns, then one coefficient a line.
+fn read_coefficient_lines(source_name: &str, text: &str) -> Result<Vec<RawCoefficient>> {
+    let err = |line: u64, message: String| coefficients_error(source_name, line, message);
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| err(1, e.to_string()))?
+        .iter()
+        .map(|h| h.to_ascii_lowercase())
+        .collect();
+    let col = |name: &str| -> Result<usize> {
+        header.iter().position(|h| h == name).ok_or_else(|| {
+            err(
+                1,
+                format!(
+                    "missing column `{name}`; the header has: {}",
+                    header.join(", ")
+                ),
+            )
+        })
+    };
+    let cols = Columns {
+        equation: col("equation")?,
+        response: col("response")?,
+        factor: col("factor")?,
+        level: col("level")?,
+        coefficient: col("coefficient")?,
+        sign: header.iter().position(|h| h == "sign_in_source"),
+    };
+    let mut raws = Vec::new();
+    for rec in rdr.records() {
+        let rec =
+            rec.map_err(|e| err(e.position().map(|p| p.line()).unwrap_or(0), e.to_string()))?;
+        raws.push(coefficient_line(source_name, &rec, &cols)?);
+    }
+    if raws.is_empty() {
+        return Err(err(1, "no coefficients".into()));
+    }
+    Ok(raws)
+}
+
+/// One record of a coefficient file: a finite coefficient, a known sign source, an equation
+/// and a response.
+fn coefficient_line(
+    source_name: &str,
+    rec: &csv::StringRecord,
+    cols: &Columns,
+) -> Result<RawCoefficient> {
+    let err = |line: u64, message: String| coefficients_error(source_name, line, message);
+    let line = rec.position().map(|p| p.line()).unwrap_or(0);
+    let get = |i: usize| rec.get(i).unwrap_or("").to_string();
+    let vtext = get(cols.coefficient);
+    let value: f64 = vtext
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| {
+            err(
+                line,
+                format!("coefficient '{vtext}' is not a finite number"),
+            )
+        })?;
+    let sign = match cols
+        .sign
+        .map(get)
+        .unwrap_or_default()
+        .to_ascii_lowercase()
+        .as_str()
+    {
+        "" | "printed" => SignSource::Printed,
+        "missing" | "reconstructed" => SignSource::Reconstructed,
+        "fitted" => SignSource::Fitted,
+        "override" => SignSource::Override,
+        other => {
+            return Err(err(
+                line,
+                format!("sign_in_source '{other}' is not printed, missing, fitted or override"),
+            ))
+        }
+    };
+    let equation = get(cols.equation);
+    let response = get(cols.response);
+    if equation.is_empty() || response.is_empty() {
+        return Err(err(line, "equation and response must not be empty".into()));
+    }
+    Ok(RawCoefficient {
+        line,
+        equation,
+        response,
+        factor: get(cols.factor).to_ascii_lowercase(),
+        level: get(cols.level),
+        value,
+        sign,
+    })
+}
+
+/// The factors of a coefficient file: their names and specs.
+fn factors_of(raws: &[RawCoefficient]) -> (Vec<String>, Vec<FactorSpec>) {
+    // Factors: the standard ones in their order, with standard levels when every level in the
+    // file is one of them; other factors (from `fit --any-levels`) with the file's levels.
+    let mut names: Vec<String> = Vec::new();
+    for r in raws.iter().filter(|r| r.factor != "constant") {
+        if !names.contains(&r.factor) {
+            names.push(r.factor.clone());
+        }
+    }
+    let std_order = standard_factors();
+    names.sort_by_key(|n| {
+        std_order
+            .iter()
+            .position(|f| &f.name == n)
+            .unwrap_or(usize::MAX)
+    });
+    let factors: Vec<FactorSpec> = names
+        .iter()
+        .map(|n| {
+            let levels: Vec<String> = raws
+                .iter()
+                .filter(|r| &r.factor == n)
+                .map(|r| r.level.clone())
+                .collect();
+            match standard_factor(n) {
+                Some(s) if levels.iter().all(|l| s.parse_level(l).is_some()) => s,
+                _ => FactorSpec::open(n, &levels),
+            }
+        })
+        .collect();
+    (names, factors)
+}
+
+/// The equations of a coefficient file: one per response, each with one constant and each
+/// factor level's effect at most once.
+fn assemble_equations(
+    source_name: &str,
+    raws: &[RawCoefficient],
+    names: &[String],
+    factors: &[FactorSpec],
+) -> Result<Vec<Equation>> {
+    let err = |line: u64, message: String| coefficients_error(source_name, line, message);
+    let mut equations: Vec<Equation> = Vec::new();
+    let mut intercept_seen: Vec<bool> = Vec::new();
+    for r in raws {
+        let idx = match equations.iter().position(|e| e.equation == r.equation) {
+            Some(i) => {
+                if equations[i].response != r.response {
+                    return Err(err(
+                        r.line,
+                        format!(
+                            "equation {} is for response `{}` above, `{}` here",
+                            r.equation, equations[i].response, r.response
+                        ),
+                    ));
+                }
+                i
+            }
+            None => {
+                if equations.iter().any(|e| e.response == r.response) {
+                    return Err(err(
+                        r.line,
+                        format!("response `{}` has two equations", r.response),
+                    ));
+                }
+                equations.push(Equation {
+                    equation: r.equation.clone(),
+                    response: r.response.clone(),
+                    intercept: f64::NAN,
+                    effects: factors.iter().map(|f| vec![None; f.levels.len()]).collect(),
+                });
+                intercept_seen.push(false);
+                equations.len() - 1
+            }
+        };
+        if r.factor == "constant" {
+            if intercept_seen[idx] {
+                return Err(err(
+                    r.line,
+                    format!("equation {} has two constants", r.equation),
+                ));
+            }
+            intercept_seen[idx] = true;
+            equations[idx].intercept = r.value;
+            continue;
+        }
+        let f = names.iter().position(|n| *n == r.factor).unwrap_or(0);
+        let l = factors[f].parse_level(&r.level).ok_or_else(|| {
+            err(
+                r.line,
+                format!("unknown level '{}' of {}", r.level, factors[f].name),
+            )
+        })?;
+        let slot = &mut equations[idx].effects[f][l];
+        if slot.is_some() {
+            return Err(err(
+                r.line,
+                format!(
+                    "equation {} gives {} = {} twice",
+                    r.equation, r.factor, r.level
+                ),
+            ));
+        }
+        *slot = Some(Coefficient {
+            value: r.value,
+            sign: r.sign,
+        });
+    }
+    for (e, seen) in equations.iter().zip(&intercept_seen) {
+        if !seen {
+            return Err(err(
+                1,
+                format!("equation {} has no constant term", e.equation),
+            ));
+        }
+    }
+    Ok(equations)
+}
+
 impl CoefficientSet {
     /// The published Eqs 2.7–2.11.
     pub fn published() -> CoefficientSet {
@@ -76,208 +324,9 @@ impl CoefficientSet {
 
     /// Parses a coefficient file (format in the module docs).
     pub fn parse(source_name: &str, text: &str) -> Result<CoefficientSet> {
-        let err = |line: u64, message: String| PrintingError::Coefficients {
-            source_name: source_name.to_string(),
-            line,
-            message,
-        };
-        let mut rdr = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let header: Vec<String> = rdr
-            .headers()
-            .map_err(|e| err(1, e.to_string()))?
-            .iter()
-            .map(|h| h.to_ascii_lowercase())
-            .collect();
-        let col = |name: &str| -> Result<usize> {
-            header.iter().position(|h| h == name).ok_or_else(|| {
-                err(
-                    1,
-                    format!(
-                        "missing column `{name}`; the header has: {}",
-                        header.join(", ")
-                    ),
-                )
-            })
-        };
-        let (ce, cr, cf, cl, cc) = (
-            col("equation")?,
-            col("response")?,
-            col("factor")?,
-            col("level")?,
-            col("coefficient")?,
-        );
-        let cs = header.iter().position(|h| h == "sign_in_source");
-
-        struct Raw {
-            line: u64,
-            equation: String,
-            response: String,
-            factor: String,
-            level: String,
-            value: f64,
-            sign: SignSource,
-        }
-        let mut raws = Vec::new();
-        for rec in rdr.records() {
-            let rec =
-                rec.map_err(|e| err(e.position().map(|p| p.line()).unwrap_or(0), e.to_string()))?;
-            let line = rec.position().map(|p| p.line()).unwrap_or(0);
-            let get = |i: usize| rec.get(i).unwrap_or("").to_string();
-            let vtext = get(cc);
-            let value: f64 = vtext
-                .parse()
-                .ok()
-                .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        line,
-                        format!("coefficient '{vtext}' is not a finite number"),
-                    )
-                })?;
-            let sign = match cs
-                .map(get)
-                .unwrap_or_default()
-                .to_ascii_lowercase()
-                .as_str()
-            {
-                "" | "printed" => SignSource::Printed,
-                "missing" | "reconstructed" => SignSource::Reconstructed,
-                "fitted" => SignSource::Fitted,
-                "override" => SignSource::Override,
-                other => {
-                    return Err(err(
-                        line,
-                        format!(
-                            "sign_in_source '{other}' is not printed, missing, fitted or override"
-                        ),
-                    ))
-                }
-            };
-            let equation = get(ce);
-            let response = get(cr);
-            if equation.is_empty() || response.is_empty() {
-                return Err(err(line, "equation and response must not be empty".into()));
-            }
-            raws.push(Raw {
-                line,
-                equation,
-                response,
-                factor: get(cf).to_ascii_lowercase(),
-                level: get(cl),
-                value,
-                sign,
-            });
-        }
-        if raws.is_empty() {
-            return Err(err(1, "no coefficients".into()));
-        }
-
-        // Factors: the standard ones in their order, with standard levels when every level in the
-        // file is one of them; other factors (from `fit --any-levels`) with the file's levels.
-        let mut names: Vec<String> = Vec::new();
-        for r in raws.iter().filter(|r| r.factor != "constant") {
-            if !names.contains(&r.factor) {
-                names.push(r.factor.clone());
-            }
-        }
-        let std_order = standard_factors();
-        names.sort_by_key(|n| {
-            std_order
-                .iter()
-                .position(|f| &f.name == n)
-                .unwrap_or(usize::MAX)
-        });
-        let factors: Vec<FactorSpec> = names
-            .iter()
-            .map(|n| {
-                let levels: Vec<String> = raws
-                    .iter()
-                    .filter(|r| &r.factor == n)
-                    .map(|r| r.level.clone())
-                    .collect();
-                match standard_factor(n) {
-                    Some(s) if levels.iter().all(|l| s.parse_level(l).is_some()) => s,
-                    _ => FactorSpec::open(n, &levels),
-                }
-            })
-            .collect();
-
-        let mut equations: Vec<Equation> = Vec::new();
-        let mut intercept_seen: Vec<bool> = Vec::new();
-        for r in &raws {
-            let idx = match equations.iter().position(|e| e.equation == r.equation) {
-                Some(i) => {
-                    if equations[i].response != r.response {
-                        return Err(err(
-                            r.line,
-                            format!(
-                                "equation {} is for response `{}` above, `{}` here",
-                                r.equation, equations[i].response, r.response
-                            ),
-                        ));
-                    }
-                    i
-                }
-                None => {
-                    if equations.iter().any(|e| e.response == r.response) {
-                        return Err(err(
-                            r.line,
-                            format!("response `{}` has two equations", r.response),
-                        ));
-                    }
-                    equations.push(Equation {
-                        equation: r.equation.clone(),
-                        response: r.response.clone(),
-                        intercept: f64::NAN,
-                        effects: factors.iter().map(|f| vec![None; f.levels.len()]).collect(),
-                    });
-                    intercept_seen.push(false);
-                    equations.len() - 1
-                }
-            };
-            if r.factor == "constant" {
-                if intercept_seen[idx] {
-                    return Err(err(
-                        r.line,
-                        format!("equation {} has two constants", r.equation),
-                    ));
-                }
-                intercept_seen[idx] = true;
-                equations[idx].intercept = r.value;
-                continue;
-            }
-            let f = names.iter().position(|n| *n == r.factor).unwrap_or(0);
-            let l = factors[f].parse_level(&r.level).ok_or_else(|| {
-                err(
-                    r.line,
-                    format!("unknown level '{}' of {}", r.level, factors[f].name),
-                )
-            })?;
-            let slot = &mut equations[idx].effects[f][l];
-            if slot.is_some() {
-                return Err(err(
-                    r.line,
-                    format!(
-                        "equation {} gives {} = {} twice",
-                        r.equation, r.factor, r.level
-                    ),
-                ));
-            }
-            *slot = Some(Coefficient {
-                value: r.value,
-                sign: r.sign,
-            });
-        }
-        for (e, seen) in equations.iter().zip(&intercept_seen) {
-            if !seen {
-                return Err(err(
-                    1,
-                    format!("equation {} has no constant term", e.equation),
-                ));
-            }
-        }
+        let raws = read_coefficient_lines(source_name, text)?;
+        let (names, factors) = factors_of(&raws);
+        let equations = assemble_equations(source_name, &raws, &names, &factors)?;
         Ok(CoefficientSet {
             source: source_name.to_string(),
             factors,
