@@ -25,7 +25,7 @@
 //! p-values: F(df_f, df_error) and two-sided Student t from `statrs`.
 //! Written by hand (on nalgebra's QR) because no maintained Rust crate fits ANOVA models.
 
-use super::data::Dataset;
+use super::data::{Dataset, Observation};
 use super::error::{PrintingError, Result};
 use super::model::{Coefficient, CoefficientSet, Equation, SignSource};
 use nalgebra::{DMatrix, DVector};
@@ -146,8 +146,7 @@ fn least_squares(x: &DMatrix<f64>, y: &DVector<f64>) -> std::result::Result<Ls, 
 /// Fits response `r` of `ds`.
 pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
     let response = ds.responses[r].clone();
-    let used: Vec<&super::data::Observation> =
-        ds.rows.iter().filter(|o| o.values[r].is_some()).collect();
+    let used: Vec<&Observation> = ds.rows.iter().filter(|o| o.values[r].is_some()).collect();
     let n = used.len();
     let n_missing = ds.rows.len() - n;
     if n == 0 {
@@ -159,12 +158,107 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         });
     }
 
-    // Levels present, per factor, in design order.
+    let PresentLevels {
+        present,
+        absent_levels,
+    } = present_levels(ds, &used, &response, n_missing)?;
+    let p = 1 + present.iter().map(|l| l.len() - 1).sum::<usize>();
+    if n <= p {
+        return Err(PrintingError::TooFewObservations {
+            response,
+            n,
+            p,
+            needed: p + 1,
+        });
+    }
+
+    let design = Design::new(ds, &response, r, &used, present);
+    let full = least_squares(&design.x, &design.y).map_err(|c| {
+        let (factor, level) = design.column_name(c);
+        PrintingError::NotEstimable {
+            response: response.clone(),
+            factor,
+            level,
+            detail: format!(
+                "{n} parts; check the design table for levels that always occur together"
+            ),
+        }
+    })?;
+
+    let df_error = n - p;
+    let mse = full.rss / df_error as f64;
+    let y = &design.y;
+    let mean = y.mean();
+    let total_ss: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
+    let anova = design.anova(&full, mse, df_error)?;
+    let model_ss = (total_ss - full.rss).max(0.0);
+    let model_fv = model_ss / (p - 1) as f64 / mse;
+    let model = AnovaRow {
+        source: "model".into(),
+        df: p - 1,
+        seq_ss: model_ss,
+        adj_ss: model_ss,
+        adj_ms: model_ss / (p - 1) as f64,
+        f: model_fv,
+        p: f_sf(p - 1, df_error, model_fv),
+    };
+    let coefficients = design.coefficients(&full, mse, df_error);
+    let summary = design_summary(&used, &design.present, absent_levels);
+
+    Ok(ResponseFit {
+        response,
+        n,
+        n_missing,
+        parameters: p,
+        anova,
+        model,
+        error_df: df_error,
+        error_ss: full.rss,
+        total_df: n - 1,
+        total_ss,
+        s: mse.sqrt(),
+        r_squared: 1.0 - full.rss / total_ss,
+        r_squared_adj: 1.0 - mse / (total_ss / (n - 1) as f64),
+        coefficients,
+        design: summary,
+        labels: ds
+            .factors
+            .iter()
+            .map(|f| {
+                (
+                    f.label.clone(),
+                    f.levels
+                        .iter()
+                        .map(|l| (l.key.clone(), l.label.clone()))
+                        .collect(),
+                )
+            })
+            .collect(),
+    })
+}
+
+/// The levels of each factor that occur among a response's parts.
+struct PresentLevels {
+    /// Per factor, the indices of the levels present, in design order.
+    present: Vec<Vec<usize>>,
+    /// (factor, level) of every level that does not occur.
+    absent_levels: Vec<(String, String)>,
+}
+
+/// Levels present, per factor, in design order, among the parts `used`, and the (factor,
+/// level) of the absent ones; a factor left with one level is an error.
+fn present_levels(
+    ds: &Dataset,
+    used: &[&Observation],
+    response: &str,
+    n_missing: usize,
+) -> Result<PresentLevels> {
+    let n = used.len();
     let mut present: Vec<Vec<usize>> = Vec::new();
     let mut absent_levels = Vec::new();
     for (f, spec) in ds.factors.iter().enumerate() {
         let mut seen = vec![false; spec.levels.len()];
-        for o in &used {
+        for o in used {
             seen[o.levels[f]] = true;
         }
         let lv: Vec<usize> = (0..spec.levels.len()).filter(|&l| seen[l]).collect();
@@ -189,168 +283,189 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         }
         present.push(lv);
     }
-    let p = 1 + present.iter().map(|l| l.len() - 1).sum::<usize>();
-    if n <= p {
-        return Err(PrintingError::TooFewObservations {
-            response,
-            n,
-            p,
-            needed: p + 1,
-        });
-    }
+    Ok(PresentLevels {
+        present,
+        absent_levels,
+    })
+}
 
-    // Design matrix and the column range of each factor.
-    let mut x = DMatrix::<f64>::zeros(n, p);
-    let y = DVector::from_iterator(n, used.iter().map(|o| o.values[r].unwrap_or(f64::NAN)));
-    let mut ranges = Vec::new();
-    let mut col = 1;
-    for lv in &present {
-        ranges.push(col..col + lv.len() - 1);
-        col += lv.len() - 1;
-    }
-    for (i, o) in used.iter().enumerate() {
-        x[(i, 0)] = 1.0;
-        for (f, lv) in present.iter().enumerate() {
-            let pos = lv.iter().position(|&l| l == o.levels[f]).unwrap_or(0);
-            let start = ranges[f].start;
-            if pos + 1 == lv.len() {
-                for c in ranges[f].clone() {
-                    x[(i, c)] = -1.0;
+/// The upper tail of F(df1, df_error) at `f` (NaN when the distribution is undefined).
+fn f_sf(df1: usize, df_error: usize, f: f64) -> f64 {
+    FisherSnedecor::new(df1 as f64, df_error as f64)
+        .map(|d| d.sf(f))
+        .unwrap_or(f64::NAN)
+}
+
+/// One response's design: the levels present per factor, the effect-coded design matrix with
+/// each factor's column range, and the response vector.
+struct Design<'a> {
+    ds: &'a Dataset,
+    response: &'a str,
+    present: Vec<Vec<usize>>,
+    ranges: Vec<std::ops::Range<usize>>,
+    x: DMatrix<f64>,
+    y: DVector<f64>,
+}
+
+impl<'a> Design<'a> {
+    /// The design matrix of the parts `used` for response `r` (module docs: sum-to-zero coding).
+    fn new(
+        ds: &'a Dataset,
+        response: &'a str,
+        r: usize,
+        used: &[&Observation],
+        present: Vec<Vec<usize>>,
+    ) -> Design<'a> {
+        let n = used.len();
+        let p = 1 + present.iter().map(|l| l.len() - 1).sum::<usize>();
+        // Design matrix and the column range of each factor.
+        let mut x = DMatrix::<f64>::zeros(n, p);
+        let y = DVector::from_iterator(n, used.iter().map(|o| o.values[r].unwrap_or(f64::NAN)));
+        let mut ranges = Vec::new();
+        let mut col = 1;
+        for lv in &present {
+            ranges.push(col..col + lv.len() - 1);
+            col += lv.len() - 1;
+        }
+        for (i, o) in used.iter().enumerate() {
+            x[(i, 0)] = 1.0;
+            for (f, lv) in present.iter().enumerate() {
+                let pos = lv.iter().position(|&l| l == o.levels[f]).unwrap_or(0);
+                let start = ranges[f].start;
+                if pos + 1 == lv.len() {
+                    for c in ranges[f].clone() {
+                        x[(i, c)] = -1.0;
+                    }
+                } else {
+                    x[(i, start + pos)] = 1.0;
                 }
-            } else {
-                x[(i, start + pos)] = 1.0;
             }
         }
+        Design {
+            ds,
+            response,
+            present,
+            ranges,
+            x,
+            y,
+        }
     }
-    let column_name = |c: usize| -> (String, String) {
-        for (f, rg) in ranges.iter().enumerate() {
+
+    /// (factor, level) of design column `c`, or ("constant", "").
+    fn column_name(&self, c: usize) -> (String, String) {
+        for (f, rg) in self.ranges.iter().enumerate() {
             if rg.contains(&c) {
-                let l = present[f][c - rg.start];
+                let l = self.present[f][c - rg.start];
                 return (
-                    ds.factors[f].name.clone(),
-                    ds.factors[f].levels[l].key.clone(),
+                    self.ds.factors[f].name.clone(),
+                    self.ds.factors[f].levels[l].key.clone(),
                 );
             }
         }
         ("constant".into(), String::new())
-    };
-    let full = least_squares(&x, &y).map_err(|c| {
-        let (factor, level) = column_name(c);
-        PrintingError::NotEstimable {
-            response: response.clone(),
-            factor,
-            level,
-            detail: format!(
-                "{n} parts; check the design table for levels that always occur together"
-            ),
-        }
-    })?;
-
-    let df_error = n - p;
-    let mse = full.rss / df_error as f64;
-    let mean = y.mean();
-    let total_ss: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
-    let f_dist = |df1: usize, f: f64| -> f64 {
-        FisherSnedecor::new(df1 as f64, df_error as f64)
-            .map(|d| d.sf(f))
-            .unwrap_or(f64::NAN)
-    };
-
-    let mut anova = Vec::new();
-    for (f, rg) in ranges.iter().enumerate() {
-        let seq_ss: f64 = rg.clone().map(|c| full.qty[c].powi(2)).sum();
-        let keep: Vec<usize> = (0..p).filter(|c| !rg.contains(c)).collect();
-        let xr = x.select_columns(&keep);
-        // A sub-model of a full-rank model is full rank.
-        let reduced = least_squares(&xr, &y).map_err(|c| PrintingError::NotEstimable {
-            response: response.clone(),
-            factor: column_name(keep[c]).0,
-            level: column_name(keep[c]).1,
-            detail: "in the model without one factor".into(),
-        })?;
-        let adj_ss = (reduced.rss - full.rss).max(0.0);
-        let df = rg.len();
-        let adj_ms = adj_ss / df as f64;
-        let fv = adj_ms / mse;
-        anova.push(AnovaRow {
-            source: ds.factors[f].name.clone(),
-            df,
-            seq_ss,
-            adj_ss,
-            adj_ms,
-            f: fv,
-            p: f_dist(df, fv),
-        });
     }
-    let model_ss = (total_ss - full.rss).max(0.0);
-    let model_fv = model_ss / (p - 1) as f64 / mse;
-    let model = AnovaRow {
-        source: "model".into(),
-        df: p - 1,
-        seq_ss: model_ss,
-        adj_ss: model_ss,
-        adj_ms: model_ss / (p - 1) as f64,
-        f: model_fv,
-        p: f_dist(p - 1, model_fv),
-    };
 
-    // Coefficients with standard errors.
-    let cov = &full.r_inv * full.r_inv.transpose() * mse;
-    let t_dist = StudentsT::new(0.0, 1.0, df_error as f64).ok();
-    let row = |factor: String, level: String, coef: f64, var: f64, derived: bool| {
-        let se = var.max(0.0).sqrt();
-        let t = coef / se;
-        let p = t_dist
-            .as_ref()
-            .map(|d| 2.0 * d.sf(t.abs()))
-            .unwrap_or(f64::NAN);
-        CoefRow {
-            factor,
-            level,
-            coef,
-            se,
-            t,
-            p,
-            derived,
+    /// One ANOVA row per factor: sequential SS from Qᵀy, adjusted SS from the model without
+    /// the factor, F and p from the adjusted SS.
+    fn anova(&self, full: &Ls, mse: f64, df_error: usize) -> Result<Vec<AnovaRow>> {
+        let p = self.x.ncols();
+        let mut anova = Vec::new();
+        for (f, rg) in self.ranges.iter().enumerate() {
+            let seq_ss: f64 = rg.clone().map(|c| full.qty[c].powi(2)).sum();
+            let keep: Vec<usize> = (0..p).filter(|c| !rg.contains(c)).collect();
+            let xr = self.x.select_columns(&keep);
+            // A sub-model of a full-rank model is full rank.
+            let reduced = least_squares(&xr, &self.y).map_err(|c| PrintingError::NotEstimable {
+                response: self.response.to_string(),
+                factor: self.column_name(keep[c]).0,
+                level: self.column_name(keep[c]).1,
+                detail: "in the model without one factor".into(),
+            })?;
+            let adj_ss = (reduced.rss - full.rss).max(0.0);
+            let df = rg.len();
+            let adj_ms = adj_ss / df as f64;
+            let fv = adj_ms / mse;
+            anova.push(AnovaRow {
+                source: self.ds.factors[f].name.clone(),
+                df,
+                seq_ss,
+                adj_ss,
+                adj_ms,
+                f: fv,
+                p: f_sf(df, df_error, fv),
+            });
         }
-    };
-    let mut coefficients = vec![row(
-        "constant".into(),
-        String::new(),
-        full.beta[0],
-        cov[(0, 0)],
-        false,
-    )];
-    for (f, rg) in ranges.iter().enumerate() {
-        let spec = &ds.factors[f];
-        for (j, c) in rg.clone().enumerate() {
+        Ok(anova)
+    }
+
+    /// Coefficients with standard errors: the constant, then every present level of every
+    /// factor, the last one derived as −Σ of the others.
+    fn coefficients(&self, full: &Ls, mse: f64, df_error: usize) -> Vec<CoefRow> {
+        let cov = &full.r_inv * full.r_inv.transpose() * mse;
+        let t_dist = StudentsT::new(0.0, 1.0, df_error as f64).ok();
+        let row = |factor: String, level: String, coef: f64, var: f64, derived: bool| {
+            let se = var.max(0.0).sqrt();
+            let t = coef / se;
+            let p = t_dist
+                .as_ref()
+                .map(|d| 2.0 * d.sf(t.abs()))
+                .unwrap_or(f64::NAN);
+            CoefRow {
+                factor,
+                level,
+                coef,
+                se,
+                t,
+                p,
+                derived,
+            }
+        };
+        let mut coefficients = vec![row(
+            "constant".into(),
+            String::new(),
+            full.beta[0],
+            cov[(0, 0)],
+            false,
+        )];
+        for (f, rg) in self.ranges.iter().enumerate() {
+            let spec = &self.ds.factors[f];
+            let present = &self.present[f];
+            for (j, c) in rg.clone().enumerate() {
+                coefficients.push(row(
+                    spec.name.clone(),
+                    spec.levels[present[j]].key.clone(),
+                    full.beta[c],
+                    cov[(c, c)],
+                    false,
+                ));
+            }
+            let last = *present.last().unwrap_or(&0);
+            let coef = -rg.clone().map(|c| full.beta[c]).sum::<f64>();
+            let var: f64 = rg
+                .clone()
+                .flat_map(|a| rg.clone().map(move |b| (a, b)))
+                .map(|(a, b)| cov[(a, b)])
+                .sum();
             coefficients.push(row(
                 spec.name.clone(),
-                spec.levels[present[f][j]].key.clone(),
-                full.beta[c],
-                cov[(c, c)],
-                false,
+                spec.levels[last].key.clone(),
+                coef,
+                var,
+                true,
             ));
         }
-        let last = *present[f].last().unwrap_or(&0);
-        let coef = -rg.clone().map(|c| full.beta[c]).sum::<f64>();
-        let var: f64 = rg
-            .clone()
-            .flat_map(|a| rg.clone().map(move |b| (a, b)))
-            .map(|(a, b)| cov[(a, b)])
-            .sum();
-        coefficients.push(row(
-            spec.name.clone(),
-            spec.levels[last].key.clone(),
-            coef,
-            var,
-            true,
-        ));
+        coefficients
     }
+}
 
-    // Design balance over the present levels.
+/// Design balance over the present levels: cells, empty cells and parts per cell.
+fn design_summary(
+    used: &[&Observation],
+    present: &[Vec<usize>],
+    absent_levels: Vec<(String, String)>,
+) -> DesignSummary {
     let mut counts: HashMap<Vec<usize>, usize> = HashMap::new();
-    for o in &used {
+    for o in used {
         *counts.entry(o.levels.clone()).or_insert(0) += 1;
     }
     let cells: usize = present.iter().map(Vec::len).product();
@@ -361,44 +476,14 @@ pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
         counts.values().copied().min().unwrap_or(0)
     };
     let max_parts_per_cell = counts.values().copied().max().unwrap_or(0);
-
-    Ok(ResponseFit {
-        response,
-        n,
-        n_missing,
-        parameters: p,
-        anova,
-        model,
-        error_df: df_error,
-        error_ss: full.rss,
-        total_df: n - 1,
-        total_ss,
-        s: mse.sqrt(),
-        r_squared: 1.0 - full.rss / total_ss,
-        r_squared_adj: 1.0 - mse / (total_ss / (n - 1) as f64),
-        coefficients,
-        design: DesignSummary {
-            cells,
-            empty_cells,
-            min_parts_per_cell,
-            max_parts_per_cell,
-            balanced: empty_cells == 0 && min_parts_per_cell == max_parts_per_cell,
-            absent_levels,
-        },
-        labels: ds
-            .factors
-            .iter()
-            .map(|f| {
-                (
-                    f.label.clone(),
-                    f.levels
-                        .iter()
-                        .map(|l| (l.key.clone(), l.label.clone()))
-                        .collect(),
-                )
-            })
-            .collect(),
-    })
+    DesignSummary {
+        cells,
+        empty_cells,
+        min_parts_per_cell,
+        max_parts_per_cell,
+        balanced: empty_cells == 0 && min_parts_per_cell == max_parts_per_cell,
+        absent_levels,
+    }
 }
 
 /// Fits every response of `ds`; a response that cannot be fitted is an `Err` beside the others.
