@@ -30,16 +30,22 @@ pub const CURVES_FILE: &str = "curves.json";
 /// One point of a model curve.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CurvePoint {
+    /// Tendon tension (N).
     pub tension_n: f64,
+    /// The model's bend angle (°).
     pub bend_deg: f64,
 }
 
 /// Where a curve holds: the tension and angle ranges of its identified, measured part.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Domain {
+    /// Lowest tension of the domain (N).
     pub tension_min_n: f64,
+    /// Highest tension of the domain (N).
     pub tension_max_n: f64,
+    /// Lowest bend angle of the domain (°).
     pub bend_min_deg: f64,
+    /// Highest bend angle of the domain (°).
     pub bend_max_deg: f64,
 }
 
@@ -64,12 +70,14 @@ pub struct ModelCurve {
     pub joint: usize,
     /// What the curve is (model, equations, parameters).
     pub model: String,
+    /// Where the curve holds (drawn solid).
     pub domain: Domain,
     /// The curve inside its domain, by increasing tension.
     pub points: Vec<CurvePoint>,
     /// The model beyond the measured angles, below and above the domain, each by increasing
     /// tension and ending (below) or starting (above) at the domain's edge; drawn dashed.
     pub extrapolated_below: Vec<CurvePoint>,
+    /// The part above the domain (see `extrapolated_below`).
     pub extrapolated_above: Vec<CurvePoint>,
 }
 
@@ -128,34 +136,52 @@ impl ModelCurve {
 /// A curve the model cannot give, and why (for the plot's caption).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OmittedCurve {
+    /// The dataset's name in the session.
     pub dataset: String,
+    /// Joint number, 1 = base (0: every joint of the dataset).
     pub joint: usize,
+    /// The model that gave no curve.
     pub model: String,
+    /// Why (μ ≤ 0, outside the fitted lengths, not converged, …).
     pub reason: String,
 }
 
 /// The curves one stage wrote.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CurveSet {
+    /// The curves drawn.
     pub curves: Vec<ModelCurve>,
+    /// The curves the model could not give, with the reason.
     pub omitted: Vec<OmittedCurve>,
 }
 
 /// Reading a curves file failed.
 #[derive(Debug, thiserror::Error)]
 pub enum CurvesError {
+    /// The file could not be read.
     #[error("{path}: {source}")]
     Read {
+        /// The file.
         path: String,
+        /// The system's error.
         source: std::io::Error,
     },
+    /// The file is not a curves.json.
     #[error("{path}: not a curves file: {source}")]
     Parse {
+        /// The file.
         path: String,
+        /// The JSON error, with line and column.
         source: serde_json::Error,
     },
+    /// A curve breaks its own contract (a point outside its domain, tension not increasing).
     #[error("{path}: {reason}")]
-    Invalid { path: String, reason: String },
+    Invalid {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 impl CurveSet {

@@ -38,22 +38,32 @@ pub enum DefaultScale {
 /// The rendering parameters of a default session.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DefaultParams {
+    /// Which default session these parameters render.
     pub scale: DefaultScale,
+    /// Frame width (px).
     pub width_px: u32,
+    /// Frame height (px).
     pub height_px: u32,
+    /// Nominal image scale on the marker plane (px/mm).
     pub px_per_mm: f64,
+    /// Samples per pixel side at edges (3 = 3×3) when rendering.
     pub supersampling: u32,
+    /// Calibration views rendered.
     pub calibration_views: usize,
     /// Loads per single-module dataset (first N of Table 4.1's) and cases rendered.
     pub single_loads: usize,
+    /// Loads per multi-joint dataset (first N of its table's).
     pub multi_loads: usize,
+    /// Loading cases rendered (1 or 2).
     pub cases: u32,
     /// Multi-joint tables rendered ("Table 4.3", …).
     pub tables: Vec<String>,
+    /// The renderer's random seed (noise, marker imperfections).
     pub seed: u64,
 }
 
 impl DefaultParams {
+    /// The parameters of `scale`.
     pub fn new(scale: DefaultScale) -> DefaultParams {
         match scale {
             DefaultScale::Full => DefaultParams {
@@ -89,7 +99,9 @@ impl DefaultParams {
 /// One dataset of the default session.
 #[derive(Debug, Clone)]
 pub struct DefaultDataset {
+    /// The dataset's folder name in the session.
     pub name: String,
+    /// What the renderer draws: rig, frames, tensions and true angles.
     pub spec: BenchSpec,
 }
 

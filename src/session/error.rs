@@ -6,6 +6,7 @@
 use crate::output::{GuardError, OutputError};
 use std::path::PathBuf;
 
+/// Why a session run stopped before any stage ran, or could not go on at all.
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
     /// `--out` (or a stage folder in it) refused by the output guard.
@@ -16,7 +17,12 @@ pub enum SessionError {
     Write(#[from] OutputError),
     /// A folder given to the run that cannot be used.
     #[error("{}: {message}", path.display())]
-    Input { path: PathBuf, message: String },
+    Input {
+        /// The folder.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// A stage that could not run at all (its reason).
     #[error("{0}")]
     Stage(String),

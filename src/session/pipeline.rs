@@ -33,7 +33,9 @@ use std::time::Instant;
 pub struct RunOptions {
     /// The session folder; `None` renders the default session into `<out>/session`.
     pub session: Option<PathBuf>,
+    /// The output folder (`--out`).
     pub out: PathBuf,
+    /// Which default session to render when no session folder is given.
     pub default_scale: DefaultScale,
     /// Run every stage even when its record is current.
     pub force: bool,
@@ -43,7 +45,9 @@ pub struct RunOptions {
 pub trait Progress: Sync {
     /// A stage starts (or is found current) with `total` items.
     fn begin(&self, _stage: &str, _total: u64) {}
+    /// One item of the current stage is done.
     fn tick(&self) {}
+    /// The stage ended (or was skipped) with `_outcome`.
     fn end(&self, _outcome: &StageOutcome) {}
 }
 
@@ -54,15 +58,18 @@ impl Progress for Silent {}
 /// One stage's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct StageOutcome {
+    /// The stage's name (`calibrate`, `measure/<dataset>`, …).
     pub name: String,
     /// The stage folder (resolved).
     pub dir: PathBuf,
     /// True when the stage's record was current and nothing ran.
     pub skipped: bool,
+    /// Its run record (status, messages, inputs, outputs, time).
     pub record: StageRecord,
 }
 
 impl StageOutcome {
+    /// The stage's status from its record.
     pub fn status(&self) -> StageStatus {
         self.record.status
     }
@@ -71,7 +78,9 @@ impl StageOutcome {
 /// One dataset of the session.
 #[derive(Debug, Clone, Serialize)]
 pub struct DatasetOutcome {
+    /// The dataset's name (its folder under `measure/`).
     pub name: String,
+    /// The dataset folder.
     pub dir: PathBuf,
     /// The rig, when rig.toml parsed.
     #[serde(skip)]
@@ -81,6 +90,7 @@ pub struct DatasetOutcome {
 }
 
 impl DatasetOutcome {
+    /// Joints of its rig (0 when rig.toml did not parse).
     pub fn joints(&self) -> usize {
         self.rig.as_ref().map_or(0, |r| r.joints.len())
     }
@@ -98,18 +108,25 @@ impl DatasetOutcome {
 /// Everything a run did.
 #[derive(Debug, Clone, Serialize)]
 pub struct SessionOutcome {
+    /// The session folder (for the default session, `<out>/session`).
     pub session_dir: PathBuf,
+    /// The output folder as given.
     pub out: PathBuf,
     /// The guarded output folder (every file of the run is written through it).
     #[serde(skip)]
     pub out_dir: OutDir,
+    /// True when the session is the rendered default one.
     pub synthetic_default: bool,
+    /// The session's parsed session.toml.
     #[serde(skip)]
     pub spec: SessionSpec,
+    /// The stages in the order they ran.
     pub stages: Vec<StageOutcome>,
+    /// The session's datasets, in session order.
     pub datasets: Vec<DatasetOutcome>,
     /// Problems of the session itself (session.toml, folders).
     pub problems: Vec<String>,
+    /// Wall-clock time of the run (s).
     pub seconds: f64,
 }
 
@@ -118,6 +135,7 @@ impl SessionOutcome {
     pub fn partial(&self) -> bool {
         !self.problems.is_empty() || self.stages.iter().any(|s| s.status() != StageStatus::Ok)
     }
+    /// The stage named `name`, if it ran.
     pub fn stage(&self, name: &str) -> Option<&StageOutcome> {
         self.stages.iter().find(|s| s.name == name)
     }
@@ -356,6 +374,7 @@ pub struct StageInput {
     pub name: String,
     /// Its angles.csv (single modules) or summary.csv (multi-joint modules).
     pub path: PathBuf,
+    /// The dataset's joint length (mm).
     pub length_mm: f64,
     /// The module geometry of its rig.toml (`[module]`): the geometry measured is the one
     /// modelled.

@@ -22,6 +22,7 @@ pub enum StageStatus {
 }
 
 impl StageStatus {
+    /// The status as written in stage.json (`ok`, `partial`, `failed`).
     pub fn name(self) -> &'static str {
         match self {
             StageStatus::Ok => "ok",
@@ -34,7 +35,9 @@ impl StageStatus {
 /// The run record of one stage.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageRecord {
+    /// The stage's name.
     pub stage: String,
+    /// The tool that wrote the record (`tendon-bench <version>`).
     pub tool: String,
     /// The settings that shape the outputs (any JSON value).
     pub settings: serde_json::Value,
@@ -42,7 +45,9 @@ pub struct StageRecord {
     pub inputs: BTreeMap<String, String>,
     /// Output file relative to the stage folder → SHA-256.
     pub outputs: BTreeMap<String, String>,
+    /// How the stage ended.
     pub status: StageStatus,
+    /// What the stage reports: problems, skipped inputs, failures.
     pub messages: Vec<String>,
     /// Wall-clock time of the run that produced the outputs (s).
     pub seconds: f64,

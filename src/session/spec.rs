@@ -36,29 +36,52 @@ use thiserror::Error;
 /// File name of the session description.
 pub const SESSION_FILE: &str = "session.toml";
 
+/// Why session.toml could not be used.
 #[derive(Debug, Error)]
 pub enum SpecError {
+    /// The file could not be read as text (size, encoding).
     #[error(transparent)]
     Input(crate::input::InputError),
+    /// The file or folder could not be read.
     #[error("{path}: {message}")]
-    Read { path: PathBuf, message: String },
+    Read {
+        /// The file or folder.
+        path: PathBuf,
+        /// The system's reason.
+        message: String,
+    },
+    /// The file is not valid TOML for a session.
     #[error("{path}: {message}")]
-    Parse { path: PathBuf, message: String },
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, with the line.
+        message: String,
+    },
+    /// A parameter with a value it cannot have.
     #[error("{path}: invalid parameter {name} = {value}: {expected}")]
     Parameter {
+        /// The file, with the line where known (`session.toml:7`).
         path: PathBuf,
+        /// The parameter's name.
         name: &'static str,
+        /// The value found.
         value: String,
+        /// What the parameter accepts.
         expected: String,
     },
 }
 
+/// The `[calibration]` section: the session's calibration photos and their board.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSpec {
+    /// The folder of calibration photos, relative to the session folder (default `calibration`).
     #[serde(default = "default_calibration_folder")]
     pub folder: String,
+    /// The board, e.g. `chessboard 9x6` (inner corners) — see `calibrate --board`.
     pub board: String,
+    /// The board's square size (mm).
     pub square_mm: f64,
 }
 
@@ -66,9 +89,11 @@ fn default_calibration_folder() -> String {
     "calibration".into()
 }
 
+/// The `[measure]` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeasureSpec {
+    /// The arc fit used for bend angles.
     #[serde(default)]
     pub method: Method,
     /// Overlay pictures kept per dataset (of the first frames); 0 writes none.
@@ -89,9 +114,11 @@ fn three() -> usize {
     3
 }
 
+/// The `[fit]` section (fit-modulus).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitSpec {
+    /// Joint lengths (mm) left out of the Eq 4.5 surface fit (default 12 mm, as the dissertation did).
     #[serde(default = "default_excluded")]
     pub exclude_length_mm: Vec<f64>,
 }
@@ -108,11 +135,14 @@ fn default_excluded() -> Vec<f64> {
     vec![12.0]
 }
 
+/// The `[validate]` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ValidateSpec {
+    /// Bootstrap resamples for the identified parameters' intervals (0 = none).
     #[serde(default = "default_bootstrap")]
     pub bootstrap: usize,
+    /// The bootstrap's random seed.
     #[serde(default = "one")]
     pub seed: u64,
 }
@@ -142,7 +172,9 @@ pub enum DatasetRef {
     Name(String),
     /// A folder given by path (relative to the session folder, or absolute).
     Path {
+        /// The folder.
         path: String,
+        /// Its name in the run (default: the folder's own name).
         #[serde(default)]
         name: Option<String>,
     },
@@ -151,7 +183,9 @@ pub enum DatasetRef {
 /// A dataset of the session: its name (its folder under `--out/measure/`) and its folder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DatasetEntry {
+    /// The dataset's name: its folder under `--out/measure/`.
     pub name: String,
+    /// The dataset folder.
     pub dir: PathBuf,
     /// The line of its `datasets` entry in session.toml (none for discovered sub-folders).
     pub line: Option<usize>,
@@ -164,15 +198,19 @@ pub struct SessionSpec {
     /// A note shown at the top of the report.
     #[serde(default)]
     pub title: Option<String>,
+    /// The calibration photos; without it each dataset uses its rig's calibration file.
     #[serde(default)]
     pub calibration: Option<CalibrationSpec>,
     /// Dataset folders; default every sub-folder but the calibration folder.
     #[serde(default)]
     pub datasets: Option<Vec<toml::Spanned<DatasetRef>>>,
+    /// How frames are measured.
     #[serde(default)]
     pub measure: MeasureSpec,
+    /// How the modulus surface is fitted.
     #[serde(default)]
     pub fit: FitSpec,
+    /// How the models are validated.
     #[serde(default)]
     pub validate: ValidateSpec,
     /// The file this was read from (for messages).
