@@ -22,7 +22,7 @@ mod frame;
 mod messages;
 mod run;
 pub mod segment;
-mod summary;
+pub mod summary;
 
 pub use board::{BoardMap, BoardReport};
 pub use decode_check::decode_check;

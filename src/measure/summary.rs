@@ -2,6 +2,9 @@
 //! and the case difference — the layout of the dissertation's Tables 4.3–4.5 — followed by the
 //! counts behind every number and a note wherever a value is missing.
 //!
+//! This module owns the file: the writer, and the column names ([`columns`]) the reader of its
+//! layout uses.
+//!
 //! `avg_joint<J>_sigma_deg` and `overall_sigma_deg` are the 1σ of those averages propagated
 //! from the frames' `bend_sigma_deg` (frames independent; the case-to-case spread is
 //! `case_diff_deg`).
@@ -15,6 +18,37 @@ use super::run::FrameRecord;
 use crate::fit::ArcStatus;
 use crate::output::{Cell, Table};
 use std::collections::BTreeMap;
+
+/// The names of the layout's columns: the writer here and the reader of the layout
+/// (`modulus::data::parse_multi_noted`, which also reads the dissertation's bundled tables in
+/// this layout) both take them from here.
+pub mod columns {
+    /// The tension column (N).
+    pub const TENSION_N: &str = "tension_n";
+    /// The sum of the joints' averages (°).
+    pub const OVERALL_DEG: &str = "overall_deg";
+    /// The joint length column of a table that carries one (mm).
+    pub const LENGTH_MM: &str = "length_mm";
+
+    /// The angle of `joint` in `case` (°), e.g. `case1_joint2_deg`.
+    pub fn case_joint_deg(case: impl std::fmt::Display, joint: usize) -> String {
+        format!("case{case}_joint{joint}_deg")
+    }
+
+    /// The (case, joint) of a [`case_joint_deg`] column name.
+    pub fn parse_case_joint_deg(name: &str) -> Option<(usize, usize)> {
+        let (k, j) = name
+            .strip_prefix("case")?
+            .strip_suffix("_deg")?
+            .split_once("_joint")?;
+        Some((k.parse().ok()?, j.parse().ok()?))
+    }
+
+    /// The average over cases of `joint` (°), e.g. `avg_joint2_deg`.
+    pub fn avg_joint_deg(joint: usize) -> String {
+        format!("avg_joint{joint}_deg")
+    }
+}
 
 /// The frame records grouped by (tension, case, joint).
 struct Groups {
@@ -70,17 +104,17 @@ impl Groups {
 
 /// The header for `cases` and `n_joints`.
 fn header(cases: &[u32], n_joints: usize) -> Vec<String> {
-    let mut header: Vec<String> = vec!["joints".into(), "tension_n".into()];
+    let mut header: Vec<String> = vec!["joints".into(), columns::TENSION_N.into()];
     for c in cases {
         for j in 1..=n_joints {
-            header.push(format!("case{c}_joint{j}_deg"));
+            header.push(columns::case_joint_deg(c, j));
         }
     }
     for j in 1..=n_joints {
-        header.push(format!("avg_joint{j}_deg"));
+        header.push(columns::avg_joint_deg(j));
     }
     header.extend([
-        "overall_deg".into(),
+        columns::OVERALL_DEG.into(),
         "case_diff_deg".into(),
         "n_frames".into(),
     ]);
