@@ -18,10 +18,21 @@ use thiserror::Error;
 /// A board specification that cannot be used.
 #[derive(Debug, Error, PartialEq)]
 pub enum BoardError {
+    /// The spec is not `<cols>x<rows>` (two integers separated by `x`, `X` or `×`).
     #[error("invalid board '{given}': expected <cols>x<rows> inner corners, e.g. 9x6")]
-    Syntax { given: String },
+    Syntax {
+        /// The spec as given.
+        given: String,
+    },
+    /// A corner count is below 2 or above 1000.
     #[error("invalid board {cols}x{rows}: need at least 2 inner corners in each direction and at most 1000")]
-    Size { cols: u32, rows: u32 },
+    Size {
+        /// Inner corners along a row, as given.
+        cols: u32,
+        /// Inner corners along a column, as given.
+        rows: u32,
+    },
+    /// The square side (mm, the value carried) is not finite or not positive.
     #[error("invalid parameter square_mm = {0}: must be finite and > 0")]
     Square(f64),
 }
@@ -29,8 +40,11 @@ pub enum BoardError {
 /// A checkerboard: inner-corner counts and square side.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BoardGeometry {
+    /// Inner corners along a row (OpenCV's `patternSize.width`).
     pub inner_cols: u32,
+    /// Inner corners along a column (OpenCV's `patternSize.height`).
     pub inner_rows: u32,
+    /// Side of one square (mm).
     pub square_mm: f64,
 }
 

@@ -60,14 +60,18 @@ pub const MAX_FILE_BYTES: u64 = 1 << 20;
 /// Which convention a file follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FileFormat {
+    /// OpenCV FileStorage (calibration-sample keys, `!!opencv-matrix` matrices).
     OpenCv,
+    /// ROS `camera_info` YAML (`distortion_model`, `{rows, cols, data}` matrices).
     Ros,
 }
 
 /// A camera calibration as stored in a file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrationFile {
+    /// The intrinsics and lens distortion.
     pub camera: CameraModel,
+    /// Overall RMS reprojection error (px), when stored (`avg_reprojection_error`).
     pub rms_px: Option<f64>,
     /// Inner corners (cols, rows).
     pub board: Option<(u32, u32)>,
@@ -75,11 +79,16 @@ pub struct CalibrationFile {
     pub square_size: Option<f64>,
     /// OpenCV `CALIB_*` flag word.
     pub flags: Option<i32>,
+    /// RMS reprojection error of each view (px), calibration order.
     pub per_view_rms_px: Vec<f64>,
+    /// Name of each view (its image file), calibration order.
     pub view_names: Vec<String>,
     /// Per view: rvec (rad) then tvec.
     pub extrinsics: Vec<[f64; 6]>,
+    /// Standard deviations of the intrinsics in OpenCV's `stdDeviationsIntrinsics` layout (fx,
+    /// fy, cx, cy, k₁, k₂, p₁, p₂, k₃, …; px and unitless); empty when not stored.
     pub std_intrinsics: Vec<f64>,
+    /// The convention the file was read in (OpenCV for files built in memory).
     pub format: FileFormat,
     /// ROS `camera_name` (read, or written with `--camera-name`).
     pub camera_name: Option<String>,
@@ -146,9 +155,13 @@ impl CalibrationFile {
 /// A calibration file that cannot be read; names the file, and the line and key when known.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub struct CalibFileError {
+    /// The file that could not be read.
     pub path: PathBuf,
+    /// The 1-based line of the error, when known (0 or `None`: not known).
     pub line: Option<usize>,
+    /// The key the error concerns, when known.
     pub key: Option<String>,
+    /// What is wrong.
     pub message: String,
 }
 

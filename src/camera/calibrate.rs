@@ -120,12 +120,14 @@ pub const HOLDOUT_GRID: (u32, u32) = (32, 24);
 pub const HOLDOUT_LIMIT_PX: f64 = 1.0;
 /// `cornerSubPix` half-width bounds for the automatic window (px).
 pub const SUBPIX_HALF_MIN: u32 = 2;
+/// Largest half-width of the automatic `cornerSubPix` window (px; window 11 × 11).
 pub const SUBPIX_HALF_MAX: u32 = 5;
 /// `cornerSubPix` termination by default: 40 iterations or a step below 0.001 px. (OpenCV's
 /// test recipe stops at 30 / 0.1 px, which leaves an already sub-pixel start — SB's corners —
 /// practically unrefined: on one synthetic set of 12 views the projection error against the
 /// truth was 0.18 px RMS with 0.1 px and 0.10 px with 0.001 px.)
 pub const SUBPIX_MAX_ITER: u32 = 40;
+/// Default `cornerSubPix` stopping step (px), with [`SUBPIX_MAX_ITER`].
 pub const SUBPIX_EPS_PX: f64 = 0.001;
 /// Fewest ChArUco corners for a view to be used (OpenCV's `calibrateCameraCharuco` needs 4).
 pub const MIN_CHARUCO_CORNERS: usize = 4;
@@ -150,6 +152,7 @@ pub const FOCAL_REL_SIGMA_WARN: f64 = 0.01;
 /// (OpenCV's patternSize) for circle grids; `square_mm` the square side or the circle pitch.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Target {
+    /// Chessboard (the default); the grid counts inner corners.
     #[default]
     Chessboard,
     /// Symmetric circle grid: circle (c, r) at (c·s, r·s).
@@ -158,7 +161,13 @@ pub enum Target {
     /// is the distance between neighbouring rows (half the centre distance along a row).
     AsymmetricCircles,
     /// ChArUco board of (cols + 1) × (rows + 1) squares; marker side and OpenCV dictionary.
-    Charuco { marker_mm: f64, dictionary: i32 },
+    Charuco {
+        /// Side of an ArUco marker (mm).
+        marker_mm: f64,
+        /// OpenCV's predefined ArUco dictionary value ([`crate::cv::aruco::dictionary_name`] names
+        /// it).
+        dictionary: i32,
+    },
 }
 
 impl Target {
@@ -265,6 +274,7 @@ pub enum Refiner {
 }
 
 impl Refiner {
+    /// The refiner's name in reports.
     pub fn name(self) -> &'static str {
         match self {
             Refiner::CornerSubPix => "cornerSubPix",
@@ -272,6 +282,7 @@ impl Refiner {
         }
     }
 
+    /// The refiner's short name (table columns, file names).
     pub fn short(self) -> &'static str {
         match self {
             Refiner::CornerSubPix => "cornerSubPix",
@@ -325,10 +336,15 @@ impl Default for GrossRule {
 /// Everything that shapes a calibration run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationOptions {
+    /// The target's point grid and its square side or pitch (mm); see [`Target`].
     pub board: BoardGeometry,
+    /// The calibration target.
     pub target: Target,
+    /// The chessboard detector.
     pub detector: Detector,
+    /// The `cornerSubPix` window.
     pub subpix: SubPixWindow,
+    /// OpenCV `CALIB_*` flags passed to the calibration.
     pub flags: CalibFlags,
     /// The lens model calibrated (OpenCV's radial–tangential or fisheye).
     pub lens: LensModel,
@@ -336,6 +352,7 @@ pub struct CalibrationOptions {
     pub rejection: Option<RejectionRule>,
     /// The gross-error rule; `None` keeps every detected corner (OpenCV's own recipe).
     pub gross: Option<GrossRule>,
+    /// Run the hold-out check (two interleaved half-calibrations; see the module docs).
     pub holdout: bool,
     /// Refine `findChessboardCornersSB`'s corners (see the module docs).
     pub refine_sb: bool,
@@ -351,6 +368,8 @@ pub struct CalibrationOptions {
 }
 
 impl CalibrationOptions {
+    /// Tendon-bench's defaults for `board`: chessboard, automatic detector and window, default
+    /// flags, radial–tangential lens, gross-error rule on, `--reject` off, hold-out check on.
     pub fn new(board: BoardGeometry) -> CalibrationOptions {
         CalibrationOptions {
             board,
@@ -394,25 +413,43 @@ impl CalibrationOptions {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DetectMethod {
     /// `findChessboardCornersSB`, then `cornerSubPix` with this half-width if refined.
-    SectorBased { half_window: Option<u32> },
+    SectorBased {
+        /// `cornerSubPix` half-width (px); `None` when SB's corners were kept unrefined.
+        half_window: Option<u32>,
+    },
     /// Classic detector + `cornerSubPix` with this half-width; `fallback` when SB failed first.
-    Classic { half_window: u32, fallback: bool },
+    Classic {
+        /// `cornerSubPix` half-width (px).
+        half_window: u32,
+        /// The sector-based detector ran first and found no board.
+        fallback: bool,
+    },
     /// `findCirclesGrid` (blob centres).
     CirclesGrid,
     /// `detectMarkers` + `interpolateCornersCharuco` with this many markers.
-    Charuco { markers: usize },
+    Charuco {
+        /// Number of ArUco markers detected in the view.
+        markers: usize,
+    },
 }
 
 /// What happened to one file.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ViewStatus {
+    /// The board was found.
     Ok,
+    /// The image was read but the board was not found in it.
     NoBoard,
+    /// The file could not be read as an image.
     Unreadable(ImageLoadError),
+    /// The image size differs from the set's most frequent one.
     WrongSize {
+        /// This image's size (width, height) in px.
         found: (u32, u32),
+        /// The set's common size (width, height) in px.
         expected: (u32, u32),
     },
+    /// The detector raised an error (its message).
     DetectorFailed(String),
     /// Not examined: detection stopped after the first photos showed no board.
     NotExamined,
@@ -456,15 +493,20 @@ impl ViewStatus {
 /// Detection result for one file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ViewDetection {
+    /// The image file.
     pub path: PathBuf,
+    /// The file name (no folder), as the report names the view.
     pub name: String,
+    /// Image size (width, height) in px; `None` when the file could not be read.
     pub size_px: Option<(u32, u32)>,
+    /// Whether the board was found, or why not.
     pub status: ViewStatus,
     /// Detected points (empty unless the status is ok).
     pub corners_px: Vec<Point2<f64>>,
     /// Index of each detected point in [`CalibrationOptions::object_points_mm`] (0, 1, … for
     /// complete grids; ChArUco corner ids).
     pub ids: Vec<usize>,
+    /// How the points were found (`None` unless the status is ok).
     pub method: Option<DetectMethod>,
     /// Smallest distance between grid-adjacent corners (complete grids only).
     pub min_spacing_px: Option<f64>,
@@ -473,6 +515,7 @@ pub struct ViewDetection {
 /// Detections for a folder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectionSet {
+    /// One detection per file, in the order of the listed files.
     pub views: Vec<ViewDetection>,
     /// The common image size (the most frequent among readable files).
     pub image_size_px: Option<(u32, u32)>,
@@ -481,6 +524,7 @@ pub struct DetectionSet {
 }
 
 impl DetectionSet {
+    /// Number of views with the board found ([`ViewStatus::Ok`]).
     pub fn usable(&self) -> usize {
         self.views
             .iter()
@@ -497,40 +541,86 @@ impl DetectionSet {
 /// A calibration that cannot be made; each variant says which input and value is at fault.
 #[derive(Debug, Error)]
 pub enum CalibrationError {
+    /// The input path is not a folder.
     #[error("{path}: not a folder")]
-    NotADirectory { path: PathBuf },
+    NotADirectory {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// The folder could not be listed.
     #[error("{path}: cannot list: {message}")]
-    Io { path: PathBuf, message: String },
+    Io {
+        /// The folder.
+        path: PathBuf,
+        /// The I/O error.
+        message: String,
+    },
+    /// The folder holds no image file.
     #[error("{dir}: no image files (.jpg, .png, …) in the folder{}", if *ignored > 0 { format!(" ({ignored} other files ignored)") } else { String::new() })]
-    NoImages { dir: PathBuf, ignored: usize },
+    NoImages {
+        /// The folder.
+        dir: PathBuf,
+        /// Files without an image extension that were skipped.
+        ignored: usize,
+    },
+    /// No readable view shows the board.
     #[error("board {cols}x{rows} ({what}) was not found in any of the {readable} readable views{}; check --board and --pattern: count the inner corners, e.g. a chessboard of 10 × 7 squares is 9x6", if *not_examined > 0 { format!(" (detection stopped there: {not_examined} more photos not examined)") } else { String::new() })]
     NoBoard {
+        /// Points of the grid along a row, as given (`--board`).
         cols: u32,
+        /// Points of the grid along a column, as given.
         rows: u32,
+        /// What the grid counts ("inner corners" or "circles").
         what: &'static str,
+        /// Views read successfully (with or without the board).
         readable: usize,
+        /// Photos not examined after the early stop ([`EARLY_STOP_VIEWS`]).
         not_examined: usize,
     },
+    /// Fewer than [`MIN_VIEWS`] views show the board.
     #[error("only {usable} usable views, at least {required} are needed:\n{summary}")]
     TooFewViews {
+        /// Views with the board found.
         usable: usize,
+        /// Views needed ([`MIN_VIEWS`]).
         required: usize,
+        /// One line per file: its name, status and detail.
         summary: String,
     },
+    /// After removing near-duplicate views, fewer than [`MIN_VIEWS`] remain.
     #[error("only {distinct} distinct views, at least {required} are needed: {detail}. Identical views leave the focal length undetermined; take photos with the board moved and tilted between them")]
     Duplicates {
+        /// Views left after removing near-duplicates.
         distinct: usize,
+        /// Views needed ([`MIN_VIEWS`]).
         required: usize,
+        /// Which views repeat which, and the duplicate distance used.
         detail: String,
     },
+    /// The board orientations spread less than [`MIN_ORIENTATION_SPREAD_DEG`].
     #[error("the views cannot determine the focal length: the board orientations differ by at most {spread_deg:.2}° (need ≥ {MIN_ORIENTATION_SPREAD_DEG}°; parallel boards add no constraint). Tilt the board 20–40° in different directions between photos")]
-    NoTiltVariety { spread_deg: f64 },
+    NoTiltVariety {
+        /// Largest angle between two views' board normals (°).
+        spread_deg: f64,
+    },
+    /// OpenCV's calibration returned an error.
     #[error("OpenCV calibration of {views} views failed: {source}")]
-    OpenCv { views: usize, source: CvError },
+    OpenCv {
+        /// Views given to the calibration.
+        views: usize,
+        /// OpenCV's error.
+        source: CvError,
+    },
+    /// The calibration returned non-finite parameters.
     #[error(
         "calibration of {views} views gave non-finite parameters (degenerate views?): {detail}"
     )]
-    Degenerate { views: usize, detail: String },
+    Degenerate {
+        /// Views given to the calibration.
+        views: usize,
+        /// The camera model and RMS returned.
+        detail: String,
+    },
 }
 
 /// Lists and detects every image of `dir` (in parallel).
@@ -779,11 +869,13 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
 pub struct UsedView {
     /// Index into [`DetectionSet::views`].
     pub view: usize,
+    /// File name of the view.
     pub name: String,
     /// RMS reprojection error over the view's corners used (px).
     pub rms_px: f64,
-    /// Board → camera: Rodrigues vector (rad) and translation (mm).
+    /// Board → camera rotation as a Rodrigues vector (rad), with `tvec_mm`.
     pub rvec: Vector3<f64>,
+    /// Board → camera translation (mm).
     pub tvec_mm: Vector3<f64>,
     /// Positions (into the view's detected points) of the points used; the others were gross
     /// errors ([`Calibration::rejected_corners`]).
@@ -793,6 +885,7 @@ pub struct UsedView {
 }
 
 impl UsedView {
+    /// The view's pose as an isometry, board → camera (mm).
     pub fn board_to_camera(&self) -> Isometry3<f64> {
         let r = Rotation3::new(self.rvec);
         Isometry3::from_parts(
@@ -806,7 +899,12 @@ impl UsedView {
 #[derive(Debug, Clone, PartialEq)]
 pub enum DropReason {
     /// More than the rule's share of its corners beyond the gross threshold.
-    Structured { gross: usize, points: usize },
+    Structured {
+        /// Points of the view beyond the gross threshold.
+        gross: usize,
+        /// Points of the view compared.
+        points: usize,
+    },
     /// Board seen from behind while most views see its front (mirrored corner order).
     SeenFromBehind,
     /// `--reject`: RMS above the Hampel threshold.
@@ -816,7 +914,9 @@ pub enum DropReason {
 /// A view removed by the gross-error rule or by `--reject`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DroppedView {
+    /// Index into [`DetectionSet::views`].
     pub view: usize,
+    /// File name of the view.
     pub name: String,
     /// Its RMS in the calibration it was dropped from.
     pub rms_px: f64,
@@ -826,6 +926,7 @@ pub struct DroppedView {
     pub threshold_px: f64,
     /// 1 for the first view dropped.
     pub round: usize,
+    /// Why it was dropped.
     pub reason: DropReason,
 }
 
@@ -852,22 +953,30 @@ impl DroppedView {
 /// A point left out as a gross error (its view stays).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RejectedCorner {
+    /// Index into [`DetectionSet::views`].
     pub view: usize,
+    /// File name of the view.
     pub name: String,
-    /// Position in the view's detected points, and its object-point id.
+    /// Position in the view's detected points.
     pub index: usize,
+    /// The point's object-point id (index into [`CalibrationOptions::object_points_mm`]).
     pub id: usize,
+    /// The detected position (px).
     pub at_px: Point2<f64>,
-    /// Residual length when it was rejected (px) and the threshold.
+    /// Residual length when it was rejected (px).
     pub residual_px: f64,
+    /// The gross threshold it exceeded (px).
     pub threshold_px: f64,
 }
 
 /// A view kept but pointed out in the report.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlaggedView {
+    /// Index into [`DetectionSet::views`].
     pub view: usize,
+    /// File name of the view.
     pub name: String,
+    /// The view's RMS reprojection error in the final calibration (px).
     pub rms_px: f64,
     /// The Hampel threshold `max(median + 3·1.4826·MAD, 1.5·median)` of the final per-view RMS.
     pub threshold_px: f64,
@@ -876,7 +985,9 @@ pub struct FlaggedView {
 /// A view not used because it repeats an earlier one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DuplicateView {
+    /// Index into [`DetectionSet::views`].
     pub view: usize,
+    /// File name of the view.
     pub name: String,
     /// The earlier view it repeats.
     pub of: String,
@@ -887,11 +998,13 @@ pub struct DuplicateView {
 /// The gross-error summary of a calibration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GrossSummary {
+    /// The rule applied.
     pub rule: GrossRule,
     /// Robust residual σ̂ (px) of the final calibration (1.4826 · MAD of all components).
     pub sigma_px: f64,
     /// The threshold of the final round (px).
     pub threshold_px: f64,
+    /// Rounds run (each dropped a view or a batch of corners), at most [`MAX_GROSS_ROUNDS`].
     pub rounds: usize,
 }
 
@@ -901,9 +1014,13 @@ pub struct GrossSummary {
 /// in [`StdDevs::opencv`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct StdDevs {
+    /// σ of fx (px).
     pub fx_px: f64,
+    /// σ of fy (px).
     pub fy_px: f64,
+    /// σ of cx (px).
     pub cx_px: f64,
+    /// σ of cy (px).
     pub cy_px: f64,
     /// (name, σ) of each estimated distortion coefficient, OpenCV's order.
     pub distortion: Vec<(&'static str, f64)>,
@@ -912,13 +1029,16 @@ pub struct StdDevs {
     pub raw: Vec<f64>,
     /// OpenCV's own `stdDeviationsIntrinsics` (empty for fisheye, which returns none).
     pub opencv: Vec<f64>,
+    /// Where the values come from: `"OpenCV"` or tendon-bench's covariance formula.
     pub source: &'static str,
 }
 
 /// Corner coverage of the image by the views kept.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Coverage {
+    /// Grid cells along the image width ([`COVERAGE_CELLS_X`]).
     pub cells_x: u32,
+    /// Grid cells along the image height (from the aspect ratio).
     pub cells_y: u32,
     /// Corner count per cell, row-major.
     pub counts: Vec<u32>,
@@ -932,9 +1052,13 @@ pub struct Coverage {
 // shrink `Skipped` would save nothing and cost every reader a `Box` in its patterns.
 #[allow(clippy::large_enum_variant)]
 pub enum HoldOut {
+    /// Both halves were calibrated and compared.
     Done {
+        /// The view names of each half (1st, 3rd, … and 2nd, 4th, …).
         halves: [Vec<String>; 2],
+        /// The camera calibrated from each half.
         cameras: [CameraModel; 2],
+        /// Each half-calibration's RMS reprojection error (px).
         rms_px: [f64; 2],
         /// Inside the observed region, the implied rotation fitted there (the verdict's number).
         inside: ProjectionDiff,
@@ -947,8 +1071,10 @@ pub enum HoldOut {
         diff_raw: ProjectionDiff,
         /// `inside.max_px ≤ limit_px`.
         agrees: bool,
+        /// The verdict's limit ([`HOLDOUT_LIMIT_PX`], px).
         limit_px: f64,
     },
+    /// Not run, or the halves could not be compared; the reason.
     Skipped(String),
 }
 
@@ -960,6 +1086,7 @@ pub struct CalibrationTiming {
     pub calibrate_s: f64,
     /// The recalibrations of the gross-error loop and of `--reject`.
     pub rejection_s: f64,
+    /// Recalibrations run by the gross-error loop and `--reject`.
     pub rejection_calibrations: usize,
     /// The two half-calibrations of the hold-out check and their comparison.
     pub holdout_s: f64,
@@ -970,15 +1097,23 @@ pub struct CalibrationTiming {
 /// A finished calibration and its report data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
+    /// The calibrated camera.
     pub camera: CameraModel,
     /// OpenCV's overall RMS reprojection error over the points kept (px).
     pub rms_px: f64,
+    /// The options the calibration ran with.
     pub options: CalibrationOptions,
+    /// The views in the final calibration.
     pub used: Vec<UsedView>,
+    /// Views dropped by the gross-error rule or `--reject`, in order.
     pub dropped: Vec<DroppedView>,
+    /// Points left out as gross errors.
     pub rejected_corners: Vec<RejectedCorner>,
+    /// Views kept but with a high RMS (Hampel threshold).
     pub flagged: Vec<FlaggedView>,
+    /// Views not used because they repeat an earlier one.
     pub duplicates: Vec<DuplicateView>,
+    /// The gross-error summary; `None` when the rule is off.
     pub gross: Option<GrossSummary>,
     /// Why the rejection loop stopped with a view still above the threshold, if it did.
     pub rejection_note: Option<String>,
@@ -986,12 +1121,21 @@ pub struct Calibration {
     pub warnings: Vec<String>,
     /// Largest angle between two kept views' board normals (°).
     pub orientation_spread_deg: f64,
+    /// Standard deviations of the intrinsics.
     pub std_devs: StdDevs,
+    /// Corner coverage of the image by the kept views.
     pub coverage: Coverage,
+    /// The observed region: union of the kept views' corner hulls (px).
     pub region: ObservedRegion,
+    /// The hold-out check's result.
     pub holdout: HoldOut,
+    /// Covariance of the intrinsics and view poses; `None` when JᵀJ is singular or there are no
+    /// more residuals than parameters.
     pub covariance: Option<Covariance>,
+    /// Projection-uncertainty map at the working distance ([`super::uncertainty`]); `None` without
+    /// a covariance or when it cannot be computed.
     pub uncertainty: Option<UncertaintyMap>,
+    /// Wall time of the stages.
     pub timing: CalibrationTiming,
 }
 

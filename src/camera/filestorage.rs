@@ -29,7 +29,9 @@ pub const MAX_DEPTH: usize = 64;
 #[derive(Debug, Error, Clone, PartialEq)]
 #[error("line {line}: {message}")]
 pub struct SyntaxError {
+    /// The 1-based line of the error.
     pub line: usize,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -43,19 +45,25 @@ fn syntax(line: usize, message: impl Into<String>) -> SyntaxError {
 /// A parsed value and the line it starts on.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Node {
+    /// The 1-based line the value starts on (for a mapping's value, its key's line).
     pub line: usize,
     /// Tag without the leading `!!` or `!` (e.g. `opencv-matrix`).
     pub tag: Option<String>,
+    /// The value.
     pub value: Value,
 }
 
+/// A parsed YAML value: scalar, sequence or mapping.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
     /// Text as written (quotes removed, escapes resolved); `quoted` tells strings from numbers.
     Scalar {
+        /// The scalar's text.
         text: String,
+        /// Written in quotes (a string, never a number).
         quoted: bool,
     },
+    /// Items in file order.
     Seq(Vec<Node>),
     /// Entries in file order.
     Map(Vec<(String, Node)>),
@@ -89,6 +97,7 @@ impl Node {
         }
     }
 
+    /// An integer: a plain (unquoted) scalar in decimal.
     pub fn as_i64(&self) -> Option<i64> {
         match &self.value {
             Value::Scalar {
@@ -99,6 +108,7 @@ impl Node {
         }
     }
 
+    /// The text of a scalar, quoted or not.
     pub fn as_str(&self) -> Option<&str> {
         match &self.value {
             Value::Scalar { text, .. } => Some(text),
@@ -106,6 +116,7 @@ impl Node {
         }
     }
 
+    /// The items of a sequence.
     pub fn as_seq(&self) -> Option<&[Node]> {
         match &self.value {
             Value::Seq(s) => Some(s),
@@ -669,16 +680,19 @@ impl Writer {
         }
     }
 
+    /// An integer entry `key: v`.
     pub fn int(&mut self, key: &str, v: i64) -> &mut Writer {
         let _ = writeln!(self.out, "{key}: {v}");
         self
     }
 
+    /// A real entry `key: v`, formatted by [`format_real`].
     pub fn real(&mut self, key: &str, v: f64) -> &mut Writer {
         let _ = writeln!(self.out, "{key}: {}", format_real(v));
         self
     }
 
+    /// A string entry `key: "v"` (double-quoted, `\` and `"` escaped).
     pub fn string(&mut self, key: &str, v: &str) -> &mut Writer {
         let _ = writeln!(self.out, "{key}: {}", quote(v));
         self
@@ -709,6 +723,7 @@ impl Writer {
         self
     }
 
+    /// The document so far.
     pub fn finish(&self) -> String {
         self.out.clone()
     }

@@ -16,20 +16,44 @@ pub const IMAGE_EXTENSIONS: &[&str] = &[
 /// Why a file could not be used as an image.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ImageLoadError {
+    /// The file could not be read.
     #[error("{path}: cannot read: {message}")]
-    Io { path: PathBuf, message: String },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        message: String,
+    },
+    /// The content is no image format known to the `image` crate's sniffing.
     #[error("{path}: not an image (content is no known image format)")]
-    NotAnImage { path: PathBuf },
+    NotAnImage {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A JPEG without an end-of-image marker after its last scan, or a PNG without `IEND`.
     #[error("{path}: truncated {format} file ({bytes} bytes, no end marker)")]
     Truncated {
+        /// The file.
         path: PathBuf,
+        /// The format detected: `"JPEG"` or `"PNG"`.
         format: &'static str,
+        /// The file's length (bytes).
         bytes: usize,
     },
+    /// OpenCV's `imdecode` returned no image.
     #[error("{path}: corrupt image: OpenCV cannot decode it")]
-    Undecodable { path: PathBuf },
+    Undecodable {
+        /// The file.
+        path: PathBuf,
+    },
+    /// OpenCV raised an error while decoding.
     #[error("{path}: OpenCV error: {message}")]
-    OpenCv { path: PathBuf, message: String },
+    OpenCv {
+        /// The file.
+        path: PathBuf,
+        /// OpenCV's error.
+        message: String,
+    },
 }
 
 pub use crate::cv::Picture;

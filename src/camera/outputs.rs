@@ -458,9 +458,13 @@ mod tests {
 /// `wrote …` lines, and whether the run is partial (see [`is_partial`]; a failed overlay too).
 #[derive(Debug, Clone)]
 pub struct Written {
+    /// Warning lines for the terminal (pictures, overlays).
     pub warnings: Vec<String>,
+    /// The Markdown report, as written beside the calibration.
     pub report_md: String,
+    /// One `wrote …` line per file or folder written.
     pub wrote: Vec<String>,
+    /// The run is partial ([`is_partial`], or an overlay failed).
     pub partial: bool,
 }
 

@@ -6,10 +6,13 @@ use super::calibrate::{Calibration, DetectionSet};
 use plotters::prelude::*;
 use thiserror::Error;
 
+/// A calibration picture that could not be drawn.
 #[derive(Debug, Error)]
 #[error("cannot draw {what}: {message}")]
 pub struct PlotError {
+    /// Which picture (e.g. "per-view error chart").
     pub what: &'static str,
+    /// The plotting backend's error.
     pub message: String,
 }
 

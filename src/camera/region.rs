@@ -7,6 +7,7 @@ use nalgebra::Point2;
 /// Union of convex polygons (pixel coordinates, counter-clockwise in the image's axes).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ObservedRegion {
+    /// One convex hull per kept view (px, counter-clockwise).
     pub hulls: Vec<Vec<Point2<f64>>>,
 }
 

@@ -41,6 +41,7 @@ use nalgebra::Point2;
 /// Stopping rule of [`refine_corners`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefineCriteria {
+    /// Most iterations per corner.
     pub max_iter: u32,
     /// Stop when a step is shorter than this (px).
     pub eps_px: f64,

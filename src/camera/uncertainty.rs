@@ -38,7 +38,9 @@ pub struct Covariance {
     combos: Vec<Vec<(usize, f64)>>,
     /// Residual variance σ² (px²).
     pub sigma2_px2: f64,
+    /// Residual components N (x and y of every point used: 2 per point).
     pub residuals: usize,
+    /// Parameters P estimated: the free intrinsics and 6 per view pose.
     pub parameters: usize,
     s_inv: DMatrix<f64>,
     d_inv: Vec<Matrix6<f64>>,
@@ -190,7 +192,9 @@ impl Covariance {
 /// A map of the 1σ projection uncertainty over the image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UncertaintyMap {
+    /// Grid points along the image width.
     pub nx: u32,
+    /// Grid points along the image height.
     pub ny: u32,
     /// Depth of the points (mm).
     pub distance_mm: f64,
@@ -203,6 +207,7 @@ pub struct UncertaintyMap {
     pub inside: Vec<bool>,
     /// Worst value inside the observed region, and where.
     pub worst_inside_px: f64,
+    /// Where the worst value inside the observed region is (px).
     pub worst_inside_at_px: Point2<f64>,
     /// Worst value over the whole grid.
     pub worst_px: f64,

@@ -17,15 +17,20 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, Copy, PartialEq)]
 #[error("point {index} at ({u_px}, {v_px}) px cannot be undistorted: outside the field where the distortion model is invertible")]
 pub struct UndistortError {
+    /// Position of the point in the slice given (0 for a single point).
     pub index: usize,
+    /// The pixel's column u (px, x right).
     pub u_px: f64,
+    /// The pixel's row v (px, y down).
     pub v_px: f64,
 }
 
 /// Point undistortion with a fixed camera and output matrix K'.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointUndistorter {
+    /// The calibrated camera (intrinsics and distortion).
     pub camera: CameraModel,
+    /// The output camera matrix K' of the undistorted pixels.
     pub new_k: Matrix3<f64>,
 }
 
@@ -38,6 +43,8 @@ impl PointUndistorter {
         }
     }
 
+    /// Undistorted pixels use the camera matrix `new_k` (e.g. from OpenCV's
+    /// `getOptimalNewCameraMatrix`).
     pub fn with_camera_matrix(camera: CameraModel, new_k: Matrix3<f64>) -> PointUndistorter {
         PointUndistorter { camera, new_k }
     }
