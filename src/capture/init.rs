@@ -22,7 +22,9 @@ pub struct InitOptions {
     pub colours: Vec<String>,
     /// Background pattern: inner corners (columns, rows) and square size (mm).
     pub pattern_corners: [u32; 2],
+    /// Background pattern square size (mm).
     pub pattern_square_mm: f64,
+    /// Height of the marker plane above the pattern plane (mm; the module's radius), 0…100.
     pub marker_height_mm: f64,
     /// A calibration file copied into the dataset as `camera.yml`.
     pub calibration: Option<PathBuf>,
@@ -49,7 +51,9 @@ impl Default for InitOptions {
 /// The files written, relative to the session folder.
 #[derive(Debug, Clone)]
 pub struct InitOutcome {
+    /// Files written (paths relative to the session folder).
     pub written: Vec<String>,
+    /// Files that existed and were kept unchanged (relative to the session folder).
     pub kept: Vec<String>,
 }
 

@@ -42,24 +42,35 @@ use thiserror::Error;
 /// Why a capture could not start or go on.
 #[derive(Debug, Error)]
 pub enum CaptureError {
+    /// An option's value is out of range.
     #[error("invalid parameter {name} = {value}: {expected}")]
     Parameter {
+        /// The option (e.g. `--fps`).
         name: &'static str,
+        /// The value given.
         value: String,
+        /// What is accepted (e.g. "(0, 600] s").
         expected: String,
     },
+    /// The source cannot be opened or read, or gave no frame; the message names it.
     #[error("{0}")]
     Source(String),
+    /// The dataset cannot be opened or its manifest is unusable.
     #[error("{0}")]
     Dataset(String),
+    /// The pattern was not found on the reference frame, or no reference was set.
     #[error("pattern: {0}")]
     Pattern(String),
+    /// The plan or tension log cannot be used.
     #[error("{0}")]
     Plan(#[from] plan::PlanError),
+    /// A frame or the manifest could not be written.
     #[error("cannot write: {0}")]
     Write(String),
+    /// Reading commands or writing to the terminal failed.
     #[error("terminal: {0}")]
     Io(#[from] std::io::Error),
+    /// An input file (plan, log) could not be read.
     #[error(transparent)]
     Input(#[from] crate::input::InputError),
 }
@@ -417,15 +428,26 @@ pub fn run_interactive(
 /// rewritten.
 #[derive(Debug, Clone)]
 pub struct CaptureOptions {
+    /// The dataset folder captured into.
     pub dataset: std::path::PathBuf,
+    /// The source as given: `/dev/videoN` or an index (camera), a `%d` pattern (image sequence) or
+    /// a video file ([`SourceSpec::parse`]).
     pub source: String,
+    /// The capture plan (`tension_n,case[,time_s]`; `-`: stdin).
     pub plan: Option<std::path::PathBuf>,
+    /// The load-cell log (`time_s,tension_n`; `-`: stdin), with a video source.
     pub tension_log: Option<std::path::PathBuf>,
+    /// The time (s) before a capture over which the log's tension is averaged, (0, 600].
     pub settle_s: f64,
+    /// The case number given to every capture of a tension log (the manifest's `case` column).
     pub case: u32,
+    /// With a plan and a camera: capture every this many seconds (0…3600) instead of on Enter.
     pub interval_s: Option<f64>,
+    /// Frame rate overriding the source's (frames/s, (0, 10000]); needed for a sequence's times.
     pub fps: Option<f64>,
+    /// An image to find the pattern on; `None`: the source's first frame.
     pub reference: Option<std::path::PathBuf>,
+    /// Let capture rewrite a hand-written `manifest.csv`.
     pub force: bool,
 }
 

@@ -33,20 +33,32 @@ pub const MAX_TENSION_N: f64 = 1000.0;
 /// A plan or log that cannot be used, naming the file and line.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum PlanError {
+    /// A row that cannot be used.
     #[error("{path}:{line}: {message}")]
     Row {
+        /// The plan or log file.
         path: PathBuf,
+        /// The line (1-based) of the bad row.
         line: usize,
+        /// What is wrong with it.
         message: String,
     },
+    /// The file as a whole cannot be used (unreadable header or CSV, no rows, too few samples).
     #[error("{path}: {message}")]
-    File { path: PathBuf, message: String },
+    File {
+        /// The plan or log file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// One planned capture.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanRow {
+    /// Tension to hang (N).
     pub tension_n: f64,
+    /// The case number (the manifest's `case` column).
     pub case: u32,
     /// Video time of the frame to take (s), when given.
     pub time_s: Option<f64>,
@@ -57,7 +69,9 @@ pub struct PlanRow {
 /// One load-cell sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LogSample {
+    /// Time of the sample (s).
     pub time_s: f64,
+    /// Tension measured (N).
     pub tension_n: f64,
 }
 
@@ -66,12 +80,15 @@ pub struct LogSample {
 pub struct Plateau {
     /// First and last sample times of the stretch (s).
     pub start_s: f64,
+    /// Last sample time of the stretch (s), with `start_s`.
     pub end_s: f64,
     /// When to capture (s): the stretch's last sample.
     pub capture_s: f64,
     /// Mean and standard deviation of the tension over the `settle_s` before `capture_s` (N).
     pub tension_n: f64,
+    /// Standard deviation of the tension over the same samples (N), with `tension_n`.
     pub spread_n: f64,
+    /// Samples averaged.
     pub samples: usize,
 }
 

@@ -21,8 +21,11 @@ pub const FRAMES_DIR: &str = "frames";
 pub struct Captured {
     /// The frame file, relative to the dataset.
     pub frame: String,
+    /// Tension given for the frame (N).
     pub tension_n: f64,
+    /// The case number (the manifest's `case` column).
     pub case: u32,
+    /// Each joint's measurement, base first.
     pub joints: Vec<JointResult>,
     /// Why the frame could not be measured at all.
     pub error: Option<String>,

@@ -14,7 +14,9 @@ pub const CAMERA_FLUSH_FRAMES: usize = 4;
 /// A source as given on the command line.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SourceSpec {
+    /// A camera by V4L2 index (`/dev/videoN` or `N`).
     Camera(i32),
+    /// A video file.
     Video(PathBuf),
     /// A printf pattern with one integer conversion (`%d`, `%04d`).
     Sequence(String),
@@ -72,6 +74,7 @@ pub fn printf_index(pattern: &str, i: u64) -> Option<String> {
 
 /// One frame from a source.
 pub struct SourceFrame {
+    /// The decoded frame.
     pub frame: Frame,
     /// Frame number in the source (0-based).
     pub index: u64,
