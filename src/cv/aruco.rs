@@ -64,10 +64,15 @@ pub fn dictionary_name(value: i32) -> &'static str {
 /// A ChArUco board's specification.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CharucoSpec {
+    /// Squares along the board's width (x).
     pub squares_x: u32,
+    /// Squares along the board's height (y).
     pub squares_y: u32,
+    /// Side of a chessboard square (mm).
     pub square_mm: f64,
+    /// Side of a marker (mm).
     pub marker_mm: f64,
+    /// OpenCV's `PREDEFINED_DICTIONARY_NAME` value (see [`DICTIONARIES`]).
     pub dictionary: i32,
 }
 
@@ -78,6 +83,7 @@ pub struct CharucoDetection {
     pub markers: usize,
     /// Interpolated chessboard corners and their ids (see the module docs).
     pub corners_px: Vec<Point2<f64>>,
+    /// The ChArUco corner id of each corner (see the module docs), same order as `corners_px`.
     pub ids: Vec<usize>,
 }
 

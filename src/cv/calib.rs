@@ -174,10 +174,11 @@ pub fn corner_sub_pix(
 pub struct CvCalibration {
     /// OpenCV's overall RMS reprojection error (px).
     pub rms_px: f64,
+    /// The calibrated intrinsics and distortion.
     pub camera: CameraModel,
-    /// Per view: Rodrigues rotation vector board → camera (rad) and translation (units of the
-    /// object points).
+    /// Per view: Rodrigues rotation vector board → camera (rad), with `tvecs`.
     pub rvecs: Vec<Vector3<f64>>,
+    /// Per view: translation board → camera (units of the object points).
     pub tvecs: Vec<Vector3<f64>>,
     /// Standard deviations of (fx, fy, cx, cy, k₁, k₂, p₁, p₂, k₃, k₄, k₅, k₆, s₁…s₄, τx, τy).
     pub std_intrinsics: Vec<f64>,
@@ -364,6 +365,7 @@ pub fn calibrate_camera(
 /// Projected points of one view and their Jacobian.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Projection {
+    /// The projected points (px), in the order of the object points.
     pub points_px: Vec<Point2<f64>>,
     /// 2N × (4 + n_d + 6): rows u₀, v₀, u₁, v₁, …; columns fx, fy, cx, cy, the n_d distortion
     /// coefficients in OpenCV's order ([`Distortion::to_opencv`], 8 for the rational model),

@@ -57,11 +57,14 @@ pub fn encode_gray(ext: &str, img: &GrayImage) -> Result<Vec<u8>, CvError> {
 /// A decoded picture, grey or colour as stored.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Picture {
+    /// An 8-bit grey picture.
     Gray(GrayImage),
+    /// An 8-bit colour picture (RGB order).
     Rgb(RgbImage),
 }
 
 impl Picture {
+    /// (width, height) in px.
     pub fn dimensions(&self) -> (u32, u32) {
         match self {
             Picture::Gray(g) => g.dimensions(),

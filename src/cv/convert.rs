@@ -8,14 +8,20 @@ use thiserror::Error;
 /// An OpenCV call failed, or returned data the adapter cannot convert.
 #[derive(Debug, Error)]
 pub enum CvError {
+    /// OpenCV raised an error.
     #[error("OpenCV {operation} failed: {message}")]
     OpenCv {
+        /// The OpenCV function or step that failed (e.g. `"cornerSubPix"`).
         operation: &'static str,
+        /// OpenCV's error message.
         message: String,
     },
+    /// OpenCV returned data of a shape or type the adapter does not expect.
     #[error("unexpected OpenCV matrix from {operation}: {detail}")]
     Unexpected {
+        /// The OpenCV function or step that returned it.
         operation: &'static str,
+        /// What was unexpected.
         detail: String,
     },
 }

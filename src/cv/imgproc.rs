@@ -46,9 +46,11 @@ impl Frame {
         Ok(buf.to_vec())
     }
 
+    /// Width (px).
     pub fn width(&self) -> u32 {
         self.mat.cols() as u32
     }
+    /// Height (px).
     pub fn height(&self) -> u32 {
         self.mat.rows() as u32
     }
@@ -198,8 +200,12 @@ mod tests {
 /// What an overlay shows: dots, polylines and text lines, colours as RGB.
 #[derive(Debug, Clone, Default)]
 pub struct Overlay {
+    /// Filled dots (1 px radius): position (px) and colour.
     pub dots: Vec<(Point2<f64>, [u8; 3])>,
+    /// Open polylines (2 px wide): points (px) and colour.
     pub lines: Vec<(Vec<Point2<f64>>, [u8; 3])>,
+    /// Text lines: text, bottom-left origin (px, rounded down) and colour; drawn with a black
+    /// outline.
     pub texts: Vec<(String, Point2<f64>, [u8; 3])>,
 }
 

@@ -13,8 +13,12 @@ use opencv::prelude::*;
 /// not return them in a documented row-major order, so callers index them by geometry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CornerGrid {
+    /// Inner corners along a row of the patch found.
     pub cols: usize,
+    /// Inner corners along a column of the patch found.
     pub rows: usize,
+    /// The corners (px), `cols · rows` of them, in the detector's order (index them by
+    /// geometry).
     pub corners_px: Vec<Point2<f64>>,
 }
 
@@ -83,6 +87,7 @@ pub struct CornerRefiner {
 }
 
 impl CornerRefiner {
+    /// Keeps a copy of `gray` as an OpenCV `Mat`.
     pub fn new(gray: &GrayImage) -> Result<Self, CvError> {
         Ok(CornerRefiner {
             mat: super::mat_from_gray(gray)?,

@@ -20,17 +20,25 @@ pub const MAX_NESTING: usize = 64;
 /// A value read from or written to a FileStorage file.
 #[derive(Debug, Clone, PartialEq)]
 pub enum FsValue {
+    /// An empty node, or a node of a type not read (written as nothing).
     None,
+    /// An integer (written as a 32-bit int).
     Int(i64),
+    /// A real number.
     Real(f64),
+    /// A string.
     Str(String),
+    /// A sequence, in file order.
     Seq(Vec<FsValue>),
     /// Entries in file order.
     Map(Vec<(String, FsValue)>),
     /// An `opencv-matrix` (any element type, read as f64), row-major.
     Mat {
+        /// Rows of the matrix.
         rows: usize,
+        /// Columns of the matrix.
         cols: usize,
+        /// Elements, row-major (`rows · cols`).
         data: Vec<f64>,
     },
 }
@@ -51,8 +59,11 @@ impl FsValue {
 /// File formats FileStorage writes, chosen from a file name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StorageFormat {
+    /// YAML (`.yml`, `.yaml`).
     Yaml,
+    /// XML (`.xml`).
     Xml,
+    /// JSON (`.json`).
     Json,
 }
 
