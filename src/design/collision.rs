@@ -17,11 +17,16 @@
 /// Coordinates (mm) of the collision points at bend angle `theta_rad`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CollisionPoints {
+    /// A₂, the leading corner of the proximal vertebra A's top face (x, y).
     pub a2: [f64; 2],
+    /// B₁, the bending-side end of the distal vertebra B's bottom-face edge (x, y).
     pub b1: [f64; 2],
+    /// B₂, the other end of B's bottom-face edge (x, y).
     pub b2: [f64; 2],
 }
 
+/// The collision points A₂, B₁, B₂ in the joint frame (see the module docs) for vertebra diameter
+/// d, face distances l₁, l₂ from the pivot (mm) and bend θ (rad).
 pub fn collision_points(
     vertebra_diameter_mm: f64,
     l1_mm: f64,

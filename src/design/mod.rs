@@ -40,22 +40,32 @@ pub const ACTIVE_TOLERANCE_MM: f64 = 1e-3;
 /// Errors of the design problem set-up.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DesignError {
+    /// A problem parameter is out of range.
     #[error("invalid parameter {name} = {value}: {expected}")]
     InvalidParameter {
+        /// The parameter (e.g. `mu`).
         name: &'static str,
+        /// The value given.
         value: f64,
+        /// What is accepted.
         expected: &'static str,
     },
+    /// A variable's bounds are empty once intersected with what the model can evaluate.
     #[error("bounds for {name}: lower {lower} > upper {upper} after intersecting with what the model accepts")]
     EmptyBox {
+        /// The variable ([`VARIABLES`]).
         name: &'static str,
+        /// The lower bound after intersection (mm).
         lower: f64,
+        /// The upper bound after intersection (mm).
         upper: f64,
     },
+    /// The quasi-static model rejected a geometry or failed.
     #[error(transparent)]
     Mechanics(#[from] MechanicsError),
 }
 
+/// Result of the design problem's calls.
 pub type Result<T> = std::result::Result<T, DesignError>;
 
 /// Names of the design variables in x's order.
@@ -63,10 +73,13 @@ pub const VARIABLES: [&str; 4] = ["r_T_mm", "D_mm", "l1_mm", "l2_mm"];
 
 /// Section 2.5.2's bounds and start, as printed (mm, order r_T, D, l₁, l₂).
 pub const PAPER_LOWER: [f64; 4] = [1.0, 2.5, 2.5, 2.5];
+/// Section 2.5.2's upper bound X_U, as printed (mm).
 pub const PAPER_UPPER: [f64; 4] = [10.0, 10.0, 10.0, 10.0];
+/// Section 2.5.2's start X₀, as printed (mm).
 pub const PAPER_START: [f64; 4] = [2.5, 2.5, 2.5, 2.5];
 /// Table 2.8's as-designed module and its printed "optimum" (mm).
 pub const AS_DESIGNED: [f64; 4] = [1.0, 4.0, 1.5, 1.5];
+/// Table 2.8's printed optimum x* (mm, order r_T, D, l₁, l₂).
 pub const PAPER_OPTIMUM: [f64; 4] = [1.30, 3.20, 1.55, 7.11];
 /// Table 2.8's tensions (N): as designed and optimised, for μ = 0.22 and 2.
 pub const TABLE_2_8: [(f64, f64, f64); 2] = [(0.22, 11.38, 2.49), (2.0, 103.5, 22.61)];
@@ -92,43 +105,65 @@ pub struct DesignProblem {
     pub vertebra_diameter_mm: f64,
     /// Vertebra cylindrical length l_v (mm), fixed.
     pub vertebra_length_mm: f64,
+    /// Smallest excess t_min of the tube diameter D over the vertebra diameter d (mm, Eq 2.6's
+    /// g₂).
     pub t_min_mm: f64,
+    /// Smallest vertebra face distance L_min (mm, Eq 2.6's g₃, g₄).
     pub l_min_mm: f64,
+    /// Smallest wall between tendon hole and vertebra edge w_min (mm, Eq 2.6's g₅).
     pub w_min_mm: f64,
+    /// Lower bounds X_L (mm, order r_T, D, l₁, l₂).
     pub lower: [f64; 4],
+    /// Upper bounds X_U (mm, order r_T, D, l₁, l₂).
     pub upper: [f64; 4],
+    /// Start X₀ (mm, order r_T, D, l₁, l₂); clamped into the solver's box.
     pub start: [f64; 4],
+    /// Settings of the quasi-static tension model.
     pub options: QuasiStaticOptions,
+    /// External loads (vertebra weight, gravity, tip contact force) of the quasi-static model.
     pub loads: Loads,
 }
 
 /// One constraint's value at a design.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConstraintValue {
+    /// The constraint, e.g. "g5 d/2 - r_T - w_min".
     pub name: &'static str,
+    /// The equation it comes from ("Eq 2.5" or "Eq 2.6").
     pub equation: &'static str,
     /// ≥ 0 when satisfied.
     pub margin: f64,
+    /// The margin is within [`ACTIVE_TOLERANCE_MM`] of 0.
     pub active: bool,
 }
 
 /// How the solve ended, and where.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DesignReport {
+    /// COBYLA stopped on a tolerance (not the evaluation limit) at a point satisfying the
+    /// constraints.
     pub converged: bool,
+    /// COBYLA's status, with a note when the returned point violates the constraints.
     pub status: String,
+    /// Objective evaluations made.
     pub evaluations: usize,
     /// x* = (r_T, D, l₁, l₂) in mm.
     pub x: [f64; 4],
+    /// The tension at x* (N).
     pub tension_n: f64,
+    /// The start used: X₀ clamped into the solver's box (mm).
     pub start: [f64; 4],
+    /// The solver's lower bounds (mm): X_L intersected with what the model accepts.
     pub lower: [f64; 4],
+    /// The solver's upper bounds (mm): X_U intersected with what the model accepts.
     pub upper: [f64; 4],
+    /// Constraint margins at x*, in Eq 2.5, 2.6 order.
     pub constraints: Vec<ConstraintValue>,
     /// Bounds the optimum sits on, e.g. "D_mm ≥ 3.2".
     pub active_bounds: Vec<String>,
-    /// T(as designed) / T(x*) and the as-designed tension.
+    /// Tension of the as-designed module ([`AS_DESIGNED`]) at θ (N).
     pub as_designed_tension_n: f64,
+    /// T(as designed) / T(x*).
     pub reduction_factor: f64,
     /// Variables whose value does not change the objective at x* (|∂T/∂x| relative < 1e-9), so
     /// the solver's value for them is arbitrary.
