@@ -15,6 +15,7 @@ use toml::Spanned;
 
 /// The nominal bladder of Section 3.1.1, bundled into the binary.
 pub const BUNDLED_BLADDER_TOML: &str = include_str!("../../datasets/robot/bladder.toml");
+/// The file name errors in [`BUNDLED_BLADDER_TOML`] are reported under.
 pub const BUNDLED_BLADDER_NAME: &str = "datasets/robot/bladder.toml (bundled)";
 
 /// Largest distance (mm) between an IK target and the wall before the target is rejected: Table
@@ -38,17 +39,24 @@ struct BladderFile {
 /// An axis-aligned ellipsoid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ellipsoid {
+    /// The description's `name`.
     pub name: String,
+    /// Semi-axes (a, b, c) along x, y, z of {B} (mm): half the length, width and height.
     pub semi_axes_mm: Vector3<f64>,
+    /// Centre of the ellipsoid in {B} (mm).
     pub centre_mm: Vector3<f64>,
 }
 
 /// A point of the wall with its outward unit normal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WallPoint {
+    /// Azimuth φ (°, from +x towards +y).
     pub azimuth_deg: f64,
+    /// Elevation ψ (°, from the xy-plane towards +z).
     pub elevation_deg: f64,
+    /// Position on the wall in {B} (mm).
     pub position_mm: Vector3<f64>,
+    /// Outward unit normal of the wall at the point, in {B}.
     pub outward_normal: Vector3<f64>,
 }
 
@@ -59,6 +67,8 @@ impl Ellipsoid {
             .expect("bundled bladder description is valid")
     }
 
+    /// Reads a bladder description (TOML: `name`, `length_mm`, `width_mm`, `height_mm`, optional
+    /// `centre_mm`).
     pub fn from_file(path: &Path) -> Result<Ellipsoid> {
         let file = path.display().to_string();
         let text = crate::input::read_to_string(path).map_err(|e| KinematicsError::Io {
@@ -68,6 +78,7 @@ impl Ellipsoid {
         Ellipsoid::from_toml_str(&text, &file)
     }
 
+    /// Parses a bladder description; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Ellipsoid> {
         let raw: BladderFile = toml::from_str(text).map_err(|e| KinematicsError::Parse {
             file: file.to_string(),

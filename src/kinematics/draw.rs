@@ -18,7 +18,9 @@ use plotters::prelude::*;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("drawing {what}: {message}")]
 pub struct DrawError {
+    /// The drawing step that failed (e.g. "background").
     pub what: &'static str,
+    /// The plotting backend's error.
     pub message: String,
 }
 

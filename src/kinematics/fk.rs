@@ -22,10 +22,12 @@ use serde::Serialize;
 pub struct Pose {
     /// Columns are the frame's x̂, ŷ, ẑ in {B}.
     pub rotation: Matrix3<f64>,
+    /// Origin of the frame in {B} (mm).
     pub position_mm: Vector3<f64>,
 }
 
 impl Pose {
+    /// The base frame {B} itself: no rotation, origin at {B}'s.
     pub fn identity() -> Pose {
         Pose {
             rotation: Matrix3::identity(),

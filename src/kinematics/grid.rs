@@ -16,35 +16,50 @@ use serde::Serialize;
 /// Result of the IK at one wall point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridPoint {
+    /// The wall point targeted (its normal is the goal axis).
     pub wall: WallPoint,
+    /// Some start converged within the IK tolerances with the joints inside their limits.
     pub reachable: bool,
+    /// How the kept attempt ended.
     pub termination: Termination,
     /// Start that produced the kept solution (index into the start list).
     pub start: usize,
+    /// Starts tried before one converged (or all of them).
     pub starts_tried: usize,
     /// Iterations over all starts tried.
     pub iterations: usize,
+    /// Position residual of the kept solution (mm).
     pub position_error_mm: f64,
+    /// Angle between the tool axis and the wall normal at the kept solution (°).
     pub orientation_error_deg: f64,
     /// Joints of the kept solution (internal units).
     pub q: Vec<f64>,
+    /// Manipulability at the kept solution, with the wall-contact task (tool axis).
     pub manipulability: Manipulability,
 }
 
 /// Totals over a grid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GridSummary {
+    /// Grid points.
     pub points: usize,
+    /// Reachable points.
     pub reachable: usize,
+    /// Reachable share of the points (0…1).
     pub reachable_fraction: f64,
+    /// IK iterations over all points and starts.
     pub iterations_total: usize,
+    /// Mean iterations per point (all starts tried).
     pub iterations_mean: f64,
+    /// Most iterations at one point.
     pub iterations_max: usize,
     /// Largest residuals over the reachable points.
     pub max_position_error_mm: f64,
+    /// Largest orientation residual over the reachable points (°).
     pub max_orientation_error_deg: f64,
     /// Smallest and largest wall-contact task manipulability over the reachable points.
     pub min_task_yoshikawa: f64,
+    /// Largest wall-contact task manipulability over the reachable points.
     pub max_task_yoshikawa: f64,
     /// Largest |det J| over all points (0 up to round-off for Table 3.1's robot, whose 4R base
     /// axes meet in one point).

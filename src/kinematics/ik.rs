@@ -54,7 +54,9 @@ pub enum Orientation {
 /// An IK goal in {B}.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkGoal {
+    /// Desired position of the end-effector origin in {B} (mm).
     pub position_mm: Vector3<f64>,
+    /// What the orientation must be.
     pub orientation: Orientation,
 }
 
@@ -101,6 +103,8 @@ impl Default for IkSettings {
 }
 
 impl IkSettings {
+    /// Checks that the tolerances, ℓ and the damping floor are finite and > 0 and that at least one
+    /// iteration is allowed.
     pub fn validate(&self) -> Result<()> {
         positive("tolerance_mm", self.tolerance_mm)?;
         positive("tolerance_deg", self.tolerance_deg)?;
@@ -134,6 +138,7 @@ pub enum Termination {
 }
 
 impl Termination {
+    /// One line for reports.
     pub fn describe(self) -> &'static str {
         match self {
             Termination::Converged => "tolerance met",
@@ -148,7 +153,9 @@ impl Termination {
 /// How a solve ended.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct IkReport {
+    /// Both tolerances met (`termination` is [`Termination::Converged`]).
     pub converged: bool,
+    /// Why the solve stopped.
     pub termination: Termination,
     /// Iterations used (accepted and rejected steps).
     pub iterations: usize,
@@ -163,12 +170,17 @@ pub struct IkReport {
 /// One accepted iterate of a recorded IK path.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PathPoint {
+    /// Iteration number of the iterate (accepted and rejected steps counted).
     pub iteration: usize,
     /// Joints in internal units (rad, mm).
     pub q: Vec<f64>,
+    /// |p_d − p| at the iterate (mm).
     pub position_error_mm: f64,
+    /// Orientation error at the iterate (°).
     pub orientation_error_deg: f64,
+    /// det J at the iterate (Eq 3.18; `None` unless J is 6 × 6).
     pub det_j: Option<f64>,
+    /// Yoshikawa's manipulability w at the iterate (Eq 3.17).
     pub yoshikawa: f64,
     /// Wall-contact task manipulability (see [`super::fk::Manipulability`]).
     pub task_yoshikawa: f64,
@@ -179,8 +191,11 @@ pub struct PathPoint {
 pub struct IkSolution {
     /// Joints in internal units (rad, mm), within the limits.
     pub q: Vec<f64>,
+    /// End-effector pose at `q`, in {B}.
     pub pose: Pose,
+    /// How the solve ended.
     pub report: IkReport,
+    /// The accepted iterates (empty unless [`IkSettings::record_path`]).
     pub path: Vec<PathPoint>,
 }
 
@@ -463,6 +478,8 @@ impl<'a> Iteration<'a> {
 /// Result of [`solve_multistart`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MultiStartSolution {
+    /// The solution returned: the first converged one, else the one with the smallest weighted
+    /// residual.
     pub solution: IkSolution,
     /// Index into the start list of the returned solution.
     pub start: usize,

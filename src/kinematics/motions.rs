@@ -19,30 +19,38 @@ use super::error::{KinematicsError, Result};
 /// One row of Table 3.4.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Motion {
+    /// The motion's letter, A–E.
     pub name: &'static str,
+    /// Desired position in {B} as printed (mm).
     pub desired_mm: [f64; 3],
     /// Desired orientation as printed (ZYX Euler, radians).
     pub desired_zyx_rad: [f64; 3],
+    /// Evaluated position in {B} as printed (mm).
     pub evaluated_mm: [f64; 3],
     /// Evaluated orientation as printed (ZYX Euler, radians).
     pub evaluated_zyx_rad: [f64; 3],
     /// Computed joints q = [D_p (mm), θ_R1, θ_P, θ_Y, θ_R2, θ (deg)].
     pub q_display: [f64; 6],
+    /// Position error E_p as printed (mm).
     pub e_p_mm: f64,
     /// As printed; labelled degrees, computed from radians.
     pub e_zeta_printed: f64,
+    /// IK iterations as printed.
     pub iterations: usize,
 }
 
 /// Initial pose of every motion: position (mm) and ZYX orientation (rad) as printed.
 pub const INITIAL_POSITION_MM: [f64; 3] = [0.0, 0.0, 9.10];
+/// Initial orientation as printed (ZYX Euler, rad).
 pub const INITIAL_ZYX_RAD: [f64; 3] = [0.0, -1.57, -3.14];
 /// The joint vector of the initial pose: D_p = 10 mm, every angle 0.
 pub const INITIAL_Q_DISPLAY: [f64; 6] = [10.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 /// Table 3.4's (and Section 3.2.2's) tolerance ε_d = [1 mm, 4°].
 pub const PAPER_TOLERANCE_MM: f64 = 1.0;
+/// Table 3.4's orientation tolerance as printed (labelled °, with [`PAPER_TOLERANCE_MM`]).
 pub const PAPER_TOLERANCE_DEG: f64 = 4.0;
 
+/// Table 3.4's five motions A–E, as printed.
 pub const TABLE_3_4: [Motion; 5] = [
     Motion {
         name: "A",

@@ -34,7 +34,12 @@ pub enum Tolerance {
     /// Base link joint length l_J2 (mm).
     LinkJ2(f64),
     /// A joint variable by index, in internal units (rad or mm).
-    Joint { index: usize, delta: f64 },
+    Joint {
+        /// Index of the variable in [`Robot::variables`] (0-based).
+        index: usize,
+        /// The tolerance, in the variable's internal unit (rad or mm).
+        delta: f64,
+    },
 }
 
 impl Tolerance {
@@ -58,6 +63,7 @@ impl Tolerance {
 pub const TABLE_3_2_DELTAS_MM: [f64; 3] = [0.277, 0.074, 0.123];
 /// Section 3.1.2's joint tolerances: 0.002° for every revolute joint and θ, 0.0762 mm for D_p.
 pub const JOINT_TOLERANCE_DEG: f64 = 0.002;
+/// Section 3.1.2's tolerance of the prismatic joint D_p (mm), with [`JOINT_TOLERANCE_DEG`].
 pub const PRISMATIC_TOLERANCE_MM: f64 = 0.0762;
 
 /// The pose error of a set of tolerances at one configuration.
@@ -165,9 +171,13 @@ pub fn pose_error(robot: &Robot, q: &[f64], tolerances: &[Tolerance]) -> Result<
 /// One row of Table 3.2: which vertebra tolerances, the paper's numbers and ours.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Table32Row {
+    /// Which tolerances are combined (e.g. "ΔL_v, Δl_J1").
     pub label: String,
+    /// The printed position error (mm).
     pub paper_position_mm: f64,
+    /// The printed orientation error (°).
     pub paper_orientation_deg: f64,
+    /// The pose error recomputed here.
     pub error: PoseError,
 }
 
@@ -184,6 +194,7 @@ pub const TABLE_3_2: [(&str, [bool; 3], f64, f64); 7] = [
 ];
 /// Section 3.1.2's combined e_pose = [2.446 mm, 0.008°].
 pub const PAPER_COMBINED_POSITION_MM: f64 = 2.446;
+/// Section 3.1.2's combined orientation error (°), with [`PAPER_COMBINED_POSITION_MM`].
 pub const PAPER_COMBINED_ORIENTATION_DEG: f64 = 0.008;
 
 /// Recomputes Table 3.2 at joints `q` (Table 3.2 itself is at q = 0).

@@ -40,20 +40,27 @@ pub const MAX_IK_ITERATIONS: usize = 1_000_000;
 /// does not go together, or a picture that cannot be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum RequestError {
+    /// A command-line value refused (names the flag and the value).
     #[error(transparent)]
     Value(#[from] ValueError),
+    /// A description, joint vector or solver setting refused.
     #[error(transparent)]
     Kinematics(#[from] KinematicsError),
     /// `flag: why` (the flag's value refused by the robot).
     #[error("{flag}: {error}")]
     Flag {
+        /// The flag whose value the robot refused (e.g. `--start`).
         flag: &'static str,
+        /// Why the robot refused it.
         error: KinematicsError,
     },
+    /// Flags that do not go together; the message says which.
     #[error("{0}")]
     Usage(&'static str),
+    /// A picture could not be drawn.
     #[error(transparent)]
     Draw(#[from] DrawError),
+    /// An output file or folder could not be written.
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
 }
@@ -746,8 +753,10 @@ pub type NamedFiles = Vec<(&'static str, String)>;
 /// An error of [`grid_run`]: the solver's or the drawing's.
 #[derive(Debug, thiserror::Error)]
 pub enum GridRunError {
+    /// The solver refused the robot, grid or settings.
     #[error(transparent)]
     Kinematics(#[from] KinematicsError),
+    /// A picture could not be drawn.
     #[error(transparent)]
     Draw(#[from] DrawError),
 }

@@ -88,17 +88,22 @@ struct RowFile {
 /// Whether a joint variable is an angle (radians inside, degrees at the boundary) or a length (mm).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VariableKind {
+    /// An angle (rad inside, ° at the boundary).
     Angle,
+    /// A length (mm).
     Length,
 }
 
 /// One joint variable of the robot (an entry of the joint vector q).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variable {
+    /// The variable's name (e.g. `D_p`, `theta_R1`), as in the description.
     pub name: String,
+    /// Angle or length.
     pub kind: VariableKind,
-    /// Lower and upper limit in internal units (rad or mm).
+    /// Lower limit in internal units (rad or mm).
     pub min: f64,
+    /// Upper limit in internal units (rad or mm).
     pub max: f64,
 }
 
@@ -132,9 +137,17 @@ pub enum Drive {
     /// Constant transform.
     Fixed,
     /// θ = offset + scale · q[var] (scale 1 for a revolute joint, 1/n for a continuum joint).
-    Revolute { var: usize, scale: f64 },
+    Revolute {
+        /// Index of the driving variable in [`Robot::variables`] (0-based).
+        var: usize,
+        /// Factor on the variable: 1 for a revolute joint, 1/n for a continuum joint.
+        scale: f64,
+    },
     /// d = offset + q[var].
-    Prismatic { var: usize },
+    Prismatic {
+        /// Index of the driving variable in [`Robot::variables`] (0-based).
+        var: usize,
+    },
 }
 
 /// One modified-DH row: ^{i−1}_iT = Rx(α) Tx(a) Rz(θ) Tz(d) (Craig; Eq 3.1).
@@ -142,13 +155,19 @@ pub enum Drive {
 pub struct Row {
     /// Row number of Table 3.1 (1-based).
     pub index: usize,
+    /// The frames the row links, as described (e.g. "B -> R1").
     pub frames: String,
+    /// Link twist α (rad).
     pub alpha_rad: f64,
+    /// Link length a (mm).
     pub a_mm: f64,
     /// True when a = L2, the continuum module pitch L_v + l_J1 + l_J2.
     pub a_is_module_pitch: bool,
+    /// Link offset d (mm): the constant, or a prismatic row's offset.
     pub d_mm: f64,
+    /// Joint angle θ (rad): the constant, or a revolute row's offset.
     pub theta_rad: f64,
+    /// How the row depends on the joint vector.
     pub drive: Drive,
     pub(crate) sin_alpha: f64,
     pub(crate) cos_alpha: f64,
@@ -157,7 +176,9 @@ pub struct Row {
 /// The continuum segment: `joints` revolute joints sharing one variable, θ_k = θ/n.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Continuum {
+    /// Index of the shared variable θ in [`Robot::variables`] (0-based).
     pub variable: usize,
+    /// Number n of revolute joints in the segment (each turns θ/n).
     pub joints: usize,
     /// Vertebra cylindrical length L_v (mm).
     pub vertebra_length_mm: f64,
@@ -177,11 +198,15 @@ impl Continuum {
 /// A validated robot description.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Robot {
+    /// The description's `name`.
     pub name: String,
     /// Where it was read from (a path, or the bundled file's name).
     pub origin: String,
+    /// The joint variables, in joint-vector order.
     pub variables: Vec<Variable>,
+    /// The modified-DH rows, base first.
     pub rows: Vec<Row>,
+    /// The continuum segment, if the robot has one.
     pub continuum: Option<Continuum>,
 }
 

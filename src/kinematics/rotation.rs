@@ -89,14 +89,17 @@ pub fn vector_to_vector(
     }
 }
 
+/// Rotation about x by `t` (rad), right-handed.
 pub fn rot_x(t: f64) -> Matrix3<f64> {
     let (s, c) = t.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
 }
+/// Rotation about y by `t` (rad), right-handed.
 pub fn rot_y(t: f64) -> Matrix3<f64> {
     let (s, c) = t.sin_cos();
     Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 }
+/// Rotation about z by `t` (rad), right-handed.
 pub fn rot_z(t: f64) -> Matrix3<f64> {
     let (s, c) = t.sin_cos();
     Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
