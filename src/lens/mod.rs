@@ -44,14 +44,22 @@ pub struct Distortion {
     /// The formula (radial–tangential unless a file or `--distortion fisheye` says fisheye).
     #[serde(default)]
     pub model: LensModel,
+    /// Radial r² coefficient (fisheye: θ² coefficient).
     pub k1: f64,
+    /// Radial r⁴ coefficient (fisheye: θ⁴ coefficient).
     pub k2: f64,
+    /// Tangential coefficient p₁ (0 for fisheye).
     pub p1: f64,
+    /// Tangential coefficient p₂ (0 for fisheye).
     pub p2: f64,
+    /// Radial r⁶ coefficient (fisheye: θ⁶ coefficient).
     pub k3: f64,
-    /// Rational-model denominator terms (0 for the 5-coefficient model).
+    /// Rational-model denominator r² coefficient (0 for the 5-coefficient model; fisheye: θ⁸
+    /// coefficient).
     pub k4: f64,
+    /// Rational-model denominator r⁴ coefficient (0 for the 5-coefficient and fisheye models).
     pub k5: f64,
+    /// Rational-model denominator r⁶ coefficient (0 for the 5-coefficient and fisheye models).
     pub k6: f64,
 }
 
@@ -84,6 +92,7 @@ impl Distortion {
         }
     }
 
+    /// True for OpenCV's fisheye model.
     pub fn is_fisheye(&self) -> bool {
         self.model == LensModel::Fisheye
     }
@@ -256,14 +265,21 @@ impl Distortion {
 /// A calibrated camera: intrinsics, distortion and image size.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CameraModel {
+    /// Focal length along x (px).
     pub fx_px: f64,
+    /// Focal length along y (px).
     pub fy_px: f64,
+    /// Principal point, x (px; x right).
     pub cx_px: f64,
+    /// Principal point, y (px; y down).
     pub cy_px: f64,
     /// Skew term of the camera matrix (0 for OpenCV's calibrations).
     pub skew_px: f64,
+    /// The lens distortion.
     pub distortion: Distortion,
+    /// Image width (px).
     pub width_px: u32,
+    /// Image height (px).
     pub height_px: u32,
 }
 

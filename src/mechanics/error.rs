@@ -8,17 +8,25 @@ pub enum MechanicsError {
     /// A model parameter is outside its valid range.
     #[error("invalid parameter {name} = {value}: {expected}")]
     InvalidParameter {
+        /// The parameter (e.g. `mu`).
         name: &'static str,
+        /// The value given.
         value: f64,
+        /// What is accepted.
         expected: &'static str,
     },
     /// Two parameters are inconsistent with each other.
     #[error("invalid geometry: {name_a} = {value_a} and {name_b} = {value_b}: {expected}")]
     Inconsistent {
+        /// The first parameter.
         name_a: &'static str,
+        /// Its value.
         value_a: f64,
+        /// The second parameter.
         name_b: &'static str,
+        /// Its value.
         value_b: f64,
+        /// How they must relate.
         expected: &'static str,
     },
     /// The requested tension cannot be held by the model below its largest valid angle.
@@ -27,25 +35,42 @@ pub enum MechanicsError {
          (at {max_angle_deg:.3}°)"
     )]
     TensionUnreachable {
+        /// The tension asked for (N).
         tension_n: f64,
+        /// The largest tension the model reaches (N).
         max_tension_n: f64,
+        /// The bend angle at which it is reached (°).
         max_angle_deg: f64,
     },
     /// The requested tension is below what is needed to start bending (friction or contact).
     #[error("tension {tension_n} N is below the {threshold_n:.6} N needed to start bending")]
-    TensionBelowThreshold { tension_n: f64, threshold_n: f64 },
+    TensionBelowThreshold {
+        /// The tension asked for (N).
+        tension_n: f64,
+        /// The tension needed to start bending (N).
+        threshold_n: f64,
+    },
     /// The requested angle is beyond the model's valid range.
     #[error("bend angle {theta_deg}° is outside the model's range [0°, {max_deg:.3}°]: {reason}")]
     AngleOutOfRange {
+        /// The angle asked for (°).
         theta_deg: f64,
+        /// The model's largest valid angle (°).
         max_deg: f64,
+        /// Why the range ends there (e.g. which equation fails).
         reason: &'static str,
     },
     /// A fit or solve did not converge; the report says why.
     #[error("{what} did not converge: {reason}")]
-    NotConverged { what: &'static str, reason: String },
+    NotConverged {
+        /// The computation (e.g. "θ(T) root find").
+        what: &'static str,
+        /// Why it did not converge.
+        reason: String,
+    },
 }
 
+/// Result of the mechanics models.
 pub type Result<T> = std::result::Result<T, MechanicsError>;
 
 /// Checks that `value` is finite and strictly positive.

@@ -75,7 +75,9 @@ impl TendonArm {
 /// Which readings of the printed equations the quasi-static model uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct QuasiStaticOptions {
+    /// Which prefactor multiplies the tube's section integral I(θ) (Eq 3.21a or 3.21b).
     pub prefactor: MomentPrefactor,
+    /// How the tendon's moment arm depends on the bend angle ([`TendonArm`]).
     pub arm: TendonArm,
 }
 

@@ -182,8 +182,10 @@ pub fn expfit_table(f: &ExpFit) -> Table {
 /// An error of a `model` command: a value refused or the model's.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
+    /// A command-line value refused (names the flag and the value).
     #[error(transparent)]
     Value(#[from] crate::input::values::ValueError),
+    /// The model refused a parameter or could not be solved.
     #[error(transparent)]
     Mechanics(#[from] MechanicsError),
 }

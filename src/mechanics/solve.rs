@@ -45,6 +45,7 @@ pub struct JointReport {
     pub tension_floored: bool,
     /// Tension the channels before this joint remove, (i − 1)·μ_f·N (N).
     pub tension_lost_n: f64,
+    /// What the joint friction does at the solution (Eq 3.27).
     pub friction: FrictionState,
 }
 
@@ -79,6 +80,7 @@ impl JointReport {
 pub struct VwSolution {
     /// θ₁ … θₙ (rad), base to tip.
     pub theta_rad: Vec<f64>,
+    /// How the solve ended.
     pub report: SolveReport,
     /// One report per joint, base first: tension floors and friction holds.
     pub joints: Vec<JointReport>,

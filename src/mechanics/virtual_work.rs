@@ -43,6 +43,7 @@ use std::f64::consts::PI;
 /// One joint of the chain: its geometry and its tube's shear modulus.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct VwJoint {
+    /// The joint's module geometry.
     pub geometry: ModuleGeometry,
     /// Tube shear modulus μᵢ (N/mm²).
     pub mu: f64,
@@ -60,6 +61,7 @@ pub enum Coupling {
 }
 
 impl Coupling {
+    /// Short name used on the command line and in outputs.
     pub fn name(self) -> &'static str {
         match self {
             Coupling::Printed => "printed",
@@ -206,8 +208,11 @@ pub const MAX_JOINTS: usize = 20;
 /// Readings of the printed equations used by the virtual-work model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct VwOptions {
+    /// Which prefactor multiplies the tube's section integral I(θ) (Eq 3.21a or 3.21b).
     pub prefactor: MomentPrefactor,
+    /// How the tendon's moment arm depends on the bend angle.
     pub arm: TendonArm,
+    /// How the joint equations are coupled.
     pub coupling: Coupling,
 }
 
@@ -344,10 +349,12 @@ impl VirtualWork {
         self.joints.is_empty()
     }
 
+    /// The readings of the printed equations in use.
     pub fn options(&self) -> VwOptions {
         self.options
     }
 
+    /// The friction parameters in use.
     pub fn friction(&self) -> Friction {
         self.friction
     }
