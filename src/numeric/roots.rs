@@ -7,20 +7,40 @@ use thiserror::Error;
 pub enum RootError {
     /// `f(a)` and `f(b)` have the same sign, so `[a, b]` does not bracket a root.
     #[error("interval [{a}, {b}] does not bracket a root: f(a) = {fa}, f(b) = {fb}")]
-    NotBracketed { a: f64, b: f64, fa: f64, fb: f64 },
+    NotBracketed {
+        /// The interval's lower end.
+        a: f64,
+        /// The interval's upper end.
+        b: f64,
+        /// f(a).
+        fa: f64,
+        /// f(b).
+        fb: f64,
+    },
     /// The function returned NaN or infinity.
     #[error("function is not finite at x = {x}")]
-    NotFinite { x: f64 },
+    NotFinite {
+        /// Where f was evaluated.
+        x: f64,
+    },
     /// The iteration limit was reached before the tolerance.
     #[error("no convergence after {iterations} iterations (bracket width {width})")]
-    NoConvergence { iterations: usize, width: f64 },
+    NoConvergence {
+        /// Iterations made (the limit).
+        iterations: usize,
+        /// Width of the last bracket.
+        width: f64,
+    },
 }
 
 /// Result of a successful root find.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Root {
+    /// The root found.
     pub x: f64,
+    /// f at the root (0 up to the tolerance).
     pub fx: f64,
+    /// Iterations used (0 when an end of the interval is already a root).
     pub iterations: usize,
 }
 

@@ -6,13 +6,26 @@ use thiserror::Error;
 /// A file could not be written.
 #[derive(Debug, Error)]
 pub enum OutputError {
+    /// Creating, writing, syncing or renaming the file failed.
     #[error("cannot write {path}: {source}")]
-    Io { path: PathBuf, source: io::Error },
+    Io {
+        /// The file being written.
+        path: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+    /// The file exists and `--force` was not given.
     #[error("{path} already exists (pass --force to overwrite)")]
-    Exists { path: PathBuf },
+    Exists {
+        /// The existing file.
+        path: PathBuf,
+    },
     /// The output guard refused the path (see [`crate::output::guard`]).
     #[error("{message}")]
-    Refused { message: String },
+    Refused {
+        /// Why, naming the path.
+        message: String,
+    },
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed and synced, then

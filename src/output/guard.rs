@@ -54,52 +54,94 @@ const NAMED_FOREIGN: usize = 5;
 /// Why an output folder or path was refused.
 #[derive(Debug, Error)]
 pub enum GuardError {
+    /// A path could not be resolved ([`resolve`]).
     #[error("{path}: cannot resolve the path: {source}")]
-    Resolve { path: PathBuf, source: io::Error },
+    Resolve {
+        /// The path as given.
+        path: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+    /// The output lies inside (or is) an input.
     #[error(
         "output {out} lies inside the input folder {input} (resolved: {resolved}): tendon-bench never writes into its inputs — choose another output folder"
     )]
     InsideInput {
+        /// The output folder or file, as given.
         out: PathBuf,
+        /// The input, as given.
         input: PathBuf,
+        /// The output, resolved.
         resolved: PathBuf,
     },
+    /// An input lies inside (or is) the output folder.
     #[error(
         "the input {input} lies inside the output folder {out}: a run could overwrite or remove it — choose an output folder outside the inputs"
     )]
-    ContainsInput { out: PathBuf, input: PathBuf },
+    ContainsInput {
+        /// The output folder, as given.
+        out: PathBuf,
+        /// The input, as given.
+        input: PathBuf,
+    },
+    /// The output path exists and is not a folder.
     #[error("{path} exists and is not a folder")]
-    NotAFolder { path: PathBuf },
+    NotAFolder {
+        /// The output path.
+        path: PathBuf,
+    },
+    /// `--out -` was given to a command that writes a folder.
     #[error(
         "--out -: this command writes a folder of files, which cannot go to stdout; name a folder"
     )]
     Stdout,
+    /// The output folder holds files the tool did not write, and `--force` was not given.
     #[error(
         "{out} holds {count} file(s) that tendon-bench did not write ({examples}): refusing to write there without --force (even with --force they are never removed)"
     )]
     Foreign {
+        /// The output folder.
         out: PathBuf,
+        /// Number of foreign files.
         count: usize,
+        /// The first few of them (at most 5, then "…"), comma-separated.
         examples: String,
     },
+    /// The output folder holds the tool's own earlier results, and `--force` was not given.
     #[error(
         "{out} holds the results of an earlier run ({count} file(s), e.g. {examples}): pass --force to replace them, or choose another output folder"
     )]
     Existing {
+        /// The output folder.
         out: PathBuf,
+        /// Number of earlier result files.
         count: usize,
+        /// The first few of them (at most 5, then "…"), comma-separated.
         examples: String,
     },
+    /// An output name that is absolute or contains `..`.
     #[error("output name {name:?} is not a relative path of plain names (no '..', not absolute)")]
-    BadName { name: String },
+    BadName {
+        /// The name given.
+        name: String,
+    },
+    /// A file's resolved path lies outside the output folder (through a symlink).
     #[error("{path} resolves to {resolved}, outside the output folder {root}: refusing to write")]
     Escapes {
+        /// The file, as shown to the user.
         path: PathBuf,
+        /// Where it resolves to.
         resolved: PathBuf,
+        /// The resolved output folder.
         root: PathBuf,
     },
+    /// Writing would replace a file the tool did not write, and `--force` was not given.
     #[error("{path} was not written by tendon-bench: refusing to replace it without --force")]
-    WouldReplaceForeign { path: PathBuf },
+    WouldReplaceForeign {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Writing a file failed.
     #[error(transparent)]
     Output(#[from] OutputError),
 }

@@ -5,14 +5,23 @@ use std::fmt::Write as _;
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Cell {
+    /// Text, printed as is.
     Text(String),
-    Num { value: f64, decimals: usize },
+    /// A number; non-finite values print as Rust formats them (`NaN`, `inf`; `null` in JSON).
+    Num {
+        /// The number.
+        value: f64,
+        /// Decimals printed (finite values).
+        decimals: usize,
+    },
 }
 
 impl Cell {
+    /// A number cell printed with `decimals` decimals.
     pub fn num(value: f64, decimals: usize) -> Cell {
         Cell::Num { value, decimals }
     }
+    /// A text cell.
     pub fn text(s: impl Into<String>) -> Cell {
         Cell::Text(s.into())
     }
@@ -54,12 +63,16 @@ pub enum Format {
 /// A titled table of rows; rendered by [`Table::render`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Table {
+    /// The table's title.
     pub title: String,
+    /// The column names.
     pub header: Vec<String>,
+    /// The rows, each as wide as `header`.
     pub rows: Vec<Vec<Cell>>,
 }
 
 impl Table {
+    /// An empty table with this title and these columns.
     pub fn new(title: impl Into<String>, header: &[&str]) -> Table {
         Table {
             title: title.into(),
@@ -68,6 +81,7 @@ impl Table {
         }
     }
 
+    /// Appends a row (as wide as the header; checked in debug builds).
     pub fn push(&mut self, row: Vec<Cell>) {
         debug_assert_eq!(row.len(), self.header.len(), "row width");
         self.rows.push(row);
