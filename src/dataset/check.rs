@@ -12,8 +12,11 @@ pub const IMAGE_EXTENSIONS: [&str; 6] = ["jpg", "jpeg", "png", "bmp", "tif", "ti
 /// A dataset that can be measured: its rig, camera and the manifest rows whose files exist.
 #[derive(Debug, Clone)]
 pub struct Dataset {
+    /// The dataset folder.
     pub root: PathBuf,
+    /// The rig described by `rig.toml`.
     pub rig: Rig,
+    /// The camera read from the calibration file `rig.toml` names.
     pub camera: CameraModel,
     /// Manifest rows that passed validation and whose file exists.
     pub frames: Vec<FrameEntry>,

@@ -40,15 +40,20 @@ pub enum Severity {
 /// One problem found in a dataset, with where it is.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Problem {
+    /// Whether the problem sinks the whole dataset or one item.
     pub severity: Severity,
+    /// The file the problem is in.
     pub file: PathBuf,
+    /// The line (1-based) concerned, when the problem is tied to one.
     pub line: Option<usize>,
     /// The key, column or frame concerned.
     pub key: Option<String>,
+    /// What is wrong, for the user.
     pub message: String,
 }
 
 impl Problem {
+    /// A problem of `severity` in `file`, at `line` and `key` when known.
     pub fn new(
         severity: Severity,
         file: impl Into<PathBuf>,

@@ -10,6 +10,7 @@ use nalgebra::{DMatrix, Matrix4, Point2, SymmetricEigen, Vector2, Vector3, Vecto
 /// 2010, Sec. 8.9; Karimäki 1991), both finite for a line.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Circle {
+    /// The point the coefficients are relative to (mm; the data centroid for a fit).
     pub origin: Point2<f64>,
     /// (A, B, C, D), normalised.
     pub coeffs: Vector4<f64>,

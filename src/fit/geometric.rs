@@ -15,8 +15,12 @@ use nalgebra::{storage::Owned, DVector, Dyn, Point2, Vector3, Vector4, U3};
 /// How the Levenberg–Marquardt refinement ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeometricReport {
+    /// Whether Levenberg–Marquardt ended successfully with a fit no worse than the Hyper start
+    /// (otherwise the better of start and end is kept).
     pub converged: bool,
+    /// Why the refinement stopped, as text (e.g. `converged (ftol …, xtol …)`).
     pub termination: String,
+    /// Number of residual evaluations Levenberg–Marquardt used.
     pub evaluations: usize,
     /// RMS orthogonal distance after refinement (mm).
     pub rms_mm: f64,

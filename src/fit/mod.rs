@@ -72,12 +72,26 @@ impl Method {
 /// A fit could not be computed at all.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum FitError {
+    /// Fewer points than the method needs.
     #[error("circle fit needs at least {needed} points, got {got}")]
-    TooFewPoints { needed: usize, got: usize },
+    TooFewPoints {
+        /// The minimum number of points for the method.
+        needed: usize,
+        /// The number of points given.
+        got: usize,
+    },
+    /// A point has a NaN or infinite coordinate.
     #[error("circle fit input has a non-finite point at index {index}")]
-    NonFinite { index: usize },
+    NonFinite {
+        /// The index (0-based) of the bad point.
+        index: usize,
+    },
+    /// The points determine no circle or line (e.g. all coincide), or a solve failed on them.
     #[error("circle fit: the points are degenerate ({detail})")]
-    Degenerate { detail: &'static str },
+    Degenerate {
+        /// Which step failed, or why (e.g. `all points coincide`).
+        detail: &'static str,
+    },
 }
 
 #[cfg(test)]

@@ -31,28 +31,56 @@ pub mod limits {
 /// Why a text file could not be read.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum InputError {
+    /// The file could not be opened or read (missing, a folder, no permission…).
     #[error("{path}: cannot read: {message}")]
-    Read { path: PathBuf, message: String },
+    Read {
+        /// The file that could not be read.
+        path: PathBuf,
+        /// Why: the operating system's error, or that the path is a folder.
+        message: String,
+    },
+    /// The file is larger than its kind's limit (see [`limits`]).
     #[error("{path}: file is {size} bytes, more than the {limit} bytes a {kind} may have")]
     TooLarge {
+        /// The file refused.
         path: PathBuf,
+        /// The kind of file, as named in the message (e.g. `rig.toml`).
         kind: &'static str,
+        /// Its size in bytes (for standard input: `limit + 1`, as reading stopped there).
         size: u64,
+        /// The limit for its kind, in bytes.
         limit: u64,
     },
+    /// The file starts with a UTF-16 byte-order mark.
     #[error("{path}: the file is UTF-16 encoded ({order} byte-order mark); save it as UTF-8")]
-    Utf16 { path: PathBuf, order: &'static str },
+    Utf16 {
+        /// The file refused.
+        path: PathBuf,
+        /// The byte order of the mark: `little-endian` or `big-endian`.
+        order: &'static str,
+    },
+    /// The file holds bytes that are not valid UTF-8.
     #[error(
         "{path}:{line}: not UTF-8 text (byte 0x{byte:02x} at column {column}; Latin-1 or another legacy encoding?): save it as UTF-8"
     )]
     NotUtf8 {
+        /// The file refused.
         path: PathBuf,
+        /// The line (1-based) of the first invalid byte.
         line: usize,
+        /// The column (1-based, in bytes) of the first invalid byte.
         column: usize,
+        /// The first invalid byte.
         byte: u8,
     },
+    /// The file holds a NUL byte, so it is not text.
     #[error("{path}:{line}: the file holds a NUL byte: not a text file")]
-    Binary { path: PathBuf, line: usize },
+    Binary {
+        /// The file refused.
+        path: PathBuf,
+        /// The line (1-based) of the first NUL byte.
+        line: usize,
+    },
 }
 
 /// The path `-`: standard input where a file is read (standard output where one is written).
