@@ -64,26 +64,45 @@ pub const FAILED: &str = "failed";
 /// One row of angles.csv. Missing numbers are NaN.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AngleRow {
+    /// The frame's file name (manifest.csv).
     pub frame: String,
+    /// The manifest's case number.
     pub case: u32,
+    /// The tendon tension (N).
     pub tension_n: f64,
+    /// Joint number, 1 = nearest the base.
     pub joint: usize,
+    /// The marker colour of rig.toml.
     pub colour: String,
+    /// The bend angle (°); NaN on a failed row (no measurement).
     pub bend_deg: f64,
+    /// The arc's sector angle (°).
     pub sector_deg: f64,
+    /// The fitted circle's radius (mm; +∞ for a straight marker).
     pub radius_mm: f64,
+    /// RMS distance of the centre-line points to the fitted arc (mm).
     pub fit_rmse_mm: f64,
+    /// The length of marker seen (mm).
     pub arc_length_mm: f64,
+    /// Centre-line points fitted.
     pub n_points: usize,
+    /// `ok`, `warning` (flagged, see `reason`) or `failed` ([`FAILED`]).
     pub status: String,
+    /// Why the row is flagged or failed; empty when ok.
     pub reason: String,
+    /// The arc fit (`geometric`, `kasa`, …).
     pub method: String,
+    /// The algebraic (Kåsa) fit's angle beside, for comparison (°).
     pub kasa_bend_deg: f64,
     /// Standard uncertainty of `bend_deg` (°).
     pub bend_sigma_deg: f64,
+    /// Which fit produced `bend_deg`.
     pub fit: String,
+    /// On a failed row, the rejected fit's angle (°): for diagnosis, never a measurement.
     pub diagnostic_bend_deg: f64,
+    /// Ink gaps bridged along the marker (mm).
     pub gap_mm: f64,
+    /// Share of the marker's length washed out by a highlight (0–1).
     pub washed_fraction: f64,
     /// The row's line in the file it was read from (0 for a row not read from a file).
     pub line: u64,
@@ -141,20 +160,36 @@ pub fn to_csv(rows: &[AngleRow]) -> String {
 /// Why angles.csv could not be read.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum AnglesError {
+    /// The file could not be read, or its CSV could not be parsed.
     #[error("{}: cannot read: {message}", path.display())]
-    Io { path: PathBuf, message: String },
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// The reader's or CSV parser's message.
+        message: String,
+    },
+    /// A required column is absent from the header.
     #[error("{}: not an angles.csv: no column '{column}' (found: {found})", path.display())]
     MissingColumn {
+        /// The file concerned.
         path: PathBuf,
+        /// The column that is missing.
         column: &'static str,
+        /// The header's columns, comma-separated.
         found: String,
     },
+    /// A cell holds a value its column cannot take.
     #[error("{}:{line}: column '{column}': invalid value {value:?} ({problem})", path.display())]
     BadValue {
+        /// The file concerned.
         path: PathBuf,
+        /// The line (1-based, header = 1) of the bad value.
         line: u64,
+        /// The column of the bad value.
         column: &'static str,
+        /// The cell's text.
         value: String,
+        /// What is wrong with it (e.g. `not a number`).
         problem: &'static str,
     },
 }

@@ -23,7 +23,9 @@ use std::collections::{HashMap, HashSet};
 /// A square-centre sample point for colour balance and the per-frame pattern check.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SquareSample {
+    /// The square's centre in the image (px).
     pub px: Point2<f64>,
+    /// True for a light square of the checkerboard.
     pub light: bool,
 }
 
@@ -31,6 +33,7 @@ pub struct SquareSample {
 #[derive(Debug, Clone)]
 pub struct BoardMap {
     camera: CameraModel,
+    /// The pattern's square size (mm), from rig.toml.
     pub square_mm: f64,
     /// Accepted corners: grid index (column, row) relative to the seed, and pixel position.
     pub corners: Vec<((i32, i32), Point2<f64>)>,
@@ -40,9 +43,14 @@ pub struct BoardMap {
     pub pose: Isometry3<f64>,
     /// +1 when the camera lies on the board frame's +z side.
     camera_side: f64,
+    /// RMS distance (px) of the accepted corners from the fitted plane mapping; see
+    /// [`MAX_RESIDUAL_RMS_PX`].
     pub residual_rms_px: f64,
+    /// Largest distance (px) of an accepted corner from the fitted plane mapping.
     pub residual_max_px: f64,
+    /// Image scale on the pattern: median corner spacing (px) over the square size (mm).
     pub px_per_mm: f64,
+    /// Square-centre samples (squares with all four corners found), sorted by row then column.
     pub squares: Vec<SquareSample>,
     /// Median luma contrast light − dark of the square samples when the pattern was found.
     pub contrast: f64,
@@ -51,12 +59,19 @@ pub struct BoardMap {
 /// Summary written to the run record.
 #[derive(Debug, Clone, Serialize)]
 pub struct BoardReport {
+    /// Number of corners accepted.
     pub corners_used: usize,
+    /// RMS distance (px) of the corners from the fitted plane mapping.
     pub residual_rms_px: f64,
+    /// Largest distance (px) of a corner from the fitted plane mapping.
     pub residual_max_px: f64,
+    /// `residual_rms_px` converted to mm on the pattern plane.
     pub residual_rms_mm: f64,
+    /// Image scale on the pattern (px per mm).
     pub px_per_mm: f64,
+    /// Distance from the camera centre to the board frame's origin (mm).
     pub camera_distance_mm: f64,
+    /// Angle between the pattern plane's normal and the camera's optical axis (°).
     pub tilt_deg: f64,
 }
 
@@ -599,10 +614,12 @@ impl BoardMap {
         )
     }
 
+    /// The camera the mapping was made with.
     pub fn camera(&self) -> &CameraModel {
         &self.camera
     }
 
+    /// Summary of the fit for the run record.
     pub fn report(&self) -> BoardReport {
         let c = self.pose.inverse().translation.vector;
         let axis = self.pose.rotation * Vector3::z();

@@ -38,26 +38,49 @@ use thiserror::Error;
 /// Why a frame (or a whole run) could not be measured.
 #[derive(Debug, Error)]
 pub enum MeasureError {
+    /// A frame file could not be read.
     #[error("cannot read {path}: {source}")]
     Read {
+        /// The file that could not be read.
         path: std::path::PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// The image decoder refused the frame; holds its message.
     #[error("corrupt or unreadable image: {0}")]
     Decode(String),
+    /// A JPEG frame ends without its end-of-image marker (cut-off copy or transfer).
     #[error("truncated JPEG: no end-of-image marker ({bytes} bytes)")]
-    Truncated { bytes: usize },
+    Truncated {
+        /// The file's size in bytes.
+        bytes: usize,
+    },
+    /// The frame's size differs from the one the camera was calibrated at.
     #[error("frame is {width}×{height} px but the calibration is for {cal_width}×{cal_height} px")]
     Size {
+        /// The frame's width (px).
         width: u32,
+        /// The frame's height (px).
         height: u32,
+        /// The calibration's image width (px).
         cal_width: u32,
+        /// The calibration's image height (px).
         cal_height: u32,
     },
+    /// The background pattern could not be found or fitted; holds why.
     #[error("pattern not found: {0}")]
     Pattern(String),
+    /// The pattern's light/dark contrast in the frame is too low against its contrast where it
+    /// was found (view blocked, camera moved, lighting changed).
     #[error("pattern not visible: light/dark contrast {found:.0} grey levels, expected ≥ {needed:.0} (view blocked or camera moved?)")]
-    PatternHidden { found: f64, needed: f64 },
+    PatternHidden {
+        /// The contrast in this frame (grey levels; 0 when it could not be sampled).
+        found: f64,
+        /// The contrast needed (grey levels): a fraction of the contrast where the pattern was found.
+        needed: f64,
+    },
+    /// The pattern's pose fit leaves reprojection residuals too large for the calibration to
+    /// describe this camera; nothing is measured through it.
     #[error(
         "pattern fit residual {rms_px:.2} px rms is above the limit of {limit_px:.2} px (a correct \
          calibration leaves ≈ 0.1 px): the calibration file {} probably does not describe this \
@@ -66,21 +89,30 @@ pub enum MeasureError {
         calibration.display()
     )]
     PatternResidual {
+        /// The RMS reprojection residual of the pattern fit (px).
         rms_px: f64,
+        /// The largest RMS residual accepted (px).
         limit_px: f64,
+        /// The calibration file the rig names.
         calibration: std::path::PathBuf,
     },
+    /// The output folder asked for lies inside the dataset folder, which is never written to.
     #[error(
         "output folder {out} is inside the dataset folder {dataset}: nothing may be written there"
     )]
     OutputInsideDataset {
+        /// The output folder asked for.
         out: std::path::PathBuf,
+        /// The dataset folder.
         dataset: std::path::PathBuf,
     },
+    /// Writing an output file failed.
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
+    /// The output folder or path was refused (it overlaps an input, is not a folder…).
     #[error(transparent)]
     Guard(#[from] crate::output::GuardError),
+    /// An OpenCV call failed.
     #[error("{0}")]
     Cv(#[from] crate::cv::CvError),
 }

@@ -32,17 +32,25 @@ pub struct FrameRecord {
 /// The outcome of a run.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunOutcome {
+    /// The output folder written.
     pub out_dir: PathBuf,
+    /// Frames attempted (manifest rows, including those whose file is missing).
     pub frames: usize,
+    /// Frames that failed as a whole (an error and every joint failed).
     pub failed_frames: usize,
+    /// (frame, joint) rows with status `failed`.
     pub failed_joints: usize,
+    /// (frame, joint) rows with status `warning` (measured but flagged).
     pub warning_joints: usize,
+    /// The once-per-dataset pattern mapping, when one was used.
     pub board: Option<BoardReport>,
     /// The frame the dataset's pattern mapping was taken from, and how it was chosen.
     pub pattern_reference: Option<PatternReference>,
+    /// Dataset problems: those of [`crate::dataset::check`] and those found by the run.
     pub problems: Vec<Problem>,
     /// True when anything failed or was flagged, or a dataset problem was found: exit code 3.
     pub partial: bool,
+    /// Every frame's record, in manifest order (not serialised).
     #[serde(skip)]
     pub records: Vec<FrameRecord>,
 }
@@ -64,6 +72,7 @@ pub struct PatternReference {
     /// Frames decoded for the choice (in manifest order) and, of them, those whose pattern
     /// the reference mapping fits.
     pub checked: Vec<String>,
+    /// Of `checked`, the frames whose pattern the reference mapping fits.
     pub agreeing: Vec<String>,
     /// Frames of the sample that could not serve, with the reason.
     pub rejected: Vec<(String, String)>,
