@@ -17,10 +17,13 @@ pub const MU_BRACKET: (f64, f64) = (1e-6, 1e3);
 /// A point with its experimental modulus.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ModulusPoint {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Applied tendon tension (N).
     pub tension_n: f64,
     /// Case-averaged bend angle (°).
     pub bend_deg: f64,
+    /// Experimental modulus μ_exp (N/mm²) that makes the model hold `bend_deg` at `tension_n`.
     pub mu_exp: f64,
     /// The cases' angles (°).
     pub cases_deg: Vec<f64>,
@@ -29,6 +32,7 @@ pub struct ModulusPoint {
 }
 
 impl ModulusPoint {
+    /// The case-averaged bend angle θ in radians (the unit Eq 4.5 takes).
     pub fn theta_rad(&self) -> f64 {
         self.bend_deg.to_radians()
     }
@@ -37,10 +41,15 @@ impl ModulusPoint {
 /// A point the model cannot explain, with the reason.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Unexplained {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Applied tendon tension (N).
     pub tension_n: f64,
+    /// Case-averaged bend angle (°).
     pub bend_deg: f64,
+    /// Why no modulus explains the point (e.g. angle beyond the model's limit).
     pub reason: String,
+    /// The module the point was measured with.
     pub module: ModuleDimensions,
 }
 
@@ -51,7 +60,9 @@ pub struct Unexplained {
 pub struct ModuleSpec {
     /// Module dimensions used by [`ModuleSpec::model`] (default: Table 2.2's nominal module).
     pub module: ModuleDimensions,
+    /// External loads (vertebra weight, gravity, …) in the model.
     pub loads: Loads,
+    /// Which readings of the printed equations the model uses.
     pub options: QuasiStaticOptions,
 }
 

@@ -17,6 +17,7 @@ use serde::Serialize;
 pub struct ModuleUse {
     /// What was modelled with it: "single modules", or a multi-joint table's name.
     pub modelled: String,
+    /// The module geometry.
     pub module: ModuleDimensions,
     /// Joint lengths modelled with it (mm).
     pub lengths_mm: Vec<f64>,
@@ -107,41 +108,58 @@ pub const STATED_MU_EXP: [(f64, f64, f64, f64, f64); 4] = [
 /// μ_exp statistics of one joint length.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LengthSummary {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Explained points at this length.
     pub points: usize,
+    /// Smallest μ_exp (N/mm²).
     pub mu_min: f64,
+    /// Largest μ_exp (N/mm²).
     pub mu_max: f64,
+    /// Mean μ_exp (N/mm²).
     pub mu_mean: f64,
+    /// Sample standard deviation of μ_exp (N/mm²; NaN for a single point).
     pub mu_sd: f64,
+    /// Smallest case-averaged bend angle (°).
     pub theta_min_deg: f64,
+    /// Largest case-averaged bend angle (°).
     pub theta_max_deg: f64,
     /// The published Eq 4.5 over this length's angles: min and max.
     pub published_min: f64,
+    /// Largest value of the published Eq 4.5 over this length's angles (N/mm²).
     pub published_max: f64,
     /// Rounding sensitivity of Eq 4.5 at this length's mid angle: worst case and 1σ.
     pub rounding_worst: f64,
+    /// Eq 4.5's rounding sensitivity at the mid angle as one standard deviation (N/mm²).
     pub rounding_sd: f64,
+    /// True when this length was left out of the fit (`--exclude-length-mm`).
     pub excluded: bool,
 }
 
 /// Everything `fit-modulus` computes.
 #[derive(Debug, Clone, Serialize)]
 pub struct FitModulusReport {
+    /// Points with their μ_exp, at every length (excluded ones too).
     pub points: Vec<ModulusPoint>,
+    /// Points no modulus explains, with the reason.
     pub unexplained: Vec<Unexplained>,
     /// The module geometry each point was modelled with.
     pub modules: Vec<ModuleUse>,
+    /// Joint lengths left out of the fit (mm).
     pub excluded_lengths_mm: Vec<f64>,
+    /// μ_exp statistics per joint length, shortest first.
     pub lengths: Vec<LengthSummary>,
     /// The reported surface: Eq 4.5's poly24, or the highest-order surface the data support.
     pub fit: SurfaceFit,
     /// Why the reported surface is not Eq 4.5's poly24, when it is not.
     pub surface_note: Option<String>,
+    /// Every identifiable surface up to order (2, 4), best leave-one-out RMS first.
     pub candidates: Vec<SurfaceFit>,
     /// SSE and RMSE of the fitted surface on held-out points, when given.
     pub validation: Option<(usize, f64, f64)>,
     /// SSE and RMSE of the published coefficients on the fitted points.
     pub published_sse: f64,
+    /// RMSE of the published coefficients on the fitted points (N/mm²).
     pub published_rmse: f64,
 }
 
@@ -249,7 +267,9 @@ pub fn fit_modulus(
 
 /// Terminal text and the files to write.
 pub struct Rendered {
+    /// The summary printed on the terminal.
     pub terminal: String,
+    /// Files to write: (name in the output folder, contents).
     pub files: Vec<(String, Vec<u8>)>,
 }
 
@@ -409,6 +429,8 @@ pub fn statistics_table(r: &FitModulusReport) -> Table {
     t
 }
 
+/// μ_exp statistics per joint length beside the dissertation's stated values, the published
+/// Eq 4.5's range and its rounding sensitivity.
 pub fn lengths_table(r: &FitModulusReport) -> Table {
     let mut t = Table::new(
         "μ_exp per joint length (N/mm²), with the published Eq 4.5 and its rounding sensitivity",
@@ -453,6 +475,7 @@ pub fn lengths_table(r: &FitModulusReport) -> Table {
     t
 }
 
+/// The candidate surfaces with their fit statistics (best leave-one-out RMSE first).
 pub fn candidates_table(r: &FitModulusReport) -> Table {
     let mut t = Table::new(
         "Surfaces the data support (best leave-one-out RMSE first)",
@@ -480,6 +503,8 @@ pub fn candidates_table(r: &FitModulusReport) -> Table {
     t
 }
 
+/// Every single-module point: μ_exp and the fitted μ for explained ones, the reason for
+/// unexplained ones.
 pub fn points_table(r: &FitModulusReport) -> Table {
     let mut t = Table::new(
         "Single-module points",
