@@ -51,8 +51,15 @@ pub fn ensure_fonts() {
 /// A chart could not be drawn or written.
 #[derive(Debug, Error)]
 pub enum PlotError {
+    /// The chart could not be drawn or encoded as PNG.
     #[error("drawing chart '{title}': {message}")]
-    Draw { title: String, message: String },
+    Draw {
+        /// The chart's title.
+        title: String,
+        /// The drawing backend's or PNG encoder's message.
+        message: String,
+    },
+    /// The image file could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
 }
@@ -60,16 +67,22 @@ pub enum PlotError {
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SeriesKind {
+    /// A solid line through the points in order.
     Line,
+    /// A dashed line through the points in order.
     DashedLine,
+    /// Markers at the points, with error bars when the series has a `y_range`.
     Points,
 }
 
 /// One data series.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
+    /// The legend entry (the legend is drawn when any series has one).
     pub label: String,
+    /// How the series is drawn.
     pub kind: SeriesKind,
+    /// (x, y) in the chart's axis units; non-finite points are left out of the axis ranges.
     pub points: Vec<(f64, f64)>,
     /// Vertical error bars (low, high) per point, drawn with [`SeriesKind::Points`].
     pub y_range: Option<Vec<(f64, f64)>>,
@@ -78,6 +91,7 @@ pub struct Series {
 }
 
 impl Series {
+    /// A solid line in palette colour `colour`.
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
         Series {
             label: label.into(),
@@ -87,6 +101,7 @@ impl Series {
             colour,
         }
     }
+    /// A dashed line in palette colour `colour`.
     pub fn dashed(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
         Series {
             label: label.into(),
@@ -96,6 +111,7 @@ impl Series {
             colour,
         }
     }
+    /// Markers without error bars in palette colour `colour`.
     pub fn points(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
         Series {
             label: label.into(),
@@ -125,15 +141,22 @@ impl Series {
 /// A 2-D chart.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chart {
+    /// The caption above the plot.
     pub title: String,
+    /// The x axis's label (with its unit).
     pub x_label: String,
+    /// The y axis's label (with its unit).
     pub y_label: String,
+    /// The series, drawn in order; empty ones are skipped.
     pub series: Vec<Series>,
+    /// Image width (px; default 800).
     pub width_px: u32,
+    /// Image height (px; default 520).
     pub height_px: u32,
 }
 
 impl Chart {
+    /// An empty 800 × 520 px chart with these title and axis labels.
     pub fn new(
         title: impl Into<String>,
         x_label: impl Into<String>,
@@ -149,6 +172,7 @@ impl Chart {
         }
     }
 
+    /// The chart with `s` added.
     pub fn with(mut self, s: Series) -> Chart {
         self.series.push(s);
         self

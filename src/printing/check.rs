@@ -37,13 +37,19 @@ pub const TABLE_2_9_CSV: &str = include_str!("../../datasets/print-model/table_2
 /// A factor whose effects do not sum to zero.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SumToZero {
+    /// Index (0-based) of the equation in the set.
     pub equation_index: usize,
+    /// Index (0-based) of the factor in the set.
     pub factor_index: usize,
+    /// The equation number (`2.7` …) or `fit`.
     pub equation: String,
+    /// The response column the equation predicts.
     pub response: String,
+    /// The factor's name.
     pub factor: String,
     /// (level, effect) as given.
     pub effects: Vec<(String, f64)>,
+    /// Sum of the given effects.
     pub sum: f64,
     /// Largest |sum| explained by 4-decimal rounding.
     pub tolerance: f64,
@@ -104,10 +110,15 @@ pub fn sum_to_zero_violations(set: &CoefficientSet) -> Vec<SumToZero> {
 /// A coefficient whose sign is not in the source.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Reconstructed {
+    /// The equation number (`2.7` …) or `fit`.
     pub equation: String,
+    /// The response column the equation predicts.
     pub response: String,
+    /// The factor's name.
     pub factor: String,
+    /// The level's key.
     pub level: String,
+    /// The coefficient with its reconstructed sign.
     pub value: f64,
 }
 
@@ -135,9 +146,11 @@ pub fn reconstructed_signs(set: &CoefficientSet) -> Vec<Reconstructed> {
 /// Table 2.9: p-value per (factor, response) and R² per response.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PublishedAnova {
+    /// Response columns, in the table's order.
     pub responses: Vec<String>,
     /// (factor, p-value per response)
     pub p_values: Vec<(String, Vec<f64>)>,
+    /// R² per response, in the order of `responses`.
     pub r_squared: Vec<f64>,
 }
 
@@ -193,11 +206,17 @@ pub fn parse_table_2_9(source_name: &str, text: &str) -> Result<PublishedAnova> 
 /// One factor's line of the ANOVA implied by the coefficients.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ImpliedRow {
+    /// The factor's name.
     pub factor: String,
+    /// Degrees of freedom: levels − 1.
     pub df: usize,
+    /// Sum of squares (N/k)·Σαⱼ² (response units²).
     pub ss: f64,
+    /// F statistic against the implied error mean square.
     pub f: f64,
+    /// p-value of `f`.
     pub p_implied: f64,
+    /// Table 2.9's p-value, when the table lists the factor.
     pub p_published: Option<f64>,
     /// Effects did not sum to zero and were taken as ±|α| (two levels) or centred.
     pub repaired: bool,
@@ -206,13 +225,19 @@ pub struct ImpliedRow {
 /// The ANOVA implied by one equation's coefficients, Table 2.9's R² and N.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ImpliedAnova {
+    /// The equation number (`2.7` …) or `fit`.
     pub equation: String,
+    /// The response column the equation predicts.
     pub response: String,
+    /// Parts in the design, N.
     pub n_total: usize,
+    /// Error degrees of freedom: N − 1 − the factors' degrees of freedom.
     pub df_error: usize,
+    /// Table 2.9's R² for the response.
     pub r_squared: f64,
     /// Residual standard deviation implied (response units).
     pub sigma: f64,
+    /// One row per factor, in the set's factor order.
     pub rows: Vec<ImpliedRow>,
 }
 
@@ -305,18 +330,26 @@ pub fn implied_anova(
 /// A level's implied score sum and its distance to a whole number.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LevelSum {
+    /// The equation number (`2.7` …) or `fit`.
     pub equation: String,
+    /// The response column the equation predicts.
     pub response: String,
     /// `constant` for the total N·constant.
     pub factor: String,
+    /// The level's key; empty for `constant`.
     pub level: String,
+    /// Parts at the level: N/k (N for `constant`).
     pub parts: f64,
+    /// Implied sum of the scores of those parts: parts × (constant + effect).
     pub sum: f64,
+    /// Distance of `sum` to the nearest whole number.
     pub off_integer: f64,
+    /// Largest `off_integer` explained by 4-decimal rounding.
     pub tolerance: f64,
 }
 
 impl LevelSum {
+    /// True when `sum` is a whole number within `tolerance`.
     pub fn ok(&self) -> bool {
         self.off_integer <= self.tolerance
     }
@@ -366,10 +399,13 @@ pub fn level_sums(set: &CoefficientSet, n_total: usize) -> Vec<LevelSum> {
 /// Everything `print-model check` reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CheckReport {
+    /// Factors whose effects do not sum to zero (check 1).
     pub violations: Vec<SumToZero>,
+    /// Coefficients whose sign was reconstructed (check 2).
     pub reconstructed: Vec<Reconstructed>,
     /// Against Table 2.9 (only for sets with the published responses).
     pub implied: Vec<ImpliedAnova>,
+    /// Implied score sums per level of the score equations (check 4).
     pub level_sums: Vec<LevelSum>,
 }
 
