@@ -23,9 +23,13 @@ pub const DESIGN_DIAMETER_MM: f64 = 3.0;
 /// Nominal printed lengths the scale is applied to (defaults: Table 2.2, 3 mm joint, l_J = L/2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct NominalLinks {
+    /// As-designed vertebra diameter d_design (mm; default 3).
     pub design_diameter_mm: f64,
+    /// Nominal vertebra length L_v (mm; default 5, Table 2.2).
     pub vertebra_length_mm: f64,
+    /// Nominal top link length l_J1 (mm; default 1.5 = L/2 of the 3 mm joint).
     pub l_j1_mm: f64,
+    /// Nominal base link length l_J2 (mm; default 1.5 = L/2 of the 3 mm joint).
     pub l_j2_mm: f64,
 }
 
@@ -43,11 +47,15 @@ impl Default for NominalLinks {
 /// Link-length deviations implied by a predicted diameter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LinkDeviations {
+    /// Diameter predicted by Eq 2.7 (mm).
     pub predicted_diameter_mm: f64,
     /// d_predicted / d_design.
     pub scale: f64,
+    /// ΔL_v = (s − 1)·L_v (mm; negative = shrinkage).
     pub delta_vertebra_length_mm: f64,
+    /// Δl_J1 = (s − 1)·l_J1 (mm; negative = shrinkage).
     pub delta_l_j1_mm: f64,
+    /// Δl_J2 = (s − 1)·l_J2 (mm; negative = shrinkage).
     pub delta_l_j2_mm: f64,
 }
 
@@ -94,8 +102,11 @@ pub fn isotropic_deviations(
 
 /// A pose-error computation from Δν = (ΔL_v, Δl_J1, Δl_J2) in mm. Closures implement it.
 pub trait PoseErrorModel {
+    /// What a successful computation returns.
     type Output;
+    /// Why a computation failed.
     type Error;
+    /// The pose error for the deviations (ΔL_v, Δl_J1, Δl_J2), mm.
     fn pose_error(
         &self,
         deviations_mm: &[f64; 3],
@@ -116,8 +127,11 @@ where
 /// One setting's predicted diameter, deviations and the pose error they imply.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImpliedPoseError<T, E> {
+    /// The print setting (a level per factor).
     pub settings: Settings,
+    /// The deviations its predicted diameter implies.
     pub deviations: LinkDeviations,
+    /// The pose error the deviations give, or why it could not be computed.
     pub pose_error: std::result::Result<T, E>,
 }
 

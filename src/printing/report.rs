@@ -77,12 +77,20 @@ pub struct PredictRequest {
     pub layer_height_mm: Vec<String>,
     /// Tendon-channel diameters (mm).
     pub channel_dia_mm: Vec<String>,
+    /// Rank every level combination of the factors not given (`--all`).
     pub all: bool,
+    /// Response to rank by (column name or equation number): the diameter by closeness to the
+    /// design value, scores by highest.
     pub rank_by: String,
+    /// As-designed vertebra diameter (mm; §2.7.3: 3 mm).
     pub design_diameter_mm: f64,
+    /// Add the link-length deviations Δν the predicted diameter implies (`--deviations`).
     pub deviations: bool,
+    /// Nominal vertebra length L_v for the deviations (mm; Table 2.2).
     pub vertebra_length_mm: f64,
+    /// Nominal top link length l_J1 for the deviations (mm).
     pub lj1_mm: f64,
+    /// Nominal base link length l_J2 for the deviations (mm).
     pub lj2_mm: f64,
 }
 

@@ -21,6 +21,7 @@ pub struct SimulationOptions {
     pub duplicates: usize,
     /// Noise standard deviation per equation of the model (response units).
     pub noise_sd: Vec<f64>,
+    /// Seed of the random draws (the same seed gives the same set).
     pub seed: u64,
     /// Probability that a part is lost (row dropped).
     pub drop_fraction: f64,
