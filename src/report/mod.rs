@@ -20,52 +20,73 @@ pub enum Block {
     Table(Table),
     /// An SVG chart with a caption; `file` is where the Markdown report links it from.
     Svg {
+        /// The SVG text (inlined in HTML).
         svg: String,
+        /// The figure's caption.
         caption: String,
+        /// The figure's file relative to the report; without one the Markdown names only the caption.
         file: Option<String>,
     },
     /// A PNG picture with a caption, embedded as a data URI in HTML.
     Png {
+        /// The PNG bytes.
         png: Vec<u8>,
+        /// The figure's caption.
         caption: String,
+        /// The figure's file relative to the report; without one the Markdown names only the caption.
         file: Option<String>,
     },
     /// A highlighted message (failures, warnings).
-    Alert { level: AlertLevel, text: String },
+    Alert {
+        /// How severe it is (the colour in HTML, the tag in Markdown).
+        level: AlertLevel,
+        /// The message.
+        text: String,
+    },
 }
 
 /// Severity of an [`Block::Alert`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AlertLevel {
+    /// A note (blue; `Note` in Markdown).
     Info,
+    /// A warning (orange; `Warning` in Markdown).
     Warning,
+    /// A failure (red; `FAILED` in Markdown).
     Failure,
 }
 
 /// A titled section.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Section {
+    /// The heading; also gives the HTML anchor the contents link to.
     pub title: String,
+    /// The content, in order.
     pub blocks: Vec<Block>,
 }
 
 impl Section {
+    /// An empty section titled `title`.
     pub fn new(title: impl Into<String>) -> Section {
         Section {
             title: title.into(),
             blocks: Vec::new(),
         }
     }
+    /// Appends a block.
     pub fn push(&mut self, b: Block) -> &mut Section {
         self.blocks.push(b);
         self
     }
+    /// Appends a paragraph.
     pub fn text(&mut self, t: impl Into<String>) -> &mut Section {
         self.push(Block::Text(t.into()))
     }
+    /// Appends a table.
     pub fn table(&mut self, t: Table) -> &mut Section {
         self.push(Block::Table(t))
     }
+    /// Appends an alert of `level`.
     pub fn alert(&mut self, level: AlertLevel, t: impl Into<String>) -> &mut Section {
         self.push(Block::Alert {
             level,
@@ -77,8 +98,11 @@ impl Section {
 /// A report.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Document {
+    /// The page title.
     pub title: String,
+    /// The line under the title.
     pub subtitle: String,
+    /// The sections, in order (listed as the contents in HTML).
     pub sections: Vec<Section>,
 }
 
@@ -129,6 +153,7 @@ figcaption{font-size:.85em;color:#444}.tablewrap{overflow-x:auto}\
 .warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}@page{margin:14mm}@media print{body{background:#fff;font-size:10pt}main{max-width:none;padding:0}h2{break-after:avoid;margin-top:1.2em}figure,.alert,tr{break-inside:avoid}figure{border:none;padding:0}.tablewrap{overflow:visible}table{font-size:8pt;max-width:100%}th,td{overflow-wrap:anywhere}a{color:inherit;text-decoration:none}}";
 
 impl Document {
+    /// An empty document with these title and subtitle.
     pub fn new(title: impl Into<String>, subtitle: impl Into<String>) -> Document {
         Document {
             title: title.into(),

@@ -40,13 +40,16 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Status {
+    /// Within the stated tolerance, from independent inputs.
     Reproduced,
     /// Agrees only because a parameter was fitted to the same figure (or the statement is a
     /// property of the equation itself): not independent evidence.
     ConsistentByConstruction,
     /// The printed value reproduces; the claim the text makes with it does not hold.
     ClaimFails,
+    /// The model gives another value; the note says by how much and why.
     Differs,
+    /// The published number cannot follow from the printed equations and data.
     NotReproducible,
 }
 
@@ -60,6 +63,7 @@ impl Status {
         Status::NotReproducible,
     ];
 
+    /// The status as printed in tables and summaries (e.g. `reproduced, claim fails`).
     pub fn name(self) -> &'static str {
         match self {
             Status::Reproduced => "reproduced",
@@ -90,7 +94,9 @@ pub fn summary(rows: &[Row]) -> String {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Published {
+    /// A number, in the row's `quantity` unit.
     Num(f64),
+    /// A statement (e.g. `good agreement`), or `not given`.
     Text(String),
 }
 
@@ -101,12 +107,15 @@ pub struct Row {
     pub source: String,
     /// What is compared, with its unit.
     pub quantity: String,
+    /// The published value.
     pub paper: Published,
     /// Computed with the reading/parameters named in the note.
     pub computed: Option<f64>,
     /// Computed with the parameters as the dissertation states them, where that differs.
     pub computed_as_stated: Option<f64>,
+    /// The outcome of the comparison.
     pub status: Status,
+    /// One line: what the row checks, and why it has its status.
     pub note: String,
     /// Decimals to print.
     #[serde(skip)]
