@@ -28,28 +28,42 @@ use thiserror::Error;
 /// A bench dataset could not be written.
 #[derive(Debug, Error)]
 pub enum BenchError {
+    /// Rendering refused its inputs or failed.
     #[error(transparent)]
     Synth(#[from] SynthError),
+    /// A parameter of the spec is out of range (or an image could not be encoded).
     #[error("invalid parameter {name} = {value}: {expected}")]
     Parameter {
+        /// The parameter's name.
         name: &'static str,
+        /// The value given.
         value: String,
+        /// What a valid value is.
         expected: &'static str,
     },
+    /// A file of the dataset could not be written.
     #[error("{0}")]
     Output(#[from] crate::output::OutputError),
+    /// An OpenCV call (JPEG encoding, …) failed.
     #[error("{0}")]
     Cv(#[from] crate::cv::CvError),
+    /// The mechanics model could not give the frames' bend angles; holds why.
     #[error("mechanics model: {0}")]
     Mechanics(String),
+    /// The output folder already holds files.
     #[error("{path} exists and is not empty: refusing to write a dataset into it")]
-    NotEmpty { path: PathBuf },
+    NotEmpty {
+        /// The folder refused.
+        path: PathBuf,
+    },
 }
 
 /// One joint of the synthetic module.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchJoint {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Length of the joint's painted marker (mm).
     pub marker_length_mm: f64,
     /// A named colour of rig.toml (red, green, blue, …).
     pub colour: String,
@@ -58,7 +72,9 @@ pub struct BenchJoint {
 /// One frame to render.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchFrame {
+    /// Tendon tension written to the manifest (N).
     pub tension_n: f64,
+    /// The manifest's case number.
     pub case: u32,
     /// Bend angle per joint (deg), base first.
     pub angles_deg: Vec<f64>,
@@ -67,6 +83,7 @@ pub struct BenchFrame {
     pub rotation_deg: f64,
     /// An occluder over a joint's marker: (joint from 0, hidden fraction).
     pub occlude: Option<(usize, f64)>,
+    /// Illumination, colour cast, blur and noise of the frame.
     pub photometric: Photometric,
     /// JPEG quality through libjpeg (4:2:0); `None` writes PNG.
     pub jpeg_quality: Option<u8>,
@@ -75,21 +92,32 @@ pub struct BenchFrame {
 /// Everything a synthetic dataset is made from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchSpec {
+    /// Image width (px).
     pub width_px: u32,
+    /// Image height (px).
     pub height_px: u32,
     /// Scale at the image centre (px per mm on the pattern plane).
     pub px_per_mm: f64,
+    /// Lens distortion of the virtual camera (also written to `camera.yml`).
     pub distortion: Distortion,
     /// Camera tilt from the pattern's normal (deg).
     pub tilt_deg: f64,
+    /// Side of the background checkerboard's squares (mm).
     pub square_mm: f64,
+    /// The module's joints, base first.
     pub joints: Vec<BenchJoint>,
+    /// Vertebra and tube dimensions of the module (rig.toml's `[module]`).
     pub module: ModuleSpec,
+    /// Width of the painted markers (mm).
     pub marker_width_mm: f64,
+    /// The frames to render, in manifest order.
     pub frames: Vec<BenchFrame>,
+    /// Samples per pixel side at edges (n × n per pixel; see [`RenderOptions::supersampling`]).
     pub supersampling: u32,
     /// Calibration views of a checkerboard through the same camera (0 = none).
     pub calibration_views: usize,
+    /// Seed of every random choice (camera pose, noise, paint): the same seed writes the same
+    /// dataset.
     pub seed: u64,
     /// Effects of real photographs (sensor, glossy tube, hand-painted markers); `None` = the
     /// frames' [`Photometric`] alone.
@@ -117,8 +145,12 @@ pub struct Realism {
 /// white = 1) and the Blinn–Phong exponent (≈ 100–300 for a smooth silicone or latex tube).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GlossSpec {
+    /// Position of the lamp relative to the camera centre in the camera frame (mm; x right,
+    /// y down, z forward).
     pub light_offset_mm: [f64; 3],
+    /// Peak specular radiance (linear, white = 1).
     pub specular: f32,
+    /// Blinn–Phong exponent (≈ 100–300 for a smooth tube).
     pub exponent: f32,
 }
 
@@ -128,11 +160,17 @@ pub struct GlossSpec {
 /// of lengths uniform in `gap_mm`, placed in the marker's middle 70 %.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaintSpec {
+    /// Relative marker width variation: within ±this fraction.
     pub width_variation: f64,
+    /// RMS raggedness of the marker's edges (mm).
     pub edge_roughness_mm: f64,
+    /// Correlation length of the edge raggedness along the marker (mm).
     pub edge_correlation_mm: f64,
+    /// Raggedness of the marker's ends (mm).
     pub end_roughness_mm: f64,
+    /// Most gaps per marker (0…this many, uniformly).
     pub max_gaps: usize,
+    /// Range of gap lengths (mm), drawn uniformly.
     pub gap_mm: (f64, f64),
 }
 
@@ -418,9 +456,13 @@ pub fn model_angles_deg(
 /// What was written.
 #[derive(Debug, Clone)]
 pub struct BenchWritten {
+    /// The dataset folder written.
     pub dir: PathBuf,
+    /// Frames written.
     pub frames: usize,
+    /// The background checkerboard rendered.
     pub board: BoardGeometry,
+    /// The virtual camera (as written to `camera.yml`).
     pub camera: CameraModel,
 }
 
@@ -546,10 +588,12 @@ impl<'a> BenchRenderer<'a> {
         })
     }
 
+    /// The virtual camera the frames are rendered through.
     pub fn camera(&self) -> &CameraModel {
         &self.camera
     }
 
+    /// The background checkerboard.
     pub fn board(&self) -> BoardGeometry {
         self.board
     }

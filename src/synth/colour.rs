@@ -5,23 +5,29 @@ use std::ops::{Add, Mul};
 /// An RGB colour, each channel 0…1 (1 = 8-bit value 255).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Colour {
+    /// Red, 0…1.
     pub r: f32,
+    /// Green, 0…1.
     pub g: f32,
+    /// Blue, 0…1.
     pub b: f32,
 }
 
 impl Colour {
+    /// All channels 0.
     pub const BLACK: Colour = Colour {
         r: 0.0,
         g: 0.0,
         b: 0.0,
     };
+    /// All channels 1.
     pub const WHITE: Colour = Colour {
         r: 1.0,
         g: 1.0,
         b: 1.0,
     };
 
+    /// From channel values in 0…1.
     pub const fn rgb(r: f32, g: f32, b: f32) -> Colour {
         Colour { r, g, b }
     }

@@ -100,14 +100,25 @@ use thiserror::Error;
 /// A synthesis request that cannot be met; each variant names the parameter and value.
 #[derive(Debug, Error, PartialEq)]
 pub enum SynthError {
+    /// A parameter is out of range or not finite.
     #[error("invalid parameter {name} = {value}: {expected}")]
     Parameter {
+        /// The parameter's name (e.g. `illumination.gain`).
         name: &'static str,
+        /// The value given.
         value: f64,
+        /// What a valid value is.
         expected: &'static str,
     },
+    /// A calibration view could not be posed with the whole board inside the image.
     #[error("could not place view {view} with the whole board inside the image after {attempts} attempts (board too large for the camera's field of view?)")]
-    Placement { view: usize, attempts: usize },
+    Placement {
+        /// The view's index (0-based).
+        view: usize,
+        /// Poses tried before giving up.
+        attempts: usize,
+    },
+    /// The JPEG round trip (or the sensor model's demosaicing) failed; holds why.
     #[error("JPEG round trip failed: {0}")]
     Jpeg(String),
 }

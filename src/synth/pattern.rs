@@ -7,12 +7,14 @@ use nalgebra::Point2;
 /// A colour as a function of plane coordinates (x, y) in mm; `None` where the plane is absent
 /// (the ray passes on to what lies behind).
 pub trait PlanePattern: Send + Sync {
+    /// The colour at plane point `xy_mm`, or `None` where the plane is absent.
     fn colour_at(&self, xy_mm: Point2<f64>) -> Option<Colour>;
 }
 
 /// One colour over an axis-aligned rectangle, or over the whole plane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Uniform {
+    /// The colour painted.
     pub colour: Colour,
     /// `(min, max)` corners in mm; `None` = unbounded.
     pub extent_mm: Option<(Point2<f64>, Point2<f64>)>,
@@ -55,9 +57,13 @@ where
 /// pattern is absent (`None`), or `light` everywhere when `margin_mm` is infinite.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Checkerboard {
+    /// The board's corner grid and square size.
     pub board: BoardGeometry,
+    /// Width of the `light` quiet zone around the squares (mm; infinite = light everywhere).
     pub margin_mm: f64,
+    /// Colour of the dark squares.
     pub dark: Colour,
+    /// Colour of the light squares and the quiet zone.
     pub light: Colour,
 }
 

@@ -16,9 +16,13 @@ use rayon::prelude::*;
 /// to the half diagonal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Illumination {
+    /// Overall gain (≥ 0; 1 = none).
     pub gain: f32,
+    /// Linear gradient across the image, in [−1, 1] (0 = none).
     pub gradient: f32,
+    /// Direction of the gradient (°; 0° = +u, 90° = +v).
     pub direction_deg: f32,
+    /// Vignetting: relative loss at the half diagonal, in [0, 1] (0 = none).
     pub vignetting: f32,
 }
 
@@ -36,6 +40,7 @@ impl Default for Illumination {
 /// Photometric settings; the default is an ideal camera (no effect beyond quantisation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Photometric {
+    /// Gain field over the image (gain, gradient, vignetting).
     pub illumination: Illumination,
     /// Per-channel gains (a white-balance error); grey = none.
     pub colour_cast: Colour,

@@ -212,10 +212,13 @@ pub fn realism(preset: Preset, o: &RealismOverrides) -> Result<Option<Realism>, 
 /// value given), a plan that cannot be made, or model angles that cannot be computed.
 #[derive(Debug, Error)]
 pub enum SpecError {
+    /// A value refused, naming the flag and the value given.
     #[error(transparent)]
     Value(#[from] ValueError),
+    /// The frame plan cannot be made.
     #[error(transparent)]
     Plan(#[from] PlanError),
+    /// The spec is invalid or the model angles cannot be computed.
     #[error(transparent)]
     Bench(#[from] BenchError),
 }
