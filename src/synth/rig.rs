@@ -35,9 +35,13 @@ pub fn ink(name: &str) -> Option<Colour> {
 /// One joint of the rendered module.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigJoint {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Length of the marker, centred on the joint (mm).
     pub marker_length_mm: f64,
+    /// Bend angle θ (rad); positive bends counter-clockwise seen from +z (times `bend_sign`).
     pub bend_rad: f64,
+    /// The marker's ink colour (linear RGB, see [`ink`]).
     pub ink: Colour,
     /// A hand-painted marker's imperfections; `None` = a perfect band of `marker_width_mm`.
     pub paint: Option<PaintedMarker>,
@@ -50,10 +54,15 @@ pub struct RigJoint {
 /// the paint skipped over `gaps` (start along the marker from its first end, length; mm).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaintedMarker {
+    /// Width varies within ±this fraction of the nominal width.
     pub width_variation: f64,
+    /// RMS offset of each ragged edge (mm).
     pub edge_roughness_mm: f64,
+    /// Correlation length of the edge raggedness along the marker (mm).
     pub edge_correlation_mm: f64,
+    /// Largest raggedness of each end across the width (mm).
     pub end_roughness_mm: f64,
+    /// Unpainted stretches: (start along the marker from its first end, length), mm.
     pub gaps: Vec<(f64, f64)>,
     /// Phases and wavelengths of the smooth random functions (width, left and right edges,
     /// each end), drawn from the seed.
@@ -143,10 +152,13 @@ impl PaintedMarker {
 /// the tube's top lying in it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gloss {
+    /// The camera centre (mm, module plane's frame).
     pub camera_mm: nalgebra::Point3<f64>,
+    /// The light's position (mm, module plane's frame).
     pub light_mm: nalgebra::Point3<f64>,
     /// Peak specular radiance (linear, white = 1).
     pub specular: f32,
+    /// Blinn–Phong exponent (larger = a tighter highlight).
     pub exponent: f32,
 }
 
@@ -161,14 +173,21 @@ pub const INK_SPECULAR_SHARE: f32 = 0.0;
 /// The module's geometry and placement.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigModule {
+    /// The joints, base first.
     pub joints: Vec<RigJoint>,
+    /// Vertebra length along the axis (mm).
     pub vertebra_length_mm: f64,
+    /// Vertebra diameter (mm).
     pub vertebra_diameter_mm: f64,
+    /// Outer diameter of the elastic tube over each joint (mm).
     pub tube_outer_diameter_mm: f64,
     /// Width of the marker line (mm).
     pub marker_width_mm: f64,
+    /// Where the base of the module's axis sits (mm, board frame).
     pub base_mm: Point2<f64>,
+    /// Direction the module starts along (°; 0° = +x, 90° = +y).
     pub heading_deg: f64,
+    /// +1, or −1 to mirror every bend.
     pub bend_sign: f64,
     /// An occluder (grey clip) over this joint's marker: (joint index from 0, fraction of the
     /// marker hidden from its tip end).
@@ -179,7 +198,9 @@ pub struct RigModule {
 
 /// Colours of the module's parts.
 pub const TUBE: Colour = Colour::rgb(0.74, 0.74, 0.71);
+/// Colour of the vertebrae.
 pub const VERTEBRA: Colour = Colour::rgb(0.86, 0.85, 0.80);
+/// Colour of the occluder (grey clip).
 pub const OCCLUDER: Colour = Colour::rgb(0.35, 0.33, 0.30);
 
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -7,11 +7,14 @@ use nalgebra::{Isometry3, Matrix3, Point2, Point3, Vector3};
 /// units of it, so they compare between surfaces for the same ray.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ray {
+    /// Start of the ray (mm, world frame).
     pub origin: Point3<f64>,
+    /// Direction of the ray (any length).
     pub direction: Vector3<f64>,
 }
 
 impl Ray {
+    /// The point at parameter `t`: origin + t·direction.
     pub fn at(&self, t: f64) -> Point3<f64> {
         self.origin + self.direction * t
     }
@@ -22,6 +25,7 @@ impl Ray {
 pub struct Hit {
     /// Ray parameter (> 0) of the hit.
     pub t: f64,
+    /// The surface's colour at the hit.
     pub colour: Colour,
 }
 
@@ -41,6 +45,7 @@ pub struct PatternPlane {
 }
 
 impl PatternPlane {
+    /// A plane with pose `plane_to_world` painted with `pattern`.
     pub fn new(
         plane_to_world: Isometry3<f64>,
         pattern: impl PlanePattern + 'static,
@@ -54,10 +59,12 @@ impl PatternPlane {
         }
     }
 
+    /// The pose mapping plane coordinates (x, y, 0) in mm to the world.
     pub fn plane_to_world(&self) -> &Isometry3<f64> {
         &self.plane_to_world
     }
 
+    /// The pattern painted on the plane.
     pub fn pattern(&self) -> &dyn PlanePattern {
         self.pattern.as_ref()
     }
@@ -83,11 +90,14 @@ impl Surface for PatternPlane {
 
 /// A background colour and the surfaces in front of it.
 pub struct Scene {
+    /// Colour of rays that hit nothing.
     pub background: Colour,
+    /// The surfaces, in no particular order (the nearest hit wins).
     pub surfaces: Vec<Box<dyn Surface>>,
 }
 
 impl Scene {
+    /// An empty scene of `background` colour.
     pub fn new(background: Colour) -> Scene {
         Scene {
             background,
@@ -101,6 +111,7 @@ impl Scene {
         self
     }
 
+    /// Adds a surface.
     pub fn add(&mut self, s: impl Surface + 'static) {
         self.surfaces.push(Box::new(s));
     }

@@ -27,7 +27,9 @@ pub enum PoseLayout {
 /// How a set of calibration views is posed and rendered.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewSetOptions {
+    /// Number of views to render (default 12).
     pub count: usize,
+    /// How the poses are chosen.
     pub layout: PoseLayout,
     /// Range of the squared area's width as a fraction of the image width (before tilt).
     pub board_fraction: (f64, f64),
@@ -37,6 +39,7 @@ pub struct ViewSetOptions {
     pub max_roll_deg: f64,
     /// The board with its quiet zone stays this far inside the image (px).
     pub margin_px: f64,
+    /// Ray casting options (supersampling).
     pub render: RenderOptions,
     /// Applied to every view; view k's noise seed is `photometric.seed + k`. Its blur is the
     /// lens's: with supersampling ≥ 2 it is rendered before pixel integration
@@ -68,6 +71,7 @@ impl Default for ViewSetOptions {
 /// One rendered view and its truth.
 #[derive(Debug, Clone)]
 pub struct SyntheticView {
+    /// The rendered view, 8-bit grey.
     pub image: GrayImage,
     /// Board frame → camera frame (OpenCV's rvec/tvec as an isometry), mm.
     pub board_to_camera: Isometry3<f64>,
