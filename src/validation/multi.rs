@@ -9,7 +9,9 @@ use serde::Serialize;
 pub struct ChainParams {
     /// μ of each joint, base first (N/mm²).
     pub mu_per_joint: Vec<f64>,
+    /// Friction in the joints ([`Friction::none`] for none).
     pub friction: Friction,
+    /// Whether each joint also carries the next joint's moment (Eq 3.25/3.28 as printed) or not.
     pub coupling: Coupling,
 }
 
@@ -55,15 +57,21 @@ pub fn predict(table: &MultiJointTable, params: &ChainParams) -> Result<Vec<Vec<
 /// How one table compares with the model.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TableComparison {
+    /// The table's name.
     pub table: String,
+    /// Joints in the chain.
     pub joints: usize,
+    /// Joint length L of every joint (mm).
     pub length_mm: f64,
     /// RMS over rows and joints of (model − measured mean) (°).
     pub rms_deg: f64,
+    /// RMS of (model − measured mean) per joint, base first (°).
     pub per_joint_rms_deg: Vec<f64>,
+    /// Mean of (model − measured mean) per joint, base first (°).
     pub per_joint_bias_deg: Vec<f64>,
     /// Mean over tensions of θ₁/θₙ, measured and model.
     pub measured_base_to_tip: f64,
+    /// Mean over tensions of θ₁/θₙ of the model.
     pub model_base_to_tip: f64,
     /// RMS of each case's deviation from the case mean (°): the measurement scatter.
     pub case_scatter_rms_deg: f64,

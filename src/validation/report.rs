@@ -27,16 +27,26 @@ pub const ASSUMED_MU: f64 = 0.91;
 /// One virtual-work evaluation at assumed parameters.
 #[derive(Debug, Clone, Serialize)]
 pub struct AssumedComparison {
+    /// The multi-joint coupling used.
     pub coupling: Coupling,
+    /// True with the assumed friction ([`ASSUMED_FRICTION`] for μ_f and μ_R), false without.
     pub friction: bool,
+    /// The comparison with every joint at [`ASSUMED_MU`], or why the model could not be solved.
     pub result: std::result::Result<TableComparison, String>,
 }
 
+/// Everything `validate` computes.
+/// The `fit-modulus` identification on the single-module points.
 #[derive(Debug, Clone, Serialize)]
 pub struct ValidateReport {
+    /// Quasi-static tension errors per joint length with the fitted μ(L, θ).
     pub modulus: FitModulusReport,
+    /// Quasi-static tension errors per joint length with the published Eq 4.5.
     pub qs_fitted: Vec<LengthErrors>,
+    /// Per multi-joint table (by name): the virtual-work model at assumed parameters, with and
+    /// without coupling and friction.
     pub qs_published: Vec<LengthErrors>,
+    /// Parameters identified from the multi-joint tables, one per model variant.
     pub assumed: Vec<(String, Vec<AssumedComparison>)>,
     pub identified: Vec<Identified>,
     /// Index into `identified` of the variant with the smallest BIC.
@@ -47,10 +57,13 @@ pub struct ValidateReport {
     pub notes: Vec<String>,
     /// The module geometry each model comparison used: the single modules', then each table's.
     pub modules: Vec<ModuleUse>,
+    /// The multi-joint tables compared (not serialised).
     #[serde(skip)]
     pub tables: Vec<MultiJointTable>,
+    /// The single-module points compared (not serialised).
     #[serde(skip)]
     pub points: Vec<AveragedPoint>,
+    /// How the modules are modelled (not serialised).
     #[serde(skip)]
     pub spec: ModuleSpec,
 }

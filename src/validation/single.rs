@@ -7,10 +7,13 @@ use serde::Serialize;
 /// Tension errors of one joint length.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LengthErrors {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Points the model could evaluate.
     pub points: usize,
     /// max |T_model − T_measured| (N).
     pub max_abs_error_n: f64,
+    /// RMS of T_model − T_measured over the evaluated points (N; NaN when none).
     pub rms_error_n: f64,
     /// Points the model could not evaluate, with reasons.
     pub failures: Vec<String>,
@@ -19,10 +22,15 @@ pub struct LengthErrors {
 /// One compared point.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TensionComparison {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Case-averaged bend angle (°).
     pub bend_deg: f64,
+    /// Applied tension (N).
     pub tension_n: f64,
+    /// Tension the model needs to hold the angle with `mu` (N).
     pub model_tension_n: f64,
+    /// Modulus μ(L, θ) used (N/mm²).
     pub mu: f64,
 }
 
