@@ -36,18 +36,18 @@ pub struct AssumedComparison {
 }
 
 /// Everything `validate` computes.
-/// The `fit-modulus` identification on the single-module points.
 #[derive(Debug, Clone, Serialize)]
 pub struct ValidateReport {
-    /// Quasi-static tension errors per joint length with the fitted μ(L, θ).
+    /// The `fit-modulus` identification on the single-module points.
     pub modulus: FitModulusReport,
-    /// Quasi-static tension errors per joint length with the published Eq 4.5.
+    /// Quasi-static tension errors per joint length with the fitted μ(L, θ).
     pub qs_fitted: Vec<LengthErrors>,
+    /// Quasi-static tension errors per joint length with the published Eq 4.5.
+    pub qs_published: Vec<LengthErrors>,
     /// Per multi-joint table (by name): the virtual-work model at assumed parameters, with and
     /// without coupling and friction.
-    pub qs_published: Vec<LengthErrors>,
-    /// Parameters identified from the multi-joint tables, one per model variant.
     pub assumed: Vec<(String, Vec<AssumedComparison>)>,
+    /// Parameters identified from the multi-joint tables, one per model variant.
     pub identified: Vec<Identified>,
     /// Index into `identified` of the variant with the smallest BIC.
     pub best: usize,
