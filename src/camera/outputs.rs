@@ -275,22 +275,58 @@ impl OutputPlan {
         source: &str,
         camera_name: Option<&str>,
     ) -> Result<Vec<(PathBuf, Vec<u8>)>, OutputSetError> {
-        let mut file = CalibrationFile::from_calibration(cal, opts);
-        file.camera_name = camera_name.map(String::from);
-        let md = report::report_markdown(cal, set, source);
-        let views = report::views_table(Some(cal), set).render(Format::Csv);
+        let o = OutputSet::new(cal, set, opts, source, camera_name)?;
         let mut bodies = vec![
-            to_opencv_bytes(&file, &self.out)?,
-            md.into_bytes(),
-            views.into_bytes(),
-            plots::per_view_chart_svg(cal, set)?.into_bytes(),
-            plots::coverage_map_svg(cal, set)?.into_bytes(),
+            to_opencv_bytes(&o.file, &self.out)?,
+            o.report_md.into_bytes(),
+            o.views_csv.into_bytes(),
+            o.per_view_svg.into_bytes(),
+            o.coverage_svg.into_bytes(),
         ];
         if self.files.len() > bodies.len() {
             let name = camera_name.map_or_else(|| stem(&self.out), String::from);
             bodies.push(to_ros_yaml(&cal.camera, &name)?.into_bytes());
         }
         Ok(self.files.iter().cloned().zip(bodies).collect())
+    }
+}
+
+/// The contents of a calibration's output set, by role — the one place they are assembled:
+/// `calibrate` writes them beside its calibration file (`<stem>.report.md`, …, see
+/// [`OutputPlan`]), the session's calibrate stage into its folder (`camera.yml`, `report.md`,
+/// `views.csv`, `per-view.svg`, `coverage.svg`).
+pub struct OutputSet {
+    /// The calibration file (encoded by the output's extension).
+    pub file: CalibrationFile,
+    /// The calibration report (Markdown).
+    pub report_md: String,
+    /// The per-view table (CSV).
+    pub views_csv: String,
+    /// The per-view RMS chart (SVG).
+    pub per_view_svg: String,
+    /// The coverage map of the detected points (SVG).
+    pub coverage_svg: String,
+}
+
+impl OutputSet {
+    /// Assembles the set for `cal` from the views `set`; `source` names the photos in the report,
+    /// `camera_name` names the camera in the file.
+    pub fn new(
+        cal: &Calibration,
+        set: &DetectionSet,
+        opts: &CalibrationOptions,
+        source: &str,
+        camera_name: Option<&str>,
+    ) -> Result<OutputSet, OutputSetError> {
+        let mut file = CalibrationFile::from_calibration(cal, opts);
+        file.camera_name = camera_name.map(String::from);
+        Ok(OutputSet {
+            file,
+            report_md: report::report_markdown(cal, set, source),
+            views_csv: report::views_table(Some(cal), set).render(Format::Csv),
+            per_view_svg: plots::per_view_chart_svg(cal, set)?,
+            coverage_svg: plots::coverage_map_svg(cal, set)?,
+        })
     }
 }
 

@@ -12,8 +12,8 @@ use super::record::{file_sha256, hash_tree, tool_version, StageRecord, StageStat
 use super::spec::{DatasetEntry, SessionSpec};
 use crate::camera::calibfile::to_opencv_yaml;
 use crate::camera::{
-    calibrate, detect_folder, plots, read_calibration, report as creport, BoardGeometry,
-    CalibrationFile, CalibrationOptions, CameraModel,
+    calibrate, detect_folder, plots, read_calibration, BoardGeometry, CalibrationOptions,
+    CameraModel,
 };
 use crate::dataset::{check, parse_rig, Rig};
 use crate::measure::Settings;
@@ -252,23 +252,15 @@ fn calibrate_body(
             d.name, d.rms_px, d.threshold_px, d.round
         ));
     }
-    let file = CalibrationFile::from_calibration(&cal, &opts);
     let source = cal_dir.display().to_string();
+    let o = crate::camera::outputs::OutputSet::new(&cal, &set, &opts, &source, None)
+        .map_err(|e| e.to_string())?;
     let files: Vec<(&str, String)> = vec![
-        ("camera.yml", to_opencv_yaml(&file)),
-        ("report.md", creport::report_markdown(&cal, &set, &source)),
-        (
-            "views.csv",
-            creport::views_table(Some(&cal), &set).render(Format::Csv),
-        ),
-        (
-            "per-view.svg",
-            plots::per_view_chart_svg(&cal, &set).map_err(|e| e.to_string())?,
-        ),
-        (
-            "coverage.svg",
-            plots::coverage_map_svg(&cal, &set).map_err(|e| e.to_string())?,
-        ),
+        ("camera.yml", to_opencv_yaml(&o.file)),
+        ("report.md", o.report_md),
+        ("views.csv", o.views_csv),
+        ("per-view.svg", o.per_view_svg),
+        ("coverage.svg", o.coverage_svg),
     ];
     for (name, text) in &files {
         out.write(name, text.as_bytes())
