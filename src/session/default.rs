@@ -9,6 +9,7 @@
 //! [`BenchSpec::camera`]), which the calibration views are rendered through; the session's
 //! `calibrate` stage recovers it and `measure` uses the recovered camera, not the truth file.
 
+use super::error::SessionError;
 use crate::camera::BoardGeometry;
 use crate::modulus::data::bundled_tables;
 use crate::modulus::synthetic::reconstruct_table_4_1;
@@ -150,7 +151,7 @@ fn frames_of(loads: &[(f64, Vec<Vec<f64>>)], cases: u32, rng: &mut ChaCha8Rng) -
 }
 
 /// The datasets of the default session.
-pub fn default_datasets(p: &DefaultParams) -> Result<Vec<DefaultDataset>, String> {
+pub fn default_datasets(p: &DefaultParams) -> Result<Vec<DefaultDataset>, SessionError> {
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
     let mut out = Vec::new();
     let points = reconstruct_table_4_1(&Default::default()).map_err(|e| e.to_string())?;
@@ -229,7 +230,7 @@ pub fn default_datasets(p: &DefaultParams) -> Result<Vec<DefaultDataset>, String
 
 /// A digest of everything the default session is rendered from (parameters and every frame's
 /// specification), for the synth stage's run record.
-pub fn fingerprint(p: &DefaultParams) -> Result<String, String> {
+pub fn fingerprint(p: &DefaultParams) -> Result<String, SessionError> {
     let ds = default_datasets(p)?;
     let mut h = Sha256::new();
     h.update(format!("{p:?}").as_bytes());
@@ -245,7 +246,7 @@ pub fn write_default_session(
     p: &DefaultParams,
     dir: &OutDir,
     tick: &dyn Fn(&str),
-) -> Result<Vec<String>, String> {
+) -> Result<Vec<String>, SessionError> {
     let datasets = default_datasets(p)?;
     let board = calibration_board(p);
     let camera = datasets

@@ -154,7 +154,7 @@ pub fn run_stage(
     force: bool,
     progress: &dyn Progress,
     total: u64,
-    body: impl FnOnce(&OutDir) -> Result<(StageStatus, Vec<String>), String>,
+    body: impl FnOnce(&OutDir) -> Result<(StageStatus, Vec<String>), SessionError>,
 ) -> StageOutcome {
     progress.begin(name, total);
     let path = dir.dir();
@@ -176,7 +176,7 @@ pub fn run_stage(
     dir.clear();
     let (status, messages) = match body(dir) {
         Ok(x) => x,
-        Err(e) => (StageStatus::Failed, vec![e]),
+        Err(e) => (StageStatus::Failed, vec![e.to_string()]),
     };
     let mut record = StageRecord {
         stage: name.into(),
@@ -203,7 +203,7 @@ pub fn run_stage(
 }
 
 /// Writes a renderer's files into the stage folder.
-fn write_files(out: &OutDir, files: &[(String, Vec<u8>)]) -> Result<(), String> {
+fn write_files(out: &OutDir, files: &[(String, Vec<u8>)]) -> Result<(), SessionError> {
     for (n, b) in files {
         out.write(n, b).map_err(|e| e.to_string())?;
     }
@@ -229,7 +229,7 @@ fn calibrate_body(
     cal_dir: &Path,
     board: BoardGeometry,
     out: &OutDir,
-) -> Result<(StageStatus, Vec<String>), String> {
+) -> Result<(StageStatus, Vec<String>), SessionError> {
     let opts = CalibrationOptions::new(board);
     let set = detect_folder(cal_dir, &opts).map_err(|e| e.to_string())?;
     let mut messages: Vec<String> = set
@@ -294,7 +294,7 @@ fn measure_body(
     keep_overlays: usize,
     out: &OutDir,
     progress: &dyn Progress,
-) -> Result<(StageStatus, Vec<String>), String> {
+) -> Result<(StageStatus, Vec<String>), SessionError> {
     let read = |p: &Path| -> Result<CameraModel, String> {
         match camera {
             Some(c) => Ok(*c),
@@ -309,14 +309,14 @@ fn measure_body(
         if messages.is_empty() {
             messages.push(format!("{}: dataset cannot be measured", ds_dir.display()));
         }
-        return Err(messages.join("; "));
+        return Err(messages.join("; ").into());
     };
     if ds.frames.is_empty() {
         messages.push(format!(
             "{}: empty dataset: no frame to measure",
             ds_dir.display()
         ));
-        return Err(messages.join("; "));
+        return Err(messages.join("; ").into());
     }
     let tick = || progress.tick();
     let outcome = crate::measure::run_keeping_overlays(
@@ -418,7 +418,7 @@ pub fn module_spec(inputs: &[&StageInput]) -> ModuleSpec {
 
 /// Reads the single-module points of `inputs` (failed rows skipped and listed), each with its
 /// dataset's module geometry.
-pub fn load_single(inputs: &[StageInput]) -> Result<(Vec<SinglePoint>, Vec<String>), String> {
+pub fn load_single(inputs: &[StageInput]) -> Result<(Vec<SinglePoint>, Vec<String>), SessionError> {
     let mut pts = Vec::new();
     let mut skipped = Vec::new();
     for i in inputs {
@@ -432,7 +432,9 @@ pub fn load_single(inputs: &[StageInput]) -> Result<(Vec<SinglePoint>, Vec<Strin
 
 /// Reads the multi-joint tables of `inputs`, named after their datasets, each with its dataset's
 /// module geometry. Missing cells (a case whose frames failed) are skipped, each with a note.
-pub fn load_multi(inputs: &[StageInput]) -> Result<(Vec<MultiJointTable>, Vec<String>), String> {
+pub fn load_multi(
+    inputs: &[StageInput],
+) -> Result<(Vec<MultiJointTable>, Vec<String>), SessionError> {
     let mut tables = Vec::new();
     let mut notes = Vec::new();
     for i in inputs {
@@ -574,7 +576,7 @@ pub struct Stage<'a> {
 
 /// A stage's run function.
 pub type StageBody<'a> =
-    Box<dyn FnOnce(&OutDir) -> Result<(StageStatus, Vec<String>), String> + 'a>;
+    Box<dyn FnOnce(&OutDir) -> Result<(StageStatus, Vec<String>), SessionError> + 'a>;
 
 /// Plans the stages of one step from the session so far (the stages before it have run).
 pub type Planner = for<'a> fn(
@@ -615,7 +617,8 @@ impl Stage<'_> {
                         return Err(format!(
                             "{}: the stage did not write {f}",
                             dir.shown().display()
-                        ));
+                        )
+                        .into());
                     }
                 }
                 Ok((status, messages))
@@ -751,19 +754,19 @@ fn calibrate_stage<'a>(
                 return Err(format!(
                     "{}: no [calibration] section (board, square_mm): each dataset is measured with its rig's own calibration file",
                     session_dir.join(super::spec::SESSION_FILE).display()
-                ));
+                ).into());
             };
             if !cal_dir.is_dir() {
                 return Err(format!(
                     "{}: no calibration photos (folder missing): each dataset is measured with its rig's own calibration file",
                     cal_dir.display()
-                ));
+                ).into());
             }
             let board = BoardGeometry::parse(&c.board, c.square_mm).map_err(|e| e.to_string())?;
             let r = calibrate_body(&cal_dir, board, out);
             progress.tick();
             r.map_err(|e| {
-                format!("{e}: each dataset is measured with its rig's own calibration file")
+                format!("{e}: each dataset is measured with its rig's own calibration file").into()
             })
         }),
     }])
@@ -822,7 +825,7 @@ fn measure_stages<'a>(
             parts: frames,
             run: Box::new(move |out| {
                 if !dir.is_dir() {
-                    return Err(format!("{}: no such dataset folder", dir.display()));
+                    return Err(format!("{}: no such dataset folder", dir.display()).into());
                 }
                 if crate::dataset::list_images(dir).is_empty()
                     && !dir.join("rig.toml").exists()
@@ -831,7 +834,7 @@ fn measure_stages<'a>(
                     return Err(format!(
                         "{}: empty dataset (no rig.toml, manifest.csv or frames)",
                         dir.display()
-                    ));
+                    ).into());
                 }
                 // Only the overlays kept are drawn (`keep_first_overlays` then finds nothing
                 // more to remove).
@@ -909,7 +912,7 @@ fn quasi_static_curves(
     singles: &[StageInput],
     r: &crate::modulus::report::FitModulusReport,
     mspec: &ModuleSpec,
-) -> Result<CurveSet, String> {
+) -> Result<CurveSet, SessionError> {
     let mut set = CurveSet::default();
     for input in singles {
         let (pts, _) = load_single(std::slice::from_ref(input))?;
