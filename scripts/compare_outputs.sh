@@ -37,6 +37,15 @@ base, head = map(pathlib.Path, sys.argv[1:])
 compared = (".csv", ".toml", ".yml", ".yaml", ".md")
 # Files whose content is the run itself: when, how long, which build.
 run_records = {"stage.json", "run.json", "session.json", "report.html"}
+def mask(b, d):
+    t = b.decode(errors="replace").replace(str(d.resolve()), "<OUT>").replace(str(d), "<OUT>")
+    out = []
+    for l in t.split("\n"):
+        c = l.split(" | ")
+        if l.startswith("| ") and len(c) == 5 and c[2] in ("ran", "skipped"):
+            c[3] = "<s>"
+        out.append(" | ".join(c))
+    return "\n".join(out).encode()
 def files(d):
     return {p.relative_to(d) for p in d.rglob("*") if p.is_file()}
 a, b = files(base), files(head)
@@ -51,6 +60,10 @@ for rel in sorted(a | b):
         differ += 1
         continue
     x, y = (base / rel).read_bytes(), (head / rel).read_bytes()
+    if rel.suffix == ".md":
+        # report.md names its output folder and the stages' times (the 4th cell of the stage
+        # table's rows), which differ from run to run.
+        x, y = (mask(v, d) for v, d in ((x, base), (y, head)))
     if x == y:
         same += 1
         continue
