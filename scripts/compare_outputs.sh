@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Byte-for-byte comparison of the default session's outputs between two revisions: builds
-# `tendon-bench` (release) at BASE (default: the last commit, HEAD) in a temporary worktree and
+# `tendon-bench` (the dev profile the tests use, so its dependencies are already built) at BASE (default: the last commit, HEAD) in a temporary worktree and
 # in the working tree, runs `tendon-bench run --default-scale quick` with each into
 # target/compare/{base,head}, and compares every CSV, TOML, YAML and report.md they wrote.
 # Files that record the run itself (run records, timings, the tool's version) are listed as
@@ -24,10 +24,10 @@ mkdir -p "$work"
 # is copied aside before the working tree's build replaces it.
 git worktree add --detach --quiet "$work/src-base" "$base"
 trap 'git worktree remove --force "$work/src-base" 2>/dev/null || true' EXIT
-(cd "$work/src-base" && CARGO_TARGET_DIR="$root/target" cargo build --release --quiet --bin tendon-bench)
-cp target/release/tendon-bench "$work/tendon-bench-base"
-cargo build --release --quiet --bin tendon-bench
-cp target/release/tendon-bench "$work/tendon-bench-head"
+(cd "$work/src-base" && CARGO_TARGET_DIR="$root/target" cargo build --quiet --bin tendon-bench)
+cp target/debug/tendon-bench "$work/tendon-bench-base"
+cargo build --quiet --bin tendon-bench
+cp target/debug/tendon-bench "$work/tendon-bench-head"
 echo "base $(git rev-parse --short "$base"), head $(git rev-parse --short HEAD)$(git diff --quiet || echo ' + uncommitted changes')"
 "$work/tendon-bench-base" run --default-scale quick --out "$work/base" "${extra[@]}" >"$work/base.log" 2>&1 || echo "base run exit $? (see $work/base.log)"
 "$work/tendon-bench-head" run --default-scale quick --out "$work/head" "${extra[@]}" >"$work/head.log" 2>&1 || echo "head run exit $? (see $work/head.log)"
