@@ -286,6 +286,25 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
     let root = doc.as_table();
     cx.unknown(root, "", &["pattern", "camera", "joint", "module"]);
 
+    let pattern = parse_pattern(&mut cx, root);
+    let calibration = parse_camera(&mut cx, root, file);
+    let joints = parse_joints(&mut cx, root);
+    let module = parse_module(&mut cx, root);
+
+    let rig = match (cx.problems.is_empty(), pattern, calibration) {
+        (true, Some(pattern), Some(calibration)) if !joints.is_empty() => Some(Rig {
+            pattern,
+            calibration,
+            joints,
+            module,
+        }),
+        _ => None,
+    };
+    (rig, cx.problems)
+}
+
+/// The `[pattern]` table (required).
+fn parse_pattern(cx: &mut Ctx<'_>, root: &Table) -> Option<PatternSpec> {
     // [pattern]
     let mut pattern = None;
     if let Some(t) = cx.table(root, "pattern", true) {
@@ -294,37 +313,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             "pattern",
             &["inner_corners", "square_mm", "marker_height_mm"],
         );
-        let corners = match t.get("inner_corners") {
-            None => {
-                cx.push(t.span(), "pattern.inner_corners", "missing key");
-                None
-            }
-            Some(item) => {
-                let vals: Option<Vec<i64>> = item
-                    .as_array()
-                    .map(|a| a.iter().filter_map(|v| v.as_integer()).collect());
-                match vals {
-                    Some(v)
-                        if v.len() == 2
-                            && item.as_array().map(|a| a.len()) == Some(2)
-                            && v.iter().all(|&x| (2..=1000).contains(&x)) =>
-                    {
-                        Some([v[0] as u32, v[1] as u32])
-                    }
-                    _ => {
-                        cx.push(
-                            item.span(),
-                            "pattern.inner_corners",
-                            format!(
-                                "invalid value {}: expected [columns, rows], integers 2…1000",
-                                item.to_string().trim()
-                            ),
-                        );
-                        None
-                    }
-                }
-            }
-        };
+        let corners = parse_inner_corners(cx, t);
         let square = cx.number(
             t,
             "pattern",
@@ -349,7 +338,46 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             });
         }
     }
+    pattern
+}
 
+/// `pattern.inner_corners`: two integers, columns and rows, each 2…1000.
+fn parse_inner_corners(cx: &mut Ctx<'_>, t: &Table) -> Option<[u32; 2]> {
+    match t.get("inner_corners") {
+        None => {
+            cx.push(t.span(), "pattern.inner_corners", "missing key");
+            None
+        }
+        Some(item) => {
+            let vals: Option<Vec<i64>> = item
+                .as_array()
+                .map(|a| a.iter().filter_map(|v| v.as_integer()).collect());
+            match vals {
+                Some(v)
+                    if v.len() == 2
+                        && item.as_array().map(|a| a.len()) == Some(2)
+                        && v.iter().all(|&x| (2..=1000).contains(&x)) =>
+                {
+                    Some([v[0] as u32, v[1] as u32])
+                }
+                _ => {
+                    cx.push(
+                        item.span(),
+                        "pattern.inner_corners",
+                        format!(
+                            "invalid value {}: expected [columns, rows], integers 2…1000",
+                            item.to_string().trim()
+                        ),
+                    );
+                    None
+                }
+            }
+        }
+    }
+}
+
+/// The `[camera]` table (required): the calibration path, resolved against `file`'s folder.
+fn parse_camera(cx: &mut Ctx<'_>, root: &Table, file: &Path) -> Option<PathBuf> {
     // [camera]
     let mut calibration = None;
     if let Some(t) = cx.table(root, "camera", true) {
@@ -369,7 +397,11 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             },
         }
     }
+    calibration
+}
 
+/// The `[[joint]]` tables (at least one, at most [`MAX_JOINTS`]), base to tip.
+fn parse_joints(cx: &mut Ctx<'_>, root: &Table) -> Vec<JointSpec> {
     // [[joint]]
     let mut joints = Vec::new();
     match root.get("joint") {
@@ -390,53 +422,71 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
                 );
             }
             for (i, t) in a.iter().take(MAX_JOINTS).enumerate() {
-                let path = format!("joint[{}]", i + 1);
-                cx.unknown(t, &path, &["length_mm", "marker_length_mm", "colour"]);
-                let len = cx.number(
-                    t,
-                    &path,
-                    "length_mm",
-                    true,
-                    positive,
-                    "must be a number of mm in (0, 1000]",
-                );
-                let mlen = cx.number(
-                    t,
-                    &path,
-                    "marker_length_mm",
-                    false,
-                    positive,
-                    "must be a number of mm in (0, 1000]",
-                );
-                let colour = parse_colour(&mut cx, t, &path);
-                if let (Some(length_mm), Some(colour)) = (len, colour) {
-                    joints.push(JointSpec {
-                        length_mm,
-                        marker_length_mm: mlen.unwrap_or(length_mm),
-                        colour,
-                    });
+                if let Some(joint) = parse_joint(cx, t, i) {
+                    joints.push(joint);
                 }
             }
-            // Two joints of one colour cannot be told apart (each joint named once, with the
-            // first joint it repeats).
-            for i in 0..joints.len() {
-                if let Some(j) = (0..i).find(|&j| joints[i].colour == joints[j].colour) {
-                    {
-                        cx.push(
-                            a.get(i).and_then(|t| t.span()),
-                            &format!("joint[{}].colour", i + 1),
-                            format!(
-                                "same colour as joint {}: joints must have distinct colours",
-                                j + 1
-                            ),
-                        );
-                    }
-                }
-            }
+            check_distinct_colours(cx, a, &joints);
         }
         Some(i) => cx.push(i.span(), "joint", "must be an array of tables [[joint]]"),
     }
+    joints
+}
 
+/// Joint table `t`, the `i`th (from 0).
+fn parse_joint(cx: &mut Ctx<'_>, t: &Table, i: usize) -> Option<JointSpec> {
+    let path = format!("joint[{}]", i + 1);
+    cx.unknown(t, &path, &["length_mm", "marker_length_mm", "colour"]);
+    let len = cx.number(
+        t,
+        &path,
+        "length_mm",
+        true,
+        positive,
+        "must be a number of mm in (0, 1000]",
+    );
+    let mlen = cx.number(
+        t,
+        &path,
+        "marker_length_mm",
+        false,
+        positive,
+        "must be a number of mm in (0, 1000]",
+    );
+    let colour = parse_colour(cx, t, &path);
+    if let (Some(length_mm), Some(colour)) = (len, colour) {
+        Some(JointSpec {
+            length_mm,
+            marker_length_mm: mlen.unwrap_or(length_mm),
+            colour,
+        })
+    } else {
+        None
+    }
+}
+
+/// Reports every joint whose colour an earlier joint already has.
+fn check_distinct_colours(cx: &mut Ctx<'_>, a: &toml_edit::ArrayOfTables, joints: &[JointSpec]) {
+    // Two joints of one colour cannot be told apart (each joint named once, with the
+    // first joint it repeats).
+    for i in 0..joints.len() {
+        if let Some(j) = (0..i).find(|&j| joints[i].colour == joints[j].colour) {
+            {
+                cx.push(
+                    a.get(i).and_then(|t| t.span()),
+                    &format!("joint[{}].colour", i + 1),
+                    format!(
+                        "same colour as joint {}: joints must have distinct colours",
+                        j + 1
+                    ),
+                );
+            }
+        }
+    }
+}
+
+/// The `[module]` table (optional; each key defaults to [`ModuleSpec::default`]).
+fn parse_module(cx: &mut Ctx<'_>, root: &Table) -> ModuleSpec {
     // [module]
     let mut module = ModuleSpec::default();
     if let Some(t) = cx.table(root, "module", false) {
@@ -494,17 +544,7 @@ pub fn parse_rig(file: &Path, text: &str) -> (Option<Rig>, Vec<Problem>) {
             cx.push(t.span(), "module", e.to_string());
         }
     }
-
-    let rig = match (cx.problems.is_empty(), pattern, calibration) {
-        (true, Some(pattern), Some(calibration)) if !joints.is_empty() => Some(Rig {
-            pattern,
-            calibration,
-            joints,
-            module,
-        }),
-        _ => None,
-    };
-    (rig, cx.problems)
+    module
 }
 
 fn parse_colour(cx: &mut Ctx<'_>, t: &Table, path: &str) -> Option<ColourSpec> {
