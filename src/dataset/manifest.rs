@@ -137,6 +137,54 @@ pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
             return (Manifest::default(), problems);
         }
     };
+    let Some(cols) = required_columns(file, &header, &mut problems) else {
+        return (Manifest::default(), problems);
+    };
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    let mut entries = Vec::new();
+    for rec in rdr.records() {
+        let rec = match rec {
+            Ok(r) => r,
+            Err(e) => {
+                let line = e.position().map(|p| p.line() as usize);
+                problems.push(Problem::new(
+                    Severity::Item,
+                    file,
+                    line,
+                    None,
+                    format!("malformed row: {e}"),
+                ));
+                continue;
+            }
+        };
+        let Some(entry) = parse_row(file, &rec, &cols, &mut problems) else {
+            continue;
+        };
+        let (frame, line) = (&entry.frame, entry.line);
+        if let Some(first) = seen.get(frame) {
+            problems.push(row_problem(file, line, "frame", format!("duplicate frame \"{frame}\" (first listed on line {first}); this row is skipped")));
+            continue;
+        }
+        seen.insert(frame.clone(), line);
+        entries.push(entry);
+    }
+    (Manifest { entries }, problems)
+}
+
+/// Where the required columns are in a manifest's header, and the header's width.
+struct Columns {
+    frame: usize,
+    tension: usize,
+    case: usize,
+    width: usize,
+}
+
+/// The required columns of `header`; a missing one is a fatal problem (and `None`).
+fn required_columns(
+    file: &Path,
+    header: &csv::StringRecord,
+    problems: &mut Vec<Problem>,
+) -> Option<Columns> {
     let col = |name: &str| header.iter().position(|h| h == name);
     let missing: Vec<&str> = REQUIRED
         .iter()
@@ -155,109 +203,91 @@ pub fn parse_manifest(file: &Path, text: &str) -> (Manifest, Vec<Problem>) {
                 header.iter().collect::<Vec<_>>().join(",")
             ),
         ));
-        return (Manifest::default(), problems);
+        return None;
     }
-    let (cf, ct, cc) = (
-        col("frame").unwrap_or(0),
-        col("tension_n").unwrap_or(0),
-        col("case").unwrap_or(0),
-    );
-    let mut seen: HashMap<String, usize> = HashMap::new();
-    let mut entries = Vec::new();
-    for rec in rdr.records() {
-        let rec = match rec {
-            Ok(r) => r,
-            Err(e) => {
-                let line = e.position().map(|p| p.line() as usize);
-                problems.push(Problem::new(
-                    Severity::Item,
-                    file,
-                    line,
-                    None,
-                    format!("malformed row: {e}"),
-                ));
-                continue;
-            }
-        };
-        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
-        let mut bad = |key: &str, msg: String| {
-            problems.push(Problem::new(
-                Severity::Item,
-                file,
-                Some(line),
-                Some(key),
-                msg,
-            ))
-        };
-        if rec.len() != header.len() {
+    Some(Columns {
+        frame: col("frame").unwrap_or(0),
+        tension: col("tension_n").unwrap_or(0),
+        case: col("case").unwrap_or(0),
+        width: header.len(),
+    })
+}
+
+/// A problem with one row (at `line`), under `key`.
+fn row_problem(file: &Path, line: usize, key: &str, msg: String) -> Problem {
+    Problem::new(Severity::Item, file, Some(line), Some(key), msg)
+}
+
+/// Row `rec` as an entry, or `None` after reporting every problem it has (field count, frame
+/// path, tension, case).
+fn parse_row(
+    file: &Path,
+    rec: &csv::StringRecord,
+    cols: &Columns,
+    problems: &mut Vec<Problem>,
+) -> Option<FrameEntry> {
+    let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+    let mut bad = |key: &str, msg: String| problems.push(row_problem(file, line, key, msg));
+    if rec.len() != cols.width {
+        bad(
+            "row",
+            format!(
+                "malformed row: {} fields, header has {}",
+                rec.len(),
+                cols.width
+            ),
+        );
+        return None;
+    }
+    let frame = rec.get(cols.frame).unwrap_or("").to_string();
+    let tension = rec.get(cols.tension).unwrap_or("");
+    let case = rec.get(cols.case).unwrap_or("");
+    let mut ok = true;
+    if frame.is_empty() {
+        bad("frame", "empty frame path".into());
+        ok = false;
+    } else if Path::new(&frame).is_absolute()
+        || Path::new(&frame)
+            .components()
+            .any(|c| matches!(c, std::path::Component::ParentDir))
+    {
+        bad(
+            "frame",
+            format!("frame path \"{frame}\" must be relative and stay inside the dataset folder"),
+        );
+        ok = false;
+    }
+    let tension_n = match tension.parse::<f64>() {
+        Ok(t) if t.is_finite() && t >= 0.0 => t,
+        _ => {
             bad(
-                "row",
-                format!(
-                    "malformed row: {} fields, header has {}",
-                    rec.len(),
-                    header.len()
-                ),
-            );
-            continue;
-        }
-        let frame = rec.get(cf).unwrap_or("").to_string();
-        let tension = rec.get(ct).unwrap_or("");
-        let case = rec.get(cc).unwrap_or("");
-        let mut ok = true;
-        if frame.is_empty() {
-            bad("frame", "empty frame path".into());
-            ok = false;
-        } else if Path::new(&frame).is_absolute()
-            || Path::new(&frame)
-                .components()
-                .any(|c| matches!(c, std::path::Component::ParentDir))
-        {
-            bad(
-                "frame",
-                format!(
-                    "frame path \"{frame}\" must be relative and stay inside the dataset folder"
-                ),
+                "tension_n",
+                format!("invalid value \"{tension}\": expected a tension in N, ≥ 0"),
             );
             ok = false;
+            0.0
         }
-        let tension_n = match tension.parse::<f64>() {
-            Ok(t) if t.is_finite() && t >= 0.0 => t,
-            _ => {
-                bad(
-                    "tension_n",
-                    format!("invalid value \"{tension}\": expected a tension in N, ≥ 0"),
-                );
-                ok = false;
-                0.0
-            }
-        };
-        let case_n = match case.parse::<u32>() {
-            Ok(c) if c >= 1 => c,
-            _ => {
-                bad(
-                    "case",
-                    format!("invalid value \"{case}\": expected the loading order 1, 2, …"),
-                );
-                ok = false;
-                0
-            }
-        };
-        if !ok {
-            continue;
+    };
+    let case_n = match case.parse::<u32>() {
+        Ok(c) if c >= 1 => c,
+        _ => {
+            bad(
+                "case",
+                format!("invalid value \"{case}\": expected the loading order 1, 2, …"),
+            );
+            ok = false;
+            0
         }
-        if let Some(first) = seen.get(&frame) {
-            bad("frame", format!("duplicate frame \"{frame}\" (first listed on line {first}); this row is skipped"));
-            continue;
-        }
-        seen.insert(frame.clone(), line);
-        entries.push(FrameEntry {
-            frame,
-            tension_n,
-            case: case_n,
-            line,
-        });
+    };
+    if !ok {
+        return None;
     }
-    (Manifest { entries }, problems)
+    Some(FrameEntry {
+        frame,
+        tension_n,
+        case: case_n,
+        line,
+    })
 }
 
 #[cfg(test)]
