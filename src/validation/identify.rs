@@ -627,27 +627,7 @@ pub fn identify(
     if variant.friction {
         let effect = joint_friction_max_effect_deg(tables, variant);
         if effect < IDENTIFIABLE_EFFECT_DEG {
-            let reduced = Variant {
-                friction: false,
-                ..variant.clone()
-            };
-            let mut id = identify(tables, &reduced, bootstrap, seed);
-            id.variant = variant.clone();
-            id.estimates.push(Estimate {
-                name: format!("joint friction μ_R: not identifiable (μ_R → ∞ moves the angles by ≤ {effect:.1e}°)"),
-                unit: "1".into(),
-                value: 0.0,
-                std_error: f64::INFINITY,
-                ci_low: 0.0,
-                ci_high: f64::INFINITY,
-                boot_low: None,
-                boot_high: None,
-            });
-            id.parameters += 1;
-            let m = id.observations as f64;
-            id.aic += 2.0;
-            id.bic += m.ln();
-            return id;
+            return identify_without_joint_friction(tables, variant, bootstrap, seed, effect);
         }
     }
     let layout = Layout::new(variant, tables);
@@ -663,14 +643,7 @@ pub fn identify(
         .clone()
         .unwrap_or_else(|| DVector::from_element(m, f64::NAN));
     let sse = r.norm_squared();
-    let mut per_table = Vec::new();
-    let mut o = 0;
-    for t in tables {
-        let len = t.rows.len() * t.joints;
-        let s: f64 = r.rows(o, len).norm_squared();
-        per_table.push((t.name.clone(), (s / len as f64).sqrt()));
-        o += len;
-    }
+    let per_table = per_table_rms(tables, &r);
     let dof = m.saturating_sub(k);
     let s2 = if dof > 0 { sse / dof as f64 } else { f64::NAN };
     let tq = t_quantile(dof, 0.95);
@@ -681,74 +654,21 @@ pub fn identify(
     } else {
         (vec![], 0)
     };
+    let intervals = Intervals {
+        layout: &layout,
+        q: &f.q,
+        cov,
+        cov_nat,
+        tq,
+        boot: &boot.0,
+    };
     let estimates = (0..k)
-        .map(|i| {
-            let se_q = cov.as_ref().map(|c| c[(i, i)].sqrt()).unwrap_or(f64::NAN);
-            let value = layout.natural(&f.q, i);
-            let kind = layout.kind(i);
-            let (a, b) = (f.q[i] - tq * se_q, f.q[i] + tq * se_q);
-            let (std_error, lo, hi) = match kind {
-                Kind::Modulus => (value * se_q, a.exp(), b.exp()),
-                Kind::NonNegative => {
-                    // Delta method in the natural parameter (finite at the bound ΔT = 0), the
-                    // interval clipped at the bound.
-                    let se = cov_nat
-                        .as_ref()
-                        .map(|c| c[(i, i)].sqrt())
-                        .unwrap_or(f64::NAN);
-                    (se, (value - tq * se).max(0.0), value + tq * se)
-                }
-                Kind::JointFriction => {
-                    if !se_q.is_finite() || b - a >= std::f64::consts::FRAC_PI_2 {
-                        (f64::INFINITY, 0.0, f64::INFINITY)
-                    } else {
-                        let (x, y) = (to_natural(kind, a), to_natural(kind, b));
-                        let span_zero = (a / std::f64::consts::PI).floor()
-                            != (b / std::f64::consts::PI).floor()
-                            || a * b <= 0.0;
-                        let lo = if span_zero { 0.0 } else { x.min(y) };
-                        (f64::NAN, lo, x.max(y))
-                    }
-                }
-            };
-            let (boot_low, boot_high) = if boot.0.is_empty() {
-                (None, None)
-            } else {
-                let mut v: Vec<f64> = boot.0.iter().map(|q| layout.natural(q, i)).collect();
-                v.sort_by(f64::total_cmp);
-                let at = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
-                (Some(at(0.025)), Some(at(0.975)))
-            };
-            let unit = layout.unit(i);
-            let _ = kind;
-            Estimate {
-                name: layout.names[i].clone(),
-                unit: unit.into(),
-                value,
-                std_error,
-                ci_low: lo,
-                ci_high: hi,
-                boot_low,
-                boot_high,
-            }
-        })
+        .map(|i| intervals.estimate(i))
         .collect::<Vec<Estimate>>();
     let mut estimates = estimates;
     if let Some(i) = layout.loss {
-        // ΔT as Eq 3.26's coefficient for the model's tendon load N = W_T·L_T.
-        let n = Friction::default().tendon_normal_load_n;
         let e = estimates[i].clone();
-        let scale = |v: Option<f64>| v.map(|x| x / n);
-        estimates.push(Estimate {
-            name: format!("μ_f equivalent (ΔT / N, N = {n:.2e} N)"),
-            unit: "1".into(),
-            value: e.value / n,
-            std_error: e.std_error / n,
-            ci_low: e.ci_low / n,
-            ci_high: e.ci_high / n,
-            boot_low: scale(e.boot_low),
-            boot_high: scale(e.boot_high),
-        });
+        estimates.push(loss_as_friction_coefficient(e));
     }
     let ln_term = (m as f64) * (sse / m as f64).ln();
     Identified {
@@ -767,6 +687,144 @@ pub fn identify(
         evaluations: f.evaluations,
         bootstrap_failures: boot.1,
         q: f.q,
+    }
+}
+
+/// `variant` identified without its joint friction, whose largest effect (`effect`, °) is
+/// below [`IDENTIFIABLE_EFFECT_DEG`]: μ_R is listed as not identifiable and counted in the
+/// parameters, AIC and BIC.
+fn identify_without_joint_friction(
+    tables: &[MultiJointTable],
+    variant: &Variant,
+    bootstrap: usize,
+    seed: u64,
+    effect: f64,
+) -> Identified {
+    let reduced = Variant {
+        friction: false,
+        ..variant.clone()
+    };
+    let mut id = identify(tables, &reduced, bootstrap, seed);
+    id.variant = variant.clone();
+    id.estimates.push(Estimate {
+        name: format!(
+            "joint friction μ_R: not identifiable (μ_R → ∞ moves the angles by ≤ {effect:.1e}°)"
+        ),
+        unit: "1".into(),
+        value: 0.0,
+        std_error: f64::INFINITY,
+        ci_low: 0.0,
+        ci_high: f64::INFINITY,
+        boot_low: None,
+        boot_high: None,
+    });
+    id.parameters += 1;
+    let m = id.observations as f64;
+    id.aic += 2.0;
+    id.bic += m.ln();
+    id
+}
+
+/// RMS residual (°) of each table, in order, from the stacked residuals `r`.
+fn per_table_rms(tables: &[MultiJointTable], r: &DVector<f64>) -> Vec<(String, f64)> {
+    let mut per_table = Vec::new();
+    let mut o = 0;
+    for t in tables {
+        let len = t.rows.len() * t.joints;
+        let s: f64 = r.rows(o, len).norm_squared();
+        per_table.push((t.name.clone(), (s / len as f64).sqrt()));
+        o += len;
+    }
+    per_table
+}
+
+/// What the estimates' standard errors and intervals are made from: the fitted internal
+/// parameters, their covariances (internal and natural), the t quantile and the bootstrap
+/// refits.
+struct Intervals<'a> {
+    layout: &'a Layout,
+    q: &'a [f64],
+    cov: Option<DMatrix<f64>>,
+    cov_nat: Option<DMatrix<f64>>,
+    tq: f64,
+    boot: &'a [Vec<f64>],
+}
+
+impl Intervals<'_> {
+    /// Parameter `i` in natural units, with its standard error, 95 % interval and bootstrap
+    /// percentile interval.
+    fn estimate(&self, i: usize) -> Estimate {
+        let (layout, tq) = (self.layout, self.tq);
+        let se_q = self
+            .cov
+            .as_ref()
+            .map(|c| c[(i, i)].sqrt())
+            .unwrap_or(f64::NAN);
+        let value = layout.natural(self.q, i);
+        let kind = layout.kind(i);
+        let (a, b) = (self.q[i] - tq * se_q, self.q[i] + tq * se_q);
+        let (std_error, lo, hi) = match kind {
+            Kind::Modulus => (value * se_q, a.exp(), b.exp()),
+            Kind::NonNegative => {
+                // Delta method in the natural parameter (finite at the bound ΔT = 0), the
+                // interval clipped at the bound.
+                let se = self
+                    .cov_nat
+                    .as_ref()
+                    .map(|c| c[(i, i)].sqrt())
+                    .unwrap_or(f64::NAN);
+                (se, (value - tq * se).max(0.0), value + tq * se)
+            }
+            Kind::JointFriction => {
+                if !se_q.is_finite() || b - a >= std::f64::consts::FRAC_PI_2 {
+                    (f64::INFINITY, 0.0, f64::INFINITY)
+                } else {
+                    let (x, y) = (to_natural(kind, a), to_natural(kind, b));
+                    let span_zero = (a / std::f64::consts::PI).floor()
+                        != (b / std::f64::consts::PI).floor()
+                        || a * b <= 0.0;
+                    let lo = if span_zero { 0.0 } else { x.min(y) };
+                    (f64::NAN, lo, x.max(y))
+                }
+            }
+        };
+        let (boot_low, boot_high) = if self.boot.is_empty() {
+            (None, None)
+        } else {
+            let mut v: Vec<f64> = self.boot.iter().map(|q| layout.natural(q, i)).collect();
+            v.sort_by(f64::total_cmp);
+            let at = |p: f64| v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+            (Some(at(0.025)), Some(at(0.975)))
+        };
+        let unit = layout.unit(i);
+        let _ = kind;
+        Estimate {
+            name: layout.names[i].clone(),
+            unit: unit.into(),
+            value,
+            std_error,
+            ci_low: lo,
+            ci_high: hi,
+            boot_low,
+            boot_high,
+        }
+    }
+}
+
+/// The tendon loss estimate `e` (ΔT) restated as a friction coefficient.
+fn loss_as_friction_coefficient(e: Estimate) -> Estimate {
+    // ΔT as Eq 3.26's coefficient for the model's tendon load N = W_T·L_T.
+    let n = Friction::default().tendon_normal_load_n;
+    let scale = |v: Option<f64>| v.map(|x| x / n);
+    Estimate {
+        name: format!("μ_f equivalent (ΔT / N, N = {n:.2e} N)"),
+        unit: "1".into(),
+        value: e.value / n,
+        std_error: e.std_error / n,
+        ci_low: e.ci_low / n,
+        ci_high: e.ci_high / n,
+        boot_low: scale(e.boot_low),
+        boot_high: scale(e.boot_high),
     }
 }
 
