@@ -161,66 +161,17 @@ fn distinct(values: impl Iterator<Item = f64>) -> usize {
 
 /// Fits `surface` to the points' μ_exp over (L, θ).
 pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<SurfaceFit> {
-    let terms = surface.terms();
-    let p = terms.len();
+    check_identifiable(points, surface)?;
+    let p = surface.terms().len();
     let n = points.len();
-    if n < p {
-        return Err(ModulusError::NotIdentifiable(format!(
-            "{} has {p} terms but there are only {n} points (fewer points than terms)",
-            surface.name()
-        )));
-    }
-    let lengths = distinct(points.iter().map(|q| q.length_mm));
-    if surface.l_order as usize >= lengths {
-        return Err(ModulusError::NotIdentifiable(format!(
-            "{} is of order {} in L but the data have {lengths} distinct joint length(s); \
-             order k in L needs at least k + 1 lengths",
-            surface.name(),
-            surface.l_order
-        )));
-    }
-    let angles = distinct(points.iter().map(|q| q.bend_deg));
-    if surface.theta_order as usize >= angles {
-        return Err(ModulusError::NotIdentifiable(format!(
-            "{} is of order {} in θ but the data have {angles} distinct angle(s)",
-            surface.name(),
-            surface.theta_order
-        )));
-    }
-    let mut x = DMatrix::zeros(n, p);
-    for (i, q) in points.iter().enumerate() {
-        for (j, v) in surface
-            .row(q.length_mm, q.theta_rad())
-            .into_iter()
-            .enumerate()
-        {
-            x[(i, j)] = v;
-        }
-    }
-    let y = DVector::from_iterator(n, points.iter().map(|q| q.mu_exp));
-    let scale: Vec<f64> = (0..p)
-        .map(|j| x.column(j).amax().max(f64::MIN_POSITIVE))
-        .collect();
-    let mut xs = x.clone();
-    for (j, &sj) in scale.iter().enumerate() {
-        xs.column_mut(j).scale_mut(1.0 / sj);
-    }
-    let svd = xs.clone().svd(true, true);
-    let (u, vt) = match (&svd.u, &svd.v_t) {
-        (Some(u), Some(vt)) => (u, vt),
-        _ => return Err(ModulusError::NotIdentifiable("SVD failed".into())),
-    };
-    let s = &svd.singular_values;
-    let smax = s.max();
-    let smin = s.min();
-    let smin_floor = smax * 1e-13;
-    if smin.is_nan() || smin_floor.is_nan() || smin <= smin_floor {
-        return Err(ModulusError::NotIdentifiable(format!(
-            "the design of {} is rank-deficient (singular values {smax:.3e} … {smin:.3e})",
-            surface.name()
-        )));
-    }
-    let condition_number = smax / smin;
+    let (x, y) = design(points, surface);
+    let ScaledSvd {
+        scale,
+        u,
+        vt,
+        s,
+        condition_number,
+    } = scaled_svd(&x, surface)?;
     let uty = u.transpose() * &y;
     let bs = vt.transpose() * DVector::from_iterator(p, (0..p).map(|k| uty[k] / s[k]));
     let b: Vec<f64> = (0..p).map(|j| bs[j] / scale[j]).collect();
@@ -237,43 +188,9 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
         f64::NAN
     };
     let sigma2 = if dof > 0 { sse / dof as f64 } else { f64::NAN };
-    // Cov(b_s) = σ² V Σ⁻² Vᵀ, then unscale.
-    let v = vt.transpose();
-    let mut cov = DMatrix::zeros(p, p);
-    for a in 0..p {
-        for c in 0..p {
-            let mut acc = 0.0;
-            for k in 0..p {
-                acc += v[(a, k)] * v[(c, k)] / (s[k] * s[k]);
-            }
-            cov[(a, c)] = sigma2 * acc / (scale[a] * scale[c]);
-        }
-    }
-    let mut loo_sse = 0.0;
-    let mut warnings = Vec::new();
-    for i in 0..n {
-        let h: f64 = (0..p).map(|k| u[(i, k)] * u[(i, k)]).sum();
-        if 1.0 - h < 1e-10 {
-            loo_sse = f64::INFINITY;
-        } else {
-            loo_sse += (resid[i] / (1.0 - h)).powi(2);
-        }
-    }
-    if dof == 0 {
-        warnings.push(format!(
-            "{n} points for {p} terms: the surface interpolates the data; no residual degrees of \
-             freedom, so no standard errors or leave-one-out check"
-        ));
-    } else if dof < 3 {
-        warnings.push(format!(
-            "only {dof} residual degrees of freedom for {p} terms"
-        ));
-    }
-    if condition_number > ILL_CONDITIONED {
-        warnings.push(format!(
-            "the design is ill-conditioned (condition number {condition_number:.2e} > {ILL_CONDITIONED:.0e}); coefficients are poorly determined"
-        ));
-    }
+    let cov = coefficient_covariance(&vt, &s, &scale, sigma2);
+    let loo_sse = leave_one_out_sse(&u, &resid);
+    let warnings = fit_warnings(n, p, condition_number);
     let coefficients = surface
         .coefficient_names()
         .into_iter()
@@ -300,6 +217,163 @@ pub fn fit_surface(points: &[ModulusPoint], surface: PolySurface) -> Result<Surf
         covariance: cov,
         dof,
     })
+}
+
+/// Refuses a surface the points cannot determine: fewer points than terms, or an order in L
+/// or θ not below the number of distinct lengths or angles.
+fn check_identifiable(points: &[ModulusPoint], surface: PolySurface) -> Result<()> {
+    let terms = surface.terms();
+    let p = terms.len();
+    let n = points.len();
+    if n < p {
+        return Err(ModulusError::NotIdentifiable(format!(
+            "{} has {p} terms but there are only {n} points (fewer points than terms)",
+            surface.name()
+        )));
+    }
+    let lengths = distinct(points.iter().map(|q| q.length_mm));
+    if surface.l_order as usize >= lengths {
+        return Err(ModulusError::NotIdentifiable(format!(
+            "{} is of order {} in L but the data have {lengths} distinct joint length(s); \
+             order k in L needs at least k + 1 lengths",
+            surface.name(),
+            surface.l_order
+        )));
+    }
+    let angles = distinct(points.iter().map(|q| q.bend_deg));
+    if surface.theta_order as usize >= angles {
+        return Err(ModulusError::NotIdentifiable(format!(
+            "{} is of order {} in θ but the data have {angles} distinct angle(s)",
+            surface.name(),
+            surface.theta_order
+        )));
+    }
+    Ok(())
+}
+
+/// The design matrix (one row per point) and the response μ_exp.
+fn design(points: &[ModulusPoint], surface: PolySurface) -> (DMatrix<f64>, DVector<f64>) {
+    let p = surface.terms().len();
+    let n = points.len();
+    let mut x = DMatrix::zeros(n, p);
+    for (i, q) in points.iter().enumerate() {
+        for (j, v) in surface
+            .row(q.length_mm, q.theta_rad())
+            .into_iter()
+            .enumerate()
+        {
+            x[(i, j)] = v;
+        }
+    }
+    let y = DVector::from_iterator(n, points.iter().map(|q| q.mu_exp));
+    (x, y)
+}
+
+/// The SVD U Σ Vᵀ of the design with each column scaled to unit maximum, the scales and the
+/// condition number.
+struct ScaledSvd {
+    scale: Vec<f64>,
+    u: DMatrix<f64>,
+    vt: DMatrix<f64>,
+    s: DVector<f64>,
+    condition_number: f64,
+}
+
+/// The SVD of design `x` scaled column by column; a rank-deficient design is refused.
+fn scaled_svd(x: &DMatrix<f64>, surface: PolySurface) -> Result<ScaledSvd> {
+    let p = x.ncols();
+    let scale: Vec<f64> = (0..p)
+        .map(|j| x.column(j).amax().max(f64::MIN_POSITIVE))
+        .collect();
+    let mut xs = x.clone();
+    for (j, &sj) in scale.iter().enumerate() {
+        xs.column_mut(j).scale_mut(1.0 / sj);
+    }
+    let svd = xs.clone().svd(true, true);
+    let (u, vt) = match (svd.u, svd.v_t) {
+        (Some(u), Some(vt)) => (u, vt),
+        _ => return Err(ModulusError::NotIdentifiable("SVD failed".into())),
+    };
+    let s = svd.singular_values;
+    let smax = s.max();
+    let smin = s.min();
+    let smin_floor = smax * 1e-13;
+    if smin.is_nan() || smin_floor.is_nan() || smin <= smin_floor {
+        return Err(ModulusError::NotIdentifiable(format!(
+            "the design of {} is rank-deficient (singular values {smax:.3e} … {smin:.3e})",
+            surface.name()
+        )));
+    }
+    let condition_number = smax / smin;
+    Ok(ScaledSvd {
+        scale,
+        u,
+        vt,
+        s,
+        condition_number,
+    })
+}
+
+/// The coefficients' covariance σ²(XᵀX)⁻¹ from the scaled design's SVD.
+fn coefficient_covariance(
+    vt: &DMatrix<f64>,
+    s: &DVector<f64>,
+    scale: &[f64],
+    sigma2: f64,
+) -> DMatrix<f64> {
+    let p = scale.len();
+    // Cov(b_s) = σ² V Σ⁻² Vᵀ, then unscale.
+    let v = vt.transpose();
+    let mut cov = DMatrix::zeros(p, p);
+    for a in 0..p {
+        for c in 0..p {
+            let mut acc = 0.0;
+            for k in 0..p {
+                acc += v[(a, k)] * v[(c, k)] / (s[k] * s[k]);
+            }
+            cov[(a, c)] = sigma2 * acc / (scale[a] * scale[c]);
+        }
+    }
+    cov
+}
+
+/// The exact leave-one-out (PRESS) sum of squares Σ (eᵢ/(1 − hᵢᵢ))², hᵢᵢ from U (∞ when a
+/// point has leverage 1).
+fn leave_one_out_sse(u: &DMatrix<f64>, resid: &DVector<f64>) -> f64 {
+    let (n, p) = (resid.len(), u.ncols());
+    let mut loo_sse = 0.0;
+    for i in 0..n {
+        let h: f64 = (0..p).map(|k| u[(i, k)] * u[(i, k)]).sum();
+        if 1.0 - h < 1e-10 {
+            loo_sse = f64::INFINITY;
+        } else {
+            loo_sse += (resid[i] / (1.0 - h)).powi(2);
+        }
+    }
+    loo_sse
+}
+
+/// Warnings on a fit of `p` terms to `n` points: few residual degrees of freedom, an
+/// ill-conditioned design.
+fn fit_warnings(n: usize, p: usize, condition_number: f64) -> Vec<String> {
+    let dof = n - p;
+    let mut warnings = Vec::new();
+    if dof == 0 {
+        warnings.push(format!(
+            "{n} points for {p} terms: the surface interpolates the data; no residual degrees of \
+             freedom, so no standard errors or leave-one-out check"
+        ));
+    } else if dof < 3 {
+        warnings.push(format!(
+            "only {dof} residual degrees of freedom for {p} terms"
+        ));
+    }
+    if condition_number > ILL_CONDITIONED {
+        warnings.push(format!(
+            "the design is ill-conditioned (condition number {condition_number:.2e} > {ILL_CONDITIONED:.0e}); coefficients are poorly determined"
+        ));
+    }
+    warnings
 }
 
 /// The surface to report: Eq 4.5's poly24 when the data support it, otherwise the
