@@ -351,126 +351,28 @@ pub fn parse_multi_noted(
         path: path.into(),
         header,
     };
-    let c_t = cols.need("tension_n")?;
-    let mut case_cols: BTreeMap<(usize, usize), usize> = BTreeMap::new();
-    for (i, h) in cols.header.iter().enumerate() {
-        if let Some(rest) = h.strip_prefix("case") {
-            if let Some((k, j)) = rest
-                .strip_suffix("_deg")
-                .and_then(|r| r.split_once("_joint"))
-            {
-                if let (Ok(k), Ok(j)) = (k.parse::<usize>(), j.parse::<usize>()) {
-                    case_cols.insert((k, j), i);
-                }
-            }
-        }
-    }
-    let cases = case_cols.keys().map(|k| k.0).max().unwrap_or(0);
-    let joints = case_cols.keys().map(|k| k.1).max().unwrap_or(0);
-    if cases == 0 || joints == 0 {
-        return Err(ModulusError::MissingColumn {
-            path: path.into(),
-            column: "case1_joint1_deg (case<K>_joint<J>_deg columns)".into(),
-            found: cols.header.join(", "),
-        });
-    }
-    for k in 1..=cases {
-        for j in 1..=joints {
-            if !case_cols.contains_key(&(k, j)) {
-                return Err(ModulusError::MissingColumn {
-                    path: path.into(),
-                    column: format!("case{k}_joint{j}_deg"),
-                    found: cols.header.join(", "),
-                });
-            }
-        }
-    }
-    let avg_cols: Option<Vec<usize>> = (1..=joints)
-        .map(|j| cols.find(&format!("avg_joint{j}_deg")))
-        .collect();
-    let c_over = cols.find("overall_deg");
-    let c_len = cols.find("length_mm");
+    let layout = MultiLayout::new(path, cols)?;
+    let mut table = MultiReader {
+        path,
+        layout: &layout,
+        file_length: length_mm,
+        seen: BTreeMap::new(),
+        notes: Vec::new(),
+    };
     let mut rows = Vec::new();
-    let mut file_length = length_mm;
-    let mut seen: BTreeMap<i64, u64> = BTreeMap::new();
-    let mut notes = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| ModulusError::BadFile {
             path: path.into(),
             problem: e.to_string(),
         })?;
-        let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let tension_n = cols.num(&rec, line, c_t, true)?;
-        if let Some(first) = seen.insert(key(tension_n), line) {
-            return Err(ModulusError::Duplicate {
-                path: path.into(),
-                line,
-                what: format!("tension {tension_n} N"),
-                first_line: first,
-            });
+        if let Some(row) = table.row(&rec)? {
+            rows.push(row);
         }
-        if let Some(c) = c_len {
-            let l = cols.num(&rec, line, c, true)?;
-            if file_length.is_some_and(|f| (f - l).abs() > 1e-9) {
-                return Err(cols.bad(
-                    line,
-                    c,
-                    rec.get(c).unwrap_or(""),
-                    "differs from the table's joint length",
-                ));
-            }
-            file_length = Some(l);
-        }
-        let empty = |c: usize| rec.get(c).unwrap_or("").is_empty();
-        let mut cases_deg = Vec::with_capacity(cases);
-        for k in 1..=cases {
-            let missing: Vec<usize> = (1..=joints)
-                .filter(|j| empty(case_cols[&(k, *j)]))
-                .collect();
-            if !missing.is_empty() {
-                let list: Vec<String> = missing
-                    .iter()
-                    .map(|j| format!("case{k}_joint{j}_deg"))
-                    .collect();
-                notes.push(format!(
-                    "{}:{line}: tension {tension_n} N: case {k} skipped, no value in {}",
-                    path.display(),
-                    list.join(", ")
-                ));
-                continue;
-            }
-            let mut v = Vec::with_capacity(joints);
-            for j in 1..=joints {
-                v.push(cols.num(&rec, line, case_cols[&(k, j)], false)?);
-            }
-            cases_deg.push(v);
-        }
-        if cases_deg.is_empty() {
-            notes.push(format!(
-                "{}:{line}: tension {tension_n} N: row skipped, no case has every joint",
-                path.display()
-            ));
-            continue;
-        }
-        let printed_avg_deg = match &avg_cols {
-            Some(c) if !c.iter().any(|&c| empty(c)) => Some(
-                c.iter()
-                    .map(|&c| cols.num(&rec, line, c, false))
-                    .collect::<Result<Vec<_>>>()?,
-            ),
-            _ => None,
-        };
-        let printed_overall_deg = match c_over {
-            Some(c) if !empty(c) => Some(cols.num(&rec, line, c, false)?),
-            _ => None,
-        };
-        rows.push(MultiRow {
-            tension_n,
-            cases_deg,
-            printed_avg_deg,
-            printed_overall_deg,
-        });
     }
+    let MultiReader {
+        file_length, notes, ..
+    } = table;
+    let cols = &layout.cols;
     if rows.is_empty() {
         return Err(ModulusError::BadFile {
             path: path.into(),
@@ -491,12 +393,185 @@ pub fn parse_multi_noted(
         MultiJointTable {
             name: name.into(),
             length_mm,
-            joints,
+            joints: layout.joints,
             rows,
             module: ModuleDimensions::default(),
         },
         notes,
     ))
+}
+
+/// Where a multi-joint table's columns are: tension, every case's angle per joint, and the
+/// optional printed averages, overall angle and joint length.
+struct MultiLayout {
+    cols: Cols,
+    tension: usize,
+    case_cols: BTreeMap<(usize, usize), usize>,
+    cases: usize,
+    joints: usize,
+    avg: Option<Vec<usize>>,
+    overall: Option<usize>,
+    length: Option<usize>,
+}
+
+impl MultiLayout {
+    /// The layout of header `cols`; `tension_n` and every `case<K>_joint<J>_deg` up to the
+    /// largest K and J are required.
+    fn new(path: &Path, cols: Cols) -> Result<MultiLayout> {
+        let c_t = cols.need("tension_n")?;
+        let mut case_cols: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+        for (i, h) in cols.header.iter().enumerate() {
+            if let Some(rest) = h.strip_prefix("case") {
+                if let Some((k, j)) = rest
+                    .strip_suffix("_deg")
+                    .and_then(|r| r.split_once("_joint"))
+                {
+                    if let (Ok(k), Ok(j)) = (k.parse::<usize>(), j.parse::<usize>()) {
+                        case_cols.insert((k, j), i);
+                    }
+                }
+            }
+        }
+        let cases = case_cols.keys().map(|k| k.0).max().unwrap_or(0);
+        let joints = case_cols.keys().map(|k| k.1).max().unwrap_or(0);
+        if cases == 0 || joints == 0 {
+            return Err(ModulusError::MissingColumn {
+                path: path.into(),
+                column: "case1_joint1_deg (case<K>_joint<J>_deg columns)".into(),
+                found: cols.header.join(", "),
+            });
+        }
+        for k in 1..=cases {
+            for j in 1..=joints {
+                if !case_cols.contains_key(&(k, j)) {
+                    return Err(ModulusError::MissingColumn {
+                        path: path.into(),
+                        column: format!("case{k}_joint{j}_deg"),
+                        found: cols.header.join(", "),
+                    });
+                }
+            }
+        }
+        let avg_cols: Option<Vec<usize>> = (1..=joints)
+            .map(|j| cols.find(&format!("avg_joint{j}_deg")))
+            .collect();
+        let c_over = cols.find("overall_deg");
+        let c_len = cols.find("length_mm");
+        Ok(MultiLayout {
+            cols,
+            tension: c_t,
+            case_cols,
+            cases,
+            joints,
+            avg: avg_cols,
+            overall: c_over,
+            length: c_len,
+        })
+    }
+}
+
+/// The rows of a multi-joint table being read: the joint length so far, the line of each
+/// tension seen, and the notes on what was skipped.
+struct MultiReader<'a> {
+    path: &'a Path,
+    layout: &'a MultiLayout,
+    file_length: Option<f64>,
+    seen: BTreeMap<i64, u64>,
+    notes: Vec<String>,
+}
+
+impl MultiReader<'_> {
+    /// Record `rec` as a row, or `None` (with a note) when no case has every joint.
+    fn row(&mut self, rec: &csv::StringRecord) -> Result<Option<MultiRow>> {
+        let (path, layout) = (self.path, self.layout);
+        let cols = &layout.cols;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let tension_n = cols.num(rec, line, layout.tension, true)?;
+        if let Some(first) = self.seen.insert(key(tension_n), line) {
+            return Err(ModulusError::Duplicate {
+                path: path.into(),
+                line,
+                what: format!("tension {tension_n} N"),
+                first_line: first,
+            });
+        }
+        if let Some(c) = layout.length {
+            let l = cols.num(rec, line, c, true)?;
+            if self.file_length.is_some_and(|f| (f - l).abs() > 1e-9) {
+                return Err(cols.bad(
+                    line,
+                    c,
+                    rec.get(c).unwrap_or(""),
+                    "differs from the table's joint length",
+                ));
+            }
+            self.file_length = Some(l);
+        }
+        let empty = |c: usize| rec.get(c).unwrap_or("").is_empty();
+        let cases_deg = self.complete_cases(rec, line, tension_n)?;
+        if cases_deg.is_empty() {
+            self.notes.push(format!(
+                "{}:{line}: tension {tension_n} N: row skipped, no case has every joint",
+                path.display()
+            ));
+            return Ok(None);
+        }
+        let printed_avg_deg = match &layout.avg {
+            Some(c) if !c.iter().any(|&c| empty(c)) => Some(
+                c.iter()
+                    .map(|&c| cols.num(rec, line, c, false))
+                    .collect::<Result<Vec<_>>>()?,
+            ),
+            _ => None,
+        };
+        let printed_overall_deg = match layout.overall {
+            Some(c) if !empty(c) => Some(cols.num(rec, line, c, false)?),
+            _ => None,
+        };
+        Ok(Some(MultiRow {
+            tension_n,
+            cases_deg,
+            printed_avg_deg,
+            printed_overall_deg,
+        }))
+    }
+
+    /// The angles of every case of `rec` that has a value for every joint; each other case is
+    /// noted as skipped.
+    fn complete_cases(
+        &mut self,
+        rec: &csv::StringRecord,
+        line: u64,
+        tension_n: f64,
+    ) -> Result<Vec<Vec<f64>>> {
+        let (path, layout) = (self.path, self.layout);
+        let (cols, case_cols, joints) = (&layout.cols, &layout.case_cols, layout.joints);
+        let empty = |c: usize| rec.get(c).unwrap_or("").is_empty();
+        let mut cases_deg = Vec::with_capacity(layout.cases);
+        for k in 1..=layout.cases {
+            let missing: Vec<usize> = (1..=joints)
+                .filter(|j| empty(case_cols[&(k, *j)]))
+                .collect();
+            if !missing.is_empty() {
+                let list: Vec<String> = missing
+                    .iter()
+                    .map(|j| format!("case{k}_joint{j}_deg"))
+                    .collect();
+                self.notes.push(format!(
+                    "{}:{line}: tension {tension_n} N: case {k} skipped, no value in {}",
+                    path.display(),
+                    list.join(", ")
+                ));
+                continue;
+            }
+            let mut v = Vec::with_capacity(joints);
+            for j in 1..=joints {
+                v.push(cols.num(rec, line, case_cols[&(k, j)], false)?);
+            }
+            cases_deg.push(v);
+        }
+        Ok(cases_deg)
+    }
 }
 
 /// Reads a multi-joint table file (see [`parse_multi`]).
