@@ -339,30 +339,12 @@ impl SessionSpec {
     ) -> Result<(Vec<DatasetEntry>, Vec<SpecError>), SpecError> {
         let cal = self.calibration_dir(dir);
         let Some(list) = &self.datasets else {
-            let rd = std::fs::read_dir(dir).map_err(|e| SpecError::Read {
-                path: dir.to_path_buf(),
-                message: e.to_string(),
-            })?;
-            let mut out: Vec<DatasetEntry> = rd
-                .filter_map(|e| e.ok())
-                .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
-                .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
-                .filter(|(n, p)| !n.starts_with('.') && *p != cal)
-                .map(|(name, dir)| DatasetEntry {
-                    name,
-                    dir,
-                    line: None,
-                })
-                .collect();
-            out.sort_by_key(|a| natural_key(&a.name));
-            return Ok((out, vec![]));
+            return Ok((discover_datasets(dir, &cal)?, vec![]));
         };
         let file = self
             .source
             .clone()
             .unwrap_or_else(|| dir.join(SESSION_FILE));
-        let resolve =
-            |p: &Path| crate::output::guard::resolve(p).unwrap_or_else(|_| p.to_path_buf());
         let cal_resolved = resolve(&cal);
         let mut entries: Vec<DatasetEntry> = Vec::new();
         let mut refused = Vec::new();
@@ -378,83 +360,129 @@ impl SessionSpec {
                 value,
                 expected: expected.into(),
             };
-            let entry = match item.get_ref() {
-                DatasetRef::Name(n) => {
-                    if !is_plain_name(n) {
-                        refused.push(refuse(
-                            format!("{n:?}"),
-                            "a dataset name is one folder inside the session folder (no '/', '..', leading '.' or absolute path); for a folder elsewhere write { path = \"...\" }",
-                        ));
-                        continue;
-                    }
-                    DatasetEntry {
-                        name: n.clone(),
-                        dir: dir.join(n),
-                        line,
-                    }
-                }
-                DatasetRef::Path { path, name } => {
-                    if path.trim().is_empty() {
-                        refused.push(refuse("{ path = \"\" }".into(), "a folder path"));
-                        continue;
-                    }
-                    let folder = dir.join(path);
-                    let name = match name {
-                        Some(n) if !is_plain_name(n) => {
-                            refused.push(refuse(
-                                format!("{{ name = {n:?} }}"),
-                                "a plain folder name (no '/', '..', leading '.')",
-                            ));
-                            continue;
-                        }
-                        Some(n) => n.clone(),
-                        None => sanitise_name(
-                            &resolve(&folder)
-                                .file_name()
-                                .map(|f| f.to_string_lossy().into_owned())
-                                .unwrap_or_default(),
-                        ),
-                    };
-                    DatasetEntry {
-                        name,
-                        dir: folder,
-                        line,
-                    }
-                }
-            };
-            let r = resolve(&entry.dir);
-            if r == cal_resolved {
-                refused.push(refuse(
-                    format!("{:?}", entry.name),
-                    "the calibration photos' folder is not a dataset",
-                ));
-                continue;
+            match listed_entry(item.get_ref(), dir, line, &refuse)
+                .and_then(|e| distinct_entry(e, &entries, &cal_resolved, &refuse))
+            {
+                Ok(entry) => entries.push(entry),
+                Err(e) => refused.push(e),
             }
-            if let Some(prev) = entries.iter().find(|e| e.name == entry.name) {
-                refused.push(refuse(
-                    format!("{:?}", entry.name),
-                    &format!(
-                        "a name used once: it is also the entry of line {} (give {{ path = ..., name = \"other\" }})",
-                        prev.line.unwrap_or(0)
-                    ),
-                ));
-                continue;
-            }
-            if let Some(prev) = entries.iter().find(|e| resolve(&e.dir) == r) {
-                refused.push(refuse(
-                    format!("{:?}", entry.name),
-                    &format!(
-                        "a folder listed once: {} is already entry {:?}",
-                        r.display(),
-                        prev.name
-                    ),
-                ));
-                continue;
-            }
-            entries.push(entry);
         }
         Ok((entries, refused))
     }
+}
+
+/// `p` resolved (links, `..`), or as given when it cannot be.
+fn resolve(p: &Path) -> PathBuf {
+    crate::output::guard::resolve(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+/// Without a `datasets` list: every sub-folder of `dir` but hidden ones and the calibration
+/// folder `cal`, in natural order.
+fn discover_datasets(dir: &Path, cal: &Path) -> Result<Vec<DatasetEntry>, SpecError> {
+    let rd = std::fs::read_dir(dir).map_err(|e| SpecError::Read {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mut out: Vec<DatasetEntry> = rd
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
+        .filter(|(n, p)| !n.starts_with('.') && *p != cal)
+        .map(|(name, dir)| DatasetEntry {
+            name,
+            dir,
+            line: None,
+        })
+        .collect();
+    out.sort_by_key(|a| natural_key(&a.name));
+    Ok(out)
+}
+
+/// The entry of one `datasets` item (of session line `line`), or why it is refused.
+fn listed_entry(
+    item: &DatasetRef,
+    dir: &Path,
+    line: Option<usize>,
+    refuse: &dyn Fn(String, &str) -> SpecError,
+) -> Result<DatasetEntry, SpecError> {
+    Ok(match item {
+        DatasetRef::Name(n) => {
+            if !is_plain_name(n) {
+                return Err(refuse(
+                    format!("{n:?}"),
+                    "a dataset name is one folder inside the session folder (no '/', '..', leading '.' or absolute path); for a folder elsewhere write { path = \"...\" }",
+                ));
+            }
+            DatasetEntry {
+                name: n.clone(),
+                dir: dir.join(n),
+                line,
+            }
+        }
+        DatasetRef::Path { path, name } => {
+            if path.trim().is_empty() {
+                return Err(refuse("{ path = \"\" }".into(), "a folder path"));
+            }
+            let folder = dir.join(path);
+            let name = match name {
+                Some(n) if !is_plain_name(n) => {
+                    return Err(refuse(
+                        format!("{{ name = {n:?} }}"),
+                        "a plain folder name (no '/', '..', leading '.')",
+                    ));
+                }
+                Some(n) => n.clone(),
+                None => sanitise_name(
+                    &resolve(&folder)
+                        .file_name()
+                        .map(|f| f.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                ),
+            };
+            DatasetEntry {
+                name,
+                dir: folder,
+                line,
+            }
+        }
+    })
+}
+
+/// `entry` when it is not the calibration folder and neither its name nor its folder is already
+/// among `entries`.
+fn distinct_entry(
+    entry: DatasetEntry,
+    entries: &[DatasetEntry],
+    cal_resolved: &Path,
+    refuse: &dyn Fn(String, &str) -> SpecError,
+) -> Result<DatasetEntry, SpecError> {
+    let r = resolve(&entry.dir);
+    if r == cal_resolved {
+        return Err(refuse(
+            format!("{:?}", entry.name),
+            "the calibration photos' folder is not a dataset",
+        ));
+    }
+    if let Some(prev) = entries.iter().find(|e| e.name == entry.name) {
+        return Err(refuse(
+            format!("{:?}", entry.name),
+            &format!(
+                "a name used once: it is also the entry of line {} (give {{ path = ..., name = \"other\" }})",
+                prev.line.unwrap_or(0)
+            ),
+        ));
+    }
+    if let Some(prev) = entries.iter().find(|e| resolve(&e.dir) == r) {
+        return Err(refuse(
+            format!("{:?}", entry.name),
+            &format!(
+                "a folder listed once: {} is already entry {:?}",
+                r.display(),
+                prev.name
+            ),
+        ));
+    }
+    Ok(entry)
 }
 
 /// Sort key that orders embedded numbers by value ("single-3mm" before "single-12mm").
