@@ -6,6 +6,7 @@
 //! with `#` are comments (the bundled tables name their source there).
 
 use super::error::{ModulusError, Result};
+use crate::measure::summary::columns;
 use crate::mechanics::ModuleDimensions;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -418,18 +419,11 @@ impl MultiLayout {
     /// The layout of header `cols`; `tension_n` and every `case<K>_joint<J>_deg` up to the
     /// largest K and J are required.
     fn new(path: &Path, cols: Cols) -> Result<MultiLayout> {
-        let c_t = cols.need("tension_n")?;
+        let c_t = cols.need(columns::TENSION_N)?;
         let mut case_cols: BTreeMap<(usize, usize), usize> = BTreeMap::new();
         for (i, h) in cols.header.iter().enumerate() {
-            if let Some(rest) = h.strip_prefix("case") {
-                if let Some((k, j)) = rest
-                    .strip_suffix("_deg")
-                    .and_then(|r| r.split_once("_joint"))
-                {
-                    if let (Ok(k), Ok(j)) = (k.parse::<usize>(), j.parse::<usize>()) {
-                        case_cols.insert((k, j), i);
-                    }
-                }
+            if let Some((k, j)) = columns::parse_case_joint_deg(h) {
+                case_cols.insert((k, j), i);
             }
         }
         let cases = case_cols.keys().map(|k| k.0).max().unwrap_or(0);
@@ -446,17 +440,17 @@ impl MultiLayout {
                 if !case_cols.contains_key(&(k, j)) {
                     return Err(ModulusError::MissingColumn {
                         path: path.into(),
-                        column: format!("case{k}_joint{j}_deg"),
+                        column: columns::case_joint_deg(k, j),
                         found: cols.header.join(", "),
                     });
                 }
             }
         }
         let avg_cols: Option<Vec<usize>> = (1..=joints)
-            .map(|j| cols.find(&format!("avg_joint{j}_deg")))
+            .map(|j| cols.find(&columns::avg_joint_deg(j)))
             .collect();
-        let c_over = cols.find("overall_deg");
-        let c_len = cols.find("length_mm");
+        let c_over = cols.find(columns::OVERALL_DEG);
+        let c_len = cols.find(columns::LENGTH_MM);
         Ok(MultiLayout {
             cols,
             tension: c_t,

@@ -953,7 +953,7 @@ fn run_bootstrap(
 pub fn predictions(
     id: &Identified,
     tables: &[MultiJointTable],
-) -> Vec<Result<Vec<Vec<f64>>, String>> {
+) -> Vec<Result<Vec<Vec<f64>>, super::multi::PredictionError>> {
     (0..tables.len())
         .map(|t| super::multi::predict(&tables[t], &id.chain(tables, t)))
         .collect()

@@ -17,7 +17,10 @@ pub struct ChainParams {
 
 /// The model for a table with `params`: the table's own module (its `module` dimensions at its
 /// joint length, l₁ = l₂ = L/2).
-pub fn model_for(table: &MultiJointTable, params: &ChainParams) -> Result<VirtualWork, String> {
+pub fn model_for(
+    table: &MultiJointTable,
+    params: &ChainParams,
+) -> Result<VirtualWork, PredictionError> {
     let g = table.module.geometry(table.length_mm);
     let joints = params
         .mu_per_joint
@@ -33,11 +36,39 @@ pub fn model_for(table: &MultiJointTable, params: &ChainParams) -> Result<Virtua
             ..Default::default()
         },
     )
-    .map_err(|e| e.to_string())
+    .map_err(PredictionError::Model)
+}
+
+/// Why the virtual-work model gave no angles for a table.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PredictionError {
+    /// The model cannot be built with these parameters.
+    #[error(transparent)]
+    Model(crate::mechanics::MechanicsError),
+    /// The solver did not converge at one of the table's tensions.
+    #[error("{table} at {tension_n} N: {termination}")]
+    NotConverged {
+        /// The table's name.
+        table: String,
+        /// The tension (N).
+        tension_n: f64,
+        /// How the solver ended.
+        termination: String,
+    },
+}
+
+/// Written as its message (validate's JSON keeps the text it always had).
+impl Serialize for PredictionError {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
+    }
 }
 
 /// Model angles (°) per row and joint, with the solver's non-convergence as an error.
-pub fn predict(table: &MultiJointTable, params: &ChainParams) -> Result<Vec<Vec<f64>>, String> {
+pub fn predict(
+    table: &MultiJointTable,
+    params: &ChainParams,
+) -> Result<Vec<Vec<f64>>, PredictionError> {
     let model = model_for(table, params)?;
     let tensions: Vec<f64> = table.rows.iter().map(|r| r.tension_n).collect();
     VwSolver::default()
@@ -48,7 +79,11 @@ pub fn predict(table: &MultiJointTable, params: &ChainParams) -> Result<Vec<Vec<
             if s.report.converged {
                 Ok(s.theta_rad.iter().map(|v| v.to_degrees()).collect())
             } else {
-                Err(format!("{} at {t} N: {}", table.name, s.report.termination))
+                Err(PredictionError::NotConverged {
+                    table: table.name.clone(),
+                    tension_n: *t,
+                    termination: s.report.termination.clone(),
+                })
             }
         })
         .collect()
@@ -96,7 +131,10 @@ pub fn case_scatter_rms_deg(table: &MultiJointTable) -> f64 {
 }
 
 /// Compares the model with `params` against the table's case means.
-pub fn compare(table: &MultiJointTable, params: &ChainParams) -> Result<TableComparison, String> {
+pub fn compare(
+    table: &MultiJointTable,
+    params: &ChainParams,
+) -> Result<TableComparison, PredictionError> {
     let model_deg = predict(table, params)?;
     let n = table.joints;
     let mut sq = vec![0.0; n];

@@ -32,7 +32,7 @@ pub struct AssumedComparison {
     /// True with the assumed friction ([`ASSUMED_FRICTION`] for μ_f and μ_R), false without.
     pub friction: bool,
     /// The comparison with every joint at [`ASSUMED_MU`], or why the model could not be solved.
-    pub result: std::result::Result<TableComparison, String>,
+    pub result: std::result::Result<TableComparison, super::multi::PredictionError>,
 }
 
 /// Everything `validate` computes.
@@ -134,7 +134,7 @@ pub fn validate(
                 };
                 let result = compare(t, &params);
                 if let Err(e) = &result {
-                    failures.push(e.clone());
+                    failures.push(e.to_string());
                 }
                 v.push(AssumedComparison {
                     coupling,
@@ -284,7 +284,7 @@ fn assumed_table(r: &ValidateReport) -> Table {
                     name.clone().into(),
                     a.coupling.name().into(),
                     fr.into(),
-                    e.clone().into(),
+                    e.to_string().into(),
                     "".into(),
                     "".into(),
                     "".into(),
