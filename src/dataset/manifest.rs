@@ -10,6 +10,7 @@ use std::path::Path;
 pub struct FrameEntry {
     /// Path relative to the dataset folder, as written.
     pub frame: String,
+    /// Tendon tension applied for this frame (N), ≥ 0.
     pub tension_n: f64,
     /// Loading order (1, 2, …): the dissertation repeats each load in two orders.
     pub case: u32,
@@ -20,6 +21,7 @@ pub struct FrameEntry {
 /// The valid rows, in file order.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Manifest {
+    /// The valid rows (duplicate frames and bad rows left out).
     pub entries: Vec<FrameEntry>,
 }
 
@@ -32,7 +34,9 @@ pub const MANIFEST_HEADER: &str = "frame,tension_n,case";
 /// whole: every column kept (extra columns too), new columns appended to the header.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ManifestTable {
+    /// Column names, in file order, required columns included.
     pub header: Vec<String>,
+    /// The data rows' cells, in file order; a row may be shorter than the header.
     pub rows: Vec<Vec<String>>,
 }
 

@@ -15,6 +15,7 @@ use toml_edit::{ImDocument, Item, Table, Value};
 pub struct PatternSpec {
     /// Inner corners (columns, rows).
     pub inner_corners: [u32; 2],
+    /// Side of one checkerboard square (mm).
     pub square_mm: f64,
     /// Height of the marker plane above the pattern plane (mm), toward the camera.
     pub marker_height_mm: f64,
@@ -24,8 +25,11 @@ pub struct PatternSpec {
 /// through 360° when the first exceeds the second), saturation and value in 0…1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct HueRange {
+    /// Hue band `[from, to]` (°, 0…360), read upward and wrapping when from > to.
     pub hue_deg: [f64; 2],
+    /// Least saturation (0…1) a pixel needs to count as this colour.
     pub min_saturation: f64,
+    /// Least value (brightness, 0…1) a pixel needs to count as this colour.
     pub min_value: f64,
 }
 
@@ -52,7 +56,9 @@ impl HueRange {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum ColourSpec {
+    /// One of the [`NAMED_COLOURS`] by name (e.g. `"red"`).
     Named(String),
+    /// An explicit HSV range (an inline table in rig.toml).
     Custom(HueRange),
 }
 
@@ -105,15 +111,20 @@ pub struct JointSpec {
     pub length_mm: f64,
     /// Marker length L_cur (mm), default `length_mm`.
     pub marker_length_mm: f64,
+    /// The colour of the joint's marker, distinct from every other joint's.
     pub colour: ColourSpec,
 }
 
 /// Module geometry for the models (defaults: Table 2.2).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ModuleSpec {
+    /// Vertebra cylindrical length l_v (mm).
     pub vertebra_length_mm: f64,
+    /// Vertebra outer diameter d (mm), equal to the tube's inner diameter.
     pub vertebra_diameter_mm: f64,
+    /// Tube outer diameter D (mm).
     pub tube_outer_diameter_mm: f64,
+    /// Tendon offset r_T from the module's axis (mm).
     pub tendon_offset_mm: f64,
 }
 
@@ -146,10 +157,13 @@ impl ModuleSpec {
 /// A validated rig description.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Rig {
+    /// The background checkerboard (`[pattern]`).
     pub pattern: PatternSpec,
     /// Calibration file, resolved against rig.toml's folder.
     pub calibration: PathBuf,
+    /// The joints (`[[joint]]`), base to tip: 1 to [`MAX_JOINTS`].
     pub joints: Vec<JointSpec>,
+    /// Module geometry (`[module]`), Table 2.2 defaults for keys not given.
     pub module: ModuleSpec,
 }
 

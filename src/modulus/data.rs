@@ -15,10 +15,13 @@ use std::path::{Path, PathBuf};
 /// One single-module observation: a tension and the joint's measured bend angle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SinglePoint {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Applied tendon tension (N).
     pub tension_n: f64,
     /// Loading case (order), when known.
     pub case: Option<u32>,
+    /// Measured bend angle of the joint (°).
     pub bend_deg: f64,
     /// `file:line` the point came from.
     pub origin: String,
@@ -38,8 +41,11 @@ pub fn set_module(points: &mut [SinglePoint], module: ModuleDimensions) {
 /// Case-averaged single-module point (the dissertation's θ_exp).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AveragedPoint {
+    /// Joint length L (mm).
     pub length_mm: f64,
+    /// Applied tendon tension (N).
     pub tension_n: f64,
+    /// Mean of the cases' bend angles, θ_exp (°).
     pub bend_deg: f64,
     /// The individual cases' angles (°), in case order.
     pub cases_deg: Vec<f64>,
@@ -91,8 +97,11 @@ fn key(v: f64) -> i64 {
 pub struct MultiJointTable {
     /// "Table 4.3", or the file name.
     pub name: String,
+    /// Joint length L (mm), shared by every joint of the table.
     pub length_mm: f64,
+    /// Number of joints (the largest J of the `case<K>_joint<J>_deg` columns).
     pub joints: usize,
+    /// One row per tension, sorted by tension.
     pub rows: Vec<MultiRow>,
     /// The module the table was measured with (readers give Table 2.2's; set the dataset's own
     /// with [`MultiJointTable::with_module`]).
@@ -110,6 +119,7 @@ impl MultiJointTable {
 /// One tension of a multi-joint table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MultiRow {
+    /// Applied tendon tension (N).
     pub tension_n: f64,
     /// Angles (°) per case, per joint (base first).
     pub cases_deg: Vec<Vec<f64>>,

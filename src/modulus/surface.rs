@@ -26,7 +26,9 @@ pub const ILL_CONDITIONED: f64 = 1e8;
 /// A polynomial surface in (L mm, θ rad).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct PolySurface {
+    /// Highest power n of L (mm) in the terms Lⁿθᵐ (X in `polyXY`).
     pub l_order: u32,
+    /// Highest power m of θ (rad) in the terms Lⁿθᵐ (Y in `polyXY`).
     pub theta_order: u32,
 }
 
@@ -51,6 +53,7 @@ impl PolySurface {
         t
     }
 
+    /// MATLAB's name `polyXY` (e.g. `poly24` for Eq 4.5).
     pub fn name(&self) -> String {
         format!("poly{}{}", self.l_order, self.theta_order)
     }
@@ -84,7 +87,9 @@ impl PolySurface {
 /// One fitted coefficient.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Coefficient {
+    /// Name p_nm of the coefficient of Lⁿθᵐ.
     pub name: String,
+    /// Fitted value, in N/mm² per mmⁿ radᵐ.
     pub value: f64,
     /// Standard error (NaN when there are no residual degrees of freedom).
     pub std_error: f64,
@@ -93,11 +98,17 @@ pub struct Coefficient {
 /// A fitted surface with its statistics.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SurfaceFit {
+    /// The surface fitted.
     pub surface: PolySurface,
+    /// The coefficients in [`PolySurface::terms`] order.
     pub coefficients: Vec<Coefficient>,
+    /// Number of points fitted.
     pub n_points: usize,
+    /// Sum of squared residuals of μ ((N/mm²)²).
     pub sse: f64,
+    /// Coefficient of determination R² (NaN when every μ_exp is equal).
     pub r_squared: f64,
+    /// R² adjusted for the number of terms (NaN without residual degrees of freedom).
     pub adj_r_squared: f64,
     /// √(SSE / (n − p)), MATLAB's RMSE.
     pub rmse: f64,
@@ -105,7 +116,9 @@ pub struct SurfaceFit {
     pub condition_number: f64,
     /// Leave-one-out (PRESS) sum of squares and RMS.
     pub loo_sse: f64,
+    /// √(PRESS / n): the leave-one-out RMS residual (N/mm²).
     pub loo_rmse: f64,
+    /// Cautions about the fit: few or no residual degrees of freedom, an ill-conditioned design.
     pub warnings: Vec<String>,
     #[serde(skip)]
     covariance: DMatrix<f64>,
@@ -114,6 +127,7 @@ pub struct SurfaceFit {
 }
 
 impl SurfaceFit {
+    /// The coefficient values, in [`PolySurface::terms`] order.
     pub fn values(&self) -> Vec<f64> {
         self.coefficients.iter().map(|c| c.value).collect()
     }
