@@ -31,9 +31,13 @@ pub struct Observation {
 /// A measurement file read and validated.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Dataset {
+    /// The file read, as given (names it in errors).
     pub path: String,
+    /// The factor columns used, in model order, with their levels.
     pub factors: Vec<FactorSpec>,
+    /// The response columns: those requested, else the standard ones present (Eqs 2.7–2.11).
     pub responses: Vec<String>,
+    /// One observation per part, in file order.
     pub rows: Vec<Observation>,
     /// Header columns neither factor nor response.
     pub ignored_columns: Vec<String>,

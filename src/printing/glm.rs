@@ -40,12 +40,19 @@ pub const RANK_RTOL: f64 = 1e-9;
 /// One line of the ANOVA table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AnovaRow {
+    /// Factor column name, or `model` for the whole model.
     pub source: String,
+    /// Degrees of freedom (levels present − 1; parameters − 1 for the model).
     pub df: usize,
+    /// Sequential (Type I) sum of squares, Minitab's "Seq SS".
     pub seq_ss: f64,
+    /// Adjusted (Type III) sum of squares, Minitab's "Adj SS".
     pub adj_ss: f64,
+    /// Adjusted mean square `adj_ss / df`.
     pub adj_ms: f64,
+    /// F statistic `adj_ms / MSE`.
     pub f: f64,
+    /// p-value: upper tail of F(df, error df) at `f`.
     pub p: f64,
 }
 
@@ -56,9 +63,13 @@ pub struct CoefRow {
     pub factor: String,
     /// Level key (empty for the constant).
     pub level: String,
+    /// Estimated constant or effect, in the response's unit.
     pub coef: f64,
+    /// Standard error of `coef`.
     pub se: f64,
+    /// t statistic `coef / se`.
     pub t: f64,
+    /// Two-sided p-value of `t` (Student t with the error degrees of freedom).
     pub p: f64,
     /// The last level's effect, derived as −Σ of the others.
     pub derived: bool,
@@ -69,8 +80,11 @@ pub struct CoefRow {
 pub struct DesignSummary {
     /// Level combinations of the levels present.
     pub cells: usize,
+    /// Cells without any part.
     pub empty_cells: usize,
+    /// Fewest parts in a cell (0 when a cell is empty).
     pub min_parts_per_cell: usize,
+    /// Most parts in a cell.
     pub max_parts_per_cell: usize,
     /// Every cell holds the same number of parts.
     pub balanced: bool,
@@ -81,6 +95,7 @@ pub struct DesignSummary {
 /// The fit and ANOVA of one response.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ResponseFit {
+    /// The response column fitted.
     pub response: String,
     /// Parts used.
     pub n: usize,
@@ -90,17 +105,25 @@ pub struct ResponseFit {
     pub parameters: usize,
     /// One row per factor.
     pub anova: Vec<AnovaRow>,
+    /// The whole model's row (source `model`; sequential and adjusted SS both the model SS).
     pub model: AnovaRow,
+    /// Error degrees of freedom n − parameters.
     pub error_df: usize,
+    /// Error (residual) sum of squares.
     pub error_ss: f64,
+    /// Total degrees of freedom n − 1.
     pub total_df: usize,
+    /// Total sum of squares about the mean.
     pub total_ss: f64,
     /// Residual standard deviation S = √MSE.
     pub s: f64,
+    /// R² = 1 − error SS / total SS.
     pub r_squared: f64,
+    /// R² adjusted for the number of parameters, 1 − MSE / (total SS / (n − 1)).
     pub r_squared_adj: f64,
     /// Constant first, then every present level of every factor (the dissertation's layout).
     pub coefficients: Vec<CoefRow>,
+    /// Balance of the design of the parts used.
     pub design: DesignSummary,
     /// Factor labels and level labels, for the equation text.
     #[serde(skip)]

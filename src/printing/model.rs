@@ -32,7 +32,9 @@ pub enum SignSource {
 /// One coefficient and the provenance of its sign.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Coefficient {
+    /// The coefficient, in the response's unit (mm for `diameter_mm`).
     pub value: f64,
+    /// Where the value's sign came from.
     pub sign: SignSource,
 }
 
@@ -43,6 +45,7 @@ pub struct Equation {
     pub equation: String,
     /// The response column it predicts (`diameter_mm`, `channel_a_score`, …).
     pub response: String,
+    /// The constant term, in the response's unit.
     pub intercept: f64,
     /// `effects[f][l]`: effect of level `l` of factor `f` (`None`: not in the file).
     pub effects: Vec<Vec<Option<Coefficient>>>,
@@ -53,7 +56,9 @@ pub struct Equation {
 pub struct CoefficientSet {
     /// Where the set came from (file name), for messages.
     pub source: String,
+    /// The factors that index every equation's `effects` (standard ones first, in their order).
     pub factors: Vec<FactorSpec>,
+    /// The equations, in order of first appearance in the file.
     pub equations: Vec<Equation>,
 }
 
@@ -473,10 +478,15 @@ pub fn grid(choices: &[Vec<usize>]) -> Vec<Settings> {
 /// A user's replacement of one coefficient: `EQ:FACTOR:LEVEL=VALUE`, e.g. `2.9:orientation_deg:90=0.1667`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Override {
+    /// The text as given, for messages.
     pub text: String,
+    /// Equation number (`2.9`) or response name (`channel_b_score`).
     pub equation: String,
+    /// Factor column name (`orientation_deg`).
     pub factor: String,
+    /// Level as written (`90`).
     pub level: String,
+    /// The coefficient replacing the one in the set, in the response's unit.
     pub value: f64,
 }
 
@@ -525,7 +535,9 @@ pub enum InconsistencyPolicy {
 /// A coefficient set with the inconsistency decisions taken.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ResolvedModel {
+    /// The coefficient set the decisions apply to.
     pub set: CoefficientSet,
+    /// The policy applied to the factors in `violations`.
     pub policy: InconsistencyPolicy,
     /// Every factor whose effects do not sum to zero.
     pub violations: Vec<SumToZero>,
