@@ -46,8 +46,11 @@ pub enum MuGroup {
 /// A model variant to identify.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Variant {
+    /// Label in reports (e.g. `printed, shared μ`).
     pub name: String,
+    /// How the joint equations are coupled (Eq 3.25/3.28 as printed, or uncoupled).
     pub coupling: Coupling,
+    /// Which tube moduli μ (N/mm²) are identified, or the fixed μ.
     pub mu: MuGroup,
     /// Identify the tension lost per channel, ΔT = μ_f·N ≥ 0 (Eq 3.26), reported also as μ_f
     /// for the model's default tendon load N = W_T·L_T.
@@ -152,34 +155,53 @@ pub fn standard_variants() -> Vec<Variant> {
 /// One identified parameter.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Estimate {
+    /// What the parameter is (e.g. `μ (all joints)`, `joint friction μ_R`).
     pub name: String,
+    /// Its unit: `N/mm²` for a modulus, `N` for the tension loss ΔT, `1` for a coefficient.
     pub unit: String,
+    /// The identified value, in `unit`.
     pub value: f64,
+    /// Standard error from the Jacobian, in `unit` (NaN or ∞ when it cannot be given).
     pub std_error: f64,
     /// 95 % interval from the Jacobian.
     pub ci_low: f64,
+    /// Upper end of the 95 % Jacobian interval.
     pub ci_high: f64,
     /// 95 % percentile interval of the residual bootstrap ([`BOOTSTRAP_METHOD`]), when one was
     /// run.
     pub boot_low: Option<f64>,
+    /// Upper end of the 95 % bootstrap percentile interval, when one was run.
     pub boot_high: Option<f64>,
 }
 
 /// The identification result of one variant.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Identified {
+    /// The variant identified.
     pub variant: Variant,
+    /// Number k of parameters identified (a non-identifiable μ_R counted).
     pub parameters: usize,
+    /// Number m of fitted angles: every table's tensions × joints (case means).
     pub observations: usize,
+    /// Sum of squared angle residuals (°²).
     pub sse_deg2: f64,
+    /// RMS angle residual √(SSE/m) (°).
     pub rms_deg: f64,
+    /// Largest absolute angle residual (°).
     pub max_abs_deg: f64,
+    /// (table name, RMS angle residual (°)) per table, in table order.
     pub per_table_rms_deg: Vec<(String, f64)>,
+    /// Akaike information criterion m·ln(SSE/m) + 2k.
     pub aic: f64,
+    /// Bayesian information criterion m·ln(SSE/m) + k·ln m.
     pub bic: f64,
+    /// One per parameter, plus ΔT restated as μ_f when the tension loss is identified.
     pub estimates: Vec<Estimate>,
+    /// Levenberg–Marquardt ended successfully and the model solved at the optimum.
     pub converged: bool,
+    /// How the fit ended (LM's termination reason, or why it could not start).
     pub termination: String,
+    /// Number of model evaluations the fit used.
     pub evaluations: usize,
     /// Bootstrap resamples whose fit failed to converge.
     pub bootstrap_failures: usize,
