@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Whole-tool kinematics timings (release build): the 600-point wall grid, the five Table 3.4
 # IK solves, pose-error and design-opt, each run through the real binary. Prints a table of wall
-# times; the criterion micro-benchmarks are `cargo bench --bench kinematics`.
+# times; the criterion micro-benchmarks are `cargo bench --bench speed -- 'fk_|ik_|jacobian|grid'`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh

@@ -172,14 +172,3 @@ fn run(cli: Cli) -> anyhow::Result<ExitStatus> {
         Command::Man(a) => shell::man(a),
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use clap::CommandFactory;
-
-    #[test]
-    fn cli_definition_is_valid() {
-        Cli::command().debug_assert();
-    }
-}

@@ -6,9 +6,9 @@
 //! pose, ≈ 260 iterations) and to motion D's (15 iterations); the grid is 25 elevations × 24
 //! azimuths with the default 9-start list, in parallel on rayon's global pool.
 //!
-//! Run: `cargo bench --bench kinematics` (add `-- --quick` for a short run).
+//! Run: `cargo bench --bench speed -- 'fk_|ik_|jacobian|grid'` (add `-- --quick` for a short run).
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{black_box, criterion_group, Criterion};
 use nalgebra::Vector3;
 use std::time::Duration;
 use tendon_bench::kinematics::grid::wall_grid;
@@ -49,4 +49,3 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);

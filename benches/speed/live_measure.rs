@@ -7,7 +7,7 @@
 //! The frames: a synthetic three-joint module (6 mm joints, red/green/blue, 13.3 px/mm,
 //! moderate photometric noise, JPEG 90) rendered once into target/tmp.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use std::time::Duration;
 use tendon_bench::measure::{
     decode_frame, measure_frame, measure_frame_timed, BoardMap, Settings, Setup,
@@ -108,4 +108,3 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);

@@ -2,7 +2,7 @@
 //! the per-joint cost of each method in `measure`; and the vertebra chain refit of a
 //! 3-joint module, its per-frame cost.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use nalgebra::{Point2, Vector2};
 use tendon_bench::fit::{
     fit_chain, geometric, measure_arc, ArcSettings, ChainMarker, ChainSettings, MarkerTrace, Method,
@@ -93,4 +93,3 @@ fn bench_chain(c: &mut Criterion) {
 }
 
 criterion_group!(chain, bench_chain);
-criterion_main!(benches, chain);

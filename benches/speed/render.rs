@@ -5,7 +5,7 @@
 //! without the backdrop), photometric development (illumination, blur, noise, quantisation) and
 //! the JPEG encoding. Threads: rayon's default (all cores).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use std::time::Duration;
 use tendon_bench::session::default::{default_datasets, DefaultParams, DefaultScale};
 use tendon_bench::synth::bench::BenchRenderer;
@@ -65,4 +65,3 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);

@@ -2,7 +2,7 @@
 //! one M_R evaluation ≤ 20 µs; one 3-module virtual-work solve ≤ 200 µs; a 100-tension sweep of
 //! the 3-module model ≤ 20 ms.
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{black_box, criterion_group, Criterion};
 use tendon_bench::mechanics::virtual_work::VwOptions;
 use tendon_bench::mechanics::{
     Friction, Gravity, Loads, ModuleGeometry, MomentPrefactor, QuasiStatic, TubeMoment,
@@ -69,4 +69,3 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);
