@@ -18,7 +18,7 @@
 //!    points. Partial stations at the marker's ends are dropped.
 
 use crate::dataset::HueRange;
-use crate::fit::hyper;
+use crate::fit::{hyper, Circle};
 use nalgebra::{Point2, Vector2};
 
 /// Balanced white is mapped to this 8-bit level in every channel.
@@ -498,6 +498,63 @@ pub fn centre_line(
         return None;
     }
     let rh = npx / rw;
+    let region = Region {
+        x: rx,
+        y: ry,
+        w: rw,
+        h: rh,
+    };
+    let (strict, of_colour) = band_pixels(cls, k, region, bgr, on_pattern_edge);
+    if strict.len() < settings.min_pixels {
+        return None;
+    }
+    // Pass 1: slices across the principal axis.
+    let rough = axis_slices(&strict);
+    if rough.len() < 5 {
+        return None;
+    }
+    let circle = hyper(&rough).ok()?;
+    let band = Band {
+        strict: &strict,
+        circle: &circle,
+        half_width: band_half_width(&strict, &circle),
+    };
+    let map = InkMap::new(cls, k, region, bgr, &band);
+    let profiler = Profiler {
+        strict: &strict,
+        of_colour: &of_colour,
+        half_width: band.half_width,
+        map: &map,
+        extent: rough_extent(&rough),
+        settings,
+    };
+    // Two passes: the second profiles along the normals of the circle fitted to the first
+    // pass's centre line, so the profiles cross the band square-on.
+    let first = profiler.pass(&circle)?;
+    let refined = hyper(&first.points_px).ok()?;
+    profiler.pass(&refined)
+}
+
+/// A region's place in the frame (its top-left pixel) and size (px).
+#[derive(Debug, Clone, Copy)]
+struct Region {
+    x: i32,
+    y: i32,
+    w: usize,
+    h: usize,
+}
+
+/// The strict pixels of colour `k` inside a band of it and off the pattern's edges (frame px),
+/// and per pixel of the region whether it is of the colour (strict test alone).
+fn band_pixels(
+    cls: &Classifier,
+    k: usize,
+    region: Region,
+    bgr: &[u8],
+    on_pattern_edge: &dyn Fn(f64, f64) -> bool,
+) -> (Vec<(f64, f64)>, Vec<bool>) {
+    let (rx, ry, rw, rh) = (region.x, region.y, region.w, region.h);
+    let npx = bgr.len() / 3;
     // Strict pixels inside a band of the colour and off the pattern's edges.
     let mut strict = Vec::new();
     // Pixels of the colour (strict test alone): what tells ink from other dark things (an
@@ -518,14 +575,16 @@ pub fn centre_line(
             strict.push((x, y));
         }
     }
-    if strict.len() < settings.min_pixels {
-        return None;
-    }
-    // Pass 1: slices across the principal axis.
-    let (mean, axis) = pca_axis(&strict);
+    (strict, of_colour)
+}
+
+/// Pass 1's rough centre line: the centroids of the strict pixels in 1 px slices across their
+/// principal axis.
+fn axis_slices(strict: &[(f64, f64)]) -> Vec<Point2<f64>> {
+    let (mean, axis) = pca_axis(strict);
     let mut bins: std::collections::BTreeMap<i64, (f64, f64, f64)> =
         std::collections::BTreeMap::new();
-    for &(x, y) in &strict {
+    for &(x, y) in strict {
         let d = Vector2::new(x, y) - mean;
         let t = d.dot(&axis);
         let e = bins.entry(t.floor() as i64).or_insert((0.0, 0.0, 0.0));
@@ -533,14 +592,13 @@ pub fn centre_line(
         e.1 += y;
         e.2 += 1.0;
     }
-    let rough: Vec<Point2<f64>> = bins
-        .values()
+    bins.values()
         .map(|b| Point2::new(b.0 / b.2, b.1 / b.2))
-        .collect();
-    if rough.len() < 5 {
-        return None;
-    }
-    let circle = hyper(&rough).ok()?;
+        .collect()
+}
+
+/// The band's half-width (px) about `circle` from the strict pixels.
+fn band_half_width(strict: &[(f64, f64)], circle: &Circle) -> f64 {
     // The band's half-width from the strict pixels (the interior test trimmed INTERIOR_PX off
     // each side), robust to the few stray pixels of the colour that remain.
     let mut dist: Vec<f64> = strict
@@ -548,15 +606,37 @@ pub fn centre_line(
         .map(|&(x, y)| circle.distance(&Point2::new(x, y)).abs())
         .collect();
     dist.sort_by(|a, b| a.total_cmp(b));
-    let half_width = dist[(dist.len() as f64 * 0.95) as usize].max(1.0) + 1.5 + INTERIOR_PX as f64;
-    // Ink fraction of every pixel: its luma between the tube's luma around the band and the
-    // marker core's — linear in the pixel values, so profiles of it are unbiased, and at full
-    // resolution under JPEG's 4:2:0 chroma subsampling (chroma planes are half resolution and
-    // more coarsely quantised: a weight with a chroma share picks up their 16 px blocks). For
-    // inks with little luma contrast to the tube (yellow) the colour is projected on the RGB
-    // line from the tube's colour to the core's instead. Saturated pixels and pixels washed out
-    // by white light are missing (neither ink nor tube).
-    let (weight, missing): (Vec<f32>, Vec<bool>) = {
+    dist[(dist.len() as f64 * 0.95) as usize].max(1.0) + 1.5 + INTERIOR_PX as f64
+}
+
+/// The strict band of one colour: its pixels (frame px), pass 1's circle and its half-width.
+struct Band<'a> {
+    strict: &'a [(f64, f64)],
+    circle: &'a Circle,
+    half_width: f64,
+}
+
+/// True when a pixel is saturated in any channel ([`SATURATED_LEVEL`]).
+fn saturated(p: &[u8]) -> bool {
+    p.iter().any(|&v| v >= SATURATED_LEVEL)
+}
+
+/// The ink's colour against the tube's around the band: their medians (BGR), the difference,
+/// its squared norm and its luma.
+struct InkContrast {
+    bg: Vec<f32>,
+    dir: Vec<f32>,
+    norm2: f32,
+    contrast: f32,
+}
+
+impl InkContrast {
+    /// Medians of the band core's strict pixels and of the tube's pixels beside the band, over
+    /// the strict pixels' extent along the arc (saturated pixels left out).
+    fn new(cls: &Classifier, k: usize, region: Region, bgr: &[u8], band: &Band) -> InkContrast {
+        let (rx, ry, rw) = (region.x, region.y, region.w);
+        let npx = bgr.len() / 3;
+        let (strict, circle, half_width) = (band.strict, band.circle, band.half_width);
         let core_d = 0.3 * half_width;
         let mut ink_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut bg_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
@@ -567,7 +647,6 @@ pub fn centre_line(
                     let s = circle.arc_coordinate_mm(&Point2::new(x, y));
                     (a.min(s), b.max(s))
                 });
-        let saturated = |p: &[u8]| p.iter().any(|&v| v >= SATURATED_LEVEL);
         for i in 0..npx {
             let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
             let q = Point2::new(x, y);
@@ -606,14 +685,25 @@ pub fn centre_line(
         let dir: Vec<f32> = (0..3).map(|c| ink[c] - bg[c]).collect();
         let norm2: f32 = dir.iter().map(|x| x * x).sum();
         let contrast = luma_contrast(&ink, &bg);
-        let weight: Vec<f32> = if norm2.is_nan() || norm2 <= 100.0 {
+        InkContrast {
+            bg,
+            dir,
+            norm2,
+            contrast,
+        }
+    }
+
+    /// The ink fraction of every pixel of the region (see [`InkMap::new`]).
+    fn weights(&self, cls: &Classifier, k: usize, bgr: &[u8]) -> Vec<f32> {
+        let (bg, dir, norm2, contrast) = (&self.bg, &self.dir, self.norm2, self.contrast);
+        if norm2.is_nan() || norm2 <= 100.0 {
             // No usable contrast to the surroundings: fall back to the chroma weight.
             ink_map(cls, k, bgr)
         } else if contrast.abs() >= (MIN_LUMA_SHARE * norm2.sqrt()).max(MIN_LUMA_LEVELS) {
             // Luma only: the same weight, without the chroma planes' half resolution and
             // their coarser JPEG quantisation (the chroma share of the RGB projection moved
             // 3 mm markers' angles by −0.1° at JPEG 90 and doubled the error at JPEG 35–55).
-            let (yb, dy) = (luma(&bg), contrast);
+            let (yb, dy) = (luma(bg), contrast);
             bgr.chunks_exact(3)
                 .map(|p| {
                     ((luma(&[p[0] as f32, p[1] as f32, p[2] as f32]) - yb) / dy).clamp(0.0, 1.5)
@@ -629,14 +719,18 @@ pub fn centre_line(
                     a.clamp(0.0, 1.5)
                 })
                 .collect()
-        };
+        }
+    }
+
+    /// Per pixel of the region: saturated, or washed out by white light.
+    fn missing(&self, bgr: &[u8]) -> Vec<bool> {
+        let (bg, dir, norm2, contrast) = (&self.bg, &self.dir, self.norm2, self.contrast);
         // White excess s of p − tube = α·dir + s·(1, 1, 1), least squares (2 unknowns, 3
         // channels); undefined for a grey ink (dir ∥ white).
         let de: f32 = dir.iter().sum();
         let det = 3.0 * norm2 - de * de;
         let limit = (WHITE_EXCESS_SHARE * contrast.abs()).max(MIN_WHITE_EXCESS_LEVELS);
-        let missing: Vec<bool> = bgr
-            .chunks_exact(3)
+        bgr.chunks_exact(3)
             .map(|p| {
                 if saturated(p) {
                     return true;
@@ -654,10 +748,42 @@ pub fn centre_line(
                 let s = (norm2 * eq - de * dq) / det;
                 s > limit
             })
-            .collect();
-        (weight, missing)
-    };
-    let sample = |x: f64, y: f64| -> (f64, bool) {
+            .collect()
+    }
+}
+
+/// Per pixel of a region: its ink fraction and whether it is missing (saturated or washed out).
+struct InkMap {
+    region: Region,
+    weight: Vec<f32>,
+    missing: Vec<bool>,
+}
+
+impl InkMap {
+    /// The ink map of colour `k` in a region's BGR bytes around its strict `band`.
+    fn new(cls: &Classifier, k: usize, region: Region, bgr: &[u8], band: &Band) -> InkMap {
+        // Ink fraction of every pixel: its luma between the tube's luma around the band and the
+        // marker core's — linear in the pixel values, so profiles of it are unbiased, and at full
+        // resolution under JPEG's 4:2:0 chroma subsampling (chroma planes are half resolution and
+        // more coarsely quantised: a weight with a chroma share picks up their 16 px blocks). For
+        // inks with little luma contrast to the tube (yellow) the colour is projected on the RGB
+        // line from the tube's colour to the core's instead. Saturated pixels and pixels washed out
+        // by white light are missing (neither ink nor tube).
+        let contrast = InkContrast::new(cls, k, region, bgr, band);
+        let weight = contrast.weights(cls, k, bgr);
+        let missing = contrast.missing(bgr);
+        InkMap {
+            region,
+            weight,
+            missing,
+        }
+    }
+
+    /// The ink fraction at frame point (x, y), bilinear, and whether any of its four pixels is
+    /// missing; (0, false) outside the region.
+    fn sample(&self, x: f64, y: f64) -> (f64, bool) {
+        let (rx, ry, rw, rh) = (self.region.x, self.region.y, self.region.w, self.region.h);
+        let (weight, missing) = (&self.weight, &self.missing);
         let (fx, fy) = (x - rx as f64, y - ry as f64);
         if fx < 0.0 || fy < 0.0 || fx > (rw - 1) as f64 || fy > (rh - 1) as f64 {
             return (0.0, false);
@@ -670,11 +796,77 @@ pub fn centre_line(
         let w = (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0))
             + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1));
         (w, m(x0, y0) || m(x1, y0) || m(x0, y1) || m(x1, y1))
-    };
-    let extent = rough_extent(&rough);
-    let profile_pass = |circle: &crate::fit::Circle| -> Option<CentreLine> {
+    }
+}
+
+/// The rough curve of a profile pass: its circle, or the line of the circle's foot and tangent
+/// where it is nearly straight over the marker's extent.
+struct RoughCurve<'a> {
+    circle: &'a Circle,
+    foot: Point2<f64>,
+    tangent: Vector2<f64>,
+    centre: Option<Point2<f64>>,
+}
+
+impl RoughCurve<'_> {
+    /// Point and unit normal of the rough curve at arc coordinate s.
+    fn at(&self, s: f64) -> (Point2<f64>, Vector2<f64>) {
+        let (foot, tangent, circle) = (self.foot, self.tangent, self.circle);
+        match self.centre {
+            Some(c) => {
+                let r0 = foot - c;
+                let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                let a = sign * s * circle.curvature_per_mm();
+                let (sa, ca) = a.sin_cos();
+                let v = Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca);
+                (c + v, v.normalize())
+            }
+            None => (foot + tangent * s, Vector2::new(-tangent.y, tangent.x)),
+        }
+    }
+}
+
+/// What the profile passes of one marker share: its strict band, ink map and limits.
+struct Profiler<'a> {
+    strict: &'a [(f64, f64)],
+    /// Per pixel of the region: of the colour (strict test alone).
+    of_colour: &'a [bool],
+    half_width: f64,
+    map: &'a InkMap,
+    /// Distance between the rough centre line's ends (px).
+    extent: f64,
+    settings: &'a LineSettings,
+}
+
+/// A profile pass's stations, the range of them over the strict pixels' extent, and the
+/// profiles' half-length (samples and px).
+struct Profiles {
+    stations: Vec<Station>,
+    core: (usize, usize),
+    steps: i64,
+    reach: f64,
+}
+
+impl Profiler<'_> {
+    /// One profile pass along `circle`: the centre line, or `None` when too little ink is found.
+    fn pass(&self, circle: &Circle) -> Option<CentreLine> {
+        let track = Track::new(self, self.profiles(circle)?)?;
+        let pieces = track.pieces();
+        let (group, split_gap_px) = track.marker_group(&pieces)?;
+        let group = track.trim_group(group)?;
+        track.centre_line(&group, split_gap_px)
+    }
+
+    /// The profiles across `circle`, one station per pixel of arc over the strict pixels'
+    /// extent and the reach beyond it.
+    fn profiles(&self, circle: &Circle) -> Option<Profiles> {
+        let (strict, half_width, settings) = (self.strict, self.half_width, self.settings);
         let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
-        for &(x, y) in &strict {
+        for &(x, y) in strict {
             let s = circle.arc_coordinate_mm(&Point2::new(x, y));
             if circle.distance(&Point2::new(x, y)).abs() <= half_width {
                 smin = smin.min(s);
@@ -684,24 +876,12 @@ pub fn centre_line(
         let (foot, tangent) = circle.foot_and_tangent();
         let centre = circle
             .centre()
-            .filter(|_| circle.curvature_per_mm() * extent > 1e-3);
-        // Point and unit normal of the rough curve at arc coordinate s.
-        let at = |s: f64| -> (Point2<f64>, Vector2<f64>) {
-            match centre {
-                Some(c) => {
-                    let r0 = foot - c;
-                    let sign = if r0.x * tangent.y - r0.y * tangent.x >= 0.0 {
-                        1.0
-                    } else {
-                        -1.0
-                    };
-                    let a = sign * s * circle.curvature_per_mm();
-                    let (sa, ca) = a.sin_cos();
-                    let v = Vector2::new(r0.x * ca - r0.y * sa, r0.x * sa + r0.y * ca);
-                    (c + v, v.normalize())
-                }
-                None => (foot + tangent * s, Vector2::new(-tangent.y, tangent.x)),
-            }
+            .filter(|_| circle.curvature_per_mm() * self.extent > 1e-3);
+        let curve = RoughCurve {
+            circle,
+            foot,
+            tangent,
+            centre,
         };
         // Profiles one station per pixel of arc (the interior test trimmed the strict
         // pixels' extent by INTERIOR_PX), sampled bilinearly every PROFILE_STEP_PX.
@@ -719,11 +899,11 @@ pub fn centre_line(
             if s >= core_s0 - 0.5 && s <= core_s1 + 0.5 {
                 core = (core.0.min(stations.len()), stations.len());
             }
-            let (p, n) = at(s);
+            let (p, n) = curve.at(s);
             let (mut w, mut missing) = (Vec::new(), Vec::new());
             for i in -steps..=steps {
                 let q = p + n * (i as f64 * PROFILE_STEP_PX);
-                let (a, m) = sample(q.x, q.y);
+                let (a, m) = self.map.sample(q.x, q.y);
                 w.push(a);
                 missing.push(m);
             }
@@ -733,65 +913,132 @@ pub fn centre_line(
         if stations.len() < 5 || core.0 > core.1 {
             return None;
         }
-        // The band's profile across the arc: median over the stations of each sample (washed
-        // samples left out); its half-width at half height sets the centroid window.
-        let m = stations[0].w.len();
-        let med_profile: Vec<f64> = (0..m)
-            .map(|i| {
-                let mut v: Vec<f64> = stations[core.0..=core.1]
-                    .iter()
-                    .filter(|st| !st.missing[i])
-                    .map(|st| st.w[i])
-                    .collect();
-                if v.is_empty() {
-                    return 0.0;
-                }
-                v.sort_by(|a, b| a.total_cmp(b));
-                v[v.len() / 2]
-            })
-            .collect();
-        let peak = med_profile.iter().cloned().fold(0.0, f64::max);
-        if peak.is_nan() || peak <= 0.0 {
-            return None;
-        }
-        let above: Vec<usize> = (0..m).filter(|&i| med_profile[i] >= 0.5 * peak).collect();
-        let (lo, hi) = (*above.first()?, *above.last()?);
-        let t_of = |i: usize| (i as f64 - steps as f64) * PROFILE_STEP_PX;
-        let band_half = 0.5 * (t_of(hi) - t_of(lo) + PROFILE_STEP_PX);
-        let win = band_half + WINDOW_MARGIN_PX;
-        let seed0 = 0.5 * (t_of(hi) + t_of(lo));
-        // Mean shift along the arc from the station with the most ink, each station seeded by
-        // its neighbour's centre: the centre line follows the band's ridge continuously.
-        let first_ink = |st: &Station| st.w.iter().sum::<f64>();
-        let start = (core.0..=core.1)
-            .max_by(|&a, &b| first_ink(&stations[a]).total_cmp(&first_ink(&stations[b])))?;
-        let limit = (reach - win).max(0.0);
-        let centre_at = |i: usize, seed: f64| {
-            station_centre(
-                &stations[i],
-                PROFILE_STEP_PX,
-                win,
-                seed.clamp(-limit, limit),
-            )
-        };
-        let mut centres: Vec<Option<Centre>> = vec![None; stations.len()];
-        let mut seed = seed0;
-        for (i, slot) in centres.iter_mut().enumerate().skip(start) {
-            let c = centre_at(i, seed);
-            if c.ink.is_finite() && c.ink > 0.0 {
-                seed = c.c;
+        Some(Profiles {
+            stations,
+            core,
+            steps,
+            reach,
+        })
+    }
+}
+
+/// The centroid window of a pass: the band's half-width at half ink, the window's half-width
+/// and the band's middle (px along the normal).
+struct Window {
+    band_half: f64,
+    win: f64,
+    seed0: f64,
+}
+
+/// The band's profile across the arc over the core stations, and the centroid window it sets.
+fn band_window(stations: &[Station], core: (usize, usize), steps: i64) -> Option<Window> {
+    // The band's profile across the arc: median over the stations of each sample (washed
+    // samples left out); its half-width at half height sets the centroid window.
+    let m = stations[0].w.len();
+    let med_profile: Vec<f64> = (0..m)
+        .map(|i| {
+            let mut v: Vec<f64> = stations[core.0..=core.1]
+                .iter()
+                .filter(|st| !st.missing[i])
+                .map(|st| st.w[i])
+                .collect();
+            if v.is_empty() {
+                return 0.0;
             }
-            *slot = Some(c);
+            v.sort_by(|a, b| a.total_cmp(b));
+            v[v.len() / 2]
+        })
+        .collect();
+    let peak = med_profile.iter().cloned().fold(0.0, f64::max);
+    if peak.is_nan() || peak <= 0.0 {
+        return None;
+    }
+    let above: Vec<usize> = (0..m).filter(|&i| med_profile[i] >= 0.5 * peak).collect();
+    let (lo, hi) = (*above.first()?, *above.last()?);
+    let t_of = |i: usize| (i as f64 - steps as f64) * PROFILE_STEP_PX;
+    let band_half = 0.5 * (t_of(hi) - t_of(lo) + PROFILE_STEP_PX);
+    let win = band_half + WINDOW_MARGIN_PX;
+    let seed0 = 0.5 * (t_of(hi) + t_of(lo));
+    Some(Window {
+        band_half,
+        win,
+        seed0,
+    })
+}
+
+/// Every station's centre, tracked from the core station with the most ink (returned with
+/// them) outwards, with seeds clamped to ±`limit`.
+fn track_centres(
+    stations: &[Station],
+    core: (usize, usize),
+    window: &Window,
+    limit: f64,
+) -> Option<(Vec<Centre>, usize)> {
+    let (win, seed0) = (window.win, window.seed0);
+    // Mean shift along the arc from the station with the most ink, each station seeded by
+    // its neighbour's centre: the centre line follows the band's ridge continuously.
+    let first_ink = |st: &Station| st.w.iter().sum::<f64>();
+    let start = (core.0..=core.1)
+        .max_by(|&a, &b| first_ink(&stations[a]).total_cmp(&first_ink(&stations[b])))?;
+    let centre_at = |i: usize, seed: f64| {
+        station_centre(
+            &stations[i],
+            PROFILE_STEP_PX,
+            win,
+            seed.clamp(-limit, limit),
+        )
+    };
+    let mut centres: Vec<Option<Centre>> = vec![None; stations.len()];
+    let mut seed = seed0;
+    for (i, slot) in centres.iter_mut().enumerate().skip(start) {
+        let c = centre_at(i, seed);
+        if c.ink.is_finite() && c.ink > 0.0 {
+            seed = c.c;
         }
-        let mut seed = centres[start].map_or(seed0, |c| c.c);
-        for i in (0..start).rev() {
-            let c = centre_at(i, seed);
-            if c.ink.is_finite() && c.ink > 0.0 {
-                seed = c.c;
-            }
-            centres[i] = Some(c);
+        *slot = Some(c);
+    }
+    let mut seed = centres[start].map_or(seed0, |c| c.c);
+    for i in (0..start).rev() {
+        let c = centre_at(i, seed);
+        if c.ink.is_finite() && c.ink > 0.0 {
+            seed = c.c;
         }
-        let centres: Vec<Centre> = centres.into_iter().collect::<Option<Vec<_>>>()?;
+        centres[i] = Some(c);
+    }
+    let centres: Vec<Centre> = centres.into_iter().collect::<Option<Vec<_>>>()?;
+    Some((centres, start))
+}
+
+/// A pass's stations with their centres and the ink level that tells ink from gaps.
+struct Track<'a> {
+    prof: &'a Profiler<'a>,
+    stations: Vec<Station>,
+    centres: Vec<Centre>,
+    core: (usize, usize),
+    band_half: f64,
+    /// The station with the most ink.
+    start: usize,
+    /// Median known ink of the core stations, and half of it.
+    med: f64,
+    level: f64,
+}
+
+/// A run of consecutive inked stations (first, last).
+type Piece = (usize, usize);
+
+impl<'a> Track<'a> {
+    /// Centres of every station of `profiles` and their ink level; `None` when fewer than 5
+    /// core stations have a known ink level.
+    fn new(prof: &'a Profiler<'a>, profiles: Profiles) -> Option<Track<'a>> {
+        let Profiles {
+            stations,
+            core,
+            steps,
+            reach,
+        } = profiles;
+        let window = band_window(&stations, core, steps)?;
+        let limit = (reach - window.win).max(0.0);
+        let (centres, start) = track_centres(&stations, core, &window, limit)?;
         let mut ink: Vec<f64> = (core.0..=core.1)
             .map(|i| centres[i].ink)
             .filter(|v| v.is_finite())
@@ -802,68 +1049,119 @@ pub fn centre_line(
         ink.sort_by(|a, b| a.total_cmp(b));
         let med = ink[ink.len() / 2];
         let level = 0.5 * med;
+        Some(Track {
+            prof,
+            stations,
+            centres,
+            core,
+            band_half: window.band_half,
+            start,
+            med,
+            level,
+        })
+    }
+
+    /// True when station `i`'s band shows the colour at some sample.
+    fn coloured(&self, i: usize) -> bool {
+        let Region {
+            x: rx,
+            y: ry,
+            w: rw,
+            h: rh,
+        } = self.prof.map.region;
+        let of_colour = self.prof.of_colour;
+        let (st, c) = (&self.stations[i], self.centres[i].c);
+        let n = (self.band_half / PROFILE_STEP_PX).ceil() as i64;
+        (-n..=n).any(|j| {
+            let q = st.p + st.n * (c + j as f64 * PROFILE_STEP_PX);
+            let (fx, fy) = ((q.x - rx as f64).round(), (q.y - ry as f64).round());
+            fx >= 0.0
+                && fy >= 0.0
+                && (fx as usize) < rw
+                && (fy as usize) < rh
+                && of_colour[fy as usize * rw + fx as usize]
+        })
+    }
+
+    /// True when station `i` lies beyond the strict band's extent.
+    fn beyond_core(&self, i: usize) -> bool {
+        i < self.core.0 || i > self.core.1
+    }
+
+    /// True when station `i` has ink, or is washed out (unknown).
+    fn inked(&self, i: usize) -> bool {
+        let (centres, level) = (&self.centres, self.level);
         // A station beyond the strict band's extent is marker only where its band shows the
         // colour or was washed out (the luma weight alone also sees an occluder, a vertebra or
         // another joint's marker there).
-        let coloured = |i: usize| -> bool {
-            let (st, c) = (&stations[i], centres[i].c);
-            let n = (band_half / PROFILE_STEP_PX).ceil() as i64;
-            (-n..=n).any(|j| {
-                let q = st.p + st.n * (c + j as f64 * PROFILE_STEP_PX);
-                let (fx, fy) = ((q.x - rx as f64).round(), (q.y - ry as f64).round());
-                fx >= 0.0
-                    && fy >= 0.0
-                    && (fx as usize) < rw
-                    && (fy as usize) < rh
-                    && of_colour[fy as usize * rw + fx as usize]
-            })
-        };
-        let beyond_core = |i: usize| i < core.0 || i > core.1;
+        (centres[i].ink.is_nan() || level.is_nan() || centres[i].ink >= level)
+            && (!self.beyond_core(i) || centres[i].washed || self.coloured(i))
+    }
+
+    /// The runs of inked stations.
+    fn pieces(&self) -> Vec<Piece> {
+        let centres = &self.centres;
         // Stations with ink, or washed out (unknown): pieces of the marker; the rest: no ink.
-        let inked = |i: usize| {
-            (centres[i].ink.is_nan() || level.is_nan() || centres[i].ink >= level)
-                && (!beyond_core(i) || centres[i].washed || coloured(i))
-        };
-        let mut pieces: Vec<(usize, usize)> = Vec::new();
+        let mut pieces: Vec<Piece> = Vec::new();
         let mut i = 0;
         while i < centres.len() {
-            if !inked(i) {
+            if !self.inked(i) {
                 i += 1;
                 continue;
             }
             let a = i;
-            while i + 1 < centres.len() && inked(i + 1) {
+            while i + 1 < centres.len() && self.inked(i + 1) {
                 i += 1;
             }
             pieces.push((a, i));
             i += 1;
         }
-        let point = |i: usize| stations[i].p + stations[i].n * centres[i].c;
-        // Where the ink crosses half its level between station `inner` (ink) and its
-        // neighbour `outer` (1 px away), as a fraction of the way and the point there.
-        let crossing = |inner: usize, outer: Option<usize>| -> (f64, Point2<f64>) {
-            match outer {
-                Some(o) if centres[o].ink < level && centres[inner].ink > centres[o].ink => {
-                    let f = ((centres[inner].ink - level) / (centres[inner].ink - centres[o].ink))
-                        .clamp(0.0, 1.0);
-                    (f, point(inner) + (point(o) - point(inner)) * f)
-                }
-                _ => (0.0, point(inner)),
+        pieces
+    }
+
+    /// Station `i`'s centre-line point (px).
+    fn point(&self, i: usize) -> Point2<f64> {
+        self.stations[i].p + self.stations[i].n * self.centres[i].c
+    }
+
+    /// Where the ink crosses half its level between station `inner` (ink) and its
+    /// neighbour `outer` (1 px away), as a fraction of the way and the point there.
+    fn crossing(&self, inner: usize, outer: Option<usize>) -> (f64, Point2<f64>) {
+        let (centres, level) = (&self.centres, self.level);
+        match outer {
+            Some(o) if centres[o].ink < level && centres[inner].ink > centres[o].ink => {
+                let f = ((centres[inner].ink - level) / (centres[inner].ink - centres[o].ink))
+                    .clamp(0.0, 1.0);
+                (
+                    f,
+                    self.point(inner) + (self.point(o) - self.point(inner)) * f,
+                )
             }
-        };
+            _ => (0.0, self.point(inner)),
+        }
+    }
+
+    /// The gap (px of arc) between piece `a` and the next piece `b`, from crossing to crossing.
+    fn gap_between(&self, a: Piece, b: Piece) -> f64 {
+        let (fa, _) = self.crossing(a.1, Some(a.1 + 1));
+        let (fb, _) = self.crossing(b.0, b.0.checked_sub(1));
+        (b.0 - a.1) as f64 - fa - fb
+    }
+
+    /// The marker's group of pieces, and the shortest unbridged gap that split it from a
+    /// neighbouring group of at least a fifth of its size.
+    fn marker_group(&self, pieces: &[Piece]) -> Option<(Vec<Piece>, Option<f64>)> {
+        let start = self.start;
         // Group pieces across gaps up to the limit; keep the group with the most ink stations.
-        let gap_between = |a: (usize, usize), b: (usize, usize)| -> f64 {
-            let (fa, _) = crossing(a.1, Some(a.1 + 1));
-            let (fb, _) = crossing(b.0, b.0.checked_sub(1));
-            (b.0 - a.1) as f64 - fa - fb
-        };
-        let mut groups: Vec<Vec<(usize, usize)>> = Vec::new();
+        let mut groups: Vec<Vec<Piece>> = Vec::new();
         let mut unbridged: Vec<f64> = Vec::new();
-        for &p in &pieces {
+        for &p in pieces {
             match groups.last_mut() {
-                Some(g) if gap_between(*g.last()?, p) <= settings.max_gap_px => g.push(p),
+                Some(g) if self.gap_between(*g.last()?, p) <= self.prof.settings.max_gap_px => {
+                    g.push(p)
+                }
                 Some(g) => {
-                    unbridged.push(gap_between(*g.last()?, p));
+                    unbridged.push(self.gap_between(*g.last()?, p));
                     groups.push(vec![p]);
                 }
                 None => groups.push(vec![p]),
@@ -871,7 +1169,7 @@ pub fn centre_line(
         }
         // The marker: the group holding the station with the most ink (else the largest); a
         // gap to a neighbouring group of at least a fifth of its size split it.
-        let size = |g: &Vec<(usize, usize)>| g.iter().map(|p| p.1 - p.0 + 1).sum::<usize>();
+        let size = |g: &Vec<Piece>| g.iter().map(|p| p.1 - p.0 + 1).sum::<usize>();
         let gi = groups
             .iter()
             .position(|g| g.iter().any(|p| p.0 <= start && start <= p.1))
@@ -884,7 +1182,13 @@ pub fn centre_line(
         .into_iter()
         .flatten()
         .reduce(f64::min);
-        let mut group = groups.swap_remove(gi);
+        Some((groups.swap_remove(gi), split_gap_px))
+    }
+
+    /// `group` without washed-out stations at its ends and specks at the marker's ends; `None`
+    /// when nothing is left.
+    fn trim_group(&self, mut group: Vec<Piece>) -> Option<Vec<Piece>> {
+        let centres = &self.centres;
         // A group's ends are known ink, not washed-out stations beyond it.
         while let Some(p) = group.first_mut() {
             while p.0 < p.1 && !centres[p.0].ink.is_finite() {
@@ -916,17 +1220,25 @@ pub fn centre_line(
         {
             group.pop();
         }
+        Some(group)
+    }
+
+    /// The centre line of the marker's `group` of pieces: its ends, bridged gaps and kept
+    /// points; `None` when fewer than 5 points are kept.
+    fn centre_line(&self, group: &[Piece], split_gap_px: Option<f64>) -> Option<CentreLine> {
+        let (stations, centres, med) = (&self.stations, &self.centres, self.med);
         let (first, last) = (group[0].0, group[group.len() - 1].1);
         let ends_px = [
-            crossing(first, first.checked_sub(1)).1,
-            crossing(last, (last + 1 < centres.len()).then_some(last + 1)).1,
+            self.crossing(first, first.checked_sub(1)).1,
+            self.crossing(last, (last + 1 < centres.len()).then_some(last + 1))
+                .1,
         ];
         let gaps_px: Vec<[Point2<f64>; 2]> = group
             .windows(2)
             .map(|w| {
                 [
-                    crossing(w[0].1, Some(w[0].1 + 1)).1,
-                    crossing(w[1].0, Some(w[1].0 - 1)).1,
+                    self.crossing(w[0].1, Some(w[0].1 + 1)).1,
+                    self.crossing(w[1].0, Some(w[1].0 - 1)).1,
                 ]
             })
             .collect();
@@ -936,14 +1248,14 @@ pub fn centre_line(
         let mut points_px = Vec::new();
         let mut washed = Vec::new();
         let mut raw_points_px = Vec::new();
-        for &(a, b) in &group {
+        for &(a, b) in group {
             if b < a + 2 * END_TRIM {
                 continue;
             }
             for i in a + END_TRIM..=b - END_TRIM {
                 let c = &centres[i];
                 if c.ink >= 0.8 * med && c.miss <= 0.5 {
-                    points_px.push(point(i));
+                    points_px.push(self.point(i));
                     washed.push(c.washed);
                     raw_points_px.push(stations[i].p + stations[i].n * c.raw);
                 }
@@ -960,17 +1272,12 @@ pub fn centre_line(
             washed,
             raw_points_px,
             ends_px,
-            mask_pixels: strict.len(),
+            mask_pixels: self.prof.strict.len(),
             gaps_px,
             split_gap_px,
             washed_fraction,
         })
-    };
-    // Two passes: the second profiles along the normals of the circle fitted to the first
-    // pass's centre line, so the profiles cross the band square-on.
-    let first = profile_pass(&circle)?;
-    let refined = hyper(&first.points_px).ok()?;
-    profile_pass(&refined)
+    }
 }
 
 /// Luma (BT.601, JPEG's Y) of BGR values.
