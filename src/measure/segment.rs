@@ -188,6 +188,28 @@ pub fn coarse_regions(
     let gw = width.div_ceil(COARSE_STRIDE);
     let gh = height.div_ceil(COARSE_STRIDE);
     let n = cls.ranges.len();
+    let grid = coarse_grid(cls, bgr, width, height, on_pattern_edge);
+    components(&grid, gw, gh, n)
+        .into_iter()
+        .enumerate()
+        .map(|(k, cs)| {
+            let join = join_px.get(k).copied().unwrap_or(f64::INFINITY) / COARSE_STRIDE as f64;
+            marker_box(cs, join, min_hits, margin)
+        })
+        .collect()
+}
+
+/// The coarse grid (every [`COARSE_STRIDE`]-th pixel of a `width × height` BGR buffer): per
+/// point, the colour of its hit, or `u8::MAX`.
+fn coarse_grid(
+    cls: &Classifier,
+    bgr: &[u8],
+    width: usize,
+    height: usize,
+    on_pattern_edge: &dyn Fn(f64, f64) -> bool,
+) -> Vec<u8> {
+    let gw = width.div_ceil(COARSE_STRIDE);
+    let gh = height.div_ceil(COARSE_STRIDE);
     let mut grid = vec![u8::MAX; gw * gh];
     // `strict`'s saturation/value pre-test, branch-free over a grid row with the balanced
     // byte values tabulated (the same f32 values and comparisons): grey pixels — nearly all
@@ -230,10 +252,18 @@ pub fn coarse_regions(
             }
         }
     }
+    grid
+}
+
+/// A connected component of the coarse grid: its count of hits and bounding box (x0, y0, x1,
+/// y1) in grid cells.
+type Component = (usize, usize, usize, usize, usize);
+
+/// Per colour of `n`, the connected components of its hits on the `gw × gh` grid.
+fn components(grid: &[u8], gw: usize, gh: usize, n: usize) -> Vec<Vec<Component>> {
     // Connected components per colour (8-connectivity, with one-cell gaps bridged).
     let mut label = vec![u32::MAX; gw * gh];
     // Per colour, its components as (count, x0, y0, x1, y1).
-    type Component = (usize, usize, usize, usize, usize);
     let mut comps: Vec<Vec<Component>> = vec![Vec::new(); n];
     let mut stack = Vec::new();
     for start in 0..gw * gh {
@@ -269,39 +299,39 @@ pub fn coarse_regions(
         comps[k as usize].push((cnt, x0, y0, x1, y1));
     }
     comps
-        .into_iter()
-        .enumerate()
-        .map(|(k, mut cs)| {
-            cs.sort_by_key(|c| std::cmp::Reverse(c.0));
-            let first = *cs.first()?;
-            let big = first.0;
-            let join = join_px.get(k).copied().unwrap_or(f64::INFINITY) / COARSE_STRIDE as f64;
-            let near = |c: &(usize, usize, usize, usize, usize)| {
-                let gx = (c.1 as f64 - first.3 as f64)
-                    .max(first.1 as f64 - c.3 as f64)
-                    .max(0.0);
-                let gy = (c.2 as f64 - first.4 as f64)
-                    .max(first.2 as f64 - c.4 as f64)
-                    .max(0.0);
-                c.0 * 3 >= big && gx.hypot(gy) <= join
-            };
-            let total: usize = cs.iter().filter(|c| near(c)).map(|c| c.0).sum();
-            if total < min_hits {
-                return None;
-            }
-            let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-            for c in cs.iter().filter(|c| near(c)) {
-                x0 = x0.min(c.1);
-                y0 = y0.min(c.2);
-                x1 = x1.max(c.3);
-                y1 = y1.max(c.4);
-            }
-            let s = COARSE_STRIDE as i32;
-            let (ax, ay) = (x0 as i32 * s - margin, y0 as i32 * s - margin);
-            let (bx, by) = (x1 as i32 * s + s + margin, y1 as i32 * s + s + margin);
-            Some((ax, ay, bx - ax, by - ay))
-        })
-        .collect()
+}
+
+/// The bounding box (frame px, grown by `margin`) of one colour's largest component and those
+/// near it (at least a third of its size, within `join` grid cells); `None` when they have
+/// fewer than `min_hits` hits.
+fn marker_box(mut cs: Vec<Component>, join: f64, min_hits: usize, margin: i32) -> Option<Rect> {
+    cs.sort_by_key(|c| std::cmp::Reverse(c.0));
+    let first = *cs.first()?;
+    let big = first.0;
+    let near = |c: &Component| {
+        let gx = (c.1 as f64 - first.3 as f64)
+            .max(first.1 as f64 - c.3 as f64)
+            .max(0.0);
+        let gy = (c.2 as f64 - first.4 as f64)
+            .max(first.2 as f64 - c.4 as f64)
+            .max(0.0);
+        c.0 * 3 >= big && gx.hypot(gy) <= join
+    };
+    let total: usize = cs.iter().filter(|c| near(c)).map(|c| c.0).sum();
+    if total < min_hits {
+        return None;
+    }
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for c in cs.iter().filter(|c| near(c)) {
+        x0 = x0.min(c.1);
+        y0 = y0.min(c.2);
+        x1 = x1.max(c.3);
+        y1 = y1.max(c.4);
+    }
+    let s = COARSE_STRIDE as i32;
+    let (ax, ay) = (x0 as i32 * s - margin, y0 as i32 * s - margin);
+    let (bx, by) = (x1 as i32 * s + s + margin, y1 as i32 * s + s + margin);
+    Some((ax, ay, bx - ax, by - ay))
 }
 
 /// Centre-line points (px) of colour `k` in a region's BGR bytes (`rect` gives its place in
