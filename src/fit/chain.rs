@@ -272,108 +272,23 @@ fn start_values(markers: &[ChainMarker], origin: Point2<f64>, gap: f64) -> DVect
 /// Fits the chain. Needs at least two markers with at least 3 points each.
 pub fn fit_chain(markers: &[ChainMarker], settings: &ChainSettings) -> Result<ChainFit, FitError> {
     let n = markers.len();
-    if n < 2 {
-        return Err(FitError::TooFewPoints { needed: 2, got: n });
-    }
-    for m in markers {
-        if m.points.len() < 3 {
-            return Err(FitError::TooFewPoints {
-                needed: 3,
-                got: m.points.len(),
-            });
-        }
-        if let Some(index) = m
-            .points
-            .iter()
-            .position(|p| !p.x.is_finite() || !p.y.is_finite())
-        {
-            return Err(FitError::NonFinite { index });
-        }
-    }
+    check_markers(markers)?;
     let origin = Point2::from((markers[0].ends[0].coords + markers[0].ends[1].coords) / 2.0);
-    let rel = |p: &Point2<f64>| Point2::from(p - origin);
     // σ of the points: pooled RMS of the markers' own fits.
-    let (ss, np): (f64, usize) = markers.iter().fold((0.0, 0), |(s, c), m| {
-        (
-            s + m
-                .points
-                .iter()
-                .map(|p| m.start.distance(p).powi(2))
-                .sum::<f64>(),
-            c + m.points.len(),
-        )
-    });
-    let sigma_pts = (ss / np as f64).sqrt().max(1e-6);
+    let (sigma_pts, np) = pooled_sigma(markers);
     let start = start_values(markers, origin, settings.vertebra_length_mm);
     let np_params = 3 + n + usize::from(settings.free_gap);
-    let problem = Problem {
-        points: markers
-            .iter()
-            .map(|m| m.points.iter().map(rel).collect())
-            .collect(),
-        mids: markers
-            .iter()
-            .map(|m| rel(&Point2::from((m.ends[0].coords + m.ends[1].coords) / 2.0)))
-            .collect(),
-        joints: markers
-            .iter()
-            .map(|m| (m.length_mm, m.marker_length_mm))
-            .collect(),
-        gap_fixed: settings.vertebra_length_mm,
-        free_gap: settings.free_gap,
-        along_weight: sigma_pts / settings.along_sigma_mm.max(1e-9),
-        p: start.rows(0, np_params).into_owned(),
-        n_res: np + n,
-    };
-    let (problem, report) = LevenbergMarquardt::new()
-        .with_patience(100)
-        .minimize(problem);
-    let mut converged = report.termination.was_successful();
-    // LM stops on a trial point whose residuals are not finite (the problem returned None):
-    // that point is not a fit, so fall back to the start values, reported as not converged.
-    let mut problem = problem;
-    if !problem.eval(&problem.p).iter().all(|v| v.is_finite()) {
-        problem.p = start.rows(0, np_params).into_owned();
-        converged = false;
-    }
-    let termination = match &report.termination {
-        TerminationReason::Converged { ftol, xtol } => {
-            format!("converged (ftol {ftol}, xtol {xtol})")
-        }
-        other => format!("{other:?}"),
-    };
+    let problem = Problem::new(
+        markers,
+        settings,
+        origin,
+        sigma_pts,
+        start.rows(0, np_params).into_owned(),
+    );
+    let (problem, converged, termination) = solve(problem, &start, np_params);
     let p = problem.p.clone();
     let circles_rel = problem.circles(&p);
-    let r = problem.eval(&p);
-    let m_res = r.len();
-    let dof = m_res.saturating_sub(np_params).max(1);
-    let s2 = r.norm_squared() / dof as f64;
-    let taus: Vec<f64> = circles_rel
-        .iter()
-        .zip(&problem.points)
-        .map(|(c, pts)| inflation(c, pts))
-        .collect();
-    let tau = taus
-        .iter()
-        .zip(&problem.points)
-        .map(|(t, pts)| t * pts.len() as f64)
-        .sum::<f64>()
-        / np as f64;
-    let j = problem.jacobian();
-    let cov = j.and_then(|j| (j.transpose() * j).try_inverse());
-    let kappa_sigma_per_mm = (0..n)
-        .map(|i| {
-            // Not finite or negative (singular normal matrix): not determined, +∞.
-            let v = cov
-                .as_ref()
-                .map_or(f64::NAN, |c| s2 * tau * c[(3 + i, 3 + i)]);
-            if v.is_finite() && v >= 0.0 {
-                v.sqrt()
-            } else {
-                f64::INFINITY
-            }
-        })
-        .collect();
+    let kappa_sigma_per_mm = kappa_sigmas(&problem, &p, &circles_rel, np_params, np);
     let rms_mm = circles_rel
         .iter()
         .zip(&problem.points)
@@ -401,6 +316,147 @@ pub fn fit_chain(markers: &[ChainMarker], settings: &ChainSettings) -> Result<Ch
         converged,
         termination,
     })
+}
+
+/// At least two markers, each with at least 3 points, all finite.
+fn check_markers(markers: &[ChainMarker]) -> Result<(), FitError> {
+    let n = markers.len();
+    if n < 2 {
+        return Err(FitError::TooFewPoints { needed: 2, got: n });
+    }
+    for m in markers {
+        if m.points.len() < 3 {
+            return Err(FitError::TooFewPoints {
+                needed: 3,
+                got: m.points.len(),
+            });
+        }
+        if let Some(index) = m
+            .points
+            .iter()
+            .position(|p| !p.x.is_finite() || !p.y.is_finite())
+        {
+            return Err(FitError::NonFinite { index });
+        }
+    }
+    Ok(())
+}
+
+/// The pooled RMS distance of the markers' points to their own fits' circles, at least 1e-6,
+/// and the number of points.
+fn pooled_sigma(markers: &[ChainMarker]) -> (f64, usize) {
+    let (ss, np): (f64, usize) = markers.iter().fold((0.0, 0), |(s, c), m| {
+        (
+            s + m
+                .points
+                .iter()
+                .map(|p| m.start.distance(p).powi(2))
+                .sum::<f64>(),
+            c + m.points.len(),
+        )
+    });
+    ((ss / np as f64).sqrt().max(1e-6), np)
+}
+
+impl Problem {
+    /// The chain problem of `markers` relative to `origin`, at parameters `p`, with the points'
+    /// σ `sigma_pts`.
+    fn new(
+        markers: &[ChainMarker],
+        settings: &ChainSettings,
+        origin: Point2<f64>,
+        sigma_pts: f64,
+        p: DVector<f64>,
+    ) -> Problem {
+        let n = markers.len();
+        let np: usize = markers.iter().map(|m| m.points.len()).sum();
+        let rel = |p: &Point2<f64>| Point2::from(p - origin);
+        Problem {
+            points: markers
+                .iter()
+                .map(|m| m.points.iter().map(rel).collect())
+                .collect(),
+            mids: markers
+                .iter()
+                .map(|m| rel(&Point2::from((m.ends[0].coords + m.ends[1].coords) / 2.0)))
+                .collect(),
+            joints: markers
+                .iter()
+                .map(|m| (m.length_mm, m.marker_length_mm))
+                .collect(),
+            gap_fixed: settings.vertebra_length_mm,
+            free_gap: settings.free_gap,
+            along_weight: sigma_pts / settings.along_sigma_mm.max(1e-9),
+            p,
+            n_res: np + n,
+        }
+    }
+}
+
+/// Minimises `problem` by Levenberg–Marquardt: the solved problem, whether it converged and
+/// the termination reason.
+fn solve(problem: Problem, start: &DVector<f64>, np_params: usize) -> (Problem, bool, String) {
+    let (problem, report) = LevenbergMarquardt::new()
+        .with_patience(100)
+        .minimize(problem);
+    let mut converged = report.termination.was_successful();
+    // LM stops on a trial point whose residuals are not finite (the problem returned None):
+    // that point is not a fit, so fall back to the start values, reported as not converged.
+    let mut problem = problem;
+    if !problem.eval(&problem.p).iter().all(|v| v.is_finite()) {
+        problem.p = start.rows(0, np_params).into_owned();
+        converged = false;
+    }
+    let termination = match &report.termination {
+        TerminationReason::Converged { ftol, xtol } => {
+            format!("converged (ftol {ftol}, xtol {xtol})")
+        }
+        other => format!("{other:?}"),
+    };
+    (problem, converged, termination)
+}
+
+/// 1σ of each joint's curvature (1/mm) at the solution `p` (the problem's own parameters):
+/// from the normal matrix, scaled by the residual variance and the points' mean variance
+/// inflation; +∞ where it is not determined.
+fn kappa_sigmas(
+    problem: &Problem,
+    p: &DVector<f64>,
+    circles_rel: &[Circle],
+    np_params: usize,
+    np: usize,
+) -> Vec<f64> {
+    let n = problem.points.len();
+    let r = problem.eval(p);
+    let m_res = r.len();
+    let dof = m_res.saturating_sub(np_params).max(1);
+    let s2 = r.norm_squared() / dof as f64;
+    let taus: Vec<f64> = circles_rel
+        .iter()
+        .zip(&problem.points)
+        .map(|(c, pts)| inflation(c, pts))
+        .collect();
+    let tau = taus
+        .iter()
+        .zip(&problem.points)
+        .map(|(t, pts)| t * pts.len() as f64)
+        .sum::<f64>()
+        / np as f64;
+    let j = problem.jacobian();
+    let cov = j.and_then(|j| (j.transpose() * j).try_inverse());
+    (0..n)
+        .map(|i| {
+            // Not finite or negative (singular normal matrix): not determined, +∞.
+            let v = cov
+                .as_ref()
+                .map_or(f64::NAN, |c| s2 * tau * c[(3 + i, 3 + i)]);
+            if v.is_finite() && v >= 0.0 {
+                v.sqrt()
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
