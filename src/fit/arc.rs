@@ -225,82 +225,29 @@ pub fn assess_arc(
             kappa,
             settings.edge_bias_mm,
         ));
-    let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
-    for p in points.iter().chain(extent) {
-        let s = circle.arc_coordinate_mm(p);
-        smin = smin.min(s);
-        smax = smax.max(s);
-    }
-    let arc_length_mm = smax - smin;
+    let arc_length_mm = arc_span_mm(&circle, points, extent);
     let sector_rad = arc_length_mm * kappa;
     let bend_rad = settings.marker_length_mm * kappa;
     let fit_rmse_mm = circle.rms_mm(points);
-    let mut reasons = Vec::new();
-    let mut status = ArcStatus::Ok;
-    let frac = arc_length_mm / settings.marker_length_mm;
-    if frac < settings.short_failure {
-        status = ArcStatus::Failed;
-        reasons.push(format!(
-            "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: too little of it is visible",
-            frac * 100.0,
-            settings.marker_length_mm
-        ));
-    } else if frac < settings.short_warning {
-        status = ArcStatus::Warning;
-        reasons.push(format!(
-            "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: marker partly hidden?",
-            frac * 100.0,
-            settings.marker_length_mm
-        ));
-    } else if frac > settings.long_warning {
-        status = ArcStatus::Warning;
-        reasons.push(format!(
-            "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: other pixels of its colour joined it?",
-            frac * 100.0,
-            settings.marker_length_mm
-        ));
-    }
+    let mut verdict = Verdict::of_length(arc_length_mm, settings);
     if fit_rmse_mm > settings.max_rmse_mm {
-        if status == ArcStatus::Ok {
-            status = ArcStatus::Warning;
-        }
-        reasons.push(format!(
+        verdict.warn(format!(
             "fit RMS {fit_rmse_mm:.3} mm > {:.3} mm",
             settings.max_rmse_mm
         ));
     }
     if bend_sigma_deg > settings.max_bend_sigma_deg {
-        if status == ArcStatus::Ok {
-            status = ArcStatus::Warning;
-        }
-        reasons.push(format!(
+        verdict.warn(format!(
             "bend angle uncertain: ±{bend_sigma_deg:.2}° (1σ: {}) > {:.2}°",
             sigma_covers(settings, model_deg),
             settings.max_bend_sigma_deg
         ));
     }
     if let Some(why) = nonconvergence {
-        if status == ArcStatus::Ok {
-            status = ArcStatus::Warning;
-        }
-        reasons.push(why);
+        verdict.warn(why);
     }
-    // Far beyond the limits the number is not a measurement of the marker (stray pixels of its
-    // colour joined it, the centre line left the band): failed, so tables and fits skip it.
-    let gross_rmse = fit_rmse_mm > GROSS_FACTOR_RMSE * settings.max_rmse_mm;
-    let gross_sigma = fit_sigma_deg > GROSS_FACTOR_SIGMA * settings.max_bend_sigma_deg;
-    if gross_rmse || gross_sigma {
-        status = ArcStatus::Failed;
-        let which = match (gross_rmse, gross_sigma) {
-            (true, true) => format!(
-                "fit RMS over {GROSS_FACTOR_RMSE}× its limit and uncertainty over \
-                 {GROSS_FACTOR_SIGMA}× its limit"
-            ),
-            (true, false) => format!("fit RMS over {GROSS_FACTOR_RMSE}× its limit"),
-            _ => format!("uncertainty over {GROSS_FACTOR_SIGMA}× its limit"),
-        };
-        reasons.insert(0, format!("not a measurement of the marker ({which})"));
-    }
+    verdict.fail_gross(fit_rmse_mm, fit_sigma_deg, settings);
+    let Verdict { status, reasons } = verdict;
     // A failed joint carries no angle: its fitted value moves to the diagnostic field, so no
     // reader of `bend_deg` (a table, a fit, a spreadsheet that ignores the status) can take
     // it for a measurement.
@@ -323,6 +270,86 @@ pub fn assess_arc(
         status,
         reason: reasons.join("; "),
         circle: Some(circle),
+    }
+}
+
+/// Length (mm) along `circle` spanned by `points` and `extent`.
+fn arc_span_mm(circle: &super::Circle, points: &[Point2<f64>], extent: &[Point2<f64>]) -> f64 {
+    let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in points.iter().chain(extent) {
+        let s = circle.arc_coordinate_mm(p);
+        smin = smin.min(s);
+        smax = smax.max(s);
+    }
+    smax - smin
+}
+
+/// An arc's status so far and the reasons for it.
+struct Verdict {
+    status: ArcStatus,
+    reasons: Vec<String>,
+}
+
+impl Verdict {
+    /// The verdict on an arc's length against the marker's: too short to be a measurement,
+    /// short (partly hidden) or long (other pixels joined it).
+    fn of_length(arc_length_mm: f64, settings: &ArcSettings) -> Verdict {
+        let mut reasons = Vec::new();
+        let mut status = ArcStatus::Ok;
+        let frac = arc_length_mm / settings.marker_length_mm;
+        if frac < settings.short_failure {
+            status = ArcStatus::Failed;
+            reasons.push(format!(
+                "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: too little of it is visible",
+                frac * 100.0,
+                settings.marker_length_mm
+            ));
+        } else if frac < settings.short_warning {
+            status = ArcStatus::Warning;
+            reasons.push(format!(
+                "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: marker partly hidden?",
+                frac * 100.0,
+                settings.marker_length_mm
+            ));
+        } else if frac > settings.long_warning {
+            status = ArcStatus::Warning;
+            reasons.push(format!(
+                "arc length {arc_length_mm:.2} mm is {:.0} % of the marker's {:.2} mm: other pixels of its colour joined it?",
+                frac * 100.0,
+                settings.marker_length_mm
+            ));
+        }
+        Verdict { status, reasons }
+    }
+
+    /// Adds `reason`, making an arc that was Ok a warning.
+    fn warn(&mut self, reason: String) {
+        if self.status == ArcStatus::Ok {
+            self.status = ArcStatus::Warning;
+        }
+        self.reasons.push(reason);
+    }
+
+    /// Fails the arc, with the reason first, when its fit RMS or the fit's own uncertainty is
+    /// far beyond its limit.
+    fn fail_gross(&mut self, fit_rmse_mm: f64, fit_sigma_deg: f64, settings: &ArcSettings) {
+        // Far beyond the limits the number is not a measurement of the marker (stray pixels of its
+        // colour joined it, the centre line left the band): failed, so tables and fits skip it.
+        let gross_rmse = fit_rmse_mm > GROSS_FACTOR_RMSE * settings.max_rmse_mm;
+        let gross_sigma = fit_sigma_deg > GROSS_FACTOR_SIGMA * settings.max_bend_sigma_deg;
+        if gross_rmse || gross_sigma {
+            self.status = ArcStatus::Failed;
+            let which = match (gross_rmse, gross_sigma) {
+                (true, true) => format!(
+                    "fit RMS over {GROSS_FACTOR_RMSE}× its limit and uncertainty over \
+                     {GROSS_FACTOR_SIGMA}× its limit"
+                ),
+                (true, false) => format!("fit RMS over {GROSS_FACTOR_RMSE}× its limit"),
+                _ => format!("uncertainty over {GROSS_FACTOR_SIGMA}× its limit"),
+            };
+            self.reasons
+                .insert(0, format!("not a measurement of the marker ({which})"));
+        }
     }
 }
 
