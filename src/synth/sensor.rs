@@ -175,24 +175,56 @@ impl SensorPipeline {
         let (cx, cy) = (camera.cx_px as f32, camera.cy_px as f32);
         let f = camera.fx_px as f32;
         let half_diag = (((w * w + h * h) as f32).sqrt() / 2.0).max(1.0);
+        let optics = Optics {
+            w,
+            h,
+            cx,
+            cy,
+            f,
+            half_diag,
+        };
+        let planes = self.radiance(&optics, img, light);
+        let planes = self.defocus(&optics, planes);
+        let planes = self.lateral_ca(&optics, planes);
+        let rgb_dn = self.expose(&optics, &planes, light.seed)?;
+        let lin = self.correct(&optics, &rgb_dn);
+        let enc = self.encode(&optics, &lin);
+        let mut out = RgbImage::new(img.width, img.height);
+        for (o, p) in out.pixels_mut().zip(&enc) {
+            let q = |v: f32| (v * 255.0).round().clamp(0.0, 255.0) as u8;
+            *o = Rgb([q(p[0]), q(p[1]), q(p[2])]);
+        }
+        Ok(out)
+    }
+
+    /// cos⁴ of pixel `i`'s field angle (natural vignetting), 1 without it.
+    fn cos4(&self, o: &Optics, i: usize) -> f32 {
+        let (w, cx, cy, f) = (o.w, o.cx, o.cy, o.f);
+        if !self.natural_vignetting {
+            return 1.0;
+        }
+        let (u, v) = ((i % w) as f32 - cx, (i / w) as f32 - cy);
+        let t2 = (u * u + v * v) / (f * f);
+        1.0 / ((1.0 + t2) * (1.0 + t2))
+    }
+
+    /// Steps 1–2: the linear radiance planes (R, G, B) of `img`.
+    fn radiance(&self, o: &Optics, img: &LinearImage, light: &Photometric) -> Vec<Vec<f32>> {
         // 1–2. Linear radiance with illumination, cast and natural vignetting.
         let lit = light.lit_linear(img);
-        let cos4 = |i: usize| -> f32 {
-            if !self.natural_vignetting {
-                return 1.0;
-            }
-            let (u, v) = ((i % w) as f32 - cx, (i / w) as f32 - cy);
-            let t2 = (u * u + v * v) / (f * f);
-            1.0 / ((1.0 + t2) * (1.0 + t2))
-        };
-        let mut planes: Vec<Vec<f32>> = (0..3)
+        (0..3)
             .map(|ch| {
                 lit.iter()
                     .enumerate()
-                    .map(|(i, c)| [c.r, c.g, c.b][ch] * cos4(i))
+                    .map(|(i, c)| [c.r, c.g, c.b][ch] * self.cos4(o, i))
                     .collect()
             })
-            .collect();
+            .collect()
+    }
+
+    /// Step 3: the planes blurred by the tilted focus.
+    fn defocus(&self, o: &Optics, planes: Vec<Vec<f32>>) -> Vec<Vec<f32>> {
+        let (w, h, cx, cy, half_diag) = (o.w, o.h, o.cx, o.cy, o.half_diag);
         // 3. Tilted focus.
         let (sn, cs) = self.focus_tilt_direction_deg.to_radians().sin_cos();
         let sigma_at = |i: usize| -> f32 {
@@ -200,29 +232,50 @@ impl SensorPipeline {
             (self.focus_sigma_px + self.focus_tilt_sigma_px * (u * cs + v * sn) / half_diag).abs()
         };
         let sigma: Vec<f32> = (0..w * h).map(sigma_at).collect();
-        planes = planes
+        planes
             .into_par_iter()
             .map(|p| varying_blur(&p, w, h, &sigma))
-            .collect();
+            .collect()
+    }
+
+    /// Step 4: the red and blue planes resampled for lateral chromatic aberration.
+    fn lateral_ca(&self, o: &Optics, mut planes: Vec<Vec<f32>>) -> Vec<Vec<f32>> {
+        let (w, h, cx, cy, half_diag) = (o.w, o.h, o.cx, o.cy, o.half_diag);
         // 4. Lateral chromatic aberration: red sampled from a demagnified position (so its
         // image lies outward), blue from a magnified one.
         let k = self.lateral_ca_px / half_diag;
         for (ch, scale) in [(0usize, 1.0 / (1.0 + k)), (2, 1.0 / (1.0 - k))] {
             planes[ch] = radial_resample(&planes[ch], w, h, cx, cy, scale);
         }
-        // 5. Sensor: electrons, shot and read noise, clipping, ADC.
+        planes
+    }
+
+    /// ADC counts per electron.
+    fn dn_per_e(&self) -> f32 {
         let levels = ((1u32 << self.adc_bits) - 1) as f32;
-        let dn_per_e = levels / self.full_well_e;
+        levels / self.full_well_e
+    }
+
+    /// One pixel's ADC count for `radiance` (white = 1): electrons, shot and read noise,
+    /// clipping at the full well.
+    fn read_out(&self, rng: &mut ChaCha8Rng, radiance: f32, dn_per_e: f32) -> u16 {
+        let e = (radiance * self.white_level_e).max(0.0);
+        let z: f32 = StandardNormal.sample(rng);
+        let r: f32 = StandardNormal.sample(rng);
+        let n = e + z * e.sqrt() + r * self.read_noise_e;
+        (n.clamp(0.0, self.full_well_e) * dn_per_e).round() as u16
+    }
+
+    /// Steps 5–6: the sensor's counts, interleaved RGB per pixel (demosaiced from the Bayer
+    /// mosaic, or read from three full planes).
+    fn expose(&self, o: &Optics, planes: &[Vec<f32>], seed: u64) -> Result<Vec<u16>, SynthError> {
+        let (w, h) = (o.w, o.h);
+        // 5. Sensor: electrons, shot and read noise, clipping, ADC.
+        let dn_per_e = self.dn_per_e();
         let mut raw_rgb: Vec<Vec<u16>> = Vec::new();
-        let sample = |rng: &mut ChaCha8Rng, radiance: f32| -> u16 {
-            let e = (radiance * self.white_level_e).max(0.0);
-            let z: f32 = StandardNormal.sample(rng);
-            let r: f32 = StandardNormal.sample(rng);
-            let n = e + z * e.sqrt() + r * self.read_noise_e;
-            (n.clamp(0.0, self.full_well_e) * dn_per_e).round() as u16
-        };
-        let seed = light.seed;
-        let rgb_dn: Vec<u16> = match self.bayer {
+        let sample =
+            |rng: &mut ChaCha8Rng, radiance: f32| -> u16 { self.read_out(rng, radiance, dn_per_e) };
+        Ok(match self.bayer {
             Some(method) => {
                 let mut raw = vec![0u16; w * h];
                 raw.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
@@ -256,13 +309,19 @@ impl SensorPipeline {
                     .flat_map(|i| [raw_rgb[0][i], raw_rgb[1][i], raw_rgb[2][i]])
                     .collect()
             }
-        };
+        })
+    }
+
+    /// Step 7's linear part: the counts back to radiance, lens-shading corrected, clipped at
+    /// white and chroma-denoised.
+    fn correct(&self, o: &Optics, rgb_dn: &[u16]) -> Vec<[f32; 3]> {
+        let (w, h) = (o.w, o.h);
         // 7. Processing: back to radiance (white = 1), lens-shading correction, clip.
-        let to_lin = 1.0 / (dn_per_e * self.white_level_e);
+        let to_lin = 1.0 / (self.dn_per_e() * self.white_level_e);
         let mut lin: Vec<[f32; 3]> = (0..w * h)
             .into_par_iter()
             .map(|i| {
-                let g = cos4(i).powf(-self.shading_correction) * to_lin;
+                let g = self.cos4(o, i).powf(-self.shading_correction) * to_lin;
                 let px = &rgb_dn[i * 3..i * 3 + 3];
                 [
                     (px[0] as f32 * g).min(1.0),
@@ -274,6 +333,12 @@ impl SensorPipeline {
         if self.chroma_denoise_sigma_px > 0.05 {
             chroma_denoise(&mut lin, w, h, self.chroma_denoise_sigma_px as f64);
         }
+        lin
+    }
+
+    /// Step 7's encoding: sRGB, the S-curve and the unsharp mask on luma (display values 0…1).
+    fn encode(&self, o: &Optics, lin: &[[f32; 3]]) -> Vec<[f32; 3]> {
+        let (w, h) = (o.w, o.h);
         // sRGB encoding and the S-curve.
         let c = self.tone_contrast;
         let tone = |x: f32| -> f32 {
@@ -298,13 +363,19 @@ impl SensorPipeline {
                 }
             });
         }
-        let mut out = RgbImage::new(img.width, img.height);
-        for (o, p) in out.pixels_mut().zip(&enc) {
-            let q = |v: f32| (v * 255.0).round().clamp(0.0, 255.0) as u8;
-            *o = Rgb([q(p[0]), q(p[1]), q(p[2])]);
-        }
-        Ok(out)
+        enc
     }
+}
+
+/// The picture's size (px), the camera's principal point and focal length (px) and the half
+/// diagonal (px), for the effects that vary across the frame.
+struct Optics {
+    w: usize,
+    h: usize,
+    cx: f32,
+    cy: f32,
+    f: f32,
+    half_diag: f32,
 }
 
 /// sRGB decoding (display value → linear), extended above 1 by the same power law.
