@@ -608,123 +608,212 @@ fn shade_blurred(tracer: &Tracer, rays: &CameraRays, centres: &Centres) -> Linea
     let (w, h) = (camera.width_px as usize, camera.height_px as usize);
     let sub_w = w * n;
     let (r, k) = box_gauss_weights(rays.blur_sigma_px, n);
+    let blur = Blur {
+        tracer,
+        rays,
+        centres,
+        n,
+        m,
+        w,
+        h,
+        sub_w,
+        r,
+        k,
+    };
     // Horizontal pass: sub-row sr = v·n + dy → w pixel columns, in bands of BAND_ROWS rows.
     let mut sub_rows = vec![Colour::BLACK; h * n * w];
     sub_rows
         .par_chunks_mut(BAND_ROWS * n * w)
         .enumerate()
-        .for_each(|(band, out)| {
-            let v0 = band * BAND_ROWS;
-            let v1 = v0 + out.len() / (w * n); // exclusive
-            let first = v0.saturating_sub(1);
-            let last = v1.min(h - 1);
-            // Cells of pixel rows first…=last, as sub-rows (the neighbours' for the edge test).
-            let mut traced: Vec<Vec<Colour>> = Vec::with_capacity((last + 1 - first) * n);
-            // Per pixel row of the band, the edge pixels' local rays (one per pixel).
-            let mut locals = Vec::with_capacity(last + 1 - first);
-            for v in first..=last {
-                let (cells, l) = cell_rows(tracer, rays, centres, v);
-                traced.extend(cells);
-                locals.push(l);
-            }
-            let (sr_first, sr_last) = (first * n, last * n + n - 1);
-            let mut cells = vec![Colour::BLACK; sub_w];
-            // run_end[j]: the last cell of the run of equal colours holding cell j.
-            let mut run_end = vec![0usize; sub_w];
-            // The filtered value of a span of one colour (most of a board's cells): the same
-            // dot product every time, so computed once per colour and band.
-            let mut uniform: Vec<(Colour, Colour)> = Vec::new();
-            for sr in v0 * n..v1 * n {
-                let row = &traced[sr - sr_first];
-                let v = sr / n;
-                for j in 0..sub_w {
-                    let c = row[j];
-                    cells[j] = c;
-                    if !centres.edge[v * w + j / n] {
-                        continue;
-                    }
-                    let differs = (j > 0 && row[j - 1] != c)
-                        || (j + 1 < sub_w && row[j + 1] != c)
-                        || (sr > sr_first && traced[sr - 1 - sr_first][j] != c)
-                        || (sr < sr_last && traced[sr + 1 - sr_first][j] != c);
-                    if differs {
-                        // The local rays cell_rows computed for this edge pixel.
-                        if let Some(l) = &locals[v - first][j / n] {
-                            cells[j] = edge_cell(tracer, l, sr, j, n, m);
-                        }
-                    }
-                }
-                for j in (0..sub_w).rev() {
-                    run_end[j] = if j + 1 < sub_w && cells[j + 1] == cells[j] {
-                        run_end[j + 1]
-                    } else {
-                        j
-                    };
-                }
-                let dot = |span: &[Colour]| {
-                    span.iter()
-                        .zip(&k)
-                        .fold(Colour::BLACK, |acc, (c, &kw)| acc + *c * kw)
-                };
-                let o = &mut out[(sr - v0 * n) * w..(sr - v0 * n + 1) * w];
-                for (u, o) in o.iter_mut().enumerate() {
-                    if u >= r && u + r < w {
-                        // Interior: one contiguous dot product (the kernel sums to 1).
-                        let (a, b) = ((u - r) * n, (u + r + 1) * n);
-                        let span = &cells[a..b];
-                        if run_end[a] + 1 >= b {
-                            let c = cells[a];
-                            *o = match uniform.iter().find(|x| x.0 == c) {
-                                Some(x) => x.1,
-                                None => {
-                                    let f = dot(span);
-                                    if uniform.len() < 8 {
-                                        uniform.push((c, f));
-                                    }
-                                    f
-                                }
-                            };
-                        } else {
-                            *o = dot(span);
-                        }
-                        continue;
-                    }
-                    let (mut acc, mut wsum) = (Colour::BLACK, 0.0f32);
-                    let lo = u.saturating_sub(r);
-                    let hi = (u + r).min(w - 1);
-                    for p in lo..=hi {
-                        let base = (p + r - u) * n;
-                        for (i, c) in cells[p * n..(p + 1) * n].iter().enumerate() {
-                            acc = acc + *c * k[base + i];
-                            wsum += k[base + i];
-                        }
-                    }
-                    *o = acc * (1.0 / wsum);
-                }
-            }
-        });
+        .for_each(|(band, out)| blur.band(band, out));
     // Vertical pass: sub-rows → pixel rows.
-    let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
-    img.pixels
-        .par_chunks_mut(w)
-        .enumerate()
-        .for_each(|(v, row)| {
-            let lo = v.saturating_sub(r);
-            let hi = (v + r).min(h - 1);
-            let mut wsum = 0.0f32;
-            for q in lo..=hi {
-                for dy in 0..n {
-                    let kw = k[(q + r - v) * n + dy];
-                    wsum += kw;
-                    let src = &sub_rows[(q * n + dy) * w..(q * n + dy + 1) * w];
-                    for (o, c) in row.iter_mut().zip(src) {
-                        *o = *o + *c * kw;
-                    }
+    blur.vertical(&sub_rows)
+}
+
+/// What the passes of [`shade_blurred`] share: the scene, the sampling and the kernel.
+struct Blur<'a> {
+    tracer: &'a Tracer<'a>,
+    rays: &'a CameraRays,
+    centres: &'a Centres,
+    /// Sub-samples per pixel and axis, and per edge cell and axis.
+    n: usize,
+    m: usize,
+    w: usize,
+    h: usize,
+    /// Cells per sub-row (w·n).
+    sub_w: usize,
+    /// The kernel's radius (px) and weights ([`box_gauss_weights`]).
+    r: usize,
+    k: Vec<f32>,
+}
+
+/// The traced cells of a band's pixel rows `first`…=last and the one beside it on each side.
+struct TracedRows<'a> {
+    /// Cells of pixel rows first…=last, as sub-rows (the neighbours' for the edge test).
+    traced: Vec<Vec<Colour>>,
+    /// Per pixel row of the band, the edge pixels' local rays (one per pixel).
+    locals: Vec<Vec<Option<LocalRays<'a>>>>,
+    first: usize,
+    /// The first and last sub-rows of `traced`.
+    sr_first: usize,
+    sr_last: usize,
+}
+
+impl<'a> Blur<'a> {
+    /// The horizontal pass over band `band` of [`BAND_ROWS`] pixel rows: its sub-rows filtered
+    /// into pixel columns, into `out`.
+    fn band(&self, band: usize, out: &mut [Colour]) {
+        let (n, w, h, sub_w) = (self.n, self.w, self.h, self.sub_w);
+        let v0 = band * BAND_ROWS;
+        let v1 = v0 + out.len() / (w * n); // exclusive
+        let first = v0.saturating_sub(1);
+        let last = v1.min(h - 1);
+        let rows = self.trace_rows(first, last);
+        let mut cells = vec![Colour::BLACK; sub_w];
+        // run_end[j]: the last cell of the run of equal colours holding cell j.
+        let mut run_end = vec![0usize; sub_w];
+        // The filtered value of a span of one colour (most of a board's cells): the same
+        // dot product every time, so computed once per colour and band.
+        let mut uniform: Vec<(Colour, Colour)> = Vec::new();
+        for sr in v0 * n..v1 * n {
+            self.sub_row_cells(&rows, sr, &mut cells);
+            let o = &mut out[(sr - v0 * n) * w..(sr - v0 * n + 1) * w];
+            self.filter_sub_row(&cells, &mut run_end, &mut uniform, o);
+        }
+    }
+
+    /// The cells of pixel rows `first`…=`last` ([`cell_rows`]).
+    fn trace_rows(&self, first: usize, last: usize) -> TracedRows<'a> {
+        let n = self.n;
+        let mut traced: Vec<Vec<Colour>> = Vec::with_capacity((last + 1 - first) * n);
+        let mut locals = Vec::with_capacity(last + 1 - first);
+        for v in first..=last {
+            let (cells, l) = cell_rows(self.tracer, self.rays, self.centres, v);
+            traced.extend(cells);
+            locals.push(l);
+        }
+        let (sr_first, sr_last) = (first * n, last * n + n - 1);
+        TracedRows {
+            traced,
+            locals,
+            first,
+            sr_first,
+            sr_last,
+        }
+    }
+
+    /// Sub-row `sr`'s cells into `cells`, the edge pixels' cells that differ from a
+    /// 4-neighbour re-sampled ([`edge_cell`]).
+    fn sub_row_cells(&self, rows: &TracedRows, sr: usize, cells: &mut [Colour]) {
+        let (n, m, w, sub_w) = (self.n, self.m, self.w, self.sub_w);
+        let (traced, locals, first) = (&rows.traced, &rows.locals, rows.first);
+        let (sr_first, sr_last) = (rows.sr_first, rows.sr_last);
+        let row = &traced[sr - sr_first];
+        let v = sr / n;
+        for j in 0..sub_w {
+            let c = row[j];
+            cells[j] = c;
+            if !self.centres.edge[v * w + j / n] {
+                continue;
+            }
+            let differs = (j > 0 && row[j - 1] != c)
+                || (j + 1 < sub_w && row[j + 1] != c)
+                || (sr > sr_first && traced[sr - 1 - sr_first][j] != c)
+                || (sr < sr_last && traced[sr + 1 - sr_first][j] != c);
+            if differs {
+                // The local rays cell_rows computed for this edge pixel.
+                if let Some(l) = &locals[v - first][j / n] {
+                    cells[j] = edge_cell(self.tracer, l, sr, j, n, m);
                 }
             }
-            row.iter_mut().for_each(|o| *o = *o * (1.0 / wsum));
-        });
-    img
+        }
+    }
+
+    /// One sub-row's `cells` filtered horizontally into the pixel columns `o` (the kernel
+    /// renormalised where the image border cuts it); `run_end` and `uniform` are scratch
+    /// shared by the band's sub-rows.
+    fn filter_sub_row(
+        &self,
+        cells: &[Colour],
+        run_end: &mut [usize],
+        uniform: &mut Vec<(Colour, Colour)>,
+        o: &mut [Colour],
+    ) {
+        let (n, w, sub_w, r, k) = (self.n, self.w, self.sub_w, self.r, &self.k);
+        for j in (0..sub_w).rev() {
+            run_end[j] = if j + 1 < sub_w && cells[j + 1] == cells[j] {
+                run_end[j + 1]
+            } else {
+                j
+            };
+        }
+        let dot = |span: &[Colour]| {
+            span.iter()
+                .zip(k)
+                .fold(Colour::BLACK, |acc, (c, &kw)| acc + *c * kw)
+        };
+        for (u, o) in o.iter_mut().enumerate() {
+            if u >= r && u + r < w {
+                // Interior: one contiguous dot product (the kernel sums to 1).
+                let (a, b) = ((u - r) * n, (u + r + 1) * n);
+                let span = &cells[a..b];
+                if run_end[a] + 1 >= b {
+                    let c = cells[a];
+                    *o = match uniform.iter().find(|x| x.0 == c) {
+                        Some(x) => x.1,
+                        None => {
+                            let f = dot(span);
+                            if uniform.len() < 8 {
+                                uniform.push((c, f));
+                            }
+                            f
+                        }
+                    };
+                } else {
+                    *o = dot(span);
+                }
+                continue;
+            }
+            let (mut acc, mut wsum) = (Colour::BLACK, 0.0f32);
+            let lo = u.saturating_sub(r);
+            let hi = (u + r).min(w - 1);
+            for p in lo..=hi {
+                let base = (p + r - u) * n;
+                for (i, c) in cells[p * n..(p + 1) * n].iter().enumerate() {
+                    acc = acc + *c * k[base + i];
+                    wsum += k[base + i];
+                }
+            }
+            *o = acc * (1.0 / wsum);
+        }
+    }
+
+    /// The vertical pass: the horizontally filtered `sub_rows` into pixel rows.
+    fn vertical(&self, sub_rows: &[Colour]) -> LinearImage {
+        let camera = &self.rays.camera;
+        let (n, w, h, r, k) = (self.n, self.w, self.h, self.r, &self.k);
+        let mut img = LinearImage::new(camera.width_px, camera.height_px, Colour::BLACK);
+        img.pixels
+            .par_chunks_mut(w)
+            .enumerate()
+            .for_each(|(v, row)| {
+                let lo = v.saturating_sub(r);
+                let hi = (v + r).min(h - 1);
+                let mut wsum = 0.0f32;
+                for q in lo..=hi {
+                    for dy in 0..n {
+                        let kw = k[(q + r - v) * n + dy];
+                        wsum += kw;
+                        let src = &sub_rows[(q * n + dy) * w..(q * n + dy + 1) * w];
+                        for (o, c) in row.iter_mut().zip(src) {
+                            *o = *o + *c * kw;
+                        }
+                    }
+                }
+                row.iter_mut().for_each(|o| *o = *o * (1.0 / wsum));
+            });
+        img
+    }
 }
 
 /// Mean colour over sub-pixel cell (sub-row `sr`, sub-column `j`) from m × m stratified,
