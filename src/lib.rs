@@ -24,6 +24,8 @@
 //! - [`session`]: `tendon-bench run`: a session's stages end to end, run records, the report.
 //! - [`synth`]: synthetic images with ground truth (plane/pattern scenes through a camera model).
 
+#![warn(missing_docs)]
+
 pub mod camera;
 pub mod capture;
 pub mod cv;

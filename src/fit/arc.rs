@@ -65,12 +65,16 @@ pub const GROSS_FACTOR_SIGMA: f64 = 5.0;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ArcStatus {
+    /// Measured, within every check.
     Ok,
+    /// Measured, with a flag to read (`reason`).
     Warning,
+    /// No measurement (`reason` says why; `bend_deg` is NaN).
     Failed,
 }
 
 impl ArcStatus {
+    /// The status as written in angles.csv (`ok`, `warning`, `failed`).
     pub fn name(self) -> &'static str {
         match self {
             ArcStatus::Ok => "ok",
@@ -83,6 +87,7 @@ impl ArcStatus {
 /// The measurement of one marker arc.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ArcMeasurement {
+    /// The fit that produced `bend_deg`.
     pub method: Method,
     /// θ = L_cur / R (Section 4.1.1), degrees; 0 for a straight marker. NaN (an empty cell)
     /// whenever the status is failed: a failed joint has no measurement.
@@ -94,6 +99,7 @@ pub struct ArcMeasurement {
     pub sector_deg: f64,
     /// Fitted radius (mm); +∞ for a straight marker (written as `inf`); NaN when failed.
     pub radius_mm: f64,
+    /// RMS orthogonal distance of the centre-line points to the fitted arc (mm).
     pub fit_rmse_mm: f64,
     /// Estimated standard uncertainty of `bend_deg` (degrees), in quadrature: the fit residuals
     /// with their correlation along the arc ([`curvature_sigma_per_mm`]), the circle model's
@@ -103,7 +109,9 @@ pub struct ArcMeasurement {
     pub bend_sigma_deg: f64,
     /// Length of the fitted arc between the extreme centre-line points (mm).
     pub arc_length_mm: f64,
+    /// Centre-line points fitted.
     pub n_points: usize,
+    /// Ok, warning or failed.
     pub status: ArcStatus,
     /// Why the status is not `ok` (empty when it is).
     pub reason: String,

@@ -76,7 +76,9 @@ pub struct ChainFit {
     pub along_offset_mm: Vec<f64>,
     /// Vertebra length used or fitted (mm).
     pub gap_mm: f64,
+    /// True when the Levenberg–Marquardt solve converged.
     pub converged: bool,
+    /// How the solve ended (levenberg-marquardt's termination reason).
     pub termination: String,
 }
 

@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 /// Measurement settings.
 #[derive(Debug, Clone, Serialize)]
 pub struct Settings {
+    /// The arc fit used for `bend_deg`.
     pub method: Method,
     /// Find the pattern in every frame instead of once per dataset.
     pub pattern_per_frame: bool,
@@ -45,16 +46,22 @@ impl Default for Settings {
 
 /// Everything fixed for a dataset run.
 pub struct Setup {
+    /// The dataset's rig (joints, colours, module).
     pub rig: Rig,
+    /// The pattern's mapping from pixels to millimetres on the marker plane.
     pub board: BoardMap,
+    /// How frames are measured.
     pub settings: Settings,
 }
 
 /// One joint of one frame.
 #[derive(Debug, Clone, Serialize)]
 pub struct JointResult {
+    /// Joint number, 1 = base.
     pub joint: usize,
+    /// The marker colour of rig.toml.
     pub colour: String,
+    /// The joint's arc measurement (angle, σ, status).
     pub arc: ArcMeasurement,
     /// θ by the dissertation's Kåsa fit on the same centre-line points, for comparison; NaN
     /// when the joint failed.
@@ -173,6 +180,7 @@ pub struct StageTimes {
 }
 
 impl StageTimes {
+    /// Adds another frame's times to these.
     pub fn add(&mut self, o: &StageTimes) {
         self.white_balance += o.white_balance;
         self.coarse_search += o.coarse_search;

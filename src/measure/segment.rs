@@ -34,6 +34,7 @@ const LOOSE_SATURATION: f32 = 0.10;
 /// Classifies balanced pixels by colour.
 #[derive(Debug, Clone)]
 pub struct Classifier {
+    /// One hue range per marker colour, in rig order.
     pub ranges: Vec<HueRange>,
     /// Gains for (B, G, R).
     pub gains: [f32; 3],
@@ -339,6 +340,7 @@ fn marker_box(mut cs: Vec<Component>, join: f64, min_hits: usize, margin: i32) -
 /// marker washed out.
 #[derive(Debug, Clone)]
 pub struct CentreLine {
+    /// The centre-line points in frame pixels (x right, y down).
     pub points_px: Vec<Point2<f64>>,
     /// Per point: its profile had washed-out pixels (saturated, or a highlight's white light)
     /// in the band, masked symmetrically about the centre.

@@ -40,12 +40,16 @@ impl Default for RenderOptions {
 /// A rendered picture before photometry: RGB in 0…1, row-major, `width × height`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearImage {
+    /// Width (px).
     pub width: u32,
+    /// Height (px).
     pub height: u32,
+    /// The pixels, row-major (index v · width + u).
     pub pixels: Vec<Colour>,
 }
 
 impl LinearImage {
+    /// A `width × height` picture filled with `fill`.
     pub fn new(width: u32, height: u32, fill: Colour) -> LinearImage {
         LinearImage {
             width,
@@ -54,6 +58,7 @@ impl LinearImage {
         }
     }
 
+    /// The pixel at column `u`, row `v` (0-based, v down).
     pub fn get(&self, u: u32, v: u32) -> Colour {
         self.pixels[(v * self.width + u) as usize]
     }
@@ -75,6 +80,7 @@ pub struct CameraRays {
 }
 
 impl CameraRays {
+    /// The undistorted ray of every (supersampled) pixel of `camera`; refuses a camera or options the renderer cannot use.
     pub fn new(camera: &CameraModel, opts: &RenderOptions) -> Result<CameraRays, SynthError> {
         validate(camera, opts)?;
         let w = camera.width_px as usize;
@@ -129,6 +135,7 @@ impl CameraRays {
         Ok(r)
     }
 
+    /// The camera the rays were computed for.
     pub fn camera(&self) -> &CameraModel {
         &self.camera
     }

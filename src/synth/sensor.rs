@@ -47,23 +47,35 @@ use rayon::prelude::*;
 /// The physical camera pipeline (see the module docs for each parameter's meaning).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorPipeline {
+    /// Irradiance falls as cos⁴ of the field angle (step 2).
     pub natural_vignetting: bool,
     /// Fraction (0…1) of the natural vignetting the processing corrects.
     pub shading_correction: f32,
+    /// Defocus blur σ at the image centre (px, step 3).
     pub focus_sigma_px: f32,
+    /// Growth of the defocus σ from the centre to the half diagonal along the tilt direction (px).
     pub focus_tilt_sigma_px: f32,
+    /// Direction of the focus tilt in the image (°, from +x towards +y).
     pub focus_tilt_direction_deg: f32,
+    /// How far red lies outward (blue inward) of green at the half diagonal (px, step 4).
     pub lateral_ca_px: f32,
+    /// The Bayer mosaic and its demosaicing; `None` = three full colour planes (step 5).
     pub bayer: Option<Demosaic>,
     /// Electrons at the exposure's white level.
     pub white_level_e: f32,
     /// Electrons at which a pixel saturates (≥ `white_level_e`).
     pub full_well_e: f32,
+    /// Read noise σ (electrons).
     pub read_noise_e: f32,
+    /// ADC resolution (bits).
     pub adc_bits: u32,
+    /// Chroma denoise: blur σ of the colour-difference planes (px, step 7).
     pub chroma_denoise_sigma_px: f32,
+    /// S-curve contrast c (slope 1 + c at mid-grey; 0 = none).
     pub tone_contrast: f32,
+    /// Unsharp-mask amount on luma (0 = none).
     pub sharpen_amount: f32,
+    /// Unsharp-mask Gaussian σ (px).
     pub sharpen_sigma_px: f32,
 }
 
