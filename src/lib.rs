@@ -3,17 +3,19 @@
 //! The library does all the work; the `tendon-bench` binary is a thin command-line layer over it.
 //! Each capability lives in its own module folder:
 //!
-//! - [`camera`]: the pinhole + distortion camera model.
+//! - [`camera`]: camera calibration, calibration files and their output set, undistortion.
+//! - [`lens`]: the pinhole + distortion camera model (plain types, below the OpenCV adapter).
 //! - [`capture`]: `init` and `capture`: from the bench (camera, video, image sequence) to a dataset.
 //! - [`cv`]: the one OpenCV adapter (all `opencv` calls; plain Rust types out).
 //! - [`design`]: geometric design optimisation of a module (Eqs 2.1–2.6) over the quasi-static model.
 //! - [`kinematics`]: robot/bladder descriptions, FK, Jacobian, IK on the bladder wall, pose error (Ch. 3.1–3.2).
-//! - [`input`]: reading the user's text files: size limits and UTF-8, errors naming file and line.
+//! - [`input`]: reading the user's text files (size limits, UTF-8, errors naming file and line)
+//!   and the one folder walker.
 //! - [`dataset`]: bench dataset format (manifest.csv, rig.toml) and `dataset check`.
 //! - [`fit`]: circle and arc fits (Kåsa Eqs 4.1–4.4, Taubin, Hyper, geometric LM) for bend angles.
 //! - [`measure`]: bend angles from a dataset's frames (segmentation, centre line, pattern mapping, fits).
 //! - [`mechanics`]: the tube moment, quasi-static and virtual-work models (dissertation Ch. 3).
-//! - [`numeric`]: quadrature and root finding shared by the models.
+//! - [`numeric`]: quadrature, root finding and medians shared by the crate.
 //! - [`report`]: self-contained HTML and Markdown reports.
 //! - [`reproduce`]: recomputes the dissertation's published figures and compares.
 //! - [`printing`]: the print-process model of the vertebrae (Eqs 2.7–2.11): predict, check, refit.
