@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Byte-for-byte comparison of the default session's outputs between two revisions: builds
-# `tendon-bench` (the dev profile the tests use, so its dependencies are already built) at BASE (default: the last commit, HEAD) in a temporary worktree and
-# in the working tree, runs `tendon-bench run --default-scale quick` with each into
-# target/compare/{base,head}, and compares every CSV, TOML, YAML and report.md they wrote.
-# Files that record the run itself (run records, timings, the tool's version) are listed as
-# "not compared". Exit status 0 when every compared file is identical, 1 otherwise.
+# `tendon-bench` at BASE (default HEAD) in a temporary worktree and in the working tree (the dev
+# profile the tests use, so the dependencies are already built), runs
+# `tendon-bench run --default-scale quick` with each into target/compare/{base,head}, and
+# compares every CSV, TOML, YAML, JSON, SVG, PNG, JPEG and report.md they wrote (report.md with
+# its output folder and stage times masked). The files that record the run itself (stage.json,
+# run.json, session.json: times, paths, the tool's version) and report.html (it embeds them) are
+# listed as "not compared". Exit status 0 when every compared file is identical, 1 otherwise.
 #
 # usage: scripts/compare_outputs.sh [BASE] [-- extra `run` arguments]
 #   scripts/compare_outputs.sh            # working tree against HEAD
@@ -34,7 +36,7 @@ echo "base $(git rev-parse --short "$base"), head $(git rev-parse --short HEAD)$
 python3 - "$work/base" "$work/head" <<'EOF'
 import pathlib, sys
 base, head = map(pathlib.Path, sys.argv[1:])
-compared = (".csv", ".toml", ".yml", ".yaml", ".md")
+compared = (".csv", ".toml", ".yml", ".yaml", ".md", ".json", ".svg", ".png", ".jpg")
 # Files whose content is the run itself: when, how long, which build.
 run_records = {"stage.json", "run.json", "session.json", "report.html"}
 def mask(b, d):
