@@ -8,5 +8,8 @@ cd "$(dirname "$0")/.."
 cargo fmt --check
 # Gates lints: fails on any clippy warning in the library, binary, tests, examples or benches.
 cargo clippy --all-targets --quiet -- -D warnings
-cargo test --all-targets --quiet "$@"
+# Unit tests of the library, the integration tests (tests/it: one binary, it runs the real
+# `tendon-bench`) and the benchmarks run once each in test mode. (The binary has no unit tests of
+# its own: `test = false` in Cargo.toml.)
+cargo test --tests --benches --quiet "$@"
 cargo test --doc --quiet
