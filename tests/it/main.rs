@@ -18,6 +18,7 @@ mod capture;
 mod cli_conventions;
 mod cli_kinematics;
 mod cli_model;
+mod code_shape;
 mod derivatives;
 mod fuzz_parsers;
 mod kinematics;
