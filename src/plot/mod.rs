@@ -1,12 +1,25 @@
-//! Charts (line, scatter, error-bar series) rendered to SVG and PNG with `plotters`.
+//! Charts (line, scatter, error-bar series) rendered to SVG and PNG.
 //!
 //! This module owns chart rendering only; callers describe a [`Chart`] in plain data and get SVG
-//! text or PNG bytes back. Text in PNGs uses the bundled DejaVu Sans (Bitstream Vera licence,
-//! `DejaVuSans-LICENSE.txt` beside it), registered with plotters' `ab_glyph` backend, so no system
-//! fonts are needed. Every chart in the crate should go through here.
+//! text or PNG bytes back. One layout feeds both renderers, so the SVG and the PNG
+//! look the same: a light grid, ticks labelled with the decimals their step needs, the legend
+//! below the plot area (never over the data). Text is measured with the metrics of the bundled
+//! DejaVu Sans (Bitstream Vera licence, `DejaVuSans-LICENSE.txt` beside it); the SVG asks the
+//! viewer for that font, the PNG rasterises its glyphs through plotters' `ab_glyph` backend, so
+//! no system fonts are needed. Every chart in the crate should go through here.
+//!
+//! The SVG is meant to be checked as well as looked at: every series is a
+//! `<g class="series line|dashed|points">` with `data-label`, `data-points` (its points in data
+//! units, `x,y` pairs) and the caller's [`Series::data`] attributes; every error bar is a
+//! `<g class="errbar" data-x data-y data-low data-high>`; the plot area is
+//! `<rect class="plot-frame">` with its data ranges (`data-x-min` … `data-y-max`), so a test can
+//! map drawn pixels back to data units.
+
+pub mod font;
+mod layout;
+mod render;
 
 use crate::output::{write_atomic, OutputError};
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -14,24 +27,6 @@ use thiserror::Error;
 
 static FONT: &[u8] = include_bytes!("DejaVuSans.ttf");
 
-/// Matplotlib's "tab10" colours: distinct and readable on white.
-const PALETTE: [(u8, u8, u8); 10] = [
-    (31, 119, 180),
-    (255, 127, 14),
-    (44, 160, 44),
-    (214, 39, 40),
-    (148, 103, 189),
-    (140, 86, 75),
-    (227, 119, 194),
-    (127, 127, 127),
-    (188, 189, 34),
-    (23, 190, 207),
-];
-
-fn colour(i: usize) -> RGBAColor {
-    let (r, g, b) = PALETTE[i % PALETTE.len()];
-    RGBColor(r, g, b).to_rgba()
-}
 static REGISTER: Once = Once::new();
 
 /// Registers the bundled font for plotters (idempotent). Call before any plotters text.
@@ -51,8 +46,15 @@ pub fn ensure_fonts() {
 /// A chart could not be drawn or written.
 #[derive(Debug, Error)]
 pub enum PlotError {
+    /// The renderer failed.
     #[error("drawing chart '{title}': {message}")]
-    Draw { title: String, message: String },
+    Draw {
+        /// The chart's title.
+        title: String,
+        /// What failed.
+        message: String,
+    },
+    /// The file could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
 }
@@ -60,50 +62,59 @@ pub enum PlotError {
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SeriesKind {
+    /// A solid line through the points in order.
     Line,
+    /// A dashed line through the points in order.
     DashedLine,
+    /// A dot per point (with vertical error bars when the series has `y_range`).
     Points,
 }
 
 /// One data series.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
+    /// Legend text (empty: no legend entry).
     pub label: String,
+    /// How it is drawn.
     pub kind: SeriesKind,
+    /// The points in data units; a non-finite point is not drawn (and breaks a line).
     pub points: Vec<(f64, f64)>,
     /// Vertical error bars (low, high) per point, drawn with [`SeriesKind::Points`].
     pub y_range: Option<Vec<(f64, f64)>>,
     /// Index into the palette.
     pub colour: usize,
+    /// `data-*` attributes of the series' SVG group (name without `data-`, value), e.g. a
+    /// model curve's kind and domain, for checks of the drawn page.
+    pub data: Vec<(String, String)>,
 }
 
 impl Series {
+    fn new(
+        label: impl Into<String>,
+        kind: SeriesKind,
+        points: Vec<(f64, f64)>,
+        colour: usize,
+    ) -> Series {
+        Series {
+            label: label.into(),
+            kind,
+            points,
+            y_range: None,
+            colour,
+            data: Vec::new(),
+        }
+    }
+    /// A solid line.
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
-        Series {
-            label: label.into(),
-            kind: SeriesKind::Line,
-            points,
-            y_range: None,
-            colour,
-        }
+        Series::new(label, SeriesKind::Line, points, colour)
     }
+    /// A dashed line.
     pub fn dashed(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
-        Series {
-            label: label.into(),
-            kind: SeriesKind::DashedLine,
-            points,
-            y_range: None,
-            colour,
-        }
+        Series::new(label, SeriesKind::DashedLine, points, colour)
     }
+    /// Dots.
     pub fn points(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
-        Series {
-            label: label.into(),
-            kind: SeriesKind::Points,
-            points,
-            y_range: None,
-            colour,
-        }
+        Series::new(label, SeriesKind::Points, points, colour)
     }
     /// Points with vertical bars from `low` to `high`.
     pub fn error_bars(
@@ -113,27 +124,41 @@ impl Series {
         colour: usize,
     ) -> Series {
         Series {
-            label: label.into(),
-            kind: SeriesKind::Points,
-            points,
             y_range: Some(y_range),
-            colour,
+            ..Series::new(label, SeriesKind::Points, points, colour)
         }
+    }
+    /// Adds a `data-{key}` attribute to the series' SVG group.
+    pub fn with_data(mut self, key: impl Into<String>, value: impl Into<String>) -> Series {
+        self.data.push((key.into(), value.into()));
+        self
     }
 }
 
 /// A 2-D chart.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chart {
+    /// Title above the plot.
     pub title: String,
+    /// x-axis title.
     pub x_label: String,
+    /// y-axis title.
     pub y_label: String,
+    /// The series, drawn in order.
     pub series: Vec<Series>,
+    /// Width of the picture (px).
     pub width_px: u32,
+    /// Height of the picture (px); it grows when the legend needs more room than the plot can
+    /// give (the plot keeps at least half of it).
     pub height_px: u32,
+    /// The x ticks and their labels, instead of evenly spaced numbers (e.g. view numbers).
+    pub x_ticks: Option<Vec<(f64, String)>>,
+    /// `data-*` attributes of the SVG's root element.
+    pub data: Vec<(String, String)>,
 }
 
 impl Chart {
+    /// An empty 800 × 520 chart.
     pub fn new(
         title: impl Into<String>,
         x_label: impl Into<String>,
@@ -146,14 +171,24 @@ impl Chart {
             series: Vec::new(),
             width_px: 800,
             height_px: 520,
+            x_ticks: None,
+            data: Vec::new(),
         }
     }
 
+    /// Adds a series.
     pub fn with(mut self, s: Series) -> Chart {
         self.series.push(s);
         self
     }
 
+    /// Adds a `data-{key}` attribute to the SVG's root element.
+    pub fn with_data(mut self, key: impl Into<String>, value: impl Into<String>) -> Chart {
+        self.data.push((key.into(), value.into()));
+        self
+    }
+
+    /// The data ranges drawn: every finite point and error bar, padded by 5 % on each side.
     fn bounds(&self) -> ((f64, f64), (f64, f64)) {
         let mut xs = (f64::INFINITY, f64::NEG_INFINITY);
         let mut ys = (f64::INFINITY, f64::NEG_INFINITY);
@@ -162,142 +197,50 @@ impl Chart {
                 if x.is_finite() && y.is_finite() {
                     xs = (xs.0.min(x), xs.1.max(x));
                     ys = (ys.0.min(y), ys.1.max(y));
-                }
-                if let Some((lo, hi)) = s.y_range.as_ref().and_then(|r| r.get(i)) {
-                    if lo.is_finite() && hi.is_finite() {
-                        ys = (ys.0.min(*lo), ys.1.max(*hi));
+                    if let Some((lo, hi)) = s.y_range.as_ref().and_then(|r| r.get(i)) {
+                        if lo.is_finite() && hi.is_finite() {
+                            ys = (ys.0.min(*lo), ys.1.max(*hi));
+                        }
                     }
                 }
+            }
+        }
+        if let Some(t) = &self.x_ticks {
+            for (x, _) in t {
+                xs = (xs.0.min(*x), xs.1.max(*x));
             }
         }
         let pad = |(a, b): (f64, f64)| {
             if !a.is_finite() {
                 return (0.0, 1.0);
             }
-            let w = (b - a).abs().max(1e-9);
+            let w = (b - a).abs().max(1e-9 * a.abs().max(b.abs())).max(1e-12);
             (a - 0.05 * w, b + 0.05 * w)
         };
         (pad(xs), pad(ys))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>
-    where
-        DB::ErrorType: 'static,
-    {
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let ((x0, x1), (y0, y1)) = self.bounds();
-        let mut chart = ChartBuilder::on(&root)
-            .caption(&self.title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc(&self.x_label)
-            .y_desc(&self.y_label)
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        for s in self.series.iter().filter(|s| !s.points.is_empty()) {
-            let colour = colour(s.colour);
-            let pts: Vec<(f64, f64)> = s
-                .points
-                .iter()
-                .copied()
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .collect();
-            let legend_colour = colour;
-            match s.kind {
-                SeriesKind::Line => chart
-                    .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-                    .map_err(|e| e.to_string())?
-                    .label(&s.label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], legend_colour.stroke_width(2))
-                    }),
-                SeriesKind::DashedLine => chart
-                    .draw_series(DashedLineSeries::new(pts, 6, 4, colour.stroke_width(2)))
-                    .map_err(|e| e.to_string())?
-                    .label(&s.label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], legend_colour.stroke_width(1))
-                    }),
-                SeriesKind::Points => {
-                    if let Some(r) = &s.y_range {
-                        let bars: Vec<_> = s
-                            .points
-                            .iter()
-                            .zip(r)
-                            .filter(|((x, y), (lo, hi))| {
-                                x.is_finite() && y.is_finite() && lo.is_finite() && hi.is_finite()
-                            })
-                            .map(|(&(x, y), &(lo, hi))| {
-                                ErrorBar::new_vertical(x, lo, y, hi, colour.filled(), 6)
-                            })
-                            .collect();
-                        chart.draw_series(bars).map_err(|e| e.to_string())?;
-                    }
-                    chart
-                        .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
-                        .map_err(|e| e.to_string())?
-                        .label(&s.label)
-                        .legend(move |(x, y)| Circle::new((x + 9, y), 3, legend_colour.filled()))
-                }
-            };
+    fn err(&self, message: String) -> PlotError {
+        PlotError::Draw {
+            title: self.title.clone(),
+            message,
         }
-        if self.series.iter().any(|s| !s.label.is_empty()) {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .draw()
-                .map_err(|e| e.to_string())?;
-        }
-        root.present().map_err(|e| e.to_string())?;
-        Ok(())
     }
 
     /// SVG text of the chart.
     pub fn to_svg(&self) -> Result<String, PlotError> {
-        ensure_fonts();
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, (self.width_px, self.height_px))
-                .into_drawing_area();
-            self.draw(root).map_err(|message| PlotError::Draw {
-                title: self.title.clone(),
-                message,
-            })?;
-        }
-        Ok(s)
+        Ok(render::svg(&self.layout(), &self.data))
     }
 
-    /// PNG bytes of the chart.
+    /// PNG bytes of the chart (the same layout as the SVG).
     pub fn to_png(&self) -> Result<Vec<u8>, PlotError> {
-        ensure_fonts();
-        let (w, h) = (self.width_px, self.height_px);
-        let mut buf = vec![255u8; (w * h * 3) as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-            self.draw(root).map_err(|message| PlotError::Draw {
-                title: self.title.clone(),
-                message,
-            })?;
-        }
-        let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| PlotError::Draw {
-            title: self.title.clone(),
-            message: "bitmap size".into(),
-        })?;
+        let l = self.layout();
+        let buf = render::rgb(&l).map_err(|m| self.err(m))?;
+        let img = image::RgbImage::from_raw(l.width, l.height, buf)
+            .ok_or_else(|| self.err("bitmap size".into()))?;
         let mut png = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-            .map_err(|e| PlotError::Draw {
-                title: self.title.clone(),
-                message: e.to_string(),
-            })?;
+            .map_err(|e| self.err(e.to_string()))?;
         Ok(png)
     }
 
@@ -334,5 +277,29 @@ mod tests {
         assert_eq!(img.dimensions(), (800, 520));
         // Something other than white was drawn.
         assert!(img.pixels().filter(|p| p.0 != [255, 255, 255]).count() > 1000);
+    }
+
+    #[test]
+    fn the_svg_carries_series_points_error_bars_and_the_frame() {
+        let c = Chart::new("t", "x", "y")
+            .with_data("figure", "1")
+            .with(Series::line("model", vec![(0.0, 0.0), (2.0, 3.0)], 0).with_data("kind", "model"))
+            .with(Series::error_bars(
+                "measured",
+                vec![(1.0, 1.5), (f64::NAN, 1.0), (2.0, 2.5)],
+                vec![(1.0, 2.0), (0.0, 2.0), (2.5, 2.5)],
+                1,
+            ));
+        let svg = c.to_svg().unwrap();
+        assert!(svg.contains("<svg xmlns") && svg.contains("data-figure=\"1\""));
+        assert!(svg.contains(
+            "<g class=\"series line\" data-label=\"model\" data-points=\"0,0 2,3\" data-kind=\"model\">"
+        ));
+        assert!(svg.contains("data-points=\"1,1.5 2,2.5\""), "{svg}");
+        assert_eq!(svg.matches("<g class=\"errbar\"").count(), 2);
+        assert!(svg.contains("<rect class=\"plot-frame\""));
+        // The grid and the legend below the plot.
+        assert!(svg.contains("<g class=\"grid\">") && svg.contains("<g class=\"legend\">"));
+        assert_eq!(svg.matches("class=\"legend-label\"").count(), 2);
     }
 }

@@ -105,6 +105,13 @@ fn anchor(s: &str) -> String {
         .join("-")
 }
 
+/// The figure's `data-file` attribute: where the figure's file is (relative to the report).
+fn file_attr(file: &Option<String>) -> String {
+    file.as_ref()
+        .map(|f| format!(" data-file=\"{}\"", esc(f)))
+        .unwrap_or_default()
+}
+
 /// Strips an SVG's XML prologue so it can be inlined in HTML.
 fn inline_svg(svg: &str) -> &str {
     let s = svg.trim_start();
@@ -188,19 +195,21 @@ impl Document {
                         h.push_str("</ul>\n");
                     }
                     Block::Table(t) => h.push_str(&table_html(t)),
-                    Block::Svg { svg, caption, .. } => {
+                    Block::Svg { svg, caption, file } => {
                         let _ = writeln!(
                             h,
-                            "<figure class=\"plot\">{}<figcaption>{}</figcaption></figure>",
+                            "<figure class=\"plot\"{}>{}<figcaption>{}</figcaption></figure>",
+                            file_attr(file),
                             inline_svg(svg),
                             esc(caption)
                         );
                     }
-                    Block::Png { png, caption, .. } => {
+                    Block::Png { png, caption, file } => {
                         let b64 = base64::engine::general_purpose::STANDARD.encode(png);
                         let _ = writeln!(
                             h,
-                            "<figure class=\"picture\"><img alt=\"{}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>",
+                            "<figure class=\"picture\"{}><img alt=\"{}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>",
+                            file_attr(file),
                             esc(caption),
                             esc(caption)
                         );
@@ -322,7 +331,10 @@ mod tests {
                 && h.contains("a&amp;b")
                 && h.contains("0.123")
         );
-        assert!(h.contains("<figure class=\"plot\"><svg width") && !h.contains("<?xml"));
+        assert!(
+            h.contains("<figure class=\"plot\" data-file=\"a.svg\"><svg width")
+                && !h.contains("<?xml")
+        );
         assert!(h.contains("data:image/png;base64,AQID"));
         assert!(
             !h.contains("http://") && !h.contains("https://"),

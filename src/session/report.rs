@@ -3,7 +3,7 @@
 //! `validate/curves.json` ([`super::curves`]) — so a re-run that skips every stage reports the
 //! same, and nothing is re-fitted here.
 
-use super::curves::{CurvePoint, CurveSet, CURVES_FILE};
+use super::curves::{CurvePoint, CurveSet, ModelCurve, CURVES_FILE};
 use super::pipeline::SessionOutcome;
 use super::record::StageStatus;
 use crate::camera::read_calibration;
@@ -312,6 +312,20 @@ impl StageCurves {
     }
 }
 
+/// A model curve's series tagged for the page's checks: `data-kind` (`model` for the part
+/// inside the domain, `extrapolated` beyond), the dataset, the joint and the curve's domain
+/// (`data-tension-min-n`, `data-tension-max-n`, `data-bend-min-deg`, `data-bend-max-deg`).
+fn tag_curve(s: Series, kind: &str, c: &ModelCurve) -> Series {
+    let d = &c.domain;
+    s.with_data("kind", kind)
+        .with_data("dataset", &c.dataset)
+        .with_data("joint", c.joint.to_string())
+        .with_data("tension-min-n", d.tension_min_n.to_string())
+        .with_data("tension-max-n", d.tension_max_n.to_string())
+        .with_data("bend-min-deg", d.bend_min_deg.to_string())
+        .with_data("bend-max-deg", d.bend_max_deg.to_string())
+}
+
 /// Adds the model curves of `dataset` to `chart` (solid inside their domain, dashed and
 /// labelled "extrapolated" beyond) and returns the caption's sentences about them.
 fn add_model_curves(chart: &mut Chart, dataset: &str, curves: &StageCurves) -> Vec<String> {
@@ -332,19 +346,24 @@ fn add_model_curves(chart: &mut Chart, dataset: &str, curves: &StageCurves) -> V
             let xy = |v: &[CurvePoint]| -> Vec<(f64, f64)> {
                 v.iter().map(|p| (p.tension_n, p.bend_deg)).collect()
             };
-            chart
-                .series
-                .push(Series::line(label.clone(), xy(&c.points), colour));
+            chart.series.push(tag_curve(
+                Series::line(label.clone(), xy(&c.points), colour),
+                "model",
+                c,
+            ));
             for (part, side) in [
                 (&c.extrapolated_below, "below"),
                 (&c.extrapolated_above, "above"),
             ] {
                 if part.len() >= 2 {
-                    chart.series.push(Series::dashed(
-                        format!("{label}, extrapolated {side} the measured angles"),
-                        xy(part),
-                        colour,
-                    ));
+                    chart.series.push(
+                        tag_curve(
+                            Series::dashed(format!("{label}, extrapolated"), xy(part), colour),
+                            "extrapolated",
+                            c,
+                        )
+                        .with_data("side", side),
+                    );
                 }
             }
             notes.push(format!(
@@ -469,12 +488,11 @@ fn measured_chart(
                 (r.bend_deg - s, r.bend_deg + s)
             })
             .collect();
-        chart = chart.with(Series::error_bars(
-            format!("joint {j} measured (±1σ)"),
-            pts,
-            bars,
-            j - 1,
-        ));
+        chart = chart.with(
+            Series::error_bars(format!("joint {j} measured (±1σ)"), pts, bars, j - 1)
+                .with_data("kind", "measured")
+                .with_data("joint", j.to_string()),
+        );
         if !truth.is_empty() {
             // Mean of the rendered angles per tension (over the cases).
             let mut by_t: BTreeMap<i64, (f64, f64, usize)> = BTreeMap::new();
@@ -490,11 +508,10 @@ fn measured_chart(
                 }
             }
             let tp: Vec<(f64, f64)> = by_t.values().map(|(t, s, n)| (*t, s / *n as f64)).collect();
-            chart = chart.with(Series::dashed(
-                format!("joint {j} truth (case mean)"),
-                tp,
-                j - 1,
-            ));
+            chart = chart.with(
+                Series::dashed(format!("joint {j} truth (case mean)"), tp, j - 1)
+                    .with_data("kind", "truth"),
+            );
         }
     }
     chart

@@ -160,6 +160,15 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     let shot_path = test_output_dir("run_session").join("report.png");
     std::fs::write(&shot_path, &shot).unwrap();
     assert!(shot.len() > 10_000, "screenshot {} bytes", shot.len());
+    check_charts_at_1280(&mut b, out);
+    // The whole report at 1400 px, for a person to look at.
+    let wide = b.full_page_screenshot(1400).unwrap();
+    std::fs::write(
+        test_output_dir("run_session").join("report-1400.png"),
+        &wide,
+    )
+    .unwrap();
+    assert!(wide.len() > 10_000, "screenshot {} bytes", wide.len());
     // The print layout: print media applies the print stylesheet (a white page, wide tables
     // wrapped, not scrolled) and the page prints to a PDF (written beside the screenshot).
     b.call(
@@ -209,6 +218,119 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     ] {
         assert!(md.contains(needle), "report.md lacks {needle}");
     }
+}
+
+/// The chart checks of the report at a 1280 px wide viewport, written to
+/// `chart-checks.json` beside the screenshots:
+/// - every point of every solid model curve (`data-points`, and the drawn polyline mapped back
+///   through the plot frame) lies inside the curve's declared domain (tolerances
+///   `browser::DOMAIN_TOL_REL`, `browser::DRAWN_TOL_PX`); every dashed part is labelled
+///   "extrapolated" and lies outside the domain but for the point joining the solid part; every
+///   curve of `fit-modulus/curves.json` and `validate/curves.json` is drawn;
+/// - every measured point has its error bar element;
+/// - no two text boxes of a figure (SVG texts and the caption) overlap by more than
+///   `browser::TEXT_OVERLAP_PX` in both directions — but for the pictures the calibrate stage
+///   draws itself (`calibrate/…`, outside the report's code), whose overlaps are listed;
+/// - the page does not scroll sideways: `scrollWidth` ≤ 1280 and no element outside a
+///   scrolling box reaches beyond 1280 px.
+fn check_charts_at_1280(b: &mut Browser, out: &Path) {
+    use tendon_bench::session::curves::CurveSet;
+    b.set_viewport(1280, 2000).unwrap();
+    let charts = b.eval(&browser::check_charts_js()).unwrap();
+    std::fs::write(
+        test_output_dir("run_session").join("chart-checks.json"),
+        serde_json::to_string_pretty(&charts).unwrap(),
+    )
+    .unwrap();
+    let charts = charts.as_array().unwrap();
+    let (mut curves, mut curve_points, mut drawn_points, mut dashed) = (0, 0, 0, 0);
+    let (mut measured, mut measured_points, mut texts) = (0, 0, 0);
+    let mut stage_overlaps = Vec::new();
+    for c in charts {
+        for m in c["models"].as_array().unwrap() {
+            assert!(
+                m["outside"].as_array().unwrap().is_empty()
+                    && m["drawnOutside"].as_array().unwrap().is_empty(),
+                "model curve point outside its domain in figure {}: {m}",
+                c["index"]
+            );
+            assert_eq!(m["dashed"], false, "solid model curve drawn dashed: {m}");
+            assert!(m["points"].as_u64().unwrap() >= 2, "{m}");
+            curves += 1;
+            curve_points += m["points"].as_u64().unwrap();
+            drawn_points += m["drawn"].as_u64().unwrap();
+        }
+        for e in c["extrapolated"].as_array().unwrap() {
+            assert!(
+                e["inside"].as_array().unwrap().is_empty()
+                    && e["dashed"] == true
+                    && e["labelled"] == true,
+                "extrapolated part inside its domain, solid or unlabelled: {e}"
+            );
+            dashed += 1;
+        }
+        for m in c["measured"].as_array().unwrap() {
+            let n = m["points"].as_u64().unwrap();
+            assert!(
+                m["missing"].as_array().unwrap().is_empty()
+                    && m["bars"].as_u64() == Some(n)
+                    && m["dots"].as_u64() == Some(n)
+                    && m["empty"] == 0,
+                "measured points without their error bar in figure {}: {m}",
+                c["index"]
+            );
+            measured += 1;
+            measured_points += n;
+        }
+        texts += c["texts"].as_u64().unwrap();
+        let overlaps = c["overlaps"].as_array().unwrap();
+        if c["file"]
+            .as_str()
+            .is_some_and(|f| f.starts_with("calibrate/"))
+        {
+            if !overlaps.is_empty() {
+                stage_overlaps.push(format!("{}: {overlaps:?}", c["file"]));
+            }
+        } else {
+            assert!(
+                overlaps.is_empty(),
+                "overlapping text in figure {} ({}): {overlaps:?}",
+                c["index"],
+                c["caption"]
+            );
+        }
+    }
+    // Every curve the model stages wrote is drawn, in some chart, inside its domain.
+    for stage in ["fit-modulus", "validate"] {
+        let set = CurveSet::read(&out.join(stage).join("curves.json")).unwrap();
+        for k in &set.curves {
+            assert!(
+                charts.iter().any(|c| c["models"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|m| m["dataset"] == k.dataset.as_str() && m["joint"] == k.joint)),
+                "{stage}: curve of {} joint {} not drawn",
+                k.dataset,
+                k.joint
+            );
+        }
+    }
+    assert!(
+        curves >= 5 && measured >= 6 && dashed >= 1,
+        "{curves} curves, {measured} measured series, {dashed} dashed"
+    );
+    let overflow = b
+        .eval(&browser::OVERFLOW_JS.replace("{width}", "1280"))
+        .unwrap();
+    eprintln!(
+        "chart checks at 1280 px: {curves} model curves ({curve_points} points, {drawn_points} drawn vertices) inside their domains, {dashed} extrapolated parts, {measured} measured series with {measured_points} points each with its error bar, {texts} text boxes without overlap; stage pictures with overlapping text: {stage_overlaps:?}; page {overflow}"
+    );
+    assert!(
+        overflow["scrollWidth"].as_f64().unwrap() <= 1280.0
+            && overflow["wide"].as_array().unwrap().is_empty(),
+        "the page scrolls sideways at 1280 px: {overflow}"
+    );
 }
 
 /// report.md of the quick default session, its paths replaced by `<OUT>` and the stage times by
