@@ -34,8 +34,13 @@ pub(crate) enum Item {
         width: f64,
         dash: Option<(f64, f64)>,
     },
-    /// A filled circle.
-    Dot { c: (f64, f64), r: f64, colour: Rgb },
+    /// A circle, filled or (`open`) outlined on white.
+    Dot {
+        c: (f64, f64),
+        r: f64,
+        colour: Rgb,
+        open: bool,
+    },
     /// A rectangle, filled and/or outlined.
     Rect {
         class: &'static str,
@@ -114,21 +119,19 @@ pub(crate) fn decimals(step: f64) -> usize {
 }
 
 /// A tick label: `v` with the decimals of `step` ("100", "0.25", never "100.0" for a step of
-/// 20), in scientific notation for very large or very small steps.
+/// 20; "−0.4" with a minus sign), in scientific notation for very large or very small steps.
 pub(crate) fn tick_label(v: f64, step: f64) -> String {
     if !(1e-5..1e6).contains(&step) {
         return format!("{v:.1e}");
     }
     let d = decimals(step);
     let s = format!("{v:.d$}");
-    // "-0" and "-0.00" read as zero.
-    if s.trim_start_matches('-')
-        .chars()
-        .all(|c| c == '0' || c == '.')
-    {
-        s.trim_start_matches('-').to_string()
+    // "-0" and "-0.00" read as zero; a negative number gets a minus sign, not a hyphen.
+    let digits = s.trim_start_matches('-');
+    if s.starts_with('-') && !digits.chars().all(|c| c == '0' || c == '.') {
+        format!("\u{2212}{digits}")
     } else {
-        s
+        digits.to_string()
     }
 }
 
@@ -488,6 +491,7 @@ fn series_items(items: &mut Vec<Item>, s: &Series, frame: &Frame) {
         SeriesKind::Line => "line",
         SeriesKind::DashedLine => "dashed",
         SeriesKind::Points => "points",
+        SeriesKind::OpenPoints => "open-points",
     };
     let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(finite).collect();
     let mut data = vec![
@@ -520,7 +524,7 @@ fn series_items(items: &mut Vec<Item>, s: &Series, frame: &Frame) {
                 }
             }
         }
-        SeriesKind::Points => {
+        SeriesKind::Points | SeriesKind::OpenPoints => {
             for (i, p) in s.points.iter().enumerate() {
                 if !finite(p) {
                     continue;
@@ -558,6 +562,7 @@ fn series_items(items: &mut Vec<Item>, s: &Series, frame: &Frame) {
                     c: (cx, cy),
                     r: 3.0,
                     colour,
+                    open: s.kind == SeriesKind::OpenPoints,
                 });
             }
         }
@@ -575,7 +580,7 @@ fn legend_symbol(items: &mut Vec<Item>, s: &Series, x: f64, y: f64) {
             width: 2.0,
             dash: (s.kind == SeriesKind::DashedLine).then_some((6.0, 4.0)),
         }),
-        SeriesKind::Points => {
+        SeriesKind::Points | SeriesKind::OpenPoints => {
             let c = x + LEGEND_SYMBOL / 2.0;
             if s.y_range.is_some() {
                 items.push(Item::Line {
@@ -589,6 +594,7 @@ fn legend_symbol(items: &mut Vec<Item>, s: &Series, x: f64, y: f64) {
                 c: (c, y),
                 r: 3.0,
                 colour,
+                open: s.kind == SeriesKind::OpenPoints,
             });
         }
     }
@@ -606,6 +612,7 @@ mod tests {
         assert_eq!(tick_label(0.25, 0.05), "0.25");
         assert_eq!(tick_label(-0.0, 0.1), "0.0");
         assert_eq!(tick_label(1.5, 0.5), "1.5");
+        assert_eq!(tick_label(-0.4, 0.2), "−0.4");
         assert_eq!(ticks(-0.3, 1.1, 0.5), vec![0.0, 0.5, 1.0]);
         assert_eq!(decimals(0.02), 2);
         assert_eq!(next_step(2.0), 5.0);

@@ -68,6 +68,9 @@ pub enum SeriesKind {
     DashedLine,
     /// A dot per point (with vertical error bars when the series has `y_range`).
     Points,
+    /// An open circle per point (with error bars as [`SeriesKind::Points`]): the same kind of
+    /// data as a filled series beside it, set apart (e.g. compared with an extrapolated model).
+    OpenPoints,
 }
 
 /// One data series.
@@ -115,6 +118,18 @@ impl Series {
     /// Dots.
     pub fn points(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
         Series::new(label, SeriesKind::Points, points, colour)
+    }
+    /// Open circles (see [`SeriesKind::OpenPoints`]) with vertical bars from `low` to `high`.
+    pub fn open_error_bars(
+        label: impl Into<String>,
+        points: Vec<(f64, f64)>,
+        y_range: Vec<(f64, f64)>,
+        colour: usize,
+    ) -> Series {
+        Series {
+            y_range: Some(y_range),
+            ..Series::new(label, SeriesKind::OpenPoints, points, colour)
+        }
     }
     /// Points with vertical bars from `low` to `high`.
     pub fn error_bars(

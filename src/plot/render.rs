@@ -80,14 +80,22 @@ pub(crate) fn svg(l: &Layout, data: &[(String, String)]) -> String {
                 c: (x, y),
                 r,
                 colour,
+                open,
             } => {
+                let paint = if *open {
+                    format!(
+                        "fill=\"#ffffff\" stroke=\"{}\" stroke-width=\"1.5\"",
+                        hex(*colour)
+                    )
+                } else {
+                    format!("fill=\"{}\"", hex(*colour))
+                };
                 let _ = writeln!(
                     s,
-                    "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"{}\"/>",
+                    "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" {paint}/>",
                     c(*x),
                     c(*y),
-                    num(*r),
-                    hex(*colour)
+                    num(*r)
                 );
             }
             Item::Rect {
@@ -217,13 +225,22 @@ fn draw_shapes(l: &Layout, buf: &mut [u8]) -> Result<(), String> {
                     .map_err(e)?;
                 }
             }
-            Item::Dot { c, r, colour: col } => {
-                root.draw(&Circle::new(
-                    ipt(*c),
-                    r.round() as i32,
-                    colour(*col).filled(),
-                ))
-                .map_err(e)?;
+            Item::Dot {
+                c,
+                r,
+                colour: col,
+                open,
+            } => {
+                let r = r.round() as i32;
+                if *open {
+                    root.draw(&Circle::new(ipt(*c), r, WHITE.filled()))
+                        .map_err(e)?;
+                    root.draw(&Circle::new(ipt(*c), r, colour(*col).stroke_width(1)))
+                        .map_err(e)?;
+                } else {
+                    root.draw(&Circle::new(ipt(*c), r, colour(*col).filled()))
+                        .map_err(e)?;
+                }
             }
             Item::Rect {
                 x,

@@ -3,7 +3,7 @@
 //! `validate/curves.json` ([`super::curves`]) — so a re-run that skips every stage reports the
 //! same, and nothing is re-fitted here.
 
-use super::curves::{CurvePoint, CurveSet, ModelCurve, CURVES_FILE};
+use super::curves::{CurvePoint, CurveSet, ModelCurve, OmittedCurve, CURVES_FILE};
 use super::pipeline::SessionOutcome;
 use super::record::StageStatus;
 use crate::camera::read_calibration;
@@ -130,7 +130,7 @@ pub fn build_report(o: &SessionOutcome) -> Document {
         doc.sections.push(s);
     }
     doc.sections.extend(datasets);
-    modulus_sections(&mut doc, o);
+    modulus_sections(&mut doc, o, &curves);
     doc
 }
 
@@ -326,23 +326,106 @@ fn tag_curve(s: Series, kind: &str, c: &ModelCurve) -> Series {
         .with_data("bend-max-deg", d.bend_max_deg.to_string())
 }
 
-/// Adds the model curves of `dataset` to `chart` (solid inside their domain, dashed and
-/// labelled "extrapolated" beyond) and returns the caption's sentences about them.
-fn add_model_curves(chart: &mut Chart, dataset: &str, curves: &StageCurves) -> Vec<String> {
-    let mut notes = Vec::new();
-    let multi = curves
+/// How a model curve is labelled and coloured in a chart.
+type CurveStyle<'a> = &'a dyn Fn(&ModelCurve) -> (String, usize);
+
+/// The dataset charts' style: per joint (label "joint j model", the joint's colour) for a
+/// multi-joint dataset, the model's name in brown for a single module.
+fn dataset_curve_style(multi: bool) -> impl Fn(&ModelCurve) -> (String, usize) {
+    move |c: &ModelCurve| {
+        if multi {
+            (format!("joint {} {}", c.joint, c.model), c.joint - 1)
+        } else {
+            (c.model.clone(), 5)
+        }
+    }
+}
+
+/// True when a model curve of `dataset` is for a joint other than the first.
+fn has_multi_joint_curves(dataset: &str, curves: &StageCurves) -> bool {
+    curves
         .sets
         .iter()
         .flat_map(|s| s.of(dataset).0)
-        .any(|c| c.joint > 1);
+        .any(|c| c.joint > 1)
+}
+
+/// What became of one model curve in a chart, for its caption.
+enum CurveNote<'a> {
+    /// Drawn: solid over its domain, dashed beyond where extrapolated.
+    Drawn(&'a ModelCurve),
+    /// Not drawn, with the reason.
+    Omitted(&'a OmittedCurve),
+}
+
+impl CurveNote<'_> {
+    /// The caption's sentence; `joint` names the joint (multi-joint datasets).
+    fn sentence(&self, joint: bool) -> String {
+        let who = |j: usize| {
+            if joint && j > 0 {
+                format!("joint {j}: ")
+            } else {
+                String::new()
+            }
+        };
+        match self {
+            CurveNote::Drawn(c) => format!(
+                "{}{} drawn solid over {:.2}–{:.2} N ({:.1}–{:.1}°), where its parameters were identified and the data lie{}.",
+                who(c.joint),
+                c.model,
+                c.domain.tension_min_n,
+                c.domain.tension_max_n,
+                c.domain.bend_min_deg,
+                c.domain.bend_max_deg,
+                if c.extrapolated_below.len() + c.extrapolated_above.len() >= 2 {
+                    "; dashed beyond: extrapolated"
+                } else {
+                    ""
+                }
+            ),
+            CurveNote::Omitted(m) => format!(
+                "{}{} not drawn: {}.",
+                who(if m.joint > 1 { m.joint } else { 0 }),
+                m.model,
+                m.reason
+            ),
+        }
+    }
+
+    /// A short form naming only the ranges (the caption names the model once).
+    fn short(&self, what: &str) -> String {
+        match self {
+            CurveNote::Drawn(c) => format!(
+                "{what}: solid over {:.2}–{:.2} N ({:.1}–{:.1}°){}.",
+                c.domain.tension_min_n,
+                c.domain.tension_max_n,
+                c.domain.bend_min_deg,
+                c.domain.bend_max_deg,
+                if c.extrapolated_below.len() + c.extrapolated_above.len() >= 2 {
+                    ", dashed beyond"
+                } else {
+                    ""
+                }
+            ),
+            CurveNote::Omitted(m) => format!("{what}: not drawn — {}.", m.reason),
+        }
+    }
+}
+
+/// Adds the model curves of `dataset` to `chart` (solid inside their domain, dashed and
+/// labelled "extrapolated" beyond), labelled and coloured by `style`, and returns what became
+/// of each curve, for the caption.
+fn add_model_curves<'a>(
+    chart: &mut Chart,
+    dataset: &'a str,
+    curves: &'a StageCurves,
+    style: CurveStyle,
+) -> Vec<CurveNote<'a>> {
+    let mut notes = Vec::new();
     for set in &curves.sets {
         let (drawn, omitted) = set.of(dataset);
         for c in drawn {
-            let (label, colour) = if multi {
-                (format!("joint {} {}", c.joint, c.model), c.joint - 1)
-            } else {
-                (c.model.clone(), 5)
-            };
+            let (label, colour) = style(c);
             let xy = |v: &[CurvePoint]| -> Vec<(f64, f64)> {
                 v.iter().map(|p| (p.tension_n, p.bend_deg)).collect()
             };
@@ -366,35 +449,286 @@ fn add_model_curves(chart: &mut Chart, dataset: &str, curves: &StageCurves) -> V
                     );
                 }
             }
-            notes.push(format!(
-                "{}{} drawn solid over {:.2}–{:.2} N ({:.1}–{:.1}°), where its parameters were identified and the data lie{}.",
-                if multi { format!("joint {}: ", c.joint) } else { String::new() },
-                c.model,
-                c.domain.tension_min_n,
-                c.domain.tension_max_n,
-                c.domain.bend_min_deg,
-                c.domain.bend_max_deg,
-                if c.extrapolated_below.len() + c.extrapolated_above.len() >= 2 {
-                    "; dashed beyond: extrapolated"
-                } else {
-                    ""
-                }
-            ));
+            notes.push(CurveNote::Drawn(c));
         }
-        for m in omitted {
-            notes.push(format!(
-                "{}{} not drawn: {}.",
-                if m.joint > 1 {
-                    format!("joint {}: ", m.joint)
-                } else {
-                    String::new()
-                },
-                m.model,
-                m.reason
+        notes.extend(omitted.map(CurveNote::Omitted));
+    }
+    notes
+}
+
+/// The caption's sentences about the curves of a dataset chart.
+fn curve_sentences(notes: &[CurveNote], joint: bool) -> String {
+    notes
+        .iter()
+        .map(|n| n.sentence(joint))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The model's angle at tension `t` (linear between the curve's points, the extrapolated parts
+/// included) and whether `t` is inside the curve's domain; `None` beyond the curve's ends.
+fn model_at(c: &ModelCurve, t: f64) -> Option<(f64, bool)> {
+    let below = c.extrapolated_below.split_last().map_or(&[][..], |x| x.1);
+    let above = c.extrapolated_above.split_first().map_or(&[][..], |x| x.1);
+    let all: Vec<&CurvePoint> = below.iter().chain(&c.points).chain(above).collect();
+    let inside = t >= c.domain.tension_min_n && t <= c.domain.tension_max_n;
+    let w = all
+        .windows(2)
+        .find(|w| t >= w[0].tension_n && t <= w[1].tension_n)?;
+    let f = (t - w[0].tension_n) / (w[1].tension_n - w[0].tension_n);
+    Some((w[0].bend_deg + f * (w[1].bend_deg - w[0].bend_deg), inside))
+}
+
+/// The joint's measured rows (not failed, with a finite angle).
+fn measured_rows(rows: &[AngleRow], joint: usize) -> Vec<&AngleRow> {
+    rows.iter()
+        .filter(|r| r.joint == joint && r.status != "failed" && r.bend_deg.is_finite())
+        .collect()
+}
+
+/// ±1σ of a measured angle (zero when the row has none: a bar of zero length).
+fn sigma(r: &AngleRow) -> f64 {
+    if r.bend_sigma_deg.is_finite() {
+        r.bend_sigma_deg
+    } else {
+        0.0
+    }
+}
+
+/// The measured angles of one joint with their ±1σ bars, tagged `data-kind="measured"`.
+fn measured_series(label: String, rows: &[&AngleRow], joint: usize, colour: usize) -> Series {
+    let pts = rows.iter().map(|r| (r.tension_n, r.bend_deg)).collect();
+    let bars = rows
+        .iter()
+        .map(|r| (r.bend_deg - sigma(r), r.bend_deg + sigma(r)))
+        .collect();
+    Series::error_bars(label, pts, bars, colour)
+        .with_data("kind", "measured")
+        .with_data("joint", joint.to_string())
+}
+
+/// "1 frame", "3 frames".
+fn frames(n: usize) -> String {
+    if n == 1 {
+        "1 frame".into()
+    } else {
+        format!("{n} frames")
+    }
+}
+
+/// Points or error-bar ranges of a series.
+type Points = Vec<(f64, f64)>;
+
+/// Residuals of one dataset: model − measured per measured frame against tension, for every
+/// joint with a model curve (filled inside the curve's domain, open where the model is
+/// extrapolated), with the caption's summary; `None` without a model curve.
+fn residual_chart(name: &str, rows: &[AngleRow], curves: &StageCurves) -> Option<(Chart, String)> {
+    let drawn: Vec<&ModelCurve> = curves.sets.iter().flat_map(|s| s.of(name).0).collect();
+    if drawn.is_empty() {
+        return None;
+    }
+    let multi = has_multi_joint_curves(name, curves);
+    let mut chart = Chart::new(
+        format!("{name}: residual, model − measured"),
+        "tendon tension T (N)",
+        "model − measured θ (°)",
+    );
+    let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut notes = Vec::new();
+    for c in &drawn {
+        let colour = if multi { c.joint - 1 } else { 5 };
+        let who = if multi {
+            format!("joint {} ", c.joint)
+        } else {
+            String::new()
+        };
+        let (mut inside, mut beyond, mut none) = (Vec::new(), Vec::new(), 0);
+        for r in measured_rows(rows, c.joint) {
+            match model_at(c, r.tension_n) {
+                Some((m, true)) => inside.push((r, m - r.bend_deg)),
+                Some((m, false)) => beyond.push((r, m - r.bend_deg)),
+                None => none += 1,
+            }
+            tmin = tmin.min(r.tension_n);
+            tmax = tmax.max(r.tension_n);
+        }
+        let series = |v: &[(&AngleRow, f64)]| -> (Points, Points) {
+            (
+                v.iter().map(|(r, e)| (r.tension_n, *e)).collect(),
+                v.iter()
+                    .map(|(r, e)| (e - sigma(r), e + sigma(r)))
+                    .collect(),
+            )
+        };
+        if !inside.is_empty() {
+            let (p, b) = series(&inside);
+            chart.series.push(
+                Series::error_bars(
+                    format!("{who}residual (±1σ of the measurement)"),
+                    p,
+                    b,
+                    colour,
+                )
+                .with_data("kind", "measured")
+                .with_data("joint", c.joint.to_string()),
+            );
+        }
+        if !beyond.is_empty() {
+            let (p, b) = series(&beyond);
+            chart.series.push(
+                Series::open_error_bars(
+                    format!("{who}residual, model extrapolated (±1σ)"),
+                    p,
+                    b,
+                    colour,
+                )
+                .with_data("kind", "measured")
+                .with_data("joint", c.joint.to_string()),
+            );
+        }
+        let rms = |v: &[(&AngleRow, f64)]| {
+            (v.iter().map(|(_, e)| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt()
+        };
+        let max = |v: &[(&AngleRow, f64)]| v.iter().map(|(_, e)| e.abs()).fold(0.0, f64::max);
+        notes.push(format!(
+            "{who}{}: {}{}{}.",
+            c.model,
+            if inside.is_empty() {
+                "no measured frame inside the curve's domain".to_string()
+            } else {
+                format!(
+                    "RMS {:.2}°, max |residual| {:.2}° over the {} inside the curve's domain",
+                    rms(&inside),
+                    max(&inside),
+                    frames(inside.len())
+                )
+            },
+            if beyond.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} where the model is extrapolated (open circles, RMS {:.2}°)",
+                    frames(beyond.len()),
+                    rms(&beyond)
+                )
+            },
+            if none > 0 {
+                format!("; {} beyond the model's curve, no residual", frames(none))
+            } else {
+                String::new()
+            }
+        ));
+    }
+    if !tmin.is_finite() {
+        return None;
+    }
+    chart.series.push(
+        Series::line("zero: model = measured", vec![(tmin, 0.0), (tmax, 0.0)], 7)
+            .with_data("kind", "reference"),
+    );
+    Some((chart, notes.join(" ")))
+}
+
+/// Fig 4.5: the single modules' measured bend angles (±1σ) and their quasi-static curves, one
+/// colour per joint length; `None` without a single-module dataset.
+fn fig_4_5(o: &SessionOutcome, curves: &StageCurves) -> Option<Block> {
+    let singles: Vec<&super::pipeline::DatasetOutcome> =
+        o.datasets.iter().filter(|d| d.joints() == 1).collect();
+    if singles.is_empty() {
+        return None;
+    }
+    let mut chart = Chart::new(
+        "Fig 4.5: single modules, measured and quasi-static model",
+        "tendon tension T (N)",
+        "bend angle θ (°)",
+    )
+    .with_data("figure", "4.5");
+    chart.height_px = 600;
+    let mut notes = Vec::new();
+    for (i, d) in singles.iter().enumerate() {
+        let len = d
+            .length_mm()
+            .map_or_else(|| d.name.clone(), |l| format!("{l} mm"));
+        let rows = read_angles(&o.stages[d.stage].dir.join("angles.csv"));
+        let m = measured_rows(&rows, 1);
+        if !m.is_empty() {
+            chart
+                .series
+                .push(measured_series(format!("{len} measured (±1σ)"), &m, 1, i));
+        }
+        let style = |_: &ModelCurve| (format!("{len} quasi-static"), i);
+        for n in add_model_curves(&mut chart, &d.name, curves, &style) {
+            notes.push(n.short(&format!("{} ({len})", d.name)));
+        }
+    }
+    let svg = chart.to_svg().ok()?;
+    Some(Block::Svg {
+        svg,
+        caption: format!(
+            "Fig 4.5 — bend angle against tendon tension of every single module: measured per frame with ±1σ error bars, and the quasi-static model (Eqs 3.22–3.23) with the fitted μ(L, θ) of Eq 4.5, solid over the range the data cover and dashed beyond (extrapolated). {}",
+            notes.join(" ")
+        )
+        .trim_end()
+        .to_string(),
+        file: None,
+    })
+}
+
+/// Fig 4.7: a multi-joint dataset's measured joint angles (±1σ) and the virtual-work model's
+/// joint angles, one colour per joint; `None` for a single module.
+fn fig_4_7(
+    o: &SessionOutcome,
+    d: &super::pipeline::DatasetOutcome,
+    curves: &StageCurves,
+) -> Option<Block> {
+    if d.joints() < 2 {
+        return None;
+    }
+    let mut chart = Chart::new(
+        format!("Fig 4.7: {}, measured and virtual-work model", d.name),
+        "tendon tension T (N)",
+        "joint bend angle θ (°)",
+    )
+    .with_data("figure", "4.7")
+    .with_data("dataset", &d.name);
+    let rows = read_angles(&o.stages[d.stage].dir.join("angles.csv"));
+    for j in 1..=d.joints() {
+        let m = measured_rows(&rows, j);
+        if !m.is_empty() {
+            chart.series.push(measured_series(
+                format!("joint {j} measured (±1σ)"),
+                &m,
+                j,
+                j - 1,
             ));
         }
     }
-    notes
+    let style = |c: &ModelCurve| (format!("joint {} virtual work", c.joint), c.joint - 1);
+    let notes = add_model_curves(&mut chart, &d.name, curves, &style);
+    let model = notes.iter().find_map(|n| match n {
+        CurveNote::Drawn(c) => Some(c.model.clone()),
+        CurveNote::Omitted(_) => None,
+    });
+    let notes: Vec<String> = notes
+        .iter()
+        .map(|n| match n {
+            CurveNote::Drawn(c) => n.short(&format!("joint {}", c.joint)),
+            CurveNote::Omitted(_) => n.sentence(true),
+        })
+        .collect();
+    let svg = chart.to_svg().ok()?;
+    Some(Block::Svg {
+        svg,
+        caption: format!(
+            "Fig 4.7 — {}: each joint's bend angle against tendon tension, measured per frame with ±1σ error bars, and the identified virtual-work model (Section 3.3{}), evaluated at the measured tensions only. {}",
+            d.name,
+            model.map(|m| format!("; {m}")).unwrap_or_default(),
+            notes.join(" ")
+        )
+        .trim_end()
+        .to_string(),
+        file: None,
+    })
 }
 
 /// One dataset: its summary table, the measured angles with the truth and the model curves,
@@ -424,7 +758,11 @@ fn dataset_section(
         s.table(t);
     }
     let mut chart = measured_chart(&d.name, d.joints().max(1), &rows, &truth);
-    let notes = add_model_curves(&mut chart, &d.name, curves);
+    let style = dataset_curve_style(has_multi_joint_curves(&d.name, curves));
+    let notes = curve_sentences(
+        &add_model_curves(&mut chart, &d.name, curves, &style),
+        has_multi_joint_curves(&d.name, curves),
+    );
     match chart.to_svg() {
         Ok(svg) => {
             s.push(Block::Svg {
@@ -437,7 +775,7 @@ fn dataset_section(
                     } else {
                         " and the rendered truth"
                     },
-                    notes.join(" ")
+                    notes
                 )
                 .trim_end()
                 .to_string(),
@@ -446,6 +784,23 @@ fn dataset_section(
         }
         Err(e) => {
             s.alert(AlertLevel::Warning, format!("plot not drawn: {e}"));
+        }
+    }
+    if let Some((chart, summary)) = residual_chart(&d.name, &rows, curves) {
+        match chart.to_svg() {
+            Ok(svg) => {
+                s.push(Block::Svg {
+                    svg,
+                    caption: format!(
+                        "{}: residual of each model curve, model − measured bend angle per frame against tension, with ±1σ of the measurement. {summary}",
+                        d.name
+                    ),
+                    file: None,
+                });
+            }
+            Err(e) => {
+                s.alert(AlertLevel::Warning, format!("residual plot not drawn: {e}"));
+            }
         }
     }
     if !truth.is_empty() {
@@ -471,28 +826,13 @@ fn measured_chart(
         "bend angle θ (°)",
     );
     for j in 1..=joints {
-        let measured: Vec<&AngleRow> = rows
-            .iter()
-            .filter(|r| r.joint == j && r.status != "failed" && r.bend_deg.is_finite())
-            .collect();
-        let pts: Vec<(f64, f64)> = measured.iter().map(|r| (r.tension_n, r.bend_deg)).collect();
         // ±1σ bars from bend_sigma_deg (a row without one gets a bar of zero length).
-        let bars: Vec<(f64, f64)> = measured
-            .iter()
-            .map(|r| {
-                let s = if r.bend_sigma_deg.is_finite() {
-                    r.bend_sigma_deg
-                } else {
-                    0.0
-                };
-                (r.bend_deg - s, r.bend_deg + s)
-            })
-            .collect();
-        chart = chart.with(
-            Series::error_bars(format!("joint {j} measured (±1σ)"), pts, bars, j - 1)
-                .with_data("kind", "measured")
-                .with_data("joint", j.to_string()),
-        );
+        chart = chart.with(measured_series(
+            format!("joint {j} measured (±1σ)"),
+            &measured_rows(rows, j),
+            j,
+            j - 1,
+        ));
         if !truth.is_empty() {
             // Mean of the rendered angles per tension (over the cases).
             let mut by_t: BTreeMap<i64, (f64, f64, usize)> = BTreeMap::new();
@@ -659,7 +999,7 @@ fn calibration_section(doc: &mut Document, o: &SessionOutcome) {
     doc.sections.push(s);
 }
 
-fn modulus_sections(doc: &mut Document, o: &SessionOutcome) {
+fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves) {
     if let Some(st) = o.stage("fit-modulus") {
         let mut s = Section::new("Equivalent shear modulus μ(L, θ) (Eq 4.5)");
         if st.status() == StageStatus::Failed {
@@ -690,6 +1030,14 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome) {
     }
     if let Some(st) = o.stage("validate") {
         let mut s = Section::new("Models against the measurements");
+        if let Some(b) = fig_4_5(o, curves) {
+            s.push(b);
+        }
+        for d in &o.datasets {
+            if let Some(b) = fig_4_7(o, d, curves) {
+                s.push(b);
+            }
+        }
         if st.status() == StageStatus::Failed {
             s.alert(AlertLevel::Failure, st.record.messages.join("; "));
         } else {

@@ -148,8 +148,9 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     let figs = b.eval(CHECK_FIGURES_JS).unwrap();
     let figs = figs.as_array().unwrap().clone();
     // 4 calibration plots (per-view RMS, coverage, residual vectors, projection uncertainty),
-    // a chart and an overlay per dataset (5), the μ surface.
-    assert_eq!(figs.len(), 15, "{figs:?}");
+    // a chart and an overlay per dataset (5), a residual chart per dataset with a model curve
+    // (4: 12 mm has none), the μ surface, Fig 4.5 and Fig 4.7 (the two-joint module).
+    assert_eq!(figs.len(), 21, "{figs:?}");
     for f in &figs {
         assert!(
             f["shapes"].as_u64().unwrap() > 0 && f["width"].as_f64().unwrap() > 100.0,
@@ -320,6 +321,47 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
         curves >= 5 && measured >= 6 && dashed >= 1,
         "{curves} curves, {measured} measured series, {dashed} dashed"
     );
+    // Figs 4.5 (every single module) and 4.7 (the two-joint module) inline, with error bars and
+    // model curves (their domains checked above), dashed beyond the data where extrapolated.
+    let fig = |n: &str| -> &serde_json::Value {
+        let found: Vec<_> = charts.iter().filter(|c| c["figure"] == n).collect();
+        assert_eq!(found.len(), 1, "Fig {n} once in report.html: {found:?}");
+        found[0]
+    };
+    let f45 = fig("4.5");
+    let f47 = fig("4.7");
+    assert_eq!(
+        f45["models"].as_array().unwrap().len(),
+        3,
+        "3, 6, 9 mm: {f45}"
+    );
+    assert!(!f45["extrapolated"].as_array().unwrap().is_empty(), "{f45}");
+    assert_eq!(
+        f45["measured"].as_array().unwrap().len(),
+        4,
+        "every length: {f45}"
+    );
+    assert!(f45["caption"].as_str().unwrap().starts_with("Fig 4.5"));
+    assert_eq!(
+        f47["models"].as_array().unwrap().len(),
+        2,
+        "per joint: {f47}"
+    );
+    assert_eq!(
+        f47["measured"].as_array().unwrap().len(),
+        2,
+        "per joint: {f47}"
+    );
+    for f in [f45, f47] {
+        assert!(
+            f["measured"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|m| m["bars"].as_u64().unwrap() > 0),
+            "{f}"
+        );
+    }
     let overflow = b
         .eval(&browser::OVERFLOW_JS.replace("{width}", "1280"))
         .unwrap();
