@@ -32,6 +32,9 @@ pub enum Block {
     },
     /// A highlighted message (failures, warnings).
     Alert { level: AlertLevel, text: String },
+    /// The section's verdict: one sentence saying what the section found and what to do,
+    /// with the thresholds it was judged by; `level` colours it (info: nothing to do).
+    Verdict { level: AlertLevel, text: String },
 }
 
 /// Severity of an [`Block::Alert`].
@@ -65,6 +68,17 @@ impl Section {
     }
     pub fn table(&mut self, t: Table) -> &mut Section {
         self.push(Block::Table(t))
+    }
+    /// Opens the section with its verdict (placed first, whenever it is added).
+    pub fn verdict(&mut self, level: AlertLevel, t: impl Into<String>) -> &mut Section {
+        self.blocks.insert(
+            0,
+            Block::Verdict {
+                level,
+                text: t.into(),
+            },
+        );
+        self
     }
     pub fn alert(&mut self, level: AlertLevel, t: impl Into<String>) -> &mut Section {
         self.push(Block::Alert {
@@ -105,6 +119,15 @@ fn anchor(s: &str) -> String {
         .join("-")
 }
 
+/// The CSS class of a level.
+fn level_class(level: AlertLevel) -> &'static str {
+    match level {
+        AlertLevel::Info => "info",
+        AlertLevel::Warning => "warning",
+        AlertLevel::Failure => "failure",
+    }
+}
+
 /// The figure's `data-file` attribute: where the figure's file is (relative to the report).
 fn file_attr(file: &Option<String>) -> String {
     file.as_ref()
@@ -132,8 +155,9 @@ table{border-collapse:collapse;margin:.8em 0;font-size:.85em;background:#fff}\
 th,td{border:1px solid #ccc;padding:.25em .5em;text-align:left;vertical-align:top}th{background:#eef3f8}\
 figure{margin:1em 0;background:#fff;border:1px solid #ddd;padding:.5em}figure svg,figure img{max-width:100%;height:auto}\
 figcaption{font-size:.85em;color:#444}.tablewrap{overflow-x:auto}\
-.alert{padding:.5em .8em;margin:.5em 0;border-left:5px solid}.info{background:#eef6ff;border-color:#1f77b4}\
-.warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}@page{margin:14mm}@media print{body{background:#fff;font-size:10pt}main{max-width:none;padding:0}h2{break-after:avoid;margin-top:1.2em}figure,.alert,tr{break-inside:avoid}figure{border:none;padding:0}.tablewrap{overflow:visible}table{font-size:8pt;max-width:100%}th,td{overflow-wrap:anywhere}a{color:inherit;text-decoration:none}}";
+.alert{padding:.5em .8em;margin:.5em 0;border-left:5px solid}\
+.verdict{font-weight:600;padding:.45em .8em;margin:.6em 0;border-left:5px solid;background:#fff}.verdict.info{border-color:#2ca02c;background:#effaef}.info{background:#eef6ff;border-color:#1f77b4}\
+.warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}@page{margin:14mm}@media print{body{background:#fff;font-size:10pt}main{max-width:none;padding:0}h2{break-after:avoid;margin-top:1.2em}figure,.alert,.verdict,tr{break-inside:avoid}figure{border:none;padding:0}.tablewrap{overflow:visible}table{font-size:8pt;max-width:100%}th,td{overflow-wrap:anywhere}a{color:inherit;text-decoration:none}}";
 
 impl Document {
     pub fn new(title: impl Into<String>, subtitle: impl Into<String>) -> Document {
@@ -215,12 +239,20 @@ impl Document {
                         );
                     }
                     Block::Alert { level, text } => {
-                        let c = match level {
-                            AlertLevel::Info => "info",
-                            AlertLevel::Warning => "warning",
-                            AlertLevel::Failure => "failure",
-                        };
-                        let _ = writeln!(h, "<div class=\"alert {c}\">{}</div>", esc(text));
+                        let _ = writeln!(
+                            h,
+                            "<div class=\"alert {}\">{}</div>",
+                            level_class(*level),
+                            esc(text)
+                        );
+                    }
+                    Block::Verdict { level, text } => {
+                        let _ = writeln!(
+                            h,
+                            "<p class=\"verdict {}\">{}</p>",
+                            level_class(*level),
+                            esc(text)
+                        );
                     }
                 }
             }
@@ -258,6 +290,9 @@ impl Document {
                                 let _ = writeln!(m, "*{caption}* (in report.html)\n");
                             }
                         }
+                    }
+                    Block::Verdict { text, .. } => {
+                        let _ = writeln!(m, "**{text}**\n");
                     }
                     Block::Alert { level, text } => {
                         let tag = match level {

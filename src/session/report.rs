@@ -104,6 +104,7 @@ pub fn build_report(o: &SessionOutcome) -> Document {
     for p in &curves.problems {
         problems.alert(AlertLevel::Warning, p.clone());
     }
+    problems_verdict(&mut problems, o);
     doc.sections.push(problems);
     doc.sections.push(inputs_section(o));
     calibration_section(&mut doc, o);
@@ -125,6 +126,7 @@ pub fn build_report(o: &SessionOutcome) -> Document {
     }
     if !truth_table.rows.is_empty() {
         let mut s = Section::new("Measurement accuracy");
+        accuracy_verdict(&mut s, &truth_table);
         s.text("Per dataset, the measured bend angles against the angles the frames were rendered with.");
         s.table(truth_table);
         doc.sections.push(s);
@@ -138,6 +140,37 @@ pub fn build_report(o: &SessionOutcome) -> Document {
 fn run_summary_section(o: &SessionOutcome) -> Section {
     let mut s = Section::new("Run summary");
     let ran = o.stages.iter().filter(|s| !s.skipped).count();
+    let not_ok: Vec<String> = o
+        .stages
+        .iter()
+        .filter(|s| s.status() != StageStatus::Ok)
+        .map(|s| format!("{} {}", s.name, s.status().name()))
+        .collect();
+    if not_ok.is_empty() && o.problems.is_empty() {
+        s.verdict(
+            AlertLevel::Info,
+            format!(
+                "Run: all {} stages succeeded ({ran} ran, {} skipped as unchanged) — nothing to redo; the verdict opening each section says what its results support.",
+                o.stages.len(),
+                o.stages.len() - ran
+            ),
+        );
+    } else {
+        s.verdict(
+            AlertLevel::Failure,
+            format!(
+                "Run: {} of {} stages did not succeed ({}){} — fix what Problems lists and run again: stages whose inputs and settings are unchanged are skipped.",
+                not_ok.len(),
+                o.stages.len(),
+                if not_ok.is_empty() { "none".to_string() } else { not_ok.join(", ") },
+                if o.problems.is_empty() {
+                    String::new()
+                } else {
+                    format!(", {} session problems", o.problems.len())
+                }
+            ),
+        );
+    }
     s.text(format!(
         "{} stages: {} ran, {} skipped because their inputs and settings were unchanged (content hashes in each stage.json). {}",
         o.stages.len(),
@@ -226,6 +259,7 @@ fn inputs_section(o: &SessionOutcome) -> Section {
     let mut s = Section::new("Inputs");
     let cal_dir = o.spec.calibration_dir(&o.session_dir);
     let photos = crate::dataset::list_images(&cal_dir).len();
+    inputs_verdict(&mut s, o, photos);
     s.text(format!(
         "Session folder {}{}. Calibration photos: {} in {}{}.",
         o.session_dir.display(),
@@ -542,13 +576,12 @@ fn residual_chart(name: &str, rows: &[AngleRow], curves: &StageCurves) -> Option
         } else {
             String::new()
         };
-        let (mut inside, mut beyond, mut none) = (Vec::new(), Vec::new(), 0);
+        let Residuals {
+            inside,
+            beyond,
+            none,
+        } = Residuals::of(c, rows);
         for r in measured_rows(rows, c.joint) {
-            match model_at(c, r.tension_n) {
-                Some((m, true)) => inside.push((r, m - r.bend_deg)),
-                Some((m, false)) => beyond.push((r, m - r.bend_deg)),
-                None => none += 1,
-            }
             tmin = tmin.min(r.tension_n);
             tmax = tmax.max(r.tension_n);
         }
@@ -586,9 +619,7 @@ fn residual_chart(name: &str, rows: &[AngleRow], curves: &StageCurves) -> Option
                 .with_data("joint", c.joint.to_string()),
             );
         }
-        let rms = |v: &[(&AngleRow, f64)]| {
-            (v.iter().map(|(_, e)| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt()
-        };
+        let rms = rms_of;
         let max = |v: &[(&AngleRow, f64)]| v.iter().map(|(_, e)| e.abs()).fold(0.0, f64::max);
         notes.push(format!(
             "{who}{}: {}{}{}.",
@@ -742,6 +773,13 @@ fn dataset_section(
     let st = &o.stages[d.stage];
     let mut s = Section::new(format!("Dataset {}", d.name));
     if st.status() == StageStatus::Failed {
+        s.verdict(
+            AlertLevel::Failure,
+            format!(
+                "{}: not measured — fix what the message below names (rig.toml, manifest.csv or the frames) and run again.",
+                d.name
+            ),
+        );
         s.alert(
             AlertLevel::Failure,
             format!("not measured: {}", st.record.messages.join("; ")),
@@ -786,6 +824,7 @@ fn dataset_section(
             s.alert(AlertLevel::Warning, format!("plot not drawn: {e}"));
         }
     }
+    dataset_verdict(&mut s, &d.name, &rows, curves);
     if let Some((chart, summary)) = residual_chart(&d.name, &rows, curves) {
         match chart.to_svg() {
             Ok(svg) => {
@@ -911,6 +950,10 @@ fn calibration_section(doc: &mut Document, o: &SessionOutcome) {
         return;
     };
     if st.status() == StageStatus::Failed {
+        s.verdict(
+            AlertLevel::Failure,
+            "Calibration: failed (below) — no camera was calibrated in this run; the datasets are measured with their rigs' own calibration files, so fix the photos or [calibration] before relying on this session's camera.",
+        );
         s.alert(AlertLevel::Failure, st.record.messages.join("; "));
         doc.sections.push(s);
         return;
@@ -996,6 +1039,7 @@ fn calibration_section(doc: &mut Document, o: &SessionOutcome) {
     if let Some(t) = csv_table(&st.dir.join("views.csv"), "Views", 100) {
         s.table(t);
     }
+    calibration_verdict(&mut s, &st.dir);
     doc.sections.push(s);
 }
 
@@ -1003,6 +1047,10 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves
     if let Some(st) = o.stage("fit-modulus") {
         let mut s = Section::new("Equivalent shear modulus μ(L, θ) (Eq 4.5)");
         if st.status() == StageStatus::Failed {
+            s.verdict(
+                AlertLevel::Failure,
+                "μ(L, θ): the fit-modulus stage failed (below) — no surface was fitted, so no quasi-static curve is drawn.",
+            );
             s.alert(AlertLevel::Failure, st.record.messages.join("; "));
         } else {
             if let Some(svg) = read_text(&st.dir.join("mu-surface.svg")) {
@@ -1012,6 +1060,7 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves
                     file: Some("fit-modulus/mu-surface.svg".into()),
                 });
             }
+            modulus_verdict(&mut s, &st.dir);
             for (file, title) in [
                 ("fit-statistics.csv", "Fit statistics"),
                 ("coefficients.csv", "Coefficients"),
@@ -1039,8 +1088,13 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves
             }
         }
         if st.status() == StageStatus::Failed {
+            s.verdict(
+                AlertLevel::Failure,
+                "Models: the validate stage failed (below) — no model was compared with the measurements.",
+            );
             s.alert(AlertLevel::Failure, st.record.messages.join("; "));
         } else {
+            models_verdict(&mut s, &st.dir);
             for (file, title) in [
                 (
                     "qs-validation.csv",
@@ -1069,6 +1123,10 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves
     if let Some(st) = o.stage("reproduce") {
         let mut s = Section::new("Reproduction of the dissertation's figures");
         if st.status() == StageStatus::Failed {
+            s.verdict(
+                AlertLevel::Failure,
+                "Reproduction: the reproduce stage failed (below) — nothing was recomputed.",
+            );
             s.alert(AlertLevel::Failure, st.record.messages.join("; "));
         } else if let Some(t) = csv_table(
             &st.dir.join("reproduce.csv"),
@@ -1083,6 +1141,7 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves
                         *counts.entry(v.clone()).or_default() += 1;
                     }
                 }
+                reproduction_verdict(&mut s, &counts, t.rows.len());
                 s.text(format!(
                     "{} figures: {}.",
                     t.rows.len(),
@@ -1097,6 +1156,560 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves
         }
         doc.sections.push(s);
     }
+}
+
+/// The end-to-end bound on the bend-angle error against ground truth (RMS per dataset) for the
+/// moderate conditions the default session renders: below it the measurement is not what
+/// limits a model comparison.
+pub const TRUTH_RMS_BOUND_DEG: f64 = 0.3;
+
+/// A model agrees with a dataset when its residual RMS inside the curve's domain is at most
+/// this many times the measurement's median σ.
+pub const RESIDUAL_SIGMA_FACTOR: f64 = 2.0;
+
+/// A fitted surface generalises when its leave-one-out RMSE is at most this many times its fit
+/// RMSE.
+pub const LOO_RMSE_FACTOR: f64 = 2.0;
+
+/// The number at the start of `s` (after spaces and Markdown emphasis).
+fn leading_number(s: &str) -> Option<f64> {
+    let t = s.trim_start_matches([' ', '*']);
+    let end = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == '+'))
+        .unwrap_or(t.len());
+    t[..end].parse().ok()
+}
+
+/// The number following `key` in `line`.
+fn number_after(line: &str, key: &str) -> Option<f64> {
+    leading_number(&line[line.find(key)? + key.len()..])
+}
+
+/// What the calibrate stage's `report.md` says about the hold-out check, the coverage and the
+/// projection uncertainty (the stage writes these numbers only there).
+#[derive(Debug, Default, PartialEq)]
+struct CalibrationFindings {
+    /// Largest hold-out difference inside the observed region (px), its limit (px), and
+    /// whether the halves agree.
+    holdout: Option<(f64, f64, bool)>,
+    /// Why the hold-out check was not made, when it says so.
+    holdout_note: Option<String>,
+    /// Share of the coverage cells with a corner (%) and the grid ("8×5").
+    coverage: Option<(f64, String)>,
+    /// Worst 1σ projection uncertainty inside the observed region (px).
+    uncertainty_px: Option<f64>,
+}
+
+fn read_calibration_findings(text: &str) -> CalibrationFindings {
+    let mut f = CalibrationFindings::default();
+    let mut in_holdout = false;
+    for line in text.lines() {
+        if line.starts_with("## ") {
+            in_holdout = line.starts_with("## Hold-out");
+            continue;
+        }
+        if line.starts_with("Inside the observed region") && line.contains("Verdict:") {
+            if let (Some(max), Some(limit)) =
+                (number_after(line, "**max "), number_after(line, "(limit "))
+            {
+                f.holdout = Some((max, limit, line.contains("the halves agree")));
+            }
+        } else if in_holdout && f.holdout_note.is_none() && !line.trim().is_empty() {
+            f.holdout_note = Some(line.trim().trim_matches('*').to_string());
+        }
+        if let Some(i) = line.find(" % of the ") {
+            if let (Some(pct), Some(j)) = (leading_number(line), line.find(" image cells")) {
+                if j > i + 10 {
+                    f.coverage = Some((pct, line[i + 10..j].to_string()));
+                }
+            }
+        }
+        if let Some(u) = number_after(line, "worst inside the observed region ") {
+            f.uncertainty_px = Some(u);
+        }
+    }
+    f
+}
+
+/// "Calibration: …": the hold-out check against its threshold, with the RMS and coverage.
+fn calibration_verdict(s: &mut Section, dir: &Path) {
+    use crate::camera::calibrate::{HOLDOUT_LIMIT_PX, MIN_VIEWS};
+    let Ok(file) = read_calibration(&dir.join("camera.yml")) else {
+        s.verdict(
+            AlertLevel::Failure,
+            "Calibration: calibrate/camera.yml cannot be read (below) — calibrate again before trusting this session's camera.",
+        );
+        return;
+    };
+    let f = read_text(&dir.join("report.md"))
+        .map(|t| read_calibration_findings(&t))
+        .unwrap_or_default();
+    let rms = format!(
+        "RMS reprojection error {} px over {} views",
+        file.rms_px.map_or("–".into(), |r| format!("{r:.3}")),
+        file.per_view_rms_px.len()
+    );
+    let coverage = f
+        .coverage
+        .as_ref()
+        .map(|(pct, cells)| format!("the corners reach {pct:.0} % of the {cells} image cells"))
+        .unwrap_or_default();
+    match f.holdout {
+        Some((max, limit, false)) => s.verdict(
+            AlertLevel::Warning,
+            format!(
+                "Calibration: hold-out projection difference {max:.2} px max inside the observed region — above the {limit} px threshold: take more views, tilted and reaching the image corners{}; {rms}.",
+                if coverage.is_empty() { String::new() } else { format!(" ({coverage})") }
+            ),
+        ),
+        Some((max, limit, true)) => s.verdict(
+            AlertLevel::Info,
+            format!(
+                "Calibration: usable — hold-out projection difference {max:.2} px max inside the observed region, below the {limit} px threshold; {rms}{}.",
+                if coverage.is_empty() { String::new() } else { format!("; {coverage}") }
+            ),
+        ),
+        None => s.verdict(
+            AlertLevel::Warning,
+            format!(
+                "Calibration: not cross-checked{} — take at least {} views so that two hold-out halves of {MIN_VIEWS} can be compared (threshold {HOLDOUT_LIMIT_PX} px); {rms}.",
+                f.holdout_note.map(|n| format!(" ({n})")).unwrap_or_default(),
+                2 * MIN_VIEWS
+            ),
+        ),
+    };
+}
+
+/// "Problems: …": how many stage messages, failures and flagged joints there are.
+fn problems_verdict(s: &mut Section, o: &SessionOutcome) {
+    let alerts = |level: AlertLevel| {
+        s.blocks
+            .iter()
+            .filter(|b| matches!(b, Block::Alert { level: l, .. } if *l == level))
+            .count()
+    };
+    let (failures, warnings) = (alerts(AlertLevel::Failure), alerts(AlertLevel::Warning));
+    let (mut failed, mut flagged) = (0, 0);
+    for d in &o.datasets {
+        for r in read_angles(&o.stages[d.stage].dir.join("angles.csv")) {
+            if r.failed() {
+                failed += 1;
+            } else if r.status != "ok" {
+                flagged += 1;
+            }
+        }
+    }
+    if failures + warnings + failed + flagged == 0 {
+        s.verdict(
+            AlertLevel::Info,
+            "Problems: none — no stage failed or warned, no frame failed and no joint measurement was flagged.",
+        );
+    } else {
+        s.verdict(
+            if failures + failed > 0 {
+                AlertLevel::Failure
+            } else {
+                AlertLevel::Warning
+            },
+            format!(
+                "Problems: {failures} failures and {warnings} warnings from the stages, {failed} failed and {flagged} flagged joint measurements — work through the list below: fix the named files or re-shoot the frames, then run again.",
+            ),
+        );
+    }
+}
+
+/// "Inputs: …": datasets, frames and calibration photos against the calibration's minimum.
+fn inputs_verdict(s: &mut Section, o: &SessionOutcome, photos: usize) {
+    use crate::camera::calibrate::MIN_VIEWS;
+    let frames: usize = o
+        .datasets
+        .iter()
+        .map(|d| {
+            read_text(&d.dir.join("manifest.csv"))
+                .map(|t| t.lines().skip(1).filter(|l| !l.trim().is_empty()).count())
+                .unwrap_or(0)
+        })
+        .sum();
+    let unreadable = o.datasets.iter().filter(|d| d.rig.is_none()).count();
+    let enough = photos >= 2 * MIN_VIEWS || o.spec.calibration.is_none();
+    s.verdict(
+        if enough && unreadable == 0 {
+            AlertLevel::Info
+        } else {
+            AlertLevel::Warning
+        },
+        format!(
+            "Inputs: {} datasets with {frames} frames{} and {photos} calibration photos — {}.",
+            o.datasets.len(),
+            if unreadable > 0 {
+                format!(" ({unreadable} without a readable rig.toml: fix it to measure them)")
+            } else {
+                String::new()
+            },
+            if o.spec.calibration.is_none() {
+                "no [calibration] in session.toml: the rigs' own camera files are used".to_string()
+            } else if photos < MIN_VIEWS {
+                format!("fewer than the {MIN_VIEWS} a calibration needs: add photos of the board")
+            } else if photos < 2 * MIN_VIEWS {
+                format!(
+                    "enough to calibrate but fewer than the {} a hold-out check needs: add photos",
+                    2 * MIN_VIEWS
+                )
+            } else {
+                format!(
+                    "enough for a calibration with a hold-out check (at least {})",
+                    2 * MIN_VIEWS
+                )
+            }
+        ),
+    );
+}
+
+/// "Measurement: …": the worst RMS against ground truth against [`TRUTH_RMS_BOUND_DEG`].
+fn accuracy_verdict(s: &mut Section, truth_table: &Table) {
+    let rms: Vec<(String, f64)> = truth_table
+        .rows
+        .iter()
+        .filter_map(|r| match (r.first(), r.get(2)) {
+            (Some(Cell::Text(n)), Some(Cell::Num { value, .. })) => Some((n.clone(), *value)),
+            _ => None,
+        })
+        .collect();
+    let Some((worst, w)) = rms
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(n, v)| (n.clone(), *v))
+    else {
+        return;
+    };
+    let above: Vec<&str> = rms
+        .iter()
+        .filter(|(_, v)| *v > TRUTH_RMS_BOUND_DEG)
+        .map(|(n, _)| n.as_str())
+        .collect();
+    if above.is_empty() {
+        s.verdict(
+            AlertLevel::Info,
+            format!(
+                "Measurement: bend-angle error against ground truth at most {w:.3}° RMS ({worst}) — within the {TRUTH_RMS_BOUND_DEG}° bound: the measurement is not what limits the model comparisons below."
+            ),
+        );
+    } else {
+        s.verdict(
+            AlertLevel::Warning,
+            format!(
+                "Measurement: bend-angle error against ground truth above the {TRUTH_RMS_BOUND_DEG}° bound in {} (worst {w:.3}° RMS, {worst}) — check those datasets' overlays and flagged frames before comparing models with them.",
+                above.join(", ")
+            ),
+        );
+    }
+}
+
+/// Model − measured residuals of one curve: inside its domain, where it is extrapolated, and
+/// the count of frames beyond the curve.
+struct Residuals<'a> {
+    inside: Vec<(&'a AngleRow, f64)>,
+    beyond: Vec<(&'a AngleRow, f64)>,
+    none: usize,
+}
+
+impl<'a> Residuals<'a> {
+    fn of(c: &ModelCurve, rows: &'a [AngleRow]) -> Residuals<'a> {
+        let mut r = Residuals {
+            inside: Vec::new(),
+            beyond: Vec::new(),
+            none: 0,
+        };
+        for row in measured_rows(rows, c.joint) {
+            match model_at(c, row.tension_n) {
+                Some((m, true)) => r.inside.push((row, m - row.bend_deg)),
+                Some((m, false)) => r.beyond.push((row, m - row.bend_deg)),
+                None => r.none += 1,
+            }
+        }
+        r
+    }
+}
+
+/// RMS of residuals.
+fn rms_of(v: &[(&AngleRow, f64)]) -> f64 {
+    (v.iter().map(|(_, e)| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+/// Median of the finite σ of `rows` (NaN without one).
+fn median_sigma(rows: &[&AngleRow]) -> f64 {
+    let mut v: Vec<f64> = rows
+        .iter()
+        .map(|r| r.bend_sigma_deg)
+        .filter(|s| s.is_finite())
+        .collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// "<dataset>: …": the joint measurements, and the worst model curve's residual against
+/// [`RESIDUAL_SIGMA_FACTOR`] × the measurement's median σ.
+fn dataset_verdict(s: &mut Section, name: &str, rows: &[AngleRow], curves: &StageCurves) {
+    let failed = rows.iter().filter(|r| r.failed()).count();
+    let flagged = rows
+        .iter()
+        .filter(|r| !r.failed() && r.status != "ok")
+        .count();
+    let mut level = if failed > 0 {
+        AlertLevel::Warning
+    } else {
+        AlertLevel::Info
+    };
+    let measured = if failed + flagged == 0 {
+        format!("all {} joint measurements ok", rows.len())
+    } else {
+        format!(
+            "{failed} of {} joint measurements failed and {flagged} flagged (listed under Problems: re-shoot or leave those frames out)",
+            rows.len()
+        )
+    };
+    let multi = has_multi_joint_curves(name, curves);
+    // (joint, model, residual RMS, σ) of the worst-fitting curve (largest RMS / σ).
+    let mut worst: Option<(usize, String, f64, f64, usize)> = None;
+    let mut omitted = Vec::new();
+    for set in &curves.sets {
+        let (drawn, om) = set.of(name);
+        for c in drawn {
+            let r = Residuals::of(c, rows);
+            if r.inside.is_empty() {
+                continue;
+            }
+            let rms = rms_of(&r.inside);
+            let sigma = median_sigma(&measured_rows(rows, c.joint));
+            let ratio = |x: &(usize, String, f64, f64, usize)| x.2 / x.3.max(1e-12);
+            let cand = (c.joint, c.model.clone(), rms, sigma, r.inside.len());
+            if worst.as_ref().is_none_or(|w| ratio(&cand) > ratio(w)) {
+                worst = Some(cand);
+            }
+        }
+        omitted.extend(om.map(|m| m.reason.clone()));
+    }
+    let model = match worst {
+        None if omitted.is_empty() => "no model curve to compare with".to_string(),
+        None => format!("no model curve: {}", omitted[0]),
+        Some((joint, model, rms, sigma, n)) => {
+            let who = if multi {
+                format!("joint {joint}: ")
+            } else {
+                String::new()
+            };
+            if !sigma.is_finite() || sigma <= 0.0 {
+                format!("{who}{model} off by RMS {rms:.2}° over {} inside its domain (the measurement gives no σ to judge it by)", frames(n))
+            } else if rms <= RESIDUAL_SIGMA_FACTOR * sigma {
+                format!(
+                    "{who}{model} within RMS {rms:.2}° of the measurement inside its domain, at most {RESIDUAL_SIGMA_FACTOR}× the measurement's median σ {sigma:.2}°: model and measurement agree"
+                )
+            } else {
+                level = AlertLevel::Warning;
+                format!(
+                    "{who}{model} off by RMS {rms:.2}° inside its domain, {:.0}× the measurement's median σ {sigma:.2}° (threshold {RESIDUAL_SIGMA_FACTOR}×): the model, not the measurement, limits the agreement — look at its fit, not at the frames",
+                    rms / sigma
+                )
+            }
+        }
+    };
+    s.verdict(level, format!("{name}: {measured}; {model}."));
+}
+
+/// A CSV as header → column index and rows of text (empty when the file is missing).
+fn read_csv(path: &Path) -> (BTreeMap<String, usize>, Vec<Vec<String>>) {
+    let Ok(mut r) = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .flexible(true)
+        .from_path(path)
+    else {
+        return (BTreeMap::new(), Vec::new());
+    };
+    let header = r
+        .headers()
+        .map(|h| {
+            h.iter()
+                .enumerate()
+                .map(|(i, c)| (c.to_string(), i))
+                .collect()
+        })
+        .unwrap_or_default();
+    let rows = r
+        .records()
+        .flatten()
+        .map(|rec| rec.iter().map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+/// "μ(L, θ): …": the fitted surface's leave-one-out RMSE against [`LOO_RMSE_FACTOR`] × its fit
+/// RMSE, and the candidate that predicts left-out points best.
+fn modulus_verdict(s: &mut Section, dir: &Path) {
+    let (h, rows) = read_csv(&dir.join("fit-statistics.csv"));
+    let value = |name: &str| -> Option<String> {
+        let (si, vi) = (*h.get("statistic")?, *h.get("tendon_bench_value")?);
+        rows.iter()
+            .find(|r| r.get(si).is_some_and(|x| x == name))
+            .and_then(|r| r.get(vi).cloned())
+    };
+    let num = |name: &str| value(name).and_then(|v| v.trim().parse::<f64>().ok());
+    let (Some(rmse), Some(loo)) = (num("RMSE"), num("leave-one-out RMSE")) else {
+        s.verdict(
+            AlertLevel::Warning,
+            "μ(L, θ): no fit statistics (fit-modulus/fit-statistics.csv) — the surface cannot be judged; see the stage's messages.",
+        );
+        return;
+    };
+    // "15 / 12" → "12 terms on 15 points".
+    let size = value("points / terms")
+        .and_then(|v| {
+            let (p, t) = v.split_once('/')?;
+            Some(format!("{} terms on {} points", t.trim(), p.trim()))
+        })
+        .unwrap_or_else(|| "as fitted".into());
+    let (ch, cands) = read_csv(&dir.join("surfaces.csv"));
+    let best = match (
+        ch.get("surface"),
+        ch.get("terms"),
+        ch.get("loo_rmse_n_per_mm2"),
+    ) {
+        (Some(&si), Some(&ti), Some(&li)) => cands
+            .iter()
+            .filter_map(|r| {
+                Some((
+                    r.get(si)?.clone(),
+                    r.get(ti)?.clone(),
+                    r.get(li)?.parse::<f64>().ok()?,
+                ))
+            })
+            .min_by(|a, b| a.2.total_cmp(&b.2)),
+        _ => None,
+    };
+    if loo <= LOO_RMSE_FACTOR * rmse {
+        s.verdict(
+            AlertLevel::Info,
+            format!(
+                "μ(L, θ): the fitted surface ({size}) predicts left-out points with RMSE {loo:.4} N/mm², within {LOO_RMSE_FACTOR}× its fit RMSE {rmse:.4} N/mm²: it generalises over the fitted lengths and angles."
+            ),
+        );
+    } else {
+        s.verdict(
+            AlertLevel::Warning,
+            format!(
+                "μ(L, θ): the fitted surface ({size}) predicts left-out points with RMSE {loo:.4} N/mm², {:.0}× its fit RMSE {rmse:.4} N/mm² (threshold {LOO_RMSE_FACTOR}×): overfitted — {}measure more angles per length before relying on its coefficients.",
+                loo / rmse,
+                best.map(|(n, t, l)| format!(
+                    "the {n} surface ({t} terms) predicts them with {l:.4} N/mm² (Candidate surfaces); "
+                ))
+                .unwrap_or_default()
+            ),
+        );
+    }
+}
+
+/// "Models: …": the quasi-static tension error against the dissertation's, and the virtual-work
+/// variant with the lowest AIC against the printed model as stated.
+fn models_verdict(s: &mut Section, dir: &Path) {
+    let mut parts = Vec::new();
+    let mut level = AlertLevel::Info;
+    let (h, rows) = read_csv(&dir.join("qs-validation.csv"));
+    if let (Some(&li), Some(&ei), Some(&di), Some(&fi)) = (
+        h.get("length_mm"),
+        h.get("max_abs_tension_error_fitted_mu_n"),
+        h.get("dissertation_max_abs_tension_error_n"),
+        h.get("in_fit"),
+    ) {
+        let worst = rows
+            .iter()
+            .filter(|r| r.get(fi).is_some_and(|v| v == "yes"))
+            .filter_map(|r| {
+                Some((
+                    r.get(li)?.clone(),
+                    r.get(ei)?.parse::<f64>().ok()?,
+                    r.get(di).and_then(|d| d.parse::<f64>().ok()),
+                ))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((l, e, d)) = worst {
+            let larger = d.is_some_and(|d| e > d);
+            if larger {
+                level = AlertLevel::Warning;
+            }
+            parts.push(format!(
+                "the quasi-static model with the fitted μ(L, θ) is within {e:.2} N of the measured tensions (worst at {l} mm{})",
+                match d {
+                    Some(d) if larger => format!(", above the dissertation's {d:.2} N there: check that length's points"),
+                    Some(d) => format!(", the dissertation's {d:.2} N or better"),
+                    None => String::new(),
+                }
+            ));
+        }
+    }
+    let (h, rows) = read_csv(&dir.join("model-comparison.csv"));
+    if let (Some(&vi), Some(&ri), Some(&ai)) = (
+        h.get("variant"),
+        h.get("rms_angle_error_deg"),
+        h.get("delta_aic"),
+    ) {
+        let get = |r: &Vec<String>, i: usize| r.get(i).cloned().unwrap_or_default();
+        let best = rows
+            .iter()
+            .filter(|r| r.get(ai).and_then(|v| v.parse::<f64>().ok()) == Some(0.0))
+            .min_by(|a, b| {
+                get(a, ri)
+                    .parse::<f64>()
+                    .unwrap_or(f64::INFINITY)
+                    .total_cmp(&get(b, ri).parse::<f64>().unwrap_or(f64::INFINITY))
+            });
+        let stated = rows.iter().find(|r| get(r, vi).contains("as stated"));
+        if let Some(b) = best {
+            parts.push(format!(
+                "of the virtual-work variants, \"{}\" fits the multi-joint modules best (lowest AIC, RMS {}°{}) — use it for them",
+                get(b, vi),
+                get(b, ri),
+                stated
+                    .map(|st| format!(" against {}° for \"{}\"", get(st, ri), get(st, vi)))
+                    .unwrap_or_default()
+            ));
+        }
+    }
+    if parts.is_empty() {
+        s.verdict(
+            AlertLevel::Warning,
+            "Models: no comparison table was written (qs-validation.csv, model-comparison.csv) — see the stage's messages.",
+        );
+    } else {
+        s.verdict(level, format!("Models: {}.", parts.join("; ")));
+    }
+}
+
+/// "Reproduction: …": how many published values were reproduced.
+fn reproduction_verdict(s: &mut Section, counts: &BTreeMap<String, usize>, n: usize) {
+    let c = |k: &str| counts.get(k).copied().unwrap_or(0);
+    let off = c("differs") + c("not reproducible") + c("reproduced, claim fails");
+    s.verdict(
+        if off > 0 {
+            AlertLevel::Warning
+        } else {
+            AlertLevel::Info
+        },
+        format!(
+            "Reproduction: {} of {n} published values reproduced within the tolerance each row's note states ({} more consistent by construction); {} differ, {} cannot be reproduced and {} are reproduced but the claim made with them fails — read the note of those rows before citing the figures.",
+            c("reproduced"),
+            c("consistent by construction"),
+            c("differs"),
+            c("not reproducible"),
+            c("reproduced, claim fails")
+        ),
+    );
 }
 
 /// Writes `report.html`, `report.md` and `run.json` into the output folder.
@@ -1126,4 +1739,52 @@ pub fn write_report(o: &SessionOutcome) -> Result<Document, crate::output::Outpu
     )?;
     o.out_dir.compact()?;
     Ok(doc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_calibration_findings_are_read_from_the_stage_report() {
+        let md = "# Camera calibration\n\n## Coverage\n\n68 % of the 8×5 image cells hold at least one corner of a kept view.\n\n## Projection uncertainty\n\n1σ uncertainty …: **worst inside the observed region 0.052 px** (at (134, 393)).\n\n## Hold-out check\n\nThe kept views were split into two interleaved halves.\n\nInside the observed region (the kept views' board hulls, 302 grid points), implied rotation fitted there (as mrcal): **max 1.694 px** (at (764, 101)), RMS 0.979 px; rotation 0.0570°. Verdict: **the halves DISAGREE** (limit 1 px).\n";
+        let f = read_calibration_findings(md);
+        assert_eq!(f.holdout, Some((1.694, 1.0, false)));
+        assert_eq!(f.coverage, Some((68.0, "8×5".to_string())));
+        assert_eq!(f.uncertainty_px, Some(0.052));
+        let skipped = "## Hold-out check\n\nSkipped: fewer than 6 kept views.\n";
+        let f = read_calibration_findings(skipped);
+        assert_eq!(f.holdout, None);
+        assert_eq!(
+            f.holdout_note.as_deref(),
+            Some("Skipped: fewer than 6 kept views.")
+        );
+    }
+
+    #[test]
+    fn a_model_is_read_between_its_points_and_not_beyond_its_ends() {
+        let p = |t: f64, b: f64| CurvePoint {
+            tension_n: t,
+            bend_deg: b,
+        };
+        let c = ModelCurve {
+            dataset: "d".into(),
+            joint: 1,
+            model: "m".into(),
+            domain: super::super::curves::Domain {
+                tension_min_n: 1.0,
+                tension_max_n: 2.0,
+                bend_min_deg: 10.0,
+                bend_max_deg: 20.0,
+            },
+            points: vec![p(1.0, 10.0), p(2.0, 20.0)],
+            extrapolated_below: vec![p(0.5, 4.0), p(1.0, 10.0)],
+            extrapolated_above: vec![],
+        };
+        assert_eq!(model_at(&c, 1.5), Some((15.0, true)));
+        assert_eq!(model_at(&c, 0.75), Some((7.0, false)));
+        assert_eq!(model_at(&c, 2.5), None);
+        assert_eq!(leading_number(" **1.694 px"), Some(1.694));
+        assert_eq!(number_after("(limit 1 px)", "(limit "), Some(1.0));
+    }
 }

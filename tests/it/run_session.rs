@@ -208,6 +208,17 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
         pdf.len()
     );
     assert!(b.problems().is_empty(), "{:?}", b.problems());
+    // In the page too: the element after each section's heading is its verdict.
+    let verdicts = b
+        .eval(
+            "[...document.querySelectorAll('main > section')].map(s => \
+             (s.children[1] && s.children[1].classList.contains('verdict')) ? 1 : 0)",
+        )
+        .unwrap();
+    assert!(
+        verdicts.as_array().unwrap().iter().all(|v| v == 1),
+        "a section without its verdict: {verdicts}"
+    );
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [
         "## Camera calibration",
@@ -219,6 +230,25 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     ] {
         assert!(md.contains(needle), "report.md lacks {needle}");
     }
+    // Every section opens with its verdict, one bold sentence; the calibration's names the
+    // hold-out difference and its threshold.
+    for section in md.split("\n## ").skip(1) {
+        let first = section
+            .lines()
+            .skip(1)
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("");
+        assert!(
+            first.starts_with("**") && first.ends_with(".**"),
+            "section {:?} does not open with its verdict: {first}",
+            section.lines().next()
+        );
+    }
+    assert!(
+        md.contains("**Calibration: hold-out projection difference")
+            && md.contains("px max inside the observed region — above the 1 px threshold"),
+        "calibration verdict"
+    );
 }
 
 /// The chart checks of the report at a 1280 px wide viewport, written to
