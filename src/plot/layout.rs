@@ -484,12 +484,22 @@ impl Chart {
     }
 }
 
+/// Line width (px) and (dash, gap) pattern of a line kind.
+fn stroke(kind: SeriesKind) -> (f64, Option<(f64, f64)>) {
+    match kind {
+        SeriesKind::DashedLine => (2.0, Some((6.0, 4.0))),
+        SeriesKind::DottedLine => (1.5, Some((1.5, 3.0))),
+        _ => (2.0, None),
+    }
+}
+
 /// The series' group: its kind, label and points (data units) as attributes, then its marks.
 fn series_items(items: &mut Vec<Item>, s: &Series, frame: &Frame) {
     let colour = PALETTE[s.colour % PALETTE.len()];
     let kind = match s.kind {
         SeriesKind::Line => "line",
         SeriesKind::DashedLine => "dashed",
+        SeriesKind::DottedLine => "dotted",
         SeriesKind::Points => "points",
         SeriesKind::OpenPoints => "open-points",
     };
@@ -510,15 +520,15 @@ fn series_items(items: &mut Vec<Item>, s: &Series, frame: &Frame) {
         data,
     });
     match s.kind {
-        SeriesKind::Line | SeriesKind::DashedLine => {
-            let dash = (s.kind == SeriesKind::DashedLine).then_some((6.0, 4.0));
+        SeriesKind::Line | SeriesKind::DashedLine | SeriesKind::DottedLine => {
+            let (width, dash) = stroke(s.kind);
             // A non-finite point breaks the line.
             for run in s.points.split(|p| !finite(p)) {
                 if run.len() >= 2 {
                     items.push(Item::Line {
                         pts: run.iter().map(|p| frame.px(*p)).collect(),
                         colour,
-                        width: 2.0,
+                        width,
                         dash,
                     });
                 }
@@ -574,12 +584,15 @@ fn series_items(items: &mut Vec<Item>, s: &Series, frame: &Frame) {
 fn legend_symbol(items: &mut Vec<Item>, s: &Series, x: f64, y: f64) {
     let colour = PALETTE[s.colour % PALETTE.len()];
     match s.kind {
-        SeriesKind::Line | SeriesKind::DashedLine => items.push(Item::Line {
-            pts: vec![(x, y), (x + LEGEND_SYMBOL, y)],
-            colour,
-            width: 2.0,
-            dash: (s.kind == SeriesKind::DashedLine).then_some((6.0, 4.0)),
-        }),
+        SeriesKind::Line | SeriesKind::DashedLine | SeriesKind::DottedLine => {
+            let (width, dash) = stroke(s.kind);
+            items.push(Item::Line {
+                pts: vec![(x, y), (x + LEGEND_SYMBOL, y)],
+                colour,
+                width,
+                dash,
+            })
+        }
         SeriesKind::Points | SeriesKind::OpenPoints => {
             let c = x + LEGEND_SYMBOL / 2.0;
             if s.y_range.is_some() {

@@ -66,6 +66,8 @@ pub enum SeriesKind {
     Line,
     /// A dashed line through the points in order.
     DashedLine,
+    /// A thinner dotted line through the points in order (a reference, e.g. the truth).
+    DottedLine,
     /// A dot per point (with vertical error bars when the series has `y_range`).
     Points,
     /// An open circle per point (with error bars as [`SeriesKind::Points`]): the same kind of
@@ -115,9 +117,17 @@ impl Series {
     pub fn dashed(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
         Series::new(label, SeriesKind::DashedLine, points, colour)
     }
+    /// A dotted line.
+    pub fn dotted(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
+        Series::new(label, SeriesKind::DottedLine, points, colour)
+    }
     /// Dots.
     pub fn points(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
         Series::new(label, SeriesKind::Points, points, colour)
+    }
+    /// Open circles (see [`SeriesKind::OpenPoints`]).
+    pub fn open_points(label: impl Into<String>, points: Vec<(f64, f64)>, colour: usize) -> Series {
+        Series::new(label, SeriesKind::OpenPoints, points, colour)
     }
     /// Open circles (see [`SeriesKind::OpenPoints`]) with vertical bars from `low` to `high`.
     pub fn open_error_bars(

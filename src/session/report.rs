@@ -888,7 +888,7 @@ fn measured_chart(
             }
             let tp: Vec<(f64, f64)> = by_t.values().map(|(t, s, n)| (*t, s / *n as f64)).collect();
             chart = chart.with(
-                Series::dashed(format!("joint {j} truth (case mean)"), tp, j - 1)
+                Series::dotted(format!("joint {j} truth (case mean)"), tp, j - 1)
                     .with_data("kind", "truth"),
             );
         }
@@ -941,6 +941,87 @@ fn first_overlay(stage_dir: &Path, name: &str) -> Option<Block> {
         png,
         caption: format!("{name}: overlay of {first} (centre line, fitted arcs, angles)"),
         file: Some(format!("measure/{name}/overlays/{first}")),
+    })
+}
+
+/// A CSV as a report table with a leading "#" column numbering its rows from 1.
+fn numbered_table(path: &Path, title: &str) -> Option<Table> {
+    let (h, rows) = read_csv(path);
+    if h.is_empty() {
+        return None;
+    }
+    let mut names: Vec<(&String, &usize)> = h.iter().collect();
+    names.sort_by_key(|(_, i)| **i);
+    let header: Vec<&str> = std::iter::once("#")
+        .chain(names.iter().map(|(n, _)| n.as_str()))
+        .collect();
+    let mut t = Table::new(title, &header);
+    for (i, r) in rows.iter().enumerate() {
+        t.push(
+            std::iter::once(Cell::text((i + 1).to_string()))
+                .chain(r.iter().map(Cell::text))
+                .collect(),
+        );
+    }
+    Some(t)
+}
+
+/// The per-view RMS reprojection error from `calibrate/views.csv`, views numbered as the rows
+/// of the Views table (which names each file in full): kept views filled, the others open, and
+/// the overall RMS of `camera.yml`.
+fn per_view_chart(dir: &Path) -> Option<Block> {
+    let (h, rows) = read_csv(&dir.join("views.csv"));
+    let (&ri, &ki) = (h.get("rms_px")?, h.get("kept")?);
+    let mut chart = Chart::new(
+        "Per-view RMS reprojection error",
+        "view (# in the Views table)",
+        "RMS reprojection error (px)",
+    );
+    let (mut kept, mut other) = (Vec::new(), Vec::new());
+    for (i, r) in rows.iter().enumerate() {
+        let Some(rms) = r.get(ri).and_then(|v| v.parse::<f64>().ok()) else {
+            continue;
+        };
+        let p = ((i + 1) as f64, rms);
+        if r.get(ki).is_some_and(|k| k == "yes") {
+            kept.push(p);
+        } else {
+            other.push(p);
+        }
+    }
+    if kept.is_empty() && other.is_empty() {
+        return None;
+    }
+    let n = rows.len();
+    let every = n.div_ceil(30).max(1);
+    chart.x_ticks = Some(
+        (1..=n)
+            .filter(|i| (i - 1) % every == 0)
+            .map(|i| (i as f64, i.to_string()))
+            .collect(),
+    );
+    chart.height_px = 360;
+    chart = chart
+        .with(Series::points("kept", kept, 0))
+        .with(Series::open_points(
+            "not kept (dropped or unusable)",
+            other,
+            3,
+        ));
+    if let Some(rms) = read_calibration(&dir.join("camera.yml"))
+        .ok()
+        .and_then(|f| f.rms_px)
+    {
+        chart = chart.with(Series::line(
+            format!("overall RMS {rms:.3} px"),
+            vec![(1.0, rms), (n as f64, rms)],
+            7,
+        ));
+    }
+    Some(Block::Svg {
+        svg: chart.to_svg().ok()?,
+        caption: "Per-view RMS reprojection error (calibrate/views.csv): each view by its number in the Views table below, which gives its file name and status.".into(),
+        file: None,
     })
 }
 
@@ -1013,8 +1094,10 @@ fn calibration_section(doc: &mut Document, o: &SessionOutcome) {
             s.alert(AlertLevel::Failure, e.to_string());
         }
     }
+    if let Some(b) = per_view_chart(&st.dir) {
+        s.push(b);
+    }
     for (file, caption) in [
-        ("per-view.svg", "Per-view RMS reprojection error"),
         (
             "coverage.svg",
             "Coverage of the image by the detected corners",
@@ -1036,7 +1119,10 @@ fn calibration_section(doc: &mut Document, o: &SessionOutcome) {
             });
         }
     }
-    if let Some(t) = csv_table(&st.dir.join("views.csv"), "Views", 100) {
+    if let Some(t) = numbered_table(
+        &st.dir.join("views.csv"),
+        "Views (# is the view's number in the per-view chart)",
+    ) {
         s.table(t);
     }
     calibration_verdict(&mut s, &st.dir);
