@@ -20,52 +20,78 @@ pub enum Block {
     Table(Table),
     /// An SVG chart with a caption; `file` is where the Markdown report links it from.
     Svg {
+        /// The SVG document (an XML prologue is stripped when inlined).
         svg: String,
+        /// The caption under the chart.
         caption: String,
+        /// The chart's file, relative to the report (Markdown links it; HTML notes it as
+        /// `data-file`).
         file: Option<String>,
     },
     /// A PNG picture with a caption, embedded as a data URI in HTML.
     Png {
+        /// The PNG file's bytes.
         png: Vec<u8>,
+        /// The caption under the picture.
         caption: String,
+        /// The picture's file, relative to the report (as for [`Block::Svg`]).
         file: Option<String>,
     },
     /// A highlighted message (failures, warnings).
-    Alert { level: AlertLevel, text: String },
+    Alert {
+        /// How serious it is.
+        level: AlertLevel,
+        /// The message.
+        text: String,
+    },
     /// The section's verdict: one sentence saying what the section found and what to do,
     /// with the thresholds it was judged by; `level` colours it (info: nothing to do).
-    Verdict { level: AlertLevel, text: String },
+    Verdict {
+        /// Info: nothing to do; warning: act on it; failure: the section's results are missing.
+        level: AlertLevel,
+        /// The sentence.
+        text: String,
+    },
 }
 
 /// Severity of an [`Block::Alert`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AlertLevel {
+    /// For information; nothing to do.
     Info,
+    /// Something to look at or act on.
     Warning,
+    /// Something failed.
     Failure,
 }
 
 /// A titled section.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Section {
+    /// The heading (and, made URL-safe, the anchor).
     pub title: String,
+    /// The content in order.
     pub blocks: Vec<Block>,
 }
 
 impl Section {
+    /// An empty section.
     pub fn new(title: impl Into<String>) -> Section {
         Section {
             title: title.into(),
             blocks: Vec::new(),
         }
     }
+    /// Appends a block.
     pub fn push(&mut self, b: Block) -> &mut Section {
         self.blocks.push(b);
         self
     }
+    /// Appends a paragraph.
     pub fn text(&mut self, t: impl Into<String>) -> &mut Section {
         self.push(Block::Text(t.into()))
     }
+    /// Appends a table.
     pub fn table(&mut self, t: Table) -> &mut Section {
         self.push(Block::Table(t))
     }
@@ -80,6 +106,7 @@ impl Section {
         );
         self
     }
+    /// Appends a highlighted message.
     pub fn alert(&mut self, level: AlertLevel, t: impl Into<String>) -> &mut Section {
         self.push(Block::Alert {
             level,
@@ -91,8 +118,11 @@ impl Section {
 /// A report.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Document {
+    /// The page title and top heading.
     pub title: String,
+    /// The line under the title (tool version, folders).
     pub subtitle: String,
+    /// The sections in order (the page's table of contents lists them).
     pub sections: Vec<Section>,
 }
 
@@ -160,6 +190,7 @@ figcaption{font-size:.85em;color:#444}.tablewrap{overflow-x:auto}\
 .warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}@page{margin:14mm}@media print{body{background:#fff;font-size:10pt}main{max-width:none;padding:0}h2{break-after:avoid;margin-top:1.2em}figure,.alert,.verdict,tr{break-inside:avoid}figure{border:none;padding:0}.tablewrap{overflow:visible}table{font-size:8pt;max-width:100%}th,td{overflow-wrap:anywhere}a{color:inherit;text-decoration:none}}";
 
 impl Document {
+    /// A document without sections.
     pub fn new(title: impl Into<String>, subtitle: impl Into<String>) -> Document {
         Document {
             title: title.into(),
