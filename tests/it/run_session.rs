@@ -313,7 +313,6 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
             measured += 1;
             measured_points += n;
         }
-        texts += c["texts"].as_u64().unwrap();
         let overlaps = c["overlaps"].as_array().unwrap();
         if c["file"]
             .as_str()
@@ -323,6 +322,7 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
                 stage_overlaps.push(format!("{}: {overlaps:?}", c["file"]));
             }
         } else {
+            texts += c["texts"].as_u64().unwrap();
             assert!(
                 overlaps.is_empty(),
                 "overlapping text in figure {} ({}): {overlaps:?}",
@@ -396,7 +396,7 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
         .eval(&browser::OVERFLOW_JS.replace("{width}", "1280"))
         .unwrap();
     eprintln!(
-        "chart checks at 1280 px: {curves} model curves ({curve_points} points, {drawn_points} drawn vertices) inside their domains, {dashed} extrapolated parts, {measured} measured series with {measured_points} points each with its error bar, {texts} text boxes without overlap; stage pictures with overlapping text: {stage_overlaps:?}; page {overflow}"
+        "chart checks at 1280 px: {curves} model curves ({curve_points} points, {drawn_points} drawn vertices) inside their domains, {dashed} extrapolated parts, {measured} measured series with {measured_points} points each with its error bar, {texts} text boxes of the report's own figures without overlap; stage pictures with overlapping text: {stage_overlaps:?}; page {overflow}"
     );
     assert!(
         overflow["scrollWidth"].as_f64().unwrap() <= 1280.0
