@@ -20,27 +20,36 @@ pub enum Block {
     Table(Table),
     /// An SVG chart with a caption; `file` is where the Markdown report links it from.
     Svg {
-        /// The SVG text (inlined in HTML).
+        /// The SVG document (an XML prologue is stripped when inlined).
         svg: String,
-        /// The figure's caption.
+        /// The caption under the chart.
         caption: String,
-        /// The figure's file relative to the report; without one the Markdown names only the caption.
+        /// The chart's file, relative to the report (Markdown links it; HTML notes it as
+        /// `data-file`).
         file: Option<String>,
     },
     /// A PNG picture with a caption, embedded as a data URI in HTML.
     Png {
-        /// The PNG bytes.
+        /// The PNG file's bytes.
         png: Vec<u8>,
-        /// The figure's caption.
+        /// The caption under the picture.
         caption: String,
-        /// The figure's file relative to the report; without one the Markdown names only the caption.
+        /// The picture's file, relative to the report (as for [`Block::Svg`]).
         file: Option<String>,
     },
     /// A highlighted message (failures, warnings).
     Alert {
-        /// How severe it is (the colour in HTML, the tag in Markdown).
+        /// How serious it is.
         level: AlertLevel,
         /// The message.
+        text: String,
+    },
+    /// The section's verdict: one sentence saying what the section found and what to do,
+    /// with the thresholds it was judged by; `level` colours it (info: nothing to do).
+    Verdict {
+        /// Info: nothing to do; warning: act on it; failure: the section's results are missing.
+        level: AlertLevel,
+        /// The sentence.
         text: String,
     },
 }
@@ -48,25 +57,25 @@ pub enum Block {
 /// Severity of an [`Block::Alert`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AlertLevel {
-    /// A note (blue; `Note` in Markdown).
+    /// For information; nothing to do.
     Info,
-    /// A warning (orange; `Warning` in Markdown).
+    /// Something to look at or act on.
     Warning,
-    /// A failure (red; `FAILED` in Markdown).
+    /// Something failed.
     Failure,
 }
 
 /// A titled section.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Section {
-    /// The heading; also gives the HTML anchor the contents link to.
+    /// The heading (and, made URL-safe, the anchor).
     pub title: String,
-    /// The content, in order.
+    /// The content in order.
     pub blocks: Vec<Block>,
 }
 
 impl Section {
-    /// An empty section titled `title`.
+    /// An empty section.
     pub fn new(title: impl Into<String>) -> Section {
         Section {
             title: title.into(),
@@ -86,7 +95,18 @@ impl Section {
     pub fn table(&mut self, t: Table) -> &mut Section {
         self.push(Block::Table(t))
     }
-    /// Appends an alert of `level`.
+    /// Opens the section with its verdict (placed first, whenever it is added).
+    pub fn verdict(&mut self, level: AlertLevel, t: impl Into<String>) -> &mut Section {
+        self.blocks.insert(
+            0,
+            Block::Verdict {
+                level,
+                text: t.into(),
+            },
+        );
+        self
+    }
+    /// Appends a highlighted message.
     pub fn alert(&mut self, level: AlertLevel, t: impl Into<String>) -> &mut Section {
         self.push(Block::Alert {
             level,
@@ -98,11 +118,11 @@ impl Section {
 /// A report.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Document {
-    /// The page title.
+    /// The page title and top heading.
     pub title: String,
-    /// The line under the title.
+    /// The line under the title (tool version, folders).
     pub subtitle: String,
-    /// The sections, in order (listed as the contents in HTML).
+    /// The sections in order (the page's table of contents lists them).
     pub sections: Vec<Section>,
 }
 
@@ -129,6 +149,22 @@ fn anchor(s: &str) -> String {
         .join("-")
 }
 
+/// The CSS class of a level.
+fn level_class(level: AlertLevel) -> &'static str {
+    match level {
+        AlertLevel::Info => "info",
+        AlertLevel::Warning => "warning",
+        AlertLevel::Failure => "failure",
+    }
+}
+
+/// The figure's `data-file` attribute: where the figure's file is (relative to the report).
+fn file_attr(file: &Option<String>) -> String {
+    file.as_ref()
+        .map(|f| format!(" data-file=\"{}\"", esc(f)))
+        .unwrap_or_default()
+}
+
 /// Strips an SVG's XML prologue so it can be inlined in HTML.
 fn inline_svg(svg: &str) -> &str {
     let s = svg.trim_start();
@@ -149,11 +185,12 @@ table{border-collapse:collapse;margin:.8em 0;font-size:.85em;background:#fff}\
 th,td{border:1px solid #ccc;padding:.25em .5em;text-align:left;vertical-align:top}th{background:#eef3f8}\
 figure{margin:1em 0;background:#fff;border:1px solid #ddd;padding:.5em}figure svg,figure img{max-width:100%;height:auto}\
 figcaption{font-size:.85em;color:#444}.tablewrap{overflow-x:auto}\
-.alert{padding:.5em .8em;margin:.5em 0;border-left:5px solid}.info{background:#eef6ff;border-color:#1f77b4}\
-.warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}@page{margin:14mm}@media print{body{background:#fff;font-size:10pt}main{max-width:none;padding:0}h2{break-after:avoid;margin-top:1.2em}figure,.alert,tr{break-inside:avoid}figure{border:none;padding:0}.tablewrap{overflow:visible}table{font-size:8pt;max-width:100%}th,td{overflow-wrap:anywhere}a{color:inherit;text-decoration:none}}";
+.alert{padding:.5em .8em;margin:.5em 0;border-left:5px solid}\
+.verdict{font-weight:600;padding:.45em .8em;margin:.6em 0;border-left:5px solid;background:#fff}.verdict.info{border-color:#2ca02c;background:#effaef}.info{background:#eef6ff;border-color:#1f77b4}\
+.warning{background:#fff6e5;border-color:#ff7f0e}.failure{background:#fdecec;border-color:#d62728}@page{margin:14mm}@media print{body{background:#fff;font-size:10pt}main{max-width:none;padding:0}h2{break-after:avoid;margin-top:1.2em}figure,.alert,.verdict,tr{break-inside:avoid}figure{border:none;padding:0}.tablewrap{overflow:visible}table{font-size:8pt;max-width:100%}th,td{overflow-wrap:anywhere}a{color:inherit;text-decoration:none}}";
 
 impl Document {
-    /// An empty document with these title and subtitle.
+    /// A document without sections.
     pub fn new(title: impl Into<String>, subtitle: impl Into<String>) -> Document {
         Document {
             title: title.into(),
@@ -213,30 +250,40 @@ impl Document {
                         h.push_str("</ul>\n");
                     }
                     Block::Table(t) => h.push_str(&table_html(t)),
-                    Block::Svg { svg, caption, .. } => {
+                    Block::Svg { svg, caption, file } => {
                         let _ = writeln!(
                             h,
-                            "<figure class=\"plot\">{}<figcaption>{}</figcaption></figure>",
+                            "<figure class=\"plot\"{}>{}<figcaption>{}</figcaption></figure>",
+                            file_attr(file),
                             inline_svg(svg),
                             esc(caption)
                         );
                     }
-                    Block::Png { png, caption, .. } => {
+                    Block::Png { png, caption, file } => {
                         let b64 = base64::engine::general_purpose::STANDARD.encode(png);
                         let _ = writeln!(
                             h,
-                            "<figure class=\"picture\"><img alt=\"{}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>",
+                            "<figure class=\"picture\"{}><img alt=\"{}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>",
+                            file_attr(file),
                             esc(caption),
                             esc(caption)
                         );
                     }
                     Block::Alert { level, text } => {
-                        let c = match level {
-                            AlertLevel::Info => "info",
-                            AlertLevel::Warning => "warning",
-                            AlertLevel::Failure => "failure",
-                        };
-                        let _ = writeln!(h, "<div class=\"alert {c}\">{}</div>", esc(text));
+                        let _ = writeln!(
+                            h,
+                            "<div class=\"alert {}\">{}</div>",
+                            level_class(*level),
+                            esc(text)
+                        );
+                    }
+                    Block::Verdict { level, text } => {
+                        let _ = writeln!(
+                            h,
+                            "<p class=\"verdict {}\">{}</p>",
+                            level_class(*level),
+                            esc(text)
+                        );
                     }
                 }
             }
@@ -274,6 +321,9 @@ impl Document {
                                 let _ = writeln!(m, "*{caption}* (in report.html)\n");
                             }
                         }
+                    }
+                    Block::Verdict { text, .. } => {
+                        let _ = writeln!(m, "**{text}**\n");
                     }
                     Block::Alert { level, text } => {
                         let tag = match level {
@@ -347,7 +397,10 @@ mod tests {
                 && h.contains("a&amp;b")
                 && h.contains("0.123")
         );
-        assert!(h.contains("<figure class=\"plot\"><svg width") && !h.contains("<?xml"));
+        assert!(
+            h.contains("<figure class=\"plot\" data-file=\"a.svg\"><svg width")
+                && !h.contains("<?xml")
+        );
         assert!(h.contains("data:image/png;base64,AQID"));
         assert!(
             !h.contains("http://") && !h.contains("https://"),

@@ -148,8 +148,9 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     let figs = b.eval(CHECK_FIGURES_JS).unwrap();
     let figs = figs.as_array().unwrap().clone();
     // 4 calibration plots (per-view RMS, coverage, residual vectors, projection uncertainty),
-    // a chart and an overlay per dataset (5), the μ surface.
-    assert_eq!(figs.len(), 15, "{figs:?}");
+    // a chart and an overlay per dataset (5), a residual chart per dataset with a model curve
+    // (4: 12 mm has none), the μ surface, Fig 4.5 and Fig 4.7 (the two-joint module).
+    assert_eq!(figs.len(), 21, "{figs:?}");
     for f in &figs {
         assert!(
             f["shapes"].as_u64().unwrap() > 0 && f["width"].as_f64().unwrap() > 100.0,
@@ -160,6 +161,15 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     let shot_path = test_output_dir("run_session").join("report.png");
     std::fs::write(&shot_path, &shot).unwrap();
     assert!(shot.len() > 10_000, "screenshot {} bytes", shot.len());
+    check_charts_at_1280(&mut b, out);
+    // The whole report at 1400 px, for a person to look at.
+    let wide = b.full_page_screenshot(1400).unwrap();
+    std::fs::write(
+        test_output_dir("run_session").join("report-1400.png"),
+        &wide,
+    )
+    .unwrap();
+    assert!(wide.len() > 10_000, "screenshot {} bytes", wide.len());
     // The print layout: print media applies the print stylesheet (a white page, wide tables
     // wrapped, not scrolled) and the page prints to a PDF (written beside the screenshot).
     b.call(
@@ -198,6 +208,17 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
         pdf.len()
     );
     assert!(b.problems().is_empty(), "{:?}", b.problems());
+    // In the page too: the element after each section's heading is its verdict.
+    let verdicts = b
+        .eval(
+            "[...document.querySelectorAll('main > section')].map(s => \
+             (s.children[1] && s.children[1].classList.contains('verdict')) ? 1 : 0)",
+        )
+        .unwrap();
+    assert!(
+        verdicts.as_array().unwrap().iter().all(|v| v == 1),
+        "a section without its verdict: {verdicts}"
+    );
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [
         "## Camera calibration",
@@ -209,6 +230,179 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     ] {
         assert!(md.contains(needle), "report.md lacks {needle}");
     }
+    // Every section opens with its verdict, one bold sentence; the calibration's names the
+    // hold-out difference and its threshold.
+    for section in md.split("\n## ").skip(1) {
+        let first = section
+            .lines()
+            .skip(1)
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("");
+        assert!(
+            first.starts_with("**") && first.ends_with(".**"),
+            "section {:?} does not open with its verdict: {first}",
+            section.lines().next()
+        );
+    }
+    assert!(
+        md.contains("**Calibration: hold-out projection difference")
+            && md.contains("px max inside the observed region — above the 1 px threshold"),
+        "calibration verdict"
+    );
+}
+
+/// The chart checks of the report at a 1280 px wide viewport, written to
+/// `chart-checks.json` beside the screenshots:
+/// - every point of every solid model curve (`data-points`, and the drawn polyline mapped back
+///   through the plot frame) lies inside the curve's declared domain (tolerances
+///   `browser::DOMAIN_TOL_REL`, `browser::DRAWN_TOL_PX`); every dashed part is labelled
+///   "extrapolated" and lies outside the domain but for the point joining the solid part; every
+///   curve of `fit-modulus/curves.json` and `validate/curves.json` is drawn;
+/// - every measured point has its error bar element;
+/// - no two text boxes of a figure (SVG texts and the caption) overlap by more than
+///   `browser::TEXT_OVERLAP_PX` in both directions — but for the pictures the calibrate stage
+///   draws itself (`calibrate/…`, outside the report's code), whose overlaps are listed;
+/// - the page does not scroll sideways: `scrollWidth` ≤ 1280 and no element outside a
+///   scrolling box reaches beyond 1280 px.
+fn check_charts_at_1280(b: &mut Browser, out: &Path) {
+    use tendon_bench::session::curves::CurveSet;
+    b.set_viewport(1280, 2000).unwrap();
+    let charts = b.eval(&browser::check_charts_js()).unwrap();
+    std::fs::write(
+        test_output_dir("run_session").join("chart-checks.json"),
+        serde_json::to_string_pretty(&charts).unwrap(),
+    )
+    .unwrap();
+    let charts = charts.as_array().unwrap();
+    let (mut curves, mut curve_points, mut drawn_points, mut dashed) = (0, 0, 0, 0);
+    let (mut measured, mut measured_points, mut texts) = (0, 0, 0);
+    let mut stage_overlaps = Vec::new();
+    for c in charts {
+        for m in c["models"].as_array().unwrap() {
+            assert!(
+                m["outside"].as_array().unwrap().is_empty()
+                    && m["drawnOutside"].as_array().unwrap().is_empty(),
+                "model curve point outside its domain in figure {}: {m}",
+                c["index"]
+            );
+            assert_eq!(m["dashed"], false, "solid model curve drawn dashed: {m}");
+            assert!(m["points"].as_u64().unwrap() >= 2, "{m}");
+            curves += 1;
+            curve_points += m["points"].as_u64().unwrap();
+            drawn_points += m["drawn"].as_u64().unwrap();
+        }
+        for e in c["extrapolated"].as_array().unwrap() {
+            assert!(
+                e["inside"].as_array().unwrap().is_empty()
+                    && e["dashed"] == true
+                    && e["labelled"] == true,
+                "extrapolated part inside its domain, solid or unlabelled: {e}"
+            );
+            dashed += 1;
+        }
+        for m in c["measured"].as_array().unwrap() {
+            let n = m["points"].as_u64().unwrap();
+            assert!(
+                m["missing"].as_array().unwrap().is_empty()
+                    && m["bars"].as_u64() == Some(n)
+                    && m["dots"].as_u64() == Some(n)
+                    && m["empty"] == 0,
+                "measured points without their error bar in figure {}: {m}",
+                c["index"]
+            );
+            measured += 1;
+            measured_points += n;
+        }
+        let overlaps = c["overlaps"].as_array().unwrap();
+        if c["file"]
+            .as_str()
+            .is_some_and(|f| f.starts_with("calibrate/"))
+        {
+            if !overlaps.is_empty() {
+                stage_overlaps.push(format!("{}: {overlaps:?}", c["file"]));
+            }
+        } else {
+            texts += c["texts"].as_u64().unwrap();
+            assert!(
+                overlaps.is_empty(),
+                "overlapping text in figure {} ({}): {overlaps:?}",
+                c["index"],
+                c["caption"]
+            );
+        }
+    }
+    // Every curve the model stages wrote is drawn, in some chart, inside its domain.
+    for stage in ["fit-modulus", "validate"] {
+        let set = CurveSet::read(&out.join(stage).join("curves.json")).unwrap();
+        for k in &set.curves {
+            assert!(
+                charts.iter().any(|c| c["models"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|m| m["dataset"] == k.dataset.as_str() && m["joint"] == k.joint)),
+                "{stage}: curve of {} joint {} not drawn",
+                k.dataset,
+                k.joint
+            );
+        }
+    }
+    assert!(
+        curves >= 5 && measured >= 6 && dashed >= 1,
+        "{curves} curves, {measured} measured series, {dashed} dashed"
+    );
+    // Figs 4.5 (every single module) and 4.7 (the two-joint module) inline, with error bars and
+    // model curves (their domains checked above), dashed beyond the data where extrapolated.
+    let fig = |n: &str| -> &serde_json::Value {
+        let found: Vec<_> = charts.iter().filter(|c| c["figure"] == n).collect();
+        assert_eq!(found.len(), 1, "Fig {n} once in report.html: {found:?}");
+        found[0]
+    };
+    let f45 = fig("4.5");
+    let f47 = fig("4.7");
+    assert_eq!(
+        f45["models"].as_array().unwrap().len(),
+        3,
+        "3, 6, 9 mm: {f45}"
+    );
+    assert!(!f45["extrapolated"].as_array().unwrap().is_empty(), "{f45}");
+    assert_eq!(
+        f45["measured"].as_array().unwrap().len(),
+        4,
+        "every length: {f45}"
+    );
+    assert!(f45["caption"].as_str().unwrap().starts_with("Fig 4.5"));
+    assert_eq!(
+        f47["models"].as_array().unwrap().len(),
+        2,
+        "per joint: {f47}"
+    );
+    assert_eq!(
+        f47["measured"].as_array().unwrap().len(),
+        2,
+        "per joint: {f47}"
+    );
+    for f in [f45, f47] {
+        assert!(
+            f["measured"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|m| m["bars"].as_u64().unwrap() > 0),
+            "{f}"
+        );
+    }
+    let overflow = b
+        .eval(&browser::OVERFLOW_JS.replace("{width}", "1280"))
+        .unwrap();
+    eprintln!(
+        "chart checks at 1280 px: {curves} model curves ({curve_points} points, {drawn_points} drawn vertices) inside their domains, {dashed} extrapolated parts, {measured} measured series with {measured_points} points each with its error bar, {texts} text boxes of the report's own figures without overlap; stage pictures with overlapping text: {stage_overlaps:?}; page {overflow}"
+    );
+    assert!(
+        overflow["scrollWidth"].as_f64().unwrap() <= 1280.0
+            && overflow["wide"].as_array().unwrap().is_empty(),
+        "the page scrolls sideways at 1280 px: {overflow}"
+    );
 }
 
 /// report.md of the quick default session, its paths replaced by `<OUT>` and the stage times by
