@@ -170,7 +170,7 @@ pub fn coverage_map_svg(cal: &Calibration, set: &DetectionSet) -> Result<String,
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 16))
             .margin(10)
-            .x_label_area_size(30)
+            .x_label_area_size(42)
             .y_label_area_size(50)
             .build_cartesian_2d(-0.5..w as f64 - 0.5, h as f64 - 0.5..-0.5)
             .map_err(err(what))?;
@@ -437,7 +437,7 @@ pub fn uncertainty_map_svg(cal: &Calibration) -> Result<String, PlotError> {
                 ("sans-serif", 14),
             )
             .margin(10)
-            .x_label_area_size(30)
+            .x_label_area_size(42)
             .y_label_area_size(50)
             .build_cartesian_2d(-0.5..w - 0.5, h - 0.5..-0.5)
             .map_err(err(what))?;

@@ -260,8 +260,8 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
 ///   curve of `fit-modulus/curves.json` and `validate/curves.json` is drawn;
 /// - every measured point has its error bar element;
 /// - no two text boxes of a figure (SVG texts and the caption) overlap by more than
-///   `browser::TEXT_OVERLAP_PX` in both directions — but for the pictures the calibrate stage
-///   draws itself (`calibrate/…`, outside the report's code), whose overlaps are listed;
+///   `browser::TEXT_OVERLAP_PX` in both directions (the report's charts and the pictures the
+///   calibrate stage draws alike);
 /// - the page does not scroll sideways: `scrollWidth` ≤ 1280 and no element outside a
 ///   scrolling box reaches beyond 1280 px.
 fn check_charts_at_1280(b: &mut Browser, out: &Path) {
@@ -276,7 +276,6 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
     let charts = charts.as_array().unwrap();
     let (mut curves, mut curve_points, mut drawn_points, mut dashed) = (0, 0, 0, 0);
     let (mut measured, mut measured_points, mut texts) = (0, 0, 0);
-    let mut stage_overlaps = Vec::new();
     for c in charts {
         for m in c["models"].as_array().unwrap() {
             assert!(
@@ -314,22 +313,14 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
             measured_points += n;
         }
         let overlaps = c["overlaps"].as_array().unwrap();
-        if c["file"]
-            .as_str()
-            .is_some_and(|f| f.starts_with("calibrate/"))
-        {
-            if !overlaps.is_empty() {
-                stage_overlaps.push(format!("{}: {overlaps:?}", c["file"]));
-            }
-        } else {
-            texts += c["texts"].as_u64().unwrap();
-            assert!(
-                overlaps.is_empty(),
-                "overlapping text in figure {} ({}): {overlaps:?}",
-                c["index"],
-                c["caption"]
-            );
-        }
+        texts += c["texts"].as_u64().unwrap();
+        assert!(
+            overlaps.is_empty(),
+            "overlapping text in figure {} ({} {}): {overlaps:?}",
+            c["index"],
+            c["file"],
+            c["caption"]
+        );
     }
     // Every curve the model stages wrote is drawn, in some chart, inside its domain.
     for stage in ["fit-modulus", "validate"] {
@@ -396,7 +387,7 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
         .eval(&browser::OVERFLOW_JS.replace("{width}", "1280"))
         .unwrap();
     eprintln!(
-        "chart checks at 1280 px: {curves} model curves ({curve_points} points, {drawn_points} drawn vertices) inside their domains, {dashed} extrapolated parts, {measured} measured series with {measured_points} points each with its error bar, {texts} text boxes of the report's own figures without overlap; stage pictures with overlapping text: {stage_overlaps:?}; page {overflow}"
+        "chart checks at 1280 px: {curves} model curves ({curve_points} points, {drawn_points} drawn vertices) inside their domains, {dashed} extrapolated parts, {measured} measured series with {measured_points} points each with its error bar, {texts} text boxes without overlap; page {overflow}"
     );
     assert!(
         overflow["scrollWidth"].as_f64().unwrap() <= 1280.0
