@@ -246,32 +246,52 @@ impl Chart {
         out
     }
 
+    /// The title's font size: 16 px, shrunk to fit the width (down to 10 px).
+    fn title_size(&self) -> f64 {
+        let w = self.width_px as f64;
+        let mut title_size: f64 = 16.0;
+        while title_size > 10.0 && text_w(&self.title, title_size) > w - 2.0 * MARGIN {
+            title_size -= 1.0;
+        }
+        title_size
+    }
+
+    /// The x ticks with their labels: the caller's, or about one per 80 px with labels at
+    /// least 12 px apart over a plot `plot_w` wide.
+    fn x_ticks(&self, (x0, x1): (f64, f64), plot_w: f64) -> Vec<(f64, String)> {
+        if let Some(t) = &self.x_ticks {
+            return t.clone();
+        }
+        let mut step = nice_step(x1 - x0, plot_w / 80.0);
+        loop {
+            let t: Vec<(f64, String)> = ticks(x0, x1, step)
+                .into_iter()
+                .map(|v| (v, tick_label(v, step)))
+                .collect();
+            let widest = t
+                .iter()
+                .map(|(_, l)| text_w(l, TICK_FONT))
+                .fold(0.0, f64::max);
+            if widest + 12.0 <= step / (x1 - x0) * plot_w || t.len() <= 2 {
+                break t;
+            }
+            step = next_step(step);
+        }
+    }
+
     /// Lays the chart out.
     pub(crate) fn layout(&self) -> Layout {
         let w = self.width_px as f64;
         let ((x0, x1), (y0, y1)) = self.bounds();
         let mut items = Vec::new();
-        // Title, shrunk to fit the width.
-        let mut title_size: f64 = 16.0;
-        while title_size > 10.0 && text_w(&self.title, title_size) > w - 2.0 * MARGIN {
-            title_size -= 1.0;
-        }
+        let title_size = self.title_size();
         let top = MARGIN + title_size * 1.3 + 10.0;
         // Legend below the x-axis title, in columns of the widest entry.
-        let avail = w - 2.0 * MARGIN;
-        let entries = self.entries(avail);
-        let col_w = entries.iter().map(|e| e.width).fold(0.0, f64::max);
-        let cols = (((avail + LEGEND_GAP) / (col_w + LEGEND_GAP)).floor() as usize).max(1);
-        let rows: Vec<&[Entry]> = entries.chunks(cols).collect();
-        let row_h = |r: &[Entry]| r.iter().map(|e| e.lines.len()).max().unwrap_or(1) as f64;
-        let legend_h = if entries.is_empty() {
-            0.0
-        } else {
-            rows.iter().map(|r| row_h(r)).sum::<f64>() * LEGEND_LINE + 10.0
-        };
+        let entries = self.entries(w - 2.0 * MARGIN);
+        let legend = LegendGrid::new(&entries, w - 2.0 * MARGIN);
         let x_band = TICK_LEN + 6.0 + TICK_FONT + 8.0 + AXIS_FONT + 4.0;
         // The plot keeps at least half the requested height; the picture grows otherwise.
-        let plot_h_wanted = self.height_px as f64 - top - x_band - legend_h - MARGIN;
+        let plot_h_wanted = self.height_px as f64 - top - x_band - legend.height() - MARGIN;
         let min_h = 0.5 * self.height_px as f64;
         let height = if plot_h_wanted < min_h {
             self.height_px as f64 + (min_h - plot_h_wanted)
@@ -288,29 +308,8 @@ impl Chart {
             .map(|l| text_w(l, TICK_FONT))
             .fold(0.0, f64::max);
         let left = MARGIN + AXIS_FONT * 1.3 + 8.0 + y_lab_w + 6.0 + TICK_LEN;
-        // x ticks: labels at least 12 px apart.
-        let x_ticks: Vec<(f64, String)> = match &self.x_ticks {
-            Some(t) => t.clone(),
-            None => {
-                let guess_right = MARGIN + 20.0;
-                let plot_w = w - left - guess_right;
-                let mut step = nice_step(x1 - x0, plot_w / 80.0);
-                loop {
-                    let t: Vec<(f64, String)> = ticks(x0, x1, step)
-                        .into_iter()
-                        .map(|v| (v, tick_label(v, step)))
-                        .collect();
-                    let widest = t
-                        .iter()
-                        .map(|(_, l)| text_w(l, TICK_FONT))
-                        .fold(0.0, f64::max);
-                    if widest + 12.0 <= step / (x1 - x0) * plot_w || t.len() <= 2 {
-                        break t;
-                    }
-                    step = next_step(step);
-                }
-            }
-        };
+        let guess_right = MARGIN + 20.0;
+        let x_ticks = self.x_ticks((x0, x1), w - left - guess_right);
         // Room on the right for the last tick label's half.
         let right_pad = x_ticks
             .last()
@@ -325,7 +324,6 @@ impl Chart {
             x: (x0, x1),
             y: (y0, y1),
         };
-        let bottom = top + plot_h;
         items.push(Item::Text {
             class: "title",
             x: w / 2.0,
@@ -336,152 +334,212 @@ impl Chart {
             vertical: false,
             colour: INK,
         });
-        // Grid.
-        items.push(Item::Group {
-            class: "grid".into(),
-            data: vec![],
-        });
-        for (v, _) in &x_ticks {
-            let (px, _) = frame.px((*v, y0));
-            items.push(Item::Line {
-                pts: vec![(px, top), (px, bottom)],
-                colour: GRID,
-                width: 1.0,
-                dash: None,
-            });
-        }
-        for v in &y_ticks {
-            let (_, py) = frame.px((x0, *v));
-            items.push(Item::Line {
-                pts: vec![(left, py), (left + frame.width, py)],
-                colour: GRID,
-                width: 1.0,
-                dash: None,
-            });
-        }
-        items.push(Item::End);
-        items.push(Item::Rect {
-            class: "plot-frame",
-            x: left,
-            y: top,
-            w: frame.width,
-            h: plot_h,
-            fill: None,
-            stroke: Some(FRAME),
-            data: vec![
-                ("x-min".into(), num(x0)),
-                ("x-max".into(), num(x1)),
-                ("y-min".into(), num(y0)),
-                ("y-max".into(), num(y1)),
-            ],
-        });
-        // Axes: ticks and their labels.
-        items.push(Item::Group {
-            class: "axis x".into(),
-            data: vec![],
-        });
-        for (v, l) in &x_ticks {
-            let (px, _) = frame.px((*v, y0));
-            items.push(Item::Line {
-                pts: vec![(px, bottom), (px, bottom + TICK_LEN)],
-                colour: MUTED,
-                width: 1.0,
-                dash: None,
-            });
-            items.push(Item::Text {
-                class: "tick",
-                x: px,
-                y: bottom + TICK_LEN + 4.0 + TICK_FONT * 0.8,
-                text: l.clone(),
-                size: TICK_FONT,
-                anchor: Anchor::Middle,
-                vertical: false,
-                colour: MUTED,
-            });
-        }
-        items.push(Item::Text {
-            class: "axis-label",
-            x: left + frame.width / 2.0,
-            y: bottom + TICK_LEN + 6.0 + TICK_FONT + 8.0 + AXIS_FONT * 0.8,
-            text: self.x_label.clone(),
-            size: AXIS_FONT,
-            anchor: Anchor::Middle,
-            vertical: false,
-            colour: INK,
-        });
-        items.push(Item::End);
-        items.push(Item::Group {
-            class: "axis y".into(),
-            data: vec![],
-        });
-        for (v, l) in y_ticks.iter().zip(&y_labels) {
-            let (_, py) = frame.px((x0, *v));
-            items.push(Item::Line {
-                pts: vec![(left - TICK_LEN, py), (left, py)],
-                colour: MUTED,
-                width: 1.0,
-                dash: None,
-            });
-            items.push(Item::Text {
-                class: "tick",
-                x: left - TICK_LEN - 4.0,
-                y: py + TICK_FONT * 0.35,
-                text: l.clone(),
-                size: TICK_FONT,
-                anchor: Anchor::End,
-                vertical: false,
-                colour: MUTED,
-            });
-        }
-        items.push(Item::Text {
-            class: "axis-label",
-            x: MARGIN + AXIS_FONT * 0.9,
-            y: top + plot_h / 2.0,
-            text: self.y_label.clone(),
-            size: AXIS_FONT,
-            anchor: Anchor::Middle,
-            vertical: true,
-            colour: INK,
-        });
-        items.push(Item::End);
+        grid_items(&mut items, &frame, &x_ticks, &y_ticks);
+        x_axis_items(&mut items, &frame, &x_ticks, &self.x_label);
+        y_axis_items(&mut items, &frame, &y_ticks, &y_labels, &self.y_label);
         for s in &self.series {
             series_items(&mut items, s, &frame);
         }
-        // Legend.
-        if !entries.is_empty() {
-            items.push(Item::Group {
-                class: "legend".into(),
-                data: vec![],
-            });
-            let mut y = bottom + x_band + 6.0;
-            for row in &rows {
-                for (k, e) in row.iter().enumerate() {
-                    let x = MARGIN + k as f64 * (col_w + LEGEND_GAP);
-                    let mid = y + LEGEND_LINE / 2.0;
-                    legend_symbol(&mut items, e.series, x, mid);
-                    for (i, l) in e.lines.iter().enumerate() {
-                        items.push(Item::Text {
-                            class: "legend-label",
-                            x: x + LEGEND_SYMBOL + 6.0,
-                            y: mid + LEGEND_FONT * 0.35 + i as f64 * LEGEND_LINE,
-                            text: l.clone(),
-                            size: LEGEND_FONT,
-                            anchor: Anchor::Start,
-                            vertical: false,
-                            colour: INK,
-                        });
-                    }
-                }
-                y += row_h(row) * LEGEND_LINE;
-            }
-            items.push(Item::End);
-        }
+        legend.items(&mut items, top + plot_h + x_band + 6.0);
         Layout {
             width: self.width_px,
             height: height.round() as u32,
             items,
         }
     }
+}
+
+/// The legend's entries in columns of the widest one.
+struct LegendGrid<'e, 'a> {
+    rows: Vec<&'e [Entry<'a>]>,
+    col_w: f64,
+}
+
+impl<'e, 'a> LegendGrid<'e, 'a> {
+    /// `entries` in as many columns as fit `avail` px.
+    fn new(entries: &'e [Entry<'a>], avail: f64) -> Self {
+        let col_w = entries.iter().map(|e| e.width).fold(0.0, f64::max);
+        let cols = (((avail + LEGEND_GAP) / (col_w + LEGEND_GAP)).floor() as usize).max(1);
+        LegendGrid {
+            rows: entries.chunks(cols).collect(),
+            col_w,
+        }
+    }
+
+    /// Lines of a row (its entry with the most lines).
+    fn row_h(r: &[Entry]) -> f64 {
+        r.iter().map(|e| e.lines.len()).max().unwrap_or(1) as f64
+    }
+
+    /// The legend's height (px), 0 without entries.
+    fn height(&self) -> f64 {
+        if self.rows.is_empty() {
+            0.0
+        } else {
+            self.rows.iter().map(|r| Self::row_h(r)).sum::<f64>() * LEGEND_LINE + 10.0
+        }
+    }
+
+    /// The legend's items, its first row at `y`.
+    fn items(&self, items: &mut Vec<Item>, mut y: f64) {
+        if self.rows.is_empty() {
+            return;
+        }
+        items.push(Item::Group {
+            class: "legend".into(),
+            data: vec![],
+        });
+        for row in &self.rows {
+            for (k, e) in row.iter().enumerate() {
+                let x = MARGIN + k as f64 * (self.col_w + LEGEND_GAP);
+                let mid = y + LEGEND_LINE / 2.0;
+                legend_symbol(items, e.series, x, mid);
+                for (i, l) in e.lines.iter().enumerate() {
+                    items.push(Item::Text {
+                        class: "legend-label",
+                        x: x + LEGEND_SYMBOL + 6.0,
+                        y: mid + LEGEND_FONT * 0.35 + i as f64 * LEGEND_LINE,
+                        text: l.clone(),
+                        size: LEGEND_FONT,
+                        anchor: Anchor::Start,
+                        vertical: false,
+                        colour: INK,
+                    });
+                }
+            }
+            y += Self::row_h(row) * LEGEND_LINE;
+        }
+        items.push(Item::End);
+    }
+}
+
+/// The light grid at the ticks and the plot frame (with its data ranges as attributes).
+fn grid_items(items: &mut Vec<Item>, frame: &Frame, x_ticks: &[(f64, String)], y_ticks: &[f64]) {
+    let (left, top) = (frame.left, frame.top);
+    let bottom = top + frame.height;
+    let ((x0, x1), (y0, y1)) = (frame.x, frame.y);
+    items.push(Item::Group {
+        class: "grid".into(),
+        data: vec![],
+    });
+    for (v, _) in x_ticks {
+        let (px, _) = frame.px((*v, y0));
+        items.push(Item::Line {
+            pts: vec![(px, top), (px, bottom)],
+            colour: GRID,
+            width: 1.0,
+            dash: None,
+        });
+    }
+    for v in y_ticks {
+        let (_, py) = frame.px((x0, *v));
+        items.push(Item::Line {
+            pts: vec![(left, py), (left + frame.width, py)],
+            colour: GRID,
+            width: 1.0,
+            dash: None,
+        });
+    }
+    items.push(Item::End);
+    items.push(Item::Rect {
+        class: "plot-frame",
+        x: left,
+        y: top,
+        w: frame.width,
+        h: frame.height,
+        fill: None,
+        stroke: Some(FRAME),
+        data: vec![
+            ("x-min".into(), num(x0)),
+            ("x-max".into(), num(x1)),
+            ("y-min".into(), num(y0)),
+            ("y-max".into(), num(y1)),
+        ],
+    });
+}
+
+/// The x axis: ticks, their labels and the axis title.
+fn x_axis_items(items: &mut Vec<Item>, frame: &Frame, x_ticks: &[(f64, String)], label: &str) {
+    let bottom = frame.top + frame.height;
+    items.push(Item::Group {
+        class: "axis x".into(),
+        data: vec![],
+    });
+    for (v, l) in x_ticks {
+        let (px, _) = frame.px((*v, frame.y.0));
+        items.push(Item::Line {
+            pts: vec![(px, bottom), (px, bottom + TICK_LEN)],
+            colour: MUTED,
+            width: 1.0,
+            dash: None,
+        });
+        items.push(Item::Text {
+            class: "tick",
+            x: px,
+            y: bottom + TICK_LEN + 4.0 + TICK_FONT * 0.8,
+            text: l.clone(),
+            size: TICK_FONT,
+            anchor: Anchor::Middle,
+            vertical: false,
+            colour: MUTED,
+        });
+    }
+    items.push(Item::Text {
+        class: "axis-label",
+        x: frame.left + frame.width / 2.0,
+        y: bottom + TICK_LEN + 6.0 + TICK_FONT + 8.0 + AXIS_FONT * 0.8,
+        text: label.to_string(),
+        size: AXIS_FONT,
+        anchor: Anchor::Middle,
+        vertical: false,
+        colour: INK,
+    });
+    items.push(Item::End);
+}
+
+/// The y axis: ticks, their labels and the (vertical) axis title.
+fn y_axis_items(
+    items: &mut Vec<Item>,
+    frame: &Frame,
+    y_ticks: &[f64],
+    y_labels: &[String],
+    label: &str,
+) {
+    let left = frame.left;
+    items.push(Item::Group {
+        class: "axis y".into(),
+        data: vec![],
+    });
+    for (v, l) in y_ticks.iter().zip(y_labels) {
+        let (_, py) = frame.px((frame.x.0, *v));
+        items.push(Item::Line {
+            pts: vec![(left - TICK_LEN, py), (left, py)],
+            colour: MUTED,
+            width: 1.0,
+            dash: None,
+        });
+        items.push(Item::Text {
+            class: "tick",
+            x: left - TICK_LEN - 4.0,
+            y: py + TICK_FONT * 0.35,
+            text: l.clone(),
+            size: TICK_FONT,
+            anchor: Anchor::End,
+            vertical: false,
+            colour: MUTED,
+        });
+    }
+    items.push(Item::Text {
+        class: "axis-label",
+        x: MARGIN + AXIS_FONT * 0.9,
+        y: frame.top + frame.height / 2.0,
+        text: label.to_string(),
+        size: AXIS_FONT,
+        anchor: Anchor::Middle,
+        vertical: true,
+        colour: INK,
+    });
+    items.push(Item::End);
 }
 
 /// Line width (px) and (dash, gap) pattern of a line kind.
