@@ -10,7 +10,7 @@
 use criterion::{criterion_group, Criterion};
 use std::time::Duration;
 use tendon_bench::measure::{
-    decode_frame, measure_frame, measure_frame_timed, BoardMap, Settings, Setup,
+    decode_frame, measure_frame, measure_frame_timed, BoardMap, MeasureSettings, Setup,
 };
 use tendon_bench::output::{OutDir, Policy};
 use tendon_bench::synth::bench::{
@@ -63,7 +63,7 @@ fn setup_and_frames() -> (Setup, Vec<tendon_bench::cv::imgproc::Frame>) {
     let setup = Setup {
         rig: ds.rig.clone(),
         board,
-        settings: Settings::default(),
+        settings: MeasureSettings::default(),
     };
     (setup, frames)
 }

@@ -95,7 +95,7 @@
 //! poses board → camera as OpenCV's rvec (rad) / tvec (mm).
 
 use super::compare::{projection_difference, projection_difference_split, ProjectionDiff};
-use super::images::{list_images, load_gray, ImageLoadError};
+use super::images::{list_photos, load_gray, ImageLoadError};
 use super::model::LensModel;
 use super::region::ObservedRegion;
 use super::uncertainty::{self, Covariance, UncertaintyMap};
@@ -633,7 +633,7 @@ pub fn detect_folder(
             path: dir.to_path_buf(),
         });
     }
-    let (paths, ignored) = list_images(dir).map_err(|e| CalibrationError::Io {
+    let (paths, ignored) = list_photos(dir).map_err(|e| CalibrationError::Io {
         path: dir.to_path_buf(),
         message: e.to_string(),
     })?;

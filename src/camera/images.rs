@@ -67,7 +67,7 @@ pub fn has_image_extension(p: &Path) -> bool {
 
 /// Regular, non-hidden files with an image extension directly in `dir`, sorted by name, and
 /// the number of other files ignored.
-pub fn list_images(dir: &Path) -> std::io::Result<(Vec<PathBuf>, usize)> {
+pub fn list_photos(dir: &Path) -> std::io::Result<(Vec<PathBuf>, usize)> {
     let files = crate::input::walk::files(dir, crate::input::walk::Descend::No)?;
     let (images, other): (Vec<PathBuf>, Vec<PathBuf>) = files
         .iter()

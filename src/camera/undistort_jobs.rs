@@ -7,7 +7,7 @@
 //! the input folder or onto the calibration file). Image sizes are pixels; the image must have
 //! the calibration's size.
 
-use super::images::{has_image_extension, list_images, load_picture};
+use super::images::{has_image_extension, list_photos, load_picture};
 use super::undistort::undistort_picture;
 use super::{CameraModel, Picture};
 use crate::cv;
@@ -101,7 +101,7 @@ pub fn plan(input: &Path, output: &Path, calib: &Path, force: bool) -> Result<Jo
         if output.exists() && !output.is_dir() {
             return Err(JobsError::OutputNotFolder(output.display().to_string()));
         }
-        let (files, _) = list_images(input).map_err(|source| JobsError::List {
+        let (files, _) = list_photos(input).map_err(|source| JobsError::List {
             path: input.display().to_string(),
             source,
         })?;

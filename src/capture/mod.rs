@@ -493,7 +493,7 @@ pub fn capture(
         None => None,
     };
     let spec = SourceSpec::parse(&o.source)?;
-    let settings = crate::measure::Settings::default();
+    let settings = crate::measure::MeasureSettings::default();
     let mut rec = Recorder::open(&o.dataset, settings, o.force, read_calibration)?;
     let mut source = Source::open(&spec, o.fps)?;
     let first = set_reference(&mut rec, &mut source, o.reference.as_deref(), out)?;

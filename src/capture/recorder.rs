@@ -6,7 +6,7 @@ use crate::camera::CameraModel;
 use crate::cv::imgproc::Frame;
 use crate::dataset::{parse_rig, ManifestTable, Rig};
 use crate::fit::ArcStatus;
-use crate::measure::{measure_frame, BoardMap, BoardReport, JointResult, Settings, Setup};
+use crate::measure::{measure_frame, BoardMap, BoardReport, JointResult, MeasureSettings, Setup};
 use crate::output::{OutDir, Policy};
 use std::path::{Path, PathBuf};
 
@@ -75,7 +75,7 @@ pub struct Recorder {
     root: PathBuf,
     rig: Rig,
     camera: CameraModel,
-    settings: Settings,
+    settings: MeasureSettings,
     manifest: ManifestTable,
     setup: Option<Setup>,
     next_number: usize,
@@ -88,7 +88,7 @@ impl Recorder {
     /// (a dataset made by hand) is only rewritten with `force`.
     pub fn open(
         root: &Path,
-        settings: Settings,
+        settings: MeasureSettings,
         force: bool,
         read_calibration: impl Fn(&Path) -> Result<CameraModel, String>,
     ) -> Result<Recorder, CaptureError> {

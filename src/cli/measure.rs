@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use tendon_bench::camera::read_camera;
 use tendon_bench::dataset::check;
 use tendon_bench::fit::Method;
-use tendon_bench::measure::{default_out, run as run_measure, Settings};
+use tendon_bench::measure::{default_out, run as run_measure, MeasureSettings};
 use tendon_bench::output::{GuardError, OutDir, Policy};
 
 value_enum!(
@@ -72,7 +72,7 @@ pub struct MeasureArgs {
 }
 
 pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
-    let settings = Settings {
+    let settings = MeasureSettings {
         method: a.method.into(),
         pattern_per_frame: a.pattern_per_frame,
         denoise_sigma_px: a.denoise_sigma_px,

@@ -11,7 +11,7 @@ use tendon_bench::modulus::inputs::{
     check_multi_lengths, excluded_lengths, load_multi, load_single, load_validation, open_out,
     SingleInputs,
 };
-use tendon_bench::modulus::invert::ModuleSpec;
+use tendon_bench::modulus::invert::InversionModel;
 use tendon_bench::modulus::report as mreport;
 use tendon_bench::output::OutDir;
 use tendon_bench::validation::report as vreport;
@@ -122,7 +122,7 @@ pub fn fit_modulus(a: FitModulusArgs) -> Result<ExitStatus> {
     let validation = (a.validation.as_deref())
         .map(|p| load_validation(p, a.length_mm, module))
         .transpose()?;
-    let spec = ModuleSpec::with_module(module);
+    let spec = InversionModel::with_module(module);
     let report = mreport::fit_modulus(
         &average_cases(&points),
         &excluded_lengths(&a.exclude_length_mm)?,
@@ -156,7 +156,7 @@ pub fn validate(a: ValidateArgs) -> Result<ExitStatus> {
     if !a.multi.is_empty() {
         skipped.extend(notes);
     }
-    let spec = ModuleSpec::with_module(module);
+    let spec = InversionModel::with_module(module);
     let report = vreport::validate(
         &average_cases(&points),
         &excluded_lengths(&a.exclude_length_mm)?,

@@ -33,7 +33,7 @@ pub const CALIBRATION_DIR: &str = "calibration";
 
 /// Image files under `dir` (recursively; hidden entries and the top-level [`CALIBRATION_DIR`]
 /// skipped), as paths relative to it with `/` separators, sorted.
-pub fn list_images(dir: &Path) -> Vec<String> {
+pub fn list_frames(dir: &Path) -> Vec<String> {
     use crate::input::walk::{files, Descend};
     files(dir, Descend::AllBut(&[CALIBRATION_DIR]))
         .unwrap_or_default()
@@ -159,7 +159,7 @@ pub fn check(
         Err(e) => problems.push(input_problem(&man_path, e)),
     }
     // Frames listed but absent, and images present but not listed.
-    let on_disk: HashSet<String> = list_images(dir).into_iter().collect();
+    let on_disk: HashSet<String> = list_frames(dir).into_iter().collect();
     let calib_rel = rig.as_ref().and_then(|r| {
         r.calibration
             .strip_prefix(dir)

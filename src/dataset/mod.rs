@@ -16,7 +16,7 @@ mod check;
 mod manifest;
 mod rig;
 
-pub use check::{check, list_images, verdict, Dataset};
+pub use check::{check, list_frames, verdict, Dataset};
 pub use manifest::{parse_manifest, FrameEntry, Manifest, ManifestTable, MANIFEST_HEADER};
 pub use rig::{
     parse_rig, ColourSpec, HueRange, JointSpec, ModuleSpec, PatternSpec, Rig, MAX_JOINTS,

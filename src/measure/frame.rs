@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 /// Measurement settings.
 #[derive(Debug, Clone, Serialize)]
-pub struct Settings {
+pub struct MeasureSettings {
     /// The arc fit used for `bend_deg`.
     pub method: Method,
     /// Find the pattern in every frame instead of once per dataset.
@@ -31,9 +31,9 @@ pub struct Settings {
     pub chain: bool,
 }
 
-impl Default for Settings {
+impl Default for MeasureSettings {
     fn default() -> Self {
-        Settings {
+        MeasureSettings {
             method: Method::Geometric,
             pattern_per_frame: false,
             denoise_sigma_px: 0.5,
@@ -51,7 +51,7 @@ pub struct Setup {
     /// The pattern's mapping from pixels to millimetres on the marker plane.
     pub board: BoardMap,
     /// How frames are measured.
-    pub settings: Settings,
+    pub settings: MeasureSettings,
 }
 
 /// One joint of one frame.

@@ -1,7 +1,7 @@
 //! What `measure` says about a run: the default output folder, the checks of its settings and
 //! the lines about failed frames, flagged joints, the pattern reference and the board fit.
 
-use super::{RunOutcome, Settings};
+use super::{MeasureSettings, RunOutcome};
 use crate::fit::ArcStatus;
 use crate::input::values::ValueError;
 use std::path::{Path, PathBuf};
@@ -19,7 +19,7 @@ pub fn default_out(dataset: &Path) -> PathBuf {
     parent.join(format!("{name}-measure"))
 }
 
-impl Settings {
+impl MeasureSettings {
     /// Checks the values a user types: the denoise σ in [0, 5] px, the σ threshold > 0°.
     pub fn validate(&self) -> Result<(), ValueError> {
         if !(self.denoise_sigma_px >= 0.0 && self.denoise_sigma_px <= 5.0) {

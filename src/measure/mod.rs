@@ -27,7 +27,8 @@ pub mod summary;
 pub use board::{BoardMap, BoardReport};
 pub use decode_check::decode_check;
 pub use frame::{
-    decode_frame, measure_frame, measure_frame_timed, JointResult, Settings, Setup, StageTimes,
+    decode_frame, measure_frame, measure_frame_timed, JointResult, MeasureSettings, Setup,
+    StageTimes,
 };
 pub use messages::default_out;
 pub use run::{decode_only, run, run_keeping_overlays, PatternReference, RunOutcome};

@@ -3,7 +3,9 @@
 
 use super::angles::AngleRow;
 use super::board::{BoardMap, BoardReport};
-use super::frame::{decode_frame, measure_frame, sample_squares, JointResult, Settings, Setup};
+use super::frame::{
+    decode_frame, measure_frame, sample_squares, JointResult, MeasureSettings, Setup,
+};
 use super::summary::summary_table;
 use super::MeasureError;
 use crate::cv::imgproc::{overlay_png, Frame, Overlay};
@@ -203,7 +205,7 @@ fn read_decode(root: &Path, e: &FrameEntry) -> Result<(Vec<u8>, Frame), ReadFail
     }
 }
 
-fn failed_joints(dataset: &Dataset, settings: &Settings, reason: &str) -> Vec<JointResult> {
+fn failed_joints(dataset: &Dataset, settings: &MeasureSettings, reason: &str) -> Vec<JointResult> {
     dataset
         .rig
         .joints
@@ -305,7 +307,7 @@ fn overlay_name(frame: &str) -> String {
 pub fn run(
     dataset: &Dataset,
     problems: &[Problem],
-    settings: &Settings,
+    settings: &MeasureSettings,
     out: &OutDir,
     tick: &(dyn Fn() + Sync),
 ) -> Result<RunOutcome, MeasureError> {
@@ -319,7 +321,7 @@ pub fn run(
 pub fn run_keeping_overlays(
     dataset: &Dataset,
     problems: &[Problem],
-    settings: &Settings,
+    settings: &MeasureSettings,
     out: &OutDir,
     tick: &(dyn Fn() + Sync),
     keep: Option<usize>,
@@ -404,7 +406,7 @@ struct SharedPattern {
 impl SharedPattern {
     /// Pattern once per dataset (unless per frame), from the frame whose mapping most of the
     /// first frames share; a mapping that fails its residual check is a fatal dataset problem.
-    fn choose(dataset: &Dataset, settings: &Settings, problems: &mut Vec<Problem>) -> Self {
+    fn choose(dataset: &Dataset, settings: &MeasureSettings, problems: &mut Vec<Problem>) -> Self {
         let mut shared = SharedPattern {
             board: None,
             error: None,
@@ -456,7 +458,7 @@ fn overlay_ranks(dataset: &Dataset) -> Vec<usize> {
 /// What every frame's measurement of a run shares.
 struct FrameRun<'a> {
     dataset: &'a Dataset,
-    settings: &'a Settings,
+    settings: &'a MeasureSettings,
     height_mm: f64,
     overlay_dir: OutDir,
     overlay_rank: Vec<usize>,
@@ -721,7 +723,7 @@ fn tally_outcome(
 /// Writes `angles.csv`, `summary.csv` and, last, `run.json`.
 fn write_results(
     dataset: &Dataset,
-    settings: &Settings,
+    settings: &MeasureSettings,
     out: &OutDir,
     outcome: &RunOutcome,
     started: std::time::Instant,
@@ -748,7 +750,7 @@ fn write_results(
 }
 
 /// angles.csv of `records` (the format: [`super::angles`]).
-fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
+fn angles_csv(records: &[FrameRecord], settings: &MeasureSettings) -> String {
     let mut rows = Vec::new();
     for r in records {
         for j in &r.joints {
@@ -788,7 +790,7 @@ fn angles_csv(records: &[FrameRecord], settings: &Settings) -> String {
 
 fn run_record(
     dataset: &Dataset,
-    settings: &Settings,
+    settings: &MeasureSettings,
     outcome: &RunOutcome,
     outputs: serde_json::Map<String, serde_json::Value>,
     seconds: f64,

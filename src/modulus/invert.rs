@@ -55,10 +55,10 @@ pub struct Unexplained {
 
 /// How a module is modelled for the inversion: loads and readings of the equations. The
 /// geometry is each point's own ([`AveragedPoint::module`]); `module` is the geometry of
-/// [`ModuleSpec::model`], for callers that evaluate the model without a point (default Table 2.2).
+/// [`InversionModel::model`], for callers that evaluate the model without a point (default Table 2.2).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct ModuleSpec {
-    /// Module dimensions used by [`ModuleSpec::model`] (default: Table 2.2's nominal module).
+pub struct InversionModel {
+    /// Module dimensions used by [`InversionModel::model`] (default: Table 2.2's nominal module).
     pub module: ModuleDimensions,
     /// External loads (vertebra weight, gravity, …) in the model.
     pub loads: Loads,
@@ -66,16 +66,16 @@ pub struct ModuleSpec {
     pub options: QuasiStaticOptions,
 }
 
-impl ModuleSpec {
-    /// The spec with `module` as the geometry of [`ModuleSpec::model`].
+impl InversionModel {
+    /// The spec with `module` as the geometry of [`InversionModel::model`].
     pub fn with_module(module: ModuleDimensions) -> Self {
-        ModuleSpec {
+        InversionModel {
             module,
-            ..ModuleSpec::default()
+            ..InversionModel::default()
         }
     }
 
-    /// The quasi-static model of length `length_mm` at modulus `mu`, with [`ModuleSpec::module`].
+    /// The quasi-static model of length `length_mm` at modulus `mu`, with [`InversionModel::module`].
     pub fn model(
         &self,
         length_mm: f64,
@@ -150,7 +150,7 @@ impl From<&crate::dataset::ModuleSpec> for ModuleDimensions {
 /// Inverts every averaged point; unexplained points are returned separately.
 pub fn invert_points(
     points: &[AveragedPoint],
-    spec: &ModuleSpec,
+    spec: &InversionModel,
 ) -> (Vec<ModulusPoint>, Vec<Unexplained>) {
     let mut ok = Vec::new();
     let mut bad = Vec::new();
@@ -182,7 +182,7 @@ mod tests {
 
     #[test]
     fn inversion_recovers_the_modulus() {
-        let spec = ModuleSpec::default();
+        let spec = InversionModel::default();
         let m = spec.model(6.0, 0.31).unwrap();
         let t = m.tension_n(0.4).unwrap();
         let mu = spec
@@ -195,7 +195,7 @@ mod tests {
     /// zero 180° − atan(r_T/l₂) (146.3°) are inverted.
     #[test]
     fn large_angles_below_the_arm_zero_are_inverted() {
-        let spec = ModuleSpec::default();
+        let spec = InversionModel::default();
         for deg in [125.0f64, 130.0, 145.0] {
             let t = spec
                 .model(3.0, 0.22)
@@ -209,7 +209,7 @@ mod tests {
 
     #[test]
     fn unexplainable_points_say_why() {
-        let spec = ModuleSpec::default();
+        let spec = InversionModel::default();
         let m = &spec.module;
         assert!(spec
             .invert(m, 3.0, 4.0, 0.0)

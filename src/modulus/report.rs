@@ -3,7 +3,7 @@
 
 use super::data::AveragedPoint;
 use super::error::{ModulusError, Result};
-use super::invert::{invert_points, ModuleSpec, ModulusPoint, Unexplained};
+use super::invert::{invert_points, InversionModel, ModulusPoint, Unexplained};
 use super::surface::{
     candidate_fits, fit_supported, rounding_sensitivity, PolySurface, SurfaceFit, PUBLISHED_EQ_4_5,
 };
@@ -181,7 +181,7 @@ pub fn fit_modulus(
     points: &[AveragedPoint],
     exclude_mm: &[f64],
     validation: Option<&[AveragedPoint]>,
-    spec: &ModuleSpec,
+    spec: &InversionModel,
 ) -> Result<FitModulusReport> {
     let (all, unexplained) = invert_points(points, spec);
     let is_excluded = |l: f64| exclude_mm.iter().any(|e| (e - l).abs() < 1e-9);

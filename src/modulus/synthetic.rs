@@ -6,7 +6,7 @@
 
 use super::data::SinglePoint;
 use super::error::{ModulusError, Result};
-use super::invert::ModuleSpec;
+use super::invert::InversionModel;
 use crate::mechanics::ModuleDimensions;
 use crate::numeric::brent_root;
 use rand::SeedableRng;
@@ -33,7 +33,7 @@ pub const CASE_DIFFERENCE_PATTERN: [f64; 7] = [0.6, -1.0, 0.3, 0.8, -0.5, 0.4, -
 /// The angle (rad) at which a module `module` of length L under tension T balances when its
 /// modulus is μ(L, θ).
 pub fn angle_for_surface(
-    spec: &ModuleSpec,
+    spec: &InversionModel,
     module: &ModuleDimensions,
     length_mm: f64,
     tension_n: f64,
@@ -68,7 +68,7 @@ pub fn angle_for_surface(
 /// stated range; the case-averaged angle is the quasi-static angle at that μ, the two cases are
 /// split by [`CASE_DIFFERENCE_PATTERN`] scaled to the stated maximum; angles rounded to 0.01°
 /// as the dissertation prints them.
-pub fn reconstruct_table_4_1(spec: &ModuleSpec) -> Result<Vec<SinglePoint>> {
+pub fn reconstruct_table_4_1(spec: &InversionModel) -> Result<Vec<SinglePoint>> {
     let mut out = Vec::new();
     let n = TABLE_4_1_TENSIONS_N.len();
     for (l, lo, hi, max_diff) in TABLE_4_1_FACTS {
@@ -93,7 +93,7 @@ pub fn reconstruct_table_4_1(spec: &ModuleSpec) -> Result<Vec<SinglePoint>> {
     Ok(out)
 }
 
-impl ModuleSpec {
+impl InversionModel {
     /// θ (rad) at tension T for a constant modulus μ, for a module `module`.
     pub fn invert_tension(
         &self,
@@ -134,7 +134,7 @@ pub fn single_points_csv(points: &[SinglePoint], comment: &str) -> String {
 /// seeded). Returns the points (carrying `spec.module`) and the true angles (°) per
 /// (length, tension), in the same order as the lengths × tensions.
 pub fn synthetic_single(
-    spec: &ModuleSpec,
+    spec: &InversionModel,
     mu: &dyn Fn(f64, f64) -> f64,
     lengths_mm: &[f64],
     tensions_n: &[f64],

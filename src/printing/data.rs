@@ -22,15 +22,15 @@ use std::path::Path;
 pub struct Observation {
     /// Line in the file (1 = header).
     pub line: u64,
-    /// Level index per factor of [`Dataset::factors`].
+    /// Level index per factor of [`PrintMeasurements::factors`].
     pub levels: Vec<usize>,
-    /// Value per response of [`Dataset::responses`]; `None` = missing.
+    /// Value per response of [`PrintMeasurements::responses`]; `None` = missing.
     pub values: Vec<Option<f64>>,
 }
 
 /// A measurement file read and validated.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Dataset {
+pub struct PrintMeasurements {
     /// The file read, as given (names it in errors).
     pub path: String,
     /// The factor columns used, in model order, with their levels.
@@ -68,7 +68,7 @@ impl ReadOptions {
 const MISSING: [&str; 5] = ["", "na", "nan", "n/a", "-"];
 
 /// Reads and validates a measurement file.
-pub fn read_measurements(path: &Path, opts: &ReadOptions) -> Result<Dataset> {
+pub fn read_measurements(path: &Path, opts: &ReadOptions) -> Result<PrintMeasurements> {
     let name = path.display().to_string();
     let text = crate::input::read_to_string(path).map_err(|e| PrintingError::Io {
         path: name.clone(),
@@ -78,7 +78,7 @@ pub fn read_measurements(path: &Path, opts: &ReadOptions) -> Result<Dataset> {
 }
 
 /// Parses measurement CSV text; `path` names it in messages.
-pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<Dataset> {
+pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<PrintMeasurements> {
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
@@ -121,7 +121,7 @@ pub fn parse_measurements(path: &str, text: &str, opts: &ReadOptions) -> Result<
         .iter()
         .map(|rec| layout.observation(&factors, rec))
         .collect::<Result<Vec<_>>>()?;
-    Ok(Dataset {
+    Ok(PrintMeasurements {
         path: path.into(),
         factors,
         responses,
@@ -320,7 +320,7 @@ impl Layout<'_> {
     }
 }
 
-impl Dataset {
+impl PrintMeasurements {
     /// The note on the columns that are neither factor nor response, if any.
     pub fn ignored_note(&self) -> Option<String> {
         (!self.ignored_columns.is_empty()).then(|| {

@@ -25,7 +25,7 @@
 //! p-values: F(df_f, df_error) and two-sided Student t from `statrs`.
 //! Written by hand (on nalgebra's QR) because no maintained Rust crate fits ANOVA models.
 
-use super::data::{Dataset, Observation};
+use super::data::{Observation, PrintMeasurements};
 use super::error::{PrintingError, Result};
 use super::model::{Coefficient, CoefficientSet, Equation, SignSource};
 use nalgebra::{DMatrix, DVector};
@@ -167,7 +167,7 @@ fn least_squares(x: &DMatrix<f64>, y: &DVector<f64>) -> std::result::Result<Ls, 
 }
 
 /// Fits response `r` of `ds`.
-pub fn fit_response(ds: &Dataset, r: usize) -> Result<ResponseFit> {
+pub fn fit_response(ds: &PrintMeasurements, r: usize) -> Result<ResponseFit> {
     let response = ds.responses[r].clone();
     let used: Vec<&Observation> = ds.rows.iter().filter(|o| o.values[r].is_some()).collect();
     let n = used.len();
@@ -271,7 +271,7 @@ struct PresentLevels {
 /// Levels present, per factor, in design order, among the parts `used`, and the (factor,
 /// level) of the absent ones; a factor left with one level is an error.
 fn present_levels(
-    ds: &Dataset,
+    ds: &PrintMeasurements,
     used: &[&Observation],
     response: &str,
     n_missing: usize,
@@ -322,7 +322,7 @@ fn f_sf(df1: usize, df_error: usize, f: f64) -> f64 {
 /// One response's design: the levels present per factor, the effect-coded design matrix with
 /// each factor's column range, and the response vector.
 struct Design<'a> {
-    ds: &'a Dataset,
+    ds: &'a PrintMeasurements,
     response: &'a str,
     present: Vec<Vec<usize>>,
     ranges: Vec<std::ops::Range<usize>>,
@@ -333,7 +333,7 @@ struct Design<'a> {
 impl<'a> Design<'a> {
     /// The design matrix of the parts `used` for response `r` (module docs: sum-to-zero coding).
     fn new(
-        ds: &'a Dataset,
+        ds: &'a PrintMeasurements,
         response: &'a str,
         r: usize,
         used: &[&Observation],
@@ -510,7 +510,7 @@ fn design_summary(
 }
 
 /// Fits every response of `ds`; a response that cannot be fitted is an `Err` beside the others.
-pub fn fit_all(ds: &Dataset) -> Vec<Result<ResponseFit>> {
+pub fn fit_all(ds: &PrintMeasurements) -> Vec<Result<ResponseFit>> {
     (0..ds.responses.len())
         .map(|r| fit_response(ds, r))
         .collect()
@@ -555,7 +555,7 @@ impl ResponseFit {
 }
 
 /// The fitted equations as a coefficient set (for `predict --coefficients`).
-pub fn to_coefficient_set(ds: &Dataset, fits: &[ResponseFit]) -> CoefficientSet {
+pub fn to_coefficient_set(ds: &PrintMeasurements, fits: &[ResponseFit]) -> CoefficientSet {
     let equations = fits
         .iter()
         .map(|fit| Equation {

@@ -35,11 +35,13 @@ pub mod report;
 pub mod simulate;
 
 pub use check::{table_2_9, CheckReport};
-pub use data::{parse_measurements, read_measurements, Dataset, ReadOptions};
+pub use data::{parse_measurements, read_measurements, PrintMeasurements, ReadOptions};
 pub use error::PrintingError;
 pub use factors::{standard_factors, FactorSpec, ResponseKind};
 pub use glm::{fit_all, fit_response, ResponseFit};
-pub use model::{resolve, CoefficientSet, InconsistencyPolicy, Override, ResolvedModel, Settings};
+pub use model::{
+    resolve, CoefficientSet, InconsistencyPolicy, Override, PrintSettings, ResolvedModel,
+};
 pub use pose::{
     implied_pose_errors, isotropic_deviations, LinkDeviations, NominalLinks, PoseErrorModel,
 };

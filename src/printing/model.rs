@@ -70,7 +70,7 @@ pub const PUBLISHED_SOURCE: &str = "datasets/print-model/published_coefficients.
 
 /// Level index per factor of a [`CoefficientSet`], in its factor order.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize)]
-pub struct Settings(pub Vec<usize>);
+pub struct PrintSettings(pub Vec<usize>);
 
 /// The error at `line` of coefficient file `source_name`.
 fn coefficients_error(source_name: &str, line: u64, message: String) -> PrintingError {
@@ -402,7 +402,7 @@ impl CoefficientSet {
     }
 
     /// Every level combination, the first factor varying slowest.
-    pub fn all_settings(&self) -> Vec<Settings> {
+    pub fn all_settings(&self) -> Vec<PrintSettings> {
         grid(
             &self
                 .factors
@@ -458,8 +458,8 @@ impl CoefficientSet {
 }
 
 /// Cartesian product of per-factor level choices, the first factor varying slowest.
-pub fn grid(choices: &[Vec<usize>]) -> Vec<Settings> {
-    let mut out = vec![Settings(Vec::new())];
+pub fn grid(choices: &[Vec<usize>]) -> Vec<PrintSettings> {
+    let mut out = vec![PrintSettings(Vec::new())];
     for c in choices {
         out = out
             .into_iter()
@@ -467,7 +467,7 @@ pub fn grid(choices: &[Vec<usize>]) -> Vec<Settings> {
                 c.iter().map(move |&l| {
                     let mut v = s.0.clone();
                     v.push(l);
-                    Settings(v)
+                    PrintSettings(v)
                 })
             })
             .collect();
@@ -576,7 +576,7 @@ pub fn resolve(set: CoefficientSet, policy: InconsistencyPolicy) -> Result<Resol
 
 impl ResolvedModel {
     /// Predicted value of equation `eq` at `settings`.
-    pub fn predict(&self, eq: usize, settings: &Settings) -> Result<f64> {
+    pub fn predict(&self, eq: usize, settings: &PrintSettings) -> Result<f64> {
         let e = &self.set.equations[eq];
         let mut y = e.intercept;
         for (f, &l) in settings.0.iter().enumerate() {

@@ -14,7 +14,7 @@
 //! `print-model predict --deviations` as its ΔL_v, Δl_J1, Δl_J2 inputs.
 
 use super::error::{PrintingError, Result};
-use super::model::{ResolvedModel, Settings};
+use super::model::{PrintSettings, ResolvedModel};
 use serde::Serialize;
 
 /// As-designed diameter of the test vertebra (§2.7.3: "as-designed diameter 3mm").
@@ -128,7 +128,7 @@ where
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImpliedPoseError<T, E> {
     /// The print setting (a level per factor).
-    pub settings: Settings,
+    pub settings: PrintSettings,
     /// The deviations its predicted diameter implies.
     pub deviations: LinkDeviations,
     /// The pose error the deviations give, or why it could not be computed.
@@ -139,7 +139,7 @@ pub struct ImpliedPoseError<T, E> {
 /// `pose`. `model` must have an equation for `diameter_mm`.
 pub fn implied_pose_errors<M: PoseErrorModel>(
     model: &ResolvedModel,
-    settings: &[Settings],
+    settings: &[PrintSettings],
     nominal: &NominalLinks,
     pose: &M,
 ) -> Result<Vec<ImpliedPoseError<M::Output, M::Error>>> {

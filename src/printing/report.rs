@@ -18,8 +18,8 @@ use super::factors::response_kind;
 use super::glm::to_coefficient_set;
 use super::model::{grid, PUBLISHED_SOURCE};
 use super::{
-    isotropic_deviations, CoefficientSet, Dataset, NominalLinks, PrintingError, ResolvedModel,
-    ResponseFit, ResponseKind,
+    isotropic_deviations, CoefficientSet, NominalLinks, PrintMeasurements, PrintingError,
+    ResolvedModel, ResponseFit, ResponseKind,
 };
 use crate::output::{Cell, Format, Table};
 
@@ -177,7 +177,7 @@ pub fn predict_table(model: &ResolvedModel, r: &PredictRequest) -> Result<Table>
 /// Fits every response of `ds` ([`super::fit_all`]): the fits, and the errors of the
 /// responses that could not be fitted, each in response order; the first error when no
 /// response could be fitted.
-pub fn fit_responses(ds: &Dataset) -> Result<(Vec<ResponseFit>, Vec<PrintingError>)> {
+pub fn fit_responses(ds: &PrintMeasurements) -> Result<(Vec<ResponseFit>, Vec<PrintingError>)> {
     let (fits, failures): (Vec<_>, Vec<_>) =
         super::fit_all(ds).into_iter().partition(|r| r.is_ok());
     let fits: Vec<ResponseFit> = fits.into_iter().filter_map(|r| r.ok()).collect();
@@ -505,7 +505,7 @@ pub fn fit_report(fits: &[ResponseFit], names: &[String], decimals: usize) -> Fi
 impl FitReport {
     /// The terminal text: CSV prints the ANOVA table only; text and markdown every table and
     /// the equations after a line naming the data.
-    pub fn render(&self, ds: &Dataset, names: &[String], fmt: Format) -> String {
+    pub fn render(&self, ds: &PrintMeasurements, names: &[String], fmt: Format) -> String {
         if fmt == Format::Csv {
             return self.anova.render(Format::Csv);
         }
@@ -530,7 +530,7 @@ impl FitReport {
     /// tables as one document, otherwise [`FitReport::render`].
     pub fn print(
         &self,
-        ds: &Dataset,
+        ds: &PrintMeasurements,
         names: &[String],
         format: Format,
     ) -> std::result::Result<(), crate::output::OutputError> {
@@ -549,7 +549,7 @@ impl FitReport {
     /// model.csv (a coefficient set for `predict --coefficients`) and fit.json.
     pub fn files(
         &self,
-        ds: &Dataset,
+        ds: &PrintMeasurements,
         fits: &[ResponseFit],
         failures: &[PrintingError],
     ) -> std::result::Result<Vec<(&'static str, String)>, serde_json::Error> {

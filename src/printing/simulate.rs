@@ -7,7 +7,7 @@
 //! significant). The noise σ per response defaults to the one Table 2.9's R² implies
 //! ([`super::check::implied_anova`]).
 
-use super::data::{Dataset, Observation};
+use super::data::{Observation, PrintMeasurements};
 use super::error::{PrintingError, Result};
 use super::model::ResolvedModel;
 use rand::rngs::StdRng;
@@ -42,7 +42,7 @@ fn fraction(name: &str, v: f64) -> Result<f64> {
 }
 
 /// Draws a dataset from `model` (its predictions, with its inconsistency decisions, are the truth).
-pub fn simulate(model: &ResolvedModel, opts: &SimulationOptions) -> Result<Dataset> {
+pub fn simulate(model: &ResolvedModel, opts: &SimulationOptions) -> Result<PrintMeasurements> {
     if opts.duplicates == 0 {
         return Err(PrintingError::InvalidParameter {
             name: "duplicates".into(),
@@ -96,7 +96,7 @@ pub fn simulate(model: &ResolvedModel, opts: &SimulationOptions) -> Result<Datas
             });
         }
     }
-    Ok(Dataset {
+    Ok(PrintMeasurements {
         path: format!("simulated (seed {})", opts.seed),
         factors: model.set.factors.clone(),
         responses: model

@@ -18,7 +18,7 @@
 //! multi-joint module are the identified model's joint angles at the measured tensions
 //! (Section 3.3, Eq 3.39 and its friction terms).
 
-use crate::modulus::invert::ModuleSpec;
+use crate::modulus::invert::InversionModel;
 use crate::modulus::report::FitModulusReport;
 use crate::output::{OutDir, OutputError};
 use serde::{Deserialize, Serialize};
@@ -263,7 +263,7 @@ pub fn quasi_static_curve(
     module: &crate::mechanics::ModuleDimensions,
     measured_deg: (f64, f64),
     fit: &FitModulusReport,
-    spec: &ModuleSpec,
+    spec: &InversionModel,
 ) -> Result<ModelCurve, OmittedCurve> {
     let omit = |reason: String| OmittedCurve {
         dataset: dataset.to_string(),

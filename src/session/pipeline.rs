@@ -16,12 +16,12 @@ use crate::camera::{
     CameraModel,
 };
 use crate::dataset::{check, parse_rig, Rig};
-use crate::measure::Settings;
+use crate::measure::MeasureSettings;
 use crate::mechanics::ModuleDimensions;
 use crate::modulus::data::{
     average_cases, read_multi_noted, read_single, set_module, MultiJointTable, SinglePoint,
 };
-use crate::modulus::invert::ModuleSpec;
+use crate::modulus::invert::InversionModel;
 use crate::output::{Format, OutDir, Policy};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -290,7 +290,7 @@ fn calibrate_body(
 fn measure_body(
     ds_dir: &Path,
     camera: Option<&CameraModel>,
-    settings: &Settings,
+    settings: &MeasureSettings,
     keep_overlays: usize,
     out: &OutDir,
     progress: &dyn Progress,
@@ -407,12 +407,12 @@ pub fn multi_inputs(o: &SessionOutcome) -> Vec<StageInput> {
 
 /// The inversion settings for `inputs`: their module when they all share one, else Table 2.2's
 /// (each point and table carries its own geometry either way).
-pub fn module_spec(inputs: &[&StageInput]) -> ModuleSpec {
+pub fn module_spec(inputs: &[&StageInput]) -> InversionModel {
     match inputs.first() {
         Some(first) if inputs.iter().all(|i| i.module == first.module) => {
-            ModuleSpec::with_module(first.module)
+            InversionModel::with_module(first.module)
         }
-        _ => ModuleSpec::default(),
+        _ => InversionModel::default(),
     }
 }
 
@@ -789,10 +789,10 @@ fn measure_stages<'a>(
         }
         _ => None,
     };
-    let settings = Settings {
+    let settings = MeasureSettings {
         method: spec.measure.method,
         overlays: spec.measure.overlays > 0,
-        ..Settings::default()
+        ..MeasureSettings::default()
     };
     let camera_input = camera
         .as_ref()
@@ -827,7 +827,7 @@ fn measure_stages<'a>(
                 if !dir.is_dir() {
                     return Err(format!("{}: no such dataset folder", dir.display()).into());
                 }
-                if crate::dataset::list_images(dir).is_empty()
+                if crate::dataset::list_frames(dir).is_empty()
                     && !dir.join("rig.toml").exists()
                     && !dir.join("manifest.csv").exists()
                 {
@@ -911,7 +911,7 @@ fn fit_modulus_stage<'a>(
 fn quasi_static_curves(
     singles: &[StageInput],
     r: &crate::modulus::report::FitModulusReport,
-    mspec: &ModuleSpec,
+    mspec: &InversionModel,
 ) -> Result<CurveSet, SessionError> {
     let mut set = CurveSet::default();
     for input in singles {

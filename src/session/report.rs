@@ -258,7 +258,8 @@ fn problems_section(o: &SessionOutcome) -> Section {
 fn inputs_section(o: &SessionOutcome) -> Section {
     let mut s = Section::new("Inputs");
     let cal_dir = o.spec.calibration_dir(&o.session_dir);
-    let photos = crate::dataset::list_images(&cal_dir).len();
+    // Counted as calibrate lists them: the image files directly in the folder.
+    let photos = crate::camera::images::list_photos(&cal_dir).map_or(0, |(v, _)| v.len());
     inputs_verdict(&mut s, o, photos);
     s.text(format!(
         "Session folder {}{}. Calibration photos: {} in {}{}.",

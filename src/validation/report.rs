@@ -7,7 +7,7 @@ use super::single::{tension_errors, LengthErrors};
 use crate::mechanics::{Coupling, Friction, ModuleDimensions};
 use crate::modulus::data::{AveragedPoint, MultiJointTable};
 use crate::modulus::error::Result;
-use crate::modulus::invert::ModuleSpec;
+use crate::modulus::invert::InversionModel;
 use crate::modulus::report::{
     fit_modulus, geometry_table, surface_chart, FitModulusReport, ModuleUse, Rendered,
 };
@@ -65,7 +65,7 @@ pub struct ValidateReport {
     pub points: Vec<AveragedPoint>,
     /// How the modules are modelled (not serialised).
     #[serde(skip)]
-    pub spec: ModuleSpec,
+    pub spec: InversionModel,
 }
 
 /// Most residual-bootstrap refits `validate --bootstrap` runs (each a full LM fit; 1000, the
@@ -89,7 +89,7 @@ pub fn validate(
     points: &[AveragedPoint],
     exclude_mm: &[f64],
     tables: &[MultiJointTable],
-    spec: &ModuleSpec,
+    spec: &InversionModel,
     bootstrap: usize,
     seed: u64,
 ) -> Result<ValidateReport> {
@@ -385,7 +385,7 @@ fn estimates_table(r: &ValidateReport) -> Table {
 
 /// Fig 4.5-like: bend angle vs tension per joint length, measured (case range as bars) and the
 /// quasi-static model with the fitted μ(L, θ).
-fn single_chart(r: &ValidateReport, spec: &ModuleSpec) -> Chart {
+fn single_chart(r: &ValidateReport, spec: &InversionModel) -> Chart {
     let mut c = Chart::new(
         "Single modules: measured and quasi-static (fitted μ(L, θ))",
         "tendon tension (N)",

@@ -1,7 +1,7 @@
 //! Quasi-static model with a modulus surface versus single-module measurements.
 
 use crate::modulus::data::AveragedPoint;
-use crate::modulus::invert::ModuleSpec;
+use crate::modulus::invert::InversionModel;
 use serde::Serialize;
 
 /// Tension errors of one joint length.
@@ -40,7 +40,7 @@ pub struct TensionComparison {
 pub fn tension_errors(
     points: &[AveragedPoint],
     mu: &dyn Fn(f64, f64) -> f64,
-    spec: &ModuleSpec,
+    spec: &InversionModel,
 ) -> (Vec<LengthErrors>, Vec<TensionComparison>) {
     let mut by_len: Vec<LengthErrors> = Vec::new();
     let mut rows = Vec::new();

@@ -11,7 +11,7 @@ use tendon_bench::mechanics::{
 use tendon_bench::modulus::data::{
     average_cases, set_module, MultiJointTable, MultiRow, SinglePoint,
 };
-use tendon_bench::modulus::invert::{invert_points, ModuleSpec};
+use tendon_bench::modulus::invert::{invert_points, InversionModel};
 use tendon_bench::modulus::report::fit_modulus;
 use tendon_bench::modulus::surface::{fit_surface, PolySurface};
 use tendon_bench::modulus::synthetic::synthetic_single;
@@ -29,7 +29,7 @@ fn mu_true(l: f64, th: f64) -> f64 {
 /// check points, and the quasi-static tension error is within what the noise explains.
 #[test]
 fn synthetic_truth_is_recovered_within_the_confidence_band() {
-    let spec = ModuleSpec::default();
+    let spec = InversionModel::default();
     let noise_deg = 0.15;
     let tensions: Vec<f64> = (0..13).map(|k| 2.5 + 0.35 * k as f64).collect();
     let (pts, _) = synthetic_single(
@@ -442,7 +442,7 @@ fn points_of(dims: ModuleDimensions, lengths: &[f64], mu: f64) -> Vec<SinglePoin
 #[test]
 fn a_datasets_own_geometry_is_the_geometry_modelled() {
     let dims = rig_module();
-    let spec = ModuleSpec::default();
+    let spec = InversionModel::default();
     let mut pts = points_of(dims, &[8.0], 0.3);
     set_module(&mut pts, dims);
     let avg = average_cases(&pts);
@@ -625,7 +625,7 @@ fn module_flags_reach_fit_modulus_and_validate() {
 /// 0.1° noise, seeded.
 #[test]
 fn two_lengths_get_a_modulus_and_a_model_comparison_with_a_note() {
-    let spec = ModuleSpec::default();
+    let spec = InversionModel::default();
     let tensions = tendon_bench::modulus::synthetic::TABLE_4_1_TENSIONS_N;
     let (pts, _) = synthetic_single(&spec, &mu_true, &[6.0, 9.0], &tensions, 2, 0.1, 7).unwrap();
     let avg = average_cases(&pts);

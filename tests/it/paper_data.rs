@@ -2,7 +2,7 @@
 //! single-module set.
 
 use tendon_bench::modulus::data::{bundled_single, bundled_tables, RECONSTRUCTED_4_1_CSV};
-use tendon_bench::modulus::invert::ModuleSpec;
+use tendon_bench::modulus::invert::InversionModel;
 use tendon_bench::modulus::synthetic::{reconstruct_table_4_1, single_points_csv, TABLE_4_1_FACTS};
 
 /// Half a unit of the printed second decimal, plus float slack: the printed averages are the
@@ -64,7 +64,7 @@ fn transcription_of_tables_4_3_to_4_5() {
 /// the generator: `TENDON_BENCH_REGENERATE=1 cargo test --test paper_data`.
 #[test]
 fn reconstructed_table_4_1_is_current() {
-    let pts = reconstruct_table_4_1(&ModuleSpec::default()).unwrap();
+    let pts = reconstruct_table_4_1(&InversionModel::default()).unwrap();
     let text = single_points_csv(
         &pts,
         "RECONSTRUCTED single-module data standing in for the dissertation's Table 4.1, which is \

@@ -748,7 +748,7 @@ fn a_malformed_session_toml_or_missing_session_is_named() {
 #[test]
 fn one_bad_frame_and_a_rig_of_its_own_geometry_complete_the_chain() {
     use tendon_bench::mechanics::ModuleDimensions;
-    use tendon_bench::modulus::invert::ModuleSpec;
+    use tendon_bench::modulus::invert::InversionModel;
     let (out, code, _) = quick_run();
     assert_eq!(*code, 0);
     let root = test_output_dir("run_session").join("bad-frame");
@@ -809,7 +809,7 @@ fn one_bad_frame_and_a_rig_of_its_own_geometry_complete_the_chain() {
         tendon_offset_mm: 1.2,
         ..ModuleDimensions::default()
     };
-    let spec = ModuleSpec::default();
+    let spec = InversionModel::default();
     let mut checked = 0;
     for line in points.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
