@@ -70,6 +70,9 @@ for rel in sorted(a | b):
         same += 1
         continue
     differ += 1
+    if rel.suffix in (".png", ".jpg"):
+        print(f"differs: {rel} ({len(x)} → {len(y)} bytes)")
+        continue
     xl, yl = x.decode(errors="replace").splitlines(), y.decode(errors="replace").splitlines()
     first = next((i for i, (p, q) in enumerate(zip(xl, yl)) if p != q), min(len(xl), len(yl)))
     print(f"differs: {rel} (first at line {first + 1})")
