@@ -13,4 +13,4 @@ mod table;
 
 pub use atomic::{write_atomic, write_atomic_with, OutputError};
 pub use guard::{GuardError, OutDir, Policy};
-pub use table::{Cell, Format, Table};
+pub use table::{Cell, Format, Table, TableText};

@@ -212,6 +212,40 @@ impl Table {
     }
 }
 
+/// A table file as the tool writes them ([`Table::render`] with [`Format::Csv`]) read back as
+/// text: its header and rows (`#` lines are comments; rows may be shorter than the header).
+/// The one reader of that format: the report reads the stages' tables through it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TableText {
+    /// Column names, in order.
+    pub header: Vec<String>,
+    /// Every row's cells as written.
+    pub rows: Vec<Vec<String>>,
+}
+
+impl TableText {
+    /// Reads `path`; `None` when it is missing or has no header.
+    pub fn read(path: &std::path::Path) -> Option<TableText> {
+        let mut r = csv::ReaderBuilder::new()
+            .comment(Some(b'#'))
+            .flexible(true)
+            .from_path(path)
+            .ok()?;
+        let header = r.headers().ok()?.iter().map(String::from).collect();
+        let rows = r
+            .records()
+            .flatten()
+            .map(|rec| rec.iter().map(String::from).collect())
+            .collect();
+        Some(TableText { header, rows })
+    }
+
+    /// The index of column `name`.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,22 +15,15 @@ use crate::synth::truth::truth_errors;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Reads a CSV file as a report table (every cell as text). `max_rows` truncates, with a note.
+/// Reads a table file of a stage as a report table (every cell as text). `max_rows`
+/// truncates, with a note.
 pub fn csv_table(path: &Path, title: &str, max_rows: usize) -> Option<Table> {
-    let mut r = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .flexible(true)
-        .from_path(path)
-        .ok()?;
-    let header: Vec<String> = r.headers().ok()?.iter().map(String::from).collect();
-    let h: Vec<&str> = header.iter().map(String::as_str).collect();
+    let file = crate::output::TableText::read(path)?;
+    let h: Vec<&str> = file.header.iter().map(String::as_str).collect();
     let mut t = Table::new(title, &h);
-    let mut n = 0;
-    for rec in r.records().flatten() {
-        n += 1;
-        if n <= max_rows {
-            t.push(rec.iter().map(Cell::text).collect());
-        }
+    let n = file.rows.len();
+    for rec in file.rows.into_iter().take(max_rows) {
+        t.push(rec.into_iter().map(Cell::text).collect());
     }
     if n > max_rows {
         t.title = format!(
@@ -1611,30 +1604,17 @@ fn dataset_verdict(s: &mut Section, name: &str, rows: &[AngleRow], curves: &Stag
     s.verdict(level, format!("{name}: {measured}; {model}."));
 }
 
-/// A CSV as header → column index and rows of text (empty when the file is missing).
+/// A stage's table file as header → column index and rows of text (empty when the file is
+/// missing), read through the table format's owner ([`crate::output::TableText`]).
 fn read_csv(path: &Path) -> (BTreeMap<String, usize>, Vec<Vec<String>>) {
-    let Ok(mut r) = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .flexible(true)
-        .from_path(path)
-    else {
-        return (BTreeMap::new(), Vec::new());
-    };
-    let header = r
-        .headers()
-        .map(|h| {
-            h.iter()
-                .enumerate()
-                .map(|(i, c)| (c.to_string(), i))
-                .collect()
-        })
-        .unwrap_or_default();
-    let rows = r
-        .records()
-        .flatten()
-        .map(|rec| rec.iter().map(String::from).collect())
+    let file = crate::output::TableText::read(path).unwrap_or_default();
+    let header = file
+        .header
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.clone(), i))
         .collect();
-    (header, rows)
+    (header, file.rows)
 }
 
 /// "μ(L, θ): …": the fitted surface's leave-one-out RMSE against [`LOO_RMSE_FACTOR`] × its fit
