@@ -189,6 +189,65 @@ fn recipe(cal: &Calibration) -> String {
     )
 }
 
+/// The file of the calibration's findings in a calibrate stage folder.
+pub const FINDINGS_FILE: &str = "findings.json";
+
+/// The numbers behind the report's verdict on a calibration — the hold-out check, the corner
+/// coverage and the projection uncertainty — as the calibrate stage writes them
+/// ([`FINDINGS_FILE`]) for the session report, so that nothing reads them back from the
+/// Markdown.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Findings {
+    /// Largest hold-out difference inside the observed region (px), when the check was made.
+    pub holdout_max_px: Option<f64>,
+    /// The hold-out verdict's limit (px).
+    pub holdout_limit_px: Option<f64>,
+    /// True when the two halves agree within the limit.
+    pub holdout_agrees: Option<bool>,
+    /// Why the hold-out check was not made ("Not done: …"), when it was not.
+    pub holdout_note: Option<String>,
+    /// Share of the coverage grid's cells holding a corner of a kept view (%).
+    pub coverage_percent: f64,
+    /// The coverage grid, columns × rows ("8×5").
+    pub coverage_cells: String,
+    /// Worst 1σ projection uncertainty inside the observed region (px), when available.
+    pub uncertainty_worst_inside_px: Option<f64>,
+}
+
+impl Findings {
+    /// The findings of `cal`.
+    pub fn of(cal: &Calibration) -> Findings {
+        let (max, limit, agrees, note) = match &cal.holdout {
+            HoldOut::Done {
+                inside,
+                agrees,
+                limit_px,
+                ..
+            } => (Some(inside.max_px), Some(*limit_px), Some(*agrees), None),
+            HoldOut::Skipped(why) => (None, None, None, Some(format!("Not done: {why}."))),
+        };
+        Findings {
+            holdout_max_px: max,
+            holdout_limit_px: limit,
+            holdout_agrees: agrees,
+            holdout_note: note,
+            coverage_percent: cal.coverage.fraction * 100.0,
+            coverage_cells: format!("{}×{}", cal.coverage.cells_x, cal.coverage.cells_y),
+            uncertainty_worst_inside_px: cal.uncertainty.as_ref().map(|u| u.worst_inside_px),
+        }
+    }
+
+    /// The file's text.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Reads a findings file; `None` when it is missing or not one.
+    pub fn read(path: &std::path::Path) -> Option<Findings> {
+        serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+    }
+}
+
 /// The whole report as Markdown. `source` names the input folder.
 pub fn report_markdown(cal: &Calibration, set: &DetectionSet, source: &str) -> String {
     let c = &cal.camera;
@@ -445,5 +504,28 @@ fn write_files_not_used(o: &mut String, set: &DetectionSet, b: &super::BoardGeom
             "\n{} files without an image extension were ignored.",
             set.ignored_files
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn findings_read_back_as_written() {
+        let f = Findings {
+            holdout_max_px: Some(1.694),
+            holdout_limit_px: Some(1.0),
+            holdout_agrees: Some(false),
+            holdout_note: None,
+            coverage_percent: 68.75,
+            coverage_cells: "8×5".into(),
+            uncertainty_worst_inside_px: Some(0.052),
+        };
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join(FINDINGS_FILE);
+        std::fs::write(&p, f.to_json()).unwrap();
+        assert_eq!(Findings::read(&p), Some(f));
+        assert_eq!(Findings::read(&d.path().join("missing.json")), None);
     }
 }

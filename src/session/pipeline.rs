@@ -261,6 +261,10 @@ fn calibrate_body(
         ("views.csv", o.views_csv),
         ("per-view.svg", o.per_view_svg),
         ("coverage.svg", o.coverage_svg),
+        (
+            crate::camera::report::FINDINGS_FILE,
+            crate::camera::report::Findings::of(&cal).to_json(),
+        ),
     ];
     for (name, text) in &files {
         out.write(name, text.as_bytes())

@@ -1251,64 +1251,33 @@ pub const RESIDUAL_SIGMA_FACTOR: f64 = 2.0;
 /// RMSE.
 pub const LOO_RMSE_FACTOR: f64 = 2.0;
 
-/// The number at the start of `s` (after spaces and Markdown emphasis).
-fn leading_number(s: &str) -> Option<f64> {
-    let t = s.trim_start_matches([' ', '*']);
-    let end = t
-        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == '+'))
-        .unwrap_or(t.len());
-    t[..end].parse().ok()
-}
-
-/// The number following `key` in `line`.
-fn number_after(line: &str, key: &str) -> Option<f64> {
-    leading_number(&line[line.find(key)? + key.len()..])
-}
-
-/// What the calibrate stage's `report.md` says about the hold-out check, the coverage and the
-/// projection uncertainty (the stage writes these numbers only there).
+/// The calibrate stage's findings ([`crate::camera::report::Findings`]) in the shape the
+/// verdict uses.
 #[derive(Debug, Default, PartialEq)]
 struct CalibrationFindings {
     /// Largest hold-out difference inside the observed region (px), its limit (px), and
     /// whether the halves agree.
     holdout: Option<(f64, f64, bool)>,
-    /// Why the hold-out check was not made, when it says so.
+    /// Why the hold-out check was not made, when it was not.
     holdout_note: Option<String>,
     /// Share of the coverage cells with a corner (%) and the grid ("8×5").
     coverage: Option<(f64, String)>,
-    /// Worst 1σ projection uncertainty inside the observed region (px).
-    uncertainty_px: Option<f64>,
 }
 
-fn read_calibration_findings(text: &str) -> CalibrationFindings {
-    let mut f = CalibrationFindings::default();
-    let mut in_holdout = false;
-    for line in text.lines() {
-        if line.starts_with("## ") {
-            in_holdout = line.starts_with("## Hold-out");
-            continue;
-        }
-        if line.starts_with("Inside the observed region") && line.contains("Verdict:") {
-            if let (Some(max), Some(limit)) =
-                (number_after(line, "**max "), number_after(line, "(limit "))
-            {
-                f.holdout = Some((max, limit, line.contains("the halves agree")));
-            }
-        } else if in_holdout && f.holdout_note.is_none() && !line.trim().is_empty() {
-            f.holdout_note = Some(line.trim().trim_matches('*').to_string());
-        }
-        if let Some(i) = line.find(" % of the ") {
-            if let (Some(pct), Some(j)) = (leading_number(line), line.find(" image cells")) {
-                if j > i + 10 {
-                    f.coverage = Some((pct, line[i + 10..j].to_string()));
-                }
-            }
-        }
-        if let Some(u) = number_after(line, "worst inside the observed region ") {
-            f.uncertainty_px = Some(u);
-        }
+fn read_calibration_findings(dir: &Path) -> CalibrationFindings {
+    let Some(f) =
+        crate::camera::report::Findings::read(&dir.join(crate::camera::report::FINDINGS_FILE))
+    else {
+        return CalibrationFindings::default();
+    };
+    CalibrationFindings {
+        holdout: match (f.holdout_max_px, f.holdout_limit_px, f.holdout_agrees) {
+            (Some(m), Some(l), Some(a)) => Some((m, l, a)),
+            _ => None,
+        },
+        holdout_note: f.holdout_note,
+        coverage: (!f.coverage_cells.is_empty()).then_some((f.coverage_percent, f.coverage_cells)),
     }
-    f
 }
 
 /// "Calibration: …": the hold-out check against its threshold, with the RMS and coverage.
@@ -1321,9 +1290,7 @@ fn calibration_verdict(s: &mut Section, dir: &Path) {
         );
         return;
     };
-    let f = read_text(&dir.join("report.md"))
-        .map(|t| read_calibration_findings(&t))
-        .unwrap_or_default();
+    let f = read_calibration_findings(dir);
     let rms = format!(
         "RMS reprojection error {} px over {} views",
         file.rms_px.map_or("–".into(), |r| format!("{r:.3}")),
@@ -1813,22 +1780,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_calibration_findings_are_read_from_the_stage_report() {
-        let md = "# Camera calibration\n\n## Coverage\n\n68 % of the 8×5 image cells hold at least one corner of a kept view.\n\n## Projection uncertainty\n\n1σ uncertainty …: **worst inside the observed region 0.052 px** (at (134, 393)).\n\n## Hold-out check\n\nThe kept views were split into two interleaved halves.\n\nInside the observed region (the kept views' board hulls, 302 grid points), implied rotation fitted there (as mrcal): **max 1.694 px** (at (764, 101)), RMS 0.979 px; rotation 0.0570°. Verdict: **the halves DISAGREE** (limit 1 px).\n";
-        let f = read_calibration_findings(md);
-        assert_eq!(f.holdout, Some((1.694, 1.0, false)));
-        assert_eq!(f.coverage, Some((68.0, "8×5".to_string())));
-        assert_eq!(f.uncertainty_px, Some(0.052));
-        let skipped = "## Hold-out check\n\nSkipped: fewer than 6 kept views.\n";
-        let f = read_calibration_findings(skipped);
-        assert_eq!(f.holdout, None);
-        assert_eq!(
-            f.holdout_note.as_deref(),
-            Some("Skipped: fewer than 6 kept views.")
-        );
-    }
-
-    #[test]
     fn a_model_is_read_between_its_points_and_not_beyond_its_ends() {
         let p = |t: f64, b: f64| CurvePoint {
             tension_n: t,
@@ -1851,7 +1802,5 @@ mod tests {
         assert_eq!(model_at(&c, 1.5), Some((15.0, true)));
         assert_eq!(model_at(&c, 0.75), Some((7.0, false)));
         assert_eq!(model_at(&c, 2.5), None);
-        assert_eq!(leading_number(" **1.694 px"), Some(1.694));
-        assert_eq!(number_after("(limit 1 px)", "(limit "), Some(1.0));
     }
 }
