@@ -583,11 +583,8 @@ pub type StageBody<'a> =
     Box<dyn FnOnce(&OutDir) -> Result<(StageStatus, Vec<String>), SessionError> + 'a>;
 
 /// Plans the stages of one step from the session so far (the stages before it have run).
-pub type Planner = for<'a> fn(
-    &'a SessionOutcome,
-    &'a RunOptions,
-    &'a dyn Progress,
-) -> Result<Vec<Stage<'a>>, SessionError>;
+pub type Planner =
+    for<'a> fn(&'a SessionOutcome, &'a dyn Progress) -> Result<Vec<Stage<'a>>, SessionError>;
 
 /// The main job after the session is resolved, in order. Each step reads only what the steps
 /// before it wrote into their stage folders.
@@ -604,9 +601,8 @@ impl Stage<'_> {
     /// outputs.
     pub fn execute(self, force: bool, progress: &dyn Progress) -> StageOutcome {
         let outputs = self.outputs;
-        let dir = self.dir.clone();
         let run = self.run;
-        let mut out = run_stage(
+        run_stage(
             &self.name,
             &self.dir,
             self.inputs,
@@ -620,16 +616,14 @@ impl Stage<'_> {
                     if let Some(f) = outputs.iter().find(|f| !d.dir().join(f).is_file()) {
                         return Err(format!(
                             "{}: the stage did not write {f}",
-                            dir.shown().display()
+                            d.shown().display()
                         )
                         .into());
                     }
                 }
                 Ok((status, messages))
             },
-        );
-        out.name = self.name;
-        out
+        )
     }
 }
 
@@ -642,7 +636,7 @@ pub fn run_session(
     let started = Instant::now();
     let mut outcome = resolve_session(opts, progress)?;
     for (_, plan) in PLAN {
-        let done: Vec<StageOutcome> = plan(&outcome, opts, progress)?
+        let done: Vec<StageOutcome> = plan(&outcome, progress)?
             .into_iter()
             .map(|s| s.execute(opts.force, progress))
             .collect();
@@ -739,13 +733,11 @@ fn resolve_session(
 /// The calibrate stage: the session's calibration photos → camera.yml and its report.
 fn calibrate_stage<'a>(
     o: &'a SessionOutcome,
-    opts: &'a RunOptions,
     progress: &'a dyn Progress,
 ) -> Result<Vec<Stage<'a>>, SessionError> {
     let spec = &o.spec;
     let session_dir = &o.session_dir;
     let cal_dir = spec.calibration_dir(session_dir);
-    let _ = opts;
     Ok(vec![Stage {
         name: "calibrate".into(),
         dir: o.out_dir.sub("calibrate")?,
@@ -779,7 +771,6 @@ fn calibrate_stage<'a>(
 /// One measure stage per dataset, with the session's camera when calibrate succeeded.
 fn measure_stages<'a>(
     o: &'a SessionOutcome,
-    _opts: &'a RunOptions,
     progress: &'a dyn Progress,
 ) -> Result<Vec<Stage<'a>>, SessionError> {
     let spec = &o.spec;
@@ -801,7 +792,6 @@ fn measure_stages<'a>(
     let camera_input = camera
         .as_ref()
         .map(|_| file_sha256(&camera_file).unwrap_or_default());
-    let camera = std::sync::Arc::new(camera);
     let mut stages = Vec::new();
     for d in &o.datasets {
         let (name, dir) = (&d.name, &d.dir);
@@ -812,7 +802,6 @@ fn measure_stages<'a>(
         if let Some(h) = &camera_input {
             inputs.insert("calibrate/camera.yml".into(), h.clone());
         }
-        let camera = camera.clone();
         let settings = settings.clone();
         stages.push(Stage {
             name: format!("measure/{name}"),
@@ -844,7 +833,7 @@ fn measure_stages<'a>(
                 // more to remove).
                 let r = measure_body(
                     dir,
-                    (*camera).as_ref(),
+                    camera.as_ref(),
                     &settings,
                     spec.measure.overlays,
                     out,
@@ -861,7 +850,6 @@ fn measure_stages<'a>(
 /// The fit-modulus stage: the Eq 4.5 surface from the single-module datasets.
 fn fit_modulus_stage<'a>(
     outcome: &'a SessionOutcome,
-    _opts: &'a RunOptions,
     progress: &'a dyn Progress,
 ) -> Result<Vec<Stage<'a>>, SessionError> {
     let spec = &outcome.spec;
@@ -981,7 +969,6 @@ fn virtual_work_curves(
 /// The validate stage: both models against the measured datasets.
 fn validate_stage<'a>(
     outcome: &'a SessionOutcome,
-    _opts: &'a RunOptions,
     progress: &'a dyn Progress,
 ) -> Result<Vec<Stage<'a>>, SessionError> {
     let spec = &outcome.spec;
@@ -1041,7 +1028,6 @@ fn validate_stage<'a>(
 /// The reproduce stage: the dissertation's figures recomputed.
 fn reproduce_stage<'a>(
     outcome: &'a SessionOutcome,
-    _opts: &'a RunOptions,
     progress: &'a dyn Progress,
 ) -> Result<Vec<Stage<'a>>, SessionError> {
     Ok(vec![Stage {

@@ -181,7 +181,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<TruthRow>, TruthError> {
                 s => s.parse::<f64>().map_err(|_| bad(column)),
             }
         };
-        let whole = |column: &'static str| -> Result<u64, TruthError> {
+        let whole = |column: &'static str| -> Result<usize, TruthError> {
             match cell(column) {
                 "" => Ok(0),
                 s => s.parse().map_err(|_| bad(column)),
@@ -189,9 +189,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<TruthRow>, TruthError> {
         };
         rows.push(TruthRow {
             frame: cell("frame").to_string(),
-            case: whole("case")? as u32,
+            case: match cell("case") {
+                "" => 0,
+                v => v.parse().map_err(|_| bad("case"))?,
+            },
             tension_n: number("tension_n")?,
-            joint: whole("joint")? as usize,
+            joint: whole("joint")?,
             length_mm: number("length_mm")?,
             marker_length_mm: number("marker_length_mm")?,
             colour: cell("colour").to_string(),
