@@ -69,7 +69,7 @@ fn hsv(gains: &[f32; 3], b: u8, g: u8, r: u8) -> (f32, f32, f32, f32) {
 }
 
 /// HSV saturation and value (0…1) of white-balanced channels: the cheap pre-test of
-/// [`Classifier::strict`] and of the coarse search's rows, written once so the two stay exact.
+/// [`Classifier::strict`] (the coarse search's rows use a relaxed form without the division).
 #[inline]
 fn saturation_value(rr: f32, gg: f32, bb: f32) -> (f32, f32) {
     let max = rr.max(gg).max(bb);
@@ -220,10 +220,17 @@ fn coarse_grid(
         .iter()
         .map(|&g| std::array::from_fn(|x| (x as f32 * g).min(255.0)))
         .collect();
+    // The limits as `max − min ≥ s·max` and `max ≥ v·255`, relaxed by 1e-5 so that the test
+    // without a division passes every pixel `strict`'s passes (it decides the rest exactly).
     let limits: Vec<(f32, f32)> = cls
         .ranges
         .iter()
-        .map(|c| (c.min_saturation as f32, c.min_value as f32))
+        .map(|c| {
+            (
+                c.min_saturation as f32 * (1.0 - 1e-5),
+                c.min_value as f32 * 255.0 * (1.0 - 1e-5),
+            )
+        })
         .collect();
     let mut candidate = vec![false; gw];
     for gy in 0..gh {
@@ -236,10 +243,11 @@ fn coarse_grid(
                 balanced[1][row[x + 1] as usize],
                 balanced[2][row[x + 2] as usize],
             );
-            let (s0, v0) = saturation_value(rr, gg, bb);
-            *cand = limits
-                .iter()
-                .fold(false, |a, &(ms, mv)| a | ((s0 >= ms) & (v0 >= mv)));
+            let max = rr.max(gg).max(bb);
+            let chroma = max - rr.min(gg).min(bb);
+            *cand = limits.iter().fold(false, |a, &(ms, mv)| {
+                a | ((chroma >= ms * max) & (max >= mv))
+            });
         }
         for gx in (0..gw).filter(|&gx| candidate[gx]) {
             let x = gx * COARSE_STRIDE;
@@ -440,13 +448,22 @@ struct Centre {
 fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
     let m = (st.w.len() / 2) as i64;
     let idx = |t: f64| -> Option<usize> {
-        let i = (t / step).round() as i64;
+        let i = round_half_away(t / step);
         (-m..=m).contains(&i).then(|| (i + m) as usize)
+    };
+    // The samples that can lie within `win` of `c`: every other one fails the window test.
+    let near = |c: f64| -> std::ops::Range<usize> {
+        let lo = (((c - win) / step).floor() as i64 - 1).clamp(-m, m + 1);
+        let hi = (((c + win) / step).ceil() as i64 + 1).clamp(-m - 1, m);
+        if hi < lo {
+            return 0..0;
+        }
+        (lo + m) as usize..(hi + m + 1) as usize
     };
     let mut c = seed;
     for _ in 0..CENTRE_ITERATIONS {
         let (mut sw, mut swt) = (0.0, 0.0);
-        for i in 0..st.w.len() {
+        for i in near(c) {
             let t = (i as i64 - m) as f64 * step;
             if (t - c).abs() > win || st.missing[i] {
                 continue;
@@ -469,7 +486,7 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
         }
     }
     let (mut ink, mut known, mut lost) = (0.0, 0usize, 0usize);
-    for i in 0..st.w.len() {
+    for i in near(c) {
         let t = (i as i64 - m) as f64 * step;
         if (t - c).abs() > win {
             continue;
@@ -486,7 +503,7 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
     if lost > 0 {
         for _ in 0..CENTRE_ITERATIONS {
             let (mut sw, mut swt) = (0.0, 0.0);
-            for i in 0..st.w.len() {
+            for i in near(raw) {
                 let t = (i as i64 - m) as f64 * step;
                 if (t - raw).abs() <= win {
                     sw += st.w[i];
@@ -637,8 +654,8 @@ fn band_half_width(strict: &[(f64, f64)], circle: &Circle) -> f64 {
         .iter()
         .map(|&(x, y)| circle.distance(&Point2::new(x, y)).abs())
         .collect();
-    dist.sort_by(|a, b| a.total_cmp(b));
-    dist[(dist.len() as f64 * 0.95) as usize].max(1.0) + 1.5 + INTERIOR_PX as f64
+    let k = (dist.len() as f64 * 0.95) as usize;
+    order_statistic(&mut dist, k).max(1.0) + 1.5 + INTERIOR_PX as f64
 }
 
 /// The strict band of one colour: its pixels (frame px), pass 1's circle and its half-width.
@@ -709,8 +726,8 @@ impl InkContrast {
             if v.is_empty() {
                 return f32::NAN;
             }
-            v.sort_by(|a, b| a.total_cmp(b));
-            v[v.len() / 2]
+            let k = v.len() / 2;
+            order_statistic(v, k)
         };
         let ink: Vec<f32> = ink_c.iter_mut().map(med).collect();
         let bg: Vec<f32> = bg_c.iter_mut().map(med).collect();
@@ -820,7 +837,8 @@ impl InkMap {
         if fx < 0.0 || fy < 0.0 || fx > (rw - 1) as f64 || fy > (rh - 1) as f64 {
             return (0.0, false);
         }
-        let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+        // fx, fy ≥ 0 here, so truncation is the floor.
+        let (x0, y0) = (fx as usize, fy as usize);
         let (x1, y1) = ((x0 + 1).min(rw - 1), (y0 + 1).min(rh - 1));
         let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
         let g = |xx: usize, yy: usize| weight[yy * rw + xx] as f64;
@@ -932,7 +950,8 @@ impl Profiler<'_> {
                 core = (core.0.min(stations.len()), stations.len());
             }
             let (p, n) = curve.at(s);
-            let (mut w, mut missing) = (Vec::new(), Vec::new());
+            let samples = (2 * steps + 1) as usize;
+            let (mut w, mut missing) = (Vec::with_capacity(samples), Vec::with_capacity(samples));
             for i in -steps..=steps {
                 let q = p + n * (i as f64 * PROFILE_STEP_PX);
                 let (a, m) = self.map.sample(q.x, q.y);
@@ -967,18 +986,21 @@ fn band_window(stations: &[Station], core: (usize, usize), steps: i64) -> Option
     // The band's profile across the arc: median over the stations of each sample (washed
     // samples left out); its half-width at half height sets the centroid window.
     let m = stations[0].w.len();
+    let mut v: Vec<f64> = Vec::with_capacity(core.1 + 1 - core.0);
     let med_profile: Vec<f64> = (0..m)
         .map(|i| {
-            let mut v: Vec<f64> = stations[core.0..=core.1]
-                .iter()
-                .filter(|st| !st.missing[i])
-                .map(|st| st.w[i])
-                .collect();
+            v.clear();
+            v.extend(
+                stations[core.0..=core.1]
+                    .iter()
+                    .filter(|st| !st.missing[i])
+                    .map(|st| st.w[i]),
+            );
             if v.is_empty() {
                 return 0.0;
             }
-            v.sort_by(|a, b| a.total_cmp(b));
-            v[v.len() / 2]
+            let k = v.len() / 2;
+            order_statistic(&mut v, k)
         })
         .collect();
     let peak = med_profile.iter().cloned().fold(0.0, f64::max);
@@ -1078,8 +1100,8 @@ impl<'a> Track<'a> {
         if ink.len() < 5 {
             return None;
         }
-        ink.sort_by(|a, b| a.total_cmp(b));
-        let med = ink[ink.len() / 2];
+        let k = ink.len() / 2;
+        let med = order_statistic(&mut ink, k);
         let level = 0.5 * med;
         Some(Track {
             prof,
@@ -1335,6 +1357,44 @@ const END_TRIM: usize = 2;
 
 /// Step of the profile samples along a normal (px).
 const PROFILE_STEP_PX: f64 = 0.25;
+
+/// `v.round() as i64` (halves away from zero) without the library call: `v − trunc(v)` is
+/// exact for every finite `v`, so the comparison with ½ decides as `round` does.
+#[inline]
+fn round_half_away(v: f64) -> i64 {
+    let i = v as i64;
+    let f = v - i as f64;
+    if f >= 0.5 {
+        i + 1
+    } else if f <= -0.5 {
+        i - 1
+    } else {
+        i
+    }
+}
+
+/// Element `k` of `v` in ascending (total) order, as a sort would place it; reorders `v`
+/// (a selection, not a sort).
+fn order_statistic<T: Copy + TotalOrder>(v: &mut [T], k: usize) -> T {
+    *v.select_nth_unstable_by(k, |a, b| a.total_order(b)).1
+}
+
+/// The total order of floating-point samples (`total_cmp`).
+trait TotalOrder {
+    fn total_order(&self, other: &Self) -> std::cmp::Ordering;
+}
+
+impl TotalOrder for f32 {
+    fn total_order(&self, other: &Self) -> std::cmp::Ordering {
+        self.total_cmp(other)
+    }
+}
+
+impl TotalOrder for f64 {
+    fn total_order(&self, other: &Self) -> std::cmp::Ordering {
+        self.total_cmp(other)
+    }
+}
 
 /// Ink weight of every pixel of a region for colour `k`.
 fn ink_map(cls: &Classifier, k: usize, bgr: &[u8]) -> Vec<f32> {
