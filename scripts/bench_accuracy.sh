@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Measurement accuracy table: bend-angle error of `measure` (geometric fit, and the dissertation's
 # Kåsa fit on the same rows beside it) on synthetic bench datasets rendered by `synth`
-# (1920×1080, supersampling 4, f = 2304 px, k1 = −0.08, camera tilted 6°):
+# (1920×1080, supersampling 16, f = 2304 px, k1 = −0.08, camera tilted 6°):
 #   moderate: noise σ 2 levels, blur 0.5 px, mild gradient and cast, JPEG 90 (libjpeg 4:2:0);
 #             1/2/3 joints × L = 3/6/9/12 mm at 20 px/mm on the pattern plane, plus the two ends
 #             of the acceptance range, 18 and 25 px/mm (1- and 3-joint 3 mm modules); angles 2…40° (joint

@@ -93,8 +93,11 @@ pub struct SynthArgs {
     /// Radial distortion k1 of the virtual camera (k2 = −0.6·k1, small tangential terms).
     #[arg(long, default_value_t = -0.08, allow_negative_numbers = true)]
     pub k1: f64,
-    /// Sub-samples per pixel along each axis (anti-aliasing).
-    #[arg(long, default_value_t = 4)]
+    /// Sub-samples per pixel along each axis on the pixels an edge crosses (anti-aliasing,
+    /// stratified and jittered). The default 16 keeps the renderer's own sampling error below
+    /// what `measure` resolves: a 3 mm marker at 18 px/mm measured 0.10° RMS off its truth at
+    /// 4 (clean PNG frames), 0.055° at 8 and 0.03° at 16.
+    #[arg(long, default_value_t = 16)]
     pub supersampling: u32,
     /// Calibration views of a checkerboard through the same camera, in DIR/calibration/.
     #[arg(long, default_value_t = 0)]

@@ -328,7 +328,7 @@ impl BenchSpec {
             module: ModuleSpec::default(),
             marker_width_mm: 0.5,
             frames: Vec::new(),
-            supersampling: 4,
+            supersampling: 16,
             calibration_views: 0,
             seed,
             realism: None,
@@ -531,7 +531,9 @@ impl<'a> BenchRenderer<'a> {
             dark: Colour::grey(0.08),
             light: Colour::grey(0.92),
         };
-        let rays = shared_rays(&camera, spec.supersampling)?;
+        // The sensor model works in radiance, so its pixels integrate linear light.
+        let linear_light = spec.realism.as_ref().is_some_and(|r| r.sensor.is_some());
+        let rays = shared_rays(&camera, spec.supersampling, linear_light)?;
         let marker_height_mm = spec.module.tube_outer_diameter_mm / 2.0;
         let backdrop_scene =
             Scene::new(BACKGROUND).with(PatternPlane::new(Isometry3::identity(), checkerboard));
@@ -752,22 +754,29 @@ impl<'a> BenchRenderer<'a> {
     }
 }
 
-/// The camera's rays, shared by the datasets of one process that use the same camera (the
-/// default session's seven): the last one built is kept (8 bytes per pixel).
+/// The camera's rays, shared by the datasets of one process that use the same camera and
+/// sampling (the default session's seven): the last one built is kept (8 bytes per pixel).
 fn shared_rays(
     camera: &CameraModel,
     supersampling: u32,
+    linear_light: bool,
 ) -> Result<std::sync::Arc<CameraRays>, SynthError> {
     use std::sync::{Arc, Mutex};
     static LAST: Mutex<Option<Arc<CameraRays>>> = Mutex::new(None);
     let mut last = LAST.lock().unwrap_or_else(|e| e.into_inner());
     if let Some(r) = last.as_ref() {
-        if r.camera() == camera && r.supersampling() == supersampling && r.optical_blur_px() == 0.0
+        if r.camera() == camera
+            && r.supersampling() == supersampling
+            && r.optical_blur_px() == 0.0
+            && r.linear_light() == linear_light
         {
             return Ok(Arc::clone(r));
         }
     }
-    let r = Arc::new(CameraRays::new(camera, &RenderOptions { supersampling })?);
+    let r = Arc::new(
+        CameraRays::new(camera, &RenderOptions { supersampling })?
+            .with_linear_light(linear_light)?,
+    );
     *last = Some(Arc::clone(&r));
     Ok(r)
 }

@@ -77,6 +77,9 @@ pub struct CameraRays {
     rays: Vec<[f32; 2]>,
     /// Lens blur applied before pixel integration (0 = none).
     blur_sigma_px: f64,
+    /// Supersampled pixels average the sub-samples' linear radiance (sRGB-decoded scene
+    /// colours) and hold the sRGB encoding of that mean ([`CameraRays::with_linear_light`]).
+    linear_light: bool,
 }
 
 impl CameraRays {
@@ -104,7 +107,34 @@ impl CameraRays {
             n: opts.supersampling,
             rays,
             blur_sigma_px: 0.0,
+            linear_light: false,
         })
+    }
+
+    /// These rays with pixel integration in **linear light** (`on`): a supersampled pixel is
+    /// the sRGB encoding of the mean of its sub-samples' sRGB-decoded colours — what a sensor
+    /// pixel collects, the photons of the whole pixel area — instead of the mean of the display
+    /// colours. For pictures that are decoded to radiance afterwards (the sensor model, which
+    /// blurs, mosaics and adds shot noise in radiance): with display-colour averaging an edge
+    /// pixel's radiance is not its coverage, and a blur in radiance then moves an edge by a
+    /// part of a pixel that changes where the edge crosses a pixel boundary — a 3 mm marker at
+    /// 18 px/mm, seen through a 1 px defocus and measured, read 0.87° too much bend at 2.86°
+    /// (0.003° when the same picture was blurred after encoding). Refused with an optical blur
+    /// before pixel integration, whose filter works on display colours.
+    pub fn with_linear_light(mut self, on: bool) -> Result<CameraRays, SynthError> {
+        check(
+            "linear_light",
+            if on { 1.0 } else { 0.0 },
+            !on || self.blur_sigma_px == 0.0,
+            "needs rays without optical blur",
+        )?;
+        self.linear_light = on;
+        Ok(self)
+    }
+
+    /// Whether supersampled pixels integrate linear light ([`CameraRays::with_linear_light`]).
+    pub fn linear_light(&self) -> bool {
+        self.linear_light
     }
 
     /// Rays for renders seen through a lens with isotropic Gaussian blur of σ =
@@ -384,7 +414,7 @@ fn is_edge(colour: &[Colour], w: usize, h: usize, u: usize, v: usize) -> bool {
 }
 
 /// Box-filtered pixel (u, v): the centre colour, or the mean of n² jittered samples on an edge
-/// pixel.
+/// pixel (of their linear radiance, sRGB-encoded, with linear-light rays).
 fn shade_pixel(
     tracer: &Tracer,
     rays: &CameraRays,
@@ -402,10 +432,20 @@ fn shade_pixel(
     let mut acc = Colour::BLACK;
     for iy in 0..n {
         for ix in 0..n {
-            acc = acc + tracer.trace(local.ray(sample_point(u, v, ix, iy, n))) * weight;
+            let c = tracer.trace(local.ray(sample_point(u, v, ix, iy, n)));
+            acc = acc
+                + if rays.linear_light {
+                    super::sensor::colour_to_linear(c)
+                } else {
+                    c
+                } * weight;
         }
     }
-    acc
+    if rays.linear_light {
+        super::sensor::colour_from_linear(acc)
+    } else {
+        acc
+    }
 }
 
 /// Box-filtered pixels: the centre colour, or the mean of n² jittered samples on edge pixels.
@@ -934,6 +974,52 @@ mod tests {
         assert!((mean - 0.2).abs() < 0.015, "mean coverage {mean}");
         assert_eq!(img.get(30, 20).r, 0.0);
         assert_eq!(img.get(32, 20).r, 1.0);
+    }
+
+    /// With linear-light rays an edge pixel holds the sRGB encoding of its coverage-weighted
+    /// radiance (what a sensor pixel collects); with display-colour averaging it holds the
+    /// coverage-weighted display value, whose radiance is not the coverage. Edge at 0.3 px
+    /// right of pixel 31's centre between display greys 0.1 and 0.9: coverage 0.2 of 0.9.
+    #[test]
+    fn linear_light_edge_pixel_collects_radiance_by_coverage() {
+        use crate::synth::sensor::{srgb_decode, srgb_encode};
+        let c = cam();
+        let x0_mm = (31.0 + 0.3 - c.cx_px) / c.fx_px * 100.0;
+        let (dark, light) = (0.1f32, 0.9f32);
+        let pat = crate::synth::FnPattern(move |p: Point2<f64>| {
+            Some(Colour::grey(if p.x > x0_mm { light } else { dark }))
+        });
+        let plane = PatternPlane::new(Isometry3::translation(0.0, 0.0, 100.0), pat);
+        let scene = Scene::new(Colour::BLACK).with(plane);
+        let opts = RenderOptions { supersampling: 16 };
+        let rays = CameraRays::new(&c, &opts).unwrap();
+        let mean_col = |rays: &CameraRays, decode: bool| {
+            let img = render_with(&scene, rays, &Isometry3::identity());
+            let v: Vec<f32> = (0..48)
+                .map(|v| img.get(31, v).r)
+                .map(|x| if decode { srgb_decode(x) } else { x })
+                .collect();
+            v.iter().sum::<f32>() / v.len() as f32
+        };
+        let (ld, ll) = (srgb_decode(dark), srgb_decode(light));
+        // Linear light: mean radiance 0.8·L(dark) + 0.2·L(light); jitter s.d. of the mean over
+        // 48 rows ≈ 0.3/16^1.5/√48 of the contrast ≈ 0.0007 · 0.78, tolerance 0.005.
+        let linear = mean_col(&rays.clone().with_linear_light(true).unwrap(), true);
+        assert!(
+            (linear - (0.8 * ld + 0.2 * ll)).abs() < 0.005,
+            "radiance {linear}"
+        );
+        // Display averaging: the display value is the coverage mix, its radiance ≈ 0.07 lower.
+        let display = mean_col(&rays, false);
+        assert!(
+            (display - (0.8 * dark + 0.2 * light)).abs() < 0.005,
+            "display {display}"
+        );
+        assert!(srgb_encode(0.8 * ld + 0.2 * ll) - display > 0.05);
+        // Linear light refuses an optical blur before integration (its filter is on display
+        // colours).
+        let blurred = CameraRays::with_optical_blur(&c, &opts, 1.0).unwrap();
+        assert!(blurred.with_linear_light(true).is_err());
     }
 
     /// A rendered board's corner projects where the camera model says: the dark square's

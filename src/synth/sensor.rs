@@ -474,6 +474,12 @@ pub fn colour_to_linear(c: Colour) -> Colour {
     Colour::rgb(srgb_decode(c.r), srgb_decode(c.g), srgb_decode(c.b))
 }
 
+/// Display colour of a linear radiance (sRGB encoding per channel; the inverse of
+/// [`colour_to_linear`]).
+pub fn colour_from_linear(c: Colour) -> Colour {
+    Colour::rgb(srgb_encode(c.r), srgb_encode(c.g), srgb_encode(c.b))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
