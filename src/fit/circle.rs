@@ -125,21 +125,73 @@ impl Circle {
     /// Position of the projection of `p` along the curve, as an arc length (mm) from the
     /// foot point [`Circle::foot_and_tangent`]; for κ = 0 the projection onto the line.
     pub fn arc_coordinate_mm(&self, p: &Point2<f64>) -> f64 {
+        self.arc_coordinates().at(p)
+    }
+
+    /// [`Circle::arc_coordinate_mm`] with the foot, tangent, centre and orientation computed
+    /// once, for many points (the same arithmetic, so the same values).
+    pub fn arc_coordinates(&self) -> ArcCoordinates {
         let (foot, t) = self.foot_and_tangent();
         match self.centre() {
             Some(c) if self.curvature_per_mm() > 1e-12 => {
                 let r0 = foot - c;
-                let r1 = p - c;
-                let ang = (r0.x * r1.y - r0.y * r1.x).atan2(r0.dot(&r1));
                 // Orient so that positive angles run along +t.
                 let sign = if (r0.x * t.y - r0.y * t.x) >= 0.0 {
                     1.0
                 } else {
                     -1.0
                 };
-                sign * ang * self.radius_mm()
+                ArcCoordinates::Arc {
+                    centre: c,
+                    r0,
+                    sign,
+                    radius_mm: self.radius_mm(),
+                }
             }
-            _ => (p - foot).dot(&t),
+            _ => ArcCoordinates::Line { foot, tangent: t },
+        }
+    }
+}
+
+/// Arc coordinates along one circle ([`Circle::arc_coordinates`]).
+#[derive(Debug, Clone, Copy)]
+pub enum ArcCoordinates {
+    /// A circle: its centre, the foot point's offset from it, the orientation and the radius.
+    Arc {
+        /// Centre (mm).
+        centre: Point2<f64>,
+        /// Foot point − centre (mm).
+        r0: Vector2<f64>,
+        /// +1 when positive angles run along the foot's tangent, else −1.
+        sign: f64,
+        /// Radius (mm).
+        radius_mm: f64,
+    },
+    /// A line (κ = 0): its foot point and unit tangent.
+    Line {
+        /// The foot point (mm).
+        foot: Point2<f64>,
+        /// Unit tangent.
+        tangent: Vector2<f64>,
+    },
+}
+
+impl ArcCoordinates {
+    /// The arc coordinate of `p` (mm; [`Circle::arc_coordinate_mm`]).
+    #[inline]
+    pub fn at(&self, p: &Point2<f64>) -> f64 {
+        match *self {
+            ArcCoordinates::Arc {
+                centre,
+                r0,
+                sign,
+                radius_mm,
+            } => {
+                let r1 = p - centre;
+                let ang = (r0.x * r1.y - r0.y * r1.x).atan2(r0.dot(&r1));
+                sign * ang * radius_mm
+            }
+            ArcCoordinates::Line { foot, tangent } => (p - foot).dot(&tangent),
         }
     }
 }

@@ -36,7 +36,7 @@ pub use arc::{
     ArcStatus,
 };
 pub use chain::{fit_chain, ChainFit, ChainMarker, ChainSettings, MarkerTrace};
-pub use circle::{fit_circle, hyper, kasa, taubin, Circle};
+pub use circle::{fit_circle, hyper, kasa, taubin, ArcCoordinates, Circle};
 pub use geometric::{geometric, GeometricReport};
 
 use serde::{Deserialize, Serialize};

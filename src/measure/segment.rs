@@ -689,11 +689,12 @@ impl InkContrast {
         let core_d = 0.3 * half_width;
         let mut ink_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         let mut bg_c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let along = circle.arc_coordinates();
         let (smin0, smax0) =
             strict
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(x, y)| {
-                    let s = circle.arc_coordinate_mm(&Point2::new(x, y));
+                    let s = along.at(&Point2::new(x, y));
                     (a.min(s), b.max(s))
                 });
         for i in 0..npx {
@@ -703,7 +704,7 @@ impl InkContrast {
             if d > half_width + 4.0 {
                 continue;
             }
-            let sq = circle.arc_coordinate_mm(&q);
+            let sq = along.at(&q);
             if sq < smin0 || sq > smax0 {
                 continue;
             }
@@ -916,9 +917,11 @@ impl Profiler<'_> {
     fn profiles(&self, circle: &Circle) -> Option<Profiles> {
         let (strict, half_width, settings) = (self.strict, self.half_width, self.settings);
         let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let along = circle.arc_coordinates();
         for &(x, y) in strict {
-            let s = circle.arc_coordinate_mm(&Point2::new(x, y));
-            if circle.distance(&Point2::new(x, y)).abs() <= half_width {
+            let q = Point2::new(x, y);
+            if circle.distance(&q).abs() <= half_width {
+                let s = along.at(&q);
                 smin = smin.min(s);
                 smax = smax.max(s);
             }
