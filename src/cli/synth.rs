@@ -96,7 +96,10 @@ pub struct SynthArgs {
     /// Sub-samples per pixel along each axis on the pixels an edge crosses (anti-aliasing,
     /// stratified and jittered). The default 16 keeps the renderer's own sampling error below
     /// what `measure` resolves: a 3 mm marker at 18 px/mm measured 0.10° RMS off its truth at
-    /// 4 (clean PNG frames), 0.055° at 8 and 0.03° at 16.
+    /// 4 (clean PNG frames), 0.055° at 8 and 0.03° at 16. At most 16; calibration views
+    /// (`--calibration-views`) render with at most 4, since their lens blur acts before the
+    /// pixels integrate and filters every sub-sample (at 16 its buffers come to ≈ 0.8 GB per
+    /// 1920×1080 view).
     #[arg(long, default_value_t = 16)]
     pub supersampling: u32,
     /// Calibration views of a checkerboard through the same camera, in DIR/calibration/.

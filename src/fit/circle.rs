@@ -125,7 +125,7 @@ impl Circle {
     /// Position of the projection of `p` along the curve, as an arc length (mm) from the
     /// foot point [`Circle::foot_and_tangent`]; for κ = 0 the projection onto the line.
     pub fn arc_coordinate_mm(&self, p: &Point2<f64>) -> f64 {
-        self.arc_coordinates().at(p)
+        self.arc_coordinates().at_mm(p)
     }
 
     /// [`Circle::arc_coordinate_mm`] with the foot, tangent, centre and orientation computed
@@ -179,7 +179,7 @@ pub enum ArcCoordinates {
 impl ArcCoordinates {
     /// The arc coordinate of `p` (mm; [`Circle::arc_coordinate_mm`]).
     #[inline]
-    pub fn at(&self, p: &Point2<f64>) -> f64 {
+    pub fn at_mm(&self, p: &Point2<f64>) -> f64 {
         match *self {
             ArcCoordinates::Arc {
                 centre,

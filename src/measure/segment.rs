@@ -213,8 +213,8 @@ fn coarse_grid(
     let gh = height.div_ceil(COARSE_STRIDE);
     let mut grid = vec![u8::MAX; gw * gh];
     // `strict`'s saturation/value pre-test, branch-free over a grid row with the balanced
-    // byte values tabulated (the same f32 values and comparisons): grey pixels — nearly all
-    // of them — are rejected here without the call.
+    // byte values tabulated and relaxed to a superset (see `limits`): grey pixels — nearly
+    // all of them — are rejected here without the call.
     let balanced: Vec<[f32; 256]> = cls
         .gains
         .iter()
@@ -453,6 +453,7 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
     };
     // The samples that can lie within `win` of `c`: every other one fails the window test.
     let near = |c: f64| -> std::ops::Range<usize> {
+        debug_assert!(c.is_finite() && win.is_finite());
         let lo = (((c - win) / step).floor() as i64 - 1).clamp(-m, m + 1);
         let hi = (((c + win) / step).ceil() as i64 + 1).clamp(-m - 1, m);
         if hi < lo {
@@ -694,7 +695,7 @@ impl InkContrast {
             strict
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(x, y)| {
-                    let s = along.at(&Point2::new(x, y));
+                    let s = along.at_mm(&Point2::new(x, y));
                     (a.min(s), b.max(s))
                 });
         for i in 0..npx {
@@ -704,7 +705,7 @@ impl InkContrast {
             if d > half_width + 4.0 {
                 continue;
             }
-            let sq = along.at(&q);
+            let sq = along.at_mm(&q);
             if sq < smin0 || sq > smax0 {
                 continue;
             }
@@ -921,7 +922,7 @@ impl Profiler<'_> {
         for &(x, y) in strict {
             let q = Point2::new(x, y);
             if circle.distance(&q).abs() <= half_width {
-                let s = along.at(&q);
+                let s = along.at_mm(&q);
                 smin = smin.min(s);
                 smax = smax.max(s);
             }
@@ -1362,7 +1363,8 @@ const END_TRIM: usize = 2;
 const PROFILE_STEP_PX: f64 = 0.25;
 
 /// `v.round() as i64` (halves away from zero) without the library call: `v − trunc(v)` is
-/// exact for every finite `v`, so the comparison with ½ decides as `round` does.
+/// exact for every finite `v`, so the comparison with ½ decides as `round` does (for
+/// |v| < 2^63; NaN gives 0 as the cast does).
 #[inline]
 fn round_half_away(v: f64) -> i64 {
     let i = v as i64;

@@ -805,6 +805,10 @@ fn shared_backdrop(
     Ok(backdrop)
 }
 
+/// Most samples per pixel side of the calibration views (they were rendered with 4 before
+/// the frames' default rose to 16; their corners are scored by OpenCV, not by `measure`).
+const CALIBRATION_VIEW_SUPERSAMPLING: u32 = 4;
+
 /// The background around the board.
 const BACKGROUND: Colour = Colour::grey(0.3);
 
@@ -985,8 +989,10 @@ pub fn write_bench_dataset(spec: &BenchSpec, dir: &OutDir) -> Result<BenchWritte
             &ViewSetOptions {
                 count: spec.calibration_views,
                 seed: spec.seed,
+                // The views' lens blur acts before pixel integration and filters every
+                // sub-sample: its buffers grow as n² and come to ≈ 0.8 GB per 1920×1080 view at 16.
                 render: RenderOptions {
-                    supersampling: spec.supersampling,
+                    supersampling: spec.supersampling.min(CALIBRATION_VIEW_SUPERSAMPLING),
                 },
                 photometric: moderate_photometric(spec.seed),
                 ..Default::default()

@@ -1009,7 +1009,8 @@ mod tests {
             (linear - (0.8 * ld + 0.2 * ll)).abs() < 0.005,
             "radiance {linear}"
         );
-        // Display averaging: the display value is the coverage mix, its radiance ≈ 0.07 lower.
+        // Display averaging: the display value is the coverage mix (0.26), its radiance 0.055,
+        // 0.11 below the coverage-weighted 0.165.
         let display = mean_col(&rays, false);
         assert!(
             (display - (0.8 * dark + 0.2 * light)).abs() < 0.005,

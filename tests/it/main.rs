@@ -31,4 +31,5 @@ mod print_model;
 mod print_model_reference;
 mod report_browser;
 mod run_session;
+mod sensor_render;
 mod undistort;

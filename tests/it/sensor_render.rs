@@ -1,0 +1,103 @@
+//! The sensor model's pictures against their truth, through `measure`: a lens blur acting on
+//! radiance must not move a marker's centre line. Pixels of the realism presets integrate
+//! linear light; when they averaged display colours instead, a 1 px defocus bent a straight
+//! 3 mm marker's image, and `measure` read 0.87° too much bend at 2.86° with status ok.
+
+use tendon_bench::measure::{decode_frame, measure_frame, BoardMap, MeasureSettings, Setup};
+use tendon_bench::output::{OutDir, Policy};
+use tendon_bench::synth::bench::{
+    moderate_photometric, write_bench_dataset, BenchFrame, BenchJoint, BenchSpec, Realism,
+};
+use tendon_bench::synth::sensor::SensorPipeline;
+
+/// The phone sensor with every effect off but a uniform 1 px defocus: no noise (a huge
+/// exposure, 16-bit ADC), no mosaic, vignetting, lateral colour, chroma denoise, tone curve
+/// or sharpening. What is left is radiance blurred by the lens and encoded to sRGB.
+fn defocus_only() -> SensorPipeline {
+    SensorPipeline {
+        natural_vignetting: false,
+        focus_sigma_px: 1.0,
+        focus_tilt_sigma_px: 0.0,
+        lateral_ca_px: 0.0,
+        bayer: None,
+        white_level_e: 1e9,
+        full_well_e: 1.2e9,
+        read_noise_e: 0.0,
+        adc_bits: 16,
+        chroma_denoise_sigma_px: 0.0,
+        tone_contrast: 0.0,
+        sharpen_amount: 0.0,
+        ..SensorPipeline::phone()
+    }
+}
+
+/// A nearly straight 3 mm marker (2.86° and 8°) at 18 px/mm, frontal camera without
+/// distortion, camera seed 201, seen through [`defocus_only`], as PNG: the angles are within
+/// 0.2° of the truth. Deterministic (no noise); measured +0.11° and −0.02°, where the
+/// display-colour average read −0.34° and +0.18°.
+#[test]
+fn a_defocus_in_radiance_does_not_bend_a_marker() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("defocus");
+    let joints = vec![BenchJoint {
+        length_mm: 3.0,
+        marker_length_mm: 3.0,
+        colour: "red".into(),
+    }];
+    let mut spec = BenchSpec::new(joints, 201);
+    spec.px_per_mm = 18.0;
+    spec.tilt_deg = 0.0;
+    spec.distortion = tendon_bench::camera::Distortion::default();
+    spec.realism = Some(Realism {
+        sensor: Some(defocus_only()),
+        gloss: None,
+        paint: None,
+        gaps: Vec::new(),
+    });
+    let angles_deg = [2.86, 8.0];
+    for (i, a) in angles_deg.iter().enumerate() {
+        spec.frames.push(BenchFrame {
+            tension_n: 3.0 + i as f64,
+            case: 1,
+            angles_deg: vec![*a],
+            rotation_deg: 0.0,
+            occlude: None,
+            photometric: moderate_photometric(201),
+            jpeg_quality: None,
+        });
+    }
+    let out = OutDir::open(&dir, &[], "synth", Policy::Fresh, true).unwrap();
+    write_bench_dataset(&spec, &out).unwrap();
+    let (ds, problems) = tendon_bench::dataset::check(&dir, |p| {
+        tendon_bench::camera::read_calibration(p)
+            .map(|f| f.camera)
+            .map_err(|e| e.to_string())
+    });
+    let ds = ds.unwrap_or_else(|| panic!("{problems:?}"));
+    let frames: Vec<_> = ds
+        .frames
+        .iter()
+        .map(|f| decode_frame(&std::fs::read(ds.root.join(&f.frame)).unwrap()).unwrap())
+        .collect();
+    // The pattern from the first frame it is found in (as `measure` tries several).
+    let board = frames
+        .iter()
+        .find_map(|f| BoardMap::find(&f.gray().unwrap(), &ds.camera, &ds.rig.pattern).ok())
+        .expect("pattern found in a frame");
+    let setup = Setup {
+        rig: ds.rig.clone(),
+        board,
+        settings: MeasureSettings::default(),
+    };
+    let read: Vec<(f64, f64)> = frames
+        .iter()
+        .zip(angles_deg)
+        .map(|(f, truth_deg)| (truth_deg, measure_frame(&setup, f).unwrap()[0].arc.bend_deg))
+        .collect();
+    for &(truth_deg, bend_deg) in &read {
+        eprintln!("defocus only: {truth_deg}° read {bend_deg:.3}°");
+    }
+    for &(truth_deg, bend_deg) in &read {
+        assert!((bend_deg - truth_deg).abs() < 0.2, "{read:?}");
+    }
+}
