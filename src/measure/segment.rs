@@ -232,6 +232,13 @@ fn coarse_grid(
             )
         })
         .collect();
+    // One test for all colours: the smallest of their limits passes every pixel any of them
+    // passes (still a superset of `strict`).
+    let loosest = limits
+        .iter()
+        .fold((f32::INFINITY, f32::INFINITY), |l, &(ms, mv)| {
+            (l.0.min(ms), l.1.min(mv))
+        });
     let mut candidate = vec![false; gw];
     for gy in 0..gh {
         let y = gy * COARSE_STRIDE;
@@ -245,9 +252,7 @@ fn coarse_grid(
             );
             let max = rr.max(gg).max(bb);
             let chroma = max - rr.min(gg).min(bb);
-            *cand = limits.iter().fold(false, |a, &(ms, mv)| {
-                a | ((chroma >= ms * max) & (max >= mv))
-            });
+            *cand = (chroma >= loosest.0 * max) & (max >= loosest.1);
         }
         for gx in (0..gw).filter(|&gx| candidate[gx]) {
             let x = gx * COARSE_STRIDE;
@@ -447,8 +452,11 @@ struct Centre {
 /// unbiased.
 fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
     let m = (st.w.len() / 2) as i64;
+    // `step` is a power of two (PROFILE_STEP_PX), so × 1/step is exactly ÷ step.
+    debug_assert!(step > 0.0 && (step.log2().fract() == 0.0));
+    let per_step = 1.0 / step;
     let idx = |t: f64| -> Option<usize> {
-        let i = round_half_away(t / step);
+        let i = round_half_away(t * per_step);
         (-m..=m).contains(&i).then(|| (i + m) as usize)
     };
     // The samples that can lie within `win` of `c`: every other one fails the window test.
