@@ -68,19 +68,6 @@ fn hsv(gains: &[f32; 3], b: u8, g: u8, r: u8) -> (f32, f32, f32, f32) {
     (h * 60.0, c / max, max / 255.0, c / 255.0)
 }
 
-/// HSV saturation and value (0…1) of white-balanced channels: the cheap pre-test of
-/// [`Classifier::strict`] (the coarse search's rows use a relaxed form without the division).
-#[inline]
-fn saturation_value(rr: f32, gg: f32, bb: f32) -> (f32, f32) {
-    let max = rr.max(gg).max(bb);
-    let min = rr.min(gg).min(bb);
-    if max > 0.0 {
-        ((max - min) / max, max / 255.0)
-    } else {
-        (0.0, 0.0)
-    }
-}
-
 impl Classifier {
     /// Gains from the median white BGR of the pattern.
     pub fn new(ranges: Vec<HueRange>, white_bgr: [f64; 3]) -> Classifier {
@@ -105,12 +92,14 @@ impl Classifier {
         let bb = (b as f32 * self.gains[0]).min(255.0);
         let gg = (g as f32 * self.gains[1]).min(255.0);
         let rr = (r as f32 * self.gains[2]).min(255.0);
-        let (s0, v0) = saturation_value(rr, gg, bb);
-        if !self
-            .ranges
-            .iter()
-            .any(|c| s0 >= c.min_saturation as f32 && v0 >= c.min_value as f32)
-        {
+        // Without the division, and relaxed by 1e-5 so that it passes every pixel the exact
+        // test below passes (that test repeats the saturation and value limits).
+        let max = rr.max(gg).max(bb);
+        let chroma = max - rr.min(gg).min(bb);
+        if !self.ranges.iter().any(|c| {
+            chroma >= c.min_saturation as f32 * (1.0 - 1e-5) * max
+                && max >= c.min_value as f32 * 255.0 * (1.0 - 1e-5)
+        }) {
             return None;
         }
         let (h, s, v, _) = hsv(&self.gains, b, g, r);
@@ -617,15 +606,24 @@ fn band_pixels(
     let mut strict = Vec::new();
     // Pixels of the colour (strict test alone): what tells ink from other dark things (an
     // occluder, a vertebra, another joint's marker) beyond the strict band's extent.
-    let mut of_colour = vec![false; npx];
-    for i in 0..npx {
-        let p = &bgr[i * 3..i * 3 + 3];
-        if cls.strict(p[0], p[1], p[2]) != Some(k) {
-            continue;
-        }
-        of_colour[i] = true;
+    let of_colour: Vec<bool> = bgr
+        .chunks_exact(3)
+        .map(|p| cls.strict(p[0], p[1], p[2]) == Some(k))
+        .collect();
+    // [`interior`] from the classified pixels (the same test, without classifying again).
+    let d = INTERIOR_PX;
+    let inside = |lx: usize, ly: usize| {
+        lx >= d
+            && ly >= d
+            && lx + d < rw
+            && ly + d < rh
+            && [(lx - d, ly), (lx + d, ly), (lx, ly - d), (lx, ly + d)]
+                .iter()
+                .all(|&(a, b)| of_colour[b * rw + a])
+    };
+    for i in (0..npx).filter(|&i| of_colour[i]) {
         let (lx, ly) = (i % rw, i / rw);
-        if !interior(cls, bgr, rw, rh, lx, ly, k) {
+        if !inside(lx, ly) {
             continue;
         }
         let (x, y) = ((rx as usize + lx) as f64, (ry as usize + ly) as f64);
