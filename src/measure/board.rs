@@ -18,7 +18,7 @@ use nalgebra::{
     Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3,
 };
 use serde::Serialize;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashSet};
 
 /// A square-centre sample point for colour balance and the per-frame pattern check.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -114,8 +114,11 @@ const MAX_SHIFT_SQUARES: f64 = 0.2;
 /// Quadrant contrast needed, as a fraction of the seed's light − dark contrast.
 const MIN_QUADRANT_CONTRAST: f64 = 0.35;
 
-/// Checkerboard corners (px) by their integer lattice indices (i, j).
-type LatticeCorners = HashMap<(i32, i32), Point2<f64>>;
+/// Checkerboard corners (px) by their integer lattice indices (i, j), iterated in index order
+/// (a hash map's order changes from run to run, and with it the last bits of every fit through
+/// the corners: the mapping's pose then varied by ≈ 1e-13 mm and a radius in angles.csv by its
+/// last printed digit between two runs on the same frames).
+type LatticeCorners = BTreeMap<(i32, i32), Point2<f64>>;
 
 /// Integer grid indices for an unordered set of checkerboard corners, by walking the lattice
 /// from the corner nearest their centroid (neighbour steps predicted from the local lattice
@@ -161,7 +164,7 @@ fn index_lattice(pts: &[Point2<f64>]) -> Option<(LatticeCorners, f64)> {
             .filter(|&k| (pts[k] - q).norm() < tol)
             .min_by(|&a, &b| (pts[a] - q).norm().total_cmp(&(pts[b] - q).norm()))
     };
-    let mut grid: LatticeCorners = HashMap::new();
+    let mut grid: LatticeCorners = BTreeMap::new();
     let mut used = vec![false; pts.len()];
     let mut queue = std::collections::VecDeque::new();
     grid.insert((0, 0), pts[start]);

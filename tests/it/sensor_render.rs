@@ -1,4 +1,5 @@
-//! The sensor model's pictures against their truth, through `measure`: a lens blur acting on
+//! The sensor model's pictures against their truth, through `measure`, and the pattern
+//! mapping's determinism. A lens blur acting on
 //! radiance must not move a marker's centre line. Pixels of the realism presets integrate
 //! linear light; when they averaged display colours instead, a 1 px defocus bent a straight
 //! 3 mm marker's image, and `measure` read 0.87° too much bend at 2.86° with status ok.
@@ -99,5 +100,54 @@ fn a_defocus_in_radiance_does_not_bend_a_marker() {
     }
     for &(truth_deg, bend_deg) in &read {
         assert!((bend_deg - truth_deg).abs() < 0.2, "{read:?}");
+    }
+}
+
+/// The pattern mapping is a pure function of the frame: found three times in one process (each
+/// search with its own containers), the pose and the residual are the same to the bit. With the
+/// corners in a hash map, whose order changes from map to map, the fits summed in a different
+/// order each time and a radius in angles.csv changed its last digit between runs.
+#[test]
+fn the_pattern_mapping_is_the_same_every_time() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("pattern");
+    let joints = vec![BenchJoint {
+        length_mm: 6.0,
+        marker_length_mm: 6.0,
+        colour: "red".into(),
+    }];
+    let mut spec = BenchSpec::new(joints, 7);
+    spec.width_px = 1280;
+    spec.height_px = 720;
+    spec.supersampling = 4;
+    spec.frames.push(BenchFrame {
+        tension_n: 3.0,
+        case: 1,
+        angles_deg: vec![12.0],
+        rotation_deg: 0.0,
+        occlude: None,
+        photometric: moderate_photometric(7),
+        jpeg_quality: Some(90),
+    });
+    let out = OutDir::open(&dir, &[], "synth", Policy::Fresh, true).unwrap();
+    write_bench_dataset(&spec, &out).unwrap();
+    let (ds, problems) = tendon_bench::dataset::check(&dir, |p| {
+        tendon_bench::camera::read_calibration(p)
+            .map(|f| f.camera)
+            .map_err(|e| e.to_string())
+    });
+    let ds = ds.unwrap_or_else(|| panic!("{problems:?}"));
+    let frame = decode_frame(&std::fs::read(ds.root.join(&ds.frames[0].frame)).unwrap()).unwrap();
+    let gray = frame.gray().unwrap();
+    let maps: Vec<BoardMap> = (0..3)
+        .map(|_| BoardMap::find(&gray, &ds.camera, &ds.rig.pattern).unwrap())
+        .collect();
+    for m in &maps[1..] {
+        assert_eq!(m.pose, maps[0].pose);
+        assert_eq!(
+            m.residual_rms_px.to_bits(),
+            maps[0].residual_rms_px.to_bits()
+        );
+        assert_eq!(m.corners, maps[0].corners);
     }
 }
