@@ -48,11 +48,7 @@ fn setup_and_frames() -> (Setup, Vec<tendon_bench::cv::imgproc::Frame>) {
         let out = OutDir::open(&dir, &[], "synth", Policy::Fresh, true).expect("output folder");
         write_bench_dataset(&spec, &out).expect("render");
     }
-    let (ds, problems) = tendon_bench::dataset::check(&dir, |p| {
-        tendon_bench::camera::read_calibration(p)
-            .map(|f| f.camera)
-            .map_err(|e| e.to_string())
-    });
+    let (ds, problems) = tendon_bench::dataset::check(&dir, tendon_bench::camera::read_camera);
     let ds = ds.unwrap_or_else(|| panic!("{problems:?}"));
     let frames: Vec<_> = ds
         .frames

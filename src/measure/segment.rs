@@ -31,6 +31,31 @@ const MAX_GAIN: f32 = 8.0;
 /// Looser saturation for the ink weight near a strict band (edge pixels are part ink).
 const LOOSE_SATURATION: f32 = 0.10;
 
+/// A colour's saturation and value limits as `max − min ≥ s·max` and `max ≥ v·255` (balanced
+/// 8-bit channels), relaxed by 1e-5 so that [`passes_relaxed`], without a division, passes
+/// every pixel the exact HSV test passes (a superset: the exact test decides the rest).
+#[inline]
+fn relaxed_limits(c: &HueRange) -> (f32, f32) {
+    (
+        c.min_saturation as f32 * (1.0 - 1e-5),
+        c.min_value as f32 * 255.0 * (1.0 - 1e-5),
+    )
+}
+
+/// The largest balanced channel and the chroma (largest − smallest).
+#[inline]
+fn max_chroma(rr: f32, gg: f32, bb: f32) -> (f32, f32) {
+    let max = rr.max(gg).max(bb);
+    (max, max - rr.min(gg).min(bb))
+}
+
+/// Whether a pixel of `(max, chroma)` ([`max_chroma`]) passes the relaxed limits
+/// ([`relaxed_limits`]).
+#[inline]
+fn passes_relaxed((saturation, value): (f32, f32), (max, chroma): (f32, f32)) -> bool {
+    (chroma >= saturation * max) & (max >= value)
+}
+
 /// Classifies balanced pixels by colour.
 #[derive(Debug, Clone)]
 pub struct Classifier {
@@ -92,14 +117,13 @@ impl Classifier {
         let bb = (b as f32 * self.gains[0]).min(255.0);
         let gg = (g as f32 * self.gains[1]).min(255.0);
         let rr = (r as f32 * self.gains[2]).min(255.0);
-        // Without the division, and relaxed by 1e-5 so that it passes every pixel the exact
-        // test below passes (that test repeats the saturation and value limits).
-        let max = rr.max(gg).max(bb);
-        let chroma = max - rr.min(gg).min(bb);
-        if !self.ranges.iter().any(|c| {
-            chroma >= c.min_saturation as f32 * (1.0 - 1e-5) * max
-                && max >= c.min_value as f32 * 255.0 * (1.0 - 1e-5)
-        }) {
+        // Without the division, relaxed (the exact test below repeats the limits).
+        let mc = max_chroma(rr, gg, bb);
+        if !self
+            .ranges
+            .iter()
+            .any(|c| passes_relaxed(relaxed_limits(c), mc))
+        {
             return None;
         }
         let (h, s, v, _) = hsv(&self.gains, b, g, r);
@@ -146,16 +170,28 @@ pub fn interior(
     y: usize,
     k: usize,
 ) -> bool {
+    interior_by(width, height, x, y, |i| {
+        cls.strict(bgr[i * 3], bgr[i * 3 + 1], bgr[i * 3 + 2]) == Some(k)
+    })
+}
+
+/// [`interior`] with `of_colour(i)` telling whether pixel `i` (row-major index) is of the
+/// colour.
+#[inline]
+fn interior_by(
+    width: usize,
+    height: usize,
+    x: usize,
+    y: usize,
+    of_colour: impl Fn(usize) -> bool,
+) -> bool {
     let d = INTERIOR_PX;
     if x < d || y < d || x + d >= width || y + d >= height {
         return false;
     }
     [(x - d, y), (x + d, y), (x, y - d), (x, y + d), (x, y)]
         .iter()
-        .all(|&(a, b)| {
-            let i = (b * width + a) * 3;
-            cls.strict(bgr[i], bgr[i + 1], bgr[i + 2]) == Some(k)
-        })
+        .all(|&(a, b)| of_colour(b * width + a))
 }
 
 /// Coarse search over BGR bytes: for each colour, the bounding box of its hit clusters (the
@@ -209,18 +245,8 @@ fn coarse_grid(
         .iter()
         .map(|&g| std::array::from_fn(|x| (x as f32 * g).min(255.0)))
         .collect();
-    // The limits as `max − min ≥ s·max` and `max ≥ v·255`, relaxed by 1e-5 so that the test
-    // without a division passes every pixel `strict`'s passes (it decides the rest exactly).
-    let limits: Vec<(f32, f32)> = cls
-        .ranges
-        .iter()
-        .map(|c| {
-            (
-                c.min_saturation as f32 * (1.0 - 1e-5),
-                c.min_value as f32 * 255.0 * (1.0 - 1e-5),
-            )
-        })
-        .collect();
+    // `strict` decides the candidates exactly.
+    let limits: Vec<(f32, f32)> = cls.ranges.iter().map(relaxed_limits).collect();
     // One test for all colours: the smallest of their limits passes every pixel any of them
     // passes (still a superset of `strict`).
     let loosest = limits
@@ -239,9 +265,7 @@ fn coarse_grid(
                 balanced[1][row[x + 1] as usize],
                 balanced[2][row[x + 2] as usize],
             );
-            let max = rr.max(gg).max(bb);
-            let chroma = max - rr.min(gg).min(bb);
-            *cand = (chroma >= loosest.0 * max) & (max >= loosest.1);
+            *cand = passes_relaxed(loosest, max_chroma(rr, gg, bb));
         }
         for gx in (0..gw).filter(|&gx| candidate[gx]) {
             let x = gx * COARSE_STRIDE;
@@ -610,20 +634,10 @@ fn band_pixels(
         .chunks_exact(3)
         .map(|p| cls.strict(p[0], p[1], p[2]) == Some(k))
         .collect();
-    // [`interior`] from the classified pixels (the same test, without classifying again).
-    let d = INTERIOR_PX;
-    let inside = |lx: usize, ly: usize| {
-        lx >= d
-            && ly >= d
-            && lx + d < rw
-            && ly + d < rh
-            && [(lx - d, ly), (lx + d, ly), (lx, ly - d), (lx, ly + d)]
-                .iter()
-                .all(|&(a, b)| of_colour[b * rw + a])
-    };
     for i in (0..npx).filter(|&i| of_colour[i]) {
         let (lx, ly) = (i % rw, i / rw);
-        if !inside(lx, ly) {
+        // [`interior`] from the classified pixels, without classifying them again.
+        if !interior_by(rw, rh, lx, ly, |j| of_colour[j]) {
             continue;
         }
         let (x, y) = ((rx as usize + lx) as f64, (ry as usize + ly) as f64);

@@ -4,6 +4,8 @@
 //! linear light; when they averaged display colours instead, a 1 px defocus bent a straight
 //! 3 mm marker's image, and `measure` read 0.87° too much bend at 2.86° with status ok.
 
+use tendon_bench::cv::imgproc::Frame;
+use tendon_bench::dataset::Dataset;
 use tendon_bench::measure::{decode_frame, measure_frame, BoardMap, MeasureSettings, Setup};
 use tendon_bench::output::{OutDir, Policy};
 use tendon_bench::synth::bench::{
@@ -32,6 +34,43 @@ fn defocus_only() -> SensorPipeline {
     }
 }
 
+/// One red joint of `length_mm` (marker as long) in a spec of `seed`, no frames yet.
+fn one_joint(length_mm: f64, seed: u64) -> BenchSpec {
+    let joints = vec![BenchJoint {
+        length_mm,
+        marker_length_mm: length_mm,
+        colour: "red".into(),
+    }];
+    BenchSpec::new(joints, seed)
+}
+
+/// A frame of the one joint bent by `angle_deg`, moderate illumination of `seed`.
+fn frame(angle_deg: f64, seed: u64, jpeg_quality: Option<u8>) -> BenchFrame {
+    BenchFrame {
+        tension_n: 3.0,
+        case: 1,
+        angles_deg: vec![angle_deg],
+        rotation_deg: 0.0,
+        occlude: None,
+        photometric: moderate_photometric(seed),
+        jpeg_quality,
+    }
+}
+
+/// `spec` rendered into `dir`, checked as `measure` checks it, and its frames decoded.
+fn render(spec: &BenchSpec, dir: &std::path::Path) -> (Dataset, Vec<Frame>) {
+    let out = OutDir::open(dir, &[], "synth", Policy::Fresh, true).unwrap();
+    write_bench_dataset(spec, &out).unwrap();
+    let (ds, problems) = tendon_bench::dataset::check(dir, tendon_bench::camera::read_camera);
+    let ds = ds.unwrap_or_else(|| panic!("{problems:?}"));
+    let frames = ds
+        .frames
+        .iter()
+        .map(|f| decode_frame(&std::fs::read(ds.root.join(&f.frame)).unwrap()).unwrap())
+        .collect();
+    (ds, frames)
+}
+
 /// A nearly straight 3 mm marker (2.86° and 8°) at 18 px/mm, frontal camera without
 /// distortion, camera seed 201, seen through [`defocus_only`], as PNG: the angles are within
 /// 0.2° of the truth. Deterministic (no noise); measured +0.11° and −0.02°, where the
@@ -39,13 +78,7 @@ fn defocus_only() -> SensorPipeline {
 #[test]
 fn a_defocus_in_radiance_does_not_bend_a_marker() {
     let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("defocus");
-    let joints = vec![BenchJoint {
-        length_mm: 3.0,
-        marker_length_mm: 3.0,
-        colour: "red".into(),
-    }];
-    let mut spec = BenchSpec::new(joints, 201);
+    let mut spec = one_joint(3.0, 201);
     spec.px_per_mm = 18.0;
     spec.tilt_deg = 0.0;
     spec.distortion = tendon_bench::camera::Distortion::default();
@@ -56,30 +89,8 @@ fn a_defocus_in_radiance_does_not_bend_a_marker() {
         gaps: Vec::new(),
     });
     let angles_deg = [2.86, 8.0];
-    for (i, a) in angles_deg.iter().enumerate() {
-        spec.frames.push(BenchFrame {
-            tension_n: 3.0 + i as f64,
-            case: 1,
-            angles_deg: vec![*a],
-            rotation_deg: 0.0,
-            occlude: None,
-            photometric: moderate_photometric(201),
-            jpeg_quality: None,
-        });
-    }
-    let out = OutDir::open(&dir, &[], "synth", Policy::Fresh, true).unwrap();
-    write_bench_dataset(&spec, &out).unwrap();
-    let (ds, problems) = tendon_bench::dataset::check(&dir, |p| {
-        tendon_bench::camera::read_calibration(p)
-            .map(|f| f.camera)
-            .map_err(|e| e.to_string())
-    });
-    let ds = ds.unwrap_or_else(|| panic!("{problems:?}"));
-    let frames: Vec<_> = ds
-        .frames
-        .iter()
-        .map(|f| decode_frame(&std::fs::read(ds.root.join(&f.frame)).unwrap()).unwrap())
-        .collect();
+    spec.frames = angles_deg.iter().map(|&a| frame(a, 201, None)).collect();
+    let (ds, frames) = render(&spec, &tmp.path().join("defocus"));
     // The pattern from the first frame it is found in (as `measure` tries several).
     let board = frames
         .iter()
@@ -110,35 +121,13 @@ fn a_defocus_in_radiance_does_not_bend_a_marker() {
 #[test]
 fn the_pattern_mapping_is_the_same_every_time() {
     let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("pattern");
-    let joints = vec![BenchJoint {
-        length_mm: 6.0,
-        marker_length_mm: 6.0,
-        colour: "red".into(),
-    }];
-    let mut spec = BenchSpec::new(joints, 7);
+    let mut spec = one_joint(6.0, 7);
     spec.width_px = 1280;
     spec.height_px = 720;
     spec.supersampling = 4;
-    spec.frames.push(BenchFrame {
-        tension_n: 3.0,
-        case: 1,
-        angles_deg: vec![12.0],
-        rotation_deg: 0.0,
-        occlude: None,
-        photometric: moderate_photometric(7),
-        jpeg_quality: Some(90),
-    });
-    let out = OutDir::open(&dir, &[], "synth", Policy::Fresh, true).unwrap();
-    write_bench_dataset(&spec, &out).unwrap();
-    let (ds, problems) = tendon_bench::dataset::check(&dir, |p| {
-        tendon_bench::camera::read_calibration(p)
-            .map(|f| f.camera)
-            .map_err(|e| e.to_string())
-    });
-    let ds = ds.unwrap_or_else(|| panic!("{problems:?}"));
-    let frame = decode_frame(&std::fs::read(ds.root.join(&ds.frames[0].frame)).unwrap()).unwrap();
-    let gray = frame.gray().unwrap();
+    spec.frames.push(frame(12.0, 7, Some(90)));
+    let (ds, frames) = render(&spec, &tmp.path().join("pattern"));
+    let gray = frames[0].gray().unwrap();
     let maps: Vec<BoardMap> = (0..3)
         .map(|_| BoardMap::find(&gray, &ds.camera, &ds.rig.pattern).unwrap())
         .collect();
