@@ -195,7 +195,7 @@ pub fn rig_toml(o: &InitOptions) -> String {
         );
         let _ = writeln!(
             t,
-            "# marker_length_mm = {l}        # painted marker length L_cur (mm); default length_mm"
+            "# marker_length_mm = {l}        # painted marker length L_cur (mm), centred on the joint; default length_mm"
         );
         let _ = writeln!(t, "colour = \"{c}\"                 # {} — or {{ hue_deg = [from, to], min_saturation = 0.35, min_value = 0.2 }}\n", names.join(", "));
     }

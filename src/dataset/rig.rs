@@ -109,7 +109,8 @@ impl ColourSpec {
 pub struct JointSpec {
     /// Joint length L = l₁ + l₂ (mm).
     pub length_mm: f64,
-    /// Marker length L_cur (mm), default `length_mm`.
+    /// Marker length L_cur (mm), default `length_mm`: the painted marker, centred on the joint.
+    /// The measured arc length is checked against it; the bend angle is the joint's, L / R.
     pub marker_length_mm: f64,
     /// The colour of the joint's marker, distinct from every other joint's.
     pub colour: ColourSpec,

@@ -7,8 +7,13 @@ use serde::Serialize;
 /// Thresholds of the arc checks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArcSettings {
-    /// Known marker length L_cur (mm) used in θ = L_cur / R.
+    /// Known marker length L_cur (mm): what the measured arc length is checked against.
     pub marker_length_mm: f64,
+    /// Joint length L (mm): the bend angle is θ = L / R, the joint's angle when it bends with
+    /// constant curvature (the models' assumption). Section 4.1.1's θ_exp = L_cur / R_cur is
+    /// the same angle, since there the marker covers the whole joint (L_cur = L); a marker
+    /// shorter than its joint shows the joint's curvature over part of it only.
+    pub joint_length_mm: f64,
     /// Fewest centre-line points for a fit.
     pub min_points: usize,
     /// Measured arc length below this fraction of L_cur: warning (marker partly hidden?).
@@ -41,8 +46,15 @@ impl ArcSettings {
     /// (≤ 5 % at the smallest 3 mm marker); 85 % / 40 % / 115 % leave margin for noise; an RMS of
     /// 0.05 mm is ≈ 1 px at 20 px/mm, an order of magnitude over a clean centre line.
     pub fn new(marker_length_mm: f64) -> Self {
+        ArcSettings::for_joint(marker_length_mm, marker_length_mm)
+    }
+
+    /// [`ArcSettings::new`] for a joint of length `joint_length_mm` whose marker is
+    /// `marker_length_mm` long.
+    pub fn for_joint(joint_length_mm: f64, marker_length_mm: f64) -> Self {
         ArcSettings {
             marker_length_mm,
+            joint_length_mm,
             min_points: 8,
             short_warning: 0.85,
             short_failure: 0.40,
@@ -89,7 +101,8 @@ impl ArcStatus {
 pub struct ArcMeasurement {
     /// The fit that produced `bend_deg`.
     pub method: Method,
-    /// θ = L_cur / R (Section 4.1.1), degrees; 0 for a straight marker. NaN (an empty cell)
+    /// θ = L / R, L the joint's length (Section 4.1.1's L_cur / R_cur with the marker over the
+    /// whole joint), degrees; 0 for a straight marker. NaN (an empty cell)
     /// whenever the status is failed: a failed joint has no measurement.
     pub bend_deg: f64,
     /// The angle the fit gave on a failed joint (degrees), kept only to diagnose the failure —
@@ -171,7 +184,7 @@ pub fn measure_arc(
         )
     });
     let bend_sigma_deg =
-        (settings.marker_length_mm * curvature_sigma_per_mm(&circle, points)).to_degrees();
+        (settings.joint_length_mm * curvature_sigma_per_mm(&circle, points)).to_degrees();
     assess_arc(
         circle,
         points,
@@ -221,7 +234,7 @@ pub fn assess_arc(
     let fit_sigma_deg = bend_sigma_deg;
     let kappa = circle.curvature_per_mm();
     let model_deg = if settings.model_error {
-        model_error_deg(points, settings.marker_length_mm)
+        model_error_deg(points, settings.joint_length_mm)
     } else {
         0.0
     };
@@ -229,13 +242,13 @@ pub fn assess_arc(
         .hypot(settings.extra_sigma_deg)
         .hypot(model_deg)
         .hypot(edge_bias_sigma_deg(
-            settings.marker_length_mm,
+            settings.joint_length_mm,
             kappa,
             settings.edge_bias_mm,
         ));
     let arc_length_mm = arc_span_mm(&circle, points, extent);
     let sector_rad = arc_length_mm * kappa;
-    let bend_rad = settings.marker_length_mm * kappa;
+    let bend_rad = settings.joint_length_mm * kappa;
     let fit_rmse_mm = circle.rms_mm(points);
     let mut verdict = Verdict::of_length(arc_length_mm, settings);
     if fit_rmse_mm > settings.max_rmse_mm {
@@ -272,7 +285,8 @@ pub fn assess_arc(
         sector_deg: hide(sector_rad.to_degrees()),
         radius_mm: hide(circle.radius_mm()),
         fit_rmse_mm,
-        bend_sigma_deg,
+        // An uncertainty of no angle: empty too (the reason names the σ that failed it).
+        bend_sigma_deg: hide(bend_sigma_deg),
         arc_length_mm,
         n_points: n,
         status,
@@ -409,11 +423,11 @@ pub fn curvature_sigma_per_mm(circle: &super::Circle, points: &[Point2<f64>]) ->
         .sqrt()
 }
 
-/// The bend angle's change θ·κ·δ (deg) when the whole centre line of a marker of length
-/// `marker_length_mm` on a circle of curvature `kappa_per_mm` shifts by `shift_mm` along its
-/// normal: the radius changes by δ, so κ by −κ²·δ and θ = L·κ by −L·κ²·δ.
-pub fn edge_bias_sigma_deg(marker_length_mm: f64, kappa_per_mm: f64, shift_mm: f64) -> f64 {
-    (marker_length_mm * kappa_per_mm * kappa_per_mm * shift_mm)
+/// The bend angle's change θ·κ·δ (deg) when the whole centre line of a marker on a joint of
+/// length `length_mm` and curvature `kappa_per_mm` shifts by `shift_mm` along its normal: the
+/// radius changes by δ, so κ by −κ²·δ and θ = L·κ by −L·κ²·δ.
+pub fn edge_bias_sigma_deg(length_mm: f64, kappa_per_mm: f64, shift_mm: f64) -> f64 {
+    (length_mm * kappa_per_mm * kappa_per_mm * shift_mm)
         .abs()
         .to_degrees()
 }
@@ -422,8 +436,9 @@ pub fn edge_bias_sigma_deg(marker_length_mm: f64, kappa_per_mm: f64, shift_mm: f
 /// circle.
 const MODEL_ERROR_Z: f64 = 2.576;
 
-/// The circle model's error of θ (deg): 0 unless the centre line `points` (mm) departs
-/// significantly from a circle, else |θ(circle) − θ(curvature varying along the arc)|.
+/// The circle model's error of θ = L·κ (deg, L = `length_mm`, the joint's length): 0 unless the
+/// centre line `points` (mm) departs significantly from a circle, else |θ(circle) − θ(curvature
+/// varying along the arc)|.
 ///
 /// About the points' own circle (Hyper fit), in the arc coordinate s (scaled to u = s/h, h the half-span) the residuals are fitted by
 /// the normal displacement of a circle's perturbation, r = c₀ + c₁u + c₂u², and by one whose
@@ -437,7 +452,7 @@ const MODEL_ERROR_Z: f64 = 2.576;
 /// a tube bent unevenly) and the model's error is the part of Δ beyond that noise,
 /// √(Δ² − 2.576²·var Δ) (≈ |Δ| far beyond it); otherwise 0. With fewer than 12 points
 /// there is no test and it is 0.
-pub fn model_error_deg(points: &[Point2<f64>], marker_length_mm: f64) -> f64 {
+pub fn model_error_deg(points: &[Point2<f64>], length_mm: f64) -> f64 {
     let n = points.len();
     if n < 12 {
         return 0.0;
@@ -476,7 +491,7 @@ pub fn model_error_deg(points: &[Point2<f64>], marker_length_mm: f64) -> f64 {
     // Mean over the span of u and u² (uniform along the arc), for the mean of δκ(s).
     let (a, b) = (lo / h, hi / h);
     let (m1, m2) = (0.5 * (a + b), (a * a + a * b + b * b) / 3.0);
-    let scale = marker_length_mm / (h * h);
+    let scale = length_mm / (h * h);
     let g4 = nalgebra::DVector::from_vec(vec![0.0, 0.0, 2.0, 6.0 * m1, 12.0 * m2]) * scale;
     let g2 = nalgebra::DVector::from_vec(vec![0.0, 0.0, 2.0]) * scale;
     let delta = g4.dot(&c4) - g2.dot(&c2);

@@ -1,7 +1,8 @@
 //! Circle and arc fits for the bend-angle measurement (dissertation Section 4.1.1).
 //!
 //! This module owns the fits of a circle to the 2-D centre-line points of one marker, and the
-//! arc quantities derived from them: bend angle θ = L_cur / R (Section 4.1.1), the sector angle
+//! arc quantities derived from them: bend angle θ = L / R (Section 4.1.1's L_cur / R_cur; see
+//! [`ArcSettings::joint_length_mm`]), the sector angle
 //! between the radii to the arc's ends, the radius, the fit RMS, the measured arc length and a
 //! status. It works on plain points in millimetres; it never reads images, files or the
 //! command line, and it knows nothing about colours or cameras.

@@ -40,6 +40,34 @@ fn arc(
         .collect()
 }
 
+/// A marker shorter than its joint (3 mm centred on a 6 mm joint) shows the joint's
+/// curvature over half of it: the bend angle is the joint's, L·κ, to 1e-6°, the sector is the
+/// marker's own, and the arc length is checked against the marker's length (no warning).
+#[test]
+fn a_marker_shorter_than_its_joint_gives_the_joint_angle() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for &theta in &[4.0, 30.0, 70.0] {
+        let p = arc(3.0, theta / 2.0, 40, 0.0, 0.3, &mut rng);
+        let a = measure_arc(
+            &p,
+            &[],
+            Method::Geometric,
+            &ArcSettings::for_joint(6.0, 3.0),
+        );
+        assert!(
+            (a.bend_deg - theta).abs() < 1e-6,
+            "θ {theta}: {}",
+            a.bend_deg
+        );
+        assert!(
+            (a.sector_deg - theta / 2.0).abs() < 1e-6,
+            "{}",
+            a.sector_deg
+        );
+        assert_eq!(a.status, ArcStatus::Ok, "{}", a.reason);
+    }
+}
+
 #[test]
 fn exact_points_recover_the_angle_with_every_method() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -170,7 +198,7 @@ fn short_arcs_are_flagged() {
     let a = measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0));
     assert_eq!(a.status, ArcStatus::Warning);
     assert!(a.reason.contains("partly hidden"), "{}", a.reason);
-    // θ = L_cur/R still uses the known marker length: 20° over 4 mm → 30° over 6 mm.
+    // θ = L/R still uses the known (joint = marker) length: 20° over 4 mm → 30° over 6 mm.
     assert!((a.bend_deg - 30.0).abs() < 1e-6);
     let p = arc(1.0, 5.0, 20, 0.0, 0.0, &mut rng);
     assert_eq!(

@@ -384,7 +384,7 @@ impl<'a> FrameMeasure<'a> {
     /// The arc settings of joint `joint` at the pattern's scale.
     fn arc_settings(&self, joint: &JointSpec) -> ArcSettings {
         let board = &self.setup.board;
-        let mut settings = ArcSettings::new(joint.marker_length_mm);
+        let mut settings = ArcSettings::for_joint(joint.length_mm, joint.marker_length_mm);
         settings.max_rmse_mm = MAX_FIT_RMSE_PX / board.px_per_mm;
         settings.max_bend_sigma_deg = self.setup.settings.max_bend_sigma_deg;
         settings.edge_bias_mm = EDGE_BIAS_PX / board.px_per_mm;
@@ -633,7 +633,7 @@ fn washed_sensitivity_deg(
             p,
         )
         .ok()?;
-        Some((settings.marker_length_mm * c.curvature_per_mm()).to_degrees())
+        Some((settings.joint_length_mm * c.curvature_per_mm()).to_degrees())
     };
     match (theta(pts), theta(raw)) {
         (Some(a), Some(b)) => (a - b).abs(),
@@ -871,13 +871,13 @@ fn refine_run(
     });
     for (i, k) in (first..=last).enumerate() {
         let (pts, ends) = fitted[k].as_ref().expect("healthy joints are fitted");
-        let mut settings = ArcSettings::new(joints[k].marker_length_mm);
+        let mut settings = ArcSettings::for_joint(joints[k].length_mm, joints[k].marker_length_mm);
         settings.max_rmse_mm = MAX_FIT_RMSE_PX / px;
         settings.max_bend_sigma_deg = setup.settings.max_bend_sigma_deg;
         settings.extra_sigma_deg = extra_sigma[k];
         settings.edge_bias_mm = EDGE_BIAS_PX / px;
         settings.model_error = false;
-        let sigma_deg = (joints[k].marker_length_mm * fit.kappa_sigma_per_mm[i]).to_degrees();
+        let sigma_deg = (joints[k].length_mm * fit.kappa_sigma_per_mm[i]).to_degrees();
         out[k].arc = assess_arc(
             fit.circles[i],
             pts,

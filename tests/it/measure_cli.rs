@@ -861,6 +861,39 @@ fn colour_fringes_alone_give_no_value() {
     }
 }
 
+/// A 4 mm marker centred on a 6 mm joint: `bend_deg` is the joint's angle (its marker's
+/// curvature over the joint's length), within 0.3° and 3σ of the truth. Read as L_cur/R it
+/// was two thirds of it (23° for 35°) with status ok.
+#[test]
+fn a_marker_shorter_than_its_joint_reads_the_joint_angle() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("short");
+    synth(
+        &ds,
+        &[
+            "--angles-deg",
+            "10,35",
+            "--cases",
+            "1",
+            "--length-mm",
+            "6",
+            "--marker-length-mm",
+            "4",
+        ],
+    );
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 0, "{err}");
+    let es = errors_and_sigmas(&ds, &rows);
+    assert_eq!(es.len(), 2, "{rows:?}");
+    for (e, s) in es {
+        eprintln!("4 mm marker on a 6 mm joint: error {e:+.3}°, σ {s:.3}°");
+        assert!(
+            e.abs() <= 0.3 && e.abs() <= 3.0 * s,
+            "error {e}°, σ {s}°: {rows:?}"
+        );
+    }
+}
+
 /// A marker painted with a 0.3 mm gap 2.5 mm from its base end, on the phone sensor: the
 /// pieces are joined, the gap is left out of the fit and reported in gap_mm (within 0.1 mm of
 /// the painted 0.3 mm), and the angle stays within 0.5° of the truth and 3σ.
