@@ -11,7 +11,7 @@
 //! | `tension_n` | N | the tendon tension |
 //! | `joint` | | joint number, 1 = nearest the base |
 //! | `colour` | | the marker colour of rig.toml |
-//! | `bend_deg` | ° | the bend angle; **empty** on a failed row (no measurement) |
+//! | `bend_deg` | ° | the bend angle's size (see `bend_dir`); **empty** on a failed row (no measurement) |
 //! | `sector_deg` | ° | the arc's sector angle |
 //! | `radius_mm` | mm | the fitted circle's radius (`inf` for a straight marker) |
 //! | `fit_rmse_mm` | mm | RMS distance of the centre-line points to the fitted arc |
@@ -26,6 +26,7 @@
 //! | `diagnostic_bend_deg` | ° | on a failed row, the rejected fit's angle — for diagnosis, never a measurement |
 //! | `gap_mm` | mm | ink gaps bridged along the marker |
 //! | `washed_fraction` | | share of the marker's length washed out by a highlight |
+//! | `bend_dir` | | `1` when the joint bends counter-clockwise seen from the camera going from the module's base to its tip, `-1` clockwise; empty when it cannot be told (a one-joint module, a failed or a straight joint). `bend_deg` is the angle's size; summary.csv counts a joint that bends the other way from the base joint as negative |
 //!
 //! A number that does not exist is an empty cell; an infinite radius is `inf`.
 
@@ -35,7 +36,7 @@ use std::path::{Path, PathBuf};
 pub const FILE: &str = "angles.csv";
 
 /// The header, in order.
-pub const COLUMNS: [&str; 20] = [
+pub const COLUMNS: [&str; 21] = [
     "frame",
     "case",
     "tension_n",
@@ -56,6 +57,7 @@ pub const COLUMNS: [&str; 20] = [
     "diagnostic_bend_deg",
     "gap_mm",
     "washed_fraction",
+    "bend_dir",
 ];
 
 /// Status value of a failed row.
@@ -104,6 +106,9 @@ pub struct AngleRow {
     pub gap_mm: f64,
     /// Share of the marker's length washed out by a highlight (0–1).
     pub washed_fraction: f64,
+    /// +1 when the joint bends counter-clockwise seen from the camera going base to tip, −1
+    /// clockwise; NaN when it cannot be told (one joint, failed, straight).
+    pub bend_dir: f64,
     /// The row's line in the file it was read from (0 for a row not read from a file).
     pub line: u64,
 }
@@ -152,6 +157,7 @@ pub fn to_csv(rows: &[AngleRow]) -> String {
             num(a.diagnostic_bend_deg, 4),
             num(a.gap_mm, 3),
             num(a.washed_fraction, 3),
+            num(a.bend_dir, 0),
         ]);
     }
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
@@ -284,6 +290,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<AngleRow>, AnglesError> {
             diagnostic_bend_deg: number("diagnostic_bend_deg")?,
             gap_mm: number("gap_mm")?,
             washed_fraction: number("washed_fraction")?,
+            bend_dir: number("bend_dir")?,
             line,
         });
     }
@@ -330,6 +337,7 @@ mod tests {
             diagnostic_bend_deg: f64::NAN,
             gap_mm: 0.0,
             washed_fraction: 0.125,
+            bend_dir: if joint == 1 { -1.0 } else { f64::NAN },
             line: 0,
         }
     }
@@ -352,6 +360,8 @@ mod tests {
         assert!(back[1].bend_deg.is_nan() && back[1].failed());
         assert_eq!(back[1].reason, "a, quoted \"reason\"");
         assert_eq!(back[0].washed_fraction, 0.125);
+        assert_eq!(back[0].bend_dir, -1.0);
+        assert!(back[1].bend_dir.is_nan());
         assert_eq!(to_csv(&back), text, "a read file writes back byte for byte");
     }
 

@@ -609,6 +609,12 @@ impl BoardMap {
         Some(Point2::new(p.x, p.y))
     }
 
+    /// +1 when the camera lies on the board frame's +z side, else −1: turns counter-clockwise
+    /// in the board's (x, y) are counter-clockwise seen from the camera times this.
+    pub fn camera_side(&self) -> f64 {
+        self.camera_side
+    }
+
     /// (x, y) mm on the plane `height_mm` above the pattern → pixel.
     pub fn plane_to_pixel(&self, xy_mm: Point2<f64>, height_mm: f64) -> Option<Point2<f64>> {
         self.camera.project(

@@ -74,6 +74,10 @@ pub struct JointResult {
     /// Share of the marker's length with washed-out pixels (saturated or a highlight) in its
     /// band; NaN when the marker was not found.
     pub washed_fraction: f64,
+    /// Which way the joint bends ([`bend_directions`]): +1 counter-clockwise, −1 clockwise,
+    /// seen from the camera going from the module's base to its tip; NaN when it cannot be told
+    /// (a module of one joint, a failed joint, one straight within 2σ).
+    pub bend_dir: f64,
     /// Centre-line points (px), kept for overlays only.
     #[serde(skip)]
     pub centre_px: Vec<Point2<f64>>,
@@ -248,8 +252,58 @@ fn measure_frame_with(
         refine_chains(setup, &fitted, &extra_sigma, &mut out);
     }
     add_notes(&mut out, notes);
+    bend_directions(setup.board.camera_side(), &fitted, &mut out);
     watch.lap(&mut times.chain_refit);
     Ok(out)
+}
+
+/// Sets each joint's `bend_dir`: the sign of its turn seen from the camera, going from the
+/// module's base to its tip (rig.toml lists the joints base first). A joint's direction along
+/// the module is its marker's chord (between its extracted ends) oriented toward the next
+/// marker (away from the previous one for the tip joint); it turns counter-clockwise when its
+/// circle's centre lies to the left of that chord. In the board frame (x, y) that is the sign
+/// of the cross product, times `camera_side` (+1 when the camera is on the board's +z side).
+/// A module of one joint has no base-to-tip order to read, and a failed joint or one bent less
+/// than twice its `bend_sigma_deg` no (significant) turn: NaN.
+fn bend_directions(camera_side: f64, fitted: &[Option<MarkerTrace>], out: &mut [JointResult]) {
+    let n = out.len();
+    if n < 2 {
+        return;
+    }
+    let middle = |k: usize| -> Option<Point2<f64>> {
+        let (_, ends) = fitted[k].as_ref()?;
+        Some(Point2::from((ends[0].coords + ends[1].coords) / 2.0))
+    };
+    for k in 0..n {
+        let j = &out[k];
+        let (Some((_, ends)), Some(m)) = (fitted[k].as_ref(), middle(k)) else {
+            continue;
+        };
+        let Some(centre) = j.arc.circle.and_then(|c| c.centre()) else {
+            continue;
+        };
+        // A failed joint has no turn to tell, and one bent less than twice its uncertainty no
+        // significant direction.
+        let significant = j.arc.bend_deg >= 2.0 * j.arc.bend_sigma_deg;
+        if j.arc.status == ArcStatus::Failed || !significant {
+            continue;
+        }
+        // Toward the tip: the next found marker, else away from the previous one.
+        let toward = match ((k + 1..n).find_map(middle), (0..k).rev().find_map(middle)) {
+            (Some(next), _) => next - m,
+            (None, Some(prev)) => m - prev,
+            (None, None) => continue,
+        };
+        let mut chord = ends[1] - ends[0];
+        if chord.dot(&toward) < 0.0 {
+            chord = -chord;
+        }
+        let to_centre = centre - m;
+        let cross = chord.x * to_centre.y - chord.y * to_centre.x;
+        if cross != 0.0 && cross.is_finite() {
+            out[k].bend_dir = cross.signum() * camera_side;
+        }
+    }
 }
 
 /// The frame's size against the calibration's and the pattern's contrast in it against the
@@ -412,6 +466,7 @@ impl<'a> FrameMeasure<'a> {
                 fit: FIT_SINGLE,
                 gap_mm: f64::NAN,
                 washed_fraction: f64::NAN,
+                bend_dir: f64::NAN,
                 centre_px: Vec::new(),
             },
             trace: None,
@@ -453,6 +508,7 @@ impl<'a> FrameMeasure<'a> {
                 fit: FIT_SINGLE,
                 gap_mm: mm.gap_mm,
                 washed_fraction: line.washed_fraction,
+                bend_dir: f64::NAN,
                 centre_px: line.points_px,
             },
             trace,

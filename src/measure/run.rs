@@ -219,6 +219,7 @@ fn failed_joints(dataset: &Dataset, settings: &MeasureSettings, reason: &str) ->
             fit: super::frame::FIT_SINGLE,
             gap_mm: f64::NAN,
             washed_fraction: f64::NAN,
+            bend_dir: f64::NAN,
             centre_px: Vec::new(),
         })
         .collect()
@@ -781,6 +782,7 @@ fn angles_csv(records: &[FrameRecord], settings: &MeasureSettings) -> String {
                 diagnostic_bend_deg: a.diagnostic_bend_deg,
                 gap_mm: j.gap_mm,
                 washed_fraction: j.washed_fraction,
+                bend_dir: j.bend_dir,
                 line: 0,
             });
         }

@@ -9,6 +9,10 @@
 //! from the frames' `bend_sigma_deg` (frames independent; the case-to-case spread is
 //! `case_diff_deg`).
 //!
+//! A joint that bends the other way from the base joint (`bend_dir`, angles.csv) enters its
+//! cells negative, so `overall_deg` is the tip's turn; a joint whose direction cannot be told
+//! (straight within 2σ) enters with its angle's size.
+//!
 //! Failed joints never enter a cell. A case whose frames all failed for a joint leaves that
 //! cell empty; the joint's average is then taken over the cases present, and
 //! `avg_joint<J>_n_cases` and `note` say so (e.g. "joint 2: case 1 missing (frames/f0003.jpg
@@ -77,6 +81,7 @@ impl Groups {
             frames: BTreeMap::new(),
             case_frames: BTreeMap::new(),
         };
+        let reference = reference_direction(records);
         for r in records {
             let t = (r.entry.tension_n * 1e6).round() as i64;
             *g.frames.entry(t).or_default() += 1;
@@ -84,10 +89,17 @@ impl Groups {
             for j in &r.joints {
                 let key = (t, r.entry.case, j.joint);
                 if j.arc.status != ArcStatus::Failed && j.arc.bend_deg.is_finite() {
+                    // Signed against the base joint's direction: a joint that bends the other
+                    // way counts negative, so that the overall angle is the tip's turn.
+                    let sign = if j.bend_dir.is_finite() {
+                        j.bend_dir * reference
+                    } else {
+                        1.0
+                    };
                     g.acc
                         .entry(key)
                         .or_default()
-                        .push((j.arc.bend_deg, j.arc.bend_sigma_deg));
+                        .push((sign * j.arc.bend_deg, j.arc.bend_sigma_deg));
                 } else {
                     g.lost.entry(key).or_default().push(r.entry.frame.clone());
                 }
@@ -99,6 +111,31 @@ impl Groups {
     /// Frames listed at tension `t` for case `c`.
     fn listed(&self, t: i64, c: u32) -> usize {
         self.case_frames.get(&(t, c)).copied().unwrap_or(0)
+    }
+}
+
+/// The run's reference bend direction: the sign of Σ `bend_dir`·`bend_deg` over the base
+/// joint's measured rows (over every joint's when that is 0, +1 when no row has a direction),
+/// so that the base joint counts positive.
+fn reference_direction(records: &[FrameRecord]) -> f64 {
+    let sum = |base_only: bool| -> f64 {
+        records
+            .iter()
+            .flat_map(|r| &r.joints)
+            .filter(|j| !base_only || j.joint == 1)
+            .filter(|j| j.arc.status != ArcStatus::Failed && j.bend_dir.is_finite())
+            .map(|j| j.bend_dir * j.arc.bend_deg)
+            .filter(|v| v.is_finite())
+            .sum()
+    };
+    let s = match sum(true) {
+        s if s != 0.0 => s,
+        _ => sum(false),
+    };
+    if s < 0.0 {
+        -1.0
+    } else {
+        1.0
     }
 }
 
@@ -282,6 +319,7 @@ mod tests {
             fit: "single",
             gap_mm: 0.0,
             washed_fraction: 0.0,
+            bend_dir: f64::NAN,
             centre_px: Vec::new(),
         }
     }

@@ -861,6 +861,55 @@ fn colour_fringes_alone_give_no_value() {
     }
 }
 
+/// Two joints bent the same way and two bent opposite ways (an S): `bend_dir` tells them apart
+/// (the same sign, opposite signs), and summary.csv counts the joint that bends the other way
+/// from the base joint as negative, so `overall_deg` is the tip's turn (within 0.3° of the
+/// truth: 0° for the S, 1.5 × the angle for the same-way module).
+#[test]
+fn a_joint_bending_the_other_way_counts_negative() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, ratio, overall) in [("same", "1,0.5", 1.5), ("s", "1,-1", 0.0)] {
+        let ds = tmp.path().join(name);
+        synth(
+            &ds,
+            &[
+                "--joints",
+                "2",
+                "--angles-deg",
+                "10,30",
+                "--cases",
+                "1",
+                "--joint-ratio",
+                ratio,
+            ],
+        );
+        let out = tmp.path().join(format!("{name}-out"));
+        let (code, err, rows) = measure(&ds, &out, &[]);
+        assert_eq!(code, 0, "{err}");
+        assert_eq!(rows.len(), 4);
+        for pair in rows.chunks(2) {
+            let (a, b): (f64, f64) = (
+                pair[0]["bend_dir"].parse().unwrap(),
+                pair[1]["bend_dir"].parse().unwrap(),
+            );
+            assert_eq!(a.abs(), 1.0, "{pair:?}");
+            let same = name == "same";
+            assert_eq!(a == b, same, "{name}: {pair:?}");
+        }
+        let (h, summary) = csv_rows(&std::fs::read_to_string(out.join("summary.csv")).unwrap());
+        let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+        for (row, angle) in summary.iter().zip([10.0, 30.0]) {
+            let v: f64 = row[col("overall_deg")].parse().unwrap();
+            assert!(
+                (v - overall * angle).abs() < 0.3,
+                "{name} at {angle}°: overall {v}"
+            );
+            let j2: f64 = row[col("avg_joint2_deg")].parse().unwrap();
+            assert_eq!(j2 < 0.0, name == "s", "{name}: joint 2 {j2}");
+        }
+    }
+}
+
 /// A 4 mm marker centred on a 6 mm joint: `bend_deg` is the joint's angle (its marker's
 /// curvature over the joint's length), within 0.3° and 3σ of the truth. Read as L_cur/R it
 /// was two thirds of it (23° for 35°) with status ok.
