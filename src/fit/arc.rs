@@ -39,6 +39,11 @@ pub struct ArcSettings {
     /// marker's own circle, off on a vertebra chain, whose model already holds what a single
     /// circle misses (the straight vertebra parts a marker may reach onto).
     pub model_error: bool,
+    /// The chosen fit's own bias on these points (deg), added in quadrature: with `--method
+    /// kasa`, |θ(Kåsa) − θ(geometric)|, the algebraic fit's pull toward small radii on short
+    /// arcs (Section 4.1.1's fit, kept to reproduce it), which no residual of its own shows;
+    /// 0 for the other fits.
+    pub method_bias_deg: f64,
 }
 
 impl ArcSettings {
@@ -64,6 +69,7 @@ impl ArcSettings {
             extra_sigma_deg: 0.0,
             edge_bias_mm: 0.0,
             model_error: true,
+            method_bias_deg: 0.0,
         }
     }
 }
@@ -208,6 +214,9 @@ fn sigma_covers(settings: &ArcSettings, model_deg: f64) -> String {
     if settings.extra_sigma_deg > 0.0 {
         parts.push("the washed-out ink");
     }
+    if settings.method_bias_deg > 0.0 {
+        parts.push("the Kåsa fit's bias against the geometric fit");
+    }
     match parts.split_last() {
         Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
         _ => parts.join(""),
@@ -240,6 +249,7 @@ pub fn assess_arc(
     };
     let bend_sigma_deg = fit_sigma_deg
         .hypot(settings.extra_sigma_deg)
+        .hypot(settings.method_bias_deg)
         .hypot(model_deg)
         .hypot(edge_bias_sigma_deg(
             settings.joint_length_mm,

@@ -491,6 +491,9 @@ impl<'a> FrameMeasure<'a> {
         let extra_sigma_deg =
             washed_sensitivity_deg(&mm.pts, &mm.raw, setup.settings.method, &settings);
         settings.extra_sigma_deg = extra_sigma_deg;
+        if setup.settings.method == Method::Kasa {
+            settings.method_bias_deg = kasa_bias_deg(&mm, &settings);
+        }
         let notes = line_notes(&line, extra_sigma_deg, max_gap_mm, board.px_per_mm);
         let arc = measure_arc(&mm.pts, &mm.ends, setup.settings.method, &settings);
         let trace = if let [a, b] = mm.ends[..] {
@@ -609,6 +612,22 @@ fn line_notes(
 
 /// θ by the dissertation's Kåsa fit on the same points, for comparison (`arc`'s own when it is
 /// the Kåsa fit); NaN when that fit fails.
+/// |θ(Kåsa) − θ(geometric)| (deg) on a marker's points, without RMS or σ limits: the Kåsa
+/// fit's bias there ([`ArcSettings::method_bias_deg`]); 0 when either fit fails.
+fn kasa_bias_deg(mm: &MarkerMm, settings: &ArcSettings) -> f64 {
+    let mut plain = *settings;
+    plain.max_rmse_mm = f64::INFINITY;
+    plain.max_bend_sigma_deg = f64::INFINITY;
+    let theta = |m: Method| {
+        let a = measure_arc(&mm.pts, &mm.ends, m, &plain);
+        (a.status != ArcStatus::Failed).then_some(a.bend_deg)
+    };
+    match (theta(Method::Kasa), theta(Method::Geometric)) {
+        (Some(k), Some(g)) if (k - g).is_finite() => (k - g).abs(),
+        _ => 0.0,
+    }
+}
+
 fn kasa_bend_deg(
     mm: &MarkerMm,
     method: Method,

@@ -910,6 +910,50 @@ fn a_joint_bending_the_other_way_counts_negative() {
     }
 }
 
+/// `--method kasa` (the dissertation's fit, biased toward small radii on short arcs) counts its
+/// bias in `bend_sigma_deg`: on a 3 mm marker nearly straight, under the phone sensor, every
+/// row's σ covers the Kåsa angle's distance from the geometric fit's on the same points, and
+/// its error from the truth is within 3σ. Without the term, rows 4σ off were ok.
+#[test]
+fn the_kasa_fit_counts_its_bias_in_sigma() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("kasa");
+    synth(
+        &ds,
+        &[
+            "--preset",
+            "sensor",
+            "--px-per-mm",
+            "18",
+            "--angles-deg",
+            "1,2,3",
+            "--cases",
+            "1",
+            "--length-mm",
+            "3",
+        ],
+    );
+    let (code, err, geo) = measure(&ds, &tmp.path().join("geo"), &[]);
+    assert!(code == 0 || code == 3, "{err}");
+    let (code, err, kasa) = measure(&ds, &tmp.path().join("kasa-out"), &["--method", "kasa"]);
+    assert!(code == 0 || code == 3, "{err}");
+    for (g, k) in geo.iter().zip(&kasa) {
+        if g["status"] == "failed" || k["status"] == "failed" {
+            continue;
+        }
+        let (bg, bk): (f64, f64) = (
+            g["bend_deg"].parse().unwrap(),
+            k["bend_deg"].parse().unwrap(),
+        );
+        let s: f64 = k["bend_sigma_deg"].parse().unwrap();
+        eprintln!("kasa {bk:.3}°, geometric {bg:.3}°, σ {s:.3}°");
+        assert!(s >= (bk - bg).abs() - 1e-3, "σ {s} < |{bk} − {bg}|: {k:?}");
+    }
+    for (e, s) in errors_and_sigmas(&ds, &kasa) {
+        assert!(e.abs() <= 3.0 * s, "error {e}° > 3σ = {}°", 3.0 * s);
+    }
+}
+
 /// A 4 mm marker centred on a 6 mm joint: `bend_deg` is the joint's angle (its marker's
 /// curvature over the joint's length), within 0.3° and 3σ of the truth. Read as L_cur/R it
 /// was two thirds of it (23° for 35°) with status ok.
