@@ -78,6 +78,11 @@ pub struct JointResult {
     /// seen from the camera going from the module's base to its tip; NaN when it cannot be told
     /// (a module of one joint, a failed joint, one straight within 2σ).
     pub bend_dir: f64,
+    /// On a module of several joints, the base joint's and the tip joint's outer marker end
+    /// (board mm, the end away from the neighbouring marker): across a folder the base's stays
+    /// put (the base is clamped) and the tip's moves ([`super::run`] checks the order).
+    #[serde(skip)]
+    pub outer_end_mm: Option<Point2<f64>>,
     /// Centre-line points (px), kept for overlays only.
     #[serde(skip)]
     pub centre_px: Vec<Point2<f64>>,
@@ -253,8 +258,36 @@ fn measure_frame_with(
     }
     add_notes(&mut out, notes);
     bend_directions(setup.board.camera_side(), &fitted, &mut out);
+    outer_ends(&fitted, &mut out);
     watch.lap(&mut times.chain_refit);
     Ok(out)
+}
+
+/// Sets the base and the tip joint's `outer_end_mm` on a module of several joints: of each
+/// marker's two extracted ends, the one farther from the neighbouring marker's middle.
+fn outer_ends(fitted: &[Option<MarkerTrace>], out: &mut [JointResult]) {
+    let n = out.len();
+    if n < 2 {
+        return;
+    }
+    let middle = |k: usize| -> Option<Point2<f64>> {
+        let (_, ends) = fitted[k].as_ref()?;
+        Some(Point2::from((ends[0].coords + ends[1].coords) / 2.0))
+    };
+    for (k, neighbour) in [(0, 1), (n - 1, n - 2)] {
+        let (Some((_, ends)), Some(m)) = (fitted[k].as_ref(), middle(neighbour)) else {
+            continue;
+        };
+        if out[k].arc.status == ArcStatus::Failed {
+            continue;
+        }
+        let far = if (ends[0] - m).norm() >= (ends[1] - m).norm() {
+            ends[0]
+        } else {
+            ends[1]
+        };
+        out[k].outer_end_mm = Some(far);
+    }
 }
 
 /// Sets each joint's `bend_dir`: the sign of its turn seen from the camera, going from the
@@ -467,6 +500,7 @@ impl<'a> FrameMeasure<'a> {
                 gap_mm: f64::NAN,
                 washed_fraction: f64::NAN,
                 bend_dir: f64::NAN,
+                outer_end_mm: None,
                 centre_px: Vec::new(),
             },
             trace: None,
@@ -512,6 +546,7 @@ impl<'a> FrameMeasure<'a> {
                 gap_mm: mm.gap_mm,
                 washed_fraction: line.washed_fraction,
                 bend_dir: f64::NAN,
+                outer_end_mm: None,
                 centre_px: line.points_px,
             },
             trace,

@@ -220,6 +220,7 @@ fn failed_joints(dataset: &Dataset, settings: &MeasureSettings, reason: &str) ->
             gap_mm: f64::NAN,
             washed_fraction: f64::NAN,
             bend_dir: f64::NAN,
+            outer_end_mm: None,
             centre_px: Vec::new(),
         })
         .collect()
@@ -372,6 +373,9 @@ pub fn run_keeping_overlays(
     }
     records.sort_by_key(|r| r.entry.line);
     flag_duplicates(dataset, &mut records, &mut problems);
+    if !settings.pattern_per_frame {
+        flag_reversed_order(dataset, &mut records, &mut problems);
+    }
     let SharedPattern {
         board, reference, ..
     } = ctx.pattern;
@@ -676,6 +680,82 @@ fn flag_duplicates(dataset: &Dataset, records: &mut [FrameRecord], problems: &mu
         } else {
             first.insert(r.blake3.clone(), (r.entry.frame.clone(), r.entry.line));
         }
+    }
+}
+
+/// Fewest frames with both outer ends found for the order check.
+const ORDER_MIN_FRAMES: usize = 3;
+/// The order check's verdict needs the base joint's outer end to move this much (RMS, mm)…
+const ORDER_MIN_MOVE_MM: f64 = 0.5;
+/// … and this many times as much as the tip joint's.
+const ORDER_MOVE_RATIO: f64 = 3.0;
+
+/// Flags every joint of every frame when rig.toml seems to list the joints tip to base: the
+/// module's base is clamped, so across the folder the base joint's outer marker end stays put
+/// and the tip joint's moves with the bend. When joint 1's outer end moves (RMS about its mean,
+/// board mm) over [`ORDER_MIN_MOVE_MM`] and [`ORDER_MOVE_RATIO`] times the last joint's, each
+/// joint's angle belongs to another joint: a dataset problem, and a warning on every row.
+/// Needs the pattern mapped once for the folder (one board frame) and at least
+/// [`ORDER_MIN_FRAMES`] frames with both ends.
+fn flag_reversed_order(
+    dataset: &Dataset,
+    records: &mut [FrameRecord],
+    problems: &mut Vec<Problem>,
+) {
+    let n = dataset.rig.joints.len();
+    if n < 2 {
+        return;
+    }
+    let pairs: Vec<(Point2<f64>, Point2<f64>)> = records
+        .iter()
+        .filter_map(|r| {
+            Some((
+                r.joints.first()?.outer_end_mm?,
+                r.joints.last()?.outer_end_mm?,
+            ))
+        })
+        .collect();
+    if pairs.len() < ORDER_MIN_FRAMES {
+        return;
+    }
+    let spread = |pts: &[Point2<f64>]| -> f64 {
+        let c = pts
+            .iter()
+            .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords)
+            / pts.len() as f64;
+        (pts.iter()
+            .map(|p| (p.coords - c).norm_squared())
+            .sum::<f64>()
+            / pts.len() as f64)
+            .sqrt()
+    };
+    let base: Vec<Point2<f64>> = pairs.iter().map(|p| p.0).collect();
+    let tip: Vec<Point2<f64>> = pairs.iter().map(|p| p.1).collect();
+    let (moved_base, moved_tip) = (spread(&base), spread(&tip));
+    if !(moved_base > ORDER_MIN_MOVE_MM && moved_base > ORDER_MOVE_RATIO * moved_tip) {
+        return;
+    }
+    let why = format!(
+        "rig.toml seems to list the joints tip to base: across the frames joint 1's outer marker \
+         end moves {moved_base:.1} mm (RMS), joint {n}'s only {moved_tip:.1} mm, but the base is \
+         the end that stays; list the [[joint]] tables base first"
+    );
+    problems.push(Problem::new(
+        Severity::Item,
+        dataset.root.join("rig.toml"),
+        None,
+        None,
+        why.clone(),
+    ));
+    for j in records.iter_mut().flat_map(|r| r.joints.iter_mut()) {
+        if j.arc.status == ArcStatus::Ok {
+            j.arc.status = ArcStatus::Warning;
+        }
+        j.arc.reason = if j.arc.reason.is_empty() {
+            why.clone()
+        } else {
+            format!("{}; {why}", j.arc.reason)
+        };
     }
 }
 

@@ -320,6 +320,7 @@ mod tests {
             gap_mm: 0.0,
             washed_fraction: 0.0,
             bend_dir: f64::NAN,
+            outer_end_mm: None,
             centre_px: Vec::new(),
         }
     }

@@ -954,6 +954,45 @@ fn the_kasa_fit_counts_its_bias_in_sigma() {
     }
 }
 
+/// rig.toml listing a 2-joint module's joints tip to base (colours swapped): the angles would
+/// belong to the other joints, so every row is flagged (the base joint's outer end moves
+/// across the frames, the tip's stays) and the run exits 3; listed base first, nothing is.
+#[test]
+fn joints_listed_tip_to_base_are_flagged() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("order");
+    synth(
+        &ds,
+        &[
+            "--joints",
+            "2",
+            "--angles-deg",
+            "10,25,40",
+            "--cases",
+            "1",
+            "--joint-ratio",
+            "1,0.5",
+        ],
+    );
+    let (code, err, rows) = measure(&ds, &tmp.path().join("right"), &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap();
+    assert!(rig.contains("colour = \"red\"") && rig.contains("colour = \"green\""));
+    let swapped = rig
+        .replace("colour = \"red\"", "colour = \"@\"")
+        .replace("colour = \"green\"", "colour = \"red\"")
+        .replace("colour = \"@\"", "colour = \"green\"");
+    std::fs::write(ds.join("rig.toml"), swapped).unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("reversed"), &[]);
+    assert_eq!(code, 3, "{err}");
+    assert_eq!(rows.len(), 6);
+    for r in &rows {
+        assert_eq!(r["status"], "warning", "{r:?}");
+        assert!(r["reason"].contains("tip to base"), "{r:?}");
+    }
+}
+
 /// A 4 mm marker centred on a 6 mm joint: `bend_deg` is the joint's angle (its marker's
 /// curvature over the joint's length), within 0.3° and 3σ of the truth. Read as L_cur/R it
 /// was two thirds of it (23° for 35°) with status ok.
