@@ -207,6 +207,8 @@ fn short_arcs_are_flagged() {
     );
     let failed = measure_arc(&p, &[], Method::Geometric, &ArcSettings::new(6.0));
     assert!(failed.bend_deg.is_nan() && failed.radius_mm.is_nan() && failed.sector_deg.is_nan());
+    // No uncertainty of an angle it does not have (the fit ran: its σ would be finite).
+    assert!(failed.bend_sigma_deg.is_nan(), "{}", failed.bend_sigma_deg);
     // 5° over 1 mm visible → 30° over the 6 mm marker, kept only as a diagnostic.
     assert!(
         (failed.diagnostic_bend_deg - 30.0).abs() < 1e-6,

@@ -26,7 +26,7 @@
 //! | `diagnostic_bend_deg` | ° | on a failed row, the rejected fit's angle — for diagnosis, never a measurement |
 //! | `gap_mm` | mm | ink gaps bridged along the marker |
 //! | `washed_fraction` | | share of the marker's length washed out by a highlight |
-//! | `bend_dir` | | `1` when the joint bends counter-clockwise seen from the camera going from the module's base to its tip, `-1` clockwise; empty when it cannot be told (a one-joint module, a failed or a straight joint). `bend_deg` is the angle's size; summary.csv counts a joint that bends the other way from the base joint as negative |
+//! | `bend_dir` | | `1` when the joint bends counter-clockwise seen from the camera going from the module's base to its tip, `-1` clockwise; empty when it cannot be told (a one-joint module, a failed joint, no other marker measured in the frame) or the bend is under twice its `bend_sigma_deg`. `bend_deg` is the angle's size; summary.csv counts a joint that bends the other way from the base joint as negative |
 //!
 //! A number that does not exist is an empty cell; an infinite radius is `inf`.
 

@@ -75,8 +75,9 @@ pub struct JointResult {
     /// band; NaN when the marker was not found.
     pub washed_fraction: f64,
     /// Which way the joint bends ([`bend_directions`]): +1 counter-clockwise, −1 clockwise,
-    /// seen from the camera going from the module's base to its tip; NaN when it cannot be told
-    /// (a module of one joint, a failed joint, one straight within 2σ).
+    /// seen from the camera going from the module's base to its tip, however small the bend
+    /// (angles.csv shows it only beyond 2σ); NaN when it cannot be told (a module of one joint,
+    /// a failed joint, no other marker measured in the frame).
     pub bend_dir: f64,
     /// On a module of several joints, the base joint's and the tip joint's outer marker end
     /// (board mm, the end away from the neighbouring marker): across a folder the base's stays
@@ -263,8 +264,9 @@ fn measure_frame_with(
     Ok(out)
 }
 
-/// Sets the base and the tip joint's `outer_end_mm` on a module of several joints: of each
-/// marker's two extracted ends, the one farther from the neighbouring marker's middle.
+/// Sets the base and the tip joint's `outer_end_mm` on a module of several joints, when that
+/// joint is ok: of its marker's two extracted ends, the one farther from the neighbouring
+/// marker's middle.
 fn outer_ends(fitted: &[Option<MarkerTrace>], out: &mut [JointResult]) {
     let n = out.len();
     if n < 2 {
@@ -278,7 +280,8 @@ fn outer_ends(fitted: &[Option<MarkerTrace>], out: &mut [JointResult]) {
         let (Some((_, ends)), Some(m)) = (fitted[k].as_ref(), middle(neighbour)) else {
             continue;
         };
-        if out[k].arc.status == ArcStatus::Failed {
+        // A flagged marker may be partly hidden or washed out at its end: only an ok one's end.
+        if out[k].arc.status != ArcStatus::Ok {
             continue;
         }
         let far = if (ends[0] - m).norm() >= (ends[1] - m).norm() {
@@ -296,17 +299,24 @@ fn outer_ends(fitted: &[Option<MarkerTrace>], out: &mut [JointResult]) {
 /// marker (away from the previous one for the tip joint); it turns counter-clockwise when its
 /// circle's centre lies to the left of that chord. In the board frame (x, y) that is the sign
 /// of the cross product, times `camera_side` (+1 when the camera is on the board's +z side).
-/// A module of one joint has no base-to-tip order to read, and a failed joint or one bent less
-/// than twice its `bend_sigma_deg` no (significant) turn: NaN.
+/// A module of one joint has no base-to-tip order to read, a failed joint no turn, and a joint
+/// with no other measured marker in the frame no direction along the module: NaN. The sign is
+/// kept however small the bend (summary.csv averages signed angles without bias); angles.csv
+/// shows it only where the bend is at least twice its `bend_sigma_deg`.
 fn bend_directions(camera_side: f64, fitted: &[Option<MarkerTrace>], out: &mut [JointResult]) {
     let n = out.len();
     if n < 2 {
         return;
     }
-    let middle = |k: usize| -> Option<Point2<f64>> {
-        let (_, ends) = fitted[k].as_ref()?;
-        Some(Point2::from((ends[0].coords + ends[1].coords) / 2.0))
-    };
+    // The middles of the markers that were measured (a failed marker may be stray pixels).
+    let middles: Vec<Option<Point2<f64>>> = (0..n)
+        .map(|k| {
+            let (_, ends) = fitted[k].as_ref()?;
+            (out[k].arc.status != ArcStatus::Failed)
+                .then(|| Point2::from((ends[0].coords + ends[1].coords) / 2.0))
+        })
+        .collect();
+    let middle = |k: usize| middles[k];
     for k in 0..n {
         let j = &out[k];
         let (Some((_, ends)), Some(m)) = (fitted[k].as_ref(), middle(k)) else {
@@ -315,10 +325,7 @@ fn bend_directions(camera_side: f64, fitted: &[Option<MarkerTrace>], out: &mut [
         let Some(centre) = j.arc.circle.and_then(|c| c.centre()) else {
             continue;
         };
-        // A failed joint has no turn to tell, and one bent less than twice its uncertainty no
-        // significant direction.
-        let significant = j.arc.bend_deg >= 2.0 * j.arc.bend_sigma_deg;
-        if j.arc.status == ArcStatus::Failed || !significant {
+        if j.arc.status == ArcStatus::Failed {
             continue;
         }
         // Toward the tip: the next found marker, else away from the previous one.
@@ -645,8 +652,6 @@ fn line_notes(
     notes
 }
 
-/// θ by the dissertation's Kåsa fit on the same points, for comparison (`arc`'s own when it is
-/// the Kåsa fit); NaN when that fit fails.
 /// |θ(Kåsa) − θ(geometric)| (deg) on a marker's points, without RMS or σ limits: the Kåsa
 /// fit's bias there ([`ArcSettings::method_bias_deg`]); 0 when either fit fails.
 fn kasa_bias_deg(mm: &MarkerMm, settings: &ArcSettings) -> f64 {
@@ -663,6 +668,8 @@ fn kasa_bias_deg(mm: &MarkerMm, settings: &ArcSettings) -> f64 {
     }
 }
 
+/// θ by the dissertation's Kåsa fit on the same points, for comparison (`arc`'s own when it is
+/// the Kåsa fit); NaN when that fit fails.
 fn kasa_bend_deg(
     mm: &MarkerMm,
     method: Method,

@@ -685,15 +685,17 @@ fn flag_duplicates(dataset: &Dataset, records: &mut [FrameRecord], problems: &mu
 
 /// Fewest frames with both outer ends found for the order check.
 const ORDER_MIN_FRAMES: usize = 3;
-/// The order check's verdict needs the base joint's outer end to move this much (RMS, mm)…
+/// The order check's verdict needs the base joint's outer end to move this much (median
+/// distance from its median position, mm)…
 const ORDER_MIN_MOVE_MM: f64 = 0.5;
 /// … and this many times as much as the tip joint's.
 const ORDER_MOVE_RATIO: f64 = 3.0;
 
 /// Flags every joint of every frame when rig.toml seems to list the joints tip to base: the
 /// module's base is clamped, so across the folder the base joint's outer marker end stays put
-/// and the tip joint's moves with the bend. When joint 1's outer end moves (RMS about its mean,
-/// board mm) over [`ORDER_MIN_MOVE_MM`] and [`ORDER_MOVE_RATIO`] times the last joint's, each
+/// and the tip joint's moves with the bend. When joint 1's outer end moves (median distance
+/// from its median position, board mm, over the frames where both joints are ok) over
+/// [`ORDER_MIN_MOVE_MM`] and [`ORDER_MOVE_RATIO`] times the last joint's, each
 /// joint's angle belongs to another joint: a dataset problem, and a warning on every row.
 /// Needs the pattern mapped once for the folder (one board frame) and at least
 /// [`ORDER_MIN_FRAMES`] frames with both ends.
@@ -718,16 +720,23 @@ fn flag_reversed_order(
     if pairs.len() < ORDER_MIN_FRAMES {
         return;
     }
+    // Robust spread: the median distance from the coordinate-wise median, so that an end
+    // misplaced in a frame or two (a marker cut short) does not decide.
+    let median = |mut v: Vec<f64>| -> f64 {
+        v.sort_by(f64::total_cmp);
+        let m = v.len() / 2;
+        if v.len() % 2 == 1 {
+            v[m]
+        } else {
+            0.5 * (v[m - 1] + v[m])
+        }
+    };
     let spread = |pts: &[Point2<f64>]| -> f64 {
-        let c = pts
-            .iter()
-            .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords)
-            / pts.len() as f64;
-        (pts.iter()
-            .map(|p| (p.coords - c).norm_squared())
-            .sum::<f64>()
-            / pts.len() as f64)
-            .sqrt()
+        let c = Point2::new(
+            median(pts.iter().map(|p| p.x).collect()),
+            median(pts.iter().map(|p| p.y).collect()),
+        );
+        median(pts.iter().map(|p| (p - c).norm()).collect())
     };
     let base: Vec<Point2<f64>> = pairs.iter().map(|p| p.0).collect();
     let tip: Vec<Point2<f64>> = pairs.iter().map(|p| p.1).collect();
@@ -737,7 +746,7 @@ fn flag_reversed_order(
     }
     let why = format!(
         "rig.toml seems to list the joints tip to base: across the frames joint 1's outer marker \
-         end moves {moved_base:.1} mm (RMS), joint {n}'s only {moved_tip:.1} mm, but the base is \
+         end moves {moved_base:.1} mm (median), joint {n}'s only {moved_tip:.1} mm, but the base is \
          the end that stays; list the [[joint]] tables base first"
     );
     problems.push(Problem::new(
@@ -862,7 +871,12 @@ fn angles_csv(records: &[FrameRecord], settings: &MeasureSettings) -> String {
                 diagnostic_bend_deg: a.diagnostic_bend_deg,
                 gap_mm: j.gap_mm,
                 washed_fraction: j.washed_fraction,
-                bend_dir: j.bend_dir,
+                // The direction is shown where it is significant: a bend of at least 2σ.
+                bend_dir: if a.bend_deg >= 2.0 * a.bend_sigma_deg {
+                    j.bend_dir
+                } else {
+                    f64::NAN
+                },
                 line: 0,
             });
         }

@@ -240,7 +240,8 @@ pub struct TruthErrors {
 }
 
 /// Errors of the measured (non-failed) angles against truth; `kasa` scores the algebraic fit's
-/// column instead. None when no row could be scored.
+/// column instead. `bend_deg` is an angle's size (its direction is angles.csv's `bend_dir`), so
+/// it is scored against the size of the signed true angle. None when no row could be scored.
 pub fn truth_errors(
     rows: &[AngleRow],
     truth: &BTreeMap<(String, usize), f64>,
@@ -252,7 +253,7 @@ pub fn truth_errors(
         .filter_map(|r| {
             let m = if kasa { r.kasa_bend_deg } else { r.bend_deg };
             let t = truth.get(&(r.frame.clone(), r.joint))?;
-            m.is_finite().then_some(m - t)
+            m.is_finite().then_some(m - t.abs())
         })
         .collect();
     if e.is_empty() {

@@ -861,10 +861,11 @@ fn colour_fringes_alone_give_no_value() {
     }
 }
 
-/// Two joints bent the same way and two bent opposite ways (an S): `bend_dir` tells them apart
-/// (the same sign, opposite signs), and summary.csv counts the joint that bends the other way
-/// from the base joint as negative, so `overall_deg` is the tip's turn (within 0.3° of the
-/// truth: 0° for the S, 1.5 × the angle for the same-way module).
+/// Two joints bent the same way and two bent opposite ways (an S): `bend_dir` is each joint's
+/// turn seen from the camera — the renderer's camera is on its board's −z side, so a true angle
+/// counter-clockwise from +z (positive in truth.csv) reads −1 — and summary.csv counts the joint
+/// that bends the other way from the base joint as negative, so `overall_deg` is the tip's turn
+/// (within 0.3° of the truth: 0° for the S, 1.5 × the angle for the same-way module).
 #[test]
 fn a_joint_bending_the_other_way_counts_negative() {
     let tmp = tempfile::tempdir().unwrap();
@@ -887,14 +888,11 @@ fn a_joint_bending_the_other_way_counts_negative() {
         let (code, err, rows) = measure(&ds, &out, &[]);
         assert_eq!(code, 0, "{err}");
         assert_eq!(rows.len(), 4);
-        for pair in rows.chunks(2) {
-            let (a, b): (f64, f64) = (
-                pair[0]["bend_dir"].parse().unwrap(),
-                pair[1]["bend_dir"].parse().unwrap(),
-            );
-            assert_eq!(a.abs(), 1.0, "{pair:?}");
-            let same = name == "same";
-            assert_eq!(a == b, same, "{name}: {pair:?}");
+        let t = truth(&ds);
+        for r in &rows {
+            let dir: f64 = r["bend_dir"].parse().unwrap();
+            let true_deg = t[&(r["frame"].clone(), r["joint"].clone())];
+            assert_eq!(dir, -true_deg.signum(), "{name}: {r:?}");
         }
         let (h, summary) = csv_rows(&std::fs::read_to_string(out.join("summary.csv")).unwrap());
         let col = |n: &str| h.iter().position(|x| x == n).unwrap();
