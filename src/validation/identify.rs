@@ -174,6 +174,9 @@ pub struct Estimate {
     pub boot_high: Option<f64>,
 }
 
+/// The name of the tension-loss parameter in [`Identified::estimates`].
+pub const TENSION_LOSS_NAME: &str = "tension loss per channel ΔT = μ_f·N";
+
 /// The identification result of one variant.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Identified {
@@ -191,9 +194,9 @@ pub struct Identified {
     pub max_abs_deg: f64,
     /// (table name, RMS angle residual (°)) per table, in table order.
     pub per_table_rms_deg: Vec<(String, f64)>,
-    /// Akaike information criterion m·ln(SSE/m) + 2k.
+    /// Akaike information criterion m·ln(SSE/m) + 2k; NaN when k ≥ m (nothing identified).
     pub aic: f64,
-    /// Bayesian information criterion m·ln(SSE/m) + k·ln m.
+    /// Bayesian information criterion m·ln(SSE/m) + k·ln m; NaN when k ≥ m.
     pub bic: f64,
     /// One per parameter, plus ΔT restated as μ_f when the tension loss is identified.
     pub estimates: Vec<Estimate>,
@@ -266,7 +269,7 @@ impl Layout {
                 names.len() - 1
             })
         };
-        let loss = push(v.tension_loss, "tension loss per channel ΔT = μ_f·N");
+        let loss = push(v.tension_loss, TENSION_LOSS_NAME);
         let mu_r = push(v.friction, "joint friction μ_R");
         Layout {
             mu_index,
@@ -693,6 +696,19 @@ pub fn identify(
         estimates.push(loss_as_friction_coefficient(e));
     }
     let ln_term = (m as f64) * (sse / m as f64).ln();
+    // As many parameters as fitted angles or more: the fit passes through the data whatever the
+    // parameters, so none of them is identified and no information criterion ranks it.
+    let identifiable = k < m;
+    if !identifiable {
+        not_identified(&mut estimates, k, m);
+    }
+    let criterion = |penalty: f64| {
+        if identifiable {
+            ln_term + penalty
+        } else {
+            f64::NAN
+        }
+    };
     Identified {
         variant: variant.clone(),
         parameters: k,
@@ -701,8 +717,8 @@ pub fn identify(
         rms_deg: (sse / m as f64).sqrt(),
         max_abs_deg: r.iter().fold(0.0f64, |a, v| a.max(v.abs())),
         per_table_rms_deg: per_table,
-        aic: ln_term + 2.0 * k as f64,
-        bic: ln_term + k as f64 * (m as f64).ln(),
+        aic: criterion(2.0 * k as f64),
+        bic: criterion(k as f64 * (m as f64).ln()),
         estimates,
         converged: f.converged,
         termination: f.termination,
@@ -744,7 +760,29 @@ fn identify_without_joint_friction(
     let m = id.observations as f64;
     id.aic += 2.0;
     id.bic += m.ln();
+    if id.parameters >= id.observations {
+        id.aic = f64::NAN;
+        id.bic = f64::NAN;
+        not_identified(&mut id.estimates, id.parameters, id.observations);
+    }
     id
+}
+
+/// Empties `estimates` of a variant with `k` ≥ `m` parameters for `m` fitted angles: the fit
+/// passes through the data whatever they are, so no value is a measurement; each name says so.
+fn not_identified(estimates: &mut [Estimate], k: usize, m: usize) {
+    for e in estimates {
+        e.name = format!(
+            "{} (not identifiable: {k} parameters for {m} angles)",
+            e.name
+        );
+        e.value = f64::NAN;
+        e.std_error = f64::NAN;
+        e.ci_low = f64::NAN;
+        e.ci_high = f64::NAN;
+        e.boot_low = None;
+        e.boot_high = None;
+    }
 }
 
 /// RMS residual (°) of each table, in order, from the stacked residuals `r`.

@@ -108,17 +108,20 @@ pub struct TableComparison {
     pub measured_base_to_tip: f64,
     /// Mean over tensions of θ₁/θₙ of the model.
     pub model_base_to_tip: f64,
-    /// RMS of each case's deviation from the case mean (°): the measurement scatter.
+    /// RMS of each case's deviation from the case mean (°): the measurement scatter; NaN with
+    /// one case.
     pub case_scatter_rms_deg: f64,
     /// Model angles (°) per row and joint.
     pub model_deg: Vec<Vec<f64>>,
 }
 
-/// RMS of each case's deviation from the per-row case mean, over rows, cases and joints (°).
+/// RMS of each case's deviation from the per-row case mean, over rows, cases and joints (°),
+/// on the rows with two cases or more; NaN when no row has two (one case shows no scatter: it
+/// is unknown, not 0).
 pub fn case_scatter_rms_deg(table: &MultiJointTable) -> f64 {
     let mut s = 0.0;
     let mut n = 0usize;
-    for r in &table.rows {
+    for r in table.rows.iter().filter(|r| r.cases_deg.len() >= 2) {
         let mean = r.mean_deg();
         for c in &r.cases_deg {
             for (v, m) in c.iter().zip(&mean) {
@@ -126,6 +129,9 @@ pub fn case_scatter_rms_deg(table: &MultiJointTable) -> f64 {
                 n += 1;
             }
         }
+    }
+    if n == 0 {
+        return f64::NAN;
     }
     (s / n as f64).sqrt()
 }

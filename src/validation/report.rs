@@ -1,7 +1,9 @@
 //! The `validate` run: quasi-static errors on single modules, virtual-work errors on the
 //! multi-joint tables, parameter identification and model comparison; tables, files and plots.
 
-use super::identify::{identify, predictions, standard_variants, Identified, BOOTSTRAP_METHOD};
+use super::identify::{
+    identify, predictions, standard_variants, Identified, BOOTSTRAP_METHOD, TENSION_LOSS_NAME,
+};
 use super::multi::{compare, ChainParams, TableComparison};
 use super::single::{tension_errors, LengthErrors};
 use crate::mechanics::{Coupling, Friction, ModuleDimensions};
@@ -114,6 +116,7 @@ pub fn validate(
             ));
         }
     }
+    failures.extend(opposite_bends(tables));
     let mut assumed = Vec::new();
     for t in tables {
         let mut v = Vec::new();
@@ -149,14 +152,7 @@ pub fn validate(
         .iter()
         .map(|v| identify(tables, v, 0, seed))
         .collect();
-    for id in &identified {
-        if !id.converged {
-            failures.push(format!(
-                "identification of '{}' did not converge: {}",
-                id.variant.name, id.termination
-            ));
-        }
-    }
+    failures.extend(identification_failures(&identified, tables));
     let best = identified
         .iter()
         .enumerate()
@@ -164,7 +160,7 @@ pub fn validate(
         .min_by(|a, b| a.1.bic.total_cmp(&b.1.bic))
         .map(|(k, _)| k)
         .unwrap_or(0);
-    if bootstrap > 0 {
+    if bootstrap > 0 && identified[best].bic.is_finite() {
         let v = identified[best].variant.clone();
         identified[best] = identify(tables, &v, bootstrap, seed);
         if identified[best].bootstrap_failures > 0 {
@@ -195,6 +191,109 @@ pub fn validate(
         tables: tables.to_vec(),
         points: points.to_vec(),
     })
+}
+
+/// The tables' joints that bend the other way from the base joint (negative angles, as
+/// summary.csv writes them), as failures: the virtual-work model bends every joint the
+/// tendon's way and cannot explain them.
+fn opposite_bends(tables: &[MultiJointTable]) -> Vec<String> {
+    let mut failures = Vec::new();
+    for t in tables {
+        let opposite: Vec<usize> = (0..t.joints)
+            .filter(|&j| {
+                t.rows
+                    .iter()
+                    .any(|r| r.mean_deg().get(j).is_some_and(|v| *v < 0.0))
+            })
+            .collect();
+        if !opposite.is_empty() {
+            failures.push(format!(
+                "{}: joint(s) {} bend the other way from the base joint (negative angles); the \
+                 virtual-work model bends every joint the tendon's way and cannot explain them",
+                t.name,
+                opposite
+                    .iter()
+                    .map(|j| (j + 1).to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+    }
+    failures
+}
+
+/// What the identified variants cannot claim, as failures: a variant with as many parameters as
+/// fitted angles or more identifies nothing; one that did not converge; and a tension loss at or
+/// above the smallest tension applied, which leaves the tendon slack there (a fitted number,
+/// not a physical one).
+fn identification_failures(identified: &[Identified], tables: &[MultiJointTable]) -> Vec<String> {
+    let mut failures = Vec::new();
+    for id in identified {
+        if id.parameters >= id.observations {
+            failures.push(format!(
+                "'{}' has {} parameters for {} fitted angles: the data cannot identify it \
+                 (no values, not ranked)",
+                id.variant.name, id.parameters, id.observations
+            ));
+        }
+        if !id.converged {
+            failures.push(format!(
+                "identification of '{}' did not converge: {}",
+                id.variant.name, id.termination
+            ));
+        }
+    }
+    let least_tension_n = tables
+        .iter()
+        .flat_map(|t| t.rows.iter().map(|r| r.tension_n))
+        .fold(f64::INFINITY, f64::min);
+    for id in identified {
+        for e in id
+            .estimates
+            .iter()
+            .filter(|e| e.name.starts_with(TENSION_LOSS_NAME))
+        {
+            if e.value >= least_tension_n {
+                failures.push(format!(
+                    "'{}': identified {} = {:.3} N is not below the smallest tension applied, \
+                     {least_tension_n:.3} N: the tendon would be slack there; not physical",
+                    id.variant.name, TENSION_LOSS_NAME, e.value
+                ));
+            }
+        }
+    }
+    failures
+}
+
+/// The closing line: the best-supported variant (or that none can be ranked) and the measured
+/// case-to-case scatter per table (unknown with one case).
+fn verdict(best: &Identified, scatter: &[f64]) -> String {
+    if !best.bic.is_finite() {
+        format!(
+            "No variant can be ranked: none converged with fewer parameters than the {} \
+             fitted angles.\n",
+            best.observations
+        )
+    } else {
+        format!(
+        "Best-supported variant (smallest BIC): '{}' with {} parameters, rms {:.2}° (per table {}). \
+         Case-to-case measurement scatter is {}, so a model explaining the data to the \
+         measurement scatter would reach about that.\n",
+        best.variant.name,
+        best.parameters,
+        best.rms_deg,
+        best.per_table_rms_deg.iter().map(|(n, v)| format!("{n} {v:.2}°")).collect::<Vec<_>>().join(", "),
+        scatter
+            .iter()
+            .map(|x| if x.is_finite() {
+                format!("{x:.2} ° rms")
+            } else {
+                "unknown (one case)".to_string()
+            })
+            .collect::<Vec<_>>()
+            .join(" / ")
+    )
+    }
 }
 
 fn qs_table(r: &ValidateReport) -> Table {
@@ -566,16 +665,7 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
         terminal.push_str(&t.render(format));
         terminal.push('\n');
     }
-    let verdict = format!(
-        "Best-supported variant (smallest BIC): '{}' with {} parameters, rms {:.2}° (per table {}). \
-         Case-to-case measurement scatter is {} ° rms, so a model explaining the data to the \
-         measurement scatter would reach about that.\n",
-        best.variant.name,
-        best.parameters,
-        best.rms_deg,
-        best.per_table_rms_deg.iter().map(|(n, v)| format!("{n} {v:.2}°")).collect::<Vec<_>>().join(", "),
-        fmt_list(&scatter, 2)
-    );
+    let verdict = verdict(best, &scatter);
     terminal.push_str(&verdict);
     for n in &r.notes {
         terminal.push_str(&format!("note: {n}\n"));

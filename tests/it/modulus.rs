@@ -374,6 +374,76 @@ fn bad_input_gives_clear_errors() {
 
 /// Tensions no modulus near the start can hold (500 N on 3 mm joints) make the solves and the
 /// identification fail: reported in the output and the exit code (3), not a panic.
+/// `validate` says what its data cannot tell instead of giving numbers for it:
+/// - one case per tension: the case-to-case scatter is unknown (NaN), not 0;
+/// - one tension of three joints (3 angles): a variant with 3 or more parameters has no values
+///   and no BIC, is not named best, and the run exits 3;
+/// - a joint bending the other way (negative angles, as summary.csv writes them): a failure
+///   saying the model cannot explain it, exit 3.
+#[test]
+fn validate_says_what_the_data_cannot_tell() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let go = |name: &str, table: &str, length: &str| {
+        let t = write(d, name, table);
+        let out = d.join(format!("{name}-out"));
+        let (code, stdout, err) = run(&[
+            "validate",
+            "--multi",
+            &t,
+            "--multi-length-mm",
+            length,
+            "--bootstrap",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        (code, format!("{stdout}\n{err}"), out)
+    };
+    let one_case = "tension_n,case1_joint1_deg,case1_joint2_deg\n4.94,7.19,7.22\n5.43,7.98,6.86\n\
+                    5.92,9.17,7.00\n6.41,9.51,6.24\n";
+    let (_, text, out) = go("one-case.csv", one_case, "6");
+    assert!(text.contains("scatter is unknown (one case)"), "{text}");
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("vw-assumed.csv")).unwrap());
+    let c = h.iter().position(|x| x == "case_scatter_rms_deg").unwrap();
+    for r in &rows {
+        assert!(!r[c].parse::<f64>().is_ok_and(f64::is_finite), "{r:?}");
+    }
+    let one_row = "tension_n,case1_joint1_deg,case1_joint2_deg,case1_joint3_deg,case2_joint1_deg,\
+                   case2_joint2_deg,case2_joint3_deg\n4.94,5.1,4.8,4.2,5.3,4.9,4.0\n";
+    let (code, text, out) = go("one-row.csv", one_row, "3");
+    assert_eq!(code, 3, "{text}");
+    assert!(text.contains("4 parameters for 3 fitted angles"), "{text}");
+    let (h, rows) = csv_rows(&std::fs::read_to_string(out.join("model-comparison.csv")).unwrap());
+    let (k, bic) = (
+        h.iter().position(|x| x == "parameters").unwrap(),
+        h.iter().position(|x| x == "bic").unwrap(),
+    );
+    let mut unranked = 0;
+    for r in &rows {
+        let params: usize = r[k].parse().unwrap();
+        let finite = r[bic].parse::<f64>().is_ok_and(f64::is_finite);
+        assert_eq!(finite, params < 3, "{r:?}");
+        if params >= 3 {
+            unranked += 1;
+            assert!(
+                !text.contains(&format!("(smallest BIC): '{}'", r[0])),
+                "{text}"
+            );
+        }
+    }
+    assert!(unranked >= 1, "{rows:?}");
+    let negative = one_case
+        .replace(",7.22", ",-7.22")
+        .replace(",6.86", ",-6.86");
+    let (code, text, _) = go("negative.csv", &negative, "6");
+    assert_eq!(code, 3, "{text}");
+    assert!(
+        text.contains("bend the other way from the base joint"),
+        "{text}"
+    );
+}
+
 #[test]
 fn non_convergence_is_reported() {
     let dir = tempfile::tempdir().unwrap();
