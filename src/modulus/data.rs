@@ -570,7 +570,19 @@ impl MultiReader<'_> {
             }
             let mut v = Vec::with_capacity(joints);
             for j in 1..=joints {
-                v.push(cols.num(rec, line, case_cols[&(k, j)], false)?);
+                let c = case_cols[&(k, j)];
+                let deg = cols.num(rec, line, c, false)?;
+                // A joint bending the other way is negative (summary.csv): both signs, at most
+                // half a turn, as the single-module tables' [0, 180]°.
+                if !(-180.0..=180.0).contains(&deg) {
+                    return Err(cols.bad(
+                        line,
+                        c,
+                        rec.get(c).unwrap_or(""),
+                        "must lie in [-180, 180]°",
+                    ));
+                }
+                v.push(deg);
             }
             cases_deg.push(v);
         }

@@ -103,6 +103,36 @@ pub fn load_multi(
         notes.extend(n);
         tables.push(t.with_module(module));
     }
+    // Every measure output is called summary.csv: tables of the same file name are named by
+    // their folder too, so their rows, plots and files stay apart.
+    let shared: Vec<bool> = tables
+        .iter()
+        .map(|t| tables.iter().filter(|u| u.name == t.name).count() > 1)
+        .collect();
+    for i in 0..tables.len() {
+        if shared[i] {
+            let folder = files[i]
+                .parent()
+                .and_then(|d| d.file_name())
+                .map(|d| d.to_string_lossy().into_owned());
+            if let Some(folder) = folder {
+                tables[i].name = format!("{folder}/{}", tables[i].name);
+            }
+        }
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for (t, p) in tables.iter().zip(files) {
+        if !seen.insert(t.name.clone()) {
+            return Err(ModulusError::BadFile {
+                path: p.clone(),
+                problem: format!(
+                    "another --multi table has the same name '{}': give the files distinct \
+                     names or folders",
+                    t.name
+                ),
+            });
+        }
+    }
     Ok((tables, notes))
 }
 

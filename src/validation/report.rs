@@ -722,7 +722,10 @@ pub fn render(r: &ValidateReport, source: &str, format: Format) -> Rendered {
     for t in 0..r.tables.len() {
         let stem = format!(
             "fig-4.7-{}",
-            r.tables[t].name.to_lowercase().replace(' ', "-")
+            r.tables[t]
+                .name
+                .to_lowercase()
+                .replace([' ', '/', '\\'], "-")
         );
         charts.push((stem, multi_chart(r, t)));
     }

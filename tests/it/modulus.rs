@@ -442,6 +442,42 @@ fn validate_says_what_the_data_cannot_tell() {
         text.contains("bend the other way from the base joint"),
         "{text}"
     );
+    // An angle beyond half a turn is a typo, named with its line, column and value.
+    let (code, text, _) = go("typo.csv", &one_case.replace("9.51", "951"), "6");
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("line 5, column 'case1_joint1_deg': must lie in [-180, 180]° (value '951')"),
+        "{text}"
+    );
+    // Two measure outputs, both called summary.csv, keep apart by their folders.
+    for f in ["a", "b"] {
+        std::fs::create_dir_all(d.join(f)).unwrap();
+        std::fs::write(d.join(f).join("summary.csv"), one_case).unwrap();
+    }
+    let out = d.join("two-out");
+    let (a, b) = (d.join("a/summary.csv"), d.join("b/summary.csv"));
+    let (_, stdout, err) = run(&[
+        "validate",
+        "--multi",
+        a.to_str().unwrap(),
+        "--multi",
+        b.to_str().unwrap(),
+        "--multi-length-mm",
+        "6",
+        "--multi-length-mm",
+        "6",
+        "--bootstrap",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        stdout.contains("a/summary.csv") && stdout.contains("b/summary.csv"),
+        "{stdout}\n{err}"
+    );
+    for f in ["fig-4.7-a-summary.csv.svg", "fig-4.7-b-summary.csv.svg"] {
+        assert!(out.join(f).is_file(), "{f}: {stdout}\n{err}");
+    }
 }
 
 #[test]
