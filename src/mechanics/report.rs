@@ -124,8 +124,25 @@ pub fn vw_table(model: &VirtualWork, joints: usize, tensions_n: &[f64]) -> Model
         .zip(VwSolver::default().sweep(model, tensions_n))
     {
         let mut row = vec![Cell::num(*tn, 6)];
-        row.extend(s.theta_rad.iter().map(|th| Cell::num(th.to_degrees(), 6)));
-        row.push(Cell::num(s.theta_rad.iter().sum::<f64>().to_degrees(), 6));
+        // The point an unconverged solve stopped at is no solution of the model: its angle cells
+        // stay empty (NaN), as `model tension` leaves an unreachable angle's; `termination` says
+        // why.
+        let shown = |deg: f64| {
+            if s.report.converged {
+                deg
+            } else {
+                f64::NAN
+            }
+        };
+        row.extend(
+            s.theta_rad
+                .iter()
+                .map(|th| Cell::num(shown(th.to_degrees()), 6)),
+        );
+        row.push(Cell::num(
+            shown(s.theta_rad.iter().sum::<f64>().to_degrees()),
+            6,
+        ));
         row.push(s.report.converged.to_string().into());
         row.push(s.report.iterations.to_string().into());
         row.push(Cell::num(s.report.residual_norm_n_mm, 3));

@@ -87,6 +87,39 @@ fn unreachable_tension_is_partial_with_named_parameter() {
     assert!(rows[1][2].contains("cannot be reached"));
 }
 
+/// A virtual-work solve that did not converge (1 MN on three 6 mm joints: the tendon crosses
+/// the joint axis) leaves its angle cells empty (NaN) instead of the point it stopped at, which
+/// is no solution; the converged row beside it keeps its numbers, and the run is partial.
+#[test]
+fn an_unconverged_virtual_work_row_has_no_angles() {
+    let (code, out, err) = run(&[
+        "model",
+        "vw",
+        "--joints",
+        "3",
+        "--length-mm",
+        "6",
+        "--tension-n",
+        "1e6,5",
+        "--mu-n-per-mm2",
+        "0.91",
+    ]);
+    assert_eq!(code, 3, "{out}\n{err}");
+    let (h, rows) = csv_rows(&out);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(rows[0][col("converged")], "false", "{out}");
+    for c in ["theta1_deg", "theta2_deg", "theta3_deg", "total_deg"] {
+        assert!(
+            !rows[0][col(c)].parse::<f64>().is_ok_and(f64::is_finite),
+            "{out}"
+        );
+        assert!(
+            rows[1][col(c)].parse::<f64>().is_ok_and(f64::is_finite),
+            "{out}"
+        );
+    }
+}
+
 #[test]
 fn expfit_reports_radians_and_r_squared() {
     let (code, out, err) = run(&["model", "expfit", "--length-mm", "3", "--mu", "0.91"]);
