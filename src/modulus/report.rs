@@ -157,6 +157,14 @@ pub struct FitModulusReport {
     pub candidates: Vec<SurfaceFit>,
     /// SSE and RMSE of the fitted surface on held-out points, when given.
     pub validation: Option<(usize, f64, f64)>,
+    /// How many of the `--validation` points are also fitted points (same L, T and θ): those
+    /// are not held out.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation_fitted: Option<usize>,
+    /// What the validation score cannot claim: points that were fitted, points outside the
+    /// fitted lengths (the surface extrapolated).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub validation_notes: Vec<String>,
     /// SSE and RMSE of the published coefficients on the fitted points.
     pub published_sse: f64,
     /// RMSE of the published coefficients on the fitted points (N/mm²).
@@ -232,16 +240,9 @@ pub fn fit_modulus(
             excluded: is_excluded(l),
         });
     }
-    let validation = match validation {
-        Some(v) => {
-            let (vp, _) = invert_points(v, spec);
-            let sse: f64 = vp
-                .iter()
-                .map(|p| (fit.predict(p.length_mm, p.theta_rad()) - p.mu_exp).powi(2))
-                .sum();
-            Some((vp.len(), sse, (sse / vp.len().max(1) as f64).sqrt()))
-        }
-        None => None,
+    let (validation, validation_fitted, validation_notes) = match validation {
+        Some(v) => score_validation(&fit, &used, v, spec),
+        None => (None, None, Vec::new()),
     };
     let published_sse: f64 = used
         .iter()
@@ -262,7 +263,66 @@ pub fn fit_modulus(
         surface_note,
         candidates,
         validation,
+        validation_fitted,
+        validation_notes,
     })
+}
+
+/// The fitted surface's score on the `--validation` points `v`: (points, SSE, RMSE), how many of
+/// them are fitted points (`used`) too, and notes on what the score cannot claim (fitted points
+/// are not held out; points outside the fitted lengths are extrapolated).
+#[allow(clippy::type_complexity)]
+fn score_validation(
+    fit: &SurfaceFit,
+    used: &[ModulusPoint],
+    v: &[AveragedPoint],
+    spec: &InversionModel,
+) -> (Option<(usize, f64, f64)>, Option<usize>, Vec<String>) {
+    let mut validation_notes = Vec::new();
+    let (vp, _) = invert_points(v, spec);
+    let sse: f64 = vp
+        .iter()
+        .map(|p| (fit.predict(p.length_mm, p.theta_rad()) - p.mu_exp).powi(2))
+        .sum();
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(1.0);
+    let fitted = vp
+        .iter()
+        .filter(|p| {
+            used.iter().any(|u| {
+                same(u.length_mm, p.length_mm)
+                    && same(u.tension_n, p.tension_n)
+                    && same(u.bend_deg, p.bend_deg)
+            })
+        })
+        .count();
+    if fitted > 0 {
+        validation_notes.push(format!(
+            "{fitted} of the {} validation points are fitted points too (same L, T and \
+             θ): SSE_val is not a held-out score",
+            vp.len()
+        ));
+    }
+    let (lo, hi) = used
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
+            (a.min(u.length_mm), b.max(u.length_mm))
+        });
+    let outside = vp
+        .iter()
+        .filter(|p| p.length_mm < lo - 1e-9 || p.length_mm > hi + 1e-9)
+        .count();
+    if outside > 0 {
+        validation_notes.push(format!(
+            "{outside} of the {} validation points lie outside the fitted lengths \
+             {lo}–{hi} mm: the surface is extrapolated there",
+            vp.len()
+        ));
+    }
+    (
+        Some((vp.len(), sse, (sse / vp.len().max(1) as f64).sqrt())),
+        Some(fitted),
+        validation_notes,
+    )
 }
 
 /// Terminal text and the files to write.
@@ -401,14 +461,18 @@ pub fn statistics_table(r: &FitModulusReport) -> Table {
         "".into(),
     );
     if let Some((n, sse, rmse)) = r.validation {
+        let held_out = match r.validation_fitted {
+            Some(f) if f > 0 => format!("SSE_val ({n} points, {f} of them fitted: not held out)"),
+            _ => format!("held-out SSE_val ({n} points)"),
+        };
+        row(held_out, MU2, Cell::num(sse, 6), Cell::num(10.2e-3, 4));
+        let not_held_out = r.validation_fitted.is_some_and(|f| f > 0);
         row(
-            format!("held-out SSE_val ({n} points)"),
-            MU2,
-            Cell::num(sse, 6),
-            Cell::num(10.2e-3, 4),
-        );
-        row(
-            "held-out RMSE_val".into(),
+            if not_held_out {
+                "RMSE_val (not held out)".into()
+            } else {
+                "held-out RMSE_val".into()
+            },
             MU,
             Cell::num(rmse, 5),
             Cell::num(19.1e-3, 4),
@@ -627,6 +691,9 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
     if let Some(n) = &r.surface_note {
         terminal.push_str(&format!("note: {n}\n"));
     }
+    for n in &r.validation_notes {
+        terminal.push_str(&format!("note: {n}\n"));
+    }
     if let Some(b) = r.best() {
         terminal.push_str(&format!(
             "The data support {} best (leave-one-out RMSE {:.5}, adjusted R² {:.4}); the reported {} has leave-one-out RMSE {:.5}.\n",
@@ -651,6 +718,9 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
     }
     let mut md = format!("# fit-modulus\n\nInput: {source}\n\n");
     if let Some(n) = &r.surface_note {
+        md.push_str(&format!("Note: {n}\n\n"));
+    }
+    for n in &r.validation_notes {
         md.push_str(&format!("Note: {n}\n\n"));
     }
     md.push_str(&geometry.render(Format::Markdown));

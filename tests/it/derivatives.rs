@@ -1,6 +1,7 @@
 //! Analytic derivatives checked against central finite differences, with proptest over a
 //! realistic parameter box: L 1–15 mm, d 2–3.5 mm, wall 0.1–1.5 mm, θ 0.5–170°, μ 0.1–3 N/mm².
-//! Tolerance: relative 1e-5 (central differences with h = 1e-6 rad are accurate to ~1e-8).
+//! Tolerance: relative 1e-5 (central differences with h = 1e-6 rad are accurate to ~1e-8), plus
+//! a central difference's rounding, ε·|value|/h, where the value is large beside its slope.
 
 use proptest::prelude::*;
 use tendon_bench::mechanics::virtual_work::VwOptions;
@@ -25,6 +26,14 @@ fn geometry(l: f64, d: f64, wall: f64, r_frac: f64, split: f64) -> ModuleGeometr
 
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= REL_TOL * a.abs().max(b.abs()).max(1e-3)
+}
+
+/// [`close`] for a central difference of a function whose value is `value`: its rounding error,
+/// ≈ ε·|value|/H, is added to the tolerance. Near a minimum of a large tension (423.7 N at
+/// slope −0.0019 N/rad) that rounding is 1e-7, over the relative tolerance, while the slope agrees
+/// to 3e-9 with H = 1e-5.
+fn close_fd(a: f64, b: f64, value: f64) -> bool {
+    (a - b).abs() <= REL_TOL * a.abs().max(b.abs()).max(1e-3) + 8.0 * f64::EPSILON * value.abs() / H
 }
 
 proptest! {
@@ -59,8 +68,8 @@ proptest! {
         let th = theta_deg.to_radians();
         prop_assume!(th + H < m.max_angle_rad() * 0.99);
         let fd = (m.tension_and_slope(th + H).0 - m.tension_and_slope(th - H).0) / (2.0 * H);
-        let (_, slope) = m.tension_and_slope(th);
-        prop_assert!(close(slope, fd), "dT/dθ {} vs fd {}", slope, fd);
+        let (t, slope) = m.tension_and_slope(th);
+        prop_assert!(close_fd(slope, fd, t), "dT/dθ {} vs fd {} at T {}", slope, fd, t);
     }
 
     #[test]

@@ -480,6 +480,37 @@ fn validate_says_what_the_data_cannot_tell() {
     }
 }
 
+/// `fit-modulus --validation` with the fitted table itself: the score is not called held out,
+/// and the notes count the fitted points (21 of 28) and the points outside the fitted lengths
+/// (the 7 at 12 mm, excluded from the fit).
+#[test]
+fn validation_points_that_were_fitted_are_not_held_out() {
+    let table = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/datasets/paper/table-4.1-reconstructed.csv"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fm");
+    let (code, stdout, err) = run(&[
+        "fit-modulus",
+        table,
+        "--validation",
+        table,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(code == 0 || code == 3, "{stdout}\n{err}");
+    assert!(
+        stdout.contains("SSE_val (28 points, 21 of them fitted: not held out)"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("held-out SSE_val"), "{stdout}");
+    assert!(
+        stdout.contains("7 of the 28 validation points lie outside the fitted lengths"),
+        "{stdout}"
+    );
+}
+
 #[test]
 fn non_convergence_is_reported() {
     let dir = tempfile::tempdir().unwrap();
