@@ -157,6 +157,19 @@ impl ArcMeasurement {
             circle: None,
         }
     }
+
+    /// Appends `note` to the reason ("; " between notes), making an ok measurement a warning;
+    /// a failed one stays failed.
+    pub fn warn(&mut self, note: &str) {
+        if self.status == ArcStatus::Ok {
+            self.status = ArcStatus::Warning;
+        }
+        self.reason = if self.reason.is_empty() {
+            note.to_string()
+        } else {
+            format!("{}; {note}", self.reason)
+        };
+    }
 }
 
 /// Fits `points` (mm, any order) with `method` and derives the arc quantities. The arc

@@ -375,14 +375,7 @@ fn check_frame(setup: &Setup, frame: &Frame) -> Result<[f64; 3], MeasureError> {
 fn add_notes(out: &mut [JointResult], notes: Vec<Vec<String>>) {
     for (j, notes) in out.iter_mut().zip(notes) {
         for n in notes {
-            if j.arc.status == ArcStatus::Ok {
-                j.arc.status = ArcStatus::Warning;
-            }
-            j.arc.reason = if j.arc.reason.is_empty() {
-                n
-            } else {
-                format!("{}; {n}", j.arc.reason)
-            };
+            j.arc.warn(&n);
         }
         // A failed joint has no measurement, by Kåsa either: its centre line is not the marker's.
         if j.arc.status == ArcStatus::Failed {
@@ -944,20 +937,13 @@ fn refine_run(
     };
     let label = format!("joints {}–{}", first + 1, last + 1);
     let reject = |out: &mut [JointResult], why: String| {
+        let note = format!(
+            "{label}: vertebra chain rejected ({why}; check [module] vertebra_length_mm \
+             and that the markers are centred on their joints, or pass \
+             --independent-joints); fitted alone"
+        );
         for j in &mut out[first..=last] {
-            if j.arc.status == ArcStatus::Ok {
-                j.arc.status = ArcStatus::Warning;
-            }
-            let note = format!(
-                "{label}: vertebra chain rejected ({why}; check [module] vertebra_length_mm \
-                 and that the markers are centred on their joints, or pass \
-                 --independent-joints); fitted alone"
-            );
-            j.arc.reason = if j.arc.reason.is_empty() {
-                note
-            } else {
-                format!("{}; {note}", j.arc.reason)
-            };
+            j.arc.warn(&note);
         }
     };
     let fit = match fit_chain(&markers, &cs) {

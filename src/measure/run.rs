@@ -668,14 +668,7 @@ fn flag_duplicates(dataset: &Dataset, records: &mut [FrameRecord], problems: &mu
                 why.clone(),
             ));
             for j in &mut r.joints {
-                if j.arc.status == ArcStatus::Ok {
-                    j.arc.status = ArcStatus::Warning;
-                }
-                j.arc.reason = if j.arc.reason.is_empty() {
-                    why.clone()
-                } else {
-                    format!("{}; {why}", j.arc.reason)
-                };
+                j.arc.warn(&why);
             }
         } else {
             first.insert(r.blake3.clone(), (r.entry.frame.clone(), r.entry.line));
@@ -757,14 +750,7 @@ fn flag_reversed_order(
         why.clone(),
     ));
     for j in records.iter_mut().flat_map(|r| r.joints.iter_mut()) {
-        if j.arc.status == ArcStatus::Ok {
-            j.arc.status = ArcStatus::Warning;
-        }
-        j.arc.reason = if j.arc.reason.is_empty() {
-            why.clone()
-        } else {
-            format!("{}; {why}", j.arc.reason)
-        };
+        j.arc.warn(&why);
     }
 }
 
