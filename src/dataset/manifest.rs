@@ -202,9 +202,10 @@ fn required_columns(
             Some(1),
             Some(&missing.join(",")),
             format!(
-                "missing column(s) {} in header \"{}\" (need frame,tension_n,case)",
+                "missing column(s) {} in header \"{}\" (need frame,tension_n,case){}",
                 missing.join(", "),
-                header.iter().collect::<Vec<_>>().join(",")
+                header.iter().collect::<Vec<_>>().join(","),
+                crate::input::separator_hint(&header.iter().collect::<Vec<_>>())
             ),
         ));
         return None;

@@ -202,9 +202,45 @@ pub fn decode_text(path: &Path, bytes: Vec<u8>) -> Result<String, InputError> {
     }
 }
 
+/// A hint for a CSV header that did not have the columns a reader needs: when the header is one
+/// field holding `;` or a tab, the file was most likely saved with that separator (a spreadsheet
+/// in a locale whose decimal mark is a comma saves `;`-separated files). Empty otherwise; else
+/// it starts with "; " so it can be appended to the message.
+pub fn separator_hint<S: AsRef<str>>(header: &[S]) -> String {
+    let [only] = header else {
+        return String::new();
+    };
+    let only = only.as_ref();
+    let sep = if only.contains(';') {
+        "';'"
+    } else if only.contains('\t') {
+        "a tab"
+    } else {
+        return String::new();
+    };
+    format!(
+        "; the header is one column holding {sep}: the file seems to be {sep}-separated — \
+         save it comma-separated, with '.' as the decimal mark"
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_semicolon_or_tab_separated_header_is_named() {
+        let hint = separator_hint(&["tension_n;bend_deg;length_mm"]);
+        assert!(
+            hint.starts_with("; ") && hint.contains("';'-separated"),
+            "{hint}"
+        );
+        assert!(separator_hint(&["tension_n\tbend_deg"]).contains("a tab-separated"));
+        // A comma-separated header that lacks a column, or a one-column header without a
+        // separator, gets no hint.
+        assert_eq!(separator_hint(&["tension_n", "bend;deg"]), "");
+        assert_eq!(separator_hint(&["tension"]), "");
+    }
 
     #[test]
     fn encodings_and_sizes_are_named() {

@@ -221,7 +221,11 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<AngleRow>, AnglesError> {
         col(n).ok_or_else(|| AnglesError::MissingColumn {
             path: path.into(),
             column: n,
-            found: header.join(", "),
+            found: format!(
+                "{}{}",
+                header.join(", "),
+                crate::input::separator_hint(&header)
+            ),
         })
     };
     for n in [

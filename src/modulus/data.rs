@@ -167,7 +167,11 @@ impl Cols {
         self.find(name).ok_or_else(|| ModulusError::MissingColumn {
             path: self.path.clone(),
             column: name.into(),
-            found: self.header.join(", "),
+            found: format!(
+                "{}{}",
+                self.header.join(", "),
+                crate::input::separator_hint(&self.header)
+            ),
         })
     }
     fn bad(&self, line: u64, col: usize, value: &str, problem: &str) -> ModulusError {
@@ -306,12 +310,30 @@ pub fn parse_single(
         });
     }
     if points.is_empty() {
-        return Err(ModulusError::BadFile {
-            path: path.into(),
-            problem: "no data rows".into(),
-        });
+        return Err(no_rows(path, &skipped));
     }
     Ok((points, skipped))
+}
+
+/// The error of a table with no usable row: "no data rows", or how many rows were skipped and
+/// the first few reasons (a table whose every joint failed is not an empty file).
+fn no_rows(path: &Path, skipped: &[String]) -> ModulusError {
+    const SHOWN: usize = 3;
+    let problem = match skipped.len() {
+        0 => "no data rows".to_string(),
+        n => {
+            let first: Vec<&str> = skipped.iter().take(SHOWN).map(String::as_str).collect();
+            let more = if n > SHOWN { "; …" } else { "" };
+            format!(
+                "no usable data rows: all {n} rows were skipped ({}{more})",
+                first.join("; ")
+            )
+        }
+    };
+    ModulusError::BadFile {
+        path: path.into(),
+        problem,
+    }
 }
 
 /// Reads a single-module CSV file (see [`parse_single`]).

@@ -64,8 +64,10 @@ pub fn load_single(
     }
     let mut points = Vec::new();
     let mut skipped = Vec::new();
+    let mut notes = Vec::new();
     for p in inputs {
         let (pts, sk) = read_single(p, length_mm)?;
+        notes.extend(unused_length_note(p, &pts, length_mm));
         points.extend(pts);
         skipped.extend(sk);
     }
@@ -75,8 +77,30 @@ pub fn load_single(
         points,
         skipped,
         source: names.join(", "),
-        notes: vec![],
+        notes,
     })
+}
+
+/// A note when `--length-mm` was given but the file's own `length_mm` column gives other
+/// lengths (the flag is only for files without that column, so it was not used).
+fn unused_length_note(
+    path: &Path,
+    points: &[SinglePoint],
+    length_mm: Option<f64>,
+) -> Option<String> {
+    let flag = length_mm?;
+    let mut lengths: Vec<f64> = points.iter().map(|p| p.length_mm).collect();
+    lengths.sort_by(f64::total_cmp);
+    lengths.dedup();
+    if lengths.iter().all(|&l| l == flag) {
+        return None;
+    }
+    let list: Vec<String> = lengths.iter().map(|l| format!("{l}")).collect();
+    Some(format!(
+        "note: {}: --length-mm {flag} is not used: the file's length_mm column gives {} mm",
+        path.display(),
+        list.join(", ")
+    ))
 }
 
 /// Reads the multi-joint tables (`lengths_mm[i]` for file i without a length column), each

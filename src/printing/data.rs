@@ -155,7 +155,11 @@ fn read_header(path: &str, rdr: &mut csv::Reader<&[u8]>) -> Result<Header> {
         .map(|h| h.to_string())
         .collect();
     let lower: Vec<String> = header.iter().map(|h| h.to_ascii_lowercase()).collect();
-    let found = header.join(", ");
+    let found = format!(
+        "{}{}",
+        header.join(", "),
+        crate::input::separator_hint(&header)
+    );
     for (i, h) in lower.iter().enumerate() {
         if let Some(j) = lower[i + 1..].iter().position(|x| x == h) {
             return Err(PrintingError::DuplicateColumn {

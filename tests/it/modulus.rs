@@ -297,6 +297,24 @@ fn bad_input_gives_clear_errors() {
             "missing column 'bend_deg'",
         ),
         (
+            // A spreadsheet's European CSV: ';' separators and decimal commas.
+            vec![write(
+                d,
+                "semicolons.csv",
+                "length_mm;tension_n;case;bend_deg\n3;1,5;1;5,2\n",
+            )],
+            "the file seems to be ';'-separated",
+        ),
+        (
+            // Every joint failed: not an empty file, and the message says why.
+            vec![write(
+                d,
+                "allfailed.csv",
+                "length_mm,tension_n,case,bend_deg,status\n3,1,1,,failed\n3,2,1,,failed\n",
+            )],
+            "no usable data rows: all 2 rows were skipped (",
+        ),
+        (
             vec![write(
                 d,
                 "nan.csv",
@@ -852,4 +870,43 @@ fn modulus_inputs_are_bounded_with_the_bound_in_the_message() {
         "inf",
         "not a finite number",
     );
+}
+
+/// `--length-mm` is only for files without a length_mm column: given with a file that has one,
+/// the file's lengths are used and a note says the flag was not.
+#[test]
+fn a_length_flag_overridden_by_the_files_column_is_noted() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let f = write(
+        d,
+        "l6.csv",
+        "length_mm,tension_n,bend_deg\n6,1,5\n6,2,12\n6,3,20\n",
+    );
+    let out = d.join("out");
+    let (code, stdout, err) = run(&[
+        "fit-modulus",
+        "--length-mm",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        &f,
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{err}");
+    assert!(
+        err.contains("--length-mm 3 is not used: the file's length_mm column gives 6 mm"),
+        "{err}"
+    );
+    // The same length as the column's: nothing to say.
+    let (code, _, err) = run(&[
+        "fit-modulus",
+        "--length-mm",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
+        "--force",
+        &f,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("is not used"), "{err}");
 }
