@@ -301,6 +301,36 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<AngleRow>, AnglesError> {
     Ok(rows)
 }
 
+/// The rows' bend angles signed as summary.csv counts them: a joint whose `bend_dir` is the
+/// opposite of the base joint's (the sign of Σ `bend_dir`·`bend_deg` over joint 1's measured
+/// rows; over every joint's when that is 0; else +1) is negative. A row without a direction
+/// keeps its size (its bend is under 2σ, so its sign is not known); a failed row stays NaN.
+pub fn signed_bend_deg(rows: &[AngleRow]) -> Vec<f64> {
+    let directed = |r: &&AngleRow| r.status != "failed" && r.bend_dir.is_finite();
+    let sum = |base_only: bool| -> f64 {
+        rows.iter()
+            .filter(directed)
+            .filter(|r| !base_only || r.joint == 1)
+            .map(|r| r.bend_dir * r.bend_deg)
+            .filter(|v| v.is_finite())
+            .sum()
+    };
+    let reference = match sum(true) {
+        s if s != 0.0 => s.signum(),
+        _ if sum(false) < 0.0 => -1.0,
+        _ => 1.0,
+    };
+    rows.iter()
+        .map(|r| {
+            if r.bend_dir.is_finite() {
+                r.bend_dir * reference * r.bend_deg
+            } else {
+                r.bend_deg
+            }
+        })
+        .collect()
+}
+
 /// Reads an angles.csv file (see [`parse`]).
 pub fn read(path: &Path) -> Result<Vec<AngleRow>, AnglesError> {
     let text = crate::input::read_to_string(path).map_err(|e| AnglesError::Io {
@@ -367,6 +397,29 @@ mod tests {
         assert_eq!(back[0].bend_dir, -1.0);
         assert!(back[1].bend_dir.is_nan());
         assert_eq!(to_csv(&back), text, "a read file writes back byte for byte");
+    }
+
+    #[test]
+    fn angles_are_signed_against_the_base_joint_as_in_summary() {
+        let with = |joint, deg, dir: f64, status| {
+            let mut r = row("f.png", joint, deg, status);
+            r.bend_dir = dir;
+            r
+        };
+        // Base joint clockwise (-1): it counts positive, a counter-clockwise joint negative, a
+        // joint without a direction keeps its size, a failed row stays NaN.
+        let rows = vec![
+            with(1, 20.0, -1.0, "ok"),
+            with(2, 15.0, 1.0, "ok"),
+            with(3, 0.1, f64::NAN, "ok"),
+            with(2, f64::NAN, f64::NAN, "failed"),
+        ];
+        let s = signed_bend_deg(&rows);
+        assert_eq!(&s[..3], &[20.0, -15.0, 0.1]);
+        assert!(s[3].is_nan());
+        // No direction at all (a one-joint module): sizes unchanged.
+        let one = vec![with(1, 5.0, f64::NAN, "ok")];
+        assert_eq!(signed_bend_deg(&one), vec![5.0]);
     }
 
     #[test]

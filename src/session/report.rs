@@ -507,6 +507,19 @@ fn model_at(c: &ModelCurve, t: f64) -> Option<(f64, bool)> {
     Some((w[0].bend_deg + f * (w[1].bend_deg - w[0].bend_deg), inside))
 }
 
+/// The rows with `bend_deg` signed as summary.csv counts it (a joint bending the other way
+/// from the base joint negative), for the charts of measured angles.
+fn signed_rows(rows: &[AngleRow]) -> Vec<AngleRow> {
+    let signed = crate::measure::angles::signed_bend_deg(rows);
+    rows.iter()
+        .zip(signed)
+        .map(|(r, deg)| AngleRow {
+            bend_deg: deg,
+            ..r.clone()
+        })
+        .collect()
+}
+
 /// The joint's measured rows (not failed, with a finite angle).
 fn measured_rows(rows: &[AngleRow], joint: usize) -> Vec<&AngleRow> {
     rows.iter()
@@ -716,7 +729,7 @@ fn fig_4_7(
     )
     .with_data("figure", "4.7")
     .with_data("dataset", &d.name);
-    let rows = read_angles(&o.stages[d.stage].dir.join("angles.csv"));
+    let rows = signed_rows(&read_angles(&o.stages[d.stage].dir.join("angles.csv")));
     for j in 1..=d.joints() {
         let m = measured_rows(&rows, j);
         if !m.is_empty() {
@@ -858,11 +871,13 @@ fn measured_chart(
         "tendon tension T (N)",
         "bend angle θ (°)",
     );
+    // Signed as summary.csv: a joint bending the other way from the base joint is negative.
+    let signed = signed_rows(rows);
     for j in 1..=joints {
         // ±1σ bars from bend_sigma_deg (a row without one gets a bar of zero length).
         chart = chart.with(measured_series(
             format!("joint {j} measured (±1σ)"),
-            &measured_rows(rows, j),
+            &measured_rows(&signed, j),
             j,
             j - 1,
         ));
