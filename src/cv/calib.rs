@@ -96,6 +96,7 @@ pub fn find_chessboard_corners_sb(
     if accuracy {
         flags |= calib3d::CALIB_CB_ACCURACY;
     }
+    super::fresh_rng();
     let found = calib3d::find_chessboard_corners_sb(&m, size(pattern), &mut corners, flags)
         .map_err(CvError::wrap("findChessboardCornersSB"))?;
     Ok(found.then(|| points_out(&corners)))

@@ -36,6 +36,17 @@ pub fn opencv_version() -> String {
     opencv::core::get_version_string().unwrap_or_else(|_| "unknown".into())
 }
 
+/// Resets the calling thread's OpenCV random-number generator (`cv::theRNG()`) to the state a
+/// new thread starts with. `findChessboardCornersSB` draws from it, so without this its corners
+/// depend on every earlier call in the same thread: a dataset measured after another in one
+/// `run` found a different set of pattern corners (248 instead of 247, the angles moving by up
+/// to 0.002°) than the same dataset measured alone, and the views a rayon worker had detected
+/// before changed the next one's. Called before each such detection, the result depends on the
+/// image only. (`cv::RNG(0)` is the default state 0xffffffff.)
+pub fn fresh_rng() {
+    let _ = opencv::core::set_rng_seed(0);
+}
+
 /// Limits OpenCV's own worker threads (0: OpenCV's default); for single-core timings.
 pub fn set_threads(n: i32) {
     let _ = opencv::core::set_num_threads(n);

@@ -35,6 +35,7 @@ pub fn find_seed_patch(
     let m = super::mat_from_gray(gray)?;
     let mut corners = Mat::default();
     let mut meta = Mat::default();
+    super::fresh_rng();
     let flags = if larger { calib3d::CALIB_CB_LARGER } else { 0 }
         | calib3d::CALIB_CB_EXHAUSTIVE
         | calib3d::CALIB_CB_ACCURACY;

@@ -8,7 +8,7 @@
 use super::curves::{self, CurveSet, CURVES_FILE};
 use super::default::{fingerprint, write_default_session, DefaultParams, DefaultScale};
 use super::error::SessionError;
-use super::record::{file_sha256, hash_tree, tool_version, StageRecord, StageStatus};
+use super::record::{build_id, file_sha256, hash_tree, tool_version, StageRecord, StageStatus};
 use super::spec::{DatasetEntry, SessionSpec};
 use crate::camera::calibfile::to_opencv_yaml;
 use crate::camera::{
@@ -181,6 +181,7 @@ pub fn run_stage(
     let mut record = StageRecord {
         stage: name.into(),
         tool: tool_version(),
+        build: build_id(),
         settings,
         inputs,
         outputs: BTreeMap::new(),
@@ -293,7 +294,7 @@ fn calibrate_body(
 /// The measure stage's body for one dataset.
 fn measure_body(
     ds_dir: &Path,
-    camera: Option<&CameraModel>,
+    camera: Option<(&CameraModel, &Path)>,
     settings: &MeasureSettings,
     keep_overlays: usize,
     out: &OutDir,
@@ -301,7 +302,7 @@ fn measure_body(
 ) -> Result<(StageStatus, Vec<String>), SessionError> {
     let read = |p: &Path| -> Result<CameraModel, String> {
         match camera {
-            Some(c) => Ok(*c),
+            Some((c, _)) => Ok(*c),
             None => read_calibration(p)
                 .map(|f| f.camera)
                 .map_err(|e| e.to_string()),
@@ -309,6 +310,18 @@ fn measure_body(
     };
     let (ds, problems) = check(ds_dir, read);
     let mut messages: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+    let mut own_differs = false;
+    let ds = ds.map(|mut ds| {
+        if let Some((session_camera, session_file)) = camera {
+            if let Some(m) = own_calibration_differs(&ds, session_camera, session_file) {
+                messages.push(m);
+                own_differs = true;
+            }
+            // Messages about the calibration name the file the frames are measured with.
+            ds.rig.calibration = session_file.to_path_buf();
+        }
+        ds
+    });
     let Some(ds) = ds else {
         if messages.is_empty() {
             messages.push(format!("{}: dataset cannot be measured", ds_dir.display()));
@@ -342,12 +355,50 @@ fn measure_body(
         ));
     }
     Ok((
-        if outcome.partial {
+        if outcome.partial || own_differs {
             StageStatus::Partial
         } else {
             StageStatus::Ok
         },
         messages,
+    ))
+}
+
+/// Largest difference (px, after the best small rotation, which a pattern's pose absorbs)
+/// between a dataset's own calibration and the session's over the image before the dataset is
+/// flagged as measured with another camera's calibration. Two calibrations of one camera from
+/// different photos differ by a few tenths of a pixel; a k₁ off by 0.04 at 1280 × 720 moves
+/// the corners by several pixels and biased a 6 mm joint's angle by up to 0.09° (7σ).
+const OWN_CALIBRATION_LIMIT_PX: f64 = 1.0;
+
+/// A warning when the calibration file `ds`'s rig.toml names can be read and differs from the
+/// session's by more than [`OWN_CALIBRATION_LIMIT_PX`]: the dataset is measured with the
+/// session's, which may not be its camera.
+fn own_calibration_differs(
+    ds: &crate::dataset::Dataset,
+    session: &CameraModel,
+    session_file: &Path,
+) -> Option<String> {
+    let own = read_calibration(&ds.rig.calibration).ok()?.camera;
+    let size_differs = (own.width_px, own.height_px) != (session.width_px, session.height_px);
+    let d = crate::camera::compare::projection_difference(&own, session, 32, 18, true);
+    let max_px = d.as_ref().map_or(f64::INFINITY, |d| d.max_px);
+    if !size_differs && max_px <= OWN_CALIBRATION_LIMIT_PX {
+        return None;
+    }
+    let how = if size_differs {
+        format!(
+            "is for {}×{} px, the session's for {}×{} px",
+            own.width_px, own.height_px, session.width_px, session.height_px
+        )
+    } else {
+        format!("differs from the session's by up to {max_px:.2} px over the image")
+    };
+    Some(format!(
+        "{}: camera.calibration {} {how} ({}); the frames are measured with the session's — if this dataset was photographed with another camera, lens or zoom, measure it on its own (`tendon-bench measure`) or give it a session of its own",
+        ds.root.join("rig.toml").display(),
+        ds.rig.calibration.display(),
+        session_file.display()
     ))
 }
 
@@ -450,21 +501,27 @@ pub fn load_multi(
     Ok((tables, notes))
 }
 
+/// The inputs of a model stage: each dataset's result file (by content) and what its rig.toml
+/// says the models need besides the angles (the joint length and the `[module]` geometry), so
+/// that editing rig.toml's geometry runs fit-modulus and validate again.
 fn inputs_of(files: &[StageInput]) -> BTreeMap<String, String> {
-    files
-        .iter()
-        .map(|i| {
-            let key = format!(
-                "{}/{}",
-                i.name,
-                i.path
-                    .file_name()
-                    .map(|f| f.to_string_lossy())
-                    .unwrap_or_default()
-            );
-            (key, file_sha256(&i.path).unwrap_or_default())
-        })
-        .collect()
+    let mut inputs = BTreeMap::new();
+    for i in files {
+        let key = format!(
+            "{}/{}",
+            i.name,
+            i.path
+                .file_name()
+                .map(|f| f.to_string_lossy())
+                .unwrap_or_default()
+        );
+        inputs.insert(key, file_sha256(&i.path).unwrap_or_default());
+        inputs.insert(
+            format!("{}/rig.toml: length and [module]", i.name),
+            format!("length_mm {:?}, {:?}", i.length_mm, i.module),
+        );
+    }
+    inputs
 }
 
 /// Opens `--out` through the output guard, with the session folder (and, once known, its
@@ -802,7 +859,16 @@ fn measure_stages<'a>(
         if let Some(h) = &camera_input {
             inputs.insert("calibrate/camera.yml".into(), h.clone());
         }
+        // The calibration file rig.toml names may lie outside the dataset folder (one file
+        // shared by a lab's datasets): its content is an input wherever it is.
+        if let Some(cal) = d.rig.as_ref().map(|r| &r.calibration) {
+            inputs.insert(
+                format!("{name}/rig.toml: camera.calibration = {}", cal.display()),
+                file_sha256(cal).unwrap_or_default(),
+            );
+        }
         let settings = settings.clone();
+        let camera_file = camera_file.clone();
         stages.push(Stage {
             name: format!("measure/{name}"),
             dir: o.out_dir.sub(&format!("measure/{name}"))?,
@@ -833,7 +899,7 @@ fn measure_stages<'a>(
                 // more to remove).
                 let r = measure_body(
                     dir,
-                    camera.as_ref(),
+                    camera.as_ref().map(|c| (c, camera_file.as_path())),
                     &settings,
                     spec.measure.overlays,
                     out,

@@ -39,6 +39,10 @@ pub struct StageRecord {
     pub stage: String,
     /// The tool that wrote the record (`tendon-bench <version>`).
     pub tool: String,
+    /// The build of the tool that wrote the record ([`build_id`]): a rebuilt binary (a changed
+    /// measurement or model) runs every stage again although its version number is the same.
+    #[serde(default)]
+    pub build: String,
     /// The settings that shape the outputs (any JSON value).
     pub settings: serde_json::Value,
     /// Input file (as given, or relative to the session) → SHA-256.
@@ -56,6 +60,20 @@ pub struct StageRecord {
 /// The tool's name and version, as recorded.
 pub fn tool_version() -> String {
     format!("tendon-bench {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// The running binary's SHA-256 (hex), computed once per process; the version and commit when
+/// the binary cannot be read. Any rebuild changes it, so a stage is never skipped on the
+/// strength of outputs an older build wrote.
+pub fn build_id() -> String {
+    static ID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    ID.get_or_init(|| {
+        std::env::current_exe()
+            .ok()
+            .and_then(|p| file_sha256(&p))
+            .unwrap_or_else(|| format!("{} {}", tool_version(), env!("TENDON_BENCH_GIT_COMMIT")))
+    })
+    .clone()
 }
 
 /// SHA-256 of a file, hex; `None` when unreadable.
@@ -101,6 +119,7 @@ impl StageRecord {
         settings: &serde_json::Value,
     ) -> bool {
         self.tool == tool_version()
+            && self.build == build_id()
             && &self.inputs == inputs
             && &self.settings == settings
             && self
@@ -139,6 +158,7 @@ mod tests {
         let mut r = StageRecord {
             stage: "t".into(),
             tool: tool_version(),
+            build: build_id(),
             settings: settings.clone(),
             inputs: inputs.clone(),
             outputs: BTreeMap::new(),

@@ -832,3 +832,97 @@ fn one_bad_frame_and_a_rig_of_its_own_geometry_complete_the_chain() {
     }
     assert!(checked >= 3, "{points}");
 }
+
+/// What the model stages and the measurement depend on beyond the dataset folders' files is an
+/// input of their run records: a calibration file rig.toml names outside the dataset folder
+/// (one file shared by a lab's datasets), and rig.toml's `[module]` geometry the models use.
+/// Before, a changed shared calibration left every stage skipped with the old angles (0.05°
+/// against truth kept where a fresh run gave 0.27°), and an edited tube diameter left
+/// fit-modulus's μ of the old geometry (25 % off) with status ok.
+#[test]
+fn a_shared_calibration_or_an_edited_module_geometry_runs_its_stages_again() {
+    let (out, code, _) = quick_run();
+    assert_eq!(*code, 0);
+    let root = test_output_dir("run_session").join("stale");
+    let _ = std::fs::remove_dir_all(&root);
+    let session = root.join("session");
+    std::fs::create_dir_all(&session).unwrap();
+    // No [calibration]: each dataset is measured with its rig's own file, here one file beside
+    // the datasets.
+    std::fs::write(session.join("session.toml"), "title = \"stale\"\n").unwrap();
+    for d in ["single-3mm", "single-6mm"] {
+        copy_dir(&out.join("session").join(d), &session.join(d));
+        std::fs::remove_file(session.join(d).join("camera.yml")).unwrap();
+        let rig = session.join(d).join("rig.toml");
+        let t = std::fs::read_to_string(&rig).unwrap();
+        std::fs::write(
+            &rig,
+            t.replace(
+                "calibration = \"camera.yml\"",
+                "calibration = \"../camera.yml\"",
+            ),
+        )
+        .unwrap();
+    }
+    let cam = session.join("camera.yml");
+    std::fs::copy(out.join("session/single-3mm/camera.yml"), &cam).unwrap();
+    let o = root.join("out");
+    let run = || {
+        let (code, stdout, stderr) = util::run(&[
+            "run",
+            "--session",
+            session.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+        ]);
+        assert!(code == 0 || code == 3, "{stdout}\n{stderr}");
+        let mut ran: Vec<String> = run_json(&o)["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["skipped"] == false)
+            .map(|s| s["stage"].as_str().unwrap().to_string())
+            .collect();
+        ran.sort();
+        ran
+    };
+    run();
+    assert_eq!(
+        run(),
+        Vec::<String>::new(),
+        "unchanged: every stage skipped"
+    );
+    // The shared calibration's focal length changes: both measurements and what follows run.
+    let t = std::fs::read_to_string(&cam).unwrap();
+    assert!(t.contains("[ 1152., 0.,"), "{t}");
+    std::fs::write(&cam, t.replace("[ 1152., 0.,", "[ 1150., 0.,")).unwrap();
+    let ran = run();
+    for s in [
+        "measure/single-3mm",
+        "measure/single-6mm",
+        "fit-modulus",
+        "validate",
+    ] {
+        assert!(ran.iter().any(|r| r == s), "{s} did not run: {ran:?}");
+    }
+    // The 6 mm module's tube is thicker: its measurement is unchanged (the rig file changed,
+    // so it runs, with the same angles) and the model stages run with the new geometry.
+    let before = std::fs::read(o.join("measure/single-6mm/angles.csv")).unwrap();
+    let rig = session.join("single-6mm/rig.toml");
+    let t = std::fs::read_to_string(&rig).unwrap();
+    std::fs::write(
+        &rig,
+        t.replace("tube_outer_diameter_mm = 4", "tube_outer_diameter_mm = 4.4"),
+    )
+    .unwrap();
+    let ran = run();
+    for s in ["fit-modulus", "validate"] {
+        assert!(ran.iter().any(|r| r == s), "{s} did not run: {ran:?}");
+    }
+    assert_eq!(
+        std::fs::read(o.join("measure/single-6mm/angles.csv")).unwrap(),
+        before
+    );
+    let geometry = std::fs::read_to_string(o.join("fit-modulus/module-geometry.csv")).unwrap();
+    assert!(geometry.contains("4.400"), "{geometry}");
+}

@@ -140,3 +140,33 @@ fn the_pattern_mapping_is_the_same_every_time() {
         assert_eq!(m.corners, maps[0].corners);
     }
 }
+
+/// The pattern mapping does not depend on what the process did before. OpenCV's
+/// `findChessboardCornersSB` draws from the calling thread's random-number generator; the full
+/// default session's 12 mm dataset, measured in one `run` after the 3 mm one, found 248 pattern
+/// corners instead of the 247 it finds alone, and its angles moved by up to 0.002°. Here the
+/// generator is left in other states before each search (as earlier searches leave it): the
+/// corners, pose and residual are the same to the bit.
+#[test]
+fn the_pattern_mapping_does_not_depend_on_earlier_searches() {
+    use tendon_bench::session::default::{default_datasets, DefaultParams, DefaultScale};
+    let tmp = tempfile::tempdir().unwrap();
+    let p = DefaultParams::new(DefaultScale::Full);
+    let mut d = default_datasets(&p)
+        .unwrap()
+        .into_iter()
+        .find(|d| d.name == "single-12mm")
+        .unwrap();
+    d.spec.frames.truncate(1);
+    let (ds, frames) = render(&d.spec, &tmp.path().join("d12"));
+    let gray = frames[0].gray().unwrap();
+    let find = || BoardMap::find(&gray, &ds.camera, &ds.rig.pattern).unwrap();
+    let first = find();
+    for seed in [1, 7, 1234, -5, 99999] {
+        opencv::core::set_rng_seed(seed).unwrap();
+        let m = find();
+        assert_eq!(m.corners, first.corners, "generator seeded {seed}");
+        assert_eq!(m.pose, first.pose, "generator seeded {seed}");
+        assert_eq!(m.residual_rms_px.to_bits(), first.residual_rms_px.to_bits());
+    }
+}
