@@ -926,3 +926,61 @@ fn a_shared_calibration_or_an_edited_module_geometry_runs_its_stages_again() {
     let geometry = std::fs::read_to_string(o.join("fit-modulus/module-geometry.csv")).unwrap();
     assert!(geometry.contains("4.400"), "{geometry}");
 }
+
+/// A dataset whose own calibration (the file its rig.toml names) is not the camera the session
+/// calibrated is flagged: its frames are measured with the session's calibration, which a
+/// k₁ off by 0.04 made biased by up to 7σ with status ok.
+#[test]
+fn a_dataset_with_another_cameras_calibration_is_flagged() {
+    let (out, code, _) = quick_run();
+    assert_eq!(*code, 0);
+    let root = test_output_dir("run_session").join("own-camera");
+    let _ = std::fs::remove_dir_all(&root);
+    let session = root.join("session");
+    std::fs::create_dir_all(&session).unwrap();
+    std::fs::copy(
+        out.join("session/session.toml"),
+        session.join("session.toml"),
+    )
+    .unwrap();
+    copy_dir(&out.join("session/calibration"), &session.join("calibration"));
+    for d in ["single-6mm", "single-9mm"] {
+        copy_dir(&out.join("session").join(d), &session.join(d));
+    }
+    let cam = session.join("single-9mm/camera.yml");
+    let t = std::fs::read_to_string(&cam).unwrap();
+    assert!(t.contains("[ -8.0000000000000002e-02,"), "{t}");
+    std::fs::write(
+        &cam,
+        t.replace("[ -8.0000000000000002e-02,", "[ -4.0000000000000001e-02,"),
+    )
+    .unwrap();
+    let o = root.join("out");
+    let (code, stdout, stderr) = util::run(&[
+        "run",
+        "--session",
+        session.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 3, "{stdout}\n{stderr}");
+    let run = run_json(&o);
+    let stage = |name: &str| {
+        run["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["stage"] == name)
+            .unwrap_or_else(|| panic!("no stage {name}"))
+            .clone()
+    };
+    assert_eq!(stage("measure/single-6mm")["status"], "ok");
+    let s9 = stage("measure/single-9mm");
+    assert_eq!(s9["status"], "partial", "{s9}");
+    let record = std::fs::read_to_string(o.join("measure/single-9mm/stage.json")).unwrap();
+    assert!(
+        record.contains("single-9mm/camera.yml differs from the session's by up to")
+            && record.contains("calibrate/camera.yml"),
+        "{record}"
+    );
+}
