@@ -5,7 +5,7 @@
 //! overwritten: an existing `session.toml` is kept, an existing dataset folder is refused.
 
 use super::recorder::DATASET_OWNER;
-use super::CaptureError;
+use super::{count, CaptureError};
 use crate::dataset::{parse_rig, MANIFEST_HEADER, NAMED_COLOURS};
 use crate::output::{OutDir, Policy};
 use std::fmt::Write as _;
@@ -26,7 +26,8 @@ pub struct InitOptions {
     pub pattern_square_mm: f64,
     /// Height of the marker plane above the pattern plane (mm; the module's radius), 0…100.
     pub marker_height_mm: f64,
-    /// A calibration file copied into the dataset as `camera.yml`.
+    /// A calibration file copied into the dataset as `camera.yml` (or `.xml`, `.json`, with
+    /// `.gz`: see [`camera_file_name`]).
     pub calibration: Option<PathBuf>,
     /// The calibration board of `calibration/` (inner corners "CxR", square mm), written into
     /// session.toml's `[calibration]` when given.
@@ -103,7 +104,11 @@ impl InitOptions {
             return Err(bad(
                 "--colours",
                 self.colours.join(","),
-                &format!("one colour per joint ({n})"),
+                &format!(
+                    "{} for {} (one colour per joint length)",
+                    count(self.colours.len() as u64, "colour"),
+                    count(n as u64, "joint")
+                ),
             ));
         }
         for (i, c) in self.colours.iter().enumerate() {
@@ -157,8 +162,40 @@ impl InitOptions {
     }
 }
 
-/// The commented rig.toml of `o`.
-pub fn rig_toml(o: &InitOptions) -> String {
+/// The colours of the joints when `--colours` is not given, base first.
+pub const DEFAULT_COLOURS: [&str; 3] = ["red", "green", "blue"];
+
+/// The name the calibration copied by `init` gets in the dataset, by its content's format:
+/// `camera.yml` (OpenCV or ROS YAML), `camera.xml` or `camera.json`, with `.gz` when the file is
+/// gzip-compressed. OpenCV and other tools choose the parser by the extension, so the copy is
+/// named for what it holds, whatever the source file was called.
+pub fn camera_file_name(bytes: &[u8]) -> String {
+    use std::io::Read as _;
+    let gz = bytes.starts_with(&[0x1f, 0x8b]);
+    let mut head = Vec::new();
+    if gz {
+        // The first bytes tell the format; a broken stream leaves what it gave.
+        let _ = flate2::read::MultiGzDecoder::new(bytes)
+            .take(4096)
+            .read_to_end(&mut head);
+    } else {
+        head.extend_from_slice(&bytes[..bytes.len().min(4096)]);
+    }
+    let text = String::from_utf8_lossy(&head);
+    let t = text.trim_start_matches('\u{feff}').trim_start();
+    let ext = if t.starts_with('<') {
+        "xml"
+    } else if t.starts_with('{') {
+        "json"
+    } else {
+        "yml"
+    };
+    format!("camera.{ext}{}", if gz { ".gz" } else { "" })
+}
+
+/// The commented rig.toml of `o`, naming `camera_file` (in the dataset folder) as the
+/// calibration.
+pub fn rig_toml(o: &InitOptions, camera_file: &str) -> String {
     let names: Vec<&str> = NAMED_COLOURS.iter().map(|(k, _)| *k).collect();
     let mut t = String::new();
     let _ = writeln!(t, "# rig.toml — how this bench dataset was set up. Units are in the key names (_mm: millimetres).");
@@ -175,7 +212,7 @@ pub fn rig_toml(o: &InitOptions) -> String {
     );
     let _ = writeln!(t, "marker_height_mm = {}          # marker plane above the pattern plane: the module's radius (mm); default 0\n", o.marker_height_mm);
     let _ = writeln!(t, "[camera]");
-    let _ = writeln!(t, "calibration = \"camera.yml\"      # OpenCV FileStorage or ROS camera_info file, relative to this file\n");
+    let _ = writeln!(t, "calibration = \"{camera_file}\"      # OpenCV FileStorage or ROS camera_info file, relative to this file\n");
     for (i, (l, c)) in o.lengths_mm.iter().zip(&o.colours).enumerate() {
         let _ = writeln!(
             t,
@@ -263,7 +300,7 @@ fn session_toml(o: &InitOptions) -> String {
     t
 }
 
-fn readme(o: &InitOptions, dir: &Path) -> String {
+fn readme(o: &InitOptions, dir: &Path, camera_file: &str) -> String {
     let d = dir.display();
     let ds = &o.dataset;
     format!(
@@ -271,7 +308,7 @@ fn readme(o: &InitOptions, dir: &Path) -> String {
          =================================\n\n\
          1. Calibrate the camera: photograph a checkerboard in 10–20 poses (tilted, near the corners),\n   \
             put the photos in {d}/calibration/, then\n     \
-            tendon-bench calibrate {d}/calibration --board 9x6 --square-mm 25 --out {d}/{ds}/camera.yml\n   \
+            tendon-bench calibrate {d}/calibration --board 9x6 --square-mm 25 --out {d}/{ds}/{camera_file}\n   \
             (and uncomment [calibration] in session.toml to recalibrate on every run).\n\
          2. Check {d}/{ds}/rig.toml: pattern, joint lengths and colours, module geometry.\n\
          3. Capture: hang each load and grab a frame, with the angles shown at once:\n     \
@@ -310,8 +347,11 @@ pub fn init(dir: &Path, o: &InitOptions) -> Result<InitOutcome, CaptureError> {
             dir.join(&o.dataset).display()
         )));
     }
+    let camera_file = calibration
+        .as_deref()
+        .map_or_else(|| "camera.yml".to_string(), camera_file_name);
     // Check the rig before writing anything.
-    let rig = rig_toml(o);
+    let rig = rig_toml(o, &camera_file);
     let rig_path = dir.join(&o.dataset).join("rig.toml");
     let (_, problems) = parse_rig(&rig_path, &rig);
     if let Some(p) = problems.iter().find(|p| !p.message.contains("calibration")) {
@@ -331,7 +371,7 @@ pub fn init(dir: &Path, o: &InitOptions) -> Result<InitOutcome, CaptureError> {
         ),
     ];
     if let Some(b) = calibration {
-        dataset_files.push(("camera.yml".into(), b));
+        dataset_files.push((camera_file.clone(), b));
     }
     let session_files: Vec<(String, Vec<u8>)> = vec![
         (
@@ -339,7 +379,10 @@ pub fn init(dir: &Path, o: &InitOptions) -> Result<InitOutcome, CaptureError> {
             b"Checkerboard photos for the camera calibration go here (see ../README.txt).\n"
                 .to_vec(),
         ),
-        ("README.txt".into(), readme(o, dir).into_bytes()),
+        (
+            "README.txt".into(),
+            readme(o, dir, &camera_file).into_bytes(),
+        ),
         ("session.toml".into(), session_toml(o).into_bytes()),
     ];
     let ds_out = OutDir::open(
@@ -369,11 +412,13 @@ pub fn init(dir: &Path, o: &InitOptions) -> Result<InitOutcome, CaptureError> {
 }
 
 /// The per-joint values of `init` as typed: `joints` (1–3), the length list (mm; one value
-/// for every joint or one per joint), the colour list and the pattern `CxR`; the rest as given.
+/// for every joint or one per joint), the colour list (one per joint; `None`: the first
+/// `joints` of [`DEFAULT_COLOURS`]) and the pattern `CxR`; the rest as given. A list whose
+/// count disagrees with `joints` is an error naming that list and its values.
 pub fn options_from_text(
     joints: usize,
     length_mm: &str,
-    colours: &str,
+    colours: Option<&str>,
     pattern: &str,
     rest: InitOptions,
 ) -> Result<InitOptions, CaptureError> {
@@ -391,14 +436,43 @@ pub fn options_from_text(
                 "a number or a comma list of numbers",
             )
         })?;
+    let disagrees = |name: &'static str, value: &str, n: usize, hint: &str| {
+        let values = count(n as u64, "value");
+        bad(
+            name,
+            value,
+            &format!("{values} but --joints is {joints} ({hint})"),
+        )
+    };
     if lengths.len() == 1 {
         lengths = vec![lengths[0]; joints];
+    } else if lengths.len() != joints {
+        return Err(disagrees(
+            "--length-mm",
+            length_mm,
+            lengths.len(),
+            "one length for every joint, or one per joint",
+        ));
     }
-    let colours = colours
-        .split(',')
-        .map(|c| c.trim().to_string())
-        .take(joints)
-        .collect();
+    let colours: Vec<String> = match colours {
+        Some(text) => {
+            let list: Vec<String> = text.split(',').map(|c| c.trim().to_string()).collect();
+            if list.len() != joints {
+                return Err(disagrees(
+                    "--colours",
+                    text,
+                    list.len(),
+                    "one colour per joint, base first",
+                ));
+            }
+            list
+        }
+        None => DEFAULT_COLOURS
+            .iter()
+            .take(joints)
+            .map(|c| c.to_string())
+            .collect(),
+    };
     let corners = pattern
         .split_once(['x', 'X'])
         .and_then(|(c, r)| Some([c.trim().parse().ok()?, r.trim().parse().ok()?]))
@@ -409,4 +483,92 @@ pub fn options_from_text(
         pattern_corners: corners,
         ..rest
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gz(bytes: &[u8]) -> Vec<u8> {
+        use std::io::Write as _;
+        let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        e.write_all(bytes).unwrap();
+        e.finish().unwrap()
+    }
+
+    #[test]
+    fn the_copied_calibration_is_named_by_its_format() {
+        let yml = b"%YAML:1.0\n---\nimage_width: 640\n";
+        let xml = b"\xef\xbb\xbf  <?xml version=\"1.0\"?>\n<opencv_storage>\n";
+        let json = b"\n{\n  \"image_width\": 640\n}\n";
+        let ros = b"image_width: 640\ndistortion_model: plumb_bob\n";
+        assert_eq!(camera_file_name(yml), "camera.yml");
+        assert_eq!(camera_file_name(xml), "camera.xml");
+        assert_eq!(camera_file_name(json), "camera.json");
+        assert_eq!(camera_file_name(ros), "camera.yml");
+        assert_eq!(camera_file_name(&gz(yml)), "camera.yml.gz");
+        assert_eq!(camera_file_name(&gz(xml)), "camera.xml.gz");
+        assert_eq!(camera_file_name(&gz(json)), "camera.json.gz");
+        let o = InitOptions::default();
+        assert!(rig_toml(&o, "camera.xml.gz").contains("calibration = \"camera.xml.gz\""));
+    }
+
+    fn text(
+        joints: usize,
+        length_mm: &str,
+        colours: Option<&str>,
+    ) -> Result<InitOptions, CaptureError> {
+        options_from_text(joints, length_mm, colours, "19x11", InitOptions::default())
+    }
+
+    #[test]
+    fn a_list_that_disagrees_with_joints_is_named_with_its_values() {
+        let e = text(3, "6,7", None).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "invalid parameter --length-mm = 6,7: 2 values but --joints is 3 (one length for every joint, or one per joint)"
+        );
+        let e = text(2, "6,7,8", Some("red,green,blue"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("invalid parameter --length-mm = 6,7,8: 3 values but --joints is 2"),
+            "{e}"
+        );
+        let e = text(2, "6", Some("red,green,blue"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "invalid parameter --colours = red,green,blue: 3 values but --joints is 2 (one colour per joint, base first)"
+        );
+        let e = text(2, "6", Some("red")).unwrap_err().to_string();
+        assert!(
+            e.starts_with("invalid parameter --colours = red: 1 value but --joints is 2"),
+            "{e}"
+        );
+        // One length for all joints; the default colours cut to the joints.
+        let o = text(2, "6", None).unwrap();
+        assert_eq!(o.lengths_mm, [6.0, 6.0]);
+        assert_eq!(o.colours, ["red", "green"]);
+        let o = text(3, "6,7,8", Some("cyan, red ,blue")).unwrap();
+        assert_eq!(o.lengths_mm, [6.0, 7.0, 8.0]);
+        assert_eq!(o.colours, ["cyan", "red", "blue"]);
+        // Options built directly: the count is named in words.
+        let o = InitOptions {
+            lengths_mm: vec![6.0, 7.0],
+            ..InitOptions::default()
+        };
+        assert_eq!(
+            o.validate().unwrap_err().to_string(),
+            "invalid parameter --colours = red: 1 colour for 2 joints (one colour per joint length)"
+        );
+    }
+
+    #[test]
+    fn counts_are_said_in_words() {
+        assert_eq!(count(0, "capture"), "0 captures");
+        assert_eq!(count(1, "capture"), "1 capture");
+        assert_eq!(count(2, "frame file"), "2 frame files");
+    }
 }

@@ -61,18 +61,35 @@ pub enum CaptureError {
     /// The pattern was not found on the reference frame, or no reference was set.
     #[error("pattern: {0}")]
     Pattern(String),
-    /// The plan or tension log cannot be used.
-    #[error("{0}")]
+    /// The plan or tension log cannot be used (the message names the file and line).
+    #[error(transparent)]
     Plan(#[from] plan::PlanError),
     /// A frame or the manifest could not be written.
     #[error("cannot write: {0}")]
     Write(String),
     /// Reading commands or writing to the terminal failed.
     #[error("terminal: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
     /// An input file (plan, log) could not be read.
     #[error(transparent)]
     Input(#[from] crate::input::InputError),
+}
+
+impl From<std::io::Error> for CaptureError {
+    // Not `#[from]`: that would make the error its own source, and the message would be
+    // printed twice in an error chain.
+    fn from(e: std::io::Error) -> Self {
+        CaptureError::Io(e)
+    }
+}
+
+/// `n` and `noun`, the noun plural unless `n` is 1: "1 capture", "2 captures".
+pub fn count(n: u64, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
 }
 
 /// When a plan row is captured from a camera.
@@ -92,24 +109,23 @@ pub fn set_reference(
     reference: Option<&Path>,
     out: &mut dyn Write,
 ) -> Result<Option<SourceFrame>, CaptureError> {
-    let (frame, first) = match reference {
+    let (frame, name, first) = match reference {
         Some(p) => {
             let bytes = std::fs::read(p)
                 .map_err(|e| CaptureError::Source(format!("{}: cannot read: {e}", p.display())))?;
             let f = crate::cv::imgproc::decode(&bytes)
                 .map_err(|e| CaptureError::Source(format!("{}: {e}", p.display())))?;
-            (f, None)
+            (f, p.display().to_string(), None)
         }
         None => {
             let first = source.next_frame()?.ok_or_else(|| {
                 CaptureError::Source(format!("{}: no frame to find the pattern on", source.name))
             })?;
-            rec.check_size(first.frame.width(), first.frame.height(), &source.name)?;
             let f = clone_frame(&first.frame)?;
-            (f, Some(first))
+            (f, first.name.clone(), Some(first))
         }
     };
-    let r = rec.set_reference(&frame)?;
+    let r = rec.set_reference(&frame, &name)?;
     writeln!(
         out,
         "pattern: {} corners, residual {:.3} px rms, {:.2} px/mm (found once, reused for every frame)",
@@ -141,7 +157,7 @@ fn grab_one(
     extra: &[(&str, String)],
     out: &mut dyn Write,
 ) -> Result<Captured, CaptureError> {
-    rec.check_size(f.frame.width(), f.frame.height(), "frame")?;
+    rec.check_size(f.frame.width(), f.frame.height(), &f.name)?;
     let original = f.original.as_ref().map(|(b, e)| (b.as_slice(), e.as_str()));
     let c = rec.grab(&f.frame, original, tension_n, case, extra)?;
     report(out, &c)?;
@@ -185,7 +201,8 @@ pub fn run_plan(
                         path: plan_file.to_path_buf(),
                         line: row.line,
                         message: format!(
-                            "time_s = {t} is beyond the video's end ({n} frames at {fps} frames/s = {:.3} s)",
+                            "time_s = {t} is beyond the video's end ({} at {fps} frames/s = {:.3} s)",
+                            count(n, "frame"),
                             n as f64 / fps
                         ),
                     }
@@ -242,10 +259,11 @@ pub fn run_plan(
         };
         let Some(f) = frame else {
             return Err(CaptureError::Source(format!(
-                "{}: the source ended before {}:{} (after {n} captures)",
+                "{}: the source ended before {}:{} (after {})",
                 source.name,
                 plan_file.display(),
-                row.line
+                row.line,
+                count(n as u64, "capture")
             )));
         };
         let extra = vec![("source_time_s", format!("{:.4}", f.time_s))];
@@ -451,6 +469,15 @@ pub struct CaptureOptions {
     pub force: bool,
 }
 
+/// What a capture did: the captures kept (the recorder holds them), and the error that stopped
+/// it after some frames had been written (they stay, each listed in the manifest).
+pub struct CaptureRun {
+    /// The dataset and this run's captures ([`Recorder::captured`]).
+    pub recorder: Recorder,
+    /// Why the capture stopped early, when it did after writing a frame.
+    pub stopped: Option<CaptureError>,
+}
+
 fn param(name: &'static str, value: f64, expected: &str) -> CaptureError {
     CaptureError::Parameter {
         name,
@@ -461,13 +488,14 @@ fn param(name: &'static str, value: f64, expected: &str) -> CaptureError {
 
 /// Checks the options, reads every input before touching the dataset, opens the dataset and
 /// the source, and runs the capture loop of the mode asked for (plan, tension log, or
-/// interactive on `input`), printing on `out`. Returns the recorder with every capture.
+/// interactive on `input`), printing on `out`. An error before any frame was kept is returned
+/// as such; one after is [`CaptureRun::stopped`], beside the frames captured.
 pub fn capture(
     o: &CaptureOptions,
     read_calibration: impl Fn(&Path) -> Result<crate::camera::CameraModel, String>,
     input: &mut dyn BufRead,
     out: &mut dyn Write,
-) -> Result<(usize, Recorder), CaptureError> {
+) -> Result<CaptureRun, CaptureError> {
     if !(o.settle_s.is_finite() && o.settle_s > 0.0 && o.settle_s <= 600.0) {
         return Err(param("--settle-s", o.settle_s, "(0, 600] s"));
     }
@@ -497,9 +525,18 @@ pub fn capture(
     let mut rec = Recorder::open(&o.dataset, settings, o.force, read_calibration)?;
     let mut source = Source::open(&spec, o.fps)?;
     let first = set_reference(&mut rec, &mut source, o.reference.as_deref(), out)?;
-    let n = if let Some((plan, p)) = &plan {
+    if let Some(f) = rec.unlisted_frames().first() {
+        let n = rec.unlisted_frames().len() as u64;
+        writeln!(
+            out,
+            "note: frames/ holds {} that manifest.csv does not list (e.g. {f}): kept; new frames are numbered from f{:04}",
+            count(n, "frame file"),
+            rec.next_number()
+        )?;
+    }
+    let ran = if let Some((plan, p)) = &plan {
         let trigger = o.interval_s.map_or(Trigger::Enter, Trigger::Interval);
-        run_plan(&mut rec, &mut source, first, plan, p, trigger, input, out)?
+        run_plan(&mut rec, &mut source, first, plan, p, trigger, input, out)
     } else if let Some((log, p)) = &log {
         run_log(
             &mut rec,
@@ -510,12 +547,22 @@ pub fn capture(
             o.settle_s,
             o.case,
             out,
-        )?
+        )
     } else {
         if !std::io::IsTerminal::is_terminal(&std::io::stdin()) {
             eprintln!("capture: reading commands from stdin (not a terminal)");
         }
-        run_interactive(&mut rec, &mut source, first, input, out)?
+        run_interactive(&mut rec, &mut source, first, input, out)
     };
-    Ok((n, rec))
+    match ran {
+        Ok(_) => Ok(CaptureRun {
+            recorder: rec,
+            stopped: None,
+        }),
+        Err(e) if !rec.captured().is_empty() => Ok(CaptureRun {
+            recorder: rec,
+            stopped: Some(e),
+        }),
+        Err(e) => Err(e),
+    }
 }

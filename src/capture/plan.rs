@@ -274,7 +274,10 @@ pub fn parse_log(path: &Path, text: &str) -> Result<Vec<LogSample>, PlanError> {
     if out.len() < 3 {
         return Err(PlanError::File {
             path: path.to_path_buf(),
-            message: format!("{} samples: a tension log needs at least 3", out.len()),
+            message: format!(
+                "{}: a tension log needs at least 3",
+                super::count(out.len() as u64, "sample")
+            ),
         });
     }
     Ok(out)

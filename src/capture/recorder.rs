@@ -79,6 +79,7 @@ pub struct Recorder {
     manifest: ManifestTable,
     setup: Option<Setup>,
     next_number: usize,
+    unlisted: Vec<String>,
     done: Vec<Captured>,
 }
 
@@ -127,10 +128,22 @@ impl Recorder {
                 man_path.display()
             )));
         }
-        let next_number = manifest
-            .frames()
+        // New frames are numbered after every frame the manifest lists and every `fNNNN` file
+        // in frames/ (a row dropped from the manifest by hand leaves its file behind; a file
+        // copied in by hand is not listed): a capture never writes over a frame file.
+        let listed = manifest.frames();
+        let on_disk = frame_files(&root.join(FRAMES_DIR));
+        let unlisted: Vec<String> = on_disk
             .iter()
-            .filter_map(|f| frame_number(f))
+            .filter(|name| frame_number(name).is_some())
+            .map(|name| format!("{FRAMES_DIR}/{name}"))
+            .filter(|rel| !listed.contains(&rel.as_str()))
+            .collect();
+        let next_number = listed
+            .iter()
+            .copied()
+            .chain(on_disk.iter().map(|f| f.as_str()))
+            .filter_map(frame_number)
             .max()
             .unwrap_or(0)
             + 1;
@@ -143,8 +156,25 @@ impl Recorder {
             manifest,
             setup: None,
             next_number,
+            unlisted,
             done: Vec::new(),
         })
+    }
+
+    /// Files in frames/ that the manifest did not list when the dataset was opened (kept;
+    /// new frames are numbered after them), relative to the dataset.
+    pub fn unlisted_frames(&self) -> &[String] {
+        &self.unlisted
+    }
+
+    /// The number the next capture's file gets (`frames/fNNNN.ext`), unless a file of that
+    /// name appears meanwhile.
+    pub fn next_number(&self) -> usize {
+        self.next_number
+    }
+
+    fn next_frame_name(&self, ext: &str) -> String {
+        format!("{FRAMES_DIR}/f{:04}.{ext}", self.next_number)
     }
 
     /// The calibration's camera.
@@ -152,21 +182,27 @@ impl Recorder {
         &self.camera
     }
 
-    /// Refuses a source whose frames differ in size from the calibration's.
-    pub fn check_size(&self, width: u32, height: u32, source: &str) -> Result<(), CaptureError> {
+    /// Refuses a frame whose size differs from the calibration's; `name` is the frame's file
+    /// or place in the source (for the message).
+    pub fn check_size(&self, width: u32, height: u32, name: &str) -> Result<(), CaptureError> {
         let (cw, ch) = (self.camera.width_px, self.camera.height_px);
         if (width, height) != (cw, ch) {
             return Err(CaptureError::Source(format!(
-                "{source}: frames are {width}×{height} px but the calibration {} is for {cw}×{ch} px: calibrate this camera at this resolution first",
+                "{name}: the frame is {width}×{height} px but the calibration {} is for {cw}×{ch} px: calibrate this camera at this resolution first",
                 self.rig.calibration.display()
             )));
         }
         Ok(())
     }
 
-    /// Finds the background pattern on `frame` once; later frames reuse it.
-    pub fn set_reference(&mut self, frame: &Frame) -> Result<BoardReport, CaptureError> {
-        self.check_size(frame.width(), frame.height(), "reference frame")?;
+    /// Finds the background pattern on `frame` (named `name` in messages) once; later frames
+    /// reuse it.
+    pub fn set_reference(
+        &mut self,
+        frame: &Frame,
+        name: &str,
+    ) -> Result<BoardReport, CaptureError> {
+        self.check_size(frame.width(), frame.height(), name)?;
         let gray = frame
             .gray()
             .map_err(|e| CaptureError::Source(e.to_string()))?;
@@ -186,8 +222,9 @@ impl Recorder {
         self.setup.is_some()
     }
 
-    /// Writes the frame (its original bytes when given, else PNG) and its manifest row, each
-    /// atomically, then measures it. `extra` cells go to further manifest columns.
+    /// Writes the frame (its original bytes when given, else PNG) under a new name and its
+    /// manifest row, each atomically, then measures it. `extra` cells go to further manifest
+    /// columns. An existing file is never replaced: its number is skipped.
     pub fn grab(
         &mut self,
         frame: &Frame,
@@ -208,7 +245,11 @@ impl Recorder {
                 "png".to_string(),
             ),
         };
-        let rel = format!("{FRAMES_DIR}/f{:04}.{ext}", self.next_number);
+        let mut rel = self.next_frame_name(&ext);
+        while self.dir.exists(&rel) || self.manifest.frames().contains(&rel.as_str()) {
+            self.next_number += 1;
+            rel = self.next_frame_name(&ext);
+        }
         self.dir
             .write(&rel, &bytes)
             .map_err(|e| CaptureError::Write(e.to_string()))?;
@@ -281,9 +322,48 @@ impl Recorder {
     }
 }
 
+/// The names of the files in `dir` (none when it is absent), sorted.
+fn frame_files(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .filter(|e| e.file_type().is_ok_and(|t| !t.is_dir()))
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
 /// The number of a frame named `frames/fNNNN.ext`.
 fn frame_number(rel: &str) -> Option<usize> {
     let name = rel.rsplit('/').next()?;
     let stem = name.split('.').next()?;
     stem.strip_prefix('f')?.parse().ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_numbers_are_read_from_fnnnn_names_only() {
+        assert_eq!(frame_number("frames/f0002.png"), Some(2));
+        assert_eq!(frame_number("f0117.jpg"), Some(117));
+        assert_eq!(frame_number("frames/f12345.png"), Some(12345));
+        assert_eq!(frame_number("frames/.f0003.png.tmp-77"), None);
+        assert_eq!(frame_number("frames/photo.png"), None);
+        assert_eq!(frame_number("frames/f0002-old.png"), None);
+    }
+
+    #[test]
+    fn frame_files_lists_the_files_of_a_folder_not_its_sub_folders() {
+        let t = tempfile::tempdir().unwrap();
+        assert!(frame_files(&t.path().join("absent")).is_empty());
+        std::fs::write(t.path().join("f0009.png"), b"x").unwrap();
+        std::fs::write(t.path().join("f0002.jpg"), b"x").unwrap();
+        std::fs::create_dir(t.path().join("f0050")).unwrap();
+        assert_eq!(frame_files(t.path()), ["f0002.jpg", "f0009.png"]);
+    }
 }

@@ -82,6 +82,9 @@ pub struct SourceFrame {
     pub time_s: f64,
     /// The file's own bytes and extension (image sequences), kept untouched in the dataset.
     pub original: Option<(Vec<u8>, String)>,
+    /// Where the frame came from, for messages: the image file of a sequence, the video and
+    /// the frame's number and time, or the camera.
+    pub name: String,
 }
 
 enum Inner {
@@ -212,6 +215,7 @@ impl Source {
                     index,
                     time_s: t0.elapsed().as_secs_f64(),
                     original: None,
+                    name: self.name.clone(),
                 })
             }
             Inner::Video(v) => v.read().map_err(cv)?.map(|frame| SourceFrame {
@@ -219,6 +223,11 @@ impl Source {
                 index,
                 time_s: index as f64 / self.fps,
                 original: None,
+                name: format!(
+                    "{} frame {index} (t = {:.3} s)",
+                    self.name,
+                    index as f64 / self.fps
+                ),
             }),
             Inner::Sequence {
                 pattern,
@@ -242,12 +251,14 @@ impl Source {
                     .map(|e| e.to_string_lossy().to_lowercase())
                     .unwrap_or_else(|| "png".into());
                 *next += 1;
+                let name = p.display().to_string();
                 *path = Some(p);
                 Some(SourceFrame {
                     frame,
                     index,
                     time_s: index as f64 / self.fps,
                     original: Some((bytes, ext)),
+                    name,
                 })
             }
         };

@@ -5,7 +5,7 @@ use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use tendon_bench::capture::init::{init, options_from_text, InitOptions};
-use tendon_bench::capture::{capture, CaptureOptions};
+use tendon_bench::capture::{capture, count, CaptureOptions};
 
 /// Write a session skeleton to edit: session.toml, a dataset folder with a commented rig.toml
 /// and an empty manifest.csv, calibration/, README.txt with the next steps. Never overwrites.
@@ -22,9 +22,10 @@ pub struct InitArgs {
     /// Joint length(s) (mm): one for all joints or one per joint, base first.
     #[arg(long, default_value = "6")]
     pub length_mm: String,
-    /// Marker colours, base first (red, orange, yellow, green, cyan, blue, magenta).
-    #[arg(long, default_value = "red,green,blue")]
-    pub colours: String,
+    /// Marker colours, one per joint, base first (red, orange, yellow, green, cyan, blue,
+    /// magenta) [default: the first --joints of red,green,blue].
+    #[arg(long)]
+    pub colours: Option<String>,
     /// Background pattern: inner corners, columns x rows.
     #[arg(long, default_value = "19x11")]
     pub pattern: String,
@@ -34,7 +35,8 @@ pub struct InitArgs {
     /// Marker plane above the pattern plane: the module's radius (mm).
     #[arg(long, default_value_t = 2.0)]
     pub marker_height_mm: f64,
-    /// A calibration file (OpenCV or ROS) to copy into the dataset as camera.yml.
+    /// A calibration file (OpenCV or ROS) to copy into the dataset as camera.yml (camera.xml,
+    /// camera.json, with .gz when compressed: named by its format, which OpenCV goes by).
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// Calibration board of calibration/ (inner corners CxR), written into session.toml.
@@ -54,7 +56,13 @@ pub fn run_init(a: InitArgs) -> Result<ExitStatus> {
         board: a.board.map(|b| (b, a.board_square_mm)),
         ..InitOptions::default()
     };
-    let o = options_from_text(a.joints, &a.length_mm, &a.colours, &a.pattern, rest)?;
+    let o = options_from_text(
+        a.joints,
+        &a.length_mm,
+        a.colours.as_deref(),
+        &a.pattern,
+        rest,
+    )?;
     let r = init(&a.dir, &o)?;
     r.lines(&a.dir).iter().for_each(|l| println!("{l}"));
     Ok(ExitStatus::Success)
@@ -96,7 +104,9 @@ pub struct CaptureArgs {
     /// Find the pattern on this image instead of the source's first frame.
     #[arg(long)]
     pub reference: Option<PathBuf>,
-    /// Let capture rewrite a manifest.csv that was written by hand.
+    /// Let capture rewrite a manifest.csv that was written by hand (adding its rows). Frame
+    /// files are never replaced, with or without --force: new frames are numbered after every
+    /// frame on disk and in the manifest.
     #[arg(long)]
     pub force: bool,
 }
@@ -115,10 +125,23 @@ pub fn run_capture(a: CaptureArgs) -> Result<ExitStatus> {
         force: a.force,
     };
     let (mut input, mut out) = (std::io::stdin().lock(), std::io::stdout().lock());
-    let (n, rec) = capture(&o, tendon_bench::camera::read_camera, &mut input, &mut out)?;
-    let flagged = rec.captured().iter().filter(|c| !c.ok()).count();
+    let run = capture(&o, tendon_bench::camera::read_camera, &mut input, &mut out)?;
+    drop(out);
+    let done = run.recorder.captured();
+    let n = done.len() as u64;
+    let flagged = done.iter().filter(|c| !c.ok()).count();
+    if let Some(e) = run.stopped {
+        eprintln!("error: {:#}", anyhow::Error::from(e));
+        eprintln!(
+            "capture stopped after writing {} into {} (listed in manifest.csv; {flagged} flagged or failed)",
+            count(n, "frame"),
+            o.dataset.display()
+        );
+        return Ok(ExitStatus::Partial);
+    }
     eprintln!(
-        "captured {n} frame(s) into {} ({flagged} flagged or failed)",
+        "captured {} into {} ({flagged} flagged or failed)",
+        count(n, "frame"),
         o.dataset.display()
     );
     Ok(ExitStatus::partial_if(flagged > 0))

@@ -547,6 +547,7 @@ fn bad_capture_inputs_are_named_and_nothing_is_half_written() {
         let (code, out, err) = run(&a);
         assert_eq!(code, 1, "{a:?}: {out}\n{err}");
         assert!(err.contains(needle), "{a:?}: {err}");
+        assert_eq!(err.matches(needle).count(), 1, "{a:?}: said once: {err}");
         assert_eq!(
             std::fs::read(ds.join("manifest.csv")).unwrap(),
             before,
@@ -565,6 +566,262 @@ fn bad_capture_inputs_are_named_and_nothing_is_half_written() {
         "--source",
         big.join("%04d.png").to_str().unwrap(),
     ]);
-    assert_eq!(code, 1);
-    assert!(err.contains("480×270") && err.contains("960×540"), "{err}");
+    assert_eq!(code, 1, "{err}");
+    let first = big.join("0001.png");
+    assert!(
+        err.contains(&format!("{}: the frame is 480×270 px", first.display()))
+            && err.contains("is for 960×540 px"),
+        "{err}"
+    );
+    assert!(!ds.join("frames").exists(), "nothing written");
+}
+
+/// `capture DS --source SEQ --plan PLAN [extra…]`: (exit code, stdout, stderr).
+fn capture_plan(ds: &Path, seq: &str, plan: &Path, extra: &[&str]) -> (i32, String, String) {
+    let mut a = vec![
+        "capture",
+        ds.to_str().unwrap(),
+        "--source",
+        seq,
+        "--plan",
+        plan.to_str().unwrap(),
+    ];
+    a.extend_from_slice(extra);
+    run(&a)
+}
+
+fn manifest_frames(ds: &Path) -> Vec<String> {
+    manifest(ds).iter().map(|r| r["frame"].clone()).collect()
+}
+
+fn frame_files(ds: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(ds.join("frames"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn capture_never_replaces_a_frame_file_the_manifest_does_not_list() {
+    let t = tempfile::tempdir().unwrap();
+    let fr = frames();
+    let seq = sequence(t.path());
+    let plan3 = t.path().join("plan3.csv");
+    write_plan(&plan3, &[(2.98, 1, None), (3.47, 1, None), (3.96, 1, None)]);
+    let plan1 = t.path().join("plan1.csv");
+    write_plan(&plan1, &[(5.0, 1, None)]);
+
+    // Rows dropped from the manifest by hand: their files stay and keep their bytes.
+    let s = init_session(t.path());
+    let ds = s.join("module-1");
+    let (code, out, err) = capture_plan(&ds, &seq, &plan3, &[]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    std::fs::write(
+        ds.join("manifest.csv"),
+        "frame,tension_n,case,source_time_s\nframes/f0001.jpg,2.98,1,0.0000\n",
+    )
+    .unwrap();
+    let (code, out, err) = capture_plan(&ds, &seq, &plan1, &[]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(
+        out.contains("note: frames/ holds 2 frame files that manifest.csv does not list (e.g. frames/f0002.jpg): kept; new frames are numbered from f0004"),
+        "{out}"
+    );
+    assert_eq!(
+        manifest_frames(&ds),
+        ["frames/f0001.jpg", "frames/f0004.jpg"]
+    );
+    assert_eq!(manifest(&ds)[1]["tension_n"], "5");
+    for (name, src) in [("f0002.jpg", 1), ("f0003.jpg", 2), ("f0004.jpg", 0)] {
+        assert_eq!(
+            std::fs::read(ds.join("frames").join(name)).unwrap(),
+            std::fs::read(&fr[src].0).unwrap(),
+            "{name}"
+        );
+    }
+
+    // A photo put into frames/ by hand, without and with --force: never replaced.
+    let t2 = tempfile::tempdir().unwrap();
+    let s = init_session(t2.path());
+    let ds = s.join("module-1");
+    std::fs::create_dir_all(ds.join("frames")).unwrap();
+    let photo = b"a lab photo, not written by tendon-bench".to_vec();
+    std::fs::write(ds.join("frames/f0001.jpg"), &photo).unwrap();
+    let (code, out, err) = capture_plan(&ds, &seq, &plan1, &[]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert_eq!(manifest_frames(&ds), ["frames/f0002.jpg"]);
+    let (code, out, err) = capture_plan(&ds, &seq, &plan1, &["--force"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert_eq!(
+        manifest_frames(&ds),
+        ["frames/f0002.jpg", "frames/f0003.jpg"]
+    );
+    assert_eq!(std::fs::read(ds.join("frames/f0001.jpg")).unwrap(), photo);
+    assert_eq!(frame_files(&ds), ["f0001.jpg", "f0002.jpg", "f0003.jpg"]);
+}
+
+#[test]
+fn a_capture_stopped_after_some_frames_exits_3_and_lists_every_frame_written() {
+    let t = tempfile::tempdir().unwrap();
+    let fr = frames();
+    let plan = t.path().join("plan.csv");
+    write_plan(&plan, &[(2.98, 1, None), (3.47, 1, None), (3.96, 1, None)]);
+
+    // The second image of the sequence has another size: named, and the first frame kept.
+    let s = init_session(t.path());
+    let ds = s.join("module-1");
+    let seqm = t.path().join("seqm");
+    std::fs::create_dir_all(&seqm).unwrap();
+    std::fs::copy(&fr[0].0, seqm.join("0001.png")).unwrap();
+    let small = image::imageops::resize(
+        &load_rgb(&fr[1].0),
+        640,
+        480,
+        image::imageops::FilterType::Triangle,
+    );
+    small.save(seqm.join("0002.png")).unwrap();
+    let seq = seqm.join("%04d.png").to_string_lossy().into_owned();
+    let (code, out, err) = capture_plan(&ds, &seq, &plan, &[]);
+    assert_eq!(code, 3, "{out}\n{err}");
+    let bad = seqm.join("0002.png");
+    assert!(
+        err.contains(&format!(
+            "error: {}: the frame is 640×480 px but the calibration",
+            bad.display()
+        )) && err.contains("is for 960×540 px"),
+        "{err}"
+    );
+    assert!(
+        err.contains("capture stopped after writing 1 frame into"),
+        "{err}"
+    );
+    assert_eq!(manifest_frames(&ds), ["frames/f0001.png"]);
+    assert_eq!(frame_files(&ds), ["f0001.png"]);
+    let (code, out, err) = run(&["dataset", "check", ds.to_str().unwrap(), "--decode"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+
+    // The sequence ends before the plan: the frames taken stay, the count said in words.
+    let t2 = tempfile::tempdir().unwrap();
+    let s = init_session(t2.path());
+    let ds = s.join("module-1");
+    let one = t2.path().join("one");
+    std::fs::create_dir_all(&one).unwrap();
+    std::fs::copy(&fr[0].0, one.join("0001.jpg")).unwrap();
+    let seq = one.join("%04d.jpg").to_string_lossy().into_owned();
+    let (code, out, err) = capture_plan(&ds, &seq, &plan, &[]);
+    assert_eq!(code, 3, "{out}\n{err}");
+    assert!(
+        err.contains(&format!(
+            "the source ended before {}:3 (after 1 capture)",
+            plan.display()
+        )),
+        "{err}"
+    );
+    assert_eq!(manifest_frames(&ds), ["frames/f0001.jpg"]);
+    assert_eq!(frame_files(&ds), ["f0001.jpg"]);
+}
+
+#[test]
+fn init_names_the_list_that_disagrees_with_joints_and_writes_nothing() {
+    let t = tempfile::tempdir().unwrap();
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["--joints", "3", "--length-mm", "6,7"],
+            "invalid parameter --length-mm = 6,7: 2 values but --joints is 3",
+        ),
+        (
+            &[
+                "--joints",
+                "2",
+                "--length-mm",
+                "6,7,8",
+                "--colours",
+                "red,green,blue",
+            ],
+            "invalid parameter --length-mm = 6,7,8: 3 values but --joints is 2",
+        ),
+        (
+            &["--joints", "2", "--colours", "red,green,blue"],
+            "invalid parameter --colours = red,green,blue: 3 values but --joints is 2",
+        ),
+        (
+            &["--joints", "2", "--colours", "red"],
+            "invalid parameter --colours = red: 1 value but --joints is 2",
+        ),
+    ];
+    for (i, (args, needle)) in cases.iter().enumerate() {
+        let dir = t.path().join(format!("s{i}"));
+        let mut a = vec!["init", dir.to_str().unwrap()];
+        a.extend_from_slice(args);
+        let (code, out, err) = run(&a);
+        assert_eq!(code, 1, "{a:?}: {out}\n{err}");
+        assert!(err.contains(needle), "{a:?}: {err}");
+        assert!(!dir.exists(), "{a:?} wrote {}", dir.display());
+    }
+    // Without --colours, the joints take the first of red, green, blue.
+    let dir = t.path().join("ok");
+    let (code, out, err) = run(&[
+        "init",
+        dir.to_str().unwrap(),
+        "--joints",
+        "2",
+        "--length-mm",
+        "6,7",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let rig = std::fs::read_to_string(dir.join("module-1/rig.toml")).unwrap();
+    let colours: Vec<&str> = rig
+        .lines()
+        .filter_map(|l| l.strip_prefix("colour = \""))
+        .map(|l| l.split('"').next().unwrap())
+        .collect();
+    assert_eq!(colours, ["red", "green"]);
+}
+
+#[test]
+fn init_keeps_the_calibration_format_in_the_copied_file_name() {
+    let t = tempfile::tempdir().unwrap();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/calib_fixtures/opencv-files");
+    for (src, name, size) in [
+        ("left.yml.gz", "camera.yml.gz", (640, 480)),
+        ("left.xml", "camera.xml", (640, 480)),
+        ("left.json", "camera.json", (640, 480)),
+        ("fisheye-ros.yaml", "camera.yml", (1280, 960)),
+    ] {
+        let dir = t.path().join(src);
+        let cal = fixtures.join(src);
+        let (code, out, err) = run(&[
+            "init",
+            dir.to_str().unwrap(),
+            "--calibration",
+            cal.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{src}: {out}\n{err}");
+        let ds = dir.join("module-1");
+        assert_eq!(
+            std::fs::read(ds.join(name)).unwrap(),
+            std::fs::read(&cal).unwrap(),
+            "{src}: copied byte for byte as {name}"
+        );
+        if name != "camera.yml" {
+            assert!(!ds.join("camera.yml").exists(), "{src}");
+        }
+        let rig_path = ds.join("rig.toml");
+        let (rig, problems) = tendon_bench::dataset::parse_rig(
+            &rig_path,
+            &std::fs::read_to_string(&rig_path).unwrap(),
+        );
+        assert!(problems.is_empty(), "{src}: {problems:?}");
+        let rig = rig.unwrap();
+        assert_eq!(rig.calibration, ds.join(name), "{src}");
+        let cam = tendon_bench::camera::read_camera(&rig.calibration).unwrap();
+        assert_eq!((cam.width_px, cam.height_px), size, "{src}");
+        let readme = std::fs::read_to_string(dir.join("README.txt")).unwrap();
+        assert!(
+            readme.contains(&format!("--out {}", ds.join(name).display())),
+            "{src}: {readme}"
+        );
+    }
 }
