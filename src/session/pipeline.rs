@@ -472,16 +472,27 @@ pub fn module_spec(inputs: &[&StageInput]) -> InversionModel {
 }
 
 /// Reads the single-module points of `inputs` (failed rows skipped and listed), each with its
-/// dataset's module geometry.
+/// dataset's module geometry. A dataset whose table cannot be used (every joint failed) is left
+/// out with a note, so that one bad dataset does not stop the fit of the others; an error only
+/// when no dataset gives a point.
 pub fn load_single(inputs: &[StageInput]) -> Result<(Vec<SinglePoint>, Vec<String>), SessionError> {
     let mut pts = Vec::new();
     let mut skipped = Vec::new();
+    let mut errors = Vec::new();
     for i in inputs {
-        let (mut v, s) = read_single(&i.path, Some(i.length_mm)).map_err(|e| e.to_string())?;
-        set_module(&mut v, i.module);
-        pts.extend(v);
-        skipped.extend(s);
+        match read_single(&i.path, Some(i.length_mm)) {
+            Ok((mut v, s)) => {
+                set_module(&mut v, i.module);
+                pts.extend(v);
+                skipped.extend(s);
+            }
+            Err(e) => errors.push(format!("dataset {} left out: {e}", i.name)),
+        }
     }
+    if pts.is_empty() && !errors.is_empty() {
+        return Err(errors.join("; ").into());
+    }
+    skipped.extend(errors);
     Ok((pts, skipped))
 }
 
@@ -493,10 +504,15 @@ pub fn load_multi(
     let mut tables = Vec::new();
     let mut notes = Vec::new();
     for i in inputs {
-        let (mut t, n) = read_multi_noted(&i.path, Some(i.length_mm)).map_err(|e| e.to_string())?;
-        t.name = i.name.clone();
-        tables.push(t.with_module(i.module));
-        notes.extend(n);
+        // A table with no complete row (every frame of a case failed) is left out with a note.
+        match read_multi_noted(&i.path, Some(i.length_mm)) {
+            Ok((mut t, n)) => {
+                t.name = i.name.clone();
+                tables.push(t.with_module(i.module));
+                notes.extend(n);
+            }
+            Err(e) => notes.push(format!("dataset {} left out: {e}", i.name)),
+        }
     }
     Ok((tables, notes))
 }
@@ -973,7 +989,10 @@ fn quasi_static_curves(
 ) -> Result<CurveSet, SessionError> {
     let mut set = CurveSet::default();
     for input in singles {
-        let (pts, _) = load_single(std::slice::from_ref(input))?;
+        // A dataset left out of the fit (no usable row) gets no curve.
+        let Ok((pts, _)) = load_single(std::slice::from_ref(input)) else {
+            continue;
+        };
         let measured = pts
             .iter()
             .map(|p| p.bend_deg)

@@ -574,6 +574,12 @@ fn bad_inputs_are_reported_and_the_other_datasets_still_run() {
     copy_dir(&out.join("session/single-6mm"), &session.join("good"));
     std::fs::create_dir_all(session.join("empty")).unwrap();
     copy_dir(&out.join("session/single-3mm"), &session.join("bad-rig"));
+    // Every joint of this one fails (its rig names a colour the marker is not): the fit goes
+    // on with the good dataset and says which was left out.
+    copy_dir(&out.join("session/single-9mm"), &session.join("no-marker"));
+    let rig = session.join("no-marker/rig.toml");
+    let t = std::fs::read_to_string(&rig).unwrap();
+    std::fs::write(&rig, t.replace("colour = \"red\"", "colour = \"blue\"")).unwrap();
     let rig = session.join("bad-rig/rig.toml");
     let t = std::fs::read_to_string(&rig).unwrap();
     std::fs::write(
@@ -608,6 +614,14 @@ fn bad_inputs_are_reported_and_the_other_datasets_still_run() {
     assert_eq!(status("measure/good"), "ok");
     assert_eq!(status("measure/empty"), "failed");
     assert_eq!(status("measure/bad-rig"), "failed");
+    assert_eq!(status("measure/no-marker"), "partial");
+    assert_eq!(status("fit-modulus"), "partial");
+    let fit = std::fs::read_to_string(o.join("fit-modulus/stage.json")).unwrap();
+    assert!(
+        fit.contains("dataset no-marker left out") && fit.contains("no usable data rows"),
+        "{fit}"
+    );
+    assert!(o.join("fit-modulus/module-geometry.csv").is_file());
     assert!(o.join("measure/good/angles.csv").is_file());
     let md = std::fs::read_to_string(o.join("report.md")).unwrap();
     assert!(md.contains("no calibration photos"), "{md}");
@@ -943,7 +957,10 @@ fn a_dataset_with_another_cameras_calibration_is_flagged() {
         session.join("session.toml"),
     )
     .unwrap();
-    copy_dir(&out.join("session/calibration"), &session.join("calibration"));
+    copy_dir(
+        &out.join("session/calibration"),
+        &session.join("calibration"),
+    );
     for d in ["single-6mm", "single-9mm"] {
         copy_dir(&out.join("session").join(d), &session.join(d));
     }
