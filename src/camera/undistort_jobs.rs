@@ -37,7 +37,7 @@ pub enum JobsError {
     #[error("{0}: no image files (.jpg, .png, …) in the folder")]
     NoImages(String),
     /// The single output is refused by the output guard.
-    #[error("{0} (the output may not be the input file or the calibration)")]
+    #[error("{0} (the output may not be the input image, its folder or the calibration)")]
     Refused(GuardError),
     /// The output folder is refused by the output guard.
     #[error(transparent)]
@@ -127,7 +127,12 @@ pub fn plan(input: &Path, output: &Path, calib: &Path, force: bool) -> Result<Jo
             Some(name) if output.is_dir() => output.join(name),
             _ => output.to_path_buf(),
         };
-        check_file_output(&out, &[input, calib]).map_err(JobsError::Refused)?;
+        // The image's folder is an input too (a folder of frames): nothing is written there.
+        let folder = match input.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        check_file_output(&out, &[input, calib, folder]).map_err(JobsError::Refused)?;
         vec![(input.to_path_buf(), out)]
     } else {
         return Err(JobsError::NoInput(input.display().to_string()));
@@ -190,6 +195,39 @@ pub fn run_jobs(
             run_one(i, o, cam, new_k, calib, jobs.folder.as_ref()).map_err(|e| chain(e.as_ref()))
         })
         .collect()
+}
+
+/// The camera of the undistorted images: the output camera matrix `new_k` (the calibrated K,
+/// or getOptimalNewCameraMatrix's with `--alpha`), no distortion, the same image size.
+pub fn output_camera(cam: &CameraModel, new_k: &Matrix3<f64>) -> CameraModel {
+    CameraModel {
+        fx_px: new_k[(0, 0)],
+        fy_px: new_k[(1, 1)],
+        cx_px: new_k[(0, 2)],
+        cy_px: new_k[(1, 2)],
+        skew_px: new_k[(0, 1)],
+        distortion: super::Distortion::default(),
+        ..*cam
+    }
+}
+
+/// File name of the undistorted images' calibration in a folder run's output folder.
+pub const OUTPUT_CALIBRATION: &str = "camera.yml";
+
+/// Writes the undistorted images' calibration ([`output_camera`]) into a folder run's output
+/// folder as [`OUTPUT_CALIBRATION`]; nothing for a single image. Returns the path written.
+pub fn write_output_calibration(
+    jobs: &Jobs,
+    cam: &CameraModel,
+    new_k: &Matrix3<f64>,
+) -> Result<Option<PathBuf>, crate::output::OutputError> {
+    let Some(dir) = &jobs.folder else {
+        return Ok(None);
+    };
+    let file = super::calibfile::CalibrationFile::from_camera(output_camera(cam, new_k));
+    let yaml = super::calibfile::to_opencv_yaml(&file);
+    dir.write(OUTPUT_CALIBRATION, yaml.as_bytes())?;
+    Ok(Some(dir.dir().join(OUTPUT_CALIBRATION)))
 }
 
 /// The `input,output,status` table of a run (`ok` or `failed: why`).

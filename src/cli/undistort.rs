@@ -12,7 +12,9 @@ use tendon_bench::camera::undistort_jobs;
 /// Undistort an image, or every image of a folder, with a calibration file.
 ///
 /// A single image goes to <OUT> (a file, or an existing folder to put it in); a folder goes to
-/// the folder <OUT> (created), same file names. Nothing is written into the input folder.
+/// the folder <OUT> (created), same file names, with camera.yml: the undistorted images'
+/// calibration (the output camera matrix, no distortion), which is also printed. Nothing is
+/// written into the input folder (for a single image: its folder).
 #[derive(Debug, Args)]
 pub struct UndistortArgs {
     /// Calibration file (OpenCV FileStorage YAML, XML, JSON or .gz, or ROS camera_info YAML;
@@ -60,6 +62,20 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     print_table(a.format.format, &t, &[])?;
     let n = jobs.pairs.len();
     eprintln!("undistorted {} of {n} images", n - failed);
+    // The output images follow the output camera matrix without distortion: say which, and
+    // write it beside a folder's images, so that whoever measures on them need not guess it.
+    let out_cam = undistort_jobs::output_camera(&cam, &new_k);
+    let written = undistort_jobs::write_output_calibration(&jobs, &cam, &new_k)?;
+    eprintln!(
+        "output images' camera: fx {:.3} fy {:.3} cx {:.3} cy {:.3} px, no distortion{}",
+        out_cam.fx_px,
+        out_cam.fy_px,
+        out_cam.cx_px,
+        out_cam.cy_px,
+        written
+            .map(|p| format!(" (written to {})", p.display()))
+            .unwrap_or_default()
+    );
     if failed == n {
         bail!("no image was undistorted");
     }

@@ -64,7 +64,8 @@ pub enum GuardError {
     },
     /// The output lies inside (or is) an input.
     #[error(
-        "output {out} lies inside the input folder {input} (resolved: {resolved}): tendon-bench never writes into its inputs — choose another output folder"
+        "output {out} {} {input} (resolved: {resolved}): tendon-bench never writes into its inputs — choose another output folder",
+        inside(input)
     )]
     InsideInput {
         /// The output folder or file, as given.
@@ -755,6 +756,15 @@ fn check_overlap(out: &Path, root: &Path, inputs: &[&Path]) -> Result<(), GuardE
         }
     }
     Ok(())
+}
+
+/// How an output relates to the input it is refused for: a file input is the output itself.
+fn inside(input: &Path) -> &'static str {
+    if input.is_file() {
+        "is the input file"
+    } else {
+        "lies inside the input folder"
+    }
 }
 
 /// Refuses a single output file `out` that is, or lies inside, one of `inputs` (resolved).

@@ -61,6 +61,10 @@ fn undistorted_images_match_the_ideal_camera() {
             && err.contains("is for 320×240 px"),
         "{err}"
     );
+    // The undistorted images' calibration: the calibrated K (no --alpha), no distortion.
+    let written = tendon_bench::camera::read_calibration(&out.join("camera.yml")).unwrap();
+    assert_eq!(written.camera, ideal);
+    assert!(err.contains("output images' camera: fx"), "{err}");
     let got = image::open(out.join("a.png")).unwrap().into_luma8();
     // Mean absolute difference over the interior (bilinear resampling blurs edges a little).
     let mad = |a: &image::GrayImage, b: &image::GrayImage| {
@@ -113,6 +117,46 @@ fn undistorted_images_match_the_ideal_camera() {
         single.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
+    // With --alpha the output camera matrix is getOptimalNewCameraMatrix's, printed (a single
+    // image gets no file) and written for a folder.
+    let k = tendon_bench::cv::optimal_new_camera_matrix(&cam, 0.5).unwrap();
+    let printed = format!(
+        "fx {:.3} fy {:.3} cx {:.3} cy {:.3} px",
+        k[(0, 0)],
+        k[(1, 1)],
+        k[(0, 2)],
+        k[(1, 2)]
+    );
+    assert!(err.contains(&printed), "{printed} not in {err}");
+    assert!(
+        (k[(0, 0)] - cam.fx_px).abs() > 1.0,
+        "alpha 0.5 keeps fx: {k}"
+    );
+    let out2 = d.path().join("out-alpha");
+    let (code, _, err) = run(&[
+        "undistort",
+        "--calib",
+        cal.to_str().unwrap(),
+        "--alpha",
+        "0.5",
+        input.to_str().unwrap(),
+        out2.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 3, "{err}");
+    let written = tendon_bench::camera::read_calibration(&out2.join("camera.yml")).unwrap();
+    assert_eq!(written.camera.k(), k);
+    assert_eq!(written.camera.distortion, Distortion::default());
+    // A single image is never written into its own folder (a folder of frames).
+    let (code, _, err) = run(&[
+        "undistort",
+        "--calib",
+        cal.to_str().unwrap(),
+        input.join("a.png").to_str().unwrap(),
+        input.join("a_undistorted.png").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("the input folder"), "{err}");
+    assert!(!input.join("a_undistorted.png").exists());
 }
 
 fn reference() -> serde_json::Value {
