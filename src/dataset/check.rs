@@ -143,7 +143,12 @@ pub fn check(
                 &rig_path,
                 None,
                 Some("camera.calibration"),
-                format!("{}: {e}", r.calibration.display()),
+                // The reader's message names the file already (most do); else name it here.
+                if e.contains(&r.calibration.display().to_string()) {
+                    e
+                } else {
+                    format!("{}: {e}", r.calibration.display())
+                },
             )),
         }
     }

@@ -367,7 +367,35 @@ fn check_frame(setup: &Setup, frame: &Frame) -> Result<[f64; 3], MeasureError> {
             needed,
         });
     }
+    if let Some(max_chroma) = colourless(frame) {
+        return Err(MeasureError::NoColour { max_chroma });
+    }
     Ok(white)
+}
+
+/// A pixel whose channels spread (max − min) by more than this many levels has colour; a
+/// greyscale image saved as colour, even through JPEG, stays within a few levels, while a
+/// marker's ink spreads by tens.
+const GREY_SPREAD_LEVELS: u8 = 10;
+
+/// `Some(largest spread)` when no pixel of a 1-in-4 grid (each way) has colour beyond
+/// [`GREY_SPREAD_LEVELS`]: the frame is a greyscale image. Stops at the first coloured pixel.
+fn colourless(frame: &Frame) -> Option<u8> {
+    let (w, h) = (frame.width() as usize, frame.height() as usize);
+    let bgr = frame.bgr();
+    let mut max_spread = 0u8;
+    for y in (0..h).step_by(4) {
+        for x in (0..w).step_by(4) {
+            let i = 3 * (y * w + x);
+            let p = &bgr[i..i + 3];
+            let spread = p[0].max(p[1]).max(p[2]) - p[0].min(p[1]).min(p[2]);
+            if spread > GREY_SPREAD_LEVELS {
+                return None;
+            }
+            max_spread = max_spread.max(spread);
+        }
+    }
+    Some(max_spread)
 }
 
 /// Adds each joint's notes to its reason (a warning unless it failed), whatever fit it ended
@@ -629,8 +657,9 @@ fn line_notes(
     let mut notes = Vec::new();
     if line.washed_fraction > MAX_WASHED_FRACTION {
         notes.push(format!(
-            "marker partly washed out: {:.0} % of its length has saturated or highlight \
-             pixels over the ink (masked; ±{:.2}° for it in bend_sigma_deg)",
+            "marker partly washed out: {:.0} % of its length reads as white light or clipped \
+             pixels over the ink — a highlight, or colour lost to strong JPEG compression or \
+             blur (masked; ±{:.2}° for it in bend_sigma_deg)",
             100.0 * line.washed_fraction,
             extra_sigma_deg
         ));

@@ -116,4 +116,12 @@ pub enum MeasureError {
     /// An OpenCV call failed.
     #[error("{0}")]
     Cv(#[from] crate::cv::CvError),
+    /// The frame holds no colour (a greyscale image): markers are found by their colour.
+    #[error(
+        "the frame has no colour (no pixel differs from grey by more than {max_chroma} levels: a greyscale image?); the markers are found by their colour — use the camera's colour photos"
+    )]
+    NoColour {
+        /// The largest channel spread (max − min, levels) of any sampled pixel.
+        max_chroma: u8,
+    },
 }

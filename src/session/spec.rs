@@ -467,7 +467,7 @@ fn distinct_entry(
         return Err(refuse(
             format!("{:?}", entry.name),
             &format!(
-                "a name used once: it is also the entry of line {} (give {{ path = ..., name = \"other\" }})",
+                "a name may be used only once: it is also the entry of line {} (give {{ path = ..., name = \"other\" }})",
                 prev.line.unwrap_or(0)
             ),
         ));

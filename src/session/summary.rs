@@ -96,7 +96,16 @@ pub fn summary(outcome: &SessionOutcome, figures: usize) -> String {
     for d in &outcome.datasets {
         let st = &outcome.stages[d.stage];
         let rows = read_angles(&st.dir.join("angles.csv"));
-        let flagged = rows.iter().filter(|r| r.status != "ok").count();
+        let failed = rows.iter().filter(|r| r.failed()).count();
+        let flagged = rows
+            .iter()
+            .filter(|r| r.status != "ok" && !r.failed())
+            .count();
+        let measured = rows.len() - failed;
+        let failed = match failed {
+            0 => String::new(),
+            n => format!(", {n} failed"),
+        };
         let truth = read_truth(&d.dir.join("truth.csv"));
         let err = truth_errors(&rows, &truth, false)
             .map(|e| format!("; vs truth RMS {:.3}°, bias {:+.3}°", e.rms_deg, e.bias_deg))
@@ -110,11 +119,9 @@ pub fn summary(outcome: &SessionOutcome, figures: usize) -> String {
             ),
             status => writeln!(
                 s,
-                "  {:<18} {:<7} {} joint angles, {} flagged{err}",
+                "  {:<18} {:<7} {measured} joint angles, {flagged} flagged{failed}{err}",
                 d.name,
                 status.name(),
-                rows.len(),
-                flagged
             ),
         };
     }

@@ -321,6 +321,21 @@ fn hidden_pattern_and_missing_colour_are_flagged() {
         rows[2]
     );
     assert_eq!(rows[0]["status"], "ok");
+    // Frame 2 converted to greyscale: not "marker not found", but why.
+    let f2 = ds.join("frames/f0002.jpg");
+    let luma = image::open(&f2).unwrap().into_luma8();
+    image::DynamicImage::ImageLuma8(luma)
+        .into_rgb8()
+        .save(&f2)
+        .unwrap();
+    let (_, _, rows) = measure(&ds, &tmp.path().join("out-grey"), &[]);
+    assert_eq!(rows[1]["status"], "failed");
+    assert!(
+        rows[1]["reason"].contains("the frame has no colour"),
+        "{:?}",
+        rows[1]
+    );
+    assert_eq!(rows[0]["status"], "ok");
     // A marker colour that is not in the pictures.
     let rig = std::fs::read_to_string(ds.join("rig.toml"))
         .unwrap()

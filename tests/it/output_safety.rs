@@ -186,7 +186,7 @@ fn dotdot_entries_and_output_folders_with_the_users_files() {
     for needle in [
         "session.toml:1: invalid parameter datasets = \"../../../../precious\"",
         "\"calibration\": the calibration photos' folder is not a dataset",
-        "\"x\": a name used once",
+        "\"x\": a name may be used only once",
     ] {
         assert!(md.contains(needle), "{needle} not in the report: {md}");
     }
