@@ -165,6 +165,10 @@ pub struct FitModulusReport {
     /// fitted lengths (the surface extrapolated).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub validation_notes: Vec<String>,
+    /// Joint lengths whose μ_exp is an order of magnitude from the other lengths' (see
+    /// [`length_outliers`]): tensions in another unit, another tube, a wrong length.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub length_notes: Vec<String>,
     /// SSE and RMSE of the published coefficients on the fitted points.
     pub published_sse: f64,
     /// RMSE of the published coefficients on the fitted points (N/mm²).
@@ -182,6 +186,51 @@ fn sd(v: &[f64]) -> f64 {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+}
+
+/// A joint length whose mean μ_exp is more than this factor above or below the median of the
+/// other lengths' means is named. μ is one tube material's modulus: the dissertation's four
+/// lengths agree within 1.4× (0.26–0.36 N/mm²), while tensions typed in grams instead of
+/// newtons make a length's μ_exp about 100× the others'.
+pub const LENGTH_OUTLIER_FACTOR: f64 = 5.0;
+
+/// What every note of [`length_outliers`] starts with.
+pub const LENGTH_OUTLIER_PREFIX: &str = "μ_exp at L =";
+
+/// Notes for the lengths whose mean μ_exp differs from the median of the other lengths' by more
+/// than [`LENGTH_OUTLIER_FACTOR`] (needs three lengths or more, so that the others agree on a
+/// reference).
+pub fn length_outliers(lengths: &[LengthSummary]) -> Vec<String> {
+    if lengths.len() < 3 {
+        return Vec::new();
+    }
+    let mut notes = Vec::new();
+    for l in lengths {
+        let mut others: Vec<f64> = lengths
+            .iter()
+            .filter(|o| o.length_mm != l.length_mm)
+            .map(|o| o.mu_mean)
+            .filter(|m| m.is_finite() && *m > 0.0)
+            .collect();
+        if others.is_empty() || !(l.mu_mean.is_finite() && l.mu_mean > 0.0) {
+            continue;
+        }
+        others.sort_by(f64::total_cmp);
+        let n = others.len();
+        let median = if n % 2 == 1 {
+            others[n / 2]
+        } else {
+            0.5 * (others[n / 2 - 1] + others[n / 2])
+        };
+        let ratio = l.mu_mean / median;
+        if !(1.0 / LENGTH_OUTLIER_FACTOR..=LENGTH_OUTLIER_FACTOR).contains(&ratio) {
+            notes.push(format!(
+                "{LENGTH_OUTLIER_PREFIX} {} mm: mean {:.4} N/mm², {ratio:.3}× the other lengths' median {median:.4} N/mm² — one tube material has one modulus: are this length's tensions in another unit (grams give ≈ 102×), its tube another material or its length_mm wrong?",
+                l.length_mm, l.mu_mean
+            ));
+        }
+    }
+    notes
 }
 
 /// Runs the identification on case-averaged points.
@@ -258,6 +307,7 @@ pub fn fit_modulus(
         unexplained,
         modules: module_uses(points),
         excluded_lengths_mm: exclude_mm.to_vec(),
+        length_notes: length_outliers(&lengths),
         lengths,
         fit,
         surface_note,
@@ -694,6 +744,9 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
     for n in &r.validation_notes {
         terminal.push_str(&format!("note: {n}\n"));
     }
+    for n in &r.length_notes {
+        terminal.push_str(&format!("warning: {n}\n"));
+    }
     if let Some(b) = r.best() {
         terminal.push_str(&format!(
             "The data support {} best (leave-one-out RMSE {:.5}, adjusted R² {:.4}); the reported {} has leave-one-out RMSE {:.5}.\n",
@@ -722,6 +775,9 @@ pub fn render(r: &FitModulusReport, source: &str, skipped: &[String], format: Fo
     }
     for n in &r.validation_notes {
         md.push_str(&format!("Note: {n}\n\n"));
+    }
+    for n in &r.length_notes {
+        md.push_str(&format!("**Warning:** {n}\n\n"));
     }
     md.push_str(&geometry.render(Format::Markdown));
     md.push('\n');

@@ -974,6 +974,7 @@ fn fit_modulus_stage<'a>(
                     )
                 })
                 .collect();
+            msgs.extend(r.length_notes.iter().cloned());
             msgs.extend(skipped);
             Ok(ok_unless(msgs))
         }),

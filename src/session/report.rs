@@ -1155,7 +1155,7 @@ fn modulus_sections(doc: &mut Document, o: &SessionOutcome, curves: &StageCurves
                     file: Some("fit-modulus/mu-surface.svg".into()),
                 });
             }
-            modulus_verdict(&mut s, &st.dir);
+            modulus_verdict(&mut s, &st.dir, &st.record.messages);
             for (file, title) in [
                 ("fit-statistics.csv", "Fit statistics"),
                 ("coefficients.csv", "Coefficients"),
@@ -1601,7 +1601,16 @@ fn read_csv(path: &Path) -> (BTreeMap<String, usize>, Vec<Vec<String>>) {
 
 /// "μ(L, θ): …": the fitted surface's leave-one-out RMSE against [`LOO_RMSE_FACTOR`] × its fit
 /// RMSE, and the candidate that predicts left-out points best.
-fn modulus_verdict(s: &mut Section, dir: &Path) {
+fn modulus_verdict(s: &mut Section, dir: &Path, messages: &[String]) {
+    // A length an order of magnitude from the others is a data problem first: said before,
+    // and the surface is not called general.
+    let outliers: Vec<&String> = messages
+        .iter()
+        .filter(|m| m.starts_with(crate::modulus::report::LENGTH_OUTLIER_PREFIX))
+        .collect();
+    for m in &outliers {
+        s.verdict(AlertLevel::Warning, format!("μ(L, θ): {m}"));
+    }
     let (h, rows) = read_csv(&dir.join("fit-statistics.csv"));
     let value = |name: &str| -> Option<String> {
         let (si, vi) = (*h.get("statistic")?, *h.get("tendon_bench_value")?);
@@ -1642,7 +1651,7 @@ fn modulus_verdict(s: &mut Section, dir: &Path) {
             .min_by(|a, b| a.2.total_cmp(&b.2)),
         _ => None,
     };
-    if loo <= LOO_RMSE_FACTOR * rmse {
+    if loo <= LOO_RMSE_FACTOR * rmse && outliers.is_empty() {
         s.verdict(
             AlertLevel::Info,
             format!(

@@ -910,3 +910,49 @@ fn a_length_flag_overridden_by_the_files_column_is_noted() {
     assert_eq!(code, 0, "{err}");
     assert!(!err.contains("is not used"), "{err}");
 }
+
+/// A length whose tensions were typed in grams (×101.97) gives μ_exp two orders of magnitude
+/// above the other lengths': fit-modulus names it (a warning, with the factor) instead of
+/// fitting it silently, and the other lengths are not named.
+#[test]
+fn a_length_with_tensions_in_grams_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("datasets/paper/table-4.1-reconstructed.csv");
+    let mut text = String::new();
+    for line in std::fs::read_to_string(src).unwrap().lines() {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.first() == Some(&"6") {
+            let grams = cells[1].parse::<f64>().unwrap() * 1000.0 / 9.80665;
+            text.push_str(&format!("6,{grams:.3},{},{}\n", cells[2], cells[3]));
+        } else {
+            text.push_str(line);
+            text.push('\n');
+        }
+    }
+    let f = write(d, "grams.csv", &text);
+    let out = d.join("out");
+    let (code, stdout, err) = run(&["fit-modulus", "--out", out.to_str().unwrap(), &f]);
+    assert_eq!(code, 0, "{err}");
+    let all = format!("{stdout}\n{err}");
+    let named: Vec<&str> = all.lines().filter(|l| l.contains("μ_exp at L =")).collect();
+    assert_eq!(named.len(), 1, "{all}");
+    assert!(
+        named[0].contains("L = 6 mm") && named[0].contains("grams"),
+        "{}",
+        named[0]
+    );
+    // The factor is the unit's (≈ 102×) within the model's nonlinearity: between 50× and 200×.
+    let factor: f64 = named[0]
+        .split("N/mm², ")
+        .nth(1)
+        .and_then(|t| t.split('×').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((50.0..200.0).contains(&factor), "{factor}");
+    // The unaltered table names no length.
+    let (_, stdout, err) = run(&["fit-modulus", "--out", d.join("o2").to_str().unwrap()]);
+    assert!(!format!("{stdout}{err}").contains("μ_exp at L ="));
+}
