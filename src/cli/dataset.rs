@@ -17,7 +17,7 @@ pub struct CheckArgs {
     /// The dataset folder.
     pub dir: PathBuf,
     /// Also decode every frame (a truncated or corrupt file fails here) and compare its size
-    /// with the calibration's.
+    /// with the calibration's (without it, the size in each frame's header is compared).
     #[arg(long)]
     pub decode: bool,
 }
@@ -26,8 +26,11 @@ pub fn run(c: DatasetCommand) -> Result<ExitStatus> {
     match c {
         DatasetCommand::Check(a) => {
             let (ds, mut problems) = check(&a.dir, tendon_bench::camera::read_camera);
-            if let (true, Some(d)) = (a.decode, &ds) {
-                problems.extend(tendon_bench::measure::decode_check(d));
+            match (a.decode, &ds) {
+                (true, Some(d)) => problems.extend(tendon_bench::measure::decode_check(d)),
+                // The sizes in the frames' headers: cheap, and a wrong camera shows at once.
+                (false, Some(d)) => problems.extend(tendon_bench::measure::header_check(d)),
+                _ => {}
             }
             for p in &problems {
                 println!("{p}");

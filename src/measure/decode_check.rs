@@ -1,5 +1,6 @@
 //! `dataset check --decode`: every frame decoded (a truncated JPEG passes the file check but
-//! not this one) and its size compared with the calibration's.
+//! not this one) and its size compared with the calibration's; without `--decode`, the size in
+//! each frame's header ([`header_check`]: a few bytes per file).
 
 use super::frame::decode_frame;
 use crate::dataset::{Dataset, Problem, Severity};
@@ -35,6 +36,33 @@ pub fn decode_check(ds: &Dataset) -> Vec<Problem> {
                 )),
                 Ok(_) => None,
             }
+        })
+        .collect();
+    out.sort_by_key(|p| p.line);
+    out
+}
+
+/// One problem per frame whose header gives a size that is not the calibration's, in either
+/// orientation (a JPEG's EXIF orientation may turn it, which only decoding tells). Frames whose
+/// header cannot be read are left to `--decode`.
+pub fn header_check(ds: &Dataset) -> Vec<Problem> {
+    let (cw, ch) = (ds.camera.width_px, ds.camera.height_px);
+    let manifest = ds.root.join("manifest.csv");
+    let mut out: Vec<Problem> = ds
+        .frames
+        .par_iter()
+        .filter_map(|e| {
+            let (w, h) = image::image_dimensions(ds.root.join(&e.frame)).ok()?;
+            if (w, h) == (cw, ch) || (h, w) == (cw, ch) {
+                return None;
+            }
+            Some(Problem::new(
+                Severity::Item,
+                &manifest,
+                Some(e.line),
+                Some(&e.frame),
+                format!("frame is {w}×{h} px (its header) but the calibration is for {cw}×{ch} px"),
+            ))
         })
         .collect();
     out.sort_by_key(|p| p.line);

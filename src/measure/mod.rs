@@ -25,7 +25,7 @@ pub mod segment;
 pub mod summary;
 
 pub use board::{BoardMap, BoardReport};
-pub use decode_check::decode_check;
+pub use decode_check::{decode_check, header_check};
 pub use frame::{
     decode_frame, measure_frame, measure_frame_timed, JointResult, MeasureSettings, Setup,
     StageTimes,

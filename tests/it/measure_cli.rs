@@ -739,6 +739,20 @@ fn the_pattern_reference_is_chosen_by_consistency() {
         let run: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
         assert_eq!(run["pattern_reference"]["frame"], "frames/f0002.jpg");
+        // `dataset check` without --decode reads the sizes in the frames' headers.
+        let (code, out, err) = crate::util::run(&["dataset", "check", ds.to_str().unwrap()]);
+        if name == "resized" {
+            assert_eq!(code, 3, "{out}\n{err}");
+            assert!(
+                out.contains("frames/f0001.jpg")
+                    && out.contains(
+                        "frame is 800×450 px (its header) but the calibration is for 960×540 px"
+                    ),
+                "{out}"
+            );
+        } else {
+            assert_eq!(code, 0, "{out}\n{err}");
+        }
     }
 }
 
