@@ -77,6 +77,18 @@
 //! parallel planes add no constraint) and is an error, as is a set with fewer than
 //! [`MIN_VIEWS`] distinct views.
 //!
+//! # Implausible results are refused
+//! A calibration whose overall RMS exceeds [`CalibrationOptions::max_rms_px`]
+//! ([`MAX_PLAUSIBLE_RMS_PX`] = 2 px by default, `--max-rms-px`) is an error
+//! ([`CalibrationError::ImplausibleRms`]), not a result: nothing is written, the message names
+//! the RMS, the numbers OpenCV returned and what to check for the target (`--board`; for ChArUco
+//! that it counts squares, not inner corners). Correctly found points on a flat target fit to
+//! 0.1–0.5 px; an RMS of several px means the points do not match the board as given (a wrong
+//! ChArUco `--board` gave 40–80 px and fx 10–860 px on OpenCV's 5 × 7 set, presented as a result
+//! before). ChArUco views in which more than [`STRAY_MARKERS`] detected markers have ids beyond
+//! the board's ⌊cols · rows / 2⌋ show a larger board and are not used
+//! ([`ViewStatus::WrongBoard`]); with fewer than [`MIN_VIEWS`] views left that is the error.
+//!
 //! # Hold-out check
 //! The views kept are split into two interleaved halves (1st, 3rd, … and 2nd, 4th, …), each
 //! calibrated alone with the same flags, and the two models are compared on a grid over the
@@ -146,6 +158,17 @@ pub const MIN_ORIENTATION_SPREAD_DEG: f64 = 2.0;
 pub const MAX_GROSS_ROUNDS: usize = 8;
 /// A focal length whose relative standard deviation exceeds this is flagged as poorly determined.
 pub const FOCAL_REL_SIGMA_WARN: f64 = 0.01;
+/// Default limit of a plausible overall RMS reprojection error (px); above it the calibration is
+/// refused ([`CalibrationError::ImplausibleRms`]). Points detected on a flat target fit the
+/// model to 0.1–0.5 px (OpenCV's samples: 0.196 px chessboard, 0.18 px ChArUco; this crate's
+/// synthetic sets with blur and noise: ≤ 0.2 px); blurred or large images reach about 1 px, and
+/// the gross-error rule already leaves out corners beyond max(5σ̂, 0.5 px). An RMS of several
+/// px means the points do not match the board as given: a wrong `--board` gives 40–50 px on
+/// OpenCV's ChArUco set, a 61 × 61 `cornerSubPix` window on 22 px squares 8.3 px.
+pub const MAX_PLAUSIBLE_RMS_PX: f64 = 2.0;
+/// Markers whose id lies beyond a ChArUco board's tolerated per view (a stray marker elsewhere
+/// in the scene, a false detection); more mean the board is not the one given.
+pub const STRAY_MARKERS: usize = 1;
 
 /// The calibration target. `board` ([`CalibrationOptions::board`]) holds the point grid:
 /// inner corners for a chessboard and a ChArUco board (its squares − 1), circle counts
@@ -365,6 +388,9 @@ pub struct CalibrationOptions {
     pub uncertainty_distance_mm: Option<f64>,
     /// Stop detection when none of the first [`EARLY_STOP_VIEWS`] photos shows the board.
     pub early_stop: bool,
+    /// The calibration is refused when its overall RMS exceeds this (px);
+    /// [`MAX_PLAUSIBLE_RMS_PX`] by default.
+    pub max_rms_px: f64,
 }
 
 impl CalibrationOptions {
@@ -386,6 +412,7 @@ impl CalibrationOptions {
             subpix_criteria: (SUBPIX_MAX_ITER, SUBPIX_EPS_PX),
             uncertainty_distance_mm: None,
             early_stop: true,
+            max_rms_px: MAX_PLAUSIBLE_RMS_PX,
         }
     }
 
@@ -453,6 +480,9 @@ pub enum ViewStatus {
     DetectorFailed(String),
     /// Not examined: detection stopped after the first photos showed no board.
     NotExamined,
+    /// The view shows a target that is not the board given (ChArUco markers whose ids lie
+    /// beyond the board's); why.
+    WrongBoard(String),
 }
 
 impl ViewStatus {
@@ -465,6 +495,7 @@ impl ViewStatus {
             ViewStatus::WrongSize { .. } => "wrong size",
             ViewStatus::DetectorFailed(_) => "detector error",
             ViewStatus::NotExamined => "not examined",
+            ViewStatus::WrongBoard(_) => "wrong board",
         }
     }
 
@@ -482,7 +513,7 @@ impl ViewStatus {
                     found.0, found.1, expected.0, expected.1
                 )
             }
-            ViewStatus::DetectorFailed(m) => m.clone(),
+            ViewStatus::DetectorFailed(m) | ViewStatus::WrongBoard(m) => m.clone(),
             ViewStatus::NotExamined => format!(
                 "detection stopped: none of the first {EARLY_STOP_VIEWS} photos showed the board"
             ),
@@ -602,6 +633,33 @@ pub enum CalibrationError {
     NoTiltVariety {
         /// Largest angle between two views' board normals (°).
         spread_deg: f64,
+    },
+    /// The views show another board than the one given (ChArUco marker ids beyond its count).
+    #[error("{detail}")]
+    WrongBoard {
+        /// Which views, which ids, and what the board given holds.
+        detail: String,
+    },
+    /// The calibration's RMS exceeds [`CalibrationOptions::max_rms_px`]: the points do not fit
+    /// the board as given. Nothing is written.
+    #[error("calibration refused: RMS reprojection error {rms_px:.3} px over {views} views ({points} points) is above {limit_px} px (--max-rms-px): implausible for a flat target whose points were found correctly (sharp photos give 0.1–0.5 px). The points do not fit the board as given — {hint}. Its numbers (fx {fx_px:.2} px, fy {fy_px:.2} px, views {view_rms}) are not a calibration; nothing was written")]
+    ImplausibleRms {
+        /// The overall RMS (px).
+        rms_px: f64,
+        /// The limit (px).
+        limit_px: f64,
+        /// Views in the calibration.
+        views: usize,
+        /// Points in the calibration.
+        points: usize,
+        /// The focal lengths returned (px).
+        fx_px: f64,
+        /// See `fx_px`.
+        fy_px: f64,
+        /// The range of the per-view RMS, "0.1–0.3 px RMS".
+        view_rms: String,
+        /// What to check, for the target given.
+        hint: String,
     },
     /// OpenCV's calibration returned an error.
     #[error("OpenCV calibration of {views} views failed: {source}")]
@@ -783,12 +841,12 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             )),
         }
     };
-    type Found = Option<(Vec<Point2<f64>>, Vec<usize>, DetectMethod)>;
+
     let all = |c: Vec<Point2<f64>>, m: DetectMethod| -> Found {
         let n = c.len();
         Some((c, (0..n).collect(), m))
     };
-    let result: Result<Found, CvError> = (|| match opts.target {
+    let result: Result<Found, Failure> = (|| match opts.target {
         Target::Circles | Target::AsymmetricCircles => {
             let symmetric = opts.target == Target::Circles;
             Ok(cv::find_circles_grid(&img, pattern, symmetric)?
@@ -797,25 +855,7 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
         Target::Charuco {
             marker_mm,
             dictionary,
-        } => {
-            let spec = cv::aruco::CharucoSpec {
-                squares_x: b.inner_cols + 1,
-                squares_y: b.inner_rows + 1,
-                square_mm: b.square_mm,
-                marker_mm,
-                dictionary,
-            };
-            let d = cv::aruco::detect_charuco(&img, &spec)?;
-            let n = b.corner_count();
-            if d.ids.len() < MIN_CHARUCO_CORNERS || d.ids.iter().any(|&i| i >= n) {
-                return Ok(None);
-            }
-            Ok(Some((
-                d.corners_px,
-                d.ids,
-                DetectMethod::Charuco { markers: d.markers },
-            )))
-        }
+        } => detect_charuco_view(&img, &b, marker_mm, dictionary),
         Target::Chessboard => {
             if opts.detector != Detector::Classic {
                 if let Some(c) = cv::find_chessboard_corners_sb(&img, pattern, false, false)? {
@@ -859,9 +899,79 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             v.status = ViewStatus::Ok;
         }
         Ok(None) => v.status = ViewStatus::NoBoard,
-        Err(e) => v.status = ViewStatus::DetectorFailed(e.to_string()),
+        Err(Failure::Cv(e)) => v.status = ViewStatus::DetectorFailed(e.to_string()),
+        Err(Failure::WrongBoard(why)) => v.status = ViewStatus::WrongBoard(why),
     }
     v
+}
+
+/// A view's points, their object-point ids and how they were found; `None`: no board.
+type Found = Option<(Vec<Point2<f64>>, Vec<usize>, DetectMethod)>;
+
+/// Why a view's detection failed: OpenCV's error, or another board in the view.
+enum Failure {
+    Cv(CvError),
+    WrongBoard(String),
+}
+
+impl From<CvError> for Failure {
+    fn from(e: CvError) -> Failure {
+        Failure::Cv(e)
+    }
+}
+
+/// ChArUco detection of a board of (cols + 1) × (rows + 1) squares.
+fn detect_charuco_view(
+    img: &image::GrayImage,
+    b: &BoardGeometry,
+    marker_mm: f64,
+    dictionary: i32,
+) -> Result<Found, Failure> {
+    let spec = cv::aruco::CharucoSpec {
+        squares_x: b.inner_cols + 1,
+        squares_y: b.inner_rows + 1,
+        square_mm: b.square_mm,
+        marker_mm,
+        dictionary,
+    };
+    let d = cv::aruco::detect_charuco(img, &spec)?;
+    if let Some(why) = foreign_markers(&d.marker_ids, &spec) {
+        return Err(Failure::WrongBoard(why));
+    }
+    let n = b.corner_count();
+    if d.ids.len() < MIN_CHARUCO_CORNERS || d.ids.iter().any(|&i| i >= n) {
+        return Ok(None);
+    }
+    Ok(Some((
+        d.corners_px,
+        d.ids,
+        DetectMethod::Charuco { markers: d.markers },
+    )))
+}
+
+/// Markers a ChArUco board of `squares_x × squares_y` squares holds: one on every other square,
+/// ids 0 … ⌊squares_x · squares_y / 2⌋ − 1 (OpenCV's `CharucoBoard::create`).
+pub fn charuco_marker_count(squares_x: u32, squares_y: u32) -> usize {
+    (squares_x * squares_y / 2) as usize
+}
+
+/// Why detected marker ids show another board than `spec`, when more than [`STRAY_MARKERS`]
+/// lie beyond its ids.
+fn foreign_markers(ids: &[usize], spec: &cv::aruco::CharucoSpec) -> Option<String> {
+    let n = charuco_marker_count(spec.squares_x, spec.squares_y);
+    let beyond: Vec<usize> = ids.iter().copied().filter(|&i| i >= n).collect();
+    if beyond.len() <= STRAY_MARKERS {
+        return None;
+    }
+    let top = beyond.iter().max().copied().unwrap_or(0);
+    Some(format!(
+        "{} of {} markers have ids beyond the board's (up to {top}), but a ChArUco board of --board {}x{} squares holds {n} markers, ids 0–{}: the board is larger than given. --board counts squares (OpenCV's sample board is 5x7), not inner corners as for a chessboard",
+        beyond.len(),
+        ids.len(),
+        spec.squares_x,
+        spec.squares_y,
+        n.saturating_sub(1)
+    ))
 }
 
 /// A view in the final calibration.
@@ -1379,6 +1489,7 @@ pub fn calibrate(
         rejected_corners,
         ..
     } = rej;
+    plausible(set, &sel, opts, &result, &ev)?;
     // Orientation variety.
     let normals: Vec<Vector3<f64>> = (0..sel.len())
         .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).0)
@@ -1433,6 +1544,64 @@ pub fn calibrate(
     })
 }
 
+/// The refusal of a calibration whose RMS exceeds [`CalibrationOptions::max_rms_px`].
+fn plausible(
+    set: &DetectionSet,
+    sel: &Selection,
+    opts: &CalibrationOptions,
+    result: &CvCalibration,
+    ev: &Evaluation,
+) -> Result<(), CalibrationError> {
+    if result.rms_px <= opts.max_rms_px {
+        return Ok(());
+    }
+    let lo = ev.rms.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = ev.rms.iter().copied().fold(0.0, f64::max);
+    Err(CalibrationError::ImplausibleRms {
+        rms_px: result.rms_px,
+        limit_px: opts.max_rms_px,
+        views: sel.len(),
+        points: sel.iter().map(|(_, p)| p.len()).sum(),
+        fx_px: result.camera.fx_px,
+        fy_px: result.camera.fy_px,
+        view_rms: format!("{lo:.2}–{hi:.2} px RMS"),
+        hint: board_hint(set, opts),
+    })
+}
+
+/// What to check when the points do not fit the board given.
+fn board_hint(set: &DetectionSet, opts: &CalibrationOptions) -> String {
+    let b = &opts.board;
+    let given = format!("--board {}x{}", b.inner_cols, b.inner_rows);
+    match opts.target {
+        Target::Charuco { .. } => format!(
+            "check --board {}x{}: for ChArUco it counts squares (OpenCV's sample board is 5x7), not inner corners as for a chessboard, along the board's x then y (a transposed size fails too); and the ratio --marker-mm / --square-mm",
+            b.inner_cols + 1,
+            b.inner_rows + 1
+        ),
+        Target::Circles | Target::AsymmetricCircles => format!(
+            "check {given} (circles per row x rows, OpenCV's patternSize) and --pattern (circles or acircles)"
+        ),
+        Target::Chessboard => {
+            let spacing = set
+                .views
+                .iter()
+                .filter_map(|v| v.min_spacing_px)
+                .fold(f64::INFINITY, f64::min);
+            let window = match opts.subpix {
+                SubPixWindow::HalfWidth(h) if spacing.is_finite() => format!(
+                    "; --subpix-window-px {h} ({0} × {0} px window): the smallest corner spacing is {spacing:.1} px, and a window wider than half of it reaches the neighbouring corners (auto keeps it within)",
+                    2 * h + 1
+                ),
+                _ => String::new(),
+            };
+            format!(
+                "check {given} (inner corners: a board of 10 × 7 squares is 9x6){window}; or the lens model (--distortion)"
+            )
+        }
+    }
+}
+
 /// The views with a detected board, or the error when there are none or too few.
 fn usable_views(
     set: &DetectionSet,
@@ -1446,6 +1615,23 @@ fn usable_views(
         .iter()
         .filter(|v| matches!(v.status, ViewStatus::Ok | ViewStatus::NoBoard))
         .count();
+    let wrong: Vec<&ViewDetection> = set
+        .views
+        .iter()
+        .filter(|v| matches!(v.status, ViewStatus::WrongBoard(_)))
+        .collect();
+    if ok.len() < MIN_VIEWS && !wrong.is_empty() {
+        return Err(CalibrationError::WrongBoard {
+            detail: format!(
+                "{} of {} views show another board than {}: {}: {}",
+                wrong.len(),
+                set.views.len(),
+                opts.target.describe(&opts.board),
+                wrong[0].name,
+                wrong[0].status.detail(&opts.board)
+            ),
+        });
+    }
     if ok.is_empty() && readable > 0 {
         return Err(CalibrationError::NoBoard {
             cols: opts.board.inner_cols,

@@ -104,6 +104,8 @@ pub struct CalibrateSettings {
     pub holdout: bool,
     /// Refine findChessboardCornersSB's corners.
     pub refine_sb: bool,
+    /// Largest overall RMS (px) accepted as a calibration.
+    pub max_rms_px: f64,
 }
 
 /// The calibration target of `--pattern` (ChArUco: with its marker side and dictionary).
@@ -178,6 +180,12 @@ fn check_numbers(a: &CalibrateSettings) -> Result<SubPixWindow> {
             a.subpix_eps_px
         );
     }
+    if !(a.max_rms_px.is_finite() && a.max_rms_px > 0.0) {
+        bail!(
+            "invalid parameter max_rms_px = {}: must be finite and > 0",
+            a.max_rms_px
+        );
+    }
     if a.subpix_max_iter == 0 {
         bail!("invalid parameter subpix_max_iter = 0: must be ≥ 1");
     }
@@ -238,6 +246,7 @@ impl CalibrateSettings {
             refine_sb: a.refine_sb,
             refiner: a.refiner,
             subpix_criteria: (a.subpix_max_iter, a.subpix_eps_px),
+            max_rms_px: a.max_rms_px,
         })
     }
 

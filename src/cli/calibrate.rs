@@ -146,6 +146,11 @@ pub struct CalibrateArgs {
     /// rule from --subpix-window, --subpix-eps-px, --subpix-max-iter.
     #[arg(long, value_enum, default_value = "cornersubpix")]
     pub refine: RefineArg,
+    /// Largest overall RMS reprojection error (px) accepted: above it the calibration is
+    /// refused and nothing is written (the points do not fit the board as given; correct
+    /// detections give 0.1–0.5 px).
+    #[arg(long, default_value_t = tendon_bench::camera::calibrate::MAX_PLAUSIBLE_RMS_PX, allow_negative_numbers = true)]
+    pub max_rms_px: f64,
     /// Skip the hold-out check (two half-calibrations compared).
     #[arg(long)]
     pub no_holdout: bool,
@@ -185,6 +190,7 @@ pub fn run(a: CalibrateArgs) -> Result<ExitStatus> {
         uncertainty_distance_mm: a.uncertainty_distance_mm,
         holdout: !a.no_holdout,
         refine_sb: !a.no_sb_refine,
+        max_rms_px: a.max_rms_px,
     };
     let out = a.out.as_deref();
     let cfg = CalibrationJob::prepare(&settings, &a.images_dir, out, a.ros, a.overlays, a.force)?;

@@ -81,6 +81,9 @@ pub struct CharucoSpec {
 pub struct CharucoDetection {
     /// Markers detected (of the board's dictionary).
     pub markers: usize,
+    /// The dictionary id of each marker detected (a board of `squares_x · squares_y` squares
+    /// holds the ids below ⌊squares_x · squares_y / 2⌋).
+    pub marker_ids: Vec<usize>,
     /// Interpolated chessboard corners and their ids (see the module docs).
     pub corners_px: Vec<Point2<f64>>,
     /// The ChArUco corner id of each corner (see the module docs), same order as `corners_px`.
@@ -111,6 +114,7 @@ pub fn detect_charuco(img: &GrayImage, spec: &CharucoSpec) -> Result<CharucoDete
         .map_err(CvError::wrap("aruco::detectMarkers"))?;
     let mut out = CharucoDetection {
         markers: ids.len(),
+        marker_ids: ids.iter().map(|i| i.max(0) as usize).collect(),
         ..Default::default()
     };
     if ids.is_empty() {

@@ -397,3 +397,45 @@ fn hostile_calibration_files_are_refused_with_a_reason() {
         );
     }
 }
+
+/// Corners that fit the board only to ~2.8 px RMS (σ 2 px noise per coordinate on exact
+/// projections) are refused as a calibration, naming the RMS and the limit; the same set with
+/// σ 0.15 px calibrates, and `max_rms_px` raised accepts the noisy one.
+#[test]
+fn implausible_rms_is_refused_not_written_as_a_calibration() {
+    use calib_fixtures::{corner_set, synthetic_camera, synthetic_poses};
+    use tendon_bench::camera::calibrate::{calibrate, CalibrationError, MAX_PLAUSIBLE_RMS_PX};
+    use tendon_bench::camera::{BoardGeometry, CalibrationOptions};
+    let board = BoardGeometry::new(9, 6, 25.0).unwrap();
+    let opts = CalibrationOptions {
+        holdout: false,
+        gross: None,
+        ..CalibrationOptions::new(board)
+    };
+    let (cam, poses) = (synthetic_camera(), synthetic_poses(12));
+    let good = calibrate(&corner_set(&cam, &board, &poses, 0.15, 3), &opts).unwrap();
+    assert!(good.rms_px < 0.25, "RMS {}", good.rms_px);
+    let noisy = corner_set(&cam, &board, &poses, 2.0, 3);
+    match calibrate(&noisy, &opts) {
+        Err(
+            e @ CalibrationError::ImplausibleRms {
+                rms_px, limit_px, ..
+            },
+        ) => {
+            // RMS of the point residuals ≈ σ·√2·√(1 − P/2N), P = 9 + 6·12 of 2N = 1296.
+            assert!((rms_px / (2.0 * 2f64.sqrt()) - 1.0).abs() < 0.1, "{rms_px}");
+            assert_eq!(limit_px, MAX_PLAUSIBLE_RMS_PX);
+            let m = e.to_string();
+            assert!(
+                m.contains("is above 2 px (--max-rms-px)") && m.contains("--board 9x6"),
+                "{m}"
+            );
+        }
+        other => panic!("expected a refusal, got {:?}", other.map(|c| c.rms_px)),
+    }
+    let lenient = CalibrationOptions {
+        max_rms_px: 5.0,
+        ..opts
+    };
+    assert!(calibrate(&noisy, &lenient).unwrap().rms_px > MAX_PLAUSIBLE_RMS_PX);
+}

@@ -238,3 +238,35 @@ fn asymmetric_circle_views_calibrate_like_opencv() {
     );
     assert_eq!(got.view_names.len(), 3, "{stdout}\n{err}");
 }
+
+/// A ChArUco `--board` that is not the photographed 5x7 is refused, nothing written: 4x6 (the
+/// inner corners counted) by the marker ids beyond its 12 markers, 7x5 (transposed) and 6x8
+/// by an RMS far above the plausible 2 px; the hint says that `--board` counts squares.
+#[test]
+fn wrong_charuco_board_is_refused_with_a_hint() {
+    let data = root().join("calib/opencv-charuco-5x7");
+    let tmp = tempfile::tempdir().unwrap();
+    for (board, needle) in [
+        ("4x6", "holds 12 markers, ids 0–11"),
+        ("7x5", "calibration refused: RMS reprojection error"),
+        ("6x8", "calibration refused: RMS reprojection error"),
+    ] {
+        let mut a = CHARUCO;
+        a[3] = board;
+        let out = tmp.path().join(format!("{board}.yml"));
+        let mut args = vec![
+            "calibrate",
+            data.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(&a);
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 1, "{board}: {err}");
+        assert!(
+            err.contains(needle) && err.contains("counts squares (OpenCV's sample board is 5x7)"),
+            "{board}: {err}"
+        );
+        assert!(!out.exists(), "{board}: no calibration written");
+    }
+}
