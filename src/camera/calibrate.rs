@@ -20,6 +20,12 @@
 //!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5). The cap of 5 is
 //!   OpenCV's test window (11 × 11); a larger window reaches further along edges that
 //!   perspective and lens distortion bend.
+//! - A fixed window is checked against each view's spacing s (of the refined corners, as the
+//!   views table gives it): a full window 2h + 1 wider than s takes in the neighbouring squares'
+//!   edges and is refused ([`CalibrationError::SubPixWindow`]; `--subpix-window-px 15` on
+//!   `calib/opencv-left`, s 22–37 px, gave fx 533.99, cx 341.37 — 2.7σ off — and an RMS of
+//!   0.170 px that looked better than the correct 0.196 px, with 89 corners dropped as gross);
+//!   wider than s/2 is a warning (exit 3).
 //! - The refinement itself is `cornerSubPix` by default; [`Refiner::Saddle`] uses
 //!   [`super::subpix`] instead (same window and stopping rule). Measured: synthetic truth
 //!   (16 designed views, pose seeds 1–10) projection error 0.010–0.077 px RMS with the saddle
@@ -660,6 +666,20 @@ pub enum CalibrationError {
         view_rms: String,
         /// What to check, for the target given.
         hint: String,
+    },
+    /// A fixed `cornerSubPix` window wider than the corner spacing of some views.
+    #[error("invalid parameter subpix_window = {half}: the {w} × {w} px cornerSubPix window is wider than the corner spacing in {n} of {of} views ({list}; the refined corners' smallest spacing, as the views table gives it): it takes in the neighbouring squares' edges and pulls the corners off them; use auto, which keeps the full window within half the spacing{fit}", w = 2 * half + 1, n = views.len())]
+    SubPixWindow {
+        /// The half-width given (px).
+        half: u32,
+        /// "name spacing px" of each view concerned (at most 5 named).
+        list: String,
+        /// The views concerned.
+        views: Vec<String>,
+        /// Views with a measured spacing.
+        of: usize,
+        /// ", or at most --subpix-window-px h" when a fixed window fits.
+        fit: String,
     },
     /// OpenCV's calibration returned an error.
     #[error("OpenCV calibration of {views} views failed: {source}")]
@@ -1451,6 +1471,7 @@ pub fn calibrate(
 ) -> Result<Calibration, CalibrationError> {
     let ok = usable_views(set, opts)?;
     let (duplicates, active) = distinct_views(set, &ok)?;
+    let window_warning = subpix_window_check(set, &active, opts)?;
     let sel: Selection = active
         .iter()
         .map(|&i| (i, (0..set.views[i].corners_px.len()).collect()))
@@ -1515,7 +1536,7 @@ pub fn calibrate(
         Some(c) => std_devs_from(c, &result),
         None => std_devs_opencv(&result, opts.flags.rational),
     };
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = window_warning.into_iter().collect();
     warnings.extend(focal_warning(&std_devs, &result.camera));
     let t0 = Instant::now();
     let holdout = hold_out(set, &sel, opts, &region)?;
@@ -1542,6 +1563,89 @@ pub fn calibrate(
         uncertainty: uncertainty_map,
         timing,
     })
+}
+
+/// The `cornerSubPix` window against each view's corner spacing s (the refined corners'): a
+/// full window 2h + 1 wider than s is refused when the half-width was given
+/// ([`SubPixWindow::HalfWidth`]); wider than s/2 (what [`auto_half_window`] keeps, except at its
+/// lower bound on boards with corners under 10 px apart) is the returned warning.
+fn subpix_window_check(
+    set: &DetectionSet,
+    active: &[usize],
+    opts: &CalibrationOptions,
+) -> Result<Option<String>, CalibrationError> {
+    let windows: Vec<(&ViewDetection, u32, f64)> = active
+        .iter()
+        .map(|&i| &set.views[i])
+        .filter_map(|v| {
+            let h = match v.method? {
+                DetectMethod::SectorBased {
+                    half_window: Some(h),
+                }
+                | DetectMethod::Classic { half_window: h, .. } => h,
+                _ => return None,
+            };
+            Some((v, h, v.min_spacing_px?))
+        })
+        .collect();
+    let list = |over: &[&(&ViewDetection, u32, f64)]| {
+        let mut l: Vec<String> = over
+            .iter()
+            .take(5)
+            .map(|(v, _, s)| format!("{} {s:.1} px", v.name))
+            .collect();
+        if over.len() > 5 {
+            l.push(format!("{} more", over.len() - 5));
+        }
+        l.join(", ")
+    };
+    let smallest = windows.iter().map(|w| w.2).fold(f64::INFINITY, f64::min);
+    let fit = (smallest / 4.0 - 0.5).floor();
+    let fit_text = if fit >= 1.0 {
+        format!(", or at most --subpix-window-px {fit}")
+    } else {
+        String::new()
+    };
+    let wide = |limit: f64| -> Vec<&(&ViewDetection, u32, f64)> {
+        windows
+            .iter()
+            .filter(|(_, h, s)| (2 * h + 1) as f64 > limit * s)
+            .collect()
+    };
+    if let SubPixWindow::HalfWidth(half) = opts.subpix {
+        let over = wide(1.0);
+        if !over.is_empty() {
+            return Err(CalibrationError::SubPixWindow {
+                half,
+                list: list(&over),
+                views: over.iter().map(|w| w.0.name.clone()).collect(),
+                of: windows.len(),
+                fit: fit_text,
+            });
+        }
+    }
+    let over = wide(0.5);
+    if over.is_empty() {
+        return Ok(None);
+    }
+    let what = match opts.subpix {
+        SubPixWindow::HalfWidth(h) => {
+            format!("--subpix-window-px {h}: the {0} × {0} px", 2 * h + 1)
+        }
+        SubPixWindow::Auto => "the smallest automatic".to_string(),
+    };
+    let advice = match opts.subpix {
+        SubPixWindow::HalfWidth(_) => {
+            format!("auto keeps the window within half the spacing{fit_text}")
+        }
+        SubPixWindow::Auto => "photograph the board larger".to_string(),
+    };
+    Ok(Some(format!(
+        "{what} cornerSubPix window is wider than half the corner spacing in {} of {} views ({}): corners may be pulled towards the neighbouring squares' edges; {advice}",
+        over.len(),
+        windows.len(),
+        list(&over)
+    )))
 }
 
 /// The refusal of a calibration whose RMS exceeds [`CalibrationOptions::max_rms_px`].

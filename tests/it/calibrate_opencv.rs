@@ -316,3 +316,50 @@ fn default_recipe_keeps_every_view_and_matches_opencv_python() {
     assert!((c.cx_px - g("cx")).abs() <= 4.0, "{msg}");
     assert!((c.cy_px - g("cy")).abs() <= 4.0, "{msg}");
 }
+
+/// A fixed cornerSubPix window wider than the corner spacing is refused, naming the parameter,
+/// its value and the views (15: 31 px window, spacing 22–37 px; it gave fx 2.7σ off under a
+/// better-looking RMS); wider than half the spacing is a warning and exit 3 (6: 13 px window
+/// against left02, left07 and left13, 22–26 px).
+#[test]
+fn subpix_window_wider_than_the_spacing_is_refused_or_flagged() {
+    let out = tempfile::tempdir().unwrap();
+    let args = |h: &'static str, yml: &Path| -> Vec<String> {
+        [
+            "calibrate",
+            sample().to_str().unwrap(),
+            "--board",
+            "9x6",
+            "--square-mm",
+            "25",
+            "--no-holdout",
+            "--subpix-window-px",
+            h,
+            "--out",
+            yml.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let yml = out.path().join("h15.yml");
+    let a = args("15", &yml);
+    let (code, _, err) = run(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("invalid parameter subpix_window = 15: the 31 × 31 px cornerSubPix window is wider than the corner spacing in 6 of 13 views")
+            && err.contains("left02.jpg")
+            && err.contains("at most --subpix-window-px 5"),
+        "{err}"
+    );
+    assert!(!yml.exists());
+    let yml = out.path().join("h6.yml");
+    let a = args("6", &yml);
+    let (code, _, err) = run(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 3, "{err}");
+    assert!(
+        err.contains("warning: --subpix-window-px 6: the 13 × 13 px cornerSubPix window is wider than half the corner spacing in 3 of 13 views (left02.jpg")
+            && err.contains("left07.jpg")
+            && err.contains("left13.jpg"),
+        "{err}"
+    );
+}
