@@ -172,6 +172,15 @@ pub const FOCAL_REL_SIGMA_WARN: f64 = 0.01;
 /// px means the points do not match the board as given: a wrong `--board` gives 40–50 px on
 /// OpenCV's ChArUco set, a 61 × 61 `cornerSubPix` window on 22 px squares 8.3 px.
 pub const MAX_PLAUSIBLE_RMS_PX: f64 = 2.0;
+/// The square side (or pitch) of the board as OpenCV's calibration is given it, in a unit of
+/// its own: the board's points are (c·25, r·25, 0) whatever `--square-mm` says, and the
+/// translations OpenCV returns are scaled by `square_mm / 25` into mm. Projection is invariant
+/// to a common scale of points and translations, so the intrinsics cannot depend on the unit;
+/// OpenCV's solver did (its initialisation and stopping rule are not scale-free): on
+/// `calib/opencv-left` a square of 25000 gave fx 538.555 and cx 329.257 instead of 532.809 and
+/// 342.501, squares of 1e-5 or 1e6 an RMS of 0.46–0.77 px instead of 0.196. 25 is the unit in
+/// which the default board (25 mm squares) was always solved, so its result is unchanged.
+pub const SOLVER_SQUARE: f64 = 25.0;
 /// Markers whose id lies beyond a ChArUco board's tolerated per view (a stray marker elsewhere
 /// in the scene, a false detection); more mean the board is not the one given.
 pub const STRAY_MARKERS: usize = 1;
@@ -1278,7 +1287,13 @@ fn run_cv(
     opts: &CalibrationOptions,
 ) -> Result<CvCalibration, CalibrationError> {
     let size = set.image_size_px.expect("usable views imply an image size");
-    let grid = opts.object_points_mm();
+    // OpenCV solves with the board in a fixed unit (see [`SOLVER_SQUARE`]); only the
+    // translations carry the square's size, scaled back to mm below.
+    let internal = BoardGeometry {
+        square_mm: SOLVER_SQUARE,
+        ..opts.board
+    };
+    let grid = opts.target.object_points_mm(&internal);
     let objects: Vec<Vec<Point3<f64>>> = sel
         .iter()
         .map(|(v, pts)| pts.iter().map(|&k| grid[set.views[*v].ids[k]]).collect())
@@ -1287,12 +1302,16 @@ fn run_cv(
         .iter()
         .map(|(v, pts)| pts.iter().map(|&k| set.views[*v].corners_px[k]).collect())
         .collect();
-    let c = cv::calibrate_camera(&objects, &points, size, opts.flags, opts.lens, None).map_err(
-        |source| CalibrationError::OpenCv {
+    let mut c = cv::calibrate_camera(&objects, &points, size, opts.flags, opts.lens, None)
+        .map_err(|source| CalibrationError::OpenCv {
             views: sel.len(),
             source,
-        },
-    )?;
+        })?;
+    let to_mm = opts.board.square_mm / SOLVER_SQUARE;
+    c.tvecs.iter_mut().for_each(|t| *t *= to_mm);
+    for pose in c.std_extrinsics.chunks_mut(6) {
+        pose.iter_mut().skip(3).for_each(|t| *t *= to_mm);
+    }
     let k = &c.camera;
     let finite = [k.fx_px, k.fy_px, k.cx_px, k.cy_px, c.rms_px]
         .iter()

@@ -363,3 +363,46 @@ fn subpix_window_wider_than_the_spacing_is_refused_or_flagged() {
         "{err}"
     );
 }
+
+/// The intrinsics do not depend on the unit of `--square-mm`: the same detections calibrated
+/// with squares of 2.5, 25 and 25000 (and 1e-5) give the reference result (fx 532.809, cx
+/// 342.501 within 0.001 px of OpenCV-Python's, RMS 0.1961 within 1e-4) and agree with each other
+/// to 1e-9 px, while the translations scale with the square (relative 1e-12). (Before, 25000
+/// gave fx 538.555, cx 329.257 and 1e-5 an RMS of 0.46–0.77 px.)
+#[test]
+fn intrinsics_do_not_depend_on_the_square_unit() {
+    use tendon_bench::camera::{calibrate, detect_folder, BoardGeometry, CalibrationOptions};
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/reference/opencv-reference.json");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    let g = |k: &str| r["opencv_left"][k].as_f64().unwrap();
+    let opts = |square: f64| CalibrationOptions {
+        holdout: false,
+        ..CalibrationOptions::new(BoardGeometry::new(9, 6, square).unwrap())
+    };
+    let set = detect_folder(&sample(), &opts(25.0)).unwrap();
+    let base = calibrate(&set, &opts(25.0)).unwrap();
+    let k = &base.camera;
+    assert!((k.fx_px - g("fx")).abs() < 1e-3 && (k.cx_px - g("cx")).abs() < 1e-3);
+    assert!((base.rms_px - g("rms_px")).abs() < 1e-4, "{}", base.rms_px);
+    for square in [2.5, 25000.0, 1e-5] {
+        let c = calibrate(&set, &opts(square)).unwrap();
+        let m = &c.camera;
+        for (name, a, b) in [
+            ("fx", m.fx_px, k.fx_px),
+            ("fy", m.fy_px, k.fy_px),
+            ("cx", m.cx_px, k.cx_px),
+            ("cy", m.cy_px, k.cy_px),
+            ("rms", c.rms_px, base.rms_px),
+        ] {
+            assert!((a - b).abs() <= 1e-9, "square {square}: {name} {a} vs {b}");
+        }
+        for (u, v) in c.used.iter().zip(&base.used) {
+            let want = v.tvec_mm * (square / 25.0);
+            assert!(
+                (u.tvec_mm - want).norm() <= 1e-12 * want.norm(),
+                "square {square}: {}",
+                u.name
+            );
+        }
+    }
+}
