@@ -51,7 +51,9 @@
 //!   Gaussian residuals a corner's residual length exceeds 5σ with probability e^(−12.5) ≈ 4·10⁻⁶,
 //!   so in a thousand corners a false flag is rare, while a corner on a glare spot or a
 //!   reflection (typically 1–5 px off) stands out;
-//! - a view is dropped when more than `view_fraction` (half) of its corners exceed t — its
+//! - a view is dropped when more than `view_fraction` (half) of its detected corners are gross
+//!   — beyond t, or left out in an earlier round (the share is of the view's detected points, not
+//!   of those left) — its
 //!   residuals are structured, not noise: mis-ordered corners, another board — or when its
 //!   board is seen from behind while most views see it from the front (the corner order is
 //!   mirrored: a flipped board or a detector order flip; the plane fits either way, so this is
@@ -59,7 +61,8 @@
 //! - otherwise corners above t are left out (their view stays).
 //!
 //! The worst view is dropped first and the camera recalibrated, then corners, until nothing new
-//! is found (at most [`MAX_GROSS_ROUNDS`] rounds).
+//! is found (at most [`MAX_GROSS_ROUNDS`] rounds of corners; a view the last of them takes past
+//! the share is still dropped).
 //! Views whose RMS is high (above the Hampel threshold below) are *flagged*, never dropped:
 //! the views with the highest RMS are often the oblique ones that pin down the focal length.
 //! (On OpenCV's 320 × 240 `chess*.png` sample, dropping the 2 highest-RMS of 7 views moved fx
@@ -160,7 +163,8 @@ pub const DUPLICATE_OVERLAP: f64 = 0.8;
 /// ChArUco set (4 views) spreads by 3.9° and determines fx to about 1 %. Between this and a
 /// well-determined focal length the relative σ of fx decides ([`FOCAL_REL_SIGMA_WARN`]).
 pub const MIN_ORIENTATION_SPREAD_DEG: f64 = 2.0;
-/// Rounds of the gross-error loop (each drops a view or a batch of corners and recalibrates).
+/// Rounds of the gross-error loop that leave out a batch of corners (each recalibrates); views
+/// are dropped in rounds of their own, one per round, while more than [`MIN_VIEWS`] remain.
 pub const MAX_GROSS_ROUNDS: usize = 8;
 /// A focal length whose relative standard deviation exceeds this is flagged as poorly determined.
 pub const FOCAL_REL_SIGMA_WARN: f64 = 0.01;
@@ -1037,11 +1041,14 @@ impl UsedView {
 /// Why a view was left out.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DropReason {
-    /// More than the rule's share of its corners beyond the gross threshold.
+    /// More than the rule's share of its detected points gross: beyond the gross threshold, or
+    /// left out as gross corners in an earlier round.
     Structured {
-        /// Points of the view beyond the gross threshold.
+        /// Points of the view used in the round and beyond its gross threshold.
         gross: usize,
-        /// Points of the view compared.
+        /// Points of the view left out in earlier rounds.
+        earlier: usize,
+        /// Points detected in the view.
         points: usize,
     },
     /// Board seen from behind while most views see its front (mirrored corner order).
@@ -1073,9 +1080,18 @@ impl DroppedView {
     /// One line naming the error and its numbers.
     pub fn describe(&self) -> String {
         match &self.reason {
-            DropReason::Structured { gross, points } => format!(
-                "{}: dropped (gross error, round {}): {gross} of {points} points off by more than {:.3} px (RMS {:.3} px, median view {:.3} px) — mis-ordered corners or another board",
-                self.name, self.round, self.threshold_px, self.rms_px, self.median_px
+            DropReason::Structured {
+                gross,
+                earlier,
+                points,
+            } => format!(
+                "{}: dropped (gross error, round {}): {} of its {points} points gross{} (RMS {:.3} px, median view {:.3} px) — mis-ordered corners or another board",
+                self.name,
+                self.round,
+                gross + earlier,
+                gross_split(*gross, *earlier, self.threshold_px),
+                self.rms_px,
+                self.median_px
             ),
             DropReason::SeenFromBehind => format!(
                 "{}: dropped (gross error, round {}): the board is seen from behind while the other views see its front — the corner order is mirrored (flipped board or detector order flip); RMS {:.3} px",
@@ -1086,6 +1102,18 @@ impl DroppedView {
                 self.name, self.round, self.rms_px, self.threshold_px, self.median_px
             ),
         }
+    }
+}
+
+/// How a dropped view's gross points divide: ` (off by more than t px)`, or with points left
+/// out in earlier rounds ` (n off by more than t px, m left out in earlier rounds)`.
+fn gross_split(now: usize, earlier: usize, threshold_px: f64) -> String {
+    if earlier == 0 {
+        format!(" (off by more than {threshold_px:.3} px)")
+    } else {
+        format!(
+            " ({now} off by more than {threshold_px:.3} px, {earlier} left out in earlier rounds)"
+        )
     }
 }
 
@@ -1143,7 +1171,8 @@ pub struct GrossSummary {
     pub sigma_px: f64,
     /// The threshold of the final round (px).
     pub threshold_px: f64,
-    /// Rounds run (each dropped a view or a batch of corners), at most [`MAX_GROSS_ROUNDS`].
+    /// Rounds run (each dropped a view or a batch of corners; at most [`MAX_GROSS_ROUNDS`] of
+    /// corners).
     pub rounds: usize,
 }
 
@@ -1840,13 +1869,10 @@ impl Rejection<'_> {
     /// The gross-error loop ([`GrossRule`]): drops the worst structured or seen-from-behind
     /// view, else the gross corners, and recalibrates, until nothing new is found.
     fn gross_errors(&mut self, rule: GrossRule) -> Result<GrossSummary, CalibrationError> {
-        let mut rounds = 0;
+        let (mut rounds, mut corner_rounds) = (0, 0);
         let (mut sigma, mut thr);
         loop {
             (sigma, thr) = self.gross_threshold(&rule);
-            if rounds >= MAX_GROSS_ROUNDS {
-                break;
-            }
             let med = median(&self.ev.rms);
             if let Some((j, reason)) = self.gross_view(&rule, thr) {
                 if self.sel.len() <= MIN_VIEWS {
@@ -1863,8 +1889,12 @@ impl Rejection<'_> {
                     reason,
                 });
                 self.sel.remove(j);
-            } else if !self.reject_gross_corners(thr) {
+                // Its corners left out earlier are counted in the drop, not as a kept view's.
+                self.rejected_corners.retain(|c| c.view != vi);
+            } else if corner_rounds >= MAX_GROSS_ROUNDS || !self.reject_gross_corners(thr) {
                 break;
+            } else {
+                corner_rounds += 1;
             }
             rounds += 1;
             self.recalibrate()?;
@@ -1906,24 +1936,30 @@ impl Rejection<'_> {
         } else {
             None
         };
-        // Views whose points are mostly gross.
+        // Views whose points are mostly gross: beyond the threshold now or left out in an
+        // earlier round, as a share of the view's detected points.
         let structured = (0..sel.len())
             .map(|j| {
                 let pts = &sel[j].1;
-                let bad = pts
+                let n = self.set.views[sel[j].0].corners_px.len();
+                let now = pts
                     .iter()
                     .filter(|&&k| ev.residuals[j][k].norm() > thr)
                     .count();
-                (j, bad, pts.len())
+                (j, now, n - pts.len(), n)
             })
-            .filter(|(_, bad, n)| *bad as f64 > rule.view_fraction * *n as f64)
-            .max_by(|a, b| (a.1 as f64 / a.2 as f64).total_cmp(&(b.1 as f64 / b.2 as f64)));
+            .filter(|&(_, now, earlier, n)| (now + earlier) as f64 > rule.view_fraction * n as f64)
+            .max_by(|a, b| {
+                let share = |v: &(usize, usize, usize, usize)| (v.1 + v.2) as f64 / v.3 as f64;
+                share(a).total_cmp(&share(b))
+            });
         match (behind, structured) {
             (Some(j), _) => Some((j, DropReason::SeenFromBehind)),
-            (None, Some((j, bad, n))) => Some((
+            (None, Some((j, now, earlier, n))) => Some((
                 j,
                 DropReason::Structured {
-                    gross: bad,
+                    gross: now,
+                    earlier,
                     points: n,
                 },
             )),
@@ -2278,9 +2314,14 @@ impl Calibration {
                             DropReason::SeenFromBehind =>
                                 "gross error: board seen from behind, corner order mirrored"
                                     .to_string(),
-                            DropReason::Structured { gross, points } => format!(
-                                "gross error: {gross} of {points} points off by > {:.3} px, mis-ordered corners or another board",
-                                d.threshold_px
+                            DropReason::Structured {
+                                gross,
+                                earlier,
+                                points,
+                            } => format!(
+                                "gross error: {} of its {points} points gross{}, mis-ordered corners or another board",
+                                gross + earlier,
+                                gross_split(gross, earlier, d.threshold_px)
                             ),
                             DropReason::RmsOutlier => format!(
                                 "--reject: RMS {:.3} px > {:.3} px",

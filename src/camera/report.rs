@@ -171,7 +171,7 @@ fn recipe(cal: &Calibration) -> String {
     };
     let gross = match o.gross {
         Some(g) => format!(
-            "gross errors: a corner is left out when its residual exceeds max({} × σ̂, {} px), σ̂ = 1.4826 × MAD of all residual components; a view is dropped when more than {:.0} % of its points do, or when its board is seen from behind",
+            "gross errors: a corner is left out when its residual exceeds max({} × σ̂, {} px), σ̂ = 1.4826 × MAD of all residual components; a view is dropped when more than {:.0} % of its detected points are gross (beyond the threshold, or left out in an earlier round), or when its board is seen from behind",
             g.k, g.min_px, g.view_fraction * 100.0
         ),
         None => "gross errors: not checked (every detected point kept)".into(),

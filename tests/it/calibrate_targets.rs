@@ -270,3 +270,46 @@ fn wrong_charuco_board_is_refused_with_a_hint() {
         assert!(!out.exists(), "{board}: no calibration written");
     }
 }
+
+/// The gross-error rule's view share is of the view's detected points: a view whose corners
+/// are left out round by round is dropped once more than half of its 49 are gone (circles4.png
+/// was kept with 28 of 49 left out), and every kept view keeps at least half its points. The
+/// dropped views' corners are not also listed as left-out corners of kept views.
+#[test]
+fn a_view_with_most_of_its_points_gross_over_the_rounds_is_dropped() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("c.yml");
+    let (_, _, err) = calibrate_cli(
+        &root().join("calib/opencv-extra-circles"),
+        &out,
+        &[
+            "--pattern",
+            "circles",
+            "--board",
+            "7x7",
+            "--square-mm",
+            "10",
+        ],
+    );
+    let summary = err.lines().find(|l| l.starts_with("calibrated:")).unwrap();
+    assert!(
+        summary
+            .contains("circles4.png (gross error: 26 of its 49 points gross (3 off by more than")
+            && summary.contains("23 left out in earlier rounds)"),
+        "{summary}"
+    );
+    assert!(
+        !summary.contains("in circles4.png") && !summary.contains("in circles5.png"),
+        "{summary}"
+    );
+    let csv = std::fs::read_to_string(tmp.path().join("c.views.csv")).unwrap();
+    let (h, rows) = util::csv_rows(&csv);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let mut kept = 0;
+    for r in rows.iter().filter(|r| r[col("kept")] == "yes") {
+        let used: f64 = r[col("points_used")].parse().unwrap();
+        assert!(used >= 24.5, "{}: {used} of 49 points used", r[col("view")]);
+        kept += 1;
+    }
+    assert_eq!(kept, 11, "{csv}");
+}
