@@ -932,7 +932,15 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             v.status = ViewStatus::Ok;
         }
         Ok(None) => v.status = ViewStatus::NoBoard,
-        Err(Failure::Cv(e)) => v.status = ViewStatus::DetectorFailed(e.to_string()),
+        Err(Failure::Cv(e)) => {
+            // OpenCV's messages end in a line break; one line each in the report and on stderr.
+            let m = e
+                .to_string()
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .join(" ");
+            v.status = ViewStatus::DetectorFailed(m)
+        }
         Err(Failure::WrongBoard(why)) => v.status = ViewStatus::WrongBoard(why),
     }
     v

@@ -207,9 +207,32 @@ fn board(a: &CalibrateSettings, target: &Target) -> Result<BoardGeometry> {
         }
         BoardGeometry::new(sx - 1, sy - 1, a.square_mm)?
     } else {
+        let (c, r): (u32, u32) = a.board.parse::<BoardSize>()?.into();
+        if c < MIN_GRID || r < MIN_GRID {
+            let (what, why) = if *target == Target::Chessboard {
+                (
+                    "inner corners",
+                    "OpenCV's chessboard detectors need more than 2 in each direction; a board of 4 × 4 squares is 3x3",
+                )
+            } else {
+                (
+                    "circles per row x rows",
+                    "a grid 2 wide is found anywhere inside a larger one: 2x2 on OpenCV's 7 × 7 circle photos gave a calibration from 4 points per view",
+                )
+            };
+            bail!(
+                "invalid board {c}x{r} for --pattern {}: --board counts {what}, at least {MIN_GRID}x{MIN_GRID} ({why})",
+                target.name()
+            );
+        }
         BoardGeometry::parse(&a.board, a.square_mm)?
     })
 }
+
+/// Fewest points of a chessboard or circle grid in each direction (`--board`): OpenCV's
+/// chessboard detectors refuse fewer ("Both width and height of the pattern should have bigger
+/// than 2").
+pub const MIN_GRID: u32 = 3;
 
 impl CalibrateSettings {
     /// The target, board and numeric settings validated; the options of

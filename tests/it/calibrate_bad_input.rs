@@ -439,3 +439,52 @@ fn implausible_rms_is_refused_not_written_as_a_calibration() {
     };
     assert!(calibrate(&noisy, &lenient).unwrap().rms_px > MAX_PLAUSIBLE_RMS_PX);
 }
+
+/// A chessboard or circle grid under 3 in a direction is refused before any detection, naming
+/// --board, the value and the minimum (2x2 used to reach OpenCV, which failed every view with
+/// its raw message).
+#[test]
+fn boards_under_three_points_a_side_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("views");
+    write_views(&input, &small_views(3, 5));
+    let out = d.path().join("o.yml");
+    for (pattern, board) in [
+        ("chessboard", "2x2"),
+        ("chessboard", "9x2"),
+        ("circles", "2x5"),
+        ("acircles", "4x2"),
+    ] {
+        util::assert_refused(
+            &[
+                "calibrate",
+                input.to_str().unwrap(),
+                "--pattern",
+                pattern,
+                "--board",
+                board,
+                "--square-mm",
+                "20",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            "--board counts",
+            &format!("invalid board {board} for --pattern {pattern}"),
+            "at least 3x3",
+        );
+        assert!(!out.exists());
+    }
+    // 3x3, the minimum, reaches the detectors without OpenCV's pattern-size error.
+    let (code, _, err) = run(&[
+        "calibrate",
+        input.to_str().unwrap(),
+        "--board",
+        "3x3",
+        "--square-mm",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(code != 2 && !err.contains("invalid board"), "{err}");
+    assert!(!err.contains("should have bigger than 2"), "{err}");
+}
