@@ -231,6 +231,24 @@ impl Target {
         }
     }
 
+    /// How `--board` counts this target's grid, for the message when no view shows it.
+    pub fn counting_hint(&self) -> &'static str {
+        match self {
+            Target::Chessboard => {
+                "a chessboard counts its inner corners, e.g. a chessboard of 10 × 7 squares is 9x6"
+            }
+            Target::Circles => {
+                "a symmetric circle grid counts circles per row x rows (OpenCV's patternSize), e.g. 7x7 for 7 rows of 7 circles"
+            }
+            Target::AsymmetricCircles => {
+                "an asymmetric circle grid counts circles per row x rows as OpenCV's patternSize does, e.g. 4x11 for OpenCV's acircles pattern (11 rows of 4 circles)"
+            }
+            Target::Charuco { .. } => {
+                "a ChArUco board counts squares (OpenCV's sample board is 5x7), and --dictionary must be the board's"
+            }
+        }
+    }
+
     /// Point positions in the board frame (mm), in the detector's order (ChArUco: by id).
     pub fn object_points_mm(&self, b: &BoardGeometry) -> Vec<Point3<f64>> {
         match self {
@@ -614,7 +632,7 @@ pub enum CalibrationError {
         ignored: usize,
     },
     /// No readable view shows the board.
-    #[error("board {cols}x{rows} ({what}) was not found in any of the {readable} readable views{}; check --board and --pattern: count the inner corners, e.g. a chessboard of 10 × 7 squares is 9x6", if *not_examined > 0 { format!(" (detection stopped there: {not_examined} more photos not examined)") } else { String::new() })]
+    #[error("board {cols}x{rows} ({what}) was not found in {}{}; check --board and --pattern: {hint}", if *readable == 1 { "the 1 readable view".to_string() } else { format!("any of the {readable} readable views") }, if *not_examined > 0 { format!(" (detection stopped there: {} not examined)", plural(*not_examined, "more photo")) } else { String::new() })]
     NoBoard {
         /// Points of the grid along a row, as given (`--board`).
         cols: u32,
@@ -626,9 +644,11 @@ pub enum CalibrationError {
         readable: usize,
         /// Photos not examined after the early stop ([`EARLY_STOP_VIEWS`]).
         not_examined: usize,
+        /// How to count the grid of the target given ([`Target::counting_hint`]).
+        hint: &'static str,
     },
     /// Fewer than [`MIN_VIEWS`] views show the board.
-    #[error("only {usable} usable views, at least {required} are needed:\n{summary}")]
+    #[error("only {}, at least {required} are needed:\n{summary}", plural(*usable, "usable view"))]
     TooFewViews {
         /// Views with the board found.
         usable: usize,
@@ -638,7 +658,7 @@ pub enum CalibrationError {
         summary: String,
     },
     /// After removing near-duplicate views, fewer than [`MIN_VIEWS`] remain.
-    #[error("only {distinct} distinct views, at least {required} are needed: {detail}. Identical views leave the focal length undetermined; take photos with the board moved and tilted between them")]
+    #[error("only {}, at least {required} are needed: {detail}. Identical views leave the focal length undetermined; take photos with the board moved and tilted between them", plural(*distinct, "distinct view"))]
     Duplicates {
         /// Views left after removing near-duplicates.
         distinct: usize,
@@ -712,6 +732,15 @@ pub enum CalibrationError {
         /// The camera model and RMS returned.
         detail: String,
     },
+}
+
+/// "1 view", "2 views": `n` and `noun`, plural with an "s" unless `n` is 1.
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
 }
 
 /// Lists and detects every image of `dir` (in parallel).
@@ -1797,6 +1826,7 @@ fn usable_views(
             cols: opts.board.inner_cols,
             rows: opts.board.inner_rows,
             what: opts.target.points_name(),
+            hint: opts.target.counting_hint(),
             readable,
             not_examined: set
                 .views

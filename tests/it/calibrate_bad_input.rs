@@ -257,7 +257,7 @@ fn copies_of_one_photo_are_refused() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(
-        err.contains("only 1 distinct views") && err.contains("12 near-duplicate(s) of c00.jpg"),
+        err.contains("only 1 distinct view,") && err.contains("12 near-duplicate(s) of c00.jpg"),
         "{err}"
     );
     assert!(!out.exists());
@@ -487,4 +487,48 @@ fn boards_under_three_points_a_side_are_refused() {
     ]);
     assert!(code != 2 && !err.contains("invalid board"), "{err}");
     assert!(!err.contains("should have bigger than 2"), "{err}");
+}
+
+/// A PNG whose IDAT runs past the end (its middle cut out, IEND kept) is named as truncated
+/// without libpng's own line on stderr; a 16-bit PNG of 10-bit data is named and not used;
+/// with one usable view left the error says "1 usable view"; circle-grid photos not found are
+/// explained with circles, not chessboard corners.
+#[test]
+fn damaged_and_low_range_pngs_are_named_and_messages_fit_the_target() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("views");
+    write_views(&input, &small_views(1, 9));
+    let b = std::fs::read(input.join("view00.png")).unwrap();
+    let mut cut = b[..b.len() / 2].to_vec();
+    cut.extend_from_slice(&b[b.len() - 12..]);
+    std::fs::write(input.join("cut.png"), &cut).unwrap();
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(320, 240, |x, y| {
+        image::Luma([((x + y) as u16 * 2).min(1020)])
+    })
+    .save(input.join("ten.png"))
+    .unwrap();
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(!err.contains("libpng"), "{err}");
+    assert!(
+        err.contains("cut.png: truncated PNG file") && err.contains("chunk IDAT at byte"),
+        "{err}"
+    );
+    assert!(
+        err.contains("ten.png: 16-bit PNG whose values stay below 4096")
+            && err.contains("leaves 4 grey levels"),
+        "{err}"
+    );
+    assert!(
+        err.contains("only 1 usable view, at least 3 are needed"),
+        "{err}"
+    );
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &["--pattern", "circles"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("board 7x5 (circles) was not found in the 1 readable view")
+            && err.contains("circles per row x rows")
+            && !err.contains("inner corners"),
+        "{err}"
+    );
 }
