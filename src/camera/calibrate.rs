@@ -20,6 +20,12 @@
 //!   [`SubPixWindow::HalfWidth`] fixes h instead (OpenCV's test recipe: 5). The cap of 5 is
 //!   OpenCV's test window (11 × 11); a larger window reaches further along edges that
 //!   perspective and lens distortion bend.
+//! - A fixed window is checked against each view's spacing s (of the refined corners, as the
+//!   views table gives it): a full window 2h + 1 wider than s takes in the neighbouring squares'
+//!   edges and is refused ([`CalibrationError::SubPixWindow`]; `--subpix-window-px 15` on
+//!   `calib/opencv-left`, s 22–37 px, gave fx 533.99, cx 341.37 — 2.7σ off — and an RMS of
+//!   0.170 px that looked better than the correct 0.196 px, with 89 corners dropped as gross);
+//!   wider than s/2 is a warning (exit 3).
 //! - The refinement itself is `cornerSubPix` by default; [`Refiner::Saddle`] uses
 //!   [`super::subpix`] instead (same window and stopping rule). Measured: synthetic truth
 //!   (16 designed views, pose seeds 1–10) projection error 0.010–0.077 px RMS with the saddle
@@ -45,7 +51,9 @@
 //!   Gaussian residuals a corner's residual length exceeds 5σ with probability e^(−12.5) ≈ 4·10⁻⁶,
 //!   so in a thousand corners a false flag is rare, while a corner on a glare spot or a
 //!   reflection (typically 1–5 px off) stands out;
-//! - a view is dropped when more than `view_fraction` (half) of its corners exceed t — its
+//! - a view is dropped when more than `view_fraction` (half) of its detected corners are gross
+//!   — beyond t, or left out in an earlier round (the share is of the view's detected points, not
+//!   of those left) — its
 //!   residuals are structured, not noise: mis-ordered corners, another board — or when its
 //!   board is seen from behind while most views see it from the front (the corner order is
 //!   mirrored: a flipped board or a detector order flip; the plane fits either way, so this is
@@ -53,7 +61,8 @@
 //! - otherwise corners above t are left out (their view stays).
 //!
 //! The worst view is dropped first and the camera recalibrated, then corners, until nothing new
-//! is found (at most [`MAX_GROSS_ROUNDS`] rounds).
+//! is found (at most [`MAX_GROSS_ROUNDS`] rounds of corners; a view the last of them takes past
+//! the share is still dropped).
 //! Views whose RMS is high (above the Hampel threshold below) are *flagged*, never dropped:
 //! the views with the highest RMS are often the oblique ones that pin down the focal length.
 //! (On OpenCV's 320 × 240 `chess*.png` sample, dropping the 2 highest-RMS of 7 views moved fx
@@ -76,6 +85,18 @@
 //! normals below [`MIN_ORIENTATION_SPREAD_DEG`]) cannot determine the focal length (Zhang:
 //! parallel planes add no constraint) and is an error, as is a set with fewer than
 //! [`MIN_VIEWS`] distinct views.
+//!
+//! # Implausible results are refused
+//! A calibration whose overall RMS exceeds [`CalibrationOptions::max_rms_px`]
+//! ([`MAX_PLAUSIBLE_RMS_PX`] = 2 px by default, `--max-rms-px`) is an error
+//! ([`CalibrationError::ImplausibleRms`]), not a result: nothing is written, the message names
+//! the RMS, the numbers OpenCV returned and what to check for the target (`--board`; for ChArUco
+//! that it counts squares, not inner corners). Correctly found points on a flat target fit to
+//! 0.1–0.5 px; an RMS of several px means the points do not match the board as given (a wrong
+//! ChArUco `--board` gave 40–80 px and fx 10–860 px on OpenCV's 5 × 7 set, presented as a result
+//! before). ChArUco views in which more than [`STRAY_MARKERS`] detected markers have ids beyond
+//! the board's ⌊cols · rows / 2⌋ show a larger board and are not used
+//! ([`ViewStatus::WrongBoard`]); with fewer than [`MIN_VIEWS`] views left that is the error.
 //!
 //! # Hold-out check
 //! The views kept are split into two interleaved halves (1st, 3rd, … and 2nd, 4th, …), each
@@ -142,10 +163,31 @@ pub const DUPLICATE_OVERLAP: f64 = 0.8;
 /// ChArUco set (4 views) spreads by 3.9° and determines fx to about 1 %. Between this and a
 /// well-determined focal length the relative σ of fx decides ([`FOCAL_REL_SIGMA_WARN`]).
 pub const MIN_ORIENTATION_SPREAD_DEG: f64 = 2.0;
-/// Rounds of the gross-error loop (each drops a view or a batch of corners and recalibrates).
+/// Rounds of the gross-error loop that leave out a batch of corners (each recalibrates); views
+/// are dropped in rounds of their own, one per round, while more than [`MIN_VIEWS`] remain.
 pub const MAX_GROSS_ROUNDS: usize = 8;
 /// A focal length whose relative standard deviation exceeds this is flagged as poorly determined.
 pub const FOCAL_REL_SIGMA_WARN: f64 = 0.01;
+/// Default limit of a plausible overall RMS reprojection error (px); above it the calibration is
+/// refused ([`CalibrationError::ImplausibleRms`]). Points detected on a flat target fit the
+/// model to 0.1–0.5 px (OpenCV's samples: 0.196 px chessboard, 0.18 px ChArUco; this crate's
+/// synthetic sets with blur and noise: ≤ 0.2 px); blurred or large images reach about 1 px, and
+/// the gross-error rule already leaves out corners beyond max(5σ̂, 0.5 px). An RMS of several
+/// px means the points do not match the board as given: a wrong `--board` gives 40–50 px on
+/// OpenCV's ChArUco set, a 61 × 61 `cornerSubPix` window on 22 px squares 8.3 px.
+pub const MAX_PLAUSIBLE_RMS_PX: f64 = 2.0;
+/// The square side (or pitch) of the board as OpenCV's calibration is given it, in a unit of
+/// its own: the board's points are (c·25, r·25, 0) whatever `--square-mm` says, and the
+/// translations OpenCV returns are scaled by `square_mm / 25` into mm. Projection is invariant
+/// to a common scale of points and translations, so the intrinsics cannot depend on the unit;
+/// OpenCV's solver did (its initialisation and stopping rule are not scale-free): on
+/// `calib/opencv-left` a square of 25000 gave fx 538.555 and cx 329.257 instead of 532.809 and
+/// 342.501, squares of 1e-5 or 1e6 an RMS of 0.46–0.77 px instead of 0.196. 25 is the unit in
+/// which the default board (25 mm squares) was always solved, so its result is unchanged.
+pub const SOLVER_SQUARE: f64 = 25.0;
+/// Markers whose id lies beyond a ChArUco board's tolerated per view (a stray marker elsewhere
+/// in the scene, a false detection); more mean the board is not the one given.
+pub const STRAY_MARKERS: usize = 1;
 
 /// The calibration target. `board` ([`CalibrationOptions::board`]) holds the point grid:
 /// inner corners for a chessboard and a ChArUco board (its squares − 1), circle counts
@@ -186,6 +228,24 @@ impl Target {
         match self {
             Target::Chessboard | Target::Charuco { .. } => "inner corners",
             _ => "circles",
+        }
+    }
+
+    /// How `--board` counts this target's grid, for the message when no view shows it.
+    pub fn counting_hint(&self) -> &'static str {
+        match self {
+            Target::Chessboard => {
+                "a chessboard counts its inner corners, e.g. a chessboard of 10 × 7 squares is 9x6"
+            }
+            Target::Circles => {
+                "a symmetric circle grid counts circles per row x rows (OpenCV's patternSize), e.g. 7x7 for 7 rows of 7 circles"
+            }
+            Target::AsymmetricCircles => {
+                "an asymmetric circle grid counts circles per row x rows as OpenCV's patternSize does, e.g. 4x11 for OpenCV's acircles pattern (11 rows of 4 circles)"
+            }
+            Target::Charuco { .. } => {
+                "a ChArUco board counts squares (OpenCV's sample board is 5x7), and --dictionary must be the board's"
+            }
         }
     }
 
@@ -365,6 +425,9 @@ pub struct CalibrationOptions {
     pub uncertainty_distance_mm: Option<f64>,
     /// Stop detection when none of the first [`EARLY_STOP_VIEWS`] photos shows the board.
     pub early_stop: bool,
+    /// The calibration is refused when its overall RMS exceeds this (px);
+    /// [`MAX_PLAUSIBLE_RMS_PX`] by default.
+    pub max_rms_px: f64,
 }
 
 impl CalibrationOptions {
@@ -386,6 +449,7 @@ impl CalibrationOptions {
             subpix_criteria: (SUBPIX_MAX_ITER, SUBPIX_EPS_PX),
             uncertainty_distance_mm: None,
             early_stop: true,
+            max_rms_px: MAX_PLAUSIBLE_RMS_PX,
         }
     }
 
@@ -453,6 +517,9 @@ pub enum ViewStatus {
     DetectorFailed(String),
     /// Not examined: detection stopped after the first photos showed no board.
     NotExamined,
+    /// The view shows a target that is not the board given (ChArUco markers whose ids lie
+    /// beyond the board's); why.
+    WrongBoard(String),
 }
 
 impl ViewStatus {
@@ -465,6 +532,7 @@ impl ViewStatus {
             ViewStatus::WrongSize { .. } => "wrong size",
             ViewStatus::DetectorFailed(_) => "detector error",
             ViewStatus::NotExamined => "not examined",
+            ViewStatus::WrongBoard(_) => "wrong board",
         }
     }
 
@@ -482,7 +550,7 @@ impl ViewStatus {
                     found.0, found.1, expected.0, expected.1
                 )
             }
-            ViewStatus::DetectorFailed(m) => m.clone(),
+            ViewStatus::DetectorFailed(m) | ViewStatus::WrongBoard(m) => m.clone(),
             ViewStatus::NotExamined => format!(
                 "detection stopped: none of the first {EARLY_STOP_VIEWS} photos showed the board"
             ),
@@ -564,7 +632,7 @@ pub enum CalibrationError {
         ignored: usize,
     },
     /// No readable view shows the board.
-    #[error("board {cols}x{rows} ({what}) was not found in any of the {readable} readable views{}; check --board and --pattern: count the inner corners, e.g. a chessboard of 10 × 7 squares is 9x6", if *not_examined > 0 { format!(" (detection stopped there: {not_examined} more photos not examined)") } else { String::new() })]
+    #[error("board {cols}x{rows} ({what}) was not found in {}{}; check --board and --pattern: {hint}", if *readable == 1 { "the 1 readable view".to_string() } else { format!("any of the {readable} readable views") }, if *not_examined > 0 { format!(" (detection stopped there: {} not examined)", plural(*not_examined, "more photo")) } else { String::new() })]
     NoBoard {
         /// Points of the grid along a row, as given (`--board`).
         cols: u32,
@@ -576,9 +644,11 @@ pub enum CalibrationError {
         readable: usize,
         /// Photos not examined after the early stop ([`EARLY_STOP_VIEWS`]).
         not_examined: usize,
+        /// How to count the grid of the target given ([`Target::counting_hint`]).
+        hint: &'static str,
     },
     /// Fewer than [`MIN_VIEWS`] views show the board.
-    #[error("only {usable} usable views, at least {required} are needed:\n{summary}")]
+    #[error("only {}, at least {required} are needed:\n{summary}", plural(*usable, "usable view"))]
     TooFewViews {
         /// Views with the board found.
         usable: usize,
@@ -588,7 +658,7 @@ pub enum CalibrationError {
         summary: String,
     },
     /// After removing near-duplicate views, fewer than [`MIN_VIEWS`] remain.
-    #[error("only {distinct} distinct views, at least {required} are needed: {detail}. Identical views leave the focal length undetermined; take photos with the board moved and tilted between them")]
+    #[error("only {}, at least {required} are needed: {detail}. Identical views leave the focal length undetermined; take photos with the board moved and tilted between them", plural(*distinct, "distinct view"))]
     Duplicates {
         /// Views left after removing near-duplicates.
         distinct: usize,
@@ -602,6 +672,47 @@ pub enum CalibrationError {
     NoTiltVariety {
         /// Largest angle between two views' board normals (°).
         spread_deg: f64,
+    },
+    /// The views show another board than the one given (ChArUco marker ids beyond its count).
+    #[error("{detail}")]
+    WrongBoard {
+        /// Which views, which ids, and what the board given holds.
+        detail: String,
+    },
+    /// The calibration's RMS exceeds [`CalibrationOptions::max_rms_px`]: the points do not fit
+    /// the board as given. Nothing is written.
+    #[error("calibration refused: RMS reprojection error {rms_px:.3} px over {views} views ({points} points) is above {limit_px} px (--max-rms-px): implausible for a flat target whose points were found correctly (sharp photos give 0.1–0.5 px). The points do not fit the board as given — {hint}. Its numbers (fx {fx_px:.2} px, fy {fy_px:.2} px, views {view_rms}) are not a calibration; nothing was written")]
+    ImplausibleRms {
+        /// The overall RMS (px).
+        rms_px: f64,
+        /// The limit (px).
+        limit_px: f64,
+        /// Views in the calibration.
+        views: usize,
+        /// Points in the calibration.
+        points: usize,
+        /// The focal lengths returned (px).
+        fx_px: f64,
+        /// See `fx_px`.
+        fy_px: f64,
+        /// The range of the per-view RMS, "0.1–0.3 px RMS".
+        view_rms: String,
+        /// What to check, for the target given.
+        hint: String,
+    },
+    /// A fixed `cornerSubPix` window wider than the corner spacing of some views.
+    #[error("invalid parameter subpix_window = {half}: the {w} × {w} px cornerSubPix window is wider than the corner spacing in {n} of {of} views ({list}; the refined corners' smallest spacing, as the views table gives it): it takes in the neighbouring squares' edges and pulls the corners off them; use auto, which keeps the full window within half the spacing{fit}", w = 2 * half + 1, n = views.len())]
+    SubPixWindow {
+        /// The half-width given (px).
+        half: u32,
+        /// "name spacing px" of each view concerned (at most 5 named).
+        list: String,
+        /// The views concerned.
+        views: Vec<String>,
+        /// Views with a measured spacing.
+        of: usize,
+        /// ", or at most --subpix-window-px h" when a fixed window fits.
+        fit: String,
     },
     /// OpenCV's calibration returned an error.
     #[error("OpenCV calibration of {views} views failed: {source}")]
@@ -621,6 +732,15 @@ pub enum CalibrationError {
         /// The camera model and RMS returned.
         detail: String,
     },
+}
+
+/// "1 view", "2 views": `n` and `noun`, plural with an "s" unless `n` is 1.
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
 }
 
 /// Lists and detects every image of `dir` (in parallel).
@@ -783,12 +903,12 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             )),
         }
     };
-    type Found = Option<(Vec<Point2<f64>>, Vec<usize>, DetectMethod)>;
+
     let all = |c: Vec<Point2<f64>>, m: DetectMethod| -> Found {
         let n = c.len();
         Some((c, (0..n).collect(), m))
     };
-    let result: Result<Found, CvError> = (|| match opts.target {
+    let result: Result<Found, Failure> = (|| match opts.target {
         Target::Circles | Target::AsymmetricCircles => {
             let symmetric = opts.target == Target::Circles;
             Ok(cv::find_circles_grid(&img, pattern, symmetric)?
@@ -797,25 +917,7 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
         Target::Charuco {
             marker_mm,
             dictionary,
-        } => {
-            let spec = cv::aruco::CharucoSpec {
-                squares_x: b.inner_cols + 1,
-                squares_y: b.inner_rows + 1,
-                square_mm: b.square_mm,
-                marker_mm,
-                dictionary,
-            };
-            let d = cv::aruco::detect_charuco(&img, &spec)?;
-            let n = b.corner_count();
-            if d.ids.len() < MIN_CHARUCO_CORNERS || d.ids.iter().any(|&i| i >= n) {
-                return Ok(None);
-            }
-            Ok(Some((
-                d.corners_px,
-                d.ids,
-                DetectMethod::Charuco { markers: d.markers },
-            )))
-        }
+        } => detect_charuco_view(&img, &b, marker_mm, dictionary),
         Target::Chessboard => {
             if opts.detector != Detector::Classic {
                 if let Some(c) = cv::find_chessboard_corners_sb(&img, pattern, false, false)? {
@@ -859,9 +961,87 @@ fn detect_one(path: &Path, opts: &CalibrationOptions) -> ViewDetection {
             v.status = ViewStatus::Ok;
         }
         Ok(None) => v.status = ViewStatus::NoBoard,
-        Err(e) => v.status = ViewStatus::DetectorFailed(e.to_string()),
+        Err(Failure::Cv(e)) => {
+            // OpenCV's messages end in a line break; one line each in the report and on stderr.
+            let m = e
+                .to_string()
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .join(" ");
+            v.status = ViewStatus::DetectorFailed(m)
+        }
+        Err(Failure::WrongBoard(why)) => v.status = ViewStatus::WrongBoard(why),
     }
     v
+}
+
+/// A view's points, their object-point ids and how they were found; `None`: no board.
+type Found = Option<(Vec<Point2<f64>>, Vec<usize>, DetectMethod)>;
+
+/// Why a view's detection failed: OpenCV's error, or another board in the view.
+enum Failure {
+    Cv(CvError),
+    WrongBoard(String),
+}
+
+impl From<CvError> for Failure {
+    fn from(e: CvError) -> Failure {
+        Failure::Cv(e)
+    }
+}
+
+/// ChArUco detection of a board of (cols + 1) × (rows + 1) squares.
+fn detect_charuco_view(
+    img: &image::GrayImage,
+    b: &BoardGeometry,
+    marker_mm: f64,
+    dictionary: i32,
+) -> Result<Found, Failure> {
+    let spec = cv::aruco::CharucoSpec {
+        squares_x: b.inner_cols + 1,
+        squares_y: b.inner_rows + 1,
+        square_mm: b.square_mm,
+        marker_mm,
+        dictionary,
+    };
+    let d = cv::aruco::detect_charuco(img, &spec)?;
+    if let Some(why) = foreign_markers(&d.marker_ids, &spec) {
+        return Err(Failure::WrongBoard(why));
+    }
+    let n = b.corner_count();
+    if d.ids.len() < MIN_CHARUCO_CORNERS || d.ids.iter().any(|&i| i >= n) {
+        return Ok(None);
+    }
+    Ok(Some((
+        d.corners_px,
+        d.ids,
+        DetectMethod::Charuco { markers: d.markers },
+    )))
+}
+
+/// Markers a ChArUco board of `squares_x × squares_y` squares holds: one on every other square,
+/// ids 0 … ⌊squares_x · squares_y / 2⌋ − 1 (OpenCV's `CharucoBoard::create`).
+pub fn charuco_marker_count(squares_x: u32, squares_y: u32) -> usize {
+    (squares_x * squares_y / 2) as usize
+}
+
+/// Why detected marker ids show another board than `spec`, when more than [`STRAY_MARKERS`]
+/// lie beyond its ids.
+fn foreign_markers(ids: &[usize], spec: &cv::aruco::CharucoSpec) -> Option<String> {
+    let n = charuco_marker_count(spec.squares_x, spec.squares_y);
+    let beyond: Vec<usize> = ids.iter().copied().filter(|&i| i >= n).collect();
+    if beyond.len() <= STRAY_MARKERS {
+        return None;
+    }
+    let top = beyond.iter().max().copied().unwrap_or(0);
+    Some(format!(
+        "{} of {} markers have ids beyond the board's (up to {top}), but a ChArUco board of --board {}x{} squares holds {n} markers, ids 0–{}: the board is larger than given. --board counts squares (OpenCV's sample board is 5x7), not inner corners as for a chessboard",
+        beyond.len(),
+        ids.len(),
+        spec.squares_x,
+        spec.squares_y,
+        n.saturating_sub(1)
+    ))
 }
 
 /// A view in the final calibration.
@@ -898,11 +1078,14 @@ impl UsedView {
 /// Why a view was left out.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DropReason {
-    /// More than the rule's share of its corners beyond the gross threshold.
+    /// More than the rule's share of its detected points gross: beyond the gross threshold, or
+    /// left out as gross corners in an earlier round.
     Structured {
-        /// Points of the view beyond the gross threshold.
+        /// Points of the view used in the round and beyond its gross threshold.
         gross: usize,
-        /// Points of the view compared.
+        /// Points of the view left out in earlier rounds.
+        earlier: usize,
+        /// Points detected in the view.
         points: usize,
     },
     /// Board seen from behind while most views see its front (mirrored corner order).
@@ -934,9 +1117,18 @@ impl DroppedView {
     /// One line naming the error and its numbers.
     pub fn describe(&self) -> String {
         match &self.reason {
-            DropReason::Structured { gross, points } => format!(
-                "{}: dropped (gross error, round {}): {gross} of {points} points off by more than {:.3} px (RMS {:.3} px, median view {:.3} px) — mis-ordered corners or another board",
-                self.name, self.round, self.threshold_px, self.rms_px, self.median_px
+            DropReason::Structured {
+                gross,
+                earlier,
+                points,
+            } => format!(
+                "{}: dropped (gross error, round {}): {} of its {points} points gross{} (RMS {:.3} px, median view {:.3} px) — mis-ordered corners or another board",
+                self.name,
+                self.round,
+                gross + earlier,
+                gross_split(*gross, *earlier, self.threshold_px),
+                self.rms_px,
+                self.median_px
             ),
             DropReason::SeenFromBehind => format!(
                 "{}: dropped (gross error, round {}): the board is seen from behind while the other views see its front — the corner order is mirrored (flipped board or detector order flip); RMS {:.3} px",
@@ -947,6 +1139,18 @@ impl DroppedView {
                 self.name, self.round, self.rms_px, self.threshold_px, self.median_px
             ),
         }
+    }
+}
+
+/// How a dropped view's gross points divide: ` (off by more than t px)`, or with points left
+/// out in earlier rounds ` (n off by more than t px, m left out in earlier rounds)`.
+fn gross_split(now: usize, earlier: usize, threshold_px: f64) -> String {
+    if earlier == 0 {
+        format!(" (off by more than {threshold_px:.3} px)")
+    } else {
+        format!(
+            " ({now} off by more than {threshold_px:.3} px, {earlier} left out in earlier rounds)"
+        )
     }
 }
 
@@ -1004,7 +1208,8 @@ pub struct GrossSummary {
     pub sigma_px: f64,
     /// The threshold of the final round (px).
     pub threshold_px: f64,
-    /// Rounds run (each dropped a view or a batch of corners), at most [`MAX_GROSS_ROUNDS`].
+    /// Rounds run (each dropped a view or a batch of corners; at most [`MAX_GROSS_ROUNDS`] of
+    /// corners).
     pub rounds: usize,
 }
 
@@ -1148,7 +1353,13 @@ fn run_cv(
     opts: &CalibrationOptions,
 ) -> Result<CvCalibration, CalibrationError> {
     let size = set.image_size_px.expect("usable views imply an image size");
-    let grid = opts.object_points_mm();
+    // OpenCV solves with the board in a fixed unit (see [`SOLVER_SQUARE`]); only the
+    // translations carry the square's size, scaled back to mm below.
+    let internal = BoardGeometry {
+        square_mm: SOLVER_SQUARE,
+        ..opts.board
+    };
+    let grid = opts.target.object_points_mm(&internal);
     let objects: Vec<Vec<Point3<f64>>> = sel
         .iter()
         .map(|(v, pts)| pts.iter().map(|&k| grid[set.views[*v].ids[k]]).collect())
@@ -1157,12 +1368,16 @@ fn run_cv(
         .iter()
         .map(|(v, pts)| pts.iter().map(|&k| set.views[*v].corners_px[k]).collect())
         .collect();
-    let c = cv::calibrate_camera(&objects, &points, size, opts.flags, opts.lens, None).map_err(
-        |source| CalibrationError::OpenCv {
+    let mut c = cv::calibrate_camera(&objects, &points, size, opts.flags, opts.lens, None)
+        .map_err(|source| CalibrationError::OpenCv {
             views: sel.len(),
             source,
-        },
-    )?;
+        })?;
+    let to_mm = opts.board.square_mm / SOLVER_SQUARE;
+    c.tvecs.iter_mut().for_each(|t| *t *= to_mm);
+    for pose in c.std_extrinsics.chunks_mut(6) {
+        pose.iter_mut().skip(3).for_each(|t| *t *= to_mm);
+    }
     let k = &c.camera;
     let finite = [k.fx_px, k.fy_px, k.cx_px, k.cy_px, c.rms_px]
         .iter()
@@ -1341,6 +1556,7 @@ pub fn calibrate(
 ) -> Result<Calibration, CalibrationError> {
     let ok = usable_views(set, opts)?;
     let (duplicates, active) = distinct_views(set, &ok)?;
+    let window_warning = subpix_window_check(set, &active, opts)?;
     let sel: Selection = active
         .iter()
         .map(|&i| (i, (0..set.views[i].corners_px.len()).collect()))
@@ -1379,6 +1595,7 @@ pub fn calibrate(
         rejected_corners,
         ..
     } = rej;
+    plausible(set, &sel, opts, &result, &ev)?;
     // Orientation variety.
     let normals: Vec<Vector3<f64>> = (0..sel.len())
         .map(|j| normal_and_front(&result.rvecs[j], &result.tvecs[j]).0)
@@ -1404,7 +1621,7 @@ pub fn calibrate(
         Some(c) => std_devs_from(c, &result),
         None => std_devs_opencv(&result, opts.flags.rational),
     };
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = window_warning.into_iter().collect();
     warnings.extend(focal_warning(&std_devs, &result.camera));
     let t0 = Instant::now();
     let holdout = hold_out(set, &sel, opts, &region)?;
@@ -1433,6 +1650,147 @@ pub fn calibrate(
     })
 }
 
+/// The `cornerSubPix` window against each view's corner spacing s (the refined corners'): a
+/// full window 2h + 1 wider than s is refused when the half-width was given
+/// ([`SubPixWindow::HalfWidth`]); wider than s/2 (what [`auto_half_window`] keeps, except at its
+/// lower bound on boards with corners under 10 px apart) is the returned warning.
+fn subpix_window_check(
+    set: &DetectionSet,
+    active: &[usize],
+    opts: &CalibrationOptions,
+) -> Result<Option<String>, CalibrationError> {
+    let windows: Vec<(&ViewDetection, u32, f64)> = active
+        .iter()
+        .map(|&i| &set.views[i])
+        .filter_map(|v| {
+            let h = match v.method? {
+                DetectMethod::SectorBased {
+                    half_window: Some(h),
+                }
+                | DetectMethod::Classic { half_window: h, .. } => h,
+                _ => return None,
+            };
+            Some((v, h, v.min_spacing_px?))
+        })
+        .collect();
+    let list = |over: &[&(&ViewDetection, u32, f64)]| {
+        let mut l: Vec<String> = over
+            .iter()
+            .take(5)
+            .map(|(v, _, s)| format!("{} {s:.1} px", v.name))
+            .collect();
+        if over.len() > 5 {
+            l.push(format!("{} more", over.len() - 5));
+        }
+        l.join(", ")
+    };
+    let smallest = windows.iter().map(|w| w.2).fold(f64::INFINITY, f64::min);
+    let fit = (smallest / 4.0 - 0.5).floor();
+    let fit_text = if fit >= 1.0 {
+        format!(", or at most --subpix-window-px {fit}")
+    } else {
+        String::new()
+    };
+    let wide = |limit: f64| -> Vec<&(&ViewDetection, u32, f64)> {
+        windows
+            .iter()
+            .filter(|(_, h, s)| (2 * h + 1) as f64 > limit * s)
+            .collect()
+    };
+    if let SubPixWindow::HalfWidth(half) = opts.subpix {
+        let over = wide(1.0);
+        if !over.is_empty() {
+            return Err(CalibrationError::SubPixWindow {
+                half,
+                list: list(&over),
+                views: over.iter().map(|w| w.0.name.clone()).collect(),
+                of: windows.len(),
+                fit: fit_text,
+            });
+        }
+    }
+    let over = wide(0.5);
+    if over.is_empty() {
+        return Ok(None);
+    }
+    let what = match opts.subpix {
+        SubPixWindow::HalfWidth(h) => {
+            format!("--subpix-window-px {h}: the {0} × {0} px", 2 * h + 1)
+        }
+        SubPixWindow::Auto => "the smallest automatic".to_string(),
+    };
+    let advice = match opts.subpix {
+        SubPixWindow::HalfWidth(_) => {
+            format!("auto keeps the window within half the spacing{fit_text}")
+        }
+        SubPixWindow::Auto => "photograph the board larger".to_string(),
+    };
+    Ok(Some(format!(
+        "{what} cornerSubPix window is wider than half the corner spacing in {} of {} views ({}): corners may be pulled towards the neighbouring squares' edges; {advice}",
+        over.len(),
+        windows.len(),
+        list(&over)
+    )))
+}
+
+/// The refusal of a calibration whose RMS exceeds [`CalibrationOptions::max_rms_px`].
+fn plausible(
+    set: &DetectionSet,
+    sel: &Selection,
+    opts: &CalibrationOptions,
+    result: &CvCalibration,
+    ev: &Evaluation,
+) -> Result<(), CalibrationError> {
+    if result.rms_px <= opts.max_rms_px {
+        return Ok(());
+    }
+    let lo = ev.rms.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = ev.rms.iter().copied().fold(0.0, f64::max);
+    Err(CalibrationError::ImplausibleRms {
+        rms_px: result.rms_px,
+        limit_px: opts.max_rms_px,
+        views: sel.len(),
+        points: sel.iter().map(|(_, p)| p.len()).sum(),
+        fx_px: result.camera.fx_px,
+        fy_px: result.camera.fy_px,
+        view_rms: format!("{lo:.2}–{hi:.2} px RMS"),
+        hint: board_hint(set, opts),
+    })
+}
+
+/// What to check when the points do not fit the board given.
+fn board_hint(set: &DetectionSet, opts: &CalibrationOptions) -> String {
+    let b = &opts.board;
+    let given = format!("--board {}x{}", b.inner_cols, b.inner_rows);
+    match opts.target {
+        Target::Charuco { .. } => format!(
+            "check --board {}x{}: for ChArUco it counts squares (OpenCV's sample board is 5x7), not inner corners as for a chessboard, along the board's x then y (a transposed size fails too); and the ratio --marker-mm / --square-mm",
+            b.inner_cols + 1,
+            b.inner_rows + 1
+        ),
+        Target::Circles | Target::AsymmetricCircles => format!(
+            "check {given} (circles per row x rows, OpenCV's patternSize) and --pattern (circles or acircles)"
+        ),
+        Target::Chessboard => {
+            let spacing = set
+                .views
+                .iter()
+                .filter_map(|v| v.min_spacing_px)
+                .fold(f64::INFINITY, f64::min);
+            let window = match opts.subpix {
+                SubPixWindow::HalfWidth(h) if spacing.is_finite() => format!(
+                    "; --subpix-window-px {h} ({0} × {0} px window): the smallest corner spacing is {spacing:.1} px, and a window wider than half of it reaches the neighbouring corners (auto keeps it within)",
+                    2 * h + 1
+                ),
+                _ => String::new(),
+            };
+            format!(
+                "check {given} (inner corners: a board of 10 × 7 squares is 9x6){window}; or the lens model (--distortion)"
+            )
+        }
+    }
+}
+
 /// The views with a detected board, or the error when there are none or too few.
 fn usable_views(
     set: &DetectionSet,
@@ -1446,11 +1804,29 @@ fn usable_views(
         .iter()
         .filter(|v| matches!(v.status, ViewStatus::Ok | ViewStatus::NoBoard))
         .count();
+    let wrong: Vec<&ViewDetection> = set
+        .views
+        .iter()
+        .filter(|v| matches!(v.status, ViewStatus::WrongBoard(_)))
+        .collect();
+    if ok.len() < MIN_VIEWS && !wrong.is_empty() {
+        return Err(CalibrationError::WrongBoard {
+            detail: format!(
+                "{} of {} views show another board than {}: {}: {}",
+                wrong.len(),
+                set.views.len(),
+                opts.target.describe(&opts.board),
+                wrong[0].name,
+                wrong[0].status.detail(&opts.board)
+            ),
+        });
+    }
     if ok.is_empty() && readable > 0 {
         return Err(CalibrationError::NoBoard {
             cols: opts.board.inner_cols,
             rows: opts.board.inner_rows,
             what: opts.target.points_name(),
+            hint: opts.target.counting_hint(),
             readable,
             not_examined: set
                 .views
@@ -1531,13 +1907,10 @@ impl Rejection<'_> {
     /// The gross-error loop ([`GrossRule`]): drops the worst structured or seen-from-behind
     /// view, else the gross corners, and recalibrates, until nothing new is found.
     fn gross_errors(&mut self, rule: GrossRule) -> Result<GrossSummary, CalibrationError> {
-        let mut rounds = 0;
+        let (mut rounds, mut corner_rounds) = (0, 0);
         let (mut sigma, mut thr);
         loop {
             (sigma, thr) = self.gross_threshold(&rule);
-            if rounds >= MAX_GROSS_ROUNDS {
-                break;
-            }
             let med = median(&self.ev.rms);
             if let Some((j, reason)) = self.gross_view(&rule, thr) {
                 if self.sel.len() <= MIN_VIEWS {
@@ -1554,8 +1927,12 @@ impl Rejection<'_> {
                     reason,
                 });
                 self.sel.remove(j);
-            } else if !self.reject_gross_corners(thr) {
+                // Its corners left out earlier are counted in the drop, not as a kept view's.
+                self.rejected_corners.retain(|c| c.view != vi);
+            } else if corner_rounds >= MAX_GROSS_ROUNDS || !self.reject_gross_corners(thr) {
                 break;
+            } else {
+                corner_rounds += 1;
             }
             rounds += 1;
             self.recalibrate()?;
@@ -1597,24 +1974,30 @@ impl Rejection<'_> {
         } else {
             None
         };
-        // Views whose points are mostly gross.
+        // Views whose points are mostly gross: beyond the threshold now or left out in an
+        // earlier round, as a share of the view's detected points.
         let structured = (0..sel.len())
             .map(|j| {
                 let pts = &sel[j].1;
-                let bad = pts
+                let n = self.set.views[sel[j].0].corners_px.len();
+                let now = pts
                     .iter()
                     .filter(|&&k| ev.residuals[j][k].norm() > thr)
                     .count();
-                (j, bad, pts.len())
+                (j, now, n - pts.len(), n)
             })
-            .filter(|(_, bad, n)| *bad as f64 > rule.view_fraction * *n as f64)
-            .max_by(|a, b| (a.1 as f64 / a.2 as f64).total_cmp(&(b.1 as f64 / b.2 as f64)));
+            .filter(|&(_, now, earlier, n)| (now + earlier) as f64 > rule.view_fraction * n as f64)
+            .max_by(|a, b| {
+                let share = |v: &(usize, usize, usize, usize)| (v.1 + v.2) as f64 / v.3 as f64;
+                share(a).total_cmp(&share(b))
+            });
         match (behind, structured) {
             (Some(j), _) => Some((j, DropReason::SeenFromBehind)),
-            (None, Some((j, bad, n))) => Some((
+            (None, Some((j, now, earlier, n))) => Some((
                 j,
                 DropReason::Structured {
-                    gross: bad,
+                    gross: now,
+                    earlier,
                     points: n,
                 },
             )),
@@ -1969,9 +2352,14 @@ impl Calibration {
                             DropReason::SeenFromBehind =>
                                 "gross error: board seen from behind, corner order mirrored"
                                     .to_string(),
-                            DropReason::Structured { gross, points } => format!(
-                                "gross error: {gross} of {points} points off by > {:.3} px, mis-ordered corners or another board",
-                                d.threshold_px
+                            DropReason::Structured {
+                                gross,
+                                earlier,
+                                points,
+                            } => format!(
+                                "gross error: {} of its {points} points gross{}, mis-ordered corners or another board",
+                                gross + earlier,
+                                gross_split(gross, earlier, d.threshold_px)
                             ),
                             DropReason::RmsOutlier => format!(
                                 "--reject: RMS {:.3} px > {:.3} px",

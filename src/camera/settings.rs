@@ -104,6 +104,8 @@ pub struct CalibrateSettings {
     pub holdout: bool,
     /// Refine findChessboardCornersSB's corners.
     pub refine_sb: bool,
+    /// Largest overall RMS (px) accepted as a calibration.
+    pub max_rms_px: f64,
 }
 
 /// The calibration target of `--pattern` (ChArUco: with its marker side and dictionary).
@@ -178,6 +180,12 @@ fn check_numbers(a: &CalibrateSettings) -> Result<SubPixWindow> {
             a.subpix_eps_px
         );
     }
+    if !(a.max_rms_px.is_finite() && a.max_rms_px > 0.0) {
+        bail!(
+            "invalid parameter max_rms_px = {}: must be finite and > 0",
+            a.max_rms_px
+        );
+    }
     if a.subpix_max_iter == 0 {
         bail!("invalid parameter subpix_max_iter = 0: must be ≥ 1");
     }
@@ -199,9 +207,32 @@ fn board(a: &CalibrateSettings, target: &Target) -> Result<BoardGeometry> {
         }
         BoardGeometry::new(sx - 1, sy - 1, a.square_mm)?
     } else {
+        let (c, r): (u32, u32) = a.board.parse::<BoardSize>()?.into();
+        if c < MIN_GRID || r < MIN_GRID {
+            let (what, why) = if *target == Target::Chessboard {
+                (
+                    "inner corners",
+                    "OpenCV's chessboard detectors need more than 2 in each direction; a board of 4 × 4 squares is 3x3",
+                )
+            } else {
+                (
+                    "circles per row x rows",
+                    "a grid 2 wide is found anywhere inside a larger one: 2x2 on OpenCV's 7 × 7 circle photos gave a calibration from 4 points per view",
+                )
+            };
+            bail!(
+                "invalid board {c}x{r} for --pattern {}: --board counts {what}, at least {MIN_GRID}x{MIN_GRID} ({why})",
+                target.name()
+            );
+        }
         BoardGeometry::parse(&a.board, a.square_mm)?
     })
 }
+
+/// Fewest points of a chessboard or circle grid in each direction (`--board`): OpenCV's
+/// chessboard detectors refuse fewer ("Both width and height of the pattern should have bigger
+/// than 2").
+pub const MIN_GRID: u32 = 3;
 
 impl CalibrateSettings {
     /// The target, board and numeric settings validated; the options of
@@ -238,6 +269,7 @@ impl CalibrateSettings {
             refine_sb: a.refine_sb,
             refiner: a.refiner,
             subpix_criteria: (a.subpix_max_iter, a.subpix_eps_px),
+            max_rms_px: a.max_rms_px,
         })
     }
 

@@ -257,7 +257,7 @@ fn copies_of_one_photo_are_refused() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(
-        err.contains("only 1 distinct views") && err.contains("12 near-duplicate(s) of c00.jpg"),
+        err.contains("only 1 distinct view,") && err.contains("12 near-duplicate(s) of c00.jpg"),
         "{err}"
     );
     assert!(!out.exists());
@@ -396,4 +396,139 @@ fn hostile_calibration_files_are_refused_with_a_reason() {
             t0.elapsed()
         );
     }
+}
+
+/// Corners that fit the board only to ~2.8 px RMS (σ 2 px noise per coordinate on exact
+/// projections) are refused as a calibration, naming the RMS and the limit; the same set with
+/// σ 0.15 px calibrates, and `max_rms_px` raised accepts the noisy one.
+#[test]
+fn implausible_rms_is_refused_not_written_as_a_calibration() {
+    use calib_fixtures::{corner_set, synthetic_camera, synthetic_poses};
+    use tendon_bench::camera::calibrate::{calibrate, CalibrationError, MAX_PLAUSIBLE_RMS_PX};
+    use tendon_bench::camera::{BoardGeometry, CalibrationOptions};
+    let board = BoardGeometry::new(9, 6, 25.0).unwrap();
+    let opts = CalibrationOptions {
+        holdout: false,
+        gross: None,
+        ..CalibrationOptions::new(board)
+    };
+    let (cam, poses) = (synthetic_camera(), synthetic_poses(12));
+    let good = calibrate(&corner_set(&cam, &board, &poses, 0.15, 3), &opts).unwrap();
+    assert!(good.rms_px < 0.25, "RMS {}", good.rms_px);
+    let noisy = corner_set(&cam, &board, &poses, 2.0, 3);
+    match calibrate(&noisy, &opts) {
+        Err(
+            e @ CalibrationError::ImplausibleRms {
+                rms_px, limit_px, ..
+            },
+        ) => {
+            // RMS of the point residuals ≈ σ·√2·√(1 − P/2N), P = 9 + 6·12 of 2N = 1296.
+            assert!((rms_px / (2.0 * 2f64.sqrt()) - 1.0).abs() < 0.1, "{rms_px}");
+            assert_eq!(limit_px, MAX_PLAUSIBLE_RMS_PX);
+            let m = e.to_string();
+            assert!(
+                m.contains("is above 2 px (--max-rms-px)") && m.contains("--board 9x6"),
+                "{m}"
+            );
+        }
+        other => panic!("expected a refusal, got {:?}", other.map(|c| c.rms_px)),
+    }
+    let lenient = CalibrationOptions {
+        max_rms_px: 5.0,
+        ..opts
+    };
+    assert!(calibrate(&noisy, &lenient).unwrap().rms_px > MAX_PLAUSIBLE_RMS_PX);
+}
+
+/// A chessboard or circle grid under 3 in a direction is refused before any detection, naming
+/// --board, the value and the minimum (2x2 used to reach OpenCV, which failed every view with
+/// its raw message).
+#[test]
+fn boards_under_three_points_a_side_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("views");
+    write_views(&input, &small_views(3, 5));
+    let out = d.path().join("o.yml");
+    for (pattern, board) in [
+        ("chessboard", "2x2"),
+        ("chessboard", "9x2"),
+        ("circles", "2x5"),
+        ("acircles", "4x2"),
+    ] {
+        util::assert_refused(
+            &[
+                "calibrate",
+                input.to_str().unwrap(),
+                "--pattern",
+                pattern,
+                "--board",
+                board,
+                "--square-mm",
+                "20",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            "--board counts",
+            &format!("invalid board {board} for --pattern {pattern}"),
+            "at least 3x3",
+        );
+        assert!(!out.exists());
+    }
+    // 3x3, the minimum, reaches the detectors without OpenCV's pattern-size error.
+    let (code, _, err) = run(&[
+        "calibrate",
+        input.to_str().unwrap(),
+        "--board",
+        "3x3",
+        "--square-mm",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(code != 2 && !err.contains("invalid board"), "{err}");
+    assert!(!err.contains("should have bigger than 2"), "{err}");
+}
+
+/// A PNG whose IDAT runs past the end (its middle cut out, IEND kept) is named as truncated
+/// without libpng's own line on stderr; a 16-bit PNG of 10-bit data is named and not used;
+/// with one usable view left the error says "1 usable view"; circle-grid photos not found are
+/// explained with circles, not chessboard corners.
+#[test]
+fn damaged_and_low_range_pngs_are_named_and_messages_fit_the_target() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("views");
+    write_views(&input, &small_views(1, 9));
+    let b = std::fs::read(input.join("view00.png")).unwrap();
+    let mut cut = b[..b.len() / 2].to_vec();
+    cut.extend_from_slice(&b[b.len() - 12..]);
+    std::fs::write(input.join("cut.png"), &cut).unwrap();
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(320, 240, |x, y| {
+        image::Luma([((x + y) as u16 * 2).min(1020)])
+    })
+    .save(input.join("ten.png"))
+    .unwrap();
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(!err.contains("libpng"), "{err}");
+    assert!(
+        err.contains("cut.png: truncated PNG file") && err.contains("chunk IDAT at byte"),
+        "{err}"
+    );
+    assert!(
+        err.contains("ten.png: 16-bit PNG whose values stay below 4096")
+            && err.contains("leaves 4 grey levels"),
+        "{err}"
+    );
+    assert!(
+        err.contains("only 1 usable view, at least 3 are needed"),
+        "{err}"
+    );
+    let (code, _, err) = calibrate(&input, &d.path().join("o.yml"), &["--pattern", "circles"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("board 7x5 (circles) was not found in the 1 readable view")
+            && err.contains("circles per row x rows")
+            && !err.contains("inner corners"),
+        "{err}"
+    );
 }
