@@ -53,6 +53,9 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     let new_k =
         output_camera_matrix(&cam, a.alpha).context("computing the output camera matrix")?;
     let jobs = undistort_jobs::plan(&a.input, output, &a.calib, a.force)?;
+    // The output images' calibration first: a refusal (a camera.yml the tool did not write)
+    // comes before any image is written.
+    let written = undistort_jobs::write_output_calibration(&jobs, &cam, &new_k)?;
     let results = undistort_jobs::run_jobs(&jobs, &cam, &new_k, &a.calib);
     let failed = results.iter().filter(|r| r.is_err()).count();
     for e in results.iter().filter_map(|r| r.as_ref().err()) {
@@ -65,7 +68,6 @@ pub fn run(a: UndistortArgs) -> Result<ExitStatus> {
     // The output images follow the output camera matrix without distortion: say which, and
     // write it beside a folder's images, so that whoever measures on them need not guess it.
     let out_cam = undistort_jobs::output_camera(&cam, &new_k);
-    let written = undistort_jobs::write_output_calibration(&jobs, &cam, &new_k)?;
     eprintln!(
         "output images' camera: fx {:.3} fy {:.3} cx {:.3} cy {:.3} px, no distortion{}",
         out_cam.fx_px,

@@ -142,6 +142,8 @@ pub fn find_circles_grid(
         opencv::features2d::SimpleBlobDetector::create_def()
             .map_err(CvError::wrap("SimpleBlobDetector::create"))?
             .into();
+    // Its basis search clusters with k-means seeded from the thread's RNG.
+    super::fresh_rng();
     let found = calib3d::find_circles_grid(&m, size(pattern), &mut centres, flags, Some(&blobs))
         .map_err(CvError::wrap("findCirclesGrid"))?;
     Ok(found.then(|| points_out(&centres)))

@@ -99,6 +99,39 @@ pub fn verdict(
     }
 }
 
+/// The camera of the calibration file `rig` names (added to `inputs`), or a fatal problem of
+/// `rig_path`'s `camera.calibration` naming the file once.
+fn read_rig_camera(
+    rig: &Rig,
+    rig_path: &Path,
+    read_calibration: &impl Fn(&Path) -> Result<CameraModel, String>,
+    inputs: &mut Vec<PathBuf>,
+    problems: &mut Vec<Problem>,
+) -> Option<CameraModel> {
+    match read_calibration(&rig.calibration) {
+        Ok(c) => {
+            inputs.push(rig.calibration.clone());
+            Some(c)
+        }
+        Err(e) => {
+            // The reader's message names the file already (most do); else name it here.
+            let message = if e.contains(&rig.calibration.display().to_string()) {
+                e
+            } else {
+                format!("{}: {e}", rig.calibration.display())
+            };
+            problems.push(Problem::new(
+                Severity::Fatal,
+                rig_path,
+                None,
+                Some("camera.calibration"),
+                message,
+            ));
+            None
+        }
+    }
+}
+
 /// Opens and validates the dataset in `dir`, with `read_calibration` turning the rig's
 /// calibration file into a camera. Returns the dataset when it can be measured (possibly with
 /// item problems), and every problem found.
@@ -131,27 +164,9 @@ pub fn check(
             None
         }
     };
-    let mut camera = None;
-    if let Some(r) = &rig {
-        match read_calibration(&r.calibration) {
-            Ok(c) => {
-                inputs.push(r.calibration.clone());
-                camera = Some(c);
-            }
-            Err(e) => problems.push(Problem::new(
-                Severity::Fatal,
-                &rig_path,
-                None,
-                Some("camera.calibration"),
-                // The reader's message names the file already (most do); else name it here.
-                if e.contains(&r.calibration.display().to_string()) {
-                    e
-                } else {
-                    format!("{}: {e}", r.calibration.display())
-                },
-            )),
-        }
-    }
+    let camera = rig
+        .as_ref()
+        .and_then(|r| read_rig_camera(r, &rig_path, &read_calibration, &mut inputs, &mut problems));
     let man_path = dir.join("manifest.csv");
     let mut entries = Vec::new();
     match read_text(&man_path, "manifest.csv", limits::MANIFEST_CSV) {

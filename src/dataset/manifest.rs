@@ -99,13 +99,24 @@ impl ManifestTable {
         self.rows.push(row);
     }
 
-    /// The CSV text (every row padded to the header's width).
+    /// The CSV text (every row padded to the widest row's width; no cell is dropped).
     pub fn to_csv(&self) -> String {
         let mut w = csv::Writer::from_writer(Vec::new());
-        let _ = w.write_record(&self.header);
+        // A row with more cells than the header (a note typed with a comma) keeps every cell:
+        // the header grows by `extra_<column>` names instead of the cells being cut.
+        let width = self
+            .rows
+            .iter()
+            .map(Vec::len)
+            .fold(self.header.len(), usize::max);
+        let mut header = self.header.clone();
+        for c in header.len()..width {
+            header.push(format!("extra_{}", c + 1));
+        }
+        let _ = w.write_record(&header);
         for r in &self.rows {
             let mut r = r.clone();
-            r.resize(self.header.len(), String::new());
+            r.resize(width, String::new());
             let _ = w.write_record(&r);
         }
         String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
@@ -298,6 +309,16 @@ fn parse_row(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_row_wider_than_the_header_keeps_every_cell() {
+        let text = "frame,tension_n,case\nf1.png,1,1,weight swung, re-hung\nf2.png,2,1\n";
+        let t = ManifestTable::parse(Path::new("m.csv"), text).unwrap();
+        assert_eq!(
+            t.to_csv(),
+            "frame,tension_n,case,extra_4,extra_5\nf1.png,1,1,weight swung,re-hung\nf2.png,2,1,,\n"
+        );
+    }
 
     #[test]
     fn reads_rows_and_names_bad_lines() {

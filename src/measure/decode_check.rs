@@ -42,8 +42,8 @@ pub fn decode_check(ds: &Dataset) -> Vec<Problem> {
     out
 }
 
-/// One problem per frame whose header gives a size that is not the calibration's, in either
-/// orientation (a JPEG's EXIF orientation may turn it, which only decoding tells). Frames whose
+/// One problem per frame whose header gives a size that is not the calibration's (for a JPEG
+/// in either orientation: its EXIF orientation may turn it, which only decoding tells). Frames whose
 /// header cannot be read are left to `--decode`.
 pub fn header_check(ds: &Dataset) -> Vec<Problem> {
     let (cw, ch) = (ds.camera.width_px, ds.camera.height_px);
@@ -52,8 +52,13 @@ pub fn header_check(ds: &Dataset) -> Vec<Problem> {
         .frames
         .par_iter()
         .filter_map(|e| {
-            let (w, h) = image::image_dimensions(ds.root.join(&e.frame)).ok()?;
-            if (w, h) == (cw, ch) || (h, w) == (cw, ch) {
+            let path = ds.root.join(&e.frame);
+            let (w, h) = image::image_dimensions(&path).ok()?;
+            // Only a JPEG's EXIF orientation turns a frame; other formats are as stored.
+            let jpeg = path.extension().is_some_and(|x| {
+                matches!(x.to_string_lossy().to_lowercase().as_str(), "jpg" | "jpeg")
+            });
+            if (w, h) == (cw, ch) || (jpeg && (h, w) == (cw, ch)) {
                 return None;
             }
             Some(Problem::new(

@@ -189,7 +189,7 @@ fn sd(v: &[f64]) -> f64 {
 }
 
 /// A joint length whose mean μ_exp is more than this factor above or below the median of the
-/// other lengths' means is named. μ is one tube material's modulus: the dissertation's four
+/// lengths' means is named. μ is one tube material's modulus: the dissertation's four
 /// lengths agree within 1.4× (0.26–0.36 N/mm²), while tensions typed in grams instead of
 /// newtons make a length's μ_exp about 100× the others'.
 pub const LENGTH_OUTLIER_FACTOR: f64 = 5.0;
@@ -197,35 +197,30 @@ pub const LENGTH_OUTLIER_FACTOR: f64 = 5.0;
 /// What every note of [`length_outliers`] starts with.
 pub const LENGTH_OUTLIER_PREFIX: &str = "μ_exp at L =";
 
-/// Notes for the lengths whose mean μ_exp differs from the median of the other lengths' by more
-/// than [`LENGTH_OUTLIER_FACTOR`] (needs three lengths or more, so that the others agree on a
-/// reference).
+/// Notes for the lengths whose mean μ_exp differs from the median of all lengths' means by
+/// more than [`LENGTH_OUTLIER_FACTOR`] (the lower middle one for an even count, so that one
+/// outlier among three or two among four do not move it off the good lengths); needs three
+/// lengths or more.
 pub fn length_outliers(lengths: &[LengthSummary]) -> Vec<String> {
-    if lengths.len() < 3 {
+    let mut means: Vec<f64> = lengths
+        .iter()
+        .map(|l| l.mu_mean)
+        .filter(|m| m.is_finite() && *m > 0.0)
+        .collect();
+    if means.len() < 3 {
         return Vec::new();
     }
+    means.sort_by(f64::total_cmp);
+    let median = means[(means.len() - 1) / 2];
     let mut notes = Vec::new();
-    for l in lengths {
-        let mut others: Vec<f64> = lengths
-            .iter()
-            .filter(|o| o.length_mm != l.length_mm)
-            .map(|o| o.mu_mean)
-            .filter(|m| m.is_finite() && *m > 0.0)
-            .collect();
-        if others.is_empty() || !(l.mu_mean.is_finite() && l.mu_mean > 0.0) {
-            continue;
-        }
-        others.sort_by(f64::total_cmp);
-        let n = others.len();
-        let median = if n % 2 == 1 {
-            others[n / 2]
-        } else {
-            0.5 * (others[n / 2 - 1] + others[n / 2])
-        };
+    for l in lengths
+        .iter()
+        .filter(|l| l.mu_mean.is_finite() && l.mu_mean > 0.0)
+    {
         let ratio = l.mu_mean / median;
         if !(1.0 / LENGTH_OUTLIER_FACTOR..=LENGTH_OUTLIER_FACTOR).contains(&ratio) {
             notes.push(format!(
-                "{LENGTH_OUTLIER_PREFIX} {} mm: mean {:.4} N/mm², {ratio:.3}× the other lengths' median {median:.4} N/mm² — one tube material has one modulus: are this length's tensions in another unit (grams give ≈ 102×), its tube another material or its length_mm wrong?",
+                "{LENGTH_OUTLIER_PREFIX} {} mm: mean {:.4} N/mm², {ratio:.3}× the lengths' median {median:.4} N/mm² — one tube material has one modulus: are this length's tensions in another unit (grams give ≈ 102×), its tube another material or its length_mm wrong?",
                 l.length_mm, l.mu_mean
             ));
         }

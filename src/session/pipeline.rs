@@ -365,11 +365,17 @@ fn measure_body(
 }
 
 /// Largest difference (px, after the best small rotation, which a pattern's pose absorbs)
-/// between a dataset's own calibration and the session's over the image before the dataset is
-/// flagged as measured with another camera's calibration. Two calibrations of one camera from
-/// different photos differ by a few tenths of a pixel; a k₁ off by 0.04 at 1280 × 720 moves
-/// the corners by several pixels and biased a 6 mm joint's angle by up to 0.09° (7σ).
+/// between a dataset's own calibration and the session's over the central
+/// [`CENTRAL_SHARE`] of the image before the dataset is flagged as measured with another
+/// camera's calibration. Over the quick default session, calibrations of its camera from five
+/// of its six photos differ from the six-photo one by 0.04–0.47 px there (by up to 3.4 px in
+/// the image's corners, where the distortion is extrapolated); a k₁ off by 0.04 gives 1.6 px
+/// and biased a 6 mm joint's angle by up to 0.09° (7σ).
 const OWN_CALIBRATION_LIMIT_PX: f64 = 1.0;
+
+/// The share of the image's width and height (centred) over which a dataset's own calibration
+/// is compared with the session's.
+const CENTRAL_SHARE: f64 = 0.7;
 
 /// A warning when the calibration file `ds`'s rig.toml names can be read and differs from the
 /// session's by more than [`OWN_CALIBRATION_LIMIT_PX`]: the dataset is measured with the
@@ -381,8 +387,17 @@ fn own_calibration_differs(
 ) -> Option<String> {
     let own = read_calibration(&ds.rig.calibration).ok()?.camera;
     let size_differs = (own.width_px, own.height_px) != (session.width_px, session.height_px);
-    let d = crate::camera::compare::projection_difference(&own, session, 32, 18, true);
-    let max_px = d.as_ref().map_or(f64::INFINITY, |d| d.max_px);
+    // The central part of the image, where a bench's pattern and module lie: the corners are
+    // where two calibrations of one camera differ most (distortion extrapolated beyond the
+    // views), by several pixels, without a consequence for the measurement.
+    let (w, h) = (session.width_px as f64, session.height_px as f64);
+    let central = |p: nalgebra::Point2<f64>| {
+        (p.x - 0.5 * w).abs() <= 0.5 * CENTRAL_SHARE * w
+            && (p.y - 0.5 * h).abs() <= 0.5 * CENTRAL_SHARE * h
+    };
+    let d = crate::camera::compare::projection_difference_split(&own, session, 32, 18, &central);
+    let max_px = d.as_ref().map_or(f64::INFINITY, |d| d.0.max_px);
+
     if !size_differs && max_px <= OWN_CALIBRATION_LIMIT_PX {
         return None;
     }
@@ -392,7 +407,10 @@ fn own_calibration_differs(
             own.width_px, own.height_px, session.width_px, session.height_px
         )
     } else {
-        format!("differs from the session's by up to {max_px:.2} px over the image")
+        format!(
+            "differs from the session's by up to {max_px:.2} px over the central {:.0} % of the image",
+            100.0 * CENTRAL_SHARE
+        )
     };
     Some(format!(
         "{}: camera.calibration {} {how} ({}); the frames are measured with the session's — if this dataset was photographed with another camera, lens or zoom, measure it on its own (`tendon-bench measure`) or give it a session of its own",
@@ -857,6 +875,15 @@ fn measure_stages<'a>(
         }
         _ => None,
     };
+    // A session that asked for a calibration ([calibration] given) whose calibrate stage
+    // failed: each dataset falls back to its rig's own file, and says so.
+    let fallback: Option<String> = match o.stage("calibrate") {
+        Some(s) if s.status() == StageStatus::Failed && spec.calibration.is_some() => Some(format!(
+            "the session's calibration failed ({}): measured with the calibration file rig.toml names instead",
+            s.record.messages.first().map(String::as_str).unwrap_or("see the calibrate stage")
+        )),
+        _ => None,
+    };
     let settings = MeasureSettings {
         method: spec.measure.method,
         overlays: spec.measure.overlays > 0,
@@ -878,13 +905,16 @@ fn measure_stages<'a>(
         // The calibration file rig.toml names may lie outside the dataset folder (one file
         // shared by a lab's datasets): its content is an input wherever it is.
         if let Some(cal) = d.rig.as_ref().map(|r| &r.calibration) {
+            // Keyed without the path, which moves with a copied session; the content is what
+            // the angles depend on.
             inputs.insert(
-                format!("{name}/rig.toml: camera.calibration = {}", cal.display()),
+                format!("{name}/rig.toml: camera.calibration"),
                 file_sha256(cal).unwrap_or_default(),
             );
         }
         let settings = settings.clone();
         let camera_file = camera_file.clone();
+        let fallback = fallback.clone();
         stages.push(Stage {
             name: format!("measure/{name}"),
             dir: o.out_dir.sub(&format!("measure/{name}"))?,
@@ -920,7 +950,14 @@ fn measure_stages<'a>(
                     spec.measure.overlays,
                     out,
                     progress,
-                );
+                )
+                .map(|(status, mut messages)| match &fallback {
+                    Some(note) => {
+                        messages.insert(0, note.clone());
+                        (StageStatus::Partial, messages)
+                    }
+                    None => (status, messages),
+                });
                 keep_first_overlays(out, spec.measure.overlays);
                 r
             }),

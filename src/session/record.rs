@@ -62,18 +62,16 @@ pub fn tool_version() -> String {
     format!("tendon-bench {}", env!("CARGO_PKG_VERSION"))
 }
 
-/// The running binary's SHA-256 (hex), computed once per process; the version and commit when
-/// the binary cannot be read. Any rebuild changes it, so a stage is never skipped on the
-/// strength of outputs an older build wrote.
+/// The build of the tool: the digest of the source it was compiled from (`src/`, Cargo.toml,
+/// Cargo.lock; see build.rs) and the OpenCV library it runs with. Any change of the source or
+/// of OpenCV changes it, so a stage is never skipped on the strength of outputs another build
+/// wrote; the binary and the test harness built from one source agree.
 pub fn build_id() -> String {
-    static ID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    ID.get_or_init(|| {
-        std::env::current_exe()
-            .ok()
-            .and_then(|p| file_sha256(&p))
-            .unwrap_or_else(|| format!("{} {}", tool_version(), env!("TENDON_BENCH_GIT_COMMIT")))
-    })
-    .clone()
+    format!(
+        "source {} opencv {}",
+        env!("TENDON_BENCH_SOURCE_DIGEST"),
+        crate::cv::opencv_version()
+    )
 }
 
 /// SHA-256 of a file, hex; `None` when unreadable.

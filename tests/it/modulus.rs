@@ -952,6 +952,19 @@ fn a_length_with_tensions_in_grams_is_named() {
         .parse()
         .unwrap();
     assert!((50.0..200.0).contains(&factor), "{factor}");
+    // Three lengths, one of them in grams: only that one is named (the median of three is a
+    // good length's).
+    let three: String = text
+        .lines()
+        .filter(|l| !l.starts_with("12,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let f3 = write(d, "three.csv", &three);
+    let (_, stdout, err) = run(&["fit-modulus", "--out", d.join("o3").to_str().unwrap(), &f3]);
+    let all = format!("{stdout}\n{err}");
+    let named: Vec<&str> = all.lines().filter(|l| l.contains("μ_exp at L =")).collect();
+    assert_eq!(named.len(), 1, "{all}");
+    assert!(named[0].contains("L = 6 mm"), "{}", named[0]);
     // The unaltered table names no length.
     let (_, stdout, err) = run(&["fit-modulus", "--out", d.join("o2").to_str().unwrap()]);
     assert!(!format!("{stdout}{err}").contains("μ_exp at L ="));

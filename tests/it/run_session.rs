@@ -611,7 +611,15 @@ fn bad_inputs_are_reported_and_the_other_datasets_still_run() {
             .unwrap_or_else(|| panic!("no stage {name}"))
     };
     assert_eq!(status("calibrate"), "failed");
-    assert_eq!(status("measure/good"), "ok");
+    // The session asked for a calibration that failed: the good dataset is measured with its
+    // rig's own file, and says so.
+    assert_eq!(status("measure/good"), "partial");
+    let good = std::fs::read_to_string(o.join("measure/good/stage.json")).unwrap();
+    assert!(
+        good.contains("the session's calibration failed")
+            && good.contains("rig.toml names instead"),
+        "{good}"
+    );
     assert_eq!(status("measure/empty"), "failed");
     assert_eq!(status("measure/bad-rig"), "failed");
     assert_eq!(status("measure/no-marker"), "partial");
