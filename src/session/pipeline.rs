@@ -280,6 +280,11 @@ fn calibrate_body(
     if let Some(why) = no_map {
         messages.push(format!("no projection-uncertainty map: {why}"));
     }
+    // What `calibrate` warns about (a sub-pixel window wider than half the corner spacing, an
+    // uncertain focal length, halves that disagree) is listed with the stage; the measurement
+    // checks each frame's pattern fit against the calibration on its own, so only unusable
+    // views make the stage partial.
+    messages.extend(cal.warnings.iter().map(|w| format!("warning: {w}")));
     messages.push(cal.summary_line());
     Ok((
         if unusable == 0 {
