@@ -229,9 +229,13 @@ fn json<T: Serialize>(v: &T) -> serde_json::Value {
 fn calibrate_body(
     cal_dir: &Path,
     board: BoardGeometry,
+    max_rms_px: Option<f64>,
     out: &OutDir,
 ) -> Result<(StageStatus, Vec<String>), SessionError> {
-    let opts = CalibrationOptions::new(board);
+    let mut opts = CalibrationOptions::new(board);
+    if let Some(v) = max_rms_px {
+        opts.max_rms_px = v;
+    }
     let set = detect_folder(cal_dir, &opts).map_err(|e| e.to_string())?;
     let mut messages: Vec<String> = set
         .failures()
@@ -855,7 +859,7 @@ fn calibrate_stage<'a>(
                 ).into());
             }
             let board = BoardGeometry::parse(&c.board, c.square_mm).map_err(|e| e.to_string())?;
-            let r = calibrate_body(&cal_dir, board, out);
+            let r = calibrate_body(&cal_dir, board, c.max_rms_px, out);
             progress.tick();
             r.map_err(|e| {
                 format!("{e}: each dataset is measured with its rig's own calibration file").into()

@@ -5,6 +5,7 @@
 //! folder = "calibration"     # checkerboard photos, relative to the session folder
 //! board = "9x6"              # inner corners, columns x rows
 //! square_mm = 25.0
+//! max_rms_px = 2.0           # optional: the largest RMS accepted (calibrate --max-rms-px)
 //! [measure]
 //! method = "geometric"       # geometric, hyper, taubin or kasa (Eqs 4.1–4.4)
 //! overlays = 3               # overlay PNGs kept per dataset (first frames; 0: none)
@@ -83,6 +84,11 @@ pub struct CalibrationSpec {
     pub board: String,
     /// The board's square size (mm).
     pub square_mm: f64,
+    /// The largest overall RMS reprojection error accepted (px; `calibrate --max-rms-px`);
+    /// absent: calibrate's default. A calibration above it is refused, and each dataset is then
+    /// measured with its rig's own file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_rms_px: Option<f64>,
 }
 
 fn default_calibration_folder() -> String {
@@ -279,6 +285,15 @@ impl SessionSpec {
                     "calibration.board / square_mm",
                     format!("{} / {}", c.board, c.square_mm),
                     &e.to_string(),
+                ));
+            }
+        }
+        if let Some(v) = spec.calibration.as_ref().and_then(|c| c.max_rms_px) {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(
+                    "calibration.max_rms_px",
+                    v.to_string(),
+                    "a finite RMS > 0 px",
                 ));
             }
         }
@@ -529,6 +544,26 @@ mod tests {
         assert!(e.contains("calibration.board"), "{e}");
     }
 
+    #[test]
+    fn the_calibration_rms_limit_is_read_and_checked() {
+        let p = Path::new("session.toml");
+        let s = SessionSpec::parse(
+            p,
+            "[calibration]\nboard = \"9x6\"\nsquare_mm = 25\nmax_rms_px = 3.5\n",
+        )
+        .unwrap();
+        assert_eq!(s.calibration.unwrap().max_rms_px, Some(3.5));
+        let e = SessionSpec::parse(
+            p,
+            "[calibration]\nboard = \"9x6\"\nsquare_mm = 25\nmax_rms_px = -1\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("calibration.max_rms_px") && e.contains("-1"),
+            "{e}"
+        );
+    }
     #[test]
     fn dataset_entries_are_names_or_paths_and_refusals_name_their_line() {
         let d = tempfile::tempdir().unwrap();
