@@ -498,6 +498,18 @@ pub fn module_spec(inputs: &[&StageInput]) -> InversionModel {
     }
 }
 
+/// The names of `inputs` not left out (see [`load_single`] and [`load_multi`]'s notes).
+fn used_names<'a>(inputs: &'a [StageInput], notes: &[String]) -> Vec<&'a str> {
+    inputs
+        .iter()
+        .map(|i| i.name.as_str())
+        .filter(|n| {
+            let left_out = format!("dataset {n} left out: ");
+            !notes.iter().any(|m| m.starts_with(&left_out))
+        })
+        .collect()
+}
+
 /// Reads the single-module points of `inputs` (failed rows skipped and listed), each with its
 /// dataset's module geometry. A dataset whose table cannot be used (every joint failed) is left
 /// out with a note, so that one bad dataset does not stop the fit of the others; an error only
@@ -1002,7 +1014,7 @@ fn fit_modulus_stage<'a>(
                 &mspec,
             )
             .map_err(|e| e.to_string())?;
-            let names: Vec<&str> = singles.iter().map(|s| s.name.as_str()).collect();
+            let names = used_names(&singles, &skipped);
             let rendered =
                 crate::modulus::report::render(&r, &names.join(", "), &skipped, Format::Markdown);
             write_files(out, &rendered.files)?;
@@ -1132,11 +1144,8 @@ fn validate_stage<'a>(
                 spec.validate.seed,
             )
             .map_err(|e| e.to_string())?;
-            let names: Vec<&str> = singles
-                .iter()
-                .chain(&multis)
-                .map(|s| s.name.as_str())
-                .collect();
+            let mut names = used_names(&singles, &skipped);
+            names.extend(used_names(&multis, &skipped));
             let rendered =
                 crate::validation::report::render(&r, &names.join(", "), Format::Markdown);
             write_files(out, &rendered.files)?;
@@ -1147,10 +1156,12 @@ fn validate_stage<'a>(
             let mut msgs = r.failures.clone();
             msgs.extend(skipped);
             if tables.is_empty() {
-                msgs.push(
+                msgs.push(if multis.is_empty() {
                     "no multi-joint dataset was measured: the virtual-work model is not compared"
-                        .into(),
-                );
+                        .into()
+                } else {
+                    "no multi-joint table was usable (each left out, as noted): the virtual-work model is not compared".into()
+                });
             }
             Ok(ok_unless(msgs))
         }),

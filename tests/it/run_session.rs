@@ -630,6 +630,13 @@ fn bad_inputs_are_reported_and_the_other_datasets_still_run() {
         "{fit}"
     );
     assert!(o.join("fit-modulus/module-geometry.csv").is_file());
+    // The fit names the datasets it used, not the one left out.
+    let md = std::fs::read_to_string(o.join("fit-modulus/fit-modulus.md")).unwrap();
+    let input = md.lines().find(|l| l.starts_with("Input: ")).unwrap();
+    assert!(
+        input.contains("good") && !input.contains("no-marker"),
+        "{input}"
+    );
     assert!(o.join("measure/good/angles.csv").is_file());
     let md = std::fs::read_to_string(o.join("report.md")).unwrap();
     assert!(md.contains("no calibration photos"), "{md}");
