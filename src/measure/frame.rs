@@ -258,6 +258,7 @@ fn measure_frame_with(
         refine_chains(setup, &fitted, &extra_sigma, &mut out);
     }
     add_notes(&mut out, notes);
+    low_resolution_notes(setup.board.px_per_mm, &mut out);
     bend_directions(setup.board.camera_side(), &fitted, &mut out);
     outer_ends(&fitted, &mut out);
     watch.lap(&mut times.chain_refit);
@@ -371,6 +372,27 @@ fn check_frame(setup: &Setup, frame: &Frame) -> Result<[f64; 3], MeasureError> {
         return Err(MeasureError::NoColour { max_chroma });
     }
     Ok(white)
+}
+
+/// The lowest pattern scale (px/mm) the measurement is tested at: 10 px/mm still reads a clean
+/// 6 mm marker within 0.05°; at 9 px/mm a 0.5 mm wide marker (4–5 px) reads as partly washed
+/// out, at 8.5 px/mm its pieces join other pixels of its colour, and at 8 px/mm it is not
+/// found at all.
+pub const MIN_PX_PER_MM: f64 = 10.0;
+
+/// Below [`MIN_PX_PER_MM`], every joint says so: a measured one becomes a warning, a failed one
+/// gets the likely cause beside its reason.
+fn low_resolution_notes(px_per_mm: f64, out: &mut [JointResult]) {
+    if px_per_mm >= MIN_PX_PER_MM {
+        return;
+    }
+    let note = format!(
+        "the pattern maps {px_per_mm:.1} px/mm here, below the {MIN_PX_PER_MM} px/mm the \
+         measurement is tested at (a marker a few pixels wide): move the camera closer or zoom in"
+    );
+    for j in out.iter_mut() {
+        j.arc.warn(&note);
+    }
 }
 
 /// A pixel whose channels spread (max − min) by more than this many levels has colour; a

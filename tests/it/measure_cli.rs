@@ -1131,3 +1131,41 @@ fn synth_refuses_impossible_render_parameters() {
         assert!(!out.join("manifest.csv").exists(), "nothing rendered");
     }
 }
+
+/// Below 10 px/mm (a 0.5 mm marker 4 px wide) the measurement is untested: at 8 px/mm the
+/// marker was reported as "colour not found" alone, at 9 px/mm as washed out by a highlight
+/// that is not there. Every row now says the pattern's scale is the likely cause; at 12 px/mm
+/// nothing is said.
+#[test]
+fn a_pattern_scale_below_the_tested_range_is_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (px_per_mm, named) in [("8", true), ("12", false)] {
+        let ds = tmp.path().join(format!("s{px_per_mm}"));
+        synth(
+            &ds,
+            &[
+                "--angles-deg",
+                "10,20",
+                "--cases",
+                "1",
+                "--length-mm",
+                "6",
+                "--px-per-mm",
+                px_per_mm,
+            ],
+        );
+        let (_, err, rows) = measure(&ds, &tmp.path().join(format!("o{px_per_mm}")), &[]);
+        for r in &rows {
+            assert_eq!(
+                r["reason"].contains("below the 10 px/mm the measurement is tested at"),
+                named,
+                "{px_per_mm} px/mm: {r:?}\n{err}"
+            );
+            if named {
+                assert_ne!(r["status"], "ok", "{r:?}");
+            } else {
+                assert_eq!(r["status"], "ok", "{r:?}");
+            }
+        }
+    }
+}
