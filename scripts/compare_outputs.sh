@@ -26,8 +26,15 @@ mkdir -p "$work"
 # is copied aside before the working tree's build replaces it.
 git worktree add --detach --quiet "$work/src-base" "$base"
 trap 'git worktree remove --force "$work/src-base" 2>/dev/null || true' EXIT
+# Cargo keys this package's units by its path relative to the workspace, so the base's build
+# script and its output are now the recorded ones, and the working tree's would not run again
+# (its environment, such as the source digest, would be the base's): remove this package's own
+# build-script units and fingerprints (not the dependencies'), before and after the base build.
+forget_own() { rm -rf target/debug/build/tendon-bench-* target/debug/.fingerprint/tendon-bench-*; }
+forget_own
 (cd "$work/src-base" && CARGO_TARGET_DIR="$root/target" cargo build --quiet --bin tendon-bench)
 cp target/debug/tendon-bench "$work/tendon-bench-base"
+forget_own
 cargo build --quiet --bin tendon-bench
 cp target/debug/tendon-bench "$work/tendon-bench-head"
 echo "base $(git rev-parse --short "$base"), head $(git rev-parse --short HEAD)$(git diff --quiet || echo ' + uncommitted changes')"
