@@ -945,6 +945,15 @@ impl Ctx<'_> {
 fn plausibility(c: &CameraModel) -> Result<Vec<String>, String> {
     let mut warnings = Vec::new();
     let (w, h) = (c.width_px as f64 - 1.0, c.height_px as f64 - 1.0);
+    // A lens's optical axis meets the sensor inside the image; a principal point outside it is
+    // a typing error or a matrix of another image size (calibrations put it within a few
+    // percent of the centre).
+    if !(0.0..=w).contains(&c.cx_px) || !(0.0..=h).contains(&c.cy_px) {
+        warnings.push(format!(
+            "the principal point ({:.1}, {:.1}) px lies outside the {}×{} px image: a typing error, or a camera matrix of another image size?",
+            c.cx_px, c.cy_px, c.width_px, c.height_px
+        ));
+    }
     let mut border = Vec::new();
     for i in 0..=8 {
         let t = i as f64 / 8.0;
@@ -1262,6 +1271,25 @@ mod tests {
             width_px: 640,
             height_px: 480,
         }
+    }
+
+    /// A principal point outside the image is read with a warning that says so (cx = 5000 for a
+    /// 640 px wide image was undistorted without a word); the file's own stays silent.
+    #[test]
+    fn a_principal_point_outside_the_image_is_warned_about() {
+        let p = Path::new("c.yml");
+        let good = to_opencv_yaml(&CalibrationFile::from_camera(cam()));
+        assert!(parse_calibration(&good, p).unwrap().warnings.is_empty());
+        let far = to_opencv_yaml(&CalibrationFile::from_camera(CameraModel {
+            cx_px: 5000.0,
+            ..cam()
+        }));
+        let w = parse_calibration(&far, p).unwrap().warnings;
+        assert!(
+            w.iter().any(|w| w
+                .contains("principal point (5000.0, 233.9) px lies outside the 640×480 px image")),
+            "{w:?}"
+        );
     }
 
     /// A gzip file that inflates beyond the size limit is refused without inflating it all (a
