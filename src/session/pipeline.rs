@@ -498,15 +498,22 @@ pub fn module_spec(inputs: &[&StageInput]) -> InversionModel {
     }
 }
 
-/// The names of `inputs` not left out (see [`load_single`] and [`load_multi`]'s notes).
-fn used_names<'a>(inputs: &'a [StageInput], notes: &[String]) -> Vec<&'a str> {
+/// The `inputs` not left out (see [`load_single`] and [`load_multi`]'s notes).
+fn used_inputs<'a>(inputs: &'a [StageInput], notes: &[String]) -> Vec<&'a StageInput> {
     inputs
         .iter()
-        .map(|i| i.name.as_str())
-        .filter(|n| {
-            let left_out = format!("dataset {n} left out: ");
+        .filter(|i| {
+            let left_out = format!("dataset {} left out: ", i.name);
             !notes.iter().any(|m| m.starts_with(&left_out))
         })
+        .collect()
+}
+
+/// The names of `inputs` not left out.
+fn used_names<'a>(inputs: &'a [StageInput], notes: &[String]) -> Vec<&'a str> {
+    used_inputs(inputs, notes)
+        .into_iter()
+        .map(|i| i.name.as_str())
         .collect()
 }
 
@@ -994,7 +1001,7 @@ fn fit_modulus_stage<'a>(
 ) -> Result<Vec<Stage<'a>>, SessionError> {
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
-    let mspec = module_spec(&singles.iter().collect::<Vec<_>>());
+
     Ok(vec![Stage {
         name: "fit-modulus".into(),
         dir: outcome.out_dir.sub("fit-modulus")?,
@@ -1007,6 +1014,8 @@ fn fit_modulus_stage<'a>(
                 return Err("no single-module dataset was measured: nothing to fit".into());
             }
             let (pts, skipped) = load_single(&singles)?;
+            // The shared model of the datasets used (one left out has no say in it).
+            let mspec = module_spec(&used_inputs(&singles, &skipped));
             let r = crate::modulus::report::fit_modulus(
                 &average_cases(&pts),
                 &spec.fit.exclude_length_mm,
@@ -1118,7 +1127,7 @@ fn validate_stage<'a>(
     let spec = &outcome.spec;
     let singles = single_inputs(outcome);
     let multis = multi_inputs(outcome);
-    let mspec = module_spec(&singles.iter().chain(&multis).collect::<Vec<_>>());
+
     let mut vin = inputs_of(&singles);
     vin.extend(inputs_of(&multis));
     Ok(vec![Stage {
@@ -1135,6 +1144,9 @@ fn validate_stage<'a>(
             let (pts, mut skipped) = load_single(&singles)?;
             let (tables, notes) = load_multi(&multis)?;
             skipped.extend(notes);
+            let mut used = used_inputs(&singles, &skipped);
+            used.extend(used_inputs(&multis, &skipped));
+            let mspec = module_spec(&used);
             let r = crate::validation::report::validate(
                 &average_cases(&pts),
                 &spec.fit.exclude_length_mm,
