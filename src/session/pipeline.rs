@@ -754,6 +754,7 @@ pub fn run_session(
 ) -> Result<SessionOutcome, SessionError> {
     let started = Instant::now();
     let mut outcome = resolve_session(opts, progress)?;
+    remove_stale_measurements(&outcome);
     for (_, plan) in PLAN {
         let done: Vec<StageOutcome> = plan(&outcome, progress)?
             .into_iter()
@@ -772,6 +773,28 @@ pub fn run_session(
     }
     outcome.seconds = started.elapsed().as_secs_f64();
     Ok(outcome)
+}
+
+/// Removes what earlier runs wrote under `measure/<name>` for a dataset that is no longer in
+/// the session (only the files the tool wrote, by the output folder's journal; a foreign file
+/// and its folder stay), so that the output folder holds only this session's results.
+fn remove_stale_measurements(o: &SessionOutcome) {
+    let measure = o.out_dir.dir().join("measure");
+    let Ok(entries) = std::fs::read_dir(&measure) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let current = o.datasets.iter().any(|d| d.name == name);
+        if current || !e.path().is_dir() {
+            continue;
+        }
+        if let Ok(dir) = o.out_dir.sub(&format!("measure/{name}")) {
+            dir.clear();
+            // The folder itself when nothing is left in it (removing fails otherwise).
+            let _ = std::fs::remove_dir(dir.dir());
+        }
+    }
 }
 
 /// The session folder, its spec and datasets, and the output folder: the given session, or the

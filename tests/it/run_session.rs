@@ -954,6 +954,16 @@ fn a_shared_calibration_or_an_edited_module_geometry_runs_its_stages_again() {
     );
     let geometry = std::fs::read_to_string(o.join("fit-modulus/module-geometry.csv")).unwrap();
     assert!(geometry.contains("4.400"), "{geometry}");
+    // A dataset taken out of the session: its earlier results (the tool's files) leave the
+    // output folder.
+    std::fs::write(
+        session.join("session.toml"),
+        "title = \"stale\"\ndatasets = [\"single-6mm\"]\n",
+    )
+    .unwrap();
+    run();
+    assert!(!o.join("measure/single-3mm").exists());
+    assert!(o.join("measure/single-6mm/angles.csv").is_file());
 }
 
 /// A dataset whose own calibration (the file its rig.toml names) is not the camera the session
