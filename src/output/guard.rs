@@ -588,6 +588,18 @@ impl OutDir {
             .unwrap_or(false)
     }
 
+    /// [`OutDir::clear`], then this folder itself when nothing is left in it (a foreign file
+    /// keeps it); never the output root. For results that no longer belong to the run (a
+    /// dataset taken out of a session).
+    pub fn retire(&self) -> Vec<String> {
+        let removed = self.clear();
+        if !self.prefix.as_os_str().is_empty() {
+            // Fails, and so keeps the folder, unless it is empty.
+            let _ = fs::remove_dir(self.dir());
+        }
+        removed
+    }
+
     /// Removes every file of this folder (and its sub-folders) that the tool wrote — the
     /// journal's and the old run records' — and the folders that leaves empty. Foreign files
     /// stay. Returns the relative paths removed.

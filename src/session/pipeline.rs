@@ -790,9 +790,7 @@ fn remove_stale_measurements(o: &SessionOutcome) {
             continue;
         }
         if let Ok(dir) = o.out_dir.sub(&format!("measure/{name}")) {
-            dir.clear();
-            // The folder itself when nothing is left in it (removing fails otherwise).
-            let _ = std::fs::remove_dir(dir.dir());
+            dir.retire();
         }
     }
 }
