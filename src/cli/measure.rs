@@ -63,6 +63,12 @@ pub struct MeasureArgs {
     /// angles far better; a chain that does not fit is rejected with a warning.
     #[arg(long)]
     pub independent_joints: bool,
+    /// Read each joint's bend from its marker only. By default the outlines of the two
+    /// vertebrae it joins (straight edges, rig.toml's [module] vertebra_diameter_mm apart) are
+    /// read too, and combined with the marker's reading when the two agree within 3σ; when they
+    /// disagree the marker's reading stands and the joint is flagged.
+    #[arg(long)]
+    pub no_vertebrae: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -79,6 +85,7 @@ pub fn run(a: MeasureArgs) -> Result<ExitStatus> {
         overlays: a.overlays,
         max_bend_sigma_deg: a.max_sigma_deg,
         chain: !a.independent_joints,
+        vertebrae: !a.no_vertebrae,
     };
     settings.validate()?;
     if let Some(n) = a.threads {

@@ -158,6 +158,20 @@ impl ArcMeasurement {
         }
     }
 
+    /// Removes the notes of the reason that start with `prefix`; an ok status comes back
+    /// when no note is left (a failed measurement stays failed).
+    pub fn lift(&mut self, prefix: &str) {
+        let left: Vec<&str> = self
+            .reason
+            .split("; ")
+            .filter(|n| !n.is_empty() && !n.starts_with(prefix))
+            .collect();
+        self.reason = left.join("; ");
+        if self.reason.is_empty() && self.status == ArcStatus::Warning {
+            self.status = ArcStatus::Ok;
+        }
+    }
+
     /// Appends `note` to the reason ("; " between notes), making an ok measurement a warning;
     /// a failed one stays failed.
     pub fn warn(&mut self, note: &str) {
@@ -214,6 +228,9 @@ pub fn measure_arc(
         nonconvergence,
     )
 }
+
+/// How the note of a measurement flagged for its uncertainty begins.
+pub const UNCERTAIN_PREFIX: &str = "bend angle uncertain:";
 
 /// What `bend_sigma_deg` covers, for the "bend angle uncertain" message.
 fn sigma_covers(settings: &ArcSettings, model_deg: f64) -> String {
@@ -282,7 +299,7 @@ pub fn assess_arc(
     }
     if bend_sigma_deg > settings.max_bend_sigma_deg {
         verdict.warn(format!(
-            "bend angle uncertain: ±{bend_sigma_deg:.2}° (1σ: {}) > {:.2}°",
+            "{UNCERTAIN_PREFIX} ±{bend_sigma_deg:.2}° (1σ: {}) > {:.2}°",
             sigma_covers(settings, model_deg),
             settings.max_bend_sigma_deg
         ));

@@ -34,7 +34,7 @@ mod geometric;
 
 pub use arc::{
     assess_arc, edge_bias_sigma_deg, measure_arc, model_error_deg, ArcMeasurement, ArcSettings,
-    ArcStatus,
+    ArcStatus, UNCERTAIN_PREFIX,
 };
 pub use chain::{fit_chain, ChainFit, ChainMarker, ChainSettings, MarkerTrace};
 pub use circle::{fit_circle, hyper, kasa, taubin, ArcCoordinates, Circle};

@@ -27,6 +27,10 @@
 //! | `gap_mm` | mm | ink gaps bridged along the marker |
 //! | `washed_fraction` | | share of the marker's length washed out by a highlight |
 //! | `bend_dir` | | `1` when the joint bends counter-clockwise seen from the camera going from the module's base to its tip, `-1` clockwise; empty when it cannot be told (a one-joint module, a failed joint, no other marker measured in the frame) or the bend is under twice its `bend_sigma_deg`. `bend_deg` is the angle's size; summary.csv counts a joint that bends the other way from the base joint as negative |
+//! | `marker_bend_deg` | ° | the marker's own reading (its arc, `fit` single or chain) before the vertebrae's was combined with it; empty on a failed row |
+//! | `marker_sigma_deg` | ° | its standard uncertainty |
+//! | `vertebrae_bend_deg` | ° | the bend read from the outlines of the two vertebrae the joint joins; empty when they were not read. When it agrees with the marker's within 3σ, `bend_deg` is the two combined (`fit` ends in `+vertebrae`); otherwise `bend_deg` is the marker's and the row is flagged |
+//! | `vertebrae_sigma_deg` | ° | its standard uncertainty |
 //!
 //! A number that does not exist is an empty cell; an infinite radius is `inf`.
 
@@ -36,7 +40,7 @@ use std::path::{Path, PathBuf};
 pub const FILE: &str = "angles.csv";
 
 /// The header, in order.
-pub const COLUMNS: [&str; 21] = [
+pub const COLUMNS: [&str; 25] = [
     "frame",
     "case",
     "tension_n",
@@ -58,6 +62,10 @@ pub const COLUMNS: [&str; 21] = [
     "gap_mm",
     "washed_fraction",
     "bend_dir",
+    "marker_bend_deg",
+    "marker_sigma_deg",
+    "vertebrae_bend_deg",
+    "vertebrae_sigma_deg",
 ];
 
 /// Status value of a failed row.
@@ -109,6 +117,14 @@ pub struct AngleRow {
     /// +1 when the joint bends counter-clockwise seen from the camera going base to tip, −1
     /// clockwise; NaN when it cannot be told (one joint, failed, straight).
     pub bend_dir: f64,
+    /// The marker's own reading (°) before the vertebrae's was combined with it.
+    pub marker_bend_deg: f64,
+    /// σ of `marker_bend_deg` (°).
+    pub marker_sigma_deg: f64,
+    /// The bend read from the vertebrae's outlines (°); NaN when not read.
+    pub vertebrae_bend_deg: f64,
+    /// σ of `vertebrae_bend_deg` (°).
+    pub vertebrae_sigma_deg: f64,
     /// The row's line in the file it was read from (0 for a row not read from a file).
     pub line: u64,
 }
@@ -158,6 +174,10 @@ pub fn to_csv(rows: &[AngleRow]) -> String {
             num(a.gap_mm, 3),
             num(a.washed_fraction, 3),
             num(a.bend_dir, 0),
+            num(a.marker_bend_deg, 4),
+            num(a.marker_sigma_deg, 4),
+            num(a.vertebrae_bend_deg, 4),
+            num(a.vertebrae_sigma_deg, 4),
         ]);
     }
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
@@ -295,6 +315,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<AngleRow>, AnglesError> {
             gap_mm: number("gap_mm")?,
             washed_fraction: number("washed_fraction")?,
             bend_dir: number("bend_dir")?,
+            marker_bend_deg: number("marker_bend_deg")?,
+            marker_sigma_deg: number("marker_sigma_deg")?,
+            vertebrae_bend_deg: number("vertebrae_bend_deg")?,
+            vertebrae_sigma_deg: number("vertebrae_sigma_deg")?,
             line,
         });
     }
@@ -372,6 +396,10 @@ mod tests {
             gap_mm: 0.0,
             washed_fraction: 0.125,
             bend_dir: if joint == 1 { -1.0 } else { f64::NAN },
+            marker_bend_deg: bend_deg,
+            marker_sigma_deg: 0.0456,
+            vertebrae_bend_deg: f64::NAN,
+            vertebrae_sigma_deg: 0.0789,
             line: 0,
         }
     }

@@ -7,7 +7,7 @@ use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
 use crate::dataset::{JointSpec, Rig};
 use crate::fit::{
     assess_arc, fit_chain, measure_arc, ArcMeasurement, ArcSettings, ArcStatus, ChainFit,
-    ChainMarker, ChainSettings, MarkerTrace, Method,
+    ChainMarker, ChainSettings, MarkerTrace, Method, UNCERTAIN_PREFIX,
 };
 use nalgebra::Point2;
 use serde::Serialize;
@@ -29,6 +29,9 @@ pub struct MeasureSettings {
     /// Fit adjacent joints of a module together, joined by their vertebrae
     /// ([`crate::fit::fit_chain`]); off = every joint on its own.
     pub chain: bool,
+    /// Read each joint's bend also from the outlines of the vertebrae it joins and combine the
+    /// two readings ([`super::vertebrae`]); off = the marker alone.
+    pub vertebrae: bool,
 }
 
 impl Default for MeasureSettings {
@@ -40,6 +43,7 @@ impl Default for MeasureSettings {
             overlays: false,
             max_bend_sigma_deg: DEFAULT_MAX_BEND_SIGMA_DEG,
             chain: true,
+            vertebrae: true,
         }
     }
 }
@@ -87,6 +91,16 @@ pub struct JointResult {
     /// Centre-line points (px), kept for overlays only.
     #[serde(skip)]
     pub centre_px: Vec<Point2<f64>>,
+    /// The marker's own reading of the bend (°) and its σ, before the vertebrae's reading was
+    /// combined with it (the same as `arc` when there is none); NaN when the joint failed.
+    pub marker_bend_deg: f64,
+    /// σ of `marker_bend_deg` (°).
+    pub marker_sigma_deg: f64,
+    /// The bend read from the outlines of the two vertebrae the joint joins (°, the sign of
+    /// `marker_bend_deg`'s turn); NaN when they were not read.
+    pub vertebrae_bend_deg: f64,
+    /// σ of `vertebrae_bend_deg` (°).
+    pub vertebrae_sigma_deg: f64,
 }
 
 /// Fewest strict-mask pixels for a marker to count as found.
@@ -256,6 +270,13 @@ fn measure_frame_with(
     watch.lap(&mut times.mapping_and_fits);
     if setup.settings.chain && setup.settings.method == Method::Geometric {
         refine_chains(setup, &fitted, &extra_sigma, &mut out);
+    }
+    for j in out.iter_mut() {
+        j.marker_bend_deg = j.arc.bend_deg;
+        j.marker_sigma_deg = j.arc.bend_sigma_deg;
+    }
+    if setup.settings.vertebrae {
+        read_vertebrae(setup, frame, &fitted, &mut out);
     }
     add_notes(&mut out, notes);
     low_resolution_notes(setup.board.px_per_mm, &mut out);
@@ -552,6 +573,10 @@ impl<'a> FrameMeasure<'a> {
                 bend_dir: f64::NAN,
                 outer_end_mm: None,
                 centre_px: Vec::new(),
+                marker_bend_deg: f64::NAN,
+                marker_sigma_deg: f64::NAN,
+                vertebrae_bend_deg: f64::NAN,
+                vertebrae_sigma_deg: f64::NAN,
             },
             trace: None,
             extra_sigma_deg: 0.0,
@@ -598,6 +623,10 @@ impl<'a> FrameMeasure<'a> {
                 bend_dir: f64::NAN,
                 outer_end_mm: None,
                 centre_px: line.points_px,
+                marker_bend_deg: f64::NAN,
+                marker_sigma_deg: f64::NAN,
+                vertebrae_bend_deg: f64::NAN,
+                vertebrae_sigma_deg: f64::NAN,
             },
             trace,
             extra_sigma_deg,
@@ -1042,5 +1071,86 @@ fn refine_run(
             nonconvergence.clone(),
         );
         out[k].fit = FIT_CHAIN;
+    }
+}
+
+/// `fit` of a joint whose marker reading was combined with its vertebrae's.
+fn fit_with_vertebrae(fit: &str) -> &'static str {
+    if fit == FIT_CHAIN {
+        "chain+vertebrae"
+    } else {
+        "single+vertebrae"
+    }
+}
+
+/// Two readings of one angle agree when they differ by at most this many σ of the difference.
+const READINGS_AGREE_SIGMA: f64 = 3.0;
+
+/// Reads every measured joint's bend from its vertebrae's outlines ([`super::vertebrae`]) and
+/// combines it with the marker's (inverse-variance weights) when the two agree within
+/// [`READINGS_AGREE_SIGMA`]; when they disagree the marker's reading stands and the joint is
+/// flagged, naming both. A flag only for the marker's own uncertainty is lifted when the
+/// combined σ is within the limit.
+fn read_vertebrae(
+    setup: &Setup,
+    frame: &Frame,
+    fitted: &[Option<MarkerTrace>],
+    out: &mut [JointResult],
+) {
+    let module = &setup.rig.module;
+    for (k, j) in out.iter_mut().enumerate() {
+        let (Some(circle), Some((_, ends))) = (j.arc.circle, fitted[k].as_ref()) else {
+            continue;
+        };
+        if j.arc.status == ArcStatus::Failed || !j.arc.bend_deg.is_finite() {
+            continue;
+        }
+        let coords = circle.arc_coordinates();
+        let s_mid_mm = 0.5 * (coords.at_mm(&ends[0]) + coords.at_mm(&ends[1]));
+        let length_mm = setup.rig.joints[k].length_mm;
+        let reading = super::vertebrae::vertebrae_bend(
+            &super::vertebrae::Vertebrae {
+                board: &setup.board,
+                frame,
+                height_mm: setup.rig.pattern.marker_height_mm,
+                diameter_mm: module.vertebra_diameter_mm,
+                length_mm: module.vertebra_length_mm,
+            },
+            &circle,
+            s_mid_mm,
+            length_mm,
+        );
+        let Ok(v) = reading else {
+            continue;
+        };
+        // The marker's turn along the arc, to give both readings one sign.
+        let (_, t0) = circle.point_and_tangent_at(s_mid_mm - length_mm / 2.0);
+        let (_, t1) = circle.point_and_tangent_at(s_mid_mm + length_mm / 2.0);
+        let turn = if t0.x * t1.y - t0.y * t1.x < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let vert_deg = turn * v.signed_bend_deg;
+        j.vertebrae_bend_deg = vert_deg;
+        j.vertebrae_sigma_deg = v.sigma_deg;
+        let (m, sm) = (j.arc.bend_deg, j.arc.bend_sigma_deg);
+        let apart = (vert_deg - m).abs();
+        if apart > READINGS_AGREE_SIGMA * sm.hypot(v.sigma_deg) {
+            j.arc.warn(&format!(
+                "the vertebrae's outlines give {vert_deg:.2}° ± {:.2}°, the marker {m:.2}° ± \
+                 {sm:.2}°: they disagree (is rig.toml's joint length or [module] this module's?)",
+                v.sigma_deg
+            ));
+            continue;
+        }
+        let (wm, wv) = (sm.powi(-2), v.sigma_deg.powi(-2));
+        let sigma = (wm + wv).sqrt().recip();
+        j.arc.bend_deg = ((m * wm + vert_deg * wv) / (wm + wv)).abs();
+        j.arc.bend_sigma_deg = sigma;
+        j.fit = fit_with_vertebrae(j.fit);
+        if sigma <= setup.settings.max_bend_sigma_deg {
+            j.arc.lift(UNCERTAIN_PREFIX);
+        }
     }
 }

@@ -23,6 +23,7 @@ mod messages;
 mod run;
 pub mod segment;
 pub mod summary;
+mod vertebrae;
 
 pub use board::{BoardMap, BoardReport};
 pub use decode_check::{decode_check, header_check};

@@ -222,6 +222,10 @@ fn failed_joints(dataset: &Dataset, settings: &MeasureSettings, reason: &str) ->
             bend_dir: f64::NAN,
             outer_end_mm: None,
             centre_px: Vec::new(),
+            marker_bend_deg: f64::NAN,
+            marker_sigma_deg: f64::NAN,
+            vertebrae_bend_deg: f64::NAN,
+            vertebrae_sigma_deg: f64::NAN,
         })
         .collect()
 }
@@ -863,6 +867,10 @@ fn angles_csv(records: &[FrameRecord], settings: &MeasureSettings) -> String {
                 } else {
                     f64::NAN
                 },
+                marker_bend_deg: j.marker_bend_deg,
+                marker_sigma_deg: j.marker_sigma_deg,
+                vertebrae_bend_deg: j.vertebrae_bend_deg,
+                vertebrae_sigma_deg: j.vertebrae_sigma_deg,
                 line: 0,
             });
         }

@@ -322,6 +322,10 @@ mod tests {
             bend_dir: f64::NAN,
             outer_end_mm: None,
             centre_px: Vec::new(),
+            marker_bend_deg: f64::NAN,
+            marker_sigma_deg: f64::NAN,
+            vertebrae_bend_deg: f64::NAN,
+            vertebrae_sigma_deg: f64::NAN,
         }
     }
 

@@ -580,12 +580,17 @@ fn short_joints_are_measured_on_their_vertebra_chain() {
             "1",
         ],
     );
-    let (code, err, rows) = measure(&ds, &tmp.path().join("chain"), &[]);
+    // The markers alone (no vertebra outlines), on the chain and joint by joint.
+    let (code, err, rows) = measure(&ds, &tmp.path().join("chain"), &["--no-vertebrae"]);
     assert_eq!(code, 0, "{err}");
     assert!(rows.iter().all(|r| r["fit"] == "chain"), "{rows:?}");
     let (chain, _, _) = errors(&ds, &rows, "bend_deg");
     let n = rows.len();
-    let (code, err, single) = measure(&ds, &tmp.path().join("single"), &["--independent-joints"]);
+    let (code, err, single) = measure(
+        &ds,
+        &tmp.path().join("single"),
+        &["--independent-joints", "--no-vertebrae"],
+    );
     assert!(code == 0 || code == 3, "{err}");
     assert!(single.iter().all(|r| r["fit"] == "single"));
     let (indep, _, _) = errors(&ds, &single, "bend_deg");
@@ -627,7 +632,10 @@ fn short_joints_under_hard_conditions_stay_within_acceptance() {
         assert!(r["status"] == "ok" || !r["reason"].is_empty(), "{r:?}");
     }
     let (rms, n) = ok_rms(&ds, &rows);
-    let chained = rows.iter().filter(|r| r["fit"] == "chain").count();
+    let chained = rows
+        .iter()
+        .filter(|r| r["fit"].starts_with("chain"))
+        .count();
     eprintln!("hard 3 × 3 mm: {n} of 9 joints ok, {chained} on the chain, RMS {rms:.3}°");
     assert!(
         chained >= 6,
@@ -664,10 +672,15 @@ fn a_wrong_vertebra_length_rejects_the_chain() {
         rig.replace("vertebra_length_mm = 5\n", "vertebra_length_mm = 6.5\n"),
     )
     .unwrap();
-    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    // The markers alone (the vertebra outlines are looked for over rig.toml's length too).
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &["--no-vertebrae"]);
     assert_eq!(code, 3, "{err}");
     // "Fitted alone": the same numbers as a run without the chain.
-    let (_, _, alone) = measure(&ds, &tmp.path().join("alone"), &["--independent-joints"]);
+    let (_, _, alone) = measure(
+        &ds,
+        &tmp.path().join("alone"),
+        &["--independent-joints", "--no-vertebrae"],
+    );
     assert_eq!(alone.len(), rows.len());
     for (r, a) in rows.iter().zip(&alone) {
         assert_eq!(r["bend_deg"], a["bend_deg"], "{r:?} vs {a:?}");
@@ -1167,5 +1180,174 @@ fn a_pattern_scale_below_the_tested_range_is_named() {
                 assert_eq!(r["status"], "ok", "{r:?}");
             }
         }
+    }
+}
+
+/// A 4-frame hand-painted 3 mm single joint at 18 px/mm on the phone sensor (ragged edges and
+/// ends, ±25 % width, gaps), shared read-only by the vertebra tests.
+fn painted_short() -> &'static Path {
+    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &DIR.get_or_init(|| {
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("painted");
+        synth(
+            &d,
+            &[
+                "--preset",
+                "painted",
+                "--px-per-mm",
+                "18",
+                "--angles-deg",
+                "8,14,20,32",
+                "--cases",
+                "1",
+                "--length-mm",
+                "3",
+            ],
+        );
+        (t, d)
+    })
+    .1
+}
+
+/// Per row: (error of `column` against truth, the σ in `sigma`).
+fn column_errors(
+    ds: &Path,
+    rows: &[HashMap<String, String>],
+    column: &str,
+    sigma: &str,
+) -> Vec<(f64, f64)> {
+    let t = truth(ds);
+    rows.iter()
+        .map(|r| {
+            let v: f64 = r[column]
+                .parse()
+                .unwrap_or_else(|_| panic!("{column}: {r:?}"));
+            (
+                v - t[&(r["frame"].clone(), r["joint"].clone())],
+                r[sigma].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn rms(e: &[(f64, f64)]) -> f64 {
+    (e.iter().map(|(x, _)| x * x).sum::<f64>() / e.len() as f64).sqrt()
+}
+
+/// The outlines of the two vertebrae a joint joins give its bend without the paint's
+/// raggedness: on a hand-painted 3 mm marker every row has a vertebra reading within 3σ of the
+/// truth, the combined bend_deg is within 0.25° RMS and better than the marker's own reading,
+/// and σ covers it (|error| ≤ 3σ). With --no-vertebrae the marker's reading alone is written,
+/// the same as the marker_bend_deg column of the combined run.
+#[test]
+fn the_vertebrae_outlines_read_a_painted_short_joint() {
+    let ds = painted_short();
+    let tmp = tempfile::tempdir().unwrap();
+    let (code, err, rows) = measure(ds, &tmp.path().join("out"), &[]);
+    assert!(code == 0 || code == 3, "{err}");
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        assert_eq!(r["fit"], "single+vertebrae", "{r:?}");
+    }
+    let vert = column_errors(ds, &rows, "vertebrae_bend_deg", "vertebrae_sigma_deg");
+    let marker = column_errors(ds, &rows, "marker_bend_deg", "marker_sigma_deg");
+    let both = column_errors(ds, &rows, "bend_deg", "bend_sigma_deg");
+    for ((v, m), b) in vert.iter().zip(&marker).zip(&both) {
+        eprintln!(
+            "painted 3 mm: vertebrae {:+.3}° ± {:.3}°, marker {:+.3}° ± {:.3}°, combined {:+.3}° ± {:.3}°",
+            v.0, v.1, m.0, m.1, b.0, b.1
+        );
+        assert!(v.0.abs() <= 3.0 * v.1, "vertebrae {v:?}");
+        assert!(b.0.abs() <= 3.0 * b.1 && b.0.abs() <= 0.5, "combined {b:?}");
+        assert!(
+            b.1 < m.1,
+            "combined σ {} not below the marker's {}",
+            b.1,
+            m.1
+        );
+    }
+    let (rv, rm, rb) = (rms(&vert), rms(&marker), rms(&both));
+    eprintln!("RMS: vertebrae {rv:.3}°, marker {rm:.3}°, combined {rb:.3}°");
+    assert!(rb <= 0.25, "combined RMS {rb}°");
+    assert!(rb < rm, "combined RMS {rb}° not below the marker's {rm}°");
+
+    let (code, err, alone) = measure(ds, &tmp.path().join("alone"), &["--no-vertebrae"]);
+    assert!(code == 0 || code == 3, "{err}");
+    for (a, r) in alone.iter().zip(&rows) {
+        assert_eq!(a["fit"], "single", "{a:?}");
+        assert_eq!(a["vertebrae_bend_deg"], "", "{a:?}");
+        assert_eq!(a["bend_deg"], a["marker_bend_deg"], "{a:?}");
+        assert_eq!(a["bend_deg"], r["marker_bend_deg"], "{a:?} vs {r:?}");
+    }
+}
+
+/// A rig.toml whose joint length is a third too long makes the marker's L / R a third too
+/// large, while the vertebrae give the true bend: every row is flagged, naming both readings,
+/// and bend_deg is the marker's (no blend of two readings that disagree).
+#[test]
+fn a_joint_length_the_vertebrae_contradict_is_flagged() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("long");
+    copy_dir(painted_short(), &ds);
+    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap();
+    assert!(
+        rig.contains("length_mm = 3\nmarker_length_mm = 3\n"),
+        "{rig}"
+    );
+    std::fs::write(
+        ds.join("rig.toml"),
+        rig.replace(
+            "length_mm = 3\nmarker_length_mm = 3\n",
+            "length_mm = 4\nmarker_length_mm = 3\n",
+        ),
+    )
+    .unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert_eq!(code, 3, "{err}");
+    let t = truth(&ds);
+    // The vertebrae are looked for where rig.toml's joint would end: half a millimetre onto
+    // them, so a frame may not give a reading; most do.
+    let read: Vec<_> = rows
+        .iter()
+        .filter(|r| !r["vertebrae_bend_deg"].is_empty())
+        .collect();
+    assert!(read.len() >= 2, "{rows:?}");
+    for r in &rows {
+        assert_eq!(r["bend_deg"], r["marker_bend_deg"], "{r:?}");
+        assert_eq!(r["fit"], "single", "{r:?}");
+    }
+    for r in read {
+        assert_eq!(r["status"], "warning", "{r:?}");
+        assert!(r["reason"].contains("they disagree"), "{r:?}");
+        let v: f64 = r["vertebrae_bend_deg"].parse().unwrap();
+        let truth = t[&(r["frame"].clone(), r["joint"].clone())];
+        assert!(
+            (v - truth).abs() <= 0.5,
+            "vertebrae {v}° vs truth {truth}°: {r:?}"
+        );
+    }
+}
+
+/// A vertebra diameter in rig.toml that is not the module's: no outline is found where it is
+/// looked for, so no vertebra reading is made and bend_deg is the marker's.
+#[test]
+fn a_wrong_vertebra_diameter_gives_no_vertebra_reading() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("wide");
+    copy_dir(painted_short(), &ds);
+    let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap();
+    assert!(rig.contains("vertebra_diameter_mm = 3\n"), "{rig}");
+    std::fs::write(
+        ds.join("rig.toml"),
+        rig.replace("vertebra_diameter_mm = 3\n", "vertebra_diameter_mm = 3.6\n"),
+    )
+    .unwrap();
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert!(code == 0 || code == 3, "{err}");
+    for r in &rows {
+        assert_eq!(r["vertebrae_bend_deg"], "", "{r:?}");
+        assert_eq!(r["fit"], "single", "{r:?}");
+        assert_eq!(r["bend_deg"], r["marker_bend_deg"], "{r:?}");
     }
 }

@@ -149,8 +149,26 @@ fn default_session_runs_end_to_end_and_the_report_renders_in_chromium() {
     let figs = figs.as_array().unwrap().clone();
     // 4 calibration plots (per-view RMS, coverage, residual vectors, projection uncertainty),
     // a chart and an overlay per dataset (5), a residual chart per dataset with a model curve
-    // (4: 12 mm has none), the μ surface, Fig 4.5 and Fig 4.7 (the two-joint module).
-    assert_eq!(figs.len(), 21, "{figs:?}");
+    // (at most 4: 12 mm has none, and a length whose fitted surface folds the model's curve
+    // back none either), the μ surface, Fig 4.5 and Fig 4.7 (the two-joint module).
+    let qs = tendon_bench::session::curves::CurveSet::read(&out.join("fit-modulus/curves.json"))
+        .unwrap();
+    let vw =
+        tendon_bench::session::curves::CurveSet::read(&out.join("validate/curves.json")).unwrap();
+    let mut with_curve: Vec<&str> = qs
+        .curves
+        .iter()
+        .chain(&vw.curves)
+        .map(|c| c.dataset.as_str())
+        .collect();
+    with_curve.sort();
+    with_curve.dedup();
+    assert!(with_curve.len() >= 3, "{with_curve:?}");
+    assert_eq!(
+        figs.len(),
+        4 + 2 * 5 + with_curve.len() + 3,
+        "{with_curve:?}: {figs:?}"
+    );
     for f in &figs {
         assert!(
             f["shapes"].as_u64().unwrap() > 0 && f["width"].as_f64().unwrap() > 100.0,
@@ -351,9 +369,16 @@ fn check_charts_at_1280(b: &mut Browser, out: &Path) {
     };
     let f45 = fig("4.5");
     let f47 = fig("4.7");
+    // 3, 6 and 9 mm, but a length whose fitted surface folds the model back (omitted in
+    // curves.json with that reason).
+    let single_curves = CurveSet::read(&out.join("fit-modulus/curves.json"))
+        .unwrap()
+        .curves
+        .len();
+    assert!(single_curves >= 2);
     assert_eq!(
         f45["models"].as_array().unwrap().len(),
-        3,
+        single_curves,
         "3, 6, 9 mm: {f45}"
     );
     assert!(!f45["extrapolated"].as_array().unwrap().is_empty(), "{f45}");
@@ -532,11 +557,27 @@ fn the_report_reads_the_stage_results_only_and_draws_curves_within_their_domain(
     // [fit] excludes it), so its quasi-static curve is omitted with the reason, not drawn.
     let qs = CurveSet::read(&copy.join("fit-modulus/curves.json")).unwrap();
     let vw = CurveSet::read(&copy.join("validate/curves.json")).unwrap();
+    // A length whose fitted μ(L, θ) makes the model's tension fold back (the quick session's
+    // 12-term surface on 15 points is barely determined) is omitted with that reason too.
     let drawn: Vec<&str> = qs.curves.iter().map(|c| c.dataset.as_str()).collect();
-    assert_eq!(drawn, ["single-3mm", "single-6mm", "single-9mm"], "{qs:?}");
-    assert_eq!(qs.omitted.len(), 1, "{:?}", qs.omitted);
-    assert_eq!(qs.omitted[0].dataset, "single-12mm");
-    assert!(qs.omitted[0].reason.contains("outside the joint lengths"));
+    let folded: Vec<&str> = qs
+        .omitted
+        .iter()
+        .filter(|o| o.reason.contains("would fold back"))
+        .map(|o| o.dataset.as_str())
+        .collect();
+    let mut all: Vec<&str> = drawn.iter().chain(&folded).copied().collect();
+    all.sort();
+    assert_eq!(all, ["single-3mm", "single-6mm", "single-9mm"], "{qs:?}");
+    assert!(drawn.len() >= 2, "{qs:?}");
+    assert_eq!(qs.omitted.len(), 1 + folded.len(), "{:?}", qs.omitted);
+    let outside: Vec<_> = qs
+        .omitted
+        .iter()
+        .filter(|o| o.dataset == "single-12mm")
+        .collect();
+    assert_eq!(outside.len(), 1, "{:?}", qs.omitted);
+    assert!(outside[0].reason.contains("outside the joint lengths"));
     assert_eq!(vw.curves.len(), 2, "two joints of two-joint-6mm: {vw:?}");
     assert!(before.contains("single-12mm: measured bend angle per frame"));
     assert!(before.contains("not drawn: L = 12 mm is outside the joint lengths"));
