@@ -290,7 +290,11 @@ fn session_toml(o: &InitOptions) -> String {
     let _ = writeln!(t, "method = \"geometric\"          # geometric, hyper, taubin, or kasa (the dissertation's Eqs 4.1–4.4)");
     let _ = writeln!(
         t,
-        "overlays = 3                  # overlay pictures kept per dataset\n"
+        "overlays = 3                  # overlay pictures kept per dataset"
+    );
+    let _ = writeln!(
+        t,
+        "vertebrae = true              # also read each joint from its vertebrae's outlines; false if they are not plain cylinders\n"
     );
     let _ = writeln!(
         t,

@@ -22,7 +22,7 @@
 //! | `method` | | the arc fit (`geometric`, `kasa`, …) |
 //! | `kasa_bend_deg` | ° | the algebraic (Kåsa) fit's angle beside, for comparison |
 //! | `bend_sigma_deg` | ° | standard uncertainty of `bend_deg` |
-//! | `fit` | | which fit produced `bend_deg` |
+//! | `fit` | | which fit produced `bend_deg`: `single` (the marker alone) or `chain` (with its neighbours), `+vertebrae` when combined with the vertebra outlines' reading |
 //! | `diagnostic_bend_deg` | ° | on a failed row, the rejected fit's angle — for diagnosis, never a measurement |
 //! | `gap_mm` | mm | ink gaps bridged along the marker |
 //! | `washed_fraction` | | share of the marker's length washed out by a highlight |

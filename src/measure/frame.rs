@@ -70,7 +70,8 @@ pub struct JointResult {
     /// θ by the dissertation's Kåsa fit on the same centre-line points, for comparison; NaN
     /// when the joint failed.
     pub kasa_bend_deg: f64,
-    /// How `arc` was fitted: "single" (this marker alone) or "chain" (with its neighbours).
+    /// How `arc` was fitted: "single" (this marker alone) or "chain" (with its neighbours),
+    /// "single+vertebrae" or "chain+vertebrae" when combined with the vertebrae's reading.
     pub fit: &'static str,
     /// Total length of the gaps in the marker's ink that were bridged (mm; left out of the
     /// fit); NaN when the marker was not found.

@@ -4,7 +4,9 @@
 //! the pattern check and colour balance ([`segment`]), per-colour segmentation and the marker's
 //! centre line, pixels → millimetres on the marker plane through the camera calibration and the
 //! background pattern's pose ([`board`]), the arc fit per joint and then of adjacent joints as
-//! one chain joined by their vertebrae ([`crate::fit::fit_chain`], in `frame`), and the
+//! one chain joined by their vertebrae ([`crate::fit::fit_chain`], in `frame`), a second
+//! reading of each joint from the outlines of the two vertebrae it joins (`vertebrae`),
+//! combined with the marker's when the two agree, and the
 //! outputs of a folder run (`angles.csv`, `summary.csv`, `run.json`, overlays). OpenCV is
 //! reached only through [`crate::cv`]; the dataset format belongs to [`crate::dataset`]; it
 //! never writes into the dataset folder.

@@ -11,24 +11,44 @@
 //! marker's curvature gives the joint's.
 //!
 //! # How
-//! 1. The marker's fitted arc gives the joint's two ends (the marker is centred on the joint)
-//!    and the tangents there: each vertebra's predicted axis.
-//! 2. Along each predicted edge (offset ±d/2 from the axis), every pixel of the vertebra's length
-//!    (a margin `END_MARGIN_MM` from either end left out: the tube overlaps the vertebra), a
-//!    luma profile runs outward across the edge, from inside the vertebra (where the pattern is
-//!    hidden) past the edge. The edge is the *first* strong luma step going outward, so a
-//!    pattern edge beyond it is never taken instead; subpixel by a parabola through the
-//!    derivative's peak.
-//! 3. Each edge's points get a robust straight-line fit (median-based rejection); a vertebra is
-//!    read when both its edges hold over at least `MIN_EDGE_SHARE` of the length, lie
-//!    d ± `DIAMETER_TOLERANCE` apart and are parallel within their uncertainty.
-//! 4. θ is the angle between the two vertebrae's axis directions (the mean of each one's two
-//!    edges). Straight lines in the marker plane map to straight lines on the pattern plane, and
-//!    a pattern-plane direction is a true direction in every plane parallel to it (central
-//!    projection between parallel planes is a similarity), so the edges' height does not matter.
+//! 1. The marker's fitted arc gives the joint's two ends (the marker is centred on the joint,
+//!    rig.toml's `length_mm` apart) and the tangents there: each vertebra's predicted axis.
+//! 2. Along each predicted edge (offset ±d/2 from the axis), in every pixel column (every row
+//!    for an edge nearer vertical) of the vertebra's length — `END_MARGIN_MM` left out at either
+//!    end, where the tube overlaps the vertebra and its end face is — the pixels run outward
+//!    from inside the vertebra, where the pattern is hidden, past the edge. The edge is the
+//!    *first* strong luma step going outward, so a pattern edge beyond it is never taken
+//!    instead, and a step with another one close beyond (a pattern edge within `GUARD_PX`,
+//!    which the blur mixes in) is left out. Its position is the area under the step: the
+//!    pixels' inside fractions between the inside level (carried on to the edge, for the
+//!    vertebra's shading) and the outside level, summed. Unlike a derivative's peak, that does
+//!    not lock onto the pixel grid, which tilts a slightly slanted edge.
+//! 3. A camera's tone curve moves a blurred edge's steepest point toward its darker side: the
+//!    points against white squares lie a fraction of a pixel from those against black ones. An
+//!    edge's line therefore has one direction and one offset per kind of background. It is the
+//!    consensus line (the direction through two points of a kind that most points lie within
+//!    `TOLERANCE_PX` of), refitted by least squares on those points, so a stretch bent by a
+//!    pattern corner is left out instead of tilting the line. The innermost such line counts.
+//! 4. A vertebra is read when both edges hold over `MIN_EDGE_SHARE` of its pixels, each within
+//!    `OFFSET_TOLERANCE_MM` of the radius from the predicted axis, d ± `DIAMETER_TOLERANCE`
+//!    apart and parallel within 3σ + `PARALLEL_FLOOR_DEG`; or from one edge alone that holds
+//!    over `SINGLE_EDGE_SHARE` (the other beside a parallel pattern edge, or hidden).
+//! 5. θ is the angle between the two vertebrae's axis directions. Straight lines in the marker
+//!    plane map to straight lines on the pattern plane, and a pattern-plane direction is a true
+//!    direction in every plane parallel to it (central projection between parallel planes is a
+//!    similarity), so the edges' height does not matter.
 //!
-//! σ comes from the line fits' residuals (their correlation along the edge from the image's blur
-//! estimated from their lag-one correlation, at least `MIN_INFLATION`), plus half the two edges' disagreement in quadrature.
+//! σ comes from the line fits' residuals, their correlation along the edge (the image's blur)
+//! counted by the variance inflation (1 + ρ) / (1 − ρ) of their lag-one correlation ρ, at least
+//! `MIN_INFLATION`, plus half the two edges' disagreement in quadrature.
+//!
+//! # What it assumes, and when it gives no reading
+//! The vertebrae are straight cylinders of rig.toml's diameter whose outline differs from the
+//! background by at least `MIN_STEP_LEVELS` over most of their length; the marker is centred on
+//! its joint. A diameter that is not the module's, a vertebra hidden (a clamp over the base) or
+//! outside the frame, a blurred or low-contrast outline (the hard synthetic preset): no reading,
+//! and the joint keeps the marker's. [`super::frame`] compares the two readings and flags a
+//! joint where they disagree.
 //!
 //! # Conventions
 //! Board millimetres on the marker plane as in [`super::board`]; directions along the joint's

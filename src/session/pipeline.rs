@@ -936,6 +936,7 @@ fn measure_stages<'a>(
     let settings = MeasureSettings {
         method: spec.measure.method,
         overlays: spec.measure.overlays > 0,
+        vertebrae: spec.measure.vertebrae,
         ..MeasureSettings::default()
     };
     let camera_input = camera
@@ -971,6 +972,7 @@ fn measure_stages<'a>(
             settings: serde_json::json!({
                 "method": settings.method.name(),
                 "overlays": spec.measure.overlays,
+                "vertebrae": settings.vertebrae,
                 "pattern_per_frame": settings.pattern_per_frame,
                 "denoise_sigma_px": settings.denoise_sigma_px,
                 "camera": if camera.is_some() { "session calibration" } else { "rig.toml calibration file" },

@@ -9,6 +9,7 @@
 //! [measure]
 //! method = "geometric"       # geometric, hyper, taubin or kasa (Eqs 4.1–4.4)
 //! overlays = 3               # overlay PNGs kept per dataset (first frames; 0: none)
+//! vertebrae = true           # also read each joint from its vertebrae's outlines (measure --no-vertebrae)
 //! [fit]
 //! exclude_length_mm = [12.0] # lengths left out of the Eq 4.5 surface fit
 //! [validate]
@@ -105,6 +106,10 @@ pub struct MeasureSpec {
     /// Overlay pictures kept per dataset (of the first frames); 0 writes none.
     #[serde(default = "three")]
     pub overlays: usize,
+    /// Read each joint's bend also from the outlines of its vertebrae (false: the markers
+    /// alone, `measure --no-vertebrae`).
+    #[serde(default = "yes")]
+    pub vertebrae: bool,
 }
 
 impl Default for MeasureSpec {
@@ -112,8 +117,13 @@ impl Default for MeasureSpec {
         MeasureSpec {
             method: Method::default(),
             overlays: three(),
+            vertebrae: yes(),
         }
     }
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn three() -> usize {
@@ -534,6 +544,9 @@ mod tests {
         assert_eq!(s.calibration.unwrap().folder, "calibration");
         assert_eq!(s.validate.bootstrap, 200);
         assert_eq!(s.fit.exclude_length_mm, vec![12.0]);
+        assert!(s.measure.vertebrae, "the vertebrae are read by default");
+        let off = SessionSpec::parse(p, "[measure]\nvertebrae = false\n").unwrap();
+        assert!(!off.measure.vertebrae);
         let e = SessionSpec::parse(p, "[measure]\nmethd = \"kasa\"\n")
             .unwrap_err()
             .to_string();
