@@ -102,6 +102,10 @@ pub struct JointResult {
     pub vertebrae_bend_deg: f64,
     /// σ of `vertebrae_bend_deg` (°).
     pub vertebrae_sigma_deg: f64,
+    /// The combined reading turns the other way from the marker's arc (a bend within its σ of
+    /// zero): [`bend_directions`] reverses the arc's direction.
+    #[serde(skip)]
+    pub turn_reversed: bool,
 }
 
 /// Fewest strict-mask pixels for a marker to count as found.
@@ -364,7 +368,8 @@ fn bend_directions(camera_side: f64, fitted: &[Option<MarkerTrace>], out: &mut [
         let to_centre = centre - m;
         let cross = chord.x * to_centre.y - chord.y * to_centre.x;
         if cross != 0.0 && cross.is_finite() {
-            out[k].bend_dir = cross.signum() * camera_side;
+            let reversed = if out[k].turn_reversed { -1.0 } else { 1.0 };
+            out[k].bend_dir = cross.signum() * camera_side * reversed;
         }
     }
 }
@@ -578,6 +583,7 @@ impl<'a> FrameMeasure<'a> {
                 marker_sigma_deg: f64::NAN,
                 vertebrae_bend_deg: f64::NAN,
                 vertebrae_sigma_deg: f64::NAN,
+                turn_reversed: false,
             },
             trace: None,
             extra_sigma_deg: 0.0,
@@ -628,6 +634,7 @@ impl<'a> FrameMeasure<'a> {
                 marker_sigma_deg: f64::NAN,
                 vertebrae_bend_deg: f64::NAN,
                 vertebrae_sigma_deg: f64::NAN,
+                turn_reversed: false,
             },
             trace,
             extra_sigma_deg,
@@ -1116,6 +1123,7 @@ fn read_vertebrae(
                 height_mm: setup.rig.pattern.marker_height_mm,
                 diameter_mm: module.vertebra_diameter_mm,
                 length_mm: module.vertebra_length_mm,
+                square_mm: setup.rig.pattern.square_mm,
             },
             &circle,
             s_mid_mm,
@@ -1124,6 +1132,9 @@ fn read_vertebrae(
         let Ok(v) = reading else {
             continue;
         };
+        if !(v.sigma_deg > 0.0 && v.sigma_deg.is_finite() && v.signed_bend_deg.is_finite()) {
+            continue;
+        }
         // The marker's turn along the arc, to give both readings one sign.
         let (_, t0) = circle.point_and_tangent_at(s_mid_mm - length_mm / 2.0);
         let (_, t1) = circle.point_and_tangent_at(s_mid_mm + length_mm / 2.0);
@@ -1140,14 +1151,18 @@ fn read_vertebrae(
         if apart > READINGS_AGREE_SIGMA * sm.hypot(v.sigma_deg) {
             j.arc.warn(&format!(
                 "the vertebrae's outlines give {vert_deg:.2}° ± {:.2}°, the marker {m:.2}° ± \
-                 {sm:.2}°: they disagree (is rig.toml's joint length or [module] this module's?)",
+                 {sm:.2}°: they disagree (one reading is disturbed — see the overlay — or \
+                 rig.toml's joint length or [module] is not this module's)",
                 v.sigma_deg
             ));
             continue;
         }
         let (wm, wv) = (sm.powi(-2), v.sigma_deg.powi(-2));
         let sigma = (wm + wv).sqrt().recip();
-        j.arc.bend_deg = ((m * wm + vert_deg * wv) / (wm + wv)).abs();
+        let combined = (m * wm + vert_deg * wv) / (wm + wv);
+        j.arc.bend_deg = combined.abs();
+        // A bend so small that the vertebrae turn it the other way from the marker's arc.
+        j.turn_reversed = combined < 0.0;
         j.arc.bend_sigma_deg = sigma;
         j.fit = fit_with_vertebrae(j.fit);
         if sigma <= setup.settings.max_bend_sigma_deg {

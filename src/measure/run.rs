@@ -226,6 +226,7 @@ fn failed_joints(dataset: &Dataset, settings: &MeasureSettings, reason: &str) ->
             marker_sigma_deg: f64::NAN,
             vertebrae_bend_deg: f64::NAN,
             vertebrae_sigma_deg: f64::NAN,
+            turn_reversed: false,
         })
         .collect()
 }

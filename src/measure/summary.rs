@@ -326,6 +326,7 @@ mod tests {
             marker_sigma_deg: f64::NAN,
             vertebrae_bend_deg: f64::NAN,
             vertebrae_sigma_deg: f64::NAN,
+            turn_reversed: false,
         }
     }
 

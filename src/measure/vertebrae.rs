@@ -89,6 +89,12 @@ const TOLERANCE_PX: f64 = 0.35;
 const GUARD_PX: f64 = 5.0;
 /// … of this share of the edge's own step.
 const GUARD_SHARE: f64 = 0.5;
+/// A step above the limit over more pixels than this is two steps merged.
+const MAX_RUN_PX: usize = 6;
+/// Systematic shift of an edge's two ends against each other (px) that no residual shows: what
+/// is left of the tone curve's and the pattern's pull after the per-kind offsets and the guard.
+/// Each edge's direction carries it over the edge's span.
+const EDGE_TILT_PX: f64 = 0.1;
 /// Smallest variance inflation for the edge points' correlation: a one-pixel blur makes every
 /// point share its neighbours' noise, seen or not in a short run of residuals.
 const MIN_INFLATION: f64 = 2.0;
@@ -121,6 +127,8 @@ pub struct Vertebrae<'a> {
     pub diameter_mm: f64,
     /// Vertebra length along the axis (mm, rig.toml `[module]`).
     pub length_mm: f64,
+    /// The pattern's square size (mm): its lines lie at multiples of it in the board frame.
+    pub square_mm: f64,
 }
 
 /// Reads a joint's bend from its two vertebrae: `circle` is the marker's fitted arc (mm),
@@ -138,6 +146,7 @@ pub fn vertebrae_bend(
         height_mm: v.height_mm,
         radius_mm: v.diameter_mm / 2.0,
         length_mm: v.length_mm,
+        square_mm: v.square_mm,
     };
     let (p0, t0) = circle.point_and_tangent_at(s_mid_mm - length_mm / 2.0);
     let (p1, t1) = circle.point_and_tangent_at(s_mid_mm + length_mm / 2.0);
@@ -203,6 +212,7 @@ struct Look<'a> {
     height_mm: f64,
     radius_mm: f64,
     length_mm: f64,
+    square_mm: f64,
 }
 
 impl Look<'_> {
@@ -282,6 +292,9 @@ impl Look<'_> {
             })?;
         let mut line = line;
         line.stations = n;
+        line.sigma_rad = line
+            .sigma_rad
+            .hypot(EDGE_TILT_PX / self.board.px_per_mm / line.span_mm.max(step_mm));
         let offset = (line.point - start).dot(&out);
         if (offset - self.radius_mm).abs() > OFFSET_TOLERANCE_MM {
             return Err(format!(
@@ -344,6 +357,9 @@ impl Look<'_> {
             } else {
                 Point2::new(pos, a as f64)
             };
+            if self.near_pattern_line(e, out) {
+                continue;
+            }
             if let Some(mm) = self.board.pixel_to_plane_mm(e, h) {
                 pts.push(EdgePoint {
                     mm,
@@ -352,6 +368,28 @@ impl Look<'_> {
             }
         }
         (pts, (hi - lo + 1).max(0) as usize)
+    }
+
+    /// True when a line of the pattern runs within `GUARD_PX` of edge pixel `e` along the
+    /// edge's normal `out` (board frame), at less than 60° to the edge: the pattern's own step
+    /// there shares the blur of the vertebra's and drags it. Lines crossing the edge steeply
+    /// only touch a pixel or two, which the consensus line leaves out.
+    fn near_pattern_line(&self, e: Point2<f64>, out: Vector2<f64>) -> bool {
+        let Some(q) = self.board.pixel_to_plane_mm(e, 0.0) else {
+            return true;
+        };
+        let s = self.square_mm;
+        let reach_mm = GUARD_PX / self.board.px_per_mm;
+        // Lines y = k·s are met along `out` after (k·s − q.y) / out.y, lines x = k·s likewise.
+        [(q.y, out.y), (q.x, out.x)].iter().any(|&(c, n)| {
+            if n.abs() < 0.5 {
+                return false;
+            }
+            let below = (c / s).floor() * s;
+            [below, below + s]
+                .iter()
+                .any(|line| ((line - c) / n).abs() < reach_mm)
+        })
     }
 
     /// The edge in pixel column (or row) `a`: scanning from `pred − sign·inner` to
@@ -397,6 +435,11 @@ impl Look<'_> {
             if der[i] > der[j] {
                 j = i;
             }
+        }
+        // One blurred step stays above the limit over a few pixels; a longer run is two steps
+        // merged (a pattern edge just beyond).
+        if i - first > MAX_RUN_PX {
+            return None;
         }
         // No other step soon beyond: a pattern edge there would share the blur.
         let guard = GUARD_PX.round() as usize;
@@ -469,6 +512,8 @@ struct EdgePoint {
 struct Line {
     /// Pixels along the edge looked at (set by the caller).
     stations: usize,
+    /// Extent of the fitted points along the line (mm).
+    span_mm: f64,
     point: Point2<f64>,
     dir: Vector2<f64>,
     sigma_rad: f64,
@@ -575,10 +620,14 @@ fn ls_line(pts: &[EdgePoint], dir: Vector2<f64>) -> Option<Line> {
     }
     let normal = Vector2::new(-t.y, t.x);
     let (mut ss, mut su) = (0.0, 0.0);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in pts {
         let d = p.mm - at(p);
         ss += d.dot(&normal).powi(2);
         su += d.dot(&t).powi(2);
+        let u = p.mm.coords.dot(&t);
+        lo = lo.min(u);
+        hi = hi.max(u);
     }
     let groups = cb.is_some() as usize + cd.is_some() as usize;
     let n = pts.len() as f64;
@@ -611,6 +660,7 @@ fn ls_line(pts: &[EdgePoint], dir: Vector2<f64>) -> Option<Line> {
     };
     Some(Line {
         stations: 0,
+        span_mm: hi - lo,
         point: mid,
         dir: t,
         sigma_rad: sigma,

@@ -1283,8 +1283,12 @@ fn the_vertebrae_outlines_read_a_painted_short_joint() {
 }
 
 /// A rig.toml whose joint length is a third too long makes the marker's L / R a third too
-/// large, while the vertebrae give the true bend: every row is flagged, naming both readings,
-/// and bend_deg is the marker's (no blend of two readings that disagree).
+/// large, while the vertebrae give the true bend: a row whose vertebrae are found is flagged,
+/// naming both readings, and bend_deg is the marker's (no blend of two readings that disagree).
+/// The vertebrae are looked for along the tangents at rig.toml's joint ends, which a wrong
+/// length also tilts (≈ κ·ΔL/2, 3° at 20°): beyond the search's tolerance nothing is found and
+/// the error goes unnoticed, as without the vertebrae; the check catches small length errors
+/// and bends.
 #[test]
 fn a_joint_length_the_vertebrae_contradict_is_flagged() {
     let tmp = tempfile::tempdir().unwrap();
@@ -1330,10 +1334,16 @@ fn a_joint_length_the_vertebrae_contradict_is_flagged() {
 }
 
 /// A vertebra diameter in rig.toml that is not the module's: no outline is found where it is
-/// looked for, so no vertebra reading is made and bend_deg is the marker's.
+/// looked for, so no vertebra reading is made and bend_deg is the marker's — where the right
+/// diameter reads every frame.
 #[test]
 fn a_wrong_vertebra_diameter_gives_no_vertebra_reading() {
     let tmp = tempfile::tempdir().unwrap();
+    let (_, err, right) = measure(painted_short(), &tmp.path().join("right"), &[]);
+    assert!(
+        right.iter().all(|r| !r["vertebrae_bend_deg"].is_empty()),
+        "{err}: {right:?}"
+    );
     let ds = tmp.path().join("wide");
     copy_dir(painted_short(), &ds);
     let rig = std::fs::read_to_string(ds.join("rig.toml")).unwrap();
