@@ -1361,3 +1361,112 @@ fn a_wrong_vertebra_diameter_gives_no_vertebra_reading() {
         assert_eq!(r["bend_deg"], r["marker_bend_deg"], "{r:?}");
     }
 }
+
+/// A joint bent by a fraction of a degree beside a bent one, measured joint by joint: where
+/// the combined reading of marker and vertebrae gives a direction (`bend_dir`, shown at 2σ), it
+/// is the true one — also where the vertebrae turn the bend the other way from the marker's arc.
+#[test]
+fn a_nearly_straight_joint_keeps_its_true_direction() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("straight");
+    let o = ds.to_str().unwrap();
+    let (code, _, err) = run(&[
+        "synth",
+        "--out",
+        o,
+        "--width",
+        "960",
+        "--height",
+        "540",
+        "--preset",
+        "painted",
+        "--px-per-mm",
+        "16",
+        "--joints",
+        "2",
+        "--length-mm",
+        "3",
+        "--angles-deg",
+        "10:30@12",
+        "--joint-ratio",
+        "1,0.015",
+        "--rotation-deg",
+        "-30:30",
+        "--seed",
+        "81",
+        "--cases",
+        "1",
+    ]);
+    assert_eq!(code, 0, "synth failed: {err}");
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &["--independent-joints"]);
+    assert!(code == 0 || code == 3, "{err}");
+    let t = truth(&ds);
+    let mut shown = 0;
+    for r in rows
+        .iter()
+        .filter(|r| r["status"] == "ok" && !r["bend_dir"].is_empty())
+    {
+        let dir: f64 = r["bend_dir"].parse().unwrap();
+        let true_deg = t[&(r["frame"].clone(), r["joint"].clone())];
+        // The renderer's camera is on the board's −z side: a positive truth reads −1.
+        assert_eq!(dir, -true_deg.signum(), "{r:?}");
+        shown += 1;
+    }
+    assert!(shown >= 12, "{rows:?}");
+}
+
+/// Three 3 mm joints on the phone sensor with hand-painted markers: the vertebrae between the
+/// joints are shared, each joint's reading uses the two beside it. Joints are combined with the
+/// chain's reading, the vertebrae's error within 3σ of theirs, and the combined RMS within
+/// 0.2°.
+#[test]
+fn a_module_of_three_short_joints_reads_its_shared_vertebrae() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("j3");
+    synth(
+        &ds,
+        &[
+            "--preset",
+            "painted",
+            "--px-per-mm",
+            "18",
+            "--joints",
+            "3",
+            "--length-mm",
+            "3",
+            "--angles-deg",
+            "8,20,32",
+            "--joint-ratio",
+            "1,0.85,0.7",
+            "--cases",
+            "1",
+        ],
+    );
+    let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
+    assert!(code == 0 || code == 3, "{err}");
+    assert_eq!(rows.len(), 9);
+    let combined: Vec<_> = rows
+        .iter()
+        .filter(|r| r["fit"] == "chain+vertebrae")
+        .collect();
+    assert!(combined.len() >= 7, "{rows:?}");
+    let vert = column_errors(
+        &ds,
+        &combined.iter().map(|r| (*r).clone()).collect::<Vec<_>>(),
+        "vertebrae_bend_deg",
+        "vertebrae_sigma_deg",
+    );
+    for (e, s) in &vert {
+        assert!(
+            e.abs() <= 3.0 * s,
+            "vertebrae: error {e}°, σ {s}°: {rows:?}"
+        );
+    }
+    let both = column_errors(&ds, &rows, "bend_deg", "bend_sigma_deg");
+    let r = rms(&both);
+    eprintln!(
+        "3 × 3 mm painted: combined RMS {r:.3}° over {} joints",
+        both.len()
+    );
+    assert!(r <= 0.2, "combined RMS {r}°");
+}
