@@ -147,6 +147,7 @@ pub fn vertebrae_bend(
         radius_mm: v.diameter_mm / 2.0,
         length_mm: v.length_mm,
         square_mm: v.square_mm,
+        scratch: Default::default(),
     };
     let (p0, t0) = circle.point_and_tangent_at(s_mid_mm - length_mm / 2.0);
     let (p1, t1) = circle.point_and_tangent_at(s_mid_mm + length_mm / 2.0);
@@ -213,6 +214,8 @@ struct Look<'a> {
     radius_mm: f64,
     length_mm: f64,
     square_mm: f64,
+    /// A column's pixels and steps, kept from column to column.
+    scratch: std::cell::RefCell<(Vec<f64>, Vec<f64>)>,
 }
 
 impl Look<'_> {
@@ -330,6 +333,14 @@ impl Look<'_> {
             return (Vec::new(), 0);
         };
         let out_px = (m1 - m0).normalize();
+        // The pattern plane seen through the pixels near the edge, linearised at its middle: a
+        // pixel or so off at its ends, plenty for the guard against pattern lines.
+        let Some(seen) = LocalMap::at(self.board, m0, 0.0) else {
+            return (Vec::new(), 0);
+        };
+        let Some(to_mm) = LineMap::new(self.board, p0, p1, h) else {
+            return (Vec::new(), 0);
+        };
         let d = p1 - p0;
         // Scan along y in columns for an edge nearer horizontal, along x in rows otherwise.
         let columns = d.x.abs() >= d.y.abs();
@@ -344,7 +355,7 @@ impl Look<'_> {
         let inner = INNER_SHARE * r * ppmm / cos;
         let outer = OUTER_SHARE * r * ppmm / cos;
         let (lo, hi) = (a0.min(a1).ceil() as i64, a0.max(a1).floor() as i64);
-        let mut pts = Vec::new();
+        let mut pts = Vec::with_capacity((hi - lo + 1).max(0) as usize);
         for a in lo..=hi {
             let pred = if columns { p0.y } else { p0.x } + (a as f64 - a0) * along;
             let Some((pos, brighter_outside)) =
@@ -357,27 +368,24 @@ impl Look<'_> {
             } else {
                 Point2::new(pos, a as f64)
             };
-            if self.near_pattern_line(e, out) {
+            if self.near_pattern_line(seen.apply(e), out) {
                 continue;
             }
-            if let Some(mm) = self.board.pixel_to_plane_mm(e, h) {
-                pts.push(EdgePoint {
-                    mm,
-                    brighter_outside,
-                });
-            }
+            let t = (a as f64 - a0) / (a1 - a0);
+            pts.push(EdgePoint {
+                mm: to_mm.apply(t, e),
+                brighter_outside,
+            });
         }
         (pts, (hi - lo + 1).max(0) as usize)
     }
 
-    /// True when a line of the pattern runs within `GUARD_PX` of edge pixel `e` along the
-    /// edge's normal `out` (board frame), at less than 60° to the edge: the pattern's own step
-    /// there shares the blur of the vertebra's and drags it. Lines crossing the edge steeply
-    /// only touch a pixel or two, which the consensus line leaves out.
-    fn near_pattern_line(&self, e: Point2<f64>, out: Vector2<f64>) -> bool {
-        let Some(q) = self.board.pixel_to_plane_mm(e, 0.0) else {
-            return true;
-        };
+    /// True when a line of the pattern runs within `GUARD_PX` of the pattern point `q` (mm,
+    /// seen through an edge pixel) along the edge's normal `out` (board frame), at less than 60°
+    /// to the edge: the pattern's own step there shares the blur of the vertebra's and drags
+    /// it. Lines crossing the edge steeply only touch a pixel or two, which the consensus line
+    /// leaves out.
+    fn near_pattern_line(&self, q: Point2<f64>, out: Vector2<f64>) -> bool {
         let s = self.square_mm;
         let reach_mm = GUARD_PX / self.board.px_per_mm;
         // Lines y = k·s are met along `out` after (k·s − q.y) / out.y, lines x = k·s likewise.
@@ -411,21 +419,25 @@ impl Look<'_> {
             let (x, y) = if columns { (a, b) } else { (b, a) };
             self.image.at(x, y)
         };
-        let v: Vec<f64> = (0..m).map(at).collect::<Option<Vec<f64>>>()?;
+        let mut scratch = self.scratch.borrow_mut();
+        let (v, der) = &mut *scratch;
+        v.clear();
+        for i in 0..m {
+            v.push(at(i)?);
+        }
         let m = v.len();
         if m < 12 {
             return None;
         }
         // Steps over two pixels, index i = between pixels i − 1 and i + 1.
-        let der: Vec<f64> = (0..m)
-            .map(|i| {
-                if i == 0 || i + 1 == m {
-                    0.0
-                } else {
-                    (v[i + 1] - v[i - 1]).abs()
-                }
-            })
-            .collect();
+        der.clear();
+        der.extend((0..m).map(|i| {
+            if i == 0 || i + 1 == m {
+                0.0
+            } else {
+                (v[i + 1] - v[i - 1]).abs()
+            }
+        }));
         let strongest = der.iter().cloned().fold(0.0, f64::max);
         let limit = (FIRST_STEP_SHARE * strongest).max(MIN_STEP_LEVELS);
         let first = (5..m - 5).find(|&i| der[i] >= limit)?;
@@ -497,6 +509,74 @@ fn innermost_cluster(
     Vec::new()
 }
 
+/// Pixels → pattern-plane mm near one pixel, linearised: the point there and the Jacobian.
+struct LocalMap {
+    at_px: Point2<f64>,
+    at_mm: Point2<f64>,
+    per_px: nalgebra::Matrix2<f64>,
+}
+
+impl LocalMap {
+    fn at(board: &BoardMap, px: Point2<f64>, height_mm: f64) -> Option<LocalMap> {
+        let q = board.pixel_to_plane_mm(px, height_mm)?;
+        let qx = board.pixel_to_plane_mm(px + Vector2::new(1.0, 0.0), height_mm)?;
+        let qy = board.pixel_to_plane_mm(px + Vector2::new(0.0, 1.0), height_mm)?;
+        Some(LocalMap {
+            at_px: px,
+            at_mm: q,
+            per_px: nalgebra::Matrix2::from_columns(&[qx - q, qy - q]),
+        })
+    }
+
+    fn apply(&self, px: Point2<f64>) -> Point2<f64> {
+        self.at_mm + self.per_px * (px - self.at_px)
+    }
+}
+
+/// Pixels near the straight pixel segment p0 → p1 → mm on the plane `height_mm` up, without
+/// undistorting every pixel: the segment's points by a quadratic through the exact mappings of
+/// its ends and middle (the lens bends it only smoothly: the error is of third order, well
+/// below 0.001 px over a vertebra), a point off it by the Jacobian interpolated between the
+/// ends' (a few pixels off, its change along the segment matters less still).
+struct LineMap {
+    p0: Point2<f64>,
+    p1: Point2<f64>,
+    q: [Point2<f64>; 3],
+    ends: [LocalMap; 2],
+}
+
+impl LineMap {
+    fn new(board: &BoardMap, p0: Point2<f64>, p1: Point2<f64>, h: f64) -> Option<LineMap> {
+        let mid = Point2::from((p0.coords + p1.coords) / 2.0);
+        Some(LineMap {
+            p0,
+            p1,
+            q: [
+                board.pixel_to_plane_mm(p0, h)?,
+                board.pixel_to_plane_mm(mid, h)?,
+                board.pixel_to_plane_mm(p1, h)?,
+            ],
+            ends: [LocalMap::at(board, p0, h)?, LocalMap::at(board, p1, h)?],
+        })
+    }
+
+    /// Pixel `e`, whose foot on the segment lies at fraction `t` from p0 to p1 (its column's).
+    fn apply(&self, t: f64, e: Point2<f64>) -> Point2<f64> {
+        // Lagrange weights for nodes 0, ½, 1.
+        let w = [
+            2.0 * (t - 0.5) * (t - 1.0),
+            -4.0 * t * (t - 1.0),
+            2.0 * t * (t - 0.5),
+        ];
+        let on = Point2::from(
+            self.q[0].coords * w[0] + self.q[1].coords * w[1] + self.q[2].coords * w[2],
+        );
+        let foot = self.p0 + (self.p1 - self.p0) * t;
+        let jac = self.ends[0].per_px * (1.0 - t) + self.ends[1].per_px * t;
+        on + jac * (e - foot)
+    }
+}
+
 /// A point of a vertebra's edge and which way its luma steps.
 #[derive(Debug, Clone, Copy)]
 struct EdgePoint {
@@ -514,6 +594,8 @@ struct Line {
     stations: usize,
     /// Extent of the fitted points along the line (mm).
     span_mm: f64,
+    /// The largest distance of a fitted point from its kind's line (mm).
+    max_residual_mm: f64,
     point: Point2<f64>,
     dir: Vector2<f64>,
     sigma_rad: f64,
@@ -525,15 +607,21 @@ struct Line {
 /// tried, each
 /// kind's offset is its points' median, and the direction with the most points within `tol_mm`
 /// wins; then a least-squares fit of those points. A stretch where a pattern corner or the
-/// tube's end bends the found edge is left out instead of tilting the line.
+/// tube's end bends the found edge is left out instead of tilting the line. When every point
+/// lies within `tol_mm` of the least-squares line through all, that line is the answer.
 fn fit_line(pts: &[EdgePoint], dir: Vector2<f64>, tol_mm: f64) -> Option<Line> {
     let n = pts.len();
     if n < 5 {
         return None;
     }
+    // Every point already within the tolerance of the least-squares line: that is the line.
+    let all = ls_line(pts, dir)?;
+    if all.max_residual_mm <= tol_mm {
+        return Some(all);
+    }
     let gap = n / 3;
     let mut best: (usize, Vector2<f64>) = (0, dir);
-    let mut res = vec![0.0; n];
+    let mut kinds = Kinds::default();
     // Partners a third, a half and two thirds of the edge on.
     for a in 0..n {
         for b in [a + gap.max(1), a + n / 2, a + 2 * gap] {
@@ -545,42 +633,59 @@ fn fit_line(pts: &[EdgePoint], dir: Vector2<f64>, tol_mm: f64) -> Option<Line> {
                 continue;
             }
             let t = d.normalize();
-            let normal = Vector2::new(-t.y, t.x);
-            for (r, p) in res.iter_mut().zip(pts) {
-                *r = p.mm.coords.dot(&normal);
-            }
-            let count = inliers(pts, &res, tol_mm).count();
+            let count = kinds.inliers(pts, t, tol_mm).count();
             if count > best.0 {
                 best = (count, t);
             }
         }
     }
-    let t = best.1;
-    let normal = Vector2::new(-t.y, t.x);
-    for (r, p) in res.iter_mut().zip(pts) {
-        *r = p.mm.coords.dot(&normal);
-    }
-    let keep: Vec<EdgePoint> = inliers(pts, &res, tol_mm).map(|k| pts[k]).collect();
+    let keep: Vec<EdgePoint> = kinds.inliers(pts, best.1, tol_mm).map(|k| pts[k]).collect();
     ls_line(&keep, dir)
 }
 
-/// Indices of the points whose residual `res` lies within `tol` of their kind's median.
-fn inliers<'a>(pts: &'a [EdgePoint], res: &'a [f64], tol: f64) -> impl Iterator<Item = usize> + 'a {
-    let median = |bright: bool| {
-        let mut v: Vec<f64> = pts
-            .iter()
-            .zip(res)
-            .filter(|(p, _)| p.brighter_outside == bright)
-            .map(|(_, r)| *r)
-            .collect();
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(0.0)
-    };
-    let (mb, md) = (median(true), median(false));
-    (0..pts.len()).filter(move |&k| {
-        let m = if pts[k].brighter_outside { mb } else { md };
-        (res[k] - m).abs() <= tol
-    })
+/// The residuals from a direction's lines and each kind's median, in buffers kept across the
+/// consensus search's many candidate directions.
+#[derive(Default)]
+struct Kinds {
+    res: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl Kinds {
+    /// Indices of the points within `tol` of the line of direction `t` through their kind's
+    /// median offset.
+    fn inliers<'a>(
+        &'a mut self,
+        pts: &'a [EdgePoint],
+        t: Vector2<f64>,
+        tol: f64,
+    ) -> impl Iterator<Item = usize> + 'a {
+        let normal = Vector2::new(-t.y, t.x);
+        self.res.clear();
+        self.res
+            .extend(pts.iter().map(|p| p.mm.coords.dot(&normal)));
+        let mut median = |bright: bool| {
+            self.scratch.clear();
+            self.scratch.extend(
+                pts.iter()
+                    .zip(&self.res)
+                    .filter(|(p, _)| p.brighter_outside == bright)
+                    .map(|(_, r)| *r),
+            );
+            let k = self.scratch.len() / 2;
+            if self.scratch.is_empty() {
+                0.0
+            } else {
+                *self.scratch.select_nth_unstable_by(k, f64::total_cmp).1
+            }
+        };
+        let (mb, md) = (median(true), median(false));
+        let res = &self.res;
+        (0..pts.len()).filter(move |&k| {
+            let m = if pts[k].brighter_outside { mb } else { md };
+            (res[k] - m).abs() <= tol
+        })
+    }
 }
 
 /// Total least squares: one direction (oriented like `dir`) for both kinds of point, each kind
@@ -621,8 +726,10 @@ fn ls_line(pts: &[EdgePoint], dir: Vector2<f64>) -> Option<Line> {
     let normal = Vector2::new(-t.y, t.x);
     let (mut ss, mut su) = (0.0, 0.0);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut worst: f64 = 0.0;
     for p in pts {
         let d = p.mm - at(p);
+        worst = worst.max(d.dot(&normal).abs());
         ss += d.dot(&normal).powi(2);
         su += d.dot(&t).powi(2);
         let u = p.mm.coords.dot(&t);
@@ -661,6 +768,7 @@ fn ls_line(pts: &[EdgePoint], dir: Vector2<f64>) -> Option<Line> {
     Some(Line {
         stations: 0,
         span_mm: hi - lo,
+        max_residual_mm: worst,
         point: mid,
         dir: t,
         sigma_rad: sigma,
