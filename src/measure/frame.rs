@@ -1106,6 +1106,7 @@ fn read_vertebrae(
     out: &mut [JointResult],
 ) {
     let module = &setup.rig.module;
+    let mut read = super::vertebrae::VertebraeRead::default();
     for (k, j) in out.iter_mut().enumerate() {
         let (Some(circle), Some((_, ends))) = (j.arc.circle, fitted[k].as_ref()) else {
             continue;
@@ -1125,6 +1126,7 @@ fn read_vertebrae(
                 length_mm: module.vertebra_length_mm,
                 square_mm: setup.rig.pattern.square_mm,
             },
+            &mut read,
             &circle,
             s_mid_mm,
             length_mm,

@@ -136,6 +136,7 @@ pub struct Vertebrae<'a> {
 /// there is no reading.
 pub fn vertebrae_bend(
     v: &Vertebrae,
+    read: &mut VertebraeRead,
     circle: &Circle,
     s_mid_mm: f64,
     length_mm: f64,
@@ -152,11 +153,11 @@ pub fn vertebrae_bend(
     let (p0, t0) = circle.point_and_tangent_at(s_mid_mm - length_mm / 2.0);
     let (p1, t1) = circle.point_and_tangent_at(s_mid_mm + length_mm / 2.0);
     // The proximal vertebra runs from the joint's low end backwards, the distal one forwards.
-    let a = look
-        .axis(p0, -t0)
+    let a = read
+        .axis(&look, p0, -t0)
         .map_err(|e| format!("proximal vertebra: {e}"))?;
-    let b = look
-        .axis(p1, t1)
+    let b = read
+        .axis(&look, p1, t1)
         .map_err(|e| format!("distal vertebra: {e}"))?;
     // `a` points away from the joint (backwards): turn it to the joint's direction.
     let a_fwd = a.angle_rad + std::f64::consts::PI;
@@ -167,6 +168,46 @@ pub fn vertebrae_bend(
             .sqrt()
             .to_degrees(),
     })
+}
+
+/// The vertebrae read in one frame so far: the vertebra between two joints is read once, for
+/// the first of them, and its axis reused (turned round) for the second.
+#[derive(Default)]
+pub struct VertebraeRead {
+    /// Per vertebra read: its predicted middle (mm), the direction it was read along and the
+    /// result.
+    read: Vec<(Point2<f64>, Vector2<f64>, AxisRead)>,
+}
+
+/// A vertebra's axis, or why it could not be read.
+type AxisRead = Result<Axis, String>;
+
+/// Two predicted vertebrae whose middles lie within this (mm), along one line, are one.
+const SAME_VERTEBRA_MM: f64 = 0.5;
+
+impl VertebraeRead {
+    /// The axis of the vertebra starting at `start` along `dir`, read or reused.
+    fn axis(&mut self, look: &Look, start: Point2<f64>, dir: Vector2<f64>) -> Result<Axis, String> {
+        let middle = start + dir * (look.length_mm / 2.0);
+        let known = self
+            .read
+            .iter()
+            .find(|(m, d, _)| (m - middle).norm() <= SAME_VERTEBRA_MM && d.dot(&dir).abs() >= 0.9);
+        if let Some((_, d, result)) = known {
+            let turn = if d.dot(&dir) < 0.0 {
+                std::f64::consts::PI
+            } else {
+                0.0
+            };
+            return result.clone().map(|a| Axis {
+                angle_rad: wrap(a.angle_rad + turn),
+                sigma_rad: a.sigma_rad,
+            });
+        }
+        let result = look.axis(start, dir);
+        self.read.push((middle, dir, result.clone()));
+        result
+    }
 }
 
 /// An angle wrapped into (−π, π].
