@@ -547,6 +547,10 @@ mod tests {
         assert!(s.measure.vertebrae, "the vertebrae are read by default");
         let off = SessionSpec::parse(p, "[measure]\nvertebrae = false\n").unwrap();
         assert!(!off.measure.vertebrae);
+        let e = SessionSpec::parse(p, "[measure]\nvertebrae = \"yes\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("vertebrae") && e.contains("line 2"), "{e}");
         let e = SessionSpec::parse(p, "[measure]\nmethd = \"kasa\"\n")
             .unwrap_err()
             .to_string();
