@@ -24,7 +24,7 @@ if [[ ! -f "$W/base/manifest.csv" ]]; then
       --seed 11 2>/dev/null
   fi
 fi
-rm -rf "$W/ds" "$W/out"
+rm -rf "$W/ds" "$W"/out*
 python3 - "$W/base" "$W/ds" "$N" <<'PY'
 import csv, os, shutil, sys
 base, ds, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
@@ -44,24 +44,33 @@ with open(ds + "/manifest.csv", "w") as m:
         m.write(f"{name},{r['tension_n']},{r['case']}\n")
 PY
 sync
-# Warm the page cache the same way for both runs, then time each twice and keep the faster.
+# Warm the page cache the same way for both runs, then time each three times, alternating
+# (decode-only, measure, decode-only, …: the machine's speed drifts between minutes on a shared
+# host), and keep the fastest of each.
 cat "$W"/ds/frames/*.jpg > /dev/null
 best() { sort -n | head -1; }
-dec=$( for i in 1 2; do $B measure "$W/ds" --decode-only 2>&1 | sed -n 's/.* \([0-9.]*\) ms\/frame.*/\1/p'; done | best )
-rm -rf "$W/out"
-/usr/bin/time -f "%M" -o "$W/rss.txt" $B measure "$W/ds" --out "$W/out" 2> "$W/measure.log" || true
-m1=$(sed -n 's/.* \([0-9.]*\) ms\/frame.*/\1/p' "$W/measure.log")
-rm -rf "$W/out2"; $B measure "$W/ds" --out "$W/out2" 2> "$W/measure2.log" || true
-m2=$(sed -n 's/.* \([0-9.]*\) ms\/frame.*/\1/p' "$W/measure2.log")
-meas=$(printf "%s\n%s\n" "$m1" "$m2" | best)
+decs=(); meas=()
+for i in 1 2 3; do
+  decs+=("$($B measure "$W/ds" --decode-only 2>&1 | sed -n 's/.* \([0-9.]*\) ms\/frame.*/\1/p')")
+  rm -rf "$W/out$i"
+  if [[ $i == 1 ]]; then
+    /usr/bin/time -f "%M" -o "$W/rss.txt" $B measure "$W/ds" --out "$W/out1" 2> "$W/measure1.log" || true
+  else
+    $B measure "$W/ds" --out "$W/out$i" 2> "$W/measure$i.log" || true
+  fi
+  meas+=("$(sed -n 's/^measured.* \([0-9.]*\) ms\/frame.*/\1/p' "$W/measure$i.log")")
+done
+dec=$(printf "%s\n" "${decs[@]}" | best)
+meas=$(printf "%s\n" "${meas[@]}" | best)
+echo "runs (ms/frame): decode-only ${decs[*]}; measure ${meas[*]}" >&2
 rss_kb=$(tail -1 "$W/rss.txt")
-python3 - "$N" "$dec" "$meas" "$rss_kb" "$W/out/angles.csv" <<'PY'
+python3 - "$N" "$dec" "$meas" "$rss_kb" "$W/out1/angles.csv" <<'PY'
 import csv, sys
 n, dec, meas, rss = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 rows = list(csv.DictReader(open(sys.argv[5])))
 failed = sum(r["status"] == "failed" for r in rows)
 joints = max(int(r["joint"]) for r in rows)
-chain = sum(r.get("fit") == "chain" for r in rows)
+chain = sum(r.get("fit", "").startswith("chain") for r in rows)
 print(f"frames: {n} (1920x1080 JPEG q90, {joints} joint(s), {chain} joint rows fitted on the chain), machine: {open('/proc/cpuinfo').read().count('processor')} cores")
 print(f"decode only : {dec:.2f} ms/frame ({1000/dec:.1f} frames/s)")
 print(f"measure     : {meas:.2f} ms/frame ({1000/meas:.1f} frames/s), {failed} failed joint rows")

@@ -26,6 +26,11 @@ pub struct CornerGrid {
 /// inner corners (`findChessboardCornersSB` with `CALIB_CB_EXHAUSTIVE`, and `CALIB_CB_LARGER`
 /// when `larger`).
 /// `None` when no such patch is visible.
+///
+/// Without `CALIB_CB_ACCURACY`: that flag only up-samples the image for the detector's own
+/// sub-pixel step, and the caller refines every corner with `cornerSubPix` at full size anyway.
+/// On a 960 × 540 half-size bench frame it made the call 0.40 s instead of 0.09 s — the largest
+/// fixed cost of a `measure` run — and the refined mapping differs by ≈ 1e-5 px per mm.
 pub fn find_seed_patch(
     gray: &GrayImage,
     min_cols: usize,
@@ -36,9 +41,7 @@ pub fn find_seed_patch(
     let mut corners = Mat::default();
     let mut meta = Mat::default();
     super::fresh_rng();
-    let flags = if larger { calib3d::CALIB_CB_LARGER } else { 0 }
-        | calib3d::CALIB_CB_EXHAUSTIVE
-        | calib3d::CALIB_CB_ACCURACY;
+    let flags = if larger { calib3d::CALIB_CB_LARGER } else { 0 } | calib3d::CALIB_CB_EXHAUSTIVE;
     let found = calib3d::find_chessboard_corners_sb_with_meta(
         &m,
         Size::new(min_cols as i32, min_rows as i32),

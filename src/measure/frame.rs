@@ -1,6 +1,7 @@
 //! One frame: decode, pattern check and balance, per-joint centre line, mapping and fit.
 
 use super::board::BoardMap;
+use super::line_screen::LineScreen;
 use super::segment::{centre_line, coarse_regions, CentreLine, Classifier, LineSettings};
 use super::MeasureError;
 use crate::cv::imgproc::{decode, jpeg_truncated, Frame};
@@ -670,13 +671,21 @@ impl<'a> FrameMeasure<'a> {
             rect.3 + 2 * pad,
             setup.settings.denoise_sigma_px,
         )?;
+        // Most of the region's pixels are cleared of the pattern's lines by the region's
+        // screen; the exact test runs for the rest (the same answers, less undistortion).
+        let s = board.square_mm;
+        let near = EDGE_FRINGE_PX / (board.px_per_mm * s);
+        let screen = LineScreen::new(|p| board.pixel_to_plane_mm(p, 0.0), rect);
+        let edge = |x: f64, y: f64| {
+            !screen.as_ref().is_some_and(|sc| sc.clear(x, y, s, near)) && self.edge(x, y)
+        };
         Ok(centre_line(
             &self.cls,
             k,
             rect,
             &bytes,
             &line_settings,
-            &|x, y| self.edge(x, y),
+            &edge,
         ))
     }
 

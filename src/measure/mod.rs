@@ -21,6 +21,7 @@ pub mod angles;
 pub mod board;
 mod decode_check;
 mod frame;
+mod line_screen;
 mod messages;
 mod run;
 pub mod segment;

@@ -49,6 +49,16 @@ fn max_chroma(rr: f32, gg: f32, bb: f32) -> (f32, f32) {
     (max, max - rr.min(gg).min(bb))
 }
 
+/// [`max_chroma`] for values that are never NaN (the balanced table's), by plain comparisons:
+/// the same result without `f32::max`'s NaN handling.
+#[inline]
+fn max_chroma_finite(rr: f32, gg: f32, bb: f32) -> (f32, f32) {
+    let big = |a: f32, b: f32| if a >= b { a } else { b };
+    let small = |a: f32, b: f32| if a <= b { a } else { b };
+    let max = big(big(rr, gg), bb);
+    (max, max - small(small(rr, gg), bb))
+}
+
 /// Whether a pixel of `(max, chroma)` ([`max_chroma`]) passes the relaxed limits
 /// ([`relaxed_limits`]).
 #[inline]
@@ -214,8 +224,8 @@ pub fn coarse_regions(
     let gw = width.div_ceil(COARSE_STRIDE);
     let gh = height.div_ceil(COARSE_STRIDE);
     let n = cls.ranges.len();
-    let grid = coarse_grid(cls, bgr, width, height, on_pattern_edge);
-    components(&grid, gw, gh, n)
+    let (grid, hits) = coarse_grid(cls, bgr, width, height, on_pattern_edge);
+    components(&grid, &hits, gw, gh, n)
         .into_iter()
         .enumerate()
         .map(|(k, cs)| {
@@ -226,25 +236,25 @@ pub fn coarse_regions(
 }
 
 /// The coarse grid (every [`COARSE_STRIDE`]-th pixel of a `width × height` BGR buffer): per
-/// point, the colour of its hit, or `u8::MAX`.
+/// point, the colour of its hit, or `u8::MAX`; and the hits' grid indices, in increasing order.
 fn coarse_grid(
     cls: &Classifier,
     bgr: &[u8],
     width: usize,
     height: usize,
     on_pattern_edge: &dyn Fn(f64, f64) -> bool,
-) -> Vec<u8> {
+) -> (Vec<u8>, Vec<usize>) {
     let gw = width.div_ceil(COARSE_STRIDE);
     let gh = height.div_ceil(COARSE_STRIDE);
     let mut grid = vec![u8::MAX; gw * gh];
-    // `strict`'s saturation/value pre-test, branch-free over a grid row with the balanced
-    // byte values tabulated and relaxed to a superset (see `limits`): grey pixels — nearly
-    // all of them — are rejected here without the call.
-    let balanced: Vec<[f32; 256]> = cls
-        .gains
-        .iter()
-        .map(|&g| std::array::from_fn(|x| (x as f32 * g).min(255.0)))
-        .collect();
+    let mut hits = Vec::new();
+    // `strict`'s saturation/value pre-test with the balanced byte values tabulated and
+    // relaxed to a superset (see `limits`): grey pixels — nearly all of them — are rejected
+    // here without the call (a branch that is almost never taken, so well predicted).
+    let balanced: [[f32; 256]; 3] = std::array::from_fn(|c| {
+        let g = cls.gains[c];
+        std::array::from_fn(|x| (x as f32 * g).min(255.0))
+    });
     // `strict` decides the candidates exactly.
     let limits: Vec<(f32, f32)> = cls.ranges.iter().map(relaxed_limits).collect();
     // One test for all colours: the smallest of their limits passes every pixel any of them
@@ -254,52 +264,69 @@ fn coarse_grid(
         .fold((f32::INFINITY, f32::INFINITY), |l, &(ms, mv)| {
             (l.0.min(ms), l.1.min(mv))
         });
-    let mut candidate = vec![false; gw];
+    let [t_b, t_g, t_r] = &balanced;
+    // Per grid row: the balanced values gathered (table look-ups), then the test over whole
+    // arrays (a loop the compiler vectorises), then the few candidates one by one.
+    let (mut vb, mut vg, mut vr) = (vec![0f32; gw], vec![0f32; gw], vec![0f32; gw]);
+    let mut pass = vec![false; gw];
     for gy in 0..gh {
         let y = gy * COARSE_STRIDE;
         let row = &bgr[y * width * 3..(y + 1) * width * 3];
-        for (gx, cand) in candidate.iter_mut().enumerate() {
-            let x = gx * COARSE_STRIDE * 3;
-            let (bb, gg, rr) = (
-                balanced[0][row[x] as usize],
-                balanced[1][row[x + 1] as usize],
-                balanced[2][row[x + 2] as usize],
-            );
-            *cand = passes_relaxed(loosest, max_chroma(rr, gg, bb));
+        // Every grid point's pixel starts a chunk (a chunk holds at least that pixel).
+        for (((p, b), g), r) in row
+            .chunks(COARSE_STRIDE * 3)
+            .zip(vb.iter_mut())
+            .zip(vg.iter_mut())
+            .zip(vr.iter_mut())
+        {
+            if let [pb, pg, pr, ..] = *p {
+                (*b, *g, *r) = (t_b[pb as usize], t_g[pg as usize], t_r[pr as usize]);
+            }
         }
-        for gx in (0..gw).filter(|&gx| candidate[gx]) {
+        for (((ok, &b), &g), &r) in pass.iter_mut().zip(&vb).zip(&vg).zip(&vr) {
+            *ok = passes_relaxed(loosest, max_chroma_finite(r, g, b));
+        }
+        // Most rows have none.
+        if !pass.contains(&true) {
+            continue;
+        }
+        for (gx, p) in row.chunks(COARSE_STRIDE * 3).enumerate() {
+            if !pass[gx] {
+                continue;
+            }
             let x = gx * COARSE_STRIDE;
-            let p = &row[x * 3..x * 3 + 3];
             if let Some(k) = cls.strict(p[0], p[1], p[2]) {
                 if interior(cls, bgr, width, height, x, y, k)
                     && !on_pattern_edge(x as f64, y as f64)
                 {
                     grid[gy * gw + gx] = k as u8;
+                    hits.push(gy * gw + gx);
                 }
             }
         }
     }
-    grid
+    (grid, hits)
 }
 
 /// A connected component of the coarse grid: its count of hits and bounding box (x0, y0, x1,
 /// y1) in grid cells.
 type Component = (usize, usize, usize, usize, usize);
 
-/// Per colour of `n`, the connected components of its hits on the `gw × gh` grid.
-fn components(grid: &[u8], gw: usize, gh: usize, n: usize) -> Vec<Vec<Component>> {
-    // Connected components per colour (8-connectivity, with one-cell gaps bridged).
-    let mut label = vec![u32::MAX; gw * gh];
+/// Per colour of `n`, the connected components of its `hits` (grid indices, increasing) on
+/// the `gw × gh` grid.
+fn components(grid: &[u8], hits: &[usize], gw: usize, gh: usize, n: usize) -> Vec<Vec<Component>> {
+    // Connected components per colour (8-connectivity, with one-cell gaps bridged), grown from
+    // each hit not yet reached in index order. Hits are a few hundred of the grid's 10⁵ points:
+    // the ones reached are kept in a set, not in a label per grid point.
+    let mut reached = std::collections::HashSet::new();
     // Per colour, its components as (count, x0, y0, x1, y1).
     let mut comps: Vec<Vec<Component>> = vec![Vec::new(); n];
     let mut stack = Vec::new();
-    for start in 0..gw * gh {
+    for &start in hits {
         let k = grid[start];
-        if k == u8::MAX || label[start] != u32::MAX {
+        if !reached.insert(start) {
             continue;
         }
-        let id = start as u32;
-        label[start] = id;
         stack.push(start);
         let (mut cnt, mut x0, mut y0, mut x1, mut y1) = (0, usize::MAX, usize::MAX, 0, 0);
         while let Some(i) = stack.pop() {
@@ -316,8 +343,7 @@ fn components(grid: &[u8], gw: usize, gh: usize, n: usize) -> Vec<Vec<Component>
                         continue;
                     }
                     let j = ny as usize * gw + nx as usize;
-                    if grid[j] == k && label[j] == u32::MAX {
-                        label[j] = id;
+                    if grid[j] == k && reached.insert(j) {
                         stack.push(j);
                     }
                 }
@@ -436,13 +462,29 @@ const MAX_WASHED_SHARE: f64 = 0.7;
 /// Pieces of ink shorter than this (stations) at the ends of a marker are specks, not marker.
 const MIN_PIECE_STATIONS: usize = 3;
 
-/// One station of a profile pass: its point on the rough curve, normal, arc coordinate and
-/// the ink weight and washed-out flag of each profile sample.
+/// One station of a profile pass: its point on the rough curve and normal (its samples are
+/// in the pass's [`Samples`]).
 struct Station {
     p: Point2<f64>,
     n: Vector2<f64>,
+    /// Some sample is missing (most stations have none).
+    any_missing: bool,
+}
+
+/// The ink weight and washed-out flag of each profile sample of a pass, station after station
+/// (`per` samples each): one buffer per pass instead of two per station.
+struct Samples {
     w: Vec<f64>,
     missing: Vec<bool>,
+    per: usize,
+}
+
+impl Samples {
+    /// Station `j`'s weights and washed-out flags.
+    fn of(&self, j: usize) -> (&[f64], &[bool]) {
+        let r = j * self.per..(j + 1) * self.per;
+        (&self.w[r.clone()], &self.missing[r])
+    }
 }
 
 /// A station's measured centre: offset along the normal, known ink and washed-out share.
@@ -463,8 +505,13 @@ struct Centre {
 /// `win` around its own centre (mean shift from `seed`), with washed-out samples masked
 /// symmetrically about the centre so that an unbiased centroid of a symmetric band stays
 /// unbiased.
-fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
-    let m = (st.w.len() / 2) as i64;
+fn station_centre(
+    (w, missing, any_missing): (&[f64], &[bool], bool),
+    step: f64,
+    win: f64,
+    seed: f64,
+) -> Centre {
+    let m = (w.len() / 2) as i64;
     // `step` is a power of two (PROFILE_STEP_PX), so × 1/step is exactly ÷ step.
     debug_assert!(step > 0.0 && (step.log2().fract() == 0.0));
     let per_step = 1.0 / step;
@@ -482,20 +529,43 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
         }
         (lo + m) as usize..(hi + m + 1) as usize
     };
+    let t_at = |i: usize| (i as i64 - m) as f64 * step;
+    // The samples of `near(c)` not outside the window: one run, as t − c (rounded) is monotone
+    // in i.
+    let window = |c: f64| -> std::ops::Range<usize> {
+        let out = |i: usize| (t_at(i) - c).abs() > win;
+        let std::ops::Range { mut start, mut end } = near(c);
+        while start < end && out(start) {
+            start += 1;
+        }
+        while end > start && out(end - 1) {
+            end -= 1;
+        }
+        start..end
+    };
     let mut c = seed;
     for _ in 0..CENTRE_ITERATIONS {
         let (mut sw, mut swt) = (0.0, 0.0);
-        for i in near(c) {
-            let t = (i as i64 - m) as f64 * step;
-            if (t - c).abs() > win || st.missing[i] {
-                continue;
+        // Without missing samples, and with every mirror image 2c − t (|t − c| ≤ win) inside
+        // the profile, the mirror test passes every sample: the plain sums.
+        if !any_missing && c.abs() + win <= m as f64 * step {
+            for i in window(c) {
+                sw += w[i];
+                swt += w[i] * t_at(i);
             }
-            match idx(2.0 * c - t) {
-                Some(j) if !st.missing[j] => {}
-                _ => continue,
+        } else {
+            for i in window(c) {
+                let t = t_at(i);
+                if missing[i] {
+                    continue;
+                }
+                match idx(2.0 * c - t) {
+                    Some(j) if !missing[j] => {}
+                    _ => continue,
+                }
+                sw += w[i];
+                swt += w[i] * t;
             }
-            sw += st.w[i];
-            swt += st.w[i] * t;
         }
         if sw.is_nan() || sw <= 0.0 {
             break;
@@ -508,15 +578,11 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
         }
     }
     let (mut ink, mut known, mut lost) = (0.0, 0usize, 0usize);
-    for i in near(c) {
-        let t = (i as i64 - m) as f64 * step;
-        if (t - c).abs() > win {
-            continue;
-        }
-        if st.missing[i] {
+    for i in window(c) {
+        if missing[i] {
             lost += 1;
         } else {
-            ink += st.w[i];
+            ink += w[i];
             known += 1;
         }
     }
@@ -528,8 +594,8 @@ fn station_centre(st: &Station, step: f64, win: f64, seed: f64) -> Centre {
             for i in near(raw) {
                 let t = (i as i64 - m) as f64 * step;
                 if (t - raw).abs() <= win {
-                    sw += st.w[i];
-                    swt += st.w[i] * t;
+                    sw += w[i];
+                    swt += w[i] * t;
                 }
             }
             if sw.is_nan() || sw <= 0.0 {
@@ -718,15 +784,15 @@ impl InkContrast {
                     let s = along.at_mm(&Point2::new(x, y));
                     (a.min(s), b.max(s))
                 });
-        for i in 0..npx {
-            let (x, y) = ((rx as usize + i % rw) as f64, (ry as usize + i / rw) as f64);
+        // Row by row (no division per pixel), in the same order as pixel index i.
+        for (i, (lx, ly)) in (0..npx / rw.max(1))
+            .flat_map(|ly| (0..rw).map(move |lx| (lx, ly)))
+            .enumerate()
+        {
+            let (x, y) = ((rx as usize + lx) as f64, (ry as usize + ly) as f64);
             let q = Point2::new(x, y);
             let d = circle.distance(&q).abs();
             if d > half_width + 4.0 {
-                continue;
-            }
-            let sq = along.at_mm(&q);
-            if sq < smin0 || sq > smax0 {
                 continue;
             }
             let p = &bgr[i * 3..i * 3 + 3];
@@ -740,6 +806,11 @@ impl InkContrast {
             } else {
                 continue;
             };
+            // The arc coordinate (an atan2) last, for the pixels that count otherwise.
+            let sq = along.at_mm(&q);
+            if sq < smin0 || sq > smax0 {
+                continue;
+            }
             for c in 0..3 {
                 target[c].push(p[c] as f32);
             }
@@ -826,6 +897,8 @@ impl InkContrast {
 /// Per pixel of a region: its ink fraction and whether it is missing (saturated or washed out).
 struct InkMap {
     region: Region,
+    /// The region's x, y, last column and last row (px), as f64.
+    bounds: [f64; 4],
     weight: Vec<f32>,
     missing: Vec<bool>,
 }
@@ -845,29 +918,52 @@ impl InkMap {
         let missing = contrast.missing(bgr);
         InkMap {
             region,
+            bounds: [
+                f64::from(region.x),
+                f64::from(region.y),
+                region.w.saturating_sub(1) as f64,
+                region.h.saturating_sub(1) as f64,
+            ],
             weight,
             missing,
         }
     }
 
+    /// True when both frame points `a` and `b` lie beyond the same side of the region, so that
+    /// every point of the segment between them does ([`InkMap::sample`]'s coordinate tests are
+    /// monotone along a segment, in floating point too): each samples as (0, false).
+    fn beyond(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
+        let [x_0, y_0, x_last, y_last] = self.bounds;
+        let (ax, ay, bx, by) = (a.x - x_0, a.y - y_0, b.x - x_0, b.y - y_0);
+        (ax < 0.0 && bx < 0.0)
+            || (ay < 0.0 && by < 0.0)
+            || (ax > x_last && bx > x_last)
+            || (ay > y_last && by > y_last)
+    }
+
     /// The ink fraction at frame point (x, y), bilinear, and whether any of its four pixels is
     /// missing; (0, false) outside the region.
     fn sample(&self, x: f64, y: f64) -> (f64, bool) {
-        let (rx, ry, rw, rh) = (self.region.x, self.region.y, self.region.w, self.region.h);
+        let (rw, rh) = (self.region.w, self.region.h);
         let (weight, missing) = (&self.weight, &self.missing);
-        let (fx, fy) = (x - rx as f64, y - ry as f64);
-        if fx < 0.0 || fy < 0.0 || fx > (rw - 1) as f64 || fy > (rh - 1) as f64 {
+        // The region's corner and last column and row as f64 (exact), computed once: the
+        // integer ↔ float conversions were most of a sample's cost.
+        let [x_0, y_0, x_last, y_last] = self.bounds;
+        let (fx, fy) = (x - x_0, y - y_0);
+        if fx < 0.0 || fy < 0.0 || fx > x_last || fy > y_last {
             return (0.0, false);
         }
-        // fx, fy ≥ 0 here, so truncation is the floor.
-        let (x0, y0) = (fx as usize, fy as usize);
+        // fx, fy ≥ 0 here, so truncation is the floor (through i64: one instruction, and the
+        // same integer as through usize for these values).
+        let (xi, yi) = (fx as i64, fy as i64);
+        let (x0, y0) = (xi as usize, yi as usize);
         let (x1, y1) = ((x0 + 1).min(rw - 1), (y0 + 1).min(rh - 1));
-        let (ax, ay) = (fx - x0 as f64, fy - y0 as f64);
+        let (ax, ay) = (fx - xi as f64, fy - yi as f64);
         let g = |xx: usize, yy: usize| weight[yy * rw + xx] as f64;
         let m = |xx: usize, yy: usize| missing[yy * rw + xx];
         let w = (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x1, y0))
             + ay * ((1.0 - ax) * g(x0, y1) + ax * g(x1, y1));
-        (w, m(x0, y0) || m(x1, y0) || m(x0, y1) || m(x1, y1))
+        (w, m(x0, y0) | m(x1, y0) | m(x0, y1) | m(x1, y1))
     }
 }
 
@@ -918,6 +1014,7 @@ struct Profiler<'a> {
 /// profiles' half-length (samples and px).
 struct Profiles {
     stations: Vec<Station>,
+    samples: Samples,
     core: (usize, usize),
     steps: i64,
     reach: f64,
@@ -964,6 +1061,12 @@ impl Profiler<'_> {
         let margin = 2.0 + INTERIOR_PX as f64;
         let ext = settings.reach_px.max(0.0).ceil();
         let mut stations = Vec::new();
+        let per = (2 * steps + 1) as usize;
+        let mut samples = Samples {
+            w: Vec::new(),
+            missing: Vec::new(),
+            per,
+        };
         let mut s = (smin - margin - ext).floor();
         // Stations over the strict pixels' extent: the band's profile, the start and the ink
         // level come from them; the rest only extend the marker's pieces.
@@ -974,15 +1077,22 @@ impl Profiler<'_> {
                 core = (core.0.min(stations.len()), stations.len());
             }
             let (p, n) = curve.at(s);
-            let samples = (2 * steps + 1) as usize;
-            let (mut w, mut missing) = (Vec::with_capacity(samples), Vec::with_capacity(samples));
-            for i in -steps..=steps {
-                let q = p + n * (i as f64 * PROFILE_STEP_PX);
-                let (a, m) = self.map.sample(q.x, q.y);
-                w.push(a);
-                missing.push(m);
+            let mut any_missing = false;
+            let at = |i: i64| p + n * (i as f64 * PROFILE_STEP_PX);
+            if self.map.beyond(at(-steps), at(steps)) {
+                // Every sample lies outside the region: (0, false) each, without sampling.
+                samples.w.extend(std::iter::repeat_n(0.0, per));
+                samples.missing.extend(std::iter::repeat_n(false, per));
+            } else {
+                for i in -steps..=steps {
+                    let q = at(i);
+                    let (a, m) = self.map.sample(q.x, q.y);
+                    samples.w.push(a);
+                    samples.missing.push(m);
+                    any_missing |= m;
+                }
             }
-            stations.push(Station { p, n, w, missing });
+            stations.push(Station { p, n, any_missing });
             s += 1.0;
         }
         if stations.len() < 5 || core.0 > core.1 {
@@ -990,6 +1100,7 @@ impl Profiler<'_> {
         }
         Some(Profiles {
             stations,
+            samples,
             core,
             steps,
             reach,
@@ -1006,25 +1117,34 @@ struct Window {
 }
 
 /// The band's profile across the arc over the core stations, and the centroid window it sets.
-fn band_window(stations: &[Station], core: (usize, usize), steps: i64) -> Option<Window> {
+fn band_window(samples: &Samples, core: (usize, usize), steps: i64) -> Option<Window> {
     // The band's profile across the arc: median over the stations of each sample (washed
     // samples left out); its half-width at half height sets the centroid window.
-    let m = stations[0].w.len();
-    let mut v: Vec<f64> = Vec::with_capacity(core.1 + 1 - core.0);
-    let med_profile: Vec<f64> = (0..m)
-        .map(|i| {
-            v.clear();
-            v.extend(
-                stations[core.0..=core.1]
-                    .iter()
-                    .filter(|st| !st.missing[i])
-                    .map(|st| st.w[i]),
-            );
+    let m = samples.per;
+    // Each sample's known values over the core stations, in station order, gathered station
+    // by station into one buffer (sample i's run starts at i · ncore).
+    let ncore = core.1 + 1 - core.0;
+    let mut values = vec![0.0; m * ncore];
+    let mut counts = vec![0usize; m];
+    for j in core.0..=core.1 {
+        let (w, missing) = samples.of(j);
+        for (i, (&w, &missing)) in w.iter().zip(missing).enumerate() {
+            if !missing {
+                values[i * ncore + counts[i]] = w;
+                counts[i] += 1;
+            }
+        }
+    }
+    let med_profile: Vec<f64> = values
+        .chunks_mut(ncore.max(1))
+        .zip(&counts)
+        .map(|(run, &n)| {
+            let v = &mut run[..n];
             if v.is_empty() {
                 return 0.0;
             }
             let k = v.len() / 2;
-            order_statistic(&mut v, k)
+            order_statistic(v, k)
         })
         .collect();
     let peak = med_profile.iter().cloned().fold(0.0, f64::max);
@@ -1047,7 +1167,7 @@ fn band_window(stations: &[Station], core: (usize, usize), steps: i64) -> Option
 /// Every station's centre, tracked from the core station with the most ink (returned with
 /// them) outwards, with seeds clamped to ±`limit`.
 fn track_centres(
-    stations: &[Station],
+    (stations, samples): (&[Station], &Samples),
     core: (usize, usize),
     window: &Window,
     limit: f64,
@@ -1055,12 +1175,15 @@ fn track_centres(
     let (win, seed0) = (window.win, window.seed0);
     // Mean shift along the arc from the station with the most ink, each station seeded by
     // its neighbour's centre: the centre line follows the band's ridge continuously.
-    let first_ink = |st: &Station| st.w.iter().sum::<f64>();
+    let first_ink: Vec<f64> = (core.0..=core.1)
+        .map(|j| samples.of(j).0.iter().sum::<f64>())
+        .collect();
     let start = (core.0..=core.1)
-        .max_by(|&a, &b| first_ink(&stations[a]).total_cmp(&first_ink(&stations[b])))?;
+        .max_by(|&a, &b| first_ink[a - core.0].total_cmp(&first_ink[b - core.0]))?;
     let centre_at = |i: usize, seed: f64| {
+        let (w, missing) = samples.of(i);
         station_centre(
-            &stations[i],
+            (w, missing, stations[i].any_missing),
             PROFILE_STEP_PX,
             win,
             seed.clamp(-limit, limit),
@@ -1110,13 +1233,14 @@ impl<'a> Track<'a> {
     fn new(prof: &'a Profiler<'a>, profiles: Profiles) -> Option<Track<'a>> {
         let Profiles {
             stations,
+            samples,
             core,
             steps,
             reach,
         } = profiles;
-        let window = band_window(&stations, core, steps)?;
+        let window = band_window(&samples, core, steps)?;
         let limit = (reach - window.win).max(0.0);
-        let (centres, start) = track_centres(&stations, core, &window, limit)?;
+        let (centres, start) = track_centres((&stations, &samples), core, &window, limit)?;
         let mut ink: Vec<f64> = (core.0..=core.1)
             .map(|i| centres[i].ink)
             .filter(|v| v.is_finite())
