@@ -19,6 +19,7 @@
 
 use crate::dataset::HueRange;
 use crate::fit::{hyper, Circle};
+use crate::numeric::stats::{from_total_key, total_key};
 use nalgebra::{Point2, Vector2};
 
 /// Balanced white is mapped to this 8-bit level in every channel.
@@ -1123,19 +1124,20 @@ fn band_window(samples: &Samples, core: (usize, usize), steps: i64) -> Option<Wi
     let m = samples.per;
     // Each sample's known values over the core stations, in station order, gathered station
     // by station into one buffer (sample i's run starts at i · ncore).
+    // The values as total-order keys: the selection finds the element `total_cmp` would.
     let ncore = core.1 + 1 - core.0;
-    let mut values = vec![0.0; m * ncore];
+    let mut keys = vec![0i64; m * ncore];
     let mut counts = vec![0usize; m];
     for j in core.0..=core.1 {
         let (w, missing) = samples.of(j);
         for (i, (&w, &missing)) in w.iter().zip(missing).enumerate() {
             if !missing {
-                values[i * ncore + counts[i]] = w;
+                keys[i * ncore + counts[i]] = total_key(w);
                 counts[i] += 1;
             }
         }
     }
-    let med_profile: Vec<f64> = values
+    let med_profile: Vec<f64> = keys
         .chunks_mut(ncore.max(1))
         .zip(&counts)
         .map(|(run, &n)| {
@@ -1144,7 +1146,7 @@ fn band_window(samples: &Samples, core: (usize, usize), steps: i64) -> Option<Wi
                 return 0.0;
             }
             let k = v.len() / 2;
-            order_statistic(v, k)
+            from_total_key(*v.select_nth_unstable(k).1)
         })
         .collect();
     let peak = med_profile.iter().cloned().fold(0.0, f64::max);

@@ -59,6 +59,7 @@
 use super::board::BoardMap;
 use crate::cv::imgproc::Frame;
 use crate::fit::Circle;
+use crate::numeric::stats::{from_total_key, total_key};
 use nalgebra::{Point2, Vector2};
 
 /// Margin at either end of a vertebra left out (mm): the tube overlaps the vertebra near the
@@ -689,7 +690,8 @@ fn fit_line(pts: &[EdgePoint], dir: Vector2<f64>, tol_mm: f64) -> Option<Line> {
 #[derive(Default)]
 struct Kinds {
     res: Vec<f64>,
-    scratch: Vec<f64>,
+    /// One kind's residuals as [`total_key`]s.
+    scratch: Vec<i64>,
 }
 
 impl Kinds {
@@ -705,19 +707,20 @@ impl Kinds {
         self.res.clear();
         self.res
             .extend(pts.iter().map(|p| p.mm.coords.dot(&normal)));
+        // Selected on the residuals' total-order keys: the element `total_cmp` would give.
         let mut median = |bright: bool| {
             self.scratch.clear();
             self.scratch.extend(
                 pts.iter()
                     .zip(&self.res)
                     .filter(|(p, _)| p.brighter_outside == bright)
-                    .map(|(_, r)| *r),
+                    .map(|(_, r)| total_key(*r)),
             );
             let k = self.scratch.len() / 2;
             if self.scratch.is_empty() {
                 0.0
             } else {
-                *self.scratch.select_nth_unstable_by(k, f64::total_cmp).1
+                from_total_key(*self.scratch.select_nth_unstable(k).1)
             }
         };
         let (mb, md) = (median(true), median(false));
