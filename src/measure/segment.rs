@@ -592,12 +592,18 @@ fn station_centre(
     if lost > 0 {
         for _ in 0..CENTRE_ITERATIONS {
             let (mut sw, mut swt) = (0.0, 0.0);
-            for i in near(raw) {
-                let t = (i as i64 - m) as f64 * step;
-                if (t - raw).abs() <= win {
-                    sw += w[i];
-                    swt += w[i] * t;
-                }
+            // The samples within the window: one run again (none for a NaN centre).
+            let inside = |i: usize| (t_at(i) - raw).abs() <= win;
+            let std::ops::Range { mut start, mut end } = near(raw);
+            while start < end && !inside(start) {
+                start += 1;
+            }
+            while end > start && !inside(end - 1) {
+                end -= 1;
+            }
+            for (&wi, i) in w[start..end].iter().zip(start..) {
+                sw += wi;
+                swt += wi * t_at(i);
             }
             if sw.is_nan() || sw <= 0.0 {
                 break;
@@ -1304,17 +1310,18 @@ impl<'a> Track<'a> {
 
     /// The runs of inked stations.
     fn pieces(&self) -> Vec<Piece> {
-        let centres = &self.centres;
         // Stations with ink, or washed out (unknown): pieces of the marker; the rest: no ink.
+        // (Each station's test once: a piece's last station was tested twice before.)
+        let inked: Vec<bool> = (0..self.centres.len()).map(|i| self.inked(i)).collect();
         let mut pieces: Vec<Piece> = Vec::new();
         let mut i = 0;
-        while i < centres.len() {
-            if !self.inked(i) {
+        while i < inked.len() {
+            if !inked[i] {
                 i += 1;
                 continue;
             }
             let a = i;
-            while i + 1 < centres.len() && self.inked(i + 1) {
+            while i + 1 < inked.len() && inked[i + 1] {
                 i += 1;
             }
             pieces.push((a, i));
