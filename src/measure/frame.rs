@@ -1143,18 +1143,10 @@ fn read_vertebrae(
         let Ok(v) = reading else {
             continue;
         };
-        if !(v.sigma_deg > 0.0 && v.sigma_deg.is_finite() && v.signed_bend_deg.is_finite()) {
+        if !(v.sigma_deg > 0.0 && v.sigma_deg.is_finite() && v.bend_deg.is_finite()) {
             continue;
         }
-        // The marker's turn along the arc, to give both readings one sign.
-        let (_, t0) = circle.point_and_tangent_at(s_mid_mm - length_mm / 2.0);
-        let (_, t1) = circle.point_and_tangent_at(s_mid_mm + length_mm / 2.0);
-        let turn = if t0.x * t1.y - t0.y * t1.x < 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
-        let vert_deg = turn * v.signed_bend_deg;
+        let vert_deg = v.bend_deg;
         j.vertebrae_bend_deg = vert_deg;
         j.vertebrae_sigma_deg = v.sigma_deg;
         let (m, sm) = (j.arc.bend_deg, j.arc.bend_sigma_deg);

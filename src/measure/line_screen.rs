@@ -11,17 +11,54 @@
 //! of one; every other pixel goes to the exact test, whose answer is then the only one used.
 //! The result is therefore the exact test's for every pixel — the screen only skips work.
 //!
+//! [`LocalMap`], the linearised mapping at one pixel, is also what the vertebra outlines' reading
+//! maps its pattern-line guard and edge points with.
+//!
 //! Conventions: pixels (x right, y down, px), pattern-plane coordinates in mm, grid lines at
 //! integer multiples of the square size along both plane axes.
 
+use super::board::BoardMap;
 use nalgebra::{Matrix2, Point2, Vector2};
+
+/// Pixels → pattern-plane mm near one pixel, linearised: the point there and the Jacobian
+/// (by forward differences of one pixel).
+#[derive(Debug, Clone)]
+pub(super) struct LocalMap {
+    at_px: Point2<f64>,
+    at_mm: Point2<f64>,
+    pub(super) per_px: Matrix2<f64>,
+}
+
+impl LocalMap {
+    /// The linearisation of `to_mm` (pixel → plane mm) at `px`.
+    pub(super) fn of(
+        to_mm: impl Fn(Point2<f64>) -> Option<Point2<f64>>,
+        px: Point2<f64>,
+    ) -> Option<LocalMap> {
+        let q = to_mm(px)?;
+        let qx = to_mm(px + Vector2::new(1.0, 0.0))?;
+        let qy = to_mm(px + Vector2::new(0.0, 1.0))?;
+        Some(LocalMap {
+            at_px: px,
+            at_mm: q,
+            per_px: Matrix2::from_columns(&[qx - q, qy - q]),
+        })
+    }
+
+    /// The linearisation of the board's mapping onto the plane `height_mm` up, at `px`.
+    pub(super) fn at(board: &BoardMap, px: Point2<f64>, height_mm: f64) -> Option<LocalMap> {
+        LocalMap::of(|p| board.pixel_to_plane_mm(p, height_mm), px)
+    }
+
+    pub(super) fn apply(&self, px: Point2<f64>) -> Point2<f64> {
+        self.at_mm + self.per_px * (px - self.at_px)
+    }
+}
 
 /// The affine map of one region and the bound on its error there.
 #[derive(Debug, Clone)]
 pub(super) struct LineScreen {
-    at_px: Point2<f64>,
-    at_mm: Point2<f64>,
-    per_px: Matrix2<f64>,
+    map: LocalMap,
     /// Largest distance (mm) of the exact mapping from the affine one over the region.
     err_mm: f64,
 }
@@ -36,15 +73,7 @@ impl LineScreen {
         let (x0, y0) = (f64::from(x), f64::from(y));
         let (x1, y1) = (f64::from(x + w.max(1) - 1), f64::from(y + h.max(1) - 1));
         let at_px = Point2::new(0.5 * (x0 + x1), 0.5 * (y0 + y1));
-        let at_mm = to_mm(at_px)?;
-        let qx = to_mm(at_px + Vector2::new(1.0, 0.0))?;
-        let qy = to_mm(at_px + Vector2::new(0.0, 1.0))?;
-        let mut screen = LineScreen {
-            at_px,
-            at_mm,
-            per_px: Matrix2::from_columns(&[qx - at_mm, qy - at_mm]),
-            err_mm: 0.0,
-        };
+        let map = LocalMap::of(&to_mm, at_px)?;
         let (xm, ym) = (at_px.x, at_px.y);
         let mut err: f64 = 0.0;
         for (px, py) in [
@@ -58,23 +87,21 @@ impl LineScreen {
             (x1, y1),
         ] {
             let p = Point2::new(px, py);
-            err = err.max((to_mm(p)? - screen.affine(p)).norm());
+            err = err.max((to_mm(p)? - map.apply(p)).norm());
         }
         if !err.is_finite() {
             return None;
         }
-        screen.err_mm = 2.0 * err + 1e-6;
-        Some(screen)
-    }
-
-    fn affine(&self, p: Point2<f64>) -> Point2<f64> {
-        self.at_mm + self.per_px * (p - self.at_px)
+        Some(LineScreen {
+            map,
+            err_mm: 2.0 * err + 1e-6,
+        })
     }
 
     /// True when pixel (x, y) certainly lies more than `near` squares (of `square_mm`) from
     /// every grid line, along both plane axes.
     pub(super) fn clear(&self, x: f64, y: f64, square_mm: f64, near: f64) -> bool {
-        let q = self.affine(Point2::new(x, y));
+        let q = self.map.apply(Point2::new(x, y));
         let margin = near + self.err_mm / square_mm;
         let (u, v) = (q.x / square_mm, q.y / square_mm);
         (u - u.round()).abs() > margin && (v - v.round()).abs() > margin

@@ -57,6 +57,7 @@
 //! position.
 
 use super::board::BoardMap;
+use super::line_screen::LocalMap;
 use crate::cv::imgproc::Frame;
 use crate::fit::Circle;
 use crate::numeric::stats::{from_total_key, total_key};
@@ -103,8 +104,10 @@ const MIN_INFLATION: f64 = 2.0;
 /// The bend angle read from the two vertebrae's outlines.
 #[derive(Debug, Clone, Copy)]
 pub struct VertebraeReading {
-    /// Signed angle from the proximal (low-`s`) vertebra's axis to the distal one's (deg).
-    pub signed_bend_deg: f64,
+    /// Angle from the proximal (low-`s`) vertebra's axis to the distal one's (deg), positive
+    /// when it turns the way the marker's arc turns over the joint (negative: the vertebrae
+    /// turn a nearly straight joint the other way).
+    pub bend_deg: f64,
     /// Its standard uncertainty (deg).
     pub sigma_deg: f64,
 }
@@ -163,8 +166,14 @@ pub fn vertebrae_bend(
     // `a` points away from the joint (backwards): turn it to the joint's direction.
     let a_fwd = a.angle_rad + std::f64::consts::PI;
     let d = wrap(b.angle_rad - a_fwd);
+    // The marker's turn over the joint, to give both readings one sign.
+    let turn = if t0.x * t1.y - t0.y * t1.x < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
     Ok(VertebraeReading {
-        signed_bend_deg: d.to_degrees(),
+        bend_deg: turn * d.to_degrees(),
         sigma_deg: (a.sigma_rad.powi(2) + b.sigma_rad.powi(2))
             .sqrt()
             .to_degrees(),
@@ -549,30 +558,6 @@ fn innermost_cluster(
         }
     }
     Vec::new()
-}
-
-/// Pixels → pattern-plane mm near one pixel, linearised: the point there and the Jacobian.
-struct LocalMap {
-    at_px: Point2<f64>,
-    at_mm: Point2<f64>,
-    per_px: nalgebra::Matrix2<f64>,
-}
-
-impl LocalMap {
-    fn at(board: &BoardMap, px: Point2<f64>, height_mm: f64) -> Option<LocalMap> {
-        let q = board.pixel_to_plane_mm(px, height_mm)?;
-        let qx = board.pixel_to_plane_mm(px + Vector2::new(1.0, 0.0), height_mm)?;
-        let qy = board.pixel_to_plane_mm(px + Vector2::new(0.0, 1.0), height_mm)?;
-        Some(LocalMap {
-            at_px: px,
-            at_mm: q,
-            per_px: nalgebra::Matrix2::from_columns(&[qx - q, qy - q]),
-        })
-    }
-
-    fn apply(&self, px: Point2<f64>) -> Point2<f64> {
-        self.at_mm + self.per_px * (px - self.at_px)
-    }
 }
 
 /// Pixels near the straight pixel segment p0 → p1 → mm on the plane `height_mm` up, without

@@ -22,6 +22,25 @@ fn synth(out: &Path, extra: &[&str]) {
     assert_eq!(code, 0, "synth failed: {err}");
 }
 
+/// A one-case module of three 3 mm joints (angles `angles_deg` at the base joint, the others
+/// 0.85 and 0.7 of it), with `extra` synth arguments before them.
+fn synth_three_short_joints(out: &Path, angles_deg: &str, extra: &[&str]) {
+    let mut args = extra.to_vec();
+    args.extend_from_slice(&[
+        "--joints",
+        "3",
+        "--length-mm",
+        "3",
+        "--angles-deg",
+        angles_deg,
+        "--joint-ratio",
+        "1,0.85,0.7",
+        "--cases",
+        "1",
+    ]);
+    synth(out, &args);
+}
+
 /// A 3-frame single-joint dataset shared (read-only) by the bad-input tests.
 fn base() -> &'static Path {
     static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
@@ -565,21 +584,7 @@ fn ok_rms(ds: &Path, rows: &[HashMap<String, String>]) -> (f64, usize) {
 fn short_joints_are_measured_on_their_vertebra_chain() {
     let tmp = tempfile::tempdir().unwrap();
     let ds = tmp.path().join("j3");
-    synth(
-        &ds,
-        &[
-            "--joints",
-            "3",
-            "--length-mm",
-            "3",
-            "--angles-deg",
-            "6,20,34",
-            "--joint-ratio",
-            "1,0.85,0.7",
-            "--cases",
-            "1",
-        ],
-    );
+    synth_three_short_joints(&ds, "6,20,34", &[]);
     // The markers alone (no vertebra outlines), on the chain and joint by joint.
     let (code, err, rows) = measure(&ds, &tmp.path().join("chain"), &["--no-vertebrae"]);
     assert_eq!(code, 0, "{err}");
@@ -608,23 +613,7 @@ fn short_joints_are_measured_on_their_vertebra_chain() {
 fn short_joints_under_hard_conditions_stay_within_acceptance() {
     let tmp = tempfile::tempdir().unwrap();
     let ds = tmp.path().join("hard");
-    synth(
-        &ds,
-        &[
-            "--preset",
-            "hard",
-            "--joints",
-            "3",
-            "--length-mm",
-            "3",
-            "--angles-deg",
-            "8,20,32",
-            "--joint-ratio",
-            "1,0.85,0.7",
-            "--cases",
-            "1",
-        ],
-    );
+    synth_three_short_joints(&ds, "8,20,32", &["--preset", "hard"]);
     let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
     assert!(code == 0 || code == 3, "{err}");
     assert_eq!(rows.len(), 9);
@@ -1423,24 +1412,10 @@ fn a_nearly_straight_joint_keeps_its_true_direction() {
 fn a_module_of_three_short_joints_reads_its_shared_vertebrae() {
     let tmp = tempfile::tempdir().unwrap();
     let ds = tmp.path().join("j3");
-    synth(
+    synth_three_short_joints(
         &ds,
-        &[
-            "--preset",
-            "painted",
-            "--px-per-mm",
-            "18",
-            "--joints",
-            "3",
-            "--length-mm",
-            "3",
-            "--angles-deg",
-            "8,20,32",
-            "--joint-ratio",
-            "1,0.85,0.7",
-            "--cases",
-            "1",
-        ],
+        "8,20,32",
+        &["--preset", "painted", "--px-per-mm", "18"],
     );
     let (code, err, rows) = measure(&ds, &tmp.path().join("out"), &[]);
     assert!(code == 0 || code == 3, "{err}");
